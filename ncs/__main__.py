@@ -1,0 +1,3 @@
+from ncs.cli import main
+
+main()

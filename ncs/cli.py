@@ -1,0 +1,66 @@
+"""The `ncs` command: a thin layer over the runners; errors for people, never a traceback."""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Callable
+from typing import Any
+
+import click
+
+from ncs import __version__
+from ncs.errors import RunError, ScenarioError
+
+
+def _scenario_options(f: Callable[..., Any]) -> Callable[..., Any]:
+    f = click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
+                     help="Override a scenario key, e.g. --set channel.gamma=0.05 (repeatable).")(f)
+    f = click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")(f)
+    return click.argument("scenario_file", type=click.Path(dir_okay=False))(f)
+
+
+def _fail(message: str, code: int = 2) -> None:
+    click.echo(f"error: {message}", err=True)
+    sys.exit(code)
+
+
+def _print(data: dict[str, Any], as_json: bool, text: Callable[[dict[str, Any]], str]) -> None:
+    click.echo(json.dumps(data, indent=2) if as_json else text(data))
+
+
+@click.group()
+@click.version_option(__version__, prog_name="ncs")
+def main() -> None:
+    """ncs: event-triggered control over a delayed, rate-limited channel."""
+
+
+@main.command()
+@_scenario_options
+def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool) -> None:
+    """Run every role in one process (in-memory transport) and print the summary."""
+    from ncs import scenario
+    from ncs.report import format_summary
+    from ncs.run import simulate
+
+    try:
+        sc, _ = scenario.load(scenario_file, list(overrides))
+        result = simulate(sc)
+    except (ScenarioError, RunError) as exc:
+        _fail(str(exc))
+    _print(result.summary, as_json, format_summary)
+
+
+@main.command()
+@_scenario_options
+def theory(scenario_file: str, overrides: tuple[str, ...], as_json: bool) -> None:
+    """The paper's bounds for each channel mode of a scenario, with their validity."""
+    from ncs import design, scenario
+    from ncs.report import format_theory, theory_report
+
+    try:
+        sc, _ = scenario.load(scenario_file, list(overrides))
+        report = theory_report(design.build(sc))
+    except ScenarioError as exc:
+        _fail(str(exc))
+    _print(report, as_json, format_theory)

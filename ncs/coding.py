@@ -1,0 +1,96 @@
+"""Encoder and decoder of the paper (Algorithms 1 and 2, as meant), pure and bit-exact.
+
+A packet is a string of '0'/'1' characters; its length is g. For a real mode:
+
+* bit 1 is the sign of z(t_s) (0 for z >= 0);
+* bit 2 is the parity of i = floor(t_s/(b gamma)), the interval [i b gamma, (i+1) b gamma) holding t_s;
+* bits 3..g bisect that interval (2^(g-2) equal cells, most significant bit first).
+
+The decoder knows t_s is in [t_c - gamma, t_c]; since b > 1 that window meets at most two
+intervals, of different parity, and bit 2 picks one. It returns q = the centre of the cell, so
+|t_s - q| <= b gamma / 2^(g-1) (eq. Quntrulesuff1). With g = 1 only the sign is sent.
+
+One integer interval index drives both the parity bit and the bisection: the cell is computed
+as an integer from the same quotient t_s/(b gamma) whose floor gave i, so the two can never
+disagree at an interval boundary (as they do when each is recomputed in floating point). The
+decoder chooses the interval of the right parity nearest to the window's centre, which needs
+no floor of t_c - gamma and is unambiguous by a margin of (b - 1) gamma.
+
+A complex mode spends its first `phase_bits` bits on the phase of z(t_s) (2^lambda equal sectors,
+sector centres decoded) and the rest on the timing exactly as above (Section V).
+"""
+
+from __future__ import annotations
+
+import math
+
+
+def encode_timing(t_s: float, bits: int, b: float, gamma: float) -> str:
+    """The timing part of a packet: parity of the interval index, then `bits - 1` bisection bits."""
+    if bits <= 0:
+        return ""
+    width = b * gamma
+    quotient = t_s / width
+    i = math.floor(quotient)
+    cells = 1 << (bits - 1)
+    cell = min(int((quotient - i) * cells), cells - 1)
+    return str(i & 1) + (format(cell, f"0{bits - 1}b") if bits > 1 else "")
+
+
+def decode_timing(code: str, t_c: float, b: float, gamma: float) -> float:
+    """q(t_s) from the timing bits and the reception time alone (Algorithm 2, as meant)."""
+    width = b * gamma
+    parity = int(code[0])
+    # the interval of this parity whose centre is nearest the window centre t_c - gamma/2
+    centre_index = (t_c - gamma / 2) / width - 0.5
+    i = parity + 2 * round((centre_index - parity) / 2)
+    cells = 1 << (len(code) - 1)
+    cell = int(code[1:], 2) if len(code) > 1 else 0
+    return (i + (cell + 0.5) / cells) * width
+
+
+def encode_real(z_s: float, t_s: float, g: int, b: float, gamma: float) -> str:
+    """Algorithm 1: the g-bit packet for a real mode that triggered with z(t_s) at time t_s."""
+    if g < 1:
+        raise ValueError(f"a packet has at least the sign bit (g = {g})")
+    return ("0" if z_s >= 0 else "1") + encode_timing(t_s, g - 1, b, gamma)
+
+
+def decode_real(packet: str, t_c: float, b: float, gamma: float) -> tuple[float, float | None]:
+    """Algorithm 2: (sign of z(t_s), q(t_s)); q is None for a sign-only packet (g = 1)."""
+    sign = -1.0 if packet[0] == "1" else 1.0
+    if len(packet) == 1:
+        return sign, None
+    return sign, decode_timing(packet[1:], t_c, b, gamma)
+
+
+def timing_error_bound(g: int, b: float, gamma: float, header_bits: int = 1) -> float:
+    """|t_s - q| <= b gamma / 2^(g - header_bits) (eqs. Quntrulesuff1, Quntrulesuff1C)."""
+    return b * gamma / 2 ** (g - header_bits)
+
+
+def encode_phase(phase: float, phase_bits: int) -> str:
+    """The sector of the phase (radians) among 2^lambda equal sectors, sector 0 starting at 0."""
+    sectors = 1 << phase_bits
+    turn = (phase / (2 * math.pi)) % 1.0
+    sector = min(int(turn * sectors), sectors - 1)
+    return format(sector, f"0{phase_bits}b")
+
+
+def decode_phase(code: str) -> float:
+    """The centre of the sector, so the phase error is at most pi/2^lambda."""
+    sectors = 1 << len(code)
+    return 2 * math.pi * (int(code, 2) + 0.5) / sectors
+
+
+def encode_complex(z_s: complex, t_s: float, g: int, phase_bits: int, b: float, gamma: float) -> str:
+    """Section V: lambda phase bits, then g - lambda timing bits."""
+    if g <= phase_bits:
+        raise ValueError(f"a complex packet needs g > lambda (g = {g}, lambda = {phase_bits})")
+    phase = math.atan2(z_s.imag, z_s.real)
+    return encode_phase(phase, phase_bits) + encode_timing(t_s, g - phase_bits, b, gamma)
+
+
+def decode_complex(packet: str, phase_bits: int, t_c: float, b: float, gamma: float) -> tuple[float, float]:
+    """(decoded phase, q(t_s)) of a complex packet."""
+    return decode_phase(packet[:phase_bits]), decode_timing(packet[phase_bits:], t_c, b, gamma)

@@ -1,0 +1,31 @@
+"""The run's dataflow graph: who reads whose frame, with what lookahead, in one place.
+
+Consumer role -> {producer role: lookahead L}: at tick k the consumer reads the producer's frame
+of tick k - L (None before the run starts). Every edge carries one frame per tick, and a role
+computes tick k as soon as it holds all its inputs for tick k (a conservative, null-message
+dataflow): no global barrier, and nothing depends on how processes are scheduled. Every cycle
+of the graph has a lookahead-1 edge, so it cannot deadlock.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+INPUTS: dict[str, dict[str, int]] = {
+    "plant": {"controller": 1},  # u_{k-1}, held over [t_{k-1}, t_k)
+    "sensor": {"plant": 0, "controller": 1},  # x(t_k); the acknowledgement of tick k-1
+    "channel": {"sensor": 0},  # the packets sent at t_k
+    "controller": {"channel": 1},  # what the channel emitted at k-1 is due at k
+}
+
+# an order in which one process can compute a tick: lookahead-0 producers first
+ORDER: tuple[str, ...] = ("plant", "sensor", "channel", "controller")
+ROLES = ORDER
+
+
+class Role(Protocol):
+    name: str
+
+    def step(self, tick: int, inputs: dict[str, object]) -> object: ...
+
+    def close(self) -> None: ...

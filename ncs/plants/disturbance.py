@@ -1,0 +1,40 @@
+"""Disturbance realizations w(t), piecewise constant over each tick, |w_j| <= M for every element.
+
+Seeded from the scenario's seed, so a run is reproducible; uniform draws use Python's Mersenne
+Twister `random()`, whose stream is the same on every platform and Python version.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from collections.abc import Callable
+
+from ncs.design import Design
+
+Draw = Callable[[int], tuple[float, ...]]
+
+
+def make(design: Design, seed: int) -> Draw:
+    """The function tick -> w over [t_k, t_{k+1}) for the scenario's disturbance kind."""
+    d = design.scenario.plant.disturbance
+    n = design.scenario.plant.n
+    M = d.bound
+    if d.kind == "none" or M == 0:
+        zero = (0.0,) * n
+        return lambda tick: zero
+    if d.kind == "uniform":
+        rng = random.Random(f"{seed}:disturbance")
+        return lambda tick: tuple(M * (2 * rng.random() - 1) for _ in range(n))
+    if d.kind == "constant":
+        value = tuple(d.value) if d.value is not None else (M,) * n
+        return lambda tick: value
+    if d.kind == "worst":
+        # every element at the bound with the sign that pushes the first channel mode hardest:
+        # (P^-1 w)_i then equals M ||row_i(P^-1)||_1, the largest the mode can see
+        row = design.channel_modes[0].row if design.channel_modes else (1.0,) * n
+        value = tuple(M if c >= 0 else -M for c in row)
+        return lambda tick: value
+    omega = 2 * math.pi * d.frequency
+    dt = design.dt
+    return lambda tick: (M * math.sin(omega * tick * dt),) * n

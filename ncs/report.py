@@ -1,0 +1,162 @@
+"""What a run and a scenario's theory look like to a person: summary dicts and their text form."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from ncs import theory
+from ncs.design import ChannelMode, Design
+from ncs.roles.monitor import Monitor
+
+
+def mode_theory(cm: ChannelMode) -> list[theory.Bound]:
+    """Every bound of the paper for one channel mode, with its validity."""
+    A, J, M, rho0, b, gamma = cm.A, cm.J, cm.M, cm.rho0, cm.b, cm.gamma
+    return [
+        theory.inter_event_lower(A, J, M, rho0),
+        theory.trigger_rate_upper(A, J, M, rho0),
+        theory.packet_size_real(A, J, M, rho0, b, gamma),
+        theory.packet_size_integer(A, J, M, rho0, b, gamma),
+        theory.sufficient_rate(A, J, M, rho0, b, gamma),
+        theory.sufficient_rate_integer(A, J, M, rho0, cm.g),
+        theory.error_bound(A, J, M, gamma),
+        theory.necessary_packet_size(A, J, M, gamma),
+        theory.necessary_trigger_rate(A, J, M, gamma),
+        theory.necessary_rate(A, J, M, gamma),
+        theory.necessary_rate_any_policy(A, J, M, gamma),
+        theory.data_rate_real(A),
+    ]
+
+
+def _mode_header(cm: ChannelMode) -> dict[str, Any]:
+    return {"slot": cm.slot, "mode": cm.mode.index + 1, "eigenvalue": cm.A, "M": cm.M, "M_true": cm.M_true,
+            "J": cm.J, "J_floor": cm.J_floor, "g": cm.g, "g_paper": cm.g_paper, "rho0": cm.rho0, "b": cm.b,
+            "gamma": cm.gamma}
+
+
+def theory_report(design: Design) -> dict[str, Any]:
+    sc = design.scenario
+    return {
+        "scenario": sc.name,
+        "eigenvalues": [_complex(m.eigenvalue) for m in design.modal.modes],
+        "modes": [{**_mode_header(cm), "bounds": [b.to_dict() for b in mode_theory(cm)]}
+                  for cm in design.channel_modes],
+        "warnings": list(design.warnings),
+    }
+
+
+def _complex(z: complex) -> float | list[float]:
+    return z.real if z.imag == 0 else [z.real, z.imag]
+
+
+def _check(name: str, ok: bool, detail: str) -> dict[str, Any]:
+    return {"name": name, "ok": ok, "detail": detail}
+
+
+def run_summary(design: Design, monitor: Monitor) -> dict[str, Any]:
+    sc = design.scenario
+    T = monitor.ticks * sc.dt
+    modes, checks = [], []
+    for cm, st in zip(design.channel_modes, monitor.stats):
+        label = f"mode {cm.mode.index + 1}"
+        z_bound = theory.error_bound(cm.A, cm.J, cm.M, cm.gamma).value
+        tau = theory.inter_event_lower(cm.A, cm.J, cm.M, cm.rho0).value
+        R_s = st.bits / T
+        g_sent = st.g_max or cm.g
+        # over a finite run N packets span N - 1 inter-event times, so N <= 1 + T/tau
+        finite = g_sent * (1 / tau + 1 / T)
+        bound_run = theory.sufficient_rate_integer(cm.A, cm.J, cm.M, cm.rho0, g_sent).value
+        modes.append({
+            **_mode_header(cm),
+            "packets": st.packets, "bits": st.bits, "R_s": R_s, "R_tr": st.packets / T,
+            "g_min": st.g_min, "g_mean": st.bits / st.packets if st.packets else 0.0, "g_max": st.g_max,
+            "max_abs_z": st.max_abs_z, "z_bound": z_bound,
+            "receptions": st.receptions, "max_post_ratio": st.max_post_ratio, "post_over": st.post_over,
+            "min_inter_event": st.min_inter_event if st.packets > 1 else None, "inter_event_bound": tau,
+            "max_delay": st.max_delay, "delay_ticks": dict(sorted(st.delay_ticks.items())),
+            "R_s_bound_run": bound_run, "R_s_bound_finite": finite,
+            "theory": {b.equation: b.to_dict() for b in mode_theory(cm)},
+        })
+        checks += [
+            _check(f"{label}: |z| <= J e^(A gamma) + (M/A)(e^(A gamma) - 1) (Lemma lem:uperboundz)",
+                   st.max_abs_z <= z_bound, f"max |z| = {st.max_abs_z:.6g}, bound {z_bound:.6g} (at ticks)"),
+            _check(f"{label}: |z(t_c+)| <= rho0 J at every reception (eq:jump-upp-suffpart)", st.post_over == 0,
+                   f"{st.post_over} of {st.receptions} above, largest ratio {st.max_post_ratio:.4g}"),
+            _check(f"{label}: inter-event time >= Lemma le:mine", st.min_inter_event >= tau * (1 - 1e-9),
+                   f"shortest {st.min_inter_event:.6g} s, bound {tau:.6g} s"),
+            _check(f"{label}: t_c - t_s <= gamma for every packet", st.max_delay <= cm.gamma * (1 + 1e-12),
+                   f"longest {st.max_delay:.6g} s, gamma {cm.gamma:g} s"),
+            _check(f"{label}: R_s <= the bound the run obeys", R_s <= finite,
+                   f"R_s = {R_s:.4g} bit/s; g/tau = {bound_run:.4g}, over T = {T:g} s: {finite:.4g}"),
+        ]
+    bits = sum(st.bits for st in monitor.stats)
+    packets = sum(st.packets for st in monitor.stats)
+    names = sc.plant.names
+    return {
+        "scenario": sc.name, "seed": sc.seed, "ticks": monitor.ticks, "duration": T, "dt": sc.dt,
+        "gamma": sc.channel.gamma, "delay": sc.channel.delay, "disturbance": sc.plant.disturbance.kind,
+        "M": sc.plant.disturbance.bound, "localize": sc.scheme.localize,
+        "packets": packets, "delivered": monitor.delivered, "payload_bits": bits,
+        "R_s": bits / T, "R_tr": packets / T,
+        "modes": modes,
+        "states": [{"name": n, "max_abs": m, "final": f} for n, m, f in zip(names, monitor.max_abs_x, monitor.final_x)],
+        "checks": checks,
+        "ok": all(c["ok"] for c in checks),
+        "digest": monitor.digest,
+        "warnings": list(design.warnings),
+    }
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return f"{v:.6g}" if math.isfinite(v) else str(v)
+    return str(v)
+
+
+def format_summary(s: dict[str, Any]) -> str:
+    lines = [
+        f"{s['scenario']}: {s['ticks']} ticks, {s['duration']:g} s, dt {s['dt']:g} s, seed {s['seed']}, "
+        f"gamma {s['gamma']:g} s ({s['delay']} delays), disturbance {s['disturbance']} (M = {s['M']:g})",
+        f"packets {s['packets']} ({s['delivered']} delivered), payload {s['payload_bits']} bits, "
+        f"R_s {s['R_s']:.4g} bit/s, R_tr {s['R_tr']:.4g} 1/s",
+    ]
+    for m in s["modes"]:
+        th = m["theory"]
+        nec = th["necessT"]
+        lines += [
+            f"mode {m['mode']} (lambda {m['eigenvalue']:.6g}): M {m['M']:.4g}, J {m['J']:.6g}, g {m['g']} "
+            f"(min/mean/max sent {m['g_min']}/{m['g_mean']:.3g}/{m['g_max']})",
+            f"  R_s {m['R_s']:.4g} bit/s <= {m['R_s_bound_run']:.4g} (integer g, eq. uppertrig1234 x g); "
+            f"eq. inftranrate {th['inftranrate']['value']:.4g}; necessary eq. necessT "
+            f"{_fmt(nec['value'])} ({'valid' if nec['valid'] else 'hypotheses fail'}); "
+            f"data-rate A/ln2 {th['A/ln2']['value']:.4g}",
+            f"  max |z| {m['max_abs_z']:.5g} <= {m['z_bound']:.5g}; max |z(t_c+)|/(rho0 J) "
+            f"{m['max_post_ratio']:.4g} ({m['post_over']} of {m['receptions']} above 1); "
+            f"shortest inter-event {_fmt(m['min_inter_event'])} s >= {m['inter_event_bound']:.4g} s",
+        ]
+    lines.append("states: " + ", ".join(f"{x['name']} max|.| {x['max_abs']:.4g} final {x['final']:.4g}"
+                                        for x in s["states"]))
+    bad = [c for c in s["checks"] if not c["ok"]]
+    lines.append("guarantees: all hold" if not bad else
+                 "guarantees VIOLATED:\n" + "\n".join(f"  {c['name']}: {c['detail']}" for c in bad))
+    for w in s["warnings"]:
+        lines.append(f"warning: {w}")
+    lines.append(f"digest {s['digest']}")
+    return "\n".join(lines)
+
+
+def format_theory(t: dict[str, Any]) -> str:
+    lines = [f"{t['scenario']}: eigenvalues " + ", ".join(_fmt(e) for e in t["eigenvalues"])]
+    for m in t["modes"]:
+        lines.append(f"mode {m['mode']} (lambda {m['eigenvalue']:.6g}), M {m['M']:.4g} (true {m['M_true']:.4g}), "
+                     f"J {m['J']:.6g} (> {m['J_floor']:.6g}), rho0 {m['rho0']:g}, b {m['b']:g}, gamma {m['gamma']:g}")
+        for b in m["bounds"]:
+            flag = "" if b["valid"] else "   [not valid: " + "; ".join(
+                c["text"] for c in b["conditions"] if not c["holds"]) + "]"
+            lines.append(f"  {b['name']:<34} {_fmt(b['value']):>12} {b['unit']:<6} eq. {b['equation']}{flag}")
+    for w in t["warnings"]:
+        lines.append(f"warning: {w}")
+    return "\n".join(lines)

@@ -1,0 +1,31 @@
+"""Plant role: outputs x(t_k); consumes u_{k-1} (held over the previous tick) to get there."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+from ncs.plants import Plant
+from ncs.plants.disturbance import Draw
+from ncs.roles.frames import ControllerFrame, PlantFrame
+
+
+class PlantRole:
+    name = "plant"
+
+    def __init__(self, plant: Plant, disturbance: Draw) -> None:
+        self._plant = plant
+        self._disturbance = disturbance
+        self._w: tuple[float, ...] = ()
+
+    def step(self, tick: int, inputs: Mapping[str, object]) -> PlantFrame:
+        if tick == 0:
+            x = self._plant.reset()
+        else:
+            ctrl = inputs["controller"]
+            assert isinstance(ctrl, ControllerFrame)
+            x = self._plant.advance(ctrl.u, self._w)
+        self._w = self._disturbance(tick)
+        return PlantFrame(x, self._w)
+
+    def close(self) -> None:
+        self._plant.close()

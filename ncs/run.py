@@ -1,0 +1,57 @@
+"""Runners: wire the roles of a scenario to a transport and run them."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from ncs import design as design_mod
+from ncs.dataflow import Role
+from ncs.design import Design
+from ncs.plants import disturbance
+from ncs.plants.linear import LinearPlant
+from ncs.report import run_summary
+from ncs.roles.channel import ChannelRole
+from ncs.roles.controller import ControllerRole
+from ncs.roles.monitor import Monitor
+from ncs.roles.plant import PlantRole
+from ncs.roles.sensor import SensorRole
+from ncs.scenario import Scenario
+from ncs.transport import memory
+
+
+def make_plant(design: Design) -> PlantRole:
+    sc = design.scenario
+    return PlantRole(LinearPlant(design.model, sc.plant.x0), disturbance.make(design, sc.seed))
+
+
+def make_role(name: str, design: Design) -> Role:
+    if name == "plant":
+        return make_plant(design)
+    if name == "sensor":
+        return SensorRole(design)
+    if name == "channel":
+        return ChannelRole(design)
+    if name == "controller":
+        return ControllerRole(design)
+    raise ValueError(f"unknown role {name!r}; the roles are plant, sensor, channel, controller")
+
+
+@dataclass
+class SimResult:
+    design: Design
+    monitor: Monitor
+    summary: dict[str, Any]
+
+
+def simulate(scenario: Scenario) -> SimResult:
+    """`ncs sim`: every role in this process over the in-memory transport."""
+    design = design_mod.build(scenario)
+    roles = {name: make_role(name, design) for name in ("plant", "sensor", "channel", "controller")}
+    monitor = Monitor(design)
+    try:
+        memory.run(roles, scenario.ticks, monitor.observe)
+    finally:
+        for role in roles.values():
+            role.close()
+    return SimResult(design, monitor, run_summary(design, monitor))

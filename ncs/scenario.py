@@ -1,0 +1,340 @@
+"""Scenario files: TOML in, a validated `Scenario` out.
+
+Every rule a scenario can break is reported as one line naming the key and the rule, e.g.
+``scheme.rho0 = 1.2: must satisfy 0 < rho0 < 1``. Shape and type rules live in the models
+below; rules that need the plant's modes (J above the paper's bound, |z(0)| < J) are checked in
+`ncs.design`, which raises the same `ScenarioError`.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from ncs.errors import ScenarioError
+
+Matrix = list[list[float]]
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Disturbance(_Section):
+    """w(t), piecewise constant over each tick, |w_j| <= bound for every element j."""
+
+    kind: Literal["none", "uniform", "constant", "worst", "sine"] = "uniform"
+    bound: float = Field(0.0, description="M of the paper: |w_j(t)| <= M")
+    value: list[float] | None = None  # constant: the vector w (default: every element = bound)
+    frequency: float = 1.0  # sine: Hz
+
+    @field_validator("bound")
+    @classmethod
+    def _bound(cls, v: float) -> float:
+        if not (v >= 0 and math.isfinite(v)):
+            raise ValueError("must be a finite number >= 0 (M bounds |w_j|)")
+        return v
+
+    @model_validator(mode="after")
+    def _value_within_bound(self) -> Disturbance:
+        if self.value is not None:
+            if self.kind != "constant":
+                raise ValueError("value: only a constant disturbance takes a value")
+            if any(abs(v) > self.bound for v in self.value):
+                raise ValueError(f"value: every element must satisfy |w_j| <= bound = {self.bound}")
+        return self
+
+
+class Plant(_Section):
+    kind: Literal["linear"] = "linear"
+    A: Matrix
+    B: Matrix
+    x0: list[float]
+    xhat0: list[float] | None = None  # the estimators' x^(0); default x0
+    state_names: list[str] | None = None
+    disturbance: Disturbance = Disturbance()
+
+    @model_validator(mode="after")
+    def _shapes(self) -> Plant:
+        n = len(self.A)
+        if n == 0 or any(len(row) != n for row in self.A):
+            raise ValueError(f"A: must be a square n x n matrix (got {len(self.A)} rows of lengths "
+                             f"{[len(r) for r in self.A]})")
+        if len(self.B) != n or len({len(r) for r in self.B}) != 1 or len(self.B[0]) == 0:
+            raise ValueError(f"B: must be n x m with n = {n} rows of equal length")
+        for key in ("x0", "xhat0"):
+            vec = getattr(self, key)
+            if vec is not None and len(vec) != n:
+                raise ValueError(f"{key}: must have n = {n} elements (got {len(vec)})")
+        if self.state_names is not None and len(self.state_names) != n:
+            raise ValueError(f"state_names: must have n = {n} names")
+        d = self.disturbance
+        if d.value is not None and len(d.value) != n:
+            raise ValueError(f"disturbance.value: must have n = {n} elements")
+        for key in ("A", "B", "x0", "xhat0"):
+            flat = _flatten(getattr(self, key))
+            if not all(math.isfinite(v) for v in flat):
+                raise ValueError(f"{key}: every element must be finite")
+        return self
+
+    @property
+    def n(self) -> int:
+        return len(self.A)
+
+    @property
+    def m(self) -> int:
+        return len(self.B[0])
+
+    @property
+    def names(self) -> list[str]:
+        return self.state_names or [f"x{i + 1}" for i in range(self.n)]
+
+    @property
+    def xhat_initial(self) -> list[float]:
+        return self.xhat0 if self.xhat0 is not None else self.x0
+
+
+class Controller(_Section):
+    K: Matrix  # u = -K x^
+
+
+class Scheme(_Section):
+    """The event-triggered design of the paper (Sections III-IV)."""
+
+    rho0: float = 0.9
+    b: float = 1.0001
+    J: float | str = "auto"
+    J_margin: float = 0.005  # J = "auto": the paper's bound plus this (Appendix A uses 0.005)
+    packet: int | str = "paper"  # eq. efkfek!!!45hgree, or a fixed number of bits
+    localize: bool = True  # locate the |z| = J crossing inside the tick and encode that time
+    disturbance_bound: Literal["mode", "paper"] = "mode"  # each mode's M from P^-1, or M as printed
+    modes: Literal["unstable", "unstable+marginal"] = "unstable"
+
+    @field_validator("rho0")
+    @classmethod
+    def _rho0(cls, v: float) -> float:
+        if not 0 < v < 1:
+            raise ValueError("must satisfy 0 < rho0 < 1 (paper, eq. eq:jump-upp-suffpart)")
+        return v
+
+    @field_validator("b")
+    @classmethod
+    def _b(cls, v: float) -> float:
+        if not (v > 1 and math.isfinite(v)):
+            raise ValueError("must satisfy b > 1 (the parity bit needs intervals longer than gamma)")
+        return v
+
+    @field_validator("J", mode="before")
+    @classmethod
+    def _j(cls, v: Any) -> float | str:
+        if v == "auto":
+            return v
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (v > 0 and math.isfinite(v)):
+            raise ValueError('must be "auto" (the paper\'s rule) or a finite number > 0')
+        return float(v)
+
+    @field_validator("J_margin")
+    @classmethod
+    def _margin(cls, v: float) -> float:
+        if not (v > 0 and math.isfinite(v)):
+            raise ValueError("must be > 0 (J must lie strictly above the paper's bound)")
+        return v
+
+    @field_validator("packet", mode="before")
+    @classmethod
+    def _packet(cls, v: Any) -> int | str:
+        if v == "paper":
+            return v
+        if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 62:
+            raise ValueError('must be "paper" (eq. efkfek!!!45hgree) or a whole number of bits from 1 to 62')
+        return v
+
+
+class Channel(_Section):
+    gamma: float = 0.1  # s, delay upper bound
+    delay: Literal["uniform", "max", "fixed"] = "uniform"
+    fixed: float | None = None  # s, with delay = "fixed"
+
+    @field_validator("gamma")
+    @classmethod
+    def _gamma(cls, v: float) -> float:
+        if not (v > 0 and math.isfinite(v)):
+            raise ValueError("must be a finite number > 0 (s)")
+        return v
+
+    @model_validator(mode="after")
+    def _fixed(self) -> Channel:
+        if self.delay == "fixed" and self.fixed is None:
+            raise ValueError('fixed: delay = "fixed" needs fixed = <seconds>')
+        if self.fixed is not None and self.delay != "fixed":
+            raise ValueError('fixed: only delay = "fixed" takes a fixed delay')
+        return self
+
+
+class Clock(_Section):
+    mode: Literal["virtual", "realtime"] = "virtual"
+
+
+class Record(_Section):
+    mcap: str | None = None
+
+
+class Scenario(_Section):
+    name: str = "scenario"
+    duration: float = 5.0
+    dt: float = 0.005
+    seed: int = 1
+    plant: Plant
+    controller: Controller
+    scheme: Scheme = Scheme()
+    channel: Channel = Channel()
+    clock: Clock = Clock()
+    record: Record = Record()
+
+    @field_validator("dt", "duration")
+    @classmethod
+    def _positive(cls, v: float) -> float:
+        if not (v > 0 and math.isfinite(v)):
+            raise ValueError("must be a finite number > 0 (s)")
+        return v
+
+    @model_validator(mode="after")
+    def _cross(self) -> Scenario:
+        n, m = self.plant.n, self.plant.m
+        K = self.controller.K
+        if len(K) != m or any(len(row) != n for row in K):
+            raise ValueError(f"controller.K: must be m x n = {m} x {n} (u = -K x^)")
+        if self.ticks < 1:
+            raise ValueError("duration: must be at least one tick dt")
+        if self.channel.gamma < self.dt * (1 - 1e-9):
+            raise ValueError(f"channel.gamma: must satisfy gamma >= dt = {self.dt} "
+                             "(the channel delays by whole ticks, at least one)")
+        if self.max_delay_ticks < 1:
+            raise ValueError(f"channel.gamma: with scheme.localize = true must satisfy gamma >= 2 dt = "
+                             f"{2 * self.dt} (the crossing is located up to one tick before it is sent)")
+        if self.channel.fixed is not None:
+            d = self.channel.fixed / self.dt
+            if abs(d - round(d)) > 1e-9 or not 1 <= round(d) <= self.max_delay_ticks:
+                raise ValueError(f"channel.fixed: must be a whole number of ticks from dt to "
+                                 f"{self.max_delay_ticks * self.dt:g} s (so that t_c - t_s <= gamma)")
+        return self
+
+    @property
+    def ticks(self) -> int:
+        return int(round(self.duration / self.dt))
+
+    @property
+    def max_delay_ticks(self) -> int:
+        """Largest channel draw d (ticks) with t_c - t_s <= gamma for the encoded t_s.
+
+        With in-tick localization the encoded t_s can lie up to one tick before the tick the
+        packet leaves at, so the longest draw is one tick shorter (DESIGN: sampled triggering)."""
+        whole = int(math.floor(self.channel.gamma / self.dt + 1e-9))
+        return whole - (1 if self.scheme.localize else 0)
+
+
+def _flatten(value: Any) -> list[float]:
+    if value is None:
+        return []
+    if isinstance(value, list):
+        return [x for item in value for x in _flatten(item)]
+    return [value]
+
+
+def _known_keys(model: type[BaseModel], loc: tuple[Any, ...]) -> list[str]:
+    """The keys allowed at `loc` (the parent of an unknown key), for a "did you mean"."""
+    current: Any = model
+    for part in loc:
+        field = current.model_fields.get(part) if isinstance(part, str) else None
+        if field is None:
+            return []
+        annotation = field.annotation
+        current = annotation if isinstance(annotation, type) and issubclass(annotation, BaseModel) else None
+        if current is None:
+            return []
+    return list(current.model_fields)
+
+
+def _describe(error: dict[str, Any], data: dict[str, Any]) -> str:
+    loc = tuple(error["loc"])
+    path = [p for p in loc if isinstance(p, str)]
+    key = ".".join(str(p) if isinstance(p, str) else f"[{p}]" for p in loc).replace(".[", "[")
+    msg: str = error["msg"]
+    if error["type"] == "extra_forbidden":
+        known = _known_keys(Scenario, tuple(path[:-1]))
+        close = difflib.get_close_matches(path[-1], known, n=1, cutoff=0.5)
+        hint = f" (did you mean '{'.'.join(path[:-1] + close)}'?)" if close else ""
+        allowed = f"; allowed here: {', '.join(known)}" if known else ""
+        return f"{key}: unknown key{hint}{allowed}"
+    if error["type"] == "missing":
+        return f"{key}: required key is missing"
+    msg = msg.removeprefix("Value error, ")
+    if error["type"] == "value_error" and ":" in msg.split(" ")[0]:
+        # a model-level rule names its own key ("A: must be ...")
+        sub, _, rest = msg.partition(": ")
+        key = f"{key}.{sub}" if key else sub
+        return f"{key} = {_lookup(data, key)}: {rest}"
+    if "input" in error and not isinstance(error["input"], dict):
+        return f"{key} = {error['input']!r}: {msg}"
+    return f"{key}: {msg}"
+
+
+def _lookup(data: dict[str, Any], dotted: str) -> Any:
+    current: Any = data
+    for part in dotted.split("."):
+        if not isinstance(current, dict) or part not in current:
+            return "(not set)"
+        current = current[part]
+    return current
+
+
+def parse_override(assignment: str) -> tuple[list[str], Any]:
+    """`channel.gamma=0.05` -> (["channel", "gamma"], 0.05); a value is read as TOML, else a string."""
+    key, sep, raw = assignment.partition("=")
+    if not sep or not key.strip():
+        raise ScenarioError(f"--set {assignment!r}: expected KEY=VALUE, e.g. channel.gamma=0.05")
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    return key.strip().split("."), value
+
+
+def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
+    for assignment in overrides:
+        path, value = parse_override(assignment)
+        target = data
+        for part in path[:-1]:
+            target = target.setdefault(part, {})
+            if not isinstance(target, dict):
+                raise ScenarioError(f"--set {assignment!r}: {part} is not a table")
+        target[path[-1]] = value
+    return data
+
+
+def from_dict(data: dict[str, Any], source: str = "scenario") -> Scenario:
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as exc:
+        lines = [_describe(e, data) for e in exc.errors()]
+        raise ScenarioError(f"{source}: " + "\n  ".join(lines)) from None
+
+
+def load(path: str | Path, overrides: list[str] | None = None) -> tuple[Scenario, str]:
+    """Read and validate a scenario file; returns the scenario and the text it was read from."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read the scenario ({exc.strerror})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
+    data = apply_overrides(data, overrides or [])
+    return from_dict(data, str(path)), text

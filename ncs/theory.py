@@ -1,0 +1,275 @@
+"""The paper's bounds, each a function that names its equation and reports its conditions.
+
+Symbols as in the paper: A (the mode's eigenvalue, Re A for a complex mode), M (the mode's
+disturbance bound), J (triggering threshold), rho0, b, gamma (delay bound). Every function
+returns a `Bound`: the value together with the hypotheses under which the paper states it, so
+no caller can print a number without its validity.
+
+A marginal mode (A = 0) is allowed: every formula is written in a form whose limit as A -> 0 is
+finite and computed stably (expm1, log1p), e.g. the inter-event bound tends to J(1 - rho0)/M.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+LN2 = math.log(2.0)
+
+
+@dataclass(frozen=True)
+class Condition:
+    text: str
+    holds: bool
+
+
+@dataclass(frozen=True)
+class Bound:
+    name: str
+    equation: str  # the paper's label
+    value: float
+    unit: str
+    conditions: tuple[Condition, ...] = field(default=())
+
+    @property
+    def valid(self) -> bool:
+        return all(c.holds for c in self.conditions)
+
+    def to_dict(self) -> dict[str, object]:
+        return {
+            "name": self.name,
+            "equation": self.equation,
+            "value": self.value if math.isfinite(self.value) else str(self.value),
+            "unit": self.unit,
+            "valid": self.valid,
+            "conditions": [{"text": c.text, "holds": c.holds} for c in self.conditions],
+        }
+
+
+def _expm1_over(x: float) -> float:
+    """(e^x - 1)/x, equal to 1 at x = 0."""
+    return 1.0 if x == 0 else math.expm1(x) / x
+
+
+def _log1p_over(x: float) -> float:
+    """ln(1 + x)/x, equal to 1 at x = 0."""
+    return 1.0 if x == 0 else math.log1p(x) / x
+
+
+def growth(A: float, gamma: float) -> float:
+    """(e^{A gamma} - 1)/A: how far a unit disturbance moves z in gamma (gamma when A = 0)."""
+    return gamma * _expm1_over(A * gamma)
+
+
+def _design_conditions(J: float, M: float, A: float, rho0: float, b: float, gamma: float) -> tuple[Condition, ...]:
+    return (
+        Condition("0 < rho0 < 1", 0 < rho0 < 1),
+        Condition("b > 1", b > 1),
+        Condition(f"J > M (e^(A gamma) - 1)/(A rho0) = {j_lower_bound(A, M, rho0, gamma):.6g}",
+                  J > j_lower_bound(A, M, rho0, gamma)),
+    )
+
+
+def j_lower_bound(A: float, M: float, rho0: float, gamma: float) -> float:
+    """The smallest admissible J of Theorem thm:suf-cond-ET: M (e^{A gamma} - 1)/(A rho0)."""
+    return M * growth(A, gamma) / rho0
+
+
+def inter_event_lower(A: float, J: float, M: float, rho0: float) -> Bound:
+    """Lemma le:mine: t_s^{k+1} - t_s^k >= ln((JA + M)/(rho0 JA + M))/A."""
+    denominator = rho0 * J * A + M
+    if denominator == 0:  # A = 0 and M = 0: z never moves after a jump
+        value = math.inf
+    else:
+        x = (1 - rho0) * J * A / denominator
+        value = _log1p_over(x) * (1 - rho0) * J / denominator
+    return Bound("shortest inter-event time", "le:mine", value, "s",
+                 (Condition("0 < rho0 < 1", 0 < rho0 < 1), Condition("|z(t_c+)| <= rho0 J at every reception", True)))
+
+
+def trigger_rate_upper(A: float, J: float, M: float, rho0: float) -> Bound:
+    """Eq. uppertrig1234, as the proof of Lemma le:mine gives it: R_tr <= A/ln((JA + M)/(rho0 JA + M)).
+
+    (The printed eq. has JA + MA in the numerator; the Lemma's JA + M is what the proof yields.)"""
+    t = inter_event_lower(A, J, M, rho0)
+    return Bound("triggering rate, upper", "uppertrig1234", 1.0 / t.value if t.value > 0 else math.inf,
+                 "1/s", t.conditions)
+
+
+def eta(A: float, J: float, M: float, rho0: float, gamma: float) -> float:
+    """eta = e^{-A gamma}(rho0 - (M/(AJ))(e^{A gamma} - 1)), proof of Lemma lemmasu."""
+    return math.exp(-A * gamma) * (rho0 - (M / J) * growth(A, gamma))
+
+
+def timing_tolerance(A: float, J: float, M: float, rho0: float, gamma: float) -> float:
+    """Lemma lemmasu: |t_s - q| <= ln(1 + eta)/A suffices for |z(t_c+)| <= rho0 J (inf when A = 0)."""
+    e = eta(A, J, M, rho0, gamma)
+    if e <= 0:
+        return 0.0
+    return math.inf if A == 0 else math.log1p(e) / A
+
+
+def _log2_packet_ratio(A: float, J: float, M: float, rho0: float, b: float, gamma: float) -> float:
+    """log2(A b gamma / ln(1 + eta)): the timing bits beyond the sign bit."""
+    tolerance = timing_tolerance(A, J, M, rho0, gamma)
+    if tolerance == 0:
+        return math.inf
+    if math.isinf(tolerance):
+        return -math.inf
+    return math.log2(b * gamma / tolerance)
+
+
+def packet_size_real(A: float, J: float, M: float, rho0: float, b: float, gamma: float) -> Bound:
+    """Eq. Sufi!!221: g >= max{0, 1 + log2(A b gamma / ln(1 + eta))} (real-valued)."""
+    value = max(0.0, 1.0 + _log2_packet_ratio(A, J, M, rho0, b, gamma))
+    return Bound("sufficient packet size (real)", "Sufi!!221", value, "bit",
+                 _design_conditions(J, M, A, rho0, b, gamma))
+
+
+def packet_size_integer(A: float, J: float, M: float, rho0: float, b: float, gamma: float) -> Bound:
+    """Eq. efkfek!!!45hgree: g = max{1, ceil(1 + log2(A b gamma / ln(1 + eta)))}, used in runs."""
+    raw = 1.0 + _log2_packet_ratio(A, J, M, rho0, b, gamma)
+    value = math.inf if math.isinf(raw) and raw > 0 else float(max(1, math.ceil(raw)) if math.isfinite(raw) else 1)
+    return Bound("sufficient packet size (integer)", "efkfek!!!45hgree", value, "bit",
+                 _design_conditions(J, M, A, rho0, b, gamma))
+
+
+def sufficient_rate(A: float, J: float, M: float, rho0: float, b: float, gamma: float) -> Bound:
+    """Eq. inftranrate: R_s <= A/ln((JA + M)/(rho0 JA + M)) * max{0, 1 + log2(...)} (real g)."""
+    rate = trigger_rate_upper(A, J, M, rho0).value
+    g = packet_size_real(A, J, M, rho0, b, gamma)
+    return Bound("sufficient R_s (real g)", "inftranrate", rate * g.value if g.value else 0.0, "bit/s",
+                 g.conditions)
+
+
+def sufficient_rate_integer(A: float, J: float, M: float, rho0: float, g: int) -> Bound:
+    """The bound a run obeys: the triggering-rate bound (uppertrig1234) times the integer g it sends."""
+    rate = trigger_rate_upper(A, J, M, rho0).value
+    return Bound("sufficient R_s (integer g sent)", "uppertrig1234 x g", rate * g, "bit/s",
+                 (Condition("0 < rho0 < 1", 0 < rho0 < 1),))
+
+
+def error_bound(A: float, J: float, M: float, gamma: float) -> Bound:
+    """Lemma lem:uperboundz: |z(t)| <= J e^{A gamma} + (M/A)(e^{A gamma} - 1) for all t."""
+    return Bound("estimation error |z|, upper", "upponz", J * math.exp(A * gamma) + M * growth(A, gamma), "",
+                 (Condition("|z(t_c+)| <= J at every reception (eq:jump-upp)", True),))
+
+
+def _necessary_conditions(A: float, J: float, M: float) -> list[Condition]:
+    return [Condition(f"M <= A J ({M:.6g} <= {A * J:.6g})", M <= A * J)]
+
+
+def beta(A: float, J: float, M: float) -> float:
+    """Lemma NecesaaQuanClas: beta = ln(1 + 2AJ/(AJ + M))/A (2J/M in the limit A -> 0)."""
+    if A == 0:
+        return 2 * J / M if M > 0 else math.inf
+    return math.log1p(2 * A * J / (A * J + M)) / A
+
+
+def necessary_packet_size(A: float, J: float, M: float, gamma: float) -> Bound:
+    """Eq. g'eq (Lemma thm:necc-cond-ET-g): g >= max{0, log2((M/(AJ) + 1)(e^{A gamma} - 1))}."""
+    measure = (M / J + A) * growth(A, gamma)  # (M/(AJ) + 1)(e^{A gamma} - 1), stable at A -> 0
+    value = max(0.0, math.log2(measure)) if measure > 0 else 0.0
+    return Bound("necessary packet size", "g'eq", value, "bit", tuple(_necessary_conditions(A, J, M)))
+
+
+def necessary_trigger_rate(A: float, J: float, M: float, gamma: float) -> Bound:
+    """Eq. secondlowerboundontr!!122: R_tr >= A/ln((1 + 2AJ/(AJ + M)) (JA + M)/(0.5 JA + M))."""
+    ratio = (1 + 2 * A * J / (A * J + M)) * (J * A + M) / (0.5 * J * A + M)
+    value = A / math.log(ratio) if ratio > 1 else 0.0
+    b_ = beta(A, J, M)
+    conditions = _necessary_conditions(A, J, M) + [Condition(f"beta <= gamma ({b_:.6g} <= {gamma:.6g})", b_ <= gamma)]
+    return Bound("necessary triggering rate", "secondlowerboundontr!!122", value, "1/s", tuple(conditions))
+
+
+def necessary_rate(A: float, J: float, M: float, gamma: float) -> Bound:
+    """Theorem THM:NECESAAPP, eq. necessT: R_s >= g'eq x secondlowerboundontr!!122."""
+    g = necessary_packet_size(A, J, M, gamma)
+    r = necessary_trigger_rate(A, J, M, gamma)
+    return Bound("necessary R_s", "necessT", g.value * r.value, "bit/s", r.conditions)
+
+
+def necessary_rate_any_policy(A: float, J: float, M: float, gamma: float) -> Bound:
+    """Eq. necessT!!34: R_s >= A g'eq / ln(e^{A gamma}(JA + M)/M), for every quantization policy."""
+    g = necessary_packet_size(A, J, M, gamma)
+    if M == 0:
+        value = 0.0
+    else:
+        value = g.value / (gamma + math.log((J * A + M) / M) / A) if A > 0 else g.value / (gamma + J / M)
+    return Bound("necessary R_s (any policy)", "necessT!!34", value, "bit/s", g.conditions)
+
+
+def data_rate_real(A: float) -> Bound:
+    """The data-rate theorem's baseline for a real mode: R_c >= A/ln 2."""
+    return Bound("data-rate theorem", "A/ln2", A / LN2, "bit/s")
+
+
+def data_rate_complex(re_a: float) -> Bound:
+    """Theorem thm:necc-access-rate-HD: R_c >= 2 Re(A)/ln 2."""
+    return Bound("data-rate theorem (complex)", "2ReA/ln2", 2 * re_a / LN2, "bit/s")
+
+
+# --- complex modes (Section V) ---------------------------------------------------------------
+
+def zeta_for(im_a: float, b: float, gamma: float, g: int, lam: int) -> float:
+    """zeta = 1 - cos(Im(A) |t_s - q|) at the decoder's worst |t_s - q| = b gamma/2^{g - lam}
+    (eq. Quntrulesuff1C), capped where the cosine stops decreasing."""
+    angle = min(abs(im_a) * b * gamma / 2 ** (g - lam), math.pi)
+    return 1.0 - math.cos(angle)
+
+
+def complex_rho0_floor(re_a: float, J: float, M: float, gamma: float, lam: int, zeta: float) -> float:
+    """Eq. loweboundonrho012: the smallest rho0 the complex design admits."""
+    return (M / J) * growth(re_a, gamma) + math.exp(re_a * gamma) * (
+        2 * math.sin(math.pi / 2 ** (lam + 1)) + math.sqrt(2 * zeta))
+
+
+def smallest_phase_bits(re_a: float, J: float, M: float, rho0: float, gamma: float, most: int = 30) -> int | None:
+    """The smallest integer lambda for which eq. loweboundonrho012 can hold (zeta -> 0)."""
+    for lam in range(1, most + 1):
+        if rho0 > complex_rho0_floor(re_a, J, M, gamma, lam, 0.0):
+            return lam
+    return None
+
+
+def packet_size_complex(re_a: float, J: float, M: float, rho0: float, b: float, gamma: float,
+                        lam: int, zeta: float) -> Bound:
+    """Eq. SufiHDpacket: g_bar = max{0, lam + log2(Re(A) b gamma / ln(num/den))}."""
+    numerator = 1 + math.exp(-re_a * gamma) * (rho0 - (M / J) * growth(re_a, gamma))
+    denominator = 2 * math.sin(math.pi / 2 ** (lam + 1)) + 1 + math.sqrt(2 * zeta)
+    floor = complex_rho0_floor(re_a, J, M, gamma, lam, zeta)
+    chi = (M / J) * growth(re_a, gamma)  # the smallest chi eq. GG22 admits
+    chi_p = math.sqrt(2 * zeta) * math.exp(re_a * gamma)  # the smallest chi'
+    arg = (1 - chi - chi_p) / (2 * math.exp(re_a * gamma))
+    gg33 = 0 < chi + chi_p < 1 and 0 < arg <= 1 and lam > math.log2(math.pi / math.asin(arg)) - 1
+    conditions = (
+        Condition(f"rho0 >= {floor:.6g} (loweboundonrho012)", rho0 >= floor),
+        Condition("0 < chi + chi' < 1 and lambda above eq. GG33", gg33),
+        Condition("b > 1", b > 1),
+    )
+    if numerator <= denominator:
+        value = math.inf
+    else:
+        tolerance = math.log(numerator / denominator)
+        value = lam if re_a == 0 else max(0.0, lam + math.log2(re_a * b * gamma / tolerance))
+    return Bound("sufficient packet size (complex)", "SufiHDpacket", value, "bit", conditions)
+
+
+def packet_size_complex_integer(re_a: float, im_a: float, J: float, M: float, rho0: float, b: float,
+                                gamma: float, lam: int, most: int = 62) -> Bound:
+    """The smallest whole g >= lam + 1 meeting eq. SufiHDpacket with zeta taken at that g."""
+    last = packet_size_complex(re_a, J, M, rho0, b, gamma, lam, zeta_for(im_a, b, gamma, most, lam))
+    for g in range(lam + 1, most + 1):
+        bound = packet_size_complex(re_a, J, M, rho0, b, gamma, lam, zeta_for(im_a, b, gamma, g, lam))
+        if bound.valid and g >= bound.value:
+            return Bound("sufficient packet size (complex, integer)", "SufiHDpacket", float(g), "bit",
+                         bound.conditions)
+    return Bound("sufficient packet size (complex, integer)", "SufiHDpacket", math.inf, "bit",
+                 last.conditions + (Condition(f"some g <= {most} meets the bound", False),))
+
+
+def sufficient_rate_complex(re_a: float, J: float, M: float, rho0: float, g: float) -> Bound:
+    """Eq. inftranratecomplex: R_s <= Re(A) g_bar / ln((J Re A + M)/(rho0 J Re A + M))."""
+    rate = trigger_rate_upper(re_a, J, M, rho0).value
+    return Bound("sufficient R_s (complex)", "inftranratecomplex", rate * g, "bit/s",
+                 (Condition("0 < rho0 < 1", 0 < rho0 < 1),))

@@ -1,0 +1,1 @@
+"""Transports move role frames between roles; they never change them."""
