@@ -24,8 +24,9 @@ def make(design: Design, seed: int) -> Draw:
         zero = (0.0,) * n
         return lambda tick: zero
     if d.kind == "uniform":
-        rng = random.Random(f"{seed}:disturbance")
-        return lambda tick: tuple(M * (2 * rng.random() - 1) for _ in range(n))
+        draw = random.Random(f"{seed}:disturbance").random
+        elements = range(n)
+        return lambda tick: tuple([M * (2 * draw() - 1) for _ in elements])
     if d.kind == "constant":
         value = tuple(d.value) if d.value is not None else (M,) * n
         return lambda tick: value

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 from ncs.modes import Discrete
-from ncs.roles.estimator import matvec
+from ncs.linmap import compile_matvec
 
 
 class LinearPlant:
     def __init__(self, model: Discrete, x0: list[float]) -> None:
-        self._model = model
+        # one row [Ad | Bd | Wd] per state, applied to [x; u; w]: a single product per tick
+        self._step = compile_matvec([a + b + w for a, b, w in zip(model.Ad, model.Bd, model.Wd)])
         self._x0 = tuple(float(v) for v in x0)
         self._x = self._x0
 
@@ -17,8 +18,7 @@ class LinearPlant:
         return self._x
 
     def advance(self, u: tuple[float, ...], w: tuple[float, ...]) -> tuple[float, ...]:
-        m = self._model
-        self._x = tuple(a + b + c for a, b, c in zip(matvec(m.Ad, self._x), matvec(m.Bd, u), matvec(m.Wd, w)))
+        self._x = self._step(self._x + u + w)
         return self._x
 
     def close(self) -> None:

@@ -25,9 +25,9 @@ class ControllerRole:
                 est.receive(tick, channel.deliveries)
                 received = tuple(d.slot for d in channel.deliveries)
         u = est.control()
-        xhat = tuple(est.xhat)
-        est.advance(u)
-        return ControllerFrame(tuple(u), received, xhat)
+        xhat = est.xhat
+        est.advance()
+        return ControllerFrame(u, received, xhat)
 
     def close(self) -> None:
         pass

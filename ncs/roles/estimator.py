@@ -11,14 +11,9 @@ from collections.abc import Iterable
 
 from ncs import coding
 from ncs.design import ChannelMode, Design
+from ncs.linmap import compile_dot, compile_matvec
 
 
-def matvec(M: tuple[tuple[float, ...], ...], v: list[float] | tuple[float, ...]) -> list[float]:
-    return [sum([a * b for a, b in zip(row, v)]) for row in M]
-
-
-def dot(a: tuple[float, ...], b: list[float] | tuple[float, ...]) -> float:
-    return sum([p * q for p, q in zip(a, b)])
 
 
 def zbar(cm: ChannelMode, bits: str, t_c: float) -> float:
@@ -31,9 +26,14 @@ class Estimator:
     def __init__(self, design: Design) -> None:
         self._modes = design.channel_modes
         self._dt = design.dt
-        self._Ad, self._Bd = design.model.Ad, design.model.Bd
-        self._minus_K = tuple(tuple(-k for k in row) for row in design.K)
-        self.xhat: list[float] = [float(v) for v in design.scenario.plant.xhat_initial]
+        Ad, Bd, K = design.model.Ad, design.model.Bd, design.K
+        self._minus_K = compile_matvec([[-k for k in row] for row in K])
+        # x^_{k+1} = Ad x^_k + Bd u_k with u_k = -K x^_k held over the tick: one matrix F = Ad - Bd K
+        n, m = len(Ad), len(K)
+        self._F = compile_matvec([[Ad[i][j] - sum(Bd[i][r] * K[r][j] for r in range(m)) for j in range(n)]
+                                  for i in range(n)])
+        self._rows = [compile_dot(cm.row) for cm in self._modes]
+        self.xhat: tuple[float, ...] = tuple(float(v) for v in design.scenario.plant.xhat_initial)
 
     def receive(self, tick: int, deliveries: Iterable[tuple[int, str]]) -> None:
         """Jump strategy eq. eq:jumpst at t_c = tick dt: x^(t_c+) = x^(t_c) + zbar along the mode."""
@@ -41,17 +41,17 @@ class Estimator:
         for slot, bits in deliveries:
             cm = self._modes[slot]
             jump = zbar(cm, bits, t_c)
-            self.xhat = [x + v * jump for x, v in zip(self.xhat, cm.vector)]
+            self.xhat = tuple([x + v * jump for x, v in zip(self.xhat, cm.vector)])
 
-    def control(self) -> list[float]:
+    def control(self) -> tuple[float, ...]:
         """u = -K x^ (Proposition practicalstb, with the estimate: the controller never sees x)."""
-        return matvec(self._minus_K, self.xhat)
+        return self._minus_K(self.xhat)
 
-    def advance(self, u: list[float] | tuple[float, ...]) -> None:
-        """One tick of x^' = A x^ + B u with u held: exact zero-order hold."""
-        Ad, Bd = self._Ad, self._Bd
-        self.xhat = [a + b for a, b in zip(matvec(Ad, self.xhat), matvec(Bd, u))]
+    def advance(self) -> None:
+        """One tick of x^' = A x^ + B u with u = -K x^(t_k+) held: exact zero-order hold."""
+        self.xhat = self._F(self.xhat)
 
     def error(self, cm: ChannelMode, x: tuple[float, ...]) -> float:
         """z_i = s_i - s^_i = row_i(P^-1) (x - x^)."""
-        return dot(cm.row, [a - b for a, b in zip(x, self.xhat)])
+        row = self._rows[cm.slot]
+        return row(x) - row(self.xhat)

@@ -52,7 +52,7 @@ class Monitor:
         self.ticks = tick + 1
         x = plant.x
         self.final_x = x
-        self.max_abs_x = [max(m, abs(v)) for m, v in zip(self.max_abs_x, x)]
+        self.max_abs_x = list(map(max, self.max_abs_x, map(abs, x)))
         stats = self.stats
         for s, z in enumerate(sensor.z):
             if abs(z) > stats[s].max_abs_z:

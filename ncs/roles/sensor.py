@@ -65,7 +65,7 @@ class SensorRole:
                     self._in_flight[s] = None
                     self._z_prev[s] = est.error(self._modes[s], self._x_prev)
                     post.append((s, self._z_prev[s]))
-            est.advance(est.control())
+            est.advance()
         x = plant.x
         z = [est.error(cm, x) for cm in self._modes]
         packets = []
