@@ -25,6 +25,12 @@ def _fail(message: str, code: int = 2) -> None:
     sys.exit(code)
 
 
+def _located(path: str, exc: ScenarioError) -> str:
+    """Rules checked after loading (those that need the plant's modes) name the file too."""
+    text = str(exc)
+    return text if text.startswith(path) else f"{path}: {text}"
+
+
 def _print(data: dict[str, Any], as_json: bool, text: Callable[[dict[str, Any]], str]) -> None:
     click.echo(json.dumps(data, indent=2) if as_json else text(data))
 
@@ -46,7 +52,9 @@ def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool) -> None:
     try:
         sc, _ = scenario.load(scenario_file, list(overrides))
         result = simulate(sc)
-    except (ScenarioError, RunError) as exc:
+    except ScenarioError as exc:
+        _fail(_located(scenario_file, exc))
+    except RunError as exc:
         _fail(str(exc))
     _print(result.summary, as_json, format_summary)
 
@@ -62,5 +70,5 @@ def theory(scenario_file: str, overrides: tuple[str, ...], as_json: bool) -> Non
         sc, _ = scenario.load(scenario_file, list(overrides))
         report = theory_report(design.build(sc))
     except ScenarioError as exc:
-        _fail(str(exc))
+        _fail(_located(scenario_file, exc))
     _print(report, as_json, format_theory)

@@ -97,7 +97,7 @@ def run_summary(design: Design, monitor: Monitor) -> dict[str, Any]:
         "scenario": sc.name, "seed": sc.seed, "ticks": monitor.ticks, "duration": T, "dt": sc.dt,
         "gamma": sc.channel.gamma, "delay": sc.channel.delay, "disturbance": sc.plant.disturbance.kind,
         "M": sc.plant.disturbance.bound, "localize": sc.scheme.localize,
-        "packets": packets, "delivered": monitor.delivered, "payload_bits": bits,
+        "packets": packets, "delivered": monitor.delivered, "payload_bits": bits, "header_bits": design.header_bits,
         "R_s": bits / T, "R_tr": packets / T,
         "modes": modes,
         "states": [{"name": n, "max_abs": m, "final": f} for n, m, f in zip(names, monitor.max_abs_x, monitor.final_x)],
@@ -123,11 +123,12 @@ def format_summary(s: dict[str, Any]) -> str:
         f"packets {s['packets']} ({s['delivered']} delivered), payload {s['payload_bits']} bits, "
         f"R_s {s['R_s']:.4g} bit/s, R_tr {s['R_tr']:.4g} 1/s",
     ]
+    header = f" + {s['header_bits']} mode bit(s)" if s["header_bits"] else ""
     for m in s["modes"]:
         th = m["theory"]
         nec = th["necessT"]
         lines += [
-            f"mode {m['mode']} (lambda {m['eigenvalue']:.6g}): M {m['M']:.4g}, J {m['J']:.6g}, g {m['g']} "
+            f"mode {m['mode']} (lambda {m['eigenvalue']:.6g}): M {m['M']:.4g}, J {m['J']:.6g}, g {m['g']}{header} "
             f"(min/mean/max sent {m['g_min']}/{m['g_mean']:.3g}/{m['g_max']})",
             f"  R_s {m['R_s']:.4g} bit/s <= {m['R_s_bound_run']:.4g} (integer g, eq. uppertrig1234 x g); "
             f"eq. inftranrate {th['inftranrate']['value']:.4g}; necessary eq. necessT "
