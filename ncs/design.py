@@ -5,13 +5,19 @@ marginal ones (Re lambda = 0) when `scheme.modes = "unstable+marginal"`. The oth
 estimated open loop. Each channel mode is designed as the scalar plant of Sections III-IV with
 its own eigenvalue and its own disturbance bound.
 
-The mode's disturbance is (P^-1 w)_i, bounded by M ||row_i(P^-1)||_1 when |w_j| <= M for every
-element j. That is the bound used by default; `scheme.disturbance_bound = "paper"` designs with M
-as printed, which is smaller, and warns that the paper's guarantees then no longer hold.
+The mode's disturbance is (P^-1 w)_i; with |w_j| <= M for every element j its largest modulus
+is reached at a vertex of that box: M ||row_i(P^-1)||_1 for a real row. That is the bound used
+by default; `scheme.disturbance_bound = "paper"` designs with M as printed, which is smaller,
+and warns that the paper's guarantees then no longer hold.
+
+A complex-conjugate pair is one complex mode (Section V): its trigger is ||z|| = J, its packet
+spends lambda bits on the phase of z(t_s), and a jump zbar moves x^ by 2 Re(v zbar), v being the
+eigenvector of the member with Im(lambda) > 0.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -29,18 +35,28 @@ class ChannelMode:
 
     slot: int  # position among the channel modes (the packet's mode id)
     mode: Mode
-    A: float  # its eigenvalue (real modes)
-    vector: tuple[float, ...]  # column of P: a jump zbar moves x^ by vector * zbar
-    row: tuple[float, ...]  # row of P^-1: s_i = row . x
+    A: float  # Re(lambda): the paper's A for a real mode, Re(A) for a complex one
+    omega: float  # Im(lambda), 0 for a real mode
+    vector: tuple[complex, ...]  # column of P: a jump zbar moves x^ by vector * zbar (2 Re(.) if complex)
+    row: tuple[complex, ...]  # row of P^-1: s_i = row . x
     M: float  # the disturbance bound the design uses
-    M_true: float  # M ||row_i(P^-1)||_1, what the mode can actually see
+    M_true: float  # the largest |(P^-1 w)_i| over |w_j| <= M: what the mode can actually see
+    phase_bits: int  # lambda of Section V; 0 for a real mode (its sign bit is bit 1)
     J: float
     J_floor: float  # the paper's lower bound on J
     g: int  # bits per packet
-    g_paper: int  # eq. efkfek!!!45hgree
+    g_paper: int  # the paper's packet size: eq. efkfek!!!45hgree, or eq. SufiHDpacket if complex
     rho0: float
     b: float
     gamma: float
+
+    @property
+    def is_complex(self) -> bool:
+        return self.omega != 0
+
+    @property
+    def eigenvalue(self) -> complex:
+        return complex(self.A, self.omega)
 
 
 @dataclass(frozen=True)
@@ -58,17 +74,51 @@ class Design:
         return self.scenario.dt
 
 
+
+def worst_vertex(row: tuple[complex, ...]) -> tuple[float, ...]:
+    """The corner w of the box |w_j| <= 1 that maximizes |row . w| (sign(row) for a real row)."""
+    if all(c.imag == 0 for c in row) or len(row) > 12:
+        return tuple(1.0 if c.real >= 0 else -1.0 for c in row)
+    corners = itertools.product((1.0, -1.0), repeat=len(row))
+    return max(corners, key=lambda w: abs(sum(c * x for c, x in zip(row, w))))
+
+
+def _disturbance_bound(row: tuple[complex, ...], M: float) -> float:
+    return M * abs(sum(c * x for c, x in zip(row, worst_vertex(row))))
+
+
+def _timing_design(mode: Mode, sc: Scenario, M: float, J: float) -> tuple[int, int]:
+    """(lambda, g) for the mode: 0 phase bits and eq. efkfek!!!45hgree for a real mode; for a
+    complex one the smallest admissible lambda (or scheme.phase_bits) and the smallest whole g
+    meeting eq. SufiHDpacket with zeta taken at that g."""
+    s, gamma = sc.scheme, sc.channel.gamma
+    A = mode.eigenvalue.real
+    if mode.is_real:
+        bound = theory.packet_size_integer(A, J, M, s.rho0, s.b, gamma)
+        if not math.isfinite(bound.value):
+            raise ScenarioError(f"scheme: no finite packet size meets eq. efkfek!!!45hgree for mode {mode.index + 1}")
+        return 0, int(bound.value)
+    lam = theory.smallest_phase_bits(A, J, M, s.rho0, gamma) if s.phase_bits == "auto" else int(s.phase_bits)
+    if lam is None:
+        raise ScenarioError(
+            f"scheme.rho0 = {s.rho0:g}: no number of phase bits satisfies eq. loweboundonrho012 for mode "
+            f"{mode.index + 1} (lambda = {mode.eigenvalue:.5g}, J = {J:.4g}, M = {M:.4g}); raise rho0 or J")
+    bound = theory.packet_size_complex_integer(A, mode.eigenvalue.imag, J, M, s.rho0, s.b, gamma, lam)
+    if not math.isfinite(bound.value):
+        failing = "; ".join(c.text for c in bound.conditions if not c.holds)
+        raise ScenarioError(
+            f"scheme.phase_bits = {lam}: no packet size meets eq. SufiHDpacket for mode {mode.index + 1} "
+            f"({failing}); raise rho0 or J, or leave phase_bits = \"auto\"")
+    return lam, int(bound.value)
+
+
 def _channel_mode(slot: int, mode: Mode, sc: Scenario, M: float) -> tuple[ChannelMode, list[str]]:
     s = sc.scheme
     gamma = sc.channel.gamma
     warnings: list[str] = []
-    if not mode.is_real:
-        raise ScenarioError(
-            f"plant.A: mode {mode.index + 1} (lambda = {mode.eigenvalue:.5g}) is complex; complex modes "
-            "use the channel through the Section V design, which this version does not provide")
     A = mode.eigenvalue.real
-    row = tuple(c.real for c in mode.row)
-    M_true = M * sum(abs(c) for c in row)
+    row = mode.row if not mode.is_real else tuple(complex(c.real) for c in mode.row)
+    M_true = _disturbance_bound(row, M)
     M_design = M_true if s.disturbance_bound == "mode" else M
     if s.disturbance_bound == "paper" and M_true > M:
         warnings.append(
@@ -77,7 +127,9 @@ def _channel_mode(slot: int, mode: Mode, sc: Scenario, M: float) -> tuple[Channe
             "lem:uperboundz and le:mine are no longer guaranteed")
     floor = theory.j_lower_bound(A, M_design, s.rho0, gamma)
     if s.J == "auto":
-        J = floor + s.J_margin
+        # complex modes: J = 8 M (e^(Re(A) gamma) - 1)/Re(A) + margin, the rule of Fig.
+        # complex-rate-figures (chi = 1/8 of eq. GG22), leaving room in rho0 for the phase error
+        J = (8 * M_design * theory.growth(A, gamma) if not mode.is_real else floor) + s.J_margin
     else:
         J = float(s.J)
         if not J > floor:
@@ -85,16 +137,16 @@ def _channel_mode(slot: int, mode: Mode, sc: Scenario, M: float) -> tuple[Channe
                 f"scheme.J = {J:g}: must exceed M (e^(A gamma) - 1)/(A rho0) = {floor:.6g} for mode "
                 f"{mode.index + 1} (lambda = {A:.5g}, M = {M_design:.4g}, gamma = {gamma:g}); "
                 "Theorem thm:suf-cond-ET")
-    g_paper_bound = theory.packet_size_integer(A, J, M_design, s.rho0, s.b, gamma)
-    if not math.isfinite(g_paper_bound.value):
-        raise ScenarioError(f"scheme: no finite packet size meets eq. efkfek!!!45hgree for mode {mode.index + 1}")
-    g_paper = int(g_paper_bound.value)
+    lam, g_paper = _timing_design(mode, sc, M_design, J)
     g = g_paper if s.packet == "paper" else int(s.packet)
+    if g <= lam:
+        raise ScenarioError(f"scheme.packet = {g}: mode {mode.index + 1} needs more than its {lam} phase bits")
     if g < g_paper:
         warnings.append(
-            f"scheme.packet = {g}: fewer bits than eq. efkfek!!!45hgree asks for mode {mode.index + 1} "
+            f"scheme.packet = {g}: fewer bits than the paper's packet size asks for mode {mode.index + 1} "
             f"({g_paper}); |z(t_c+)| <= rho0 J is no longer guaranteed")
-    return ChannelMode(slot, mode, A, tuple(c.real for c in mode.vector), row, M_design, M_true, J, floor, g,
+    vector = mode.vector if not mode.is_real else tuple(complex(c.real) for c in mode.vector)
+    return ChannelMode(slot, mode, A, mode.eigenvalue.imag, vector, row, M_design, M_true, lam, J, floor, g,
                        g_paper, s.rho0, s.b, gamma), warnings
 
 
@@ -110,14 +162,14 @@ def build(sc: Scenario) -> Design:
     channel_modes: list[ChannelMode] = []
     warnings: list[str] = []
     for mode in modal.modes:
-        if mode.kind in wanted:
+        if mode.kind in wanted and mode.eigenvalue.imag >= 0:  # a conjugate pair is one complex mode
             cm, w = _channel_mode(len(channel_modes), mode, sc, M)
             channel_modes.append(cm)
             warnings += w
     x0 = np.array(sc.plant.x0)
     xhat0 = np.array(sc.plant.xhat_initial)
     for cm in channel_modes:
-        z0 = float(np.dot(cm.row, x0 - xhat0))
+        z0 = complex(np.dot(cm.row, x0 - xhat0))
         if not abs(z0) < cm.J:
             raise ScenarioError(
                 f"plant.xhat0: the initial estimation error of mode {cm.mode.index + 1} is |z(0)| = {abs(z0):.4g}, "

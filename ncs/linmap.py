@@ -16,8 +16,13 @@ Matrix = Sequence[Sequence[float]]
 LinearMap = Callable[[Sequence[float]], tuple[float, ...]]
 
 
-def _row_expr(row: Sequence[float]) -> str:
-    terms = [f"{float(a)!r} * v[{j}]" for j, a in enumerate(row) if a != 0]
+def _literal(a: complex) -> str:
+    # a complex mode's row of P^-1 has complex entries; a real one stays in float arithmetic
+    return repr(float(a.real)) if a.imag == 0 else repr(complex(a))
+
+
+def _row_expr(row: Sequence[complex]) -> str:
+    terms = [f"{_literal(complex(a))} * v[{j}]" for j, a in enumerate(row) if a != 0]
     return " + ".join(terms) if terms else "0.0"
 
 
@@ -29,7 +34,7 @@ def compile_matvec(M: Matrix) -> LinearMap:
     return namespace["matvec"]  # type: ignore[return-value]
 
 
-def compile_dot(row: Sequence[float]) -> Callable[[Sequence[float]], float]:
+def compile_dot(row: Sequence[complex]) -> Callable[[Sequence[float]], complex]:
     """v -> row . v"""
     namespace: dict[str, object] = {}
     exec(f"def dot(v):\n    return {_row_expr(row)}\n", namespace)  # noqa: S102 - literals only

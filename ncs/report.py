@@ -13,6 +13,19 @@ from ncs.roles.monitor import Monitor
 def mode_theory(cm: ChannelMode) -> list[theory.Bound]:
     """Every bound of the paper for one channel mode, with its validity."""
     A, J, M, rho0, b, gamma = cm.A, cm.J, cm.M, cm.rho0, cm.b, cm.gamma
+    if cm.is_complex:  # Section V: Remark akhar12 carries the triggering bounds over with Re(A)
+        zeta = theory.zeta_for(cm.omega, b, gamma, cm.g, cm.phase_bits)
+        g_bar = theory.packet_size_complex(A, J, M, rho0, b, gamma, cm.phase_bits, zeta)
+        return [
+            theory.inter_event_lower(A, J, M, rho0),
+            theory.trigger_rate_upper(A, J, M, rho0),
+            g_bar,
+            theory.packet_size_complex_integer(A, cm.omega, J, M, rho0, b, gamma, cm.phase_bits),
+            theory.sufficient_rate_complex(A, J, M, rho0, g_bar.value),
+            theory.sufficient_rate_integer(A, J, M, rho0, cm.g),
+            theory.error_bound(A, J, M, gamma),
+            theory.data_rate_complex(A),
+        ]
     return [
         theory.inter_event_lower(A, J, M, rho0),
         theory.trigger_rate_upper(A, J, M, rho0),
@@ -30,7 +43,8 @@ def mode_theory(cm: ChannelMode) -> list[theory.Bound]:
 
 
 def _mode_header(cm: ChannelMode) -> dict[str, Any]:
-    return {"slot": cm.slot, "mode": cm.mode.index + 1, "eigenvalue": cm.A, "M": cm.M, "M_true": cm.M_true,
+    return {"slot": cm.slot, "mode": cm.mode.index + 1, "eigenvalue": _complex(cm.eigenvalue), "M": cm.M,
+            "M_true": cm.M_true, "phase_bits": cm.phase_bits,
             "J": cm.J, "J_floor": cm.J_floor, "g": cm.g, "g_paper": cm.g_paper, "rho0": cm.rho0, "b": cm.b,
             "gamma": cm.gamma}
 
@@ -111,6 +125,8 @@ def run_summary(design: Design, monitor: Monitor) -> dict[str, Any]:
 def _fmt(v: Any) -> str:
     if v is None:
         return "-"
+    if isinstance(v, list):
+        return f"{v[0]:.6g}{v[1]:+.6g}i"
     if isinstance(v, float):
         return f"{v:.6g}" if math.isfinite(v) else str(v)
     return str(v)
@@ -126,14 +142,17 @@ def format_summary(s: dict[str, Any]) -> str:
     header = f" + {s['header_bits']} mode bit(s)" if s["header_bits"] else ""
     for m in s["modes"]:
         th = m["theory"]
-        nec = th["necessT"]
+        if "necessT" in th:
+            nec = th["necessT"]
+            rates = (f"eq. inftranrate {th['inftranrate']['value']:.4g}; necessary eq. necessT {_fmt(nec['value'])} "
+                     f"({'valid' if nec['valid'] else 'hypotheses fail'}); data-rate A/ln2 {th['A/ln2']['value']:.4g}")
+        else:
+            rates = (f"eq. inftranratecomplex {_fmt(th['inftranratecomplex']['value'])} (lambda = {m['phase_bits']} "
+                     f"phase bits); data-rate 2 Re(A)/ln2 {th['2ReA/ln2']['value']:.4g}")
         lines += [
-            f"mode {m['mode']} (lambda {m['eigenvalue']:.6g}): M {m['M']:.4g}, J {m['J']:.6g}, g {m['g']}{header} "
+            f"mode {m['mode']} (lambda {_fmt(m['eigenvalue'])}): M {m['M']:.4g}, J {m['J']:.6g}, g {m['g']}{header} "
             f"(min/mean/max sent {m['g_min']}/{m['g_mean']:.3g}/{m['g_max']})",
-            f"  R_s {m['R_s']:.4g} bit/s <= {m['R_s_bound_run']:.4g} (integer g, eq. uppertrig1234 x g); "
-            f"eq. inftranrate {th['inftranrate']['value']:.4g}; necessary eq. necessT "
-            f"{_fmt(nec['value'])} ({'valid' if nec['valid'] else 'hypotheses fail'}); "
-            f"data-rate A/ln2 {th['A/ln2']['value']:.4g}",
+            f"  R_s {m['R_s']:.4g} bit/s <= {m['R_s_bound_run']:.4g} (integer g, eq. uppertrig1234 x g); {rates}",
             f"  max |z| {m['max_abs_z']:.5g} <= {m['z_bound']:.5g}; max |z(t_c+)|/(rho0 J) "
             f"{m['max_post_ratio']:.4g} ({m['post_over']} of {m['receptions']} above 1); "
             f"shortest inter-event {_fmt(m['min_inter_event'])} s >= {m['inter_event_bound']:.4g} s",
@@ -152,7 +171,7 @@ def format_summary(s: dict[str, Any]) -> str:
 def format_theory(t: dict[str, Any]) -> str:
     lines = [f"{t['scenario']}: eigenvalues " + ", ".join(_fmt(e) for e in t["eigenvalues"])]
     for m in t["modes"]:
-        lines.append(f"mode {m['mode']} (lambda {m['eigenvalue']:.6g}), M {m['M']:.4g} (true {m['M_true']:.4g}), "
+        lines.append(f"mode {m['mode']} (lambda {_fmt(m['eigenvalue'])}), M {m['M']:.4g} (true {m['M_true']:.4g}), "
                      f"J {m['J']:.6g} (> {m['J_floor']:.6g}), rho0 {m['rho0']:g}, b {m['b']:g}, gamma {m['gamma']:g}")
         for b in m["bounds"]:
             flag = "" if b["valid"] else "   [not valid: " + "; ".join(

@@ -111,6 +111,7 @@ class Scheme(_Section):
     J: float | str = "auto"
     J_margin: float = 0.005  # J = "auto": the paper's bound plus this (Appendix A uses 0.005)
     packet: int | str = "paper"  # eq. efkfek!!!45hgree, or a fixed number of bits
+    phase_bits: int | str = "auto"  # lambda of Section V for complex modes: the smallest admissible, or a number
     localize: bool = True  # locate the |z| = J crossing inside the tick and encode that time
     disturbance_bound: Literal["mode", "paper"] = "mode"  # each mode's M from P^-1, or M as printed
     modes: Literal["unstable", "unstable+marginal"] = "unstable"
@@ -143,6 +144,15 @@ class Scheme(_Section):
     def _margin(cls, v: float) -> float:
         if not (v > 0 and math.isfinite(v)):
             raise ValueError("must be > 0 (J must lie strictly above the paper's bound)")
+        return v
+
+    @field_validator("phase_bits", mode="before")
+    @classmethod
+    def _phase_bits(cls, v: Any) -> int | str:
+        if v == "auto":
+            return v
+        if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 30:
+            raise ValueError('must be "auto" (the smallest lambda eq. loweboundonrho012 admits) or 1 to 30')
         return v
 
     @field_validator("packet", mode="before")

@@ -15,6 +15,7 @@ from ncs.cli import main
 from ncs.errors import ScenarioError
 
 BASE = tomllib.loads((SCENARIOS / "pendulum.toml").read_text())
+COMPLEX = tomllib.loads((SCENARIOS / "complex.toml").read_text())
 
 
 def edited(base: dict[str, Any], path: str, value: Any) -> dict[str, Any]:
@@ -49,8 +50,7 @@ CASES = [  # (base, key, value, what the one-line error must contain)
     (BASE, "plant.xhat0", [0, 0, 0, 0.5], "plant.xhat0: the initial estimation error of mode 1 is |z(0)|"),
     ({"plant": {"A": [[1.0, 1.0], [0.0, 1.0]], "B": [[0.0], [1.0]], "x0": [0.0, 0.0]},
       "controller": {"K": [[6.0, 5.0]]}}, "name", "jordan", "plant.A: is not diagonalizable"),
-    ({"plant": {"A": [[0.3, -2.0], [2.0, 0.3]], "B": [[1.0], [0.0]], "x0": [0.0, 0.0]},
-      "controller": {"K": [[2.0, 0.0]]}}, "name", "spiral", "plant.A: mode 1 (lambda = 0.3+2j) is complex"),
+    (COMPLEX, "scheme.phase_bits", 2, "scheme.phase_bits = 2: no packet size meets eq. SufiHDpacket"),
 ]
 
 

@@ -10,7 +10,7 @@ import math
 import random
 from collections.abc import Callable
 
-from ncs.design import Design
+from ncs.design import Design, worst_vertex
 
 Draw = Callable[[int], tuple[float, ...]]
 
@@ -31,10 +31,10 @@ def make(design: Design, seed: int) -> Draw:
         value = tuple(d.value) if d.value is not None else (M,) * n
         return lambda tick: value
     if d.kind == "worst":
-        # every element at the bound with the sign that pushes the first channel mode hardest:
-        # (P^-1 w)_i then equals M ||row_i(P^-1)||_1, the largest the mode can see
+        # the corner of the box |w_j| <= M that pushes the first channel mode hardest: its
+        # disturbance (P^-1 w)_i then reaches the largest modulus the mode can see
         row = design.channel_modes[0].row if design.channel_modes else (1.0,) * n
-        value = tuple(M if c >= 0 else -M for c in row)
+        value = tuple(M * c for c in worst_vertex(row))
         return lambda tick: value
     omega = 2 * math.pi * d.frequency
     dt = design.dt

@@ -6,6 +6,7 @@ acknowledged reception ticks, so the two copies agree to the bit.
 
 from __future__ import annotations
 
+import cmath
 import math
 from collections.abc import Iterable
 
@@ -16,8 +17,14 @@ from ncs.linmap import compile_dot, compile_matvec
 
 
 
-def zbar(cm: ChannelMode, bits: str, t_c: float) -> float:
-    """Eq. ctrlapp1: zbar(t_c) = sign(z(t_s)) J e^{A (t_c - q(t_s))}; +-J for a sign-only packet."""
+def zbar(cm: ChannelMode, bits: str, t_c: float) -> complex | float:
+    """The controller's estimate of z(t_c) from the packet bits and t_c alone.
+
+    Real mode, eq. ctrlapp1: sign(z(t_s)) J e^{A (t_c - q(t_s))}, or +-J for a sign-only packet.
+    Complex mode, eq. zbar-tc-estimate: e^{A (t_c - q(t_s))} J e^{i phi_q}."""
+    if cm.is_complex:
+        phase, q = coding.decode_complex(bits, cm.phase_bits, t_c, cm.b, cm.gamma)
+        return cmath.exp(cm.eigenvalue * (t_c - q)) * cm.J * cmath.exp(1j * phase)
     sign, q = coding.decode_real(bits, t_c, cm.b, cm.gamma)
     return sign * cm.J if q is None else sign * cm.J * math.exp(cm.A * (t_c - q))
 
@@ -33,6 +40,9 @@ class Estimator:
         self._F = compile_matvec([[Ad[i][j] - sum(Bd[i][r] * K[r][j] for r in range(m)) for j in range(n)]
                                   for i in range(n)])
         self._rows = [compile_dot(cm.row) for cm in self._modes]
+        # the jump along a real mode's eigenvector stays in float arithmetic; a complex mode and
+        # its conjugate move x^ by v zbar + conj(v zbar) = 2 Re(v zbar)
+        self._jumps = [tuple(2 * c if cm.is_complex else c.real for c in cm.vector) for cm in self._modes]
         self.xhat: tuple[float, ...] = tuple(float(v) for v in design.scenario.plant.xhat_initial)
 
     def receive(self, tick: int, deliveries: Iterable[tuple[int, str]]) -> None:
@@ -41,7 +51,10 @@ class Estimator:
         for slot, bits in deliveries:
             cm = self._modes[slot]
             jump = zbar(cm, bits, t_c)
-            self.xhat = tuple([x + v * jump for x, v in zip(self.xhat, cm.vector)])
+            if cm.is_complex:
+                self.xhat = tuple([x + (v * jump).real for x, v in zip(self.xhat, self._jumps[slot])])
+            else:
+                self.xhat = tuple([x + v * jump for x, v in zip(self.xhat, self._jumps[slot])])
 
     def control(self) -> tuple[float, ...]:
         """u = -K x^ (Proposition practicalstb, with the estimate: the controller never sees x)."""
@@ -51,7 +64,7 @@ class Estimator:
         """One tick of x^' = A x^ + B u with u = -K x^(t_k+) held: exact zero-order hold."""
         self.xhat = self._F(self.xhat)
 
-    def error(self, cm: ChannelMode, x: tuple[float, ...]) -> float:
-        """z_i = s_i - s^_i = row_i(P^-1) (x - x^)."""
+    def error(self, cm: ChannelMode, x: tuple[float, ...]) -> complex:
+        """z_i = s_i - s^_i = row_i(P^-1) (x - x^): a float for a real mode, complex otherwise."""
         row = self._rows[cm.slot]
         return row(x) - row(self.xhat)

@@ -20,8 +20,8 @@ class Packet(NamedTuple):
 
 class SensorFrame(NamedTuple):
     packets: tuple[Packet, ...]  # sent at this tick
-    z: Vector  # z of every channel mode at t_k, before any reception at t_k is known
-    z_post: tuple[tuple[int, float], ...]  # (slot, z(t_c+)) for the receptions acknowledged this tick
+    z: Vector  # z of every channel mode at t_k (||z|| if complex), before a reception at t_k is known
+    z_post: tuple[tuple[int, float], ...]  # (slot, z(t_c+), ||.|| if complex) for receptions acknowledged now
 
 
 class Delivery(NamedTuple):

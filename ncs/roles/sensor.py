@@ -1,6 +1,7 @@
-"""Sensor / encoder role: the trigger of eq. eq:ets and the encoder of Algorithm 1.
+"""Sensor / encoder role: the trigger of eq. eq:ets (eq:etsHHD) and the encoder of Algorithm 1.
 
-A channel mode triggers when |z| reaches J, and only once its previous packet is acknowledged.
+A channel mode triggers when |z| (||z|| for a complex mode) reaches J, and only once its
+previous packet is acknowledged.
 The plant is sampled at ticks, so |z| is found at or above J one tick late; with
 `scheme.localize` the sensor locates the crossing inside the tick and encodes that time, so
 that z(t_s) = +-J as the decoder assumes. Between two ticks u and w are constant, so
@@ -10,7 +11,7 @@ for the linear plant the located time is exact, for other plants a close approxi
 
 from __future__ import annotations
 
-import math
+import cmath
 from collections.abc import Mapping
 
 from ncs import coding
@@ -20,23 +21,32 @@ from ncs.roles.frames import ControllerFrame, Packet, PlantFrame, SensorFrame
 from ncs.theory import growth
 
 
-def locate_crossing(z0: float, z1: float, A: float, J: float, dt: float) -> float:
-    """The first tau in [0, dt] with |z(t_{k-1} + tau)| = J, given z0 = z(t_{k-1}), z1 = z(t_k)."""
-    e = math.exp(A * dt)
-    w = (z1 - e * z0) / growth(A, dt)
+def _growth(lam: complex, tau: float) -> complex:
+    """(e^{lam tau} - 1)/lam, stable for a real lam near 0."""
+    return growth(lam.real, tau) if lam.imag == 0 else (cmath.exp(lam * tau) - 1) / lam
 
-    def over(tau: float) -> bool:
-        return abs(math.exp(A * tau) * z0 + w * growth(A, tau)) >= J
 
-    if over(0.0):
-        return 0.0
+def locate_crossing(z0: complex, z1: complex, lam: complex, J: float, dt: float) -> tuple[float, complex]:
+    """The first tau in [0, dt] with |z(t_{k-1} + tau)| = J, and z there, given z0 = z(t_{k-1}), z1 = z(t_k)."""
+    w = (z1 - cmath.exp(lam * dt) * z0) / _growth(lam, dt)
+
+    def z(tau: float) -> complex:
+        return cmath.exp(lam * tau) * z0 + w * _growth(lam, tau)
+
+    if abs(z0) >= J:
+        return 0.0, z0
     lo, hi = 0.0, dt
     for _ in range(60):  # to the last bit of dt
         mid = 0.5 * (lo + hi)
         if mid in (lo, hi):
             break
-        lo, hi = (lo, mid) if over(mid) else (mid, hi)
-    return hi
+        lo, hi = (lo, mid) if abs(z(mid)) >= J else (mid, hi)
+    return hi, z(hi)
+
+
+def _reported(z: complex) -> float:
+    """What the sensor's frame carries: z for a real mode, ||z|| for a complex one."""
+    return z if isinstance(z, float) else abs(z)
 
 
 class SensorRole:
@@ -49,7 +59,7 @@ class SensorRole:
         self._estimator = Estimator(design)
         self._in_flight: list[Packet | None] = [None] * len(self._modes)
         self._x_prev: tuple[float, ...] = ()
-        self._z_prev: list[float] = [0.0] * len(self._modes)
+        self._z_prev: list[complex] = [0.0] * len(self._modes)
 
     def step(self, tick: int, inputs: Mapping[str, object]) -> SensorFrame:
         plant = inputs["plant"]
@@ -64,7 +74,7 @@ class SensorRole:
                 for s in ctrl.received:
                     self._in_flight[s] = None
                     self._z_prev[s] = est.error(self._modes[s], self._x_prev)
-                    post.append((s, self._z_prev[s]))
+                    post.append((s, _reported(self._z_prev[s])))
             est.advance()
         x = plant.x
         z = [est.error(cm, x) for cm in self._modes]
@@ -72,13 +82,13 @@ class SensorRole:
         for cm, z_now in zip(self._modes, z):
             s = cm.slot
             if self._in_flight[s] is None and abs(z_now) >= cm.J:
-                t_s = self._trigger_time(tick, cm, self._z_prev[s], z_now)
-                packet = Packet(s, coding.encode_real(z_now, t_s, cm.g, cm.b, cm.gamma), t_s)
+                t_s, z_s = self._trigger(tick, cm, self._z_prev[s], z_now)
+                packet = Packet(s, self._encode(cm, z_s, t_s), t_s)
                 self._in_flight[s] = packet
                 packets.append(packet)
         self._x_prev = x
         self._z_prev = z
-        return SensorFrame(tuple(packets), tuple(z), tuple(post))
+        return SensorFrame(tuple(packets), tuple(map(_reported, z)), tuple(post))
 
     def _packet(self, slot: int) -> Packet:
         packet = self._in_flight[slot]
@@ -86,10 +96,18 @@ class SensorRole:
             raise RuntimeError(f"acknowledgement for mode slot {slot}, which has no packet in flight")
         return packet
 
-    def _trigger_time(self, tick: int, cm: ChannelMode, z_prev: float, z_now: float) -> float:
+    def _trigger(self, tick: int, cm: ChannelMode, z_prev: complex, z_now: complex) -> tuple[float, complex]:
+        """(t_s, z(t_s)): the located crossing, or the tick itself."""
         if not self._localize or tick == 0:
-            return tick * self._dt
-        return (tick - 1) * self._dt + locate_crossing(z_prev, z_now, cm.A, cm.J, self._dt)
+            return tick * self._dt, z_now
+        tau, z_s = locate_crossing(z_prev, z_now, cm.eigenvalue, cm.J, self._dt)
+        return (tick - 1) * self._dt + tau, z_s
+
+    @staticmethod
+    def _encode(cm: ChannelMode, z_s: complex, t_s: float) -> str:
+        if cm.is_complex:
+            return coding.encode_complex(complex(z_s), t_s, cm.g, cm.phase_bits, cm.b, cm.gamma)
+        return coding.encode_real(z_s.real, t_s, cm.g, cm.b, cm.gamma)
 
     def close(self) -> None:
         pass
