@@ -72,3 +72,18 @@ def theory(scenario_file: str, overrides: tuple[str, ...], as_json: bool) -> Non
     except ScenarioError as exc:
         _fail(_located(scenario_file, exc))
     _print(report, as_json, format_theory)
+
+
+@main.command()
+@_scenario_options
+def baseline(scenario_file: str, overrides: tuple[str, ...], as_json: bool) -> None:
+    """Event-triggered R_s beside the lowest-rate periodic designs, all run on the same scenario."""
+    from ncs import scenario
+    from ncs.baseline import compare, format_comparison
+
+    try:
+        sc, _ = scenario.load(scenario_file, list(overrides))
+        result = compare(sc)
+    except ScenarioError as exc:
+        _fail(_located(scenario_file, exc))
+    _print(result, as_json, format_comparison)

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ncs import theory
+from ncs import periodic, theory
 from ncs.errors import ScenarioError
 from ncs.modes import Discrete, ModalForm, Mode, check_closed_loop, decompose, discretize
 from ncs.scenario import Scenario
@@ -49,6 +49,8 @@ class ChannelMode:
     rho0: float
     b: float
     gamma: float
+    period: int = 0  # ticks between samples of the periodic baseline; 0: event-triggered
+    quantizer: periodic.Quantizer | None = None
 
     @property
     def is_complex(self) -> bool:
@@ -112,7 +114,25 @@ def _timing_design(mode: Mode, sc: Scenario, M: float, J: float) -> tuple[int, i
     return lam, int(bound.value)
 
 
-def _channel_mode(slot: int, mode: Mode, sc: Scenario, M: float) -> tuple[ChannelMode, list[str]]:
+def _periodic_mode(slot: int, mode: Mode, sc: Scenario, M: float, M_true: float, z0: float) -> ChannelMode:
+    """The baseline's design for one mode: R bits every T, ranges from z(0) and the disturbance."""
+    s = sc.scheme
+    if not mode.is_real:
+        raise ScenarioError(f'scheme.kind = "periodic": mode {mode.index + 1} is complex; the baseline quantizes real modes')
+    A, T, R = mode.eigenvalue.real, float(s.period), int(s.bits)  # type: ignore[arg-type]
+    L_star = periodic.stationary_range(A, M, T, R)
+    if not math.isfinite(L_star):
+        raise ScenarioError(
+            f"scheme.bits = {R}: e^(A T) = {math.exp(A * T):.4g} >= 2^R for mode {mode.index + 1}; the ranges grow "
+            f"without bound (the data-rate theorem needs R/T > A/ln 2 = {A / math.log(2):.4g} bit/s)")
+    quantizer = periodic.Quantizer(A, M, T, R, max(L_star, abs(z0)))
+    row = tuple(complex(c.real) for c in mode.row)
+    vector = tuple(complex(c.real) for c in mode.vector)
+    return ChannelMode(slot, mode, A, 0.0, vector, row, M, M_true, 0, math.inf, 0.0, R, R, s.rho0, s.b,
+                       sc.channel.gamma, int(round(T / sc.dt)), quantizer)
+
+
+def _channel_mode(slot: int, mode: Mode, sc: Scenario, M: float, z0: complex) -> tuple[ChannelMode, list[str]]:
     s = sc.scheme
     gamma = sc.channel.gamma
     warnings: list[str] = []
@@ -120,6 +140,8 @@ def _channel_mode(slot: int, mode: Mode, sc: Scenario, M: float) -> tuple[Channe
     row = mode.row if not mode.is_real else tuple(complex(c.real) for c in mode.row)
     M_true = _disturbance_bound(row, M)
     M_design = M_true if s.disturbance_bound == "mode" else M
+    if s.kind == "periodic":
+        return _periodic_mode(slot, mode, sc, M_design, M_true, z0.real), warnings
     if s.disturbance_bound == "paper" and M_true > M:
         warnings.append(
             f"scheme.disturbance_bound = \"paper\": mode {mode.index + 1} is designed for M = {M:g}, but its "
@@ -159,17 +181,17 @@ def build(sc: Scenario) -> Design:
     modal = decompose(A)
     wanted = {"unstable"} | ({"marginal"} if sc.scheme.modes == "unstable+marginal" else set())
     M = sc.plant.disturbance.bound
+    error0 = np.array(sc.plant.x0) - np.array(sc.plant.xhat_initial)
     channel_modes: list[ChannelMode] = []
     warnings: list[str] = []
     for mode in modal.modes:
         if mode.kind in wanted and mode.eigenvalue.imag >= 0:  # a conjugate pair is one complex mode
-            cm, w = _channel_mode(len(channel_modes), mode, sc, M)
+            z0 = complex(np.dot(mode.row, error0))
+            cm, w = _channel_mode(len(channel_modes), mode, sc, M, z0)
             channel_modes.append(cm)
             warnings += w
-    x0 = np.array(sc.plant.x0)
-    xhat0 = np.array(sc.plant.xhat_initial)
     for cm in channel_modes:
-        z0 = complex(np.dot(cm.row, x0 - xhat0))
+        z0 = complex(np.dot(cm.row, error0))
         if not abs(z0) < cm.J:
             raise ScenarioError(
                 f"plant.xhat0: the initial estimation error of mode {cm.mode.index + 1} is |z(0)| = {abs(z0):.4g}, "

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from ncs import theory
+from ncs import periodic, theory
 from ncs.design import ChannelMode, Design
 from ncs.roles.monitor import Monitor
 
@@ -13,6 +13,16 @@ from ncs.roles.monitor import Monitor
 def mode_theory(cm: ChannelMode) -> list[theory.Bound]:
     """Every bound of the paper for one channel mode, with its validity."""
     A, J, M, rho0, b, gamma = cm.A, cm.J, cm.M, cm.rho0, cm.b, cm.gamma
+    if cm.quantizer is not None:
+        q = cm.quantizer
+        L_star = periodic.stationary_range(A, M, q.T, q.R)
+        return [
+            theory.Bound("stationary range L*", "periodic", L_star, ""),
+            theory.Bound("estimation error |z|, upper", "periodic", periodic.error_bound(A, M, gamma, max(L_star, q.L0)), ""),
+            theory.Bound("rate R/T", "periodic", q.R / q.T, "bit/s",
+                         (theory.Condition("R/T > A/ln 2 (e^(AT) < 2^R)", math.exp(A * q.T) < 2**q.R),)),
+            theory.data_rate_real(A),
+        ]
     if cm.is_complex:  # Section V: Remark akhar12 carries the triggering bounds over with Re(A)
         zeta = theory.zeta_for(cm.omega, b, gamma, cm.g, cm.phase_bits)
         g_bar = theory.packet_size_complex(A, J, M, rho0, b, gamma, cm.phase_bits, zeta)
@@ -74,13 +84,28 @@ def run_summary(design: Design, monitor: Monitor) -> dict[str, Any]:
     modes, checks = [], []
     for cm, st in zip(design.channel_modes, monitor.stats):
         label = f"mode {cm.mode.index + 1}"
-        z_bound = theory.error_bound(cm.A, cm.J, cm.M, cm.gamma).value
+        bounds = {b.equation if b.equation != "periodic" else b.name: b for b in mode_theory(cm)}
+        z_bound = bounds["estimation error |z|, upper" if cm.quantizer else "upponz"].value
         tau = theory.inter_event_lower(cm.A, cm.J, cm.M, cm.rho0).value
         R_s = st.bits / T
         g_sent = st.g_max or cm.g
         # over a finite run N packets span N - 1 inter-event times, so N <= 1 + T/tau
         finite = g_sent * (1 / tau + 1 / T)
         bound_run = theory.sufficient_rate_integer(cm.A, cm.J, cm.M, cm.rho0, g_sent).value
+        if cm.quantizer is not None:
+            modes.append({**_mode_header(cm), "packets": st.packets, "bits": st.bits, "R_s": R_s,
+                          "R_tr": st.packets / T, "g_min": st.g_min, "g_max": st.g_max,
+                          "g_mean": st.bits / st.packets if st.packets else 0.0,
+                          "max_abs_z": st.max_abs_z, "z_bound": z_bound, "overflows": st.overflows,
+                          "period": cm.quantizer.T, "max_delay": st.max_delay,
+                          "theory": {k: b.to_dict() for k, b in bounds.items()}})
+            checks += [
+                _check(f"{label}: z(t_s) inside the quantizer range at every sample", st.overflows == 0,
+                       f"{st.overflows} of {st.packets} samples outside"),
+                _check(f"{label}: |z| <= e^(A gamma) L + (M/A)(e^(A gamma) - 1)", st.max_abs_z <= z_bound,
+                       f"max |z| = {st.max_abs_z:.6g}, bound {z_bound:.6g} (at ticks)"),
+            ]
+            continue
         modes.append({
             **_mode_header(cm),
             "packets": st.packets, "bits": st.bits, "R_s": R_s, "R_tr": st.packets / T,
@@ -90,7 +115,7 @@ def run_summary(design: Design, monitor: Monitor) -> dict[str, Any]:
             "min_inter_event": st.min_inter_event if st.packets > 1 else None, "inter_event_bound": tau,
             "max_delay": st.max_delay, "delay_ticks": dict(sorted(st.delay_ticks.items())),
             "R_s_bound_run": bound_run, "R_s_bound_finite": finite,
-            "theory": {b.equation: b.to_dict() for b in mode_theory(cm)},
+            "theory": {k: b.to_dict() for k, b in bounds.items()},
         })
         checks += [
             _check(f"{label}: |z| <= J e^(A gamma) + (M/A)(e^(A gamma) - 1) (Lemma lem:uperboundz)",
@@ -142,6 +167,14 @@ def format_summary(s: dict[str, Any]) -> str:
     header = f" + {s['header_bits']} mode bit(s)" if s["header_bits"] else ""
     for m in s["modes"]:
         th = m["theory"]
+        if "period" in m:
+            lines += [
+                f"mode {m['mode']} (lambda {_fmt(m['eigenvalue'])}): periodic, {m['g']} bits every {m['period']:g} s"
+                f"{header}: R_s {m['R_s']:.4g} bit/s (data-rate A/ln2 {th['A/ln2']['value']:.4g})",
+                f"  max |z| {m['max_abs_z']:.5g} <= {m['z_bound']:.5g}; {m['overflows']} of {m['packets']} samples "
+                f"outside the quantizer range",
+            ]
+            continue
         if "necessT" in th:
             nec = th["necessT"]
             rates = (f"eq. inftranrate {th['inftranrate']['value']:.4g}; necessary eq. necessT {_fmt(nec['value'])} "

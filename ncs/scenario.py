@@ -104,8 +104,11 @@ class Controller(_Section):
 
 
 class Scheme(_Section):
-    """The event-triggered design of the paper (Sections III-IV)."""
+    """The event-triggered design of the paper (Sections III-IV), or the periodic baseline."""
 
+    kind: Literal["event", "periodic"] = "event"
+    period: float | None = None  # periodic: s between samples, a whole number of ticks
+    bits: int | None = None  # periodic: bits per sample of each channel mode
     rho0: float = 0.9
     b: float = 1.0001
     J: float | str = "auto"
@@ -145,6 +148,17 @@ class Scheme(_Section):
         if not (v > 0 and math.isfinite(v)):
             raise ValueError("must be > 0 (J must lie strictly above the paper's bound)")
         return v
+
+    @model_validator(mode="after")
+    def _periodic(self) -> Scheme:
+        if self.kind == "periodic":
+            if self.period is None or self.bits is None:
+                raise ValueError('period: kind = "periodic" needs period = <seconds> and bits = <bits per sample>')
+            if not 1 <= self.bits <= 30:
+                raise ValueError("bits: must be a whole number from 1 to 30")
+        elif self.period is not None or self.bits is not None:
+            raise ValueError('kind: period and bits belong to kind = "periodic"')
+        return self
 
     @field_validator("phase_bits", mode="before")
     @classmethod
@@ -227,6 +241,13 @@ class Scenario(_Section):
         if self.max_delay_ticks < 1:
             raise ValueError(f"channel.gamma: with scheme.localize = true must satisfy gamma >= 2 dt = "
                              f"{2 * self.dt} (the crossing is located up to one tick before it is sent)")
+        if self.scheme.kind == "periodic":
+            p = self.scheme.period / self.dt  # type: ignore[operator]
+            if abs(p - round(p)) > 1e-9 or round(p) < self.max_delay_ticks + 2:
+                raise ValueError(
+                    f"scheme.period: must be a whole number of ticks of at least {(self.max_delay_ticks + 2) * self.dt:g} s "
+                    "(longer than the largest delay plus the acknowledgement, so the controller can tell t_s "
+                    "from t_c and the sensor knows every jump before its next sample)")
         if self.channel.fixed is not None:
             d = self.channel.fixed / self.dt
             if abs(d - round(d)) > 1e-9 or not 1 <= round(d) <= self.max_delay_ticks:

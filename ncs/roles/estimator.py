@@ -17,6 +17,14 @@ from ncs.linmap import compile_dot, compile_matvec
 
 
 
+def zbar_periodic(cm: ChannelMode, bits: str, tick: int, dt: float) -> float:
+    """The periodic baseline: t_s = jT is the last sample (T exceeds every delay), so
+    zbar(t_c) = e^{A (t_c - jT)} times the centre of the quantizer cell."""
+    assert cm.quantizer is not None
+    j = tick // cm.period
+    return cm.quantizer.decode(bits, j) * math.exp(cm.A * (tick - j * cm.period) * dt)
+
+
 def zbar(cm: ChannelMode, bits: str, t_c: float) -> complex | float:
     """The controller's estimate of z(t_c) from the packet bits and t_c alone.
 
@@ -50,7 +58,7 @@ class Estimator:
         t_c = tick * self._dt
         for slot, bits in deliveries:
             cm = self._modes[slot]
-            jump = zbar(cm, bits, t_c)
+            jump = zbar(cm, bits, t_c) if cm.quantizer is None else zbar_periodic(cm, bits, tick, self._dt)
             if cm.is_complex:
                 self.xhat = tuple([x + (v * jump).real for x, v in zip(self.xhat, self._jumps[slot])])
             else:

@@ -29,6 +29,7 @@ class ModeStats:
     max_delay: float = 0.0  # max t_c - t_s over deliveries (s)
     delay_ticks: dict[int, int] = field(default_factory=dict)  # histogram of t_c - sent tick
     last_t_s: float | None = None
+    overflows: int = 0  # periodic baseline: samples with |z(t_s)| beyond the quantizer's range
 
 
 class Monitor:
@@ -61,6 +62,9 @@ class Monitor:
             self._reception(stats[s], self._modes[s], z_post)
         for p in sensor.packets:
             self._sent(stats[p.slot], tick, p.t_s, p.bits)
+            q = self._modes[p.slot].quantizer
+            if q is not None and abs(sensor.z[p.slot]) > q.range(tick // self._modes[p.slot].period):
+                stats[p.slot].overflows += 1
             self._pending[p.slot] = (tick, p.t_s, p.bits)
         for s in ctrl.received:
             self._delivered(s, tick)

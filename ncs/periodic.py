@@ -1,0 +1,55 @@
+"""The time-triggered baseline: sample every T, quantize z with R bits, the classic design.
+
+Both ends track the range L_j that holds z at sample j: after a reception the error left is at
+most e^{A Delta} L_j / 2^R plus what the disturbance adds, so at the next sample
+L_{j+1} = e^{A T} L_j / 2^R + M (e^{A T} - 1)/A. The ranges stay bounded iff e^{A T} < 2^R,
+i.e. R/T > A/ln 2: the data-rate theorem. The controller knows t_s = jT exactly (T exceeds the
+largest delay), so the timing carries no information here; that is the point of comparison.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from ncs import theory
+
+
+def stationary_range(A: float, M: float, T: float, R: int) -> float:
+    """L* = M (e^{AT} - 1)/A / (1 - e^{AT}/2^R), inf when the quantizer cannot keep up."""
+    contraction = math.exp(A * T) / 2**R
+    return math.inf if contraction >= 1 else M * theory.growth(A, T) / (1 - contraction)
+
+
+def error_bound(A: float, M: float, gamma: float, L_max: float) -> float:
+    """sup |z|: the largest range grown over the longest delay, before the jump."""
+    return math.exp(A * gamma) * L_max + M * theory.growth(A, gamma)
+
+
+@dataclass
+class Quantizer:
+    A: float
+    M: float
+    T: float
+    R: int
+    L0: float
+    _ranges: list[float] = field(default_factory=list)
+
+    def range(self, j: int) -> float:
+        if not self._ranges:
+            self._ranges.append(self.L0)
+        contraction = math.exp(self.A * self.T) / 2**self.R
+        spread = self.M * theory.growth(self.A, self.T)
+        while len(self._ranges) <= j:
+            self._ranges.append(contraction * self._ranges[-1] + spread)
+        return self._ranges[j]
+
+    def encode(self, z: float, j: int) -> str:
+        """The cell of z among 2^R equal cells of [-L_j, L_j] (clipped: an overflow is counted elsewhere)."""
+        L, cells = self.range(j), 1 << self.R
+        cell = min(max(int((z + L) / (2 * L) * cells), 0), cells - 1)
+        return format(cell, f"0{self.R}b")
+
+    def decode(self, bits: str, j: int) -> float:
+        L, cells = self.range(j), 1 << self.R
+        return -L + (int(bits, 2) + 0.5) * 2 * L / cells

@@ -1,0 +1,52 @@
+"""The periodic baseline: ranges, the data-rate condition, and the comparison command."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from conftest import load, sim
+from ncs import design, periodic
+from ncs.baseline import compare
+from ncs.errors import ScenarioError
+
+PERIODIC = ('scheme.kind="periodic"', "scheme.period=0.11")
+
+
+def test_quantizer_ranges_converge_to_the_stationary_range() -> None:
+    q = periodic.Quantizer(A=5.5, M=0.5, T=0.1, R=3, L0=2.0)
+    assert q.range(200) == pytest.approx(periodic.stationary_range(5.5, 0.5, 0.1, 3), rel=1e-9)
+    for j in (0, 5, 50):
+        L = q.range(j)
+        for z in (-L, -0.3 * L, 0.0, 0.7 * L, L * (1 - 1e-12)):
+            assert abs(q.decode(q.encode(z, j), j) - z) <= L / 2**q.R * (1 + 1e-12)
+
+
+def test_too_few_bits_is_refused_with_the_data_rate_theorem() -> None:
+    with pytest.raises(ScenarioError, match=r"scheme.bits = 1: e\^\(A T\) = .* >= 2\^R"):
+        design.build(load("pendulum.toml", 'scheme.kind="periodic"', "scheme.period=0.2", "scheme.bits=1"))
+
+
+def test_period_must_exceed_the_delays() -> None:
+    with pytest.raises(ScenarioError, match="scheme.period = 0.05: must be a whole number of ticks of at least 0.105 s"):
+        load("pendulum.toml", 'scheme.kind="periodic"', "scheme.period=0.05", "scheme.bits=4")
+
+
+@pytest.mark.parametrize("kind", ["uniform", "worst"])
+def test_periodic_run_stays_inside_its_ranges(kind: str) -> None:
+    s = sim("pendulum.toml", *PERIODIC, "scheme.bits=5", f'plant.disturbance.kind="{kind}"', 'channel.delay="max"')
+    (m,) = s["modes"]
+    assert m["overflows"] == 0 and m["max_abs_z"] <= m["z_bound"]
+    assert m["R_s"] == pytest.approx(5 / 0.11, rel=0.05)
+    assert s["ok"]
+
+
+def test_comparison_on_the_pendulum() -> None:
+    c = compare(load("pendulum.toml", "duration=20"))
+    event, equal, bounded = c["rows"]
+    assert equal["z_bound"] <= event["z_bound"] and equal["ok"] and equal["overflows"] == 0
+    # under a random disturbance the event-triggered loop sends far less for the same guarantee
+    assert event["R_s"] < equal["R_s"]
+    # periodic sampling cannot go below the data-rate theorem, whatever error it accepts
+    assert bounded["rate"] > c["data_rate"] == pytest.approx(5.56494 / math.log(2), rel=1e-5)
