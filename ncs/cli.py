@@ -87,3 +87,21 @@ def baseline(scenario_file: str, overrides: tuple[str, ...], as_json: bool) -> N
     except ScenarioError as exc:
         _fail(_located(scenario_file, exc))
     _print(result, as_json, format_comparison)
+
+
+@main.command()
+@_scenario_options
+@click.option("--max-error", type=float, default=None,
+              help="Bound on |z| to hold (default: the scenario's own Lemma lem:uperboundz bound).")
+@click.option("--no-run", is_flag=True, help="Only search; do not confirm by running.")
+def design(scenario_file: str, overrides: tuple[str, ...], as_json: bool, max_error: float | None, no_run: bool) -> None:
+    """Search rho0, b and J for the lowest rate bound at the same error bound, and run both."""
+    from ncs import scenario
+    from ncs.optimize import design_report, format_design
+
+    try:
+        sc, _ = scenario.load(scenario_file, list(overrides))
+        report = design_report(sc, max_error, run=not no_run)
+    except ScenarioError as exc:
+        _fail(_located(scenario_file, exc))
+    _print(report, as_json, format_design)
