@@ -22,7 +22,12 @@ from ncs.transport import memory
 
 def make_plant(design: Design) -> PlantRole:
     sc = design.scenario
-    return PlantRole(LinearPlant(design.model, sc.plant.x0), disturbance.make(design, sc.seed))
+    draw = disturbance.make(design, sc.seed)
+    if sc.plant.kind == "fmu":
+        from ncs.plants.fmu import FmuPlant  # lazy: fmpy is imported for FMU scenarios only
+
+        return PlantRole(FmuPlant.from_scenario(sc.plant, sc.dt), draw)
+    return PlantRole(LinearPlant(design.model, sc.plant.x0), draw)
 
 
 def make_role(name: str, design: Design) -> Role:

@@ -50,23 +50,83 @@ class Disturbance(_Section):
         return self
 
 
+class FmuMapping(_Section):
+    """[plant.fmu]: the FMU and how its variables map onto the model x' = A x + B u + w.
+
+    The scheme works in deviations from the operating point: x = (FMU outputs `x`) - x_op, and the
+    FMU inputs `u` receive u_op + u, `w` receive w. plant.x0, xhat0, A and B are deviations too."""
+
+    path: str  # "fmus/<name>": a model shipped in fmus/, built on first use; or a file ending in .fmu
+    u: list[str]  # FMU inputs receiving u, in the order of B's columns
+    w: list[str]  # FMU inputs receiving w, one per state
+    x: list[str]  # FMU outputs read as the state
+    x_start: list[str]  # FMU parameters set to x_op + x0 before initialization, one per state
+    start: dict[str, float] = {}  # other start values, e.g. { m1 = 0.25 }
+    x_op: list[float] | None = None  # operating point (FMU units); default 0
+    u_op: list[float] | None = None
+
+    @model_validator(mode="after")
+    def _lengths(self) -> FmuMapping:
+        n = len(self.x)
+        if n == 0:
+            raise ValueError("x: must name at least one FMU output")
+        if not self.u:
+            raise ValueError("u: must name at least one FMU input")
+        for key in ("w", "x_start", "x_op"):
+            value = getattr(self, key)
+            if value is not None and len(value) != n:
+                raise ValueError(f"{key}: must have one element per state, n = len(x) = {n} (got {len(value)})")
+        if self.u_op is not None and len(self.u_op) != len(self.u):
+            raise ValueError(f"u_op: must have one element per input, m = len(u) = {len(self.u)}")
+        for key in ("x_op", "u_op"):
+            if not all(math.isfinite(v) for v in getattr(self, key) or []):
+                raise ValueError(f"{key}: every element must be finite")
+        return self
+
+    @property
+    def x_operating(self) -> list[float]:
+        return self.x_op if self.x_op is not None else [0.0] * len(self.x)
+
+    @property
+    def u_operating(self) -> list[float]:
+        return self.u_op if self.u_op is not None else [0.0] * len(self.u)
+
+
 class Plant(_Section):
-    kind: Literal["linear"] = "linear"
-    A: Matrix
-    B: Matrix
+    kind: Literal["linear", "fmu"] = "linear"
+    A: Matrix | None = None  # kind = "fmu": omit A and B to linearize the FMU at the operating point
+    B: Matrix | None = None
     x0: list[float]
     xhat0: list[float] | None = None  # the estimators' x^(0); default x0
     state_names: list[str] | None = None
     disturbance: Disturbance = Disturbance()
+    fmu: FmuMapping | None = None
+
+    @model_validator(mode="after")
+    def _kind(self) -> Plant:
+        if self.kind == "fmu" and self.fmu is None:
+            raise ValueError('fmu: kind = "fmu" needs a [plant.fmu] table (path, u, w, x, x_start)')
+        if self.kind == "linear" and self.fmu is not None:
+            raise ValueError('fmu: only kind = "fmu" takes a [plant.fmu] table')
+        if self.kind == "linear" and (self.A is None or self.B is None):
+            raise ValueError(f'{"A" if self.A is None else "B"}: required for kind = "linear"')
+        if (self.A is None) != (self.B is None):
+            raise ValueError(f'{"A" if self.A is None else "B"}: give both A and B, or neither '
+                             "(then they are linearized from the FMU)")
+        return self
 
     @model_validator(mode="after")
     def _shapes(self) -> Plant:
-        n = len(self.A)
-        if n == 0 or any(len(row) != n for row in self.A):
-            raise ValueError(f"A: must be a square n x n matrix (got {len(self.A)} rows of lengths "
-                             f"{[len(r) for r in self.A]})")
-        if len(self.B) != n or len({len(r) for r in self.B}) != 1 or len(self.B[0]) == 0:
-            raise ValueError(f"B: must be n x m with n = {n} rows of equal length")
+        n = len(self.A) if self.A is not None else len(self.fmu.x)  # type: ignore[union-attr]
+        if self.A is not None and self.B is not None:
+            if n == 0 or any(len(row) != n for row in self.A):
+                raise ValueError(f"A: must be a square n x n matrix (got {len(self.A)} rows of lengths "
+                                 f"{[len(r) for r in self.A]})")
+            if len(self.B) != n or len({len(r) for r in self.B}) != 1 or len(self.B[0]) == 0:
+                raise ValueError(f"B: must be n x m with n = {n} rows of equal length")
+            if self.fmu is not None and (n, len(self.B[0])) != (len(self.fmu.x), len(self.fmu.u)):
+                raise ValueError(f"A: with kind = \"fmu\", A must be n x n and B n x m with n = len(fmu.x) = "
+                                 f"{len(self.fmu.x)} and m = len(fmu.u) = {len(self.fmu.u)}")
         for key in ("x0", "xhat0"):
             vec = getattr(self, key)
             if vec is not None and len(vec) != n:
@@ -82,17 +142,31 @@ class Plant(_Section):
                 raise ValueError(f"{key}: every element must be finite")
         return self
 
+    @model_validator(mode="after")
+    def _fmu_model(self) -> Plant:
+        # An FMU plant is opened while the scenario is validated, so that every command (sim,
+        # theory, each role of a distributed run) sees a checked mapping and a model (A, B): the
+        # FMU is built if needed, its variables checked, and A, B linearized when not given.
+        if self.fmu is None:
+            return self
+        from ncs.plants import fmu  # lazy: fmpy is imported for FMU scenarios only
+
+        A, B = fmu.model_of(self)
+        return self if self.A is not None else self.model_copy(update={"A": A, "B": B})
+
     @property
     def n(self) -> int:
-        return len(self.A)
+        return len(self.A or ())
 
     @property
     def m(self) -> int:
-        return len(self.B[0])
+        return len((self.B or [[]])[0])
 
     @property
     def names(self) -> list[str]:
-        return self.state_names or [f"x{i + 1}" for i in range(self.n)]
+        if self.state_names:
+            return self.state_names
+        return list(self.fmu.x) if self.fmu is not None else [f"x{i + 1}" for i in range(self.n)]
 
     @property
     def xhat_initial(self) -> list[float]:
