@@ -9,7 +9,7 @@ from typing import Any
 
 import click
 
-from ncs import __version__
+from ncs import __version__, cli_fmu
 from ncs.errors import RunError, ScenarioError
 
 
@@ -64,3 +64,6 @@ def theory(scenario_file: str, overrides: tuple[str, ...], as_json: bool) -> Non
     except ScenarioError as exc:
         _fail(str(exc))
     _print(report, as_json, format_theory)
+
+
+main.add_command(cli_fmu.fmu)

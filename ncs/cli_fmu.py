@@ -1,0 +1,149 @@
+"""`ncs fmu ...`: build the shipped FMUs, check a user's FMU against a scenario, linearize one."""
+
+from __future__ import annotations
+
+import json
+import sys
+import tomllib
+from pathlib import Path
+from typing import Any, NoReturn
+
+import click
+
+from ncs.errors import RunError, ScenarioError
+
+
+def _fail(message: str, code: int = 2) -> NoReturn:
+    click.echo(f"error: {message}", err=True)
+    sys.exit(code)
+
+
+def _scenario_with_fmu(scenario_file: str, fmu_path: str, overrides: tuple[str, ...],
+                       drop_model: bool = False) -> Any:
+    """The scenario validated with plant.fmu.path = fmu_path (and without A, B when drop_model)."""
+    from ncs import scenario
+
+    path = Path(scenario_file)
+    try:
+        data = tomllib.loads(path.read_text())
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read the scenario ({exc.strerror})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
+    data = scenario.apply_overrides(data, list(overrides))
+    plant = data.get("plant")
+    if not isinstance(plant, dict) or not isinstance(plant.get("fmu"), dict):
+        raise ScenarioError(f"{path}: plant.fmu: the scenario maps no FMU (its plant is of kind "
+                            f"\"{(plant or {}).get('kind', 'linear')}\"); add a [plant.fmu] table with "
+                            "path, u, w, x and x_start")
+    plant["fmu"]["path"] = fmu_path
+    if drop_model:
+        plant.pop("A", None)
+        plant.pop("B", None)
+    return scenario.from_dict(data, str(path))
+
+
+def _matrix(M: list[list[float]]) -> str:
+    return "[" + ", ".join("[" + ", ".join(f"{v:.6g}" for v in row) + "]" for row in M) + "]"
+
+
+def _significant(M: list[list[float]], digits: int = 7) -> list[list[float]]:
+    """Written values: finite-difference noise past `digits` significant digits dropped."""
+    return [[float(f"{v:.{digits}g}") for v in row] for row in M]
+
+
+@click.group()
+def fmu() -> None:
+    """FMU plants: build the shipped ones, check and linearize any."""
+
+
+@fmu.command()
+@click.argument("names", nargs=-1)
+def build(names: tuple[str, ...]) -> None:
+    """Build the FMUs in fmus/ (all, or NAMES) into the cache; unchanged sources are not rebuilt."""
+    from ncs import fmu_build
+
+    try:
+        for name in names or tuple(fmu_build.shipped()):
+            built = fmu_build.build(name)
+            click.echo(f"fmus/{name}: {'built' if built.rebuilt else 'up to date'} {built.path}")
+    except RunError as exc:
+        _fail(str(exc))
+
+
+@fmu.command()
+@click.argument("fmu_file")
+@click.argument("scenario_file", type=click.Path(dir_okay=False))
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="Override a scenario key (repeatable).")
+def check(fmu_file: str, scenario_file: str, overrides: tuple[str, ...]) -> None:
+    """Check that FMU_FILE fits SCENARIO_FILE's [plant.fmu] mapping, and take one step with it.
+
+    FMU_FILE is a .fmu file or a shipped model (fmus/NAME)."""
+    from ncs.plants.fmu import FmuPlant, open_model
+
+    try:
+        sc = _scenario_with_fmu(scenario_file, fmu_file, overrides)
+        model = open_model(fmu_file)
+        plant = FmuPlant.from_scenario(sc.plant, sc.dt)
+        try:
+            plant.reset()
+            plant.advance((0.0,) * sc.plant.m, (0.0,) * sc.plant.n)
+        finally:
+            plant.close()
+    except (ScenarioError, RunError) as exc:
+        _fail(str(exc))
+    mapping = sc.plant.fmu
+    v = model.variables
+    click.echo(f"ok: {fmu_file} (model {model.name}, FMI 2.0 co-simulation) fits {scenario_file}")
+    for key in ("u", "w", "x", "x_start"):
+        click.echo(f"  {key:<8} " + ", ".join(f"{n} ({v[n].causality})" for n in getattr(mapping, key)))
+    source = "given" if "A" in tomllib.loads(Path(scenario_file).read_text()).get("plant", {}) else "linearized"
+    click.echo(f"  A ({source}) = {_matrix(sc.plant.A)}")
+    click.echo(f"  B ({source}) = {_matrix(sc.plant.B)}")
+    click.echo(f"  one tick of {sc.dt:g} s stepped")
+
+
+@fmu.command()
+@click.argument("fmu_file")
+@click.argument("scenario_file", type=click.Path(dir_okay=False))
+@click.option("--write", is_flag=True, help="Store A and B in SCENARIO_FILE's [plant] table (comments kept).")
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="Override a scenario key (repeatable).")
+@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
+def linearize(fmu_file: str, scenario_file: str, write: bool, overrides: tuple[str, ...], as_json: bool) -> None:
+    """A and B of FMU_FILE at SCENARIO_FILE's operating point (plant.fmu.x_op, u_op), numerically."""
+    import numpy as np
+
+    from ncs.plants import fmu as fmu_plant
+
+    try:
+        sc = _scenario_with_fmu(scenario_file, fmu_file, overrides, drop_model=True)
+        lin = fmu_plant.linearize(sc.plant)
+    except (ScenarioError, RunError) as exc:
+        _fail(str(exc))
+    A, B = _significant(lin.A), _significant(lin.B)
+    eigenvalues = [complex(e) for e in np.linalg.eigvals(np.array(A))]
+    result = {"fmu": fmu_file, "x_op": sc.plant.fmu.x_operating, "u_op": sc.plant.fmu.u_operating,
+              "A": A, "B": B, "eigenvalues": [[e.real, e.imag] for e in eigenvalues],
+              "rest_rate": lin.rest_rate, "step": fmu_plant.LINEARIZE_STEP}
+    if write:
+        _write_model(Path(scenario_file), A, B)
+    if as_json:
+        click.echo(json.dumps(result, indent=2))
+        return
+    click.echo(f"{fmu_file} at x_op = {result['x_op']}, u_op = {result['u_op']} "
+               f"(|x'| there {lin.rest_rate:.3g}; central differences over one {fmu_plant.LINEARIZE_STEP:g} s step):")
+    click.echo(f"A = {_matrix(A)}")
+    click.echo(f"B = {_matrix(B)}")
+    click.echo("eigenvalues " + ", ".join(f"{e.real:.6g}" if e.imag == 0 else f"{e:.6g}" for e in eigenvalues))
+    if write:
+        click.echo(f"wrote plant.A and plant.B to {scenario_file}")
+
+
+def _write_model(path: Path, A: list[list[float]], B: list[list[float]]) -> None:
+    import tomlkit
+
+    doc = tomlkit.parse(path.read_text())
+    plant = doc["plant"]
+    plant["A"] = A  # type: ignore[index]
+    plant["B"] = B  # type: ignore[index]
+    path.write_text(tomlkit.dumps(doc))

@@ -1,0 +1,31 @@
+"""Shared helpers: the repository's scenarios, and the ncs command run in-process."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import pytest
+from click.testing import CliRunner, Result
+
+from ncs.cli import main
+
+ROOT = Path(__file__).resolve().parent.parent
+SCENARIOS = ROOT / "scenarios"
+
+
+def ncs(*args: str) -> Result:
+    """`ncs ARGS...` in this process; the result's exit_code, stdout and stderr are kept apart."""
+    return CliRunner().invoke(main, list(args))
+
+
+def ncs_json(*args: str) -> dict[str, Any]:
+    result = ncs(*args, "--json")
+    assert result.exit_code == 0, result.stderr
+    return json.loads(result.stdout)
+
+
+@pytest.fixture
+def scenarios() -> Path:
+    return SCENARIOS

@@ -1,0 +1,71 @@
+"""Building the shipped FMUs from source: valid FMUs, cached by source hash, built on first use."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+from fmpy.validation import validate_fmu
+
+from ncs import fmu_build, scenario
+from tests.conftest import SCENARIOS, ncs
+
+
+@pytest.fixture
+def sources(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """A private copy of fmus/ and an empty cache, so a test may edit sources and watch rebuilds."""
+    copy = tmp_path / "fmus"
+    shutil.copytree(fmu_build.SOURCES, copy)
+    monkeypatch.setattr(fmu_build, "SOURCES", copy)
+    monkeypatch.setattr(fmu_build, "COMMON", copy / "common")
+    monkeypatch.setenv(fmu_build.CACHE_VARIABLE, str(tmp_path / "cache"))
+    return copy
+
+
+def test_shipped_models() -> None:
+    assert fmu_build.shipped() == ["maglev", "pendulum"]
+
+
+@pytest.mark.parametrize("name", ["pendulum", "maglev"])
+def test_built_fmu_passes_fmpy_validate(name: str) -> None:
+    assert validate_fmu(str(fmu_build.build(name).path)) == []
+
+
+def test_rebuilt_only_when_sources_change(sources: Path) -> None:
+    first = fmu_build.build("pendulum")
+    again = fmu_build.build("pendulum")
+    assert first.rebuilt and not again.rebuilt and again.path == first.path
+    model = sources / "pendulum" / "model.c"
+    model.write_text(model.read_text() + "\n/* a change */\n")
+    changed = fmu_build.build("pendulum")
+    assert changed.rebuilt and changed.path != first.path
+    assert not first.path.exists(), "the stale build is removed"
+    common = sources / "common" / "cosim.c"
+    common.write_text(common.read_text() + "\n/* shared change */\n")
+    assert fmu_build.build("pendulum").rebuilt, "a change to the shared code rebuilds every model"
+
+
+def test_scenario_builds_its_fmu_on_first_use(sources: Path, tmp_path: Path) -> None:
+    assert not (tmp_path / "cache").exists()
+    sc, _ = scenario.load(SCENARIOS / "fmu-pendulum.toml")
+    assert sc.plant.n == 4
+    assert len(list((tmp_path / "cache").glob("pendulum-*.fmu"))) == 1
+
+
+def test_compile_error_is_reported_with_gcc_output(sources: Path) -> None:
+    (sources / "maglev" / "model.c").write_text("this is not C\n")
+    with pytest.raises(fmu_build.BuildError, match=r"(?s)fmus/maglev: gcc failed .*error: unknown type name"):
+        fmu_build.build("maglev")
+
+
+def test_unknown_model_names_the_shipped_ones() -> None:
+    with pytest.raises(fmu_build.BuildError, match="shipped models are: maglev, pendulum"):
+        fmu_build.build("motor")
+
+
+def test_build_command(sources: Path) -> None:
+    first = ncs("fmu", "build")
+    assert first.exit_code == 0, first.stderr
+    assert "fmus/pendulum: built" in first.stdout and "fmus/maglev: built" in first.stdout
+    assert "fmus/pendulum: up to date" in ncs("fmu", "build", "pendulum").stdout
