@@ -19,8 +19,9 @@ def _fail(message: str, code: int = 2) -> NoReturn:
 
 
 def _scenario_with_fmu(scenario_file: str, fmu_path: str, overrides: tuple[str, ...],
-                       drop_model: bool = False) -> Any:
-    """The scenario validated with plant.fmu.path = fmu_path (and without A, B when drop_model)."""
+                       drop_model: bool = False) -> tuple[Any, bool]:
+    """The scenario validated with plant.fmu.path = fmu_path (and without A, B when drop_model),
+    and whether A and B were given rather than linearized."""
     from ncs import scenario
 
     path = Path(scenario_file)
@@ -40,7 +41,7 @@ def _scenario_with_fmu(scenario_file: str, fmu_path: str, overrides: tuple[str, 
     if drop_model:
         plant.pop("A", None)
         plant.pop("B", None)
-    return scenario.from_dict(data, str(path))
+    return scenario.from_dict(data, str(path)), "A" in plant
 
 
 def _matrix(M: list[list[float]]) -> str:
@@ -82,7 +83,7 @@ def check(fmu_file: str, scenario_file: str, overrides: tuple[str, ...]) -> None
     from ncs.plants.fmu import FmuPlant, open_model
 
     try:
-        sc = _scenario_with_fmu(scenario_file, fmu_file, overrides)
+        sc, given = _scenario_with_fmu(scenario_file, fmu_file, overrides)
         model = open_model(fmu_file)
         plant = FmuPlant.from_scenario(sc.plant, sc.dt)
         try:
@@ -97,7 +98,7 @@ def check(fmu_file: str, scenario_file: str, overrides: tuple[str, ...]) -> None
     click.echo(f"ok: {fmu_file} (model {model.name}, FMI 2.0 co-simulation) fits {scenario_file}")
     for key in ("u", "w", "x", "x_start"):
         click.echo(f"  {key:<8} " + ", ".join(f"{n} ({v[n].causality})" for n in getattr(mapping, key)))
-    source = "given" if "A" in tomllib.loads(Path(scenario_file).read_text()).get("plant", {}) else "linearized"
+    source = "given" if given else "linearized"
     click.echo(f"  A ({source}) = {_matrix(sc.plant.A)}")
     click.echo(f"  B ({source}) = {_matrix(sc.plant.B)}")
     click.echo(f"  one tick of {sc.dt:g} s stepped")
@@ -116,7 +117,7 @@ def linearize(fmu_file: str, scenario_file: str, write: bool, overrides: tuple[s
     from ncs.plants import fmu as fmu_plant
 
     try:
-        sc = _scenario_with_fmu(scenario_file, fmu_file, overrides, drop_model=True)
+        sc, _ = _scenario_with_fmu(scenario_file, fmu_file, overrides, drop_model=True)
         lin = fmu_plant.linearize(sc.plant)
     except (ScenarioError, RunError) as exc:
         _fail(str(exc))

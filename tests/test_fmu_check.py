@@ -87,6 +87,15 @@ def test_no_binary_for_this_platform(pendulum_fmu: Path, tmp_path: Path) -> None
     assert "it has no binaries at all" in _check_fails(str(bare))
 
 
+def test_binary_that_does_not_load(pendulum_fmu: Path, tmp_path: Path) -> None:
+    binary = f"binaries/{fmpy.platform}/pendulum{fmpy.sharedLibraryExtension}"
+    broken = _rewrite(pendulum_fmu, tmp_path / "broken.fmu",
+                      edit=lambda name, data: b"not a shared library" if name == binary else data)
+    cwd = Path.cwd()
+    assert "its binary does not load" in _check_fails(str(broken))
+    assert Path.cwd() == cwd
+
+
 def test_missing_variable(pendulum_fmu: Path) -> None:
     err = _check_fails(str(pendulum_fmu), 'plant.fmu.u=["force"]')
     assert "plant.fmu.u = ['force']: 'force' is not a variable of" in err

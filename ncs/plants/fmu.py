@@ -14,6 +14,7 @@ own log messages. fmpy is imported inside functions: importing ncs never loads i
 
 from __future__ import annotations
 
+import os
 import shutil
 import zipfile
 from collections.abc import Callable, Sequence
@@ -202,17 +203,21 @@ class Instance:
         from fmpy import calloc, extract, free
         from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                                fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2CoSimulation, fmi2False)
+        from fmpy.fmi1 import FMICallException
         from fmpy.logging import addLoggerProxy
 
+        self._call_exception = FMICallException  # what FMPy raises for a status above warning
         self._model = model
         self._log: list[str] = []
         self._component: Any = None
         self._initialized = False
         self._dir = Path(extract(str(model.path)))
+        cwd = os.getcwd()
         try:
-            self._slave = FMU2Slave(guid=model.guid, unzipDirectory=str(self._dir),
-                                    modelIdentifier=model.identifier, instanceName=instance_name)
+            self._slave: Any = FMU2Slave(guid=model.guid, unzipDirectory=str(self._dir),
+                                         modelIdentifier=model.identifier, instanceName=instance_name)
         except Exception as exc:  # FMPy raises bare Exceptions when the library does not load
+            os.chdir(cwd)  # FMPy loads from inside the library's folder and does not return on failure
             shutil.rmtree(self._dir, ignore_errors=True)
             raise FmuCallError(f"{model.label}: its binary does not load ({exc})") from None
         # the callbacks must outlive the instance: keep them on self
@@ -238,11 +243,9 @@ class Instance:
         return "; the FMU logged: " + " | ".join(self._log[-5:]) if self._log else ""
 
     def _call(self, what: str, function: Callable[..., T], *args: Any) -> T:
-        from fmpy.fmi1 import FMICallException
-
         try:
             return function(*args)
-        except FMICallException as exc:
+        except self._call_exception as exc:
             label = ["ok", "warning", "discard", "error", "fatal", "pending"][exc.status] \
                 if 0 <= exc.status <= 5 else "illegal status"
             raise FmuCallError(f"{self._model.label}: {what} returned {label}{self._log_text()}") from None
@@ -273,11 +276,18 @@ class Instance:
         self._call("fmi2DoStep", self._slave.fmi2DoStep, self._component, t, h, 1)
 
     def close(self) -> None:
-        """Free the instance and its unpacked files; closing twice is harmless."""
+        """Terminate and free the instance, unload it, remove its unpacked files; twice is harmless."""
         if self._component is not None:
+            if self._initialized:
+                try:  # an FMU may flush or release things at fmi2Terminate; a failure there changes nothing
+                    self._call("fmi2Terminate", self._slave.fmi2Terminate, self._component)
+                except FmuCallError:
+                    pass
             self._slave.fmi2FreeInstance(self._component)
             self._component = None
+        if self._slave is not None:
             self._slave.freeLibrary()
+            self._slave = None
         shutil.rmtree(self._dir, ignore_errors=True)
 
 
@@ -364,11 +374,11 @@ def linearize(plant: PlantSection, step: float = LINEARIZE_STEP) -> Linearizatio
 def model_of(plant: PlantSection) -> tuple[list[list[float]], list[list[float]]]:
     """(A, B) for a scenario's FMU plant: as given, else linearized; the FMU is checked either way."""
     mapping = _mapping(plant)
-    model = open_model(mapping.path)
-    bind(model, mapping)
     if plant.A is not None and plant.B is not None:
+        model = open_model(mapping.path)
+        bind(model, mapping)
         return plant.A, plant.B
-    lin = linearize(plant)
+    lin = linearize(plant)  # opens and checks the FMU too
     scale = max([1.0, *(abs(v) for v in mapping.x_operating)])
     if lin.rest_rate > EQUILIBRIUM_TOLERANCE * scale:
         raise FmuError("fmu.x_op", f"the FMU is not at rest at the operating point x_op = {list(mapping.x_operating)}, "
