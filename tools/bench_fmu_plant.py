@@ -43,7 +43,7 @@ def best(measure: Callable[[], float], repeats: int) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ticks", type=int, default=20000)
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--repeats", type=int, default=7)
     args = parser.parse_args()
 
     lin_sc, _ = scenario.load(SCENARIOS / "pendulum.toml")
