@@ -10,7 +10,7 @@ import pytest
 from ncs import design, scenario
 from ncs.plants.fmu import FmuCallError, FmuPlant
 from ncs.plants.linear import LinearPlant
-from tests.conftest import SCENARIOS, ncs, ncs_json
+from fmu_support import SCENARIOS, ncs, ncs_json
 
 # Appendix A, sysconpendulum, as printed
 PAPER_A = [[0, 1, 0, 0], [0, -0.1818, 2.6730, 0], [0, 0, 0, 1], [0, -0.4545, 31.18, 0]]

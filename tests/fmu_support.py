@@ -1,4 +1,4 @@
-"""Shared helpers: the repository's scenarios, and the ncs command run in-process."""
+"""Helpers for the FMU tests: the repository's scenarios, and the ncs command run in-process."""
 
 from __future__ import annotations
 
@@ -6,7 +6,6 @@ import json
 from pathlib import Path
 from typing import Any
 
-import pytest
 from click.testing import CliRunner, Result
 
 from ncs.cli import main
@@ -24,8 +23,3 @@ def ncs_json(*args: str) -> dict[str, Any]:
     result = ncs(*args, "--json")
     assert result.exit_code == 0, result.stderr
     return json.loads(result.stdout)
-
-
-@pytest.fixture
-def scenarios() -> Path:
-    return SCENARIOS
