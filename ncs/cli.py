@@ -9,7 +9,7 @@ from typing import Any
 
 import click
 
-from ncs import __version__
+from ncs import __version__, cli_fmu
 from ncs.errors import RunError, ScenarioError
 
 
@@ -105,3 +105,6 @@ def design(scenario_file: str, overrides: tuple[str, ...], as_json: bool, max_er
     except ScenarioError as exc:
         _fail(_located(scenario_file, exc))
     _print(report, as_json, format_design)
+
+
+main.add_command(cli_fmu.fmu)
