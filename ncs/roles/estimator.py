@@ -72,6 +72,11 @@ class Estimator:
         """One tick of x^' = A x^ + B u with u = -K x^(t_k+) held: exact zero-order hold."""
         self.xhat = self._F(self.xhat)
 
+    def errors(self, x: tuple[float, ...]) -> list[complex]:
+        """z of every channel mode, in slot order."""
+        xhat = self.xhat
+        return [row(x) - row(xhat) for row in self._rows]
+
     def error(self, cm: ChannelMode, x: tuple[float, ...]) -> complex:
         """z_i = s_i - s^_i = row_i(P^-1) (x - x^): a float for a real mode, complex otherwise."""
         row = self._rows[cm.slot]

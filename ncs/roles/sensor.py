@@ -60,6 +60,7 @@ class SensorRole:
         self._in_flight: list[Packet | None] = [None] * len(self._modes)
         self._x_prev: tuple[float, ...] = ()
         self._z_prev: list[complex] = [0.0] * len(self._modes)
+        self._all_real = not any(cm.is_complex for cm in self._modes)
 
     def step(self, tick: int, inputs: Mapping[str, object]) -> SensorFrame:
         plant = inputs["plant"]
@@ -77,7 +78,7 @@ class SensorRole:
                     post.append((s, _reported(self._z_prev[s])))
             est.advance()
         x = plant.x
-        z = [est.error(cm, x) for cm in self._modes]
+        z = est.errors(x)
         packets = []
         for cm, z_now in zip(self._modes, z):
             s = cm.slot
@@ -93,7 +94,7 @@ class SensorRole:
                 packets.append(packet)
         self._x_prev = x
         self._z_prev = z
-        return SensorFrame(tuple(packets), tuple(map(_reported, z)), tuple(post))
+        return SensorFrame(tuple(packets), tuple(z) if self._all_real else tuple(map(_reported, z)), tuple(post))
 
     def _packet(self, slot: int) -> Packet:
         packet = self._in_flight[slot]
