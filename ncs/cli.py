@@ -64,3 +64,9 @@ def theory(scenario_file: str, overrides: tuple[str, ...], as_json: bool) -> Non
     except ScenarioError as exc:
         _fail(str(exc))
     _print(report, as_json, format_theory)
+
+
+from ncs.cli_net import role, up  # noqa: E402  (registered last: the distributed commands)
+
+main.add_command(up)
+main.add_command(role)

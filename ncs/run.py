@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ncs import design as design_mod
 from ncs.dataflow import Role
@@ -18,6 +18,10 @@ from ncs.roles.plant import PlantRole
 from ncs.roles.sensor import SensorRole
 from ncs.scenario import Scenario
 from ncs.transport import memory
+
+if TYPE_CHECKING:
+    from ncs.launcher import LaunchOptions, LaunchResult
+    from ncs.node import NodeOptions
 
 
 def make_plant(design: Design) -> PlantRole:
@@ -55,3 +59,17 @@ def simulate(scenario: Scenario) -> SimResult:
         for role in roles.values():
             role.close()
     return SimResult(design, monitor, run_summary(design, monitor))
+
+
+def run_distributed(scenario: Scenario, options: LaunchOptions) -> LaunchResult:
+    """`ncs up`: every role its own process over Zenoh (see ncs.launcher)."""
+    from ncs.launcher import launch
+
+    return launch(scenario, options)
+
+
+def run_role(name: str, scenario: Scenario, scenario_text: str, options: NodeOptions) -> int:
+    """`ncs role`: one role of a distributed run in this process (see ncs.node)."""
+    from ncs.node import run_node
+
+    return run_node(name, scenario, scenario_text, options)

@@ -1,0 +1,303 @@
+"""`ncs up`: an embedded Zenoh router, every role its own process, one summary.
+
+The launcher opens a router session on a free loopback port (no zenohd), starts each node with
+`subprocess` (never fork after a session is open), waits until every node says "ready", sends
+"go", then watches: heartbeats for progress and stalls, liveliness tokens and exit codes for
+deaths. It ends the run on the recorder's summary, a dead node, a stall or Ctrl-C, and in every
+case stops every node it started: a STOP message first, then SIGTERM, then SIGKILL.
+"""
+
+from __future__ import annotations
+
+import os
+import secrets
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import IO, Any
+
+from ncs.dataflow import ORDER
+from ncs.errors import RunError
+from ncs.node import ROLES, scenario_hash
+from ncs.scenario import Scenario
+from ncs.transport import codec
+from ncs.transport import zenoh as zt
+
+POLL = 0.02  # s between two looks at heartbeats, exits and liveliness
+STOP_GRACE = 1.0  # s a node has to leave after STOP before SIGTERM, and again before SIGKILL
+REALTIME_LEAD = 0.3  # s between "go" and t0, so that every node starts tick 0 on time
+EXIT_INTERRUPTED = 130
+
+
+class LaunchError(RunError):
+    """A distributed run failed; the message names the role and why."""
+
+
+@dataclass(frozen=True)
+class LaunchOptions:
+    scenario_file: str
+    overrides: tuple[str, ...] = ()
+    run_id: str | None = None
+    listen: tuple[str, ...] = ()  # the router's endpoints; a free loopback port if empty
+    remote: tuple[str, ...] = ()  # roles started elsewhere (`ncs role … --connect`), not spawned here
+    stall_timeout: float = 5.0  # s without any completed tick before the run is called stalled
+    join_timeout: float = 10.0  # s for every node to be ready
+    progress: Callable[[int, int, float], None] | None = None  # (tick, ticks, elapsed s)
+
+
+@dataclass
+class _Peer:
+    """What the launcher knows of one node."""
+
+    role: str
+    process: subprocess.Popen[bytes] | None = None
+    stderr: IO[bytes] | None = None
+    status: dict[str, Any] = field(default_factory=dict)
+    heard: float = 0.0  # monotonic time of its last status
+    ready: bool = False
+    done: bool = False
+    alive: bool = False
+
+    def stderr_tail(self, lines: int = 12) -> str:
+        if self.stderr is None:
+            return "(started on another host: see its own terminal)"
+        self.stderr.flush()
+        self.stderr.seek(0)
+        text = self.stderr.read().decode(errors="replace").strip().splitlines()
+        return "\n".join("    " + line for line in text[-lines:]) or "    (nothing on stderr)"
+
+
+@dataclass
+class LaunchResult:
+    summary: dict[str, Any]
+    run_id: str
+
+
+class Launcher:
+    def __init__(self, scenario: Scenario, options: LaunchOptions) -> None:
+        self.scenario = scenario
+        self.options = options
+        self.run_id = options.run_id or f"{scenario.name}-{secrets.token_hex(4)}"
+        self.endpoints = list(options.listen) or [f"tcp/127.0.0.1:{zt.free_port()}"]
+        unknown = set(options.remote) - set(ROLES)
+        if unknown:
+            raise LaunchError(f"--remote {', '.join(sorted(unknown))}: not a role; the roles are {', '.join(ROLES)}")
+        self.peers = {role: _Peer(role) for role in ROLES}
+        self._declared: list[Any] = []
+
+    def run(self) -> LaunchResult:
+        what = f"ncs up: cannot open the run's router on {', '.join(self.endpoints)}"
+        self.session = zt.open_session(zt.config("router", self.endpoints, []), what)
+        try:
+            self._declare_all()
+            try:
+                for role in ROLES:
+                    if role not in self.options.remote:
+                        self._spawn(role)
+                self._tell_remote()
+                self._wait_ready()
+                started = time.monotonic()
+                t0 = time.time() + REALTIME_LEAD if self.scenario.clock.mode == "realtime" else None
+                zt.put_json(self._ctl, {"run": self.run_id, "cmd": "go", "t0": t0})
+                summary = self._watch(started)
+                elapsed = time.monotonic() - started
+                self._finish()
+            except BaseException:
+                self._stop_everyone()
+                raise
+            finally:
+                self._reap()
+        finally:
+            for entity in reversed(self._declared):
+                entity.undeclare()
+            self.session.close()
+        summary["transport"] = {
+            "run_id": self.run_id, "router": self.endpoints, "wall_s": elapsed,
+            "ticks_per_s": self.scenario.ticks / elapsed if elapsed > 0 else None,
+            "drops": {p.role: p.status.get("drops", {}) for p in self.peers.values()},
+        }
+        return LaunchResult(summary, self.run_id)
+
+    # ---- setting up -----------------------------------------------------------------------------
+
+    def _declare(self, entity: Any) -> Any:
+        self._declared.append(entity)
+        return entity
+
+    def _declare_all(self) -> None:
+        import zenoh
+
+        s, run = self.session, self.run_id
+        self._status = self._declare(zt.fifo_subscriber(s, zt.key(run, "*", "status")))
+        self._alive = self._declare(s.liveliness().declare_subscriber(
+            zt.key(run, "*", "alive"), zenoh.handlers.FifoChannel(256), history=True))
+        self._ctl = self._declare(zt.publisher(s, zt.ctl_key(run)))
+        # STOP on every key a node may be blocked on: the role frames and the recorder's logs
+        self._stops = [self._declare(zt.publisher(s, zt.key(run, r, "frame"))) for r in ORDER]
+        self._stops.append(self._declare(zt.publisher(s, zt.key(run, "launcher", "log"))))
+
+    def node_command(self, role: str, endpoint: str) -> list[str]:
+        """The command line of one node of this run (also what a remote host types, minus --managed)."""
+        command = [sys.executable, "-m", "ncs", "role", role, self.options.scenario_file,
+                   "--connect", endpoint, "--run-id", self.run_id]
+        for assignment in self.options.overrides:
+            command += ["--set", assignment]
+        return command
+
+    def _spawn(self, role: str) -> None:
+        peer = self.peers[role]
+        peer.stderr = tempfile.TemporaryFile()
+        env = dict(os.environ)
+        env.setdefault("ZENOH_RUNTIME", zt.RUNTIME_ENV)
+        # same process group as the launcher (a test or a shell can end the whole run at once);
+        # --managed makes the node ignore Ctrl-C, which the launcher handles for everyone
+        peer.process = subprocess.Popen(self.node_command(role, self.endpoints[0]) + ["--managed"],
+                                        stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                        stderr=peer.stderr, env=env)
+
+    def _tell_remote(self) -> None:
+        for role in self.options.remote:
+            command = " ".join(self.node_command(role, "tcp/<THIS-HOST>:<PORT>")[2:])
+            print(f"ncs up: waiting for {role}; on its host run: ncs {command}  (router at "
+                  f"{', '.join(self.endpoints)})", file=sys.stderr)
+
+    # ---- watching -------------------------------------------------------------------------------
+
+    def _drain(self) -> None:
+        """Take every status and liveliness change that came in; raise on an error or a death."""
+        import zenoh
+
+        now = time.monotonic()
+        while (sample := self._status.try_recv()) is not None:
+            data = zt.read_json(sample)
+            peer = self.peers.get(str(data.get("role"))) if data else None
+            if peer is None:
+                continue
+            peer.status, peer.heard = data, now
+            peer.ready = peer.ready or bool(data.get("ready"))
+            peer.done = data.get("state") == "done"
+            if data.get("state") == "error":
+                self._fail(peer, f"role {peer.role} failed: {data.get('error')}")
+        while (sample := self._alive.try_recv()) is not None:
+            peer = self.peers.get(str(sample.key_expr).split("/")[-2])
+            if peer is None:
+                continue
+            if sample.kind == zenoh.SampleKind.PUT:
+                peer.alive = True
+            elif not peer.done:
+                self._fail(peer, f"role {peer.role} left the run (its liveliness token is gone)")
+        for peer in self.peers.values():
+            if peer.process is not None and peer.process.poll() is not None and not peer.done:
+                self._fail(peer, f"role {peer.role} died ({_exit_reason(peer.process.returncode)})")
+
+    def _fail(self, peer: _Peer, message: str) -> None:
+        if peer.process is not None:
+            try:
+                peer.process.wait(timeout=0.5)  # let its stderr be complete
+            except subprocess.TimeoutExpired:
+                pass
+        raise LaunchError(f"{message}\n  stderr of {peer.role}:\n{peer.stderr_tail()}")
+
+    def _wait_ready(self) -> None:
+        deadline = time.monotonic() + self.options.join_timeout
+        while not all(p.ready for p in self.peers.values()):
+            self._drain()
+            if time.monotonic() > deadline:
+                missing = [p.role for p in self.peers.values() if not p.ready]
+                raise LaunchError(f"ncs up: {', '.join(missing)} not ready within {self.options.join_timeout:g} s "
+                                  f"(router at {', '.join(self.endpoints)})")
+            time.sleep(POLL)
+        expected = scenario_hash(self.scenario)
+        for peer in self.peers.values():
+            if peer.status.get("scenario") != expected:
+                raise LaunchError(f"role {peer.role} runs another scenario (hash {peer.status.get('scenario')}, "
+                                  f"expected {expected}): give every host the same file and --set options")
+
+    def _watch(self, started: float) -> dict[str, Any]:
+        ticks = self.scenario.ticks
+        progress_at = time.monotonic()
+        last: tuple[int, ...] = ()
+        recorder = self.peers["recorder"]
+        while not recorder.done:
+            time.sleep(POLL)
+            self._drain()
+            now = time.monotonic()
+            reached = tuple(int(p.status.get("tick", -1)) for p in self.peers.values())
+            if reached != last:
+                progress_at, last = now, reached
+            lowest = min(reached)
+            if now - progress_at > self.options.stall_timeout:
+                raise LaunchError(self._stall_report(now))
+            if self.options.progress is not None:
+                self.options.progress(lowest + 1, ticks, now - started)
+        return dict(recorder.status["summary"])
+
+    def _stall_report(self, now: float) -> str:
+        lines = [f"ncs up: stalled, no role completed a tick for {self.options.stall_timeout:g} s"]
+        for peer in self.peers.values():
+            st = peer.status
+            waiting = st.get("waiting")
+            where = f"at tick {st.get('tick')}"
+            if now - peer.heard > 3 * 0.2 + 0.5:
+                lines.append(f"  {peer.role} ({where}): no heartbeat for {now - peer.heard:.1f} s: "
+                             "hung or suspended")
+            elif waiting:
+                lines.append(f"  {peer.role} ({where}) waits for the {waiting[0]}'s "
+                             f"{'log' if peer.role == 'recorder' else 'frame'} of tick {waiting[1]}")
+            else:
+                lines.append(f"  {peer.role} ({where}): {st.get('state')}")
+        return "\n".join(lines)
+
+    # ---- ending ---------------------------------------------------------------------------------
+
+    def _finish(self) -> None:
+        """Every role reports done (their last messages are in), then bye; they close themselves."""
+        deadline = time.monotonic() + self.options.join_timeout
+        while not all(p.done for p in self.peers.values()):
+            self._drain()
+            if time.monotonic() > deadline:
+                raise LaunchError("ncs up: the recorder finished but "
+                                  + ", ".join(p.role for p in self.peers.values() if not p.done)
+                                  + " never reported done")
+            time.sleep(POLL)
+        zt.put_json(self._ctl, {"run": self.run_id, "cmd": "bye"})
+
+    def _stop_everyone(self) -> None:
+        zt.put_json(self._ctl, {"run": self.run_id, "cmd": "stop"})
+        tag = codec.run_tag(self.run_id)
+        for pub in self._stops:
+            pub.put(codec.encode_stop(tag))
+
+    def _reap(self) -> None:
+        """Wait for every spawned node to leave; SIGTERM, then SIGKILL, whoever does not."""
+        procs = [p.process for p in self.peers.values() if p.process is not None]
+        for sig in (None, signal.SIGTERM, signal.SIGKILL):
+            if sig is not None:
+                for proc in procs:
+                    if proc.poll() is None:
+                        if sig == signal.SIGKILL:
+                            proc.send_signal(signal.SIGCONT)  # a suspended node, too
+                        proc.send_signal(sig)
+            deadline = time.monotonic() + STOP_GRACE / (1 if sig is None else 2)
+            while time.monotonic() < deadline and any(p.poll() is None for p in procs):
+                time.sleep(0.01)
+        for proc in procs:
+            proc.wait()
+
+
+def _exit_reason(code: int) -> str:
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exit code {code}"
+
+
+def launch(scenario: Scenario, options: LaunchOptions) -> LaunchResult:
+    """`ncs up`; Ctrl-C ends the run and raises KeyboardInterrupt after every node has stopped."""
+    return Launcher(scenario, options).run()

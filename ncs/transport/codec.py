@@ -1,0 +1,236 @@
+"""Frames to bytes and back: exact (floats as IEEE binary64), compact, and strict on the way in.
+
+A message is a header (magic, kind, run tag, tick) and a body. The run tag is a 32-bit hash of
+the run id, so a message from another run that reaches this run's keys is told apart from a
+malformed one. Decoding never trusts the input: anything that does not parse completely raises
+`MalformedMessage`, which the transport counts and drops.
+
+Hand-written per frame type with cached `struct.Struct`s: this runs for every message of a
+distributed run, and a generic encoder (pickle, JSON) costs several times more per frame.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import struct
+from collections.abc import Callable
+
+from ncs.roles.frames import ChannelFrame, ControllerFrame, Delivery, Packet, PlantFrame, SensorFrame
+
+MAGIC = 0x4E  # "N"
+
+# message kinds: one per role frame, then control
+PLANT, SENSOR, CHANNEL, CONTROLLER, STOP, LOG = 1, 2, 3, 4, 8, 9
+KIND_OF_ROLE = {"plant": PLANT, "sensor": SENSOR, "channel": CHANNEL, "controller": CONTROLLER}
+
+_HEADER = struct.Struct("<BBIi")  # magic, kind, run tag, tick
+HEADER_SIZE = _HEADER.size
+_U16 = struct.Struct("<H")
+_F64 = struct.Struct("<d")
+_SLOT_F64 = struct.Struct("<Hd")
+_LOG_ENTRY = struct.Struct("<Hd")  # frame length, wall time at publication
+
+
+class MalformedMessage(ValueError):
+    """A payload that does not decode to a frame of this protocol."""
+
+
+def run_tag(run_id: str) -> int:
+    return int.from_bytes(hashlib.sha256(run_id.encode()).digest()[:4], "little")
+
+
+_vector_structs: dict[int, struct.Struct] = {}
+
+
+def _vec_struct(n: int) -> struct.Struct:
+    s = _vector_structs.get(n)
+    if s is None:
+        s = _vector_structs[n] = struct.Struct(f"<{n}d")
+    return s
+
+
+def _put_vector(out: list[bytes], v: tuple[float, ...]) -> None:
+    out.append(_U16.pack(len(v)))
+    out.append(_vec_struct(len(v)).pack(*v))
+
+
+def _put_bits(out: list[bytes], slot: int, bits: str) -> None:
+    out.append(_U16.pack(slot))
+    out.append(_U16.pack(len(bits)))
+    out.append(bits.encode("ascii"))
+
+
+class _Reader:
+    """Bounds-checked reads from one payload; every failure is a MalformedMessage."""
+
+    __slots__ = ("buf", "pos")
+
+    def __init__(self, buf: bytes, pos: int) -> None:
+        self.buf = buf
+        self.pos = pos
+
+    def take(self, s: struct.Struct) -> tuple:
+        if self.pos + s.size > len(self.buf):
+            raise MalformedMessage(f"payload ends at byte {len(self.buf)}, inside a field at byte {self.pos}")
+        values = s.unpack_from(self.buf, self.pos)
+        self.pos += s.size
+        return values
+
+    def u16(self) -> int:
+        return self.take(_U16)[0]
+
+    def vector(self) -> tuple[float, ...]:
+        return self.take(_vec_struct(self.u16()))
+
+    def bits(self) -> str:
+        n = self.u16()
+        raw = self.buf[self.pos:self.pos + n]
+        if len(raw) != n:
+            raise MalformedMessage("payload ends inside a packet's bits")
+        self.pos += n
+        if raw.strip(b"01"):
+            raise MalformedMessage("a packet's bits hold characters other than 0 and 1")
+        return raw.decode("ascii")
+
+    def end(self) -> None:
+        if self.pos != len(self.buf):
+            raise MalformedMessage(f"{len(self.buf) - self.pos} bytes left over after the frame")
+
+
+def _plant(f: PlantFrame, out: list[bytes]) -> None:
+    _put_vector(out, f.x)
+    _put_vector(out, f.w)
+
+
+def _sensor(f: SensorFrame, out: list[bytes]) -> None:
+    out.append(_U16.pack(len(f.packets)))
+    for p in f.packets:
+        _put_bits(out, p.slot, p.bits)
+        out.append(_F64.pack(p.t_s))
+    _put_vector(out, f.z)
+    out.append(_U16.pack(len(f.z_post)))
+    out.extend(_SLOT_F64.pack(s, z) for s, z in f.z_post)
+
+
+def _channel(f: ChannelFrame, out: list[bytes]) -> None:
+    out.append(_U16.pack(len(f.deliveries)))
+    for d in f.deliveries:
+        _put_bits(out, d.slot, d.bits)
+
+
+def _controller(f: ControllerFrame, out: list[bytes]) -> None:
+    _put_vector(out, f.u)
+    out.append(_U16.pack(len(f.received)))
+    out.extend(_U16.pack(s) for s in f.received)
+    _put_vector(out, f.xhat)
+
+
+def _read_plant(r: _Reader) -> PlantFrame:
+    return PlantFrame(r.vector(), r.vector())
+
+
+def _read_sensor(r: _Reader) -> SensorFrame:
+    packets = []
+    for _ in range(r.u16()):
+        slot = r.u16()
+        bits = r.bits()
+        packets.append(Packet(slot, bits, r.take(_F64)[0]))
+    z = r.vector()
+    z_post = tuple(r.take(_SLOT_F64) for _ in range(r.u16()))
+    return SensorFrame(tuple(packets), z, z_post)
+
+
+def _read_channel(r: _Reader) -> ChannelFrame:
+    return ChannelFrame(tuple(Delivery(r.u16(), r.bits()) for _ in range(r.u16())))
+
+
+def _read_controller(r: _Reader) -> ControllerFrame:
+    u = r.vector()
+    received = tuple(r.u16() for _ in range(r.u16()))
+    return ControllerFrame(u, received, r.vector())
+
+
+_WRITERS: dict[type, tuple[int, Callable[[object, list[bytes]], None]]] = {
+    PlantFrame: (PLANT, _plant),  # type: ignore[dict-item]
+    SensorFrame: (SENSOR, _sensor),  # type: ignore[dict-item]
+    ChannelFrame: (CHANNEL, _channel),  # type: ignore[dict-item]
+    ControllerFrame: (CONTROLLER, _controller),  # type: ignore[dict-item]
+}
+_READERS: dict[int, Callable[[_Reader], object]] = {
+    PLANT: _read_plant, SENSOR: _read_sensor, CHANNEL: _read_channel, CONTROLLER: _read_controller,
+}
+
+
+def encode(frame: object, tag: int, tick: int) -> bytes:
+    """One role frame of tick `tick` as a message of the run with tag `tag`."""
+    kind, write = _WRITERS[type(frame)]
+    out = [_HEADER.pack(MAGIC, kind, tag, tick)]
+    write(frame, out)
+    return b"".join(out)
+
+
+def encode_stop(tag: int, tick: int = -1) -> bytes:
+    """The control message that wakes every reader of a key and tells it to stop."""
+    return _HEADER.pack(MAGIC, STOP, tag, tick)
+
+
+def header(payload: bytes) -> tuple[int, int, int]:
+    """(kind, run tag, tick) of a message; MalformedMessage if it has no valid header."""
+    if len(payload) < HEADER_SIZE:
+        raise MalformedMessage(f"{len(payload)} bytes, shorter than a header ({HEADER_SIZE})")
+    magic, kind, tag, tick = _HEADER.unpack_from(payload)
+    if magic != MAGIC:
+        raise MalformedMessage(f"first byte {magic:#04x} is not the protocol's {MAGIC:#04x}")
+    return kind, tag, tick
+
+
+def decode_body(kind: int, payload: bytes, offset: int = HEADER_SIZE, end: int | None = None) -> object:
+    """The frame in payload[offset:end], whose header said `kind`."""
+    read = _READERS.get(kind)
+    if read is None:
+        raise MalformedMessage(f"kind {kind} is not a role frame")
+    r = _Reader(payload if end is None else payload[:end], offset)
+    try:
+        frame = read(r)
+    except (struct.error, UnicodeDecodeError) as exc:
+        raise MalformedMessage(str(exc)) from None
+    r.end()
+    return frame
+
+
+def decode(payload: bytes) -> tuple[int, int, object]:
+    """(run tag, tick, frame) of a role-frame message."""
+    kind, tag, tick = header(payload)
+    return tag, tick, decode_body(kind, payload)
+
+
+def encode_log(tag: int, entries: list[tuple[bytes, float]]) -> bytes:
+    """A batch of (encoded frame message, wall time) for the recorder, in tick order.
+
+    The frames go as they were published (already encoded), so recording costs one message per
+    batch and no second encoding."""
+    out = [_HEADER.pack(MAGIC, LOG, tag, len(entries))]
+    for message, wall in entries:
+        out.append(_LOG_ENTRY.pack(len(message), wall))
+        out.append(message)
+    return b"".join(out)
+
+
+def decode_log(payload: bytes) -> tuple[int, list[tuple[int, object, float]]]:
+    """(run tag, [(tick, frame, wall time)]) of a log batch."""
+    kind, tag, count = header(payload)
+    if kind != LOG:
+        raise MalformedMessage(f"kind {kind} is not a log batch")
+    r = _Reader(payload, HEADER_SIZE)
+    entries = []
+    for _ in range(count):
+        size, wall = r.take(_LOG_ENTRY)
+        start, r.pos = r.pos, r.pos + size
+        if r.pos > len(payload):
+            raise MalformedMessage("payload ends inside a logged frame")
+        kind_i, tag_i, tick = header(payload[start:r.pos])
+        if tag_i != tag:
+            raise MalformedMessage("a logged frame carries another run's tag")
+        entries.append((tick, decode_body(kind_i, payload, start + HEADER_SIZE, r.pos), wall))
+    r.end()
+    return tag, entries

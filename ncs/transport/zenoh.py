@@ -1,0 +1,165 @@
+"""The one place ncs configures and calls Zenoh: endpoints, transport flags, keys, receiving.
+
+Every session of a run (the launcher's router, each role's client) is built by `config`, so all
+ends agree on the transport flags (a low-latency link needs them on both sides). Multicast
+scouting is off and every endpoint is explicit (loopback unless told otherwise): a run never
+talks to an address nobody gave it, and a router opens in milliseconds instead of ~0.5 s.
+
+Key space of a run: `ncs/<run_id>/<role>/<topic>` with topics
+  frame   one message per tick, the role's frame (read by the roles downstream of it)
+  log     batches of frames for the recorder (one message per batch, not per frame)
+  status  heartbeats, ready/done/error, the recorder's summary (JSON)
+  alive   the role's liveliness token
+and `ncs/<run_id>/launcher/ctl` for go / bye. Other runs' keys are never routed here.
+"""
+
+from __future__ import annotations
+
+import json
+import socket
+from typing import TYPE_CHECKING, Any
+
+from ncs.errors import RunError
+from ncs.transport import codec
+
+if TYPE_CHECKING:
+    import zenoh
+
+# Zenoh's runtime thread pools, set in every role process's environment before it starts:
+# the default pools (several threads each) cost more in wake-ups than they give on a loop
+# that sends a handful of small messages per tick.
+RUNTIME_ENV = "(app: (worker_threads: 1), acc: (handover: app), net: (handover: app), rx: (worker_threads: 1), tx: (worker_threads: 1))"
+
+FIFO_CAPACITY = 4096  # frames a role may run ahead of a reader before Zenoh blocks it (congestion: block)
+
+
+class TransportError(RunError):
+    """Zenoh could not be opened, reached or used; the message says which endpoint and why."""
+
+
+def key(run_id: str, role: str, topic: str) -> str:
+    return f"ncs/{run_id}/{role}/{topic}"
+
+
+def ctl_key(run_id: str) -> str:
+    return key(run_id, "launcher", "ctl")
+
+
+def free_port(host: str = "127.0.0.1") -> int:
+    """A TCP port free on `host` now (the OS picks it; a test or launcher then listens on it)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind((host, 0))
+        return int(s.getsockname()[1])
+
+
+def config(mode: str, listen: list[str], connect: list[str]) -> zenoh.Config:
+    """The Zenoh configuration of every ncs session: explicit endpoints, no scouting, low latency."""
+    import zenoh
+
+    conf = zenoh.Config()
+    conf.insert_json5("mode", json.dumps(mode))
+    conf.insert_json5("listen/endpoints", json.dumps(listen))
+    conf.insert_json5("connect/endpoints", json.dumps(connect))
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    conf.insert_json5("scouting/delay", "0")  # a router otherwise waits ~0.5 s at open
+    conf.insert_json5("scouting/gossip/enabled", "false")  # the topology is explicit: router and clients
+    # one message per tick per edge: send each at once instead of batching (needs QoS off, both ends)
+    conf.insert_json5("transport/unicast/lowlatency", "true")
+    conf.insert_json5("transport/unicast/qos/enabled", "false")
+    return conf
+
+
+def open_session(conf: zenoh.Config, what: str) -> zenoh.Session:
+    """zenoh.open, with a failure said as what could not be opened or reached."""
+    import zenoh
+
+    try:
+        return zenoh.open(conf)
+    except zenoh.ZError as exc:
+        raise TransportError(f"{what}: {exc}") from None
+
+
+def publisher(session: zenoh.Session, key_expr: str) -> zenoh.Publisher:
+    """A publisher that never drops: frames are the dataflow, a lost one would stall the run."""
+    import zenoh
+
+    return session.declare_publisher(key_expr, congestion_control=zenoh.CongestionControl.BLOCK, express=True)
+
+
+def fifo_subscriber(session: zenoh.Session, key_expr: str) -> zenoh.Subscriber:
+    import zenoh
+
+    return session.declare_subscriber(key_expr, zenoh.handlers.FifoChannel(FIFO_CAPACITY))
+
+
+def put_json(pub: zenoh.Publisher, data: dict[str, Any]) -> None:
+    pub.put(json.dumps(data).encode())
+
+
+def read_json(sample: zenoh.Sample) -> dict[str, Any] | None:
+    """A JSON control/status message, or None if it is not one (counted by the caller)."""
+    try:
+        data = json.loads(sample.payload.to_bytes())
+    except (ValueError, UnicodeDecodeError):
+        return None
+    return data if isinstance(data, dict) else None
+
+
+class Stopped(Exception):
+    """The launcher (or a signal) asked this process to stop."""
+
+
+class Drops:
+    """Messages dropped on the way in, by reason: never a crash, always counted."""
+
+    def __init__(self) -> None:
+        self.foreign = 0  # another run's tag on this run's keys
+        self.malformed = 0  # did not decode
+        self.stale = 0  # a tick already consumed (a duplicate)
+
+    def as_dict(self) -> dict[str, int]:
+        return {"foreign": self.foreign, "malformed": self.malformed, "stale": self.stale}
+
+
+class Inbox:
+    """The frames of one producer, read in tick order by a blocking, pull-style receive.
+
+    A blocking `recv()` has no timeout; a reader is woken for shutdown by a STOP message on the
+    same key (from the launcher, or from its own process on a signal)."""
+
+    def __init__(self, session: zenoh.Session, run_id: str, producer: str, drops: Drops) -> None:
+        self.producer = producer
+        self.key = key(run_id, producer, "frame")
+        self._sub = fifo_subscriber(session, self.key)
+        self._recv = self._sub.recv
+        self._tag = codec.run_tag(run_id)
+        self._kind = codec.KIND_OF_ROLE[producer]
+        self._drops = drops
+
+    def next(self, tick: int) -> object:
+        """The producer's frame of `tick`, blocking until it arrives."""
+        while True:
+            payload = self._recv().payload.to_bytes()
+            try:
+                kind, tag, got = codec.header(payload)
+                if tag != self._tag:
+                    self._drops.foreign += 1
+                    continue
+                if kind == codec.STOP:
+                    raise Stopped()
+                if kind != self._kind:
+                    raise codec.MalformedMessage(f"kind {kind} on the {self.producer}'s frame key")
+                if got < tick:
+                    self._drops.stale += 1
+                    continue
+                frame = codec.decode_body(kind, payload)
+            except codec.MalformedMessage:
+                self._drops.malformed += 1
+                continue
+            if got > tick:
+                raise RunError(f"the {self.producer}'s frame of tick {got} came while waiting for tick {tick}: "
+                               "frames were lost in transport")
+            return frame
+
+    def undeclare(self) -> None:
+        self._sub.undeclare()
