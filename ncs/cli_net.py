@@ -39,6 +39,10 @@ def _progress() -> Callable[[int, int, float], None] | None:
     return show
 
 
+def _started(run_id: str, endpoints: list[str]) -> None:
+    click.echo(f"ncs up: run {run_id} started (router {', '.join(endpoints)})", err=True)
+
+
 def format_up(summary: dict[str, Any]) -> str:
     """`ncs sim`'s summary, then what only a distributed run has: real-time figures, transport."""
     from ncs.report import format_summary
@@ -80,7 +84,7 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
     from ncs.run import run_distributed
 
     options = LaunchOptions(scenario_file, overrides, run_id, listen, remote, stall_timeout, join_timeout,
-                            _progress())
+                            _progress(), _started)
     try:
         sc, _ = scenario.load(scenario_file, list(overrides))
         result = run_distributed(sc, options)

@@ -47,6 +47,7 @@ class LaunchOptions:
     stall_timeout: float = 5.0  # s without any completed tick before the run is called stalled
     join_timeout: float = 10.0  # s for every node to be ready
     progress: Callable[[int, int, float], None] | None = None  # (tick, ticks, elapsed s)
+    on_start: Callable[[str, list[str]], None] | None = None  # (run id, router endpoints), at "go"
 
 
 @dataclass
@@ -81,7 +82,7 @@ class Launcher:
     def __init__(self, scenario: Scenario, options: LaunchOptions) -> None:
         self.scenario = scenario
         self.options = options
-        self.run_id = options.run_id or f"{scenario.name}-{secrets.token_hex(4)}"
+        self.run_id = zt.check_run_id(options.run_id or f"{_chunk(scenario.name)}-{secrets.token_hex(4)}")
         self.endpoints = list(options.listen) or [f"tcp/127.0.0.1:{zt.free_port()}"]
         unknown = set(options.remote) - set(ROLES)
         if unknown:
@@ -103,6 +104,8 @@ class Launcher:
                 started = time.monotonic()
                 t0 = time.time() + REALTIME_LEAD if self.scenario.clock.mode == "realtime" else None
                 zt.put_json(self._ctl, {"run": self.run_id, "cmd": "go", "t0": t0})
+                if self.options.on_start is not None:
+                    self.options.on_start(self.run_id, self.endpoints)
                 summary = self._watch(started)
                 elapsed = time.monotonic() - started
                 self._finish()
@@ -287,6 +290,11 @@ class Launcher:
                 time.sleep(0.01)
         for proc in procs:
             proc.wait()
+
+
+def _chunk(name: str) -> str:
+    """A scenario name made fit for a run id."""
+    return "".join(c if c.isalnum() or c in "_.-" else "-" for c in name)[:40] or "run"
 
 
 def _exit_reason(code: int) -> str:

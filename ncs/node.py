@@ -63,7 +63,7 @@ class Node:
         self.scenario = scenario
         self.text = scenario_text
         self.options = options
-        self.run_id = options.run_id
+        self.run_id = zt.check_run_id(options.run_id)
         self.tag = codec.run_tag(options.run_id)
         self.drops = zt.Drops()
         self.tick = -1  # last tick completed
@@ -163,14 +163,41 @@ class Node:
         return self._wait_for("go").get("t0")
 
     def _wait_matched(self) -> None:
-        deadline = time.monotonic() + self.options.join_timeout
-        pubs = getattr(self, "_matched", [])
-        while not all(p.matching_status for p in pubs):
-            if time.monotonic() > deadline:
-                raise RunError(f"role {self.name}: nobody reads its frames after {self.options.join_timeout:g} s "
-                               f"(are the other roles of run {self.run_id!r} started and connected?)")
-            self._poll_ctl()
-            time.sleep(0.002)
+        """Wait until every reader of this node's frames and logs is subscribed.
+
+        Each reader declares a liveliness token `…/<reader>/reads/<producer>` after its subscriber,
+        on the same link, so seeing the token means the subscription is in place: an exact check
+        (a publisher's matching status only says "at least one")."""
+        import zenoh
+
+        if self.name == "recorder":
+            return
+        assert self._session is not None
+        expected = {c for c, deps in INPUTS.items() if self.name in deps} | {"recorder"}
+        tokens = self._session.liveliness().declare_subscriber(
+            zt.key(self.run_id, "*", f"reads/{self.name}"), zenoh.handlers.FifoChannel(64), history=True)
+        try:
+            seen: set[str] = set()
+            deadline = time.monotonic() + self.options.join_timeout
+            while not expected <= seen:
+                while (sample := tokens.try_recv()) is not None:
+                    if sample.kind == zenoh.SampleKind.PUT:
+                        seen.add(str(sample.key_expr).split("/")[2])
+                if time.monotonic() > deadline:
+                    raise RunError(f"role {self.name}: {', '.join(sorted(expected - seen))} not subscribed to its "
+                                   f"frames after {self.options.join_timeout:g} s (are they started and connected "
+                                   f"to run {self.run_id!r}?)")
+                if self.stop_requested.is_set():
+                    raise zt.Stopped()
+                self._poll_ctl()
+                time.sleep(0.002)
+        finally:
+            tokens.undeclare()
+
+    def _reads(self, producer: str) -> None:
+        """Say, after subscribing, that this node reads `producer` (see _wait_matched)."""
+        assert self._session is not None
+        self._declare(self._session.liveliness().declare_token(zt.key(self.run_id, self.name, f"reads/{producer}")))
 
     def _watch(self, wake: int) -> None:
         """Heartbeats; SIGTERM (and Ctrl-C when standalone) and a dead launcher become a STOP."""
@@ -205,12 +232,12 @@ class Node:
         self.role = make_role(self.name, self.design)
         self._frame_pub = self._declare(zt.publisher(self._session, zt.key(self.run_id, self.name, "frame")))
         self._log_pub = self._declare(zt.publisher(self._session, zt.key(self.run_id, self.name, "log")))
-        self._matched = [self._frame_pub, self._log_pub]
         self.inboxes = []
         for src, lag in INPUTS[self.name].items():
             inbox = self._declare(zt.Inbox(self._session, self.run_id, src, self.drops))
             self.inboxes.append((src, lag, inbox))
             self._local_stop(inbox.key)
+            self._reads(src)
         return self._run_role
 
     def _run_role(self, t0: float | None) -> dict[str, Any]:
@@ -252,6 +279,8 @@ class Node:
         self.design = design_mod.build(self.scenario)
         self._logs = self._declare(zt.fifo_subscriber(self._session, zt.key(self.run_id, "*", "log")))
         self._local_stop(zt.key(self.run_id, self.name, "log"))
+        for role in ORDER:
+            self._reads(role)
         return self._run_recorder
 
     def _run_recorder(self, t0: float | None) -> dict[str, Any]:

@@ -16,6 +16,7 @@ and `ncs/<run_id>/launcher/ctl` for go / bye. Other runs' keys are never routed 
 from __future__ import annotations
 
 import json
+import re
 import socket
 from typing import TYPE_CHECKING, Any
 
@@ -35,6 +36,16 @@ FIFO_CAPACITY = 4096  # frames a role may run ahead of a reader before Zenoh blo
 
 class TransportError(RunError):
     """Zenoh could not be opened, reached or used; the message says which endpoint and why."""
+
+
+_RUN_ID = re.compile(r"[A-Za-z0-9_.-]{1,64}")
+
+
+def check_run_id(run_id: str) -> str:
+    """A run id is one chunk of a key: letters, digits, '_', '.', '-' (no '/', no wildcard)."""
+    if not _RUN_ID.fullmatch(run_id):
+        raise TransportError(f"run id {run_id!r}: use 1 to 64 letters, digits, '_', '.' or '-'")
+    return run_id
 
 
 def key(run_id: str, role: str, topic: str) -> str:
