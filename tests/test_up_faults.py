@@ -1,0 +1,151 @@
+"""`ncs up` when things go wrong: a role killed or failing, a stall, Ctrl-C, an unreachable router,
+foreign and malformed messages. Every case ends within seconds and leaves no process behind."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+from ncs import scenario
+from ncs.run import simulate
+from ncs.transport import codec
+from ncs.transport import zenoh as zt
+from ncs.transport.zenoh import free_port
+from tests.netutil import (PENDULUM, Lines, leftovers, ncs_command, new_run_id, role_pid, started, up_args,
+                           wait_for)
+
+LONG = ("--set", "duration=120")  # long enough that the fault comes mid-run
+
+
+def _wait_started(err: Lines, proc: subprocess.Popen[str]) -> None:
+    assert wait_for(lambda: err.has("started") or proc.poll() is not None, 30), err.text()
+    assert proc.poll() is None, err.text()
+
+
+def _ended(proc: subprocess.Popen[str], run_id: str, within: float) -> float:
+    """Seconds the launcher took to exit (asserted below `within`), once every node is gone too."""
+    t = time.monotonic()
+    proc.wait(timeout=within + 10)
+    took = time.monotonic() - t
+    assert wait_for(lambda: not leftovers(run_id), 1.0), leftovers(run_id)
+    assert took < within, f"took {took:.2f} s"
+    return took
+
+
+@pytest.mark.timeout(90)
+@pytest.mark.parametrize("role", ["plant", "sensor", "channel", "controller", "recorder"])
+def test_a_killed_role_ends_the_run_within_2_s(role: str) -> None:
+    run_id = new_run_id(f"kill-{role}")
+    with started(up_args(run_id, *LONG)) as proc:
+        err = Lines(proc.stderr)
+        _wait_started(err, proc)
+        pid = role_pid(run_id, role)
+        assert pid is not None, leftovers(run_id)
+        os.kill(pid, signal.SIGKILL)
+        _ended(proc, run_id, within=2.0)
+        assert proc.returncode not in (0, None)
+        text = err.text()
+        assert f"role {role}" in text and ("SIGKILL" in text or "liveliness" in text), text
+
+
+@pytest.mark.timeout(90)
+def test_an_exception_in_a_role_is_reported_with_its_stderr(tmp_path: Path) -> None:
+    # a test-only failure, injected from outside: the channel raises at tick 300
+    (tmp_path / "sitecustomize.py").write_text(
+        "from ncs.roles.channel import ChannelRole\n"
+        "_step = ChannelRole.step\n"
+        "def step(self, tick, inputs):\n"
+        "    if tick == 300:\n"
+        "        raise ZeroDivisionError('injected failure at tick 300')\n"
+        "    return _step(self, tick, inputs)\n"
+        "ChannelRole.step = step\n")
+    env = dict(os.environ, PYTHONPATH=f"{tmp_path}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
+    run_id = new_run_id("raise")
+    with started(up_args(run_id, *LONG), env=env) as proc:
+        err = Lines(proc.stderr)
+        proc.wait(timeout=60)
+        assert wait_for(lambda: not leftovers(run_id), 1.0), leftovers(run_id)
+        text = err.text()
+        assert proc.returncode == 1, text
+        assert "role channel failed" in text and "injected failure at tick 300" in text, text
+        assert "stderr of channel" in text and "raise ZeroDivisionError" in text  # the tail of its stderr
+
+
+@pytest.mark.timeout(90)
+def test_a_stall_names_who_waits_for_what() -> None:
+    run_id = new_run_id("stall")
+    with started(up_args(run_id, *LONG, "--stall-timeout", "1")) as proc:
+        err = Lines(proc.stderr)
+        _wait_started(err, proc)
+        pid = role_pid(run_id, "controller")
+        assert pid is not None
+        os.kill(pid, signal.SIGSTOP)  # alive but silent: only the stall detector can see it
+        _ended(proc, run_id, within=1.0 + 3.0)
+        text = err.text()
+        assert proc.returncode == 1, text
+        assert "stalled" in text
+        assert "plant" in text and "waits for the controller's frame of tick" in text, text
+        assert "controller" in text and "no heartbeat" in text, text
+
+
+@pytest.mark.timeout(90)
+def test_ctrl_c_stops_every_role_and_exits_130() -> None:
+    run_id = new_run_id("sigint")
+    with started(up_args(run_id, *LONG)) as proc:
+        err = Lines(proc.stderr)
+        _wait_started(err, proc)
+        os.kill(proc.pid, signal.SIGINT)  # the launcher alone, as a terminal's Ctrl-C reaches it first
+        _ended(proc, run_id, within=2.0)
+        assert proc.returncode == 130, err.text()
+        assert "interrupted" in err.text()
+
+
+@pytest.mark.timeout(30)
+def test_a_role_that_cannot_reach_the_router_fails_fast() -> None:
+    t = time.monotonic()
+    args = ncs_command("role", "controller", PENDULUM, "--connect", f"tcp/127.0.0.1:{free_port()}",
+                       "--run-id", new_run_id("alone"))
+    done = subprocess.run(args, capture_output=True, text=True, timeout=20)
+    assert done.returncode == 1
+    assert "cannot reach the run's router at tcp/127.0.0.1" in done.stderr
+    assert time.monotonic() - t < 10
+
+
+@pytest.mark.timeout(120)
+def test_foreign_and_malformed_messages_are_counted_and_ignored() -> None:
+    run_id, port = new_run_id("foreign"), free_port()
+    sets = ["duration=20"]
+    sc, _ = scenario.load(PENDULUM, sets)
+    expected = simulate(sc).summary["digest"]
+    args = ncs_command("up", PENDULUM, "--json", "--run-id", run_id, "--listen", f"tcp/127.0.0.1:{port}",
+                       "--set", sets[0])
+    with started(args) as proc:
+        err = Lines(proc.stderr)
+        _wait_started(err, proc)
+        session = zt.open_session(zt.config("client", [], [f"tcp/127.0.0.1:{port}"]), "test intruder")
+        try:
+            other = codec.run_tag("another-run")
+            for k in range(50):
+                for role in ("plant", "channel", "controller"):
+                    key = zt.key(run_id, role, "frame")
+                    session.put(key, codec.encode_stop(other, k))  # another run's tag: must not stop us
+                    session.put(key, b"\x4e\x01garbage")  # no valid frame
+                session.put(zt.key(run_id, "sensor", "log"), b"not a log")
+                session.put(zt.key("another-run", "plant", "frame"), codec.encode_stop(other))
+                time.sleep(0.005)
+        finally:
+            session.close()
+        out, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 0, err.text()
+    summary = json.loads(out)
+    assert summary["digest"] == expected
+    drops = summary["transport"]["drops"]
+    assert sum(d["foreign"] for d in drops.values()) > 0
+    assert sum(d["malformed"] for d in drops.values()) > 0
+    assert drops["recorder"]["malformed"] > 0
