@@ -40,6 +40,28 @@ if TYPE_CHECKING:
 ROLES = (*ORDER, "recorder")
 HEARTBEAT = 0.2  # s between status messages of a running node
 LOG_BATCH = 64  # ticks per log message to the recorder
+BATCH = 2  # ticks per frame message in virtual time: every cycle of the dataflow has lookahead 2
+
+
+def batch_phases(inputs: dict[str, dict[str, int]], batch: int) -> dict[str, int]:
+    """When each role publishes: after tick k with (k + phase) % batch == 0.
+
+    Each message of a role carries `batch` consecutive frames, which halves the messages per
+    tick (the cost of a distributed run is per message). It cannot deadlock when the phases
+    follow the lookaheads, phase(consumer) = phase(producer) + L mod batch on every edge, and
+    every cycle's lookahead is a multiple of batch: a frame a consumer needs for tick k is then
+    always in a bundle its producer could complete without waiting for that consumer's tick k.
+    E.g. plant, sensor and channel send ticks (0), (1, 2), (3, 4) …; the controller (0, 1), (2, 3) …"""
+    phases = {ORDER[0]: 0}
+    edges = [(src, dst, lag) for dst, deps in inputs.items() for src, lag in deps.items()]
+    for _ in range(len(inputs)):
+        for src, dst, lag in edges:
+            if src in phases and dst not in phases:
+                phases[dst] = (phases[src] + lag) % batch
+    for src, dst, lag in edges:
+        if phases[dst] != (phases[src] + lag) % batch:
+            raise RunError(f"dataflow: edge {src} -> {dst} (lookahead {lag}) breaks batching by {batch}")
+    return {role: (batch - phase) % batch for role, phase in phases.items()}
 
 
 @dataclass(frozen=True)
@@ -245,7 +267,11 @@ class Node:
         dt, ticks, tag = sc.dt, sc.ticks, self.tag
         step, put, log_put = self.role.step, self._frame_pub.put, self._log_pub.put
         deps = [(src, lag, inbox.next) for src, lag, inbox in self.inboxes]
+        # real time publishes every tick at once; virtual time bundles ticks (see batch_phases)
+        batch = 1 if t0 is not None else BATCH
+        phase = batch_phases(INPUTS, batch)[self.name]
         log: list[tuple[bytes, float]] = []
+        out: list[tuple[bytes, float]] = []
         now = time.time
         try:
             for k in range(ticks):
@@ -259,16 +285,19 @@ class Node:
                 self.waiting = None
                 if t0 is not None:
                     _sleep_until(t0 + k * dt)
-                message = codec.encode(step(k, inputs), tag, k)
-                put(message)
-                log.append((message, now()))
+                entry = (codec.encode(step(k, inputs), tag, k), now())
+                out.append(entry)
+                if (k + phase) % batch == 0 or k == ticks - 1:
+                    put(codec.encode_bundle(tag, out))
+                    out = []
+                log.append(entry)
                 self.tick = k
                 if len(log) == LOG_BATCH:
-                    log_put(codec.encode_log(tag, log))
+                    log_put(codec.encode_bundle(tag, log))
                     log = []
         finally:
             if log:
-                log_put(codec.encode_log(tag, log))
+                log_put(codec.encode_bundle(tag, log))
             self.role.close()
         return {}
 
@@ -325,7 +354,7 @@ class Node:
                 return
             if kind == codec.STOP:
                 raise zt.Stopped()
-            _, entries = codec.decode_log(payload)
+            _, entries = codec.decode_bundle(payload)
         except codec.MalformedMessage:
             self.drops.malformed += 1
             return

@@ -66,15 +66,17 @@ def test_bits_other_than_0_and_1_are_malformed() -> None:
         codec.decode(message.replace(b"0101", b"01x1"))
 
 
-def test_log_batches_carry_frames_and_wall_times() -> None:
+def test_bundles_carry_frames_and_wall_times() -> None:
     frames_ = [PlantFrame((1.0, math.pi), (0.0, -0.0)), PlantFrame((2.0, 3.0), (1e-300, 5.0))]
     tag = codec.run_tag("run-a")
-    batch = codec.encode_log(tag, [(codec.encode(f, tag, k), 10.0 + k) for k, f in enumerate(frames_)])
-    got_tag, entries = codec.decode_log(batch)
+    batch = codec.encode_bundle(tag, [(codec.encode(f, tag, k), 10.0 + k) for k, f in enumerate(frames_)])
+    got_tag, entries = codec.decode_bundle(batch)
     assert got_tag == tag
     assert entries == [(0, frames_[0], 10.0), (1, frames_[1], 11.0)]
     with pytest.raises(codec.MalformedMessage):
-        codec.decode_log(batch[:-3])
+        codec.decode_bundle(batch[:-3])
+    with pytest.raises(codec.MalformedMessage, match="kind"):
+        codec.decode_bundle(batch, codec.SENSOR)
 
 
 def test_run_tags_differ_between_runs() -> None:

@@ -20,7 +20,7 @@ from ncs.roles.frames import ChannelFrame, ControllerFrame, Delivery, Packet, Pl
 MAGIC = 0x4E  # "N"
 
 # message kinds: one per role frame, then control
-PLANT, SENSOR, CHANNEL, CONTROLLER, STOP, LOG = 1, 2, 3, 4, 8, 9
+PLANT, SENSOR, CHANNEL, CONTROLLER, STOP, BUNDLE = 1, 2, 3, 4, 8, 9
 KIND_OF_ROLE = {"plant": PLANT, "sensor": SENSOR, "channel": CHANNEL, "controller": CONTROLLER}
 
 _HEADER = struct.Struct("<BBIi")  # magic, kind, run tag, tick
@@ -28,7 +28,7 @@ HEADER_SIZE = _HEADER.size
 _U16 = struct.Struct("<H")
 _F64 = struct.Struct("<d")
 _SLOT_F64 = struct.Struct("<Hd")
-_LOG_ENTRY = struct.Struct("<Hd")  # frame length, wall time at publication
+_ENTRY = struct.Struct("<Hd")  # frame length, wall time at publication
 
 
 class MalformedMessage(ValueError):
@@ -204,33 +204,35 @@ def decode(payload: bytes) -> tuple[int, int, object]:
     return tag, tick, decode_body(kind, payload)
 
 
-def encode_log(tag: int, entries: list[tuple[bytes, float]]) -> bytes:
-    """A batch of (encoded frame message, wall time) for the recorder, in tick order.
+def encode_bundle(tag: int, entries: list[tuple[bytes, float]]) -> bytes:
+    """Consecutive frames of one role, each (encoded frame message, wall time at publication).
 
-    The frames go as they were published (already encoded), so recording costs one message per
-    batch and no second encoding."""
-    out = [_HEADER.pack(MAGIC, LOG, tag, len(entries))]
+    What a role publishes: its frames of one or two ticks (see ncs.node, batching) to the roles
+    downstream, and batches of many ticks to the recorder; the frames are encoded once for both."""
+    out = [_HEADER.pack(MAGIC, BUNDLE, tag, len(entries))]
     for message, wall in entries:
-        out.append(_LOG_ENTRY.pack(len(message), wall))
+        out.append(_ENTRY.pack(len(message), wall))
         out.append(message)
     return b"".join(out)
 
 
-def decode_log(payload: bytes) -> tuple[int, list[tuple[int, object, float]]]:
-    """(run tag, [(tick, frame, wall time)]) of a log batch."""
-    kind, tag, count = header(payload)
-    if kind != LOG:
-        raise MalformedMessage(f"kind {kind} is not a log batch")
+def decode_bundle(payload: bytes, kind: int | None = None) -> tuple[int, list[tuple[int, object, float]]]:
+    """(run tag, [(tick, frame, wall time)]) of a bundle; with `kind`, every frame must be of it."""
+    bundle, tag, count = header(payload)
+    if bundle != BUNDLE:
+        raise MalformedMessage(f"kind {bundle} is not a bundle of frames")
     r = _Reader(payload, HEADER_SIZE)
     entries = []
     for _ in range(count):
-        size, wall = r.take(_LOG_ENTRY)
+        size, wall = r.take(_ENTRY)
         start, r.pos = r.pos, r.pos + size
         if r.pos > len(payload):
-            raise MalformedMessage("payload ends inside a logged frame")
+            raise MalformedMessage("payload ends inside a bundled frame")
         kind_i, tag_i, tick = header(payload[start:r.pos])
         if tag_i != tag:
-            raise MalformedMessage("a logged frame carries another run's tag")
+            raise MalformedMessage("a bundled frame carries another run's tag")
+        if kind is not None and kind_i != kind:
+            raise MalformedMessage(f"a frame of kind {kind_i} in a bundle of kind {kind}")
         entries.append((tick, decode_body(kind_i, payload, start + HEADER_SIZE, r.pos), wall))
     r.end()
     return tag, entries

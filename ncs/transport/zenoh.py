@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import re
 import socket
+from collections import deque
 from typing import TYPE_CHECKING, Any
 
 from ncs.errors import RunError
@@ -135,8 +136,9 @@ class Drops:
 class Inbox:
     """The frames of one producer, read in tick order by a blocking, pull-style receive.
 
-    A blocking `recv()` has no timeout; a reader is woken for shutdown by a STOP message on the
-    same key (from the launcher, or from its own process on a signal)."""
+    A message is a bundle of one or more consecutive frames. A blocking `recv()` has no timeout;
+    a reader is woken for shutdown by a STOP message on the same key (from the launcher, or from
+    its own process on a signal)."""
 
     def __init__(self, session: zenoh.Session, run_id: str, producer: str, drops: Drops) -> None:
         self.producer = producer
@@ -146,31 +148,33 @@ class Inbox:
         self._tag = codec.run_tag(run_id)
         self._kind = codec.KIND_OF_ROLE[producer]
         self._drops = drops
+        self._queue: deque[tuple[int, object, float]] = deque()
 
     def next(self, tick: int) -> object:
         """The producer's frame of `tick`, blocking until it arrives."""
+        queue = self._queue
         while True:
-            payload = self._recv().payload.to_bytes()
-            try:
-                kind, tag, got = codec.header(payload)
-                if tag != self._tag:
-                    self._drops.foreign += 1
-                    continue
-                if kind == codec.STOP:
-                    raise Stopped()
-                if kind != self._kind:
-                    raise codec.MalformedMessage(f"kind {kind} on the {self.producer}'s frame key")
-                if got < tick:
-                    self._drops.stale += 1
-                    continue
-                frame = codec.decode_body(kind, payload)
-            except codec.MalformedMessage:
-                self._drops.malformed += 1
-                continue
+            while not queue:
+                self._take(self._recv().payload.to_bytes())
+            got, frame, _ = queue.popleft()
+            if got == tick:
+                return frame
             if got > tick:
                 raise RunError(f"the {self.producer}'s frame of tick {got} came while waiting for tick {tick}: "
                                "frames were lost in transport")
-            return frame
+            self._drops.stale += 1
+
+    def _take(self, payload: bytes) -> None:
+        try:
+            kind, tag, _ = codec.header(payload)
+            if tag != self._tag:
+                self._drops.foreign += 1
+                return
+            if kind == codec.STOP:
+                raise Stopped()
+            self._queue.extend(codec.decode_bundle(payload, self._kind)[1])
+        except codec.MalformedMessage:
+            self._drops.malformed += 1
 
     def undeclare(self) -> None:
         self._sub.undeclare()

@@ -1,0 +1,138 @@
+"""Benchmark: ticks/s of `ncs up` and of `ncs sim` on one scenario, their ratio, and Zenoh's hop latency.
+
+Everything is measured in this one invocation, on this machine, so the ratio compares like with
+like. `ncs up` is timed from "go" to the recorder's summary (start-up reported apart); `ncs sim`
+is timed around `simulate`. The hop latency is half the round trip of a small message between
+this process (the router, as in a run) and one client process, with the run's Zenoh settings.
+
+    python tools/bench_up.py [--scenario scenarios/pendulum.toml] [--duration 50] [--repeat 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from ncs import scenario as scenario_mod  # noqa: E402
+from ncs.run import simulate  # noqa: E402
+from ncs.transport import zenoh as zt  # noqa: E402
+
+
+def bench_sim(path: str, sets: list[str]) -> float:
+    sc, _ = scenario_mod.load(path, sets)
+    t = time.perf_counter()
+    simulate(sc)
+    return sc.ticks / (time.perf_counter() - t)
+
+
+def bench_up(path: str, sets: list[str]) -> tuple[float, float]:
+    """(ticks/s from go to summary, total wall s of the command)."""
+    args = [sys.executable, "-m", "ncs", "up", path, "--json", *[a for s in sets for a in ("--set", s)]]
+    t = time.perf_counter()
+    done = subprocess.run(args, capture_output=True, text=True, timeout=600, cwd=ROOT)
+    wall = time.perf_counter() - t
+    if done.returncode != 0:
+        raise SystemExit(f"ncs up failed:\n{done.stderr}")
+    return float(json.loads(done.stdout)["transport"]["ticks_per_s"]), wall
+
+
+def echo(endpoint: str) -> None:
+    """The far end of the latency probe: send back every message, until an empty one."""
+    session = zt.open_session(zt.config("client", [], [endpoint]), "echo")
+    pub = zt.publisher(session, "ncs/bench/pong")
+    sub = zt.fifo_subscriber(session, "ncs/bench/ping")
+    token = session.liveliness().declare_token("ncs/bench/echo")
+    try:
+        while True:
+            payload = sub.recv().payload.to_bytes()
+            pub.put(payload)
+            if not payload:
+                break
+        time.sleep(0.1)  # let the last reply leave before closing
+    finally:
+        token.undeclare()
+        sub.undeclare()
+        pub.undeclare()
+        session.close()
+
+
+def bench_hop(count: int) -> tuple[float, float]:
+    """(median, p99) one-way latency in µs: half the round trip router <-> client process."""
+    endpoint = f"tcp/127.0.0.1:{zt.free_port()}"
+    session = zt.open_session(zt.config("router", [endpoint], []), "bench router")
+    env = dict(os.environ)
+    env.setdefault("ZENOH_RUNTIME", zt.RUNTIME_ENV)
+    proc = subprocess.Popen([sys.executable, __file__, "--echo", endpoint], env=env)
+    pub = zt.publisher(session, "ncs/bench/ping")
+    sub = zt.fifo_subscriber(session, "ncs/bench/pong")
+    try:
+        deadline = time.monotonic() + 10
+        while not pub.matching_status or not list(session.liveliness().get("ncs/bench/echo", timeout=1)):
+            if time.monotonic() > deadline:
+                raise SystemExit("the echo process never subscribed")
+            time.sleep(0.01)
+        payload = b"x" * 64
+        for _ in range(200):  # warm up
+            pub.put(payload)
+            sub.recv()
+        rtts = []
+        for _ in range(count):
+            t = time.perf_counter()
+            pub.put(payload)
+            sub.recv()
+            rtts.append(time.perf_counter() - t)
+        pub.put(b"")
+        sub.recv()
+        proc.wait(timeout=10)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        sub.undeclare()
+        pub.undeclare()
+        session.close()
+    rtts.sort()
+    return rtts[len(rtts) // 2] / 2 * 1e6, rtts[int(0.99 * len(rtts))] / 2 * 1e6
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--scenario", default=str(ROOT / "scenarios" / "pendulum.toml"))
+    parser.add_argument("--duration", type=float, default=50.0, help="simulated seconds per run")
+    parser.add_argument("--repeat", type=int, default=3, help="runs of each; the median is reported")
+    parser.add_argument("--hops", type=int, default=5000, help="round trips for the latency probe")
+    parser.add_argument("--echo", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.echo:
+        echo(args.echo)
+        return
+    sets = [f"duration={args.duration}"]
+    sims, ups, walls = [], [], []
+    for _ in range(args.repeat):
+        sims.append(bench_sim(args.scenario, sets))
+        rate, wall = bench_up(args.scenario, sets)
+        ups.append(rate)
+        walls.append(wall)
+    sim, up = statistics.median(sims), statistics.median(ups)
+    hop_median, hop_p99 = bench_hop(args.hops)
+    ticks = scenario_mod.load(args.scenario, sets)[0].ticks
+    print(f"scenario {Path(args.scenario).name}, {ticks} ticks, {args.repeat} runs each (median), {os.cpu_count()} CPUs")
+    print(f"ncs sim: {sim:10,.0f} ticks/s   (runs: {', '.join(f'{v:,.0f}' for v in sims)})")
+    print(f"ncs up:  {up:10,.0f} ticks/s   (runs: {', '.join(f'{v:,.0f}' for v in ups)}; "
+          f"whole command {statistics.median(walls):.2f} s with start-up)")
+    print(f"ratio up/sim: {up / sim:.3f}")
+    print(f"Zenoh one hop (router <-> client process, half a round trip): median {hop_median:.0f} µs, "
+          f"p99 {hop_p99:.0f} µs")
+
+
+if __name__ == "__main__":
+    main()
