@@ -9,7 +9,6 @@ case stops every node it started: a STOP message first, then SIGTERM, then SIGKI
 
 from __future__ import annotations
 
-import os
 import secrets
 import signal
 import subprocess
@@ -154,13 +153,11 @@ class Launcher:
     def _spawn(self, role: str) -> None:
         peer = self.peers[role]
         peer.stderr = tempfile.TemporaryFile()
-        env = dict(os.environ)
-        env.setdefault("ZENOH_RUNTIME", zt.RUNTIME_ENV)
         # same process group as the launcher (a test or a shell can end the whole run at once);
         # --managed makes the node ignore Ctrl-C, which the launcher handles for everyone
         peer.process = subprocess.Popen(self.node_command(role, self.endpoints[0]) + ["--managed"],
                                         stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                        stderr=peer.stderr, env=env)
+                                        stderr=peer.stderr)
 
     def _tell_remote(self) -> None:
         for role in self.options.remote:

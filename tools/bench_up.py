@@ -69,9 +69,7 @@ def bench_hop(count: int) -> tuple[float, float]:
     """(median, p99) one-way latency in µs: half the round trip router <-> client process."""
     endpoint = f"tcp/127.0.0.1:{zt.free_port()}"
     session = zt.open_session(zt.config("router", [endpoint], []), "bench router")
-    env = dict(os.environ)
-    env.setdefault("ZENOH_RUNTIME", zt.RUNTIME_ENV)
-    proc = subprocess.Popen([sys.executable, __file__, "--echo", endpoint], env=env)
+    proc = subprocess.Popen([sys.executable, __file__, "--echo", endpoint])
     pub = zt.publisher(session, "ncs/bench/ping")
     sub = zt.fifo_subscriber(session, "ncs/bench/pong")
     try:

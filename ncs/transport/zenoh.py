@@ -27,11 +27,6 @@ from ncs.transport import codec
 if TYPE_CHECKING:
     import zenoh
 
-# Zenoh's runtime thread pools, set in every role process's environment before it starts:
-# the default pools (several threads each) cost more in wake-ups than they give on a loop
-# that sends a handful of small messages per tick.
-RUNTIME_ENV = "(app: (worker_threads: 1), acc: (handover: app), net: (handover: app), rx: (worker_threads: 1), tx: (worker_threads: 1))"
-
 FIFO_CAPACITY = 4096  # frames a role may run ahead of a reader before Zenoh blocks it (congestion: block)
 
 
