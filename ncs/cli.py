@@ -107,4 +107,8 @@ def design(scenario_file: str, overrides: tuple[str, ...], as_json: bool, max_er
     _print(report, as_json, format_design)
 
 
+from ncs.cli_net import role, up  # noqa: E402  (registered last: the distributed commands)
+
 main.add_command(cli_fmu.fmu)
+main.add_command(up)
+main.add_command(role)
