@@ -37,15 +37,19 @@ def main() -> None:
 
 @main.command()
 @_scenario_options
-def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool) -> None:
+@click.option("--record", "record_path", metavar="PATH", default=None,
+              help="Record the run to MCAP ({name}, {seed}, {stamp} are filled in) [default: record.mcap].")
+def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_path: str | None) -> None:
     """Run every role in one process (in-memory transport) and print the summary."""
     from ncs import scenario
+    from ncs.cli_record import recording, stop_on_signals
     from ncs.report import format_summary
     from ncs.run import simulate
 
     try:
-        sc, _ = scenario.load(scenario_file, list(overrides))
-        result = simulate(sc)
+        sc, text = scenario.load(scenario_file, list(overrides))
+        with stop_on_signals(), recording(sc, text, record_path or sc.record.mcap) as observers:
+            result = simulate(sc, observers)
     except (ScenarioError, RunError) as exc:
         _fail(str(exc))
     _print(result.summary, as_json, format_summary)
@@ -64,3 +68,9 @@ def theory(scenario_file: str, overrides: tuple[str, ...], as_json: bool) -> Non
     except ScenarioError as exc:
         _fail(str(exc))
     _print(report, as_json, format_theory)
+
+
+from ncs.cli_record import analyze, sweep  # noqa: E402  (after `main`, which they join)
+
+main.add_command(analyze)
+main.add_command(sweep)

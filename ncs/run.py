@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -44,13 +45,21 @@ class SimResult:
     summary: dict[str, Any]
 
 
-def simulate(scenario: Scenario) -> SimResult:
-    """`ncs sim`: every role in this process over the in-memory transport."""
+def simulate(scenario: Scenario, observers: Sequence[memory.Observer] = ()) -> SimResult:
+    """`ncs sim`: every role in this process over the in-memory transport.
+
+    `observers` (e.g. a recorder) see every tick's frames after the monitor has."""
     design = design_mod.build(scenario)
     roles = {name: make_role(name, design) for name in ("plant", "sensor", "channel", "controller")}
     monitor = Monitor(design)
+
+    def observe_all(tick: int, frames: dict[str, object]) -> None:
+        monitor.observe(tick, frames)
+        for other in observers:
+            other(tick, frames)
+
     try:
-        memory.run(roles, scenario.ticks, monitor.observe)
+        memory.run(roles, scenario.ticks, observe_all if observers else monitor.observe)
     finally:
         for role in roles.values():
             role.close()

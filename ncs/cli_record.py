@@ -1,0 +1,179 @@
+"""The recording side of the `ncs` command: `ncs analyze`, `ncs sweep`, and recording for `ncs sim`."""
+
+from __future__ import annotations
+
+import json
+import signal
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+import click
+
+from ncs.errors import ScenarioError
+from ncs.scenario import Scenario
+
+
+class Stopped(KeyboardInterrupt):
+    """SIGTERM or SIGINT arrived: unwinds like Ctrl-C, so every `finally` runs and files are finished."""
+
+    def __init__(self, signum: int) -> None:
+        self.signal = signal.Signals(signum).name
+        self.signum = signum
+        super().__init__(self.signal)
+
+
+@contextmanager
+def stop_on_signals() -> Iterator[None]:
+    """Turn SIGTERM and SIGINT into `Stopped` for the duration (a plain SIGTERM would end the
+    process without unwinding, leaving the recording unfinished)."""
+    def stop(signum: int, frame: object) -> None:
+        raise Stopped(signum)
+
+    previous = {s: signal.signal(s, stop) for s in (signal.SIGTERM, signal.SIGINT)}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
+@contextmanager
+def recording(sc: Scenario, text: str, template: str | None) -> Iterator[list[Any]]:
+    """The observers `simulate` needs to record to `template` (none if it is None); the file is
+    finished whatever happens, with the reason the run ended in its end record."""
+    if template is None:
+        yield []
+        return
+    from ncs import design
+    from ncs.record import Recorder, resolve_path
+
+    try:
+        path = resolve_path(template, sc.name, sc.seed)
+        rec = Recorder(path, design.build(sc), text)
+    except (ValueError, OSError) as exc:
+        raise ScenarioError(f"record: cannot record to {template!r}: {exc}") from None
+    try:
+        yield [rec.observe]
+    except Stopped as exc:
+        rec.close(f"stopped by {exc.signal} at tick {rec.ticks}")
+        click.echo(f"{exc.signal}: stopped at tick {rec.ticks}; recording finished: {path}", err=True)
+        sys.exit(128 + exc.signum)
+    except BaseException as exc:
+        rec.close(f"{type(exc).__name__} at tick {rec.ticks}: {exc}")
+        raise
+    else:
+        rec.close()
+        click.echo(f"recorded {rec.ticks} ticks to {path}", err=True)
+
+
+def _fail(message: str) -> None:
+    click.echo(f"error: {message}", err=True)
+    sys.exit(2)
+
+
+@click.command()
+@click.argument("mcap_file", type=click.Path(dir_okay=False))
+@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
+@click.option("--plots", "plots_dir", type=click.Path(file_okay=False), default=None,
+              help="Write PNG figures (Fig. simrespand (a)-(c), delay and packet-size histograms) here.")
+def analyze(mcap_file: str, as_json: bool, plots_dir: str | None) -> None:
+    """Hold a recorded run against the paper, from the MCAP file alone."""
+    from ncs.analysis import analyze as run_analysis
+    from ncs.analysis import format_analysis, to_dict
+    from ncs.record import RecordingError
+
+    try:
+        a = run_analysis(mcap_file)
+    except (RecordingError, ScenarioError) as exc:
+        _fail(str(exc))
+    written: list[Path] = []
+    if plots_dir is not None:
+        from ncs.plots import run_figures
+
+        written = run_figures(a, plots_dir)
+    if as_json:
+        click.echo(json.dumps({**to_dict(a), "plots": [str(p) for p in written]}, indent=2))
+    else:
+        click.echo(format_analysis(a))
+        for p in written:
+            click.echo(f"wrote {p}")
+
+
+@click.command()
+@click.argument("scenario_file", type=click.Path(dir_okay=False))
+@click.option("--set", "assignments", multiple=True, metavar="KEY=START:STOP:N|KEY=VALUE",
+              help="An axis of the grid (N values, ends included) or a fixed override (repeatable).")
+@click.option("--seeds", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Runs per grid point, seeds scenario.seed, scenario.seed + 1, ...")
+@click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Worker processes.")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
+              help="Output folder [default: runs/sweep-NAME-STAMP].")
+@click.option("--no-record", is_flag=True, help="Skip the per-run MCAP files (tables and plot only).")
+@click.option("--json", "as_json", is_flag=True, help="Print the points as JSON instead of a table.")
+def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: int, out_dir: str | None,
+          no_record: bool, as_json: bool) -> None:
+    """Run a scenario over a grid and seeds; CSV + JSON table and the R_s-vs-gamma figure."""
+    import tomllib
+
+    from ncs import scenario
+    from ncs import sweep as sw
+
+    try:
+        text = Path(scenario_file).read_text()
+        data = tomllib.loads(text)
+        axes, fixed = [], []
+        for a in assignments:
+            axis = sw.parse_axis(a)
+            if axis is None:
+                fixed.append(a)
+            else:
+                axes.append(axis)
+        if not axes:
+            raise ScenarioError("sweep: give at least one axis, e.g. --set channel.gamma=0.01:0.2:20")
+        data = scenario.apply_overrides(data, fixed)
+        base = scenario.from_dict(data, scenario_file)
+        out = Path(out_dir or f"runs/sweep-{base.name}-{datetime.now().strftime('%Y%m%d-%H%M%S')}")
+        tasks = sw.tasks_for(data, text, axes, seeds, None if no_record else out / "runs")
+        for task in {t.point: t for t in tasks}.values():
+            sw.scenario_of(task)  # every grid point validates before any run starts
+    except OSError as exc:
+        _fail(f"{scenario_file}: cannot read the scenario ({exc.strerror})")
+    except (ScenarioError, tomllib.TOMLDecodeError) as exc:
+        _fail(str(exc))
+    keys = [a.key for a in axes]
+    from tqdm import tqdm
+
+    with tqdm(total=len(tasks), desc="sweep", unit="run", disable=None, file=sys.stderr) as bar:
+        result = sw.sweep(tasks, keys, jobs, bar.update)
+    meta = {"scenario": base.name, "file": scenario_file, "axes": {a.key: list(a.values) for a in axes},
+            "fixed": fixed, "seeds": seeds, "jobs": jobs, "duration": base.duration}
+    csv_path, json_path = sw.write_tables(result, out, meta)
+    figures = _figures(result.points, keys, out, f"{base.name}: {seeds} seed(s) x {base.duration:g} s per point")
+    if as_json:
+        click.echo(json.dumps({"points": result.points, "wall_seconds": result.wall_seconds,
+                               "files": [str(p) for p in (csv_path, json_path, *figures)]}, indent=2))
+    else:
+        click.echo(sw.format_points(result.points, keys))
+        click.echo(f"{len(result.rows)} runs in {result.wall_seconds:.3g} s with {jobs} job(s); wrote "
+                   + ", ".join(str(p) for p in (csv_path, json_path, *figures)))
+
+
+def _figures(points: list[dict[str, Any]], keys: list[str], out: Path, title: str) -> list[Path]:
+    """R_s against the first axis: one figure, or one per combination of the other axes' values."""
+    from ncs.plots import rate_vs_key
+
+    groups: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
+    for p in points:
+        groups.setdefault(tuple(p[k] for k in keys[1:]), []).append(p)
+    figures = []
+    for others, group in groups.items():
+        label = "".join(f"-{k.rsplit('.', 1)[-1]}{v:.6g}" for k, v in zip(keys[1:], others))
+        where = "".join(f", {k} = {v:.6g}" for k, v in zip(keys[1:], others))
+        figures.append(rate_vs_key(sorted(group, key=lambda p: p[keys[0]]), keys[0],
+                                   out / f"rate_vs_{keys[0].rsplit('.', 1)[-1]}{label}.png", title + where))
+    return figures
