@@ -70,6 +70,9 @@ def analyze(path: str | Path) -> Analysis:
     for tick in ticks:
         monitor.observe(tick.tick, tick.frames)
         _collect(series, in_flight, tick.tick, tick.frames, dt, header)
+    if rec.ticks == 0:
+        why = "it was cut before its first chunk was written" if rec.cut else "the run recorded no tick"
+        raise record.RecordingError(f"{rec.path}: holds no whole tick ({why}); nothing to analyze")
     summary = run_summary(design, monitor)
     return Analysis(rec, design, summary, series, _guarantees(design, summary, series),
                     time.perf_counter() - start)

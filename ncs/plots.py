@@ -51,7 +51,7 @@ def _error(a: Analysis, path: Path) -> Path:
     """(a): z of each channel mode with the threshold +-J, the Lemma's bound, sends and receptions."""
     plt = _pyplot()
     modes = a.summary["modes"]
-    fig, axes = plt.subplots(len(modes) or 1, 1, figsize=(8, 3.2 * max(1, len(modes))), squeeze=False)
+    fig, axes = plt.subplots(len(modes) or 1, 1, figsize=(10, 3.4 * max(1, len(modes))), squeeze=False)
     for ax, m, ms in zip(axes[:, 0], modes, a.series.modes):
         t = _times(a, len(ms.z))
         ax.plot(t, ms.z, lw=0.8, color="C0", label="z(t_k) = s - s^")
@@ -61,12 +61,14 @@ def _error(a: Analysis, path: Path) -> Path:
                        label="+-rho0 J (after a jump)" if sign > 0 else None)
             ax.axhline(sign * m["z_bound"], color="0.4", ls="-.", lw=1,
                        label="+-bound of Lemma lem:uperboundz" if sign > 0 else None)
-        ax.plot([t_s for _, t_s, _ in ms.sent], [0.0] * len(ms.sent), "|", color="k", ms=8, label="packet sent (t_s)")
-        ax.plot([k * a.dt for k, _ in ms.received], [z for _, z in ms.received], ".", color="C1", ms=4,
-                label="z(t_c+) at reception")
+        # a packet encodes z(t_s) = +-J: mark it there, with the sign the sensor saw
+        ax.plot([t_s for _, t_s, _ in ms.sent], [math.copysign(m["J"], ms.z[k]) for k, _, _ in ms.sent],
+                "v", color="k", ms=5, label="packet sent (t_s, +-J)")
+        ax.plot([k * a.dt for k, _ in ms.received], [z for _, z in ms.received], ".", color="C1", ms=5,
+                label="z(t_c+) after the jump")
         ax.set_xlabel("time t (s)")
         ax.set_ylabel(f"z of mode {m['mode']} (lambda {m['eigenvalue']:.4g})")
-        ax.legend(loc="upper right", fontsize=7, ncol=2)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7)
     axes[0, 0].set_title(f"(a) estimation error of each channel mode; {_title(a)}", fontsize=9)
     return _save(fig, path)
 
@@ -121,13 +123,19 @@ def _delays(a: Analysis, path: Path) -> Path:
 def _packet_sizes(a: Analysis, path: Path) -> Path:
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6, 3.6))
-    width = 0.8 / max(1, len(a.series.modes))
+    n = max(1, len(a.series.modes))
+    width = 0.8 / n
+    sizes_seen: list[int] = []
     for i, (m, ms) in enumerate(zip(a.summary["modes"], a.series.modes)):
         sizes: dict[int, int] = {}
         for _, _, g in ms.sent:
             sizes[g] = sizes.get(g, 0) + 1
-        ax.bar([g + i * width for g in sizes], list(sizes.values()), width=width, label=f"mode {m['mode']} sent")
-        ax.axvline(m["g"], color="C3", ls="--", label=f"mode {m['mode']} design g (eq. efkfek)")
+        sizes_seen += [*sizes, m["g"]]
+        ax.bar([g + (i - (n - 1) / 2) * width for g in sizes], list(sizes.values()), width=width,
+               color=f"C{i}", label=f"mode {m['mode']}: packets sent")
+        ax.axvline(m["g"], color="k", ls="--", label=f"mode {m['mode']}: design g (eq. efkfek)")
+    ax.set_xlim(min(sizes_seen, default=1) - 1.5, max(sizes_seen, default=1) + 1.5)
+    ax.xaxis.get_major_locator().set_params(integer=True)
     ax.set_xlabel("packet size g (bits)")
     ax.set_ylabel("packets")
     ax.set_title(f"packet sizes; {_title(a)}", fontsize=9)

@@ -1,0 +1,138 @@
+"""The recorder: exact replay, schemas, the mcap library's readers, chunks bounded in time, cut files."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from mcap.reader import NonSeekingReader, make_reader
+
+from conftest import PENDULUM, ncs
+from ncs import record
+from ncs.analysis import analyze, file_status
+
+
+def test_replay_gives_the_runs_summary_exactly(pendulum_run):
+    summary, path = pendulum_run
+    a = analyze(path)
+    assert a.summary == summary  # every number, not just R_s, packets and digest
+    assert (a.summary["R_s"], a.summary["packets"], a.summary["digest"]) == \
+        (summary["R_s"], summary["packets"], summary["digest"])
+    assert not a.recording.cut and a.recording.end["complete"] == "true"
+
+
+def test_every_channel_has_a_json_schema_and_the_seeking_reader_opens_the_file(pendulum_run):
+    _, path = pendulum_run
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics is not None
+        assert {c.topic for c in summary.channels.values()} == set(record.TOPICS)
+        for channel in summary.channels.values():
+            schema = summary.schemas[channel.schema_id]
+            assert channel.message_encoding == "json" and schema.encoding == "jsonschema"
+            assert json.loads(schema.data)["type"] == "object"
+        counts = {}
+        for schema, channel, message in reader.iter_messages():
+            fields = json.loads(schema.data)["required"]
+            assert set(json.loads(message.data)) == set(fields), channel.topic
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+        assert counts == {summary.channels[c].topic: n for c, n in summary.statistics.channel_message_counts.items()}
+        names = {m.name for m in reader.iter_metadata()}
+        assert {"ncs.run", "ncs.scenario", "ncs.versions", "ncs.design", "ncs.end"} <= names
+
+
+def test_the_non_seeking_reader_reads_every_message(pendulum_run):
+    _, path = pendulum_run
+    with open(path, "rb") as f:
+        n = sum(1 for _ in NonSeekingReader(f).iter_messages(log_time_order=False))
+    assert n == analyze(path).recording.messages
+
+
+def test_log_time_is_virtual_time_and_chunks_span_at_most_half_a_second(pendulum_run):
+    summary, path = pendulum_run
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        for _, _, message in reader.iter_messages(topics=["/plant/state"]):
+            assert message.log_time == json.loads(message.data)["tick"] * 5_000_000  # dt = 0.005 s
+        chunks = reader.get_summary().chunk_indexes
+    assert len(chunks) >= summary["ticks"] // 100
+    assert max(c.message_end_time - c.message_start_time for c in chunks) < 0.5e9
+
+
+def test_metadata_carry_the_scenario_and_design(pendulum_run):
+    _, path = pendulum_run
+    rec, ticks = record.read(path)
+    assert sum(1 for _ in ticks) == rec.ticks
+    assert rec.metadata["ncs.scenario"]["toml"] == PENDULUM.read_text()
+    assert rec.scenario_json["duration"] == 10.0  # the override, resolved
+    assert json.loads(rec.metadata["ncs.design"]["json"])["modes"][0]["g"] >= 1
+    assert rec.metadata["ncs.versions"]["mcap"] == "1.6.0"
+
+
+@pytest.mark.parametrize("keep", [0.2, 0.4, 0.6, 0.9, 0.999])
+def test_a_file_cut_anywhere_reads_cleanly_up_to_the_damage(pendulum_run, tmp_path, keep):
+    summary, path = pendulum_run
+    data = path.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: int(len(data) * keep)])
+    a = analyze(cut)
+    assert a.recording.cut
+    # a cut in the summary section (after the end record) loses no tick, but is still a cut
+    assert 0 < a.recording.ticks <= summary["ticks"]
+    assert a.recording.ticks < summary["ticks"] or keep > 0.95
+    assert file_status(a)["note"].startswith("file cut")
+
+
+def test_a_file_cut_before_its_first_tick_says_so(pendulum_run, tmp_path):
+    _, path = pendulum_run
+    cut = tmp_path / "early.mcap"
+    cut.write_bytes(path.read_bytes()[:8000])  # the metadata only
+    with pytest.raises(record.RecordingError, match="no whole tick.*cut before its first chunk"):
+        analyze(cut)
+
+
+def test_a_file_that_is_not_a_recording_is_refused_with_its_name(tmp_path):
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(b"not an mcap file at all")
+    with pytest.raises(record.RecordingError, match="bad.mcap"):
+        analyze(bad)
+
+
+def test_close_is_idempotent_and_an_exception_is_named_in_the_end_record(tmp_path):
+    from ncs import design, scenario
+    from ncs.run import simulate
+
+    sc, text = scenario.load(PENDULUM, ["duration=1"])
+    path = tmp_path / "x.mcap"
+
+    def fail_at_tick_50(tick, frames):
+        if tick == 50:
+            raise RuntimeError("disk on fire")
+
+    with pytest.raises(RuntimeError):
+        with record.Recorder(path, design.build(sc), text) as rec:
+            simulate(sc, [rec.observe, fail_at_tick_50])
+    rec.close()
+    rec2, ticks = record.read(path)
+    assert sum(1 for _ in ticks) == 51 and not rec2.cut
+    assert rec2.end["complete"] == "false" and "disk on fire" in rec2.end["reason"]
+
+
+def test_record_path_placeholders():
+    p = record.resolve_path("runs/{name}-{seed}-{stamp}.mcap", "pendulum", 3)
+    assert p.name.startswith("pendulum-3-") and p.suffix == ".mcap"
+    with pytest.raises(ValueError, match="placeholder"):
+        record.resolve_path("runs/{nope}.mcap", "pendulum", 3)
+
+
+def test_sim_cli_records_and_analyze_cli_reports_the_same_numbers(tmp_path):
+    out = tmp_path / "run-{name}.mcap"
+    sim = json.loads(ncs("sim", str(PENDULUM), "--json", "--record", str(out)).stdout)
+    path = tmp_path / "run-pendulum.mcap"
+    result = json.loads(ncs("analyze", str(path), "--json").stdout)
+    s = result["summary"]
+    assert (s["R_s"], s["packets"], s["digest"]) == (sim["R_s"], sim["packets"], sim["digest"])
+    assert result["file"]["cut"] is False
+    text = ncs("analyze", str(path)).stdout
+    assert f"digest {sim['digest']}" in text and "complete: 1000 ticks" in text
