@@ -42,13 +42,13 @@ def main() -> None:
 def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_path: str | None) -> None:
     """Run every role in one process (in-memory transport) and print the summary."""
     from ncs import scenario
-    from ncs.cli_record import recording, stop_on_signals
+    from ncs.cli_record import recording
     from ncs.report import format_summary
     from ncs.run import simulate
 
     try:
         sc, text = scenario.load(scenario_file, list(overrides))
-        with stop_on_signals(), recording(sc, text, record_path or sc.record.mcap) as observers:
+        with recording(sc, text, record_path or sc.record.mcap) as observers:
             result = simulate(sc, observers)
     except (ScenarioError, RunError) as exc:
         _fail(str(exc))

@@ -26,25 +26,39 @@ class Stopped(KeyboardInterrupt):
         super().__init__(self.signal)
 
 
-@contextmanager
-def stop_on_signals() -> Iterator[None]:
-    """Turn SIGTERM and SIGINT into `Stopped` for the duration (a plain SIGTERM would end the
-    process without unwinding, leaving the recording unfinished)."""
-    def stop(signum: int, frame: object) -> None:
-        raise Stopped(signum)
+class StopOnSignals:
+    """SIGTERM and SIGINT end a run at the next tick boundary, never in the middle of writing a
+    tick or a chunk: the handler only notes the signal and `check`, an observer that runs after
+    the recorder, raises `Stopped`. A second signal raises at once, for a run that no longer ticks.
+    (Python's default SIGTERM ends the process without unwinding, leaving the file unfinished.)"""
 
-    previous = {s: signal.signal(s, stop) for s in (signal.SIGTERM, signal.SIGINT)}
-    try:
-        yield
-    finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
+    def __init__(self) -> None:
+        self.signum: int | None = None
+
+    def _note(self, signum: int, frame: object) -> None:
+        if self.signum is not None:
+            raise Stopped(signum)
+        self.signum = signum
+
+    def check(self, tick: int, frames: dict[str, object]) -> None:
+        if self.signum is not None:
+            raise Stopped(self.signum)
+
+    @contextmanager
+    def installed(self) -> Iterator[StopOnSignals]:
+        previous = {s: signal.signal(s, self._note) for s in (signal.SIGTERM, signal.SIGINT)}
+        try:
+            yield self
+        finally:
+            for s, handler in previous.items():
+                signal.signal(s, handler)
 
 
 @contextmanager
 def recording(sc: Scenario, text: str, template: str | None) -> Iterator[list[Any]]:
-    """The observers `simulate` needs to record to `template` (none if it is None); the file is
-    finished whatever happens, with the reason the run ended in its end record."""
+    """The observers `simulate` needs to record to `template` (none if it is None). The file is
+    finished whatever happens, with the reason the run ended in its end record; SIGTERM and
+    SIGINT stop the run, finish the file and exit with 128 + the signal number."""
     if template is None:
         yield []
         return
@@ -57,7 +71,8 @@ def recording(sc: Scenario, text: str, template: str | None) -> Iterator[list[An
     except (ValueError, OSError) as exc:
         raise ScenarioError(f"record: cannot record to {template!r}: {exc}") from None
     try:
-        yield [rec.observe]
+        with StopOnSignals().installed() as stop:
+            yield [rec.observe, stop.check]
     except Stopped as exc:
         rec.close(f"stopped by {exc.signal} at tick {rec.ticks}")
         click.echo(f"{exc.signal}: stopped at tick {rec.ticks}; recording finished: {path}", err=True)
@@ -156,10 +171,13 @@ def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: in
     figures = _figures(result.points, keys, out, f"{base.name}: {seeds} seed(s) x {base.duration:g} s per point")
     if as_json:
         click.echo(json.dumps({"points": result.points, "wall_seconds": result.wall_seconds,
+                               "cpu_seconds": sum(r["cpu_seconds"] for r in result.rows),
                                "files": [str(p) for p in (csv_path, json_path, *figures)]}, indent=2))
     else:
         click.echo(sw.format_points(result.points, keys))
-        click.echo(f"{len(result.rows)} runs in {result.wall_seconds:.3g} s with {jobs} job(s); wrote "
+        cpu = sum(r["cpu_seconds"] for r in result.rows)
+        click.echo(f"{len(result.rows)} runs in {result.wall_seconds:.3g} s wall with {jobs} job(s) "
+                   f"(the runs used {cpu:.3g} s of CPU); wrote "
                    + ", ".join(str(p) for p in (csv_path, json_path, *figures)))
 
 

@@ -92,12 +92,14 @@ def run_task(task: Task) -> dict[str, Any]:
     from ncs.run import simulate
 
     sc = scenario_of(task)
+    cpu = time.process_time()
     if task.record is None:
         result = simulate(sc)
     else:
         with Recorder(task.record, design_mod.build(sc), task.text) as rec:
             result = simulate(sc, [rec.observe])
-    return row_of(task, result.summary)
+    # CPU time beside the sweep's wall time says what a shared machine's load did to it
+    return {**row_of(task, result.summary), "cpu_seconds": time.process_time() - cpu}
 
 
 def row_of(task: Task, s: dict[str, Any]) -> dict[str, Any]:
