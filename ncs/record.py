@@ -22,6 +22,7 @@ file and writes an end record saying how far the run got; a file without one was
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import platform
@@ -39,6 +40,7 @@ import orjson
 
 from ncs import __version__
 from ncs.design import Design
+from ncs.scenario import Scenario
 from ncs.roles.frames import (ChannelFrame, ControllerFrame, Delivery, Packet, PlantFrame, SensorFrame)
 
 FORMAT = "ncs-mcap-1"  # bump when a topic or field changes meaning
@@ -78,6 +80,20 @@ def versions() -> dict[str, str]:
             found[dist] = pkg_metadata.version(dist)
         except pkg_metadata.PackageNotFoundError:
             found[dist] = "not installed"
+    return found
+
+
+def plant_identity(sc: Scenario) -> dict[str, str]:
+    """The plant's kind and, for a plant loaded from a file (an FMU), that file's SHA-256, so a
+    recording names exactly which model ran."""
+    found = {"kind": sc.plant.kind}
+    source = getattr(sc.plant, "path", None)  # file-backed plant kinds carry a path
+    if source:
+        try:
+            found["sha256"] = hashlib.sha256(Path(source).read_bytes()).hexdigest()
+            found["path"] = str(source)
+        except OSError as exc:
+            found["sha256"] = f"unreadable: {exc.strerror}"
     return found
 
 
@@ -137,6 +153,7 @@ class Recorder:
         self._writer.add_metadata("ncs.scenario", {
             "toml": scenario_text, "resolved_json": json.dumps(sc.model_dump(mode="json"))})
         self._writer.add_metadata("ncs.versions", versions())
+        self._writer.add_metadata("ncs.plant", plant_identity(sc))
         self._writer.add_metadata("ncs.design", {"json": json.dumps(theory_report(design))})
 
     def observe(self, tick: int, frames: dict[str, object]) -> None:

@@ -39,7 +39,7 @@ def test_every_channel_has_a_json_schema_and_the_seeking_reader_opens_the_file(p
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
         assert counts == {summary.channels[c].topic: n for c, n in summary.statistics.channel_message_counts.items()}
         names = {m.name for m in reader.iter_metadata()}
-        assert {"ncs.run", "ncs.scenario", "ncs.versions", "ncs.design", "ncs.end"} <= names
+        assert {"ncs.run", "ncs.scenario", "ncs.versions", "ncs.plant", "ncs.design", "ncs.end"} <= names
 
 
 def test_the_non_seeking_reader_reads_every_message(pendulum_run):
