@@ -43,15 +43,19 @@ def main() -> None:
 
 @main.command()
 @_scenario_options
-def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool) -> None:
+@click.option("--record", "record_path", metavar="PATH", default=None,
+              help="Record the run to MCAP ({name}, {seed}, {stamp} are filled in) [default: record.mcap].")
+def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_path: str | None) -> None:
     """Run every role in one process (in-memory transport) and print the summary."""
     from ncs import scenario
+    from ncs.cli_record import recording
     from ncs.report import format_summary
     from ncs.run import simulate
 
     try:
-        sc, _ = scenario.load(scenario_file, list(overrides))
-        result = simulate(sc)
+        sc, text = scenario.load(scenario_file, list(overrides))
+        with recording(sc, text, record_path or sc.record.mcap) as observers:
+            result = simulate(sc, observers)
     except ScenarioError as exc:
         _fail(_located(scenario_file, exc))
     except RunError as exc:
@@ -107,8 +111,11 @@ def design(scenario_file: str, overrides: tuple[str, ...], as_json: bool, max_er
     _print(report, as_json, format_design)
 
 
-from ncs.cli_net import role, up  # noqa: E402  (registered last: the distributed commands)
+from ncs.cli_net import role, up  # noqa: E402  (registered last: they join `main`)
+from ncs.cli_record import analyze, sweep  # noqa: E402
 
 main.add_command(cli_fmu.fmu)
 main.add_command(up)
 main.add_command(role)
+main.add_command(analyze)
+main.add_command(sweep)

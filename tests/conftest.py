@@ -1,7 +1,9 @@
-"""Shared helpers: load a shipped scenario with overrides, run it in one process."""
+"""Shared helpers: load and run shipped scenarios, a recorded pendulum run, `python -m ncs` as a user would."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -12,6 +14,7 @@ from ncs.run import simulate
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"
+PENDULUM = SCENARIOS / "pendulum.toml"
 
 
 def load(name: str, *overrides: str) -> scenario.Scenario:
@@ -23,6 +26,28 @@ def sim(name: str, *overrides: str) -> dict[str, Any]:
     return simulate(load(name, *overrides)).summary
 
 
+def ncs(*args: str, timeout: float = 120, check: bool = True) -> subprocess.CompletedProcess[str]:
+    """`python -m ncs ARGS` in a child process, bounded by `timeout`."""
+    done = subprocess.run([sys.executable, "-m", "ncs", *args], capture_output=True, text=True,
+                          timeout=timeout, cwd=ROOT)
+    if check and done.returncode != 0:
+        raise AssertionError(f"ncs {' '.join(args)} exited {done.returncode}:\n{done.stderr}")
+    return done
+
+
 @pytest.fixture
 def root() -> Path:
     return ROOT
+
+
+@pytest.fixture(scope="session")
+def pendulum_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict[str, Any], Path]:
+    """The pendulum scenario simulated once with a recorder: (summary the run printed, its MCAP)."""
+    from ncs import design
+    from ncs.record import Recorder
+
+    sc, text = scenario.load(PENDULUM, ["duration=10"])
+    path = tmp_path_factory.mktemp("rec") / "pendulum.mcap"
+    with Recorder(path, design.build(sc), text) as rec:
+        result = simulate(sc, [rec.observe])
+    return result.summary, path
