@@ -108,6 +108,18 @@ def _guarantees(design: Design, summary: dict[str, Any], series: Series) -> list
     out = []
     for cm, m, ms in zip(design.channel_modes, summary["modes"], series.modes):
         label = f"mode {m['mode']}"
+        delays = _guarantee(f"{label}: t_c - t_s <= gamma", sum(d > cm.gamma * (1 + 1e-12) for d in ms.delays),
+                            len(ms.delays), "packets", f"longest {m['max_delay']:.6g} s, gamma {cm.gamma:g} s")
+        if cm.quantizer is not None:  # the periodic baseline: its ranges instead of the trigger's bounds
+            out += [
+                _guarantee(f"{label}: z(t_s) inside the quantizer range at every sample", m["overflows"],
+                           m["packets"], "samples", f"{m['overflows']} outside"),
+                _guarantee(f"{label}: |z| <= e^(A gamma) L + (M/A)(e^(A gamma) - 1)",
+                           sum(abs(z) > m["z_bound"] for z in ms.z), len(ms.z), "ticks",
+                           f"max |z| {m['max_abs_z']:.6g}, bound {m['z_bound']:.6g}"),
+                delays,
+            ]
+            continue
         z_bound, tau = m["z_bound"], m["inter_event_bound"]
         t_s = [t for _, t, _ in ms.sent]
         gaps = [b - a for a, b in zip(t_s, t_s[1:])]
@@ -120,8 +132,7 @@ def _guarantees(design: Design, summary: dict[str, Any], series: Series) -> list
                        f"largest |z(t_c+)|/(rho0 J) {m['max_post_ratio']:.4g}"),
             _guarantee(f"{label}: inter-event time >= Lemma le:mine", sum(g < tau * (1 - 1e-9) for g in gaps),
                        len(gaps), "intervals", f"shortest {_num(m['min_inter_event'])} s, bound {tau:.6g} s"),
-            _guarantee(f"{label}: t_c - t_s <= gamma", sum(d > cm.gamma * (1 + 1e-12) for d in ms.delays),
-                       len(ms.delays), "packets", f"longest {m['max_delay']:.6g} s, gamma {cm.gamma:g} s"),
+            delays,
             _guarantee(f"{label}: R_s <= the bound the run obeys (uppertrig1234 x g, finite T)",
                        int(m["R_s"] > m["R_s_bound_finite"]), 1, "run",
                        f"R_s {m['R_s']:.4g} bit/s, bound {m['R_s_bound_finite']:.4g} bit/s"),

@@ -37,6 +37,7 @@ class ChannelMode:
     mode: Mode
     A: float  # Re(lambda): the paper's A for a real mode, Re(A) for a complex one
     omega: float  # Im(lambda), 0 for a real mode
+    # floats for a real mode, complex numbers for a complex one
     vector: tuple[complex, ...]  # column of P: a jump zbar moves x^ by vector * zbar (2 Re(.) if complex)
     row: tuple[complex, ...]  # row of P^-1: s_i = row . x
     M: float  # the disturbance bound the design uses
@@ -126,8 +127,8 @@ def _periodic_mode(slot: int, mode: Mode, sc: Scenario, M: float, M_true: float,
             f"scheme.bits = {R}: e^(A T) = {math.exp(A * T):.4g} >= 2^R for mode {mode.index + 1}; the ranges grow "
             f"without bound (the data-rate theorem needs R/T > A/ln 2 = {A / math.log(2):.4g} bit/s)")
     quantizer = periodic.Quantizer(A, M, T, R, max(L_star, abs(z0)))
-    row = tuple(complex(c.real) for c in mode.row)
-    vector = tuple(complex(c.real) for c in mode.vector)
+    row = tuple(c.real for c in mode.row)
+    vector = tuple(c.real for c in mode.vector)
     return ChannelMode(slot, mode, A, 0.0, vector, row, M, M_true, 0, math.inf, 0.0, R, R, s.rho0, s.b,
                        sc.channel.gamma, int(round(T / sc.dt)), quantizer)
 
@@ -137,7 +138,7 @@ def _channel_mode(slot: int, mode: Mode, sc: Scenario, M: float, z0: complex) ->
     gamma = sc.channel.gamma
     warnings: list[str] = []
     A = mode.eigenvalue.real
-    row = mode.row if not mode.is_real else tuple(complex(c.real) for c in mode.row)
+    row = mode.row if not mode.is_real else tuple(c.real for c in mode.row)
     M_true = _disturbance_bound(row, M)
     M_design = M_true if s.disturbance_bound == "mode" else M
     if s.kind == "periodic":
@@ -167,7 +168,7 @@ def _channel_mode(slot: int, mode: Mode, sc: Scenario, M: float, z0: complex) ->
         warnings.append(
             f"scheme.packet = {g}: fewer bits than the paper's packet size asks for mode {mode.index + 1} "
             f"({g_paper}); |z(t_c+)| <= rho0 J is no longer guaranteed")
-    vector = mode.vector if not mode.is_real else tuple(complex(c.real) for c in mode.vector)
+    vector = mode.vector if not mode.is_real else tuple(c.real for c in mode.vector)
     return ChannelMode(slot, mode, A, mode.eigenvalue.imag, vector, row, M_design, M_true, lam, J, floor, g,
                        g_paper, s.rho0, s.b, gamma), warnings
 

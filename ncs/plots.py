@@ -56,18 +56,20 @@ def _error(a: Analysis, path: Path) -> Path:
         t = _times(a, len(ms.z))
         ax.plot(t, ms.z, lw=0.8, color="C0", label="z(t_k) = s - s^")
         for sign in (1, -1):
-            ax.axhline(sign * m["J"], color="C3", ls="--", lw=1, label="+-J (trigger)" if sign > 0 else None)
-            ax.axhline(sign * m["rho0"] * m["J"], color="C2", ls=":", lw=1,
-                       label="+-rho0 J (after a jump)" if sign > 0 else None)
+            if math.isfinite(m["J"]):  # the periodic baseline has no threshold
+                ax.axhline(sign * m["J"], color="C3", ls="--", lw=1, label="+-J (trigger)" if sign > 0 else None)
+                ax.axhline(sign * m["rho0"] * m["J"], color="C2", ls=":", lw=1,
+                           label="+-rho0 J (after a jump)" if sign > 0 else None)
             ax.axhline(sign * m["z_bound"], color="0.4", ls="-.", lw=1,
                        label="+-bound of Lemma lem:uperboundz" if sign > 0 else None)
         # a packet encodes z(t_s) = +-J: mark it there, with the sign the sensor saw
-        ax.plot([t_s for _, t_s, _ in ms.sent], [math.copysign(m["J"], ms.z[k]) for k, _, _ in ms.sent],
-                "v", color="k", ms=5, label="packet sent (t_s, +-J)")
+        level = [math.copysign(m["J"], ms.z[k]) if math.isfinite(m["J"]) else ms.z[k] for k, _, _ in ms.sent]
+        ax.plot([t_s for _, t_s, _ in ms.sent], level, "v", color="k", ms=5, label="packet sent (t_s, +-J)")
         ax.plot([k * a.dt for k, _ in ms.received], [z for _, z in ms.received], ".", color="C1", ms=5,
                 label="z(t_c+) after the jump")
         ax.set_xlabel("time t (s)")
-        ax.set_ylabel(f"z of mode {m['mode']} (lambda {m['eigenvalue']:.4g})")
+        ax.set_ylabel(f"{'||z||' if isinstance(m['eigenvalue'], list) else 'z'} of mode {m['mode']} "
+                      f"(lambda {_eigenvalue(m['eigenvalue'])})")
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7)
     axes[0, 0].set_title(f"(a) estimation error of each channel mode; {_title(a)}", fontsize=9)
     return _save(fig, path)
@@ -80,17 +82,24 @@ def _mode(a: Analysis, path: Path) -> Path:
     fig, axes = plt.subplots(len(cms) or 1, 1, figsize=(8, 3.2 * max(1, len(cms))), squeeze=False)
     for ax, cm in zip(axes[:, 0], cms):
         t = _times(a, len(a.series.x))
-        ax.plot(t, [_dot(cm.row, x) for x in a.series.x], lw=1.0, label="s (plant)")
-        ax.plot(t, [_dot(cm.row, x) for x in a.series.xhat], lw=1.0, ls="--", label="s^ (controller, after jumps)")
+        # a complex mode is drawn by its real part
+        ax.plot(t, [_dot(cm.row, x).real for x in a.series.x], lw=1.0, label="s (plant)")
+        ax.plot(t, [_dot(cm.row, x).real for x in a.series.xhat], lw=1.0, ls="--", label="s^ (controller, after jumps)")
         ax.set_xlabel("time t (s)")
-        ax.set_ylabel(f"mode {cm.mode.index + 1} coordinate (lambda {cm.A:.4g})")
+        ax.set_ylabel(f"{'Re ' if cm.is_complex else ''}mode {cm.mode.index + 1} coordinate "
+                      f"(lambda {_eigenvalue(cm.eigenvalue)})")
         ax.legend(loc="upper right", fontsize=8)
     axes[0, 0].set_title(f"(b) unstable mode and its estimate; {_title(a)}", fontsize=9)
     return _save(fig, path)
 
 
-def _dot(row: tuple[float, ...], v: tuple[float, ...]) -> float:
+def _dot(row: tuple[complex, ...], v: tuple[float, ...]) -> complex:
     return sum(r * x for r, x in zip(row, v))
+
+
+def _eigenvalue(value: complex | float | list[float]) -> str:
+    z = complex(*value) if isinstance(value, list) else complex(value)
+    return f"{z.real:.4g}" if z.imag == 0 else f"{z.real:.4g}{z.imag:+.4g}i"
 
 
 def _states(a: Analysis, path: Path) -> Path:

@@ -7,7 +7,7 @@ from typing import Any
 
 from ncs import periodic, theory
 from ncs.design import ChannelMode, Design
-from ncs.roles.monitor import Monitor
+from ncs.roles.monitor import ModeStats, Monitor
 
 
 def mode_theory(cm: ChannelMode) -> list[theory.Bound]:
@@ -17,9 +17,9 @@ def mode_theory(cm: ChannelMode) -> list[theory.Bound]:
         q = cm.quantizer
         L_star = periodic.stationary_range(A, M, q.T, q.R)
         return [
-            theory.Bound("stationary range L*", "periodic", L_star, ""),
-            theory.Bound("estimation error |z|, upper", "periodic", periodic.error_bound(A, M, gamma, max(L_star, q.L0)), ""),
-            theory.Bound("rate R/T", "periodic", q.R / q.T, "bit/s",
+            theory.Bound("stationary range L*", "periodic L*", L_star, ""),
+            theory.Bound("estimation error |z|, upper", "periodic |z|", periodic.error_bound(A, M, gamma, max(L_star, q.L0)), ""),
+            theory.Bound("rate R/T", "periodic R/T", q.R / q.T, "bit/s",
                          (theory.Condition("R/T > A/ln 2 (e^(AT) < 2^R)", math.exp(A * q.T) < 2**q.R),)),
             theory.data_rate_real(A),
         ]
@@ -78,57 +78,74 @@ def _check(name: str, ok: bool, detail: str) -> dict[str, Any]:
     return {"name": name, "ok": ok, "detail": detail}
 
 
+def _common(cm: ChannelMode, st: ModeStats, T: float, z_bound: float, bounds: dict[str, theory.Bound]) -> dict[str, Any]:
+    """What every channel mode reports, whatever its scheme."""
+    return {
+        **_mode_header(cm),
+        "packets": st.packets, "bits": st.bits, "R_s": st.bits / T, "R_tr": st.packets / T,
+        "g_min": st.g_min, "g_mean": st.bits / st.packets if st.packets else 0.0, "g_max": st.g_max,
+        "max_abs_z": st.max_abs_z, "z_bound": z_bound, "receptions": st.receptions,
+        "max_delay": st.max_delay, "delay_ticks": dict(sorted(st.delay_ticks.items())),
+        "theory": {k: b.to_dict() for k, b in bounds.items()},
+    }
+
+
+def _delay_check(cm: ChannelMode, st: ModeStats, label: str) -> dict[str, Any]:
+    return _check(f"{label}: t_c - t_s <= gamma for every packet", st.max_delay <= cm.gamma * (1 + 1e-12),
+                  f"longest {st.max_delay:.6g} s, gamma {cm.gamma:g} s")
+
+
+def _periodic_mode(cm: ChannelMode, st: ModeStats, T: float, label: str) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    assert cm.quantizer is not None
+    bounds = {b.equation: b for b in mode_theory(cm)}
+    z_bound = bounds["periodic |z|"].value
+    mode = {**_common(cm, st, T, z_bound, bounds), "overflows": st.overflows, "period": cm.quantizer.T}
+    return mode, [
+        _check(f"{label}: z(t_s) inside the quantizer range at every sample", st.overflows == 0,
+               f"{st.overflows} of {st.packets} samples outside"),
+        _check(f"{label}: |z| <= e^(A gamma) L + (M/A)(e^(A gamma) - 1)", st.max_abs_z <= z_bound,
+               f"max |z| = {st.max_abs_z:.6g}, bound {z_bound:.6g} (at ticks)"),
+        _delay_check(cm, st, label),
+    ]
+
+
+def _event_mode(cm: ChannelMode, st: ModeStats, T: float, label: str) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    bounds = {b.equation: b for b in mode_theory(cm)}
+    z_bound = bounds["upponz"].value
+    tau = bounds["le:mine"].value
+    R_s = st.bits / T
+    g_sent = st.g_max or cm.g
+    # over a finite run N packets span N - 1 inter-event times, so N <= 1 + T/tau
+    finite = g_sent * (1 / tau + 1 / T)
+    bound_run = theory.sufficient_rate_integer(cm.A, cm.J, cm.M, cm.rho0, g_sent).value
+    mode = {
+        **_common(cm, st, T, z_bound, bounds),
+        "max_post_ratio": st.max_post_ratio, "post_over": st.post_over,
+        "min_inter_event": st.min_inter_event if st.packets > 1 else None, "inter_event_bound": tau,
+        "R_s_bound_run": bound_run, "R_s_bound_finite": finite,
+    }
+    return mode, [
+        _check(f"{label}: |z| <= J e^(A gamma) + (M/A)(e^(A gamma) - 1) (Lemma lem:uperboundz)",
+               st.max_abs_z <= z_bound, f"max |z| = {st.max_abs_z:.6g}, bound {z_bound:.6g} (at ticks)"),
+        _check(f"{label}: |z(t_c+)| <= rho0 J at every reception (eq:jump-upp-suffpart)", st.post_over == 0,
+               f"{st.post_over} of {st.receptions} above, largest ratio {st.max_post_ratio:.4g}"),
+        _check(f"{label}: inter-event time >= Lemma le:mine", st.min_inter_event >= tau * (1 - 1e-9),
+               f"shortest {st.min_inter_event:.6g} s, bound {tau:.6g} s"),
+        _delay_check(cm, st, label),
+        _check(f"{label}: R_s <= the bound the run obeys", R_s <= finite,
+               f"R_s = {R_s:.4g} bit/s; g/tau = {bound_run:.4g}, over T = {T:g} s: {finite:.4g}"),
+    ]
+
+
 def run_summary(design: Design, monitor: Monitor) -> dict[str, Any]:
     sc = design.scenario
     T = monitor.ticks * sc.dt
     modes, checks = [], []
     for cm, st in zip(design.channel_modes, monitor.stats):
-        label = f"mode {cm.mode.index + 1}"
-        bounds = {b.equation if b.equation != "periodic" else b.name: b for b in mode_theory(cm)}
-        z_bound = bounds["estimation error |z|, upper" if cm.quantizer else "upponz"].value
-        tau = theory.inter_event_lower(cm.A, cm.J, cm.M, cm.rho0).value
-        R_s = st.bits / T
-        g_sent = st.g_max or cm.g
-        # over a finite run N packets span N - 1 inter-event times, so N <= 1 + T/tau
-        finite = g_sent * (1 / tau + 1 / T)
-        bound_run = theory.sufficient_rate_integer(cm.A, cm.J, cm.M, cm.rho0, g_sent).value
-        if cm.quantizer is not None:
-            modes.append({**_mode_header(cm), "packets": st.packets, "bits": st.bits, "R_s": R_s,
-                          "R_tr": st.packets / T, "g_min": st.g_min, "g_max": st.g_max,
-                          "g_mean": st.bits / st.packets if st.packets else 0.0,
-                          "max_abs_z": st.max_abs_z, "z_bound": z_bound, "overflows": st.overflows,
-                          "period": cm.quantizer.T, "max_delay": st.max_delay,
-                          "theory": {k: b.to_dict() for k, b in bounds.items()}})
-            checks += [
-                _check(f"{label}: z(t_s) inside the quantizer range at every sample", st.overflows == 0,
-                       f"{st.overflows} of {st.packets} samples outside"),
-                _check(f"{label}: |z| <= e^(A gamma) L + (M/A)(e^(A gamma) - 1)", st.max_abs_z <= z_bound,
-                       f"max |z| = {st.max_abs_z:.6g}, bound {z_bound:.6g} (at ticks)"),
-            ]
-            continue
-        modes.append({
-            **_mode_header(cm),
-            "packets": st.packets, "bits": st.bits, "R_s": R_s, "R_tr": st.packets / T,
-            "g_min": st.g_min, "g_mean": st.bits / st.packets if st.packets else 0.0, "g_max": st.g_max,
-            "max_abs_z": st.max_abs_z, "z_bound": z_bound,
-            "receptions": st.receptions, "max_post_ratio": st.max_post_ratio, "post_over": st.post_over,
-            "min_inter_event": st.min_inter_event if st.packets > 1 else None, "inter_event_bound": tau,
-            "max_delay": st.max_delay, "delay_ticks": dict(sorted(st.delay_ticks.items())),
-            "R_s_bound_run": bound_run, "R_s_bound_finite": finite,
-            "theory": {k: b.to_dict() for k, b in bounds.items()},
-        })
-        checks += [
-            _check(f"{label}: |z| <= J e^(A gamma) + (M/A)(e^(A gamma) - 1) (Lemma lem:uperboundz)",
-                   st.max_abs_z <= z_bound, f"max |z| = {st.max_abs_z:.6g}, bound {z_bound:.6g} (at ticks)"),
-            _check(f"{label}: |z(t_c+)| <= rho0 J at every reception (eq:jump-upp-suffpart)", st.post_over == 0,
-                   f"{st.post_over} of {st.receptions} above, largest ratio {st.max_post_ratio:.4g}"),
-            _check(f"{label}: inter-event time >= Lemma le:mine", st.min_inter_event >= tau * (1 - 1e-9),
-                   f"shortest {st.min_inter_event:.6g} s, bound {tau:.6g} s"),
-            _check(f"{label}: t_c - t_s <= gamma for every packet", st.max_delay <= cm.gamma * (1 + 1e-12),
-                   f"longest {st.max_delay:.6g} s, gamma {cm.gamma:g} s"),
-            _check(f"{label}: R_s <= the bound the run obeys", R_s <= finite,
-                   f"R_s = {R_s:.4g} bit/s; g/tau = {bound_run:.4g}, over T = {T:g} s: {finite:.4g}"),
-        ]
+        describe = _periodic_mode if cm.quantizer is not None else _event_mode
+        mode, mode_checks = describe(cm, st, T, f"mode {cm.mode.index + 1}")
+        modes.append(mode)
+        checks += mode_checks
     bits = sum(st.bits for st in monitor.stats)
     packets = sum(st.packets for st in monitor.stats)
     names = sc.plant.names

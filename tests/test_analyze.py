@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import json
 
-from conftest import PENDULUM, ncs
+import pytest
+
+from conftest import PENDULUM, SCENARIOS, ncs
 from ncs.analysis import analyze, histograms, to_dict
 
 
@@ -58,3 +60,20 @@ def test_plots_are_written(pendulum_run, tmp_path):
 def test_a_missing_file_is_an_error_for_people(tmp_path):
     done = ncs("analyze", str(tmp_path / "none.mcap"), check=False)
     assert done.returncode == 2 and "cannot open the recording" in done.stderr and "Traceback" not in done.stderr
+
+
+@pytest.mark.parametrize("name,sets", [
+    ("complex.toml", ["duration=20"]),
+    ("two-modes.toml", ["duration=20"]),
+    ("pendulum.toml", ["scheme.kind=\"periodic\"", "scheme.period=0.11", "scheme.bits=5"]),
+])
+def test_every_kind_of_run_replays_exactly_and_plots(name, sets, tmp_path):
+    """Complex modes, several modes and the periodic baseline record and analyze like the pendulum."""
+    path = tmp_path / "run.mcap"
+    args = [a for s in sets for a in ("--set", s)]
+    run = json.loads(ncs("sim", str(SCENARIOS / name), "--json", *args, "--record", str(path)).stdout)
+    a = analyze(path)
+    assert json.loads(json.dumps(a.summary)) == run  # as printed: JSON keys are strings
+    assert [g["ok"] for g in a.guarantees] == [c["ok"] for c in run["checks"]]
+    ncs("analyze", str(path), "--plots", str(tmp_path / "plots"))
+    assert len(list((tmp_path / "plots").glob("*.png"))) == 5
