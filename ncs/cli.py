@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import sys
 from collections.abc import Callable
-from typing import Any
+from typing import Any, NoReturn
 
 import click
 
@@ -20,7 +20,7 @@ def _scenario_options(f: Callable[..., Any]) -> Callable[..., Any]:
     return click.argument("scenario_file", type=click.Path(dir_okay=False))(f)
 
 
-def _fail(message: str, code: int = 2) -> None:
+def _fail(message: str, code: int = 2) -> NoReturn:
     click.echo(f"error: {message}", err=True)
     sys.exit(code)
 
@@ -29,6 +29,17 @@ def _located(path: str, exc: ScenarioError) -> str:
     """Rules checked after loading (those that need the plant's modes) name the file too."""
     text = str(exc)
     return text if text.startswith(path) else f"{path}: {text}"
+
+
+def _from_scenario(scenario_file: str, overrides: tuple[str, ...], work: Callable[[Any], dict[str, Any]]) -> dict[str, Any]:
+    """Load and validate the scenario, then `work` on it; a user's mistake ends in one line, exit 2."""
+    from ncs import scenario
+
+    try:
+        sc, _ = scenario.load(scenario_file, list(overrides))
+        return work(sc)
+    except ScenarioError as exc:
+        _fail(_located(scenario_file, exc))
 
 
 def _print(data: dict[str, Any], as_json: bool, text: Callable[[dict[str, Any]], str]) -> None:
@@ -67,30 +78,19 @@ def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_pa
 @_scenario_options
 def theory(scenario_file: str, overrides: tuple[str, ...], as_json: bool) -> None:
     """The paper's bounds for each channel mode of a scenario, with their validity."""
-    from ncs import design, scenario
+    from ncs import design
     from ncs.report import format_theory, theory_report
 
-    try:
-        sc, _ = scenario.load(scenario_file, list(overrides))
-        report = theory_report(design.build(sc))
-    except ScenarioError as exc:
-        _fail(_located(scenario_file, exc))
-    _print(report, as_json, format_theory)
+    _print(_from_scenario(scenario_file, overrides, lambda sc: theory_report(design.build(sc))), as_json, format_theory)
 
 
 @main.command()
 @_scenario_options
 def baseline(scenario_file: str, overrides: tuple[str, ...], as_json: bool) -> None:
     """Event-triggered R_s beside the lowest-rate periodic designs, all run on the same scenario."""
-    from ncs import scenario
     from ncs.baseline import compare, format_comparison
 
-    try:
-        sc, _ = scenario.load(scenario_file, list(overrides))
-        result = compare(sc)
-    except ScenarioError as exc:
-        _fail(_located(scenario_file, exc))
-    _print(result, as_json, format_comparison)
+    _print(_from_scenario(scenario_file, overrides, compare), as_json, format_comparison)
 
 
 @main.command()
@@ -100,14 +100,9 @@ def baseline(scenario_file: str, overrides: tuple[str, ...], as_json: bool) -> N
 @click.option("--no-run", is_flag=True, help="Only search; do not confirm by running.")
 def design(scenario_file: str, overrides: tuple[str, ...], as_json: bool, max_error: float | None, no_run: bool) -> None:
     """Search rho0, b and J for the lowest rate bound at the same error bound, and run both."""
-    from ncs import scenario
     from ncs.optimize import design_report, format_design
 
-    try:
-        sc, _ = scenario.load(scenario_file, list(overrides))
-        report = design_report(sc, max_error, run=not no_run)
-    except ScenarioError as exc:
-        _fail(_located(scenario_file, exc))
+    report = _from_scenario(scenario_file, overrides, lambda sc: design_report(sc, max_error, run=not no_run))
     _print(report, as_json, format_design)
 
 
