@@ -18,8 +18,10 @@ INPUTS: dict[str, dict[str, int]] = {
     "controller": {"channel": 1},  # what the channel emitted at k-1 is due at k
 }
 
-# an order in which one process can compute a tick: lookahead-0 producers first
-ORDER: tuple[str, ...] = ("plant", "sensor", "channel", "controller")
+# an order in which one process can compute a tick, keeping one frame per role: every lookahead-0
+# producer steps before its consumer, every lookahead-1 producer after it (so when a role steps,
+# the latest frame of each of its producers is exactly the one it must read)
+ORDER: tuple[str, ...] = ("plant", "sensor", "controller", "channel")
 ROLES = ORDER
 
 

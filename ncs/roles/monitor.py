@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import hashlib
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import cast
 
 from ncs.design import ChannelMode, Design
 from ncs.roles.frames import ControllerFrame, PlantFrame, SensorFrame
@@ -47,17 +49,22 @@ class Monitor:
         self._digest = hashlib.sha256()
         self.delivered = 0
 
-    def observe(self, tick: int, frames: dict[str, object]) -> None:
-        plant, sensor, ctrl = frames["plant"], frames["sensor"], frames["controller"]
-        assert isinstance(plant, PlantFrame) and isinstance(sensor, SensorFrame) and isinstance(ctrl, ControllerFrame)
+    def observe(self, tick: int, frames: Mapping[str, object]) -> None:
+        plant = cast(PlantFrame, frames["plant"])
+        sensor = cast(SensorFrame, frames["sensor"])
+        ctrl = cast(ControllerFrame, frames["controller"])
         self.ticks = tick + 1
-        x = plant.x
-        self.final_x = x
+        x = self.final_x = plant.x
         self.max_abs_x = list(map(max, self.max_abs_x, map(abs, x)))
         stats = self.stats
-        for s, z in enumerate(sensor.z):
-            if abs(z) > stats[s].max_abs_z:
-                stats[s].max_abs_z = abs(z)
+        for st, z in zip(stats, sensor.z):
+            if abs(z) > st.max_abs_z:
+                st.max_abs_z = abs(z)
+        if sensor.z_post or sensor.packets or ctrl.received:  # most ticks: nothing happened
+            self._events(tick, sensor, ctrl)
+
+    def _events(self, tick: int, sensor: SensorFrame, ctrl: ControllerFrame) -> None:
+        stats = self.stats
         for s, z_post in sensor.z_post:
             self._reception(stats[s], self._modes[s], z_post)
         for p in sensor.packets:

@@ -4,18 +4,19 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 
-from ncs.dataflow import INPUTS, ORDER, Role
+from ncs.dataflow import ORDER, Role
 
 Observer = Callable[[int, dict[str, object]], None]
 
 
 def run(roles: Mapping[str, Role], ticks: int, observe: Observer) -> None:
-    """Step every role through ticks 0 .. ticks-1 in dataflow order; `observe` sees each tick's frames."""
-    plan = [(name, roles[name].step, tuple(INPUTS[name].items())) for name in ORDER]
-    previous: dict[str, object] = {}
+    """Step every role through ticks 0 .. ticks-1 in dataflow order; `observe` sees each tick's frames.
+
+    One dict holds each role's latest frame: stepping in ORDER, that is exactly the frame of tick
+    k - L for every input with lookahead L (None before the first), so no per-role inputs are built."""
+    plan = [(name, roles[name].step) for name in ORDER]
+    latest: dict[str, object] = dict.fromkeys(ORDER)
     for tick in range(ticks):
-        current: dict[str, object] = {}
-        for name, step, deps in plan:
-            current[name] = step(tick, {src: (current if lag == 0 else previous).get(src) for src, lag in deps})
-        observe(tick, current)
-        previous = current
+        for name, step in plan:
+            latest[name] = step(tick, latest)
+        observe(tick, dict(latest))
