@@ -100,7 +100,7 @@ class Launcher:
                         self._spawn(role)
                 self._tell_remote()
                 self._wait_ready()
-                started = time.monotonic()
+                started, cpu = time.monotonic(), time.process_time()
                 t0 = time.time() + REALTIME_LEAD if self.scenario.clock.mode == "realtime" else None
                 zt.put_json(self._ctl, {"run": self.run_id, "cmd": "go", "t0": t0})
                 if self.options.on_start is not None:
@@ -108,6 +108,8 @@ class Launcher:
                 summary = self._watch(started)
                 elapsed = time.monotonic() - started
                 self._finish()
+                cpu_s = {p.role: float(p.status.get("cpu_s", 0.0)) for p in self.peers.values()}
+                cpu_s["launcher"] = time.process_time() - cpu
             except BaseException:
                 self._stop_everyone()
                 raise
@@ -120,6 +122,7 @@ class Launcher:
         summary["transport"] = {
             "run_id": self.run_id, "router": self.endpoints, "wall_s": elapsed,
             "ticks_per_s": self.scenario.ticks / elapsed if elapsed > 0 else None,
+            "cpu_s": cpu_s,  # CPU seconds of each process from go to done (remote roles: their host's)
             "drops": {p.role: p.status.get("drops", {}) for p in self.peers.values()},
         }
         return LaunchResult(summary, self.run_id)

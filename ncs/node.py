@@ -117,9 +117,10 @@ class Node:
             try:
                 t0 = self._handshake()
                 self.state = "running"
+                cpu = time.process_time()  # every thread of the process, Zenoh's included
                 result = body(t0)
                 self.state = "done"
-                self._send_status(**result)
+                self._send_status(cpu_s=time.process_time() - cpu, **result)
                 self._wait_for("bye")
             finally:
                 self.stop_requested.set()

@@ -34,15 +34,17 @@ def bench_sim(path: str, sets: list[str]) -> float:
     return sc.ticks / (time.perf_counter() - t)
 
 
-def bench_up(path: str, sets: list[str]) -> tuple[float, float]:
-    """(ticks/s from go to summary, total wall s of the command)."""
+def bench_up(path: str, sets: list[str]) -> tuple[float, float, dict[str, float]]:
+    """(ticks/s from go to summary, total wall s of the command, µs of CPU per tick of each process)."""
     args = [sys.executable, "-m", "ncs", "up", path, "--json", *[a for s in sets for a in ("--set", s)]]
     t = time.perf_counter()
     done = subprocess.run(args, capture_output=True, text=True, timeout=600, cwd=ROOT)
     wall = time.perf_counter() - t
     if done.returncode != 0:
         raise SystemExit(f"ncs up failed:\n{done.stderr}")
-    return float(json.loads(done.stdout)["transport"]["ticks_per_s"]), wall
+    summary = json.loads(done.stdout)
+    cpu_per_tick = {p: s / summary["ticks"] * 1e6 for p, s in summary["transport"]["cpu_s"].items()}
+    return float(summary["transport"]["ticks_per_s"]), wall, cpu_per_tick
 
 
 def echo(endpoint: str) -> None:
@@ -114,12 +116,13 @@ def main() -> None:
         echo(args.echo)
         return
     sets = [f"duration={args.duration}"]
-    sims, ups, walls = [], [], []
+    sims, ups, walls, cpus = [], [], [], []
     for _ in range(args.repeat):
         sims.append(bench_sim(args.scenario, sets))
-        rate, wall = bench_up(args.scenario, sets)
+        rate, wall, cpu = bench_up(args.scenario, sets)
         ups.append(rate)
         walls.append(wall)
+        cpus.append(cpu)
     sim, up = statistics.median(sims), statistics.median(ups)
     hop_median, hop_p99 = bench_hop(args.hops)
     ticks = scenario_mod.load(args.scenario, sets)[0].ticks
@@ -127,6 +130,10 @@ def main() -> None:
     print(f"ncs sim: {sim:10,.0f} ticks/s   (runs: {', '.join(f'{v:,.0f}' for v in sims)})")
     print(f"ncs up:  {up:10,.0f} ticks/s   (runs: {', '.join(f'{v:,.0f}' for v in ups)}; "
           f"whole command {statistics.median(walls):.2f} s with start-up)")
+    totals = [sum(c.values()) for c in cpus]
+    print(f"ncs up CPU per tick, all processes, go to done: {statistics.median(totals):.0f} µs   "
+          f"(runs: {', '.join(f'{v:.0f}' for v in totals)}; by process: "
+          + ", ".join(f"{p} {statistics.median(c[p] for c in cpus):.0f}" for p in cpus[0]) + ")")
     print(f"ratio up/sim: {up / sim:.3f}")
     print(f"Zenoh one hop (router <-> client process, half a round trip): median {hop_median:.0f} µs, "
           f"p99 {hop_p99:.0f} µs")
