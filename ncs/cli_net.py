@@ -107,9 +107,13 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
               help="The run's router (`ncs up` prints it).")
 @click.option("--join-timeout", default=10.0, show_default=True, metavar="S",
               help="Seconds to wait for the rest of the run.")
+@click.option("--listen", multiple=True, metavar="ENDPOINT",
+              help="Own endpoint for direct links from other roles (makes this role a Zenoh peer).")
+@click.option("--peer", "peers", multiple=True, metavar="ENDPOINT",
+              help="Another role's --listen endpoint to link to directly (needs --listen).")
 @click.option("--managed", is_flag=True, hidden=True)
 def role(name: str, scenario_file: str, overrides: tuple[str, ...], run_id: str | None, connect: tuple[str, ...],
-         join_timeout: float, managed: bool) -> None:
+         join_timeout: float, listen: tuple[str, ...], peers: tuple[str, ...], managed: bool) -> None:
     """Run one role of a distributed run in this process (the others may be on other hosts)."""
     from ncs import scenario
     from ncs.node import NodeOptions
@@ -117,9 +121,11 @@ def role(name: str, scenario_file: str, overrides: tuple[str, ...], run_id: str 
 
     if run_id is None:
         _fail("--run-id is required: use the one `ncs up` printed")
+    if peers and not listen:
+        _fail("--peer needs --listen: a Zenoh peer without a listener is not heard by the others")
     try:
         sc, text = scenario.load(scenario_file, list(overrides))
-        code = run_role(name, sc, text, NodeOptions(str(run_id), connect, managed, join_timeout))
+        code = run_role(name, sc, text, NodeOptions(str(run_id), connect, managed, join_timeout, listen, peers))
     except (ScenarioError, RunError) as exc:
         _fail(str(exc), 1)
     sys.exit(code)

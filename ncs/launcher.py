@@ -19,7 +19,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import IO, Any
 
-from ncs.dataflow import ORDER
+from ncs.dataflow import INPUTS, ORDER
 from ncs.errors import RunError
 from ncs.node import ROLES, scenario_hash
 from ncs.scenario import Scenario
@@ -87,6 +87,7 @@ class Launcher:
         if unknown:
             raise LaunchError(f"--remote {', '.join(sorted(unknown))}: not a role; the roles are {', '.join(ROLES)}")
         self.peers = {role: _Peer(role) for role in ROLES}
+        self.mesh = {role: f"tcp/127.0.0.1:{zt.free_port()}" for role in ROLES if role not in options.remote}
         self._declared: list[Any] = []
 
     def run(self) -> LaunchResult:
@@ -153,12 +154,25 @@ class Launcher:
             command += ["--set", assignment]
         return command
 
+    def mesh_args(self, role: str) -> list[str]:
+        """A local node's direct links: its own listener, and a link to each earlier local neighbour.
+
+        Frames then take one hop instead of two through the router (the run is latency-bound:
+        every message of the loop waits for the one before). One side of each pair connects, so
+        every pair has one link; remote roles stay clients of the router, which forwards for them."""
+        earlier = [n for n in ROLES[:ROLES.index(role)] if n in self.mesh and n in neighbours(role)]
+        args = ["--listen", self.mesh[role]]
+        for other in earlier:
+            args += ["--peer", self.mesh[other]]
+        return args
+
     def _spawn(self, role: str) -> None:
         peer = self.peers[role]
         peer.stderr = tempfile.TemporaryFile()
         # same process group as the launcher (a test or a shell can end the whole run at once);
         # --managed makes the node ignore Ctrl-C, which the launcher handles for everyone
-        peer.process = subprocess.Popen(self.node_command(role, self.endpoints[0]) + ["--managed"],
+        command = self.node_command(role, self.endpoints[0]) + self.mesh_args(role) + ["--managed"]
+        peer.process = subprocess.Popen(command,
                                         stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                                         stderr=peer.stderr)
 
@@ -290,6 +304,13 @@ class Launcher:
                 time.sleep(0.01)
         for proc in procs:
             proc.wait()
+
+
+def neighbours(role: str) -> set[str]:
+    """The nodes `role` exchanges messages with: its dataflow inputs and readers; the recorder reads all."""
+    if role == "recorder":
+        return set(ORDER)
+    return set(INPUTS[role]) | {c for c, deps in INPUTS.items() if role in deps} | {"recorder"}
 
 
 def _chunk(name: str) -> str:

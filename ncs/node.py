@@ -70,6 +70,8 @@ class NodeOptions:
     connect: tuple[str, ...]
     managed: bool = False  # started by `ncs up`: Ctrl-C is the launcher's, and the node dies with it
     join_timeout: float = 10.0  # s to wait for the rest of the run at start and for "bye" at the end
+    listen: tuple[str, ...] = ()  # own endpoints for direct links (makes the node a Zenoh peer)
+    peers: tuple[str, ...] = ()  # other nodes' endpoints to link to directly (see ncs.launcher, mesh)
 
 
 def scenario_hash(scenario: Scenario) -> str:
@@ -100,9 +102,14 @@ class Node:
 
     def run(self) -> None:
         """The whole life of the node; raises Stopped or RunError, always closes the session."""
-        connect = list(self.options.connect)
-        what = f"role {self.name}: cannot reach the run's router at {', '.join(connect)}"
-        self._session = zt.open_session(zt.config("client", [], connect), what)
+        opts = self.options
+        connect = [*opts.connect, *opts.peers]
+        what = f"role {self.name}: cannot reach the run's router at {', '.join(opts.connect)}"
+        if opts.peers:
+            what += f" or its peers at {', '.join(opts.peers)}"
+        # a peer with a listener takes frames straight from its neighbours; a client, through the router
+        mode = "peer" if opts.listen else "client"
+        self._session = zt.open_session(zt.config(mode, list(opts.listen), connect), what)
         try:
             self._status = self._declare(zt.publisher(self._session, zt.key(self.run_id, self.name, "status")))
             self._ctl = self._declare(zt.fifo_subscriber(self._session, zt.ctl_key(self.run_id)))

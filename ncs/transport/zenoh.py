@@ -27,6 +27,7 @@ from ncs.transport import codec
 if TYPE_CHECKING:
     import zenoh
 
+CONNECT_TIMEOUT = 10.0  # s a peer keeps trying to reach each endpoint it was given at open
 FIFO_CAPACITY = 4096  # frames a role may run ahead of a reader before Zenoh blocks it (congestion: block)
 
 
@@ -73,6 +74,14 @@ def config(mode: str, listen: list[str], connect: list[str]) -> zenoh.Config:
     # one message per tick per edge: send each at once instead of batching (needs QoS off, both ends)
     conf.insert_json5("transport/unicast/lowlatency", "true")
     conf.insert_json5("transport/unicast/qos/enabled", "false")
+    if mode == "peer":
+        # a peer's links are its dataflow neighbours and the router, all started together: keep
+        # trying each for the join time, then fail the open rather than run with a link missing
+        conf.insert_json5("connect/timeout_ms", json.dumps(int(CONNECT_TIMEOUT * 1000)))
+        conf.insert_json5("connect/exit_on_failure", "true")
+        # neighbours open within milliseconds of each other: retry often (the default waits 1 s)
+        conf.insert_json5("connect/retry", json.dumps({"period_init_ms": 20, "period_max_ms": 200,
+                                                       "period_increase_factor": 2}))
     return conf
 
 
