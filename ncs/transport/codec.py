@@ -61,40 +61,45 @@ def _put_bits(out: list[bytes], slot: int, bits: str) -> None:
 
 
 class _Reader:
-    """Bounds-checked reads from one payload; every failure is a MalformedMessage."""
+    """Bounds-checked reads from payload[pos:end]; every failure is a MalformedMessage.
 
-    __slots__ = ("buf", "pos")
+    Bounded by an end index rather than a sliced copy: a bundle's frames are read in place."""
 
-    def __init__(self, buf: bytes, pos: int) -> None:
+    __slots__ = ("buf", "pos", "stop")
+
+    def __init__(self, buf: bytes, pos: int, stop: int) -> None:
         self.buf = buf
         self.pos = pos
+        self.stop = stop
 
     def take(self, s: struct.Struct) -> tuple:
-        if self.pos + s.size > len(self.buf):
-            raise MalformedMessage(f"payload ends at byte {len(self.buf)}, inside a field at byte {self.pos}")
-        values = s.unpack_from(self.buf, self.pos)
-        self.pos += s.size
-        return values
+        pos = self.pos
+        after = pos + s.size
+        if after > self.stop:
+            raise MalformedMessage(f"frame ends at byte {self.stop}, inside a field at byte {pos}")
+        self.pos = after
+        return s.unpack_from(self.buf, pos)
 
     def u16(self) -> int:
         return self.take(_U16)[0]
 
     def vector(self) -> tuple[float, ...]:
-        return self.take(_vec_struct(self.u16()))
+        return self.take(_vec_struct(self.take(_U16)[0]))
 
     def bits(self) -> str:
         n = self.u16()
-        raw = self.buf[self.pos:self.pos + n]
-        if len(raw) != n:
+        pos = self.pos
+        if pos + n > self.stop:
             raise MalformedMessage("payload ends inside a packet's bits")
-        self.pos += n
+        raw = self.buf[pos:pos + n]
+        self.pos = pos + n
         if raw.strip(b"01"):
             raise MalformedMessage("a packet's bits hold characters other than 0 and 1")
         return raw.decode("ascii")
 
     def end(self) -> None:
-        if self.pos != len(self.buf):
-            raise MalformedMessage(f"{len(self.buf) - self.pos} bytes left over after the frame")
+        if self.pos != self.stop:
+            raise MalformedMessage(f"{self.stop - self.pos} bytes left over after the frame")
 
 
 def _plant(f: PlantFrame, out: list[bytes]) -> None:
@@ -189,7 +194,7 @@ def decode_body(kind: int, payload: bytes, offset: int = HEADER_SIZE, end: int |
     read = _READERS.get(kind)
     if read is None:
         raise MalformedMessage(f"kind {kind} is not a role frame")
-    r = _Reader(payload if end is None else payload[:end], offset)
+    r = _Reader(payload, offset, len(payload) if end is None else end)
     try:
         frame = read(r)
     except (struct.error, UnicodeDecodeError) as exc:
@@ -221,14 +226,18 @@ def decode_bundle(payload: bytes, kind: int | None = None) -> tuple[int, list[tu
     bundle, tag, count = header(payload)
     if bundle != BUNDLE:
         raise MalformedMessage(f"kind {bundle} is not a bundle of frames")
-    r = _Reader(payload, HEADER_SIZE)
+    r = _Reader(payload, HEADER_SIZE, len(payload))
     entries = []
     for _ in range(count):
         size, wall = r.take(_ENTRY)
         start, r.pos = r.pos, r.pos + size
         if r.pos > len(payload):
             raise MalformedMessage("payload ends inside a bundled frame")
-        kind_i, tag_i, tick = header(payload[start:r.pos])
+        if size < HEADER_SIZE:
+            raise MalformedMessage(f"a bundled frame of {size} bytes, shorter than a header ({HEADER_SIZE})")
+        magic, kind_i, tag_i, tick = _HEADER.unpack_from(payload, start)  # in place: no copy per frame
+        if magic != MAGIC:
+            raise MalformedMessage(f"a bundled frame starts with {magic:#04x}, not the protocol's {MAGIC:#04x}")
         if tag_i != tag:
             raise MalformedMessage("a bundled frame carries another run's tag")
         if kind is not None and kind_i != kind:
