@@ -19,7 +19,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import IO, Any
 
-from ncs.dataflow import ORDER
+from ncs.dataflow import INPUTS, ORDER
 from ncs.errors import RunError
 from ncs.node import ROLES, scenario_hash
 from ncs.scenario import Scenario
@@ -87,6 +87,7 @@ class Launcher:
         if unknown:
             raise LaunchError(f"--remote {', '.join(sorted(unknown))}: not a role; the roles are {', '.join(ROLES)}")
         self.peers = {role: _Peer(role) for role in ROLES}
+        self.mesh = {role: f"tcp/127.0.0.1:{zt.free_port()}" for role in ROLES if role not in options.remote}
         self._declared: list[Any] = []
 
     def run(self) -> LaunchResult:
@@ -100,7 +101,7 @@ class Launcher:
                         self._spawn(role)
                 self._tell_remote()
                 self._wait_ready()
-                started = time.monotonic()
+                started, cpu = time.monotonic(), time.process_time()
                 t0 = time.time() + REALTIME_LEAD if self.scenario.clock.mode == "realtime" else None
                 zt.put_json(self._ctl, {"run": self.run_id, "cmd": "go", "t0": t0})
                 if self.options.on_start is not None:
@@ -108,6 +109,8 @@ class Launcher:
                 summary = self._watch(started)
                 elapsed = time.monotonic() - started
                 self._finish()
+                cpu_s = {p.role: float(p.status.get("cpu_s", 0.0)) for p in self.peers.values()}
+                cpu_s["launcher"] = time.process_time() - cpu
             except BaseException:
                 self._stop_everyone()
                 raise
@@ -120,6 +123,7 @@ class Launcher:
         summary["transport"] = {
             "run_id": self.run_id, "router": self.endpoints, "wall_s": elapsed,
             "ticks_per_s": self.scenario.ticks / elapsed if elapsed > 0 else None,
+            "cpu_s": cpu_s,  # CPU seconds of each process from go to done (remote roles: their host's)
             "drops": {p.role: p.status.get("drops", {}) for p in self.peers.values()},
         }
         return LaunchResult(summary, self.run_id)
@@ -150,12 +154,25 @@ class Launcher:
             command += ["--set", assignment]
         return command
 
+    def mesh_args(self, role: str) -> list[str]:
+        """A local node's direct links: its own listener, and a link to each earlier local neighbour.
+
+        Frames then take one hop instead of two through the router (the run is latency-bound:
+        every message of the loop waits for the one before). One side of each pair connects, so
+        every pair has one link; remote roles stay clients of the router, which forwards for them."""
+        earlier = [n for n in ROLES[:ROLES.index(role)] if n in self.mesh and n in neighbours(role)]
+        args = ["--listen", self.mesh[role]]
+        for other in earlier:
+            args += ["--peer", self.mesh[other]]
+        return args
+
     def _spawn(self, role: str) -> None:
         peer = self.peers[role]
         peer.stderr = tempfile.TemporaryFile()
         # same process group as the launcher (a test or a shell can end the whole run at once);
         # --managed makes the node ignore Ctrl-C, which the launcher handles for everyone
-        peer.process = subprocess.Popen(self.node_command(role, self.endpoints[0]) + ["--managed"],
+        command = self.node_command(role, self.endpoints[0]) + self.mesh_args(role) + ["--managed"]
+        peer.process = subprocess.Popen(command,
                                         stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                                         stderr=peer.stderr)
 
@@ -287,6 +304,13 @@ class Launcher:
                 time.sleep(0.01)
         for proc in procs:
             proc.wait()
+
+
+def neighbours(role: str) -> set[str]:
+    """The nodes `role` exchanges messages with: its dataflow inputs and readers; the recorder reads all."""
+    if role == "recorder":
+        return set(ORDER)
+    return set(INPUTS[role]) | {c for c, deps in INPUTS.items() if role in deps} | {"recorder"}
 
 
 def _chunk(name: str) -> str:
