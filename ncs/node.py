@@ -428,14 +428,9 @@ def open_mcap_recorder(scenario: Scenario, design: design_mod.Design, text: str)
     """The MCAP writer of `ncs.record` when the scenario asks for a recording, else None."""
     if not scenario.record.mcap:
         return None
-    try:
-        from ncs.record import Recorder  # type: ignore[import-not-found]
-    except ImportError:
-        print("warning: record.mcap is set but this build has no MCAP writer (ncs.record); not recording",
-              file=sys.stderr)
-        return None
-    path = scenario.record.mcap.format(name=scenario.name, stamp=time.strftime("%Y%m%d-%H%M%S"))
-    return Recorder(path, design, text)
+    from ncs.record import Recorder, resolve_path  # lazy: mcap is imported only to record
+
+    return Recorder(resolve_path(scenario.record.mcap, scenario.name, scenario.seed), design, text)
 
 
 def run_node(name: str, scenario: Scenario, scenario_text: str, options: NodeOptions) -> int:

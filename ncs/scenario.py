@@ -279,7 +279,17 @@ class Clock(_Section):
 
 
 class Record(_Section):
-    mcap: str | None = None
+    mcap: str | None = None  # path of the MCAP recording; {name}, {seed} and {stamp} are filled in
+
+    @field_validator("mcap")
+    @classmethod
+    def _placeholders(cls, v: str | None) -> str | None:
+        if v is not None:
+            try:
+                v.format(name="", seed=0, stamp="")
+            except (KeyError, IndexError, ValueError):
+                raise ValueError("unknown or malformed placeholder; the placeholders are {name}, {seed} and {stamp}")
+        return v
 
 
 class Scenario(_Section):

@@ -47,6 +47,7 @@ CASES = [  # (base, key, value, what the one-line error must contain)
     (BASE, "scheme.packet", 0, "scheme.packet = 0: must be \"paper\""),
     (BASE, "dt", 0, "dt = 0: must be a finite number > 0"),
     (BASE, "channel.delay", "fixed", "channel.fixed = (not set): delay = \"fixed\" needs fixed"),
+    (BASE, "record.mcap", "runs/{nme}.mcap", "record.mcap = 'runs/{nme}.mcap': unknown or malformed placeholder"),
     (BASE, "plant.xhat0", [0, 0, 0, 0.5], "plant.xhat0: the initial estimation error of mode 1 is |z(0)|"),
     ({"plant": {"A": [[1.0, 1.0], [0.0, 1.0]], "B": [[0.0], [1.0]], "x0": [0.0, 0.0]},
       "controller": {"K": [[6.0, 5.0]]}}, "name", "jordan", "plant.A: is not diagonalizable"),
