@@ -84,16 +84,14 @@ def versions() -> dict[str, str]:
 
 
 def plant_identity(sc: Scenario) -> dict[str, str]:
-    """The plant's kind and, for a plant loaded from a file (an FMU), that file's SHA-256, so a
-    recording names exactly which model ran."""
+    """The plant's kind and, for an FMU plant, the .fmu file that ran and its SHA-256, so a
+    recording names exactly which model produced it."""
     found = {"kind": sc.plant.kind}
-    source = getattr(sc.plant, "path", None)  # file-backed plant kinds carry a path
-    if source:
-        try:
-            found["sha256"] = hashlib.sha256(Path(source).read_bytes()).hexdigest()
-            found["path"] = str(source)
-        except OSError as exc:
-            found["sha256"] = f"unreadable: {exc.strerror}"
+    if sc.plant.fmu is not None:
+        from ncs.plants import fmu  # lazy: fmpy only for FMU plants
+
+        file = fmu.resolve(sc.plant.fmu.path)  # already built while the scenario was validated
+        found.update(path=sc.plant.fmu.path, file=str(file), sha256=hashlib.sha256(file.read_bytes()).hexdigest())
     return found
 
 

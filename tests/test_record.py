@@ -7,7 +7,7 @@ import json
 import pytest
 from mcap.reader import NonSeekingReader, make_reader
 
-from conftest import PENDULUM, ncs
+from conftest import PENDULUM, SCENARIOS, ncs
 from ncs import record
 from ncs.analysis import analyze, file_status
 
@@ -136,3 +136,16 @@ def test_sim_cli_records_and_analyze_cli_reports_the_same_numbers(tmp_path):
     assert result["file"]["cut"] is False
     text = ncs("analyze", str(path)).stdout
     assert f"digest {sim['digest']}" in text and "complete: 1000 ticks" in text
+
+
+def test_an_fmu_run_names_the_fmu_file_and_its_hash(tmp_path):
+    import hashlib
+
+    from mcap.reader import make_reader
+
+    path = tmp_path / "fmu.mcap"
+    ncs("sim", str(SCENARIOS / "fmu-pendulum.toml"), "--set", "duration=1", "--record", str(path))
+    with path.open("rb") as f:
+        plant = next(m.metadata for m in make_reader(f).iter_metadata() if m.name == "ncs.plant")
+    assert plant["kind"] == "fmu" and plant["path"] == "fmus/pendulum"
+    assert plant["sha256"] == hashlib.sha256(open(plant["file"], "rb").read()).hexdigest()
