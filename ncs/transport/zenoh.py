@@ -16,6 +16,7 @@ and `ncs/<run_id>/launcher/ctl` for go / bye. Other runs' keys are never routed 
 from __future__ import annotations
 
 import json
+import os
 import re
 import socket
 from collections import deque
@@ -28,7 +29,12 @@ if TYPE_CHECKING:
     import zenoh
 
 CONNECT_TIMEOUT = 10.0  # s a peer keeps trying to reach each endpoint it was given at open
-FIFO_CAPACITY = 4096  # frames a role may run ahead of a reader before Zenoh blocks it (congestion: block)
+FIFO_CAPACITY = 4096
+# Zenoh's runtime pools (rx, tx, net, acc, app) all as one pool of one thread: each message of
+# this latency-bound loop otherwise wakes a thread per pool it crosses, and waking threads is
+# most of the kernel's share of a run. Pendulum, 3 runs each: 3,060 -> 3,330 ticks/s, 403 -> 355
+# µs of CPU per tick. Read by Zenoh when a process opens its first session; the environment wins.
+RUNTIME = "(rx: (worker_threads: 1), tx: (handover: rx), net: (handover: rx), acc: (handover: rx), app: (handover: rx))"  # frames a role may run ahead of a reader before Zenoh blocks it (congestion: block)
 
 
 class TransportError(RunError):
@@ -89,6 +95,7 @@ def open_session(conf: zenoh.Config, what: str) -> zenoh.Session:
     """zenoh.open, with a failure said as what could not be opened or reached."""
     import zenoh
 
+    os.environ.setdefault("ZENOH_RUNTIME", RUNTIME)
     try:
         return zenoh.open(conf)
     except zenoh.ZError as exc:
