@@ -354,17 +354,8 @@ class Node:
         return {"summary": summary}
 
     def _take_log(self, sample: zenoh.Sample, queues: dict[str, deque[tuple[int, object, float]]]) -> None:
-        payload = sample.payload.to_bytes()
-        try:
-            kind, tag, _ = codec.header(payload)
-            if tag != self.tag:
-                self.drops.foreign += 1
-                return
-            if kind == codec.STOP:
-                raise zt.Stopped()
-            _, entries = codec.decode_bundle(payload)
-        except codec.MalformedMessage:
-            self.drops.malformed += 1
+        entries = zt.accepted(sample.payload.to_bytes(), self.tag, self.drops)
+        if not entries:
             return
         role = str(sample.key_expr).split("/")[-2]
         queue = queues.get(role)

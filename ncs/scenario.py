@@ -237,20 +237,19 @@ class Scheme(_Section):
     @field_validator("phase_bits", mode="before")
     @classmethod
     def _phase_bits(cls, v: Any) -> int | str:
-        if v == "auto":
-            return v
-        if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 30:
-            raise ValueError('must be "auto" (the smallest lambda eq. loweboundonrho012 admits) or 1 to 30')
-        return v
+        return _word_or_count(v, "auto", 30, '"auto" (the smallest lambda eq. loweboundonrho012 admits)')
 
     @field_validator("packet", mode="before")
     @classmethod
     def _packet(cls, v: Any) -> int | str:
-        if v == "paper":
-            return v
-        if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 62:
-            raise ValueError('must be "paper" (eq. efkfek!!!45hgree) or a whole number of bits from 1 to 62')
-        return v
+        return _word_or_count(v, "paper", 62, '"paper" (eq. efkfek!!!45hgree)')
+
+
+def _word_or_count(v: Any, word: str, most: int, meaning: str) -> int | str:
+    """A setting that is either a keyword or a whole number of bits from 1 to `most`."""
+    if v == word or (isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= most):
+        return v  # type: ignore[no-any-return]
+    raise ValueError(f"must be {meaning} or a whole number of bits from 1 to {most}")
 
 
 class Channel(_Section):

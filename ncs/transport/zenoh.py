@@ -144,6 +144,22 @@ class Drops:
         return {"foreign": self.foreign, "malformed": self.malformed, "stale": self.stale}
 
 
+def accepted(payload: bytes, tag: int, drops: Drops, kind: int | None = None) -> list[tuple[int, object, float]]:
+    """The frames of a message of this run (of `kind`, if given); none, counted in `drops`, for
+    another run's message or a malformed one. A STOP message raises Stopped."""
+    try:
+        message_kind, message_tag, _ = codec.header(payload)
+        if message_tag != tag:
+            drops.foreign += 1
+            return []
+        if message_kind == codec.STOP:
+            raise Stopped()
+        return codec.decode_bundle(payload, kind)[1]
+    except codec.MalformedMessage:
+        drops.malformed += 1
+        return []
+
+
 class Inbox:
     """The frames of one producer, read in tick order by a blocking, pull-style receive.
 
@@ -176,16 +192,7 @@ class Inbox:
             self._drops.stale += 1
 
     def _take(self, payload: bytes) -> None:
-        try:
-            kind, tag, _ = codec.header(payload)
-            if tag != self._tag:
-                self._drops.foreign += 1
-                return
-            if kind == codec.STOP:
-                raise Stopped()
-            self._queue.extend(codec.decode_bundle(payload, self._kind)[1])
-        except codec.MalformedMessage:
-            self._drops.malformed += 1
+        self._queue.extend(accepted(payload, self._tag, self._drops, self._kind))
 
     def undeclare(self) -> None:
         self._sub.undeclare()
