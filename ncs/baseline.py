@@ -14,7 +14,6 @@ from typing import Any
 
 from ncs import design as design_mod
 from ncs import periodic, scenario
-from ncs.errors import ScenarioError
 from ncs.run import simulate
 from ncs.scenario import Scenario
 
@@ -46,15 +45,9 @@ def _lowest_rate(A: float, M: float, gamma: float, dt: float, shortest: int, lon
     return best
 
 
-def _with_scheme(sc: Scenario, **scheme: Any) -> Scenario:
-    data = sc.model_dump()
-    data["scheme"].update(scheme)
-    return scenario.from_dict(data, f"{sc.name} (periodic baseline)")
-
-
 def compare(sc: Scenario, longest_period: float = 2.0) -> dict[str, Any]:
+    cm = design_mod.single_event_mode(design_mod.build(sc), "the baseline comparison")
     event = simulate(sc)
-    (cm,) = _single_mode(event.design)
     shortest = sc.max_delay_ticks + 2
     longest = max(shortest, int(round(longest_period / sc.dt)))
     equal = _lowest_rate(cm.A, cm.M, cm.gamma, sc.dt, shortest, longest, event.summary["modes"][0]["z_bound"])
@@ -66,19 +59,15 @@ def compare(sc: Scenario, longest_period: float = 2.0) -> dict[str, Any]:
         if choice is None:
             rows.append({"design": label, "R_s": None, "note": f"no period up to {longest_period:g} s qualifies"})
             continue
-        run = simulate(_with_scheme(sc, kind="periodic", period=choice.period_ticks * sc.dt, bits=choice.bits))
+        periodic_sc = scenario.with_scheme(sc, f"{sc.name} (periodic baseline)", kind="periodic",
+                                           period=choice.period_ticks * sc.dt, bits=choice.bits)
+        run = simulate(periodic_sc)
         m = run.summary["modes"][0]
         rows.append({"design": label, "period": choice.period_ticks * sc.dt, "bits": choice.bits,
                      "rate": choice.rate, "R_s": run.summary["R_s"], "max_abs_z": m["max_abs_z"],
                      "z_bound": m["z_bound"], "overflows": m["overflows"], "ok": run.summary["ok"]})
     return {"scenario": sc.name, "gamma": sc.channel.gamma, "disturbance": sc.plant.disturbance.kind,
             "duration": sc.duration, "data_rate": cm.A / math.log(2), "rows": rows}
-
-
-def _single_mode(d: design_mod.Design) -> tuple[design_mod.ChannelMode]:
-    if len(d.channel_modes) != 1 or d.channel_modes[0].is_complex:
-        raise ScenarioError("plant.A: the baseline comparison takes a plant with one real unstable mode")
-    return (d.channel_modes[0],)
 
 
 def format_comparison(c: dict[str, Any]) -> str:

@@ -77,6 +77,13 @@ class Design:
         return self.scenario.dt
 
 
+def single_event_mode(d: Design, command: str) -> ChannelMode:
+    """The one real, event-triggered channel mode that `command` works on."""
+    modes = d.channel_modes
+    if len(modes) != 1 or modes[0].is_complex or modes[0].quantizer is not None:
+        raise ScenarioError(f"plant.A: {command} takes an event-triggered plant with one real unstable mode")
+    return modes[0]
+
 
 def worst_vertex(row: tuple[complex, ...]) -> tuple[float, ...]:
     """The corner w of the box |w_j| <= 1 that maximizes |row . w| (sign(row) for a real row)."""
@@ -115,7 +122,8 @@ def _timing_design(mode: Mode, sc: Scenario, M: float, J: float) -> tuple[int, i
     return lam, int(bound.value)
 
 
-def _periodic_mode(slot: int, mode: Mode, sc: Scenario, M: float, M_true: float, z0: float) -> ChannelMode:
+def _periodic_mode(slot: int, mode: Mode, sc: Scenario, M: float, M_true: float, z0: float,
+                   row: tuple[complex, ...]) -> ChannelMode:
     """The baseline's design for one mode: R bits every T, ranges from z(0) and the disturbance."""
     s = sc.scheme
     if not mode.is_real:
@@ -127,7 +135,6 @@ def _periodic_mode(slot: int, mode: Mode, sc: Scenario, M: float, M_true: float,
             f"scheme.bits = {R}: e^(A T) = {math.exp(A * T):.4g} >= 2^R for mode {mode.index + 1}; the ranges grow "
             f"without bound (the data-rate theorem needs R/T > A/ln 2 = {A / math.log(2):.4g} bit/s)")
     quantizer = periodic.Quantizer(A, M, T, R, max(L_star, abs(z0)))
-    row = tuple(c.real for c in mode.row)
     vector = tuple(c.real for c in mode.vector)
     return ChannelMode(slot, mode, A, 0.0, vector, row, M, M_true, 0, math.inf, 0.0, R, R, s.rho0, s.b,
                        sc.channel.gamma, int(round(T / sc.dt)), quantizer)
@@ -142,7 +149,7 @@ def _channel_mode(slot: int, mode: Mode, sc: Scenario, M: float, z0: complex) ->
     M_true = _disturbance_bound(row, M)
     M_design = M_true if s.disturbance_bound == "mode" else M
     if s.kind == "periodic":
-        return _periodic_mode(slot, mode, sc, M_design, M_true, z0.real), warnings
+        return _periodic_mode(slot, mode, sc, M_design, M_true, z0.real, row), warnings
     if s.disturbance_bound == "paper" and M_true > M:
         warnings.append(
             f"scheme.disturbance_bound = \"paper\": mode {mode.index + 1} is designed for M = {M:g}, but its "
@@ -189,14 +196,12 @@ def build(sc: Scenario) -> Design:
         if mode.kind in wanted and mode.eigenvalue.imag >= 0:  # a conjugate pair is one complex mode
             z0 = complex(np.dot(mode.row, error0))
             cm, w = _channel_mode(len(channel_modes), mode, sc, M, z0)
+            if not abs(z0) < cm.J:
+                raise ScenarioError(
+                    f"plant.xhat0: the initial estimation error of mode {cm.mode.index + 1} is |z(0)| = "
+                    f"{abs(z0):.4g}, which must be below J = {cm.J:.4g} (Lemma lem:uperboundz assumes |z(0)| < J)")
             channel_modes.append(cm)
             warnings += w
-    for cm in channel_modes:
-        z0 = complex(np.dot(cm.row, error0))
-        if not abs(z0) < cm.J:
-            raise ScenarioError(
-                f"plant.xhat0: the initial estimation error of mode {cm.mode.index + 1} is |z(0)| = {abs(z0):.4g}, "
-                f"which must be below J = {cm.J:.4g} (Lemma lem:uperboundz assumes |z(0)| < J)")
     if not channel_modes:
         warnings.append("no mode uses the channel (no mode is unstable): nothing will be sent")
     header = math.ceil(math.log2(len(channel_modes))) if len(channel_modes) > 1 else 0

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from ncs import scenario, theory
-from ncs.design import ChannelMode, build
+from ncs.design import ChannelMode, build, single_event_mode
 from ncs.errors import ScenarioError
 from ncs.run import simulate
 from ncs.scenario import Scenario
@@ -55,17 +55,8 @@ def search(cm: ChannelMode, error_limit: float, rho0s: np.ndarray, bs: tuple[flo
     return best if best is not None and math.isfinite(best.rate_bound) else None
 
 
-def _with(sc: Scenario, choice: Choice) -> Scenario:
-    data = sc.model_dump()
-    data["scheme"].update(rho0=choice.rho0, b=choice.b, J=choice.J, packet="paper")
-    return scenario.from_dict(data, f"{sc.name} (designed)")
-
-
 def design_report(sc: Scenario, error_limit: float | None = None, run: bool = True) -> dict[str, Any]:
-    d = build(sc)
-    if len(d.channel_modes) != 1 or d.channel_modes[0].is_complex or d.channel_modes[0].quantizer:
-        raise ScenarioError("plant.A: ncs design searches an event-triggered plant with one real unstable mode")
-    (cm,) = d.channel_modes
+    cm = single_event_mode(build(sc), "ncs design")
     limit = error_limit if error_limit is not None else theory.error_bound(cm.A, cm.J, cm.M, cm.gamma).value
     paper = Choice(cm.rho0, cm.b, cm.J, *rate_bound(cm.A, cm.J, cm.M, cm.rho0, cm.b, cm.gamma))
     best = search(cm, limit, np.round(np.arange(0.01, 0.995, 0.005), 3), (1.0001, 1.001, 1.01, 1.1))
@@ -75,7 +66,8 @@ def design_report(sc: Scenario, error_limit: float | None = None, run: bool = Tr
                               "gamma": cm.gamma, "paper": paper.__dict__, "designed": best.__dict__}
     if run:
         report["paper"]["R_s"] = simulate(sc).summary["R_s"]
-        report["designed"]["R_s"] = simulate(_with(sc, best)).summary["R_s"]
+        report["designed"]["R_s"] = simulate(scenario.with_scheme(sc, f"{sc.name} (designed)", rho0=best.rho0, b=best.b, J=best.J,
+                                                                 packet="paper")).summary["R_s"]
     return report
 
 

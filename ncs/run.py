@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from ncs import design as design_mod
-from ncs.dataflow import Role
+from ncs.dataflow import ORDER, Role
 from ncs.design import Design
 from ncs.plants import disturbance
 from ncs.plants.linear import LinearPlant
@@ -59,7 +59,7 @@ def simulate(scenario: Scenario, observers: Sequence[memory.Observer] = ()) -> S
 
     `observers` (e.g. a recorder) see every tick's frames after the monitor has."""
     design = design_mod.build(scenario)
-    roles = {name: make_role(name, design) for name in ("plant", "sensor", "channel", "controller")}
+    roles = {name: make_role(name, design) for name in ORDER}
     monitor = Monitor(design)
 
     def observe_all(tick: int, frames: dict[str, object]) -> None:

@@ -439,6 +439,13 @@ def from_dict(data: dict[str, Any], source: str = "scenario") -> Scenario:
         raise ScenarioError(f"{source}: " + "\n  ".join(lines)) from None
 
 
+def with_scheme(sc: Scenario, source: str, **settings: Any) -> Scenario:
+    """The scenario with some scheme keys changed, validated again as a whole."""
+    data = sc.model_dump()
+    data["scheme"].update(settings)
+    return from_dict(data, source)
+
+
 def load(path: str | Path, overrides: list[str] | None = None) -> tuple[Scenario, str]:
     """Read and validate a scenario file; returns the scenario and the text it was read from."""
     path = Path(path)

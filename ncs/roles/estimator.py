@@ -15,8 +15,6 @@ from ncs.design import ChannelMode, Design
 from ncs.linmap import compile_dot, compile_matvec
 
 
-
-
 def zbar_periodic(cm: ChannelMode, bits: str, tick: int, dt: float) -> float:
     """The periodic baseline: t_s = jT is the last sample (T exceeds every delay), so
     zbar(t_c) = e^{A (t_c - jT)} times the centre of the quantizer cell."""

@@ -83,15 +83,16 @@ class SensorRole:
         for cm, z_now in zip(self._modes, z):
             s = cm.slot
             if cm.quantizer is not None:  # the periodic baseline samples on its schedule
-                if tick % cm.period == 0:
-                    packet = Packet(s, cm.quantizer.encode(z_now, tick // cm.period), tick * self._dt)
-                    self._in_flight[s] = packet
-                    packets.append(packet)
+                if tick % cm.period != 0:
+                    continue
+                packet = Packet(s, cm.quantizer.encode(z_now, tick // cm.period), tick * self._dt)
             elif self._in_flight[s] is None and abs(z_now) >= cm.J:
                 t_s, z_s = self._trigger(tick, cm, self._z_prev[s], z_now)
                 packet = Packet(s, self._encode(cm, z_s, t_s), t_s)
-                self._in_flight[s] = packet
-                packets.append(packet)
+            else:
+                continue
+            self._in_flight[s] = packet
+            packets.append(packet)
         self._x_prev = x
         self._z_prev = z
         return SensorFrame(tuple(packets), tuple(z) if self._all_real else tuple(map(_reported, z)), tuple(post))
