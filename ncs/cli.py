@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import json
-import sys
 from collections.abc import Callable
-from typing import Any, NoReturn
+from typing import Any
 
 import click
 
 from ncs import __version__, cli_fmu
+from ncs.cli_errors import FAILED, fail, located
 from ncs.errors import RunError, ScenarioError
 
 
@@ -20,17 +20,6 @@ def _scenario_options(f: Callable[..., Any]) -> Callable[..., Any]:
     return click.argument("scenario_file", type=click.Path(dir_okay=False))(f)
 
 
-def _fail(message: str, code: int = 2) -> NoReturn:
-    click.echo(f"error: {message}", err=True)
-    sys.exit(code)
-
-
-def _located(path: str, exc: ScenarioError) -> str:
-    """Rules checked after loading (those that need the plant's modes) name the file too."""
-    text = str(exc)
-    return text if text.startswith(path) else f"{path}: {text}"
-
-
 def _from_scenario(scenario_file: str, overrides: tuple[str, ...], work: Callable[[Any], dict[str, Any]]) -> dict[str, Any]:
     """Load and validate the scenario, then `work` on it; a user's mistake ends in one line, exit 2."""
     from ncs import scenario
@@ -39,7 +28,7 @@ def _from_scenario(scenario_file: str, overrides: tuple[str, ...], work: Callabl
         sc, _ = scenario.load(scenario_file, list(overrides))
         return work(sc)
     except ScenarioError as exc:
-        _fail(_located(scenario_file, exc))
+        fail(located(scenario_file, exc))
 
 
 def _print(data: dict[str, Any], as_json: bool, text: Callable[[dict[str, Any]], str]) -> None:
@@ -68,9 +57,9 @@ def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_pa
         with recording(sc, text, record_path or sc.record.mcap) as observers:
             result = simulate(sc, observers)
     except ScenarioError as exc:
-        _fail(_located(scenario_file, exc))
+        fail(located(scenario_file, exc))
     except RunError as exc:
-        _fail(str(exc))
+        fail(str(exc), FAILED)
     _print(result.summary, as_json, format_summary)
 
 

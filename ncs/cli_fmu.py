@@ -3,19 +3,15 @@
 from __future__ import annotations
 
 import json
-import sys
 import tomllib
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any
 
 import click
 
+from ncs.cli_errors import fail
 from ncs.errors import RunError, ScenarioError
 
-
-def _fail(message: str, code: int = 2) -> NoReturn:
-    click.echo(f"error: {message}", err=True)
-    sys.exit(code)
 
 
 def _scenario_with_fmu(scenario_file: str, fmu_path: str, overrides: tuple[str, ...],
@@ -69,7 +65,7 @@ def build(names: tuple[str, ...]) -> None:
             built = fmu_build.build(name)
             click.echo(f"fmus/{name}: {'built' if built.rebuilt else 'up to date'} {built.path}")
     except RunError as exc:
-        _fail(str(exc))
+        fail(str(exc))
 
 
 @fmu.command()
@@ -92,7 +88,7 @@ def check(fmu_file: str, scenario_file: str, overrides: tuple[str, ...]) -> None
         finally:
             plant.close()
     except (ScenarioError, RunError) as exc:
-        _fail(str(exc))
+        fail(str(exc))
     mapping = sc.plant.fmu
     v = model.variables
     click.echo(f"ok: {fmu_file} (model {model.name}, FMI 2.0 co-simulation) fits {scenario_file}")
@@ -120,7 +116,7 @@ def linearize(fmu_file: str, scenario_file: str, write: bool, overrides: tuple[s
         sc, _ = _scenario_with_fmu(scenario_file, fmu_file, overrides, drop_model=True)
         lin = fmu_plant.linearize(sc.plant)
     except (ScenarioError, RunError) as exc:
-        _fail(str(exc))
+        fail(str(exc))
     A, B = _significant(lin.A), _significant(lin.B)
     eigenvalues = [complex(e) for e in np.linalg.eigvals(np.array(A))]
     result = {"fmu": fmu_file, "x_op": sc.plant.fmu.x_operating, "u_op": sc.plant.fmu.u_operating,

@@ -13,6 +13,7 @@ from typing import Any
 
 import click
 
+from ncs.cli_errors import fail
 from ncs.errors import ScenarioError
 from ncs.scenario import Scenario
 
@@ -85,10 +86,6 @@ def recording(sc: Scenario, text: str, template: str | None) -> Iterator[list[An
         click.echo(f"recorded {rec.ticks} ticks to {path}", err=True)
 
 
-def _fail(message: str) -> None:
-    click.echo(f"error: {message}", err=True)
-    sys.exit(2)
-
 
 @click.command()
 @click.argument("mcap_file", type=click.Path(dir_okay=False))
@@ -104,7 +101,7 @@ def analyze(mcap_file: str, as_json: bool, plots_dir: str | None) -> None:
     try:
         a = run_analysis(mcap_file)
     except (RecordingError, ScenarioError) as exc:
-        _fail(str(exc))
+        fail(str(exc))
     written: list[Path] = []
     if plots_dir is not None:
         from ncs.plots import run_figures
@@ -157,9 +154,9 @@ def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: in
         for task in {t.point: t for t in tasks}.values():
             sw.scenario_of(task)  # every grid point validates before any run starts
     except OSError as exc:
-        _fail(f"{scenario_file}: cannot read the scenario ({exc.strerror})")
+        fail(f"{scenario_file}: cannot read the scenario ({exc.strerror})")
     except (ScenarioError, tomllib.TOMLDecodeError) as exc:
-        _fail(str(exc))
+        fail(str(exc))
     keys = [a.key for a in axes]
     from tqdm import tqdm
 

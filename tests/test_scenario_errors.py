@@ -95,3 +95,11 @@ def test_missing_file_and_bad_toml(tmp_path: Any) -> None:
 def test_bad_override_syntax() -> None:
     with pytest.raises(ScenarioError, match="expected KEY=VALUE"):
         scenario.load(SCENARIOS / "pendulum.toml", ["channel.gamma"])
+
+
+def test_up_and_role_report_a_bad_scenario_like_sim() -> None:
+    """One line naming the file and the key, exit 2: a user's mistake, not a failed run."""
+    for command in (["up"], ["role", "plant", "--run-id", "t-bad"]):
+        result = CliRunner().invoke(main, [*command, str(SCENARIOS / "pendulum.toml"), "--set", "scheme.J=0.01"])
+        assert result.exit_code == 2, result.output
+        assert result.output.startswith(f"error: {SCENARIOS / 'pendulum.toml'}: scheme.J = 0.01: must exceed")
