@@ -108,8 +108,7 @@ def check(fmu_file: str, scenario_file: str, overrides: tuple[str, ...]) -> None
 @click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
 def linearize(fmu_file: str, scenario_file: str, write: bool, overrides: tuple[str, ...], as_json: bool) -> None:
     """A and B of FMU_FILE at SCENARIO_FILE's operating point (plant.fmu.x_op, u_op), numerically."""
-    import numpy as np
-
+    from ncs import exact
     from ncs.plants import fmu as fmu_plant
 
     try:
@@ -118,7 +117,7 @@ def linearize(fmu_file: str, scenario_file: str, write: bool, overrides: tuple[s
     except (ScenarioError, RunError) as exc:
         fail(str(exc))
     A, B = _significant(lin.A), _significant(lin.B)
-    eigenvalues = [complex(e) for e in np.linalg.eigvals(np.array(A))]
+    eigenvalues = exact.eigenvalues(A)
     result = {"fmu": fmu_file, "x_op": sc.plant.fmu.x_operating, "u_op": sc.plant.fmu.u_operating,
               "A": A, "B": B, "eigenvalues": [[e.real, e.imag] for e in eigenvalues],
               "rest_rate": lin.rest_rate, "step": fmu_plant.LINEARIZE_STEP}

@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import math
 
+from ncs import exact
+
 
 def encode_timing(t_s: float, bits: int, b: float, gamma: float) -> str:
     """The timing part of a packet: parity of the interval index, then `bits - 1` bisection bits."""
@@ -87,7 +89,7 @@ def encode_complex(z_s: complex, t_s: float, g: int, phase_bits: int, b: float, 
     """Section V: lambda phase bits, then g - lambda timing bits."""
     if g <= phase_bits:
         raise ValueError(f"a complex packet needs g > lambda (g = {g}, lambda = {phase_bits})")
-    phase = math.atan2(z_s.imag, z_s.real)
+    phase = exact.atan2(z_s.imag, z_s.real)
     return encode_phase(phase, phase_bits) + encode_timing(t_s, g - phase_bits, b, gamma)
 
 

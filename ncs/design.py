@@ -21,8 +21,6 @@ import itertools
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
 from ncs import periodic, theory
 from ncs.errors import ScenarioError
 from ncs.modes import Discrete, ModalForm, Mode, check_closed_loop, decompose, discretize
@@ -182,19 +180,17 @@ def _channel_mode(slot: int, mode: Mode, sc: Scenario, M: float, z0: complex) ->
 
 def build(sc: Scenario) -> Design:
     """All design numbers for a scenario; raises ScenarioError naming the key that makes it invalid."""
-    A = np.array(sc.plant.A, dtype=float)
-    B = np.array(sc.plant.B, dtype=float)
-    K = np.array(sc.controller.K, dtype=float)
+    A, B, K = sc.plant.A, sc.plant.B, sc.controller.K
     check_closed_loop(A, B, K)
     modal = decompose(A)
     wanted = {"unstable"} | ({"marginal"} if sc.scheme.modes == "unstable+marginal" else set())
     M = sc.plant.disturbance.bound
-    error0 = np.array(sc.plant.x0) - np.array(sc.plant.xhat_initial)
+    error0 = [x - xh for x, xh in zip(sc.plant.x0, sc.plant.xhat_initial)]
     channel_modes: list[ChannelMode] = []
     warnings: list[str] = []
     for mode in modal.modes:
         if mode.kind in wanted and mode.eigenvalue.imag >= 0:  # a conjugate pair is one complex mode
-            z0 = complex(np.dot(mode.row, error0))
+            z0 = complex(sum(c * e for c, e in zip(mode.row, error0)))
             cm, w = _channel_mode(len(channel_modes), mode, sc, M, z0)
             if not abs(z0) < cm.J:
                 raise ScenarioError(

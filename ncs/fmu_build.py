@@ -29,8 +29,11 @@ if TYPE_CHECKING:
 ROOT = Path(__file__).resolve().parent.parent
 SOURCES = ROOT / "fmus"
 COMMON = SOURCES / "common"
-CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra",
-          "-Werror=implicit-function-declaration")
+# -ffp-contract=off: gcc fuses a*b+c into one FMA by default where the CPU has it (always on
+# aarch64), which rounds once instead of twice; with it off, and no fast-math, every machine
+# runs the same IEEE-754 operations and the plant integrates to the same bits
+CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math", "-fPIC", "-shared", "-fvisibility=hidden",
+          "-Wall", "-Wextra", "-Werror=implicit-function-declaration")
 CACHE_VARIABLE = "NCS_FMU_CACHE"
 
 

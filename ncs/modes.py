@@ -7,12 +7,13 @@ coordinates s = P^-1 x, and therefore J and the modes' disturbance bounds, are e
 
 from __future__ import annotations
 
+import functools
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
-import numpy as np
-from scipy.linalg import expm
-
+from ncs import exact
 from ncs.errors import ScenarioError
 
 ModeKind = Literal["unstable", "marginal", "stable"]
@@ -39,36 +40,54 @@ class ModalForm:
     condition_number: float
 
 
-def _tolerance(A: np.ndarray) -> float:
-    return 1e-9 * max(1.0, float(np.linalg.norm(A, ord=np.inf)))
+def _tolerance(A: Matrix) -> float:
+    return 1e-9 * max(1.0, max(sum(abs(v) for v in row) for row in A))
 
 
-def decompose(A: np.ndarray) -> ModalForm:
-    """Diagonalize A; raises ScenarioError for a matrix the mode-by-mode scheme cannot handle."""
-    values, vectors = np.linalg.eig(A)
+def decompose(A: Sequence[Sequence[float]]) -> ModalForm:
+    """Diagonalize A; raises ScenarioError for a matrix the mode-by-mode scheme cannot handle.
+
+    Computed at exact.MATRIX_PREC bits and rounded once, so every machine gets the same P and
+    P^-1 to the bit (see ncs.exact)."""
+    return _decompose(exact.freeze(A))
+
+
+@functools.lru_cache(maxsize=16)
+def _decompose(A: Matrix) -> ModalForm:
+    ctx = exact.context()
+    values, vectors = ctx.eig(ctx.matrix(A))
     tol = _tolerance(A)
-    values = np.where(np.abs(values.real) <= tol, 1j * values.imag, values)  # exact 0 real part
-    values = np.where(np.abs(values.imag) <= tol, values.real + 0j, values)
-    condition = float(np.linalg.cond(vectors))
-    if not np.isfinite(condition) or condition > 1e10:
+    cleaned = []
+    for v in values:  # exact 0 real or imaginary parts where the eigen-solver leaves noise
+        v = ctx.mpc(v)
+        cleaned.append(ctx.mpc(0 if abs(v.real) <= tol else v.real, 0 if abs(v.imag) <= tol else v.imag))
+    n = len(cleaned)
+    order = sorted(range(n), key=lambda i: (-cleaned[i].real, -cleaned[i].imag))
+    P = ctx.matrix(n, n)
+    for col, i in enumerate(order):
+        v = [ctx.mpc(vectors[r, i]) for r in range(n)]
+        norm = ctx.sqrt(ctx.fsum(abs(c) ** 2 for c in v))
+        v = [c / norm for c in v]
+        largest = max(abs(c) for c in v)
+        # the first component within rounding of the largest: ties (|v_1| = |v_2|) break by position
+        big = next(r for r, c in enumerate(v) if abs(c) >= largest * (1 - ctx.mpf(2) ** -100))
+        v = [c * (abs(v[big]) / v[big]) for c in v]
+        for r in range(n):
+            P[r, col] = ctx.mpc(v[r].real) if cleaned[i].imag == 0 else v[r]
+    singular = ctx.svd_c(P, compute_uv=False)
+    condition = float(singular[0] / singular[n - 1]) if singular[n - 1] != 0 else math.inf
+    if not math.isfinite(condition) or condition > 1e10:
         raise ScenarioError(
             "plant.A: is not diagonalizable (eigenvector matrix condition number "
             f"{condition:.3g}); the scheme works mode by mode and needs A = P diag(lambda) P^-1")
-    order = sorted(range(len(values)), key=lambda i: (-values[i].real, -values[i].imag))
-    P = np.empty(vectors.shape, dtype=complex)
-    for col, i in enumerate(order):
-        v = vectors[:, i] / np.linalg.norm(vectors[:, i])
-        big = int(np.argmax(np.abs(v)))
-        v = v * (abs(v[big]) / v[big])
-        if values[i].imag == 0:
-            v = v.real + 0j
-        P[:, col] = v
-    Pinv = np.linalg.inv(P)
+    Pinv = ctx.inverse(P)
     modes = []
     for col, i in enumerate(order):
-        lam = complex(values[i])
+        lam = exact.to_complex(ctx, cleaned[i])
         kind: ModeKind = "unstable" if lam.real > 0 else "marginal" if lam.real == 0 else "stable"
-        modes.append(Mode(col, lam, tuple(complex(c) for c in P[:, col]), tuple(complex(c) for c in Pinv[col, :]), kind))
+        vector = tuple(exact.to_complex(ctx, P[r, col]) for r in range(n))
+        row = tuple(exact.to_complex(ctx, Pinv[col, r]) for r in range(n))
+        modes.append(Mode(col, lam, vector, row, kind))
     return ModalForm(tuple(modes), condition)
 
 
@@ -81,25 +100,27 @@ class Discrete:
     Wd: Matrix
 
 
-def discretize(A: np.ndarray, B: np.ndarray, dt: float) -> Discrete:
+def discretize(A: Sequence[Sequence[float]], B: Sequence[Sequence[float]], dt: float) -> Discrete:
     """Exact zero-order hold: expm of [[A, B, I], [0, 0, 0]] dt gives Ad, Bd and Wd at once."""
-    n, m = B.shape
-    big = np.zeros((2 * n + m, 2 * n + m))
-    big[:n, :n] = A
-    big[:n, n:n + m] = B
-    big[:n, n + m:] = np.eye(n)
-    phi = expm(big * dt)
-    return Discrete(_tuples(phi[:n, :n]), _tuples(phi[:n, n:n + m]), _tuples(phi[:n, n + m:]))
+    n, m = len(B), len(B[0])
+    size = 2 * n + m
+    big = [[0.0] * size for _ in range(size)]
+    for i in range(n):
+        for j in range(n):
+            big[i][j] = A[i][j] * dt
+        for j in range(m):
+            big[i][n + j] = B[i][j] * dt
+        big[i][n + m + i] = dt
+    phi = exact.expm(big)
+    return Discrete(tuple(row[:n] for row in phi[:n]), tuple(row[n:n + m] for row in phi[:n]),
+                    tuple(row[n + m:] for row in phi[:n]))
 
 
-def _tuples(M: np.ndarray) -> Matrix:
-    return tuple(tuple(float(v) for v in row) for row in M)
-
-
-def check_closed_loop(A: np.ndarray, B: np.ndarray, K: np.ndarray) -> None:
+def check_closed_loop(A: Sequence[Sequence[float]], B: Sequence[Sequence[float]], K: Sequence[Sequence[float]]) -> None:
     """Proposition practicalstb needs A - BK Hurwitz for u = -K x^ to render the plant ISpS."""
-    eig = np.linalg.eigvals(A - B @ K)
-    worst = eig[np.argmax(eig.real)]
+    BK = exact.matmul(B, K)
+    closed = [[a - bk for a, bk in zip(row_a, row_bk)] for row_a, row_bk in zip(A, BK)]
+    worst = max(exact.eigenvalues(closed), key=lambda e: e.real)
     if worst.real >= 0:
         raise ScenarioError(
             f"controller.K: A - BK has an eigenvalue {complex(worst):.4g} with Re >= 0; u = -K x^ "

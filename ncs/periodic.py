@@ -12,18 +12,18 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from ncs import theory
+from ncs import exact, theory
 
 
 def stationary_range(A: float, M: float, T: float, R: int) -> float:
     """L* = M (e^{AT} - 1)/A / (1 - e^{AT}/2^R), inf when the quantizer cannot keep up."""
-    contraction = math.exp(A * T) / 2**R
+    contraction = exact.exp(A * T) / 2**R
     return math.inf if contraction >= 1 else M * theory.growth(A, T) / (1 - contraction)
 
 
 def error_bound(A: float, M: float, gamma: float, L_max: float) -> float:
     """sup |z|: the largest range grown over the longest delay, before the jump."""
-    return math.exp(A * gamma) * L_max + M * theory.growth(A, gamma)
+    return exact.exp(A * gamma) * L_max + M * theory.growth(A, gamma)
 
 
 @dataclass
@@ -38,7 +38,7 @@ class Quantizer:
     def range(self, j: int) -> float:
         if not self._ranges:
             self._ranges.append(self.L0)
-        contraction = math.exp(self.A * self.T) / 2**self.R
+        contraction = exact.exp(self.A * self.T) / 2**self.R
         spread = self.M * theory.growth(self.A, self.T)
         while len(self._ranges) <= j:
             self._ranges.append(contraction * self._ranges[-1] + spread)

@@ -75,7 +75,7 @@ CLOSING_TOPIC = "/controller/command"  # the last message of a tick: a tick is w
 
 def versions() -> dict[str, str]:
     found = {"ncs": __version__, "python": platform.python_version(), "platform": platform.platform()}
-    for dist in ("numpy", "scipy", "mcap", "zstandard", "pydantic"):
+    for dist in ("numpy", "mpmath", "mcap", "zstandard", "pydantic"):
         try:
             found[dist] = pkg_metadata.version(dist)
         except pkg_metadata.PackageNotFoundError:

@@ -14,7 +14,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-LN2 = math.log(2.0)
+from ncs import exact
+
+LN2 = exact.LN2
 
 
 @dataclass(frozen=True)
@@ -48,12 +50,12 @@ class Bound:
 
 def _expm1_over(x: float) -> float:
     """(e^x - 1)/x, equal to 1 at x = 0."""
-    return 1.0 if x == 0 else math.expm1(x) / x
+    return 1.0 if x == 0 else exact.expm1(x) / x
 
 
 def _log1p_over(x: float) -> float:
     """ln(1 + x)/x, equal to 1 at x = 0."""
-    return 1.0 if x == 0 else math.log1p(x) / x
+    return 1.0 if x == 0 else exact.log1p(x) / x
 
 
 def growth(A: float, gamma: float) -> float:
@@ -98,7 +100,7 @@ def trigger_rate_upper(A: float, J: float, M: float, rho0: float) -> Bound:
 
 def eta(A: float, J: float, M: float, rho0: float, gamma: float) -> float:
     """eta = e^{-A gamma}(rho0 - (M/(AJ))(e^{A gamma} - 1)), proof of Lemma lemmasu."""
-    return math.exp(-A * gamma) * (rho0 - (M / J) * growth(A, gamma))
+    return exact.exp(-A * gamma) * (rho0 - (M / J) * growth(A, gamma))
 
 
 def timing_tolerance(A: float, J: float, M: float, rho0: float, gamma: float) -> float:
@@ -106,7 +108,7 @@ def timing_tolerance(A: float, J: float, M: float, rho0: float, gamma: float) ->
     e = eta(A, J, M, rho0, gamma)
     if e <= 0:
         return 0.0
-    return math.inf if A == 0 else math.log1p(e) / A
+    return math.inf if A == 0 else exact.log1p(e) / A
 
 
 def _log2_packet_ratio(A: float, J: float, M: float, rho0: float, b: float, gamma: float) -> float:
@@ -116,7 +118,7 @@ def _log2_packet_ratio(A: float, J: float, M: float, rho0: float, b: float, gamm
         return math.inf
     if math.isinf(tolerance):
         return -math.inf
-    return math.log2(b * gamma / tolerance)
+    return exact.log2(b * gamma / tolerance)
 
 
 def packet_size_real(A: float, J: float, M: float, rho0: float, b: float, gamma: float) -> Bound:
@@ -151,7 +153,7 @@ def sufficient_rate_integer(A: float, J: float, M: float, rho0: float, g: int) -
 
 def error_bound(A: float, J: float, M: float, gamma: float) -> Bound:
     """Lemma lem:uperboundz: |z(t)| <= J e^{A gamma} + (M/A)(e^{A gamma} - 1) for all t."""
-    return Bound("estimation error |z|, upper", "upponz", J * math.exp(A * gamma) + M * growth(A, gamma), "",
+    return Bound("estimation error |z|, upper", "upponz", J * exact.exp(A * gamma) + M * growth(A, gamma), "",
                  (Condition("|z(t_c+)| <= J at every reception (eq:jump-upp)", True),))
 
 
@@ -163,20 +165,20 @@ def beta(A: float, J: float, M: float) -> float:
     """Lemma NecesaaQuanClas: beta = ln(1 + 2AJ/(AJ + M))/A (2J/M in the limit A -> 0)."""
     if A == 0:
         return 2 * J / M if M > 0 else math.inf
-    return math.log1p(2 * A * J / (A * J + M)) / A
+    return exact.log1p(2 * A * J / (A * J + M)) / A
 
 
 def necessary_packet_size(A: float, J: float, M: float, gamma: float) -> Bound:
     """Eq. g'eq (Lemma thm:necc-cond-ET-g): g >= max{0, log2((M/(AJ) + 1)(e^{A gamma} - 1))}."""
     measure = (M / J + A) * growth(A, gamma)  # (M/(AJ) + 1)(e^{A gamma} - 1), stable at A -> 0
-    value = max(0.0, math.log2(measure)) if measure > 0 else 0.0
+    value = max(0.0, exact.log2(measure)) if measure > 0 else 0.0
     return Bound("necessary packet size", "g'eq", value, "bit", tuple(_necessary_conditions(A, J, M)))
 
 
 def necessary_trigger_rate(A: float, J: float, M: float, gamma: float) -> Bound:
     """Eq. secondlowerboundontr!!122: R_tr >= A/ln((1 + 2AJ/(AJ + M)) (JA + M)/(0.5 JA + M))."""
     ratio = (1 + 2 * A * J / (A * J + M)) * (J * A + M) / (0.5 * J * A + M)
-    value = A / math.log(ratio) if ratio > 1 else 0.0
+    value = A / exact.log(ratio) if ratio > 1 else 0.0
     b_ = beta(A, J, M)
     conditions = _necessary_conditions(A, J, M) + [Condition(f"beta <= gamma ({b_:.6g} <= {gamma:.6g})", b_ <= gamma)]
     return Bound("necessary triggering rate", "secondlowerboundontr!!122", value, "1/s", tuple(conditions))
@@ -195,7 +197,7 @@ def necessary_rate_any_policy(A: float, J: float, M: float, gamma: float) -> Bou
     if M == 0:
         value = 0.0
     else:
-        value = g.value / (gamma + math.log((J * A + M) / M) / A) if A > 0 else g.value / (gamma + J / M)
+        value = g.value / (gamma + exact.log((J * A + M) / M) / A) if A > 0 else g.value / (gamma + J / M)
     return Bound("necessary R_s (any policy)", "necessT!!34", value, "bit/s", g.conditions)
 
 
@@ -215,13 +217,13 @@ def zeta_for(im_a: float, b: float, gamma: float, g: int, lam: int) -> float:
     """zeta = 1 - cos(Im(A) |t_s - q|) at the decoder's worst |t_s - q| = b gamma/2^{g - lam}
     (eq. Quntrulesuff1C), capped where the cosine stops decreasing."""
     angle = min(abs(im_a) * b * gamma / 2 ** (g - lam), math.pi)
-    return 1.0 - math.cos(angle)
+    return 1.0 - exact.cos(angle)
 
 
 def complex_rho0_floor(re_a: float, J: float, M: float, gamma: float, lam: int, zeta: float) -> float:
     """Eq. loweboundonrho012: the smallest rho0 the complex design admits."""
-    return (M / J) * growth(re_a, gamma) + math.exp(re_a * gamma) * (
-        2 * math.sin(math.pi / 2 ** (lam + 1)) + math.sqrt(2 * zeta))
+    return (M / J) * growth(re_a, gamma) + exact.exp(re_a * gamma) * (
+        2 * exact.sin(math.pi / 2 ** (lam + 1)) + math.sqrt(2 * zeta))
 
 
 def smallest_phase_bits(re_a: float, J: float, M: float, rho0: float, gamma: float, most: int = 30) -> int | None:
@@ -235,13 +237,13 @@ def smallest_phase_bits(re_a: float, J: float, M: float, rho0: float, gamma: flo
 def packet_size_complex(re_a: float, J: float, M: float, rho0: float, b: float, gamma: float,
                         lam: int, zeta: float) -> Bound:
     """Eq. SufiHDpacket: g_bar = max{0, lam + log2(Re(A) b gamma / ln(num/den))}."""
-    numerator = 1 + math.exp(-re_a * gamma) * (rho0 - (M / J) * growth(re_a, gamma))
-    denominator = 2 * math.sin(math.pi / 2 ** (lam + 1)) + 1 + math.sqrt(2 * zeta)
+    numerator = 1 + exact.exp(-re_a * gamma) * (rho0 - (M / J) * growth(re_a, gamma))
+    denominator = 2 * exact.sin(math.pi / 2 ** (lam + 1)) + 1 + math.sqrt(2 * zeta)
     floor = complex_rho0_floor(re_a, J, M, gamma, lam, zeta)
     chi = (M / J) * growth(re_a, gamma)  # the smallest chi eq. GG22 admits
-    chi_p = math.sqrt(2 * zeta) * math.exp(re_a * gamma)  # the smallest chi'
-    arg = (1 - chi - chi_p) / (2 * math.exp(re_a * gamma))
-    gg33 = 0 < chi + chi_p < 1 and 0 < arg <= 1 and lam > math.log2(math.pi / math.asin(arg)) - 1
+    chi_p = math.sqrt(2 * zeta) * exact.exp(re_a * gamma)  # the smallest chi'
+    arg = (1 - chi - chi_p) / (2 * exact.exp(re_a * gamma))
+    gg33 = 0 < chi + chi_p < 1 and 0 < arg <= 1 and lam > exact.log2(math.pi / exact.asin(arg)) - 1
     conditions = (
         Condition(f"rho0 >= {floor:.6g} (loweboundonrho012)", rho0 >= floor),
         Condition("0 < chi + chi' < 1 and lambda above eq. GG33", gg33),
@@ -250,8 +252,8 @@ def packet_size_complex(re_a: float, J: float, M: float, rho0: float, b: float, 
     if numerator <= denominator:
         value = math.inf
     else:
-        tolerance = math.log(numerator / denominator)
-        value = lam if re_a == 0 else max(0.0, lam + math.log2(re_a * b * gamma / tolerance))
+        tolerance = exact.log(numerator / denominator)
+        value = lam if re_a == 0 else max(0.0, lam + exact.log2(re_a * b * gamma / tolerance))
     return Bound("sufficient packet size (complex)", "SufiHDpacket", value, "bit", conditions)
 
 

@@ -15,8 +15,7 @@
    State x = [y, y', phi, phi']; x' = f(x, F) + w, w being the four disturbance inputs, each
    added to one state's derivative as in the linear model x' = A x + B u + w. */
 
-#include <math.h>
-
+#include "fixedmath.h"
 #include "vars.h"
 
 #define NSTATES 4
@@ -32,8 +31,8 @@ static const char *model_derivatives(const double *r, const double *x, double *d
     const double m1 = r[VR_m1], m2 = r[VR_m2], nu = r[VR_nu], l = r[VR_l], I = r[VR_I], g0 = r[VR_g0];
     const double ydot = x[1], phi = x[2], phidot = x[3];
     /* theta = pi + phi: cos(theta) = -cos(phi), sin(theta) = -sin(phi), exactly and without
-       the rounding of pi */
-    const double c = -cos(phi), s = -sin(phi);
+       the rounding of pi; fixed_cos/fixed_sin give the same bits on every machine */
+    const double c = -fixed_cos(phi), s = -fixed_sin(phi);
     /* the two equations as a 2x2 linear system in (y'', theta'') */
     const double a11 = m1 + m2, a12 = m1 * l * c, a22 = I + m1 * l * l;
     const double b1 = r[VR_F] - nu * ydot + m1 * l * phidot * phidot * s;

@@ -10,6 +10,7 @@ import math
 import random
 from collections.abc import Callable
 
+from ncs import exact
 from ncs.design import Design, worst_vertex
 
 Draw = Callable[[int], tuple[float, ...]]
@@ -38,4 +39,4 @@ def make(design: Design, seed: int) -> Draw:
         return lambda tick: value
     omega = 2 * math.pi * d.frequency
     dt = design.dt
-    return lambda tick: (M * math.sin(omega * tick * dt),) * n
+    return lambda tick: (M * exact.sin(omega * tick * dt),) * n

@@ -2,7 +2,7 @@
 
 A co-simulation FMU offers no derivatives, only steps. Central differences of Phi at the
 operating point give the discrete model (Ad, Bd) over one step h; the continuous model follows
-exactly from Ad = e^(A h) and Bd = (integral_0^h e^(A s) ds) B, so the result does not carry
+exactly from Ad = e^(A h) (in ncs.exact: the same bits on every machine) and Bd = (integral_0^h e^(A s) ds) B, so the result does not carry
 the O(h) error of (Phi - x)/h. The rate at which the plant leaves the operating point unforced,
 |Phi(x_op, u_op) - x_op| / h, tells whether it is an equilibrium at all.
 """
@@ -13,7 +13,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm, logm
+
+from ncs import exact
 
 Flow = Callable[[Sequence[float], Sequence[float]], Sequence[float]]
 
@@ -44,19 +45,22 @@ def linearize_flow(flow: Flow, n: int, m: int, h: float, scale: Sequence[float] 
     Ad = np.column_stack([column(np.eye(n)[j] * DELTA * scale[j], zero_u, DELTA * scale[j]) for j in range(n)])
     Bd = np.column_stack([column(zero_x, np.eye(m)[k] * DELTA, DELTA) for k in range(m)])
     rest = np.asarray(flow(tuple(zero_x), tuple(zero_u)), dtype=float)
-    A = logm(Ad) / h
-    if np.max(np.abs(np.imag(A))) > 1e-9 * max(1.0, float(np.max(np.abs(A)))):
+    L = exact.logm(Ad.tolist())
+    largest = max(1.0, max(abs(v) for row in L for v in row) / h)
+    if max(abs(v.imag) for row in L for v in row) / h > 1e-9 * largest:
         raise ArithmeticError("the one-step map has no real logarithm: shorten the linearization step")
-    A = np.real(A)
+    A = [[v.real / h for v in row] for row in L]
     # Gamma = integral_0^h e^(A s) ds, the top-right block of expm([[A, I], [0, 0]] h)
-    block = np.zeros((2 * n, 2 * n))
-    block[:n, :n], block[:n, n:] = A, np.eye(n)
-    gamma = expm(block * h)[:n, n:]
-    B = np.linalg.solve(gamma, Bd)
+    block = [[0.0] * (2 * n) for _ in range(2 * n)]
+    for i in range(n):
+        block[i][:n] = [a * h for a in A[i]]
+        block[i][n + i] = h
+    gamma = [row[n:] for row in exact.expm(block)[:n]]
+    B = exact.solve(gamma, Bd.tolist())
     return Linearization(_rounded(A), _rounded(B), float(np.max(np.abs(rest)) / h))
 
 
-def _rounded(M: np.ndarray) -> list[list[float]]:
+def _rounded(M: Sequence[Sequence[float]]) -> list[list[float]]:
     """Plain floats, with finite-difference noise below 1e-9 of the largest entry set to 0."""
-    floor = 1e-9 * max(1.0, float(np.max(np.abs(M))))
+    floor = 1e-9 * max(1.0, max(abs(v) for row in M for v in row))
     return [[0.0 if abs(v) < floor else float(v) for v in row] for row in M]

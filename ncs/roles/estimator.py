@@ -6,11 +6,9 @@ acknowledged reception ticks, so the two copies agree to the bit.
 
 from __future__ import annotations
 
-import cmath
-import math
 from collections.abc import Iterable
 
-from ncs import coding
+from ncs import coding, exact
 from ncs.design import ChannelMode, Design
 from ncs.linmap import compile_dot, compile_matvec
 
@@ -20,7 +18,7 @@ def zbar_periodic(cm: ChannelMode, bits: str, tick: int, dt: float) -> float:
     zbar(t_c) = e^{A (t_c - jT)} times the centre of the quantizer cell."""
     assert cm.quantizer is not None
     j = tick // cm.period
-    return cm.quantizer.decode(bits, j) * math.exp(cm.A * (tick - j * cm.period) * dt)
+    return cm.quantizer.decode(bits, j) * exact.exp(cm.A * (tick - j * cm.period) * dt)
 
 
 def zbar(cm: ChannelMode, bits: str, t_c: float) -> complex | float:
@@ -30,9 +28,9 @@ def zbar(cm: ChannelMode, bits: str, t_c: float) -> complex | float:
     Complex mode, eq. zbar-tc-estimate: e^{A (t_c - q(t_s))} J e^{i phi_q}."""
     if cm.is_complex:
         phase, q = coding.decode_complex(bits, cm.phase_bits, t_c, cm.b, cm.gamma)
-        return cmath.exp(cm.eigenvalue * (t_c - q)) * cm.J * cmath.exp(1j * phase)
+        return exact.cexp(cm.eigenvalue * (t_c - q)) * cm.J * exact.cexp(1j * phase)
     sign, q = coding.decode_real(bits, t_c, cm.b, cm.gamma)
-    return sign * cm.J if q is None else sign * cm.J * math.exp(cm.A * (t_c - q))
+    return sign * cm.J if q is None else sign * cm.J * exact.exp(cm.A * (t_c - q))
 
 
 class Estimator:

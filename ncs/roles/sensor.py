@@ -11,42 +11,54 @@ for the linear plant the located time is exact, for other plants a close approxi
 
 from __future__ import annotations
 
-import cmath
 from collections.abc import Mapping
 
-from ncs import coding
+from ncs import coding, exact
 from ncs.design import ChannelMode, Design
 from ncs.roles.estimator import Estimator
 from ncs.roles.frames import ControllerFrame, Packet, PlantFrame, SensorFrame
-from ncs.theory import growth
 
 
-def _growth(lam: complex, tau: float) -> complex:
-    """(e^{lam tau} - 1)/lam, stable for a real lam near 0."""
-    return growth(lam.real, tau) if lam.imag == 0 else (cmath.exp(lam * tau) - 1) / lam
+def _flow(lam: complex, tau: float) -> tuple[complex, complex]:
+    """(e^{lam tau}, (e^{lam tau} - 1)/lam): how z and a unit disturbance move z over tau.
+
+    A real lam stays in float arithmetic, from one expm1 (stable as lam tau -> 0)."""
+    if lam.imag == 0:
+        x = lam.real * tau
+        m = exact.expm1(x)
+        return 1.0 + m, tau if x == 0 else tau * (m / x)
+    e = exact.cexp(lam * tau)
+    return e, (e - 1) / lam
+
+
+def _norm(z: complex) -> float:
+    """|z| (||z|| for a complex mode), from exactly rounded operations only."""
+    return abs(z) if isinstance(z, float) else exact.modulus(z)
 
 
 def locate_crossing(z0: complex, z1: complex, lam: complex, J: float, dt: float) -> tuple[float, complex]:
     """The first tau in [0, dt] with |z(t_{k-1} + tau)| = J, and z there, given z0 = z(t_{k-1}), z1 = z(t_k)."""
-    w = (z1 - cmath.exp(lam * dt) * z0) / _growth(lam, dt)
+    e_dt, g_dt = _flow(lam, dt)
+    w = (z1 - e_dt * z0) / g_dt
 
     def z(tau: float) -> complex:
-        return cmath.exp(lam * tau) * z0 + w * _growth(lam, tau)
+        e, g = _flow(lam, tau)
+        return e * z0 + w * g
 
-    if abs(z0) >= J:
+    if _norm(z0) >= J:
         return 0.0, z0
     lo, hi = 0.0, dt
     for _ in range(60):  # to the last bit of dt
         mid = 0.5 * (lo + hi)
         if mid in (lo, hi):
             break
-        lo, hi = (lo, mid) if abs(z(mid)) >= J else (mid, hi)
+        lo, hi = (lo, mid) if _norm(z(mid)) >= J else (mid, hi)
     return hi, z(hi)
 
 
 def _reported(z: complex) -> float:
     """What the sensor's frame carries: z for a real mode, ||z|| for a complex one."""
-    return z if isinstance(z, float) else abs(z)
+    return z if isinstance(z, float) else exact.modulus(z)
 
 
 class SensorRole:
@@ -86,7 +98,7 @@ class SensorRole:
                 if tick % cm.period != 0:
                     continue
                 packet = Packet(s, cm.quantizer.encode(z_now, tick // cm.period), tick * self._dt)
-            elif self._in_flight[s] is None and abs(z_now) >= cm.J:
+            elif self._in_flight[s] is None and _norm(z_now) >= cm.J:
                 t_s, z_s = self._trigger(tick, cm, self._z_prev[s], z_now)
                 packet = Packet(s, self._encode(cm, z_s, t_s), t_s)
             else:
