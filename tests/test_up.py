@@ -8,7 +8,7 @@ import pytest
 
 from ncs import scenario
 from ncs.run import simulate
-from tests.netutil import PENDULUM, Lines, leftovers, new_run_id, started, up_args, wait_for
+from netutil import PENDULUM, Lines, leftovers, new_run_id, started, up_args, wait_for
 
 
 def _up_json(run_id: str, *sets: str, timeout: float = 60) -> dict:

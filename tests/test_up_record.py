@@ -13,7 +13,7 @@ import pytest
 from ncs import scenario
 from ncs.analysis import analyze
 from ncs.run import simulate
-from tests.netutil import ROOT, Lines, leftovers, new_run_id, role_pid, started, up_args, wait_for
+from netutil import ROOT, Lines, leftovers, new_run_id, role_pid, started, up_args, wait_for
 
 
 def _up(run_id: str, *sets: str, scenario_file: str | None = None, timeout: float = 90) -> dict:

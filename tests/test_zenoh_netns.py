@@ -17,7 +17,7 @@ import pytest
 from ncs import scenario
 from ncs.run import simulate
 from ncs.transport.zenoh import free_port
-from tests.netutil import PENDULUM, ROOT, Lines, kill_group, leftovers, ncs_command, new_run_id, wait_for
+from netutil import PENDULUM, ROOT, Lines, kill_group, leftovers, ncs_command, new_run_id, wait_for
 
 HOST_A, HOST_B = "10.213.7.1", "10.213.7.2"  # a /30 of their own, on the veth pair only
 
