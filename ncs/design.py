@@ -181,6 +181,8 @@ def _channel_mode(slot: int, mode: Mode, sc: Scenario, M: float, z0: complex) ->
 def build(sc: Scenario) -> Design:
     """All design numbers for a scenario; raises ScenarioError naming the key that makes it invalid."""
     A, B, K = sc.plant.A, sc.plant.B, sc.controller.K
+    if A is None or B is None:  # validation fills them in (an FMU plant is linearized)
+        raise ScenarioError("plant: no linear model (A, B) to design with")
     check_closed_loop(A, B, K)
     modal = decompose(A)
     wanted = {"unstable"} | ({"marginal"} if sc.scheme.modes == "unstable+marginal" else set())

@@ -18,6 +18,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Sequence
+from typing import Any
 
 from mpmath import MPContext, libmp
 
@@ -146,11 +147,11 @@ def freeze(M: Matrix) -> FrozenMatrix:
     return tuple(tuple(float(v) for v in row) for row in M)
 
 
-def _to_doubles(ctx: MPContext, M: object) -> FrozenMatrix:
-    return tuple(tuple(_double(ctx.mpf(M[i, j])._mpf_) for j in range(M.cols)) for i in range(M.rows))  # type: ignore[attr-defined]
+def _to_doubles(ctx: MPContext, M: Any) -> FrozenMatrix:  # an mpmath matrix (mpmath has no type stubs)
+    return tuple(tuple(_double(ctx.mpf(M[i, j])._mpf_) for j in range(M.cols)) for i in range(M.rows))
 
 
-def to_complex(ctx: MPContext, v: object) -> complex:
+def to_complex(ctx: MPContext, v: Any) -> complex:
     c = ctx.mpc(v)
     return complex(_double(c.real._mpf_), _double(c.imag._mpf_))
 

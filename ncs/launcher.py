@@ -197,7 +197,7 @@ class Launcher:
         while (sample := self._status.try_recv()) is not None:
             data = zt.read_json(sample)
             peer = self.peers.get(str(data.get("role"))) if data else None
-            if peer is None:
+            if peer is None or data is None:
                 continue
             peer.status, peer.heard = data, now
             peer.ready = peer.ready or bool(data.get("ready"))

@@ -86,7 +86,7 @@ def versions() -> dict[str, str]:
 def plant_identity(sc: Scenario) -> dict[str, str]:
     """The plant's kind and, for an FMU plant, the .fmu file that ran and its SHA-256, so a
     recording names exactly which model produced it."""
-    found = {"kind": sc.plant.kind}
+    found: dict[str, str] = {"kind": sc.plant.kind}
     if sc.plant.fmu is not None:
         from ncs.plants import fmu  # lazy: fmpy only for FMU plants
 

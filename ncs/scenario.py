@@ -14,6 +14,7 @@ import tomllib
 from pathlib import Path
 from typing import Any, Literal
 
+from pydantic_core import ErrorDetails
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from ncs.errors import ScenarioError
@@ -248,7 +249,7 @@ class Scheme(_Section):
 def _word_or_count(v: Any, word: str, most: int, meaning: str) -> int | str:
     """A setting that is either a keyword or a whole number of bits from 1 to `most`."""
     if v == word or (isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= most):
-        return v  # type: ignore[no-any-return]
+        return v
     raise ValueError(f"must be {meaning} or a whole number of bits from 1 to {most}")
 
 
@@ -374,7 +375,7 @@ def _known_keys(model: type[BaseModel], loc: tuple[Any, ...]) -> list[str]:
     return list(current.model_fields)
 
 
-def _describe(error: dict[str, Any], data: dict[str, Any]) -> str:
+def _describe(error: ErrorDetails, data: dict[str, Any]) -> str:
     loc = tuple(error["loc"])
     path = [p for p in loc if isinstance(p, str)]
     key = ".".join(str(p) if isinstance(p, str) else f"[{p}]" for p in loc).replace(".[", "[")

@@ -265,7 +265,7 @@ class Instance:
         self._initialized = True
 
     def set(self, port: _Port, values: Sequence[float]) -> None:
-        port.values[:] = values
+        port.values[:] = list(values)
         self._call("fmi2SetReal", self._slave.fmi2SetReal, self._component, port.refs, port.n, port.values)
 
     def get(self, port: _Port) -> Vector:

@@ -29,8 +29,8 @@ def zbar(cm: ChannelMode, bits: str, t_c: float) -> complex | float:
     if cm.is_complex:
         phase, q = coding.decode_complex(bits, cm.phase_bits, t_c, cm.b, cm.gamma)
         return exact.cexp(cm.eigenvalue * (t_c - q)) * cm.J * exact.cexp(1j * phase)
-    sign, q = coding.decode_real(bits, t_c, cm.b, cm.gamma)
-    return sign * cm.J if q is None else sign * cm.J * exact.exp(cm.A * (t_c - q))
+    sign, q_real = coding.decode_real(bits, t_c, cm.b, cm.gamma)
+    return sign * cm.J if q_real is None else sign * cm.J * exact.exp(cm.A * (t_c - q_real))
 
 
 class Estimator:
@@ -57,8 +57,8 @@ class Estimator:
             jump = zbar(cm, bits, t_c) if cm.quantizer is None else zbar_periodic(cm, bits, tick, self._dt)
             if cm.is_complex:
                 self.xhat = tuple([x + (v * jump).real for x, v in zip(self.xhat, self._jumps[slot])])
-            else:
-                self.xhat = tuple([x + v * jump for x, v in zip(self.xhat, self._jumps[slot])])
+            else:  # a real mode: its jump and eigenvector are floats
+                self.xhat = tuple([x + v.real * float(jump.real) for x, v in zip(self.xhat, self._jumps[slot])])
 
     def control(self) -> tuple[float, ...]:
         """u = -K x^ (Proposition practicalstb, with the estimate: the controller never sees x)."""

@@ -97,7 +97,7 @@ class SensorRole:
             if cm.quantizer is not None:  # the periodic baseline samples on its schedule
                 if tick % cm.period != 0:
                     continue
-                packet = Packet(s, cm.quantizer.encode(z_now, tick // cm.period), tick * self._dt)
+                packet = Packet(s, cm.quantizer.encode(z_now.real, tick // cm.period), tick * self._dt)
             elif self._in_flight[s] is None and _norm(z_now) >= cm.J:
                 t_s, z_s = self._trigger(tick, cm, self._z_prev[s], z_now)
                 packet = Packet(s, self._encode(cm, z_s, t_s), t_s)
@@ -107,7 +107,7 @@ class SensorRole:
             packets.append(packet)
         self._x_prev = x
         self._z_prev = z
-        return SensorFrame(tuple(packets), tuple(z) if self._all_real else tuple(map(_reported, z)), tuple(post))
+        return SensorFrame(tuple(packets), tuple(map(_reported, z)), tuple(post))
 
     def _packet(self, slot: int) -> Packet:
         packet = self._in_flight[slot]
