@@ -15,6 +15,11 @@ from ncs.run import simulate
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"
 PENDULUM = SCENARIOS / "pendulum.toml"
+# The pendulum broken by a wide margin: 1 bit per packet where eq. efkfek!!!45hgree asks for 6,
+# the disturbance that pushes the unstable mode hardest, every packet delayed by gamma. z runs
+# away: in 5 s |z(t_c+)|/(rho0 J) passes 1e10 at every reception, so no last-bit roundoff (another
+# BLAS kernel, another machine) can bring a guarantee back; `--set` arguments of the ncs command.
+BROKEN = ("--set", "scheme.packet=1", "--set", 'plant.disturbance.kind="worst"', "--set", 'channel.delay="max"')
 
 
 def load(name: str, *overrides: str) -> scenario.Scenario:

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from conftest import PENDULUM, SCENARIOS, ncs
+from conftest import BROKEN, PENDULUM, SCENARIOS, ncs
 from ncs.analysis import analyze, histograms, to_dict
 
 
@@ -20,13 +20,15 @@ def test_violation_counts_agree_with_the_runs_own_checks(pendulum_run):
 
 
 def test_a_design_that_breaks_its_guarantees_is_counted(tmp_path):
-    # too few bits for the delay: |z(t_c+)| <= rho0 J breaks (the run warns); analyze counts how often
-    path = tmp_path / "short.mcap"
-    sim = json.loads(ncs("sim", str(PENDULUM), "--json", "--set", "scheme.packet=1", "--set", "duration=20",
-                         "--record", str(path)).stdout)
+    # too few bits for the worst disturbance and the longest delay: |z(t_c+)| <= rho0 J breaks by
+    # orders of magnitude (the run warns), not by a last bit; analyze counts how often
+    path = tmp_path / "broken.mcap"
+    sim = json.loads(ncs("sim", str(PENDULUM), "--json", *BROKEN, "--record", str(path)).stdout)
+    mode = sim["modes"][0]
+    assert mode["max_post_ratio"] > 10 and mode["post_over"] > mode["receptions"] / 2
     a = analyze(path)
     post = next(g for g in a.guarantees if "rho0 J" in g["name"])
-    assert post["violations"] == sim["modes"][0]["post_over"] > 0 and not post["ok"]
+    assert post["violations"] == mode["post_over"] and post["of"] == mode["receptions"] and not post["ok"]
     assert a.summary["ok"] is False and a.summary["digest"] == sim["digest"]
 
 
