@@ -9,7 +9,7 @@ from typing import Any
 import click
 
 from ncs import __version__, cli_fmu
-from ncs.cli_errors import FAILED, fail, located
+from ncs.cli_errors import FAILED, INTERRUPTED, allow_violations, fail, finish, located
 from ncs.errors import RunError, ScenarioError
 
 
@@ -35,21 +35,37 @@ def _print(data: dict[str, Any], as_json: bool, text: Callable[[dict[str, Any]],
     click.echo(json.dumps(data, indent=2) if as_json else text(data))
 
 
-@click.group()
+class _Commands(click.Group):
+    """Ctrl-C ends any command with INTERRUPTED (click alone would say "Aborted!" and exit 1)."""
+
+    def invoke(self, ctx: click.Context) -> Any:
+        try:
+            return super().invoke(ctx)
+        except KeyboardInterrupt:
+            fail("interrupted", INTERRUPTED)
+
+
+@click.group(cls=_Commands)
 @click.version_option(__version__, prog_name="ncs")
 def main() -> None:
-    """ncs: event-triggered control over a delayed, rate-limited channel."""
+    """ncs: event-triggered control over a delayed, rate-limited channel.
+
+    Exit codes: 0 done and every guarantee held, 1 the run failed, 2 a usage or scenario error,
+    3 done but a guarantee broke or the plant diverged (0 with --allow-violations), 130 Ctrl-C.
+    """
 
 
 @main.command()
 @_scenario_options
 @click.option("--record", "record_path", metavar="PATH", default=None,
               help="Record the run to MCAP ({name}, {seed}, {stamp} are filled in) [default: record.mcap].")
-def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_path: str | None) -> None:
+@allow_violations
+def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_path: str | None,
+        allow_violations: bool) -> None:
     """Run every role in one process (in-memory transport) and print the summary."""
     from ncs import scenario
     from ncs.cli_record import recording
-    from ncs.report import format_summary
+    from ncs.report import broken_guarantees, format_summary
     from ncs.run import simulate
 
     try:
@@ -61,6 +77,7 @@ def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_pa
     except RunError as exc:
         fail(str(exc), FAILED)
     _print(result.summary, as_json, format_summary)
+    finish(broken_guarantees(result.summary), allow_violations)
 
 
 @main.command()

@@ -8,7 +8,7 @@ from typing import Any
 
 import click
 
-from ncs.cli_errors import FAILED, fail, located
+from ncs.cli_errors import FAILED, INTERRUPTED, allow_violations, fail, finish, located
 from ncs.errors import RunError, ScenarioError
 
 
@@ -71,13 +71,15 @@ def format_up(summary: dict[str, Any]) -> str:
               help="Seconds without progress before the run is called stalled.")
 @click.option("--join-timeout", default=10.0, show_default=True, metavar="S",
               help="Seconds for every role to be ready.")
+@allow_violations
 def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: str | None, listen: tuple[str, ...],
-       remote: tuple[str, ...], stall_timeout: float, join_timeout: float) -> None:
+       remote: tuple[str, ...], stall_timeout: float, join_timeout: float, allow_violations: bool) -> None:
     """Run every role as its own process over Zenoh and print the summary (as `ncs sim` does)."""
     import json
 
     from ncs import design, scenario
     from ncs.launcher import LaunchOptions
+    from ncs.report import broken_guarantees
     from ncs.run import run_distributed
 
     options = LaunchOptions(scenario_file, overrides, run_id, listen, remote, stall_timeout, join_timeout,
@@ -87,7 +89,7 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
         design.build(sc)  # the rules that need the modes, checked before any process starts
         result = run_distributed(sc, options)
     except KeyboardInterrupt:
-        fail("interrupted: every role stopped", 130)
+        fail("interrupted: every role stopped", INTERRUPTED)
     except ScenarioError as exc:
         fail(located(scenario_file, exc))
     except RunError as exc:
@@ -96,6 +98,7 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
         if options.progress is not None:
             sys.stderr.write("\r\033[K")
     click.echo(json.dumps(result.summary, indent=2) if as_json else format_up(result.summary))
+    finish(broken_guarantees(result.summary), allow_violations)
 
 
 @click.command()

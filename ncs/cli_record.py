@@ -13,7 +13,7 @@ from typing import Any
 
 import click
 
-from ncs.cli_errors import fail
+from ncs.cli_errors import allow_violations, fail, finish
 from ncs.errors import ScenarioError
 from ncs.scenario import Scenario
 
@@ -92,11 +92,13 @@ def recording(sc: Scenario, text: str, template: str | None) -> Iterator[list[An
 @click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
 @click.option("--plots", "plots_dir", type=click.Path(file_okay=False), default=None,
               help="Write PNG figures (Fig. simrespand (a)-(c), delay and packet-size histograms) here.")
-def analyze(mcap_file: str, as_json: bool, plots_dir: str | None) -> None:
+@allow_violations
+def analyze(mcap_file: str, as_json: bool, plots_dir: str | None, allow_violations: bool) -> None:
     """Hold a recorded run against the paper, from the MCAP file alone."""
     from ncs.analysis import analyze as run_analysis
     from ncs.analysis import format_analysis, to_dict
     from ncs.record import RecordingError
+    from ncs.report import broken_guarantees
 
     try:
         a = run_analysis(mcap_file)
@@ -113,6 +115,7 @@ def analyze(mcap_file: str, as_json: bool, plots_dir: str | None) -> None:
         click.echo(format_analysis(a))
         for p in written:
             click.echo(f"wrote {p}")
+    finish(broken_guarantees(a.summary, a.guarantees), allow_violations)  # the guarantees with their counts
 
 
 @click.command()
@@ -127,8 +130,9 @@ def analyze(mcap_file: str, as_json: bool, plots_dir: str | None) -> None:
               help="Output folder [default: runs/sweep-NAME-STAMP].")
 @click.option("--no-record", is_flag=True, help="Skip the per-run MCAP files (tables and plot only).")
 @click.option("--json", "as_json", is_flag=True, help="Print the points as JSON instead of a table.")
+@allow_violations
 def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: int, out_dir: str | None,
-          no_record: bool, as_json: bool) -> None:
+          no_record: bool, as_json: bool, allow_violations: bool) -> None:
     """Run a scenario over a grid and seeds; CSV + JSON table and the R_s-vs-gamma figure."""
     import tomllib
 
@@ -176,6 +180,9 @@ def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: in
         click.echo(f"{len(result.rows)} runs in {result.wall_seconds:.3g} s wall with {jobs} job(s) "
                    f"(the runs used {cpu:.3g} s of CPU); wrote "
                    + ", ".join(str(p) for p in (csv_path, json_path, *figures)))
+    broke = [r for r in result.rows if r["broken"]]
+    names = dict.fromkeys(name for r in broke for name in r["broken"].split("; "))  # in order, once each
+    finish([{"name": n} for n in names], allow_violations, (len(broke), len(result.rows)))
 
 
 def _figures(points: list[dict[str, Any]], keys: list[str], out: Path, title: str) -> list[Path]:

@@ -29,7 +29,6 @@ from ncs.transport import zenoh as zt
 POLL = 0.02  # s between two looks at heartbeats, exits and liveliness
 STOP_GRACE = 1.0  # s a node has to leave after STOP before SIGTERM, and again before SIGKILL
 REALTIME_LEAD = 0.3  # s between "go" and t0, so that every node starts tick 0 on time
-EXIT_INTERRUPTED = 130
 
 
 class LaunchError(RunError):

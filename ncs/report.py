@@ -164,6 +164,16 @@ def run_summary(design: Design, monitor: Monitor) -> dict[str, Any]:
     }
 
 
+def broken_guarantees(summary: dict[str, Any], checks: list[dict[str, Any]] | None = None) -> list[dict[str, Any]]:
+    """The failed ones of `checks` (default: the summary's), and the plant if a state left the finite
+    numbers (a NaN state can hide from the |z| checks: NaN compares false). Empty: all held."""
+    broken = [c for c in (summary["checks"] if checks is None else checks) if not c["ok"]]
+    lost = [x["name"] for x in summary["states"] if not (math.isfinite(x["max_abs"]) and math.isfinite(x["final"]))]
+    if lost:
+        broken.append(_check("plant: |x| < inf (the state diverged)", False, f"{', '.join(lost)} not finite"))
+    return broken
+
+
 def _fmt(v: Any) -> str:
     if v is None:
         return "-"
@@ -209,7 +219,7 @@ def format_summary(s: dict[str, Any]) -> str:
         ]
     lines.append("states: " + ", ".join(f"{x['name']} max|.| {x['max_abs']:.4g} final {x['final']:.4g}"
                                         for x in s["states"]))
-    bad = [c for c in s["checks"] if not c["ok"]]
+    bad = broken_guarantees(s)
     lines.append("guarantees: all hold" if not bad else
                  "guarantees VIOLATED:\n" + "\n".join(f"  {c['name']}: {c['detail']}" for c in bad))
     for w in s["warnings"]:

@@ -21,6 +21,7 @@ from typing import Any
 
 from ncs import scenario
 from ncs.errors import ScenarioError
+from ncs.report import broken_guarantees
 
 
 @dataclass(frozen=True)
@@ -119,7 +120,8 @@ def row_of(task: Task, s: dict[str, Any]) -> dict[str, Any]:
         "necessT": total(lambda m: m["theory"]["necessT"]["value"]),
         "necessT_valid": all(m["theory"]["necessT"]["valid"] for m in modes),
         "data_rate": total(lambda m: m["theory"]["A/ln2"]["value"]),
-        "ok": s["ok"], "digest": s["digest"], "mcap": task.record or "",
+        "ok": s["ok"], "broken": "; ".join(c["name"] for c in broken_guarantees(s)),
+        "digest": s["digest"], "mcap": task.record or "",
     }
 
 
@@ -163,7 +165,7 @@ def aggregate(rows: list[dict[str, Any]], keys: list[str]) -> list[dict[str, Any
             **{k: first[k] for k in ("R_s_bound_run", "R_s_bound_finite", "inftranrate", "necessT",
                                      "necessT_valid", "data_rate")},
             "runs_over_bound": sum(r["R_s"] > r["R_s_bound_finite"] for r in group),
-            "runs_not_ok": sum(not r["ok"] for r in group),
+            "runs_not_ok": sum(bool(r["broken"]) for r in group),
         })
     return points
 

@@ -23,7 +23,7 @@ def test_a_design_that_breaks_its_guarantees_is_counted(tmp_path):
     # too few bits for the worst disturbance and the longest delay: |z(t_c+)| <= rho0 J breaks by
     # orders of magnitude (the run warns), not by a last bit; analyze counts how often
     path = tmp_path / "broken.mcap"
-    sim = json.loads(ncs("sim", str(PENDULUM), "--json", *BROKEN, "--record", str(path)).stdout)
+    sim = json.loads(ncs("sim", str(PENDULUM), "--json", *BROKEN, "--record", str(path), "--allow-violations").stdout)
     mode = sim["modes"][0]
     assert mode["max_post_ratio"] > 10 and mode["post_over"] > mode["receptions"] / 2
     a = analyze(path)
