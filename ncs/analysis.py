@@ -9,6 +9,7 @@ from the same frames.
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections import Counter
@@ -122,7 +123,7 @@ def _guarantees(design: Design, summary: dict[str, Any], series: Series) -> list
             continue
         z_bound, tau = m["z_bound"], m["inter_event_bound"]
         t_s = [t for _, t, _ in ms.sent]
-        gaps = [b - a for a, b in zip(t_s, t_s[1:])]
+        gaps = [b - a for a, b in itertools.pairwise(t_s)]
         out += [
             _guarantee(f"{label}: |z| <= J e^(A gamma) + (M/A)(e^(A gamma) - 1) (Lemma lem:uperboundz)",
                        sum(abs(z) > z_bound for z in ms.z), len(ms.z), "ticks",

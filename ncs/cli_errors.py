@@ -13,13 +13,9 @@ from typing import Any, NoReturn
 
 import click
 
-from ncs.errors import ScenarioError
+from ncs.errors import FAILED, INTERRUPTED, OK, USAGE, VIOLATED, ScenarioError
 
-OK = 0
-FAILED = 1  # the run itself failed: a role died, a stall
-USAGE = 2  # a user's mistake: a bad scenario, file or option
-VIOLATED = 3  # the run completed, but a guarantee broke or the plant diverged
-INTERRUPTED = 130  # Ctrl-C (128 + SIGINT, as a shell reports it)
+__all__ = ["FAILED", "INTERRUPTED", "OK", "USAGE", "VIOLATED", "allow_violations", "fail", "finish", "located"]
 
 allow_violations = click.option(
     "--allow-violations", is_flag=True,

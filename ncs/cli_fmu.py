@@ -13,7 +13,6 @@ from ncs.cli_errors import fail
 from ncs.errors import RunError, ScenarioError
 
 
-
 def _scenario_with_fmu(scenario_file: str, fmu_path: str, overrides: tuple[str, ...],
                        drop_model: bool = False) -> tuple[Any, bool]:
     """The scenario validated with plant.fmu.path = fmu_path (and without A, B when drop_model),
@@ -140,6 +139,6 @@ def _write_model(path: Path, A: list[list[float]], B: list[list[float]]) -> None
 
     doc = tomlkit.parse(path.read_text())
     plant = doc["plant"]
-    plant["A"] = A  # type: ignore[index]
-    plant["B"] = B  # type: ignore[index]
+    plant["A"] = A
+    plant["B"] = B
     path.write_text(tomlkit.dumps(doc))

@@ -135,7 +135,7 @@ def _periodic_mode(slot: int, mode: Mode, sc: Scenario, M: float, M_true: float,
     quantizer = periodic.Quantizer(A, M, T, R, max(L_star, abs(z0)))
     vector = tuple(c.real for c in mode.vector)
     return ChannelMode(slot, mode, A, 0.0, vector, row, M, M_true, 0, math.inf, 0.0, R, R, s.rho0, s.b,
-                       sc.channel.gamma, int(round(T / sc.dt)), quantizer)
+                       sc.channel.gamma, round(T / sc.dt), quantizer)
 
 
 def _channel_mode(slot: int, mode: Mode, sc: Scenario, M: float, z0: complex) -> tuple[ChannelMode, list[str]]:

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import hashlib
 import os
-import shutil
 import subprocess
 import tempfile
 import zipfile
@@ -109,7 +108,7 @@ def _compile_and_pack(name: str, work: Path) -> Path:
     source = SOURCES / name
     try:
         md = read_model_description(str(source), validate=True)
-    except Exception as exc:  # FMPy raises bare Exceptions for schema problems
+    except Exception as exc:  # noqa: BLE001 - FMPy raises bare Exceptions for schema problems
         raise BuildError(f"fmus/{name}/modelDescription.xml: not a valid FMI 2.0 model description ({exc})") from None
     if md.coSimulation is None:
         raise BuildError(f"fmus/{name}/modelDescription.xml: declares no <CoSimulation>; ncs builds co-simulation FMUs")
@@ -122,7 +121,7 @@ def _compile_and_pack(name: str, work: Path) -> Path:
     command = ["gcc", *CFLAGS, f"-I{work}", f"-I{COMMON}", f"-I{headers}", "-o", str(library),
                str(source / "model.c"), "-lm"]
     try:
-        result = subprocess.run(command, capture_output=True, text=True, timeout=120)
+        result = subprocess.run(check=False, args=command, capture_output=True, text=True, timeout=120)
     except FileNotFoundError:
         raise BuildError(f"fmus/{name}: gcc is not installed; install it (apt-get install gcc) "
                          "to build the shipped FMUs") from None

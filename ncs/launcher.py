@@ -182,7 +182,7 @@ class Launcher:
 
     def _tell_remote(self) -> None:
         for role in self.options.remote:
-            command = " ".join(self.node_command(role, "tcp/<THIS-HOST>:<PORT>")[2:])
+            command = " ".join(self.node_command(role, "tcp/<THIS-HOST>:<PORT>")[3:])  # after "python -m ncs"
             print(f"ncs up: waiting for {role}; on its host run: ncs {command}  (router at "
                   f"{', '.join(self.endpoints)})", file=sys.stderr)
 

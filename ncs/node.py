@@ -18,7 +18,6 @@ import hashlib
 import os
 import select
 import signal
-import sys
 import threading
 import time
 from collections import deque
@@ -27,7 +26,7 @@ from typing import TYPE_CHECKING, Any
 
 from ncs import design as design_mod
 from ncs.dataflow import INPUTS, ORDER
-from ncs.errors import RunError
+from ncs.errors import INTERRUPTED, RunError
 from ncs.report import run_summary
 from ncs.roles.monitor import Monitor
 from ncs.scenario import Scenario
@@ -143,7 +142,7 @@ class Node:
             self.state = "error"
             try:
                 self._send_status(error=f"{type(exc).__name__}: {exc}")
-            except Exception:  # the session may be what failed; the exit code and stderr still tell
+            except Exception:  # noqa: BLE001, S110 - the session may be what failed; the exit code and stderr still tell
                 pass
             raise
         finally:
@@ -425,7 +424,7 @@ def open_mcap_recorder(scenario: Scenario, design: design_mod.Design, text: str)
 
 
 def run_node(name: str, scenario: Scenario, scenario_text: str, options: NodeOptions) -> int:
-    """`ncs role`: run one node; the exit code says how it ended (0 done, 3 stopped)."""
+    """`ncs role`: run one node; the exit code says how it ended (0 done, 130 stopped before the end)."""
     if options.managed:
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # the launcher owns Ctrl-C and stops us itself
     else:
@@ -434,5 +433,5 @@ def run_node(name: str, scenario: Scenario, scenario_text: str, options: NodeOpt
     try:
         Node(name, scenario, scenario_text, options).run()
     except zt.Stopped:
-        return 3
+        return INTERRUPTED
     return 0

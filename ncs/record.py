@@ -40,8 +40,8 @@ import orjson
 
 from ncs import __version__
 from ncs.design import Design
+from ncs.roles.frames import ChannelFrame, ControllerFrame, Delivery, Packet, PlantFrame, SensorFrame
 from ncs.scenario import Scenario
-from ncs.roles.frames import (ChannelFrame, ControllerFrame, Delivery, Packet, PlantFrame, SensorFrame)
 
 FORMAT = "ncs-mcap-1"  # bump when a topic or field changes meaning
 
@@ -292,7 +292,7 @@ class _Reader:
             return next(self._records)
         except StopIteration:
             return None
-        except Exception as exc:  # the mcap reader raises several unrelated types on a short file
+        except Exception as exc:  # noqa: BLE001 - the mcap reader raises several unrelated types on a short file
             self.rec.damage = f"{type(exc).__name__} at byte {self._counting.count} of {self.rec.size}"
             return None
 

@@ -14,8 +14,8 @@ import tomllib
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic_core import ErrorDetails
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic_core import ErrorDetails
 
 from ncs.errors import ScenarioError
 
@@ -288,7 +288,7 @@ class Record(_Section):
             try:
                 v.format(name="", seed=0, stamp="")
             except (KeyError, IndexError, ValueError):
-                raise ValueError("unknown or malformed placeholder; the placeholders are {name}, {seed} and {stamp}")
+                raise ValueError("unknown or malformed placeholder; the placeholders are {name}, {seed} and {stamp}") from None
         return v
 
 
@@ -341,7 +341,7 @@ class Scenario(_Section):
 
     @property
     def ticks(self) -> int:
-        return int(round(self.duration / self.dt))
+        return round(self.duration / self.dt)
 
     @property
     def max_delay_ticks(self) -> int:
@@ -349,7 +349,7 @@ class Scenario(_Section):
 
         With in-tick localization the encoded t_s can lie up to one tick before the tick the
         packet leaves at, so the longest draw is one tick shorter (DESIGN: sampled triggering)."""
-        whole = int(math.floor(self.channel.gamma / self.dt + 1e-9))
+        whole = math.floor(self.channel.gamma / self.dt + 1e-9)
         return whole - (1 if self.scheme.localize else 0)
 
 

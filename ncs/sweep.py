@@ -65,7 +65,7 @@ def tasks_for(data: dict[str, Any], text: str, axes: list[Axis], seeds: int,
     base_seed = int(data.get("seed", 1))
     name = str(data.get("name", "scenario"))
     grid = list(itertools.product(*(a.values for a in axes)))
-    out = []
+    out: list[Task] = []
     for values in grid:
         point = tuple((a.key, v) for a, v in zip(axes, values))
         for i in range(seeds):

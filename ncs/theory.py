@@ -180,7 +180,7 @@ def necessary_trigger_rate(A: float, J: float, M: float, gamma: float) -> Bound:
     ratio = (1 + 2 * A * J / (A * J + M)) * (J * A + M) / (0.5 * J * A + M)
     value = A / exact.log(ratio) if ratio > 1 else 0.0
     b_ = beta(A, J, M)
-    conditions = _necessary_conditions(A, J, M) + [Condition(f"beta <= gamma ({b_:.6g} <= {gamma:.6g})", b_ <= gamma)]
+    conditions = [*_necessary_conditions(A, J, M), Condition(f"beta <= gamma ({b_:.6g} <= {gamma:.6g})", b_ <= gamma)]
     return Bound("necessary triggering rate", "secondlowerboundontr!!122", value, "1/s", tuple(conditions))
 
 
@@ -194,10 +194,7 @@ def necessary_rate(A: float, J: float, M: float, gamma: float) -> Bound:
 def necessary_rate_any_policy(A: float, J: float, M: float, gamma: float) -> Bound:
     """Eq. necessT!!34: R_s >= A g'eq / ln(e^{A gamma}(JA + M)/M), for every quantization policy."""
     g = necessary_packet_size(A, J, M, gamma)
-    if M == 0:
-        value = 0.0
-    else:
-        value = g.value / (gamma + exact.log((J * A + M) / M) / A) if A > 0 else g.value / (gamma + J / M)
+    value = 0.0 if M == 0 else g.value / (gamma + exact.log((J * A + M) / M) / A) if A > 0 else g.value / (gamma + J / M)
     return Bound("necessary R_s (any policy)", "necessT!!34", value, "bit/s", g.conditions)
 
 
@@ -267,7 +264,7 @@ def packet_size_complex_integer(re_a: float, im_a: float, J: float, M: float, rh
             return Bound("sufficient packet size (complex, integer)", "SufiHDpacket", float(g), "bit",
                          bound.conditions)
     return Bound("sufficient packet size (complex, integer)", "SufiHDpacket", math.inf, "bit",
-                 last.conditions + (Condition(f"some g <= {most} meets the bound", False),))
+                 (*last.conditions, Condition(f"some g <= {most} meets the bound", False)))
 
 
 def sufficient_rate_complex(re_a: float, J: float, M: float, rho0: float, g: float) -> Bound:

@@ -33,7 +33,7 @@ def sim(name: str, *overrides: str) -> dict[str, Any]:
 
 def ncs(*args: str, timeout: float = 120, check: bool = True) -> subprocess.CompletedProcess[str]:
     """`python -m ncs ARGS` in a child process, bounded by `timeout`."""
-    done = subprocess.run([sys.executable, "-m", "ncs", *args], capture_output=True, text=True,
+    done = subprocess.run(check=False, args=[sys.executable, "-m", "ncs", *args], capture_output=True, text=True,
                           timeout=timeout, cwd=ROOT)
     if check and done.returncode != 0:
         raise AssertionError(f"ncs {' '.join(args)} exited {done.returncode}:\n{done.stderr}")

@@ -6,8 +6,9 @@ import json
 
 import pytest
 
-from conftest import BROKEN, PENDULUM, SCENARIOS, ncs
 from ncs.analysis import analyze, histograms, to_dict
+
+from conftest import BROKEN, PENDULUM, SCENARIOS, ncs
 
 
 def test_violation_counts_agree_with_the_runs_own_checks(pendulum_run):

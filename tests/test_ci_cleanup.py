@@ -79,7 +79,7 @@ def _env(mark: str, token: str | None) -> dict[str, str]:
 
 def _detached(command: str, mark: str, token: str | None) -> int:
     """Starts `command` in a session of its own and leaves it running, its parent gone; its pid."""
-    done = subprocess.run(["setsid", "sh", "-c", f"{command} </dev/null >/dev/null 2>&1 & echo $!"],
+    done = subprocess.run(check=False, args=["setsid", "sh", "-c", f"{command} </dev/null >/dev/null 2>&1 & echo $!"],
                           env=_env(mark, token), capture_output=True, text=True, timeout=10)
     pid = int(done.stdout)
     assert _wait(lambda: _alive(pid) and f"{MARK}={mark}".encode() in _environ(pid), 5.0)
@@ -87,7 +87,7 @@ def _detached(command: str, mark: str, token: str | None) -> int:
 
 
 def _check(token: str, *options: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, str(CHECK), token, *options], capture_output=True, text=True,
+    return subprocess.run(check=False, args=[sys.executable, str(CHECK), token, *options], capture_output=True, text=True,
                           timeout=30, env=env)
 
 
@@ -144,7 +144,8 @@ def test_the_check_skips_itself_and_the_shell_that_runs_it(mark: str) -> None:
     """The checker and its parent carry the token too, as .ci/run and the checker it starts do."""
     token = _token()
     leaked = _detached("sleep 60", mark, token)
-    done = subprocess.run(["bash", "-c", f'echo "shell $$" >&2; {sys.executable} {CHECK} "$NCS_CI_RUN"; exit $?'],
+    script = f'echo "shell $$" >&2; {sys.executable} {CHECK} "$NCS_CI_RUN"; exit $?'
+    done = subprocess.run(check=False, args=["bash", "-c", script],
                           env=_env(mark, token), capture_output=True, text=True, timeout=30)
     shell = int(re.search(r"shell (\d+)", done.stderr).group(1))  # type: ignore[union-attr]
     named = {int(p) for p in re.findall(r"pid (\d+)", done.stderr)}
@@ -165,10 +166,10 @@ def test_ci_runs_the_readme_command_and_kills_nothing_by_name() -> None:
     found = TEST_COMMAND.findall(text)
     assert len(found) == 1, found
     readme = (ROOT / "README.md").read_text()
-    shown = re.search(r"Run the tests.*?```sh\n(.*?)\n```", readme, re.S).group(1)  # type: ignore[union-attr]
+    shown = re.search(r"Run the checks and the tests.*?```sh\n(.*?)\n```", readme, re.S).group(1)  # type: ignore[union-attr]
     # the same steps; CI adds only quiet pip and no pytest cache in the clean clone
     assert found[0].replace(" -q", "").replace(" -p no:cacheprovider", "") == shown
-    assert subprocess.run(["bash", "-n", str(RUN)], capture_output=True, timeout=10).returncode == 0
+    assert subprocess.run(check=False, args=["bash", "-n", str(RUN)], capture_output=True, timeout=10).returncode == 0
 
 
 def _ci_copy(tmp_path: Path, command: str) -> Path:
@@ -182,7 +183,7 @@ def _ci_copy(tmp_path: Path, command: str) -> Path:
 
 
 def _ci(run: Path, mark: str, timeout: float = 30) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(["bash", str(run)], env=_env(mark, None), capture_output=True, text=True,
+    return subprocess.run(check=False, args=["bash", str(run)], env=_env(mark, None), capture_output=True, text=True,
                           timeout=timeout, stdin=subprocess.DEVNULL)
 
 

@@ -6,8 +6,9 @@ import math
 
 import pytest
 
-from conftest import load, sim
 from ncs import design, theory
+
+from conftest import load, sim
 
 
 def test_smallest_admissible_phase_bits_for_the_circle_figure() -> None:

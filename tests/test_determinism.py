@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-from conftest import load, sim
 from ncs import design
 from ncs.dataflow import ORDER
 from ncs.linmap import compile_dot
 from ncs.roles.frames import ControllerFrame, PlantFrame, SensorFrame
 from ncs.run import make_role
 from ncs.transport import memory
+
+from conftest import load, sim
 
 
 def test_same_seed_same_digest() -> None:

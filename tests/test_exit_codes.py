@@ -14,7 +14,7 @@ import sys
 import pytest
 
 from conftest import BROKEN, PENDULUM, ROOT, ncs
-from tests.netutil import leftovers, new_run_id, started, up_args, wait_for
+from netutil import leftovers, new_run_id, started, up_args, wait_for
 
 pytestmark = pytest.mark.timeout(120)
 

@@ -9,6 +9,7 @@ import pytest
 from fmpy.validation import validate_fmu
 
 from ncs import fmu_build, scenario
+
 from fmu_support import SCENARIOS, ncs
 
 

@@ -11,6 +11,7 @@ import pytest
 
 from ncs import fmu_build, scenario
 from ncs.errors import ScenarioError
+
 from fmu_support import SCENARIOS, ncs
 
 PENDULUM = str(SCENARIOS / "fmu-pendulum.toml")

@@ -10,6 +10,7 @@ import pytest
 from ncs import design, scenario
 from ncs.plants.fmu import FmuCallError, FmuPlant
 from ncs.plants.linear import LinearPlant
+
 from fmu_support import SCENARIOS, ncs, ncs_json
 
 # Appendix A, sysconpendulum, as printed

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import pytest
 
-from conftest import load
-from ncs.optimize import design_report, largest_J
 from ncs import theory
+from ncs.optimize import design_report, largest_J
+
+from conftest import load
 
 
 def test_design_beats_the_papers_choice_and_the_run_confirms_it() -> None:

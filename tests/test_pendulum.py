@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import load, sim
 from ncs import design
 from ncs.report import format_summary
+
+from conftest import load, sim
 
 
 @pytest.mark.parametrize("gamma", [0.01, 0.05, 0.1])

@@ -6,10 +6,11 @@ import math
 
 import pytest
 
-from conftest import load, sim
 from ncs import design, periodic
 from ncs.baseline import compare
 from ncs.errors import ScenarioError
+
+from conftest import load, sim
 
 PERIODIC = ('scheme.kind="periodic"', "scheme.period=0.11")
 
@@ -29,7 +30,7 @@ def test_too_few_bits_is_refused_with_the_data_rate_theorem() -> None:
 
 
 def test_period_must_exceed_the_delays() -> None:
-    with pytest.raises(ScenarioError, match="scheme.period = 0.05: must be a whole number of ticks of at least 0.105 s"):
+    with pytest.raises(ScenarioError, match=r"scheme\.period = 0\.05: must be a whole number of ticks of at least 0\.105 s"):
         load("pendulum.toml", 'scheme.kind="periodic"', "scheme.period=0.05", "scheme.bits=4")
 
 

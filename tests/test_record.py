@@ -7,9 +7,10 @@ import json
 import pytest
 from mcap.reader import NonSeekingReader, make_reader
 
-from conftest import PENDULUM, SCENARIOS, ncs
 from ncs import record
 from ncs.analysis import analyze, file_status
+
+from conftest import PENDULUM, SCENARIOS, ncs
 
 
 def test_replay_gives_the_runs_summary_exactly(pendulum_run):
@@ -88,14 +89,14 @@ def test_a_file_cut_before_its_first_tick_says_so(pendulum_run, tmp_path):
     _, path = pendulum_run
     cut = tmp_path / "early.mcap"
     cut.write_bytes(path.read_bytes()[:8000])  # the metadata only
-    with pytest.raises(record.RecordingError, match="no whole tick.*cut before its first chunk"):
+    with pytest.raises(record.RecordingError, match=r"no whole tick.*cut before its first chunk"):
         analyze(cut)
 
 
 def test_a_file_that_is_not_a_recording_is_refused_with_its_name(tmp_path):
     bad = tmp_path / "bad.mcap"
     bad.write_bytes(b"not an mcap file at all")
-    with pytest.raises(record.RecordingError, match="bad.mcap"):
+    with pytest.raises(record.RecordingError, match=r"bad\.mcap"):
         analyze(bad)
 
 
@@ -110,9 +111,8 @@ def test_close_is_idempotent_and_an_exception_is_named_in_the_end_record(tmp_pat
         if tick == 50:
             raise RuntimeError("disk on fire")
 
-    with pytest.raises(RuntimeError):
-        with record.Recorder(path, design.build(sc), text) as rec:
-            simulate(sc, [rec.observe, fail_at_tick_50])
+    with pytest.raises(RuntimeError), record.Recorder(path, design.build(sc), text) as rec:
+        simulate(sc, [rec.observe, fail_at_tick_50])
     rec.close()
     rec2, ticks = record.read(path)
     assert sum(1 for _ in ticks) == 51 and not rec2.cut

@@ -9,10 +9,11 @@ from typing import Any
 import pytest
 from click.testing import CliRunner
 
-from conftest import SCENARIOS
 from ncs import design, scenario
 from ncs.cli import main
 from ncs.errors import ScenarioError
+
+from conftest import SCENARIOS
 
 BASE = tomllib.loads((SCENARIOS / "pendulum.toml").read_text())
 COMPLEX = tomllib.loads((SCENARIOS / "complex.toml").read_text())

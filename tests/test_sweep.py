@@ -7,9 +7,10 @@ import json
 
 import pytest
 
-from conftest import PENDULUM, ncs
 from ncs import sweep
 from ncs.errors import ScenarioError
+
+from conftest import PENDULUM, ncs
 
 
 def test_an_axis_has_n_values_ends_included():

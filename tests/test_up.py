@@ -8,6 +8,7 @@ import pytest
 
 from ncs import scenario
 from ncs.run import simulate
+
 from netutil import PENDULUM, Lines, leftovers, new_run_id, started, up_args, wait_for
 
 

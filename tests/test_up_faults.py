@@ -17,8 +17,8 @@ from ncs.run import simulate
 from ncs.transport import codec
 from ncs.transport import zenoh as zt
 from ncs.transport.zenoh import free_port
-from netutil import (PENDULUM, Lines, leftovers, ncs_command, new_run_id, role_pid, started, up_args,
-                           wait_for)
+
+from netutil import PENDULUM, Lines, leftovers, ncs_command, new_run_id, role_pid, started, up_args, wait_for
 
 LONG = ("--set", "duration=120")  # long enough that the fault comes mid-run
 
@@ -111,7 +111,7 @@ def test_a_role_that_cannot_reach_the_router_fails_fast() -> None:
     t = time.monotonic()
     args = ncs_command("role", "controller", PENDULUM, "--connect", f"tcp/127.0.0.1:{free_port()}",
                        "--run-id", new_run_id("alone"))
-    done = subprocess.run(args, capture_output=True, text=True, timeout=20)
+    done = subprocess.run(check=False, args=args, capture_output=True, text=True, timeout=20)
     assert done.returncode == 1
     assert "cannot reach the run's router at tcp/127.0.0.1" in done.stderr
     assert time.monotonic() - t < 10

@@ -13,6 +13,7 @@ import pytest
 from ncs import scenario
 from ncs.analysis import analyze
 from ncs.run import simulate
+
 from netutil import ROOT, Lines, leftovers, new_run_id, role_pid, started, up_args, wait_for
 
 

@@ -17,13 +17,14 @@ import pytest
 from ncs import scenario
 from ncs.run import simulate
 from ncs.transport.zenoh import free_port
+
 from netutil import PENDULUM, ROOT, Lines, kill_group, leftovers, ncs_command, new_run_id, wait_for
 
 HOST_A, HOST_B = "10.213.7.1", "10.213.7.2"  # a /30 of their own, on the veth pair only
 
 
 def _ip(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(["ip", *args], capture_output=True, text=True, timeout=10)
+    return subprocess.run(check=False, args=["ip", *args], capture_output=True, text=True, timeout=10)
 
 
 @pytest.fixture

@@ -38,7 +38,7 @@ def bench_up(path: str, sets: list[str]) -> tuple[float, float, dict[str, float]
     """(ticks/s from go to summary, total wall s of the command, µs of CPU per tick of each process)."""
     args = [sys.executable, "-m", "ncs", "up", path, "--json", *[a for s in sets for a in ("--set", s)]]
     t = time.perf_counter()
-    done = subprocess.run(args, capture_output=True, text=True, timeout=600, cwd=ROOT)
+    done = subprocess.run(check=False, args=args, capture_output=True, text=True, timeout=600, cwd=ROOT)
     wall = time.perf_counter() - t
     if done.returncode != 0:
         raise SystemExit(f"ncs up failed:\n{done.stderr}")

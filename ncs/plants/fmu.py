@@ -117,7 +117,7 @@ def open_model(path: str) -> Model:
         raise FmuError("fmu.path", "not an FMU: the archive has no modelDescription.xml")
     try:
         md = read_model_description(str(file), validate=False)
-    except Exception as exc:  # FMPy raises bare Exceptions for unreadable model descriptions
+    except Exception as exc:  # noqa: BLE001 - FMPy raises bare Exceptions for unreadable model descriptions
         raise FmuError("fmu.path", f"its modelDescription.xml cannot be read ({exc})") from None
     if md.fmiVersion != "2.0":
         raise FmuError("fmu.path", f"an FMI {md.fmiVersion} FMU; ncs runs FMI 2.0 co-simulation FMUs")
@@ -201,9 +201,16 @@ class Instance:
 
     def __init__(self, model: Model, instance_name: str = "plant") -> None:
         from fmpy import calloc, extract, free
-        from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2CoSimulation, fmi2False)
         from fmpy.fmi1 import FMICallException
+        from fmpy.fmi2 import (
+            FMU2Slave,
+            fmi2CallbackAllocateMemoryTYPE,
+            fmi2CallbackFreeMemoryTYPE,
+            fmi2CallbackFunctions,
+            fmi2CallbackLoggerTYPE,
+            fmi2CoSimulation,
+            fmi2False,
+        )
         from fmpy.logging import addLoggerProxy
 
         self._call_exception = FMICallException  # what FMPy raises for a status above warning
@@ -216,7 +223,7 @@ class Instance:
         try:
             self._slave: Any = FMU2Slave(guid=model.guid, unzipDirectory=str(self._dir),
                                          modelIdentifier=model.identifier, instanceName=instance_name)
-        except Exception as exc:  # FMPy raises bare Exceptions when the library does not load
+        except Exception as exc:  # noqa: BLE001 - FMPy raises bare Exceptions when the library does not load
             os.chdir(cwd)  # FMPy loads from inside the library's folder and does not return on failure
             shutil.rmtree(self._dir, ignore_errors=True)
             raise FmuCallError(f"{model.label}: its binary does not load ({exc})") from None

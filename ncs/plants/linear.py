@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from ncs.modes import Discrete
 from ncs.linmap import compile_matvec
+from ncs.modes import Discrete
 
 
 class LinearPlant:

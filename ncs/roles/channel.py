@@ -22,7 +22,7 @@ def delay_law(design: Design, seed: int) -> Callable[[], int]:
     if sc.channel.delay == "max":
         return lambda: most
     if sc.channel.delay == "fixed":
-        fixed = int(round(sc.channel.fixed / sc.dt))  # type: ignore[operator]
+        fixed = round(sc.channel.fixed / sc.dt)  # type: ignore[operator]
         return lambda: fixed
     rng = random.Random(f"{seed}:channel")
     return lambda: 1 + min(int(rng.random() * most), most - 1)

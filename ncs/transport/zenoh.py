@@ -34,7 +34,7 @@ FIFO_CAPACITY = 4096
 # this latency-bound loop otherwise wakes a thread per pool it crosses, and waking threads is
 # most of the kernel's share of a run. Pendulum, 3 runs each: 3,060 -> 3,330 ticks/s, 403 -> 355
 # µs of CPU per tick. Read by Zenoh when a process opens its first session; the environment wins.
-RUNTIME = "(rx: (worker_threads: 1), tx: (handover: rx), net: (handover: rx), acc: (handover: rx), app: (handover: rx))"  # frames a role may run ahead of a reader before Zenoh blocks it (congestion: block)
+RUNTIME = "(rx: (worker_threads: 1), tx: (handover: rx), net: (handover: rx), acc: (handover: rx), app: (handover: rx))"
 
 
 class TransportError(RunError):
