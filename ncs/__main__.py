@@ -1,3 +1,3 @@
-from ncs.cli import main
+from ncs.cli.main import main
 
 main()

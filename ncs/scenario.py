@@ -3,7 +3,7 @@
 Every rule a scenario can break is reported as one line naming the key and the rule, e.g.
 ``scheme.rho0 = 1.2: must satisfy 0 < rho0 < 1``. Shape and type rules live in the models
 below; rules that need the plant's modes (J above the paper's bound, |z(0)| < J) are checked in
-`ncs.design`, which raises the same `ScenarioError`.
+`ncs.scheme.design`, which raises the same `ScenarioError`.
 """
 
 from __future__ import annotations
@@ -143,25 +143,17 @@ class Plant(_Section):
                 raise ValueError(f"{key}: every element must be finite")
         return self
 
-    @model_validator(mode="after")
-    def _fmu_model(self) -> Plant:
-        # An FMU plant is opened while the scenario is validated, so that every command (sim,
-        # theory, each role of a distributed run) sees a checked mapping and a model (A, B): the
-        # FMU is built if needed, its variables checked, and A, B linearized when not given.
-        if self.fmu is None:
-            return self
-        from ncs.plants import fmu  # lazy: fmpy is imported for FMU scenarios only
-
-        A, B = fmu.model_of(self)
-        return self if self.A is not None else self.model_copy(update={"A": A, "B": B})
+    # An FMU plant is not opened here: validation reads nothing but the scenario. Its FMU is
+    # built, checked and (without A and B) linearized when a design is made for it
+    # (ncs.plants.model.design_for).
 
     @property
     def n(self) -> int:
-        return len(self.A or ())
+        return len(self.A) if self.A is not None else len(self.fmu.x) if self.fmu is not None else 0
 
     @property
     def m(self) -> int:
-        return len((self.B or [[]])[0])
+        return len(self.B[0]) if self.B is not None else len(self.fmu.u) if self.fmu is not None else 0
 
     @property
     def names(self) -> list[str]:
@@ -397,6 +389,11 @@ def _describe(error: ErrorDetails, data: dict[str, Any]) -> str:
     if "input" in error and not isinstance(error["input"], dict):
         return f"{key} = {error['input']!r}: {msg}"
     return f"{key}: {msg}"
+
+
+def keyed_error(sc: Scenario, key: str, message: str) -> ScenarioError:
+    """An error found after validation (e.g. in the plant's FMU), worded as validation words its own."""
+    return ScenarioError(f"{key} = {_lookup(sc.model_dump(), key)}: {message}")
 
 
 def _lookup(data: dict[str, Any], dotted: str) -> Any:

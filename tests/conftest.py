@@ -10,7 +10,8 @@ from typing import Any
 import pytest
 
 from ncs import scenario
-from ncs.run import simulate
+from ncs.plants.model import design_for
+from ncs.runtime.local import simulate
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"
@@ -28,7 +29,7 @@ def load(name: str, *overrides: str) -> scenario.Scenario:
 
 
 def sim(name: str, *overrides: str) -> dict[str, Any]:
-    return simulate(load(name, *overrides)).summary
+    return simulate(design_for(load(name, *overrides))).summary
 
 
 def ncs(*args: str, timeout: float = 120, check: bool = True) -> subprocess.CompletedProcess[str]:
@@ -48,11 +49,12 @@ def root() -> Path:
 @pytest.fixture(scope="session")
 def pendulum_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict[str, Any], Path]:
     """The pendulum scenario simulated once with a recorder: (summary the run printed, its MCAP)."""
-    from ncs import design
-    from ncs.record import Recorder
+    from ncs.record.mcap import Recorder
+    from ncs.scheme import design
 
     sc, text = scenario.load(PENDULUM, ["duration=10"])
     path = tmp_path_factory.mktemp("rec") / "pendulum.mcap"
-    with Recorder(path, design.build(sc), text) as rec:
-        result = simulate(sc, [rec.observe])
+    d = design.build(sc)
+    with Recorder(path, d, text) as rec:
+        result = simulate(d, [rec.observe])
     return result.summary, path

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from ncs.analysis import analyze, histograms, to_dict
+from ncs.record.analysis import analyze, histograms, to_dict
 
 from conftest import BROKEN, PENDULUM, SCENARIOS, ncs
 

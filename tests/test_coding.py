@@ -7,7 +7,7 @@ import math
 from hypothesis import assume, example, given
 from hypothesis import strategies as st
 
-from ncs import coding
+from ncs.scheme import coding
 
 # a relative allowance for the rounding of q itself (a few ulps), never for a wrong interval
 ULPS = 1e-12

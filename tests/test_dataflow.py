@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ncs.dataflow import INPUTS, ORDER
+from ncs.roles.dataflow import INPUTS, ORDER
 
 
 def test_order_gives_each_role_the_frames_of_its_lookaheads() -> None:

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from ncs import design
-from ncs.dataflow import ORDER
-from ncs.linmap import compile_dot
+from ncs.numeric.linmap import compile_dot
+from ncs.roles.dataflow import ORDER
 from ncs.roles.frames import ControllerFrame, PlantFrame, SensorFrame
-from ncs.run import make_role
+from ncs.runtime.roster import make_role
+from ncs.scheme import design
 from ncs.transport import memory
 
 from conftest import load, sim

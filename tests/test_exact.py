@@ -8,7 +8,7 @@ import mpmath
 from hypothesis import given
 from hypothesis import strategies as st
 
-from ncs import exact
+from ncs.numeric import exact
 
 FINITE = st.floats(min_value=-700, max_value=700, allow_nan=False)
 

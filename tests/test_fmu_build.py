@@ -8,7 +8,9 @@ from pathlib import Path
 import pytest
 from fmpy.validation import validate_fmu
 
-from ncs import fmu_build, scenario
+from ncs import scenario
+from ncs.plants import fmu_build
+from ncs.plants.model import design_for
 
 from fmu_support import SCENARIOS, ncs
 
@@ -47,10 +49,12 @@ def test_rebuilt_only_when_sources_change(sources: Path) -> None:
     assert fmu_build.build("pendulum").rebuilt, "a change to the shared code rebuilds every model"
 
 
-def test_scenario_builds_its_fmu_on_first_use(sources: Path, tmp_path: Path) -> None:
+def test_a_design_builds_its_fmu_on_first_use_and_loading_the_scenario_builds_nothing(sources: Path, tmp_path: Path) -> None:
     assert not (tmp_path / "cache").exists()
     sc, _ = scenario.load(SCENARIOS / "fmu-pendulum.toml")
     assert sc.plant.n == 4
+    assert not list((tmp_path / "cache").glob("*.fmu")), "validation touches nothing but the scenario"
+    design_for(sc)
     assert len(list((tmp_path / "cache").glob("pendulum-*.fmu"))) == 1
 
 

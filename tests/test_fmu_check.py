@@ -9,8 +9,10 @@ from pathlib import Path
 import fmpy
 import pytest
 
-from ncs import fmu_build, scenario
+from ncs import scenario
 from ncs.errors import ScenarioError
+from ncs.plants import fmu_build
+from ncs.plants.model import design_for
 
 from fmu_support import SCENARIOS, ncs
 
@@ -138,8 +140,9 @@ def test_scenario_rules_for_the_fmu_kind() -> None:
 
 
 def test_operating_point_must_be_an_equilibrium() -> None:
+    sc, _ = scenario.load(SCENARIOS / "fmu-maglev.toml", ["plant.fmu.u_op=[1.1]"])
     with pytest.raises(ScenarioError, match=r"plant\.fmu\.x_op = .*not at rest at the operating point"):
-        scenario.load(SCENARIOS / "fmu-maglev.toml", ["plant.fmu.u_op=[1.1]"])
+        design_for(sc)
 
 
 def test_linearize_prints_and_writes(tmp_path: Path) -> None:

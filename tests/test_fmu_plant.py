@@ -7,9 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from ncs import design, scenario
+from ncs import scenario
 from ncs.plants.fmu import FmuCallError, FmuPlant
 from ncs.plants.linear import LinearPlant
+from ncs.plants.model import linear_model
+from ncs.scheme import design
 
 from fmu_support import SCENARIOS, ncs, ncs_json
 
@@ -28,14 +30,15 @@ def _agree_to_3_significant_digits(values: list[list[float]], printed: list[list
 
 def test_linearization_reproduces_the_papers_A_and_B() -> None:
     sc, _ = scenario.load(SCENARIOS / "fmu-pendulum.toml")  # no A, B given: linearized from the FMU
-    assert _agree_to_3_significant_digits(sc.plant.A, PAPER_A), sc.plant.A
-    assert _agree_to_3_significant_digits(sc.plant.B, PAPER_B), sc.plant.B
+    A, B = linear_model(sc)
+    assert _agree_to_3_significant_digits(A, PAPER_A), A
+    assert _agree_to_3_significant_digits(B, PAPER_B), B
     # and the exact Jacobian of the printed equations (p = I (m1 + m2) + m1 m2 l^2 = 0.0132):
     p = 0.006 * 0.7 + 0.2 * 0.5 * 0.09
     exact_A = [[0, 1, 0, 0], [0, -0.024 * 0.1 / p, 0.04 * 9.8 * 0.09 / p, 0],
                [0, 0, 0, 1], [0, -0.06 * 0.1 / p, 0.06 * 9.8 * 0.7 / p, 0]]
-    np.testing.assert_allclose(sc.plant.A, exact_A, rtol=1e-7, atol=1e-9)
-    np.testing.assert_allclose(sc.plant.B, [[0], [0.024 / p], [0], [0.06 / p]], rtol=1e-7, atol=1e-9)
+    np.testing.assert_allclose(A, exact_A, rtol=1e-7, atol=1e-9)
+    np.testing.assert_allclose(B, [[0], [0.024 / p], [0], [0.06 / p]], rtol=1e-7, atol=1e-9)
 
 
 def _open_loop(phi0: float, ticks: int = 100) -> tuple[np.ndarray, np.ndarray]:

@@ -31,11 +31,12 @@ SHIPPED = sorted(p.name for p in SCENARIOS.glob("*.toml"))
 _DIGESTS = """
 import json, sys
 from ncs import scenario
-from ncs.run import simulate
+from ncs.plants.model import design_for
+from ncs.runtime.local import simulate
 out = {}
 for name in sys.argv[1:]:
     sc, _ = scenario.load(name, ["duration=20"])
-    out[name] = simulate(sc).summary["digest"]
+    out[name] = simulate(design_for(sc)).summary["digest"]
 print(json.dumps(out))
 """
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from ncs import theory
-from ncs.optimize import design_report, largest_J
+from ncs.scheme import theory
+from ncs.studies.optimize import design_report, largest_J
 
 from conftest import load
 

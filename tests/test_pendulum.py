@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ncs import design
-from ncs.report import format_summary
+from ncs.record.report import format_summary
+from ncs.scheme import design
 
 from conftest import load, sim
 

@@ -6,9 +6,9 @@ import math
 
 import pytest
 
-from ncs import design, periodic
-from ncs.baseline import compare
 from ncs.errors import ScenarioError
+from ncs.scheme import design, periodic
+from ncs.studies.baseline import compare
 
 from conftest import load, sim
 

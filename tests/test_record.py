@@ -7,8 +7,8 @@ import json
 import pytest
 from mcap.reader import NonSeekingReader, make_reader
 
-from ncs import record
-from ncs.analysis import analyze, file_status
+from ncs.record import mcap as record
+from ncs.record.analysis import analyze, file_status
 
 from conftest import PENDULUM, SCENARIOS, ncs
 
@@ -101,8 +101,9 @@ def test_a_file_that_is_not_a_recording_is_refused_with_its_name(tmp_path):
 
 
 def test_close_is_idempotent_and_an_exception_is_named_in_the_end_record(tmp_path):
-    from ncs import design, scenario
-    from ncs.run import simulate
+    from ncs import scenario
+    from ncs.runtime.local import simulate
+    from ncs.scheme import design
 
     sc, text = scenario.load(PENDULUM, ["duration=1"])
     path = tmp_path / "x.mcap"
@@ -111,8 +112,9 @@ def test_close_is_idempotent_and_an_exception_is_named_in_the_end_record(tmp_pat
         if tick == 50:
             raise RuntimeError("disk on fire")
 
-    with pytest.raises(RuntimeError), record.Recorder(path, design.build(sc), text) as rec:
-        simulate(sc, [rec.observe, fail_at_tick_50])
+    d = design.build(sc)
+    with pytest.raises(RuntimeError), record.Recorder(path, d, text) as rec:
+        simulate(d, [rec.observe, fail_at_tick_50])
     rec.close()
     rec2, ticks = record.read(path)
     assert sum(1 for _ in ticks) == 51 and not rec2.cut

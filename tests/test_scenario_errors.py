@@ -9,9 +9,10 @@ from typing import Any
 import pytest
 from click.testing import CliRunner
 
-from ncs import design, scenario
-from ncs.cli import main
+from ncs import scenario
+from ncs.cli.main import main
 from ncs.errors import ScenarioError
+from ncs.scheme import design
 
 from conftest import SCENARIOS
 

@@ -7,8 +7,8 @@ import json
 
 import pytest
 
-from ncs import sweep
 from ncs.errors import ScenarioError
+from ncs.studies import sweep
 
 from conftest import PENDULUM, ncs
 

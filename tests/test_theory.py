@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from ncs import design, theory
+from ncs.scheme import design, theory
 
 from conftest import load
 

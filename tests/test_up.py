@@ -7,7 +7,8 @@ import json
 import pytest
 
 from ncs import scenario
-from ncs.run import simulate
+from ncs.plants.model import design_for
+from ncs.runtime.local import simulate
 
 from netutil import PENDULUM, Lines, leftovers, new_run_id, started, up_args, wait_for
 
@@ -27,7 +28,7 @@ def _up_json(run_id: str, *sets: str, timeout: float = 60) -> dict:
 def test_up_prints_the_digest_of_sim(seed: int, delay: str) -> None:
     sets = [f"seed={seed}", f'channel.delay="{delay}"']
     sc, _ = scenario.load(PENDULUM, sets)
-    expected = simulate(sc).summary
+    expected = simulate(design_for(sc)).summary
     got = _up_json(new_run_id("digest"), *sets)
     assert got["digest"] == expected["digest"]
     assert got["packets"] == expected["packets"] and got["ticks"] == expected["ticks"]

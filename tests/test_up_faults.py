@@ -13,7 +13,8 @@ from pathlib import Path
 import pytest
 
 from ncs import scenario
-from ncs.run import simulate
+from ncs.plants.model import design_for
+from ncs.runtime.local import simulate
 from ncs.transport import codec
 from ncs.transport import zenoh as zt
 from ncs.transport.zenoh import free_port
@@ -122,7 +123,7 @@ def test_foreign_and_malformed_messages_are_counted_and_ignored() -> None:
     run_id, port = new_run_id("foreign"), free_port()
     sets = ["duration=20"]
     sc, _ = scenario.load(PENDULUM, sets)
-    expected = simulate(sc).summary["digest"]
+    expected = simulate(design_for(sc)).summary["digest"]
     args = ncs_command("up", PENDULUM, "--json", "--run-id", run_id, "--listen", f"tcp/127.0.0.1:{port}",
                        "--set", sets[0])
     with started(args) as proc:

@@ -11,8 +11,9 @@ from pathlib import Path
 import pytest
 
 from ncs import scenario
-from ncs.analysis import analyze
-from ncs.run import simulate
+from ncs.plants.model import design_for
+from ncs.record.analysis import analyze
+from ncs.runtime.local import simulate
 
 from netutil import ROOT, Lines, leftovers, new_run_id, role_pid, started, up_args, wait_for
 
@@ -42,7 +43,7 @@ def test_fmu_pendulum_runs_distributed_with_the_digest_of_sim() -> None:
     path = str(ROOT / "scenarios" / "fmu-pendulum.toml")
     sc, _ = scenario.load(path, ["channel.gamma=0.05"])
     printed = _up(new_run_id("fmu"), "channel.gamma=0.05", scenario_file=path)
-    assert printed["digest"] == simulate(sc).summary["digest"]
+    assert printed["digest"] == simulate(design_for(sc)).summary["digest"]
     assert printed["ok"]
 
 

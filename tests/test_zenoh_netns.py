@@ -15,7 +15,8 @@ from collections.abc import Iterator
 import pytest
 
 from ncs import scenario
-from ncs.run import simulate
+from ncs.plants.model import design_for
+from ncs.runtime.local import simulate
 from ncs.transport.zenoh import free_port
 
 from netutil import PENDULUM, ROOT, Lines, kill_group, leftovers, ncs_command, new_run_id, wait_for
@@ -66,7 +67,7 @@ def test_controller_on_a_second_host(two_hosts: tuple[str, str]) -> None:
     ns_a, ns_b = two_hosts
     run_id, port = new_run_id("netns"), free_port()
     sc, _ = scenario.load(PENDULUM)
-    expected = simulate(sc).summary["digest"]
+    expected = simulate(design_for(sc)).summary["digest"]
     router = f"tcp/{HOST_A}:{port}"
     launcher = subprocess.Popen(
         ["ip", "netns", "exec", ns_a, *ncs_command("up", PENDULUM, "--json", "--run-id", run_id, "--listen", router,

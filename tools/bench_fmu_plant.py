@@ -15,11 +15,13 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from ncs import design, scenario
+from ncs import scenario
 from ncs.plants import Plant
 from ncs.plants.fmu import FmuPlant
 from ncs.plants.linear import LinearPlant
-from ncs.run import simulate
+from ncs.plants.model import design_for
+from ncs.runtime.local import simulate
+from ncs.scheme import design
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 
@@ -65,7 +67,7 @@ def main() -> None:
 
     def sim_time(sc: scenario.Scenario) -> float:
         start = time.perf_counter()
-        simulate(sc)
+        simulate(design_for(sc))
         return time.perf_counter() - start
 
     lin_run = best(lambda: sim_time(lin_sc), args.repeats)

@@ -16,10 +16,12 @@ import tempfile
 import time
 from pathlib import Path
 
-from ncs import design, scenario
-from ncs.analysis import analyze
-from ncs.record import Recorder
-from ncs.run import simulate
+from ncs import scenario
+from ncs.plants.model import design_for
+from ncs.record.analysis import analyze
+from ncs.record.mcap import Recorder
+from ncs.runtime.local import simulate
+from ncs.scheme import design
 
 PENDULUM = Path(__file__).resolve().parent.parent / "scenarios" / "pendulum.toml"
 
@@ -36,12 +38,13 @@ def main() -> None:
     args = parser.parse_args()
     sc, text = scenario.load(PENDULUM, [f"duration={args.duration}"])
     ticks = sc.ticks
-    _, wall0, cpu0 = timed(lambda: simulate(sc))
+    _, wall0, cpu0 = timed(lambda: simulate(design_for(sc)))
     path = Path(tempfile.mkdtemp()) / "bench.mcap"
 
     def recorded():
-        with Recorder(path, design.build(sc), text) as rec:
-            return simulate(sc, [rec.observe])
+        d = design.build(sc)
+        with Recorder(path, d, text) as rec:
+            return simulate(d, [rec.observe])
 
     _, wall1, cpu1 = timed(recorded)
     a, wall2, cpu2 = timed(lambda: analyze(path))

@@ -12,10 +12,13 @@ import argparse
 import time
 from pathlib import Path
 
-from ncs import design, scenario
-from ncs.dataflow import ORDER, Role
+from ncs import scenario
+from ncs.plants.model import design_for
+from ncs.roles.dataflow import ORDER, Role
 from ncs.roles.monitor import Monitor
-from ncs.run import make_role, simulate
+from ncs.runtime.local import simulate
+from ncs.runtime.roster import make_role
+from ncs.scheme import design
 from ncs.transport import memory
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -43,7 +46,7 @@ def main() -> None:
     sc, _ = scenario.load(args.scenario, [f"duration={args.seconds}"])
 
     wall, cpu = time.perf_counter(), time.process_time()
-    simulate(sc)
+    simulate(design_for(sc))
     wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
     print(f"ncs sim {Path(args.scenario).name}: {sc.ticks} ticks in {wall:.3f} s: "
           f"{sc.ticks / wall:,.0f} ticks/s wall, {sc.ticks / cpu:,.0f} ticks/s of CPU")

@@ -23,14 +23,15 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from ncs import scenario as scenario_mod  # noqa: E402
-from ncs.run import simulate  # noqa: E402
+from ncs.plants.model import design_for  # noqa: E402
+from ncs.runtime.local import simulate  # noqa: E402
 from ncs.transport import zenoh as zt  # noqa: E402
 
 
 def bench_sim(path: str, sets: list[str]) -> float:
     sc, _ = scenario_mod.load(path, sets)
     t = time.perf_counter()
-    simulate(sc)
+    simulate(design_for(sc))
     return sc.ticks / (time.perf_counter() - t)
 
 

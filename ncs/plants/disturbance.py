@@ -10,8 +10,8 @@ import math
 import random
 from collections.abc import Callable
 
-from ncs import exact
-from ncs.design import Design, worst_vertex
+from ncs.numeric import exact
+from ncs.scheme.design import Design, worst_vertex
 
 Draw = Callable[[int], tuple[float, ...]]
 

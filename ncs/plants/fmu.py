@@ -47,6 +47,7 @@ class FmuError(ScenarioError):
     def __init__(self, key: str, message: str) -> None:
         super().__init__(f"{key}: {message}")
         self.key = key
+        self.message = message
 
 
 class FmuCallError(RunError):
@@ -83,7 +84,7 @@ class Model:
 
 def resolve(path: str) -> Path:
     """fmu.path -> an .fmu file: a shipped model `fmus/<name>` (built when needed) or a file ending in .fmu."""
-    from ncs import fmu_build
+    from ncs.plants import fmu_build
 
     if path.endswith(".fmu"):
         file = Path(path).expanduser()
@@ -98,7 +99,7 @@ def resolve(path: str) -> Path:
 
 
 def _shipped_names() -> str:
-    from ncs import fmu_build
+    from ncs.plants import fmu_build
 
     return ", ".join(f"fmus/{n}" for n in fmu_build.shipped()) or "none"
 

@@ -2,7 +2,7 @@
 
 A co-simulation FMU offers no derivatives, only steps. Central differences of Phi at the
 operating point give the discrete model (Ad, Bd) over one step h; the continuous model follows
-exactly from Ad = e^(A h) and Bd = (integral_0^h e^(A s) ds) B (computed in ncs.exact: the same
+exactly from Ad = e^(A h) and Bd = (integral_0^h e^(A s) ds) B (computed in ncs.numeric.exact: the same
 bits on every machine), so the result does not carry the O(h) error of (Phi - x)/h. The rate at
 which the plant leaves the operating point unforced, |Phi(x_op, u_op) - x_op| / h, tells whether it is an equilibrium at all.
 """
@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ncs import exact
+from ncs.numeric import exact
 
 Flow = Callable[[Sequence[float], Sequence[float]], Sequence[float]]
 

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from ncs.linmap import compile_matvec
-from ncs.modes import Discrete
+from ncs.numeric.linmap import compile_matvec
+from ncs.scheme.modes import Discrete
 
 
 class LinearPlant:

@@ -11,8 +11,8 @@ from __future__ import annotations
 import random
 from collections.abc import Callable, Mapping
 
-from ncs.design import Design
 from ncs.roles.frames import ChannelFrame, Delivery, SensorFrame
+from ncs.scheme.design import Design
 
 
 def delay_law(design: Design, seed: int) -> Callable[[], int]:

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from ncs.design import Design
 from ncs.roles.estimator import Estimator
 from ncs.roles.frames import ChannelFrame, ControllerFrame
+from ncs.scheme.design import Design
 
 
 class ControllerRole:

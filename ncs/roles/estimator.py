@@ -8,9 +8,10 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
-from ncs import coding, exact
-from ncs.design import ChannelMode, Design
-from ncs.linmap import compile_dot, compile_matvec
+from ncs.numeric import exact
+from ncs.numeric.linmap import compile_dot, compile_matvec
+from ncs.scheme import coding
+from ncs.scheme.design import ChannelMode, Design
 
 
 def zbar_periodic(cm: ChannelMode, bits: str, tick: int, dt: float) -> float:

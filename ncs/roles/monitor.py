@@ -13,8 +13,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import cast
 
-from ncs.design import ChannelMode, Design
 from ncs.roles.frames import ControllerFrame, PlantFrame, SensorFrame
+from ncs.scheme.design import ChannelMode, Design
 
 
 @dataclass

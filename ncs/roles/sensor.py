@@ -13,10 +13,11 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from ncs import coding, exact
-from ncs.design import ChannelMode, Design
+from ncs.numeric import exact
 from ncs.roles.estimator import Estimator
 from ncs.roles.frames import ControllerFrame, Packet, PlantFrame, SensorFrame
+from ncs.scheme import coding
+from ncs.scheme.design import ChannelMode, Design
 
 
 def _flow(lam: complex, tau: float) -> tuple[complex, complex]:

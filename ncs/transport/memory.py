@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 
-from ncs.dataflow import ORDER, Role
+from ncs.roles.dataflow import ORDER, Role
 
 Observer = Callable[[int, dict[str, object]], None]
 

@@ -25,7 +25,7 @@ from ncs.errors import RunError
 if TYPE_CHECKING:
     from fmpy.model_description import ModelDescription
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]  # the checkout: ncs/plants/ -> ../../
 SOURCES = ROOT / "fmus"
 COMMON = SOURCES / "common"
 # -ffp-contract=off: gcc fuses a*b+c into one FMA by default where the CPU has it (always on

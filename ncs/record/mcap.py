@@ -39,9 +39,9 @@ from typing import IO, Any
 import orjson
 
 from ncs import __version__
-from ncs.design import Design
 from ncs.roles.frames import ChannelFrame, ControllerFrame, Delivery, Packet, PlantFrame, SensorFrame
 from ncs.scenario import Scenario
+from ncs.scheme.design import Design
 
 FORMAT = "ncs-mcap-1"  # bump when a topic or field changes meaning
 
@@ -142,7 +142,7 @@ class Recorder:
         self._last_flush_wall = time.monotonic()
 
     def _write_metadata(self, design: Design, scenario_text: str) -> None:
-        from ncs.report import theory_report
+        from ncs.record.report import theory_report
 
         sc = design.scenario
         self._writer.add_metadata("ncs.run", {
@@ -153,6 +153,8 @@ class Recorder:
         self._writer.add_metadata("ncs.versions", versions())
         self._writer.add_metadata("ncs.plant", plant_identity(sc))
         self._writer.add_metadata("ncs.design", {"json": json.dumps(theory_report(design))})
+        # the model the design was made for (an FMU's linearization): analysis needs no FMU
+        self._writer.add_metadata("ncs.model", {"A": json.dumps(design.A), "B": json.dumps(design.B)})
 
     def observe(self, tick: int, frames: dict[str, object]) -> None:
         plant, sensor, channel, ctrl = frames["plant"], frames["sensor"], frames["channel"], frames["controller"]
@@ -238,6 +240,12 @@ class Recording:
     def cut(self) -> bool:
         """The file ends before its end record: the recording process died without finishing."""
         return self.end is None or not self.footer
+
+    @property
+    def model(self) -> tuple[list[list[float]], list[list[float]]] | None:
+        """(A, B) the run's design was made for; None in recordings older than this record."""
+        found = self.metadata.get("ncs.model")
+        return (json.loads(found["A"]), json.loads(found["B"])) if found else None
 
     @property
     def scenario_json(self) -> dict[str, Any]:
@@ -365,7 +373,7 @@ def _assemble(path: Path, pending: dict[str, list[dict[str, Any]]]) -> Tick:
     except ValueError:
         counts = {t: len(m) for t, m in pending.items()}
         raise RecordingError(f"{path}: a tick without exactly one plant, sensor and controller message "
-                             f"({counts}); the file was not written by ncs.record") from None
+                             f"({counts}); the file was not written by ncs") from None
     packets = tuple(Packet(p["slot"], p["bits"], p["t_s"]) for p in pending["/sensor/packet"])
     deliveries = tuple(Delivery(d["slot"], d["bits"]) for d in pending["/channel/delivery"])
     frames: dict[str, object] = {

@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from ncs import exact
+from ncs.numeric import exact
 
 LN2 = exact.LN2
 

@@ -2,7 +2,7 @@
 
 A node's life: open a client session to the run's router, declare its publishers, inboxes and
 liveliness token, say "ready", wait for "go", run every tick as soon as its inputs of that tick
-are in (null-message dataflow, `ncs.dataflow`), say "done", and close only when the launcher
+are in (null-message dataflow, `ncs.roles.dataflow`), say "done", and close only when the launcher
 says "bye" (closing right after the last put can lose it). The recorder node reads the other
 roles' log batches and runs the same `Monitor` as `ncs sim`.
 
@@ -14,7 +14,6 @@ return to Python for a signal.
 
 from __future__ import annotations
 
-import hashlib
 import os
 import select
 import signal
@@ -24,19 +23,19 @@ from collections import deque
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from ncs import design as design_mod
-from ncs.dataflow import INPUTS, ORDER
 from ncs.errors import INTERRUPTED, RunError
-from ncs.report import run_summary
+from ncs.record.report import run_summary
+from ncs.roles.dataflow import INPUTS, ORDER
 from ncs.roles.monitor import Monitor
+from ncs.runtime.roster import ROLES, make_role, scenario_hash
 from ncs.scenario import Scenario
+from ncs.scheme.design import Design
 from ncs.transport import codec
 from ncs.transport import zenoh as zt
 
 if TYPE_CHECKING:
     import zenoh
 
-ROLES = (*ORDER, "recorder")
 HEARTBEAT = 0.2  # s between status messages of a running node
 LOG_BATCH = 64  # ticks per log message to the recorder
 BATCH = 2  # ticks per frame message in virtual time: every cycle of the dataflow has lookahead 2
@@ -70,20 +69,16 @@ class NodeOptions:
     managed: bool = False  # started by `ncs up`: Ctrl-C is the launcher's, and the node dies with it
     join_timeout: float = 10.0  # s to wait for the rest of the run at start and for "bye" at the end
     listen: tuple[str, ...] = ()  # own endpoints for direct links (makes the node a Zenoh peer)
-    peers: tuple[str, ...] = ()  # other nodes' endpoints to link to directly (see ncs.launcher, mesh)
-
-
-def scenario_hash(scenario: Scenario) -> str:
-    """What every node of a run must agree on: the validated scenario, not its file's bytes."""
-    return hashlib.sha256(scenario.model_dump_json().encode()).hexdigest()[:16]
+    peers: tuple[str, ...] = ()  # other nodes' endpoints to link to directly (see ncs.runtime.launcher, mesh)
 
 
 class Node:
-    def __init__(self, name: str, scenario: Scenario, scenario_text: str, options: NodeOptions) -> None:
+    def __init__(self, name: str, design: Design, scenario_text: str, options: NodeOptions) -> None:
         if name not in ROLES:
             raise RunError(f"unknown role {name!r}; the roles are {', '.join(ROLES)}")
         self.name = name
-        self.scenario = scenario
+        self.design = design
+        self.scenario = design.scenario
         self.text = scenario_text
         self.options = options
         self.run_id = zt.check_run_id(options.run_id)
@@ -254,10 +249,8 @@ class Node:
     # ---- a role: plant, sensor, channel or controller -----------------------------------------
 
     def _setup_role(self) -> Any:
-        from ncs.run import make_role
 
         assert self._session is not None
-        self.design = design_mod.build(self.scenario)
         self.role = make_role(self.name, self.design)
         self._frame_pub = self._declare(zt.publisher(self._session, zt.key(self.run_id, self.name, "frame")))
         self._log_pub = self._declare(zt.publisher(self._session, zt.key(self.run_id, self.name, "log")))
@@ -312,7 +305,6 @@ class Node:
 
     def _setup_recorder(self) -> Any:
         assert self._session is not None
-        self.design = design_mod.build(self.scenario)
         self._logs = self._declare(zt.fifo_subscriber(self._session, zt.key(self.run_id, "*", "log")))
         self._local_stop(zt.key(self.run_id, self.name, "log"))
         for role in ORDER:
@@ -414,16 +406,16 @@ def _quantile(sorted_values: list[float], q: float) -> float:
     return sorted_values[min(len(sorted_values) - 1, int(q * len(sorted_values)))]
 
 
-def open_mcap_recorder(scenario: Scenario, design: design_mod.Design, text: str) -> Any:
-    """The MCAP writer of `ncs.record` when the scenario asks for a recording, else None."""
+def open_mcap_recorder(scenario: Scenario, design: Design, text: str) -> Any:
+    """The MCAP writer of `ncs.record.mcap` when the scenario asks for a recording, else None."""
     if not scenario.record.mcap:
         return None
-    from ncs.record import Recorder, resolve_path  # lazy: mcap is imported only to record
+    from ncs.record.mcap import Recorder, resolve_path  # lazy: mcap is imported only to record
 
     return Recorder(resolve_path(scenario.record.mcap, scenario.name, scenario.seed), design, text)
 
 
-def run_node(name: str, scenario: Scenario, scenario_text: str, options: NodeOptions) -> int:
+def run_node(name: str, design: Design, scenario_text: str, options: NodeOptions) -> int:
     """`ncs role`: run one node; the exit code says how it ended (0 done, 130 stopped before the end)."""
     if options.managed:
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # the launcher owns Ctrl-C and stops us itself
@@ -431,7 +423,7 @@ def run_node(name: str, scenario: Scenario, scenario_text: str, options: NodeOpt
         signal.signal(signal.SIGINT, lambda *_: None)  # wakes the watchdog through the wakeup fd
     signal.signal(signal.SIGTERM, lambda *_: None)
     try:
-        Node(name, scenario, scenario_text, options).run()
+        Node(name, design, scenario_text, options).run()
     except zt.Stopped:
         return INTERRUPTED
     return 0

@@ -19,12 +19,13 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
-from ncs import periodic, theory
 from ncs.errors import ScenarioError
-from ncs.modes import Discrete, ModalForm, Mode, check_closed_loop, decompose, discretize
 from ncs.scenario import Scenario
+from ncs.scheme import periodic, theory
+from ncs.scheme.modes import Discrete, ModalForm, Mode, check_closed_loop, decompose, discretize
 
 
 @dataclass(frozen=True)
@@ -60,15 +61,20 @@ class ChannelMode:
         return complex(self.A, self.omega)
 
 
+Matrix = tuple[tuple[float, ...], ...]
+
+
 @dataclass(frozen=True)
 class Design:
     scenario: Scenario
     modal: ModalForm
     channel_modes: tuple[ChannelMode, ...]
     model: Discrete
-    K: tuple[tuple[float, ...], ...]
+    K: Matrix
     header_bits: int  # bits naming the mode, when several modes share the channel
     warnings: tuple[str, ...]
+    A: Matrix  # the continuous model x' = A x + B u + w the design is made for
+    B: Matrix
 
     @property
     def dt(self) -> float:
@@ -178,11 +184,16 @@ def _channel_mode(slot: int, mode: Mode, sc: Scenario, M: float, z0: complex) ->
                        g_paper, s.rho0, s.b, gamma), warnings
 
 
-def build(sc: Scenario) -> Design:
-    """All design numbers for a scenario; raises ScenarioError naming the key that makes it invalid."""
-    A, B, K = sc.plant.A, sc.plant.B, sc.controller.K
-    if A is None or B is None:  # validation fills them in (an FMU plant is linearized)
-        raise ScenarioError("plant: no linear model (A, B) to design with")
+def build(sc: Scenario, model: tuple[Sequence[Sequence[float]], Sequence[Sequence[float]]] | None = None) -> Design:
+    """All design numbers for a scenario; raises ScenarioError naming the key that makes it invalid.
+
+    `model` is the plant's (A, B), by default the scenario's own; an FMU plant given without them
+    gets them from its FMU (ncs.plants.model.design_for) or from the recording it ran in."""
+    A, B = model if model is not None else (sc.plant.A, sc.plant.B)
+    K = sc.controller.K
+    if A is None or B is None:
+        raise ScenarioError("plant.A: this FMU plant gives no A and B; they are linearized from the FMU when "
+                            "the run's design is built (ncs.plants.model.design_for)")
     check_closed_loop(A, B, K)
     modal = decompose(A)
     wanted = {"unstable"} | ({"marginal"} if sc.scheme.modes == "unstable+marginal" else set())
@@ -203,5 +214,9 @@ def build(sc: Scenario) -> Design:
     if not channel_modes:
         warnings.append("no mode uses the channel (no mode is unstable): nothing will be sent")
     header = math.ceil(math.log2(len(channel_modes))) if len(channel_modes) > 1 else 0
-    return Design(sc, modal, tuple(channel_modes), discretize(A, B, sc.dt),
-                  tuple(tuple(float(v) for v in row) for row in K), header, tuple(warnings))
+    return Design(sc, modal, tuple(channel_modes), discretize(A, B, sc.dt), _frozen(K), header, tuple(warnings),
+                  _frozen(A), _frozen(B))
+
+
+def _frozen(M: Sequence[Sequence[float]]) -> Matrix:
+    return tuple(tuple(float(v) for v in row) for row in M)

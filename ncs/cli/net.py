@@ -8,7 +8,7 @@ from typing import Any
 
 import click
 
-from ncs.cli_errors import FAILED, INTERRUPTED, allow_violations, fail, finish, located
+from ncs.cli.errors import FAILED, INTERRUPTED, allow_violations, fail, finish, located
 from ncs.errors import RunError, ScenarioError
 
 
@@ -42,7 +42,7 @@ def _started(run_id: str, endpoints: list[str]) -> None:
 
 def format_up(summary: dict[str, Any]) -> str:
     """`ncs sim`'s summary, then what only a distributed run has: real-time figures, transport."""
-    from ncs.report import format_summary
+    from ncs.record.report import format_summary
 
     lines = [format_summary(summary)]
     rt = summary.get("realtime")
@@ -77,17 +77,17 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
     """Run every role as its own process over Zenoh and print the summary (as `ncs sim` does)."""
     import json
 
-    from ncs import design, scenario
-    from ncs.launcher import LaunchOptions
-    from ncs.report import broken_guarantees
-    from ncs.run import run_distributed
+    from ncs import scenario
+    from ncs.plants.model import design_for
+    from ncs.record.report import broken_guarantees
+    from ncs.runtime.launcher import LaunchOptions, launch
 
     options = LaunchOptions(scenario_file, overrides, run_id, listen, remote, stall_timeout, join_timeout,
                             _progress(), _started)
     try:
         sc, _ = scenario.load(scenario_file, list(overrides))
-        design.build(sc)  # the rules that need the modes, checked before any process starts
-        result = run_distributed(sc, options)
+        design_for(sc)  # the rules that need the modes, checked before any process starts
+        result = launch(sc, options)
     except KeyboardInterrupt:
         fail("interrupted: every role stopped", INTERRUPTED)
     except ScenarioError as exc:
@@ -118,9 +118,9 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
 def role(name: str, scenario_file: str, overrides: tuple[str, ...], run_id: str | None, connect: tuple[str, ...],
          join_timeout: float, listen: tuple[str, ...], peers: tuple[str, ...], managed: bool) -> None:
     """Run one role of a distributed run in this process (the others may be on other hosts)."""
-    from ncs import design, scenario
-    from ncs.node import NodeOptions
-    from ncs.run import run_role
+    from ncs import scenario
+    from ncs.plants.model import design_for
+    from ncs.runtime.node import NodeOptions, run_node
 
     if run_id is None:
         fail("--run-id is required: use the one `ncs up` printed")
@@ -128,8 +128,8 @@ def role(name: str, scenario_file: str, overrides: tuple[str, ...], run_id: str 
         fail("--peer needs --listen: a Zenoh peer without a listener is not heard by the others")
     try:
         sc, text = scenario.load(scenario_file, list(overrides))
-        design.build(sc)  # the rules that need the modes, checked before joining the run
-        code = run_role(name, sc, text, NodeOptions(str(run_id), connect, managed, join_timeout, listen, peers))
+        design = design_for(sc)  # the rules that need the modes, checked before joining the run
+        code = run_node(name, design, text, NodeOptions(str(run_id), connect, managed, join_timeout, listen, peers))
     except ScenarioError as exc:
         fail(located(scenario_file, exc))
     except RunError as exc:

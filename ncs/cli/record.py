@@ -9,13 +9,15 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from datetime import datetime
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import click
 
-from ncs.cli_errors import allow_violations, fail, finish
+from ncs.cli.errors import allow_violations, fail, finish
 from ncs.errors import ScenarioError
-from ncs.scenario import Scenario
+
+if TYPE_CHECKING:
+    from ncs.scheme.design import Design
 
 
 class Stopped(KeyboardInterrupt):
@@ -56,19 +58,19 @@ class StopOnSignals:
 
 
 @contextmanager
-def recording(sc: Scenario, text: str, template: str | None) -> Iterator[list[Any]]:
+def recording(design: Design, text: str, template: str | None) -> Iterator[list[Any]]:
     """The observers `simulate` needs to record to `template` (none if it is None). The file is
     finished whatever happens, with the reason the run ended in its end record; SIGTERM and
     SIGINT stop the run, finish the file and exit with 128 + the signal number."""
     if template is None:
         yield []
         return
-    from ncs import design
-    from ncs.record import Recorder, resolve_path
+    from ncs.record.mcap import Recorder, resolve_path
 
+    sc = design.scenario
     try:
         path = resolve_path(template, sc.name, sc.seed)
-        rec = Recorder(path, design.build(sc), text)
+        rec = Recorder(path, design, text)
     except (ValueError, OSError) as exc:
         raise ScenarioError(f"record: cannot record to {template!r}: {exc}") from None
     try:
@@ -95,10 +97,10 @@ def recording(sc: Scenario, text: str, template: str | None) -> Iterator[list[An
 @allow_violations
 def analyze(mcap_file: str, as_json: bool, plots_dir: str | None, allow_violations: bool) -> None:
     """Hold a recorded run against the paper, from the MCAP file alone."""
-    from ncs.analysis import analyze as run_analysis
-    from ncs.analysis import format_analysis, to_dict
-    from ncs.record import RecordingError
-    from ncs.report import broken_guarantees
+    from ncs.record.analysis import analyze as run_analysis
+    from ncs.record.analysis import format_analysis, to_dict
+    from ncs.record.mcap import RecordingError
+    from ncs.record.report import broken_guarantees
 
     try:
         a = run_analysis(mcap_file)
@@ -106,7 +108,7 @@ def analyze(mcap_file: str, as_json: bool, plots_dir: str | None, allow_violatio
         fail(str(exc))
     written: list[Path] = []
     if plots_dir is not None:
-        from ncs.plots import run_figures
+        from ncs.record.plots import run_figures
 
         written = run_figures(a, plots_dir)
     if as_json:
@@ -137,7 +139,7 @@ def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: in
     import tomllib
 
     from ncs import scenario
-    from ncs import sweep as sw
+    from ncs.studies import sweep as sw
 
     try:
         text = Path(scenario_file).read_text()
@@ -187,7 +189,7 @@ def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: in
 
 def _figures(points: list[dict[str, Any]], keys: list[str], out: Path, title: str) -> list[Path]:
     """R_s against the first axis: one figure, or one per combination of the other axes' values."""
-    from ncs.plots import rate_vs_key
+    from ncs.record.plots import rate_vs_key
 
     groups: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
     for p in points:

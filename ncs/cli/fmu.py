@@ -9,7 +9,7 @@ from typing import Any
 
 import click
 
-from ncs.cli_errors import fail
+from ncs.cli.errors import fail
 from ncs.errors import RunError, ScenarioError
 
 
@@ -57,7 +57,7 @@ def fmu() -> None:
 @click.argument("names", nargs=-1)
 def build(names: tuple[str, ...]) -> None:
     """Build the FMUs in fmus/ (all, or NAMES) into the cache; unchanged sources are not rebuilt."""
-    from ncs import fmu_build
+    from ncs.plants import fmu_build
 
     try:
         for name in names or tuple(fmu_build.shipped()):
@@ -76,9 +76,11 @@ def check(fmu_file: str, scenario_file: str, overrides: tuple[str, ...]) -> None
 
     FMU_FILE is a .fmu file or a shipped model (fmus/NAME)."""
     from ncs.plants.fmu import FmuPlant, open_model
+    from ncs.plants.model import linear_model
 
     try:
         sc, given = _scenario_with_fmu(scenario_file, fmu_file, overrides)
+        A, B = linear_model(sc)  # the mapping checked, and A, B linearized unless given
         model = open_model(fmu_file)
         plant = FmuPlant.from_scenario(sc.plant, sc.dt)
         try:
@@ -94,8 +96,8 @@ def check(fmu_file: str, scenario_file: str, overrides: tuple[str, ...]) -> None
     for key in ("u", "w", "x", "x_start"):
         click.echo(f"  {key:<8} " + ", ".join(f"{n} ({v[n].causality})" for n in getattr(mapping, key)))
     source = "given" if given else "linearized"
-    click.echo(f"  A ({source}) = {_matrix(sc.plant.A)}")
-    click.echo(f"  B ({source}) = {_matrix(sc.plant.B)}")
+    click.echo(f"  A ({source}) = {_matrix(A)}")
+    click.echo(f"  B ({source}) = {_matrix(B)}")
     click.echo(f"  one tick of {sc.dt:g} s stepped")
 
 
@@ -107,7 +109,7 @@ def check(fmu_file: str, scenario_file: str, overrides: tuple[str, ...]) -> None
 @click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
 def linearize(fmu_file: str, scenario_file: str, write: bool, overrides: tuple[str, ...], as_json: bool) -> None:
     """A and B of FMU_FILE at SCENARIO_FILE's operating point (plant.fmu.x_op, u_op), numerically."""
-    from ncs import exact
+    from ncs.numeric import exact
     from ncs.plants import fmu as fmu_plant
 
     try:

@@ -5,9 +5,9 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from ncs import periodic, theory
-from ncs.design import ChannelMode, Design
 from ncs.roles.monitor import ModeStats, Monitor
+from ncs.scheme import periodic, theory
+from ncs.scheme.design import ChannelMode, Design
 
 
 def mode_theory(cm: ChannelMode) -> list[theory.Bound]:

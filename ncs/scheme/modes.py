@@ -13,8 +13,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
-from ncs import exact
 from ncs.errors import ScenarioError
+from ncs.numeric import exact
 
 ModeKind = Literal["unstable", "marginal", "stable"]
 Vector = tuple[float, ...]

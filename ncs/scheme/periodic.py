@@ -12,7 +12,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from ncs import exact, theory
+from ncs.numeric import exact
+from ncs.scheme import theory
 
 
 def stationary_range(A: float, M: float, T: float, R: int) -> float:

@@ -10,7 +10,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from ncs.analysis import Analysis
+from ncs.record.analysis import Analysis
 
 
 def _pyplot() -> Any:

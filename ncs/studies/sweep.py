@@ -21,7 +21,7 @@ from typing import Any
 
 from ncs import scenario
 from ncs.errors import ScenarioError
-from ncs.report import broken_guarantees
+from ncs.record.report import broken_guarantees
 
 
 @dataclass(frozen=True)
@@ -88,17 +88,18 @@ def scenario_of(task: Task) -> scenario.Scenario:
 
 def run_task(task: Task) -> dict[str, Any]:
     """Run one point (in a worker or inline) and return its table row."""
-    from ncs import design as design_mod
-    from ncs.record import Recorder
-    from ncs.run import simulate
+    from ncs.plants.model import design_for
+    from ncs.record.mcap import Recorder
+    from ncs.runtime.local import simulate
 
     sc = scenario_of(task)
     cpu = time.process_time()
+    design = design_for(sc)
     if task.record is None:
-        result = simulate(sc)
+        result = simulate(design)
     else:
-        with Recorder(task.record, design_mod.build(sc), task.text) as rec:
-            result = simulate(sc, [rec.observe])
+        with Recorder(task.record, design, task.text) as rec:
+            result = simulate(design, [rec.observe])
     # CPU time beside the sweep's wall time says what a shared machine's load did to it
     return {**row_of(task, result.summary), "cpu_seconds": time.process_time() - cpu}
 

@@ -15,11 +15,13 @@ from typing import Any
 
 import numpy as np
 
-from ncs import scenario, theory
-from ncs.design import ChannelMode, build, single_event_mode
+from ncs import scenario
 from ncs.errors import ScenarioError
-from ncs.run import simulate
+from ncs.plants.model import design_for
+from ncs.runtime.local import simulate
 from ncs.scenario import Scenario
+from ncs.scheme import theory
+from ncs.scheme.design import ChannelMode, build, single_event_mode
 
 
 @dataclass(frozen=True)
@@ -56,7 +58,8 @@ def search(cm: ChannelMode, error_limit: float, rho0s: np.ndarray, bs: tuple[flo
 
 
 def design_report(sc: Scenario, error_limit: float | None = None, run: bool = True) -> dict[str, Any]:
-    cm = single_event_mode(build(sc), "ncs design")
+    design = design_for(sc)
+    cm = single_event_mode(design, "ncs design")
     limit = error_limit if error_limit is not None else theory.error_bound(cm.A, cm.J, cm.M, cm.gamma).value
     paper = Choice(cm.rho0, cm.b, cm.J, *rate_bound(cm.A, cm.J, cm.M, cm.rho0, cm.b, cm.gamma))
     best = search(cm, limit, np.round(np.arange(0.01, 0.995, 0.005), 3), (1.0001, 1.001, 1.01, 1.1))
@@ -65,9 +68,9 @@ def design_report(sc: Scenario, error_limit: float | None = None, run: bool = Tr
     report: dict[str, Any] = {"scenario": sc.name, "error_limit": limit, "eigenvalue": cm.A, "M": cm.M,
                               "gamma": cm.gamma, "paper": paper.__dict__, "designed": best.__dict__}
     if run:
-        report["paper"]["R_s"] = simulate(sc).summary["R_s"]
-        report["designed"]["R_s"] = simulate(scenario.with_scheme(sc, f"{sc.name} (designed)", rho0=best.rho0, b=best.b, J=best.J,
-                                                                 packet="paper")).summary["R_s"]
+        designed = scenario.with_scheme(sc, f"{sc.name} (designed)", rho0=best.rho0, b=best.b, J=best.J, packet="paper")
+        report["paper"]["R_s"] = simulate(design).summary["R_s"]
+        report["designed"]["R_s"] = simulate(build(designed, (design.A, design.B))).summary["R_s"]
     return report
 
 

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 
-from ncs import exact
+from ncs.numeric import exact
 
 
 def encode_timing(t_s: float, bits: int, b: float, gamma: float) -> str:

@@ -19,9 +19,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import IO, Any
 
-from ncs.dataflow import INPUTS, ORDER
 from ncs.errors import RunError
-from ncs.node import ROLES, scenario_hash
+from ncs.roles.dataflow import INPUTS, ORDER
+from ncs.runtime.roster import ROLES, scenario_hash
 from ncs.scenario import Scenario
 from ncs.transport import codec
 from ncs.transport import zenoh as zt

@@ -17,12 +17,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ncs import design as design_mod
-from ncs import record, scenario
-from ncs.design import Design
-from ncs.report import format_summary, run_summary
+from ncs import scenario
+from ncs.record import mcap as record
+from ncs.record.report import format_summary, run_summary
 from ncs.roles.frames import ControllerFrame, PlantFrame, SensorFrame
 from ncs.roles.monitor import Monitor
+from ncs.scheme import design as design_mod
+from ncs.scheme.design import Design
 
 
 @dataclass
@@ -61,7 +62,8 @@ def analyze(path: str | Path) -> Analysis:
     start = time.perf_counter()
     rec, ticks = record.read(path)
     try:
-        design = design_mod.build(scenario.from_dict(rec.scenario_json, f"{rec.path} (ncs.scenario)"))
+        # the recorded model, so an FMU plant's design is rebuilt without its FMU
+        design = design_mod.build(scenario.from_dict(rec.scenario_json, f"{rec.path} (ncs.scenario)"), rec.model)
     except ValueError as exc:
         raise record.RecordingError(f"{rec.path}: its scenario does not rebuild with this ncs version: {exc}") from None
     monitor = Monitor(design)

@@ -12,10 +12,12 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from ncs import design as design_mod
-from ncs import periodic, scenario
-from ncs.run import simulate
+from ncs import scenario
+from ncs.plants.model import design_for
+from ncs.runtime.local import simulate
 from ncs.scenario import Scenario
+from ncs.scheme import design as design_mod
+from ncs.scheme import periodic
 
 
 @dataclass(frozen=True)
@@ -46,8 +48,9 @@ def _lowest_rate(A: float, M: float, gamma: float, dt: float, shortest: int, lon
 
 
 def compare(sc: Scenario, longest_period: float = 2.0) -> dict[str, Any]:
-    cm = design_mod.single_event_mode(design_mod.build(sc), "the baseline comparison")
-    event = simulate(sc)
+    design = design_for(sc)
+    cm = design_mod.single_event_mode(design, "the baseline comparison")
+    event = simulate(design)
     shortest = sc.max_delay_ticks + 2
     longest = max(shortest, round(longest_period / sc.dt))
     equal = _lowest_rate(cm.A, cm.M, cm.gamma, sc.dt, shortest, longest, event.summary["modes"][0]["z_bound"])
@@ -61,7 +64,7 @@ def compare(sc: Scenario, longest_period: float = 2.0) -> dict[str, Any]:
             continue
         periodic_sc = scenario.with_scheme(sc, f"{sc.name} (periodic baseline)", kind="periodic",
                                            period=choice.period_ticks * sc.dt, bits=choice.bits)
-        run = simulate(periodic_sc)
+        run = simulate(design_mod.build(periodic_sc, (design.A, design.B)))
         m = run.summary["modes"][0]
         rows.append({"design": label, "period": choice.period_ticks * sc.dt, "bits": choice.bits,
                      "rate": choice.rate, "R_s": run.summary["R_s"], "max_abs_z": m["max_abs_z"],

@@ -8,8 +8,9 @@ from typing import Any
 
 import click
 
-from ncs import __version__, cli_fmu
-from ncs.cli_errors import FAILED, INTERRUPTED, allow_violations, fail, finish, located
+from ncs import __version__
+from ncs.cli import fmu as cli_fmu
+from ncs.cli.errors import FAILED, INTERRUPTED, allow_violations, fail, finish, located
 from ncs.errors import RunError, ScenarioError
 
 
@@ -64,14 +65,16 @@ def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_pa
         allow_violations: bool) -> None:
     """Run every role in one process (in-memory transport) and print the summary."""
     from ncs import scenario
-    from ncs.cli_record import recording
-    from ncs.report import broken_guarantees, format_summary
-    from ncs.run import simulate
+    from ncs.cli.record import recording
+    from ncs.plants.model import design_for
+    from ncs.record.report import broken_guarantees, format_summary
+    from ncs.runtime.local import simulate
 
     try:
         sc, text = scenario.load(scenario_file, list(overrides))
-        with recording(sc, text, record_path or sc.record.mcap) as observers:
-            result = simulate(sc, observers)
+        design = design_for(sc)
+        with recording(design, text, record_path or sc.record.mcap) as observers:
+            result = simulate(design, observers)
     except ScenarioError as exc:
         fail(located(scenario_file, exc))
     except RunError as exc:
@@ -84,17 +87,17 @@ def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_pa
 @_scenario_options
 def theory(scenario_file: str, overrides: tuple[str, ...], as_json: bool) -> None:
     """The paper's bounds for each channel mode of a scenario, with their validity."""
-    from ncs import design
-    from ncs.report import format_theory, theory_report
+    from ncs.plants.model import design_for
+    from ncs.record.report import format_theory, theory_report
 
-    _print(_from_scenario(scenario_file, overrides, lambda sc: theory_report(design.build(sc))), as_json, format_theory)
+    _print(_from_scenario(scenario_file, overrides, lambda sc: theory_report(design_for(sc))), as_json, format_theory)
 
 
 @main.command()
 @_scenario_options
 def baseline(scenario_file: str, overrides: tuple[str, ...], as_json: bool) -> None:
     """Event-triggered R_s beside the lowest-rate periodic designs, all run on the same scenario."""
-    from ncs.baseline import compare, format_comparison
+    from ncs.studies.baseline import compare, format_comparison
 
     _print(_from_scenario(scenario_file, overrides, compare), as_json, format_comparison)
 
@@ -106,14 +109,14 @@ def baseline(scenario_file: str, overrides: tuple[str, ...], as_json: bool) -> N
 @click.option("--no-run", is_flag=True, help="Only search; do not confirm by running.")
 def design(scenario_file: str, overrides: tuple[str, ...], as_json: bool, max_error: float | None, no_run: bool) -> None:
     """Search rho0, b and J for the lowest rate bound at the same error bound, and run both."""
-    from ncs.optimize import design_report, format_design
+    from ncs.studies.optimize import design_report, format_design
 
     report = _from_scenario(scenario_file, overrides, lambda sc: design_report(sc, max_error, run=not no_run))
     _print(report, as_json, format_design)
 
 
-from ncs.cli_net import role, up  # noqa: E402  (registered last: they join `main`)
-from ncs.cli_record import analyze, sweep  # noqa: E402
+from ncs.cli.net import role, up  # noqa: E402  (registered last: they join `main`)
+from ncs.cli.record import analyze, sweep  # noqa: E402
 
 main.add_command(cli_fmu.fmu)
 main.add_command(up)

@@ -1,0 +1,42 @@
+"""`ncs sim`: every role of a scenario in this process, over the in-memory transport."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from ncs.record.report import run_summary
+from ncs.roles.dataflow import ORDER
+from ncs.roles.monitor import Monitor
+from ncs.runtime.roster import make_role
+from ncs.scheme.design import Design
+from ncs.transport import memory
+
+
+@dataclass
+class SimResult:
+    design: Design
+    monitor: Monitor
+    summary: dict[str, Any]
+
+
+def simulate(design: Design, observers: Sequence[memory.Observer] = ()) -> SimResult:
+    """`ncs sim`: every role in this process over the in-memory transport.
+
+    `observers` (e.g. a recorder) see every tick's frames after the monitor has."""
+    scenario = design.scenario
+    roles = {name: make_role(name, design) for name in ORDER}
+    monitor = Monitor(design)
+
+    def observe_all(tick: int, frames: dict[str, object]) -> None:
+        monitor.observe(tick, frames)
+        for other in observers:
+            other(tick, frames)
+
+    try:
+        memory.run(roles, scenario.ticks, observe_all if observers else monitor.observe)
+    finally:
+        for role in roles.values():
+            role.close()
+    return SimResult(design, monitor, run_summary(design, monitor))
