@@ -10,6 +10,15 @@ binary for this platform, and that every mapped variable exists with the causali
 needs; each failure is an `FmuError` naming the scenario key. Every FMI call then goes through one
 chokepoint, `Instance._call`, which turns a bad status into an `FmuCallError` carrying the FMU's
 own log messages. fmpy is imported inside functions: importing ncs never loads it.
+
+An FMU's binary is foreign code in this process, and some exporters' binaries do not survive the
+process's ordinary exit: a pythonfmu FMU (a C++ wrapper around an embedded interpreter) corrupts
+the heap during interpreter teardown once Zenoh's runtime threads are in the same process, even
+after its instance was freed and its library unloaded; glibc then aborts at the next allocation
+(seen in 3 of 12 `ncs up` runs with such an FMU). So ncs loads a plant's FMU only in the processes
+that run it or must inspect it (the plant role, `ncs sim`, a short-lived linearization child of
+`ncs up`; see ncs.plants.model), and `loaded_in_this_process()` tells the CLI to end such a
+process with os._exit once every instance is freed, every session closed and every file flushed.
 """
 
 from __future__ import annotations
@@ -32,6 +41,13 @@ if TYPE_CHECKING:
 
 T = TypeVar("T")
 Vector = tuple[float, ...]
+
+_loaded = False  # an FMU binary was loaded in this process (it may still be mapped after unloading)
+
+
+def loaded_in_this_process() -> bool:
+    """Whether some FMU's binary has been loaded into this process (see the module docstring)."""
+    return _loaded
 
 # Long enough that finite differences sit far above round-off, short enough that the principal
 # matrix logarithm recovers A for any |Im lambda| < pi / step (3,000 rad/s) and that fast stable
@@ -221,6 +237,8 @@ class Instance:
         self._initialized = False
         self._dir = Path(extract(str(model.path)))
         cwd = os.getcwd()
+        global _loaded
+        _loaded = True  # from here on the binary may be in the process, whether it loads or not
         try:
             self._slave: Any = FMU2Slave(guid=model.guid, unzipDirectory=str(self._dir),
                                          modelIdentifier=model.identifier, instanceName=instance_name)

@@ -116,9 +116,10 @@ class Launcher:
                 cpu_s["launcher"] = time.process_time() - cpu
             except BaseException:
                 self._stop_everyone()
+                self._reap(STOP_GRACE)
                 raise
-            finally:
-                self._reap()
+            # after "bye" every node ends by itself; a loaded machine may take seconds to close sessions
+            self._check_exits(self._reap(self.options.join_timeout))
         finally:
             for entity in reversed(self._declared):
                 entity.undeclare()
@@ -293,21 +294,39 @@ class Launcher:
         for pub in self._stops:
             pub.put(codec.encode_stop(tag))
 
-    def _reap(self) -> None:
-        """Wait for every spawned node to leave; SIGTERM, then SIGKILL, whoever does not."""
-        procs = [p.process for p in self.peers.values() if p.process is not None]
+    def _reap(self, grace: float) -> set[str]:
+        """Wait `grace` s for every spawned node to leave; then SIGTERM, then SIGKILL, whoever does not.
+        Returns the roles that had to be signalled."""
+        spawned = {p.role: p.process for p in self.peers.values() if p.process is not None}
+        signalled: set[str] = set()
         for sig in (None, signal.SIGTERM, signal.SIGKILL):
             if sig is not None:
-                for proc in procs:
+                for role, proc in spawned.items():
                     if proc.poll() is None:
                         if sig == signal.SIGKILL:
                             proc.send_signal(signal.SIGCONT)  # a suspended node, too
                         proc.send_signal(sig)
-            deadline = time.monotonic() + STOP_GRACE / (1 if sig is None else 2)
-            while time.monotonic() < deadline and any(p.poll() is None for p in procs):
+                        signalled.add(role)
+            deadline = time.monotonic() + (grace if sig is None else STOP_GRACE / 2)
+            while time.monotonic() < deadline and any(p.poll() is None for p in spawned.values()):
                 time.sleep(0.01)
-        for proc in procs:
+        for proc in spawned.values():
             proc.wait()
+        return signalled
+
+    def _check_exits(self, signalled: set[str]) -> None:
+        """A node that reported "done" must still end cleanly: a crash at exit (a plant library that
+        corrupts the heap as the process ends, say) fails the run, named, never hidden."""
+        for peer in self.peers.values():
+            if peer.process is None:
+                continue
+            code = peer.process.returncode
+            if peer.role in signalled:
+                raise LaunchError(f"role {peer.role} did not exit after the run; it was ended "
+                                  f"({_exit_reason(code)})\n  stderr of {peer.role}:\n{peer.stderr_tail()}")
+            if code != 0:
+                raise LaunchError(f"role {peer.role} reported done but then ended with {_exit_reason(code)}"
+                                  f"\n  stderr of {peer.role}:\n{peer.stderr_tail()}")
 
 
 def neighbours(role: str) -> set[str]:
