@@ -22,7 +22,6 @@ INPUTS: dict[str, dict[str, int]] = {
 # producer steps before its consumer, every lookahead-1 producer after it (so when a role steps,
 # the latest frame of each of its producers is exactly the one it must read)
 ORDER: tuple[str, ...] = ("plant", "sensor", "controller", "channel")
-ROLES = ORDER
 
 
 class Role(Protocol):

@@ -38,5 +38,3 @@ class ControllerFrame(NamedTuple):
     received: tuple[int, ...]  # slots received at t_k: the acknowledgement the sensor relies on
     xhat: Vector  # x^(t_k+), after the jumps
 
-
-Frame = PlantFrame | SensorFrame | ChannelFrame | ControllerFrame

@@ -73,7 +73,6 @@ class SensorRole:
         self._in_flight: list[Packet | None] = [None] * len(self._modes)
         self._x_prev: tuple[float, ...] = ()
         self._z_prev: list[complex] = [0.0] * len(self._modes)
-        self._all_real = not any(cm.is_complex for cm in self._modes)
 
     def step(self, tick: int, inputs: Mapping[str, object]) -> SensorFrame:
         plant = inputs["plant"]
