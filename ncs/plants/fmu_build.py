@@ -96,10 +96,6 @@ def build(name: str, cache: Path | None = None) -> Built:
     return Built(name, target, rebuilt=True)
 
 
-def build_all(cache: Path | None = None) -> list[Built]:
-    return [build(name, cache) for name in shipped()]
-
-
 def _compile_and_pack(name: str, work: Path) -> Path:
     import fmpy
     from fmpy import read_model_description
