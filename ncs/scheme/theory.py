@@ -130,8 +130,13 @@ def packet_size_real(A: float, J: float, M: float, rho0: float, b: float, gamma:
 
 def packet_size_integer(A: float, J: float, M: float, rho0: float, b: float, gamma: float) -> Bound:
     """Eq. efkfek!!!45hgree: g = max{1, ceil(1 + log2(A b gamma / ln(1 + eta)))}, used in runs."""
-    raw = 1.0 + _log2_packet_ratio(A, J, M, rho0, b, gamma)  # -inf for a marginal mode, +inf if inadmissible
-    value = raw if raw == math.inf else float(max(1, math.ceil(raw))) if math.isfinite(raw) else 1.0
+    raw = 1.0 + _log2_packet_ratio(A, J, M, rho0, b, gamma)
+    if raw == math.inf:
+        value = math.inf  # inadmissible: no packet size suffices
+    elif math.isfinite(raw):
+        value = float(max(1, math.ceil(raw)))
+    else:
+        value = 1.0  # -inf, a marginal mode: the sign bit alone
     return Bound("sufficient packet size (integer)", "efkfek!!!45hgree", value, "bit",
                  _design_conditions(J, M, A, rho0, b, gamma))
 
