@@ -12,14 +12,29 @@ import difflib
 import math
 import tomllib
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 from pydantic_core import ErrorDetails
 
 from ncs.errors import ScenarioError
 
 Matrix = list[list[float]]
+
+
+def _finite(above: float, rule: str, *, or_equal: bool = False) -> AfterValidator:
+    """A number's rule: finite and > `above` (>= with `or_equal`); `rule` is what a person is told
+    when it breaks it."""
+
+    def check(v: float) -> float:
+        if (v >= above if or_equal else v > above) and math.isfinite(v):
+            return v
+        raise ValueError(rule)
+
+    return AfterValidator(check)
+
+
+Seconds = Annotated[float, _finite(0, "must be a finite number > 0 (s)")]
 
 
 class _Section(BaseModel):
@@ -30,16 +45,10 @@ class Disturbance(_Section):
     """w(t), piecewise constant over each tick, |w_j| <= bound for every element j."""
 
     kind: Literal["none", "uniform", "constant", "worst", "sine"] = "uniform"
-    bound: float = Field(0.0, description="M of the paper: |w_j(t)| <= M")
+    bound: Annotated[float, _finite(0, "must be a finite number >= 0 (M bounds |w_j|)", or_equal=True)] = Field(
+        0.0, description="M of the paper: |w_j(t)| <= M")
     value: list[float] | None = None  # constant: the vector w (default: every element = bound)
     frequency: float = 1.0  # sine: Hz
-
-    @field_validator("bound")
-    @classmethod
-    def _bound(cls, v: float) -> float:
-        if not (v >= 0 and math.isfinite(v)):
-            raise ValueError("must be a finite number >= 0 (M bounds |w_j|)")
-        return v
 
     @model_validator(mode="after")
     def _value_within_bound(self) -> Disturbance:
@@ -177,9 +186,10 @@ class Scheme(_Section):
     period: float | None = None  # periodic: s between samples, a whole number of ticks
     bits: int | None = None  # periodic: bits per sample of each channel mode
     rho0: float = 0.9
-    b: float = 1.0001
+    b: Annotated[float, _finite(1, "must satisfy b > 1 (the parity bit needs intervals longer than gamma)")] = 1.0001
     J: float | str = "auto"
-    J_margin: float = 0.005  # J = "auto": the paper's bound plus this (Appendix A uses 0.005)
+    # J = "auto": the paper's bound plus this (Appendix A uses 0.005)
+    J_margin: Annotated[float, _finite(0, "must be > 0 (J must lie strictly above the paper's bound)")] = 0.005
     packet: int | str = "paper"  # eq. efkfek!!!45hgree, or a fixed number of bits
     phase_bits: int | str = "auto"  # lambda of Section V for complex modes: the smallest admissible, or a number
     localize: bool = True  # locate the |z| = J crossing inside the tick and encode that time
@@ -193,13 +203,6 @@ class Scheme(_Section):
             raise ValueError("must satisfy 0 < rho0 < 1 (paper, eq. eq:jump-upp-suffpart)")
         return v
 
-    @field_validator("b")
-    @classmethod
-    def _b(cls, v: float) -> float:
-        if not (v > 1 and math.isfinite(v)):
-            raise ValueError("must satisfy b > 1 (the parity bit needs intervals longer than gamma)")
-        return v
-
     @field_validator("J", mode="before")
     @classmethod
     def _j(cls, v: Any) -> float | str:
@@ -208,13 +211,6 @@ class Scheme(_Section):
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not (v > 0 and math.isfinite(v)):
             raise ValueError('must be "auto" (the paper\'s rule) or a finite number > 0')
         return float(v)
-
-    @field_validator("J_margin")
-    @classmethod
-    def _margin(cls, v: float) -> float:
-        if not (v > 0 and math.isfinite(v)):
-            raise ValueError("must be > 0 (J must lie strictly above the paper's bound)")
-        return v
 
     @model_validator(mode="after")
     def _periodic(self) -> Scheme:
@@ -246,16 +242,9 @@ def _word_or_count(v: Any, word: str, most: int, meaning: str) -> int | str:
 
 
 class Channel(_Section):
-    gamma: float = 0.1  # s, delay upper bound
+    gamma: Seconds = 0.1  # delay upper bound
     delay: Literal["uniform", "max", "fixed"] = "uniform"
     fixed: float | None = None  # s, with delay = "fixed"
-
-    @field_validator("gamma")
-    @classmethod
-    def _gamma(cls, v: float) -> float:
-        if not (v > 0 and math.isfinite(v)):
-            raise ValueError("must be a finite number > 0 (s)")
-        return v
 
     @model_validator(mode="after")
     def _fixed(self) -> Channel:
@@ -286,8 +275,8 @@ class Record(_Section):
 
 class Scenario(_Section):
     name: str = "scenario"
-    duration: float = 5.0
-    dt: float = 0.005
+    duration: Seconds = 5.0
+    dt: Seconds = 0.005
     seed: int = 1
     plant: Plant
     controller: Controller
@@ -295,13 +284,6 @@ class Scenario(_Section):
     channel: Channel = Channel()
     clock: Clock = Clock()
     record: Record = Record()
-
-    @field_validator("dt", "duration")
-    @classmethod
-    def _positive(cls, v: float) -> float:
-        if not (v > 0 and math.isfinite(v)):
-            raise ValueError("must be a finite number > 0 (s)")
-        return v
 
     @model_validator(mode="after")
     def _cross(self) -> Scenario:
