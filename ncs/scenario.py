@@ -426,16 +426,22 @@ def with_scheme(sc: Scenario, source: str, **settings: Any) -> Scenario:
     return from_dict(data, source)
 
 
-def load(path: str | Path, overrides: list[str] | None = None) -> tuple[Scenario, str]:
-    """Read and validate a scenario file; returns the scenario and the text it was read from."""
-    path = Path(path)
+def read_file(path: str | Path) -> tuple[dict[str, Any], str]:
+    """A scenario file's TOML as data, not yet validated, and the text it was read from; a file
+    that cannot be read or is not TOML raises a ScenarioError naming the file."""
     try:
-        text = path.read_text()
+        text = Path(path).read_text()
     except OSError as exc:
         raise ScenarioError(f"{path}: cannot read the scenario ({exc.strerror})") from None
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text), text
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
+
+
+def load(path: str | Path, overrides: list[str] | None = None) -> tuple[Scenario, str]:
+    """Read and validate a scenario file; returns the scenario and the text it was read from."""
+    path = Path(path)
+    data, text = read_file(path)
     data = apply_overrides(data, overrides or [])
     return from_dict(data, str(path)), text

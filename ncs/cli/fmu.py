@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -20,12 +19,7 @@ def _scenario_with_fmu(scenario_file: str, fmu_path: str, overrides: tuple[str, 
     from ncs import scenario
 
     path = Path(scenario_file)
-    try:
-        data = tomllib.loads(path.read_text())
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read the scenario ({exc.strerror})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
+    data, _ = scenario.read_file(path)
     data = scenario.apply_overrides(data, list(overrides))
     plant = data.get("plant")
     if not isinstance(plant, dict) or not isinstance(plant.get("fmu"), dict):

@@ -136,14 +136,11 @@ def analyze(mcap_file: str, as_json: bool, plots_dir: str | None, allow_violatio
 def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: int, out_dir: str | None,
           no_record: bool, as_json: bool, allow_violations: bool) -> None:
     """Run a scenario over a grid and seeds; CSV + JSON table and the R_s-vs-gamma figure."""
-    import tomllib
-
     from ncs import scenario
     from ncs.studies import sweep as sw
 
     try:
-        text = Path(scenario_file).read_text()
-        data = tomllib.loads(text)
+        data, text = scenario.read_file(scenario_file)
         axes, fixed = [], []
         for a in assignments:
             axis = sw.parse_axis(a)
@@ -159,9 +156,7 @@ def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: in
         tasks = sw.tasks_for(data, text, axes, seeds, None if no_record else out / "runs")
         for task in {t.point: t for t in tasks}.values():
             sw.scenario_of(task)  # every grid point validates before any run starts
-    except OSError as exc:
-        fail(f"{scenario_file}: cannot read the scenario ({exc.strerror})")
-    except (ScenarioError, tomllib.TOMLDecodeError) as exc:
+    except ScenarioError as exc:
         fail(str(exc))
     keys = [a.key for a in axes]
     from tqdm import tqdm
