@@ -40,6 +40,10 @@ def _started(run_id: str, endpoints: list[str]) -> None:
     click.echo(f"ncs up: run {run_id} started (router {', '.join(endpoints)})", err=True)
 
 
+def _waiting_for(role: str, command: str, endpoints: list[str]) -> None:
+    click.echo(f"ncs up: waiting for {role}; on its host run: {command}  (router at {', '.join(endpoints)})", err=True)
+
+
 def format_up(summary: dict[str, Any]) -> str:
     """`ncs sim`'s summary, then what only a distributed run has: real-time figures, transport."""
     from ncs.record.report import format_summary
@@ -83,7 +87,7 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
     from ncs.runtime.launcher import LaunchOptions, launch
 
     options = LaunchOptions(scenario_file, overrides, run_id, listen, remote, stall_timeout, join_timeout,
-                            _progress(), _started)
+                            _progress(), _started, _waiting_for)
     try:
         sc, _ = scenario.load(scenario_file, list(overrides))
         design_for(sc)  # the rules that need the modes, checked before any process starts

@@ -21,6 +21,7 @@ from typing import IO, Any
 
 from ncs.errors import RunError
 from ncs.roles.dataflow import INPUTS, ORDER
+from ncs.runtime.node import HEARTBEAT
 from ncs.runtime.roster import ROLES, scenario_hash
 from ncs.scenario import Scenario
 from ncs.transport import codec
@@ -29,6 +30,7 @@ from ncs.transport import zenoh as zt
 POLL = 0.02  # s between two looks at heartbeats, exits and liveliness
 STOP_GRACE = 1.0  # s a node has to leave after STOP before SIGTERM, and again before SIGKILL
 REALTIME_LEAD = 0.3  # s between "go" and t0, so that every node starts tick 0 on time
+SILENT = 3 * HEARTBEAT + 0.5  # s without a status before a node is called hung: three heartbeats missed, and slack
 
 
 class LaunchError(RunError):
@@ -46,6 +48,8 @@ class LaunchOptions:
     join_timeout: float = 10.0  # s for every node to be ready
     progress: Callable[[int, int, float], None] | None = None  # (tick, ticks, elapsed s)
     on_start: Callable[[str, list[str]], None] | None = None  # (run id, router endpoints), at "go"
+    # (role, the command that starts it on its host, router endpoints), before waiting for a remote role
+    on_remote: Callable[[str, str, list[str]], None] | None = None
 
 
 @dataclass
@@ -181,10 +185,11 @@ class Launcher:
                                         stderr=peer.stderr)
 
     def _tell_remote(self) -> None:
+        if self.options.on_remote is None:
+            return
         for role in self.options.remote:
             command = " ".join(self.node_command(role, "tcp/<THIS-HOST>:<PORT>")[3:])  # after "python -m ncs"
-            print(f"ncs up: waiting for {role}; on its host run: ncs {command}  (router at "
-                  f"{', '.join(self.endpoints)})", file=sys.stderr)
+            self.options.on_remote(role, f"ncs {command}", self.endpoints)
 
     # ---- watching -------------------------------------------------------------------------------
 
@@ -263,7 +268,7 @@ class Launcher:
             st = peer.status
             waiting = st.get("waiting")
             where = f"at tick {st.get('tick')}"
-            if now - peer.heard > 3 * 0.2 + 0.5:
+            if now - peer.heard > SILENT:
                 lines.append(f"  {peer.role} ({where}): no heartbeat for {now - peer.heard:.1f} s: "
                              "hung or suspended")
             elif waiting:
