@@ -15,12 +15,7 @@ import click
 
 from ncs.errors import FAILED, INTERRUPTED, OK, USAGE, VIOLATED, ScenarioError
 
-__all__ = ["FAILED", "INTERRUPTED", "OK", "USAGE", "VIOLATED", "allow_violations", "fail", "finish", "located"]
-
-allow_violations = click.option(
-    "--allow-violations", is_flag=True,
-    help=f"Exit {OK} even when the run breaks a guarantee (for studying a broken design); "
-         f"without it such a run exits {VIOLATED}.")
+__all__ = ["FAILED", "INTERRUPTED", "OK", "USAGE", "VIOLATED", "fail", "finish", "located"]
 
 
 def fail(message: str, code: int = USAGE) -> NoReturn:

@@ -8,6 +8,7 @@ from typing import Any
 
 import click
 
+from ncs.cli import options
 from ncs.cli.errors import fail
 from ncs.errors import RunError, ScenarioError
 
@@ -63,8 +64,8 @@ def build(names: tuple[str, ...]) -> None:
 
 @fmu.command()
 @click.argument("fmu_file")
-@click.argument("scenario_file", type=click.Path(dir_okay=False))
-@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="Override a scenario key (repeatable).")
+@options.scenario_file
+@options.overrides
 def check(fmu_file: str, scenario_file: str, overrides: tuple[str, ...]) -> None:
     """Check that FMU_FILE fits SCENARIO_FILE's [plant.fmu] mapping, and take one step with it.
 
@@ -97,10 +98,8 @@ def check(fmu_file: str, scenario_file: str, overrides: tuple[str, ...]) -> None
 
 @fmu.command()
 @click.argument("fmu_file")
-@click.argument("scenario_file", type=click.Path(dir_okay=False))
 @click.option("--write", is_flag=True, help="Store A and B in SCENARIO_FILE's [plant] table (comments kept).")
-@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="Override a scenario key (repeatable).")
-@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
+@options.scenario
 def linearize(fmu_file: str, scenario_file: str, write: bool, overrides: tuple[str, ...], as_json: bool) -> None:
     """A and B of FMU_FILE at SCENARIO_FILE's operating point (plant.fmu.x_op, u_op), numerically."""
     from ncs.numeric import exact

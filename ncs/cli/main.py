@@ -10,15 +10,9 @@ import click
 
 from ncs import __version__
 from ncs.cli import fmu as cli_fmu
-from ncs.cli.errors import FAILED, INTERRUPTED, allow_violations, fail, finish, located
+from ncs.cli import options
+from ncs.cli.errors import FAILED, INTERRUPTED, fail, finish, located
 from ncs.errors import RunError, ScenarioError
-
-
-def _scenario_options(f: Callable[..., Any]) -> Callable[..., Any]:
-    f = click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
-                     help="Override a scenario key, e.g. --set channel.gamma=0.05 (repeatable).")(f)
-    f = click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")(f)
-    return click.argument("scenario_file", type=click.Path(dir_okay=False))(f)
 
 
 def _from_scenario(scenario_file: str, overrides: tuple[str, ...], work: Callable[[Any], dict[str, Any]]) -> dict[str, Any]:
@@ -57,10 +51,10 @@ def main() -> None:
 
 
 @main.command()
-@_scenario_options
+@options.scenario
 @click.option("--record", "record_path", metavar="PATH", default=None,
               help="Record the run to MCAP ({name}, {seed}, {stamp} are filled in) [default: record.mcap].")
-@allow_violations
+@options.allow_violations
 def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_path: str | None,
         allow_violations: bool) -> None:
     """Run every role in one process (in-memory transport) and print the summary."""
@@ -84,7 +78,7 @@ def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_pa
 
 
 @main.command()
-@_scenario_options
+@options.scenario
 def theory(scenario_file: str, overrides: tuple[str, ...], as_json: bool) -> None:
     """The paper's bounds for each channel mode of a scenario, with their validity."""
     from ncs.plants.model import design_for
@@ -94,7 +88,7 @@ def theory(scenario_file: str, overrides: tuple[str, ...], as_json: bool) -> Non
 
 
 @main.command()
-@_scenario_options
+@options.scenario
 def baseline(scenario_file: str, overrides: tuple[str, ...], as_json: bool) -> None:
     """Event-triggered R_s beside the lowest-rate periodic designs, all run on the same scenario."""
     from ncs.studies.baseline import compare, format_comparison
@@ -103,7 +97,7 @@ def baseline(scenario_file: str, overrides: tuple[str, ...], as_json: bool) -> N
 
 
 @main.command()
-@_scenario_options
+@options.scenario
 @click.option("--max-error", type=float, default=None,
               help="Bound on |z| to hold (default: the scenario's own Lemma lem:uperboundz bound).")
 @click.option("--no-run", is_flag=True, help="Only search; do not confirm by running.")

@@ -13,7 +13,8 @@ from typing import TYPE_CHECKING, Any
 
 import click
 
-from ncs.cli.errors import allow_violations, fail, finish
+from ncs.cli import options
+from ncs.cli.errors import fail, finish
 from ncs.errors import ScenarioError
 
 if TYPE_CHECKING:
@@ -91,10 +92,10 @@ def recording(design: Design, text: str, template: str | None) -> Iterator[list[
 
 @click.command()
 @click.argument("mcap_file", type=click.Path(dir_okay=False))
-@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
+@options.as_json
 @click.option("--plots", "plots_dir", type=click.Path(file_okay=False), default=None,
               help="Write PNG figures (Fig. simrespand (a)-(c), delay and packet-size histograms) here.")
-@allow_violations
+@options.allow_violations
 def analyze(mcap_file: str, as_json: bool, plots_dir: str | None, allow_violations: bool) -> None:
     """Hold a recorded run against the paper, from the MCAP file alone."""
     from ncs.record.analysis import analyze as run_analysis
@@ -121,7 +122,7 @@ def analyze(mcap_file: str, as_json: bool, plots_dir: str | None, allow_violatio
 
 
 @click.command()
-@click.argument("scenario_file", type=click.Path(dir_okay=False))
+@options.scenario_file
 @click.option("--set", "assignments", multiple=True, metavar="KEY=START:STOP:N|KEY=VALUE",
               help="An axis of the grid (N values, ends included) or a fixed override (repeatable).")
 @click.option("--seeds", type=click.IntRange(min=1), default=1, show_default=True,
@@ -131,8 +132,8 @@ def analyze(mcap_file: str, as_json: bool, plots_dir: str | None, allow_violatio
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
               help="Output folder [default: runs/sweep-NAME-STAMP].")
 @click.option("--no-record", is_flag=True, help="Skip the per-run MCAP files (tables and plot only).")
-@click.option("--json", "as_json", is_flag=True, help="Print the points as JSON instead of a table.")
-@allow_violations
+@options.as_json
+@options.allow_violations
 def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: int, out_dir: str | None,
           no_record: bool, as_json: bool, allow_violations: bool) -> None:
     """Run a scenario over a grid and seeds; CSV + JSON table and the R_s-vs-gamma figure."""
