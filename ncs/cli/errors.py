@@ -8,14 +8,15 @@ from __future__ import annotations
 
 import re
 import sys
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from typing import Any, NoReturn
 
 import click
 
-from ncs.errors import FAILED, INTERRUPTED, OK, USAGE, VIOLATED, ScenarioError
+from ncs.errors import FAILED, INTERRUPTED, OK, USAGE, VIOLATED, RunError, ScenarioError
 
-__all__ = ["FAILED", "INTERRUPTED", "OK", "USAGE", "VIOLATED", "fail", "finish", "located"]
+__all__ = ["FAILED", "INTERRUPTED", "OK", "USAGE", "VIOLATED", "fail", "finish", "located", "reported"]
 
 
 def fail(message: str, code: int = USAGE) -> NoReturn:
@@ -27,6 +28,18 @@ def located(path: str, exc: ScenarioError) -> str:
     """Rules checked after loading (those that need the plant's modes) name the file too."""
     text = str(exc)
     return text if text.startswith(path) else f"{path}: {text}"
+
+
+@contextmanager
+def reported(scenario_file: str) -> Iterator[None]:
+    """Loading and running a scenario: its mistake ends in one line naming the file (exit USAGE),
+    a run that fails in its reason (exit FAILED)."""
+    try:
+        yield
+    except ScenarioError as exc:
+        fail(located(scenario_file, exc))
+    except RunError as exc:
+        fail(str(exc), FAILED)
 
 
 _EVERY = re.compile(r" (at|for) every( delivered)? \w+")  # "N of M receptions" says it already

@@ -11,8 +11,8 @@ import click
 from ncs import __version__
 from ncs.cli import fmu as cli_fmu
 from ncs.cli import options
-from ncs.cli.errors import FAILED, INTERRUPTED, fail, finish, located
-from ncs.errors import RunError, ScenarioError
+from ncs.cli.errors import INTERRUPTED, fail, finish, located, reported
+from ncs.errors import ScenarioError
 
 
 def _from_scenario(scenario_file: str, overrides: tuple[str, ...], work: Callable[[Any], dict[str, Any]]) -> dict[str, Any]:
@@ -64,15 +64,11 @@ def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_pa
     from ncs.record.report import broken_guarantees, format_summary
     from ncs.runtime.local import simulate
 
-    try:
+    with reported(scenario_file):
         sc, text = scenario.load(scenario_file, list(overrides))
         design = design_for(sc)
         with recording(design, text, record_path or sc.record.mcap) as observers:
             result = simulate(design, observers)
-    except ScenarioError as exc:
-        fail(located(scenario_file, exc))
-    except RunError as exc:
-        fail(str(exc), FAILED)
     _print(result.summary, as_json, format_summary)
     finish(broken_guarantees(result.summary), allow_violations)
 

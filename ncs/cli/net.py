@@ -9,8 +9,7 @@ from typing import Any
 import click
 
 from ncs.cli import options
-from ncs.cli.errors import FAILED, INTERRUPTED, fail, finish, located
-from ncs.errors import RunError, ScenarioError
+from ncs.cli.errors import INTERRUPTED, fail, finish, reported
 
 
 def _progress() -> Callable[[int, int, float], None] | None:
@@ -81,15 +80,12 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
     launch_options = LaunchOptions(scenario_file, overrides, run_id, listen, remote, stall_timeout, join_timeout,
                                    _progress(), _started, _waiting_for)
     try:
-        sc, _ = scenario.load(scenario_file, list(overrides))
-        design_for(sc)  # the rules that need the modes, checked before any process starts
-        result = launch(sc, launch_options)
+        with reported(scenario_file):
+            sc, _ = scenario.load(scenario_file, list(overrides))
+            design_for(sc)  # the rules that need the modes, checked before any process starts
+            result = launch(sc, launch_options)
     except KeyboardInterrupt:
         fail("interrupted: every role stopped", INTERRUPTED)
-    except ScenarioError as exc:
-        fail(located(scenario_file, exc))
-    except RunError as exc:
-        fail(str(exc), FAILED)
     finally:
         if launch_options.progress is not None:
             sys.stderr.write("\r\033[K")
@@ -122,12 +118,8 @@ def role(name: str, scenario_file: str, overrides: tuple[str, ...], run_id: str 
         fail("--run-id is required: use the one `ncs up` printed")
     if peers and not listen:
         fail("--peer needs --listen: a Zenoh peer without a listener is not heard by the others")
-    try:
+    with reported(scenario_file):
         sc, text = scenario.load(scenario_file, list(overrides))
         design = design_for(sc)  # the rules that need the modes, checked before joining the run
         code = run_node(name, design, text, NodeOptions(str(run_id), connect, managed, join_timeout, listen, peers))
-    except ScenarioError as exc:
-        fail(located(scenario_file, exc))
-    except RunError as exc:
-        fail(str(exc), FAILED)
     sys.exit(code)
