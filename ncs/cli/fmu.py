@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import json
-import tomllib
 from pathlib import Path
 from typing import Any
 
 import click
 
+from ncs.cli import options
 from ncs.cli.errors import fail
 from ncs.errors import RunError, ScenarioError
 
@@ -20,12 +20,7 @@ def _scenario_with_fmu(scenario_file: str, fmu_path: str, overrides: tuple[str, 
     from ncs import scenario
 
     path = Path(scenario_file)
-    try:
-        data = tomllib.loads(path.read_text())
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read the scenario ({exc.strerror})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
+    data, _ = scenario.read_file(path)
     data = scenario.apply_overrides(data, list(overrides))
     plant = data.get("plant")
     if not isinstance(plant, dict) or not isinstance(plant.get("fmu"), dict):
@@ -69,8 +64,8 @@ def build(names: tuple[str, ...]) -> None:
 
 @fmu.command()
 @click.argument("fmu_file")
-@click.argument("scenario_file", type=click.Path(dir_okay=False))
-@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="Override a scenario key (repeatable).")
+@options.scenario_file
+@options.overrides
 def check(fmu_file: str, scenario_file: str, overrides: tuple[str, ...]) -> None:
     """Check that FMU_FILE fits SCENARIO_FILE's [plant.fmu] mapping, and take one step with it.
 
@@ -103,10 +98,8 @@ def check(fmu_file: str, scenario_file: str, overrides: tuple[str, ...]) -> None
 
 @fmu.command()
 @click.argument("fmu_file")
-@click.argument("scenario_file", type=click.Path(dir_okay=False))
 @click.option("--write", is_flag=True, help="Store A and B in SCENARIO_FILE's [plant] table (comments kept).")
-@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="Override a scenario key (repeatable).")
-@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
+@options.scenario
 def linearize(fmu_file: str, scenario_file: str, write: bool, overrides: tuple[str, ...], as_json: bool) -> None:
     """A and B of FMU_FILE at SCENARIO_FILE's operating point (plant.fmu.x_op, u_op), numerically."""
     from ncs.numeric import exact
