@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import os
+import sys
 from collections.abc import Callable
 from typing import Any
 
@@ -31,7 +33,23 @@ def _print(data: dict[str, Any], as_json: bool, text: Callable[[dict[str, Any]],
 
 
 class _Commands(click.Group):
-    """Ctrl-C ends any command with INTERRUPTED (click alone would say "Aborted!" and exit 1)."""
+    """Ctrl-C ends any command with INTERRUPTED (click alone would say "Aborted!" and exit 1); a
+    process that loaded a plant's FMU ends without the interpreter's teardown (ncs.plants.fmu)."""
+
+    def main(self, *args: Any, **kwargs: Any) -> Any:
+        try:
+            return super().main(*args, **kwargs)
+        except SystemExit as exit_:
+            fmu = sys.modules.get("ncs.plants.fmu")
+            if fmu is None or not fmu.loaded_in_this_process():
+                raise
+            # every instance is freed and every session closed by now (finally blocks have run)
+            code = exit_.code if isinstance(exit_.code, int) else (0 if exit_.code is None else 1)
+            if not isinstance(exit_.code, int | None):
+                sys.stderr.write(f"{exit_.code}\n")
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(code)
 
     def invoke(self, ctx: click.Context) -> Any:
         try:

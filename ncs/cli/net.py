@@ -70,19 +70,27 @@ def format_up(summary: dict[str, Any]) -> str:
 def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: str | None, listen: tuple[str, ...],
        remote: tuple[str, ...], stall_timeout: float, join_timeout: float, allow_violations: bool) -> None:
     """Run every role as its own process over Zenoh and print the summary (as `ncs sim` does)."""
+    import dataclasses
     import json
 
     from ncs import scenario
-    from ncs.plants.model import design_for
+    from ncs.plants.model import linear_model_elsewhere, model_overrides
     from ncs.record.report import broken_guarantees
     from ncs.runtime.launcher import LaunchOptions, launch
+    from ncs.scheme import design
 
     launch_options = LaunchOptions(scenario_file, overrides, run_id, listen, remote, stall_timeout, join_timeout,
                                    _progress(), _started, _waiting_for)
     try:
         with reported(scenario_file):
             sc, _ = scenario.load(scenario_file, list(overrides))
-            design_for(sc)  # the rules that need the modes, checked before any process starts
+            # an FMU plant is checked and linearized by a child process: the launcher never loads
+            # it, and every role gets the same A and B (ncs.plants.model)
+            given = model_overrides(sc, linear_model_elsewhere(sc, check=True))
+            if given:
+                launch_options = dataclasses.replace(launch_options, overrides=(*overrides, *given))
+                sc, _ = scenario.load(scenario_file, list(launch_options.overrides))
+            design.build(sc)  # the rules that need the modes, checked before any process starts
             result = launch(sc, launch_options)
     except KeyboardInterrupt:
         fail("interrupted: every role stopped", INTERRUPTED)
@@ -111,8 +119,9 @@ def role(name: str, scenario_file: str, overrides: tuple[str, ...], run_id: str 
          join_timeout: float, listen: tuple[str, ...], peers: tuple[str, ...], managed: bool) -> None:
     """Run one role of a distributed run in this process (the others may be on other hosts)."""
     from ncs import scenario
-    from ncs.plants.model import design_for
+    from ncs.plants.model import design_for, linear_model_elsewhere
     from ncs.runtime.node import NodeOptions, run_node
+    from ncs.scheme import design as design_mod
 
     if run_id is None:
         fail("--run-id is required: use the one `ncs up` printed")
@@ -120,6 +129,8 @@ def role(name: str, scenario_file: str, overrides: tuple[str, ...], run_id: str 
         fail("--peer needs --listen: a Zenoh peer without a listener is not heard by the others")
     with reported(scenario_file):
         sc, text = scenario.load(scenario_file, list(overrides))
-        design = design_for(sc)  # the rules that need the modes, checked before joining the run
+        # the rules that need the modes, checked before joining the run; only the plant's process
+        # loads an FMU plant's binary (ncs.plants.model)
+        design = design_for(sc) if name == "plant" else design_mod.build(sc, linear_model_elsewhere(sc, check=False))
         code = run_node(name, design, text, NodeOptions(str(run_id), connect, managed, join_timeout, listen, peers))
     sys.exit(code)
