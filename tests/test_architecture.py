@@ -14,7 +14,7 @@ from conftest import ROOT
 PACKAGE = ROOT / "ncs"
 # bottom to top; a module may import from its own layer or any layer below
 LAYERS = (
-    ("ncs", "ncs.errors", "ncs.numeric"),
+    ("ncs", "ncs.errors", "ncs.numeric", "ncs.shipped"),
     ("ncs.scenario",),
     ("ncs.scheme",),
     ("ncs.plants",),

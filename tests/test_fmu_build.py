@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import shutil
+import sys
 from pathlib import Path
 
 import pytest
@@ -43,7 +44,7 @@ def test_rebuilt_only_when_sources_change(sources: Path) -> None:
     model.write_text(model.read_text() + "\n/* a change */\n")
     changed = fmu_build.build("pendulum")
     assert changed.rebuilt and changed.path != first.path
-    assert not first.path.exists(), "the stale build is removed"
+    assert first.path.exists(), "another installation of ncs, with the old sources, may still use it"
     common = sources / "common" / "cosim.c"
     common.write_text(common.read_text() + "\n/* shared change */\n")
     assert fmu_build.build("pendulum").rebuilt, "a change to the shared code rebuilds every model"
@@ -74,3 +75,13 @@ def test_build_command(sources: Path) -> None:
     assert first.exit_code == 0, first.stderr
     assert "fmus/pendulum: built" in first.stdout and "fmus/maglev: built" in first.stdout
     assert "fmus/pendulum: up to date" in ncs("fmu", "build", "pendulum").stdout
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="XDG_CACHE_HOME is the Linux convention")
+def test_builds_go_to_the_users_cache_directory_unless_the_variable_names_another(tmp_path: Path,
+                                                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv(fmu_build.CACHE_VARIABLE, raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert fmu_build.cache_dir() == tmp_path / "xdg" / "ncs" / "fmus"
+    monkeypatch.setenv(fmu_build.CACHE_VARIABLE, str(tmp_path / "mine"))
+    assert fmu_build.cache_dir() == tmp_path / "mine"

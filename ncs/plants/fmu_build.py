@@ -1,12 +1,14 @@
 """Building the FMUs ncs ships from their C sources, into a cache keyed by a hash of the sources.
 
 `fmus/<name>/` holds a model's `model.c` and `modelDescription.xml`; `fmus/common/cosim.c` is the
-FMI 2.0 co-simulation interface they share. A build writes `vars.h` from the model description
-(value references, causality, names, start values: the XML is the one place they are declared),
-compiles one shared library with gcc against the FMI headers FMPy ships, zips it with the model
-description and checks the result with FMPy's validator. The file is named by the hash of
-everything that goes into it, so unchanged sources are never rebuilt and changed ones always are,
-and a fresh clone builds on first use with no manual step.
+FMI 2.0 co-simulation interface they share; the package ships them (ncs/shipped/). A build writes
+`vars.h` from the model description (value references, causality, names, start values: the XML is
+the one place they are declared), compiles one shared library with gcc against the FMI headers
+FMPy ships, zips it with the model description and checks the result with FMPy's validator. The
+file is named by the hash of everything that goes into it, so unchanged sources are never rebuilt
+and changed ones always are, and a fresh clone or install builds on first use with no manual step.
+Builds are kept in the user's cache directory, which every installation of ncs of that user
+shares: one of other sources (another version, a checkout being edited) never removes this one's.
 """
 
 from __future__ import annotations
@@ -20,13 +22,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from platformdirs import user_cache_dir
+
 from ncs.errors import RunError
+from ncs.shipped import folder as shipped_folder
 
 if TYPE_CHECKING:
     from fmpy.model_description import ModelDescription
 
-ROOT = Path(__file__).resolve().parents[2]  # the checkout: ncs/plants/ -> ../../
-SOURCES = ROOT / "fmus"
+SOURCES = shipped_folder("fmus")
 COMMON = SOURCES / "common"
 # -ffp-contract=off: gcc fuses a*b+c into one FMA by default where the CPU has it (always on
 # aarch64), which rounds once instead of twice; with it off, and no fast-math, every machine
@@ -48,8 +52,9 @@ class Built:
 
 
 def cache_dir() -> Path:
-    """Where built FMUs go: $NCS_FMU_CACHE, else build/fmus/ in the source tree (gitignored)."""
-    return Path(os.environ.get(CACHE_VARIABLE) or ROOT / "build" / "fmus")
+    """Where built FMUs go: $NCS_FMU_CACHE, else fmus/ in the user's cache directory (on Linux
+    $XDG_CACHE_HOME/ncs/fmus, by default ~/.cache/ncs/fmus)."""
+    return Path(os.environ.get(CACHE_VARIABLE) or Path(user_cache_dir("ncs")) / "fmus")
 
 
 def shipped() -> list[str]:
@@ -90,9 +95,6 @@ def build(name: str, cache: Path | None = None) -> Built:
         # atomic: a concurrent build of the same sources writes the same bytes, and a reader
         # never sees a half-written file
         os.replace(staged, target)
-    for old in cache.glob(f"{name}-*.fmu"):
-        if old != target:
-            old.unlink(missing_ok=True)
     return Built(name, target, rebuilt=True)
 
 

@@ -1,0 +1,35 @@
+"""What ncs ships besides its code: the C sources of its FMUs and its scenarios, as package data.
+
+The files live in the repository's top-level fmus/ and scenarios/ folders; ncs/shipped/fmus and
+ncs/shipped/scenarios are symlinks to them. So a checkout, an editable install and a wheel (into
+which setuptools copies the files themselves) all find them here, as folders on disk: gcc reads
+the FMU sources by path.
+"""
+
+from __future__ import annotations
+
+from importlib.resources import files
+from pathlib import Path
+
+from ncs.errors import RunError
+
+SCENARIO_SUFFIX = ".toml"
+
+
+def folder(name: str) -> Path:
+    """A shipped folder, "fmus" or "scenarios", as a path on disk."""
+    found = files(__name__) / name
+    if not isinstance(found, Path):  # ncs imported from a zip archive: no path for gcc to read
+        raise RunError(f"ncs's shipped {name} are inside an archive ({found}), not files on disk; "
+                       "install ncs with pip")
+    return found
+
+
+def scenario_names() -> list[str]:
+    """The shipped scenarios, each named by its file's stem (`pendulum` for pendulum.toml)."""
+    return sorted(p.stem for p in folder("scenarios").glob(f"*{SCENARIO_SUFFIX}"))
+
+
+def scenario(name: str) -> Path | None:
+    """The file of the shipped scenario `name`, or None when ncs ships none of that name."""
+    return folder("scenarios") / f"{name}{SCENARIO_SUFFIX}" if name in scenario_names() else None
