@@ -17,6 +17,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 from pydantic_core import ErrorDetails
 
+from ncs import shipped
 from ncs.errors import ScenarioError
 
 Matrix = list[list[float]]
@@ -444,11 +445,24 @@ def with_scheme(sc: Scenario, source: str, **settings: Any) -> Scenario:
     return from_dict(data, source)
 
 
+def locate(given: str | Path) -> Path:
+    """The file a scenario argument names: the path itself when it exists, else the scenario ncs
+    ships under that name (`pendulum` is ncs/shipped/scenarios/pendulum.toml)."""
+    if Path(given).exists():
+        return Path(given)
+    found = shipped.scenario(str(given))
+    if found is None:
+        raise ScenarioError(f"{given}: cannot read the scenario (no such file), and ncs ships none of that name; "
+                            f"the shipped scenarios are: {', '.join(shipped.scenario_names())}")
+    return found
+
+
 def load(path: str | Path, overrides: list[str] | None = None) -> tuple[Scenario, str]:
-    """Read and validate a scenario file; returns the scenario and the text it was read from."""
-    path = Path(path)
+    """Read and validate a scenario file, or a shipped scenario given by name (see `locate`);
+    returns the scenario and the text it was read from."""
+    file, path = locate(path), Path(path)  # messages name the scenario as it was given
     try:
-        text = path.read_text()
+        text = file.read_text()
     except OSError as exc:
         raise ScenarioError(f"{path}: cannot read the scenario ({exc.strerror})") from None
     try:

@@ -21,7 +21,7 @@ def _scenario_with_fmu(scenario_file: str, fmu_path: str, overrides: tuple[str, 
 
     path = Path(scenario_file)
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(scenario.locate(scenario_file).read_text())
     except OSError as exc:
         raise ScenarioError(f"{path}: cannot read the scenario ({exc.strerror})") from None
     except tomllib.TOMLDecodeError as exc:
@@ -109,11 +109,15 @@ def check(fmu_file: str, scenario_file: str, overrides: tuple[str, ...]) -> None
 @click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
 def linearize(fmu_file: str, scenario_file: str, write: bool, overrides: tuple[str, ...], as_json: bool) -> None:
     """A and B of FMU_FILE at SCENARIO_FILE's operating point (plant.fmu.x_op, u_op), numerically."""
+    from ncs import scenario
     from ncs.numeric import exact
     from ncs.plants import fmu as fmu_plant
 
     try:
         sc, _ = _scenario_with_fmu(scenario_file, fmu_file, overrides, drop_model=True)
+        if write and not Path(scenario_file).is_file():  # never edit the installed package
+            raise ScenarioError(f"{scenario_file}: --write edits a scenario file, and this names a shipped scenario; "
+                                f"copy {scenario.locate(scenario_file)} and give the copy's path")
         lin = fmu_plant.linearize(sc.plant)
     except (ScenarioError, RunError) as exc:
         fail(str(exc))

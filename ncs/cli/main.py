@@ -51,6 +51,9 @@ class _Commands(click.Group):
 def main() -> None:
     """ncs: event-triggered control over a delayed, rate-limited channel.
 
+    SCENARIO_FILE is a scenario's path, or the name of one ncs ships (e.g. `ncs sim pendulum`);
+    a file of that name, when there is one, wins.
+
     Exit codes: 0 done and every guarantee held, 1 the run failed, 2 a usage or scenario error,
     3 done but a guarantee broke or the plant diverged (0 with --allow-violations), 130 Ctrl-C.
     """

@@ -142,7 +142,7 @@ def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: in
     from ncs.studies import sweep as sw
 
     try:
-        text = Path(scenario_file).read_text()
+        text = scenario.locate(scenario_file).read_text()
         data = tomllib.loads(text)
         axes, fixed = [], []
         for a in assignments:
