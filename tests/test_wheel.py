@@ -3,8 +3,9 @@ it runs the shipped scenarios by name from any folder and builds the shipped FMU
 sources it carries, with the checkout's digests.
 
 The venv gets its dependencies from the registry, pinned by constraints.txt; nothing of the
-checkout is on its path. With pip's cache warm the module takes about 80 s on 2 cores: the wheel
-8 s, the venv 6 s, installing it with its dependencies 60 s (418 MB, removed afterwards).
+checkout is on its path. With pip's cache warm the module takes 80 to 100 s on 2 cores (the wheel
+8 s, the venv 6 s, installing it with its dependencies 60 s; 418 MB, removed afterwards), so it
+is marked slow: CI runs it, `pytest -m "not slow"` leaves it out.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from ncs.plants import fmu_build
 
 from conftest import ROOT, SCENARIOS
 
-pytestmark = pytest.mark.timeout(900)
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(900)]
 
 # what a copy of the checkout leaves out: the build needs none of it, and a venv is large
 NOT_SOURCES = shutil.ignore_patterns(".git", ".venv", "build", "dist", "runs", "*.egg-info", "__pycache__",
