@@ -1,3 +1,3 @@
-from ncs.cli.main import main
+from ncs.cli.main import entry
 
-main()
+entry()

@@ -69,7 +69,7 @@ class FmuMapping(_Section):
 
     path: str  # "fmus/<name>": a model shipped in fmus/, built on first use; or a file ending in .fmu
     u: list[str]  # FMU inputs receiving u, in the order of B's columns
-    w: list[str]  # FMU inputs receiving w, one per state
+    w: list[str]  # FMU inputs receiving w, one per state; [] if the FMU has none (no disturbance then)
     x: list[str]  # FMU outputs read as the state
     x_start: list[str]  # FMU parameters set to x_op + x0 before initialization, one per state
     start: dict[str, float] = {}  # other start values, e.g. { m1 = 0.25 }
@@ -85,6 +85,8 @@ class FmuMapping(_Section):
             raise ValueError("u: must name at least one FMU input")
         for key in ("w", "x_start", "x_op"):
             value = getattr(self, key)
+            if key == "w" and value == []:
+                continue  # an FMU without disturbance inputs
             if value is not None and len(value) != n:
                 raise ValueError(f"{key}: must have one element per state, n = len(x) = {n} (got {len(value)})")
         if self.u_op is not None and len(self.u_op) != len(self.u):
@@ -119,6 +121,9 @@ class Plant(_Section):
             raise ValueError('fmu: kind = "fmu" needs a [plant.fmu] table (path, u, w, x, x_start)')
         if self.kind == "linear" and self.fmu is not None:
             raise ValueError('fmu: only kind = "fmu" takes a [plant.fmu] table')
+        if self.fmu is not None and not self.fmu.w and self.disturbance.kind != "none" and self.disturbance.bound > 0:
+            raise ValueError(f'disturbance: kind = "{self.disturbance.kind}" needs FMU inputs to act on, but plant.fmu.w = [] '
+                             'names none; set plant.disturbance.kind = "none" or map one input per state')
         if self.kind == "linear" and (self.A is None or self.B is None):
             raise ValueError(f'{"A" if self.A is None else "B"}: required for kind = "linear"')
         if (self.A is None) != (self.B is None):

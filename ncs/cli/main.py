@@ -33,29 +33,31 @@ def _print(data: dict[str, Any], as_json: bool, text: Callable[[dict[str, Any]],
 
 
 class _Commands(click.Group):
-    """Ctrl-C ends any command with INTERRUPTED (click alone would say "Aborted!" and exit 1); a
-    process that loaded a plant's FMU ends without the interpreter's teardown (ncs.plants.fmu)."""
-
-    def main(self, *args: Any, **kwargs: Any) -> Any:
-        try:
-            return super().main(*args, **kwargs)
-        except SystemExit as exit_:
-            fmu = sys.modules.get("ncs.plants.fmu")
-            if fmu is None or not fmu.loaded_in_this_process():
-                raise
-            # every instance is freed and every session closed by now (finally blocks have run)
-            code = exit_.code if isinstance(exit_.code, int) else (0 if exit_.code is None else 1)
-            if not isinstance(exit_.code, int | None):
-                sys.stderr.write(f"{exit_.code}\n")
-            sys.stdout.flush()
-            sys.stderr.flush()
-            os._exit(code)
+    """Ctrl-C ends any command with INTERRUPTED (click alone would say "Aborted!" and exit 1)."""
 
     def invoke(self, ctx: click.Context) -> Any:
         try:
             return super().invoke(ctx)
         except KeyboardInterrupt:
             fail("interrupted", INTERRUPTED)
+
+
+def entry() -> None:
+    """The `ncs` program (console script and `python -m ncs`). A process that loaded a plant's FMU
+    ends without the interpreter's teardown, once every `finally` has freed instances and closed
+    sessions: some FMU binaries corrupt the heap during that teardown (ncs.plants.fmu)."""
+    try:
+        main()
+    except SystemExit as exit_:
+        fmu = sys.modules.get("ncs.plants.fmu")
+        if fmu is None or not fmu.loaded_in_this_process():
+            raise
+        code = exit_.code if isinstance(exit_.code, int) else 0 if exit_.code is None else 1
+        if not isinstance(exit_.code, int | None):
+            sys.stderr.write(f"{exit_.code}\n")
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
 
 
 @click.group(cls=_Commands)

@@ -355,7 +355,8 @@ class FmuPlant:
         return self.start_state(self._x0, (0.0,) * len(self._u_op))
 
     def advance(self, u: Vector, w: Vector) -> Vector:
-        self._instance.set(self._inputs, [*(o + v for o, v in zip(self._u_op, u)), *w])
+        # an FMU without disturbance inputs (fmu.w = []) is only run with the disturbance off: w = 0
+        self._instance.set(self._inputs, [*(o + v for o, v in zip(self._u_op, u)), *w[:len(self._binding.w)]])
         self._instance.step(self._tick * self._dt, self._dt)
         self._tick += 1
         return self._read()
