@@ -50,57 +50,48 @@ def bench_up(path: str, sets: list[str]) -> tuple[float, float, dict[str, float]
 
 def echo(endpoint: str) -> None:
     """The far end of the latency probe: send back every message, until an empty one."""
-    session = zt.open_session(zt.config("client", [], [endpoint]), "echo")
-    pub = zt.publisher(session, "ncs/bench/pong")
-    sub = zt.fifo_subscriber(session, "ncs/bench/ping")
-    token = session.liveliness().declare_token("ncs/bench/echo")
-    try:
+    with zt.run_session(zt.config("client", [], [endpoint]), "echo") as link:
+        pub = link.publisher("ncs/bench/pong")
+        sub = link.fifo("ncs/bench/ping")
+        link.token("ncs/bench/echo")
         while True:
             payload = sub.recv().payload.to_bytes()
             pub.put(payload)
             if not payload:
                 break
         time.sleep(0.1)  # let the last reply leave before closing
-    finally:
-        token.undeclare()
-        sub.undeclare()
-        pub.undeclare()
-        session.close()
 
 
 def bench_hop(count: int) -> tuple[float, float]:
     """(median, p99) one-way latency in µs: half the round trip router <-> client process."""
     endpoint = f"tcp/127.0.0.1:{zt.free_port()}"
-    session = zt.open_session(zt.config("router", [endpoint], []), "bench router")
-    proc = subprocess.Popen([sys.executable, __file__, "--echo", endpoint])
-    pub = zt.publisher(session, "ncs/bench/ping")
-    sub = zt.fifo_subscriber(session, "ncs/bench/pong")
-    try:
-        deadline = time.monotonic() + 10
-        while not pub.matching_status or not list(session.liveliness().get("ncs/bench/echo", timeout=1)):
-            if time.monotonic() > deadline:
-                raise SystemExit("the echo process never subscribed")
-            time.sleep(0.01)
-        payload = b"x" * 64
-        for _ in range(200):  # warm up
-            pub.put(payload)
+    with zt.run_session(zt.config("router", [endpoint], []), "bench router") as link:
+        proc = subprocess.Popen([sys.executable, __file__, "--echo", endpoint])
+        pub = link.publisher("ncs/bench/ping")
+        sub = link.fifo("ncs/bench/pong")
+        try:
+            deadline = time.monotonic() + 10
+            while not pub.matching_status or not list(link.session.liveliness().get("ncs/bench/echo", timeout=1)):
+                if time.monotonic() > deadline:
+                    raise SystemExit("the echo process never subscribed")
+                time.sleep(0.01)
+            payload = b"x" * 64
+            for _ in range(200):  # warm up
+                pub.put(payload)
+                sub.recv()
+            rtts = []
+            for _ in range(count):
+                t = time.perf_counter()
+                pub.put(payload)
+                sub.recv()
+                rtts.append(time.perf_counter() - t)
+            pub.put(b"")
             sub.recv()
-        rtts = []
-        for _ in range(count):
-            t = time.perf_counter()
-            pub.put(payload)
-            sub.recv()
-            rtts.append(time.perf_counter() - t)
-        pub.put(b"")
-        sub.recv()
-        proc.wait(timeout=10)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-        sub.undeclare()
-        pub.undeclare()
-        session.close()
+            proc.wait(timeout=10)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
     rtts.sort()
     return rtts[len(rtts) // 2] / 2 * 1e6, rtts[int(0.99 * len(rtts))] / 2 * 1e6
 

@@ -6,14 +6,16 @@ completed but broke a guarantee or its plant diverged (0 with --allow-violations
 
 from __future__ import annotations
 
-import re
 import sys
 from collections.abc import Iterable
-from typing import Any, NoReturn
+from typing import TYPE_CHECKING, NoReturn
 
 import click
 
 from ncs.errors import FAILED, INTERRUPTED, OK, USAGE, VIOLATED, ScenarioError
+
+if TYPE_CHECKING:
+    from ncs.record.report import Check  # the cli imports the report lazily: `ncs --help` stays fast
 
 __all__ = ["FAILED", "INTERRUPTED", "OK", "USAGE", "VIOLATED", "allow_violations", "fail", "finish", "located"]
 
@@ -34,26 +36,18 @@ def located(path: str, exc: ScenarioError) -> str:
     return text if text.startswith(path) else f"{path}: {text}"
 
 
-_EVERY = re.compile(r" (at|for) every( delivered)? \w+")  # "N of M receptions" says it already
-
-
-def _what_broke(broken: Iterable[dict[str, Any]]) -> str:
-    """'mode 1 broke A in 3 of 70 receptions and B; ...' from checks (or guarantees, which count)."""
-    by_label: dict[str, list[str]] = {}
+def _what_broke(broken: Iterable[Check]) -> str:
+    """'mode 1 broke A in 3 of 70 receptions and B in 1 of 1 run; plant broke ...', from the checks' counts."""
+    by_scope: dict[str, list[str]] = {}
     for c in broken:
-        label, sep, rule = c["name"].partition(": ")
-        if not sep:
-            label, rule = "the run", c["name"]
-        rule = _EVERY.sub("", rule)
-        if "violations" in c:
-            rule += f" in {c['violations']} of {c['of']} {c['unit']}"
-        by_label.setdefault(label, []).append(rule)
-    return "; ".join(f"{label} broke {' and '.join(rules)}" for label, rules in by_label.items())
+        rule = c.name.removeprefix(f"{c.scope}: ")
+        by_scope.setdefault(c.scope, []).append(f"{rule} in {c.violations} of {c.of} {c.unit}")
+    return "; ".join(f"{scope} broke {' and '.join(rules)}" for scope, rules in by_scope.items())
 
 
-def finish(broken: list[dict[str, Any]], allowed: bool, runs: tuple[int, int] | None = None) -> None:
+def finish(broken: list[Check], allowed: bool, runs: tuple[int, int] | None = None) -> None:
     """After the summary is printed: exit VIOLATED, saying what broke, unless `allowed` or nothing did.
-    `runs` = (runs that broke something, runs) for a sweep."""
+    `runs` = (runs that broke something, runs) for a sweep, whose checks are summed over its runs."""
     if not broken:
         return
     where = f"in {runs[0]} of {runs[1]} runs, " if runs else ""

@@ -42,14 +42,15 @@ def _started(run_id: str, endpoints: list[str]) -> None:
 
 def format_up(summary: dict[str, Any]) -> str:
     """`ncs sim`'s summary, then what only a distributed run has: real-time figures, transport."""
-    from ncs.record.report import format_summary
+    from ncs.record.report import Check, format_check, format_summary
 
-    lines = [format_summary(summary)]
+    lines = [format_summary(summary)]  # its verdict counts a real-time run's wall-clock checks too
     rt = summary.get("realtime")
     if rt:
         lines.append(f"real time: lateness p50 {rt['lateness_p50'] * 1e3:.3g} ms, p99 {rt['lateness_p99'] * 1e3:.3g} ms, "
                      f"max {rt['lateness_max'] * 1e3:.3g} ms; {rt['packets']} packets, longest wall-clock delay "
-                     f"{rt['delay_max'] * 1e3:.4g} ms, {rt['delay_over_gamma']} over gamma")
+                     f"{rt['delay_max'] * 1e3:.4g} ms")
+        lines += [format_check(Check.from_dict(c)) for c in rt["checks"]]
     tr = summary.get("transport")
     if tr:
         dropped = {role: sum(d.values()) for role, d in tr["drops"].items() if d and sum(d.values())}

@@ -117,7 +117,7 @@ def analyze(mcap_file: str, as_json: bool, plots_dir: str | None, allow_violatio
         click.echo(format_analysis(a))
         for p in written:
             click.echo(f"wrote {p}")
-    finish(broken_guarantees(a.summary, a.guarantees), allow_violations)  # the guarantees with their counts
+    finish(broken_guarantees(a.summary), allow_violations)
 
 
 @click.command()
@@ -139,6 +139,7 @@ def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: in
     import tomllib
 
     from ncs import scenario
+    from ncs.record.report import format_verdict
     from ncs.studies import sweep as sw
 
     try:
@@ -173,18 +174,19 @@ def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: in
     csv_path, json_path = sw.write_tables(result, out, meta)
     figures = _figures(result.points, keys, out, f"{base.name}: {seeds} seed(s) x {base.duration:g} s per point")
     if as_json:
-        click.echo(json.dumps({"points": result.points, "wall_seconds": result.wall_seconds,
+        click.echo(json.dumps({"points": result.points, "checks": [c.to_dict() for c in result.checks],
+                               "wall_seconds": result.wall_seconds,
                                "cpu_seconds": sum(r["cpu_seconds"] for r in result.rows),
                                "files": [str(p) for p in (csv_path, json_path, *figures)]}, indent=2))
     else:
         click.echo(sw.format_points(result.points, keys))
+        click.echo("\n".join(format_verdict(result.checks, "guarantees, summed over the runs")))
         cpu = sum(r["cpu_seconds"] for r in result.rows)
         click.echo(f"{len(result.rows)} runs in {result.wall_seconds:.3g} s wall with {jobs} job(s) "
                    f"(the runs used {cpu:.3g} s of CPU); wrote "
                    + ", ".join(str(p) for p in (csv_path, json_path, *figures)))
-    broke = [r for r in result.rows if r["broken"]]
-    names = dict.fromkeys(name for r in broke for name in r["broken"].split("; "))  # in order, once each
-    finish([{"name": n} for n in names], allow_violations, (len(broke), len(result.rows)))
+    broke = sum(bool(r["broken"]) for r in result.rows)
+    finish([c for c in result.checks if not c.ok], allow_violations, (broke, len(result.rows)))
 
 
 def _figures(points: list[dict[str, Any]], keys: list[str], out: Path, title: str) -> list[Path]:

@@ -1,15 +1,14 @@
 """`ncs analyze`: a recorded run held against the paper, from the MCAP file alone.
 
 The recorded frames are replayed through the same `Monitor` and `run_summary` the run used, so
-R_s, the packet count, the digest and every guarantee come out exactly as the run printed them
-(no second implementation). What the summary does not keep — how many ticks or packets broke
-each bound, the packet-size and delay histograms, the time series for plots — is counted here
-from the same frames.
+R_s, the packet count, the digest and every check with its counts come out exactly as the run
+printed them (no second implementation). What the summary does not keep — the packet-size and
+delay histograms, the time series for plots — is collected here from the same frames, each
+packet's delay from the monitor's own pairing of sent and delivered packets.
 """
 
 from __future__ import annotations
 
-import itertools
 import math
 import time
 from collections import Counter
@@ -19,7 +18,7 @@ from typing import Any
 
 from ncs import scenario
 from ncs.record import mcap as record
-from ncs.record.report import format_summary, run_summary
+from ncs.record.report import Check, format_check, format_summary, run_summary, summary_checks
 from ncs.roles.frames import ControllerFrame, PlantFrame, SensorFrame
 from ncs.roles.monitor import Monitor
 from ncs.scheme import design as design_mod
@@ -33,7 +32,7 @@ class ModeSeries:
     z: list[float] = field(default_factory=list)  # z(t_k), before receptions at t_k
     sent: list[tuple[int, float, int]] = field(default_factory=list)  # (tick, t_s, g)
     received: list[tuple[int, float]] = field(default_factory=list)  # (tick_c, z(t_c+))
-    delays: list[float] = field(default_factory=list)  # t_c - t_s of each delivered packet
+    delays: list[float] = field(default_factory=list)  # t_c - t_s of each delivered packet, as the monitor paired it
 
 
 @dataclass
@@ -49,16 +48,20 @@ class Analysis:
     design: Design
     summary: dict[str, Any]
     series: Series
-    guarantees: list[dict[str, Any]]
     seconds: float  # wall time spent reading and replaying
 
     @property
     def dt(self) -> float:
         return self.design.dt
 
+    @property
+    def checks(self) -> list[Check]:
+        """The run's checks with their counts, as the run itself printed them."""
+        return summary_checks(self.summary)
+
 
 def analyze(path: str | Path) -> Analysis:
-    """Read a recording, replay it through the run's own bookkeeping, count every bound's violations."""
+    """Read a recording and replay it through the run's own bookkeeping, which counts every bound's violations."""
     start = time.perf_counter()
     rec, ticks = record.read(path)
     try:
@@ -66,23 +69,18 @@ def analyze(path: str | Path) -> Analysis:
         design = design_mod.build(scenario.from_dict(rec.scenario_json, f"{rec.path} (ncs.scenario)"), rec.model)
     except ValueError as exc:
         raise record.RecordingError(f"{rec.path}: its scenario does not rebuild with this ncs version: {exc}") from None
-    monitor = Monitor(design)
     series = Series(modes=[ModeSeries() for _ in design.channel_modes])
-    in_flight: list[float | None] = [None] * len(design.channel_modes)
-    dt, header = design.dt, design.header_bits
+    monitor = Monitor(design, on_delivery=lambda slot, delay: series.modes[slot].delays.append(delay))
     for tick in ticks:
         monitor.observe(tick.tick, tick.frames)
-        _collect(series, in_flight, tick.tick, tick.frames, dt, header)
+        _collect(series, tick.tick, tick.frames, design.header_bits)
     if rec.ticks == 0:
         why = "it was cut before its first chunk was written" if rec.cut else "the run recorded no tick"
         raise record.RecordingError(f"{rec.path}: holds no whole tick ({why}); nothing to analyze")
-    summary = run_summary(design, monitor)
-    return Analysis(rec, design, summary, series, _guarantees(design, summary, series),
-                    time.perf_counter() - start)
+    return Analysis(rec, design, run_summary(design, monitor), series, time.perf_counter() - start)
 
 
-def _collect(series: Series, in_flight: list[float | None], tick: int, frames: dict[str, object],
-             dt: float, header: int) -> None:
+def _collect(series: Series, tick: int, frames: dict[str, object], header: int) -> None:
     plant, sensor, ctrl = frames["plant"], frames["sensor"], frames["controller"]
     assert isinstance(plant, PlantFrame) and isinstance(sensor, SensorFrame) and isinstance(ctrl, ControllerFrame)
     series.x.append(plant.x)
@@ -94,57 +92,6 @@ def _collect(series: Series, in_flight: list[float | None], tick: int, frames: d
         modes[s].received.append((tick - 1, z_post))  # acknowledged at k: received at k - 1
     for p in sensor.packets:
         modes[p.slot].sent.append((tick, p.t_s, len(p.bits) + header))
-        in_flight[p.slot] = p.t_s
-    for s in ctrl.received:
-        t_s = in_flight[s]
-        if t_s is not None:  # one packet in flight per mode (eq. eq:ets), so pairs are unambiguous
-            modes[s].delays.append(tick * dt - t_s)
-            in_flight[s] = None
-
-
-def _guarantee(name: str, violations: int, of: int, unit: str, detail: str) -> dict[str, Any]:
-    return {"name": name, "ok": violations == 0, "violations": violations, "of": of, "unit": unit, "detail": detail}
-
-
-def _guarantees(design: Design, summary: dict[str, Any], series: Series) -> list[dict[str, Any]]:
-    """Each guarantee of the paper with how often it broke, using the summary's own bounds and tolerances."""
-    out = []
-    for cm, m, ms in zip(design.channel_modes, summary["modes"], series.modes):
-        label = f"mode {m['mode']}"
-        delays = _guarantee(f"{label}: t_c - t_s <= gamma", sum(d > cm.gamma * (1 + 1e-12) for d in ms.delays),
-                            len(ms.delays), "packets", f"longest {m['max_delay']:.6g} s, gamma {cm.gamma:g} s")
-        if cm.quantizer is not None:  # the periodic baseline: its ranges instead of the trigger's bounds
-            out += [
-                _guarantee(f"{label}: z(t_s) inside the quantizer range at every sample", m["overflows"],
-                           m["packets"], "samples", f"{m['overflows']} outside"),
-                _guarantee(f"{label}: |z| <= e^(A gamma) L + (M/A)(e^(A gamma) - 1)",
-                           sum(abs(z) > m["z_bound"] for z in ms.z), len(ms.z), "ticks",
-                           f"max |z| {m['max_abs_z']:.6g}, bound {m['z_bound']:.6g}"),
-                delays,
-            ]
-            continue
-        z_bound, tau = m["z_bound"], m["inter_event_bound"]
-        t_s = [t for _, t, _ in ms.sent]
-        gaps = [b - a for a, b in itertools.pairwise(t_s)]
-        out += [
-            _guarantee(f"{label}: |z| <= J e^(A gamma) + (M/A)(e^(A gamma) - 1) (Lemma lem:uperboundz)",
-                       sum(abs(z) > z_bound for z in ms.z), len(ms.z), "ticks",
-                       f"max |z| {m['max_abs_z']:.6g}, bound {z_bound:.6g}"),
-            _guarantee(f"{label}: |z(t_c+)| <= rho0 J at every reception (eq:jump-upp-suffpart)",
-                       m["post_over"], m["receptions"], "receptions",
-                       f"largest |z(t_c+)|/(rho0 J) {m['max_post_ratio']:.4g}"),
-            _guarantee(f"{label}: inter-event time >= Lemma le:mine", sum(g < tau * (1 - 1e-9) for g in gaps),
-                       len(gaps), "intervals", f"shortest {_num(m['min_inter_event'])} s, bound {tau:.6g} s"),
-            delays,
-            _guarantee(f"{label}: R_s <= the bound the run obeys (uppertrig1234 x g, finite T)",
-                       int(m["R_s"] > m["R_s_bound_finite"]), 1, "run",
-                       f"R_s {m['R_s']:.4g} bit/s, bound {m['R_s_bound_finite']:.4g} bit/s"),
-        ]
-    return out
-
-
-def _num(v: Any) -> str:
-    return "-" if v is None else f"{v:.6g}"
 
 
 def _histogram(values: list[float], lo: float, hi: float, bins: int) -> dict[str, Any]:
@@ -189,16 +136,13 @@ def histograms(a: Analysis) -> list[dict[str, Any]]:
 
 
 def to_dict(a: Analysis) -> dict[str, Any]:
-    return {"file": file_status(a), "summary": a.summary, "guarantees": a.guarantees, "histograms": histograms(a)}
+    return {"file": file_status(a), "summary": a.summary, "histograms": histograms(a)}
 
 
 def format_analysis(a: Analysis) -> str:
     f = file_status(a)
     lines = [f"{f['path']}: {f['bytes']} bytes, {f['messages']} messages, {f['ticks']} ticks; {f['note']}",
-             format_summary(a.summary), "", "guarantees (violations / cases):"]
-    for g in a.guarantees:
-        lines.append(f"  {'ok  ' if g['ok'] else 'FAIL'} {g['violations']:>6} / {g['of']:<6} {g['unit']:<10} "
-                     f"{g['name']}: {g['detail']}")
+             format_summary(a.summary), "", "guarantees (violations / cases):", *map(format_check, a.checks)]
     for h in histograms(a):
         lines.append(f"mode {h['mode']}: packet sizes (bits: count) "
                      + ", ".join(f"{g}: {n}" for g, n in h["packet_size"].items()))

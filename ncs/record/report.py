@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import math
+from collections import Counter
+from collections.abc import Iterable
+from dataclasses import asdict, dataclass, replace
 from typing import Any
 
-from ncs.roles.monitor import ModeStats, Monitor
+from ncs.roles.monitor import Limits, ModeStats, Monitor
 from ncs.scheme import periodic, theory
 from ncs.scheme.design import ChannelMode, Design
 
@@ -18,7 +21,7 @@ def mode_theory(cm: ChannelMode) -> list[theory.Bound]:
         L_star = periodic.stationary_range(A, M, q.T, q.R)
         return [
             theory.Bound("stationary range L*", "periodic L*", L_star, ""),
-            theory.Bound("estimation error |z|, upper", "periodic |z|", periodic.error_bound(A, M, gamma, max(L_star, q.L0)), ""),
+            theory.Bound("estimation error |z|, upper", "periodic |z|", periodic.worst_error(q, gamma), ""),
             theory.Bound("rate R/T", "periodic R/T", q.R / q.T, "bit/s",
                          (theory.Condition("R/T > A/ln 2 (e^(AT) < 2^R)", math.exp(A * q.T) < 2**q.R),)),
             theory.data_rate_real(A),
@@ -74,78 +77,126 @@ def _complex(z: complex) -> float | list[float]:
     return z.real if z.imag == 0 else [z.real, z.imag]
 
 
-def _check(name: str, ok: bool, detail: str) -> dict[str, Any]:
-    return {"name": name, "ok": ok, "detail": detail}
+@dataclass(frozen=True)
+class Check:
+    """One guarantee held against a run: how many of its cases broke it, out of how many.
+
+    `scope` is what it is about ("mode 1", "plant", "real time"), `rule` what must hold, in the
+    paper's symbols, `equation` the paper's label for it ("" for a rule of ncs's own, such as the
+    periodic baseline's), `of` how many cases were counted, in `unit`s. Held when no case broke it."""
+
+    scope: str
+    rule: str
+    equation: str
+    violations: int
+    of: int
+    unit: str
+    detail: str
+
+    @property
+    def ok(self) -> bool:
+        return self.violations == 0
+
+    @property
+    def name(self) -> str:
+        """The same in `ncs sim`, `ncs up` and `ncs analyze`: 'mode 1: |z(t_c+)| <= rho0 J (eq:jump-upp-suffpart)'."""
+        return f"{self.scope}: {self.rule}" + (f" ({_cite(self.equation)})" if self.equation else "")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "ok": self.ok, **asdict(self)}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Check:
+        return cls(d["scope"], d["rule"], d["equation"], int(d["violations"]), int(d["of"]), d["unit"], d["detail"])
 
 
-def _common(cm: ChannelMode, st: ModeStats, T: float, z_bound: float, bounds: dict[str, theory.Bound]) -> dict[str, Any]:
+def _cite(label: str) -> str:
+    """A label as the paper cites it: 'Lemma le:mine', 'eq:jump-upp-suffpart', 'eq. gammma'."""
+    if label.startswith(("lem:", "le:")):
+        return f"Lemma {label}"
+    return label if label.startswith("eq:") else f"eq. {label}"
+
+
+def _rate_bounds(cm: ChannelMode, st: ModeStats, lim: Limits, T: float) -> tuple[float, float]:
+    """(the rate bound the run obeys, the same over a run of length T): eq. uppertrig1234 x the
+    largest g sent, and g (1/tau + 1/T), since N packets span N - 1 inter-event times."""
+    g_sent = st.g_max or cm.g
+    return (theory.sufficient_rate_integer(cm.A, cm.J, cm.M, cm.rho0, g_sent).value,
+            g_sent * (1 / lim.inter_event + 1 / T))
+
+
+def checks(design: Design, monitor: Monitor) -> list[Check]:
+    """Every guarantee a run is held to, with the monitor's counts: per channel mode (the
+    trigger's bounds, or the periodic baseline's ranges), then the plant's state. The one list
+    `ncs sim`, `ncs up`, `ncs analyze` and `ncs sweep` print and exit on."""
+    T = monitor.ticks * design.dt
+    out: list[Check] = []
+    for cm, st, lim in zip(design.channel_modes, monitor.stats, monitor.limits):
+        scope = f"mode {cm.mode.index + 1}"
+        delay = Check(scope, "t_c - t_s <= gamma", "gammma", st.late, st.delivered, "packets",
+                      f"longest {st.max_delay:.6g} s, gamma {cm.gamma:g} s")
+        if cm.quantizer is not None:
+            out += [
+                Check(scope, "z(t_s) inside the quantizer range", "", st.overflows, st.packets, "samples",
+                      f"{st.overflows} outside"),
+                Check(scope, "|z| <= e^(A gamma) L + (M/A)(e^(A gamma) - 1)", "", st.z_over, monitor.ticks, "ticks",
+                      f"max |z| {st.max_abs_z:.6g}, bound {lim.z:.6g}"),
+                delay,
+            ]
+            continue
+        R_s = st.bits / T
+        bound_run, finite = _rate_bounds(cm, st, lim, T)
+        min_gap = f"{st.min_inter_event:.6g}" if st.intervals else "-"
+        out += [
+            Check(scope, "|z| <= J e^(A gamma) + (M/A)(e^(A gamma) - 1)", "lem:uperboundz", st.z_over, monitor.ticks,
+                  "ticks", f"max |z| {st.max_abs_z:.6g}, bound {lim.z:.6g}"),
+            Check(scope, "|z(t_c+)| <= rho0 J", "eq:jump-upp-HD" if cm.is_complex else "eq:jump-upp-suffpart",
+                  st.post_over, st.receptions, "receptions", f"largest |z(t_c+)|/(rho0 J) {st.max_post_ratio:.4g}"),
+            Check(scope, "inter-event time >= tau", "le:mine", st.short_intervals, st.intervals, "intervals",
+                  f"shortest {min_gap} s, tau {lim.inter_event:.6g} s"),
+            delay,
+            Check(scope, "R_s <= g (1/tau + 1/T)", "uppertrig1234", int(R_s > finite), 1, "run",
+                  f"R_s {R_s:.4g} bit/s; g/tau {bound_run:.4g}, over T = {T:g} s: {finite:.4g} bit/s"),
+        ]
+    lost = [n for n, m, f in zip(design.scenario.plant.names, monitor.max_abs_x, monitor.final_x)
+            if not (math.isfinite(m) and math.isfinite(f))]
+    # a NaN state can hide from the |z| checks (NaN compares false), never from this one
+    out.append(Check("plant", "every state stays finite", "", len(lost), len(monitor.final_x), "states",
+                     f"{', '.join(lost)} not finite" if lost else "all finite"))
+    return out
+
+
+def _common(cm: ChannelMode, st: ModeStats, T: float, lim: Limits, bounds: dict[str, theory.Bound]) -> dict[str, Any]:
     """What every channel mode reports, whatever its scheme."""
     return {
         **_mode_header(cm),
         "packets": st.packets, "bits": st.bits, "R_s": st.bits / T, "R_tr": st.packets / T,
         "g_min": st.g_min, "g_mean": st.bits / st.packets if st.packets else 0.0, "g_max": st.g_max,
-        "max_abs_z": st.max_abs_z, "z_bound": z_bound, "receptions": st.receptions,
+        "max_abs_z": st.max_abs_z, "z_bound": lim.z, "receptions": st.receptions,
         "max_delay": st.max_delay, "delay_ticks": dict(sorted(st.delay_ticks.items())),
         "theory": {k: b.to_dict() for k, b in bounds.items()},
     }
 
 
-def _delay_check(cm: ChannelMode, st: ModeStats, label: str) -> dict[str, Any]:
-    return _check(f"{label}: t_c - t_s <= gamma for every packet", st.max_delay <= cm.gamma * (1 + 1e-12),
-                  f"longest {st.max_delay:.6g} s, gamma {cm.gamma:g} s")
-
-
-def _periodic_mode(cm: ChannelMode, st: ModeStats, T: float, label: str) -> tuple[dict[str, Any], list[dict[str, Any]]]:
-    assert cm.quantizer is not None
-    bounds = {b.equation: b for b in mode_theory(cm)}
-    z_bound = bounds["periodic |z|"].value
-    mode = {**_common(cm, st, T, z_bound, bounds), "overflows": st.overflows, "period": cm.quantizer.T}
-    return mode, [
-        _check(f"{label}: z(t_s) inside the quantizer range at every sample", st.overflows == 0,
-               f"{st.overflows} of {st.packets} samples outside"),
-        _check(f"{label}: |z| <= e^(A gamma) L + (M/A)(e^(A gamma) - 1)", st.max_abs_z <= z_bound,
-               f"max |z| = {st.max_abs_z:.6g}, bound {z_bound:.6g} (at ticks)"),
-        _delay_check(cm, st, label),
-    ]
-
-
-def _event_mode(cm: ChannelMode, st: ModeStats, T: float, label: str) -> tuple[dict[str, Any], list[dict[str, Any]]]:
-    bounds = {b.equation: b for b in mode_theory(cm)}
-    z_bound = bounds["upponz"].value
-    tau = bounds["le:mine"].value
-    R_s = st.bits / T
-    g_sent = st.g_max or cm.g
-    # over a finite run N packets span N - 1 inter-event times, so N <= 1 + T/tau
-    finite = g_sent * (1 / tau + 1 / T)
-    bound_run = theory.sufficient_rate_integer(cm.A, cm.J, cm.M, cm.rho0, g_sent).value
-    mode = {
-        **_common(cm, st, T, z_bound, bounds),
+def _mode(cm: ChannelMode, st: ModeStats, lim: Limits, T: float) -> dict[str, Any]:
+    """One channel mode's figures in the summary (its checks are in `checks`)."""
+    common = _common(cm, st, T, lim, {b.equation: b for b in mode_theory(cm)})
+    if cm.quantizer is not None:
+        return {**common, "overflows": st.overflows, "period": cm.quantizer.T}
+    bound_run, finite = _rate_bounds(cm, st, lim, T)
+    return {
+        **common,
         "max_post_ratio": st.max_post_ratio, "post_over": st.post_over,
-        "min_inter_event": st.min_inter_event if st.packets > 1 else None, "inter_event_bound": tau,
+        "min_inter_event": st.min_inter_event if st.packets > 1 else None, "inter_event_bound": lim.inter_event,
         "R_s_bound_run": bound_run, "R_s_bound_finite": finite,
     }
-    return mode, [
-        _check(f"{label}: |z| <= J e^(A gamma) + (M/A)(e^(A gamma) - 1) (Lemma lem:uperboundz)",
-               st.max_abs_z <= z_bound, f"max |z| = {st.max_abs_z:.6g}, bound {z_bound:.6g} (at ticks)"),
-        _check(f"{label}: |z(t_c+)| <= rho0 J at every reception (eq:jump-upp-suffpart)", st.post_over == 0,
-               f"{st.post_over} of {st.receptions} above, largest ratio {st.max_post_ratio:.4g}"),
-        _check(f"{label}: inter-event time >= Lemma le:mine", st.min_inter_event >= tau * (1 - 1e-9),
-               f"shortest {st.min_inter_event:.6g} s, bound {tau:.6g} s"),
-        _delay_check(cm, st, label),
-        _check(f"{label}: R_s <= the bound the run obeys", R_s <= finite,
-               f"R_s = {R_s:.4g} bit/s; g/tau = {bound_run:.4g}, over T = {T:g} s: {finite:.4g}"),
-    ]
 
 
 def run_summary(design: Design, monitor: Monitor) -> dict[str, Any]:
     sc = design.scenario
     T = monitor.ticks * sc.dt
-    modes, checks = [], []
-    for cm, st in zip(design.channel_modes, monitor.stats):
-        describe = _periodic_mode if cm.quantizer is not None else _event_mode
-        mode, mode_checks = describe(cm, st, T, f"mode {cm.mode.index + 1}")
-        modes.append(mode)
-        checks += mode_checks
+    modes = [_mode(cm, st, lim, T) for cm, st, lim in zip(design.channel_modes, monitor.stats, monitor.limits)]
+    held = checks(design, monitor)
     bits = sum(st.bits for st in monitor.stats)
     packets = sum(st.packets for st in monitor.stats)
     names = sc.plant.names
@@ -157,21 +208,57 @@ def run_summary(design: Design, monitor: Monitor) -> dict[str, Any]:
         "R_s": bits / T, "R_tr": packets / T,
         "modes": modes,
         "states": [{"name": n, "max_abs": m, "final": f} for n, m, f in zip(names, monitor.max_abs_x, monitor.final_x)],
-        "checks": checks,
-        "ok": all(c["ok"] for c in checks),
+        "checks": [c.to_dict() for c in held],
+        "ok": all(c.ok for c in held),
         "digest": monitor.digest,
         "warnings": list(design.warnings),
     }
 
 
-def broken_guarantees(summary: dict[str, Any], checks: list[dict[str, Any]] | None = None) -> list[dict[str, Any]]:
-    """The failed ones of `checks` (default: the summary's), and the plant if a state left the finite
-    numbers (a NaN state can hide from the |z| checks: NaN compares false). Empty: all held."""
-    broken = [c for c in (summary["checks"] if checks is None else checks) if not c["ok"]]
-    lost = [x["name"] for x in summary["states"] if not (math.isfinite(x["max_abs"]) and math.isfinite(x["final"]))]
-    if lost:
-        broken.append(_check("plant: |x| < inf (the state diverged)", False, f"{', '.join(lost)} not finite"))
-    return broken
+def add_realtime(summary: dict[str, Any], figures: dict[str, Any], wall_clock: list[Check]) -> None:
+    """A real-time run's wall-clock figures and checks, beside (not among) the run's checks: they
+    are not reproducible, so `checks` stays what `ncs sim` and `ncs analyze` give for the run."""
+    summary["realtime"] = {**figures, "checks": [c.to_dict() for c in wall_clock]}
+    summary["ok"] = not broken_guarantees(summary)
+
+
+def summary_checks(summary: dict[str, Any]) -> list[Check]:
+    """Every check of a summary: the run's, then a real-time run's wall-clock ones."""
+    realtime = summary.get("realtime") or {}
+    return [Check.from_dict(c) for c in (*summary["checks"], *realtime.get("checks", ()))]
+
+
+def broken_guarantees(summary: dict[str, Any]) -> list[Check]:
+    """The checks of `summary` that broke; empty when every guarantee held."""
+    return [c for c in summary_checks(summary) if not c.ok]
+
+
+def combined(runs: Iterable[Iterable[Check]]) -> list[Check]:
+    """The checks of many runs (a sweep), counts summed by name, in the order first seen."""
+    total: dict[str, Check] = {}
+    broke: Counter[str] = Counter()
+    seen: Counter[str] = Counter()
+    for run in runs:
+        for c in run:
+            first = total.get(c.name)
+            total[c.name] = c if first is None else replace(first, violations=first.violations + c.violations,
+                                                            of=first.of + c.of)
+            seen[c.name] += 1
+            broke[c.name] += not c.ok
+    return [replace(c, detail=f"broken in {broke[n]} of {seen[n]} runs") for n, c in total.items()]
+
+
+def format_check(c: Check) -> str:
+    """One check as a table line: verdict, violations / cases, the rule with its label, its numbers."""
+    return f"  {'ok  ' if c.ok else 'FAIL'} {c.violations:>6} / {c.of:<6} {c.unit:<10} {c.name}: {c.detail}"
+
+
+def format_verdict(all_checks: list[Check], subject: str = "guarantees") -> list[str]:
+    """'guarantees: all hold', or every broken check, one line each."""
+    bad = [c for c in all_checks if not c.ok]
+    if not bad:
+        return [f"{subject}: all hold ({len(all_checks)} checks)"]
+    return [f"{subject} VIOLATED (violations / cases):", *map(format_check, bad)]
 
 
 def _fmt(v: Any) -> str:
@@ -219,9 +306,7 @@ def format_summary(s: dict[str, Any]) -> str:
         ]
     lines.append("states: " + ", ".join(f"{x['name']} max|.| {x['max_abs']:.4g} final {x['final']:.4g}"
                                         for x in s["states"]))
-    bad = broken_guarantees(s)
-    lines.append("guarantees: all hold" if not bad else
-                 "guarantees VIOLATED:\n" + "\n".join(f"  {c['name']}: {c['detail']}" for c in bad))
+    lines += format_verdict(summary_checks(s))
     for w in s["warnings"]:
         lines.append(f"warning: {w}")
     lines.append(f"digest {s['digest']}")

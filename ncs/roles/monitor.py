@@ -1,20 +1,48 @@
-"""The run's bookkeeping: reads every role's frame each tick and checks the paper's guarantees.
+"""The run's bookkeeping: reads every role's frame each tick and counts how often each of the
+paper's guarantees broke, out of how many cases.
 
-Pure like the roles: the same class runs in `ncs sim` and behind the recorder of a distributed
-run, so both report the same numbers. The trace digest covers, for every delivered packet, its
-mode slot, sent tick, bits and delivered tick, in delivery order.
+Pure like the roles: the same class runs in `ncs sim`, behind the recorder of a distributed run
+and in `ncs analyze` (replaying a recording), so all three count the same. The trace digest
+covers, for every delivered packet, its mode slot, sent tick, bits and delivered tick, in
+delivery order. `ncs.record.report.checks` turns the counts into the run's checks.
 """
 
 from __future__ import annotations
 
 import hashlib
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import cast
 
 from ncs.roles.frames import ControllerFrame, PlantFrame, SensorFrame
+from ncs.scheme import periodic, theory
 from ncs.scheme.design import ChannelMode, Design
+
+# Roundoff allowances of two counted comparisons, far below any real violation: t_c = k dt and
+# the encoded t_s are each rounded, so a delay of exactly gamma can come out an ulp above it; a
+# located t_s is found to the last bit of dt, so two of them can lie a hair closer than le:mine.
+DELAY_SLACK = 1 + 1e-12
+INTER_EVENT_SLACK = 1 - 1e-9
+
+DeliveryListener = Callable[[int, float], None]  # (mode slot, t_c - t_s) of each delivered packet
+
+
+@dataclass(frozen=True)
+class Limits:
+    """The bounds one channel mode is held to, each computed once from the paper's formula."""
+
+    z: float  # |z(t_k)| at every tick: Lemma lem:uperboundz; the baseline: its quantizer's error bound
+    post: float  # |z(t_c+)| at every reception: rho0 J, eq. eq:jump-upp-suffpart (eq:jump-upp-HD)
+    inter_event: float  # t_s^{k+1} - t_s^k: Lemma le:mine; 0 for the baseline, which samples every T
+    delay: float  # t_c - t_s of every packet: gamma, eq. gammma
+
+    @staticmethod
+    def of(cm: ChannelMode) -> Limits:
+        if cm.quantizer is not None:
+            return Limits(periodic.worst_error(cm.quantizer, cm.gamma), math.inf, 0.0, cm.gamma)
+        return Limits(theory.error_bound(cm.A, cm.J, cm.M, cm.gamma).value, cm.rho0 * cm.J,
+                      theory.inter_event_lower(cm.A, cm.J, cm.M, cm.rho0).value, cm.gamma)
 
 
 @dataclass
@@ -24,22 +52,33 @@ class ModeStats:
     g_min: int = 0
     g_max: int = 0
     receptions: int = 0
+    delivered: int = 0
     max_abs_z: float = 0.0
+    z_over: int = 0  # ticks with |z| above Limits.z
     max_post_ratio: float = 0.0  # max |z(t_c+)|/(rho0 J)
     post_over: int = 0  # receptions with |z(t_c+)| > rho0 J
     min_inter_event: float = math.inf
+    short_intervals: int = 0  # inter-event times below Limits.inter_event
     max_delay: float = 0.0  # max t_c - t_s over deliveries (s)
+    late: int = 0  # deliveries with t_c - t_s > gamma
     delay_ticks: dict[int, int] = field(default_factory=dict)  # histogram of t_c - sent tick
     last_t_s: float | None = None
     overflows: int = 0  # periodic baseline: samples with |z(t_s)| beyond the quantizer's range
 
+    @property
+    def intervals(self) -> int:
+        """Inter-event times: N packets span N - 1 of them."""
+        return max(self.packets - 1, 0)
+
 
 class Monitor:
-    def __init__(self, design: Design) -> None:
+    def __init__(self, design: Design, on_delivery: DeliveryListener | None = None) -> None:
         self._design = design
         self._modes = design.channel_modes
         self._dt = design.dt
         self._header = design.header_bits
+        self.limits = [Limits.of(cm) for cm in self._modes]
+        self._z_limits = [lim.z for lim in self.limits]
         self.stats = [ModeStats() for _ in self._modes]
         n = design.scenario.plant.n
         self.max_abs_x = [0.0] * n
@@ -47,6 +86,7 @@ class Monitor:
         self.ticks = 0
         self._pending: list[tuple[int, float, str] | None] = [None] * len(self._modes)
         self._digest = hashlib.sha256()
+        self._on_delivery = on_delivery
         self.delivered = 0
 
     def observe(self, tick: int, frames: Mapping[str, object]) -> None:
@@ -56,19 +96,21 @@ class Monitor:
         self.ticks = tick + 1
         x = self.final_x = plant.x
         self.max_abs_x = list(map(max, self.max_abs_x, map(abs, x)))
-        stats = self.stats
-        for st, z in zip(stats, sensor.z):
-            if abs(z) > st.max_abs_z:
-                st.max_abs_z = abs(z)
+        for st, z, bound in zip(self.stats, sensor.z, self._z_limits):
+            size = abs(z)
+            if size > st.max_abs_z:
+                st.max_abs_z = size
+            if size > bound:
+                st.z_over += 1
         if sensor.z_post or sensor.packets or ctrl.received:  # most ticks: nothing happened
             self._events(tick, sensor, ctrl)
 
     def _events(self, tick: int, sensor: SensorFrame, ctrl: ControllerFrame) -> None:
         stats = self.stats
         for s, z_post in sensor.z_post:
-            self._reception(stats[s], self._modes[s], z_post)
+            self._reception(stats[s], self.limits[s], z_post)
         for p in sensor.packets:
-            self._sent(stats[p.slot], tick, p.t_s, p.bits)
+            self._sent(stats[p.slot], self.limits[p.slot], p.t_s, p.bits)
             q = self._modes[p.slot].quantizer
             if q is not None and abs(sensor.z[p.slot]) > q.range(tick // self._modes[p.slot].period):
                 stats[p.slot].overflows += 1
@@ -76,18 +118,22 @@ class Monitor:
         for s in ctrl.received:
             self._delivered(s, tick)
 
-    def _sent(self, st: ModeStats, tick: int, t_s: float, bits: str) -> None:
+    def _sent(self, st: ModeStats, lim: Limits, t_s: float, bits: str) -> None:
         g = len(bits) + self._header
         st.g_min = g if st.packets == 0 else min(st.g_min, g)
         st.g_max = max(st.g_max, g)
         st.packets += 1
         st.bits += g
         if st.last_t_s is not None:
-            st.min_inter_event = min(st.min_inter_event, t_s - st.last_t_s)
+            gap = t_s - st.last_t_s
+            st.min_inter_event = min(st.min_inter_event, gap)
+            if gap < lim.inter_event * INTER_EVENT_SLACK:
+                st.short_intervals += 1
         st.last_t_s = t_s
 
-    def _reception(self, st: ModeStats, cm: ChannelMode, z_post: float) -> None:
-        ratio = abs(z_post) / (cm.rho0 * cm.J)
+    @staticmethod
+    def _reception(st: ModeStats, lim: Limits, z_post: float) -> None:
+        ratio = abs(z_post) / lim.post
         st.receptions += 1
         st.max_post_ratio = max(st.max_post_ratio, ratio)
         if ratio > 1:
@@ -100,10 +146,16 @@ class Monitor:
         sent, t_s, bits = pending
         self._pending[slot] = None
         st = self.stats[slot]
-        st.max_delay = max(st.max_delay, tick * self._dt - t_s)
+        delay = tick * self._dt - t_s
+        st.delivered += 1
+        st.max_delay = max(st.max_delay, delay)
+        if delay > self.limits[slot].delay * DELAY_SLACK:
+            st.late += 1
         st.delay_ticks[tick - sent] = st.delay_ticks.get(tick - sent, 0) + 1
         self.delivered += 1
         self._digest.update(f"{slot},{sent},{bits},{tick}\n".encode())
+        if self._on_delivery is not None:
+            self._on_delivery(slot, delay)
 
     @property
     def digest(self) -> str:

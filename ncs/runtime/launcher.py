@@ -91,38 +91,34 @@ class Launcher:
         self._sockets = tempfile.TemporaryDirectory(prefix="ncs-")
         self.mesh = {role: f"unixsock-stream/{self._sockets.name}/{role}.sock"
                      for role in ROLES if role not in options.remote}
-        self._declared: list[Any] = []
 
     def run(self) -> LaunchResult:
         what = f"ncs up: cannot open the run's router on {', '.join(self.endpoints)}"
-        self.session = zt.open_session(zt.config("router", self.endpoints, []), what)
         try:
-            self._declare_all()
-            try:
-                for role in ROLES:
-                    if role not in self.options.remote:
-                        self._spawn(role)
-                self._tell_remote()
-                self._wait_ready()
-                started, cpu = time.monotonic(), time.process_time()
-                t0 = time.time() + REALTIME_LEAD if self.scenario.clock.mode == "realtime" else None
-                zt.put_json(self._ctl, {"run": self.run_id, "cmd": "go", "t0": t0})
-                if self.options.on_start is not None:
-                    self.options.on_start(self.run_id, self.endpoints)
-                summary = self._watch(started)
-                elapsed = time.monotonic() - started
-                self._finish()
-                cpu_s = {p.role: float(p.status.get("cpu_s", 0.0)) for p in self.peers.values()}
-                cpu_s["launcher"] = time.process_time() - cpu
-            except BaseException:
-                self._stop_everyone()
-                raise
-            finally:
-                self._reap()
+            with zt.run_session(zt.config("router", self.endpoints, []), what) as link:
+                self._declare_all(link)
+                try:
+                    for role in ROLES:
+                        if role not in self.options.remote:
+                            self._spawn(role)
+                    self._tell_remote()
+                    self._wait_ready()
+                    started, cpu = time.monotonic(), time.process_time()
+                    t0 = time.time() + REALTIME_LEAD if self.scenario.clock.mode == "realtime" else None
+                    zt.put_json(self._ctl, {"run": self.run_id, "cmd": "go", "t0": t0})
+                    if self.options.on_start is not None:
+                        self.options.on_start(self.run_id, self.endpoints)
+                    summary = self._watch(started)
+                    elapsed = time.monotonic() - started
+                    self._finish()
+                    cpu_s = {p.role: float(p.status.get("cpu_s", 0.0)) for p in self.peers.values()}
+                    cpu_s["launcher"] = time.process_time() - cpu
+                except BaseException:
+                    self._stop_everyone()
+                    raise
+                finally:
+                    self._reap()
         finally:
-            for entity in reversed(self._declared):
-                entity.undeclare()
-            self.session.close()
             self._sockets.cleanup()
         summary["transport"] = {
             "run_id": self.run_id, "router": self.endpoints, "wall_s": elapsed,
@@ -134,21 +130,17 @@ class Launcher:
 
     # ---- setting up -----------------------------------------------------------------------------
 
-    def _declare(self, entity: Any) -> Any:
-        self._declared.append(entity)
-        return entity
-
-    def _declare_all(self) -> None:
+    def _declare_all(self, link: zt.RunSession) -> None:
         import zenoh
 
-        s, run = self.session, self.run_id
-        self._status = self._declare(zt.fifo_subscriber(s, zt.key(run, "*", "status")))
-        self._alive = self._declare(s.liveliness().declare_subscriber(
+        run = self.run_id
+        self._status = link.fifo(zt.key(run, "*", "status"))
+        self._alive = link.declare(link.session.liveliness().declare_subscriber(
             zt.key(run, "*", "alive"), zenoh.handlers.FifoChannel(256), history=True))
-        self._ctl = self._declare(zt.publisher(s, zt.ctl_key(run)))
+        self._ctl = link.publisher(zt.ctl_key(run))
         # STOP on every key a node may be blocked on: the role frames and the recorder's logs
-        self._stops = [self._declare(zt.publisher(s, zt.key(run, r, "frame"))) for r in ORDER]
-        self._stops.append(self._declare(zt.publisher(s, zt.key(run, "launcher", "log"))))
+        self._stops = [link.publisher(zt.key(run, r, "frame")) for r in ORDER]
+        self._stops.append(link.publisher(zt.key(run, "launcher", "log")))
 
     def node_command(self, role: str, endpoint: str) -> list[str]:
         """The command line of one node of this run (also what a remote host types, minus --managed)."""

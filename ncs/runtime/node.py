@@ -3,8 +3,8 @@
 A node's life: open a client session to the run's router, declare its publishers, inboxes and
 liveliness token, say "ready", wait for "go", run every tick as soon as its inputs of that tick
 are in (null-message dataflow, `ncs.roles.dataflow`), say "done", and close only when the launcher
-says "bye" (closing right after the last put can lose it). The recorder node reads the other
-roles' log batches and runs the same `Monitor` as `ncs sim`.
+says "bye" (closing right after the last put can lose it). What a node runs between go and done
+is its loop: a role's (`RoleLoop`, here) or the recorder's (`ncs.runtime.recorder`).
 
 A watchdog thread beside the loop publishes a heartbeat (tick, and which input the loop waits
 for) that the launcher uses for progress and stall reports; it also turns SIGTERM (and Ctrl-C
@@ -19,22 +19,19 @@ import select
 import signal
 import threading
 import time
-from collections import deque
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 from ncs.errors import INTERRUPTED, RunError
-from ncs.record.report import run_summary
 from ncs.roles.dataflow import INPUTS, ORDER
-from ncs.roles.monitor import Monitor
+from ncs.runtime import recorder
+from ncs.runtime.realtime import sleep_until
 from ncs.runtime.roster import ROLES, make_role, scenario_hash
-from ncs.scenario import Scenario
 from ncs.scheme.design import Design
 from ncs.transport import codec
 from ncs.transport import zenoh as zt
-
-if TYPE_CHECKING:
-    import zenoh
 
 HEARTBEAT = 0.2  # s between status messages of a running node
 LOG_BATCH = 64  # ticks per log message to the recorder
@@ -72,7 +69,20 @@ class NodeOptions:
     peers: tuple[str, ...] = ()  # other nodes' endpoints to link to directly (see ncs.runtime.launcher, mesh)
 
 
+class Loop(Protocol):
+    """What a node runs between go and done; it declares what it reads and writes when built."""
+
+    tick: int  # last tick completed, for heartbeats
+    waiting: tuple[str, int] | None  # (producer, tick) the loop is blocked on, for stall reports
+
+    def run(self, t0: float | None) -> dict[str, Any]:
+        """Every tick of the run (t0: the wall time of tick 0 in real time); what to add to "done"."""
+        ...
+
+
 class Node:
+    """One node's life cycle: session, handshake, heartbeats and stop, around its loop."""
+
     def __init__(self, name: str, design: Design, scenario_text: str, options: NodeOptions) -> None:
         if name not in ROLES:
             raise RunError(f"unknown role {name!r}; the roles are {', '.join(ROLES)}")
@@ -84,15 +94,9 @@ class Node:
         self.run_id = zt.check_run_id(options.run_id)
         self.tag = codec.run_tag(options.run_id)
         self.drops = zt.Drops()
-        self.tick = -1  # last tick completed
-        self.waiting: tuple[str, int] | None = None  # (producer, tick) the loop is blocked on
+        self.loop: Loop | None = None
         self.state = "starting"
         self.stop_requested = threading.Event()
-        self._session: zenoh.Session | None = None
-        self._declared: list[Any] = []  # undeclared before close (trap: hang at exit otherwise)
-        self._local_stops: list[Any] = []  # session-local publishers that wake this node's receives
-
-    # ---- life cycle -------------------------------------------------------------------------
 
     def run(self) -> None:
         """The whole life of the node; raises Stopped or RunError, always closes the session."""
@@ -103,54 +107,59 @@ class Node:
             what += f" or its peers at {', '.join(opts.peers)}"
         # a peer with a listener takes frames straight from its neighbours; a client, through the router
         mode = "peer" if opts.listen else "client"
-        self._session = zt.open_session(zt.config(mode, list(opts.listen), connect), what)
-        try:
-            self._status = self._declare(zt.publisher(self._session, zt.key(self.run_id, self.name, "status")))
-            self._ctl = self._declare(zt.fifo_subscriber(self._session, zt.ctl_key(self.run_id)))
-            self._declare(self._session.liveliness().declare_token(zt.key(self.run_id, self.name, "alive")))
-            body = self._setup_recorder() if self.name == "recorder" else self._setup_role()
-            # signals reach the watchdog through a pipe; only the main thread may set that up
-            wake_r, wake_w = os.pipe()
-            os.set_blocking(wake_w, False)
-            previous = signal.set_wakeup_fd(wake_w, warn_on_full_buffer=False)
-            watchdog = threading.Thread(target=self._watch, args=(wake_r,), name="ncs-watchdog", daemon=True)
-            watchdog.start()
+        with zt.run_session(zt.config(mode, list(opts.listen), connect), what) as link:
+            self._link = link
             try:
-                t0 = self._handshake()
-                self.state = "running"
-                cpu = time.process_time()  # every thread of the process, Zenoh's included
-                result = body(t0)
-                self.state = "done"
-                self._send_status(cpu_s=time.process_time() - cpu, **result)
-                self._wait_for("bye")
-            finally:
-                self.stop_requested.set()
-                os.write(wake_w, b"\0")
-                watchdog.join(timeout=1.0)
-                signal.set_wakeup_fd(previous)
-                os.close(wake_r)
-                os.close(wake_w)
-        except zt.Stopped:
-            self.state = "stopped"
-            raise
-        except Exception as exc:
-            self.state = "error"
-            try:
-                self._send_status(error=f"{type(exc).__name__}: {exc}")
-            except Exception:  # noqa: BLE001, S110 - the session may be what failed; the exit code and stderr still tell
-                pass
-            raise
-        finally:
-            for entity in reversed(self._declared):
-                entity.undeclare()
-            self._session.close()
+                self._status = link.publisher(zt.key(self.run_id, self.name, "status"))
+                self._ctl = link.fifo(zt.ctl_key(self.run_id))
+                link.token(zt.key(self.run_id, self.name, "alive"))
+                self.loop = self._make_loop(link)
+                with self._watchdog():
+                    t0 = self._handshake()
+                    self.state = "running"
+                    cpu = time.process_time()  # every thread of the process, Zenoh's included
+                    result = self.loop.run(t0)
+                    self.state = "done"
+                    self._send_status(cpu_s=time.process_time() - cpu, **result)
+                    self._wait_for("bye")
+            except zt.Stopped:
+                self.state = "stopped"
+                raise
+            except Exception as exc:
+                self.state = "error"
+                try:
+                    self._send_status(error=f"{type(exc).__name__}: {exc}")
+                except Exception:  # noqa: BLE001, S110 - the session may be what failed; the exit code and stderr still tell
+                    pass
+                raise
 
-    def _declare(self, entity: Any) -> Any:
-        self._declared.append(entity)
-        return entity
+    def _make_loop(self, link: zt.RunSession) -> Loop:
+        if self.name == recorder.NAME:
+            return recorder.RecorderLoop(self.design, self.text, link, self.run_id, self.drops)
+        return RoleLoop(self.name, self.design, link, self.run_id, self.drops)
+
+    @contextmanager
+    def _watchdog(self) -> Iterator[None]:
+        """The watchdog thread, for as long as the loop runs; signals reach it through a pipe
+        (only the main thread may set that up)."""
+        wake_r, wake_w = os.pipe()
+        os.set_blocking(wake_w, False)
+        previous = signal.set_wakeup_fd(wake_w, warn_on_full_buffer=False)
+        watchdog = threading.Thread(target=self._watch, args=(wake_r,), name="ncs-watchdog", daemon=True)
+        watchdog.start()
+        try:
+            yield
+        finally:
+            self.stop_requested.set()
+            os.write(wake_w, b"\0")
+            watchdog.join(timeout=1.0)
+            signal.set_wakeup_fd(previous)
+            os.close(wake_r)
+            os.close(wake_w)
 
     def _send_status(self, **extra: Any) -> None:
-        data = {"role": self.name, "state": self.state, "tick": self.tick, "waiting": self.waiting,
+        tick, waiting = (self.loop.tick, self.loop.waiting) if self.loop is not None else (-1, None)
+        data = {"role": self.name, "state": self.state, "tick": tick, "waiting": waiting,
                 "drops": self.drops.as_dict(), "pid": os.getpid(), **extra}
         zt.put_json(self._status, data)
 
@@ -194,12 +203,11 @@ class Node:
         (a publisher's matching status only says "at least one")."""
         import zenoh
 
-        if self.name == "recorder":
+        if self.name == recorder.NAME:
             return
-        assert self._session is not None
-        expected = {c for c, deps in INPUTS.items() if self.name in deps} | {"recorder"}
-        tokens = self._session.liveliness().declare_subscriber(
-            zt.key(self.run_id, "*", f"reads/{self.name}"), zenoh.handlers.FifoChannel(64), history=True)
+        expected = {c for c, deps in INPUTS.items() if self.name in deps} | {recorder.NAME}
+        tokens = self._link.session.liveliness().declare_subscriber(
+            zt.reads_key(self.run_id, "*", self.name), zenoh.handlers.FifoChannel(64), history=True)
         try:
             seen: set[str] = set()
             deadline = time.monotonic() + self.options.join_timeout
@@ -218,11 +226,6 @@ class Node:
         finally:
             tokens.undeclare()
 
-    def _reads(self, producer: str) -> None:
-        """Say, after subscribing, that this node reads `producer` (see _wait_matched)."""
-        assert self._session is not None
-        self._declare(self._session.liveliness().declare_token(zt.key(self.run_id, self.name, f"reads/{producer}")))
-
     def _watch(self, wake: int) -> None:
         """Heartbeats; SIGTERM (and Ctrl-C when standalone) and a dead launcher become a STOP."""
         parent = os.getppid()
@@ -233,36 +236,33 @@ class Node:
             orphaned = self.options.managed and os.getppid() != parent
             if ready or orphaned:
                 self.stop_requested.set()
-                for pub in self._local_stops:
-                    pub.put(codec.encode_stop(self.tag))
+                self._link.wake(self.tag)
                 return
             if self.state == "running":
                 self._send_status()
 
-    def _local_stop(self, key_expr: str) -> None:
-        import zenoh
 
-        assert self._session is not None
-        pub = self._session.declare_publisher(key_expr, allowed_destination=zenoh.Locality.SESSION_LOCAL)
-        self._local_stops.append(self._declare(pub))
+class RoleLoop:
+    """A role's ticks: its inputs of each tick from their inboxes, one step, its frame out to the
+    roles downstream (bundled, see batch_phases) and to the recorder (in log batches)."""
 
-    # ---- a role: plant, sensor, channel or controller -----------------------------------------
-
-    def _setup_role(self) -> Any:
-
-        assert self._session is not None
-        self.role = make_role(self.name, self.design)
-        self._frame_pub = self._declare(zt.publisher(self._session, zt.key(self.run_id, self.name, "frame")))
-        self._log_pub = self._declare(zt.publisher(self._session, zt.key(self.run_id, self.name, "log")))
+    def __init__(self, name: str, design: Design, link: zt.RunSession, run_id: str, drops: zt.Drops) -> None:
+        self.name = name
+        self.scenario = design.scenario
+        self.tag = codec.run_tag(run_id)
+        self.tick = -1
+        self.waiting: tuple[str, int] | None = None
+        self.role = make_role(name, design)
+        self._frame_pub = link.publisher(zt.key(run_id, name, "frame"))
+        self._log_pub = link.publisher(zt.key(run_id, name, "log"))
         self.inboxes = []
-        for src, lag in INPUTS[self.name].items():
-            inbox = self._declare(zt.Inbox(self._session, self.run_id, src, self.drops))
+        for src, lag in INPUTS[name].items():
+            inbox = link.inbox(run_id, src, drops)
             self.inboxes.append((src, lag, inbox))
-            self._local_stop(inbox.key)
-            self._reads(src)
-        return self._run_role
+            link.waker(inbox.key)
+            link.token(zt.reads_key(run_id, name, src))  # after the subscriber: see Node._wait_matched
 
-    def _run_role(self, t0: float | None) -> dict[str, Any]:
+    def run(self, t0: float | None) -> dict[str, Any]:
         sc = self.scenario
         dt, ticks, tag = sc.dt, sc.ticks, self.tag
         step, put, log_put = self.role.step, self._frame_pub.put, self._log_pub.put
@@ -284,7 +284,7 @@ class Node:
                         inputs[src] = recv(k - lag)
                 self.waiting = None
                 if t0 is not None:
-                    _sleep_until(t0 + k * dt)
+                    sleep_until(t0 + k * dt)
                 entry = (codec.encode(step(k, inputs), tag, k), now())
                 out.append(entry)
                 if (k + phase) % batch == 0 or k == ticks - 1:
@@ -300,119 +300,6 @@ class Node:
                 log_put(codec.encode_bundle(tag, log))
             self.role.close()
         return {}
-
-    # ---- the recorder -------------------------------------------------------------------------
-
-    def _setup_recorder(self) -> Any:
-        assert self._session is not None
-        self._logs = self._declare(zt.fifo_subscriber(self._session, zt.key(self.run_id, "*", "log")))
-        self._local_stop(zt.key(self.run_id, self.name, "log"))
-        for role in ORDER:
-            self._reads(role)
-        return self._run_recorder
-
-    def _run_recorder(self, t0: float | None) -> dict[str, Any]:
-        sc = self.scenario
-        monitor = Monitor(self.design)
-        mcap = open_mcap_recorder(sc, self.design, self.text)
-        clock = RealtimeStats(sc, t0) if t0 is not None else None
-        queues: dict[str, deque[tuple[int, object, float]]] = {r: deque() for r in ORDER}
-        recv = self._logs.recv
-        try:
-            for k in range(sc.ticks):
-                for role, queue in queues.items():
-                    while not queue:
-                        self.waiting = (role, k)
-                        self._take_log(recv(), queues)
-                self.waiting = None
-                entries = {role: queue.popleft() for role, queue in queues.items()}
-                frames = {role: e[1] for role, e in entries.items()}
-                if any(e[0] != k for e in entries.values()):
-                    raise RunError(f"recorder: log batches out of order at tick {k}: "
-                                   + ", ".join(f"{r} {e[0]}" for r, e in entries.items()))
-                monitor.observe(k, frames)
-                if mcap is not None:
-                    mcap.observe(k, frames)
-                if clock is not None:
-                    clock.observe(k, frames, {role: e[2] for role, e in entries.items()})
-                self.tick = k
-        finally:
-            if mcap is not None:
-                mcap.close()
-        summary = run_summary(self.design, monitor)
-        if clock is not None:
-            clock.add_to(summary)
-        return {"summary": summary}
-
-    def _take_log(self, sample: zenoh.Sample, queues: dict[str, deque[tuple[int, object, float]]]) -> None:
-        entries = zt.accepted(sample.payload.to_bytes(), self.tag, self.drops)
-        if not entries:
-            return
-        role = str(sample.key_expr).split("/")[-2]
-        queue = queues.get(role)
-        if queue is None:
-            self.drops.malformed += 1
-            return
-        queue.extend(entries)
-
-
-def _sleep_until(deadline: float) -> None:
-    """Real time: wait for the wall clock (time.time, the clock every host of a run can share)."""
-    delay = deadline - time.time()
-    if delay > 0:
-        time.sleep(delay)
-
-
-class RealtimeStats:
-    """Lateness of every role's ticks and the wall-clock delay of every packet, as the nodes saw them.
-
-    Lateness of role r at tick k: its publication time minus t0 + k dt. A packet's delay: the wall
-    time the controller published the tick that applied it, minus the wall time the sensor
-    published the tick that sent it; compared with gamma."""
-
-    def __init__(self, scenario: Scenario, t0: float) -> None:
-        self._t0, self._dt, self._gamma = t0, scenario.dt, scenario.channel.gamma
-        self.lateness: list[float] = []
-        self.delays: list[float] = []
-        self._sent: dict[int, float] = {}
-
-    def observe(self, tick: int, frames: dict[str, object], walls: dict[str, float]) -> None:
-        due = self._t0 + tick * self._dt
-        self.lateness.extend(w - due for w in walls.values())
-        for p in frames["sensor"].packets:  # type: ignore[attr-defined]
-            self._sent[p.slot] = walls["sensor"]
-        for slot in frames["controller"].received:  # type: ignore[attr-defined]
-            self.delays.append(walls["controller"] - self._sent.pop(slot))
-
-    def add_to(self, summary: dict[str, Any]) -> None:
-        late = sorted(self.lateness)
-        over = sum(d > self._gamma for d in self.delays)
-        summary["realtime"] = {
-            "lateness_p50": _quantile(late, 0.50), "lateness_p99": _quantile(late, 0.99),
-            "lateness_max": late[-1] if late else 0.0,
-            "packets": len(self.delays), "delay_max": max(self.delays, default=0.0), "delay_over_gamma": over,
-        }
-        summary["checks"].append({
-            "name": "real time: wall-clock t_c - t_s <= gamma for every delivered packet",
-            "ok": over == 0,
-            "detail": f"{over} of {len(self.delays)} above; longest {max(self.delays, default=0.0):.6g} s, "
-                      f"gamma {self._gamma:g} s"})
-        summary["ok"] = all(c["ok"] for c in summary["checks"])
-
-
-def _quantile(sorted_values: list[float], q: float) -> float:
-    if not sorted_values:
-        return 0.0
-    return sorted_values[min(len(sorted_values) - 1, int(q * len(sorted_values)))]
-
-
-def open_mcap_recorder(scenario: Scenario, design: Design, text: str) -> Any:
-    """The MCAP writer of `ncs.record.mcap` when the scenario asks for a recording, else None."""
-    if not scenario.record.mcap:
-        return None
-    from ncs.record.mcap import Recorder, resolve_path  # lazy: mcap is imported only to record
-
-    return Recorder(resolve_path(scenario.record.mcap, scenario.name, scenario.seed), design, text)
 
 
 def run_node(name: str, design: Design, scenario_text: str, options: NodeOptions) -> int:

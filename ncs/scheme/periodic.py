@@ -54,3 +54,9 @@ class Quantizer:
     def decode(self, bits: str, j: int) -> float:
         L, cells = self.range(j), 1 << self.R
         return -L + (int(bits, 2) + 0.5) * 2 * L / cells
+
+
+def worst_error(q: Quantizer, gamma: float) -> float:
+    """sup |z| of a baseline run: `error_bound` at the largest range it tracks (the ranges move
+    monotonically from L0 to L*, so that is max(L*, L0))."""
+    return error_bound(q.A, q.M, gamma, max(stationary_range(q.A, q.M, q.T, q.R), q.L0))

@@ -21,7 +21,7 @@ from typing import Any
 
 from ncs import scenario
 from ncs.errors import ScenarioError
-from ncs.record.report import broken_guarantees
+from ncs.record.report import Check, broken_guarantees, combined
 
 
 @dataclass(frozen=True)
@@ -87,7 +87,7 @@ def scenario_of(task: Task) -> scenario.Scenario:
 
 
 def run_task(task: Task) -> dict[str, Any]:
-    """Run one point (in a worker or inline) and return its table row."""
+    """Run one point (in a worker or inline): its table row, with its checks under "checks"."""
     from ncs.plants.model import design_for
     from ncs.record.mcap import Recorder
     from ncs.runtime.local import simulate
@@ -101,7 +101,8 @@ def run_task(task: Task) -> dict[str, Any]:
         with Recorder(task.record, design, task.text) as rec:
             result = simulate(design, [rec.observe])
     # CPU time beside the sweep's wall time says what a shared machine's load did to it
-    return {**row_of(task, result.summary), "cpu_seconds": time.process_time() - cpu}
+    return {**row_of(task, result.summary), "cpu_seconds": time.process_time() - cpu,
+            "checks": result.summary["checks"]}
 
 
 def row_of(task: Task, s: dict[str, Any]) -> dict[str, Any]:
@@ -121,7 +122,7 @@ def row_of(task: Task, s: dict[str, Any]) -> dict[str, Any]:
         "necessT": total(lambda m: m["theory"]["necessT"]["value"]),
         "necessT_valid": all(m["theory"]["necessT"]["valid"] for m in modes),
         "data_rate": total(lambda m: m["theory"]["A/ln2"]["value"]),
-        "ok": s["ok"], "broken": "; ".join(c["name"] for c in broken_guarantees(s)),
+        "ok": s["ok"], "broken": "; ".join(c.name for c in broken_guarantees(s)),
         "digest": s["digest"], "mcap": task.record or "",
     }
 
@@ -175,6 +176,7 @@ def aggregate(rows: list[dict[str, Any]], keys: list[str]) -> list[dict[str, Any
 class SweepResult:
     rows: list[dict[str, Any]]
     points: list[dict[str, Any]]
+    checks: list[Check]  # every run's checks, counts summed by name
     wall_seconds: float
 
 
@@ -182,7 +184,8 @@ def sweep(tasks: list[Task], keys: list[str], jobs: int,
           progress: Callable[[int], Any] | None = None) -> SweepResult:
     start = time.perf_counter()
     rows = sorted(run_all(tasks, jobs, progress), key=lambda r: (tuple(r[k] for k in keys), r["seed"]))
-    return SweepResult(rows, aggregate(rows, keys), time.perf_counter() - start)
+    checks = combined([Check.from_dict(c) for c in row.pop("checks")] for row in rows)
+    return SweepResult(rows, aggregate(rows, keys), checks, time.perf_counter() - start)
 
 
 def write_tables(result: SweepResult, out: Path, meta: dict[str, Any]) -> tuple[Path, Path]:
@@ -196,7 +199,7 @@ def write_tables(result: SweepResult, out: Path, meta: dict[str, Any]) -> tuple[
         writer.writeheader()
         writer.writerows(result.rows)
     json_path.write_text(json.dumps({**meta, "wall_seconds": result.wall_seconds, "points": result.points,
-                                     "rows": result.rows}, indent=1))
+                                     "checks": [c.to_dict() for c in result.checks], "rows": result.rows}, indent=1))
     return csv_path, json_path
 
 

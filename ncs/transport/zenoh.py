@@ -20,7 +20,9 @@ import os
 import re
 import socket
 from collections import deque
-from typing import TYPE_CHECKING, Any
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from ncs.errors import RunError
 from ncs.transport import codec
@@ -53,6 +55,11 @@ def check_run_id(run_id: str) -> str:
 
 def key(run_id: str, role: str, topic: str) -> str:
     return f"ncs/{run_id}/{role}/{topic}"
+
+
+def reads_key(run_id: str, reader: str, producer: str) -> str:
+    """The liveliness token a node declares once it is subscribed to `producer`'s messages."""
+    return key(run_id, reader, f"reads/{producer}")
 
 
 def ctl_key(run_id: str) -> str:
@@ -100,6 +107,74 @@ def open_session(conf: zenoh.Config, what: str) -> zenoh.Session:
         return zenoh.open(conf)
     except zenoh.ZError as exc:
         raise TransportError(f"{what}: {exc}") from None
+
+
+Entity = TypeVar("Entity")
+
+
+class RunSession:
+    """A Zenoh session of ncs and everything declared on it, for `run_session` to undeclare.
+
+    Wakers are session-local publishers on keys this process blocks on: a STOP put on them
+    (`wake`, from a signal handler's thread) ends a blocking receive, which has no timeout."""
+
+    def __init__(self, session: zenoh.Session) -> None:
+        self.session = session
+        self._declared: list[Any] = []
+        self._wakers: list[zenoh.Publisher] = []
+
+    def declare(self, entity: Entity) -> Entity:
+        """Keep `entity` (anything with undeclare()) to undeclare before the session closes."""
+        self._declared.append(entity)
+        return entity
+
+    def publisher(self, key_expr: str) -> zenoh.Publisher:
+        return self.declare(publisher(self.session, key_expr))
+
+    def fifo(self, key_expr: str) -> zenoh.Subscriber:
+        return self.declare(fifo_subscriber(self.session, key_expr))
+
+    def inbox(self, run_id: str, producer: str, drops: Drops) -> Inbox:
+        return self.declare(Inbox(self.session, run_id, producer, drops))
+
+    def token(self, key_expr: str) -> zenoh.LivelinessToken:
+        return self.declare(self.session.liveliness().declare_token(key_expr))
+
+    def waker(self, key_expr: str) -> None:
+        import zenoh
+
+        pub = self.session.declare_publisher(key_expr, allowed_destination=zenoh.Locality.SESSION_LOCAL)
+        self._wakers.append(self.declare(pub))
+
+    def wake(self, tag: int) -> None:
+        """STOP, with this run's tag, to every receive of this process blocked on a waker's key."""
+        for pub in self._wakers:
+            pub.put(codec.encode_stop(tag))
+
+    def close(self) -> None:
+        """Undeclare everything, newest first, then close; the session closes even if an undeclare fails."""
+        import zenoh
+
+        try:
+            while self._declared:
+                try:
+                    self._declared.pop().undeclare()
+                except zenoh.ZError:  # the session itself failed: closing it is all that is left to do
+                    pass
+        finally:
+            self.session.close()
+
+
+@contextmanager
+def run_session(conf: zenoh.Config, what: str) -> Iterator[RunSession]:
+    """A session opened with `conf` (see `config`), closed on the way out whatever happened, after
+    undeclaring everything declared on it: a process whose callback subscriber is still declared
+    at interpreter exit hangs (DESIGN.md §6)."""
+    link = RunSession(open_session(conf, what))
+    try:
+        yield link
+    finally:
+        link.close()
 
 
 def publisher(session: zenoh.Session, key_expr: str) -> zenoh.Publisher:

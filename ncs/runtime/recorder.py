@@ -1,0 +1,96 @@
+"""The recorder node of `ncs up`: every role's log batches in, the run's summary out.
+
+It runs the same `Monitor` and `run_summary` as `ncs sim` over the frames the roles logged, so a
+distributed run prints the same summary, checks and digest; it writes the MCAP file when the
+scenario asks for one, and in real time adds what the wall clock saw (`ncs.runtime.realtime`).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from typing import TYPE_CHECKING, Any
+
+from ncs.errors import RunError
+from ncs.record.report import add_realtime, run_summary
+from ncs.roles.dataflow import ORDER
+from ncs.roles.monitor import Monitor
+from ncs.runtime.realtime import RealtimeStats
+from ncs.scenario import Scenario
+from ncs.scheme.design import Design
+from ncs.transport import codec
+from ncs.transport import zenoh as zt
+
+if TYPE_CHECKING:
+    import zenoh
+
+NAME = "recorder"
+
+
+class RecorderLoop:
+    """The recorder's ticks, once subscribed (in __init__) to every role's log batches."""
+
+    def __init__(self, design: Design, text: str, link: zt.RunSession, run_id: str, drops: zt.Drops) -> None:
+        self.design = design
+        self.text = text
+        self.tag = codec.run_tag(run_id)
+        self.drops = drops
+        self.tick = -1  # last tick completed
+        self.waiting: tuple[str, int] | None = None  # (role, tick) whose log the loop is blocked on
+        self._logs = link.fifo(zt.key(run_id, "*", "log"))
+        link.waker(zt.key(run_id, NAME, "log"))
+        for role in ORDER:
+            link.token(zt.reads_key(run_id, NAME, role))
+
+    def run(self, t0: float | None) -> dict[str, Any]:
+        """Every tick's frames, in tick order, through the monitor (and the MCAP writer); the summary."""
+        sc = self.design.scenario
+        monitor = Monitor(self.design)
+        mcap = open_mcap_recorder(sc, self.design, self.text)
+        clock = RealtimeStats(sc, t0) if t0 is not None else None
+        queues: dict[str, deque[tuple[int, object, float]]] = {r: deque() for r in ORDER}
+        recv = self._logs.recv
+        try:
+            for k in range(sc.ticks):
+                for role, queue in queues.items():
+                    while not queue:
+                        self.waiting = (role, k)
+                        self._take_log(recv(), queues)
+                self.waiting = None
+                entries = {role: queue.popleft() for role, queue in queues.items()}
+                frames = {role: e[1] for role, e in entries.items()}
+                if any(e[0] != k for e in entries.values()):
+                    raise RunError(f"recorder: log batches out of order at tick {k}: "
+                                   + ", ".join(f"{r} {e[0]}" for r, e in entries.items()))
+                monitor.observe(k, frames)
+                if mcap is not None:
+                    mcap.observe(k, frames)
+                if clock is not None:
+                    clock.observe(k, frames, {role: e[2] for role, e in entries.items()})
+                self.tick = k
+        finally:
+            if mcap is not None:
+                mcap.close()
+        summary = run_summary(self.design, monitor)
+        if clock is not None:
+            add_realtime(summary, clock.figures(), clock.checks())
+        return {"summary": summary}
+
+    def _take_log(self, sample: zenoh.Sample, queues: dict[str, deque[tuple[int, object, float]]]) -> None:
+        entries = zt.accepted(sample.payload.to_bytes(), self.tag, self.drops)
+        if not entries:
+            return
+        role = str(sample.key_expr).split("/")[-2]
+        queue = queues.get(role)
+        if queue is None:
+            self.drops.malformed += 1
+            return
+        queue.extend(entries)
+
+
+def open_mcap_recorder(scenario: Scenario, design: Design, text: str) -> Any:
+    """The MCAP writer of `ncs.record.mcap` when the scenario asks for a recording, else None."""
+    if not scenario.record.mcap:
+        return None
+    from ncs.record.mcap import Recorder, resolve_path  # lazy: mcap is imported only to record
+
+    return Recorder(resolve_path(scenario.record.mcap, scenario.name, scenario.seed), design, text)
