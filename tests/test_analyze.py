@@ -1,4 +1,4 @@
-"""`ncs analyze`: guarantees with violation counts that agree with the run's checks; histograms; plots."""
+"""`ncs analyze`: the run's checks, by name and with their counts, replayed from its recording; histograms; plots."""
 
 from __future__ import annotations
 
@@ -6,18 +6,44 @@ import json
 
 import pytest
 
+from ncs.record import mcap as record
 from ncs.record.analysis import analyze, histograms, to_dict
+from ncs.roles.monitor import Limits
 
 from conftest import BROKEN, PENDULUM, SCENARIOS, ncs
 
+POST = "mode 1: |z(t_c+)| <= rho0 J (eq:jump-upp-suffpart)"
+DELAY = "mode 1: t_c - t_s <= gamma (eq. gammma)"
 
-def test_violation_counts_agree_with_the_runs_own_checks(pendulum_run):
+
+def _by_name(checks: list[dict]) -> dict[str, dict]:
+    named = {c["name"]: c for c in checks}
+    assert len(named) == len(checks), "two checks share a name"
+    return named
+
+
+def test_analyze_gives_the_runs_checks_by_name_with_their_counts(pendulum_run):
     summary, path = pendulum_run
-    a = analyze(path)
-    assert [g["ok"] for g in a.guarantees] == [c["ok"] for c in summary["checks"]]
-    by_name = {g["name"].split(" (")[0]: g for g in a.guarantees}
-    post = next(g for n, g in by_name.items() if "rho0 J" in n)
-    assert post["of"] == summary["modes"][0]["receptions"]
+    run = _by_name(summary["checks"])
+    assert _by_name(analyze(path).summary["checks"]) == run
+    assert all(c["ok"] for c in run.values()), [c for c in run.values() if not c["ok"]]
+    assert run[POST]["of"] == summary["modes"][0]["receptions"] > 0
+    assert run[DELAY]["of"] == summary["delivered"]
+    assert run["mode 1: |z| <= J e^(A gamma) + (M/A)(e^(A gamma) - 1) (Lemma lem:uperboundz)"]["of"] == summary["ticks"]
+
+
+def _count_in_frames(path, design) -> tuple[int, int, int]:
+    """(receptions, receptions above rho0 J, ticks with |z| above its bound), read straight from the
+    recorded frames: a count of the test's own beside the monitor's."""
+    (cm,) = design.channel_modes
+    bound = Limits.of(cm).z
+    receptions = over = z_over = 0
+    for tick in record.read(path)[1]:
+        sensor = tick.frames["sensor"]
+        receptions += len(sensor.z_post)
+        over += sum(abs(z) > cm.rho0 * cm.J for _, z in sensor.z_post)
+        z_over += abs(sensor.z[0]) > bound
+    return receptions, over, z_over
 
 
 def test_a_design_that_breaks_its_guarantees_is_counted(tmp_path):
@@ -28,8 +54,15 @@ def test_a_design_that_breaks_its_guarantees_is_counted(tmp_path):
     mode = sim["modes"][0]
     assert mode["max_post_ratio"] > 10 and mode["post_over"] > mode["receptions"] / 2
     a = analyze(path)
-    post = next(g for g in a.guarantees if "rho0 J" in g["name"])
-    assert post["violations"] == mode["post_over"] and post["of"] == mode["receptions"] and not post["ok"]
+    checks = _by_name(a.summary["checks"])
+    assert checks == _by_name(sim["checks"])
+    receptions, over, z_over = _count_in_frames(path, a.design)
+    post = checks[POST]
+    assert (post["violations"], post["of"]) == (over, receptions) == (mode["post_over"], mode["receptions"])
+    assert not post["ok"]
+    z = checks["mode 1: |z| <= J e^(A gamma) + (M/A)(e^(A gamma) - 1) (Lemma lem:uperboundz)"]
+    assert z["violations"] == z_over > 0 and z["of"] == sim["ticks"]
+    assert checks[DELAY]["ok"] and checks[DELAY]["of"] == sim["delivered"]  # the channel keeps its bound
     assert a.summary["ok"] is False and a.summary["digest"] == sim["digest"]
 
 
@@ -44,7 +77,7 @@ def test_histograms_count_every_packet(pendulum_run):
 def test_json_has_the_file_summary_guarantees_histograms(pendulum_run):
     _, path = pendulum_run
     d = to_dict(analyze(path))
-    assert set(d) == {"file", "summary", "guarantees", "histograms"}
+    assert set(d) == {"file", "summary", "histograms"}  # the checks, with their counts, are the summary's
     json.dumps(d)  # serializable as printed by --json
     assert d["file"]["messages_per_second"] > 0
 
@@ -77,6 +110,6 @@ def test_every_kind_of_run_replays_exactly_and_plots(name, sets, tmp_path):
     run = json.loads(ncs("sim", str(SCENARIOS / name), "--json", *args, "--record", str(path)).stdout)
     a = analyze(path)
     assert json.loads(json.dumps(a.summary)) == run  # as printed: JSON keys are strings
-    assert [g["ok"] for g in a.guarantees] == [c["ok"] for c in run["checks"]]
+    assert _by_name(a.summary["checks"]) == _by_name(run["checks"])
     ncs("analyze", str(path), "--plots", str(tmp_path / "plots"))
     assert len(list((tmp_path / "plots").glob("*.png"))) == 5

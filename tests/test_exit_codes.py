@@ -39,6 +39,8 @@ def test_a_broken_design_prints_its_summary_and_exits_3():
     summary = json.loads(done.stdout)  # the summary as usual, on stdout
     assert summary["ok"] is False
     _says_what_broke(done.stderr, 3)
+    post = next(c for c in summary["checks"] if c["equation"] == "eq:jump-upp-suffpart")
+    assert f"in {post['violations']} of {post['of']} receptions" in done.stderr  # the summary's own counts
 
 
 def test_allow_violations_accepts_a_broken_design():
@@ -112,6 +114,10 @@ def test_a_sweep_with_a_broken_point_exits_3_and_still_writes_its_table(tmp_path
     assert len(rows) == 2 and all(r["ok"] == "False" and "eq:jump-upp-suffpart" in r["broken"] for r in rows)
     _says_what_broke(done.stderr, 3)
     assert "in 2 of 2 runs" in done.stderr
+    # the counts are summed over the runs, in the table as on stderr
+    post = next(c for c in json.loads((out / "sweep.json").read_text())["checks"]
+                if c["equation"] == "eq:jump-upp-suffpart")
+    assert post["violations"] > 0 and f"in {post['violations']} of {post['of']} receptions" in done.stderr
 
 
 def test_up_of_a_broken_design_exits_3_and_leaves_no_process():
@@ -121,6 +127,7 @@ def test_up_of_a_broken_design_exits_3_and_leaves_no_process():
     assert proc.returncode == 3, err
     assert "guarantees VIOLATED" in out
     _says_what_broke(err, 3)
+    assert " receptions" in err  # counted by the recorder's monitor, as by sim's
     assert wait_for(lambda: not leftovers(run_id), 2.0), leftovers(run_id)
 
 

@@ -57,3 +57,8 @@ def test_realtime_run_meets_the_delay_bound() -> None:
     assert 0 <= rt["lateness_p50"] <= rt["lateness_p99"] <= rt["lateness_max"]
     assert got["transport"]["wall_s"] >= got["duration"]  # paced: 5 s of simulated time took 5 s
     assert all(c["ok"] for c in got["checks"]), [c for c in got["checks"] if not c["ok"]]
+    # the wall-clock check has the checks' shape but stays beside them: the run's own are sim's
+    sc, _ = scenario.load(PENDULUM, ['clock.mode="realtime"'])
+    assert got["checks"] == simulate(design_for(sc)).summary["checks"]
+    (wall,) = rt["checks"]
+    assert set(wall) == set(got["checks"][0]) and wall["ok"] and wall["of"] == rt["packets"]

@@ -34,7 +34,7 @@ def test_analyze_of_an_up_recording_gives_what_up_printed(tmp_path: Path) -> Non
     printed = _up(new_run_id("rec"), f'record.mcap="{path}"', "duration=10")
     a = analyze(path)
     assert not a.recording.cut
-    for key in ("R_s", "packets", "payload_bits", "digest"):
+    for key in ("R_s", "packets", "payload_bits", "digest", "checks"):
         assert a.summary[key] == printed[key], key
 
 
