@@ -1,4 +1,8 @@
-"""What a run and a scenario's theory look like to a person: summary dicts and their text form."""
+"""What a run and a scenario's theory look like to a person: summary dicts and their text form.
+
+`checks` is the one list of the guarantees a run is held to, each with the monitor's counts;
+every command that runs or replays a run prints it and exits on it (`broken_guarantees`).
+"""
 
 from __future__ import annotations
 
