@@ -8,7 +8,7 @@ import pytest
 
 from ncs.record.analysis import analyze, histograms, to_dict
 
-from conftest import BROKEN, PENDULUM, SCENARIOS, ncs
+from support import BROKEN, PENDULUM, SCENARIOS, ncs
 
 
 def test_violation_counts_agree_with_the_runs_own_checks(pendulum_run):

@@ -14,13 +14,13 @@ import secrets
 import signal
 import subprocess
 import sys
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+from support import ROOT, wait_for
+
 RUN, CHECK = ROOT / ".ci" / "run", ROOT / ".ci" / "leftovers"
 MARK = "NCS_TEST_MARK"
 
@@ -45,13 +45,6 @@ def _marked(mark: str) -> list[int]:
     return [int(p) for p in os.listdir("/proc") if p.isdigit() and entry in _environ(int(p))]
 
 
-def _wait(predicate, timeout: float) -> bool:  # type: ignore[no-untyped-def]
-    deadline = time.monotonic() + timeout
-    while not predicate() and time.monotonic() < deadline:
-        time.sleep(0.02)
-    return predicate()
-
-
 @pytest.fixture
 def mark() -> Iterator[str]:
     """A mark for the processes of one test; any of them still alive at its end is killed."""
@@ -62,7 +55,7 @@ def mark() -> Iterator[str]:
             os.kill(pid, signal.SIGKILL)
         except ProcessLookupError:
             pass
-    assert _wait(lambda: not any(_alive(p) for p in _marked(value)), 5.0)
+    assert wait_for(lambda: not any(_alive(p) for p in _marked(value)), 5.0)
 
 
 def _token() -> str:
@@ -82,7 +75,7 @@ def _detached(command: str, mark: str, token: str | None) -> int:
     done = subprocess.run(check=False, args=["setsid", "sh", "-c", f"{command} </dev/null >/dev/null 2>&1 & echo $!"],
                           env=_env(mark, token), capture_output=True, text=True, timeout=10)
     pid = int(done.stdout)
-    assert _wait(lambda: _alive(pid) and f"{MARK}={mark}".encode() in _environ(pid), 5.0)
+    assert wait_for(lambda: _alive(pid) and f"{MARK}={mark}".encode() in _environ(pid), 5.0)
     return pid
 
 
@@ -130,7 +123,8 @@ def test_other_runs_are_left_alone(mark: str) -> None:
     other_ci = _detached("sleep 60", mark, _token())
     by_name = _detached(f"bash -c \"exec -a '{LOOKS_LIKE_A_ROLE}' sleep 60\"", mark, None)
     cmdline = Path(f"/proc/{by_name}/cmdline")
-    assert _wait(lambda: cmdline.read_bytes().startswith(LOOKS_LIKE_A_ROLE.encode() + b"\0"), 5.0)  # what a match by name takes
+    # named like a role by now: what a match by name would take
+    assert wait_for(lambda: cmdline.read_bytes().startswith(LOOKS_LIKE_A_ROLE.encode() + b"\0"), 5.0)
     done = _check(token)
     assert done.returncode == 1, done.stderr
     named = {int(p) for p in re.findall(r"pid (\d+)", done.stderr)}
@@ -211,7 +205,7 @@ def test_ci_stopped_by_sigterm_ends_its_tests(tmp_path: Path, mark: str) -> None
     proc = subprocess.Popen(["bash", str(run)], env=_env(mark, None), stdin=subprocess.DEVNULL,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        assert _wait(lambda: (tmp_path / "tests.pid").exists() and (tmp_path / "tests.pid").read_text(), 10)
+        assert wait_for(lambda: (tmp_path / "tests.pid").exists() and (tmp_path / "tests.pid").read_text(), 10)
         shell = int((tmp_path / "tests.pid").read_text())
         proc.send_signal(signal.SIGTERM)
         _, err = proc.communicate(timeout=20)

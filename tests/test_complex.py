@@ -8,7 +8,7 @@ import pytest
 
 from ncs.scheme import design, theory
 
-from conftest import load, sim
+from support import load, sim
 
 
 def test_smallest_admissible_phase_bits_for_the_circle_figure() -> None:

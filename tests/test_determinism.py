@@ -9,7 +9,7 @@ from ncs.runtime.roster import make_role
 from ncs.scheme import design
 from ncs.transport import memory
 
-from conftest import load, sim
+from support import load, sim
 
 
 def test_same_seed_same_digest() -> None:

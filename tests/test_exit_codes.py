@@ -9,12 +9,10 @@ import json
 import os
 import signal
 import subprocess
-import sys
 
 import pytest
 
-from conftest import BROKEN, PENDULUM, ROOT, ncs
-from netutil import leftovers, new_run_id, started, up_args, wait_for
+from support import BROKEN, PENDULUM, ROOT, leftovers, ncs, ncs_command, new_run_id, started, up_args, wait_for
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -78,7 +76,7 @@ def _cpu_seconds(pid: int) -> float:
 def test_ctrl_c_exits_130():
     # a run of days of simulated time, interrupted once it has spent 1.5 s of CPU (well inside the
     # run, past the imports), as a terminal's Ctrl-C would
-    proc = subprocess.Popen([sys.executable, "-m", "ncs", "sim", str(PENDULUM), "--set", "duration=1e6"],
+    proc = subprocess.Popen(ncs_command("sim", PENDULUM, "--set", "duration=1e6"),
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         assert wait_for(lambda: proc.poll() is not None or _cpu_seconds(proc.pid) > 1.5, 60)

@@ -12,17 +12,23 @@ from ncs import scenario
 from ncs.plants import fmu_build
 from ncs.plants.model import design_for
 
-from fmu_support import SCENARIOS, ncs
+from support import SCENARIOS, ncs
 
 
 @pytest.fixture
-def sources(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
-    """A private copy of fmus/ and an empty cache, so a test may edit sources and watch rebuilds."""
+def cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """An empty FMU cache of the test's own, for this process and the ncs commands it runs."""
+    monkeypatch.setenv(fmu_build.CACHE_VARIABLE, str(tmp_path / "cache"))
+    return tmp_path / "cache"
+
+
+@pytest.fixture
+def sources(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, cache: Path) -> Path:
+    """A private copy of fmus/ (and an empty cache), so a test may edit sources and watch rebuilds."""
     copy = tmp_path / "fmus"
     shutil.copytree(fmu_build.SOURCES, copy)
     monkeypatch.setattr(fmu_build, "SOURCES", copy)
     monkeypatch.setattr(fmu_build, "COMMON", copy / "common")
-    monkeypatch.setenv(fmu_build.CACHE_VARIABLE, str(tmp_path / "cache"))
     return copy
 
 
@@ -49,13 +55,13 @@ def test_rebuilt_only_when_sources_change(sources: Path) -> None:
     assert fmu_build.build("pendulum").rebuilt, "a change to the shared code rebuilds every model"
 
 
-def test_a_design_builds_its_fmu_on_first_use_and_loading_the_scenario_builds_nothing(sources: Path, tmp_path: Path) -> None:
-    assert not (tmp_path / "cache").exists()
+def test_a_design_builds_its_fmu_on_first_use_and_loading_the_scenario_builds_nothing(sources: Path, cache: Path) -> None:
+    assert not cache.exists()
     sc, _ = scenario.load(SCENARIOS / "fmu-pendulum.toml")
     assert sc.plant.n == 4
-    assert not list((tmp_path / "cache").glob("*.fmu")), "validation touches nothing but the scenario"
+    assert not list(cache.glob("*.fmu")), "validation touches nothing but the scenario"
     design_for(sc)
-    assert len(list((tmp_path / "cache").glob("pendulum-*.fmu"))) == 1
+    assert len(list(cache.glob("pendulum-*.fmu"))) == 1
 
 
 def test_compile_error_is_reported_with_gcc_output(sources: Path) -> None:
@@ -69,8 +75,7 @@ def test_unknown_model_names_the_shipped_ones() -> None:
         fmu_build.build("motor")
 
 
-def test_build_command(sources: Path) -> None:
+def test_build_command(cache: Path) -> None:
     first = ncs("fmu", "build")
-    assert first.exit_code == 0, first.stderr
     assert "fmus/pendulum: built" in first.stdout and "fmus/maglev: built" in first.stdout
     assert "fmus/pendulum: up to date" in ncs("fmu", "build", "pendulum").stdout

@@ -12,9 +12,10 @@ import pytest
 from ncs import scenario
 from ncs.errors import ScenarioError
 from ncs.plants import fmu_build
+from ncs.plants.fmu import FmuCallError, Instance, open_model
 from ncs.plants.model import design_for
 
-from fmu_support import SCENARIOS, ncs
+from support import SCENARIOS, ncs
 
 PENDULUM = str(SCENARIOS / "fmu-pendulum.toml")
 
@@ -40,15 +41,14 @@ def _check_fails(fmu: str, *sets: str) -> str:
     args = ["fmu", "check", fmu, PENDULUM]
     for s in sets:
         args += ["--set", s]
-    result = ncs(*args)
-    assert result.exit_code == 2, result.stdout
+    result = ncs(*args, check=False)
+    assert result.returncode == 2, result.stdout
     assert "Traceback" not in result.stderr
     return result.stderr
 
 
 def test_a_good_fmu_checks_out(pendulum_fmu: Path) -> None:
-    result = ncs("fmu", "check", str(pendulum_fmu), PENDULUM)
-    assert result.exit_code == 0, result.stderr
+    result = ncs("fmu", "check", pendulum_fmu, PENDULUM)
     assert result.stdout.startswith(f"ok: {pendulum_fmu} (model pendulum, FMI 2.0 co-simulation)")
     assert "u        F (input)" in result.stdout and "A (linearized)" in result.stdout
 
@@ -94,9 +94,11 @@ def test_binary_that_does_not_load(pendulum_fmu: Path, tmp_path: Path) -> None:
     binary = f"binaries/{fmpy.platform}/pendulum{fmpy.sharedLibraryExtension}"
     broken = _rewrite(pendulum_fmu, tmp_path / "broken.fmu",
                       edit=lambda name, data: b"not a shared library" if name == binary else data)
-    cwd = Path.cwd()
     assert "its binary does not load" in _check_fails(str(broken))
-    assert Path.cwd() == cwd
+    cwd = Path.cwd()
+    with pytest.raises(FmuCallError, match="its binary does not load"):
+        Instance(open_model(str(broken)))
+    assert Path.cwd() == cwd, "FMPy's change into the binary's folder is undone"
 
 
 def test_missing_variable(pendulum_fmu: Path) -> None:
@@ -123,8 +125,8 @@ def test_mapped_twice(pendulum_fmu: Path) -> None:
 
 
 def test_scenario_without_fmu_table() -> None:
-    result = ncs("fmu", "check", "fmus/pendulum", str(SCENARIOS / "pendulum.toml"))
-    assert result.exit_code == 2 and "plant.fmu: the scenario maps no FMU" in result.stderr
+    result = ncs("fmu", "check", "fmus/pendulum", SCENARIOS / "pendulum.toml", check=False)
+    assert result.returncode == 2 and "plant.fmu: the scenario maps no FMU" in result.stderr
 
 
 def test_scenario_rules_for_the_fmu_kind() -> None:
@@ -148,8 +150,7 @@ def test_operating_point_must_be_an_equilibrium() -> None:
 def test_linearize_prints_and_writes(tmp_path: Path) -> None:
     copy = tmp_path / "maglev.toml"
     copy.write_text((SCENARIOS / "fmu-maglev.toml").read_text())
-    result = ncs("fmu", "linearize", "fmus/maglev", str(copy), "--write")
-    assert result.exit_code == 0, result.stderr
+    result = ncs("fmu", "linearize", "fmus/maglev", copy, "--write")
     assert "A = [[0, 1], [392.4, 0]]" in result.stdout and "B = [[0], [-19.62]]" in result.stdout
     written = copy.read_text()
     assert "# A second FMU plant" in written, "comments are kept"

@@ -13,7 +13,7 @@ from ncs.plants.linear import LinearPlant
 from ncs.plants.model import linear_model
 from ncs.scheme import design
 
-from fmu_support import SCENARIOS, ncs, ncs_json
+from support import SCENARIOS, ncs, ncs_json
 
 # Appendix A, sysconpendulum, as printed
 PAPER_A = [[0, 1, 0, 0], [0, -0.1818, 2.6730, 0], [0, 0, 0, 1], [0, -0.4545, 31.18, 0]]
@@ -75,7 +75,7 @@ def test_open_loop_large_angle_departs_as_a_pendulum_should() -> None:
 
 @pytest.mark.parametrize("gamma", [0.01, 0.05])
 def test_nonlinear_pendulum_stays_upright_over_the_channel(gamma: float) -> None:
-    s = ncs_json("sim", str(SCENARIOS / "fmu-pendulum.toml"), "--set", f"channel.gamma={gamma}")
+    s = ncs_json("sim", SCENARIOS / "fmu-pendulum.toml", "--set", f"channel.gamma={gamma}")
     states = {x["name"]: x for x in s["states"]}
     assert states["phi"]["max_abs"] < 0.05 and abs(states["phi"]["final"]) < 0.02  # rad: upright
     assert s["ok"], [c for c in s["checks"] if not c["ok"]]
@@ -83,13 +83,12 @@ def test_nonlinear_pendulum_stays_upright_over_the_channel(gamma: float) -> None
 
 
 def test_sim_prints_R_s_for_the_fmu_plant() -> None:
-    result = ncs("sim", str(SCENARIOS / "fmu-pendulum.toml"))
-    assert result.exit_code == 0, result.stderr
+    result = ncs("sim", SCENARIOS / "fmu-pendulum.toml")
     assert "R_s" in result.stdout and "guarantees: all hold" in result.stdout
 
 
 def test_second_fmu_runs_with_only_the_scenario_changed() -> None:
-    s = ncs_json("sim", str(SCENARIOS / "fmu-maglev.toml"))
+    s = ncs_json("sim", SCENARIOS / "fmu-maglev.toml")
     states = {x["name"]: x for x in s["states"]}
     assert set(states) == {"gap", "speed"}
     assert states["gap"]["max_abs"] < 0.003 and abs(states["gap"]["final"]) < 0.001  # m from 5 cm: levitating

@@ -16,7 +16,7 @@ import sys
 
 import pytest
 
-from conftest import ROOT, SCENARIOS
+from support import PENDULUM, ROOT, SCENARIOS, leftovers, ncs_command, new_run_id, started, up_args, wait_for
 
 SETTINGS = {
     "default": {},
@@ -64,11 +64,13 @@ def test_every_shipped_scenario_has_one_digest_under_every_blas_and_libm_setting
 
 @pytest.mark.timeout(240)
 def test_a_distributed_run_under_one_setting_prints_the_digest_sim_printed_under_another() -> None:
-    args = (str(SCENARIOS / "pendulum.toml"), "--json", "--set", "duration=10")
-    sim = subprocess.run([sys.executable, "-m", "ncs", "sim", *args], capture_output=True, text=True,
+    args = ("--json", "--set", "duration=10")
+    sim = subprocess.run(ncs_command("sim", PENDULUM, *args), capture_output=True, text=True,
                          timeout=120, cwd=ROOT, env=_env(SETTINGS["haswell"]), check=False)
-    up = subprocess.run([sys.executable, "-m", "ncs", "up", *args], capture_output=True, text=True,
-                        timeout=180, cwd=ROOT, env=_env(SETTINGS["no FMA"]), check=False)
     assert sim.returncode == 0, sim.stderr
-    assert up.returncode == 0, up.stderr
-    assert json.loads(up.stdout)["digest"] == json.loads(sim.stdout)["digest"]
+    run_id = new_run_id("no-fma")
+    with started(up_args(run_id, *args), env=_env(SETTINGS["no FMA"])) as up:
+        out, err = up.communicate(timeout=180)
+    assert up.returncode == 0, err
+    assert wait_for(lambda: not leftovers(run_id), 2.0), leftovers(run_id)
+    assert json.loads(out)["digest"] == json.loads(sim.stdout)["digest"]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from conftest import sim
+from support import sim
 
 
 @pytest.mark.parametrize("name", ["two-modes.toml", "complex-and-real.toml"])

@@ -7,7 +7,7 @@ import pytest
 from ncs.scheme import theory
 from ncs.studies.optimize import design_report, largest_J
 
-from conftest import load
+from support import load
 
 
 def test_design_beats_the_papers_choice_and_the_run_confirms_it() -> None:

@@ -8,7 +8,7 @@ import pytest
 from ncs.record.report import format_summary
 from ncs.scheme import design
 
-from conftest import load, sim
+from support import load, sim
 
 
 @pytest.mark.parametrize("gamma", [0.01, 0.05, 0.1])

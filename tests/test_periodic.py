@@ -10,7 +10,7 @@ from ncs.errors import ScenarioError
 from ncs.scheme import design, periodic
 from ncs.studies.baseline import compare
 
-from conftest import load, sim
+from support import load, sim
 
 PERIODIC = ('scheme.kind="periodic"', "scheme.period=0.11")
 

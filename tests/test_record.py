@@ -10,7 +10,7 @@ from mcap.reader import NonSeekingReader, make_reader
 from ncs.record import mcap as record
 from ncs.record.analysis import analyze, file_status
 
-from conftest import PENDULUM, SCENARIOS, ncs
+from support import PENDULUM, SCENARIOS, ncs
 
 
 def test_replay_gives_the_runs_summary_exactly(pendulum_run):

@@ -7,14 +7,12 @@ import tomllib
 from typing import Any
 
 import pytest
-from click.testing import CliRunner
 
 from ncs import scenario
-from ncs.cli.main import main
 from ncs.errors import ScenarioError
 from ncs.scheme import design
 
-from conftest import SCENARIOS
+from support import SCENARIOS, ncs
 
 BASE = tomllib.loads((SCENARIOS / "pendulum.toml").read_text())
 COMPLEX = tomllib.loads((SCENARIOS / "complex.toml").read_text())
@@ -70,19 +68,19 @@ def test_bad_scenario_names_key_and_rule(base: dict[str, Any], key: str, value: 
     assert expected in message, message
 
 
-def test_cli_prints_one_line_and_exits_2(tmp_path: Any) -> None:
-    result = CliRunner().invoke(main, ["sim", str(SCENARIOS / "pendulum.toml"), "--set", "scheme.rho0=1.5"])
-    assert result.exit_code == 2
-    assert result.output.strip().splitlines() == [
+def test_cli_prints_one_line_and_exits_2() -> None:
+    result = ncs("sim", SCENARIOS / "pendulum.toml", "--set", "scheme.rho0=1.5", check=False)
+    assert result.returncode == 2
+    assert result.stdout == ""
+    assert result.stderr.strip().splitlines() == [
         f"error: {SCENARIOS / 'pendulum.toml'}: scheme.rho0 = 1.5: must satisfy 0 < rho0 < 1 "
         "(paper, eq. eq:jump-upp-suffpart)"]
-    assert result.exception is None or isinstance(result.exception, SystemExit)
 
 
 def test_cli_names_file_for_rules_checked_after_loading() -> None:
-    result = CliRunner().invoke(main, ["theory", str(SCENARIOS / "pendulum.toml"), "--set", "scheme.J=0.01"])
-    assert result.exit_code == 2
-    assert result.output.startswith(f"error: {SCENARIOS / 'pendulum.toml'}: scheme.J = 0.01: must exceed")
+    result = ncs("theory", SCENARIOS / "pendulum.toml", "--set", "scheme.J=0.01", check=False)
+    assert result.returncode == 2
+    assert result.stderr.startswith(f"error: {SCENARIOS / 'pendulum.toml'}: scheme.J = 0.01: must exceed")
 
 
 def test_missing_file_and_bad_toml(tmp_path: Any) -> None:
@@ -102,6 +100,6 @@ def test_bad_override_syntax() -> None:
 def test_up_and_role_report_a_bad_scenario_like_sim() -> None:
     """One line naming the file and the key, exit 2: a user's mistake, not a failed run."""
     for command in (["up"], ["role", "plant", "--run-id", "t-bad"]):
-        result = CliRunner().invoke(main, [*command, str(SCENARIOS / "pendulum.toml"), "--set", "scheme.J=0.01"])
-        assert result.exit_code == 2, result.output
-        assert result.output.startswith(f"error: {SCENARIOS / 'pendulum.toml'}: scheme.J = 0.01: must exceed")
+        result = ncs(*command, SCENARIOS / "pendulum.toml", "--set", "scheme.J=0.01", check=False)
+        assert result.returncode == 2, result.stderr
+        assert result.stderr.startswith(f"error: {SCENARIOS / 'pendulum.toml'}: scheme.J = 0.01: must exceed")

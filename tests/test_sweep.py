@@ -10,7 +10,7 @@ import pytest
 from ncs.errors import ScenarioError
 from ncs.studies import sweep
 
-from conftest import PENDULUM, ncs
+from support import PENDULUM, ncs
 
 
 def test_an_axis_has_n_values_ends_included():

@@ -8,7 +8,7 @@ import pytest
 
 from ncs.scheme import design, theory
 
-from conftest import load
+from support import load
 
 # Fig. comparision1: A = 5.5651, rho0 = 0.1, b = 1.0001, M = 0.4, J = M (e^(A gamma) - 1)/(A rho0) + 0.1.
 # Values worked once by hand from the printed formulas (eqs. Sufi!!221, efkfek, uppertrig1234 with

@@ -10,7 +10,7 @@ from ncs import scenario
 from ncs.plants.model import design_for
 from ncs.runtime.local import simulate
 
-from netutil import PENDULUM, Lines, leftovers, new_run_id, started, up_args, wait_for
+from support import PENDULUM, Lines, leftovers, new_run_id, started, up_args, wait_for
 
 
 def _up_json(run_id: str, *sets: str, timeout: float = 60) -> dict:

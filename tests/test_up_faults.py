@@ -19,7 +19,7 @@ from ncs.transport import codec
 from ncs.transport import zenoh as zt
 from ncs.transport.zenoh import free_port
 
-from netutil import PENDULUM, Lines, leftovers, ncs_command, new_run_id, role_pid, started, up_args, wait_for
+from support import PENDULUM, Lines, leftovers, ncs_command, new_run_id, role_pid, started, up_args, wait_for
 
 LONG = ("--set", "duration=120")  # long enough that the fault comes mid-run
 

@@ -15,7 +15,7 @@ from ncs.plants.model import design_for
 from ncs.record.analysis import analyze
 from ncs.runtime.local import simulate
 
-from netutil import ROOT, Lines, leftovers, new_run_id, role_pid, started, up_args, wait_for
+from support import ROOT, Lines, leftovers, new_run_id, role_pid, started, up_args, wait_for
 
 
 def _up(run_id: str, *sets: str, scenario_file: str | None = None, timeout: float = 90) -> dict:

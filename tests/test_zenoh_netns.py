@@ -19,7 +19,7 @@ from ncs.plants.model import design_for
 from ncs.runtime.local import simulate
 from ncs.transport.zenoh import free_port
 
-from netutil import PENDULUM, ROOT, Lines, kill_group, leftovers, ncs_command, new_run_id, wait_for
+from support import PENDULUM, ROOT, Lines, kill_group, leftovers, ncs_command, new_run_id, wait_for
 
 HOST_A, HOST_B = "10.213.7.1", "10.213.7.2"  # a /30 of their own, on the veth pair only
 

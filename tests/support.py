@@ -1,0 +1,155 @@
+"""What the tests share: the repository's scenarios, the `ncs` command run as a user runs it, and
+the processes of a distributed run (each in its own process group, with its own port and run id,
+nothing left behind, pass or fail). The fixtures are in conftest.py."""
+
+from __future__ import annotations
+
+import json
+import os
+import secrets
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import IO, Any
+
+from ncs import scenario
+from ncs.plants.model import design_for
+from ncs.runtime.local import simulate
+from ncs.transport.zenoh import free_port
+
+ROOT = Path(__file__).resolve().parent.parent
+SCENARIOS = ROOT / "scenarios"
+PENDULUM = SCENARIOS / "pendulum.toml"
+# The pendulum broken by a wide margin: 1 bit per packet where eq. efkfek!!!45hgree asks for 6,
+# the disturbance that pushes the unstable mode hardest, every packet delayed by gamma. z runs
+# away: in 5 s |z(t_c+)|/(rho0 J) passes 1e10 at every reception, so no last-bit roundoff (another
+# BLAS kernel, another machine) can bring a guarantee back; `--set` arguments of the ncs command.
+BROKEN = ("--set", "scheme.packet=1", "--set", 'plant.disturbance.kind="worst"', "--set", 'channel.delay="max"')
+
+
+# ---- scenarios, in this process -------------------------------------------------------------------
+
+def load(name: str, *overrides: str) -> scenario.Scenario:
+    """The shipped scenario `name` (a file of scenarios/), with `KEY=VALUE` overrides."""
+    sc, _ = scenario.load(SCENARIOS / name, list(overrides))
+    return sc
+
+
+def sim(name: str, *overrides: str) -> dict[str, Any]:
+    """The summary of the shipped scenario `name` simulated in this process."""
+    return simulate(design_for(load(name, *overrides))).summary
+
+
+# ---- the ncs command, in a child process ----------------------------------------------------------
+
+def ncs_command(*args: str | Path) -> list[str]:
+    """The argument vector of `python -m ncs ARGS`, for a process a test starts itself."""
+    return [sys.executable, "-m", "ncs", *map(str, args)]
+
+
+def ncs(*args: str | Path, timeout: float = 120, check: bool = True) -> subprocess.CompletedProcess[str]:
+    """`python -m ncs ARGS` run to its end from the repository root, bounded by `timeout`; with
+    `check`, a nonzero exit fails the test with the command's stderr."""
+    done = subprocess.run(check=False, args=ncs_command(*args), capture_output=True, text=True,
+                          timeout=timeout, cwd=ROOT)
+    if check and done.returncode != 0:
+        raise AssertionError(f"ncs {' '.join(map(str, args))} exited {done.returncode}:\n{done.stderr}")
+    return done
+
+
+def ncs_json(*args: str | Path) -> dict[str, Any]:
+    """What `ncs ARGS --json` printed, the command having exited 0."""
+    return json.loads(ncs(*args, "--json").stdout)
+
+
+# ---- the processes of a run -----------------------------------------------------------------------
+
+def new_run_id(label: str) -> str:
+    return f"t-{label}-{secrets.token_hex(4)}"
+
+
+def up_args(run_id: str, *extra: str, scenario: str | Path = PENDULUM) -> list[str]:
+    """`ncs up` of `scenario` with its own run id and its own free port."""
+    return ncs_command("up", scenario, "--run-id", run_id, "--listen", f"tcp/127.0.0.1:{free_port()}", *extra)
+
+
+def leftovers(run_id: str) -> list[str]:
+    """Processes whose command line names this run id (there must be none once a run ended)."""
+    found = []
+    for pid in os.listdir("/proc"):
+        if not pid.isdigit() or int(pid) == os.getpid():
+            continue
+        try:
+            cmdline = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+            state = Path(f"/proc/{pid}/stat").read_text().split(") ")[-1][:1]
+        except OSError:
+            continue
+        if run_id in cmdline and state != "Z":
+            found.append(f"{pid}: {cmdline.strip()}")
+    return found
+
+
+def role_pid(run_id: str, role: str) -> int | None:
+    """The pid of the process running `role` for this run, if there is one."""
+    for entry in leftovers(run_id):
+        pid, _, cmdline = entry.partition(": ")
+        if f" role {role} " in cmdline:
+            return int(pid)
+    return None
+
+
+def kill_group(proc: subprocess.Popen[str]) -> None:
+    """Ends the process and whatever it spawned (stopped ones too), then reaps it."""
+    try:
+        os.killpg(proc.pid, signal.SIGCONT)
+        os.killpg(proc.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+    proc.wait()
+
+
+@contextmanager
+def started(args: list[str], env: dict[str, str] | None = None) -> Iterator[subprocess.Popen[str]]:
+    """A process (and whatever it spawns) in a new process group, killed as a group on the way out."""
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True, cwd=ROOT, env=env)
+    try:
+        yield proc
+    finally:
+        kill_group(proc)
+
+
+def wait_for(predicate: Callable[[], object], timeout: float, step: float = 0.02) -> bool:
+    """Polls `predicate` until it holds or `timeout` seconds passed; whether it holds then."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(step)
+    return bool(predicate())
+
+
+class Lines:
+    """The lines a process writes to one stream, collected by a thread (so a test never blocks on a pipe)."""
+
+    def __init__(self, stream: IO[str] | None) -> None:
+        assert stream is not None, "the process was started without a pipe for this stream"
+        self.lines: list[str] = []
+        self._thread = threading.Thread(target=self._read, args=(stream,), daemon=True)
+        self._thread.start()
+
+    def _read(self, stream: IO[str]) -> None:
+        for line in stream:
+            self.lines.append(line)
+
+    def has(self, text: str) -> bool:
+        return any(text in line for line in self.lines)
+
+    def text(self) -> str:
+        self._thread.join(timeout=2)
+        return "".join(self.lines)
