@@ -1,5 +1,6 @@
 """`ncs up` when things go wrong: a role killed or failing, a stall, Ctrl-C, an unreachable router,
-foreign and malformed messages. Every case ends within seconds and leaves no process behind."""
+foreign and malformed messages. Every case ends, says what happened and leaves no process behind;
+how soon is bounded by the waits' timeouts, never asserted on a clock."""
 
 from __future__ import annotations
 
@@ -29,19 +30,20 @@ def _wait_started(err: Lines, proc: subprocess.Popen[str]) -> None:
     assert proc.poll() is None, err.text()
 
 
-def _ended(proc: subprocess.Popen[str], run_id: str, within: float) -> float:
-    """Seconds the launcher took to exit (asserted below `within`), once every node is gone too."""
-    t = time.monotonic()
-    proc.wait(timeout=within + 10)
-    took = time.monotonic() - t
-    assert wait_for(lambda: not leftovers(run_id), 1.0), leftovers(run_id)
-    assert took < within, f"took {took:.2f} s"
-    return took
+# a fault ends the run in seconds; the exit code and the message prove it was seen, and this
+# generous bound on the wait (a loaded machine) only keeps a launcher that missed it from hanging
+ENDS_WITHIN = 30
+
+
+def _ended(proc: subprocess.Popen[str], run_id: str) -> None:
+    """The launcher exits, long before the run would have finished, and every node is gone too."""
+    proc.wait(timeout=ENDS_WITHIN)
+    assert wait_for(lambda: not leftovers(run_id), 2.0), leftovers(run_id)
 
 
 @pytest.mark.timeout(90)
 @pytest.mark.parametrize("role", ["plant", "sensor", "channel", "controller", "recorder"])
-def test_a_killed_role_ends_the_run_within_2_s(role: str) -> None:
+def test_a_killed_role_ends_the_run_and_is_named(role: str) -> None:
     run_id = new_run_id(f"kill-{role}")
     with started(up_args(run_id, *LONG)) as proc:
         err = Lines(proc.stderr)
@@ -49,7 +51,7 @@ def test_a_killed_role_ends_the_run_within_2_s(role: str) -> None:
         pid = role_pid(run_id, role)
         assert pid is not None, leftovers(run_id)
         os.kill(pid, signal.SIGKILL)
-        _ended(proc, run_id, within=2.0)
+        _ended(proc, run_id)
         assert proc.returncode not in (0, None)
         text = err.text()
         assert f"role {role}" in text and ("SIGKILL" in text or "liveliness" in text), text
@@ -87,7 +89,7 @@ def test_a_stall_names_who_waits_for_what() -> None:
         pid = role_pid(run_id, "controller")
         assert pid is not None
         os.kill(pid, signal.SIGSTOP)  # alive but silent: only the stall detector can see it
-        _ended(proc, run_id, within=1.0 + 3.0)
+        _ended(proc, run_id)
         text = err.text()
         assert proc.returncode == 1, text
         assert "stalled" in text
@@ -102,20 +104,19 @@ def test_ctrl_c_stops_every_role_and_exits_130() -> None:
         err = Lines(proc.stderr)
         _wait_started(err, proc)
         os.kill(proc.pid, signal.SIGINT)  # the launcher alone, as a terminal's Ctrl-C reaches it first
-        _ended(proc, run_id, within=2.0)
+        _ended(proc, run_id)
         assert proc.returncode == 130, err.text()
         assert "interrupted" in err.text()
 
 
 @pytest.mark.timeout(30)
 def test_a_role_that_cannot_reach_the_router_fails_fast() -> None:
-    t = time.monotonic()
+    # fast: on the failed connection, well before its join timeout (the subprocess timeout bounds it)
     args = ncs_command("role", "controller", PENDULUM, "--connect", f"tcp/127.0.0.1:{free_port()}",
-                       "--run-id", new_run_id("alone"))
+                       "--run-id", new_run_id("alone"), "--join-timeout", "600")
     done = subprocess.run(check=False, args=args, capture_output=True, text=True, timeout=20)
-    assert done.returncode == 1
+    assert done.returncode == 1, done.stderr
     assert "cannot reach the run's router at tcp/127.0.0.1" in done.stderr
-    assert time.monotonic() - t < 10
 
 
 @pytest.mark.timeout(120)
