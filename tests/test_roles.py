@@ -60,7 +60,8 @@ def _zbar(cm: ChannelMode, bits: str, t_c: float) -> float:
 # ---- sensor / encoder -----------------------------------------------------------------------------
 
 @pytest.mark.parametrize("z, sends", [(math.nextafter(J, 0.0), False), (J, True),
-                                      (-math.nextafter(J, 0.0), False), (-J, True)])
+                                      (-math.nextafter(J, 0.0), False), (-J, True)],
+                         ids=["just below J", "J", "just above -J", "-J"])
 def test_the_sensor_triggers_exactly_when_z_reaches_J(z: float, sends: bool) -> None:
     """eq. eq:ets: a packet once |z| >= J, of g bits; at tick 0 it encodes t_s = 0 and the sign of z."""
     frame = make_role("sensor", SCALAR).step(0, {"plant": _plant(z), "controller": None})
