@@ -36,7 +36,7 @@ ENDS_WITHIN = 30
 
 
 def _ended(proc: subprocess.Popen[str], run_id: str) -> None:
-    """The launcher exits, long before the run would have finished, and every node is gone too."""
+    """The launcher exits (within ENDS_WITHIN s, or the test fails) and every node is gone too."""
     proc.wait(timeout=ENDS_WITHIN)
     assert wait_for(lambda: not leftovers(run_id), 2.0), leftovers(run_id)
 
