@@ -10,7 +10,7 @@ from ncs.record import mcap as record
 from ncs.record.analysis import analyze, histograms, to_dict
 from ncs.roles.monitor import Limits
 
-from conftest import BROKEN, PENDULUM, SCENARIOS, ncs
+from support import BROKEN, PENDULUM, SCENARIOS, ncs
 
 POST = "mode 1: |z(t_c+)| <= rho0 J (eq:jump-upp-suffpart)"
 DELAY = "mode 1: t_c - t_s <= gamma (eq. gammma)"
