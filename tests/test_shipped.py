@@ -11,7 +11,7 @@ from click.testing import CliRunner
 from ncs import scenario, shipped
 from ncs.cli.main import main
 
-from conftest import SCENARIOS
+from support import SCENARIOS
 
 
 def test_every_scenario_of_the_repository_is_shipped_under_its_stem() -> None:

@@ -26,7 +26,7 @@ import pytest
 
 from ncs.plants import fmu_build
 
-from conftest import ROOT, SCENARIOS
+from support import ROOT, SCENARIOS
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(900)]
 

@@ -13,7 +13,7 @@ import zenoh
 
 from ncs.transport import zenoh as zt
 
-from conftest import ROOT
+from support import ROOT
 
 
 class _Entity:
