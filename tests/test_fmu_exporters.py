@@ -14,8 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import PENDULUM, ROOT
-from netutil import leftovers, new_run_id, started, up_args
+from support import PENDULUM, ROOT, leftovers, new_run_id, started, up_args
 
 pytest.importorskip("pythonfmu")
 

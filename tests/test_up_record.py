@@ -15,7 +15,7 @@ from ncs.plants.model import design_for
 from ncs.record.analysis import analyze
 from ncs.runtime.local import simulate
 
-from netutil import ROOT, Lines, leftovers, new_run_id, role_pid, started, up_args, wait_for
+from support import ROOT, Lines, leftovers, new_run_id, role_pid, started, up_args, wait_for
 
 
 def _up(run_id: str, *sets: str, scenario_file: str | None = None, timeout: float = 90) -> dict:
@@ -34,7 +34,7 @@ def test_analyze_of_an_up_recording_gives_what_up_printed(tmp_path: Path) -> Non
     printed = _up(new_run_id("rec"), f'record.mcap="{path}"', "duration=10")
     a = analyze(path)
     assert not a.recording.cut
-    for key in ("R_s", "packets", "payload_bits", "digest"):
+    for key in ("R_s", "packets", "payload_bits", "digest", "checks"):
         assert a.summary[key] == printed[key], key
 
 
