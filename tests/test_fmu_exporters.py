@@ -164,6 +164,6 @@ def test_a_role_that_crashes_after_done_fails_the_run_naming_it(tmp_path: Path) 
         "if sys.argv[1:3] == ['role', 'plant']:\n"
         "    atexit.register(os.abort)\n")
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")])}
-    code, out, err = _up(PENDULUM, "--set", "duration=0.5", env=env)
+    code, _, err = _up(PENDULUM, "--set", "duration=0.5", env=env)
     assert code == 1, err
     assert "role plant reported done but then ended with killed by SIGABRT" in err
