@@ -461,8 +461,23 @@ def read_file(path: str | Path) -> tuple[dict[str, Any], str]:
 
 def load(path: str | Path, overrides: list[str] | None = None) -> tuple[Scenario, str]:
     """Read and validate a scenario file, or a shipped scenario given by name (see `locate`);
-    returns the scenario and the text it was read from."""
+    returns the scenario and the text it was read from. Paths written in the file are relative
+    to the file; paths given with --set, to the working folder (where the user typed them)."""
     path = Path(path)
     data, text = read_file(path)
+    data = _paths_from(locate(path).absolute().parent, data)
     data = apply_overrides(data, overrides or [])
     return from_dict(data, str(path)), text
+
+
+def _paths_from(folder: Path, data: dict[str, Any]) -> dict[str, Any]:
+    """A user's .fmu file (plant.fmu.path) and the recording (record.mcap) taken from `folder`;
+    a shipped model (`fmus/<name>`) is a name, not a path, and stays as it is."""
+    plant = data.get("plant")
+    fmu = plant.get("fmu") if isinstance(plant, dict) else None
+    if isinstance(fmu, dict) and isinstance(fmu.get("path"), str) and fmu["path"].endswith(".fmu"):
+        fmu["path"] = str(folder / Path(fmu["path"]).expanduser())
+    record = data.get("record")
+    if isinstance(record, dict) and isinstance(record.get("mcap"), str):
+        record["mcap"] = str(folder / Path(record["mcap"]).expanduser())
+    return data
