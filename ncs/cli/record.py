@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 import click
 
 from ncs.cli import options
-from ncs.cli.errors import fail, finish
+from ncs.cli.errors import FAILED, INTERRUPTED, fail, finish
 from ncs.errors import ScenarioError
 
 if TYPE_CHECKING:
@@ -128,19 +128,27 @@ def analyze(mcap_file: str, as_json: bool, plots_dir: str | None, allow_violatio
 @click.option("--seeds", type=click.IntRange(min=1), default=1, show_default=True,
               help="Runs per grid point, seeds scenario.seed, scenario.seed + 1, ...")
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,
-              help="Worker processes.")
+              help="Worker processes on this machine (without --cluster).")
+@click.option("--cluster", default=None, metavar="ADDRESS|local[:N]",
+              help="Run every point as a task on this Dask scheduler (tcp://HOST:PORT), or on a LocalCluster "
+                   "of N worker processes (default one per core). --out must then be where every worker writes.")
+@click.option("--runner", type=click.Choice(["sim", "up"]), default="sim", show_default=True,
+              help="Each point in one process (sim), or as `ncs up`: every role its own process (up).")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
               help="Output folder [default: runs/sweep-NAME-STAMP].")
 @click.option("--no-record", is_flag=True, help="Skip the per-run MCAP files (tables and plot only).")
 @options.as_json
 @options.allow_violations
-def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: int, out_dir: str | None,
-          no_record: bool, as_json: bool, allow_violations: bool) -> None:
+def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: int, cluster: str | None, runner: str,
+          out_dir: str | None, no_record: bool, as_json: bool, allow_violations: bool) -> None:
     """Run a scenario over a grid and seeds; CSV + JSON table and the R_s-vs-gamma figure."""
     from ncs import scenario
     from ncs.studies import sweep as sw
 
     try:
+        if cluster is not None and jobs != 1:
+            raise ScenarioError("sweep: -j is the local pool's size; with --cluster the workers run the points "
+                                "(local:N for N local workers)")
         data, text = scenario.read_file(scenario_file)
         axes, fixed = [], []
         for a in assignments:
@@ -154,33 +162,79 @@ def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: in
         data = scenario.apply_overrides(data, fixed)
         base = scenario.from_dict(data, scenario_file)
         out = Path(out_dir or f"runs/sweep-{base.name}-{datetime.now().strftime('%Y%m%d-%H%M%S')}")
-        tasks = sw.tasks_for(data, text, axes, seeds, None if no_record else out / "runs")
+        if cluster is not None or runner == "up":
+            # a worker, or `ncs up` in a folder of its own, reads these paths from elsewhere
+            out = out.absolute()
+            fixed += sw.absolute_fmu(data)
+        tasks = sw.tasks_for(data, text, axes, seeds, None if no_record else out / "runs", tuple(fixed))
         for task in {t.point: t for t in tasks}.values():
             sw.scenario_of(task)  # every grid point validates before any run starts
     except ScenarioError as exc:
         fail(str(exc))
     keys = [a.key for a in axes]
-    from tqdm import tqdm
-
-    with tqdm(total=len(tasks), desc="sweep", unit="run", disable=None, file=sys.stderr) as bar:
-        result = sw.sweep(tasks, keys, jobs, bar.update)
+    result = _run_sweep(tasks, keys, jobs, cluster, runner)
     meta = {"scenario": base.name, "file": scenario_file, "axes": {a.key: list(a.values) for a in axes},
-            "fixed": fixed, "seeds": seeds, "jobs": jobs, "duration": base.duration}
+            "fixed": fixed, "seeds": seeds, "jobs": jobs, "cluster": cluster, "runner": runner,
+            "duration": base.duration}
     csv_path, json_path = sw.write_tables(result, out, meta)
     figures = _figures(result.points, keys, out, f"{base.name}: {seeds} seed(s) x {base.duration:g} s per point")
+    cpu = sum(r.get("cpu_seconds", 0.0) for r in result.rows)
+    retries = sum(p["retries"] for p in result.placement)
+    files = [str(p) for p in (csv_path, json_path, *figures)]
     if as_json:
-        click.echo(json.dumps({"points": result.points, "wall_seconds": result.wall_seconds,
-                               "cpu_seconds": sum(r["cpu_seconds"] for r in result.rows),
-                               "files": [str(p) for p in (csv_path, json_path, *figures)]}, indent=2))
+        click.echo(json.dumps({"points": result.points, "wall_seconds": result.wall_seconds, "cpu_seconds": cpu,
+                               "partial": result.partial, "not_run": result.not_run, "retries": retries,
+                               "failed": [r for r in result.rows if r["error"]], "placement": result.placement,
+                               "files": files}, indent=2))
     else:
         click.echo(sw.format_points(result.points, keys))
-        cpu = sum(r["cpu_seconds"] for r in result.rows)
-        click.echo(f"{len(result.rows)} runs in {result.wall_seconds:.3g} s wall with {jobs} job(s) "
-                   f"(the runs used {cpu:.3g} s of CPU); wrote "
-                   + ", ".join(str(p) for p in (csv_path, json_path, *figures)))
+        where = f"on {cluster}" if cluster else f"with {jobs} job(s)"
+        click.echo(f"{len(result.rows)} runs in {result.wall_seconds:.3g} s wall {where} (the runs used {cpu:.3g} s "
+                   f"of CPU; {retries} retried after a lost worker); wrote " + ", ".join(files))
+    failed = [r for r in result.rows if r["error"]]
+    for r in failed:
+        click.echo(f"ncs sweep: {dict((k, r[k]) for k in keys)} seed {r['seed']} failed: {r['error']}", err=True)
+    if result.partial:
+        fail(f"interrupted: the table is partial ({len(result.rows)} runs in, {result.not_run} not run)", INTERRUPTED)
+    if failed:
+        fail(f"{len(failed)} of {len(result.rows)} runs failed (their rows say why)", FAILED)
     broke = [r for r in result.rows if r["broken"]]
     names = dict.fromkeys(name for r in broke for name in r["broken"].split("; "))  # in order, once each
     finish([{"name": n} for n in names], allow_violations, (len(broke), len(result.rows)))
+
+
+def _run_sweep(tasks: list[Any], keys: list[str], jobs: int, cluster: str | None, runner: str) -> Any:
+    """The sweep on its engine, with a progress bar; Ctrl-C or SIGTERM stops it with a partial table."""
+    import secrets
+
+    from tqdm import tqdm
+
+    from ncs.errors import RunError
+    from ncs.studies import engines
+    from ncs.studies import sweep as sw
+
+    with StopOnSignals().installed() as stop:
+        stopped = lambda: stop.signum is not None  # noqa: E731  read by the inline engine between ticks
+        try:
+            if cluster is not None:
+                engine: Any = engines.Cluster(cluster, runner, secrets.token_hex(4))
+            elif jobs > 1:
+                engine = engines.Pool(runner, jobs)
+            else:
+                engine = engines.Inline(runner, stopped)
+        except RunError as exc:
+            fail(str(exc), FAILED)
+        with tqdm(total=len(tasks), desc="sweep", unit="run", disable=None, file=sys.stderr) as bar:
+            def show(p: sw.Progress) -> None:
+                bar.update(p.done - bar.n)
+                bar.set_postfix_str(f"running {p.running}, failed {p.failed}", refresh=False)
+
+            try:
+                return sw.sweep(tasks, keys, engine, show, stopped)
+            except RunError as exc:
+                fail(str(exc), FAILED)
+            finally:
+                engine.close()
 
 
 def _figures(points: list[dict[str, Any]], keys: list[str], out: Path, title: str) -> list[Path]:

@@ -1,23 +1,25 @@
 """`ncs sweep`: one scenario over a grid of values and seeds, in-process, one MCAP per run.
 
 `--set key=START:STOP:N` is an axis (N values from START to STOP, ends included); any other
-`--set key=value` is applied to every run. Runs are independent, so with jobs > 1 they go to a
-pool of worker processes started with "spawn" (never fork: a forked child would inherit
-whatever sessions or threads the parent holds). The result is one row per run and one point per
-grid value (R_s over seeds: mean, spread) with the theory values of that point.
+`--set key=value` is applied to every run. Runs are independent: they go to an engine
+(`ncs.studies.engines`: inline, a local process pool, or a Dask cluster) that runs each with
+`ncs.studies.points`. The result is one row per run, in grid order, and one point per grid value
+(R_s over seeds: mean, spread) with the theory values of that point. A run that failed is a row
+with its error; a sweep stopped by Ctrl-C keeps the rows it has and says it is partial.
 """
 
 from __future__ import annotations
 
 import copy
 import itertools
+import json
 import math
 import statistics
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 from ncs import scenario
 from ncs.errors import ScenarioError
@@ -58,10 +60,11 @@ class Task:
     point: tuple[tuple[str, float], ...]  # this run's axis values
     seed: int
     record: str | None  # MCAP path, or None to skip recording
+    overrides: tuple[str, ...] = ()  # the fixed `--set` options already in `data` (`ncs up` takes them again)
 
 
 def tasks_for(data: dict[str, Any], text: str, axes: list[Axis], seeds: int,
-              record_dir: Path | None) -> list[Task]:
+              record_dir: Path | None, overrides: tuple[str, ...] = ()) -> list[Task]:
     base_seed = int(data.get("seed", 1))
     name = str(data.get("name", "scenario"))
     grid = list(itertools.product(*(a.values for a in axes)))
@@ -74,7 +77,7 @@ def tasks_for(data: dict[str, Any], text: str, axes: list[Axis], seeds: int,
             if record_dir is not None:
                 label = "-".join(f"{k.rsplit('.', 1)[-1]}{v:.6g}" for k, v in point)
                 path = str(record_dir / f"{name}-{label}-seed{seed}.mcap")
-            out.append(Task(len(out), data, text, point, seed, path))
+            out.append(Task(len(out), data, text, point, seed, path, overrides))
     return out
 
 
@@ -84,24 +87,6 @@ def scenario_of(task: Task) -> scenario.Scenario:
         scenario.apply_overrides(data, [f"{key}={value!r}"])
     data["seed"] = task.seed
     return scenario.from_dict(data, f"sweep point {dict(task.point)}, seed {task.seed}")
-
-
-def run_task(task: Task) -> dict[str, Any]:
-    """Run one point (in a worker or inline) and return its table row."""
-    from ncs.plants.model import design_for
-    from ncs.record.mcap import Recorder
-    from ncs.runtime.local import simulate
-
-    sc = scenario_of(task)
-    cpu = time.process_time()
-    design = design_for(sc)
-    if task.record is None:
-        result = simulate(design)
-    else:
-        with Recorder(task.record, design, task.text) as rec:
-            result = simulate(design, [rec.observe])
-    # CPU time beside the sweep's wall time says what a shared machine's load did to it
-    return {**row_of(task, result.summary), "cpu_seconds": time.process_time() - cpu}
 
 
 def row_of(task: Task, s: dict[str, Any]) -> dict[str, Any]:
@@ -122,37 +107,58 @@ def row_of(task: Task, s: dict[str, Any]) -> dict[str, Any]:
         "necessT_valid": all(m["theory"]["necessT"]["valid"] for m in modes),
         "data_rate": total(lambda m: m["theory"]["A/ln2"]["value"]),
         "ok": s["ok"], "broken": "; ".join(c["name"] for c in broken_guarantees(s)),
-        "digest": s["digest"], "mcap": task.record or "",
+        "digest": s["digest"], "mcap": task.record or "", "error": "",
     }
+
+
+def failed_row(task: Task, error: str) -> dict[str, Any]:
+    """The row of a run that gave no summary: its point, its seed and why."""
+    return {**dict(task.point), "seed": task.seed, "mcap": task.record or "", "error": error}
 
 
 def _float(v: Any) -> float:
     return float(v)  # the theory dicts write inf as the string "inf"
 
 
-def run_all(tasks: list[Task], jobs: int, progress: Callable[[int], Any] | None = None) -> Iterator[dict[str, Any]]:
-    """Every task's row, in completion order; `progress(1)` after each."""
-    if jobs <= 1:
-        for task in tasks:
-            row = run_task(task)
-            if progress:
-                progress(1)
-            yield row
-        return
-    import multiprocessing
+@dataclass(frozen=True)
+class Outcome:
+    """A task's row and where it ran: `worker` (a Dask worker's address, or the local process) and
+    `host`; `retries` counts the times the cluster started it again after losing its worker."""
 
-    with multiprocessing.get_context("spawn").Pool(jobs) as pool:
-        for row in pool.imap_unordered(run_task, tasks, chunksize=1):
-            if progress:
-                progress(1)
-            yield row
+    index: int
+    row: dict[str, Any]
+    worker: str
+    host: str
+    retries: int = 0
+
+
+@dataclass(frozen=True)
+class Progress:
+    total: int
+    done: int  # rows in, failed ones included
+    failed: int
+    running: int
+
+
+class Engine(Protocol):
+    """Runs a sweep's tasks somewhere (ncs.studies.engines); `sweep` drives it."""
+
+    def submit(self, tasks: list[Task]) -> None: ...
+    def collect(self, timeout: float) -> list[Outcome]: ...  # those finished since the last call
+    def running(self) -> int: ...
+    def stop(self) -> None: ...  # running tasks stop at their next tick check; queued ones end unrun
 
 
 def aggregate(rows: list[dict[str, Any]], keys: list[str]) -> list[dict[str, Any]]:
     """One point per grid value: R_s over seeds (mean, std, min, max) and that point's theory."""
     groups: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
+    failed: dict[tuple[Any, ...], int] = {}
     for row in rows:
-        groups.setdefault(tuple(row[k] for k in keys), []).append(row)
+        where = tuple(row[k] for k in keys)
+        if row["error"]:
+            failed[where] = failed.get(where, 0) + 1
+        else:
+            groups.setdefault(where, []).append(row)
     points = []
     for values, group in sorted(groups.items()):
         rates = [r["R_s"] for r in group]
@@ -167,22 +173,51 @@ def aggregate(rows: list[dict[str, Any]], keys: list[str]) -> list[dict[str, Any
                                      "necessT_valid", "data_rate")},
             "runs_over_bound": sum(r["R_s"] > r["R_s_bound_finite"] for r in group),
             "runs_not_ok": sum(bool(r["broken"]) for r in group),
+            "runs_failed": failed.get(values, 0),
         })
     return points
 
 
+NOT_RUN = "not run: the sweep was stopped before this point started"
+STOP_WAIT = 30.0  # s a stopped sweep waits for its running points to finish their recordings
+
+
 @dataclass
 class SweepResult:
-    rows: list[dict[str, Any]]
+    rows: list[dict[str, Any]]  # grid order
     points: list[dict[str, Any]]
     wall_seconds: float
+    placement: list[dict[str, Any]]  # per row: where it ran, and its retries
+    partial: bool  # stopped before every run was in
+    not_run: int
 
 
-def sweep(tasks: list[Task], keys: list[str], jobs: int,
-          progress: Callable[[int], Any] | None = None) -> SweepResult:
+def sweep(tasks: list[Task], keys: list[str], engine: Engine, progress: Callable[[Progress], Any] | None = None,
+          stop_requested: Callable[[], bool] = lambda: False) -> SweepResult:
+    """Every task through `engine`; once `stop_requested()`, the running ones stop (their files
+    finished) and the result has the rows that came in."""
     start = time.perf_counter()
-    rows = sorted(run_all(tasks, jobs, progress), key=lambda r: (tuple(r[k] for k in keys), r["seed"]))
-    return SweepResult(rows, aggregate(rows, keys), time.perf_counter() - start)
+    outcomes: dict[int, Outcome] = {}
+    failed = 0
+    stopping_at: float | None = None
+    engine.submit(tasks)
+    while len(outcomes) < len(tasks):
+        if stopping_at is None and stop_requested():
+            engine.stop()
+            stopping_at = time.monotonic()
+        if stopping_at is not None and time.monotonic() - stopping_at > STOP_WAIT:
+            break
+        for outcome in engine.collect(0.2):
+            outcomes[outcome.index] = outcome
+            failed += bool(outcome.row["error"])
+        if progress:
+            progress(Progress(len(tasks), len(outcomes), failed, engine.running()))
+    ran = [outcomes[t.index] for t in tasks if t.index in outcomes and outcomes[t.index].row["error"] != NOT_RUN]
+    rows = [o.row for o in ran]
+    placement = [{**{k: o.row[k] for k in keys}, "seed": o.row["seed"], "worker": o.worker, "host": o.host,
+                  "retries": o.retries} for o in ran]
+    return SweepResult(rows, aggregate(rows, keys), time.perf_counter() - start, placement,
+                       stopping_at is not None, len(tasks) - len(ran))
 
 
 def write_tables(result: SweepResult, out: Path, meta: dict[str, Any]) -> tuple[Path, Path]:
@@ -192,11 +227,13 @@ def write_tables(result: SweepResult, out: Path, meta: dict[str, Any]) -> tuple[
     out.mkdir(parents=True, exist_ok=True)
     csv_path, json_path = out / "sweep.csv", out / "sweep.json"
     with open(csv_path, "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(result.rows[0]))
+        complete_first = sorted(result.rows, key=lambda r: bool(r["error"]))  # a failed row has fewer columns
+        writer = csv.DictWriter(f, fieldnames=list(dict.fromkeys(k for r in complete_first for k in r)))
         writer.writeheader()
         writer.writerows(result.rows)
-    json_path.write_text(json.dumps({**meta, "wall_seconds": result.wall_seconds, "points": result.points,
-                                     "rows": result.rows}, indent=1))
+    json_path.write_text(json.dumps({**meta, "wall_seconds": result.wall_seconds, "partial": result.partial,
+                                     "not_run": result.not_run, "points": result.points, "rows": result.rows,
+                                     "placement": result.placement}, indent=1))
     return csv_path, json_path
 
 
@@ -212,3 +249,14 @@ def format_points(points: list[dict[str, Any]], keys: list[str]) -> str:
                        f"{nec:>14} {p['data_rate']:>7.4g} {p['runs_not_ok']:>6}")
     lines.append("necessT (n/a): eq. necessT's hypotheses (M <= AJ, beta <= gamma) fail there; it bounds nothing")
     return "\n".join(lines)
+
+
+def absolute_fmu(data: dict[str, Any]) -> list[str]:
+    """A user's .fmu given relative to here, as the `--set` that names it absolutely (a worker, or
+    `ncs up` in a folder of its own, opens it from elsewhere); applied to `data` as well."""
+    fmu = data.get("plant", {}).get("fmu", {})
+    path = fmu.get("path") if isinstance(fmu, dict) else None
+    if not isinstance(path, str) or not path.endswith(".fmu") or Path(path).expanduser().is_absolute():
+        return []
+    fmu["path"] = str(Path(path).expanduser().absolute())
+    return [f"plant.fmu.path={json.dumps(fmu['path'])}"]
