@@ -1,0 +1,57 @@
+"""`ncs sweep` when points fail or the sweep is stopped: a failed point is a row with its error,
+and Ctrl-C leaves a partial table, finished recordings and exit 130 (inline and with a pool)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+
+from conftest import ncs
+from netutil import ROOT, kill_group, wait_for
+
+
+@pytest.mark.timeout(120)
+def test_a_point_that_fails_is_a_row_with_its_error(tmp_path: Path) -> None:
+    # gamma = 10 passes validation, but no packet size meets eq. efkfek!!!45hgree there
+    done = ncs("sweep", "pendulum", "--set", "channel.gamma=0.05:10:2", "--set", "duration=1", "--out",
+               str(tmp_path), "--json", check=False)
+    assert done.returncode == 1, done.stderr
+    assert "1 of 2 runs failed" in done.stderr
+    rows = json.loads((tmp_path / "sweep.json").read_text())["rows"]
+    assert [r["channel.gamma"] for r in rows] == [0.05, 10.0]
+    assert rows[0]["digest"] and not rows[0]["error"]
+    assert "no finite packet size" in rows[1]["error"]
+    assert "no finite packet size" in (tmp_path / "sweep.csv").read_text()
+
+
+@pytest.mark.timeout(180)
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_ctrl_c_writes_a_partial_table_and_finishes_the_recordings(tmp_path: Path, jobs: str) -> None:
+    command = [sys.executable, "-m", "ncs", "sweep", "pendulum", "--set", "channel.gamma=0.02:0.1:2", "--seeds", "2",
+               "--set", "duration=5000", "--out", str(tmp_path), "-j", jobs]  # a million ticks a point: never done
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True, cwd=ROOT)
+    try:
+        runs = tmp_path / "runs"
+        assert wait_for(lambda: runs.exists() and len(list(runs.iterdir())) >= int(jobs), 90, step=0.1)
+        os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the whole group
+        _, stderr = proc.communicate(timeout=90)
+    finally:
+        kill_group(proc)  # type: ignore[arg-type]
+    assert proc.returncode == 130, stderr
+    assert "partial" in stderr
+    table = json.loads((tmp_path / "sweep.json").read_text())
+    assert table["partial"] and len(table["rows"]) + table["not_run"] == 4
+    assert table["rows"] and all("stopped" in r["error"] for r in table["rows"])
+    for mcap in runs.iterdir():
+        with open(mcap, "rb") as f:
+            reader = make_reader(f)
+            assert reader.get_summary() is not None  # a footer and summary: the file was finished
+            assert sum(1 for _ in reader.iter_messages()) > 0
