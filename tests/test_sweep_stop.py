@@ -1,5 +1,5 @@
 """`ncs sweep` when points fail or the sweep is stopped: a failed point is a row with its error,
-and Ctrl-C leaves a partial table, finished recordings and exit 130 (inline and with a pool)."""
+and Ctrl-C leaves a partial table, finished recordings and exit 130 (inline, with a pool, on a LocalCluster)."""
 
 from __future__ import annotations
 
@@ -32,15 +32,15 @@ def test_a_point_that_fails_is_a_row_with_its_error(tmp_path: Path) -> None:
 
 
 @pytest.mark.timeout(180)
-@pytest.mark.parametrize("jobs", ["1", "2"])
-def test_ctrl_c_writes_a_partial_table_and_finishes_the_recordings(tmp_path: Path, jobs: str) -> None:
+@pytest.mark.parametrize("where", [("-j", "1"), ("-j", "2"), ("--cluster", "local:2")])
+def test_ctrl_c_writes_a_partial_table_and_finishes_the_recordings(tmp_path: Path, where: tuple[str, str]) -> None:
     command = [sys.executable, "-m", "ncs", "sweep", "pendulum", "--set", "channel.gamma=0.02:0.1:2", "--seeds", "2",
-               "--set", "duration=5000", "--out", str(tmp_path), "-j", jobs]  # a million ticks a point: never done
+               "--set", "duration=5000", "--out", str(tmp_path), *where]  # a million ticks a point: never done
     proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True, cwd=ROOT)
     try:
         runs = tmp_path / "runs"
-        assert wait_for(lambda: runs.exists() and len(list(runs.iterdir())) >= int(jobs), 90, step=0.1)
+        assert wait_for(lambda: runs.exists() and len(list(runs.iterdir())) >= (1 if where[1] == "1" else 2), 90, step=0.1)
         os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the whole group
         _, stderr = proc.communicate(timeout=90)
     finally:

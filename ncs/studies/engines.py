@@ -129,6 +129,10 @@ def _note_stop(sweep_id: str) -> None:
     _stopped_sweeps.add(sweep_id)
 
 
+def _ignore_ctrl_c() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # run on a worker's main thread (its event loop)
+
+
 def _cluster_point(task: Task, runner: str, sweep_id: str) -> tuple[dict[str, Any], str, str]:
     from distributed import get_worker
 
@@ -180,6 +184,9 @@ class Cluster:
                 self.local = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                           dashboard_address=None, resources={CORES: 1})
                 self.client = Client(self.local)
+                # its workers are in this terminal's process group: a Ctrl-C would end them mid-point
+                # (recordings unfinished); the sweep stops their points itself
+                self.client.run(_ignore_ctrl_c)
             else:
                 self.client = Client(address, timeout=30)
         except OSError as exc:
