@@ -74,6 +74,10 @@ class FmuMapping(_Section):
     x_start: list[str]  # FMU parameters set to x_op + x0 before initialization, one per state
     start: dict[str, float] = {}  # other start values, e.g. { m1 = 0.25 }
     x_op: list[float] | None = None  # operating point (FMU units); default 0
+    # a bound, per tick, on how far each channel mode's error z moves beyond the linear model's
+    # e^{lambda dt} z + (e^{lambda dt} - 1)/lambda (P^-1 w)_i; declaring it lets `ncs up` run in
+    # windows (docs/distributed.md), and the sensor checks it every tick. None: windows off
+    model_error_bound: Annotated[float, _finite(0, "must be a finite number >= 0", or_equal=True)] | None = None
     u_op: list[float] | None = None
 
     @model_validator(mode="after")
@@ -263,6 +267,9 @@ class Channel(_Section):
 
 class Clock(_Section):
     mode: Literal["virtual", "realtime"] = "virtual"
+    # virtual time over Zenoh: run ahead in windows the channel and the trigger promise
+    # (docs/distributed.md); false: every cycle of two ticks waits for its four hops
+    windows: bool = True
 
 
 class Record(_Section):

@@ -45,5 +45,14 @@ class ChannelRole:
             self.bits += len(p.bits) + self._header
         return ChannelFrame(tuple(self._due.pop(tick + 1, ())))
 
+    def quiet_through(self, promise: tuple[int, ...], blocked: int) -> int:
+        """The last tick through which the sensor's frames certainly hold no packet, from its
+        promise per channel mode (ncs.roles.promises): a tick, or `blocked` for a mode whose
+        packet is in flight, which cannot send again before the tick after its delivery."""
+        due = {d.slot: tick for tick, ds in self._due.items() for d in ds}
+        # a blocked mode no longer due here was delivered at a tick already passed: no promise
+        return min((due.get(slot, -1) if quiet == blocked else quiet for slot, quiet in enumerate(promise)),
+                   default=-1)
+
     def close(self) -> None:
         pass

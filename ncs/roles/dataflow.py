@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from typing import Protocol
 
+from ncs.roles.frames import ChannelFrame, SensorFrame
+
 INPUTS: dict[str, dict[str, int]] = {
     "plant": {"controller": 1},  # u_{k-1}, held over [t_{k-1}, t_k)
     "sensor": {"plant": 0, "controller": 1},  # x(t_k); the acknowledgement of tick k-1
@@ -22,6 +24,13 @@ INPUTS: dict[str, dict[str, int]] = {
 # producer steps before its consumer, every lookahead-1 producer after it (so when a role steps,
 # the latest frame of each of its producers is exactly the one it must read)
 ORDER: tuple[str, ...] = ("plant", "sensor", "controller", "channel")
+
+# Over Zenoh a producer sends its consumers only the frames that carry what they read: the
+# channel reads only the sensor's packets, the controller only the channel's deliveries (the
+# recorder gets every frame whole, in the log); plant and controller frames always matter.
+# EVENTS: the field that makes a frame worth sending; EMPTY: what a consumer reads for one not sent.
+EVENTS: dict[str, str] = {"sensor": "packets", "channel": "deliveries"}
+EMPTY: dict[str, object] = {"sensor": SensorFrame((), (), ()), "channel": ChannelFrame(())}
 
 
 class Role(Protocol):

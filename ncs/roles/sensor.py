@@ -109,6 +109,25 @@ class SensorRole:
         self._z_prev = z
         return SensorFrame(tuple(packets), tuple(map(_reported, z)), tuple(post))
 
+    # what the window promises (ncs.roles.promises) read after a tick, without changing it
+    @property
+    def errors(self) -> list[complex]:
+        """z of every channel mode at the last tick (complex for a complex mode)."""
+        return self._z_prev
+
+    @property
+    def in_flight(self) -> list[bool]:
+        """Per channel mode: a packet sent and not yet acknowledged."""
+        return [p is not None for p in self._in_flight]
+
+    @property
+    def state(self) -> tuple[float, ...]:
+        return self._x_prev
+
+    @property
+    def estimate(self) -> tuple[float, ...]:
+        return self._estimator.xhat
+
     def _packet(self, slot: int) -> Packet:
         packet = self._in_flight[slot]
         if packet is None:

@@ -19,13 +19,16 @@ import select
 import signal
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, Protocol
 
 from ncs.errors import INTERRUPTED, RunError
-from ncs.roles.dataflow import INPUTS, ORDER
+from ncs.roles.channel import ChannelRole
+from ncs.roles.dataflow import EMPTY, EVENTS, INPUTS
+from ncs.roles.promises import BLOCKED, SensorPromises, windows_off_reason
+from ncs.roles.sensor import SensorRole
 from ncs.runtime import recorder
 from ncs.runtime.realtime import sleep_until
 from ncs.runtime.roster import ROLES, make_role, scenario_hash
@@ -35,28 +38,7 @@ from ncs.transport import zenoh as zt
 
 HEARTBEAT = 0.2  # s between status messages of a running node
 LOG_BATCH = 64  # ticks per log message to the recorder
-BATCH = 2  # ticks per frame message in virtual time: every cycle of the dataflow has lookahead 2
-
-
-def batch_phases(inputs: dict[str, dict[str, int]], batch: int) -> dict[str, int]:
-    """When each role publishes: after tick k with (k + phase) % batch == 0.
-
-    Each message of a role carries `batch` consecutive frames, which halves the messages per
-    tick (the cost of a distributed run is per message). It cannot deadlock when the phases
-    follow the lookaheads, phase(consumer) = phase(producer) + L mod batch on every edge, and
-    every cycle's lookahead is a multiple of batch: a frame a consumer needs for tick k is then
-    always in a bundle its producer could complete without waiting for that consumer's tick k.
-    E.g. plant, sensor and channel send ticks (0), (1, 2), (3, 4) …; the controller (0, 1), (2, 3) …"""
-    phases = {ORDER[0]: 0}
-    edges = [(src, dst, lag) for dst, deps in inputs.items() for src, lag in deps.items()]
-    for _ in range(len(inputs)):
-        for src, dst, lag in edges:
-            if src in phases and dst not in phases:
-                phases[dst] = (phases[src] + lag) % batch
-    for src, dst, lag in edges:
-        if phases[dst] != (phases[src] + lag) % batch:
-            raise RunError(f"dataflow: edge {src} -> {dst} (lookahead {lag}) breaks batching by {batch}")
-    return {role: (batch - phase) % batch for role, phase in phases.items()}
+MISSING = object()  # an input of a tick neither received nor promised yet
 
 
 @dataclass(frozen=True)
@@ -242,12 +224,69 @@ class Node:
                 self._send_status()
 
 
+class _Input:
+    """One input of a role: the producer's frame of each tick, received, or promised empty by its
+    latest window (docs/distributed.md, "Windows")."""
+
+    def __init__(self, src: str, lag: int, inbox: zt.Inbox, drops: zt.Drops,
+                 resolve: Callable[[tuple[int, ...], int], int] | None) -> None:
+        self.src = src
+        self.lag = lag
+        self.inbox = inbox
+        self._drops = drops
+        self._empty = EMPTY.get(src)  # None: every frame of this producer is sent
+        self._resolve = resolve  # the consumer's reading of a per-mode promise (the channel's)
+        self._quiet = -1  # frames not sent through this tick are empty
+
+    def get(self, tick: int) -> object:
+        """The producer's frame of `tick` if it is here or promised empty, else MISSING."""
+        frame = self._here(tick)
+        if frame is MISSING:
+            self.inbox.poll()
+            frame = self._here(tick)
+        return frame
+
+    def wait(self, tick: int) -> object:
+        """The producer's frame of `tick`, blocking until a message brings it or its promise."""
+        while (frame := self._here(tick)) is MISSING:
+            self.inbox.wait()
+        return frame
+
+    def _here(self, tick: int) -> object:
+        queue = self.inbox.queue
+        while queue:
+            got, frame, _ = queue[0]
+            if got == tick:
+                queue.popleft()
+                return frame
+            if got > tick:
+                break
+            queue.popleft()
+            self._drops.stale += 1
+        if self._empty is None:
+            if queue:
+                raise RunError(f"the {self.src}'s frame of tick {queue[0][0]} came while waiting for tick {tick}: "
+                               "frames were lost in transport")
+            return MISSING
+        if tick > self._quiet:
+            through, promise = self.inbox.window
+            resolved = self._resolve(promise, BLOCKED) if promise and self._resolve is not None else -1
+            self._quiet = max(self._quiet, through, resolved)
+        return self._empty if tick <= self._quiet else MISSING
+
+
 class RoleLoop:
     """A role's ticks: its inputs of each tick from their inboxes, one step, its frame out to the
-    roles downstream (bundled, see batch_phases) and to the recorder (in log batches)."""
+    roles downstream and to the recorder (in log batches).
+
+    In virtual time a role computes every tick it can, and publishes one window (its frames so
+    far and its promise, see ncs.roles.promises) only when it must wait for an input: a window
+    then spans as many ticks as the promises let the cycle run ahead (two without them). In real
+    time it publishes every tick at once."""
 
     def __init__(self, name: str, design: Design, link: zt.RunSession, run_id: str, drops: zt.Drops) -> None:
         self.name = name
+        self.design = design
         self.scenario = design.scenario
         self.tag = codec.run_tag(run_id)
         self.tick = -1
@@ -255,46 +294,66 @@ class RoleLoop:
         self.role = make_role(name, design)
         self._frame_pub = link.publisher(zt.key(run_id, name, "frame"))
         self._log_pub = link.publisher(zt.key(run_id, name, "log"))
-        self.inboxes = []
+        resolve = self.role.quiet_through if isinstance(self.role, ChannelRole) else None
+        self.inputs = []
         for src, lag in INPUTS[name].items():
             inbox = link.inbox(run_id, src, drops)
-            self.inboxes.append((src, lag, inbox))
+            self.inputs.append(_Input(src, lag, inbox, drops, resolve))
             link.waker(inbox.key)
             link.token(zt.reads_key(run_id, name, src))  # after the subscriber: see Node._wait_matched
+
+    def _promises(self, realtime: bool) -> SensorPromises | None:
+        if realtime or not isinstance(self.role, SensorRole) or windows_off_reason(self.design) is not None:
+            return None
+        return SensorPromises(self.design, self.role)
 
     def run(self, t0: float | None) -> dict[str, Any]:
         sc = self.scenario
         dt, ticks, tag = sc.dt, sc.ticks, self.tag
         step, put, log_put = self.role.step, self._frame_pub.put, self._log_pub.put
-        deps = [(src, lag, inbox.next) for src, lag, inbox in self.inboxes]
-        # real time publishes every tick at once; virtual time bundles ticks (see batch_phases)
-        batch = 1 if t0 is not None else BATCH
-        phase = batch_phases(INPUTS, batch)[self.name]
+        promises = self._promises(t0 is not None)
+        events = EVENTS.get(self.name)  # the field a frame must carry to be sent (None: always sent)
         log: list[tuple[bytes, float]] = []
         out: list[tuple[bytes, float]] = []
+        flushed = -1
         now = time.time
+
+        def flush(last: int) -> None:
+            nonlocal out, flushed
+            if last > flushed:
+                put(codec.encode_window(tag, out, last, promises.promise(last) if promises is not None else ()))
+                out, flushed = [], last
+
         try:
             for k in range(ticks):
                 inputs: dict[str, object] = {}
-                for src, lag, recv in deps:
-                    if k < lag:
-                        inputs[src] = None
-                    else:
-                        self.waiting = (src, k - lag)
-                        inputs[src] = recv(k - lag)
+                for inp in self.inputs:
+                    if k < inp.lag:
+                        inputs[inp.src] = None
+                        continue
+                    frame = inp.get(k - inp.lag)
+                    if frame is MISSING:
+                        flush(k - 1)  # all this role can compute is out before it waits: no deadlock
+                        self.waiting = (inp.src, k - inp.lag)
+                        frame = inp.wait(k - inp.lag)
+                    inputs[inp.src] = frame
                 self.waiting = None
                 if t0 is not None:
                     sleep_until(t0 + k * dt)
-                entry = (codec.encode(step(k, inputs), tag, k), now())
-                out.append(entry)
-                if (k + phase) % batch == 0 or k == ticks - 1:
-                    put(codec.encode_bundle(tag, out))
-                    out = []
+                frame = step(k, inputs)
+                if promises is not None:
+                    promises.check(k, frame)  # type: ignore[arg-type]  # the sensor's step returns SensorFrame
+                entry = (codec.encode(frame, tag, k), now())
+                if events is None or getattr(frame, events):
+                    out.append(entry)
                 log.append(entry)
                 self.tick = k
+                if t0 is not None:
+                    flush(k)
                 if len(log) == LOG_BATCH:
                     log_put(codec.encode_bundle(tag, log))
                     log = []
+            flush(ticks - 1)
         finally:
             if log:
                 log_put(codec.encode_bundle(tag, log))

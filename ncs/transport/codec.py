@@ -20,7 +20,7 @@ from ncs.roles.frames import ChannelFrame, ControllerFrame, Delivery, Packet, Pl
 MAGIC = 0x4E  # "N"
 
 # message kinds: one per role frame, then control
-PLANT, SENSOR, CHANNEL, CONTROLLER, STOP, BUNDLE = 1, 2, 3, 4, 8, 9
+PLANT, SENSOR, CHANNEL, CONTROLLER, STOP, BUNDLE, WINDOW = 1, 2, 3, 4, 8, 9, 10
 KIND_OF_ROLE = {"plant": PLANT, "sensor": SENSOR, "channel": CHANNEL, "controller": CONTROLLER}
 
 _HEADER = struct.Struct("<BBIi")  # magic, kind, run tag, tick
@@ -29,6 +29,8 @@ _U16 = struct.Struct("<H")
 _F64 = struct.Struct("<d")
 _SLOT_F64 = struct.Struct("<Hd")
 _ENTRY = struct.Struct("<Hd")  # frame length, wall time at publication
+_PROMISE = struct.Struct("<iH")  # a window's "through" tick, how many per-mode promises follow
+_I32 = struct.Struct("<i")
 
 
 class MalformedMessage(ValueError):
@@ -221,12 +223,32 @@ def encode_bundle(tag: int, entries: list[tuple[bytes, float]]) -> bytes:
     return b"".join(out)
 
 
-def decode_bundle(payload: bytes, kind: int | None = None) -> tuple[int, list[tuple[int, object, float]]]:
-    """(run tag, [(tick, frame, wall time)]) of a bundle; with `kind`, every frame must be of it."""
-    bundle, tag, count = header(payload)
-    if bundle != BUNDLE:
-        raise MalformedMessage(f"kind {bundle} is not a bundle of frames")
+def encode_window(tag: int, entries: list[tuple[bytes, float]], through: int, promise: tuple[int, ...]) -> bytes:
+    """A producer's frames since its last window, and what it promises about the others: every
+    frame of tick <= `through` it did not send is empty, and `promise` (the sensor's, per channel
+    mode; see ncs.roles.promises) reaches further. docs/distributed.md, "Windows"."""
+    out = [_HEADER.pack(MAGIC, WINDOW, tag, len(entries)), _PROMISE.pack(through, len(promise))]
+    out.extend(_I32.pack(p) for p in promise)
+    for message, wall in entries:
+        out.append(_ENTRY.pack(len(message), wall))
+        out.append(message)
+    return b"".join(out)
+
+
+Window = tuple[int, tuple[int, ...]]  # (through, per-mode promise)
+
+
+def decode_frames(payload: bytes, kind: int | None = None) -> tuple[int, list[tuple[int, object, float]], Window | None]:
+    """(run tag, [(tick, frame, wall time)], its window's promise or None) of a bundle or a window;
+    with `kind`, every frame must be of it."""
+    container, tag, count = header(payload)
     r = _Reader(payload, HEADER_SIZE, len(payload))
+    window: Window | None = None
+    if container == WINDOW:
+        through, n = r.take(_PROMISE)
+        window = (through, tuple(r.take(_I32)[0] for _ in range(n)))
+    elif container != BUNDLE:
+        raise MalformedMessage(f"kind {container} is not a bundle or a window of frames")
     entries = []
     for _ in range(count):
         size, wall = r.take(_ENTRY)
@@ -244,4 +266,12 @@ def decode_bundle(payload: bytes, kind: int | None = None) -> tuple[int, list[tu
             raise MalformedMessage(f"a frame of kind {kind_i} in a bundle of kind {kind}")
         entries.append((tick, decode_body(kind_i, payload, start + HEADER_SIZE, r.pos), wall))
     r.end()
+    return tag, entries, window
+
+
+def decode_bundle(payload: bytes, kind: int | None = None) -> tuple[int, list[tuple[int, object, float]]]:
+    """(run tag, [(tick, frame, wall time)]) of a bundle; with `kind`, every frame must be of it."""
+    if header(payload)[0] != BUNDLE:
+        raise MalformedMessage(f"kind {header(payload)[0]} is not a bundle of frames")
+    tag, entries, _ = decode_frames(payload, kind)
     return tag, entries

@@ -251,6 +251,7 @@ class Inbox:
         self._kind = codec.KIND_OF_ROLE[producer]
         self._drops = drops
         self._queue: deque[tuple[int, object, float]] = deque()
+        self.window: codec.Window = (-1, ())  # the producer's latest promise (see codec.encode_window)
 
     def next(self, tick: int) -> object:
         """The producer's frame of `tick`, blocking until it arrives."""
@@ -267,7 +268,32 @@ class Inbox:
             self._drops.stale += 1
 
     def _take(self, payload: bytes) -> None:
-        self._queue.extend(accepted(payload, self._tag, self._drops, self._kind))
+        try:
+            message_kind, message_tag, _ = codec.header(payload)
+            if message_kind != codec.WINDOW or message_tag != self._tag:
+                self._queue.extend(accepted(payload, self._tag, self._drops, self._kind))
+                return
+            _, frames, window = codec.decode_frames(payload, self._kind)
+        except codec.MalformedMessage:
+            self._drops.malformed += 1
+            return
+        self._queue.extend(frames)
+        if window is not None:
+            self.window = window
+
+    @property
+    def queue(self) -> deque[tuple[int, object, float]]:
+        """Frames received and not yet taken, in tick order: (tick, frame, wall time)."""
+        return self._queue
+
+    def poll(self) -> None:
+        """Take every message already here, without waiting."""
+        while (sample := self._sub.try_recv()) is not None:
+            self._take(sample.payload.to_bytes())
+
+    def wait(self) -> None:
+        """Take the next message, blocking until it comes (a STOP raises Stopped)."""
+        self._take(self._recv().payload.to_bytes())
 
     def undeclare(self) -> None:
         self._sub.undeclare()

@@ -1,0 +1,181 @@
+"""What the sensor can promise about its next packets, and the check that it keeps its word.
+
+A conservative parallel simulation runs ahead as far as its lookahead; the 1-tick edges of
+`ncs.roles.dataflow` say little, but the scheme knows more (docs/distributed.md, "Windows"):
+between its packets a channel mode's error evolves, whatever u is, as
+
+    z_{k+1} = e^{lam dt} z_k + ((e^{lam dt} - 1)/lam) (P^-1 w_k)_i,   |(P^-1 w_k)_i| <= M_i
+
+(x and x^ see the same u, and a jump of another mode moves x^ along a vector row_i ignores), so
+from z_k the sensor knows the earliest tick at which |z| could reach J (eq. eq:ets): until then
+it sends nothing on that mode. A mode with a packet in flight sends nothing until the
+acknowledgement (the channel, which knows the delivery tick, turns that into a tick); the
+periodic baseline samples on its schedule. The promise travels sensor -> channel only: the
+controller sees bits and arrival ticks, never |z|.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ncs.errors import RunError
+from ncs.numeric import exact
+from ncs.roles.frames import SensorFrame
+from ncs.roles.sensor import SensorRole, _norm
+from ncs.scheme.design import ChannelMode, Design
+
+BLOCKED = -1  # a mode's promise "nothing until my packet in flight is acknowledged"
+WINDOW_MAX = 1000  # ticks a promise reaches ahead at most: bounds a window's message and the roundoff it rests on
+# slack on the per-tick bound, for roundoff in z = row (x - x^): relative to J, and to the state's size
+SLACK_J = 1e-9
+SLACK_STATE = 1e-11
+
+
+class PromiseBroken(RunError):
+    """A promise a window rests on did not hold: the run stops rather than differ from `ncs sim`."""
+
+
+@dataclass(frozen=True)
+class ModeFlow:
+    """How one channel mode's error can move per tick: |z_{k+1} - e z_k| <= c, |e| = a."""
+
+    slot: int
+    e: complex | float  # e^{lam dt}, a float for a real mode
+    a: float  # |e^{lam dt}| = e^{Re(lam) dt}
+    log_a: float  # Re(lam) dt
+    c: float  # bound on the disturbance's (and a declared model error's) share of one tick
+    J: float
+    period: int  # the periodic baseline's sampling period in ticks; 0: event-triggered
+    row_norm: float  # sum |row_i|: scales the roundoff slack with the state
+
+
+def _mode_disturbance(design: Design, cm: ChannelMode) -> float:
+    """The largest |(P^-1 w)_i| the run's disturbance can produce: M_true (never the design's M,
+    which disturbance_bound = "paper" makes smaller), or the actual row product of a constant w."""
+    d = design.scenario.plant.disturbance
+    if d.kind == "none" or d.bound == 0:
+        return 0.0
+    if d.kind == "constant" and d.value is not None:
+        return float(exact.modulus(complex(sum(r * v for r, v in zip(cm.row, d.value)))))
+    return cm.M_true
+
+
+def windows_off_reason(design: Design) -> str | None:
+    """Why the sensor promises nothing beyond its last tick (None: it can)."""
+    sc = design.scenario
+    if not sc.clock.windows:
+        return "clock.windows = false"
+    if sc.plant.kind == "fmu" and (sc.plant.fmu is None or sc.plant.fmu.model_error_bound is None):
+        return ("an FMU is not the linear model the promises rest on; declare plant.fmu.model_error_bound "
+                "to run in windows (checked every tick)")
+    return None
+
+
+def flows(design: Design) -> tuple[ModeFlow, ...]:
+    """Each channel mode's one-tick flow, its disturbance bound plus any declared model error."""
+    sc = design.scenario
+    fmu = sc.plant.fmu
+    model_error = fmu.model_error_bound if sc.plant.kind == "fmu" and fmu is not None else None
+    dt = design.dt
+    out = []
+    for cm in design.channel_modes:
+        lam = cm.eigenvalue
+        e: complex | float = exact.cexp(lam * dt) if cm.is_complex else exact.exp(cm.A * dt)
+        g = (exact.modulus((e - 1) / lam) if cm.is_complex else abs((e.real - 1) / cm.A)) if lam != 0 else dt
+        c = g * _mode_disturbance(design, cm) * (1 + SLACK_J) + (model_error or 0.0)
+        out.append(ModeFlow(cm.slot, e, exact.exp(cm.A * dt), cm.A * dt, c, cm.J, cm.period,
+                            sum(abs(r) for r in cm.row)))
+    return tuple(out)
+
+
+def quiet_ticks(r: float, f: ModeFlow, slack: float) -> int:
+    """How many ticks after one with |z| = r certainly keep |z| < J, at most WINDOW_MAX.
+
+    After j ticks |z| <= a^j r + c (a^j - 1)/(a - 1) (c j if a = 1), c here with the roundoff
+    slack; the earliest j at which that bound reaches J is a logarithm. Rounded down and taken
+    against J less a relative margin, so the answer errs early, never late."""
+    c = f.c + slack
+    target = f.J * (1 - SLACK_J)
+    if r >= target:
+        return 0
+    if f.log_a == 0:
+        j = (target - r) / c if c > 0 else float(WINDOW_MAX)
+    elif f.log_a > 0:
+        q = c / (f.a - 1)
+        j = exact.log((target + q) / (r + q)) / f.log_a
+    else:  # a stable mode: the bound tends to c / (1 - a) from r
+        limit = c / (1 - f.a)
+        if limit < target:
+            return WINDOW_MAX
+        j = exact.log((limit - target) / (limit - r)) / f.log_a
+    return max(0, math.ceil(j) - 1) if j < WINDOW_MAX + 1 else WINDOW_MAX
+
+
+class SensorPromises:
+    """The sensor's promises to the channel, made after its last tick, and their check every tick.
+
+    `promise(tick)`: per channel mode, the last tick through which it sends nothing (BLOCKED:
+    until its packet in flight is acknowledged). `check(tick, frame)`: a packet at a tick some
+    promise covered, or a one-tick move of z beyond the bound the promises rest on, fails the
+    run naming both."""
+
+    def __init__(self, design: Design, sensor: SensorRole) -> None:
+        self._sensor = sensor
+        self._flows = flows(design)
+        self._ticks = design.scenario.ticks
+        self._committed = [-1] * len(self._flows)  # the latest tick each mode promised to keep quiet through
+        self._since = [-1] * len(self._flows)  # the tick that promise was made at
+        self._declared = design.scenario.plant.kind == "fmu"
+        self._z_prev: list[complex] = []
+
+    def _slack(self) -> float:
+        s = self._sensor
+        scale = max(map(abs, s.state), default=0.0) + max(map(abs, s.estimate), default=0.0)
+        return SLACK_STATE * scale
+
+    def promise(self, tick: int) -> tuple[int, ...]:
+        out = []
+        slack_state = self._slack()
+        for f, z, in_flight in zip(self._flows, self._sensor.errors, self._sensor.in_flight):
+            if f.period:
+                quiet = (tick // f.period + 1) * f.period - 1
+            elif in_flight:
+                out.append(BLOCKED)
+                continue
+            else:
+                quiet = tick + quiet_ticks(_norm(z), f, SLACK_J * f.J + slack_state * f.row_norm)
+            quiet = min(quiet, self._ticks - 1)
+            if quiet > self._committed[f.slot]:
+                self._committed[f.slot], self._since[f.slot] = quiet, tick
+            out.append(self._committed[f.slot])
+        return tuple(out)
+
+    def check(self, tick: int, frame: SensorFrame) -> None:
+        for p in frame.packets:
+            if tick <= self._committed[p.slot]:
+                raise PromiseBroken(
+                    f"sensor: the promise of tick {self._since[p.slot]} 'no packet on channel mode {p.slot} "
+                    f"through tick {self._committed[p.slot]}' is broken at tick {tick}: the mode triggered "
+                    f"(|z| reached J = {self._flows[p.slot].J:.6g}) earlier than its per-tick bound allows; "
+                    + self._advice())
+        z = self._sensor.errors
+        if self._z_prev:
+            acked = {s for s, _ in frame.z_post}
+            slack_state = self._slack()
+            for f, z0, z1 in zip(self._flows, self._z_prev, z):
+                if f.period or f.slot in acked:
+                    continue  # a sample, or a reception: z jumps there by design
+                moved = _norm(z1 - f.e * z0)
+                allowed = f.c + SLACK_J * f.J + slack_state * f.row_norm
+                if moved > allowed:
+                    raise PromiseBroken(
+                        f"sensor: the promises on channel mode {f.slot} rest on |z_(k+1) - e^(lambda dt) z_k| <= "
+                        f"{allowed:.6g} per tick, broken at tick {tick} (moved {moved:.6g}); " + self._advice())
+        self._z_prev = list(z)
+
+    def _advice(self) -> str:
+        if self._declared:
+            return ("the FMU moves z further than plant.fmu.model_error_bound declares: raise the bound, or "
+                    "remove it to run without windows")
+        return "the plant or its disturbance left the bound |w_j| <= M; set clock.windows = false to run without windows"
