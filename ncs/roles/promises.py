@@ -49,6 +49,11 @@ class ModeFlow:
     period: int  # the periodic baseline's sampling period in ticks; 0: event-triggered
     row_norm: float  # sum |row_i|: scales the roundoff slack with the state
 
+    @property
+    def fast_allowed(self) -> float:
+        """The per-tick bound with the slack relative to J (the state's share comes on top)."""
+        return self.c + SLACK_J * self.J
+
 
 def _mode_disturbance(design: Design, cm: ChannelMode) -> float:
     """The largest |(P^-1 w)_i| the run's disturbance can produce: M_true (never the design's M,
@@ -161,18 +166,19 @@ class SensorPromises:
                     + self._advice())
         z = self._sensor.errors
         if self._z_prev:
-            acked = {s for s, _ in frame.z_post}
-            slack_state = self._slack()
+            acked = [s for s, _ in frame.z_post] if frame.z_post else ()
             for f, z0, z1 in zip(self._flows, self._z_prev, z):
                 if f.period or f.slot in acked:
                     continue  # a sample, or a reception: z jumps there by design
                 moved = _norm(z1 - f.e * z0)
-                allowed = f.c + SLACK_J * f.J + slack_state * f.row_norm
+                if moved <= f.fast_allowed:
+                    continue  # well inside the bound: no need to size the roundoff slack
+                allowed = f.fast_allowed + self._slack() * f.row_norm
                 if moved > allowed:
                     raise PromiseBroken(
                         f"sensor: the promises on channel mode {f.slot} rest on |z_(k+1) - e^(lambda dt) z_k| <= "
                         f"{allowed:.6g} per tick, broken at tick {tick} (moved {moved:.6g}); " + self._advice())
-        self._z_prev = list(z)
+        self._z_prev = z
 
     def _advice(self) -> str:
         if self._declared:

@@ -1,0 +1,124 @@
+"""`ncs up` in windows: the promises it rests on hold, its trace is `ncs sim`'s, and a broken one fails loudly."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from ncs import scenario
+from ncs.plants.model import design_for
+from ncs.roles.dataflow import INPUTS, ORDER
+from ncs.roles.promises import BLOCKED, SensorPromises, windows_off_reason
+from ncs.roles.sensor import SensorRole
+from ncs.runtime.local import simulate
+from ncs.runtime.roster import make_role
+
+from support import SCENARIOS, leftovers, new_run_id, started, up_args, wait_for
+
+LINEAR = sorted(p.name for p in SCENARIOS.glob("*.toml") if not p.name.startswith("fmu-"))
+DELAYS = ["uniform", "max"]
+DISTURBANCES = ["uniform", "worst"]
+
+
+def _sets(seed: int, delay: str, disturbance: str, duration: float) -> list[str]:
+    return [f"duration={duration}", f"seed={seed}", f'channel.delay="{delay}"',
+            f'plant.disturbance.kind="{disturbance}"']
+
+
+def _promised_ticks(name: str, sets: list[str]) -> list[int]:
+    """Run the roles in this process as `ncs sim` does, with the sensor's promises made after
+    every tick and checked on every later one; how far ahead each promise reached."""
+    sc, _ = scenario.load(SCENARIOS / name, sets)
+    design = design_for(sc)
+    roles = {n: make_role(n, design) for n in ORDER}
+    sensor = roles["sensor"]
+    assert isinstance(sensor, SensorRole)
+    promises = SensorPromises(design, sensor)
+    last: dict[str, object] = {}
+    ahead = []
+    for k in range(sc.ticks):
+        for n in ORDER:
+            last[n] = roles[n].step(k, {src: None if k < lag else last[src] for src, lag in INPUTS[n].items()})
+        promises.check(k, last["sensor"])  # type: ignore[arg-type]  # the sensor's frame
+        free = [q for q in promises.promise(k) if q != BLOCKED]
+        ahead.append(min(free) - k if free else 0)
+    return ahead
+
+
+@pytest.mark.parametrize("disturbance", DISTURBANCES)
+@pytest.mark.parametrize("delay", DELAYS)
+@pytest.mark.parametrize("name", LINEAR)
+def test_every_promise_holds_on_every_shipped_scenario(name: str, delay: str, disturbance: str) -> None:
+    for seed in (1, 2, 3):
+        ahead = _promised_ticks(name, _sets(seed, delay, disturbance, 2.0))
+        assert max(ahead) > 2  # the trigger promises more than the 2 ticks of the edges' lookaheads
+
+
+def test_a_constant_disturbance_promises_from_its_own_vector() -> None:
+    sets = ["duration=2", 'plant.disturbance.kind="constant"']
+    from_bound = _promised_ticks("pendulum.toml", sets)
+    from_vector = _promised_ticks("pendulum.toml", [*sets, "plant.disturbance.value=[0, 0, 0, 0.01]"])
+    assert sum(from_vector) > sum(from_bound)
+
+
+def test_fmu_plants_run_without_windows_unless_a_bound_is_declared() -> None:
+    fmu, _ = scenario.load(SCENARIOS / "fmu-pendulum.toml")
+    assert "model_error_bound" in (windows_off_reason(design_for(fmu)) or "")
+    declared, _ = scenario.load(SCENARIOS / "fmu-pendulum.toml", ["plant.fmu.model_error_bound=1e-3"])
+    assert windows_off_reason(design_for(declared)) is None
+
+
+def _up(name: str, sets: list[str], timeout: float = 90) -> tuple[int, str, str]:
+    run_id = new_run_id("win")
+    args = up_args(run_id, "--json", *[a for s in sets for a in ("--set", s)], scenario=SCENARIOS / name)
+    with started(args) as proc:
+        out, err = proc.communicate(timeout=timeout)
+    assert wait_for(lambda: not leftovers(run_id), 2.0), leftovers(run_id)
+    return proc.returncode, out, err
+
+
+def _assert_up_equals_sim(name: str, sets: list[str]) -> None:
+    sc, _ = scenario.load(SCENARIOS / name, sets)
+    expected = simulate(design_for(sc)).summary
+    code, out, err = _up(name, sets)
+    assert code in (0, 3), err  # 3: a guarantee broke, in both runs alike (compared below)
+    got = json.loads(out)
+    assert (got["digest"], got["packets"], got["checks"]) == (expected["digest"], expected["packets"], expected["checks"])
+
+
+# one seed and one combination of delay and disturbance per scenario, turn about; the whole matrix below
+SAMPLE = [(name, 1 + i % 3, DELAYS[i % 2], DISTURBANCES[(i // 2) % 2]) for i, name in enumerate(LINEAR)]
+
+
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize(("name", "seed", "delay", "disturbance"), SAMPLE)
+def test_up_in_windows_prints_the_digest_of_sim(name: str, seed: int, delay: str, disturbance: str) -> None:
+    _assert_up_equals_sim(name, _sets(seed, delay, disturbance, 3.0))
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize("disturbance", DISTURBANCES)
+@pytest.mark.parametrize("delay", DELAYS)
+@pytest.mark.parametrize("seed", [1, 2, 3])
+@pytest.mark.parametrize("name", LINEAR)
+def test_up_in_windows_prints_the_digest_of_sim_everywhere(name: str, seed: int, delay: str, disturbance: str) -> None:
+    _assert_up_equals_sim(name, _sets(seed, delay, disturbance, 3.0))
+
+
+@pytest.mark.timeout(120)
+def test_the_fmu_pendulum_without_windows_prints_the_digest_of_sim() -> None:
+    _assert_up_equals_sim("fmu-pendulum.toml", ["duration=3"])
+
+
+@pytest.mark.timeout(120)
+def test_an_fmu_beyond_its_declared_bound_fails_the_run_naming_the_promise_and_tick() -> None:
+    # no disturbance: each tick's move of z beyond e^(lambda dt) z is the nonlinear model's alone,
+    # far above 1e-12 (the linearization alone differs from the FMU in the fourth digit)
+    code, _, err = _up("fmu-pendulum.toml", ["duration=3", "plant.fmu.model_error_bound=1e-12",
+                                             'plant.disturbance.kind="none"'])
+    assert code == 1, err
+    assert "promises on channel mode 0" in err and "broken at tick" in err, err
+    assert "plant.fmu.model_error_bound" in err, err
+
