@@ -1,11 +1,15 @@
-"""Benchmark: ticks/s of `ncs up` and of `ncs sim` on one scenario, their ratio, and Zenoh's hop latency.
+"""Benchmark: ticks/s of `ncs up` (2-tick bundles and windows) and of `ncs sim` on one scenario,
+their ratios, and Zenoh's hop latency.
 
-Everything is measured in this one invocation, on this machine, so the ratio compares like with
-like. `ncs up` is timed from "go" to the recorder's summary (start-up reported apart); `ncs sim`
-is timed around `simulate`. The hop latency is half the round trip of a small message between
-this process (the router, as in a run) and one client process, with the run's Zenoh settings.
+Everything is measured in this one invocation, on this machine, so the ratios compare like with
+like; the runs alternate (sim, up without windows, up in windows) so load on a shared machine
+falls on all three alike. Without windows is `--set clock.windows=false`. `ncs up` is timed
+from "go" to the recorder's summary (start-up reported apart), `--record` writing its MCAP file
+(to a temporary directory); `ncs sim` is timed around `simulate`. The hop latency is half the
+round trip of a small message between this process (the router, as in a run) and one client
+process, with the run's Zenoh settings.
 
-    python tools/bench_up.py [--scenario scenarios/pendulum.toml] [--duration 50] [--repeat 3]
+    python tools/bench_up.py [--scenario scenarios/pendulum.toml] [--duration 50] [--repeat 3] [--record]
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ import os
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -102,31 +107,40 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=50.0, help="simulated seconds per run")
     parser.add_argument("--repeat", type=int, default=3, help="runs of each; the median is reported")
     parser.add_argument("--hops", type=int, default=5000, help="round trips for the latency probe")
+    parser.add_argument("--record", action="store_true", help="ncs up writes its MCAP recording")
     parser.add_argument("--echo", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.echo:
         echo(args.echo)
         return
     sets = [f"duration={args.duration}"]
-    sims, ups, walls, cpus = [], [], [], []
+    up_sets = sets
+    if args.record:
+        up_sets = [*sets, f'record.mcap="{tempfile.mkdtemp(prefix="ncs-bench-")}/{{stamp}}.mcap"']
+    variants = {"bundles": [*up_sets, "clock.windows=false"], "windows": up_sets}
+    sims: list[float] = []
+    runs: dict[str, list[tuple[float, float, dict[str, float]]]] = {v: [] for v in variants}
     for _ in range(args.repeat):
         sims.append(bench_sim(args.scenario, sets))
-        rate, wall, cpu = bench_up(args.scenario, sets)
-        ups.append(rate)
-        walls.append(wall)
-        cpus.append(cpu)
-    sim, up = statistics.median(sims), statistics.median(ups)
+        for variant, variant_sets in variants.items():
+            runs[variant].append(bench_up(args.scenario, variant_sets))
+    sim = statistics.median(sims)
     hop_median, hop_p99 = bench_hop(args.hops)
     ticks = scenario_mod.load(args.scenario, sets)[0].ticks
     print(f"scenario {Path(args.scenario).name}, {ticks} ticks, {args.repeat} runs each (median), {os.cpu_count()} CPUs")
-    print(f"ncs sim: {sim:10,.0f} ticks/s   (runs: {', '.join(f'{v:,.0f}' for v in sims)})")
-    print(f"ncs up:  {up:10,.0f} ticks/s   (runs: {', '.join(f'{v:,.0f}' for v in ups)}; "
-          f"whole command {statistics.median(walls):.2f} s with start-up)")
-    totals = [sum(c.values()) for c in cpus]
-    print(f"ncs up CPU per tick, all processes, go to done: {statistics.median(totals):.0f} µs   "
-          f"(runs: {', '.join(f'{v:.0f}' for v in totals)}; by process: "
-          + ", ".join(f"{p} {statistics.median(c[p] for c in cpus):.0f}" for p in cpus[0]) + ")")
-    print(f"ratio up/sim: {up / sim:.3f}")
+    print(f"ncs sim:            {sim:10,.0f} ticks/s   (runs: {', '.join(f'{v:,.0f}' for v in sims)})")
+    ups = {}
+    for variant, results in runs.items():
+        rates = [r for r, _, _ in results]
+        ups[variant] = statistics.median(rates)
+        cpus = [c for _, _, c in results]
+        totals = [sum(c.values()) for c in cpus]
+        print(f"ncs up, {variant:8}:  {ups[variant]:10,.0f} ticks/s   (runs: {', '.join(f'{v:,.0f}' for v in rates)}; "
+              f"whole command {statistics.median(w for _, w, _ in results):.2f} s with start-up)")
+        print(f"    CPU per tick, go to done: {statistics.median(totals):.0f} µs over all processes; by process: "
+              + ", ".join(f"{p} {statistics.median(c[p] for c in cpus):.0f}" for p in cpus[0]))
+    print(f"ratio up/sim: bundles {ups['bundles'] / sim:.3f}, windows {ups['windows'] / sim:.3f}; "
+          f"windows/bundles {ups['windows'] / ups['bundles']:.2f}")
     print(f"Zenoh one hop (router <-> client process, half a round trip): median {hop_median:.0f} µs, "
           f"p99 {hop_p99:.0f} µs")
 
