@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 from collections.abc import Callable
 from typing import Any
@@ -37,6 +38,23 @@ def _waiting_for(role: str, command: str, endpoints: list[str]) -> None:
     click.echo(f"ncs up: waiting for {role}; on its host run: {command}  (router at {', '.join(endpoints)})", err=True)
 
 
+def _secret(secret_file: str | None, create: bool) -> bytes | None:
+    """The run's secret from --secret-file (created 0600 with a new secret if `create` and missing)
+    or else from NCS_RUN_SECRET, which is then taken out of this process's environment (the
+    children it starts do not need it); None if neither."""
+    from ncs.transport import zenoh as zt
+
+    from_env = os.environ.pop(zt.SECRET_ENV, None)
+    try:
+        if secret_file is not None:
+            if create and not os.path.exists(secret_file):
+                zt.write_secret_file(secret_file, zt.new_secret())
+            return zt.read_secret_file(secret_file)
+        return zt.secret_from_hex(from_env, zt.SECRET_ENV) if from_env is not None else None
+    except (zt.TransportError, OSError) as exc:
+        fail(str(exc))
+
+
 def format_up(summary: dict[str, Any]) -> str:
     """`ncs sim`'s summary, then what only a distributed run has: real-time figures, transport."""
     from ncs.record.report import Check, format_check, format_summary
@@ -67,9 +85,13 @@ def format_up(summary: dict[str, Any]) -> str:
               help="Seconds without progress before the run is called stalled.")
 @click.option("--join-timeout", default=10.0, show_default=True, metavar="S",
               help="Seconds for every role to be ready.")
+@click.option("--secret-file", metavar="PATH", default=None,
+              help="The run's secret (hex, mode 0600), created if missing; copy it to the hosts of --remote "
+                   "roles. Default: NCS_RUN_SECRET, else a new secret the spawned roles get privately.")
 @options.allow_violations
 def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: str | None, listen: tuple[str, ...],
-       remote: tuple[str, ...], stall_timeout: float, join_timeout: float, allow_violations: bool) -> None:
+       remote: tuple[str, ...], stall_timeout: float, join_timeout: float, secret_file: str | None,
+       allow_violations: bool) -> None:
     """Run every role as its own process over Zenoh and print the summary (as `ncs sim` does)."""
     import dataclasses
     import json
@@ -79,9 +101,15 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
     from ncs.record.report import broken_guarantees
     from ncs.runtime.launcher import LaunchOptions, launch
     from ncs.scheme import design
+    from ncs.transport import zenoh as zt
 
+    secret = _secret(secret_file, create=True)
+    if remote and secret is None:
+        fail("--remote: the remote roles need the run's secret: add --secret-file PATH (created if missing; "
+             "copy it to their hosts) or set NCS_RUN_SECRET (hex) on every host")
+    hint = f"--secret-file {secret_file}" if secret_file else f"(with {zt.SECRET_ENV} as set here)"
     launch_options = LaunchOptions(scenario_file, overrides, run_id, listen, remote, stall_timeout, join_timeout,
-                                   _progress(), _started, _waiting_for)
+                                   _progress(), _started, _waiting_for, secret, hint)
     try:
         with reported(scenario_file):
             sc, _ = scenario.load(scenario_file, list(overrides))
@@ -115,9 +143,12 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
               help="Own endpoint for direct links from other roles (makes this role a Zenoh peer).")
 @click.option("--peer", "peers", multiple=True, metavar="ENDPOINT",
               help="Another role's --listen endpoint to link to directly (needs --listen).")
+@click.option("--secret-file", metavar="PATH", default=None,
+              help="The run's secret (a 0600 file, as `ncs up --secret-file` wrote it). Default: NCS_RUN_SECRET.")
 @click.option("--managed", is_flag=True, hidden=True)
 def role(name: str, scenario_file: str, overrides: tuple[str, ...], run_id: str | None, connect: tuple[str, ...],
-         join_timeout: float, listen: tuple[str, ...], peers: tuple[str, ...], managed: bool) -> None:
+         join_timeout: float, listen: tuple[str, ...], peers: tuple[str, ...], secret_file: str | None,
+         managed: bool) -> None:
     """Run one role of a distributed run in this process (the others may be on other hosts)."""
     from ncs import scenario
     from ncs.plants.model import design_for, linear_model_elsewhere
@@ -128,10 +159,15 @@ def role(name: str, scenario_file: str, overrides: tuple[str, ...], run_id: str 
         fail("--run-id is required: use the one `ncs up` printed")
     if peers and not listen:
         fail("--peer needs --listen: a Zenoh peer without a listener is not heard by the others")
+    secret = _secret(secret_file, create=False)
+    if secret is None:
+        fail("the run's secret is missing: set NCS_RUN_SECRET (hex) or give --secret-file PATH, "
+             "the secret of the run's `ncs up`")
     with reported(scenario_file):
         sc, text = scenario.load(scenario_file, list(overrides))
         # the rules that need the modes, checked before joining the run; only the plant's process
         # loads an FMU plant's binary (ncs.plants.model)
         design = design_for(sc) if name == "plant" else design_mod.build(sc, linear_model_elsewhere(sc, check=False))
-        code = run_node(name, design, text, NodeOptions(str(run_id), connect, managed, join_timeout, listen, peers))
+        code = run_node(name, design, text, NodeOptions(str(run_id), connect, managed, join_timeout, listen, peers,
+                                                                 secret))
     sys.exit(code)

@@ -9,7 +9,9 @@ case stops every node it started: a STOP message first, then SIGTERM, then SIGKI
 
 from __future__ import annotations
 
+import os
 import secrets
+import shutil
 import signal
 import subprocess
 import sys
@@ -17,6 +19,7 @@ import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import IO, Any
 
 from ncs.errors import RunError
@@ -31,6 +34,10 @@ POLL = 0.02  # s between two looks at heartbeats, exits and liveliness
 STOP_GRACE = 1.0  # s a node has to leave after STOP before SIGTERM, and again before SIGKILL
 REALTIME_LEAD = 0.3  # s between "go" and t0, so that every node starts tick 0 on time
 SILENT = 3 * HEARTBEAT + 0.5  # s without a status before a node is called hung: three heartbeats missed, and slack
+# s a node whose liveliness token went may still be heard from: liveliness carries no seal, so an
+# intruder can make a token seem to go; a node that still sends sealed heartbeats has not left
+LEFT = 2 * HEARTBEAT + 0.3
+TEMP_PREFIX = "ncs-"  # the launcher's temporary folder: ncs-<launcher pid>-<random>
 
 
 class LaunchError(RunError):
@@ -50,6 +57,8 @@ class LaunchOptions:
     on_start: Callable[[str, list[str]], None] | None = None  # (run id, router endpoints), at "go"
     # (role, the command that starts it on its host, router endpoints), before waiting for a remote role
     on_remote: Callable[[str, str, list[str]], None] | None = None
+    secret: bytes | None = field(default=None, repr=False)  # the run's secret (zt.Auth); a new one if None
+    secret_hint: str = ""  # how a remote role is given the secret, for the command on_remote shows
 
 
 @dataclass
@@ -64,6 +73,7 @@ class _Peer:
     ready: bool = False
     done: bool = False
     alive: bool = False
+    left: float = 0.0  # monotonic time its liveliness token went, until a status proves it still here
 
     def stderr_tail(self, lines: int = 12) -> str:
         if self.stderr is None:
@@ -90,16 +100,20 @@ class Launcher:
         if unknown:
             raise LaunchError(f"--remote {', '.join(sorted(unknown))}: not a role; the roles are {', '.join(ROLES)}")
         self.peers = {role: _Peer(role) for role in ROLES}
+        self.secret = options.secret or zt.new_secret()
+        self.drops = zt.Drops()
+        remove_stale_folders()
         # local links are Unix sockets: the kernel's path per message is much shorter than
         # TCP's over loopback (pendulum, 5 runs each: 3,305 -> 3,506 ticks/s)
-        self._sockets = tempfile.TemporaryDirectory(prefix="ncs-")
+        self._sockets = tempfile.TemporaryDirectory(prefix=f"{TEMP_PREFIX}{os.getpid()}-")
         self.mesh = {role: f"unixsock-stream/{self._sockets.name}/{role}.sock"
                      for role in ROLES if role not in options.remote}
 
     def run(self) -> LaunchResult:
         what = f"ncs up: cannot open the run's router on {', '.join(self.endpoints)}"
         try:
-            with zt.run_session(zt.config("router", self.endpoints, []), what) as link:
+            auth = zt.Auth(self.secret, self.run_id, zt.LAUNCHER)
+            with zt.run_session(zt.config("router", self.endpoints, []), what, auth) as link:
                 self._declare_all(link)
                 try:
                     for role in ROLES:
@@ -129,7 +143,10 @@ class Launcher:
             "run_id": self.run_id, "router": self.endpoints, "wall_s": elapsed,
             "ticks_per_s": self.scenario.ticks / elapsed if elapsed > 0 else None,
             "cpu_s": cpu_s,  # CPU seconds of each process from go to done (remote roles: their host's)
-            "drops": {p.role: p.status.get("drops", {}) for p in self.peers.values()},
+            "drops": {**{p.role: p.status.get("drops", {}) for p in self.peers.values()},
+                      zt.LAUNCHER: self.drops.as_dict()},
+            "drops_by_key": {**{p.role: p.status.get("drops_by_key", {}) for p in self.peers.values()},
+                             zt.LAUNCHER: self.drops.by_key},
         }
         return LaunchResult(summary, self.run_id)
 
@@ -139,7 +156,7 @@ class Launcher:
         import zenoh
 
         run = self.run_id
-        self._status = link.fifo(zt.key(run, "*", "status"))
+        self._status = link.fifo(zt.key(run, "*", "status"), self.drops)
         self._alive = link.declare(link.session.liveliness().declare_subscriber(
             zt.key(run, "*", "alive"), zenoh.handlers.FifoChannel(256), history=True))
         self._ctl = link.publisher(zt.ctl_key(run))
@@ -149,7 +166,8 @@ class Launcher:
 
     def node_command(self, role: str, endpoint: str) -> list[str]:
         """The command line of one node of this run (also what a remote host types, minus --managed)."""
-        command = [sys.executable, "-m", "ncs", "role", role, self.options.scenario_file,
+        # -P: the current directory cannot shadow the installed package (a folder ./ncs would run as every role)
+        command = [sys.executable, "-P", "-m", "ncs", "role", role, self.options.scenario_file,
                    "--connect", endpoint, "--run-id", self.run_id]
         for assignment in self.options.overrides:
             command += ["--set", assignment]
@@ -173,7 +191,10 @@ class Launcher:
         # same process group as the launcher (a test or a shell can end the whole run at once);
         # --managed makes the node ignore Ctrl-C, which the launcher handles for everyone
         command = self.node_command(role, self.endpoints[0]) + self.mesh_args(role) + ["--managed"]
-        peer.process = subprocess.Popen(command,
+        # the secret through the environment: /proc/<pid>/environ is readable by its owner only,
+        # a command line by everyone
+        env = dict(os.environ, **{zt.SECRET_ENV: self.secret.hex()})
+        peer.process = subprocess.Popen(command, env=env,
                                         stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                                         stderr=peer.stderr)
 
@@ -181,8 +202,8 @@ class Launcher:
         if self.options.on_remote is None:
             return
         for role in self.options.remote:
-            command = " ".join(self.node_command(role, "tcp/<THIS-HOST>:<PORT>")[3:])  # after "python -m ncs"
-            self.options.on_remote(role, f"ncs {command}", self.endpoints)
+            command = " ".join(self.node_command(role, "tcp/<THIS-HOST>:<PORT>")[4:])  # after "python -P -m ncs"
+            self.options.on_remote(role, f"ncs {command} {self.options.secret_hint}".strip(), self.endpoints)
 
     # ---- watching -------------------------------------------------------------------------------
 
@@ -191,12 +212,12 @@ class Launcher:
         import zenoh
 
         now = time.monotonic()
-        while (sample := self._status.try_recv()) is not None:
-            data = zt.read_json(sample)
-            peer = self.peers.get(str(data.get("role"))) if data else None
+        while (message := self._status.try_recv()) is not None:
+            data = zt.read_json(message, self.drops)
+            peer = self.peers.get(message.role)  # the member its key names and its seal proves, never a body's word
             if peer is None or data is None:
                 continue
-            peer.status, peer.heard = data, now
+            peer.status, peer.heard, peer.left = data, now, 0.0
             peer.ready = peer.ready or bool(data.get("ready"))
             peer.done = data.get("state") == "done"
             if data.get("state") == "error":
@@ -208,8 +229,10 @@ class Launcher:
             if sample.kind == zenoh.SampleKind.PUT:
                 peer.alive = True
             elif not peer.done:
-                self._fail(peer, f"role {peer.role} left the run (its liveliness token is gone)")
+                peer.left = now
         for peer in self.peers.values():
+            if peer.left and not peer.done and now - peer.left > LEFT:
+                self._fail(peer, f"role {peer.role} left the run (its liveliness token is gone, and so are its heartbeats)")
             if peer.process is not None and peer.process.poll() is not None and not peer.done:
                 self._fail(peer, f"role {peer.role} died ({_exit_reason(peer.process.returncode)})")
 
@@ -226,15 +249,25 @@ class Launcher:
         while not all(p.ready for p in self.peers.values()):
             self._drain()
             if time.monotonic() > deadline:
-                missing = [p.role for p in self.peers.values() if not p.ready]
-                raise LaunchError(f"ncs up: {', '.join(missing)} not ready within {self.options.join_timeout:g} s "
-                                  f"(router at {', '.join(self.endpoints)})")
+                raise LaunchError(self._not_ready_report())
             time.sleep(POLL)
         expected = scenario_hash(self.scenario)
         for peer in self.peers.values():
             if peer.status.get("scenario") != expected:
                 raise LaunchError(f"role {peer.role} runs another scenario (hash {peer.status.get('scenario')}, "
                                   f"expected {expected}): give every host the same file and --set options")
+
+    def _not_ready_report(self) -> str:
+        """Who held up the start, and how far each got: never heard of, or joined but not ready."""
+        never = [p.role for p in self.peers.values() if not p.ready and not p.heard and not p.alive]
+        joined = [p.role for p in self.peers.values() if not p.ready and (p.heard or p.alive)]
+        parts = []
+        if joined:
+            parts.append(f"{', '.join(joined)} joined but not ready")
+        if never:
+            parts.append(f"{', '.join(never)} never joined")
+        return (f"ncs up: {'; '.join(parts)} within {self.options.join_timeout:g} s "
+                f"(router at {', '.join(self.endpoints)})")
 
     def _watch(self, started: float) -> dict[str, Any]:
         ticks = self.scenario.ticks
@@ -324,6 +357,21 @@ class Launcher:
             if code != 0:
                 raise LaunchError(f"role {peer.role} reported done but then ended with {_exit_reason(code)}"
                                   f"\n  stderr of {peer.role}:\n{peer.stderr_tail()}")
+
+
+def remove_stale_folders() -> None:
+    """Remove the temporary folders of earlier launchers of this user that are dead (a `kill -9`
+    leaves its folder behind): ncs-<pid>-*, owned by this user, whose pid no longer runs."""
+    for folder in Path(tempfile.gettempdir()).glob(f"{TEMP_PREFIX}*-*"):
+        pid = folder.name[len(TEMP_PREFIX):].split("-", 1)[0]
+        try:
+            if not pid.isdigit() or folder.stat().st_uid != os.getuid() or not folder.is_dir():
+                continue
+            os.kill(int(pid), 0)  # raises if no such process: the folder's launcher is gone
+        except ProcessLookupError:
+            shutil.rmtree(folder, ignore_errors=True)
+        except OSError:  # PermissionError: the pid runs (another user's now); the folder may still be in use
+            continue
 
 
 def neighbours(role: str) -> set[str]:

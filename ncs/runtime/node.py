@@ -21,7 +21,7 @@ import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 from ncs.errors import INTERRUPTED, RunError
@@ -67,6 +67,7 @@ class NodeOptions:
     join_timeout: float = 10.0  # s to wait for the rest of the run at start and for "bye" at the end
     listen: tuple[str, ...] = ()  # own endpoints for direct links (makes the node a Zenoh peer)
     peers: tuple[str, ...] = ()  # other nodes' endpoints to link to directly (see ncs.runtime.launcher, mesh)
+    secret: bytes = field(default=b"", repr=False)  # the run's secret (zt.Auth): never on a command line
 
 
 class Loop(Protocol):
@@ -107,11 +108,12 @@ class Node:
             what += f" or its peers at {', '.join(opts.peers)}"
         # a peer with a listener takes frames straight from its neighbours; a client, through the router
         mode = "peer" if opts.listen else "client"
-        with zt.run_session(zt.config(mode, list(opts.listen), connect), what) as link:
+        auth = zt.Auth(opts.secret, self.run_id, self.name)
+        with zt.run_session(zt.config(mode, list(opts.listen), connect), what, auth) as link:
             self._link = link
             try:
                 self._status = link.publisher(zt.key(self.run_id, self.name, "status"))
-                self._ctl = link.fifo(zt.ctl_key(self.run_id))
+                self._ctl = link.fifo(zt.ctl_key(self.run_id), self.drops)
                 link.token(zt.key(self.run_id, self.name, "alive"))
                 self.loop = self._make_loop(link)
                 with self._watchdog():
@@ -160,17 +162,18 @@ class Node:
     def _send_status(self, **extra: Any) -> None:
         tick, waiting = (self.loop.tick, self.loop.waiting) if self.loop is not None else (-1, None)
         data = {"role": self.name, "state": self.state, "tick": tick, "waiting": waiting,
-                "drops": self.drops.as_dict(), "pid": os.getpid(), **extra}
+                "drops": self.drops.as_dict(), "drops_by_key": self.drops.by_key, "pid": os.getpid(), **extra}
         zt.put_json(self._status, data)
 
     def _poll_ctl(self) -> dict[str, Any] | None:
-        sample = self._ctl.try_recv()
-        if sample is None:
+        message = self._ctl.try_recv()
+        if message is None:
             return None
-        data = zt.read_json(sample)
-        if data is None or data.get("run") != self.run_id:
-            self.drops.malformed += data is None
-            self.drops.foreign += data is not None
+        data = zt.read_json(message, self.drops)
+        if data is None:
+            return None
+        if data.get("run") != self.run_id:
+            self.drops.add("foreign", message.key)
             return None
         if data.get("cmd") == "stop":
             raise zt.Stopped()
@@ -238,7 +241,7 @@ class Node:
                 self.stop_requested.set()
                 self._link.wake(self.tag)
                 return
-            if self.state == "running":
+            if self.state in ("starting", "running"):  # while starting too: the launcher sees who joined
                 self._send_status()
 
 

@@ -8,9 +8,8 @@ scenario asks for one, and in real time adds what the wall clock saw (`ncs.runti
 from __future__ import annotations
 
 from collections import deque
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-from ncs.errors import RunError
 from ncs.record.report import add_realtime, run_summary
 from ncs.roles.dataflow import ORDER
 from ncs.roles.monitor import Monitor
@@ -19,9 +18,6 @@ from ncs.scenario import Scenario
 from ncs.scheme.design import Design
 from ncs.transport import codec
 from ncs.transport import zenoh as zt
-
-if TYPE_CHECKING:
-    import zenoh
 
 NAME = "recorder"
 
@@ -36,7 +32,8 @@ class RecorderLoop:
         self.drops = drops
         self.tick = -1  # last tick completed
         self.waiting: tuple[str, int] | None = None  # (role, tick) whose log the loop is blocked on
-        self._logs = link.fifo(zt.key(run_id, "*", "log"))
+        self._due = dict.fromkeys(ORDER, 0)  # each role's next tick to queue
+        self._logs = link.fifo(zt.key(run_id, "*", "log"), drops)
         link.waker(zt.key(run_id, NAME, "log"))
         for role in ORDER:
             link.token(zt.reads_key(run_id, NAME, role))
@@ -56,11 +53,8 @@ class RecorderLoop:
                         self.waiting = (role, k)
                         self._take_log(recv(), queues)
                 self.waiting = None
-                entries = {role: queue.popleft() for role, queue in queues.items()}
+                entries = {role: queue.popleft() for role, queue in queues.items()}  # each of tick k
                 frames = {role: e[1] for role, e in entries.items()}
-                if any(e[0] != k for e in entries.values()):
-                    raise RunError(f"recorder: log batches out of order at tick {k}: "
-                                   + ", ".join(f"{r} {e[0]}" for r, e in entries.items()))
                 monitor.observe(k, frames)
                 if mcap is not None:
                     mcap.observe(k, frames)
@@ -75,16 +69,19 @@ class RecorderLoop:
             add_realtime(summary, clock.figures(), clock.checks())
         return {"summary": summary}
 
-    def _take_log(self, sample: zenoh.Sample, queues: dict[str, deque[tuple[int, object, float]]]) -> None:
-        entries = zt.accepted(sample.payload.to_bytes(), self.tag, self.drops)
-        if not entries:
-            return
-        role = str(sample.key_expr).split("/")[-2]
-        queue = queues.get(role)
+    def _take_log(self, message: zt.Message, queues: dict[str, deque[tuple[int, object, float]]]) -> None:
+        """A role's log batch into its queue, which holds consecutive ticks from the next one due:
+        a batch that does not continue it is dropped and counted, never fatal (zt.in_sequence)."""
+        entries = zt.accepted(message.body, self.tag, self.drops, message.key)
+        queue = queues.get(message.role)
         if queue is None:
-            self.drops.malformed += 1
+            if entries:
+                self.drops.add("malformed", message.key)  # frames logged under a name that is no role
             return
-        queue.extend(entries)
+        due = self._due[message.role]
+        kept = zt.in_sequence(entries, due, self.drops, message.key)
+        self._due[message.role] = due + len(kept)
+        queue.extend(kept)
 
 
 def open_mcap_recorder(scenario: Scenario, design: Design, text: str) -> Any:

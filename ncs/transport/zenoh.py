@@ -11,20 +11,33 @@ Key space of a run: `ncs/<run_id>/<role>/<topic>` with topics
   status  heartbeats, ready/done/error, the recorder's summary (JSON)
   alive   the role's liveliness token
 and `ncs/<run_id>/launcher/ctl` for go / bye. Other runs' keys are never routed here.
+
+Every message a run sends is sealed (`Auth`): HMAC-SHA256, keyed with a key derived from the
+run's secret, the run id and the sending member, over the key expression, the body and a
+sequence number. A receiver opens it with the key of the member the key expression names, so a
+process without the secret cannot forge a message, replay one, or speak for another member;
+what fails is dropped and counted (`Drops`), never acted on.
 """
 
 from __future__ import annotations
 
+import hmac
+import itertools
 import json
 import os
 import re
 import socket
+import stat
+import struct
+import threading
 from collections import deque
 from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import TYPE_CHECKING, Any, TypeVar
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, NamedTuple, TypeVar
 
 from ncs.errors import RunError
+from ncs.roles.dataflow import ORDER
 from ncs.transport import codec
 
 if TYPE_CHECKING:
@@ -51,6 +64,52 @@ def check_run_id(run_id: str) -> str:
     if not _RUN_ID.fullmatch(run_id):
         raise TransportError(f"run id {run_id!r}: use 1 to 64 letters, digits, '_', '.' or '-'")
     return run_id
+
+
+SECRET_ENV = "NCS_RUN_SECRET"  # the run's secret, hex, as `ncs up` hands it to the roles it starts
+SECRET_SIZE = 32  # bytes of a new run secret
+LAUNCHER = "launcher"
+MEMBERS = (*ORDER, "recorder", LAUNCHER)  # who may sign a run's messages; a seal names one by index
+MAC_SIZE = 16  # bytes of HMAC-SHA256 kept: 128 bits, far beyond what guessing online can reach
+_TRAILER = struct.Struct("<BQ")  # signer (index in MEMBERS), sequence number
+_SEALED = _TRAILER.size + MAC_SIZE
+_MAX_KEYS = 256  # derived keys and replay counters kept; beyond, an intruder's made-up keys are not remembered
+
+
+def new_secret() -> bytes:
+    return os.urandom(SECRET_SIZE)
+
+
+def secret_from_hex(text: str, where: str) -> bytes:
+    """A run secret written as hex (the environment variable, a secret file)."""
+    try:
+        secret = bytes.fromhex(text.strip())
+    except ValueError:
+        raise TransportError(f"{where}: not a run secret (hex digits expected)") from None
+    if len(secret) < 16:
+        raise TransportError(f"{where}: a run secret has at least 16 bytes (32 hex digits), this one {len(secret)}")
+    return secret
+
+
+def read_secret_file(path: str | Path) -> bytes:
+    """The secret in `path`, a file only its owner can read or write (0600), owned by this user."""
+    path = Path(path)
+    try:
+        info = path.stat()
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise TransportError(f"secret file {path}: cannot read it ({exc})") from None
+    if info.st_mode & (stat.S_IRWXG | stat.S_IRWXO) or info.st_uid != os.getuid():
+        raise TransportError(f"secret file {path}: others can read it or it is not yours "
+                             f"(mode {stat.S_IMODE(info.st_mode):o}); make it yours and `chmod 600 {path}`")
+    return secret_from_hex(text, f"secret file {path}")
+
+
+def write_secret_file(path: str | Path, secret: bytes) -> None:
+    """A new secret file, created 0600 (never world-readable, not even for an instant)."""
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    with os.fdopen(fd, "w") as f:
+        f.write(secret.hex() + "\n")
 
 
 def key(run_id: str, role: str, topic: str) -> str:
@@ -118,24 +177,31 @@ class RunSession:
     Wakers are session-local publishers on keys this process blocks on: a STOP put on them
     (`wake`, from a signal handler's thread) ends a blocking receive, which has no timeout."""
 
-    def __init__(self, session: zenoh.Session) -> None:
+    def __init__(self, session: zenoh.Session, auth: Auth | None = None) -> None:
         self.session = session
+        self._auth = auth
         self._declared: list[Any] = []
-        self._wakers: list[zenoh.Publisher] = []
+        self._wakers: list[SealedPublisher] = []
+
+    @property
+    def auth(self) -> Auth:
+        if self._auth is None:
+            raise TransportError("this session was opened without the run's secret: it can neither send nor receive")
+        return self._auth
 
     def declare(self, entity: Entity) -> Entity:
         """Keep `entity` (anything with undeclare()) to undeclare before the session closes."""
         self._declared.append(entity)
         return entity
 
-    def publisher(self, key_expr: str) -> zenoh.Publisher:
-        return self.declare(publisher(self.session, key_expr))
+    def publisher(self, key_expr: str) -> SealedPublisher:
+        return self.declare(SealedPublisher(publisher(self.session, key_expr), key_expr, self.auth))
 
-    def fifo(self, key_expr: str) -> zenoh.Subscriber:
-        return self.declare(fifo_subscriber(self.session, key_expr))
+    def fifo(self, key_expr: str, drops: Drops) -> SealedFifo:
+        return self.declare(SealedFifo(fifo_subscriber(self.session, key_expr), self.auth, drops))
 
     def inbox(self, run_id: str, producer: str, drops: Drops) -> Inbox:
-        return self.declare(Inbox(self.session, run_id, producer, drops))
+        return self.declare(Inbox(self.session, run_id, producer, drops, self.auth))
 
     def token(self, key_expr: str) -> zenoh.LivelinessToken:
         return self.declare(self.session.liveliness().declare_token(key_expr))
@@ -144,7 +210,7 @@ class RunSession:
         import zenoh
 
         pub = self.session.declare_publisher(key_expr, allowed_destination=zenoh.Locality.SESSION_LOCAL)
-        self._wakers.append(self.declare(pub))
+        self._wakers.append(self.declare(SealedPublisher(pub, key_expr, self.auth)))
 
     def wake(self, tag: int) -> None:
         """STOP, with this run's tag, to every receive of this process blocked on a waker's key."""
@@ -166,11 +232,12 @@ class RunSession:
 
 
 @contextmanager
-def run_session(conf: zenoh.Config, what: str) -> Iterator[RunSession]:
+def run_session(conf: zenoh.Config, what: str, auth: Auth | None = None) -> Iterator[RunSession]:
     """A session opened with `conf` (see `config`), closed on the way out whatever happened, after
     undeclaring everything declared on it: a process whose callback subscriber is still declared
-    at interpreter exit hangs (DESIGN.md §6)."""
-    link = RunSession(open_session(conf, what))
+    at interpreter exit hangs (DESIGN.md §6). With `auth`, its publishers seal and its
+    subscribers open every message (a run's sessions); without, only raw declarations."""
+    link = RunSession(open_session(conf, what), auth)
     try:
         yield link
     finally:
@@ -190,17 +257,147 @@ def fifo_subscriber(session: zenoh.Session, key_expr: str) -> zenoh.Subscriber:
     return session.declare_subscriber(key_expr, zenoh.handlers.FifoChannel(FIFO_CAPACITY))
 
 
-def put_json(pub: zenoh.Publisher, data: dict[str, Any]) -> None:
+def put_json(pub: SealedPublisher, data: dict[str, Any]) -> None:
     pub.put(json.dumps(data).encode())
 
 
-def read_json(sample: zenoh.Sample) -> dict[str, Any] | None:
-    """A JSON control/status message, or None if it is not one (counted by the caller)."""
+def read_json(message: Message, drops: Drops) -> dict[str, Any] | None:
+    """A JSON control/status message, or None if it is not one (counted as malformed)."""
     try:
-        data = json.loads(sample.payload.to_bytes())
-    except (ValueError, UnicodeDecodeError):
+        data = json.loads(message.body)
+    except (ValueError, UnicodeDecodeError, RecursionError):
+        data = None
+    if not isinstance(data, dict):
+        drops.add("malformed", message.key)
         return None
-    return data if isinstance(data, dict) else None
+    return data
+
+
+class Auth:
+    """The run's secret as one member (`me`) holds it: seals what it sends, opens what it receives.
+
+    Each member's key is HMAC(secret, run id, member); a message on key expression E is sealed
+    with HMAC(member key, E), over body + (signer, sequence number), truncated to MAC_SIZE. A
+    receiver takes the signer from the seal and accepts the message only if the MAC holds and the
+    signer is the member E names (`ncs/<run>/<member>/…`), or it is a STOP from the launcher or
+    from this very process (the waker of a blocked receive). Sequence numbers only grow per
+    process, so a receiver drops any message not newer than the last one of its (E, signer):
+    a replay, or a copy that came a second way."""
+
+    def __init__(self, secret: bytes, run_id: str, me: str) -> None:
+        if len(secret) < 16:
+            raise TransportError(f"{me}: no secret for run {run_id!r}: set {SECRET_ENV} (hex) or give --secret-file, "
+                                 "with the secret of the run's `ncs up`")
+        self.me = MEMBERS.index(me)
+        self._members = [hmac.digest(secret, f"ncs/{run_id}/{m}".encode(), "sha256") for m in MEMBERS]
+        self._keys: dict[tuple[int, str], bytes] = {}
+        self._last: dict[tuple[int, str], int] = {}
+        self._seq = itertools.count(1)  # next() is atomic: the main and the watchdog thread share it
+
+    def _key(self, signer: int, key_expr: str) -> bytes:
+        derived = self._keys.get((signer, key_expr))
+        if derived is None:
+            derived = hmac.digest(self._members[signer], key_expr.encode(), "sha256")
+            if len(self._keys) < _MAX_KEYS:
+                self._keys[(signer, key_expr)] = derived
+        return derived
+
+    def seal(self, key_expr: str, body: bytes) -> bytes:
+        message = body + _TRAILER.pack(self.me, next(self._seq))
+        return message + hmac.digest(self._key(self.me, key_expr), message, "sha256")[:MAC_SIZE]
+
+    def open(self, key_expr: str, payload: bytes, drops: Drops) -> bytes | None:
+        """The body of a sealed message, or None (counted in `drops` by reason) if it is not one
+        this run's rightful sender made, or not newer than the last one seen."""
+        cut = len(payload) - MAC_SIZE
+        if cut < _TRAILER.size:
+            drops.add("forged", key_expr)
+            return None
+        signer, seq = _TRAILER.unpack_from(payload, cut - _TRAILER.size)
+        if signer >= len(MEMBERS) or not hmac.compare_digest(
+                hmac.digest(self._key(signer, key_expr), memoryview(payload)[:cut], "sha256")[:MAC_SIZE],
+                payload[cut:]):
+            drops.add("forged", key_expr)
+            return None
+        body = payload[:cut - _TRAILER.size]
+        if not self._may_send(signer, key_expr, body):
+            drops.add("forged", key_expr)  # a member speaking for another
+            return None
+        stream = (signer, key_expr)
+        if seq <= self._last.get(stream, 0):
+            drops.add("replayed", key_expr)
+            return None
+        if stream in self._last or len(self._last) < _MAX_KEYS:
+            self._last[stream] = seq
+        return body
+
+    def _may_send(self, signer: int, key_expr: str, body: bytes) -> bool:
+        parts = key_expr.split("/")
+        if len(parts) > 2 and parts[2] == MEMBERS[signer]:
+            return True
+        stop = len(body) == codec.HEADER_SIZE and body[1] == codec.STOP
+        return stop and signer in (self.me, MEMBERS.index(LAUNCHER))
+
+
+class SealedPublisher:
+    """A publisher whose every message is sealed by `Auth` (callers put bare bodies).
+
+    The lock keeps sequence numbers in the order of the puts when two threads share it (a
+    node's main thread and its watchdog both send status)."""
+
+    def __init__(self, pub: zenoh.Publisher, key_expr: str, auth: Auth) -> None:
+        self._pub = pub
+        self._key_expr = key_expr
+        self._auth = auth
+        self._lock = threading.Lock()
+
+    def put(self, body: bytes) -> None:
+        with self._lock:
+            self._pub.put(self._auth.seal(self._key_expr, body))
+
+    def undeclare(self) -> None:
+        self._pub.undeclare()
+
+
+class Message(NamedTuple):
+    """An opened message: its key expression, the member it names, its body."""
+
+    key: str
+    role: str
+    body: bytes
+
+
+class SealedFifo:
+    """A FIFO subscriber that hands on only messages `Auth` opened; the rest are counted and dropped."""
+
+    def __init__(self, sub: zenoh.Subscriber, auth: Auth, drops: Drops) -> None:
+        self._sub = sub
+        self._auth = auth
+        self._drops = drops
+
+    def _opened(self, sample: zenoh.Sample) -> Message | None:
+        key_expr = str(sample.key_expr)
+        body = self._auth.open(key_expr, sample.payload.to_bytes(), self._drops)
+        if body is None:
+            return None
+        return Message(key_expr, key_expr.split("/")[2], body)
+
+    def recv(self) -> Message:
+        while True:
+            message = self._opened(self._sub.recv())
+            if message is not None:
+                return message
+
+    def try_recv(self) -> Message | None:
+        """The next opened message if one is in, else None (forged ones are skipped, not waited for)."""
+        while (sample := self._sub.try_recv()) is not None:
+            message = self._opened(sample)
+            if message is not None:
+                return message
+        return None
+
+    def undeclare(self) -> None:
+        self._sub.undeclare()
 
 
 class Stopped(Exception):
@@ -208,31 +405,59 @@ class Stopped(Exception):
 
 
 class Drops:
-    """Messages dropped on the way in, by reason: never a crash, always counted."""
+    """Messages dropped on the way in, by reason and by key expression: never a crash, always counted.
+
+    Reasons: forged (no valid seal of the member its key names), replayed (a sealed message not
+    newer than one already seen), foreign (another run's tag), malformed (did not decode), stale
+    (frames of ticks already taken), gap (frames of ticks beyond the next one expected)."""
+
+    REASONS = ("forged", "replayed", "foreign", "malformed", "stale", "gap")
+    MAX_KEYS = 64  # key expressions counted one by one; an intruder's further ones share one line
+    OTHER_KEYS = "(other keys)"
 
     def __init__(self) -> None:
-        self.foreign = 0  # another run's tag on this run's keys
-        self.malformed = 0  # did not decode
-        self.stale = 0  # a tick already consumed (a duplicate)
+        self.by_key: dict[str, dict[str, int]] = {}
+
+    def add(self, reason: str, key_expr: str, count: int = 1) -> None:
+        if key_expr not in self.by_key and len(self.by_key) >= self.MAX_KEYS:
+            key_expr = self.OTHER_KEYS
+        counts = self.by_key.setdefault(key_expr, {})
+        counts[reason] = counts.get(reason, 0) + count
 
     def as_dict(self) -> dict[str, int]:
-        return {"foreign": self.foreign, "malformed": self.malformed, "stale": self.stale}
+        """Totals by reason (every reason, zeros included)."""
+        return {r: sum(c.get(r, 0) for c in self.by_key.values()) for r in self.REASONS}
 
 
-def accepted(payload: bytes, tag: int, drops: Drops, kind: int | None = None) -> list[tuple[int, object, float]]:
-    """The frames of a message of this run (of `kind`, if given); none, counted in `drops`, for
-    another run's message or a malformed one. A STOP message raises Stopped."""
+def accepted(payload: bytes, tag: int, drops: Drops, key_expr: str,
+             kind: int | None = None) -> list[tuple[int, object, float]]:
+    """The frames of an opened message of this run (of `kind`, if given); none, counted in `drops`,
+    for another run's message or a malformed one. A STOP message raises Stopped."""
     try:
         message_kind, message_tag, _ = codec.header(payload)
         if message_tag != tag:
-            drops.foreign += 1
+            drops.add("foreign", key_expr)
             return []
         if message_kind == codec.STOP:
             raise Stopped()
         return codec.decode_bundle(payload, kind)[1]
     except codec.MalformedMessage:
-        drops.malformed += 1
+        drops.add("malformed", key_expr)
         return []
+
+
+def in_sequence(entries: list[tuple[int, object, float]], expected: int, drops: Drops,
+                key_expr: str) -> list[tuple[int, object, float]]:
+    """The entries that continue a producer's ticks from `expected` on, one by one; the others
+    (ticks already taken, or beyond the next one) are dropped and counted, never fatal."""
+    kept = []
+    for entry in entries:
+        if entry[0] == expected:
+            kept.append(entry)
+            expected += 1
+        else:
+            drops.add("stale" if entry[0] < expected else "gap", key_expr)
+    return kept
 
 
 class Inbox:
@@ -242,7 +467,7 @@ class Inbox:
     a reader is woken for shutdown by a STOP message on the same key (from the launcher, or from
     its own process on a signal)."""
 
-    def __init__(self, session: zenoh.Session, run_id: str, producer: str, drops: Drops) -> None:
+    def __init__(self, session: zenoh.Session, run_id: str, producer: str, drops: Drops, auth: Auth) -> None:
         self.producer = producer
         self.key = key(run_id, producer, "frame")
         self._sub = fifo_subscriber(session, self.key)
@@ -250,24 +475,33 @@ class Inbox:
         self._tag = codec.run_tag(run_id)
         self._kind = codec.KIND_OF_ROLE[producer]
         self._drops = drops
+        self._auth = auth
         self._queue: deque[tuple[int, object, float]] = deque()
+        self._expected: int | None = None  # the next tick to queue: the queue holds consecutive ticks
 
     def next(self, tick: int) -> object:
-        """The producer's frame of `tick`, blocking until it arrives."""
+        """The producer's frame of `tick`, blocking until it arrives. Ticks are asked in order;
+        a frame of another tick never ends the run (see in_sequence)."""
         queue = self._queue
+        if self._expected is None:
+            self._expected = tick
         while True:
             while not queue:
                 self._take(self._recv().payload.to_bytes())
             got, frame, _ = queue.popleft()
             if got == tick:
                 return frame
-            if got > tick:
-                raise RunError(f"the {self.producer}'s frame of tick {got} came while waiting for tick {tick}: "
-                               "frames were lost in transport")
-            self._drops.stale += 1
+            self._drops.add("stale", self.key)  # queued before the reader skipped past it
 
     def _take(self, payload: bytes) -> None:
-        self._queue.extend(accepted(payload, self._tag, self._drops, self._kind))
+        body = self._auth.open(self.key, payload, self._drops)
+        if body is None:
+            return
+        assert self._expected is not None  # set by next(), the only caller
+        entries = in_sequence(accepted(body, self._tag, self._drops, self.key, self._kind),
+                              self._expected, self._drops, self.key)
+        self._expected += len(entries)
+        self._queue.extend(entries)
 
     def undeclare(self) -> None:
         self._sub.undeclare()
