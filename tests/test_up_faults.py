@@ -114,13 +114,14 @@ def test_a_role_that_cannot_reach_the_router_fails_fast() -> None:
     # fast: on the failed connection, well before its join timeout (the subprocess timeout bounds it)
     args = ncs_command("role", "controller", PENDULUM, "--connect", f"tcp/127.0.0.1:{free_port()}",
                        "--run-id", new_run_id("alone"), "--join-timeout", "600")
-    done = subprocess.run(check=False, args=args, capture_output=True, text=True, timeout=20)
+    env = dict(os.environ, **{zt.SECRET_ENV: zt.new_secret().hex()})
+    done = subprocess.run(check=False, args=args, capture_output=True, text=True, timeout=20, env=env)
     assert done.returncode == 1, done.stderr
     assert "cannot reach the run's router at tcp/127.0.0.1" in done.stderr
 
 
 @pytest.mark.timeout(120)
-def test_foreign_and_malformed_messages_are_counted_and_ignored() -> None:
+def test_unsealed_messages_are_counted_and_ignored() -> None:
     run_id, port = new_run_id("foreign"), free_port()
     sets = ["duration=20"]
     sc, _ = scenario.load(PENDULUM, sets)
@@ -147,7 +148,6 @@ def test_foreign_and_malformed_messages_are_counted_and_ignored() -> None:
     assert proc.returncode == 0, err.text()
     summary = json.loads(out)
     assert summary["digest"] == expected
-    drops = summary["transport"]["drops"]
-    assert sum(d["foreign"] for d in drops.values()) > 0
-    assert sum(d["malformed"] for d in drops.values()) > 0
-    assert drops["recorder"]["malformed"] > 0
+    drops = summary["transport"]["drops"]  # without the run's seal, nothing is even decoded
+    assert sum(d["forged"] for d in drops.values()) > 0
+    assert drops["recorder"]["forged"] > 0

@@ -11,6 +11,7 @@ import secrets
 import shutil
 import subprocess
 from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
 
@@ -63,15 +64,16 @@ def two_hosts() -> Iterator[tuple[str, str]]:
 
 
 @pytest.mark.timeout(120)
-def test_controller_on_a_second_host(two_hosts: tuple[str, str]) -> None:
+def test_controller_on_a_second_host(two_hosts: tuple[str, str], tmp_path: Path) -> None:
     ns_a, ns_b = two_hosts
+    secret = tmp_path / "run.secret"  # created 0600 by `ncs up`; "copied" to the other host: same disk
     run_id, port = new_run_id("netns"), free_port()
     sc, _ = scenario.load(PENDULUM)
     expected = simulate(design_for(sc)).summary["digest"]
     router = f"tcp/{HOST_A}:{port}"
     launcher = subprocess.Popen(
         ["ip", "netns", "exec", ns_a, *ncs_command("up", PENDULUM, "--json", "--run-id", run_id, "--listen", router,
-                                                   "--remote", "controller")],
+                                                   "--remote", "controller", "--secret-file", str(secret))],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True, cwd=ROOT)
     controller = None
     try:
@@ -79,7 +81,7 @@ def test_controller_on_a_second_host(two_hosts: tuple[str, str]) -> None:
         assert wait_for(lambda: err.has("waiting for controller"), 30), err.text()
         controller = subprocess.Popen(
             ["ip", "netns", "exec", ns_b, *ncs_command("role", "controller", PENDULUM, "--connect", router,
-                                                       "--run-id", run_id)],
+                                                       "--run-id", run_id, "--secret-file", str(secret))],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True, cwd=ROOT)
         out = launcher.stdout.read()  # type: ignore[union-attr]
         launcher.wait(timeout=60)

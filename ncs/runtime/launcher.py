@@ -36,7 +36,7 @@ REALTIME_LEAD = 0.3  # s between "go" and t0, so that every node starts tick 0 o
 SILENT = 3 * HEARTBEAT + 0.5  # s without a status before a node is called hung: three heartbeats missed, and slack
 # s a node whose liveliness token went may still be heard from: liveliness carries no seal, so an
 # intruder can make a token seem to go; a node that still sends sealed heartbeats has not left
-LEFT = 2 * HEARTBEAT + 0.3
+LEFT = SILENT
 TEMP_PREFIX = "ncs-"  # the launcher's temporary folder: ncs-<launcher pid>-<random>
 
 
@@ -228,7 +228,7 @@ class Launcher:
                 continue
             if sample.kind == zenoh.SampleKind.PUT:
                 peer.alive = True
-            elif not peer.done:
+            elif peer.heard and not peer.done:  # before its first status, its exit code or the join timeout tell
                 peer.left = now
         for peer in self.peers.values():
             if peer.left and not peer.done and now - peer.left > LEFT:

@@ -114,8 +114,9 @@ class Node:
             try:
                 self._status = link.publisher(zt.key(self.run_id, self.name, "status"))
                 self._ctl = link.fifo(zt.ctl_key(self.run_id), self.drops)
-                link.token(zt.key(self.run_id, self.name, "alive"))
                 self.loop = self._make_loop(link)
+                # then the watchdog's heartbeats follow at once: they prove the token's owner still here
+                link.token(zt.key(self.run_id, self.name, "alive"))
                 with self._watchdog():
                     t0 = self._handshake()
                     self.state = "running"
