@@ -63,10 +63,11 @@ def test_a_usage_or_scenario_error_exits_2(args):
 def test_a_run_that_fails_exits_1():
     # a role that never joins: the launcher gives up after --join-timeout
     run_id = new_run_id("exit1")
-    with started(up_args(run_id, "--remote", "controller", "--join-timeout", "1")) as proc:
+    secret = {**os.environ, "NCS_RUN_SECRET": os.urandom(32).hex()}  # what a remote role needs
+    with started(up_args(run_id, "--remote", "controller", "--join-timeout", "1"), env=secret) as proc:
         _, err = proc.communicate(timeout=60)
     assert proc.returncode == 1, err
-    assert "not ready within 1 s" in err and "Traceback" not in err
+    assert "controller" in err and "within 1 s" in err and "Traceback" not in err
     assert wait_for(lambda: not leftovers(run_id), 2.0), leftovers(run_id)
 
 

@@ -43,7 +43,7 @@ from ncs.transport import codec
 if TYPE_CHECKING:
     import zenoh
 
-CONNECT_TIMEOUT = 10.0  # s a peer keeps trying to reach each endpoint it was given at open
+CONNECT_TIMEOUT = 30.0  # s a peer keeps trying to reach each endpoint at open (a loaded host is slow to listen)
 FIFO_CAPACITY = 4096
 # Zenoh's runtime pools (rx, tx, net, acc, app) all as one pool of one thread: each message of
 # this latency-bound loop otherwise wakes a thread per pool it crosses, and waking threads is
