@@ -110,6 +110,7 @@ class Plant(_Section):
     x0: list[float]
     xhat0: list[float] | None = None  # the estimators' x^(0); default x0
     state_names: list[str] | None = None
+    state_units: list[str] | None = None  # for figures: "m", "rad/s", ...
     disturbance: Disturbance = Disturbance()
     fmu: FmuMapping | None = None
 
@@ -142,8 +143,9 @@ class Plant(_Section):
             vec = getattr(self, key)
             if vec is not None and len(vec) != n:
                 raise ValueError(f"{key}: must have n = {n} elements (got {len(vec)})")
-        if self.state_names is not None and len(self.state_names) != n:
-            raise ValueError(f"state_names: must have n = {n} names")
+        for key in ("state_names", "state_units"):
+            if getattr(self, key) is not None and len(getattr(self, key)) != n:
+                raise ValueError(f"{key}: must have n = {n} elements, one per state")
         d = self.disturbance
         if d.value is not None and len(d.value) != n:
             raise ValueError(f"disturbance.value: must have n = {n} elements")

@@ -110,9 +110,11 @@ def design(scenario_file: str, overrides: tuple[str, ...], as_json: bool, max_er
 
 from ncs.cli.net import role, up  # noqa: E402  (registered last: they join `main`)
 from ncs.cli.record import analyze, sweep  # noqa: E402
+from ncs.cli.figures import figures  # noqa: E402
 
 main.add_command(cli_fmu.fmu)
 main.add_command(up)
 main.add_command(role)
 main.add_command(analyze)
 main.add_command(sweep)
+main.add_command(figures)

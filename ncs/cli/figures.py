@@ -1,0 +1,44 @@
+"""`ncs figures`: the paper's figures from the shipped scenarios, in one command."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import click
+
+from ncs.cli import options
+
+
+@click.command()
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default="figures", show_default=True,
+              help="Folder for the PNG, PDF and CSV files and index.md.")
+@click.option("--quick", is_flag=True,
+              help="Short runs and few seeds: a check of every figure in under a minute (2 cores).")
+@click.option("--signed", is_flag=True, help="Draw z with its sign in Fig. simrespand(a) (the paper draws |z|).")
+@click.option("-j", "--jobs", type=click.IntRange(min=1), default=2, show_default=True, help="Worker processes.")
+@options.as_json
+def figures(out_dir: str, quick: bool, signed: bool, jobs: int, as_json: bool) -> None:
+    """Regenerate every figure of the paper a run can reproduce (Fig. comparision1, simrespand
+    (a)-(d), triggering-cricle, complex-rate-figures), with index.md beside what the paper says."""
+    from dataclasses import replace
+
+    from tqdm import tqdm
+
+    from ncs.studies import figures as study
+
+    settings = replace(study.QUICK if quick else study.FULL, jobs=jobs)
+    out = Path(out_dir)
+    with tqdm(total=study.runs_total(settings), desc="figures", unit="run", disable=None, file=sys.stderr) as bar:
+        made, seconds = study.make_all(out, settings, bar.update, signed)
+    files = [str(p) for f in made for p in f.files] + [str(out / "index.md")]
+    if as_json:
+        click.echo(json.dumps({"seconds": seconds, "settings": settings.label,
+                               "figures": [{"label": f.label, "title": f.title, "files": [str(p) for p in f.files],
+                                            "measured": f.measured} for f in made], "index": str(out / "index.md")},
+                              indent=2))
+        return
+    for f in made:
+        click.echo(f"{f.title}: " + ", ".join(p.name for p in f.files))
+    click.echo(f"{len(files)} files in {out}/ in {seconds:.1f} s ({settings.label}); see {out / 'index.md'}")
