@@ -35,10 +35,10 @@ def figures(out_dir: str, quick: bool, signed: bool, jobs: int, as_json: bool) -
     files = [str(p) for f in made for p in f.files] + [str(out / "index.md")]
     if as_json:
         click.echo(json.dumps({"seconds": seconds, "settings": settings.label,
-                               "figures": [{"label": f.label, "title": f.title, "files": [str(p) for p in f.files],
+                               "figures": [{"label": f.label, "title": study.plain(f.title), "files": [str(p) for p in f.files],
                                             "measured": f.measured} for f in made], "index": str(out / "index.md")},
                               indent=2))
         return
     for f in made:
-        click.echo(f"{f.title}: " + ", ".join(p.name for p in f.files))
+        click.echo(f"{study.plain(f.title)}: " + ", ".join(p.name for p in f.files))
     click.echo(f"{len(files)} files in {out}/ in {seconds:.1f} s ({settings.label}); see {out / 'index.md'}")

@@ -108,9 +108,9 @@ def design(scenario_file: str, overrides: tuple[str, ...], as_json: bool, max_er
     _print(report, as_json, format_design)
 
 
+from ncs.cli.figures import figures  # noqa: E402
 from ncs.cli.net import role, up  # noqa: E402  (registered last: they join `main`)
 from ncs.cli.record import analyze, sweep  # noqa: E402
-from ncs.cli.figures import figures  # noqa: E402
 
 main.add_command(cli_fmu.fmu)
 main.add_command(up)

@@ -97,7 +97,7 @@ def rate_figure(f: RateFigure, stem: Path, formats: Sequence[str]) -> list[Path]
     Bottom, on a linear scale: measured R_s against the data-rate line and the valid bounds near it."""
     plt = pyplot()
     panels = 2 if f.measured is not None else 1
-    fig, axes = plt.subplots(panels, 1, figsize=(8.6, 3.5 * panels + 0.4), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(panels, 1, figsize=(12.5, 3.6 * panels + 0.4), sharex=True, squeeze=False)
     top = axes[0, 0]
     rows: list[tuple[str, float, float, str]] = []
     for c in [*f.bounds, f.baseline]:
@@ -133,7 +133,7 @@ def _draw_curve(ax: Any, c: RateCurve, mark_invalid: bool = True) -> list[tuple[
     bad = [(x, y) for x, y, v in zip(c.x, c.y, c.valid) if not v and y > 0 and math.isfinite(y)]
     zero = [x for x, y, v in zip(c.x, c.y, c.valid) if v and y == 0]
     if good:
-        ax.plot(*zip(*_runs_only(c.x, c.y, c.valid)), c.style, color=c.color, lw=1.4, label=c.label)
+        ax.plot(*zip(*_runs_only(c.x, c.y, c.valid)), c.style, color=c.color, lw=1.4, ms=3, label=c.label)
     if bad and mark_invalid:
         ax.plot(*zip(*bad), "o", mfc="none", color=c.color, ms=3.5, alpha=0.6,
                 label=f"{_short(c.label)}: {c.invalid_label}")
@@ -169,7 +169,7 @@ class PhasePlane:
     title: str
     t: list[float]
     z: list[complex]  # z(t_k) in the window
-    event_index: int  # index in `t` of the reception that ends the first arc
+    event_index: int  # index in `t` of the first tick after the jump at the reception t_c
     J: float
     rho0: float
     phase_bits: int
@@ -188,14 +188,16 @@ def phase_figure(p: PhasePlane, stem: Path, formats: Sequence[str]) -> list[Path
         a.plot(radius * np.cos(circle), radius * np.sin(circle), ls, color="C3" if radius == p.J else "C2",
                lw=1, label=label)
     k = p.event_index
-    before, after = p.z[: k + 1], p.z[k:]
+    before, after = p.z[:k], p.z[k:]
     ax.plot([z.real for z in before], [z.imag for z in before], color="C0", lw=1.2, label="$z(t)$ before the event")
     ax.plot([z.real for z in after], [z.imag for z in after], color="C1", lw=1.2,
             label=r"$z(t)$ after the jump at $t_c$")
+    ax.annotate("", xy=(after[0].real, after[0].imag), xytext=(before[-1].real, before[-1].imag),
+                arrowprops={"arrowstyle": "->", "color": "0.4", "ls": "--"})
     ax.plot([p.z_s.real], [p.z_s.imag], "v", color="k", ms=6, label=r"$z(t_s)$: $\|z\| = J$, packet sent")
-    ax.plot([p.z[k].real], [p.z[k].imag], "s", color="C3", ms=5, mfc="none", label=r"$z(t_c)$: overshoot by the delay")
-    if k + 1 < len(p.z):
-        ax.plot([p.z[k + 1].real], [p.z[k + 1].imag], "o", color="C1", ms=5, label=r"$z(t_c^+)$, inside $\rho_0 J$")
+    ax.plot([before[-1].real], [before[-1].imag], "s", color="C3", ms=5, mfc="none",
+            label=r"$z(t_c^-)$: beyond $J$ by the delay")
+    ax.plot([after[0].real], [after[0].imag], "o", color="C1", ms=5, label=r"$z(t_c^+)$ after the jump (arrow)")
     ax.set_title("(a) state estimation error around one event", fontsize=9)
     # (b): 2^lambda sectors of the phase, z(t_s) and the centre of its sector
     sectors = 2 ** p.phase_bits
@@ -235,6 +237,6 @@ def real_rate_figure(title: str, x_label: str, x: list[float], *, bound_run: lis
         RateCurve(r"bound the run obeys: Lemma 2's rate $\times$ integer $g$, uppertrig1234 $\times$ efkfek",
                   x, bound_run, everywhere, "C3"),
         RateCurve(r"Theorem 1: sufficient $R_s$ with real $g$, inftranrate", x, real_g, real_g_valid, "C1", "--"),
-        RateCurve(r"Theorem 2: necessary $R_s$, necessT", x, necessary, necessary_valid, "C2", ":",
+        RateCurve(r"Theorem 2: necessary $R_s$, necessT", x, necessary, necessary_valid, "C2", "s:",
                   r"$M \leq AJ$ or $\beta \leq \gamma$ fails there: not a bound", near_rate=True),
     ], RateCurve(r"data-rate theorem $A/\ln 2$", x, data_rate, everywhere, "k", "-."), measured, notes or [])

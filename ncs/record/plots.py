@@ -7,7 +7,7 @@ backend, so that importing ncs stays cheap and no display is needed.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -39,12 +39,14 @@ def run_title(a: Analysis) -> str:
             f"{s['delay']} delays, $T$ = {s['duration']:g} s, seed {s['seed']}{cut}")
 
 
-def _z_name(m: dict[str, Any]) -> str:
-    """The paper's name of a mode's estimation error: $\\tilde z_4$ for the pendulum's mode 4."""
-    return f"\\tilde z_{{{m['mode']}}}"
+def _z_name(m: dict[str, Any], names: Mapping[int, str] | None) -> str:
+    """A mode's estimation error as the paper names it: $\\tilde z_i$, i from `names` when the
+    paper numbers its modes otherwise than ncs (the pendulum's unstable mode 1 is its s~4)."""
+    return f"\\tilde z_{{{(names or {}).get(m['mode'], m['mode'])}}}"
 
 
-def error_figure(a: Analysis, stem: Path, signed: bool = False, formats: Sequence[str] = ("png",)) -> list[Path]:
+def error_figure(a: Analysis, stem: Path, signed: bool = False, formats: Sequence[str] = ("png",),
+                 names: Mapping[int, str] | None = None) -> list[Path]:
     """(a): |z| of each channel mode (||z|| of a complex one; z with its sign when `signed`) with the
     threshold J, rho0 J, Lemma 1's bound, the sends and the receptions."""
     plt = pyplot()
@@ -54,7 +56,7 @@ def error_figure(a: Analysis, stem: Path, signed: bool = False, formats: Sequenc
     for ax, m, ms in zip(axes[:, 0], modes, a.series.modes):
         complex_mode = isinstance(m["eigenvalue"], list)
         show_sign = signed and not complex_mode  # ||z|| of a complex mode has no sign
-        z_name = _z_name(m)
+        z_name = _z_name(m, names)
         norm = f"\\|{z_name}\\|" if complex_mode else f"|{z_name}|"
         shown = f"${z_name}$" if show_sign else f"${norm}$"
         t = _times(a, len(ms.z))
@@ -89,7 +91,8 @@ def error_figure(a: Analysis, stem: Path, signed: bool = False, formats: Sequenc
     return save(fig, stem, formats, rows)
 
 
-def mode_figure(a: Analysis, stem: Path, formats: Sequence[str] = ("png",)) -> list[Path]:
+def mode_figure(a: Analysis, stem: Path, formats: Sequence[str] = ("png",),
+                names: Mapping[int, str] | None = None) -> list[Path]:
     """(b): the unstable mode s = row(P^-1) x and the controller's estimate s^ = row(P^-1) x^."""
     plt = pyplot()
     cms = a.design.channel_modes
@@ -97,7 +100,7 @@ def mode_figure(a: Analysis, stem: Path, formats: Sequence[str] = ("png",)) -> l
     rows: list[tuple[str, float, float, str]] = []
     for ax, cm in zip(axes[:, 0], cms):
         t = _times(a, len(a.series.x))
-        i = cm.mode.index + 1
+        i = (names or {}).get(cm.mode.index + 1, str(cm.mode.index + 1))
         part = r"\mathrm{Re}\," if cm.is_complex else ""  # a complex mode is drawn by its real part
         s = [_dot(cm.row, x).real for x in a.series.x]
         s_hat = [_dot(cm.row, x).real for x in a.series.xhat]
@@ -142,7 +145,7 @@ def states_figure(a: Analysis, stem: Path, formats: Sequence[str] = ("png",)) ->
     fig, ax = plt.subplots(figsize=(9, 3.6))
     t = _times(a, len(a.series.x))
     plant = a.design.scenario.plant
-    units = plant.state_units or [None] * plant.n
+    units: list[str | None] = list(plant.state_units or [None] * plant.n)
     rows: list[tuple[str, float, float, str]] = []
     for j, (name, unit) in enumerate(zip(plant.names, units)):
         values = [x[j] for x in a.series.x]

@@ -52,10 +52,17 @@ QUICK = Settings(points=6, seeds=2, duration=20.0)
 FULL = Settings(points=20, seeds=5, duration=100.0)
 
 
+def plain(tex: str) -> str:
+    """A figure title's text form, for index.md and the terminal: mathtext's $ and backslashes dropped."""
+    for tex_name, text in ((r"\rho_0", "rho0"), (r"\gamma", "gamma"), (r"\lambda", "lambda"), ("$", "")):
+        tex = tex.replace(tex_name, text)
+    return tex
+
+
 @dataclass
 class Figure:
     label: str  # the paper's LaTeX label
-    title: str
+    title: str  # mathtext allowed; plain(title) is its text form
     files: list[Path]
     paper: str  # what the paper states about it
     measured: list[str] = field(default_factory=list)  # what these runs show, with numbers
@@ -234,8 +241,8 @@ def _complex_rate(sw: Sweep, rows: list[dict[str, Any]], s: Settings, out: Path)
     sc = _at(sw.data)
     everywhere = [True] * len(gammas)
     figure = fp.RateFigure(
-        f"Fig. complex-rate-figures: complex mode A = 1 + i, M = {sc.plant.disturbance.bound:g}, "
-        f"rho0 = {sc.scheme.rho0:g}, b = {sc.scheme.b:g}", r"delay bound $\gamma$ (s)", [
+        f"Fig. complex-rate-figures: complex mode $A$ = 1 + i, $M$ = {sc.plant.disturbance.bound:g} "
+        f"({sc.plant.disturbance.kind}), $\\rho_0$ = {sc.scheme.rho0:g}, $b$ = {sc.scheme.b:g}", r"delay bound $\gamma$ (s)", [
             fp.RateCurve(r"bound the run obeys: Lemma 2's rate $\times$ integer $g$", gammas,
                          _values(b, "uppertrig1234 x g")[0], everywhere, "C3"),
             fp.RateCurve(r"Theorem 4: sufficient $R_s$, inftranratecomplex", gammas, rate, rate_valid, "C1", "--",
@@ -243,13 +250,14 @@ def _complex_rate(sw: Sweep, rows: list[dict[str, Any]], s: Settings, out: Path)
         ], fp.RateCurve(r"data-rate theorem $2\,\mathrm{Re}(A)/\ln 2$ (Theorem 3)", gammas, [data_rate] * len(gammas),
                         everywhere, "k", "-."), m,
         [f"{s.seeds} seed(s) x {s.duration:g} s per gamma; lambda phase bits: the smallest eq. loweboundonrho012 "
-         f"admits; J by the caption's rule."])
+         f"admits; J by the caption's rule. The bounds jump where lambda or the integer g (at which zeta is "
+         f"taken) changes with gamma."])
     files = fp.rate_figure(figure, out / sw.label, FORMATS)
     below = [g for g, v in zip(gammas, rate) if v < data_rate]
     return Figure(sw.label, figure.title, files, PAPER[sw.label], [
-        f"eq. inftranratecomplex lies below 2 Re(A)/ln 2 = {data_rate:.4g} bit/s for gamma up to "
-        f"{max(below, default=math.nan):.3g} s and rises with gamma ({rate[0]:.3g} at {gammas[0]:.3g} s, "
-        f"{rate[-1]:.3g} at {gammas[-1]:.3g} s)",
+        f"eq. inftranratecomplex is below 2 Re(A)/ln 2 = {data_rate:.4g} bit/s at "
+        f"{len(below)} of {len(gammas)} values of gamma drawn; it is {rate[0]:.3g} bit/s at {gammas[0]:.3g} s and "
+        f"{rate[-1]:.3g} bit/s at {gammas[-1]:.3g} s, and not monotone: it jumps where lambda or g changes",
         _crossing(m, data_rate),
         f"{sum(not r['ok'] for r in rows)} of {len(rows)} runs broke a guarantee",
     ], s.label)
@@ -258,6 +266,9 @@ def _complex_rate(sw: Sweep, rows: list[dict[str, Any]], s: Settings, out: Path)
 # --- single recorded runs: Fig. simrespand (a)-(c) and triggering-cricle ----------------------
 
 SIMRESPAND_ABC = ("plant.disturbance.bound=0.05", "scheme.packet=4", "channel.gamma=0.1", "duration=5.0")
+# The paper lists the pendulum's eigenvalues as 0, -5.6041, -0.1428, 5.5651 and calls the unstable
+# mode s~4; ncs sorts modes by decreasing real part, so that mode is its mode 1.
+PENDULUM_MODE_NAMES = {1: "4"}
 
 
 def _recorded(name: str, overrides: Sequence[str], path: Path) -> Any:
@@ -284,12 +295,12 @@ def _simrespand_abc(out: Path, signed: bool) -> list[Figure]:
               f"J = {m['J']:.4g}, seed {a.summary['seed']}"]
     return [
         Figure("simrespand-a", "Fig. simrespand(a): |z~4| and the threshold J",
-               plots.error_figure(a, out / "simrespand-a", signed, FORMATS), PAPER["simrespand-a"], [
+               plots.error_figure(a, out / "simrespand-a", signed, FORMATS, PENDULUM_MODE_NAMES), PAPER["simrespand-a"], [
                    *common, f"max |z~4| {m['max_abs_z']:.4g} against Lemma 1's bound {m['z_bound']:.4g}; |z~4| above J "
                    f"at {over} ticks (the overshoot the delay allows); largest |z(t_c+)|/(rho0 J) "
                    f"{m['max_post_ratio']:.3g}"], settings),
         Figure("simrespand-b", "Fig. simrespand(b): the unstable mode and its estimate",
-               plots.mode_figure(a, out / "simrespand-b", FORMATS), PAPER["simrespand-b"], common, settings),
+               plots.mode_figure(a, out / "simrespand-b", FORMATS, PENDULUM_MODE_NAMES), PAPER["simrespand-b"], common, settings),
         Figure("simrespand-c", "Fig. simrespand(c): all states",
                plots.states_figure(a, out / "simrespand-c", FORMATS), PAPER["simrespand-c"],
                [", ".join(f"{x['name']} max |.| {x['max_abs']:.3g}" for x in a.summary["states"])], settings),
@@ -312,8 +323,9 @@ def _triggering_circle(out: Path) -> Figure:
     z_s = z[k_sent] * (cm.J / abs(z[k_sent]))  # on the circle, at the phase the sensor saw
     code = coding.encode_phase(exact.atan2(z_s.imag, z_s.real), cm.phase_bits)
     p = fp.PhasePlane(
-        f"Fig. triggering-cricle: A = {_eig(cm.eigenvalue)}, M = {a.summary['M']:g}, gamma = {cm.gamma:g} s, "
-        f"rho0 = {cm.rho0:g}, J = {cm.J:g}, lambda = {cm.phase_bits}, seed {a.summary['seed']}",
+        f"Fig. triggering-cricle: $A$ = {_eig(cm.eigenvalue)}, $M$ = {a.summary['M']:g} ({a.summary['disturbance']}), "
+        f"$\\gamma$ = {cm.gamma:g} s, $\\rho_0$ = {cm.rho0:g}, $J$ = {cm.J:g}, $\\lambda$ = {cm.phase_bits}, "
+        f"seed {a.summary['seed']}",
         [k * a.dt for k in window], [z[k] for k in window], k_c - window.start, cm.J, cm.rho0, cm.phase_bits, z_s,
         coding.decode_phase(code))
     files = fp.phase_figure(p, out / "triggering-cricle", FORMATS)
@@ -342,11 +354,11 @@ def make_all(out: Path, s: Settings, progress: Callable[[int], Any], signed: boo
         return [r for r in rows if r["figure"] == sw.label]
 
     figures = [_real_rate(comparison, of(comparison), s, out,
-                          "Fig. comparision1: scalar plant A = 5.5651, M = 0.4, rho0 = 0.1, b = 1.0001")]
+                          r"Fig. comparision1: scalar plant $A$ = 5.5651, $M$ = 0.4 (uniform), $\rho_0$ = 0.1, $b$ = 1.0001")]
     figures += _simrespand_abc(out, signed)
     progress(1)
     figures.append(_real_rate(pendulum, of(pendulum), s, out,
-                              "Fig. simrespand(d): pendulum, M = 0.2, g by eq. efkfek!!!45hgree"))
+                              r"Fig. simrespand(d): pendulum, $M$ = 0.2 (uniform), $g$ by eq. efkfek!!!45hgree, $\rho_0$ = 0.9"))
     figures.append(_triggering_circle(out))
     progress(1)
     figures.append(_complex_rate(complex_rate, of(complex_rate), s, out))
@@ -367,7 +379,7 @@ def write_index(out: Path, figures: list[Figure], s: Settings, seconds: float) -
              "Each figure is here as PNG and PDF, and its numbers as CSV (curve, x, y, note).", ""]
     for f in figures:
         png = next(p for p in f.files if p.suffix == ".png")
-        lines += [f"## {f.title}", "", f"![{f.label}]({png.name})", "",
+        lines += [f"## {plain(f.title)}", "", f"![{f.label}]({png.name})", "",
                   "| | |", "|---|---|",
                   f"| the paper (Fig. `{f.label}`) | {f.paper} |",
                   f"| these runs | {'<br>'.join(f.measured)} |",
