@@ -145,7 +145,7 @@ def states_figure(a: Analysis, stem: Path, formats: Sequence[str] = ("png",)) ->
     fig, ax = plt.subplots(figsize=(9, 3.6))
     t = _times(a, len(a.series.x))
     plant = a.design.scenario.plant
-    units: list[str | None] = list(plant.state_units or [None] * plant.n)
+    units: list[str | None] = [*plant.state_units] if plant.state_units else [None] * plant.n
     rows: list[tuple[str, float, float, str]] = []
     for j, (name, unit) in enumerate(zip(plant.names, units)):
         values = [x[j] for x in a.series.x]
