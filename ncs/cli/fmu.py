@@ -50,23 +50,28 @@ def fmu() -> None:
 
 @fmu.command()
 @click.argument("names", nargs=-1)
-def build(names: tuple[str, ...]) -> None:
+@options.as_json
+def build(names: tuple[str, ...], as_json: bool) -> None:
     """Build the FMUs in fmus/ (all, or NAMES) into the cache; unchanged sources are not rebuilt."""
     from ncs.plants import fmu_build
 
+    results = []
     try:
         for name in names or tuple(fmu_build.shipped()):
             built = fmu_build.build(name)
-            click.echo(f"fmus/{name}: {'built' if built.rebuilt else 'up to date'} {built.path}")
+            results.append({"name": f"fmus/{name}", "rebuilt": built.rebuilt, "path": str(built.path)})
+            if not as_json:
+                click.echo(f"fmus/{name}: {'built' if built.rebuilt else 'up to date'} {built.path}")
     except RunError as exc:
         fail(str(exc))
+    if as_json:
+        click.echo(json.dumps({"fmus": results}, indent=2))
 
 
 @fmu.command()
 @click.argument("fmu_file")
-@options.scenario_file
-@options.overrides
-def check(fmu_file: str, scenario_file: str, overrides: tuple[str, ...]) -> None:
+@options.scenario
+def check(fmu_file: str, scenario_file: str, overrides: tuple[str, ...], as_json: bool) -> None:
     """Check that FMU_FILE fits SCENARIO_FILE's [plant.fmu] mapping, and take one step with it.
 
     FMU_FILE is a .fmu file or a shipped model (fmus/NAME)."""
@@ -87,10 +92,17 @@ def check(fmu_file: str, scenario_file: str, overrides: tuple[str, ...]) -> None
         fail(str(exc))
     mapping = sc.plant.fmu
     v = model.variables
+    source = "given" if given else "linearized"
+    if as_json:
+        click.echo(json.dumps({
+            "ok": True, "fmu": fmu_file, "model": model.name, "scenario": scenario_file,
+            "mapping": {key: [{"name": n, "causality": v[n].causality} for n in getattr(mapping, key)]
+                        for key in ("u", "w", "x", "x_start")},
+            "model_source": source, "A": A, "B": B, "dt": sc.dt}, indent=2))
+        return
     click.echo(f"ok: {fmu_file} (model {model.name}, FMI 2.0 co-simulation) fits {scenario_file}")
     for key in ("u", "w", "x", "x_start"):
         click.echo(f"  {key:<8} " + ", ".join(f"{n} ({v[n].causality})" for n in getattr(mapping, key)))
-    source = "given" if given else "linearized"
     click.echo(f"  A ({source}) = {_matrix(A)}")
     click.echo(f"  B ({source}) = {_matrix(B)}")
     click.echo(f"  one tick of {sc.dt:g} s stepped")

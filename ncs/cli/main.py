@@ -40,7 +40,7 @@ class _Commands(click.Group):
             fail("interrupted", INTERRUPTED)
 
 
-@click.group(cls=_Commands)
+@click.group(cls=_Commands, context_settings={"help_option_names": ["-h", "--help"]})  # every command inherits it
 @click.version_option(__version__, prog_name="ncs")
 def main() -> None:
     """ncs: event-triggered control over a delayed, rate-limited channel.

@@ -237,6 +237,8 @@ def format_theory(t: dict[str, Any]) -> str:
             flag = "" if b["valid"] else "   [not valid: " + "; ".join(
                 c["text"] for c in b["conditions"] if not c["holds"]) + "]"
             lines.append(f"  {b['name']:<34} {_fmt(b['value']):>12} {b['unit']:<6} eq. {b['equation']}{flag}")
+            if b.get("note"):
+                lines.append(f"  {'':<34} {'':>12} {'':<6} ({b['note']})")
     for w in t["warnings"]:
         lines.append(f"warning: {w}")
     return "\n".join(lines)

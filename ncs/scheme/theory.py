@@ -32,6 +32,7 @@ class Bound:
     value: float
     unit: str
     conditions: tuple[Condition, ...] = field(default=())
+    note: str = ""  # why the value is what it is when a formula clamps it, for a person
 
     @property
     def valid(self) -> bool:
@@ -45,6 +46,7 @@ class Bound:
             "unit": self.unit,
             "valid": self.valid,
             "conditions": [{"text": c.text, "holds": c.holds} for c in self.conditions],
+            **({"note": self.note} if self.note else {}),
         }
 
 
@@ -123,9 +125,17 @@ def _log2_packet_ratio(A: float, J: float, M: float, rho0: float, b: float, gamm
 
 def packet_size_real(A: float, J: float, M: float, rho0: float, b: float, gamma: float) -> Bound:
     """Eq. Sufi!!221: g >= max{0, 1 + log2(A b gamma / ln(1 + eta))} (real-valued)."""
-    value = max(0.0, 1.0 + _log2_packet_ratio(A, J, M, rho0, b, gamma))
-    return Bound("sufficient packet size (real)", "Sufi!!221", value, "bit",
-                 _design_conditions(J, M, A, rho0, b, gamma))
+    raw = 1.0 + _log2_packet_ratio(A, J, M, rho0, b, gamma)
+    return Bound("sufficient packet size (real)", "Sufi!!221", max(0.0, raw), "bit",
+                 _design_conditions(J, M, A, rho0, b, gamma), _clamped_note(raw))
+
+
+def _clamped_note(raw: float) -> str:
+    """Why eq. Sufi!!221's g is 0: its max{0, .} clamps a negative value, which small gamma gives."""
+    if raw >= 0:
+        return ""
+    return (f"clamped at 0: 1 + log2(A b gamma/ln(1 + eta)) = {raw:.4g} < 0 at this small gamma, so timing alone "
+            "suffices (Remark ramrk3445); a run still sends the sign bit (eq. efkfek!!!45hgree: g >= 1)")
 
 
 def packet_size_integer(A: float, J: float, M: float, rho0: float, b: float, gamma: float) -> Bound:
@@ -146,7 +156,7 @@ def sufficient_rate(A: float, J: float, M: float, rho0: float, b: float, gamma: 
     rate = trigger_rate_upper(A, J, M, rho0).value
     g = packet_size_real(A, J, M, rho0, b, gamma)
     return Bound("sufficient R_s (real g)", "inftranrate", rate * g.value if g.value else 0.0, "bit/s",
-                 g.conditions)
+                 g.conditions, g.note and "0 because the real g of eq. Sufi!!221 is " + g.note)
 
 
 def sufficient_rate_integer(A: float, J: float, M: float, rho0: float, g: int) -> Bound:
@@ -177,7 +187,9 @@ def necessary_packet_size(A: float, J: float, M: float, gamma: float) -> Bound:
     """Eq. g'eq (Lemma thm:necc-cond-ET-g): g >= max{0, log2((M/(AJ) + 1)(e^{A gamma} - 1))}."""
     measure = (M / J + A) * growth(A, gamma)  # (M/(AJ) + 1)(e^{A gamma} - 1), stable at A -> 0
     value = max(0.0, exact.log2(measure)) if measure > 0 else 0.0
-    return Bound("necessary packet size", "g'eq", value, "bit", tuple(_necessary_conditions(A, J, M)))
+    note = "" if value > 0 else (f"clamped at 0: (M/(AJ) + 1)(e^(A gamma) - 1) = {measure:.4g} <= 1, so no payload "
+                                 "bit is necessary at this gamma")
+    return Bound("necessary packet size", "g'eq", value, "bit", tuple(_necessary_conditions(A, J, M)), note)
 
 
 def necessary_trigger_rate(A: float, J: float, M: float, gamma: float) -> Bound:

@@ -58,7 +58,8 @@ def compare(sc: Scenario, longest_period: float = 2.0) -> dict[str, Any]:
     rows = [{"design": "event-triggered (the paper)", "R_s": event.summary["R_s"],
              "max_abs_z": event.summary["modes"][0]["max_abs_z"], "z_bound": event.summary["modes"][0]["z_bound"],
              "ok": event.summary["ok"]}]
-    for label, choice in (("periodic, same |z| guarantee", equal), ("periodic, lowest bounded rate", bounded)):
+    for label, choice in (("periodic, same |z| guarantee", equal),
+                          ("periodic, lowest rate with finite ranges (e^(AT) < 2^R)", bounded)):
         if choice is None:
             rows.append({"design": label, "R_s": None, "note": f"no period up to {longest_period:g} s qualifies"})
             continue
@@ -73,6 +74,15 @@ def compare(sc: Scenario, longest_period: float = 2.0) -> dict[str, Any]:
             "duration": sc.duration, "data_rate": cm.A / math.log(2), "rows": rows}
 
 
+def _honest(row: dict[str, Any], event: dict[str, Any]) -> str:
+    """A periodic design whose error is finite only in name (far above the event-triggered bound) is said to be so."""
+    ratio = row["max_abs_z"] / event["z_bound"] if event["z_bound"] > 0 else math.inf
+    if ratio < 100:
+        return ""
+    return (f"\n  {'':<32} finite, not bounded in any useful sense: max |z| is {ratio:.2g} times the event-triggered "
+            "bound (the ranges stay finite, the state is not held near 0)")
+
+
 def format_comparison(c: dict[str, Any]) -> str:
     lines = [f"{c['scenario']}: gamma {c['gamma']:g} s, disturbance {c['disturbance']}, {c['duration']:g} s; "
              f"data-rate A/ln2 {c['data_rate']:.4g} bit/s"]
@@ -82,5 +92,5 @@ def format_comparison(c: dict[str, Any]) -> str:
             continue
         setting = f" ({r['bits']} bits every {r['period']:g} s)" if "period" in r else ""
         lines.append(f"  {r['design']:<32} R_s {r['R_s']:8.4g} bit/s{setting}; max |z| {r['max_abs_z']:.4g} "
-                     f"<= {r['z_bound']:.4g}{'' if r['ok'] else '  [guarantees violated]'}")
+                     f"<= {r['z_bound']:.4g}{'' if r['ok'] else '  [guarantees violated]'}{_honest(r, c['rows'][0])}")
     return "\n".join(lines)
