@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
+import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Any
 
 import click
@@ -28,6 +30,27 @@ def _from_scenario(scenario_file: str, overrides: tuple[str, ...], work: Callabl
 
 def _print(data: dict[str, Any], as_json: bool, text: Callable[[dict[str, Any]], str]) -> None:
     click.echo(json.dumps(data, indent=2) if as_json else text(data))
+
+
+PROGRESS_EVERY = 1000  # ticks between updates: a bar costs nothing next to the run
+
+
+@contextmanager
+def _progress(ticks: int, dt: float, quiet: bool) -> Iterator[list[Callable[[int, dict[str, object]], None]]]:
+    """On a terminal, a bar of ticks done, simulated time and ticks/s (on stderr); nothing when
+    stderr is piped or the output is JSON."""
+    if quiet or not sys.stderr.isatty():
+        yield []
+        return
+    from tqdm import tqdm
+
+    with tqdm(total=ticks, unit="tick", desc="sim", file=sys.stderr, leave=False) as bar:
+        def tick(k: int, frames: dict[str, object]) -> None:
+            if (k + 1) % PROGRESS_EVERY == 0 or k + 1 == ticks:
+                bar.update(k + 1 - bar.n)
+                bar.set_postfix_str(f"t = {(k + 1) * dt:.6g} s", refresh=False)
+
+        yield [tick]
 
 
 class _Commands(click.Group):
@@ -70,8 +93,9 @@ def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_pa
     with reported(scenario_file):
         sc, text = scenario.load(scenario_file, list(overrides))
         design = design_for(sc)
-        with recording(design, text, record_path or sc.record.mcap) as observers:
-            result = simulate(design, observers)
+        with recording(design, text, record_path or sc.record.mcap) as observers, \
+                _progress(sc.ticks, sc.dt, quiet=as_json) as ticked:
+            result = simulate(design, [*observers, *ticked])
     _print(result.summary, as_json, format_summary)
     finish(broken_guarantees(result.summary), allow_violations)
 
