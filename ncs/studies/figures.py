@@ -372,6 +372,11 @@ def runs_total(s: Settings) -> int:
     return sum(len(sw.jobs(s)) for sw in _sweeps(s)) + 2
 
 
+def _cell(text: str) -> str:
+    """Text for a Markdown table cell: a bar in |z| would end the cell."""
+    return text.replace("|", "\\|")
+
+
 def write_index(out: Path, figures: list[Figure], s: Settings, seconds: float) -> Path:
     """index.md: each figure beside what the paper states about it and what these runs measured."""
     lines = ["# The paper's figures, reproduced by ncs", "",
@@ -381,9 +386,9 @@ def write_index(out: Path, figures: list[Figure], s: Settings, seconds: float) -
         png = next(p for p in f.files if p.suffix == ".png")
         lines += [f"## {plain(f.title)}", "", f"![{f.label}]({png.name})", "",
                   "| | |", "|---|---|",
-                  f"| the paper (Fig. `{f.label}`) | {f.paper} |",
-                  f"| these runs | {'<br>'.join(f.measured)} |",
-                  f"| settings | {f.settings} |",
+                  f"| the paper (Fig. `{f.label}`) | {_cell(f.paper)} |",
+                  f"| these runs | {'<br>'.join(map(_cell, f.measured))} |",
+                  f"| settings | {_cell(f.settings)} |",
                   f"| files | {', '.join(p.name for p in f.files)} |", ""]
     path = out / "index.md"
     path.write_text("\n".join(lines))
