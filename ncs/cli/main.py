@@ -5,7 +5,8 @@ from __future__ import annotations
 import json
 import os
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Any
 
 import click
@@ -30,6 +31,27 @@ def _from_scenario(scenario_file: str, overrides: tuple[str, ...], work: Callabl
 
 def _print(data: dict[str, Any], as_json: bool, text: Callable[[dict[str, Any]], str]) -> None:
     click.echo(json.dumps(data, indent=2) if as_json else text(data))
+
+
+PROGRESS_EVERY = 1000  # ticks between updates: a bar costs nothing next to the run
+
+
+@contextmanager
+def _progress(ticks: int, dt: float, quiet: bool) -> Iterator[list[Callable[[int, dict[str, object]], None]]]:
+    """On a terminal, a bar of ticks done, simulated time and ticks/s (on stderr); nothing when
+    stderr is piped or the output is JSON."""
+    if quiet or not sys.stderr.isatty():
+        yield []
+        return
+    from tqdm import tqdm
+
+    with tqdm(total=ticks, unit="tick", desc="sim", file=sys.stderr, leave=False) as bar:
+        def tick(k: int, frames: dict[str, object]) -> None:
+            if (k + 1) % PROGRESS_EVERY == 0 or k + 1 == ticks:
+                bar.update(k + 1 - bar.n)
+                bar.set_postfix_str(f"t = {(k + 1) * dt:.6g} s", refresh=False)
+
+        yield [tick]
 
 
 class _Commands(click.Group):
@@ -60,7 +82,7 @@ def entry() -> None:
         os._exit(code)
 
 
-@click.group(cls=_Commands)
+@click.group(cls=_Commands, context_settings={"help_option_names": ["-h", "--help"]})  # every command inherits it
 @click.version_option(__version__, prog_name="ncs")
 def main() -> None:
     """ncs: event-triggered control over a delayed, rate-limited channel.
@@ -90,8 +112,9 @@ def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_pa
     with reported(scenario_file):
         sc, text = scenario.load(scenario_file, list(overrides))
         design = design_for(sc)
-        with recording(design, text, record_path or sc.record.mcap) as observers:
-            result = simulate(design, observers)
+        with recording(design, text, record_path or sc.record.mcap) as observers, \
+                _progress(sc.ticks, sc.dt, quiet=as_json) as ticked:
+            result = simulate(design, [*observers, *ticked])
     _print(result.summary, as_json, format_summary)
     finish(broken_guarantees(result.summary), allow_violations)
 
@@ -128,6 +151,7 @@ def design(scenario_file: str, overrides: tuple[str, ...], as_json: bool, max_er
     _print(report, as_json, format_design)
 
 
+from ncs.cli.figures import figures  # noqa: E402
 from ncs.cli.net import role, up  # noqa: E402  (registered last: they join `main`)
 from ncs.cli.record import analyze, sweep  # noqa: E402
 
@@ -136,3 +160,4 @@ main.add_command(up)
 main.add_command(role)
 main.add_command(analyze)
 main.add_command(sweep)
+main.add_command(figures)

@@ -160,15 +160,15 @@ def role(name: str, scenario_file: str, overrides: tuple[str, ...], run_id: str 
         fail("--run-id is required: use the one `ncs up` printed")
     if peers and not listen:
         fail("--peer needs --listen: a Zenoh peer without a listener is not heard by the others")
-    secret = _secret(secret_file, create=False)
-    if secret is None:
-        fail("the run's secret is missing: set NCS_RUN_SECRET (hex) or give --secret-file PATH, "
-             "the secret of the run's `ncs up`")
     with reported(scenario_file):
         sc, text = scenario.load(scenario_file, list(overrides))
-        # the rules that need the modes, checked before joining the run; only the plant's process
-        # loads an FMU plant's binary (ncs.plants.model)
+        # the rules that need the modes, checked before joining the run (a mistake in the file is
+        # named first); only the plant's process loads an FMU plant's binary (ncs.plants.model)
         design = design_for(sc) if name == "plant" else design_mod.build(sc, linear_model_elsewhere(sc, check=False))
+        secret = _secret(secret_file, create=False)
+        if secret is None:
+            fail("the run's secret is missing: set NCS_RUN_SECRET (hex) or give --secret-file PATH, "
+                 "the secret of the run's `ncs up`")
         code = run_node(name, design, text, NodeOptions(str(run_id), connect, managed, join_timeout, listen, peers,
                                                                  secret))
     sys.exit(code)
