@@ -10,7 +10,10 @@ from __future__ import annotations
 
 import difflib
 import math
+import string
 import tomllib
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -19,8 +22,6 @@ from pydantic_core import ErrorDetails
 
 from ncs import shipped
 from ncs.errors import ScenarioError
-
-Matrix = list[list[float]]
 
 
 def _finite(above: float, rule: str, *, or_equal: bool = False) -> AfterValidator:
@@ -36,6 +37,26 @@ def _finite(above: float, rule: str, *, or_equal: bool = False) -> AfterValidato
 
 
 Seconds = Annotated[float, _finite(0, "must be a finite number > 0 (s)")]
+Finite = Annotated[float, _finite(-math.inf, "must be a finite number")]
+# Matrix and vector entries beyond this make the design's eigen-decomposition and matrix
+# exponentials meaningless at double precision (or make them fail to converge)
+ENTRY_LIMIT = 1e12
+Entry = Annotated[float, _finite(-math.inf, "must be a finite number"),
+                  AfterValidator(lambda v: _at_most(v, ENTRY_LIMIT))]
+Matrix = list[list[Entry]]
+Vector = list[Entry]
+MAX_TICKS = 10**9  # duration/dt beyond this is refused unless the scenario sets max_ticks
+MAX_FILE_BYTES = 10 * 2**20  # a scenario is a few kB; beyond this it is not one
+PLACEHOLDERS = ("name", "seed", "stamp")  # what record.mcap may contain in braces
+MAX_PATH_CHARS = 4096  # PATH_MAX on Linux
+MAX_NAME_CHARS = 255  # NAME_MAX: one folder or file name
+MAX_PATH_DEPTH = 200  # folders a recording path may nest (creating each parent recurses once)
+
+
+def _at_most(v: float, limit: float) -> float:
+    if abs(v) > limit:
+        raise ValueError(f"must satisfy |value| <= {limit:g} (larger entries make the design's numerics meaningless)")
+    return v
 
 
 class _Section(BaseModel):
@@ -48,8 +69,8 @@ class Disturbance(_Section):
     kind: Literal["none", "uniform", "constant", "worst", "sine"] = "uniform"
     bound: Annotated[float, _finite(0, "must be a finite number >= 0 (M bounds |w_j|)", or_equal=True)] = Field(
         0.0, description="M of the paper: |w_j(t)| <= M")
-    value: list[float] | None = None  # constant: the vector w (default: every element = bound)
-    frequency: float = 1.0  # sine: Hz
+    value: Vector | None = None  # constant: the vector w (default: every element = bound)
+    frequency: Annotated[float, _finite(0, "must be a finite number >= 0 (Hz)", or_equal=True)] = 1.0  # sine
 
     @model_validator(mode="after")
     def _value_within_bound(self) -> Disturbance:
@@ -72,13 +93,13 @@ class FmuMapping(_Section):
     w: list[str]  # FMU inputs receiving w, one per state; [] if the FMU has none (no disturbance then)
     x: list[str]  # FMU outputs read as the state
     x_start: list[str]  # FMU parameters set to x_op + x0 before initialization, one per state
-    start: dict[str, float] = {}  # other start values, e.g. { m1 = 0.25 }
-    x_op: list[float] | None = None  # operating point (FMU units); default 0
+    start: dict[str, Finite] = {}  # other start values, e.g. { m1 = 0.25 }
+    x_op: Vector | None = None  # operating point (FMU units); default 0
     # a bound, per tick, on how far each channel mode's error z moves beyond the linear model's
     # e^{lambda dt} z + (e^{lambda dt} - 1)/lambda (P^-1 w)_i; declaring it lets `ncs up` run in
     # windows (docs/distributed.md), and the sensor checks it every tick. None: windows off
     model_error_bound: Annotated[float, _finite(0, "must be a finite number >= 0", or_equal=True)] | None = None
-    u_op: list[float] | None = None
+    u_op: Vector | None = None
 
     @model_validator(mode="after")
     def _lengths(self) -> FmuMapping:
@@ -95,9 +116,6 @@ class FmuMapping(_Section):
                 raise ValueError(f"{key}: must have one element per state, n = len(x) = {n} (got {len(value)})")
         if self.u_op is not None and len(self.u_op) != len(self.u):
             raise ValueError(f"u_op: must have one element per input, m = len(u) = {len(self.u)}")
-        for key in ("x_op", "u_op"):
-            if not all(math.isfinite(v) for v in getattr(self, key) or []):
-                raise ValueError(f"{key}: every element must be finite")
         return self
 
     @property
@@ -113,8 +131,8 @@ class Plant(_Section):
     kind: Literal["linear", "fmu"] = "linear"
     A: Matrix | None = None  # kind = "fmu": omit A and B to linearize the FMU at the operating point
     B: Matrix | None = None
-    x0: list[float]
-    xhat0: list[float] | None = None  # the estimators' x^(0); default x0
+    x0: Vector
+    xhat0: Vector | None = None  # the estimators' x^(0); default x0
     state_names: list[str] | None = None
     state_units: list[str] | None = None  # for figures: "m", "rad/s", ...
     disturbance: Disturbance = Disturbance()
@@ -158,10 +176,6 @@ class Plant(_Section):
         d = self.disturbance
         if d.value is not None and len(d.value) != n:
             raise ValueError(f"disturbance.value: must have n = {n} elements")
-        for key in ("A", "B", "x0", "xhat0"):
-            flat = _flatten(getattr(self, key))
-            if not all(math.isfinite(v) for v in flat):
-                raise ValueError(f"{key}: every element must be finite")
         return self
 
     # An FMU plant is not opened here: validation reads nothing but the scenario. Its FMU is
@@ -195,7 +209,7 @@ class Scheme(_Section):
     """The event-triggered design of the paper (Sections III-IV), or the periodic baseline."""
 
     kind: Literal["event", "periodic"] = "event"
-    period: float | None = None  # periodic: s between samples, a whole number of ticks
+    period: Seconds | None = None  # periodic: s between samples, a whole number of ticks
     bits: int | None = None  # periodic: bits per sample of each channel mode
     rho0: float = 0.9
     b: Annotated[float, _finite(1, "must satisfy b > 1 (the parity bit needs intervals longer than gamma)")] = 1.0001
@@ -256,7 +270,7 @@ def _word_or_count(v: Any, word: str, most: int, meaning: str) -> int | str:
 class Channel(_Section):
     gamma: Seconds = 0.1  # delay upper bound
     delay: Literal["uniform", "max", "fixed"] = "uniform"
-    fixed: float | None = None  # s, with delay = "fixed"
+    fixed: Seconds | None = None  # s, with delay = "fixed"
 
     @model_validator(mode="after")
     def _fixed(self) -> Channel:
@@ -279,20 +293,39 @@ class Record(_Section):
 
     @field_validator("mcap")
     @classmethod
-    def _placeholders(cls, v: str | None) -> str | None:
+    def _template(cls, v: str | None) -> str | None:
         if v is not None:
-            try:
-                v.format(name="", seed=0, stamp="")
-            except (KeyError, IndexError, ValueError):
-                raise ValueError("unknown or malformed placeholder; the placeholders are {name}, {seed} and {stamp}") from None
+            check_record_template(v)
         return v
+
+
+def check_record_template(template: str) -> None:
+    """A recording path's rules, checked without filling it in (a format spec such as
+    {seed:>999999999} would build the string it asks for): only the bare placeholders {name},
+    {seed} and {stamp}, and a path the file system can create."""
+    try:
+        fields = [(f, spec, conv) for _, f, spec, conv in string.Formatter().parse(template) if f is not None]
+    except ValueError:
+        fields = [("{", None, None)]  # an unmatched brace
+    for field, spec, conversion in fields:
+        if field not in PLACEHOLDERS or spec or conversion:
+            shown = "{" + field + (f"!{conversion}" if conversion else "") + (f":{spec}" if spec else "") + "}"
+            raise ValueError(f"placeholder {shown[:40]} is not allowed; the placeholders are {{name}}, {{seed}} and "
+                             "{stamp}, without format specs, conversions or attributes (write {{ and }} for braces)")
+    parts = Path(template).parts
+    if len(template) > MAX_PATH_CHARS or len(parts) > MAX_PATH_DEPTH:
+        raise ValueError(f"the path must be at most {MAX_PATH_CHARS} characters and {MAX_PATH_DEPTH} folders deep "
+                         f"(got {len(template)} characters, {len(parts)} folders)")
+    if any(len(part) > MAX_NAME_CHARS for part in parts):
+        raise ValueError(f"every folder and file name in the path must be at most {MAX_NAME_CHARS} characters")
 
 
 class Scenario(_Section):
     name: str = "scenario"
     duration: Seconds = 5.0
     dt: Seconds = 0.005
-    seed: int = 1
+    seed: Annotated[int, Field(ge=0, lt=2**63)] = 1
+    max_ticks: Annotated[int, Field(ge=1)] = MAX_TICKS  # raise it to run longer than duration/dt = 1e9 ticks
     plant: Plant
     controller: Controller
     scheme: Scheme = Scheme()
@@ -306,8 +339,15 @@ class Scenario(_Section):
         K = self.controller.K
         if len(K) != m or any(len(row) != n for row in K):
             raise ValueError(f"controller.K: must be m x n = {m} x {n} (u = -K x^)")
+        if not self.duration / self.dt <= self.max_ticks:
+            raise ValueError(f"duration: duration/dt = {self.duration:g}/{self.dt:g} = {self.duration / self.dt:.3g} "
+                             f"ticks is more than max_ticks = {self.max_ticks:g}; shorten duration, lengthen dt, or "
+                             "set max_ticks = <ticks> at the top of the scenario if you mean it")
         if self.ticks < 1:
             raise ValueError("duration: must be at least one tick dt")
+        if not self.channel.gamma / self.dt <= self.max_ticks:
+            raise ValueError(f"channel.gamma: gamma/dt = {self.channel.gamma / self.dt:.3g} ticks is more than "
+                             f"max_ticks = {self.max_ticks:g}; gamma must be at most max_ticks dt")
         if self.channel.gamma < self.dt * (1 - 1e-9):
             raise ValueError(f"channel.gamma: must satisfy gamma >= dt = {self.dt} "
                              "(the channel delays by whole ticks, at least one)")
@@ -340,14 +380,6 @@ class Scenario(_Section):
         packet leaves at, so the longest draw is one tick shorter (DESIGN: sampled triggering)."""
         whole = math.floor(self.channel.gamma / self.dt + 1e-9)
         return whole - (1 if self.scheme.localize else 0)
-
-
-def _flatten(value: Any) -> list[float]:
-    if value is None:
-        return []
-    if isinstance(value, list):
-        return [x for item in value for x in _flatten(item)]
-    return [value]
 
 
 def _known_keys(model: type[BaseModel], loc: tuple[Any, ...]) -> list[str]:
@@ -407,10 +439,11 @@ def parse_override(assignment: str) -> tuple[list[str], Any]:
     key, sep, raw = assignment.partition("=")
     if not sep or not key.strip():
         raise ScenarioError(f"--set {assignment!r}: expected KEY=VALUE, e.g. channel.gamma=0.05")
-    try:
-        value = tomllib.loads(f"v = {raw}")["v"]
-    except tomllib.TOMLDecodeError:
-        value = raw
+    with _nesting(f"--set {key.strip()}"):
+        try:
+            value = tomllib.loads(f"v = {raw}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = raw
     return key.strip().split("."), value
 
 
@@ -459,13 +492,30 @@ def read_file(path: str | Path) -> tuple[dict[str, Any], str]:
     ScenarioError naming the scenario as it was given."""
     file = locate(path)
     try:
-        text = file.read_text()
+        with file.open("rb") as handle:
+            raw = handle.read(MAX_FILE_BYTES + 1)
+        text = raw.decode()
     except OSError as exc:
         raise ScenarioError(f"{path}: cannot read the scenario ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{path}: not a text file (byte {exc.start} is not UTF-8)") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise ScenarioError(f"{path}: the scenario is larger than {MAX_FILE_BYTES // 2**20} MB; a scenario is a few kB")
+    with _nesting(str(path)):
+        try:
+            return tomllib.loads(text), text
+        except tomllib.TOMLDecodeError as exc:
+            raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
+
+
+@contextmanager
+def _nesting(where: str) -> Iterator[None]:
+    """tomllib reads nested arrays and tables by recursion: one nested past Python's recursion
+    limit is refused as a scenario mistake, not a crash."""
     try:
-        return tomllib.loads(text), text
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
+        yield
+    except RecursionError:
+        raise ScenarioError(f"{where}: arrays or tables nested too deeply (a scenario nests a few levels)") from None
 
 
 def load(path: str | Path, overrides: list[str] | None = None) -> tuple[Scenario, str]:

@@ -144,6 +144,20 @@ def _periodic_mode(slot: int, mode: Mode, sc: Scenario, M: float, M_true: float,
                        sc.channel.gamma, round(T / sc.dt), quantizer)
 
 
+# A gamma (A T for the baseline) beyond this: e^(A gamma) > 1e86, J and the packet sizes lose
+# every digit long before e^(A gamma) overflows a double near A gamma = 709
+GROWTH_LIMIT = 200.0
+
+
+def _check_growth(mode: Mode, A: float, key: str, seconds: float) -> None:
+    """The theory's e^(A gamma) must stay a meaningful double (Theorem thm:suf-cond-ET's bound on J)."""
+    if A * seconds > GROWTH_LIMIT:
+        raise ScenarioError(
+            f"{key} = {seconds:g}: A {key.rsplit('.', 1)[-1]} = {A * seconds:.4g} for mode {mode.index + 1} "
+            f"(A = {A:.5g}) makes e^(A {key.rsplit('.', 1)[-1]}) overflow the design; it must be below "
+            f"{GROWTH_LIMIT:g}/A = {GROWTH_LIMIT / A:.4g} s")
+
+
 def _channel_mode(slot: int, mode: Mode, sc: Scenario, M: float, z0: complex) -> tuple[ChannelMode, list[str]]:
     s = sc.scheme
     gamma = sc.channel.gamma
@@ -152,6 +166,8 @@ def _channel_mode(slot: int, mode: Mode, sc: Scenario, M: float, z0: complex) ->
     row = mode.row if not mode.is_real else tuple(c.real for c in mode.row)
     M_true = _disturbance_bound(row, M)
     M_design = M_true if s.disturbance_bound == "mode" else M
+    _check_growth(mode, A, "scheme.period" if s.kind == "periodic" else "channel.gamma",
+                  float(s.period) if s.kind == "periodic" else gamma)  # type: ignore[arg-type]
     if s.kind == "periodic":
         return _periodic_mode(slot, mode, sc, M_design, M_true, z0.real, row), warnings
     if s.disturbance_bound == "paper" and M_true > M:
