@@ -310,7 +310,7 @@ def check_record_template(template: str) -> None:
     for field, spec, conversion in fields:
         if field not in PLACEHOLDERS or spec or conversion:
             shown = "{" + field + (f"!{conversion}" if conversion else "") + (f":{spec}" if spec else "") + "}"
-            raise ValueError(f"placeholder {shown[:40]} is not allowed; the placeholders are {{name}}, {{seed}} and "
+            raise ValueError(f"unknown or malformed placeholder {shown[:40]}; the placeholders are {{name}}, {{seed}} and "
                              "{stamp}, without format specs, conversions or attributes (write {{ and }} for braces)")
     parts = Path(template).parts
     if len(template) > MAX_PATH_CHARS or len(parts) > MAX_PATH_DEPTH:
