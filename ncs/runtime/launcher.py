@@ -24,7 +24,7 @@ from typing import IO, Any
 
 from ncs.errors import RunError
 from ncs.roles.dataflow import INPUTS, ORDER
-from ncs.runtime.node import HEARTBEAT
+from ncs.runtime.node import HEARTBEAT, LAUNCHER_PID_ENV
 from ncs.runtime.roster import ROLES, scenario_hash
 from ncs.runtime.timing import JOIN_TIMEOUT
 from ncs.scenario import Scenario
@@ -181,11 +181,17 @@ class Launcher:
         Frames then take one hop instead of two through the router (the run is latency-bound:
         every message of the loop waits for the one before). One side of each pair connects, so
         every pair has one link; remote roles stay clients of the router, which forwards for them."""
-        earlier = [n for n in ROLES[:ROLES.index(role)] if n in self.mesh and n in neighbours(role)]
         args = ["--listen", self.mesh[role]]
-        for other in earlier:
+        for other in self.links(role):
             args += ["--peer", self.mesh[other]]
         return args
+
+    def links(self, role: str) -> list[str]:
+        """The local roles `role` opens a direct link to (its earlier local neighbours); its session
+        does not open, so it cannot join, before each of them listens."""
+        if role not in self.mesh:
+            return []
+        return [n for n in ROLES[:ROLES.index(role)] if n in self.mesh and n in neighbours(role)]
 
     def _spawn(self, role: str) -> None:
         peer = self.peers[role]
@@ -195,7 +201,7 @@ class Launcher:
         command = self.node_command(role, self.endpoints[0]) + self.mesh_args(role) + ["--managed"]
         # the secret through the environment: /proc/<pid>/environ is readable by its owner only,
         # a command line by everyone
-        env = dict(os.environ, **{zt.SECRET_ENV: self.secret.hex()})
+        env = dict(os.environ, **{zt.SECRET_ENV: self.secret.hex(), LAUNCHER_PID_ENV: str(os.getpid())})
         peer.process = subprocess.Popen(command, env=env,
                                         stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                                         stderr=peer.stderr)
@@ -261,14 +267,25 @@ class Launcher:
                                   f"expected {expected}): give every host the same file and --set options")
 
     def _not_ready_report(self) -> str:
-        """Who held up the start, and how far each got: never heard of, or joined but not ready."""
-        never = [p.role for p in self.peers.values() if not p.ready and not p.heard and not p.alive]
-        joined = [p.role for p in self.peers.values() if not p.ready and (p.heard or p.alive)]
+        """Who held up the start, first: never heard of, or joined and then silent (hung, suspended);
+        then who joined and is not ready, still sending heartbeats (it waits for the others)."""
+        now = time.monotonic()
+        late = [p for p in self.peers.values() if not p.ready]
+        absent = [p.role for p in late if not p.heard and not p.alive]
+        silent = [p.role for p in late if (p.heard or p.alive) and now - p.heard > SILENT]
+        waiting = [p.role for p in late if p.heard and now - p.heard <= SILENT]
+        # a role whose direct link goes to a role that is not in yet cannot open its session either
+        linked = [r for r in absent if set(self.links(r)) & {*absent, *silent}]
+        never = [r for r in absent if r not in linked]
         parts = []
-        if joined:
-            parts.append(f"{', '.join(joined)} joined but not ready")
         if never:
             parts.append(f"{', '.join(never)} never joined")
+        if silent:
+            parts.append(f"{', '.join(silent)} joined, then went silent (hung or suspended)")
+        if linked:
+            parts.append(f"{', '.join(linked)} never joined either, held up by their direct links to those")
+        if waiting:
+            parts.append(f"{', '.join(waiting)} joined and waits for the others")
         return (f"ncs up: {'; '.join(parts)} within {self.options.join_timeout:g} s "
                 f"(router at {', '.join(self.endpoints)})")
 

@@ -40,6 +40,9 @@ from ncs.transport import zenoh as zt
 HEARTBEAT = 0.2  # s between status messages of a running node
 LOG_BATCH = 64  # ticks per log message to the recorder
 MISSING = object()  # an input of a tick neither received nor promised yet
+# the pid of the launcher that started a managed node: the node ends when that is no longer its
+# parent (a launcher ended by SIGKILL stops no one), instead of retrying a dead router for seconds
+LAUNCHER_PID_ENV = "NCS_LAUNCHER_PID"
 
 
 @dataclass(frozen=True)
@@ -81,6 +84,9 @@ class Node:
         self.loop: Loop | None = None
         self.state = "starting"
         self.stop_requested = threading.Event()
+        self.orphaned = threading.Event()  # a managed node's launcher is gone: no go, bye or stop will come
+        self._launcher = int(os.environ.get(LAUNCHER_PID_ENV) or os.getppid())
+        self._opened: zt.RunSession | None = None  # the session, once open (for the guard's thread)
 
     def run(self) -> None:
         """The whole life of the node; raises Stopped or RunError, always closes the session."""
@@ -92,8 +98,8 @@ class Node:
         # a peer with a listener takes frames straight from its neighbours; a client, through the router
         mode = "peer" if opts.listen else "client"
         auth = zt.Auth(opts.secret, self.run_id, self.name)
-        with zt.run_session(zt.config(mode, list(opts.listen), connect), what, auth) as link:
-            self._link = link
+        with self._orphan_guard(), zt.run_session(zt.config(mode, list(opts.listen), connect), what, auth) as link:
+            self._link = self._opened = link
             try:
                 self._status = link.publisher(zt.key(self.run_id, self.name, "status"))
                 self._ctl = link.fifo(zt.ctl_key(self.run_id), self.drops)
@@ -123,6 +129,33 @@ class Node:
         if self.name == recorder.NAME:
             return recorder.RecorderLoop(self.design, self.text, link, self.run_id, self.drops)
         return RoleLoop(self.name, self.design, link, self.run_id, self.drops)
+
+    @contextmanager
+    def _orphan_guard(self) -> Iterator[None]:
+        """For a managed node, a thread that ends the node once its launcher is gone, from the
+        start on: a peer still opening its links would otherwise retry them for CONNECT_TIMEOUT."""
+        if not self.options.managed:
+            yield
+            return
+        ended = threading.Event()
+        guard = threading.Thread(target=self._guard, args=(ended,), name="ncs-orphan-guard", daemon=True)
+        guard.start()
+        try:
+            yield
+        finally:
+            ended.set()
+            guard.join(timeout=1.0)
+
+    def _guard(self, ended: threading.Event) -> None:
+        while not ended.wait(HEARTBEAT):
+            if os.getppid() == self._launcher:
+                continue
+            self.orphaned.set()
+            if self._opened is None:  # the session is still opening: nothing to close yet
+                os._exit(INTERRUPTED)
+            self.stop_requested.set()
+            self._opened.wake(self.tag)
+            return
 
     @contextmanager
     def _watchdog(self) -> Iterator[None]:
@@ -167,7 +200,7 @@ class Node:
         """Poll the control key for `cmd` (start and end only: no hot path), within join_timeout."""
         deadline = time.monotonic() + self.options.join_timeout
         while time.monotonic() < deadline:
-            if self.stop_requested.is_set() and self.state != "done":
+            if (self.stop_requested.is_set() and self.state != "done") or self.orphaned.is_set():
                 raise zt.Stopped()
             data = self._poll_ctl()
             if data is not None and data.get("cmd") == cmd:
@@ -214,14 +247,12 @@ class Node:
             tokens.undeclare()
 
     def _watch(self, wake: int) -> None:
-        """Heartbeats; SIGTERM (and Ctrl-C when standalone) and a dead launcher become a STOP."""
-        parent = os.getppid()
+        """Heartbeats; SIGTERM (and Ctrl-C when standalone) become a STOP (a dead launcher: `_guard`)."""
         while True:
             ready, _, _ = select.select([wake], [], [], HEARTBEAT)
             if self.stop_requested.is_set():
                 return
-            orphaned = self.options.managed and os.getppid() != parent
-            if ready or orphaned:
+            if ready:
                 self.stop_requested.set()
                 self._link.wake(self.tag)
                 return

@@ -1,0 +1,88 @@
+"""`ncs up` starting and ending badly: a role that never gets ready is named, the roles of a
+launcher killed with SIGKILL end by themselves, and no exit path leaves the run's temporary
+folder behind. Bounds are the waits' own timeouts, never a clock assertion."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import tempfile
+from pathlib import Path
+
+import pytest
+
+from ncs.runtime.launcher import TEMP_PREFIX
+
+from support import Lines, leftovers, ncs, new_run_id, role_pid, started, up_args, wait_for
+
+LONG = ("--set", "duration=120")  # long enough that the fault comes mid-run
+ORPHANS_END = 10  # s for the roles of a killed launcher to notice and end (they check every heartbeat)
+
+
+def _folders(pid: int) -> list[Path]:
+    """The temporary folders of the launcher with this pid."""
+    return list(Path(tempfile.gettempdir()).glob(f"{TEMP_PREFIX}{pid}-*"))
+
+
+def _wait_started(err: Lines, proc: subprocess.Popen[str]) -> None:
+    assert wait_for(lambda: err.has("started") or proc.poll() is not None, 60), err.text()
+    assert proc.poll() is None, err.text()
+
+
+@pytest.mark.timeout(90)
+def test_a_role_suspended_at_start_up_is_named_and_not_the_ready_ones() -> None:
+    run_id = new_run_id("sigstop")
+    with started(up_args(run_id, "--join-timeout", "20")) as proc:
+        err = Lines(proc.stderr)
+        assert wait_for(lambda: role_pid(run_id, "controller") is not None or err.has("started"), 30), err.text()
+        pid = role_pid(run_id, "controller")
+        assert pid is not None and not err.has("started"), err.text()
+        os.kill(pid, signal.SIGSTOP)
+        proc.wait(timeout=60)
+        text = err.text()
+        assert proc.returncode not in (0, None), text
+        # the first part names who held the start up: the controller alone; the others wait for it
+        # (channel and recorder link to it directly, so they cannot join either), named as waiting
+        blamed = text.split("ncs up:", 1)[-1].split(";")[0]
+        assert "controller" in blamed, text
+        assert not any(other in blamed for other in ("plant", "sensor", "channel", "recorder")), text
+
+
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize("when", ["start-up", "mid-run"])
+def test_the_roles_of_a_killed_launcher_end_and_the_next_run_removes_its_folder(when: str) -> None:
+    run_id = new_run_id(f"orphan-{when}")
+    with started(up_args(run_id, *LONG)) as proc:
+        err = Lines(proc.stderr)
+        if when == "mid-run":
+            _wait_started(err, proc)
+        else:
+            assert wait_for(lambda: role_pid(run_id, "recorder") is not None, 30), err.text()
+        assert wait_for(lambda: _folders(proc.pid), 10), err.text()
+        proc.send_signal(signal.SIGKILL)  # the launcher only: its roles are in the same group
+        proc.wait()  # reaped: its pid runs no more
+        assert wait_for(lambda: not leftovers(run_id), ORPHANS_END), leftovers(run_id)
+        dead = proc.pid
+    ncs("sim", "scenarios/scalar.toml", "--set", "duration=1")  # not a launcher: folders stay
+    ncs(*up_args(new_run_id("after"), "--set", "duration=1")[3:], timeout=120)
+    assert not _folders(dead)
+
+
+@pytest.mark.timeout(120)
+def test_ctrl_c_and_a_normal_end_leave_no_folder() -> None:
+    run_id = new_run_id("ctrl-c")
+    with started(up_args(run_id, *LONG)) as proc:
+        err = Lines(proc.stderr)
+        _wait_started(err, proc)
+        assert _folders(proc.pid)
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=60)
+        assert not _folders(proc.pid), err.text()
+        assert wait_for(lambda: not leftovers(run_id), 2.0), leftovers(run_id)
+    run_id = new_run_id("normal")
+    with started(up_args(run_id, "--set", "duration=1")) as proc:
+        err = Lines(proc.stderr)
+        proc.wait(timeout=90)
+        assert proc.returncode == 0, err.text()
+        assert not _folders(proc.pid), err.text()
