@@ -64,7 +64,6 @@ def test_the_roles_of_a_killed_launcher_end_and_the_next_run_removes_its_folder(
         proc.wait()  # reaped: its pid runs no more
         assert wait_for(lambda: not leftovers(run_id), ORPHANS_END), leftovers(run_id)
         dead = proc.pid
-    ncs("sim", "scenarios/scalar.toml", "--set", "duration=1")  # not a launcher: folders stay
     ncs(*up_args(new_run_id("after"), "--set", "duration=1")[3:], timeout=120)
     assert not _folders(dead)
 

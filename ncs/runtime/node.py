@@ -17,6 +17,7 @@ from __future__ import annotations
 import os
 import select
 import signal
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -43,6 +44,7 @@ MISSING = object()  # an input of a tick neither received nor promised yet
 # the pid of the launcher that started a managed node: the node ends when that is no longer its
 # parent (a launcher ended by SIGKILL stops no one), instead of retrying a dead router for seconds
 LAUNCHER_PID_ENV = "NCS_LAUNCHER_PID"
+PR_SET_PDEATHSIG = 1  # prctl(2)
 
 
 @dataclass(frozen=True)
@@ -54,6 +56,20 @@ class NodeOptions:
     listen: tuple[str, ...] = ()  # own endpoints for direct links (makes the node a Zenoh peer)
     peers: tuple[str, ...] = ()  # other nodes' endpoints to link to directly (see ncs.runtime.launcher, mesh)
     secret: bytes = field(default=b"", repr=False)  # the run's secret (zt.Auth): never on a command line
+
+
+def die_with_launcher(sig: int = signal.SIGKILL) -> None:
+    """Until its guard thread runs, a managed node is killed by the kernel when its launcher
+    dies (Linux's PR_SET_PDEATHSIG; elsewhere nothing): importing and building the design take
+    seconds on a loaded host. The guard then sets 0 here and stops the node gracefully instead."""
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+
+    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, sig)
+    launcher = os.environ.get(LAUNCHER_PID_ENV)
+    if sig and launcher and os.getppid() != int(launcher):  # it died before the call
+        os._exit(INTERRUPTED)
 
 
 class Loop(Protocol):
@@ -137,6 +153,7 @@ class Node:
         if not self.options.managed:
             yield
             return
+        die_with_launcher(0)  # from the main thread: the setting is per thread
         ended = threading.Event()
         guard = threading.Thread(target=self._guard, args=(ended,), name="ncs-orphan-guard", daemon=True)
         guard.start()
