@@ -171,7 +171,10 @@ class Node:
             if self._opened is None:  # the session is still opening: nothing to close yet
                 os._exit(INTERRUPTED)
             self.stop_requested.set()
-            self._opened.wake(self.tag)
+            try:
+                self._opened.wake(self.tag)
+            except Exception:  # noqa: BLE001, S110 - the session closed meanwhile: the node is ending anyway
+                pass
             return
 
     @contextmanager
