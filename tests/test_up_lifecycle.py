@@ -31,7 +31,7 @@ def _wait_started(err: Lines, proc: subprocess.Popen[str]) -> None:
 
 
 @pytest.mark.timeout(90)
-def test_a_role_suspended_at_start_up_is_named_and_not_the_ready_ones() -> None:
+def test_a_role_suspended_at_start_up_is_named_before_those_waiting_for_it() -> None:
     run_id = new_run_id("sigstop")
     with started(up_args(run_id, "--join-timeout", "20")) as proc:
         err = Lines(proc.stderr)
