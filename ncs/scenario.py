@@ -29,7 +29,7 @@ class _Section(BaseModel):
 class Disturbance(_Section):
     """w(t), piecewise constant over each tick, |w_j| <= bound for every element j."""
 
-    kind: Literal["none", "uniform", "constant", "worst", "sine"] = "uniform"
+    kind: Literal["none", "uniform", "constant", "worst", "sine", "adversarial"] = "uniform"
     bound: float = Field(0.0, description="M of the paper: |w_j(t)| <= M")
     value: list[float] | None = None  # constant: the vector w (default: every element = bound)
     frequency: float = 1.0  # sine: Hz
@@ -247,7 +247,7 @@ def _word_or_count(v: Any, word: str, most: int, meaning: str) -> int | str:
 
 class Channel(_Section):
     gamma: float = 0.1  # s, delay upper bound
-    delay: Literal["uniform", "max", "fixed"] = "uniform"
+    delay: Literal["uniform", "max", "fixed", "adversarial"] = "uniform"
     fixed: float | None = None  # s, with delay = "fixed"
 
     @field_validator("gamma")

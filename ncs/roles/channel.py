@@ -1,9 +1,14 @@
-"""Channel shaper role: bounded random delays on the tick grid, payload bits forwarded alone.
+"""Channel shaper role: bounded delays on the tick grid, payload bits forwarded alone.
 
 A packet sent at tick k is delivered at tick k + d with d in {1 ... D}, so Delta = d dt and the
 bound t_c - t_s <= gamma holds exactly for the encoded t_s (D from `Scenario.max_delay_ticks`).
 At tick k the channel emits what is due at k + 1 (lookahead 1); the controller takes t_c from
 the tick it receives at, never from the channel.
+
+`channel.delay = "adversarial"` is the worst channel the paper allows (eq. gammma: any delay up
+to gamma, from no distribution): it sees each packet, t_s included, runs the decoder for every
+admissible d and picks the d that leaves the largest timing error |t_s - q(t_c)|, the longest
+such d on a tie, since the reception error grows with the delay (proof of Lemma lemmasu).
 """
 
 from __future__ import annotations
@@ -11,28 +16,51 @@ from __future__ import annotations
 import random
 from collections.abc import Callable, Mapping
 
-from ncs.roles.frames import ChannelFrame, Delivery, SensorFrame
-from ncs.scheme.design import Design
+from ncs.roles.frames import ChannelFrame, Delivery, Packet, SensorFrame
+from ncs.scheme import coding
+from ncs.scheme.design import ChannelMode, Design
+
+DelayLaw = Callable[[int, Packet], int]  # (tick the packet is sent at, the packet) -> d in ticks
 
 
-def delay_law(design: Design, seed: int) -> Callable[[], int]:
-    """The draw of d (ticks) for the scenario's `channel.delay`."""
+def decoded_time(cm: ChannelMode, bits: str, t_c: float) -> float:
+    """q(t_s) as the decoder finds it at t_c (Algorithm 2); a packet without timing bits (the sign
+    alone, or the periodic baseline) is taken as sent at t_c, the time its jump assumes."""
+    if cm.quantizer is not None:
+        return t_c
+    if cm.is_complex:
+        return coding.decode_complex(bits, cm.phase_bits, t_c, cm.b, cm.gamma)[1]
+    q = coding.decode_real(bits, t_c, cm.b, cm.gamma)[1]
+    return t_c if q is None else q
+
+
+def worst_delay(cm: ChannelMode, packet: Packet, tick: int, dt: float, most: int) -> int:
+    """The d in 1..most maximizing (|t_s - q(t_c)|, d) for t_c = (tick + d) dt: the decoder's
+    largest timing error, the longest delay among equals."""
+    return max(range(1, most + 1), key=lambda d: (abs(packet.t_s - decoded_time(cm, packet.bits, (tick + d) * dt)), d))
+
+
+def delay_law(design: Design, seed: int) -> DelayLaw:
+    """The choice of d (ticks) for the scenario's `channel.delay`."""
     sc = design.scenario
     most = sc.max_delay_ticks
     if sc.channel.delay == "max":
-        return lambda: most
+        return lambda tick, packet: most
     if sc.channel.delay == "fixed":
         fixed = round(sc.channel.fixed / sc.dt)  # type: ignore[operator]
-        return lambda: fixed
+        return lambda tick, packet: fixed
+    if sc.channel.delay == "adversarial":
+        modes, dt = design.channel_modes, sc.dt
+        return lambda tick, packet: worst_delay(modes[packet.slot], packet, tick, dt, most)
     rng = random.Random(f"{seed}:channel")
-    return lambda: 1 + min(int(rng.random() * most), most - 1)
+    return lambda tick, packet: 1 + min(int(rng.random() * most), most - 1)
 
 
 class ChannelRole:
     name = "channel"
 
     def __init__(self, design: Design) -> None:
-        self._draw = delay_law(design, design.scenario.seed)
+        self._delay = delay_law(design, design.scenario.seed)
         self._header = design.header_bits
         self._due: dict[int, list[Delivery]] = {}
         self.bits = 0  # payload bits carried, mode header included
@@ -41,7 +69,7 @@ class ChannelRole:
         sensor = inputs["sensor"]
         assert isinstance(sensor, SensorFrame)
         for p in sensor.packets:
-            self._due.setdefault(tick + self._draw(), []).append(Delivery(p.slot, p.bits))
+            self._due.setdefault(tick + self._delay(tick, p), []).append(Delivery(p.slot, p.bits))
             self.bits += len(p.bits) + self._header
         return ChannelFrame(tuple(self._due.pop(tick + 1, ())))
 

@@ -4,9 +4,19 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from ncs.plants import Plant
+from ncs.plants import Plant, disturbance
 from ncs.plants.disturbance import Draw
+from ncs.roles.adversary import Adversary
 from ncs.roles.frames import ControllerFrame, PlantFrame
+from ncs.scheme.design import Design
+
+
+def disturbance_for(design: Design) -> Draw:
+    """The scenario's disturbance: the closed-loop adversary for kind "adversarial", else its open-loop draw."""
+    d = design.scenario.plant.disturbance
+    if d.kind == "adversarial" and d.bound > 0:
+        return Adversary(design)
+    return disturbance.make(design, design.scenario.seed)
 
 
 class PlantRole:
@@ -24,7 +34,7 @@ class PlantRole:
             ctrl = inputs["controller"]
             assert isinstance(ctrl, ControllerFrame)
             x = self._plant.advance(ctrl.u, self._w)
-        self._w = self._disturbance(tick)
+        self._w = self._disturbance(tick, x, inputs)  # w over [t_k, t_{k+1}), chosen knowing x(t_k)
         return PlantFrame(x, self._w)
 
     def close(self) -> None:

@@ -8,12 +8,11 @@ from __future__ import annotations
 
 import hashlib
 
-from ncs.plants import disturbance
 from ncs.plants.linear import LinearPlant
 from ncs.roles.channel import ChannelRole
 from ncs.roles.controller import ControllerRole
 from ncs.roles.dataflow import ORDER, Role
-from ncs.roles.plant import PlantRole
+from ncs.roles.plant import PlantRole, disturbance_for
 from ncs.roles.sensor import SensorRole
 from ncs.scenario import Scenario
 from ncs.scheme.design import Design
@@ -28,7 +27,7 @@ def scenario_hash(scenario: Scenario) -> str:
 
 def make_plant(design: Design) -> PlantRole:
     sc = design.scenario
-    draw = disturbance.make(design, sc.seed)
+    draw = disturbance_for(design)
     if sc.plant.kind == "fmu":
         from ncs.plants.fmu import FmuPlant  # lazy: fmpy is imported for FMU scenarios only
 

@@ -1,0 +1,96 @@
+"""The closed-loop adversary: the disturbance |w_j| <= M that watches the loop and does the most damage.
+
+The paper's guarantees hold for every w with |w| <= M (eq. noiseupp), including one chosen from
+the state of the loop. This one plays, per channel mode, the two moves that hurt most:
+
+* channel free (no packet of the mode in flight): push |z| (||z|| for a complex mode) up as
+  fast as it can go, so |z| reaches J soonest after every reception: the most events, the
+  largest R_tr;
+* a packet in flight: push the error the controller will be left with, e(t) = z(t) - zbar(t),
+  zbar(t) being the jump the controller would make if the packet arrived at t (eq. ctrlapp1, eq.
+  zbar-tc-estimate, decoded from the packet's bits). e obeys e' = lambda e + (P^-1 w)_i like z
+  itself, so pushing along e makes |z(t_c+)| = |e(t_c)| as large as it can be for every t_c at
+  once. For a real mode e(t_s) = sign(z(t_s)) J (1 - e^{A (t_s - q)}): the push is
+  M sign(z(t_s)) sign(q - t_s), eq. eq:jump-upp-suffpart's worst case.
+
+The mode sees (P^-1 w)_i = row_i . w, so the push towards a direction d is the corner of the box
+|w_j| <= M with w_j = M sign(Re(conj(d) row_ij)) (sign(row_i) for a real row: design.worst_vertex).
+With several channel modes one w serves them all: the corner that maximizes the sum of the
+modes' pushes, each relative to the most it can get (M_true of the mode).
+
+It is the environment, not a role, so it may know everything the run knows; it knows it from
+what the plant role sees, so that `ncs up` (the plant role in its own process) gives the same w as
+`ncs sim`: x, and the controller's frame (u, the acknowledged slots, x^(t_k+)). From these it runs
+private shadow copies of the sensor (whose inputs are exactly plant and controller frames) and of
+the channel (whose input is the sensor's frame), all deterministic per seed, so it knows every
+packet's t_s and bits, and the tick each is delivered at, as the real ones do.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+from ncs.plants.disturbance import Vector
+from ncs.roles.channel import ChannelRole
+from ncs.roles.estimator import Estimator, zbar
+from ncs.roles.frames import ControllerFrame, Delivery, Packet, PlantFrame
+from ncs.roles.sensor import SensorRole
+from ncs.scheme.design import ChannelMode, Design
+
+
+def push_corner(rows: list[tuple[tuple[complex, ...], complex, float]], M: float, n: int) -> Vector:
+    """The corner w of |w_j| <= M maximizing sum_i Re(conj(d_i) row_i . w)/(|d_i| M_i), for
+    (row_i, d_i, M_i) triples: each mode pushed along its direction d_i, relative to the most it can see.
+
+    A linear objective over a box peaks at the corner of its coefficients' signs (ties: +M)."""
+    coefficients = [0.0] * n
+    for row, d, most in rows:
+        scale = abs(d) * most
+        if scale == 0:
+            continue
+        unit = d.conjugate() / scale if isinstance(d, complex) else d / scale
+        for j, c in enumerate(row):
+            coefficients[j] += (unit * c).real
+    return tuple([M if c >= 0 else -M for c in coefficients])
+
+
+class Adversary:
+    """The draw w(t_k) of `plant.disturbance.kind = "adversarial"` (see the module's docstring)."""
+
+    def __init__(self, design: Design) -> None:
+        self._modes = design.channel_modes
+        self._dt = design.dt
+        self._M = design.scenario.plant.disturbance.bound
+        self._n = design.scenario.plant.n
+        self._sensor = SensorRole(design)
+        self._channel = ChannelRole(design)
+        self._estimator = Estimator(design)  # the controller's x^, rebuilt from its frames
+        self._in_flight: list[Packet | None] = [None] * len(self._modes)
+        self._due: tuple[Delivery, ...] = ()  # what the shadow channel delivers at this tick
+
+    def __call__(self, tick: int, x: Vector, inputs: Mapping[str, object]) -> Vector:
+        ctrl = inputs.get("controller")
+        sent = self._sensor.step(tick, {"plant": PlantFrame(x, ()), "controller": ctrl})
+        arriving, self._due = self._due, self._channel.step(tick, {"sensor": sent}).deliveries
+        for p in sent.packets:
+            self._in_flight[p.slot] = p
+        est = self._estimator
+        if ctrl is not None:
+            assert isinstance(ctrl, ControllerFrame)
+            est.xhat = ctrl.xhat  # x^(t_{k-1}+), then one tick of x^' = A x^ + B u
+            est.advance()
+        if arriving:  # the controller jumps at t_k: from now on that mode's channel is free
+            est.receive(tick, arriving)
+            for d in arriving:
+                self._in_flight[d.slot] = None
+        z = est.errors(x)
+        return push_corner([(cm.row, self._direction(cm, z[cm.slot], tick), cm.M_true) for cm in self._modes],
+                           self._M, self._n)
+
+    def _direction(self, cm: ChannelMode, z: complex, tick: int) -> complex:
+        """Where to push the mode: along z while its channel is free, along z - zbar while a packet flies."""
+        packet = self._in_flight[cm.slot]
+        if packet is None or cm.quantizer is not None:  # the periodic baseline: always grow |z|
+            return z
+        return z - zbar(cm, packet.bits, tick * self._dt)
+
