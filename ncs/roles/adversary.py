@@ -30,12 +30,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+from ncs.numeric import exact
 from ncs.plants.disturbance import Vector
 from ncs.roles.channel import ChannelRole
 from ncs.roles.estimator import Estimator, zbar
-from ncs.roles.frames import ControllerFrame, Delivery, Packet, PlantFrame
+from ncs.roles.frames import ControllerFrame, Delivery, PlantFrame
 from ncs.roles.sensor import SensorRole
-from ncs.scheme.design import ChannelMode, Design
+from ncs.scheme.design import Design
 
 
 def push_corner(rows: list[tuple[tuple[complex, ...], complex, float]], M: float, n: int) -> Vector:
@@ -65,15 +66,23 @@ class Adversary:
         self._sensor = SensorRole(design)
         self._channel = ChannelRole(design)
         self._estimator = Estimator(design)  # the controller's x^, rebuilt from its frames
-        self._in_flight: list[Packet | None] = [None] * len(self._modes)
+        # per mode: the jump zbar(t_k) the packet in flight would cause, None while the channel is
+        # free; it moves like the mode itself, zbar(t + dt) = e^{lambda dt} zbar(t), so it is
+        # decoded once, when sent, and carried forward a tick at a time
+        self._zbar: list[complex | None] = [None] * len(self._modes)
+        self._flow = [exact.cexp(cm.eigenvalue * self._dt) if cm.is_complex else exact.exp(cm.A * self._dt)
+                      for cm in self._modes]
         self._due: tuple[Delivery, ...] = ()  # what the shadow channel delivers at this tick
 
     def __call__(self, tick: int, x: Vector, inputs: Mapping[str, object]) -> Vector:
         ctrl = inputs.get("controller")
         sent = self._sensor.step(tick, {"plant": PlantFrame(x, ()), "controller": ctrl})
         arriving, self._due = self._due, self._channel.step(tick, {"sensor": sent}).deliveries
+        self._zbar = [None if zb is None else zb * flow for zb, flow in zip(self._zbar, self._flow)]
         for p in sent.packets:
-            self._in_flight[p.slot] = p
+            cm = self._modes[p.slot]
+            if cm.quantizer is None:  # the periodic baseline has no timing to attack: it only grows |z|
+                self._zbar[p.slot] = zbar(cm, p.bits, tick * self._dt)
         est = self._estimator
         if ctrl is not None:
             assert isinstance(ctrl, ControllerFrame)
@@ -82,15 +91,8 @@ class Adversary:
         if arriving:  # the controller jumps at t_k: from now on that mode's channel is free
             est.receive(tick, arriving)
             for d in arriving:
-                self._in_flight[d.slot] = None
-        z = est.errors(x)
-        return push_corner([(cm.row, self._direction(cm, z[cm.slot], tick), cm.M_true) for cm in self._modes],
-                           self._M, self._n)
-
-    def _direction(self, cm: ChannelMode, z: complex, tick: int) -> complex:
-        """Where to push the mode: along z while its channel is free, along z - zbar while a packet flies."""
-        packet = self._in_flight[cm.slot]
-        if packet is None or cm.quantizer is not None:  # the periodic baseline: always grow |z|
-            return z
-        return z - zbar(cm, packet.bits, tick * self._dt)
+                self._zbar[d.slot] = None
+        # along z while the mode's channel is free, along z - zbar while a packet flies
+        directions = [z if zb is None else z - zb for z, zb in zip(est.errors(x), self._zbar)]
+        return push_corner([(cm.row, d, cm.M_true) for cm, d in zip(self._modes, directions)], self._M, self._n)
 

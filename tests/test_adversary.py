@@ -1,0 +1,111 @@
+"""The closed-loop adversary and the adversarial channel: the paper's guarantees hold against them."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ncs import scenario
+from ncs.plants.model import design_for
+from ncs.roles.channel import decoded_time, delay_law
+from ncs.roles.frames import ControllerFrame, Packet, PlantFrame, SensorFrame
+from ncs.runtime.local import simulate
+from ncs.scheme import coding, design
+
+from conftest import load, sim
+from netutil import PENDULUM, leftovers, new_run_id, started, up_args, wait_for
+
+ADVERSARIAL = 'plant.disturbance.kind="adversarial"'
+
+
+@pytest.mark.parametrize("gamma", [0.01, 0.05, 0.1, 0.2])
+def test_scalar_holds_against_the_adversary_and_it_sends_at_least_what_the_worst_corner_does(gamma: float) -> None:
+    common = ("duration=300", f"channel.gamma={gamma}")
+    adversarial = sim("scalar.toml", *common, ADVERSARIAL)
+    worst = sim("scalar.toml", *common, 'plant.disturbance.kind="worst"')
+    (mode,) = adversarial["modes"]
+    assert mode["receptions"] > 500
+    assert mode["post_over"] == 0 and mode["max_post_ratio"] <= 1  # eq. eq:jump-upp-suffpart
+    assert mode["max_abs_z"] <= mode["z_bound"]  # Lemma lem:uperboundz
+    assert adversarial["ok"], [c for c in adversarial["checks"] if not c["ok"]]
+    assert adversarial["R_s"] >= worst["R_s"]
+
+
+def test_w_stays_in_the_box_and_in_flight_pushes_the_error_the_decoder_leaves() -> None:
+    """Every element of w within +-M; through each flight w is M sign(z(t_c+)), the error the jump
+    leaves, and for nearly every flight that is the continuous-time rule M sign(z(t_s)) sign(q - t_s).
+
+    (Not for all: w is held over a tick, so the push of the tick the crossing falls in already acts
+    from t_s to the send tick; when |t_s - q| is small that part decides the sign of the error, and
+    pushing on with it makes the error larger still.)"""
+    d = design_for(load("scalar.toml", "duration=60", ADVERSARIAL))
+    (cm,) = d.channel_modes
+    M, dt = d.scenario.plant.disturbance.bound, d.dt
+    flights: list[tuple[float, list[float]]] = []  # (M sign(z(t_s)) sign(q - t_s), w over the flight)
+    after: list[float] = []  # z(t_c+) of each reception
+    flying = False
+
+    def observe(tick: int, frames: dict[str, object]) -> None:
+        nonlocal flying
+        plant, sensor, ctrl = frames["plant"], frames["sensor"], frames["controller"]
+        assert isinstance(plant, PlantFrame) and isinstance(sensor, SensorFrame)
+        assert isinstance(ctrl, ControllerFrame)
+        assert all(abs(w) <= M for w in plant.w)
+        after.extend(z for _, z in sensor.z_post)
+        flying = flying and not ctrl.received  # the jump is at this tick: the channel is free again
+        for p in sensor.packets:
+            sign = -1.0 if p.bits[0] == "1" else 1.0
+            flights.append((M * sign * math.copysign(1.0, decoded_time(cm, p.bits, tick * dt) - p.t_s), []))
+            flying = True
+        if flying:
+            flights[-1][1].append(plant.w[0])
+
+    simulate(d, [observe])
+    done = list(zip(flights, after))
+    assert len(done) > 100
+    assert all(w == math.copysign(M, z_post) for (_, ws), z_post in done for w in ws)
+    as_printed = sum(all(w == rule for w in ws) for (rule, ws), _ in done)
+    assert as_printed >= 0.9 * len(done)
+    assert {rule for rule, _ in flights} == {-M, M}  # q fell on either side of t_s
+
+
+@settings(max_examples=60, deadline=None)
+@given(steps=st.integers(2, 60), dt=st.sampled_from([0.001, 0.002, 0.005]), g=st.integers(2, 12),
+       b=st.floats(1.0001, 3.0), tick=st.integers(1, 200_000), tau=st.floats(0.0, 1.0))
+def test_adversarial_channel_never_exceeds_gamma_and_the_decoder_stays_within_its_bound(
+        steps: int, dt: float, g: int, b: float, tick: int, tau: float) -> None:
+    """For a packet sent at tick k with t_s in [t_{k-1}, t_k] (the located crossing), the chosen d
+    keeps t_c - t_s <= gamma and |t_s - q| <= b gamma / 2^(g-1) (ncs.scheme.coding.timing_error_bound)."""
+    gamma = steps * dt
+    sc = scenario.from_dict({
+        "dt": dt, "plant": {"A": [[1.0]], "B": [[1.0]], "x0": [0.0], "disturbance": {"kind": "none"}},
+        "controller": {"K": [[2.0]]}, "scheme": {"b": b, "packet": g, "rho0": 0.5},
+        "channel": {"gamma": gamma, "delay": "adversarial"}})
+    d = design.build(sc)
+    (cm,) = d.channel_modes
+    t_s = (tick - tau) * dt
+    packet = Packet(0, coding.encode_real(1.0, t_s, g, b, gamma), t_s)
+    delay = delay_law(d, sc.seed)(tick, packet)
+    t_c = (tick + delay) * dt
+    assert 1 <= delay <= sc.max_delay_ticks
+    assert t_c - t_s <= gamma * (1 + 1e-12)
+    assert abs(t_s - decoded_time(cm, packet.bits, t_c)) <= coding.timing_error_bound(g, b, gamma)
+
+
+@pytest.mark.timeout(120)
+def test_up_prints_the_digest_of_sim_under_the_adversaries() -> None:
+    sets = [ADVERSARIAL, 'channel.delay="adversarial"', "duration=3"]
+    sc, _ = scenario.load(PENDULUM, sets)
+    expected = simulate(design_for(sc)).summary
+    run_id = new_run_id("adversary")
+    with started(up_args(run_id, "--json", *[a for s in sets for a in ("--set", s)])) as proc:
+        out, err = proc.communicate(timeout=90)
+        assert proc.returncode == 0, err
+    assert wait_for(lambda: not leftovers(run_id), 2.0), leftovers(run_id)
+    got = json.loads(out)
+    assert got["packets"] == expected["packets"] > 10
+    assert got["digest"] == expected["digest"]
