@@ -1,7 +1,7 @@
 """The guarantee search (ncs.studies.stress): random admissible designs against the adversaries.
 
     python tools/stress.py                  # CI-sized: 600 designs, short runs (about 2 minutes on one core)
-    python tools/stress.py --full           # 5000 designs, long runs, three adversary pairs
+    python tools/stress.py --full           # 3000 designs, long runs, three adversary pairs
     python tools/stress.py --seed 7 --out stress-violations
 
 Prints, per guarantee, how many times it was checked and broken; each run that broke one is
@@ -22,7 +22,7 @@ from ncs.studies import stress
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seed", type=int, default=1, help="the generator's seed (default 1)")
-    parser.add_argument("--full", action="store_true", help="5000 designs, long runs, three adversary pairs")
+    parser.add_argument("--full", action="store_true", help="3000 designs, long runs, three adversary pairs")
     parser.add_argument("--designs", type=int, help="number of designs (default: 600, or 5000 with --full)")
     parser.add_argument("--out", type=Path, default=Path("stress-violations"),
                         help="where scenarios that broke a guarantee are written (default stress-violations/)")

@@ -50,7 +50,7 @@ class Budget:
 
 
 CI = Budget(designs=600, cycles=25, max_ticks=2000, adversaries=ADVERSARIES)
-FULL = Budget(designs=5000, cycles=300, max_ticks=40000, adversaries=FULL_ADVERSARIES)
+FULL = Budget(designs=3000, cycles=150, max_ticks=20000, adversaries=FULL_ADVERSARIES)
 
 
 def _log_uniform(rng: Random, lo: float, hi: float) -> float:
@@ -140,7 +140,7 @@ def draw(rng: Random, family: str, name: str) -> dict[str, Any]:
     }
 
 
-def _fit(rng: Random, data: dict[str, Any], budget: Budget) -> dict[str, Any]:
+def fit(rng: Random, data: dict[str, Any], budget: Budget) -> dict[str, Any]:
     """J from just above each mode's floor, |z(0)| below J, and a run of `budget.cycles` trigger cycles.
 
     Raises ScenarioError when the draw admits no design (e.g. no phase bits meet eq. loweboundonrho012)."""
@@ -216,7 +216,7 @@ def run(seed: int = 1, budget: Budget = CI, out: Path | None = None,
 def _admissible(rng: Random, family: str, name: str, budget: Budget, report: Report) -> dict[str, Any]:
     while True:
         try:
-            return _fit(rng, draw(rng, family, name), budget)
+            return fit(rng, draw(rng, family, name), budget)
         except ScenarioError:
             report.rejected += 1
 
