@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 
 import pytest
 from hypothesis import given, settings
@@ -11,7 +12,7 @@ from hypothesis import strategies as st
 
 from ncs import scenario
 from ncs.plants.model import design_for
-from ncs.roles.channel import decoded_time, delay_law
+from ncs.roles.channel import decoded_time, delay_law, worst_delay
 from ncs.roles.frames import ControllerFrame, Packet, PlantFrame, SensorFrame
 from ncs.runtime.local import simulate
 from ncs.scheme import coding, design
@@ -109,3 +110,32 @@ def test_up_prints_the_digest_of_sim_under_the_adversaries() -> None:
     got = json.loads(out)
     assert got["packets"] == expected["packets"] > 10
     assert got["digest"] == expected["digest"]
+
+
+def _decode_as_printed(bits: str, t_c: float, b: float, gamma: float) -> float:
+    """Algorithm 2 as printed picks the interval by comparing i mod 2 with p[1], the sign bit."""
+    width = b * gamma
+    i, j = math.floor((t_c - gamma) / width), math.floor(t_c / width)
+    start = i if i == j or i % 2 == int(bits[0]) else j
+    cells = 1 << (len(bits) - 2)
+    return (start + (int(bits[2:], 2) + 0.5) / cells) * width
+
+
+def test_the_adversarial_channel_finds_the_delays_a_flawed_decoder_gets_wrong() -> None:
+    """Against the printed Algorithm 2 the channel picks a delay whose window straddles an interval
+    boundary on the wrong side of the parity, an error of about b gamma; ncs's decoder leaves none."""
+    b, gamma, dt, g = 1.0001, 0.05, 0.005, 6
+    most = round(gamma / dt) - 1
+
+    def worst_error(decode: Callable[[str, float], float]) -> float:
+        worst = 0.0
+        for k in range(1, 400):
+            t_s = (k - 0.5) * dt
+            packet = Packet(0, coding.encode_real(-1.0, t_s, g, b, gamma), t_s)  # sign bit 1
+            d = worst_delay(decode, packet, k, dt, most)
+            worst = max(worst, abs(t_s - decode(packet.bits, (k + d) * dt)))
+        return worst
+
+    assert worst_error(lambda bits, t_c: _decode_as_printed(bits, t_c, b, gamma)) > b * gamma / 2
+    assert worst_error(lambda bits, t_c: coding.decode_timing(bits[1:], t_c, b, gamma)) <= \
+        coding.timing_error_bound(g, b, gamma)

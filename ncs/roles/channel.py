@@ -13,6 +13,7 @@ such d on a tie, since the reception error grows with the delay (proof of Lemma 
 
 from __future__ import annotations
 
+import functools
 import random
 from collections.abc import Callable, Mapping
 
@@ -34,10 +35,10 @@ def decoded_time(cm: ChannelMode, bits: str, t_c: float) -> float:
     return t_c if q is None else q
 
 
-def worst_delay(cm: ChannelMode, packet: Packet, tick: int, dt: float, most: int) -> int:
-    """The d in 1..most maximizing (|t_s - q(t_c)|, d) for t_c = (tick + d) dt: the decoder's
-    largest timing error, the longest delay among equals."""
-    return max(range(1, most + 1), key=lambda d: (abs(packet.t_s - decoded_time(cm, packet.bits, (tick + d) * dt)), d))
+def worst_delay(decode: Callable[[str, float], float], packet: Packet, tick: int, dt: float, most: int) -> int:
+    """The d in 1..most maximizing (|t_s - q(t_c)|, d) for t_c = (tick + d) dt, q = decode(bits, t_c):
+    the decoder's largest timing error, the longest delay among equals."""
+    return max(range(1, most + 1), key=lambda d: (abs(packet.t_s - decode(packet.bits, (tick + d) * dt)), d))
 
 
 def delay_law(design: Design, seed: int) -> DelayLaw:
@@ -50,8 +51,8 @@ def delay_law(design: Design, seed: int) -> DelayLaw:
         fixed = round(sc.channel.fixed / sc.dt)  # type: ignore[operator]
         return lambda tick, packet: fixed
     if sc.channel.delay == "adversarial":
-        modes, dt = design.channel_modes, sc.dt
-        return lambda tick, packet: worst_delay(modes[packet.slot], packet, tick, dt, most)
+        decoders = [functools.partial(decoded_time, cm) for cm in design.channel_modes]
+        return lambda tick, packet: worst_delay(decoders[packet.slot], packet, tick, sc.dt, most)
     rng = random.Random(f"{seed}:channel")
     return lambda tick, packet: 1 + min(int(rng.random() * most), most - 1)
 
