@@ -19,7 +19,7 @@ def report() -> stress.Report:
 def test_the_search_covers_every_family_and_guarantee(report: stress.Report) -> None:
     assert sum(report.designs.values()) >= 500
     assert set(report.designs) == set(stress.FAMILIES) and min(report.designs.values()) >= 150
-    assert len(report.checked) == 6 and min(report.checked.values()) >= 600
+    assert len(report.checked) == 8 and min(report.checked.values()) >= 600
 
 
 @pytest.mark.timeout(900)

@@ -4,8 +4,9 @@
     python tools/tightness.py --duration 100 --gamma 0.05 0.1
 
 For each scenario and gamma: R_s measured under the uniform disturbance, the worst constant
-corner and the closed-loop adversary (the scenario's uniform delays), then the sufficient
-bound the run obeys (eq. uppertrig1234 x the integer g sent), the real-g bound (eq. inftranrate)
+corner and the closed-loop adversary (the scenario's uniform delays), then g over the
+inter-event bound measured from t_s (ncs.scheme.cycle; Lemma le:mine's for a sign-only packet),
+the sufficient bound the run obeys (eq. uppertrig1234 x the integer g sent), the real-g bound (eq. inftranrate)
 and the data-rate theorem's A/ln 2. Prints a Markdown table.
 """
 
@@ -17,6 +18,7 @@ from pathlib import Path
 from ncs import scenario
 from ncs.plants.model import design_for
 from ncs.runtime.local import simulate
+from ncs.scheme import cycle
 
 ROOT = Path(__file__).resolve().parent.parent
 DISTURBANCES = ("uniform", "worst", "adversarial")
@@ -27,11 +29,14 @@ def row(name: str, gamma: float, duration: float) -> list[str]:
     for kind in DISTURBANCES:
         sc, _ = scenario.load(ROOT / "scenarios" / f"{name}.toml",
                               [f"channel.gamma={gamma}", f"duration={duration}", f'plant.disturbance.kind="{kind}"'])
-        summary = simulate(design_for(sc)).summary
+        d = design_for(sc)
+        summary = simulate(d).summary
         rates[kind] = summary["R_s"]
         (mode,) = summary["modes"]
     theory = mode["theory"]
-    return [name, f"{gamma:g}", str(mode["g"]), *(f"{rates[k]:.2f}" for k in DISTURBANCES),
+    (cm,) = d.channel_modes
+    from_t_s = cm.g / cycle.inter_event_from_trigger(cm).value
+    return [name, f"{gamma:g}", str(mode["g"]), *(f"{rates[k]:.2f}" for k in DISTURBANCES), f"{from_t_s:.2f}",
             f"{theory['uppertrig1234 x g']['value']:.2f}", f"{theory['inftranrate']['value']:.2f}",
             f"{theory['A/ln2']['value']:.2f}"]
 
@@ -43,7 +48,7 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=300.0, help="s of each run (default 300)")
     args = parser.parse_args()
     header = ["scenario", "gamma (s)", "g", "R_s uniform", "R_s worst constant", "R_s adversarial",
-              "bound the run obeys (uppertrig1234 x g)", "real-g bound (inftranrate)", "A/ln 2"]
+              "g over the cycle from t_s (ncs.scheme.cycle)", "bound the run obeys (uppertrig1234 x g)", "real-g bound (inftranrate)", "A/ln 2"]
     print("| " + " | ".join(header) + " |")
     print("|" + "---|" * len(header))
     for name in args.scenario:

@@ -17,6 +17,7 @@ so the same seed draws the same designs on every machine.
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -29,8 +30,8 @@ from ncs.errors import ScenarioError
 from ncs.numeric import exact
 from ncs.record.report import broken_guarantees
 from ncs.runtime.local import simulate
+from ncs.scheme import cycle, theory
 from ncs.scheme import design as design_module
-from ncs.scheme import theory
 
 FAMILIES = ("real", "complex", "two-mode")
 Matrix = list[list[float]]
@@ -224,11 +225,34 @@ def _admissible(rng: Random, family: str, name: str, budget: Budget, report: Rep
 BOUNDED = "the run completes and x stays finite"
 
 
+def cycle_checks(d: design_module.Design, summary: dict[str, Any]) -> list[dict[str, Any]]:
+    """The inter-event time and the rate against the tighter bound of ncs.scheme.cycle, per
+    event-triggered mode whose packets carry timing (the summary's checks hold Lemma le:mine's)."""
+    checks = []
+    T = summary["duration"]
+    for cm, mode in zip(d.channel_modes, summary["modes"]):
+        tau = cycle.inter_event_from_trigger(cm)
+        if cm.quantizer is not None or tau.equation != "cycle from t_s":
+            continue
+        label = f"mode {cm.mode.index + 1}"
+        shortest = mode["min_inter_event"] if mode["min_inter_event"] is not None else math.inf
+        finite = (mode["g_max"] or cm.g) * (1 / tau.value + 1 / T)
+        checks += [
+            {"name": f"{label}: inter-event time >= the cycle from t_s (ncs.scheme.cycle)",
+             "ok": shortest >= tau.value * (1 - 1e-9), "detail": f"shortest {shortest:.6g} s, bound {tau.value:.6g} s"},
+            {"name": f"{label}: R_s <= g over the cycle from t_s (ncs.scheme.cycle)", "ok": mode["R_s"] <= finite,
+             "detail": f"R_s = {mode['R_s']:.4g} bit/s, bound over T = {T:g} s: {finite:.4g}"},
+        ]
+    return checks
+
+
 def _run_one(case: dict[str, Any], family: str, report: Report, out: Path | None) -> None:
     report.runs += 1
     try:
-        summary = simulate(design_module.build(scenario.from_dict(case, case["name"]))).summary
-        checks, broken = summary["checks"], broken_guarantees(summary)
+        d = design_module.build(scenario.from_dict(case, case["name"]))
+        summary = simulate(d).summary
+        checks = summary["checks"] + cycle_checks(d, summary)
+        broken = broken_guarantees(summary, checks)
     except (ArithmeticError, RuntimeError, ValueError) as exc:  # a run that fails is a finding too, not a crash
         checks, broken = [], [{"name": BOUNDED, "ok": False, "detail": f"{type(exc).__name__}: {exc}"}]
     for g in [BOUNDED, *(_guarantee(c["name"]) for c in checks)]:

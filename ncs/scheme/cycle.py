@@ -1,0 +1,57 @@
+"""A tighter inter-event bound than Lemma le:mine: the trigger cycle measured from t_s, whatever the delay.
+
+The controller's jump zbar(t_c) = sign(z(t_s)) J e^{A (t_c - q)} (eq. ctrlapp1; e^{lambda (t_c - q)}
+J e^{i phi_q} for a complex mode, eq. zbar-tc-estimate) moves with the mode's own dynamics, so
+after the jump
+
+    z(t) = e^{lambda (t - t_s)} (z(t_s) - zbar(t_s)) + int_{t_s}^{t} e^{lambda (t - tau)} w(tau) dtau,   t >= t_c,
+
+whatever t_c was: the delay does not shorten the cycle. With |t_s - q| <= delta (eq.
+Quntrulesuff1, Quntrulesuff1C) the error left at t_s is |z(t_s) - zbar(t_s)| <= eps J with
+
+    eps = e^{A delta} - 1                                                   (real mode, g >= 2),
+    eps = e^{Re(A) delta} (1 + sqrt(2 zeta) + 2 sin(pi/2^{lambda+1})) - 1    (complex mode),
+
+the same chain of inequalities as the proofs of Lemma lemmasu and Theorem thm:suf-cond-complex
+without the delay's e^{A gamma} and disturbance terms. So |z| reaches J again no sooner than
+
+    t_s^{k+1} - t_s^k >= ln((J A + M)/(eps J A + M))/A,
+
+Lemma le:mine's formula with eps in place of rho0. eps < rho0 for every admissible design (the
+packet size makes e^{A delta} - 1 <= eta < rho0), so this bound is tighter; Lemma le:mine takes
+both the worst error at a reception (which needs the longest delay) and a reception at t_s (no
+delay at all). A sign-only packet (g = 1) jumps by +-J at t_c, which does not move with the mode:
+there the bound is Lemma le:mine's.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ncs.numeric import exact
+from ncs.scheme import coding, theory
+from ncs.scheme.design import ChannelMode
+
+
+def residual(cm: ChannelMode) -> float | None:
+    """eps: the largest |z(t_s) - zbar(t_s)|/J the decoder can leave; None for a sign-only packet."""
+    if cm.is_complex:
+        delta = coding.timing_error_bound(cm.g, cm.b, cm.gamma, header_bits=cm.phase_bits)
+        zeta = theory.zeta_for(cm.omega, cm.b, cm.gamma, cm.g, cm.phase_bits)
+        phase = 2 * exact.sin(math.pi / 2 ** (cm.phase_bits + 1))
+        return exact.exp(cm.A * delta) * (1 + math.sqrt(2 * zeta) + phase) - 1
+    if cm.g < 2:
+        return None
+    return exact.expm1(cm.A * coding.timing_error_bound(cm.g, cm.b, cm.gamma))
+
+
+def inter_event_from_trigger(cm: ChannelMode) -> theory.Bound:
+    """t_s^{k+1} - t_s^k >= ln((J A + M)/(eps J A + M))/A (see the module's docstring); Lemma
+    le:mine's bound where the packet carries no timing."""
+    eps = residual(cm)
+    paper = theory.inter_event_lower(cm.A, cm.J, cm.M, cm.rho0)
+    if eps is None or not eps < cm.rho0:
+        return paper
+    value = theory.inter_event_lower(cm.A, cm.J, cm.M, eps).value
+    return theory.Bound("shortest inter-event time, from t_s", "cycle from t_s", value, "s",
+                        (theory.Condition(f"the decoder's residual eps = {eps:.4g} < rho0", True),))
