@@ -20,8 +20,16 @@ without the delay's e^{A gamma} and disturbance terms. So |z| reaches J again no
 Lemma le:mine's formula with eps in place of rho0. eps < rho0 for every admissible design (the
 packet size makes e^{A delta} - 1 <= eta < rho0), so this bound is tighter; Lemma le:mine takes
 both the worst error at a reception (which needs the longest delay) and a reception at t_s (no
-delay at all). A sign-only packet (g = 1) jumps by +-J at t_c, which does not move with the mode:
-there the bound is Lemma le:mine's.
+delay at all).
+
+A sign-only packet (g = 1) jumps by zbar = +-J at t_c, which does not move with the mode: there
+|z(t_c+)| <= (J + M/A)(e^{A Delta} - 1) with Delta = t_c - t_s, and the cycle is at least
+
+    f(Delta) = Delta + ln((J A + M)/((J A + M)(e^{A Delta} - 1) + M))/A,
+
+and f'(Delta) = -J A/((J A + M)(e^{A Delta} - 1) + M) < 0 (the 1 from Delta cancels): f falls as
+the delay grows, so the cycle is shortest at Delta = gamma. That is Lemma le:mine's formula with
+eps = (1 + M/(A J))(e^{A gamma} - 1) (< rho0 whenever eq. efkfek!!!45hgree gives g = 1), plus gamma.
 """
 
 from __future__ import annotations
@@ -33,25 +41,26 @@ from ncs.scheme import coding, theory
 from ncs.scheme.design import ChannelMode
 
 
-def residual(cm: ChannelMode) -> float | None:
-    """eps: the largest |z(t_s) - zbar(t_s)|/J the decoder can leave; None for a sign-only packet."""
+def residual(cm: ChannelMode) -> float:
+    """eps: the largest |z(t_s) - zbar(t_s)|/J the decoder can leave; for a sign-only packet the
+    largest |z(t_c+)|/J, reached at the longest delay."""
     if cm.is_complex:
         delta = coding.timing_error_bound(cm.g, cm.b, cm.gamma, header_bits=cm.phase_bits)
         zeta = theory.zeta_for(cm.omega, cm.b, cm.gamma, cm.g, cm.phase_bits)
         phase = 2 * exact.sin(math.pi / 2 ** (cm.phase_bits + 1))
         return exact.exp(cm.A * delta) * (1 + math.sqrt(2 * zeta) + phase) - 1
     if cm.g < 2:
-        return None
+        return (1 + cm.M / (cm.A * cm.J)) * exact.expm1(cm.A * cm.gamma)
     return exact.expm1(cm.A * coding.timing_error_bound(cm.g, cm.b, cm.gamma))
 
 
 def inter_event_from_trigger(cm: ChannelMode) -> theory.Bound:
-    """t_s^{k+1} - t_s^k >= ln((J A + M)/(eps J A + M))/A (see the module's docstring); Lemma
-    le:mine's bound where the packet carries no timing."""
+    """t_s^{k+1} - t_s^k >= ln((J A + M)/(eps J A + M))/A, plus gamma for a sign-only packet (see
+    the module's docstring); Lemma le:mine's bound for a marginal mode (A = 0)."""
+    if cm.A == 0 or not residual(cm) < cm.rho0:
+        return theory.inter_event_lower(cm.A, cm.J, cm.M, cm.rho0)
     eps = residual(cm)
-    paper = theory.inter_event_lower(cm.A, cm.J, cm.M, cm.rho0)
-    if eps is None or not eps < cm.rho0:
-        return paper
-    value = theory.inter_event_lower(cm.A, cm.J, cm.M, eps).value
+    after = theory.inter_event_lower(cm.A, cm.J, cm.M, eps).value
+    value = after + cm.gamma if cm.g < 2 and not cm.is_complex else after
     return theory.Bound("shortest inter-event time, from t_s", "cycle from t_s", value, "s",
                         (theory.Condition(f"the decoder's residual eps = {eps:.4g} < rho0", True),))
