@@ -8,8 +8,9 @@ by a random similarity transform; M, gamma >= 2 dt, rho0, b, and J from just abo
 floor (eq. Sufi!!221's J > M (e^(A gamma) - 1)/(A rho0)) to a few times it. Each runs in-process
 against the closed-loop adversarial disturbance and the adversarial channel (and, with `full`,
 also against the worst constant disturbance and uniform delays); every check a run's summary
-makes is counted per guarantee, and a run that breaks one is written out as a scenario file that
-`ncs sim` reruns as it ran.
+makes is counted per guarantee, with the tighter inter-event and rate bounds of
+ncs.scheme.cycle, and a run that breaks one is written out as a scenario file that `ncs sim`
+reruns as it ran.
 
 Every number of a draw comes from `random.Random(seed)` through +, -, *, / and ncs.numeric.exact,
 so the same seed draws the same designs on every machine.
@@ -155,12 +156,12 @@ def fit(rng: Random, data: dict[str, Any], budget: Budget) -> dict[str, Any]:
         data["scheme"]["J"] = floors[0] + margin  # the complex rule's J = "auto" lies 8 rho0 times above it
     second = design_module.build(scenario.from_dict(data, data["name"]))
     x0 = [0.0] * len(data["plant"]["x0"])
-    for cm in second.channel_modes:  # z_i(0) = c_i, |c_i| <= J/2: x0 = v c (2 Re(v c) for a pair)
+    for cm in second.channel_modes:  # z_i(0) = c_i, |c_i| < J: x0 = v c (2 Re(v c) for a pair)
         c = complex(rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5) if cm.is_complex else 0.0) * cm.J
         x0 = [x + ((2 * v * c).real if cm.is_complex else v.real * c.real) for x, v in zip(x0, cm.vector)]
     data["plant"]["x0"] = x0
-    cycle = max(theory.inter_event_lower(cm.A, cm.J, cm.M, cm.rho0).value for cm in second.channel_modes)
-    ticks = min(budget.max_ticks, max(50, round(budget.cycles * (cycle + data["channel"]["gamma"]) / data["dt"])))
+    period = max(theory.inter_event_lower(cm.A, cm.J, cm.M, cm.rho0).value for cm in second.channel_modes)
+    ticks = min(budget.max_ticks, max(50, round(budget.cycles * (period + data["channel"]["gamma"]) / data["dt"])))
     data["duration"] = ticks * data["dt"]
     return data
 
