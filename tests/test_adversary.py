@@ -36,17 +36,19 @@ def test_scalar_holds_against_the_adversary_and_it_sends_at_least_what_the_worst
     assert adversarial["R_s"] >= worst["R_s"]
 
 
-def test_w_stays_in_the_box_and_in_flight_pushes_the_error_the_decoder_leaves() -> None:
-    """Every element of w within +-M; through each flight w is M sign(z(t_c+)), the error the jump
+def test_w_stays_in_the_box_times_the_crossing_and_pushes_the_error_the_decoder_leaves() -> None:
+    """Every element of w within +-M; each crossing just after a timing cell's left edge (t_s - q =
+    -delta, the largest timing error); through each flight w = M sign(z(t_c+)), the error the jump
     leaves, and for nearly every flight that is the continuous-time rule M sign(z(t_s)) sign(q - t_s).
 
     (Not for all: w is held over a tick, so the push of the tick the crossing falls in already acts
-    from t_s to the send tick; when |t_s - q| is small that part decides the sign of the error, and
-    pushing on with it makes the error larger still.)"""
+    from t_s to the send tick, and can decide the sign of the error.)"""
     d = design_for(load("scalar.toml", "duration=60", ADVERSARIAL))
     (cm,) = d.channel_modes
     M, dt = d.scenario.plant.disturbance.bound, d.dt
+    delta = coding.timing_error_bound(cm.g, cm.b, cm.gamma)
     flights: list[tuple[float, list[float]]] = []  # (M sign(z(t_s)) sign(q - t_s), w over the flight)
+    timing: list[float] = []  # (t_s - q)/delta of every packet
     after: list[float] = []  # z(t_c+) of each reception
     flying = False
 
@@ -60,7 +62,9 @@ def test_w_stays_in_the_box_and_in_flight_pushes_the_error_the_decoder_leaves() 
         flying = flying and not ctrl.received  # the jump is at this tick: the channel is free again
         for p in sensor.packets:
             sign = -1.0 if p.bits[0] == "1" else 1.0
-            flights.append((M * sign * math.copysign(1.0, decoded_time(cm, p.bits, tick * dt) - p.t_s), []))
+            late = decoded_time(cm, p.bits, tick * dt) - p.t_s
+            timing.append(-late / delta)
+            flights.append((M * sign * math.copysign(1.0, late), []))
             flying = True
         if flying:
             flights[-1][1].append(plant.w[0])
@@ -68,10 +72,10 @@ def test_w_stays_in_the_box_and_in_flight_pushes_the_error_the_decoder_leaves() 
     simulate(d, [observe])
     done = list(zip(flights, after))
     assert len(done) > 100
+    assert sum(v <= -0.99 for v in timing) >= 0.95 * len(timing)
     assert all(w == math.copysign(M, z_post) for (_, ws), z_post in done for w in ws)
     as_printed = sum(all(w == rule for w in ws) for (rule, ws), _ in done)
     assert as_printed >= 0.9 * len(done)
-    assert {rule for rule, _ in flights} == {-M, M}  # q fell on either side of t_s
 
 
 @settings(max_examples=60, deadline=None)

@@ -13,6 +13,15 @@ the state of the loop. This one plays, per channel mode, the two moves that hurt
   once. For a real mode e(t_s) = sign(z(t_s)) J (1 - e^{A (t_s - q)}): the push is
   M sign(z(t_s)) sign(q - t_s), eq. eq:jump-upp-suffpart's worst case.
 
+A third move times the crossing, for a lone real channel mode whose packets carry timing bits:
+the decoder's q is the centre of the timing cell that holds t_s, so the adversary slows |z| just
+enough (a push below M, or against) for the crossing to fall just after a cell's left edge:
+t_s - q = -delta, the largest timing error (eq. Quntrulesuff1), with e(t_s) of the sign the push
+already has, so the rest of the crossing's tick and the flight push it further the same way (at
+the right edge e(t_s) would point against the push still held over that tick). Every reception is
+then near the worst eq. eq:jump-upp-suffpart allows, and the next cycle starts from the largest
+error the decoder can leave: it waits up to one cell per cycle and gains more than that back.
+
 The mode sees (P^-1 w)_i = row_i . w, so the push towards a direction d is the corner of the box
 |w_j| <= M with w_j = M sign(Re(conj(d) row_ij)) (sign(row_i) for a real row: design.worst_vertex).
 With several channel modes one w serves them all: the corner that maximizes the sum of the
@@ -28,6 +37,7 @@ packet's t_s and bits, and the tick each is delivered at, as the real ones do.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 from ncs.numeric import exact
@@ -36,7 +46,7 @@ from ncs.roles.channel import ChannelRole
 from ncs.roles.estimator import Estimator, zbar
 from ncs.roles.frames import ControllerFrame, Delivery, PlantFrame
 from ncs.roles.sensor import SensorRole
-from ncs.scheme.design import Design
+from ncs.scheme.design import ChannelMode, Design, worst_vertex
 
 
 def push_corner(rows: list[tuple[tuple[complex, ...], complex, float]], M: float, n: int) -> Vector:
@@ -53,6 +63,52 @@ def push_corner(rows: list[tuple[tuple[complex, ...], complex, float]], M: float
         for j, c in enumerate(row):
             coefficients[j] += (unit * c).real
     return tuple([M if c >= 0 else -M for c in coefficients])
+
+
+def timeable(cm: ChannelMode) -> bool:
+    """Whether the crossing timer plays for this mode: real, unstable, event-triggered, with timing bits."""
+    return not cm.is_complex and cm.quantizer is None and cm.g >= 2 and cm.A > 0
+
+
+class CrossingTimer:
+    """The third move: w for a free real mode that puts its next crossing just after a cell's left edge.
+
+    A full push from z crosses J at the earliest time t_e = t + ln((J + M/A)/(|z| + M/A))/A; the
+    target is the first left edge of a timing cell after t_e (plus a thousandth of a cell, so the
+    located t_s is inside it). Each tick the push is the one that leaves, at the tick's end, the
+    level from which a full push reaches J at the target, clipped to the box; in the tick that
+    holds the target, the push that crosses J there."""
+
+    def __init__(self, cm: ChannelMode, M: float, dt: float) -> None:
+        self._cm, self._dt = cm, dt
+        self._cell = cm.b * cm.gamma / 2 ** (cm.g - 2)  # eq. Quntrulesuff1: 2^(g-2) cells of b gamma
+        self._corner = tuple(M * c for c in worst_vertex(cm.row))  # the mode sees M_true through it
+        self._flow = exact.exp(cm.A * dt)
+        self._gain = exact.expm1(cm.A * dt) / cm.A
+        self._offset = cm.M_true / cm.A  # M/A of the mode
+        self.target: float | None = None
+
+    def push(self, tick: int, z: float) -> Vector:
+        cm, t = self._cm, tick * self._dt
+        size = abs(z)
+        if size >= cm.J:
+            return self._scaled(1.0 if z >= 0 else -1.0)
+        earliest = t + exact.log((cm.J + self._offset) / (size + self._offset)) / cm.A
+        if self.target is None or self.target + 0.01 * self._cell < earliest:
+            self.target = (math.floor(earliest / self._cell) + 1.001) * self._cell
+        sign = 1.0 if z >= 0 else -1.0
+        ahead = self.target - t - self._dt
+        if ahead > 0:  # the level at the tick's end from which a full push crosses at the target
+            level = (cm.J + self._offset) * exact.exp(-cm.A * ahead) - self._offset
+            w = (sign * level - self._flow * z) / self._gain
+        else:  # the target is inside this tick: cross J there
+            tau = self.target - t
+            w = (sign * cm.J - exact.exp(cm.A * tau) * z) * cm.A / exact.expm1(cm.A * tau)
+        return self._scaled(max(-1.0, min(1.0, w / cm.M_true)))
+
+    def _scaled(self, fraction: float) -> Vector:
+        """The corner that pushes the mode hardest, scaled: the mode sees fraction * M_true."""
+        return tuple([fraction * c for c in self._corner])
 
 
 class Adversary:
@@ -73,6 +129,8 @@ class Adversary:
         self._flow = [exact.cexp(cm.eigenvalue * self._dt) if cm.is_complex else exact.exp(cm.A * self._dt)
                       for cm in self._modes]
         self._due: tuple[Delivery, ...] = ()  # what the shadow channel delivers at this tick
+        lone = self._modes[0] if len(self._modes) == 1 else None
+        self._timer = CrossingTimer(lone, self._M, self._dt) if lone is not None and timeable(lone) else None
 
     def __call__(self, tick: int, x: Vector, inputs: Mapping[str, object]) -> Vector:
         ctrl = inputs.get("controller")
@@ -92,7 +150,12 @@ class Adversary:
             est.receive(tick, arriving)
             for d in arriving:
                 self._zbar[d.slot] = None
+        errors = est.errors(x)
+        if self._timer is not None:
+            if self._zbar[0] is None:
+                return self._timer.push(tick, errors[0].real)
+            self._timer.target = None  # in flight: the next cycle gets its own target
         # along z while the mode's channel is free, along z - zbar while a packet flies
-        directions = [z if zb is None else z - zb for z, zb in zip(est.errors(x), self._zbar)]
+        directions = [z if zb is None else z - zb for z, zb in zip(errors, self._zbar)]
         return push_corner([(cm.row, d, cm.M_true) for cm, d in zip(self._modes, directions)], self._M, self._n)
 
