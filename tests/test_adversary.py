@@ -80,11 +80,12 @@ def test_w_stays_in_the_box_times_the_crossing_and_pushes_the_error_the_decoder_
 
 @settings(max_examples=60, deadline=None)
 @given(steps=st.integers(2, 60), dt=st.sampled_from([0.001, 0.002, 0.005]), g=st.integers(2, 12),
-       b=st.floats(1.0001, 3.0), tick=st.integers(1, 200_000), tau=st.floats(0.0, 1.0))
+       b=st.floats(1.0001, 3.0), tick=st.integers(1, 200_000), tau=st.floats(0.0, 1.0), on_edge=st.booleans())
 def test_adversarial_channel_never_exceeds_gamma_and_the_decoder_stays_within_its_bound(
-        steps: int, dt: float, g: int, b: float, tick: int, tau: float) -> None:
+        steps: int, dt: float, g: int, b: float, tick: int, tau: float, on_edge: bool) -> None:
     """For a packet sent at tick k with t_s in [t_{k-1}, t_k] (the located crossing), the chosen d
-    keeps t_c - t_s <= gamma and |t_s - q| <= b gamma / 2^(g-1) (ncs.scheme.coding.timing_error_bound)."""
+    keeps t_c - t_s <= gamma and |t_s - q| <= b gamma / 2^(g-1) (ncs.scheme.coding.timing_error_bound);
+    `on_edge` puts t_s on a timing cell's edge (an interval's, when the cell index is even enough)."""
     gamma = steps * dt
     sc = scenario.from_dict({
         "dt": dt, "plant": {"A": [[1.0]], "B": [[1.0]], "x0": [0.0], "disturbance": {"kind": "none"}},
@@ -93,12 +94,17 @@ def test_adversarial_channel_never_exceeds_gamma_and_the_decoder_stays_within_it
     d = design.build(sc)
     (cm,) = d.channel_modes
     t_s = (tick - tau) * dt
+    if on_edge:
+        cell = b * gamma / 2 ** (g - 2)
+        t_s = math.floor(t_s / cell) * cell
+        tick = math.floor(t_s / dt) + 1
     packet = Packet(0, coding.encode_real(1.0, t_s, g, b, gamma), t_s)
     delay = delay_law(d, sc.seed)(tick, packet)
     t_c = (tick + delay) * dt
     assert 1 <= delay <= sc.max_delay_ticks
     assert t_c - t_s <= gamma * (1 + 1e-12)
-    assert abs(t_s - decoded_time(cm, packet.bits, t_c)) <= coding.timing_error_bound(g, b, gamma)
+    # q is rounded like any float: a few ulps of allowance, as in test_coding, never a wrong cell
+    assert abs(t_s - decoded_time(cm, packet.bits, t_c)) <= coding.timing_error_bound(g, b, gamma) * (1 + 1e-12) + 1e-12 * t_c
 
 
 @pytest.mark.timeout(120)
@@ -142,4 +148,4 @@ def test_the_adversarial_channel_finds_the_delays_a_flawed_decoder_gets_wrong() 
 
     assert worst_error(lambda bits, t_c: _decode_as_printed(bits, t_c, b, gamma)) > b * gamma / 2
     assert worst_error(lambda bits, t_c: coding.decode_timing(bits[1:], t_c, b, gamma)) <= \
-        coding.timing_error_bound(g, b, gamma)
+        coding.timing_error_bound(g, b, gamma) * (1 + 1e-12)
