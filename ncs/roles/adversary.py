@@ -20,7 +20,8 @@ t_s - q = -delta, the largest timing error (eq. Quntrulesuff1), with e(t_s) of t
 already has, so the rest of the crossing's tick and the flight push it further the same way (at
 the right edge e(t_s) would point against the push still held over that tick). Every reception is
 then near the worst eq. eq:jump-upp-suffpart allows, and the next cycle starts from the largest
-error the decoder can leave: it waits up to one cell per cycle and gains more than that back.
+error the decoder can leave. The wait costs up to one cell; it waits only when the next cycle is
+shortened by more than that (most events first, as the free move wants).
 
 The mode sees (P^-1 w)_i = row_i . w, so the push towards a direction d is the corner of the box
 |w_j| <= M with w_j = M sign(Re(conj(d) row_ij)) (sign(row_i) for a real row: design.worst_vertex).
@@ -75,9 +76,9 @@ class CrossingTimer:
 
     A full push from z crosses J at the earliest time t_e = t + ln((J + M/A)/(|z| + M/A))/A; the
     target is the first left edge of a timing cell after t_e (plus a thousandth of a cell, so the
-    located t_s is inside it). Each tick the push is the one that leaves, at the tick's end, the
-    level from which a full push reaches J at the target, clipped to the box; in the tick that
-    holds the target, the push that crosses J there."""
+    located t_s is inside it), or t_e itself when waiting does not pay (`_plan`). Each tick the
+    push is the one that leaves, at the tick's end, the level from which a full push reaches J at
+    the target, clipped to the box; in the tick that holds the target, the push that crosses J there."""
 
     def __init__(self, cm: ChannelMode, M: float, dt: float) -> None:
         self._cm, self._dt = cm, dt
@@ -95,7 +96,7 @@ class CrossingTimer:
             return self._scaled(1.0 if z >= 0 else -1.0)
         earliest = t + exact.log((cm.J + self._offset) / (size + self._offset)) / cm.A
         if self.target is None or self.target + 0.01 * self._cell < earliest:
-            self.target = (math.floor(earliest / self._cell) + 1.001) * self._cell
+            self.target = self._plan(earliest)
         sign = 1.0 if z >= 0 else -1.0
         ahead = self.target - t - self._dt
         if ahead > 0:  # the level at the tick's end from which a full push crosses at the target
@@ -105,6 +106,24 @@ class CrossingTimer:
             tau = self.target - t
             w = (sign * cm.J - exact.exp(cm.A * tau) * z) * cm.A / exact.expm1(cm.A * tau)
         return self._scaled(max(-1.0, min(1.0, w / cm.M_true)))
+
+    def _plan(self, earliest: float) -> float:
+        """The crossing time to aim at: the next left edge if the wait buys a shorter next cycle than it
+        costs, else the earliest crossing itself.
+
+        A crossing at t_s leaves the error eps J with eps = |e^{A (t_s - q)} - 1| (q the cell's centre),
+        and the next cycle lasts ln((J A + M)/(eps J A + M))/A (ncs.scheme.cycle): waiting for the edge
+        pays when it is shorter than the difference this makes."""
+        cm, cell = self._cm, self._cell
+        index = math.floor(earliest / cell)
+        edge = (index + 1.001) * cell
+
+        def residual(t_s: float, centre: float) -> float:
+            return abs(exact.expm1(cm.A * (t_s - centre)))
+
+        now, then = residual(earliest, (index + 0.5) * cell), residual(edge, (index + 1.5) * cell)
+        gain = exact.log((then * cm.J * cm.A + cm.M_true) / (now * cm.J * cm.A + cm.M_true)) / cm.A
+        return edge if edge - earliest < gain else earliest
 
     def _scaled(self, fraction: float) -> Vector:
         """The corner that pushes the mode hardest, scaled: the mode sees fraction * M_true."""
