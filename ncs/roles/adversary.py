@@ -1,17 +1,18 @@
 """The closed-loop adversary: the disturbance |w_j| <= M that watches the loop and does the most damage.
 
 The paper's guarantees hold for every w with |w| <= M (eq. noiseupp), including one chosen from
-the state of the loop. This one plays, per channel mode, the two moves that hurt most:
+the state of the loop. This one plays, per channel mode, the moves that hurt most:
 
 * channel free (no packet of the mode in flight): push |z| (||z|| for a complex mode) up as
   fast as it can go, so |z| reaches J soonest after every reception: the most events, the
-  largest R_tr;
+  largest R_tr (but see the third move);
 * a packet in flight: push the error the controller will be left with, e(t) = z(t) - zbar(t),
   zbar(t) being the jump the controller would make if the packet arrived at t (eq. ctrlapp1, eq.
   zbar-tc-estimate, decoded from the packet's bits). e obeys e' = lambda e + (P^-1 w)_i like z
   itself, so pushing along e makes |z(t_c+)| = |e(t_c)| as large as it can be for every t_c at
   once. For a real mode e(t_s) = sign(z(t_s)) J (1 - e^{A (t_s - q)}): the push is
-  M sign(z(t_s)) sign(q - t_s), eq. eq:jump-upp-suffpart's worst case.
+  M sign(z(t_s)) sign(q - t_s), eq. eq:jump-upp-suffpart's worst case (w is held over a tick, so
+  the push of the crossing's tick acts past t_s too and can set the sign of e first).
 
 A third move times the crossing, for a lone real channel mode whose packets carry timing bits:
 the decoder's q is the centre of the timing cell that holds t_s, so the adversary slows |z| just
