@@ -66,7 +66,7 @@ class _Section(BaseModel):
 class Disturbance(_Section):
     """w(t), piecewise constant over each tick, |w_j| <= bound for every element j."""
 
-    kind: Literal["none", "uniform", "constant", "worst", "sine"] = "uniform"
+    kind: Literal["none", "uniform", "constant", "worst", "sine", "adversarial"] = "uniform"
     bound: Annotated[float, _finite(0, "must be a finite number >= 0 (M bounds |w_j|)", or_equal=True)] = Field(
         0.0, description="M of the paper: |w_j(t)| <= M")
     value: Vector | None = None  # constant: the vector w (default: every element = bound)
@@ -269,7 +269,7 @@ def _word_or_count(v: Any, word: str, most: int, meaning: str) -> int | str:
 
 class Channel(_Section):
     gamma: Seconds = 0.1  # delay upper bound
-    delay: Literal["uniform", "max", "fixed"] = "uniform"
+    delay: Literal["uniform", "max", "fixed", "adversarial"] = "uniform"
     fixed: Seconds | None = None  # s, with delay = "fixed"
 
     @model_validator(mode="after")

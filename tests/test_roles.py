@@ -34,6 +34,8 @@ DT = SCALAR.dt
 J = MODE.J
 PENDULUM = design.build(load("pendulum.toml"))
 
+ANY_PACKET = Packet(0, "0", 0.0)  # what an open-loop delay law is given and ignores (the adversarial one reads it)
+
 
 def test_the_scalar_mode_is_what_the_hand_made_frames_assume() -> None:
     assert len(SCALAR.channel_modes) == 1 and not MODE.is_complex and MODE.quantizer is None
@@ -145,7 +147,7 @@ def test_the_channel_delivers_every_packet_once_after_1_to_D_ticks_as_its_law_dr
     assert sum(len(v) for v in got.values()) == len(arrival) == count
     delays = [arrival[format(k, "010b")] - k for k in range(count)]
     law = delay_law(SCALAR, SCALAR.scenario.seed)
-    assert delays == [law() for _ in range(count)]  # the channel applies its law, in the order sent
+    assert delays == [law(0, ANY_PACKET) for _ in range(count)]  # the channel applies its law, in the order sent
     assert set(delays) == set(range(1, D + 1))  # every d in 1..D occurs (seed 1: a fixed stream)
 
 
@@ -176,9 +178,9 @@ def test_uniform_delays_lie_in_1_to_D_and_follow_from_the_seed_alone(seed: int, 
     # tick before the packet leaves with localize (up to the 1e-9 of a tick allowed for roundoff)
     assert D >= 1 and (D + localize) * dt <= gamma * (1 + 1e-8) < (D + localize + 1) * dt
     draw, again = delay_law(d, seed), delay_law(d, seed)
-    stream = [draw() for _ in range(300)]
+    stream = [draw(k, ANY_PACKET) for k in range(300)]
     assert all(1 <= x <= D for x in stream)
-    assert [again() for _ in range(300)] == stream
+    assert [again(k, ANY_PACKET) for k in range(300)] == stream
 
 
 @settings(deadline=None, max_examples=40)
@@ -188,10 +190,10 @@ def test_max_delays_by_D_and_fixed_by_its_value(seed: int, dt: float, ratio: flo
     most = _channel_design(dt, ratio * dt, localize, delay="max")
     D = most.scenario.max_delay_ticks
     law = delay_law(most, seed)
-    assert {law() for _ in range(50)} == {D}
+    assert {law(k, ANY_PACKET) for k in range(50)} == {D}
     k = data.draw(st.integers(min_value=1, max_value=D), label="fixed delay (ticks)")
     fixed = delay_law(_channel_design(dt, ratio * dt, localize, delay="fixed", fixed=k * dt), seed)
-    assert {fixed() for _ in range(50)} == {k}
+    assert {fixed(t, ANY_PACKET) for t in range(50)} == {k}
 
 
 # ---- controller / decoder -------------------------------------------------------------------------
@@ -250,7 +252,7 @@ def test_the_plant_steps_with_u_and_w_held_over_the_tick() -> None:
     (A,), (B,) = sc.plant.A[0], sc.plant.B[0]
     e = math.exp(A * DT)
     w = {0: 0.3, 1: -0.2, 2: 0.1}
-    plant = PlantRole(LinearPlant(SCALAR.model, sc.plant.x0), lambda tick: (w[tick],))
+    plant = PlantRole(LinearPlant(SCALAR.model, sc.plant.x0), lambda tick, x, inputs: (w[tick],))
     x = plant.step(0, {"controller": None})
     assert x == PlantFrame(tuple(sc.plant.x0), (w[0],))
     for tick, u in ((1, -0.7), (2, 0.4)):
