@@ -112,6 +112,10 @@ class Plant(_Section):
     x0: list[float]
     xhat0: list[float] | None = None  # the estimators' x^(0); default x0
     state_names: list[str] | None = None
+    # names and units recordings label their fields with (an FMU's units come from its model description)
+    state_units: list[str] | None = None
+    input_names: list[str] | None = None
+    input_units: list[str] | None = None
     disturbance: Disturbance = Disturbance()
     fmu: FmuMapping | None = None
 
@@ -147,8 +151,13 @@ class Plant(_Section):
             vec = getattr(self, key)
             if vec is not None and len(vec) != n:
                 raise ValueError(f"{key}: must have n = {n} elements (got {len(vec)})")
-        if self.state_names is not None and len(self.state_names) != n:
-            raise ValueError(f"state_names: must have n = {n} names")
+        for key in ("state_names", "state_units"):
+            if getattr(self, key) is not None and len(getattr(self, key)) != n:
+                raise ValueError(f"{key}: must have n = {n} elements, one per state")
+        m = len(self.B[0]) if self.B else len(self.fmu.u) if self.fmu is not None else 0
+        for key in ("input_names", "input_units"):
+            if getattr(self, key) is not None and len(getattr(self, key)) != m:
+                raise ValueError(f"{key}: must have m = {m} elements, one per input")
         d = self.disturbance
         if d.value is not None and len(d.value) != n:
             raise ValueError(f"disturbance.value: must have n = {n} elements")

@@ -10,7 +10,7 @@ from mcap.reader import NonSeekingReader, make_reader
 from ncs.record import mcap as record
 from ncs.record.analysis import analyze, file_status
 
-from support import PENDULUM, SCENARIOS, ncs
+from support import BROKEN, PENDULUM, SCENARIOS, ncs
 
 
 def test_replay_gives_the_runs_summary_exactly(pendulum_run):
@@ -50,15 +50,50 @@ def test_the_non_seeking_reader_reads_every_message(pendulum_run):
     assert n == analyze(path).recording.messages
 
 
-def test_log_time_is_virtual_time_and_chunks_span_at_most_half_a_second(pendulum_run):
+def test_log_time_is_the_wall_clock_start_plus_virtual_time_and_chunks_span_at_most_half_a_second(pendulum_run):
     summary, path = pendulum_run
+    rec, _ = record.read(path)
+    start = int(rec.metadata["ncs.run"]["start_ns"])
+    assert start > 1_577_836_800 * 10**9  # after 2020: lines up with other recordings in Foxglove
     with open(path, "rb") as f:
         reader = make_reader(f)
         for _, _, message in reader.iter_messages(topics=["/plant/state"]):
-            assert message.log_time == json.loads(message.data)["tick"] * 5_000_000  # dt = 0.005 s
+            assert message.log_time == start + json.loads(message.data)["tick"] * 5_000_000  # dt = 0.005 s
         chunks = reader.get_summary().chunk_indexes
     assert len(chunks) >= summary["ticks"] // 100
     assert max(c.message_end_time - c.message_start_time for c in chunks) < 0.5e9
+
+
+def test_fields_carry_the_scenarios_names_and_units_and_modes_their_eigenvalue(pendulum_run):
+    _, path = pendulum_run
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        by_topic = {c.topic: c for c in summary.channels.values()}
+        state = json.loads(summary.schemas[by_topic["/plant/state"].schema_id].data)["properties"]
+        assert {k: state[k]["unit"] for k in ("y", "ydot", "phi", "phidot")} == \
+            {"y": "m", "ydot": "m/s", "phi": "rad", "phidot": "rad/s"}
+        assert state["w"]["properties"]["phidot"]["unit"] == "rad/s/s"
+        command = json.loads(summary.schemas[by_topic["/controller/command"].schema_id].data)["properties"]
+        assert command["u"]["properties"]["F"]["unit"] == "N"
+        eigenvalue = float(by_topic["/sensor/error"].metadata["mode1.eigenvalue"])
+        assert 5 < eigenvalue < 6  # the pendulum's unstable mode, sqrt(31.18) about 5.58
+        _, _, first = next(reader.iter_messages(topics=["/plant/state"]))
+        assert json.loads(first.data)["phidot"] == 0.1001  # plant.x0, by name
+
+
+def test_events_are_foxglove_logs_of_every_packet(pendulum_run):
+    summary, path = pendulum_run
+    levels: dict[str, int] = {}
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        for schema, _, message in reader.iter_messages(topics=[record.EVENTS]):
+            assert schema.name == "foxglove.Log"
+            log = json.loads(message.data)
+            assert log["timestamp"]["sec"] * 10**9 + log["timestamp"]["nsec"] == message.log_time
+            assert {"level", "message", "name", "file", "line"} <= set(log)
+            levels[log["name"]] = levels.get(log["name"], 0) + 1
+    assert levels == {"sensor": summary["packets"], "channel": summary["delivered"]}  # every guarantee held
 
 
 def test_metadata_carry_the_scenario_and_design(pendulum_run):
@@ -151,3 +186,20 @@ def test_an_fmu_run_names_the_fmu_file_and_its_hash(tmp_path):
         plant = next(m.metadata for m in make_reader(f).iter_metadata() if m.name == "ncs.plant")
     assert plant["kind"] == "fmu" and plant["path"] == "fmus/pendulum"
     assert plant["sha256"] == hashlib.sha256(open(plant["file"], "rb").read()).hexdigest()
+
+
+def test_a_broken_guarantee_is_a_warning_on_the_event_topic(tmp_path):
+    from ncs import scenario
+    from ncs.runtime.local import simulate
+    from ncs.scheme import design
+
+    sc, text = scenario.load(PENDULUM, ["duration=2", *BROKEN[1::2]])
+    path = tmp_path / "broken.mcap"
+    d = design.build(sc)
+    with record.Recorder(path, d, text) as rec:
+        summary = simulate(d, [rec.observe]).summary
+    with open(path, "rb") as f:
+        warnings = [json.loads(m.data)["message"] for _, _, m in make_reader(f).iter_messages(topics=[record.EVENTS])
+                    if json.loads(m.data)["level"] == record.WARNING]
+    post = sum(1 for w in warnings if "rho0 J" in w)
+    assert post == summary["modes"][0]["post_over"] > 0

@@ -1,16 +1,20 @@
 """Runs recorded to MCAP: the topics, their JSON Schemas, the writer and the (damage-tolerant) reader.
 
-One channel per topic, every message JSON with a JSON Schema, so Foxglove opens and plots a run.
-Log time is the run's virtual time, tick * dt in ns. The metadata carries everything
+One channel per topic, every message JSON with a JSON Schema, so Foxglove opens and plots a run:
+state, input and disturbance elements are fields named as the scenario names them (`/plant/state.phi`),
+their units in the schema. Log time is the run's start on the wall clock plus its virtual time
+(tick * dt); tick and t are fields of every message, and all that analysis reads. The metadata carries everything
 `ncs analyze` needs to rebuild the design: the scenario as written and as resolved (overrides
 applied), the versions, the design numbers.
 
 Topics, in the order a tick is written (the controller's message closes a tick):
 
-  /plant/state          x(t_k), w over [t_k, t_{k+1})
-  /sensor/error         z of every channel mode at t_k, z(t_c+) of the receptions acknowledged
+  /plant/state          x(t_k) by name, w over [t_k, t_{k+1})
+  /sensor/error         z of every channel mode at t_k, z(t_c+) of the receptions acknowledged; each
+                        mode's s, its estimate and bounds (its eigenvalue is in the channel metadata)
   /sensor/packet        a packet as sent: tick, t_s (the time its bits encode), bits, g
   /channel/delivery     the same packet as delivered: bits, t_c (what the controller sees)
+  /events               foxglove.Log: packet sent, delivered (INFO), guarantee broken (WARNING)
   /controller/command   u_k, the slots received at t_k, x^(t_k+)
 
 Durability: a chunk is closed and written through to the OS every `chunk_seconds` of run time
@@ -43,11 +47,14 @@ from ncs.roles.frames import ChannelFrame, ControllerFrame, Delivery, Packet, Pl
 from ncs.scenario import Scenario
 from ncs.scheme.design import Design
 
-FORMAT = "ncs-mcap-1"  # bump when a topic or field changes meaning
+FORMAT = "ncs-mcap-2"  # bump when a topic or field changes meaning (2: named fields, wall-clock log time)
 
 _NUM = {"type": "number"}
 _INT = {"type": "integer"}
 _VEC = {"type": "array", "items": _NUM}
+_RESERVED = {"tick", "t", "w", "u", "xhat", "received"}  # message fields a state or input name must not shadow
+EVENTS = "/events"  # foxglove.Log: packets sent and delivered, guarantees broken
+INFO, WARNING = 2, 3  # foxglove.Log levels
 
 
 def _schema(title: str, description: str, properties: dict[str, Any]) -> dict[str, Any]:
@@ -56,20 +63,115 @@ def _schema(title: str, description: str, properties: dict[str, Any]) -> dict[st
             "required": list(properties)}
 
 
-TOPICS: dict[str, dict[str, Any]] = {
-    "/plant/state": _schema("ncs.PlantState", "plant output at t_k and the disturbance held over the tick", {
-        "tick": _INT, "t": _NUM, "x": _VEC, "w": _VEC}),
-    "/sensor/error": _schema("ncs.SensorError", "estimation error z of each channel mode at t_k (before "
-                             "receptions at t_k are known) and z(t_c+) of the receptions acknowledged", {
-        "tick": _INT, "t": _NUM, "z": _VEC,
-        "z_post": {"type": "array", "items": {"type": "object", "properties": {"slot": _INT, "z": _NUM}}}}),
-    "/sensor/packet": _schema("ncs.PacketSent", "a packet as the sensor sent it", {
-        "tick": _INT, "slot": _INT, "t_s": _NUM, "bits": {"type": "string"}, "g": _INT}),
-    "/channel/delivery": _schema("ncs.PacketDelivered", "a packet as the channel delivers it: bits and t_c only", {
-        "tick": _INT, "slot": _INT, "tick_c": _INT, "t_c": _NUM, "bits": {"type": "string"}, "g": _INT}),
-    "/controller/command": _schema("ncs.ControllerCommand", "u_k, the slots received at t_k, x^(t_k+)", {
-        "tick": _INT, "t": _NUM, "u": _VEC, "received": {"type": "array", "items": _INT}, "xhat": _VEC}),
-}
+@dataclass(frozen=True)
+class Fields:
+    """What the messages call the state and input elements, and their units: a plot path reads
+    `/plant/state.phi`. Keys are the scenario's names made safe as message-path fields."""
+
+    state: tuple[str, ...]
+    state_units: tuple[str, ...]
+    inputs: tuple[str, ...]
+    input_units: tuple[str, ...]
+
+    def meta(self) -> dict[str, str]:
+        return {"state": json.dumps(self.state), "state_units": json.dumps(self.state_units),
+                "inputs": json.dumps(self.inputs), "input_units": json.dumps(self.input_units)}
+
+
+def _keys(names: list[str]) -> tuple[str, ...]:
+    """Names as message-path fields: letters, digits and _ only, none shadowing a message field, no two alike."""
+    keys: list[str] = []
+    for name in names:
+        key = "".join(c if c.isalnum() or c == "_" else "_" for c in name) or "x"
+        key = f"x_{key}" if key in _RESERVED or key[0].isdigit() else key
+        while key in keys:
+            key += "_"
+        keys.append(key)
+    return tuple(keys)
+
+
+def _fmu_units(sc: Scenario) -> dict[str, str]:
+    """The units an FMU's modelDescription.xml declares for its variables (by name), if any."""
+    if sc.plant.fmu is None:
+        return {}
+    from fmpy import read_model_description  # lazy: fmpy only for FMU plants
+
+    from ncs.plants import fmu
+
+    md = read_model_description(str(fmu.resolve(sc.plant.fmu.path)), validate=False)
+    found = {}
+    for v in md.modelVariables:
+        unit = getattr(v, "unit", None) or getattr(getattr(v, "declaredType", None), "unit", None)
+        if unit:
+            found[v.name] = str(unit)
+    return found
+
+
+def fields_for(sc: Scenario) -> Fields:
+    """Names from plant.state_names / input_names (an FMU's: its variable names), units from
+    plant.state_units / input_units (an FMU's: its model description's)."""
+    p = sc.plant
+    units = _fmu_units(sc)
+    inputs = p.input_names or (list(p.fmu.u) if p.fmu is not None else [f"u{j + 1}" for j in range(p.m)])
+    state_units = p.state_units or [units.get(v, "") for v in (p.fmu.x if p.fmu is not None else [""] * p.n)]
+    input_units = p.input_units or [units.get(v, "") for v in (p.fmu.u if p.fmu is not None else [""] * p.m)]
+    return Fields(_keys(p.names), tuple(state_units), _keys(inputs), tuple(input_units))
+
+
+def _named(keys: tuple[str, ...], labels: list[str], units: tuple[str, ...], what: str) -> dict[str, Any]:
+    return {k: {"type": "number", "description": f"{what} {label}" + (f" [{u}]" if u else ""), "unit": u}
+            for k, label, u in zip(keys, labels, units)}
+
+
+def _object(properties: dict[str, Any], description: str) -> dict[str, Any]:
+    return {"type": "object", "description": description, "properties": properties, "required": list(properties)}
+
+
+LOG_SCHEMA = _schema("foxglove.Log", "a log line Foxglove's Log panel shows: packets sent and delivered, "
+                     "guarantees broken (level 3 WARNING)", {
+    "timestamp": {"type": "object", "title": "time", "properties": {
+        "sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer", "minimum": 0, "maximum": 999_999_999}}},
+    "level": {"type": "integer", "description": "1 DEBUG, 2 INFO, 3 WARNING, 4 ERROR, 5 FATAL"},
+    "message": {"type": "string"}, "name": {"type": "string"}, "file": {"type": "string"},
+    "line": {"type": "integer", "minimum": 0}, "tick": _INT, "t": _NUM})
+
+
+def topic_schemas(sc: Scenario, fields: Fields) -> dict[str, dict[str, Any]]:
+    """The JSON Schema of every topic, with the run's names and units (a disturbance in unit/s)."""
+    p = sc.plant
+    names = p.names
+    inputs = p.input_names or list(fields.inputs)
+    w_units = tuple(f"{u}/s" if u else "" for u in fields.state_units)
+    mode = _object({"s": {"type": "number", "description": "the mode's coordinate s = row(P^-1) x (|s| if complex)"},
+                    "s_hat": {"type": "number", "description": "the controller's estimate row(P^-1) x^(t_k+)"},
+                    "J": {"type": "number", "description": "trigger threshold J (eq:ets)"},
+                    "rho0J": {"type": "number", "description": "rho0 J, bound on |z(t_c+)| (eq:jump-upp-suffpart)"},
+                    "bound": {"type": "number", "description": "bound on |z| of Lemma lem:uperboundz"}},
+                   "one channel mode at t_k, with the bounds it is held to")
+    return {
+        "/plant/state": _schema("ncs.PlantState", "plant output at t_k and the disturbance held over the tick", {
+            "tick": _INT, "t": {"type": "number", "description": "virtual time t_k", "unit": "s"},
+            **_named(fields.state, names, fields.state_units, "state"),
+            "w": _object(_named(fields.state, names, w_units, "disturbance on"), "w over [t_k, t_k+1)")}),
+        "/sensor/error": _schema("ncs.SensorError", "estimation error z of each channel mode at t_k (before "
+                                 "receptions at t_k are known) and z(t_c+) of the receptions acknowledged", {
+            "tick": _INT, "t": _NUM, "z": _VEC,
+            "z_post": {"type": "array", "items": {"type": "object", "properties": {"slot": _INT, "z": _NUM}}},
+            "modes": {"type": "array", "items": mode}}),
+        "/sensor/packet": _schema("ncs.PacketSent", "a packet as the sensor sent it", {
+            "tick": _INT, "slot": _INT, "t_s": _NUM, "bits": {"type": "string"}, "g": _INT}),
+        "/channel/delivery": _schema("ncs.PacketDelivered", "a packet as the channel delivers it: bits and t_c only", {
+            "tick": _INT, "slot": _INT, "tick_c": _INT, "t_c": _NUM, "bits": {"type": "string"}, "g": _INT}),
+        EVENTS: LOG_SCHEMA,
+        CLOSING_TOPIC: _schema("ncs.ControllerCommand", "u_k, the slots received at t_k, x^(t_k+)", {
+            "tick": _INT, "t": _NUM, "u": _object(_named(fields.inputs, inputs, fields.input_units, "input"), "u_k"),
+            "received": {"type": "array", "items": _INT},
+            "xhat": _object(_named(fields.state, names, fields.state_units, "estimate of"), "x^(t_k+)")}),
+    }
+
+
+FRAME_TOPICS = ("/plant/state", "/sensor/error", "/sensor/packet", "/channel/delivery", "/controller/command")
+TOPICS = (*FRAME_TOPICS[:-1], EVENTS, FRAME_TOPICS[-1])  # in the order a tick is written
 CLOSING_TOPIC = "/controller/command"  # the last message of a tick: a tick is whole once it is read
 
 
@@ -107,10 +209,17 @@ def resolve_path(template: str, name: str, seed: int) -> Path:
 
 class Recorder:
     """Writes one run to MCAP. `observe(tick, frames)` takes the four role frames of a tick, in any
-    process and from any transport; `close()` finishes the file (idempotent; use it in `finally`)."""
+    process and from any transport; `close()` finishes the file (idempotent; use it in `finally`).
 
-    def __init__(self, path: str | Path, design: Design, scenario_text: str, chunk_seconds: float = 0.5) -> None:
+    Log time is `start_ns` (the wall clock when the run started, or a realtime run's t0) plus the
+    virtual time tick * dt, so the file lines up with other recordings in Foxglove; every message
+    carries tick and t as well, which is all analysis reads."""
+
+    def __init__(self, path: str | Path, design: Design, scenario_text: str, chunk_seconds: float = 0.5,
+                 start_ns: int | None = None) -> None:
         from mcap.writer import CompressionType, Writer
+
+        from ncs.roles.monitor import Monitor
 
         sc = design.scenario
         self.path = Path(path)
@@ -118,10 +227,17 @@ class Recorder:
         self._planned = sc.ticks
         self._dt = sc.dt
         self._dt_ns = round(sc.dt * 1e9)
+        self.start_ns = time.time_ns() if start_ns is None else start_ns
         self._header = design.header_bits
         self._chunk_ticks = max(1, math.ceil(chunk_seconds / sc.dt - 1e-9))
         self._chunk_wall = chunk_seconds
         self._encode = orjson.dumps
+        self.fields = fields_for(sc)
+        self._modes = design.channel_modes
+        # a monitor of the recorder's own: its counts, before and after a tick, say what broke there
+        self._monitor = Monitor(design)
+        self._bounds = [{"J": cm.J, "rho0J": cm.rho0 * cm.J, "bound": lim.z}
+                        for cm, lim in zip(self._modes, self._monitor.limits)]
         self._file: IO[bytes] = open(self.path, "wb")
         self._closed = False
         self.ticks = 0
@@ -130,9 +246,9 @@ class Recorder:
             self._writer = Writer(self._file, chunk_size=8 << 20, compression=CompressionType.ZSTD)
             self._writer.start(profile="", library=f"ncs {__version__}")
             self._channels = {topic: self._writer.register_channel(
-                topic, "json", self._writer.register_schema(schema["title"], "jsonschema",
-                                                            json.dumps(schema).encode()))
-                for topic, schema in TOPICS.items()}
+                topic, "json", self._writer.register_schema(schema["title"], "jsonschema", json.dumps(schema).encode()),
+                self._channel_metadata(topic))
+                for topic, schema in topic_schemas(sc, self.fields).items()}
             self._write_metadata(design, scenario_text)
             self._writer.flush()
         except BaseException:
@@ -141,15 +257,22 @@ class Recorder:
         self._last_flush_tick = 0
         self._last_flush_wall = time.monotonic()
 
+    def _channel_metadata(self, topic: str) -> dict[str, str]:
+        if topic != "/sensor/error":
+            return {}
+        return {f"mode{cm.slot + 1}.eigenvalue": repr(cm.A) if not cm.is_complex else repr(cm.eigenvalue)
+                for cm in self._modes}
+
     def _write_metadata(self, design: Design, scenario_text: str) -> None:
         from ncs.record.report import theory_report
 
         sc = design.scenario
         self._writer.add_metadata("ncs.run", {
             "format": FORMAT, "name": sc.name, "seed": str(sc.seed), "dt": repr(sc.dt),
-            "ticks_planned": str(self._planned)})
+            "ticks_planned": str(self._planned), "start_ns": str(self.start_ns)})
         self._writer.add_metadata("ncs.scenario", {
             "toml": scenario_text, "resolved_json": json.dumps(sc.model_dump(mode="json"))})
+        self._writer.add_metadata("ncs.fields", self.fields.meta())
         self._writer.add_metadata("ncs.versions", versions())
         self._writer.add_metadata("ncs.plant", plant_identity(sc))
         self._writer.add_metadata("ncs.design", {"json": json.dumps(theory_report(design))})
@@ -161,26 +284,71 @@ class Recorder:
         assert isinstance(plant, PlantFrame) and isinstance(sensor, SensorFrame)
         assert isinstance(channel, ChannelFrame) and isinstance(ctrl, ControllerFrame)
         t = tick * self._dt
-        t_ns = tick * self._dt_ns
-        add = self._add
-        add("/plant/state", t_ns, tick, {"tick": tick, "t": t, "x": plant.x, "w": plant.w})
+        t_ns = self.start_ns + tick * self._dt_ns
+        add, keys = self._add, self.fields.state
+        add("/plant/state", t_ns, tick, {"tick": tick, "t": t, **dict(zip(keys, plant.x)), "w": dict(zip(keys, plant.w))})
         add("/sensor/error", t_ns, tick, {"tick": tick, "t": t, "z": sensor.z,
-                                          "z_post": [{"slot": s, "z": z} for s, z in sensor.z_post]})
+                                          "z_post": [{"slot": s, "z": z} for s, z in sensor.z_post],
+                                          "modes": [self._mode(cm, b, plant.x, ctrl.xhat)
+                                                    for cm, b in zip(self._modes, self._bounds)]})
         for p in sensor.packets:
-            add("/sensor/packet", t_ns, tick, {"tick": tick, "slot": p.slot, "t_s": p.t_s, "bits": p.bits,
-                                               "g": len(p.bits) + self._header})
+            g = len(p.bits) + self._header
+            add("/sensor/packet", t_ns, tick, {"tick": tick, "slot": p.slot, "t_s": p.t_s, "bits": p.bits, "g": g})
+            self._log(t_ns, tick, INFO, "sensor", f"mode {p.slot + 1}: packet sent, t_s = {p.t_s:.6g} s, {g} bits")
         for d in channel.deliveries:
+            g = len(d.bits) + self._header
             add("/channel/delivery", t_ns, tick, {"tick": tick, "slot": d.slot, "tick_c": tick + 1,
-                                                  "t_c": (tick + 1) * self._dt, "bits": d.bits,
-                                                  "g": len(d.bits) + self._header})
-        add(CLOSING_TOPIC, t_ns, tick, {"tick": tick, "t": t, "u": ctrl.u, "received": ctrl.received,
-                                        "xhat": ctrl.xhat})
+                                                  "t_c": (tick + 1) * self._dt, "bits": d.bits, "g": g})
+            self._log(t_ns, tick, INFO, "channel", f"mode {d.slot + 1}: packet of {g} bits delivered at "
+                                                   f"t_c = {(tick + 1) * self._dt:.6g} s")
+        self._violations(tick, t_ns, frames, sensor)
+        add(CLOSING_TOPIC, t_ns, tick, {"tick": tick, "t": t, "u": dict(zip(self.fields.inputs, ctrl.u)),
+                                        "received": ctrl.received, "xhat": dict(zip(keys, ctrl.xhat))})
         self.ticks = tick + 1
         if self.ticks - self._last_flush_tick >= self._chunk_ticks or \
                 time.monotonic() - self._last_flush_wall >= self._chunk_wall:
             self._writer.flush()  # closes the chunk and writes it through to the OS
             self._last_flush_tick = self.ticks
             self._last_flush_wall = time.monotonic()
+
+    @staticmethod
+    def _mode(cm: Any, bounds: dict[str, float], x: tuple[float, ...], xhat: tuple[float, ...]) -> dict[str, float]:
+        """The mode's coordinate s = row(P^-1) x and its estimate (|.| of a complex mode), Fig. simrespand (b)."""
+        s = sum(r * v for r, v in zip(cm.row, x))
+        s_hat = sum(r * v for r, v in zip(cm.row, xhat))
+        if cm.is_complex:
+            return {"s": abs(s), "s_hat": abs(s_hat), **bounds}
+        return {"s": complex(s).real, "s_hat": complex(s_hat).real, **bounds}
+
+    def _violations(self, tick: int, t_ns: int, frames: dict[str, object], sensor: SensorFrame) -> None:
+        """A WARNING on /events for every guarantee the tick breaks, as the run's monitor counts it."""
+        monitor = self._monitor
+        before = [(st.z_over, st.post_over, st.short_intervals, st.late, st.overflows) for st in monitor.stats]
+        monitor.observe(tick, frames)
+        for cm, st, was, lim in zip(self._modes, monitor.stats, before, monitor.limits):
+            mode = f"mode {cm.slot + 1}"
+            now = (st.z_over, st.post_over, st.short_intervals, st.late, st.overflows)
+            if now == was:
+                continue
+            if now[0] > was[0]:
+                self._log(t_ns, tick, WARNING, "monitor", f"{mode}: |z| = {abs(sensor.z[cm.slot]):.6g} above the bound "
+                                                          f"{lim.z:.6g} of Lemma lem:uperboundz")
+            if now[1] > was[1]:
+                self._log(t_ns, tick, WARNING, "monitor", f"{mode}: |z(t_c+)| above rho0 J = {lim.post:.6g} "
+                                                          "(eq:jump-upp-suffpart)")
+            if now[2] > was[2]:
+                self._log(t_ns, tick, WARNING, "monitor", f"{mode}: inter-event time below {lim.inter_event:.6g} s "
+                                                          "(Lemma le:mine)")
+            if now[3] > was[3]:
+                self._log(t_ns, tick, WARNING, "monitor", f"{mode}: t_c - t_s above gamma = {lim.delay:.6g} s (eq. gammma)")
+            if now[4] > was[4]:
+                self._log(t_ns, tick, WARNING, "monitor", f"{mode}: z beyond the quantizer's range")
+
+    def _log(self, t_ns: int, tick: int, level: int, name: str, message: str) -> None:
+        sec, nsec = divmod(t_ns, 1_000_000_000)
+        self._add(EVENTS, t_ns, tick, {"timestamp": {"sec": sec, "nsec": nsec}, "level": level,
+                                       "message": f"tick {tick}: {message}", "name": name, "file": "", "line": 0,
+                                       "tick": tick, "t": tick * self._dt})
 
     def _add(self, topic: str, t_ns: int, tick: int, message: dict[str, Any]) -> None:
         self._writer.add_message(self._channels[topic], log_time=t_ns, publish_time=t_ns,
@@ -291,8 +459,9 @@ class _Reader:
         self._records = StreamReader(self._counting, record_size_limit=1 << 30).records  # type: ignore[arg-type]
         self._schemas: dict[int, str] = {}
         self._channels: dict[int, str] = {}
-        self._pending: dict[str, list[dict[str, Any]]] = {t: [] for t in TOPICS}
+        self._pending: dict[str, list[dict[str, Any]]] = {t: [] for t in FRAME_TOPICS}
         self._first = self._prelude()
+        self._keys = _state_keys(self.rec.metadata)
 
     def _next(self) -> Any:
         """The next record, or None at the end of the file or at the first damage."""
@@ -350,7 +519,7 @@ class _Reader:
                     if topic in pending:  # a topic a later version added is not ours to interpret
                         pending[topic].append(decode(record.data))
                         if topic == CLOSING_TOPIC:
-                            tick = _assemble(rec.path, pending)
+                            tick = _assemble(rec.path, pending, self._keys)
                             if tick.tick != rec.ticks:
                                 raise RecordingError(f"{rec.path}: tick {tick.tick} follows tick {rec.ticks - 1}; "
                                                      "the file's ticks are out of order")
@@ -364,7 +533,14 @@ class _Reader:
             self._file.close()
 
 
-def _assemble(path: Path, pending: dict[str, list[dict[str, Any]]]) -> Tick:
+def _state_keys(metadata: dict[str, dict[str, str]]) -> tuple[tuple[str, ...], tuple[str, ...]] | None:
+    """(state keys, input keys) of a named-field recording; None for one of format ncs-mcap-1 (arrays)."""
+    found = metadata.get("ncs.fields")
+    return (tuple(json.loads(found["state"])), tuple(json.loads(found["inputs"]))) if found else None
+
+
+def _assemble(path: Path, pending: dict[str, list[dict[str, Any]]],
+              keys: tuple[tuple[str, ...], tuple[str, ...]] | None) -> Tick:
     """The frames of the tick whose closing message was just read, exactly as the roles made them."""
     try:
         (state,) = pending["/plant/state"]
@@ -374,14 +550,25 @@ def _assemble(path: Path, pending: dict[str, list[dict[str, Any]]]) -> Tick:
         counts = {t: len(m) for t, m in pending.items()}
         raise RecordingError(f"{path}: a tick without exactly one plant, sensor and controller message "
                              f"({counts}); the file was not written by ncs") from None
-    packets = tuple(Packet(p["slot"], p["bits"], p["t_s"]) for p in pending["/sensor/packet"])
-    deliveries = tuple(Delivery(d["slot"], d["bits"]) for d in pending["/channel/delivery"])
-    frames: dict[str, object] = {
-        "plant": PlantFrame(tuple(state["x"]), tuple(state["w"])),
-        "sensor": SensorFrame(packets, tuple(error["z"]), tuple((p["slot"], p["z"]) for p in error["z_post"])),
-        "channel": ChannelFrame(deliveries),
-        "controller": ControllerFrame(tuple(command["u"]), tuple(command["received"]), tuple(command["xhat"])),
-    }
+    try:
+        if keys is None:
+            x, w, u, xhat = state["x"], state["w"], command["u"], command["xhat"]
+        else:
+            xs, us = keys
+            x, w = [state[k] for k in xs], [state["w"][k] for k in xs]
+            u, xhat = [command["u"][k] for k in us], [command["xhat"][k] for k in xs]
+        packets = tuple(Packet(p["slot"], p["bits"], p["t_s"]) for p in pending["/sensor/packet"])
+        deliveries = tuple(Delivery(d["slot"], d["bits"]) for d in pending["/channel/delivery"])
+        frames: dict[str, object] = {
+            "plant": PlantFrame(tuple(x), tuple(w)),
+            "sensor": SensorFrame(packets, tuple(error["z"]), tuple((p["slot"], p["z"]) for p in error["z_post"])),
+            "channel": ChannelFrame(deliveries),
+            "controller": ControllerFrame(tuple(u), tuple(command["received"]), tuple(xhat)),
+        }
+        tick = command["tick"]
+    except (KeyError, TypeError) as exc:
+        raise RecordingError(f"{path}: a message lacks the field {exc} its schema names; the file was not "
+                             "written by this ncs format") from None
     for messages in pending.values():
         messages.clear()
-    return Tick(command["tick"], frames)
+    return Tick(tick, frames)

@@ -45,7 +45,8 @@ class RecorderLoop:
         """Every tick's frames, in tick order, through the monitor (and the MCAP writer); the summary."""
         sc = self.design.scenario
         monitor = Monitor(self.design)
-        mcap = open_mcap_recorder(sc, self.design, self.text)
+        # realtime: tick k is due at t0 + k dt on the wall clock, which is its log time
+        mcap = open_mcap_recorder(sc, self.design, self.text, None if t0 is None else round(t0 * 1e9))
         clock = RealtimeStats(sc, t0) if t0 is not None else None
         queues: dict[str, deque[tuple[int, object, float]]] = {r: deque() for r in ORDER}
         recv = self._logs.recv
@@ -87,10 +88,10 @@ class RecorderLoop:
         queue.extend(entries)
 
 
-def open_mcap_recorder(scenario: Scenario, design: Design, text: str) -> Any:
+def open_mcap_recorder(scenario: Scenario, design: Design, text: str, start_ns: int | None = None) -> Any:
     """The MCAP writer of `ncs.record.mcap` when the scenario asks for a recording, else None."""
     if not scenario.record.mcap:
         return None
     from ncs.record.mcap import Recorder, resolve_path  # lazy: mcap is imported only to record
 
-    return Recorder(resolve_path(scenario.record.mcap, scenario.name, scenario.seed), design, text)
+    return Recorder(resolve_path(scenario.record.mcap, scenario.name, scenario.seed), design, text, start_ns=start_ns)
