@@ -111,7 +111,15 @@ def file_status(a: Analysis) -> dict[str, Any]:
         "end": rec.end, "topics": rec.topics, "versions": rec.metadata.get("ncs.versions", {}),
         "read_seconds": a.seconds, "messages_per_second": rec.messages / a.seconds if a.seconds > 0 else None,
     }
-    if rec.cut:
+    status["partial"] = rec.partial
+    status["damaged_chunks"] = rec.damaged
+    status["ticks_after_damage"] = rec.ticks_after_damage
+    if rec.partial:
+        status["note"] = (f"partial: {len(rec.damaged)} damaged chunk(s), " + "; ".join(map(_damaged, rec.damaged))
+                          + f"; replayed {rec.ticks} whole ticks ({rec.ticks * a.dt:g} s) before the first, "
+                          f"{rec.ticks_after_damage} more read after it but not replayed"
+                          + (" (and the file was cut)" if rec.cut else ""))
+    elif rec.cut:
         status["note"] = (f"file cut: the recorder died without finishing it; read {rec.ticks} whole ticks "
                           f"({rec.ticks * a.dt:g} s) of {planned} planned, up to byte {rec.bytes_read} of "
                           f"{rec.size}" + (f" ({rec.damage})" if rec.damage else "") + "; what follows is lost")
@@ -121,6 +129,11 @@ def file_status(a: Analysis) -> dict[str, Any]:
     else:
         status["note"] = f"complete: {rec.ticks} ticks"
     return status
+
+
+def _damaged(chunk: dict[str, Any]) -> str:
+    topics = ", ".join(sorted(set(chunk["topics"]))) or "topics unknown"
+    return f"t = {chunk['t_start']:g} to {chunk['t_end']:g} s ({topics}; {chunk['reason']})"
 
 
 def histograms(a: Analysis) -> list[dict[str, Any]]:

@@ -267,17 +267,21 @@ class Recorder:
         from ncs.record.report import theory_report
 
         sc = design.scenario
-        self._writer.add_metadata("ncs.run", {
-            "format": FORMAT, "name": sc.name, "seed": str(sc.seed), "dt": repr(sc.dt),
-            "ticks_planned": str(self._planned), "start_ns": str(self.start_ns)})
-        self._writer.add_metadata("ncs.scenario", {
-            "toml": scenario_text, "resolved_json": json.dumps(sc.model_dump(mode="json"))})
-        self._writer.add_metadata("ncs.fields", self.fields.meta())
-        self._writer.add_metadata("ncs.versions", versions())
-        self._writer.add_metadata("ncs.plant", plant_identity(sc))
-        self._writer.add_metadata("ncs.design", {"json": json.dumps(theory_report(design))})
-        # the model the design was made for (an FMU's linearization): analysis needs no FMU
-        self._writer.add_metadata("ncs.model", {"A": json.dumps(design.A), "B": json.dumps(design.B)})
+        records = {
+            "ncs.run": {"format": FORMAT, "name": sc.name, "seed": str(sc.seed), "dt": repr(sc.dt),
+                        "ticks_planned": str(self._planned), "start_ns": str(self.start_ns)},
+            "ncs.scenario": {"toml": scenario_text, "resolved_json": json.dumps(sc.model_dump(mode="json"))},
+            "ncs.fields": self.fields.meta(),
+            "ncs.versions": versions(),
+            "ncs.plant": plant_identity(sc),
+            "ncs.design": {"json": json.dumps(theory_report(design))},
+            # the model the design was made for (an FMU's linearization): analysis needs no FMU
+            "ncs.model": {"A": json.dumps(design.A), "B": json.dumps(design.B)},
+        }
+        for name, values in records.items():
+            self._writer.add_metadata(name, values)
+        # MCAP checks no CRC over metadata: a damaged scenario would rebuild another design unnoticed
+        self._writer.add_metadata(CHECK, {"sha256": _metadata_hash(records), "of": json.dumps(list(records))})
 
     def observe(self, tick: int, frames: dict[str, object]) -> None:
         plant, sensor, channel, ctrl = frames["plant"], frames["sensor"], frames["channel"], frames["controller"]
@@ -377,6 +381,13 @@ class Recorder:
 
 # --- reading -----------------------------------------------------------------------------------
 
+CHECK = "ncs.check"  # SHA-256 of the metadata records before it
+
+
+def _metadata_hash(records: dict[str, dict[str, str]]) -> str:
+    return hashlib.sha256(json.dumps([[n, sorted(v.items())] for n, v in records.items()]).encode()).hexdigest()
+
+
 class RecordingError(ValueError):
     """A file is not an ncs recording, or is damaged before its first tick."""
 
@@ -401,6 +412,8 @@ class Recording:
     end: dict[str, str] | None = None  # the end record, None if the writer never got there
     footer: bool = False
     damage: str | None = None  # why reading stopped before the end, if it did
+    damaged: list[dict[str, Any]] = field(default_factory=list)  # chunks whose CRC or compression failed, skipped
+    ticks_after_damage: int = 0  # whole ticks read after the first damaged chunk (counted, not replayed)
     bytes_read: int = 0
     size: int = 0
 
@@ -408,6 +421,11 @@ class Recording:
     def cut(self) -> bool:
         """The file ends before its end record: the recording process died without finishing."""
         return self.end is None or not self.footer
+
+    @property
+    def partial(self) -> bool:
+        """Chunks in the middle of the file were damaged: what is replayed stops at the first."""
+        return bool(self.damaged)
 
     @property
     def model(self) -> tuple[list[list[float]], list[list[float]]] | None:
@@ -452,19 +470,75 @@ class _Reader:
 
         try:
             self._file: IO[bytes] = open(path, "rb")
+            size = path.stat().st_size
         except OSError as exc:
             raise RecordingError(f"{path}: cannot open the recording ({exc.strerror})") from None
-        self.rec = Recording(path, size=path.stat().st_size)
+        self.rec = Recording(path, size=size)
         self._counting = _Counting(self._file)
-        self._records = StreamReader(self._counting, record_size_limit=1 << 30).records  # type: ignore[arg-type]
+        # no record is longer than the file: a damaged length fails at once instead of allocating it
+        self._stream = StreamReader(self._counting, emit_chunks=True,  # type: ignore[arg-type]
+                                    record_size_limit=max(size, 1)).records
+        self._records = self._all_records()
         self._schemas: dict[int, str] = {}
         self._channels: dict[int, str] = {}
         self._pending: dict[str, list[dict[str, Any]]] = {t: [] for t in FRAME_TOPICS}
         self._first = self._prelude()
         self._keys = _state_keys(self.rec.metadata)
+        self._bad_chunk: dict[str, Any] | None = None  # the last damaged chunk, until its message indexes are read
+
+    def _all_records(self) -> Iterator[Any]:
+        """Every record of the file, a chunk's once its data decompress and match its CRC; a chunk
+        that does not is noted in `rec.damaged` and skipped, and reading goes on after it."""
+        from mcap.records import Chunk, MessageIndex
+
+        for record in self._stream:
+            if isinstance(record, Chunk):
+                inner = self._open_chunk(record)
+                if inner is None:
+                    for messages in self._pending.values():
+                        messages.clear()  # a tick begun before the damage is not whole
+                else:
+                    yield from inner
+            elif isinstance(record, MessageIndex):
+                if self._bad_chunk is not None:  # the indexes after a damaged chunk name its topics
+                    self._bad_chunk["topics"].append(self._channels.get(record.channel_id, f"channel {record.channel_id}"))
+            else:
+                yield record
+
+    def _open_chunk(self, chunk: Any) -> list[Any] | None:
+        """The records of a chunk, or None (and the damage noted) if its data are damaged."""
+        import zlib
+
+        from mcap.stream_reader import breakup_chunk
+
+        self._bad_chunk = None
+        why = None
+        if chunk.compression not in ("zstd", "") or chunk.uncompressed_size > 64 * len(chunk.data) + (1 << 20):
+            why = f"implausible header (compression {chunk.compression!r}, {chunk.uncompressed_size} bytes)"
+        else:
+            try:
+                if chunk.compression == "zstd":
+                    import zstandard
+
+                    data = zstandard.ZstdDecompressor().decompress(chunk.data, max_output_size=chunk.uncompressed_size)
+                else:
+                    data = chunk.data
+                if len(data) != chunk.uncompressed_size or (chunk.uncompressed_crc and
+                                                            zlib.crc32(data) != chunk.uncompressed_crc):
+                    why = "CRC mismatch"
+                else:
+                    return breakup_chunk(chunk)
+            except Exception as exc:  # noqa: BLE001 - zstandard and the record parser raise several unrelated types
+                why = f"{type(exc).__name__}: {exc}"
+        start = int(self.rec.metadata.get("ncs.run", {}).get("start_ns", "0") or 0)
+        self._bad_chunk = {"at_byte": self._counting.count, "reason": why, "topics": [],
+                           "t_start": (chunk.message_start_time - start) / 1e9,
+                           "t_end": (chunk.message_end_time - start) / 1e9}
+        self.rec.damaged.append(self._bad_chunk)
+        return None
 
     def _next(self) -> Any:
-        """The next record, or None at the end of the file or at the first damage."""
+        """The next record, or None at the end of the file or at the first damage it cannot read past."""
         try:
             return next(self._records)
         except StopIteration:
@@ -474,19 +548,33 @@ class _Reader:
             return None
 
     def _prelude(self) -> Any:
-        """Read the records before the first message; check this is an ncs recording."""
+        """Read the records before the first message; check this is an ncs recording, its metadata whole."""
         from mcap.records import Message
 
         record = self._next()
         while record is not None and not isinstance(record, Message):
             self._other(record)
             record = self._next()
-        if "ncs.run" not in self.rec.metadata or "ncs.scenario" not in self.rec.metadata:
+        rec = self.rec
+        if "ncs.run" not in rec.metadata or "ncs.scenario" not in rec.metadata:
             self._file.close()
-            where = f" (reading stopped: {self.rec.damage})" if self.rec.damage else ""
-            raise RecordingError(f"{self.rec.path}: no ncs.run/ncs.scenario metadata{where}; not a recording "
+            where = f" (reading stopped: {rec.damage})" if rec.damage else ""
+            raise RecordingError(f"{rec.path}: no ncs.run/ncs.scenario metadata{where}; not a recording "
                                  "made by ncs, or cut before its recorder had started")
+        check = rec.metadata.get(CHECK)
+        older = rec.metadata["ncs.run"].get("format") == "ncs-mcap-1"  # written before the check existed
+        if not (older and check is None) and not self._metadata_whole(check or {}):
+            self._file.close()
+            raise RecordingError(f"{rec.path}: its metadata (the scenario, the design) are damaged: their SHA-256 "
+                                 "does not match the one recorded; the run cannot be rebuilt from this file")
         return record
+
+    def _metadata_whole(self, check: dict[str, str]) -> bool:
+        try:
+            names = json.loads(check["of"])
+            return _metadata_hash({n: self.rec.metadata[n] for n in names}) == check["sha256"]
+        except (KeyError, TypeError, ValueError):
+            return False
 
     def _other(self, record: Any) -> None:
         from mcap.records import Channel, Footer, Metadata, Schema
@@ -505,6 +593,7 @@ class _Reader:
             rec.footer = True
 
     def ticks(self) -> Iterator[Tick]:
+        """The whole ticks in order up to the first damaged chunk; those after it are counted only."""
         from mcap.records import Message
 
         rec, pending, decode = self.rec, self._pending, orjson.loads
@@ -520,11 +609,14 @@ class _Reader:
                         pending[topic].append(decode(record.data))
                         if topic == CLOSING_TOPIC:
                             tick = _assemble(rec.path, pending, self._keys)
-                            if tick.tick != rec.ticks:
+                            if rec.damaged:
+                                rec.ticks_after_damage += 1
+                            elif tick.tick != rec.ticks:
                                 raise RecordingError(f"{rec.path}: tick {tick.tick} follows tick {rec.ticks - 1}; "
                                                      "the file's ticks are out of order")
-                            rec.ticks += 1
-                            yield tick
+                            else:
+                                rec.ticks += 1
+                                yield tick
                 else:
                     self._other(record)
                 record = self._next()
