@@ -31,18 +31,19 @@ import json
 import math
 import platform
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from datetime import datetime
 from importlib import metadata as pkg_metadata
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, Protocol, cast
 
 # orjson: JSON with the shortest round-trip float text, ~20x faster than the json module here,
 # where encoding floats was most of the recorder's cost. JSON has no inf or nan: they go as null.
 import orjson
 
 from ncs import __version__
+from ncs.numeric import linmap
 from ncs.roles.frames import ChannelFrame, ControllerFrame, Delivery, Packet, PlantFrame, SensorFrame
 from ncs.scenario import Scenario
 from ncs.scheme.design import Design
@@ -177,7 +178,7 @@ CLOSING_TOPIC = "/controller/command"  # the last message of a tick: a tick is w
 
 def versions() -> dict[str, str]:
     found = {"ncs": __version__, "python": platform.python_version(), "platform": platform.platform()}
-    for dist in ("numpy", "mpmath", "mcap", "zstandard", "pydantic"):
+    for dist in ("numpy", "mpmath", "mcap", "foxglove-sdk", "zstandard", "pydantic"):
         try:
             found[dist] = pkg_metadata.version(dist)
         except pkg_metadata.PackageNotFoundError:
@@ -207,6 +208,89 @@ def resolve_path(template: str, name: str, seed: int) -> Path:
     return Path(text)
 
 
+class Sink(Protocol):
+    """Where the recorder's records go: an MCAP writer with chunks closed on `flush()`."""
+
+    def channel(self, topic: str, schema: dict[str, Any], metadata: dict[str, str]) -> Any: ...
+    def log(self, channel: Any, data: bytes, t_ns: int, tick: int) -> None: ...
+    def metadata(self, name: str, values: dict[str, str]) -> None: ...
+    def flush(self) -> None: ...
+    def close(self) -> None: ...
+
+
+class McapLibrarySink:
+    """MCAP through the `mcap` library's pure-Python Writer (kept for comparison: tools/bench_record.py)."""
+
+    def __init__(self, file: IO[bytes]) -> None:
+        from mcap.writer import CompressionType, Writer
+
+        self._file = file
+        # chunk_size is only a backstop on memory: the recorder closes chunks by time
+        self._writer = Writer(file, chunk_size=8 << 20, compression=CompressionType.ZSTD)
+        self._writer.start(profile="", library=f"ncs {__version__}")
+
+    def channel(self, topic: str, schema: dict[str, Any], metadata: dict[str, str]) -> Any:
+        w = self._writer
+        return w.register_channel(topic, "json", w.register_schema(schema["title"], "jsonschema",
+                                                                   json.dumps(schema).encode()), metadata)
+
+    def log(self, channel: Any, data: bytes, t_ns: int, tick: int) -> None:
+        self._writer.add_message(channel, log_time=t_ns, publish_time=t_ns, data=data, sequence=tick)
+
+    def metadata(self, name: str, values: dict[str, str]) -> None:
+        self._writer.add_metadata(name, values)
+
+    def flush(self) -> None:
+        self._writer.flush()  # closes the chunk and writes it through to the OS
+
+    def close(self) -> None:
+        try:
+            self._writer.finish()
+        finally:
+            self._file.close()
+
+
+class FoxgloveSink:
+    """MCAP through foxglove-sdk's native (Rust) writer: about a third of the mcap library's CPU per
+    message (tools/bench_record.py). Its channels live in a context of their own, which a live
+    server (`ncs sim --live`) can share: the same channels and schemas as the file."""
+
+    def __init__(self, file: IO[bytes]) -> None:
+        import foxglove
+
+        self.context = foxglove.Context()
+        self._file = file
+        # chunk_size None: chunks are closed by time in Recorder.observe, never by size mid-tick
+        options = foxglove.mcap.MCAPWriteOptions(chunk_size=None, profile="")
+        self._writer = foxglove.open_mcap(file, context=self.context, writer_options=options)
+
+    def channel(self, topic: str, schema: dict[str, Any], metadata: dict[str, str]) -> Any:
+        import foxglove
+
+        found = foxglove.Schema(name=schema["title"], encoding="jsonschema", data=json.dumps(schema).encode())
+        return foxglove.Channel(topic, schema=found, message_encoding="json", context=self.context,
+                                metadata=metadata).base
+
+    def log(self, channel: Any, data: bytes, t_ns: int, tick: int) -> None:
+        channel.log(data, t_ns)
+
+    def metadata(self, name: str, values: dict[str, str]) -> None:
+        self._writer.write_metadata(name, values)
+
+    def flush(self) -> None:
+        self._writer.flush()  # finishes the chunk and flushes the file object
+        self._file.flush()
+
+    def close(self) -> None:
+        try:
+            self._writer.close()
+        finally:
+            self._file.close()
+
+
+SINKS: dict[str, Callable[[IO[bytes]], Sink]] = {"foxglove": FoxgloveSink, "mcap": McapLibrarySink}
+
+
 class Recorder:
     """Writes one run to MCAP. `observe(tick, frames)` takes the four role frames of a tick, in any
     process and from any transport; `close()` finishes the file (idempotent; use it in `finally`).
@@ -216,9 +300,7 @@ class Recorder:
     carries tick and t as well, which is all analysis reads."""
 
     def __init__(self, path: str | Path, design: Design, scenario_text: str, chunk_seconds: float = 0.5,
-                 start_ns: int | None = None) -> None:
-        from mcap.writer import CompressionType, Writer
-
+                 start_ns: int | None = None, sink: str = "foxglove") -> None:
         from ncs.roles.monitor import Monitor
 
         sc = design.scenario
@@ -238,21 +320,21 @@ class Recorder:
         self._monitor = Monitor(design)
         self._bounds = [{"J": cm.J, "rho0J": cm.rho0 * cm.J, "bound": lim.z}
                         for cm, lim in zip(self._modes, self._monitor.limits)]
-        self._file: IO[bytes] = open(self.path, "wb")
+        self._z_bounds = [lim.z for lim in self._monitor.limits]
+        # s of every mode in one call; a complex mode's row has complex entries, which compile as such
+        self._rows = linmap.compile_matvec(cast(linmap.Matrix, [cm.row for cm in self._modes]))
+        self._complex = [cm.is_complex for cm in self._modes]
+        file: IO[bytes] = open(self.path, "wb")
         self._closed = False
         self.ticks = 0
         try:
-            # chunk_size is only a backstop on memory: chunks are closed by time in observe()
-            self._writer = Writer(self._file, chunk_size=8 << 20, compression=CompressionType.ZSTD)
-            self._writer.start(profile="", library=f"ncs {__version__}")
-            self._channels = {topic: self._writer.register_channel(
-                topic, "json", self._writer.register_schema(schema["title"], "jsonschema", json.dumps(schema).encode()),
-                self._channel_metadata(topic))
-                for topic, schema in topic_schemas(sc, self.fields).items()}
+            self.sink: Sink = SINKS[sink](file)
+            self._channels = {topic: self.sink.channel(topic, schema, self._channel_metadata(topic))
+                              for topic, schema in topic_schemas(sc, self.fields).items()}
             self._write_metadata(design, scenario_text)
-            self._writer.flush()
+            self.sink.flush()
         except BaseException:
-            self._file.close()
+            file.close()
             raise
         self._last_flush_tick = 0
         self._last_flush_wall = time.monotonic()
@@ -279,9 +361,9 @@ class Recorder:
             "ncs.model": {"A": json.dumps(design.A), "B": json.dumps(design.B)},
         }
         for name, values in records.items():
-            self._writer.add_metadata(name, values)
+            self.sink.metadata(name, values)
         # MCAP checks no CRC over metadata: a damaged scenario would rebuild another design unnoticed
-        self._writer.add_metadata(CHECK, {"sha256": _metadata_hash(records), "of": json.dumps(list(records))})
+        self.sink.metadata(CHECK, {"sha256": _metadata_hash(records), "of": json.dumps(list(records))})
 
     def observe(self, tick: int, frames: dict[str, object]) -> None:
         plant, sensor, channel, ctrl = frames["plant"], frames["sensor"], frames["channel"], frames["controller"]
@@ -293,8 +375,7 @@ class Recorder:
         add("/plant/state", t_ns, tick, {"tick": tick, "t": t, **dict(zip(keys, plant.x)), "w": dict(zip(keys, plant.w))})
         add("/sensor/error", t_ns, tick, {"tick": tick, "t": t, "z": sensor.z,
                                           "z_post": [{"slot": s, "z": z} for s, z in sensor.z_post],
-                                          "modes": [self._mode(cm, b, plant.x, ctrl.xhat)
-                                                    for cm, b in zip(self._modes, self._bounds)]})
+                                          "modes": self._mode_fields(plant.x, ctrl.xhat)})
         for p in sensor.packets:
             g = len(p.bits) + self._header
             add("/sensor/packet", t_ns, tick, {"tick": tick, "slot": p.slot, "t_s": p.t_s, "bits": p.bits, "g": g})
@@ -305,47 +386,45 @@ class Recorder:
                                                   "t_c": (tick + 1) * self._dt, "bits": d.bits, "g": g})
             self._log(t_ns, tick, INFO, "channel", f"mode {d.slot + 1}: packet of {g} bits delivered at "
                                                    f"t_c = {(tick + 1) * self._dt:.6g} s")
-        self._violations(tick, t_ns, frames, sensor)
+        for z, bound, slot in zip(sensor.z, self._z_bounds, range(len(self._modes))):
+            if abs(z) > bound:  # counted as the monitor counts z_over (Lemma lem:uperboundz)
+                self._log(t_ns, tick, WARNING, "monitor", f"mode {slot + 1}: |z| = {abs(z):.6g} above the bound "
+                                                          f"{bound:.6g} of Lemma lem:uperboundz")
+        if sensor.z_post or sensor.packets or ctrl.received:  # the monitor's other checks look at events only
+            self._event_violations(tick, t_ns, frames)
         add(CLOSING_TOPIC, t_ns, tick, {"tick": tick, "t": t, "u": dict(zip(self.fields.inputs, ctrl.u)),
                                         "received": ctrl.received, "xhat": dict(zip(keys, ctrl.xhat))})
         self.ticks = tick + 1
         if self.ticks - self._last_flush_tick >= self._chunk_ticks or \
                 time.monotonic() - self._last_flush_wall >= self._chunk_wall:
-            self._writer.flush()  # closes the chunk and writes it through to the OS
+            self.sink.flush()  # closes the chunk and writes it through to the OS
             self._last_flush_tick = self.ticks
             self._last_flush_wall = time.monotonic()
 
-    @staticmethod
-    def _mode(cm: Any, bounds: dict[str, float], x: tuple[float, ...], xhat: tuple[float, ...]) -> dict[str, float]:
-        """The mode's coordinate s = row(P^-1) x and its estimate (|.| of a complex mode), Fig. simrespand (b)."""
-        s = sum(r * v for r, v in zip(cm.row, x))
-        s_hat = sum(r * v for r, v in zip(cm.row, xhat))
-        if cm.is_complex:
-            return {"s": abs(s), "s_hat": abs(s_hat), **bounds}
-        return {"s": complex(s).real, "s_hat": complex(s_hat).real, **bounds}
+    def _mode_fields(self, x: tuple[float, ...], xhat: tuple[float, ...]) -> list[dict[str, float]]:
+        """Each mode's coordinate s = row(P^-1) x and the estimate row(P^-1) x^ (|.| of a complex
+        mode), Fig. simrespand (b), with the bounds of (a)."""
+        return [{"s": abs(s) if c else s.real, "s_hat": abs(sh) if c else sh.real, **b}
+                for s, sh, c, b in zip(self._rows(x), self._rows(xhat), self._complex, self._bounds)]
 
-    def _violations(self, tick: int, t_ns: int, frames: dict[str, object], sensor: SensorFrame) -> None:
-        """A WARNING on /events for every guarantee the tick breaks, as the run's monitor counts it."""
+    def _event_violations(self, tick: int, t_ns: int, frames: dict[str, object]) -> None:
+        """A WARNING on /events for every event check the tick breaks, as the run's monitor counts it.
+        The recorder's monitor sees the event ticks only: its event counts need no other."""
         monitor = self._monitor
-        before = [(st.z_over, st.post_over, st.short_intervals, st.late, st.overflows) for st in monitor.stats]
+        before = [(st.post_over, st.short_intervals, st.late, st.overflows) for st in monitor.stats]
         monitor.observe(tick, frames)
         for cm, st, was, lim in zip(self._modes, monitor.stats, before, monitor.limits):
             mode = f"mode {cm.slot + 1}"
-            now = (st.z_over, st.post_over, st.short_intervals, st.late, st.overflows)
-            if now == was:
-                continue
-            if now[0] > was[0]:
-                self._log(t_ns, tick, WARNING, "monitor", f"{mode}: |z| = {abs(sensor.z[cm.slot]):.6g} above the bound "
-                                                          f"{lim.z:.6g} of Lemma lem:uperboundz")
-            if now[1] > was[1]:
+            post, short, late, overflows = st.post_over, st.short_intervals, st.late, st.overflows
+            if post > was[0]:
                 self._log(t_ns, tick, WARNING, "monitor", f"{mode}: |z(t_c+)| above rho0 J = {lim.post:.6g} "
                                                           "(eq:jump-upp-suffpart)")
-            if now[2] > was[2]:
+            if short > was[1]:
                 self._log(t_ns, tick, WARNING, "monitor", f"{mode}: inter-event time below {lim.inter_event:.6g} s "
                                                           "(Lemma le:mine)")
-            if now[3] > was[3]:
+            if late > was[2]:
                 self._log(t_ns, tick, WARNING, "monitor", f"{mode}: t_c - t_s above gamma = {lim.delay:.6g} s (eq. gammma)")
-            if now[4] > was[4]:
+            if overflows > was[3]:
                 self._log(t_ns, tick, WARNING, "monitor", f"{mode}: z beyond the quantizer's range")
 
     def _log(self, t_ns: int, tick: int, level: int, name: str, message: str) -> None:
@@ -355,8 +434,7 @@ class Recorder:
                                        "tick": tick, "t": tick * self._dt})
 
     def _add(self, topic: str, t_ns: int, tick: int, message: dict[str, Any]) -> None:
-        self._writer.add_message(self._channels[topic], log_time=t_ns, publish_time=t_ns,
-                                 data=self._encode(message), sequence=tick)
+        self.sink.log(self._channels[topic], self._encode(message), t_ns, tick)
 
     def close(self, reason: str | None = None) -> None:
         """Finish the file: end record (how far the run got, and why it stopped), summary, footer."""
@@ -365,12 +443,11 @@ class Recorder:
         self._closed = True
         complete = self.ticks == self._planned
         try:
-            self._writer.add_metadata("ncs.end", {
+            self.sink.metadata("ncs.end", {
                 "ticks": str(self.ticks), "complete": "true" if complete else "false",
                 "reason": reason or ("completed" if complete else "stopped early")})
-            self._writer.finish()
         finally:
-            self._file.close()
+            self.sink.close()
 
     def __enter__(self) -> Recorder:
         return self
