@@ -1,0 +1,46 @@
+"""Writes ncs/record/layouts/pendulum.json, the Foxglove layout for a pendulum recording.
+
+    python tools/make_layout.py
+
+Fig. simrespand (a)-(c) as Foxglove plots, and the event log: (a) |z| of the unstable mode with
++-J, +-rho0 J and the bound of Lemma lem:uperboundz; (b) the mode's coordinate s and the
+controller's estimate; (c) the four states. tests/test_layout.py checks that the shipped file is
+this script's output and that every path it plots exists in a pendulum recording.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import foxglove.layouts as fl
+
+OUT = Path(__file__).resolve().parent.parent / "ncs" / "record" / "layouts" / "pendulum.json"
+MODE = "/sensor/error.modes[0]"
+
+
+def plot(title: str, series: list[tuple[str, str]]) -> fl.PlotPanel:
+    return fl.PlotPanel(title=title, config=fl.PlotConfig(
+        paths=[fl.PlotSeries(value=path, label=label, enabled=True) for path, label in series],
+        show_legend=True, legend_display="floating", is_synced=True, x_axis_val="timestamp"))
+
+
+def layout() -> fl.Layout:
+    error = plot("(a) |z| of the unstable mode, +-J, rho0 J, Lemma bound", [
+        ("/sensor/error.z[0].@abs", "|z|"), ("/sensor/error.z[0]", "z"),
+        (f"{MODE}.J", "J"), (f"{MODE}.J.@negative", "-J"), (f"{MODE}.rho0J", "rho0 J"),
+        (f"{MODE}.bound", "Lemma lem:uperboundz"), (f"{MODE}.bound.@negative", "-bound")])
+    mode = plot("(b) unstable mode s and its estimate", [(f"{MODE}.s", "s"), (f"{MODE}.s_hat", "s estimate")])
+    states = plot("(c) states", [("/plant/state.y", "y [m]"), ("/plant/state.ydot", "y' [m/s]"),
+                                 ("/plant/state.phi", "phi [rad]"), ("/plant/state.phidot", "phi' [rad/s]")])
+    log = fl.LogPanel(title="events", config=fl.LogConfig(topic_to_render="/events", min_log_level=1))
+    column = fl.SplitContainer(direction="column", items=[fl.SplitItem(content=p) for p in (error, mode, states)])
+    return fl.Layout(content=fl.SplitContainer(direction="row", items=[
+        fl.SplitItem(proportion=2, content=column), fl.SplitItem(proportion=1, content=log)]))
+
+
+def text() -> str:
+    return layout().to_json() + "\n"
+
+
+if __name__ == "__main__":
+    OUT.write_text(text())
