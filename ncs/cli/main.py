@@ -77,9 +77,15 @@ def main() -> None:
 @options.scenario
 @click.option("--record", "record_path", metavar="PATH", default=None,
               help="Record the run to MCAP ({name}, {seed}, {stamp} are filled in) [default: record.mcap].")
+@click.option("--live", "live_port", type=click.IntRange(0, 65535), is_flag=False, flag_value=8765, default=None,
+              metavar="[PORT]", help="Serve the run over the Foxglove WebSocket protocol [default port: 8765].")
+@click.option("--live-host", default="127.0.0.1", show_default=True,
+              help="Address --live listens on; the default is reachable from this machine only.")
+@click.option("--pace", type=click.FloatRange(min=0, min_open=True), default=None,
+              help="Hold the run to PACE times real time (1 = real time; --live alone: 1).")
 @options.allow_violations
 def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_path: str | None,
-        allow_violations: bool) -> None:
+        live_port: int | None, live_host: str, pace: float | None, allow_violations: bool) -> None:
     """Run every role in one process (in-memory transport) and print the summary."""
     from ncs import scenario
     from ncs.cli.record import recording
@@ -90,7 +96,10 @@ def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_pa
     with reported(scenario_file):
         sc, text = scenario.load(scenario_file, list(overrides))
         design = design_for(sc)
-        with recording(design, text, record_path or sc.record.mcap) as observers:
+        live = None if live_port is None else (live_host, live_port)
+        if live is not None and pace is None:
+            pace = 1.0  # a person follows it in real time
+        with recording(design, text, record_path or sc.record.mcap, live, pace) as observers:
             result = simulate(design, observers)
     _print(result.summary, as_json, format_summary)
     finish(broken_guarantees(result.summary), allow_violations)

@@ -59,24 +59,41 @@ class StopOnSignals:
 
 
 @contextmanager
-def recording(design: Design, text: str, template: str | None) -> Iterator[list[Any]]:
-    """The observers `simulate` needs to record to `template` (none if it is None). The file is
+def recording(design: Design, text: str, template: str | None, live: tuple[str, int] | None = None,
+              pace: float | None = None) -> Iterator[list[Any]]:
+    """The observers `simulate` needs to record to `template` (none if it is None), to serve the
+    run live on `live` = (host, port) and to hold it to `pace` times real time. The file is
     finished whatever happens, with the reason the run ended in its end record; SIGTERM and
     SIGINT stop the run, finish the file and exit with 128 + the signal number."""
-    if template is None:
-        yield []
+    pacing = []
+    if pace is not None:
+        from ncs.record.live import Pacer
+
+        pacing = [Pacer(design.dt, pace).observe]
+    if template is None and live is None:
+        yield pacing
         return
     from ncs.record.mcap import Recorder, resolve_path
 
     sc = design.scenario
+    path = None
     try:
-        path = resolve_path(template, sc.name, sc.seed)
+        path = None if template is None else resolve_path(template, sc.name, sc.seed)
         rec = Recorder(path, design, text)
     except (ValueError, OSError) as exc:
         raise ScenarioError(f"record: cannot record to {template!r}: {exc}") from None
+    server = None
     try:
+        if live is not None:
+            from ncs.record.live import serve
+
+            server = serve(rec, live[1], live[0])
+            click.echo(f"serving the run live on ws://{live[0]}:{server.port} (Foxglove: Open connection)", err=True)
         with StopOnSignals().installed() as stop:
-            yield [rec.observe, stop.check]
+            yield [rec.observe, *pacing, stop.check]
+    except ValueError as exc:
+        rec.close(f"not started: {exc}")
+        raise ScenarioError(str(exc)) from None
     except Stopped as exc:
         rec.close(f"stopped by {exc.signal} at tick {rec.ticks}")
         click.echo(f"{exc.signal}: stopped at tick {rec.ticks}; recording finished: {path}", err=True)
@@ -86,8 +103,11 @@ def recording(design: Design, text: str, template: str | None) -> Iterator[list[
         raise
     else:
         rec.close()
-        click.echo(f"recorded {rec.ticks} ticks to {path}", err=True)
-
+        if path is not None:
+            click.echo(f"recorded {rec.ticks} ticks to {path}", err=True)
+    finally:
+        if server is not None:
+            server.stop()
 
 
 @click.command()

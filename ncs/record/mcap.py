@@ -221,9 +221,11 @@ class Sink(Protocol):
 class McapLibrarySink:
     """MCAP through the `mcap` library's pure-Python Writer (kept for comparison: tools/bench_record.py)."""
 
-    def __init__(self, file: IO[bytes]) -> None:
+    def __init__(self, file: IO[bytes] | None) -> None:
         from mcap.writer import CompressionType, Writer
 
+        if file is None:
+            raise ValueError("the mcap library's writer needs a file")
         self._file = file
         # chunk_size is only a backstop on memory: the recorder closes chunks by time
         self._writer = Writer(file, chunk_size=8 << 20, compression=CompressionType.ZSTD)
@@ -255,14 +257,16 @@ class FoxgloveSink:
     message (tools/bench_record.py). Its channels live in a context of their own, which a live
     server (`ncs sim --live`) can share: the same channels and schemas as the file."""
 
-    def __init__(self, file: IO[bytes]) -> None:
+    def __init__(self, file: IO[bytes] | None) -> None:
         import foxglove
 
         self.context = foxglove.Context()
         self._file = file
-        # chunk_size None: chunks are closed by time in Recorder.observe, never by size mid-tick
-        options = foxglove.mcap.MCAPWriteOptions(chunk_size=None, profile="")
-        self._writer = foxglove.open_mcap(file, context=self.context, writer_options=options)
+        self._writer = None  # no file: a live server is the context's only sink
+        if file is not None:
+            # chunk_size None: chunks are closed by time in Recorder.observe, never by size mid-tick
+            options = foxglove.mcap.MCAPWriteOptions(chunk_size=None, profile="")
+            self._writer = foxglove.open_mcap(file, context=self.context, writer_options=options)
 
     def channel(self, topic: str, schema: dict[str, Any], metadata: dict[str, str]) -> Any:
         import foxglove
@@ -275,20 +279,24 @@ class FoxgloveSink:
         channel.log(data, t_ns)
 
     def metadata(self, name: str, values: dict[str, str]) -> None:
-        self._writer.write_metadata(name, values)
+        if self._writer is not None:
+            self._writer.write_metadata(name, values)
 
     def flush(self) -> None:
-        self._writer.flush()  # finishes the chunk and flushes the file object
-        self._file.flush()
+        if self._writer is not None and self._file is not None:
+            self._writer.flush()  # finishes the chunk and flushes the file object
+            self._file.flush()
 
     def close(self) -> None:
         try:
-            self._writer.close()
+            if self._writer is not None:
+                self._writer.close()
         finally:
-            self._file.close()
+            if self._file is not None:
+                self._file.close()
 
 
-SINKS: dict[str, Callable[[IO[bytes]], Sink]] = {"foxglove": FoxgloveSink, "mcap": McapLibrarySink}
+SINKS: dict[str, Callable[[IO[bytes] | None], Sink]] = {"foxglove": FoxgloveSink, "mcap": McapLibrarySink}
 
 
 class Recorder:
@@ -299,13 +307,15 @@ class Recorder:
     virtual time tick * dt, so the file lines up with other recordings in Foxglove; every message
     carries tick and t as well, which is all analysis reads."""
 
-    def __init__(self, path: str | Path, design: Design, scenario_text: str, chunk_seconds: float = 0.5,
+    def __init__(self, path: str | Path | None, design: Design, scenario_text: str, chunk_seconds: float = 0.5,
                  start_ns: int | None = None, sink: str = "foxglove") -> None:
+        """`path` None: no file, for a live server on `self.sink.context` alone (`ncs sim --live`)."""
         from ncs.roles.monitor import Monitor
 
         sc = design.scenario
-        self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.path = None if path is None else Path(path)
+        if self.path is not None:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
         self._planned = sc.ticks
         self._dt = sc.dt
         self._dt_ns = round(sc.dt * 1e9)
@@ -324,7 +334,7 @@ class Recorder:
         # s of every mode in one call; a complex mode's row has complex entries, which compile as such
         self._rows = linmap.compile_matvec(cast(linmap.Matrix, [cm.row for cm in self._modes]))
         self._complex = [cm.is_complex for cm in self._modes]
-        file: IO[bytes] = open(self.path, "wb")
+        file: IO[bytes] | None = None if self.path is None else open(self.path, "wb")
         self._closed = False
         self.ticks = 0
         try:
@@ -334,7 +344,8 @@ class Recorder:
             self._write_metadata(design, scenario_text)
             self.sink.flush()
         except BaseException:
-            file.close()
+            if file is not None:
+                file.close()
             raise
         self._last_flush_tick = 0
         self._last_flush_wall = time.monotonic()

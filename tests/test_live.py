@@ -1,0 +1,137 @@
+"""`ncs sim --live`: a real client speaking foxglove.websocket.v1 gets the run's channels and the
+same messages the recording holds for the same ticks."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import struct
+import subprocess
+
+import pytest
+import websockets
+from mcap.reader import make_reader
+
+from ncs.transport.zenoh import free_port
+
+from support import PENDULUM, ROOT, ncs_command
+
+pytestmark = pytest.mark.timeout(120)
+SUBSCRIBED = ("/plant/state", "/events")
+# foxglove-sdk 0.30 names the protocol foxglove.sdk.v1 (the successor of foxglove.websocket.v1,
+# whose messages it keeps) and refuses a handshake offering only the old name
+SUBPROTOCOLS = ["foxglove.sdk.v1", "foxglove.websocket.v1"]
+
+
+async def _connect(port: int) -> websockets.ClientConnection:
+    """Connect, retrying while the run starts up."""
+    for _ in range(600):
+        try:
+            ws = await websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=SUBPROTOCOLS,
+                                          max_size=None)
+            return ws
+        except OSError:
+            await asyncio.sleep(0.05)
+    raise AssertionError(f"no server on port {port}")
+
+
+async def _listen(port: int, seconds: float) -> tuple[dict, list[dict], dict[str, list[dict]]]:
+    """Connect, subscribe, collect until the server closes at the run's end (at most `seconds`)."""
+    ws = await _connect(port)
+    info, channels, got = None, [], {t: [] for t in SUBSCRIBED}
+    by_subscription: dict[int, str] = {}
+    loop = asyncio.get_running_loop()
+    end = loop.time() + seconds
+    async with ws:
+        while loop.time() < end:
+            try:
+                frame = await asyncio.wait_for(ws.recv(), timeout=max(0.01, end - loop.time()))
+            except (TimeoutError, websockets.ConnectionClosed):
+                break
+            if isinstance(frame, str):
+                op = json.loads(frame)
+                if op["op"] == "serverInfo":
+                    info = op
+                elif op["op"] == "advertise":
+                    channels += op["channels"]
+                    subs = [{"id": len(by_subscription) + i + 1, "channelId": c["id"]}
+                            for i, c in enumerate(c for c in op["channels"] if c["topic"] in SUBSCRIBED)]
+                    by_subscription.update({s["id"]: next(c["topic"] for c in op["channels"] if c["id"] == s["channelId"])
+                                            for s in subs})
+                    if subs:
+                        await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+            elif frame[0] == 0x01:  # message data: opcode, subscription id u32, timestamp u64, payload
+                (sub,) = struct.unpack_from("<I", frame, 1)
+                got[by_subscription[sub]].append(json.loads(frame[13:]))
+    return info, channels, got
+
+
+def test_a_live_run_serves_the_recordings_channels_and_messages(tmp_path):
+    port = free_port()
+    path = tmp_path / "live.mcap"
+    proc = subprocess.Popen(ncs_command("sim", PENDULUM, "--set", "duration=6", "--record", path,
+                                        "--live", str(port), "--pace", "2"),
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        info, channels, got = asyncio.run(_listen(port, 60))
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+        proc.wait()
+    assert proc.returncode == 0, err
+    assert info is not None and info["name"] == "ncs"
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        recorded = {(c.topic, summary.schemas[c.schema_id].name, json.loads(summary.schemas[c.schema_id].data)["title"])
+                    for c in summary.channels.values()}
+        assert {(c["topic"], c["schemaName"], json.loads(c["schema"])["title"]) for c in channels} == recorded
+        by_tick: dict[str, dict[int, list[dict]]] = {t: {} for t in SUBSCRIBED}
+        for _, channel, message in reader.iter_messages(topics=list(SUBSCRIBED)):
+            data = json.loads(message.data)
+            by_tick[channel.topic].setdefault(data["tick"], []).append(data)
+    states = got["/plant/state"]
+    assert len(states) > 50, "the client received the run's states while it went on"
+    for state in states:
+        assert by_tick["/plant/state"][state["tick"]] == [state]
+    # the run sends a packet every half second or so: the client saw some, each as recorded
+    assert got["/events"] and all(e in by_tick["/events"][e["tick"]] for e in got["/events"])
+
+
+async def _stall(port: int) -> None:
+    """One client subscribes to everything and never reads again; another disconnects at once."""
+    gone = await _connect(port)
+    await gone.close()
+    ws = await _connect(port)
+    while True:
+        op = json.loads(await ws.recv())
+        if op["op"] == "advertise":
+            await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+                {"id": i + 1, "channelId": c["id"]} for i, c in enumerate(op["channels"])]}))
+            break
+    ws.transport.pause_reading()  # a subscriber that has stopped reading
+    while True:
+        await asyncio.sleep(0.1)
+
+
+def test_a_stalled_or_vanished_subscriber_does_not_change_or_stop_the_run():
+    port = free_port()
+    args = ("sim", PENDULUM, "--set", "duration=20", "--json")
+    proc = subprocess.Popen(ncs_command(*args, "--live", str(port), "--pace", "40"),
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+    async def stall_until_done() -> None:
+        task = asyncio.create_task(_stall(port))
+        while proc.poll() is None:
+            await asyncio.sleep(0.1)
+        task.cancel()
+
+    try:
+        asyncio.run(asyncio.wait_for(stall_until_done(), 90))
+        out, err = proc.communicate(timeout=30)
+    finally:
+        proc.kill()
+        proc.wait()
+    assert proc.returncode == 0, err
+    alone = subprocess.run(ncs_command(*args), cwd=ROOT, capture_output=True, text=True, timeout=60, check=True)
+    assert json.loads(out)["digest"] == json.loads(alone.stdout)["digest"]
