@@ -14,8 +14,11 @@ varies with load, CPU time much less. Each configuration runs `--repeat` times, 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import queue
+import subprocess
+import sys
 import tempfile
 import threading
 import time
@@ -108,6 +111,8 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=2, help="runs of each configuration (the best is kept)")
     parser.add_argument("--sweep-points", type=int, default=6, help="gamma values of the sweep (0 to skip it)")
     parser.add_argument("--sweep-duration", type=float, default=20.0, help="run time of each sweep run (s)")
+    parser.add_argument("--up-duration", type=float, default=0.0,
+                        help="also time `ncs up` of this run time with the recorder's file on and off (0: skip)")
     args = parser.parse_args()
     sc, text = scenario.load(PENDULUM, [f"duration={args.duration}"])
     d = design.build(sc)
@@ -141,6 +146,8 @@ def main() -> None:
           f"{n / (time.process_time() - cpu):,.0f} messages/s CPU")
     if args.sweep_points:
         fig_d_sweep(tmp, args.sweep_points, args.sweep_duration, args.repeat)
+    if args.up_duration:
+        up_with_and_without(tmp, args.up_duration, args.repeat)
     for p in tmp.glob("*.mcap"):
         p.unlink()
     tmp.rmdir()
@@ -161,6 +168,22 @@ def fig_d_sweep(tmp: Path, points: int, duration: float, repeat: int) -> None:
     with_files = cpu_of(lambda: run(tmp), repeat)
     print(f"Fig. (d) sweep, {points} gamma values x {duration:g} s: {without:.2f} s CPU without MCAP files, "
           f"{with_files:.2f} s with one per run: {with_files / without:.2f}x")
+
+
+def up_with_and_without(tmp: Path, duration: float, repeat: int) -> None:
+    """`ncs up` ticks/s (go to summary, as the run reports it) without and with its MCAP file, alternated."""
+    def ticks_per_s(*sets: str) -> float:
+        args = [sys.executable, "-m", "ncs", "up", str(PENDULUM), "--json", "--set", f"duration={duration}",
+                *[a for s in sets for a in ("--set", s)]]
+        done = subprocess.run(args, capture_output=True, text=True, timeout=900, check=True)
+        return float(json.loads(done.stdout)["transport"]["ticks_per_s"])
+
+    off, on = [], []
+    for _ in range(repeat):
+        off.append(ticks_per_s())
+        on.append(ticks_per_s(f'record.mcap="{tmp / "up.mcap"}"'))
+    print(f"ncs up, {duration:g} s: {max(off):,.0f} ticks/s without the file, {max(on):,.0f} with it "
+          f"(best of {repeat}): {max(off) / max(on):.2f}x the time")
 
 
 if __name__ == "__main__":
