@@ -21,7 +21,9 @@ Durability: a chunk is closed and written through to the OS every `chunk_seconds
 (and of wall time, for runs slower than real time), always at a tick boundary, so a killed
 process loses at most that much and a cut file holds whole ticks only. `close()` finishes the
 file and writes an end record saying how far the run got; a file without one was cut, and
-`read()` returns what precedes the damage.
+`read()` returns what precedes the damage. `read()` checks every chunk's CRC itself: a damaged
+chunk is named (time span, topics) and skipped, the ticks before it are replayed and the rest
+of the file is still read; the metadata carry a SHA-256 of their own, which MCAP does not.
 """
 
 from __future__ import annotations
