@@ -52,23 +52,21 @@ class ThreadedSink:
 
     def __init__(self, file: Any) -> None:
         self._inner = mcap.FoxgloveSink(file)
-        self._batch: list[tuple[Any, bytes, int, int]] = []
-        self._queue: queue.Queue[list[tuple[Any, bytes, int, int]] | None] = queue.Queue()
+        self._batch: list[tuple[mcap.Log, bytes, int]] = []
+        self._queue: queue.Queue[list[tuple[mcap.Log, bytes, int]] | None] = queue.Queue()
         self._thread = threading.Thread(target=self._drain, daemon=True)
         self._thread.start()
 
     def _drain(self) -> None:
         while (batch := self._queue.get()) is not None:
-            for channel, data, t_ns, tick in batch:
-                self._inner.log(channel, data, t_ns, tick)
+            for log, data, t_ns in batch:
+                log(data, t_ns)
             self._inner.flush()
             self._queue.task_done()
 
-    def channel(self, topic: str, schema: dict[str, Any], metadata: dict[str, str]) -> Any:
-        return self._inner.channel(topic, schema, metadata)
-
-    def log(self, channel: Any, data: bytes, t_ns: int, tick: int) -> None:
-        self._batch.append((channel, data, t_ns, tick))
+    def channel(self, topic: str, schema: dict[str, Any], metadata: dict[str, str]) -> mcap.Log:
+        log = self._inner.channel(topic, schema, metadata)
+        return lambda data, t_ns: self._batch.append((log, data, t_ns))
 
     def metadata(self, name: str, values: dict[str, str]) -> None:
         self.flush()
@@ -92,11 +90,11 @@ mcap.SINKS["threaded"] = ThreadedSink
 def one_message_per_tick(path: Path, d: design.Design) -> Callable[[int, dict[str, object]], None]:
     """An observer writing every frame of a tick as one JSON message on one channel."""
     sink = mcap.FoxgloveSink(open(path, "wb"))
-    channel = sink.channel("/tick", {"title": "ncs.Tick", "type": "object"}, {})
+    log = sink.channel("/tick", {"title": "ncs.Tick", "type": "object"}, {})
     dt_ns, start, every = round(d.dt * 1e9), time.time_ns(), round(0.5 / d.dt)
 
     def observe(tick: int, frames: dict[str, object]) -> None:
-        sink.log(channel, orjson.dumps({"tick": tick, **frames}, default=tuple), start + tick * dt_ns, tick)
+        log(orjson.dumps({"tick": tick, **frames}, default=tuple), start + tick * dt_ns)
         if tick % every == every - 1:
             sink.flush()
         if tick == d.scenario.ticks - 1:

@@ -28,6 +28,7 @@ of the file is still read; the metadata carry a SHA-256 of their own, which MCAP
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -173,11 +174,29 @@ def topic_schemas(sc: Scenario, fields: Fields) -> dict[str, dict[str, Any]]:
     }
 
 
+def _builders(fields: Fields) -> tuple[Callable[..., dict[str, Any]], Callable[..., dict[str, Any]]]:
+    """(state(tick, t, x, w), command(tick, t, u, received, xhat)): the two per-tick messages as
+    generated functions with the field names inlined, three times faster than dict(zip(...)) and
+    most of the recorder's Python cost otherwise (tools/bench_record.py). The keys are `_keys`'
+    output, letters, digits and _ only, so their repr is a plain string literal."""
+    def named(keys: tuple[str, ...], vector: str) -> str:
+        return ", ".join(f"{k!r}: {vector}[{i}]" for i, k in enumerate(keys))
+
+    xs, us = fields.state, fields.inputs
+    source = (f"def state(tick, t, x, w):\n    return {{'tick': tick, 't': t, {named(xs, 'x')}, 'w': {{{named(xs, 'w')}}}}}\n"
+              f"def command(tick, t, u, received, xhat):\n    return {{'tick': tick, 't': t, 'u': {{{named(us, 'u')}}}, "
+              f"'received': received, 'xhat': {{{named(xs, 'xhat')}}}}}\n")
+    namespace: dict[str, Any] = {}
+    exec(source, namespace)  # noqa: S102 - sanitized field names and indices only, built above
+    return namespace["state"], namespace["command"]
+
+
 FRAME_TOPICS = ("/plant/state", "/sensor/error", "/sensor/packet", "/channel/delivery", "/controller/command")
 TOPICS = (*FRAME_TOPICS[:-1], EVENTS, FRAME_TOPICS[-1])  # in the order a tick is written
 CLOSING_TOPIC = "/controller/command"  # the last message of a tick: a tick is whole once it is read
 
 
+@functools.cache  # looking up installed versions costs milliseconds, once per run of a sweep otherwise
 def versions() -> dict[str, str]:
     found = {"ncs": __version__, "python": platform.python_version(), "platform": platform.platform()}
     for dist in ("numpy", "mpmath", "mcap", "foxglove-sdk", "zstandard", "pydantic"):
@@ -210,11 +229,13 @@ def resolve_path(template: str, name: str, seed: int) -> Path:
     return Path(text)
 
 
+Log = Callable[[bytes, int], None]  # (message, log time in ns): writes one message on a channel
+
+
 class Sink(Protocol):
     """Where the recorder's records go: an MCAP writer with chunks closed on `flush()`."""
 
-    def channel(self, topic: str, schema: dict[str, Any], metadata: dict[str, str]) -> Any: ...
-    def log(self, channel: Any, data: bytes, t_ns: int, tick: int) -> None: ...
+    def channel(self, topic: str, schema: dict[str, Any], metadata: dict[str, str]) -> Log: ...
     def metadata(self, name: str, values: dict[str, str]) -> None: ...
     def flush(self) -> None: ...
     def close(self) -> None: ...
@@ -233,13 +254,11 @@ class McapLibrarySink:
         self._writer = Writer(file, chunk_size=8 << 20, compression=CompressionType.ZSTD)
         self._writer.start(profile="", library=f"ncs {__version__}")
 
-    def channel(self, topic: str, schema: dict[str, Any], metadata: dict[str, str]) -> Any:
+    def channel(self, topic: str, schema: dict[str, Any], metadata: dict[str, str]) -> Log:
         w = self._writer
-        return w.register_channel(topic, "json", w.register_schema(schema["title"], "jsonschema",
-                                                                   json.dumps(schema).encode()), metadata)
-
-    def log(self, channel: Any, data: bytes, t_ns: int, tick: int) -> None:
-        self._writer.add_message(channel, log_time=t_ns, publish_time=t_ns, data=data, sequence=tick)
+        channel = w.register_channel(topic, "json", w.register_schema(schema["title"], "jsonschema",
+                                                                      json.dumps(schema).encode()), metadata)
+        return lambda data, t_ns: w.add_message(channel, log_time=t_ns, publish_time=t_ns, data=data)
 
     def metadata(self, name: str, values: dict[str, str]) -> None:
         self._writer.add_metadata(name, values)
@@ -266,19 +285,21 @@ class FoxgloveSink:
         self._file = file
         self._writer = None  # no file: a live server is the context's only sink
         if file is not None:
-            # chunk_size None: chunks are closed by time in Recorder.observe, never by size mid-tick
-            options = foxglove.mcap.MCAPWriteOptions(chunk_size=None, profile="")
+            # chunk_size None: chunks are closed by time in Recorder.observe, never by size mid-tick;
+            # zstd level 1 on the calling thread: ~15 % less CPU a message than the defaults
+            # (several threads, level 3), and no smaller files at these chunk sizes
+            options = foxglove.mcap.MCAPWriteOptions(chunk_size=None, profile="", compression_level=1,
+                                                     compression_threads=0)
             self._writer = foxglove.open_mcap(file, context=self.context, writer_options=options)
 
-    def channel(self, topic: str, schema: dict[str, Any], metadata: dict[str, str]) -> Any:
+    def channel(self, topic: str, schema: dict[str, Any], metadata: dict[str, str]) -> Log:
         import foxglove
 
         found = foxglove.Schema(name=schema["title"], encoding="jsonschema", data=json.dumps(schema).encode())
-        return foxglove.Channel(topic, schema=found, message_encoding="json", context=self.context,
-                                metadata=metadata).base
-
-    def log(self, channel: Any, data: bytes, t_ns: int, tick: int) -> None:
-        channel.log(data, t_ns)
+        # the native channel's own log(data, log_time): no Python frame between the recorder and Rust
+        log: Log = foxglove.Channel(topic, schema=found, message_encoding="json", context=self.context,
+                                    metadata=metadata).base.log
+        return log
 
     def metadata(self, name: str, values: dict[str, str]) -> None:
         if self._writer is not None:
@@ -343,6 +364,7 @@ class Recorder:
             self.sink: Sink = SINKS[sink](file)
             self._channels = {topic: self.sink.channel(topic, schema, self._channel_metadata(topic))
                               for topic, schema in topic_schemas(sc, self.fields).items()}
+            self._state_message, self._command_message = _builders(self.fields)
             self._write_metadata(design, scenario_text)
             self.sink.flush()
         except BaseException:
@@ -384,11 +406,11 @@ class Recorder:
         assert isinstance(channel, ChannelFrame) and isinstance(ctrl, ControllerFrame)
         t = tick * self._dt
         t_ns = self.start_ns + tick * self._dt_ns
-        add, keys = self._add, self.fields.state
-        add("/plant/state", t_ns, tick, {"tick": tick, "t": t, **dict(zip(keys, plant.x)), "w": dict(zip(keys, plant.w))})
-        add("/sensor/error", t_ns, tick, {"tick": tick, "t": t, "z": sensor.z,
-                                          "z_post": [{"slot": s, "z": z} for s, z in sensor.z_post],
-                                          "modes": self._mode_fields(plant.x, ctrl.xhat)})
+        add, log, encode = self._add, self._channels, self._encode
+        log["/plant/state"](encode(self._state_message(tick, t, plant.x, plant.w)), t_ns)
+        log["/sensor/error"](encode({"tick": tick, "t": t, "z": sensor.z,
+                                     "z_post": [{"slot": s, "z": z} for s, z in sensor.z_post],
+                                     "modes": self._mode_fields(plant.x, ctrl.xhat)}), t_ns)
         for p in sensor.packets:
             g = len(p.bits) + self._header
             add("/sensor/packet", t_ns, tick, {"tick": tick, "slot": p.slot, "t_s": p.t_s, "bits": p.bits, "g": g})
@@ -405,8 +427,7 @@ class Recorder:
                                                           f"{bound:.6g} of Lemma lem:uperboundz")
         if sensor.z_post or sensor.packets or ctrl.received:  # the monitor's other checks look at events only
             self._event_violations(tick, t_ns, frames)
-        add(CLOSING_TOPIC, t_ns, tick, {"tick": tick, "t": t, "u": dict(zip(self.fields.inputs, ctrl.u)),
-                                        "received": ctrl.received, "xhat": dict(zip(keys, ctrl.xhat))})
+        log[CLOSING_TOPIC](encode(self._command_message(tick, t, ctrl.u, ctrl.received, ctrl.xhat)), t_ns)
         self.ticks = tick + 1
         if self.ticks - self._last_flush_tick >= self._chunk_ticks or \
                 time.monotonic() - self._last_flush_wall >= self._chunk_wall:
@@ -447,7 +468,7 @@ class Recorder:
                                        "tick": tick, "t": tick * self._dt})
 
     def _add(self, topic: str, t_ns: int, tick: int, message: dict[str, Any]) -> None:
-        self.sink.log(self._channels[topic], self._encode(message), t_ns, tick)
+        self._channels[topic](self._encode(message), t_ns)
 
     def close(self, reason: str | None = None) -> None:
         """Finish the file: end record (how far the run got, and why it stopped), summary, footer."""
