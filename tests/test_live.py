@@ -135,3 +135,14 @@ def test_a_stalled_or_vanished_subscriber_does_not_change_or_stop_the_run():
     assert proc.returncode == 0, err
     alone = subprocess.run(ncs_command(*args), cwd=ROOT, capture_output=True, text=True, timeout=60, check=True)
     assert json.loads(out)["digest"] == json.loads(alone.stdout)["digest"]
+
+
+def test_a_port_in_use_is_a_clear_error():
+    import socket
+
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        done = subprocess.run(ncs_command("sim", PENDULUM, "--set", "duration=1", "--live", str(taken.getsockname()[1])),
+                              cwd=ROOT, capture_output=True, text=True, timeout=60, check=False)
+    assert done.returncode == 2 and "--live: cannot serve on 127.0.0.1:" in done.stderr and "Traceback" not in done.stderr

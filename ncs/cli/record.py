@@ -83,17 +83,18 @@ def recording(design: Design, text: str, template: str | None, live: tuple[str, 
     except (ValueError, OSError) as exc:
         raise ScenarioError(f"record: cannot record to {template!r}: {exc}") from None
     server = None
-    try:
-        if live is not None:
-            from ncs.record.live import serve
+    if live is not None:
+        from ncs.record.live import serve
 
+        try:
             server = serve(rec, live[1], live[0])
-            click.echo(f"serving the run live on ws://{live[0]}:{server.port} (Foxglove: Open connection)", err=True)
+        except ValueError as exc:
+            rec.close(f"not started: {exc}")
+            raise ScenarioError(str(exc)) from None
+        click.echo(f"serving the run live on ws://{live[0]}:{server.port} (Foxglove: Open connection)", err=True)
+    try:
         with StopOnSignals().installed() as stop:
             yield [rec.observe, *pacing, stop.check]
-    except ValueError as exc:
-        rec.close(f"not started: {exc}")
-        raise ScenarioError(str(exc)) from None
     except Stopped as exc:
         rec.close(f"stopped by {exc.signal} at tick {rec.ticks}")
         click.echo(f"{exc.signal}: stopped at tick {rec.ticks}; recording finished: {path}", err=True)
