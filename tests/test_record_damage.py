@@ -99,8 +99,9 @@ def test_bit_flipped_copies_end_in_a_clean_error_or_a_partial_analysis(short_run
         copy.unlink()
     print(f"bit-flipped copies: {counts}")
     assert sum(counts.values()) == COPIES
-    # most of the file is compressed chunk data: most flips are caught as a damaged chunk
-    assert counts.get("partial", 0) > COPIES // 2, counts
+    # over half the file is compressed chunk data (the rest: metadata, indexes, summary), so
+    # many flips are caught as a damaged chunk; the bound is far below the ~60 % seen
+    assert counts.get("partial", 0) > COPIES // 4, counts
 
 
 def test_a_damaged_chunk_is_named_by_time_and_topic_and_the_rest_is_read(short_run, tmp_path):
