@@ -1,53 +1,64 @@
 """Runs recorded to MCAP: the topics, their JSON Schemas, the writer and the (damage-tolerant) reader.
 
-One channel per topic, every message JSON with a JSON Schema, so Foxglove opens and plots a run.
-Log time is the run's virtual time, tick * dt in ns. The metadata carries everything
+One channel per topic, every message JSON with a JSON Schema, so Foxglove opens and plots a run:
+state, input and disturbance elements are fields named as the scenario names them (`/plant/state.phi`),
+their units in the schema. Log time is the run's start on the wall clock plus its virtual time
+(tick * dt); tick and t are fields of every message, and all that analysis reads. The metadata carries everything
 `ncs analyze` needs to rebuild the design: the scenario as written and as resolved (overrides
 applied), the versions, the design numbers.
 
 Topics, in the order a tick is written (the controller's message closes a tick):
 
-  /plant/state          x(t_k), w over [t_k, t_{k+1})
-  /sensor/error         z of every channel mode at t_k, z(t_c+) of the receptions acknowledged
+  /plant/state          x(t_k) by name, w over [t_k, t_{k+1})
+  /sensor/error         z of every channel mode at t_k, z(t_c+) of the receptions acknowledged; each
+                        mode's s, its estimate and bounds (its eigenvalue is in the channel metadata)
   /sensor/packet        a packet as sent: tick, t_s (the time its bits encode), bits, g
   /channel/delivery     the same packet as delivered: bits, t_c (what the controller sees)
+  /events               foxglove.Log: packet sent, delivered (INFO), guarantee broken (WARNING)
   /controller/command   u_k, the slots received at t_k, x^(t_k+)
 
 Durability: a chunk is closed and written through to the OS every `chunk_seconds` of run time
 (and of wall time, for runs slower than real time), always at a tick boundary, so a killed
 process loses at most that much and a cut file holds whole ticks only. `close()` finishes the
 file and writes an end record saying how far the run got; a file without one was cut, and
-`read()` returns what precedes the damage.
+`read()` returns what precedes the damage. `read()` checks every chunk's CRC itself: a damaged
+chunk is named (time span, topics) and skipped, the ticks before it are replayed and the rest
+of the file is still read; the metadata carry a SHA-256 of their own, which MCAP does not.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
 import platform
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from datetime import datetime
 from importlib import metadata as pkg_metadata
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, Protocol, cast
 
 # orjson: JSON with the shortest round-trip float text, ~20x faster than the json module here,
 # where encoding floats was most of the recorder's cost. JSON has no inf or nan: they go as null.
 import orjson
 
 from ncs import __version__
+from ncs.numeric import linmap
 from ncs.roles.frames import ChannelFrame, ControllerFrame, Delivery, Packet, PlantFrame, SensorFrame
 from ncs.scenario import Scenario
 from ncs.scheme.design import Design
 
-FORMAT = "ncs-mcap-1"  # bump when a topic or field changes meaning
+FORMAT = "ncs-mcap-2"  # bump when a topic or field changes meaning (2: named fields, wall-clock log time)
 
 _NUM = {"type": "number"}
 _INT = {"type": "integer"}
 _VEC = {"type": "array", "items": _NUM}
+_RESERVED = {"tick", "t", "w", "u", "xhat", "received"}  # message fields a state or input name must not shadow
+EVENTS = "/events"  # foxglove.Log: packets sent and delivered, guarantees broken
+INFO, WARNING = 2, 3  # foxglove.Log levels
 
 
 def _schema(title: str, description: str, properties: dict[str, Any]) -> dict[str, Any]:
@@ -56,26 +67,139 @@ def _schema(title: str, description: str, properties: dict[str, Any]) -> dict[st
             "required": list(properties)}
 
 
-TOPICS: dict[str, dict[str, Any]] = {
-    "/plant/state": _schema("ncs.PlantState", "plant output at t_k and the disturbance held over the tick", {
-        "tick": _INT, "t": _NUM, "x": _VEC, "w": _VEC}),
-    "/sensor/error": _schema("ncs.SensorError", "estimation error z of each channel mode at t_k (before "
-                             "receptions at t_k are known) and z(t_c+) of the receptions acknowledged", {
-        "tick": _INT, "t": _NUM, "z": _VEC,
-        "z_post": {"type": "array", "items": {"type": "object", "properties": {"slot": _INT, "z": _NUM}}}}),
-    "/sensor/packet": _schema("ncs.PacketSent", "a packet as the sensor sent it", {
-        "tick": _INT, "slot": _INT, "t_s": _NUM, "bits": {"type": "string"}, "g": _INT}),
-    "/channel/delivery": _schema("ncs.PacketDelivered", "a packet as the channel delivers it: bits and t_c only", {
-        "tick": _INT, "slot": _INT, "tick_c": _INT, "t_c": _NUM, "bits": {"type": "string"}, "g": _INT}),
-    "/controller/command": _schema("ncs.ControllerCommand", "u_k, the slots received at t_k, x^(t_k+)", {
-        "tick": _INT, "t": _NUM, "u": _VEC, "received": {"type": "array", "items": _INT}, "xhat": _VEC}),
-}
+@dataclass(frozen=True)
+class Fields:
+    """What the messages call the state and input elements, and their units: a plot path reads
+    `/plant/state.phi`. Keys are the scenario's names made safe as message-path fields."""
+
+    state: tuple[str, ...]
+    state_units: tuple[str, ...]
+    inputs: tuple[str, ...]
+    input_units: tuple[str, ...]
+
+    def meta(self) -> dict[str, str]:
+        return {"state": json.dumps(self.state), "state_units": json.dumps(self.state_units),
+                "inputs": json.dumps(self.inputs), "input_units": json.dumps(self.input_units)}
+
+
+def _keys(names: list[str]) -> tuple[str, ...]:
+    """Names as message-path fields: letters, digits and _ only, none shadowing a message field, no two alike."""
+    keys: list[str] = []
+    for name in names:
+        key = "".join(c if c.isalnum() or c == "_" else "_" for c in name) or "x"
+        key = f"x_{key}" if key in _RESERVED or key[0].isdigit() else key
+        while key in keys:
+            key += "_"
+        keys.append(key)
+    return tuple(keys)
+
+
+def _fmu_units(sc: Scenario) -> dict[str, str]:
+    """The units an FMU's modelDescription.xml declares for its variables (by name), if any."""
+    if sc.plant.fmu is None:
+        return {}
+    from fmpy import read_model_description  # lazy: fmpy only for FMU plants
+
+    from ncs.plants import fmu
+
+    md = read_model_description(str(fmu.resolve(sc.plant.fmu.path)), validate=False)
+    found = {}
+    for v in md.modelVariables:
+        unit = getattr(v, "unit", None) or getattr(getattr(v, "declaredType", None), "unit", None)
+        if unit:
+            found[v.name] = str(unit)
+    return found
+
+
+def fields_for(sc: Scenario) -> Fields:
+    """Names from plant.state_names / input_names (an FMU's: its variable names), units from
+    plant.state_units / input_units (an FMU's: its model description's)."""
+    p = sc.plant
+    units = _fmu_units(sc)
+    inputs = p.input_names or (list(p.fmu.u) if p.fmu is not None else [f"u{j + 1}" for j in range(p.m)])
+    state_units = p.state_units or [units.get(v, "") for v in (p.fmu.x if p.fmu is not None else [""] * p.n)]
+    input_units = p.input_units or [units.get(v, "") for v in (p.fmu.u if p.fmu is not None else [""] * p.m)]
+    return Fields(_keys(p.names), tuple(state_units), _keys(inputs), tuple(input_units))
+
+
+def _named(keys: tuple[str, ...], labels: list[str], units: tuple[str, ...], what: str) -> dict[str, Any]:
+    return {k: {"type": "number", "description": f"{what} {label}" + (f" [{u}]" if u else ""), "unit": u}
+            for k, label, u in zip(keys, labels, units)}
+
+
+def _object(properties: dict[str, Any], description: str) -> dict[str, Any]:
+    return {"type": "object", "description": description, "properties": properties, "required": list(properties)}
+
+
+LOG_SCHEMA = _schema("foxglove.Log", "a log line Foxglove's Log panel shows: packets sent and delivered, "
+                     "guarantees broken (level 3 WARNING)", {
+    "timestamp": {"type": "object", "title": "time", "properties": {
+        "sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer", "minimum": 0, "maximum": 999_999_999}}},
+    "level": {"type": "integer", "description": "1 DEBUG, 2 INFO, 3 WARNING, 4 ERROR, 5 FATAL"},
+    "message": {"type": "string"}, "name": {"type": "string"}, "file": {"type": "string"},
+    "line": {"type": "integer", "minimum": 0}, "tick": _INT, "t": _NUM})
+
+
+def topic_schemas(sc: Scenario, fields: Fields) -> dict[str, dict[str, Any]]:
+    """The JSON Schema of every topic, with the run's names and units (a disturbance in unit/s)."""
+    p = sc.plant
+    names = p.names
+    inputs = p.input_names or list(fields.inputs)
+    w_units = tuple(f"{u}/s" if u else "" for u in fields.state_units)
+    mode = _object({"s": {"type": "number", "description": "the mode's coordinate s = row(P^-1) x (|s| if complex)"},
+                    "s_hat": {"type": "number", "description": "the controller's estimate row(P^-1) x^(t_k+)"},
+                    "J": {"type": "number", "description": "trigger threshold J (eq:ets)"},
+                    "rho0J": {"type": "number", "description": "rho0 J, bound on |z(t_c+)| (eq:jump-upp-suffpart)"},
+                    "bound": {"type": "number", "description": "bound on |z| of Lemma lem:uperboundz"}},
+                   "one channel mode at t_k, with the bounds it is held to")
+    return {
+        "/plant/state": _schema("ncs.PlantState", "plant output at t_k and the disturbance held over the tick", {
+            "tick": _INT, "t": {"type": "number", "description": "virtual time t_k", "unit": "s"},
+            **_named(fields.state, names, fields.state_units, "state"),
+            "w": _object(_named(fields.state, names, w_units, "disturbance on"), "w over [t_k, t_k+1)")}),
+        "/sensor/error": _schema("ncs.SensorError", "estimation error z of each channel mode at t_k (before "
+                                 "receptions at t_k are known) and z(t_c+) of the receptions acknowledged", {
+            "tick": _INT, "t": _NUM, "z": _VEC,
+            "z_post": {"type": "array", "items": {"type": "object", "properties": {"slot": _INT, "z": _NUM}}},
+            "modes": {"type": "array", "items": mode}}),
+        "/sensor/packet": _schema("ncs.PacketSent", "a packet as the sensor sent it", {
+            "tick": _INT, "slot": _INT, "t_s": _NUM, "bits": {"type": "string"}, "g": _INT}),
+        "/channel/delivery": _schema("ncs.PacketDelivered", "a packet as the channel delivers it: bits and t_c only", {
+            "tick": _INT, "slot": _INT, "tick_c": _INT, "t_c": _NUM, "bits": {"type": "string"}, "g": _INT}),
+        EVENTS: LOG_SCHEMA,
+        CLOSING_TOPIC: _schema("ncs.ControllerCommand", "u_k, the slots received at t_k, x^(t_k+)", {
+            "tick": _INT, "t": _NUM, "u": _object(_named(fields.inputs, inputs, fields.input_units, "input"), "u_k"),
+            "received": {"type": "array", "items": _INT},
+            "xhat": _object(_named(fields.state, names, fields.state_units, "estimate of"), "x^(t_k+)")}),
+    }
+
+
+def _builders(fields: Fields) -> tuple[Callable[..., dict[str, Any]], Callable[..., dict[str, Any]]]:
+    """(state(tick, t, x, w), command(tick, t, u, received, xhat)): the two per-tick messages as
+    generated functions with the field names inlined, three times faster than dict(zip(...)) and
+    most of the recorder's Python cost otherwise (tools/bench_record.py). The keys are `_keys`'
+    output, letters, digits and _ only, so their repr is a plain string literal."""
+    def named(keys: tuple[str, ...], vector: str) -> str:
+        return ", ".join(f"{k!r}: {vector}[{i}]" for i, k in enumerate(keys))
+
+    xs, us = fields.state, fields.inputs
+    source = (f"def state(tick, t, x, w):\n    return {{'tick': tick, 't': t, {named(xs, 'x')}, 'w': {{{named(xs, 'w')}}}}}\n"
+              f"def command(tick, t, u, received, xhat):\n    return {{'tick': tick, 't': t, 'u': {{{named(us, 'u')}}}, "
+              f"'received': received, 'xhat': {{{named(xs, 'xhat')}}}}}\n")
+    namespace: dict[str, Any] = {}
+    exec(source, namespace)  # noqa: S102 - sanitized field names and indices only, built above
+    return namespace["state"], namespace["command"]
+
+
+FRAME_TOPICS = ("/plant/state", "/sensor/error", "/sensor/packet", "/channel/delivery", "/controller/command")
+TOPICS = (*FRAME_TOPICS[:-1], EVENTS, FRAME_TOPICS[-1])  # in the order a tick is written
 CLOSING_TOPIC = "/controller/command"  # the last message of a tick: a tick is whole once it is read
 
 
+@functools.cache  # looking up installed versions costs milliseconds, once per run of a sweep otherwise
 def versions() -> dict[str, str]:
     found = {"ncs": __version__, "python": platform.python_version(), "platform": platform.platform()}
-    for dist in ("numpy", "mpmath", "mcap", "zstandard", "pydantic"):
+    for dist in ("numpy", "mpmath", "mcap", "foxglove-sdk", "zstandard", "pydantic"):
         try:
             found[dist] = pkg_metadata.version(dist)
         except pkg_metadata.PackageNotFoundError:
@@ -105,86 +229,246 @@ def resolve_path(template: str, name: str, seed: int) -> Path:
     return Path(text)
 
 
-class Recorder:
-    """Writes one run to MCAP. `observe(tick, frames)` takes the four role frames of a tick, in any
-    process and from any transport; `close()` finishes the file (idempotent; use it in `finally`)."""
+Log = Callable[[bytes, int], None]  # (message, log time in ns): writes one message on a channel
 
-    def __init__(self, path: str | Path, design: Design, scenario_text: str, chunk_seconds: float = 0.5) -> None:
+
+class Sink(Protocol):
+    """Where the recorder's records go: an MCAP writer with chunks closed on `flush()`."""
+
+    def channel(self, topic: str, schema: dict[str, Any], metadata: dict[str, str]) -> Log: ...
+    def metadata(self, name: str, values: dict[str, str]) -> None: ...
+    def flush(self) -> None: ...
+    def close(self) -> None: ...
+
+
+class McapLibrarySink:
+    """MCAP through the `mcap` library's pure-Python Writer (kept for comparison: tools/bench_record.py)."""
+
+    def __init__(self, file: IO[bytes] | None) -> None:
         from mcap.writer import CompressionType, Writer
 
+        if file is None:
+            raise ValueError("the mcap library's writer needs a file")
+        self._file = file
+        # chunk_size is only a backstop on memory: the recorder closes chunks by time
+        self._writer = Writer(file, chunk_size=8 << 20, compression=CompressionType.ZSTD)
+        self._writer.start(profile="", library=f"ncs {__version__}")
+
+    def channel(self, topic: str, schema: dict[str, Any], metadata: dict[str, str]) -> Log:
+        w = self._writer
+        channel = w.register_channel(topic, "json", w.register_schema(schema["title"], "jsonschema",
+                                                                      json.dumps(schema).encode()), metadata)
+        return lambda data, t_ns: w.add_message(channel, log_time=t_ns, publish_time=t_ns, data=data)
+
+    def metadata(self, name: str, values: dict[str, str]) -> None:
+        self._writer.add_metadata(name, values)
+
+    def flush(self) -> None:
+        self._writer.flush()  # closes the chunk and writes it through to the OS
+
+    def close(self) -> None:
+        try:
+            self._writer.finish()
+        finally:
+            self._file.close()
+
+
+class FoxgloveSink:
+    """MCAP through foxglove-sdk's native (Rust) writer: about a third of the mcap library's CPU per
+    message (tools/bench_record.py). Its channels live in a context of their own, which a live
+    server (`ncs sim --live`) can share: the same channels and schemas as the file."""
+
+    def __init__(self, file: IO[bytes] | None) -> None:
+        import foxglove
+
+        self.context = foxglove.Context()
+        self._file = file
+        self._writer = None  # no file: a live server is the context's only sink
+        if file is not None:
+            # chunk_size None: chunks are closed by time in Recorder.observe, never by size mid-tick;
+            # zstd level 1 on the calling thread: ~15 % less CPU a message than the defaults
+            # (several threads, level 3), and no smaller files at these chunk sizes
+            options = foxglove.mcap.MCAPWriteOptions(chunk_size=None, profile="", compression_level=1,
+                                                     compression_threads=0)
+            self._writer = foxglove.open_mcap(file, context=self.context, writer_options=options)
+
+    def channel(self, topic: str, schema: dict[str, Any], metadata: dict[str, str]) -> Log:
+        import foxglove
+
+        found = foxglove.Schema(name=schema["title"], encoding="jsonschema", data=json.dumps(schema).encode())
+        # the native channel's own log(data, log_time): no Python frame between the recorder and Rust
+        log: Log = foxglove.Channel(topic, schema=found, message_encoding="json", context=self.context,
+                                    metadata=metadata).base.log
+        return log
+
+    def metadata(self, name: str, values: dict[str, str]) -> None:
+        if self._writer is not None:
+            self._writer.write_metadata(name, values)
+
+    def flush(self) -> None:
+        if self._writer is not None and self._file is not None:
+            self._writer.flush()  # finishes the chunk and flushes the file object
+            self._file.flush()
+
+    def close(self) -> None:
+        try:
+            if self._writer is not None:
+                self._writer.close()
+        finally:
+            if self._file is not None:
+                self._file.close()
+
+
+SINKS: dict[str, Callable[[IO[bytes] | None], Sink]] = {"foxglove": FoxgloveSink, "mcap": McapLibrarySink}
+
+
+class Recorder:
+    """Writes one run to MCAP. `observe(tick, frames)` takes the four role frames of a tick, in any
+    process and from any transport; `close()` finishes the file (idempotent; use it in `finally`).
+
+    Log time is `start_ns` (the wall clock when the run started, or a realtime run's t0) plus the
+    virtual time tick * dt, so the file lines up with other recordings in Foxglove; every message
+    carries tick and t as well, which is all analysis reads."""
+
+    def __init__(self, path: str | Path | None, design: Design, scenario_text: str, chunk_seconds: float = 0.5,
+                 start_ns: int | None = None, sink: str = "foxglove") -> None:
+        """`path` None: no file, for a live server on `self.sink.context` alone (`ncs sim --live`)."""
+        from ncs.roles.monitor import Monitor
+
         sc = design.scenario
-        self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.path = None if path is None else Path(path)
+        if self.path is not None:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
         self._planned = sc.ticks
         self._dt = sc.dt
         self._dt_ns = round(sc.dt * 1e9)
+        self.start_ns = time.time_ns() if start_ns is None else start_ns
         self._header = design.header_bits
         self._chunk_ticks = max(1, math.ceil(chunk_seconds / sc.dt - 1e-9))
         self._chunk_wall = chunk_seconds
         self._encode = orjson.dumps
-        self._file: IO[bytes] = open(self.path, "wb")
+        self.fields = fields_for(sc)
+        self._modes = design.channel_modes
+        # a monitor of the recorder's own: its counts, before and after a tick, say what broke there
+        self._monitor = Monitor(design)
+        self._bounds = [{"J": cm.J, "rho0J": cm.rho0 * cm.J, "bound": lim.z}
+                        for cm, lim in zip(self._modes, self._monitor.limits)]
+        self._z_bounds = [lim.z for lim in self._monitor.limits]
+        # s of every mode in one call; a complex mode's row has complex entries, which compile as such
+        self._rows = linmap.compile_matvec(cast(linmap.Matrix, [cm.row for cm in self._modes]))
+        self._complex = [cm.is_complex for cm in self._modes]
+        file: IO[bytes] | None = None if self.path is None else open(self.path, "wb")
         self._closed = False
         self.ticks = 0
         try:
-            # chunk_size is only a backstop on memory: chunks are closed by time in observe()
-            self._writer = Writer(self._file, chunk_size=8 << 20, compression=CompressionType.ZSTD)
-            self._writer.start(profile="", library=f"ncs {__version__}")
-            self._channels = {topic: self._writer.register_channel(
-                topic, "json", self._writer.register_schema(schema["title"], "jsonschema",
-                                                            json.dumps(schema).encode()))
-                for topic, schema in TOPICS.items()}
+            self.sink: Sink = SINKS[sink](file)
+            self._channels = {topic: self.sink.channel(topic, schema, self._channel_metadata(topic))
+                              for topic, schema in topic_schemas(sc, self.fields).items()}
+            self._state_message, self._command_message = _builders(self.fields)
             self._write_metadata(design, scenario_text)
-            self._writer.flush()
+            self.sink.flush()
         except BaseException:
-            self._file.close()
+            if file is not None:
+                file.close()
             raise
         self._last_flush_tick = 0
         self._last_flush_wall = time.monotonic()
+
+    def _channel_metadata(self, topic: str) -> dict[str, str]:
+        if topic != "/sensor/error":
+            return {}
+        return {f"mode{cm.slot + 1}.eigenvalue": repr(cm.A) if not cm.is_complex else repr(cm.eigenvalue)
+                for cm in self._modes}
 
     def _write_metadata(self, design: Design, scenario_text: str) -> None:
         from ncs.record.report import theory_report
 
         sc = design.scenario
-        self._writer.add_metadata("ncs.run", {
-            "format": FORMAT, "name": sc.name, "seed": str(sc.seed), "dt": repr(sc.dt),
-            "ticks_planned": str(self._planned)})
-        self._writer.add_metadata("ncs.scenario", {
-            "toml": scenario_text, "resolved_json": json.dumps(sc.model_dump(mode="json"))})
-        self._writer.add_metadata("ncs.versions", versions())
-        self._writer.add_metadata("ncs.plant", plant_identity(sc))
-        self._writer.add_metadata("ncs.design", {"json": json.dumps(theory_report(design))})
-        # the model the design was made for (an FMU's linearization): analysis needs no FMU
-        self._writer.add_metadata("ncs.model", {"A": json.dumps(design.A), "B": json.dumps(design.B)})
+        records = {
+            "ncs.run": {"format": FORMAT, "name": sc.name, "seed": str(sc.seed), "dt": repr(sc.dt),
+                        "ticks_planned": str(self._planned), "start_ns": str(self.start_ns)},
+            "ncs.scenario": {"toml": scenario_text, "resolved_json": json.dumps(sc.model_dump(mode="json"))},
+            "ncs.fields": self.fields.meta(),
+            "ncs.versions": versions(),
+            "ncs.plant": plant_identity(sc),
+            "ncs.design": {"json": json.dumps(theory_report(design))},
+            # the model the design was made for (an FMU's linearization): analysis needs no FMU
+            "ncs.model": {"A": json.dumps(design.A), "B": json.dumps(design.B)},
+        }
+        for name, values in records.items():
+            self.sink.metadata(name, values)
+        # MCAP checks no CRC over metadata: a damaged scenario would rebuild another design unnoticed
+        self.sink.metadata(CHECK, {"sha256": _metadata_hash(records), "of": json.dumps(list(records))})
 
     def observe(self, tick: int, frames: dict[str, object]) -> None:
         plant, sensor, channel, ctrl = frames["plant"], frames["sensor"], frames["channel"], frames["controller"]
         assert isinstance(plant, PlantFrame) and isinstance(sensor, SensorFrame)
         assert isinstance(channel, ChannelFrame) and isinstance(ctrl, ControllerFrame)
         t = tick * self._dt
-        t_ns = tick * self._dt_ns
-        add = self._add
-        add("/plant/state", t_ns, tick, {"tick": tick, "t": t, "x": plant.x, "w": plant.w})
-        add("/sensor/error", t_ns, tick, {"tick": tick, "t": t, "z": sensor.z,
-                                          "z_post": [{"slot": s, "z": z} for s, z in sensor.z_post]})
+        t_ns = self.start_ns + tick * self._dt_ns
+        add, log, encode = self._add, self._channels, self._encode
+        log["/plant/state"](encode(self._state_message(tick, t, plant.x, plant.w)), t_ns)
+        log["/sensor/error"](encode({"tick": tick, "t": t, "z": sensor.z,
+                                     "z_post": [{"slot": s, "z": z} for s, z in sensor.z_post],
+                                     "modes": self._mode_fields(plant.x, ctrl.xhat)}), t_ns)
         for p in sensor.packets:
-            add("/sensor/packet", t_ns, tick, {"tick": tick, "slot": p.slot, "t_s": p.t_s, "bits": p.bits,
-                                               "g": len(p.bits) + self._header})
+            g = len(p.bits) + self._header
+            add("/sensor/packet", t_ns, tick, {"tick": tick, "slot": p.slot, "t_s": p.t_s, "bits": p.bits, "g": g})
+            self._log(t_ns, tick, INFO, "sensor", f"mode {p.slot + 1}: packet sent, t_s = {p.t_s:.6g} s, {g} bits")
         for d in channel.deliveries:
+            g = len(d.bits) + self._header
             add("/channel/delivery", t_ns, tick, {"tick": tick, "slot": d.slot, "tick_c": tick + 1,
-                                                  "t_c": (tick + 1) * self._dt, "bits": d.bits,
-                                                  "g": len(d.bits) + self._header})
-        add(CLOSING_TOPIC, t_ns, tick, {"tick": tick, "t": t, "u": ctrl.u, "received": ctrl.received,
-                                        "xhat": ctrl.xhat})
+                                                  "t_c": (tick + 1) * self._dt, "bits": d.bits, "g": g})
+            self._log(t_ns, tick, INFO, "channel", f"mode {d.slot + 1}: packet of {g} bits delivered at "
+                                                   f"t_c = {(tick + 1) * self._dt:.6g} s")
+        for z, bound, slot in zip(sensor.z, self._z_bounds, range(len(self._modes))):
+            if abs(z) > bound:  # counted as the monitor counts z_over (Lemma lem:uperboundz)
+                self._log(t_ns, tick, WARNING, "monitor", f"mode {slot + 1}: |z| = {abs(z):.6g} above the bound "
+                                                          f"{bound:.6g} of Lemma lem:uperboundz")
+        if sensor.z_post or sensor.packets or ctrl.received:  # the monitor's other checks look at events only
+            self._event_violations(tick, t_ns, frames)
+        log[CLOSING_TOPIC](encode(self._command_message(tick, t, ctrl.u, ctrl.received, ctrl.xhat)), t_ns)
         self.ticks = tick + 1
         if self.ticks - self._last_flush_tick >= self._chunk_ticks or \
                 time.monotonic() - self._last_flush_wall >= self._chunk_wall:
-            self._writer.flush()  # closes the chunk and writes it through to the OS
+            self.sink.flush()  # closes the chunk and writes it through to the OS
             self._last_flush_tick = self.ticks
             self._last_flush_wall = time.monotonic()
 
+    def _mode_fields(self, x: tuple[float, ...], xhat: tuple[float, ...]) -> list[dict[str, float]]:
+        """Each mode's coordinate s = row(P^-1) x and the estimate row(P^-1) x^ (|.| of a complex
+        mode), Fig. simrespand (b), with the bounds of (a)."""
+        return [{"s": abs(s) if c else s.real, "s_hat": abs(sh) if c else sh.real, **b}
+                for s, sh, c, b in zip(self._rows(x), self._rows(xhat), self._complex, self._bounds)]
+
+    def _event_violations(self, tick: int, t_ns: int, frames: dict[str, object]) -> None:
+        """A WARNING on /events for every event check the tick breaks, as the run's monitor counts it.
+        The recorder's monitor sees the event ticks only: its event counts need no other."""
+        monitor = self._monitor
+        before = [(st.post_over, st.short_intervals, st.late, st.overflows) for st in monitor.stats]
+        monitor.observe(tick, frames)
+        for cm, st, was, lim in zip(self._modes, monitor.stats, before, monitor.limits):
+            mode = f"mode {cm.slot + 1}"
+            post, short, late, overflows = st.post_over, st.short_intervals, st.late, st.overflows
+            if post > was[0]:
+                self._log(t_ns, tick, WARNING, "monitor", f"{mode}: |z(t_c+)| above rho0 J = {lim.post:.6g} "
+                                                          "(eq:jump-upp-suffpart)")
+            if short > was[1]:
+                self._log(t_ns, tick, WARNING, "monitor", f"{mode}: inter-event time below {lim.inter_event:.6g} s "
+                                                          "(Lemma le:mine)")
+            if late > was[2]:
+                self._log(t_ns, tick, WARNING, "monitor", f"{mode}: t_c - t_s above gamma = {lim.delay:.6g} s (eq. gammma)")
+            if overflows > was[3]:
+                self._log(t_ns, tick, WARNING, "monitor", f"{mode}: z beyond the quantizer's range")
+
+    def _log(self, t_ns: int, tick: int, level: int, name: str, message: str) -> None:
+        sec, nsec = divmod(t_ns, 1_000_000_000)
+        self._add(EVENTS, t_ns, tick, {"timestamp": {"sec": sec, "nsec": nsec}, "level": level,
+                                       "message": f"tick {tick}: {message}", "name": name, "file": "", "line": 0,
+                                       "tick": tick, "t": tick * self._dt})
+
     def _add(self, topic: str, t_ns: int, tick: int, message: dict[str, Any]) -> None:
-        self._writer.add_message(self._channels[topic], log_time=t_ns, publish_time=t_ns,
-                                 data=self._encode(message), sequence=tick)
+        self._channels[topic](self._encode(message), t_ns)
 
     def close(self, reason: str | None = None) -> None:
         """Finish the file: end record (how far the run got, and why it stopped), summary, footer."""
@@ -193,12 +477,11 @@ class Recorder:
         self._closed = True
         complete = self.ticks == self._planned
         try:
-            self._writer.add_metadata("ncs.end", {
+            self.sink.metadata("ncs.end", {
                 "ticks": str(self.ticks), "complete": "true" if complete else "false",
                 "reason": reason or ("completed" if complete else "stopped early")})
-            self._writer.finish()
         finally:
-            self._file.close()
+            self.sink.close()
 
     def __enter__(self) -> Recorder:
         return self
@@ -208,6 +491,13 @@ class Recorder:
 
 
 # --- reading -----------------------------------------------------------------------------------
+
+CHECK = "ncs.check"  # SHA-256 of the metadata records before it
+
+
+def _metadata_hash(records: dict[str, dict[str, str]]) -> str:
+    return hashlib.sha256(json.dumps([[n, sorted(v.items())] for n, v in records.items()]).encode()).hexdigest()
+
 
 class RecordingError(ValueError):
     """A file is not an ncs recording, or is damaged before its first tick."""
@@ -233,6 +523,8 @@ class Recording:
     end: dict[str, str] | None = None  # the end record, None if the writer never got there
     footer: bool = False
     damage: str | None = None  # why reading stopped before the end, if it did
+    damaged: list[dict[str, Any]] = field(default_factory=list)  # chunks whose CRC or compression failed, skipped
+    ticks_after_damage: int = 0  # whole ticks read after the first damaged chunk (counted, not replayed)
     bytes_read: int = 0
     size: int = 0
 
@@ -240,6 +532,11 @@ class Recording:
     def cut(self) -> bool:
         """The file ends before its end record: the recording process died without finishing."""
         return self.end is None or not self.footer
+
+    @property
+    def partial(self) -> bool:
+        """Chunks in the middle of the file were damaged: what is replayed stops at the first."""
+        return bool(self.damaged)
 
     @property
     def model(self) -> tuple[list[list[float]], list[list[float]]] | None:
@@ -284,18 +581,75 @@ class _Reader:
 
         try:
             self._file: IO[bytes] = open(path, "rb")
+            size = path.stat().st_size
         except OSError as exc:
             raise RecordingError(f"{path}: cannot open the recording ({exc.strerror})") from None
-        self.rec = Recording(path, size=path.stat().st_size)
+        self.rec = Recording(path, size=size)
         self._counting = _Counting(self._file)
-        self._records = StreamReader(self._counting, record_size_limit=1 << 30).records  # type: ignore[arg-type]
+        # no record is longer than the file: a damaged length fails at once instead of allocating it
+        self._stream = StreamReader(self._counting, emit_chunks=True,  # type: ignore[arg-type]
+                                    record_size_limit=max(size, 1)).records
+        self._records = self._all_records()
         self._schemas: dict[int, str] = {}
         self._channels: dict[int, str] = {}
-        self._pending: dict[str, list[dict[str, Any]]] = {t: [] for t in TOPICS}
+        self._pending: dict[str, list[dict[str, Any]]] = {t: [] for t in FRAME_TOPICS}
         self._first = self._prelude()
+        self._keys = _state_keys(self.rec.metadata)
+        self._bad_chunk: dict[str, Any] | None = None  # the last damaged chunk, until its message indexes are read
+
+    def _all_records(self) -> Iterator[Any]:
+        """Every record of the file, a chunk's once its data decompress and match its CRC; a chunk
+        that does not is noted in `rec.damaged` and skipped, and reading goes on after it."""
+        from mcap.records import Chunk, MessageIndex
+
+        for record in self._stream:
+            if isinstance(record, Chunk):
+                inner = self._open_chunk(record)
+                if inner is None:
+                    for messages in self._pending.values():
+                        messages.clear()  # a tick begun before the damage is not whole
+                else:
+                    yield from inner
+            elif isinstance(record, MessageIndex):
+                if self._bad_chunk is not None:  # the indexes after a damaged chunk name its topics
+                    self._bad_chunk["topics"].append(self._channels.get(record.channel_id, f"channel {record.channel_id}"))
+            else:
+                yield record
+
+    def _open_chunk(self, chunk: Any) -> list[Any] | None:
+        """The records of a chunk, or None (and the damage noted) if its data are damaged."""
+        import zlib
+
+        from mcap.stream_reader import breakup_chunk
+
+        self._bad_chunk = None
+        why = None
+        if chunk.compression not in ("zstd", "") or chunk.uncompressed_size > 64 * len(chunk.data) + (1 << 20):
+            why = f"implausible header (compression {chunk.compression!r}, {chunk.uncompressed_size} bytes)"
+        else:
+            try:
+                if chunk.compression == "zstd":
+                    import zstandard
+
+                    data = zstandard.ZstdDecompressor().decompress(chunk.data, max_output_size=chunk.uncompressed_size)
+                else:
+                    data = chunk.data
+                if len(data) != chunk.uncompressed_size or (chunk.uncompressed_crc and
+                                                            zlib.crc32(data) != chunk.uncompressed_crc):
+                    why = "CRC mismatch"
+                else:
+                    return breakup_chunk(chunk)
+            except Exception as exc:  # noqa: BLE001 - zstandard and the record parser raise several unrelated types
+                why = f"{type(exc).__name__}: {exc}"
+        start = int(self.rec.metadata.get("ncs.run", {}).get("start_ns", "0") or 0)
+        self._bad_chunk = {"at_byte": self._counting.count, "reason": why, "topics": [],
+                           "t_start": (chunk.message_start_time - start) / 1e9,
+                           "t_end": (chunk.message_end_time - start) / 1e9}
+        self.rec.damaged.append(self._bad_chunk)
+        return None
 
     def _next(self) -> Any:
-        """The next record, or None at the end of the file or at the first damage."""
+        """The next record, or None at the end of the file or at the first damage it cannot read past."""
         try:
             return next(self._records)
         except StopIteration:
@@ -305,19 +659,33 @@ class _Reader:
             return None
 
     def _prelude(self) -> Any:
-        """Read the records before the first message; check this is an ncs recording."""
+        """Read the records before the first message; check this is an ncs recording, its metadata whole."""
         from mcap.records import Message
 
         record = self._next()
         while record is not None and not isinstance(record, Message):
             self._other(record)
             record = self._next()
-        if "ncs.run" not in self.rec.metadata or "ncs.scenario" not in self.rec.metadata:
+        rec = self.rec
+        if "ncs.run" not in rec.metadata or "ncs.scenario" not in rec.metadata:
             self._file.close()
-            where = f" (reading stopped: {self.rec.damage})" if self.rec.damage else ""
-            raise RecordingError(f"{self.rec.path}: no ncs.run/ncs.scenario metadata{where}; not a recording "
+            where = f" (reading stopped: {rec.damage})" if rec.damage else ""
+            raise RecordingError(f"{rec.path}: no ncs.run/ncs.scenario metadata{where}; not a recording "
                                  "made by ncs, or cut before its recorder had started")
+        check = rec.metadata.get(CHECK)
+        older = rec.metadata["ncs.run"].get("format") == "ncs-mcap-1"  # written before the check existed
+        if not (older and check is None) and not self._metadata_whole(check or {}):
+            self._file.close()
+            raise RecordingError(f"{rec.path}: its metadata (the scenario, the design) are damaged: their SHA-256 "
+                                 "does not match the one recorded; the run cannot be rebuilt from this file")
         return record
+
+    def _metadata_whole(self, check: dict[str, str]) -> bool:
+        try:
+            names = json.loads(check["of"])
+            return _metadata_hash({n: self.rec.metadata[n] for n in names}) == check["sha256"]
+        except (KeyError, TypeError, ValueError):
+            return False
 
     def _other(self, record: Any) -> None:
         from mcap.records import Channel, Footer, Metadata, Schema
@@ -336,6 +704,7 @@ class _Reader:
             rec.footer = True
 
     def ticks(self) -> Iterator[Tick]:
+        """The whole ticks in order up to the first damaged chunk; those after it are counted only."""
         from mcap.records import Message
 
         rec, pending, decode = self.rec, self._pending, orjson.loads
@@ -350,12 +719,15 @@ class _Reader:
                     if topic in pending:  # a topic a later version added is not ours to interpret
                         pending[topic].append(decode(record.data))
                         if topic == CLOSING_TOPIC:
-                            tick = _assemble(rec.path, pending)
-                            if tick.tick != rec.ticks:
+                            tick = _assemble(rec.path, pending, self._keys)
+                            if rec.damaged:
+                                rec.ticks_after_damage += 1
+                            elif tick.tick != rec.ticks:
                                 raise RecordingError(f"{rec.path}: tick {tick.tick} follows tick {rec.ticks - 1}; "
                                                      "the file's ticks are out of order")
-                            rec.ticks += 1
-                            yield tick
+                            else:
+                                rec.ticks += 1
+                                yield tick
                 else:
                     self._other(record)
                 record = self._next()
@@ -364,7 +736,14 @@ class _Reader:
             self._file.close()
 
 
-def _assemble(path: Path, pending: dict[str, list[dict[str, Any]]]) -> Tick:
+def _state_keys(metadata: dict[str, dict[str, str]]) -> tuple[tuple[str, ...], tuple[str, ...]] | None:
+    """(state keys, input keys) of a named-field recording; None for one of format ncs-mcap-1 (arrays)."""
+    found = metadata.get("ncs.fields")
+    return (tuple(json.loads(found["state"])), tuple(json.loads(found["inputs"]))) if found else None
+
+
+def _assemble(path: Path, pending: dict[str, list[dict[str, Any]]],
+              keys: tuple[tuple[str, ...], tuple[str, ...]] | None) -> Tick:
     """The frames of the tick whose closing message was just read, exactly as the roles made them."""
     try:
         (state,) = pending["/plant/state"]
@@ -374,14 +753,25 @@ def _assemble(path: Path, pending: dict[str, list[dict[str, Any]]]) -> Tick:
         counts = {t: len(m) for t, m in pending.items()}
         raise RecordingError(f"{path}: a tick without exactly one plant, sensor and controller message "
                              f"({counts}); the file was not written by ncs") from None
-    packets = tuple(Packet(p["slot"], p["bits"], p["t_s"]) for p in pending["/sensor/packet"])
-    deliveries = tuple(Delivery(d["slot"], d["bits"]) for d in pending["/channel/delivery"])
-    frames: dict[str, object] = {
-        "plant": PlantFrame(tuple(state["x"]), tuple(state["w"])),
-        "sensor": SensorFrame(packets, tuple(error["z"]), tuple((p["slot"], p["z"]) for p in error["z_post"])),
-        "channel": ChannelFrame(deliveries),
-        "controller": ControllerFrame(tuple(command["u"]), tuple(command["received"]), tuple(command["xhat"])),
-    }
+    try:
+        if keys is None:
+            x, w, u, xhat = state["x"], state["w"], command["u"], command["xhat"]
+        else:
+            xs, us = keys
+            x, w = [state[k] for k in xs], [state["w"][k] for k in xs]
+            u, xhat = [command["u"][k] for k in us], [command["xhat"][k] for k in xs]
+        packets = tuple(Packet(p["slot"], p["bits"], p["t_s"]) for p in pending["/sensor/packet"])
+        deliveries = tuple(Delivery(d["slot"], d["bits"]) for d in pending["/channel/delivery"])
+        frames: dict[str, object] = {
+            "plant": PlantFrame(tuple(x), tuple(w)),
+            "sensor": SensorFrame(packets, tuple(error["z"]), tuple((p["slot"], p["z"]) for p in error["z_post"])),
+            "channel": ChannelFrame(deliveries),
+            "controller": ControllerFrame(tuple(u), tuple(command["received"]), tuple(xhat)),
+        }
+        tick = command["tick"]
+    except (KeyError, TypeError) as exc:
+        raise RecordingError(f"{path}: a message lacks the field {exc} its schema names; the file was not "
+                             "written by this ncs format") from None
     for messages in pending.values():
         messages.clear()
-    return Tick(command["tick"], frames)
+    return Tick(tick, frames)
