@@ -65,3 +65,15 @@ def test_pendulum_rate_crosses_the_data_rate_line_and_stays_under_its_bound(tmp_
     assert means[-1] > means[0]
     for row in table["rows"]:
         assert row["R_s"] <= row["R_s_bound_finite"] and row["ok"]
+
+
+@pytest.mark.timeout(180)
+def test_a_complex_mode_sweeps_with_its_own_bounds(tmp_path):
+    # a complex mode has eq. inftranratecomplex and 2 Re(A)/ln 2, and no necessary bound
+    out = tmp_path / "complex"
+    ncs("sweep", "complex-rate", "--set", "channel.gamma=0.05:0.1:2", "--set", "duration=2", "--no-record",
+        "--out", str(out))
+    rows = list(csv.DictReader(open(out / "sweep.csv")))
+    assert len(rows) == 2 and all(r["error"] == "" for r in rows)
+    assert all(float(r["inftranrate"]) > 0 and float(r["data_rate"]) > 0 for r in rows)
+    assert all(r["necessT_valid"] == "False" for r in rows)

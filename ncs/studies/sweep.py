@@ -102,14 +102,21 @@ def row_of(task: Task, s: dict[str, Any]) -> dict[str, Any]:
         "g": "/".join(str(m["g"]) for m in modes), "J": "/".join(f"{m['J']:.6g}" for m in modes),
         "R_s_bound_run": total(lambda m: m["R_s_bound_run"]),
         "R_s_bound_finite": total(lambda m: m["R_s_bound_finite"]),
-        "inftranrate": total(lambda m: m["theory"]["inftranrate"]["value"]),
-        "necessT": total(lambda m: m["theory"]["necessT"]["value"]),
-        "necessT_valid": all(m["theory"]["necessT"]["valid"] for m in modes),
-        "data_rate": total(lambda m: m["theory"]["A/ln2"]["value"]),
+        # a complex mode has its own sufficient rate and data-rate bound, and no necessary bound
+        "inftranrate": total(lambda m: _bound(m, "inftranrate", "inftranratecomplex")["value"]),
+        "necessT": total(lambda m: _bound(m, "necessT")["value"]),
+        "necessT_valid": all(_bound(m, "necessT")["valid"] for m in modes),
+        "data_rate": total(lambda m: _bound(m, "A/ln2", "2ReA/ln2")["value"]),
         "ok": s["ok"], "broken": "; ".join(c.name for c in broken_guarantees(s)),
         "digest": s["digest"], "mcap": task.record or "", "error": "",
         "checks": s["checks"],  # summed over the runs by `sweep`, not a table column
     }
+
+
+def _bound(mode: dict[str, Any], *labels: str) -> dict[str, Any]:
+    """The mode's theory value under the first of `labels` it has; nan, not valid, if none."""
+    theory = mode["theory"]
+    return next((theory[label] for label in labels if label in theory), {"value": math.nan, "valid": False})
 
 
 def failed_row(task: Task, error: str) -> dict[str, Any]:
