@@ -66,3 +66,17 @@ def test_recorder_stopped_mid_run_leaves_a_readable_file(target: str, sig: signa
     a = analyze(path)  # reads whatever was written, to the damage if there is one
     assert a.summary["ticks"] > 100
     assert a.recording.cut == (sig == signal.SIGKILL)  # a stopped recorder finishes its file
+
+
+@pytest.mark.timeout(120)
+def test_up_records_where_record_says_and_prints_the_path(tmp_path: Path) -> None:
+    # `ncs up --record PATH` as `ncs sim --record PATH`: the placeholders filled in, the path printed
+    run_id = new_run_id("recopt")
+    template = tmp_path / "runs" / "{name}-{seed}.mcap"
+    with started(up_args(run_id, "--json", "--set", "duration=2", "--record", str(template))) as proc:
+        out, err = proc.communicate(timeout=90)
+    assert proc.returncode == 0, err
+    path = tmp_path / "runs" / "pendulum-1.mcap"
+    assert f"recorded to {path}" in err
+    assert analyze(path).summary["digest"] == json.loads(out)["digest"]
+    assert not leftovers(run_id)

@@ -97,8 +97,7 @@ def main() -> None:
 
 @main.command()
 @options.scenario
-@click.option("--record", "record_path", metavar="PATH", default=None,
-              help="Record the run to MCAP ({name}, {seed}, {stamp} are filled in) [default: record.mcap].")
+@options.record
 @click.option("--live", "live_port", type=click.IntRange(0, 65535), is_flag=False, flag_value=8765, default=None,
               metavar="[PORT]", help="Serve the run over the Foxglove WebSocket protocol [default port: 8765].")
 @click.option("--live-host", default="127.0.0.1", show_default=True,

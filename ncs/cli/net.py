@@ -89,10 +89,11 @@ def format_up(summary: dict[str, Any]) -> str:
 @click.option("--secret-file", metavar="PATH", default=None,
               help="The run's secret (hex, mode 0600), created if missing; copy it to the hosts of --remote "
                    "roles. Default: NCS_RUN_SECRET, else a new secret the spawned roles get privately.")
+@options.record
 @options.allow_violations
 def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: str | None, listen: tuple[str, ...],
        remote: tuple[str, ...], stall_timeout: float, join_timeout: float, secret_file: str | None,
-       allow_violations: bool) -> None:
+       record_path: str | None, allow_violations: bool) -> None:
     """Run every role as its own process over Zenoh and print the summary (as `ncs sim` does)."""
     import dataclasses
     import json
@@ -104,6 +105,8 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
     from ncs.scheme import design
     from ncs.transport import zenoh as zt
 
+    if record_path is not None:  # the recorder role records what the scenario says: say it there
+        overrides = (*overrides, f"record.mcap={json.dumps(record_path)}")
     secret = _secret(secret_file, create=True)
     if remote and secret is None:
         fail("--remote: the remote roles need the run's secret: add --secret-file PATH (created if missing; "
@@ -128,6 +131,8 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
         if launch_options.progress is not None:
             sys.stderr.write("\r\033[K")
     click.echo(json.dumps(result.summary, indent=2) if as_json else format_up(result.summary))
+    if result.summary["transport"].get("recording"):
+        click.echo(f"recorded to {result.summary['transport']['recording']}", err=True)
     finish(broken_guarantees(result.summary), allow_violations)
 
 

@@ -51,3 +51,8 @@ class _Roles(click.Choice):  # unparametrized: click.Choice is generic only from
 
 
 role_name = _Roles()
+
+record = click.option(
+    "--record", "record_path", metavar="PATH", default=None,
+    help="Record the run to MCAP at PATH ({name}, {seed} and {stamp} are filled in); without it, the "
+         "scenario's record.mcap if it has one. The file's path is printed when the run ends.")

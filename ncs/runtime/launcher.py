@@ -149,6 +149,7 @@ class Launcher:
                       zt.LAUNCHER: self.drops.as_dict()},
             "drops_by_key": {**{p.role: p.status.get("drops_by_key", {}) for p in self.peers.values()},
                              zt.LAUNCHER: self.drops.by_key},
+            "recording": self.peers["recorder"].status.get("recording") if "recorder" in self.peers else None,
         }
         return LaunchResult(summary, self.run_id)
 
