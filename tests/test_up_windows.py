@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import itertools
 import json
+import os
 
 import pytest
 
@@ -87,23 +89,15 @@ def _assert_up_equals_sim(name: str, sets: list[str]) -> None:
     assert (got["digest"], got["packets"], got["checks"]) == (expected["digest"], expected["packets"], expected["checks"])
 
 
-# one seed and one combination of delay and disturbance per scenario, turn about; the whole matrix below
+# CI-sized: one seed and one combination of delay and disturbance per scenario, turn about;
+# NCS_FULL=1: every scenario x 3 seeds x both delay laws x both disturbances (72 runs of ncs up)
 SAMPLE = [(name, 1 + i % 3, DELAYS[i % 2], DISTURBANCES[(i // 2) % 2]) for i, name in enumerate(LINEAR)]
+EVERY = list(itertools.product(LINEAR, (1, 2, 3), DELAYS, DISTURBANCES))
 
 
 @pytest.mark.timeout(120)
-@pytest.mark.parametrize(("name", "seed", "delay", "disturbance"), SAMPLE)
+@pytest.mark.parametrize(("name", "seed", "delay", "disturbance"), EVERY if os.environ.get("NCS_FULL") else SAMPLE)
 def test_up_in_windows_prints_the_digest_of_sim(name: str, seed: int, delay: str, disturbance: str) -> None:
-    _assert_up_equals_sim(name, _sets(seed, delay, disturbance, 3.0))
-
-
-@pytest.mark.slow
-@pytest.mark.timeout(120)
-@pytest.mark.parametrize("disturbance", DISTURBANCES)
-@pytest.mark.parametrize("delay", DELAYS)
-@pytest.mark.parametrize("seed", [1, 2, 3])
-@pytest.mark.parametrize("name", LINEAR)
-def test_up_in_windows_prints_the_digest_of_sim_everywhere(name: str, seed: int, delay: str, disturbance: str) -> None:
     _assert_up_equals_sim(name, _sets(seed, delay, disturbance, 3.0))
 
 
