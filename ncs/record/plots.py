@@ -153,7 +153,13 @@ def states_figure(a: Analysis, stem: Path, formats: Sequence[str] = ("png",)) ->
         rows += [(name, tk, v, unit or "") for tk, v in zip(t, values)]
     ax.set_xlabel("time $t$ (s)")
     ax.set_ylabel("plant state $x_j$ (units in the legend)")
-    ax.set_title(f"(c) all states; {run_title(a)}", fontsize=9)
+    return _finish(fig, ax, f"(c) all states; {run_title(a)}", stem, formats, rows)
+
+
+def _finish(fig: Any, ax: Any, title: str, stem: Path, formats: Sequence[str],
+            rows: list[tuple[str, float, float, str]]) -> list[Path]:
+    """A one-axes figure of a run: its title, the legend beside the data, written as `formats` ask."""
+    ax.set_title(title, fontsize=9)
     legend_outside(ax)
     fig.tight_layout()
     return save(fig, stem, formats, rows)
@@ -177,10 +183,7 @@ def _delays(a: Analysis, stem: Path, formats: Sequence[str]) -> list[Path]:
     ax.set_xlabel(r"$t_c - t_s$ (s), with $t_s$ as encoded")
     ax.set_ylabel("packets")
     _integer_counts(ax)
-    ax.set_title(f"delays; {run_title(a)}", fontsize=9)
-    legend_outside(ax)
-    fig.tight_layout()
-    return save(fig, stem, formats, rows)
+    return _finish(fig, ax, f"delays; {run_title(a)}", stem, formats, rows)
 
 
 def _packet_sizes(a: Analysis, stem: Path, formats: Sequence[str]) -> list[Path]:
@@ -204,10 +207,7 @@ def _packet_sizes(a: Analysis, stem: Path, formats: Sequence[str]) -> list[Path]
     _integer_counts(ax)
     ax.set_xlabel("packet size $g$ (bits)")
     ax.set_ylabel("packets")
-    ax.set_title(f"packet sizes; {run_title(a)}", fontsize=9)
-    legend_outside(ax)
-    fig.tight_layout()
-    return save(fig, stem, formats, rows)
+    return _finish(fig, ax, f"packet sizes; {run_title(a)}", stem, formats, rows)
 
 
 def rate_vs_key(points: list[dict[str, Any]], key: str, path: str | Path, title: str) -> Path:
