@@ -178,3 +178,11 @@ def test_fuzzed_scenarios_are_refused_or_run() -> None:
                 failures.append(f"{name} {[s[:80] for s in sets]}: {kind}\n{detail}")
     print(f"fuzz outcomes over {count} mutations: {outcomes}")
     assert not failures, f"{len(failures)} mutations crashed or hung:\n" + "\n\n".join(failures[:5])
+
+
+def test_a_record_option_is_checked_like_record_mcap(tmp_path: Path) -> None:
+    # --record never goes through the scenario's validation: the same rule, without formatting it
+    done = ncs("sim", "pendulum", "--set", "duration=1", "--record", str(tmp_path / "{seed:>999999999}.mcap"),
+               check=False)
+    assert done.returncode == 2 and "unknown or malformed placeholder" in done.stderr
+    assert "Traceback" not in done.stderr and not list(tmp_path.iterdir())

@@ -220,7 +220,12 @@ def plant_identity(sc: Scenario) -> dict[str, str]:
 
 
 def resolve_path(template: str, name: str, seed: int) -> Path:
-    """A recording path from `record.mcap` or `--record`: {name}, {seed} and {stamp} filled in."""
+    """A recording path from `record.mcap` or `--record`: {name}, {seed} and {stamp} filled in,
+    after the template is checked without filling it in (a `--record` never went through the
+    scenario's validation, and a format spec could build a string of any size)."""
+    from ncs.scenario import check_record_template
+
+    check_record_template(template)  # ValueError naming the rule
     try:
         text = template.format(name=name, seed=seed, stamp=datetime.now().strftime("%Y%m%d-%H%M%S"))
     except (KeyError, IndexError, ValueError) as exc:
