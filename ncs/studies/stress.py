@@ -166,8 +166,11 @@ def fit(rng: Random, data: dict[str, Any], budget: Budget) -> dict[str, Any]:
 
 
 def _guarantee(check_name: str) -> str:
-    """A check's name without its mode: the guarantee it tests."""
-    return re.sub(r"^mode \d+: ", "", check_name)
+    """A check's name without its mode: the guarantee it tests. A complex mode's |z(t_c+)| <= rho0 J
+    (eq. jump-upp-HD) is the real mode's guarantee, and the plant's finite state is BOUNDED."""
+    if check_name.startswith("plant: "):
+        return BOUNDED
+    return re.sub(r"^mode \d+: ", "", check_name).replace("(eq:jump-upp-HD)", "(eq:jump-upp-suffpart)")
 
 
 @dataclass
@@ -255,10 +258,11 @@ def _run_one(case: dict[str, Any], family: str, report: Report, out: Path | None
         broken = [c for c in checks if not c["ok"]]
     except (ArithmeticError, RuntimeError, ValueError) as exc:  # a run that fails is a finding too, not a crash
         checks, broken = [], [{"name": BOUNDED, "ok": False, "detail": f"{type(exc).__name__}: {exc}"}]
-    for g in [BOUNDED, *(_guarantee(c["name"]) for c in checks)]:
+    guarantees = [_guarantee(c["name"]) for c in checks]
+    for g in guarantees if BOUNDED in guarantees else [BOUNDED, *guarantees]:
         report.checked[g] = report.checked.get(g, 0) + 1
     for b in broken:
-        guarantee = BOUNDED if b["name"].startswith("plant:") else _guarantee(b["name"])
+        guarantee = _guarantee(b["name"])
         v = Violation(guarantee, b["detail"], family, case)
         if out is not None:
             v.path = save(case, out)
