@@ -153,3 +153,12 @@ class Lines:
     def text(self) -> str:
         self._thread.join(timeout=2)
         return "".join(self.lines)
+
+
+LONG_RUN = ("--set", "duration=120")  # long enough that a fault or a signal comes mid-run
+
+
+def wait_started(err: Lines, proc: subprocess.Popen[str], timeout: float = 60) -> None:
+    """Until the launcher says the run started; fails, with its stderr, if it ended first."""
+    assert wait_for(lambda: err.has("started") or proc.poll() is not None, timeout), err.text()
+    assert proc.poll() is None, err.text()

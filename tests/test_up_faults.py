@@ -20,15 +20,19 @@ from ncs.transport import codec
 from ncs.transport import zenoh as zt
 from ncs.transport.zenoh import free_port
 
-from support import PENDULUM, Lines, leftovers, ncs_command, new_run_id, role_pid, started, up_args, wait_for
-
-LONG = ("--set", "duration=120")  # long enough that the fault comes mid-run
-
-
-def _wait_started(err: Lines, proc: subprocess.Popen[str]) -> None:
-    assert wait_for(lambda: err.has("started") or proc.poll() is not None, 30), err.text()
-    assert proc.poll() is None, err.text()
-
+from support import (
+    LONG_RUN,
+    PENDULUM,
+    Lines,
+    leftovers,
+    ncs_command,
+    new_run_id,
+    role_pid,
+    started,
+    up_args,
+    wait_for,
+    wait_started,
+)
 
 # a fault ends the run in seconds; the exit code and the message prove it was seen, and this
 # generous bound on the wait (a loaded machine) only keeps a launcher that missed it from hanging
@@ -45,9 +49,9 @@ def _ended(proc: subprocess.Popen[str], run_id: str) -> None:
 @pytest.mark.parametrize("role", ["plant", "sensor", "channel", "controller", "recorder"])
 def test_a_killed_role_ends_the_run_and_is_named(role: str) -> None:
     run_id = new_run_id(f"kill-{role}")
-    with started(up_args(run_id, *LONG)) as proc:
+    with started(up_args(run_id, *LONG_RUN)) as proc:
         err = Lines(proc.stderr)
-        _wait_started(err, proc)
+        wait_started(err, proc, 30)
         pid = role_pid(run_id, role)
         assert pid is not None, leftovers(run_id)
         os.kill(pid, signal.SIGKILL)
@@ -70,7 +74,7 @@ def test_an_exception_in_a_role_is_reported_with_its_stderr(tmp_path: Path) -> N
         "ChannelRole.step = step\n")
     env = dict(os.environ, PYTHONPATH=f"{tmp_path}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
     run_id = new_run_id("raise")
-    with started(up_args(run_id, *LONG), env=env) as proc:
+    with started(up_args(run_id, *LONG_RUN), env=env) as proc:
         err = Lines(proc.stderr)
         proc.wait(timeout=60)
         assert wait_for(lambda: not leftovers(run_id), 1.0), leftovers(run_id)
@@ -83,9 +87,9 @@ def test_an_exception_in_a_role_is_reported_with_its_stderr(tmp_path: Path) -> N
 @pytest.mark.timeout(90)
 def test_a_stall_names_who_waits_for_what() -> None:
     run_id = new_run_id("stall")
-    with started(up_args(run_id, *LONG, "--stall-timeout", "1")) as proc:
+    with started(up_args(run_id, *LONG_RUN, "--stall-timeout", "1")) as proc:
         err = Lines(proc.stderr)
-        _wait_started(err, proc)
+        wait_started(err, proc, 30)
         pid = role_pid(run_id, "controller")
         assert pid is not None
         os.kill(pid, signal.SIGSTOP)  # alive but silent: only the stall detector can see it
@@ -100,9 +104,9 @@ def test_a_stall_names_who_waits_for_what() -> None:
 @pytest.mark.timeout(90)
 def test_ctrl_c_stops_every_role_and_exits_130() -> None:
     run_id = new_run_id("sigint")
-    with started(up_args(run_id, *LONG)) as proc:
+    with started(up_args(run_id, *LONG_RUN)) as proc:
         err = Lines(proc.stderr)
-        _wait_started(err, proc)
+        wait_started(err, proc, 30)
         os.kill(proc.pid, signal.SIGINT)  # the launcher alone, as a terminal's Ctrl-C reaches it first
         _ended(proc, run_id)
         assert proc.returncode == 130, err.text()
@@ -130,7 +134,7 @@ def test_unsealed_messages_are_counted_and_ignored() -> None:
                        "--set", sets[0])
     with started(args) as proc:
         err = Lines(proc.stderr)
-        _wait_started(err, proc)
+        wait_started(err, proc, 30)
         session = zt.open_session(zt.config("client", [], [f"tcp/127.0.0.1:{port}"]), "test intruder")
         try:
             other = codec.run_tag("another-run")

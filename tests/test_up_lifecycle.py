@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import os
 import signal
-import subprocess
 import tempfile
 from pathlib import Path
 
@@ -14,20 +13,14 @@ import pytest
 
 from ncs.runtime.launcher import TEMP_PREFIX
 
-from support import Lines, leftovers, ncs, new_run_id, role_pid, started, up_args, wait_for
+from support import LONG_RUN, Lines, leftovers, ncs, new_run_id, role_pid, started, up_args, wait_for, wait_started
 
-LONG = ("--set", "duration=120")  # long enough that the fault comes mid-run
 ORPHANS_END = 10  # s for the roles of a killed launcher to notice and end (they check every heartbeat)
 
 
 def _folders(pid: int) -> list[Path]:
     """The temporary folders of the launcher with this pid."""
     return list(Path(tempfile.gettempdir()).glob(f"{TEMP_PREFIX}{pid}-*"))
-
-
-def _wait_started(err: Lines, proc: subprocess.Popen[str]) -> None:
-    assert wait_for(lambda: err.has("started") or proc.poll() is not None, 60), err.text()
-    assert proc.poll() is None, err.text()
 
 
 @pytest.mark.timeout(90)
@@ -53,10 +46,10 @@ def test_a_role_suspended_at_start_up_is_named_before_those_waiting_for_it() -> 
 @pytest.mark.parametrize("when", ["start-up", "mid-run"])
 def test_the_roles_of_a_killed_launcher_end_and_the_next_run_removes_its_folder(when: str) -> None:
     run_id = new_run_id(f"orphan-{when}")
-    with started(up_args(run_id, *LONG)) as proc:
+    with started(up_args(run_id, *LONG_RUN)) as proc:
         err = Lines(proc.stderr)
         if when == "mid-run":
-            _wait_started(err, proc)
+            wait_started(err, proc)
         else:
             assert wait_for(lambda: role_pid(run_id, "recorder") is not None, 30), err.text()
         assert wait_for(lambda: _folders(proc.pid), 10), err.text()
@@ -71,9 +64,9 @@ def test_the_roles_of_a_killed_launcher_end_and_the_next_run_removes_its_folder(
 @pytest.mark.timeout(120)
 def test_ctrl_c_and_a_normal_end_leave_no_folder() -> None:
     run_id = new_run_id("ctrl-c")
-    with started(up_args(run_id, *LONG)) as proc:
+    with started(up_args(run_id, *LONG_RUN)) as proc:
         err = Lines(proc.stderr)
-        _wait_started(err, proc)
+        wait_started(err, proc)
         assert _folders(proc.pid)
         proc.send_signal(signal.SIGINT)
         proc.wait(timeout=60)
