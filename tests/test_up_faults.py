@@ -125,17 +125,22 @@ def test_a_role_that_cannot_reach_the_router_fails_fast() -> None:
 
 
 @pytest.mark.timeout(120)
-def test_unsealed_messages_are_counted_and_ignored() -> None:
+def test_unsealed_messages_are_counted_and_ignored(tmp_path: Path) -> None:
+    """Behind the router's login, the seals: a client that has the login (say it leaked) but not
+    the secret gets nothing decoded."""
     run_id, port = new_run_id("foreign"), free_port()
     sets = ["duration=20"]
     sc, _ = scenario.load(PENDULUM, sets)
     expected = simulate(design_for(sc)).summary["digest"]
+    secret = tmp_path / "secret"
+    zt.write_secret_file(secret, zt.new_secret())
     args = ncs_command("up", PENDULUM, "--json", "--run-id", run_id, "--listen", f"tcp/127.0.0.1:{port}",
-                       "--set", sets[0])
+                       "--secret-file", str(secret), "--set", sets[0])
     with started(args) as proc:
         err = Lines(proc.stderr)
         wait_started(err, proc, 30)
-        session = zt.open_session(zt.config("client", [], [f"tcp/127.0.0.1:{port}"]), "test intruder")
+        login = zt.router_login(zt.read_secret_file(secret), run_id)
+        session = zt.open_session(zt.config("client", [], [f"tcp/127.0.0.1:{port}"]), "test intruder", login)
         try:
             other = codec.run_tag("another-run")
             for k in range(50):

@@ -1,22 +1,28 @@
 """`ncs up` beside a hostile local user and in a hostile folder: no forged result, no crash, no hang.
 
-The intruder (tests/intruder.py) is a second process that holds only what any local user can
-read: the run id, and the router's endpoint from the roles' command lines in /proc; never the
-run's secret. Whatever it sends, the run ends as it would have alone: the digest of `ncs sim`,
-exit code 0, and what it sent counted as dropped."""
+The intruder (tests/intruder.py) is a second process that holds what any local user can read: the
+run id, and the endpoints of the router and the roles' listeners from their command lines in
+/proc; never the run's secret. Without the router's login it cannot even join; given the login
+(as if it leaked), whatever it sends, the run ends as it would have alone: the digest of
+`ncs sim`, exit code 0, and what it sent counted as dropped."""
 
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 
-from support import PENDULUM, ROOT, Lines, leftovers, new_run_id, sim, started, up_args, wait_for
+from ncs.transport import zenoh as zt
 
-DURATION = "duration=30"  # 6,000 ticks: seconds of run for the intruder's 1.5 s of attacks
+from support import PENDULUM, ROOT, Lines, leftovers, new_run_id, sim, started, up_args, wait_for, wait_started
+
+# 40,000 ticks: seconds of run on the fastest machine, beyond the intruder's start and attacks
+DURATION = "duration=200"
 SETS = ("--set", DURATION)
 
 
@@ -24,26 +30,52 @@ def _digest_of_sim() -> str:
     return str(sim("pendulum.toml", DURATION)["digest"])
 
 
-@pytest.mark.timeout(180)
-def test_an_intruder_without_the_secret_changes_nothing() -> None:
-    run_id = new_run_id("hostile")
-    with started(up_args(run_id, "--json", *SETS)) as proc:
+def _intruder(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, str(ROOT / "tests" / "intruder.py"), *args], env=env,
+                          capture_output=True, text=True, timeout=90, cwd=ROOT, check=False)
+
+
+def _up_beside(intruder_args: tuple[str, ...], *up_extra: str,
+               env: dict[str, str] | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The summary of a run that had the intruder beside it, and what the intruder printed."""
+    run_id = intruder_args[1]
+    with started(up_args(run_id, "--json", *up_extra, *SETS)) as proc:
         err = Lines(proc.stderr)
-        intruder = subprocess.run([sys.executable, str(ROOT / "tests" / "intruder.py"), run_id, "1.5"],
-                                  capture_output=True, text=True, timeout=60, cwd=ROOT, check=False)
+        wait_started(err, proc)
+        intruder = _intruder(*intruder_args, env=env)
         assert intruder.returncode == 0, intruder.stderr
+        assert proc.poll() is None, "the run ended before the intruder was done: make it longer"
         assert proc.stdout is not None
         out = proc.stdout.read()
         proc.wait(timeout=90)
         assert proc.returncode == 0, err.text()
     assert wait_for(lambda: not leftovers(run_id), 2.0), leftovers(run_id)
-    sent = json.loads(intruder.stdout)
-    assert all(sent.values()), sent  # every attack was made while the run ran
     summary = json.loads(out)
     assert summary["digest"] == _digest_of_sim()
     assert summary.get("verdict") != "forged"
+    return summary, json.loads(intruder.stdout)
+
+
+@pytest.mark.timeout(180)
+def test_an_intruder_without_the_login_cannot_join() -> None:
+    summary, seen = _up_beside(("outsider", new_run_id("outsider")))
+    assert len(seen) >= 2, seen  # the router and at least one role's listener
+    assert set(seen.values()) == {"refused"}, seen
     drops = summary["transport"]["drops"]
-    by_key = summary["transport"]["drops_by_key"]
+    assert sum(sum(d.values()) for d in drops.values()) == 0  # nothing of it even reached a role
+
+
+@pytest.mark.timeout(180)
+def test_an_intruder_with_the_login_but_not_the_secret_changes_nothing(tmp_path: Path) -> None:
+    run_id = new_run_id("insider")
+    secret = tmp_path / "secret"
+    zt.write_secret_file(secret, zt.new_secret())
+    login = zt.router_login(zt.read_secret_file(secret), run_id)
+    summary, sent = _up_beside(("insider", run_id, "1.0"), "--secret-file", str(secret),
+                               env=dict(os.environ, INTRUDER_LOGIN=login))
+    assert all(sent.values()), sent  # every attack was made while the run ran
+    transport = summary["transport"]
+    drops, by_key = transport["drops"], transport["drops_by_key"]
     assert drops["launcher"]["forged"] > 0  # the forged summaries, the made-up role's included
     assert by_key["launcher"].get(f"ncs/{run_id}/evil/status", {}).get("forged", 0) > 0
     assert by_key["launcher"].get(f"ncs/{run_id}/recorder/status", {}).get("forged", 0) > 0

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from ncs.runtime.launcher import TEMP_PREFIX
+from ncs.transport.zenoh import TEMP_PREFIX
 
 from support import LONG_RUN, Lines, leftovers, ncs, new_run_id, role_pid, started, up_args, wait_for, wait_started
 

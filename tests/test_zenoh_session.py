@@ -45,7 +45,7 @@ def test_close_undeclares_newest_first_and_closes_even_when_an_undeclare_fails()
 
 def test_the_session_closes_when_the_block_raises(monkeypatch: pytest.MonkeyPatch) -> None:
     log: list[str] = []
-    monkeypatch.setattr(zt, "open_session", lambda conf, what: _Session(log))
+    monkeypatch.setattr(zt, "open_session", lambda conf, what, login=None: _Session(log))
     with pytest.raises(RuntimeError, match="the loop failed"), zt.run_session(None, "test") as link:
         link.declare(_Entity(log, "subscriber"))
         raise RuntimeError("the loop failed")

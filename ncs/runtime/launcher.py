@@ -38,7 +38,6 @@ SILENT = 3 * HEARTBEAT + 0.5  # s without a status before a node is called hung:
 # s a node whose liveliness token went may still be heard from: liveliness carries no seal, so an
 # intruder can make a token seem to go; a node that still sends sealed heartbeats has not left
 LEFT = SILENT
-TEMP_PREFIX = "ncs-"  # the launcher's temporary folder: ncs-<launcher pid>-<random>
 
 
 class LaunchError(RunError):
@@ -107,7 +106,7 @@ class Launcher:
         remove_stale_folders()
         # local links are Unix sockets: the kernel's path per message is much shorter than
         # TCP's over loopback (pendulum, 5 runs each: 3,305 -> 3,506 ticks/s)
-        self._sockets = tempfile.TemporaryDirectory(prefix=f"{TEMP_PREFIX}{os.getpid()}-")
+        self._sockets = zt.private_folder()
         self.mesh = {role: f"unixsock-stream/{self._sockets.name}/{role}.sock"
                      for role in ROLES if role not in options.remote}
 
@@ -383,8 +382,8 @@ class Launcher:
 def remove_stale_folders() -> None:
     """Remove the temporary folders of earlier launchers of this user that are dead (a `kill -9`
     leaves its folder behind): ncs-<pid>-*, owned by this user, whose pid no longer runs."""
-    for folder in Path(tempfile.gettempdir()).glob(f"{TEMP_PREFIX}*-*"):
-        pid = folder.name[len(TEMP_PREFIX):].split("-", 1)[0]
+    for folder in Path(tempfile.gettempdir()).glob(f"{zt.TEMP_PREFIX}*-*"):
+        pid = folder.name[len(zt.TEMP_PREFIX):].split("-", 1)[0]
         try:
             if not pid.isdigit() or folder.stat().st_uid != os.getuid() or not folder.is_dir():
                 continue

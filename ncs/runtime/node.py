@@ -39,6 +39,7 @@ from ncs.transport import codec
 from ncs.transport import zenoh as zt
 
 HEARTBEAT = 0.2  # s between status messages of a running node
+ORPHAN_CLOSE = 1.5  # s an orphaned node may take to end its loop and close its session before it just exits
 LOG_BATCH = 64  # ticks per log message to the recorder
 MISSING = object()  # an input of a tick neither received nor promised yet
 # the pid of the launcher that started a managed node: the node ends when that is no longer its
@@ -175,6 +176,11 @@ class Node:
                 self._opened.wake(self.tag)
             except Exception:  # noqa: BLE001, S110 - the session closed meanwhile: the node is ending anyway
                 pass
+            # a session whose every link died can hang in an undeclare (Zenoh's one runtime thread
+            # blocked; seen once when all of a run's processes got SIGTERM at once): nobody is
+            # left to wait for this node, so it ends regardless
+            if not ended.wait(ORPHAN_CLOSE):
+                os._exit(INTERRUPTED)
             return
 
     @contextmanager

@@ -29,6 +29,7 @@ import re
 import socket
 import stat
 import struct
+import tempfile
 import threading
 from collections import deque
 from collections.abc import Iterator
@@ -66,6 +67,8 @@ def check_run_id(run_id: str) -> str:
     return run_id
 
 
+TEMP_PREFIX = "ncs-"  # a process's private temporary folders: ncs-<pid>-<random>
+LOGIN_USER = "ncs"
 SECRET_ENV = "NCS_RUN_SECRET"  # the run's secret, hex, as `ncs up` hands it to the roles it starts
 SECRET_SIZE = 32  # bytes of a new run secret
 LAUNCHER = "launcher"
@@ -110,6 +113,14 @@ def write_secret_file(path: str | Path, secret: bytes) -> None:
     fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
     with os.fdopen(fd, "w") as f:
         f.write(secret.hex() + "\n")
+
+
+def router_login(secret: bytes, run_id: str) -> str:
+    """The password every session of a run shows at connect, and its router and listeners ask
+    for: one-way from the secret, so it gives away neither the secret nor the member keys. A
+    process without it cannot join the run's router at all; not even subscribe, which matters: a
+    slow subscriber to every frame would hold the router's queues and stall the run."""
+    return hmac.digest(secret, f"ncs/{run_id}/(login)".encode(), "sha256").hex()
 
 
 def key(run_id: str, role: str, topic: str) -> str:
@@ -157,15 +168,33 @@ def config(mode: str, listen: list[str], connect: list[str]) -> zenoh.Config:
     return conf
 
 
-def open_session(conf: zenoh.Config, what: str) -> zenoh.Session:
-    """zenoh.open, with a failure said as what could not be opened or reached."""
+def open_session(conf: zenoh.Config, what: str, login: str | None = None) -> zenoh.Session:
+    """zenoh.open, with a failure said as what could not be opened or reached. With a run's
+    `login` (see `router_login`), the session shows it to every endpoint it connects to and
+    refuses whoever connects to its own listeners without it."""
     import zenoh
 
     os.environ.setdefault("ZENOH_RUNTIME", RUNTIME)
     try:
-        return zenoh.open(conf)
+        if login is None:
+            return zenoh.open(conf)
+        with private_folder() as folder:  # Zenoh reads the list of logins at open, from a file
+            conf.insert_json5("transport/auth/usrpwd/user", json.dumps(LOGIN_USER))
+            conf.insert_json5("transport/auth/usrpwd/password", json.dumps(login))
+            logins = Path(folder, "logins")
+            fd = os.open(logins, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+            with os.fdopen(fd, "w") as f:
+                f.write(f"{LOGIN_USER}:{login}\n")
+            conf.insert_json5("transport/auth/usrpwd/dictionary_file", json.dumps(str(logins)))
+            return zenoh.open(conf)
     except zenoh.ZError as exc:
         raise TransportError(f"{what}: {exc}") from None
+
+
+def private_folder() -> tempfile.TemporaryDirectory[str]:
+    """A temporary folder only this user can enter (0700), named ncs-<pid>-…: if the process dies
+    without removing it, the next `ncs up` of this user does (runtime/launcher.py)."""
+    return tempfile.TemporaryDirectory(prefix=f"{TEMP_PREFIX}{os.getpid()}-")
 
 
 Entity = TypeVar("Entity")
@@ -237,7 +266,7 @@ def run_session(conf: zenoh.Config, what: str, auth: Auth | None = None) -> Iter
     undeclaring everything declared on it: a process whose callback subscriber is still declared
     at interpreter exit hangs (DESIGN.md §6). With `auth`, its publishers seal and its
     subscribers open every message (a run's sessions); without, only raw declarations."""
-    link = RunSession(open_session(conf, what), auth)
+    link = RunSession(open_session(conf, what, auth.login if auth else None), auth)
     try:
         yield link
     finally:
@@ -289,6 +318,7 @@ class Auth:
             raise TransportError(f"{me}: no secret for run {run_id!r}: set {SECRET_ENV} (hex) or give --secret-file, "
                                  "with the secret of the run's `ncs up`")
         self.me = MEMBERS.index(me)
+        self.login = router_login(secret, run_id)
         self._members = [hmac.digest(secret, f"ncs/{run_id}/{m}".encode(), "sha256") for m in MEMBERS]
         self._keys: dict[tuple[int, str], bytes] = {}
         self._last: dict[tuple[int, str], int] = {}
