@@ -14,7 +14,7 @@ from mcap.reader import make_reader
 
 from ncs.transport.zenoh import free_port
 
-from support import PENDULUM, ROOT, ncs_command
+from support import PENDULUM, ROOT, kill_group, leftovers, ncs_command, new_run_id, sim, up_args, wait_for
 
 pytestmark = pytest.mark.timeout(120)
 SUBSCRIBED = ("/plant/state", "/events")
@@ -66,18 +66,17 @@ async def _listen(port: int, seconds: float) -> tuple[dict, list[dict], dict[str
     return info, channels, got
 
 
-def test_a_live_run_serves_the_recordings_channels_and_messages(tmp_path):
-    port = free_port()
-    path = tmp_path / "live.mcap"
-    proc = subprocess.Popen(ncs_command("sim", PENDULUM, "--set", "duration=6", "--record", path,
-                                        "--live", str(port), "--pace", "2"),
-                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+def _served_as_recorded(args: list[str], port: int, path) -> None:
+    """Run `args` (which serve on `port` and record to `path`) beside a client: the client gets
+    the recording's channels, and the messages it receives while the run goes on are the
+    recording's for the same ticks."""
+    proc = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
     try:
-        info, channels, got = asyncio.run(_listen(port, 60))
+        info, channels, got = asyncio.run(_listen(port, 90))
         _, err = proc.communicate(timeout=60)
     finally:
-        proc.kill()
-        proc.wait()
+        kill_group(proc)
     assert proc.returncode == 0, err
     assert info is not None and info["name"] == "ncs"
     with open(path, "rb") as f:
@@ -96,6 +95,31 @@ def test_a_live_run_serves_the_recordings_channels_and_messages(tmp_path):
         assert by_tick["/plant/state"][state["tick"]] == [state]
     # the run sends a packet every half second or so: the client saw some, each as recorded
     assert got["/events"] and all(e in by_tick["/events"][e["tick"]] for e in got["/events"])
+
+
+def test_a_live_run_serves_the_recordings_channels_and_messages(tmp_path):
+    port, path = free_port(), tmp_path / "live.mcap"
+    _served_as_recorded(ncs_command("sim", PENDULUM, "--set", "duration=6", "--record", path,
+                                    "--live", str(port), "--pace", "2"), port, path)
+
+
+def test_a_live_distributed_run_serves_what_its_recorder_records(tmp_path):
+    """`ncs up --live`: the recorder process serves the run; the plant paces it."""
+    port, path = free_port(), tmp_path / "up-live.mcap"
+    _served_as_recorded(up_args(new_run_id("live"), "--record", str(path), "--live", str(port), "--pace", "2",
+                                "--set", "duration=6"), port, path)
+
+
+def test_a_paced_distributed_run_takes_its_time_and_keeps_its_digest():
+    """--pace 4 over 4 s of virtual time: about a second of wall time, the digest of `ncs sim`."""
+    run_id = new_run_id("paced")
+    done = subprocess.run(up_args(run_id, "--json", "--pace", "4", "--set", "duration=4"), cwd=ROOT,
+                          capture_output=True, text=True, timeout=90, check=False)
+    assert done.returncode == 0, done.stderr
+    summary = json.loads(done.stdout)
+    assert summary["transport"]["wall_s"] >= 1.0  # the plant held tick k until (k + 1) dt / pace
+    assert summary["digest"] == sim("pendulum.toml", "duration=4")["digest"]
+    assert wait_for(lambda: not leftovers(run_id), 2.0), leftovers(run_id)
 
 
 async def _stall(port: int) -> None:
@@ -145,4 +169,7 @@ def test_a_port_in_use_is_a_clear_error():
         taken.listen()
         done = subprocess.run(ncs_command("sim", PENDULUM, "--set", "duration=1", "--live", str(taken.getsockname()[1])),
                               cwd=ROOT, capture_output=True, text=True, timeout=60, check=False)
+        up = subprocess.run(up_args(new_run_id("taken"), "--live", str(taken.getsockname()[1])),
+                            cwd=ROOT, capture_output=True, text=True, timeout=60, check=False)
     assert done.returncode == 2 and "--live: cannot serve on 127.0.0.1:" in done.stderr and "Traceback" not in done.stderr
+    assert up.returncode == 2 and "--live: cannot serve on 127.0.0.1:" in up.stderr and "Traceback" not in up.stderr

@@ -98,12 +98,7 @@ def main() -> None:
 @main.command()
 @options.scenario
 @options.record
-@click.option("--live", "live_port", type=click.IntRange(0, 65535), is_flag=False, flag_value=8765, default=None,
-              metavar="[PORT]", help="Serve the run over the Foxglove WebSocket protocol [default port: 8765].")
-@click.option("--live-host", default="127.0.0.1", show_default=True,
-              help="Address --live listens on; the default is reachable from this machine only.")
-@click.option("--pace", type=click.FloatRange(min=0, min_open=True), default=None,
-              help="Hold the run to PACE times real time (1 = real time; --live alone: 1).")
+@options.live
 @options.allow_violations
 def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_path: str | None,
         live_port: int | None, live_host: str, pace: float | None, allow_violations: bool) -> None:

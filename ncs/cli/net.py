@@ -75,6 +75,18 @@ def format_up(summary: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _free_to_serve(host: str, port: int) -> int:
+    """`port` if this machine can listen on it now (0: a free one, chosen here), for the recorder
+    to serve on; else a usage error before any process starts."""
+    import socket
+
+    try:
+        with socket.create_server((host, port)) as probe:
+            return int(probe.getsockname()[1])
+    except OSError as exc:
+        fail(f"--live: cannot serve on {host}:{port} ({exc.strerror or exc}); choose another port")
+
+
 @click.command()
 @options.scenario
 @options.run_id
@@ -90,11 +102,16 @@ def format_up(summary: dict[str, Any]) -> str:
               help="The run's secret (hex, mode 0600), created if missing; copy it to the hosts of --remote "
                    "roles. Default: NCS_RUN_SECRET, else a new secret the spawned roles get privately.")
 @options.record
+@options.live
 @options.allow_violations
 def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: str | None, listen: tuple[str, ...],
        remote: tuple[str, ...], stall_timeout: float, join_timeout: float, secret_file: str | None,
-       record_path: str | None, allow_violations: bool) -> None:
-    """Run every role as its own process over Zenoh and print the summary (as `ncs sim` does)."""
+       record_path: str | None, live_port: int | None, live_host: str, pace: float | None,
+       allow_violations: bool) -> None:
+    """Run every role as its own process over Zenoh and print the summary (as `ncs sim` does).
+
+    With --live, the recorder serves the run over the Foxglove WebSocket protocol while it goes
+    on (held to real time unless --pace says otherwise)."""
     import dataclasses
     import json
 
@@ -112,8 +129,11 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
         fail("--remote: the remote roles need the run's secret: add --secret-file PATH (created if missing; "
              "copy it to their hosts) or set NCS_RUN_SECRET (hex) on every host")
     hint = f"--secret-file {secret_file}" if secret_file else f"(with {zt.SECRET_ENV} as set here)"
+    live = None if live_port is None else (live_host, _free_to_serve(live_host, live_port))
+    if live is not None and pace is None:
+        pace = 1.0  # a person follows it in real time
     launch_options = LaunchOptions(scenario_file, overrides, run_id, listen, remote, stall_timeout, join_timeout,
-                                   _progress(), _started, _waiting_for, secret, hint)
+                                   _progress(), _started, _waiting_for, secret, hint, live, pace)
     try:
         with reported(scenario_file):
             sc, _ = scenario.load(scenario_file, list(overrides))
@@ -124,6 +144,9 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
                 launch_options = dataclasses.replace(launch_options, overrides=(*overrides, *given))
                 sc, _ = scenario.load(scenario_file, list(launch_options.overrides))
             design.build(sc)  # the rules that need the modes, checked before any process starts
+            if live is not None:
+                click.echo(f"serving the run live on ws://{live[0]}:{live[1]} once it starts "
+                           "(Foxglove: Open connection)", err=True)
             result = launch(sc, launch_options)
     except KeyboardInterrupt:
         fail("interrupted: every role stopped", INTERRUPTED)

@@ -56,3 +56,15 @@ record = click.option(
     "--record", "record_path", metavar="PATH", default=None,
     help="Record the run to MCAP at PATH ({name}, {seed} and {stamp} are filled in); without it, the "
          "scenario's record.mcap if it has one. The file's path is printed when the run ends.")
+
+
+def live(f: F) -> F:
+    """--live [PORT], --live-host and --pace: serve a run over the Foxglove WebSocket protocol while
+    it goes on (`ncs sim`, `ncs up`)."""
+    f = click.option("--pace", type=click.FloatRange(min=0, min_open=True), default=None,
+                     help="Hold the run to PACE times real time (1 = real time; --live alone: 1).")(f)
+    f = click.option("--live-host", default="127.0.0.1", show_default=True,
+                     help="Address --live listens on; the default is reachable from this machine only.")(f)
+    return click.option("--live", "live_port", type=click.IntRange(0, 65535), is_flag=False, flag_value=8765,
+                        default=None, metavar="[PORT]",
+                        help="Serve the run over the Foxglove WebSocket protocol [default port: 8765].")(f)

@@ -1,4 +1,4 @@
-"""`ncs sim --live`: a run served over the Foxglove WebSocket protocol while it goes on.
+"""`ncs sim --live` and `ncs up --live`: a run served over the Foxglove WebSocket protocol while it goes on.
 
 The server is a second sink on the recorder's foxglove-sdk context, beside the MCAP file: the
 same channels, schemas and message bytes. Each client has a bounded queue in the SDK, which
@@ -33,13 +33,17 @@ def serve(rec: Recorder, port: int, host: str = LOOPBACK) -> Any:
 
 
 class Pacer:
-    """An observer that holds tick k until (k + 1) dt / pace of wall time has passed since the start."""
+    """Holds tick k until (k + 1) dt / pace of wall time has passed since the start."""
 
     def __init__(self, dt: float, pace: float) -> None:
         self._step = dt / pace
         self._start = time.monotonic()
 
-    def observe(self, tick: int, frames: dict[str, object]) -> None:
+    def hold(self, tick: int) -> None:
         delay = self._start + (tick + 1) * self._step - time.monotonic()
         if delay > 0:
             time.sleep(delay)
+
+    def observe(self, tick: int, frames: dict[str, object]) -> None:
+        """As an observer of `simulate` (`ncs sim --pace`)."""
+        self.hold(tick)

@@ -26,7 +26,7 @@ from ncs.errors import RunError
 from ncs.roles.dataflow import INPUTS, ORDER
 from ncs.runtime.node import HEARTBEAT, LAUNCHER_PID_ENV
 from ncs.runtime.roster import ROLES, scenario_hash
-from ncs.runtime.timing import JOIN_TIMEOUT
+from ncs.runtime.timing import JOIN_TIMEOUT, Go
 from ncs.scenario import Scenario
 from ncs.transport import codec
 from ncs.transport import zenoh as zt
@@ -59,6 +59,8 @@ class LaunchOptions:
     on_remote: Callable[[str, str, list[str]], None] | None = None
     secret: bytes | None = field(default=None, repr=False)  # the run's secret (zt.Auth); a new one if None
     secret_hint: str = ""  # how a remote role is given the secret, for the command on_remote shows
+    live: tuple[str, int] | None = None  # (host, port) the recorder serves the run on while it goes on
+    pace: float | None = None  # virtual time held to this many times real time
 
 
 @dataclass
@@ -124,7 +126,8 @@ class Launcher:
                     self._wait_ready()
                     started, cpu = time.monotonic(), time.process_time()
                     t0 = time.time() + REALTIME_LEAD if self.scenario.clock.mode == "realtime" else None
-                    zt.put_json(self._ctl, {"run": self.run_id, "cmd": "go", "t0": t0})
+                    go = Go(t0, None if t0 is not None else self.options.pace, self.options.live)
+                    zt.put_json(self._ctl, go.message(self.run_id))
                     if self.options.on_start is not None:
                         self.options.on_start(self.run_id, self.endpoints)
                     summary = self._watch(started)

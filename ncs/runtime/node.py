@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 from ncs.errors import INTERRUPTED, RunError
+from ncs.record.live import Pacer
 from ncs.roles.channel import ChannelRole
 from ncs.roles.dataflow import EMPTY, EVENTS, INPUTS
 from ncs.roles.promises import BLOCKED, SensorPromises, windows_off_reason
@@ -33,7 +34,7 @@ from ncs.roles.sensor import SensorRole
 from ncs.runtime import recorder
 from ncs.runtime.realtime import sleep_until
 from ncs.runtime.roster import ROLES, make_role, scenario_hash
-from ncs.runtime.timing import JOIN_TIMEOUT
+from ncs.runtime.timing import JOIN_TIMEOUT, Go
 from ncs.scheme.design import Design
 from ncs.transport import codec
 from ncs.transport import zenoh as zt
@@ -79,8 +80,8 @@ class Loop(Protocol):
     tick: int  # last tick completed, for heartbeats
     waiting: tuple[str, int] | None  # (producer, tick) the loop is blocked on, for stall reports
 
-    def run(self, t0: float | None) -> dict[str, Any]:
-        """Every tick of the run (t0: the wall time of tick 0 in real time); what to add to "done"."""
+    def run(self, go: Go) -> dict[str, Any]:
+        """Every tick of the run, as `go` says; what to add to "done"."""
         ...
 
 
@@ -124,10 +125,10 @@ class Node:
                 # then the watchdog's heartbeats follow at once: they prove the token's owner still here
                 link.token(zt.key(self.run_id, self.name, "alive"))
                 with self._watchdog():
-                    t0 = self._handshake()
+                    go = self._handshake()
                     self.state = "running"
                     cpu = time.process_time()  # every thread of the process, Zenoh's included
-                    result = self.loop.run(t0)
+                    result = self.loop.run(go)
                     self.state = "done"
                     self._send_status(cpu_s=time.process_time() - cpu, **result)
                     self._wait_for("bye")
@@ -235,11 +236,11 @@ class Node:
         raise RunError(f"role {self.name}: no {cmd!r} from the launcher of run {self.run_id!r} within "
                        f"{self.options.join_timeout:g} s (is `ncs up` running with this run id?)")
 
-    def _handshake(self) -> float | None:
+    def _handshake(self) -> Go:
         """Ready once this node's publications have readers, then wait for go (two steps, no gossip)."""
         self._wait_matched()
         self._send_status(ready=True, scenario=scenario_hash(self.scenario))
-        return self._wait_for("go").get("t0")
+        return Go.from_message(self._wait_for("go"))
 
     def _wait_matched(self) -> None:
         """Wait until every reader of this node's frames and logs is subscribed.
@@ -369,11 +370,15 @@ class RoleLoop:
             return None
         return SensorPromises(self.design, self.role)
 
-    def run(self, t0: float | None) -> dict[str, Any]:
+    def run(self, go: Go) -> dict[str, Any]:
         sc = self.scenario
-        dt, ticks, tag = sc.dt, sc.ticks, self.tag
+        dt, ticks, tag, t0 = sc.dt, sc.ticks, self.tag, go.t0
         step, put, log_put = self.role.step, self._frame_pub.put, self._log_pub.put
         promises = self._promises(t0 is not None)
+        # the plant heads the loop: holding it holds everyone. Paced, logs go out every 50 ms of
+        # wall time, so a live view moves smoothly rather than a batch at a time
+        pacer = Pacer(dt, go.pace) if go.pace is not None and self.name == "plant" else None
+        log_batch = LOG_BATCH if go.pace is None else max(1, min(LOG_BATCH, int(0.05 * go.pace / dt)))
         events = EVENTS.get(self.name)  # the field a frame must carry to be sent (None: always sent)
         log: list[tuple[bytes, float]] = []
         out: list[tuple[bytes, float]] = []
@@ -402,6 +407,8 @@ class RoleLoop:
                 self.waiting = None
                 if t0 is not None:
                     sleep_until(t0 + k * dt)
+                elif pacer is not None:
+                    pacer.hold(k)
                 frame = step(k, inputs)
                 if promises is not None:
                     promises.check(k, frame)  # type: ignore[arg-type]  # the sensor's step returns SensorFrame
@@ -412,7 +419,7 @@ class RoleLoop:
                 self.tick = k
                 if t0 is not None:
                     flush(k)
-                if len(log) == LOG_BATCH:
+                if len(log) == log_batch:
                     log_put(codec.encode_bundle(tag, log))
                     log = []
             flush(ticks - 1)

@@ -14,6 +14,7 @@ from ncs.record.report import add_realtime, run_summary
 from ncs.roles.dataflow import ORDER
 from ncs.roles.monitor import Monitor
 from ncs.runtime.realtime import RealtimeStats
+from ncs.runtime.timing import Go
 from ncs.scenario import Scenario
 from ncs.scheme.design import Design
 from ncs.transport import codec
@@ -38,12 +39,23 @@ class RecorderLoop:
         for role in ORDER:
             link.token(zt.reads_key(run_id, NAME, role))
 
-    def run(self, t0: float | None) -> dict[str, Any]:
-        """Every tick's frames, in tick order, through the monitor (and the MCAP writer); the summary."""
-        sc = self.design.scenario
+    def run(self, go: Go) -> dict[str, Any]:
+        """Every tick's frames, in tick order, through the monitor (and the MCAP writer, and the
+        live server); the summary."""
+        sc, t0 = self.design.scenario, go.t0
         monitor = Monitor(self.design)
         # realtime: tick k is due at t0 + k dt on the wall clock, which is its log time
-        mcap = open_mcap_recorder(sc, self.design, self.text, None if t0 is None else round(t0 * 1e9))
+        mcap = open_mcap_recorder(sc, self.design, self.text, None if t0 is None else round(t0 * 1e9),
+                                  live=go.live is not None)
+        server = None
+        if go.live is not None:
+            from ncs.record.live import serve
+
+            try:
+                server = serve(mcap, go.live[1], go.live[0])
+            except ValueError:
+                mcap.close("not started: the live server could not start")
+                raise
         clock = RealtimeStats(sc, t0) if t0 is not None else None
         queues: dict[str, deque[tuple[int, object, float]]] = {r: deque() for r in ORDER}
         recv = self._logs.recv
@@ -65,6 +77,8 @@ class RecorderLoop:
         finally:
             if mcap is not None:
                 mcap.close()
+            if server is not None:
+                server.stop()
         summary = run_summary(self.design, monitor)
         if clock is not None:
             add_realtime(summary, clock.figures(), clock.checks())
@@ -85,10 +99,13 @@ class RecorderLoop:
         queue.extend(kept)
 
 
-def open_mcap_recorder(scenario: Scenario, design: Design, text: str, start_ns: int | None = None) -> Any:
-    """The MCAP writer of `ncs.record.mcap` when the scenario asks for a recording, else None."""
-    if not scenario.record.mcap:
+def open_mcap_recorder(scenario: Scenario, design: Design, text: str, start_ns: int | None = None,
+                       live: bool = False) -> Any:
+    """The MCAP writer of `ncs.record.mcap` when the scenario asks for a recording or the run is
+    served live (then perhaps with no file), else None."""
+    if not scenario.record.mcap and not live:
         return None
     from ncs.record.mcap import Recorder, resolve_path  # lazy: mcap is imported only to record
 
-    return Recorder(resolve_path(scenario.record.mcap, scenario.name, scenario.seed), design, text, start_ns=start_ns)
+    path = resolve_path(scenario.record.mcap, scenario.name, scenario.seed) if scenario.record.mcap else None
+    return Recorder(path, design, text, start_ns=start_ns)
