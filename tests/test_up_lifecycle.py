@@ -37,9 +37,10 @@ def test_a_role_suspended_at_start_up_is_named_before_those_waiting_for_it() -> 
         assert proc.returncode not in (0, None), text
         # the first part names who held the start up: the controller alone; the others wait for it
         # (channel and recorder link to it directly, so they cannot join either), named as waiting
-        blamed = text.split("ncs up:", 1)[-1].split(";")[0]
+        blamed = text.split("ncs up:", 1)[-1].split("\n")[0].split(";")[0]
         assert "controller" in blamed, text
         assert not any(other in blamed for other in ("plant", "sensor", "channel", "recorder")), text
+        assert f"controller (pid {pid}, still running), its stderr:" in text  # what it said, below
 
 
 @pytest.mark.timeout(120)

@@ -289,8 +289,15 @@ class Launcher:
             parts.append(f"{', '.join(linked)} never joined either, held up by their direct links to those")
         if waiting:
             parts.append(f"{', '.join(waiting)} joined and waits for the others")
-        return (f"ncs up: {'; '.join(parts)} within {self.options.join_timeout:g} s "
-                f"(router at {', '.join(self.endpoints)})")
+        report = [f"ncs up: {'; '.join(parts)} within {self.options.join_timeout:g} s "
+                  f"(router at {', '.join(self.endpoints)})"]
+        for role in (*never, *silent, *linked):  # what each one that held up the start said, if it runs here
+            peer = self.peers[role]
+            if peer.process is not None:
+                code = peer.process.poll()
+                state = "still running" if code is None else f"exited with code {code}"
+                report.append(f"  {role} (pid {peer.process.pid}, {state}), its stderr:\n{peer.stderr_tail()}")
+        return "\n".join(report)
 
     def _watch(self, started: float) -> dict[str, Any]:
         ticks = self.scenario.ticks
