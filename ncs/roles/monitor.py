@@ -73,7 +73,6 @@ class ModeStats:
 
 class Monitor:
     def __init__(self, design: Design, on_delivery: DeliveryListener | None = None) -> None:
-        self._design = design
         self._modes = design.channel_modes
         self._dt = design.dt
         self._header = design.header_bits

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from ncs.errors import RunError
 from ncs.numeric import exact
 from ncs.roles.frames import SensorFrame
-from ncs.roles.sensor import SensorRole, _norm
+from ncs.roles.sensor import SensorRole, mode_norm
 from ncs.scheme.design import ChannelMode, Design
 
 BLOCKED = -1  # a mode's promise "nothing until my packet in flight is acknowledged"
@@ -149,7 +149,7 @@ class SensorPromises:
                 out.append(BLOCKED)
                 continue
             else:
-                quiet = tick + quiet_ticks(_norm(z), f, SLACK_J * f.J + slack_state * f.row_norm)
+                quiet = tick + quiet_ticks(mode_norm(z), f, SLACK_J * f.J + slack_state * f.row_norm)
             quiet = min(quiet, self._ticks - 1)
             if quiet > self._committed[f.slot]:
                 self._committed[f.slot], self._since[f.slot] = quiet, tick
@@ -170,7 +170,7 @@ class SensorPromises:
             for f, z0, z1 in zip(self._flows, self._z_prev, z):
                 if f.period or f.slot in acked:
                     continue  # a sample, or a reception: z jumps there by design
-                moved = _norm(z1 - f.e * z0)
+                moved = mode_norm(z1 - f.e * z0)
                 if moved <= f.fast_allowed:
                     continue  # well inside the bound: no need to size the roundoff slack
                 allowed = f.fast_allowed + self._slack() * f.row_norm

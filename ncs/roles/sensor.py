@@ -32,7 +32,7 @@ def _flow(lam: complex, tau: float) -> tuple[complex, complex]:
     return e, (e - 1) / lam
 
 
-def _norm(z: complex) -> float:
+def mode_norm(z: complex) -> float:
     """|z| (||z|| for a complex mode), from exactly rounded operations only."""
     return abs(z) if isinstance(z, float) else exact.modulus(z)
 
@@ -46,14 +46,14 @@ def locate_crossing(z0: complex, z1: complex, lam: complex, J: float, dt: float)
         e, g = _flow(lam, tau)
         return e * z0 + w * g
 
-    if _norm(z0) >= J:
+    if mode_norm(z0) >= J:
         return 0.0, z0
     lo, hi = 0.0, dt
     for _ in range(60):  # to the last bit of dt
         mid = 0.5 * (lo + hi)
         if mid in (lo, hi):
             break
-        lo, hi = (lo, mid) if _norm(z(mid)) >= J else (mid, hi)
+        lo, hi = (lo, mid) if mode_norm(z(mid)) >= J else (mid, hi)
     return hi, z(hi)
 
 
@@ -98,7 +98,7 @@ class SensorRole:
                 if tick % cm.period != 0:
                     continue
                 packet = Packet(s, cm.quantizer.encode(z_now.real, tick // cm.period), tick * self._dt)
-            elif self._in_flight[s] is None and _norm(z_now) >= cm.J:
+            elif self._in_flight[s] is None and mode_norm(z_now) >= cm.J:
                 t_s, z_s = self._trigger(tick, cm, self._z_prev[s], z_now)
                 packet = Packet(s, self._encode(cm, z_s, t_s), t_s)
             else:
