@@ -21,13 +21,13 @@ from ncs.transport import zenoh as zt
 
 from support import PENDULUM, ROOT, Lines, leftovers, new_run_id, sim, started, up_args, wait_for, wait_started
 
-# 40,000 ticks: seconds of run on the fastest machine, beyond the intruder's start and attacks
-DURATION = "duration=200"
+# 80,000 ticks: seconds of run even at 15,000 ticks/s, beyond the intruder's start and attacks
+DURATION = "duration=400"
 SETS = ("--set", DURATION)
 
 
-def _digest_of_sim() -> str:
-    return str(sim("pendulum.toml", DURATION)["digest"])
+def _digest_of_sim(duration: str = DURATION) -> str:
+    return str(sim("pendulum.toml", duration)["digest"])
 
 
 def _intruder(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
@@ -93,9 +93,9 @@ def test_up_from_a_folder_holding_an_ncs_package_runs_the_installed_one(tmp_path
     (tmp_path / "ncs" / "__main__.py").write_text(f"open({str(marker)!r}, 'w').write('ran')\n")
     run_id = new_run_id("cwd")
     console = Path(sys.executable).with_name("ncs")  # `ncs up` as a user types it
-    args = [str(console), *up_args(run_id, "--json", *SETS, scenario=PENDULUM)[3:]]
+    args = [str(console), *up_args(run_id, "--json", "--set", "duration=30", scenario=PENDULUM)[3:]]
     done = subprocess.run(args, capture_output=True, text=True, timeout=120, cwd=tmp_path, check=False)
     assert wait_for(lambda: not leftovers(run_id), 2.0), leftovers(run_id)
     assert done.returncode == 0, done.stderr
-    assert json.loads(done.stdout)["digest"] == _digest_of_sim()
+    assert json.loads(done.stdout)["digest"] == _digest_of_sim("duration=30")
     assert not marker.exists()
