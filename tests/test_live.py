@@ -111,14 +111,16 @@ def test_a_live_distributed_run_serves_what_its_recorder_records(tmp_path):
 
 
 def test_a_paced_distributed_run_takes_its_time_and_keeps_its_digest():
-    """--pace 4 over 4 s of virtual time: about a second of wall time, the digest of `ncs sim`."""
+    """--pace 4 over 4 s of virtual time: about a second of wall time, the digest of `ncs sim`;
+    served live (on a port of its choice) without a recording, it writes no file."""
     run_id = new_run_id("paced")
-    done = subprocess.run(up_args(run_id, "--json", "--pace", "4", "--set", "duration=4"), cwd=ROOT,
+    done = subprocess.run(up_args(run_id, "--json", "--live", "0", "--pace", "4", "--set", "duration=4"), cwd=ROOT,
                           capture_output=True, text=True, timeout=90, check=False)
     assert done.returncode == 0, done.stderr
     summary = json.loads(done.stdout)
     assert summary["transport"]["wall_s"] >= 1.0  # the plant held tick k until (k + 1) dt / pace
     assert summary["digest"] == sim("pendulum.toml", "duration=4")["digest"]
+    assert summary["transport"]["recording"] is None and "recorded to" not in done.stderr  # served, not written
     assert wait_for(lambda: not leftovers(run_id), 2.0), leftovers(run_id)
 
 

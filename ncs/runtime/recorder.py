@@ -82,7 +82,8 @@ class RecorderLoop:
         summary = run_summary(self.design, monitor)
         if clock is not None:
             add_realtime(summary, clock.figures(), clock.checks())
-        return {"summary": summary, "recording": None if mcap is None else str(mcap.path)}
+        recording = None if mcap is None or mcap.path is None else str(mcap.path)  # live alone writes no file
+        return {"summary": summary, "recording": recording}
 
     def _take_log(self, message: zt.Message, queues: dict[str, deque[tuple[int, object, float]]]) -> None:
         """A role's log batch into its queue, which holds consecutive ticks from the next one due:
