@@ -7,7 +7,7 @@ falls on all three alike. Without windows is `--set clock.windows=false`. `ncs u
 from "go" to the recorder's summary (start-up reported apart), `--record` writing its MCAP file
 (to a temporary directory); `ncs sim` is timed around `simulate`. The hop latency is half the
 round trip of a small message between this process (the router, as in a run) and one client
-process, with the run's Zenoh settings.
+process, with the run's Zenoh settings (bare payloads: no seal).
 
     python tools/bench_up.py [--scenario scenarios/pendulum.toml] [--duration 50] [--repeat 3] [--record]
 """
@@ -56,8 +56,8 @@ def bench_up(path: str, sets: list[str]) -> tuple[float, float, dict[str, float]
 def echo(endpoint: str) -> None:
     """The far end of the latency probe: send back every message, until an empty one."""
     with zt.run_session(zt.config("client", [], [endpoint]), "echo") as link:
-        pub = link.publisher("ncs/bench/pong")
-        sub = link.fifo("ncs/bench/ping")
+        pub = link.declare(zt.publisher(link.session, "ncs/bench/pong"))
+        sub = link.declare(zt.fifo_subscriber(link.session, "ncs/bench/ping"))
         link.token("ncs/bench/echo")
         while True:
             payload = sub.recv().payload.to_bytes()
@@ -72,8 +72,8 @@ def bench_hop(count: int) -> tuple[float, float]:
     endpoint = f"tcp/127.0.0.1:{zt.free_port()}"
     with zt.run_session(zt.config("router", [endpoint], []), "bench router") as link:
         proc = subprocess.Popen([sys.executable, __file__, "--echo", endpoint])
-        pub = link.publisher("ncs/bench/ping")
-        sub = link.fifo("ncs/bench/pong")
+        pub = link.declare(zt.publisher(link.session, "ncs/bench/ping"))
+        sub = link.declare(zt.fifo_subscriber(link.session, "ncs/bench/pong"))
         try:
             deadline = time.monotonic() + 10
             while not pub.matching_status or not list(link.session.liveliness().get("ncs/bench/echo", timeout=1)):
