@@ -89,7 +89,7 @@ def insider(run_id: str, seconds: float) -> dict[str, int]:
     # the login, a slow subscriber to every frame can hold the router's queues (see docs/distributed.md)
     spies = [session.declare_subscriber(f"ncs/{run_id}/{topic}", overhear) for topic in ("*/status", "plant/log")]
     tag = codec.run_tag(run_id)  # sha256 of the public run id: anyone can compute it
-    future = codec.encode_bundle(tag, [(codec.encode(PlantFrame((0.0, 0.0), (0.0,)), tag, 10**6), 0.0)])
+    future = codec.encode_bundle(tag, codec.PLANT, [(10**6, PlantFrame((0.0, 0.0), (0.0,)), 0.0)])
     sent = dict.fromkeys(("forged_summary", "stop", "future_tick", "replayed", "liveliness"), 0)
     started = time.monotonic() + 60
     while not any(k.endswith("/log") for k in list(heard)):  # the run is under way

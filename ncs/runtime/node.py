@@ -373,6 +373,7 @@ class RoleLoop:
     def run(self, go: Go) -> dict[str, Any]:
         sc = self.scenario
         dt, ticks, tag, t0 = sc.dt, sc.ticks, self.tag, go.t0
+        kind = codec.KIND_OF_ROLE[self.name]
         step, put, log_put = self.role.step, self._frame_pub.put, self._log_pub.put
         promises = self._promises(t0 is not None)
         # the plant heads the loop: holding it holds everyone. Paced, logs go out every 50 ms of
@@ -380,15 +381,16 @@ class RoleLoop:
         pacer = Pacer(dt, go.pace) if go.pace is not None and self.name == "plant" else None
         log_batch = LOG_BATCH if go.pace is None else max(1, min(LOG_BATCH, int(0.05 * go.pace / dt)))
         events = EVENTS.get(self.name)  # the field a frame must carry to be sent (None: always sent)
-        log: list[tuple[bytes, float]] = []
-        out: list[tuple[bytes, float]] = []
+        # frames are kept as they are and encoded a batch at a time, the window's and the log's apart
+        log: list[codec.Entry] = []
+        out: list[codec.Entry] = []
         flushed = -1
         now = time.time
 
         def flush(last: int) -> None:
             nonlocal out, flushed
             if last > flushed:
-                put(codec.encode_window(tag, out, last, promises.promise(last) if promises is not None else ()))
+                put(codec.encode_window(tag, kind, out, last, promises.promise(last) if promises is not None else ()))
                 out, flushed = [], last
 
         try:
@@ -412,7 +414,7 @@ class RoleLoop:
                 frame = step(k, inputs)
                 if promises is not None:
                     promises.check(k, frame)  # type: ignore[arg-type]  # the sensor's step returns SensorFrame
-                entry = (codec.encode(frame, tag, k), now())
+                entry = (k, frame, now())
                 if events is None or getattr(frame, events):
                     out.append(entry)
                 log.append(entry)
@@ -420,12 +422,12 @@ class RoleLoop:
                 if t0 is not None:
                     flush(k)
                 if len(log) == log_batch:
-                    log_put(codec.encode_bundle(tag, log))
+                    log_put(codec.encode_bundle(tag, kind, log))
                     log = []
             flush(ticks - 1)
         finally:
             if log:
-                log_put(codec.encode_bundle(tag, log))
+                log_put(codec.encode_bundle(tag, kind, log))
             self.role.close()
         return {}
 

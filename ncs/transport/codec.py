@@ -1,179 +1,207 @@
 """Frames to bytes and back: exact (floats as IEEE binary64), compact, and strict on the way in.
 
-A message is a header (magic, kind, run tag, tick) and a body. The run tag is a 32-bit hash of
+A message is a header (magic, kind, run tag, count) and a body. The run tag is a 32-bit hash of
 the run id, so a message from another run that reaches this run's keys is told apart from a
 malformed one. Decoding never trusts the input: anything that does not parse completely raises
-`MalformedMessage`, which the transport counts and drops.
+`MalformedMessage`, which the transport counts and drops; every count and length is checked
+against the bytes left before anything is built from it.
 
-Hand-written per frame type with cached `struct.Struct`s: this runs for every message of a
-distributed run, and a generic encoder (pickle, JSON) costs several times more per frame.
+Frames travel in batches of one role's consecutive frames: a window (to the roles downstream,
+with its promise) or a bundle (a log batch, to the recorder). A batch is columnar:
+
+    header    magic, WINDOW or BUNDLE, run tag, n (frames)
+    promise   a window's only: through (i32), p (u16), p per-mode promises (i32)
+    columns   the frames' kind (u8), the lengths of their float vectors (two u16, 0 for a vector
+              the frame type does not have)
+    block     the n ticks (i32), then the n wall times and the float vectors of every frame,
+              vector after vector (f64): one struct pack, one unpack
+    sparse    m (u32), then for each of the m frames with a variable part (packets, z_post,
+              deliveries, received slots), in frame order: its index (u32) and that part
+
+Most ticks have no variable part, so a batch costs a few calls and a few tenths of a µs per
+frame, however many frames it holds (tools/bench_codec.py). The encoding is canonical (a payload
+that decodes is the one encoding of its frames), which lets the tests check any payload that
+decodes by encoding it again.
 """
 
 from __future__ import annotations
 
 import hashlib
 import struct
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Sequence
+from itertools import chain, compress, count, repeat
+from operator import attrgetter, itemgetter
+from typing import Any, NamedTuple
 
 from ncs.roles.frames import ChannelFrame, ControllerFrame, Delivery, Packet, PlantFrame, SensorFrame
 
 MAGIC = 0x4E  # "N"
 
-# message kinds: one per role frame, then control
+# message kinds; and a batch's frame kinds, one per role
 PLANT, SENSOR, CHANNEL, CONTROLLER, STOP, BUNDLE, WINDOW = 1, 2, 3, 4, 8, 9, 10
 KIND_OF_ROLE = {"plant": PLANT, "sensor": SENSOR, "channel": CHANNEL, "controller": CONTROLLER}
 
-_HEADER = struct.Struct("<BBIi")  # magic, kind, run tag, tick
+_HEADER = struct.Struct("<BBIi")  # magic, kind, run tag, tick (a STOP) or frame count (a batch)
 HEADER_SIZE = _HEADER.size
-_U16 = struct.Struct("<H")
-_F64 = struct.Struct("<d")
-_SLOT_F64 = struct.Struct("<Hd")
-_ENTRY = struct.Struct("<Hd")  # frame length, wall time at publication
+_BATCH = struct.Struct("<BBIiBHH")  # a batch's header, its frames' kind, the lengths of their float vectors
 _PROMISE = struct.Struct("<iH")  # a window's "through" tick, how many per-mode promises follow
-_I32 = struct.Struct("<i")
+_U16 = struct.Struct("<H")
+_U32 = struct.Struct("<I")
+_PACKET = struct.Struct("<HdH")  # slot, t_s, length of the bits that follow
+_DELIVERY = struct.Struct("<HH")  # slot, length of the bits that follow
+_Z_POST = struct.Struct("<Hd")
+_SENSOR_PART = struct.Struct("<HH")  # packets, z_post entries
+
+Entry = tuple[int, object, float]  # (tick, frame, wall time at publication)
+Window = tuple[int, tuple[int, ...]]  # (through, per-mode promise)
 
 
 class MalformedMessage(ValueError):
-    """A payload that does not decode to a frame of this protocol."""
+    """A payload that does not decode to a message of this protocol."""
 
 
 def run_tag(run_id: str) -> int:
     return int.from_bytes(hashlib.sha256(run_id.encode()).digest()[:4], "little")
 
 
-_vector_structs: dict[int, struct.Struct] = {}
-
-
-def _vec_struct(n: int) -> struct.Struct:
-    s = _vector_structs.get(n)
-    if s is None:
-        s = _vector_structs[n] = struct.Struct(f"<{n}d")
-    return s
-
-
-def _put_vector(out: list[bytes], v: tuple[float, ...]) -> None:
-    out.append(_U16.pack(len(v)))
-    out.append(_vec_struct(len(v)).pack(*v))
-
-
-def _put_bits(out: list[bytes], slot: int, bits: str) -> None:
-    out.append(_U16.pack(slot))
-    out.append(_U16.pack(len(bits)))
-    out.append(bits.encode("ascii"))
-
-
 class _Reader:
-    """Bounds-checked reads from payload[pos:end]; every failure is a MalformedMessage.
-
-    Bounded by an end index rather than a sliced copy: a bundle's frames are read in place."""
+    """Bounds-checked reads from payload[pos:]; every failure is a MalformedMessage."""
 
     __slots__ = ("buf", "pos", "stop")
 
-    def __init__(self, buf: bytes, pos: int, stop: int) -> None:
+    def __init__(self, buf: bytes, pos: int) -> None:
         self.buf = buf
         self.pos = pos
-        self.stop = stop
+        self.stop = len(buf)
 
-    def take(self, s: struct.Struct) -> tuple:
+    def _advance(self, size: int) -> int:
         pos = self.pos
-        after = pos + s.size
-        if after > self.stop:
-            raise MalformedMessage(f"frame ends at byte {self.stop}, inside a field at byte {pos}")
-        self.pos = after
-        return s.unpack_from(self.buf, pos)
+        if size > self.stop - pos:
+            raise MalformedMessage(f"payload ends at byte {self.stop}, inside a field of {size} bytes at byte {pos}")
+        self.pos = pos + size
+        return pos
 
-    def u16(self) -> int:
-        return self.take(_U16)[0]
+    def take(self, s: struct.Struct) -> tuple[Any, ...]:
+        return s.unpack_from(self.buf, self._advance(s.size))
 
-    def vector(self) -> tuple[float, ...]:
-        return self.take(_vec_struct(self.take(_U16)[0]))
+    def u16s(self, n: int) -> tuple[int, ...]:
+        return struct.unpack_from(f"<{n}H", self.buf, self._advance(2 * n))
 
-    def bits(self) -> str:
-        n = self.u16()
-        pos = self.pos
-        if pos + n > self.stop:
-            raise MalformedMessage("payload ends inside a packet's bits")
+    def bits(self, n: int) -> str:
+        pos = self._advance(n)
         raw = self.buf[pos:pos + n]
-        self.pos = pos + n
         if raw.strip(b"01"):
             raise MalformedMessage("a packet's bits hold characters other than 0 and 1")
         return raw.decode("ascii")
 
     def end(self) -> None:
         if self.pos != self.stop:
-            raise MalformedMessage(f"{self.stop - self.pos} bytes left over after the frame")
+            raise MalformedMessage(f"{self.stop - self.pos} bytes left over after the message")
 
 
-def _plant(f: PlantFrame, out: list[bytes]) -> None:
-    _put_vector(out, f.x)
-    _put_vector(out, f.w)
+# the variable parts of a frame, one writer and one reader per frame type that has them
 
-
-def _sensor(f: SensorFrame, out: list[bytes]) -> None:
-    out.append(_U16.pack(len(f.packets)))
+def _put_sensor(f: SensorFrame, out: list[bytes]) -> None:
+    out.append(_SENSOR_PART.pack(len(f.packets), len(f.z_post)))
     for p in f.packets:
-        _put_bits(out, p.slot, p.bits)
-        out.append(_F64.pack(p.t_s))
-    _put_vector(out, f.z)
-    out.append(_U16.pack(len(f.z_post)))
-    out.extend(_SLOT_F64.pack(s, z) for s, z in f.z_post)
+        out.append(_PACKET.pack(p.slot, p.t_s, len(p.bits)))
+        out.append(p.bits.encode("ascii"))
+    out.extend(_Z_POST.pack(s, z) for s, z in f.z_post)
 
 
-def _channel(f: ChannelFrame, out: list[bytes]) -> None:
+def _take_sensor(r: _Reader) -> tuple[tuple[Packet, ...], tuple[tuple[int, float], ...]]:
+    n_packets, n_post = r.take(_SENSOR_PART)
+    packets = []
+    for _ in range(n_packets):
+        slot, t_s, n = r.take(_PACKET)
+        packets.append(Packet(slot, r.bits(n), t_s))
+    return tuple(packets), tuple(r.take(_Z_POST) for _ in range(n_post))
+
+
+def _put_channel(f: ChannelFrame, out: list[bytes]) -> None:
     out.append(_U16.pack(len(f.deliveries)))
     for d in f.deliveries:
-        _put_bits(out, d.slot, d.bits)
+        out.append(_DELIVERY.pack(d.slot, len(d.bits)))
+        out.append(d.bits.encode("ascii"))
 
 
-def _controller(f: ControllerFrame, out: list[bytes]) -> None:
-    _put_vector(out, f.u)
-    out.append(_U16.pack(len(f.received)))
-    out.extend(_U16.pack(s) for s in f.received)
-    _put_vector(out, f.xhat)
+def _take_channel(r: _Reader) -> tuple[tuple[Delivery, ...]]:
+    deliveries = []
+    for _ in range(r.take(_U16)[0]):
+        slot, n = r.take(_DELIVERY)
+        deliveries.append(Delivery(slot, r.bits(n)))
+    return (tuple(deliveries),)
 
 
-def _read_plant(r: _Reader) -> PlantFrame:
-    return PlantFrame(r.vector(), r.vector())
+def _put_controller(f: ControllerFrame, out: list[bytes]) -> None:
+    out.append(struct.pack(f"<{1 + len(f.received)}H", len(f.received), *f.received))
 
 
-def _read_sensor(r: _Reader) -> SensorFrame:
-    packets = []
-    for _ in range(r.u16()):
-        slot = r.u16()
-        bits = r.bits()
-        packets.append(Packet(slot, bits, r.take(_F64)[0]))
-    z = r.vector()
-    z_post = tuple(r.take(_SLOT_F64) for _ in range(r.u16()))
-    return SensorFrame(tuple(packets), z, z_post)
+def _take_controller(r: _Reader) -> tuple[tuple[int, ...]]:
+    return (r.u16s(r.take(_U16)[0]),)
 
 
-def _read_channel(r: _Reader) -> ChannelFrame:
-    return ChannelFrame(tuple(Delivery(r.u16(), r.bits()) for _ in range(r.u16())))
+class _Layout(NamedTuple):
+    """How a frame type is laid out in a batch."""
+
+    make: type  # the frame type
+    vectors: tuple[int, ...]  # its fields that are float vectors, of one length in every frame of a role
+    parts: tuple[int, ...]  # its fields that are tuples, mostly empty: the sparse section
+    has_part: Callable[[Any], Any] | None  # true for a frame with a non-empty part
+    put: Callable[[Any, list[bytes]], None] | None  # a frame's parts to bytes
+    take: Callable[[_Reader], tuple[Any, ...]] | None  # and back, a value for each of `parts`
 
 
-def _read_controller(r: _Reader) -> ControllerFrame:
-    u = r.vector()
-    received = tuple(r.u16() for _ in range(r.u16()))
-    return ControllerFrame(u, received, r.vector())
-
-
-_WRITERS: dict[type, tuple[int, Callable[[object, list[bytes]], None]]] = {
-    PlantFrame: (PLANT, _plant),  # type: ignore[dict-item]
-    SensorFrame: (SENSOR, _sensor),  # type: ignore[dict-item]
-    ChannelFrame: (CHANNEL, _channel),  # type: ignore[dict-item]
-    ControllerFrame: (CONTROLLER, _controller),  # type: ignore[dict-item]
+_LAYOUTS: dict[int, _Layout] = {
+    PLANT: _Layout(PlantFrame, (0, 1), (), None, None, None),
+    SENSOR: _Layout(SensorFrame, (1,), (0, 2), lambda f: f.packets or f.z_post, _put_sensor, _take_sensor),
+    CHANNEL: _Layout(ChannelFrame, (), (0,), attrgetter("deliveries"), _put_channel, _take_channel),
+    CONTROLLER: _Layout(ControllerFrame, (0, 2), (1,), attrgetter("received"), _put_controller, _take_controller),
 }
-_READERS: dict[int, Callable[[_Reader], object]] = {
-    PLANT: _read_plant, SENSOR: _read_sensor, CHANNEL: _read_channel, CONTROLLER: _read_controller,
-}
+_GETTERS = [itemgetter(field) for field in range(3)]
+_NO_PARTS = _U32.pack(0)
 
 
-def encode(frame: object, tag: int, tick: int) -> bytes:
-    """One role frame of tick `tick` as a message of the run with tag `tag`."""
-    kind, write = _WRITERS[type(frame)]
-    out = [_HEADER.pack(MAGIC, kind, tag, tick)]
-    write(frame, out)
+def _batch(container: int, tag: int, kind: int, entries: Sequence[Entry], window: bytes = b"") -> bytes:
+    layout = _LAYOUTS[kind]
+    n = len(entries)
+    if not n:
+        return b"".join((_BATCH.pack(MAGIC, container, tag, 0, kind, 0, 0), window, _NO_PARTS))
+    ticks, frames, walls = zip(*entries)
+    dims = [0, 0]
+    vectors = []
+    for i, field in enumerate(layout.vectors):
+        column = list(map(_GETTERS[field], frames))
+        lengths = set(map(len, column))
+        if len(lengths) > 1:
+            raise ValueError(f"vectors of lengths {sorted(lengths)} in one batch: a role's vectors keep their length")
+        dims[i] = lengths.pop()
+        vectors.append(chain.from_iterable(column))
+    out = [_BATCH.pack(MAGIC, container, tag, n, kind, *dims), window,
+           struct.pack(f"<{n}i{n * (1 + dims[0] + dims[1])}d", *ticks, *walls, *chain(*vectors))]
+    if layout.put is None:
+        out.append(_NO_PARTS)
+    else:
+        marked = list(compress(count(), map(layout.has_part, frames)))  # type: ignore[arg-type]
+        out.append(_U32.pack(len(marked)))
+        for i in marked:
+            out.append(_U32.pack(i))
+            layout.put(frames[i], out)
     return b"".join(out)
+
+
+def encode_bundle(tag: int, kind: int, entries: Sequence[Entry]) -> bytes:
+    """Consecutive frames of one role, of frame kind `kind`, each (tick, frame, wall time at publication).
+
+    What a role publishes to the recorder: its log batches of many ticks."""
+    return _batch(BUNDLE, tag, kind, entries)
+
+
+def encode_window(tag: int, kind: int, entries: Sequence[Entry], through: int, promise: tuple[int, ...]) -> bytes:
+    """A producer's frames since its last window, and what it promises about the others: every
+    frame of tick <= `through` it did not send is empty, and `promise` (the sensor's, per channel
+    mode; see ncs.roles.promises) reaches further. docs/distributed.md, "Windows"."""
+    return _batch(WINDOW, tag, kind, entries, struct.pack(f"<iH{len(promise)}i", through, len(promise), *promise))
 
 
 def encode_stop(tag: int, tick: int = -1) -> bytes:
@@ -182,7 +210,7 @@ def encode_stop(tag: int, tick: int = -1) -> bytes:
 
 
 def header(payload: bytes) -> tuple[int, int, int]:
-    """(kind, run tag, tick) of a message; MalformedMessage if it has no valid header."""
+    """(kind, run tag, tick or count) of a message; MalformedMessage if it has no valid header."""
     if len(payload) < HEADER_SIZE:
         raise MalformedMessage(f"{len(payload)} bytes, shorter than a header ({HEADER_SIZE})")
     magic, kind, tag, tick = _HEADER.unpack_from(payload)
@@ -191,86 +219,93 @@ def header(payload: bytes) -> tuple[int, int, int]:
     return kind, tag, tick
 
 
-def decode_body(kind: int, payload: bytes, offset: int = HEADER_SIZE, end: int | None = None) -> object:
-    """The frame in payload[offset:end], whose header said `kind`."""
-    read = _READERS.get(kind)
-    if read is None:
-        raise MalformedMessage(f"kind {kind} is not a role frame")
-    r = _Reader(payload, offset, len(payload) if end is None else end)
-    try:
-        frame = read(r)
-    except (struct.error, UnicodeDecodeError) as exc:
-        raise MalformedMessage(str(exc)) from None
-    r.end()
-    return frame
+def _short(what: str, size: int) -> MalformedMessage:
+    return MalformedMessage(f"payload of {size} bytes ends inside {what}")
 
 
-def decode(payload: bytes) -> tuple[int, int, object]:
-    """(run tag, tick, frame) of a role-frame message."""
-    kind, tag, tick = header(payload)
-    return tag, tick, decode_body(kind, payload)
-
-
-def encode_bundle(tag: int, entries: list[tuple[bytes, float]]) -> bytes:
-    """Consecutive frames of one role, each (encoded frame message, wall time at publication).
-
-    What a role publishes: its frames of one or two ticks (see ncs.node, batching) to the roles
-    downstream, and batches of many ticks to the recorder; the frames are encoded once for both."""
-    out = [_HEADER.pack(MAGIC, BUNDLE, tag, len(entries))]
-    for message, wall in entries:
-        out.append(_ENTRY.pack(len(message), wall))
-        out.append(message)
-    return b"".join(out)
-
-
-def encode_window(tag: int, entries: list[tuple[bytes, float]], through: int, promise: tuple[int, ...]) -> bytes:
-    """A producer's frames since its last window, and what it promises about the others: every
-    frame of tick <= `through` it did not send is empty, and `promise` (the sensor's, per channel
-    mode; see ncs.roles.promises) reaches further. docs/distributed.md, "Windows"."""
-    out = [_HEADER.pack(MAGIC, WINDOW, tag, len(entries)), _PROMISE.pack(through, len(promise))]
-    out.extend(_I32.pack(p) for p in promise)
-    for message, wall in entries:
-        out.append(_ENTRY.pack(len(message), wall))
-        out.append(message)
-    return b"".join(out)
-
-
-Window = tuple[int, tuple[int, ...]]  # (through, per-mode promise)
-
-
-def decode_frames(payload: bytes, kind: int | None = None) -> tuple[int, list[tuple[int, object, float]], Window | None]:
+def decode_frames(payload: bytes, kind: int | None = None) -> tuple[int, list[Entry], Window | None]:
     """(run tag, [(tick, frame, wall time)], its window's promise or None) of a bundle or a window;
-    with `kind`, every frame must be of it."""
-    container, tag, count = header(payload)
-    r = _Reader(payload, HEADER_SIZE, len(payload))
+    with `kind`, its frames must be of it."""
+    # the fixed parts are read in line, each checked against the size first: this runs for every
+    # message of a run, and a call costs about what a read does
+    size = len(payload)
+    if size < _BATCH.size:
+        header(payload)  # what is wrong with its header, if anything
+        raise _short("a batch's header", size)
+    magic, container, tag, n, frame_kind, *dims = _BATCH.unpack_from(payload)
+    if magic != MAGIC:
+        raise MalformedMessage(f"first byte {magic:#04x} is not the protocol's {MAGIC:#04x}")
+    if container != WINDOW and container != BUNDLE:
+        raise MalformedMessage(f"kind {container} is not a bundle or a window of frames")
+    layout = _LAYOUTS.get(frame_kind)
+    if layout is None:
+        raise MalformedMessage(f"frame kind {frame_kind} is not a role's")
+    if kind is not None and frame_kind != kind:
+        raise MalformedMessage(f"frames of kind {frame_kind} where kind {kind} was expected")
+    if n < 0 or any(dims[len(layout.vectors) if n else 0:]):  # the lengths of vectors that are not there are 0
+        raise MalformedMessage(f"a batch of {n} frames of kind {frame_kind}, with vectors of lengths {dims}")
+    pos = _BATCH.size
     window: Window | None = None
     if container == WINDOW:
-        through, n = r.take(_PROMISE)
-        window = (through, tuple(r.take(_I32)[0] for _ in range(n)))
-    elif container != BUNDLE:
-        raise MalformedMessage(f"kind {container} is not a bundle or a window of frames")
-    entries = []
-    for _ in range(count):
-        size, wall = r.take(_ENTRY)
-        start, r.pos = r.pos, r.pos + size
-        if r.pos > len(payload):
-            raise MalformedMessage("payload ends inside a bundled frame")
-        if size < HEADER_SIZE:
-            raise MalformedMessage(f"a bundled frame of {size} bytes, shorter than a header ({HEADER_SIZE})")
-        magic, kind_i, tag_i, tick = _HEADER.unpack_from(payload, start)  # in place: no copy per frame
-        if magic != MAGIC:
-            raise MalformedMessage(f"a bundled frame starts with {magic:#04x}, not the protocol's {MAGIC:#04x}")
-        if tag_i != tag:
-            raise MalformedMessage("a bundled frame carries another run's tag")
-        if kind is not None and kind_i != kind:
-            raise MalformedMessage(f"a frame of kind {kind_i} in a bundle of kind {kind}")
-        entries.append((tick, decode_body(kind_i, payload, start + HEADER_SIZE, r.pos), wall))
+        if size - pos < _PROMISE.size:
+            raise _short("a window's promise", size)
+        through, p = _PROMISE.unpack_from(payload, pos)
+        pos += _PROMISE.size
+        if size - pos < 4 * p:
+            raise _short("a window's promise", size)
+        window = (through, struct.unpack_from(f"<{p}i", payload, pos))
+        pos += 4 * p
+    end = pos + n * (12 + 8 * sum(dims))  # where the sparse section starts
+    if size - end < _U32.size:
+        raise _short(f"a batch of {n} frames", size)
+    if n == 0:  # most of the sensor's and the channel's windows
+        if payload[end:] != _NO_PARTS:
+            raise MalformedMessage("an empty batch with variable parts or bytes left over")
+        return tag, [], window
+    times = struct.unpack_from(f"<{n}i{n}d", payload, pos)
+    pos += 12 * n
+    columns: list[Any] = [None] * (len(layout.vectors) + len(layout.parts))
+    view = memoryview(payload)
+    for field, d in zip(layout.vectors, dims):
+        stop = pos + 8 * n * d
+        columns[field] = struct.iter_unpack(f"<{d}d", view[pos:stop]) if d else repeat((), n)
+        pos = stop
+    m = _U32.unpack_from(payload, end)[0]
+    if m:
+        _take_parts(layout, columns, n, m, _Reader(payload, end + _U32.size))
+    elif end + _U32.size != size:
+        raise MalformedMessage(f"{size - end - _U32.size} bytes left over after the message")
+    else:
+        for field in layout.parts:
+            columns[field] = repeat((), n)
+    # tuple.__new__ is what a NamedTuple's own constructor calls, without its Python frame per call
+    frames: Iterable[object] = map(tuple.__new__, repeat(layout.make), zip(*columns))
+    return tag, list(zip(times[:n], frames, times[n:])), window
+
+
+def _take_parts(layout: _Layout, columns: list[Any], n: int, m: int, r: _Reader) -> None:
+    """The sparse section's m variable parts, into `columns`; `r` must end with the payload."""
+    if m > n or layout.take is None:
+        raise MalformedMessage(f"{m} frames with variable parts in a batch of {n} frames of type "
+                               f"{layout.make.__name__}")
+    for field in layout.parts:
+        columns[field] = [()] * n
+    last = -1
+    for _ in range(m):
+        i = r.take(_U32)[0]
+        if not last < i < n:
+            raise MalformedMessage(f"variable part of frame {i} after that of frame {last}, in a batch of {n}")
+        last = i
+        values = layout.take(r)
+        if not any(values):
+            raise MalformedMessage(f"frame {i}'s variable part is empty")
+        for field, value in zip(layout.parts, values):
+            columns[field][i] = value
     r.end()
-    return tag, entries, window
 
 
-def decode_bundle(payload: bytes, kind: int | None = None) -> tuple[int, list[tuple[int, object, float]]]:
-    """(run tag, [(tick, frame, wall time)]) of a bundle; with `kind`, every frame must be of it."""
+def decode_bundle(payload: bytes, kind: int | None = None) -> tuple[int, list[Entry]]:
+    """(run tag, [(tick, frame, wall time)]) of a bundle; with `kind`, its frames must be of it."""
     if header(payload)[0] != BUNDLE:
         raise MalformedMessage(f"kind {header(payload)[0]} is not a bundle of frames")
     tag, entries, _ = decode_frames(payload, kind)

@@ -6,7 +6,7 @@ scouting is off and every endpoint is explicit (loopback unless told otherwise):
 talks to an address nobody gave it, and a router opens in milliseconds instead of ~0.5 s.
 
 Key space of a run: `ncs/<run_id>/<role>/<topic>` with topics
-  frame   one message per tick, the role's frame (read by the roles downstream of it)
+  frame   windows of the role's frames (read by the roles downstream of it; see codec)
   log     batches of frames for the recorder (one message per batch, not per frame)
   status  heartbeats, ready/done/error, the recorder's summary (JSON)
   alive   the role's liveliness token
@@ -493,7 +493,7 @@ def in_sequence(entries: list[tuple[int, object, float]], expected: int, drops: 
 class Inbox:
     """The frames of one producer, read in tick order by a blocking, pull-style receive.
 
-    A message is a bundle of one or more consecutive frames. A blocking `recv()` has no timeout;
+    A message is a window of the producer's frames, in tick order. A blocking `recv()` has no timeout;
     a reader is woken for shutdown by a STOP message on the same key (from the launcher, or from
     its own process on a signal)."""
 
