@@ -9,12 +9,11 @@ against the bytes left before anything is built from it.
 Frames travel in batches of one role's consecutive frames: a window (to the roles downstream,
 with its promise) or a bundle (a log batch, to the recorder). A batch is columnar:
 
-    header    magic, WINDOW or BUNDLE, run tag, n (frames)
+    header    magic, WINDOW or BUNDLE, run tag, n (frames); the frames' kind (u8), the lengths
+              of their float vectors (two u16, 0 for a vector the frame type does not have)
     promise   a window's only: through (i32), p (u16), p per-mode promises (i32)
-    columns   the frames' kind (u8), the lengths of their float vectors (two u16, 0 for a vector
-              the frame type does not have)
-    block     the n ticks (i32), then the n wall times and the float vectors of every frame,
-              vector after vector (f64): one struct pack, one unpack
+    block     the n ticks (i32), the n wall times (f64), then each frame's float vectors, one
+              frame after the other (f64): one struct pack, one unpack, a slice per vector
     sparse    m (u32), then for each of the m frames with a variable part (packets, z_post,
               deliveries, received slots), in frame order: its index (u32) and that part
 
@@ -28,9 +27,8 @@ from __future__ import annotations
 
 import hashlib
 import struct
-from collections.abc import Callable, Iterable, Sequence
-from itertools import chain, compress, count, repeat
-from operator import attrgetter, itemgetter
+from collections.abc import Callable, Sequence
+from operator import attrgetter
 from typing import Any, NamedTuple
 
 from ncs.roles.frames import ChannelFrame, ControllerFrame, Delivery, Packet, PlantFrame, SensorFrame
@@ -141,52 +139,128 @@ def _take_controller(r: _Reader) -> tuple[tuple[int, ...]]:
     return (r.u16s(r.take(_U16)[0]),)
 
 
+# the fixed part of a frame, its float vectors as one row of the block (checked against the
+# batch's lengths on the way out), and the frame from its row (variable parts empty) on the way in
+
+Dims = tuple[int, int]  # the lengths of a frame type's (up to two) float vectors; 0 for one it has not
+_new = tuple.__new__  # what a NamedTuple's constructor calls, without that constructor's Python frame
+
+
+def _lengths_differ(dims: Dims, frame: object) -> ValueError:
+    return ValueError(f"{frame} in a batch of vectors of lengths {dims}: a role's vectors keep their length")
+
+
+def _plant_dims(f: PlantFrame) -> Dims:
+    return len(f.x), len(f.w)
+
+
+def _plant_row(f: PlantFrame, dims: Dims) -> tuple[float, ...]:
+    x, w = f
+    if len(x) != dims[0] or len(w) != dims[1]:
+        raise _lengths_differ(dims, f)
+    return x + w
+
+
+def _plant_frame(v: tuple[Any, ...], o: int, dims: Dims) -> PlantFrame:
+    a = o + dims[0]
+    return _new(PlantFrame, (v[o:a], v[a:a + dims[1]]))
+
+
+def _sensor_dims(f: SensorFrame) -> Dims:
+    return len(f.z), 0
+
+
+def _sensor_row(f: SensorFrame, dims: Dims) -> tuple[float, ...]:
+    if len(f.z) != dims[0]:
+        raise _lengths_differ(dims, f)
+    return f.z
+
+
+def _sensor_frame(v: tuple[Any, ...], o: int, dims: Dims) -> SensorFrame:
+    return _new(SensorFrame, ((), v[o:o + dims[0]], ()))
+
+
+def _channel_dims(f: ChannelFrame) -> Dims:
+    return 0, 0
+
+
+def _channel_row(f: ChannelFrame, dims: Dims) -> tuple[float, ...]:
+    return ()
+
+
+_NO_DELIVERIES = ChannelFrame(())
+
+
+def _channel_frame(v: tuple[Any, ...], o: int, dims: Dims) -> ChannelFrame:
+    return _NO_DELIVERIES
+
+
+def _controller_dims(f: ControllerFrame) -> Dims:
+    return len(f.u), len(f.xhat)
+
+
+def _controller_row(f: ControllerFrame, dims: Dims) -> tuple[float, ...]:
+    u, _, xhat = f
+    if len(u) != dims[0] or len(xhat) != dims[1]:
+        raise _lengths_differ(dims, f)
+    return u + xhat
+
+
+def _controller_frame(v: tuple[Any, ...], o: int, dims: Dims) -> ControllerFrame:
+    a = o + dims[0]
+    return _new(ControllerFrame, (v[o:a], (), v[a:a + dims[1]]))
+
+
 class _Layout(NamedTuple):
-    """How a frame type is laid out in a batch."""
+    """How a frame type is laid out in a batch (the functions above and the variable parts')."""
 
     make: type  # the frame type
-    vectors: tuple[int, ...]  # its fields that are float vectors, of one length in every frame of a role
-    parts: tuple[int, ...]  # its fields that are tuples, mostly empty: the sparse section
+    vectors: int  # how many float vectors it has
+    dims: Callable[[Any], Dims]
+    row: Callable[[Any, Dims], tuple[float, ...]]
+    frame: Callable[[tuple[Any, ...], int, Dims], Any]
+    parts: tuple[int, ...]  # its fields that are tuples, mostly empty: the sparse section's
     has_part: Callable[[Any], Any] | None  # true for a frame with a non-empty part
     put: Callable[[Any, list[bytes]], None] | None  # a frame's parts to bytes
     take: Callable[[_Reader], tuple[Any, ...]] | None  # and back, a value for each of `parts`
 
 
 _LAYOUTS: dict[int, _Layout] = {
-    PLANT: _Layout(PlantFrame, (0, 1), (), None, None, None),
-    SENSOR: _Layout(SensorFrame, (1,), (0, 2), lambda f: f.packets or f.z_post, _put_sensor, _take_sensor),
-    CHANNEL: _Layout(ChannelFrame, (), (0,), attrgetter("deliveries"), _put_channel, _take_channel),
-    CONTROLLER: _Layout(ControllerFrame, (0, 2), (1,), attrgetter("received"), _put_controller, _take_controller),
+    PLANT: _Layout(PlantFrame, 2, _plant_dims, _plant_row, _plant_frame, (), None, None, None),
+    SENSOR: _Layout(SensorFrame, 1, _sensor_dims, _sensor_row, _sensor_frame, (0, 2),
+                    lambda f: f.packets or f.z_post, _put_sensor, _take_sensor),
+    CHANNEL: _Layout(ChannelFrame, 0, _channel_dims, _channel_row, _channel_frame, (0,),
+                     attrgetter("deliveries"), _put_channel, _take_channel),
+    CONTROLLER: _Layout(ControllerFrame, 2, _controller_dims, _controller_row, _controller_frame, (1,),
+                        attrgetter("received"), _put_controller, _take_controller),
 }
-_GETTERS = [itemgetter(field) for field in range(3)]
 _NO_PARTS = _U32.pack(0)
 
 
 def _batch(container: int, tag: int, kind: int, entries: Sequence[Entry], window: bytes = b"") -> bytes:
-    layout = _LAYOUTS[kind]
+    # a plain loop over the frames: in a run each batch is coded with the caches cold (another
+    # process ran meanwhile), where fewer distinct calls count for more than C-level iteration
     n = len(entries)
-    if not n:
+    if not n:  # most of the sensor's and the channel's windows
         return b"".join((_BATCH.pack(MAGIC, container, tag, 0, kind, 0, 0), window, _NO_PARTS))
-    ticks, frames, walls = zip(*entries)
-    dims = [0, 0]
-    vectors = []
-    for i, field in enumerate(layout.vectors):
-        column = list(map(_GETTERS[field], frames))
-        lengths = set(map(len, column))
-        if len(lengths) > 1:
-            raise ValueError(f"vectors of lengths {sorted(lengths)} in one batch: a role's vectors keep their length")
-        dims[i] = lengths.pop()
-        vectors.append(chain.from_iterable(column))
+    layout = _LAYOUTS[kind]
+    dims = layout.dims(entries[0][1])
+    row, has_part = layout.row, layout.has_part
+    ticks: list[int] = []
+    walls: list[float] = []
+    floats: list[float] = []
+    marked: list[int] = []
+    for i, (k, frame, wall) in enumerate(entries):
+        ticks.append(k)
+        walls.append(wall)
+        floats += row(frame, dims)
+        if has_part is not None and has_part(frame):
+            marked.append(i)
     out = [_BATCH.pack(MAGIC, container, tag, n, kind, *dims), window,
-           struct.pack(f"<{n}i{n * (1 + dims[0] + dims[1])}d", *ticks, *walls, *chain(*vectors))]
-    if layout.put is None:
-        out.append(_NO_PARTS)
-    else:
-        marked = list(compress(count(), map(layout.has_part, frames)))  # type: ignore[arg-type]
-        out.append(_U32.pack(len(marked)))
-        for i in marked:
-            out.append(_U32.pack(i))
-            layout.put(frames[i], out)
+           struct.pack(f"<{n}i{n + len(floats)}d", *ticks, *walls, *floats), _U32.pack(len(marked))]
+    for i in marked:
+        out.append(_U32.pack(i))
+        layout.put(entries[i][1], out)  # type: ignore[misc]  # a layout with has_part has put
     return b"".join(out)
 
 
@@ -201,7 +275,10 @@ def encode_window(tag: int, kind: int, entries: Sequence[Entry], through: int, p
     """A producer's frames since its last window, and what it promises about the others: every
     frame of tick <= `through` it did not send is empty, and `promise` (the sensor's, per channel
     mode; see ncs.roles.promises) reaches further. docs/distributed.md, "Windows"."""
-    return _batch(WINDOW, tag, kind, entries, struct.pack(f"<iH{len(promise)}i", through, len(promise), *promise))
+    window = _PROMISE.pack(through, len(promise))
+    if promise:  # the sensor's only
+        window += struct.pack(f"<{len(promise)}i", *promise)
+    return _batch(WINDOW, tag, kind, entries, window)
 
 
 def encode_stop(tag: int, tick: int = -1) -> bytes:
@@ -232,7 +309,7 @@ def decode_frames(payload: bytes, kind: int | None = None) -> tuple[int, list[En
     if size < _BATCH.size:
         header(payload)  # what is wrong with its header, if anything
         raise _short("a batch's header", size)
-    magic, container, tag, n, frame_kind, *dims = _BATCH.unpack_from(payload)
+    magic, container, tag, n, frame_kind, d0, d1 = _BATCH.unpack_from(payload)
     if magic != MAGIC:
         raise MalformedMessage(f"first byte {magic:#04x} is not the protocol's {MAGIC:#04x}")
     if container != WINDOW and container != BUNDLE:
@@ -242,7 +319,8 @@ def decode_frames(payload: bytes, kind: int | None = None) -> tuple[int, list[En
         raise MalformedMessage(f"frame kind {frame_kind} is not a role's")
     if kind is not None and frame_kind != kind:
         raise MalformedMessage(f"frames of kind {frame_kind} where kind {kind} was expected")
-    if n < 0 or any(dims[len(layout.vectors) if n else 0:]):  # the lengths of vectors that are not there are 0
+    dims = (d0, d1)
+    if n < 0 or any(dims[layout.vectors if n else 0:]):  # the lengths of vectors that are not there are 0
         raise MalformedMessage(f"a batch of {n} frames of kind {frame_kind}, with vectors of lengths {dims}")
     pos = _BATCH.size
     window: Window | None = None
@@ -255,41 +333,35 @@ def decode_frames(payload: bytes, kind: int | None = None) -> tuple[int, list[En
             raise _short("a window's promise", size)
         window = (through, struct.unpack_from(f"<{p}i", payload, pos))
         pos += 4 * p
-    end = pos + n * (12 + 8 * sum(dims))  # where the sparse section starts
+    width = d0 + d1
+    end = pos + n * (12 + 8 * width)  # where the sparse section starts
     if size - end < _U32.size:
         raise _short(f"a batch of {n} frames", size)
-    if n == 0:  # most of the sensor's and the channel's windows
+    if not n:  # most of the sensor's and the channel's windows
         if payload[end:] != _NO_PARTS:
             raise MalformedMessage("an empty batch with variable parts or bytes left over")
         return tag, [], window
-    times = struct.unpack_from(f"<{n}i{n}d", payload, pos)
-    pos += 12 * n
-    columns: list[Any] = [None] * (len(layout.vectors) + len(layout.parts))
-    view = memoryview(payload)
-    for field, d in zip(layout.vectors, dims):
-        stop = pos + 8 * n * d
-        columns[field] = struct.iter_unpack(f"<{d}d", view[pos:stop]) if d else repeat((), n)
-        pos = stop
+    block = struct.unpack_from(f"<{n}i{n * (1 + width)}d", payload, pos)
+    frame = layout.frame
+    entries = []
+    o = 2 * n
+    for i in range(n):
+        entries.append((block[i], frame(block, o, dims), block[n + i]))
+        o += width
     m = _U32.unpack_from(payload, end)[0]
     if m:
-        _take_parts(layout, columns, n, m, _Reader(payload, end + _U32.size))
+        _take_parts(layout, entries, m, _Reader(payload, end + _U32.size))
     elif end + _U32.size != size:
         raise MalformedMessage(f"{size - end - _U32.size} bytes left over after the message")
-    else:
-        for field in layout.parts:
-            columns[field] = repeat((), n)
-    # tuple.__new__ is what a NamedTuple's own constructor calls, without its Python frame per call
-    frames: Iterable[object] = map(tuple.__new__, repeat(layout.make), zip(*columns))
-    return tag, list(zip(times[:n], frames, times[n:])), window
+    return tag, entries, window
 
 
-def _take_parts(layout: _Layout, columns: list[Any], n: int, m: int, r: _Reader) -> None:
-    """The sparse section's m variable parts, into `columns`; `r` must end with the payload."""
+def _take_parts(layout: _Layout, entries: list[Entry], m: int, r: _Reader) -> None:
+    """The sparse section's m variable parts, into their frames; `r` must end with the payload."""
+    n = len(entries)
     if m > n or layout.take is None:
         raise MalformedMessage(f"{m} frames with variable parts in a batch of {n} frames of type "
                                f"{layout.make.__name__}")
-    for field in layout.parts:
-        columns[field] = [()] * n
     last = -1
     for _ in range(m):
         i = r.take(_U32)[0]
@@ -299,8 +371,11 @@ def _take_parts(layout: _Layout, columns: list[Any], n: int, m: int, r: _Reader)
         values = layout.take(r)
         if not any(values):
             raise MalformedMessage(f"frame {i}'s variable part is empty")
+        tick, frame, wall = entries[i]
+        fields = list(frame)
         for field, value in zip(layout.parts, values):
-            columns[field][i] = value
+            fields[field] = value
+        entries[i] = (tick, _new(layout.make, fields), wall)
     r.end()
 
 
