@@ -113,10 +113,16 @@ def main() -> None:
     if args.echo:
         echo(args.echo)
         return
+    with tempfile.TemporaryDirectory(prefix="ncs-bench-") as recordings:  # the MCAP files go with it
+        report(args, recordings)
+
+
+def report(args: argparse.Namespace, recordings: str) -> None:
+    """Every run of the benchmark, and what it prints."""
     sets = [f"duration={args.duration}"]
     up_sets = sets
     if args.record:
-        up_sets = [*sets, f'record.mcap="{tempfile.mkdtemp(prefix="ncs-bench-")}/{{stamp}}.mcap"']
+        up_sets = [*sets, f'record.mcap="{recordings}/{{stamp}}.mcap"']
     variants = {"bundles": [*up_sets, "clock.windows=false"], "windows": up_sets}
     sims: list[float] = []
     runs: dict[str, list[tuple[float, float, dict[str, float]]]] = {v: [] for v in variants}
