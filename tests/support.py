@@ -20,6 +20,7 @@ from typing import IO, Any
 from ncs import scenario
 from ncs.plants.model import design_for
 from ncs.runtime.local import simulate
+from ncs.transport import zenoh as zt
 from ncs.transport.zenoh import free_port
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -76,6 +77,14 @@ def new_run_id(label: str) -> str:
 def up_args(run_id: str, *extra: str, scenario: str | Path = PENDULUM) -> list[str]:
     """`ncs up` of `scenario` with its own run id and its own free port."""
     return ncs_command("up", scenario, "--run-id", run_id, "--listen", f"tcp/127.0.0.1:{free_port()}", *extra)
+
+
+def secret_and_login(folder: Path, run_id: str) -> tuple[Path, str]:
+    """A new secret file in `folder`, to give `ncs up --secret-file`, and the router login it gives
+    run `run_id`: what a test's intruder holds when the login has leaked but the secret has not."""
+    secret = folder / "secret"
+    zt.write_secret_file(secret, zt.new_secret())
+    return secret, zt.router_login(zt.read_secret_file(secret), run_id)
 
 
 def leftovers(run_id: str) -> list[str]:

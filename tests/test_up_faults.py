@@ -28,6 +28,7 @@ from support import (
     ncs_command,
     new_run_id,
     role_pid,
+    secret_and_login,
     started,
     up_args,
     wait_for,
@@ -132,14 +133,12 @@ def test_unsealed_messages_are_counted_and_ignored(tmp_path: Path) -> None:
     sets = ["duration=20"]
     sc, _ = scenario.load(PENDULUM, sets)
     expected = simulate(design_for(sc)).summary["digest"]
-    secret = tmp_path / "secret"
-    zt.write_secret_file(secret, zt.new_secret())
+    secret, login = secret_and_login(tmp_path, run_id)
     args = ncs_command("up", PENDULUM, "--json", "--run-id", run_id, "--listen", f"tcp/127.0.0.1:{port}",
                        "--secret-file", str(secret), "--set", sets[0])
     with started(args) as proc:
         err = Lines(proc.stderr)
         wait_started(err, proc, 30)
-        login = zt.router_login(zt.read_secret_file(secret), run_id)
         session = zt.open_session(zt.config("client", [], [f"tcp/127.0.0.1:{port}"]), "test intruder", login)
         try:
             other = codec.run_tag("another-run")

@@ -17,9 +17,7 @@ from typing import Any
 
 import pytest
 
-from ncs.transport import zenoh as zt
-
-from support import PENDULUM, ROOT, Lines, leftovers, new_run_id, sim, started, up_args, wait_for, wait_started
+from support import PENDULUM, ROOT, Lines, leftovers, new_run_id, secret_and_login, sim, started, up_args, wait_for, wait_started
 
 # 80,000 ticks: seconds of run even at 15,000 ticks/s, beyond the intruder's start and attacks
 DURATION = "duration=400"
@@ -68,9 +66,7 @@ def test_an_intruder_without_the_login_cannot_join() -> None:
 @pytest.mark.timeout(180)
 def test_an_intruder_with_the_login_but_not_the_secret_changes_nothing(tmp_path: Path) -> None:
     run_id = new_run_id("insider")
-    secret = tmp_path / "secret"
-    zt.write_secret_file(secret, zt.new_secret())
-    login = zt.router_login(zt.read_secret_file(secret), run_id)
+    secret, login = secret_and_login(tmp_path, run_id)
     summary, sent = _up_beside(("insider", run_id, "1.0"), "--secret-file", str(secret),
                                env=dict(os.environ, INTRUDER_LOGIN=login))
     assert all(sent.values()), sent  # every attack was made while the run ran
