@@ -8,6 +8,7 @@ import json
 import os
 import secrets
 import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -21,7 +22,6 @@ from ncs import scenario
 from ncs.plants.model import design_for
 from ncs.runtime.local import simulate
 from ncs.transport import zenoh as zt
-from ncs.transport.zenoh import free_port
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"
@@ -75,8 +75,8 @@ def new_run_id(label: str) -> str:
 
 
 def up_args(run_id: str, *extra: str, scenario: str | Path = PENDULUM) -> list[str]:
-    """`ncs up` of `scenario` with its own run id and its own free port."""
-    return ncs_command("up", scenario, "--run-id", run_id, "--listen", f"tcp/127.0.0.1:{free_port()}", *extra)
+    """`ncs up` of `scenario` with its own run id (a local run: Unix sockets in a folder of its own)."""
+    return ncs_command("up", scenario, "--run-id", run_id, *extra)
 
 
 def secret_and_login(folder: Path, run_id: str) -> tuple[Path, str]:
@@ -171,3 +171,33 @@ def wait_started(err: Lines, proc: subprocess.Popen[str], timeout: float = 60) -
     """Until the launcher says the run started; fails, with its stderr, if it ended first."""
     assert wait_for(lambda: err.has("started") or proc.poll() is not None, timeout), err.text()
     assert proc.poll() is None, err.text()
+
+
+def run_pids(proc: subprocess.Popen[str], run_id: str) -> list[int]:
+    """The launcher `proc` and every process of its run found in /proc (by the run id)."""
+    return sorted({proc.pid, *(int(entry.partition(":")[0]) for entry in leftovers(run_id))})
+
+
+def listening_tcp(pids: list[int]) -> list[tuple[str, int]]:
+    """The TCP sockets (IPv4 and IPv6) that these processes hold in the LISTEN state, as
+    (address, port): their descriptors' socket inodes, looked up in /proc/net/tcp and tcp6."""
+    inodes = set()
+    for pid in pids:
+        try:
+            for fd in os.listdir(f"/proc/{pid}/fd"):
+                target = os.readlink(f"/proc/{pid}/fd/{fd}")
+                if target.startswith("socket:["):
+                    inodes.add(target[len("socket:["):-1])
+        except OSError:  # it ended meanwhile
+            continue
+    found = []
+    for table, family in (("tcp", socket.AF_INET), ("tcp6", socket.AF_INET6)):
+        for line in Path(f"/proc/net/{table}").read_text().splitlines()[1:]:
+            fields = line.split()
+            local, state, inode = fields[1], fields[3], fields[9]
+            if state == "0A" and inode in inodes:  # 0A: TCP_LISTEN
+                address, port = local.split(":")
+                raw = bytes.fromhex(address)  # each 32-bit word in the kernel's (little-endian) order
+                host = socket.inet_ntop(family, b"".join(raw[i:i + 4][::-1] for i in range(0, len(raw), 4)))
+                found.append((host, int(port, 16)))
+    return found

@@ -91,7 +91,8 @@ def _free_to_serve(host: str, port: int) -> int:
 @options.scenario
 @options.run_id
 @click.option("--listen", multiple=True, metavar="ENDPOINT",
-              help="Router endpoint, e.g. tcp/10.0.0.1:7447 (default: a free port on 127.0.0.1).")
+              help="Router endpoint for roles on other hosts, e.g. tcp/10.0.0.1:7447 (with --remote, default: "
+                   "a free port on 127.0.0.1). Without --listen and --remote the run opens no TCP port.")
 @click.option("--remote", multiple=True, type=options.role_name,
               help="A role started on another host with `ncs role … --connect`; not spawned here.")
 @click.option("--stall-timeout", default=5.0, show_default=True, metavar="S",
@@ -156,6 +157,8 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
     click.echo(json.dumps(result.summary, indent=2) if as_json else format_up(result.summary))
     if result.summary["transport"].get("recording"):
         click.echo(f"recorded to {result.summary['transport']['recording']}", err=True)
+    for warning in result.warnings:  # after the result, never instead of it: the exit code is the run's
+        click.echo(warning, err=True)
     finish(broken_guarantees(result.summary), allow_violations)
 
 

@@ -1,6 +1,7 @@
 """`ncs up`: an embedded Zenoh router, every role its own process, one summary.
 
-The launcher opens a router session on a free loopback port (no zenohd), starts each node with
+The launcher opens a router session (no zenohd) on a Unix socket in a 0700 folder of its own, and
+on TCP only for roles on other hosts (`--listen`, `--remote`); it starts each node with
 `subprocess` (never fork after a session is open), waits until every node says "ready", sends
 "go", then watches: heartbeats for progress and stalls, liveliness tokens and exit codes for
 deaths. It ends the run on the recorder's summary, a dead node, a stall or Ctrl-C, and in every
@@ -24,7 +25,7 @@ from typing import IO, Any
 
 from ncs.errors import RunError
 from ncs.roles.dataflow import INPUTS, ORDER
-from ncs.runtime.node import HEARTBEAT, LAUNCHER_PID_ENV
+from ncs.runtime.node import HEARTBEAT, LAUNCHER_PID_ENV, WARNING
 from ncs.runtime.roster import ROLES, scenario_hash
 from ncs.runtime.timing import JOIN_TIMEOUT, Go
 from ncs.scenario import Scenario
@@ -38,6 +39,7 @@ SILENT = 3 * HEARTBEAT + 0.5  # s without a status before a node is called hung:
 # s a node whose liveliness token went may still be heard from: liveliness carries no seal, so an
 # intruder can make a token seem to go; a node that still sends sealed heartbeats has not left
 LEFT = SILENT
+ROUTER = "router"  # the name of the router's Unix socket in the run's folder
 
 
 class LaunchError(RunError):
@@ -49,7 +51,7 @@ class LaunchOptions:
     scenario_file: str
     overrides: tuple[str, ...] = ()
     run_id: str | None = None
-    listen: tuple[str, ...] = ()  # the router's endpoints; a free loopback port if empty
+    listen: tuple[str, ...] = ()  # the router's endpoints for other hosts; with --remote, a free loopback port if empty
     remote: tuple[str, ...] = ()  # roles started elsewhere (`ncs role … --connect`), not spawned here
     stall_timeout: float = 5.0  # s without any completed tick before the run is called stalled
     join_timeout: float = JOIN_TIMEOUT  # s for every node to be ready
@@ -78,19 +80,27 @@ class _Peer:
     alive: bool = False
     left: float = 0.0  # monotonic time its liveliness token went, until a status proves it still here
 
+    def _stderr_lines(self) -> list[str]:
+        assert self.stderr is not None
+        self.stderr.flush()
+        self.stderr.seek(0)
+        return self.stderr.read().decode(errors="replace").strip().splitlines()
+
+    def warnings(self) -> list[str]:
+        """The warnings a node that ran here wrote to its stderr (`ncs.runtime.node.WARNING`)."""
+        return [] if self.stderr is None else [line for line in self._stderr_lines() if WARNING in line]
+
     def stderr_tail(self, lines: int = 12) -> str:
         if self.stderr is None:
             return "(started on another host: see its own terminal)"
-        self.stderr.flush()
-        self.stderr.seek(0)
-        text = self.stderr.read().decode(errors="replace").strip().splitlines()
-        return "\n".join("    " + line for line in text[-lines:]) or "    (nothing on stderr)"
+        return "\n".join("    " + line for line in self._stderr_lines()[-lines:]) or "    (nothing on stderr)"
 
 
 @dataclass
 class LaunchResult:
     summary: dict[str, Any]
     run_id: str
+    warnings: list[str] = field(default_factory=list)  # what went wrong after the run's result was in
 
 
 class Launcher:
@@ -98,7 +108,6 @@ class Launcher:
         self.scenario = scenario
         self.options = options
         self.run_id = zt.check_run_id(options.run_id or f"{_chunk(scenario.name)}-{secrets.token_hex(4)}")
-        self.endpoints = list(options.listen) or [f"tcp/127.0.0.1:{zt.free_port()}"]
         unknown = set(options.remote) - set(ROLES)
         if unknown:
             raise LaunchError(f"--remote {', '.join(sorted(unknown))}: not a role; the roles are {', '.join(ROLES)}")
@@ -106,14 +115,19 @@ class Launcher:
         self.secret = options.secret or zt.new_secret()
         self.drops = zt.Drops()
         remove_stale_folders()
-        # local links are Unix sockets: the kernel's path per message is much shorter than
-        # TCP's over loopback (pendulum, 5 runs each: 3,305 -> 3,506 ticks/s)
-        self._sockets = zt.private_folder()
-        self.mesh = {role: f"unixsock-stream/{self._sockets.name}/{role}.sock"
-                     for role in ROLES if role not in options.remote}
+        # local links are Unix sockets in a 0700 folder: no other user can even connect to them,
+        # and the kernel's path per message is much shorter than TCP's over loopback (pendulum,
+        # 5 runs each: 3,305 -> 3,506 ticks/s). TCP only where a role elsewhere must reach the router.
+        self._sockets = zt.socket_folder([*ROLES, ROUTER])
+        self.router_socket = zt.socket_endpoint(self._sockets.name, ROUTER)
+        self.public = list(options.listen) or ([f"tcp/127.0.0.1:{zt.free_port()}"] if options.remote else [])
+        self.endpoints = [*self.public, self.router_socket]
+        self.mesh = {role: zt.socket_endpoint(self._sockets.name, role) for role in ROLES if role not in options.remote}
 
     def run(self) -> LaunchResult:
         what = f"ncs up: cannot open the run's router on {', '.join(self.endpoints)}"
+        if not all(map(zt.is_unix_socket, self.public)):
+            zt.open_files_for_accept()
         try:
             auth = zt.Auth(self.secret, self.run_id, zt.LAUNCHER)
             with zt.run_session(zt.config("router", self.endpoints, []), what, auth) as link:
@@ -143,6 +157,9 @@ class Launcher:
                 self._check_exits(self._reap(self.options.join_timeout))
         finally:
             self._sockets.cleanup()
+        warnings = [line for p in self.peers.values() for line in p.warnings()]
+        if link.close_error is not None:
+            warnings.append(f"ncs up: warning: the router's session did not close cleanly ({link.close_error})")
         summary["transport"] = {
             "run_id": self.run_id, "router": self.endpoints, "wall_s": elapsed,
             "ticks_per_s": self.scenario.ticks / elapsed if elapsed > 0 else None,
@@ -153,7 +170,7 @@ class Launcher:
                              zt.LAUNCHER: self.drops.by_key},
             "recording": self.peers["recorder"].status.get("recording") if "recorder" in self.peers else None,
         }
-        return LaunchResult(summary, self.run_id)
+        return LaunchResult(summary, self.run_id, warnings)
 
     # ---- setting up -----------------------------------------------------------------------------
 
@@ -201,7 +218,7 @@ class Launcher:
         peer.stderr = tempfile.TemporaryFile()
         # same process group as the launcher (a test or a shell can end the whole run at once);
         # --managed makes the node ignore Ctrl-C, which the launcher handles for everyone
-        command = self.node_command(role, self.endpoints[0]) + self.mesh_args(role) + ["--managed"]
+        command = self.node_command(role, self.router_socket) + self.mesh_args(role) + ["--managed"]
         # the secret through the environment: /proc/<pid>/environ is readable by its owner only,
         # a command line by everyone
         env = dict(os.environ, **{zt.SECRET_ENV: self.secret.hex(), LAUNCHER_PID_ENV: str(os.getpid())})
@@ -214,7 +231,7 @@ class Launcher:
             return
         for role in self.options.remote:
             command = " ".join(self.node_command(role, "tcp/<THIS-HOST>:<PORT>")[4:])  # after "python -P -m ncs"
-            self.options.on_remote(role, f"ncs {command} {self.options.secret_hint}".strip(), self.endpoints)
+            self.options.on_remote(role, f"ncs {command} {self.options.secret_hint}".strip(), self.public)
 
     # ---- watching -------------------------------------------------------------------------------
 
@@ -392,7 +409,7 @@ class Launcher:
 def remove_stale_folders() -> None:
     """Remove the temporary folders of earlier launchers of this user that are dead (a `kill -9`
     leaves its folder behind): ncs-<pid>-*, owned by this user, whose pid no longer runs."""
-    for folder in Path(tempfile.gettempdir()).glob(f"{zt.TEMP_PREFIX}*-*"):
+    for folder in (f for base in zt.temp_bases() for f in Path(base).glob(f"{zt.TEMP_PREFIX}*-*")):
         pid = folder.name[len(zt.TEMP_PREFIX):].split("-", 1)[0]
         try:
             if not pid.isdigit() or folder.stat().st_uid != os.getuid() or not folder.is_dir():

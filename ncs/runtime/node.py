@@ -47,6 +47,7 @@ MISSING = object()  # an input of a tick neither received nor promised yet
 # parent (a launcher ended by SIGKILL stops no one), instead of retrying a dead router for seconds
 LAUNCHER_PID_ENV = "NCS_LAUNCHER_PID"
 PR_SET_PDEATHSIG = 1  # prctl(2)
+WARNING = ": warning: "  # in a line of a node's stderr: `ncs up` repeats it after the summary
 
 
 @dataclass(frozen=True)
@@ -142,6 +143,8 @@ class Node:
                 except Exception:  # noqa: BLE001, S110 - the session may be what failed; the exit code and stderr still tell
                     pass
                 raise
+        if link.close_error is not None:  # the node did its part; a close that failed changes nothing of it
+            print(f"role {self.name}{WARNING}its session did not close cleanly ({link.close_error})", file=sys.stderr)
 
     def _make_loop(self, link: zt.RunSession) -> Loop:
         if self.name == recorder.NAME:

@@ -163,6 +163,7 @@ def config(mode: str, listen: list[str], connect: list[str]) -> zenoh.Config:
     # one message per tick per edge: send each at once instead of batching (needs QoS off, both ends)
     conf.insert_json5("transport/unicast/lowlatency", "true")
     conf.insert_json5("transport/unicast/qos/enabled", "false")
+    guard_accept(conf)
     if mode == "peer":
         # a peer's links are its dataflow neighbours and the router, all started together: keep
         # trying each for the join time, then fail the open rather than run with a link missing
@@ -172,6 +173,45 @@ def config(mode: str, listen: list[str], connect: list[str]) -> zenoh.Config:
         conf.insert_json5("connect/retry", json.dumps({"period_init_ms": 20, "period_max_ms": 200,
                                                        "period_increase_factor": 2}))
     return conf
+
+
+# What a listener grants a connection that has not finished Zenoh's handshake (with the login),
+# so that a neighbour holding connections to a TCP port cannot keep the run's own roles out.
+# Zenoh closes at once any connection beyond `accept_pending` of them in handshake (default 100:
+# 100 idle connections from any local user kept every role out), and drops each after
+# `accept_timeout` (default 10 s); established sessions are few (the run's five roles), and no
+# message of a run comes near `max_message_size` (default 1 GiB, which a peer could make a
+# listener allocate).
+ACCEPT_PENDING = 4096  # connections in handshake at once, per session (each holds a descriptor: see open_files_for)
+# a handshake takes milliseconds, seconds on a loaded host; and a session's close waits for those
+# under way, giving up after 10 s ("close operation timed out!"): keep this well below that
+ACCEPT_TIMEOUT_MS = 5000
+MAX_SESSIONS = 64  # Zenoh sessions one listener keeps at once: a run's roles, and room to restart
+MAX_MESSAGE_SIZE = 64 << 20  # bytes; the largest of a run, a log batch, is well under a megabyte
+
+
+def guard_accept(conf: zenoh.Config) -> None:
+    """The accept limits of `ACCEPT_PENDING` & co. on `conf`, whatever it listens on."""
+    conf.insert_json5("transport/unicast/accept_pending", json.dumps(ACCEPT_PENDING))
+    conf.insert_json5("transport/unicast/accept_timeout", json.dumps(ACCEPT_TIMEOUT_MS))
+    conf.insert_json5("transport/unicast/max_sessions", json.dumps(MAX_SESSIONS))
+    conf.insert_json5("transport/link/rx/max_message_size", json.dumps(MAX_MESSAGE_SIZE))
+
+
+def open_files_for_accept() -> None:
+    """Let this process hold `ACCEPT_PENDING` connections in handshake: raise its soft limit of
+    open files toward the hard one (1,024 is a common soft limit). Where the hard limit is lower,
+    a flood beyond it makes the listener refuse connections until some close."""
+    import resource
+
+    soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
+    wanted = ACCEPT_PENDING + 1024  # and the run's own files, sockets and Zenoh's
+    if soft != resource.RLIM_INFINITY and soft < wanted:
+        resource.setrlimit(resource.RLIMIT_NOFILE, (wanted if hard == resource.RLIM_INFINITY else min(wanted, hard), hard))
+
+
+def is_unix_socket(endpoint: str) -> bool:
+    return endpoint.startswith("unixsock-stream/")
 
 
 def open_session(conf: zenoh.Config, what: str, login: str | None = None) -> zenoh.Session:
@@ -192,13 +232,51 @@ def open_session(conf: zenoh.Config, what: str, login: str | None = None) -> zen
             conf.insert_json5("transport/auth/usrpwd/dictionary_file", json.dumps(str(logins)))
             return zenoh.open(conf)
     except zenoh.ZError as exc:
-        raise TransportError(f"{what}: {exc}") from None
+        raise TransportError(f"{what}: {reason(exc)}") from None
 
 
-def private_folder() -> tempfile.TemporaryDirectory[str]:
-    """A temporary folder only this user can enter (0700), named ncs-<pid>-…: if the process dies
-    without removing it, the next `ncs up` of this user does (runtime/launcher.py)."""
-    return tempfile.TemporaryDirectory(prefix=f"{TEMP_PREFIX}{os.getpid()}-")
+_SOURCE = re.compile(r" at \S+\.rs:\d+\.?$")
+
+
+def reason(exc: Exception) -> str:
+    """A Zenoh error's message without the place in Zenoh's source it ends with."""
+    return _SOURCE.sub("", str(exc))
+
+
+def private_folder(base: str | None = None) -> tempfile.TemporaryDirectory[str]:
+    """A temporary folder only this user can enter (0700), named ncs-<pid>-…, in `base` (default:
+    the temporary directory): if the process dies without removing it, the next `ncs up` of this
+    user does (runtime/launcher.py)."""
+    return tempfile.TemporaryDirectory(prefix=f"{TEMP_PREFIX}{os.getpid()}-", dir=base)
+
+
+SUN_PATH = 108  # bytes of a Unix socket's address on Linux (sun_path), its closing NUL included
+
+
+def temp_bases() -> list[str]:
+    """Where a process of ncs makes its private folders: the temporary directory ($TMPDIR), else
+    $XDG_RUNTIME_DIR or /tmp when a socket's path would be too long there."""
+    bases = [tempfile.gettempdir(), os.environ.get("XDG_RUNTIME_DIR") or "", "/tmp"]
+    return [b for i, b in enumerate(bases) if b and b not in bases[:i] and os.path.isdir(b)]
+
+
+def socket_folder(names: list[str]) -> tempfile.TemporaryDirectory[str]:
+    """A private folder for Unix sockets `<folder>/<name>.sock`, each path short enough for sun_path."""
+    longest = max(names, key=len)
+    tried = []
+    for base in temp_bases():
+        # the folder's name: ncs-<pid>- and tempfile's 8 random characters
+        path = os.path.join(base, f"{TEMP_PREFIX}{os.getpid()}-{'x' * 8}", f"{longest}.sock")
+        if len(os.fsencode(path)) < SUN_PATH:
+            return private_folder(base)
+        tried.append(base)
+    raise TransportError(f"no folder for the run's Unix sockets: a socket's path must be under {SUN_PATH} bytes, "
+                         f"and in {' or '.join(tried)} it would not be; set TMPDIR to a short folder (e.g. /tmp)")
+
+
+def socket_endpoint(folder: str, name: str) -> str:
+    """The Zenoh endpoint of the Unix socket `name` in `folder` (see `socket_folder`)."""
+    return f"unixsock-stream/{folder}/{name}.sock"
 
 
 Entity = TypeVar("Entity")
@@ -215,6 +293,7 @@ class RunSession:
         self._auth = auth
         self._declared: list[Any] = []
         self._wakers: list[SealedPublisher] = []
+        self.close_error: str | None = None  # why the session did not close cleanly, once closed
 
     @property
     def auth(self) -> Auth:
@@ -251,7 +330,12 @@ class RunSession:
             pub.put(codec.encode_stop(tag))
 
     def close(self) -> None:
-        """Undeclare everything, newest first, then close; the session closes even if an undeclare fails."""
+        """Undeclare everything, newest first, then close; the session closes even if an undeclare fails.
+
+        A close that fails is kept in `close_error`, never raised: Zenoh gives up on it after its
+        own timeout (10 s; "close operation timed out!", seen with a neighbour's connections to a
+        TCP listener held open), and by then what the session carried has arrived or never will,
+        so the run's outcome is the one its messages said, not the close's."""
         import zenoh
 
         try:
@@ -261,7 +345,10 @@ class RunSession:
                 except zenoh.ZError:  # the session itself failed: closing it is all that is left to do
                     pass
         finally:
-            self.session.close()
+            try:
+                self.session.close()
+            except zenoh.ZError as exc:
+                self.close_error = reason(exc)
 
 
 @contextmanager
