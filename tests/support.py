@@ -167,6 +167,17 @@ class Lines:
 LONG_RUN = ("--set", "duration=120")  # long enough that a fault or a signal comes mid-run
 
 
+def json_summary(proc: subprocess.Popen[str], err: Lines, run_id: str, timeout: float = 120) -> dict[str, Any]:
+    """What `ncs up … --json` (`proc`, started with pipes) printed, once it exited 0 and left no
+    process of its run behind; fails with its stderr otherwise."""
+    assert proc.stdout is not None
+    out = proc.stdout.read()
+    proc.wait(timeout=timeout)
+    assert proc.returncode == 0, err.text()
+    assert wait_for(lambda: not leftovers(run_id), 2.0), leftovers(run_id)
+    return dict(json.loads(out))
+
+
 def wait_started(err: Lines, proc: subprocess.Popen[str], timeout: float = 60) -> None:
     """Until the launcher says the run started; fails, with its stderr, if it ended first."""
     assert wait_for(lambda: err.has("started") or proc.poll() is not None, timeout), err.text()

@@ -17,7 +17,20 @@ from typing import Any
 
 import pytest
 
-from support import PENDULUM, ROOT, Lines, leftovers, new_run_id, secret_and_login, sim, started, up_args, wait_for, wait_started
+from support import (
+    PENDULUM,
+    ROOT,
+    Lines,
+    json_summary,
+    leftovers,
+    new_run_id,
+    secret_and_login,
+    sim,
+    started,
+    up_args,
+    wait_for,
+    wait_started,
+)
 
 # 80,000 ticks: seconds of run even at 15,000 ticks/s, beyond the intruder's start and attacks
 DURATION = "duration=400"
@@ -43,12 +56,7 @@ def _up_beside(intruder_args: tuple[str, ...], *up_extra: str,
         intruder = _intruder(*intruder_args, env=env)
         assert intruder.returncode == 0, intruder.stderr
         assert proc.poll() is None, "the run ended before the intruder was done: make it longer"
-        assert proc.stdout is not None
-        out = proc.stdout.read()
-        proc.wait(timeout=90)
-        assert proc.returncode == 0, err.text()
-    assert wait_for(lambda: not leftovers(run_id), 2.0), leftovers(run_id)
-    summary = json.loads(out)
+        summary = json_summary(proc, err, run_id, timeout=90)
     assert summary["digest"] == _digest_of_sim()
     assert summary.get("verdict") != "forged"
     return summary, json.loads(intruder.stdout)

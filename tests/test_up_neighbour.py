@@ -24,6 +24,7 @@ from support import (
     PENDULUM,
     ROOT,
     Lines,
+    json_summary,
     leftovers,
     listening_tcp,
     ncs_command,
@@ -76,12 +77,7 @@ def test_a_local_run_opens_no_tcp_port() -> None:
         pids = run_pids(proc, run_id)
         assert len(pids) == 6, f"the launcher and its five roles while the run goes on: {pids} (make it longer)"
         assert listening_tcp(pids) == []
-        assert proc.stdout is not None
-        out = proc.stdout.read()
-        proc.wait(timeout=120)
-        assert proc.returncode == 0, err.text()
-    assert wait_for(lambda: not leftovers(run_id), 2.0), leftovers(run_id)
-    summary = json.loads(out)
+        summary = json_summary(proc, err, run_id)
     assert summary["digest"] == sim("pendulum.toml", LONG_RUN[1])["digest"]
     (router,) = summary["transport"]["router"]
     assert router.startswith("unixsock-stream/")
@@ -129,14 +125,14 @@ def test_a_flood_on_every_tcp_port_keeps_no_remote_role_out(tmp_path: Path) -> N
             remote = ncs_command("role", "controller", PENDULUM, "--connect", f"tcp/{host}:{port}",
                                  "--run-id", run_id, "--secret-file", secret, *sets)
             with started(remote) as controller:
-                assert up.stdout is not None and controller.stderr is not None
+                controller_err = Lines(controller.stderr)
+                assert up.stdout is not None
                 out = up.stdout.read()
                 up.wait(timeout=120)
                 controller.wait(timeout=60)
-                controller_err = controller.stderr.read()
             assert neighbour.poll() is None  # it held its connections to the end
         assert up.returncode == 0, err.text()
-        assert controller.returncode == 0, controller_err
+        assert controller.returncode == 0, controller_err.text()
     assert wait_for(lambda: not leftovers(run_id), 2.0), leftovers(run_id)
     assert json.loads(out)["digest"] == sim("pendulum.toml", DURATION)["digest"]
-    assert "Traceback" not in err.text() + controller_err
+    assert "Traceback" not in err.text() + controller_err.text()
