@@ -18,6 +18,7 @@ from pathlib import Path
 import pytest
 
 from ncs.transport import zenoh as zt
+from ncs.transport.zenoh import free_port
 
 from support import (
     LONG_RUN,
@@ -136,3 +137,20 @@ def test_a_flood_on_every_tcp_port_keeps_no_remote_role_out(tmp_path: Path) -> N
     assert wait_for(lambda: not leftovers(run_id), 2.0), leftovers(run_id)
     assert json.loads(out)["digest"] == sim("pendulum.toml", DURATION)["digest"]
     assert "Traceback" not in err.text() + controller_err.text()
+
+
+@pytest.mark.timeout(240)
+def test_connections_held_from_mid_run_on_leave_the_result_whole() -> None:
+    # the router's TCP port (--listen) held from mid-run to the end: the run's close then waits
+    # for those handshakes, which once outlasted Zenoh's close timeout and lost the summary
+    run_id = new_run_id("midflood")
+    with started(up_args(run_id, "--json", "--listen", f"tcp/127.0.0.1:{free_port()}", *LONG_RUN)) as up:
+        err = Lines(up.stderr)
+        wait_started(err, up)
+        ports = listening_tcp(run_pids(up, run_id))
+        assert len(ports) == 1, ports  # the router's --listen
+        with flood(ports, 50, 50):
+            assert up.poll() is None, "the run ended before the neighbour held its connections: make it longer"
+            summary = json_summary(up, err, run_id)
+    assert summary["digest"] == sim("pendulum.toml", LONG_RUN[1])["digest"]
+    assert "Traceback" not in err.text()
