@@ -2,8 +2,9 @@
 
 Every session of a run (the launcher's router, each role's client) is built by `config`, so all
 ends agree on the transport flags (a low-latency link needs them on both sides). Multicast
-scouting is off and every endpoint is explicit (loopback unless told otherwise): a run never
-talks to an address nobody gave it, and a router opens in milliseconds instead of ~0.5 s.
+scouting is off and every endpoint is explicit (Unix sockets in a private folder unless told
+otherwise, see `socket_folder`): a run never talks to an address nobody gave it, and a router
+opens in milliseconds instead of ~0.5 s. Every listener has the accept limits of `guard_accept`.
 
 Key space of a run: `ncs/<run_id>/<role>/<topic>` with topics
   frame   windows of the role's frames (read by the roles downstream of it; see codec)
