@@ -22,6 +22,7 @@ from pydantic_core import ErrorDetails
 
 from ncs import shipped
 from ncs.errors import ScenarioError
+from ncs.files import open_regular
 
 
 def _finite(above: float, rule: str, *, or_equal: bool = False) -> AfterValidator:
@@ -499,7 +500,7 @@ def read_file(path: str | Path) -> tuple[dict[str, Any], str]:
     ScenarioError naming the scenario as it was given."""
     file = locate(path)
     try:
-        with file.open("rb") as handle:
+        with open_regular(file) as handle:  # a FIFO would block here forever
             raw = handle.read(MAX_FILE_BYTES + 1)
         text = raw.decode()
     except OSError as exc:

@@ -117,6 +117,7 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
 
     from ncs import scenario
     from ncs.plants.model import linear_model_elsewhere, model_overrides
+    from ncs.record.mcap import check_target
     from ncs.record.report import broken_guarantees
     from ncs.runtime.launcher import LaunchOptions, launch
     from ncs.scheme import design
@@ -144,6 +145,7 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
                 launch_options = dataclasses.replace(launch_options, overrides=(*overrides, *given))
                 sc, _ = scenario.load(scenario_file, list(launch_options.overrides))
             design.build(sc)  # the rules that need the modes, checked before any process starts
+            check_target(sc)
             if live is not None:
                 click.echo(f"serving the run live on ws://{live[0]}:{live[1]} once it starts "
                            "(Foxglove: Open connection)", err=True)

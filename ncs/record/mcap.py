@@ -46,6 +46,8 @@ from typing import IO, Any, Protocol, cast
 import orjson
 
 from ncs import __version__
+from ncs.errors import ScenarioError
+from ncs.files import open_regular, refuse_irregular
 from ncs.numeric import linmap
 from ncs.roles.frames import ChannelFrame, ControllerFrame, Delivery, Packet, PlantFrame, SensorFrame
 from ncs.scenario import Scenario
@@ -234,6 +236,18 @@ def resolve_path(template: str, name: str, seed: int) -> Path:
     return Path(text)
 
 
+def check_target(scenario: Scenario) -> None:
+    """The scenario's recording path, refused now if it names a folder, FIFO, device or socket
+    (`ncs up`: its recorder opens the file only once the run has started)."""
+    template = scenario.record.mcap
+    if template is None:
+        return
+    try:
+        refuse_irregular(resolve_path(template, scenario.name, scenario.seed))
+    except (ValueError, OSError) as exc:
+        raise ScenarioError(f"record: cannot record to {template!r}: {exc}") from None
+
+
 Log = Callable[[bytes, int], None]  # (message, log time in ns): writes one message on a channel
 
 
@@ -362,7 +376,7 @@ class Recorder:
         # s of every mode in one call; a complex mode's row has complex entries, which compile as such
         self._rows = linmap.compile_matvec(cast(linmap.Matrix, [cm.row for cm in self._modes]))
         self._complex = [cm.is_complex for cm in self._modes]
-        file: IO[bytes] | None = None if self.path is None else open(self.path, "wb")
+        file: IO[bytes] | None = None if self.path is None else open_regular(self.path, write=True)
         self._closed = False
         self.ticks = 0
         try:
@@ -585,7 +599,7 @@ class _Reader:
         from mcap.stream_reader import StreamReader
 
         try:
-            self._file: IO[bytes] = open(path, "rb")
+            self._file: IO[bytes] = open_regular(path)
             size = path.stat().st_size
         except OSError as exc:
             raise RecordingError(f"{path}: cannot open the recording ({exc.strerror})") from None
