@@ -1,4 +1,4 @@
-"""A real `ncs sim --record` process stopped mid-run by SIGTERM, SIGINT or SIGKILL; `ncs analyze` reads each file."""
+"""A real `ncs sim --record` process stopped mid-run by SIGTERM, SIGINT, SIGHUP or SIGKILL; `ncs analyze` reads each file."""
 
 from __future__ import annotations
 
@@ -38,7 +38,7 @@ def _whole_ticks(path: Path, copy: Path) -> int:
     return rec.ticks
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGHUP])
 def test_a_terminated_run_finishes_its_file(tmp_path, sig):
     path = tmp_path / "run.mcap"
     proc = _start_long_recording(path)

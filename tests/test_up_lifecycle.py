@@ -4,6 +4,7 @@ folder behind. Bounds are the waits' own timeouts, never a clock assertion."""
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import tempfile
@@ -60,6 +61,29 @@ def test_the_roles_of_a_killed_launcher_end_and_the_next_run_removes_its_folder(
         dead = proc.pid
     ncs(*up_args(new_run_id("after"), "--set", "duration=1")[3:], timeout=120)
     assert not _folders(dead)
+
+
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
+def test_sigterm_and_sighup_end_a_run_as_ctrl_c_does(sig: signal.Signals, tmp_path: Path) -> None:
+    """What `timeout`, systemd and CI cancellations send (and a closed terminal): every role
+    stopped, the recording finished and marked incomplete, the folder removed, exit 128 + sig."""
+    run_id, path = new_run_id(f"sig{sig.value}"), tmp_path / "run.mcap"
+    with started(up_args(run_id, *LONG_RUN, "--record", str(path))) as proc:
+        err = Lines(proc.stderr)
+        wait_started(err, proc)
+        assert wait_for(lambda: (path.exists() and path.stat().st_size > 0) or proc.poll() is not None, 30), err.text()
+        assert _folders(proc.pid), err.text()
+        proc.send_signal(sig)  # the launcher alone
+        proc.wait(timeout=60)
+        assert wait_for(lambda: not leftovers(run_id), 5.0), leftovers(run_id)
+        text = err.text()
+        assert proc.returncode == 128 + sig.value, text
+        assert f"interrupted by {sig.name}: every role stopped" in text and "Traceback" not in text, text
+        assert not _folders(proc.pid), text
+    f = json.loads(ncs("analyze", path, "--json").stdout)["file"]
+    assert f["cut"] is False and str(f["end"]["complete"]).lower() == "false", f
+    assert 0 < f["ticks"] < 120 / 0.005, f
 
 
 @pytest.mark.timeout(120)

@@ -1,7 +1,8 @@
 """How every `ncs` command ends: one line for a person, and an exit code.
 
 0 the run completed and every guarantee held; 1 the run failed; 2 a user's mistake; 3 the run
-completed but broke a guarantee or its plant diverged (0 with --allow-violations); 130 Ctrl-C.
+completed but broke a guarantee or its plant diverged (0 with --allow-violations); 130 Ctrl-C,
+and 128 + the signal's number for the other signals that stop a run as Ctrl-C does (ncs.cli.signals).
 """
 
 from __future__ import annotations

@@ -91,7 +91,8 @@ def main() -> None:
     a file of that name, when there is one, wins.
 
     Exit codes: 0 done and every guarantee held, 1 the run failed, 2 a usage or scenario error,
-    3 done but a guarantee broke or the plant diverged (0 with --allow-violations), 130 Ctrl-C.
+    3 done but a guarantee broke or the plant diverged (0 with --allow-violations), 130 Ctrl-C;
+    `ncs up` and a recording `ncs sim` stop as on Ctrl-C on SIGTERM (exit 143) and SIGHUP (129).
     """
 
 

@@ -9,8 +9,8 @@ from typing import Any
 
 import click
 
-from ncs.cli import options
-from ncs.cli.errors import INTERRUPTED, fail, finish, reported
+from ncs.cli import options, signals
+from ncs.cli.errors import fail, finish, reported
 from ncs.runtime.timing import JOIN_TIMEOUT
 
 
@@ -136,7 +136,7 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
     launch_options = LaunchOptions(scenario_file, overrides, run_id, listen, remote, stall_timeout, join_timeout,
                                    _progress(), _started, _waiting_for, secret, hint, live, pace)
     try:
-        with reported(scenario_file):
+        with signals.raising(), reported(scenario_file):
             sc, _ = scenario.load(scenario_file, list(overrides))
             # an FMU plant is checked and linearized by a child process: the launcher never loads
             # it, and every role gets the same A and B (ncs.plants.model)
@@ -150,8 +150,8 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
                 click.echo(f"serving the run live on ws://{live[0]}:{live[1]} once it starts "
                            "(Foxglove: Open connection)", err=True)
             result = launch(sc, launch_options)
-    except KeyboardInterrupt:
-        fail("interrupted: every role stopped", INTERRUPTED)
+    except signals.Stopped as exc:
+        fail(f"interrupted by {exc.signal}: every role stopped", exc.code)
     finally:
         if launch_options.progress is not None:
             sys.stderr.write("\r\033[K")

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import signal
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -15,47 +14,11 @@ import click
 
 from ncs.cli import options
 from ncs.cli.errors import FAILED, INTERRUPTED, fail, finish
+from ncs.cli.signals import StopOnSignals, Stopped
 from ncs.errors import ScenarioError
 
 if TYPE_CHECKING:
     from ncs.scheme.design import Design
-
-
-class Stopped(KeyboardInterrupt):
-    """SIGTERM or SIGINT arrived: unwinds like Ctrl-C, so every `finally` runs and files are finished."""
-
-    def __init__(self, signum: int) -> None:
-        self.signal = signal.Signals(signum).name
-        self.signum = signum
-        super().__init__(self.signal)
-
-
-class StopOnSignals:
-    """SIGTERM and SIGINT end a run at the next tick boundary, never in the middle of writing a
-    tick or a chunk: the handler only notes the signal and `check`, an observer that runs after
-    the recorder, raises `Stopped`. A second signal raises at once, for a run that no longer ticks.
-    (Python's default SIGTERM ends the process without unwinding, leaving the file unfinished.)"""
-
-    def __init__(self) -> None:
-        self.signum: int | None = None
-
-    def _note(self, signum: int, frame: object) -> None:
-        if self.signum is not None:
-            raise Stopped(signum)
-        self.signum = signum
-
-    def check(self, tick: int, frames: dict[str, object]) -> None:
-        if self.signum is not None:
-            raise Stopped(self.signum)
-
-    @contextmanager
-    def installed(self) -> Iterator[StopOnSignals]:
-        previous = {s: signal.signal(s, self._note) for s in (signal.SIGTERM, signal.SIGINT)}
-        try:
-            yield self
-        finally:
-            for s, handler in previous.items():
-                signal.signal(s, handler)
 
 
 @contextmanager
@@ -63,8 +26,8 @@ def recording(design: Design, text: str, template: str | None, live: tuple[str, 
               pace: float | None = None) -> Iterator[list[Any]]:
     """The observers `simulate` needs to record to `template` (none if it is None), to serve the
     run live on `live` = (host, port) and to hold it to `pace` times real time. The file is
-    finished whatever happens, with the reason the run ended in its end record; SIGTERM and
-    SIGINT stop the run, finish the file and exit with 128 + the signal number."""
+    finished whatever happens, with the reason the run ended in its end record; SIGINT, SIGTERM
+    and SIGHUP stop the run, finish the file and exit with 128 + the signal number."""
     pacing = []
     if pace is not None:
         from ncs.record.live import Pacer
@@ -98,7 +61,7 @@ def recording(design: Design, text: str, template: str | None, live: tuple[str, 
     except Stopped as exc:
         rec.close(f"stopped by {exc.signal} at tick {rec.ticks}")
         click.echo(f"{exc.signal}: stopped at tick {rec.ticks}; recording finished: {path}", err=True)
-        sys.exit(128 + exc.signum)
+        sys.exit(exc.code)
     except BaseException as exc:
         rec.close(f"{type(exc).__name__} at tick {rec.ticks}: {exc}")
         raise
