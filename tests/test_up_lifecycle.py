@@ -6,8 +6,10 @@ from __future__ import annotations
 
 import json
 import os
+import random
 import signal
 import tempfile
+import time
 from pathlib import Path
 
 import pytest
@@ -45,8 +47,10 @@ def test_a_role_suspended_at_start_up_is_named_before_those_waiting_for_it() -> 
 
 
 @pytest.mark.timeout(120)
-@pytest.mark.parametrize("when", ["start-up", "mid-run"])
+@pytest.mark.parametrize("when", ["importing", "start-up", "mid-run"])
 def test_the_roles_of_a_killed_launcher_end_and_the_next_run_removes_its_folder(when: str) -> None:
+    """A launcher ended by SIGKILL at any moment: as its last role is spawned (every role still
+    starting its interpreter and importing), at a random moment of the start, or of the run."""
     run_id = new_run_id(f"orphan-{when}")
     with started(up_args(run_id, *LONG_RUN)) as proc:
         err = Lines(proc.stderr)
@@ -54,7 +58,9 @@ def test_the_roles_of_a_killed_launcher_end_and_the_next_run_removes_its_folder(
             wait_started(err, proc)
         else:
             assert wait_for(lambda: role_pid(run_id, "recorder") is not None, 30), err.text()
-        assert wait_for(lambda: _folders(proc.pid), 10), err.text()
+        if when != "importing":
+            time.sleep(random.uniform(0, 2))  # not to wait for anything: the moment of the kill, at random
+        assert _folders(proc.pid), err.text()
         proc.send_signal(signal.SIGKILL)  # the launcher only: its roles are in the same group
         proc.wait()  # reaped: its pid runs no more
         assert wait_for(lambda: not leftovers(run_id), ORPHANS_END), leftovers(run_id)

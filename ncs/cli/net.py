@@ -181,12 +181,9 @@ def role(name: str, scenario_file: str, overrides: tuple[str, ...], run_id: str 
          join_timeout: float, listen: tuple[str, ...], peers: tuple[str, ...], secret_file: str | None,
          managed: bool) -> None:
     """Run one role of a distributed run in this process (the others may be on other hosts)."""
-    from ncs.runtime.node import NodeOptions, die_with_launcher, run_node
-
-    if managed:
-        die_with_launcher()  # before the seconds of imports and design below
     from ncs import scenario
     from ncs.plants.model import design_for, linear_model_elsewhere
+    from ncs.runtime.node import NodeOptions, run_node
     from ncs.scheme import design as design_mod
 
     if run_id is None:

@@ -24,7 +24,7 @@ from typing import IO, Any
 
 from ncs.errors import RunError
 from ncs.roles.dataflow import INPUTS, ORDER
-from ncs.runtime.node import HEARTBEAT, LAUNCHER_PID_ENV
+from ncs.runtime.node import HEARTBEAT, LAUNCHER_PID_ENV, dies_with_launcher
 from ncs.runtime.roster import ROLES, scenario_hash
 from ncs.runtime.timing import JOIN_TIMEOUT, Go
 from ncs.scenario import Scenario
@@ -200,14 +200,15 @@ class Launcher:
         peer = self.peers[role]
         peer.stderr = tempfile.TemporaryFile()
         # same process group as the launcher (a test or a shell can end the whole run at once);
-        # --managed makes the node ignore Ctrl-C, which the launcher handles for everyone
+        # --managed makes the node ignore Ctrl-C, which the launcher handles for everyone. The node
+        # dies with the thread that spawns it (PR_SET_PDEATHSIG): this one, which runs the whole run
         command = self.node_command(role, self.endpoints[0]) + self.mesh_args(role) + ["--managed"]
         # the secret through the environment: /proc/<pid>/environ is readable by its owner only,
         # a command line by everyone
         env = dict(os.environ, **{zt.SECRET_ENV: self.secret.hex(), LAUNCHER_PID_ENV: str(os.getpid())})
         peer.process = subprocess.Popen(command, env=env,
                                         stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                        stderr=peer.stderr)
+                                        stderr=peer.stderr, preexec_fn=dies_with_launcher())
 
     def _tell_remote(self) -> None:
         if self.options.on_remote is None:

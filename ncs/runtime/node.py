@@ -60,18 +60,33 @@ class NodeOptions:
     secret: bytes = field(default=b"", repr=False)  # the run's secret (zt.Auth): never on a command line
 
 
-def die_with_launcher(sig: int = signal.SIGKILL) -> None:
-    """Until its guard thread runs, a managed node is killed by the kernel when its launcher
-    dies (Linux's PR_SET_PDEATHSIG; elsewhere nothing): importing and building the design take
-    seconds on a loaded host. The guard then sets 0 here and stops the node gracefully instead."""
+def dies_with_launcher() -> Callable[[], None] | None:
+    """What the launcher runs in each managed node's process between fork and exec (Linux; None
+    elsewhere): the kernel kills the node when the launcher's spawning thread ends (PR_SET_PDEATHSIG),
+    from before the interpreter starts, so a launcher killed while its nodes start and import (seconds
+    on a loaded host) takes them with it. The node's orphan guard, once it runs, sets this back to 0
+    and stops the node gracefully instead (a recording is then finished, not cut)."""
     if not sys.platform.startswith("linux"):
-        return
+        return None
     import ctypes
 
-    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, sig)
-    launcher = os.environ.get(LAUNCHER_PID_ENV)
-    if sig and launcher and os.getppid() != int(launcher):  # it died before the call
-        os._exit(INTERRUPTED)
+    prctl = ctypes.CDLL(None, use_errno=True).prctl  # looked up here: the child only calls it
+    launcher = os.getpid()
+
+    def in_child() -> None:
+        prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+        if os.getppid() != launcher:  # the launcher died between fork and the call
+            os._exit(INTERRUPTED)
+
+    return in_child
+
+
+def _keep_on_launcher_death() -> None:
+    """The orphan guard's side of `dies_with_launcher`: from now on the node ends itself."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, 0)
 
 
 class Loop(Protocol):
@@ -155,7 +170,7 @@ class Node:
         if not self.options.managed:
             yield
             return
-        die_with_launcher(0)  # from the main thread: the setting is per thread
+        _keep_on_launcher_death()
         ended = threading.Event()
         guard = threading.Thread(target=self._guard, args=(ended,), name="ncs-orphan-guard", daemon=True)
         guard.start()
