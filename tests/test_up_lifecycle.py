@@ -4,12 +4,15 @@ folder behind. Bounds are the waits' own timeouts, never a clock assertion."""
 
 from __future__ import annotations
 
+import ctypes
 import json
 import os
 import random
 import signal
 import tempfile
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -18,7 +21,41 @@ from ncs.transport.zenoh import TEMP_PREFIX
 
 from support import LONG_RUN, Lines, leftovers, ncs, new_run_id, role_pid, started, up_args, wait_for, wait_started
 
+PR_SET_CHILD_SUBREAPER = 36  # prctl(2)
 ORPHANS_END = 10  # s for the roles of a killed launcher to notice and end (they check every heartbeat)
+
+
+class _reaped:
+    """A child of this process (an orphan it adopted as subreaper): whether it ended, and how
+    (the exit code, or minus the signal that killed it)."""
+
+    def __init__(self, pid: int) -> None:
+        self.pid = pid
+        self.status: int | None = None
+
+    def ended(self) -> bool:
+        if self.status is None:
+            try:
+                pid, status = os.waitpid(self.pid, os.WNOHANG)
+            except ChildProcessError:  # not adopted: it ended before the launcher did, reaped by it
+                self.status = 0
+                return True
+            if pid:
+                self.status = os.waitstatus_to_exitcode(status)
+        return self.status is not None
+
+
+@contextmanager
+def _subreaper() -> Iterator[None]:
+    """The roles a killed launcher leaves are adopted by this process, as by a desktop's `systemd
+    --user` (PR_SET_CHILD_SUBREAPER), rather than by the machine's init, which here may end
+    orphans by itself and so hide whether they end on their own."""
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.prctl(PR_SET_CHILD_SUBREAPER, 1)
+    try:
+        yield
+    finally:
+        libc.prctl(PR_SET_CHILD_SUBREAPER, 0)
 
 
 def _folders(pid: int) -> list[Path]:
@@ -49,21 +86,27 @@ def test_a_role_suspended_at_start_up_is_named_before_those_waiting_for_it() -> 
 @pytest.mark.timeout(120)
 @pytest.mark.parametrize("when", ["importing", "start-up", "mid-run"])
 def test_the_roles_of_a_killed_launcher_end_and_the_next_run_removes_its_folder(when: str) -> None:
-    """A launcher ended by SIGKILL at any moment: as its last role is spawned (every role still
-    starting its interpreter and importing), at a random moment of the start, or of the run."""
+    """A launcher ended by SIGKILL at any moment: as its first role is spawned (which is still
+    starting its interpreter), at a random moment of the start, or of the run."""
     run_id = new_run_id(f"orphan-{when}")
-    with started(up_args(run_id, *LONG_RUN)) as proc:
+    with _subreaper(), started(up_args(run_id, *LONG_RUN)) as proc:
         err = Lines(proc.stderr)
         if when == "mid-run":
             wait_started(err, proc)
         else:
-            assert wait_for(lambda: role_pid(run_id, "recorder") is not None, 30), err.text()
+            first = "plant" if when == "importing" else "recorder"
+            assert wait_for(lambda: role_pid(run_id, first) is not None, 30, step=0.001), err.text()
         if when != "importing":
             time.sleep(random.uniform(0, 2))  # not to wait for anything: the moment of the kill, at random
         assert _folders(proc.pid), err.text()
+        roles = [int(line.split(":")[0]) for line in leftovers(run_id) if " role " in line]
         proc.send_signal(signal.SIGKILL)  # the launcher only: its roles are in the same group
         proc.wait()  # reaped: its pid runs no more
-        assert wait_for(lambda: not leftovers(run_id), ORPHANS_END), leftovers(run_id)
+        ends = {pid: _reaped(pid) for pid in roles}
+        assert wait_for(lambda: all(e.ended() for e in ends.values()), ORPHANS_END), leftovers(run_id)
+        assert not leftovers(run_id)
+        if when == "importing":  # the kernel's doing: none of them lived to see the launcher gone
+            assert all(e.status == -signal.SIGKILL for e in ends.values()), {p: e.status for p, e in ends.items()}
         dead = proc.pid
     ncs(*up_args(new_run_id("after"), "--set", "duration=1")[3:], timeout=120)
     assert not _folders(dead)
