@@ -1,17 +1,19 @@
-"""A real `ncs sim --record` process stopped mid-run by SIGTERM, SIGINT, SIGHUP or SIGKILL; `ncs analyze` reads each file."""
+"""A real `ncs sim --record` process stopped mid-run by SIGTERM, SIGINT, SIGHUP or SIGKILL, and `ncs sim` and
+`ncs up` recording onto a disk that fills; `ncs analyze` reads each file."""
 
 from __future__ import annotations
 
 import json
 import signal
 import subprocess
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 
 from ncs.record import mcap as record
 
-from support import PENDULUM, ROOT, ncs, ncs_command, wait_for
+from support import PENDULUM, ROOT, ncs, ncs_command, new_run_id, wait_for
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -89,3 +91,31 @@ def test_a_killed_run_is_read_up_to_the_damage_and_called_cut(tmp_path):
     assert f["note"].startswith("file cut")
     assert f["ticks"] >= on_disk > first > 0, "the kill loses nothing the run had written through"
     assert "file cut" in ncs("analyze", path).stdout
+
+
+@pytest.fixture
+def small_disk(tmp_path: Path) -> Iterator[Path]:
+    """A 300 kB file system of its own (tmpfs), which a recording of a few seconds fills; unmounted after."""
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    done = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=300k,mode=0700", "tmpfs", str(disk)],
+                          capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        pytest.skip(f"cannot mount a small tmpfs here (needs root): {done.stderr.strip()}")
+    try:
+        yield disk
+    finally:
+        subprocess.run(["umount", str(disk)], check=True)
+
+
+@pytest.mark.parametrize("command", ["sim", "up"])
+def test_a_full_disk_is_one_line_naming_the_file_and_the_partial_file_reads(small_disk: Path, command: str) -> None:
+    path = small_disk / "run.mcap"
+    own_run = ("--run-id", new_run_id("full")) if command == "up" else ()
+    done = ncs(command, PENDULUM, "--set", "duration=60", "--record", path, *own_run, check=False, timeout=90)
+    assert done.returncode == 1, done.stderr
+    (line,) = [x for x in done.stderr.splitlines() if x.startswith("error:")]
+    assert f"{path}: cannot write the recording at tick " in line and "(No space left on device)" in line, done.stderr
+    assert "Traceback" not in done.stderr and "FoxgloveError" not in done.stderr, done.stderr
+    f = json.loads(ncs("analyze", path, "--json").stdout)["file"]
+    assert f["cut"] is True and f["ticks"] > 0, f

@@ -46,7 +46,7 @@ from typing import IO, Any, Protocol, cast
 import orjson
 
 from ncs import __version__
-from ncs.errors import ScenarioError
+from ncs.errors import RunError, ScenarioError
 from ncs.files import open_regular, refuse_irregular
 from ncs.numeric import linmap
 from ncs.roles.frames import ChannelFrame, ControllerFrame, Delivery, Packet, PlantFrame, SensorFrame
@@ -338,6 +338,42 @@ class FoxgloveSink:
                 self._file.close()
 
 
+class RecordingWriteError(RunError):
+    """The recording could not be written on (a full disk, say): the message names the file and
+    the system's reason; what was written before stays readable, as a cut file is."""
+
+
+class _NotingFile:
+    """The file a sink writes through, keeping the OSError a write raised: the native writer
+    reports only "I/O error", then "attempted another write after a write method failed"."""
+
+    def __init__(self, file: IO[bytes]) -> None:
+        self.file = file
+        self.error: OSError | None = None
+
+    def write(self, data: bytes) -> int:
+        return self._noted(self.file.write, data)
+
+    def flush(self) -> None:
+        self._noted(self.file.flush)
+
+    def seek(self, offset: int, whence: int = 0) -> int:
+        return self._noted(self.file.seek, offset, whence)
+
+    def tell(self) -> int:
+        return self.file.tell()
+
+    def close(self) -> None:
+        self._noted(self.file.close)
+
+    def _noted(self, call: Callable[..., Any], *args: Any) -> Any:
+        try:
+            return call(*args)
+        except OSError as exc:
+            self.error = self.error or exc
+            raise
+
+
 SINKS: dict[str, Callable[[IO[bytes] | None], Sink]] = {"foxglove": FoxgloveSink, "mcap": McapLibrarySink}
 
 
@@ -376,19 +412,19 @@ class Recorder:
         # s of every mode in one call; a complex mode's row has complex entries, which compile as such
         self._rows = linmap.compile_matvec(cast(linmap.Matrix, [cm.row for cm in self._modes]))
         self._complex = [cm.is_complex for cm in self._modes]
-        file: IO[bytes] | None = None if self.path is None else open_regular(self.path, write=True)
+        self._file = None if self.path is None else _NotingFile(open_regular(self.path, write=True))
         self._closed = False
+        self._broken = False  # a write failed: the sink can write no more, the file is only closed
         self.ticks = 0
         try:
-            self.sink: Sink = SINKS[sink](file)
+            self.sink: Sink = SINKS[sink](cast(IO[bytes], self._file))
             self._channels = {topic: self.sink.channel(topic, schema, self._channel_metadata(topic))
                               for topic, schema in topic_schemas(sc, self.fields).items()}
             self._state_message, self._command_message = _builders(self.fields)
             self._write_metadata(design, scenario_text)
-            self.sink.flush()
+            self._flush()
         except BaseException:
-            if file is not None:
-                file.close()
+            self._close_file()
             raise
         self._last_flush_tick = 0
         self._last_flush_wall = time.monotonic()
@@ -450,9 +486,31 @@ class Recorder:
         self.ticks = tick + 1
         if self.ticks - self._last_flush_tick >= self._chunk_ticks or \
                 time.monotonic() - self._last_flush_wall >= self._chunk_wall:
-            self.sink.flush()  # closes the chunk and writes it through to the OS
+            self._flush()
             self._last_flush_tick = self.ticks
             self._last_flush_wall = time.monotonic()
+
+    def _flush(self) -> None:
+        """Closes the chunk and writes it through to the OS; a failure is a RecordingWriteError."""
+        try:
+            self.sink.flush()
+        except (OSError, RuntimeError) as exc:  # the native sink raises RuntimeError for its I/O errors
+            raise self._write_failed(exc) from None
+
+    def _write_failed(self, exc: Exception) -> RecordingWriteError:
+        self._broken = True
+        noted = self._file.error if self._file is not None else None
+        reason = noted.strerror if noted is not None and noted.strerror else str(exc)
+        return RecordingWriteError(f"{self.path}: cannot write the recording at tick {self.ticks} ({reason}); "
+                                   f"what was written before is readable (ncs analyze {self.path})")
+
+    def _close_file(self) -> None:
+        """The file alone closed, after a failed write: what is in it stays as a cut file."""
+        if self._file is not None:
+            try:
+                self._file.close()
+            except OSError:  # its buffer is what could not be written; the error is reported already
+                pass
 
     def _mode_fields(self, x: tuple[float, ...], xhat: tuple[float, ...]) -> list[dict[str, float]]:
         """Each mode's coordinate s = row(P^-1) x and the estimate row(P^-1) x^ (|.| of a complex
@@ -494,13 +552,20 @@ class Recorder:
         if self._closed:
             return
         self._closed = True
+        if self._broken:
+            self._close_file()
+            return
         complete = self.ticks == self._planned
         try:
-            self.sink.metadata("ncs.end", {
-                "ticks": str(self.ticks), "complete": "true" if complete else "false",
-                "reason": reason or ("completed" if complete else "stopped early")})
-        finally:
-            self.sink.close()
+            try:
+                self.sink.metadata("ncs.end", {
+                    "ticks": str(self.ticks), "complete": "true" if complete else "false",
+                    "reason": reason or ("completed" if complete else "stopped early")})
+            finally:
+                self.sink.close()
+        except (OSError, RuntimeError) as exc:
+            self._close_file()
+            raise self._write_failed(exc) from None
 
     def __enter__(self) -> Recorder:
         return self

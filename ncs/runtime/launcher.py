@@ -234,7 +234,7 @@ class Launcher:
                 peer.ready, peer.scenario = True, data.get("scenario")
             peer.done = data.get("state") == "done"
             if data.get("state") == "error":
-                self._fail(peer, f"role {peer.role} failed: {data.get('error')}")
+                self._fail(peer, f"role {peer.role} failed: {data.get('error')}", tail=not data.get("explained"))
         while (sample := self._alive.try_recv()) is not None:
             peer = self.peers.get(str(sample.key_expr).split("/")[-2])
             if peer is None:
@@ -249,7 +249,10 @@ class Launcher:
             if peer.process is not None and peer.process.poll() is not None and not peer.done:
                 self._fail(peer, f"role {peer.role} died ({_exit_reason(peer.process.returncode)})")
 
-    def _fail(self, peer: _Peer, message: str) -> None:
+    def _fail(self, peer: _Peer, message: str, tail: bool = True) -> None:
+        """Raise the run's failure; with `tail`, followed by what the role's stderr ended with."""
+        if not tail:
+            raise LaunchError(message)
         if peer.process is not None:
             try:
                 peer.process.wait(timeout=0.5)  # let its stderr be complete

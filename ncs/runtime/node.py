@@ -153,7 +153,9 @@ class Node:
             except Exception as exc:
                 self.state = "error"
                 try:
-                    self._send_status(error=f"{type(exc).__name__}: {exc}")
+                    # a RunError's message says it all; anything else, its type too (its traceback: stderr)
+                    self._send_status(error=str(exc) if isinstance(exc, RunError) else f"{type(exc).__name__}: {exc}",
+                                      explained=isinstance(exc, RunError))
                 except Exception:  # noqa: BLE001, S110 - the session may be what failed; the exit code and stderr still tell
                     pass
                 raise
