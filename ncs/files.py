@@ -1,4 +1,5 @@
-"""Opening the files a user names (a scenario, a recording): regular files only.
+"""Opening the files a user names (a scenario, a recording): regular files only; and writing a
+file only its owner can read.
 
 A FIFO, a device or a socket given as a scenario or a recording path would block `open()`
 forever (a FIFO with no one at the other end) or read and write something that is no file; it
@@ -57,3 +58,10 @@ def open_regular(path: str | Path, write: bool = False) -> BinaryIO:
     except BaseException:
         os.close(fd)
         raise
+
+
+def write_private(path: str | Path, text: str) -> None:
+    """A new file only its owner can read, created so (0600): never world-readable, not even for an instant."""
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_CLOEXEC, 0o600)
+    with os.fdopen(fd, "w") as f:
+        f.write(text)

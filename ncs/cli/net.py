@@ -120,6 +120,7 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
     from ncs.record.mcap import check_target
     from ncs.record.report import broken_guarantees
     from ncs.runtime.launcher import LaunchOptions, launch
+    from ncs.runtime.spec import RunSpec
     from ncs.scheme import design
     from ncs.transport import zenoh as zt
 
@@ -137,19 +138,19 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
                                    _progress(), _started, _waiting_for, secret, hint, live, pace)
     try:
         with signals.raising(), reported(scenario_file):
-            sc, _ = scenario.load(scenario_file, list(overrides))
+            sc, text = scenario.load(scenario_file, list(overrides))
             # an FMU plant is checked and linearized by a child process: the launcher never loads
             # it, and every role gets the same A and B (ncs.plants.model)
             given = model_overrides(sc, linear_model_elsewhere(sc, check=True))
             if given:
                 launch_options = dataclasses.replace(launch_options, overrides=(*overrides, *given))
-                sc, _ = scenario.load(scenario_file, list(launch_options.overrides))
+                sc = scenario.from_dict(scenario.apply_overrides(sc.model_dump(), given), scenario_file)
             design.build(sc)  # the rules that need the modes, checked before any process starts
             check_target(sc)
             if live is not None:
                 click.echo(f"serving the run live on ws://{live[0]}:{live[1]} once it starts "
                            "(Foxglove: Open connection)", err=True)
-            result = launch(sc, launch_options)
+            result = launch(RunSpec(sc, text), launch_options)
     except signals.Stopped as exc:
         fail(f"interrupted by {exc.signal}: every role stopped", exc.code)
     finally:
@@ -163,7 +164,7 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
 
 @click.command()
 @click.argument("name", type=options.role_name)
-@options.scenario_file
+@click.argument("scenario_file", type=click.Path(dir_okay=False), required=False)
 @options.overrides
 @options.run_id
 @click.option("--connect", multiple=True, default=("tcp/127.0.0.1:7447",), show_default=True, metavar="ENDPOINT",
@@ -177,21 +178,32 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
 @click.option("--secret-file", metavar="PATH", default=None,
               help="The run's secret (a 0600 file, as `ncs up --secret-file` wrote it). Default: NCS_RUN_SECRET.")
 @click.option("--managed", is_flag=True, hidden=True)
-def role(name: str, scenario_file: str, overrides: tuple[str, ...], run_id: str | None, connect: tuple[str, ...],
-         join_timeout: float, listen: tuple[str, ...], peers: tuple[str, ...], secret_file: str | None,
-         managed: bool) -> None:
-    """Run one role of a distributed run in this process (the others may be on other hosts)."""
+@click.option("--spec", "spec_file", hidden=True, default=None, help="The run spec `ncs up` wrote (its local roles).")
+def role(name: str, scenario_file: str | None, overrides: tuple[str, ...], run_id: str | None,
+         connect: tuple[str, ...], join_timeout: float, listen: tuple[str, ...], peers: tuple[str, ...],
+         secret_file: str | None, managed: bool, spec_file: str | None) -> None:
+    """Run one role of a distributed run in this process (the others may be on other hosts).
+
+    SCENARIO_FILE and --set must give the scenario of the run's `ncs up`: it refuses a role whose
+    validated scenario differs."""
     from ncs import scenario
     from ncs.plants.model import design_for, linear_model_elsewhere
     from ncs.runtime.node import NodeOptions, run_node
+    from ncs.runtime.spec import RunSpec
     from ncs.scheme import design as design_mod
 
     if run_id is None:
         fail("--run-id is required: use the one `ncs up` printed")
     if peers and not listen:
         fail("--peer needs --listen: a Zenoh peer without a listener is not heard by the others")
-    with reported(scenario_file):
-        sc, text = scenario.load(scenario_file, list(overrides))
+    if (scenario_file is None) == (spec_file is None) or (spec_file is not None and overrides):
+        fail("give the run's scenario file (and its --set options), as `ncs up` printed them")
+    with reported(scenario_file or str(spec_file)):
+        if spec_file is not None:  # started by `ncs up`: the scenario it validated, no TOML read here
+            spec = RunSpec.read(spec_file)
+            sc, text = spec.scenario, spec.text
+        else:
+            sc, text = scenario.load(str(scenario_file), list(overrides))
         # the rules that need the modes, checked before joining the run (a mistake in the file is
         # named first); only the plant's process loads an FMU plant's binary (ncs.plants.model)
         design = design_for(sc) if name == "plant" else design_mod.build(sc, linear_model_elsewhere(sc, check=False))

@@ -25,9 +25,9 @@ from typing import IO, Any
 from ncs.errors import RunError
 from ncs.roles.dataflow import INPUTS, ORDER
 from ncs.runtime.node import HEARTBEAT, LAUNCHER_PID_ENV, dies_with_launcher
-from ncs.runtime.roster import ROLES, scenario_hash
+from ncs.runtime.roster import ROLES
+from ncs.runtime.spec import RunSpec
 from ncs.runtime.timing import JOIN_TIMEOUT, Go
-from ncs.scenario import Scenario
 from ncs.transport import codec
 from ncs.transport import zenoh as zt
 
@@ -94,8 +94,8 @@ class LaunchResult:
 
 
 class Launcher:
-    def __init__(self, scenario: Scenario, options: LaunchOptions) -> None:
-        self.scenario = scenario
+    def __init__(self, spec: RunSpec, options: LaunchOptions) -> None:
+        self.scenario = scenario = spec.scenario
         self.options = options
         self.run_id = zt.check_run_id(options.run_id or f"{_chunk(scenario.name)}-{secrets.token_hex(4)}")
         self.endpoints = list(options.listen) or [f"tcp/127.0.0.1:{zt.free_port()}"]
@@ -111,6 +111,8 @@ class Launcher:
         self._sockets = zt.private_folder()
         self.mesh = {role: f"unixsock-stream/{self._sockets.name}/{role}.sock"
                      for role in ROLES if role not in options.remote}
+        self.expected = spec.hash  # what every node's ready status must give
+        self._spec = spec.write(self._sockets.name)
 
     def run(self) -> LaunchResult:
         what = f"ncs up: cannot open the run's router on {', '.join(self.endpoints)}"
@@ -169,14 +171,14 @@ class Launcher:
         self._stops = [link.publisher(zt.key(run, r, "frame")) for r in ORDER]
         self._stops.append(link.publisher(zt.key(run, "launcher", "log")))
 
-    def node_command(self, role: str, endpoint: str) -> list[str]:
-        """The command line of one node of this run (also what a remote host types, minus --managed)."""
+    def node_command(self, role: str, endpoint: str, scenario: list[str] | None = None) -> list[str]:
+        """The command line of one node of this run: by default what a remote host types (the
+        scenario file and its --set options; the launcher checks the scenario's hash), or with
+        `scenario` the arguments that give it the scenario instead (a local node's run spec)."""
+        if scenario is None:
+            scenario = [self.options.scenario_file, *(a for s in self.options.overrides for a in ("--set", s))]
         # -P: the current directory cannot shadow the installed package (a folder ./ncs would run as every role)
-        command = [sys.executable, "-P", "-m", "ncs", "role", role, self.options.scenario_file,
-                   "--connect", endpoint, "--run-id", self.run_id]
-        for assignment in self.options.overrides:
-            command += ["--set", assignment]
-        return command
+        return [sys.executable, "-P", "-m", "ncs", "role", role, *scenario, "--connect", endpoint, "--run-id", self.run_id]
 
     def mesh_args(self, role: str) -> list[str]:
         """A local node's direct links: its own listener, and a link to each earlier local neighbour.
@@ -202,7 +204,8 @@ class Launcher:
         # same process group as the launcher (a test or a shell can end the whole run at once);
         # --managed makes the node ignore Ctrl-C, which the launcher handles for everyone. The node
         # dies with the thread that spawns it (PR_SET_PDEATHSIG): this one, which runs the whole run
-        command = self.node_command(role, self.endpoints[0]) + self.mesh_args(role) + ["--managed"]
+        spec = ["--spec", str(self._spec)]  # the scenario validated here: the node reads no TOML (ncs.runtime.spec)
+        command = self.node_command(role, self.endpoints[0], spec) + self.mesh_args(role) + ["--managed"]
         # the secret through the environment: /proc/<pid>/environ is readable by its owner only,
         # a command line by everyone
         env = dict(os.environ, **{zt.SECRET_ENV: self.secret.hex(), LAUNCHER_PID_ENV: str(os.getpid())})
@@ -267,11 +270,10 @@ class Launcher:
             if time.monotonic() > deadline:
                 raise LaunchError(self._not_ready_report())
             time.sleep(POLL)
-        expected = scenario_hash(self.scenario)
         for peer in self.peers.values():
-            if peer.scenario != expected:
+            if peer.scenario != self.expected:
                 raise LaunchError(f"role {peer.role} runs another scenario (hash {peer.scenario}, "
-                                  f"expected {expected}): give every host the same file and --set options")
+                                  f"expected {self.expected}): give every host the same file and --set options")
 
     def _not_ready_report(self) -> str:
         """Who held up the start, first: never heard of, or joined and then silent (hung, suspended);
@@ -429,6 +431,6 @@ def _exit_reason(code: int) -> str:
     return f"exit code {code}"
 
 
-def launch(scenario: Scenario, options: LaunchOptions) -> LaunchResult:
+def launch(spec: RunSpec, options: LaunchOptions) -> LaunchResult:
     """`ncs up`; Ctrl-C ends the run and raises KeyboardInterrupt after every node has stopped."""
-    return Launcher(scenario, options).run()
+    return Launcher(spec, options).run()

@@ -39,6 +39,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple, TypeVar
 
 from ncs.errors import RunError
+from ncs.files import write_private
 from ncs.roles.dataflow import ORDER
 from ncs.transport import codec
 
@@ -111,14 +112,7 @@ def read_secret_file(path: str | Path) -> bytes:
 
 def write_secret_file(path: str | Path, secret: bytes) -> None:
     """A new secret file, created 0600."""
-    _write_private(path, secret.hex() + "\n")
-
-
-def _write_private(path: str | Path, text: str) -> None:
-    """A new file only its owner can read, created so (0600): never world-readable, not even for an instant."""
-    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
-    with os.fdopen(fd, "w") as f:
-        f.write(text)
+    write_private(path, secret.hex() + "\n")
 
 
 def router_login(secret: bytes, run_id: str) -> str:
@@ -188,7 +182,7 @@ def open_session(conf: zenoh.Config, what: str, login: str | None = None) -> zen
             conf.insert_json5("transport/auth/usrpwd/user", json.dumps(LOGIN_USER))
             conf.insert_json5("transport/auth/usrpwd/password", json.dumps(login))
             logins = Path(folder, "logins")
-            _write_private(logins, f"{LOGIN_USER}:{login}\n")
+            write_private(logins, f"{LOGIN_USER}:{login}\n")
             conf.insert_json5("transport/auth/usrpwd/dictionary_file", json.dumps(str(logins)))
             return zenoh.open(conf)
     except zenoh.ZError as exc:
