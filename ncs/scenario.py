@@ -23,6 +23,7 @@ from pydantic_core import ErrorDetails
 from ncs import shipped
 from ncs.errors import ScenarioError
 from ncs.files import open_regular
+from ncs.numeric.ticks import in_ticks, whole_ticks
 
 
 def _finite(above: float, rule: str, *, or_equal: bool = False) -> AfterValidator:
@@ -363,22 +364,22 @@ class Scenario(_Section):
             raise ValueError(f"channel.gamma: with scheme.localize = true must satisfy gamma >= 2 dt = "
                              f"{2 * self.dt} (the crossing is located up to one tick before it is sent)")
         if self.scheme.kind == "periodic":
-            p = self.scheme.period / self.dt  # type: ignore[operator]
-            if abs(p - round(p)) > 1e-9 or round(p) < self.max_delay_ticks + 2:
+            p = whole_ticks(self.scheme.period, self.dt)  # type: ignore[arg-type]
+            if p is None or p < self.max_delay_ticks + 2:
                 raise ValueError(
                     f"scheme.period: must be a whole number of ticks of at least {(self.max_delay_ticks + 2) * self.dt:g} s "
                     "(longer than the largest delay plus the acknowledgement, so the controller can tell t_s "
                     "from t_c and the sensor knows every jump before its next sample)")
         if self.channel.fixed is not None:
-            d = self.channel.fixed / self.dt
-            if abs(d - round(d)) > 1e-9 or not 1 <= round(d) <= self.max_delay_ticks:
+            d = whole_ticks(self.channel.fixed, self.dt)
+            if d is None or not 1 <= d <= self.max_delay_ticks:
                 raise ValueError(f"channel.fixed: must be a whole number of ticks from dt to "
                                  f"{self.max_delay_ticks * self.dt:g} s (so that t_c - t_s <= gamma)")
         return self
 
     @property
     def ticks(self) -> int:
-        return round(self.duration / self.dt)
+        return in_ticks(self.duration, self.dt)
 
     @property
     def max_delay_ticks(self) -> int:
@@ -386,7 +387,7 @@ class Scenario(_Section):
 
         With in-tick localization the encoded t_s can lie up to one tick before the tick the
         packet leaves at, so the longest draw is one tick shorter (DESIGN: sampled triggering)."""
-        whole = math.floor(self.channel.gamma / self.dt + 1e-9)
+        whole = in_ticks(self.channel.gamma, self.dt, "down")
         return whole - (1 if self.scheme.localize else 0)
 
 

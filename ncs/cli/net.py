@@ -11,7 +11,7 @@ import click
 
 from ncs.cli import options, signals
 from ncs.cli.errors import fail, finish, reported
-from ncs.runtime.timing import JOIN_TIMEOUT
+from ncs.runtime.timing import JOIN_TIMEOUT, STALL_TIMEOUT
 
 
 def _progress() -> Callable[[int, int, float], None] | None:
@@ -94,7 +94,7 @@ def _free_to_serve(host: str, port: int) -> int:
               help="Router endpoint, e.g. tcp/10.0.0.1:7447 (default: a free port on 127.0.0.1).")
 @click.option("--remote", multiple=True, type=options.role_name,
               help="A role started on another host with `ncs role … --connect`; not spawned here.")
-@click.option("--stall-timeout", default=5.0, show_default=True, metavar="S",
+@click.option("--stall-timeout", default=STALL_TIMEOUT, show_default=True, metavar="S",
               help="Seconds without progress before the run is called stalled.")
 @click.option("--join-timeout", default=JOIN_TIMEOUT, show_default=True, metavar="S",
               help="Seconds for every role to be ready.")

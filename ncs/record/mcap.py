@@ -31,7 +31,6 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
-import math
 import platform
 import time
 from collections.abc import Callable, Iterator
@@ -49,6 +48,7 @@ from ncs import __version__
 from ncs.errors import RunError, ScenarioError
 from ncs.files import open_regular, refuse_irregular
 from ncs.numeric import linmap
+from ncs.numeric.ticks import in_ticks
 from ncs.roles.frames import ChannelFrame, ControllerFrame, Delivery, Packet, PlantFrame, SensorFrame
 from ncs.scenario import Scenario
 from ncs.scheme.design import Design
@@ -399,7 +399,7 @@ class Recorder:
         self._dt_ns = round(sc.dt * 1e9)
         self.start_ns = time.time_ns() if start_ns is None else start_ns
         self._header = design.header_bits
-        self._chunk_ticks = max(1, math.ceil(chunk_seconds / sc.dt - 1e-9))
+        self._chunk_ticks = max(1, in_ticks(chunk_seconds, sc.dt, "up"))
         self._chunk_wall = chunk_seconds
         self._encode = orjson.dumps
         self.fields = fields_for(sc)

@@ -17,6 +17,7 @@ import functools
 import random
 from collections.abc import Callable, Mapping
 
+from ncs.numeric.ticks import in_ticks
 from ncs.roles.frames import ChannelFrame, Delivery, Packet, SensorFrame
 from ncs.scheme import coding
 from ncs.scheme.design import ChannelMode, Design
@@ -48,7 +49,7 @@ def delay_law(design: Design, seed: int) -> DelayLaw:
     if sc.channel.delay == "max":
         return lambda tick, packet: most
     if sc.channel.delay == "fixed":
-        fixed = round(sc.channel.fixed / sc.dt)  # type: ignore[operator]
+        fixed = in_ticks(sc.channel.fixed, sc.dt)  # type: ignore[arg-type]
         return lambda tick, packet: fixed
     if sc.channel.delay == "adversarial":
         decoders = [functools.partial(decoded_time, cm) for cm in design.channel_modes]

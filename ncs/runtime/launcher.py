@@ -24,20 +24,13 @@ from typing import IO, Any
 
 from ncs.errors import RunError
 from ncs.roles.dataflow import INPUTS, ORDER
-from ncs.runtime.node import HEARTBEAT, LAUNCHER_PID_ENV, dies_with_launcher
+from ncs.runtime.node import LAUNCHER_PID_ENV, dies_with_launcher
+from ncs.runtime.protocol import Bye, Go, Status, Stop, command_message
 from ncs.runtime.roster import ROLES
 from ncs.runtime.spec import RunSpec
-from ncs.runtime.timing import JOIN_TIMEOUT, Go
+from ncs.runtime.timing import JOIN_TIMEOUT, LEFT, POLL, REALTIME_LEAD, SILENT, STALL_TIMEOUT, STOP_GRACE
 from ncs.transport import codec
 from ncs.transport import zenoh as zt
-
-POLL = 0.02  # s between two looks at heartbeats, exits and liveliness
-STOP_GRACE = 1.0  # s a node has to leave after STOP before SIGTERM, and again before SIGKILL
-REALTIME_LEAD = 0.3  # s between "go" and t0, so that every node starts tick 0 on time
-SILENT = 3 * HEARTBEAT + 0.5  # s without a status before a node is called hung: three heartbeats missed, and slack
-# s a node whose liveliness token went may still be heard from: liveliness carries no seal, so an
-# intruder can make a token seem to go; a node that still sends sealed heartbeats has not left
-LEFT = SILENT
 
 
 class LaunchError(RunError):
@@ -51,7 +44,7 @@ class LaunchOptions:
     run_id: str | None = None
     listen: tuple[str, ...] = ()  # the router's endpoints; a free loopback port if empty
     remote: tuple[str, ...] = ()  # roles started elsewhere (`ncs role … --connect`), not spawned here
-    stall_timeout: float = 5.0  # s without any completed tick before the run is called stalled
+    stall_timeout: float = STALL_TIMEOUT  # s without any completed tick before the run is called stalled
     join_timeout: float = JOIN_TIMEOUT  # s for every node to be ready
     progress: Callable[[int, int, float], None] | None = None  # (tick, ticks, elapsed s)
     on_start: Callable[[str, list[str]], None] | None = None  # (run id, router endpoints), at "go"
@@ -70,7 +63,7 @@ class _Peer:
     role: str
     process: subprocess.Popen[bytes] | None = None
     stderr: IO[bytes] | None = None
-    status: dict[str, Any] = field(default_factory=dict)
+    status: Status = field(default_factory=lambda: Status(state="starting"))  # its latest
     heard: float = 0.0  # monotonic time of its last status
     ready: bool = False
     scenario: str | None = None  # the scenario hash its ready status gave (later heartbeats carry none)
@@ -129,13 +122,13 @@ class Launcher:
                     started, cpu = time.monotonic(), time.process_time()
                     t0 = time.time() + REALTIME_LEAD if self.scenario.clock.mode == "realtime" else None
                     go = Go(t0, None if t0 is not None else self.options.pace, self.options.live)
-                    zt.put_json(self._ctl, go.message(self.run_id))
+                    zt.put_json(self._ctl, command_message(self.run_id, go))
                     if self.options.on_start is not None:
                         self.options.on_start(self.run_id, self.endpoints)
                     summary = self._watch(started)
                     elapsed = time.monotonic() - started
                     self._finish()
-                    cpu_s = {p.role: float(p.status.get("cpu_s", 0.0)) for p in self.peers.values()}
+                    cpu_s = {p.role: p.status.cpu_s for p in self.peers.values()}
                     cpu_s["launcher"] = time.process_time() - cpu
                 except BaseException:
                     self._stop_everyone()
@@ -149,11 +142,11 @@ class Launcher:
             "run_id": self.run_id, "router": self.endpoints, "wall_s": elapsed,
             "ticks_per_s": self.scenario.ticks / elapsed if elapsed > 0 else None,
             "cpu_s": cpu_s,  # CPU seconds of each process from go to done (remote roles: their host's)
-            "drops": {**{p.role: p.status.get("drops", {}) for p in self.peers.values()},
+            "drops": {**{p.role: p.status.drops for p in self.peers.values()},
                       zt.LAUNCHER: self.drops.as_dict()},
-            "drops_by_key": {**{p.role: p.status.get("drops_by_key", {}) for p in self.peers.values()},
+            "drops_by_key": {**{p.role: p.status.drops_by_key for p in self.peers.values()},
                              zt.LAUNCHER: self.drops.by_key},
-            "recording": self.peers["recorder"].status.get("recording") if "recorder" in self.peers else None,
+            "recording": self.peers["recorder"].status.recording,
         }
         return LaunchResult(summary, self.run_id)
 
@@ -232,12 +225,16 @@ class Launcher:
             peer = self.peers.get(message.role)  # the member its key names and its seal proves, never a body's word
             if peer is None or data is None:
                 continue
-            peer.status, peer.heard, peer.left = data, now, 0.0
-            if data.get("ready"):
-                peer.ready, peer.scenario = True, data.get("scenario")
-            peer.done = data.get("state") == "done"
-            if data.get("state") == "error":
-                self._fail(peer, f"role {peer.role} failed: {data.get('error')}", tail=not data.get("explained"))
+            status = Status.from_message(data)
+            if status is None:
+                self.drops.add("malformed", message.key)
+                continue
+            peer.status, peer.heard, peer.left = status, now, 0.0
+            if status.ready:
+                peer.ready, peer.scenario = True, status.scenario
+            peer.done = status.state == "done"
+            if status.state == "error":
+                self._fail(peer, f"role {peer.role} failed: {status.error}", tail=not status.explained)
         while (sample := self._alive.try_recv()) is not None:
             peer = self.peers.get(str(sample.key_expr).split("/")[-2])
             if peer is None:
@@ -314,7 +311,7 @@ class Launcher:
             time.sleep(POLL)
             self._drain()
             now = time.monotonic()
-            reached = tuple(int(p.status.get("tick", -1)) for p in self.peers.values())
+            reached = tuple(p.status.tick for p in self.peers.values())
             if reached != last:
                 progress_at, last = now, reached
             lowest = min(reached)
@@ -322,14 +319,16 @@ class Launcher:
                 raise LaunchError(self._stall_report(now))
             if self.options.progress is not None:
                 self.options.progress(lowest + 1, ticks, now - started)
-        return dict(recorder.status["summary"])
+        if recorder.status.summary is None:
+            raise LaunchError("ncs up: the recorder reported done without the run's summary")
+        return recorder.status.summary
 
     def _stall_report(self, now: float) -> str:
         lines = [f"ncs up: stalled, no role completed a tick for {self.options.stall_timeout:g} s"]
         for peer in self.peers.values():
             st = peer.status
-            waiting = st.get("waiting")
-            where = f"at tick {st.get('tick')}"
+            waiting = st.waiting
+            where = f"at tick {st.tick}"
             if now - peer.heard > SILENT:
                 lines.append(f"  {peer.role} ({where}): no heartbeat for {now - peer.heard:.1f} s: "
                              "hung or suspended")
@@ -337,7 +336,7 @@ class Launcher:
                 lines.append(f"  {peer.role} ({where}) waits for the {waiting[0]}'s "
                              f"{'log' if peer.role == 'recorder' else 'frame'} of tick {waiting[1]}")
             else:
-                lines.append(f"  {peer.role} ({where}): {st.get('state')}")
+                lines.append(f"  {peer.role} ({where}): {st.state}")
         return "\n".join(lines)
 
     # ---- ending ---------------------------------------------------------------------------------
@@ -352,10 +351,10 @@ class Launcher:
                                   + ", ".join(p.role for p in self.peers.values() if not p.done)
                                   + " never reported done")
             time.sleep(POLL)
-        zt.put_json(self._ctl, {"run": self.run_id, "cmd": "bye"})
+        zt.put_json(self._ctl, command_message(self.run_id, Bye()))
 
     def _stop_everyone(self) -> None:
-        zt.put_json(self._ctl, {"run": self.run_id, "cmd": "stop"})
+        zt.put_json(self._ctl, command_message(self.run_id, Stop()))
         tag = codec.run_tag(self.run_id)
         for pub in self._stops:
             pub.put(codec.encode_stop(tag))

@@ -23,24 +23,24 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any, Protocol, TypeVar
 
 from ncs.errors import INTERRUPTED, RunError
+from ncs.numeric.ticks import in_ticks
 from ncs.record.live import Pacer
 from ncs.roles.channel import ChannelRole
 from ncs.roles.dataflow import EMPTY, EVENTS, INPUTS
 from ncs.roles.promises import BLOCKED, SensorPromises, windows_off_reason
 from ncs.roles.sensor import SensorRole
 from ncs.runtime import recorder
+from ncs.runtime.protocol import Bye, Command, Go, State, Status, Stop, read_command
 from ncs.runtime.realtime import sleep_until
 from ncs.runtime.roster import ROLES, make_role, scenario_hash
-from ncs.runtime.timing import JOIN_TIMEOUT, Go
+from ncs.runtime.timing import HEARTBEAT, JOIN_TIMEOUT, ORPHAN_CLOSE
 from ncs.scheme.design import Design
 from ncs.transport import codec
 from ncs.transport import zenoh as zt
 
-HEARTBEAT = 0.2  # s between status messages of a running node
-ORPHAN_CLOSE = 1.5  # s an orphaned node may take to end its loop and close its session before it just exits
 LOG_BATCH = 64  # ticks per log message to the recorder
 MISSING = object()  # an input of a tick neither received nor promised yet
 # the pid of the launcher that started a managed node: the node ends when that is no longer its
@@ -89,6 +89,9 @@ def _keep_on_launcher_death() -> None:
         ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, 0)
 
 
+CommandT = TypeVar("CommandT", Go, Bye)
+
+
 class Loop(Protocol):
     """What a node runs between go and done; it declares what it reads and writes when built."""
 
@@ -115,7 +118,7 @@ class Node:
         self.tag = codec.run_tag(options.run_id)
         self.drops = zt.Drops()
         self.loop: Loop | None = None
-        self.state = "starting"
+        self.state: State = "starting"
         self.stop_requested = threading.Event()
         self.orphaned = threading.Event()  # a managed node's launcher is gone: no go, bye or stop will come
         self._launcher = int(os.environ.get(LAUNCHER_PID_ENV) or os.getppid())
@@ -146,7 +149,7 @@ class Node:
                     result = self.loop.run(go)
                     self.state = "done"
                     self._send_status(cpu_s=time.process_time() - cpu, **result)
-                    self._wait_for("bye")
+                    self._wait_for(Bye)
             except zt.Stopped:
                 self.state = "stopped"
                 raise
@@ -221,43 +224,47 @@ class Node:
             os.close(wake_w)
 
     def _send_status(self, **extra: Any) -> None:
+        """This node's status now; `extra`, the fields of a ready, done or error status (protocol.Status)."""
         tick, waiting = (self.loop.tick, self.loop.waiting) if self.loop is not None else (-1, None)
-        data = {"role": self.name, "state": self.state, "tick": tick, "waiting": waiting,
-                "drops": self.drops.as_dict(), "drops_by_key": self.drops.by_key, "pid": os.getpid(), **extra}
-        zt.put_json(self._status, data)
+        status = Status(state=self.state, tick=tick, waiting=waiting, pid=os.getpid(),
+                        drops=self.drops.as_dict(), drops_by_key=self.drops.by_key, **extra)
+        zt.put_json(self._status, status.message())
 
-    def _poll_ctl(self) -> dict[str, Any] | None:
+    def _poll_ctl(self) -> Command | None:
         message = self._ctl.try_recv()
         if message is None:
             return None
         data = zt.read_json(message, self.drops)
         if data is None:
             return None
-        if data.get("run") != self.run_id:
+        run, command = read_command(data)
+        if run != self.run_id:
             self.drops.add("foreign", message.key)
             return None
-        if data.get("cmd") == "stop":
+        if command is None:
+            self.drops.add("malformed", message.key)
+        if isinstance(command, Stop):
             raise zt.Stopped()
-        return data
+        return command
 
-    def _wait_for(self, cmd: str) -> dict[str, Any]:
-        """Poll the control key for `cmd` (start and end only: no hot path), within join_timeout."""
+    def _wait_for(self, kind: type[CommandT]) -> CommandT:
+        """Poll the control key for a command of `kind` (start and end only: no hot path), within join_timeout."""
         deadline = time.monotonic() + self.options.join_timeout
         while time.monotonic() < deadline:
             if (self.stop_requested.is_set() and self.state != "done") or self.orphaned.is_set():
                 raise zt.Stopped()
-            data = self._poll_ctl()
-            if data is not None and data.get("cmd") == cmd:
-                return data
+            command = self._poll_ctl()
+            if isinstance(command, kind):
+                return command
             time.sleep(0.002)
-        raise RunError(f"role {self.name}: no {cmd!r} from the launcher of run {self.run_id!r} within "
-                       f"{self.options.join_timeout:g} s (is `ncs up` running with this run id?)")
+        raise RunError(f"role {self.name}: no {kind.__name__.lower()!r} from the launcher of run {self.run_id!r} "
+                       f"within {self.options.join_timeout:g} s (is `ncs up` running with this run id?)")
 
     def _handshake(self) -> Go:
         """Ready once this node's publications have readers, then wait for go (two steps, no gossip)."""
         self._wait_matched()
         self._send_status(ready=True, scenario=scenario_hash(self.scenario))
-        return Go.from_message(self._wait_for("go"))
+        return self._wait_for(Go)
 
     def _wait_matched(self) -> None:
         """Wait until every reader of this node's frames and logs is subscribed.
@@ -396,7 +403,7 @@ class RoleLoop:
         # the plant heads the loop: holding it holds everyone. Paced, logs go out every 50 ms of
         # wall time, so a live view moves smoothly rather than a batch at a time
         pacer = Pacer(dt, go.pace) if go.pace is not None and self.name == "plant" else None
-        log_batch = LOG_BATCH if go.pace is None else max(1, min(LOG_BATCH, int(0.05 * go.pace / dt)))
+        log_batch = LOG_BATCH if go.pace is None else max(1, min(LOG_BATCH, in_ticks(0.05 * go.pace, dt, "down")))
         events = EVENTS.get(self.name)  # the field a frame must carry to be sent (None: always sent)
         # frames are kept as they are and encoded a batch at a time, the window's and the log's apart
         log: list[codec.Entry] = []

@@ -13,8 +13,8 @@ from typing import Any
 from ncs.record.report import add_realtime, run_summary
 from ncs.roles.dataflow import ORDER
 from ncs.roles.monitor import Monitor
+from ncs.runtime.protocol import Go
 from ncs.runtime.realtime import RealtimeStats
-from ncs.runtime.timing import Go
 from ncs.scenario import Scenario
 from ncs.scheme.design import Design
 from ncs.transport import codec

@@ -1,5 +1,6 @@
 """When the processes of a distributed run start, how fast they go and how long they wait for
-each other.
+each other: every such constant of `ncs up` and `ncs role`, here, so that the docs can say them
+from one place (docs/distributed.md cites these values).
 
 Generous on purpose: a role on a loaded machine (a shared CI host, a sweep beside it) can take
 many seconds to import, build its design and open its session, and a timeout that fires then
@@ -8,24 +9,15 @@ fails a run that was fine. A run that is really stuck is still named, only later
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any
-
-JOIN_TIMEOUT = 30.0  # s for every node to be ready at the start, and to leave after the end
-
-
-@dataclass(frozen=True)
-class Go:
-    """What the launcher's "go" tells every node of how to run."""
-
-    t0: float | None = None  # real time: the wall time of tick 0
-    pace: float | None = None  # virtual time held to this many times real time (the plant paces the loop)
-    live: tuple[str, int] | None = None  # (host, port) the recorder serves the run on, Foxglove WebSocket
-
-    def message(self, run_id: str) -> dict[str, Any]:
-        return {"run": run_id, "cmd": "go", "t0": self.t0, "pace": self.pace, "live": self.live}
-
-    @classmethod
-    def from_message(cls, data: dict[str, Any]) -> Go:
-        live = data.get("live")
-        return cls(data.get("t0"), data.get("pace"), None if live is None else (str(live[0]), int(live[1])))
+JOIN_TIMEOUT = 30.0  # s for every node to be ready at the start, and to leave after the end (--join-timeout)
+STALL_TIMEOUT = 5.0  # s without any completed tick before a run is called stalled (--stall-timeout)
+HEARTBEAT = 0.2  # s between status messages of a running node
+# s without a status before the launcher calls a node hung: three heartbeats missed, and slack
+SILENT = 3 * HEARTBEAT + 0.5
+# s a node whose liveliness token went may still be heard from: liveliness carries no seal, so an
+# intruder can make a token seem to go; a node that still sends sealed heartbeats has not left
+LEFT = SILENT
+POLL = 0.02  # s between two looks of the launcher at heartbeats, exits and liveliness
+STOP_GRACE = 1.0  # s a node has to leave after STOP before SIGTERM, and again before SIGKILL
+REALTIME_LEAD = 0.3  # s between "go" and t0 in real time, so that every node starts tick 0 on time
+ORPHAN_CLOSE = 1.5  # s an orphaned node may take to end its loop and close its session before it just exits

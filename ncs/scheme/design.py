@@ -23,6 +23,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from ncs.errors import ScenarioError
+from ncs.numeric.ticks import in_ticks
 from ncs.scenario import Scenario
 from ncs.scheme import periodic, theory
 from ncs.scheme.modes import Discrete, ModalForm, Mode, check_closed_loop, decompose, discretize
@@ -141,7 +142,7 @@ def _periodic_mode(slot: int, mode: Mode, sc: Scenario, M: float, M_true: float,
     quantizer = periodic.Quantizer(A, M, T, R, max(L_star, abs(z0)))
     vector = tuple(c.real for c in mode.vector)
     return ChannelMode(slot, mode, A, 0.0, vector, row, M, M_true, 0, math.inf, 0.0, R, R, s.rho0, s.b,
-                       sc.channel.gamma, round(T / sc.dt), quantizer)
+                       sc.channel.gamma, in_ticks(T, sc.dt), quantizer)
 
 
 # A gamma (A T for the baseline) beyond this: e^(A gamma) > 1e86, J and the packet sizes lose

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ncs import scenario
+from ncs.numeric.ticks import in_ticks
 from ncs.plants.model import design_for
 from ncs.runtime.local import simulate
 from ncs.scenario import Scenario
@@ -52,7 +53,7 @@ def compare(sc: Scenario, longest_period: float = 2.0) -> dict[str, Any]:
     cm = design_mod.single_event_mode(design, "the baseline comparison")
     event = simulate(design)
     shortest = sc.max_delay_ticks + 2
-    longest = max(shortest, round(longest_period / sc.dt))
+    longest = max(shortest, in_ticks(longest_period, sc.dt))
     equal = _lowest_rate(cm.A, cm.M, cm.gamma, sc.dt, shortest, longest, event.summary["modes"][0]["z_bound"])
     bounded = _lowest_rate(cm.A, cm.M, cm.gamma, sc.dt, shortest, longest, math.inf)
     rows = [{"design": "event-triggered (the paper)", "R_s": event.summary["R_s"],

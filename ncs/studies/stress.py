@@ -29,6 +29,7 @@ from typing import Any
 from ncs import scenario
 from ncs.errors import ScenarioError
 from ncs.numeric import exact
+from ncs.numeric.ticks import in_ticks
 from ncs.runtime.local import simulate
 from ncs.scheme import cycle, theory
 from ncs.scheme import design as design_module
@@ -160,7 +161,7 @@ def fit(rng: Random, data: dict[str, Any], budget: Budget) -> dict[str, Any]:
         x0 = [x + ((2 * v * c).real if cm.is_complex else v.real * c.real) for x, v in zip(x0, cm.vector)]
     data["plant"]["x0"] = x0
     period = max(theory.inter_event_lower(cm.A, cm.J, cm.M, cm.rho0).value for cm in second.channel_modes)
-    ticks = min(budget.max_ticks, max(50, round(budget.cycles * (period + data["channel"]["gamma"]) / data["dt"])))
+    ticks = min(budget.max_ticks, max(50, in_ticks(budget.cycles * (period + data["channel"]["gamma"]), data["dt"])))
     data["duration"] = ticks * data["dt"]
     return data
 
