@@ -1,4 +1,4 @@
-"""A FIFO, a device or a socket given where ncs reads a scenario or a recording, or writes one:
+"""A FIFO, a device or a socket given where ncs reads a scenario, a recording or a secret, or writes a recording:
 refused at once with one line naming the path and its kind (exit 2), never a hang in `open()`
 (a FIFO with no one at the other end blocks it forever; the commands' timeouts bound the wait)."""
 
@@ -63,4 +63,11 @@ def test_up_refuses_to_record_to_no_regular_file_before_any_role_starts(irregula
     run_id = new_run_id("fifo")
     _refused(ncs(*up_args(run_id, "--set", "duration=0.1", "--record", str(path))[3:], check=False, timeout=60),
              path, kind)
+    assert not leftovers(run_id)
+
+
+def test_a_secret_file_that_is_no_regular_file_is_refused(irregular: tuple[Path, str]) -> None:
+    path, kind = irregular
+    run_id = new_run_id("fifo-secret")
+    _refused(ncs(*up_args(run_id, "--secret-file", str(path))[3:], check=False, timeout=60), path, kind)
     assert not leftovers(run_id)

@@ -13,7 +13,7 @@ import pytest
 
 from ncs.record import mcap as record
 
-from support import PENDULUM, ROOT, ncs, ncs_command, new_run_id, wait_for
+from support import PENDULUM, ROOT, leftovers, ncs, ncs_command, new_run_id, wait_for
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -117,5 +117,7 @@ def test_a_full_disk_is_one_line_naming_the_file_and_the_partial_file_reads(smal
     (line,) = [x for x in done.stderr.splitlines() if x.startswith("error:")]
     assert f"{path}: cannot write the recording at tick " in line and "(No space left on device)" in line, done.stderr
     assert "Traceback" not in done.stderr and "FoxgloveError" not in done.stderr, done.stderr
+    if own_run:
+        assert not leftovers(own_run[1]), leftovers(own_run[1])
     f = json.loads(ncs("analyze", path, "--json").stdout)["file"]
     assert f["cut"] is True and f["ticks"] > 0, f

@@ -111,7 +111,8 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
     """Run every role as its own process over Zenoh and print the summary (as `ncs sim` does).
 
     With --live, the recorder serves the run over the Foxglove WebSocket protocol while it goes
-    on (held to real time unless --pace says otherwise)."""
+    on (held to real time unless --pace says otherwise). Ctrl-C (exit 130), SIGTERM (143) and
+    SIGHUP (129) stop every role, finish the recording and remove the run's folder."""
     import dataclasses
     import json
 

@@ -39,7 +39,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple, TypeVar
 
 from ncs.errors import RunError
-from ncs.files import write_private
+from ncs.files import open_regular, write_private
 from ncs.roles.dataflow import ORDER
 from ncs.transport import codec
 
@@ -101,7 +101,8 @@ def read_secret_file(path: str | Path) -> bytes:
     path = Path(path)
     try:
         info = path.stat()
-        text = path.read_text()
+        with open_regular(path) as file:  # a FIFO would block here forever
+            text = file.read().decode()
     except (OSError, UnicodeDecodeError) as exc:
         raise TransportError(f"secret file {path}: cannot read it ({exc})") from None
     if info.st_mode & (stat.S_IRWXG | stat.S_IRWXO) or info.st_uid != os.getuid():
