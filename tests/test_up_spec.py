@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from ncs.runtime.spec import FILE
+from ncs.transport.zenoh import free_port
 
 from support import (
     PENDULUM,
@@ -60,8 +61,8 @@ def test_a_scenario_file_changed_as_the_roles_start_changes_nothing(tmp_path: Pa
 def test_a_remote_role_with_another_scenario_is_refused(tmp_path: Path) -> None:
     run_id = new_run_id("spec-remote")
     secret, _ = secret_and_login(tmp_path, run_id)
-    args = up_args(run_id, "--remote", "controller", "--secret-file", str(secret))
-    router = args[args.index("--listen") + 1]
+    router = f"tcp/127.0.0.1:{free_port()}"
+    args = up_args(run_id, "--remote", "controller", "--secret-file", str(secret), "--listen", router)
     with started(args) as proc:
         err = Lines(proc.stderr)
         assert wait_for(lambda: err.has("waiting for controller") or proc.poll() is not None, 60), err.text()
