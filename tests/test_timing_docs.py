@@ -21,6 +21,7 @@ def test_the_docs_give_every_timing_constant_its_value() -> None:
         rows[name.strip("`")] = float(seconds)
     constants = {name: getattr(timing, name) for name in dir(timing) if name.isupper()}
     constants["CONNECT_TIMEOUT"] = zenoh.CONNECT_TIMEOUT
+    constants["ACCEPT_TIMEOUT"] = zenoh.ACCEPT_TIMEOUT
     assert set(rows) == set(constants), "the table and ncs/runtime/timing.py name different constants"
     for name, value in constants.items():
         assert math.isclose(rows[name], value), f"{name}: the docs say {rows[name]:g} s, the code {value:g} s"

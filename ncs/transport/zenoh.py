@@ -181,7 +181,7 @@ def config(mode: str, listen: list[str], connect: list[str]) -> zenoh.Config:
 ACCEPT_PENDING = 4096  # connections in handshake at once, per session (each holds a descriptor: see open_files_for)
 # a handshake takes milliseconds, seconds on a loaded host; and a session's close waits for those
 # under way, giving up after 10 s ("close operation timed out!"): keep this well below that
-ACCEPT_TIMEOUT_MS = 5000
+ACCEPT_TIMEOUT = 5.0  # s
 MAX_SESSIONS = 64  # Zenoh sessions one listener keeps at once: a run's roles, and room to restart
 MAX_MESSAGE_SIZE = 64 << 20  # bytes; the largest of a run, a log batch, is well under a megabyte
 
@@ -189,7 +189,7 @@ MAX_MESSAGE_SIZE = 64 << 20  # bytes; the largest of a run, a log batch, is well
 def guard_accept(conf: zenoh.Config) -> None:
     """The accept limits of `ACCEPT_PENDING` & co. on `conf`, whatever it listens on."""
     conf.insert_json5("transport/unicast/accept_pending", json.dumps(ACCEPT_PENDING))
-    conf.insert_json5("transport/unicast/accept_timeout", json.dumps(ACCEPT_TIMEOUT_MS))
+    conf.insert_json5("transport/unicast/accept_timeout", json.dumps(int(ACCEPT_TIMEOUT * 1000)))
     conf.insert_json5("transport/unicast/max_sessions", json.dumps(MAX_SESSIONS))
     conf.insert_json5("transport/link/rx/max_message_size", json.dumps(MAX_MESSAGE_SIZE))
 
