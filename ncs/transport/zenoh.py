@@ -173,12 +173,13 @@ def config(mode: str, listen: list[str], connect: list[str]) -> zenoh.Config:
 
 # What a listener grants a connection that has not finished Zenoh's handshake (with the login),
 # so that a neighbour holding connections to a TCP port cannot keep the run's own roles out.
-# Zenoh closes at once any connection beyond `accept_pending` of them in handshake (default 100:
-# 100 idle connections from any local user kept every role out), and drops each after
+# Zenoh closes at once any connection beyond `accept_pending` of them in handshake, counted for
+# the whole session, its Unix sockets too (default 100: 100 idle connections to the TCP port from
+# any local user kept every role out, local ones included), and drops each after
 # `accept_timeout` (default 10 s); established sessions are few (the run's five roles), and no
 # message of a run comes near `max_message_size` (default 1 GiB, which a peer could make a
 # listener allocate).
-ACCEPT_PENDING = 4096  # connections in handshake at once, per session (each holds a descriptor: see open_files_for)
+ACCEPT_PENDING = 4096  # connections in handshake at once, per session (each holds a descriptor: see open_files_for_accept)
 # a handshake takes milliseconds, seconds on a loaded host; and a session's close waits for those
 # under way, giving up after 10 s ("close operation timed out!"): keep this well below that
 ACCEPT_TIMEOUT = 5.0  # s
