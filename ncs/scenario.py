@@ -66,11 +66,13 @@ class _Section(BaseModel):
 class Disturbance(_Section):
     """w(t), piecewise constant over each tick, |w_j| <= bound for every element j."""
 
+    # how w is drawn: uniform in [-M, M] each tick, a constant vector, the worst corner, a sine,
+    # the closed-loop adversary (README, "Disturbances"), or none
     kind: Literal["none", "uniform", "constant", "worst", "sine", "adversarial"] = "uniform"
     bound: Annotated[float, _finite(0, "must be a finite number >= 0 (M bounds |w_j|)", or_equal=True)] = Field(
-        0.0, description="M of the paper: |w_j(t)| <= M")
+        0.0, description="M of the paper: |w_j(t)| <= M; left out, 0: no disturbance whatever the kind")
     value: Vector | None = None  # constant: the vector w (default: every element = bound)
-    frequency: Annotated[float, _finite(0, "must be a finite number >= 0 (Hz)", or_equal=True)] = 1.0  # sine
+    frequency: Annotated[float, _finite(0, "must be a finite number >= 0 (Hz)", or_equal=True)] = 1.0  # sine: its frequency
 
     @model_validator(mode="after")
     def _value_within_bound(self) -> Disturbance:
@@ -99,7 +101,7 @@ class FmuMapping(_Section):
     # e^{lambda dt} z + (e^{lambda dt} - 1)/lambda (P^-1 w)_i; declaring it lets `ncs up` run in
     # windows (docs/distributed.md), and the sensor checks it every tick. None: windows off
     model_error_bound: Annotated[float, _finite(0, "must be a finite number >= 0", or_equal=True)] | None = None
-    u_op: Vector | None = None
+    u_op: Vector | None = None  # the inputs' operating point (FMU units), one per input; default 0
 
     @model_validator(mode="after")
     def _lengths(self) -> FmuMapping:
@@ -128,16 +130,16 @@ class FmuMapping(_Section):
 
 
 class Plant(_Section):
-    kind: Literal["linear", "fmu"] = "linear"
+    kind: Literal["linear", "fmu"] = "linear"  # x' = A x + B u + w from A and B, or an FMU ([plant.fmu])
     A: Matrix | None = None  # kind = "fmu": omit A and B to linearize the FMU at the operating point
-    B: Matrix | None = None
-    x0: Vector
+    B: Matrix | None = None  # n x m; kind = "fmu": omit with A
+    x0: Vector  # the plant's initial state x(0), one element per state
     xhat0: Vector | None = None  # the estimators' x^(0); default x0
-    state_names: list[str] | None = None
+    state_names: list[str] | None = None  # one per state; default x1, x2, ... (an FMU: its output names)
     # names and units recordings label their fields with (an FMU's units come from its model description)
     state_units: list[str] | None = None
-    input_names: list[str] | None = None
-    input_units: list[str] | None = None
+    input_names: list[str] | None = None  # one per input; default u1, u2, ...
+    input_units: list[str] | None = None  # one per input
     disturbance: Disturbance = Disturbance()
     fmu: FmuMapping | None = None
 
@@ -215,19 +217,20 @@ class Controller(_Section):
 class Scheme(_Section):
     """The event-triggered design of the paper (Sections III-IV), or the periodic baseline."""
 
-    kind: Literal["event", "periodic"] = "event"
+    kind: Literal["event", "periodic"] = "event"  # the event-triggered scheme, or periodic sampling (period, bits)
     period: Seconds | None = None  # periodic: s between samples, a whole number of ticks
     bits: int | None = None  # periodic: bits per sample of each channel mode
-    rho0: float = 0.9
+    rho0: float = 0.9  # rho0 of eq. eq:jump-upp-suffpart: |z(t_c+)| <= rho0 J after every reception
+    # b of the timing code: intervals of length b gamma (Algorithms 1-2)
     b: Annotated[float, _finite(1, "must satisfy b > 1 (the parity bit needs intervals longer than gamma)")] = 1.0001
-    J: float | str = "auto"
+    J: float | str = "auto"  # the trigger level |z| = J: "auto" is the paper's bound plus J_margin, or a number
     # J = "auto": the paper's bound plus this (Appendix A uses 0.005)
     J_margin: Annotated[float, _finite(0, "must be > 0 (J must lie strictly above the paper's bound)")] = 0.005
     packet: int | str = "paper"  # eq. efkfek!!!45hgree, or a fixed number of bits
     phase_bits: int | str = "auto"  # lambda of Section V for complex modes: the smallest admissible, or a number
     localize: bool = True  # locate the |z| = J crossing inside the tick and encode that time
     disturbance_bound: Literal["mode", "paper"] = "mode"  # each mode's M from P^-1, or M as printed
-    modes: Literal["unstable", "unstable+marginal"] = "unstable"
+    modes: Literal["unstable", "unstable+marginal"] = "unstable"  # which modes the channel carries
 
     @field_validator("rho0")
     @classmethod
@@ -276,6 +279,7 @@ def _word_or_count(v: Any, word: str, most: int, meaning: str) -> int | str:
 
 class Channel(_Section):
     gamma: Seconds = 0.1  # delay upper bound
+    # whole ticks d in {1 ... D}: uniform, always D, a fixed one, or the d that hurts the decoder most
     delay: Literal["uniform", "max", "fixed", "adversarial"] = "uniform"
     fixed: Seconds | None = None  # s, with delay = "fixed"
 
@@ -289,7 +293,7 @@ class Channel(_Section):
 
 
 class Clock(_Section):
-    mode: Literal["virtual", "realtime"] = "virtual"
+    mode: Literal["virtual", "realtime"] = "virtual"  # as fast as it goes, same digest; or ticks held to the wall clock
     # virtual time over Zenoh: run ahead in windows the channel and the trigger promise
     # (docs/distributed.md); false: every cycle of two ticks waits for its four hops
     windows: bool = True
@@ -328,10 +332,10 @@ def check_record_template(template: str) -> None:
 
 
 class Scenario(_Section):
-    name: str = "scenario"
-    duration: Seconds = 5.0
-    dt: Seconds = 0.005
-    seed: Annotated[int, Field(ge=0, lt=2**63)] = 1
+    name: str = "scenario"  # names the run, its run id and its recording ({name})
+    duration: Seconds = 5.0  # s of run time T; ticks = duration / dt
+    dt: Seconds = 0.005  # s per tick: tick k is t_k = k dt
+    seed: Annotated[int, Field(ge=0, lt=2**63)] = 1  # the random streams of disturbance and delays
     max_ticks: Annotated[int, Field(ge=1)] = MAX_TICKS  # raise it to run longer than duration/dt = 1e9 ticks
     plant: Plant
     controller: Controller
