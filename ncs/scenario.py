@@ -388,7 +388,7 @@ class Scenario(_Section):
         """Largest channel draw d (ticks) with t_c - t_s <= gamma for the encoded t_s.
 
         With in-tick localization the encoded t_s can lie up to one tick before the tick the
-        packet leaves at, so the longest draw is one tick shorter (DESIGN: sampled triggering)."""
+        packet leaves at, so the longest draw is one tick shorter (README, "Where the paper is loose")."""
         whole = math.floor(self.channel.gamma / self.dt + 1e-9)
         return whole - (1 if self.scheme.localize else 0)
 

@@ -1,4 +1,4 @@
-"""ncs.exact: correctly rounded scalar functions and matrix results that match their definitions."""
+"""ncs.numeric.exact: correctly rounded scalar functions and matrix results that match their definitions."""
 
 from __future__ import annotations
 

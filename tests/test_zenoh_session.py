@@ -1,6 +1,6 @@
 """`ncs.transport.zenoh.run_session`, the one way ncs opens a Zenoh session: whatever ends the block,
 everything declared on the session is undeclared, newest first, and the session closed
-(DESIGN.md §6: a process whose callback subscriber is still declared at exit hangs)."""
+(eclipse-zenoh 1.10: a process whose callback subscriber is still declared at exit hangs)."""
 
 from __future__ import annotations
 

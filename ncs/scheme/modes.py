@@ -48,7 +48,7 @@ def decompose(A: Sequence[Sequence[float]]) -> ModalForm:
     """Diagonalize A; raises ScenarioError for a matrix the mode-by-mode scheme cannot handle.
 
     Computed at exact.MATRIX_PREC bits and rounded once, so every machine gets the same P and
-    P^-1 to the bit (see ncs.exact)."""
+    P^-1 to the bit (see ncs/numeric/exact.py)."""
     return _decompose(exact.freeze(A))
 
 

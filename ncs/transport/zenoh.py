@@ -268,7 +268,7 @@ class RunSession:
 def run_session(conf: zenoh.Config, what: str, auth: Auth | None = None) -> Iterator[RunSession]:
     """A session opened with `conf` (see `config`), closed on the way out whatever happened, after
     undeclaring everything declared on it: a process whose callback subscriber is still declared
-    at interpreter exit hangs (DESIGN.md §6). With `auth`, its publishers seal and its
+    at interpreter exit hangs (eclipse-zenoh 1.10; atexit does not help). With `auth`, its publishers seal and its
     subscribers open every message (a run's sessions); without, only raw declarations."""
     link = RunSession(open_session(conf, what, auth.login if auth else None), auth)
     try:
