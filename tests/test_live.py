@@ -163,6 +163,53 @@ def test_a_stalled_or_vanished_subscriber_does_not_change_or_stop_the_run():
     assert json.loads(out)["digest"] == json.loads(alone.stdout)["digest"]
 
 
+async def _first_state(port: int) -> dict:
+    """Connect, subscribe to /plant/state alone, and return the first message it brings."""
+    ws = await _connect(port)
+    async with ws:
+        while True:
+            frame = await ws.recv()
+            if isinstance(frame, str):
+                op = json.loads(frame)
+                state = [c for c in op.get("channels", []) if c["topic"] == "/plant/state"] if op["op"] == "advertise" else []
+                if state:
+                    await ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 1, "channelId": state[0]["id"]}]}))
+            elif frame[0] == 0x01:
+                return json.loads(frame[13:])
+
+
+@pytest.mark.parametrize("command", ["sim", "up"])
+def test_a_run_that_waits_for_its_viewer_shows_it_tick_0(command):
+    """--wait-viewer: the run starts on the viewer's subscription, so the first message a client gets
+    is tick 0 however late it connects (without it a client connecting as the server came up
+    missed the first ticks); the run's digest is that of `ncs sim`."""
+    port = free_port()
+    live = ("--live", str(port), "--wait-viewer", "--pace", "4", "--set", "duration=2", "--json")
+    args = ncs_command("sim", PENDULUM, *live) if command == "sim" else up_args(new_run_id("viewer"), *live)
+    proc = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        assert proc.stderr is not None
+        said = [proc.stderr.readline() for _ in range(2 if command == "sim" else 1)]
+        assert "wait" in said[-1] and "viewer" in said[-1], said  # it says it waits before the client comes
+        first = asyncio.run(asyncio.wait_for(_first_state(port), 90))
+        out, err = proc.communicate(timeout=90)
+    finally:
+        kill_group(proc)
+    assert proc.returncode == 0, err
+    assert first["tick"] == 0
+    assert json.loads(out)["digest"] == sim("pendulum.toml", "duration=2")["digest"]
+
+
+def test_waiting_for_a_viewer_needs_a_live_server_in_virtual_time():
+    alone = subprocess.run(ncs_command("sim", PENDULUM, "--wait-viewer"), cwd=ROOT, capture_output=True, text=True,
+                           timeout=60, check=False)
+    realtime = subprocess.run(up_args(new_run_id("rt"), "--live", "0", "--wait-viewer", "--set", 'clock.mode="realtime"'),
+                              cwd=ROOT, capture_output=True, text=True, timeout=60, check=False)
+    assert alone.returncode == 2 and "--wait-viewer" in alone.stderr and "--live" in alone.stderr
+    assert realtime.returncode == 2 and 'clock.mode = "realtime"' in realtime.stderr and "Traceback" not in realtime.stderr
+
+
 def test_a_port_in_use_is_a_clear_error():
     import socket
 

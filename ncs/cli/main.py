@@ -101,7 +101,7 @@ def main() -> None:
 @options.live
 @options.allow_violations
 def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_path: str | None,
-        live_port: int | None, live_host: str, pace: float | None, allow_violations: bool) -> None:
+        live_port: int | None, live_host: str, pace: float | None, wait_viewer: bool, allow_violations: bool) -> None:
     """Run every role in one process (in-memory transport) and print the summary."""
     from ncs import scenario
     from ncs.cli.record import recording
@@ -112,10 +112,10 @@ def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_pa
     with reported(scenario_file):
         sc, text = scenario.load(scenario_file, list(overrides))
         design = design_for(sc)
-        live = None if live_port is None else (live_host, live_port)
+        live = options.live_address(live_port, live_host, wait_viewer)
         if live is not None and pace is None:
             pace = 1.0  # a person follows it in real time
-        with recording(design, text, record_path or sc.record.mcap, live, pace) as observers, \
+        with recording(design, text, record_path or sc.record.mcap, live, pace, wait_viewer) as observers, \
                 _progress(sc.ticks, sc.dt, quiet=as_json) as ticked:
             result = simulate(design, [*observers, *ticked])
     _print(result.summary, as_json, format_summary)

@@ -106,12 +106,13 @@ def _free_to_serve(host: str, port: int) -> int:
 @options.allow_violations
 def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: str | None, listen: tuple[str, ...],
        remote: tuple[str, ...], stall_timeout: float, join_timeout: float, secret_file: str | None,
-       record_path: str | None, live_port: int | None, live_host: str, pace: float | None,
+       record_path: str | None, live_port: int | None, live_host: str, pace: float | None, wait_viewer: bool,
        allow_violations: bool) -> None:
     """Run every role as its own process over Zenoh and print the summary (as `ncs sim` does).
 
     With --live, the recorder serves the run over the Foxglove WebSocket protocol while it goes
-    on (held to real time unless --pace says otherwise)."""
+    on (held to real time unless --pace says otherwise); with --wait-viewer, the run starts once a
+    viewer has subscribed."""
     import dataclasses
     import json
 
@@ -129,11 +130,12 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
         fail("--remote: the remote roles need the run's secret: add --secret-file PATH (created if missing; "
              "copy it to their hosts) or set NCS_RUN_SECRET (hex) on every host")
     hint = f"--secret-file {secret_file}" if secret_file else f"(with {zt.SECRET_ENV} as set here)"
-    live = None if live_port is None else (live_host, _free_to_serve(live_host, live_port))
+    live = options.live_address(live_port, live_host, wait_viewer)
+    live = None if live is None else (live[0], _free_to_serve(*live))
     if live is not None and pace is None:
         pace = 1.0  # a person follows it in real time
     launch_options = LaunchOptions(scenario_file, overrides, run_id, listen, remote, stall_timeout, join_timeout,
-                                   _progress(), _started, _waiting_for, secret, hint, live, pace)
+                                   _progress(), _started, _waiting_for, secret, hint, live, pace, wait_viewer)
     try:
         with reported(scenario_file):
             sc, _ = scenario.load(scenario_file, list(overrides))
@@ -144,8 +146,12 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
                 launch_options = dataclasses.replace(launch_options, overrides=(*overrides, *given))
                 sc, _ = scenario.load(scenario_file, list(launch_options.overrides))
             design.build(sc)  # the rules that need the modes, checked before any process starts
+            if wait_viewer and sc.clock.mode == "realtime":
+                fail('--wait-viewer: not with clock.mode = "realtime" (the recorder would open its file before the '
+                     "run's start time is set); run in virtual time with --pace instead")
             if live is not None:
-                click.echo(f"serving the run live on ws://{live[0]}:{live[1]} once it starts "
+                when = "once a viewer has subscribed (--wait-viewer)" if wait_viewer else "once it starts"
+                click.echo(f"serving the run live on ws://{live[0]}:{live[1]} {when} "
                            "(Foxglove: Open connection)", err=True)
             result = launch(sc, launch_options)
     except KeyboardInterrupt:

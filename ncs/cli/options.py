@@ -59,8 +59,10 @@ record = click.option(
 
 
 def live(f: F) -> F:
-    """--live [PORT], --live-host and --pace: serve a run over the Foxglove WebSocket protocol while
-    it goes on (`ncs sim`, `ncs up`)."""
+    """--live [PORT], --live-host, --pace and --wait-viewer: serve a run over the Foxglove WebSocket
+    protocol while it goes on (`ncs sim`, `ncs up`)."""
+    f = click.option("--wait-viewer", is_flag=True,
+                     help="With --live: start the run only once a viewer has subscribed, so it sees tick 0.")(f)
     f = click.option("--pace", type=click.FloatRange(min=0, min_open=True), default=None,
                      help="Hold the run to PACE times real time (1 = real time; --live alone: 1).")(f)
     f = click.option("--live-host", default="127.0.0.1", show_default=True,
@@ -68,3 +70,10 @@ def live(f: F) -> F:
     return click.option("--live", "live_port", type=click.IntRange(0, 65535), is_flag=False, flag_value=8765,
                         default=None, metavar="[PORT]",
                         help="Serve the run over the Foxglove WebSocket protocol [default port: 8765].")(f)
+
+
+def live_address(port: int | None, host: str, wait_viewer: bool) -> tuple[str, int] | None:
+    """Where --live serves, (host, port), or None; --wait-viewer alone is a usage error."""
+    if wait_viewer and port is None:
+        raise click.UsageError("--wait-viewer: waits for a viewer of --live; add --live [PORT]")
+    return None if port is None else (host, port)

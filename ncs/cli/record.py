@@ -60,18 +60,20 @@ class StopOnSignals:
 
 @contextmanager
 def recording(design: Design, text: str, template: str | None, live: tuple[str, int] | None = None,
-              pace: float | None = None) -> Iterator[list[Any]]:
+              pace: float | None = None, wait_viewer: bool = False) -> Iterator[list[Any]]:
     """The observers `simulate` needs to record to `template` (none if it is None), to serve the
-    run live on `live` = (host, port) and to hold it to `pace` times real time. The file is
-    finished whatever happens, with the reason the run ended in its end record; SIGTERM and
-    SIGINT stop the run, finish the file and exit with 128 + the signal number."""
-    pacing = []
-    if pace is not None:
+    run live on `live` = (host, port) and to hold it to `pace` times real time; with
+    `wait_viewer`, it yields once a viewer has subscribed. The file is finished whatever happens,
+    with the reason the run ended in its end record; SIGTERM and SIGINT stop the run, finish the
+    file and exit with 128 + the signal number."""
+
+    def pacing() -> list[Any]:  # its clock starts when the run does: after the viewer came
         from ncs.record.live import Pacer
 
-        pacing = [Pacer(design.dt, pace).observe]
+        return [] if pace is None else [Pacer(design.dt, pace).observe]
+
     if template is None and live is None:
-        yield pacing
+        yield pacing()
         return
     from ncs.record.mcap import Recorder, resolve_path
 
@@ -83,21 +85,27 @@ def recording(design: Design, text: str, template: str | None, live: tuple[str, 
     except (ValueError, OSError) as exc:
         raise ScenarioError(f"record: cannot record to {template!r}: {exc}") from None
     server = None
+    viewer = None
     if live is not None:
-        from ncs.record.live import serve
+        from ncs.record.live import Viewer, serve
 
+        viewer = Viewer() if wait_viewer else None
         try:
-            server = serve(rec, live[1], live[0])
+            server = serve(rec, live[1], live[0], viewer)
         except ValueError as exc:
             rec.close(f"not started: {exc}")
             raise ScenarioError(str(exc)) from None
         click.echo(f"serving the run live on ws://{live[0]}:{server.port} (Foxglove: Open connection)", err=True)
     try:
         with StopOnSignals().installed() as stop:
-            yield [rec.observe, *pacing, stop.check]
+            if viewer is not None:
+                click.echo("waiting for a viewer to subscribe (--wait-viewer)", err=True)
+                viewer.wait(lambda: stop.check(-1, {}))
+            yield [rec.observe, *pacing(), stop.check]
     except Stopped as exc:
         rec.close(f"stopped by {exc.signal} at tick {rec.ticks}")
-        click.echo(f"{exc.signal}: stopped at tick {rec.ticks}; recording finished: {path}", err=True)
+        finished = f"; recording finished: {path}" if path is not None else ""  # --live alone writes no file
+        click.echo(f"{exc.signal}: stopped at tick {rec.ticks}{finished}", err=True)
         sys.exit(128 + exc.signum)
     except BaseException as exc:
         rec.close(f"{type(exc).__name__} at tick {rec.ticks}: {exc}")

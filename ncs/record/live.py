@@ -9,7 +9,9 @@ run to a multiple of real time, so a person can follow it.
 
 from __future__ import annotations
 
+import threading
 import time
+from collections.abc import Callable
 from typing import Any
 
 from ncs.record.mcap import FoxgloveSink, Recorder
@@ -18,8 +20,9 @@ LOOPBACK = "127.0.0.1"
 BACKLOG = 4096  # messages queued per client before its oldest are dropped: a few seconds of a run
 
 
-def serve(rec: Recorder, port: int, host: str = LOOPBACK) -> Any:
-    """Start the Foxglove WebSocket server for the recorder's channels; returns it (call `.stop()`)."""
+def serve(rec: Recorder, port: int, host: str = LOOPBACK, viewer: Viewer | None = None) -> Any:
+    """Start the Foxglove WebSocket server for the recorder's channels; returns it (call `.stop()`).
+    `viewer` learns when a client first subscribes to one of them."""
     import foxglove
 
     sink = rec.sink
@@ -27,7 +30,8 @@ def serve(rec: Recorder, port: int, host: str = LOOPBACK) -> Any:
         raise ValueError("a live run needs the recorder's foxglove-sdk writer")
     try:
         return foxglove.start_server(name="ncs", host=host, port=port, context=sink.context,
-                                     message_backlog_size=BACKLOG)
+                                     message_backlog_size=BACKLOG,
+                                     server_listener=None if viewer is None else viewer.listener())
     except Exception as exc:  # noqa: BLE001 - the SDK raises its own error types for a port it cannot bind
         raise ValueError(f"--live: cannot serve on {host}:{port} ({exc}); choose another port") from None
 
@@ -47,3 +51,33 @@ class Pacer:
     def observe(self, tick: int, frames: dict[str, object]) -> None:
         """As an observer of `simulate` (`ncs sim --pace`)."""
         self.hold(tick)
+
+
+class Viewer:
+    """Whether a viewer has subscribed to a channel of the live server (`--wait-viewer`): the run
+    starts on the first subscription, so the viewer gets every message from tick 0 on."""
+
+    def __init__(self) -> None:
+        self._subscribed = threading.Event()
+
+    @property
+    def here(self) -> bool:
+        return self._subscribed.is_set()
+
+    def listener(self) -> Any:
+        """A foxglove-sdk ServerListener whose on_subscribe (called on the server's thread) notes it."""
+        from foxglove.websocket import ServerListener
+
+        subscribed = self._subscribed
+
+        class Subscribed(ServerListener):
+            def on_subscribe(self, client: Any, channel: Any) -> None:
+                subscribed.set()
+
+        return Subscribed()
+
+    def wait(self, between: Callable[[], None]) -> None:
+        """Until a viewer subscribes, however long a person takes; `between` runs every tenth of
+        a second (to raise on a signal)."""
+        while not self._subscribed.wait(0.1):
+            between()

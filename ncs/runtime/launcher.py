@@ -61,6 +61,7 @@ class LaunchOptions:
     secret_hint: str = ""  # how a remote role is given the secret, for the command on_remote shows
     live: tuple[str, int] | None = None  # (host, port) the recorder serves the run on while it goes on
     pace: float | None = None  # virtual time held to this many times real time
+    wait_viewer: bool = False  # with live: go only once a viewer has subscribed to the recorder's server
 
 
 @dataclass
@@ -124,6 +125,8 @@ class Launcher:
                             self._spawn(role)
                     self._tell_remote()
                     self._wait_ready()
+                    if self.options.wait_viewer:
+                        self._wait_viewer()
                     started, cpu = time.monotonic(), time.process_time()
                     t0 = time.time() + REALTIME_LEAD if self.scenario.clock.mode == "realtime" else None
                     go = Go(t0, None if t0 is not None else self.options.pace, self.options.live)
@@ -268,6 +271,21 @@ class Launcher:
             if peer.scenario != expected:
                 raise LaunchError(f"role {peer.role} runs another scenario (hash {peer.scenario}, "
                                   f"expected {expected}): give every host the same file and --set options")
+
+    def _wait_viewer(self) -> None:
+        """The recorder serves the run's channels before go ("serve"), and go waits until a viewer
+        has subscribed to one, however long a person takes to open it: a role's death or error
+        still ends the wait, and so does Ctrl-C. "serve" is said again every heartbeat, which
+        tells every node waiting for go that the launcher is still there."""
+        serve = {"run": self.run_id, "cmd": "serve", "live": self.options.live}
+        recorder = self.peers["recorder"]
+        said = -HEARTBEAT
+        while not recorder.status.get("viewer"):
+            if time.monotonic() - said >= HEARTBEAT:
+                zt.put_json(self._ctl, serve)
+                said = time.monotonic()
+            self._drain()
+            time.sleep(POLL)
 
     def _not_ready_report(self) -> str:
         """Who held up the start, first: never heard of, or joined and then silent (hung, suspended);

@@ -100,6 +100,7 @@ class Node:
         self.tag = codec.run_tag(options.run_id)
         self.drops = zt.Drops()
         self.loop: Loop | None = None
+        self._recorder: recorder.RecorderLoop | None = None  # the loop, when it is the recorder's
         self.state = "starting"
         self.stop_requested = threading.Event()
         self.orphaned = threading.Event()  # a managed node's launcher is gone: no go, bye or stop will come
@@ -142,10 +143,14 @@ class Node:
                 except Exception:  # noqa: BLE001, S110 - the session may be what failed; the exit code and stderr still tell
                     pass
                 raise
+            finally:
+                if self._recorder is not None:
+                    self._recorder.abandon(f"not started: the node ended before go ({self.state})")
 
     def _make_loop(self, link: zt.RunSession) -> Loop:
         if self.name == recorder.NAME:
-            return recorder.RecorderLoop(self.design, self.text, link, self.run_id, self.drops)
+            self._recorder = recorder.RecorderLoop(self.design, self.text, link, self.run_id, self.drops)
+            return self._recorder
         return RoleLoop(self.name, self.design, link, self.run_id, self.drops)
 
     @contextmanager
@@ -207,6 +212,8 @@ class Node:
         tick, waiting = (self.loop.tick, self.loop.waiting) if self.loop is not None else (-1, None)
         data = {"role": self.name, "state": self.state, "tick": tick, "waiting": waiting,
                 "drops": self.drops.as_dict(), "drops_by_key": self.drops.by_key, "pid": os.getpid(), **extra}
+        if self._recorder is not None and self._recorder.viewer.here:
+            data["viewer"] = True  # the launcher's go waits for it with --wait-viewer
         zt.put_json(self._status, data)
 
     def _poll_ctl(self) -> dict[str, Any] | None:
@@ -223,8 +230,9 @@ class Node:
             raise zt.Stopped()
         return data
 
-    def _wait_for(self, cmd: str) -> dict[str, Any]:
-        """Poll the control key for `cmd` (start and end only: no hot path), within join_timeout."""
+    def _wait_for(self, cmd: str, other: Callable[[dict[str, Any]], None] | None = None) -> dict[str, Any]:
+        """Poll the control key for `cmd` (start and end only: no hot path), within join_timeout of
+        the launcher's last word; `other` takes the other commands that come meanwhile."""
         deadline = time.monotonic() + self.options.join_timeout
         while time.monotonic() < deadline:
             if (self.stop_requested.is_set() and self.state != "done") or self.orphaned.is_set():
@@ -232,6 +240,10 @@ class Node:
             data = self._poll_ctl()
             if data is not None and data.get("cmd") == cmd:
                 return data
+            if data is not None:
+                deadline = time.monotonic() + self.options.join_timeout  # the launcher is still there
+                if other is not None:
+                    other(data)
             time.sleep(0.002)
         raise RunError(f"role {self.name}: no {cmd!r} from the launcher of run {self.run_id!r} within "
                        f"{self.options.join_timeout:g} s (is `ncs up` running with this run id?)")
@@ -240,7 +252,8 @@ class Node:
         """Ready once this node's publications have readers, then wait for go (two steps, no gossip)."""
         self._wait_matched()
         self._send_status(ready=True, scenario=scenario_hash(self.scenario))
-        return Go.from_message(self._wait_for("go"))
+        early = self._recorder.before_go if self._recorder is not None else None
+        return Go.from_message(self._wait_for("go", early))
 
     def _wait_matched(self) -> None:
         """Wait until every reader of this node's frames and logs is subscribed.

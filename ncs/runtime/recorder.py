@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections import deque
 from typing import Any
 
+from ncs.record.live import Viewer, serve
 from ncs.record.report import add_realtime, run_summary
 from ncs.roles.dataflow import ORDER
 from ncs.roles.monitor import Monitor
@@ -34,28 +35,50 @@ class RecorderLoop:
         self.tick = -1  # last tick completed
         self.waiting: tuple[str, int] | None = None  # (role, tick) whose log the loop is blocked on
         self._due = dict.fromkeys(ORDER, 0)  # each role's next tick to queue
+        self.viewer = Viewer()
+        self._served: tuple[Any, Any] | None = None  # (MCAP recorder, live server), started before go by "serve"
         self._logs = link.fifo(zt.key(run_id, "*", "log"), drops)
         link.waker(zt.key(run_id, NAME, "log"))
         for role in ORDER:
             link.token(zt.reads_key(run_id, NAME, role))
+
+    def before_go(self, command: dict[str, Any]) -> None:
+        """The launcher's "serve" (`ncs up --wait-viewer`): serve the run's channels now, so a
+        viewer can subscribe before go; `viewer` says when one has."""
+        if command.get("cmd") == "serve" and self._served is None:
+            host, port = command["live"]
+            self._served = self._serve(None, (str(host), int(port)))
+
+    def abandon(self, reason: str) -> None:
+        """The node ends before go: finish the file and stop the server "serve" started."""
+        if self._served is not None:
+            mcap, server = self._served
+            self._served = None
+            server.stop()
+            if mcap is not None:
+                mcap.close(reason)
+
+    def _serve(self, t0: float | None, live: tuple[str, int] | None) -> tuple[Any, Any]:
+        """The MCAP writer (None if neither a file nor a live view is asked for) and the live server."""
+        sc = self.design.scenario
+        # realtime: tick k is due at t0 + k dt on the wall clock, which is its log time
+        mcap = open_mcap_recorder(sc, self.design, self.text, None if t0 is None else round(t0 * 1e9),
+                                  live=live is not None)
+        if live is None:
+            return mcap, None
+        try:
+            return mcap, serve(mcap, live[1], live[0], self.viewer)
+        except ValueError:
+            mcap.close("not started: the live server could not start")
+            raise
 
     def run(self, go: Go) -> dict[str, Any]:
         """Every tick's frames, in tick order, through the monitor (and the MCAP writer, and the
         live server); the summary."""
         sc, t0 = self.design.scenario, go.t0
         monitor = Monitor(self.design)
-        # realtime: tick k is due at t0 + k dt on the wall clock, which is its log time
-        mcap = open_mcap_recorder(sc, self.design, self.text, None if t0 is None else round(t0 * 1e9),
-                                  live=go.live is not None)
-        server = None
-        if go.live is not None:
-            from ncs.record.live import serve
-
-            try:
-                server = serve(mcap, go.live[1], go.live[0])
-            except ValueError:
-                mcap.close("not started: the live server could not start")
-                raise
+        mcap, server = self._served or self._serve(t0, go.live)
+        self._served = None  # this run's now: it finishes them
         clock = RealtimeStats(sc, t0) if t0 is not None else None
         queues: dict[str, deque[tuple[int, object, float]]] = {r: deque() for r in ORDER}
         recv = self._logs.recv
