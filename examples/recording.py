@@ -1,0 +1,42 @@
+"""Open a recording and plot it: a pendulum run recorded to MCAP, read back with
+`ncs.open_recording` (the same summary as the run), and Fig. simrespand (a) drawn from it.
+
+    python examples/recording.py             # 5 s of the pendulum (the paper's T)
+    NCS_FULL=1 python examples/recording.py  # 50 s
+
+The file is what `ncs sim pendulum --record pendulum.mcap` writes, and what Foxglove opens
+(README, "Recording and analysis"). Writes pendulum.mcap and recording.png into the working folder.
+"""
+
+# %% Record a run
+import os
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only: no window
+import matplotlib.pyplot as plt
+
+import ncs
+
+DURATION = 50.0 if os.environ.get("NCS_FULL") == "1" else 5.0
+ran = ncs.simulate(ncs.load("pendulum", {"duration": DURATION}), record="pendulum.mcap")
+
+# %% Read it back: the file alone gives the run's summary, every guarantee counted again
+recorded = ncs.open_recording("pendulum.mcap")
+assert recorded.summary.digest == ran.summary.digest and recorded.summary.R_s == ran.summary.R_s
+print(f"{recorded.summary.ticks} ticks, {recorded.summary.modes[0].packets} packets, "
+      f"R_s {recorded.summary.R_s:.2f} bit/s, guarantees {'hold' if recorded.ok else 'BROKEN'}")
+
+# %% One row per tick
+frame = recorded.to_pandas()
+print(frame.head())
+
+# %% Fig. simrespand (a): |z| of the unstable mode against its trigger level J
+J = recorded.summary.modes[0].J
+fig, ax = plt.subplots(figsize=(6, 3))
+ax.plot(frame["t"], frame["z[0]"].abs(), label="|z|")
+ax.axhline(J, color="k", linestyle="--", label="J")
+ax.set_xlabel("t (s)")
+ax.legend()
+fig.tight_layout()
+fig.savefig("recording.png", dpi=120)

@@ -1,0 +1,38 @@
+"""Every script of examples/ runs as a reader runs it (`python examples/NAME.py`, CI-sized unless
+NCS_FULL=1), in a folder of its own, and writes the figure it promises; each script asserts what it
+shows (every guarantee held, the recording's summary is the run's)."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import ncs
+
+from support import ROOT
+
+EXAMPLES = sorted((ROOT / "examples").glob("*.py"))
+TIMEOUT = 600 if os.environ.get("NCS_FULL") == "1" else 180  # s, on a loaded 2-core machine
+
+
+def test_the_examples_are_there():
+    assert {p.stem for p in EXAMPLES} >= {"rate_against_gamma", "own_plant", "recording"}
+
+
+@pytest.mark.parametrize("example", EXAMPLES, ids=lambda p: p.name)
+def test_an_example_runs_and_writes_what_it_says(example: Path, tmp_path: Path):
+    if not hasattr(ncs, "simulate"):
+        pytest.skip("needs the public API")
+    done = subprocess.run([sys.executable, str(example)], cwd=tmp_path, capture_output=True, text=True,
+                          timeout=TIMEOUT, check=False, env=dict(os.environ, MPLBACKEND="Agg"))
+    assert done.returncode == 0, f"{example.name} exited {done.returncode}:\n{done.stdout[-2000:]}\n{done.stderr[-3000:]}"
+    # the docstring's "Writes A and B into the working folder" names the files
+    promised = re.findall(r"(\w[\w-]*\.(?:png|csv|mcap|toml))", (example.read_text().split('"""')[1]).split("Writes", 1)[1])
+    assert promised, f"{example.name}: its docstring says what it writes"
+    for name in promised:
+        assert (tmp_path / name).stat().st_size > 0, f"{example.name} did not write {name}"
