@@ -63,7 +63,7 @@ assert worst.ok and worst.summary.R_s >= run.summary.R_s
 frame = run.to_pandas()
 fig, ax = plt.subplots(figsize=(6, 3))
 for name in ("angle", "rate"):
-    ax.plot(frame["t"], frame[name], label=name)
+    ax.plot(frame["t"], frame[f"x.{name}"], label=name)
 ax.set_xlabel("t (s)")
 ax.legend()
 fig.tight_layout()

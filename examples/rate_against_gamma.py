@@ -26,7 +26,9 @@ GAMMAS = [0.01 + (0.2 - 0.01) * i / (POINTS - 1) for i in range(POINTS)]
 
 # %% The sweep: every (gamma, seed) a run, one row each
 pendulum = ncs.load("pendulum", {"duration": DURATION})  # Appendix A, M = 0.2
-table = ncs.sweep(pendulum, {"channel.gamma": GAMMAS}, seeds=SEEDS, jobs=2).to_pandas()
+# jobs=2 would run two worker processes: fine in a notebook, but a script then needs its code under
+# `if __name__ == "__main__":`, since each spawned worker imports the script
+table = ncs.sweep(pendulum, {"channel.gamma": GAMMAS}, seeds=SEEDS).to_pandas()
 assert len(table) == POINTS * SEEDS
 assert table["ok"].all(), table[~table["ok"]]  # every guarantee held in every run
 
@@ -38,6 +40,7 @@ print(rate)
 # %% The data-rate theorem: no scheme keeps the plant bounded below A/ln 2 bit/s
 A = max(mode.eigenvalue.real for mode in ncs.theory(pendulum).modes)
 data_rate = A / math.log(2)
+assert math.isclose(data_rate, table["data_rate"].iloc[0])  # the sweep's column of the same bound
 print(f"A/ln 2 = {data_rate:.3f} bit/s")
 
 # %% The figure

@@ -34,7 +34,7 @@ print(frame.head())
 # %% Fig. simrespand (a): |z| of the unstable mode against its trigger level J
 J = recorded.summary.modes[0].J
 fig, ax = plt.subplots(figsize=(6, 3))
-ax.plot(frame["t"], frame["z[0]"].abs(), label="|z|")
+ax.plot(frame["t"], frame["z1"].abs(), label="|z|")
 ax.axhline(J, color="k", linestyle="--", label="J")
 ax.set_xlabel("t (s)")
 ax.legend()
