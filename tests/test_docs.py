@@ -28,7 +28,6 @@ import secrets
 import subprocess
 import sys
 import threading
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -36,7 +35,7 @@ import pytest
 
 from ncs.transport.zenoh import free_port
 
-from support import ROOT, kill_group
+from support import ROOT, kill_group, wait_for
 
 DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 EXAMPLES = {"sh", "console", "python"}
@@ -186,26 +185,24 @@ class _Output:
 
 def _console(text: str, cwd: Path) -> None:
     """Every `$ ` command with the output stated under it; several prompts run side by side."""
-    steps: list[tuple[str, str]] = []  # (command, stated output)
+    steps: list[list[str]] = []  # [prompt, command, stated output]
     for line in text.splitlines():
         match = PROMPT.match(line)
         if match:
-            steps.append((match[2], ""))
+            steps.append([match[1], match[2], ""])
         elif steps:
-            steps[-1] = (steps[-1][0], steps[-1][1] + line + "\n")
-    together = len({PROMPT.match(line)[1] for line in text.splitlines() if PROMPT.match(line)}) > 1  # type: ignore[index]
+            steps[-1][2] += line + "\n"
+    together = len({prompt for prompt, _, _ in steps}) > 1
     running: list[tuple[str, str, _Output]] = []
     try:
-        for command, stated in steps:
+        for _, command, stated in steps:
             proc = subprocess.Popen(["bash", "-euo", "pipefail", "-c", command], cwd=cwd, env=_env(), text=True,
                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
             out = _Output(proc)
             running.append((command, stated, out))
-            if together and stated:
+            if together and stated:  # the next terminal's command once this one printed its first stated line
                 first = _pattern(stated.splitlines()[0] + "\n")
-                deadline = time.monotonic() + TIMEOUT
-                while not first.search(out.text) and not out.done.is_set() and time.monotonic() < deadline:
-                    time.sleep(0.05)
+                wait_for(lambda: first.search(out.text) or out.done.is_set(), TIMEOUT)  # noqa: B023 - used at once
             if not together:
                 out.done.wait(TIMEOUT)
         for command, stated, out in running:
