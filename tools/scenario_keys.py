@@ -145,10 +145,18 @@ def _text(node: ast.expr) -> str:
     if isinstance(node, ast.Constant):
         return str(node.value)
     if isinstance(node, ast.JoinedStr):
-        return "".join(str(v.value) if isinstance(v, ast.Constant) else
-                       "{" + ast.unparse(v.value).replace("self.", "") + "}"  # type: ignore[attr-defined]
-                       for v in node.values)
+        return "".join(_field(v) for v in node.values)
     return ast.unparse(node)
+
+
+def _field(node: ast.expr) -> str:
+    """One part of an f-string: its text, a choice of two words ("A or B"), or {expression}."""
+    if isinstance(node, ast.Constant):
+        return str(node.value)
+    value = node.value if isinstance(node, ast.FormattedValue) else node
+    if isinstance(value, ast.IfExp) and isinstance(value.body, ast.Constant) and isinstance(value.orelse, ast.Constant):
+        return f"{value.body.value} or {value.orelse.value}"
+    return "{" + ast.unparse(value).replace("self.", "") + "}"
 
 
 def _rows(model: type[BaseModel], prefix: str) -> Iterator[tuple[str, list[str]] | str]:
