@@ -4,9 +4,15 @@ folder behind. Bounds are the waits' own timeouts, never a clock assertion."""
 
 from __future__ import annotations
 
+import ctypes
+import json
 import os
+import random
 import signal
 import tempfile
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -15,7 +21,41 @@ from ncs.transport.zenoh import TEMP_PREFIX
 
 from support import LONG_RUN, Lines, leftovers, ncs, new_run_id, role_pid, started, up_args, wait_for, wait_started
 
+PR_SET_CHILD_SUBREAPER = 36  # prctl(2)
 ORPHANS_END = 10  # s for the roles of a killed launcher to notice and end (they check every heartbeat)
+
+
+class _reaped:
+    """A child of this process (an orphan it adopted as subreaper): whether it ended, and how
+    (the exit code, or minus the signal that killed it)."""
+
+    def __init__(self, pid: int) -> None:
+        self.pid = pid
+        self.status: int | None = None
+
+    def ended(self) -> bool:
+        if self.status is None:
+            try:
+                pid, status = os.waitpid(self.pid, os.WNOHANG)
+            except ChildProcessError:  # not adopted: it ended before the launcher did, reaped by it
+                self.status = 0
+                return True
+            if pid:
+                self.status = os.waitstatus_to_exitcode(status)
+        return self.status is not None
+
+
+@contextmanager
+def _subreaper() -> Iterator[None]:
+    """The roles a killed launcher leaves are adopted by this process, as by a desktop's `systemd
+    --user` (PR_SET_CHILD_SUBREAPER), rather than by the machine's init, which here may end
+    orphans by itself and so hide whether they end on their own."""
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.prctl(PR_SET_CHILD_SUBREAPER, 1)
+    try:
+        yield
+    finally:
+        libc.prctl(PR_SET_CHILD_SUBREAPER, 0)
 
 
 def _folders(pid: int) -> list[Path]:
@@ -44,22 +84,55 @@ def test_a_role_suspended_at_start_up_is_named_before_those_waiting_for_it() -> 
 
 
 @pytest.mark.timeout(120)
-@pytest.mark.parametrize("when", ["start-up", "mid-run"])
+@pytest.mark.parametrize("when", ["importing", "start-up", "mid-run"])
 def test_the_roles_of_a_killed_launcher_end_and_the_next_run_removes_its_folder(when: str) -> None:
+    """A launcher ended by SIGKILL at any moment: as its first role is spawned (which is still
+    starting its interpreter), at a random moment of the start, or of the run."""
     run_id = new_run_id(f"orphan-{when}")
-    with started(up_args(run_id, *LONG_RUN)) as proc:
+    with _subreaper(), started(up_args(run_id, *LONG_RUN)) as proc:
         err = Lines(proc.stderr)
         if when == "mid-run":
             wait_started(err, proc)
         else:
-            assert wait_for(lambda: role_pid(run_id, "recorder") is not None, 30), err.text()
-        assert wait_for(lambda: _folders(proc.pid), 10), err.text()
+            first = "plant" if when == "importing" else "recorder"
+            assert wait_for(lambda: role_pid(run_id, first) is not None, 30, step=0.001), err.text()
+        if when != "importing":
+            time.sleep(random.uniform(0, 2))  # not to wait for anything: the moment of the kill, at random
+        assert _folders(proc.pid), err.text()
+        roles = [int(line.split(":")[0]) for line in leftovers(run_id) if " role " in line]
         proc.send_signal(signal.SIGKILL)  # the launcher only: its roles are in the same group
         proc.wait()  # reaped: its pid runs no more
-        assert wait_for(lambda: not leftovers(run_id), ORPHANS_END), leftovers(run_id)
+        ends = {pid: _reaped(pid) for pid in roles}
+        assert wait_for(lambda: all(e.ended() for e in ends.values()), ORPHANS_END), leftovers(run_id)
+        assert not leftovers(run_id)
+        if when == "importing":  # the kernel's doing: none of them lived to see the launcher gone
+            assert all(e.status == -signal.SIGKILL for e in ends.values()), {p: e.status for p, e in ends.items()}
         dead = proc.pid
     ncs(*up_args(new_run_id("after"), "--set", "duration=1")[3:], timeout=120)
     assert not _folders(dead)
+
+
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
+def test_sigterm_and_sighup_end_a_run_as_ctrl_c_does(sig: signal.Signals, tmp_path: Path) -> None:
+    """What `timeout`, systemd and CI cancellations send (and a closed terminal): every role
+    stopped, the recording finished and marked incomplete, the folder removed, exit 128 + sig."""
+    run_id, path = new_run_id(f"sig{sig.value}"), tmp_path / "run.mcap"
+    with started(up_args(run_id, *LONG_RUN, "--record", str(path))) as proc:
+        err = Lines(proc.stderr)
+        wait_started(err, proc)
+        assert wait_for(lambda: (path.exists() and path.stat().st_size > 0) or proc.poll() is not None, 30), err.text()
+        assert _folders(proc.pid), err.text()
+        proc.send_signal(sig)  # the launcher alone
+        proc.wait(timeout=60)
+        assert wait_for(lambda: not leftovers(run_id), 5.0), leftovers(run_id)
+        text = err.text()
+        assert proc.returncode == 128 + sig.value, text
+        assert f"interrupted by {sig.name}: every role stopped" in text and "Traceback" not in text, text
+        assert not _folders(proc.pid), text
+    f = json.loads(ncs("analyze", path, "--json").stdout)["file"]
+    assert f["cut"] is False and str(f["end"]["complete"]).lower() == "false", f
+    assert 0 < f["ticks"] < 120 / 0.005, f
 
 
 @pytest.mark.timeout(120)

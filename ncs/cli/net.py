@@ -9,9 +9,9 @@ from typing import Any
 
 import click
 
-from ncs.cli import options
-from ncs.cli.errors import INTERRUPTED, fail, finish, reported
-from ncs.runtime.timing import JOIN_TIMEOUT
+from ncs.cli import options, signals
+from ncs.cli.errors import fail, finish, reported
+from ncs.runtime.timing import JOIN_TIMEOUT, STALL_TIMEOUT
 
 
 def _progress() -> Callable[[int, int, float], None] | None:
@@ -91,10 +91,11 @@ def _free_to_serve(host: str, port: int) -> int:
 @options.scenario
 @options.run_id
 @click.option("--listen", multiple=True, metavar="ENDPOINT",
-              help="Router endpoint, e.g. tcp/10.0.0.1:7447 (default: a free port on 127.0.0.1).")
+              help="Router endpoint for roles on other hosts, e.g. tcp/10.0.0.1:7447 (with --remote, default: "
+                   "a free port on 127.0.0.1). Without --listen and --remote the run opens no TCP port.")
 @click.option("--remote", multiple=True, type=options.role_name,
               help="A role started on another host with `ncs role … --connect`; not spawned here.")
-@click.option("--stall-timeout", default=5.0, show_default=True, metavar="S",
+@click.option("--stall-timeout", default=STALL_TIMEOUT, show_default=True, metavar="S",
               help="Seconds without progress before the run is called stalled.")
 @click.option("--join-timeout", default=JOIN_TIMEOUT, show_default=True, metavar="S",
               help="Seconds for every role to be ready.")
@@ -112,14 +113,17 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
 
     With --live, the recorder serves the run over the Foxglove WebSocket protocol while it goes
     on (held to real time unless --pace says otherwise); with --wait-viewer, the run starts once a
-    viewer has subscribed."""
+    viewer has subscribed. Ctrl-C (exit 130), SIGTERM (143) and SIGHUP (129) stop every role, finish
+    the recording and remove the run's folder."""
     import dataclasses
     import json
 
     from ncs import scenario
     from ncs.plants.model import linear_model_elsewhere, model_overrides
+    from ncs.record.mcap import check_target
     from ncs.record.report import broken_guarantees
     from ncs.runtime.launcher import LaunchOptions, launch
+    from ncs.runtime.spec import RunSpec
     from ncs.scheme import design
     from ncs.transport import zenoh as zt
 
@@ -137,15 +141,16 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
     launch_options = LaunchOptions(scenario_file, overrides, run_id, listen, remote, stall_timeout, join_timeout,
                                    _progress(), _started, _waiting_for, secret, hint, live, pace, wait_viewer)
     try:
-        with reported(scenario_file):
-            sc, _ = scenario.load(scenario_file, list(overrides))
+        with signals.raising(), reported(scenario_file):
+            sc, text = scenario.load(scenario_file, list(overrides))
             # an FMU plant is checked and linearized by a child process: the launcher never loads
             # it, and every role gets the same A and B (ncs.plants.model)
             given = model_overrides(sc, linear_model_elsewhere(sc, check=True))
             if given:
                 launch_options = dataclasses.replace(launch_options, overrides=(*overrides, *given))
-                sc, _ = scenario.load(scenario_file, list(launch_options.overrides))
+                sc = scenario.from_dict(scenario.apply_overrides(sc.model_dump(), given), scenario_file)
             design.build(sc)  # the rules that need the modes, checked before any process starts
+            check_target(sc)
             if wait_viewer and sc.clock.mode == "realtime":
                 fail('--wait-viewer: not with clock.mode = "realtime" (the recorder would open its file before the '
                      "run's start time is set); run in virtual time with --pace instead")
@@ -153,21 +158,23 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
                 when = "once a viewer has subscribed (--wait-viewer)" if wait_viewer else "once it starts"
                 click.echo(f"serving the run live on ws://{live[0]}:{live[1]} {when} "
                            "(Foxglove: Open connection)", err=True)
-            result = launch(sc, launch_options)
-    except KeyboardInterrupt:
-        fail("interrupted: every role stopped", INTERRUPTED)
+            result = launch(RunSpec(sc, text), launch_options)
+    except signals.Stopped as exc:
+        fail(f"interrupted by {exc.signal}: every role stopped", exc.code)
     finally:
         if launch_options.progress is not None:
             sys.stderr.write("\r\033[K")
     click.echo(json.dumps(result.summary, indent=2) if as_json else format_up(result.summary))
     if result.summary["transport"].get("recording"):
         click.echo(f"recorded to {result.summary['transport']['recording']}", err=True)
+    for warning in result.warnings:  # after the result, never instead of it: the exit code is the run's
+        click.echo(warning, err=True)
     finish(broken_guarantees(result.summary), allow_violations)
 
 
 @click.command()
 @click.argument("name", type=options.role_name)
-@options.scenario_file
+@click.argument("scenario_file", type=click.Path(dir_okay=False), required=False)
 @options.overrides
 @options.run_id
 @click.option("--connect", multiple=True, default=("tcp/127.0.0.1:7447",), show_default=True, metavar="ENDPOINT",
@@ -181,24 +188,32 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
 @click.option("--secret-file", metavar="PATH", default=None,
               help="The run's secret (a 0600 file, as `ncs up --secret-file` wrote it). Default: NCS_RUN_SECRET.")
 @click.option("--managed", is_flag=True, hidden=True)
-def role(name: str, scenario_file: str, overrides: tuple[str, ...], run_id: str | None, connect: tuple[str, ...],
-         join_timeout: float, listen: tuple[str, ...], peers: tuple[str, ...], secret_file: str | None,
-         managed: bool) -> None:
-    """Run one role of a distributed run in this process (the others may be on other hosts)."""
-    from ncs.runtime.node import NodeOptions, die_with_launcher, run_node
+@click.option("--spec", "spec_file", hidden=True, default=None, help="The run spec `ncs up` wrote (its local roles).")
+def role(name: str, scenario_file: str | None, overrides: tuple[str, ...], run_id: str | None,
+         connect: tuple[str, ...], join_timeout: float, listen: tuple[str, ...], peers: tuple[str, ...],
+         secret_file: str | None, managed: bool, spec_file: str | None) -> None:
+    """Run one role of a distributed run in this process (the others may be on other hosts).
 
-    if managed:
-        die_with_launcher()  # before the seconds of imports and design below
+    SCENARIO_FILE and --set must give the scenario of the run's `ncs up`: it refuses a role whose
+    validated scenario differs."""
     from ncs import scenario
     from ncs.plants.model import design_for, linear_model_elsewhere
+    from ncs.runtime.node import NodeOptions, run_node
+    from ncs.runtime.spec import RunSpec
     from ncs.scheme import design as design_mod
 
     if run_id is None:
         fail("--run-id is required: use the one `ncs up` printed")
     if peers and not listen:
         fail("--peer needs --listen: a Zenoh peer without a listener is not heard by the others")
-    with reported(scenario_file):
-        sc, text = scenario.load(scenario_file, list(overrides))
+    if (scenario_file is None) == (spec_file is None) or (spec_file is not None and overrides):
+        fail("give the run's scenario file (and its --set options), as `ncs up` printed them")
+    with reported(scenario_file or str(spec_file)):
+        if spec_file is not None:  # started by `ncs up`: the scenario it validated, no TOML read here
+            spec = RunSpec.read(spec_file)
+            sc, text = spec.scenario, spec.text
+        else:
+            sc, text = scenario.load(str(scenario_file), list(overrides))
         # the rules that need the modes, checked before joining the run (a mistake in the file is
         # named first); only the plant's process loads an FMU plant's binary (ncs.plants.model)
         design = design_for(sc) if name == "plant" else design_mod.build(sc, linear_model_elsewhere(sc, check=False))

@@ -14,8 +14,8 @@ from ncs.record.live import Viewer, serve
 from ncs.record.report import add_realtime, run_summary
 from ncs.roles.dataflow import ORDER
 from ncs.roles.monitor import Monitor
+from ncs.runtime.protocol import Command, Go, Serve
 from ncs.runtime.realtime import RealtimeStats
-from ncs.runtime.timing import Go
 from ncs.scenario import Scenario
 from ncs.scheme.design import Design
 from ncs.transport import codec
@@ -42,12 +42,11 @@ class RecorderLoop:
         for role in ORDER:
             link.token(zt.reads_key(run_id, NAME, role))
 
-    def before_go(self, command: dict[str, Any]) -> None:
-        """The launcher's "serve" (`ncs up --wait-viewer`): serve the run's channels now, so a
-        viewer can subscribe before go; `viewer` says when one has."""
-        if command.get("cmd") == "serve" and self._served is None:
-            host, port = command["live"]
-            self._served = self._serve(None, (str(host), int(port)))
+    def before_go(self, command: Command) -> None:
+        """The launcher's Serve (`ncs up --wait-viewer`): serve the run's channels now, so a viewer
+        can subscribe before go; `viewer` says when one has."""
+        if isinstance(command, Serve) and self._served is None:
+            self._served = self._serve(None, command.live)
 
     def abandon(self, reason: str) -> None:
         """The node ends before go: finish the file and stop the server "serve" started."""
