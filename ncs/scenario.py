@@ -23,14 +23,19 @@ from pydantic_core import ErrorDetails
 from ncs import shipped
 from ncs.errors import ScenarioError
 
+# Every number of a scenario, matrix entry or scalar, beyond this makes the design's
+# eigen-decomposition, matrix exponentials and the paper's formulas meaningless at double
+# precision (e^(A gamma) J overflows, a J of 1e300 never triggers and the plant runs away unseen)
+ENTRY_LIMIT = 1e12
+
 
 def _finite(above: float, rule: str, *, or_equal: bool = False) -> AfterValidator:
-    """A number's rule: finite and > `above` (>= with `or_equal`); `rule` is what a person is told
-    when it breaks it."""
+    """A number's rule: finite, > `above` (>= with `or_equal`) and at most ENTRY_LIMIT in size;
+    `rule` is what a person is told when it breaks the first two."""
 
     def check(v: float) -> float:
         if (v >= above if or_equal else v > above) and math.isfinite(v):
-            return v
+            return _at_most(v, ENTRY_LIMIT)
         raise ValueError(rule)
 
     return AfterValidator(check)
@@ -38,15 +43,16 @@ def _finite(above: float, rule: str, *, or_equal: bool = False) -> AfterValidato
 
 Seconds = Annotated[float, _finite(0, "must be a finite number > 0 (s)")]
 Finite = Annotated[float, _finite(-math.inf, "must be a finite number")]
-# Matrix and vector entries beyond this make the design's eigen-decomposition and matrix
-# exponentials meaningless at double precision (or make them fail to converge)
-ENTRY_LIMIT = 1e12
-Entry = Annotated[float, _finite(-math.inf, "must be a finite number"),
-                  AfterValidator(lambda v: _at_most(v, ENTRY_LIMIT))]
+Entry = Finite  # of a matrix or a vector
 Matrix = list[list[Entry]]
 Vector = list[Entry]
 MAX_TICKS = 10**9  # duration/dt beyond this is refused unless the scenario sets max_ticks
-MAX_FILE_BYTES = 10 * 2**20  # a scenario is a few kB; beyond this it is not one
+# The design computes in exact arithmetic (ncs/numeric/exact.py): eigen-decompositions of n x n
+# matrices and e^M of a (2n + m)-square one, whose cost grows as the cube of the size; beyond
+# these it takes minutes instead of seconds (README, "Every scenario value is bounded", measures it)
+MAX_STATES = 24
+MAX_INPUTS = 24
+MAX_FILE_BYTES = 2**20  # a scenario is a few kB, one of MAX_STATES states some 100 kB; reading TOML takes seconds per MB
 PLACEHOLDERS = ("name", "seed", "stamp")  # what record.mcap may contain in braces
 MAX_PATH_CHARS = 4096  # PATH_MAX on Linux
 MAX_NAME_CHARS = 255  # NAME_MAX: one folder or file name
@@ -55,7 +61,7 @@ MAX_PATH_DEPTH = 200  # folders a recording path may nest (creating each parent 
 
 def _at_most(v: float, limit: float) -> float:
     if abs(v) > limit:
-        raise ValueError(f"must satisfy |value| <= {limit:g} (larger entries make the design's numerics meaningless)")
+        raise ValueError(f"must satisfy |value| <= {limit:g} (larger numbers make the design's numerics meaningless)")
     return v
 
 
@@ -140,6 +146,9 @@ class Plant(_Section):
     input_units: list[str] | None = None
     disturbance: Disturbance = Disturbance()
     fmu: FmuMapping | None = None
+    # |x_j| beyond this at any tick is divergence (exit 3); default: 10 times the bound the design
+    # implies (ncs/scheme/state_bound.py)
+    state_bound: Annotated[float, _finite(0, "must be a finite number > 0 (|x_j| beyond it is divergence)")] | None = None
 
     @model_validator(mode="after")
     def _kind(self) -> Plant:
@@ -160,6 +169,11 @@ class Plant(_Section):
     @model_validator(mode="after")
     def _shapes(self) -> Plant:
         n = len(self.A) if self.A is not None else len(self.fmu.x)  # type: ignore[union-attr]
+        _check_size("A" if self.A is not None else "fmu.x", n, MAX_STATES, "states")
+        if self.B is not None and self.B:
+            _check_size("B", len(self.B[0]), MAX_INPUTS, "inputs (columns)")
+        elif self.fmu is not None:
+            _check_size("fmu.u", len(self.fmu.u), MAX_INPUTS, "inputs")
         if self.A is not None and self.B is not None:
             if n == 0 or any(len(row) != n for row in self.A):
                 raise ValueError(f"A: must be a square n x n matrix (got {len(self.A)} rows of lengths "
@@ -208,6 +222,12 @@ class Plant(_Section):
         return self.xhat0 if self.xhat0 is not None else self.x0
 
 
+def _check_size(key: str, size: int, most: int, what: str) -> None:
+    if size > most:
+        raise ValueError(f"{key}: a plant of at most {most} {what} (got {size}): the design's exact arithmetic "
+                         f"grows as the cube of the size and takes minutes beyond that")
+
+
 class Controller(_Section):
     K: Matrix  # u = -K x^
 
@@ -243,7 +263,7 @@ class Scheme(_Section):
             return v
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not (v > 0 and math.isfinite(v)):
             raise ValueError('must be "auto" (the paper\'s rule) or a finite number > 0')
-        return float(v)
+        return _at_most(float(v), ENTRY_LIMIT)
 
     @model_validator(mode="after")
     def _periodic(self) -> Scheme:
@@ -421,7 +441,7 @@ def _describe(error: ErrorDetails, data: dict[str, Any]) -> str:
         # a model-level rule names its own key ("A: must be ...")
         sub, _, rest = msg.partition(": ")
         key = f"{key}.{sub}" if key else sub
-        return f"{key} = {_lookup(data, key)}: {rest}"
+        return f"{key} = {_shown(_lookup(data, key))}: {rest}"
     if "input" in error and not isinstance(error["input"], dict):
         return f"{key} = {error['input']!r}: {msg}"
     return f"{key}: {msg}"
@@ -429,7 +449,13 @@ def _describe(error: ErrorDetails, data: dict[str, Any]) -> str:
 
 def keyed_error(sc: Scenario, key: str, message: str) -> ScenarioError:
     """An error found after validation (e.g. in the plant's FMU), worded as validation words its own."""
-    return ScenarioError(f"{key} = {_lookup(sc.model_dump(), key)}: {message}")
+    return ScenarioError(f"{key} = {_shown(_lookup(sc.model_dump(), key))}: {message}")
+
+
+def _shown(value: Any, most: int = 60) -> str:
+    """A value as an error quotes it: a matrix of many rows is cut, so the rule stays in sight."""
+    text = str(value)
+    return text if len(text) <= most else f"{text[:most]}... ({len(text)} characters)"
 
 
 def _lookup(data: dict[str, Any], dotted: str) -> Any:

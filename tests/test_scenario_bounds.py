@@ -66,7 +66,7 @@ def test_deeply_nested_file_and_huge_file_refused(tmp_path: Path) -> None:
     deep.write_text("name = " + "[" * 100_000 + "]" * 100_000 + "\n")
     huge = tmp_path / "huge.toml"
     huge.write_text("# " + "x" * (11 * 2**20) + "\n")
-    for file, rule in ((deep, "nested too deeply"), (huge, "larger than 10 MB")):
+    for file, rule in ((deep, "nested too deeply"), (huge, "larger than 1 MB")):
         with pytest.raises(ScenarioError, match=rule):
             load(str(file))
 

@@ -45,11 +45,12 @@ def reported(scenario_file: str) -> Iterator[None]:
 
 
 def _what_broke(broken: Iterable[Check]) -> str:
-    """'mode 1 broke A in 3 of 70 receptions and B in 1 of 1 run; plant broke ...', from the checks' counts."""
+    """'mode 1 broke A in 3 of 70 receptions (its detail) and B in 1 of 1 run (...); plant broke ...',
+    from the checks' counts and details."""
     by_scope: dict[str, list[str]] = {}
     for c in broken:
         rule = c.name.removeprefix(f"{c.scope}: ")
-        by_scope.setdefault(c.scope, []).append(f"{rule} in {c.violations} of {c.of} {c.unit}")
+        by_scope.setdefault(c.scope, []).append(f"{rule} in {c.violations} of {c.of} {c.unit} ({c.detail})")
     return "; ".join(f"{scope} broke {' and '.join(rules)}" for scope, rules in by_scope.items())
 
 

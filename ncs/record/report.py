@@ -162,12 +162,21 @@ def checks(design: Design, monitor: Monitor) -> list[Check]:
             Check(scope, "R_s <= g (1/tau + 1/T)", "uppertrig1234", int(R_s > finite), 1, "run",
                   f"R_s {R_s:.4g} bit/s; g/tau {bound_run:.4g}, over T = {T:g} s: {finite:.4g} bit/s"),
         ]
-    lost = [n for n, m, f in zip(design.scenario.plant.names, monitor.max_abs_x, monitor.final_x)
-            if not (math.isfinite(m) and math.isfinite(f))]
-    # a NaN state can hide from the |z| checks (NaN compares false), never from this one
-    out.append(Check("plant", "every state stays finite", "", len(lost), len(monitor.final_x), "states",
-                     f"{', '.join(lost)} not finite" if lost else "all finite"))
+    out.append(_divergence(design, monitor))
     return out
+
+
+def _divergence(design: Design, monitor: Monitor) -> Check:
+    """The plant has diverged when a state leaves the bound its design implies (or plant.state_bound)
+    or stops being finite; a NaN state can hide from the |z| checks (NaN compares false), never from this one."""
+    bound, gone = monitor.state_bound.describe(), monitor.diverged
+    if gone is None:
+        detail = f"largest |x| {max(monitor.max_abs_x, default=0.0):.6g}, {bound}"
+    else:
+        detail = (f"diverged at tick {gone.tick} (t = {gone.tick * design.dt:g} s): "
+                  f"{design.scenario.plant.names[gone.state]} = {gone.value:.6g}, beyond {bound} = {gone.bound:.6g}")
+    return Check("plant", "every state finite and within the state bound (not diverged)", "", monitor.diverged_ticks,
+                 monitor.ticks, "ticks", detail)
 
 
 def _common(cm: ChannelMode, st: ModeStats, T: float, lim: Limits, bounds: dict[str, theory.Bound]) -> dict[str, Any]:

@@ -11,12 +11,13 @@ from __future__ import annotations
 
 import hashlib
 import math
+import sys
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import cast
 
 from ncs.roles.frames import ControllerFrame, PlantFrame, SensorFrame
-from ncs.scheme import periodic, theory
+from ncs.scheme import periodic, state_bound, theory
 from ncs.scheme.design import ChannelMode, Design
 
 # Roundoff allowances of two counted comparisons, far below any real violation: t_c = k dt and
@@ -71,6 +72,16 @@ class ModeStats:
         return max(self.packets - 1, 0)
 
 
+@dataclass(frozen=True)
+class Divergence:
+    """The first tick a state left the run's state bound or stopped being finite."""
+
+    tick: int
+    state: int  # its index in x
+    value: float
+    bound: float  # the bound at that tick
+
+
 class Monitor:
     def __init__(self, design: Design, on_delivery: DeliveryListener | None = None) -> None:
         self._modes = design.channel_modes
@@ -82,6 +93,9 @@ class Monitor:
         n = design.scenario.plant.n
         self.max_abs_x = [0.0] * n
         self.final_x: tuple[float, ...] = tuple(design.scenario.plant.x0)
+        self.state_bound = state_bound.implied(design, self._z_limits)
+        self.diverged: Divergence | None = None
+        self.diverged_ticks = 0  # ticks with a state beyond the bound, or not finite
         self.ticks = 0
         self._pending: list[tuple[int, float, str] | None] = [None] * len(self._modes)
         self._digest = hashlib.sha256()
@@ -95,6 +109,9 @@ class Monitor:
         self.ticks = tick + 1
         x = self.final_x = plant.x
         self.max_abs_x = list(map(max, self.max_abs_x, map(abs, x)))
+        bound = min(self.state_bound.at(tick * self._dt), sys.float_info.max)  # inf and NaN are beyond it
+        if not sum(map(abs, x)) <= bound:  # most ticks: every |x_j| is within it, their sum too
+            self._beyond(tick, x, bound)
         for st, z, bound in zip(self.stats, sensor.z, self._z_limits):
             size = abs(z)
             if size > st.max_abs_z:
@@ -103,6 +120,14 @@ class Monitor:
                 st.z_over += 1
         if sensor.z_post or sensor.packets or ctrl.received:  # most ticks: nothing happened
             self._events(tick, sensor, ctrl)
+
+    def _beyond(self, tick: int, x: tuple[float, ...], bound: float) -> None:
+        out = next((j for j, v in enumerate(x) if not abs(v) <= bound), None)
+        if out is None:
+            return
+        self.diverged_ticks += 1
+        if self.diverged is None:
+            self.diverged = Divergence(tick, out, x[out], bound)
 
     def _events(self, tick: int, sensor: SensorFrame, ctrl: ControllerFrame) -> None:
         stats = self.stats

@@ -97,8 +97,14 @@ def worst_vertex(row: tuple[complex, ...]) -> tuple[float, ...]:
     return max(corners, key=lambda w: abs(sum(c * x for c, x in zip(row, w))))
 
 
-def _disturbance_bound(row: tuple[complex, ...], M: float) -> float:
+def disturbance_bound(row: tuple[complex, ...], M: float) -> float:
+    """The largest |(P^-1 w)_i| = |row . w| over the box |w_j| <= M."""
     return M * abs(sum(c * x for c, x in zip(row, worst_vertex(row))))
+
+
+def channel_kinds(sc: Scenario) -> set[str]:
+    """The kinds of mode that use the channel: the unstable ones, and the marginal ones if asked."""
+    return {"unstable"} | ({"marginal"} if sc.scheme.modes == "unstable+marginal" else set())
 
 
 def _timing_design(mode: Mode, sc: Scenario, M: float, J: float) -> tuple[int, int]:
@@ -164,7 +170,7 @@ def _channel_mode(slot: int, mode: Mode, sc: Scenario, M: float, z0: complex) ->
     warnings: list[str] = []
     A = mode.eigenvalue.real
     row = mode.row if not mode.is_real else tuple(c.real for c in mode.row)
-    M_true = _disturbance_bound(row, M)
+    M_true = disturbance_bound(row, M)
     M_design = M_true if s.disturbance_bound == "mode" else M
     _check_growth(mode, A, "scheme.period" if s.kind == "periodic" else "channel.gamma",
                   float(s.period) if s.kind == "periodic" else gamma)  # type: ignore[arg-type]
@@ -212,7 +218,7 @@ def build(sc: Scenario, model: tuple[Sequence[Sequence[float]], Sequence[Sequenc
                             "the run's design is built (ncs.plants.model.design_for)")
     check_closed_loop(A, B, K)
     modal = decompose(A)
-    wanted = {"unstable"} | ({"marginal"} if sc.scheme.modes == "unstable+marginal" else set())
+    wanted = channel_kinds(sc)
     M = sc.plant.disturbance.bound
     error0 = [x - xh for x, xh in zip(sc.plant.x0, sc.plant.xhat_initial)]
     channel_modes: list[ChannelMode] = []
