@@ -1,8 +1,8 @@
-"""Damaged recordings: `ncs analyze` over many cut and bit-flipped copies of one short run.
+"""Damaged recordings: `ncs analyze` over many cut, bit-flipped and rearranged copies of one short run.
 
 Each copy ends in a clean error (exit 2, one line naming the file) or an analysis that either
-says it is partial or cut, or equals the run's own summary (the flip hit bytes no reading relies
-on). Never a traceback, never a different result passed off as whole."""
+says it is partial or cut (exit 4), or equals the run's own summary (the flip hit bytes no reading
+relies on; exit 0). Never a traceback, never a different result passed off as whole."""
 
 from __future__ import annotations
 
@@ -18,6 +18,7 @@ from mcap.reader import make_reader
 
 from ncs import scenario
 from ncs.cli.main import main
+from ncs.errors import INCOMPLETE
 from ncs.record import mcap as record
 from ncs.record.analysis import analyze
 from ncs.runtime.local import simulate
@@ -57,13 +58,16 @@ def _outcome(path: Path, summary: dict[str, Any]) -> str:
         assert isinstance(done.exception, SystemExit), done.exception
         assert str(path.name) in done.output and "Traceback" not in done.output
         return "error"
-    assert done.exit_code == 0 and done.exception is None, (done.exit_code, repr(done.exception), done.output)
-    result = json.loads(done.output)
+    assert done.exit_code in (0, INCOMPLETE), (done.exit_code, repr(done.exception), done.output)
+    result = json.loads(done.output[:done.output.rindex("}") + 1])  # stderr's last line follows
     f = result["file"]
+    assert isinstance(f["partial"], bool) and isinstance(f["complete"], bool) and isinstance(f["cut"], bool)
     if f["partial"] or f["cut"]:
         assert f["note"].startswith(("partial", "file cut")), f["note"]
         assert result["summary"]["ticks"] == f["ticks"] > 0
+        assert done.exit_code == INCOMPLETE and not f["complete"]  # never exit 0 on less than the run
         return "partial"
+    assert done.exit_code == 0 and f["complete"] and f["end"]["complete"] is True
     # compared as JSON, as printed (histogram keys become strings)
     assert result["summary"] == json.loads(json.dumps(summary)), "a damaged file analyzed as whole must give the run's summary"
     return "whole"
@@ -125,3 +129,48 @@ def test_a_damaged_chunk_is_named_by_time_and_topic_and_the_rest_is_read(short_r
     # the mcap library still opens the file ncs finished and reads its other chunks
     with open(copy, "rb") as f:
         assert make_reader(f).get_summary() is not None
+
+
+def _chunks(data: bytes, tmp_path: Path) -> list[tuple[int, int, int]]:
+    """(start, end, first tick) of every chunk with the message indexes that follow it, in file order."""
+    with open(tmp_path / "whole.mcap", "wb") as f:
+        f.write(data)
+    with open(tmp_path / "whole.mcap", "rb") as f:
+        summary = make_reader(f).get_summary()
+    run = record.read(tmp_path / "whole.mcap")[0].metadata["ncs.run"]
+    start_ns, dt = int(run["start_ns"]), float(run["dt"])
+    out = []
+    for c in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
+        end = c.chunk_start_offset + c.chunk_length + c.message_index_length
+        out.append((c.chunk_start_offset, end, round((c.message_start_time - start_ns) / 1e9 / dt)))
+    return out
+
+
+@pytest.mark.parametrize("damage", ["duplicated", "swapped", "dropped"])
+def test_chunks_rearranged_with_valid_crcs_are_read_up_to_the_damage(short_run, tmp_path, damage):
+    """Every chunk in turn: what precedes the damage is replayed, the result says partial, exit 4."""
+    _, data = short_run
+    chunks = _chunks(data, tmp_path)
+    assert len(chunks) >= 6
+    for k in range(len(chunks) - 1):
+        (a, b, first), (_, d, second) = chunks[k], chunks[k + 1]
+        block, after = data[a:b], data[b:d]
+        copy = tmp_path / f"{damage}-{k}.mcap"
+        if damage == "duplicated":
+            copy.write_bytes(data[:b] + block + data[b:])
+            replayed = second  # chunk k whole, then its first tick again
+        elif damage == "swapped":
+            copy.write_bytes(data[:a] + after + block + data[d:])
+            replayed = first
+        else:
+            copy.write_bytes(data[:a] + data[b:])
+            replayed = first
+        done = CliRunner().invoke(main, ["analyze", str(copy), "--json", "--allow-violations"])
+        if replayed == 0:  # the first chunk moved or gone: no whole tick precedes the damage
+            assert done.exit_code == 2 and "holds no whole tick" in done.output, (damage, done.output)
+            continue
+        assert done.exit_code == INCOMPLETE, (damage, k, done.output)
+        f = json.loads(done.output[:done.output.rindex("}") + 1])["file"]
+        assert f["partial"] is True and f["complete"] is False and f["ticks"] == replayed, (damage, k, f["note"])
+        assert f["note"].startswith("partial") and "duplicated, swapped or dropped" in f["note"]
+        assert "less than the whole run" in done.output

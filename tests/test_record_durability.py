@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from ncs.errors import INCOMPLETE
 from ncs.record import mcap as record
 
 from support import PENDULUM, ROOT, ncs, ncs_command, wait_for
@@ -51,9 +52,11 @@ def test_a_terminated_run_finishes_its_file(tmp_path, sig):
         proc.wait()
     assert proc.returncode == 128 + sig, err
     assert f"{sig.name}: stopped at tick" in err and "recording finished" in err
-    result = json.loads(ncs("analyze", path, "--json").stdout)
+    done = ncs("analyze", path, "--json", check=False)
+    assert done.returncode == INCOMPLETE and "less than the whole run" in done.stderr, done.stderr
+    result = json.loads(done.stdout)
     f = result["file"]
-    assert f["cut"] is False and f["end"]["complete"] == "false"
+    assert f["cut"] is False and f["partial"] is False and f["complete"] is False and f["end"]["complete"] is False
     assert f["end"]["reason"] == f"stopped by {sig.name} at tick {f['ticks']}"
     assert "run stopped early" in f["note"]
     assert result["summary"]["ticks"] == f["ticks"] > 0
@@ -83,9 +86,10 @@ def test_a_killed_run_is_read_up_to_the_damage_and_called_cut(tmp_path):
         proc.kill()
         proc.wait()
     assert proc.returncode == -signal.SIGKILL
-    done = ncs("analyze", path, "--json")
+    done = ncs("analyze", path, "--json", check=False)
+    assert done.returncode == INCOMPLETE, done.stderr
     f = json.loads(done.stdout)["file"]
-    assert f["cut"] is True and f["end"] is None
+    assert f["cut"] is True and f["complete"] is False and f["end"] is None
     assert f["note"].startswith("file cut")
     assert f["ticks"] >= on_disk > first > 0, "the kill loses nothing the run had written through"
-    assert "file cut" in ncs("analyze", path).stdout
+    assert "file cut" in ncs("analyze", path, check=False).stdout

@@ -11,11 +11,12 @@ from pathlib import Path
 import pytest
 
 from ncs import scenario
+from ncs.errors import INCOMPLETE
 from ncs.plants.model import design_for
 from ncs.record.analysis import analyze
 from ncs.runtime.local import simulate
 
-from support import ROOT, Lines, leftovers, new_run_id, role_pid, started, up_args, wait_for
+from support import ROOT, Lines, leftovers, ncs, new_run_id, role_pid, started, up_args, wait_for
 
 
 def _up(run_id: str, *sets: str, scenario_file: str | None = None, timeout: float = 90) -> dict:
@@ -66,6 +67,12 @@ def test_recorder_stopped_mid_run_leaves_a_readable_file(target: str, sig: signa
     a = analyze(path)  # reads whatever was written, to the damage if there is one
     assert a.summary["ticks"] > 100
     assert a.recording.cut == (sig == signal.SIGKILL)  # a stopped recorder finishes its file
+    # what a script sees: less than the whole run is never exit 0, and the file's state is typed
+    done = ncs("analyze", path, "--json", check=False)
+    assert done.returncode == INCOMPLETE and "less than the whole run" in done.stderr, done.stderr
+    f = json.loads(done.stdout)["file"]
+    assert f["complete"] is False and f["partial"] is False and f["cut"] is (sig == signal.SIGKILL)
+    assert f["end"] is None if sig == signal.SIGKILL else f["end"]["complete"] is False
 
 
 @pytest.mark.timeout(120)

@@ -1,7 +1,8 @@
 """How every `ncs` command ends: one line for a person, and an exit code.
 
 0 the run completed and every guarantee held; 1 the run failed; 2 a user's mistake; 3 the run
-completed but broke a guarantee or its plant diverged (0 with --allow-violations); 130 Ctrl-C.
+completed but broke a guarantee or its plant diverged (0 with --allow-violations); 4 `ncs analyze`
+of a recording that holds less than the whole run; 130 Ctrl-C.
 """
 
 from __future__ import annotations
@@ -13,12 +14,12 @@ from typing import TYPE_CHECKING, NoReturn
 
 import click
 
-from ncs.errors import FAILED, INTERRUPTED, OK, USAGE, VIOLATED, RunError, ScenarioError
+from ncs.errors import FAILED, INCOMPLETE, INTERRUPTED, OK, USAGE, VIOLATED, RunError, ScenarioError
 
 if TYPE_CHECKING:
     from ncs.record.report import Check  # the cli imports the report lazily: `ncs --help` stays fast
 
-__all__ = ["FAILED", "INTERRUPTED", "OK", "USAGE", "VIOLATED", "fail", "finish", "located", "reported"]
+__all__ = ["FAILED", "INCOMPLETE", "INTERRUPTED", "OK", "USAGE", "VIOLATED", "fail", "finish", "located", "reported"]
 
 
 def fail(message: str, code: int = USAGE) -> NoReturn:

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 import click
 
 from ncs.cli import options
-from ncs.cli.errors import FAILED, INTERRUPTED, fail, finish
+from ncs.cli.errors import FAILED, INCOMPLETE, INTERRUPTED, fail, finish
 from ncs.errors import ScenarioError
 
 if TYPE_CHECKING:
@@ -118,9 +118,12 @@ def recording(design: Design, text: str, template: str | None, live: tuple[str, 
               help="Write PNG figures (Fig. simrespand (a)-(c), delay and packet-size histograms) here.")
 @options.allow_violations
 def analyze(mcap_file: str, as_json: bool, plots_dir: str | None, allow_violations: bool) -> None:
-    """Hold a recorded run against the paper, from the MCAP file alone."""
+    """Hold a recorded run against the paper, from the MCAP file alone.
+
+    Exits 3 if a guarantee broke in what was read, else 4 if the recording holds less than the
+    whole run (damaged or out-of-order chunks, a cut file, a run stopped early)."""
     from ncs.record.analysis import analyze as run_analysis
-    from ncs.record.analysis import format_analysis, to_dict
+    from ncs.record.analysis import file_status, format_analysis, to_dict
     from ncs.record.mcap import RecordingError
     from ncs.record.report import broken_guarantees
 
@@ -140,6 +143,10 @@ def analyze(mcap_file: str, as_json: bool, plots_dir: str | None, allow_violatio
         for p in written:
             click.echo(f"wrote {p}")
     finish(broken_guarantees(a.summary), allow_violations)
+    if not a.recording.complete:
+        note = file_status(a)["note"]
+        click.echo(f"ncs: the recording holds less than the whole run ({note}); exit {INCOMPLETE}", err=True)
+        sys.exit(INCOMPLETE)
 
 
 @click.command()

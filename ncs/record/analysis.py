@@ -75,7 +75,9 @@ def analyze(path: str | Path) -> Analysis:
         monitor.observe(tick.tick, tick.frames)
         _collect(series, tick.tick, tick.frames, design.header_bits)
     if rec.ticks == 0:
-        why = "it was cut before its first chunk was written" if rec.cut else "the run recorded no tick"
+        why = ("it was cut before its first chunk was written" if rec.cut and not rec.damaged
+               else f"its first chunk is damaged or out of place: {rec.damaged[0]['reason']}" if rec.damaged
+               else "the run recorded no tick")
         raise record.RecordingError(f"{rec.path}: holds no whole tick ({why}); nothing to analyze")
     return Analysis(rec, design, run_summary(design, monitor), series, time.perf_counter() - start)
 
@@ -107,8 +109,8 @@ def file_status(a: Analysis) -> dict[str, Any]:
     planned = int(rec.metadata["ncs.run"]["ticks_planned"])
     status: dict[str, Any] = {
         "path": str(rec.path), "bytes": rec.size, "messages": rec.messages, "ticks": rec.ticks,
-        "ticks_planned": planned, "cut": rec.cut, "damage": rec.damage,
-        "end": rec.end, "topics": rec.topics, "versions": rec.metadata.get("ncs.versions", {}),
+        "ticks_planned": planned, "complete": rec.complete, "cut": rec.cut, "damage": rec.damage,
+        "end": _end_record(rec.end), "topics": rec.topics, "versions": rec.metadata.get("ncs.versions", {}),
         "read_seconds": a.seconds, "messages_per_second": rec.messages / a.seconds if a.seconds > 0 else None,
     }
     status["partial"] = rec.partial
@@ -129,6 +131,15 @@ def file_status(a: Analysis) -> dict[str, Any]:
     else:
         status["note"] = f"complete: {rec.ticks} ticks"
     return status
+
+
+def _end_record(end: dict[str, str] | None) -> dict[str, Any] | None:
+    """The end record typed (MCAP metadata are strings; it lies after the metadata's SHA-256)."""
+    if end is None:
+        return None
+    ticks = end.get("ticks", "")
+    return {"ticks": int(ticks) if ticks.isdigit() else None, "complete": end.get("complete") == "true",
+            "reason": end.get("reason", "")}
 
 
 def _damaged(chunk: dict[str, Any]) -> str:

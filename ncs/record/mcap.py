@@ -23,7 +23,8 @@ process loses at most that much and a cut file holds whole ticks only. `close()`
 file and writes an end record saying how far the run got; a file without one was cut, and
 `read()` returns what precedes the damage. `read()` checks every chunk's CRC itself: a damaged
 chunk is named (time span, topics) and skipped, the ticks before it are replayed and the rest
-of the file is still read; the metadata carry a SHA-256 of their own, which MCAP does not.
+of the file is still read; so are chunks whose CRCs hold but whose ticks come out of order (a
+chunk duplicated, swapped or dropped). The metadata carry a SHA-256 of their own, which MCAP does not.
 """
 
 from __future__ import annotations
@@ -540,8 +541,13 @@ class Recording:
 
     @property
     def partial(self) -> bool:
-        """Chunks in the middle of the file were damaged: what is replayed stops at the first."""
+        """Chunks in the middle of the file were damaged, or out of order: what is replayed stops at the first."""
         return bool(self.damaged)
+
+    @property
+    def complete(self) -> bool:
+        """The whole run as planned: not cut, not partial, and its end record says it completed."""
+        return not (self.cut or self.partial) and self.end is not None and self.end.get("complete") == "true"
 
     @property
     def model(self) -> tuple[list[list[float]], list[list[float]]] | None:
@@ -718,18 +724,22 @@ class _Reader:
             while record is not None:
                 if isinstance(record, Message):
                     topic = self._channels.get(record.channel_id)
-                    if topic is None:
-                        raise RecordingError(f"{rec.path}: message on unknown channel {record.channel_id}")
+                    if topic is None:  # its chunk came before the one declaring it, which was moved or dropped
+                        if not rec.damaged:
+                            self._damage(f"a message on channel {record.channel_id}, never declared (a chunk "
+                                         "swapped or dropped)", rec.ticks)
+                        record = self._next()
+                        continue
                     rec.messages += 1
                     if topic in pending:  # a topic a later version added is not ours to interpret
                         pending[topic].append(decode(record.data))
                         if topic == CLOSING_TOPIC:
                             tick = _assemble(rec.path, pending, self._keys)
+                            if not rec.damaged and tick.tick != rec.ticks:
+                                self._damage(f"tick {tick.tick} follows tick {rec.ticks - 1} (a chunk duplicated, "
+                                             "swapped or dropped)", tick.tick)
                             if rec.damaged:
                                 rec.ticks_after_damage += 1
-                            elif tick.tick != rec.ticks:
-                                raise RecordingError(f"{rec.path}: tick {tick.tick} follows tick {rec.ticks - 1}; "
-                                                     "the file's ticks are out of order")
                             else:
                                 rec.ticks += 1
                                 yield tick
@@ -739,6 +749,15 @@ class _Reader:
         finally:
             rec.bytes_read = self._counting.count
             self._file.close()
+
+
+    def _damage(self, reason: str, tick: int) -> None:
+        """Chunks whose CRCs hold but which came out of order: duplicated, swapped or dropped. Damage
+        like a bad CRC: the replay stops at the last whole tick before it, the rest is counted."""
+        rec = self.rec
+        dt = float(rec.metadata["ncs.run"].get("dt", "nan"))
+        rec.damaged.append({"at_byte": self._counting.count, "topics": [], "t_start": rec.ticks * dt,
+                            "t_end": tick * dt, "reason": reason})
 
 
 def _state_keys(metadata: dict[str, dict[str, str]]) -> tuple[tuple[str, ...], tuple[str, ...]] | None:
