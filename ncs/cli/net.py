@@ -111,7 +111,12 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
     """Run every role as its own process over Zenoh and print the summary (as `ncs sim` does).
 
     With --live, the recorder serves the run over the Foxglove WebSocket protocol while it goes
-    on (held to real time unless --pace says otherwise)."""
+    on (held to real time unless --pace says otherwise).
+
+    Not protected (docs/distributed.md, "Who can speak in a run"): other users cannot join or
+    forge the run, but a process of your own user can read the run's secret (from
+    /proc/<pid>/environ of a role) and forge anything, the summary included; and --live is
+    readable by every local user (the Foxglove server has no login)."""
     import dataclasses
     import json
 

@@ -64,7 +64,9 @@ def live(f: F) -> F:
     f = click.option("--pace", type=click.FloatRange(min=0, min_open=True), default=None,
                      help="Hold the run to PACE times real time (1 = real time; --live alone: 1).")(f)
     f = click.option("--live-host", default="127.0.0.1", show_default=True,
-                     help="Address --live listens on; the default is reachable from this machine only.")(f)
+                     help="Address --live listens on; the default is reachable from this machine only, "
+                          "but by every user of it (the Foxglove server has no login).")(f)
     return click.option("--live", "live_port", type=click.IntRange(0, 65535), is_flag=False, flag_value=8765,
                         default=None, metavar="[PORT]",
-                        help="Serve the run over the Foxglove WebSocket protocol [default port: 8765].")(f)
+                        help="Serve the run over the Foxglove WebSocket protocol [default port: 8765]; "
+                             "any local user can read it.")(f)
