@@ -24,7 +24,7 @@ from ncs.record.analysis import analyze
 from ncs.runtime.local import simulate
 from ncs.scheme import design
 
-from support import PENDULUM
+from support import PENDULUM, ncs
 
 pytestmark = pytest.mark.timeout(600)
 COPIES = 120
@@ -174,3 +174,6 @@ def test_chunks_rearranged_with_valid_crcs_are_read_up_to_the_damage(short_run, 
         assert f["partial"] is True and f["complete"] is False and f["ticks"] == replayed, (damage, k, f["note"])
         assert f["note"].startswith("partial") and "duplicated, swapped or dropped" in f["note"]
         assert "less than the whole run" in done.output
+    # and as a script runs it: the `ncs` command in a process of its own, for the last copy
+    script = ncs("analyze", copy, "--json", timeout=60, check=False)
+    assert script.returncode == INCOMPLETE and json.loads(script.stdout)["file"]["partial"] is True, script.stderr
