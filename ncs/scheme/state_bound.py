@@ -27,6 +27,7 @@ it goes (an FMU far from its operating point)."""
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -77,12 +78,13 @@ def implied(design: Design, z_bounds: Sequence[float]) -> StateBound:
     return StateBound(MARGIN * base, MARGIN * slope, False)
 
 
-def _closed_loop(design: Design) -> list[list[float]]:
+def _closed_loop(design: Design) -> tuple[tuple[float, ...], ...]:
     BdK = _matmul(design.model.Bd, design.K)
-    return [[a - bk for a, bk in zip(ra, rb)] for ra, rb in zip(design.model.Ad, BdK)]
+    return tuple(tuple(a - bk for a, bk in zip(ra, rb)) for ra, rb in zip(design.model.Ad, BdK))
 
 
-def _power_bounds(phi: Matrix, ticks: int) -> tuple[float, float]:
+@functools.lru_cache(maxsize=16)  # every monitor of a run (the run's, the recorder's) asks for the same
+def _power_bounds(phi: tuple[tuple[float, ...], ...], ticks: int) -> tuple[float, float]:
     """(G, S): sup and sum of ||Phi^k|| over k < ticks. The first powers one by one (as many as
     DIRECT_WORK allows), then by squaring: with q = ||Phi^N||, S(2N) <= S(N) (1 + q) and
     G(2N) <= G(N) max(1, q); once q <= 1/2 every later power is at most q^m times one before N,
