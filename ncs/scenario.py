@@ -352,7 +352,7 @@ class Scenario(_Section):
     duration: Seconds = 5.0
     dt: Seconds = 0.005
     seed: Annotated[int, Field(ge=0, lt=2**63)] = 1
-    max_ticks: Annotated[int, Field(ge=1)] = MAX_TICKS  # raise it to run longer than duration/dt = 1e9 ticks
+    max_ticks: Annotated[int, Field(ge=1, le=int(ENTRY_LIMIT))] = MAX_TICKS  # raise it to run longer than duration/dt = 1e9 ticks
     plant: Plant
     controller: Controller
     scheme: Scheme = Scheme()

@@ -28,16 +28,20 @@ def _plant_check(summary: dict) -> dict:
     return next(c for c in summary["checks"] if c["name"] == PLANT_CHECK)
 
 
-@pytest.mark.parametrize(("key", "value"), [
-    ("scheme.J", "1e300"), ("scheme.J_margin", "1e13"), ("scheme.b", "1e300"),
-    ("plant.disturbance.bound", "1e13"), ("plant.disturbance.frequency", "1e300"), ("dt", "1e13"),
-    ("plant.state_bound", "0"),
+BEYOND = "must satisfy |value| <= 1e+12"
+
+
+@pytest.mark.parametrize(("key", "value", "rule"), [
+    ("scheme.J", "1e300", BEYOND), ("scheme.J_margin", "1e13", BEYOND), ("scheme.b", "1e300", BEYOND),
+    ("plant.disturbance.bound", "1e13", BEYOND), ("plant.disturbance.frequency", "1e300", BEYOND),
+    ("dt", "1e13", BEYOND), ("plant.state_bound", "0", "must be a finite number > 0"),
+    ("max_ticks", str(10**13), "less than or equal to 1000000000000"),
 ])
-def test_an_absurd_scalar_is_refused_naming_its_key_and_rule(key: str, value: str) -> None:
+def test_an_absurd_scalar_is_refused_naming_its_key_and_rule(key: str, value: str, rule: str) -> None:
     done = ncs("sim", SCALAR, "--set", f"{key}={value}", timeout=60, check=False)
     assert done.returncode == 2, done.stderr
     (line,) = done.stderr.strip().splitlines()
-    assert f"{key} = " in line and ("|value| <= 1e+12" in line or "must be a finite number > 0" in line), line
+    assert f"{key} = " in line and rule in line, line
 
 
 def _plant_of(n: int) -> str:
