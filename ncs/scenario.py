@@ -48,8 +48,8 @@ Matrix = list[list[Entry]]
 Vector = list[Entry]
 MAX_TICKS = 10**9  # duration/dt beyond this is refused unless the scenario sets max_ticks
 # The design computes in exact arithmetic (ncs/numeric/exact.py): eigen-decompositions of n x n
-# matrices and e^M of a (2n + m)-square one, whose cost grows as the cube of the size; beyond
-# these it takes minutes instead of seconds (README, "Every scenario value is bounded", measures it)
+# matrices and e^M of a (2n + m)-square one, whose cost grows as the cube of the size: these keep
+# it to seconds (README, "Every scenario value is bounded", measures it)
 MAX_STATES = 24
 MAX_INPUTS = 24
 MAX_FILE_BYTES = 2**20  # a scenario is a few kB, one of MAX_STATES states some 100 kB; reading TOML takes seconds per MB
@@ -225,7 +225,7 @@ class Plant(_Section):
 def _check_size(key: str, size: int, most: int, what: str) -> None:
     if size > most:
         raise ValueError(f"{key}: a plant of at most {most} {what} (got {size}): the design's exact arithmetic "
-                         f"grows as the cube of the size and takes minutes beyond that")
+                         "grows as the cube of the size; reduce the model (e.g. keep its dominant modes)")
 
 
 class Controller(_Section):
