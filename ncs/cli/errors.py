@@ -2,7 +2,8 @@
 
 0 the run completed and every guarantee held; 1 the run failed; 2 a user's mistake; 3 the run
 completed but broke a guarantee or its plant diverged (0 with --allow-violations); 4 `ncs analyze`
-of a recording that holds less than the whole run; 130 Ctrl-C.
+of a recording that holds less than the whole run; 130 Ctrl-C, and 128 + the signal's number for
+the other signals that stop a run as Ctrl-C does (ncs.cli.signals).
 """
 
 from __future__ import annotations

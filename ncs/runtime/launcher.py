@@ -1,6 +1,7 @@
 """`ncs up`: an embedded Zenoh router, every role its own process, one summary.
 
-The launcher opens a router session on a free loopback port (no zenohd), starts each node with
+The launcher opens a router session (no zenohd) on a Unix socket in a 0700 folder of its own, and
+on TCP only for roles on other hosts (`--listen`, `--remote`); it starts each node with
 `subprocess` (never fork after a session is open), waits until every node says "ready", sends
 "go", then watches: heartbeats for progress and stalls, liveliness tokens and exit codes for
 deaths. It ends the run on the recorder's summary, a dead node, a stall or Ctrl-C, and in every
@@ -24,20 +25,15 @@ from typing import IO, Any
 
 from ncs.errors import RunError
 from ncs.roles.dataflow import INPUTS, ORDER
-from ncs.runtime.node import HEARTBEAT, LAUNCHER_PID_ENV
-from ncs.runtime.roster import ROLES, scenario_hash
-from ncs.runtime.timing import JOIN_TIMEOUT, Go
-from ncs.scenario import Scenario
+from ncs.runtime.node import LAUNCHER_PID_ENV, WARNING, dies_with_launcher
+from ncs.runtime.protocol import Bye, Go, Status, Stop, command_message
+from ncs.runtime.roster import ROLES
+from ncs.runtime.spec import RunSpec
+from ncs.runtime.timing import JOIN_TIMEOUT, LEFT, POLL, REALTIME_LEAD, SILENT, STALL_TIMEOUT, STOP_GRACE
 from ncs.transport import codec
 from ncs.transport import zenoh as zt
 
-POLL = 0.02  # s between two looks at heartbeats, exits and liveliness
-STOP_GRACE = 1.0  # s a node has to leave after STOP before SIGTERM, and again before SIGKILL
-REALTIME_LEAD = 0.3  # s between "go" and t0, so that every node starts tick 0 on time
-SILENT = 3 * HEARTBEAT + 0.5  # s without a status before a node is called hung: three heartbeats missed, and slack
-# s a node whose liveliness token went may still be heard from: liveliness carries no seal, so an
-# intruder can make a token seem to go; a node that still sends sealed heartbeats has not left
-LEFT = SILENT
+ROUTER = "router"  # the name of the router's Unix socket in the run's folder
 
 
 class LaunchError(RunError):
@@ -49,9 +45,9 @@ class LaunchOptions:
     scenario_file: str
     overrides: tuple[str, ...] = ()
     run_id: str | None = None
-    listen: tuple[str, ...] = ()  # the router's endpoints; a free loopback port if empty
+    listen: tuple[str, ...] = ()  # the router's endpoints for other hosts; with --remote, a free loopback port if empty
     remote: tuple[str, ...] = ()  # roles started elsewhere (`ncs role … --connect`), not spawned here
-    stall_timeout: float = 5.0  # s without any completed tick before the run is called stalled
+    stall_timeout: float = STALL_TIMEOUT  # s without any completed tick before the run is called stalled
     join_timeout: float = JOIN_TIMEOUT  # s for every node to be ready
     progress: Callable[[int, int, float], None] | None = None  # (tick, ticks, elapsed s)
     on_start: Callable[[str, list[str]], None] | None = None  # (run id, router endpoints), at "go"
@@ -70,7 +66,7 @@ class _Peer:
     role: str
     process: subprocess.Popen[bytes] | None = None
     stderr: IO[bytes] | None = None
-    status: dict[str, Any] = field(default_factory=dict)
+    status: Status = field(default_factory=lambda: Status(state="starting"))  # its latest
     heard: float = 0.0  # monotonic time of its last status
     ready: bool = False
     scenario: str | None = None  # the scenario hash its ready status gave (later heartbeats carry none)
@@ -78,27 +74,34 @@ class _Peer:
     alive: bool = False
     left: float = 0.0  # monotonic time its liveliness token went, until a status proves it still here
 
+    def _stderr_lines(self) -> list[str]:
+        assert self.stderr is not None
+        self.stderr.flush()
+        self.stderr.seek(0)
+        return self.stderr.read().decode(errors="replace").strip().splitlines()
+
+    def warnings(self) -> list[str]:
+        """The warnings a node that ran here wrote to its stderr (`ncs.runtime.node.WARNING`)."""
+        return [] if self.stderr is None else [line for line in self._stderr_lines() if WARNING in line]
+
     def stderr_tail(self, lines: int = 12) -> str:
         if self.stderr is None:
             return "(started on another host: see its own terminal)"
-        self.stderr.flush()
-        self.stderr.seek(0)
-        text = self.stderr.read().decode(errors="replace").strip().splitlines()
-        return "\n".join("    " + line for line in text[-lines:]) or "    (nothing on stderr)"
+        return "\n".join("    " + line for line in self._stderr_lines()[-lines:]) or "    (nothing on stderr)"
 
 
 @dataclass
 class LaunchResult:
     summary: dict[str, Any]
     run_id: str
+    warnings: list[str] = field(default_factory=list)  # what went wrong after the run's result was in
 
 
 class Launcher:
-    def __init__(self, scenario: Scenario, options: LaunchOptions) -> None:
-        self.scenario = scenario
+    def __init__(self, spec: RunSpec, options: LaunchOptions) -> None:
+        self.scenario = scenario = spec.scenario
         self.options = options
         self.run_id = zt.check_run_id(options.run_id or f"{_chunk(scenario.name)}-{secrets.token_hex(4)}")
-        self.endpoints = list(options.listen) or [f"tcp/127.0.0.1:{zt.free_port()}"]
         unknown = set(options.remote) - set(ROLES)
         if unknown:
             raise LaunchError(f"--remote {', '.join(sorted(unknown))}: not a role; the roles are {', '.join(ROLES)}")
@@ -106,14 +109,21 @@ class Launcher:
         self.secret = options.secret or zt.new_secret()
         self.drops = zt.Drops()
         remove_stale_folders()
-        # local links are Unix sockets: the kernel's path per message is much shorter than
-        # TCP's over loopback (pendulum, 5 runs each: 3,305 -> 3,506 ticks/s)
-        self._sockets = zt.private_folder()
-        self.mesh = {role: f"unixsock-stream/{self._sockets.name}/{role}.sock"
-                     for role in ROLES if role not in options.remote}
+        # local links are Unix sockets in a 0700 folder: no other user can even connect to them,
+        # and the kernel's path per message is much shorter than TCP's over loopback (pendulum,
+        # 5 runs each: 3,305 -> 3,506 ticks/s). TCP only where a role elsewhere must reach the router.
+        self._sockets = zt.socket_folder([*ROLES, ROUTER])
+        self.router_socket = zt.socket_endpoint(self._sockets.name, ROUTER)
+        self.public = list(options.listen) or ([f"tcp/127.0.0.1:{zt.free_port()}"] if options.remote else [])
+        self.endpoints = [*self.public, self.router_socket]
+        self.mesh = {role: zt.socket_endpoint(self._sockets.name, role) for role in ROLES if role not in options.remote}
+        self.expected = spec.hash  # what every node's ready status must give
+        self._spec = spec.write(self._sockets.name)
 
     def run(self) -> LaunchResult:
         what = f"ncs up: cannot open the run's router on {', '.join(self.endpoints)}"
+        if not all(map(zt.is_unix_socket, self.public)):
+            zt.open_files_for_accept()
         try:
             auth = zt.Auth(self.secret, self.run_id, zt.LAUNCHER)
             with zt.run_session(zt.config("router", self.endpoints, []), what, auth) as link:
@@ -127,13 +137,13 @@ class Launcher:
                     started, cpu = time.monotonic(), time.process_time()
                     t0 = time.time() + REALTIME_LEAD if self.scenario.clock.mode == "realtime" else None
                     go = Go(t0, None if t0 is not None else self.options.pace, self.options.live)
-                    zt.put_json(self._ctl, go.message(self.run_id))
+                    zt.put_json(self._ctl, command_message(self.run_id, go))
                     if self.options.on_start is not None:
                         self.options.on_start(self.run_id, self.endpoints)
                     summary = self._watch(started)
                     elapsed = time.monotonic() - started
                     self._finish()
-                    cpu_s = {p.role: float(p.status.get("cpu_s", 0.0)) for p in self.peers.values()}
+                    cpu_s = {p.role: p.status.cpu_s for p in self.peers.values()}
                     cpu_s["launcher"] = time.process_time() - cpu
                 except BaseException:
                     self._stop_everyone()
@@ -143,17 +153,20 @@ class Launcher:
                 self._check_exits(self._reap(self.options.join_timeout))
         finally:
             self._sockets.cleanup()
+        warnings = [line for p in self.peers.values() for line in p.warnings()]
+        if link.close_error is not None:
+            warnings.append(f"ncs up: warning: the router's session did not close cleanly ({link.close_error})")
         summary["transport"] = {
             "run_id": self.run_id, "router": self.endpoints, "wall_s": elapsed,
             "ticks_per_s": self.scenario.ticks / elapsed if elapsed > 0 else None,
             "cpu_s": cpu_s,  # CPU seconds of each process from go to done (remote roles: their host's)
-            "drops": {**{p.role: p.status.get("drops", {}) for p in self.peers.values()},
+            "drops": {**{p.role: p.status.drops for p in self.peers.values()},
                       zt.LAUNCHER: self.drops.as_dict()},
-            "drops_by_key": {**{p.role: p.status.get("drops_by_key", {}) for p in self.peers.values()},
+            "drops_by_key": {**{p.role: p.status.drops_by_key for p in self.peers.values()},
                              zt.LAUNCHER: self.drops.by_key},
-            "recording": self.peers["recorder"].status.get("recording") if "recorder" in self.peers else None,
+            "recording": self.peers["recorder"].status.recording,
         }
-        return LaunchResult(summary, self.run_id)
+        return LaunchResult(summary, self.run_id, warnings)
 
     # ---- setting up -----------------------------------------------------------------------------
 
@@ -169,14 +182,14 @@ class Launcher:
         self._stops = [link.publisher(zt.key(run, r, "frame")) for r in ORDER]
         self._stops.append(link.publisher(zt.key(run, "launcher", "log")))
 
-    def node_command(self, role: str, endpoint: str) -> list[str]:
-        """The command line of one node of this run (also what a remote host types, minus --managed)."""
+    def node_command(self, role: str, endpoint: str, scenario: list[str] | None = None) -> list[str]:
+        """The command line of one node of this run: by default what a remote host types (the
+        scenario file and its --set options; the launcher checks the scenario's hash), or with
+        `scenario` the arguments that give it the scenario instead (a local node's run spec)."""
+        if scenario is None:
+            scenario = [self.options.scenario_file, *(a for s in self.options.overrides for a in ("--set", s))]
         # -P: the current directory cannot shadow the installed package (a folder ./ncs would run as every role)
-        command = [sys.executable, "-P", "-m", "ncs", "role", role, self.options.scenario_file,
-                   "--connect", endpoint, "--run-id", self.run_id]
-        for assignment in self.options.overrides:
-            command += ["--set", assignment]
-        return command
+        return [sys.executable, "-P", "-m", "ncs", "role", role, *scenario, "--connect", endpoint, "--run-id", self.run_id]
 
     def mesh_args(self, role: str) -> list[str]:
         """A local node's direct links: its own listener, and a link to each earlier local neighbour.
@@ -200,21 +213,23 @@ class Launcher:
         peer = self.peers[role]
         peer.stderr = tempfile.TemporaryFile()
         # same process group as the launcher (a test or a shell can end the whole run at once);
-        # --managed makes the node ignore Ctrl-C, which the launcher handles for everyone
-        command = self.node_command(role, self.endpoints[0]) + self.mesh_args(role) + ["--managed"]
+        # --managed makes the node ignore Ctrl-C, which the launcher handles for everyone. The node
+        # dies with the thread that spawns it (PR_SET_PDEATHSIG): this one, which runs the whole run
+        spec = ["--spec", str(self._spec)]  # the scenario validated here: the node reads no TOML (ncs.runtime.spec)
+        command = self.node_command(role, self.router_socket, spec) + self.mesh_args(role) + ["--managed"]
         # the secret through the environment: /proc/<pid>/environ is readable by its owner only,
         # a command line by everyone
         env = dict(os.environ, **{zt.SECRET_ENV: self.secret.hex(), LAUNCHER_PID_ENV: str(os.getpid())})
         peer.process = subprocess.Popen(command, env=env,
                                         stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                        stderr=peer.stderr)
+                                        stderr=peer.stderr, preexec_fn=dies_with_launcher())
 
     def _tell_remote(self) -> None:
         if self.options.on_remote is None:
             return
         for role in self.options.remote:
             command = " ".join(self.node_command(role, "tcp/<THIS-HOST>:<PORT>")[4:])  # after "python -P -m ncs"
-            self.options.on_remote(role, f"ncs {command} {self.options.secret_hint}".strip(), self.endpoints)
+            self.options.on_remote(role, f"ncs {command} {self.options.secret_hint}".strip(), self.public)
 
     # ---- watching -------------------------------------------------------------------------------
 
@@ -228,12 +243,16 @@ class Launcher:
             peer = self.peers.get(message.role)  # the member its key names and its seal proves, never a body's word
             if peer is None or data is None:
                 continue
-            peer.status, peer.heard, peer.left = data, now, 0.0
-            if data.get("ready"):
-                peer.ready, peer.scenario = True, data.get("scenario")
-            peer.done = data.get("state") == "done"
-            if data.get("state") == "error":
-                self._fail(peer, f"role {peer.role} failed: {data.get('error')}")
+            status = Status.from_message(data)
+            if status is None:
+                self.drops.add("malformed", message.key)
+                continue
+            peer.status, peer.heard, peer.left = status, now, 0.0
+            if status.ready:
+                peer.ready, peer.scenario = True, status.scenario
+            peer.done = status.state == "done"
+            if status.state == "error":
+                self._fail(peer, f"role {peer.role} failed: {status.error}", tail=not status.explained)
         while (sample := self._alive.try_recv()) is not None:
             peer = self.peers.get(str(sample.key_expr).split("/")[-2])
             if peer is None:
@@ -248,7 +267,10 @@ class Launcher:
             if peer.process is not None and peer.process.poll() is not None and not peer.done:
                 self._fail(peer, f"role {peer.role} died ({_exit_reason(peer.process.returncode)})")
 
-    def _fail(self, peer: _Peer, message: str) -> None:
+    def _fail(self, peer: _Peer, message: str, tail: bool = True) -> None:
+        """Raise the run's failure; with `tail`, followed by what the role's stderr ended with."""
+        if not tail:
+            raise LaunchError(message)
         if peer.process is not None:
             try:
                 peer.process.wait(timeout=0.5)  # let its stderr be complete
@@ -263,11 +285,10 @@ class Launcher:
             if time.monotonic() > deadline:
                 raise LaunchError(self._not_ready_report())
             time.sleep(POLL)
-        expected = scenario_hash(self.scenario)
         for peer in self.peers.values():
-            if peer.scenario != expected:
+            if peer.scenario != self.expected:
                 raise LaunchError(f"role {peer.role} runs another scenario (hash {peer.scenario}, "
-                                  f"expected {expected}): give every host the same file and --set options")
+                                  f"expected {self.expected}): give every host the same file and --set options")
 
     def _not_ready_report(self) -> str:
         """Who held up the start, first: never heard of, or joined and then silent (hung, suspended);
@@ -308,7 +329,7 @@ class Launcher:
             time.sleep(POLL)
             self._drain()
             now = time.monotonic()
-            reached = tuple(int(p.status.get("tick", -1)) for p in self.peers.values())
+            reached = tuple(p.status.tick for p in self.peers.values())
             if reached != last:
                 progress_at, last = now, reached
             lowest = min(reached)
@@ -316,14 +337,16 @@ class Launcher:
                 raise LaunchError(self._stall_report(now))
             if self.options.progress is not None:
                 self.options.progress(lowest + 1, ticks, now - started)
-        return dict(recorder.status["summary"])
+        if recorder.status.summary is None:
+            raise LaunchError("ncs up: the recorder reported done without the run's summary")
+        return recorder.status.summary
 
     def _stall_report(self, now: float) -> str:
         lines = [f"ncs up: stalled, no role completed a tick for {self.options.stall_timeout:g} s"]
         for peer in self.peers.values():
             st = peer.status
-            waiting = st.get("waiting")
-            where = f"at tick {st.get('tick')}"
+            waiting = st.waiting
+            where = f"at tick {st.tick}"
             if now - peer.heard > SILENT:
                 lines.append(f"  {peer.role} ({where}): no heartbeat for {now - peer.heard:.1f} s: "
                              "hung or suspended")
@@ -331,7 +354,7 @@ class Launcher:
                 lines.append(f"  {peer.role} ({where}) waits for the {waiting[0]}'s "
                              f"{'log' if peer.role == 'recorder' else 'frame'} of tick {waiting[1]}")
             else:
-                lines.append(f"  {peer.role} ({where}): {st.get('state')}")
+                lines.append(f"  {peer.role} ({where}): {st.state}")
         return "\n".join(lines)
 
     # ---- ending ---------------------------------------------------------------------------------
@@ -346,10 +369,10 @@ class Launcher:
                                   + ", ".join(p.role for p in self.peers.values() if not p.done)
                                   + " never reported done")
             time.sleep(POLL)
-        zt.put_json(self._ctl, {"run": self.run_id, "cmd": "bye"})
+        zt.put_json(self._ctl, command_message(self.run_id, Bye()))
 
     def _stop_everyone(self) -> None:
-        zt.put_json(self._ctl, {"run": self.run_id, "cmd": "stop"})
+        zt.put_json(self._ctl, command_message(self.run_id, Stop()))
         tag = codec.run_tag(self.run_id)
         for pub in self._stops:
             pub.put(codec.encode_stop(tag))
@@ -392,7 +415,7 @@ class Launcher:
 def remove_stale_folders() -> None:
     """Remove the temporary folders of earlier launchers of this user that are dead (a `kill -9`
     leaves its folder behind): ncs-<pid>-*, owned by this user, whose pid no longer runs."""
-    for folder in Path(tempfile.gettempdir()).glob(f"{zt.TEMP_PREFIX}*-*"):
+    for folder in (f for base in zt.temp_bases() for f in Path(base).glob(f"{zt.TEMP_PREFIX}*-*")):
         pid = folder.name[len(zt.TEMP_PREFIX):].split("-", 1)[0]
         try:
             if not pid.isdigit() or folder.stat().st_uid != os.getuid() or not folder.is_dir():
@@ -425,6 +448,6 @@ def _exit_reason(code: int) -> str:
     return f"exit code {code}"
 
 
-def launch(scenario: Scenario, options: LaunchOptions) -> LaunchResult:
+def launch(spec: RunSpec, options: LaunchOptions) -> LaunchResult:
     """`ncs up`; Ctrl-C ends the run and raises KeyboardInterrupt after every node has stopped."""
-    return Launcher(scenario, options).run()
+    return Launcher(spec, options).run()
