@@ -1,8 +1,9 @@
 """How every `ncs` command ends: one line for a person, and an exit code.
 
 0 the run completed and every guarantee held; 1 the run failed; 2 a user's mistake; 3 the run
-completed but broke a guarantee or its plant diverged (0 with --allow-violations); 130 Ctrl-C,
-and 128 + the signal's number for the other signals that stop a run as Ctrl-C does (ncs.cli.signals).
+completed but broke a guarantee or its plant diverged (0 with --allow-violations); 4 `ncs analyze`
+of a recording that holds less than the whole run; 130 Ctrl-C, and 128 + the signal's number for
+the other signals that stop a run as Ctrl-C does (ncs.cli.signals).
 """
 
 from __future__ import annotations
@@ -14,12 +15,12 @@ from typing import TYPE_CHECKING, NoReturn
 
 import click
 
-from ncs.errors import FAILED, INTERRUPTED, OK, USAGE, VIOLATED, RunError, ScenarioError
+from ncs.errors import FAILED, INCOMPLETE, INTERRUPTED, OK, USAGE, VIOLATED, RunError, ScenarioError
 
 if TYPE_CHECKING:
     from ncs.record.report import Check  # the cli imports the report lazily: `ncs --help` stays fast
 
-__all__ = ["FAILED", "INTERRUPTED", "OK", "USAGE", "VIOLATED", "fail", "finish", "located", "reported"]
+__all__ = ["FAILED", "INCOMPLETE", "INTERRUPTED", "OK", "USAGE", "VIOLATED", "fail", "finish", "located", "reported"]
 
 
 def fail(message: str, code: int = USAGE) -> NoReturn:
@@ -46,11 +47,12 @@ def reported(scenario_file: str) -> Iterator[None]:
 
 
 def _what_broke(broken: Iterable[Check]) -> str:
-    """'mode 1 broke A in 3 of 70 receptions and B in 1 of 1 run; plant broke ...', from the checks' counts."""
+    """'mode 1 broke A in 3 of 70 receptions (its detail) and B in 1 of 1 run (...); plant broke ...',
+    from the checks' counts and details."""
     by_scope: dict[str, list[str]] = {}
     for c in broken:
         rule = c.name.removeprefix(f"{c.scope}: ")
-        by_scope.setdefault(c.scope, []).append(f"{rule} in {c.violations} of {c.of} {c.unit}")
+        by_scope.setdefault(c.scope, []).append(f"{rule} in {c.violations} of {c.of} {c.unit} ({c.detail})")
     return "; ".join(f"{scope} broke {' and '.join(rules)}" for scope, rules in by_scope.items())
 
 
