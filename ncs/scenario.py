@@ -138,6 +138,8 @@ class FmuMapping(_Section):
 
 
 class Plant(_Section):
+    """[plant]: the plant x' = A x + B u + w, native linear or an FMU."""
+
     kind: Literal["linear", "fmu"] = "linear"  # x' = A x + B u + w from A and B, or an FMU ([plant.fmu])
     A: Matrix | None = None  # kind = "fmu": omit A and B to linearize the FMU at the operating point
     B: Matrix | None = None  # n x m; kind = "fmu": omit with A
@@ -233,6 +235,8 @@ def _check_size(key: str, size: int, most: int, what: str) -> None:
 
 
 class Controller(_Section):
+    """[controller]: the state feedback u = -K x^ on the controller's estimate."""
+
     K: Matrix  # u = -K x^
 
 

@@ -168,7 +168,8 @@ def _rows(model: type[BaseModel], prefix: str) -> Iterator[tuple[str, list[str]]
         key = f"{prefix}{name}"
         meaning = field.description or comments.get(name, "")
         if isinstance(annotation, type) and issubclass(annotation, BaseModel):
-            meaning = meaning or (inspect.getdoc(annotation) or "").split("\n")[0]
+            # the table's own docstring: inspect.getdoc would fall back on pydantic's BaseModel's
+            meaning = meaning or inspect.cleandoc(annotation.__dict__.get("__doc__") or "").split("\n")[0]
             subtables.append((key, annotation))
             kind_text = f"table [{key}]" + (" (optional)" if optional else "")
             rows.append(f"| `{key}` | {kind_text} | {_default(field)} | {_cell(meaning)} | see below |")
