@@ -304,6 +304,8 @@ def _word_or_count(v: Any, word: str, most: int, meaning: str) -> int | str:
 
 
 class Channel(_Section):
+    """[channel]: the shaper between sensor and controller, every packet delayed by whole ticks up to gamma."""
+
     gamma: Seconds = 0.1  # delay upper bound
     # whole ticks d in {1 ... D}: uniform, always D, a fixed one, or the d that hurts the decoder most
     delay: Literal["uniform", "max", "fixed", "adversarial"] = "uniform"
@@ -319,6 +321,8 @@ class Channel(_Section):
 
 
 class Clock(_Section):
+    """[clock]: virtual time (as fast as the roles go) or real time (ticks held to the wall clock)."""
+
     mode: Literal["virtual", "realtime"] = "virtual"  # as fast as it goes, same digest; or ticks held to the wall clock
     # virtual time over Zenoh: run ahead in windows the channel and the trigger promise
     # (docs/distributed.md); false: every cycle of two ticks waits for its four hops
@@ -326,6 +330,8 @@ class Clock(_Section):
 
 
 class Record(_Section):
+    """[record]: the MCAP recording a run writes (`ncs sim`, and `ncs up`'s recorder process)."""
+
     mcap: str | None = None  # path of the MCAP recording; {name}, {seed} and {stamp} are filled in
 
     @field_validator("mcap")
