@@ -61,7 +61,7 @@ def test_the_reference_says_what_a_left_out_disturbance_means():
 ])
 def test_a_rule_in_the_reference_is_the_message_ncs_gives(assignment, key):
     row = next(line for line in REFERENCE.splitlines() if line.startswith(f"| `{key}` |"))
-    rule = row.rstrip(" |").rsplit(" | ", 1)[1].replace("\\|", "|")
+    rules = row.rstrip(" |").rsplit(" | ", 1)[1].replace("\\|", "|").split("; ")  # a key's rules, one per bad value
     with pytest.raises(ScenarioError) as refused:
         load("pendulum.toml", assignment)
-    assert f"{key} = " in str(refused.value) and rule in str(refused.value)
+    assert f"{key} = " in str(refused.value) and any(rule in str(refused.value) for rule in rules), rules
