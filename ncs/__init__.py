@@ -1,3 +1,53 @@
-"""ncs: a networked-control emulator for event-triggered stabilization over a delayed channel."""
+"""ncs: a networked-control emulator for event-triggered stabilization over a delayed channel.
 
-__version__ = "0.1.0"
+The Python interface (ncs.api), for notebooks and scripts:
+
+    import ncs
+    sc = ncs.load("pendulum", {"channel.gamma": 0.05})
+    run = ncs.simulate(sc, trace=True)       # or ncs.up(sc): every role its own process, same digest
+    run.summary.R_s, run.summary.digest, [c.name for c in run.checks if not c.held]
+    run.to_pandas()                          # one row per tick (pip install 'ncs[pandas]')
+    ncs.sweep(sc, {"channel.gamma": [0.01, 0.05, 0.1]}, seeds=3).to_pandas()
+    ncs.open_recording("run.mcap").summary   # what `ncs analyze` reads
+    ncs.theory(sc).modes[0].bounds
+
+Nothing is imported until a name is used: `import ncs` stays instant, and zenoh, fmpy and
+matplotlib are loaded only by what needs them.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+from ncs.version import __version__
+
+if TYPE_CHECKING:
+    from ncs.api import Run, Sweep, load, open_recording, simulate, sweep, theory, up, with_overrides
+    from ncs.errors import RunError, ScenarioError
+    from ncs.record.report import ModeTheory, TheoryReport
+    from ncs.record.summary import Check, ModeSummary, RunSummary, StateSummary
+    from ncs.scenario import Scenario
+
+_FROM = {
+    "ncs.api": ("Run", "Sweep", "load", "open_recording", "simulate", "sweep", "theory", "up", "with_overrides"),
+    "ncs.errors": ("RunError", "ScenarioError"),
+    "ncs.record.report": ("ModeTheory", "TheoryReport"),
+    "ncs.record.summary": ("Check", "ModeSummary", "RunSummary", "StateSummary"),
+    "ncs.scenario": ("Scenario",),
+}
+_WHERE = {name: module for module, names in _FROM.items() for name in names}
+__all__ = ["Check", "ModeSummary", "ModeTheory", "Run", "RunError", "RunSummary", "Scenario", "ScenarioError",
+           "StateSummary", "Sweep", "TheoryReport", "__version__", "load", "open_recording", "simulate", "sweep",
+           "theory", "up", "with_overrides"]  # the names of _FROM, spelled out for readers and linters
+
+
+def __getattr__(name: str) -> Any:
+    """The public names, imported on first use (PEP 562)."""
+    module = _WHERE.get(name)
+    if module is None:
+        raise AttributeError(f"module 'ncs' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value  # once found, an ordinary attribute
+    return value

@@ -14,10 +14,11 @@ import string
 import tomllib
 from collections.abc import Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, field_validator, model_validator
 from pydantic_core import ErrorDetails
 
 from ncs import shipped
@@ -327,6 +328,15 @@ def check_record_template(template: str) -> None:
         raise ValueError(f"every folder and file name in the path must be at most {MAX_NAME_CHARS} characters")
 
 
+@dataclass(frozen=True, kw_only=True)
+class Origin:
+    """Where a loaded scenario came from: what `ncs up` hands its roles, and a recording keeps."""
+
+    source: str  # the path, or a shipped scenario's name, as given
+    overrides: tuple[str, ...]  # the `--set` assignments applied to it
+    text: str  # the file as written
+
+
 class Scenario(_Section):
     name: str = "scenario"
     duration: Seconds = 5.0
@@ -339,6 +349,15 @@ class Scenario(_Section):
     channel: Channel = Channel()
     clock: Clock = Clock()
     record: Record = Record()
+    _origin: Origin | None = PrivateAttr(default=None)  # set by `load`: None for a scenario built in Python
+
+    @property
+    def origin(self) -> Origin | None:
+        return self._origin
+
+    def __eq__(self, other: object) -> bool:
+        """Equal values are the same scenario, wherever each was loaded from."""
+        return isinstance(other, Scenario) and self.__dict__ == other.__dict__
 
     @model_validator(mode="after")
     def _cross(self) -> Scenario:
@@ -533,7 +552,9 @@ def load(path: str | Path, overrides: list[str] | None = None) -> tuple[Scenario
     data, text = read_file(path)
     data = _paths_from(locate(path).absolute().parent, data)
     data = apply_overrides(data, overrides or [])
-    return from_dict(data, str(path)), text
+    sc = from_dict(data, str(path))
+    sc._origin = Origin(source=str(path), overrides=tuple(overrides or ()), text=text)
+    return sc, text
 
 
 def _paths_from(folder: Path, data: dict[str, Any]) -> dict[str, Any]:

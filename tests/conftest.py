@@ -22,5 +22,5 @@ def pendulum_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict[str, An
     path = tmp_path_factory.mktemp("rec") / "pendulum.mcap"
     d = design.build(sc)
     with Recorder(path, d, text) as rec:
-        result = simulate(d, [rec.observe])
-    return result.summary, path
+        result = simulate(d, [rec.observe], rec.violation)
+    return result.summary.to_dict(), path

@@ -43,7 +43,7 @@ def load(name: str, *overrides: str) -> scenario.Scenario:
 
 def sim(name: str, *overrides: str) -> dict[str, Any]:
     """The summary of the shipped scenario `name` simulated in this process."""
-    return simulate(design_for(load(name, *overrides))).summary
+    return simulate(design_for(load(name, *overrides))).summary.to_dict()
 
 
 # ---- the ncs command, in a child process ----------------------------------------------------------

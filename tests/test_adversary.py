@@ -110,7 +110,7 @@ def test_adversarial_channel_never_exceeds_gamma_and_the_decoder_stays_within_it
 def test_up_prints_the_digest_of_sim_under_the_adversaries() -> None:
     sets = [ADVERSARIAL, 'channel.delay="adversarial"', "duration=3"]
     sc, _ = scenario.load(PENDULUM, sets)
-    expected = simulate(design_for(sc)).summary
+    expected = simulate(design_for(sc)).summary.to_dict()
     run_id = new_run_id("adversary")
     with started(up_args(run_id, "--json", *[a for s in sets for a in ("--set", s)])) as proc:
         out, err = proc.communicate(timeout=90)

@@ -25,7 +25,7 @@ def _by_name(checks: list[dict]) -> dict[str, dict]:
 def test_analyze_gives_the_runs_checks_by_name_with_their_counts(pendulum_run):
     summary, path = pendulum_run
     run = _by_name(summary["checks"])
-    assert _by_name(analyze(path).summary["checks"]) == run
+    assert _by_name(analyze(path).summary.to_dict()["checks"]) == run
     assert all(c["ok"] for c in run.values()), [c for c in run.values() if not c["ok"]]
     assert run[POST]["of"] == summary["modes"][0]["receptions"] > 0
     assert run[DELAY]["of"] == summary["delivered"]
@@ -54,7 +54,7 @@ def test_a_design_that_breaks_its_guarantees_is_counted(tmp_path):
     mode = sim["modes"][0]
     assert mode["max_post_ratio"] > 10 and mode["post_over"] > mode["receptions"] / 2
     a = analyze(path)
-    checks = _by_name(a.summary["checks"])
+    checks = _by_name(a.summary.to_dict()["checks"])
     assert checks == _by_name(sim["checks"])
     receptions, over, z_over = _count_in_frames(path, a.design)
     post = checks[POST]
@@ -63,7 +63,7 @@ def test_a_design_that_breaks_its_guarantees_is_counted(tmp_path):
     z = checks["mode 1: |z| <= J e^(A gamma) + (M/A)(e^(A gamma) - 1) (Lemma lem:uperboundz)"]
     assert z["violations"] == z_over > 0 and z["of"] == sim["ticks"]
     assert checks[DELAY]["ok"] and checks[DELAY]["of"] == sim["delivered"]  # the channel keeps its bound
-    assert a.summary["ok"] is False and a.summary["digest"] == sim["digest"]
+    assert a.summary.ok is False and a.summary.digest == sim["digest"]
 
 
 def test_histograms_count_every_packet(pendulum_run):
@@ -109,7 +109,7 @@ def test_every_kind_of_run_replays_exactly_and_plots(name, sets, tmp_path):
     args = [a for s in sets for a in ("--set", s)]
     run = json.loads(ncs("sim", str(SCENARIOS / name), "--json", *args, "--record", str(path)).stdout)
     a = analyze(path)
-    assert json.loads(json.dumps(a.summary)) == run  # as printed: JSON keys are strings
-    assert _by_name(a.summary["checks"]) == _by_name(run["checks"])
+    assert json.loads(json.dumps(a.summary.to_dict())) == run  # as printed: JSON keys are strings
+    assert _by_name(a.summary.to_dict()["checks"]) == _by_name(run["checks"])
     ncs("analyze", str(path), "--plots", str(tmp_path / "plots"))
     assert len(list((tmp_path / "plots").glob("*.png"))) == 5

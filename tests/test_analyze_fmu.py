@@ -17,7 +17,7 @@ PROBE = """
 import json, sys
 from ncs.record.analysis import analyze
 a = analyze(sys.argv[1])
-print(json.dumps({"digest": a.summary["digest"], "fmpy": "fmpy" in sys.modules,
+print(json.dumps({"digest": a.summary.digest, "fmpy": "fmpy" in sys.modules,
                   "fmu": "ncs.plants.fmu" in sys.modules}))
 """
 

@@ -14,7 +14,7 @@ from support import ROOT
 PACKAGE = ROOT / "ncs"
 # bottom to top; a module may import from its own layer or any layer below
 LAYERS = (
-    ("ncs", "ncs.errors", "ncs.numeric", "ncs.shipped"),
+    ("ncs.version", "ncs.errors", "ncs.numeric", "ncs.shipped"),
     ("ncs.scenario",),
     ("ncs.scheme",),
     ("ncs.plants",),
@@ -22,6 +22,7 @@ LAYERS = (
     ("ncs.record", "ncs.transport"),
     ("ncs.runtime",),
     ("ncs.studies",),
+    ("ncs", "ncs.api"),  # the Python interface: `ncs` declares the names of ncs.api and the typed results
     ("ncs.cli", "ncs.__main__"),
 )
 

@@ -36,7 +36,7 @@ from ncs.runtime.local import simulate
 out = {}
 for name in sys.argv[1:]:
     sc, _ = scenario.load(name, ["duration=20"])
-    out[name] = simulate(design_for(sc)).summary["digest"]
+    out[name] = simulate(design_for(sc)).summary.digest
 print(json.dumps(out))
 """
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from ncs.record.report import format_summary
+from ncs.record.summary import RunSummary
 from ncs.scheme import design
 
 from support import load, sim
@@ -32,7 +33,7 @@ def test_cart_drift_under_constant_disturbance_is_reported() -> None:
     s = sim("pendulum.toml", 'plant.disturbance.kind="constant"')
     y = next(x for x in s["states"] if x["name"] == "y")
     assert abs(y["final"]) > 1.0  # metres after 5 s: visible, not hidden
-    assert f"y max|.| {y['max_abs']:.4g} final {y['final']:.4g}" in format_summary(s)
+    assert f"y max|.| {y['max_abs']:.4g} final {y['final']:.4g}" in format_summary(RunSummary.from_dict(s))
 
 
 def test_modal_form_of_the_printed_A() -> None:

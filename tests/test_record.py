@@ -16,8 +16,8 @@ from support import BROKEN, PENDULUM, SCENARIOS, ncs
 def test_replay_gives_the_runs_summary_exactly(pendulum_run):
     summary, path = pendulum_run
     a = analyze(path)
-    assert a.summary == summary  # every number, not just R_s, packets and digest
-    assert (a.summary["R_s"], a.summary["packets"], a.summary["digest"]) == \
+    assert a.summary.to_dict() == summary  # every number, not just R_s, packets and digest
+    assert (a.summary.R_s, a.summary.packets, a.summary.digest) == \
         (summary["R_s"], summary["packets"], summary["digest"])
     assert not a.recording.cut and a.recording.end["complete"] == "true"
 
@@ -197,7 +197,7 @@ def test_a_broken_guarantee_is_a_warning_on_the_event_topic(tmp_path):
     path = tmp_path / "broken.mcap"
     d = design.build(sc)
     with record.Recorder(path, d, text) as rec:
-        summary = simulate(d, [rec.observe]).summary
+        summary = simulate(d, [rec.observe], rec.violation).summary.to_dict()
     with open(path, "rb") as f:
         warnings = [json.loads(m.data)["message"] for _, _, m in make_reader(f).iter_messages(topics=[record.EVENTS])
                     if json.loads(m.data)["level"] == record.WARNING]

@@ -36,7 +36,7 @@ def short_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict[str, Any],
     path = tmp_path_factory.mktemp("dmg") / "short.mcap"
     d = design.build(sc)
     with record.Recorder(path, d, text, chunk_seconds=0.25) as rec:
-        summary = simulate(d, [rec.observe]).summary
+        summary = simulate(d, [rec.observe], rec.violation).summary.to_dict()
     return summary, path.read_bytes()
 
 

@@ -36,4 +36,4 @@ def test_a_saved_scenario_reruns_as_it_ran(tmp_path) -> None:  # type: ignore[no
     path = stress.save(data, tmp_path)
     again, _ = scenario.load(path)
     assert again == sc
-    assert simulate(design.build(again)).summary["digest"] == simulate(design.build(sc)).summary["digest"]
+    assert simulate(design.build(again)).summary.digest == simulate(design.build(sc)).summary.digest

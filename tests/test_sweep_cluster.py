@@ -121,7 +121,7 @@ def test_a_sweep_on_two_workers_gives_the_local_digests(tmp_path: Path, procs, r
     from ncs.record.analysis import analyze
 
     for row in rows:
-        assert analyze(row["mcap"]).summary["digest"] == row["digest"]
+        assert analyze(row["mcap"]).summary.digest == row["digest"]
 
 
 def busy_worker(client, timeout: float) -> str:  # type: ignore[no-untyped-def]

@@ -28,7 +28,7 @@ def _up_json(run_id: str, *sets: str, timeout: float = 60) -> dict:
 def test_up_prints_the_digest_of_sim(seed: int, delay: str) -> None:
     sets = [f"seed={seed}", f'channel.delay="{delay}"']
     sc, _ = scenario.load(PENDULUM, sets)
-    expected = simulate(design_for(sc)).summary
+    expected = simulate(design_for(sc)).summary.to_dict()
     got = _up_json(new_run_id("digest"), *sets)
     assert got["digest"] == expected["digest"]
     assert got["packets"] == expected["packets"] and got["ticks"] == expected["ticks"]
@@ -59,6 +59,6 @@ def test_realtime_run_meets_the_delay_bound() -> None:
     assert all(c["ok"] for c in got["checks"]), [c for c in got["checks"] if not c["ok"]]
     # the wall-clock check has the checks' shape but stays beside them: the run's own are sim's
     sc, _ = scenario.load(PENDULUM, ['clock.mode="realtime"'])
-    assert got["checks"] == simulate(design_for(sc)).summary["checks"]
+    assert got["checks"] == simulate(design_for(sc)).summary.to_dict()["checks"]
     (wall,) = rt["checks"]
     assert set(wall) == set(got["checks"][0]) and wall["ok"] and wall["of"] == rt["packets"]

@@ -132,7 +132,7 @@ def test_unsealed_messages_are_counted_and_ignored(tmp_path: Path) -> None:
     run_id, port = new_run_id("foreign"), free_port()
     sets = ["duration=20"]
     sc, _ = scenario.load(PENDULUM, sets)
-    expected = simulate(design_for(sc)).summary["digest"]
+    expected = simulate(design_for(sc)).summary.digest
     secret, login = secret_and_login(tmp_path, run_id)
     args = ncs_command("up", PENDULUM, "--json", "--run-id", run_id, "--listen", f"tcp/127.0.0.1:{port}",
                        "--secret-file", str(secret), "--set", sets[0])

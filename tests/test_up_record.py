@@ -35,7 +35,7 @@ def test_analyze_of_an_up_recording_gives_what_up_printed(tmp_path: Path) -> Non
     a = analyze(path)
     assert not a.recording.cut
     for key in ("R_s", "packets", "payload_bits", "digest", "checks"):
-        assert a.summary[key] == printed[key], key
+        assert a.summary.to_dict()[key] == printed[key], key
 
 
 @pytest.mark.timeout(120)
@@ -43,7 +43,7 @@ def test_fmu_pendulum_runs_distributed_with_the_digest_of_sim() -> None:
     path = str(ROOT / "scenarios" / "fmu-pendulum.toml")
     sc, _ = scenario.load(path, ["channel.gamma=0.05"])
     printed = _up(new_run_id("fmu"), "channel.gamma=0.05", scenario_file=path)
-    assert printed["digest"] == simulate(design_for(sc)).summary["digest"]
+    assert printed["digest"] == simulate(design_for(sc)).summary.digest
     assert printed["ok"]
 
 
@@ -64,7 +64,7 @@ def test_recorder_stopped_mid_run_leaves_a_readable_file(target: str, sig: signa
         proc.wait(timeout=15)
     assert wait_for(lambda: not leftovers(run_id), 2.0), leftovers(run_id)
     a = analyze(path)  # reads whatever was written, to the damage if there is one
-    assert a.summary["ticks"] > 100
+    assert a.summary.ticks > 100
     assert a.recording.cut == (sig == signal.SIGKILL)  # a stopped recorder finishes its file
 
 
@@ -78,5 +78,5 @@ def test_up_records_where_record_says_and_prints_the_path(tmp_path: Path) -> Non
     assert proc.returncode == 0, err
     path = tmp_path / "runs" / "pendulum-1.mcap"
     assert f"recorded to {path}" in err
-    assert analyze(path).summary["digest"] == json.loads(out)["digest"]
+    assert analyze(path).summary.digest == json.loads(out)["digest"]
     assert not leftovers(run_id)

@@ -82,7 +82,7 @@ def _up(name: str, sets: list[str], timeout: float = 90) -> tuple[int, str, str]
 
 def _assert_up_equals_sim(name: str, sets: list[str]) -> None:
     sc, _ = scenario.load(SCENARIOS / name, sets)
-    expected = simulate(design_for(sc)).summary
+    expected = simulate(design_for(sc)).summary.to_dict()
     code, out, err = _up(name, sets)
     assert code in (0, 3), err  # 3: a guarantee broke, in both runs alike (compared below)
     got = json.loads(out)

@@ -69,7 +69,7 @@ def test_controller_on_a_second_host(two_hosts: tuple[str, str], tmp_path: Path)
     secret = tmp_path / "run.secret"  # created 0600 by `ncs up`; "copied" to the other host: same disk
     run_id, port = new_run_id("netns"), free_port()
     sc, _ = scenario.load(PENDULUM)
-    expected = simulate(design_for(sc)).summary["digest"]
+    expected = simulate(design_for(sc)).summary.digest
     router = f"tcp/{HOST_A}:{port}"
     launcher = subprocess.Popen(
         ["ip", "netns", "exec", ns_a, *ncs_command("up", PENDULUM, "--json", "--run-id", run_id, "--listen", router,

@@ -11,26 +11,26 @@ from typing import Any
 
 import click
 
-from ncs import __version__
 from ncs.cli import fmu as cli_fmu
 from ncs.cli import options
 from ncs.cli.errors import INTERRUPTED, fail, finish, located, reported
 from ncs.errors import ScenarioError
+from ncs.version import __version__
 
 
-def _from_scenario(scenario_file: str, overrides: tuple[str, ...], work: Callable[[Any], dict[str, Any]]) -> dict[str, Any]:
+def _from_scenario(scenario_file: str, overrides: tuple[str, ...], work: Callable[[Any], Any]) -> Any:
     """Load and validate the scenario, then `work` on it; a user's mistake ends in one line, exit 2."""
-    from ncs import scenario
+    from ncs import api
 
     try:
-        sc, _ = scenario.load(scenario_file, list(overrides))
-        return work(sc)
+        return work(api.load(scenario_file, list(overrides)))
     except ScenarioError as exc:
         fail(located(scenario_file, exc))
 
 
-def _print(data: dict[str, Any], as_json: bool, text: Callable[[dict[str, Any]], str]) -> None:
-    click.echo(json.dumps(data, indent=2) if as_json else text(data))
+def _print(data: Any, as_json: bool, text: Callable[[Any], str]) -> None:
+    """A result as text, or as JSON (a typed result by its to_dict, a report already a dict)."""
+    click.echo(json.dumps(data.to_dict() if hasattr(data, "to_dict") else data, indent=2) if as_json else text(data))
 
 
 PROGRESS_EVERY = 1000  # ticks between updates: a bar costs nothing next to the run
@@ -103,33 +103,32 @@ def main() -> None:
 def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_path: str | None,
         live_port: int | None, live_host: str, pace: float | None, allow_violations: bool) -> None:
     """Run every role in one process (in-memory transport) and print the summary."""
-    from ncs import scenario
+    from ncs import api
     from ncs.cli.record import recording
-    from ncs.plants.model import design_for
-    from ncs.record.report import broken_guarantees, format_summary
-    from ncs.runtime.local import simulate
+    from ncs.record.report import format_summary
 
     with reported(scenario_file):
-        sc, text = scenario.load(scenario_file, list(overrides))
-        design = design_for(sc)
+        sc = api.load(scenario_file, list(overrides))
+        design = api.design(sc)
         live = None if live_port is None else (live_host, live_port)
         if live is not None and pace is None:
             pace = 1.0  # a person follows it in real time
-        with recording(design, text, record_path or sc.record.mcap, live, pace) as observers, \
+        assert sc.origin is not None  # loaded from its file
+        with recording(design, sc.origin.text, record_path or sc.record.mcap, live, pace) as (rec, observers), \
                 _progress(sc.ticks, sc.dt, quiet=as_json) as ticked:
-            result = simulate(design, [*observers, *ticked])
-    _print(result.summary, as_json, format_summary)
-    finish(broken_guarantees(result.summary), allow_violations)
+            run = api.simulate(sc, record=rec, observers=[*observers, *ticked])
+    _print(run.summary, as_json, format_summary)
+    finish(run.summary.broken, allow_violations)
 
 
 @main.command()
 @options.scenario
 def theory(scenario_file: str, overrides: tuple[str, ...], as_json: bool) -> None:
     """The paper's bounds for each channel mode of a scenario, with their validity."""
-    from ncs.plants.model import design_for
-    from ncs.record.report import format_theory, theory_report
+    from ncs import api
+    from ncs.record.report import format_theory
 
-    _print(_from_scenario(scenario_file, overrides, lambda sc: theory_report(design_for(sc))), as_json, format_theory)
+    _print(_from_scenario(scenario_file, overrides, api.theory), as_json, format_theory)
 
 
 @main.command()

@@ -5,13 +5,16 @@ from __future__ import annotations
 import os
 import sys
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING
 
 import click
 
 from ncs.cli import options
 from ncs.cli.errors import INTERRUPTED, fail, finish, reported
 from ncs.runtime.timing import JOIN_TIMEOUT
+
+if TYPE_CHECKING:
+    from ncs.record.summary import RunSummary
 
 
 def _progress() -> Callable[[int, int, float], None] | None:
@@ -56,18 +59,18 @@ def _secret(secret_file: str | None, create: bool) -> bytes | None:
         fail(str(exc))
 
 
-def format_up(summary: dict[str, Any]) -> str:
+def format_up(summary: RunSummary) -> str:
     """`ncs sim`'s summary, then what only a distributed run has: real-time figures, transport."""
-    from ncs.record.report import Check, format_check, format_summary
+    from ncs.record.report import format_check, format_summary
 
     lines = [format_summary(summary)]  # its verdict counts a real-time run's wall-clock checks too
-    rt = summary.get("realtime")
+    rt = summary.realtime
     if rt:
-        lines.append(f"real time: lateness p50 {rt['lateness_p50'] * 1e3:.3g} ms, p99 {rt['lateness_p99'] * 1e3:.3g} ms, "
-                     f"max {rt['lateness_max'] * 1e3:.3g} ms; {rt['packets']} packets, longest wall-clock delay "
-                     f"{rt['delay_max'] * 1e3:.4g} ms")
-        lines += [format_check(Check.from_dict(c)) for c in rt["checks"]]
-    tr = summary.get("transport")
+        lines.append(f"real time: lateness p50 {rt.lateness_p50 * 1e3:.3g} ms, p99 {rt.lateness_p99 * 1e3:.3g} ms, "
+                     f"max {rt.lateness_max * 1e3:.3g} ms; {rt.packets} packets, longest wall-clock delay "
+                     f"{rt.delay_max * 1e3:.4g} ms")
+        lines += [format_check(c) for c in rt.checks]
+    tr = summary.transport
     if tr:
         dropped = {role: sum(d.values()) for role, d in tr["drops"].items() if d and sum(d.values())}
         lines.append(f"transport: run {tr['run_id']}, {tr['ticks_per_s']:,.0f} ticks/s over {tr['wall_s']:.3g} s; "
@@ -112,18 +115,11 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
 
     With --live, the recorder serves the run over the Foxglove WebSocket protocol while it goes
     on (held to real time unless --pace says otherwise)."""
-    import dataclasses
     import json
 
-    from ncs import scenario
-    from ncs.plants.model import linear_model_elsewhere, model_overrides
-    from ncs.record.report import broken_guarantees
-    from ncs.runtime.launcher import LaunchOptions, launch
-    from ncs.scheme import design
+    from ncs import api
     from ncs.transport import zenoh as zt
 
-    if record_path is not None:  # the recorder role records what the scenario says: say it there
-        overrides = (*overrides, f"record.mcap={json.dumps(record_path)}")
     secret = _secret(secret_file, create=True)
     if remote and secret is None:
         fail("--remote: the remote roles need the run's secret: add --secret-file PATH (created if missing; "
@@ -132,31 +128,25 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
     live = None if live_port is None else (live_host, _free_to_serve(live_host, live_port))
     if live is not None and pace is None:
         pace = 1.0  # a person follows it in real time
-    launch_options = LaunchOptions(scenario_file, overrides, run_id, listen, remote, stall_timeout, join_timeout,
-                                   _progress(), _started, _waiting_for, secret, hint, live, pace)
+    progress = _progress()
     try:
         with reported(scenario_file):
-            sc, _ = scenario.load(scenario_file, list(overrides))
-            # an FMU plant is checked and linearized by a child process: the launcher never loads
-            # it, and every role gets the same A and B (ncs.plants.model)
-            given = model_overrides(sc, linear_model_elsewhere(sc, check=True))
-            if given:
-                launch_options = dataclasses.replace(launch_options, overrides=(*overrides, *given))
-                sc, _ = scenario.load(scenario_file, list(launch_options.overrides))
-            design.build(sc)  # the rules that need the modes, checked before any process starts
+            sc = api.load(scenario_file, list(overrides))
             if live is not None:
                 click.echo(f"serving the run live on ws://{live[0]}:{live[1]} once it starts "
                            "(Foxglove: Open connection)", err=True)
-            result = launch(sc, launch_options)
+            run = api.up(sc, record=record_path, run_id=run_id, listen=listen, remote=remote,
+                         stall_timeout=stall_timeout, join_timeout=join_timeout, secret=secret, secret_hint=hint,
+                         live=live, pace=pace, progress=progress, on_start=_started, on_waiting=_waiting_for)
     except KeyboardInterrupt:
         fail("interrupted: every role stopped", INTERRUPTED)
     finally:
-        if launch_options.progress is not None:
+        if progress is not None:
             sys.stderr.write("\r\033[K")
-    click.echo(json.dumps(result.summary, indent=2) if as_json else format_up(result.summary))
-    if result.summary["transport"].get("recording"):
-        click.echo(f"recorded to {result.summary['transport']['recording']}", err=True)
-    finish(broken_guarantees(result.summary), allow_violations)
+    click.echo(json.dumps(run.summary.to_dict(), indent=2) if as_json else format_up(run.summary))
+    if run.recording is not None:
+        click.echo(f"recorded to {run.recording}", err=True)
+    finish(run.summary.broken, allow_violations)
 
 
 @click.command()

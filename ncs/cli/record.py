@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import json
+import math
 import signal
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from datetime import datetime
 from pathlib import Path
@@ -18,6 +19,8 @@ from ncs.cli.errors import FAILED, INTERRUPTED, fail, finish
 from ncs.errors import ScenarioError
 
 if TYPE_CHECKING:
+    from ncs.api import Sweep
+    from ncs.record.mcap import Recorder
     from ncs.scheme.design import Design
 
 
@@ -60,18 +63,18 @@ class StopOnSignals:
 
 @contextmanager
 def recording(design: Design, text: str, template: str | None, live: tuple[str, int] | None = None,
-              pace: float | None = None) -> Iterator[list[Any]]:
-    """The observers `simulate` needs to record to `template` (none if it is None), to serve the
-    run live on `live` = (host, port) and to hold it to `pace` times real time. The file is
-    finished whatever happens, with the reason the run ended in its end record; SIGTERM and
-    SIGINT stop the run, finish the file and exit with 128 + the signal number."""
+              pace: float | None = None) -> Iterator[tuple[Recorder | None, list[Any]]]:
+    """(the recorder, the other observers) `ncs.simulate` needs to record to `template` (none if
+    it is None), to serve the run live on `live` = (host, port) and to hold it to `pace` times real
+    time. The file is finished whatever happens, with the reason the run ended in its end record;
+    SIGTERM and SIGINT stop the run, finish the file and exit with 128 + the signal number."""
     pacing = []
     if pace is not None:
         from ncs.record.live import Pacer
 
         pacing = [Pacer(design.dt, pace).observe]
     if template is None and live is None:
-        yield pacing
+        yield None, pacing
         return
     from ncs.record.mcap import Recorder, resolve_path
 
@@ -94,7 +97,7 @@ def recording(design: Design, text: str, template: str | None, live: tuple[str, 
         click.echo(f"serving the run live on ws://{live[0]}:{server.port} (Foxglove: Open connection)", err=True)
     try:
         with StopOnSignals().installed() as stop:
-            yield [rec.observe, *pacing, stop.check]
+            yield rec, [*pacing, stop.check]
     except Stopped as exc:
         rec.close(f"stopped by {exc.signal} at tick {rec.ticks}")
         click.echo(f"{exc.signal}: stopped at tick {rec.ticks}; recording finished: {path}", err=True)
@@ -122,8 +125,6 @@ def analyze(mcap_file: str, as_json: bool, plots_dir: str | None, allow_violatio
     from ncs.record.analysis import analyze as run_analysis
     from ncs.record.analysis import format_analysis, to_dict
     from ncs.record.mcap import RecordingError
-    from ncs.record.report import broken_guarantees
-
     try:
         a = run_analysis(mcap_file)
     except (RecordingError, ScenarioError) as exc:
@@ -139,7 +140,7 @@ def analyze(mcap_file: str, as_json: bool, plots_dir: str | None, allow_violatio
         click.echo(format_analysis(a))
         for p in written:
             click.echo(f"wrote {p}")
-    finish(broken_guarantees(a.summary), allow_violations)
+    finish(a.summary.broken, allow_violations)
 
 
 @click.command()
@@ -163,15 +164,11 @@ def analyze(mcap_file: str, as_json: bool, plots_dir: str | None, allow_violatio
 def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: int, cluster: str | None, runner: str,
           out_dir: str | None, no_record: bool, as_json: bool, allow_violations: bool) -> None:
     """Run a scenario over a grid and seeds; CSV + JSON table and the R_s-vs-gamma figure."""
-    from ncs import scenario
+    from ncs import api
     from ncs.record.report import format_verdict
     from ncs.studies import sweep as sw
 
     try:
-        if cluster is not None and jobs != 1:
-            raise ScenarioError("sweep: -j is the local pool's size; with --cluster the workers run the points "
-                                "(local:N for N local workers)")
-        data, text = scenario.read_file(scenario_file)
         axes, fixed = [], []
         for a in assignments:
             axis = sw.parse_axis(a)
@@ -181,20 +178,18 @@ def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: in
                 axes.append(axis)
         if not axes:
             raise ScenarioError("sweep: give at least one axis, e.g. --set channel.gamma=0.01:0.2:20")
-        data = scenario.apply_overrides(data, fixed)
-        base = scenario.from_dict(data, scenario_file)
-        out = Path(out_dir or f"runs/sweep-{base.name}-{datetime.now().strftime('%Y%m%d-%H%M%S')}")
-        if cluster is not None or runner == "up":
-            # a worker, or `ncs up` in a folder of its own, reads these paths from elsewhere
-            out = out.absolute()
-            fixed += sw.absolute_fmu(data)
-        tasks = sw.tasks_for(data, text, axes, seeds, None if no_record else out / "runs", tuple(fixed))
-        for task in {t.point: t for t in tasks}.values():
-            sw.scenario_of(task)  # every grid point validates before any run starts
+        if cluster is not None and jobs != 1:
+            raise ScenarioError("sweep: -j is the local pool's size; with --cluster the workers run the points "
+                                "(local:N for N local workers)")
+        base = api.load(scenario_file, fixed)
     except ScenarioError as exc:
         fail(str(exc))
     keys = [a.key for a in axes]
-    result = _run_sweep(tasks, keys, jobs, cluster, runner)
+    out = Path(out_dir or f"runs/sweep-{base.name}-{datetime.now().strftime('%Y%m%d-%H%M%S')}")
+    result = _run_sweep(lambda progress, stopped: api.sweep(
+        base, {a.key: a.values for a in axes}, seeds=seeds, jobs=jobs, cluster=cluster, runner=runner,
+        record=None if no_record else out / "runs", progress=progress, stopped=stopped),
+        math.prod(len(a.values) for a in axes) * seeds).result
     meta = {"scenario": base.name, "file": scenario_file, "axes": {a.key: list(a.values) for a in axes},
             "fixed": fixed, "seeds": seeds, "jobs": jobs, "cluster": cluster, "runner": runner,
             "duration": base.duration}
@@ -223,41 +218,29 @@ def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: in
     if failed:
         fail(f"{len(failed)} of {len(result.rows)} runs failed (their rows say why)", FAILED)
     broke = sum(bool(r["broken"]) for r in result.rows)
-    finish([c for c in result.checks if not c.ok], allow_violations, (broke, len(result.rows)))
+    finish([c for c in result.checks if not c.held], allow_violations, (broke, len(result.rows)))
 
 
-def _run_sweep(tasks: list[Any], keys: list[str], jobs: int, cluster: str | None, runner: str) -> Any:
-    """The sweep on its engine, with a progress bar; Ctrl-C or SIGTERM stops it with a partial table."""
-    import secrets
-
+def _run_sweep(run: Callable[[Callable[[Any], None], Callable[[], bool]], Sweep], total: int) -> Sweep:
+    """`run(progress, stopped)` (an `ncs.sweep`) with a progress bar; Ctrl-C or SIGTERM stops it with
+    a partial table; a grid point's mistake is a usage error, a lost engine a failed run."""
     from tqdm import tqdm
 
     from ncs.errors import RunError
-    from ncs.studies import engines
     from ncs.studies import sweep as sw
 
-    with StopOnSignals().installed() as stop:
-        stopped = lambda: stop.signum is not None  # noqa: E731  read by the inline engine between ticks
+    with StopOnSignals().installed() as stop, \
+            tqdm(total=total, desc="sweep", unit="run", disable=None, file=sys.stderr) as bar:
+        def show(p: sw.Progress) -> None:
+            bar.update(p.done - bar.n)
+            bar.set_postfix_str(f"running {p.running}, failed {p.failed}", refresh=False)
+
         try:
-            if cluster is not None:
-                engine: Any = engines.Cluster(cluster, runner, secrets.token_hex(4))
-            elif jobs > 1:
-                engine = engines.Pool(runner, jobs)
-            else:
-                engine = engines.Inline(runner, stopped)
+            return run(show, lambda: stop.signum is not None)  # read by the inline engine between ticks
+        except ScenarioError as exc:
+            fail(str(exc))
         except RunError as exc:
             fail(str(exc), FAILED)
-        with tqdm(total=len(tasks), desc="sweep", unit="run", disable=None, file=sys.stderr) as bar:
-            def show(p: sw.Progress) -> None:
-                bar.update(p.done - bar.n)
-                bar.set_postfix_str(f"running {p.running}, failed {p.failed}", refresh=False)
-
-            try:
-                return sw.sweep(tasks, keys, engine, show, stopped)
-            except RunError as exc:
-                fail(str(exc), FAILED)
-            finally:
-                engine.close()
 
 
 def _figures(points: list[dict[str, Any]], keys: list[str], out: Path, title: str) -> list[Path]:

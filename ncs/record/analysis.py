@@ -18,7 +18,9 @@ from typing import Any
 
 from ncs import scenario
 from ncs.record import mcap as record
-from ncs.record.report import Check, format_check, format_summary, run_summary, summary_checks
+from ncs.record.report import format_check, format_summary, run_summary
+from ncs.record.summary import Check, RunSummary
+from ncs.record.trace import Trace
 from ncs.roles.frames import ControllerFrame, PlantFrame, SensorFrame
 from ncs.roles.monitor import Monitor
 from ncs.scheme import design as design_mod
@@ -46,8 +48,9 @@ class Series:
 class Analysis:
     recording: record.Recording
     design: Design
-    summary: dict[str, Any]
+    summary: RunSummary
     series: Series
+    trace: Trace  # every whole tick, as arrays (ncs.open_recording's Run.trace)
     seconds: float  # wall time spent reading and replaying
 
     @property
@@ -57,7 +60,7 @@ class Analysis:
     @property
     def checks(self) -> list[Check]:
         """The run's checks with their counts, as the run itself printed them."""
-        return summary_checks(self.summary)
+        return list(self.summary.all_checks)
 
 
 def analyze(path: str | Path) -> Analysis:
@@ -70,14 +73,16 @@ def analyze(path: str | Path) -> Analysis:
     except ValueError as exc:
         raise record.RecordingError(f"{rec.path}: its scenario does not rebuild with this ncs version: {exc}") from None
     series = Series(modes=[ModeSeries() for _ in design.channel_modes])
+    trace = Trace(design.dt, tuple(design.scenario.plant.names), len(design.channel_modes), design.header_bits)
     monitor = Monitor(design, on_delivery=lambda slot, delay: series.modes[slot].delays.append(delay))
     for tick in ticks:
         monitor.observe(tick.tick, tick.frames)
         _collect(series, tick.tick, tick.frames, design.header_bits)
+        trace.observe(tick.tick, tick.frames)
     if rec.ticks == 0:
         why = "it was cut before its first chunk was written" if rec.cut else "the run recorded no tick"
         raise record.RecordingError(f"{rec.path}: holds no whole tick ({why}); nothing to analyze")
-    return Analysis(rec, design, run_summary(design, monitor), series, time.perf_counter() - start)
+    return Analysis(rec, design, run_summary(design, monitor), series, trace, time.perf_counter() - start)
 
 
 def _collect(series: Series, tick: int, frames: dict[str, object], header: int) -> None:
@@ -138,18 +143,18 @@ def _damaged(chunk: dict[str, Any]) -> str:
 
 def histograms(a: Analysis) -> list[dict[str, Any]]:
     out = []
-    for cm, ms, m in zip(a.design.channel_modes, a.series.modes, a.summary["modes"]):
+    for cm, ms, m in zip(a.design.channel_modes, a.series.modes, a.summary.modes):
         out.append({
-            "mode": m["mode"],
+            "mode": m.mode,
             "packet_size": dict(sorted(Counter(g for _, _, g in ms.sent).items())),
-            "delay_ticks": m["delay_ticks"],  # t_c minus the tick the packet left at
+            "delay_ticks": dict(m.delay_ticks),  # t_c minus the tick the packet left at
             "delay": _histogram(ms.delays, 0.0, cm.gamma, 20),  # t_c - t_s with the encoded t_s
         })
     return out
 
 
 def to_dict(a: Analysis) -> dict[str, Any]:
-    return {"file": file_status(a), "summary": a.summary, "histograms": histograms(a)}
+    return {"file": file_status(a), "summary": a.summary.to_dict(), "histograms": histograms(a)}
 
 
 def format_analysis(a: Analysis) -> str:

@@ -45,11 +45,12 @@ from typing import IO, Any, Protocol, cast
 # where encoding floats was most of the recorder's cost. JSON has no inf or nan: they go as null.
 import orjson
 
-from ncs import __version__
 from ncs.numeric import linmap
 from ncs.roles.frames import ChannelFrame, ControllerFrame, Delivery, Packet, PlantFrame, SensorFrame
+from ncs.roles.monitor import Limits, Violation
 from ncs.scenario import Scenario
 from ncs.scheme.design import Design
+from ncs.version import __version__
 
 FORMAT = "ncs-mcap-2"  # bump when a topic or field changes meaning (2: named fields, wall-clock log time)
 
@@ -338,8 +339,6 @@ class Recorder:
     def __init__(self, path: str | Path | None, design: Design, scenario_text: str, chunk_seconds: float = 0.5,
                  start_ns: int | None = None, sink: str = "foxglove") -> None:
         """`path` None: no file, for a live server on `self.sink.context` alone (`ncs sim --live`)."""
-        from ncs.roles.monitor import Monitor
-
         sc = design.scenario
         self.path = None if path is None else Path(path)
         if self.path is not None:
@@ -354,11 +353,7 @@ class Recorder:
         self._encode = orjson.dumps
         self.fields = fields_for(sc)
         self._modes = design.channel_modes
-        # a monitor of the recorder's own: its counts, before and after a tick, say what broke there
-        self._monitor = Monitor(design)
-        self._bounds = [{"J": cm.J, "rho0J": cm.rho0 * cm.J, "bound": lim.z}
-                        for cm, lim in zip(self._modes, self._monitor.limits)]
-        self._z_bounds = [lim.z for lim in self._monitor.limits]
+        self._bounds = [{"J": cm.J, "rho0J": cm.rho0 * cm.J, "bound": Limits.of(cm).z} for cm in self._modes]
         # s of every mode in one call; a complex mode's row has complex entries, which compile as such
         self._rows = linmap.compile_matvec(cast(linmap.Matrix, [cm.row for cm in self._modes]))
         self._complex = [cm.is_complex for cm in self._modes]
@@ -396,7 +391,7 @@ class Recorder:
             "ncs.fields": self.fields.meta(),
             "ncs.versions": versions(),
             "ncs.plant": plant_identity(sc),
-            "ncs.design": {"json": json.dumps(theory_report(design))},
+            "ncs.design": {"json": json.dumps(theory_report(design).to_dict())},
             # the model the design was made for (an FMU's linearization): analysis needs no FMU
             "ncs.model": {"A": json.dumps(design.A), "B": json.dumps(design.B)},
         }
@@ -426,12 +421,6 @@ class Recorder:
                                                   "t_c": (tick + 1) * self._dt, "bits": d.bits, "g": g})
             self._log(t_ns, tick, INFO, "channel", f"mode {d.slot + 1}: packet of {g} bits delivered at "
                                                    f"t_c = {(tick + 1) * self._dt:.6g} s")
-        for z, bound, slot in zip(sensor.z, self._z_bounds, range(len(self._modes))):
-            if abs(z) > bound:  # counted as the monitor counts z_over (Lemma lem:uperboundz)
-                self._log(t_ns, tick, WARNING, "monitor", f"mode {slot + 1}: |z| = {abs(z):.6g} above the bound "
-                                                          f"{bound:.6g} of Lemma lem:uperboundz")
-        if sensor.z_post or sensor.packets or ctrl.received:  # the monitor's other checks look at events only
-            self._event_violations(tick, t_ns, frames)
         log[CLOSING_TOPIC](encode(self._command_message(tick, t, ctrl.u, ctrl.received, ctrl.xhat)), t_ns)
         self.ticks = tick + 1
         if self.ticks - self._last_flush_tick >= self._chunk_ticks or \
@@ -446,25 +435,12 @@ class Recorder:
         return [{"s": abs(s) if c else s.real, "s_hat": abs(sh) if c else sh.real, **b}
                 for s, sh, c, b in zip(self._rows(x), self._rows(xhat), self._complex, self._bounds)]
 
-    def _event_violations(self, tick: int, t_ns: int, frames: dict[str, object]) -> None:
-        """A WARNING on /events for every event check the tick breaks, as the run's monitor counts it.
-        The recorder's monitor sees the event ticks only: its event counts need no other."""
-        monitor = self._monitor
-        before = [(st.post_over, st.short_intervals, st.late, st.overflows) for st in monitor.stats]
-        monitor.observe(tick, frames)
-        for cm, st, was, lim in zip(self._modes, monitor.stats, before, monitor.limits):
-            mode = f"mode {cm.slot + 1}"
-            post, short, late, overflows = st.post_over, st.short_intervals, st.late, st.overflows
-            if post > was[0]:
-                self._log(t_ns, tick, WARNING, "monitor", f"{mode}: |z(t_c+)| above rho0 J = {lim.post:.6g} "
-                                                          "(eq:jump-upp-suffpart)")
-            if short > was[1]:
-                self._log(t_ns, tick, WARNING, "monitor", f"{mode}: inter-event time below {lim.inter_event:.6g} s "
-                                                          "(Lemma le:mine)")
-            if late > was[2]:
-                self._log(t_ns, tick, WARNING, "monitor", f"{mode}: t_c - t_s above gamma = {lim.delay:.6g} s (eq. gammma)")
-            if overflows > was[3]:
-                self._log(t_ns, tick, WARNING, "monitor", f"{mode}: z beyond the quantizer's range")
+    def violation(self, v: Violation) -> None:
+        """The run monitor's `on_violation`: a WARNING on /events for each case it counts."""
+        g, kind = v.guarantee, self._modes[v.slot].kind
+        where = f" ({g.citation(kind)})" if g.label_for(kind) else ""
+        self._log(self.start_ns + v.tick * self._dt_ns, v.tick, WARNING, "monitor",
+                  f"mode {v.slot + 1}: {g.rule} broken{where}: {v.value:.6g} against {v.limit:.6g}")
 
     def _log(self, t_ns: int, tick: int, level: int, name: str, message: str) -> None:
         sec, nsec = divmod(t_ns, 1_000_000_000)

@@ -13,6 +13,7 @@ from typing import Any
 
 from ncs.record.analysis import Analysis
 from ncs.record.figures_plot import legend_outside, pyplot, rate_figure, save
+from ncs.record.summary import ModeSummary
 
 
 def run_figures(a: Analysis, out: str | Path, *, signed: bool = False,
@@ -35,14 +36,14 @@ def run_title(a: Analysis) -> str:
     """What a reader needs to know about the run under a figure: scenario, gamma, M, disturbance, seed."""
     s = a.summary
     cut = " (file cut)" if a.recording.cut else ""
-    return (f"{s['scenario']}: $\\gamma$ = {s['gamma']:g} s, $M$ = {s['M']:g} ({s['disturbance']} disturbance), "
-            f"{s['delay']} delays, $T$ = {s['duration']:g} s, seed {s['seed']}{cut}")
+    return (f"{s.scenario}: $\\gamma$ = {s.gamma:g} s, $M$ = {s.M:g} ({s.disturbance} disturbance), "
+            f"{s.delay} delays, $T$ = {s.duration:g} s, seed {s.seed}{cut}")
 
 
-def _z_name(m: dict[str, Any], names: Mapping[int, str] | None) -> str:
+def _z_name(m: ModeSummary, names: Mapping[int, str] | None) -> str:
     """A mode's estimation error as the paper names it: $\\tilde z_i$, i from `names` when the
     paper numbers its modes otherwise than ncs (the pendulum's unstable mode 1 is its s~4)."""
-    return f"\\tilde z_{{{(names or {}).get(m['mode'], m['mode'])}}}"
+    return f"\\tilde z_{{{(names or {}).get(m.mode, m.mode)}}}"
 
 
 def error_figure(a: Analysis, stem: Path, signed: bool = False, formats: Sequence[str] = ("png",),
@@ -50,11 +51,11 @@ def error_figure(a: Analysis, stem: Path, signed: bool = False, formats: Sequenc
     """(a): |z| of each channel mode (||z|| of a complex one; z with its sign when `signed`) with the
     threshold J, rho0 J, Lemma 1's bound, the sends and the receptions."""
     plt = pyplot()
-    modes = a.summary["modes"]
+    modes = a.summary.modes
     fig, axes = plt.subplots(len(modes) or 1, 1, figsize=(10, 3.4 * max(1, len(modes))), squeeze=False)
     rows: list[tuple[str, float, float, str]] = []
     for ax, m, ms in zip(axes[:, 0], modes, a.series.modes):
-        complex_mode = isinstance(m["eigenvalue"], list)
+        complex_mode = m.kind == "complex"
         show_sign = signed and not complex_mode  # ||z|| of a complex mode has no sign
         z_name = _z_name(m, names)
         norm = f"\\|{z_name}\\|" if complex_mode else f"|{z_name}|"
@@ -64,23 +65,23 @@ def error_figure(a: Analysis, stem: Path, signed: bool = False, formats: Sequenc
         ax.plot(t, z, lw=0.8, color="C0", label=f"{shown} at the ticks")
         signs = (1, -1) if show_sign else (1,)
         levels = []
-        if math.isfinite(m["J"]):  # the periodic baseline has no threshold
-            levels += [("$J$ (trigger)", m["J"], "C3", "--"),
-                       (r"$\rho_0 J$ (bound after a jump, eq. jump-upp-suffpart)", m["rho0"] * m["J"], "C2", ":")]
-        levels.append((f"Lemma 1: bound on ${norm}$ (lem:uperboundz)", m["z_bound"], "0.4", "-."))
+        if math.isfinite(m.J):  # the periodic baseline has no threshold
+            levels += [("$J$ (trigger)", m.J, "C3", "--"),
+                       (r"$\rho_0 J$ (bound after a jump, eq. jump-upp-suffpart)", m.rho0 * m.J, "C2", ":")]
+        levels.append((f"Lemma 1: bound on ${norm}$ (lem:uperboundz)", m.z_bound, "0.4", "-."))
         for label, level, color, ls in levels:
             for sign in signs:
                 ax.axhline(sign * level, color=color, ls=ls, lw=1, label=label if sign > 0 else None)
             rows.append((label, 0.0, level, "threshold"))
         # a packet encodes z(t_s) = +-J: mark it there, with the sign the sensor saw
-        sent = [(t_s, math.copysign(m["J"], ms.z[k]) if math.isfinite(m["J"]) else ms.z[k]) for k, t_s, _ in ms.sent]
+        sent = [(t_s, math.copysign(m.J, ms.z[k]) if math.isfinite(m.J) else ms.z[k]) for k, t_s, _ in ms.sent]
         sent = [(t_s, v if show_sign else abs(v)) for t_s, v in sent]
         post = [(k * a.dt, v if show_sign else abs(v)) for k, v in ms.received]
         ax.plot([p[0] for p in sent], [p[1] for p in sent], "v", color="k", ms=5, label=r"packet sent at $t_s$")
         ax.plot([p[0] for p in post], [p[1] for p in post], ".", color="C1", ms=5,
                 label=f"${z_name}(t_c^+)$ after the jump")
         ax.set_xlabel("time $t$ (s)")
-        ax.set_ylabel(f"{shown} of mode {m['mode']} ($\\lambda$ = {_eigenvalue(m['eigenvalue'])})")
+        ax.set_ylabel(f"{shown} of mode {m.mode} ($\\lambda$ = {_eigenvalue(m.eigenvalue)})")
         if not show_sign:
             ax.set_ylim(bottom=0)
         legend_outside(ax)
@@ -119,8 +120,7 @@ def _dot(row: tuple[complex, ...], v: tuple[float, ...]) -> complex:
     return sum(r * x for r, x in zip(row, v))
 
 
-def _eigenvalue(value: complex | float | list[float]) -> str:
-    z = complex(*value) if isinstance(value, list) else complex(value)
+def _eigenvalue(z: complex) -> str:
     return f"{z.real:.4g}" if z.imag == 0 else f"{z.real:.4g}{z.imag:+.4g}i"
 
 
@@ -179,7 +179,7 @@ def _delays(a: Analysis, stem: Path, formats: Sequence[str]) -> list[Path]:
         counts, edges, _ = ax.hist(ms.delays, bins=20, range=(0.0, cm.gamma), alpha=0.7,
                                    label=f"mode {cm.mode.index + 1}")
         rows += [(f"mode {cm.mode.index + 1}", float(e), float(c), "bin start") for e, c in zip(edges, counts)]
-    ax.axvline(a.summary["gamma"], color="C3", ls="--", label=r"$\gamma$ (delay bound)")
+    ax.axvline(a.summary.gamma, color="C3", ls="--", label=r"$\gamma$ (delay bound)")
     ax.set_xlabel(r"$t_c - t_s$ (s), with $t_s$ as encoded")
     ax.set_ylabel("packets")
     _integer_counts(ax)
@@ -193,15 +193,15 @@ def _packet_sizes(a: Analysis, stem: Path, formats: Sequence[str]) -> list[Path]
     width = 0.8 / n
     sizes_seen: list[int] = []
     rows: list[tuple[str, float, float, str]] = []
-    for i, (m, ms) in enumerate(zip(a.summary["modes"], a.series.modes)):
+    for i, (m, ms) in enumerate(zip(a.summary.modes, a.series.modes)):
         sizes: dict[int, int] = {}
         for _, _, g in ms.sent:
             sizes[g] = sizes.get(g, 0) + 1
-        sizes_seen += [*sizes, m["g"]]
+        sizes_seen += [*sizes, m.g]
         ax.bar([g + (i - (n - 1) / 2) * width for g in sizes], list(sizes.values()), width=width,
-               color=f"C{i}", label=f"mode {m['mode']}: packets sent")
-        ax.axvline(m["g"], color="k", ls="--", label=f"mode {m['mode']}: design $g$ (eq. efkfek!!!45hgree)")
-        rows += [(f"mode {m['mode']}", float(g), float(c), "bits: packets") for g, c in sorted(sizes.items())]
+               color=f"C{i}", label=f"mode {m.mode}: packets sent")
+        ax.axvline(m.g, color="k", ls="--", label=f"mode {m.mode}: design $g$ (eq. efkfek!!!45hgree)")
+        rows += [(f"mode {m.mode}", float(g), float(c), "bits: packets") for g, c in sorted(sizes.items())]
     ax.set_xlim(min(sizes_seen, default=1) - 1.5, max(sizes_seen, default=1) + 1.5)
     ax.xaxis.get_major_locator().set_params(integer=True)
     _integer_counts(ax)

@@ -15,6 +15,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import cast
 
+from ncs.roles import guarantees
 from ncs.roles.frames import ControllerFrame, PlantFrame, SensorFrame
 from ncs.scheme import periodic, theory
 from ncs.scheme.design import ChannelMode, Design
@@ -26,6 +27,20 @@ DELAY_SLACK = 1 + 1e-12
 INTER_EVENT_SLACK = 1 - 1e-9
 
 DeliveryListener = Callable[[int, float], None]  # (mode slot, t_c - t_s) of each delivered packet
+
+
+@dataclass(frozen=True, kw_only=True)
+class Violation:
+    """One case that broke a guarantee: at `tick`, mode `slot` measured `value` against `limit`."""
+
+    tick: int
+    slot: int
+    guarantee: guarantees.Guarantee
+    value: float
+    limit: float
+
+
+ViolationListener = Callable[[Violation], None]
 
 
 @dataclass(frozen=True)
@@ -72,7 +87,10 @@ class ModeStats:
 
 
 class Monitor:
-    def __init__(self, design: Design, on_delivery: DeliveryListener | None = None) -> None:
+    """`on_violation` hears every case the counts add (the recorder's warnings, as they happen)."""
+
+    def __init__(self, design: Design, on_delivery: DeliveryListener | None = None,
+                 on_violation: ViolationListener | None = None) -> None:
         self._modes = design.channel_modes
         self._dt = design.dt
         self._header = design.header_bits
@@ -86,6 +104,8 @@ class Monitor:
         self._pending: list[tuple[int, float, str] | None] = [None] * len(self._modes)
         self._digest = hashlib.sha256()
         self._on_delivery = on_delivery
+        self._on_violation = on_violation
+        self._rules = [guarantees.counted(cm.kind) for cm in self._modes]
         self.delivered = 0
 
     def observe(self, tick: int, frames: Mapping[str, object]) -> None:
@@ -95,29 +115,39 @@ class Monitor:
         self.ticks = tick + 1
         x = self.final_x = plant.x
         self.max_abs_x = list(map(max, self.max_abs_x, map(abs, x)))
-        for st, z, bound in zip(self.stats, sensor.z, self._z_limits):
+        for slot, (st, z, bound) in enumerate(zip(self.stats, sensor.z, self._z_limits)):
             size = abs(z)
             if size > st.max_abs_z:
                 st.max_abs_z = size
             if size > bound:
                 st.z_over += 1
+                self._violated(tick, slot, "z_over", size, bound)
         if sensor.z_post or sensor.packets or ctrl.received:  # most ticks: nothing happened
             self._events(tick, sensor, ctrl)
 
     def _events(self, tick: int, sensor: SensorFrame, ctrl: ControllerFrame) -> None:
         stats = self.stats
         for s, z_post in sensor.z_post:
-            self._reception(stats[s], self.limits[s], z_post)
+            self._reception(tick, s, z_post)
         for p in sensor.packets:
-            self._sent(stats[p.slot], self.limits[p.slot], p.t_s, p.bits)
+            self._sent(tick, p.slot, p.t_s, p.bits)
             q = self._modes[p.slot].quantizer
-            if q is not None and abs(sensor.z[p.slot]) > q.range(tick // self._modes[p.slot].period):
-                stats[p.slot].overflows += 1
+            if q is not None:
+                size, limit = abs(sensor.z[p.slot]), q.range(tick // self._modes[p.slot].period)
+                if size > limit:
+                    stats[p.slot].overflows += 1
+                    self._violated(tick, p.slot, "overflows", size, limit)
             self._pending[p.slot] = (tick, p.t_s, p.bits)
         for s in ctrl.received:
             self._delivered(s, tick)
 
-    def _sent(self, st: ModeStats, lim: Limits, t_s: float, bits: str) -> None:
+    def _violated(self, tick: int, slot: int, key: str, value: float, limit: float) -> None:
+        if self._on_violation is not None:
+            self._on_violation(Violation(tick=tick, slot=slot, guarantee=self._rules[slot][key], value=value,
+                                         limit=limit))
+
+    def _sent(self, tick: int, slot: int, t_s: float, bits: str) -> None:
+        st, lim = self.stats[slot], self.limits[slot]
         g = len(bits) + self._header
         st.g_min = g if st.packets == 0 else min(st.g_min, g)
         st.g_max = max(st.g_max, g)
@@ -128,15 +158,17 @@ class Monitor:
             st.min_inter_event = min(st.min_inter_event, gap)
             if gap < lim.inter_event * INTER_EVENT_SLACK:
                 st.short_intervals += 1
+                self._violated(tick, slot, "short_intervals", gap, lim.inter_event)
         st.last_t_s = t_s
 
-    @staticmethod
-    def _reception(st: ModeStats, lim: Limits, z_post: float) -> None:
+    def _reception(self, tick: int, slot: int, z_post: float) -> None:
+        st, lim = self.stats[slot], self.limits[slot]
         ratio = abs(z_post) / lim.post
         st.receptions += 1
         st.max_post_ratio = max(st.max_post_ratio, ratio)
         if ratio > 1:
             st.post_over += 1
+            self._violated(tick, slot, "post_over", abs(z_post), lim.post)
 
     def _delivered(self, slot: int, tick: int) -> None:
         pending = self._pending[slot]
@@ -150,6 +182,7 @@ class Monitor:
         st.max_delay = max(st.max_delay, delay)
         if delay > self.limits[slot].delay * DELAY_SLACK:
             st.late += 1
+            self._violated(tick, slot, "late", delay, self.limits[slot].delay)
         st.delay_ticks[tick - sent] = st.delay_ticks.get(tick - sent, 0) + 1
         self.delivered += 1
         self._digest.update(f"{slot},{sent},{bits},{tick}\n".encode())

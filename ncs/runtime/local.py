@@ -4,11 +4,11 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 from ncs.record.report import run_summary
+from ncs.record.summary import RunSummary
 from ncs.roles.dataflow import ORDER
-from ncs.roles.monitor import Monitor
+from ncs.roles.monitor import Monitor, ViolationListener
 from ncs.runtime.roster import make_role
 from ncs.scheme.design import Design
 from ncs.transport import memory
@@ -18,16 +18,18 @@ from ncs.transport import memory
 class SimResult:
     design: Design
     monitor: Monitor
-    summary: dict[str, Any]
+    summary: RunSummary
 
 
-def simulate(design: Design, observers: Sequence[memory.Observer] = ()) -> SimResult:
+def simulate(design: Design, observers: Sequence[memory.Observer] = (),
+             on_violation: ViolationListener | None = None) -> SimResult:
     """`ncs sim`: every role in this process over the in-memory transport.
 
-    `observers` (e.g. a recorder) see every tick's frames after the monitor has."""
+    `observers` (e.g. a recorder) see every tick's frames after the monitor has; `on_violation`
+    (a recorder's `violation`) hears every case the monitor counts against a guarantee."""
     scenario = design.scenario
     roles = {name: make_role(name, design) for name in ORDER}
-    monitor = Monitor(design)
+    monitor = Monitor(design, on_violation=on_violation)
 
     def observe_all(tick: int, frames: dict[str, object]) -> None:
         monitor.observe(tick, frames)

@@ -8,10 +8,10 @@ Wall-clock figures are not reproducible by design, so they stay out of the run's
 from __future__ import annotations
 
 import time
-from typing import Any
 
-from ncs.record.report import Check
+from ncs.record.summary import Check, RealtimeSummary
 from ncs.roles.frames import ControllerFrame, SensorFrame
+from ncs.roles.guarantees import WALL_CLOCK_DELAY
 from ncs.scenario import Scenario
 
 
@@ -45,18 +45,14 @@ class RealtimeStats:
         for slot in ctrl.received:
             self.delays.append(walls["controller"] - self._sent.pop(slot))
 
-    def figures(self) -> dict[str, Any]:
+    def summary(self) -> RealtimeSummary:
         late = sorted(self.lateness)
-        return {
-            "lateness_p50": _quantile(late, 0.50), "lateness_p99": _quantile(late, 0.99),
-            "lateness_max": late[-1] if late else 0.0,
-            "packets": len(self.delays), "delay_max": max(self.delays, default=0.0),
-            "delay_over_gamma": self._over_gamma(),
-        }
-
-    def checks(self) -> list[Check]:
-        return [Check("real time", "wall-clock t_c - t_s <= gamma", "gammma", self._over_gamma(), len(self.delays),
-                      "packets", f"longest {max(self.delays, default=0.0):.6g} s, gamma {self._gamma:g} s")]
+        longest = max(self.delays, default=0.0)
+        check = Check.of_guarantee(WALL_CLOCK_DELAY, "real time", "real time", self._over_gamma(), len(self.delays),
+                                   f"longest {longest:.6g} s, gamma {self._gamma:g} s")
+        return RealtimeSummary(lateness_p50=_quantile(late, 0.50), lateness_p99=_quantile(late, 0.99),
+                               lateness_max=late[-1] if late else 0.0, packets=len(self.delays), delay_max=longest,
+                               delay_over_gamma=self._over_gamma(), checks=(check,))
 
     def _over_gamma(self) -> int:
         return sum(d > self._gamma for d in self.delays)

@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections import deque
 from typing import Any
 
-from ncs.record.report import add_realtime, run_summary
+from ncs.record.report import run_summary, with_realtime
 from ncs.roles.dataflow import ORDER
 from ncs.roles.monitor import Monitor
 from ncs.runtime.realtime import RealtimeStats
@@ -43,10 +43,10 @@ class RecorderLoop:
         """Every tick's frames, in tick order, through the monitor (and the MCAP writer, and the
         live server); the summary."""
         sc, t0 = self.design.scenario, go.t0
-        monitor = Monitor(self.design)
         # realtime: tick k is due at t0 + k dt on the wall clock, which is its log time
         mcap = open_mcap_recorder(sc, self.design, self.text, None if t0 is None else round(t0 * 1e9),
                                   live=go.live is not None)
+        monitor = Monitor(self.design, on_violation=None if mcap is None else mcap.violation)
         server = None
         if go.live is not None:
             from ncs.record.live import serve
@@ -81,9 +81,9 @@ class RecorderLoop:
                 server.stop()
         summary = run_summary(self.design, monitor)
         if clock is not None:
-            add_realtime(summary, clock.figures(), clock.checks())
+            summary = with_realtime(summary, clock.summary())
         recording = None if mcap is None or mcap.path is None else str(mcap.path)  # live alone writes no file
-        return {"summary": summary, "recording": recording}
+        return {"summary": summary.to_dict(), "recording": recording}  # JSON: to the launcher
 
     def _take_log(self, message: zt.Message, queues: dict[str, deque[tuple[int, object, float]]]) -> None:
         """A role's log batch into its queue, which holds consecutive ticks from the next one due:

@@ -57,6 +57,13 @@ class ChannelMode:
         return self.omega != 0
 
     @property
+    def kind(self) -> str:
+        """"periodic" (the baseline), "complex" (Section V) or "real": which guarantees and bounds apply."""
+        if self.quantizer is not None:
+            return "periodic"
+        return "complex" if self.is_complex else "real"
+
+    @property
     def eigenvalue(self) -> complex:
         return complex(self.A, self.omega)
 

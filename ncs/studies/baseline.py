@@ -53,11 +53,11 @@ def compare(sc: Scenario, longest_period: float = 2.0) -> dict[str, Any]:
     event = simulate(design)
     shortest = sc.max_delay_ticks + 2
     longest = max(shortest, round(longest_period / sc.dt))
-    equal = _lowest_rate(cm.A, cm.M, cm.gamma, sc.dt, shortest, longest, event.summary["modes"][0]["z_bound"])
+    equal = _lowest_rate(cm.A, cm.M, cm.gamma, sc.dt, shortest, longest, event.summary.modes[0].z_bound)
     bounded = _lowest_rate(cm.A, cm.M, cm.gamma, sc.dt, shortest, longest, math.inf)
-    rows = [{"design": "event-triggered (the paper)", "R_s": event.summary["R_s"],
-             "max_abs_z": event.summary["modes"][0]["max_abs_z"], "z_bound": event.summary["modes"][0]["z_bound"],
-             "ok": event.summary["ok"]}]
+    rows = [{"design": "event-triggered (the paper)", "R_s": event.summary.R_s,
+             "max_abs_z": event.summary.modes[0].max_abs_z, "z_bound": event.summary.modes[0].z_bound,
+             "ok": event.summary.ok}]
     for label, choice in (("periodic, same |z| guarantee", equal),
                           ("periodic, lowest rate with finite ranges (e^(AT) < 2^R)", bounded)):
         if choice is None:
@@ -66,10 +66,10 @@ def compare(sc: Scenario, longest_period: float = 2.0) -> dict[str, Any]:
         periodic_sc = scenario.with_scheme(sc, f"{sc.name} (periodic baseline)", kind="periodic",
                                            period=choice.period_ticks * sc.dt, bits=choice.bits)
         run = simulate(design_mod.build(periodic_sc, (design.A, design.B)))
-        m = run.summary["modes"][0]
+        m = run.summary.modes[0]
         rows.append({"design": label, "period": choice.period_ticks * sc.dt, "bits": choice.bits,
-                     "rate": choice.rate, "R_s": run.summary["R_s"], "max_abs_z": m["max_abs_z"],
-                     "z_bound": m["z_bound"], "overflows": m["overflows"], "ok": run.summary["ok"]})
+                     "rate": choice.rate, "R_s": run.summary.R_s, "max_abs_z": m.max_abs_z,
+                     "z_bound": m.z_bound, "overflows": m.overflows, "ok": run.summary.ok})
     return {"scenario": sc.name, "gamma": sc.channel.gamma, "disturbance": sc.plant.disturbance.kind,
             "duration": sc.duration, "data_rate": cm.A / math.log(2), "rows": rows}
 

@@ -30,6 +30,17 @@ from ncs.studies.sweep import Outcome, Task, failed_row, scenario_of
 CORES = "cores"  # the Dask worker resource a realtime point takes one of
 
 
+def make(runner: str, jobs: int, cluster: str | None, stopped: Any) -> Inline | Pool | Cluster:
+    """The engine of a sweep: a Dask `cluster` if given, else `jobs` local processes, else this one."""
+    import secrets
+
+    if cluster is not None:
+        return Cluster(cluster, runner, secrets.token_hex(4))
+    if jobs > 1:
+        return Pool(runner, jobs)
+    return Inline(runner, stopped)
+
+
 def _here() -> tuple[str, str]:
     return f"process {os.getpid()}", socket.gethostname()
 

@@ -122,8 +122,8 @@ def measure(job: Job) -> dict[str, Any]:
     label, data, gamma, seed = job
     result = simulate(design_for(_at(data, **{"channel.gamma": gamma, "seed": seed})))
     s = result.summary
-    return {"figure": label, "gamma": gamma, "seed": seed, "R_s": s["R_s"], "ok": s["ok"],
-            "g": [m["g"] for m in s["modes"]]}
+    return {"figure": label, "gamma": gamma, "seed": seed, "R_s": s.R_s, "ok": s.ok,
+            "g": [m.g for m in s.modes]}
 
 
 def _run_all(jobs: list[Job], workers: int,
@@ -280,7 +280,7 @@ def _recorded(name: str, overrides: Sequence[str], path: Path) -> Any:
     design = design_for(sc)
     path.parent.mkdir(parents=True, exist_ok=True)
     with Recorder(path, design, text) as rec:
-        simulate(design, [rec.observe])
+        simulate(design, [rec.observe], rec.violation)
     return analyze(path)
 
 
@@ -288,22 +288,22 @@ def _simrespand_abc(out: Path, signed: bool) -> list[Figure]:
     from ncs.record import plots
 
     a = _recorded("pendulum", SIMRESPAND_ABC, out / "runs" / "simrespand-abc.mcap")
-    m = a.summary["modes"][0]
+    m = a.summary.modes[0]
     settings = "pendulum.toml with " + ", ".join(SIMRESPAND_ABC)
-    over = sum(abs(z) > m["J"] for z in a.series.modes[0].z)
-    common = [f"{m['packets']} packets of {m['g']} bits in {a.summary['duration']:g} s, R_s {m['R_s']:.4g} bit/s; "
-              f"J = {m['J']:.4g}, seed {a.summary['seed']}"]
+    over = sum(abs(z) > m.J for z in a.series.modes[0].z)
+    common = [f"{m.packets} packets of {m.g} bits in {a.summary.duration:g} s, R_s {m.R_s:.4g} bit/s; "
+              f"J = {m.J:.4g}, seed {a.summary.seed}"]
     return [
         Figure("simrespand-a", "Fig. simrespand(a): |z~4| and the threshold J",
                plots.error_figure(a, out / "simrespand-a", signed, FORMATS, PENDULUM_MODE_NAMES), PAPER["simrespand-a"], [
-                   *common, f"max |z~4| {m['max_abs_z']:.4g} against Lemma 1's bound {m['z_bound']:.4g}; |z~4| above J "
+                   *common, f"max |z~4| {m.max_abs_z:.4g} against Lemma 1's bound {m.z_bound:.4g}; |z~4| above J "
                    f"at {over} ticks (the overshoot the delay allows); largest |z(t_c+)|/(rho0 J) "
-                   f"{m['max_post_ratio']:.3g}"], settings),
+                   f"{m.max_post_ratio:.3g}"], settings),
         Figure("simrespand-b", "Fig. simrespand(b): the unstable mode and its estimate",
                plots.mode_figure(a, out / "simrespand-b", FORMATS, PENDULUM_MODE_NAMES), PAPER["simrespand-b"], common, settings),
         Figure("simrespand-c", "Fig. simrespand(c): all states",
                plots.states_figure(a, out / "simrespand-c", FORMATS), PAPER["simrespand-c"],
-               [", ".join(f"{x['name']} max |.| {x['max_abs']:.3g}" for x in a.summary["states"])], settings),
+               [", ".join(f"{x.name} max |.| {x.max_abs:.3g}" for x in a.summary.states)], settings),
     ]
 
 
@@ -311,7 +311,7 @@ def _triggering_circle(out: Path) -> Figure:
     a = _recorded("complex", (), out / "runs" / "triggering-cricle.mcap")
     cm = a.design.channel_modes[0]
     ms = a.series.modes[0]
-    m = a.summary["modes"][0]
+    m = a.summary.modes[0]
     z = [sum(r * (x - xh) for r, x, xh in zip(cm.row, xs, xhs)) for xs, xhs in zip(a.series.x, a.series.xhat)]
     # the window: from the run's start (or the reception before) through the first event, and as
     # long again after its reception (or up to the next packet)
@@ -323,17 +323,17 @@ def _triggering_circle(out: Path) -> Figure:
     z_s = z[k_sent] * (cm.J / abs(z[k_sent]))  # on the circle, at the phase the sensor saw
     code = coding.encode_phase(exact.atan2(z_s.imag, z_s.real), cm.phase_bits)
     p = fp.PhasePlane(
-        f"Fig. triggering-cricle: $A$ = {_eig(cm.eigenvalue)}, $M$ = {a.summary['M']:g} ({a.summary['disturbance']}), "
+        f"Fig. triggering-cricle: $A$ = {_eig(cm.eigenvalue)}, $M$ = {a.summary.M:g} ({a.summary.disturbance}), "
         f"$\\gamma$ = {cm.gamma:g} s, $\\rho_0$ = {cm.rho0:g}, $J$ = {cm.J:g}, $\\lambda$ = {cm.phase_bits}, "
-        f"seed {a.summary['seed']}",
+        f"seed {a.summary.seed}",
         [k * a.dt for k in window], [z[k] for k in window], k_c - window.start, cm.J, cm.rho0, cm.phase_bits, z_s,
         coding.decode_phase(code))
     files = fp.phase_figure(p, out / "triggering-cricle", FORMATS)
     return Figure("triggering-cricle", "Fig. triggering-cricle: a complex mode's error around one event", files,
                   PAPER["triggering-cricle"], [
-                      f"{m['packets']} packets of {m['g']} bits ({cm.phase_bits} phase bits) in "
-                      f"{a.summary['duration']:g} s; max ||z|| {m['max_abs_z']:.4g} against Lemma 1's bound "
-                      f"{m['z_bound']:.4g}; largest ||z(t_c+)||/(rho0 J) {m['max_post_ratio']:.3g}",
+                      f"{m.packets} packets of {m.g} bits ({cm.phase_bits} phase bits) in "
+                      f"{a.summary.duration:g} s; max ||z|| {m.max_abs_z:.4g} against Lemma 1's bound "
+                      f"{m.z_bound:.4g}; largest ||z(t_c+)||/(rho0 J) {m.max_post_ratio:.3g}",
                       f"drawn: ticks {window.start} to {window.stop - 1}, the event sent at tick {k_sent}, "
                       f"received at tick {k_c}"], "complex.toml as shipped")
 

@@ -69,8 +69,8 @@ def design_report(sc: Scenario, error_limit: float | None = None, run: bool = Tr
                               "gamma": cm.gamma, "paper": paper.__dict__, "designed": best.__dict__}
     if run:
         designed = scenario.with_scheme(sc, f"{sc.name} (designed)", rho0=best.rho0, b=best.b, J=best.J, packet="paper")
-        report["paper"]["R_s"] = simulate(design).summary["R_s"]
-        report["designed"]["R_s"] = simulate(build(designed, (design.A, design.B))).summary["R_s"]
+        report["paper"]["R_s"] = simulate(design).summary.R_s
+        report["designed"]["R_s"] = simulate(build(designed, (design.A, design.B))).summary.R_s
     return report
 
 

@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from ncs.errors import RunError
+from ncs.record.summary import RunSummary
 from ncs.scenario import Scenario
 from ncs.studies.sweep import NOT_RUN, Task, failed_row, row_of, scenario_of
 
@@ -64,7 +65,7 @@ def run_sim(task: Task, stopped: Callable[[], bool]) -> dict[str, Any]:
         result = simulate(design, [check])
     else:
         with Recorder(task.record, design, task.text) as rec:  # finished however the run ends
-            result = simulate(design, [rec.observe, check])
+            result = simulate(design, [rec.observe, check], rec.violation)
     # CPU time beside the sweep's wall time says what a shared machine's load did to it
     return {**row_of(task, result.summary), "cpu_seconds": time.process_time() - cpu}
 
@@ -102,8 +103,9 @@ def run_up(task: Task, stopped: Callable[[], bool]) -> dict[str, Any]:
         if proc.returncode == 130:
             raise PointStopped(f"stopped with the sweep (ncs up, run {run_id}): {tail}")
         raise RunError(f"ncs up (run {run_id}) exited {proc.returncode}:\n{tail}")
-    summary = json.loads(out)
-    return {**row_of(task, summary), "cpu_seconds": sum(summary["transport"]["cpu_s"].values())}
+    summary = RunSummary.from_dict(json.loads(out))  # `ncs up --json`, read back
+    assert summary.transport is not None  # `ncs up` always says how it ran
+    return {**row_of(task, summary), "cpu_seconds": sum(summary.transport["cpu_s"].values())}
 
 
 def _wait(proc: subprocess.Popen[str], timeout: float, stopped: Callable[[], bool]) -> tuple[str, str]:

@@ -29,6 +29,7 @@ from typing import Any
 from ncs import scenario
 from ncs.errors import ScenarioError
 from ncs.numeric import exact
+from ncs.record.summary import RunSummary
 from ncs.runtime.local import simulate
 from ncs.scheme import cycle, theory
 from ncs.scheme import design as design_module
@@ -228,23 +229,23 @@ def _admissible(rng: Random, family: str, name: str, budget: Budget, report: Rep
 BOUNDED = "the run completes and x stays finite"
 
 
-def cycle_checks(d: design_module.Design, summary: dict[str, Any]) -> list[dict[str, Any]]:
+def cycle_checks(d: design_module.Design, summary: RunSummary) -> list[dict[str, Any]]:
     """The inter-event time and the rate against the tighter bound of ncs.scheme.cycle, per
     event-triggered mode whose packets carry timing (the summary's checks hold Lemma le:mine's)."""
     checks = []
-    T = summary["duration"]
-    for cm, mode in zip(d.channel_modes, summary["modes"]):
+    T = summary.duration
+    for cm, mode in zip(d.channel_modes, summary.modes):
         tau = cycle.inter_event_from_trigger(cm)
         if cm.quantizer is not None or tau.equation != "cycle from t_s":
             continue
         label = f"mode {cm.mode.index + 1}"
-        shortest = mode["min_inter_event"] if mode["min_inter_event"] is not None else math.inf
-        finite = (mode["g_max"] or cm.g) * (1 / tau.value + 1 / T)
+        shortest = mode.min_inter_event if mode.min_inter_event is not None else math.inf
+        finite = (mode.g_max or cm.g) * (1 / tau.value + 1 / T)
         checks += [
             {"name": f"{label}: inter-event time >= the cycle from t_s (ncs.scheme.cycle)",
              "ok": shortest >= tau.value * (1 - 1e-9), "detail": f"shortest {shortest:.6g} s, bound {tau.value:.6g} s"},
-            {"name": f"{label}: R_s <= g over the cycle from t_s (ncs.scheme.cycle)", "ok": mode["R_s"] <= finite,
-             "detail": f"R_s = {mode['R_s']:.4g} bit/s, bound over T = {T:g} s: {finite:.4g}"},
+            {"name": f"{label}: R_s <= g over the cycle from t_s (ncs.scheme.cycle)", "ok": mode.R_s <= finite,
+             "detail": f"R_s = {mode.R_s:.4g} bit/s, bound over T = {T:g} s: {finite:.4g}"},
         ]
     return checks
 
@@ -254,7 +255,7 @@ def _run_one(case: dict[str, Any], family: str, report: Report, out: Path | None
     try:
         d = design_module.build(scenario.from_dict(case, case["name"]))
         summary = simulate(d).summary
-        checks = summary["checks"] + cycle_checks(d, summary)  # the run's checks as dicts, and the cycle's
+        checks = [c.to_dict() for c in summary.checks] + cycle_checks(d, summary)  # the run's, and the cycle's
         broken = [c for c in checks if not c["ok"]]
     except (ArithmeticError, RuntimeError, ValueError) as exc:  # a run that fails is a finding too, not a crash
         checks, broken = [], [{"name": BOUNDED, "ok": False, "detail": f"{type(exc).__name__}: {exc}"}]

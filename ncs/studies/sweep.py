@@ -23,7 +23,8 @@ from typing import Any, Protocol
 
 from ncs import scenario
 from ncs.errors import ScenarioError
-from ncs.record.report import Check, broken_guarantees, combined
+from ncs.record.report import combined
+from ncs.record.summary import Bound, Check, ModeSummary, RunSummary
 
 
 @dataclass(frozen=True)
@@ -89,43 +90,36 @@ def scenario_of(task: Task) -> scenario.Scenario:
     return scenario.from_dict(data, f"sweep point {dict(task.point)}, seed {task.seed}")
 
 
-def row_of(task: Task, s: dict[str, Any]) -> dict[str, Any]:
+def row_of(task: Task, s: RunSummary) -> dict[str, Any]:
     """A run's table row; rates summed over the channel modes (the pendulum has one)."""
-    modes = s["modes"]
+    modes = s.modes
 
-    def total(pick: Callable[[dict[str, Any]], Any]) -> float:
-        return sum(_float(pick(m)) for m in modes)
+    def total(pick: Callable[[ModeSummary], float | None]) -> float:
+        return sum(math.nan if (v := pick(m)) is None else v for m in modes)
+
+    def bound(pick: Callable[[ModeSummary], Bound | None]) -> float:
+        # a complex mode has its own sufficient rate and data-rate bound, and no necessary one: nan
+        return total(lambda m: None if (b := pick(m)) is None else b.value)
 
     return {
-        **dict(task.point), "seed": task.seed, "duration": s["duration"],
-        "R_s": s["R_s"], "R_tr": s["R_tr"], "packets": s["packets"], "payload_bits": s["payload_bits"],
-        "g": "/".join(str(m["g"]) for m in modes), "J": "/".join(f"{m['J']:.6g}" for m in modes),
-        "R_s_bound_run": total(lambda m: m["R_s_bound_run"]),
-        "R_s_bound_finite": total(lambda m: m["R_s_bound_finite"]),
-        # a complex mode has its own sufficient rate and data-rate bound, and no necessary bound
-        "inftranrate": total(lambda m: _bound(m, "inftranrate", "inftranratecomplex")["value"]),
-        "necessT": total(lambda m: _bound(m, "necessT")["value"]),
-        "necessT_valid": all(_bound(m, "necessT")["valid"] for m in modes),
-        "data_rate": total(lambda m: _bound(m, "A/ln2", "2ReA/ln2")["value"]),
-        "ok": s["ok"], "broken": "; ".join(c.name for c in broken_guarantees(s)),
-        "digest": s["digest"], "mcap": task.record or "", "error": "",
-        "checks": s["checks"],  # summed over the runs by `sweep`, not a table column
+        **dict(task.point), "seed": task.seed, "duration": s.duration,
+        "R_s": s.R_s, "R_tr": s.R_tr, "packets": s.packets, "payload_bits": s.payload_bits,
+        "g": "/".join(str(m.g) for m in modes), "J": "/".join(f"{m.J:.6g}" for m in modes),
+        "R_s_bound_run": total(lambda m: m.R_s_bound_run),
+        "R_s_bound_finite": total(lambda m: m.R_s_bound_finite),
+        "inftranrate": bound(lambda m: m.sufficient_rate),
+        "necessT": bound(lambda m: m.necessary_rate),
+        "necessT_valid": all(m.necessary_rate is not None and m.necessary_rate.valid for m in modes),
+        "data_rate": bound(lambda m: m.data_rate),
+        "ok": s.ok, "broken": "; ".join(c.name for c in s.broken),
+        "digest": s.digest, "mcap": task.record or "", "error": "",
+        "checks": list(s.checks),  # summed over the runs by `sweep`, not a table column
     }
-
-
-def _bound(mode: dict[str, Any], *labels: str) -> dict[str, Any]:
-    """The mode's theory value under the first of `labels` it has; nan, not valid, if none."""
-    theory = mode["theory"]
-    return next((theory[label] for label in labels if label in theory), {"value": math.nan, "valid": False})
 
 
 def failed_row(task: Task, error: str) -> dict[str, Any]:
     """The row of a run that gave no summary: its point, its seed and why."""
     return {**dict(task.point), "seed": task.seed, "mcap": task.record or "", "error": error}
-
-
-def _float(v: Any) -> float:
-    return float(v)  # the theory dicts write inf as the string "inf"
 
 
 @dataclass(frozen=True)
@@ -223,7 +217,7 @@ def sweep(tasks: list[Task], keys: list[str], engine: Engine, progress: Callable
             progress(Progress(len(tasks), len(outcomes), failed, engine.running()))
     ran = [outcomes[t.index] for t in tasks if t.index in outcomes and outcomes[t.index].row["error"] != NOT_RUN]
     rows = [o.row for o in ran]
-    checks = combined([Check.from_dict(c) for c in row.pop("checks", [])] for row in rows)
+    checks = combined(row.pop("checks", []) for row in rows)
     placement = [{**{k: o.row[k] for k in keys}, "seed": o.row["seed"], "worker": o.worker, "host": o.host,
                   "retries": o.retries} for o in ran]
     return SweepResult(rows, aggregate(rows, keys), time.perf_counter() - start, placement,

@@ -1,0 +1,285 @@
+"""ncs as a Python library: load a scenario, run it (in this process or as `ncs up`), open a
+recording, sweep a grid, ask for the theory. The `ncs` command is a layer of parsing and printing
+over these functions; each returns a typed value, never prints, and raises `ScenarioError`
+(a user's mistake, naming the key) or `RunError` (the run failed).
+
+    import ncs
+    run = ncs.simulate(ncs.load("pendulum", {"channel.gamma": 0.05}))
+    run.summary.R_s, run.summary.digest, run.ok
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tempfile
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from ncs import scenario as scenario_module
+from ncs.errors import ScenarioError
+from ncs.record.report import TheoryReport, theory_report
+from ncs.record.summary import Check, RunSummary
+from ncs.record.trace import Trace
+from ncs.runtime.timing import JOIN_TIMEOUT
+from ncs.scenario import Scenario
+
+if TYPE_CHECKING:
+    import pandas
+
+    from ncs.record.mcap import Recorder
+    from ncs.scheme.design import Design
+    from ncs.studies.sweep import Progress, SweepResult
+    from ncs.transport.memory import Observer
+
+
+@dataclass(frozen=True, kw_only=True)
+class Run:
+    """One run's result: its summary (figures, checks, digest), and its ticks when asked for."""
+
+    summary: RunSummary
+    planned: int  # ticks the scenario asked for; fewer ran when a recording was cut or stopped
+    trace: Trace | None = None
+    recording: Path | None = None
+
+    @property
+    def checks(self) -> list[Check]:
+        """Every guarantee with its counts (a real-time run's wall-clock ones last)."""
+        return list(self.summary.all_checks)
+
+    @property
+    def ok(self) -> bool:
+        """The run completed and every guarantee held."""
+        return self.summary.ticks == self.planned and self.summary.ok
+
+    def to_pandas(self) -> pandas.DataFrame:
+        """One row per tick (ncs.record.trace.Trace.to_pandas); the run must have a trace."""
+        if self.trace is None:
+            raise ValueError("this run kept no trace: run it with ncs.simulate(..., trace=True)")
+        return self.trace.to_pandas()
+
+
+def _toml_value(key: str, value: Any) -> str:
+    """A Python value as the TOML text `--set KEY=VALUE` reads (floats to the last bit)."""
+    if isinstance(value, bool) or value is None or isinstance(value, Mapping):
+        if isinstance(value, bool):
+            return "true" if value else "false"
+        raise ScenarioError(f"{key}: give a number, a string or a list (a table key by key, as {key}.NAME)")
+    if isinstance(value, float) and not math.isfinite(value):
+        return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(key, v) for v in value) + "]"
+    if isinstance(value, float):
+        return repr(value)
+    return json.dumps(value)  # an int, or a string (a JSON string is a TOML string)
+
+
+def assignments(overrides: Mapping[str, Any] | None) -> list[str]:
+    """`{"channel.gamma": 0.05}` -> `["channel.gamma=0.05"]`, what `ncs ... --set` takes."""
+    return [f"{key}={_toml_value(key, value)}" for key, value in (overrides or {}).items()]
+
+
+def load(source: str | Path, overrides: Mapping[str, Any] | Sequence[str] | None = None) -> Scenario:
+    """A scenario file (or the name of one ncs ships: "pendulum"), validated, with `overrides`
+    applied as dotted keys (`{"channel.gamma": 0.05}` is `--set channel.gamma=0.05`; a list of
+    such "KEY=VALUE" strings is taken as written)."""
+    sets = assignments(overrides) if isinstance(overrides, Mapping) else list(overrides or ())
+    sc, _ = scenario_module.load(source, sets)
+    return sc
+
+
+def _text(sc: Scenario) -> str:
+    """The scenario as its file was written, for a recording's metadata; a scenario built in Python
+    has none, and records its resolved JSON (which analysis rebuilds from) instead."""
+    return sc.origin.text if sc.origin is not None else json.dumps(sc.model_dump(mode="json"), indent=1)
+
+
+def design(sc: Scenario) -> Design:
+    """The run's design (modes, J, g, the discrete model), an FMU plant's model from its FMU."""
+    from ncs.plants.model import design_for
+
+    return design_for(sc)
+
+
+@contextmanager
+def _recorder(d: Design, record: str | Path | Recorder | None) -> Iterator[Recorder | None]:
+    """An MCAP writer for `record` (a path, finished however the run ends), or the caller's own."""
+    if record is None or not isinstance(record, (str, Path)):
+        yield record
+        return
+    from ncs.record.mcap import Recorder
+
+    sc = d.scenario
+    with Recorder(record, d, _text(sc)) as rec:
+        yield rec
+
+
+def simulate(scenario: Scenario, *, record: str | Path | Recorder | None = None, trace: bool = False,
+             observers: Sequence[Observer] = ()) -> Run:
+    """`ncs sim`: every role in this process over the in-memory transport. `record`: an MCAP path
+    (or an open `ncs.record.mcap.Recorder`); `trace`: keep every tick (`Run.trace`, `Run.to_pandas`);
+    `observers` see every tick's frames after the recorder."""
+    from ncs.runtime.local import simulate as run_local
+
+    d = design(scenario)
+    kept = Trace(d.dt, tuple(scenario.plant.names), len(d.channel_modes), d.header_bits) if trace else None
+    with _recorder(d, record) as rec:
+        seen = [*([rec.observe] if rec is not None else []), *([kept.observe] if kept is not None else []),
+                *observers]
+        result = run_local(d, seen, None if rec is None else rec.violation)
+    path = None if rec is None or rec.path is None else rec.path
+    return Run(summary=result.summary, planned=scenario.ticks, trace=kept, recording=path)
+
+
+def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | None = None,
+       listen: Sequence[str] = (), remote: Sequence[str] = (), stall_timeout: float = 5.0,
+       join_timeout: float = JOIN_TIMEOUT, secret: bytes | None = None, secret_hint: str = "",
+       live: tuple[str, int] | None = None, pace: float | None = None,
+       progress: Callable[[int, int, float], None] | None = None,
+       on_start: Callable[[str, list[str]], None] | None = None,
+       on_waiting: Callable[[str, str, list[str]], None] | None = None) -> Run:
+    """`ncs up`: every role its own process over Zenoh, on this machine (or `remote` roles started
+    elsewhere with `ncs role`); the same summary and digest as `simulate`. Keywords as `ncs up`'s
+    options: the recording, the run id, router endpoints, timeouts, the run's secret, a live server."""
+    from ncs.plants.model import linear_model_elsewhere, model_overrides
+    from ncs.runtime.launcher import LaunchOptions, launch
+    from ncs.scheme import design as design_module
+
+    with _as_file(scenario) as origin:
+        overrides = [*origin.overrides, *([f"record.mcap={json.dumps(str(record))}"] if record is not None else [])]
+        sc, _ = scenario_module.load(origin.source, overrides)
+        # an FMU plant is checked and linearized by a child process: the launcher never loads
+        # it, and every role gets the same A and B (ncs.plants.model)
+        given = model_overrides(sc, linear_model_elsewhere(sc, check=True))
+        if given:
+            overrides += given
+            sc, _ = scenario_module.load(origin.source, overrides)
+        design_module.build(sc)  # the rules that need the modes, checked before any process starts
+        options = LaunchOptions(origin.source, tuple(overrides), run_id, tuple(listen), tuple(remote), stall_timeout,
+                                join_timeout, progress, on_start, on_waiting, secret, secret_hint, live, pace)
+        result = launch(sc, options)
+    summary = RunSummary.from_dict(result.summary)  # the recorder node's JSON, read back
+    recording = (summary.transport or {}).get("recording")
+    return Run(summary=summary, planned=sc.ticks, recording=None if not recording else Path(recording))
+
+
+@contextmanager
+def _as_file(sc: Scenario) -> Iterator[scenario_module.Origin]:
+    """Where the roles of `ncs up` read the scenario: its file, or (built in Python) a file of its
+    resolved values written for the run."""
+    if sc.origin is not None:
+        yield sc.origin
+        return
+    with tempfile.TemporaryDirectory(prefix="ncs-up-") as tmp:
+        import tomlkit
+
+        path = Path(tmp) / f"{sc.name}.toml"
+        text = tomlkit.dumps(sc.model_dump(mode="json", exclude_none=True))
+        path.write_text(text)
+        yield scenario_module.Origin(source=str(path), overrides=(), text=text)
+
+
+def open_recording(path: str | Path) -> Run:
+    """A recorded run, replayed through the run's own monitor: the summary the run printed (what
+    `ncs analyze` reads), with its ticks as the trace."""
+    from ncs.record.analysis import analyze
+
+    a = analyze(path)
+    return Run(summary=a.summary, planned=int(a.recording.metadata["ncs.run"]["ticks_planned"]),
+               trace=a.trace, recording=Path(path))
+
+
+def theory(scenario: Scenario) -> TheoryReport:
+    """The paper's bounds for each channel mode, with their validity (what `ncs theory` prints)."""
+    return theory_report(design(scenario))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Sweep:
+    """A sweep's runs: a row per run (its axis values, seed, R_s, bounds, digest, error if it
+    failed), a point per grid value (R_s over seeds), and every guarantee summed over the runs."""
+
+    result: SweepResult
+    axes: dict[str, tuple[float, ...]]
+
+    @property
+    def rows(self) -> list[dict[str, Any]]:
+        return self.result.rows
+
+    @property
+    def points(self) -> list[dict[str, Any]]:
+        return self.result.points
+
+    @property
+    def checks(self) -> list[Check]:
+        return self.result.checks
+
+    @property
+    def ok(self) -> bool:
+        return not self.result.partial and all(not r["error"] and r["ok"] for r in self.rows)
+
+    def to_pandas(self) -> pandas.DataFrame:
+        """One row per run, the digest among the columns."""
+        import pandas as pd  # an optional extra: ncs[pandas]
+
+        return pd.DataFrame(self.rows)
+
+
+def sweep(scenario: Scenario, axes: Mapping[str, Sequence[float]], *, seeds: int = 1, jobs: int = 1,
+          cluster: str | None = None, runner: str = "sim", record: str | Path | None = None,
+          progress: Callable[[Progress], Any] | None = None, stopped: Callable[[], bool] = lambda: False) -> Sweep:
+    """The scenario at every combination of `axes` values (`{"channel.gamma": [0.01, 0.05]}`),
+    `seeds` runs each (seeds scenario.seed, +1, ...), on the engine `ncs sweep` uses: this process,
+    `jobs` local processes, or a Dask `cluster`; `runner` "up" runs each as `ncs up`. `record`: a
+    folder for one MCAP per run. `stopped()` true stops it between ticks (a partial result)."""
+    from ncs.studies import engines
+    from ncs.studies import sweep as sw
+
+    if not axes:
+        raise ScenarioError("sweep: give at least one axis, e.g. {\"channel.gamma\": [0.01, 0.05]}")
+    if cluster is not None and jobs != 1:
+        raise ScenarioError("sweep: jobs is the local pool's size; with a cluster its workers run the points "
+                            "(local:N for N local workers)")
+    grid = [sw.Axis(key, tuple(float(v) for v in values)) for key, values in axes.items()]
+    data, text, fixed = _sweep_data(scenario)
+    out = None if record is None else Path(record)
+    if cluster is not None or runner == "up":
+        # a worker, or `ncs up` in a folder of its own, reads these paths from elsewhere
+        out = None if out is None else out.absolute()
+        fixed += sw.absolute_fmu(data)
+    tasks = sw.tasks_for(data, text, grid, seeds, out, tuple(fixed))
+    for task in {t.point: t for t in tasks}.values():
+        sw.scenario_of(task)  # every grid point validates before any run starts
+    engine = engines.make(runner, jobs, cluster, stopped)
+    try:
+        result = sw.sweep(tasks, [a.key for a in grid], engine, progress, stopped)
+    finally:
+        engine.close()
+    return Sweep(result=result, axes={a.key: a.values for a in grid})
+
+
+def _sweep_data(sc: Scenario) -> tuple[dict[str, Any], str, list[str]]:
+    """(the scenario's data with its overrides applied, its text, those overrides as `--set`)."""
+    if sc.origin is None:
+        data = sc.model_dump(mode="json", exclude_none=True)
+        return data, _text(sc), []
+    data, text = scenario_module.read_file(sc.origin.source)
+    return scenario_module.apply_overrides(data, list(sc.origin.overrides)), text, list(sc.origin.overrides)
+
+
+def with_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:
+    """The same scenario with more dotted keys set (a loaded one keeps where it came from)."""
+    if scenario.origin is None:
+        data = scenario_module.apply_overrides(scenario.model_dump(mode="json", exclude_none=True),
+                                               assignments(overrides))
+        return scenario_module.from_dict(data, scenario.name)
+    origin = scenario.origin
+    sc, _ = scenario_module.load(origin.source, [*origin.overrides, *assignments(overrides)])
+    return sc
+
+
+__all__ = ["Check", "Run", "RunSummary", "Scenario", "Sweep", "TheoryReport", "load", "open_recording", "simulate",
+           "sweep", "theory", "up", "with_overrides"]

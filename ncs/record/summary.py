@@ -1,0 +1,266 @@
+"""A run's result as typed values: `RunSummary`, its `ModeSummary`s and `Check`s.
+
+Every reader (the text output, a sweep's rows, baseline, figures, stress, plots, analysis, the
+Python API) reads attributes; the summary becomes JSON only where it leaves the process — the
+recorder node's summary to the launcher, `ncs up` to a sweep's worker, `--json` for a person —
+and `from_dict` reads that JSON back into the same values (`inf` and `nan` back as floats).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, fields
+from typing import Any
+
+from ncs.roles.guarantees import Guarantee, cite
+from ncs.scheme.theory import Bound, Condition
+
+
+@dataclass(frozen=True, kw_only=True)
+class Check:
+    """One guarantee held against a run: how many of its cases broke it, out of how many.
+
+    `scope` is what it is about ("mode 1", "plant", "real time"), `rule` what must hold, in the
+    paper's symbols, `equation` the paper's label for it ("" for a rule of ncs's own, such as the
+    periodic baseline's), `of` how many cases were counted, in `unit`s. Held when no case broke it."""
+
+    scope: str
+    rule: str
+    equation: str
+    violations: int
+    of: int
+    unit: str
+    detail: str
+
+    @classmethod
+    def of_guarantee(cls, g: Guarantee, kind: str, scope: str, violations: int, of: int, detail: str) -> Check:
+        return cls(scope=scope, rule=g.rule, equation=g.label_for(kind), violations=violations, of=of, unit=g.unit,
+                   detail=detail)
+
+    @property
+    def held(self) -> bool:
+        return self.violations == 0
+
+    @property
+    def name(self) -> str:
+        """The same in `ncs sim`, `ncs up` and `ncs analyze`: 'mode 1: |z(t_c+)| <= rho0 J (eq:jump-upp-suffpart)'."""
+        return f"{self.scope}: {self.rule}" + (f" ({cite(self.equation)})" if self.equation else "")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "ok": self.held, **asdict(self)}
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> Check:
+        return cls(scope=d["scope"], rule=d["rule"], equation=d["equation"], violations=int(d["violations"]),
+                   of=int(d["of"]), unit=d["unit"], detail=d["detail"])
+
+
+def bound_from_dict(d: Mapping[str, Any]) -> Bound:
+    """`Bound.to_dict` read back: a non-finite value was written as its name ("inf")."""
+    return Bound(d["name"], d["equation"], float(d["value"]), d["unit"],
+                 tuple(Condition(c["text"], c["holds"]) for c in d["conditions"]), d.get("note", ""))
+
+
+def complex_to_json(z: complex) -> float | list[float]:
+    return z.real if z.imag == 0 else [z.real, z.imag]
+
+
+def _complex_from_json(v: float | list[float]) -> complex:
+    return complex(v[0], v[1]) if isinstance(v, list) else complex(v, 0.0)
+
+
+# each mode kind's bounds a sweep sets beside its R_s (eq. labels of ncs.record.report.mode_theory):
+# (sufficient rate, necessary rate, data-rate theorem); None where the paper gives none for the kind
+RATE_BOUNDS: dict[str, tuple[str | None, str | None, str]] = {
+    "real": ("inftranrate", "necessT", "A/ln2"),
+    "complex": ("inftranratecomplex", None, "2ReA/ln2"),
+    "periodic": (None, None, "A/ln2"),
+}
+_EVENT_ONLY = ("max_post_ratio", "post_over", "min_inter_event", "inter_event_bound", "R_s_bound_run",
+               "R_s_bound_finite")
+_PERIODIC_ONLY = ("overflows", "period")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ModeSummary:
+    """One channel mode's figures over a run (its checks are the run's `checks`). The fields of
+    the other kind are None: `period` and `overflows` are the periodic baseline's, the post-jump
+    ratio, inter-event time and rate bounds the event-triggered modes'."""
+
+    slot: int
+    mode: int  # the mode's number, 1-based, among all the plant's modes
+    kind: str  # "real", "complex" or "periodic"
+    eigenvalue: complex
+    M: float
+    M_true: float
+    phase_bits: int
+    J: float
+    J_floor: float
+    g: int
+    g_paper: int
+    rho0: float
+    b: float
+    gamma: float
+    packets: int
+    bits: int
+    R_s: float
+    R_tr: float
+    g_min: int
+    g_mean: float
+    g_max: int
+    max_abs_z: float
+    z_bound: float
+    receptions: int
+    max_delay: float
+    delay_ticks: Mapping[int, int]  # histogram of t_c - sent tick, in ticks
+    theory: Mapping[str, Bound]  # by equation label
+    overflows: int | None = None
+    period: float | None = None
+    max_post_ratio: float | None = None
+    post_over: int | None = None
+    min_inter_event: float | None = None  # None with fewer than two packets
+    inter_event_bound: float | None = None
+    R_s_bound_run: float | None = None
+    R_s_bound_finite: float | None = None
+
+    def rate_bound(self, which: int) -> Bound | None:
+        label = RATE_BOUNDS[self.kind][which]
+        return None if label is None else self.theory[label]
+
+    @property
+    def sufficient_rate(self) -> Bound | None:
+        """eq. inftranrate (a complex mode: eq. inftranratecomplex)."""
+        return self.rate_bound(0)
+
+    @property
+    def necessary_rate(self) -> Bound | None:
+        """eq. necessT: a real mode's alone."""
+        return self.rate_bound(1)
+
+    @property
+    def data_rate(self) -> Bound:
+        """The data-rate theorem's A/ln 2 (2 Re(A)/ln 2 for a complex mode)."""
+        return self.theory[RATE_BOUNDS[self.kind][2]]
+
+    def to_dict(self) -> dict[str, Any]:
+        skip = _EVENT_ONLY if self.kind == "periodic" else _PERIODIC_ONLY
+        out: dict[str, Any] = {}
+        for f in fields(self):
+            if f.name in skip:
+                continue
+            v = getattr(self, f.name)
+            out[f.name] = (complex_to_json(v) if f.name == "eigenvalue" else dict(v) if f.name == "delay_ticks"
+                           else {k: b.to_dict() for k, b in v.items()} if f.name == "theory" else v)
+        return out
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> ModeSummary:
+        names = {f.name for f in fields(cls)}
+        values = {k: v for k, v in d.items() if k in names}
+        values["eigenvalue"] = _complex_from_json(d["eigenvalue"])
+        values["delay_ticks"] = {int(k): int(n) for k, n in d["delay_ticks"].items()}  # JSON keys are strings
+        values["theory"] = {k: bound_from_dict(b) for k, b in d["theory"].items()}
+        return cls(**values)
+
+
+@dataclass(frozen=True, kw_only=True)
+class StateSummary:
+    name: str
+    max_abs: float
+    final: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class RealtimeSummary:
+    """What the wall clock saw in a real-time run: not reproducible, so apart from the run's checks."""
+
+    lateness_p50: float
+    lateness_p99: float
+    lateness_max: float
+    packets: int
+    delay_max: float
+    delay_over_gamma: int
+    checks: tuple[Check, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {**{f.name: getattr(self, f.name) for f in fields(self) if f.name != "checks"},
+                "checks": [c.to_dict() for c in self.checks]}
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> RealtimeSummary:
+        figures = {f.name: d[f.name] for f in fields(cls) if f.name != "checks"}
+        return cls(**figures, checks=tuple(Check.from_dict(c) for c in d["checks"]))
+
+
+@dataclass(frozen=True, kw_only=True)
+class RunSummary:
+    """A run's summary, as `ncs sim`, `ncs up` and `ncs analyze` print it."""
+
+    scenario: str
+    seed: int
+    ticks: int
+    duration: float
+    dt: float
+    gamma: float
+    delay: str
+    disturbance: str
+    M: float
+    localize: bool
+    packets: int
+    delivered: int
+    payload_bits: int
+    header_bits: int
+    R_s: float
+    R_tr: float
+    modes: tuple[ModeSummary, ...]
+    states: tuple[StateSummary, ...]
+    checks: tuple[Check, ...]
+    digest: str
+    warnings: tuple[str, ...]
+    realtime: RealtimeSummary | None = None
+    transport: Mapping[str, Any] | None = None  # `ncs up`'s: run id, router, wall and CPU time, drops
+
+    @property
+    def all_checks(self) -> tuple[Check, ...]:
+        """The run's checks, then a real-time run's wall-clock ones."""
+        return self.checks + (self.realtime.checks if self.realtime is not None else ())
+
+    @property
+    def broken(self) -> list[Check]:
+        """The checks that broke; empty when every guarantee held."""
+        return [c for c in self.all_checks if not c.held]
+
+    @property
+    def ok(self) -> bool:
+        return not self.broken
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name in ("modes", "checks"):
+                v = [x.to_dict() for x in v]
+            elif f.name == "states":
+                v = [asdict(x) for x in v]
+            elif f.name == "warnings":
+                v = list(v)
+            elif f.name in ("realtime", "transport"):
+                if v is None:
+                    continue
+                v = v.to_dict() if isinstance(v, RealtimeSummary) else dict(v)
+            out[f.name] = v
+            if f.name == "checks":
+                out["ok"] = self.ok
+        return out
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> RunSummary:
+        names = {f.name for f in fields(cls)}
+        values = {k: v for k, v in d.items() if k in names}
+        values["modes"] = tuple(ModeSummary.from_dict(m) for m in d["modes"])
+        values["states"] = tuple(StateSummary(**s) for s in d["states"])
+        values["checks"] = tuple(Check.from_dict(c) for c in d["checks"])
+        values["warnings"] = tuple(d["warnings"])
+        if d.get("realtime") is not None:
+            values["realtime"] = RealtimeSummary.from_dict(d["realtime"])
+        return cls(**values)

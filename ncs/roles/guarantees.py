@@ -1,0 +1,75 @@
+"""The one table of the guarantees a run is held to: each rule is written here and nowhere else.
+
+A row says what must hold (`rule`, in the paper's symbols, with the paper's `label`), what its
+cases are counted in (`unit`), which bound of `Limits` it is held to, and which channel-mode kinds
+it applies to ("real", "complex", "periodic"; "plant" and "real time" for the two checks that are
+about no mode). The monitor counts each row's violations under its `key` (a `ModeStats` counter)
+and calls `on_violation` with the row; the checks (ncs.record.report.checks), the recorder's
+warnings, the summary, the sweep's totals and the text output all take the row from here.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+MODE_KINDS = ("real", "complex", "periodic")
+EVENT = frozenset({"real", "complex"})  # the event-triggered modes of Sections III-V
+ALL_MODES = frozenset(MODE_KINDS)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Guarantee:
+    key: str  # the ModeStats counter of its violations (a check made once per run: its own key)
+    rule: str  # what must hold, in the paper's symbols
+    label: str  # the paper's label for it; "" for a rule of ncs's own
+    unit: str  # what its cases are: ticks, receptions, packets, ...
+    limit: str  # the Limits field it is held to ("" when the bound is not one number per mode)
+    kinds: frozenset[str]
+    labels: Mapping[str, str] = field(default_factory=dict)  # a kind whose label differs (Section V's own)
+
+    def label_for(self, kind: str) -> str:
+        return self.labels.get(kind, self.label)
+
+    def citation(self, kind: str) -> str:
+        """The label as the paper cites it: 'Lemma le:mine', 'eq:jump-upp-suffpart', 'eq. gammma'."""
+        return cite(self.label_for(kind))
+
+
+def cite(label: str) -> str:
+    if label.startswith(("lem:", "le:")):
+        return f"Lemma {label}"
+    return label if label.startswith("eq:") else f"eq. {label}"
+
+
+QUANTIZER_RANGE = Guarantee(key="overflows", rule="z(t_s) inside the quantizer range", label="", unit="samples",
+                            limit="", kinds=frozenset({"periodic"}))
+ERROR = Guarantee(key="z_over", rule="|z| <= J e^(A gamma) + (M/A)(e^(A gamma) - 1)", label="lem:uperboundz",
+                  unit="ticks", limit="z", kinds=EVENT)
+ERROR_PERIODIC = Guarantee(key="z_over", rule="|z| <= e^(A gamma) L + (M/A)(e^(A gamma) - 1)", label="",
+                           unit="ticks", limit="z", kinds=frozenset({"periodic"}))
+JUMP = Guarantee(key="post_over", rule="|z(t_c+)| <= rho0 J", label="eq:jump-upp-suffpart", unit="receptions",
+                 limit="post", kinds=EVENT, labels={"complex": "eq:jump-upp-HD"})
+INTER_EVENT = Guarantee(key="short_intervals", rule="inter-event time >= tau", label="le:mine", unit="intervals",
+                        limit="inter_event", kinds=EVENT)
+DELAY = Guarantee(key="late", rule="t_c - t_s <= gamma", label="gammma", unit="packets", limit="delay",
+                  kinds=ALL_MODES)
+RATE = Guarantee(key="rate", rule="R_s <= g (1/tau + 1/T)", label="uppertrig1234", unit="run", limit="",
+                 kinds=EVENT)
+FINITE = Guarantee(key="finite", rule="every state stays finite", label="", unit="states", limit="",
+                   kinds=frozenset({"plant"}))
+WALL_CLOCK_DELAY = Guarantee(key="wall_late", rule="wall-clock t_c - t_s <= gamma", label="gammma", unit="packets",
+                             limit="", kinds=frozenset({"real time"}))
+
+# in the order a run's checks list them: per mode, then the plant; a real-time run's apart
+TABLE = (QUANTIZER_RANGE, ERROR, ERROR_PERIODIC, JUMP, INTER_EVENT, DELAY, RATE, FINITE, WALL_CLOCK_DELAY)
+
+
+def for_kind(kind: str) -> tuple[Guarantee, ...]:
+    """The rows a mode of `kind` (or "plant", "real time") is held to, in the table's order."""
+    return tuple(g for g in TABLE if kind in g.kinds)
+
+
+def counted(kind: str) -> dict[str, Guarantee]:
+    """A mode kind's rows by the monitor's counter."""
+    return {g.key: g for g in for_kind(kind)}
