@@ -1,0 +1,120 @@
+"""ncs as a notebook uses it: only the names `import ncs` gives, against what the `ncs` command prints.
+
+`ncs.simulate` gives the digest and R_s of `ncs sim --json`; `ncs.up` the same digest; a
+recording opened with `ncs.open_recording` the summary of the run that wrote it; every row of
+`ncs.sweep(...).to_pandas()` the digest of `ncs.simulate` at its point. Besides: `import ncs`
+imports nothing heavy, and each guarantee's rule is written once in the package.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import subprocess
+import sys
+
+import pytest
+
+import ncs
+
+from support import PENDULUM, ROOT, leftovers, ncs_json, new_run_id, wait_for
+
+SETS = {"duration": 2, "channel.gamma": 0.05}
+
+
+def test_simulate_gives_the_digest_and_rate_of_ncs_sim() -> None:
+    run = ncs.simulate(ncs.load(PENDULUM, SETS))
+    printed = ncs_json("sim", PENDULUM, "--set", "duration=2", "--set", "channel.gamma=0.05")
+    assert (run.summary.digest, run.summary.R_s) == (printed["digest"], printed["R_s"])
+    assert json.loads(json.dumps(run.summary.to_dict())) == printed  # every field, as --json prints it
+    assert run.ok and all(c.held for c in run.checks) and run.summary.ticks == 400
+    (mode,) = run.summary.modes
+    assert mode.kind == "real" and mode.packets == printed["modes"][0]["packets"] > 0
+    assert [c.name for c in run.checks] == [c["name"] for c in printed["checks"]]
+
+
+def test_a_shipped_name_and_overrides_load_as_the_command_does() -> None:
+    by_name = ncs.load("pendulum", {"channel.gamma": 0.05, "channel.delay": "max", "seed": 3})
+    assert (by_name.channel.gamma, by_name.channel.delay, by_name.seed) == (0.05, "max", 3)
+    assert ncs.load("pendulum", ["channel.gamma=0.05", 'channel.delay="max"', "seed=3"]) == by_name
+    with pytest.raises(ncs.ScenarioError, match=r"channel\.gama"):
+        ncs.load("pendulum", {"channel.gama": 0.05})
+
+
+def test_up_gives_the_digest_of_simulate() -> None:
+    sc = ncs.load(PENDULUM, SETS)
+    run_id = new_run_id("api")
+    run = ncs.up(sc, run_id=run_id, join_timeout=60)
+    assert wait_for(lambda: not leftovers(run_id), 10.0), leftovers(run_id)
+    expected = ncs.simulate(sc).summary
+    assert run.summary.digest == expected.digest and run.summary.checks == expected.checks
+    assert run.summary.transport is not None and run.summary.transport["run_id"] == run_id
+
+
+def test_open_recording_gives_the_summary_of_the_run(tmp_path) -> None:
+    path = tmp_path / "run.mcap"
+    run = ncs.simulate(ncs.load(PENDULUM, SETS), record=path, trace=True)
+    again = ncs.open_recording(path)
+    assert again.summary == run.summary and again.ok and again.recording == path
+    table = again.to_pandas()
+    assert len(table) == run.summary.ticks and list(table.index) == list(range(run.summary.ticks))
+    assert table.equals(run.to_pandas())  # the recording keeps every tick of the trace, to the bit
+    assert table["bits1"].astype(bool).sum() == run.summary.packets
+
+
+def test_a_trace_holds_every_tick_as_arrays() -> None:
+    run = ncs.simulate(ncs.load(PENDULUM, SETS), trace=True)
+    assert run.trace is not None
+    t, x, z = run.trace.t, run.trace.x, run.trace.z
+    assert t.shape == (400,) and x.shape == (400, 4) and z.shape == (400, 1)
+    assert t[-1] == 399 * 0.005
+    assert math.isclose(abs(z).max(), run.summary.modes[0].max_abs_z)
+    with pytest.raises(ValueError, match="trace=True"):
+        ncs.simulate(ncs.load(PENDULUM, SETS)).to_pandas()
+
+
+def test_sweep_rows_have_the_digests_of_simulate_at_their_points() -> None:
+    sc = ncs.load(PENDULUM, {"duration": 1})
+    result = ncs.sweep(sc, {"channel.gamma": [0.02, 0.1]}, seeds=2)
+    table = result.to_pandas()
+    assert len(table) == 4 and list(table["seed"]) == [1, 2, 1, 2]
+    for row in table.itertuples():
+        point = ncs.simulate(ncs.load(PENDULUM, {"duration": 1, "channel.gamma": row[1], "seed": row.seed}))
+        assert row.digest == point.summary.digest and row.R_s == point.summary.R_s
+    assert result.ok and all(c.held for c in result.checks)
+
+
+def test_theory_gives_the_bounds_ncs_theory_prints() -> None:
+    report = ncs.theory(ncs.load(PENDULUM))
+    printed = ncs_json("theory", PENDULUM)
+    assert report.to_dict() == printed
+    (mode,) = report.modes
+    assert mode.bound("inftranrate").value == printed["modes"][0]["bounds"][4]["value"]
+    with pytest.raises(KeyError, match="inftranratecomplex"):
+        mode.bound("inftranratecomplex")
+
+
+def test_import_ncs_loads_nothing_heavy() -> None:
+    code = ("import sys, ncs; ncs.__version__; "
+            "print(sorted(m for m in ('zenoh', 'fmpy', 'matplotlib', 'pandas', 'ncs.api', 'pydantic') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
+    assert out.stdout.strip() == "[]" and out.stderr == ""
+
+
+def test_every_public_name_resolves() -> None:
+    assert all(getattr(ncs, name) is not None for name in ncs.__all__)
+    with pytest.raises(AttributeError, match="no attribute 'simulat'"):
+        ncs.simulat  # noqa: B018
+
+
+def test_each_guarantee_is_written_once_in_the_package() -> None:
+    from ncs.roles.guarantees import TABLE
+
+    sources = {p: p.read_text() for p in (ROOT / "ncs").rglob("*.py")}
+    for g in TABLE:
+        quoted = re.compile(re.escape(f'"{g.rule}"'))
+        found = [f"{p.relative_to(ROOT)}:{text[:m.start()].count(chr(10)) + 1}"
+                 for p, text in sources.items() for m in quoted.finditer(text)]
+        assert len(found) == 1, (g.rule, found)
+    assert len({g.rule for g in TABLE}) == len(TABLE)
