@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from ncs import scenario
 from ncs.plants.model import design_for
-from ncs.roles.channel import decoded_time, delay_law, worst_delay
+from ncs.roles.channel import delay_law, worst_delay
 from ncs.roles.frames import ControllerFrame, Packet, PlantFrame, SensorFrame
 from ncs.runtime.local import simulate
 from ncs.scheme import coding, design
@@ -61,7 +61,7 @@ def test_w_stays_in_the_box_times_the_crossing_and_pushes_the_error_the_decoder_
         flying = flying and not ctrl.received  # the jump is at this tick: the channel is free again
         for p in sensor.packets:
             sign = -1.0 if p.bits[0] == "1" else 1.0
-            late = decoded_time(cm, p.bits, tick * dt) - p.t_s
+            late = cm.decoded_time(p.bits, tick * dt) - p.t_s
             timing.append(-late / delta)
             flights.append((M * sign * math.copysign(1.0, late), []))
             flying = True
@@ -103,7 +103,7 @@ def test_adversarial_channel_never_exceeds_gamma_and_the_decoder_stays_within_it
     assert 1 <= delay <= sc.max_delay_ticks
     assert t_c - t_s <= gamma * (1 + 1e-12)
     # q is rounded like any float: a few ulps of allowance, as in test_coding, never a wrong cell
-    assert abs(t_s - decoded_time(cm, packet.bits, t_c)) <= coding.timing_error_bound(g, b, gamma) * (1 + 1e-12) + 1e-12 * t_c
+    assert abs(t_s - cm.decoded_time(packet.bits, t_c)) <= coding.timing_error_bound(g, b, gamma) * (1 + 1e-12) + 1e-12 * t_c
 
 
 @pytest.mark.timeout(120)

@@ -8,7 +8,6 @@ import pytest
 
 from ncs.record import mcap as record
 from ncs.record.analysis import analyze, histograms, to_dict
-from ncs.roles.monitor import Limits
 
 from support import BROKEN, PENDULUM, SCENARIOS, ncs
 
@@ -36,7 +35,7 @@ def _count_in_frames(path, design) -> tuple[int, int, int]:
     """(receptions, receptions above rho0 J, ticks with |z| above its bound), read straight from the
     recorded frames: a count of the test's own beside the monitor's."""
     (cm,) = design.channel_modes
-    bound = Limits.of(cm).z
+    bound = cm.limits().z
     receptions = over = z_over = 0
     for tick in record.read(path)[1]:
         sensor = tick.frames["sensor"]

@@ -38,7 +38,7 @@ ANY_PACKET = Packet(0, "0", 0.0)  # what an open-loop delay law is given and ign
 
 
 def test_the_scalar_mode_is_what_the_hand_made_frames_assume() -> None:
-    assert len(SCALAR.channel_modes) == 1 and not MODE.is_complex and MODE.quantizer is None
+    assert len(SCALAR.channel_modes) == 1 and MODE.kind == "real"
     assert MODE.row == (1.0,) and MODE.vector == (1.0,)
     assert SCALAR.scenario.plant.xhat_initial == [0.0] and SCALAR.scenario.scheme.localize
 

@@ -47,7 +47,7 @@ import orjson
 
 from ncs.numeric import linmap
 from ncs.roles.frames import ChannelFrame, ControllerFrame, Delivery, Packet, PlantFrame, SensorFrame
-from ncs.roles.monitor import Limits, Violation
+from ncs.roles.monitor import Violation
 from ncs.scenario import Scenario
 from ncs.scheme.design import Design
 from ncs.version import __version__
@@ -353,7 +353,7 @@ class Recorder:
         self._encode = orjson.dumps
         self.fields = fields_for(sc)
         self._modes = design.channel_modes
-        self._bounds = [{"J": cm.J, "rho0J": cm.rho0 * cm.J, "bound": Limits.of(cm).z} for cm in self._modes]
+        self._bounds = [{"J": cm.J, "rho0J": cm.rho0 * cm.J, "bound": cm.limits().z} for cm in self._modes]
         # s of every mode in one call; a complex mode's row has complex entries, which compile as such
         self._rows = linmap.compile_matvec(cast(linmap.Matrix, [cm.row for cm in self._modes]))
         self._complex = [cm.is_complex for cm in self._modes]

@@ -15,51 +15,10 @@ from typing import Any
 
 from ncs.record.summary import Check, ModeSummary, RealtimeSummary, RunSummary, StateSummary, complex_to_json
 from ncs.roles.guarantees import FINITE, RATE, Guarantee, for_kind
-from ncs.roles.monitor import Limits, ModeStats, Monitor
-from ncs.scheme import periodic, theory
+from ncs.roles.monitor import ModeStats, Monitor
+from ncs.scheme import theory
 from ncs.scheme.design import ChannelMode, Design
-
-
-def mode_theory(cm: ChannelMode) -> list[theory.Bound]:
-    """Every bound of the paper for one channel mode, with its validity."""
-    A, J, M, rho0, b, gamma = cm.A, cm.J, cm.M, cm.rho0, cm.b, cm.gamma
-    if cm.quantizer is not None:
-        q = cm.quantizer
-        L_star = periodic.stationary_range(A, M, q.T, q.R)
-        return [
-            theory.Bound("stationary range L*", "periodic L*", L_star, ""),
-            theory.Bound("estimation error |z|, upper", "periodic |z|", periodic.worst_error(q, gamma), ""),
-            theory.Bound("rate R/T", "periodic R/T", q.R / q.T, "bit/s",
-                         (theory.Condition("R/T > A/ln 2 (e^(AT) < 2^R)", math.exp(A * q.T) < 2**q.R),)),
-            theory.data_rate_real(A),
-        ]
-    if cm.is_complex:  # Section V: Remark akhar12 carries the triggering bounds over with Re(A)
-        zeta = theory.zeta_for(cm.omega, b, gamma, cm.g, cm.phase_bits)
-        g_bar = theory.packet_size_complex(A, J, M, rho0, b, gamma, cm.phase_bits, zeta)
-        return [
-            theory.inter_event_lower(A, J, M, rho0),
-            theory.trigger_rate_upper(A, J, M, rho0),
-            g_bar,
-            theory.packet_size_complex_integer(A, cm.omega, J, M, rho0, b, gamma, cm.phase_bits),
-            theory.sufficient_rate_complex(A, J, M, rho0, g_bar.value),
-            theory.sufficient_rate_integer(A, J, M, rho0, cm.g),
-            theory.error_bound(A, J, M, gamma),
-            theory.data_rate_complex(A),
-        ]
-    return [
-        theory.inter_event_lower(A, J, M, rho0),
-        theory.trigger_rate_upper(A, J, M, rho0),
-        theory.packet_size_real(A, J, M, rho0, b, gamma),
-        theory.packet_size_integer(A, J, M, rho0, b, gamma),
-        theory.sufficient_rate(A, J, M, rho0, b, gamma),
-        theory.sufficient_rate_integer(A, J, M, rho0, cm.g),
-        theory.error_bound(A, J, M, gamma),
-        theory.necessary_packet_size(A, J, M, gamma),
-        theory.necessary_trigger_rate(A, J, M, gamma),
-        theory.necessary_rate(A, J, M, gamma),
-        theory.necessary_rate_any_policy(A, J, M, gamma),
-        theory.data_rate_real(A),
-    ]
+from ncs.scheme.mode_kinds import Limits, PeriodicMode
 
 
 def _mode_header(cm: ChannelMode) -> dict[str, Any]:
@@ -115,7 +74,7 @@ class TheoryReport:
 
 def theory_report(design: Design) -> TheoryReport:
     return TheoryReport(scenario=design.scenario.name, eigenvalues=tuple(m.eigenvalue for m in design.modal.modes),
-                        modes=tuple(ModeTheory(**_mode_header(cm), bounds=tuple(mode_theory(cm)))
+                        modes=tuple(ModeTheory(**_mode_header(cm), bounds=tuple(cm.bounds()))
                                     for cm in design.channel_modes),
                         warnings=tuple(design.warnings))
 
@@ -170,9 +129,9 @@ def _mode(cm: ChannelMode, st: ModeStats, lim: Limits, T: float) -> ModeSummary:
         "g_min": st.g_min, "g_mean": st.bits / st.packets if st.packets else 0.0, "g_max": st.g_max,
         "max_abs_z": st.max_abs_z, "z_bound": lim.z, "receptions": st.receptions,
         "max_delay": st.max_delay, "delay_ticks": dict(sorted(st.delay_ticks.items())),
-        "theory": {b.equation: b for b in mode_theory(cm)},
+        "theory": {b.equation: b for b in cm.bounds()},
     }
-    if cm.quantizer is not None:
+    if isinstance(cm, PeriodicMode):
         return ModeSummary(**common, overflows=st.overflows, period=cm.quantizer.T)
     bound_run, finite = _rate_bounds(cm, st, lim, T)
     return ModeSummary(**common, max_post_ratio=st.max_post_ratio, post_over=st.post_over,

@@ -45,10 +45,11 @@ from collections.abc import Mapping
 from ncs.numeric import exact
 from ncs.plants.disturbance import Vector
 from ncs.roles.channel import ChannelRole
-from ncs.roles.estimator import Estimator, zbar
+from ncs.roles.estimator import Estimator
 from ncs.roles.frames import ControllerFrame, Delivery, PlantFrame
 from ncs.roles.sensor import SensorRole
 from ncs.scheme.design import ChannelMode, Design, worst_vertex
+from ncs.scheme.mode_kinds import RealMode
 
 
 def push_corner(rows: list[tuple[tuple[complex, ...], complex, float]], M: float, n: int) -> Vector:
@@ -69,7 +70,7 @@ def push_corner(rows: list[tuple[tuple[complex, ...], complex, float]], M: float
 
 def timeable(cm: ChannelMode) -> bool:
     """Whether the crossing timer plays for this mode: real, unstable, event-triggered, with timing bits."""
-    return not cm.is_complex and cm.quantizer is None and cm.g >= 2 and cm.A > 0
+    return isinstance(cm, RealMode) and cm.g >= 2 and cm.A > 0
 
 
 class CrossingTimer:
@@ -159,8 +160,8 @@ class Adversary:
         self._zbar = [None if zb is None else zb * flow for zb, flow in zip(self._zbar, self._flow)]
         for p in sent.packets:
             cm = self._modes[p.slot]
-            if cm.quantizer is None:  # the periodic baseline has no timing to attack: it only grows |z|
-                self._zbar[p.slot] = zbar(cm, p.bits, tick * self._dt)
+            if cm.event_triggered:  # the periodic baseline has no timing to attack: it only grows |z|
+                self._zbar[p.slot] = cm.zbar(p.bits, tick, self._dt)
         est = self._estimator
         if ctrl is not None:
             assert isinstance(ctrl, ControllerFrame)

@@ -13,26 +13,13 @@ such d on a tie, since the reception error grows with the delay (proof of Lemma 
 
 from __future__ import annotations
 
-import functools
 import random
 from collections.abc import Callable, Mapping
 
 from ncs.roles.frames import ChannelFrame, Delivery, Packet, SensorFrame
-from ncs.scheme import coding
-from ncs.scheme.design import ChannelMode, Design
+from ncs.scheme.design import Design
 
 DelayLaw = Callable[[int, Packet], int]  # (tick the packet is sent at, the packet) -> d in ticks
-
-
-def decoded_time(cm: ChannelMode, bits: str, t_c: float) -> float:
-    """q(t_s) as the decoder finds it at t_c (Algorithm 2); a packet without timing bits (the sign
-    alone, or the periodic baseline) is taken as sent at t_c, the time its jump assumes."""
-    if cm.quantizer is not None:
-        return t_c
-    if cm.is_complex:
-        return coding.decode_complex(bits, cm.phase_bits, t_c, cm.b, cm.gamma)[1]
-    q = coding.decode_real(bits, t_c, cm.b, cm.gamma)[1]
-    return t_c if q is None else q
 
 
 def worst_delay(decode: Callable[[str, float], float], packet: Packet, tick: int, dt: float, most: int) -> int:
@@ -51,7 +38,7 @@ def delay_law(design: Design, seed: int) -> DelayLaw:
         fixed = round(sc.channel.fixed / sc.dt)  # type: ignore[operator]
         return lambda tick, packet: fixed
     if sc.channel.delay == "adversarial":
-        decoders = [functools.partial(decoded_time, cm) for cm in design.channel_modes]
+        decoders = [cm.decoded_time for cm in design.channel_modes]  # q(t_s) as the decoder finds it
         return lambda tick, packet: worst_delay(decoders[packet.slot], packet, tick, sc.dt, most)
     rng = random.Random(f"{seed}:channel")
     return lambda tick, packet: 1 + min(int(rng.random() * most), most - 1)

@@ -17,8 +17,8 @@ from typing import cast
 
 from ncs.roles import guarantees
 from ncs.roles.frames import ControllerFrame, PlantFrame, SensorFrame
-from ncs.scheme import periodic, theory
-from ncs.scheme.design import ChannelMode, Design
+from ncs.scheme.design import Design
+from ncs.scheme.mode_kinds import PeriodicMode
 
 # Roundoff allowances of two counted comparisons, far below any real violation: t_c = k dt and
 # the encoded t_s are each rounded, so a delay of exactly gamma can come out an ulp above it; a
@@ -41,23 +41,6 @@ class Violation:
 
 
 ViolationListener = Callable[[Violation], None]
-
-
-@dataclass(frozen=True)
-class Limits:
-    """The bounds one channel mode is held to, each computed once from the paper's formula."""
-
-    z: float  # |z(t_k)| at every tick: Lemma lem:uperboundz; the baseline: its quantizer's error bound
-    post: float  # |z(t_c+)| at every reception: rho0 J, eq. eq:jump-upp-suffpart (eq:jump-upp-HD)
-    inter_event: float  # t_s^{k+1} - t_s^k: Lemma le:mine; 0 for the baseline, which samples every T
-    delay: float  # t_c - t_s of every packet: gamma, eq. gammma
-
-    @staticmethod
-    def of(cm: ChannelMode) -> Limits:
-        if cm.quantizer is not None:
-            return Limits(periodic.worst_error(cm.quantizer, cm.gamma), math.inf, 0.0, cm.gamma)
-        return Limits(theory.error_bound(cm.A, cm.J, cm.M, cm.gamma).value, cm.rho0 * cm.J,
-                      theory.inter_event_lower(cm.A, cm.J, cm.M, cm.rho0).value, cm.gamma)
 
 
 @dataclass
@@ -94,7 +77,7 @@ class Monitor:
         self._modes = design.channel_modes
         self._dt = design.dt
         self._header = design.header_bits
-        self.limits = [Limits.of(cm) for cm in self._modes]
+        self.limits = [cm.limits() for cm in self._modes]
         self._z_limits = [lim.z for lim in self.limits]
         self.stats = [ModeStats() for _ in self._modes]
         n = design.scenario.plant.n
@@ -131,9 +114,9 @@ class Monitor:
             self._reception(tick, s, z_post)
         for p in sensor.packets:
             self._sent(tick, p.slot, p.t_s, p.bits)
-            q = self._modes[p.slot].quantizer
-            if q is not None:
-                size, limit = abs(sensor.z[p.slot]), q.range(tick // self._modes[p.slot].period)
+            cm = self._modes[p.slot]
+            if isinstance(cm, PeriodicMode):  # its samples are held to the quantizer's range too
+                size, limit = abs(sensor.z[p.slot]), cm.range(tick)
                 if size > limit:
                     stats[p.slot].overflows += 1
                     self._violated(tick, p.slot, "overflows", size, limit)

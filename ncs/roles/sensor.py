@@ -16,8 +16,8 @@ from collections.abc import Mapping
 from ncs.numeric import exact
 from ncs.roles.estimator import Estimator
 from ncs.roles.frames import ControllerFrame, Packet, PlantFrame, SensorFrame
-from ncs.scheme import coding
 from ncs.scheme.design import ChannelMode, Design
+from ncs.scheme.mode_kinds import mode_norm
 
 
 def _flow(lam: complex, tau: float) -> tuple[complex, complex]:
@@ -30,11 +30,6 @@ def _flow(lam: complex, tau: float) -> tuple[complex, complex]:
         return 1.0 + m, tau if x == 0 else tau * (m / x)
     e = exact.cexp(lam * tau)
     return e, (e - 1) / lam
-
-
-def mode_norm(z: complex) -> float:
-    """|z| (||z|| for a complex mode), from exactly rounded operations only."""
-    return abs(z) if isinstance(z, float) else exact.modulus(z)
 
 
 def locate_crossing(z0: complex, z1: complex, lam: complex, J: float, dt: float) -> tuple[float, complex]:
@@ -94,15 +89,10 @@ class SensorRole:
         packets = []
         for cm, z_now in zip(self._modes, z):
             s = cm.slot
-            if cm.quantizer is not None:  # the periodic baseline samples on its schedule
-                if tick % cm.period != 0:
-                    continue
-                packet = Packet(s, cm.quantizer.encode(z_now.real, tick // cm.period), tick * self._dt)
-            elif self._in_flight[s] is None and mode_norm(z_now) >= cm.J:
-                t_s, z_s = self._trigger(tick, cm, self._z_prev[s], z_now)
-                packet = Packet(s, self._encode(cm, z_s, t_s), t_s)
-            else:
+            if not cm.due(tick, z_now, self._in_flight[s] is not None):  # eq. eq:ets, or the baseline's schedule
                 continue
+            t_s, z_s = self._trigger(tick, cm, self._z_prev[s], z_now) if cm.event_triggered else (tick * self._dt, z_now)
+            packet = Packet(s, cm.encode(z_s, t_s, tick), t_s)
             self._in_flight[s] = packet
             packets.append(packet)
         self._x_prev = x
@@ -140,12 +130,6 @@ class SensorRole:
             return tick * self._dt, z_now
         tau, z_s = locate_crossing(z_prev, z_now, cm.eigenvalue, cm.J, self._dt)
         return (tick - 1) * self._dt + tau, z_s
-
-    @staticmethod
-    def _encode(cm: ChannelMode, z_s: complex, t_s: float) -> str:
-        if cm.is_complex:
-            return coding.encode_complex(complex(z_s), t_s, cm.g, cm.phase_bits, cm.b, cm.gamma)
-        return coding.encode_real(z_s.real, t_s, cm.g, cm.b, cm.gamma)
 
     def close(self) -> None:
         pass

@@ -25,48 +25,8 @@ from dataclasses import dataclass
 from ncs.errors import ScenarioError
 from ncs.scenario import Scenario
 from ncs.scheme import periodic, theory
+from ncs.scheme.mode_kinds import ChannelMode, ComplexMode, PeriodicMode, RealMode
 from ncs.scheme.modes import Discrete, ModalForm, Mode, check_closed_loop, decompose, discretize
-
-
-@dataclass(frozen=True)
-class ChannelMode:
-    """One mode that uses the channel, designed as the paper's scalar plant."""
-
-    slot: int  # position among the channel modes (the packet's mode id)
-    mode: Mode
-    A: float  # Re(lambda): the paper's A for a real mode, Re(A) for a complex one
-    omega: float  # Im(lambda), 0 for a real mode
-    # floats for a real mode, complex numbers for a complex one
-    vector: tuple[complex, ...]  # column of P: a jump zbar moves x^ by vector * zbar (2 Re(.) if complex)
-    row: tuple[complex, ...]  # row of P^-1: s_i = row . x
-    M: float  # the disturbance bound the design uses
-    M_true: float  # the largest |(P^-1 w)_i| over |w_j| <= M: what the mode can actually see
-    phase_bits: int  # lambda of Section V; 0 for a real mode (its sign bit is bit 1)
-    J: float
-    J_floor: float  # the paper's lower bound on J
-    g: int  # bits per packet
-    g_paper: int  # the paper's packet size: eq. efkfek!!!45hgree, or eq. SufiHDpacket if complex
-    rho0: float
-    b: float
-    gamma: float
-    period: int = 0  # ticks between samples of the periodic baseline; 0: event-triggered
-    quantizer: periodic.Quantizer | None = None
-
-    @property
-    def is_complex(self) -> bool:
-        return self.omega != 0
-
-    @property
-    def kind(self) -> str:
-        """"periodic" (the baseline), "complex" (Section V) or "real": which guarantees and bounds apply."""
-        if self.quantizer is not None:
-            return "periodic"
-        return "complex" if self.is_complex else "real"
-
-    @property
-    def eigenvalue(self) -> complex:
-        return complex(self.A, self.omega)
-
 
 Matrix = tuple[tuple[float, ...], ...]
 
@@ -91,7 +51,7 @@ class Design:
 def single_event_mode(d: Design, command: str) -> ChannelMode:
     """The one real, event-triggered channel mode that `command` works on."""
     modes = d.channel_modes
-    if len(modes) != 1 or modes[0].is_complex or modes[0].quantizer is not None:
+    if len(modes) != 1 or not isinstance(modes[0], RealMode):
         raise ScenarioError(f"plant.A: {command} takes an event-triggered plant with one real unstable mode")
     return modes[0]
 
@@ -134,7 +94,7 @@ def _timing_design(mode: Mode, sc: Scenario, M: float, J: float) -> tuple[int, i
 
 
 def _periodic_mode(slot: int, mode: Mode, sc: Scenario, M: float, M_true: float, z0: float,
-                   row: tuple[complex, ...]) -> ChannelMode:
+                   row: tuple[complex, ...]) -> PeriodicMode:
     """The baseline's design for one mode: R bits every T, ranges from z(0) and the disturbance."""
     s = sc.scheme
     if not mode.is_real:
@@ -147,8 +107,9 @@ def _periodic_mode(slot: int, mode: Mode, sc: Scenario, M: float, M_true: float,
             f"without bound (the data-rate theorem needs R/T > A/ln 2 = {A / math.log(2):.4g} bit/s)")
     quantizer = periodic.Quantizer(A, M, T, R, max(L_star, abs(z0)))
     vector = tuple(c.real for c in mode.vector)
-    return ChannelMode(slot, mode, A, 0.0, vector, row, M, M_true, 0, math.inf, 0.0, R, R, s.rho0, s.b,
-                       sc.channel.gamma, round(T / sc.dt), quantizer)
+    return PeriodicMode(slot=slot, mode=mode, A=A, omega=0.0, vector=vector, row=row, M=M, M_true=M_true,
+                        phase_bits=0, J=math.inf, J_floor=0.0, g=R, g_paper=R, rho0=s.rho0, b=s.b,
+                        gamma=sc.channel.gamma, period=round(T / sc.dt), quantizer=quantizer)
 
 
 # A gamma (A T for the baseline) beyond this: e^(A gamma) > 1e86, J and the packet sizes lose
@@ -203,8 +164,10 @@ def _channel_mode(slot: int, mode: Mode, sc: Scenario, M: float, z0: complex) ->
             f"scheme.packet = {g}: fewer bits than the paper's packet size asks for mode {mode.index + 1} "
             f"({g_paper}); |z(t_c+)| <= rho0 J is no longer guaranteed")
     vector = mode.vector if not mode.is_real else tuple(c.real for c in mode.vector)
-    return ChannelMode(slot, mode, A, mode.eigenvalue.imag, vector, row, M_design, M_true, lam, J, floor, g,
-                       g_paper, s.rho0, s.b, gamma), warnings
+    kind = RealMode if mode.is_real else ComplexMode
+    return kind(slot=slot, mode=mode, A=A, omega=mode.eigenvalue.imag, vector=vector, row=row, M=M_design,
+                M_true=M_true, phase_bits=lam, J=J, J_floor=floor, g=g, g_paper=g_paper, rho0=s.rho0, b=s.b,
+                gamma=gamma), warnings
 
 
 def build(sc: Scenario, model: tuple[Sequence[Sequence[float]], Sequence[Sequence[float]]] | None = None) -> Design:

@@ -26,7 +26,6 @@ from ncs import scenario
 from ncs.numeric import exact
 from ncs.plants.model import design_for
 from ncs.record import figures_plot as fp
-from ncs.record.report import mode_theory
 from ncs.runtime.local import simulate
 from ncs.scheme import coding
 
@@ -158,7 +157,7 @@ def _bounds(data: dict[str, Any], gammas: list[float]) -> dict[str, list[dict[st
     out: dict[str, list[dict[str, Any]]] = {}
     for gamma in gammas:
         cm = design_for(_at(data, **{"channel.gamma": gamma})).channel_modes[0]
-        for b in mode_theory(cm):
+        for b in cm.bounds():
             out.setdefault(b.equation, []).append({"value": b.value, "valid": b.valid})
     return out
 

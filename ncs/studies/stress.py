@@ -236,7 +236,7 @@ def cycle_checks(d: design_module.Design, summary: RunSummary) -> list[dict[str,
     T = summary.duration
     for cm, mode in zip(d.channel_modes, summary.modes):
         tau = cycle.inter_event_from_trigger(cm)
-        if cm.quantizer is not None or tau.equation != "cycle from t_s":
+        if not cm.event_triggered or tau.equation != "cycle from t_s":
             continue
         label = f"mode {cm.mode.index + 1}"
         shortest = mode.min_inter_event if mode.min_inter_event is not None else math.inf

@@ -1,0 +1,227 @@
+"""The kinds of channel mode as types: each owns its packet coding, its estimate of z at a
+reception, the limits a run of it is held to, and the paper's bounds for it.
+
+- `RealMode` (Sections III-IV): triggers at |z| = J; bit 1 the sign, then the timing of t_s
+  (Algorithms 1, 2); zbar by eq. ctrlapp1.
+- `ComplexMode` (Section V): triggers at ||z|| = J; lambda bits quantise the phase of z(t_s), the
+  rest carry the timing; zbar by eq. zbar-tc-estimate; a jump moves x^ by 2 Re(v zbar).
+- `PeriodicMode` (the baseline, ncs.scheme.periodic): R bits every T, whatever z does.
+
+Everything the roles, the monitor and the report do differently by kind is a method here, so no
+caller asks which kind a mode is to decide how to treat it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import ClassVar
+
+from ncs.numeric import exact
+from ncs.scheme import coding, periodic, theory
+from ncs.scheme.modes import Mode
+
+
+def mode_norm(z: complex) -> float:
+    """|z| (||z|| for a complex mode), from exactly rounded operations only."""
+    return abs(z) if isinstance(z, float) else exact.modulus(z)
+
+
+@dataclass(frozen=True)
+class Limits:
+    """The bounds one channel mode is held to, each computed once from the paper's formula."""
+
+    z: float  # |z(t_k)| at every tick: Lemma lem:uperboundz; the baseline: its quantizer's error bound
+    post: float  # |z(t_c+)| at every reception: rho0 J, eq. eq:jump-upp-suffpart (eq:jump-upp-HD)
+    inter_event: float  # t_s^{k+1} - t_s^k: Lemma le:mine; 0 for the baseline, which samples every T
+    delay: float  # t_c - t_s of every packet: gamma, eq. gammma
+
+
+@dataclass(frozen=True, kw_only=True)
+class ChannelMode:
+    """One mode that uses the channel, designed as the paper's scalar plant."""
+
+    kind: ClassVar[str]
+    event_triggered: ClassVar[bool] = True  # sends when z reaches J (eq. eq:ets), not on a schedule
+
+    slot: int  # position among the channel modes (the packet's mode id)
+    mode: Mode
+    A: float  # Re(lambda): the paper's A for a real mode, Re(A) for a complex one
+    omega: float  # Im(lambda), 0 for a real mode
+    # floats for a real mode, complex numbers for a complex one
+    vector: tuple[complex, ...]  # column of P: a jump zbar moves x^ by vector * zbar (2 Re(.) if complex)
+    row: tuple[complex, ...]  # row of P^-1: s_i = row . x
+    M: float  # the disturbance bound the design uses
+    M_true: float  # the largest |(P^-1 w)_i| over |w_j| <= M: what the mode can actually see
+    phase_bits: int  # lambda of Section V; 0 for a real mode (its sign bit is bit 1)
+    J: float
+    J_floor: float  # the paper's lower bound on J
+    g: int  # bits per packet
+    g_paper: int  # the paper's packet size: eq. efkfek!!!45hgree, or eq. SufiHDpacket if complex
+    rho0: float
+    b: float
+    gamma: float
+
+    @property
+    def is_complex(self) -> bool:
+        return self.omega != 0
+
+    @property
+    def eigenvalue(self) -> complex:
+        return complex(self.A, self.omega)
+
+    @property
+    def jump_vector(self) -> tuple[complex, ...]:
+        """What x^ moves by per unit of zbar: the eigenvector (a float one for a real mode)."""
+        return tuple(c.real for c in self.vector)
+
+    def due(self, tick: int, z: complex, waiting: bool) -> bool:
+        """Whether the sensor sends at `tick`: eq. eq:ets, |z| = J once the last packet is in."""
+        return not waiting and mode_norm(z) >= self.J
+
+    def shift(self, zbar: complex | float) -> tuple[float, ...]:
+        """What a jump by zbar adds to x^ (eq. eq:jumpst): the eigenvector times zbar, in float
+        arithmetic for a real mode."""
+        return tuple(v.real * float(zbar.real) for v in self.jump_vector)
+
+    def encode(self, z_s: complex, t_s: float, tick: int) -> str:
+        raise NotImplementedError
+
+    def decoded_time(self, bits: str, t_c: float) -> float:
+        """q(t_s) as the decoder finds it at t_c (Algorithm 2)."""
+        raise NotImplementedError
+
+    def zbar(self, bits: str, tick: int, dt: float) -> complex | float:
+        """The controller's estimate of z(t_c), t_c = tick dt, from the packet bits and t_c alone."""
+        raise NotImplementedError
+
+    def limits(self) -> Limits:
+        return Limits(theory.error_bound(self.A, self.J, self.M, self.gamma).value, self.rho0 * self.J,
+                      theory.inter_event_lower(self.A, self.J, self.M, self.rho0).value, self.gamma)
+
+    def bounds(self) -> list[theory.Bound]:
+        """Every bound of the paper for the mode, with its validity."""
+        raise NotImplementedError
+
+
+@dataclass(frozen=True, kw_only=True)
+class RealMode(ChannelMode):
+    kind: ClassVar[str] = "real"
+
+    def encode(self, z_s: complex, t_s: float, tick: int) -> str:
+        return coding.encode_real(z_s.real, t_s, self.g, self.b, self.gamma)
+
+    def decoded_time(self, bits: str, t_c: float) -> float:
+        """A sign-only packet is taken as sent at t_c, the time its jump assumes."""
+        q = coding.decode_real(bits, t_c, self.b, self.gamma)[1]
+        return t_c if q is None else q
+
+    def zbar(self, bits: str, tick: int, dt: float) -> float:
+        """eq. ctrlapp1: sign(z(t_s)) J e^{A (t_c - q(t_s))}, or +-J for a sign-only packet."""
+        t_c = tick * dt
+        sign, q = coding.decode_real(bits, t_c, self.b, self.gamma)
+        return sign * self.J if q is None else sign * self.J * exact.exp(self.A * (t_c - q))
+
+    def bounds(self) -> list[theory.Bound]:
+        A, J, M, rho0, b, gamma = self.A, self.J, self.M, self.rho0, self.b, self.gamma
+        return [
+            theory.inter_event_lower(A, J, M, rho0),
+            theory.trigger_rate_upper(A, J, M, rho0),
+            theory.packet_size_real(A, J, M, rho0, b, gamma),
+            theory.packet_size_integer(A, J, M, rho0, b, gamma),
+            theory.sufficient_rate(A, J, M, rho0, b, gamma),
+            theory.sufficient_rate_integer(A, J, M, rho0, self.g),
+            theory.error_bound(A, J, M, gamma),
+            theory.necessary_packet_size(A, J, M, gamma),
+            theory.necessary_trigger_rate(A, J, M, gamma),
+            theory.necessary_rate(A, J, M, gamma),
+            theory.necessary_rate_any_policy(A, J, M, gamma),
+            theory.data_rate_real(A),
+        ]
+
+
+@dataclass(frozen=True, kw_only=True)
+class ComplexMode(ChannelMode):
+    kind: ClassVar[str] = "complex"
+
+    @property
+    def jump_vector(self) -> tuple[complex, ...]:
+        """A complex mode and its conjugate move x^ by v zbar + conj(v zbar) = 2 Re(v zbar)."""
+        return tuple(2 * c for c in self.vector)
+
+    def shift(self, zbar: complex | float) -> tuple[float, ...]:
+        return tuple((v * zbar).real for v in self.jump_vector)
+
+    def encode(self, z_s: complex, t_s: float, tick: int) -> str:
+        return coding.encode_complex(complex(z_s), t_s, self.g, self.phase_bits, self.b, self.gamma)
+
+    def decoded_time(self, bits: str, t_c: float) -> float:
+        return coding.decode_complex(bits, self.phase_bits, t_c, self.b, self.gamma)[1]
+
+    def zbar(self, bits: str, tick: int, dt: float) -> complex:
+        """eq. zbar-tc-estimate: e^{A (t_c - q(t_s))} J e^{i phi_q}."""
+        t_c = tick * dt
+        phase, q = coding.decode_complex(bits, self.phase_bits, t_c, self.b, self.gamma)
+        return exact.cexp(self.eigenvalue * (t_c - q)) * self.J * exact.cexp(1j * phase)
+
+    def bounds(self) -> list[theory.Bound]:
+        """Section V: Remark akhar12 carries the triggering bounds over with Re(A)."""
+        A, J, M, rho0, b, gamma = self.A, self.J, self.M, self.rho0, self.b, self.gamma
+        zeta = theory.zeta_for(self.omega, b, gamma, self.g, self.phase_bits)
+        g_bar = theory.packet_size_complex(A, J, M, rho0, b, gamma, self.phase_bits, zeta)
+        return [
+            theory.inter_event_lower(A, J, M, rho0),
+            theory.trigger_rate_upper(A, J, M, rho0),
+            g_bar,
+            theory.packet_size_complex_integer(A, self.omega, J, M, rho0, b, gamma, self.phase_bits),
+            theory.sufficient_rate_complex(A, J, M, rho0, g_bar.value),
+            theory.sufficient_rate_integer(A, J, M, rho0, self.g),
+            theory.error_bound(A, J, M, gamma),
+            theory.data_rate_complex(A),
+        ]
+
+
+@dataclass(frozen=True, kw_only=True)
+class PeriodicMode(ChannelMode):
+    """The periodic baseline: R = g bits every `period` ticks (T s), no threshold (J = inf)."""
+
+    kind: ClassVar[str] = "periodic"
+    event_triggered: ClassVar[bool] = False
+
+    period: int  # ticks between samples
+    quantizer: periodic.Quantizer
+
+    def due(self, tick: int, z: complex, waiting: bool) -> bool:
+        """On its schedule, whatever z does."""
+        return tick % self.period == 0
+
+    def encode(self, z_s: complex, t_s: float, tick: int) -> str:
+        return self.quantizer.encode(z_s.real, tick // self.period)
+
+    def decoded_time(self, bits: str, t_c: float) -> float:
+        """No timing bits: taken as sent at t_c, the time its jump assumes."""
+        return t_c
+
+    def zbar(self, bits: str, tick: int, dt: float) -> float:
+        """t_s = jT is the last sample (T exceeds every delay), so zbar(t_c) = e^{A (t_c - jT)}
+        times the centre of the quantizer cell."""
+        j = tick // self.period
+        return self.quantizer.decode(bits, j) * exact.exp(self.A * (tick - j * self.period) * dt)
+
+    def range(self, tick: int) -> float:
+        """The quantizer's range at the sample of `tick`: a z beyond it overflows."""
+        return self.quantizer.range(tick // self.period)
+
+    def limits(self) -> Limits:
+        return Limits(periodic.worst_error(self.quantizer, self.gamma), math.inf, 0.0, self.gamma)
+
+    def bounds(self) -> list[theory.Bound]:
+        A, M, q = self.A, self.M, self.quantizer
+        L_star = periodic.stationary_range(A, M, q.T, q.R)
+        return [
+            theory.Bound("stationary range L*", "periodic L*", L_star, ""),
+            theory.Bound("estimation error |z|, upper", "periodic |z|", periodic.worst_error(q, self.gamma), ""),
+            theory.Bound("rate R/T", "periodic R/T", q.R / q.T, "bit/s",
+                         (theory.Condition("R/T > A/ln 2 (e^(AT) < 2^R)", math.exp(A * q.T) < 2**q.R),)),
+            theory.data_rate_real(A),
+        ]
