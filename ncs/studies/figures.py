@@ -7,8 +7,8 @@ mode's z around one event, and its phase sectors) and Fig. complex-rate-figures 
 inftranratecomplex against gamma). Each is written as PNG, PDF and a CSV of the numbers drawn,
 and index.md shows each beside what the paper states about it and what the runs measured.
 
-The gamma sweeps run in a pool of spawned workers (never fork: see ncs.studies.sweep); the
-bounds are evaluated on a finer gamma grid from the design alone (no run needed).
+The gamma sweeps run on the engine of `ncs sweep` (ncs.studies.engines: spawned workers, never
+forked ones); the bounds are evaluated on a finer gamma grid from the design alone (no run needed).
 """
 
 from __future__ import annotations
@@ -23,11 +23,13 @@ from pathlib import Path
 from typing import Any
 
 from ncs import scenario
+from ncs.errors import RunError
 from ncs.numeric import exact
 from ncs.plants.model import design_for
 from ncs.record import figures_plot as fp
 from ncs.runtime.local import simulate
 from ncs.scheme import coding
+from ncs.studies.sweep import Axis, Task, tasks_for
 
 FORMATS = ("png", "pdf", "csv")
 THEORY_POINTS = 40  # gamma values at which the bounds are drawn
@@ -113,40 +115,39 @@ def _grid(lo: float, hi: float, n: int) -> list[float]:
 
 # --- the runs of a gamma sweep ---------------------------------------------------------------
 
-Job = tuple[str, dict[str, Any], float, int]  # (figure label, scenario data, gamma, seed): pickles to a worker
+GAMMA = "channel.gamma"
 
 
-def measure(job: Job) -> dict[str, Any]:
-    """One run of a sweep (in a worker): R_s and whether every guarantee held."""
-    label, data, gamma, seed = job
-    result = simulate(design_for(_at(data, **{"channel.gamma": gamma, "seed": seed})))
-    s = result.summary
-    return {"figure": label, "gamma": gamma, "seed": seed, "R_s": s.R_s, "ok": s.ok,
-            "g": [m.g for m in s.modes]}
+def _run_all(sweeps: Sequence[Sweep], s: Settings, progress: Callable[[int], Any]) -> dict[str, list[dict[str, Any]]]:
+    """Every run of the gamma sweeps, by figure label: a row each (R_s, ok, ...) from the engine
+    and the points of `ncs sweep` (ncs.studies.engines: this process, or s.jobs spawned ones)."""
+    from ncs.studies import engines
+    from ncs.studies import sweep as sw_module
 
+    engine = engines.make("sim", s.jobs, None, lambda: False)
+    try:
+        out = {}
+        for sw in sweeps:
+            done = [0]
 
-def _run_all(jobs: list[Job], workers: int,
-             progress: Callable[[int], Any]) -> list[dict[str, Any]]:
-    if workers <= 1:
-        out = []
-        for job in jobs:
-            out.append(measure(job))
-            progress(1)
+            def advanced(p: sw_module.Progress, done: list[int] = done) -> None:
+                progress(p.done - done[0])
+                done[0] = p.done
+
+            result = sw_module.sweep(sw.tasks(s), [GAMMA], engine, advanced)
+            failed = [r["error"] for r in result.rows if r["error"]]
+            if failed:
+                raise RunError(f"ncs figures, {sw.label}: {len(failed)} run(s) failed; the first: {failed[0]}")
+            out[sw.label] = result.rows
         return out
-    import multiprocessing
-
-    rows = []
-    with multiprocessing.get_context("spawn").Pool(workers) as pool:
-        for row in pool.imap_unordered(measure, jobs, chunksize=1):
-            rows.append(row)
-            progress(1)
-    return rows
+    finally:
+        engine.close()
 
 
 def _measured(rows: list[dict[str, Any]], seeds: int) -> fp.Measured:
     by_gamma: dict[float, list[float]] = {}
     for r in rows:
-        by_gamma.setdefault(r["gamma"], []).append(r["R_s"])
+        by_gamma.setdefault(r[GAMMA], []).append(r["R_s"])
     xs = sorted(by_gamma)
     return fp.Measured(xs, [statistics.fmean(by_gamma[x]) for x in xs], [min(by_gamma[x]) for x in xs],
                        [max(by_gamma[x]) for x in xs], seeds)
@@ -171,10 +172,8 @@ class Sweep:
     lo: float
     hi: float
 
-    def jobs(self, s: Settings) -> list[Job]:
-        first = int(self.data.get("seed", 1))
-        return [(self.label, self.data, g, first + i) for g in _grid(self.lo, self.hi, s.points)
-                for i in range(s.seeds)]
+    def tasks(self, s: Settings) -> list[Task]:
+        return tasks_for(self.data, "", [Axis(GAMMA, tuple(_grid(self.lo, self.hi, s.points)))], s.seeds, None)
 
 
 def _sweeps(s: Settings) -> list[Sweep]:
@@ -347,10 +346,10 @@ def make_all(out: Path, s: Settings, progress: Callable[[int], Any], signed: boo
     """Every figure into `out`, and index.md; returns the figures and the wall time taken."""
     start = time.perf_counter()
     comparison, pendulum, complex_rate = _sweeps(s)
-    rows = _run_all([job for sw in (comparison, pendulum, complex_rate) for job in sw.jobs(s)], s.jobs, progress)
+    rows = _run_all((comparison, pendulum, complex_rate), s, progress)
 
     def of(sw: Sweep) -> list[dict[str, Any]]:
-        return [r for r in rows if r["figure"] == sw.label]
+        return rows[sw.label]
 
     figures = [_real_rate(comparison, of(comparison), s, out,
                           r"Fig. comparision1: scalar plant $A$ = 5.5651, $M$ = 0.4 (uniform), $\rho_0$ = 0.1, $b$ = 1.0001")]
@@ -368,7 +367,7 @@ def make_all(out: Path, s: Settings, progress: Callable[[int], Any], signed: boo
 
 def runs_total(s: Settings) -> int:
     """How many runs make_all does (for a progress bar)."""
-    return sum(len(sw.jobs(s)) for sw in _sweeps(s)) + 2
+    return sum(len(sw.tasks(s)) for sw in _sweeps(s)) + 2
 
 
 def _cell(text: str) -> str:
