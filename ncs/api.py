@@ -10,6 +10,7 @@ over these functions; each returns a typed value, never prints, and raises `Scen
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 import tempfile
@@ -82,11 +83,15 @@ def assignments(overrides: Mapping[str, Any] | None) -> list[str]:
     return [f"{key}={_toml_value(key, value)}" for key, value in (overrides or {}).items()]
 
 
-def load(source: str | Path, overrides: Mapping[str, Any] | Sequence[str] | None = None) -> Scenario:
-    """A scenario file (or the name of one ncs ships: "pendulum"), validated, with `overrides`
-    applied as dotted keys (`{"channel.gamma": 0.05}` is `--set channel.gamma=0.05`; a list of
-    such "KEY=VALUE" strings is taken as written)."""
+def load(source: str | Path | Mapping[str, Any], overrides: Mapping[str, Any] | Sequence[str] | None = None) -> Scenario:
+    """A scenario file (or the name of one ncs ships: "pendulum", or the scenario's tables as a
+    dict, as its TOML would hold them), validated, with `overrides` applied as dotted keys
+    (`{"channel.gamma": 0.05}` is `--set channel.gamma=0.05`; a list of such "KEY=VALUE"
+    strings is taken as written)."""
     sets = assignments(overrides) if isinstance(overrides, Mapping) else list(overrides or ())
+    if isinstance(source, Mapping):
+        data = scenario_module.apply_overrides(copy.deepcopy(dict(source)), sets)
+        return scenario_module.from_dict(data, "the scenario given as a dict")
     sc, _ = scenario_module.load(source, sets)
     return sc
 
@@ -158,8 +163,10 @@ def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | No
             overrides += given
             sc, _ = scenario_module.load(origin.source, overrides)
         design_module.build(sc)  # the rules that need the modes, checked before any process starts
-        options = LaunchOptions(origin.source, tuple(overrides), run_id, tuple(listen), tuple(remote), stall_timeout,
-                                join_timeout, progress, on_start, on_waiting, secret, secret_hint, live, pace)
+        options = LaunchOptions(scenario_file=origin.source, overrides=tuple(overrides), run_id=run_id,
+                                listen=tuple(listen), remote=tuple(remote), stall_timeout=stall_timeout,
+                                join_timeout=join_timeout, progress=progress, on_start=on_start, on_remote=on_waiting,
+                                secret=secret, secret_hint=secret_hint, live=live, pace=pace)
         result = launch(sc, options)
     summary = RunSummary.from_dict(result.summary)  # the recorder node's JSON, read back
     recording = (summary.transport or {}).get("recording")

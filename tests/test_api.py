@@ -118,3 +118,24 @@ def test_each_guarantee_is_written_once_in_the_package() -> None:
                  for p, text in sources.items() for m in quoted.finditer(text)]
         assert len(found) == 1, (g.rule, found)
     assert len({g.rule for g in TABLE}) == len(TABLE)
+
+
+OWN_PLANT = {"name": "own", "duration": 2.0, "seed": 2, "controller": {"K": [[3.0]]}, "channel": {"gamma": 0.05},
+             "plant": {"kind": "linear", "A": [[1.5]], "B": [[1.0]], "x0": [0.005], "xhat0": [0.0],
+                       "disturbance": {"kind": "uniform", "bound": 0.1}}}
+
+
+def test_a_plant_of_ones_own_runs_from_a_dict_in_every_runner() -> None:
+    """A scenario built in Python (no file): simulate, up (its roles read a file written for the
+    run), a sweep and with_overrides agree on every digest."""
+    sc = ncs.load(OWN_PLANT)
+    assert sc.origin is None and ncs.load(OWN_PLANT, {"channel.gamma": 0.05}) == sc
+    digest = ncs.simulate(sc).summary.digest
+    run_id = new_run_id("api-own")
+    assert ncs.up(sc, run_id=run_id, join_timeout=60).summary.digest == digest
+    assert wait_for(lambda: not leftovers(run_id), 10.0), leftovers(run_id)
+    rows = ncs.sweep(sc, {"channel.gamma": [0.02, 0.05]}).rows
+    assert rows[1]["digest"] == digest
+    assert rows[0]["digest"] == ncs.simulate(ncs.with_overrides(sc, {"channel.gamma": 0.02})).summary.digest
+    with pytest.raises(ncs.ScenarioError, match=r"plant\.xhat0"):
+        ncs.simulate(ncs.load(OWN_PLANT, {"plant.x0": [0.05]}))  # |z(0)| above J

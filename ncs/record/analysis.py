@@ -44,7 +44,7 @@ class Series:
     modes: list[ModeSeries] = field(default_factory=list)
 
 
-@dataclass
+@dataclass(kw_only=True)
 class Analysis:
     recording: record.Recording
     design: Design
@@ -82,7 +82,8 @@ def analyze(path: str | Path) -> Analysis:
     if rec.ticks == 0:
         why = "it was cut before its first chunk was written" if rec.cut else "the run recorded no tick"
         raise record.RecordingError(f"{rec.path}: holds no whole tick ({why}); nothing to analyze")
-    return Analysis(rec, design, run_summary(design, monitor), series, trace, time.perf_counter() - start)
+    return Analysis(recording=rec, design=design, summary=run_summary(design, monitor), series=series, trace=trace,
+                    seconds=time.perf_counter() - start)
 
 
 def _collect(series: Series, tick: int, frames: dict[str, object], header: int) -> None:

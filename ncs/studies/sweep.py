@@ -51,7 +51,7 @@ def parse_axis(assignment: str) -> Axis | None:
     return Axis(key.strip(), values)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Task:
     """One run of the sweep; plain data, so it pickles to a spawned worker."""
 
@@ -78,7 +78,8 @@ def tasks_for(data: dict[str, Any], text: str, axes: list[Axis], seeds: int,
             if record_dir is not None:
                 label = "-".join(f"{k.rsplit('.', 1)[-1]}{v:.6g}" for k, v in point)
                 path = str(record_dir / f"{name}-{label}-seed{seed}.mcap")
-            out.append(Task(len(out), data, text, point, seed, path, overrides))
+            out.append(Task(index=len(out), data=data, text=text, point=point, seed=seed, record=path,
+                            overrides=overrides))
     return out
 
 
@@ -184,7 +185,7 @@ NOT_RUN = "not run: the sweep was stopped before this point started"
 STOP_WAIT = 30.0  # s a stopped sweep waits for its running points to finish their recordings
 
 
-@dataclass
+@dataclass(kw_only=True)
 class SweepResult:
     rows: list[dict[str, Any]]  # grid order
     points: list[dict[str, Any]]
@@ -220,8 +221,9 @@ def sweep(tasks: list[Task], keys: list[str], engine: Engine, progress: Callable
     checks = combined(row.pop("checks", []) for row in rows)
     placement = [{**{k: o.row[k] for k in keys}, "seed": o.row["seed"], "worker": o.worker, "host": o.host,
                   "retries": o.retries} for o in ran]
-    return SweepResult(rows, aggregate(rows, keys), time.perf_counter() - start, placement,
-                       stopping_at is not None, len(tasks) - len(ran), checks)
+    return SweepResult(rows=rows, points=aggregate(rows, keys), wall_seconds=time.perf_counter() - start,
+                       placement=placement, partial=stopping_at is not None, not_run=len(tasks) - len(ran),
+                       checks=checks)
 
 
 def write_tables(result: SweepResult, out: Path, meta: dict[str, Any]) -> tuple[Path, Path]:
