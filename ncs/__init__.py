@@ -24,15 +24,13 @@ from ncs.version import __version__
 if TYPE_CHECKING:
     from ncs.api import Run, Sweep, load, open_recording, simulate, sweep, theory, up, with_overrides
     from ncs.errors import RunError, ScenarioError
-    from ncs.record.report import ModeTheory, TheoryReport
-    from ncs.record.summary import Check, ModeSummary, RunSummary, StateSummary
+    from ncs.record.summary import Check, ModeSummary, ModeTheory, RunSummary, StateSummary, TheoryReport
     from ncs.scenario import Scenario
 
 _FROM = {
     "ncs.api": ("Run", "Sweep", "load", "open_recording", "simulate", "sweep", "theory", "up", "with_overrides"),
     "ncs.errors": ("RunError", "ScenarioError"),
-    "ncs.record.report": ("ModeTheory", "TheoryReport"),
-    "ncs.record.summary": ("Check", "ModeSummary", "RunSummary", "StateSummary"),
+    "ncs.record.summary": ("Check", "ModeSummary", "ModeTheory", "RunSummary", "StateSummary", "TheoryReport"),
     "ncs.scenario": ("Scenario",),
 }
 _WHERE = {name: module for module, names in _FROM.items() for name in names}

@@ -22,8 +22,8 @@ from typing import TYPE_CHECKING, Any
 
 from ncs import scenario as scenario_module
 from ncs.errors import ScenarioError
-from ncs.record.report import TheoryReport, theory_report
-from ncs.record.summary import Check, RunSummary
+from ncs.record.report import theory_report
+from ncs.record.summary import Check, RunSummary, TheoryReport
 from ncs.record.trace import Trace
 from ncs.runtime.timing import JOIN_TIMEOUT
 from ncs.scenario import Scenario

@@ -10,10 +10,10 @@ from __future__ import annotations
 import math
 from collections import Counter
 from collections.abc import Iterable
-from dataclasses import dataclass, fields, replace
+from dataclasses import replace
 from typing import Any
 
-from ncs.record.summary import Check, ModeSummary, RealtimeSummary, RunSummary, StateSummary, complex_to_json
+from ncs.record.summary import Check, ModeSummary, ModeTheory, RealtimeSummary, RunSummary, StateSummary, TheoryReport
 from ncs.roles.guarantees import FINITE, RATE, Guarantee, for_kind
 from ncs.roles.monitor import ModeStats, Monitor
 from ncs.scheme import theory
@@ -26,50 +26,6 @@ def _mode_header(cm: ChannelMode) -> dict[str, Any]:
             "M_true": cm.M_true, "phase_bits": cm.phase_bits,
             "J": cm.J, "J_floor": cm.J_floor, "g": cm.g, "g_paper": cm.g_paper, "rho0": cm.rho0, "b": cm.b,
             "gamma": cm.gamma}
-
-
-@dataclass(frozen=True, kw_only=True)
-class ModeTheory:
-    """One channel mode's design and every bound of the paper for it, as `ncs theory` prints them."""
-
-    slot: int
-    mode: int
-    kind: str
-    eigenvalue: complex
-    M: float
-    M_true: float
-    phase_bits: int
-    J: float
-    J_floor: float
-    g: int
-    g_paper: int
-    rho0: float
-    b: float
-    gamma: float
-    bounds: tuple[theory.Bound, ...]
-
-    def bound(self, label: str) -> theory.Bound:
-        """The bound of eq. `label`; a KeyError naming the labels there are, for a label this kind has not."""
-        found = {b.equation: b for b in self.bounds}
-        if label not in found:
-            raise KeyError(f"mode {self.mode} ({self.kind}) has no bound eq. {label}; it has {', '.join(found)}")
-        return found[label]
-
-    def to_dict(self) -> dict[str, Any]:
-        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("kind", "bounds")}
-        return {**out, "eigenvalue": complex_to_json(self.eigenvalue), "bounds": [b.to_dict() for b in self.bounds]}
-
-
-@dataclass(frozen=True, kw_only=True)
-class TheoryReport:
-    scenario: str
-    eigenvalues: tuple[complex, ...]  # every mode's, the channel's or not
-    modes: tuple[ModeTheory, ...]  # the channel modes'
-    warnings: tuple[str, ...]
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"scenario": self.scenario, "eigenvalues": [complex_to_json(e) for e in self.eigenvalues],
-                "modes": [m.to_dict() for m in self.modes], "warnings": list(self.warnings)}
 
 
 def theory_report(design: Design) -> TheoryReport:

@@ -82,10 +82,8 @@ _PERIODIC_ONLY = ("overflows", "period")
 
 
 @dataclass(frozen=True, kw_only=True)
-class ModeSummary:
-    """One channel mode's figures over a run (its checks are the run's `checks`). The fields of
-    the other kind are None: `period` and `overflows` are the periodic baseline's, the post-jump
-    ratio, inter-event time and rate bounds the event-triggered modes'."""
+class ModeDesign:
+    """A channel mode's design (ncs.scheme.mode_kinds), as a run's summary and the theory report give it."""
 
     slot: int
     mode: int  # the mode's number, 1-based, among all the plant's modes
@@ -101,6 +99,44 @@ class ModeSummary:
     rho0: float
     b: float
     gamma: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class ModeTheory(ModeDesign):
+    """One channel mode's design and every bound of the paper for it, as `ncs theory` prints them."""
+
+    bounds: tuple[Bound, ...]
+
+    def bound(self, label: str) -> Bound:
+        """The bound of eq. `label`; a KeyError naming the labels there are, for a label this kind has not."""
+        found = {b.equation: b for b in self.bounds}
+        if label not in found:
+            raise KeyError(f"mode {self.mode} ({self.kind}) has no bound eq. {label}; it has {', '.join(found)}")
+        return found[label]
+
+    def to_dict(self) -> dict[str, Any]:
+        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("kind", "bounds")}
+        return {**out, "eigenvalue": complex_to_json(self.eigenvalue), "bounds": [b.to_dict() for b in self.bounds]}
+
+
+@dataclass(frozen=True, kw_only=True)
+class TheoryReport:
+    scenario: str
+    eigenvalues: tuple[complex, ...]  # every mode's, the channel's or not
+    modes: tuple[ModeTheory, ...]  # the channel modes'
+    warnings: tuple[str, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"scenario": self.scenario, "eigenvalues": [complex_to_json(e) for e in self.eigenvalues],
+                "modes": [m.to_dict() for m in self.modes], "warnings": list(self.warnings)}
+
+
+@dataclass(frozen=True, kw_only=True)
+class ModeSummary(ModeDesign):
+    """One channel mode's figures over a run (its checks are the run's `checks`). The fields of
+    the other kind are None: `period` and `overflows` are the periodic baseline's, the post-jump
+    ratio, inter-event time and rate bounds the event-triggered modes'."""
+
     packets: int
     bits: int
     R_s: float
