@@ -57,8 +57,8 @@ class Check:
 
 def bound_from_dict(d: Mapping[str, Any]) -> Bound:
     """`Bound.to_dict` read back: a non-finite value was written as its name ("inf")."""
-    return Bound(d["name"], d["equation"], float(d["value"]), d["unit"],
-                 tuple(Condition(c["text"], c["holds"]) for c in d["conditions"]), d.get("note", ""))
+    return Bound(name=d["name"], equation=d["equation"], value=float(d["value"]), unit=d["unit"],
+                 conditions=tuple(Condition(c["text"], c["holds"]) for c in d["conditions"]), note=d.get("note", ""))
 
 
 def complex_to_json(z: complex) -> float | list[float]:

@@ -62,5 +62,5 @@ def inter_event_from_trigger(cm: ChannelMode) -> theory.Bound:
     eps = residual(cm)
     after = theory.inter_event_lower(cm.A, cm.J, cm.M, eps).value
     value = after + cm.gamma if cm.g < 2 and not cm.is_complex else after
-    return theory.Bound("shortest inter-event time, from t_s", "cycle from t_s", value, "s",
-                        (theory.Condition(f"the decoder's residual eps = {eps:.4g} < rho0", True),))
+    return theory.Bound(name="shortest inter-event time, from t_s", equation="cycle from t_s", value=value, unit="s",
+                        conditions=(theory.Condition(f"the decoder's residual eps = {eps:.4g} < rho0", True),))

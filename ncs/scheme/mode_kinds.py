@@ -219,9 +219,10 @@ class PeriodicMode(ChannelMode):
         A, M, q = self.A, self.M, self.quantizer
         L_star = periodic.stationary_range(A, M, q.T, q.R)
         return [
-            theory.Bound("stationary range L*", "periodic L*", L_star, ""),
-            theory.Bound("estimation error |z|, upper", "periodic |z|", periodic.worst_error(q, self.gamma), ""),
-            theory.Bound("rate R/T", "periodic R/T", q.R / q.T, "bit/s",
-                         (theory.Condition("R/T > A/ln 2 (e^(AT) < 2^R)", math.exp(A * q.T) < 2**q.R),)),
+            theory.Bound(name="stationary range L*", equation="periodic L*", value=L_star, unit=""),
+            theory.Bound(name="estimation error |z|, upper", equation="periodic |z|",
+                         value=periodic.worst_error(q, self.gamma), unit=""),
+            theory.Bound(name="rate R/T", equation="periodic R/T", value=q.R / q.T, unit="bit/s",
+                         conditions=(theory.Condition("R/T > A/ln 2 (e^(AT) < 2^R)", math.exp(A * q.T) < 2**q.R),)),
             theory.data_rate_real(A),
         ]

@@ -25,7 +25,7 @@ class Condition:
     holds: bool
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Bound:
     name: str
     equation: str  # the paper's label
@@ -87,8 +87,8 @@ def inter_event_lower(A: float, J: float, M: float, rho0: float) -> Bound:
     else:
         x = (1 - rho0) * J * A / denominator
         value = _log1p_over(x) * (1 - rho0) * J / denominator
-    return Bound("shortest inter-event time", "le:mine", value, "s",
-                 (Condition("0 < rho0 < 1", 0 < rho0 < 1), Condition("|z(t_c+)| <= rho0 J at every reception", True)))
+    return Bound(name="shortest inter-event time", equation="le:mine", value=value, unit="s",
+                 conditions=(Condition("0 < rho0 < 1", 0 < rho0 < 1), Condition("|z(t_c+)| <= rho0 J at every reception", True)))
 
 
 def trigger_rate_upper(A: float, J: float, M: float, rho0: float) -> Bound:
@@ -96,8 +96,8 @@ def trigger_rate_upper(A: float, J: float, M: float, rho0: float) -> Bound:
 
     (The printed eq. has JA + MA in the numerator; the Lemma's JA + M is what the proof yields.)"""
     t = inter_event_lower(A, J, M, rho0)
-    return Bound("triggering rate, upper", "uppertrig1234", 1.0 / t.value if t.value > 0 else math.inf,
-                 "1/s", t.conditions)
+    return Bound(name="triggering rate, upper", equation="uppertrig1234", value=1.0 / t.value if t.value > 0 else math.inf,
+                 unit="1/s", conditions=t.conditions)
 
 
 def eta(A: float, J: float, M: float, rho0: float, gamma: float) -> float:
@@ -126,8 +126,8 @@ def _log2_packet_ratio(A: float, J: float, M: float, rho0: float, b: float, gamm
 def packet_size_real(A: float, J: float, M: float, rho0: float, b: float, gamma: float) -> Bound:
     """Eq. Sufi!!221: g >= max{0, 1 + log2(A b gamma / ln(1 + eta))} (real-valued)."""
     raw = 1.0 + _log2_packet_ratio(A, J, M, rho0, b, gamma)
-    return Bound("sufficient packet size (real)", "Sufi!!221", max(0.0, raw), "bit",
-                 _design_conditions(J, M, A, rho0, b, gamma), _clamped_note(raw))
+    return Bound(name="sufficient packet size (real)", equation="Sufi!!221", value=max(0.0, raw), unit="bit",
+                 conditions=_design_conditions(J, M, A, rho0, b, gamma), note=_clamped_note(raw))
 
 
 def _clamped_note(raw: float) -> str:
@@ -147,29 +147,30 @@ def packet_size_integer(A: float, J: float, M: float, rho0: float, b: float, gam
         value = float(max(1, math.ceil(raw)))
     else:
         value = 1.0  # -inf, a marginal mode: the sign bit alone
-    return Bound("sufficient packet size (integer)", "efkfek!!!45hgree", value, "bit",
-                 _design_conditions(J, M, A, rho0, b, gamma))
+    return Bound(name="sufficient packet size (integer)", equation="efkfek!!!45hgree", value=value, unit="bit",
+                 conditions=_design_conditions(J, M, A, rho0, b, gamma))
 
 
 def sufficient_rate(A: float, J: float, M: float, rho0: float, b: float, gamma: float) -> Bound:
     """Eq. inftranrate: R_s <= A/ln((JA + M)/(rho0 JA + M)) * max{0, 1 + log2(...)} (real g)."""
     rate = trigger_rate_upper(A, J, M, rho0).value
     g = packet_size_real(A, J, M, rho0, b, gamma)
-    return Bound("sufficient R_s (real g)", "inftranrate", rate * g.value if g.value else 0.0, "bit/s",
-                 g.conditions, g.note and "0 because the real g of eq. Sufi!!221 is " + g.note)
+    return Bound(name="sufficient R_s (real g)", equation="inftranrate", value=rate * g.value if g.value else 0.0, unit="bit/s",
+                 conditions=g.conditions, note=g.note and "0 because the real g of eq. Sufi!!221 is " + g.note)
 
 
 def sufficient_rate_integer(A: float, J: float, M: float, rho0: float, g: int) -> Bound:
     """The bound a run obeys: the triggering-rate bound (uppertrig1234) times the integer g it sends."""
     rate = trigger_rate_upper(A, J, M, rho0).value
-    return Bound("sufficient R_s (integer g sent)", "uppertrig1234 x g", rate * g, "bit/s",
-                 (Condition("0 < rho0 < 1", 0 < rho0 < 1),))
+    return Bound(name="sufficient R_s (integer g sent)", equation="uppertrig1234 x g", value=rate * g, unit="bit/s",
+                 conditions=(Condition("0 < rho0 < 1", 0 < rho0 < 1),))
 
 
 def error_bound(A: float, J: float, M: float, gamma: float) -> Bound:
     """Lemma lem:uperboundz: |z(t)| <= J e^{A gamma} + (M/A)(e^{A gamma} - 1) for all t."""
-    return Bound("estimation error |z|, upper", "upponz", J * exact.exp(A * gamma) + M * growth(A, gamma), "",
-                 (Condition("|z(t_c+)| <= J at every reception (eq:jump-upp)", True),))
+    return Bound(name="estimation error |z|, upper", equation="upponz",
+                 value=J * exact.exp(A * gamma) + M * growth(A, gamma), unit="",
+                 conditions=(Condition("|z(t_c+)| <= J at every reception (eq:jump-upp)", True),))
 
 
 def _necessary_conditions(A: float, J: float, M: float) -> list[Condition]:
@@ -189,7 +190,8 @@ def necessary_packet_size(A: float, J: float, M: float, gamma: float) -> Bound:
     value = max(0.0, exact.log2(measure)) if measure > 0 else 0.0
     note = "" if value > 0 else (f"clamped at 0: (M/(AJ) + 1)(e^(A gamma) - 1) = {measure:.4g} <= 1, so no payload "
                                  "bit is necessary at this gamma")
-    return Bound("necessary packet size", "g'eq", value, "bit", tuple(_necessary_conditions(A, J, M)), note)
+    return Bound(name="necessary packet size", equation="g'eq", value=value, unit="bit",
+                 conditions=tuple(_necessary_conditions(A, J, M)), note=note)
 
 
 def necessary_trigger_rate(A: float, J: float, M: float, gamma: float) -> Bound:
@@ -198,31 +200,32 @@ def necessary_trigger_rate(A: float, J: float, M: float, gamma: float) -> Bound:
     value = A / exact.log(ratio) if ratio > 1 else 0.0
     b_ = beta(A, J, M)
     conditions = [*_necessary_conditions(A, J, M), Condition(f"beta <= gamma ({b_:.6g} <= {gamma:.6g})", b_ <= gamma)]
-    return Bound("necessary triggering rate", "secondlowerboundontr!!122", value, "1/s", tuple(conditions))
+    return Bound(name="necessary triggering rate", equation="secondlowerboundontr!!122", value=value, unit="1/s",
+                 conditions=tuple(conditions))
 
 
 def necessary_rate(A: float, J: float, M: float, gamma: float) -> Bound:
     """Theorem THM:NECESAAPP, eq. necessT: R_s >= g'eq x secondlowerboundontr!!122."""
     g = necessary_packet_size(A, J, M, gamma)
     r = necessary_trigger_rate(A, J, M, gamma)
-    return Bound("necessary R_s", "necessT", g.value * r.value, "bit/s", r.conditions)
+    return Bound(name="necessary R_s", equation="necessT", value=g.value * r.value, unit="bit/s", conditions=r.conditions)
 
 
 def necessary_rate_any_policy(A: float, J: float, M: float, gamma: float) -> Bound:
     """Eq. necessT!!34: R_s >= A g'eq / ln(e^{A gamma}(JA + M)/M), for every quantization policy."""
     g = necessary_packet_size(A, J, M, gamma)
     value = 0.0 if M == 0 else g.value / (gamma + exact.log((J * A + M) / M) / A) if A > 0 else g.value / (gamma + J / M)
-    return Bound("necessary R_s (any policy)", "necessT!!34", value, "bit/s", g.conditions)
+    return Bound(name="necessary R_s (any policy)", equation="necessT!!34", value=value, unit="bit/s", conditions=g.conditions)
 
 
 def data_rate_real(A: float) -> Bound:
     """The data-rate theorem's baseline for a real mode: R_c >= A/ln 2."""
-    return Bound("data-rate theorem", "A/ln2", A / LN2, "bit/s")
+    return Bound(name="data-rate theorem", equation="A/ln2", value=A / LN2, unit="bit/s")
 
 
 def data_rate_complex(re_a: float) -> Bound:
     """Theorem thm:necc-access-rate-HD: R_c >= 2 Re(A)/ln 2."""
-    return Bound("data-rate theorem (complex)", "2ReA/ln2", 2 * re_a / LN2, "bit/s")
+    return Bound(name="data-rate theorem (complex)", equation="2ReA/ln2", value=2 * re_a / LN2, unit="bit/s")
 
 
 # --- complex modes (Section V) ---------------------------------------------------------------
@@ -268,7 +271,7 @@ def packet_size_complex(re_a: float, J: float, M: float, rho0: float, b: float, 
     else:
         tolerance = exact.log(numerator / denominator)
         value = lam if re_a == 0 else max(0.0, lam + exact.log2(re_a * b * gamma / tolerance))
-    return Bound("sufficient packet size (complex)", "SufiHDpacket", value, "bit", conditions)
+    return Bound(name="sufficient packet size (complex)", equation="SufiHDpacket", value=value, unit="bit", conditions=conditions)
 
 
 def packet_size_complex_integer(re_a: float, im_a: float, J: float, M: float, rho0: float, b: float,
@@ -278,14 +281,14 @@ def packet_size_complex_integer(re_a: float, im_a: float, J: float, M: float, rh
     for g in range(lam + 1, most + 1):
         bound = packet_size_complex(re_a, J, M, rho0, b, gamma, lam, zeta_for(im_a, b, gamma, g, lam))
         if bound.valid and g >= bound.value:
-            return Bound("sufficient packet size (complex, integer)", "SufiHDpacket", float(g), "bit",
-                         bound.conditions)
-    return Bound("sufficient packet size (complex, integer)", "SufiHDpacket", math.inf, "bit",
-                 (*last.conditions, Condition(f"some g <= {most} meets the bound", False)))
+            return Bound(name="sufficient packet size (complex, integer)", equation="SufiHDpacket", value=float(g), unit="bit",
+                         conditions=bound.conditions)
+    return Bound(name="sufficient packet size (complex, integer)", equation="SufiHDpacket", value=math.inf, unit="bit",
+                 conditions=(*last.conditions, Condition(f"some g <= {most} meets the bound", False)))
 
 
 def sufficient_rate_complex(re_a: float, J: float, M: float, rho0: float, g: float) -> Bound:
     """Eq. inftranratecomplex: R_s <= Re(A) g_bar / ln((J Re A + M)/(rho0 J Re A + M))."""
     rate = trigger_rate_upper(re_a, J, M, rho0).value
-    return Bound("sufficient R_s (complex)", "inftranratecomplex", rate * g, "bit/s",
-                 (Condition("0 < rho0 < 1", 0 < rho0 < 1),))
+    return Bound(name="sufficient R_s (complex)", equation="inftranratecomplex", value=rate * g, unit="bit/s",
+                 conditions=(Condition("0 < rho0 < 1", 0 < rho0 < 1),))
