@@ -121,7 +121,7 @@ def main() -> None:
     def recorded(sink: str) -> Callable[[], Any]:
         def run() -> Any:
             with mcap.Recorder(path, d, text, sink=sink) as rec:
-                return simulate(d, [rec.observe])
+                return simulate(d, [rec.observe], rec.violation)
         return run
 
     base = cpu_of(lambda: simulate(d), args.repeat)

@@ -31,14 +31,14 @@ def row(name: str, gamma: float, duration: float) -> list[str]:
                               [f"channel.gamma={gamma}", f"duration={duration}", f'plant.disturbance.kind="{kind}"'])
         d = design_for(sc)
         summary = simulate(d).summary
-        rates[kind] = summary["R_s"]
-        (mode,) = summary["modes"]
-    theory = mode["theory"]
+        rates[kind] = summary.R_s
+        (mode,) = summary.modes
+    theory = mode.theory
     (cm,) = d.channel_modes
     from_t_s = cm.g / cycle.inter_event_from_trigger(cm).value
-    return [name, f"{gamma:g}", str(mode["g"]), *(f"{rates[k]:.2f}" for k in DISTURBANCES), f"{from_t_s:.2f}",
-            f"{theory['uppertrig1234 x g']['value']:.2f}", f"{theory['inftranrate']['value']:.2f}",
-            f"{theory['A/ln2']['value']:.2f}"]
+    return [name, f"{gamma:g}", str(mode.g), *(f"{rates[k]:.2f}" for k in DISTURBANCES), f"{from_t_s:.2f}",
+            f"{theory['uppertrig1234 x g'].value:.2f}", f"{theory['inftranrate'].value:.2f}",
+            f"{theory['A/ln2'].value:.2f}"]
 
 
 def main() -> None:
