@@ -139,3 +139,29 @@ def test_a_plant_of_ones_own_runs_from_a_dict_in_every_runner() -> None:
     assert rows[0]["digest"] == ncs.simulate(ncs.with_overrides(sc, {"channel.gamma": 0.02})).summary.digest
     with pytest.raises(ncs.ScenarioError, match=r"plant\.xhat0"):
         ncs.simulate(ncs.load(OWN_PLANT, {"plant.x0": [0.05]}))  # |z(0)| above J
+
+
+@pytest.mark.parametrize("name,sets", [
+    ("pendulum", {}),
+    ("complex-and-real", {"duration": 3}),
+    ("pendulum", {"scheme.kind": "periodic", "scheme.period": 0.11, "scheme.bits": 5, "duration": 2}),
+])
+def test_a_summary_crosses_json_and_comes_back_the_same(name: str, sets: dict[str, object]) -> None:
+    """RunSummary -> JSON -> RunSummary is the identity for every mode kind: non-finite numbers come
+    back as floats (a periodic mode's J = inf), delay histograms with int keys, checks typed."""
+    from ncs.record.report import with_realtime
+    from ncs.record.summary import RealtimeSummary
+
+    summary = ncs.simulate(ncs.load(name, sets)).summary
+    wall = ncs.Check(scope="real time", rule="wall-clock t_c - t_s <= gamma", equation="gammma", violations=1, of=3,
+                     unit="packets", detail="longest 0.2 s")
+    for s in (summary, with_realtime(summary, RealtimeSummary(lateness_p50=0.0, lateness_p99=1e-3, lateness_max=2e-3,
+                                                                packets=3, delay_max=0.2, delay_over_gamma=1,
+                                                                checks=(wall,)))):
+        back = ncs.RunSummary.from_dict(json.loads(json.dumps(s.to_dict())))
+        assert back == s
+        assert all(isinstance(b.value, float) for m in back.modes for b in m.theory.values())
+    assert not with_realtime(summary, RealtimeSummary(lateness_p50=0.0, lateness_p99=0.0, lateness_max=0.0, packets=3,
+                                                      delay_max=0.2, delay_over_gamma=1, checks=(wall,))).ok
+    kinds = {m.kind for m in summary.modes}
+    assert kinds <= {"real", "complex", "periodic"} and all(m.data_rate.value > 0 for m in summary.modes)
