@@ -165,3 +165,15 @@ def test_a_summary_crosses_json_and_comes_back_the_same(name: str, sets: dict[st
                                                       delay_max=0.2, delay_over_gamma=1, checks=(wall,))).ok
     kinds = {m.kind for m in summary.modes}
     assert kinds <= {"real", "complex", "periodic"} and all(m.data_rate.value > 0 for m in summary.modes)
+
+
+def test_each_mode_kinds_rate_labels_name_bounds_it_has() -> None:
+    """A sweep's rate columns come from each kind's labels: a renamed bound fails here, not as nan."""
+    from ncs.scheme.mode_kinds import KINDS
+
+    for name in ("pendulum", "complex", {"name": "pendulum", "overrides": {"scheme.kind": "periodic",
+                                                                           "scheme.period": 0.11, "scheme.bits": 5}}):
+        sc = ncs.load(name["name"], name["overrides"]) if isinstance(name, dict) else ncs.load(name)
+        for m in ncs.theory(sc).modes:
+            labels = [label for label in KINDS[m.kind].rate_labels if label is not None]
+            assert labels and all(m.bound(label).unit == "bit/s" for label in labels)

@@ -166,7 +166,7 @@ def _format_mode(m: ModeSummary, header: str) -> list[str]:
             f"outside the quantizer range",
         ]
     sufficient, nec = m.sufficient_rate, m.necessary_rate
-    assert sufficient is not None  # every event-triggered kind has one (RATE_BOUNDS)
+    assert sufficient is not None  # every event-triggered kind has one (its rate_labels)
     if nec is not None:
         rates = (f"eq. inftranrate {sufficient.value:.4g}; necessary eq. necessT {_fmt(nec.value)} "
                  f"({'valid' if nec.valid else 'hypotheses fail'}); data-rate A/ln2 {m.data_rate.value:.4g}")

@@ -13,6 +13,7 @@ from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 from ncs.roles.guarantees import Guarantee, cite
+from ncs.scheme.mode_kinds import KINDS
 from ncs.scheme.theory import Bound, Condition
 
 
@@ -69,13 +70,6 @@ def _complex_from_json(v: float | list[float]) -> complex:
     return complex(v[0], v[1]) if isinstance(v, list) else complex(v, 0.0)
 
 
-# each mode kind's bounds a sweep sets beside its R_s (eq. labels of ncs.record.report.mode_theory):
-# (sufficient rate, necessary rate, data-rate theorem); None where the paper gives none for the kind
-RATE_BOUNDS: dict[str, tuple[str | None, str | None, str]] = {
-    "real": ("inftranrate", "necessT", "A/ln2"),
-    "complex": ("inftranratecomplex", None, "2ReA/ln2"),
-    "periodic": (None, None, "A/ln2"),
-}
 _EVENT_ONLY = ("max_post_ratio", "post_over", "min_inter_event", "inter_event_bound", "R_s_bound_run",
                "R_s_bound_finite")
 _PERIODIC_ONLY = ("overflows", "period")
@@ -160,7 +154,7 @@ class ModeSummary(ModeDesign):
     R_s_bound_finite: float | None = None
 
     def rate_bound(self, which: int) -> Bound | None:
-        label = RATE_BOUNDS[self.kind][which]
+        label = KINDS[self.kind].rate_labels[which]
         return None if label is None else self.theory[label]
 
     @property
@@ -176,7 +170,7 @@ class ModeSummary(ModeDesign):
     @property
     def data_rate(self) -> Bound:
         """The data-rate theorem's A/ln 2 (2 Re(A)/ln 2 for a complex mode)."""
-        return self.theory[RATE_BOUNDS[self.kind][2]]
+        return self.theory[KINDS[self.kind].rate_labels[2]]
 
     def to_dict(self) -> dict[str, Any]:
         skip = _EVENT_ONLY if self.kind == "periodic" else _PERIODIC_ONLY

@@ -43,6 +43,9 @@ class ChannelMode:
 
     kind: ClassVar[str]
     event_triggered: ClassVar[bool] = True  # sends when z reaches J (eq. eq:ets), not on a schedule
+    # the labels, among `bounds()`, of (the sufficient rate, the necessary rate, the data-rate
+    # theorem's rate) a sweep sets beside R_s; None where the paper gives the kind none
+    rate_labels: ClassVar[tuple[str | None, str | None, str]]
 
     slot: int  # position among the channel modes (the packet's mode id)
     mode: Mode
@@ -107,6 +110,7 @@ class ChannelMode:
 @dataclass(frozen=True, kw_only=True)
 class RealMode(ChannelMode):
     kind: ClassVar[str] = "real"
+    rate_labels: ClassVar[tuple[str | None, str | None, str]] = ("inftranrate", "necessT", "A/ln2")
 
     def encode(self, z_s: complex, t_s: float, tick: int) -> str:
         return coding.encode_real(z_s.real, t_s, self.g, self.b, self.gamma)
@@ -143,6 +147,7 @@ class RealMode(ChannelMode):
 @dataclass(frozen=True, kw_only=True)
 class ComplexMode(ChannelMode):
     kind: ClassVar[str] = "complex"
+    rate_labels: ClassVar[tuple[str | None, str | None, str]] = ("inftranratecomplex", None, "2ReA/ln2")
 
     @property
     def jump_vector(self) -> tuple[complex, ...]:
@@ -187,6 +192,7 @@ class PeriodicMode(ChannelMode):
 
     kind: ClassVar[str] = "periodic"
     event_triggered: ClassVar[bool] = False
+    rate_labels: ClassVar[tuple[str | None, str | None, str]] = (None, None, "A/ln2")
 
     period: int  # ticks between samples
     quantizer: periodic.Quantizer
@@ -226,3 +232,6 @@ class PeriodicMode(ChannelMode):
                          conditions=(theory.Condition("R/T > A/ln 2 (e^(AT) < 2^R)", math.exp(A * q.T) < 2**q.R),)),
             theory.data_rate_real(A),
         ]
+
+
+KINDS: dict[str, type[ChannelMode]] = {k.kind: k for k in (RealMode, ComplexMode, PeriodicMode)}
