@@ -111,22 +111,29 @@ def design(sc: Scenario) -> Design:
 
 @contextmanager
 def _recorder(d: Design, record: str | Path | Recorder | None) -> Iterator[Recorder | None]:
-    """An MCAP writer for `record` (a path, finished however the run ends), or the caller's own."""
-    if record is None or not isinstance(record, (str, Path)):
-        yield record
-        return
-    from ncs.record.mcap import Recorder
-
+    """An MCAP writer for `record` (a path, or else the scenario's record.mcap; {name}, {seed} and
+    {stamp} filled in), finished however the run ends; or the caller's own open one."""
     sc = d.scenario
-    with Recorder(record, d, _text(sc)) as rec:
+    template = record if record is not None else sc.record.mcap
+    if template is None or not isinstance(template, (str, Path)):
+        yield template
+        return
+    from ncs.record.mcap import Recorder, resolve_path
+
+    try:
+        rec = Recorder(resolve_path(str(template), sc.name, sc.seed), d, _text(sc))
+    except (ValueError, OSError) as exc:
+        raise ScenarioError(f"record: cannot record to {str(template)!r}: {exc}") from None
+    with rec:
         yield rec
 
 
 def simulate(scenario: Scenario, *, record: str | Path | Recorder | None = None, trace: bool = False,
              observers: Sequence[Observer] = ()) -> Run:
     """`ncs sim`: every role in this process over the in-memory transport. `record`: an MCAP path
-    (or an open `ncs.record.mcap.Recorder`); `trace`: keep every tick (`Run.trace`, `Run.to_pandas`);
-    `observers` see every tick's frames after the recorder."""
+    (by default the scenario's record.mcap, if it names one; or an open `ncs.record.mcap.Recorder`);
+    `trace`: keep every tick (`Run.trace`, `Run.to_pandas`); `observers` see every tick's frames
+    after the recorder."""
     from ncs.runtime.local import simulate as run_local
 
     d = design(scenario)

@@ -177,3 +177,12 @@ def test_each_mode_kinds_rate_labels_name_bounds_it_has() -> None:
         for m in ncs.theory(sc).modes:
             labels = [label for label in KINDS[m.kind].rate_labels if label is not None]
             assert labels and all(m.bound(label).unit == "bit/s" for label in labels)
+
+
+def test_a_recording_path_it_cannot_write_is_a_scenario_error_naming_it(tmp_path) -> None:
+    blocked = tmp_path / "a-file"
+    blocked.write_text("")
+    with pytest.raises(ncs.ScenarioError, match="a-file"):
+        ncs.simulate(ncs.load(PENDULUM, SETS), record=blocked / "run.mcap")
+    sc = ncs.load(PENDULUM, {**SETS, "record.mcap": str(tmp_path / "{name}-{seed}.mcap")})
+    assert ncs.simulate(sc).recording == tmp_path / "pendulum-1.mcap"  # the scenario's own record.mcap
