@@ -13,7 +13,6 @@ from __future__ import annotations
 import copy
 import json
 import math
-import tempfile
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -25,7 +24,7 @@ from ncs.errors import ScenarioError
 from ncs.record.report import theory_report
 from ncs.record.summary import Check, RunSummary, TheoryReport
 from ncs.record.trace import Trace
-from ncs.runtime.timing import JOIN_TIMEOUT
+from ncs.runtime.timing import JOIN_TIMEOUT, STALL_TIMEOUT
 from ncs.scenario import Scenario
 
 if TYPE_CHECKING:
@@ -45,6 +44,7 @@ class Run:
     planned: int  # ticks the scenario asked for; fewer ran when a recording was cut or stopped
     trace: Trace | None = None
     recording: Path | None = None
+    warnings: tuple[str, ...] = ()  # what went wrong after the result was in (ncs up: a session that did not close)
 
     @property
     def checks(self) -> list[Check]:
@@ -147,7 +147,7 @@ def simulate(scenario: Scenario, *, record: str | Path | Recorder | None = None,
 
 
 def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | None = None,
-       listen: Sequence[str] = (), remote: Sequence[str] = (), stall_timeout: float = 5.0,
+       listen: Sequence[str] = (), remote: Sequence[str] = (), stall_timeout: float = STALL_TIMEOUT,
        join_timeout: float = JOIN_TIMEOUT, secret: bytes | None = None, secret_hint: str = "",
        live: tuple[str, int] | None = None, pace: float | None = None,
        progress: Callable[[int, int, float], None] | None = None,
@@ -155,45 +155,37 @@ def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | No
        on_waiting: Callable[[str, str, list[str]], None] | None = None) -> Run:
     """`ncs up`: every role its own process over Zenoh, on this machine (or `remote` roles started
     elsewhere with `ncs role`); the same summary and digest as `simulate`. Keywords as `ncs up`'s
-    options: the recording, the run id, router endpoints, timeouts, the run's secret, a live server."""
+    options: the recording, the run id, router endpoints, timeouts, the run's secret, a live server.
+    The roles get the scenario as validated here (ncs.runtime.spec), never a file to read."""
     from ncs.plants.model import linear_model_elsewhere, model_overrides
+    from ncs.record.mcap import check_target
     from ncs.runtime.launcher import LaunchOptions, launch
+    from ncs.runtime.spec import RunSpec
     from ncs.scheme import design as design_module
 
-    with _as_file(scenario) as origin:
-        overrides = [*origin.overrides, *([f"record.mcap={json.dumps(str(record))}"] if record is not None else [])]
-        sc, _ = scenario_module.load(origin.source, overrides)
-        # an FMU plant is checked and linearized by a child process: the launcher never loads
-        # it, and every role gets the same A and B (ncs.plants.model)
-        given = model_overrides(sc, linear_model_elsewhere(sc, check=True))
-        if given:
-            overrides += given
-            sc, _ = scenario_module.load(origin.source, overrides)
-        design_module.build(sc)  # the rules that need the modes, checked before any process starts
-        options = LaunchOptions(scenario_file=origin.source, overrides=tuple(overrides), run_id=run_id,
-                                listen=tuple(listen), remote=tuple(remote), stall_timeout=stall_timeout,
-                                join_timeout=join_timeout, progress=progress, on_start=on_start, on_remote=on_waiting,
-                                secret=secret, secret_hint=secret_hint, live=live, pace=pace)
-        result = launch(sc, options)
+    origin = scenario.origin
+    if remote and origin is None:
+        raise ScenarioError("remote: a role on another host reads the scenario from its file; load the scenario "
+                            "from a file (ncs.load(path)) to run roles elsewhere")
+    sets = [f"record.mcap={json.dumps(str(record))}"] if record is not None else []  # the recorder role records it
+    sc = _with(scenario, sets)
+    # an FMU plant is checked and linearized by a child process: the launcher never loads it, and
+    # every role gets the same A and B (ncs.plants.model)
+    given = model_overrides(sc, linear_model_elsewhere(sc, check=True))
+    if given:
+        sc = scenario_module.from_dict(scenario_module.apply_overrides(sc.model_dump(), given), sc.name)
+    design_module.build(sc)  # the rules that need the modes, checked before any process starts
+    check_target(sc)
+    options = LaunchOptions(scenario_file=origin.source if origin is not None else sc.name,
+                            overrides=(*(origin.overrides if origin is not None else ()), *sets, *given),
+                            run_id=run_id, listen=tuple(listen), remote=tuple(remote), stall_timeout=stall_timeout,
+                            join_timeout=join_timeout, progress=progress, on_start=on_start, on_remote=on_waiting,
+                            secret=secret, secret_hint=secret_hint, live=live, pace=pace)
+    result = launch(RunSpec(sc, _text(scenario)), options)
     summary = RunSummary.from_dict(result.summary)  # the recorder node's JSON, read back
     recording = (summary.transport or {}).get("recording")
-    return Run(summary=summary, planned=sc.ticks, recording=None if not recording else Path(recording))
-
-
-@contextmanager
-def _as_file(sc: Scenario) -> Iterator[scenario_module.Origin]:
-    """Where the roles of `ncs up` read the scenario: its file, or (built in Python) a file of its
-    resolved values written for the run."""
-    if sc.origin is not None:
-        yield sc.origin
-        return
-    with tempfile.TemporaryDirectory(prefix="ncs-up-") as tmp:
-        import tomlkit
-
-        path = Path(tmp) / f"{sc.name}.toml"
-        text = tomlkit.dumps(sc.model_dump(mode="json", exclude_none=True))
-        path.write_text(text)
-        yield scenario_module.Origin(source=str(path), overrides=(), text=text)
+    return Run(summary=summary, planned=sc.ticks, recording=None if not recording else Path(recording),
+               warnings=tuple(result.warnings))
 
 
 def open_recording(path: str | Path) -> Run:
@@ -284,15 +276,20 @@ def _sweep_data(sc: Scenario) -> tuple[dict[str, Any], str, list[str]]:
     return scenario_module.apply_overrides(data, list(sc.origin.overrides)), text, list(sc.origin.overrides)
 
 
+def _with(sc: Scenario, sets: Sequence[str]) -> Scenario:
+    """`sc` with more `--set` assignments; a loaded scenario is loaded again, keeping its origin."""
+    if not sets:
+        return sc
+    if sc.origin is None:
+        data = scenario_module.apply_overrides(sc.model_dump(mode="json", exclude_none=True), list(sets))
+        return scenario_module.from_dict(data, sc.name)
+    loaded, _ = scenario_module.load(sc.origin.source, [*sc.origin.overrides, *sets])
+    return loaded
+
+
 def with_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:
     """The same scenario with more dotted keys set (a loaded one keeps where it came from)."""
-    if scenario.origin is None:
-        data = scenario_module.apply_overrides(scenario.model_dump(mode="json", exclude_none=True),
-                                               assignments(overrides))
-        return scenario_module.from_dict(data, scenario.name)
-    origin = scenario.origin
-    sc, _ = scenario_module.load(origin.source, [*origin.overrides, *assignments(overrides)])
-    return sc
+    return _with(scenario, assignments(overrides))
 
 
 __all__ = ["Check", "Run", "RunSummary", "Scenario", "Sweep", "TheoryReport", "load", "open_recording", "simulate",

@@ -16,6 +16,7 @@ from __future__ import annotations
 import random
 from collections.abc import Callable, Mapping
 
+from ncs.numeric.ticks import in_ticks
 from ncs.roles.frames import ChannelFrame, Delivery, Packet, SensorFrame
 from ncs.scheme.design import Design
 
@@ -35,7 +36,7 @@ def delay_law(design: Design, seed: int) -> DelayLaw:
     if sc.channel.delay == "max":
         return lambda tick, packet: most
     if sc.channel.delay == "fixed":
-        fixed = round(sc.channel.fixed / sc.dt)  # type: ignore[operator]
+        fixed = in_ticks(sc.channel.fixed, sc.dt)  # type: ignore[arg-type]
         return lambda tick, packet: fixed
     if sc.channel.delay == "adversarial":
         decoders = [cm.decoded_time for cm in design.channel_modes]  # q(t_s) as the decoder finds it

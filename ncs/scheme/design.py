@@ -23,6 +23,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from ncs.errors import ScenarioError
+from ncs.numeric.ticks import in_ticks
 from ncs.scenario import Scenario
 from ncs.scheme import periodic, theory
 from ncs.scheme.mode_kinds import ChannelMode, ComplexMode, PeriodicMode, RealMode
@@ -109,7 +110,7 @@ def _periodic_mode(slot: int, mode: Mode, sc: Scenario, M: float, M_true: float,
     vector = tuple(c.real for c in mode.vector)
     return PeriodicMode(slot=slot, mode=mode, A=A, omega=0.0, vector=vector, row=row, M=M, M_true=M_true,
                         phase_bits=0, J=math.inf, J_floor=0.0, g=R, g_paper=R, rho0=s.rho0, b=s.b,
-                        gamma=sc.channel.gamma, period=round(T / sc.dt), quantizer=quantizer)
+                        gamma=sc.channel.gamma, period=in_ticks(T, sc.dt), quantizer=quantizer)
 
 
 # A gamma (A T for the baseline) beyond this: e^(A gamma) > 1e86, J and the packet sizes lose
