@@ -97,9 +97,13 @@ def load(source: str | Path | Mapping[str, Any], overrides: Mapping[str, Any] | 
 
 
 def _text(sc: Scenario) -> str:
-    """The scenario as its file was written, for a recording's metadata; a scenario built in Python
-    has none, and records its resolved JSON (which analysis rebuilds from) instead."""
-    return sc.origin.text if sc.origin is not None else json.dumps(sc.model_dump(mode="json"), indent=1)
+    """The scenario as its file was written, for a recording's metadata and `ncs up` of a sweep's
+    point; a scenario built in Python has none, and gets its resolved values written as TOML."""
+    if sc.origin is not None:
+        return sc.origin.text
+    import tomlkit
+
+    return tomlkit.dumps(sc.model_dump(mode="json", exclude_none=True))
 
 
 def design(sc: Scenario) -> Design:
@@ -246,6 +250,8 @@ def sweep(scenario: Scenario, axes: Mapping[str, Sequence[float]], *, seeds: int
 
     if not axes:
         raise ScenarioError("sweep: give at least one axis, e.g. {\"channel.gamma\": [0.01, 0.05]}")
+    if runner not in ("sim", "up") or seeds < 1:
+        raise ScenarioError(f"sweep: runner is \"sim\" or \"up\" (not {runner!r}) and seeds at least 1 (not {seeds})")
     if cluster is not None and jobs != 1:
         raise ScenarioError("sweep: jobs is the local pool's size; with a cluster its workers run the points "
                             "(local:N for N local workers)")

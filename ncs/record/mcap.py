@@ -241,7 +241,7 @@ def check_target(scenario: Scenario) -> None:
     """The scenario's recording path, refused now if it names a folder, FIFO, device or socket
     (`ncs up`: its recorder opens the file only once the run has started)."""
     template = scenario.record.mcap
-    if template is None:
+    if not template:  # None, or "" (a sweep's point run as `ncs up` without a file): nothing is recorded
         return
     try:
         refuse_irregular(resolve_path(template, scenario.name, scenario.seed))
