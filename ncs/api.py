@@ -153,20 +153,22 @@ def simulate(scenario: Scenario, *, record: str | Path | Recorder | None = None,
 def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | None = None,
        listen: Sequence[str] = (), remote: Sequence[str] = (), stall_timeout: float = STALL_TIMEOUT,
        join_timeout: float = JOIN_TIMEOUT, secret: bytes | None = None, secret_hint: str = "",
-       live: tuple[str, int] | None = None, pace: float | None = None,
+       live: tuple[str, int] | None = None, pace: float | None = None, wait_viewer: bool = False,
        progress: Callable[[int, int, float], None] | None = None,
        on_start: Callable[[str, list[str]], None] | None = None,
        on_waiting: Callable[[str, str, list[str]], None] | None = None) -> Run:
     """`ncs up`: every role its own process over Zenoh, on this machine (or `remote` roles started
     elsewhere with `ncs role`); the same summary and digest as `simulate`. Keywords as `ncs up`'s
-    options: the recording, the run id, router endpoints, timeouts, the run's secret, a live server.
-    The roles get the scenario as validated here (ncs.runtime.spec), never a file to read."""
+    options: the recording, the run id, router endpoints, timeouts, the run's secret, a live server
+    (`wait_viewer`: the run starts once a viewer has subscribed). The roles get the scenario as
+    validated here (ncs.runtime.spec), never a file to read."""
     from ncs.plants.model import linear_model_elsewhere, model_overrides
     from ncs.record.mcap import check_target
     from ncs.runtime.launcher import LaunchOptions, launch
     from ncs.runtime.spec import RunSpec
     from ncs.scheme import design as design_module
 
+    check_wait_viewer(scenario, wait_viewer)
     origin = scenario.origin
     if remote and origin is None:
         raise ScenarioError("remote: a role on another host reads the scenario from its file; load the scenario "
@@ -184,12 +186,20 @@ def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | No
                             overrides=(*(origin.overrides if origin is not None else ()), *sets, *given),
                             run_id=run_id, listen=tuple(listen), remote=tuple(remote), stall_timeout=stall_timeout,
                             join_timeout=join_timeout, progress=progress, on_start=on_start, on_remote=on_waiting,
-                            secret=secret, secret_hint=secret_hint, live=live, pace=pace)
+                            secret=secret, secret_hint=secret_hint, live=live, pace=pace, wait_viewer=wait_viewer)
     result = launch(RunSpec(sc, _text(scenario)), options)
     summary = RunSummary.from_dict(result.summary)  # the recorder node's JSON, read back
     recording = (summary.transport or {}).get("recording")
     return Run(summary=summary, planned=sc.ticks, recording=None if not recording else Path(recording),
                warnings=tuple(result.warnings))
+
+
+def check_wait_viewer(sc: Scenario, wait_viewer: bool) -> None:
+    """`ncs up --wait-viewer` runs in virtual time only: in real time the recorder would open its
+    file before the run's start time is set."""
+    if wait_viewer and sc.clock.mode == "realtime":
+        raise ScenarioError('--wait-viewer: not with clock.mode = "realtime" (the recorder would open its file before '
+                            "the run's start time is set); run in virtual time with --pace instead")
 
 
 def open_recording(path: str | Path) -> Run:

@@ -26,14 +26,19 @@ from ncs.errors import ScenarioError
 from ncs.files import open_regular
 from ncs.numeric.ticks import in_ticks, whole_ticks
 
+# Every number of a scenario, matrix entry or scalar, beyond this makes the design's
+# eigen-decomposition, matrix exponentials and the paper's formulas meaningless at double
+# precision (e^(A gamma) J overflows, a J of 1e300 never triggers and the plant runs away unseen)
+ENTRY_LIMIT = 1e12
+
 
 def _finite(above: float, rule: str, *, or_equal: bool = False) -> AfterValidator:
-    """A number's rule: finite and > `above` (>= with `or_equal`); `rule` is what a person is told
-    when it breaks it."""
+    """A number's rule: finite, > `above` (>= with `or_equal`) and at most ENTRY_LIMIT in size;
+    `rule` is what a person is told when it breaks the first two."""
 
     def check(v: float) -> float:
         if (v >= above if or_equal else v > above) and math.isfinite(v):
-            return v
+            return _at_most(v, ENTRY_LIMIT)
         raise ValueError(rule)
 
     return AfterValidator(check)
@@ -41,15 +46,16 @@ def _finite(above: float, rule: str, *, or_equal: bool = False) -> AfterValidato
 
 Seconds = Annotated[float, _finite(0, "must be a finite number > 0 (s)")]
 Finite = Annotated[float, _finite(-math.inf, "must be a finite number")]
-# Matrix and vector entries beyond this make the design's eigen-decomposition and matrix
-# exponentials meaningless at double precision (or make them fail to converge)
-ENTRY_LIMIT = 1e12
-Entry = Annotated[float, _finite(-math.inf, "must be a finite number"),
-                  AfterValidator(lambda v: _at_most(v, ENTRY_LIMIT))]
+Entry = Finite  # of a matrix or a vector
 Matrix = list[list[Entry]]
 Vector = list[Entry]
 MAX_TICKS = 10**9  # duration/dt beyond this is refused unless the scenario sets max_ticks
-MAX_FILE_BYTES = 10 * 2**20  # a scenario is a few kB; beyond this it is not one
+# The design computes in exact arithmetic (ncs/numeric/exact.py): eigen-decompositions of n x n
+# matrices and e^M of a (2n + m)-square one, whose cost grows as the cube of the size: these keep
+# it to seconds (README, "Every scenario value is bounded", measures it)
+MAX_STATES = 24
+MAX_INPUTS = 24
+MAX_FILE_BYTES = 2**20  # a scenario is a few kB, one of MAX_STATES states some 100 kB; reading TOML takes seconds per MB
 PLACEHOLDERS = ("name", "seed", "stamp")  # what record.mcap may contain in braces
 MAX_PATH_CHARS = 4096  # PATH_MAX on Linux
 MAX_NAME_CHARS = 255  # NAME_MAX: one folder or file name
@@ -58,7 +64,7 @@ MAX_PATH_DEPTH = 200  # folders a recording path may nest (creating each parent 
 
 def _at_most(v: float, limit: float) -> float:
     if abs(v) > limit:
-        raise ValueError(f"must satisfy |value| <= {limit:g} (larger entries make the design's numerics meaningless)")
+        raise ValueError(f"must satisfy |value| <= {limit:g} (larger numbers make the design's numerics meaningless)")
     return v
 
 
@@ -69,11 +75,13 @@ class _Section(BaseModel):
 class Disturbance(_Section):
     """w(t), piecewise constant over each tick, |w_j| <= bound for every element j."""
 
+    # how w is drawn: uniform in [-M, M] each tick, a constant vector, the worst corner, a sine,
+    # the closed-loop adversary (README, "Disturbances"), or none
     kind: Literal["none", "uniform", "constant", "worst", "sine", "adversarial"] = "uniform"
     bound: Annotated[float, _finite(0, "must be a finite number >= 0 (M bounds |w_j|)", or_equal=True)] = Field(
-        0.0, description="M of the paper: |w_j(t)| <= M")
+        0.0, description="M of the paper: |w_j(t)| <= M; left out, 0: no disturbance whatever the kind")
     value: Vector | None = None  # constant: the vector w (default: every element = bound)
-    frequency: Annotated[float, _finite(0, "must be a finite number >= 0 (Hz)", or_equal=True)] = 1.0  # sine
+    frequency: Annotated[float, _finite(0, "must be a finite number >= 0 (Hz)", or_equal=True)] = 1.0  # sine: its frequency
 
     @model_validator(mode="after")
     def _value_within_bound(self) -> Disturbance:
@@ -102,7 +110,7 @@ class FmuMapping(_Section):
     # e^{lambda dt} z + (e^{lambda dt} - 1)/lambda (P^-1 w)_i; declaring it lets `ncs up` run in
     # windows (docs/distributed.md), and the sensor checks it every tick. None: windows off
     model_error_bound: Annotated[float, _finite(0, "must be a finite number >= 0", or_equal=True)] | None = None
-    u_op: Vector | None = None
+    u_op: Vector | None = None  # the inputs' operating point (FMU units), one per input; default 0
 
     @model_validator(mode="after")
     def _lengths(self) -> FmuMapping:
@@ -131,18 +139,23 @@ class FmuMapping(_Section):
 
 
 class Plant(_Section):
-    kind: Literal["linear", "fmu"] = "linear"
+    """[plant]: the plant x' = A x + B u + w, native linear or an FMU."""
+
+    kind: Literal["linear", "fmu"] = "linear"  # x' = A x + B u + w from A and B, or an FMU ([plant.fmu])
     A: Matrix | None = None  # kind = "fmu": omit A and B to linearize the FMU at the operating point
-    B: Matrix | None = None
-    x0: Vector
+    B: Matrix | None = None  # n x m; kind = "fmu": omit with A
+    x0: Vector  # the plant's initial state x(0), one element per state
     xhat0: Vector | None = None  # the estimators' x^(0); default x0
-    state_names: list[str] | None = None
+    state_names: list[str] | None = None  # one per state; default x1, x2, ... (an FMU: its output names)
     # names and units recordings label their fields with (an FMU's units come from its model description)
     state_units: list[str] | None = None
-    input_names: list[str] | None = None
-    input_units: list[str] | None = None
+    input_names: list[str] | None = None  # one per input; default u1, u2, ...
+    input_units: list[str] | None = None  # one per input
     disturbance: Disturbance = Disturbance()
     fmu: FmuMapping | None = None
+    # |x_j| beyond this at any tick is divergence (exit 3); default: 10 times the bound the design
+    # implies (ncs/scheme/state_bound.py)
+    state_bound: Annotated[float, _finite(0, "must be a finite number > 0 (|x_j| beyond it is divergence)")] | None = None
 
     @model_validator(mode="after")
     def _kind(self) -> Plant:
@@ -163,6 +176,11 @@ class Plant(_Section):
     @model_validator(mode="after")
     def _shapes(self) -> Plant:
         n = len(self.A) if self.A is not None else len(self.fmu.x)  # type: ignore[union-attr]
+        _check_size("A" if self.A is not None else "fmu.x", n, MAX_STATES, "states")
+        if self.B is not None and self.B:
+            _check_size("B", len(self.B[0]), MAX_INPUTS, "inputs (columns)")
+        elif self.fmu is not None:
+            _check_size("fmu.u", len(self.fmu.u), MAX_INPUTS, "inputs")
         if self.A is not None and self.B is not None:
             if n == 0 or any(len(row) != n for row in self.A):
                 raise ValueError(f"A: must be a square n x n matrix (got {len(self.A)} rows of lengths "
@@ -211,26 +229,35 @@ class Plant(_Section):
         return self.xhat0 if self.xhat0 is not None else self.x0
 
 
+def _check_size(key: str, size: int, most: int, what: str) -> None:
+    if size > most:
+        raise ValueError(f"{key}: a plant of at most {most} {what} (got {size}): the design's exact arithmetic "
+                         "grows as the cube of the size; reduce the model (e.g. keep its dominant modes)")
+
+
 class Controller(_Section):
+    """[controller]: the state feedback u = -K x^ on the controller's estimate."""
+
     K: Matrix  # u = -K x^
 
 
 class Scheme(_Section):
     """The event-triggered design of the paper (Sections III-IV), or the periodic baseline."""
 
-    kind: Literal["event", "periodic"] = "event"
+    kind: Literal["event", "periodic"] = "event"  # the event-triggered scheme, or periodic sampling (period, bits)
     period: Seconds | None = None  # periodic: s between samples, a whole number of ticks
     bits: int | None = None  # periodic: bits per sample of each channel mode
-    rho0: float = 0.9
+    rho0: float = 0.9  # rho0 of eq. eq:jump-upp-suffpart: |z(t_c+)| <= rho0 J after every reception
+    # b of the timing code: intervals of length b gamma (Algorithms 1-2)
     b: Annotated[float, _finite(1, "must satisfy b > 1 (the parity bit needs intervals longer than gamma)")] = 1.0001
-    J: float | str = "auto"
+    J: float | str = "auto"  # the trigger level |z| = J: "auto" is the paper's bound plus J_margin, or a number
     # J = "auto": the paper's bound plus this (Appendix A uses 0.005)
     J_margin: Annotated[float, _finite(0, "must be > 0 (J must lie strictly above the paper's bound)")] = 0.005
     packet: int | str = "paper"  # eq. efkfek!!!45hgree, or a fixed number of bits
     phase_bits: int | str = "auto"  # lambda of Section V for complex modes: the smallest admissible, or a number
     localize: bool = True  # locate the |z| = J crossing inside the tick and encode that time
     disturbance_bound: Literal["mode", "paper"] = "mode"  # each mode's M from P^-1, or M as printed
-    modes: Literal["unstable", "unstable+marginal"] = "unstable"
+    modes: Literal["unstable", "unstable+marginal"] = "unstable"  # which modes the channel carries
 
     @field_validator("rho0")
     @classmethod
@@ -246,7 +273,7 @@ class Scheme(_Section):
             return v
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not (v > 0 and math.isfinite(v)):
             raise ValueError('must be "auto" (the paper\'s rule) or a finite number > 0')
-        return float(v)
+        return _at_most(float(v), ENTRY_LIMIT)
 
     @model_validator(mode="after")
     def _periodic(self) -> Scheme:
@@ -279,6 +306,7 @@ def _word_or_count(v: Any, word: str, most: int, meaning: str) -> int | str:
 
 class Channel(_Section):
     gamma: Seconds = 0.1  # delay upper bound
+    # whole ticks d in {1 ... D}: uniform, always D, a fixed one, or the d that hurts the decoder most
     delay: Literal["uniform", "max", "fixed", "adversarial"] = "uniform"
     fixed: Seconds | None = None  # s, with delay = "fixed"
 
@@ -292,7 +320,7 @@ class Channel(_Section):
 
 
 class Clock(_Section):
-    mode: Literal["virtual", "realtime"] = "virtual"
+    mode: Literal["virtual", "realtime"] = "virtual"  # as fast as it goes, same digest; or ticks held to the wall clock
     # virtual time over Zenoh: run ahead in windows the channel and the trigger promise
     # (docs/distributed.md); false: every cycle of two ticks waits for its four hops
     windows: bool = True
@@ -340,11 +368,11 @@ class Origin:
 
 
 class Scenario(_Section):
-    name: str = "scenario"
-    duration: Seconds = 5.0
-    dt: Seconds = 0.005
-    seed: Annotated[int, Field(ge=0, lt=2**63)] = 1
-    max_ticks: Annotated[int, Field(ge=1)] = MAX_TICKS  # raise it to run longer than duration/dt = 1e9 ticks
+    name: str = "scenario"  # names the run, its run id and its recording ({name})
+    duration: Seconds = 5.0  # s of run time T; ticks = duration / dt
+    dt: Seconds = 0.005  # s per tick: tick k is t_k = k dt
+    seed: Annotated[int, Field(ge=0, lt=2**63)] = 1  # the random streams of disturbance and delays
+    max_ticks: Annotated[int, Field(ge=1, le=int(ENTRY_LIMIT))] = MAX_TICKS  # raise it to run longer than duration/dt = 1e9 ticks
     plant: Plant
     controller: Controller
     scheme: Scheme = Scheme()
@@ -405,7 +433,7 @@ class Scenario(_Section):
         """Largest channel draw d (ticks) with t_c - t_s <= gamma for the encoded t_s.
 
         With in-tick localization the encoded t_s can lie up to one tick before the tick the
-        packet leaves at, so the longest draw is one tick shorter (DESIGN: sampled triggering)."""
+        packet leaves at, so the longest draw is one tick shorter (README, "Where the paper is loose")."""
         whole = in_ticks(self.channel.gamma, self.dt, "down")
         return whole - (1 if self.scheme.localize else 0)
 
@@ -442,7 +470,7 @@ def _describe(error: ErrorDetails, data: dict[str, Any]) -> str:
         # a model-level rule names its own key ("A: must be ...")
         sub, _, rest = msg.partition(": ")
         key = f"{key}.{sub}" if key else sub
-        return f"{key} = {_lookup(data, key)}: {rest}"
+        return f"{key} = {_shown(_lookup(data, key))}: {rest}"
     if "input" in error and not isinstance(error["input"], dict):
         return f"{key} = {error['input']!r}: {msg}"
     return f"{key}: {msg}"
@@ -450,7 +478,13 @@ def _describe(error: ErrorDetails, data: dict[str, Any]) -> str:
 
 def keyed_error(sc: Scenario, key: str, message: str) -> ScenarioError:
     """An error found after validation (e.g. in the plant's FMU), worded as validation words its own."""
-    return ScenarioError(f"{key} = {_lookup(sc.model_dump(), key)}: {message}")
+    return ScenarioError(f"{key} = {_shown(_lookup(sc.model_dump(), key))}: {message}")
+
+
+def _shown(value: Any, most: int = 60) -> str:
+    """A value as an error quotes it: a matrix of many rows is cut, so the rule stays in sight."""
+    text = str(value)
+    return text if len(text) <= most else f"{text[:most]}... ({len(text)} characters)"
 
 
 def _lookup(data: dict[str, Any], dotted: str) -> Any:

@@ -102,7 +102,7 @@ def main() -> None:
 @options.live
 @options.allow_violations
 def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_path: str | None,
-        live_port: int | None, live_host: str, pace: float | None, allow_violations: bool) -> None:
+        live_port: int | None, live_host: str, pace: float | None, wait_viewer: bool, allow_violations: bool) -> None:
     """Run every role in one process (in-memory transport) and print the summary."""
     from ncs import api
     from ncs.cli.record import recording
@@ -111,11 +111,12 @@ def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_pa
     with reported(scenario_file):
         sc = api.load(scenario_file, list(overrides))
         design = api.design(sc)
-        live = None if live_port is None else (live_host, live_port)
+        live = options.live_address(live_port, live_host, wait_viewer)
         if live is not None and pace is None:
             pace = 1.0  # a person follows it in real time
         assert sc.origin is not None  # loaded from its file
-        with recording(design, sc.origin.text, record_path or sc.record.mcap, live, pace) as (rec, observers), \
+        with recording(design, sc.origin.text, record_path or sc.record.mcap, live, pace, wait_viewer) \
+                as (rec, observers), \
                 _progress(sc.ticks, sc.dt, quiet=as_json) as ticked:
             run = api.simulate(sc, record=rec, observers=[*observers, *ticked])
     _print(run.summary, as_json, format_summary)

@@ -110,13 +110,19 @@ def _free_to_serve(host: str, port: int) -> int:
 @options.allow_violations
 def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: str | None, listen: tuple[str, ...],
        remote: tuple[str, ...], stall_timeout: float, join_timeout: float, secret_file: str | None,
-       record_path: str | None, live_port: int | None, live_host: str, pace: float | None,
+       record_path: str | None, live_port: int | None, live_host: str, pace: float | None, wait_viewer: bool,
        allow_violations: bool) -> None:
     """Run every role as its own process over Zenoh and print the summary (as `ncs sim` does).
 
     With --live, the recorder serves the run over the Foxglove WebSocket protocol while it goes
-    on (held to real time unless --pace says otherwise). Ctrl-C (exit 130), SIGTERM (143) and
-    SIGHUP (129) stop every role, finish the recording and remove the run's folder."""
+    on (held to real time unless --pace says otherwise); with --wait-viewer, the run starts once a
+    viewer has subscribed. Ctrl-C (exit 130), SIGTERM (143) and SIGHUP (129) stop every role, finish
+    the recording and remove the run's folder.
+
+    Not protected (docs/distributed.md, "Who can speak in a run"): other users cannot join or
+    forge the run, but a process of your own user can read the run's secret (from
+    /proc/<pid>/environ of a role) and forge anything, the summary included; and --live is
+    readable by every local user (the Foxglove server has no login)."""
     import json
 
     from ncs import api
@@ -127,19 +133,23 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
         fail("--remote: the remote roles need the run's secret: add --secret-file PATH (created if missing; "
              "copy it to their hosts) or set NCS_RUN_SECRET (hex) on every host")
     hint = f"--secret-file {secret_file}" if secret_file else f"(with {zt.SECRET_ENV} as set here)"
-    live = None if live_port is None else (live_host, _free_to_serve(live_host, live_port))
+    live = options.live_address(live_port, live_host, wait_viewer)
+    live = None if live is None else (live[0], _free_to_serve(*live))
     if live is not None and pace is None:
         pace = 1.0  # a person follows it in real time
     progress = _progress()
     try:
         with signals.raising(), reported(scenario_file):
             sc = api.load(scenario_file, list(overrides))
+            api.check_wait_viewer(sc, wait_viewer)
             if live is not None:
-                click.echo(f"serving the run live on ws://{live[0]}:{live[1]} once it starts "
+                when = "once a viewer has subscribed (--wait-viewer)" if wait_viewer else "once it starts"
+                click.echo(f"serving the run live on ws://{live[0]}:{live[1]} {when} "
                            "(Foxglove: Open connection)", err=True)
             run = api.up(sc, record=record_path, run_id=run_id, listen=listen, remote=remote,
                          stall_timeout=stall_timeout, join_timeout=join_timeout, secret=secret, secret_hint=hint,
-                         live=live, pace=pace, progress=progress, on_start=_started, on_waiting=_waiting_for)
+                         live=live, pace=pace, wait_viewer=wait_viewer, progress=progress, on_start=_started,
+                         on_waiting=_waiting_for)
     except signals.Stopped as exc:
         fail(f"interrupted by {exc.signal}: every role stopped", exc.code)
     finally:

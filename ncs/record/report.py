@@ -14,7 +14,7 @@ from dataclasses import replace
 from typing import Any
 
 from ncs.record.summary import Check, ModeSummary, ModeTheory, RealtimeSummary, RunSummary, StateSummary, TheoryReport
-from ncs.roles.guarantees import FINITE, RATE, Guarantee, for_kind
+from ncs.roles.guarantees import DIVERGED, RATE, Guarantee, for_kind
 from ncs.roles.monitor import ModeStats, Monitor
 from ncs.scheme import theory
 from ncs.scheme.design import ChannelMode, Design
@@ -69,12 +69,20 @@ def checks(design: Design, monitor: Monitor) -> list[Check]:
     T = monitor.ticks * design.dt
     out = [_mode_check(g, cm, st, lim, monitor.ticks, T)
            for cm, st, lim in zip(design.channel_modes, monitor.stats, monitor.limits) for g in for_kind(cm.kind)]
-    lost = [n for n, m, f in zip(design.scenario.plant.names, monitor.max_abs_x, monitor.final_x)
-            if not (math.isfinite(m) and math.isfinite(f))]
-    # a NaN state can hide from the |z| checks (NaN compares false), never from this one
-    out.append(Check.of_guarantee(FINITE, "plant", "plant", len(lost), len(monitor.final_x),
-                                  f"{', '.join(lost)} not finite" if lost else "all finite"))
+    out.append(_divergence(design, monitor))
     return out
+
+
+def _divergence(design: Design, monitor: Monitor) -> Check:
+    """The plant has diverged when a state leaves the bound its design implies (or plant.state_bound)
+    or stops being finite; a NaN state can hide from the |z| checks (NaN compares false), never from this one."""
+    bound, gone = monitor.state_bound.describe(), monitor.diverged
+    if gone is None:
+        detail = f"largest |x| {max(monitor.max_abs_x, default=0.0):.6g}, {bound}"
+    else:
+        detail = (f"diverged at tick {gone.tick} (t = {gone.tick * design.dt:g} s): "
+                  f"{design.scenario.plant.names[gone.state]} = {gone.value:.6g}, beyond {bound} = {gone.bound:.6g}")
+    return Check.of_guarantee(DIVERGED, "plant", "plant", monitor.diverged_ticks, monitor.ticks, detail)
 
 
 def _mode(cm: ChannelMode, st: ModeStats, lim: Limits, T: float) -> ModeSummary:

@@ -26,10 +26,10 @@ from typing import IO, Any
 from ncs.errors import RunError
 from ncs.roles.dataflow import INPUTS, ORDER
 from ncs.runtime.node import LAUNCHER_PID_ENV, WARNING, dies_with_launcher
-from ncs.runtime.protocol import Bye, Go, Status, Stop, command_message
+from ncs.runtime.protocol import Bye, Go, Serve, Status, Stop, command_message
 from ncs.runtime.roster import ROLES
 from ncs.runtime.spec import RunSpec
-from ncs.runtime.timing import JOIN_TIMEOUT, LEFT, POLL, REALTIME_LEAD, SILENT, STALL_TIMEOUT, STOP_GRACE
+from ncs.runtime.timing import HEARTBEAT, JOIN_TIMEOUT, LEFT, POLL, REALTIME_LEAD, SILENT, STALL_TIMEOUT, STOP_GRACE
 from ncs.transport import codec
 from ncs.transport import zenoh as zt
 
@@ -57,6 +57,7 @@ class LaunchOptions:
     secret_hint: str = ""  # how a remote role is given the secret, for the command on_remote shows
     live: tuple[str, int] | None = None  # (host, port) the recorder serves the run on while it goes on
     pace: float | None = None  # virtual time held to this many times real time
+    wait_viewer: bool = False  # with live: go only once a viewer has subscribed to the recorder's server
 
 
 @dataclass
@@ -134,6 +135,8 @@ class Launcher:
                             self._spawn(role)
                     self._tell_remote()
                     self._wait_ready()
+                    if self.options.wait_viewer:
+                        self._wait_viewer()
                     started, cpu = time.monotonic(), time.process_time()
                     t0 = time.time() + REALTIME_LEAD if self.scenario.clock.mode == "realtime" else None
                     go = Go(t0, None if t0 is not None else self.options.pace, self.options.live)
@@ -289,6 +292,22 @@ class Launcher:
             if peer.scenario != self.expected:
                 raise LaunchError(f"role {peer.role} runs another scenario (hash {peer.scenario}, "
                                   f"expected {self.expected}): give every host the same file and --set options")
+
+    def _wait_viewer(self) -> None:
+        """The recorder serves the run's channels before go (Serve), and go waits until a viewer
+        has subscribed to one, however long a person takes to open it: a role's death or error
+        still ends the wait, and so does Ctrl-C. Serve is said again every heartbeat, which tells
+        every node waiting for go that the launcher is still there."""
+        assert self.options.live is not None
+        serve = command_message(self.run_id, Serve(self.options.live))
+        recorder = self.peers["recorder"]
+        said = -HEARTBEAT
+        while not recorder.status.viewer:
+            if time.monotonic() - said >= HEARTBEAT:
+                zt.put_json(self._ctl, serve)
+                said = time.monotonic()
+            self._drain()
+            time.sleep(POLL)
 
     def _not_ready_report(self) -> str:
         """Who held up the start, first: never heard of, or joined and then silent (hung, suspended);

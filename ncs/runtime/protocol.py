@@ -1,5 +1,5 @@
 """The control protocol of a distributed run, as typed values: the launcher's commands on the
-run's control key (go, stop, bye) and each node's status on its own status key.
+run's control key (go, serve, stop, bye) and each node's status on its own status key.
 
 A message is JSON only on the wire; each side builds and reads it here, so a field has one name
 in one place. A status that does not parse is dropped and counted, as any malformed message is
@@ -25,6 +25,14 @@ class Go:
 
 
 @dataclass(frozen=True)
+class Serve:
+    """Before go, with `ncs up --live --wait-viewer`: the recorder serves the run's channels now, so a
+    viewer can subscribe before tick 0 (said again every heartbeat while the launcher waits)."""
+
+    live: tuple[str, int]  # (host, port) of the Foxglove WebSocket server
+
+
+@dataclass(frozen=True)
 class Stop:
     """End the run now (Ctrl-C, a signal, a failed role): every node stops and leaves."""
 
@@ -34,8 +42,8 @@ class Bye:
     """Every node reported done: each closes its session and ends."""
 
 
-Command = Go | Stop | Bye
-_NAMES: dict[type[Command], str] = {Go: "go", Stop: "stop", Bye: "bye"}
+Command = Go | Serve | Stop | Bye
+_NAMES: dict[type[Command], str] = {Go: "go", Serve: "serve", Stop: "stop", Bye: "bye"}
 
 
 def command_message(run_id: str, command: Command) -> dict[str, Any]:
@@ -44,13 +52,15 @@ def command_message(run_id: str, command: Command) -> dict[str, Any]:
 
 
 def read_command(data: dict[str, Any]) -> tuple[object, Command | None]:
-    """(the run id it names, the command, or None if it is none of go, stop and bye)."""
+    """(the run id it names, the command, or None if it is none of go, serve, stop and bye)."""
     name = data.get("cmd")
     try:
         if name == "go":
             live = data.get("live")
             command: Command | None = Go(_number(data.get("t0")), _number(data.get("pace")),
                                          None if live is None else (str(live[0]), int(live[1])))
+        elif name == "serve":
+            command = Serve((str(data["live"][0]), int(data["live"][1])))
         else:
             command = Stop() if name == "stop" else Bye() if name == "bye" else None
     except (TypeError, ValueError, IndexError, KeyError):
@@ -75,6 +85,7 @@ class Status:
     cpu_s: float = 0.0  # with done: CPU seconds of the process from go to done
     summary: dict[str, Any] | None = None  # with the recorder's done: the run's summary
     recording: str | None = None  # with the recorder's done: the MCAP file it wrote, if any
+    viewer: bool = False  # the recorder's, after Serve: a viewer has subscribed (go may follow)
 
     def message(self) -> dict[str, Any]:
         return asdict(self)
@@ -97,7 +108,8 @@ class Status:
                        ready=bool(data.get("ready")), scenario=_text(data.get("scenario")),
                        error=_text(data.get("error")), explained=bool(data.get("explained")),
                        cpu_s=float(data.get("cpu_s") or 0.0),
-                       summary=None if summary is None else dict(summary), recording=_text(data.get("recording")))
+                       summary=None if summary is None else dict(summary), recording=_text(data.get("recording")),
+                       viewer=bool(data.get("viewer")))
         except (KeyError, TypeError, ValueError, IndexError):
             return None
 

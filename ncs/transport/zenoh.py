@@ -2,8 +2,9 @@
 
 Every session of a run (the launcher's router, each role's client) is built by `config`, so all
 ends agree on the transport flags (a low-latency link needs them on both sides). Multicast
-scouting is off and every endpoint is explicit (loopback unless told otherwise): a run never
-talks to an address nobody gave it, and a router opens in milliseconds instead of ~0.5 s.
+scouting is off and every endpoint is explicit (Unix sockets in a private folder unless told
+otherwise, see `socket_folder`): a run never talks to an address nobody gave it, and a router
+opens in milliseconds instead of ~0.5 s. Every listener has the accept limits of `guard_accept`.
 
 Key space of a run: `ncs/<run_id>/<role>/<topic>` with topics
   frame   windows of the role's frames (read by the roles downstream of it; see codec)
@@ -172,15 +173,16 @@ def config(mode: str, listen: list[str], connect: list[str]) -> zenoh.Config:
 
 # What a listener grants a connection that has not finished Zenoh's handshake (with the login),
 # so that a neighbour holding connections to a TCP port cannot keep the run's own roles out.
-# Zenoh closes at once any connection beyond `accept_pending` of them in handshake (default 100:
-# 100 idle connections from any local user kept every role out), and drops each after
+# Zenoh closes at once any connection beyond `accept_pending` of them in handshake, counted for
+# the whole session, its Unix sockets too (default 100: 100 idle connections to the TCP port from
+# any local user kept every role out, local ones included), and drops each after
 # `accept_timeout` (default 10 s); established sessions are few (the run's five roles), and no
 # message of a run comes near `max_message_size` (default 1 GiB, which a peer could make a
 # listener allocate).
-ACCEPT_PENDING = 4096  # connections in handshake at once, per session (each holds a descriptor: see open_files_for)
+ACCEPT_PENDING = 4096  # connections in handshake at once, per session (each holds a descriptor: see open_files_for_accept)
 # a handshake takes milliseconds, seconds on a loaded host; and a session's close waits for those
 # under way, giving up after 10 s ("close operation timed out!"): keep this well below that
-ACCEPT_TIMEOUT_MS = 5000
+ACCEPT_TIMEOUT = 5.0  # s
 MAX_SESSIONS = 64  # Zenoh sessions one listener keeps at once: a run's roles, and room to restart
 MAX_MESSAGE_SIZE = 64 << 20  # bytes; the largest of a run, a log batch, is well under a megabyte
 
@@ -188,7 +190,7 @@ MAX_MESSAGE_SIZE = 64 << 20  # bytes; the largest of a run, a log batch, is well
 def guard_accept(conf: zenoh.Config) -> None:
     """The accept limits of `ACCEPT_PENDING` & co. on `conf`, whatever it listens on."""
     conf.insert_json5("transport/unicast/accept_pending", json.dumps(ACCEPT_PENDING))
-    conf.insert_json5("transport/unicast/accept_timeout", json.dumps(ACCEPT_TIMEOUT_MS))
+    conf.insert_json5("transport/unicast/accept_timeout", json.dumps(int(ACCEPT_TIMEOUT * 1000)))
     conf.insert_json5("transport/unicast/max_sessions", json.dumps(MAX_SESSIONS))
     conf.insert_json5("transport/link/rx/max_message_size", json.dumps(MAX_MESSAGE_SIZE))
 
@@ -350,7 +352,7 @@ class RunSession:
 def run_session(conf: zenoh.Config, what: str, auth: Auth | None = None) -> Iterator[RunSession]:
     """A session opened with `conf` (see `config`), closed on the way out whatever happened, after
     undeclaring everything declared on it: a process whose callback subscriber is still declared
-    at interpreter exit hangs (DESIGN.md §6). With `auth`, its publishers seal and its
+    at interpreter exit hangs (eclipse-zenoh 1.10; atexit does not help). With `auth`, its publishers seal and its
     subscribers open every message (a run's sessions); without, only raw declarations."""
     link = RunSession(open_session(conf, what, auth.login if auth else None), auth)
     try:
