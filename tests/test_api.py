@@ -18,7 +18,7 @@ import pytest
 
 import ncs
 
-from support import PENDULUM, ROOT, leftovers, ncs_json, new_run_id, wait_for
+from support import BROKEN, PENDULUM, ROOT, leftovers, ncs_json, new_run_id, wait_for
 
 SETS = {"duration": 2, "channel.gamma": 0.05}
 
@@ -188,3 +188,23 @@ def test_a_recording_path_it_cannot_write_is_a_scenario_error_naming_it(tmp_path
         ncs.simulate(ncs.load(PENDULUM, SETS), record=blocked / "run.mcap")
     sc = ncs.load(PENDULUM, {**SETS, "record.mcap": str(tmp_path / "{name}-{seed}.mcap")})
     assert ncs.simulate(sc).recording == tmp_path / "pendulum-1.mcap"  # the scenario's own record.mcap
+
+
+def test_the_recorders_warnings_are_the_monitors_counts_row_by_row(tmp_path) -> None:
+    """Each warning on /events names a row of the guarantees table; per row, as many as the run's
+    check counts (the recorder hears the run monitor's on_violation, it keeps no monitor of its own)."""
+    from mcap.reader import make_reader
+
+    from ncs.record.mcap import EVENTS, WARNING
+    from ncs.roles.guarantees import TABLE
+
+    path = tmp_path / "broken.mcap"
+    run = ncs.simulate(ncs.load(PENDULUM, list(BROKEN[1::2])), record=path)  # 5 s: long enough to diverge
+    with open(path, "rb") as f:
+        warnings = [json.loads(m.data)["message"] for _, _, m in make_reader(f).iter_messages(topics=[EVENTS])
+                    if json.loads(m.data)["level"] == WARNING]
+    counted = {c.rule: c.violations for c in run.checks if not c.held}
+    assert counted and any("diverged" in rule for rule in counted)  # the runaway plant is among them
+    for rule, n in counted.items():
+        assert sum(f": {rule} broken" in w for w in warnings) == n, rule
+    assert all(any(f": {g.rule} broken" in w for g in TABLE) for w in warnings)

@@ -510,10 +510,10 @@ class Recorder:
 
     def violation(self, v: Violation) -> None:
         """The run monitor's `on_violation`: a WARNING on /events for each case it counts."""
-        g, kind = v.guarantee, self._modes[v.slot].kind
-        where = f" ({g.citation(kind)})" if g.label_for(kind) else ""
+        g = v.guarantee
+        where = f" ({g.citation(v.kind)})" if g.label_for(v.kind) else ""
         self._log(self.start_ns + v.tick * self._dt_ns, v.tick, WARNING, "monitor",
-                  f"mode {v.slot + 1}: {g.rule} broken{where}: {v.value:.6g} against {v.limit:.6g}")
+                  f"{v.scope}: {g.rule} broken{where}: {v.value:.6g} against {v.limit:.6g}")
 
     def _log(self, t_ns: int, tick: int, level: int, name: str, message: str) -> None:
         sec, nsec = divmod(t_ns, 1_000_000_000)

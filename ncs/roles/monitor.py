@@ -33,10 +33,12 @@ DeliveryListener = Callable[[int, float], None]  # (mode slot, t_c - t_s) of eac
 
 @dataclass(frozen=True, kw_only=True)
 class Violation:
-    """One case that broke a guarantee: at `tick`, mode `slot` measured `value` against `limit`."""
+    """One case that broke a guarantee: at `tick`, `scope` ("mode 1", or "plant" and the state)
+    measured `value` against `limit`; `kind` is the mode's kind (or "plant"), which picks the label."""
 
     tick: int
-    slot: int
+    scope: str
+    kind: str
     guarantee: guarantees.Guarantee
     value: float
     limit: float
@@ -104,6 +106,7 @@ class Monitor:
         self._on_delivery = on_delivery
         self._on_violation = on_violation
         self._rules = [guarantees.counted(cm.kind) for cm in self._modes]
+        self._state_names = design.scenario.plant.names
         self.delivered = 0
 
     def observe(self, tick: int, frames: Mapping[str, object]) -> None:
@@ -133,6 +136,9 @@ class Monitor:
         self.diverged_ticks += 1
         if self.diverged is None:
             self.diverged = Divergence(tick, out, x[out], bound)
+        if self._on_violation is not None:
+            self._on_violation(Violation(tick=tick, scope=f"plant, {self._state_names[out]}", kind="plant",
+                                         guarantee=guarantees.DIVERGED, value=abs(x[out]), limit=bound))
 
     def _events(self, tick: int, sensor: SensorFrame, ctrl: ControllerFrame) -> None:
         stats = self.stats
@@ -152,8 +158,9 @@ class Monitor:
 
     def _violated(self, tick: int, slot: int, key: str, value: float, limit: float) -> None:
         if self._on_violation is not None:
-            self._on_violation(Violation(tick=tick, slot=slot, guarantee=self._rules[slot][key], value=value,
-                                         limit=limit))
+            cm = self._modes[slot]
+            self._on_violation(Violation(tick=tick, scope=f"mode {cm.mode.index + 1}", kind=cm.kind,
+                                         guarantee=self._rules[slot][key], value=value, limit=limit))
 
     def _sent(self, tick: int, slot: int, t_s: float, bits: str) -> None:
         st, lim = self.stats[slot], self.limits[slot]
