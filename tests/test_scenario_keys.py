@@ -60,8 +60,10 @@ def test_the_reference_says_what_a_left_out_disturbance_means():
     ("plant.disturbance.bound=-1", "plant.disturbance.bound"), ("scheme.packet=0", "scheme.packet"),
 ])
 def test_a_rule_in_the_reference_is_the_message_ncs_gives(assignment, key):
+    """A key with several rules lists them joined by '; ': a bad value gives the first it breaks."""
     row = next(line for line in REFERENCE.splitlines() if line.startswith(f"| `{key}` |"))
-    rule = row.rstrip(" |").rsplit(" | ", 1)[1].replace("\\|", "|")
+    rules = row.rstrip(" |").rsplit(" | ", 1)[1].replace("\\|", "|").split("; ")
     with pytest.raises(ScenarioError) as refused:
         load("pendulum.toml", assignment)
-    assert f"{key} = " in str(refused.value) and rule in str(refused.value)
+    message = str(refused.value)
+    assert f"{key} = " in message and message.endswith(rules[0]), (message, rules)

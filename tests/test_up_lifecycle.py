@@ -130,8 +130,10 @@ def test_sigterm_and_sighup_end_a_run_as_ctrl_c_does(sig: signal.Signals, tmp_pa
         assert proc.returncode == 128 + sig.value, text
         assert f"interrupted by {sig.name}: every role stopped" in text and "Traceback" not in text, text
         assert not _folders(proc.pid), text
-    f = json.loads(ncs("analyze", path, "--json").stdout)["file"]
-    assert f["cut"] is False and str(f["end"]["complete"]).lower() == "false", f
+    analyzed = ncs("analyze", path, "--json", check=False)
+    assert analyzed.returncode == 4, analyzed.stderr  # a recording of less than the whole run
+    f = json.loads(analyzed.stdout)["file"]
+    assert f["cut"] is False and f["end"]["complete"] is False, f
     assert 0 < f["ticks"] < 120 / 0.005, f
 
 
