@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import json
+import math
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from datetime import datetime
 from pathlib import Path
@@ -18,17 +19,19 @@ from ncs.cli.signals import StopOnSignals, Stopped
 from ncs.errors import ScenarioError
 
 if TYPE_CHECKING:
+    from ncs.api import Sweep
+    from ncs.record.mcap import Recorder
     from ncs.scheme.design import Design
 
 
 @contextmanager
 def recording(design: Design, text: str, template: str | None, live: tuple[str, int] | None = None,
-              pace: float | None = None, wait_viewer: bool = False) -> Iterator[list[Any]]:
-    """The observers `simulate` needs to record to `template` (none if it is None), to serve the
-    run live on `live` = (host, port) and to hold it to `pace` times real time; with
-    `wait_viewer`, it yields once a viewer has subscribed. The file is finished whatever happens,
-    with the reason the run ended in its end record; SIGINT, SIGTERM and SIGHUP stop the run,
-    finish the file and exit with 128 + the signal number."""
+              pace: float | None = None, wait_viewer: bool = False) -> Iterator[tuple[Recorder | None, list[Any]]]:
+    """(the recorder, the other observers) `ncs.simulate` needs to record to `template` (none if
+    it is None), to serve the run live on `live` = (host, port) and to hold it to `pace` times real
+    time; with `wait_viewer`, it yields once a viewer has subscribed. The file is finished whatever
+    happens, with the reason the run ended in its end record; SIGINT, SIGTERM and SIGHUP stop the
+    run, finish the file and exit with 128 + the signal number."""
 
     def pacing() -> list[Any]:  # its clock starts when the run does: after the viewer came
         from ncs.record.live import Pacer
@@ -36,7 +39,7 @@ def recording(design: Design, text: str, template: str | None, live: tuple[str, 
         return [] if pace is None else [Pacer(design.dt, pace).observe]
 
     if template is None and live is None:
-        yield pacing()
+        yield None, pacing()
         return
     from ncs.record.mcap import Recorder, resolve_path
 
@@ -64,7 +67,7 @@ def recording(design: Design, text: str, template: str | None, live: tuple[str, 
             if viewer is not None:
                 click.echo("waiting for a viewer to subscribe (--wait-viewer)", err=True)
                 viewer.wait(lambda: stop.check(-1, {}))
-            yield [rec.observe, *pacing(), stop.check]
+            yield rec, [*pacing(), stop.check]
     except Stopped as exc:
         rec.close(f"stopped by {exc.signal} at tick {rec.ticks}")
         finished = f"; recording finished: {path}" if path is not None else ""  # --live alone writes no file
@@ -96,8 +99,6 @@ def analyze(mcap_file: str, as_json: bool, plots_dir: str | None, allow_violatio
     from ncs.record.analysis import analyze as run_analysis
     from ncs.record.analysis import file_status, format_analysis, to_dict
     from ncs.record.mcap import RecordingError
-    from ncs.record.report import broken_guarantees
-
     try:
         a = run_analysis(mcap_file)
     except (RecordingError, ScenarioError) as exc:
@@ -113,7 +114,7 @@ def analyze(mcap_file: str, as_json: bool, plots_dir: str | None, allow_violatio
         click.echo(format_analysis(a))
         for p in written:
             click.echo(f"wrote {p}")
-    finish(broken_guarantees(a.summary), allow_violations)
+    finish(a.summary.broken, allow_violations)
     if not a.recording.complete:
         note = file_status(a)["note"]
         click.echo(f"ncs: the recording holds less than the whole run ({note}); exit {INCOMPLETE}", err=True)
@@ -141,15 +142,11 @@ def analyze(mcap_file: str, as_json: bool, plots_dir: str | None, allow_violatio
 def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: int, cluster: str | None, runner: str,
           out_dir: str | None, no_record: bool, as_json: bool, allow_violations: bool) -> None:
     """Run a scenario over a grid and seeds; CSV + JSON table and the R_s-vs-gamma figure."""
-    from ncs import scenario
+    from ncs import api
     from ncs.record.report import format_verdict
     from ncs.studies import sweep as sw
 
     try:
-        if cluster is not None and jobs != 1:
-            raise ScenarioError("sweep: -j is the local pool's size; with --cluster the workers run the points "
-                                "(local:N for N local workers)")
-        data, text = scenario.read_file(scenario_file)
         axes, fixed = [], []
         for a in assignments:
             axis = sw.parse_axis(a)
@@ -159,20 +156,18 @@ def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: in
                 axes.append(axis)
         if not axes:
             raise ScenarioError("sweep: give at least one axis, e.g. --set channel.gamma=0.01:0.2:20")
-        data = scenario.apply_overrides(data, fixed)
-        base = scenario.from_dict(data, scenario_file)
-        out = Path(out_dir or f"runs/sweep-{base.name}-{datetime.now().strftime('%Y%m%d-%H%M%S')}")
-        if cluster is not None or runner == "up":
-            # a worker, or `ncs up` in a folder of its own, reads these paths from elsewhere
-            out = out.absolute()
-            fixed += sw.absolute_fmu(data)
-        tasks = sw.tasks_for(data, text, axes, seeds, None if no_record else out / "runs", tuple(fixed))
-        for task in {t.point: t for t in tasks}.values():
-            sw.scenario_of(task)  # every grid point validates before any run starts
+        if cluster is not None and jobs != 1:
+            raise ScenarioError("sweep: -j is the local pool's size; with --cluster the workers run the points "
+                                "(local:N for N local workers)")
+        base = api.load(scenario_file, fixed)
     except ScenarioError as exc:
         fail(str(exc))
     keys = [a.key for a in axes]
-    result = _run_sweep(tasks, keys, jobs, cluster, runner)
+    out = Path(out_dir or f"runs/sweep-{base.name}-{datetime.now().strftime('%Y%m%d-%H%M%S')}")
+    result = _run_sweep(lambda progress, stopped: api.sweep(
+        base, {a.key: a.values for a in axes}, seeds=seeds, jobs=jobs, cluster=cluster, runner=runner,
+        record=None if no_record else out / "runs", progress=progress, stopped=stopped),
+        math.prod(len(a.values) for a in axes) * seeds).result
     meta = {"scenario": base.name, "file": scenario_file, "axes": {a.key: list(a.values) for a in axes},
             "fixed": fixed, "seeds": seeds, "jobs": jobs, "cluster": cluster, "runner": runner,
             "duration": base.duration}
@@ -201,41 +196,29 @@ def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: in
     if failed:
         fail(f"{len(failed)} of {len(result.rows)} runs failed (their rows say why)", FAILED)
     broke = sum(bool(r["broken"]) for r in result.rows)
-    finish([c for c in result.checks if not c.ok], allow_violations, (broke, len(result.rows)))
+    finish([c for c in result.checks if not c.held], allow_violations, (broke, len(result.rows)))
 
 
-def _run_sweep(tasks: list[Any], keys: list[str], jobs: int, cluster: str | None, runner: str) -> Any:
-    """The sweep on its engine, with a progress bar; Ctrl-C or SIGTERM stops it with a partial table."""
-    import secrets
-
+def _run_sweep(run: Callable[[Callable[[Any], None], Callable[[], bool]], Sweep], total: int) -> Sweep:
+    """`run(progress, stopped)` (an `ncs.sweep`) with a progress bar; Ctrl-C or SIGTERM stops it with
+    a partial table; a grid point's mistake is a usage error, a lost engine a failed run."""
     from tqdm import tqdm
 
     from ncs.errors import RunError
-    from ncs.studies import engines
     from ncs.studies import sweep as sw
 
-    with StopOnSignals().installed() as stop:
-        stopped = lambda: stop.signum is not None  # noqa: E731  read by the inline engine between ticks
+    with StopOnSignals().installed() as stop, \
+            tqdm(total=total, desc="sweep", unit="run", disable=None, file=sys.stderr) as bar:
+        def show(p: sw.Progress) -> None:
+            bar.update(p.done - bar.n)
+            bar.set_postfix_str(f"running {p.running}, failed {p.failed}", refresh=False)
+
         try:
-            if cluster is not None:
-                engine: Any = engines.Cluster(cluster, runner, secrets.token_hex(4))
-            elif jobs > 1:
-                engine = engines.Pool(runner, jobs)
-            else:
-                engine = engines.Inline(runner, stopped)
+            return run(show, lambda: stop.signum is not None)  # read by the inline engine between ticks
+        except ScenarioError as exc:
+            fail(str(exc))
         except RunError as exc:
             fail(str(exc), FAILED)
-        with tqdm(total=len(tasks), desc="sweep", unit="run", disable=None, file=sys.stderr) as bar:
-            def show(p: sw.Progress) -> None:
-                bar.update(p.done - bar.n)
-                bar.set_postfix_str(f"running {p.running}, failed {p.failed}", refresh=False)
-
-            try:
-                return sw.sweep(tasks, keys, engine, show, stopped)
-            except RunError as exc:
-                fail(str(exc), FAILED)
-            finally:
-                engine.close()
 
 
 def _figures(points: list[dict[str, Any]], keys: list[str], out: Path, title: str) -> list[Path]:

@@ -16,9 +16,11 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import cast
 
+from ncs.roles import guarantees
 from ncs.roles.frames import ControllerFrame, PlantFrame, SensorFrame
-from ncs.scheme import periodic, state_bound, theory
-from ncs.scheme.design import ChannelMode, Design
+from ncs.scheme import state_bound
+from ncs.scheme.design import Design
+from ncs.scheme.mode_kinds import PeriodicMode
 
 # Roundoff allowances of two counted comparisons, far below any real violation: t_c = k dt and
 # the encoded t_s are each rounded, so a delay of exactly gamma can come out an ulp above it; a
@@ -29,21 +31,20 @@ INTER_EVENT_SLACK = 1 - 1e-9
 DeliveryListener = Callable[[int, float], None]  # (mode slot, t_c - t_s) of each delivered packet
 
 
-@dataclass(frozen=True)
-class Limits:
-    """The bounds one channel mode is held to, each computed once from the paper's formula."""
+@dataclass(frozen=True, kw_only=True)
+class Violation:
+    """One case that broke a guarantee: at `tick`, `scope` ("mode 1", or "plant" and the state)
+    measured `value` against `limit`; `kind` is the mode's kind (or "plant"), which picks the label."""
 
-    z: float  # |z(t_k)| at every tick: Lemma lem:uperboundz; the baseline: its quantizer's error bound
-    post: float  # |z(t_c+)| at every reception: rho0 J, eq. eq:jump-upp-suffpart (eq:jump-upp-HD)
-    inter_event: float  # t_s^{k+1} - t_s^k: Lemma le:mine; 0 for the baseline, which samples every T
-    delay: float  # t_c - t_s of every packet: gamma, eq. gammma
+    tick: int
+    scope: str
+    kind: str
+    guarantee: guarantees.Guarantee
+    value: float
+    limit: float
 
-    @staticmethod
-    def of(cm: ChannelMode) -> Limits:
-        if cm.quantizer is not None:
-            return Limits(periodic.worst_error(cm.quantizer, cm.gamma), math.inf, 0.0, cm.gamma)
-        return Limits(theory.error_bound(cm.A, cm.J, cm.M, cm.gamma).value, cm.rho0 * cm.J,
-                      theory.inter_event_lower(cm.A, cm.J, cm.M, cm.rho0).value, cm.gamma)
+
+ViolationListener = Callable[[Violation], None]
 
 
 @dataclass
@@ -83,11 +84,14 @@ class Divergence:
 
 
 class Monitor:
-    def __init__(self, design: Design, on_delivery: DeliveryListener | None = None) -> None:
+    """`on_violation` hears every case the counts add (the recorder's warnings, as they happen)."""
+
+    def __init__(self, design: Design, on_delivery: DeliveryListener | None = None,
+                 on_violation: ViolationListener | None = None) -> None:
         self._modes = design.channel_modes
         self._dt = design.dt
         self._header = design.header_bits
-        self.limits = [Limits.of(cm) for cm in self._modes]
+        self.limits = [cm.limits() for cm in self._modes]
         self._z_limits = [lim.z for lim in self.limits]
         self.stats = [ModeStats() for _ in self._modes]
         n = design.scenario.plant.n
@@ -100,6 +104,9 @@ class Monitor:
         self._pending: list[tuple[int, float, str] | None] = [None] * len(self._modes)
         self._digest = hashlib.sha256()
         self._on_delivery = on_delivery
+        self._on_violation = on_violation
+        self._rules = [guarantees.counted(cm.kind) for cm in self._modes]
+        self._state_names = design.scenario.plant.names
         self.delivered = 0
 
     def observe(self, tick: int, frames: Mapping[str, object]) -> None:
@@ -112,12 +119,13 @@ class Monitor:
         bound = min(self.state_bound.at(tick * self._dt), sys.float_info.max)  # inf and NaN are beyond it
         if not sum(map(abs, x)) <= bound:  # most ticks: every |x_j| is within it, their sum too
             self._beyond(tick, x, bound)
-        for st, z, bound in zip(self.stats, sensor.z, self._z_limits):
+        for slot, (st, z, bound) in enumerate(zip(self.stats, sensor.z, self._z_limits)):
             size = abs(z)
             if size > st.max_abs_z:
                 st.max_abs_z = size
             if size > bound:
                 st.z_over += 1
+                self._violated(tick, slot, "z_over", size, bound)
         if sensor.z_post or sensor.packets or ctrl.received:  # most ticks: nothing happened
             self._events(tick, sensor, ctrl)
 
@@ -128,21 +136,34 @@ class Monitor:
         self.diverged_ticks += 1
         if self.diverged is None:
             self.diverged = Divergence(tick, out, x[out], bound)
+        if self._on_violation is not None:
+            self._on_violation(Violation(tick=tick, scope=f"plant, {self._state_names[out]}", kind="plant",
+                                         guarantee=guarantees.DIVERGED, value=abs(x[out]), limit=bound))
 
     def _events(self, tick: int, sensor: SensorFrame, ctrl: ControllerFrame) -> None:
         stats = self.stats
         for s, z_post in sensor.z_post:
-            self._reception(stats[s], self.limits[s], z_post)
+            self._reception(tick, s, z_post)
         for p in sensor.packets:
-            self._sent(stats[p.slot], self.limits[p.slot], p.t_s, p.bits)
-            q = self._modes[p.slot].quantizer
-            if q is not None and abs(sensor.z[p.slot]) > q.range(tick // self._modes[p.slot].period):
-                stats[p.slot].overflows += 1
+            self._sent(tick, p.slot, p.t_s, p.bits)
+            cm = self._modes[p.slot]
+            if isinstance(cm, PeriodicMode):  # its samples are held to the quantizer's range too
+                size, limit = abs(sensor.z[p.slot]), cm.range(tick)
+                if size > limit:
+                    stats[p.slot].overflows += 1
+                    self._violated(tick, p.slot, "overflows", size, limit)
             self._pending[p.slot] = (tick, p.t_s, p.bits)
         for s in ctrl.received:
             self._delivered(s, tick)
 
-    def _sent(self, st: ModeStats, lim: Limits, t_s: float, bits: str) -> None:
+    def _violated(self, tick: int, slot: int, key: str, value: float, limit: float) -> None:
+        if self._on_violation is not None:
+            cm = self._modes[slot]
+            self._on_violation(Violation(tick=tick, scope=f"mode {cm.mode.index + 1}", kind=cm.kind,
+                                         guarantee=self._rules[slot][key], value=value, limit=limit))
+
+    def _sent(self, tick: int, slot: int, t_s: float, bits: str) -> None:
+        st, lim = self.stats[slot], self.limits[slot]
         g = len(bits) + self._header
         st.g_min = g if st.packets == 0 else min(st.g_min, g)
         st.g_max = max(st.g_max, g)
@@ -153,15 +174,17 @@ class Monitor:
             st.min_inter_event = min(st.min_inter_event, gap)
             if gap < lim.inter_event * INTER_EVENT_SLACK:
                 st.short_intervals += 1
+                self._violated(tick, slot, "short_intervals", gap, lim.inter_event)
         st.last_t_s = t_s
 
-    @staticmethod
-    def _reception(st: ModeStats, lim: Limits, z_post: float) -> None:
+    def _reception(self, tick: int, slot: int, z_post: float) -> None:
+        st, lim = self.stats[slot], self.limits[slot]
         ratio = abs(z_post) / lim.post
         st.receptions += 1
         st.max_post_ratio = max(st.max_post_ratio, ratio)
         if ratio > 1:
             st.post_over += 1
+            self._violated(tick, slot, "post_over", abs(z_post), lim.post)
 
     def _delivered(self, slot: int, tick: int) -> None:
         pending = self._pending[slot]
@@ -175,6 +198,7 @@ class Monitor:
         st.max_delay = max(st.max_delay, delay)
         if delay > self.limits[slot].delay * DELAY_SLACK:
             st.late += 1
+            self._violated(tick, slot, "late", delay, self.limits[slot].delay)
         st.delay_ticks[tick - sent] = st.delay_ticks.get(tick - sent, 0) + 1
         self.delivered += 1
         self._digest.update(f"{slot},{sent},{bits},{tick}\n".encode())
