@@ -11,7 +11,7 @@ from collections import deque
 from typing import Any
 
 from ncs.record.live import Viewer, serve
-from ncs.record.report import add_realtime, run_summary
+from ncs.record.report import run_summary, with_realtime
 from ncs.roles.dataflow import ORDER
 from ncs.roles.monitor import Monitor
 from ncs.runtime.protocol import Command, Go, Serve
@@ -75,9 +75,9 @@ class RecorderLoop:
         """Every tick's frames, in tick order, through the monitor (and the MCAP writer, and the
         live server); the summary."""
         sc, t0 = self.design.scenario, go.t0
-        monitor = Monitor(self.design)
         mcap, server = self._served or self._serve(t0, go.live)
         self._served = None  # this run's now: it finishes them
+        monitor = Monitor(self.design, on_violation=None if mcap is None else mcap.violation)
         clock = RealtimeStats(sc, t0) if t0 is not None else None
         queues: dict[str, deque[tuple[int, object, float]]] = {r: deque() for r in ORDER}
         recv = self._logs.recv
@@ -103,9 +103,9 @@ class RecorderLoop:
                 server.stop()
         summary = run_summary(self.design, monitor)
         if clock is not None:
-            add_realtime(summary, clock.figures(), clock.checks())
+            summary = with_realtime(summary, clock.summary())
         recording = None if mcap is None or mcap.path is None else str(mcap.path)  # live alone writes no file
-        return {"summary": summary, "recording": recording}
+        return {"summary": summary.to_dict(), "recording": recording}  # JSON: to the launcher
 
     def _take_log(self, message: zt.Message, queues: dict[str, deque[tuple[int, object, float]]]) -> None:
         """A role's log batch into its queue, which holds consecutive ticks from the next one due:
