@@ -12,8 +12,6 @@ from pathlib import Path
 
 import pytest
 
-import ncs
-
 from support import ROOT
 
 EXAMPLES = sorted((ROOT / "examples").glob("*.py"))
@@ -26,8 +24,6 @@ def test_the_examples_are_there():
 
 @pytest.mark.parametrize("example", EXAMPLES, ids=lambda p: p.name)
 def test_an_example_runs_and_writes_what_it_says(example: Path, tmp_path: Path):
-    if not hasattr(ncs, "simulate"):
-        pytest.skip("needs the public API")
     done = subprocess.run([sys.executable, str(example)], cwd=tmp_path, capture_output=True, text=True,
                           timeout=TIMEOUT, check=False, env=dict(os.environ, MPLBACKEND="Agg"))
     assert done.returncode == 0, f"{example.name} exited {done.returncode}:\n{done.stdout[-2000:]}\n{done.stderr[-3000:]}"
