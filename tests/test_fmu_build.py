@@ -34,7 +34,8 @@ def sources(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, cache: Path) -> Pat
 
 
 def test_shipped_models() -> None:
-    assert fmu_build.shipped() == ["maglev", "pendulum"]
+    assert fmu_build.models() == ["maglev", "pendulum"]
+    assert fmu_build.shipped() == ["maglev", "maglev-fmi3", "pendulum", "pendulum-fmi3"]
 
 
 @pytest.mark.parametrize("name", ["pendulum", "maglev"])
@@ -72,13 +73,13 @@ def test_compile_error_is_reported_with_gcc_output(sources: Path) -> None:
 
 
 def test_unknown_model_names_the_shipped_ones() -> None:
-    with pytest.raises(fmu_build.BuildError, match="shipped models are: maglev, pendulum"):
+    with pytest.raises(fmu_build.BuildError, match="shipped models are: maglev, maglev-fmi3, pendulum, pendulum-fmi3"):
         fmu_build.build("motor")
 
 
 def test_build_command(cache: Path) -> None:
     first = ncs("fmu", "build")
-    assert "fmus/pendulum: built" in first.stdout and "fmus/maglev: built" in first.stdout
+    assert all(f"fmus/{name}: built" in first.stdout for name in ("pendulum", "pendulum-fmi3", "maglev", "maglev-fmi3"))
     assert "fmus/pendulum: up to date" in ncs("fmu", "build", "pendulum").stdout
 
 

@@ -12,7 +12,7 @@ import pytest
 from ncs import scenario
 from ncs.errors import ScenarioError
 from ncs.plants import fmu_build
-from ncs.plants.fmu import FmuCallError, Instance, open_model
+from ncs.plants.fmu import FmuCallError, instantiate, open_model
 from ncs.plants.model import design_for
 
 from support import SCENARIOS, ncs
@@ -66,7 +66,7 @@ def test_not_an_fmu(tmp_path: Path) -> None:
 def test_missing_file_and_unknown_model() -> None:
     assert "plant.fmu.path = nowhere.fmu: no such file" in _check_fails("nowhere.fmu")
     err = _check_fails("fmus/motor")
-    assert "not a shipped model (fmus/maglev, fmus/pendulum) and not a .fmu file" in err
+    assert "not a shipped model (fmus/maglev, fmus/maglev-fmi3, fmus/pendulum, fmus/pendulum-fmi3) and not a .fmu file" in err
 
 
 def test_model_exchange_only(pendulum_fmu: Path, tmp_path: Path) -> None:
@@ -97,7 +97,7 @@ def test_binary_that_does_not_load(pendulum_fmu: Path, tmp_path: Path) -> None:
     assert "its binary does not load" in _check_fails(str(broken))
     cwd = Path.cwd()
     with pytest.raises(FmuCallError, match="its binary does not load"):
-        Instance(open_model(str(broken)))
+        instantiate(open_model(str(broken)))
     assert Path.cwd() == cwd, "FMPy's change into the binary's folder is undone"
 
 

@@ -13,6 +13,7 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -55,21 +56,28 @@ def _digests(setting: dict[str, str]) -> dict[str, str]:
 
 @pytest.mark.timeout(600)
 def test_every_shipped_scenario_has_one_digest_under_every_blas_and_libm_setting() -> None:
-    assert {"pendulum.toml", "fmu-pendulum.toml"} <= set(SHIPPED)
+    assert {"pendulum.toml", "fmu-pendulum.toml", "fmu3-pendulum.toml"} <= set(SHIPPED)
     seen = {label: _digests(setting) for label, setting in SETTINGS.items()}
     for name in SHIPPED:
         per_setting = {label: digests[name] for label, digests in seen.items()}
         assert len(set(per_setting.values())) == 1, f"{name}: {per_setting}"
+    # the pendulum built as an FMI 3.0 FMU runs the FMI 2.0 one's arithmetic: the same digest
+    assert all(digests["fmu3-pendulum.toml"] == digests["fmu-pendulum.toml"] for digests in seen.values())
 
 
 @pytest.mark.timeout(240)
-def test_a_distributed_run_under_one_setting_prints_the_digest_sim_printed_under_another() -> None:
+@pytest.mark.parametrize(("simulated", "distributed"), [
+    (PENDULUM, PENDULUM),
+    (SCENARIOS / "fmu-pendulum.toml", SCENARIOS / "fmu3-pendulum.toml"),  # FMI 2.0 in sim, FMI 3.0 in up
+])
+def test_a_distributed_run_under_one_setting_prints_the_digest_sim_printed_under_another(simulated: Path,
+                                                                                         distributed: Path) -> None:
     args = ("--json", "--set", "duration=10")
-    sim = subprocess.run(ncs_command("sim", PENDULUM, *args), capture_output=True, text=True,
+    sim = subprocess.run(ncs_command("sim", simulated, *args), capture_output=True, text=True,
                          timeout=120, cwd=ROOT, env=_env(SETTINGS["haswell"]), check=False)
     assert sim.returncode == 0, sim.stderr
     run_id = new_run_id("no-fma")
-    with started(up_args(run_id, *args), env=_env(SETTINGS["no FMA"])) as up:
+    with started(up_args(run_id, *args, scenario=distributed), env=_env(SETTINGS["no FMA"])) as up:
         out, err = up.communicate(timeout=180)
     assert up.returncode == 0, err
     assert wait_for(lambda: not leftovers(run_id), 2.0), leftovers(run_id)

@@ -95,12 +95,12 @@ def check(fmu_file: str, scenario_file: str, overrides: tuple[str, ...], as_json
     source = "given" if given else "linearized"
     if as_json:
         click.echo(json.dumps({
-            "ok": True, "fmu": fmu_file, "model": model.name, "scenario": scenario_file,
+            "ok": True, "fmu": fmu_file, "model": model.name, "fmi_version": model.version, "scenario": scenario_file,
             "mapping": {key: [{"name": n, "causality": v[n].causality} for n in getattr(mapping, key)]
                         for key in ("u", "w", "x", "x_start")},
             "model_source": source, "A": A, "B": B, "dt": sc.dt}, indent=2))
         return
-    click.echo(f"ok: {fmu_file} (model {model.name}, FMI 2.0 co-simulation) fits {scenario_file}")
+    click.echo(f"ok: {fmu_file} (model {model.name}, FMI {model.version} co-simulation) fits {scenario_file}")
     for key in ("u", "w", "x", "x_start"):
         click.echo(f"  {key:<8} " + ", ".join(f"{n} ({v[n].causality})" for n in getattr(mapping, key)))
     click.echo(f"  A ({source}) = {_matrix(A)}")
@@ -124,11 +124,12 @@ def linearize(fmu_file: str, scenario_file: str, write: bool, overrides: tuple[s
             raise ScenarioError(f"{scenario_file}: --write edits a scenario file, and this names a shipped scenario; "
                                 f"copy {scenario.locate(scenario_file)} and give the copy's path")
         lin = fmu_plant.linearize(sc.plant)
+        version = fmu_plant.open_model(fmu_file).version
     except (ScenarioError, RunError) as exc:
         fail(str(exc))
     A, B = _significant(lin.A), _significant(lin.B)
     eigenvalues = exact.eigenvalues(A)
-    result = {"fmu": fmu_file, "x_op": sc.plant.fmu.x_operating, "u_op": sc.plant.fmu.u_operating,
+    result = {"fmu": fmu_file, "fmi_version": version, "x_op": sc.plant.fmu.x_operating, "u_op": sc.plant.fmu.u_operating,
               "A": A, "B": B, "eigenvalues": [[e.real, e.imag] for e in eigenvalues],
               "rest_rate": lin.rest_rate, "step": fmu_plant.LINEARIZE_STEP}
     if write:
@@ -136,7 +137,7 @@ def linearize(fmu_file: str, scenario_file: str, write: bool, overrides: tuple[s
     if as_json:
         click.echo(json.dumps(result, indent=2))
         return
-    click.echo(f"{fmu_file} at x_op = {result['x_op']}, u_op = {result['u_op']} "
+    click.echo(f"{fmu_file} (FMI {version} co-simulation) at x_op = {result['x_op']}, u_op = {result['u_op']} "
                f"(|x'| there {lin.rest_rate:.3g}; central differences over one {fmu_plant.LINEARIZE_STEP:g} s step):")
     click.echo(f"A = {_matrix(A)}")
     click.echo(f"B = {_matrix(B)}")

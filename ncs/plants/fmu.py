@@ -1,15 +1,16 @@
-"""FMU plants: an FMI 2.0 co-simulation FMU stepped once per tick through FMPy.
+"""FMU plants: an FMI 2.0 or FMI 3.0 co-simulation FMU stepped once per tick through FMPy.
 
 A scenario's `[plant.fmu]` table names the FMU and maps its variables onto the model: `u` and `w`
 to FMU inputs, `x` to FMU outputs, `x_start` to the parameters that set the initial state. The
 scheme works in deviation coordinates around the operating point: x = (FMU outputs) - x_op, and
 the FMU's inputs receive u_op + u and w. So x0, xhat0, A and B are all deviations.
 
-Opening an FMU checks, in this order, that the file is an FMU, for FMI 2.0 co-simulation, with a
-binary for this platform, and that every mapped variable exists with the causality its role
+Opening an FMU checks, in this order, that the file is an FMU, for FMI 2.0 or 3.0 co-simulation,
+with a binary for this platform, and that every mapped variable exists with the causality its role
 needs; each failure is an `FmuError` naming the scenario key. Every FMI call then goes through one
 chokepoint, `Instance._call`, which turns a bad status into an `FmuCallError` carrying the FMU's
-own log messages. fmpy is imported inside functions: importing ncs never loads it.
+own log messages; the two versions differ only in the calls their `Instance` subclass makes
+(fmpy.fmi2, fmpy.fmi3). fmpy is imported inside functions: importing ncs never loads it.
 
 An FMU's binary is foreign code in this process, and some exporters' binaries do not survive the
 process's ordinary exit: a pythonfmu FMU (a C++ wrapper around an embedded interpreter) corrupts
@@ -26,8 +27,9 @@ from __future__ import annotations
 import os
 import shutil
 import zipfile
+from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
-from ctypes import byref, c_double, c_uint
+from ctypes import byref, c_bool, c_double, c_uint
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar
@@ -85,10 +87,11 @@ class Variable:
 
 @dataclass(frozen=True)
 class Model:
-    """An FMU file that passed the checks: FMI 2.0, co-simulation, a binary for this platform."""
+    """An FMU file that passed the checks: FMI 2.0 or 3.0, co-simulation, a binary for this platform."""
 
     path: Path
     label: str  # how messages name it (the scenario's fmu.path)
+    version: str  # "2.0" or "3.0"
     name: str
     guid: str
     identifier: str
@@ -120,8 +123,12 @@ def _shipped_names() -> str:
     return ", ".join(f"fmus/{n}" for n in fmu_build.shipped()) or "none"
 
 
+FMI_VERSIONS = ("2.0", "3.0")
+REAL_TYPES = {"2.0": "Real", "3.0": "Float64"}  # what each version calls the one type ncs exchanges
+
+
 def open_model(path: str) -> Model:
-    """Check that fmu.path is an FMI 2.0 co-simulation FMU with a binary for this platform."""
+    """Check that fmu.path is an FMI 2.0 or 3.0 co-simulation FMU with a binary for this platform."""
     import fmpy
     from fmpy import read_model_description
 
@@ -136,22 +143,25 @@ def open_model(path: str) -> Model:
         md = read_model_description(str(file), validate=False)
     except Exception as exc:  # noqa: BLE001 - FMPy raises bare Exceptions for unreadable model descriptions
         raise FmuError("fmu.path", f"its modelDescription.xml cannot be read ({exc})") from None
-    if md.fmiVersion != "2.0":
-        raise FmuError("fmu.path", f"an FMI {md.fmiVersion} FMU; ncs runs FMI 2.0 co-simulation FMUs")
+    if md.fmiVersion not in FMI_VERSIONS:
+        raise FmuError("fmu.path", f"an FMI {md.fmiVersion} FMU; ncs runs FMI 2.0 and 3.0 co-simulation FMUs")
     if md.coSimulation is None:
         raise FmuError("fmu.path", "a model-exchange FMU only; ncs steps a plant by co-simulation "
                                    "and needs an FMU exported for co-simulation (<CoSimulation>)")
     identifier = md.coSimulation.modelIdentifier
-    binary = f"binaries/{fmpy.platform}/{identifier}{fmpy.sharedLibraryExtension}"
+    platform = fmpy.platform_tuple if md.fmiVersion == "3.0" else fmpy.platform  # FMI 3.0 names it x86_64-linux
+    binary = f"binaries/{platform}/{identifier}{fmpy.sharedLibraryExtension}"
     if binary not in names:
         present = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2})
         has = f"it has binaries for {', '.join(present)}" if present else "it has no binaries at all"
-        raise FmuError("fmu.path", f"no binary for this platform ({fmpy.platform}: {binary} is missing); "
-                                   f"{has}. Export it for {fmpy.platform}, or compile a source FMU with "
+        raise FmuError("fmu.path", f"no binary for this platform ({platform}: {binary} is missing); "
+                                   f"{has}. Export it for {platform}, or compile a source FMU with "
                                    "`fmpy compile`")
-    variables = {v.name: Variable(v.name, v.valueReference, v.type, v.causality, v.variability, v.initial)
+    real = REAL_TYPES[md.fmiVersion]
+    variables = {v.name: Variable(v.name, v.valueReference, "Real" if v.type == real else v.type, v.causality,
+                                  v.variability, v.initial)
                  for v in md.modelVariables}
-    return Model(file, path, md.modelName, md.guid, identifier, variables)
+    return Model(file, path, md.fmiVersion, md.modelName, md.guid, identifier, variables)
 
 
 @dataclass(frozen=True)
@@ -213,22 +223,13 @@ class _Port:
         self.values = (c_double * self.n)()
 
 
-class Instance:
-    """One instantiated FMU. Every FMI call goes through `_call`."""
+class Instance(ABC):
+    """One instantiated FMU. Every FMI call goes through `_call`; the calls of one FMI version are
+    in its subclass (`instantiate` picks it), the lifecycle around them is here."""
 
     def __init__(self, model: Model, instance_name: str = "plant") -> None:
-        from fmpy import calloc, extract, free
+        from fmpy import extract
         from fmpy.fmi1 import FMICallException
-        from fmpy.fmi2 import (
-            FMU2Slave,
-            fmi2CallbackAllocateMemoryTYPE,
-            fmi2CallbackFreeMemoryTYPE,
-            fmi2CallbackFunctions,
-            fmi2CallbackLoggerTYPE,
-            fmi2CoSimulation,
-            fmi2False,
-        )
-        from fmpy.logging import addLoggerProxy
 
         self._call_exception = FMICallException  # what FMPy raises for a status above warning
         self._model = model
@@ -240,29 +241,63 @@ class Instance:
         global _loaded
         _loaded = True  # from here on the binary may be in the process, whether it loads or not
         try:
-            self._slave: Any = FMU2Slave(guid=model.guid, unzipDirectory=str(self._dir),
-                                         modelIdentifier=model.identifier, instanceName=instance_name)
+            self._slave: Any = self._load(instance_name)
         except Exception as exc:  # noqa: BLE001 - FMPy raises bare Exceptions when the library does not load
             os.chdir(cwd)  # FMPy loads from inside the library's folder and does not return on failure
             shutil.rmtree(self._dir, ignore_errors=True)
             raise FmuCallError(f"{model.label}: its binary does not load ({exc})") from None
-        # the callbacks must outlive the instance: keep them on self
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._on_log)
-        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(byref(self._callbacks))  # formats the FMU's printf-style messages in C
-        resources = (self._dir / "resources").as_uri().encode()
-        component = self._call("fmi2Instantiate", self._slave.fmi2Instantiate, instance_name.encode(),
-                               fmi2CoSimulation, model.guid.encode(), resources, byref(self._callbacks),
-                               fmi2False, fmi2False)
+        component = self._instantiate(instance_name)
         if not component:
             self.close()
-            raise FmuCallError(f"{model.label}: fmi2Instantiate returned no instance{self._log_text()}")
+            raise FmuCallError(f"{model.label}: {self._instantiate_call} returned no instance{self._log_text()}")
         self._component = component
         self._slave.component = component
 
-    def _on_log(self, env: object, name: bytes, status: int, category: bytes, message: bytes) -> None:
+    # -- the FMI version's calls (each subclass defines them) --
+    _instantiate_call = ""
+
+    @abstractmethod
+    def _load(self, instance_name: str) -> Any:
+        ...
+
+    @abstractmethod
+    def _instantiate(self, instance_name: str) -> Any:
+        ...
+
+    @abstractmethod
+    def _reset(self) -> None:
+        ...
+
+    @abstractmethod
+    def _enter_initialization(self) -> None:
+        ...
+
+    @abstractmethod
+    def _exit_initialization(self) -> None:
+        ...
+
+    @abstractmethod
+    def set(self, port: _Port, values: Sequence[float]) -> None:
+        ...
+
+    @abstractmethod
+    def get(self, port: _Port) -> Vector:
+        ...
+
+    @abstractmethod
+    def step(self, tick: int, dt: float) -> None:
+        """Step from t = tick dt over dt."""
+
+    @abstractmethod
+    def _terminate(self) -> None:
+        ...
+
+    @abstractmethod
+    def _free(self) -> None:
+        ...
+
+    # -- shared --
+    def _on_message(self, message: bytes) -> None:
         self._log.append(message.decode(errors="replace"))
 
     def _log_text(self) -> str:
@@ -279,16 +314,79 @@ class Instance:
     def initialize(self, start: _Port, start_values: Sequence[float], inputs: _Port,
                    input_values: Sequence[float]) -> None:
         """Back to t = 0: start values set, initialization run, inputs at their first values."""
-        s, c = self._slave, self._component
         if self._initialized:
-            self._call("fmi2Reset", s.fmi2Reset, c)
+            self._reset()
         self._log.clear()
         self.set(start, start_values)
+        self._enter_initialization()
+        self.set(inputs, input_values)
+        self._exit_initialization()
+        self._initialized = True
+
+    def close(self) -> None:
+        """Terminate and free the instance, unload it, remove its unpacked files; twice is harmless."""
+        if self._component is not None:
+            if self._initialized:
+                try:  # an FMU may flush or release things at terminate; a failure there changes nothing
+                    self._terminate()
+                except FmuCallError:
+                    pass
+            self._free()
+            self._component = None
+        if self._slave is not None:
+            self._slave.freeLibrary()
+            self._slave = None
+        shutil.rmtree(self._dir, ignore_errors=True)
+
+
+class _Fmi2(Instance):
+    """FMI 2.0 co-simulation through fmpy.fmi2."""
+
+    _instantiate_call = "fmi2Instantiate"
+
+    def _load(self, instance_name: str) -> Any:
+        from fmpy.fmi2 import FMU2Slave
+
+        m = self._model
+        return FMU2Slave(guid=m.guid, unzipDirectory=str(self._dir), modelIdentifier=m.identifier,
+                         instanceName=instance_name)
+
+    def _instantiate(self, instance_name: str) -> Any:
+        from fmpy import calloc, free
+        from fmpy.fmi2 import (
+            fmi2CallbackAllocateMemoryTYPE,
+            fmi2CallbackFreeMemoryTYPE,
+            fmi2CallbackFunctions,
+            fmi2CallbackLoggerTYPE,
+            fmi2CoSimulation,
+            fmi2False,
+        )
+        from fmpy.logging import addLoggerProxy
+
+        # the callbacks must outlive the instance: keep them on self
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._on_log)
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(byref(self._callbacks))  # formats the FMU's printf-style messages in C
+        resources = (self._dir / "resources").as_uri().encode()
+        return self._call("fmi2Instantiate", self._slave.fmi2Instantiate, instance_name.encode(),
+                          fmi2CoSimulation, self._model.guid.encode(), resources, byref(self._callbacks),
+                          fmi2False, fmi2False)
+
+    def _on_log(self, env: object, name: bytes, status: int, category: bytes, message: bytes) -> None:
+        self._on_message(message)
+
+    def _reset(self) -> None:
+        self._call("fmi2Reset", self._slave.fmi2Reset, self._component)
+
+    def _enter_initialization(self) -> None:
+        s, c = self._slave, self._component
         self._call("fmi2SetupExperiment", s.fmi2SetupExperiment, c, 0, 0.0, 0.0, 0, 0.0)
         self._call("fmi2EnterInitializationMode", s.fmi2EnterInitializationMode, c)
-        self.set(inputs, input_values)
-        self._call("fmi2ExitInitializationMode", s.fmi2ExitInitializationMode, c)
-        self._initialized = True
+
+    def _exit_initialization(self) -> None:
+        self._call("fmi2ExitInitializationMode", self._slave.fmi2ExitInitializationMode, self._component)
 
     def set(self, port: _Port, values: Sequence[float]) -> None:
         port.values[:] = list(values)
@@ -298,23 +396,101 @@ class Instance:
         self._call("fmi2GetReal", self._slave.fmi2GetReal, self._component, port.refs, port.n, port.values)
         return tuple(port.values)
 
-    def step(self, t: float, h: float) -> None:
-        self._call("fmi2DoStep", self._slave.fmi2DoStep, self._component, t, h, 1)
+    def step(self, tick: int, dt: float) -> None:
+        self._call("fmi2DoStep", self._slave.fmi2DoStep, self._component, tick * dt, dt, 1)
 
-    def close(self) -> None:
-        """Terminate and free the instance, unload it, remove its unpacked files; twice is harmless."""
-        if self._component is not None:
-            if self._initialized:
-                try:  # an FMU may flush or release things at fmi2Terminate; a failure there changes nothing
-                    self._call("fmi2Terminate", self._slave.fmi2Terminate, self._component)
-                except FmuCallError:
-                    pass
-            self._slave.fmi2FreeInstance(self._component)
-            self._component = None
-        if self._slave is not None:
-            self._slave.freeLibrary()
-            self._slave = None
-        shutil.rmtree(self._dir, ignore_errors=True)
+    def _terminate(self) -> None:
+        self._call("fmi2Terminate", self._slave.fmi2Terminate, self._component)
+
+    def _free(self) -> None:
+        self._slave.fmi2FreeInstance(self._component)
+
+
+class _Fmi3(Instance):
+    """FMI 3.0 co-simulation through fmpy.fmi3, without event mode and without early return: the
+    FMU steps whole ticks and handles nothing between them, as an FMI 2.0 FMU does."""
+
+    _instantiate_call = "fmi3InstantiateCoSimulation"
+
+    def _load(self, instance_name: str) -> Any:
+        from fmpy.fmi3 import FMU3Slave
+
+        m = self._model
+        self._flags = (c_bool(), c_bool(), c_bool(), c_double())  # doStep's four results, allocated once
+        return FMU3Slave(guid=m.guid, unzipDirectory=str(self._dir), modelIdentifier=m.identifier,
+                         instanceName=instance_name)
+
+    def _instantiate(self, instance_name: str) -> Any:
+        from fmpy.fmi3 import (
+            fmi3False,
+            fmi3InstanceEnvironment,
+            fmi3IntermediateUpdateCallback,
+            fmi3LogMessageCallback,
+            fmi3ValueReference,
+        )
+
+        # the callbacks must outlive the instance: keep them on self
+        self._logger = fmi3LogMessageCallback(self._on_log)
+        self._no_update = fmi3IntermediateUpdateCallback()
+        resources = (str(self._dir / "resources") + os.sep).encode()
+        return self._call("fmi3InstantiateCoSimulation", self._slave.fmi3InstantiateCoSimulation,
+                          instance_name.encode(), self._model.guid.encode(), resources, fmi3False, fmi3False,
+                          fmi3False, fmi3False, (fmi3ValueReference * 0)(), 0, fmi3InstanceEnvironment(),
+                          self._logger, self._no_update)
+
+    def _on_log(self, env: object, status: int, category: bytes, message: bytes) -> None:
+        self._on_message(message)
+
+    def _reset(self) -> None:
+        self._call("fmi3Reset", self._slave.fmi3Reset, self._component)
+
+    def _enter_initialization(self) -> None:
+        from fmpy.fmi3 import fmi3False
+
+        self._call("fmi3EnterInitializationMode", self._slave.fmi3EnterInitializationMode, self._component,
+                   fmi3False, 0.0, 0.0, fmi3False, 0.0)
+
+    def _exit_initialization(self) -> None:
+        self._call("fmi3ExitInitializationMode", self._slave.fmi3ExitInitializationMode, self._component)
+
+    def set(self, port: _Port, values: Sequence[float]) -> None:
+        port.values[:] = list(values)
+        self._call("fmi3SetFloat64", self._slave.fmi3SetFloat64, self._component, port.refs, port.n,
+                   port.values, port.n)
+
+    def get(self, port: _Port) -> Vector:
+        self._call("fmi3GetFloat64", self._slave.fmi3GetFloat64, self._component, port.refs, port.n,
+                   port.values, port.n)
+        return tuple(port.values)
+
+    def step(self, tick: int, dt: float) -> None:
+        """fmi3DoStep over one tick; an FMU that asks for event handling, to terminate, or that
+        returns before the tick's end is an error naming the tick: ncs can do none of those."""
+        event, terminate, early, last = self._flags
+        for flag in (event, terminate, early):
+            flag.value = False  # an FMU may leave a flag it never sets untouched
+        t = tick * dt
+        self._call("fmi3DoStep", self._slave.fmi3DoStep, self._component, t, dt, True, byref(event),
+                   byref(terminate), byref(early), byref(last))
+        asked = ("asked to terminate the simulation" if terminate.value else
+                 f"returned early, at t = {last.value:.9g} s instead of {t + dt:.9g} s" if early.value else
+                 "asked for event handling, and ncs instantiates FMI 3.0 FMUs without event mode"
+                 if event.value else "")
+        if asked:
+            raise FmuCallError(f"{self._model.label}: at tick {tick} (t = {t:.9g} s) fmi3DoStep {asked}"
+                               f"{self._log_text()}")
+
+    def _terminate(self) -> None:
+        self._call("fmi3Terminate", self._slave.fmi3Terminate, self._component)
+
+    def _free(self) -> None:
+        self._slave.fmi3FreeInstance(self._component)
+
+
+def instantiate(model: Model, instance_name: str = "plant") -> Instance:
+    """An instance of the model through the FMI version it was exported for."""
+    kind = _Fmi3 if model.version == "3.0" else _Fmi2
+    return kind(model, instance_name)
 
 
 # ---- the plant ----------------------------------------------------------------------------------
@@ -325,7 +501,7 @@ class FmuPlant:
 
     def __init__(self, model: Model, binding: Binding, x0: Sequence[float], x_op: Sequence[float],
                  u_op: Sequence[float], dt: float) -> None:
-        self._instance = Instance(model)
+        self._instance = instantiate(model)
         self._binding = binding
         self._x_op = tuple(float(v) for v in x_op)
         self._u_op = tuple(float(v) for v in u_op)
@@ -357,7 +533,7 @@ class FmuPlant:
     def advance(self, u: Vector, w: Vector) -> Vector:
         # an FMU without disturbance inputs (fmu.w = []) is only run with the disturbance off: w = 0
         self._instance.set(self._inputs, [*(o + v for o, v in zip(self._u_op, u)), *w[:len(self._binding.w)]])
-        self._instance.step(self._tick * self._dt, self._dt)
+        self._instance.step(self._tick, self._dt)
         self._tick += 1
         return self._read()
 
