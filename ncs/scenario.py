@@ -92,7 +92,10 @@ class FmuMapping(_Section):
 
     path: str  # "fmus/<name>": a model shipped in fmus/, built on first use; or a file ending in .fmu
     u: list[str]  # FMU inputs receiving u, in the order of B's columns
-    w: list[str]  # FMU inputs receiving w, one per state; [] if the FMU has none (no disturbance then)
+    # FMU inputs receiving w, one per state; [] if the FMU has none (no disturbance then); or "input":
+    # w enters through the FMU's control inputs, which receive u_op + u + w (w has m elements, and
+    # the disturbance on the state is B w, bounded elementwise by |B| M)
+    w: list[str] | Literal["input"]
     x: list[str]  # FMU outputs read as the state
     x_start: list[str]  # FMU parameters set to x_op + x0 before initialization, one per state
     start: dict[str, Finite] = {}  # other start values, e.g. { m1 = 0.25 }
@@ -112,13 +115,23 @@ class FmuMapping(_Section):
             raise ValueError("u: must name at least one FMU input")
         for key in ("w", "x_start", "x_op"):
             value = getattr(self, key)
-            if key == "w" and value == []:
-                continue  # an FMU without disturbance inputs
+            if key == "w" and value in ([], "input"):
+                continue  # an FMU without disturbance inputs, or w through u
             if value is not None and len(value) != n:
                 raise ValueError(f"{key}: must have one element per state, n = len(x) = {n} (got {len(value)})")
         if self.u_op is not None and len(self.u_op) != len(self.u):
             raise ValueError(f"u_op: must have one element per input, m = len(u) = {len(self.u)}")
         return self
+
+    @property
+    def w_through_u(self) -> bool:
+        """w = "input": the disturbance is added to the FMU's control inputs."""
+        return self.w == "input"
+
+    @property
+    def w_names(self) -> list[str]:
+        """The FMU inputs that receive w alone ([] when it has none, or when w enters through u)."""
+        return [] if self.w == "input" else self.w
 
     @property
     def x_operating(self) -> list[float]:
@@ -183,9 +196,19 @@ class Plant(_Section):
             if getattr(self, key) is not None and len(getattr(self, key)) != m:
                 raise ValueError(f"{key}: must have m = {m} elements, one per input")
         d = self.disturbance
-        if d.value is not None and len(d.value) != n:
-            raise ValueError(f"disturbance.value: must have n = {n} elements")
+        through_u = self.w_through_u
+        if d.value is not None and len(d.value) != (m if through_u else n):
+            raise ValueError(f"disturbance.value: must have m = {m} elements, one per input (plant.fmu.w = \"input\")"
+                             if through_u else f"disturbance.value: must have n = {n} elements")
+        if through_u and d.kind == "adversarial":
+            raise ValueError('disturbance: kind = "adversarial" pushes on the state; with plant.fmu.w = "input" '
+                             'choose "worst" (the corner of the input box that pushes the first mode hardest)')
         return self
+
+    @property
+    def w_through_u(self) -> bool:
+        """The disturbance enters with u (plant.fmu.w = "input"): w has m elements, the state sees B w."""
+        return self.fmu is not None and self.fmu.w_through_u
 
     # An FMU plant is not opened here: validation reads nothing but the scenario. Its FMU is
     # built, checked and (without A and B) linearized when a design is made for it

@@ -96,13 +96,18 @@ def check(fmu_file: str, scenario_file: str, overrides: tuple[str, ...], as_json
     if as_json:
         click.echo(json.dumps({
             "ok": True, "fmu": fmu_file, "model": model.name, "fmi_version": model.version, "scenario": scenario_file,
-            "mapping": {key: [{"name": n, "causality": v[n].causality} for n in getattr(mapping, key)]
-                        for key in ("u", "w", "x", "x_start")},
+            "mapping": {**{key: [{"name": n, "causality": v[n].causality} for n in getattr(mapping, key)]
+                           for key in ("u", "x", "x_start")},
+                        "w": "input" if mapping.w_through_u else
+                        [{"name": n, "causality": v[n].causality} for n in mapping.w_names]},
             "model_source": source, "A": A, "B": B, "dt": sc.dt}, indent=2))
         return
     click.echo(f"ok: {fmu_file} (model {model.name}, FMI {model.version} co-simulation) fits {scenario_file}")
     for key in ("u", "w", "x", "x_start"):
-        click.echo(f"  {key:<8} " + ", ".join(f"{n} ({v[n].causality})" for n in getattr(mapping, key)))
+        names = mapping.w_names if key == "w" else getattr(mapping, key)
+        listed = ", ".join(f"{n} ({v[n].causality})" for n in names)
+        click.echo(f"  {key:<8} " + ("input (w is added to u on the inputs above)" if key == "w" and mapping.w_through_u
+                                     else listed))
     click.echo(f"  A ({source}) = {_matrix(A)}")
     click.echo(f"  B ({source}) = {_matrix(B)}")
     click.echo(f"  one tick of {sc.dt:g} s stepped")

@@ -173,6 +173,7 @@ class Binding:
     x: tuple[int, ...]
     x_start: tuple[int, ...]
     start: dict[int, float]
+    w_through_u: bool = False  # fmu.w = "input": w is added to u on the control inputs
 
 
 _ROLES = {  # key -> (causalities allowed, what the role needs, in words)
@@ -188,7 +189,7 @@ def bind(model: Model, mapping: FmuMapping) -> Binding:
     """Value references for every mapped name; FmuError for the first name missing or of the wrong kind."""
     refs: dict[str, list[int]] = {}
     seen: dict[str, str] = {}
-    for key, names in (("u", mapping.u), ("w", mapping.w), ("x", mapping.x), ("x_start", mapping.x_start),
+    for key, names in (("u", mapping.u), ("w", mapping.w_names), ("x", mapping.x), ("x_start", mapping.x_start),
                        ("start", list(mapping.start))):
         allowed, needs = _ROLES[key]
         fitting = [n for n, v in model.variables.items() if v.causality in allowed and v.type == "Real"]
@@ -208,7 +209,8 @@ def bind(model: Model, mapping: FmuMapping) -> Binding:
             seen[name] = key
             refs[key].append(var.vr)
     start = {vr: float(mapping.start[name]) for vr, name in zip(refs["start"], mapping.start)}
-    return Binding(tuple(refs["u"]), tuple(refs["w"]), tuple(refs["x"]), tuple(refs["x_start"]), start)
+    return Binding(tuple(refs["u"]), tuple(refs["w"]), tuple(refs["x"]), tuple(refs["x_start"]), start,
+                   mapping.w_through_u)
 
 
 # ---- the chokepoint ---------------------------------------------------------------------------
@@ -531,8 +533,10 @@ class FmuPlant:
         return self.start_state(self._x0, (0.0,) * len(self._u_op))
 
     def advance(self, u: Vector, w: Vector) -> Vector:
-        # an FMU without disturbance inputs (fmu.w = []) is only run with the disturbance off: w = 0
-        self._instance.set(self._inputs, [*(o + v for o, v in zip(self._u_op, u)), *w[:len(self._binding.w)]])
+        if self._binding.w_through_u:  # fmu.w = "input": the control inputs receive u_op + u + w
+            self._instance.set(self._inputs, [o + v + d for o, v, d in zip(self._u_op, u, w)])
+        else:  # an FMU without disturbance inputs (fmu.w = []) is only run with the disturbance off: w = 0
+            self._instance.set(self._inputs, [*(o + v for o, v in zip(self._u_op, u)), *w[:len(self._binding.w)]])
         self._instance.step(self._tick, self._dt)
         self._tick += 1
         return self._read()

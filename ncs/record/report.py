@@ -73,8 +73,16 @@ def theory_report(design: Design) -> dict[str, Any]:
         "eigenvalues": [_complex(m.eigenvalue) for m in design.modal.modes],
         "modes": [{**_mode_header(cm), "bounds": [b.to_dict() for b in mode_theory(cm)]}
                   for cm in design.channel_modes],
+        **({"disturbance_through_u": input_disturbance_bound(design)} if sc.plant.w_through_u else {}),
         "warnings": list(design.warnings),
     }
+
+
+def input_disturbance_bound(design: Design) -> dict[str, Any]:
+    """plant.fmu.w = "input": w enters with u, |w_k| <= M, so the state sees B w with
+    |(B w)_j| <= M sum_k |B_jk| (each mode's M_true is the exact max of |(P^-1 B w)_i|)."""
+    M = design.scenario.plant.disturbance.bound
+    return {"M": M, "state_bound": [M * sum(abs(b) for b in row) for row in design.B]}
 
 
 def _complex(z: complex) -> float | list[float]:
@@ -328,6 +336,11 @@ def format_theory(t: dict[str, Any]) -> str:
             lines.append(f"  {b['name']:<34} {_fmt(b['value']):>12} {b['unit']:<6} eq. {b['equation']}{flag}")
             if b.get("note"):
                 lines.append(f"  {'':<34} {'':>12} {'':<6} ({b['note']})")
+    if "disturbance_through_u" in t:
+        d = t["disturbance_through_u"]
+        lines.append(f'disturbance through u (plant.fmu.w = "input"): |w_k| <= M = {d["M"]:g} on each input, so '
+                     f"|(B w)_j| <= M sum_k |B_jk| = [{', '.join(f'{v:.4g}' for v in d['state_bound'])}] on the state; "
+                     "each mode's true M is max |(P^-1 B w)_i|")
     for w in t["warnings"]:
         lines.append(f"warning: {w}")
     return "\n".join(lines)

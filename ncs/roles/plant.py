@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 from ncs.plants import Plant, disturbance
 from ncs.plants.disturbance import Draw
@@ -22,9 +22,11 @@ def disturbance_for(design: Design) -> Draw:
 class PlantRole:
     name = "plant"
 
-    def __init__(self, plant: Plant, disturbance: Draw) -> None:
+    def __init__(self, plant: Plant, disturbance: Draw,
+                 on_state: Callable[[tuple[float, ...]], tuple[float, ...]] = lambda w: w) -> None:
         self._plant = plant
         self._disturbance = disturbance
+        self._on_state = on_state  # what the frame carries: w as the state sees it (B w when w enters with u)
         self._w: tuple[float, ...] = ()
 
     def step(self, tick: int, inputs: Mapping[str, object]) -> PlantFrame:
@@ -35,7 +37,7 @@ class PlantRole:
             assert isinstance(ctrl, ControllerFrame)
             x = self._plant.advance(ctrl.u, self._w)
         self._w = self._disturbance(tick, x, inputs)  # w over [t_k, t_{k+1}), chosen knowing x(t_k)
-        return PlantFrame(x, self._w)
+        return PlantFrame(x, self._on_state(self._w))
 
     def close(self) -> None:
         self._plant.close()

@@ -23,7 +23,7 @@ from ncs.errors import RunError
 from ncs.numeric import exact
 from ncs.roles.frames import SensorFrame
 from ncs.roles.sensor import SensorRole, mode_norm
-from ncs.scheme.design import ChannelMode, Design
+from ncs.scheme.design import ChannelMode, Design, disturbance_row
 
 BLOCKED = -1  # a mode's promise "nothing until my packet in flight is acknowledged"
 WINDOW_MAX = 1000  # ticks a promise reaches ahead at most: bounds a window's message and the roundoff it rests on
@@ -62,7 +62,8 @@ def _mode_disturbance(design: Design, cm: ChannelMode) -> float:
     if d.kind == "none" or d.bound == 0:
         return 0.0
     if d.kind == "constant" and d.value is not None:
-        return float(exact.modulus(complex(sum(r * v for r, v in zip(cm.row, d.value)))))
+        row = disturbance_row(cm.row, design.B, design.scenario.plant.w_through_u)
+        return float(exact.modulus(complex(sum(r * v for r, v in zip(row, d.value)))))
     return cm.M_true
 
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import hashlib
 
+from ncs.plants import disturbance
 from ncs.plants.linear import LinearPlant
 from ncs.roles.channel import ChannelRole
 from ncs.roles.controller import ControllerRole
@@ -31,7 +32,7 @@ def make_plant(design: Design) -> PlantRole:
     if sc.plant.kind == "fmu":
         from ncs.plants.fmu import FmuPlant  # lazy: fmpy is imported for FMU scenarios only
 
-        return PlantRole(FmuPlant.from_scenario(sc.plant, sc.dt), draw)
+        return PlantRole(FmuPlant.from_scenario(sc.plant, sc.dt), draw, disturbance.on_state(design))
     return PlantRole(LinearPlant(design.model, sc.plant.x0), draw)
 
 

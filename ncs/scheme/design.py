@@ -102,6 +102,14 @@ def _disturbance_bound(row: tuple[complex, ...], M: float) -> float:
     return M * abs(sum(c * x for c, x in zip(row, worst_vertex(row))))
 
 
+def disturbance_row(row: Sequence[complex], B: Sequence[Sequence[float]], through_u: bool) -> tuple[complex, ...]:
+    """How w reaches a mode's z_i: the mode's row of P^-1 for a disturbance on the state, and
+    (P^-1 B)_i when w enters with u (plant.fmu.w = "input": the state sees B w)."""
+    if not through_u:
+        return tuple(row)
+    return tuple(sum(r * B[j][k] for j, r in enumerate(row)) for k in range(len(B[0])))
+
+
 def _timing_design(mode: Mode, sc: Scenario, M: float, J: float) -> tuple[int, int]:
     """(lambda, g) for the mode: 0 phase bits and eq. efkfek!!!45hgree for a real mode; for a
     complex one the smallest admissible lambda (or scheme.phase_bits) and the smallest whole g
@@ -159,13 +167,14 @@ def _check_growth(mode: Mode, A: float, key: str, seconds: float) -> None:
             f"{GROWTH_LIMIT:g}/A = {GROWTH_LIMIT / A:.4g} s")
 
 
-def _channel_mode(slot: int, mode: Mode, sc: Scenario, M: float, z0: complex) -> tuple[ChannelMode, list[str]]:
+def _channel_mode(slot: int, mode: Mode, sc: Scenario, M: float, z0: complex,
+                  B: Sequence[Sequence[float]]) -> tuple[ChannelMode, list[str]]:
     s = sc.scheme
     gamma = sc.channel.gamma
     warnings: list[str] = []
     A = mode.eigenvalue.real
     row = mode.row if not mode.is_real else tuple(c.real for c in mode.row)
-    M_true = _disturbance_bound(row, M)
+    M_true = _disturbance_bound(disturbance_row(row, B, sc.plant.w_through_u), M)
     M_design = M_true if s.disturbance_bound == "mode" else M
     _check_growth(mode, A, "scheme.period" if s.kind == "periodic" else "channel.gamma",
                   float(s.period) if s.kind == "periodic" else gamma)  # type: ignore[arg-type]
@@ -221,7 +230,7 @@ def build(sc: Scenario, model: tuple[Sequence[Sequence[float]], Sequence[Sequenc
     for mode in modal.modes:
         if mode.kind in wanted and mode.eigenvalue.imag >= 0:  # a conjugate pair is one complex mode
             z0 = complex(sum(c * e for c, e in zip(mode.row, error0)))
-            cm, w = _channel_mode(len(channel_modes), mode, sc, M, z0)
+            cm, w = _channel_mode(len(channel_modes), mode, sc, M, z0, B)
             if not abs(z0) < cm.J:
                 raise ScenarioError(
                     f"plant.xhat0: the initial estimation error of mode {cm.mode.index + 1} is |z(0)| = "
