@@ -1,7 +1,8 @@
 """FMUs that ncs does not build: a plant exported with pythonfmu (FMI 2.0 co-simulation, a C++
-wrapper around an embedded interpreter) runs through `ncs sim` and `ncs up` as reliably as the
-shipped ones, with the same digest run by run; an FMU without disturbance inputs runs with the
-disturbance off; and a role that crashes after it reported "done" fails the run, named.
+wrapper around an embedded interpreter) and the same plant exported with pythonfmu3 (FMI 3.0) run
+through `ncs sim` and `ncs up` as reliably as the shipped ones, with the same digest run by run
+and the same digest as each other; an FMU without disturbance inputs runs with the disturbance
+off; and a role that crashes after it reported "done" fails the run, named.
 """
 
 from __future__ import annotations
@@ -17,16 +18,17 @@ import pytest
 from support import PENDULUM, ROOT, leftovers, new_run_id, started, up_args
 
 pytest.importorskip("pythonfmu")
+pytest.importorskip("pythonfmu3")
 
 RUNS = 20  # the issue this guards against aborted 3 of 12 `ncs up` runs
 
 SLAVE = '''
 import math
 
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+{imports}
 
 
-class {name}(Fmi2Slave):
+class {name}({base}):
     """dx/dt = 2 x + u{plus_w}: an unstable scalar plant, integrated exactly over each step."""
 
     author = "ncs tests"
@@ -38,11 +40,12 @@ class {name}(Fmi2Slave):
         self.w = 0.0
         self.x = 0.0
         self.x_start = 0.0
-        self.register_variable(Real("u", causality=Fmi2Causality.input))
+        {register_time}
+        self.register_variable(Real("u", causality=Causality.input, start=0.0))
         {register_w}
-        self.register_variable(Real("x", causality=Fmi2Causality.output))
-        self.register_variable(Real("x_start", causality=Fmi2Causality.parameter,
-                                    variability=Fmi2Variability.tunable))
+        self.register_variable(Real("x", causality=Causality.output))
+        self.register_variable(Real("x_start", causality=Causality.parameter,
+                                    variability=Variability.tunable, start=0.0))
 
     def exit_initialization_mode(self):
         self.x = self.x_start
@@ -80,12 +83,22 @@ gamma = 0.05
 '''
 
 
-def _export(folder: Path, name: str, with_w: bool) -> Path:
+# one class for both exporters (each finds it by its base class's name): FMI 3.0 names its types
+# and enums differently, and asks for the independent variable, time
+IMPORTS = {"pythonfmu": "from pythonfmu import Fmi2Causality as Causality, Fmi2Slave, Fmi2Variability as Variability, Real",
+           "pythonfmu3": "from pythonfmu3 import Fmi3Causality as Causality, Fmi3Slave, Fmi3Variability as Variability, "
+                         "Float64 as Real"}
+FMI3_TIME = 'self.time = 0.0; self.register_variable(Real("time", causality=Causality.independent))'
+
+
+def _export(folder: Path, name: str, with_w: bool, exporter: str = "pythonfmu") -> Path:
     script = folder / f"{name}.py"
+    fmi3 = exporter == "pythonfmu3"
     script.write_text(SLAVE.format(
-        name=name, plus_w=" + w" if with_w else "",
-        register_w='self.register_variable(Real("w", causality=Fmi2Causality.input))' if with_w else ""))
-    done = subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(script), "-d", str(folder)],
+        name=name, plus_w=" + w" if with_w else "", imports=IMPORTS[exporter], base="Fmi3Slave" if fmi3 else "Fmi2Slave",
+        register_time=FMI3_TIME if fmi3 else "",
+        register_w='self.register_variable(Real("w", causality=Causality.input, start=0.0))' if with_w else ""))
+    done = subprocess.run([sys.executable, "-m", exporter, "build", "-f", str(script), "-d", str(folder)],
                           capture_output=True, text=True, timeout=120, check=False)
     assert done.returncode == 0, done.stderr
     return folder / f"{name}.fmu"
@@ -93,11 +106,14 @@ def _export(folder: Path, name: str, with_w: bool) -> Path:
 
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    """Scenarios over two pythonfmu FMUs: with a disturbance input, and without any."""
+    """Scenarios over pythonfmu FMUs: with a disturbance input, and without any; and the first
+    exported by pythonfmu3 as FMI 3.0."""
     folder = tmp_path_factory.mktemp("pythonfmu")
     with_w, without_w = _export(folder, "Scalar", True), _export(folder, "ScalarNoW", False)
+    fmi3 = _export(folder, "Scalar3", True, exporter="pythonfmu3")
     files = {}
-    for key, fmu, w, disturbance in (("with_w", with_w, '["w"]', "uniform"), ("no_w", without_w, "[]", "none")):
+    for key, fmu, w, disturbance in (("with_w", with_w, '["w"]', "uniform"), ("no_w", without_w, "[]", "none"),
+                                     ("fmi3", fmi3, '["w"]', "uniform")):
         files[key] = folder / f"{key}.toml"
         files[key].write_text(SCENARIO.format(name=f"pythonfmu-{key}", fmu=fmu, w=w, disturbance=disturbance, x0=0.001))
     return files
@@ -134,13 +150,30 @@ def _up_started(scenario: Path, *extra: str) -> tuple[int, str, str]:
 
 @pytest.mark.slow
 @pytest.mark.timeout(1500)
-def test_a_pythonfmu_plant_gives_the_same_digest_in_sim_and_up_every_run(exported: dict[str, Path]) -> None:
+@pytest.mark.parametrize("key", ["with_w", "fmi3"])
+def test_a_pythonfmu_plant_gives_the_same_digest_in_sim_and_up_every_run(exported: dict[str, Path], key: str) -> None:
     for seed in range(1, RUNS + 1):
-        sim = _sim(exported["with_w"], "--set", f"seed={seed}")
+        sim = _sim(exported[key], "--set", f"seed={seed}")
         assert sim.returncode == 0, f"seed {seed}: ncs sim exited {sim.returncode}\n{sim.stderr}"
-        code, out, err = _up_started(exported["with_w"], "--set", f"seed={seed}")
+        code, out, err = _up_started(exported[key], "--set", f"seed={seed}")
         assert code == 0, f"seed {seed}: ncs up exited {code}\n{err}"
         assert json.loads(out)["digest"] == json.loads(sim.stdout)["digest"], f"seed {seed}"
+
+
+@pytest.mark.timeout(300)
+def test_the_plant_exported_as_fmi3_gives_the_digest_of_its_fmi2_export(exported: dict[str, Path]) -> None:
+    for seed in (1, 2, 3):
+        runs = {key: _sim(exported[key], "--set", f"seed={seed}") for key in ("with_w", "fmi3")}
+        assert all(r.returncode == 0 for r in runs.values()), {k: r.stderr for k, r in runs.items()}
+        assert "FMI 3.0" in subprocess.run(
+            [sys.executable, "-m", "ncs", "fmu", "check", str(_fmu_of(exported["fmi3"])), str(exported["fmi3"])],
+            capture_output=True, text=True, timeout=120, cwd=ROOT, check=True).stdout
+        digests = {key: json.loads(r.stdout)["digest"] for key, r in runs.items()}
+        assert digests["fmi3"] == digests["with_w"], f"seed {seed}: {digests}"
+
+
+def _fmu_of(scenario: Path) -> Path:
+    return scenario.parent / "Scalar3.fmu"
 
 
 @pytest.mark.timeout(300)
