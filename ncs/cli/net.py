@@ -107,13 +107,19 @@ def _free_to_serve(host: str, port: int) -> int:
 @options.allow_violations
 def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: str | None, listen: tuple[str, ...],
        remote: tuple[str, ...], stall_timeout: float, join_timeout: float, secret_file: str | None,
-       record_path: str | None, live_port: int | None, live_host: str, pace: float | None,
+       record_path: str | None, live_port: int | None, live_host: str, pace: float | None, wait_viewer: bool,
        allow_violations: bool) -> None:
     """Run every role as its own process over Zenoh and print the summary (as `ncs sim` does).
 
     With --live, the recorder serves the run over the Foxglove WebSocket protocol while it goes
-    on (held to real time unless --pace says otherwise). Ctrl-C (exit 130), SIGTERM (143) and
-    SIGHUP (129) stop every role, finish the recording and remove the run's folder."""
+    on (held to real time unless --pace says otherwise); with --wait-viewer, the run starts once a
+    viewer has subscribed. Ctrl-C (exit 130), SIGTERM (143) and SIGHUP (129) stop every role, finish
+    the recording and remove the run's folder.
+
+    Not protected (docs/distributed.md, "Who can speak in a run"): other users cannot join or
+    forge the run, but a process of your own user can read the run's secret (from
+    /proc/<pid>/environ of a role) and forge anything, the summary included; and --live is
+    readable by every local user (the Foxglove server has no login)."""
     import dataclasses
     import json
 
@@ -133,11 +139,12 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
         fail("--remote: the remote roles need the run's secret: add --secret-file PATH (created if missing; "
              "copy it to their hosts) or set NCS_RUN_SECRET (hex) on every host")
     hint = f"--secret-file {secret_file}" if secret_file else f"(with {zt.SECRET_ENV} as set here)"
-    live = None if live_port is None else (live_host, _free_to_serve(live_host, live_port))
+    live = options.live_address(live_port, live_host, wait_viewer)
+    live = None if live is None else (live[0], _free_to_serve(*live))
     if live is not None and pace is None:
         pace = 1.0  # a person follows it in real time
     launch_options = LaunchOptions(scenario_file, overrides, run_id, listen, remote, stall_timeout, join_timeout,
-                                   _progress(), _started, _waiting_for, secret, hint, live, pace)
+                                   _progress(), _started, _waiting_for, secret, hint, live, pace, wait_viewer)
     try:
         with signals.raising(), reported(scenario_file):
             sc, text = scenario.load(scenario_file, list(overrides))
@@ -149,8 +156,12 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
                 sc = scenario.from_dict(scenario.apply_overrides(sc.model_dump(), given), scenario_file)
             design.build(sc)  # the rules that need the modes, checked before any process starts
             check_target(sc)
+            if wait_viewer and sc.clock.mode == "realtime":
+                fail('--wait-viewer: not with clock.mode = "realtime" (the recorder would open its file before the '
+                     "run's start time is set); run in virtual time with --pace instead")
             if live is not None:
-                click.echo(f"serving the run live on ws://{live[0]}:{live[1]} once it starts "
+                when = "once a viewer has subscribed (--wait-viewer)" if wait_viewer else "once it starts"
+                click.echo(f"serving the run live on ws://{live[0]}:{live[1]} {when} "
                            "(Foxglove: Open connection)", err=True)
             result = launch(RunSpec(sc, text), launch_options)
     except signals.Stopped as exc:

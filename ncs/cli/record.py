@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 import click
 
 from ncs.cli import options
-from ncs.cli.errors import FAILED, INTERRUPTED, fail, finish
+from ncs.cli.errors import FAILED, INCOMPLETE, INTERRUPTED, fail, finish
 from ncs.cli.signals import StopOnSignals, Stopped
 from ncs.errors import ScenarioError
 
@@ -23,18 +23,20 @@ if TYPE_CHECKING:
 
 @contextmanager
 def recording(design: Design, text: str, template: str | None, live: tuple[str, int] | None = None,
-              pace: float | None = None) -> Iterator[list[Any]]:
+              pace: float | None = None, wait_viewer: bool = False) -> Iterator[list[Any]]:
     """The observers `simulate` needs to record to `template` (none if it is None), to serve the
-    run live on `live` = (host, port) and to hold it to `pace` times real time. The file is
-    finished whatever happens, with the reason the run ended in its end record; SIGINT, SIGTERM
-    and SIGHUP stop the run, finish the file and exit with 128 + the signal number."""
-    pacing = []
-    if pace is not None:
+    run live on `live` = (host, port) and to hold it to `pace` times real time; with
+    `wait_viewer`, it yields once a viewer has subscribed. The file is finished whatever happens,
+    with the reason the run ended in its end record; SIGINT, SIGTERM and SIGHUP stop the run,
+    finish the file and exit with 128 + the signal number."""
+
+    def pacing() -> list[Any]:  # its clock starts when the run does: after the viewer came
         from ncs.record.live import Pacer
 
-        pacing = [Pacer(design.dt, pace).observe]
+        return [] if pace is None else [Pacer(design.dt, pace).observe]
+
     if template is None and live is None:
-        yield pacing
+        yield pacing()
         return
     from ncs.record.mcap import Recorder, resolve_path
 
@@ -46,21 +48,27 @@ def recording(design: Design, text: str, template: str | None, live: tuple[str, 
     except (ValueError, OSError) as exc:
         raise ScenarioError(f"record: cannot record to {template!r}: {exc}") from None
     server = None
+    viewer = None
     if live is not None:
-        from ncs.record.live import serve
+        from ncs.record.live import Viewer, serve
 
+        viewer = Viewer() if wait_viewer else None
         try:
-            server = serve(rec, live[1], live[0])
+            server = serve(rec, live[1], live[0], viewer)
         except ValueError as exc:
             rec.close(f"not started: {exc}")
             raise ScenarioError(str(exc)) from None
         click.echo(f"serving the run live on ws://{live[0]}:{server.port} (Foxglove: Open connection)", err=True)
     try:
         with StopOnSignals().installed() as stop:
-            yield [rec.observe, *pacing, stop.check]
+            if viewer is not None:
+                click.echo("waiting for a viewer to subscribe (--wait-viewer)", err=True)
+                viewer.wait(lambda: stop.check(-1, {}))
+            yield [rec.observe, *pacing(), stop.check]
     except Stopped as exc:
         rec.close(f"stopped by {exc.signal} at tick {rec.ticks}")
-        click.echo(f"{exc.signal}: stopped at tick {rec.ticks}; recording finished: {path}", err=True)
+        finished = f"; recording finished: {path}" if path is not None else ""  # --live alone writes no file
+        click.echo(f"{exc.signal}: stopped at tick {rec.ticks}{finished}", err=True)
         sys.exit(exc.code)
     except BaseException as exc:
         rec.close(f"{type(exc).__name__} at tick {rec.ticks}: {exc}")
@@ -81,9 +89,12 @@ def recording(design: Design, text: str, template: str | None, live: tuple[str, 
               help="Write PNG figures (Fig. simrespand (a)-(c), delay and packet-size histograms) here.")
 @options.allow_violations
 def analyze(mcap_file: str, as_json: bool, plots_dir: str | None, allow_violations: bool) -> None:
-    """Hold a recorded run against the paper, from the MCAP file alone."""
+    """Hold a recorded run against the paper, from the MCAP file alone.
+
+    Exits 3 if a guarantee broke in what was read, else 4 if the recording holds less than the
+    whole run (damaged or out-of-order chunks, a cut file, a run stopped early)."""
     from ncs.record.analysis import analyze as run_analysis
-    from ncs.record.analysis import format_analysis, to_dict
+    from ncs.record.analysis import file_status, format_analysis, to_dict
     from ncs.record.mcap import RecordingError
     from ncs.record.report import broken_guarantees
 
@@ -103,6 +114,10 @@ def analyze(mcap_file: str, as_json: bool, plots_dir: str | None, allow_violatio
         for p in written:
             click.echo(f"wrote {p}")
     finish(broken_guarantees(a.summary), allow_violations)
+    if not a.recording.complete:
+        note = file_status(a)["note"]
+        click.echo(f"ncs: the recording holds less than the whole run ({note}); exit {INCOMPLETE}", err=True)
+        sys.exit(INCOMPLETE)
 
 
 @click.command()

@@ -119,6 +119,7 @@ class Node:
         self.tag = codec.run_tag(options.run_id)
         self.drops = zt.Drops()
         self.loop: Loop | None = None
+        self._recorder: recorder.RecorderLoop | None = None  # the loop, when it is the recorder's
         self.state: State = "starting"
         self.stop_requested = threading.Event()
         self.orphaned = threading.Event()  # a managed node's launcher is gone: no go, bye or stop will come
@@ -163,12 +164,16 @@ class Node:
                 except Exception:  # noqa: BLE001, S110 - the session may be what failed; the exit code and stderr still tell
                     pass
                 raise
+            finally:
+                if self._recorder is not None:
+                    self._recorder.abandon(f"not started: the node ended before go ({self.state})")
         if link.close_error is not None:  # the node did its part; a close that failed changes nothing of it
             print(f"role {self.name}{WARNING}its session did not close cleanly ({link.close_error})", file=sys.stderr)
 
     def _make_loop(self, link: zt.RunSession) -> Loop:
         if self.name == recorder.NAME:
-            return recorder.RecorderLoop(self.design, self.text, link, self.run_id, self.drops)
+            self._recorder = recorder.RecorderLoop(self.design, self.text, link, self.run_id, self.drops)
+            return self._recorder
         return RoleLoop(self.name, self.design, link, self.run_id, self.drops)
 
     @contextmanager
@@ -230,7 +235,9 @@ class Node:
         """This node's status now; `extra`, the fields of a ready, done or error status (protocol.Status)."""
         tick, waiting = (self.loop.tick, self.loop.waiting) if self.loop is not None else (-1, None)
         status = Status(state=self.state, tick=tick, waiting=waiting, pid=os.getpid(),
-                        drops=self.drops.as_dict(), drops_by_key=self.drops.by_key, **extra)
+                        drops=self.drops.as_dict(), drops_by_key=self.drops.by_key,
+                        # the launcher's go waits for it with --wait-viewer
+                        viewer=self._recorder is not None and self._recorder.viewer.here, **extra)
         zt.put_json(self._status, status.message())
 
     def _poll_ctl(self) -> Command | None:
@@ -250,8 +257,9 @@ class Node:
             raise zt.Stopped()
         return command
 
-    def _wait_for(self, kind: type[CommandT]) -> CommandT:
-        """Poll the control key for a command of `kind` (start and end only: no hot path), within join_timeout."""
+    def _wait_for(self, kind: type[CommandT], other: Callable[[Command], None] | None = None) -> CommandT:
+        """Poll the control key for a command of `kind` (start and end only: no hot path), within
+        join_timeout of the launcher's last word; `other` takes the other commands that come meanwhile."""
         deadline = time.monotonic() + self.options.join_timeout
         while time.monotonic() < deadline:
             if (self.stop_requested.is_set() and self.state != "done") or self.orphaned.is_set():
@@ -259,6 +267,10 @@ class Node:
             command = self._poll_ctl()
             if isinstance(command, kind):
                 return command
+            if command is not None:
+                deadline = time.monotonic() + self.options.join_timeout  # the launcher is still there
+                if other is not None:
+                    other(command)
             time.sleep(0.002)
         raise RunError(f"role {self.name}: no {kind.__name__.lower()!r} from the launcher of run {self.run_id!r} "
                        f"within {self.options.join_timeout:g} s (is `ncs up` running with this run id?)")
@@ -267,7 +279,8 @@ class Node:
         """Ready once this node's publications have readers, then wait for go (two steps, no gossip)."""
         self._wait_matched()
         self._send_status(ready=True, scenario=scenario_hash(self.scenario))
-        return self._wait_for(Go)
+        early = self._recorder.before_go if self._recorder is not None else None
+        return self._wait_for(Go, early)
 
     def _wait_matched(self) -> None:
         """Wait until every reader of this node's frames and logs is subscribed.
