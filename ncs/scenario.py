@@ -215,9 +215,10 @@ class Plant(_Section):
                 raise ValueError(f"{key}: must have m = {m} elements, one per input")
         d = self.disturbance
         through_u = self.w_through_u
-        if d.value is not None and len(d.value) != (m if through_u else n):
-            raise ValueError(f"disturbance.value: must have m = {m} elements, one per input (plant.fmu.w = \"input\")"
-                             if through_u else f"disturbance.value: must have n = {n} elements")
+        if d.value is not None and through_u and len(d.value) != m:
+            raise ValueError(f'disturbance.value: must have m = {m} elements, one per input (plant.fmu.w = "input")')
+        if d.value is not None and not through_u and len(d.value) != n:
+            raise ValueError(f"disturbance.value: must have n = {n} elements")
         if through_u and d.kind == "adversarial":
             raise ValueError('disturbance: kind = "adversarial" pushes on the state; with plant.fmu.w = "input" '
                              'choose "worst" (the corner of the input box that pushes the first mode hardest)')
