@@ -243,7 +243,8 @@ class Instance(ABC):
         global _loaded
         _loaded = True  # from here on the binary may be in the process, whether it loads or not
         try:
-            self._slave: Any = self._load(instance_name)
+            self._slave: Any = self._slave_class()(guid=model.guid, unzipDirectory=str(self._dir),
+                                                   modelIdentifier=model.identifier, instanceName=instance_name)
         except Exception as exc:  # noqa: BLE001 - FMPy raises bare Exceptions when the library does not load
             os.chdir(cwd)  # FMPy loads from inside the library's folder and does not return on failure
             shutil.rmtree(self._dir, ignore_errors=True)
@@ -258,9 +259,10 @@ class Instance(ABC):
     # -- the FMI version's calls (each subclass defines them) --
     _instantiate_call = ""
 
+    @staticmethod
     @abstractmethod
-    def _load(self, instance_name: str) -> Any:
-        ...
+    def _slave_class() -> Any:
+        """FMPy's class for the version (imported when asked: importing ncs never loads fmpy)."""
 
     @abstractmethod
     def _instantiate(self, instance_name: str) -> Any:
@@ -346,12 +348,11 @@ class _Fmi2(Instance):
 
     _instantiate_call = "fmi2Instantiate"
 
-    def _load(self, instance_name: str) -> Any:
+    @staticmethod
+    def _slave_class() -> Any:
         from fmpy.fmi2 import FMU2Slave
 
-        m = self._model
-        return FMU2Slave(guid=m.guid, unzipDirectory=str(self._dir), modelIdentifier=m.identifier,
-                         instanceName=instance_name)
+        return FMU2Slave
 
     def _instantiate(self, instance_name: str) -> Any:
         from fmpy import calloc, free
@@ -414,13 +415,11 @@ class _Fmi3(Instance):
 
     _instantiate_call = "fmi3InstantiateCoSimulation"
 
-    def _load(self, instance_name: str) -> Any:
+    @staticmethod
+    def _slave_class() -> Any:
         from fmpy.fmi3 import FMU3Slave
 
-        m = self._model
-        self._flags = (c_bool(), c_bool(), c_bool(), c_double())  # doStep's four results, allocated once
-        return FMU3Slave(guid=m.guid, unzipDirectory=str(self._dir), modelIdentifier=m.identifier,
-                         instanceName=instance_name)
+        return FMU3Slave
 
     def _instantiate(self, instance_name: str) -> Any:
         from fmpy.fmi3 import (
@@ -431,6 +430,7 @@ class _Fmi3(Instance):
             fmi3ValueReference,
         )
 
+        self._flags = (c_bool(), c_bool(), c_bool(), c_double())  # doStep's four results, allocated once
         # the callbacks must outlive the instance: keep them on self
         self._logger = fmi3LogMessageCallback(self._on_log)
         self._no_update = fmi3IntermediateUpdateCallback()
