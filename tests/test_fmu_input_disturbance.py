@@ -1,6 +1,7 @@
 """plant.fmu.w = "input": the disturbance enters through the FMU's control input (u_op + u + w),
 its bound on the state derived through B, stated by `ncs theory`, and the guarantees hold under
-the worst such disturbance on the nonlinear FMU pendulum (FMI 2.0 and 3.0)."""
+the worst such disturbance on the nonlinear FMU pendulum (FMI 2.0 and 3.0), in `ncs sim` and in
+`ncs up` alike."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ from ncs.plants.fmu import FmuPlant
 from ncs.plants.model import design_for
 from ncs.scenario import ScenarioError
 
-from support import SCENARIOS, ncs, ncs_json
+from support import SCENARIOS, leftovers, ncs, ncs_json, new_run_id, started, up_args, wait_for
 
 THROUGH_U = ['plant.fmu.w="input"']
 
@@ -60,6 +61,18 @@ def test_the_guarantees_hold_under_the_worst_disturbance_through_u(name: str) ->
     assert 0.9 * mode["z_bound"] < mode["max_abs_z"] <= mode["z_bound"]
     states = {x["name"]: x for x in s["states"]}
     assert states["phi"]["max_abs"] < 0.05  # rad: upright
+
+
+@pytest.mark.timeout(300)
+def test_a_distributed_run_with_w_through_u_prints_the_digest_of_sim() -> None:
+    args = ("--json", *WORST, "--set", "duration=3")
+    sim = ncs_json("sim", SCENARIOS / "fmu3-pendulum.toml", *args[1:])
+    run_id = new_run_id("w-input")
+    with started(up_args(run_id, *args, scenario=SCENARIOS / "fmu3-pendulum.toml")) as up:
+        out, err = up.communicate(timeout=240)
+    assert up.returncode == 0, err
+    assert wait_for(lambda: not leftovers(run_id), 5.0), leftovers(run_id)
+    assert json.loads(out)["digest"] == sim["digest"] and sim["ok"]
 
 
 def test_the_disturbance_keys_are_checked_against_the_inputs() -> None:
