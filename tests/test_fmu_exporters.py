@@ -162,12 +162,12 @@ def test_a_pythonfmu_plant_gives_the_same_digest_in_sim_and_up_every_run(exporte
 
 @pytest.mark.timeout(300)
 def test_the_plant_exported_as_fmi3_gives_the_digest_of_its_fmi2_export(exported: dict[str, Path]) -> None:
+    check = subprocess.run([sys.executable, "-m", "ncs", "fmu", "check", str(_fmu_of(exported["fmi3"])),
+                            str(exported["fmi3"])], capture_output=True, text=True, timeout=120, cwd=ROOT, check=True)
+    assert "(model Scalar3, FMI 3.0 co-simulation) fits" in check.stdout
     for seed in (1, 2, 3):
         runs = {key: _sim(exported[key], "--set", f"seed={seed}") for key in ("with_w", "fmi3")}
         assert all(r.returncode == 0 for r in runs.values()), {k: r.stderr for k, r in runs.items()}
-        assert "FMI 3.0" in subprocess.run(
-            [sys.executable, "-m", "ncs", "fmu", "check", str(_fmu_of(exported["fmi3"])), str(exported["fmi3"])],
-            capture_output=True, text=True, timeout=120, cwd=ROOT, check=True).stdout
         digests = {key: json.loads(r.stdout)["digest"] for key, r in runs.items()}
         assert digests["fmi3"] == digests["with_w"], f"seed {seed}: {digests}"
 
@@ -188,13 +188,14 @@ def test_an_fmu_without_disturbance_inputs_runs_with_the_disturbance_off(exporte
 
 
 @pytest.mark.timeout(300)
-def test_the_launcher_never_loads_the_plants_fmu(exported: dict[str, Path]) -> None:
+@pytest.mark.parametrize("key", ["with_w", "fmi3"])
+def test_the_launcher_never_loads_the_plants_fmu(exported: dict[str, Path], key: str) -> None:
     # `ncs up` in this child process, then: was an FMU binary (or FMPy at all) loaded in it?
     probe = (
         "import sys\n"
         "from ncs.cli.main import main\n"
         "try:\n"
-        f"    main(['up', {str(exported['with_w'])!r}, '--json', '--set', 'duration=0.5'])\n"
+        f"    main(['up', {str(exported[key])!r}, '--json', '--set', 'duration=0.5'])\n"
         "except SystemExit as exc:\n"
         "    code = exc.code\n"
         "import ncs.plants.fmu as fmu\n"
