@@ -5,15 +5,14 @@ steps it under a changing input to the trajectory FMPy steps it to.
 libcosim runs in a child process: it loads the FMU's binary with its own loader, and the rule that
 only a process running a plant loads its FMU holds for the test process too.
 
-The FMI 3.0 builds are not checked here: libcosimpy 0.0.6 ends its process with SIGSEGV while it
-loads any FMI 3.0 FMU (the shipped ones and one exported by pythonfmu3 alike), after "Allocating
-FMIL context" and before the slave is added; the test below holds that this is still so, so a
-release that can load them is noticed."""
+The FMI 3.0 builds are not checked here: libcosim 0.0.6 refuses every FMI 3.0 FMU ("Unsupported
+feature: Unsupported FMI version", for the shipped ones and one exported by pythonfmu3 alike), and
+libcosimpy then passes the null slave on, so adding it ends the process with SIGSEGV; the last
+test holds that this is still so, so a release that can load them is noticed."""
 
 from __future__ import annotations
 
 import json
-import signal
 import subprocess
 import sys
 
@@ -109,9 +108,19 @@ def test_libcosim_steps_each_shipped_fmi2_fmu_to_fmpys_trajectory(name: str, siz
     np.testing.assert_allclose(theirs, ours, rtol=1e-12, atol=1e-15)
 
 
-@pytest.mark.timeout(300)
-def test_libcosimpy_still_cannot_load_an_fmi3_fmu() -> None:
-    sc, _ = scenario.load(SCENARIOS / "fmu3-pendulum.toml")
-    fmu_build.build("pendulum-fmi3")
-    done = _libcosim(sc, "fmus/pendulum-fmi3", _inputs(1, 0.9)[:5])
-    assert done.returncode == -signal.SIGSEGV, (done.returncode, done.stdout[-500:], done.stderr[-500:])
+REFUSED = """
+import sys
+from libcosimpy._internal import get_last_error_message
+from libcosimpy.CosimSlave import CosimLocalSlave
+slave = CosimLocalSlave(fmu_path=sys.argv[1], instance_name="plant")
+print("created" if slave.ptr() else get_last_error_message())
+"""
+
+
+@pytest.mark.timeout(120)
+def test_libcosim_still_refuses_fmi3_fmus() -> None:
+    path = fmu_build.build("pendulum-fmi3").path
+    done = subprocess.run([sys.executable, "-c", REFUSED, str(path)], capture_output=True, text=True, timeout=60,
+                          check=False)
+    assert done.returncode == 0, done.stderr[-500:]
+    assert done.stdout.strip().splitlines()[-1] == f"Unsupported feature: Unsupported FMI version for FMU '{path}'"
