@@ -114,15 +114,28 @@ class ModeTheory(ModeDesign):
 
 
 @dataclass(frozen=True, kw_only=True)
+class InputDisturbance:
+    """plant.fmu.w = "input": |w_k| <= M on each input, so |(B w)_j| <= state_bound[j] on the state."""
+
+    M: float
+    state_bound: tuple[float, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"M": self.M, "state_bound": list(self.state_bound)}
+
+
+@dataclass(frozen=True, kw_only=True)
 class TheoryReport:
     scenario: str
     eigenvalues: tuple[complex, ...]  # every mode's, the channel's or not
     modes: tuple[ModeTheory, ...]  # the channel modes'
     warnings: tuple[str, ...]
+    disturbance_through_u: InputDisturbance | None = None  # only where w enters with u
 
     def to_dict(self) -> dict[str, Any]:
+        through_u = {} if self.disturbance_through_u is None else {"disturbance_through_u": self.disturbance_through_u.to_dict()}
         return {"scenario": self.scenario, "eigenvalues": [complex_to_json(e) for e in self.eigenvalues],
-                "modes": [m.to_dict() for m in self.modes], "warnings": list(self.warnings)}
+                "modes": [m.to_dict() for m in self.modes], **through_u, "warnings": list(self.warnings)}
 
 
 @dataclass(frozen=True, kw_only=True)

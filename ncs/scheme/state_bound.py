@@ -33,7 +33,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from ncs.numeric import exact
-from ncs.scheme.design import Design, channel_kinds, disturbance_bound
+from ncs.scheme.design import Design, channel_kinds, disturbance_bound, disturbance_row
 
 MARGIN = 10.0  # how far past the design's bound a state must go to count as diverged (see above)
 MAX_DOUBLINGS = 64  # Phi^(N 2^j): 2^64 ticks is longer than any run
@@ -70,7 +70,8 @@ def implied(design: Design, z_bounds: Sequence[float]) -> StateBound:
     m = design.model
     BdK = _matmul(m.Bd, design.K)
     x0 = max(map(abs, design.scenario.plant.x0))
-    w = _norm(m.Wd) * design.scenario.plant.disturbance.bound
+    # w acts through Wd on the state, or through Bd with u (plant.fmu.w = "input")
+    w = _norm(m.Bd if design.scenario.plant.w_through_u else m.Wd) * design.scenario.plant.disturbance.bound
     base = G * x0 + S * (_norm(BdK) * e0 + w)
     slope = S * _norm(BdK) * e1
     if not (math.isfinite(base) and math.isfinite(slope)):
@@ -124,7 +125,7 @@ def _error_bound(design: Design, z_bounds: Sequence[float]) -> tuple[float, floa
             continue  # its channel mode is counted above
         v, lam = _size(mode.vector), mode.eigenvalue.real
         z0 = exact.modulus(sum(c * e for c, e in zip(mode.row, error0)))
-        Mi = disturbance_bound(mode.row, M)
+        Mi = disturbance_bound(disturbance_row(mode.row, design.B, sc.plant.w_through_u), M)
         e0 += v * (z0 + (Mi / -lam if lam < 0 else 0.0))
         e1 += v * Mi if lam == 0 else 0.0
     return e0, e1
