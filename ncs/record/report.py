@@ -13,7 +13,16 @@ from collections.abc import Iterable
 from dataclasses import replace
 from typing import Any
 
-from ncs.record.summary import Check, ModeSummary, ModeTheory, RealtimeSummary, RunSummary, StateSummary, TheoryReport
+from ncs.record.summary import (
+    Check,
+    InputDisturbance,
+    ModeSummary,
+    ModeTheory,
+    RealtimeSummary,
+    RunSummary,
+    StateSummary,
+    TheoryReport,
+)
 from ncs.roles.guarantees import DIVERGED, RATE, Guarantee, for_kind
 from ncs.roles.monitor import ModeStats, Monitor
 from ncs.scheme import theory
@@ -32,7 +41,16 @@ def theory_report(design: Design) -> TheoryReport:
     return TheoryReport(scenario=design.scenario.name, eigenvalues=tuple(m.eigenvalue for m in design.modal.modes),
                         modes=tuple(ModeTheory(**_mode_header(cm), bounds=tuple(cm.bounds()))
                                     for cm in design.channel_modes),
+                        disturbance_through_u=input_disturbance_bound(design) if design.scenario.plant.w_through_u
+                        else None,
                         warnings=tuple(design.warnings))
+
+
+def input_disturbance_bound(design: Design) -> InputDisturbance:
+    """plant.fmu.w = "input": w enters with u, |w_k| <= M, so the state sees B w with
+    |(B w)_j| <= M sum_k |B_jk| (each mode's M_true is the exact max of |(P^-1 B w)_i|)."""
+    M = design.scenario.plant.disturbance.bound
+    return InputDisturbance(M=M, state_bound=tuple(M * sum(abs(b) for b in row) for row in design.B))
 
 
 def _rate_bounds(cm: ChannelMode, st: ModeStats, lim: Limits, T: float) -> tuple[float, float]:
@@ -219,6 +237,10 @@ def format_theory(t: TheoryReport) -> str:
             lines.append(f"  {b.name:<34} {_fmt(b.value):>12} {b.unit:<6} eq. {b.equation}{flag}")
             if b.note:
                 lines.append(f"  {'':<34} {'':>12} {'':<6} ({b.note})")
+    if (d := t.disturbance_through_u) is not None:
+        lines.append(f'disturbance through u (plant.fmu.w = "input"): |w_k| <= M = {d.M:g} on each input, so '
+                     f"|(B w)_j| <= M sum_k |B_jk| = [{', '.join(f'{v:.4g}' for v in d.state_bound)}] on the state; "
+                     "each mode's true M is max |(P^-1 B w)_i|")
     for w in t.warnings:
         lines.append(f"warning: {w}")
     return "\n".join(lines)
