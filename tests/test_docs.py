@@ -237,7 +237,11 @@ def test_example(block: Block, folder: Path):
 
 def test_every_file_the_docs_name_is_in_the_repository():
     """A path in backquotes (`ncs/numeric/exact.py`, `tools/stress.py`) names a file or folder of the
-    repository; so does a relative link."""
+    repository, or a shipped FMU by its name (`fmus/pendulum-fmi3`, built from fmus/pendulum);
+    so does a relative link."""
+    from ncs.plants.fmu_build import shipped
+
+    fmus = {f"fmus/{name}" for name in shipped()}
     missing = []
     for doc in DOCS:
         text = doc.read_text()
@@ -245,6 +249,6 @@ def test_every_file_the_docs_name_is_in_the_repository():
         named += [link for link in re.findall(r"\]\(([\w./-]+)\)", text) if "://" not in link]
         for path in named:
             where = ROOT / path if not path.startswith(("docs/", "../")) or doc.parent == ROOT else doc.parent / path
-            if not (where.exists() or (ROOT / path).exists()):
+            if not (where.exists() or (ROOT / path).exists() or path in fmus):
                 missing.append(f"{doc.name}: {path}")
     assert not missing, missing
