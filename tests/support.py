@@ -13,6 +13,7 @@ import subprocess
 import sys
 import threading
 import time
+import tomllib
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -25,6 +26,9 @@ from ncs.transport import zenoh as zt
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"
+# the shipped scenarios whose plant is native linear (an FMU plant's scenario says kind = "fmu")
+LINEAR_SCENARIOS = sorted(p.name for p in SCENARIOS.glob("*.toml")
+                          if tomllib.loads(p.read_text())["plant"].get("kind", "linear") == "linear")
 PENDULUM = SCENARIOS / "pendulum.toml"
 # The pendulum broken by a wide margin: 1 bit per packet where eq. efkfek!!!45hgree asks for 6,
 # the disturbance that pushes the unstable mode hardest, every packet delayed by gamma. z runs

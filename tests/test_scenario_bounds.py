@@ -15,7 +15,7 @@ import pytest
 
 from ncs.errors import ScenarioError
 
-from support import ROOT, SCENARIOS, load, ncs
+from support import LINEAR_SCENARIOS, ROOT, SCENARIOS, load, ncs
 
 REFUSED = [  # (--set lines, the key the message names)
     (["channel.gamma=1e6"], "channel.gamma"),
@@ -73,7 +73,7 @@ def test_deeply_nested_file_and_huge_file_refused(tmp_path: Path) -> None:
 
 # ---- the fuzz test: mutations of the shipped linear scenarios -----------------------------------
 
-LINEAR = [p.name for p in sorted(SCENARIOS.glob("*.toml")) if not p.name.startswith("fmu-")]
+LINEAR = LINEAR_SCENARIOS
 BATCH = 50
 PER_MUTATION = 60  # s before a mutation counts as a hang (a 200-tick run takes well under 1 s)
 MEMORY = 2 * 2**30  # bytes of address space for each batch

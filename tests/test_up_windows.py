@@ -16,9 +16,9 @@ from ncs.roles.sensor import SensorRole
 from ncs.runtime.local import simulate
 from ncs.runtime.roster import make_role
 
-from support import SCENARIOS, leftovers, new_run_id, started, up_args, wait_for
+from support import LINEAR_SCENARIOS, SCENARIOS, leftovers, new_run_id, started, up_args, wait_for
 
-LINEAR = sorted(p.name for p in SCENARIOS.glob("*.toml") if not p.name.startswith("fmu-"))
+LINEAR = LINEAR_SCENARIOS
 DELAYS = ["uniform", "max"]
 DISTURBANCES = ["uniform", "worst"]
 
