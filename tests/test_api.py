@@ -208,3 +208,19 @@ def test_the_recorders_warnings_are_the_monitors_counts_row_by_row(tmp_path) -> 
     for rule, n in counted.items():
         assert sum(f": {rule} broken" in w for w in warnings) == n, rule
     assert all(any(f": {g.rule} broken" in w for g in TABLE) for w in warnings)
+
+
+@pytest.mark.timeout(180)
+def test_a_pool_sweep_from_a_script_without_a_main_guard_says_what_to_do(tmp_path) -> None:
+    """Each spawned process imports the script again; its rows fail, saying so, and the table keeps its ok column."""
+    script = tmp_path / "unguarded.py"
+    script.write_text("import ncs\n"
+                      "sc = ncs.load('pendulum', {'duration': 0.5})\n"
+                      "table = ncs.sweep(sc, {'channel.gamma': [0.05, 0.1]}, jobs=2).to_pandas()\n"
+                      "print(list(table['ok']))\n"
+                      "print(table['error'][0])\n")
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=150, cwd=tmp_path,
+                          check=False)
+    assert done.returncode == 0, done.stderr[-2000:]
+    ok, error = done.stdout.splitlines()[:2]
+    assert ok == "[False, False]" and 'if __name__ == "__main__":' in error, done.stdout

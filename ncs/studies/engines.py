@@ -21,6 +21,7 @@ import signal
 import socket
 import time
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 from ncs.errors import RunError
@@ -96,6 +97,15 @@ def _pool_point(task: Task, runner: str) -> tuple[dict[str, Any], str, str]:
     return (run_point(task, runner, _pool_stopped), *_here())
 
 
+def _pool_hint(exc: Exception) -> str:
+    """What to do about a pool broken at its start: each spawned process imports the calling
+    script again, which without a main guard calls the sweep again."""
+    if not isinstance(exc, BrokenProcessPool):
+        return ""
+    return (" (a script that sweeps with jobs > 1 must call ncs.sweep under `if __name__ == \"__main__\":`, "
+            "since each process it spawns imports the script again)")
+
+
 class Pool:
     """A pool of `jobs` spawned processes on this machine (`ncs sweep -j N`)."""
 
@@ -117,7 +127,7 @@ class Pool:
             try:
                 row, worker, host = future.result()
             except Exception as exc:  # noqa: BLE001  a pool process that died: that point's failed row
-                row, (worker, host) = failed_row(task, f"{type(exc).__name__}: {exc}"), _here()
+                row, (worker, host) = failed_row(task, f"{type(exc).__name__}: {exc}{_pool_hint(exc)}"), _here()
             out.append(Outcome(task.index, row, worker, host))
         return out
 

@@ -119,8 +119,9 @@ def row_of(task: Task, s: RunSummary) -> dict[str, Any]:
 
 
 def failed_row(task: Task, error: str) -> dict[str, Any]:
-    """The row of a run that gave no summary: its point, its seed and why."""
-    return {**dict(task.point), "seed": task.seed, "mcap": task.record or "", "error": error}
+    """The row of a run that gave no summary: its point, its seed and why (and not ok, so that a
+    table of failed rows alone still has the column)."""
+    return {**dict(task.point), "seed": task.seed, "ok": False, "mcap": task.record or "", "error": error}
 
 
 @dataclass(frozen=True)
