@@ -9,7 +9,7 @@ import json
 import os
 import random
 import signal
-import tempfile
+import subprocess
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -17,7 +17,8 @@ from pathlib import Path
 
 import pytest
 
-from ncs.transport.zenoh import TEMP_PREFIX
+from ncs.files import TEMP_PREFIX
+from ncs.transport import zenoh as zt
 
 from support import LONG_RUN, Lines, leftovers, ncs, new_run_id, role_pid, started, up_args, wait_for, wait_started
 
@@ -59,8 +60,19 @@ def _subreaper() -> Iterator[None]:
 
 
 def _folders(pid: int) -> list[Path]:
-    """The temporary folders of the launcher with this pid."""
-    return list(Path(tempfile.gettempdir()).glob(f"{TEMP_PREFIX}{pid}-*"))
+    """The temporary folders of the launcher with this pid, wherever it may make them."""
+    return [f for base in zt.temp_bases() for f in Path(base).glob(f"{TEMP_PREFIX}{pid}-*")]
+
+
+def _has_folder(proc: subprocess.Popen[str], err: Lines) -> str:
+    """'' while the running launcher `proc` has its folder; else what it said and how it ended."""
+    if _folders(proc.pid):
+        return ""
+    try:
+        proc.wait(timeout=60)
+    except subprocess.TimeoutExpired:
+        return f"no folder of the running launcher in {zt.temp_bases()}\n{err.text()}"
+    return f"the launcher ended ({proc.returncode}) before it was killed\n{err.text()}"
 
 
 @pytest.mark.timeout(90)
@@ -98,7 +110,8 @@ def test_the_roles_of_a_killed_launcher_end_and_the_next_run_removes_its_folder(
             assert wait_for(lambda: role_pid(run_id, first) is not None, 30, step=0.001), err.text()
         if when != "importing":
             time.sleep(random.uniform(0, 2))  # not to wait for anything: the moment of the kill, at random
-        assert _folders(proc.pid), err.text()
+        missing = _has_folder(proc, err)
+        assert not missing, missing
         roles = [int(line.split(":")[0]) for line in leftovers(run_id) if " role " in line]
         proc.send_signal(signal.SIGKILL)  # the launcher only: its roles are in the same group
         proc.wait()  # reaped: its pid runs no more

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import os
 import secrets
-import shutil
 import signal
 import subprocess
 import sys
@@ -20,10 +19,10 @@ import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import IO, Any
 
 from ncs.errors import RunError
+from ncs.files import remove_abandoned_folders
 from ncs.roles.dataflow import INPUTS, ORDER
 from ncs.runtime.node import LAUNCHER_PID_ENV, WARNING, dies_with_launcher
 from ncs.runtime.protocol import Bye, Go, Serve, Status, Stop, command_message
@@ -109,7 +108,7 @@ class Launcher:
         self.peers = {role: _Peer(role) for role in ROLES}
         self.secret = options.secret or zt.new_secret()
         self.drops = zt.Drops()
-        remove_stale_folders()
+        remove_abandoned_folders(zt.temp_bases())
         # local links are Unix sockets in a 0700 folder: no other user can even connect to them,
         # and the kernel's path per message is much shorter than TCP's over loopback (pendulum,
         # 5 runs each: 3,305 -> 3,506 ticks/s). TCP only where a role elsewhere must reach the router.
@@ -429,21 +428,6 @@ class Launcher:
             if code != 0:
                 raise LaunchError(f"role {peer.role} reported done but then ended with {_exit_reason(code)}"
                                   f"\n  stderr of {peer.role}:\n{peer.stderr_tail()}")
-
-
-def remove_stale_folders() -> None:
-    """Remove the temporary folders of earlier launchers of this user that are dead (a `kill -9`
-    leaves its folder behind): ncs-<pid>-*, owned by this user, whose pid no longer runs."""
-    for folder in (f for base in zt.temp_bases() for f in Path(base).glob(f"{zt.TEMP_PREFIX}*-*")):
-        pid = folder.name[len(zt.TEMP_PREFIX):].split("-", 1)[0]
-        try:
-            if not pid.isdigit() or folder.stat().st_uid != os.getuid() or not folder.is_dir():
-                continue
-            os.kill(int(pid), 0)  # raises if no such process: the folder's launcher is gone
-        except ProcessLookupError:
-            shutil.rmtree(folder, ignore_errors=True)
-        except OSError:  # PermissionError: the pid runs (another user's now); the folder may still be in use
-            continue
 
 
 def neighbours(role: str) -> set[str]:

@@ -40,7 +40,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple, TypeVar
 
 from ncs.errors import RunError
-from ncs.files import open_regular, write_private
+from ncs.files import TEMP_PREFIX, PrivateFolder, open_regular, write_private
 from ncs.roles.dataflow import ORDER
 from ncs.transport import codec
 
@@ -70,7 +70,6 @@ def check_run_id(run_id: str) -> str:
     return run_id
 
 
-TEMP_PREFIX = "ncs-"  # a process's private temporary folders: ncs-<pid>-<random>
 LOGIN_USER = "ncs"
 SECRET_ENV = "NCS_RUN_SECRET"  # the run's secret, hex, as `ncs up` hands it to the roles it starts
 SECRET_SIZE = 32  # bytes of a new run secret
@@ -221,7 +220,7 @@ def open_session(conf: zenoh.Config, what: str, login: str | None = None) -> zen
     try:
         if login is None:
             return zenoh.open(conf)
-        with private_folder() as folder:  # Zenoh reads the list of logins at open, from a file
+        with PrivateFolder() as folder:  # Zenoh reads the list of logins at open, from a file
             conf.insert_json5("transport/auth/usrpwd/user", json.dumps(LOGIN_USER))
             conf.insert_json5("transport/auth/usrpwd/password", json.dumps(login))
             logins = Path(folder, "logins")
@@ -240,13 +239,6 @@ def reason(exc: Exception) -> str:
     return _SOURCE.sub("", str(exc))
 
 
-def private_folder(base: str | None = None) -> tempfile.TemporaryDirectory[str]:
-    """A temporary folder only this user can enter (0700), named ncs-<pid>-…, in `base` (default:
-    the temporary directory): if the process dies without removing it, the next `ncs up` of this
-    user does (runtime/launcher.py)."""
-    return tempfile.TemporaryDirectory(prefix=f"{TEMP_PREFIX}{os.getpid()}-", dir=base)
-
-
 SUN_PATH = 108  # bytes of a Unix socket's address on Linux (sun_path), its closing NUL included
 
 
@@ -257,7 +249,7 @@ def temp_bases() -> list[str]:
     return [b for i, b in enumerate(bases) if b and b not in bases[:i] and os.path.isdir(b)]
 
 
-def socket_folder(names: list[str]) -> tempfile.TemporaryDirectory[str]:
+def socket_folder(names: list[str]) -> PrivateFolder:
     """A private folder for Unix sockets `<folder>/<name>.sock`, each path short enough for sun_path."""
     longest = max(names, key=len)
     tried = []
@@ -265,7 +257,7 @@ def socket_folder(names: list[str]) -> tempfile.TemporaryDirectory[str]:
         # the folder's name: ncs-<pid>- and tempfile's 8 random characters
         path = os.path.join(base, f"{TEMP_PREFIX}{os.getpid()}-{'x' * 8}", f"{longest}.sock")
         if len(os.fsencode(path)) < SUN_PATH:
-            return private_folder(base)
+            return PrivateFolder(base)
         tried.append(base)
     raise TransportError(f"no folder for the run's Unix sockets: a socket's path must be under {SUN_PATH} bytes, "
                          f"and in {' or '.join(tried)} it would not be; set TMPDIR to a short folder (e.g. /tmp)")
