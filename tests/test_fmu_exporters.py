@@ -20,7 +20,9 @@ from support import PENDULUM, ROOT, leftovers, new_run_id, started, up_args
 pytest.importorskip("pythonfmu")
 pytest.importorskip("pythonfmu3")
 
-RUNS = 20  # the issue this guards against aborted 3 of 12 `ncs up` runs
+# the issue this guards against aborted 3 of 12 `ncs up` runs: 6 runs would miss it 18 % of the
+# time, 20 runs 0.3 %; CI runs 6 of each (2 x 20 runs took 230 s of a loaded CI), NCS_FULL=1 all 20
+RUNS = 20 if os.environ.get("NCS_FULL") == "1" else 6
 
 SLAVE = '''
 import math
