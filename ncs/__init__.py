@@ -26,17 +26,22 @@ if TYPE_CHECKING:
     from ncs.errors import RunError, ScenarioError
     from ncs.record.summary import Check, ModeSummary, ModeTheory, RunSummary, StateSummary, TheoryReport
     from ncs.scenario import Scenario
+    from ncs.scheme.mode_kinds import ChannelMode, Limits
+    from ncs.scheme.schemes import ModeContext, Scheme
 
 _FROM = {
     "ncs.api": ("Run", "Sweep", "load", "open_recording", "simulate", "sweep", "theory", "up", "with_overrides"),
     "ncs.errors": ("RunError", "ScenarioError"),
     "ncs.record.summary": ("Check", "ModeSummary", "ModeTheory", "RunSummary", "StateSummary", "TheoryReport"),
     "ncs.scenario": ("Scenario",),
+    "ncs.scheme.schemes": ("ModeContext", "Scheme"),  # a user's own scheme: scheme.kind = "module:Class"
+    "ncs.scheme.mode_kinds": ("ChannelMode", "Limits"),
 }
 _WHERE = {name: module for module, names in _FROM.items() for name in names}
-__all__ = ["Check", "ModeSummary", "ModeTheory", "Run", "RunError", "RunSummary", "Scenario", "ScenarioError",
-           "StateSummary", "Sweep", "TheoryReport", "__version__", "load", "open_recording", "simulate", "sweep",
-           "theory", "up", "with_overrides"]  # the names of _FROM, spelled out for readers and linters
+# the names of _FROM, spelled out for readers and linters
+__all__ = ["ChannelMode", "Check", "Limits", "ModeContext", "ModeSummary", "ModeTheory", "Run", "RunError",
+           "RunSummary", "Scenario", "ScenarioError", "Scheme", "StateSummary", "Sweep", "TheoryReport", "__version__",
+           "load", "open_recording", "simulate", "sweep", "theory", "up", "with_overrides"]
 
 
 def __getattr__(name: str) -> Any:

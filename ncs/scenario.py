@@ -265,10 +265,21 @@ class Controller(_Section):
     K: Matrix  # u = -K x^
 
 
-class Scheme(_Section):
-    """The event-triggered design of the paper (Sections III-IV), or the periodic baseline."""
+SCHEME_KINDS = ("timing", "no-timing", "periodic")
 
-    kind: Literal["event", "periodic"] = "event"  # the event-triggered scheme, or periodic sampling (period, bits)
+
+def _is_class_path(v: str) -> bool:
+    """'package.module:Class': dotted identifiers, a colon, an identifier."""
+    module, colon, name = v.partition(":")
+    return bool(colon) and name.isidentifier() and all(part.isidentifier() for part in module.split("."))
+
+
+class Scheme(_Section):
+    """The scheme: the paper's event-triggered design (Sections III-V), a baseline, or a user's own."""
+
+    # "timing" (the paper's), "no-timing" (its trigger, t_s sent as a stamp), "periodic" (period,
+    # bits), or "module:Class" (a user's ncs.Scheme subclass, importable from PYTHONPATH)
+    kind: str = "timing"
     period: Seconds | None = None  # periodic: s between samples, a whole number of ticks
     bits: int | None = None  # periodic: bits per sample of each channel mode
     rho0: float = 0.9  # rho0 of eq. eq:jump-upp-suffpart: |z(t_c+)| <= rho0 J after every reception
@@ -289,6 +300,17 @@ class Scheme(_Section):
         if not 0 < v < 1:
             raise ValueError("must satisfy 0 < rho0 < 1 (paper, eq. eq:jump-upp-suffpart)")
         return v
+
+    @field_validator("kind", mode="before")
+    @classmethod
+    def _kind(cls, v: Any) -> str:
+        if v == "event":  # the paper's scheme under its former name, as older recordings carry it
+            return "timing"
+        if v in SCHEME_KINDS or (isinstance(v, str) and _is_class_path(v)):
+            return v
+        names = ", ".join(f'"{k}"' for k in SCHEME_KINDS)
+        raise ValueError(f'must be one of {names} or "module:Class" (a user\'s ncs.Scheme subclass, e.g. '
+                         '"my_scheme:SignOnly")')
 
     @field_validator("J", mode="before")
     @classmethod

@@ -27,7 +27,7 @@ from ncs.roles.guarantees import DIVERGED, RATE, Guarantee, for_kind
 from ncs.roles.monitor import ModeStats, Monitor
 from ncs.scheme import theory
 from ncs.scheme.design import ChannelMode, Design
-from ncs.scheme.mode_kinds import Limits, PeriodicMode
+from ncs.scheme.mode_kinds import Limits
 
 
 def _mode_header(cm: ChannelMode) -> dict[str, Any]:
@@ -67,17 +67,18 @@ def _mode_check(g: Guarantee, cm: ChannelMode, st: ModeStats, lim: Limits, ticks
     if g is RATE:
         R_s = st.bits / T
         bound_run, finite = _rate_bounds(cm, st, lim, T)
-        return Check.of_guarantee(g, cm.kind, scope, int(R_s > finite), 1,
+        return Check.of_guarantee(g, cm.guarantee_kind, scope, int(R_s > finite), 1,
                                   f"R_s {R_s:.4g} bit/s; g/tau {bound_run:.4g}, over T = {T:g} s: {finite:.4g} bit/s")
     cases = {"overflows": st.packets, "z_over": ticks, "post_over": st.receptions, "short_intervals": st.intervals,
-             "late": st.delivered}[g.key]
+             "late": st.delivered, "stamp_over": st.delivered}[g.key]
     min_gap = f"{st.min_inter_event:.6g}" if st.intervals else "-"
     detail = {"overflows": f"{st.overflows} outside",
               "z_over": f"max |z| {st.max_abs_z:.6g}, bound {lim.z:.6g}",
               "post_over": f"largest |z(t_c+)|/(rho0 J) {st.max_post_ratio:.4g}",
               "short_intervals": f"shortest {min_gap} s, tau {lim.inter_event:.6g} s",
-              "late": f"longest {st.max_delay:.6g} s, gamma {cm.gamma:g} s"}[g.key]
-    return Check.of_guarantee(g, cm.kind, scope, getattr(st, g.key), cases, detail)
+              "late": f"longest {st.max_delay:.6g} s, gamma {cm.gamma:g} s",
+              "stamp_over": f"largest {st.max_stamp_error:.6g} s, resolution {lim.stamp:.6g} s"}[g.key]
+    return Check.of_guarantee(g, cm.guarantee_kind, scope, getattr(st, g.key), cases, detail)
 
 
 def checks(design: Design, monitor: Monitor) -> list[Check]:
@@ -86,7 +87,8 @@ def checks(design: Design, monitor: Monitor) -> list[Check]:
     `ncs up`, `ncs analyze` and `ncs sweep` print and exit on."""
     T = monitor.ticks * design.dt
     out = [_mode_check(g, cm, st, lim, monitor.ticks, T)
-           for cm, st, lim in zip(design.channel_modes, monitor.stats, monitor.limits) for g in for_kind(cm.kind)]
+           for cm, st, lim in zip(design.channel_modes, monitor.stats, monitor.limits)
+           for g in for_kind(cm.guarantee_kind)]
     out.append(_divergence(design, monitor))
     return out
 
@@ -113,8 +115,8 @@ def _mode(cm: ChannelMode, st: ModeStats, lim: Limits, T: float) -> ModeSummary:
         "max_delay": st.max_delay, "delay_ticks": dict(sorted(st.delay_ticks.items())),
         "theory": {b.equation: b for b in cm.bounds()},
     }
-    if isinstance(cm, PeriodicMode):
-        return ModeSummary(**common, overflows=st.overflows, period=cm.quantizer.T)
+    if not cm.event_triggered:
+        return ModeSummary(**common, overflows=st.overflows, period=cm.sample_period())
     bound_run, finite = _rate_bounds(cm, st, lim, T)
     return ModeSummary(**common, max_post_ratio=st.max_post_ratio, post_over=st.post_over,
                        min_inter_event=st.min_inter_event if st.packets > 1 else None,
@@ -184,7 +186,7 @@ def _fmt(v: Any) -> str:
 
 
 def _format_mode(m: ModeSummary, header: str) -> list[str]:
-    if m.kind == "periodic":
+    if m.period is not None:
         return [
             f"mode {m.mode} (lambda {_fmt(m.eigenvalue)}): periodic, {m.g} bits every {m.period:g} s"
             f"{header}: R_s {m.R_s:.4g} bit/s (data-rate A/ln2 {m.data_rate.value:.4g})",
@@ -192,13 +194,12 @@ def _format_mode(m: ModeSummary, header: str) -> list[str]:
             f"outside the quantizer range",
         ]
     sufficient, nec = m.sufficient_rate, m.necessary_rate
-    assert sufficient is not None  # every event-triggered kind has one (its rate_labels)
+    rates = "" if sufficient is None else f"eq. {sufficient.equation} {_fmt(sufficient.value)}"
     if nec is not None:
-        rates = (f"eq. inftranrate {sufficient.value:.4g}; necessary eq. necessT {_fmt(nec.value)} "
-                 f"({'valid' if nec.valid else 'hypotheses fail'}); data-rate A/ln2 {m.data_rate.value:.4g}")
-    else:
-        rates = (f"eq. inftranratecomplex {_fmt(sufficient.value)} (lambda = {m.phase_bits} "
-                 f"phase bits); data-rate 2 Re(A)/ln2 {m.data_rate.value:.4g}")
+        rates += f"; necessary eq. {nec.equation} {_fmt(nec.value)} ({'valid' if nec.valid else 'hypotheses fail'})"
+    elif m.phase_bits:
+        rates += f" (lambda = {m.phase_bits} phase bits)"
+    rates += f"; data-rate {m.data_rate.equation} {m.data_rate.value:.4g}"
     return [
         f"mode {m.mode} (lambda {_fmt(m.eigenvalue)}): M {m.M:.4g}, J {m.J:.6g}, g {m.g}{header} "
         f"(min/mean/max sent {m.g_min}/{m.g_mean:.3g}/{m.g_max})",

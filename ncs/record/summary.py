@@ -81,7 +81,7 @@ class ModeDesign:
 
     slot: int
     mode: int  # the mode's number, 1-based, among all the plant's modes
-    kind: str  # "real", "complex" or "periodic"
+    kind: str  # "real", "complex", "periodic", "no-timing", or a user's (ncs.scheme.mode_kinds.KINDS)
     eigenvalue: complex
     M: float
     M_true: float
@@ -186,7 +186,7 @@ class ModeSummary(ModeDesign):
         return self.theory[KINDS[self.kind].rate_labels[2]]
 
     def to_dict(self) -> dict[str, Any]:
-        skip = _EVENT_ONLY if self.kind == "periodic" else _PERIODIC_ONLY
+        skip = _EVENT_ONLY if self.period is not None else _PERIODIC_ONLY
         out: dict[str, Any] = {}
         for f in fields(self):
             if f.name in skip:

@@ -2,9 +2,10 @@
 
 A row says what must hold (`rule`, in the paper's symbols, with the paper's `label`), what its
 cases are counted in (`unit`), which bound of `Limits` it is held to, and which channel-mode kinds
-it applies to ("real", "complex", "periodic"; "plant" and "real time" for the two checks that are
-about no mode). The monitor counts each row's violations under its `key` (a `ModeStats` counter)
-and calls `on_violation` with the row; the checks (ncs.record.report.checks), the recorder's
+it applies to ("real", "complex", "periodic", "no-timing": a user's kind of mode names one of them
+as its `held_as`; "plant" and "real time" for the two checks that are about no mode). The monitor
+counts each row's violations under its `key` (a `ModeStats` counter) and calls `on_violation` with
+the row; the checks (ncs.record.report.checks), the recorder's
 warnings, the summary, the sweep's totals and the text output all take the row from here.
 """
 
@@ -13,8 +14,9 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-MODE_KINDS = ("real", "complex", "periodic")
-EVENT = frozenset({"real", "complex"})  # the event-triggered modes of Sections III-V
+MODE_KINDS = ("real", "complex", "periodic", "no-timing")
+# the event-triggered modes: Sections III-V's, and the no-timing scheme's (ncs.scheme.stamp)
+EVENT = frozenset({"real", "complex", "no-timing"})
 ALL_MODES = frozenset(MODE_KINDS)
 
 
@@ -54,6 +56,8 @@ INTER_EVENT = Guarantee(key="short_intervals", rule="inter-event time >= tau", l
                         limit="inter_event", kinds=EVENT)
 DELAY = Guarantee(key="late", rule="t_c - t_s <= gamma", label="gammma", unit="packets", limit="delay",
                   kinds=ALL_MODES)
+STAMP = Guarantee(key="stamp_over", rule="|t_s - q(t_s)| <= H/2^g (the stamp's resolution)", label="nt-stamp",
+                  unit="packets", limit="stamp", kinds=frozenset({"no-timing"}))
 RATE = Guarantee(key="rate", rule="R_s <= g (1/tau + 1/T)", label="uppertrig1234", unit="run", limit="",
                  kinds=EVENT)
 # a state beyond the bound its design implies (ncs.scheme.state_bound) or plant.state_bound, or not finite
@@ -63,7 +67,8 @@ WALL_CLOCK_DELAY = Guarantee(key="wall_late", rule="wall-clock t_c - t_s <= gamm
                              limit="", kinds=frozenset({"real time"}))
 
 # in the order a run's checks list them: per mode, then the plant; a real-time run's apart
-TABLE = (QUANTIZER_RANGE, ERROR, ERROR_PERIODIC, JUMP, INTER_EVENT, DELAY, RATE, DIVERGED, WALL_CLOCK_DELAY)
+TABLE = (QUANTIZER_RANGE, ERROR, ERROR_PERIODIC, JUMP, INTER_EVENT, DELAY, STAMP, RATE, DIVERGED,
+         WALL_CLOCK_DELAY)
 
 
 def for_kind(kind: str) -> tuple[Guarantee, ...]:

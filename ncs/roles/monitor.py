@@ -20,7 +20,6 @@ from ncs.roles import guarantees
 from ncs.roles.frames import ControllerFrame, PlantFrame, SensorFrame
 from ncs.scheme import state_bound
 from ncs.scheme.design import Design
-from ncs.scheme.mode_kinds import PeriodicMode
 
 # Roundoff allowances of two counted comparisons, far below any real violation: t_c = k dt and
 # the encoded t_s are each rounded, so a delay of exactly gamma can come out an ulp above it; a
@@ -66,6 +65,8 @@ class ModeStats:
     delay_ticks: dict[int, int] = field(default_factory=dict)  # histogram of t_c - sent tick
     last_t_s: float | None = None
     overflows: int = 0  # periodic baseline: samples with |z(t_s)| beyond the quantizer's range
+    max_stamp_error: float = 0.0  # max |t_s - q(t_s)| over deliveries, for a kind held to it (no-timing)
+    stamp_over: int = 0  # deliveries with |t_s - q(t_s)| above Limits.stamp
 
     @property
     def intervals(self) -> int:
@@ -105,7 +106,9 @@ class Monitor:
         self._digest = hashlib.sha256()
         self._on_delivery = on_delivery
         self._on_violation = on_violation
-        self._rules = [guarantees.counted(cm.kind) for cm in self._modes]
+        self._rules = [guarantees.counted(cm.guarantee_kind) for cm in self._modes]
+        self._ranged = [guarantees.QUANTIZER_RANGE.key in rules for rules in self._rules]
+        self._stamped = [guarantees.STAMP.key in rules for rules in self._rules]
         self._state_names = design.scenario.plant.names
         self.delivered = 0
 
@@ -146,9 +149,8 @@ class Monitor:
             self._reception(tick, s, z_post)
         for p in sensor.packets:
             self._sent(tick, p.slot, p.t_s, p.bits)
-            cm = self._modes[p.slot]
-            if isinstance(cm, PeriodicMode):  # its samples are held to the quantizer's range too
-                size, limit = abs(sensor.z[p.slot]), cm.range(tick)
+            if self._ranged[p.slot]:  # its samples are held to the quantizer's range too
+                size, limit = abs(sensor.z[p.slot]), self._modes[p.slot].range(tick)
                 if size > limit:
                     stats[p.slot].overflows += 1
                     self._violated(tick, p.slot, "overflows", size, limit)
@@ -159,7 +161,7 @@ class Monitor:
     def _violated(self, tick: int, slot: int, key: str, value: float, limit: float) -> None:
         if self._on_violation is not None:
             cm = self._modes[slot]
-            self._on_violation(Violation(tick=tick, scope=f"mode {cm.mode.index + 1}", kind=cm.kind,
+            self._on_violation(Violation(tick=tick, scope=f"mode {cm.mode.index + 1}", kind=cm.guarantee_kind,
                                          guarantee=self._rules[slot][key], value=value, limit=limit))
 
     def _sent(self, tick: int, slot: int, t_s: float, bits: str) -> None:
@@ -200,10 +202,21 @@ class Monitor:
             st.late += 1
             self._violated(tick, slot, "late", delay, self.limits[slot].delay)
         st.delay_ticks[tick - sent] = st.delay_ticks.get(tick - sent, 0) + 1
+        if self._stamped[slot]:
+            self._stamp(tick, slot, t_s, bits)
         self.delivered += 1
         self._digest.update(f"{slot},{sent},{bits},{tick}\n".encode())
         if self._on_delivery is not None:
             self._on_delivery(slot, delay)
+
+    def _stamp(self, tick: int, slot: int, t_s: float, bits: str) -> None:
+        """How far the decoder's q(t_s) is from the t_s the sensor encoded, against the kind's resolution."""
+        st, limit = self.stats[slot], self.limits[slot].stamp
+        error = abs(t_s - self._modes[slot].decoded_time(bits, tick * self._dt))
+        st.max_stamp_error = max(st.max_stamp_error, error)
+        if error > limit * DELAY_SLACK:
+            st.stamp_over += 1
+            self._violated(tick, slot, guarantees.STAMP.key, error, limit)
 
     @property
     def digest(self) -> str:

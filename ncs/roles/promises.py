@@ -24,7 +24,7 @@ from ncs.numeric import exact
 from ncs.roles.frames import SensorFrame
 from ncs.roles.sensor import SensorRole
 from ncs.scheme.design import ChannelMode, Design, disturbance_row
-from ncs.scheme.mode_kinds import PeriodicMode, mode_norm
+from ncs.scheme.mode_kinds import mode_norm
 
 BLOCKED = -1  # a mode's promise "nothing until my packet in flight is acknowledged"
 WINDOW_MAX = 1000  # ticks a promise reaches ahead at most: bounds a window's message and the roundoff it rests on
@@ -91,7 +91,7 @@ def flows(design: Design) -> tuple[ModeFlow, ...]:
         e: complex | float = exact.cexp(lam * dt) if cm.is_complex else exact.exp(cm.A * dt)
         g = (exact.modulus((e - 1) / lam) if cm.is_complex else abs((e.real - 1) / cm.A)) if lam != 0 else dt
         c = g * _mode_disturbance(design, cm) * (1 + SLACK_J) + (model_error or 0.0)
-        period = cm.period if isinstance(cm, PeriodicMode) else 0
+        period = cm.schedule()
         out.append(ModeFlow(cm.slot, e, exact.exp(cm.A * dt), cm.A * dt, c, cm.J, period,
                             sum(abs(r) for r in cm.row)))
     return tuple(out)

@@ -6,6 +6,11 @@ reception, the limits a run of it is held to, and the paper's bounds for it.
 - `ComplexMode` (Section V): triggers at ||z|| = J; lambda bits quantise the phase of z(t_s), the
   rest carry the timing; zbar by eq. zbar-tc-estimate; a jump moves x^ by 2 Re(v zbar).
 - `PeriodicMode` (the baseline, ncs.scheme.periodic): R bits every T, whatever z does.
+- `NoTimingMode` (ncs.scheme.stamp): the paper's trigger, but t_s travels as a time stamp in the
+  bits; the decoder never uses t_c to learn it.
+
+A scheme (ncs.scheme.schemes) designs one of these per channel mode; a user's scheme may define
+its own kind by subclassing `ChannelMode`, which registers it in `KINDS` by its `kind`.
 
 Everything the roles, the monitor and the report do differently by kind is a method here, so no
 caller asks which kind a mode is to decide how to treat it.
@@ -18,8 +23,10 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 from ncs.numeric import exact
-from ncs.scheme import coding, periodic, theory
+from ncs.scheme import coding, periodic, stamp, theory
 from ncs.scheme.modes import Mode
+
+KINDS: dict[str, type[ChannelMode]] = {}  # every kind of mode by its name, filled as each class is made
 
 
 def mode_norm(z: complex) -> float:
@@ -35,6 +42,7 @@ class Limits:
     post: float  # |z(t_c+)| at every reception: rho0 J, eq. eq:jump-upp-suffpart (eq:jump-upp-HD)
     inter_event: float  # t_s^{k+1} - t_s^k: Lemma le:mine; 0 for the baseline, which samples every T
     delay: float  # t_c - t_s of every packet: gamma, eq. gammma
+    stamp: float = math.inf  # |t_s - q(t_s)| of every packet, for a kind that holds it (no-timing: H/2^g)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -42,6 +50,8 @@ class ChannelMode:
     """One mode that uses the channel, designed as the paper's scalar plant."""
 
     kind: ClassVar[str]
+    # the kind whose rows of the guarantee table (ncs.roles.guarantees) the mode is held to; None: its own
+    held_as: ClassVar[str | None] = None
     event_triggered: ClassVar[bool] = True  # sends when z reaches J (eq. eq:ets), not on a schedule
     # the labels, among `bounds()`, of (the sufficient rate, the necessary rate, the data-rate
     # theorem's rate) a sweep sets beside R_s; None where the paper gives the kind none
@@ -65,6 +75,17 @@ class ChannelMode:
     b: float
     gamma: float
 
+    def __init_subclass__(cls, **kwargs: object) -> None:
+        """A class that names its own `kind` is a kind of mode every reader can look up (KINDS)."""
+        super().__init_subclass__(**kwargs)
+        if "kind" in cls.__dict__:
+            KINDS[cls.kind] = cls
+
+    @property
+    def guarantee_kind(self) -> str:
+        """The kind the guarantee table lists the mode's rows under."""
+        return self.held_as or self.kind
+
     @property
     def is_complex(self) -> bool:
         return self.omega != 0
@@ -81,6 +102,18 @@ class ChannelMode:
     def due(self, tick: int, z: complex, waiting: bool) -> bool:
         """Whether the sensor sends at `tick`: eq. eq:ets, |z| = J once the last packet is in."""
         return not waiting and mode_norm(z) >= self.J
+
+    def schedule(self) -> int:
+        """Ticks between samples of a time-triggered mode; 0 for an event-triggered one."""
+        return 0
+
+    def sample_period(self) -> float | None:
+        """The seconds between samples of a time-triggered mode; None for an event-triggered one."""
+        return None
+
+    def range(self, tick: int) -> float:
+        """The range z(t_s) must lie in at the sample of `tick` (a quantizer's); inf without one."""
+        return math.inf
 
     def shift(self, zbar: complex | float) -> tuple[float, ...]:
         """What a jump by zbar adds to x^ (eq. eq:jumpst): the eigenvector times zbar, in float
@@ -201,6 +234,12 @@ class PeriodicMode(ChannelMode):
         """On its schedule, whatever z does."""
         return tick % self.period == 0
 
+    def schedule(self) -> int:
+        return self.period
+
+    def sample_period(self) -> float:
+        return self.quantizer.T
+
     def encode(self, z_s: complex, t_s: float, tick: int) -> str:
         return self.quantizer.encode(z_s.real, tick // self.period)
 
@@ -234,4 +273,39 @@ class PeriodicMode(ChannelMode):
         ]
 
 
-KINDS: dict[str, type[ChannelMode]] = {k.kind: k for k in (RealMode, ComplexMode, PeriodicMode)}
+@dataclass(frozen=True, kw_only=True)
+class NoTimingMode(ChannelMode):
+    """The paper's trigger without its timing code: bit 1 the sign, then g - 1 bits stamp t_s on
+    the run's clock [0, horizon) (ncs.scheme.stamp); the decoder reads q(t_s) from them alone."""
+
+    kind: ClassVar[str] = "no-timing"
+    rate_labels: ClassVar[tuple[str | None, str | None, str]] = (stamp.EQ_RATE, None, "A/ln2")
+
+    horizon: float  # H: the run's duration, the span of the shared clock a stamp covers
+
+    def encode(self, z_s: complex, t_s: float, tick: int) -> str:
+        return stamp.encode(z_s.real, t_s, self.g, self.horizon)
+
+    def decoded_time(self, bits: str, t_c: float) -> float:
+        """q(t_s) from the stamp: t_c is not looked at."""
+        return stamp.decode(bits, self.horizon)[1]
+
+    def zbar(self, bits: str, tick: int, dt: float) -> float:
+        """eq. ctrlapp1 with the stamp's q: sign J e^{A (t_c - q)}."""
+        sign, q = stamp.decode(bits, self.horizon)
+        return sign * self.J * exact.exp(self.A * (tick * dt - q))
+
+    def limits(self) -> Limits:
+        event = super().limits()
+        return Limits(event.z, event.post, event.inter_event, event.delay, stamp.resolution(self.g, self.horizon))
+
+    def bounds(self) -> list[theory.Bound]:
+        A, J, M, rho0, gamma = self.A, self.J, self.M, self.rho0, self.gamma
+        return [
+            theory.inter_event_lower(A, J, M, rho0),
+            theory.trigger_rate_upper(A, J, M, rho0),
+            stamp.packet_size(A, J, M, rho0, gamma, self.horizon),
+            stamp.sufficient_rate(A, J, M, rho0, self.g),
+            theory.error_bound(A, J, M, gamma),
+            theory.data_rate_real(A),
+        ]

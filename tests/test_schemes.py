@@ -1,0 +1,74 @@
+"""Schemes as plug-ins (ncs.scheme.schemes): `scheme.kind` picks the paper's, a baseline, or a user's
+`ncs.Scheme` loaded from a module of its own, and every reader treats them alike."""
+
+from __future__ import annotations
+
+import shutil
+import sys
+from pathlib import Path
+
+import pytest
+
+import ncs
+from ncs.errors import ScenarioError
+from ncs.roles import guarantees
+from ncs.scheme import design
+
+from support import ROOT, leftovers, new_run_id
+
+SHORT = {"duration": 2.0, "channel.gamma": 0.01}
+
+
+def test_event_is_the_paper_scheme_under_its_former_name() -> None:
+    """A recording made before the schemes had names says kind = "event": the same design and digest."""
+    old = ncs.load("scalar", {**SHORT, "scheme.kind": "event"})
+    assert old.scheme.kind == "timing"
+    assert ncs.simulate(old).summary.digest == ncs.simulate(ncs.load("scalar", SHORT)).summary.digest
+
+
+@pytest.mark.parametrize(("kind", "message"), [
+    ("sampling", 'scheme.kind = \'sampling\': must be one of "timing", "no-timing", "periodic" or "module:Class"'),
+    ("no_such_module_here:Mine", "cannot import module 'no_such_module_here'"),
+    ("json:JSONDecoder", "module 'json' has no class 'JSONDecoder' that subclasses ncs.Scheme"),
+])
+def test_a_scheme_that_cannot_be_had_is_named(kind: str, message: str) -> None:
+    with pytest.raises(ScenarioError) as caught:
+        design.build(ncs.load("scalar", {"scheme.kind": kind}))
+    assert message in str(caught.value)
+
+
+def test_each_kind_is_held_to_its_rows_of_the_one_table() -> None:
+    sets = {"scheme.period": 0.1, "scheme.bits": 4}
+    for kind, extra, rows in [("timing", {}, "real"), ("no-timing", {}, "no-timing"), ("periodic", sets, "periodic")]:
+        run = ncs.simulate(ncs.load("scalar", {**SHORT, "scheme.kind": kind, **extra}))
+        expected = [g.rule for g in guarantees.for_kind(rows)] + [guarantees.DIVERGED.rule]
+        assert [c.rule for c in run.checks] == expected, kind
+        assert run.ok, [c.name for c in run.checks if not c.held]
+
+
+@pytest.fixture
+def user_scheme(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> str:
+    """The worked example's scheme as a module in a folder of its own, on PYTHONPATH (as a user puts it)."""
+    folder = tmp_path / "mine"
+    folder.mkdir()
+    shutil.copy(ROOT / "examples" / "own_scheme.py", folder / "tmp_sign_only.py")
+    monkeypatch.syspath_prepend(str(folder))
+    monkeypatch.setenv("PYTHONPATH", str(folder))
+    yield "tmp_sign_only:SignOnly"
+    sys.modules.pop("tmp_sign_only", None)
+
+
+def test_a_user_scheme_runs_in_sim_and_up_alike_and_is_recorded_and_analyzed(user_scheme: str, tmp_path: Path) -> None:
+    sc = ncs.load("scalar", {**SHORT, "scheme.kind": user_scheme})
+    sim = ncs.simulate(sc, record=tmp_path / "sim.mcap")
+    assert sim.ok and sim.summary.packets > 0
+    assert {m.kind for m in sim.summary.modes} == {"sign-only"} and sim.summary.modes[0].g == 1
+    assert sim.summary.modes[0].sufficient_rate is not None  # its own theory, beside R_s
+    run_id = new_run_id("scheme")
+    up = ncs.up(sc, run_id=run_id, record=tmp_path / "up.mcap", join_timeout=60)
+    assert not leftovers(run_id)
+    assert up.ok and up.summary.digest == sim.summary.digest
+    for path in ("sim.mcap", "up.mcap"):
+        replayed = ncs.open_recording(tmp_path / path)
+        assert replayed.ok and replayed.summary.digest == sim.summary.digest
+        assert [c.name for c in replayed.checks] == [c.name for c in sim.checks]
