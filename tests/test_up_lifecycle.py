@@ -117,7 +117,9 @@ def test_the_roles_of_a_killed_launcher_end_and_the_next_run_removes_its_folder(
         proc.wait()  # reaped: its pid runs no more
         ends = {pid: _reaped(pid) for pid in roles}
         assert wait_for(lambda: all(e.ended() for e in ends.values()), ORPHANS_END), leftovers(run_id)
-        assert not leftovers(run_id)
+        # and a role the launcher was forking as it died, still under the launcher's command line
+        # (between fork and exec): it finds its parent gone there and exits (node.dies_with_launcher)
+        assert wait_for(lambda: not leftovers(run_id), ORPHANS_END), leftovers(run_id)
         if when == "importing":  # the kernel's doing: none of them lived to see the launcher gone
             assert all(e.status == -signal.SIGKILL for e in ends.values()), {p: e.status for p, e in ends.items()}
         dead = proc.pid
