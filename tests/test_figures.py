@@ -1,17 +1,28 @@
-"""`ncs figures --quick`: every figure and CSV written, the CSVs say what the paper says, the index lists all."""
+"""`ncs figures --quick`: every figure and CSV written, the CSVs say what the paper says, the index
+says where the figures' own numbers do not, and everything a person reads names the paper's
+equations and figures by their numbers and each mode by one name."""
 
 from __future__ import annotations
 
 import csv
+import json
+import re
 import subprocess
 import sys
 from collections import defaultdict
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
 
-FIGURES = ("comparision1", "simrespand-a", "simrespand-b", "simrespand-c", "simrespand-d", "triggering-cricle",
-           "complex-rate-figures")
+from ncs.scheme.paper import NUMBERS
+from ncs.studies import claims
+
+from support import ROOT
+
+FIGURES = ("fig3-scalar-rates", "fig6a-pendulum-error", "fig6b-pendulum-mode", "fig6c-pendulum-states",
+           "fig6d-pendulum-rates", "fig4-complex-error", "fig5-complex-rates")
+TEXTS = ROOT / "tests" / "figure_texts.py"
 
 
 def _curves(path: Path) -> dict[str, list[tuple[float, float, str]]]:
@@ -22,58 +33,172 @@ def _curves(path: Path) -> dict[str, list[tuple[float, float, str]]]:
     return out
 
 
+@dataclass(frozen=True)
+class Made:
+    out: Path  # ncs figures --quick's folder
+    plots: Path  # ncs analyze --plots of its Fig. 6 run
+    stdout: str  # of ncs figures, not a terminal
+    texts: dict[str, list[str]]  # every text each figure draws, by file stem, both commands'
+
+
 @pytest.fixture(scope="module")
-def figures(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("figures")
-    subprocess.run([sys.executable, "-m", "ncs", "figures", "--quick", "--out", str(out)], check=True,
-                   timeout=240, capture_output=True)
-    return out
+def figures(tmp_path_factory: pytest.TempPathFactory) -> Made:
+    root = tmp_path_factory.mktemp("figures")
+    out, plots, texts = root / "figures", root / "plots", root / "texts.jsonl"
+    done = subprocess.run([sys.executable, str(TEXTS), str(texts), "figures", "--quick", "--out", str(out)],
+                          check=True, timeout=240, capture_output=True, text=True)
+    subprocess.run([sys.executable, str(TEXTS), str(texts), "analyze", str(out / "runs" / "fig6-abc.mcap"),
+                    "--plots", str(plots)], check=True, timeout=120, capture_output=True)
+    drawn: dict[str, list[str]] = defaultdict(list)
+    for line in texts.read_text().splitlines():
+        record = json.loads(line)
+        drawn[str(Path(record["file"]).relative_to(root).with_suffix(""))] += record["texts"]
+    return Made(out, plots, done.stdout, dict(drawn))
 
 
 @pytest.mark.timeout(300)
-def test_every_figure_and_csv_is_written_and_indexed(figures: Path) -> None:
-    index = (figures / "index.md").read_text()
+def test_every_figure_and_csv_is_written_and_indexed(figures: Made) -> None:
+    index = (figures.out / "index.md").read_text()
     for name in FIGURES:
         for suffix in (".png", ".pdf", ".csv"):
-            assert (figures / f"{name}{suffix}").stat().st_size > 0, f"{name}{suffix}"
-        assert f"({name}.png)" in index and f"Fig. `{name}`" in index
+            assert (figures.out / f"{name}{suffix}").stat().st_size > 0, f"{name}{suffix}"
+        assert f"({name}.png)" in index
+        assert f"figures/{name}" in figures.texts, f"{name} drew nothing the test saw"
+
+
+@pytest.mark.timeout(300)
+def test_a_line_per_figure_when_the_output_is_not_a_terminal(figures: Made) -> None:
+    """Piped, there is no progress bar: each figure says it is written, in the order made, then the total."""
+    lines = figures.stdout.splitlines()
+    assert len(lines) == len(FIGURES) + 1
+    for line, name in zip(lines, ("fig3-", "fig6a-", "fig6b-", "fig6c-", "fig6d-", "fig4-", "fig5-")):
+        assert line.startswith(f"Fig. {name[3:-1].rstrip('abcd')}") and f"{name}" in line, line
+    assert lines[-1].startswith("22 files in ")
+
+
+def _labels() -> list[re.Pattern[str]]:
+    """Every LaTeX label the paper numbers, and the name after fig: alone ("comparision1"); two that
+    are English words a text may use (eq. calculation, Fig. encoder) only with their prefix."""
+    names = {*NUMBERS, *(k.split(":", 1)[1] for k in NUMBERS if k.startswith("fig:")), "simrespand"}
+    names -= {"encoder", "calculation"}
+    return [re.compile(rf"(?<![\w:!'-]){re.escape(n)}(?![\w!'-])") for n in sorted(names)]
+
+
+def _tex_labels_in(text: str) -> list[str]:
+    return [p.pattern for p in _labels() if p.search(text)]
+
+
+def test_the_label_finder_finds_labels() -> None:
+    """The finder the tests below rest on: a label in a title is found, a word that contains one is not."""
+    assert _tex_labels_in("Fig. comparision1: the bounds") and _tex_labels_in("g by eq. efkfek!!!45hgree")
+    assert _tex_labels_in("uppertrig1234 x efkfek") and _tex_labels_in("eq. loweboundonrho012 admits")
+    assert not _tex_labels_in("Fig. 3: sufficient R_s (eq. (21)), Lemma 2, the encoder's calculation")
+
+
+@pytest.mark.timeout(300)
+def test_no_latex_label_where_a_person_reads(figures: Made) -> None:
+    """Titles, axis labels, legends and notes of every figure (ncs figures and ncs analyze --plots),
+    the CSVs' curve names, index.md and the command's output name the paper's equations and figures
+    by their numbers, never by their LaTeX labels; a CSV's curve names are plain text, no TeX."""
+    for stem, texts in figures.texts.items():
+        for text in texts:
+            assert not _tex_labels_in(text), f"{stem}: {text!r}"
+    for path in [*figures.out.glob("*.csv"), *figures.plots.glob("*.csv")]:
+        for name in _curves(path):
+            assert not _tex_labels_in(name) and "$" not in name and "\\" not in name, f"{path.name}: {name!r}"
+    for text in ((figures.out / "index.md").read_text(), figures.stdout):
+        assert not _tex_labels_in(text), _tex_labels_in(text)
+
+
+MODE = re.compile(r"(?<!paper's )mode (\d+)|\\(?:tilde|hat) [sz]_\{(\d+)\}")
+
+
+@pytest.mark.timeout(300)
+def test_one_name_per_mode(figures: Made) -> None:
+    """The pendulum's unstable mode is mode 1 (z~_1, s~_1, s^_1) in Fig. 6 (a) and (b), in ncs analyze
+    --plots and in their CSVs; the paper's own number for it (s~4) only as the paper's."""
+    texts = [t for stem, ts in figures.texts.items() if "fig6a" in stem or "fig6b" in stem or "plots/" in stem
+             for t in ts]
+    for path in [figures.out / "fig6a-pendulum-error.csv", figures.out / "fig6b-pendulum-mode.csv",
+                 *figures.plots.glob("*.csv")]:
+        texts += list(_curves(path))
+    named = {n for t in texts for m in MODE.finditer(t) for n in m.groups() if n}
+    assert named == {"1"}, sorted(t for t in texts if MODE.search(t) and "mode 1" not in t)
+    assert any("the paper's mode 4" in t for t in texts)
+
+
+@pytest.mark.timeout(300)
+def test_the_index_says_where_the_numbers_do_not_show_the_paper(figures: Made) -> None:
+    """Fig. 5: eq. (42) below 2 Re(A)/ln 2 only where its packet size clamps at 0, and not monotone in
+    gamma: index.md says both in words beside the claim; Fig. 3's eq. (21) below A/ln 2 at small
+    gamma holds. No empty list reads "gamma = none s"."""
+    index = (figures.out / "index.md").read_text()
+    fig5 = index[index.index("## Fig. 5"):]
+    assert "**does not hold here**: for small gamma, the sufficient rate eq. (42) is below" in fig5
+    assert "only where its packet size clamps at 0" in fig5
+    assert "**does not hold here**: as gamma increases, the sufficient rate eq. (42) increases: it drops" in fig5
+    fig3 = index[index.index("## Fig. 3"):index.index("## Fig. 6(a)")]
+    assert "**holds**: for small gamma, the sufficient rate eq. (21) is below" in fig3
+    assert "Where these numbers do not show what the paper states" in index
+    assert "none s" not in index
+
+
+def test_claims_decide_from_the_numbers() -> None:
+    """Each claim holds on numbers that show it and fails on numbers that do not."""
+    x = [0.01, 0.02, 0.03]
+    assert claims.below_at_small_gamma("r", x, [1.0, 2.0, 9.0], 3.0).holds
+    assert claims.below_at_small_gamma("r", x, [0.0, 9.0, 9.0], 3.0, [True, False, False]).holds is False
+    assert claims.below_at_small_gamma("r", x, [4.0, 2.0, 9.0], 3.0).holds is False
+    assert claims.above_at_large_gamma("r", x, [1.0, 4.0, 5.0], 3.0).holds
+    assert claims.above_at_large_gamma("r", x, [1.0, 4.0, 2.0], 3.0).holds is False
+    assert claims.increases_with_gamma("r", x, [1.0, 1.0, 2.0]).holds
+    assert claims.increases_with_gamma("r", x, [1.0, 3.0, 2.0]).holds is False
+    assert claims.below_where_valid("n", "s", x, [5.0, 1.0, 9.0], [False, True, True], [2.0, 2.0, 3.0]).holds is False
+    assert claims.below_where_valid("n", "s", x, [5.0, 1.0, 2.0], [False, True, True], [2.0, 2.0, 3.0]).holds
+    assert claims.below_where_valid("n", "s", x, [5.0] * 3, [False] * 3, [2.0] * 3).holds is None
+    assert claims.grows_with_delay("o", [0.1, 0.3, 0.2, 0.4], [1.0, 3.0, 2.0, 3.5]).holds
+    assert claims.grows_with_delay("o", [0.1, 0.3, 0.2, 0.4], [3.0, 1.0, 2.0, 0.5]).holds is False
+
+
+def test_figures_folder_is_ignored_by_git() -> None:
+    assert "figures/" in (ROOT / ".gitignore").read_text().splitlines()
 
 
 def _measured_against_data_rate(path: Path, data_rate_curve: str) -> tuple[list[tuple[float, float, str]], float]:
     curves = _curves(path)
-    mean = sorted(curves["measured $R_s$ mean"])
+    mean = sorted(curves["measured R_s mean"])
     line = curves[data_rate_curve][0][1]
     return mean, line
 
 
 @pytest.mark.timeout(300)
-def test_pendulum_rate_crosses_the_data_rate_line(figures: Path) -> None:
-    """Fig. simrespand(d): below A/ln 2 at the smallest gamma (timing carries information), above at the
+def test_pendulum_rate_crosses_the_data_rate_line(figures: Made) -> None:
+    """Fig. 6(d): below A/ln 2 at the smallest gamma (timing carries information), above at the
     largest (measured here: about 5.3 and 11 bit/s against 8.03)."""
-    mean, line = _measured_against_data_rate(figures / "simrespand-d.csv", r"data-rate theorem $A/\ln 2$")
+    mean, line = _measured_against_data_rate(figures.out / "fig6d-pendulum-rates.csv", "data-rate theorem A/ln 2")
     assert mean[0][1] < 0.8 * line < line * 1.2 < mean[-1][1]
 
 
 @pytest.mark.timeout(300)
-def test_scalar_sufficient_bound_below_data_rate_at_small_gamma(figures: Path) -> None:
-    """Fig. comparision1: eq. inftranrate below A/ln 2 at small gamma, above it at the largest; and the
-    necessary bound is drawn as valid only where its hypotheses hold, never above the sufficient one."""
-    curves = _curves(figures / "comparision1.csv")
-    line = curves[r"data-rate theorem $A/\ln 2$"][0][1]
-    sufficient = sorted(curves[r"Theorem 1: sufficient $R_s$ with real $g$, inftranrate"])
+def test_scalar_sufficient_bound_below_data_rate_at_small_gamma(figures: Made) -> None:
+    """Fig. 3: eq. (21) below A/ln 2 at small gamma, above it at the largest; and the necessary bound
+    is drawn as valid only where its hypotheses hold, never above the sufficient one."""
+    curves = _curves(figures.out / "fig3-scalar-rates.csv")
+    line = curves["data-rate theorem A/ln 2"][0][1]
+    sufficient = sorted(curves["sufficient R_s with real g (eq. (21))"])
     assert sufficient[0][1] < line < sufficient[-1][1]
-    necessary = dict((x, (y, note)) for x, y, note in curves[r"Theorem 2: necessary $R_s$, necessT"])
+    necessary = dict((x, (y, note)) for x, y, note in curves["necessary R_s (eq. (34))"])
     for x, y, _ in sufficient:
         nec, note = necessary[x]
         assert note == "not valid" or nec <= y
 
 
 @pytest.mark.timeout(300)
-def test_run_figures_hold_their_bounds(figures: Path) -> None:
-    """Fig. simrespand(a): |z~4| never above Lemma 1's bound, every packet marked at J."""
-    curves = _curves(figures / "simrespand-a.csv")
-    z = curves[r"$|\tilde z_{4}|$"]
-    bound = next(y for name, points in curves.items() if name.startswith("Lemma 1") for _, y, _ in points)
-    J = next(y for name, points in curves.items() if name.startswith("$J$") for _, y, _ in points)
+def test_run_figures_hold_their_bounds(figures: Made) -> None:
+    """Fig. 6(a): |z~_1| never above Lemma 1's bound, every packet marked at J."""
+    curves = _curves(figures.out / "fig6a-pendulum-error.csv")
+    z = curves["|z| mode 1"]
+    bound = curves["Lemma 1: bound on |z| mode 1"][0][1]
+    J = curves["J mode 1"][0][1]
     assert z and max(v for _, v, _ in z) <= bound
-    assert curves["sent"] and all(abs(y - J) < 1e-12 for _, y, _ in curves["sent"])
+    assert curves["sent mode 1"] and all(abs(y - J) < 1e-12 for _, y, _ in curves["sent mode 1"])

@@ -16,12 +16,13 @@ from ncs.cli import options
               help="Folder for the PNG, PDF and CSV files and index.md.")
 @click.option("--quick", is_flag=True,
               help="Short runs and few seeds: a check of every figure in under a minute (2 cores).")
-@click.option("--signed", is_flag=True, help="Draw z with its sign in Fig. simrespand(a) (the paper draws |z|).")
+@click.option("--signed", is_flag=True, help="Draw z with its sign in Fig. 6(a) (the paper draws |z|).")
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=2, show_default=True, help="Worker processes.")
 @options.as_json
 def figures(out_dir: str, quick: bool, signed: bool, jobs: int, as_json: bool) -> None:
-    """Regenerate every figure of the paper a run can reproduce (Fig. comparision1, simrespand
-    (a)-(d), triggering-cricle, complex-rate-figures), with index.md beside what the paper says."""
+    """Regenerate every figure of the paper a run can reproduce (Figs. 3, 4, 5 and 6 (a)-(d)), with
+    index.md beside what the paper states and whether the figures' numbers show it. A line per
+    figure as it is written; a progress bar on a terminal."""
     from dataclasses import replace
 
     from tqdm import tqdm
@@ -31,14 +32,21 @@ def figures(out_dir: str, quick: bool, signed: bool, jobs: int, as_json: bool) -
     settings = replace(study.QUICK if quick else study.FULL, jobs=jobs)
     out = Path(out_dir)
     with tqdm(total=study.runs_total(settings), desc="figures", unit="run", disable=None, file=sys.stderr) as bar:
-        made, seconds = study.make_all(out, settings, bar.update, signed)
+
+        def written(f: study.Figure) -> None:
+            if not as_json:  # beside the bar when there is one, on its own line when not
+                bar.write(f"{study.plain(f.title)}: " + ", ".join(p.name for p in f.files), file=sys.stdout)
+
+        made, seconds = study.make_all(out, settings, bar.update, signed, written)
     files = [str(p) for f in made for p in f.files] + [str(out / "index.md")]
     if as_json:
         click.echo(json.dumps({"seconds": seconds, "settings": settings.label,
-                               "figures": [{"label": f.label, "title": study.plain(f.title), "files": [str(p) for p in f.files],
-                                            "measured": f.measured} for f in made], "index": str(out / "index.md")},
-                              indent=2))
+                               "figures": [{"name": f.name, "paper": f.paper_figure, "title": study.plain(f.title),
+                                            "files": [str(p) for p in f.files], "measured": f.measured,
+                                            "claims": [{"statement": c.statement, "holds": c.holds,
+                                                        "evidence": c.evidence} for c in f.claims]}
+                                           for f in made], "index": str(out / "index.md")}, indent=2))
         return
-    for f in made:
-        click.echo(f"{study.plain(f.title)}: " + ", ".join(p.name for p in f.files))
-    click.echo(f"{len(files)} files in {out}/ in {seconds:.1f} s ({settings.label}); see {out / 'index.md'}")
+    failing = sum(c.holds is False for f in made for c in f.claims)
+    click.echo(f"{len(files)} files in {out}/ in {seconds:.1f} s ({settings.label}); see {out / 'index.md'}"
+               + (f" ({failing} statement(s) of the paper these numbers do not show)" if failing else ""))

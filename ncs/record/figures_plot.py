@@ -1,9 +1,11 @@
-"""The paper's rate figures (Fig. comparision1, simrespand(d), complex-rate-figures) and Fig.
-triggering-cricle, drawn from plain numbers; and the saving every figure of ncs shares.
+"""The paper's rate figures (Figs. 3, 5 and 6(d)) and Fig. 4 (a complex mode's error around one
+event), drawn from plain numbers; and the saving every figure of ncs shares.
 
 A figure is written in each of `formats` ("png", "pdf", "csv"): the CSV holds the numbers drawn,
 one row per point of a curve (curve, x, y, note), so a reader can check a figure without
-reading the picture. matplotlib is imported lazily with the file-only Agg backend.
+reading the picture; a curve's CSV name is plain text, its legend label may be mathtext. Where
+they cite the paper, both use its numbers (eq. (21), Lemma 2: ncs.scheme.paper), never its
+LaTeX labels. matplotlib is imported lazily with the file-only Agg backend.
 """
 
 from __future__ import annotations
@@ -14,6 +16,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from ncs.scheme.paper import ref
 
 DPI = 150
 
@@ -59,7 +63,8 @@ def legend_outside(ax: Any, **kw: Any) -> None:
 class RateCurve:
     """One bound against the swept delay bound: drawn solid where `valid`, marked where not."""
 
-    label: str  # mathtext, the equation named by what it says, its LaTeX label as a suffix
+    label: str  # the legend's, mathtext: what it is, then the paper's number ("Theorem 1: ..., eq. (21)")
+    name: str  # the CSV's: the same in plain text
     x: list[float]
     y: list[float]
     valid: list[bool]
@@ -79,6 +84,7 @@ class Measured:
     high: list[float]
     seeds: int
     label: str = r"measured $R_s$"
+    name: str = "measured R_s"
 
 
 @dataclass(frozen=True)
@@ -141,7 +147,7 @@ def _draw_curve(ax: Any, c: RateCurve, mark_invalid: bool = True) -> list[tuple[
         ax.plot(zero, [0.0] * len(zero), "v", color=c.color, ms=5, clip_on=False,
                 transform=ax.get_xaxis_transform(),
                 label=f"{_short(c.label)} = 0 (packet size clamped at 0)")
-    return [(c.label, x, y, "valid" if v else "not valid") for x, y, v in zip(c.x, c.y, c.valid)]
+    return [(c.name, x, y, "valid" if v else "not valid") for x, y, v in zip(c.x, c.y, c.valid)]
 
 
 def _runs_only(x: list[float], y: list[float], valid: list[bool]) -> list[tuple[float, float]]:
@@ -158,13 +164,13 @@ def _draw_measured(ax: Any, m: Measured) -> list[tuple[str, float, float, str]]:
         ax.fill_between(m.x, m.low, m.high, color="C0", alpha=0.25, label=f"{m.label}, min-max over {m.seeds} seeds")
     ax.plot(m.x, m.mean, "o-", color="C0", ms=4, lw=1.2,
             label=f"{m.label}, mean over {m.seeds} seeds" if m.seeds > 1 else f"{m.label}, one seed")
-    return [(f"{m.label} {part}", x, y, f"{m.seeds} seeds")
+    return [(f"{m.name} {part}", x, y, f"{m.seeds} seeds")
             for part, ys in (("mean", m.mean), ("min", m.low), ("max", m.high)) for x, y in zip(m.x, ys)]
 
 
 @dataclass(frozen=True)
 class PhasePlane:
-    """Fig. triggering-cricle: z(t) of a complex mode in the plane around one event, and the phase code."""
+    """Fig. 4: z(t) of a complex mode in the plane around one event, and the phase code."""
 
     title: str
     t: list[float]
@@ -196,7 +202,7 @@ def phase_figure(p: PhasePlane, stem: Path, formats: Sequence[str]) -> list[Path
                 arrowprops={"arrowstyle": "->", "color": "0.4", "ls": "--"})
     ax.plot([p.z_s.real], [p.z_s.imag], "v", color="k", ms=6, label=r"$z(t_s)$: $\|z\| = J$, packet sent")
     ax.plot([before[-1].real], [before[-1].imag], "s", color="C3", ms=5, mfc="none",
-            label=r"$z(t_c^-)$: beyond $J$ by the delay")
+            label=r"$z(t_c^-)$, just before the jump")
     ax.plot([after[0].real], [after[0].imag], "o", color="C1", ms=5, label=r"$z(t_c^+)$ after the jump (arrow)")
     ax.set_title("(a) state estimation error around one event", fontsize=9)
     # (b): 2^lambda sectors of the phase, z(t_s) and the centre of its sector
@@ -231,12 +237,21 @@ def _phase(z: complex) -> float:
 def real_rate_figure(title: str, x_label: str, x: list[float], *, bound_run: list[float], real_g: list[float],
                      real_g_valid: list[bool], necessary: list[float], necessary_valid: list[bool],
                      data_rate: list[float], measured: Measured | None, notes: list[str] | None = None) -> RateFigure:
-    """The bounds of a real mode against the delay bound (Fig. comparision1, simrespand(d))."""
+    """The bounds of a real mode against the delay bound (Figs. 3 and 6(d))."""
     everywhere = [True] * len(x)
     return RateFigure(title, x_label, [
-        RateCurve(r"bound the run obeys: Lemma 2's rate $\times$ integer $g$, uppertrig1234 $\times$ efkfek",
-                  x, bound_run, everywhere, "C3"),
-        RateCurve(r"Theorem 1: sufficient $R_s$ with real $g$, inftranrate", x, real_g, real_g_valid, "C1", "--"),
-        RateCurve(r"Theorem 2: necessary $R_s$, necessT", x, necessary, necessary_valid, "C2", "s:",
+        bound_run_curve(x, bound_run, ref("efkfek!!!45hgree")),
+        RateCurve(rf"{ref('thm:suf-cond-ET')}: sufficient $R_s$ with real $g$, {ref('inftranrate')}",
+                  f"sufficient R_s with real g ({ref('inftranrate')})", x, real_g, real_g_valid, "C1", "--"),
+        RateCurve(rf"{ref('THM:NECESAAPP')}: necessary $R_s$, {ref('necessT')}", f"necessary R_s ({ref('necessT')})",
+                  x, necessary, necessary_valid, "C2", "s:",
                   r"$M \leq AJ$ or $\beta \leq \gamma$ fails there: not a bound", near_rate=True),
-    ], RateCurve(r"data-rate theorem $A/\ln 2$", x, data_rate, everywhere, "k", "-."), measured, notes or [])
+    ], RateCurve(r"data-rate theorem $A/\ln 2$", "data-rate theorem A/ln 2", x, data_rate, everywhere, "k", "-."),
+        measured, notes or [])
+
+
+def bound_run_curve(x: list[float], y: list[float], g_rule: str) -> RateCurve:
+    """The rate bound a run is held to: Lemma 2's triggering rate (eq. (16)) times the integer g it sends."""
+    return RateCurve(rf"bound the run obeys: {ref('le:mine')}'s rate {ref('uppertrig1234')} $\times$ integer $g$ "
+                     rf"({g_rule})", f"bound the run obeys ({ref('uppertrig1234')} x integer g of {g_rule})",
+                     x, y, [True] * len(x), "C3")

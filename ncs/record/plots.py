@@ -1,5 +1,8 @@
-"""Figures of a run (the paper's Fig. simrespand (a)-(c), histograms) and of a sweep (Fig. (d)).
+"""Figures of a run (the paper's Fig. 6 (a)-(c), histograms) and of a sweep (Fig. 6(d)).
 
+A channel mode has one name in every figure, legend and CSV: "mode i" as ncs numbers the modes
+(the checks and the summary do too), its symbols z~_i, s~_i, s^_i; a figure of the paper adds
+the paper's own number for it where that differs (the pendulum's mode 1 is the paper's s~4).
 matplotlib is imported inside each function (figures_plot.pyplot), with the file-only Agg
 backend, so that importing ncs stays cheap and no display is needed.
 """
@@ -13,12 +16,13 @@ from typing import Any
 
 from ncs.record.analysis import Analysis
 from ncs.record.figures_plot import legend_outside, pyplot, rate_figure, save
-from ncs.record.summary import ModeSummary
+from ncs.roles.guarantees import JUMP
+from ncs.scheme.paper import ref
 
 
 def run_figures(a: Analysis, out: str | Path, *, signed: bool = False,
                 formats: Sequence[str] = ("png",)) -> list[Path]:
-    """Fig. simrespand (a) error, (b) mode, (c) states, and the delay and packet-size histograms,
+    """Fig. 6 (a) error, (b) mode, (c) states, and the delay and packet-size histograms,
     into `out` in each of `formats` ("png", "pdf", "csv": the numbers drawn). (a) draws |z| as the
     paper does, or z with its sign when `signed`."""
     out = Path(out)
@@ -40,14 +44,16 @@ def run_title(a: Analysis) -> str:
             f"{s.delay} delays, $T$ = {s.duration:g} s, seed {s.seed}{cut}")
 
 
-def _z_name(m: ModeSummary, names: Mapping[int, str] | None) -> str:
-    """A mode's estimation error as the paper names it: $\\tilde z_i$, i from `names` when the
-    paper numbers its modes otherwise than ncs (the pendulum's unstable mode 1 is its s~4)."""
-    return f"\\tilde z_{{{(names or {}).get(m.mode, m.mode)}}}"
+def mode_label(mode: int, eigenvalue: complex, paper_names: Mapping[int, str] | None = None) -> str:
+    """A channel mode as every figure names it: 'mode 1 ($\\lambda$ = 5.565)', and the paper's
+    number for it where `paper_names` gives one that differs ('; the paper's mode 4')."""
+    theirs = (paper_names or {}).get(mode)
+    aside = f"; the paper's mode {theirs}" if theirs is not None and theirs != str(mode) else ""
+    return f"mode {mode} ($\\lambda$ = {_eigenvalue(eigenvalue)}{aside})"
 
 
 def error_figure(a: Analysis, stem: Path, signed: bool = False, formats: Sequence[str] = ("png",),
-                 names: Mapping[int, str] | None = None) -> list[Path]:
+                 paper_names: Mapping[int, str] | None = None) -> list[Path]:
     """(a): |z| of each channel mode (||z|| of a complex one; z with its sign when `signed`) with the
     threshold J, rho0 J, Lemma 1's bound, the sends and the receptions."""
     plt = pyplot()
@@ -57,22 +63,25 @@ def error_figure(a: Analysis, stem: Path, signed: bool = False, formats: Sequenc
     for ax, m, ms in zip(axes[:, 0], modes, a.series.modes):
         complex_mode = m.kind == "complex"
         show_sign = signed and not complex_mode  # ||z|| of a complex mode has no sign
-        z_name = _z_name(m, names)
+        z_name = f"\\tilde z_{{{m.mode}}}"
         norm = f"\\|{z_name}\\|" if complex_mode else f"|{z_name}|"
         shown = f"${z_name}$" if show_sign else f"${norm}$"
+        plain = f"{'z' if show_sign else '|z|'} mode {m.mode}"  # the CSV's name
         t = _times(a, len(ms.z))
         z = [v if show_sign else abs(v) for v in ms.z]
         ax.plot(t, z, lw=0.8, color="C0", label=f"{shown} at the ticks")
         signs = (1, -1) if show_sign else (1,)
         levels = []
         if math.isfinite(m.J):  # the periodic baseline has no threshold
-            levels += [("$J$ (trigger)", m.J, "C3", "--"),
-                       (r"$\rho_0 J$ (bound after a jump, eq. jump-upp-suffpart)", m.rho0 * m.J, "C2", ":")]
-        levels.append((f"Lemma 1: bound on ${norm}$ (lem:uperboundz)", m.z_bound, "0.4", "-."))
-        for label, level, color, ls in levels:
+            levels += [("$J$ (trigger)", "J", m.J, "C3", "--"),
+                       (rf"$\rho_0 J$ (bound after a jump, {ref(JUMP.label_for(m.kind))})", "rho0 J", m.rho0 * m.J,
+                        "C2", ":")]
+        lemma = "" if m.kind == "periodic" else f"{ref('lem:uperboundz')}: "  # the baseline's bound is its own
+        levels.append((f"{lemma}bound on ${norm}$", f"{lemma}bound on |z|", m.z_bound, "0.4", "-."))
+        for label, name, level, color, ls in levels:
             for sign in signs:
                 ax.axhline(sign * level, color=color, ls=ls, lw=1, label=label if sign > 0 else None)
-            rows.append((label, 0.0, level, "threshold"))
+            rows.append((f"{name} mode {m.mode}", 0.0, level, "threshold"))
         # a packet encodes z(t_s) = +-J: mark it there, with the sign the sensor saw
         sent = [(t_s, math.copysign(m.J, ms.z[k]) if math.isfinite(m.J) else ms.z[k]) for k, t_s, _ in ms.sent]
         sent = [(t_s, v if show_sign else abs(v)) for t_s, v in sent]
@@ -81,19 +90,20 @@ def error_figure(a: Analysis, stem: Path, signed: bool = False, formats: Sequenc
         ax.plot([p[0] for p in post], [p[1] for p in post], ".", color="C1", ms=5,
                 label=f"${z_name}(t_c^+)$ after the jump")
         ax.set_xlabel("time $t$ (s)")
-        ax.set_ylabel(f"{shown} of mode {m.mode} ($\\lambda$ = {_eigenvalue(m.eigenvalue)})")
+        ax.set_ylabel(shown)
+        ax.set_title(f"{shown} of {mode_label(m.mode, m.eigenvalue, paper_names)}", fontsize=8.5)
         if not show_sign:
             ax.set_ylim(bottom=0)
         legend_outside(ax)
-        rows += [(shown, tk, v, "") for tk, v in zip(t, z)] + [("sent", x, y, "t_s") for x, y in sent]
-        rows += [("after jump", x, y, "t_c") for x, y in post]
-    axes[0, 0].set_title(f"(a) estimation error of each channel mode; {run_title(a)}", fontsize=9)
+        rows += [(plain, tk, v, "") for tk, v in zip(t, z)] + [(f"sent mode {m.mode}", x, y, "t_s") for x, y in sent]
+        rows += [(f"after jump mode {m.mode}", x, y, "t_c") for x, y in post]
+    fig.suptitle(f"(a) estimation error of each channel mode; {run_title(a)}", fontsize=9)
     fig.tight_layout()
     return save(fig, stem, formats, rows)
 
 
 def mode_figure(a: Analysis, stem: Path, formats: Sequence[str] = ("png",),
-                names: Mapping[int, str] | None = None) -> list[Path]:
+                paper_names: Mapping[int, str] | None = None) -> list[Path]:
     """(b): the unstable mode s = row(P^-1) x and the controller's estimate s^ = row(P^-1) x^."""
     plt = pyplot()
     cms = a.design.channel_modes
@@ -101,17 +111,18 @@ def mode_figure(a: Analysis, stem: Path, formats: Sequence[str] = ("png",),
     rows: list[tuple[str, float, float, str]] = []
     for ax, cm in zip(axes[:, 0], cms):
         t = _times(a, len(a.series.x))
-        i = (names or {}).get(cm.mode.index + 1, str(cm.mode.index + 1))
+        i = cm.mode.index + 1
         part = r"\mathrm{Re}\," if cm.is_complex else ""  # a complex mode is drawn by its real part
         s = [_dot(cm.row, x).real for x in a.series.x]
         s_hat = [_dot(cm.row, x).real for x in a.series.xhat]
         ax.plot(t, s, lw=1.0, label=f"${part}\\tilde s_{{{i}}}$ (plant)")
         ax.plot(t, s_hat, lw=1.0, ls="--", label=f"${part}\\hat s_{{{i}}}$ (controller's estimate, after jumps)")
         ax.set_xlabel("time $t$ (s)")
-        ax.set_ylabel(f"mode {i} coordinate ($\\lambda$ = {_eigenvalue(cm.eigenvalue)})")
+        ax.set_ylabel(f"${part}\\tilde s_{{{i}}}$, $\\hat s_{{{i}}}$")
+        ax.set_title(f"{mode_label(i, cm.eigenvalue, paper_names)}", fontsize=8.5)
         legend_outside(ax)
-        rows += [(f"s{i}", tk, v, "") for tk, v in zip(t, s)] + [(f"s{i} hat", tk, v, "") for tk, v in zip(t, s_hat)]
-    axes[0, 0].set_title(f"(b) unstable mode and its estimate; {run_title(a)}", fontsize=9)
+        rows += [(f"s mode {i}", tk, v, "") for tk, v in zip(t, s)] + [(f"s hat mode {i}", tk, v, "") for tk, v in zip(t, s_hat)]
+    fig.suptitle(f"(b) unstable mode and its estimate; {run_title(a)}", fontsize=9)
     fig.tight_layout()
     return save(fig, stem, formats, rows)
 
@@ -200,7 +211,7 @@ def _packet_sizes(a: Analysis, stem: Path, formats: Sequence[str]) -> list[Path]
         sizes_seen += [*sizes, m.g]
         ax.bar([g + (i - (n - 1) / 2) * width for g in sizes], list(sizes.values()), width=width,
                color=f"C{i}", label=f"mode {m.mode}: packets sent")
-        ax.axvline(m.g, color="k", ls="--", label=f"mode {m.mode}: design $g$ (eq. efkfek!!!45hgree)")
+        ax.axvline(m.g, color="k", ls="--", label=f"mode {m.mode}: design $g${_g_rule(m.kind)}")
         rows += [(f"mode {m.mode}", float(g), float(c), "bits: packets") for g, c in sorted(sizes.items())]
     ax.set_xlim(min(sizes_seen, default=1) - 1.5, max(sizes_seen, default=1) + 1.5)
     ax.xaxis.get_major_locator().set_params(integer=True)
@@ -210,8 +221,13 @@ def _packet_sizes(a: Analysis, stem: Path, formats: Sequence[str]) -> list[Path]
     return _finish(fig, ax, f"packet sizes; {run_title(a)}", stem, formats, rows)
 
 
+def _g_rule(kind: str) -> str:
+    """Where the paper gives a mode's packet size: eq. (22) for a real mode, eq. (40) for a complex one."""
+    return {"real": f" ({ref('efkfek!!!45hgree')})", "complex": f" ({ref('SufiHDpacket')})"}.get(kind, "")
+
+
 def rate_vs_key(points: list[dict[str, Any]], key: str, path: str | Path, title: str) -> Path:
-    """Fig. simrespand(d) / comparision1 of a sweep: measured R_s (mean, min-max over seeds) against
+    """Fig. 6(d) / Fig. 3 of a sweep: measured R_s (mean, min-max over seeds) against
     a swept key with the bounds of a real mode (figures_plot.real_rate_figure); writes `path` (PNG).
 
     `points` are the sweep's aggregated rows (one per grid point, sorted by `key`)."""

@@ -1,11 +1,12 @@
 """`ncs figures`: every figure of the paper a run can reproduce, from the shipped scenarios.
 
-Fig. comparision1 (scalar plant: the bounds against gamma, with measured R_s), Fig. simrespand
-(a)-(c) (one pendulum run at the paper's M = 0.05, g = 4 bits, gamma = 0.1 s, T = 5 s) and (d)
-(R_s against gamma at M = 0.2, g by eq. efkfek!!!45hgree), Fig. triggering-cricle (a complex
-mode's z around one event, and its phase sectors) and Fig. complex-rate-figures (eq.
-inftranratecomplex against gamma). Each is written as PNG, PDF and a CSV of the numbers drawn,
-and index.md shows each beside what the paper states about it and what the runs measured.
+Fig. 3 (scalar plant: the bounds against gamma, with measured R_s), Fig. 6 (a)-(c) (one
+pendulum run at the paper's M = 0.05, g = 4 bits, gamma = 0.1 s, T = 5 s) and (d) (R_s against
+gamma at M = 0.2, g by eq. (22)), Fig. 4 (a complex mode's z around one event, and its phase
+sectors) and Fig. 5 (eq. (42) against gamma); the paper's numbers come from ncs.scheme.paper.
+Each is written as PNG, PDF and a CSV of the numbers drawn, and index.md shows each beside
+what the paper states about it, whether the figure's own numbers show that (ncs.studies.claims)
+and what the runs measured.
 
 The gamma sweeps run on the engine of `ncs sweep` (ncs.studies.engines: spawned workers, never
 forked ones); the bounds are evaluated on a finer gamma grid from the design alone (no run needed).
@@ -29,10 +30,12 @@ from ncs.plants.model import design_for
 from ncs.record import figures_plot as fp
 from ncs.runtime.local import simulate
 from ncs.scheme import coding
+from ncs.scheme.paper import ref
+from ncs.studies import claims
+from ncs.studies.claims import Claim
 from ncs.studies.sweep import Axis, Task, tasks_for
 
 FORMATS = ("png", "pdf", "csv")
-THEORY_POINTS = 40  # gamma values at which the bounds are drawn
 
 
 @dataclass(frozen=True)
@@ -42,15 +45,17 @@ class Settings:
     points: int  # gamma values run per sweep
     seeds: int  # runs per gamma value
     duration: float  # s of each sweep run
+    theory_step: float  # s between the gamma values at which the bounds are drawn
     jobs: int = 2
 
     @property
     def label(self) -> str:
-        return f"{self.points} values of gamma x {self.seeds} seed(s) x {self.duration:g} s per sweep"
+        return (f"{self.points} values of gamma x {self.seeds} seed(s) x {self.duration:g} s per sweep, "
+                f"bounds every {self.theory_step:g} s of gamma")
 
 
-QUICK = Settings(points=6, seeds=2, duration=20.0)
-FULL = Settings(points=20, seeds=5, duration=100.0)
+QUICK = Settings(points=6, seeds=2, duration=20.0, theory_step=0.005)
+FULL = Settings(points=20, seeds=5, duration=100.0, theory_step=0.001)
 
 
 def plain(tex: str) -> str:
@@ -60,40 +65,51 @@ def plain(tex: str) -> str:
     return tex
 
 
-@dataclass
+@dataclass(kw_only=True)
 class Figure:
-    label: str  # the paper's LaTeX label
+    name: str  # the files' stem: the paper's figure number and what it shows ("fig3-scalar-rates")
+    paper_figure: str  # the paper's number for it: "Fig. 3", "Fig. 6(a)"
     title: str  # mathtext allowed; plain(title) is its text form
     files: list[Path]
     paper: str  # what the paper states about it
+    claims: list[Claim] = field(default_factory=list)  # each statement checked against the figure's numbers
     measured: list[str] = field(default_factory=list)  # what these runs show, with numbers
     settings: str = ""
 
 
+def _figure(label: str, panel: str = "") -> tuple[str, str]:
+    """The paper's number for figure `label` ("Fig. 6(a)") and the files' stem prefix ("fig6a")."""
+    number = ref(label)
+    return f"{number}({panel})" if panel else number, number.replace("Fig. ", "fig") + panel
+
+
 # What the paper says under each figure (caption and text), quoted for index.md.
 PAPER = {
-    "comparision1": "Sufficient (eq. inftranrate) and necessary (eq. necessT) transmission rates against the delay "
-                    "bound gamma; A = 5.5651, rho0 = 0.1, b = 1.0001, M = 0.4, J = M (e^(A gamma) - 1)/(A rho0) + 0.1; "
-                    "the data-rate theorem needs R_c >= A/ln 2 = 8.02874. \"For sufficiently small delay values the "
-                    "timing information is substantial\" (sufficient rate below A/ln 2); \"for larger values of delay, "
-                    "R_s exceeds the access rate prescribed by the data-rate theorem\".",
+    "fig:comparision1": f"Sufficient ({ref('inftranrate')}) and necessary ({ref('necessT')}) transmission rates against "
+                        "the delay bound gamma; A = 5.5651, rho0 = 0.1, b = 1.0001, M = 0.4, "
+                        "J = M (e^(A gamma) - 1)/(A rho0) + 0.1; the data-rate theorem needs R_c >= A/ln 2 = 8.02874. "
+                        "\"For sufficiently small delay values the timing information is substantial\" (sufficient "
+                        "rate below A/ln 2); \"for larger values of delay, R_s exceeds the access rate prescribed by "
+                        "the data-rate theorem\".",
     "simrespand-a": "(a) the triggering threshold and the absolute value of the state estimation error of the unstable "
-                    "mode, |z~4(t)|; gamma = 0.1 s, g = 4 bits, M = 0.05, T = 5 s, dt = 0.005 s. \"The amount this error "
-                    "exceeds the triggering threshold depends on the random delay upper bounded by gamma.\"",
-    "simrespand-b": "(b) the unstable state s~4 and its estimate s^4 (same settings as (a)).",
-    "simrespand-c": "(c) all the states of the linearized plant (same settings as (a)).",
-    "simrespand-d": "(d) the information transmission rate in simulation against gamma, compared to the data-rate "
-                    "theorem, with g by eq. efkfek!!!45hgree and M = 0.2; the rate starts at gamma = 2 dt = 0.01 s. "
-                    "\"For small gamma, the plant is ISpS with an information transmission rate smaller than the one "
-                    "prescribed by the data-rate theorem.\"",
-    "triggering-cricle": "(a) the state estimation error before and after an event: it spirals (Im A) until it hits the "
-                         "threshold J, overshoots by the delay, and jumps back inside the circle; A = 0.3 + 2i, "
-                         "B = 0.2, u = -8 x^, M = 0.2, gamma = 0.05 s, rho0 = 0.9, J = 0.0173. (b) estimation of the "
-                         "phase angle after an event from lambda bits: |omega| <= pi/2^lambda.",
-    "complex-rate-figures": "Sufficient rate eq. inftranratecomplex against gamma; A = 1 + i, B = 0.5, M = 0.1, "
-                            "rho0 = 0.9, b = 1.0001; data-rate 2 Re(A)/ln 2 = 2.885. \"For small values of the delay, "
-                            "the sufficient information transmission rate is smaller than the rate required by the "
-                            "data-rate result; as gamma increases, it increases accordingly.\"",
+                    "mode, |z~4(t)| (ncs's mode 1); gamma = 0.1 s, g = 4 bits, M = 0.05, T = 5 s, dt = 0.005 s. "
+                    "\"The amount this error exceeds the triggering threshold depends on the random delay upper "
+                    "bounded by gamma.\"",
+    "simrespand-b": "(b) the unstable state s~4 and its estimate s^4 (ncs's mode 1; same settings as (a)).",
+    "simrespand-c": "(c) all the states of the linearized plant (same settings as (a)); the plant is ISpS.",
+    "simrespand-d": f"(d) the information transmission rate in simulation against gamma, compared to the data-rate "
+                    f"theorem, with g by {ref('efkfek!!!45hgree')} and M = 0.2; the rate starts at gamma = 2 dt = "
+                    "0.01 s. \"For small gamma, the plant is ISpS with an information transmission rate smaller than "
+                    "the one prescribed by the data-rate theorem.\"",
+    "fig:triggering-cricle": "(a) the state estimation error before and after an event: it spirals (Im A) until it "
+                             "hits the threshold J, overshoots by the delay, and jumps back inside the circle; "
+                             "A = 0.3 + 2i, B = 0.2, u = -8 x^, M = 0.2, gamma = 0.05 s, rho0 = 0.9, J = 0.0173. "
+                             "(b) estimation of the phase angle after an event from lambda bits: "
+                             f"|omega| <= pi/2^lambda ({ref('fjenieo111')}).",
+    "fig:complex-rate-figures": f"Sufficient rate {ref('inftranratecomplex')} against gamma; A = 1 + i, B = 0.5, "
+                                "M = 0.1, rho0 = 0.9, b = 1.0001; data-rate 2 Re(A)/ln 2 = 2.885. \"For small values "
+                                "of the delay, the sufficient information transmission rate is smaller than the rate "
+                                "required by the data-rate result; as gamma increases, it increases accordingly.\"",
 }
 
 
@@ -113,13 +129,18 @@ def _grid(lo: float, hi: float, n: int) -> list[float]:
     return [lo] if n == 1 else [lo + (hi - lo) * i / (n - 1) for i in range(n)]
 
 
+def _stepped(lo: float, hi: float, step: float) -> list[float]:
+    """lo, lo + step, ..., hi (each value computed from its index, never accumulated)."""
+    return _grid(lo, hi, round((hi - lo) / step) + 1)
+
+
 # --- the runs of a gamma sweep ---------------------------------------------------------------
 
 GAMMA = "channel.gamma"
 
 
 def _run_all(sweeps: Sequence[Sweep], s: Settings, progress: Callable[[int], Any]) -> dict[str, list[dict[str, Any]]]:
-    """Every run of the gamma sweeps, by figure label: a row each (R_s, ok, ...) from the engine
+    """Every run of the gamma sweeps, by figure name: a row each (R_s, ok, ...) from the engine
     and the points of `ncs sweep` (ncs.studies.engines: this process, or s.jobs spawned ones)."""
     from ncs.studies import engines
     from ncs.studies import sweep as sw_module
@@ -137,8 +158,8 @@ def _run_all(sweeps: Sequence[Sweep], s: Settings, progress: Callable[[int], Any
             result = sw_module.sweep(sw.tasks(s), [GAMMA], engine, advanced)
             failed = [r["error"] for r in result.rows if r["error"]]
             if failed:
-                raise RunError(f"ncs figures, {sw.label}: {len(failed)} run(s) failed; the first: {failed[0]}")
-            out[sw.label] = result.rows
+                raise RunError(f"ncs figures, {sw.name}: {len(failed)} run(s) failed; the first: {failed[0]}")
+            out[sw.name] = result.rows
         return out
     finally:
         engine.close()
@@ -167,7 +188,8 @@ def _bounds(data: dict[str, Any], gammas: list[float]) -> dict[str, list[dict[st
 class Sweep:
     """A gamma sweep of one scenario: which runs, and over which gamma the bounds are drawn."""
 
-    label: str
+    name: str  # the figure's
+    paper_label: str  # the paper's label of the figure it reproduces
     data: dict[str, Any]
     lo: float
     hi: float
@@ -175,13 +197,17 @@ class Sweep:
     def tasks(self, s: Settings) -> list[Task]:
         return tasks_for(self.data, "", [Axis(GAMMA, tuple(_grid(self.lo, self.hi, s.points)))], s.seeds, None)
 
+    def theory_gammas(self, s: Settings) -> list[float]:
+        return _stepped(self.lo, self.hi, s.theory_step)
+
 
 def _sweeps(s: Settings) -> list[Sweep]:
     duration = [f"duration={s.duration}"]
     return [
-        Sweep("comparision1", _data("scalar", duration), 0.01, 0.2),
-        Sweep("simrespand-d", _data("pendulum", duration), 0.01, 0.2),
-        Sweep("complex-rate-figures", _data("complex-rate", duration), 0.005, 0.2),
+        Sweep(f"{_figure('fig:comparision1')[1]}-scalar-rates", "fig:comparision1", _data("scalar", duration), 0.01, 0.2),
+        Sweep(f"{_figure('simrespand', 'd')[1]}-pendulum-rates", "simrespand-d", _data("pendulum", duration), 0.01, 0.2),
+        Sweep(f"{_figure('fig:complex-rate-figures')[1]}-complex-rates", "fig:complex-rate-figures",
+              _data("complex-rate", duration), 0.005, 0.2),
     ]
 
 
@@ -190,21 +216,26 @@ def _values(bounds: dict[str, list[dict[str, Any]]], eq: str) -> tuple[list[floa
 
 
 def _crossing(m: fp.Measured, line: float) -> str:
-    """Where measured R_s passes the data-rate line, in words with numbers."""
+    """Where measured R_s lies against the data-rate line, in words with numbers."""
     below = [x for x, y in zip(m.x, m.mean) if y < line]
     above = [x for x, y in zip(m.x, m.mean) if y >= line]
-    return (f"measured R_s (mean) is below the data-rate line {line:.4g} bit/s at gamma = "
-            f"{', '.join(f'{x:.3g}' for x in below) or 'none'} s and at or above it at gamma = "
-            f"{', '.join(f'{x:.3g}' for x in above) or 'none'} s "
+    where = [f"{side} at gamma = {', '.join(f'{x:.3g}' for x in xs)} s"
+             for side, xs in (("below it", below), ("at or above it", above)) if xs]
+    return (f"measured R_s (mean) against the data-rate line {line:.4g} bit/s: {' and '.join(where)} "
             f"({m.mean[0]:.3g} bit/s at {m.x[0]:.3g} s, {m.mean[-1]:.3g} bit/s at {m.x[-1]:.3g} s)")
 
 
+def _guarantees(rows: list[dict[str, Any]]) -> str:
+    return f"{sum(not r['ok'] for r in rows)} of {len(rows)} runs broke a guarantee"
+
+
 def _real_rate(sw: Sweep, rows: list[dict[str, Any]], s: Settings, out: Path, title: str) -> Figure:
-    gammas = _grid(sw.lo, sw.hi, THEORY_POINTS)
+    gammas = sw.theory_gammas(s)
     b = _bounds(sw.data, gammas)
     m = _measured(rows, s.seeds)
     real_g, real_g_valid = _values(b, "inftranrate")
     necessary, necessary_valid = _values(b, "necessT")
+    packet = _values(b, "Sufi!!221")[0]
     data_rate = b["A/ln2"][0]["value"]
     sc = _at(sw.data)
     notes = [f"{s.seeds} seed(s) x {s.duration:g} s per gamma; M = {sc.plant.disturbance.bound:g} "
@@ -214,54 +245,77 @@ def _real_rate(sw: Sweep, rows: list[dict[str, Any]], s: Settings, out: Path, ti
         title, r"delay bound $\gamma$ (s)", gammas, bound_run=_values(b, "uppertrig1234 x g")[0], real_g=real_g,
         real_g_valid=real_g_valid, necessary=necessary, necessary_valid=necessary_valid,
         data_rate=[data_rate] * len(gammas), measured=m, notes=notes)
-    files = fp.rate_figure(figure, out / sw.label, FORMATS)
-    zero = [g for g, v in zip(gammas, real_g) if v == 0]
+    files = fp.rate_figure(figure, out / sw.name, FORMATS)
+    zero = [g for g, v in zip(gammas, packet) if v == 0]
     valid_nec = [g for g, v in zip(gammas, necessary_valid) if v]
-    below = [g for g, v in zip(gammas, real_g) if v < data_rate]
-    return Figure(sw.label, title, files, PAPER[sw.label], [
+    sufficient = f"the sufficient rate {ref('inftranrate')}"
+    if sw.paper_label == "simrespand-d":  # the paper states it of the measured rate
+        stated = [claims.below_at_small_gamma("the measured information transmission rate (mean)", m.x, m.mean,
+                                              data_rate),
+                  Claim("the plant is ISpS at every gamma: every run holds its guarantees", not any(not r["ok"] for r in rows),
+                               _guarantees(rows))]
+    else:
+        stated = [claims.below_at_small_gamma(sufficient, gammas, real_g, data_rate, [v == 0 for v in packet]),
+                  claims.above_at_large_gamma(sufficient, gammas, real_g, data_rate),
+                  claims.below_where_valid(f"the necessary rate {ref('necessT')}", sufficient, gammas, necessary,
+                                           necessary_valid, real_g)]
+    return Figure(name=sw.name, paper_figure=_paper_figure(sw.paper_label), title=title, files=files,
+                  paper=PAPER[sw.paper_label], claims=stated, measured=[
         _crossing(m, data_rate),
-        f"eq. inftranrate (real g) lies below A/ln 2 for gamma up to {max(below, default=math.nan):.3g} s"
-        + (f"; its g of eq. Sufi!!221 clamps at 0 for gamma <= {max(zero):.3g} s (timing alone suffices there)"
+        f"{ref('inftranrate')} (real g) lies below A/ln 2 for gamma up to "
+        f"{max([g for g, v in zip(gammas, real_g) if v < data_rate], default=math.nan):.3g} s"
+        + (f"; its g of {ref('Sufi!!221')} clamps at 0 for gamma <= {max(zero):.3g} s (timing alone suffices there)"
            if zero else ""),
-        f"eq. necessT's hypotheses (M <= AJ, beta <= gamma) hold only for gamma >= {min(valid_nec):.3g} s"
-        if valid_nec else "eq. necessT's hypotheses fail over the whole range",
-        f"{sum(not r['ok'] for r in rows)} of {len(rows)} runs broke a guarantee",
-    ], s.label)
+        f"{ref('necessT')}'s hypotheses (M <= AJ, beta <= gamma) hold only for gamma >= {min(valid_nec):.3g} s"
+        if valid_nec else f"{ref('necessT')}'s hypotheses fail over the whole range",
+        _guarantees(rows),
+    ], settings=s.label)
+
+
+def _paper_figure(key: str) -> str:
+    """'Fig. 3' for a figure's label, 'Fig. 6(d)' for a panel of Fig. 6 ('simrespand-d')."""
+    label, _, panel = key.partition("-") if key.startswith("simrespand") else (key, "", "")
+    return _figure(label, panel)[0]
 
 
 def _complex_rate(sw: Sweep, rows: list[dict[str, Any]], s: Settings, out: Path) -> Figure:
-    gammas = _grid(sw.lo, sw.hi, THEORY_POINTS)
+    gammas = sw.theory_gammas(s)
     b = _bounds(sw.data, gammas)
     m = _measured(rows, s.seeds)
     rate, _ = _values(b, "inftranratecomplex")
-    rate_valid = [bool(v) for v in _values(b, "SufiHDpacket")[1][1::2]]  # the integer g's validity
+    packet, packet_valid = _values(b, "SufiHDpacket")
+    rate_valid = [bool(v) for v in packet_valid[1::2]]  # the integer g's validity
     data_rate = b["2ReA/ln2"][0]["value"]
     sc = _at(sw.data)
     everywhere = [True] * len(gammas)
+    sufficient = f"the sufficient rate {ref('inftranratecomplex')}"
     figure = fp.RateFigure(
-        f"Fig. complex-rate-figures: complex mode $A$ = 1 + i, $M$ = {sc.plant.disturbance.bound:g} "
+        f"{_paper_figure(sw.paper_label)}: complex mode $A$ = 1 + i, $M$ = {sc.plant.disturbance.bound:g} "
         f"({sc.plant.disturbance.kind}), $\\rho_0$ = {sc.scheme.rho0:g}, $b$ = {sc.scheme.b:g}", r"delay bound $\gamma$ (s)", [
-            fp.RateCurve(r"bound the run obeys: Lemma 2's rate $\times$ integer $g$", gammas,
-                         _values(b, "uppertrig1234 x g")[0], everywhere, "C3"),
-            fp.RateCurve(r"Theorem 4: sufficient $R_s$, inftranratecomplex", gammas, rate, rate_valid, "C1", "--",
+            fp.bound_run_curve(gammas, _values(b, "uppertrig1234 x g")[0], ref("SufiHDpacket")),
+            fp.RateCurve(rf"{ref('thm:suf-cond-complex')}: sufficient $R_s$, {ref('inftranratecomplex')}",
+                         f"sufficient R_s ({ref('inftranratecomplex')})", gammas, rate, rate_valid, "C1", "--",
                          "no admissible packet size there"),
-        ], fp.RateCurve(r"data-rate theorem $2\,\mathrm{Re}(A)/\ln 2$ (Theorem 3)", gammas, [data_rate] * len(gammas),
-                        everywhere, "k", "-."), m,
-        [f"{s.seeds} seed(s) x {s.duration:g} s per gamma; lambda phase bits: the smallest eq. loweboundonrho012 "
+        ], fp.RateCurve(rf"data-rate theorem $2\,\mathrm{{Re}}(A)/\ln 2$ ({ref('thm:necc-access-rate-HD')})",
+                        "data-rate theorem 2 Re(A)/ln 2", gammas, [data_rate] * len(gammas), everywhere, "k", "-."), m,
+        [f"{s.seeds} seed(s) x {s.duration:g} s per gamma; lambda phase bits: the smallest {ref('loweboundonrho012')} "
          f"admits; J by the caption's rule. The bounds jump where lambda or the integer g (at which zeta is "
          f"taken) changes with gamma."])
-    files = fp.rate_figure(figure, out / sw.label, FORMATS)
-    below = [g for g, v in zip(gammas, rate) if v < data_rate]
-    return Figure(sw.label, figure.title, files, PAPER[sw.label], [
-        f"eq. inftranratecomplex is below 2 Re(A)/ln 2 = {data_rate:.4g} bit/s at "
-        f"{len(below)} of {len(gammas)} values of gamma drawn; it is {rate[0]:.3g} bit/s at {gammas[0]:.3g} s and "
-        f"{rate[-1]:.3g} bit/s at {gammas[-1]:.3g} s, and not monotone: it jumps where lambda or g changes",
+    files = fp.rate_figure(figure, out / sw.name, FORMATS)
+    return Figure(name=sw.name, paper_figure=_paper_figure(sw.paper_label), title=figure.title, files=files,
+                  paper=PAPER[sw.paper_label], claims=[
+        claims.below_at_small_gamma(sufficient, gammas, rate, data_rate, [v == 0 for v in packet[0::2]]),
+        claims.increases_with_gamma(sufficient, gammas, rate),
+        claims.below_at_small_gamma("the measured rate R_s (mean)", m.x, m.mean, data_rate),
+    ], measured=[
+        f"{ref('inftranratecomplex')} is {rate[0]:.3g} bit/s at {gammas[0]:.3g} s and {rate[-1]:.3g} bit/s at "
+        f"{gammas[-1]:.3g} s; it jumps where lambda or g changes",
         _crossing(m, data_rate),
-        f"{sum(not r['ok'] for r in rows)} of {len(rows)} runs broke a guarantee",
-    ], s.label)
+        _guarantees(rows),
+    ], settings=s.label)
 
 
-# --- single recorded runs: Fig. simrespand (a)-(c) and triggering-cricle ----------------------
+# --- single recorded runs: Fig. 6 (a)-(c) and Fig. 4 ------------------------------------------
 
 SIMRESPAND_ABC = ("plant.disturbance.bound=0.05", "scheme.packet=4", "channel.gamma=0.1", "duration=5.0")
 # The paper lists the pendulum's eigenvalues as 0, -5.6041, -0.1428, 5.5651 and calls the unstable
@@ -282,31 +336,60 @@ def _recorded(name: str, overrides: Sequence[str], path: Path) -> Any:
     return analyze(path)
 
 
+def _overshoots(a: Any, slot: int) -> tuple[list[float], list[float]]:
+    """Per delivered packet of a mode: its delay t_c - t_s, and how far |z| went beyond J from the
+    send tick up to the jump (one packet in flight at a time: the k-th reception is the k-th send's)."""
+    ms, J = a.series.modes[slot], a.summary.modes[slot].J
+    events = list(zip(ms.sent, ms.received, ms.delays))
+    return ([delay for _, _, delay in events],
+            [max(abs(ms.z[k]) for k in range(sent[0], received[0])) - J for sent, received, _ in events])
+
+
 def _simrespand_abc(out: Path, signed: bool) -> list[Figure]:
     from ncs.record import plots
 
-    a = _recorded("pendulum", SIMRESPAND_ABC, out / "runs" / "simrespand-abc.mcap")
+    a = _recorded("pendulum", SIMRESPAND_ABC, out / "runs" / "fig6-abc.mcap")
     m = a.summary.modes[0]
     settings = "pendulum.toml with " + ", ".join(SIMRESPAND_ABC)
     over = sum(abs(z) > m.J for z in a.series.modes[0].z)
     common = [f"{m.packets} packets of {m.g} bits in {a.summary.duration:g} s, R_s {m.R_s:.4g} bit/s; "
               f"J = {m.J:.4g}, seed {a.summary.seed}"]
+    cm = a.design.channel_modes[0]
+    gap = max(abs(sum(r * (x - xh) for r, x, xh in zip(cm.row, xs, xhs)))
+              for xs, xhs in zip(a.series.x, a.series.xhat))
+    delays, overshoots = _overshoots(a, 0)
+    plant = next(c for c in a.summary.checks if c.scope == "plant")
+    stem = _figure("simrespand", "")[1]
     return [
-        Figure("simrespand-a", "Fig. simrespand(a): |z~4| and the threshold J",
-               plots.error_figure(a, out / "simrespand-a", signed, FORMATS, PENDULUM_MODE_NAMES), PAPER["simrespand-a"], [
-                   *common, f"max |z~4| {m.max_abs_z:.4g} against Lemma 1's bound {m.z_bound:.4g}; |z~4| above J "
-                   f"at {over} ticks (the overshoot the delay allows); largest |z(t_c+)|/(rho0 J) "
-                   f"{m.max_post_ratio:.3g}"], settings),
-        Figure("simrespand-b", "Fig. simrespand(b): the unstable mode and its estimate",
-               plots.mode_figure(a, out / "simrespand-b", FORMATS, PENDULUM_MODE_NAMES), PAPER["simrespand-b"], common, settings),
-        Figure("simrespand-c", "Fig. simrespand(c): all states",
-               plots.states_figure(a, out / "simrespand-c", FORMATS), PAPER["simrespand-c"],
-               [", ".join(f"{x.name} max |.| {x.max_abs:.3g}" for x in a.summary.states)], settings),
+        Figure(name=f"{stem}a-pendulum-error", paper_figure=_paper_figure("simrespand-a"),
+               title=f"{_paper_figure('simrespand-a')}: |z~| of the unstable mode (mode 1) and the threshold J",
+               files=plots.error_figure(a, out / f"{stem}a-pendulum-error", signed, FORMATS, PENDULUM_MODE_NAMES),
+               paper=PAPER["simrespand-a"], claims=[
+                   claims.grows_with_delay("the amount |z~| exceeds J", delays, overshoots),
+                   claims.at_most(f"|z~| stays within {ref('lem:uperboundz')}'s bound", m.max_abs_z, m.z_bound,
+                                  "max |z~|", "the bound"),
+                   claims.at_most(f"|z~(t_c+)| <= rho0 J after every reception ({ref('eq:jump-upp-suffpart')})",
+                                  m.max_post_ratio, 1.0, "largest |z~(t_c+)|/(rho0 J)")],
+               measured=[*common, f"|z~| above J at {over} ticks (the overshoot the delay allows)"], settings=settings),
+        Figure(name=f"{stem}b-pendulum-mode", paper_figure=_paper_figure("simrespand-b"),
+               title=f"{_paper_figure('simrespand-b')}: the unstable mode (mode 1) and its estimate",
+               files=plots.mode_figure(a, out / f"{stem}b-pendulum-mode", FORMATS, PENDULUM_MODE_NAMES),
+               paper=PAPER["simrespand-b"], claims=[
+                   claims.at_most(f"the estimate s^ stays within {ref('lem:uperboundz')}'s bound of s~", gap,
+                                  m.z_bound, "max |s~ - s^|", "the bound")],
+               measured=common, settings=settings),
+        Figure(name=f"{stem}c-pendulum-states", paper_figure=_paper_figure("simrespand-c"),
+               title=f"{_paper_figure('simrespand-c')}: all states",
+               files=plots.states_figure(a, out / f"{stem}c-pendulum-states", FORMATS), paper=PAPER["simrespand-c"],
+               claims=[Claim("the plant is ISpS: every state stays within the bound its design implies",
+                                    plant.held, plant.detail)],
+               measured=[", ".join(f"{x.name} max |.| {x.max_abs:.3g}" for x in a.summary.states)], settings=settings),
     ]
 
 
 def _triggering_circle(out: Path) -> Figure:
-    a = _recorded("complex", (), out / "runs" / "triggering-cricle.mcap")
+    number, stem = _figure("fig:triggering-cricle")
+    a = _recorded("complex", (), out / "runs" / f"{stem}-complex-error.mcap")
     cm = a.design.channel_modes[0]
     ms = a.series.modes[0]
     m = a.summary.modes[0]
@@ -319,21 +402,31 @@ def _triggering_circle(out: Path) -> Figure:
     stop = min([k for k, _, _ in ms.sent[1:2]] + [k_c + (k_c - start), len(z)])
     window = range(start, stop)
     z_s = z[k_sent] * (cm.J / abs(z[k_sent]))  # on the circle, at the phase the sensor saw
-    code = coding.encode_phase(exact.atan2(z_s.imag, z_s.real), cm.phase_bits)
+    decoded = coding.decode_phase(coding.encode_phase(exact.atan2(z_s.imag, z_s.real), cm.phase_bits))
     p = fp.PhasePlane(
-        f"Fig. triggering-cricle: $A$ = {_eig(cm.eigenvalue)}, $M$ = {a.summary.M:g} ({a.summary.disturbance}), "
+        f"{number}: $A$ = {_eig(cm.eigenvalue)}, $M$ = {a.summary.M:g} ({a.summary.disturbance}), "
         f"$\\gamma$ = {cm.gamma:g} s, $\\rho_0$ = {cm.rho0:g}, $J$ = {cm.J:g}, $\\lambda$ = {cm.phase_bits}, "
         f"seed {a.summary.seed}",
         [k * a.dt for k in window], [z[k] for k in window], k_c - window.start, cm.J, cm.rho0, cm.phase_bits, z_s,
-        coding.decode_phase(code))
-    files = fp.phase_figure(p, out / "triggering-cricle", FORMATS)
-    return Figure("triggering-cricle", "Fig. triggering-cricle: a complex mode's error around one event", files,
-                  PAPER["triggering-cricle"], [
+        decoded)
+    files = fp.phase_figure(p, out / f"{stem}-complex-error", FORMATS)
+    peak = max(abs(z[k]) for k in range(k_sent, k_c))
+    omega = abs(math.remainder(math.atan2(z_s.imag, z_s.real) - decoded, 2 * math.pi))  # a label only
+    return Figure(name=f"{stem}-complex-error", paper_figure=number,
+                  title=f"{number}: a complex mode's error around one event", files=files,
+                  paper=PAPER["fig:triggering-cricle"], claims=[
+                      Claim("the error overshoots the circle J while the packet is in flight", peak > cm.J,
+                            f"largest ||z|| in flight {peak:.4g} against J {cm.J:.4g} at the event drawn"),
+                      claims.at_most("it jumps back inside the circle: ||z(t_c+)|| <= rho0 J < J at every reception",
+                                     m.max_post_ratio, 1.0, "largest ||z(t_c+)||/(rho0 J)"),
+                      claims.at_most("the phase error |omega| <= pi/2^lambda", omega, math.pi / 2 ** cm.phase_bits,
+                                     "|omega| of the event drawn", "pi/2^lambda")],
+                  measured=[
                       f"{m.packets} packets of {m.g} bits ({cm.phase_bits} phase bits) in "
-                      f"{a.summary.duration:g} s; max ||z|| {m.max_abs_z:.4g} against Lemma 1's bound "
-                      f"{m.z_bound:.4g}; largest ||z(t_c+)||/(rho0 J) {m.max_post_ratio:.3g}",
+                      f"{a.summary.duration:g} s; max ||z|| {m.max_abs_z:.4g} against {ref('lem:uperboundz')}'s bound "
+                      f"{m.z_bound:.4g}",
                       f"drawn: ticks {window.start} to {window.stop - 1}, the event sent at tick {k_sent}, "
-                      f"received at tick {k_c}"], "complex.toml as shipped")
+                      f"received at tick {k_c}"], settings="complex.toml as shipped")
 
 
 def _eig(z: complex) -> str:
@@ -342,24 +435,34 @@ def _eig(z: complex) -> str:
 
 # --- all of them ---------------------------------------------------------------------------
 
-def make_all(out: Path, s: Settings, progress: Callable[[int], Any], signed: bool = False) -> tuple[list[Figure], float]:
-    """Every figure into `out`, and index.md; returns the figures and the wall time taken."""
+FigureDone = Callable[[Figure], Any]
+
+
+def make_all(out: Path, s: Settings, progress: Callable[[int], Any], signed: bool = False,
+             done: FigureDone = lambda f: None) -> tuple[list[Figure], float]:
+    """Every figure into `out`, and index.md; `done` hears each figure as it is written. Returns
+    the figures and the wall time taken."""
     start = time.perf_counter()
     comparison, pendulum, complex_rate = _sweeps(s)
     rows = _run_all((comparison, pendulum, complex_rate), s, progress)
+    figures: list[Figure] = []
 
-    def of(sw: Sweep) -> list[dict[str, Any]]:
-        return rows[sw.label]
+    def add(*made: Figure) -> None:
+        for f in made:
+            figures.append(f)
+            done(f)
 
-    figures = [_real_rate(comparison, of(comparison), s, out,
-                          r"Fig. comparision1: scalar plant $A$ = 5.5651, $M$ = 0.4 (uniform), $\rho_0$ = 0.1, $b$ = 1.0001")]
-    figures += _simrespand_abc(out, signed)
+    add(_real_rate(comparison, rows[comparison.name], s, out,
+                   rf"{_paper_figure(comparison.paper_label)}: scalar plant $A$ = 5.5651, $M$ = 0.4 (uniform), "
+                   r"$\rho_0$ = 0.1, $b$ = 1.0001"))
+    add(*_simrespand_abc(out, signed))
     progress(1)
-    figures.append(_real_rate(pendulum, of(pendulum), s, out,
-                              r"Fig. simrespand(d): pendulum, $M$ = 0.2 (uniform), $g$ by eq. efkfek!!!45hgree, $\rho_0$ = 0.9"))
-    figures.append(_triggering_circle(out))
+    add(_real_rate(pendulum, rows[pendulum.name], s, out,
+                   rf"{_paper_figure(pendulum.paper_label)}: pendulum, $M$ = 0.2 (uniform), $g$ by "
+                   rf"{ref('efkfek!!!45hgree')}, $\rho_0$ = 0.9"))
+    add(_triggering_circle(out))
     progress(1)
-    figures.append(_complex_rate(complex_rate, of(complex_rate), s, out))
+    add(_complex_rate(complex_rate, rows[complex_rate.name], s, out))
     seconds = time.perf_counter() - start
     write_index(out, figures, s, seconds)
     return figures, seconds
@@ -376,15 +479,21 @@ def _cell(text: str) -> str:
 
 
 def write_index(out: Path, figures: list[Figure], s: Settings, seconds: float) -> Path:
-    """index.md: each figure beside what the paper states about it and what these runs measured."""
+    """index.md: each figure beside what the paper states about it, whether the figure's numbers
+    show each statement, and what these runs measured."""
+    failing = [f"{f.paper_figure} ({c.statement})" for f in figures for c in f.claims if c.holds is False]
     lines = ["# The paper's figures, reproduced by ncs", "",
              f"`ncs figures` with {s.label}; {seconds:.0f} s of wall time with {s.jobs} worker(s). "
-             "Each figure is here as PNG and PDF, and its numbers as CSV (curve, x, y, note).", ""]
+             "Each figure is here as PNG and PDF, and its numbers as CSV (curve, x, y, note). Each statement "
+             "of the paper about a figure is checked against that figure's own numbers.", "",
+             f"**Where these numbers do not show what the paper states** ({len(failing)}): " + "; ".join(failing)
+             if failing else "Every statement of the paper checked here holds in these numbers.", ""]
     for f in figures:
         png = next(p for p in f.files if p.suffix == ".png")
-        lines += [f"## {plain(f.title)}", "", f"![{f.label}]({png.name})", "",
+        lines += [f"## {plain(f.title)}", "", f"![{f.paper_figure}]({png.name})", "",
                   "| | |", "|---|---|",
-                  f"| the paper (Fig. `{f.label}`) | {_cell(f.paper)} |",
+                  f"| the paper ({f.paper_figure}) | {_cell(f.paper)} |",
+                  f"| checked against this figure's numbers | {'<br>'.join(_cell(c.line()) for c in f.claims)} |",
                   f"| these runs | {'<br>'.join(map(_cell, f.measured))} |",
                   f"| settings | {_cell(f.settings)} |",
                   f"| files | {', '.join(p.name for p in f.files)} |", ""]
