@@ -69,13 +69,17 @@ def _mode_check(g: Guarantee, cm: ChannelMode, st: ModeStats, lim: Limits, ticks
         bound_run, finite = _rate_bounds(cm, st, lim, T)
         return Check.of_guarantee(g, cm.kind, scope, int(R_s > finite), 1,
                                   f"R_s {R_s:.4g} bit/s; g/tau {bound_run:.4g}, over T = {T:g} s: {finite:.4g} bit/s")
-    cases = {"overflows": st.packets, "z_over": ticks, "post_over": st.receptions, "short_intervals": st.intervals,
-             "late": st.delivered}[g.key]
     min_gap = f"{st.min_inter_event:.6g}" if st.intervals else "-"
+    if g.key == "short_cycles" and lim.cycle_off:
+        return Check.of_guarantee(g, cm.kind, scope, 0, 0, f"not checked: {lim.cycle_off} (shortest {min_gap} s, "
+                                  f"cycle from t_s {lim.cycle:.6g} s)", skipped=lim.cycle_off)
+    cases = {"overflows": st.packets, "z_over": ticks, "post_over": st.receptions, "short_intervals": st.intervals,
+             "short_cycles": st.intervals, "late": st.delivered}[g.key]
     detail = {"overflows": f"{st.overflows} outside",
               "z_over": f"max |z| {st.max_abs_z:.6g}, bound {lim.z:.6g}",
               "post_over": f"largest |z(t_c+)|/(rho0 J) {st.max_post_ratio:.4g}",
               "short_intervals": f"shortest {min_gap} s, tau {lim.inter_event:.6g} s",
+              "short_cycles": f"shortest {min_gap} s, cycle from t_s {lim.cycle:.6g} s",
               "late": f"longest {st.max_delay:.6g} s, gamma {cm.gamma:g} s"}[g.key]
     return Check.of_guarantee(g, cm.kind, scope, getattr(st, g.key), cases, detail)
 
@@ -161,7 +165,8 @@ def combined(runs: Iterable[Iterable[Check]]) -> list[Check]:
 
 def format_check(c: Check) -> str:
     """One check as a table line: verdict, violations / cases, the rule with its label, its numbers."""
-    return f"  {'ok  ' if c.held else 'FAIL'} {c.violations:>6} / {c.of:<6} {c.unit:<10} {c.name}: {c.detail}"
+    verdict = "skip" if c.skipped else "ok  " if c.held else "FAIL"
+    return f"  {verdict} {c.violations:>6} / {c.of:<6} {c.unit:<10} {c.name}: {c.detail}"
 
 
 def format_verdict(all_checks: Iterable[Check], subject: str = "guarantees") -> list[str]:

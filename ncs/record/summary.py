@@ -32,11 +32,13 @@ class Check:
     of: int
     unit: str
     detail: str
+    skipped: str = ""  # why the run is not held to it (its hypotheses do not hold): held, with no case counted
 
     @classmethod
-    def of_guarantee(cls, g: Guarantee, kind: str, scope: str, violations: int, of: int, detail: str) -> Check:
+    def of_guarantee(cls, g: Guarantee, kind: str, scope: str, violations: int, of: int, detail: str,
+                     skipped: str = "") -> Check:
         return cls(scope=scope, rule=g.rule, equation=g.label_for(kind), violations=violations, of=of, unit=g.unit,
-                   detail=detail)
+                   detail=detail, skipped=skipped)
 
     @property
     def held(self) -> bool:
@@ -53,7 +55,7 @@ class Check:
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> Check:
         return cls(scope=d["scope"], rule=d["rule"], equation=d["equation"], violations=int(d["violations"]),
-                   of=int(d["of"]), unit=d["unit"], detail=d["detail"])
+                   of=int(d["of"]), unit=d["unit"], detail=d["detail"], skipped=d.get("skipped", ""))
 
 
 def bound_from_dict(d: Mapping[str, Any]) -> Bound:

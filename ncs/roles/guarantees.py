@@ -52,6 +52,9 @@ JUMP = Guarantee(key="post_over", rule="|z(t_c+)| <= rho0 J", label="eq:jump-upp
                  limit="post", kinds=EVENT, labels={"complex": "eq:jump-upp-HD"})
 INTER_EVENT = Guarantee(key="short_intervals", rule="inter-event time >= tau", label="le:mine", unit="intervals",
                         limit="inter_event", kinds=EVENT)
+# the tighter bound of ncs.scheme.cycle, where the run meets its hypotheses (a skipped check where not)
+CYCLE = Guarantee(key="short_cycles", rule="inter-event time >= the cycle from t_s (ncs.scheme.cycle)", label="",
+                  unit="intervals", limit="cycle", kinds=EVENT)
 DELAY = Guarantee(key="late", rule="t_c - t_s <= gamma", label="gammma", unit="packets", limit="delay",
                   kinds=ALL_MODES)
 RATE = Guarantee(key="rate", rule="R_s <= g (1/tau + 1/T)", label="uppertrig1234", unit="run", limit="",
@@ -63,7 +66,7 @@ WALL_CLOCK_DELAY = Guarantee(key="wall_late", rule="wall-clock t_c - t_s <= gamm
                              limit="", kinds=frozenset({"real time"}))
 
 # in the order a run's checks list them: per mode, then the plant; a real-time run's apart
-TABLE = (QUANTIZER_RANGE, ERROR, ERROR_PERIODIC, JUMP, INTER_EVENT, DELAY, RATE, DIVERGED, WALL_CLOCK_DELAY)
+TABLE = (QUANTIZER_RANGE, ERROR, ERROR_PERIODIC, JUMP, INTER_EVENT, CYCLE, DELAY, RATE, DIVERGED, WALL_CLOCK_DELAY)
 
 
 def for_kind(kind: str) -> tuple[Guarantee, ...]:

@@ -13,14 +13,14 @@ import hashlib
 import math
 import sys
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import cast
 
 from ncs.roles import guarantees
 from ncs.roles.frames import ControllerFrame, PlantFrame, SensorFrame
-from ncs.scheme import state_bound
-from ncs.scheme.design import Design
-from ncs.scheme.mode_kinds import PeriodicMode
+from ncs.scheme import cycle, state_bound
+from ncs.scheme.design import ChannelMode, Design
+from ncs.scheme.mode_kinds import Limits, PeriodicMode
 
 # Roundoff allowances of two counted comparisons, far below any real violation: t_c = k dt and
 # the encoded t_s are each rounded, so a delay of exactly gamma can come out an ulp above it; a
@@ -61,6 +61,7 @@ class ModeStats:
     post_over: int = 0  # receptions with |z(t_c+)| > rho0 J
     min_inter_event: float = math.inf
     short_intervals: int = 0  # inter-event times below Limits.inter_event
+    short_cycles: int = 0  # inter-event times below Limits.cycle
     max_delay: float = 0.0  # max t_c - t_s over deliveries (s)
     late: int = 0  # deliveries with t_c - t_s > gamma
     delay_ticks: dict[int, int] = field(default_factory=dict)  # histogram of t_c - sent tick
@@ -83,6 +84,14 @@ class Divergence:
     bound: float  # the bound at that tick
 
 
+def _limits(design: Design, cm: ChannelMode) -> Limits:
+    """A mode's bounds, with the cycle from t_s (ncs.scheme.cycle) where the run meets its hypotheses."""
+    lim = cm.limits()
+    if not cm.event_triggered:
+        return lim
+    return replace(lim, cycle=cycle.inter_event_from_trigger(cm).value, cycle_off=cycle.hypotheses_fail(design, cm) or "")
+
+
 class Monitor:
     """`on_violation` hears every case the counts add (the recorder's warnings, as they happen)."""
 
@@ -91,7 +100,7 @@ class Monitor:
         self._modes = design.channel_modes
         self._dt = design.dt
         self._header = design.header_bits
-        self.limits = [cm.limits() for cm in self._modes]
+        self.limits = [_limits(design, cm) for cm in self._modes]
         self._z_limits = [lim.z for lim in self.limits]
         self.stats = [ModeStats() for _ in self._modes]
         n = design.scenario.plant.n
@@ -175,6 +184,9 @@ class Monitor:
             if gap < lim.inter_event * INTER_EVENT_SLACK:
                 st.short_intervals += 1
                 self._violated(tick, slot, "short_intervals", gap, lim.inter_event)
+            if gap < lim.cycle * INTER_EVENT_SLACK and not lim.cycle_off:
+                st.short_cycles += 1
+                self._violated(tick, slot, "short_cycles", gap, lim.cycle)
         st.last_t_s = t_s
 
     def _reception(self, tick: int, slot: int, z_post: float) -> None:

@@ -30,6 +30,12 @@ A sign-only packet (g = 1) jumps by zbar = +-J at t_c, which does not move with 
 and f'(Delta) = -J A/((J A + M)(e^{A Delta} - 1) + M) < 0 (the 1 from Delta cancels): f falls as
 the delay grows, so the cycle is shortest at Delta = gamma. That is Lemma le:mine's formula with
 eps = (1 + M/(A J))(e^{A gamma} - 1) (< rho0 whenever eq. efkfek!!!45hgree gives g = 1), plus gamma.
+
+The argument needs the paper's hypotheses and one more: a linear plant (z' = lambda z + w on the
+mode exactly), |(P^-1 w)_i| <= M as designed, |z(t_s)| = J at an encoded t_s the decoder gets
+within delta of (the crossing located inside the tick: triggering at ticks sends |z| > J at the
+tick's time), and |z(0)| < J, which every design requires. Every run where they hold is
+held to it (the guarantee table's CYCLE row, `hypotheses_fail` says why a run is not).
 """
 
 from __future__ import annotations
@@ -38,7 +44,7 @@ import math
 
 from ncs.numeric import exact
 from ncs.scheme import coding, theory
-from ncs.scheme.design import ChannelMode
+from ncs.scheme.design import ChannelMode, Design
 
 
 def residual(cm: ChannelMode) -> float:
@@ -64,3 +70,18 @@ def inter_event_from_trigger(cm: ChannelMode) -> theory.Bound:
     value = after + cm.gamma if cm.g < 2 and not cm.is_complex else after
     return theory.Bound(name="shortest inter-event time, from t_s", equation="cycle from t_s", value=value, unit="s",
                         conditions=(theory.Condition(f"the decoder's residual eps = {eps:.4g} < rho0", True),))
+
+
+def hypotheses_fail(design: Design, cm: ChannelMode) -> str | None:
+    """Why a run's mode is not held to `inter_event_from_trigger` (None: it is): which hypothesis
+    of the module's docstring it does not meet, or eps >= rho0, where the bound is Lemma le:mine's."""
+    sc = design.scenario
+    if sc.plant.kind == "fmu":
+        return "an FMU plant is not the linear model the bound rests on"
+    if not sc.scheme.localize:
+        return "scheme.localize = false: t_s is a tick's time, where |z| is already beyond J"
+    if cm.M < cm.M_true:
+        return f"the design's M = {cm.M:.4g} is below the {cm.M_true:.4g} the mode can see (scheme.disturbance_bound)"
+    if inter_event_from_trigger(cm).equation != "cycle from t_s":
+        return "eps >= rho0 (or a marginal mode): the bound is Lemma le:mine's, checked as such"
+    return None

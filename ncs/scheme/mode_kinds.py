@@ -35,6 +35,8 @@ class Limits:
     post: float  # |z(t_c+)| at every reception: rho0 J, eq. eq:jump-upp-suffpart (eq:jump-upp-HD)
     inter_event: float  # t_s^{k+1} - t_s^k: Lemma le:mine; 0 for the baseline, which samples every T
     delay: float  # t_c - t_s of every packet: gamma, eq. gammma
+    cycle: float = 0.0  # t_s^{k+1} - t_s^k: ncs.scheme.cycle's bound; 0 for the baseline
+    cycle_off: str = ""  # why the run is not held to that bound (ncs.scheme.cycle.hypotheses_fail)
 
 
 @dataclass(frozen=True, kw_only=True)

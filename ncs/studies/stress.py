@@ -8,8 +8,8 @@ by a random similarity transform; M, gamma >= 2 dt, rho0, b, and J from just abo
 floor (eq. Sufi!!221's J > M (e^(A gamma) - 1)/(A rho0)) to a few times it. Each runs in-process
 against the closed-loop adversarial disturbance and the adversarial channel (and, with `full`,
 also against the worst constant disturbance and uniform delays); every check a run's summary
-makes is counted per guarantee, with the tighter inter-event and rate bounds of
-ncs.scheme.cycle, and a run that breaks one is written out as a scenario file that `ncs sim`
+makes is counted per guarantee (the tighter inter-event bound of ncs.scheme.cycle among them),
+with the rate over that bound, and a run that breaks one is written out as a scenario file that `ncs sim`
 reruns as it ran.
 
 Every number of a draw comes from `random.Random(seed)` through +, -, *, / and ncs.numeric.exact,
@@ -18,7 +18,6 @@ so the same seed draws the same designs on every machine.
 
 from __future__ import annotations
 
-import math
 import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -231,23 +230,19 @@ BOUNDED = "the run completes and x stays finite"
 
 
 def cycle_checks(d: design_module.Design, summary: RunSummary) -> list[dict[str, Any]]:
-    """The inter-event time and the rate against the tighter bound of ncs.scheme.cycle, per
-    event-triggered mode whose packets carry timing (the summary's checks hold Lemma le:mine's)."""
+    """The rate against the tighter inter-event bound of ncs.scheme.cycle, per event-triggered mode
+    whose packets carry timing (the run's own checks hold the inter-event time to it, and the rate
+    to Lemma le:mine's)."""
     checks = []
     T = summary.duration
     for cm, mode in zip(d.channel_modes, summary.modes):
         tau = cycle.inter_event_from_trigger(cm)
         if not cm.event_triggered or tau.equation != "cycle from t_s":
             continue
-        label = f"mode {cm.mode.index + 1}"
-        shortest = mode.min_inter_event if mode.min_inter_event is not None else math.inf
         finite = (mode.g_max or cm.g) * (1 / tau.value + 1 / T)
-        checks += [
-            {"name": f"{label}: inter-event time >= the cycle from t_s (ncs.scheme.cycle)",
-             "ok": shortest >= tau.value * (1 - 1e-9), "detail": f"shortest {shortest:.6g} s, bound {tau.value:.6g} s"},
-            {"name": f"{label}: R_s <= g over the cycle from t_s (ncs.scheme.cycle)", "ok": mode.R_s <= finite,
-             "detail": f"R_s = {mode.R_s:.4g} bit/s, bound over T = {T:g} s: {finite:.4g}"},
-        ]
+        checks.append({"name": f"mode {cm.mode.index + 1}: R_s <= g over the cycle from t_s (ncs.scheme.cycle)",
+                       "ok": mode.R_s <= finite,
+                       "detail": f"R_s = {mode.R_s:.4g} bit/s, bound over T = {T:g} s: {finite:.4g}"})
     return checks
 
 
@@ -256,7 +251,8 @@ def _run_one(case: dict[str, Any], family: str, report: Report, out: Path | None
     try:
         d = design_module.build(scenario.from_dict(case, case["name"]))
         summary = simulate(d).summary
-        checks = [c.to_dict() for c in summary.checks] + cycle_checks(d, summary)  # the run's, and the cycle's
+        # the run's (a skipped one counts nowhere), and the rate over the cycle
+        checks = [c.to_dict() for c in summary.checks if not c.skipped] + cycle_checks(d, summary)
         broken = [c for c in checks if not c["ok"]]
     except (ArithmeticError, RuntimeError, ValueError) as exc:  # a run that fails is a finding too, not a crash
         checks, broken = [], [{"name": BOUNDED, "ok": False, "detail": f"{type(exc).__name__}: {exc}"}]
