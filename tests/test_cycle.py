@@ -71,3 +71,10 @@ def test_sampled_triggering_breaks_it() -> None:
     (cm,) = d.channel_modes
     m = simulate(d).summary.modes[0]
     assert m.min_inter_event is not None and m.min_inter_event < 0.95 * cycle.inter_event_from_trigger(cm).value
+
+
+@pytest.mark.parametrize("kind", ["no-timing", "periodic"])
+def test_another_schemes_modes_are_not_held_to_it(kind: str) -> None:
+    """The bound is the paper's decoder's: a run of another scheme has no such check."""
+    s = simulate(design_for(load("scalar.toml", "duration=2", f'scheme.kind="{kind}"'))).summary
+    assert s.checks and not _cycle_checks(s.checks)

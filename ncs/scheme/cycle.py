@@ -76,6 +76,8 @@ def hypotheses_fail(design: Design, cm: ChannelMode) -> str | None:
     """Why a run's mode is not held to `inter_event_from_trigger` (None: it is): which hypothesis
     of the module's docstring it does not meet, or eps >= rho0, where the bound is Lemma le:mine's."""
     sc = design.scenario
+    if sc.scheme.kind != "timing":
+        return f'scheme.kind = "{sc.scheme.kind}": the bound is the paper\'s decoder\'s (scheme.kind = "timing")'
     if sc.plant.kind == "fmu":
         return "an FMU plant is not the linear model the bound rests on"
     if not sc.scheme.localize:
@@ -85,3 +87,10 @@ def hypotheses_fail(design: Design, cm: ChannelMode) -> str | None:
     if inter_event_from_trigger(cm).equation != "cycle from t_s":
         return "eps >= rho0 (or a marginal mode): the bound is Lemma le:mine's, checked as such"
     return None
+
+
+def held_to(design: Design, cm: ChannelMode) -> tuple[float, str]:
+    """(the bound, "") where the run is held to it; (the bound, or 0 for another scheme's mode, why not) where not."""
+    why = hypotheses_fail(design, cm)
+    bound = inter_event_from_trigger(cm).value if design.scenario.scheme.kind == "timing" else 0.0
+    return bound, why or ""
