@@ -1,4 +1,4 @@
-"""Fig. simrespand (d) of the paper: the pendulum's information transmission rate R_s against the
+"""Fig. 6(d) of the paper: the pendulum's information transmission rate R_s against the
 delay bound gamma, from `ncs.sweep` into pandas, beside the data-rate theorem's A/ln 2.
 
     python examples/rate_against_gamma.py             # 4 values of gamma x 2 seeds x 10 s
@@ -50,7 +50,7 @@ ax.errorbar(rate.index, rate["mean"], yerr=[rate["mean"] - rate["min"], rate["ma
 ax.axhline(data_rate, color="k", linestyle="--", label="data-rate theorem A/ln 2")
 ax.set_xlabel("delay bound gamma (s)")
 ax.set_ylabel("R_s (bit/s)")
-ax.set_title("Fig. simrespand (d): pendulum, M = 0.2")
+ax.set_title("Fig. 6(d): pendulum, M = 0.2")
 ax.legend()
 fig.tight_layout()
 fig.savefig("rate_against_gamma.png", dpi=120)

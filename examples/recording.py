@@ -1,5 +1,5 @@
 """Open a recording and plot it: a pendulum run recorded to MCAP, read back with
-`ncs.open_recording` (the same summary as the run), and Fig. simrespand (a) drawn from it.
+`ncs.open_recording` (the same summary as the run), and Fig. 6(a) drawn from it.
 
     python examples/recording.py             # 5 s of the pendulum (the paper's T)
     NCS_FULL=1 python examples/recording.py  # 50 s
@@ -31,7 +31,7 @@ print(f"{recorded.summary.ticks} ticks, {recorded.summary.modes[0].packets} pack
 frame = recorded.to_pandas()
 print(frame.head())
 
-# %% Fig. simrespand (a): |z| of the unstable mode against its trigger level J
+# %% Fig. 6(a): |z| of the unstable mode against its trigger level J
 J = recorded.summary.modes[0].J
 fig, ax = plt.subplots(figsize=(6, 3))
 ax.plot(frame["t"], frame["z1"].abs(), label="|z|")

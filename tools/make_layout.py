@@ -2,8 +2,8 @@
 
     python tools/make_layout.py
 
-Fig. simrespand (a)-(c) as Foxglove plots, and the event log: (a) |z| of the unstable mode with
-+-J, +-rho0 J and the bound of Lemma lem:uperboundz; (b) the mode's coordinate s and the
+Fig. 6 (a)-(c) as Foxglove plots, and the event log: (a) |z| of the unstable mode (mode 1) with
++-J, +-rho0 J and the bound of Lemma 1 (lem:uperboundz); (b) the mode's coordinate s and the
 controller's estimate; (c) the four states. tests/test_layout.py checks that the shipped file is
 this script's output and that every path it plots exists in a pendulum recording.
 """
@@ -13,6 +13,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import foxglove.layouts as fl
+
+from ncs.scheme.paper import ref
 
 OUT = Path(__file__).resolve().parent.parent / "ncs" / "record" / "layouts" / "pendulum.json"
 MODE = "/sensor/error.modes[0]"
@@ -25,11 +27,11 @@ def plot(title: str, series: list[tuple[str, str]]) -> fl.PlotPanel:
 
 
 def layout() -> fl.Layout:
-    error = plot("(a) |z| of the unstable mode, +-J, rho0 J, Lemma bound", [
+    error = plot(f"(a) |z| of the unstable mode 1, +-J, rho0 J, {ref('lem:uperboundz')}'s bound", [
         ("/sensor/error.z[0].@abs", "|z|"), ("/sensor/error.z[0]", "z"),
         (f"{MODE}.J", "J"), (f"{MODE}.J.@negative", "-J"), (f"{MODE}.rho0J", "rho0 J"),
-        (f"{MODE}.bound", "Lemma lem:uperboundz"), (f"{MODE}.bound.@negative", "-bound")])
-    mode = plot("(b) unstable mode s and its estimate", [(f"{MODE}.s", "s"), (f"{MODE}.s_hat", "s estimate")])
+        (f"{MODE}.bound", f"{ref('lem:uperboundz')}: bound on |z|"), (f"{MODE}.bound.@negative", "-bound")])
+    mode = plot("(b) unstable mode 1: s and its estimate", [(f"{MODE}.s", "s"), (f"{MODE}.s_hat", "s estimate")])
     states = plot("(c) states", [("/plant/state.y", "y [m]"), ("/plant/state.ydot", "y' [m/s]"),
                                  ("/plant/state.phi", "phi [rad]"), ("/plant/state.phidot", "phi' [rad/s]")])
     log = fl.LogPanel(title="events", config=fl.LogConfig(topic_to_render="/events", min_log_level=1))
