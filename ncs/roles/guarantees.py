@@ -54,6 +54,9 @@ JUMP = Guarantee(key="post_over", rule="|z(t_c+)| <= rho0 J", label="eq:jump-upp
                  limit="post", kinds=EVENT, labels={"complex": "eq:jump-upp-HD"})
 INTER_EVENT = Guarantee(key="short_intervals", rule="inter-event time >= tau", label="le:mine", unit="intervals",
                         limit="inter_event", kinds=EVENT)
+# the tighter bound of ncs.scheme.cycle (the paper's decoder), where the run meets its hypotheses (skipped where not)
+CYCLE = Guarantee(key="short_cycles", rule="inter-event time >= the cycle from t_s (ncs.scheme.cycle)", label="",
+                  unit="intervals", limit="cycle", kinds=frozenset({"real", "complex"}))
 DELAY = Guarantee(key="late", rule="t_c - t_s <= gamma", label="gammma", unit="packets", limit="delay",
                   kinds=ALL_MODES)
 STAMP = Guarantee(key="stamp_over", rule="|t_s - q(t_s)| <= H/2^g (the stamp's resolution)", label="nt-stamp",
@@ -67,7 +70,7 @@ WALL_CLOCK_DELAY = Guarantee(key="wall_late", rule="wall-clock t_c - t_s <= gamm
                              limit="", kinds=frozenset({"real time"}))
 
 # in the order a run's checks list them: per mode, then the plant; a real-time run's apart
-TABLE = (QUANTIZER_RANGE, ERROR, ERROR_PERIODIC, JUMP, INTER_EVENT, DELAY, STAMP, RATE, DIVERGED,
+TABLE = (QUANTIZER_RANGE, ERROR, ERROR_PERIODIC, JUMP, INTER_EVENT, CYCLE, DELAY, STAMP, RATE, DIVERGED,
          WALL_CLOCK_DELAY)
 
 
