@@ -73,7 +73,8 @@ def test_sampled_triggering_breaks_it() -> None:
     assert m.min_inter_event is not None and m.min_inter_event < 0.95 * cycle.inter_event_from_trigger(cm).value
 
 
-@pytest.mark.parametrize("scheme", [('scheme.kind="no-timing"',), ('scheme.kind="periodic"', "scheme.period=0.11", "scheme.bits=4")])
+@pytest.mark.parametrize("scheme", [('scheme.kind="no-timing"',),
+                                    ('scheme.kind="periodic"', "scheme.period=0.11", "scheme.bits=4")])
 def test_another_schemes_modes_are_not_held_to_it(scheme: tuple[str, ...]) -> None:
     """The bound is the paper's decoder's: a run of another scheme has no such check."""
     s = simulate(design_for(load("scalar.toml", "duration=2", *scheme))).summary
