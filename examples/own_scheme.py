@@ -10,7 +10,7 @@ z(t_c+) = sign J (e^{A Delta} - e^{A gamma/2}) + (what w added over Delta), so f
 Delta <= gamma, |z(t_c+)| <= J (e^{A gamma} - e^{A gamma/2}) + M (e^{A gamma} - 1)/A, which is at most
 rho0 J when J >= M (e^{A gamma} - 1)/A / (rho0 - e^{A gamma} + e^{A gamma/2}): that is its design rule.
 Since |z(t_c+)| <= rho0 J, the mode is held to the real modes' rows of the guarantee table
-(held_as = "real"): the error bound of Lemma lem:uperboundz, the jump bound, Lemma le:mine's
+(held_as = "real"): the error bound of Lemma 1, the jump bound, Lemma 2's
 inter-event time, the delay and the rate g (1/tau + 1/T).
 
 A scenario selects it with scheme.kind = "own_scheme:SignOnly" when this file's folder is on

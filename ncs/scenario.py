@@ -25,6 +25,7 @@ from ncs import shipped
 from ncs.errors import ScenarioError
 from ncs.files import open_regular
 from ncs.numeric.ticks import in_ticks, whole_ticks
+from ncs.paper import cite
 
 # Every number of a scenario, matrix entry or scalar, beyond this makes the design's
 # eigen-decomposition, matrix exponentials and the paper's formulas meaningless at double
@@ -298,7 +299,7 @@ class Scheme(_Section):
     @classmethod
     def _rho0(cls, v: float) -> float:
         if not 0 < v < 1:
-            raise ValueError("must satisfy 0 < rho0 < 1 (paper, eq. eq:jump-upp-suffpart)")
+            raise ValueError(f"must satisfy 0 < rho0 < 1 (paper, {cite('eq:jump-upp-suffpart')})")
         return v
 
     @field_validator("kind", mode="before")
@@ -335,12 +336,12 @@ class Scheme(_Section):
     @field_validator("phase_bits", mode="before")
     @classmethod
     def _phase_bits(cls, v: Any) -> int | str:
-        return _word_or_count(v, "auto", 30, '"auto" (the smallest lambda eq. loweboundonrho012 admits)')
+        return _word_or_count(v, "auto", 30, f'"auto" (the smallest lambda {cite("loweboundonrho012")} admits)')
 
     @field_validator("packet", mode="before")
     @classmethod
     def _packet(cls, v: Any) -> int | str:
-        return _word_or_count(v, "paper", 62, '"paper" (eq. efkfek!!!45hgree)')
+        return _word_or_count(v, "paper", 62, f'"paper" ({cite("efkfek!!!45hgree")})')
 
 
 def _word_or_count(v: Any, word: str, most: int, meaning: str) -> int | str:

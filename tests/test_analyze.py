@@ -11,8 +11,8 @@ from ncs.record.analysis import analyze, histograms, to_dict
 
 from support import BROKEN, PENDULUM, SCENARIOS, ncs
 
-POST = "mode 1: |z(t_c+)| <= rho0 J (eq:jump-upp-suffpart)"
-DELAY = "mode 1: t_c - t_s <= gamma (eq. gammma)"
+POST = "mode 1: |z(t_c+)| <= rho0 J (eq. (14))"
+DELAY = "mode 1: t_c - t_s <= gamma (eq. (3))"
 
 
 def _by_name(checks: list[dict]) -> dict[str, dict]:
@@ -28,7 +28,7 @@ def test_analyze_gives_the_runs_checks_by_name_with_their_counts(pendulum_run):
     assert all(c["ok"] for c in run.values()), [c for c in run.values() if not c["ok"]]
     assert run[POST]["of"] == summary["modes"][0]["receptions"] > 0
     assert run[DELAY]["of"] == summary["delivered"]
-    assert run["mode 1: |z| <= J e^(A gamma) + (M/A)(e^(A gamma) - 1) (Lemma lem:uperboundz)"]["of"] == summary["ticks"]
+    assert run["mode 1: |z| <= J e^(A gamma) + (M/A)(e^(A gamma) - 1) (Lemma 1)"]["of"] == summary["ticks"]
 
 
 def _count_in_frames(path, design) -> tuple[int, int, int]:
@@ -59,7 +59,7 @@ def test_a_design_that_breaks_its_guarantees_is_counted(tmp_path):
     post = checks[POST]
     assert (post["violations"], post["of"]) == (over, receptions) == (mode["post_over"], mode["receptions"])
     assert not post["ok"]
-    z = checks["mode 1: |z| <= J e^(A gamma) + (M/A)(e^(A gamma) - 1) (Lemma lem:uperboundz)"]
+    z = checks["mode 1: |z| <= J e^(A gamma) + (M/A)(e^(A gamma) - 1) (Lemma 1)"]
     assert z["violations"] == z_over > 0 and z["of"] == sim["ticks"]
     assert checks[DELAY]["ok"] and checks[DELAY]["of"] == sim["delivered"]  # the channel keeps its bound
     assert a.summary.ok is False and a.summary.digest == sim["digest"]

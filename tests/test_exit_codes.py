@@ -20,7 +20,7 @@ pytestmark = pytest.mark.timeout(120)
 def _says_what_broke(stderr: str, code: int) -> None:
     """One line on stderr naming the broken guarantee and the flag that accepts it."""
     (line,) = [x for x in stderr.splitlines() if x.startswith("ncs: ")]
-    assert "|z(t_c+)| <= rho0 J (eq:jump-upp-suffpart)" in line, stderr
+    assert "|z(t_c+)| <= rho0 J (eq. (14))" in line, stderr
     assert ("exit 3 (--allow-violations to accept)" if code == 3 else "accepted (--allow-violations)") in line
     assert "Traceback" not in stderr
 
@@ -110,7 +110,7 @@ def test_a_sweep_with_a_broken_point_exits_3_and_still_writes_its_table(tmp_path
                "--no-record", "--out", str(out), check=False)
     assert done.returncode == 3, done.stderr
     rows = list(csv.DictReader(open(out / "sweep.csv")))
-    assert len(rows) == 2 and all(r["ok"] == "False" and "eq:jump-upp-suffpart" in r["broken"] for r in rows)
+    assert len(rows) == 2 and all(r["ok"] == "False" and "(eq. (14))" in r["broken"] for r in rows)
     _says_what_broke(done.stderr, 3)
     assert "in 2 of 2 runs" in done.stderr
     # the counts are summed over the runs, in the table as on stderr

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from ncs.scheme.paper import NUMBERS
+from ncs.paper import NUMBERS
 from ncs.studies import claims
 
 from support import ROOT

@@ -1,4 +1,4 @@
-"""The paper's numbers for its labels (ncs.scheme.paper), as tools/paper_numbers.py counts them from
+"""The paper's numbers for its labels (ncs.paper), as tools/paper_numbers.py counts them from
 the paper's source: the counting rules on small sources, and the table against the paper itself
 when $NCS_PAPER_TEX names its .tex."""
 
@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from ncs.scheme.paper import NUMBERS, ref
+from ncs.paper import NUMBERS, ref
 
 from support import ROOT
 

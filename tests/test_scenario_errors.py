@@ -51,7 +51,7 @@ CASES = [  # (base, key, value, what the one-line error must contain)
     (BASE, "plant.xhat0", [0, 0, 0, 0.5], "plant.xhat0: the initial estimation error of mode 1 is |z(0)|"),
     ({"plant": {"A": [[1.0, 1.0], [0.0, 1.0]], "B": [[0.0], [1.0]], "x0": [0.0, 0.0]},
       "controller": {"K": [[6.0, 5.0]]}}, "name", "jordan", "plant.A: is not diagonalizable"),
-    (COMPLEX, "scheme.phase_bits", 2, "scheme.phase_bits = 2: no packet size meets eq. SufiHDpacket"),
+    (COMPLEX, "scheme.phase_bits", 2, "scheme.phase_bits = 2: no packet size meets eq. (40)"),
 ]
 
 
@@ -74,7 +74,7 @@ def test_cli_prints_one_line_and_exits_2() -> None:
     assert result.stdout == ""
     assert result.stderr.strip().splitlines() == [
         f"error: {SCENARIOS / 'pendulum.toml'}: scheme.rho0 = 1.5: must satisfy 0 < rho0 < 1 "
-        "(paper, eq. eq:jump-upp-suffpart)"]
+        "(paper, eq. (14))"]
 
 
 def test_cli_names_file_for_rules_checked_after_loading() -> None:

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import foxglove.layouts as fl
 
-from ncs.scheme.paper import ref
+from ncs.paper import ref
 
 OUT = Path(__file__).resolve().parent.parent / "ncs" / "record" / "layouts" / "pendulum.json"
 MODE = "/sensor/error.modes[0]"

@@ -4,7 +4,7 @@
 
 prints `label -> number` for every numbered equation ("18", "33a"), every lemma, theorem,
 proposition, ... ("Lemma 2") and every figure and algorithm ("Fig. 3", "Algorithm 1", numbered
-at their captions): the table `ncs.scheme.paper.NUMBERS` is copied from. The paper
+at their captions): the table `ncs.paper.NUMBERS` is copied from. The paper
 loads mathtools with `showonlyrefs=true`, so an equation shows a number only when a label on
 its line is cited with \\eqref (or \\refeq): an uncited label, an unlabelled line, a line with
 \\nonumber or \\notag and a starred environment show none. A subequations block takes one

@@ -32,6 +32,7 @@ from pydantic import BaseModel, ValidationError
 from pydantic.fields import FieldInfo
 
 from ncs import scenario
+from ncs.paper import cite_all
 
 OUT = Path(__file__).resolve().parent.parent / "docs" / "scenario-keys.md"
 # bad values each key is validated with: every message they draw is a rule of that key
@@ -190,7 +191,8 @@ def _rows(model: type[BaseModel], prefix: str) -> Iterator[tuple[str, list[str]]
 
 
 def _cell(text: str) -> str:
-    return text.replace("|", "\\|").replace("\n", " ")
+    """A table cell: the paper cited by its numbers, as a reader finds them."""
+    return cite_all(text).replace("|", "\\|").replace("\n", " ")
 
 
 def reference() -> str:

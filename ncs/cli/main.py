@@ -15,6 +15,7 @@ from ncs.cli import fmu as cli_fmu
 from ncs.cli import options
 from ncs.cli.errors import INTERRUPTED, fail, finish, located, reported
 from ncs.errors import ScenarioError
+from ncs.paper import cite
 from ncs.version import __version__
 
 
@@ -145,7 +146,7 @@ def baseline(scenario_file: str, overrides: tuple[str, ...], as_json: bool) -> N
 @main.command()
 @options.scenario
 @click.option("--max-error", type=float, default=None,
-              help="Bound on |z| to hold (default: the scenario's own Lemma lem:uperboundz bound).")
+              help=f"Bound on |z| to hold (default: the scenario's own {cite('lem:uperboundz')} bound).")
 @click.option("--no-run", is_flag=True, help="Only search; do not confirm by running.")
 def design(scenario_file: str, overrides: tuple[str, ...], as_json: bool, max_error: float | None, no_run: bool) -> None:
     """Search rho0, b and J for the lowest rate bound at the same error bound, and run both."""

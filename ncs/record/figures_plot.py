@@ -4,7 +4,7 @@ event), drawn from plain numbers; and the saving every figure of ncs shares.
 A figure is written in each of `formats` ("png", "pdf", "csv"): the CSV holds the numbers drawn,
 one row per point of a curve (curve, x, y, note), so a reader can check a figure without
 reading the picture; a curve's CSV name is plain text, its legend label may be mathtext. Where
-they cite the paper, both use its numbers (eq. (21), Lemma 2: ncs.scheme.paper), never its
+they cite the paper, both use its numbers (eq. (21), Lemma 2: ncs.paper), never its
 LaTeX labels. matplotlib is imported lazily with the file-only Agg backend.
 """
 
@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ncs.scheme.paper import ref
+from ncs.paper import ref
 
 DPI = 150
 

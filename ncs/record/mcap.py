@@ -49,6 +49,7 @@ from ncs.errors import RunError, ScenarioError
 from ncs.files import open_regular, refuse_irregular
 from ncs.numeric import linmap
 from ncs.numeric.ticks import in_ticks
+from ncs.paper import cite
 from ncs.roles.frames import ChannelFrame, ControllerFrame, Delivery, Packet, PlantFrame, SensorFrame
 from ncs.roles.monitor import Violation
 from ncs.scenario import Scenario
@@ -152,9 +153,9 @@ def topic_schemas(sc: Scenario, fields: Fields) -> dict[str, dict[str, Any]]:
     w_units = tuple(f"{u}/s" if u else "" for u in fields.state_units)
     mode = _object({"s": {"type": "number", "description": "the mode's coordinate s = row(P^-1) x (|s| if complex)"},
                     "s_hat": {"type": "number", "description": "the controller's estimate row(P^-1) x^(t_k+)"},
-                    "J": {"type": "number", "description": "trigger threshold J (eq:ets)"},
-                    "rho0J": {"type": "number", "description": "rho0 J, bound on |z(t_c+)| (eq:jump-upp-suffpart)"},
-                    "bound": {"type": "number", "description": "bound on |z| of Lemma lem:uperboundz"}},
+                    "J": {"type": "number", "description": f"trigger threshold J ({cite('eq:ets')})"},
+                    "rho0J": {"type": "number", "description": f"rho0 J, bound on |z(t_c+)| ({cite('eq:jump-upp-suffpart')})"},
+                    "bound": {"type": "number", "description": f"bound on |z| of {cite('lem:uperboundz')}"}},
                    "one channel mode at t_k, with the bounds it is held to")
     return {
         "/plant/state": _schema("ncs.PlantState", "plant output at t_k and the disturbance held over the tick", {

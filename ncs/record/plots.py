@@ -14,10 +14,10 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from ncs.paper import ref
 from ncs.record.analysis import Analysis
 from ncs.record.figures_plot import legend_outside, pyplot, rate_figure, save
 from ncs.roles.guarantees import JUMP
-from ncs.scheme.paper import ref
 
 
 def run_figures(a: Analysis, out: str | Path, *, signed: bool = False,

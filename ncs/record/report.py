@@ -13,6 +13,7 @@ from collections.abc import Iterable
 from dataclasses import replace
 from typing import Any
 
+from ncs.paper import cite
 from ncs.record.summary import (
     Check,
     InputDisturbance,
@@ -199,16 +200,16 @@ def _format_mode(m: ModeSummary, header: str) -> list[str]:
             f"outside the quantizer range",
         ]
     sufficient, nec = m.sufficient_rate, m.necessary_rate
-    rates = "" if sufficient is None else f"eq. {sufficient.equation} {_fmt(sufficient.value)}"
+    rates = "" if sufficient is None else f"{cite(sufficient.equation)} {_fmt(sufficient.value)}"
     if nec is not None:
-        rates += f"; necessary eq. {nec.equation} {_fmt(nec.value)} ({'valid' if nec.valid else 'hypotheses fail'})"
+        rates += f"; necessary {cite(nec.equation)} {_fmt(nec.value)} ({'valid' if nec.valid else 'hypotheses fail'})"
     elif m.phase_bits:
         rates += f" (lambda = {m.phase_bits} phase bits)"
     rates += f"; data-rate {m.data_rate.equation} {m.data_rate.value:.4g}"
     return [
         f"mode {m.mode} (lambda {_fmt(m.eigenvalue)}): M {m.M:.4g}, J {m.J:.6g}, g {m.g}{header} "
         f"(min/mean/max sent {m.g_min}/{m.g_mean:.3g}/{m.g_max})",
-        f"  R_s {m.R_s:.4g} bit/s <= {m.R_s_bound_run:.4g} (integer g, eq. uppertrig1234 x g); {rates}",
+        f"  R_s {m.R_s:.4g} bit/s <= {m.R_s_bound_run:.4g} (integer g, {cite('uppertrig1234 x g')}); {rates}",
         f"  max |z| {m.max_abs_z:.5g} <= {m.z_bound:.5g}; max |z(t_c+)|/(rho0 J) "
         f"{m.max_post_ratio:.4g} ({m.post_over} of {m.receptions} above 1); "
         f"shortest inter-event {_fmt(m.min_inter_event)} s >= {m.inter_event_bound:.4g} s",
@@ -240,7 +241,7 @@ def format_theory(t: TheoryReport) -> str:
                      f"J {m.J:.6g} (> {m.J_floor:.6g}), rho0 {m.rho0:g}, b {m.b:g}, gamma {m.gamma:g}")
         for b in m.bounds:
             flag = "" if b.valid else "   [not valid: " + "; ".join(c.text for c in b.conditions if not c.holds) + "]"
-            lines.append(f"  {b.name:<34} {_fmt(b.value):>12} {b.unit:<6} eq. {b.equation}{flag}")
+            lines.append(f"  {b.name:<34} {_fmt(b.value):>12} {b.unit:<6} {cite(b.equation)}{flag}")
             if b.note:
                 lines.append(f"  {'':<34} {'':>12} {'':<6} ({b.note})")
     if (d := t.disturbance_through_u) is not None:

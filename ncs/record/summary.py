@@ -12,7 +12,8 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
-from ncs.roles.guarantees import Guarantee, cite
+from ncs.paper import cite
+from ncs.roles.guarantees import Guarantee
 from ncs.scheme.mode_kinds import KINDS
 from ncs.scheme.theory import Bound, Condition
 

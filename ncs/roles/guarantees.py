@@ -14,6 +14,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+from ncs.paper import cite
+
 MODE_KINDS = ("real", "complex", "periodic", "no-timing")
 # the event-triggered modes: Sections III-V's, and the no-timing scheme's (ncs.scheme.stamp)
 EVENT = frozenset({"real", "complex", "no-timing"})
@@ -34,14 +36,8 @@ class Guarantee:
         return self.labels.get(kind, self.label)
 
     def citation(self, kind: str) -> str:
-        """The label as the paper cites it: 'Lemma le:mine', 'eq:jump-upp-suffpart', 'eq. gammma'."""
+        """The label as the compiled paper numbers it: 'Lemma 2', 'eq. (14)', 'eq. (3)'."""
         return cite(self.label_for(kind))
-
-
-def cite(label: str) -> str:
-    if label.startswith(("lem:", "le:")):
-        return f"Lemma {label}"
-    return label if label.startswith("eq:") else f"eq. {label}"
 
 
 QUANTIZER_RANGE = Guarantee(key="overflows", rule="z(t_s) inside the quantizer range", label="", unit="samples",

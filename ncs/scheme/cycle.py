@@ -43,6 +43,7 @@ from __future__ import annotations
 import math
 
 from ncs.numeric import exact
+from ncs.paper import cite
 from ncs.scheme import coding, theory
 from ncs.scheme.design import ChannelMode, Design
 
@@ -85,7 +86,7 @@ def hypotheses_fail(design: Design, cm: ChannelMode) -> str | None:
     if cm.M < cm.M_true:
         return f"the design's M = {cm.M:.4g} is below the {cm.M_true:.4g} the mode can see (scheme.disturbance_bound)"
     if inter_event_from_trigger(cm).equation != "cycle from t_s":
-        return "eps >= rho0 (or a marginal mode): the bound is Lemma le:mine's, checked as such"
+        return f"eps >= rho0 (or a marginal mode): the bound is {cite('le:mine')}'s, checked as such"
     return None
 
 

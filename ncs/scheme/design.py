@@ -23,6 +23,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from ncs.errors import ScenarioError
+from ncs.paper import cite
 from ncs.scenario import Scenario
 from ncs.scheme import schemes
 from ncs.scheme.mode_kinds import ChannelMode, RealMode
@@ -135,7 +136,7 @@ def build(sc: Scenario, model: tuple[Sequence[Sequence[float]], Sequence[Sequenc
             if not abs(z0) < cm.J:
                 raise ScenarioError(
                     f"plant.xhat0: the initial estimation error of mode {cm.mode.index + 1} is |z(0)| = "
-                    f"{abs(z0):.4g}, which must be below J = {cm.J:.4g} (Lemma lem:uperboundz assumes |z(0)| < J)")
+                    f"{abs(z0):.4g}, which must be below J = {cm.J:.4g} ({cite('lem:uperboundz')} assumes |z(0)| < J)")
             channel_modes.append(cm)
             warnings += w
     if not channel_modes:

@@ -29,6 +29,7 @@ from typing import Any, ClassVar
 
 from ncs.errors import ScenarioError
 from ncs.numeric.ticks import in_ticks
+from ncs.paper import cite
 from ncs.scenario import Scenario
 from ncs.scheme import periodic, stamp, theory
 from ncs.scheme.mode_kinds import ChannelMode, ComplexMode, NoTimingMode, PeriodicMode, RealMode
@@ -139,18 +140,18 @@ def _timing_design(ctx: ModeContext, J: float) -> tuple[int, int]:
     if mode.is_real:
         bound = theory.packet_size_integer(A, J, M, s.rho0, s.b, gamma)
         if not math.isfinite(bound.value):
-            raise ScenarioError(f"scheme: no finite packet size meets eq. efkfek!!!45hgree for mode {mode.index + 1}")
+            raise ScenarioError(f"scheme: no finite packet size meets {cite('efkfek!!!45hgree')} for mode {mode.index + 1}")
         return 0, int(bound.value)
     lam = theory.smallest_phase_bits(A, J, M, s.rho0, gamma) if s.phase_bits == "auto" else int(s.phase_bits)
     if lam is None:
         raise ScenarioError(
-            f"scheme.rho0 = {s.rho0:g}: no number of phase bits satisfies eq. loweboundonrho012 for mode "
+            f"scheme.rho0 = {s.rho0:g}: no number of phase bits satisfies {cite('loweboundonrho012')} for mode "
             f"{mode.index + 1} (lambda = {mode.eigenvalue:.5g}, J = {J:.4g}, M = {M:.4g}); raise rho0 or J")
     bound = theory.packet_size_complex_integer(A, mode.eigenvalue.imag, J, M, s.rho0, s.b, gamma, lam)
     if not math.isfinite(bound.value):
         failing = "; ".join(c.text for c in bound.conditions if not c.holds)
         raise ScenarioError(
-            f"scheme.phase_bits = {lam}: no packet size meets eq. SufiHDpacket for mode {mode.index + 1} "
+            f"scheme.phase_bits = {lam}: no packet size meets {cite('SufiHDpacket')} for mode {mode.index + 1} "
             f"({failing}); raise rho0 or J, or leave phase_bits = \"auto\"")
     return lam, int(bound.value)
 

@@ -15,6 +15,7 @@ import math
 from dataclasses import dataclass, field
 
 from ncs.numeric import exact
+from ncs.paper import cite
 
 LN2 = exact.LN2
 
@@ -135,7 +136,7 @@ def _clamped_note(raw: float) -> str:
     if raw >= 0:
         return ""
     return (f"clamped at 0: 1 + log2(A b gamma/ln(1 + eta)) = {raw:.4g} < 0 at this small gamma, so timing alone "
-            "suffices (Remark ramrk3445); a run still sends the sign bit (eq. efkfek!!!45hgree: g >= 1)")
+            f"suffices ({cite('ramrk3445')}); a run still sends the sign bit ({cite('efkfek!!!45hgree')}: g >= 1)")
 
 
 def packet_size_integer(A: float, J: float, M: float, rho0: float, b: float, gamma: float) -> Bound:
@@ -156,7 +157,7 @@ def sufficient_rate(A: float, J: float, M: float, rho0: float, b: float, gamma: 
     rate = trigger_rate_upper(A, J, M, rho0).value
     g = packet_size_real(A, J, M, rho0, b, gamma)
     return Bound(name="sufficient R_s (real g)", equation="inftranrate", value=rate * g.value if g.value else 0.0, unit="bit/s",
-                 conditions=g.conditions, note=g.note and "0 because the real g of eq. Sufi!!221 is " + g.note)
+                 conditions=g.conditions, note=g.note and f"0 because the real g of {cite('Sufi!!221')} is " + g.note)
 
 
 def sufficient_rate_integer(A: float, J: float, M: float, rho0: float, g: int) -> Bound:
@@ -170,7 +171,7 @@ def error_bound(A: float, J: float, M: float, gamma: float) -> Bound:
     """Lemma lem:uperboundz: |z(t)| <= J e^{A gamma} + (M/A)(e^{A gamma} - 1) for all t."""
     return Bound(name="estimation error |z|, upper", equation="upponz",
                  value=J * exact.exp(A * gamma) + M * growth(A, gamma), unit="",
-                 conditions=(Condition("|z(t_c+)| <= J at every reception (eq:jump-upp)", True),))
+                 conditions=(Condition(f"|z(t_c+)| <= J at every reception ({cite('eq:jump-upp')})", True),))
 
 
 def _necessary_conditions(A: float, J: float, M: float) -> list[Condition]:

@@ -3,7 +3,7 @@
 Fig. 3 (scalar plant: the bounds against gamma, with measured R_s), Fig. 6 (a)-(c) (one
 pendulum run at the paper's M = 0.05, g = 4 bits, gamma = 0.1 s, T = 5 s) and (d) (R_s against
 gamma at M = 0.2, g by eq. (22)), Fig. 4 (a complex mode's z around one event, and its phase
-sectors) and Fig. 5 (eq. (42) against gamma); the paper's numbers come from ncs.scheme.paper.
+sectors) and Fig. 5 (eq. (42) against gamma); the paper's numbers come from ncs.paper.
 Each is written as PNG, PDF and a CSV of the numbers drawn, and index.md shows each beside
 what the paper states about it, whether the figure's own numbers show that (ncs.studies.claims)
 and what the runs measured.
@@ -26,11 +26,11 @@ from typing import Any
 from ncs import scenario
 from ncs.errors import RunError
 from ncs.numeric import exact
+from ncs.paper import ref
 from ncs.plants.model import design_for
 from ncs.record import figures_plot as fp
 from ncs.runtime.local import simulate
 from ncs.scheme import coding
-from ncs.scheme.paper import ref
 from ncs.studies import claims
 from ncs.studies.claims import Claim
 from ncs.studies.sweep import Axis, Task, tasks_for

@@ -17,6 +17,7 @@ import numpy as np
 
 from ncs import scenario
 from ncs.errors import ScenarioError
+from ncs.paper import cite
 from ncs.plants.model import design_for
 from ncs.runtime.local import simulate
 from ncs.scenario import Scenario
@@ -76,7 +77,7 @@ def design_report(sc: Scenario, error_limit: float | None = None, run: bool = Tr
 
 def format_design(r: dict[str, Any]) -> str:
     lines = [f"{r['scenario']}: mode lambda {r['eigenvalue']:.6g}, M {r['M']:.4g}, gamma {r['gamma']:g}; "
-             f"holding |z| <= {r['error_limit']:.5g} (Lemma lem:uperboundz)"]
+             f"holding |z| <= {r['error_limit']:.5g} ({cite('lem:uperboundz')})"]
     for label in ("paper", "designed"):
         c = r[label]
         measured = f", measured R_s {c['R_s']:.4g} bit/s" if "R_s" in c else ""

@@ -29,6 +29,7 @@ from ncs import scenario
 from ncs.errors import ScenarioError
 from ncs.numeric import exact
 from ncs.numeric.ticks import in_ticks
+from ncs.paper import cite
 from ncs.record.summary import RunSummary
 from ncs.runtime.local import simulate
 from ncs.scheme import cycle, theory
@@ -171,7 +172,8 @@ def _guarantee(check_name: str) -> str:
     (eq. jump-upp-HD) is the real mode's guarantee, and the plant's finite state is BOUNDED."""
     if check_name.startswith("plant: "):
         return BOUNDED
-    return re.sub(r"^mode \d+: ", "", check_name).replace("(eq:jump-upp-HD)", "(eq:jump-upp-suffpart)")
+    scope_free = re.sub(r"^mode \d+: ", "", check_name)
+    return scope_free.replace(f"({cite('eq:jump-upp-HD')})", f"({cite('eq:jump-upp-suffpart')})")
 
 
 @dataclass

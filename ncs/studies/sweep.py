@@ -23,6 +23,7 @@ from typing import Any, Protocol
 
 from ncs import scenario
 from ncs.errors import ScenarioError
+from ncs.paper import cite
 from ncs.record.report import combined
 from ncs.record.summary import Bound, Check, ModeSummary, RunSummary
 
@@ -255,7 +256,7 @@ def format_points(points: list[dict[str, Any]], keys: list[str]) -> str:
                      + f" {p['seeds']:>5} {p['R_s_mean']:>9.4g} {p['R_s_std']:>7.3g} {p['R_s_min']:>7.4g} "
                        f"{p['R_s_max']:>7.4g} {p['g']:>4} {p['R_s_bound_run']:>10.4g} {p['inftranrate']:>11.4g} "
                        f"{nec:>14} {p['data_rate']:>7.4g} {p['runs_not_ok']:>6}")
-    lines.append("necessT (n/a): eq. necessT's hypotheses (M <= AJ, beta <= gamma) fail there; it bounds nothing")
+    lines.append(f"necessT (n/a): {cite('necessT')}'s hypotheses (M <= AJ, beta <= gamma) fail there; it bounds nothing")
     return "\n".join(lines)
 
 

@@ -9,6 +9,8 @@ is at $NCS_PAPER_TEX.
 
 from __future__ import annotations
 
+import re
+
 NUMBERS: dict[str, str] = {
     'fig:system': 'Fig. 1',
     'syscon': '1',
@@ -108,5 +110,31 @@ def ref(label: str) -> str:
     try:
         number = NUMBERS[label]
     except KeyError:
-        raise KeyError(f"the paper numbers no label {label!r}; the labels it numbers are in ncs.scheme.paper.NUMBERS") from None
+        raise KeyError(f"the paper numbers no label {label!r}; the labels it numbers are in ncs.paper.NUMBERS") from None
     return f"eq. ({number})" if number[0].isdigit() else number
+
+
+def cite(label: str) -> str:
+    """`label` as a reader of the compiled paper finds it: 'eq. (21)', 'Lemma 1'; 'uppertrig1234 x g'
+    as 'eq. (16) x g'. A name the paper does not number (a rule of ncs's own, an equation of
+    docs/: 'A/ln2', 'nt-stamp') stays as it is."""
+    base, sep, rest = label.partition(" x ")
+    if base in NUMBERS:
+        return ref(base) + (f" x {rest}" if sep else "")
+    return label
+
+
+_ANY = "|".join(re.escape(k) for k in sorted(NUMBERS, key=len, reverse=True))
+# a label is taken with its prefix ("eq. calculation", "Fig. encoder": some labels are English
+# words), or alone where no word could be it ("eq:jump-upp-suffpart", "efkfek!!!45hgree")
+_LABELS = re.compile(rf"(?:\b(?:eq\.|Lemma|Theorem|Fig\.|Remark) ?({_ANY})|(?<![\w!:-])({_ANY}))(?![\w!-]|:\w)")
+
+
+def cite_all(text: str) -> str:
+    """`text` with each of the paper's labels in it ('eq. efkfek!!!45hgree', 'Lemma lem:uperboundz',
+    'eq:jump-upp-suffpart') as `cite` gives it: for prose written in labels, shown to a person."""
+    def one(m: re.Match[str]) -> str:
+        label = m.group(1) or m.group(2)
+        return cite(label) if m.group(1) or not label.isalpha() else m.group(0)
+
+    return _LABELS.sub(one, text)
