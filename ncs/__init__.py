@@ -8,6 +8,7 @@ The Python interface (ncs.api), for notebooks and scripts:
     run.summary.R_s, run.summary.digest, [c.name for c in run.checks if not c.held]
     run.to_pandas()                          # one row per tick (pip install 'ncs[pandas]')
     ncs.sweep(sc, {"channel.gamma": [0.01, 0.05, 0.1]}, seeds=3).to_pandas()
+    ncs.compare(sc, {"channel.gamma": [0.01, 0.05, 0.1]}, seeds=2).rows   # timing, no-timing, periodic
     ncs.open_recording("run.mcap").summary   # what `ncs analyze` reads
     ncs.theory(sc).modes[0].bounds
 
@@ -22,26 +23,29 @@ from typing import TYPE_CHECKING, Any
 from ncs.version import __version__
 
 if TYPE_CHECKING:
-    from ncs.api import Run, Sweep, load, open_recording, simulate, sweep, theory, up, with_overrides
+    from ncs.api import Run, Sweep, compare, load, open_recording, simulate, sweep, theory, up, with_overrides
     from ncs.errors import RunError, ScenarioError
     from ncs.record.summary import Check, ModeSummary, ModeTheory, RunSummary, StateSummary, TheoryReport
     from ncs.scenario import Scenario
     from ncs.scheme.mode_kinds import ChannelMode, Limits
     from ncs.scheme.schemes import ModeContext, Scheme
+    from ncs.studies.compare import CompareRow, Comparison
 
 _FROM = {
-    "ncs.api": ("Run", "Sweep", "load", "open_recording", "simulate", "sweep", "theory", "up", "with_overrides"),
+    "ncs.api": ("Run", "Sweep", "compare", "load", "open_recording", "simulate", "sweep", "theory", "up", "with_overrides"),
     "ncs.errors": ("RunError", "ScenarioError"),
     "ncs.record.summary": ("Check", "ModeSummary", "ModeTheory", "RunSummary", "StateSummary", "TheoryReport"),
     "ncs.scenario": ("Scenario",),
     "ncs.scheme.schemes": ("ModeContext", "Scheme"),  # a user's own scheme: scheme.kind = "module:Class"
     "ncs.scheme.mode_kinds": ("ChannelMode", "Limits"),
+    "ncs.studies.compare": ("CompareRow", "Comparison"),
 }
 _WHERE = {name: module for module, names in _FROM.items() for name in names}
 # the names of _FROM, spelled out for readers and linters
-__all__ = ["ChannelMode", "Check", "Limits", "ModeContext", "ModeSummary", "ModeTheory", "Run", "RunError",
-           "RunSummary", "Scenario", "ScenarioError", "Scheme", "StateSummary", "Sweep", "TheoryReport", "__version__",
-           "load", "open_recording", "simulate", "sweep", "theory", "up", "with_overrides"]
+__all__ = ["ChannelMode", "Check", "CompareRow", "Comparison", "Limits", "ModeContext", "ModeSummary", "ModeTheory",
+           "Run", "RunError", "RunSummary", "Scenario", "ScenarioError", "Scheme", "StateSummary", "Sweep",
+           "TheoryReport", "__version__", "compare", "load", "open_recording", "simulate", "sweep", "theory", "up",
+           "with_overrides"]
 
 
 def __getattr__(name: str) -> Any:

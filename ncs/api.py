@@ -32,6 +32,7 @@ if TYPE_CHECKING:
 
     from ncs.record.mcap import Recorder
     from ncs.scheme.design import Design
+    from ncs.studies.compare import Comparison
     from ncs.studies.sweep import Progress, SweepResult
     from ncs.transport.memory import Observer
 
@@ -255,32 +256,80 @@ def sweep(scenario: Scenario, axes: Mapping[str, Sequence[float]], *, seeds: int
     `seeds` runs each (seeds scenario.seed, +1, ...), on the engine `ncs sweep` uses: this process,
     `jobs` local processes, or a Dask `cluster`; `runner` "up" runs each as `ncs up`. `record`: a
     folder for one MCAP per run. `stopped()` true stops it between ticks (a partial result)."""
-    from ncs.studies import engines
     from ncs.studies import sweep as sw
 
     if not axes:
         raise ScenarioError("sweep: give at least one axis, e.g. {\"channel.gamma\": [0.01, 0.05]}")
-    if runner not in ("sim", "up") or seeds < 1:
-        raise ScenarioError(f"sweep: runner is \"sim\" or \"up\" (not {runner!r}) and seeds at least 1 (not {seeds})")
-    if cluster is not None and jobs != 1:
-        raise ScenarioError("sweep: jobs is the local pool's size; with a cluster its workers run the points "
-                            "(local:N for N local workers)")
+    _check_engine("sweep", runner, seeds, jobs, cluster)
     grid = [sw.Axis(key, tuple(float(v) for v in values)) for key, values in axes.items()]
-    data, text, fixed = _sweep_data(scenario)
+    data, text, fixed, out = _engine_inputs(scenario, record, runner, cluster)
+    tasks = sw.tasks_for(data, text, grid, seeds, out, tuple(fixed))
+    for task in {t.point: t for t in tasks}.values():
+        sw.scenario_of(task)  # every grid point validates before any run starts
+    result = _run_tasks(tasks, [a.key for a in grid], runner, jobs, cluster, progress, stopped)
+    return Sweep(result=result, axes={a.key: a.values for a in grid})
+
+
+def _check_engine(command: str, runner: str, seeds: int, jobs: int, cluster: str | None) -> None:
+    if runner not in ("sim", "up") or seeds < 1:
+        raise ScenarioError(f"{command}: runner is \"sim\" or \"up\" (not {runner!r}) and seeds at least 1 (not {seeds})")
+    if cluster is not None and jobs != 1:
+        raise ScenarioError(f"{command}: jobs is the local pool's size; with a cluster its workers run the points "
+                            "(local:N for N local workers)")
+
+
+def _engine_inputs(sc: Scenario, record: str | Path | None, runner: str,
+                   cluster: str | None) -> tuple[dict[str, Any], str, list[str], Path | None]:
+    """(the scenario's data, its text, its overrides, the recordings' folder) as the engine's tasks take them."""
+    from ncs.studies import sweep as sw
+
+    data, text, fixed = _sweep_data(sc)
     out = None if record is None else Path(record)
     if cluster is not None or runner == "up":
         # a worker, or `ncs up` in a folder of its own, reads these paths from elsewhere
         out = None if out is None else out.absolute()
         fixed += sw.absolute_fmu(data)
-    tasks = sw.tasks_for(data, text, grid, seeds, out, tuple(fixed))
-    for task in {t.point: t for t in tasks}.values():
-        sw.scenario_of(task)  # every grid point validates before any run starts
+    return data, text, fixed, out
+
+
+def _run_tasks(tasks: list[Any], keys: list[str], runner: str, jobs: int, cluster: str | None,
+               progress: Callable[[Progress], Any] | None, stopped: Callable[[], bool]) -> SweepResult:
+    """The tasks on the engine `ncs sweep` uses (this process, a local pool, or a Dask cluster)."""
+    from ncs.studies import engines
+    from ncs.studies import sweep as sw
+
     engine = engines.make(runner, jobs, cluster, stopped)
     try:
-        result = sw.sweep(tasks, [a.key for a in grid], engine, progress, stopped)
+        return sw.sweep(tasks, keys, engine, progress, stopped)
     finally:
         engine.close()
-    return Sweep(result=result, axes={a.key: a.values for a in grid})
+
+
+def compare(scenario: Scenario, axis: Mapping[str, Sequence[float]] | None = None, *,
+            schemes: Sequence[str] = ("timing", "no-timing", "periodic"), seeds: int = 1, jobs: int = 1,
+            cluster: str | None = None, runner: str = "sim", record: str | Path | None = None,
+            progress: Callable[[Progress], Any] | None = None,
+            stopped: Callable[[], bool] = lambda: False) -> Comparison:
+    """The same points through each of `schemes` (ncs.studies.compare): `axis` one key and its
+    values (`{"channel.gamma": [0.01, 0.05]}`; none: the scenario's own gamma), `seeds` runs each,
+    on the engine of `sweep` (keywords as there). A row per (scheme, value): R_s over the seeds,
+    packets, bits per packet, the worst |z(t_c+)|/(rho0 J), the scheme's own rate bound, ok."""
+    import time
+
+    from ncs.studies import compare as cmp
+
+    _check_engine("compare", runner, seeds, jobs, cluster)
+    if axis is not None and len(axis) != 1:
+        raise ScenarioError(f"compare: one axis (got {len(axis)}), e.g. {{\"channel.gamma\": [0.01, 0.05]}}")
+    data, text, fixed, out = _engine_inputs(scenario, record, runner, cluster)
+    key, values = next(iter(axis.items())) if axis else ("channel.gamma", [cmp.axis_data(data, "channel.gamma")])
+    values = [float(v) for v in values]
+    start = time.perf_counter()
+    tasks, undesigned = cmp.plan(data, text, key, values, list(schemes), seeds, out, tuple(fixed))
+    result = _run_tasks(tasks, [cmp.KIND, key], runner, jobs, cluster, progress, stopped)
+    return cmp.Comparison(scenario=scenario.name, key=key, values=tuple(values), schemes=tuple(schemes),
+                          rows=cmp.rows(result.rows, key, values, list(schemes), undesigned), runs=result.rows,
+                          checks=result.checks, wall_seconds=time.perf_counter() - start, partial=result.partial)
 
 
 def _sweep_data(sc: Scenario) -> tuple[dict[str, Any], str, list[str]]:
@@ -308,5 +357,5 @@ def with_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario
     return _with(scenario, assignments(overrides))
 
 
-__all__ = ["Check", "Run", "RunSummary", "Scenario", "Sweep", "TheoryReport", "load", "open_recording", "simulate",
-           "sweep", "theory", "up", "with_overrides"]
+__all__ = ["Check", "Run", "RunSummary", "Scenario", "Sweep", "TheoryReport", "compare", "load", "open_recording",
+           "simulate", "sweep", "theory", "up", "with_overrides"]

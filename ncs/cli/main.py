@@ -155,6 +155,7 @@ def design(scenario_file: str, overrides: tuple[str, ...], as_json: bool, max_er
     _print(report, as_json, format_design)
 
 
+from ncs.cli.compare import compare  # noqa: E402
 from ncs.cli.figures import figures  # noqa: E402
 from ncs.cli.net import role, up  # noqa: E402  (registered last: they join `main`)
 from ncs.cli.record import analyze, sweep  # noqa: E402
@@ -164,4 +165,5 @@ main.add_command(up)
 main.add_command(role)
 main.add_command(analyze)
 main.add_command(sweep)
+main.add_command(compare)
 main.add_command(figures)

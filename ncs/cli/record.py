@@ -9,7 +9,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from datetime import datetime
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import click
 
@@ -19,9 +19,10 @@ from ncs.cli.signals import StopOnSignals, Stopped
 from ncs.errors import ScenarioError
 
 if TYPE_CHECKING:
-    from ncs.api import Sweep
     from ncs.record.mcap import Recorder
     from ncs.scheme.design import Design
+
+T = TypeVar("T")
 
 
 @contextmanager
@@ -164,7 +165,7 @@ def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: in
         fail(str(exc))
     keys = [a.key for a in axes]
     out = Path(out_dir or f"runs/sweep-{base.name}-{datetime.now().strftime('%Y%m%d-%H%M%S')}")
-    result = _run_sweep(lambda progress, stopped: api.sweep(
+    result = run_engine(lambda progress, stopped: api.sweep(
         base, {a.key: a.values for a in axes}, seeds=seeds, jobs=jobs, cluster=cluster, runner=runner,
         record=None if no_record else out / "runs", progress=progress, stopped=stopped),
         math.prod(len(a.values) for a in axes) * seeds).result
@@ -199,8 +200,8 @@ def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: in
     finish([c for c in result.checks if not c.held], allow_violations, (broke, len(result.rows)))
 
 
-def _run_sweep(run: Callable[[Callable[[Any], None], Callable[[], bool]], Sweep], total: int) -> Sweep:
-    """`run(progress, stopped)` (an `ncs.sweep`) with a progress bar; Ctrl-C or SIGTERM stops it with
+def run_engine(run: Callable[[Callable[[Any], None], Callable[[], bool]], T], total: int, desc: str = "sweep") -> T:
+    """`run(progress, stopped)` (an `ncs.sweep` or `ncs.compare`) with a progress bar; Ctrl-C or SIGTERM stops it with
     a partial table; a grid point's mistake is a usage error, a lost engine a failed run."""
     from tqdm import tqdm
 
@@ -208,7 +209,7 @@ def _run_sweep(run: Callable[[Callable[[Any], None], Callable[[], bool]], Sweep]
     from ncs.studies import sweep as sw
 
     with StopOnSignals().installed() as stop, \
-            tqdm(total=total, desc="sweep", unit="run", disable=None, file=sys.stderr) as bar:
+            tqdm(total=total, desc=desc, unit="run", disable=None, file=sys.stderr) as bar:
         def show(p: sw.Progress) -> None:
             bar.update(p.done - bar.n)
             bar.set_postfix_str(f"running {p.running}, failed {p.failed}", refresh=False)

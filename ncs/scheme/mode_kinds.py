@@ -225,7 +225,7 @@ class PeriodicMode(ChannelMode):
 
     kind: ClassVar[str] = "periodic"
     event_triggered: ClassVar[bool] = False
-    rate_labels: ClassVar[tuple[str | None, str | None, str]] = (None, None, "A/ln2")
+    rate_labels: ClassVar[tuple[str | None, str | None, str]] = ("periodic R/T", None, "A/ln2")
 
     period: int  # ticks between samples
     quantizer: periodic.Quantizer

@@ -29,8 +29,10 @@ class PeriodicChoice:
     error_bound: float
 
 
-def _lowest_rate(A: float, M: float, gamma: float, dt: float, shortest: int, longest: int,
+def lowest_rate(A: float, M: float, gamma: float, dt: float, shortest: int, longest: int,
                  error_limit: float) -> PeriodicChoice | None:
+    """The periodic design (T from `shortest` to `longest` ticks, fewest bits R) of lowest rate R/T
+    whose error bound stays within `error_limit`; None when no period qualifies."""
     best: PeriodicChoice | None = None
     for ticks in range(shortest, longest + 1):
         T = ticks * dt
@@ -54,8 +56,8 @@ def compare(sc: Scenario, longest_period: float = 2.0) -> dict[str, Any]:
     event = simulate(design)
     shortest = sc.max_delay_ticks + 2
     longest = max(shortest, in_ticks(longest_period, sc.dt))
-    equal = _lowest_rate(cm.A, cm.M, cm.gamma, sc.dt, shortest, longest, event.summary.modes[0].z_bound)
-    bounded = _lowest_rate(cm.A, cm.M, cm.gamma, sc.dt, shortest, longest, math.inf)
+    equal = lowest_rate(cm.A, cm.M, cm.gamma, sc.dt, shortest, longest, event.summary.modes[0].z_bound)
+    bounded = lowest_rate(cm.A, cm.M, cm.gamma, sc.dt, shortest, longest, math.inf)
     rows = [{"design": "event-triggered (the paper)", "R_s": event.summary.R_s,
              "max_abs_z": event.summary.modes[0].max_abs_z, "z_bound": event.summary.modes[0].z_bound,
              "ok": event.summary.ok}]

@@ -58,7 +58,7 @@ class Task:
     index: int
     data: dict[str, Any]  # the scenario's TOML data with the fixed overrides applied
     text: str  # the scenario file as written, for the recording's metadata
-    point: tuple[tuple[str, float], ...]  # this run's axis values
+    point: tuple[tuple[str, float | str], ...]  # this run's axis values (a string: a scheme's kind)
     seed: int
     record: str | None  # MCAP path, or None to skip recording
     overrides: tuple[str, ...] = ()  # the fixed `--set` options already in `data` (`ncs up` takes them again)
@@ -111,6 +111,8 @@ def row_of(task: Task, s: RunSummary) -> dict[str, Any]:
         "inftranrate": bound(lambda m: m.sufficient_rate),
         "necessT": bound(lambda m: m.necessary_rate),
         "necessT_valid": all(m.necessary_rate is not None and m.necessary_rate.valid for m in modes),
+        # the largest |z(t_c+)|/(rho0 J) of the modes that have the bound (a periodic one has none)
+        "max_post_ratio": max((m.max_post_ratio for m in modes if m.max_post_ratio is not None), default=None),
         "data_rate": bound(lambda m: m.data_rate),
         "ok": s.ok, "broken": "; ".join(c.name for c in s.broken),
         "digest": s.digest, "mcap": task.record or "", "error": "",

@@ -1,0 +1,80 @@
+"""`ncs compare`: the same points through several schemes; a table, a figure, or JSON of `ncs.compare`."""
+
+from __future__ import annotations
+
+import json
+from datetime import datetime
+from pathlib import Path
+
+import click
+
+from ncs.cli import options
+from ncs.cli.errors import FAILED, INTERRUPTED, fail, finish
+from ncs.cli.record import run_engine
+from ncs.errors import ScenarioError
+
+
+@click.command()
+@options.scenario_file
+@click.option("--set", "assignments", multiple=True, metavar="KEY=START:STOP:N|KEY=VALUE",
+              help="The axis (N values, ends included; one at most) or a fixed override (repeatable). "
+                   "Without an axis: the scenario's own channel.gamma.")
+@click.option("--seeds", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Runs per point and scheme, seeds scenario.seed, scenario.seed + 1, ...")
+@click.option("--schemes", default="timing,no-timing,periodic", show_default=True, metavar="KIND,KIND,...",
+              help="The schemes to run (scheme.kind values; a user's as module:Class).")
+@click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Worker processes on this machine (without --cluster).")
+@click.option("--cluster", default=None, metavar="ADDRESS|local[:N]",
+              help="Run every point as a task on this Dask scheduler, or on a LocalCluster of N workers.")
+@click.option("--runner", type=click.Choice(["sim", "up"]), default="sim", show_default=True,
+              help="Each run in one process (sim), or as `ncs up`: every role its own process (up).")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
+              help="Folder for compare.json and the figure [default: runs/compare-NAME-STAMP].")
+@click.option("--record", "record", is_flag=True, help="Also write one MCAP per run, in OUT/runs.")
+@options.as_json
+@options.allow_violations
+def compare(scenario_file: str, assignments: tuple[str, ...], seeds: int, schemes: str, jobs: int,
+            cluster: str | None, runner: str, out_dir: str | None, record: bool, as_json: bool,
+            allow_violations: bool) -> None:
+    """R_s of each scheme on the same plant, channel, disturbance and seeds, against one axis: the
+    paper's timing scheme, no-timing (t_s sent as a stamp) and periodic sampling, by default."""
+    from ncs import api
+    from ncs.record.report import format_verdict
+    from ncs.studies import compare as cmp
+    from ncs.studies import sweep as sw
+
+    try:
+        axes = [a for a in map(sw.parse_axis, assignments) if a is not None]
+        fixed = [a for a in assignments if sw.parse_axis(a) is None]
+        if len(axes) > 1:
+            raise ScenarioError("compare: one axis at most (--set KEY=START:STOP:N once); use ncs sweep for grids")
+        kinds = cmp.parse_schemes(schemes)
+        base = api.load(scenario_file, fixed)
+    except ScenarioError as exc:
+        fail(str(exc))
+    out = Path(out_dir or f"runs/compare-{base.name}-{datetime.now().strftime('%Y%m%d-%H%M%S')}")
+    axis = {axes[0].key: list(axes[0].values)} if axes else None
+    points = len(axes[0].values) if axes else 1
+    result = run_engine(lambda progress, stopped: api.compare(
+        base, axis, schemes=kinds, seeds=seeds, jobs=jobs, cluster=cluster, runner=runner,
+        record=out / "runs" if record else None, progress=progress, stopped=stopped),
+        points * len(kinds) * seeds, "compare")
+    out.mkdir(parents=True, exist_ok=True)
+    table = out / "compare.json"
+    table.write_text(json.dumps({**result.to_dict(), "runs": result.runs}, indent=1, default=str))
+    title = f"{base.name}: R_s of each scheme, {seeds} seed(s) x {base.duration:g} s per point"
+    files = [table, *cmp.figure(result, out / "compare", ("png", "pdf", "csv"), title)]
+    if as_json:
+        click.echo(json.dumps({**result.to_dict(), "files": [str(p) for p in files]}, indent=2))
+    else:
+        click.echo(cmp.format_rows(result))
+        click.echo("\n".join(format_verdict(result.checks, "guarantees, summed over the runs")))
+        click.echo(f"{len(result.runs)} runs in {result.wall_seconds:.3g} s; wrote " + ", ".join(map(str, files)))
+    failed = [r for r in result.runs if r["error"]]
+    if result.partial:
+        fail(f"interrupted: the table is partial ({len(result.runs)} runs in)", INTERRUPTED)
+    if failed:
+        fail(f"{len(failed)} of {len(result.runs)} runs failed (compare.json's runs say why)", FAILED)
+    broke = sum(bool(r["broken"]) for r in result.runs)
+    finish([c for c in result.checks if not c.held], allow_violations, (broke, len(result.runs)))
