@@ -256,6 +256,7 @@ def sweep(scenario: Scenario, axes: Mapping[str, Sequence[float]], *, seeds: int
     `seeds` runs each (seeds scenario.seed, +1, ...), on the engine `ncs sweep` uses: this process,
     `jobs` local processes, or a Dask `cluster`; `runner` "up" runs each as `ncs up`. `record`: a
     folder for one MCAP per run. `stopped()` true stops it between ticks (a partial result)."""
+    from ncs.studies import engines
     from ncs.studies import sweep as sw
 
     if not axes:
@@ -266,7 +267,11 @@ def sweep(scenario: Scenario, axes: Mapping[str, Sequence[float]], *, seeds: int
     tasks = sw.tasks_for(data, text, grid, seeds, out, tuple(fixed))
     for task in {t.point: t for t in tasks}.values():
         sw.scenario_of(task)  # every grid point validates before any run starts
-    result = _run_tasks(tasks, [a.key for a in grid], runner, jobs, cluster, progress, stopped)
+    engine = engines.make(runner, jobs, cluster, stopped)
+    try:
+        result = sw.sweep(tasks, [a.key for a in grid], engine, progress, stopped)
+    finally:
+        engine.close()
     return Sweep(result=result, axes={a.key: a.values for a in grid})
 
 
@@ -292,19 +297,6 @@ def _engine_inputs(sc: Scenario, record: str | Path | None, runner: str,
     return data, text, fixed, out
 
 
-def _run_tasks(tasks: list[Any], keys: list[str], runner: str, jobs: int, cluster: str | None,
-               progress: Callable[[Progress], Any] | None, stopped: Callable[[], bool]) -> SweepResult:
-    """The tasks on the engine `ncs sweep` uses (this process, a local pool, or a Dask cluster)."""
-    from ncs.studies import engines
-    from ncs.studies import sweep as sw
-
-    engine = engines.make(runner, jobs, cluster, stopped)
-    try:
-        return sw.sweep(tasks, keys, engine, progress, stopped)
-    finally:
-        engine.close()
-
-
 def compare(scenario: Scenario, axis: Mapping[str, Sequence[float]] | None = None, *,
             schemes: Sequence[str] = ("timing", "no-timing", "periodic"), seeds: int = 1, jobs: int = 1,
             cluster: str | None = None, runner: str = "sim", record: str | Path | None = None,
@@ -314,22 +306,20 @@ def compare(scenario: Scenario, axis: Mapping[str, Sequence[float]] | None = Non
     values (`{"channel.gamma": [0.01, 0.05]}`; none: the scenario's own gamma), `seeds` runs each,
     on the engine of `sweep` (keywords as there). A row per (scheme, value): R_s over the seeds,
     packets, bits per packet, the worst |z(t_c+)|/(rho0 J), the scheme's own rate bound, ok."""
-    import time
-
     from ncs.studies import compare as cmp
+    from ncs.studies import engines
 
     _check_engine("compare", runner, seeds, jobs, cluster)
     if axis is not None and len(axis) != 1:
         raise ScenarioError(f"compare: one axis (got {len(axis)}), e.g. {{\"channel.gamma\": [0.01, 0.05]}}")
     data, text, fixed, out = _engine_inputs(scenario, record, runner, cluster)
     key, values = next(iter(axis.items())) if axis else ("channel.gamma", [cmp.axis_data(data, "channel.gamma")])
-    values = [float(v) for v in values]
-    start = time.perf_counter()
-    tasks, undesigned = cmp.plan(data, text, key, values, list(schemes), seeds, out, tuple(fixed))
-    result = _run_tasks(tasks, [cmp.KIND, key], runner, jobs, cluster, progress, stopped)
-    return cmp.Comparison(scenario=scenario.name, key=key, values=tuple(values), schemes=tuple(schemes),
-                          rows=cmp.rows(result.rows, key, values, list(schemes), undesigned), runs=result.rows,
-                          checks=result.checks, wall_seconds=time.perf_counter() - start, partial=result.partial)
+    engine = engines.make(runner, jobs, cluster, stopped)
+    try:
+        return cmp.run(scenario.name, data, text, key, [float(v) for v in values], list(schemes), seeds, engine,
+                       record_dir=out, overrides=tuple(fixed), progress=progress, stopped=stopped)
+    finally:
+        engine.close()
 
 
 def _sweep_data(sc: Scenario) -> tuple[dict[str, Any], str, list[str]]:

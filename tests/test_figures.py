@@ -77,3 +77,15 @@ def test_run_figures_hold_their_bounds(figures: Path) -> None:
     J = next(y for name, points in curves.items() if name.startswith("$J$") for _, y, _ in points)
     assert z and max(v for _, v, _ in z) <= bound
     assert curves["sent"] and all(abs(y - J) < 1e-12 for _, y, _ in curves["sent"])
+
+
+@pytest.mark.timeout(300)
+@pytest.mark.parametrize("name", ["compare-scalar", "compare-pendulum"])
+def test_the_comparison_figures_show_timing_below_no_timing(figures: Path, name: str) -> None:
+    """R_s of the timing, no-timing and periodic schemes on the same points (ncs compare), in the index too."""
+    assert f"({name}.png)" in (figures / "index.md").read_text()
+    curves = _curves(figures / f"{name}.csv")
+    timing, blind = sorted(curves["timing R_s mean"]), sorted(curves["no-timing R_s mean"])
+    assert len(timing) >= 4 and [x for x, _, _ in timing] == [x for x, _, _ in blind]
+    assert all(b > t for (_, t, _), (_, b, _) in zip(timing, blind))
+    assert {"periodic R_s mean", "periodic bound", "data-rate theorem A/ln 2"} <= set(curves)

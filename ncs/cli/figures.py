@@ -21,17 +21,20 @@ from ncs.cli import options
 @options.as_json
 def figures(out_dir: str, quick: bool, signed: bool, jobs: int, as_json: bool) -> None:
     """Regenerate every figure of the paper a run can reproduce (Fig. comparision1, simrespand
-    (a)-(d), triggering-cricle, complex-rate-figures), with index.md beside what the paper says."""
+    (a)-(d), triggering-cricle, complex-rate-figures), and R_s of the timing, no-timing and periodic
+    schemes on the scalar plant and the pendulum, with index.md beside what the paper says."""
     from dataclasses import replace
 
     from tqdm import tqdm
 
+    from ncs.studies import compare_figures
     from ncs.studies import figures as study
 
     settings = replace(study.QUICK if quick else study.FULL, jobs=jobs)
     out = Path(out_dir)
-    with tqdm(total=study.runs_total(settings), desc="figures", unit="run", disable=None, file=sys.stderr) as bar:
-        made, seconds = study.make_all(out, settings, bar.update, signed)
+    total = study.runs_total(settings) + compare_figures.runs_total(settings)
+    with tqdm(total=total, desc="figures", unit="run", disable=None, file=sys.stderr) as bar:
+        made, seconds = study.make_all(out, settings, bar.update, signed, extra=(compare_figures.make,))
     files = [str(p) for f in made for p in f.files] + [str(out / "index.md")]
     if as_json:
         click.echo(json.dumps({"seconds": seconds, "settings": settings.label,

@@ -16,7 +16,8 @@ from __future__ import annotations
 import copy
 import math
 import statistics
-from collections.abc import Sequence
+import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -29,7 +30,7 @@ from ncs.record.summary import Check
 from ncs.scheme import schemes as schemes_module
 from ncs.scheme.design import single_event_mode
 from ncs.studies.baseline import lowest_rate
-from ncs.studies.sweep import NOT_RUN, Task, scenario_of
+from ncs.studies.sweep import NOT_RUN, Engine, Progress, Task, scenario_of, sweep
 
 SCHEMES = ("timing", "no-timing", "periodic")
 KIND = "scheme.kind"
@@ -188,6 +189,18 @@ def axis_data(data: dict[str, Any], key: str) -> float:
     return float(node)
 
 
+def run(name: str, data: dict[str, Any], text: str, key: str, values: Sequence[float], schemes: Sequence[str],
+        seeds: int, engine: Engine, *, record_dir: Path | None = None, overrides: tuple[str, ...] = (),
+        progress: Callable[[Progress], Any] | None = None, stopped: Callable[[], bool] = lambda: False) -> Comparison:
+    """Every (scheme, value, seed) through `engine` (ncs.studies.engines), and the rows of their runs."""
+    start = time.perf_counter()
+    tasks, undesigned = plan(data, text, key, values, schemes, seeds, record_dir, overrides)
+    result = sweep(tasks, [KIND, key], engine, progress, stopped)
+    return Comparison(scenario=name, key=key, values=tuple(values), schemes=tuple(schemes),
+                      rows=rows(result.rows, key, values, schemes, undesigned), runs=result.rows,
+                      checks=result.checks, wall_seconds=time.perf_counter() - start, partial=result.partial)
+
+
 def figure(c: Comparison, stem: Path, formats: Sequence[str], title: str) -> list[Path]:
     """R_s of each scheme against the axis, with its own bound and the data-rate line (ncs.record.compare_plot)."""
     from ncs.record.compare_plot import SchemeCurve, compare_figure
@@ -216,5 +229,6 @@ def format_rows(c: Comparison) -> str:
                      f"{r.bound:>8.4g} {r.data_rate:>7.4g} {'yes' if r.ok else 'NO':>3}"
                      + (f"  ({r.error})" if r.error else ""))
     lines.append("bound: the scheme's own rate bound, g/tau with its integer g (eq. uppertrig1234 x g; no-timing: "
-                 "eq. nt-rate), R/T for periodic; |z+|/rho0J: the worst |z(t_c+)|/(rho0 J) (periodic: no such bound)")
+                 "eq. nt-rate), R/T for periodic (a run of length T_run sends one sample more: R/T + R/T_run); "
+                 "|z+|/rho0J: the worst |z(t_c+)|/(rho0 J) (periodic: no such bound)")
     return "\n".join(lines)

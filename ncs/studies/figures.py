@@ -342,8 +342,13 @@ def _eig(z: complex) -> str:
 
 # --- all of them ---------------------------------------------------------------------------
 
-def make_all(out: Path, s: Settings, progress: Callable[[int], Any], signed: bool = False) -> tuple[list[Figure], float]:
-    """Every figure into `out`, and index.md; returns the figures and the wall time taken."""
+FigureMaker = Callable[[Path, Settings, Callable[[int], Any]], list[Figure]]
+
+
+def make_all(out: Path, s: Settings, progress: Callable[[int], Any], signed: bool = False,
+             extra: Sequence[FigureMaker] = ()) -> tuple[list[Figure], float]:
+    """Every figure into `out` (the paper's, then those `extra` makes), and index.md; returns the
+    figures and the wall time taken."""
     start = time.perf_counter()
     comparison, pendulum, complex_rate = _sweeps(s)
     rows = _run_all((comparison, pendulum, complex_rate), s, progress)
@@ -360,6 +365,8 @@ def make_all(out: Path, s: Settings, progress: Callable[[int], Any], signed: boo
     figures.append(_triggering_circle(out))
     progress(1)
     figures.append(_complex_rate(complex_rate, of(complex_rate), s, out))
+    for make in extra:
+        figures += make(out, s, progress)
     seconds = time.perf_counter() - start
     write_index(out, figures, s, seconds)
     return figures, seconds

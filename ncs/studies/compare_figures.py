@@ -1,0 +1,72 @@
+"""The comparison figures of `ncs figures`: R_s of the timing, no-timing and periodic schemes against
+gamma on the scalar plant of Fig. comparision1 and on the pendulum, each with its own rate bound
+and the data-rate line (ncs.studies.compare), beside what the paper's thesis states.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from ncs import scenario
+from ncs.studies import compare
+from ncs.studies.figures import FORMATS, Figure, Settings
+
+THESIS = ("Timing carries information: \"the sensor can send fewer bits\" when the controller reads the "
+          "timing of events. Not a figure of the paper: the same points run through the paper's scheme, the "
+          "same trigger with t_s sent as a time stamp (no-timing, docs/no-timing.md) and periodic sampling "
+          "with the same worst-case |z| bound (as ncs baseline designs it).")
+# (figure label, shipped scenario, gamma range) of each comparison figure
+CASES = (("compare-scalar", "scalar", 0.01, 0.2), ("compare-pendulum", "pendulum", 0.01, 0.2))
+
+
+def _gammas(s: Settings, lo: float, hi: float) -> list[float]:
+    n = max(4, s.points // 2)  # half the sweeps' points: three schemes run at each
+    return [lo + (hi - lo) * i / (n - 1) for i in range(n)]
+
+
+def runs_total(s: Settings) -> int:
+    return sum(len(compare.SCHEMES) * len(_gammas(s, lo, hi)) * s.seeds for _, _, lo, hi in CASES)
+
+
+def _measured(c: compare.Comparison) -> list[str]:
+    lines = []
+    for v in c.values:
+        cells = "; ".join(f"{k} {c.row(k, v).R_s_mean:.3g} (g = {c.row(k, v).bits_per_packet}, its bound "
+                          f"{c.row(k, v).bound:.3g})" for k in c.schemes)
+        lines.append(f"gamma = {v:.3g} s, R_s in bit/s: {cells}")
+    above = [v for v in c.values if c.row("no-timing", v).R_s_mean > c.row("timing", v).R_s_mean]
+    within = all(c.row(k, v).R_s_max <= c.row(k, v).bound for k in ("timing", "no-timing") for v in c.values)
+    runs_ok = sum(bool(r["ok"]) for r in c.runs)
+    lines += [f"no-timing above timing at {len(above)} of {len(c.values)} values of gamma",
+              f"timing and no-timing at or below their own rate bounds: {'yes' if within else 'NO'}",
+              f"{len(c.runs) - runs_ok} of {len(c.runs)} runs broke a guarantee"]
+    return lines
+
+
+def make(out: Path, s: Settings, progress: Callable[[int], Any]) -> list[Figure]:
+    """Both comparison figures (PNG, PDF, CSV) into `out`, on the engine of `ncs sweep`."""
+    from ncs.studies import engines
+    from ncs.studies import sweep as sw
+
+    figures = []
+    engine = engines.make("sim", s.jobs, None, lambda: False)
+    try:
+        for label, name, lo, hi in CASES:
+            done = [0]
+
+            def advanced(p: sw.Progress, done: list[int] = done) -> None:
+                progress(p.done - done[0])
+                done[0] = p.done
+
+            data = scenario.apply_overrides(scenario.read_file(name)[0], [f"duration={s.duration}"])
+            c = compare.run(name, data, "", "channel.gamma", _gammas(s, lo, hi), compare.SCHEMES, s.seeds, engine,
+                            progress=advanced)
+            title = f"What timing is worth: {name}, R_s of each scheme against the delay bound"
+            files = compare.figure(c, out / label, FORMATS, title)
+            figures.append(Figure(label, title, files, THESIS, _measured(c),
+                                  f"{name}.toml, duration = {s.duration:g} s, {s.seeds} seed(s) per point"))
+    finally:
+        engine.close()
+    return figures
