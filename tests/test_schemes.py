@@ -14,7 +14,7 @@ from ncs.errors import ScenarioError
 from ncs.roles import guarantees
 from ncs.scheme import design
 
-from support import ROOT, leftovers, new_run_id
+from support import ROOT, leftovers, ncs_json, new_run_id
 
 SHORT = {"duration": 2.0, "channel.gamma": 0.01}
 
@@ -72,3 +72,5 @@ def test_a_user_scheme_runs_in_sim_and_up_alike_and_is_recorded_and_analyzed(use
         replayed = ncs.open_recording(tmp_path / path)
         assert replayed.ok and replayed.summary.digest == sim.summary.digest
         assert [c.name for c in replayed.checks] == [c.name for c in sim.checks]
+    analyzed = ncs_json("analyze", tmp_path / "up.mcap")  # a process of its own: the module from PYTHONPATH
+    assert analyzed["summary"]["digest"] == sim.summary.digest and analyzed["summary"]["ok"]

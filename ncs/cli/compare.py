@@ -9,8 +9,8 @@ from pathlib import Path
 import click
 
 from ncs.cli import options
-from ncs.cli.errors import FAILED, INTERRUPTED, fail, finish
-from ncs.cli.record import run_engine
+from ncs.cli.errors import fail
+from ncs.cli.record import end_of_runs, run_engine
 from ncs.errors import ScenarioError
 
 
@@ -71,10 +71,4 @@ def compare(scenario_file: str, assignments: tuple[str, ...], seeds: int, scheme
         click.echo(cmp.format_rows(result))
         click.echo("\n".join(format_verdict(result.checks, "guarantees, summed over the runs")))
         click.echo(f"{len(result.runs)} runs in {result.wall_seconds:.3g} s; wrote " + ", ".join(map(str, files)))
-    failed = [r for r in result.runs if r["error"]]
-    if result.partial:
-        fail(f"interrupted: the table is partial ({len(result.runs)} runs in)", INTERRUPTED)
-    if failed:
-        fail(f"{len(failed)} of {len(result.runs)} runs failed (compare.json's runs say why)", FAILED)
-    broke = sum(bool(r["broken"]) for r in result.runs)
-    finish([c for c in result.checks if not c.held], allow_violations, (broke, len(result.runs)))
+    end_of_runs(result.runs, result.checks, result.partial, allow_violations, "", "compare.json's runs say why")

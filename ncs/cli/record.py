@@ -20,6 +20,7 @@ from ncs.errors import ScenarioError
 
 if TYPE_CHECKING:
     from ncs.record.mcap import Recorder
+    from ncs.record.summary import Check
     from ncs.scheme.design import Design
 
 T = TypeVar("T")
@@ -192,12 +193,21 @@ def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: in
     failed = [r for r in result.rows if r["error"]]
     for r in failed:
         click.echo(f"ncs sweep: {dict((k, r[k]) for k in keys)} seed {r['seed']} failed: {r['error']}", err=True)
-    if result.partial:
-        fail(f"interrupted: the table is partial ({len(result.rows)} runs in, {result.not_run} not run)", INTERRUPTED)
+    end_of_runs(result.rows, result.checks, result.partial, allow_violations, f", {result.not_run} not run",
+                "their rows say why")
+
+
+def end_of_runs(rows: list[dict[str, Any]], checks: list[Check], partial: bool, allow_violations: bool,
+                partial_note: str, failed_note: str) -> None:
+    """How a command of many runs (`ncs sweep`, `ncs compare`) exits: interrupted, some runs failed,
+    a guarantee broke (3, or 0 with --allow-violations), or 0."""
+    if partial:
+        fail(f"interrupted: the table is partial ({len(rows)} runs in{partial_note})", INTERRUPTED)
+    failed = sum(bool(r["error"]) for r in rows)
     if failed:
-        fail(f"{len(failed)} of {len(result.rows)} runs failed (their rows say why)", FAILED)
-    broke = sum(bool(r["broken"]) for r in result.rows)
-    finish([c for c in result.checks if not c.held], allow_violations, (broke, len(result.rows)))
+        fail(f"{failed} of {len(rows)} runs failed ({failed_note})", FAILED)
+    broke = sum(bool(r["broken"]) for r in rows)
+    finish([c for c in checks if not c.held], allow_violations, (broke, len(rows)))
 
 
 def run_engine(run: Callable[[Callable[[Any], None], Callable[[], bool]], T], total: int, desc: str = "sweep") -> T:
