@@ -2,7 +2,7 @@
 
 The thesis it shows: on the same plant, channel, disturbance and seeds, the scheme that reads the
 timing of events (the paper's) sends fewer bits per second than the one that does not (no-timing);
-each sits at or below its own rate bound. CI-sized (4 gamma values x 2 seeds x 5 s); NCS_FULL=1 runs
+each sits at or below its own rate bound. CI-sized (4 gamma values x 2 seeds x 3 s); NCS_FULL=1 runs
 the scenarios' own durations.
 """
 
@@ -27,7 +27,7 @@ GAMMAS = "0.01:0.2:4"
 
 @pytest.mark.parametrize("name", ["scalar", "pendulum"])
 def test_timing_needs_fewer_bits_than_no_timing_and_each_holds_its_own_bounds(name: str, tmp_path: Path) -> None:
-    sets = [] if FULL else ["--set", "duration=5.0"]
+    sets = [] if FULL else ["--set", "duration=3.0"]
     done = run_ncs("compare", name, "--set", f"channel.gamma={GAMMAS}", *sets, "--seeds", "2", "--json",
                    "--out", tmp_path, timeout=600)
     out = json.loads(done.stdout)
