@@ -26,6 +26,12 @@ def _gammas(s: Settings, lo: float, hi: float) -> list[float]:
     return [lo + (hi - lo) * i / (n - 1) for i in range(n)]
 
 
+def _duration(s: Settings) -> float:
+    """A quarter of the sweeps' run length: with three schemes at every point, the two figures cost
+    about as much as one of the paper's sweeps."""
+    return s.duration / 4
+
+
 def runs_total(s: Settings) -> int:
     return sum(len(compare.SCHEMES) * len(_gammas(s, lo, hi)) * s.seeds for _, _, lo, hi in CASES)
 
@@ -60,13 +66,13 @@ def make(out: Path, s: Settings, progress: Callable[[int], Any]) -> list[Figure]
                 progress(p.done - done[0])
                 done[0] = p.done
 
-            data = scenario.apply_overrides(scenario.read_file(name)[0], [f"duration={s.duration}"])
+            data = scenario.apply_overrides(scenario.read_file(name)[0], [f"duration={_duration(s)}"])
             c = compare.run(name, data, "", "channel.gamma", _gammas(s, lo, hi), compare.SCHEMES, s.seeds, engine,
                             progress=advanced)
             title = f"What timing is worth: {name}, R_s of each scheme against the delay bound"
             files = compare.figure(c, out / label, FORMATS, title)
             figures.append(Figure(label, title, files, THESIS, _measured(c),
-                                  f"{name}.toml, duration = {s.duration:g} s, {s.seeds} seed(s) per point"))
+                                  f"{name}.toml, duration = {_duration(s):g} s, {s.seeds} seed(s) per point"))
     finally:
         engine.close()
     return figures
