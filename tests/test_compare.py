@@ -27,7 +27,7 @@ GAMMAS = "0.01:0.2:4"
 
 @pytest.mark.parametrize("name", ["scalar", "pendulum"])
 def test_timing_needs_fewer_bits_than_no_timing_and_each_holds_its_own_bounds(name: str, tmp_path: Path) -> None:
-    sets = [] if FULL else ["--set", "duration=3.0"]
+    sets = [] if FULL or name == "pendulum" else ["--set", "duration=10.0"]
     done = run_ncs("compare", name, "--set", f"channel.gamma={GAMMAS}", *sets, "--seeds", "2", "--json",
                    "--out", tmp_path, timeout=600)
     out = json.loads(done.stdout)
