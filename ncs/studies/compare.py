@@ -226,9 +226,9 @@ def format_rows(c: Comparison) -> str:
         ratio = "-" if r.worst_post_ratio is None else f"{r.worst_post_ratio:.3g}"
         lines.append(f"{r.scheme:<12} {r.value:>14.6g} {r.seeds:>5} {r.R_s_mean:>9.4g} {r.R_s_std:>7.3g} "
                      f"{r.R_s_min:>7.4g} {r.R_s_max:>7.4g} {r.packets:>8.4g} {r.bits_per_packet:>8} {ratio:>10} "
-                     f"{r.bound:>8.4g} {r.data_rate:>7.4g} {'yes' if r.ok else 'NO':>3}"
+                     f"{r.bound:>8.4g} {r.data_rate:>7.4g} {'yes' if r.ok else 'NO' if r.designed else '-':>3}"
                      + (f"  ({r.error})" if r.error else ""))
     lines.append("bound: the scheme's own rate bound, g/tau with its integer g (eq. uppertrig1234 x g; no-timing: "
                  "eq. nt-rate), R/T for periodic (a run of length T_run sends one sample more: R/T + R/T_run); "
-                 "|z+|/rho0J: the worst |z(t_c+)|/(rho0 J) (periodic: no such bound)")
+                 "|z+|/rho0J: the worst |z(t_c+)|/(rho0 J) (periodic: no such bound); ok -: no design there")
     return "\n".join(lines)
