@@ -32,6 +32,7 @@ if TYPE_CHECKING:
 
     from ncs.record.mcap import Recorder
     from ncs.scheme.design import Design
+    from ncs.studies.compare import Comparison
     from ncs.studies.sweep import Progress, SweepResult
     from ncs.transport.memory import Observer
 
@@ -260,18 +261,9 @@ def sweep(scenario: Scenario, axes: Mapping[str, Sequence[float]], *, seeds: int
 
     if not axes:
         raise ScenarioError("sweep: give at least one axis, e.g. {\"channel.gamma\": [0.01, 0.05]}")
-    if runner not in ("sim", "up") or seeds < 1:
-        raise ScenarioError(f"sweep: runner is \"sim\" or \"up\" (not {runner!r}) and seeds at least 1 (not {seeds})")
-    if cluster is not None and jobs != 1:
-        raise ScenarioError("sweep: jobs is the local pool's size; with a cluster its workers run the points "
-                            "(local:N for N local workers)")
+    _check_engine("sweep", runner, seeds, jobs, cluster)
     grid = [sw.Axis(key, tuple(float(v) for v in values)) for key, values in axes.items()]
-    data, text, fixed = _sweep_data(scenario)
-    out = None if record is None else Path(record)
-    if cluster is not None or runner == "up":
-        # a worker, or `ncs up` in a folder of its own, reads these paths from elsewhere
-        out = None if out is None else out.absolute()
-        fixed += sw.absolute_fmu(data)
+    data, text, fixed, out = _engine_inputs(scenario, record, runner, cluster)
     tasks = sw.tasks_for(data, text, grid, seeds, out, tuple(fixed))
     for task in {t.point: t for t in tasks}.values():
         sw.scenario_of(task)  # every grid point validates before any run starts
@@ -281,6 +273,53 @@ def sweep(scenario: Scenario, axes: Mapping[str, Sequence[float]], *, seeds: int
     finally:
         engine.close()
     return Sweep(result=result, axes={a.key: a.values for a in grid})
+
+
+def _check_engine(command: str, runner: str, seeds: int, jobs: int, cluster: str | None) -> None:
+    if runner not in ("sim", "up") or seeds < 1:
+        raise ScenarioError(f"{command}: runner is \"sim\" or \"up\" (not {runner!r}) and seeds at least 1 (not {seeds})")
+    if cluster is not None and jobs != 1:
+        raise ScenarioError(f"{command}: jobs is the local pool's size; with a cluster its workers run the points "
+                            "(local:N for N local workers)")
+
+
+def _engine_inputs(sc: Scenario, record: str | Path | None, runner: str,
+                   cluster: str | None) -> tuple[dict[str, Any], str, list[str], Path | None]:
+    """(the scenario's data, its text, its overrides, the recordings' folder) as the engine's tasks take them."""
+    from ncs.studies import sweep as sw
+
+    data, text, fixed = _sweep_data(sc)
+    out = None if record is None else Path(record)
+    if cluster is not None or runner == "up":
+        # a worker, or `ncs up` in a folder of its own, reads these paths from elsewhere
+        out = None if out is None else out.absolute()
+        fixed += sw.absolute_fmu(data)
+    return data, text, fixed, out
+
+
+def compare(scenario: Scenario, axis: Mapping[str, Sequence[float]] | None = None, *,
+            schemes: Sequence[str] = ("timing", "no-timing", "periodic"), seeds: int = 1, jobs: int = 1,
+            cluster: str | None = None, runner: str = "sim", record: str | Path | None = None,
+            progress: Callable[[Progress], Any] | None = None,
+            stopped: Callable[[], bool] = lambda: False) -> Comparison:
+    """The same points through each of `schemes` (ncs.studies.compare): `axis` one key and its
+    values (`{"channel.gamma": [0.01, 0.05]}`; none: the scenario's own gamma), `seeds` runs each,
+    on the engine of `sweep` (keywords as there). A row per (scheme, value): R_s over the seeds,
+    packets, bits per packet, the worst |z(t_c+)|/(rho0 J), the scheme's own rate bound, ok."""
+    from ncs.studies import compare as cmp
+    from ncs.studies import engines
+
+    _check_engine("compare", runner, seeds, jobs, cluster)
+    if axis is not None and len(axis) != 1:
+        raise ScenarioError(f"compare: one axis (got {len(axis)}), e.g. {{\"channel.gamma\": [0.01, 0.05]}}")
+    data, text, fixed, out = _engine_inputs(scenario, record, runner, cluster)
+    key, values = next(iter(axis.items())) if axis else ("channel.gamma", [cmp.axis_data(data, "channel.gamma")])
+    engine = engines.make(runner, jobs, cluster, stopped)
+    try:
+        return cmp.run(scenario.name, data, text, key, [float(v) for v in values], list(schemes), seeds, engine,
+                       record_dir=out, overrides=tuple(fixed), progress=progress, stopped=stopped)
+    finally:
+        engine.close()
 
 
 def _sweep_data(sc: Scenario) -> tuple[dict[str, Any], str, list[str]]:
@@ -308,5 +347,5 @@ def with_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario
     return _with(scenario, assignments(overrides))
 
 
-__all__ = ["Check", "Run", "RunSummary", "Scenario", "Sweep", "TheoryReport", "load", "open_recording", "simulate",
-           "sweep", "theory", "up", "with_overrides"]
+__all__ = ["Check", "Run", "RunSummary", "Scenario", "Sweep", "TheoryReport", "compare", "load", "open_recording",
+           "simulate", "sweep", "theory", "up", "with_overrides"]

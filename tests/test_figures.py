@@ -22,6 +22,7 @@ from support import ROOT
 
 FIGURES = ("fig3-scalar-rates", "fig6a-pendulum-error", "fig6b-pendulum-mode", "fig6c-pendulum-states",
            "fig6d-pendulum-rates", "fig4-complex-error", "fig5-complex-rates")
+COMPARE = ("compare-scalar", "compare-pendulum")  # R_s of each scheme (ncs.studies.compare_figures)
 TEXTS = ROOT / "tests" / "figure_texts.py"
 
 
@@ -59,7 +60,7 @@ def figures(tmp_path_factory: pytest.TempPathFactory) -> Made:
 @pytest.mark.timeout(300)
 def test_every_figure_and_csv_is_written_and_indexed(figures: Made) -> None:
     index = (figures.out / "index.md").read_text()
-    for name in FIGURES:
+    for name in FIGURES + COMPARE:
         for suffix in (".png", ".pdf", ".csv"):
             assert (figures.out / f"{name}{suffix}").stat().st_size > 0, f"{name}{suffix}"
         assert f"({name}.png)" in index
@@ -70,10 +71,11 @@ def test_every_figure_and_csv_is_written_and_indexed(figures: Made) -> None:
 def test_a_line_per_figure_when_the_output_is_not_a_terminal(figures: Made) -> None:
     """Piped, there is no progress bar: each figure says it is written, in the order made, then the total."""
     lines = figures.stdout.splitlines()
-    assert len(lines) == len(FIGURES) + 1
+    assert len(lines) == len(FIGURES) + len(COMPARE) + 1
     for line, name in zip(lines, ("fig3-", "fig6a-", "fig6b-", "fig6c-", "fig6d-", "fig4-", "fig5-")):
         assert line.startswith(f"Fig. {name[3:-1].rstrip('abcd')}") and f"{name}" in line, line
-    assert lines[-1].startswith("22 files in ")
+    assert [line.split(": ")[-1].split(".")[0] for line in lines[len(FIGURES):-1]] == list(COMPARE)
+    assert lines[-1].startswith("28 files in ")
 
 
 def _labels() -> list[re.Pattern[str]]:
@@ -202,3 +204,18 @@ def test_run_figures_hold_their_bounds(figures: Made) -> None:
     J = curves["J mode 1"][0][1]
     assert z and max(v for _, v, _ in z) <= bound
     assert curves["sent mode 1"] and all(abs(y - J) < 1e-12 for _, y, _ in curves["sent mode 1"])
+
+
+@pytest.mark.timeout(300)
+@pytest.mark.parametrize("name", COMPARE)
+def test_the_comparison_figures_show_timing_below_no_timing(figures: Made, name: str) -> None:
+    """R_s of the timing, no-timing and periodic schemes on the same points (ncs compare), and the
+    index holds the thesis to these numbers."""
+    curves = _curves(figures.out / f"{name}.csv")
+    timing, blind = sorted(curves["timing R_s mean"]), sorted(curves["no-timing R_s mean"])
+    assert len(timing) >= 4 and [x for x, _, _ in timing] == [x for x, _, _ in blind]
+    assert all(b > t for (_, t, _), (_, b, _) in zip(timing, blind))
+    assert {"periodic R_s mean", "periodic bound", "data-rate theorem A/ln 2"} <= set(curves)
+    index = (figures.out / "index.md").read_text()
+    section = index[index.index(f"({name}.png)"):]
+    assert "**holds**: the decoder that reads the reception time needs fewer bits per second" in section

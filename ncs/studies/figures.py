@@ -436,12 +436,13 @@ def _eig(z: complex) -> str:
 # --- all of them ---------------------------------------------------------------------------
 
 FigureDone = Callable[[Figure], Any]
+FigureMaker = Callable[[Path, Settings, Callable[[int], Any]], list[Figure]]
 
 
 def make_all(out: Path, s: Settings, progress: Callable[[int], Any], signed: bool = False,
-             done: FigureDone = lambda f: None) -> tuple[list[Figure], float]:
-    """Every figure into `out`, and index.md; `done` hears each figure as it is written. Returns
-    the figures and the wall time taken."""
+             done: FigureDone = lambda f: None, extra: Sequence[FigureMaker] = ()) -> tuple[list[Figure], float]:
+    """Every figure into `out` (the paper's, then those `extra` makes), and index.md; `done` hears
+    each figure as it is written. Returns the figures and the wall time taken."""
     start = time.perf_counter()
     comparison, pendulum, complex_rate = _sweeps(s)
     rows = _run_all((comparison, pendulum, complex_rate), s, progress)
@@ -463,6 +464,8 @@ def make_all(out: Path, s: Settings, progress: Callable[[int], Any], signed: boo
     add(_triggering_circle(out))
     progress(1)
     add(_complex_rate(complex_rate, rows[complex_rate.name], s, out))
+    for make in extra:
+        add(*make(out, s, progress))
     seconds = time.perf_counter() - start
     write_index(out, figures, s, seconds)
     return figures, seconds
