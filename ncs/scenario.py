@@ -328,13 +328,54 @@ def _word_or_count(v: Any, word: str, most: int, meaning: str) -> int | str:
     raise ValueError(f"must be {meaning} or a whole number of bits from 1 to {most}")
 
 
+def _probability(v: float) -> float:
+    if not 0 <= v <= 1:
+        raise ValueError("must be a probability from 0 to 1")
+    return v
+
+
+Probability = Annotated[float, _finite(-math.inf, "must be a probability from 0 to 1"), AfterValidator(_probability)]
+
+
+class GilbertLoss(_Section):
+    """channel.loss = { kind = "gilbert", ... }: bursty losses from the two-state Gilbert-Elliott
+    chain, stepped once per packet, with the parameter names of Hasslinger and Hohlfeld (2008)."""
+
+    kind: Literal["gilbert"]
+    p: Probability  # P(good -> bad) per packet
+    r: Probability  # P(bad -> good) per packet
+    k: Probability = 1.0  # P(delivered) in the good state
+    h: Probability = 0.0  # P(delivered) in the bad state
+
+    @property
+    def rate(self) -> float:
+        """The long-run loss probability: pi_G (1 - k) + pi_B (1 - h), pi_B = p / (p + r)."""
+        bad = self.p / (self.p + self.r) if self.p + self.r > 0 else 0.0
+        return (1 - bad) * (1 - self.k) + bad * (1 - self.h)
+
+
+class UniformDelay(_Section):
+    """channel.delay = { kind = "uniform", max = S }: whole ticks uniform in {1 ... max/dt}, max
+    allowed past gamma (a network worse than the design assumes)."""
+
+    kind: Literal["uniform"]
+    max: Seconds  # s, the longest delay drawn
+
+
 class Channel(_Section):
     """[channel]: the shaper between sensor and controller, every packet delayed by whole ticks up to gamma."""
 
     gamma: Seconds = 0.1  # delay upper bound
-    # whole ticks d in {1 ... D}: uniform, always D, a fixed one, or the d that hurts the decoder most
-    delay: Literal["uniform", "max", "fixed", "adversarial"] = "uniform"
+    # whole ticks d in {1 ... D}: uniform, always D, a fixed one, the d that hurts the decoder most,
+    # or read from a trace file; a table { kind = "uniform", max = S } draws up to S, past gamma if S is
+    delay: Literal["uniform", "max", "fixed", "adversarial", "trace"] | UniformDelay = "uniform"
     fixed: Seconds | None = None  # s, with delay = "fixed"
+    # with delay = "trace": a file of delays in s, one a line (or CSV with a delay column), used in
+    # order and cycled; "traces/<name>" names one ncs ships (docs/channel.md); read only with delay = "trace"
+    trace: str | None = None
+    trace_scale: Seconds = 1.0  # every trace delay multiplied by this before it is rounded to ticks
+    # probability each packet is lost (independent), or { kind = "gilbert", p, r, k, h } (bursty)
+    loss: Probability | GilbertLoss = 0.0
 
     @model_validator(mode="after")
     def _fixed(self) -> Channel:
@@ -342,7 +383,18 @@ class Channel(_Section):
             raise ValueError('fixed: delay = "fixed" needs fixed = <seconds>')
         if self.fixed is not None and self.delay != "fixed":
             raise ValueError('fixed: only delay = "fixed" takes a fixed delay')
+        if self.delay == "trace" and self.trace is None:
+            raise ValueError('trace: delay = "trace" needs trace = "<file>" (or a shipped "traces/<name>")')
         return self
+
+    @property
+    def delay_name(self) -> str:
+        """The delay law as a summary names it: "uniform", "trace", "uniform up to 0.3 s"."""
+        return self.delay if isinstance(self.delay, str) else f"uniform up to {self.delay.max:g} s"
+
+    @property
+    def lossy(self) -> bool:
+        return isinstance(self.loss, GilbertLoss) or self.loss > 0
 
 
 class Clock(_Section):
@@ -447,6 +499,9 @@ class Scenario(_Section):
                     f"scheme.period: must be a whole number of ticks of at least {(self.max_delay_ticks + 2) * self.dt:g} s "
                     "(longer than the largest delay plus the acknowledgement, so the controller can tell t_s "
                     "from t_c and the sensor knows every jump before its next sample)")
+        if isinstance(self.channel.delay, UniformDelay) and self.delay_ticks(self.channel.delay.max) < 1:
+            raise ValueError(f"channel.delay.max: must be at least {(2 if self.scheme.localize else 1) * self.dt:g} s "
+                             "(one whole tick after the encoded t_s)")
         if self.channel.fixed is not None:
             d = whole_ticks(self.channel.fixed, self.dt)
             if d is None or not 1 <= d <= self.max_delay_ticks:
@@ -464,8 +519,12 @@ class Scenario(_Section):
 
         With in-tick localization the encoded t_s can lie up to one tick before the tick the
         packet leaves at, so the longest draw is one tick shorter (README, "Where the paper is loose")."""
-        whole = in_ticks(self.channel.gamma, self.dt, "down")
-        return whole - (1 if self.scheme.localize else 0)
+        return self.delay_ticks(self.channel.gamma)
+
+    def delay_ticks(self, seconds: float) -> int:
+        """The whole ticks d with t_c - t_s <= `seconds` for the encoded t_s: the rule gamma sets
+        the longest draw by, and that a trace's delays and a `delay.max` are rounded by."""
+        return in_ticks(seconds, self.dt, "down") - (1 if self.scheme.localize else 0)
 
 
 def _known_keys(model: type[BaseModel], loc: tuple[Any, ...]) -> list[str]:
@@ -624,12 +683,16 @@ def load(path: str | Path, overrides: list[str] | None = None) -> tuple[Scenario
 
 
 def _paths_from(folder: Path, data: dict[str, Any]) -> dict[str, Any]:
-    """A user's .fmu file (plant.fmu.path) and the recording (record.mcap) taken from `folder`;
-    a shipped model (`fmus/<name>`) is a name, not a path, and stays as it is."""
+    """A user's .fmu file (plant.fmu.path), delay trace (channel.trace) and the recording
+    (record.mcap) taken from `folder`; a shipped model (`fmus/<name>`) or trace (`traces/<name>`)
+    is a name, not a path, and stays as it is."""
     plant = data.get("plant")
     fmu = plant.get("fmu") if isinstance(plant, dict) else None
     if isinstance(fmu, dict) and isinstance(fmu.get("path"), str) and fmu["path"].endswith(".fmu"):
         fmu["path"] = str(folder / Path(fmu["path"]).expanduser())
+    channel = data.get("channel")
+    if isinstance(channel, dict) and isinstance(channel.get("trace"), str) and shipped.trace(channel["trace"]) is None:
+        channel["trace"] = str(folder / Path(channel["trace"]).expanduser())
     record = data.get("record")
     if isinstance(record, dict) and isinstance(record.get("mcap"), str):
         record["mcap"] = str(folder / Path(record["mcap"]).expanduser())

@@ -52,7 +52,8 @@ def _what_broke(broken: Iterable[Check]) -> str:
     by_scope: dict[str, list[str]] = {}
     for c in broken:
         rule = c.name.removeprefix(f"{c.scope}: ")
-        by_scope.setdefault(c.scope, []).append(f"{rule} in {c.violations} of {c.of} {c.unit} ({c.detail})")
+        by_scope.setdefault(c.scope, []).append(f"{rule} in {c.violations} of {c.of} {c.unit} ({c.detail}; "
+                                                f"{c.assumption_note})")
     return "; ".join(f"{scope} broke {' and '.join(rules)}" for scope, rules in by_scope.items())
 
 

@@ -14,7 +14,7 @@ Topics, in the order a tick is written (the controller's message closes a tick):
                         mode's s, its estimate and bounds (its eigenvalue is in the channel metadata)
   /sensor/packet        a packet as sent: tick, t_s (the time its bits encode), bits, g
   /channel/delivery     the same packet as delivered: bits, t_c (what the controller sees)
-  /events               foxglove.Log: packet sent, delivered (INFO), guarantee broken (WARNING)
+  /events               foxglove.Log: packet sent, delivered (INFO), guarantee or assumption broken (WARNING)
   /controller/command   u_k, the slots received at t_k, x^(t_k+)
 
 Durability: a chunk is closed and written through to the OS every `chunk_seconds` of run time
@@ -50,7 +50,7 @@ from ncs.files import open_regular, refuse_irregular
 from ncs.numeric import linmap
 from ncs.numeric.ticks import in_ticks
 from ncs.roles.frames import ChannelFrame, ControllerFrame, Delivery, Packet, PlantFrame, SensorFrame
-from ncs.roles.monitor import Violation
+from ncs.roles.monitor import AssumptionBroken, Violation
 from ncs.scenario import Scenario
 from ncs.scheme.design import Design
 from ncs.version import __version__
@@ -508,8 +508,12 @@ class Recorder:
         return [{"s": abs(s) if c else s.real, "s_hat": abs(sh) if c else sh.real, **b}
                 for s, sh, c, b in zip(self._rows(x), self._rows(xhat), self._complex, self._bounds)]
 
-    def violation(self, v: Violation) -> None:
-        """The run monitor's `on_violation`: a WARNING on /events for each case it counts."""
+    def violation(self, v: Violation | AssumptionBroken) -> None:
+        """The run monitor's `on_violation`: a WARNING on /events for each case it counts and each
+        assumption broken."""
+        if isinstance(v, AssumptionBroken):
+            self._log(self.start_ns + v.tick * self._dt_ns, v.tick, WARNING, "channel", v.message)
+            return
         g = v.guarantee
         where = f" ({g.citation(v.kind)})" if g.label_for(v.kind) else ""
         self._log(self.start_ns + v.tick * self._dt_ns, v.tick, WARNING, "monitor",

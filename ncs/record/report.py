@@ -25,6 +25,7 @@ from ncs.record.summary import (
 )
 from ncs.roles.guarantees import DIVERGED, RATE, Guarantee, for_kind
 from ncs.roles.monitor import ModeStats, Monitor
+from ncs.scenario import GilbertLoss
 from ncs.scheme import theory
 from ncs.scheme.design import ChannelMode, Design
 from ncs.scheme.mode_kinds import Limits, PeriodicMode
@@ -61,14 +62,18 @@ def _rate_bounds(cm: ChannelMode, st: ModeStats, lim: Limits, T: float) -> tuple
             g_sent * (1 / lim.inter_event + 1 / T))
 
 
-def _mode_check(g: Guarantee, cm: ChannelMode, st: ModeStats, lim: Limits, ticks: int, T: float) -> Check:
-    """Row `g` of the table held against one mode's counts: its violations, cases and numbers."""
+def _mode_check(g: Guarantee, cm: ChannelMode, st: ModeStats, lim: Limits, ticks: int, T: float,
+                assumed_all_run: bool) -> Check:
+    """Row `g` of the table held against one mode's counts: its violations (those while every
+    assumption held apart; the rate's, a run's, only when they held all run), cases and numbers."""
     scope = f"mode {cm.mode.index + 1}"
     if g is RATE:
         R_s = st.bits / T
         bound_run, finite = _rate_bounds(cm, st, lim, T)
-        return Check.of_guarantee(g, cm.kind, scope, int(R_s > finite), 1,
-                                  f"R_s {R_s:.4g} bit/s; g/tau {bound_run:.4g}, over T = {T:g} s: {finite:.4g} bit/s")
+        over = int(R_s > finite)
+        return Check.of_guarantee(g, cm.kind, scope, over, 1,
+                                  f"R_s {R_s:.4g} bit/s; g/tau {bound_run:.4g}, over T = {T:g} s: {finite:.4g} bit/s",
+                                  over if assumed_all_run else 0)
     cases = {"overflows": st.packets, "z_over": ticks, "post_over": st.receptions, "short_intervals": st.intervals,
              "late": st.delivered}[g.key]
     min_gap = f"{st.min_inter_event:.6g}" if st.intervals else "-"
@@ -77,7 +82,7 @@ def _mode_check(g: Guarantee, cm: ChannelMode, st: ModeStats, lim: Limits, ticks
               "post_over": f"largest |z(t_c+)|/(rho0 J) {st.max_post_ratio:.4g}",
               "short_intervals": f"shortest {min_gap} s, tau {lim.inter_event:.6g} s",
               "late": f"longest {st.max_delay:.6g} s, gamma {cm.gamma:g} s"}[g.key]
-    return Check.of_guarantee(g, cm.kind, scope, getattr(st, g.key), cases, detail)
+    return Check.of_guarantee(g, cm.kind, scope, getattr(st, g.key), cases, detail, st.assumed.get(g.key, 0))
 
 
 def checks(design: Design, monitor: Monitor) -> list[Check]:
@@ -85,7 +90,8 @@ def checks(design: Design, monitor: Monitor) -> list[Check]:
     the table (ncs.roles.guarantees) for its kind, then the plant's state. The one list `ncs sim`,
     `ncs up`, `ncs analyze` and `ncs sweep` print and exit on."""
     T = monitor.ticks * design.dt
-    out = [_mode_check(g, cm, st, lim, monitor.ticks, T)
+    held = monitor.broken_at is None
+    out = [_mode_check(g, cm, st, lim, monitor.ticks, T, held)
            for cm, st, lim in zip(design.channel_modes, monitor.stats, monitor.limits) for g in for_kind(cm.kind)]
     out.append(_divergence(design, monitor))
     return out
@@ -100,7 +106,8 @@ def _divergence(design: Design, monitor: Monitor) -> Check:
     else:
         detail = (f"diverged at tick {gone.tick} (t = {gone.tick * design.dt:g} s): "
                   f"{design.scenario.plant.names[gone.state]} = {gone.value:.6g}, beyond {bound} = {gone.bound:.6g}")
-    return Check.of_guarantee(DIVERGED, "plant", "plant", monitor.diverged_ticks, monitor.ticks, detail)
+    return Check.of_guarantee(DIVERGED, "plant", "plant", monitor.diverged_ticks, monitor.ticks, detail,
+                              monitor.diverged_assumed)
 
 
 def _mode(cm: ChannelMode, st: ModeStats, lim: Limits, T: float) -> ModeSummary:
@@ -112,6 +119,7 @@ def _mode(cm: ChannelMode, st: ModeStats, lim: Limits, T: float) -> ModeSummary:
         "max_abs_z": st.max_abs_z, "z_bound": lim.z, "receptions": st.receptions,
         "max_delay": st.max_delay, "delay_ticks": dict(sorted(st.delay_ticks.items())),
         "theory": {b.equation: b for b in cm.bounds()},
+        "lost": st.lost, "delays_over_gamma": st.delays_over_gamma, "retransmissions": st.retransmissions,
     }
     if isinstance(cm, PeriodicMode):
         return ModeSummary(**common, overflows=st.overflows, period=cm.quantizer.T)
@@ -128,14 +136,22 @@ def run_summary(design: Design, monitor: Monitor) -> RunSummary:
     packets = sum(st.packets for st in monitor.stats)
     return RunSummary(
         scenario=sc.name, seed=sc.seed, ticks=monitor.ticks, duration=T, dt=sc.dt,
-        gamma=sc.channel.gamma, delay=sc.channel.delay, disturbance=sc.plant.disturbance.kind,
+        gamma=sc.channel.gamma, delay=sc.channel.delay_name, disturbance=sc.plant.disturbance.kind,
         M=sc.plant.disturbance.bound, localize=sc.scheme.localize,
         packets=packets, delivered=monitor.delivered, payload_bits=bits, header_bits=design.header_bits,
         R_s=bits / T, R_tr=packets / T,
         modes=tuple(_mode(cm, st, lim, T) for cm, st, lim in zip(design.channel_modes, monitor.stats, monitor.limits)),
         states=tuple(StateSummary(name=n, max_abs=m, final=f)
                      for n, m, f in zip(sc.plant.names, monitor.max_abs_x, monitor.final_x)),
-        checks=tuple(checks(design, monitor)), digest=monitor.digest, warnings=tuple(design.warnings))
+        checks=tuple(checks(design, monitor)), digest=monitor.digest, warnings=tuple(design.warnings),
+        loss=_loss_name(sc.channel.loss),
+        assumptions_broken_at=None if monitor.broken_at is None else monitor.broken_at * sc.dt)
+
+
+def _loss_name(loss: float | GilbertLoss) -> str:
+    if isinstance(loss, GilbertLoss):
+        return f"gilbert p {loss.p:g} r {loss.r:g} k {loss.k:g} h {loss.h:g} (mean {loss.rate:.4g})"
+    return "none" if loss == 0 else f"independent {loss:g}"
 
 
 def with_realtime(summary: RunSummary, realtime: RealtimeSummary) -> RunSummary:
@@ -153,15 +169,26 @@ def combined(runs: Iterable[Iterable[Check]]) -> list[Check]:
         for c in run:
             first = total.get(c.name)
             total[c.name] = c if first is None else replace(first, violations=first.violations + c.violations,
-                                                            of=first.of + c.of)
+                                                            of=first.of + c.of, assumed=first.assumed + c.assumed)
             seen[c.name] += 1
             broke[c.name] += not c.held
     return [replace(c, detail=f"broken in {broke[n]} of {seen[n]} runs") for n, c in total.items()]
 
 
 def format_check(c: Check) -> str:
-    """One check as a table line: verdict, violations / cases, the rule with its label, its numbers."""
-    return f"  {'ok  ' if c.held else 'FAIL'} {c.violations:>6} / {c.of:<6} {c.unit:<10} {c.name}: {c.detail}"
+    """One check as a table line: verdict, violations / cases, the rule with its label, its numbers,
+    and for a broken one how many of its violations came while every assumption held."""
+    line = f"  {'ok  ' if c.held else 'FAIL'} {c.violations:>6} / {c.of:<6} {c.unit:<10} {c.name}: {c.detail}"
+    return line if c.held else f"{line}; {c.assumption_note}"
+
+
+def format_channel(s: RunSummary) -> str:
+    """The channel against the paper's assumptions: held, or what broke them and from when."""
+    if s.assumptions_held:
+        return f"channel assumptions: held (no packet lost, every delay within gamma; loss {s.loss})"
+    counts = ", ".join(f"mode {m.mode} lost {m.lost}, {m.delays_over_gamma} delays past gamma, "
+                       f"{m.retransmissions} retransmissions" for m in s.modes)
+    return f"channel assumptions BROKEN from t = {s.assumptions_broken_at:g} s (loss {s.loss}): {counts}"
 
 
 def format_verdict(all_checks: Iterable[Check], subject: str = "guarantees") -> list[str]:
@@ -220,6 +247,7 @@ def format_summary(s: RunSummary) -> str:
     for m in s.modes:
         lines += _format_mode(m, header)
     lines.append("states: " + ", ".join(f"{x.name} max|.| {x.max_abs:.4g} final {x.final:.4g}" for x in s.states))
+    lines.append(format_channel(s))
     lines += format_verdict(s.all_checks)
     for w in s.warnings:
         lines.append(f"warning: {w}")

@@ -23,7 +23,9 @@ class Check:
 
     `scope` is what it is about ("mode 1", "plant", "real time"), `rule` what must hold, in the
     paper's symbols, `equation` the paper's label for it ("" for a rule of ncs's own, such as the
-    periodic baseline's), `of` how many cases were counted, in `unit`s. Held when no case broke it."""
+    periodic baseline's), `of` how many cases were counted, in `unit`s. Held when no case broke it.
+    `assumed` of the violations came while every assumption of the paper about the channel still
+    held (no packet lost, every delay within gamma); the rest only after one broke."""
 
     scope: str
     rule: str
@@ -32,15 +34,27 @@ class Check:
     of: int
     unit: str
     detail: str
+    assumed: int
 
     @classmethod
-    def of_guarantee(cls, g: Guarantee, kind: str, scope: str, violations: int, of: int, detail: str) -> Check:
+    def of_guarantee(cls, g: Guarantee, kind: str, scope: str, violations: int, of: int, detail: str,
+                     assumed: int | None = None) -> Check:
+        """`assumed` None: every violation came with the assumptions holding."""
         return cls(scope=scope, rule=g.rule, equation=g.label_for(kind), violations=violations, of=of, unit=g.unit,
-                   detail=detail)
+                   detail=detail, assumed=violations if assumed is None else assumed)
 
     @property
     def held(self) -> bool:
         return self.violations == 0
+
+    @property
+    def assumption_note(self) -> str:
+        """Whether a broken check broke with the paper's assumptions about the channel holding."""
+        if self.assumed == self.violations:
+            return "with every assumption holding"
+        if self.assumed == 0:
+            return "only after an assumption broke"
+        return f"{self.assumed} with every assumption holding, the rest after one broke"
 
     @property
     def name(self) -> str:
@@ -53,7 +67,7 @@ class Check:
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> Check:
         return cls(scope=d["scope"], rule=d["rule"], equation=d["equation"], violations=int(d["violations"]),
-                   of=int(d["of"]), unit=d["unit"], detail=d["detail"])
+                   of=int(d["of"]), unit=d["unit"], detail=d["detail"], assumed=int(d.get("assumed", d["violations"])))
 
 
 def bound_from_dict(d: Mapping[str, Any]) -> Bound:
@@ -157,6 +171,10 @@ class ModeSummary(ModeDesign):
     max_delay: float
     delay_ticks: Mapping[int, int]  # histogram of t_c - sent tick, in ticks
     theory: Mapping[str, Bound]  # by equation label
+    # the channel past the paper's assumptions (ncs.scheme.network, ncs.scheme.acks)
+    lost: int = 0  # packets the channel lost
+    delays_over_gamma: int = 0  # packets delivered later than the longest delay within gamma
+    retransmissions: int = 0  # packets sent at the tick the previous one was given up at
     overflows: int | None = None
     period: float | None = None
     max_post_ratio: float | None = None
@@ -260,6 +278,8 @@ class RunSummary:
     checks: tuple[Check, ...]
     digest: str
     warnings: tuple[str, ...]
+    loss: str = "none"  # channel.loss as the run had it
+    assumptions_broken_at: float | None = None  # t (s) the first assumption about the channel broke; None: all held
     realtime: RealtimeSummary | None = None
     transport: Mapping[str, Any] | None = None  # `ncs up`'s: run id, router, wall and CPU time, drops
 
@@ -276,6 +296,16 @@ class RunSummary:
     @property
     def ok(self) -> bool:
         return not self.broken
+
+    @property
+    def assumptions_held(self) -> bool:
+        """Whether the channel kept the paper's assumptions all run: no packet lost, no delay past gamma."""
+        return self.assumptions_broken_at is None
+
+    @property
+    def broken_while_assumed(self) -> list[Check]:
+        """The checks broken while every assumption held: the paper's guarantees failing on their own terms."""
+        return [c for c in self.broken if c.assumed]
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {}

@@ -9,6 +9,11 @@ the tick it receives at, never from the channel.
 to gamma, from no distribution): it sees each packet, t_s included, runs the decoder for every
 admissible d and picks the d that leaves the largest timing error |t_s - q(t_c)|, the longest
 such d on a tie, since the reception error grows with the delay (proof of Lemma lemmasu).
+
+Past the paper's assumptions (ncs.scheme.network, docs/channel.md): `delay = "trace"` replays a
+trace's delays in order, cycled; `delay = { kind = "uniform", max = S }` draws up to S; both may
+pass gamma. `channel.loss` drops packets; a lost packet is never delivered, and its mode's
+sensor gives it up D + 1 ticks after it left (ncs.scheme.acks).
 """
 
 from __future__ import annotations
@@ -18,7 +23,9 @@ from collections.abc import Callable, Mapping
 
 from ncs.numeric.ticks import in_ticks
 from ncs.roles.frames import ChannelFrame, Delivery, Packet, SensorFrame
+from ncs.scenario import UniformDelay
 from ncs.scheme.design import Design
+from ncs.scheme.network import loss_law
 
 DelayLaw = Callable[[int, Packet], int]  # (tick the packet is sent at, the packet) -> d in ticks
 
@@ -41,8 +48,25 @@ def delay_law(design: Design, seed: int) -> DelayLaw:
     if sc.channel.delay == "adversarial":
         decoders = [cm.decoded_time for cm in design.channel_modes]  # q(t_s) as the decoder finds it
         return lambda tick, packet: worst_delay(decoders[packet.slot], packet, tick, sc.dt, most)
+    if sc.channel.delay == "trace":
+        return _replay(design.delay_trace)
+    if isinstance(sc.channel.delay, UniformDelay):
+        most = sc.delay_ticks(sc.channel.delay.max)
     rng = random.Random(f"{seed}:channel")
     return lambda tick, packet: 1 + min(int(rng.random() * most), most - 1)
+
+
+def _replay(trace: tuple[int, ...]) -> DelayLaw:
+    """The trace's delays (ticks) in order, one per packet, from its start again after its end."""
+    drawn = 0
+
+    def law(tick: int, packet: Packet) -> int:
+        nonlocal drawn
+        d = trace[drawn % len(trace)]
+        drawn += 1
+        return d
+
+    return law
 
 
 class ChannelRole:
@@ -50,26 +74,57 @@ class ChannelRole:
 
     def __init__(self, design: Design) -> None:
         self._delay = delay_law(design, design.scenario.seed)
+        self._lost = loss_law(design.scenario, design.scenario.seed)
         self._header = design.header_bits
-        self._due: dict[int, list[Delivery]] = {}
+        self._most = design.scenario.max_delay_ticks
+        self._due: dict[int, list[tuple[Packet, int]]] = {}  # by delivery tick: (packet, tick sent)
+        self._last: dict[int, tuple[int, int | None]] = {}  # per slot, its latest packet: (tick sent, due or None: lost)
         self.bits = 0  # payload bits carried, mode header included
 
     def step(self, tick: int, inputs: Mapping[str, object]) -> ChannelFrame:
         sensor = inputs["sensor"]
         assert isinstance(sensor, SensorFrame)
         for p in sensor.packets:
-            self._due.setdefault(tick + self._delay(tick, p), []).append(Delivery(p.slot, p.bits))
-            self.bits += len(p.bits) + self._header
-        return ChannelFrame(tuple(self._due.pop(tick + 1, ())))
+            self.carry(tick, p)
+        return ChannelFrame(tuple(Delivery(p.slot, p.bits) for p, _ in self.arrivals(tick + 1)))
+
+    def carry(self, tick: int, packet: Packet) -> int | None:
+        """Take a packet sent at `tick`: the tick it is due at, or None when the channel loses it.
+        The delay is drawn for every packet, lost or not, so the delays drawn do not depend on the losses."""
+        due: int | None = tick + self._delay(tick, packet)
+        if self._lost is not None and self._lost():
+            due = None
+        else:
+            self._due.setdefault(due, []).append((packet, tick))  # type: ignore[arg-type]
+        self._last[packet.slot] = (tick, due)
+        self.bits += len(packet.bits) + self._header
+        return due
+
+    def arrivals(self, tick: int) -> list[tuple[Packet, int]]:
+        """The packets delivered at `tick`, in the order they were sent, each with the tick it was sent at."""
+        return self._due.pop(tick, [])
 
     def quiet_through(self, promise: tuple[int, ...], blocked: int) -> int:
         """The last tick through which the sensor's frames certainly hold no packet, from its
         promise per channel mode (ncs.roles.promises): a tick, or `blocked` for a mode whose
-        packet is in flight, which cannot send again before the tick after its delivery."""
-        due = {d.slot: tick for tick, ds in self._due.items() for d in ds}
-        # a blocked mode no longer due here was delivered at a tick already passed: no promise
-        return min((due.get(slot, -1) if quiet == blocked else quiet for slot, quiet in enumerate(promise)),
-                   default=-1)
+        packet is in flight, which cannot send again before the tick after its delivery, or after
+        the tick its sensor gives it up at (D + 1 ticks after it left: lost, or late). A free mode's
+        promise holds until a late packet of its own arrives and moves its z."""
+        due_first: dict[int, int] = {}  # per slot, the earliest tick a packet of it is due at
+        for tick, arriving in self._due.items():
+            for p, _ in arriving:
+                due_first[p.slot] = min(due_first.get(p.slot, tick), tick)
+
+        def quiet(slot: int, promised: int) -> int:
+            if promised != blocked:
+                return min(promised, due_first.get(slot, promised))
+            sent, due = self._last.get(slot, (-1, -1))
+            if due is None:  # lost: its sensor gives it up D + 1 ticks after it left
+                return sent + self._most
+            # not due here any more: delivered at a tick already passed, no promise
+            return min(due, sent + self._most) if due_first.get(slot, -1) >= 0 else -1
+
+        return min((quiet(slot, promised) for slot, promised in enumerate(promise)), default=-1)
 
     def close(self) -> None:
         pass

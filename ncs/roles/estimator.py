@@ -28,9 +28,15 @@ class Estimator:
     def receive(self, tick: int, deliveries: Iterable[tuple[int, str]]) -> None:
         """Jump strategy eq. eq:jumpst at t_c = tick dt: x^(t_c+) = x^(t_c) + zbar along the mode,
         zbar from the packet bits and t_c alone (the mode kind's estimate)."""
+        self.xhat = self.jumped(tick, deliveries)
+
+    def jumped(self, tick: int, deliveries: Iterable[tuple[int, str]]) -> tuple[float, ...]:
+        """x^ after the jumps of `deliveries` at t_c = tick dt, without making them."""
+        xhat = self.xhat
         for slot, bits in deliveries:
             cm = self._modes[slot]
-            self.xhat = tuple([x + d for x, d in zip(self.xhat, cm.shift(cm.zbar(bits, tick, self._dt)))])
+            xhat = tuple([x + d for x, d in zip(xhat, cm.shift(cm.zbar(bits, tick, self._dt)))])
+        return xhat
 
     def control(self) -> tuple[float, ...]:
         """u = -K x^ (Proposition practicalstb, with the estimate: the controller never sees x)."""

@@ -1,10 +1,14 @@
 """The run's bookkeeping: reads every role's frame each tick and counts how often each of the
-paper's guarantees broke, out of how many cases.
+paper's guarantees broke, out of how many cases, and when the paper's assumptions about the
+channel broke (a packet lost, a delay past gamma: ncs.scheme.network).
 
 Pure like the roles: the same class runs in `ncs sim`, behind the recorder of a distributed run
 and in `ncs analyze` (replaying a recording), so all three count the same. The trace digest
 covers, for every delivered packet, its mode slot, sent tick, bits and delivered tick, in
-delivery order. `ncs.record.report.checks` turns the counts into the run's checks.
+delivery order. Which packet each reception is, and which were lost, the monitor knows from a
+shadow of the channel (the same class fed the same sensor frames, so it loses and delays exactly
+the packets the channel does); a reception that differs from it stops the run.
+`ncs.record.report.checks` turns the counts into the run's checks.
 """
 
 from __future__ import annotations
@@ -17,7 +21,8 @@ from dataclasses import dataclass, field
 from typing import cast
 
 from ncs.roles import guarantees
-from ncs.roles.frames import ControllerFrame, PlantFrame, SensorFrame
+from ncs.roles.channel import ChannelRole
+from ncs.roles.frames import ControllerFrame, Packet, PlantFrame, SensorFrame
 from ncs.scheme import state_bound
 from ncs.scheme.design import Design
 from ncs.scheme.mode_kinds import PeriodicMode
@@ -44,7 +49,29 @@ class Violation:
     limit: float
 
 
-ViolationListener = Callable[[Violation], None]
+@dataclass(frozen=True, kw_only=True)
+class AssumptionBroken:
+    """A packet of `scope` ("mode 1") that broke the paper's channel assumption at `tick`: the tick
+    its sensor gave it up at, D + 1 ticks after it left, when it was `lost` or is delivered later."""
+
+    tick: int
+    slot: int
+    scope: str
+    sent: int  # the tick it left at
+    lost: bool
+    delivered: int | None  # the tick it is delivered at (None: lost)
+    delay: float | None  # its t_c - t_s (None: lost)
+    gamma: float
+
+    @property
+    def message(self) -> str:
+        if self.lost:
+            return f"{self.scope}: the packet sent at tick {self.sent} was lost (assumption: no packet is lost)"
+        return (f"{self.scope}: the packet sent at tick {self.sent} arrives at tick {self.delivered}, "
+                f"t_c - t_s = {self.delay:.6g} s past gamma = {self.gamma:g} s (assumption eq. gammma)")
+
+
+ViolationListener = Callable[[Violation | AssumptionBroken], None]
 
 
 @dataclass
@@ -66,6 +93,11 @@ class ModeStats:
     delay_ticks: dict[int, int] = field(default_factory=dict)  # histogram of t_c - sent tick
     last_t_s: float | None = None
     overflows: int = 0  # periodic baseline: samples with |z(t_s)| beyond the quantizer's range
+    lost: int = 0  # packets the channel lost
+    delays_over_gamma: int = 0  # packets delayed past the longest draw within gamma (Scenario.max_delay_ticks)
+    retransmissions: int = 0  # packets sent at the tick the previous one was given up at
+    # per counter, its violations while every assumption still held (the rest came after one broke)
+    assumed: dict[str, int] = field(default_factory=dict)
 
     @property
     def intervals(self) -> int:
@@ -84,7 +116,8 @@ class Divergence:
 
 
 class Monitor:
-    """`on_violation` hears every case the counts add (the recorder's warnings, as they happen)."""
+    """`on_violation` hears every case the counts add and every assumption broken (the recorder's
+    warnings, as they happen)."""
 
     def __init__(self, design: Design, on_delivery: DeliveryListener | None = None,
                  on_violation: ViolationListener | None = None) -> None:
@@ -101,7 +134,13 @@ class Monitor:
         self.diverged: Divergence | None = None
         self.diverged_ticks = 0  # ticks with a state beyond the bound, or not finite
         self.ticks = 0
-        self._pending: list[tuple[int, float, str] | None] = [None] * len(self._modes)
+        self._channel = ChannelRole(design)  # the shadow: which packet each reception is
+        self._most = design.scenario.max_delay_ticks
+        self._gamma = design.scenario.channel.gamma
+        self._breaks: dict[int, list[AssumptionBroken]] = {}  # by the tick each is known at
+        self._given_up: list[int] = [-1] * len(self._modes)  # per slot: the tick its latest packet is given up at
+        self.broken_at: int | None = None  # the first tick an assumption broke at
+        self.diverged_assumed = 0  # diverged ticks while every assumption held
         self._digest = hashlib.sha256()
         self._on_delivery = on_delivery
         self._on_violation = on_violation
@@ -114,6 +153,8 @@ class Monitor:
         sensor = cast(SensorFrame, frames["sensor"])
         ctrl = cast(ControllerFrame, frames["controller"])
         self.ticks = tick + 1
+        if tick in self._breaks:
+            self._assumptions(self._breaks.pop(tick))
         x = self.final_x = plant.x
         self.max_abs_x = list(map(max, self.max_abs_x, map(abs, x)))
         bound = min(self.state_bound.at(tick * self._dt), sys.float_info.max)  # inf and NaN are beyond it
@@ -136,6 +177,8 @@ class Monitor:
         self.diverged_ticks += 1
         if self.diverged is None:
             self.diverged = Divergence(tick, out, x[out], bound)
+        if self.broken_at is None:
+            self.diverged_assumed += 1
         if self._on_violation is not None:
             self._on_violation(Violation(tick=tick, scope=f"plant, {self._state_names[out]}", kind="plant",
                                          guarantee=guarantees.DIVERGED, value=abs(x[out]), limit=bound))
@@ -146,17 +189,56 @@ class Monitor:
             self._reception(tick, s, z_post)
         for p in sensor.packets:
             self._sent(tick, p.slot, p.t_s, p.bits)
+            self._carried(tick, p)
             cm = self._modes[p.slot]
             if isinstance(cm, PeriodicMode):  # its samples are held to the quantizer's range too
                 size, limit = abs(sensor.z[p.slot]), cm.range(tick)
                 if size > limit:
                     stats[p.slot].overflows += 1
                     self._violated(tick, p.slot, "overflows", size, limit)
-            self._pending[p.slot] = (tick, p.t_s, p.bits)
-        for s in ctrl.received:
-            self._delivered(s, tick)
+        if ctrl.received:
+            arrived = self._channel.arrivals(tick)
+            if tuple(p.slot for p, _ in arrived) != ctrl.received:
+                raise RuntimeError(f"the controller received mode slots {ctrl.received} at tick {tick}, where the "
+                                   f"channel delivers {tuple(p.slot for p, _ in arrived)}")
+            for p, sent in arrived:
+                self._delivered(p, sent, tick)
+
+    def _carried(self, tick: int, p: Packet) -> None:
+        """The packet's fate in the shadow channel: a retransmission when its mode's previous packet was
+        given up at this tick; an assumption broken, known when the sensor gives the packet up, when it is
+        lost or is delivered after that."""
+        st = self.stats[p.slot]
+        if self._given_up[p.slot] == tick:
+            st.retransmissions += 1
+        due = self._channel.carry(tick, p)
+        given_up = tick + self._most + 1
+        if due is not None and due < given_up:
+            self._given_up[p.slot] = -1
+            return
+        self._given_up[p.slot] = given_up
+        cm = self._modes[p.slot]
+        delay = None if due is None else due * self._dt - p.t_s
+        self._breaks.setdefault(given_up, []).append(AssumptionBroken(
+            tick=given_up, slot=p.slot, scope=f"mode {cm.mode.index + 1}", sent=tick, lost=due is None, delivered=due,
+            delay=delay, gamma=self._gamma))
+
+    def _assumptions(self, broken: list[AssumptionBroken]) -> None:
+        for b in broken:
+            st = self.stats[b.slot]
+            if b.lost:
+                st.lost += 1
+            else:
+                st.delays_over_gamma += 1
+            if self.broken_at is None:
+                self.broken_at = b.tick
+            if self._on_violation is not None:
+                self._on_violation(b)
 
     def _violated(self, tick: int, slot: int, key: str, value: float, limit: float) -> None:
+        if self.broken_at is None:
+            assumed = self.stats[slot].assumed
+            assumed[key] = assumed.get(key, 0) + 1
         if self._on_violation is not None:
             cm = self._modes[slot]
             self._on_violation(Violation(tick=tick, scope=f"mode {cm.mode.index + 1}", kind=cm.kind,
@@ -186,12 +268,8 @@ class Monitor:
             st.post_over += 1
             self._violated(tick, slot, "post_over", abs(z_post), lim.post)
 
-    def _delivered(self, slot: int, tick: int) -> None:
-        pending = self._pending[slot]
-        if pending is None:
-            raise RuntimeError(f"a delivery for mode slot {slot} at tick {tick} that was never sent")
-        sent, t_s, bits = pending
-        self._pending[slot] = None
+    def _delivered(self, p: Packet, sent: int, tick: int) -> None:
+        slot, bits, t_s = p
         st = self.stats[slot]
         delay = tick * self._dt - t_s
         st.delivered += 1

@@ -1,7 +1,7 @@
 """Sensor / encoder role: the trigger of eq. eq:ets (eq:etsHHD) and the encoder of Algorithm 1.
 
 A channel mode triggers when |z| (||z|| for a complex mode) reaches J, and only once its
-previous packet is acknowledged.
+previous packet is acknowledged, or given up when its acknowledgement is overdue (ncs.scheme.acks).
 The plant is sampled at ticks, so |z| is found at or above J one tick late; with
 `scheme.localize` the sensor locates the crossing inside the tick and encodes that time, so
 that z(t_s) = +-J as the decoder assumes. Between two ticks u and w are constant, so
@@ -16,6 +16,7 @@ from collections.abc import Mapping
 from ncs.numeric import exact
 from ncs.roles.estimator import Estimator
 from ncs.roles.frames import ControllerFrame, Packet, PlantFrame, SensorFrame
+from ncs.scheme.acks import AckPolicy
 from ncs.scheme.design import ChannelMode, Design
 from ncs.scheme.mode_kinds import mode_norm
 
@@ -65,7 +66,8 @@ class SensorRole:
         self._dt = design.dt
         self._localize = design.scenario.scheme.localize
         self._estimator = Estimator(design)
-        self._in_flight: list[Packet | None] = [None] * len(self._modes)
+        # a delivery within gamma is acknowledged D + 1 ticks after it left at the latest
+        self._acks = AckPolicy(len(self._modes), design.scenario.max_delay_ticks + 1)
         self._x_prev: tuple[float, ...] = ()
         self._z_prev: list[complex] = [0.0] * len(self._modes)
 
@@ -78,22 +80,22 @@ class SensorRole:
             ctrl = inputs["controller"]
             assert isinstance(ctrl, ControllerFrame)
             if ctrl.received:
-                est.receive(tick - 1, [(s, self._packet(s).bits) for s in ctrl.received])
+                self._acknowledged(tick, ctrl)
                 for s in ctrl.received:
-                    self._in_flight[s] = None
                     self._z_prev[s] = est.error(self._modes[s], self._x_prev)
                     post.append((s, _reported(self._z_prev[s])))
             est.advance()
+            self._acks.expire(tick)
         x = plant.x
         z = est.errors(x)
         packets = []
         for cm, z_now in zip(self._modes, z):
             s = cm.slot
-            if not cm.due(tick, z_now, self._in_flight[s] is not None):  # eq. eq:ets, or the baseline's schedule
+            if not cm.due(tick, z_now, self._acks.in_flight[s] is not None):  # eq. eq:ets, or the baseline's schedule
                 continue
             t_s, z_s = self._trigger(tick, cm, self._z_prev[s], z_now) if cm.event_triggered else (tick * self._dt, z_now)
             packet = Packet(s, cm.encode(z_s, t_s, tick), t_s)
-            self._in_flight[s] = packet
+            self._acks.sent(s, packet.bits, tick)
             packets.append(packet)
         self._x_prev = x
         self._z_prev = z
@@ -108,7 +110,7 @@ class SensorRole:
     @property
     def in_flight(self) -> list[bool]:
         """Per channel mode: a packet sent and not yet acknowledged."""
-        return [p is not None for p in self._in_flight]
+        return [p is not None for p in self._acks.in_flight]
 
     @property
     def state(self) -> tuple[float, ...]:
@@ -118,11 +120,17 @@ class SensorRole:
     def estimate(self) -> tuple[float, ...]:
         return self._estimator.xhat
 
-    def _packet(self, slot: int) -> Packet:
-        packet = self._in_flight[slot]
-        if packet is None:
-            raise RuntimeError(f"acknowledgement for mode slot {slot}, which has no packet in flight")
-        return packet
+    def _acknowledged(self, tick: int, ctrl: ControllerFrame) -> None:
+        """The controller's receptions at t_{k-1}: the jumps of the packets in flight; or, when a
+        packet given up may be among them, x^ as the controller's frame gives it (ncs.scheme.acks)."""
+        est, acks = self._estimator, self._acks
+        if acks.plain(ctrl.received):
+            est.receive(tick - 1, [(s, acks.in_flight[s].bits) for s in ctrl.received])  # type: ignore[union-attr]
+            for s in ctrl.received:
+                acks.in_flight[s] = None
+            return
+        acks.resolve(ctrl.received, lambda deliveries: est.jumped(tick - 1, deliveries), ctrl.xhat)
+        est.xhat = ctrl.xhat
 
     def _trigger(self, tick: int, cm: ChannelMode, z_prev: complex, z_now: complex) -> tuple[float, complex]:
         """(t_s, z(t_s)): the located crossing, or the tick itself."""

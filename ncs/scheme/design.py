@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from ncs.errors import ScenarioError
 from ncs.numeric.ticks import in_ticks
 from ncs.scenario import Scenario
-from ncs.scheme import periodic, theory
+from ncs.scheme import network, periodic, theory
 from ncs.scheme.mode_kinds import ChannelMode, ComplexMode, PeriodicMode, RealMode
 from ncs.scheme.modes import Discrete, ModalForm, Mode, check_closed_loop, decompose, discretize
 
@@ -43,6 +43,7 @@ class Design:
     warnings: tuple[str, ...]
     A: Matrix  # the continuous model x' = A x + B u + w the design is made for
     B: Matrix
+    delay_trace: tuple[int, ...] = ()  # channel.delay = "trace": its delays in ticks (ncs.scheme.network)
 
     @property
     def dt(self) -> float:
@@ -217,7 +218,7 @@ def build(sc: Scenario, model: tuple[Sequence[Sequence[float]], Sequence[Sequenc
         warnings.append("no mode uses the channel (no mode is unstable): nothing will be sent")
     header = math.ceil(math.log2(len(channel_modes))) if len(channel_modes) > 1 else 0
     return Design(sc, modal, tuple(channel_modes), discretize(A, B, sc.dt), _frozen(K), header, tuple(warnings),
-                  _frozen(A), _frozen(B))
+                  _frozen(A), _frozen(B), network.trace_ticks(sc))
 
 
 def _frozen(M: Sequence[Sequence[float]]) -> Matrix:
