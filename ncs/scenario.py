@@ -18,7 +18,18 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, field_validator, model_validator
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    Discriminator,
+    Field,
+    PrivateAttr,
+    Tag,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 from pydantic_core import ErrorDetails
 
 from ncs import shipped
@@ -341,7 +352,7 @@ class GilbertLoss(_Section):
     """channel.loss = { kind = "gilbert", ... }: bursty losses from the two-state Gilbert-Elliott
     chain, stepped once per packet, with the parameter names of Hasslinger and Hohlfeld (2008)."""
 
-    kind: Literal["gilbert"]
+    kind: Literal["gilbert"]  # the two-state Gilbert-Elliott chain
     p: Probability  # P(good -> bad) per packet
     r: Probability  # P(bad -> good) per packet
     k: Probability = 1.0  # P(delivered) in the good state
@@ -358,8 +369,19 @@ class UniformDelay(_Section):
     """channel.delay = { kind = "uniform", max = S }: whole ticks uniform in {1 ... max/dt}, max
     allowed past gamma (a network worse than the design assumes)."""
 
-    kind: Literal["uniform"]
+    kind: Literal["uniform"]  # whole ticks drawn uniformly
     max: Seconds  # s, the longest delay drawn
+
+
+def _word_or_table(v: Any) -> str:
+    """Which member of a key that is a word (or number) or a table validates it: only that one's error is shown."""
+    return "table" if isinstance(v, (dict, BaseModel)) else "value"
+
+
+UNION_TAGS = ("value", "table")  # the members' names pydantic puts in an error's location, dropped from the key
+
+
+ByShape = Discriminator(_word_or_table)
 
 
 class Channel(_Section):
@@ -368,14 +390,16 @@ class Channel(_Section):
     gamma: Seconds = 0.1  # delay upper bound
     # whole ticks d in {1 ... D}: uniform, always D, a fixed one, the d that hurts the decoder most,
     # or read from a trace file; a table { kind = "uniform", max = S } draws up to S, past gamma if S is
-    delay: Literal["uniform", "max", "fixed", "adversarial", "trace"] | UniformDelay = "uniform"
+    delay: Annotated[Annotated[Literal["uniform", "max", "fixed", "adversarial", "trace"], Tag("value")]
+                     | Annotated[UniformDelay, Tag("table")], ByShape] = "uniform"
     fixed: Seconds | None = None  # s, with delay = "fixed"
     # with delay = "trace": a file of delays in s, one a line (or CSV with a delay column), used in
     # order and cycled; "traces/<name>" names one ncs ships (docs/channel.md); read only with delay = "trace"
     trace: str | None = None
-    trace_scale: Seconds = 1.0  # every trace delay multiplied by this before it is rounded to ticks
+    # every trace delay multiplied by this before it is rounded to ticks
+    trace_scale: Annotated[float, _finite(0, "must be a finite number > 0")] = 1.0
     # probability each packet is lost (independent), or { kind = "gilbert", p, r, k, h } (bursty)
-    loss: Probability | GilbertLoss = 0.0
+    loss: Annotated[Annotated[Probability, Tag("value")] | Annotated[GilbertLoss, Tag("table")], ByShape] = 0.0
 
     @model_validator(mode="after")
     def _fixed(self) -> Channel:
@@ -542,7 +566,7 @@ def _known_keys(model: type[BaseModel], loc: tuple[Any, ...]) -> list[str]:
 
 
 def _describe(error: ErrorDetails, data: dict[str, Any]) -> str:
-    loc = tuple(error["loc"])
+    loc = tuple(p for p in error["loc"] if p not in UNION_TAGS)
     path = [p for p in loc if isinstance(p, str)]
     key = ".".join(str(p) if isinstance(p, str) else f"[{p}]" for p in loc).replace(".[", "[")
     msg: str = error["msg"]

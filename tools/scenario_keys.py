@@ -77,6 +77,8 @@ def _type_name(annotation: Any) -> tuple[str, str]:
         return ("list of numbers", "vector") if inner is float else ("list of names", "")
     if origin is dict:
         return "table of name = number", ""
+    if isinstance(t, type) and issubclass(t, BaseModel):
+        return f"table {{ {', '.join(t.model_fields)} }}", ""
     return {float: ("number", "number"), int: ("whole number", "whole"), bool: ("true or false", ""),
             str: ("text", "text")}[t]
 
@@ -176,6 +178,8 @@ def _rows(model: type[BaseModel], prefix: str) -> Iterator[tuple[str, list[str]]
             continue
         if not meaning:
             UNDOCUMENTED.append(key)
+        # a key that is a word or a number, or else a table of its own (channel.delay, channel.loss)
+        subtables += [(key, a) for a in typing.get_args(annotation) if isinstance(a, type) and issubclass(a, BaseModel)]
         type_text, kind = _type_name(annotation)
         rules = _rules(model, name, kind)
         rows.append(f"| `{key}` | {type_text} | {_default(field)} | {_cell(meaning)} | "

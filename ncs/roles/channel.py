@@ -77,8 +77,10 @@ class ChannelRole:
         self._lost = loss_law(design.scenario, design.scenario.seed)
         self._header = design.header_bits
         self._most = design.scenario.max_delay_ticks
+        self._ticks = design.scenario.ticks
         self._due: dict[int, list[tuple[Packet, int]]] = {}  # by delivery tick: (packet, tick sent)
         self._last: dict[int, tuple[int, int | None]] = {}  # per slot, its latest packet: (tick sent, due or None: lost)
+        self._recent: list[tuple[int, int]] = []  # (slot, tick due) of the packets delivered at the last two ticks
         self.bits = 0  # payload bits carried, mode header included
 
     def step(self, tick: int, inputs: Mapping[str, object]) -> ChannelFrame:
@@ -86,7 +88,9 @@ class ChannelRole:
         assert isinstance(sensor, SensorFrame)
         for p in sensor.packets:
             self.carry(tick, p)
-        return ChannelFrame(tuple(Delivery(p.slot, p.bits) for p, _ in self.arrivals(tick + 1)))
+        arriving = self.arrivals(tick + 1)
+        self._recent = [(s, due) for s, due in self._recent if due >= tick] + [(p.slot, tick + 1) for p, _ in arriving]
+        return ChannelFrame(tuple(Delivery(p.slot, p.bits) for p, _ in arriving))
 
     def carry(self, tick: int, packet: Packet) -> int | None:
         """Take a packet sent at `tick`: the tick it is due at, or None when the channel loses it.
@@ -108,21 +112,25 @@ class ChannelRole:
         """The last tick through which the sensor's frames certainly hold no packet, from its
         promise per channel mode (ncs.roles.promises): a tick, or `blocked` for a mode whose
         packet is in flight, which cannot send again before the tick after its delivery, or after
-        the tick its sensor gives it up at (D + 1 ticks after it left: lost, or late). A free mode's
-        promise holds until a late packet of its own arrives and moves its z."""
+        the tick its sensor gives it up at (D + 1 ticks after it left: lost, or late). Either ends at
+        any delivery to the mode: a free mode's z moves (a packet given up arrives late), a blocked
+        mode may take it for its own (same bits: ncs.scheme.acks); one delivered at the last tick
+        stepped or the next may be too recent for the promise to know of it."""
         due_first: dict[int, int] = {}  # per slot, the earliest tick a packet of it is due at
-        for tick, arriving in self._due.items():
-            for p, _ in arriving:
-                due_first[p.slot] = min(due_first.get(p.slot, tick), tick)
+        queued = [(p.slot, tick) for tick, arriving in self._due.items() for p, _ in arriving]
+        for slot, tick in queued + self._recent:
+            due_first[slot] = min(due_first.get(slot, tick), tick)
 
         def quiet(slot: int, promised: int) -> int:
+            cap = due_first.get(slot, promised if promised != blocked else self._ticks)
             if promised != blocked:
-                return min(promised, due_first.get(slot, promised))
+                return min(promised, cap)
             sent, due = self._last.get(slot, (-1, -1))
             if due is None:  # lost: its sensor gives it up D + 1 ticks after it left
-                return sent + self._most
-            # not due here any more: delivered at a tick already passed, no promise
-            return min(due, sent + self._most) if due_first.get(slot, -1) >= 0 else -1
+                return min(sent + self._most, cap)
+            if not any(p.slot == slot and at == sent for p, at in self._due.get(due, ())):
+                return -1  # delivered at a tick already passed: no promise
+            return min(due, sent + self._most, cap)
 
         return min((quiet(slot, promised) for slot, promised in enumerate(promise)), default=-1)
 

@@ -12,6 +12,10 @@ it sends nothing on that mode. A mode with a packet in flight sends nothing unti
 acknowledgement (the channel, which knows the delivery tick, turns that into a tick); the
 periodic baseline samples on its schedule. The promise travels sensor -> channel only: the
 controller sees bits and arrival ticks, never |z|.
+
+Past the paper's channel (docs/channel.md) a mode whose packet is lost or late is given up D + 1
+ticks after it left, and a packet given up may still arrive and move z: the channel, which knows
+both, ends a blocked mode's promise at the give-up tick and a free mode's at such a delivery.
 """
 
 from __future__ import annotations
@@ -160,6 +164,10 @@ class SensorPromises:
         return tuple(out)
 
     def check(self, tick: int, frame: SensorFrame) -> None:
+        for slot, _ in frame.z_post:
+            # a reception (of a packet given up, on a lossy or late channel: ncs.scheme.acks) moved z:
+            # the promise made from the old z ends at the delivery tick, where the channel ends it too
+            self._committed[slot] = min(self._committed[slot], tick - 1)
         for p in frame.packets:
             if tick <= self._committed[p.slot]:
                 raise PromiseBroken(

@@ -16,7 +16,10 @@ forever. The policy, for every scheme:
   another in flight; then the sensor cannot know from the mode's number alone which one arrived.
   It finds out from the controller's x^ (Assumption xhatassump!: the sensor knows x^): the packets
   that arrived are those whose jumps, from its own x^, give the controller's to the bit. When a
-  packet given up may be among them the sensor takes x^ from the controller's frame.
+  packet given up may be among them the sensor takes x^ from the controller's frame. Two packets
+  with the same bits jump alike, so the match can take one for the other; x^ is right either way,
+  and the channel's reading of the sensor's promises (ChannelRole.quiet_through) ends them at every
+  delivery to a free mode, so the windows stay sound.
 """
 
 from __future__ import annotations
