@@ -176,3 +176,21 @@ def test_exit_3_says_whether_the_assumptions_held() -> None:
     assert done.returncode == 3 and "Traceback" not in done.stderr
     assert "only after an assumption broke" in done.stderr
     assert "channel assumptions BROKEN from t = " in done.stdout
+
+
+@pytest.mark.parametrize(("kind", "sets"), [("timing", []), ("no-timing", []),
+                                            ("periodic", ["scheme.period=0.1", "scheme.bits=4"])])
+def test_every_scheme_gives_up_a_lost_packet_and_goes_on(kind: str, sets: list[str]) -> None:
+    """The policy is the sensor's, through each scheme's trigger: a lost packet is given up D + 1
+    ticks after it left, so no mode waits for ever, and each scheme keeps sending to the end."""
+    sc, _ = scenario.load(SCENARIOS / "scalar.toml", [f'scheme.kind="{kind}"', *sets, "channel.loss=0.3",
+                                                      "duration=6"])
+    result = simulate(design_for(sc))
+    run, mode = result.summary, result.summary.modes[0]
+    assert mode.lost > 0 and run.delivered == mode.packets - mode.lost
+    last_sent = result.monitor.stats[0].last_t_s  # a mode stuck waiting would stop sending at its first loss
+    assert last_sent is not None and last_sent > sc.duration - 1.0
+    if kind != "periodic":  # the periodic baseline samples on its schedule: its next sample is no retransmission
+        assert mode.retransmissions > 0
+    else:
+        assert mode.retransmissions == 0

@@ -25,7 +25,6 @@ from ncs.roles.channel import ChannelRole
 from ncs.roles.frames import ControllerFrame, Packet, PlantFrame, SensorFrame
 from ncs.scheme import state_bound
 from ncs.scheme.design import Design
-from ncs.scheme.mode_kinds import PeriodicMode
 
 # Roundoff allowances of two counted comparisons, far below any real violation: t_c = k dt and
 # the encoded t_s are each rounded, so a delay of exactly gamma can come out an ulp above it; a
@@ -98,6 +97,8 @@ class ModeStats:
     retransmissions: int = 0  # packets sent at the tick the previous one was given up at
     # per counter, its violations while every assumption still held (the rest came after one broke)
     assumed: dict[str, int] = field(default_factory=dict)
+    max_stamp_error: float = 0.0  # max |t_s - q(t_s)| over deliveries, for a kind held to it (no-timing)
+    stamp_over: int = 0  # deliveries with |t_s - q(t_s)| above Limits.stamp
 
     @property
     def intervals(self) -> int:
@@ -144,7 +145,9 @@ class Monitor:
         self._digest = hashlib.sha256()
         self._on_delivery = on_delivery
         self._on_violation = on_violation
-        self._rules = [guarantees.counted(cm.kind) for cm in self._modes]
+        self._rules = [guarantees.counted(cm.guarantee_kind) for cm in self._modes]
+        self._ranged = [guarantees.QUANTIZER_RANGE.key in rules for rules in self._rules]
+        self._stamped = [guarantees.STAMP.key in rules for rules in self._rules]
         self._state_names = design.scenario.plant.names
         self.delivered = 0
 
@@ -190,9 +193,8 @@ class Monitor:
         for p in sensor.packets:
             self._sent(tick, p.slot, p.t_s, p.bits)
             self._carried(tick, p)
-            cm = self._modes[p.slot]
-            if isinstance(cm, PeriodicMode):  # its samples are held to the quantizer's range too
-                size, limit = abs(sensor.z[p.slot]), cm.range(tick)
+            if self._ranged[p.slot]:  # its samples are held to the quantizer's range too
+                size, limit = abs(sensor.z[p.slot]), self._modes[p.slot].range(tick)
                 if size > limit:
                     stats[p.slot].overflows += 1
                     self._violated(tick, p.slot, "overflows", size, limit)
@@ -241,7 +243,7 @@ class Monitor:
             assumed[key] = assumed.get(key, 0) + 1
         if self._on_violation is not None:
             cm = self._modes[slot]
-            self._on_violation(Violation(tick=tick, scope=f"mode {cm.mode.index + 1}", kind=cm.kind,
+            self._on_violation(Violation(tick=tick, scope=f"mode {cm.mode.index + 1}", kind=cm.guarantee_kind,
                                          guarantee=self._rules[slot][key], value=value, limit=limit))
 
     def _sent(self, tick: int, slot: int, t_s: float, bits: str) -> None:
@@ -278,10 +280,21 @@ class Monitor:
             st.late += 1
             self._violated(tick, slot, "late", delay, self.limits[slot].delay)
         st.delay_ticks[tick - sent] = st.delay_ticks.get(tick - sent, 0) + 1
+        if self._stamped[slot]:
+            self._stamp(tick, slot, t_s, bits)
         self.delivered += 1
         self._digest.update(f"{slot},{sent},{bits},{tick}\n".encode())
         if self._on_delivery is not None:
             self._on_delivery(slot, delay)
+
+    def _stamp(self, tick: int, slot: int, t_s: float, bits: str) -> None:
+        """How far the decoder's q(t_s) is from the t_s the sensor encoded, against the kind's resolution."""
+        st, limit = self.stats[slot], self.limits[slot].stamp
+        error = abs(t_s - self._modes[slot].decoded_time(bits, tick * self._dt))
+        st.max_stamp_error = max(st.max_stamp_error, error)
+        if error > limit * DELAY_SLACK:
+            st.stamp_over += 1
+            self._violated(tick, slot, guarantees.STAMP.key, error, limit)
 
     @property
     def digest(self) -> str:
