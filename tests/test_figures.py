@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 FIGURES = ("comparision1", "simrespand-a", "simrespand-b", "simrespand-c", "simrespand-d", "triggering-cricle",
-           "complex-rate-figures")
+           "complex-rate-figures", "loss")
 
 
 def _curves(path: Path) -> dict[str, list[tuple[float, float, str]]]:
@@ -77,3 +77,15 @@ def test_run_figures_hold_their_bounds(figures: Path) -> None:
     J = next(y for name, points in curves.items() if name.startswith("$J$") for _, y, _ in points)
     assert z and max(v for _, v, _ in z) <= bound
     assert curves["sent"] and all(abs(y - J) < 1e-12 for _, y, _ in curves["sent"])
+
+
+@pytest.mark.timeout(300)
+def test_the_loss_figure_marks_where_each_plant_stops_being_bounded(figures: Path) -> None:
+    curves = _curves(figures / "loss.csv")
+    for plant in ("pendulum", "scalar"):
+        (lost_from, _, _), = curves[f"{plant} unbounded from"]
+        z = sorted(curves[f"{plant} worst |z|/J"])
+        assert z[0][0] == 0 and z[0][1] < 3  # no loss: |z| stays near J, as Lemma lem:uperboundz bounds it
+        assert 0 < lost_from <= z[-1][0] and all(y > 1e3 for x, y in z if x >= lost_from)
+        rate = sorted(curves[f"{plant} R_s mean"])
+        assert rate[-1][1] > rate[0][1]  # every loss given up costs a retransmission

@@ -24,7 +24,7 @@ from ncs.roles import guarantees
 from ncs.roles.channel import ChannelRole
 from ncs.roles.frames import ControllerFrame, Packet, PlantFrame, SensorFrame
 from ncs.scheme import state_bound
-from ncs.scheme.design import Design
+from ncs.scheme.design import ChannelMode, Design
 
 # Roundoff allowances of two counted comparisons, far below any real violation: t_c = k dt and
 # the encoded t_s are each rounded, so a delay of exactly gamma can come out an ulp above it; a
@@ -61,13 +61,17 @@ class AssumptionBroken:
     delivered: int | None  # the tick it is delivered at (None: lost)
     delay: float | None  # its t_c - t_s (None: lost)
     gamma: float
+    decoded: float | None  # the t_s the decoder takes from its bits and t_c (Algorithm 2); None: lost, or not told
+    t_s: float
 
     @property
     def message(self) -> str:
         if self.lost:
             return f"{self.scope}: the packet sent at tick {self.sent} was lost (assumption: no packet is lost)"
+        decoded = "" if self.decoded is None else (f"; the decoder will take t_s = {self.t_s:.6g} s for "
+                                                   f"{self.decoded:.6g} s")
         return (f"{self.scope}: the packet sent at tick {self.sent} arrives at tick {self.delivered}, "
-                f"t_c - t_s = {self.delay:.6g} s past gamma = {self.gamma:g} s (assumption eq. gammma)")
+                f"t_c - t_s = {self.delay:.6g} s past gamma = {self.gamma:g} s (assumption eq. gammma){decoded}")
 
 
 ViolationListener = Callable[[Violation | AssumptionBroken], None]
@@ -114,6 +118,14 @@ class Divergence:
     state: int  # its index in x
     value: float
     bound: float  # the bound at that tick
+
+
+def _decoded(cm: ChannelMode, bits: str, t_c: float) -> float | None:
+    """The t_s the mode's decoder finds (Algorithm 2); None for a scheme that does not say (a user's may not)."""
+    try:
+        return cm.decoded_time(bits, t_c)
+    except NotImplementedError:
+        return None
 
 
 class Monitor:
@@ -223,7 +235,7 @@ class Monitor:
         delay = None if due is None else due * self._dt - p.t_s
         self._breaks.setdefault(given_up, []).append(AssumptionBroken(
             tick=given_up, slot=p.slot, scope=f"mode {cm.mode.index + 1}", sent=tick, lost=due is None, delivered=due,
-            delay=delay, gamma=self._gamma))
+            delay=delay, gamma=self._gamma, t_s=p.t_s, decoded=None if due is None else _decoded(cm, p.bits, due * self._dt)))
 
     def _assumptions(self, broken: list[AssumptionBroken]) -> None:
         for b in broken:

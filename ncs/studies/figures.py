@@ -29,6 +29,7 @@ from ncs.plants.model import design_for
 from ncs.record import figures_plot as fp
 from ncs.runtime.local import simulate
 from ncs.scheme import coding
+from ncs.studies import loss_figure
 from ncs.studies.sweep import Axis, Task, tasks_for
 
 FORMATS = ("png", "pdf", "csv")
@@ -134,7 +135,7 @@ def _run_all(sweeps: Sequence[Sweep], s: Settings, progress: Callable[[int], Any
                 progress(p.done - done[0])
                 done[0] = p.done
 
-            result = sw_module.sweep(sw.tasks(s), [GAMMA], engine, advanced)
+            result = sw_module.sweep(sw.tasks(s), [sw.axis], engine, advanced)
             failed = [r["error"] for r in result.rows if r["error"]]
             if failed:
                 raise RunError(f"ncs figures, {sw.label}: {len(failed)} run(s) failed; the first: {failed[0]}")
@@ -165,15 +166,16 @@ def _bounds(data: dict[str, Any], gammas: list[float]) -> dict[str, list[dict[st
 
 @dataclass(frozen=True)
 class Sweep:
-    """A gamma sweep of one scenario: which runs, and over which gamma the bounds are drawn."""
+    """A sweep of one scenario along `axis` (gamma, unless said): which runs, and over which range."""
 
     label: str
     data: dict[str, Any]
     lo: float
     hi: float
+    axis: str = GAMMA
 
     def tasks(self, s: Settings) -> list[Task]:
-        return tasks_for(self.data, "", [Axis(GAMMA, tuple(_grid(self.lo, self.hi, s.points)))], s.seeds, None)
+        return tasks_for(self.data, "", [Axis(self.axis, tuple(_grid(self.lo, self.hi, s.points)))], s.seeds, None)
 
 
 def _sweeps(s: Settings) -> list[Sweep]:
@@ -182,6 +184,8 @@ def _sweeps(s: Settings) -> list[Sweep]:
         Sweep("comparision1", _data("scalar", duration), 0.01, 0.2),
         Sweep("simrespand-d", _data("pendulum", duration), 0.01, 0.2),
         Sweep("complex-rate-figures", _data("complex-rate", duration), 0.005, 0.2),
+        *(Sweep(label, _data(name, duration), *loss_figure.LOSS_RANGE, axis=loss_figure.LOSS)
+          for label, name, _ in loss_figure.PLANTS),
     ]
 
 
@@ -345,8 +349,9 @@ def _eig(z: complex) -> str:
 def make_all(out: Path, s: Settings, progress: Callable[[int], Any], signed: bool = False) -> tuple[list[Figure], float]:
     """Every figure into `out`, and index.md; returns the figures and the wall time taken."""
     start = time.perf_counter()
-    comparison, pendulum, complex_rate = _sweeps(s)
-    rows = _run_all((comparison, pendulum, complex_rate), s, progress)
+    sweeps = _sweeps(s)
+    comparison, pendulum, complex_rate = sweeps[:3]
+    rows = _run_all(sweeps, s, progress)
 
     def of(sw: Sweep) -> list[dict[str, Any]]:
         return rows[sw.label]
@@ -360,9 +365,18 @@ def make_all(out: Path, s: Settings, progress: Callable[[int], Any], signed: boo
     figures.append(_triggering_circle(out))
     progress(1)
     figures.append(_complex_rate(complex_rate, of(complex_rate), s, out))
+    figures.append(_loss(sweeps[3:], rows, s, out))
     seconds = time.perf_counter() - start
     write_index(out, figures, s, seconds)
     return figures, seconds
+
+
+def _loss(sweeps: Sequence[Sweep], rows: dict[str, list[dict[str, Any]]], s: Settings, out: Path) -> Figure:
+    """The loss figure (ncs.studies.loss_figure), from the loss sweeps of the pendulum and the scalar plant."""
+    title, files, measured = loss_figure.draw({sw.label: rows[sw.label] for sw in sweeps}, s.seeds, s.duration,
+                                              out / "loss", FORMATS)
+    return Figure("loss", title, files, loss_figure.PAPER, measured,
+                  f"{s.points} values of the loss probability x {s.seeds} seed(s) x {s.duration:g} s per plant")
 
 
 def runs_total(s: Settings) -> int:

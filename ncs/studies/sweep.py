@@ -112,6 +112,11 @@ def row_of(task: Task, s: RunSummary) -> dict[str, Any]:
         "necessT": bound(lambda m: m.necessary_rate),
         "necessT_valid": all(m.necessary_rate is not None and m.necessary_rate.valid for m in modes),
         "data_rate": bound(lambda m: m.data_rate),
+        # the channel past the paper's assumptions, and the worst error it left (|z|/J, 1 at the trigger)
+        "lost": sum(m.lost for m in modes), "delays_over_gamma": sum(m.delays_over_gamma for m in modes),
+        "retransmissions": sum(m.retransmissions for m in modes), "assumptions_held": s.assumptions_held,
+        "max_z_over_J": max((m.max_abs_z / m.J for m in modes), default=0.0),
+        "diverged": any(not c.held for c in s.checks if c.scope == "plant"),
         "ok": s.ok, "broken": "; ".join(c.name for c in s.broken),
         "digest": s.digest, "mcap": task.record or "", "error": "",
         "checks": list(s.checks),  # summed over the runs by `sweep`, not a table column
