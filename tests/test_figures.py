@@ -86,6 +86,6 @@ def test_the_loss_figure_marks_where_each_plant_stops_being_bounded(figures: Pat
         (lost_from, _, _), = curves[f"{plant} unbounded from"]
         z = sorted(curves[f"{plant} worst |z|/J"])
         assert z[0][0] == 0 and z[0][1] < 3  # no loss: |z| stays near J, as Lemma lem:uperboundz bounds it
-        assert 0 < lost_from <= z[-1][0] and all(y > 1e3 for x, y in z if x >= lost_from)
+        assert 0 < lost_from <= z[-1][0] and all(y > 1e3 for x, y, _ in z if x >= lost_from)
         rate = sorted(curves[f"{plant} R_s mean"])
         assert rate[-1][1] > rate[0][1]  # every loss given up costs a retransmission

@@ -171,7 +171,8 @@ def combined(runs: Iterable[Iterable[Check]]) -> list[Check]:
         for c in run:
             first = total.get(c.name)
             total[c.name] = c if first is None else replace(first, violations=first.violations + c.violations,
-                                                            of=first.of + c.of, assumed=first.assumed + c.assumed)
+                                                            of=first.of + c.of,
+                                                            assumed=first.violations_assumed + c.violations_assumed)
             seen[c.name] += 1
             broke[c.name] += not c.held
     return [replace(c, detail=f"broken in {broke[n]} of {seen[n]} runs") for n, c in total.items()]

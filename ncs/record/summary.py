@@ -34,14 +34,19 @@ class Check:
     of: int
     unit: str
     detail: str
-    assumed: int
+    assumed: int | None = None  # None: all of them, as for a check no channel assumption bears on
+
+    @property
+    def violations_assumed(self) -> int:
+        """The violations that came while every assumption about the channel held."""
+        return self.violations if self.assumed is None else self.assumed
 
     @classmethod
     def of_guarantee(cls, g: Guarantee, kind: str, scope: str, violations: int, of: int, detail: str,
                      assumed: int | None = None) -> Check:
         """`assumed` None: every violation came with the assumptions holding."""
         return cls(scope=scope, rule=g.rule, equation=g.label_for(kind), violations=violations, of=of, unit=g.unit,
-                   detail=detail, assumed=violations if assumed is None else assumed)
+                   detail=detail, assumed=assumed)
 
     @property
     def held(self) -> bool:
@@ -50,11 +55,12 @@ class Check:
     @property
     def assumption_note(self) -> str:
         """Whether a broken check broke with the paper's assumptions about the channel holding."""
-        if self.assumed == self.violations:
+        assumed = self.violations_assumed
+        if assumed == self.violations:
             return "with every assumption holding"
-        if self.assumed == 0:
+        if assumed == 0:
             return "only after an assumption broke"
-        return f"{self.assumed} with every assumption holding, the rest after one broke"
+        return f"{assumed} with every assumption holding, the rest after one broke"
 
     @property
     def name(self) -> str:
@@ -67,7 +73,7 @@ class Check:
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> Check:
         return cls(scope=d["scope"], rule=d["rule"], equation=d["equation"], violations=int(d["violations"]),
-                   of=int(d["of"]), unit=d["unit"], detail=d["detail"], assumed=int(d.get("assumed", d["violations"])))
+                   of=int(d["of"]), unit=d["unit"], detail=d["detail"], assumed=d.get("assumed"))
 
 
 def bound_from_dict(d: Mapping[str, Any]) -> Bound:
@@ -305,7 +311,7 @@ class RunSummary:
     @property
     def broken_while_assumed(self) -> list[Check]:
         """The checks broken while every assumption held: the paper's guarantees failing on their own terms."""
-        return [c for c in self.broken if c.assumed]
+        return [c for c in self.broken if c.violations_assumed]
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {}
