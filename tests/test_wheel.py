@@ -110,6 +110,12 @@ def test_a_shipped_scenario_by_name_has_the_checkouts_digest(installed: Installe
     assert installed.ncs_json("sim", "pendulum")["digest"] == json.loads(checkout.stdout)["digest"]
 
 
+def test_a_shipped_trace_is_in_the_wheel_and_replays_as_in_the_checkout(installed: Installed) -> None:
+    args = ["sim", "scalar-trace", "--set", "duration=5", "--allow-violations"]
+    checkout = _checked(_run([sys.executable, "-m", "ncs", *args, "--json"], ROOT, _clean_env(), 180))
+    assert installed.ncs_json(*args)["digest"] == json.loads(checkout.stdout)["digest"]
+
+
 def test_an_unknown_name_lists_the_shipped_ones(installed: Installed) -> None:
     done = installed.run("ncs", "sim", "pendulm", timeout=60)
     assert done.returncode == 2
