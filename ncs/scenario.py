@@ -407,7 +407,8 @@ ByShape = Discriminator(_word_or_table)
 
 
 class Channel(_Section):
-    """[channel]: the shaper between sensor and controller, every packet delayed by whole ticks up to gamma."""
+    """[channel]: the shaper between sensor and controller, every packet delayed by whole ticks up to gamma
+    (the paper's channel), or past it, or lost (docs/channel.md)."""
 
     gamma: Seconds = 0.1  # delay upper bound
     # whole ticks d in {1 ... D}: uniform, always D, a fixed one, the d that hurts the decoder most,

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import json
 import random
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -31,7 +33,7 @@ from ncs.runtime.roster import make_role
 from ncs.scenario import GilbertLoss
 from ncs.scheme.network import GilbertElliott, parse_trace
 
-from support import SCENARIOS, leftovers, ncs, new_run_id, started, up_args, wait_for
+from support import ROOT, SCENARIOS, leftovers, ncs, new_run_id, started, up_args, wait_for
 
 LATE_AND_LOSSY = ['channel.delay="trace"', 'channel.trace="traces/markov-load.txt"', "channel.trace_scale=1.5",
                   "channel.loss=0.2"]
@@ -194,3 +196,13 @@ def test_every_scheme_gives_up_a_lost_packet_and_goes_on(kind: str, sets: list[s
         assert mode.retransmissions > 0
     else:
         assert mode.retransmissions == 0
+
+
+def test_the_shipped_traces_are_what_their_generator_writes() -> None:
+    """Each shipped trace is a seeded draw from the model its header names: rebuilt, it is the same file."""
+    done = subprocess.run([sys.executable, str(ROOT / "tools" / "make_traces.py"), "--check"], capture_output=True,
+                          text=True, timeout=60, check=False)
+    assert done.returncode == 0, done.stderr
+    for name in ("traces/shifted-gamma.csv", "traces/markov-load.txt"):
+        delays = parse_trace((ROOT / name).read_text(), name)
+        assert len(delays) == 1000 and 0.03 < sum(d > 0.05 for d in delays) / len(delays) < 0.1  # a tail past 0.05 s
