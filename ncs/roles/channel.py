@@ -89,17 +89,18 @@ class ChannelRole:
         for p in sensor.packets:
             self.carry(tick, p)
         arriving = self.arrivals(tick + 1)
-        self._recent = [(s, due) for s, due in self._recent if due >= tick] + [(p.slot, tick + 1) for p, _ in arriving]
+        if self._recent or arriving:  # most ticks: nothing arrives
+            self._recent = [(s, due) for s, due in self._recent if due >= tick] + [(p.slot, tick + 1) for p, _ in arriving]
         return ChannelFrame(tuple(Delivery(p.slot, p.bits) for p, _ in arriving))
 
     def carry(self, tick: int, packet: Packet) -> int | None:
         """Take a packet sent at `tick`: the tick it is due at, or None when the channel loses it.
         The delay is drawn for every packet, lost or not, so the delays drawn do not depend on the losses."""
-        due: int | None = tick + self._delay(tick, packet)
-        if self._lost is not None and self._lost():
-            due = None
-        else:
-            self._due.setdefault(due, []).append((packet, tick))  # type: ignore[arg-type]
+        at = tick + self._delay(tick, packet)
+        lost = self._lost is not None and self._lost()
+        if not lost:
+            self._due.setdefault(at, []).append((packet, tick))
+        due = None if lost else at
         self._last[packet.slot] = (tick, due)
         self.bits += len(packet.bits) + self._header
         return due
