@@ -125,9 +125,7 @@ class SensorRole:
         packet given up may be among them, x^ as the controller's frame gives it (ncs.scheme.acks)."""
         est, acks = self._estimator, self._acks
         if acks.plain(ctrl.received):
-            est.receive(tick - 1, [(s, acks.in_flight[s].bits) for s in ctrl.received])  # type: ignore[union-attr]
-            for s in ctrl.received:
-                acks.in_flight[s] = None
+            est.receive(tick - 1, [(s, acks.acknowledge(s)) for s in ctrl.received])
             return
         acks.resolve(ctrl.received, lambda deliveries: est.jumped(tick - 1, deliveries), ctrl.xhat)
         est.xhat = ctrl.xhat

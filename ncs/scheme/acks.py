@@ -52,6 +52,14 @@ class AckPolicy:
     def sent(self, slot: int, bits: str, tick: int) -> None:
         self.in_flight[slot] = Sent(bits, tick)
 
+    def acknowledge(self, slot: int) -> str:
+        """The mode's packet in flight is acknowledged: its bits, for the jump the controller made."""
+        sent = self.in_flight[slot]
+        if sent is None:
+            raise RuntimeError(f"acknowledgement for mode slot {slot}, which has no packet in flight")
+        self.in_flight[slot] = None
+        return sent.bits
+
     def expire(self, tick: int) -> None:
         """Give up the packets whose acknowledgement is overdue at `tick` (after this tick's acknowledgements)."""
         for slot, sent in enumerate(self.in_flight):
