@@ -73,17 +73,22 @@ def _mode_check(g: Guarantee, cm: ChannelMode, st: ModeStats, lim: Limits, ticks
         over = int(R_s > finite)
         return Check.of_guarantee(g, cm.guarantee_kind, scope, over, 1,
                                   f"R_s {R_s:.4g} bit/s; g/tau {bound_run:.4g}, over T = {T:g} s: {finite:.4g} bit/s",
-                                  over if assumed_all_run else 0)
-    cases = {"overflows": st.packets, "z_over": ticks, "post_over": st.receptions, "short_intervals": st.intervals,
-             "late": st.delivered, "stamp_over": st.delivered}[g.key]
+                                  assumed=over if assumed_all_run else 0)
     min_gap = f"{st.min_inter_event:.6g}" if st.intervals else "-"
+    if g.key == "short_cycles" and lim.cycle_off:
+        return Check.of_guarantee(g, cm.guarantee_kind, scope, 0, 0, f"not checked: {lim.cycle_off} (shortest "
+                                  f"{min_gap} s, cycle from t_s {lim.cycle:.6g} s)", skipped=lim.cycle_off)
+    cases = {"overflows": st.packets, "z_over": ticks, "post_over": st.receptions, "short_intervals": st.intervals,
+             "short_cycles": st.intervals, "late": st.delivered, "stamp_over": st.delivered}[g.key]
     detail = {"overflows": f"{st.overflows} outside",
               "z_over": f"max |z| {st.max_abs_z:.6g}, bound {lim.z:.6g}",
               "post_over": f"largest |z(t_c+)|/(rho0 J) {st.max_post_ratio:.4g}",
               "short_intervals": f"shortest {min_gap} s, tau {lim.inter_event:.6g} s",
+              "short_cycles": f"shortest {min_gap} s, cycle from t_s {lim.cycle:.6g} s",
               "late": f"longest {st.max_delay:.6g} s, gamma {cm.gamma:g} s",
               "stamp_over": f"largest {st.max_stamp_error:.6g} s, resolution {lim.stamp:.6g} s"}[g.key]
-    return Check.of_guarantee(g, cm.guarantee_kind, scope, getattr(st, g.key), cases, detail, st.assumed.get(g.key, 0))
+    return Check.of_guarantee(g, cm.guarantee_kind, scope, getattr(st, g.key), cases, detail,
+                              assumed=st.assumed.get(g.key, 0))
 
 
 def checks(design: Design, monitor: Monitor) -> list[Check]:
@@ -109,7 +114,7 @@ def _divergence(design: Design, monitor: Monitor) -> Check:
         detail = (f"diverged at tick {gone.tick} (t = {gone.tick * design.dt:g} s): "
                   f"{design.scenario.plant.names[gone.state]} = {gone.value:.6g}, beyond {bound} = {gone.bound:.6g}")
     return Check.of_guarantee(DIVERGED, "plant", "plant", monitor.diverged_ticks, monitor.ticks, detail,
-                              monitor.diverged_assumed)
+                              assumed=monitor.diverged_assumed)
 
 
 def _mode(cm: ChannelMode, st: ModeStats, lim: Limits, T: float) -> ModeSummary:
@@ -181,7 +186,8 @@ def combined(runs: Iterable[Iterable[Check]]) -> list[Check]:
 def format_check(c: Check) -> str:
     """One check as a table line: verdict, violations / cases, the rule with its label, its numbers,
     and for a broken one how many of its violations came while every assumption held."""
-    line = f"  {'ok  ' if c.held else 'FAIL'} {c.violations:>6} / {c.of:<6} {c.unit:<10} {c.name}: {c.detail}"
+    verdict = "skip" if c.skipped else "ok  " if c.held else "FAIL"
+    line = f"  {verdict} {c.violations:>6} / {c.of:<6} {c.unit:<10} {c.name}: {c.detail}"
     return line if c.held else f"{line}; {c.assumption_note}"
 
 

@@ -34,7 +34,8 @@ class Check:
     of: int
     unit: str
     detail: str
-    assumed: int | None = None  # None: all of them, as for a check no channel assumption bears on
+    skipped: str = ""  # why the run is not held to it (its hypotheses do not hold): held, with no case counted
+    assumed: int | None = None  # of the violations, those while every channel assumption held; None: all of them
 
     @property
     def violations_assumed(self) -> int:
@@ -43,10 +44,10 @@ class Check:
 
     @classmethod
     def of_guarantee(cls, g: Guarantee, kind: str, scope: str, violations: int, of: int, detail: str,
-                     assumed: int | None = None) -> Check:
+                     skipped: str = "", assumed: int | None = None) -> Check:
         """`assumed` None: every violation came with the assumptions holding."""
         return cls(scope=scope, rule=g.rule, equation=g.label_for(kind), violations=violations, of=of, unit=g.unit,
-                   detail=detail, assumed=assumed)
+                   detail=detail, skipped=skipped, assumed=assumed)
 
     @property
     def held(self) -> bool:
@@ -73,7 +74,8 @@ class Check:
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> Check:
         return cls(scope=d["scope"], rule=d["rule"], equation=d["equation"], violations=int(d["violations"]),
-                   of=int(d["of"]), unit=d["unit"], detail=d["detail"], assumed=d.get("assumed"))
+                   of=int(d["of"]), unit=d["unit"], detail=d["detail"], skipped=d.get("skipped", ""),
+                   assumed=d.get("assumed"))
 
 
 def bound_from_dict(d: Mapping[str, Any]) -> Bound:
