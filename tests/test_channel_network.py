@@ -206,3 +206,15 @@ def test_the_shipped_traces_are_what_their_generator_writes() -> None:
     for name in ("traces/shifted-gamma.csv", "traces/markov-load.txt"):
         delays = parse_trace((ROOT / name).read_text(), name)
         assert len(delays) == 1000 and 0.03 < sum(d > 0.05 for d in delays) / len(delays) < 0.1  # a tail past 0.05 s
+
+
+@pytest.mark.parametrize(("name", "sets", "count"), [
+    ("scalar", ['channel.delay="trace"', 'channel.trace="traces/markov-load.txt"'], "delays_over_gamma"),
+    ("pendulum", ["channel.loss=0.2"], "lost"),
+], ids=["trace-past-gamma", "loss-0.2"])
+def test_each_alone_completes_and_counts_in_json(name: str, sets: list[str], count: str) -> None:
+    done = ncs("sim", name, *[a for s in sets for a in ("--set", s)], "--json", check=False)
+    assert done.returncode in (0, 3) and "Traceback" not in done.stderr
+    summary = json.loads(done.stdout)
+    assert sum(m[count] for m in summary["modes"]) > 0 and summary["assumptions_broken_at"] is not None
+    assert all({"lost", "delays_over_gamma", "retransmissions"} <= set(m) for m in summary["modes"])
