@@ -21,7 +21,7 @@ from ncs.studies import claims
 from support import ROOT
 
 FIGURES = ("fig3-scalar-rates", "fig6a-pendulum-error", "fig6b-pendulum-mode", "fig6c-pendulum-states",
-           "fig6d-pendulum-rates", "fig4-complex-error", "fig5-complex-rates")
+           "fig6d-pendulum-rates", "fig4-complex-error", "fig5-complex-rates", "loss")
 COMPARE = ("compare-scalar", "compare-pendulum")  # R_s of each scheme (ncs.studies.compare_figures)
 TEXTS = ROOT / "tests" / "figure_texts.py"
 
@@ -75,7 +75,7 @@ def test_a_line_per_figure_when_the_output_is_not_a_terminal(figures: Made) -> N
     for line, name in zip(lines, ("fig3-", "fig6a-", "fig6b-", "fig6c-", "fig6d-", "fig4-", "fig5-")):
         assert line.startswith(f"Fig. {name[3:-1].rstrip('abcd')}") and f"{name}" in line, line
     assert [line.split(": ")[-1].split(".")[0] for line in lines[len(FIGURES):-1]] == list(COMPARE)
-    assert lines[-1].startswith("28 files in ")
+    assert lines[-1].startswith("31 files in ")
 
 
 def _labels() -> list[re.Pattern[str]]:
@@ -219,3 +219,14 @@ def test_the_comparison_figures_show_timing_below_no_timing(figures: Made, name:
     index = (figures.out / "index.md").read_text()
     section = index[index.index(f"({name}.png)"):]
     assert "**holds**: the decoder that reads the reception time needs fewer bits per second" in section
+
+
+def test_the_loss_figure_marks_where_each_plant_stops_being_bounded(figures: Made) -> None:
+    curves = _curves(figures.out / "loss.csv")
+    for plant in ("pendulum", "scalar"):
+        (lost_from, _, _), = curves[f"{plant} unbounded from"]
+        z = sorted(curves[f"{plant} worst |z|/J"])
+        assert z[0][0] == 0 and z[0][1] < 3  # no loss: |z| stays near J, as Lemma 1 bounds it
+        assert 0 < lost_from <= z[-1][0] and all(y > 1e3 for x, y, _ in z if x >= lost_from)
+        rate = sorted(curves[f"{plant} R_s mean"])
+        assert rate[-1][1] > rate[0][1]  # every loss given up costs a retransmission

@@ -6,6 +6,8 @@ everything the roles, the monitor, the recorder, the analysis, the sweeps and th
 a scheme, and none of them asks which scheme it is:
 
 * trigger: `due(tick, z, waiting)` (and `event_triggered`: whether t_s is located inside a tick);
+  `waiting` is the sensor's acknowledgement policy's (ncs.scheme.acks): a packet in flight, not
+  yet acknowledged nor given up, so every scheme gets the same answer to a packet lost or late;
 * encoder: `encode(z_s, t_s, tick)`, a string of '0'/'1', whose length is the packet size `g`;
 * decoder: `zbar(bits, tick, dt)`, the controller's estimate of z(t_c) at the reception;
 * packet-size rule: the scheme's `design`, which sets `g`;

@@ -31,7 +31,7 @@ from ncs.plants.model import design_for
 from ncs.record import figures_plot as fp
 from ncs.runtime.local import simulate
 from ncs.scheme import coding
-from ncs.studies import claims
+from ncs.studies import claims, loss_figure
 from ncs.studies.claims import Claim
 from ncs.studies.sweep import Axis, Task, tasks_for
 
@@ -155,7 +155,7 @@ def _run_all(sweeps: Sequence[Sweep], s: Settings, progress: Callable[[int], Any
                 progress(p.done - done[0])
                 done[0] = p.done
 
-            result = sw_module.sweep(sw.tasks(s), [GAMMA], engine, advanced)
+            result = sw_module.sweep(sw.tasks(s), [sw.axis], engine, advanced)
             failed = [r["error"] for r in result.rows if r["error"]]
             if failed:
                 raise RunError(f"ncs figures, {sw.name}: {len(failed)} run(s) failed; the first: {failed[0]}")
@@ -186,16 +186,17 @@ def _bounds(data: dict[str, Any], gammas: list[float]) -> dict[str, list[dict[st
 
 @dataclass(frozen=True)
 class Sweep:
-    """A gamma sweep of one scenario: which runs, and over which gamma the bounds are drawn."""
+    """A sweep of one scenario along `axis` (gamma, unless said): which runs, and over which range."""
 
     name: str  # the figure's
     paper_label: str  # the paper's label of the figure it reproduces
     data: dict[str, Any]
     lo: float
     hi: float
+    axis: str = GAMMA
 
     def tasks(self, s: Settings) -> list[Task]:
-        return tasks_for(self.data, "", [Axis(GAMMA, tuple(_grid(self.lo, self.hi, s.points)))], s.seeds, None)
+        return tasks_for(self.data, "", [Axis(self.axis, tuple(_grid(self.lo, self.hi, s.points)))], s.seeds, None)
 
     def theory_gammas(self, s: Settings) -> list[float]:
         return _stepped(self.lo, self.hi, s.theory_step)
@@ -208,6 +209,8 @@ def _sweeps(s: Settings) -> list[Sweep]:
         Sweep(f"{_figure('simrespand', 'd')[1]}-pendulum-rates", "simrespand-d", _data("pendulum", duration), 0.01, 0.2),
         Sweep(f"{_figure('fig:complex-rate-figures')[1]}-complex-rates", "fig:complex-rate-figures",
               _data("complex-rate", duration), 0.005, 0.2),
+        *(Sweep(f"loss-{label}", "", _data(name, duration), *loss_figure.LOSS_RANGE, axis=loss_figure.LOSS)
+          for label, name, _ in loss_figure.PLANTS),
     ]
 
 
@@ -444,8 +447,9 @@ def make_all(out: Path, s: Settings, progress: Callable[[int], Any], signed: boo
     """Every figure into `out` (the paper's, then those `extra` makes), and index.md; `done` hears
     each figure as it is written. Returns the figures and the wall time taken."""
     start = time.perf_counter()
-    comparison, pendulum, complex_rate = _sweeps(s)
-    rows = _run_all((comparison, pendulum, complex_rate), s, progress)
+    sweeps = _sweeps(s)
+    comparison, pendulum, complex_rate = sweeps[:3]
+    rows = _run_all(sweeps, s, progress)
     figures: list[Figure] = []
 
     def add(*made: Figure) -> None:
@@ -464,11 +468,21 @@ def make_all(out: Path, s: Settings, progress: Callable[[int], Any], signed: boo
     add(_triggering_circle(out))
     progress(1)
     add(_complex_rate(complex_rate, rows[complex_rate.name], s, out))
+    add(_loss(sweeps[3:], rows, s, out))
     for make in extra:
         add(*make(out, s, progress))
     seconds = time.perf_counter() - start
     write_index(out, figures, s, seconds)
     return figures, seconds
+
+
+def _loss(sweeps: Sequence[Sweep], rows: dict[str, list[dict[str, Any]]], s: Settings, out: Path) -> Figure:
+    """The loss figure (ncs.studies.loss_figure), from the loss sweeps of the pendulum and the scalar plant."""
+    by_plant = {label: rows[sw.name] for (label, _, _), sw in zip(loss_figure.PLANTS, sweeps)}
+    title, files, measured = loss_figure.draw(by_plant, s.seeds, s.duration, out / "loss", FORMATS)
+    return Figure(name="loss", paper_figure="ncs's own figure", title=title, files=files, paper=loss_figure.PAPER,
+                  measured=measured,
+                  settings=f"{s.points} values of the loss probability x {s.seeds} seed(s) x {s.duration:g} s per plant")
 
 
 def runs_total(s: Settings) -> int:
