@@ -163,6 +163,7 @@ class Launcher:
             "run_id": self.run_id, "router": self.endpoints, "wall_s": elapsed,
             "ticks_per_s": self.scenario.ticks / elapsed if elapsed > 0 else None,
             "cpu_s": cpu_s,  # CPU seconds of each process from go to done (remote roles: their host's)
+            "windows": {p.role: p.status.windows for p in self.peers.values() if p.role in ORDER},
             "drops": {**{p.role: p.status.drops for p in self.peers.values()},
                       zt.LAUNCHER: self.drops.as_dict()},
             "drops_by_key": {**{p.role: p.status.drops_by_key for p in self.peers.values()},

@@ -425,13 +425,15 @@ class RoleLoop:
         log: list[codec.Entry] = []
         out: list[codec.Entry] = []
         flushed = -1
+        windows = 0
         now = time.time
 
         def flush(last: int) -> None:
-            nonlocal out, flushed
+            nonlocal out, flushed, windows
             if last > flushed:
                 put(codec.encode_window(tag, kind, out, last, promises.promise(last) if promises is not None else ()))
                 out, flushed = [], last
+                windows += 1
 
         try:
             for k in range(ticks):
@@ -469,7 +471,7 @@ class RoleLoop:
             if log:
                 log_put(codec.encode_bundle(tag, kind, log))
             self.role.close()
-        return {}
+        return {"windows": windows}
 
 
 def run_node(name: str, design: Design, scenario_text: str, options: NodeOptions) -> int:

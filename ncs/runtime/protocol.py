@@ -83,6 +83,7 @@ class Status:
     error: str | None = None  # state "error": what went wrong
     explained: bool = False  # the error says it all (a RunError): no need for the tail of its stderr
     cpu_s: float = 0.0  # with done: CPU seconds of the process from go to done
+    windows: int = 0  # with a role's done: the frame messages (windows) it sent
     summary: dict[str, Any] | None = None  # with the recorder's done: the run's summary
     recording: str | None = None  # with the recorder's done: the MCAP file it wrote, if any
     viewer: bool = False  # the recorder's, after Serve: a viewer has subscribed (go may follow)
@@ -107,7 +108,7 @@ class Status:
                                      for k, c in dict(data.get("drops_by_key") or {}).items()},
                        ready=bool(data.get("ready")), scenario=_text(data.get("scenario")),
                        error=_text(data.get("error")), explained=bool(data.get("explained")),
-                       cpu_s=float(data.get("cpu_s") or 0.0),
+                       cpu_s=float(data.get("cpu_s") or 0.0), windows=int(data.get("windows") or 0),
                        summary=None if summary is None else dict(summary), recording=_text(data.get("recording")),
                        viewer=bool(data.get("viewer")))
         except (KeyError, TypeError, ValueError, IndexError):
