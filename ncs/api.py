@@ -156,14 +156,17 @@ def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | No
        live: tuple[str, int] | None = None, pace: float | None = None, wait_viewer: bool = False,
        progress: Callable[[int, int, float], None] | None = None,
        on_start: Callable[[str, list[str]], None] | None = None,
-       on_waiting: Callable[[str, str, list[str]], None] | None = None) -> Run:
+       on_waiting: Callable[[str, str, list[str]], None] | None = None, placement: str = "auto") -> Run:
     """`ncs up`: every role its own process over Zenoh, on this machine (or `remote` roles started
     elsewhere with `ncs role`); the same summary and digest as `simulate`. Keywords as `ncs up`'s
     options: the recording, the run id, router endpoints, timeouts, the run's secret, a live server
-    (`wait_viewer`: the run starts once a viewer has subscribed). The roles get the scenario as
+    (`wait_viewer`: the run starts once a viewer has subscribed), where the local roles run
+    (`placement`: "auto", "split" or "off", ncs.runtime.placement). The roles get the scenario as
     validated here (ncs.runtime.spec), never a file to read."""
     from ncs.plants.model import linear_model_elsewhere, model_overrides
     from ncs.record.mcap import check_target
+    from ncs.roles.promises import windows_off_reason
+    from ncs.runtime import placement as placement_module
     from ncs.runtime.launcher import LaunchOptions, launch
     from ncs.runtime.spec import RunSpec
     from ncs.scheme import design as design_module
@@ -180,13 +183,16 @@ def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | No
     given = model_overrides(sc, linear_model_elsewhere(sc, check=True))
     if given:
         sc = scenario_module.from_dict(scenario_module.apply_overrides(sc.model_dump(), given), sc.name)
-    design_module.build(sc)  # the rules that need the modes, checked before any process starts
+    design = design_module.build(sc)  # the rules that need the modes, checked before any process starts
+    windows = sc.clock.mode != "realtime" and windows_off_reason(design) is None
+    plan = placement_module.plan(placement, windows, placement_module.available())
     check_target(sc)
     options = LaunchOptions(scenario_file=origin.source if origin is not None else sc.name,
                             overrides=(*(origin.overrides if origin is not None else ()), *sets, *given),
                             run_id=run_id, listen=tuple(listen), remote=tuple(remote), stall_timeout=stall_timeout,
                             join_timeout=join_timeout, progress=progress, on_start=on_start, on_remote=on_waiting,
-                            secret=secret, secret_hint=secret_hint, live=live, pace=pace, wait_viewer=wait_viewer)
+                            secret=secret, secret_hint=secret_hint, live=live, pace=pace, wait_viewer=wait_viewer,
+                            placement=plan)
     result = launch(RunSpec(sc, _text(scenario)), options)
     summary = RunSummary.from_dict(result.summary)  # the recorder node's JSON, read back
     recording = (summary.transport or {}).get("recording")

@@ -1,7 +1,8 @@
-"""Seals: HMAC-SHA256 as docs/distributed.md says, and open() takes only the rightful, newer messages."""
+"""Seals: keyed BLAKE2b as docs/distributed.md says, and open() takes only the rightful, newer messages."""
 
 from __future__ import annotations
 
+import hashlib
 import hmac
 
 from ncs.transport import codec
@@ -12,11 +13,12 @@ RUN = "run-auth"
 KEY = zt.key(RUN, "plant", "frame")
 
 
-def test_a_seal_is_the_hmac_of_the_members_key_for_the_key_expression() -> None:
+def test_a_seal_is_the_keyed_blake2b_of_the_members_key_for_the_key_expression() -> None:
     sealed = zt.Auth(SECRET, RUN, "plant").seal(KEY, b"body")
     member = hmac.digest(SECRET, f"ncs/{RUN}/plant".encode(), "sha256")
-    mac = hmac.digest(hmac.digest(member, KEY.encode(), "sha256"), sealed[:-zt.MAC_SIZE], "sha256")
-    assert sealed == b"body" + sealed[4:-zt.MAC_SIZE] + mac[:zt.MAC_SIZE]
+    key = hmac.digest(member, KEY.encode(), "sha256")
+    mac = hashlib.blake2b(sealed[:-zt.MAC_SIZE], key=key, digest_size=zt.MAC_SIZE).digest()
+    assert sealed == b"body" + sealed[4:-zt.MAC_SIZE] + mac
     assert sealed[4] == zt.MEMBERS.index("plant")
 
 

@@ -21,7 +21,7 @@ with the foreign load during the runs.
 
     python tools/bench_up.py [--scenario scenarios/pendulum.toml] [--long 600] [--short 1]
         [--repeat 3] [--record] [--fit-duration 20] [--set KEY=VALUE] [--up-option=--placement=off]
-        [--hops 2000]
+        [--against=--placement=off] [--hops 2000]
 
 and the hop latency: half the round trip of a small message between this process (the router, as
 in a run) and one client process, with the run's Zenoh settings (bare payloads: no seal).
@@ -202,6 +202,9 @@ def main() -> None:
                         help="a scenario override for every run (repeatable)")
     parser.add_argument("--up-option", dest="up_options", action="append", default=[], metavar="OPTION",
                         help="an option of `ncs up` alone, e.g. --up-option=--placement=off (repeatable)")
+    parser.add_argument("--against", action="append", default=[], metavar="OPTION",
+                        help="also `ncs up` with this option, alternated in the same rounds, e.g. "
+                             "--against=--placement=off (repeatable: all of them in one variant)")
     parser.add_argument("--hops", type=int, default=2000, help="round trips for the latency probe (0: none)")
     parser.add_argument("--echo", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -214,48 +217,56 @@ def main() -> None:
 
 def report(args: argparse.Namespace, recordings: str) -> None:
     """Every run of the benchmark, and what it prints."""
-    def command(which: str, duration: float, *extra: str) -> list[str]:
+    variants = {"sim": ["sim"], "up": ["up", *args.up_options]}
+    if args.against:
+        variants[f"up {' '.join(args.against)}"] = ["up", *args.up_options, *args.against]
+
+    def command(variant: str, duration: float, *extra: str) -> list[str]:
+        which, *options = variants[variant]
         sets = [a for s in [*args.sets, f"duration={duration}", *extra] for a in ("--set", s)]
         record = ["--record", f"{recordings}/{which}-{{stamp}}.mcap"] if args.record else []
-        return [which, args.scenario, *sets, *record, *(args.up_options if which == "up" else [])]
+        return [which, args.scenario, *sets, *record, *options]
 
-    results: dict[tuple[str, str], list[Run]] = {(w, d): [] for w in ("sim", "up") for d in ("long", "short")}
+    results: dict[tuple[str, str], list[Run]] = {(v, d): [] for v in variants for d in ("long", "short")}
     bundles: list[Run] = []
+    order = list(variants)
     for i in range(args.repeat):
-        for which in ("sim", "up") if i % 2 == 0 else ("up", "sim"):
+        for variant in order[i % len(order):] + order[:i % len(order)]:  # each round starts with the next
             for name, duration in (("long", args.long), ("short", args.short)):
-                results[(which, name)].append(run(command(which, duration)))
+                results[(variant, name)].append(run(command(variant, duration)))
         if args.fit_duration:
             bundles.append(run(command("up", args.fit_duration, "clock.windows=false")))
     every = [r for rs in results.values() for r in rs] + bundles
     digests = {(r.summary["ticks"], r.summary["digest"]) for r in every}
     long_ticks = results[("sim", "long")][0].ticks
     print(f"scenario {Path(args.scenario).name}, {args.long:g} s ({long_ticks} ticks) minus {args.short:g} s, "
-          f"{'recording to MCAP, ' if args.record else ''}{args.repeat} rounds (medians), {os.cpu_count()} CPUs")
+          f"{'recording to MCAP, ' if args.record else ''}{args.repeat} rounds (medians), {os.cpu_count()} CPUs; "
+          f"ncs up {' '.join(args.up_options)}")
     print(f"foreign load during the runs: median {med([r.foreign for r in every]):.2f} CPUs "
           f"(runs {min(r.foreign for r in every):.2f} to {max(r.foreign for r in every):.2f}), "
           f"steal {med([r.steal for r in every]):.2f} CPUs")
     rates: dict[str, list[float]] = {}
     cpus: dict[str, list[float]] = {}
-    for which in ("sim", "up"):
-        pairs = list(zip(results[(which, "long")], results[(which, "short")]))
-        rates[which] = [(lo.ticks - sh.ticks) / (lo.wall - sh.wall) for lo, sh in pairs]
-        cpus[which] = [(lo.cpu - sh.cpu) / (lo.ticks - sh.ticks) * 1e6 for lo, sh in pairs]
-        print(f"ncs {which}: {med(rates[which]):9,.0f} ticks/s, {med(cpus[which]):6.1f} µs of CPU a tick over all "
-              f"processes, start-up removed (runs: {runs_text(rates[which])} ticks/s; {runs_text(cpus[which], '.1f')} µs; "
-              f"whole {args.long:g} s command {med([lo.wall for lo, _ in pairs]):.1f} s, {args.short:g} s "
-              f"{med([sh.wall for _, sh in pairs]):.2f} s)")
-    ratios = [u / s for u, s in zip(rates["up"], rates["sim"])]
-    cpu_ratios = [u / s for u, s in zip(cpus["up"], cpus["sim"])]
-    print(f"up / sim: ticks/s {med(ratios):.3f} (rounds {runs_text(ratios, '.3f')}), "
-          f"CPU a tick {med(cpu_ratios):.2f}x (rounds {runs_text(cpu_ratios, '.2f')})")
-    chains = [Chain.of(r.summary) for r in results[("up", "long")]]
-    print_chain("ncs up, windows, go to done", chains)
+    for variant in variants:
+        pairs = list(zip(results[(variant, "long")], results[(variant, "short")]))
+        rates[variant] = [(lo.ticks - sh.ticks) / (lo.wall - sh.wall) for lo, sh in pairs]
+        cpus[variant] = [(lo.cpu - sh.cpu) / (lo.ticks - sh.ticks) * 1e6 for lo, sh in pairs]
+        print(f"ncs {variant}: {med(rates[variant]):9,.0f} ticks/s, {med(cpus[variant]):6.1f} µs of CPU a tick over "
+              f"all processes, start-up removed (runs: {runs_text(rates[variant])} ticks/s; "
+              f"{runs_text(cpus[variant], '.1f')} µs; whole {args.long:g} s command "
+              f"{med([lo.wall for lo, _ in pairs]):.1f} s, {args.short:g} s {med([sh.wall for _, sh in pairs]):.2f} s)")
+    for variant in list(variants)[1:]:
+        ratios = [u / s for u, s in zip(rates[variant], rates["sim"])]
+        cpu_ratios = [u / s for u, s in zip(cpus[variant], cpus["sim"])]
+        print(f"{variant} / sim: ticks/s {med(ratios):.3f} (rounds {runs_text(ratios, '.3f')}), "
+              f"CPU a tick {med(cpu_ratios):.2f}x (rounds {runs_text(cpu_ratios, '.2f')})")
+        print_chain(f"ncs {variant}, windows, go to done", [Chain.of(r.summary) for r in results[(variant, "long")]])
     if bundles:
+        chains = [Chain.of(r.summary) for r in results[("up", "long")]]
         fitted = [Chain.of(r.summary) for r in bundles]
         print_chain("ncs up, 2-tick bundles (clock.windows=false), go to done", fitted)
         fs, ps = zip(*(fit(c, b) for c, b in zip(chains, fitted)))
-        print(f"chain model per window cycle F + W p: F {med(list(fs)):.0f} µs, p {med(list(ps)):.1f} µs, "
+        print(f"chain model of ncs up per window cycle F + W p: F {med(list(fs)):.0f} µs, p {med(list(ps)):.1f} µs, "
               f"W {med([c.cycle for c in chains]):.1f} ticks (rounds: F {runs_text(list(fs))}, p {runs_text(list(ps), '.1f')})")
     if args.hops:
         hop_median, hop_p99 = bench_hop(args.hops)

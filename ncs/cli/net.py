@@ -11,6 +11,8 @@ import click
 
 from ncs.cli import options, signals
 from ncs.cli.errors import fail, finish, reported
+from ncs.runtime.placement import CHOICES as PLACEMENTS
+from ncs.runtime.placement import FEW
 from ncs.runtime.timing import JOIN_TIMEOUT, STALL_TIMEOUT
 
 if TYPE_CHECKING:
@@ -105,13 +107,17 @@ def _free_to_serve(host: str, port: int) -> int:
 @click.option("--secret-file", metavar="PATH", default=None,
               help="The run's secret (hex, mode 0600), created if missing; copy it to the hosts of --remote "
                    "roles. Default: NCS_RUN_SECRET, else a new secret the spawned roles get privately.")
+@click.option("--placement", type=click.Choice(PLACEMENTS), default="auto", show_default=True,
+              help="Where the local roles run: split puts the loop's four roles on one CPU and the recorder on "
+                   "the others (one wake-up per hand-over on the same CPU); auto splits on 2 to "
+                   f"{FEW} CPUs when the run is in windows (not in real time); off leaves it to the OS.")
 @options.record
 @options.live
 @options.allow_violations
 def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: str | None, listen: tuple[str, ...],
        remote: tuple[str, ...], stall_timeout: float, join_timeout: float, secret_file: str | None,
        record_path: str | None, live_port: int | None, live_host: str, pace: float | None, wait_viewer: bool,
-       allow_violations: bool) -> None:
+       allow_violations: bool, placement: str) -> None:
     """Run every role as its own process over Zenoh and print the summary (as `ncs sim` does).
 
     With --live, the recorder serves the run over the Foxglove WebSocket protocol while it goes
@@ -149,7 +155,7 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
             run = api.up(sc, record=record_path, run_id=run_id, listen=listen, remote=remote,
                          stall_timeout=stall_timeout, join_timeout=join_timeout, secret=secret, secret_hint=hint,
                          live=live, pace=pace, wait_viewer=wait_viewer, progress=progress, on_start=_started,
-                         on_waiting=_waiting_for)
+                         on_waiting=_waiting_for, placement=placement)
     except signals.Stopped as exc:
         fail(f"interrupted by {exc.signal}: every role stopped", exc.code)
     finally:

@@ -25,6 +25,7 @@ from typing import IO, Any
 
 from ncs.errors import RunError
 from ncs.roles.dataflow import INPUTS, ORDER
+from ncs.runtime import placement
 from ncs.runtime.node import LAUNCHER_PID_ENV, WARNING, dies_with_launcher
 from ncs.runtime.protocol import Bye, Go, Serve, Status, Stop, command_message
 from ncs.runtime.roster import ROLES
@@ -58,6 +59,7 @@ class LaunchOptions:
     live: tuple[str, int] | None = None  # (host, port) the recorder serves the run on while it goes on
     pace: float | None = None  # virtual time held to this many times real time
     wait_viewer: bool = False  # with live: go only once a viewer has subscribed to the recorder's server
+    placement: placement.Plan = field(default_factory=dict)  # the CPUs of each local role (ncs.runtime.placement)
 
 
 @dataclass
@@ -226,7 +228,8 @@ class Launcher:
         env = dict(os.environ, **{zt.SECRET_ENV: self.secret.hex(), LAUNCHER_PID_ENV: str(os.getpid())})
         peer.process = subprocess.Popen(command, env=env,
                                         stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                        stderr=peer.stderr, preexec_fn=dies_with_launcher())
+                                        stderr=peer.stderr,
+                                        preexec_fn=placement.pinned(self.options.placement.get(role), dies_with_launcher()))
 
     def _tell_remote(self) -> None:
         if self.options.on_remote is None:

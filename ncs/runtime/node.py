@@ -340,6 +340,7 @@ class _Input:
         self._empty = EMPTY.get(src)  # None: every frame of this producer is sent
         self._resolve = resolve  # the consumer's reading of a per-mode promise (the channel's)
         self._quiet = -1  # frames not sent through this tick are empty
+        self._read: tuple[int, codec.Window] | None = None  # (tick, window) _quiet was last worked out for
 
     def get(self, tick: int) -> object:
         """The producer's frame of `tick` if it is here or promised empty, else MISSING."""
@@ -371,8 +372,10 @@ class _Input:
                 raise RunError(f"the {self.src}'s frame of tick {queue[0][0]} came while waiting for tick {tick}: "
                                "frames were lost in transport")
             return MISSING
-        if tick > self._quiet:
-            through, promise = self.inbox.window
+        if tick > self._quiet and (tick, self.inbox.window) != self._read:
+            # once per window and tick: until another message comes or the consumer steps, the answer stays
+            self._read = (tick, self.inbox.window)
+            through, promise = self._read[1]
             resolved = self._resolve(promise, BLOCKED) if promise and self._resolve is not None else -1
             self._quiet = max(self._quiet, through, resolved)
         return self._empty if tick <= self._quiet else MISSING
@@ -428,12 +431,21 @@ class RoleLoop:
         windows = 0
         now = time.time
 
+        def send_log() -> None:
+            nonlocal log
+            log_put(codec.encode_bundle(tag, kind, log))
+            log = []
+
         def flush(last: int) -> None:
+            """The window through `last`, then the log batch once it is full: the roles downstream wait
+            for the window alone, and the log's encoding and put overlap with their work."""
             nonlocal out, flushed, windows
             if last > flushed:
                 put(codec.encode_window(tag, kind, out, last, promises.promise(last) if promises is not None else ()))
                 out, flushed = [], last
                 windows += 1
+            if len(log) >= log_batch:
+                send_log()
 
         try:
             for k in range(ticks):
@@ -463,13 +475,12 @@ class RoleLoop:
                 self.tick = k
                 if t0 is not None:
                     flush(k)
-                if len(log) == log_batch:
-                    log_put(codec.encode_bundle(tag, kind, log))
-                    log = []
+                elif pacer is not None and len(log) == log_batch:  # the paced plant may not wait for a window
+                    send_log()
             flush(ticks - 1)
         finally:
             if log:
-                log_put(codec.encode_bundle(tag, kind, log))
+                send_log()
             self.role.close()
         return {"windows": windows}
 

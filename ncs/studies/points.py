@@ -93,7 +93,8 @@ def run_up(task: Task, stopped: Callable[[], bool]) -> dict[str, Any]:
         file.write_text(task.text)
         # -P: the worker's working directory is not on the path, only the installed ncs is
         command = [sys.executable, "-P", "-m", "ncs", "up", str(file), "--json", "--run-id", run_id,
-                   "--allow-violations", *up_arguments(task)]
+                   # points run side by side: each loop on the same one CPU would pile up there
+                   "--allow-violations", "--placement", "off", *up_arguments(task)]
         # in the caller's process group: whatever ends the worker's group ends this run too
         proc = subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                 text=True, cwd=tmp)

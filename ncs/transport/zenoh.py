@@ -13,9 +13,9 @@ Key space of a run: `ncs/<run_id>/<role>/<topic>` with topics
   alive   the role's liveliness token
 and `ncs/<run_id>/launcher/ctl` for go / bye. Other runs' keys are never routed here.
 
-Every message a run sends is sealed (`Auth`): HMAC-SHA256, keyed with a key derived from the
-run's secret, the run id and the sending member, over the key expression, the body and a
-sequence number. A receiver opens it with the key of the member the key expression names, so a
+Every message a run sends is sealed (`Auth`): keyed BLAKE2b, with a key derived (HMAC-SHA256)
+from the run's secret, the run id, the sending member and the key expression, over the body
+and a sequence number. A receiver opens it with the key of the member the key expression names, so a
 process without the secret cannot forge a message, replay one, or speak for another member;
 what fails is dropped and counted (`Drops`), never acted on.
 """
@@ -76,7 +76,7 @@ SECRET_ENV = "NCS_RUN_SECRET"  # the run's secret, hex, as `ncs up` hands it to 
 SECRET_SIZE = 32  # bytes of a new run secret
 LAUNCHER = "launcher"
 MEMBERS = (*ORDER, "recorder", LAUNCHER)  # who may sign a run's messages; a seal names one by index
-MAC_SIZE = 16  # bytes of HMAC-SHA256 kept: 128 bits, far beyond what guessing online can reach
+MAC_SIZE = 16  # bytes of a seal's MAC (BLAKE2b's digest size): 128 bits, far beyond what guessing online can reach
 _TRAILER = struct.Struct("<BQ")  # signer (index in MEMBERS), sequence number
 _SEALED = _TRAILER.size + MAC_SIZE
 _MAX_KEYS = 256  # derived keys and replay counters kept; beyond, an intruder's made-up keys are not remembered
@@ -394,7 +394,8 @@ class Auth:
     """The run's secret as one member (`me`) holds it: seals what it sends, opens what it receives.
 
     Each member's key is HMAC(secret, run id, member); a message on key expression E is sealed
-    with HMAC(member key, E), over body + (signer, sequence number), truncated to MAC_SIZE. A
+    with BLAKE2b keyed with HMAC(member key, E), over body + (signer, sequence number), MAC_SIZE
+    bytes long (keyed BLAKE2b is a MAC by design: no length extension, unlike bare SHA-256). A
     receiver takes the signer from the seal and accepts the message only if the MAC holds and the
     signer is the member E names (`ncs/<run>/<member>/…`), or it is a STOP from the launcher or
     from this very process (the waker of a blocked receive). Sequence numbers only grow per
@@ -408,22 +409,25 @@ class Auth:
         self.me = MEMBERS.index(me)
         self.login = router_login(secret, run_id)
         self._members = [hmac.digest(secret, f"ncs/{run_id}/{m}".encode(), "sha256") for m in MEMBERS]
-        self._macs: dict[tuple[int, str], hmac.HMAC] = {}
+        self._macs: dict[tuple[int, str], hashlib.blake2b] = {}
         self._last: dict[tuple[int, str], int] = {}
         self._seq = itertools.count(1)  # next() is atomic: the main and the watchdog thread share it
 
     def _mac(self, signer: int, key_expr: str, message: bytes | memoryview) -> bytes:
-        """HMAC(member key, E) over `message`, truncated. The keyed HMAC of each (signer, E) is kept
-        and copied per message: keying it (and one-shot hmac.digest's look-up of "sha256") cost
-        more than hashing a window, 23.5 against 16.3 µs a call with the caches cold."""
+        """The keyed BLAKE2b of (signer, E) over `message`. Each keyed hash is kept and copied per
+        message: in a run every seal and open runs with the caches cold, where HMAC-SHA256 (two
+        hashes, and its Python wrapper) cost 30-54 µs an open against 5-7 µs hot; in a loop here
+        a 300-byte window 1.3 µs against 7.2 µs for the HMAC it replaces (tools/bench_up.py
+        measures the runs)."""
         keyed = self._macs.get((signer, key_expr))
         if keyed is None:
-            keyed = hmac.new(hmac.digest(self._members[signer], key_expr.encode(), "sha256"), digestmod=hashlib.sha256)
+            key = hmac.digest(self._members[signer], key_expr.encode(), "sha256")
+            keyed = hashlib.blake2b(key=key, digest_size=MAC_SIZE)
             if len(self._macs) < _MAX_KEYS:
                 self._macs[(signer, key_expr)] = keyed
         mac = keyed.copy()
         mac.update(message)
-        return mac.digest()[:MAC_SIZE]
+        return mac.digest()
 
     def seal(self, key_expr: str, body: bytes) -> bytes:
         message = body + _TRAILER.pack(self.me, next(self._seq))
