@@ -102,7 +102,10 @@ def quiet_ticks(r: float, f: ModeFlow, slack: float) -> int:
 
     After j ticks |z| <= a^j r + c (a^j - 1)/(a - 1) (c j if a = 1), c here with the roundoff
     slack; the earliest j at which that bound reaches J is a logarithm. Rounded down and taken
-    against J less a relative margin, so the answer errs early, never late."""
+    against J less a relative margin, so the answer errs early, never late. The platform's
+    logarithm (within an ulp) is enough here: the margin of SLACK_J moves j by far more than an
+    ulp does, and a promise only sets how far a run goes ahead, never a frame (the digest); the
+    exactly rounded one (ncs.numeric.exact) cost half of each window's promise."""
     c = f.c + slack
     target = f.J * (1 - SLACK_J)
     if r >= target:
@@ -111,12 +114,12 @@ def quiet_ticks(r: float, f: ModeFlow, slack: float) -> int:
         j = (target - r) / c if c > 0 else float(WINDOW_MAX)
     elif f.log_a > 0:
         q = c / (f.a - 1)
-        j = exact.log((target + q) / (r + q)) / f.log_a
+        j = math.log((target + q) / (r + q)) / f.log_a
     else:  # a stable mode: the bound tends to c / (1 - a) from r
         limit = c / (1 - f.a)
         if limit < target:
             return WINDOW_MAX
-        j = exact.log((limit - target) / (limit - r)) / f.log_a
+        j = math.log((limit - target) / (limit - r)) / f.log_a
     return max(0, math.ceil(j) - 1) if j < WINDOW_MAX + 1 else WINDOW_MAX
 
 
