@@ -134,8 +134,10 @@ def test_unsealed_messages_are_counted_and_ignored(tmp_path: Path) -> None:
     sc, _ = scenario.load(PENDULUM, sets)
     expected = simulate(design_for(sc)).summary.digest
     secret, login = secret_and_login(tmp_path, run_id)
+    # paced to at least 4 s of wall time: the intruder's messages come while the run goes on,
+    # however fast the run (unpaced, 4,000 ticks can be over before the intruder's session opens)
     args = ncs_command("up", PENDULUM, "--json", "--run-id", run_id, "--listen", f"tcp/127.0.0.1:{port}",
-                       "--secret-file", str(secret), "--set", sets[0])
+                       "--secret-file", str(secret), "--set", sets[0], "--pace", "5")
     with started(args) as proc:
         err = Lines(proc.stderr)
         wait_started(err, proc, 30)
