@@ -18,6 +18,7 @@ import pytest
 
 import ncs
 from ncs.errors import ScenarioError
+from ncs.studies.compare import format_rows
 
 from support import ncs as run_ncs
 
@@ -77,3 +78,18 @@ def test_a_scheme_name_that_names_no_scheme_is_the_commands_error() -> None:
         ncs.compare(ncs.load("scalar"), schemes=("timing", "bogus"))
     done = run_ncs("compare", "scalar", "--schemes", "timing,timing", check=False)
     assert done.returncode == 2 and "name each scheme once" in done.stderr
+
+
+def test_a_comparison_over_packet_loss_counts_what_the_channel_broke() -> None:
+    """channel.loss as the axis (issue: channels worse than the paper assumes): no loss, every
+    assumption holds and every scheme holds its guarantees; at half the packets lost, each row says
+    how many it lost and that the assumptions broke, and the table shows it."""
+    sc = ncs.load("scalar", {"duration": 5.0})
+    c = ncs.compare(sc, {"channel.loss": [0.0, 0.5]}, schemes=("timing", "no-timing"), seeds=2)
+    for kind in ("timing", "no-timing"):
+        clean, lossy = c.row(kind, 0.0), c.row(kind, 0.5)
+        assert clean.ok and clean.lost == 0 and clean.assumptions_held == clean.seeds == 2, clean
+        assert lossy.lost > 0 and lossy.assumptions_held < lossy.seeds, lossy
+        assert lossy.to_dict()["channel.loss"] == 0.5 and lossy.to_dict()["lost"] == lossy.lost
+    header = format_rows(c).splitlines()[1].split()
+    assert header[-3:] == ["lost", "late", "held"]

@@ -25,6 +25,7 @@ from typing import Any
 from ncs import scenario
 from ncs.errors import ScenarioError
 from ncs.numeric.ticks import in_ticks
+from ncs.paper import cite
 from ncs.plants.model import design_for
 from ncs.record.summary import Check
 from ncs.scheme import schemes as schemes_module
@@ -54,6 +55,9 @@ class CompareRow:
     worst_post_ratio: float | None  # max |z(t_c+)|/(rho0 J) over the runs; None: the scheme has no such bound
     bound: float  # the scheme's own rate bound: g/tau (eq. uppertrig1234 x g, eq. nt-rate), R/T when periodic
     data_rate: float  # A/ln 2, summed over the channel modes
+    lost: float  # packets the channel lost, mean over the runs (channel.loss)
+    delays_over_gamma: float  # packets delayed past gamma, mean over the runs
+    assumptions_held: int  # runs in which every assumption of the paper held (no loss, no delay past gamma)
     designed: bool  # the scheme has a design at this point (else `error` says why: a row, not a run)
     ok: bool  # it has, and every run ran and held every guarantee
     error: str  # why not, when a run failed or the scheme has no design at this point
@@ -62,7 +66,8 @@ class CompareRow:
         out: dict[str, Any] = {"scheme": self.scheme, self.key: self.value}
         out.update({k: getattr(self, k) for k in ("seeds", "R_s_mean", "R_s_std", "R_s_min", "R_s_max", "packets",
                                                   "bits_per_packet", "worst_post_ratio", "bound", "data_rate",
-                                                  "designed", "ok", "error")})
+                                                  "lost", "delays_over_gamma", "assumptions_held", "designed", "ok",
+                                                  "error")})
         return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in out.items()}
 
 
@@ -173,6 +178,9 @@ def rows(runs: list[dict[str, Any]], key: str, values: Sequence[float], schemes:
                 packets=statistics.fmean(r["packets"] for r in good) if good else nan,
                 bits_per_packet=good[0]["g"] if good else "", worst_post_ratio=max(ratios, default=None),
                 bound=_bound(good[0]) if good else nan, data_rate=good[0]["data_rate"] if good else nan,
+                lost=statistics.fmean(r["lost"] for r in good) if good else nan,
+                delays_over_gamma=statistics.fmean(r["delays_over_gamma"] for r in good) if good else nan,
+                assumptions_held=sum(bool(r["assumptions_held"]) for r in good),
                 designed=(kind, value) not in undesigned,
                 ok=bool(good) and len(good) == len(group) and all(r["ok"] for r in good), error=error))
     return tuple(out)
@@ -221,14 +229,20 @@ def format_rows(c: Comparison) -> str:
     """The table a person reads: a line per (scheme, axis value)."""
     head = (f"{'scheme':<12} {c.key:>14} {'seeds':>5} {'R_s mean':>9} {'std':>7} {'min':>7} {'max':>7} "
             f"{'packets':>8} {'bits/pkt':>8} {'|z+|/rho0J':>10} {'bound':>8} {'A/ln2':>7} {'ok':>3}")
-    lines = [f"{c.scenario}: R_s of each scheme against {c.key}", head]
+    # a channel worse than the paper assumes (channel.loss, delays past gamma): what it did, per row
+    network = any(r.lost > 0 or r.delays_over_gamma > 0 or r.assumptions_held < r.seeds for r in c.rows)
+    lines = [f"{c.scenario}: R_s of each scheme against {c.key}",
+             head + (f" {'lost':>6} {'late':>6} {'held':>5}" if network else "")]
     for r in c.rows:
         ratio = "-" if r.worst_post_ratio is None else f"{r.worst_post_ratio:.3g}"
+        channel = f" {r.lost:>6.3g} {r.delays_over_gamma:>6.3g} {r.assumptions_held:>5}" if network else ""
         lines.append(f"{r.scheme:<12} {r.value:>14.6g} {r.seeds:>5} {r.R_s_mean:>9.4g} {r.R_s_std:>7.3g} "
                      f"{r.R_s_min:>7.4g} {r.R_s_max:>7.4g} {r.packets:>8.4g} {r.bits_per_packet:>8} {ratio:>10} "
-                     f"{r.bound:>8.4g} {r.data_rate:>7.4g} {'yes' if r.ok else 'NO' if r.designed else '-':>3}"
+                     f"{r.bound:>8.4g} {r.data_rate:>7.4g} {'yes' if r.ok else 'NO' if r.designed else '-':>3}{channel}"
                      + (f"  ({r.error})" if r.error else ""))
-    lines.append("bound: the scheme's own rate bound, g/tau with its integer g (eq. uppertrig1234 x g; no-timing: "
-                 "eq. nt-rate), R/T for periodic (a run of length T_run sends one sample more: R/T + R/T_run); "
-                 "|z+|/rho0J: the worst |z(t_c+)|/(rho0 J) (periodic: no such bound); ok -: no design there")
+    lines.append(f"bound: the scheme's own rate bound, g/tau with its integer g ({cite('uppertrig1234 x g')}; no-timing: "
+                 "docs/no-timing.md's nt-rate), R/T for periodic (a run of length T_run sends one sample more: R/T + R/T_run); "
+                 "|z+|/rho0J: the worst |z(t_c+)|/(rho0 J) (periodic: no such bound); ok -: no design there"
+                 + ("; lost, late: packets lost and delayed past gamma, mean per run; held: runs in which every "
+                    "assumption of the paper held" if network else ""))
     return "\n".join(lines)
