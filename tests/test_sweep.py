@@ -75,5 +75,5 @@ def test_a_complex_mode_sweeps_with_its_own_bounds(tmp_path):
         "--out", str(out))
     rows = list(csv.DictReader(open(out / "sweep.csv")))
     assert len(rows) == 2 and all(r["error"] == "" for r in rows)
-    assert all(float(r["inftranrate"]) > 0 and float(r["data_rate"]) > 0 for r in rows)
-    assert all(r["necessT_valid"] == "False" for r in rows)
+    assert all(float(r["R_s_sufficient"]) > 0 and float(r["data_rate"]) > 0 for r in rows)
+    assert all(r["R_s_necessary_valid"] == "False" for r in rows)

@@ -48,8 +48,8 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=300.0, help="s of each run (default 300)")
     args = parser.parse_args()
     header = ["scenario", "gamma (s)", "g", "R_s uniform", "R_s worst constant", "R_s adversarial",
-              "g over the cycle from t_s (ncs.scheme.cycle)", "bound the run obeys (uppertrig1234 x g)",
-              "real-g bound (inftranrate)", "A/ln 2"]
+              "g over the cycle from t_s (ncs.scheme.cycle)", "bound the run obeys (eq. (16) x g)",
+              "real-g bound (eq. (21))", "A/ln 2"]
     print("| " + " | ".join(header) + " |")
     print("|" + "---|" * len(header))
     for name in args.scenario:

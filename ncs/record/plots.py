@@ -238,9 +238,9 @@ def rate_vs_key(points: list[dict[str, Any]], key: str, path: str | Path, title:
                         [p["R_s_max"] for p in points], max(p["seeds"] for p in points))
     figure = real_rate_figure(
         title, r"delay bound $\gamma$ (s)" if key == "channel.gamma" else key, xs,
-        bound_run=[p["R_s_bound_run"] for p in points], real_g=[p["inftranrate"] for p in points],
-        real_g_valid=[True] * len(points), necessary=[p["necessT"] for p in points],
-        necessary_valid=[p["necessT_valid"] for p in points], data_rate=[p["data_rate"] for p in points],
+        bound_run=[p["R_s_bound_run"] for p in points], real_g=[p["R_s_sufficient"] for p in points],
+        real_g_valid=[True] * len(points), necessary=[p["R_s_necessary"] for p in points],
+        necessary_valid=[p["R_s_necessary_valid"] for p in points], data_rate=[p["data_rate"] for p in points],
         measured=measured)
     path = Path(path)
     rate_figure(figure, path.with_suffix(""), ("png",))

@@ -154,7 +154,7 @@ def plan(data: dict[str, Any], text: str, key: str, values: Sequence[float], sch
 def _bound(run: dict[str, Any]) -> float:
     """The scheme's own rate bound: g/tau with the integer g sent, or (periodic) its R/T."""
     bound = run["R_s_bound_run"]
-    return run["inftranrate"] if math.isnan(bound) else bound
+    return run["R_s_sufficient"] if math.isnan(bound) else bound
 
 
 def rows(runs: list[dict[str, Any]], key: str, values: Sequence[float], schemes: Sequence[str],

@@ -109,9 +109,9 @@ def row_of(task: Task, s: RunSummary) -> dict[str, Any]:
         "g": "/".join(str(m.g) for m in modes), "J": "/".join(f"{m.J:.6g}" for m in modes),
         "R_s_bound_run": total(lambda m: m.R_s_bound_run),
         "R_s_bound_finite": total(lambda m: m.R_s_bound_finite),
-        "inftranrate": bound(lambda m: m.sufficient_rate),
-        "necessT": bound(lambda m: m.necessary_rate),
-        "necessT_valid": all(m.necessary_rate is not None and m.necessary_rate.valid for m in modes),
+        "R_s_sufficient": bound(lambda m: m.sufficient_rate),  # eq. (21) (complex: (42))
+        "R_s_necessary": bound(lambda m: m.necessary_rate),  # eq. (34)
+        "R_s_necessary_valid": all(m.necessary_rate is not None and m.necessary_rate.valid for m in modes),
         # the largest |z(t_c+)|/(rho0 J) of the modes that have the bound (a periodic one has none)
         "max_post_ratio": max((m.max_post_ratio for m in modes if m.max_post_ratio is not None), default=None),
         "data_rate": bound(lambda m: m.data_rate),
@@ -181,8 +181,8 @@ def aggregate(rows: list[dict[str, Any]], keys: list[str]) -> list[dict[str, Any
             "R_s_min": min(rates), "R_s_max": max(rates),
             "R_tr_mean": statistics.fmean(r["R_tr"] for r in group),
             "g": first["g"], "J": first["J"],
-            **{k: first[k] for k in ("R_s_bound_run", "R_s_bound_finite", "inftranrate", "necessT",
-                                     "necessT_valid", "data_rate")},
+            **{k: first[k] for k in ("R_s_bound_run", "R_s_bound_finite", "R_s_sufficient", "R_s_necessary",
+                                     "R_s_necessary_valid", "data_rate")},
             "runs_over_bound": sum(r["R_s"] > r["R_s_bound_finite"] for r in group),
             "runs_not_ok": sum(bool(r["broken"]) for r in group),
             "runs_failed": failed.get(values, 0),
@@ -256,14 +256,15 @@ def write_tables(result: SweepResult, out: Path, meta: dict[str, Any]) -> tuple[
 def format_points(points: list[dict[str, Any]], keys: list[str]) -> str:
     head = "".join(f"{k:>16}" for k in keys)
     lines = [f"{head} {'seeds':>5} {'R_s mean':>9} {'std':>7} {'min':>7} {'max':>7} {'g':>4} {'bound run':>10} "
-             f"{'inftranrate':>11} {'necessT':>14} {'A/ln2':>7} {'not ok':>6}"]
+             f"{'sufficient':>11} {'necessary':>14} {'A/ln2':>7} {'not ok':>6}"]
     for p in points:
-        nec = f"{p['necessT']:.3g}{'' if p['necessT_valid'] else ' (n/a)'}"
+        nec = f"{p['R_s_necessary']:.3g}{'' if p['R_s_necessary_valid'] else ' (n/a)'}"
         lines.append("".join(f"{p[k]:>16.6g}" for k in keys)
                      + f" {p['seeds']:>5} {p['R_s_mean']:>9.4g} {p['R_s_std']:>7.3g} {p['R_s_min']:>7.4g} "
-                       f"{p['R_s_max']:>7.4g} {p['g']:>4} {p['R_s_bound_run']:>10.4g} {p['inftranrate']:>11.4g} "
+                       f"{p['R_s_max']:>7.4g} {p['g']:>4} {p['R_s_bound_run']:>10.4g} {p['R_s_sufficient']:>11.4g} "
                        f"{nec:>14} {p['data_rate']:>7.4g} {p['runs_not_ok']:>6}")
-    lines.append(f"necessT (n/a): {cite('necessT')}'s hypotheses (M <= AJ, beta <= gamma) fail there; it bounds nothing")
+    lines.append(f"sufficient: the paper's R_s with real g, {cite('inftranrate')}; necessary: {cite('necessT')}, "
+                 "(n/a) where its hypotheses (M <= AJ, beta <= gamma) fail: there it bounds nothing")
     return "\n".join(lines)
 
 
