@@ -30,14 +30,18 @@ def _cycle_checks(checks: tuple[Check, ...]) -> list[Check]:
 @pytest.mark.parametrize("name", LINEAR_SCENARIOS)
 @pytest.mark.parametrize("adversary", [(), STRONGEST], ids=["as shipped", "adversarial"])
 def test_every_shipped_linear_scenario_is_held_to_it(name: str, adversary: tuple[str, ...]) -> None:
-    """Each event-triggered mode of each shipped linear scenario is checked (no skip) and holds; the
-    adversary brings the shortest inter-event time close to the bound (it is tight, not vacuous)."""
+    """Each event-triggered mode of each shipped linear scenario is checked (no skip) and holds while
+    the paper's assumptions do; the adversary brings the shortest inter-event time close to the
+    bound (it is tight, not vacuous)."""
     d = design_for(load(name, DURATION, *adversary))
     s = simulate(d).summary
     checks = _cycle_checks(s.checks)
     assert len(checks) == sum(cm.event_triggered for cm in d.channel_modes) > 0
     for c, m, cm in zip(checks, s.modes, d.channel_modes):
-        assert not c.skipped and c.held and c.of == m.packets - 1 > 0, format_check(c)
+        # a scenario whose channel breaks the paper's assumptions (scalar-trace: delays past gamma)
+        # holds it for as long as they hold: no violation with every assumption holding
+        held = c.held or (not s.assumptions_held and c.assumed == 0)
+        assert not c.skipped and held and c.of == m.packets - 1 > 0, format_check(c)
         if adversary and [c.kind for c in d.channel_modes] == ["real"]:  # its timing move aims at a lone real mode
             assert m.min_inter_event is not None and m.min_inter_event < 1.1 * cycle.inter_event_from_trigger(cm).value
 

@@ -18,6 +18,8 @@ from pathlib import Path
 import pytest
 
 from ncs.files import TEMP_PREFIX
+from ncs.record.mcap import RecordingError
+from ncs.record.mcap import read as read_recording
 from ncs.transport import zenoh as zt
 
 from support import LONG_RUN, Lines, leftovers, ncs, new_run_id, role_pid, started, up_args, wait_for, wait_started
@@ -62,6 +64,15 @@ def _subreaper() -> Iterator[None]:
 def _folders(pid: int) -> list[Path]:
     """The temporary folders of the launcher with this pid, wherever it may make them."""
     return [f for base in zt.temp_bases() for f in Path(base).glob(f"{TEMP_PREFIX}{pid}-*")]
+
+
+def _holds_a_tick(path: Path) -> bool:
+    """Whether the recording being written at `path` holds a whole tick yet (read up to its cut)."""
+    try:
+        _, ticks = read_recording(path)
+        return next(ticks, None) is not None
+    except (OSError, RecordingError):  # not there yet, or its metadata not all written
+        return False
 
 
 def _has_folder(proc: subprocess.Popen[str], err: Lines) -> str:
@@ -136,7 +147,8 @@ def test_sigterm_and_sighup_end_a_run_as_ctrl_c_does(sig: signal.Signals, tmp_pa
     with started(up_args(run_id, *LONG_RUN, "--record", str(path))) as proc:
         err = Lines(proc.stderr)
         wait_started(err, proc)
-        assert wait_for(lambda: (path.exists() and path.stat().st_size > 0) or proc.poll() is not None, 30), err.text()
+        # until the file holds a whole tick (its header alone is written before the first tick)
+        assert wait_for(lambda: _holds_a_tick(path) or proc.poll() is not None, 60), err.text()
         assert _folders(proc.pid), err.text()
         proc.send_signal(sig)  # the launcher alone
         proc.wait(timeout=60)
