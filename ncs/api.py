@@ -143,8 +143,8 @@ def simulate(scenario: Scenario, *, record: str | Path | Recorder | None = None,
     d = design(scenario)
     kept = Trace(d.dt, tuple(scenario.plant.names), len(d.channel_modes), d.header_bits) if trace else None
     with _recorder(d, record) as rec:
-        seen = [*([rec.observe] if rec is not None else []), *([kept.observe] if kept is not None else []),
-                *observers]
+        seen: list[Callable[[int, dict[str, object]], None]] = [
+            *([rec.observe] if rec is not None else []), *([kept.observe] if kept is not None else []), *observers]
         result = run_local(d, seen, None if rec is None else rec.violation)
     path = None if rec is None or rec.path is None else rec.path
     return Run(summary=result.summary, planned=scenario.ticks, trace=kept, recording=path)
@@ -156,19 +156,26 @@ def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | No
        live: tuple[str, int] | None = None, pace: float | None = None, wait_viewer: bool = False,
        progress: Callable[[int, int, float], None] | None = None,
        on_start: Callable[[str, list[str]], None] | None = None,
-       on_waiting: Callable[[str, str, list[str]], None] | None = None) -> Run:
+       on_waiting: Callable[[str, str, list[str]], None] | None = None, sched_fifo: int | None = None,
+       mlock: bool = False) -> Run:
     """`ncs up`: every role its own process over Zenoh, on this machine (or `remote` roles started
     elsewhere with `ncs role`); the same summary and digest as `simulate`. Keywords as `ncs up`'s
     options: the recording, the run id, router endpoints, timeouts, the run's secret, a live server
-    (`wait_viewer`: the run starts once a viewer has subscribed). The roles get the scenario as
-    validated here (ncs.runtime.spec), never a file to read."""
+    (`wait_viewer`: the run starts once a viewer has subscribed), and in real time the host's means
+    to keep it (`sched_fifo`: the local roles' SCHED_FIFO priority; `mlock`; ncs.runtime.keeptime).
+    The roles get the scenario as validated here (ncs.runtime.spec), never a file to read."""
     from ncs.plants.model import linear_model_elsewhere, model_overrides
     from ncs.record.mcap import check_target
+    from ncs.runtime.keeptime import KeepTime
     from ncs.runtime.launcher import LaunchOptions, launch
     from ncs.runtime.spec import RunSpec
     from ncs.scheme import design as design_module
 
     check_wait_viewer(scenario, wait_viewer)
+    keep_time = KeepTime(sched_fifo, mlock)
+    if keep_time.args() and scenario.clock.mode != "realtime":
+        raise ScenarioError('--sched-fifo, --mlock: for clock.mode = "realtime" only (a run in virtual time computes '
+                            "as fast as it can, and under SCHED_FIFO would hold the CPUs from every other process)")
     origin = scenario.origin
     if remote and origin is None:
         raise ScenarioError("remote: a role on another host reads the scenario from its file; load the scenario "
@@ -186,7 +193,8 @@ def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | No
                             overrides=(*(origin.overrides if origin is not None else ()), *sets, *given),
                             run_id=run_id, listen=tuple(listen), remote=tuple(remote), stall_timeout=stall_timeout,
                             join_timeout=join_timeout, progress=progress, on_start=on_start, on_remote=on_waiting,
-                            secret=secret, secret_hint=secret_hint, live=live, pace=pace, wait_viewer=wait_viewer)
+                            secret=secret, secret_hint=secret_hint, live=live, pace=pace, wait_viewer=wait_viewer,
+                            keep_time=keep_time)
     result = launch(RunSpec(sc, _text(scenario)), options)
     summary = RunSummary.from_dict(result.summary)  # the recorder node's JSON, read back
     recording = (summary.transport or {}).get("recording")

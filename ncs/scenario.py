@@ -352,6 +352,13 @@ class Clock(_Section):
     # virtual time over Zenoh: run ahead in windows the channel and the trigger promise
     # (docs/distributed.md); false: every cycle of two ticks waits for its four hops
     windows: bool = True
+    # realtime: the run kept real time when at most 1 % of its ticks were published later than
+    # this after their due time t0 + k dt (p99 lateness); left out, dt: a tick late by a whole tick
+    lateness_limit: Seconds | None = None
+
+    def limit(self, dt: float) -> float:
+        """The lateness a realtime run is held to (s): lateness_limit, or dt when left out."""
+        return dt if self.lateness_limit is None else self.lateness_limit
 
 
 class Record(_Section):

@@ -158,13 +158,14 @@ def test_a_summary_crosses_json_and_comes_back_the_same(name: str, sets: dict[st
     wall = ncs.Check(scope="real time", rule="wall-clock t_c - t_s <= gamma", equation="gammma", violations=1, of=3,
                      unit="packets", detail="longest 0.2 s")
     for s in (summary, with_realtime(summary, RealtimeSummary(lateness_p50=0.0, lateness_p99=1e-3, lateness_max=2e-3,
-                                                                packets=3, delay_max=0.2, delay_over_gamma=1,
-                                                                checks=(wall,)))):
+                                                                lateness_limit=5e-3, packets=3, delay_max=0.2,
+                                                                delay_over_gamma=1, checks=(wall,)))):
         back = ncs.RunSummary.from_dict(json.loads(json.dumps(s.to_dict())))
         assert back == s
         assert all(isinstance(b.value, float) for m in back.modes for b in m.theory.values())
-    assert not with_realtime(summary, RealtimeSummary(lateness_p50=0.0, lateness_p99=0.0, lateness_max=0.0, packets=3,
-                                                      delay_max=0.2, delay_over_gamma=1, checks=(wall,))).ok
+    assert not with_realtime(summary, RealtimeSummary(lateness_p50=0.0, lateness_p99=0.0, lateness_max=0.0,
+                                                      lateness_limit=5e-3, packets=3, delay_max=0.2,
+                                                      delay_over_gamma=1, checks=(wall,))).ok
     kinds = {m.kind for m in summary.modes}
     assert kinds <= {"real", "complex", "periodic"} and all(m.data_rate.value > 0 for m in summary.modes)
 

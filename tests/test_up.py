@@ -49,7 +49,9 @@ def test_one_process_per_role() -> None:
 
 @pytest.mark.timeout(120)
 def test_realtime_run_meets_the_delay_bound() -> None:
-    got = _up_json(new_run_id("rt"), 'clock.mode="realtime"')
+    # a lateness limit no loaded machine reaches: what is tested is the delay bound and the section's shape
+    # (a run that misses real time: tests/test_realtime_kept.py)
+    got = _up_json(new_run_id("rt"), 'clock.mode="realtime"', "clock.lateness_limit=1")
     rt = got["realtime"]
     assert rt["packets"] > 0 and rt["packets"] == got["delivered"]
     assert rt["delay_over_gamma"] == 0, rt
@@ -60,5 +62,6 @@ def test_realtime_run_meets_the_delay_bound() -> None:
     # the wall-clock check has the checks' shape but stays beside them: the run's own are sim's
     sc, _ = scenario.load(PENDULUM, ['clock.mode="realtime"'])
     assert got["checks"] == simulate(design_for(sc)).summary.to_dict()["checks"]
-    (wall,) = rt["checks"]
-    assert set(wall) == set(got["checks"][0]) and wall["ok"] and wall["of"] == rt["packets"]
+    kept, wall = rt["checks"]
+    assert all(set(c) == set(got["checks"][0]) and c["ok"] for c in rt["checks"]) and wall["of"] == rt["packets"]
+    assert kept["of"] == 1 and rt["lateness_limit"] == 1 and rt["lateness_p99"] <= 1

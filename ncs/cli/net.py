@@ -107,11 +107,12 @@ def _free_to_serve(host: str, port: int) -> int:
                    "roles. Default: NCS_RUN_SECRET, else a new secret the spawned roles get privately.")
 @options.record
 @options.live
+@options.keep_time
 @options.allow_violations
 def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: str | None, listen: tuple[str, ...],
        remote: tuple[str, ...], stall_timeout: float, join_timeout: float, secret_file: str | None,
        record_path: str | None, live_port: int | None, live_host: str, pace: float | None, wait_viewer: bool,
-       allow_violations: bool) -> None:
+       sched_fifo: int | None, mlock: bool, allow_violations: bool) -> None:
     """Run every role as its own process over Zenoh and print the summary (as `ncs sim` does).
 
     With --live, the recorder serves the run over the Foxglove WebSocket protocol while it goes
@@ -149,7 +150,7 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
             run = api.up(sc, record=record_path, run_id=run_id, listen=listen, remote=remote,
                          stall_timeout=stall_timeout, join_timeout=join_timeout, secret=secret, secret_hint=hint,
                          live=live, pace=pace, wait_viewer=wait_viewer, progress=progress, on_start=_started,
-                         on_waiting=_waiting_for)
+                         on_waiting=_waiting_for, sched_fifo=sched_fifo, mlock=mlock)
     except signals.Stopped as exc:
         fail(f"interrupted by {exc.signal}: every role stopped", exc.code)
     finally:
@@ -178,17 +179,19 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
               help="Another role's --listen endpoint to link to directly (needs --listen).")
 @click.option("--secret-file", metavar="PATH", default=None,
               help="The run's secret (a 0600 file, as `ncs up --secret-file` wrote it). Default: NCS_RUN_SECRET.")
+@options.keep_time
 @click.option("--managed", is_flag=True, hidden=True)
 @click.option("--spec", "spec_file", hidden=True, default=None, help="The run spec `ncs up` wrote (its local roles).")
 def role(name: str, scenario_file: str | None, overrides: tuple[str, ...], run_id: str | None,
          connect: tuple[str, ...], join_timeout: float, listen: tuple[str, ...], peers: tuple[str, ...],
-         secret_file: str | None, managed: bool, spec_file: str | None) -> None:
+         secret_file: str | None, sched_fifo: int | None, mlock: bool, managed: bool, spec_file: str | None) -> None:
     """Run one role of a distributed run in this process (the others may be on other hosts).
 
     SCENARIO_FILE and --set must give the scenario of the run's `ncs up`: it refuses a role whose
     validated scenario differs."""
     from ncs import scenario
     from ncs.plants.model import design_for, linear_model_elsewhere
+    from ncs.runtime.keeptime import KeepTime
     from ncs.runtime.node import NodeOptions, run_node
     from ncs.runtime.spec import RunSpec
     from ncs.scheme import design as design_mod
@@ -212,6 +215,7 @@ def role(name: str, scenario_file: str | None, overrides: tuple[str, ...], run_i
         if secret is None:
             fail("the run's secret is missing: set NCS_RUN_SECRET (hex) or give --secret-file PATH, "
                  "the secret of the run's `ncs up`")
+        KeepTime(sched_fifo, mlock).apply()  # before the session opens: its threads inherit the policy
         code = run_node(name, design, text, NodeOptions(str(run_id), connect, managed, join_timeout, listen, peers,
                                                                  secret))
     sys.exit(code)

@@ -58,6 +58,17 @@ record = click.option(
          "scenario's record.mcap if it has one. The file's path is printed when the run ends.")
 
 
+def keep_time(f: F) -> F:
+    """`--sched-fifo` and `--mlock` (ncs.runtime.keeptime): a realtime run's roles kept on time."""
+    f = click.option("--mlock", is_flag=True,
+                     help='clock.mode = "realtime": each role locks its memory (mlockall), where the host permits it '
+                          "(CAP_IPC_LOCK or ulimit -l); else a message says what is missing.")(f)
+    return click.option("--sched-fifo", type=click.IntRange(1, 99), default=None, metavar="PRIO",
+                        help='clock.mode = "realtime": each role runs under SCHED_FIFO at PRIO (1-99), ahead of '
+                             "every ordinary process, where the host permits it (CAP_SYS_NICE or ulimit -r); else "
+                             "a message says what is missing.")(f)
+
+
 def live(f: F) -> F:
     """--live [PORT], --live-host, --pace and --wait-viewer: serve a run over the Foxglove WebSocket
     protocol while it goes on (`ncs sim`, `ncs up`)."""

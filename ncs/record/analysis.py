@@ -18,9 +18,10 @@ from typing import Any
 
 from ncs import scenario
 from ncs.record import mcap as record
-from ncs.record.report import format_check, format_summary, run_summary
+from ncs.record.report import format_check, format_summary, run_summary, with_realtime
 from ncs.record.summary import Check, RunSummary
 from ncs.record.trace import Trace
+from ncs.record.wallclock import RealtimeStats
 from ncs.roles.frames import ControllerFrame, PlantFrame, SensorFrame
 from ncs.roles.monitor import Monitor
 from ncs.scheme import design as design_mod
@@ -75,16 +76,23 @@ def analyze(path: str | Path) -> Analysis:
     series = Series(modes=[ModeSeries() for _ in design.channel_modes])
     trace = Trace(design.dt, tuple(design.scenario.plant.names), len(design.channel_modes), design.header_bits)
     monitor = Monitor(design, on_delivery=lambda slot, delay: series.modes[slot].delays.append(delay))
+    # a realtime run's wall times: the same figures and checks as its recorder computed
+    clock = None if rec.wall_t0 is None else RealtimeStats(design.scenario, rec.wall_t0)
     for tick in ticks:
         monitor.observe(tick.tick, tick.frames)
         _collect(series, tick.tick, tick.frames, design.header_bits)
         trace.observe(tick.tick, tick.frames)
+        if clock is not None and tick.walls is not None:
+            clock.observe(tick.tick, tick.frames, tick.walls)
     if rec.ticks == 0:
         why = ("it was cut before its first chunk was written" if rec.cut and not rec.damaged
                else f"its first chunk is damaged or out of place: {rec.damaged[0]['reason']}" if rec.damaged
                else "the run recorded no tick")
         raise record.RecordingError(f"{rec.path}: holds no whole tick ({why}); nothing to analyze")
-    return Analysis(recording=rec, design=design, summary=run_summary(design, monitor), series=series, trace=trace,
+    summary = run_summary(design, monitor)
+    if clock is not None:
+        summary = with_realtime(summary, clock.summary())
+    return Analysis(recording=rec, design=design, summary=summary, series=series, trace=trace,
                     seconds=time.perf_counter() - start)
 
 

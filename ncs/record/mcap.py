@@ -17,6 +17,12 @@ Topics, in the order a tick is written (the controller's message closes a tick):
   /events               foxglove.Log: packet sent, delivered (INFO), guarantee broken (WARNING)
   /controller/command   u_k, the slots received at t_k, x^(t_k+)
 
+A realtime run (`ncs up`, clock.mode = "realtime") adds, before each tick's closing message:
+
+  /clock/wall           each role's wall time publishing tick k, and its lateness after t0 + k dt
+                        (t0 exactly in the ncs.run metadata); a wall-clock check that broke is a
+                        WARNING on /events after the last tick
+
 Durability: a chunk is closed and written through to the OS every `chunk_seconds` of run time
 (and of wall time, for runs slower than real time), always at a tick boundary, so a killed
 process loses at most that much and a cut file holds whole ticks only. `close()` finishes the
@@ -62,6 +68,7 @@ _INT = {"type": "integer"}
 _VEC = {"type": "array", "items": _NUM}
 _RESERVED = {"tick", "t", "w", "u", "xhat", "received"}  # message fields a state or input name must not shadow
 EVENTS = "/events"  # foxglove.Log: packets sent and delivered, guarantees broken
+WALL = "/clock/wall"  # a realtime run's wall times per tick and role
 INFO, WARNING = 2, 3  # foxglove.Log levels
 
 
@@ -193,6 +200,13 @@ def _builders(fields: Fields) -> tuple[Callable[..., dict[str, Any]], Callable[.
     namespace: dict[str, Any] = {}
     exec(source, namespace)  # noqa: S102 - sanitized field names and indices only, built above
     return namespace["state"], namespace["command"]
+
+
+WALL_SCHEMA = _schema("ncs.WallClock", "each role's wall time publishing tick k and its lateness after t0 + k dt", {
+    "tick": _INT, "t": _NUM,
+    "wall": {"type": "object", "additionalProperties": _NUM, "description": "time.time() by role", "unit": "s"},
+    "lateness": {"type": "object", "additionalProperties": _NUM, "description": "wall - (t0 + k dt) by role",
+                 "unit": "s"}})
 
 
 FRAME_TOPICS = ("/plant/state", "/sensor/error", "/sensor/packet", "/channel/delivery", "/controller/command")
@@ -388,8 +402,12 @@ class Recorder:
     carries tick and t as well, which is all analysis reads."""
 
     def __init__(self, path: str | Path | None, design: Design, scenario_text: str, chunk_seconds: float = 0.5,
-                 start_ns: int | None = None, sink: str = "foxglove") -> None:
-        """`path` None: no file, for a live server on `self.sink.context` alone (`ncs sim --live`)."""
+                 start_ns: int | None = None, sink: str = "foxglove", wall_t0: float | None = None) -> None:
+        """`path` None: no file, for a live server on `self.sink.context` alone (`ncs sim --live`).
+        `wall_t0`: a realtime run's t0 on the wall clock; its start, and /clock/wall is recorded."""
+        if wall_t0 is not None and start_ns is None:
+            start_ns = round(wall_t0 * 1e9)
+        self._wall_t0 = wall_t0
         sc = design.scenario
         self.path = None if path is None else Path(path)
         if self.path is not None:
@@ -414,8 +432,11 @@ class Recorder:
         self.ticks = 0
         try:
             self.sink: Sink = SINKS[sink](cast(IO[bytes], self._file))
+            schemas = topic_schemas(sc, self.fields)
+            if wall_t0 is not None:
+                schemas[WALL] = WALL_SCHEMA
             self._channels = {topic: self.sink.channel(topic, schema, self._channel_metadata(topic))
-                              for topic, schema in topic_schemas(sc, self.fields).items()}
+                              for topic, schema in schemas.items()}
             self._state_message, self._command_message = _builders(self.fields)
             self._write_metadata(design, scenario_text)
             self._flush()
@@ -437,7 +458,8 @@ class Recorder:
         sc = design.scenario
         records = {
             "ncs.run": {"format": FORMAT, "name": sc.name, "seed": str(sc.seed), "dt": repr(sc.dt),
-                        "ticks_planned": str(self._planned), "start_ns": str(self.start_ns)},
+                        "ticks_planned": str(self._planned), "start_ns": str(self.start_ns),
+                        **({} if self._wall_t0 is None else {"t0": repr(self._wall_t0)})},
             "ncs.scenario": {"toml": scenario_text, "resolved_json": json.dumps(sc.model_dump(mode="json"))},
             "ncs.fields": self.fields.meta(),
             "ncs.versions": versions(),
@@ -451,7 +473,8 @@ class Recorder:
         # MCAP checks no CRC over metadata: a damaged scenario would rebuild another design unnoticed
         self.sink.metadata(CHECK, {"sha256": _metadata_hash(records), "of": json.dumps(list(records))})
 
-    def observe(self, tick: int, frames: dict[str, object]) -> None:
+    def observe(self, tick: int, frames: dict[str, object], walls: dict[str, float] | None = None) -> None:
+        """Tick `tick`'s messages; `walls` (a realtime run's, by role) on /clock/wall."""
         plant, sensor, channel, ctrl = frames["plant"], frames["sensor"], frames["channel"], frames["controller"]
         assert isinstance(plant, PlantFrame) and isinstance(sensor, SensorFrame)
         assert isinstance(channel, ChannelFrame) and isinstance(ctrl, ControllerFrame)
@@ -472,6 +495,10 @@ class Recorder:
                                                   "t_c": (tick + 1) * self._dt, "bits": d.bits, "g": g})
             self._log(t_ns, tick, INFO, "channel", f"mode {d.slot + 1}: packet of {g} bits delivered at "
                                                    f"t_c = {(tick + 1) * self._dt:.6g} s")
+        if walls is not None and self._wall_t0 is not None:
+            due = self._wall_t0 + t
+            add(WALL, t_ns, tick, {"tick": tick, "t": t, "wall": walls,
+                                   "lateness": {role: w - due for role, w in walls.items()}})
         log[CLOSING_TOPIC](encode(self._command_message(tick, t, ctrl.u, ctrl.received, ctrl.xhat)), t_ns)
         self.ticks = tick + 1
         if self.ticks - self._last_flush_tick >= self._chunk_ticks or \
@@ -514,6 +541,11 @@ class Recorder:
         where = f" ({g.citation(v.kind)})" if g.label_for(v.kind) else ""
         self._log(self.start_ns + v.tick * self._dt_ns, v.tick, WARNING, "monitor",
                   f"{v.scope}: {g.rule} broken{where}: {v.value:.6g} against {v.limit:.6g}")
+
+    def missed(self, warning: str) -> None:
+        """A wall-clock check that broke (ncs.runtime.realtime): a WARNING on /events after the last tick."""
+        last = max(self.ticks - 1, 0)
+        self._log(self.start_ns + last * self._dt_ns, last, WARNING, "recorder", warning)
 
     def _log(self, t_ns: int, tick: int, level: int, name: str, message: str) -> None:
         sec, nsec = divmod(t_ns, 1_000_000_000)
@@ -570,6 +602,7 @@ class Tick:
 
     tick: int
     frames: dict[str, object]
+    walls: dict[str, float] | None = None  # a realtime run's wall time of each role (/clock/wall)
 
 
 @dataclass
@@ -609,6 +642,12 @@ class Recording:
         """(A, B) the run's design was made for; None in recordings older than this record."""
         found = self.metadata.get("ncs.model")
         return (json.loads(found["A"]), json.loads(found["B"])) if found else None
+
+    @property
+    def wall_t0(self) -> float | None:
+        """A realtime run's t0 on the wall clock (its ticks carry their wall times); None otherwise."""
+        t0 = self.metadata.get("ncs.run", {}).get("t0")
+        return None if t0 is None else float(t0)
 
     @property
     def scenario_json(self) -> dict[str, Any]:
@@ -658,7 +697,7 @@ class _Reader:
         self._records = self._all_records()
         self._schemas: dict[int, str] = {}
         self._channels: dict[int, str] = {}
-        self._pending: dict[str, list[dict[str, Any]]] = {t: [] for t in FRAME_TOPICS}
+        self._pending: dict[str, list[dict[str, Any]]] = {t: [] for t in (*FRAME_TOPICS, WALL)}
         self._first = self._prelude()
         self._keys = _state_keys(self.rec.metadata)
         self._bad_chunk: dict[str, Any] | None = None  # the last damaged chunk, until its message indexes are read
@@ -848,9 +887,10 @@ def _assemble(path: Path, pending: dict[str, list[dict[str, Any]]],
             "controller": ControllerFrame(tuple(u), tuple(command["received"]), tuple(xhat)),
         }
         tick = command["tick"]
+        walls = {role: float(w) for role, w in pending[WALL][0]["wall"].items()} if pending[WALL] else None
     except (KeyError, TypeError) as exc:
         raise RecordingError(f"{path}: a message lacks the field {exc} its schema names; the file was not "
                              "written by this ncs format") from None
     for messages in pending.values():
         messages.clear()
-    return Tick(tick, frames)
+    return Tick(tick, frames, walls)

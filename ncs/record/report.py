@@ -140,8 +140,15 @@ def run_summary(design: Design, monitor: Monitor) -> RunSummary:
 
 def with_realtime(summary: RunSummary, realtime: RealtimeSummary) -> RunSummary:
     """A real-time run's wall-clock figures and checks, beside (not among) the run's checks: they
-    are not reproducible, so `checks` stays what `ncs sim` and `ncs analyze` give for the run."""
-    return replace(summary, realtime=realtime)
+    are not reproducible, so `checks` stays what `ncs sim` gives for the run. Each that broke is a
+    warning too: a run that missed real time says so in its summary, not only in a table."""
+    missed = tuple(realtime_warning(c) for c in realtime.checks if not c.held)
+    return replace(summary, realtime=realtime, warnings=summary.warnings + missed)
+
+
+def realtime_warning(c: Check) -> str:
+    """The warning of a broken wall-clock check, as the summary and the recording's /events give it."""
+    return f"{c.scope}: {c.rule} broken: {c.detail}"
 
 
 def combined(runs: Iterable[Iterable[Check]]) -> list[Check]:

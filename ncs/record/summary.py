@@ -220,6 +220,7 @@ class RealtimeSummary:
     lateness_p50: float
     lateness_p99: float
     lateness_max: float
+    lateness_limit: float  # s: the p99 lateness the run is held to (clock.lateness_limit, dt by default)
     packets: int
     delay_max: float
     delay_over_gamma: int

@@ -59,11 +59,15 @@ RATE = Guarantee(key="rate", rule="R_s <= g (1/tau + 1/T)", label="uppertrig1234
 # a state beyond the bound its design implies (ncs.scheme.state_bound) or plant.state_bound, or not finite
 DIVERGED = Guarantee(key="diverged_ticks", rule="every state finite and within the state bound (not diverged)",
                      label="", unit="ticks", limit="", kinds=frozenset({"plant"}))
+# a realtime run kept real time: at most 1 % of its ticks later than the limit (ncs.runtime.realtime)
+REAL_TIME_KEPT = Guarantee(key="tick_late", rule="p99 tick lateness <= clock.lateness_limit (real time kept)", label="",
+                           unit="run", limit="", kinds=frozenset({"real time"}))
 WALL_CLOCK_DELAY = Guarantee(key="wall_late", rule="wall-clock t_c - t_s <= gamma", label="gammma", unit="packets",
                              limit="", kinds=frozenset({"real time"}))
 
 # in the order a run's checks list them: per mode, then the plant; a real-time run's apart
-TABLE = (QUANTIZER_RANGE, ERROR, ERROR_PERIODIC, JUMP, INTER_EVENT, DELAY, RATE, DIVERGED, WALL_CLOCK_DELAY)
+TABLE = (QUANTIZER_RANGE, ERROR, ERROR_PERIODIC, JUMP, INTER_EVENT, DELAY, RATE, DIVERGED, REAL_TIME_KEPT,
+         WALL_CLOCK_DELAY)
 
 
 def for_kind(kind: str) -> tuple[Guarantee, ...]:

@@ -25,6 +25,7 @@ from typing import IO, Any
 
 from ncs.errors import RunError
 from ncs.roles.dataflow import INPUTS, ORDER
+from ncs.runtime.keeptime import KeepTime
 from ncs.runtime.node import LAUNCHER_PID_ENV, WARNING, dies_with_launcher
 from ncs.runtime.protocol import Bye, Go, Serve, Status, Stop, command_message
 from ncs.runtime.roster import ROLES
@@ -58,6 +59,7 @@ class LaunchOptions:
     live: tuple[str, int] | None = None  # (host, port) the recorder serves the run on while it goes on
     pace: float | None = None  # virtual time held to this many times real time
     wait_viewer: bool = False  # with live: go only once a viewer has subscribed to the recorder's server
+    keep_time: KeepTime = field(default_factory=KeepTime)  # what each local role does to keep real time (ncs.runtime.keeptime)
 
 
 @dataclass
@@ -219,7 +221,8 @@ class Launcher:
         # --managed makes the node ignore Ctrl-C, which the launcher handles for everyone. The node
         # dies with the thread that spawns it (PR_SET_PDEATHSIG): this one, which runs the whole run
         spec = ["--spec", str(self._spec)]  # the scenario validated here: the node reads no TOML (ncs.runtime.spec)
-        command = self.node_command(role, self.router_socket, spec) + self.mesh_args(role) + ["--managed"]
+        command = (self.node_command(role, self.router_socket, spec) + self.mesh_args(role)
+                   + self.options.keep_time.args() + ["--managed"])
         # the secret through the environment: /proc/<pid>/environ is readable by its owner only,
         # a command line by everyone
         env = dict(os.environ, **{zt.SECRET_ENV: self.secret.hex(), LAUNCHER_PID_ENV: str(os.getpid())})

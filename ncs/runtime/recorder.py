@@ -11,11 +11,11 @@ from collections import deque
 from typing import Any
 
 from ncs.record.live import Viewer, serve
-from ncs.record.report import run_summary, with_realtime
+from ncs.record.report import realtime_warning, run_summary, with_realtime
+from ncs.record.wallclock import RealtimeStats
 from ncs.roles.dataflow import ORDER
 from ncs.roles.monitor import Monitor
 from ncs.runtime.protocol import Command, Go, Serve
-from ncs.runtime.realtime import RealtimeStats
 from ncs.scenario import Scenario
 from ncs.scheme.design import Design
 from ncs.transport import codec
@@ -61,8 +61,7 @@ class RecorderLoop:
         """The MCAP writer (None if neither a file nor a live view is asked for) and the live server."""
         sc = self.design.scenario
         # realtime: tick k is due at t0 + k dt on the wall clock, which is its log time
-        mcap = open_mcap_recorder(sc, self.design, self.text, None if t0 is None else round(t0 * 1e9),
-                                  live=live is not None)
+        mcap = open_mcap_recorder(sc, self.design, self.text, t0, live=live is not None)
         if live is None:
             return mcap, None
         try:
@@ -90,20 +89,26 @@ class RecorderLoop:
                 self.waiting = None
                 entries = {role: queue.popleft() for role, queue in queues.items()}  # each of tick k
                 frames = {role: e[1] for role, e in entries.items()}
+                walls = {role: e[2] for role, e in entries.items()} if clock is not None else None
                 monitor.observe(k, frames)
                 if mcap is not None:
-                    mcap.observe(k, frames)
-                if clock is not None:
-                    clock.observe(k, frames, {role: e[2] for role, e in entries.items()})
+                    mcap.observe(k, frames, walls)
+                if clock is not None and walls is not None:
+                    clock.observe(k, frames, walls)
                 self.tick = k
+            realtime = clock.summary() if clock is not None else None
+            if mcap is not None and realtime is not None:
+                for check in realtime.checks:
+                    if not check.held:
+                        mcap.missed(realtime_warning(check))
         finally:
             if mcap is not None:
                 mcap.close()
             if server is not None:
                 server.stop()
         summary = run_summary(self.design, monitor)
-        if clock is not None:
-            summary = with_realtime(summary, clock.summary())
+        if realtime is not None:
+            summary = with_realtime(summary, realtime)
         recording = None if mcap is None or mcap.path is None else str(mcap.path)  # live alone writes no file
         return {"summary": summary.to_dict(), "recording": recording}  # JSON: to the launcher
 
@@ -122,13 +127,13 @@ class RecorderLoop:
         queue.extend(kept)
 
 
-def open_mcap_recorder(scenario: Scenario, design: Design, text: str, start_ns: int | None = None,
+def open_mcap_recorder(scenario: Scenario, design: Design, text: str, wall_t0: float | None = None,
                        live: bool = False) -> Any:
     """The MCAP writer of `ncs.record.mcap` when the scenario asks for a recording or the run is
-    served live (then perhaps with no file), else None."""
+    served live (then perhaps with no file), else None. `wall_t0`: a realtime run's t0."""
     if not scenario.record.mcap and not live:
         return None
     from ncs.record.mcap import Recorder, resolve_path  # lazy: mcap is imported only to record
 
     path = resolve_path(scenario.record.mcap, scenario.name, scenario.seed) if scenario.record.mcap else None
-    return Recorder(path, design, text, start_ns=start_ns)
+    return Recorder(path, design, text, wall_t0=wall_t0)
