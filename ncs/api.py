@@ -214,8 +214,9 @@ def open_recording(path: str | Path) -> Run:
     """A recorded run, replayed through the run's own monitor: the summary the run printed (what
     `ncs analyze` reads), with its ticks as the trace."""
     from ncs.record.analysis import analyze
+    from ncs.runtime.local import resimulate
 
-    a = analyze(path)
+    a = analyze(path, resimulate)
     return Run(summary=a.summary, planned=int(a.recording.metadata["ncs.run"]["ticks_planned"]),
                trace=a.trace, recording=Path(path))
 

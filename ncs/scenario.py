@@ -365,6 +365,11 @@ class Record(_Section):
     """[record]: the MCAP recording a run writes (`ncs sim`, and `ncs up`'s recorder process)."""
 
     mcap: str | None = None  # path of the MCAP recording; {name}, {seed} and {stamp} are filled in
+    # write the per-tick topics at every Nth tick only (and at every tick with a packet, a delivery or
+    # a reception, and the last): a fraction of the messages, for a sweep's files (README, "Performance");
+    # `ncs analyze` re-simulates the ticks between from the recorded scenario and checks every
+    # recorded tick against it bit for bit. Native linear plants in virtual time only
+    every: Annotated[int, Field(ge=1, le=int(ENTRY_LIMIT))] = 1
 
     @field_validator("mcap")
     @classmethod
@@ -438,6 +443,10 @@ class Scenario(_Section):
                              "set max_ticks = <ticks> at the top of the scenario if you mean it")
         if self.ticks < 1:
             raise ValueError("duration: must be at least one tick dt")
+        if self.record.every > 1 and (self.plant.kind != "linear" or self.clock.mode != "virtual"):
+            raise ValueError("record.every: a recording of every Nth tick is replayed by re-simulating the run, which "
+                             "needs a native linear plant (plant.kind = \"linear\") in virtual time (clock.mode = "
+                             "\"virtual\"); record every tick (record.every = 1)")
         if not self.channel.gamma / self.dt <= self.max_ticks:
             raise ValueError(f"channel.gamma: gamma/dt = {self.channel.gamma / self.dt:.3g} ticks is more than "
                              f"max_ticks = {self.max_ticks:g}; gamma must be at most max_ticks dt")

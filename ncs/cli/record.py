@@ -99,8 +99,9 @@ def analyze(mcap_file: str, as_json: bool, plots_dir: str | None, allow_violatio
     from ncs.record.analysis import analyze as run_analysis
     from ncs.record.analysis import file_status, format_analysis, to_dict
     from ncs.record.mcap import RecordingError
+    from ncs.runtime.local import resimulate
     try:
-        a = run_analysis(mcap_file)
+        a = run_analysis(mcap_file, resimulate)
     except (RecordingError, ScenarioError) as exc:
         fail(str(exc))
     written: list[Path] = []

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import time
 from collections import Counter
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -64,8 +65,15 @@ class Analysis:
         return list(self.summary.all_checks)
 
 
-def analyze(path: str | Path) -> Analysis:
-    """Read a recording and replay it through the run's own bookkeeping, which counts every bound's violations."""
+# (design, ticks, observe): the run's roles stepped through ticks 0 .. ticks-1, `observe` seeing each
+# tick's frames (ncs.runtime.local.resimulate, passed in: the roles are built a layer above this one)
+Resimulate = Callable[[Design, int, Callable[[int, dict[str, object]], None]], None]
+
+
+def analyze(path: str | Path, resimulate: Resimulate | None = None) -> Analysis:
+    """Read a recording and replay it through the run's own bookkeeping, which counts every bound's
+    violations. A recording of every Nth tick (record.every) is replayed by `resimulate`, each
+    tick the file holds checked against it."""
     start = time.perf_counter()
     rec, ticks = record.read(path)
     try:
@@ -78,6 +86,8 @@ def analyze(path: str | Path) -> Analysis:
     monitor = Monitor(design, on_delivery=lambda slot, delay: series.modes[slot].delays.append(delay))
     # a realtime run's wall times: the same figures and checks as its recorder computed
     clock = None if rec.wall_t0 is None else RealtimeStats(design.scenario, rec.wall_t0)
+    if rec.every > 1:
+        ticks = _resimulated(design, rec, ticks, resimulate)
     for tick in ticks:
         monitor.observe(tick.tick, tick.frames)
         _collect(series, tick.tick, tick.frames, design.header_bits)
@@ -94,6 +104,32 @@ def analyze(path: str | Path) -> Analysis:
         summary = with_realtime(summary, clock.summary())
     return Analysis(recording=rec, design=design, summary=summary, series=series, trace=trace,
                     seconds=time.perf_counter() - start)
+
+
+def _resimulated(design: Design, rec: record.Recording, recorded: Iterator[record.Tick],
+                 resimulate: Resimulate | None) -> Iterator[record.Tick]:
+    """Every tick of a recording of every Nth tick: the run re-simulated from its recorded scenario
+    up to the file's last whole tick, each tick the file holds equal to the re-simulation's to the bit
+    (ncs sim is deterministic: the same scenario gives the same frames), else a RecordingError naming it."""
+    if resimulate is None:
+        raise record.RecordingError(f"{rec.path}: holds every {rec.every}th tick (record.every); replay it with "
+                                    "ncs analyze or ncs.open_recording, which re-simulate the ticks between")
+    kept = list(recorded)  # first: how far the run got is known at the file's end
+    if not kept:
+        return iter(())
+    wanted = {t.tick: t.frames for t in kept}
+    ticks: list[record.Tick] = []
+
+    def check(tick: int, frames: dict[str, object]) -> None:
+        found = wanted.get(tick)
+        if found is not None and found != frames:
+            role = next(r for r in found if found[r] != frames[r])
+            raise record.RecordingError(f"{rec.path}: tick {tick} ({role}) differs from the run re-simulated from "
+                                        "its scenario: the file was not written by this ncs version, or was altered")
+        ticks.append(record.Tick(tick, frames))
+
+    resimulate(design, kept[-1].tick + 1, check)
+    return iter(ticks)
 
 
 def _collect(series: Series, tick: int, frames: dict[str, object], header: int) -> None:
@@ -127,6 +163,7 @@ def file_status(a: Analysis) -> dict[str, Any]:
         "end": _end_record(rec.end), "topics": rec.topics, "versions": rec.metadata.get("ncs.versions", {}),
         "read_seconds": a.seconds, "messages_per_second": rec.messages / a.seconds if a.seconds > 0 else None,
     }
+    status["every"] = rec.every  # record.every: 1, or every Nth tick in the file and the rest re-simulated
     status["partial"] = rec.partial
     status["damaged_chunks"] = rec.damaged
     status["ticks_after_damage"] = rec.ticks_after_damage
@@ -144,6 +181,9 @@ def file_status(a: Analysis) -> dict[str, Any]:
                           "the file was finished")
     else:
         status["note"] = f"complete: {rec.ticks} ticks"
+    if rec.every > 1:
+        status["note"] += (f" (every {rec.every}th tick and every tick with a packet in the file, each equal to the "
+                           "run re-simulated from its scenario, which gave the rest)")
     return status
 
 

@@ -23,6 +23,10 @@ A realtime run (`ncs up`, clock.mode = "realtime") adds, before each tick's clos
                         (t0 exactly in the ncs.run metadata); a wall-clock check that broke is a
                         WARNING on /events after the last tick
 
+`record.every = N` writes these topics at every Nth tick only, and at every tick with a packet,
+a delivery or a reception, and at the last tick (N in the ncs.run metadata); `ncs analyze`
+re-simulates the run from its recorded scenario and checks each recorded tick against it.
+
 Durability: a chunk is closed and written through to the OS every `chunk_seconds` of run time
 (and of wall time, for runs slower than real time), always at a tick boundary, so a killed
 process loses at most that much and a cut file holds whole ticks only. `close()` finishes the
@@ -419,6 +423,8 @@ class Recorder:
         self._header = design.header_bits
         self._chunk_ticks = max(1, in_ticks(chunk_seconds, sc.dt, "up"))
         self._chunk_wall = chunk_seconds
+        self.every = sc.record.every
+        self._skipped: tuple[int, dict[str, object]] | None = None  # the last tick not written (record.every)
         self._encode = orjson.dumps
         self.fields = fields_for(sc)
         self._modes = design.channel_modes
@@ -459,6 +465,7 @@ class Recorder:
         records = {
             "ncs.run": {"format": FORMAT, "name": sc.name, "seed": str(sc.seed), "dt": repr(sc.dt),
                         "ticks_planned": str(self._planned), "start_ns": str(self.start_ns),
+                        **({} if self.every == 1 else {"every": str(self.every)}),
                         **({} if self._wall_t0 is None else {"t0": repr(self._wall_t0)})},
             "ncs.scenario": {"toml": scenario_text, "resolved_json": json.dumps(sc.model_dump(mode="json"))},
             "ncs.fields": self.fields.meta(),
@@ -474,7 +481,16 @@ class Recorder:
         self.sink.metadata(CHECK, {"sha256": _metadata_hash(records), "of": json.dumps(list(records))})
 
     def observe(self, tick: int, frames: dict[str, object], walls: dict[str, float] | None = None) -> None:
-        """Tick `tick`'s messages; `walls` (a realtime run's, by role) on /clock/wall."""
+        """Tick `tick`'s messages; `walls` (a realtime run's, by role) on /clock/wall. With record.every
+        = N, a tick that is no multiple of N and carries no packet, delivery or reception is kept
+        back (the last one is written on close): the ticks written are all a replay needs to check."""
+        if self.every > 1 and tick % self.every and tick != self._planned - 1 and _quiet(frames):
+            self._skipped = (tick, frames)
+            return
+        self._skipped = None
+        self._write(tick, frames, walls)
+
+    def _write(self, tick: int, frames: dict[str, object], walls: dict[str, float] | None) -> None:
         plant, sensor, channel, ctrl = frames["plant"], frames["sensor"], frames["channel"], frames["controller"]
         assert isinstance(plant, PlantFrame) and isinstance(sensor, SensorFrame)
         assert isinstance(channel, ChannelFrame) and isinstance(ctrl, ControllerFrame)
@@ -564,6 +580,12 @@ class Recorder:
         if self._broken:
             self._close_file()
             return
+        if self._skipped is not None:  # the run stopped on a tick kept back: the file ends where it did
+            try:
+                self._write(*self._skipped, None)
+            except RecordingWriteError:
+                self._close_file()
+                raise
         complete = self.ticks == self._planned
         try:
             try:
@@ -581,6 +603,13 @@ class Recorder:
 
     def __exit__(self, kind: type[BaseException] | None, exc: BaseException | None, tb: object) -> None:
         self.close(None if kind is None else f"{kind.__name__}: {exc}".rstrip(": "))
+
+
+def _quiet(frames: dict[str, object]) -> bool:
+    """No packet sent, delivered or received at this tick: a tick record.every may leave out."""
+    sensor, channel, ctrl = frames["sensor"], frames["channel"], frames["controller"]
+    assert isinstance(sensor, SensorFrame) and isinstance(channel, ChannelFrame) and isinstance(ctrl, ControllerFrame)
+    return not (sensor.packets or channel.deliveries or ctrl.received)
 
 
 # --- reading -----------------------------------------------------------------------------------
@@ -613,7 +642,7 @@ class Recording:
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     topics: dict[str, str] = field(default_factory=dict)  # topic -> schema name ("" if none)
     messages: int = 0
-    ticks: int = 0
+    ticks: int = 0  # whole ticks read: the last one's number + 1 (record.every = N: ticks between are not in the file)
     end: dict[str, str] | None = None  # the end record, None if the writer never got there
     footer: bool = False
     damage: str | None = None  # why reading stopped before the end, if it did
@@ -642,6 +671,11 @@ class Recording:
         """(A, B) the run's design was made for; None in recordings older than this record."""
         found = self.metadata.get("ncs.model")
         return (json.loads(found["A"]), json.loads(found["B"])) if found else None
+
+    @property
+    def every(self) -> int:
+        """record.every of the run: 1 when every tick is in the file, else N (ncs.record.analysis re-simulates)."""
+        return int(self.metadata.get("ncs.run", {}).get("every", "1"))
 
     @property
     def wall_t0(self) -> float | None:
@@ -813,6 +847,7 @@ class _Reader:
         from mcap.records import Message
 
         rec, pending, decode = self.rec, self._pending, orjson.loads
+        every = rec.every
         record = self._first
         try:
             while record is not None:
@@ -829,13 +864,14 @@ class _Reader:
                         pending[topic].append(decode(record.data))
                         if topic == CLOSING_TOPIC:
                             tick = _assemble(rec.path, pending, self._keys)
-                            if not rec.damaged and tick.tick != rec.ticks:
+                            # every tick follows the one before (record.every = N: within N ticks)
+                            if not rec.damaged and not rec.ticks <= tick.tick < rec.ticks + every:
                                 self._damage(f"tick {tick.tick} follows tick {rec.ticks - 1} (a chunk duplicated, "
                                              "swapped or dropped)", tick.tick)
                             if rec.damaged:
                                 rec.ticks_after_damage += 1
                             else:
-                                rec.ticks += 1
+                                rec.ticks = tick.tick + 1
                                 yield tick
                 else:
                     self._other(record)

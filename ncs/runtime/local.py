@@ -28,7 +28,6 @@ def simulate(design: Design, observers: Sequence[memory.Observer] = (),
     `observers` (e.g. a recorder) see every tick's frames after the monitor has; `on_violation`
     (a recorder's `violation`) hears every case the monitor counts against a guarantee."""
     scenario = design.scenario
-    roles = {name: make_role(name, design) for name in ORDER}
     monitor = Monitor(design, on_violation=on_violation)
 
     def observe_all(tick: int, frames: dict[str, object]) -> None:
@@ -36,9 +35,16 @@ def simulate(design: Design, observers: Sequence[memory.Observer] = (),
         for other in observers:
             other(tick, frames)
 
+    resimulate(design, scenario.ticks, observe_all if observers else monitor.observe)
+    return SimResult(design, monitor, run_summary(design, monitor))
+
+
+def resimulate(design: Design, ticks: int, observe: memory.Observer) -> None:
+    """The run's roles in this process through ticks 0 .. ticks-1, `observe` seeing each tick's frames
+    (`ncs analyze` of a recording of every Nth tick re-simulates with it)."""
+    roles = {name: make_role(name, design) for name in ORDER}
     try:
-        memory.run(roles, scenario.ticks, observe_all if observers else monitor.observe)
+        memory.run(roles, ticks, observe)
     finally:
         for role in roles.values():
             role.close()
-    return SimResult(design, monitor, run_summary(design, monitor))
