@@ -5,6 +5,7 @@ each tick the file holds against the re-simulation bit for bit: the same summary
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -55,35 +56,37 @@ def test_a_file_of_every_nth_tick_replays_to_the_summary_and_trace_of_the_whole_
         analyze(sparse)  # without a way to re-simulate, it says what replays it
 
 
+def _record_sparse(path: Path, through: Callable[[record.Recorder, int, dict[str, object]], None]) -> None:
+    """A 2 s pendulum run recorded with record.every, each tick's frames passed to the recorder by `through`."""
+    design = design_for(ncs.load(PENDULUM, {"duration": 2, "record.every": EVERY}))
+    with record.Recorder(path, design, "") as rec:
+        simulate(design, [lambda tick, frames: through(rec, tick, frames)])
+
+
 def test_a_tick_that_differs_from_the_re_simulation_is_named(tmp_path) -> None:
     """The file is held to the run its scenario gives: one altered state is found, at its tick."""
-    sc = ncs.load(PENDULUM, {"duration": 2, "record.every": EVERY})
-    design = design_for(sc)
+    def altered(rec: record.Recorder, tick: int, frames: dict[str, object]) -> None:
+        plant = frames["plant"]
+        assert isinstance(plant, PlantFrame)
+        if tick == 3 * EVERY:
+            frames = {**frames, "plant": plant._replace(x=(plant.x[0] + 1e-12, *plant.x[1:]))}
+        rec.observe(tick, frames)
+
     path = tmp_path / "altered.mcap"
-    with record.Recorder(path, design, "") as rec:
-        def altered(tick: int, frames: dict[str, object]) -> None:
-            plant = frames["plant"]
-            assert isinstance(plant, PlantFrame)
-            if tick == 3 * EVERY:
-                frames = {**frames, "plant": plant._replace(x=(plant.x[0] + 1e-12, *plant.x[1:]))}
-            rec.observe(tick, frames)
-        simulate(design, [altered])
+    _record_sparse(path, altered)
     with pytest.raises(record.RecordingError, match=f"tick {3 * EVERY} \\(plant\\) differs"):
         analyze(path, resimulate)
 
 
 def test_a_run_stopped_on_a_tick_left_out_ends_the_file_there(tmp_path) -> None:
-    sc = ncs.load(PENDULUM, {"duration": 2, "record.every": EVERY})
-    design = design_for(sc)
-    path = tmp_path / "stopped.mcap"
-    with record.Recorder(path, design, "") as rec:
-        def stop_at_13(tick: int, frames: dict[str, object]) -> None:
-            rec.observe(tick, frames)
-            if tick == 13:
-                raise KeyboardInterrupt
+    def stop_at_13(rec: record.Recorder, tick: int, frames: dict[str, object]) -> None:
+        rec.observe(tick, frames)
+        if tick == 13:
+            raise KeyboardInterrupt
 
-        with pytest.raises(KeyboardInterrupt):
-            simulate(design, [stop_at_13])
+    path = tmp_path / "stopped.mcap"
+    with pytest.raises(KeyboardInterrupt):
+        _record_sparse(path, stop_at_13)
     assert _recorded_ticks(path)[-1] == 13
     a = analyze(path, resimulate)
     assert a.recording.ticks == a.summary.ticks == 14 and a.recording.end["ticks"] == "14"

@@ -41,14 +41,24 @@ def run(label: str, args: list[str], out: Path) -> dict[str, float | dict[str, s
             "digests": {f"{r['channel.gamma']}/{r['seed']}": r["digest"] for r in table["rows"]}}
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def grid_parser(doc: str) -> argparse.ArgumentParser:
+    """The Fig. (d) sweep's grid as options (tools/bench_sweep_record.py takes the same)."""
+    parser = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--gammas", type=int, default=20)
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--duration", type=float, default=100.0)
-    a = parser.parse_args()
-    grid = ["scenarios/pendulum.toml", "--set", f"channel.gamma=0.01:0.2:{a.gammas}", "--set", f"duration={a.duration:g}",
-            "--seeds", str(a.seeds)]
+    return parser
+
+
+def grid_of(a: argparse.Namespace) -> list[str]:
+    """`ncs sweep`'s arguments for the grid of `grid_parser`'s options."""
+    return ["scenarios/pendulum.toml", "--set", f"channel.gamma=0.01:0.2:{a.gammas}", "--set",
+            f"duration={a.duration:g}", "--seeds", str(a.seeds)]
+
+
+def main() -> None:
+    a = grid_parser(__doc__).parse_args()
+    grid = grid_of(a)
     tasks = a.gammas * a.seeds
     with tempfile.TemporaryDirectory() as tmp:
         pool = run("pool", [*grid, "-j", "2"], Path(tmp) / "pool")

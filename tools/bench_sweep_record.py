@@ -11,10 +11,8 @@ the end the medians and the ratios to the sweep without files; every digest is c
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
-import resource
 import statistics
 import subprocess
 import sys
@@ -22,12 +20,9 @@ import tempfile
 import time
 from pathlib import Path
 
+from bench_sweep import children_cpu, grid_of, grid_parser  # tools/, on the path when run as a script
+
 ROOT = Path(__file__).resolve().parent.parent
-
-
-def children_cpu() -> float:
-    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return usage.ru_utime + usage.ru_stime
 
 
 def sweep(grid: list[str], record: list[str], out: Path) -> tuple[float, float, dict[str, str]]:
@@ -43,15 +38,11 @@ def sweep(grid: list[str], record: list[str], out: Path) -> tuple[float, float, 
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--gammas", type=int, default=20)
-    parser.add_argument("--seeds", type=int, default=10)
-    parser.add_argument("--duration", type=float, default=100.0)
+    parser = grid_parser(__doc__)
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--every", type=int, default=10)
     a = parser.parse_args()
-    grid = ["scenarios/pendulum.toml", "--set", f"channel.gamma=0.01:0.2:{a.gammas}", "--set", f"duration={a.duration:g}",
-            "--seeds", str(a.seeds)]
+    grid = grid_of(a)
     kinds = {"no files": ["--no-record"], "every tick": [], f"every {a.every}th tick": ["--set", f"record.every={a.every}"]}
     print(f"{a.gammas} gamma x {a.seeds} seeds x {a.duration:g} s = {a.gammas * a.seeds} runs of the pendulum, -j 2, "
           f"on {os.cpu_count()} CPUs")
