@@ -18,7 +18,19 @@ import pytest
 from ncs.record.mcap import EVENTS, WALL, WARNING
 from ncs.roles.guarantees import REAL_TIME_KEPT
 
-from support import PENDULUM, leftovers, ncs, ncs_command, new_run_id, started, up_args, wait_for
+from support import (
+    PENDULUM,
+    Lines,
+    leftovers,
+    ncs,
+    ncs_command,
+    new_run_id,
+    role_pid,
+    started,
+    up_args,
+    wait_for,
+    wait_started,
+)
 
 REALTIME = ("--set", 'clock.mode="realtime"', "--set", "duration=2")
 # a tick is published after its due time, its step and a clock read: never within a microsecond
@@ -82,6 +94,49 @@ def test_a_run_that_missed_real_time_says_so_everywhere(tmp_path) -> None:
     assert analyzed.returncode == 3, analyzed.stderr
     summary = json.loads(analyzed.stdout)["summary"]
     assert summary["realtime"] == rt and summary["digest"] == got["digest"] and summary["warnings"] == got["warnings"]
+
+
+def _fifo_permitted() -> bool:
+    """Whether this host lets this user run SCHED_FIFO: tried on a thread of its own, which then ends."""
+    import threading
+
+    found: list[bool] = []
+
+    def probe() -> None:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+            found.append(True)
+        except PermissionError:
+            found.append(False)
+
+    thread = threading.Thread(target=probe)
+    thread.start()
+    thread.join()
+    return found == [True]
+
+
+def _locked_kb(pid: int) -> int:
+    with open(f"/proc/{pid}/status") as f:
+        return next(int(line.split()[1]) for line in f if line.startswith("VmLck:"))
+
+
+@pytest.mark.timeout(180)
+@pytest.mark.skipif(not hasattr(os, "sched_setscheduler") or not _fifo_permitted(),
+                    reason="this host does not permit SCHED_FIFO here")
+def test_sched_fifo_and_mlock_hold_in_every_role_of_the_run() -> None:
+    run_id = new_run_id("rt-fifo")
+    with started(up_args(run_id, *REALTIME[:2], "--set", "duration=4", "--set", "clock.lateness_limit=1",
+                         "--sched-fifo", "1", "--mlock")) as proc:
+        err = Lines(proc.stderr)
+        wait_started(err, proc)
+        pids = {role: role_pid(run_id, role) for role in ("plant", "sensor", "channel", "controller", "recorder")}
+        assert all(pids.values()), (pids, leftovers(run_id))
+        policies = {role: os.sched_getscheduler(pid) for role, pid in pids.items() if pid is not None}
+        locked = {role: _locked_kb(pid) for role, pid in pids.items() if pid is not None}
+        proc.communicate(timeout=120)
+    assert policies == dict.fromkeys(pids, os.SCHED_FIFO) and all(kb > 0 for kb in locked.values()), locked
+    assert proc.returncode == 0, err.text()
+    assert wait_for(lambda: not leftovers(run_id), 10.0), leftovers(run_id)
 
 
 def test_sched_fifo_and_mlock_are_for_realtime_runs_only() -> None:
