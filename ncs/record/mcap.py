@@ -28,7 +28,7 @@ a delivery or a reception, and at the last tick (N in the ncs.run metadata); `nc
 re-simulates the run from its recorded scenario and checks each recorded tick against it.
 
 Durability: a chunk is closed and written through to the OS every `chunk_seconds` of run time
-(and of wall time, for runs slower than real time), always at a tick boundary, so a killed
+(N times that with record.every = N) and of wall time (for runs slower than real time), always at a tick boundary, so a killed
 process loses at most that much and a cut file holds whole ticks only. `close()` finishes the
 file and writes an end record saying how far the run got; a file without one was cut, and
 `read()` returns what precedes the damage. `read()` checks every chunk's CRC itself: a damaged
@@ -421,9 +421,11 @@ class Recorder:
         self._dt_ns = round(sc.dt * 1e9)
         self.start_ns = time.time_ns() if start_ns is None else start_ns
         self._header = design.header_bits
-        self._chunk_ticks = max(1, in_ticks(chunk_seconds, sc.dt, "up"))
-        self._chunk_wall = chunk_seconds
         self.every = sc.record.every
+        # record.every = N: a chunk spans N times the run time, so it holds as many messages (a
+        # chunk's flush costs the same however few it holds); the wall-time bound stays
+        self._chunk_ticks = max(1, in_ticks(chunk_seconds, sc.dt, "up")) * self.every
+        self._chunk_wall = chunk_seconds
         self._skipped: tuple[int, dict[str, object]] | None = None  # the last tick not written (record.every)
         self._encode = orjson.dumps
         self.fields = fields_for(sc)
