@@ -28,9 +28,10 @@ a delivery or a reception, and at the last tick (N in the ncs.run metadata); `nc
 re-simulates the run from its recorded scenario and checks each recorded tick against it.
 
 Durability: a chunk is closed and written through to the OS every `chunk_seconds` of run time
-(N times that with record.every = N) and of wall time (for runs slower than real time), always at a tick boundary, so a killed
-process loses at most that much and a cut file holds whole ticks only. `close()` finishes the
-file and writes an end record saying how far the run got; a file without one was cut, and
+(N times that with record.every = N) and of wall time (for runs slower than real time), always
+at a tick boundary, so a killed process loses at most that much and a cut file holds whole
+ticks only. `close()` finishes the file and writes an end record saying how far the run got; a
+file without one was cut, and
 `read()` returns what precedes the damage. `read()` checks every chunk's CRC itself: a damaged
 chunk is named (time span, topics) and skipped, the ticks before it are replayed and the rest
 of the file is still read; so are chunks whose CRCs hold but whose ticks come out of order (a
@@ -561,7 +562,7 @@ class Recorder:
                   f"{v.scope}: {g.rule} broken{where}: {v.value:.6g} against {v.limit:.6g}")
 
     def missed(self, warning: str) -> None:
-        """A wall-clock check that broke (ncs.runtime.realtime): a WARNING on /events after the last tick."""
+        """A wall-clock check that broke (ncs.record.wallclock): a WARNING on /events after the last tick."""
         last = max(self.ticks - 1, 0)
         self._log(self.start_ns + last * self._dt_ns, last, WARNING, "recorder", warning)
 
