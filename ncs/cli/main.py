@@ -15,6 +15,7 @@ from ncs.cli import fmu as cli_fmu
 from ncs.cli import options
 from ncs.cli.errors import INTERRUPTED, fail, finish, located, reported
 from ncs.errors import ScenarioError
+from ncs.paper import cite
 from ncs.version import __version__
 
 
@@ -145,7 +146,7 @@ def baseline(scenario_file: str, overrides: tuple[str, ...], as_json: bool) -> N
 @main.command()
 @options.scenario
 @click.option("--max-error", type=float, default=None,
-              help="Bound on |z| to hold (default: the scenario's own Lemma lem:uperboundz bound).")
+              help=f"Bound on |z| to hold (default: the scenario's own {cite('lem:uperboundz')} bound).")
 @click.option("--no-run", is_flag=True, help="Only search; do not confirm by running.")
 def design(scenario_file: str, overrides: tuple[str, ...], as_json: bool, max_error: float | None, no_run: bool) -> None:
     """Search rho0, b and J for the lowest rate bound at the same error bound, and run both."""
@@ -155,6 +156,7 @@ def design(scenario_file: str, overrides: tuple[str, ...], as_json: bool, max_er
     _print(report, as_json, format_design)
 
 
+from ncs.cli.compare import compare  # noqa: E402
 from ncs.cli.figures import figures  # noqa: E402
 from ncs.cli.net import role, up  # noqa: E402  (registered last: they join `main`)
 from ncs.cli.record import analyze, sweep  # noqa: E402
@@ -164,4 +166,5 @@ main.add_command(up)
 main.add_command(role)
 main.add_command(analyze)
 main.add_command(sweep)
+main.add_command(compare)
 main.add_command(figures)

@@ -9,7 +9,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from datetime import datetime
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import click
 
@@ -19,9 +19,11 @@ from ncs.cli.signals import StopOnSignals, Stopped
 from ncs.errors import ScenarioError
 
 if TYPE_CHECKING:
-    from ncs.api import Sweep
     from ncs.record.mcap import Recorder
+    from ncs.record.summary import Check
     from ncs.scheme.design import Design
+
+T = TypeVar("T")
 
 
 @contextmanager
@@ -165,7 +167,7 @@ def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: in
         fail(str(exc))
     keys = [a.key for a in axes]
     out = Path(out_dir or f"runs/sweep-{base.name}-{datetime.now().strftime('%Y%m%d-%H%M%S')}")
-    result = _run_sweep(lambda progress, stopped: api.sweep(
+    result = run_engine(lambda progress, stopped: api.sweep(
         base, {a.key: a.values for a in axes}, seeds=seeds, jobs=jobs, cluster=cluster, runner=runner,
         record=None if no_record else out / "runs", progress=progress, stopped=stopped),
         math.prod(len(a.values) for a in axes) * seeds).result
@@ -192,16 +194,25 @@ def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: in
     failed = [r for r in result.rows if r["error"]]
     for r in failed:
         click.echo(f"ncs sweep: {dict((k, r[k]) for k in keys)} seed {r['seed']} failed: {r['error']}", err=True)
-    if result.partial:
-        fail(f"interrupted: the table is partial ({len(result.rows)} runs in, {result.not_run} not run)", INTERRUPTED)
+    end_of_runs(result.rows, result.checks, result.partial, allow_violations, f", {result.not_run} not run",
+                "their rows say why")
+
+
+def end_of_runs(rows: list[dict[str, Any]], checks: list[Check], partial: bool, allow_violations: bool,
+                partial_note: str, failed_note: str) -> None:
+    """How a command of many runs (`ncs sweep`, `ncs compare`) exits: interrupted, some runs failed,
+    a guarantee broke (3, or 0 with --allow-violations), or 0."""
+    if partial:
+        fail(f"interrupted: the table is partial ({len(rows)} runs in{partial_note})", INTERRUPTED)
+    failed = sum(bool(r["error"]) for r in rows)
     if failed:
-        fail(f"{len(failed)} of {len(result.rows)} runs failed (their rows say why)", FAILED)
-    broke = sum(bool(r["broken"]) for r in result.rows)
-    finish([c for c in result.checks if not c.held], allow_violations, (broke, len(result.rows)))
+        fail(f"{failed} of {len(rows)} runs failed ({failed_note})", FAILED)
+    broke = sum(bool(r["broken"]) for r in rows)
+    finish([c for c in checks if not c.held], allow_violations, (broke, len(rows)))
 
 
-def _run_sweep(run: Callable[[Callable[[Any], None], Callable[[], bool]], Sweep], total: int) -> Sweep:
-    """`run(progress, stopped)` (an `ncs.sweep`) with a progress bar; Ctrl-C or SIGTERM stops it with
+def run_engine(run: Callable[[Callable[[Any], None], Callable[[], bool]], T], total: int, desc: str = "sweep") -> T:
+    """`run(progress, stopped)` (an `ncs.sweep` or `ncs.compare`) with a progress bar; Ctrl-C or SIGTERM stops it with
     a partial table; a grid point's mistake is a usage error, a lost engine a failed run."""
     from tqdm import tqdm
 
@@ -209,7 +220,7 @@ def _run_sweep(run: Callable[[Callable[[Any], None], Callable[[], bool]], Sweep]
     from ncs.studies import sweep as sw
 
     with StopOnSignals().installed() as stop, \
-            tqdm(total=total, desc="sweep", unit="run", disable=None, file=sys.stderr) as bar:
+            tqdm(total=total, desc=desc, unit="run", disable=None, file=sys.stderr) as bar:
         def show(p: sw.Progress) -> None:
             bar.update(p.done - bar.n)
             bar.set_postfix_str(f"running {p.running}, failed {p.failed}", refresh=False)

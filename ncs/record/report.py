@@ -13,6 +13,7 @@ from collections.abc import Iterable
 from dataclasses import replace
 from typing import Any
 
+from ncs.paper import cite
 from ncs.record.summary import (
     Check,
     InputDisturbance,
@@ -25,6 +26,7 @@ from ncs.record.summary import (
 )
 from ncs.roles.guarantees import DIVERGED, RATE, Guarantee, for_kind
 from ncs.roles.monitor import ModeStats, Monitor
+from ncs.scenario import GilbertLoss
 from ncs.scheme import theory
 from ncs.scheme.design import ChannelMode, Design
 from ncs.scheme.mode_kinds import Limits
@@ -61,24 +63,33 @@ def _rate_bounds(cm: ChannelMode, st: ModeStats, lim: Limits, T: float) -> tuple
             g_sent * (1 / lim.inter_event + 1 / T))
 
 
-def _mode_check(g: Guarantee, cm: ChannelMode, st: ModeStats, lim: Limits, ticks: int, T: float) -> Check:
-    """Row `g` of the table held against one mode's counts: its violations, cases and numbers."""
+def _mode_check(g: Guarantee, cm: ChannelMode, st: ModeStats, lim: Limits, ticks: int, T: float,
+                assumed_all_run: bool) -> Check:
+    """Row `g` of the table held against one mode's counts: its violations (those while every
+    assumption held apart; the rate's, a run's, only when they held all run), cases and numbers."""
     scope = f"mode {cm.mode.index + 1}"
     if g is RATE:
         R_s = st.bits / T
         bound_run, finite = _rate_bounds(cm, st, lim, T)
-        return Check.of_guarantee(g, cm.guarantee_kind, scope, int(R_s > finite), 1,
-                                  f"R_s {R_s:.4g} bit/s; g/tau {bound_run:.4g}, over T = {T:g} s: {finite:.4g} bit/s")
-    cases = {"overflows": st.packets, "z_over": ticks, "post_over": st.receptions, "short_intervals": st.intervals,
-             "late": st.delivered, "stamp_over": st.delivered}[g.key]
+        over = int(R_s > finite)
+        return Check.of_guarantee(g, cm.guarantee_kind, scope, over, 1,
+                                  f"R_s {R_s:.4g} bit/s; g/tau {bound_run:.4g}, over T = {T:g} s: {finite:.4g} bit/s",
+                                  assumed=over if assumed_all_run else 0)
     min_gap = f"{st.min_inter_event:.6g}" if st.intervals else "-"
+    if g.key == "short_cycles" and lim.cycle_off:
+        return Check.of_guarantee(g, cm.guarantee_kind, scope, 0, 0, f"not checked: {lim.cycle_off} (shortest "
+                                  f"{min_gap} s, cycle from t_s {lim.cycle:.6g} s)", skipped=lim.cycle_off)
+    cases = {"overflows": st.packets, "z_over": ticks, "post_over": st.receptions, "short_intervals": st.intervals,
+             "short_cycles": st.intervals, "late": st.delivered, "stamp_over": st.delivered}[g.key]
     detail = {"overflows": f"{st.overflows} outside",
               "z_over": f"max |z| {st.max_abs_z:.6g}, bound {lim.z:.6g}",
               "post_over": f"largest |z(t_c+)|/(rho0 J) {st.max_post_ratio:.4g}",
               "short_intervals": f"shortest {min_gap} s, tau {lim.inter_event:.6g} s",
+              "short_cycles": f"shortest {min_gap} s, cycle from t_s {lim.cycle:.6g} s",
               "late": f"longest {st.max_delay:.6g} s, gamma {cm.gamma:g} s",
               "stamp_over": f"largest {st.max_stamp_error:.6g} s, resolution {lim.stamp:.6g} s"}[g.key]
-    return Check.of_guarantee(g, cm.guarantee_kind, scope, getattr(st, g.key), cases, detail)
+    return Check.of_guarantee(g, cm.guarantee_kind, scope, getattr(st, g.key), cases, detail,
+                              assumed=st.assumed.get(g.key, 0))
 
 
 def checks(design: Design, monitor: Monitor) -> list[Check]:
@@ -86,7 +97,8 @@ def checks(design: Design, monitor: Monitor) -> list[Check]:
     the table (ncs.roles.guarantees) for its kind, then the plant's state. The one list `ncs sim`,
     `ncs up`, `ncs analyze` and `ncs sweep` print and exit on."""
     T = monitor.ticks * design.dt
-    out = [_mode_check(g, cm, st, lim, monitor.ticks, T)
+    held = monitor.broken_at is None
+    out = [_mode_check(g, cm, st, lim, monitor.ticks, T, held)
            for cm, st, lim in zip(design.channel_modes, monitor.stats, monitor.limits)
            for g in for_kind(cm.guarantee_kind)]
     out.append(_divergence(design, monitor))
@@ -102,7 +114,8 @@ def _divergence(design: Design, monitor: Monitor) -> Check:
     else:
         detail = (f"diverged at tick {gone.tick} (t = {gone.tick * design.dt:g} s): "
                   f"{design.scenario.plant.names[gone.state]} = {gone.value:.6g}, beyond {bound} = {gone.bound:.6g}")
-    return Check.of_guarantee(DIVERGED, "plant", "plant", monitor.diverged_ticks, monitor.ticks, detail)
+    return Check.of_guarantee(DIVERGED, "plant", "plant", monitor.diverged_ticks, monitor.ticks, detail,
+                              assumed=monitor.diverged_assumed)
 
 
 def _mode(cm: ChannelMode, st: ModeStats, lim: Limits, T: float) -> ModeSummary:
@@ -114,6 +127,7 @@ def _mode(cm: ChannelMode, st: ModeStats, lim: Limits, T: float) -> ModeSummary:
         "max_abs_z": st.max_abs_z, "z_bound": lim.z, "receptions": st.receptions,
         "max_delay": st.max_delay, "delay_ticks": dict(sorted(st.delay_ticks.items())),
         "theory": {b.equation: b for b in cm.bounds()},
+        "lost": st.lost, "delays_over_gamma": st.delays_over_gamma, "retransmissions": st.retransmissions,
     }
     if not cm.event_triggered:
         return ModeSummary(**common, overflows=st.overflows, period=cm.sample_period())
@@ -130,14 +144,22 @@ def run_summary(design: Design, monitor: Monitor) -> RunSummary:
     packets = sum(st.packets for st in monitor.stats)
     return RunSummary(
         scenario=sc.name, seed=sc.seed, ticks=monitor.ticks, duration=T, dt=sc.dt,
-        gamma=sc.channel.gamma, delay=sc.channel.delay, disturbance=sc.plant.disturbance.kind,
+        gamma=sc.channel.gamma, delay=sc.channel.delay_name, disturbance=sc.plant.disturbance.kind,
         M=sc.plant.disturbance.bound, localize=sc.scheme.localize,
         packets=packets, delivered=monitor.delivered, payload_bits=bits, header_bits=design.header_bits,
         R_s=bits / T, R_tr=packets / T,
         modes=tuple(_mode(cm, st, lim, T) for cm, st, lim in zip(design.channel_modes, monitor.stats, monitor.limits)),
         states=tuple(StateSummary(name=n, max_abs=m, final=f)
                      for n, m, f in zip(sc.plant.names, monitor.max_abs_x, monitor.final_x)),
-        checks=tuple(checks(design, monitor)), digest=monitor.digest, warnings=tuple(design.warnings))
+        checks=tuple(checks(design, monitor)), digest=monitor.digest, warnings=tuple(design.warnings),
+        loss=_loss_name(sc.channel.loss),
+        assumptions_broken_at=None if monitor.broken_at is None else monitor.broken_at * sc.dt)
+
+
+def _loss_name(loss: float | GilbertLoss) -> str:
+    if isinstance(loss, GilbertLoss):
+        return f"gilbert p {loss.p:g} r {loss.r:g} k {loss.k:g} h {loss.h:g} (mean {loss.rate:.4g})"
+    return "none" if loss == 0 else f"independent {loss:g}"
 
 
 def with_realtime(summary: RunSummary, realtime: RealtimeSummary) -> RunSummary:
@@ -162,15 +184,28 @@ def combined(runs: Iterable[Iterable[Check]]) -> list[Check]:
         for c in run:
             first = total.get(c.name)
             total[c.name] = c if first is None else replace(first, violations=first.violations + c.violations,
-                                                            of=first.of + c.of)
+                                                            of=first.of + c.of,
+                                                            assumed=first.violations_assumed + c.violations_assumed)
             seen[c.name] += 1
             broke[c.name] += not c.held
     return [replace(c, detail=f"broken in {broke[n]} of {seen[n]} runs") for n, c in total.items()]
 
 
 def format_check(c: Check) -> str:
-    """One check as a table line: verdict, violations / cases, the rule with its label, its numbers."""
-    return f"  {'ok  ' if c.held else 'FAIL'} {c.violations:>6} / {c.of:<6} {c.unit:<10} {c.name}: {c.detail}"
+    """One check as a table line: verdict, violations / cases, the rule with its label, its numbers,
+    and for a broken one how many of its violations came while every assumption held."""
+    verdict = "skip" if c.skipped else "ok  " if c.held else "FAIL"
+    line = f"  {verdict} {c.violations:>6} / {c.of:<6} {c.unit:<10} {c.name}: {c.detail}"
+    return line if c.held else f"{line}; {c.assumption_note}"
+
+
+def format_channel(s: RunSummary) -> str:
+    """The channel against the paper's assumptions: held, or what broke them and from when."""
+    if s.assumptions_held:
+        return f"channel assumptions: held (no packet lost, every delay within gamma; loss {s.loss})"
+    counts = ", ".join(f"mode {m.mode} lost {m.lost}, {m.delays_over_gamma} delays past gamma, "
+                       f"{m.retransmissions} retransmissions" for m in s.modes)
+    return f"channel assumptions BROKEN from t = {s.assumptions_broken_at:g} s (loss {s.loss}): {counts}"
 
 
 def format_verdict(all_checks: Iterable[Check], subject: str = "guarantees") -> list[str]:
@@ -201,16 +236,16 @@ def _format_mode(m: ModeSummary, header: str) -> list[str]:
             f"outside the quantizer range",
         ]
     sufficient, nec = m.sufficient_rate, m.necessary_rate
-    rates = "" if sufficient is None else f"eq. {sufficient.equation} {_fmt(sufficient.value)}"
+    rates = "" if sufficient is None else f"{cite(sufficient.equation)} {_fmt(sufficient.value)}"
     if nec is not None:
-        rates += f"; necessary eq. {nec.equation} {_fmt(nec.value)} ({'valid' if nec.valid else 'hypotheses fail'})"
+        rates += f"; necessary {cite(nec.equation)} {_fmt(nec.value)} ({'valid' if nec.valid else 'hypotheses fail'})"
     elif m.phase_bits:
         rates += f" (lambda = {m.phase_bits} phase bits)"
     rates += f"; data-rate {m.data_rate.equation} {m.data_rate.value:.4g}"
     return [
         f"mode {m.mode} (lambda {_fmt(m.eigenvalue)}): M {m.M:.4g}, J {m.J:.6g}, g {m.g}{header} "
         f"(min/mean/max sent {m.g_min}/{m.g_mean:.3g}/{m.g_max})",
-        f"  R_s {m.R_s:.4g} bit/s <= {m.R_s_bound_run:.4g} (integer g, eq. uppertrig1234 x g); {rates}",
+        f"  R_s {m.R_s:.4g} bit/s <= {m.R_s_bound_run:.4g} (integer g, {cite('uppertrig1234 x g')}); {rates}",
         f"  max |z| {m.max_abs_z:.5g} <= {m.z_bound:.5g}; max |z(t_c+)|/(rho0 J) "
         f"{m.max_post_ratio:.4g} ({m.post_over} of {m.receptions} above 1); "
         f"shortest inter-event {_fmt(m.min_inter_event)} s >= {m.inter_event_bound:.4g} s",
@@ -228,6 +263,7 @@ def format_summary(s: RunSummary) -> str:
     for m in s.modes:
         lines += _format_mode(m, header)
     lines.append("states: " + ", ".join(f"{x.name} max|.| {x.max_abs:.4g} final {x.final:.4g}" for x in s.states))
+    lines.append(format_channel(s))
     lines += format_verdict(s.all_checks)
     for w in s.warnings:
         lines.append(f"warning: {w}")
@@ -242,7 +278,7 @@ def format_theory(t: TheoryReport) -> str:
                      f"J {m.J:.6g} (> {m.J_floor:.6g}), rho0 {m.rho0:g}, b {m.b:g}, gamma {m.gamma:g}")
         for b in m.bounds:
             flag = "" if b.valid else "   [not valid: " + "; ".join(c.text for c in b.conditions if not c.holds) + "]"
-            lines.append(f"  {b.name:<34} {_fmt(b.value):>12} {b.unit:<6} eq. {b.equation}{flag}")
+            lines.append(f"  {b.name:<34} {_fmt(b.value):>12} {b.unit:<6} {cite(b.equation)}{flag}")
             if b.note:
                 lines.append(f"  {'':<34} {'':>12} {'':<6} ({b.note})")
     if (d := t.disturbance_through_u) is not None:

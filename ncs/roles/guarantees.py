@@ -14,6 +14,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+from ncs.paper import cite
+
 MODE_KINDS = ("real", "complex", "periodic", "no-timing")
 # the event-triggered modes: Sections III-V's, and the no-timing scheme's (ncs.scheme.stamp)
 EVENT = frozenset({"real", "complex", "no-timing"})
@@ -34,14 +36,8 @@ class Guarantee:
         return self.labels.get(kind, self.label)
 
     def citation(self, kind: str) -> str:
-        """The label as the paper cites it: 'Lemma le:mine', 'eq:jump-upp-suffpart', 'eq. gammma'."""
+        """The label as the compiled paper numbers it: 'Lemma 2', 'eq. (14)', 'eq. (3)'."""
         return cite(self.label_for(kind))
-
-
-def cite(label: str) -> str:
-    if label.startswith(("lem:", "le:")):
-        return f"Lemma {label}"
-    return label if label.startswith("eq:") else f"eq. {label}"
 
 
 QUANTIZER_RANGE = Guarantee(key="overflows", rule="z(t_s) inside the quantizer range", label="", unit="samples",
@@ -54,6 +50,9 @@ JUMP = Guarantee(key="post_over", rule="|z(t_c+)| <= rho0 J", label="eq:jump-upp
                  limit="post", kinds=EVENT, labels={"complex": "eq:jump-upp-HD"})
 INTER_EVENT = Guarantee(key="short_intervals", rule="inter-event time >= tau", label="le:mine", unit="intervals",
                         limit="inter_event", kinds=EVENT)
+# the tighter bound of ncs.scheme.cycle (the paper's decoder), where the run meets its hypotheses (skipped where not)
+CYCLE = Guarantee(key="short_cycles", rule="inter-event time >= the cycle from t_s (ncs.scheme.cycle)", label="",
+                  unit="intervals", limit="cycle", kinds=frozenset({"real", "complex"}))
 DELAY = Guarantee(key="late", rule="t_c - t_s <= gamma", label="gammma", unit="packets", limit="delay",
                   kinds=ALL_MODES)
 STAMP = Guarantee(key="stamp_over", rule="|t_s - q(t_s)| <= H/2^g (the stamp's resolution)", label="nt-stamp",
@@ -70,7 +69,8 @@ WALL_CLOCK_DELAY = Guarantee(key="wall_late", rule="wall-clock t_c - t_s <= gamm
                              limit="", kinds=frozenset({"real time"}))
 
 # in the order a run's checks list them: per mode, then the plant; a real-time run's apart
-TABLE = (QUANTIZER_RANGE, ERROR, ERROR_PERIODIC, JUMP, INTER_EVENT, DELAY, STAMP, RATE, DIVERGED, REAL_TIME_KEPT,
+TABLE = (QUANTIZER_RANGE, ERROR, ERROR_PERIODIC, JUMP, INTER_EVENT, CYCLE, DELAY, STAMP, RATE, DIVERGED,
+         REAL_TIME_KEPT,
          WALL_CLOCK_DELAY)
 
 

@@ -1,10 +1,14 @@
 """The run's bookkeeping: reads every role's frame each tick and counts how often each of the
-paper's guarantees broke, out of how many cases.
+paper's guarantees broke, out of how many cases, and when the paper's assumptions about the
+channel broke (a packet lost, a delay past gamma: ncs.scheme.network).
 
 Pure like the roles: the same class runs in `ncs sim`, behind the recorder of a distributed run
 and in `ncs analyze` (replaying a recording), so all three count the same. The trace digest
 covers, for every delivered packet, its mode slot, sent tick, bits and delivered tick, in
-delivery order. `ncs.record.report.checks` turns the counts into the run's checks.
+delivery order. Which packet each reception is, and which were lost, the monitor knows from a
+shadow of the channel (the same class fed the same sensor frames, so it loses and delays exactly
+the packets the channel does); a reception that differs from it stops the run.
+`ncs.record.report.checks` turns the counts into the run's checks.
 """
 
 from __future__ import annotations
@@ -13,13 +17,15 @@ import hashlib
 import math
 import sys
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import cast
 
 from ncs.roles import guarantees
-from ncs.roles.frames import ControllerFrame, PlantFrame, SensorFrame
-from ncs.scheme import state_bound
-from ncs.scheme.design import Design
+from ncs.roles.channel import ChannelRole
+from ncs.roles.frames import ControllerFrame, Packet, PlantFrame, SensorFrame
+from ncs.scheme import cycle, state_bound
+from ncs.scheme.design import ChannelMode, Design
+from ncs.scheme.mode_kinds import Limits
 
 # Roundoff allowances of two counted comparisons, far below any real violation: t_c = k dt and
 # the encoded t_s are each rounded, so a delay of exactly gamma can come out an ulp above it; a
@@ -43,7 +49,33 @@ class Violation:
     limit: float
 
 
-ViolationListener = Callable[[Violation], None]
+@dataclass(frozen=True, kw_only=True)
+class AssumptionBroken:
+    """A packet of `scope` ("mode 1") that broke the paper's channel assumption at `tick`: the tick
+    its sensor gave it up at, D + 1 ticks after it left, when it was `lost` or is delivered later."""
+
+    tick: int
+    slot: int
+    scope: str
+    sent: int  # the tick it left at
+    lost: bool
+    delivered: int | None  # the tick it is delivered at (None: lost)
+    delay: float | None  # its t_c - t_s (None: lost)
+    gamma: float
+    decoded: float | None  # the t_s the decoder takes from its bits and t_c (Algorithm 2); None: lost, or not told
+    t_s: float
+
+    @property
+    def message(self) -> str:
+        if self.lost:
+            return f"{self.scope}: the packet sent at tick {self.sent} was lost (assumption: no packet is lost)"
+        decoded = "" if self.decoded is None else (f"; the decoder will take t_s = {self.t_s:.6g} s for "
+                                                   f"{self.decoded:.6g} s")
+        return (f"{self.scope}: the packet sent at tick {self.sent} arrives at tick {self.delivered}, "
+                f"t_c - t_s = {self.delay:.6g} s past gamma = {self.gamma:g} s (assumption eq. gammma){decoded}")
+
+
+ViolationListener = Callable[[Violation | AssumptionBroken], None]
 
 
 @dataclass
@@ -60,11 +92,17 @@ class ModeStats:
     post_over: int = 0  # receptions with |z(t_c+)| > rho0 J
     min_inter_event: float = math.inf
     short_intervals: int = 0  # inter-event times below Limits.inter_event
+    short_cycles: int = 0  # inter-event times below Limits.cycle
     max_delay: float = 0.0  # max t_c - t_s over deliveries (s)
     late: int = 0  # deliveries with t_c - t_s > gamma
     delay_ticks: dict[int, int] = field(default_factory=dict)  # histogram of t_c - sent tick
     last_t_s: float | None = None
     overflows: int = 0  # periodic baseline: samples with |z(t_s)| beyond the quantizer's range
+    lost: int = 0  # packets the channel lost
+    delays_over_gamma: int = 0  # packets delayed past the longest draw within gamma (Scenario.max_delay_ticks)
+    retransmissions: int = 0  # packets sent at the tick the previous one was given up at
+    # per counter, its violations while every assumption still held (the rest came after one broke)
+    assumed: dict[str, int] = field(default_factory=dict)
     max_stamp_error: float = 0.0  # max |t_s - q(t_s)| over deliveries, for a kind held to it (no-timing)
     stamp_over: int = 0  # deliveries with |t_s - q(t_s)| above Limits.stamp
 
@@ -84,15 +122,33 @@ class Divergence:
     bound: float  # the bound at that tick
 
 
+def _decoded(cm: ChannelMode, bits: str, t_c: float) -> float | None:
+    """The t_s the mode's decoder finds (Algorithm 2); None for a scheme that does not say (a user's may not)."""
+    try:
+        return cm.decoded_time(bits, t_c)
+    except NotImplementedError:
+        return None
+
+
+def _limits(design: Design, cm: ChannelMode) -> Limits:
+    """A mode's bounds, with the cycle from t_s (ncs.scheme.cycle) for a kind the table holds to it."""
+    lim = cm.limits()
+    if guarantees.CYCLE.key not in guarantees.counted(cm.guarantee_kind):
+        return lim
+    bound, why = cycle.held_to(design, cm)
+    return replace(lim, cycle=bound, cycle_off=why)
+
+
 class Monitor:
-    """`on_violation` hears every case the counts add (the recorder's warnings, as they happen)."""
+    """`on_violation` hears every case the counts add and every assumption broken (the recorder's
+    warnings, as they happen)."""
 
     def __init__(self, design: Design, on_delivery: DeliveryListener | None = None,
                  on_violation: ViolationListener | None = None) -> None:
         self._modes = design.channel_modes
         self._dt = design.dt
         self._header = design.header_bits
-        self.limits = [cm.limits() for cm in self._modes]
+        self.limits = [_limits(design, cm) for cm in self._modes]
         self._z_limits = [lim.z for lim in self.limits]
         self.stats = [ModeStats() for _ in self._modes]
         n = design.scenario.plant.n
@@ -102,7 +158,13 @@ class Monitor:
         self.diverged: Divergence | None = None
         self.diverged_ticks = 0  # ticks with a state beyond the bound, or not finite
         self.ticks = 0
-        self._pending: list[tuple[int, float, str] | None] = [None] * len(self._modes)
+        self._channel = ChannelRole(design)  # the shadow: which packet each reception is
+        self._most = design.scenario.max_delay_ticks
+        self._gamma = design.scenario.channel.gamma
+        self._breaks: dict[int, list[AssumptionBroken]] = {}  # by the tick each is known at
+        self._given_up: list[int] = [-1] * len(self._modes)  # per slot: the tick its latest packet is given up at
+        self.broken_at: int | None = None  # the first tick an assumption broke at
+        self.diverged_assumed = 0  # diverged ticks while every assumption held
         self._digest = hashlib.sha256()
         self._on_delivery = on_delivery
         self._on_violation = on_violation
@@ -117,6 +179,8 @@ class Monitor:
         sensor = cast(SensorFrame, frames["sensor"])
         ctrl = cast(ControllerFrame, frames["controller"])
         self.ticks = tick + 1
+        if tick in self._breaks:
+            self._assumptions(self._breaks.pop(tick))
         x = self.final_x = plant.x
         self.max_abs_x = list(map(max, self.max_abs_x, map(abs, x)))
         bound = min(self.state_bound.at(tick * self._dt), sys.float_info.max)  # inf and NaN are beyond it
@@ -139,6 +203,8 @@ class Monitor:
         self.diverged_ticks += 1
         if self.diverged is None:
             self.diverged = Divergence(tick, out, x[out], bound)
+        if self.broken_at is None:
+            self.diverged_assumed += 1
         if self._on_violation is not None:
             self._on_violation(Violation(tick=tick, scope=f"plant, {self._state_names[out]}", kind="plant",
                                          guarantee=guarantees.DIVERGED, value=abs(x[out]), limit=bound))
@@ -149,16 +215,55 @@ class Monitor:
             self._reception(tick, s, z_post)
         for p in sensor.packets:
             self._sent(tick, p.slot, p.t_s, p.bits)
+            self._carried(tick, p)
             if self._ranged[p.slot]:  # its samples are held to the quantizer's range too
                 size, limit = abs(sensor.z[p.slot]), self._modes[p.slot].range(tick)
                 if size > limit:
                     stats[p.slot].overflows += 1
                     self._violated(tick, p.slot, "overflows", size, limit)
-            self._pending[p.slot] = (tick, p.t_s, p.bits)
-        for s in ctrl.received:
-            self._delivered(s, tick)
+        if ctrl.received:
+            arrived = self._channel.arrivals(tick)
+            if tuple(p.slot for p, _ in arrived) != ctrl.received:
+                raise RuntimeError(f"the controller received mode slots {ctrl.received} at tick {tick}, where the "
+                                   f"channel delivers {tuple(p.slot for p, _ in arrived)}")
+            for p, sent in arrived:
+                self._delivered(p, sent, tick)
+
+    def _carried(self, tick: int, p: Packet) -> None:
+        """The packet's fate in the shadow channel: a retransmission when its mode's previous packet was
+        given up at this tick; an assumption broken, known when the sensor gives the packet up, when it is
+        lost or is delivered after that."""
+        st = self.stats[p.slot]
+        if self._given_up[p.slot] == tick:
+            st.retransmissions += 1
+        due = self._channel.carry(tick, p)
+        given_up = tick + self._most + 1
+        if due is not None and due < given_up:
+            self._given_up[p.slot] = -1
+            return
+        self._given_up[p.slot] = given_up
+        cm = self._modes[p.slot]
+        delay = None if due is None else due * self._dt - p.t_s
+        self._breaks.setdefault(given_up, []).append(AssumptionBroken(
+            tick=given_up, slot=p.slot, scope=f"mode {cm.mode.index + 1}", sent=tick, lost=due is None, delivered=due,
+            delay=delay, gamma=self._gamma, t_s=p.t_s, decoded=None if due is None else _decoded(cm, p.bits, due * self._dt)))
+
+    def _assumptions(self, broken: list[AssumptionBroken]) -> None:
+        for b in broken:
+            st = self.stats[b.slot]
+            if b.lost:
+                st.lost += 1
+            else:
+                st.delays_over_gamma += 1
+            if self.broken_at is None:
+                self.broken_at = b.tick
+            if self._on_violation is not None:
+                self._on_violation(b)
 
     def _violated(self, tick: int, slot: int, key: str, value: float, limit: float) -> None:
+        if self.broken_at is None:
+            assumed = self.stats[slot].assumed
+            assumed[key] = assumed.get(key, 0) + 1
         if self._on_violation is not None:
             cm = self._modes[slot]
             self._on_violation(Violation(tick=tick, scope=f"mode {cm.mode.index + 1}", kind=cm.guarantee_kind,
@@ -177,6 +282,9 @@ class Monitor:
             if gap < lim.inter_event * INTER_EVENT_SLACK:
                 st.short_intervals += 1
                 self._violated(tick, slot, "short_intervals", gap, lim.inter_event)
+            if gap < lim.cycle * INTER_EVENT_SLACK and not lim.cycle_off:
+                st.short_cycles += 1
+                self._violated(tick, slot, "short_cycles", gap, lim.cycle)
         st.last_t_s = t_s
 
     def _reception(self, tick: int, slot: int, z_post: float) -> None:
@@ -188,12 +296,8 @@ class Monitor:
             st.post_over += 1
             self._violated(tick, slot, "post_over", abs(z_post), lim.post)
 
-    def _delivered(self, slot: int, tick: int) -> None:
-        pending = self._pending[slot]
-        if pending is None:
-            raise RuntimeError(f"a delivery for mode slot {slot} at tick {tick} that was never sent")
-        sent, t_s, bits = pending
-        self._pending[slot] = None
+    def _delivered(self, p: Packet, sent: int, tick: int) -> None:
+        slot, bits, t_s = p
         st = self.stats[slot]
         delay = tick * self._dt - t_s
         st.delivered += 1

@@ -12,6 +12,10 @@ it sends nothing on that mode. A mode with a packet in flight sends nothing unti
 acknowledgement (the channel, which knows the delivery tick, turns that into a tick); the
 periodic baseline samples on its schedule. The promise travels sensor -> channel only: the
 controller sees bits and arrival ticks, never |z|.
+
+Past the paper's channel (docs/channel.md) a mode whose packet is lost or late is given up D + 1
+ticks after it left, and a packet given up may still arrive and move z: the channel, which knows
+both, ends a blocked mode's promise at the give-up tick and a free mode's at such a delivery.
 """
 
 from __future__ import annotations
@@ -102,7 +106,10 @@ def quiet_ticks(r: float, f: ModeFlow, slack: float) -> int:
 
     After j ticks |z| <= a^j r + c (a^j - 1)/(a - 1) (c j if a = 1), c here with the roundoff
     slack; the earliest j at which that bound reaches J is a logarithm. Rounded down and taken
-    against J less a relative margin, so the answer errs early, never late."""
+    against J less a relative margin, so the answer errs early, never late. The platform's
+    logarithm (within an ulp) is enough here: the margin of SLACK_J moves j by far more than an
+    ulp does, and a promise only sets how far a run goes ahead, never a frame (the digest); the
+    exactly rounded one (ncs.numeric.exact) cost half of each window's promise."""
     c = f.c + slack
     target = f.J * (1 - SLACK_J)
     if r >= target:
@@ -111,12 +118,12 @@ def quiet_ticks(r: float, f: ModeFlow, slack: float) -> int:
         j = (target - r) / c if c > 0 else float(WINDOW_MAX)
     elif f.log_a > 0:
         q = c / (f.a - 1)
-        j = exact.log((target + q) / (r + q)) / f.log_a
+        j = math.log((target + q) / (r + q)) / f.log_a
     else:  # a stable mode: the bound tends to c / (1 - a) from r
         limit = c / (1 - f.a)
         if limit < target:
             return WINDOW_MAX
-        j = exact.log((limit - target) / (limit - r)) / f.log_a
+        j = math.log((limit - target) / (limit - r)) / f.log_a
     return max(0, math.ceil(j) - 1) if j < WINDOW_MAX + 1 else WINDOW_MAX
 
 
@@ -160,6 +167,10 @@ class SensorPromises:
         return tuple(out)
 
     def check(self, tick: int, frame: SensorFrame) -> None:
+        for slot, _ in frame.z_post:
+            # a reception (of a packet given up, on a lossy or late channel: ncs.scheme.acks) moved z:
+            # the promise made from the old z ends at the delivery tick, where the channel ends it too
+            self._committed[slot] = min(self._committed[slot], tick - 1)
         for p in frame.packets:
             if tick <= self._committed[p.slot]:
                 raise PromiseBroken(

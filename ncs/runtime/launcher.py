@@ -24,6 +24,7 @@ from typing import IO, Any
 from ncs.errors import RunError
 from ncs.files import remove_abandoned_folders
 from ncs.roles.dataflow import INPUTS, ORDER
+from ncs.runtime import placement
 from ncs.runtime.keeptime import KeepTime
 from ncs.runtime.node import LAUNCHER_PID_ENV, WARNING, dies_with_launcher
 from ncs.runtime.protocol import Bye, Go, Serve, Status, Stop, command_message
@@ -58,6 +59,7 @@ class LaunchOptions:
     live: tuple[str, int] | None = None  # (host, port) the recorder serves the run on while it goes on
     pace: float | None = None  # virtual time held to this many times real time
     wait_viewer: bool = False  # with live: go only once a viewer has subscribed to the recorder's server
+    placement: placement.Plan = field(default_factory=dict)  # the CPUs of each local role (ncs.runtime.placement)
     keep_time: KeepTime = field(default_factory=KeepTime)  # what each local role does to keep real time (ncs.runtime.keeptime)
 
 
@@ -164,6 +166,7 @@ class Launcher:
             "run_id": self.run_id, "router": self.endpoints, "wall_s": elapsed,
             "ticks_per_s": self.scenario.ticks / elapsed if elapsed > 0 else None,
             "cpu_s": cpu_s,  # CPU seconds of each process from go to done (remote roles: their host's)
+            "windows": {p.role: p.status.windows for p in self.peers.values() if p.role in ORDER},
             "drops": {**{p.role: p.status.drops for p in self.peers.values()},
                       zt.LAUNCHER: self.drops.as_dict()},
             "drops_by_key": {**{p.role: p.status.drops_by_key for p in self.peers.values()},
@@ -227,7 +230,8 @@ class Launcher:
         env = dict(os.environ, **{zt.SECRET_ENV: self.secret.hex(), LAUNCHER_PID_ENV: str(os.getpid())})
         peer.process = subprocess.Popen(command, env=env,
                                         stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                        stderr=peer.stderr, preexec_fn=dies_with_launcher())
+                                        stderr=peer.stderr,
+                                        preexec_fn=placement.pinned(self.options.placement.get(role), dies_with_launcher()))
 
     def _tell_remote(self) -> None:
         if self.options.on_remote is None:

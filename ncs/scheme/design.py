@@ -23,8 +23,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from ncs.errors import ScenarioError
+from ncs.paper import cite
 from ncs.scenario import Scenario
-from ncs.scheme import schemes
+from ncs.scheme import network, schemes
 from ncs.scheme.mode_kinds import ChannelMode, RealMode
 from ncs.scheme.modes import Discrete, ModalForm, Mode, check_closed_loop, decompose, discretize
 
@@ -42,6 +43,7 @@ class Design:
     warnings: tuple[str, ...]
     A: Matrix  # the continuous model x' = A x + B u + w the design is made for
     B: Matrix
+    delay_trace: tuple[int, ...] = ()  # channel.delay = "trace": its delays in ticks (ncs.scheme.network)
 
     @property
     def dt(self) -> float:
@@ -135,14 +137,14 @@ def build(sc: Scenario, model: tuple[Sequence[Sequence[float]], Sequence[Sequenc
             if not abs(z0) < cm.J:
                 raise ScenarioError(
                     f"plant.xhat0: the initial estimation error of mode {cm.mode.index + 1} is |z(0)| = "
-                    f"{abs(z0):.4g}, which must be below J = {cm.J:.4g} (Lemma lem:uperboundz assumes |z(0)| < J)")
+                    f"{abs(z0):.4g}, which must be below J = {cm.J:.4g} ({cite('lem:uperboundz')} assumes |z(0)| < J)")
             channel_modes.append(cm)
             warnings += w
     if not channel_modes:
         warnings.append("no mode uses the channel (no mode is unstable): nothing will be sent")
     header = math.ceil(math.log2(len(channel_modes))) if len(channel_modes) > 1 else 0
     return Design(sc, modal, tuple(channel_modes), discretize(A, B, sc.dt), _frozen(K), header, tuple(warnings),
-                  _frozen(A), _frozen(B))
+                  _frozen(A), _frozen(B), network.trace_ticks(sc))
 
 
 def _frozen(M: Sequence[Sequence[float]]) -> Matrix:

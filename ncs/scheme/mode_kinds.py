@@ -43,6 +43,8 @@ class Limits:
     inter_event: float  # t_s^{k+1} - t_s^k: Lemma le:mine; 0 for the baseline, which samples every T
     delay: float  # t_c - t_s of every packet: gamma, eq. gammma
     stamp: float = math.inf  # |t_s - q(t_s)| of every packet, for a kind that holds it (no-timing: H/2^g)
+    cycle: float = 0.0  # t_s^{k+1} - t_s^k: ncs.scheme.cycle's bound; 0 for the baseline
+    cycle_off: str = ""  # why the run is not held to that bound (ncs.scheme.cycle.hypotheses_fail)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -225,7 +227,7 @@ class PeriodicMode(ChannelMode):
 
     kind: ClassVar[str] = "periodic"
     event_triggered: ClassVar[bool] = False
-    rate_labels: ClassVar[tuple[str | None, str | None, str]] = (None, None, "A/ln2")
+    rate_labels: ClassVar[tuple[str | None, str | None, str]] = ("periodic R/T", None, "A/ln2")
 
     period: int  # ticks between samples
     quantizer: periodic.Quantizer

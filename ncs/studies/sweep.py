@@ -23,6 +23,7 @@ from typing import Any, Protocol
 
 from ncs import scenario
 from ncs.errors import ScenarioError
+from ncs.paper import cite
 from ncs.record.report import combined
 from ncs.record.summary import Bound, Check, ModeSummary, RunSummary
 
@@ -58,7 +59,7 @@ class Task:
     index: int
     data: dict[str, Any]  # the scenario's TOML data with the fixed overrides applied
     text: str  # the scenario file as written, for the recording's metadata
-    point: tuple[tuple[str, float], ...]  # this run's axis values
+    point: tuple[tuple[str, float | str], ...]  # this run's axis values (a string: a scheme's kind)
     seed: int
     record: str | None  # MCAP path, or None to skip recording
     overrides: tuple[str, ...] = ()  # the fixed `--set` options already in `data` (`ncs up` takes them again)
@@ -108,10 +109,17 @@ def row_of(task: Task, s: RunSummary) -> dict[str, Any]:
         "g": "/".join(str(m.g) for m in modes), "J": "/".join(f"{m.J:.6g}" for m in modes),
         "R_s_bound_run": total(lambda m: m.R_s_bound_run),
         "R_s_bound_finite": total(lambda m: m.R_s_bound_finite),
-        "inftranrate": bound(lambda m: m.sufficient_rate),
-        "necessT": bound(lambda m: m.necessary_rate),
-        "necessT_valid": all(m.necessary_rate is not None and m.necessary_rate.valid for m in modes),
+        "R_s_sufficient": bound(lambda m: m.sufficient_rate),  # eq. (21) (complex: (42))
+        "R_s_necessary": bound(lambda m: m.necessary_rate),  # eq. (34)
+        "R_s_necessary_valid": all(m.necessary_rate is not None and m.necessary_rate.valid for m in modes),
+        # the largest |z(t_c+)|/(rho0 J) of the modes that have the bound (a periodic one has none)
+        "max_post_ratio": max((m.max_post_ratio for m in modes if m.max_post_ratio is not None), default=None),
         "data_rate": bound(lambda m: m.data_rate),
+        # the channel past the paper's assumptions, and the worst error it left (|z|/J, 1 at the trigger)
+        "lost": sum(m.lost for m in modes), "delays_over_gamma": sum(m.delays_over_gamma for m in modes),
+        "retransmissions": sum(m.retransmissions for m in modes), "assumptions_held": s.assumptions_held,
+        "max_z_over_J": max((m.max_abs_z / m.J for m in modes), default=0.0),
+        "diverged": any(not c.held for c in s.checks if c.scope == "plant"),
         "ok": s.ok, "broken": "; ".join(c.name for c in s.broken),
         "digest": s.digest, "mcap": task.record or "", "error": "",
         "checks": list(s.checks),  # summed over the runs by `sweep`, not a table column
@@ -173,8 +181,8 @@ def aggregate(rows: list[dict[str, Any]], keys: list[str]) -> list[dict[str, Any
             "R_s_min": min(rates), "R_s_max": max(rates),
             "R_tr_mean": statistics.fmean(r["R_tr"] for r in group),
             "g": first["g"], "J": first["J"],
-            **{k: first[k] for k in ("R_s_bound_run", "R_s_bound_finite", "inftranrate", "necessT",
-                                     "necessT_valid", "data_rate")},
+            **{k: first[k] for k in ("R_s_bound_run", "R_s_bound_finite", "R_s_sufficient", "R_s_necessary",
+                                     "R_s_necessary_valid", "data_rate")},
             "runs_over_bound": sum(r["R_s"] > r["R_s_bound_finite"] for r in group),
             "runs_not_ok": sum(bool(r["broken"]) for r in group),
             "runs_failed": failed.get(values, 0),
@@ -248,14 +256,15 @@ def write_tables(result: SweepResult, out: Path, meta: dict[str, Any]) -> tuple[
 def format_points(points: list[dict[str, Any]], keys: list[str]) -> str:
     head = "".join(f"{k:>16}" for k in keys)
     lines = [f"{head} {'seeds':>5} {'R_s mean':>9} {'std':>7} {'min':>7} {'max':>7} {'g':>4} {'bound run':>10} "
-             f"{'inftranrate':>11} {'necessT':>14} {'A/ln2':>7} {'not ok':>6}"]
+             f"{'sufficient':>11} {'necessary':>14} {'A/ln2':>7} {'not ok':>6}"]
     for p in points:
-        nec = f"{p['necessT']:.3g}{'' if p['necessT_valid'] else ' (n/a)'}"
+        nec = f"{p['R_s_necessary']:.3g}{'' if p['R_s_necessary_valid'] else ' (n/a)'}"
         lines.append("".join(f"{p[k]:>16.6g}" for k in keys)
                      + f" {p['seeds']:>5} {p['R_s_mean']:>9.4g} {p['R_s_std']:>7.3g} {p['R_s_min']:>7.4g} "
-                       f"{p['R_s_max']:>7.4g} {p['g']:>4} {p['R_s_bound_run']:>10.4g} {p['inftranrate']:>11.4g} "
+                       f"{p['R_s_max']:>7.4g} {p['g']:>4} {p['R_s_bound_run']:>10.4g} {p['R_s_sufficient']:>11.4g} "
                        f"{nec:>14} {p['data_rate']:>7.4g} {p['runs_not_ok']:>6}")
-    lines.append("necessT (n/a): eq. necessT's hypotheses (M <= AJ, beta <= gamma) fail there; it bounds nothing")
+    lines.append(f"sufficient: the paper's R_s with real g, {cite('inftranrate')}; necessary: {cite('necessT')}, "
+                 "(n/a) where its hypotheses (M <= AJ, beta <= gamma) fail: there it bounds nothing")
     return "\n".join(lines)
 
 
