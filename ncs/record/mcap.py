@@ -17,10 +17,21 @@ Topics, in the order a tick is written (the controller's message closes a tick):
   /events               foxglove.Log: packet sent, delivered (INFO), guarantee or assumption broken (WARNING)
   /controller/command   u_k, the slots received at t_k, x^(t_k+)
 
+A realtime run (`ncs up`, clock.mode = "realtime") adds, before each tick's closing message:
+
+  /clock/wall           each role's wall time publishing tick k, and its lateness after t0 + k dt
+                        (t0 exactly in the ncs.run metadata); a wall-clock check that broke is a
+                        WARNING on /events after the last tick
+
+`record.every = N` writes these topics at every Nth tick only, and at every tick with a packet,
+a delivery or a reception, and at the last tick (N in the ncs.run metadata); `ncs analyze`
+re-simulates the run from its recorded scenario and checks each recorded tick against it.
+
 Durability: a chunk is closed and written through to the OS every `chunk_seconds` of run time
-(and of wall time, for runs slower than real time), always at a tick boundary, so a killed
-process loses at most that much and a cut file holds whole ticks only. `close()` finishes the
-file and writes an end record saying how far the run got; a file without one was cut, and
+(N times that with record.every = N) and of wall time (for runs slower than real time), always
+at a tick boundary, so a killed process loses at most that much and a cut file holds whole
+ticks only. `close()` finishes the file and writes an end record saying how far the run got; a
+file without one was cut, and
 `read()` returns what precedes the damage. `read()` checks every chunk's CRC itself: a damaged
 chunk is named (time span, topics) and skipped, the ticks before it are replayed and the rest
 of the file is still read; so are chunks whose CRCs hold but whose ticks come out of order (a
@@ -63,6 +74,7 @@ _INT = {"type": "integer"}
 _VEC = {"type": "array", "items": _NUM}
 _RESERVED = {"tick", "t", "w", "u", "xhat", "received"}  # message fields a state or input name must not shadow
 EVENTS = "/events"  # foxglove.Log: packets sent and delivered, guarantees broken
+WALL = "/clock/wall"  # a realtime run's wall times per tick and role
 INFO, WARNING = 2, 3  # foxglove.Log levels
 
 
@@ -194,6 +206,13 @@ def _builders(fields: Fields) -> tuple[Callable[..., dict[str, Any]], Callable[.
     namespace: dict[str, Any] = {}
     exec(source, namespace)  # noqa: S102 - sanitized field names and indices only, built above
     return namespace["state"], namespace["command"]
+
+
+WALL_SCHEMA = _schema("ncs.WallClock", "each role's wall time publishing tick k and its lateness after t0 + k dt", {
+    "tick": _INT, "t": _NUM,
+    "wall": {"type": "object", "additionalProperties": _NUM, "description": "time.time() by role", "unit": "s"},
+    "lateness": {"type": "object", "additionalProperties": _NUM, "description": "wall - (t0 + k dt) by role",
+                 "unit": "s"}})
 
 
 FRAME_TOPICS = ("/plant/state", "/sensor/error", "/sensor/packet", "/channel/delivery", "/controller/command")
@@ -389,8 +408,12 @@ class Recorder:
     carries tick and t as well, which is all analysis reads."""
 
     def __init__(self, path: str | Path | None, design: Design, scenario_text: str, chunk_seconds: float = 0.5,
-                 start_ns: int | None = None, sink: str = "foxglove") -> None:
-        """`path` None: no file, for a live server on `self.sink.context` alone (`ncs sim --live`)."""
+                 start_ns: int | None = None, sink: str = "foxglove", wall_t0: float | None = None) -> None:
+        """`path` None: no file, for a live server on `self.sink.context` alone (`ncs sim --live`).
+        `wall_t0`: a realtime run's t0 on the wall clock; its start, and /clock/wall is recorded."""
+        if wall_t0 is not None and start_ns is None:
+            start_ns = round(wall_t0 * 1e9)
+        self._wall_t0 = wall_t0
         sc = design.scenario
         self.path = None if path is None else Path(path)
         if self.path is not None:
@@ -400,8 +423,12 @@ class Recorder:
         self._dt_ns = round(sc.dt * 1e9)
         self.start_ns = time.time_ns() if start_ns is None else start_ns
         self._header = design.header_bits
-        self._chunk_ticks = max(1, in_ticks(chunk_seconds, sc.dt, "up"))
+        self.every = sc.record.every
+        # record.every = N: a chunk spans N times the run time, so it holds as many messages (a
+        # chunk's flush costs the same however few it holds); the wall-time bound stays
+        self._chunk_ticks = max(1, in_ticks(chunk_seconds, sc.dt, "up")) * self.every
         self._chunk_wall = chunk_seconds
+        self._skipped: tuple[int, dict[str, object]] | None = None  # the last tick not written (record.every)
         self._encode = orjson.dumps
         self.fields = fields_for(sc)
         self._modes = design.channel_modes
@@ -415,8 +442,11 @@ class Recorder:
         self.ticks = 0
         try:
             self.sink: Sink = SINKS[sink](cast(IO[bytes], self._file))
+            schemas = topic_schemas(sc, self.fields)
+            if wall_t0 is not None:
+                schemas[WALL] = WALL_SCHEMA
             self._channels = {topic: self.sink.channel(topic, schema, self._channel_metadata(topic))
-                              for topic, schema in topic_schemas(sc, self.fields).items()}
+                              for topic, schema in schemas.items()}
             self._state_message, self._command_message = _builders(self.fields)
             self._write_metadata(design, scenario_text)
             self._flush()
@@ -438,7 +468,9 @@ class Recorder:
         sc = design.scenario
         records = {
             "ncs.run": {"format": FORMAT, "name": sc.name, "seed": str(sc.seed), "dt": repr(sc.dt),
-                        "ticks_planned": str(self._planned), "start_ns": str(self.start_ns)},
+                        "ticks_planned": str(self._planned), "start_ns": str(self.start_ns),
+                        **({} if self.every == 1 else {"every": str(self.every)}),
+                        **({} if self._wall_t0 is None else {"t0": repr(self._wall_t0)})},
             "ncs.scenario": {"toml": scenario_text, "resolved_json": json.dumps(sc.model_dump(mode="json"))},
             "ncs.fields": self.fields.meta(),
             "ncs.versions": versions(),
@@ -452,7 +484,17 @@ class Recorder:
         # MCAP checks no CRC over metadata: a damaged scenario would rebuild another design unnoticed
         self.sink.metadata(CHECK, {"sha256": _metadata_hash(records), "of": json.dumps(list(records))})
 
-    def observe(self, tick: int, frames: dict[str, object]) -> None:
+    def observe(self, tick: int, frames: dict[str, object], walls: dict[str, float] | None = None) -> None:
+        """Tick `tick`'s messages; `walls` (a realtime run's, by role) on /clock/wall. With record.every
+        = N, a tick that is no multiple of N and carries no packet, delivery or reception is kept
+        back (the last one is written on close): the ticks written are all a replay needs to check."""
+        if self.every > 1 and tick % self.every and tick != self._planned - 1 and _quiet(frames):
+            self._skipped = (tick, frames)
+            return
+        self._skipped = None
+        self._write(tick, frames, walls)
+
+    def _write(self, tick: int, frames: dict[str, object], walls: dict[str, float] | None) -> None:
         plant, sensor, channel, ctrl = frames["plant"], frames["sensor"], frames["channel"], frames["controller"]
         assert isinstance(plant, PlantFrame) and isinstance(sensor, SensorFrame)
         assert isinstance(channel, ChannelFrame) and isinstance(ctrl, ControllerFrame)
@@ -473,6 +515,10 @@ class Recorder:
                                                   "t_c": (tick + 1) * self._dt, "bits": d.bits, "g": g})
             self._log(t_ns, tick, INFO, "channel", f"mode {d.slot + 1}: packet of {g} bits delivered at "
                                                    f"t_c = {(tick + 1) * self._dt:.6g} s")
+        if walls is not None and self._wall_t0 is not None:
+            due = self._wall_t0 + t
+            add(WALL, t_ns, tick, {"tick": tick, "t": t, "wall": walls,
+                                   "lateness": {role: w - due for role, w in walls.items()}})
         log[CLOSING_TOPIC](encode(self._command_message(tick, t, ctrl.u, ctrl.received, ctrl.xhat)), t_ns)
         self.ticks = tick + 1
         if self.ticks - self._last_flush_tick >= self._chunk_ticks or \
@@ -520,6 +566,11 @@ class Recorder:
         self._log(self.start_ns + v.tick * self._dt_ns, v.tick, WARNING, "monitor",
                   f"{v.scope}: {g.rule} broken{where}: {v.value:.6g} against {v.limit:.6g}")
 
+    def missed(self, warning: str) -> None:
+        """A wall-clock check that broke (ncs.record.wallclock): a WARNING on /events after the last tick."""
+        last = max(self.ticks - 1, 0)
+        self._log(self.start_ns + last * self._dt_ns, last, WARNING, "recorder", warning)
+
     def _log(self, t_ns: int, tick: int, level: int, name: str, message: str) -> None:
         sec, nsec = divmod(t_ns, 1_000_000_000)
         self._add(EVENTS, t_ns, tick, {"timestamp": {"sec": sec, "nsec": nsec}, "level": level,
@@ -537,6 +588,12 @@ class Recorder:
         if self._broken:
             self._close_file()
             return
+        if self._skipped is not None:  # the run stopped on a tick kept back: the file ends where it did
+            try:
+                self._write(*self._skipped, None)
+            except RecordingWriteError:
+                self._close_file()
+                raise
         complete = self.ticks == self._planned
         try:
             try:
@@ -554,6 +611,13 @@ class Recorder:
 
     def __exit__(self, kind: type[BaseException] | None, exc: BaseException | None, tb: object) -> None:
         self.close(None if kind is None else f"{kind.__name__}: {exc}".rstrip(": "))
+
+
+def _quiet(frames: dict[str, object]) -> bool:
+    """No packet sent, delivered or received at this tick: a tick record.every may leave out."""
+    sensor, channel, ctrl = frames["sensor"], frames["channel"], frames["controller"]
+    assert isinstance(sensor, SensorFrame) and isinstance(channel, ChannelFrame) and isinstance(ctrl, ControllerFrame)
+    return not (sensor.packets or channel.deliveries or ctrl.received)
 
 
 # --- reading -----------------------------------------------------------------------------------
@@ -575,6 +639,7 @@ class Tick:
 
     tick: int
     frames: dict[str, object]
+    walls: dict[str, float] | None = None  # a realtime run's wall time of each role (/clock/wall)
 
 
 @dataclass
@@ -585,7 +650,7 @@ class Recording:
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     topics: dict[str, str] = field(default_factory=dict)  # topic -> schema name ("" if none)
     messages: int = 0
-    ticks: int = 0
+    ticks: int = 0  # whole ticks read: the last one's number + 1 (record.every = N: ticks between are not in the file)
     end: dict[str, str] | None = None  # the end record, None if the writer never got there
     footer: bool = False
     damage: str | None = None  # why reading stopped before the end, if it did
@@ -614,6 +679,17 @@ class Recording:
         """(A, B) the run's design was made for; None in recordings older than this record."""
         found = self.metadata.get("ncs.model")
         return (json.loads(found["A"]), json.loads(found["B"])) if found else None
+
+    @property
+    def every(self) -> int:
+        """record.every of the run: 1 when every tick is in the file, else N (ncs.record.analysis re-simulates)."""
+        return int(self.metadata.get("ncs.run", {}).get("every", "1"))
+
+    @property
+    def wall_t0(self) -> float | None:
+        """A realtime run's t0 on the wall clock (its ticks carry their wall times); None otherwise."""
+        t0 = self.metadata.get("ncs.run", {}).get("t0")
+        return None if t0 is None else float(t0)
 
     @property
     def scenario_json(self) -> dict[str, Any]:
@@ -663,7 +739,7 @@ class _Reader:
         self._records = self._all_records()
         self._schemas: dict[int, str] = {}
         self._channels: dict[int, str] = {}
-        self._pending: dict[str, list[dict[str, Any]]] = {t: [] for t in FRAME_TOPICS}
+        self._pending: dict[str, list[dict[str, Any]]] = {t: [] for t in (*FRAME_TOPICS, WALL)}
         self._first = self._prelude()
         self._keys = _state_keys(self.rec.metadata)
         self._bad_chunk: dict[str, Any] | None = None  # the last damaged chunk, until its message indexes are read
@@ -779,6 +855,7 @@ class _Reader:
         from mcap.records import Message
 
         rec, pending, decode = self.rec, self._pending, orjson.loads
+        every = rec.every
         record = self._first
         try:
             while record is not None:
@@ -795,13 +872,14 @@ class _Reader:
                         pending[topic].append(decode(record.data))
                         if topic == CLOSING_TOPIC:
                             tick = _assemble(rec.path, pending, self._keys)
-                            if not rec.damaged and tick.tick != rec.ticks:
+                            # every tick follows the one before (record.every = N: within N ticks)
+                            if not rec.damaged and not rec.ticks <= tick.tick < rec.ticks + every:
                                 self._damage(f"tick {tick.tick} follows tick {rec.ticks - 1} (a chunk duplicated, "
                                              "swapped or dropped)", tick.tick)
                             if rec.damaged:
                                 rec.ticks_after_damage += 1
                             else:
-                                rec.ticks += 1
+                                rec.ticks = tick.tick + 1
                                 yield tick
                 else:
                     self._other(record)
@@ -853,9 +931,10 @@ def _assemble(path: Path, pending: dict[str, list[dict[str, Any]]],
             "controller": ControllerFrame(tuple(u), tuple(command["received"]), tuple(xhat)),
         }
         tick = command["tick"]
+        walls = {role: float(w) for role, w in pending[WALL][0]["wall"].items()} if pending[WALL] else None
     except (KeyError, TypeError) as exc:
         raise RecordingError(f"{path}: a message lacks the field {exc} its schema names; the file was not "
                              "written by this ncs format") from None
     for messages in pending.values():
         messages.clear()
-    return Tick(tick, frames)
+    return Tick(tick, frames, walls)

@@ -25,6 +25,7 @@ from ncs.errors import RunError
 from ncs.files import remove_abandoned_folders
 from ncs.roles.dataflow import INPUTS, ORDER
 from ncs.runtime import placement
+from ncs.runtime.keeptime import KeepTime
 from ncs.runtime.node import LAUNCHER_PID_ENV, WARNING, dies_with_launcher
 from ncs.runtime.protocol import Bye, Go, Serve, Status, Stop, command_message
 from ncs.runtime.roster import ROLES
@@ -59,6 +60,7 @@ class LaunchOptions:
     pace: float | None = None  # virtual time held to this many times real time
     wait_viewer: bool = False  # with live: go only once a viewer has subscribed to the recorder's server
     placement: placement.Plan = field(default_factory=dict)  # the CPUs of each local role (ncs.runtime.placement)
+    keep_time: KeepTime = field(default_factory=KeepTime)  # what each local role does to keep real time (ncs.runtime.keeptime)
 
 
 @dataclass
@@ -221,7 +223,8 @@ class Launcher:
         # --managed makes the node ignore Ctrl-C, which the launcher handles for everyone. The node
         # dies with the thread that spawns it (PR_SET_PDEATHSIG): this one, which runs the whole run
         spec = ["--spec", str(self._spec)]  # the scenario validated here: the node reads no TOML (ncs.runtime.spec)
-        command = self.node_command(role, self.router_socket, spec) + self.mesh_args(role) + ["--managed"]
+        command = (self.node_command(role, self.router_socket, spec) + self.mesh_args(role)
+                   + self.options.keep_time.args() + ["--managed"])
         # the secret through the environment: /proc/<pid>/environ is readable by its owner only,
         # a command line by everyone
         env = dict(os.environ, **{zt.SECRET_ENV: self.secret.hex(), LAUNCHER_PID_ENV: str(os.getpid())})
