@@ -21,7 +21,7 @@ with the foreign load during the runs.
 
     python tools/bench_up.py [--scenario scenarios/pendulum.toml] [--long 600] [--short 1]
         [--repeat 3] [--record] [--fit-duration 20] [--set KEY=VALUE] [--up-option=--placement=off]
-        [--against=--placement=off] [--hops 2000]
+        [--against=--placement=off] [--against-env=ZENOH_RUNTIME=()] [--hops 2000]
 
 and the hop latency: half the round trip of a small message between this process (the router, as
 in a run) and one client process, with the run's Zenoh settings (bare payloads: no seal).
@@ -79,11 +79,12 @@ class Run:
         return int(self.summary["ticks"])
 
 
-def run(args: list[str]) -> Run:
+def run(args: list[str], env: dict[str, str] | None = None) -> Run:
+    """`ncs *args --json`, with `env` added to this process's environment."""
     busy0, steal0 = cpu_times()
     cpu0, t = children_cpu(), time.perf_counter()
     done = subprocess.run(check=False, args=[sys.executable, "-m", "ncs", *args, "--json"], capture_output=True,
-                          text=True, timeout=7200, cwd=ROOT)
+                          text=True, timeout=7200, cwd=ROOT, env={**os.environ, **(env or {})})
     wall, cpu = time.perf_counter() - t, children_cpu() - cpu0
     busy1, steal1 = cpu_times()
     if done.returncode != 0:
@@ -205,9 +206,15 @@ def main() -> None:
     parser.add_argument("--against", action="append", default=[], metavar="OPTION",
                         help="also `ncs up` with this option, alternated in the same rounds, e.g. "
                              "--against=--placement=off (repeatable: all of them in one variant)")
+    parser.add_argument("--against-env", action="append", default=[], metavar="NAME=VALUE",
+                        help="also `ncs up` with this environment variable, alternated in the same rounds, e.g. "
+                             "--against-env=ZENOH_RUNTIME='(rx: (worker_threads: 2))' (repeatable; with --against, "
+                             "one variant with both)")
     parser.add_argument("--hops", type=int, default=2000, help="round trips for the latency probe (0: none)")
     parser.add_argument("--echo", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if bad := [s for s in args.against_env if not s.partition("=")[0] or "=" not in s]:
+        parser.error(f"--against-env {bad[0]!r}: give NAME=VALUE")
     if args.echo:
         echo(args.echo)
         return
@@ -218,8 +225,11 @@ def main() -> None:
 def report(args: argparse.Namespace, recordings: str) -> None:
     """Every run of the benchmark, and what it prints."""
     variants = {"sim": ["sim"], "up": ["up", *args.up_options]}
-    if args.against:
-        variants[f"up {' '.join(args.against)}"] = ["up", *args.up_options, *args.against]
+    envs: dict[str, dict[str, str]] = {}
+    if args.against or args.against_env:
+        against = f"up {' '.join([*args.against, *args.against_env])}"
+        variants[against] = ["up", *args.up_options, *args.against]
+        envs[against] = dict(setting.split("=", 1) for setting in args.against_env)
 
     def command(variant: str, duration: float, *extra: str) -> list[str]:
         which, *options = variants[variant]
@@ -233,7 +243,7 @@ def report(args: argparse.Namespace, recordings: str) -> None:
     for i in range(args.repeat):
         for variant in order[i % len(order):] + order[:i % len(order)]:  # each round starts with the next
             for name, duration in (("long", args.long), ("short", args.short)):
-                results[(variant, name)].append(run(command(variant, duration)))
+                results[(variant, name)].append(run(command(variant, duration), envs.get(variant)))
         if args.fit_duration:
             bundles.append(run(command("up", args.fit_duration, "clock.windows=false")))
     every = [r for rs in results.values() for r in rs] + bundles
