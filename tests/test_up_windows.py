@@ -11,7 +11,8 @@ import pytest
 from ncs import scenario
 from ncs.plants.model import design_for
 from ncs.roles.dataflow import INPUTS, ORDER
-from ncs.roles.promises import BLOCKED, SensorPromises, windows_off_reason
+from ncs.roles.frames import SensorFrame
+from ncs.roles.promises import BLOCKED, WINDOW_MAX, PromiseBroken, SensorPromises, windows_off_reason
 from ncs.roles.sensor import SensorRole
 from ncs.runtime.local import simulate
 from ncs.runtime.roster import make_role
@@ -28,9 +29,9 @@ def _sets(seed: int, delay: str, disturbance: str, duration: float) -> list[str]
             f'plant.disturbance.kind="{disturbance}"']
 
 
-def _promised_ticks(name: str, sets: list[str]) -> list[int]:
+def _promising(name: str, sets: list[str]) -> tuple[list[tuple[int, ...]], list[SensorFrame]]:
     """Run the roles in this process as `ncs sim` does, with the sensor's promises made after
-    every tick and checked on every later one; how far ahead each promise reached."""
+    every tick and checked on every later one; each tick's promise and sensor frame."""
     sc, _ = scenario.load(SCENARIOS / name, sets)
     design = design_for(sc)
     roles = {n: make_role(n, design) for n in ORDER}
@@ -38,23 +39,73 @@ def _promised_ticks(name: str, sets: list[str]) -> list[int]:
     assert isinstance(sensor, SensorRole)
     promises = SensorPromises(design, sensor)
     last: dict[str, object] = {}
-    ahead = []
+    made, frames = [], []
     for k in range(sc.ticks):
         for n in ORDER:
             last[n] = roles[n].step(k, {src: None if k < lag else last[src] for src, lag in INPUTS[n].items()})
-        promises.check(k, last["sensor"])  # type: ignore[arg-type]  # the sensor's frame
-        free = [q for q in promises.promise(k) if q != BLOCKED]
+        frame = last["sensor"]
+        assert isinstance(frame, SensorFrame)
+        promises.check(k, frame)
+        made.append(promises.promise(k))
+        frames.append(frame)
+    return made, frames
+
+
+def _promised_ticks(name: str, sets: list[str]) -> list[int]:
+    """How far ahead each tick's promise reached (its nearest free mode's; 0 when all are blocked)."""
+    ahead = []
+    for k, promise in enumerate(_promising(name, sets)[0]):
+        free = [q for q in promise if q != BLOCKED]
         ahead.append(min(free) - k if free else 0)
     return ahead
 
 
-@pytest.mark.parametrize("disturbance", DISTURBANCES)
+@pytest.mark.parametrize("disturbance", [*DISTURBANCES, "adversarial"])  # adversarial: promised from the bound
 @pytest.mark.parametrize("delay", DELAYS)
 @pytest.mark.parametrize("name", LINEAR)
 def test_every_promise_holds_on_every_shipped_scenario(name: str, delay: str, disturbance: str) -> None:
     for seed in (1, 2, 3):
         ahead = _promised_ticks(name, _sets(seed, delay, disturbance, 2.0))
         assert max(ahead) > 2  # the trigger promises more than the 2 ticks of the edges' lookaheads
+
+
+@pytest.mark.parametrize("name", LINEAR)
+def test_a_replayed_disturbance_promises_through_the_tick_before_the_next_packet(name: str) -> None:
+    """The open-loop disturbance is replayed (ncs.roles.promises.Replay): a free event-triggered
+    mode's promise reaches the tick before its next packet (or WINDOW_MAX, or the run's end) at all
+    but the few ticks where |z| comes within the roundoff slack of J without reaching it."""
+    sc, _ = scenario.load(SCENARIOS / name, ["duration=10"])
+    made, frames = _promising(name, ["duration=10"])
+    design = design_for(sc)
+    exact_reach = total = 0
+    for cm in design.channel_modes:
+        if not cm.event_triggered:
+            continue
+        sent = [k for k, f in enumerate(frames) if any(p.slot == cm.slot for p in f.packets)]
+        for k, promise in enumerate(made):
+            if promise[cm.slot] == BLOCKED:
+                continue
+            after = next((t for t in sent if t > k), len(frames))
+            assert promise[cm.slot] < after, (cm.slot, k)  # sound: no packet on a promised tick
+            exact_reach += promise[cm.slot] == min(after - 1, k + WINDOW_MAX, len(frames) - 1)
+            total += 1
+    assert total > 0 and exact_reach >= 0.99 * total, (exact_reach, total)
+
+
+def test_a_replay_that_differs_from_the_plants_stream_fails_naming_the_tick() -> None:
+    """The promises' replay of w is checked against the plant's own w every tick: a sensor whose
+    replay is seeded apart from the plant (a stand-in for any divergence) stops at tick 0."""
+    sc, _ = scenario.load(SCENARIOS / "pendulum.toml")
+    design, other = design_for(sc), design_for(scenario.load(SCENARIOS / "pendulum.toml", ["seed=2"])[0])
+    roles = {n: make_role(n, design) for n in ORDER}
+    sensor = roles["sensor"]
+    assert isinstance(sensor, SensorRole)
+    promises = SensorPromises(other, sensor)
+    last: dict[str, object] = {}
+    for n in ORDER:
+        last[n] = roles[n].step(0, {src: None if lag else last[src] for src, lag in INPUTS[n].items()})
+    with pytest.raises(PromiseBroken, match="plant's w of tick 0"):
+        promises.check(0, last["sensor"])  # type: ignore[arg-type]  # the sensor's frame
 
 
 def test_a_constant_disturbance_promises_from_its_own_vector() -> None:

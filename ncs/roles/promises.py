@@ -8,10 +8,15 @@ between its packets a channel mode's error evolves, whatever u is, as
 
 (x and x^ see the same u, and a jump of another mode moves x^ along a vector row_i ignores), so
 from z_k the sensor knows the earliest tick at which |z| could reach J (eq. eq:ets): until then
-it sends nothing on that mode. A mode with a packet in flight sends nothing until the
-acknowledgement (the channel, which knows the delivery tick, turns that into a tick); the
-periodic baseline samples on its schedule. The promise travels sensor -> channel only: the
-controller sees bits and arrival ticks, never |z|.
+it sends nothing on that mode. Where the plant's disturbance is open loop (a seeded stream that
+looks at the tick alone, ncs.plants.disturbance), the promise replays that stream instead of its
+bound: w_k is known ahead, so z_{k+j} is known to roundoff (and to a declared model error), and
+the promise reaches the tick before the mode's next packet. The replay serves the promise only:
+the sensor's frames never see it, and every tick the check holds it to the plant's own w.
+
+A mode with a packet in flight sends nothing until the acknowledgement (the channel, which
+knows the delivery tick, turns that into a tick); the periodic baseline samples on its schedule.
+The promise travels sensor -> channel only: the controller sees bits and arrival ticks, never |z|.
 
 Past the paper's channel (docs/channel.md) a mode whose packet is lost or late is given up D + 1
 ticks after it left, and a packet given up may still arrive and move z: the channel, which knows
@@ -21,10 +26,14 @@ both, ends a blocked mode's promise at the give-up tick and a free mode's at suc
 from __future__ import annotations
 
 import math
+from collections import deque
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from ncs.errors import RunError
 from ncs.numeric import exact
+from ncs.numeric.linmap import compile_dot
+from ncs.plants import disturbance
 from ncs.roles.frames import SensorFrame
 from ncs.roles.sensor import SensorRole
 from ncs.scheme.design import ChannelMode, Design, disturbance_row
@@ -53,6 +62,9 @@ class ModeFlow:
     J: float
     period: int  # the periodic baseline's sampling period in ticks; 0: event-triggered
     row_norm: float  # sum |row_i|: scales the roundoff slack with the state
+    model_error: float  # a declared model error's share of c alone (0 for the linear plant)
+    # w_k -> its share of z_{k+1} - e z_k, (row_i Wd) w_k: how a replayed disturbance moves z
+    share: Callable[[Sequence[float]], complex]
 
     @property
     def fast_allowed(self) -> float:
@@ -96,9 +108,90 @@ def flows(design: Design) -> tuple[ModeFlow, ...]:
         g = (exact.modulus((e - 1) / lam) if cm.is_complex else abs((e.real - 1) / cm.A)) if lam != 0 else dt
         c = g * _mode_disturbance(design, cm) * (1 + SLACK_J) + (model_error or 0.0)
         period = cm.schedule()
+        Wd = design.model.Wd
+        share = compile_dot([sum(r * Wd[j][k] for j, r in enumerate(cm.row)) for k in range(len(Wd[0]))])
         out.append(ModeFlow(cm.slot, e, exact.exp(cm.A * dt), cm.A * dt, c, cm.J, period,
-                            sum(abs(r) for r in cm.row)))
+                            sum(abs(r) for r in cm.row), model_error or 0.0, share))
     return tuple(out)
+
+
+class Replay:
+    """The plant's open-loop disturbance stream drawn a second time, from the same seed, ahead of
+    the run: `at(k)` is the w the plant draws at tick k (ncs.plants.disturbance.make, called once
+    per tick in tick order as the plant calls it). Ticks before `forget(k)`'s are let go."""
+
+    def __init__(self, draw: disturbance.Draw) -> None:
+        self._draw = draw
+        self._first = 0  # the tick of _ahead[0]
+        self._ahead: deque[tuple[float, ...]] = deque()
+
+    def at(self, tick: int) -> tuple[float, ...]:
+        ahead = self._ahead
+        while self._first + len(ahead) <= tick:
+            ahead.append(self._draw(self._first + len(ahead), (), {}))
+        return ahead[tick - self._first]
+
+    def forget(self, tick: int) -> None:
+        ahead = self._ahead
+        while ahead and self._first < tick:
+            ahead.popleft()
+            self._first += 1
+
+
+def replay_for(design: Design) -> Replay | None:
+    """The plant's disturbance as a replay, where it is one: open loop and on the state (None for
+    the closed-loop adversary, whose w depends on the run, and for w entering with u, where the
+    state sees the FMU's nonlinear B)."""
+    plant = design.scenario.plant
+    if plant.disturbance.kind == "adversarial" or plant.w_through_u:
+        return None
+    return Replay(disturbance.make(design, design.scenario.seed))
+
+
+class _Tube:
+    """One mode's z predicted from a known z_b and the replayed w: for each tick k from b on, the
+    centre z^_k and a radius S_k with |z_k - z^_k| <= S_k, whatever the roundoff (and the model
+    error) per tick up to `u` did: z^_{k+1} = e z^_k + share(w_k), S_{k+1} = a S_k + u."""
+
+    __slots__ = ("first", "points", "stuck", "u")
+
+    def __init__(self, tick: int, z: complex, u: float) -> None:
+        self.first = tick  # the tick of points[0]
+        self.points: deque[tuple[complex, float]] = deque([(z, 0.0)])
+        self.u = u
+        self.stuck = False  # the next tick may reach J: extending stops there
+
+    @property
+    def last(self) -> int:
+        return self.first + len(self.points) - 1
+
+    def holds(self, tick: int, z: complex) -> bool:
+        """Whether the real z of `tick` lies in the tube (then every later tick's does too, the
+        per-tick moves staying within u): an event since the tube was made (a reception's jump)
+        puts it out."""
+        if not self.first <= tick <= self.last:
+            return False
+        points = self.points
+        while self.first < tick:
+            points.popleft()
+            self.first += 1
+        centre, radius = points[0]
+        return abs(z - centre) <= radius
+
+    def extend(self, f: ModeFlow, replay: Replay, target: float, through: int) -> int:
+        """Extend the tube through `through` or to the tick before the first one whose bound
+        |z^| + S reaches `target`; the last tick it shows below it."""
+        points, e, a, u, share = self.points, f.e, f.a, self.u, f.share
+        centre, radius = points[-1]
+        k = self.last
+        while not self.stuck and k < through:
+            centre, radius = e * centre + share(replay.at(k)), a * radius + u
+            if abs(centre) + radius >= target:
+                self.stuck = True
+                break
+            points.append((centre, radius))
+            k += 1
+        return k
 
 
 def quiet_ticks(r: float, f: ModeFlow, slack: float) -> int:
@@ -143,6 +236,8 @@ class SensorPromises:
         self._since = [-1] * len(self._flows)  # the tick that promise was made at
         self._declared = design.scenario.plant.kind == "fmu"
         self._z_prev: list[complex] = []
+        self._replay = replay_for(design)
+        self._tubes: list[_Tube | None] = [None] * len(self._flows)
 
     def _slack(self) -> float:
         s = self._sensor
@@ -152,21 +247,40 @@ class SensorPromises:
     def promise(self, tick: int) -> tuple[int, ...]:
         out = []
         slack_state = self._slack()
+        last = self._ticks - 1
+        if self._replay is not None:
+            self._replay.forget(tick)
         for f, z, in_flight in zip(self._flows, self._sensor.errors, self._sensor.in_flight):
             if f.period:
                 quiet = (tick // f.period + 1) * f.period - 1
             elif in_flight:
                 out.append(BLOCKED)
                 continue
+            elif self._replay is not None:
+                quiet = self._replayed(tick, f, z, SLACK_J * f.J + slack_state * f.row_norm)
             else:
                 quiet = tick + quiet_ticks(mode_norm(z), f, SLACK_J * f.J + slack_state * f.row_norm)
-            quiet = min(quiet, self._ticks - 1)
+            quiet = min(quiet, last)
             if quiet > self._committed[f.slot]:
                 self._committed[f.slot], self._since[f.slot] = quiet, tick
             out.append(self._committed[f.slot])
         return tuple(out)
 
+    def _replayed(self, tick: int, f: ModeFlow, z: complex, slack: float) -> int:
+        """The last tick through which the mode's tube stays below J: the tube of the last
+        promise while z is still in it, else one made from z now."""
+        assert self._replay is not None
+        tube = self._tubes[f.slot]
+        if tube is None or not tube.holds(tick, z):
+            tube = self._tubes[f.slot] = _Tube(tick, z, f.model_error + slack)
+        return tube.extend(f, self._replay, f.J * (1 - SLACK_J), min(tick + WINDOW_MAX, self._ticks - 1))
+
     def check(self, tick: int, frame: SensorFrame) -> None:
+        if self._replay is not None and self._sensor.disturbance != self._replay.at(tick):
+            raise PromiseBroken(
+                f"sensor: the promises replay the plant's disturbance stream, and the plant's w of tick {tick} "
+                f"{self._sensor.disturbance} is not the replay's {self._replay.at(tick)}; set clock.windows = false "
+                "to run without windows")
         for slot, _ in frame.z_post:
             # a reception (of a packet given up, on a lossy or late channel: ncs.scheme.acks) moved z:
             # the promise made from the old z ends at the delivery tick, where the channel ends it too
@@ -181,17 +295,22 @@ class SensorPromises:
         z = self._sensor.errors
         if self._z_prev:
             acked = [s for s, _ in frame.z_post] if frame.z_post else ()
+            # replayed, w's share of the move is known and the rest is roundoff (and a declared model
+            # error); from the bound alone, the whole move is within c
+            w = self._replay.at(tick - 1) if self._replay is not None else None
             for f, z0, z1 in zip(self._flows, self._z_prev, z):
                 if f.period or f.slot in acked:
                     continue  # a sample, or a reception: z jumps there by design
-                moved = mode_norm(z1 - f.e * z0)
-                if moved <= f.fast_allowed:
+                moved = mode_norm(z1 - f.e * z0 if w is None else z1 - f.e * z0 - f.share(w))
+                fast = f.fast_allowed if w is None else f.model_error + SLACK_J * f.J
+                if moved <= fast:
                     continue  # well inside the bound: no need to size the roundoff slack
-                allowed = f.fast_allowed + self._slack() * f.row_norm
+                allowed = fast + self._slack() * f.row_norm
                 if moved > allowed:
+                    known = "" if w is None else " - (row_i Wd) w_k"
                     raise PromiseBroken(
-                        f"sensor: the promises on channel mode {f.slot} rest on |z_(k+1) - e^(lambda dt) z_k| <= "
-                        f"{allowed:.6g} per tick, broken at tick {tick} (moved {moved:.6g}); " + self._advice())
+                        f"sensor: the promises on channel mode {f.slot} rest on |z_(k+1) - e^(lambda dt) z_k{known}| "
+                        f"<= {allowed:.6g} per tick, broken at tick {tick} (moved {moved:.6g}); " + self._advice())
         self._z_prev = z
 
     def _advice(self) -> str:

@@ -69,6 +69,7 @@ class SensorRole:
         # a delivery within gamma is acknowledged D + 1 ticks after it left at the latest
         self._acks = AckPolicy(len(self._modes), design.scenario.max_delay_ticks + 1)
         self._x_prev: tuple[float, ...] = ()
+        self._w: tuple[float, ...] = ()
         self._z_prev: list[complex] = [0.0] * len(self._modes)
 
     def step(self, tick: int, inputs: Mapping[str, object]) -> SensorFrame:
@@ -98,6 +99,7 @@ class SensorRole:
             self._acks.sent(s, packet.bits, tick)
             packets.append(packet)
         self._x_prev = x
+        self._w = plant.w
         self._z_prev = z
         return SensorFrame(tuple(packets), tuple(map(_reported, z)), tuple(post))
 
@@ -115,6 +117,11 @@ class SensorRole:
     @property
     def state(self) -> tuple[float, ...]:
         return self._x_prev
+
+    @property
+    def disturbance(self) -> tuple[float, ...]:
+        """w over the last tick, as the plant's frame carried it."""
+        return self._w
 
     @property
     def estimate(self) -> tuple[float, ...]:
