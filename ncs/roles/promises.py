@@ -66,11 +66,6 @@ class ModeFlow:
     # w_k -> its share of z_{k+1} - e z_k, (row_i Wd) w_k: how a replayed disturbance moves z
     share: Callable[[Sequence[float]], complex]
 
-    @property
-    def fast_allowed(self) -> float:
-        """The per-tick bound with the slack relative to J (the state's share comes on top)."""
-        return self.c + SLACK_J * self.J
-
 
 def _mode_disturbance(design: Design, cm: ChannelMode) -> float:
     """The largest |(P^-1 w)_i| the run's disturbance can produce: M_true (never the design's M,
@@ -238,6 +233,10 @@ class SensorPromises:
         self._z_prev: list[complex] = []
         self._replay = replay_for(design)
         self._tubes: list[_Tube | None] = [None] * len(self._flows)
+        self._w_prev: tuple[float, ...] = ()
+        # per mode, the one-tick move of z the check lets pass without sizing the roundoff slack
+        self._fast = [f.model_error + SLACK_J * f.J if self._replay is not None else f.c + SLACK_J * f.J
+                      for f in self._flows]
 
     def _slack(self) -> float:
         s = self._sensor
@@ -276,15 +275,23 @@ class SensorPromises:
         return tube.extend(f, self._replay, f.J * (1 - SLACK_J), min(tick + WINDOW_MAX, self._ticks - 1))
 
     def check(self, tick: int, frame: SensorFrame) -> None:
-        if self._replay is not None and self._sensor.disturbance != self._replay.at(tick):
-            raise PromiseBroken(
-                f"sensor: the promises replay the plant's disturbance stream, and the plant's w of tick {tick} "
-                f"{self._sensor.disturbance} is not the replay's {self._replay.at(tick)}; set clock.windows = false "
-                "to run without windows")
-        for slot, _ in frame.z_post:
-            # a reception (of a packet given up, on a lossy or late channel: ncs.scheme.acks) moved z:
-            # the promise made from the old z ends at the delivery tick, where the channel ends it too
-            self._committed[slot] = min(self._committed[slot], tick - 1)
+        """Called after every tick, in tick order (it keeps the last tick's z and w)."""
+        replay, w = self._replay, None
+        if replay is not None:
+            w, w_now = self._w_prev, replay.at(tick)  # w: the replay's w of the last tick
+            if self._sensor.disturbance != w_now:
+                raise PromiseBroken(
+                    f"sensor: the promises replay the plant's disturbance stream, and the plant's w of tick {tick} "
+                    f"{self._sensor.disturbance} is not the replay's {w_now}; set clock.windows = false "
+                    "to run without windows")
+            self._w_prev = w_now
+        acked: tuple[int, ...] | list[int] = ()
+        if frame.z_post:
+            acked = [slot for slot, _ in frame.z_post]
+            for slot in acked:
+                # a reception (of a packet given up, on a lossy or late channel: ncs.scheme.acks) moved z:
+                # the promise made from the old z ends at the delivery tick, where the channel ends it too
+                self._committed[slot] = min(self._committed[slot], tick - 1)
         for p in frame.packets:
             if tick <= self._committed[p.slot]:
                 raise PromiseBroken(
@@ -294,23 +301,21 @@ class SensorPromises:
                     + self._advice())
         z = self._sensor.errors
         if self._z_prev:
-            acked = [s for s, _ in frame.z_post] if frame.z_post else ()
             # replayed, w's share of the move is known and the rest is roundoff (and a declared model
             # error); from the bound alone, the whole move is within c
-            w = self._replay.at(tick - 1) if self._replay is not None else None
-            for f, z0, z1 in zip(self._flows, self._z_prev, z):
+            for f, fast, z0, z1 in zip(self._flows, self._fast, self._z_prev, z):
                 if f.period or f.slot in acked:
                     continue  # a sample, or a reception: z jumps there by design
-                moved = mode_norm(z1 - f.e * z0 if w is None else z1 - f.e * z0 - f.share(w))
-                fast = f.fast_allowed if w is None else f.model_error + SLACK_J * f.J
-                if moved <= fast:
-                    continue  # well inside the bound: no need to size the roundoff slack
+                moved = z1 - f.e * z0 if w is None else z1 - f.e * z0 - f.share(w)
+                if abs(moved) <= fast:
+                    continue  # well inside the bound (abs: within an ulp of |.|): no need to size the slack
                 allowed = fast + self._slack() * f.row_norm
-                if moved > allowed:
+                if mode_norm(moved) > allowed:
                     known = "" if w is None else " - (row_i Wd) w_k"
                     raise PromiseBroken(
                         f"sensor: the promises on channel mode {f.slot} rest on |z_(k+1) - e^(lambda dt) z_k{known}| "
-                        f"<= {allowed:.6g} per tick, broken at tick {tick} (moved {moved:.6g}); " + self._advice())
+                        f"<= {allowed:.6g} per tick, broken at tick {tick} (moved {mode_norm(moved):.6g}); "
+                        + self._advice())
         self._z_prev = z
 
     def _advice(self) -> str:

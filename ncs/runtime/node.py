@@ -344,6 +344,12 @@ class _Input:
 
     def get(self, tick: int) -> object:
         """The producer's frame of `tick` if it is here or promised empty, else MISSING."""
+        queue = self.inbox.queue
+        if queue:  # the common cases first, as _here decides them: the frame is next, or promised empty
+            if queue[0][0] == tick:
+                return queue.popleft()[1]
+        elif tick <= self._quiet:
+            return self._empty
         frame = self._here(tick)
         if frame is MISSING:
             self.inbox.poll()
@@ -447,20 +453,21 @@ class RoleLoop:
             if len(log) >= log_batch:
                 send_log()
 
+        sources = [(inp, inp.src, inp.lag, inp.get) for inp in self.inputs]
         try:
             for k in range(ticks):
                 inputs: dict[str, object] = {}
-                for inp in self.inputs:
-                    if k < inp.lag:
-                        inputs[inp.src] = None
+                for inp, src, lag, get in sources:
+                    if k < lag:
+                        inputs[src] = None
                         continue
-                    frame = inp.get(k - inp.lag)
+                    frame = get(k - lag)
                     if frame is MISSING:
                         flush(k - 1)  # all this role can compute is out before it waits: no deadlock
-                        self.waiting = (inp.src, k - inp.lag)
-                        frame = inp.wait(k - inp.lag)
-                    inputs[inp.src] = frame
-                self.waiting = None
+                        self.waiting = (src, k - lag)
+                        frame = inp.wait(k - lag)
+                        self.waiting = None
+                    inputs[src] = frame
                 if t0 is not None:
                     sleep_until(t0 + k * dt)
                 elif pacer is not None:

@@ -80,22 +80,26 @@ class RecorderLoop:
         clock = RealtimeStats(sc, t0) if t0 is not None else None
         queues: dict[str, deque[tuple[int, object, float]]] = {r: deque() for r in ORDER}
         recv = self._logs.recv
+        k = 0
         try:
-            for k in range(sc.ticks):
+            while k < sc.ticks:
                 for role, queue in queues.items():
                     while not queue:
                         self.waiting = (role, k)
                         self._take_log(recv(), queues)
                 self.waiting = None
-                entries = {role: queue.popleft() for role, queue in queues.items()}  # each of tick k
-                frames = {role: e[1] for role, e in entries.items()}
-                walls = {role: e[2] for role, e in entries.items()} if clock is not None else None
-                monitor.observe(k, frames)
-                if mcap is not None:
-                    mcap.observe(k, frames, walls)
-                if clock is not None and walls is not None:
-                    clock.observe(k, frames, walls)
-                self.tick = k
+                # every queue holds consecutive ticks from k: the ticks all of them hold, in one go
+                n = min(map(len, queues.values()))
+                for entries in zip(*([queue.popleft() for _ in range(n)] for queue in queues.values())):
+                    frames = dict(zip(ORDER, [e[1] for e in entries]))
+                    walls = dict(zip(ORDER, [e[2] for e in entries])) if clock is not None else None
+                    monitor.observe(k, frames)
+                    if mcap is not None:
+                        mcap.observe(k, frames, walls)
+                    if clock is not None and walls is not None:
+                        clock.observe(k, frames, walls)
+                    self.tick = k
+                    k += 1
             realtime = clock.summary() if clock is not None else None
             if mcap is not None and realtime is not None:
                 for check in realtime.checks:
