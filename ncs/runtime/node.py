@@ -14,6 +14,7 @@ return to Python for a signal.
 
 from __future__ import annotations
 
+import gc
 import os
 import select
 import signal
@@ -147,6 +148,10 @@ class Node:
                 with self._watchdog():
                     go = self._handshake()
                     self.state = "running"
+                    # the heap built so far (imports, spec, session) lives as long as the node: a role
+                    # holds its frames in queues for a while, which sets off full collections of the
+                    # cyclic GC, and those would scan all of it again and again (-15 % CPU a tick)
+                    gc.freeze()
                     cpu = time.process_time()  # every thread of the process, Zenoh's included
                     result = self.loop.run(go)
                     self.state = "done"
