@@ -157,6 +157,11 @@ def _bound(run: dict[str, Any]) -> float:
     return run["R_s_sufficient"] if math.isnan(bound) else bound
 
 
+def _mean(runs: list[dict[str, Any]], field: str) -> float:
+    """The mean of one figure over the runs that ran; NaN where none did."""
+    return statistics.fmean(r[field] for r in runs) if runs else math.nan
+
+
 def rows(runs: list[dict[str, Any]], key: str, values: Sequence[float], schemes: Sequence[str],
          undesigned: dict[tuple[str, float], str]) -> tuple[CompareRow, ...]:
     """A row per (scheme, value), in the order asked for: the runs' figures over the seeds."""
@@ -172,14 +177,13 @@ def rows(runs: list[dict[str, Any]], key: str, values: Sequence[float], schemes:
             nan = math.nan
             out.append(CompareRow(
                 scheme=kind, key=key, value=value, seeds=len(good),
-                R_s_mean=statistics.fmean(rates) if rates else nan,
+                R_s_mean=_mean(good, "R_s"),
                 R_s_std=statistics.stdev(rates) if len(rates) > 1 else (0.0 if rates else nan),
                 R_s_min=min(rates, default=nan), R_s_max=max(rates, default=nan),
-                packets=statistics.fmean(r["packets"] for r in good) if good else nan,
+                packets=_mean(good, "packets"),
                 bits_per_packet=good[0]["g"] if good else "", worst_post_ratio=max(ratios, default=None),
                 bound=_bound(good[0]) if good else nan, data_rate=good[0]["data_rate"] if good else nan,
-                lost=statistics.fmean(r["lost"] for r in good) if good else nan,
-                delays_over_gamma=statistics.fmean(r["delays_over_gamma"] for r in good) if good else nan,
+                lost=_mean(good, "lost"), delays_over_gamma=_mean(good, "delays_over_gamma"),
                 assumptions_held=sum(bool(r["assumptions_held"]) for r in good),
                 designed=(kind, value) not in undesigned,
                 ok=bool(good) and len(good) == len(group) and all(r["ok"] for r in good), error=error))
