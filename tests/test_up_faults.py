@@ -23,6 +23,8 @@ from ncs.transport.zenoh import free_port
 from support import (
     LONG_RUN,
     PENDULUM,
+    ROOT,
+    SCENARIOS,
     Lines,
     leftovers,
     ncs_command,
@@ -161,3 +163,23 @@ def test_unsealed_messages_are_counted_and_ignored(tmp_path: Path) -> None:
     drops = summary["transport"]["drops"]  # without the run's seal, nothing is even decoded
     assert sum(d["forged"] for d in drops.values()) > 0
     assert drops["recorder"]["forged"] > 0
+
+
+@pytest.mark.timeout(120)
+def test_a_role_that_holds_up_the_start_is_named_with_where_it_is(tmp_path: Path) -> None:
+    """A role stuck before it joins (here: a scheme module whose import never ends in the channel's
+    process, a stand-in for any hang at start) is named, and the report quotes its stack."""
+    source = (ROOT / "examples" / "own_scheme.py").read_text()
+    stuck = "\nif sys.argv[1:3] == ['role', 'channel']:\n    import threading\n\n    threading.Event().wait()\n"
+    (tmp_path / "tmp_stuck_scheme.py").write_text(source + stuck)
+    env = {**os.environ, "PYTHONPATH": str(tmp_path)}
+    run_id = new_run_id("stuck")
+    sets = ['scheme.kind="tmp_stuck_scheme:SignOnly"', "duration=1", "channel.gamma=0.01"]  # the sign bit's gamma
+    args = up_args(run_id, *[a for s in sets for a in ("--set", s)], "--join-timeout", "15",
+                   scenario=SCENARIOS / "scalar.toml")
+    with started(args, env=env) as proc:
+        _, err = proc.communicate(timeout=ENDS_WITHIN + 60)
+    assert proc.returncode == 1, err
+    assert "channel never joined" in err, err
+    assert "Current thread" in err and "tmp_stuck_scheme.py" in err, err  # where it hangs: the module's import
+    assert wait_for(lambda: not leftovers(run_id), 5.0), leftovers(run_id)

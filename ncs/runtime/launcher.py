@@ -30,7 +30,7 @@ from ncs.runtime.node import LAUNCHER_PID_ENV, WARNING, dies_with_launcher
 from ncs.runtime.protocol import Bye, Go, Serve, Status, Stop, command_message
 from ncs.runtime.roster import ROLES
 from ncs.runtime.spec import RunSpec
-from ncs.runtime.timing import HEARTBEAT, JOIN_TIMEOUT, LEFT, POLL, REALTIME_LEAD, SILENT, STALL_TIMEOUT, STOP_GRACE
+from ncs.runtime.timing import HEARTBEAT, JOIN_TIMEOUT, LEFT, POLL, REALTIME_LEAD, SILENT, STACK_WAIT, STALL_TIMEOUT, STOP_GRACE
 from ncs.transport import codec
 from ncs.transport import zenoh as zt
 
@@ -63,6 +63,9 @@ class LaunchOptions:
     keep_time: KeepTime = field(default_factory=KeepTime)  # what each local role does to keep real time (ncs.runtime.keeptime)
 
 
+STACK_LINES = 60  # lines of stderr the report quotes from a role that wrote its stacks
+
+
 @dataclass
 class _Peer:
     """What the launcher knows of one node."""
@@ -87,6 +90,23 @@ class _Peer:
     def warnings(self) -> list[str]:
         """The warnings a node that ran here wrote to its stderr (`ncs.runtime.node.WARNING`)."""
         return [] if self.stderr is None else [line for line in self._stderr_lines() if WARNING in line]
+
+    def dump_stacks(self) -> bool:
+        """Ask the node, still running here, where it is: its Python threads' stacks to its stderr
+        (ncs/__main__.py registers the handler); whether they came within STACK_WAIT."""
+        assert self.process is not None and self.stderr is not None
+        before = len(self._stderr_lines())
+        try:
+            self.process.send_signal(signal.SIGUSR1)
+        except (ProcessLookupError, ValueError):
+            return False
+        deadline = time.monotonic() + STACK_WAIT
+        while time.monotonic() < deadline:
+            if any(line.startswith("Current thread") for line in self._stderr_lines()[before:]):
+                time.sleep(0.1)  # the other threads' stacks come just before that one's end
+                return True
+            time.sleep(0.05)
+        return False
 
     def stderr_tail(self, lines: int = 12) -> str:
         if self.stderr is None:
@@ -342,7 +362,8 @@ class Launcher:
             if peer.process is not None:
                 code = peer.process.poll()
                 state = "still running" if code is None else f"exited with code {code}"
-                report.append(f"  {role} (pid {peer.process.pid}, {state}), its stderr:\n{peer.stderr_tail()}")
+                lines = 12 if code is not None or not peer.dump_stacks() else STACK_LINES
+                report.append(f"  {role} (pid {peer.process.pid}, {state}), its stderr:\n{peer.stderr_tail(lines)}")
         return "\n".join(report)
 
     def _watch(self, started: float) -> dict[str, Any]:
