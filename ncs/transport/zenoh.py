@@ -327,17 +327,22 @@ class RunSession:
         so the run's outcome is the one its messages said, not the close's."""
         import zenoh
 
+        stopped: BaseException | None = None  # a stop signal (ncs.cli.signals) that came mid-close
         try:
             while self._declared:
                 try:
                     self._declared.pop().undeclare()
                 except zenoh.ZError:  # the session itself failed: closing it is all that is left to do
                     pass
+                except BaseException as exc:  # noqa: BLE001 - undeclare the rest first: one left declared hangs the exit
+                    stopped = stopped or exc
         finally:
             try:
                 self.session.close()
             except zenoh.ZError as exc:
                 self.close_error = reason(exc)
+        if stopped is not None:
+            raise stopped
 
 
 @contextmanager
