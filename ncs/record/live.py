@@ -12,9 +12,10 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from ncs.record.mcap import FoxgloveSink, Recorder
+if TYPE_CHECKING:  # the MCAP writer is the recorder's: a role's process needs Pacer alone (ncs.runtime.node)
+    from ncs.record.mcap import Recorder
 
 LOOPBACK = "127.0.0.1"
 BACKLOG = 4096  # messages queued per client before its oldest are dropped: a few seconds of a run
@@ -24,6 +25,8 @@ def serve(rec: Recorder, port: int, host: str = LOOPBACK, viewer: Viewer | None 
     """Start the Foxglove WebSocket server for the recorder's channels; returns it (call `.stop()`).
     `viewer` learns when a client first subscribes to one of them."""
     import foxglove
+
+    from ncs.record.mcap import FoxgloveSink
 
     sink = rec.sink
     if not isinstance(sink, FoxgloveSink):

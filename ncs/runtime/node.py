@@ -23,7 +23,7 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Any, Protocol, TypeVar
+from typing import TYPE_CHECKING, Any, Protocol, TypeVar
 
 from ncs.errors import INTERRUPTED, RunError
 from ncs.numeric.ticks import in_ticks
@@ -32,14 +32,16 @@ from ncs.roles.channel import ChannelRole
 from ncs.roles.dataflow import EMPTY, EVENTS, INPUTS
 from ncs.roles.promises import BLOCKED, SensorPromises, windows_off_reason
 from ncs.roles.sensor import SensorRole
-from ncs.runtime import recorder
 from ncs.runtime.protocol import Bye, Command, Go, State, Status, Stop, read_command
 from ncs.runtime.realtime import sleep_until
-from ncs.runtime.roster import ROLES, make_role, scenario_hash
+from ncs.runtime.roster import RECORDER, ROLES, make_role, scenario_hash
 from ncs.runtime.timing import HEARTBEAT, JOIN_TIMEOUT, ORPHAN_CLOSE
 from ncs.scheme.design import Design
 from ncs.transport import codec
 from ncs.transport import zenoh as zt
+
+if TYPE_CHECKING:
+    from ncs.runtime.recorder import RecorderLoop
 
 LOG_BATCH = 64  # ticks per log message to the recorder
 MISSING = object()  # an input of a tick neither received nor promised yet
@@ -119,7 +121,7 @@ class Node:
         self.tag = codec.run_tag(options.run_id)
         self.drops = zt.Drops()
         self.loop: Loop | None = None
-        self._recorder: recorder.RecorderLoop | None = None  # the loop, when it is the recorder's
+        self._recorder: RecorderLoop | None = None  # the loop, when it is the recorder's
         self.state: State = "starting"
         self.stop_requested = threading.Event()
         self.orphaned = threading.Event()  # a managed node's launcher is gone: no go, bye or stop will come
@@ -171,8 +173,12 @@ class Node:
             print(f"role {self.name}{WARNING}its session did not close cleanly ({link.close_error})", file=sys.stderr)
 
     def _make_loop(self, link: zt.RunSession) -> Loop:
-        if self.name == recorder.NAME:
-            self._recorder = recorder.RecorderLoop(self.design, self.text, link, self.run_id, self.drops)
+        if self.name == RECORDER:
+            # imported here: the recorder's summary, MCAP and live-server code is the recorder's
+            # alone, and each role's process saves the time of importing it at start
+            from ncs.runtime.recorder import RecorderLoop
+
+            self._recorder = RecorderLoop(self.design, self.text, link, self.run_id, self.drops)
             return self._recorder
         return RoleLoop(self.name, self.design, link, self.run_id, self.drops)
 
@@ -290,9 +296,9 @@ class Node:
         (a publisher's matching status only says "at least one")."""
         import zenoh
 
-        if self.name == recorder.NAME:
+        if self.name == RECORDER:
             return
-        expected = {c for c, deps in INPUTS.items() if self.name in deps} | {recorder.NAME}
+        expected = {c for c, deps in INPUTS.items() if self.name in deps} | {RECORDER}
         tokens = self._link.session.liveliness().declare_subscriber(
             zt.reads_key(self.run_id, "*", self.name), zenoh.handlers.FifoChannel(64), history=True)
         try:

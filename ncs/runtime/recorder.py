@@ -16,12 +16,11 @@ from ncs.record.wallclock import RealtimeStats
 from ncs.roles.dataflow import ORDER
 from ncs.roles.monitor import Monitor
 from ncs.runtime.protocol import Command, Go, Serve
+from ncs.runtime.roster import RECORDER
 from ncs.scenario import Scenario
 from ncs.scheme.design import Design
 from ncs.transport import codec
 from ncs.transport import zenoh as zt
-
-NAME = "recorder"
 
 
 class RecorderLoop:
@@ -38,9 +37,9 @@ class RecorderLoop:
         self.viewer = Viewer()
         self._served: tuple[Any, Any] | None = None  # (MCAP recorder, live server), started before go by "serve"
         self._logs = link.fifo(zt.key(run_id, "*", "log"), drops)
-        link.waker(zt.key(run_id, NAME, "log"))
+        link.waker(zt.key(run_id, RECORDER, "log"))
         for role in ORDER:
-            link.token(zt.reads_key(run_id, NAME, role))
+            link.token(zt.reads_key(run_id, RECORDER, role))
 
     def before_go(self, command: Command) -> None:
         """The launcher's Serve (`ncs up --wait-viewer`): serve the run's channels now, so a viewer

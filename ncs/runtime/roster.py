@@ -18,7 +18,8 @@ from ncs.roles.sensor import SensorRole
 from ncs.scenario import Scenario
 from ncs.scheme.design import Design
 
-ROLES = (*ORDER, "recorder")  # the processes of a distributed run
+RECORDER = "recorder"  # the node that records the run and sums it up (ncs.runtime.recorder)
+ROLES = (*ORDER, RECORDER)  # the processes of a distributed run
 
 
 def scenario_hash(scenario: Scenario) -> str:
