@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import json
 import os
 import sys
@@ -74,6 +75,11 @@ def entry() -> None:
     except SystemExit as exit_:
         fmu = sys.modules.get("ncs.plants.fmu")
         if fmu is None or not fmu.loaded_in_this_process():
+            # the command is over: the teardown's cycle collections over every object of the
+            # imports (pydantic, mpmath, Zenoh) would find nothing that matters and cost ~0.1 s a
+            # process, six times an `ncs up`. Frozen objects are still freed by reference count,
+            # and atexit still runs, so a library that crashes at exit still shows in the exit code
+            gc.freeze()
             raise
         code = exit_.code if isinstance(exit_.code, int) else 0 if exit_.code is None else 1
         if not isinstance(exit_.code, int | None):
