@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import functools
 import math
+import threading
 from collections.abc import Sequence
 from typing import Any
 
@@ -135,9 +136,19 @@ Matrix = Sequence[Sequence[float]]
 FrozenMatrix = tuple[tuple[float, ...], ...]
 
 
+_THREAD = threading.local()  # each thread's own context: a computation may raise its precision for a while
+
+
 def context() -> MPContext:
-    """A private mpmath context at MATRIX_PREC (the global one is left alone)."""
-    ctx = MPContext()
+    """A private mpmath context at MATRIX_PREC (the global one is left alone), one per thread.
+
+    Made once: building an MPContext takes ~6 ms, longer than most of the matrix work done in
+    it (a design builds several). Its precision is set again on every call, so each caller starts
+    as in a new context (mpmath's functions restore what they change; its caches of constants
+    depend on the precision alone)."""
+    ctx = getattr(_THREAD, "ctx", None)
+    if ctx is None:
+        ctx = _THREAD.ctx = MPContext()
     ctx.prec = MATRIX_PREC
     return ctx
 
