@@ -23,7 +23,6 @@ from ncs import scenario as scenario_module
 from ncs.errors import ScenarioError
 from ncs.record.report import theory_report
 from ncs.record.summary import Check, RunSummary, TheoryReport
-from ncs.record.trace import Trace
 from ncs.runtime.timing import JOIN_TIMEOUT, STALL_TIMEOUT
 from ncs.scenario import Scenario
 
@@ -31,6 +30,7 @@ if TYPE_CHECKING:
     import pandas
 
     from ncs.record.mcap import Recorder
+    from ncs.record.trace import Trace
     from ncs.scheme.design import Design
     from ncs.studies.compare import Comparison
     from ncs.studies.sweep import Progress, SweepResult
@@ -133,6 +133,13 @@ def _recorder(d: Design, record: str | Path | Recorder | None) -> Iterator[Recor
         yield rec
 
 
+def _trace(d: Design, scenario: Scenario) -> Trace:
+    """An empty trace of the run of `d`; imported here, numpy is for a run that keeps its ticks only."""
+    from ncs.record.trace import Trace
+
+    return Trace(d.dt, tuple(scenario.plant.names), len(d.channel_modes), d.header_bits)
+
+
 def simulate(scenario: Scenario, *, record: str | Path | Recorder | None = None, trace: bool = False,
              observers: Sequence[Observer] = ()) -> Run:
     """`ncs sim`: every role in this process over the in-memory transport. `record`: an MCAP path
@@ -142,7 +149,7 @@ def simulate(scenario: Scenario, *, record: str | Path | Recorder | None = None,
     from ncs.runtime.local import simulate as run_local
 
     d = design(scenario)
-    kept = Trace(d.dt, tuple(scenario.plant.names), len(d.channel_modes), d.header_bits) if trace else None
+    kept = _trace(d, scenario) if trace else None
     with _recorder(d, record) as rec:
         seen: list[Callable[[int, dict[str, object]], None]] = [
             *([rec.observe] if rec is not None else []), *([kept.observe] if kept is not None else []), *observers]
