@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gc
+import importlib
 import json
 import os
 import sys
@@ -12,7 +13,6 @@ from typing import Any
 
 import click
 
-from ncs.cli import fmu as cli_fmu
 from ncs.cli import options
 from ncs.cli.errors import INTERRUPTED, fail, finish, located, reported
 from ncs.errors import ScenarioError
@@ -56,8 +56,24 @@ def _progress(ticks: int, dt: float, quiet: bool) -> Iterator[list[Callable[[int
         yield [tick]
 
 
+# the commands of the other modules of ncs.cli, each imported when it is named (or for --help):
+# `ncs role`, one process per role of every `ncs up`, then imports only its own
+ELSEWHERE = {"fmu": "ncs.cli.fmu", "up": "ncs.cli.net", "role": "ncs.cli.net", "analyze": "ncs.cli.record",
+             "sweep": "ncs.cli.record", "compare": "ncs.cli.compare", "figures": "ncs.cli.figures"}
+
+
 class _Commands(click.Group):
-    """Ctrl-C ends any command with INTERRUPTED (click alone would say "Aborted!" and exit 1)."""
+    """Ctrl-C ends any command with INTERRUPTED (click alone would say "Aborted!" and exit 1);
+    the commands of ELSEWHERE join when first named."""
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        return sorted({*super().list_commands(ctx), *ELSEWHERE})
+
+    def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
+        module = ELSEWHERE.get(cmd_name)
+        if module is not None and cmd_name not in self.commands:
+            self.add_command(getattr(importlib.import_module(module), cmd_name))
+        return super().get_command(ctx, cmd_name)
 
     def invoke(self, ctx: click.Context) -> Any:
         try:
@@ -160,17 +176,3 @@ def design(scenario_file: str, overrides: tuple[str, ...], as_json: bool, max_er
 
     report = _from_scenario(scenario_file, overrides, lambda sc: design_report(sc, max_error, run=not no_run))
     _print(report, as_json, format_design)
-
-
-from ncs.cli.compare import compare  # noqa: E402
-from ncs.cli.figures import figures  # noqa: E402
-from ncs.cli.net import role, up  # noqa: E402  (registered last: they join `main`)
-from ncs.cli.record import analyze, sweep  # noqa: E402
-
-main.add_command(cli_fmu.fmu)
-main.add_command(up)
-main.add_command(role)
-main.add_command(analyze)
-main.add_command(sweep)
-main.add_command(compare)
-main.add_command(figures)
