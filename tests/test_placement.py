@@ -26,18 +26,30 @@ def test_auto_splits_a_run_in_windows_on_a_few_cpus_only() -> None:
         placement.plan("both", True, [0, 1])
 
 
+# a child with a thread of its own (as a role has Zenoh's), pinned after it started, and a thread
+# started after the pin: the CPUs of every thread of it, one line each
+PIN = """
+import os, sys, threading
+from ncs.runtime import placement
+ready, stop = threading.Event(), threading.Event()
+before = threading.Thread(target=lambda: (ready.set(), stop.wait()))
+before.start()
+ready.wait()
+placement.pin(frozenset({int(sys.argv[1])}))
+after = threading.Thread(target=stop.wait)
+after.start()
+for tid in sorted(int(t) for t in os.listdir("/proc/self/task")):
+    print(sorted(os.sched_getaffinity(tid)))
+stop.set()
+"""
+
+
 @pytest.mark.skipif(not hasattr(os, "sched_setaffinity") or len(placement.available()) < 2,
                     reason="needs CPU affinity (Linux) and two CPUs")
-def test_a_pinned_child_runs_on_its_cpus_from_its_first_instruction() -> None:
+def test_a_pinned_process_runs_every_thread_on_its_cpus_those_before_the_pin_too() -> None:
     cpu = placement.available()[-1]
-    read, write = os.pipe()  # what ran before, between fork and exec, says so on it
-    try:
-        child = subprocess.run([sys.executable, "-c", "import os; print(sorted(os.sched_getaffinity(0)))"],
-                               capture_output=True, text=True, check=True, timeout=60,
-                               preexec_fn=placement.pinned(frozenset({cpu}), lambda: os.write(write, b"x") and None))
-        assert os.read(read, 1) == b"x"
-    finally:
-        os.close(read)
-        os.close(write)
-    assert child.stdout.strip() == f"[{cpu}]"
-    assert placement.pinned(None, None) is None  # unplaced: nothing runs between fork and exec
+    child = subprocess.run([sys.executable, "-c", PIN, str(cpu)], capture_output=True, text=True, check=True, timeout=60)
+    lines = child.stdout.split()
+    assert len(lines) == 3 and set(lines) == {f"[{cpu}]"}, child.stdout  # main, the thread before, the one after
+    assert placement.args(frozenset({cpu, 0})) == ["--cpus", f"0,{cpu}"]
+    assert placement.args(None) == []  # unplaced: no option, the role runs anywhere

@@ -187,10 +187,13 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
               help="The run's secret (a 0600 file, as `ncs up --secret-file` wrote it). Default: NCS_RUN_SECRET.")
 @options.keep_time
 @click.option("--managed", is_flag=True, hidden=True)
+@click.option("--cpus", type=options.cpu_list, hidden=True, default="",
+              help="The CPUs this role runs on once it is up, e.g. 0,1 (`ncs up --placement`); default anywhere.")
 @click.option("--spec", "spec_file", hidden=True, default=None, help="The run spec `ncs up` wrote (its local roles).")
 def role(name: str, scenario_file: str | None, overrides: tuple[str, ...], run_id: str | None,
          connect: tuple[str, ...], join_timeout: float, listen: tuple[str, ...], peers: tuple[str, ...],
-         secret_file: str | None, sched_fifo: int | None, mlock: bool, managed: bool, spec_file: str | None) -> None:
+         secret_file: str | None, sched_fifo: int | None, mlock: bool, managed: bool, cpus: frozenset[int],
+         spec_file: str | None) -> None:
     """Run one role of a distributed run in this process (the others may be on other hosts).
 
     SCENARIO_FILE and --set must give the scenario of the run's `ncs up`: it refuses a role whose
@@ -223,5 +226,5 @@ def role(name: str, scenario_file: str | None, overrides: tuple[str, ...], run_i
                  "the secret of the run's `ncs up`")
         KeepTime(sched_fifo, mlock).apply()  # before the session opens: its threads inherit the policy
         code = run_node(name, design, text, NodeOptions(str(run_id), connect, managed, join_timeout, listen, peers,
-                                                                 secret))
+                                                        secret, cpus))
     sys.exit(code)

@@ -52,6 +52,26 @@ class _Roles(click.Choice):  # unparametrized: click.Choice is generic only from
 
 role_name = _Roles()
 
+
+class _Cpus(click.ParamType):
+    """A list of CPU numbers, "0,1"; empty: none given."""
+
+    name = "cpus"
+
+    def convert(self, value: object, param: click.Parameter | None, ctx: click.Context | None) -> frozenset[int]:
+        if isinstance(value, frozenset):
+            return value
+        try:
+            cpus = frozenset(int(part) for part in str(value).split(",") if part.strip())
+        except ValueError:
+            self.fail(f"{value!r}: give CPU numbers separated by commas, e.g. 0,1", param, ctx)
+        if any(cpu < 0 for cpu in cpus):
+            self.fail(f"{value!r}: a CPU number is 0 or more", param, ctx)
+        return cpus
+
+
+cpu_list = _Cpus()
+
 record = click.option(
     "--record", "record_path", metavar="PATH", default=None,
     help="Record the run to MCAP at PATH ({name}, {seed} and {stamp} are filled in); without it, the "

@@ -224,14 +224,14 @@ class Launcher:
         # dies with the thread that spawns it (PR_SET_PDEATHSIG): this one, which runs the whole run
         spec = ["--spec", str(self._spec)]  # the scenario validated here: the node reads no TOML (ncs.runtime.spec)
         command = (self.node_command(role, self.router_socket, spec) + self.mesh_args(role)
-                   + self.options.keep_time.args() + ["--managed"])
+                   + self.options.keep_time.args() + placement.args(self.options.placement.get(role)) + ["--managed"])
         # the secret through the environment: /proc/<pid>/environ is readable by its owner only,
         # a command line by everyone
         env = dict(os.environ, **{zt.SECRET_ENV: self.secret.hex(), LAUNCHER_PID_ENV: str(os.getpid())})
         peer.process = subprocess.Popen(command, env=env,
                                         stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                                         stderr=peer.stderr,
-                                        preexec_fn=placement.pinned(self.options.placement.get(role), dies_with_launcher()))
+                                        preexec_fn=dies_with_launcher())
 
     def _tell_remote(self) -> None:
         if self.options.on_remote is None:

@@ -32,6 +32,7 @@ from ncs.roles.channel import ChannelRole
 from ncs.roles.dataflow import EMPTY, EVENTS, INPUTS
 from ncs.roles.promises import BLOCKED, SensorPromises, windows_off_reason
 from ncs.roles.sensor import SensorRole
+from ncs.runtime import placement
 from ncs.runtime.protocol import Bye, Command, Go, State, Status, Stop, read_command
 from ncs.runtime.realtime import sleep_until
 from ncs.runtime.roster import RECORDER, ROLES, make_role, scenario_hash
@@ -61,6 +62,7 @@ class NodeOptions:
     listen: tuple[str, ...] = ()  # own endpoints for direct links (makes the node a Zenoh peer)
     peers: tuple[str, ...] = ()  # other nodes' endpoints to link to directly (see ncs.runtime.launcher, mesh)
     secret: bytes = field(default=b"", repr=False)  # the run's secret (zt.Auth): never on a command line
+    cpus: frozenset[int] = frozenset()  # where the node runs once it is up (ncs.runtime.placement); empty: anywhere
 
 
 def dies_with_launcher() -> Callable[[], None] | None:
@@ -282,8 +284,10 @@ class Node:
                        f"within {self.options.join_timeout:g} s (is `ncs up` running with this run id?)")
 
     def _handshake(self) -> Go:
-        """Ready once this node's publications have readers, then wait for go (two steps, no gossip)."""
+        """Ready once this node's publications have readers and it is placed, then wait for go
+        (two steps, no gossip)."""
         self._wait_matched()
+        placement.pin(self.options.cpus)
         self._send_status(ready=True, scenario=scenario_hash(self.scenario))
         early = self._recorder.before_go if self._recorder is not None else None
         return self._wait_for(Go, early)

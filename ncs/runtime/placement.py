@@ -16,7 +16,6 @@ run side by side, so they run "off": every point's loop on one CPU would pile up
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
 
 from ncs.roles.dataflow import ORDER
 
@@ -42,15 +41,23 @@ def plan(choice: str, windows: bool, cpus: list[int]) -> Plan:
     return {**dict.fromkeys(ORDER, chain), "recorder": rest}
 
 
-def pinned(cpus: frozenset[int] | None, before: Callable[[], None] | None) -> Callable[[], None] | None:
-    """What a spawned process runs between fork and exec: `before`, then its affinity set to `cpus`
-    (inherited by every thread the program starts, Zenoh's too, since it is set before any exists)."""
+def args(cpus: frozenset[int] | None) -> list[str]:
+    """The `ncs role` option that places a role on `cpus` (none: anywhere)."""
+    return ["--cpus", ",".join(map(str, sorted(cpus)))] if cpus else []
+
+
+def pin(cpus: frozenset[int]) -> None:
+    """This process on `cpus`, every thread of it, Zenoh's too (on Linux an affinity is each
+    thread's own; a thread started later inherits it from the one that starts it). A role pins
+    itself once it is up, before it says ready: its start-up (imports, design, session), the
+    same work in every role at once, runs on every CPU instead of the four loop roles' on one."""
     if not cpus:
-        return before
-
-    def in_child() -> None:
-        if before is not None:
-            before()
-        os.sched_setaffinity(0, cpus)
-
-    return in_child
+        return
+    done: set[int] = set()
+    while threads := {int(tid) for tid in os.listdir("/proc/self/task")} - done:
+        for tid in threads:
+            try:
+                os.sched_setaffinity(tid, cpus)
+            except ProcessLookupError:  # the thread ended meanwhile
+                pass
+        done |= threads
