@@ -79,8 +79,10 @@ def installed() -> Iterator[Installed]:
                       top, env, 600))
         (wheel,) = dist.glob("ncs-*.whl")
         _checked(_run([sys.executable, "-m", "venv", str(venv)], top, env, 120))
-        _checked(_run([str(venv / "bin" / "python"), "-m", "pip", "install", "-q", "-c", str(ROOT / "constraints.txt"),
-                       str(wheel)], top, env, 600))
+        # --no-compile: the bytecode of every dependency (418 MB of packages) is not what this
+        # module tests; Python compiles what a command imports as it runs
+        _checked(_run([str(venv / "bin" / "python"), "-m", "pip", "install", "-q", "--no-compile", "-c",
+                       str(ROOT / "constraints.txt"), str(wheel)], top, env, 600))
         work.mkdir()
         yield Installed(wheel, venv, work, env)
 
