@@ -49,11 +49,15 @@ if TYPE_CHECKING:
 
 CONNECT_TIMEOUT = 30.0  # s a peer keeps trying to reach each endpoint at open (a loaded host is slow to listen)
 FIFO_CAPACITY = 4096
-# Zenoh's runtime pools (rx, tx, net, acc, app) all as one pool of one thread: each message of
-# this latency-bound loop otherwise wakes a thread per pool it crosses, and waking threads is
-# most of the kernel's share of a run. Pendulum, 3 runs each: 3,060 -> 3,330 ticks/s, 403 -> 355
-# µs of CPU per tick. Read by Zenoh when a process opens its first session; the environment wins.
-RUNTIME = "(rx: (worker_threads: 1), tx: (handover: rx), net: (handover: rx), acc: (handover: rx), app: (handover: rx))"
+# Zenoh's runtime pools (rx, tx, net, acc, app) all as one pool: each message of this
+# latency-bound loop otherwise wakes a thread per pool it crosses, and waking threads is most of
+# the kernel's share of a run (pendulum, 3 runs each: 3,060 -> 3,330 ticks/s, 403 -> 355 µs of
+# CPU per tick). Two threads, not one: with one, a role's declare_subscriber at start-up hung
+# for good now and then (its stack, from the launcher's report: zenoh.py fifo_subscriber), the
+# declare deadlock of eclipse-zenoh/zenoh-c#1308, where the pool's size decides; two cost nothing
+# measurable (pendulum 300 s --record, 4 alternated runs: 81.3 against 87.9 µs of CPU a tick).
+# Read by Zenoh when a process opens its first session; the environment wins.
+RUNTIME = "(rx: (worker_threads: 2), tx: (handover: rx), net: (handover: rx), acc: (handover: rx), app: (handover: rx))"
 
 
 class TransportError(RunError):
