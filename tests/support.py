@@ -168,7 +168,15 @@ class Lines:
         return "".join(self.lines)
 
 
-LONG_RUN = ("--set", "duration=120")  # long enough that a fault or a signal comes mid-run
+# A run that cannot end before a test's signal, kill or fault: 8e8 ticks of the pendulum, which
+# `ncs sim`'s own speed (~50,000 ticks/s) would take 4 h to run, far past every test's timeout. For
+# a test that stops the run itself and needs no whole-run result.
+ENDLESS = ("--set", "duration=4000000")
+ENDLESS_TICKS = 4_000_000 / 0.005
+# A run that ends by itself but not before 15 s of wall time, however fast the machine or ncs:
+# paced to 4 times real time, tick k is not computed before k*dt/4 s after the start. For a test
+# that acts mid-run within a few seconds of the start and then compares the whole run's digest.
+PACED = ("--set", "duration=60", "--pace", "4")
 
 
 def json_summary(proc: subprocess.Popen[str], err: Lines, run_id: str, timeout: float = 120) -> dict[str, Any]:

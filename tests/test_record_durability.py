@@ -14,14 +14,13 @@ import pytest
 from ncs.errors import INCOMPLETE
 from ncs.record import mcap as record
 
-from support import PENDULUM, ROOT, leftovers, ncs, ncs_command, new_run_id, wait_for
+from support import ENDLESS, PENDULUM, ROOT, leftovers, ncs, ncs_command, new_run_id, wait_for
 
 pytestmark = pytest.mark.timeout(120)
 
 
 def _start_long_recording(path: Path) -> subprocess.Popen[str]:
-    # 2000 s of run time: minutes of wall time, far longer than the test waits
-    return subprocess.Popen(ncs_command("sim", PENDULUM, "--set", "duration=2000", "--record", path), cwd=ROOT,
+    return subprocess.Popen(ncs_command("sim", PENDULUM, *ENDLESS, "--record", path), cwd=ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 from mcap.reader import make_reader
 
-from support import ROOT, kill_group, ncs, wait_for
+from support import ENDLESS, ROOT, kill_group, ncs, wait_for
 
 
 @pytest.mark.timeout(120)
@@ -34,7 +34,7 @@ def test_a_point_that_fails_is_a_row_with_its_error(tmp_path: Path) -> None:
 @pytest.mark.parametrize("where", [("-j", "1"), ("-j", "2"), ("--cluster", "local:2")])
 def test_ctrl_c_writes_a_partial_table_and_finishes_the_recordings(tmp_path: Path, where: tuple[str, str]) -> None:
     command = [sys.executable, "-m", "ncs", "sweep", "pendulum", "--set", "channel.gamma=0.02:0.1:2", "--seeds", "2",
-               "--set", "duration=5000", "--out", str(tmp_path), *where]  # a million ticks a point: never done
+               *ENDLESS, "--out", str(tmp_path), *where]
     proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True, cwd=ROOT)
     try:

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from support import SCENARIOS, Lines, leftovers, ncs, new_run_id, role_pid, started, up_args, wait_for, wait_started
+from support import ENDLESS, SCENARIOS, Lines, leftovers, ncs, new_run_id, role_pid, started, up_args, wait_for, wait_started
 
 pytestmark = pytest.mark.timeout(120)
 AS_NOBODY = ["setpriv", "--reuid=nobody", "--regid=nogroup", "--clear-groups"]
@@ -42,7 +42,7 @@ def test_the_secret_is_its_users_alone_and_live_is_loopback_for_every_user() -> 
     with socket.socket() as probe:
         probe.bind(("127.0.0.1", 0))
         port = probe.getsockname()[1]
-    with started(up_args(run_id, "--live", str(port), "--set", "duration=60", scenario=SCENARIOS / "scalar.toml")) as proc:
+    with started(up_args(run_id, "--live", str(port), *ENDLESS, scenario=SCENARIOS / "scalar.toml")) as proc:
         err = Lines(proc.stderr)
         wait_started(err, proc)
         assert wait_for(lambda: _listening(port), 30), err.text()  # the recorder opens it as the run starts

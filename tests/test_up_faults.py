@@ -21,7 +21,7 @@ from ncs.transport import zenoh as zt
 from ncs.transport.zenoh import free_port
 
 from support import (
-    LONG_RUN,
+    ENDLESS,
     PENDULUM,
     ROOT,
     SCENARIOS,
@@ -52,7 +52,7 @@ def _ended(proc: subprocess.Popen[str], run_id: str) -> None:
 @pytest.mark.parametrize("role", ["plant", "sensor", "channel", "controller", "recorder"])
 def test_a_killed_role_ends_the_run_and_is_named(role: str) -> None:
     run_id = new_run_id(f"kill-{role}")
-    with started(up_args(run_id, *LONG_RUN)) as proc:
+    with started(up_args(run_id, *ENDLESS)) as proc:
         err = Lines(proc.stderr)
         wait_started(err, proc, 30)
         pid = role_pid(run_id, role)
@@ -77,7 +77,7 @@ def test_an_exception_in_a_role_is_reported_with_its_stderr(tmp_path: Path) -> N
         "ChannelRole.step = step\n")
     env = dict(os.environ, PYTHONPATH=f"{tmp_path}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
     run_id = new_run_id("raise")
-    with started(up_args(run_id, *LONG_RUN), env=env) as proc:
+    with started(up_args(run_id, *ENDLESS), env=env) as proc:
         err = Lines(proc.stderr)
         proc.wait(timeout=60)
         assert wait_for(lambda: not leftovers(run_id), 1.0), leftovers(run_id)
@@ -90,7 +90,7 @@ def test_an_exception_in_a_role_is_reported_with_its_stderr(tmp_path: Path) -> N
 @pytest.mark.timeout(90)
 def test_a_stall_names_who_waits_for_what() -> None:
     run_id = new_run_id("stall")
-    with started(up_args(run_id, *LONG_RUN, "--stall-timeout", "1")) as proc:
+    with started(up_args(run_id, *ENDLESS, "--stall-timeout", "1")) as proc:
         err = Lines(proc.stderr)
         wait_started(err, proc, 30)
         pid = role_pid(run_id, "controller")
@@ -107,7 +107,7 @@ def test_a_stall_names_who_waits_for_what() -> None:
 @pytest.mark.timeout(90)
 def test_ctrl_c_stops_every_role_and_exits_130() -> None:
     run_id = new_run_id("sigint")
-    with started(up_args(run_id, *LONG_RUN)) as proc:
+    with started(up_args(run_id, *ENDLESS)) as proc:
         err = Lines(proc.stderr)
         wait_started(err, proc, 30)
         os.kill(proc.pid, signal.SIGINT)  # the launcher alone, as a terminal's Ctrl-C reaches it first

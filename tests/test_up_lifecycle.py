@@ -22,7 +22,7 @@ from ncs.record.mcap import RecordingError
 from ncs.record.mcap import read as read_recording
 from ncs.transport import zenoh as zt
 
-from support import LONG_RUN, Lines, leftovers, ncs, new_run_id, role_pid, started, up_args, wait_for, wait_started
+from support import ENDLESS, ENDLESS_TICKS, Lines, leftovers, ncs, new_run_id, role_pid, started, up_args, wait_for, wait_started
 
 PR_SET_CHILD_SUBREAPER = 36  # prctl(2)
 ORPHANS_END = 10  # s for the roles of a killed launcher to notice and end (they check every heartbeat)
@@ -112,7 +112,7 @@ def test_the_roles_of_a_killed_launcher_end_and_the_next_run_removes_its_folder(
     """A launcher ended by SIGKILL at any moment: as its first role is spawned (which is still
     starting its interpreter), at a random moment of the start, or of the run."""
     run_id = new_run_id(f"orphan-{when}")
-    with _subreaper(), started(up_args(run_id, *LONG_RUN)) as proc:
+    with _subreaper(), started(up_args(run_id, *ENDLESS)) as proc:
         err = Lines(proc.stderr)
         if when == "mid-run":
             wait_started(err, proc)
@@ -144,7 +144,7 @@ def test_sigterm_and_sighup_end_a_run_as_ctrl_c_does(sig: signal.Signals, tmp_pa
     """What `timeout`, systemd and CI cancellations send (and a closed terminal): every role
     stopped, the recording finished and marked incomplete, the folder removed, exit 128 + sig."""
     run_id, path = new_run_id(f"sig{sig.value}"), tmp_path / "run.mcap"
-    with started(up_args(run_id, *LONG_RUN, "--record", str(path))) as proc:
+    with started(up_args(run_id, *ENDLESS, "--record", str(path))) as proc:
         err = Lines(proc.stderr)
         wait_started(err, proc)
         # until the file holds a whole tick (its header alone is written before the first tick)
@@ -161,13 +161,13 @@ def test_sigterm_and_sighup_end_a_run_as_ctrl_c_does(sig: signal.Signals, tmp_pa
     assert analyzed.returncode == 4, analyzed.stderr  # a recording of less than the whole run
     f = json.loads(analyzed.stdout)["file"]
     assert f["cut"] is False and f["end"]["complete"] is False, f
-    assert 0 < f["ticks"] < 120 / 0.005, f
+    assert 0 < f["ticks"] < ENDLESS_TICKS, f
 
 
 @pytest.mark.timeout(120)
 def test_ctrl_c_and_a_normal_end_leave_no_folder() -> None:
     run_id = new_run_id("ctrl-c")
-    with started(up_args(run_id, *LONG_RUN)) as proc:
+    with started(up_args(run_id, *ENDLESS)) as proc:
         err = Lines(proc.stderr)
         wait_started(err, proc)
         assert _folders(proc.pid)

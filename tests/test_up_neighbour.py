@@ -21,7 +21,7 @@ from ncs.transport import zenoh as zt
 from ncs.transport.zenoh import free_port
 
 from support import (
-    LONG_RUN,
+    PACED,
     PENDULUM,
     ROOT,
     Lines,
@@ -72,14 +72,14 @@ def flood(ports: list[tuple[str, int]], half_open: int, idle: int) -> Iterator[s
 @pytest.mark.timeout(240)
 def test_a_local_run_opens_no_tcp_port() -> None:
     run_id = new_run_id("notcp")
-    with started(up_args(run_id, "--json", *LONG_RUN)) as proc:
+    with started(up_args(run_id, "--json", *PACED)) as proc:
         err = Lines(proc.stderr)
         wait_started(err, proc)
         pids = run_pids(proc, run_id)
         assert len(pids) == 6, f"the launcher and its five roles while the run goes on: {pids} (make it longer)"
         assert listening_tcp(pids) == []
         summary = json_summary(proc, err, run_id)
-    assert summary["digest"] == sim("pendulum.toml", LONG_RUN[1])["digest"]
+    assert summary["digest"] == sim("pendulum.toml", PACED[1])["digest"]
     (router,) = summary["transport"]["router"]
     assert router.startswith("unixsock-stream/")
     assert not _folder_of(router).exists()  # the run's folder went with it
@@ -144,7 +144,7 @@ def test_connections_held_from_mid_run_on_leave_the_result_whole() -> None:
     # the router's TCP port (--listen) held from mid-run to the end: the run's close then waits
     # for those handshakes, which once outlasted Zenoh's close timeout and lost the summary
     run_id = new_run_id("midflood")
-    with started(up_args(run_id, "--json", "--listen", f"tcp/127.0.0.1:{free_port()}", *LONG_RUN)) as up:
+    with started(up_args(run_id, "--json", "--listen", f"tcp/127.0.0.1:{free_port()}", *PACED)) as up:
         err = Lines(up.stderr)
         wait_started(err, up)
         ports = listening_tcp(run_pids(up, run_id))
@@ -152,5 +152,5 @@ def test_connections_held_from_mid_run_on_leave_the_result_whole() -> None:
         with flood(ports, 50, 50):
             assert up.poll() is None, "the run ended before the neighbour held its connections: make it longer"
             summary = json_summary(up, err, run_id)
-    assert summary["digest"] == sim("pendulum.toml", LONG_RUN[1])["digest"]
+    assert summary["digest"] == sim("pendulum.toml", PACED[1])["digest"]
     assert "Traceback" not in err.text()

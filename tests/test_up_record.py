@@ -16,7 +16,7 @@ from ncs.plants.model import design_for
 from ncs.record.analysis import analyze
 from ncs.runtime.local import simulate
 
-from support import ROOT, Lines, leftovers, ncs, new_run_id, role_pid, started, up_args, wait_for
+from support import ENDLESS, ROOT, Lines, leftovers, ncs, new_run_id, role_pid, started, up_args, wait_for
 
 
 def _up(run_id: str, *sets: str, scenario_file: str | None = None, timeout: float = 90) -> dict:
@@ -54,8 +54,7 @@ def test_fmu_pendulum_runs_distributed_with_the_digest_of_sim() -> None:
 def test_recorder_stopped_mid_run_leaves_a_readable_file(target: str, sig: signal.Signals, tmp_path: Path) -> None:
     path = tmp_path / "cut.mcap"
     run_id = new_run_id(f"rec-{sig.name.lower()}")
-    # long enough that the stop (once the file holds 200 kB) comes mid-run however fast the run goes
-    with started(up_args(run_id, "--set", f'record.mcap="{path}"', "--set", "duration=3000")) as proc:
+    with started(up_args(run_id, "--set", f'record.mcap="{path}"', *ENDLESS)) as proc:
         err = Lines(proc.stderr)
         assert wait_for(lambda: err.has("started") or proc.poll() is not None, 30), err.text()
         # wait until several chunks (0.5 s of run time each) are on disk
