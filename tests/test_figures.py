@@ -16,7 +16,6 @@ from pathlib import Path
 import pytest
 
 from ncs.paper import NUMBERS
-from ncs.studies import claims
 
 from support import ROOT
 
@@ -131,35 +130,27 @@ def test_one_name_per_mode(figures: Made) -> None:
 
 @pytest.mark.timeout(300)
 def test_the_index_says_where_the_numbers_do_not_show_the_paper(figures: Made) -> None:
-    """Fig. 5: eq. (42) below 2 Re(A)/ln 2 only where its packet size clamps at 0, and not monotone in
-    gamma: index.md says both in words beside the claim; Fig. 3's eq. (21) below A/ln 2 at small
-    gamma holds. No empty list reads "gamma = none s"."""
+    """Fig. 6(c): ISpS judged per mode, the pendulum's marginal mode drifting (the paper's claim does
+    not hold); Fig. 6(d): the measured rate checked for every seed under uniform and worst w (under
+    the worst it is above A/ln 2 at every gamma); Fig. 5's statements rest on its garbled lambda and
+    cannot be checked, and its measured rate is no claim; Fig. 3's eq. (21) below A/ln 2 at small
+    gamma holds. No empty list reads "gamma = none s"; the index says it is --quick."""
     index = (figures.out / "index.md").read_text()
-    fig5 = index[index.index("## Fig. 5"):]
-    assert "**does not hold here**: for small gamma, the sufficient rate eq. (42) is below" in fig5
-    assert "only where its packet size clamps at 0" in fig5
-    assert "**does not hold here**: as gamma increases, the sufficient rate eq. (42) increases: it drops" in fig5
+    fig6c = index[index.index("## Fig. 6(c)"):index.index("## Fig. 6(d)")]
+    assert "**does not hold here**: the plant is ISpS: every mode's estimation error stays within" in fig6c
+    assert "mode 2 (eigenvalue 0, estimated open loop): drifts" in fig6c
+    fig6d = index[index.index("## Fig. 6(d)"):index.index("## Fig. 4")]
+    assert "**holds**: for small gamma, under uniform w (the scenario's, M = 0.2), the measured" in fig6d
+    assert "**does not hold here**: for small gamma, under the worst constant w" in fig6d
+    assert "every one of its 2 seed(s)" in fig6d and "mean" not in fig6d.split("| these runs")[0]
+    fig5 = index[index.index("## Fig. 5"):index.index("## Packet loss")]
+    checked = fig5.split("| these runs")[0]
+    assert checked.count("**cannot be checked here**") == 2 and "**holds**" not in checked
+    assert "the caption's lambda" in checked and "measured" not in checked
     fig3 = index[index.index("## Fig. 3"):index.index("## Fig. 6(a)")]
     assert "**holds**: for small gamma, the sufficient rate eq. (21) is below" in fig3
-    assert "Where these numbers do not show what the paper states" in index
+    assert "Where these numbers do not show what the paper states" in index and "--quick:" in index
     assert "none s" not in index
-
-
-def test_claims_decide_from_the_numbers() -> None:
-    """Each claim holds on numbers that show it and fails on numbers that do not."""
-    x = [0.01, 0.02, 0.03]
-    assert claims.below_at_small_gamma("r", x, [1.0, 2.0, 9.0], 3.0).holds
-    assert claims.below_at_small_gamma("r", x, [0.0, 9.0, 9.0], 3.0, [True, False, False]).holds is False
-    assert claims.below_at_small_gamma("r", x, [4.0, 2.0, 9.0], 3.0).holds is False
-    assert claims.above_at_large_gamma("r", x, [1.0, 4.0, 5.0], 3.0).holds
-    assert claims.above_at_large_gamma("r", x, [1.0, 4.0, 2.0], 3.0).holds is False
-    assert claims.increases_with_gamma("r", x, [1.0, 1.0, 2.0]).holds
-    assert claims.increases_with_gamma("r", x, [1.0, 3.0, 2.0]).holds is False
-    assert claims.below_where_valid("n", "s", x, [5.0, 1.0, 9.0], [False, True, True], [2.0, 2.0, 3.0]).holds is False
-    assert claims.below_where_valid("n", "s", x, [5.0, 1.0, 2.0], [False, True, True], [2.0, 2.0, 3.0]).holds
-    assert claims.below_where_valid("n", "s", x, [5.0] * 3, [False] * 3, [2.0] * 3).holds is None
-    assert claims.grows_with_delay("o", [0.1, 0.3, 0.2, 0.4], [1.0, 3.0, 2.0, 3.5]).holds
-    assert claims.grows_with_delay("o", [0.1, 0.3, 0.2, 0.4], [3.0, 1.0, 2.0, 0.5]).holds is False
 
 
 def test_figures_folder_is_ignored_by_git() -> None:
@@ -218,7 +209,8 @@ def test_the_comparison_figures_show_timing_below_no_timing(figures: Made, name:
     assert {"periodic R_s mean", "periodic bound", "data-rate theorem A/ln 2"} <= set(curves)
     index = (figures.out / "index.md").read_text()
     section = index[index.index(f"({name}.png)"):]
-    assert "**holds**: the decoder that reads the reception time needs fewer bits per second" in section
+    assert ("**holds by construction (no evidence)**: the decoder that reads the reception time needs fewer bits"
+            in section)
 
 
 def test_the_loss_figure_marks_where_each_plant_stops_being_bounded(figures: Made) -> None:

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 
 from ncs.numeric import exact
 from ncs.scheme.design import Design, channel_kinds, disturbance_bound, disturbance_row
+from ncs.scheme.modes import Mode
 
 MARGIN = 10.0  # how far past the design's bound a state must go to count as diverged (see above)
 MAX_DOUBLINGS = 64  # Phi^(N 2^j): 2^64 ticks is longer than any run
@@ -113,22 +114,30 @@ def _power_bounds(phi: tuple[tuple[float, ...], ...], ticks: int) -> tuple[float
 
 def _error_bound(design: Design, z_bounds: Sequence[float]) -> tuple[float, float]:
     """(E0, E1) with |e(t)| <= E0 + E1 t: each mode's |z| bound times ||v_i||, summed."""
-    sc = design.scenario
-    M = sc.plant.disturbance.bound
-    sent = channel_kinds(sc)
-    error0 = [x - xh for x, xh in zip(sc.plant.x0, sc.plant.xhat_initial)]
+    sent = channel_kinds(design.scenario)
     e0 = e1 = 0.0
     for cm, z in zip(design.channel_modes, z_bounds):
         e0 += (2 if cm.is_complex else 1) * _size(cm.mode.vector) * z  # a pair moves x by 2 Re(v z)
     for mode in design.modal.modes:
         if mode.kind in sent:
             continue  # its channel mode is counted above
-        v, lam = _size(mode.vector), mode.eigenvalue.real
-        z0 = exact.modulus(sum(c * e for c, e in zip(mode.row, error0)))
-        Mi = disturbance_bound(disturbance_row(mode.row, design.B, sc.plant.w_through_u), M)
-        e0 += v * (z0 + (Mi / -lam if lam < 0 else 0.0))
-        e1 += v * Mi if lam == 0 else 0.0
+        v = _size(mode.vector)
+        z0, z1 = open_loop_error(design, mode)
+        e0 += v * z0
+        e1 += v * z1
     return e0, e1
+
+
+def open_loop_error(design: Design, mode: Mode) -> tuple[float, float]:
+    """(Z0, Z1) with |z_i(t)| <= Z0 + Z1 t for a mode estimated open loop (z_i' = lambda_i z_i + w_i,
+    |w_i| <= M_i): |z_i(0)| + M_i/|Re lambda_i| if stable, |z_i(0)| + M_i t if marginal (its error
+    integrates the disturbance: Z1 = M_i, no bound independent of t)."""
+    sc = design.scenario
+    error0 = [x - xh for x, xh in zip(sc.plant.x0, sc.plant.xhat_initial)]
+    lam = mode.eigenvalue.real
+    z0 = exact.modulus(sum(c * e for c, e in zip(mode.row, error0)))
+    Mi = disturbance_bound(disturbance_row(mode.row, design.B, sc.plant.w_through_u), sc.plant.disturbance.bound)
+    return z0 + (Mi / -lam if lam < 0 else 0.0), Mi if lam == 0 else 0.0
 
 
 def _size(vector: Sequence[complex]) -> float:

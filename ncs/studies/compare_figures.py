@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from ncs import scenario
-from ncs.studies import compare
+from ncs.studies import claims, compare
 from ncs.studies.claims import Claim
 from ncs.studies.figures import FORMATS, Figure, Settings
 
@@ -20,6 +20,9 @@ THESIS = ("\"In addition to the data payload, the reception time of the packets 
           "docs/no-timing.md) and periodic sampling with the same worst-case |z| bound (as ncs baseline "
           "designs it).")
 PAPER_FIGURE = "no figure: the paper's thesis"
+# why no-timing's R_s is above timing's whatever the run: its stamp resolves t_s over the whole run
+STAMP_SPANS_THE_RUN = ("no-timing's time stamp resolves t_s over the whole run, about log2(H/(2 b gamma)) bits "
+                       "for a run of H s, more than the timing packet's g at every gamma of a run this long")
 # (figure label, shipped scenario, gamma range) of each comparison figure
 CASES = (("compare-scalar", "scalar", 0.01, 0.2), ("compare-pendulum", "pendulum", 0.01, 0.2))
 
@@ -46,9 +49,10 @@ def _claims(c: compare.Comparison) -> list[Claim]:
     over = [f"{k} at gamma = {v:.3g} s" for k in ("timing", "no-timing") for v in c.values
             if not c.row(k, v).R_s_max <= c.row(k, v).bound]
     return [
-        Claim("the decoder that reads the reception time needs fewer bits per second than the one that does not",
-              len(above) == len(c.values), f"R_s of no-timing above timing at {len(above)} of {len(c.values)} values "
-                                           "of gamma"),
+        claims.by_construction(
+            Claim("the decoder that reads the reception time needs fewer bits per second than the one that does not",
+                  len(above) == len(c.values), f"R_s of no-timing above timing at {len(above)} of {len(c.values)} "
+                                               "values of gamma"), STAMP_SPANS_THE_RUN),
         Claim("each event-triggered scheme stays within its own rate bound (g/tau with its g)", not over,
               "above it: " + ", ".join(over) if over else "every run at or below it"),
     ]

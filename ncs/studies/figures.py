@@ -30,7 +30,7 @@ from ncs.paper import ref
 from ncs.plants.model import design_for
 from ncs.record import figures_plot as fp
 from ncs.runtime.local import simulate
-from ncs.scheme import coding
+from ncs.scheme import coding, state_bound
 from ncs.studies import claims, loss_figure
 from ncs.studies.claims import Claim
 from ncs.studies.sweep import Axis, Task, tasks_for
@@ -47,14 +47,15 @@ class Settings:
     duration: float  # s of each sweep run
     theory_step: float  # s between the gamma values at which the bounds are drawn
     jobs: int = 2
+    quick: bool = False  # the check's set: its measured statements rest on fewer seeds and shorter runs
 
     @property
     def label(self) -> str:
-        return (f"{self.points} values of gamma x {self.seeds} seed(s) x {self.duration:g} s per sweep, "
-                f"bounds every {self.theory_step:g} s of gamma")
+        return (f"{'--quick: ' if self.quick else ''}{self.points} values of gamma x {self.seeds} seed(s) x "
+                f"{self.duration:g} s per sweep, bounds every {self.theory_step:g} s of gamma")
 
 
-QUICK = Settings(points=6, seeds=2, duration=20.0, theory_step=0.005)
+QUICK = Settings(points=6, seeds=2, duration=20.0, theory_step=0.005, quick=True)
 FULL = Settings(points=20, seeds=5, duration=100.0, theory_step=0.001)
 
 
@@ -165,13 +166,18 @@ def _run_all(sweeps: Sequence[Sweep], s: Settings, progress: Callable[[int], Any
         engine.close()
 
 
-def _measured(rows: list[dict[str, Any]], seeds: int) -> fp.Measured:
+def _by_gamma(rows: list[dict[str, Any]]) -> tuple[list[float], list[list[float]]]:
+    """The values of gamma swept, and R_s of every seed at each."""
     by_gamma: dict[float, list[float]] = {}
     for r in rows:
         by_gamma.setdefault(r[GAMMA], []).append(r["R_s"])
     xs = sorted(by_gamma)
-    return fp.Measured(xs, [statistics.fmean(by_gamma[x]) for x in xs], [min(by_gamma[x]) for x in xs],
-                       [max(by_gamma[x]) for x in xs], seeds)
+    return xs, [by_gamma[x] for x in xs]
+
+
+def _measured(rows: list[dict[str, Any]], seeds: int) -> fp.Measured:
+    xs, runs = _by_gamma(rows)
+    return fp.Measured(xs, [statistics.fmean(r) for r in runs], [min(r) for r in runs], [max(r) for r in runs], seeds)
 
 
 def _bounds(data: dict[str, Any], gammas: list[float]) -> dict[str, list[dict[str, Any]]]:
@@ -202,13 +208,22 @@ class Sweep:
         return _stepped(self.lo, self.hi, s.theory_step)
 
 
+# the measured-rate statements are checked under the scenario's disturbance and under this one too:
+# the corner of the box |w_j| <= M that pushes the channel mode hardest, all run long
+WORST = "plant.disturbance.kind=worst"
+WORST_LABEL = 'the worst constant w (plant.disturbance.kind = "worst")'
+
+
 def _sweeps(s: Settings) -> list[Sweep]:
+    """The sweeps make_all runs: Fig. 3, Fig. 6(d), Fig. 5, Fig. 6(d) under WORST, then the loss figure's."""
     duration = [f"duration={s.duration}"]
+    pendulum = f"{_figure('simrespand', 'd')[1]}-pendulum-rates"
     return [
         Sweep(f"{_figure('fig:comparision1')[1]}-scalar-rates", "fig:comparision1", _data("scalar", duration), 0.01, 0.2),
-        Sweep(f"{_figure('simrespand', 'd')[1]}-pendulum-rates", "simrespand-d", _data("pendulum", duration), 0.01, 0.2),
+        Sweep(pendulum, "simrespand-d", _data("pendulum", duration), 0.01, 0.2),
         Sweep(f"{_figure('fig:complex-rate-figures')[1]}-complex-rates", "fig:complex-rate-figures",
               _data("complex-rate", duration), 0.005, 0.2),
+        Sweep(f"{pendulum}-worst", "simrespand-d", _data("pendulum", [*duration, WORST]), 0.01, 0.2),
         *(Sweep(f"loss-{label}", "", _data(name, duration), *loss_figure.LOSS_RANGE, axis=loss_figure.LOSS)
           for label, name, _ in loss_figure.PLANTS),
     ]
@@ -218,21 +233,24 @@ def _values(bounds: dict[str, list[dict[str, Any]]], eq: str) -> tuple[list[floa
     return [b["value"] for b in bounds[eq]], [b["valid"] for b in bounds[eq]]
 
 
-def _crossing(m: fp.Measured, line: float) -> str:
-    """Where measured R_s lies against the data-rate line, in words with numbers."""
-    below = [x for x, y in zip(m.x, m.mean) if y < line]
-    above = [x for x, y in zip(m.x, m.mean) if y >= line]
-    where = [f"{side} at gamma = {', '.join(f'{x:.3g}' for x in xs)} s"
-             for side, xs in (("below it", below), ("at or above it", above)) if xs]
-    return (f"measured R_s (mean) against the data-rate line {line:.4g} bit/s: {' and '.join(where)} "
-            f"({m.mean[0]:.3g} bit/s at {m.x[0]:.3g} s, {m.mean[-1]:.3g} bit/s at {m.x[-1]:.3g} s)")
+def _crossing(m: fp.Measured, line: float, label: str = "") -> str:
+    """Where measured R_s lies against the data-rate line, seed by seed, in words with numbers."""
+    sides = (("every seed below it", [x for x, hi in zip(m.x, m.high) if hi < line]),
+             ("every seed at or above it", [x for x, lo in zip(m.x, m.low) if lo >= line]),
+             ("seeds on both sides", [x for x, lo, hi in zip(m.x, m.low, m.high) if lo < line <= hi]))
+    where = [f"{side} at gamma = {', '.join(f'{x:.3g}' for x in xs)} s" for side, xs in sides if xs]
+    return (f"measured R_s{label} against the data-rate line {line:.4g} bit/s over {m.seeds} seed(s): "
+            f"{' and '.join(where)} (mean {m.mean[0]:.3g} bit/s at {m.x[0]:.3g} s, {m.mean[-1]:.3g} bit/s at "
+            f"{m.x[-1]:.3g} s)")
 
 
 def _guarantees(rows: list[dict[str, Any]]) -> str:
     return f"{sum(not r['ok'] for r in rows)} of {len(rows)} runs broke a guarantee"
 
 
-def _real_rate(sw: Sweep, rows: list[dict[str, Any]], s: Settings, out: Path, title: str) -> Figure:
+def _real_rate(sw: Sweep, rows: list[dict[str, Any]], s: Settings, out: Path, title: str,
+               worst: list[dict[str, Any]] | None = None) -> Figure:
+    """Fig. 3 or Fig. 6(d); `worst`: the same sweep's rows under WORST, for Fig. 6(d)'s measured statement."""
     gammas = sw.theory_gammas(s)
     b = _bounds(sw.data, gammas)
     m = _measured(rows, s.seeds)
@@ -252,11 +270,15 @@ def _real_rate(sw: Sweep, rows: list[dict[str, Any]], s: Settings, out: Path, ti
     zero = [g for g, v in zip(gammas, packet) if v == 0]
     valid_nec = [g for g, v in zip(gammas, necessary_valid) if v]
     sufficient = f"the sufficient rate {ref('inftranrate')}"
-    if sw.paper_label == "simrespand-d":  # the paper states it of the measured rate
-        stated = [claims.below_at_small_gamma("the measured information transmission rate (mean)", m.x, m.mean,
-                                              data_rate),
-                  Claim("the plant is ISpS at every gamma: every run holds its guarantees", not any(not r["ok"] for r in rows),
-                               _guarantees(rows))]
+    also: list[str] = []
+    if sw.paper_label == "simrespand-d":  # the paper states it of the measured rate: under each disturbance
+        runs = {f"uniform w (the scenario's, M = {sc.plant.disturbance.bound:g})": rows, WORST_LABEL: worst or []}
+        stated = [claims.every_seed_below_at_small_gamma(f"under {label}, the measured information transmission rate",
+                                                         *_by_gamma(r), data_rate) for label, r in runs.items()]
+        stated.append(Claim("the plant is ISpS at every gamma", None, "the sweep's runs keep no per-mode error "
+                            "series to judge it by; Fig. 6(c) judges it per mode on the same plant"))
+        also = [f"under {WORST_LABEL}: {_crossing(_measured(worst or [], s.seeds), data_rate)}; "
+                f"{_guarantees(worst or [])}"]
     else:
         stated = [claims.below_at_small_gamma(sufficient, gammas, real_g, data_rate, [v == 0 for v in packet]),
                   claims.above_at_large_gamma(sufficient, gammas, real_g, data_rate),
@@ -271,7 +293,7 @@ def _real_rate(sw: Sweep, rows: list[dict[str, Any]], s: Settings, out: Path, ti
            if zero else ""),
         f"{ref('necessT')}'s hypotheses (M <= AJ, beta <= gamma) hold only for gamma >= {min(valid_nec):.3g} s"
         if valid_nec else f"{ref('necessT')}'s hypotheses fail over the whole range",
-        _guarantees(rows),
+        _guarantees(rows), *also,
     ], settings=s.label)
 
 
@@ -279,6 +301,15 @@ def _paper_figure(key: str) -> str:
     """'Fig. 3' for a figure's label, 'Fig. 6(d)' for a panel of Fig. 6 ('simrespand-d')."""
     label, _, panel = key.partition("-") if key.startswith("simrespand") else (key, "", "")
     return _figure(label, panel)[0]
+
+
+# Fig. 5's caption gives lambda = log(pi/(2 arcsin(7/8) e^(Re(A) gamma))): below one bit at every gamma
+# and falling with it, so no packet size, and eq. loweboundonrho012 (2 sin(pi/2^(lambda+1)) e^(Re(A) gamma)
+# <= rho0) fails for it at rho0 = 0.9; ncs takes the smallest integer lambda that equation admits,
+# which sets eq. inftranratecomplex and where it jumps
+CAPTION_LAMBDA = (f"the caption's lambda = log(pi/(2 arcsin(7/8) e^(Re(A) gamma))), below one bit at every gamma "
+                  f"(0.56 at gamma = 0 in log base 2) and falling with it, which {ref('loweboundonrho012')} "
+                  f"does not admit at rho0 = 0.9; ncs takes the smallest integer lambda it admits")
 
 
 def _complex_rate(sw: Sweep, rows: list[dict[str, Any]], s: Settings, out: Path) -> Figure:
@@ -305,11 +336,12 @@ def _complex_rate(sw: Sweep, rows: list[dict[str, Any]], s: Settings, out: Path)
          f"admits; J by the caption's rule. The bounds jump where lambda or the integer g (at which zeta is "
          f"taken) changes with gamma."])
     files = fp.rate_figure(figure, out / sw.name, FORMATS)
+    # the paper says nothing of Fig. 5's measured rate: it is among what the runs measured, not a claim
     return Figure(name=sw.name, paper_figure=_paper_figure(sw.paper_label), title=figure.title, files=files,
                   paper=PAPER[sw.paper_label], claims=[
-        claims.below_at_small_gamma(sufficient, gammas, rate, data_rate, [v == 0 for v in packet[0::2]]),
-        claims.increases_with_gamma(sufficient, gammas, rate),
-        claims.below_at_small_gamma("the measured rate R_s (mean)", m.x, m.mean, data_rate),
+        claims.on_garbled_caption(claim, CAPTION_LAMBDA) for claim in (
+            claims.below_at_small_gamma(sufficient, gammas, rate, data_rate, [v == 0 for v in packet[0::2]]),
+            claims.increases_with_gamma(sufficient, gammas, rate))
     ], measured=[
         f"{ref('inftranratecomplex')} is {rate[0]:.3g} bit/s at {gammas[0]:.3g} s and {rate[-1]:.3g} bit/s at "
         f"{gammas[-1]:.3g} s; it jumps where lambda or g changes",
@@ -348,6 +380,33 @@ def _overshoots(a: Any, slot: int) -> tuple[list[float], list[float]]:
             [max(abs(ms.z[k]) for k in range(sent[0], received[0])) - J for sent, received, _ in events])
 
 
+def mode_errors(a: Any) -> list[claims.ModeError]:
+    """Every mode's estimation error z_i = (P^-1 (x - x^))_i over a recorded run, with the bound it
+    has whatever the run's length: Lemma 1's for a channel mode, ncs.scheme.state_bound's for one
+    estimated open loop (none for a marginal one)."""
+    design = a.design
+    on_channel = {cm.mode.index: m for cm, m in zip(design.channel_modes, a.summary.modes)}
+    out = []
+    for mode in design.modal.modes:
+        z = [sum(r * (x - xh) for r, x, xh in zip(mode.row, xs, xhs)) for xs, xhs in zip(a.series.x, a.series.xhat)]
+        name = f"mode {mode.index + 1} (eigenvalue {_eig(mode.eigenvalue)}"
+        if mode.index in on_channel:
+            m = on_channel[mode.index]
+            bound, name, largest = m.z_bound, f"{name}, on the channel)", m.max_abs_z
+        else:
+            z0, z1 = state_bound.open_loop_error(design, mode)
+            bound, name, largest = z0 if z1 == 0 else math.inf, f"{name}, estimated open loop)", max(map(abs, z))
+        out.append(claims.ModeError(name, bound, largest, claims.drift_exponent(z)))
+    return out
+
+
+def _drift(a: Any) -> str:
+    """How far each state went and how it grew over a run, in words."""
+    return ", ".join(f"{name} max |.| {max(abs(x[j]) for x in a.series.x):.3g} (grew like t^"
+                     f"{claims.drift_exponent([x[j] for x in a.series.x]):.2f})"
+                     for j, name in enumerate(a.design.scenario.plant.names))
+
+
 def _simrespand_abc(out: Path, signed: bool) -> list[Figure]:
     from ncs.record import plots
 
@@ -361,7 +420,9 @@ def _simrespand_abc(out: Path, signed: bool) -> list[Figure]:
     gap = max(abs(sum(r * (x - xh) for r, x, xh in zip(cm.row, xs, xhs)))
               for xs, xhs in zip(a.series.x, a.series.xhat))
     delays, overshoots = _overshoots(a, 0)
-    plant = next(c for c in a.summary.checks if c.scope == "plant")
+    # the same run under the worst constant disturbance: ISpS is a statement about every bounded w
+    worst = _recorded("pendulum", (*SIMRESPAND_ABC, WORST), out / "runs" / "fig6c-worst.mcap")
+    uniform = f"uniform w (M = {a.summary.M:g}, seed {a.summary.seed})"
     stem = _figure("simrespand", "")[1]
     return [
         Figure(name=f"{stem}a-pendulum-error", paper_figure=_paper_figure("simrespand-a"),
@@ -384,9 +445,9 @@ def _simrespand_abc(out: Path, signed: bool) -> list[Figure]:
         Figure(name=f"{stem}c-pendulum-states", paper_figure=_paper_figure("simrespand-c"),
                title=f"{_paper_figure('simrespand-c')}: all states",
                files=plots.states_figure(a, out / f"{stem}c-pendulum-states", FORMATS), paper=PAPER["simrespand-c"],
-               claims=[Claim("the plant is ISpS: every state stays within the bound its design implies",
-                                    plant.held, plant.detail)],
-               measured=[", ".join(f"{x.name} max |.| {x.max_abs:.3g}" for x in a.summary.states)], settings=settings),
+               claims=[claims.isps_per_mode([(uniform, mode_errors(a)), (WORST_LABEL, mode_errors(worst))])],
+               measured=[f"under {uniform}: {_drift(a)}", f"under {WORST_LABEL} (not drawn): {_drift(worst)}"],
+               settings=f"{settings}; and the same run under {WORST}"),
     ]
 
 
@@ -418,12 +479,14 @@ def _triggering_circle(out: Path) -> Figure:
     return Figure(name=f"{stem}-complex-error", paper_figure=number,
                   title=f"{number}: a complex mode's error around one event", files=files,
                   paper=PAPER["fig:triggering-cricle"], claims=[
-                      Claim("the error overshoots the circle J while the packet is in flight", peak > cm.J,
-                            f"largest ||z|| in flight {peak:.4g} against J {cm.J:.4g} at the event drawn"),
+                      claims.exceeds("the error overshoots the circle J while the packet is in flight", peak, cm.J,
+                                     "largest ||z|| in flight at the event drawn", "J"),
                       claims.at_most("it jumps back inside the circle: ||z(t_c+)|| <= rho0 J < J at every reception",
                                      m.max_post_ratio, 1.0, "largest ||z(t_c+)||/(rho0 J)"),
-                      claims.at_most("the phase error |omega| <= pi/2^lambda", omega, math.pi / 2 ** cm.phase_bits,
-                                     "|omega| of the event drawn", "pi/2^lambda")],
+                      claims.by_construction(
+                          claims.at_most("the phase error |omega| <= pi/2^lambda", omega, math.pi / 2 ** cm.phase_bits,
+                                         "|omega| of the event drawn", "pi/2^lambda"),
+                          "the decoder takes the centre of the 2 pi/2^lambda sector the encoder names")],
                   measured=[
                       f"{m.packets} packets of {m.g} bits ({cm.phase_bits} phase bits) in "
                       f"{a.summary.duration:g} s; max ||z|| {m.max_abs_z:.4g} against {ref('lem:uperboundz')}'s bound "
@@ -433,6 +496,8 @@ def _triggering_circle(out: Path) -> Figure:
 
 
 def _eig(z: complex) -> str:
+    if z.imag == 0:
+        return f"{z.real:.4g}"
     return f"{z.real:g} {'+' if z.imag >= 0 else '-'} {abs(z.imag):g}i"
 
 
@@ -448,7 +513,7 @@ def make_all(out: Path, s: Settings, progress: Callable[[int], Any], signed: boo
     each figure as it is written. Returns the figures and the wall time taken."""
     start = time.perf_counter()
     sweeps = _sweeps(s)
-    comparison, pendulum, complex_rate = sweeps[:3]
+    comparison, pendulum, complex_rate, pendulum_worst = sweeps[:4]
     rows = _run_all(sweeps, s, progress)
     figures: list[Figure] = []
 
@@ -461,14 +526,14 @@ def make_all(out: Path, s: Settings, progress: Callable[[int], Any], signed: boo
                    rf"{_paper_figure(comparison.paper_label)}: scalar plant $A$ = 5.5651, $M$ = 0.4 (uniform), "
                    r"$\rho_0$ = 0.1, $b$ = 1.0001"))
     add(*_simrespand_abc(out, signed))
-    progress(1)
+    progress(2)
     add(_real_rate(pendulum, rows[pendulum.name], s, out,
                    rf"{_paper_figure(pendulum.paper_label)}: pendulum, $M$ = 0.2 (uniform), $g$ by "
-                   rf"{ref('efkfek!!!45hgree')}, $\rho_0$ = 0.9"))
+                   rf"{ref('efkfek!!!45hgree')}, $\rho_0$ = 0.9", rows[pendulum_worst.name]))
     add(_triggering_circle(out))
     progress(1)
     add(_complex_rate(complex_rate, rows[complex_rate.name], s, out))
-    add(_loss(sweeps[3:], rows, s, out))
+    add(_loss(sweeps[4:], rows, s, out))
     for make in extra:
         add(*make(out, s, progress))
     seconds = time.perf_counter() - start
@@ -487,7 +552,7 @@ def _loss(sweeps: Sequence[Sweep], rows: dict[str, list[dict[str, Any]]], s: Set
 
 def runs_total(s: Settings) -> int:
     """How many runs make_all does (for a progress bar)."""
-    return sum(len(sw.tasks(s)) for sw in _sweeps(s)) + 2
+    return sum(len(sw.tasks(s)) for sw in _sweeps(s)) + 3
 
 
 def _cell(text: str) -> str:
