@@ -47,7 +47,8 @@ def figures(out_dir: str, quick: bool, signed: bool, jobs: int, as_json: bool) -
                                "figures": [{"name": f.name, "paper": f.paper_figure, "title": study.plain(f.title),
                                             "files": [str(p) for p in f.files], "measured": f.measured,
                                             "claims": [{"statement": c.statement, "holds": c.holds,
-                                                        "evidence": c.evidence} for c in f.claims]}
+                                                        "verdict": c.verdict, "evidence": c.evidence,
+                                                        "construction": c.construction} for c in f.claims]}
                                            for f in made], "index": str(out / "index.md")}, indent=2))
         return
     failing = sum(c.holds is False for f in made for c in f.claims)
