@@ -14,8 +14,11 @@ Since |z(t_c+)| <= rho0 J, the mode is held to the real modes' rows of the guara
 inter-event time, the delay and the rate g (1/tau + 1/T).
 
 A scenario selects it with scheme.kind = "own_scheme:SignOnly" when this file's folder is on
-PYTHONPATH (every role of `ncs up` inherits it). Writes own_scheme.toml and own_scheme.mcap into
-the working folder.
+PYTHONPATH (every role of `ncs up` inherits it) and the module is allowed to run: a scenario is data,
+and ncs imports a scheme's module only when it is installed as a plug-in (entry-point group
+ncs.schemes) or allowed, here by ncs.load(..., plugins=["own_scheme"]) (on the command line:
+--allow-plugin own_scheme, or NCS_ALLOW_PLUGINS=own_scheme). Writes own_scheme.toml and
+own_scheme.mcap into the working folder.
 """
 
 # %% The scheme: a Scheme designs each channel mode; the mode is its trigger, coding and theory
@@ -79,7 +82,8 @@ if __name__ == "__main__":
     sys.path.insert(0, here)  # `import own_scheme` finds this file, as a scenario's scheme.kind asks
     os.environ["PYTHONPATH"] = os.pathsep.join(filter(None, [here, os.environ.get("PYTHONPATH")]))
     duration = 50.0 if os.environ.get("NCS_FULL") == "1" else 5.0
-    sc = ncs.load("scalar", {"scheme.kind": "own_scheme:SignOnly", "channel.gamma": 0.01, "duration": duration})
+    sc = ncs.load("scalar", {"scheme.kind": "own_scheme:SignOnly", "channel.gamma": 0.01, "duration": duration},
+                  plugins=["own_scheme"])
     Path("own_scheme.toml").write_text(f'scheme.kind = "{sc.scheme.kind}"\n')
     run = ncs.simulate(sc, record="own_scheme.mcap")
     print(f"sign-only: R_s {run.summary.R_s:.3f} bit/s, {run.summary.packets} packets of 1 bit, "

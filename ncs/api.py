@@ -84,11 +84,14 @@ def assignments(overrides: Mapping[str, Any] | None) -> list[str]:
     return [f"{key}={_toml_value(key, value)}" for key, value in (overrides or {}).items()]
 
 
-def load(source: str | Path | Mapping[str, Any], overrides: Mapping[str, Any] | Sequence[str] | None = None) -> Scenario:
+def load(source: str | Path | Mapping[str, Any], overrides: Mapping[str, Any] | Sequence[str] | None = None,
+         plugins: Sequence[str] = ()) -> Scenario:
     """A scenario file (or the name of one ncs ships: "pendulum", or the scenario's tables as a
     dict, as its TOML would hold them), validated, with `overrides` applied as dotted keys
     (`{"channel.gamma": 0.05}` is `--set channel.gamma=0.05`; a list of such "KEY=VALUE"
-    strings is taken as written)."""
+    strings is taken as written). `plugins` are modules its "module:Class" values may import,
+    which runs their code: allowed from here on, in this process and those it starts (ncs.plugins)."""
+    _allow(plugins)
     sets = assignments(overrides) if isinstance(overrides, Mapping) else list(overrides or ())
     if isinstance(source, Mapping):
         data = scenario_module.apply_overrides(copy.deepcopy(dict(source)), sets)
@@ -224,9 +227,19 @@ def check_wait_viewer(sc: Scenario, wait_viewer: bool) -> None:
                             "the run's start time is set); run in virtual time with --pace instead")
 
 
-def open_recording(path: str | Path) -> Run:
+def _allow(modules: Sequence[str]) -> None:
+    from ncs import plugins as plugins_module
+
+    if isinstance(modules, str):
+        raise ScenarioError(f"plugins = {modules!r}: give a list of module names, e.g. plugins=[{modules!r}]")
+    plugins_module.allow(modules, "plugins")
+
+
+def open_recording(path: str | Path, plugins: Sequence[str] = ()) -> Run:
     """A recorded run, replayed through the run's own monitor: the summary the run printed (what
-    `ncs analyze` reads), with its ticks as the trace."""
+    `ncs analyze` reads), with its ticks as the trace. `plugins`: as for `load`; a recording whose
+    scheme is a plug-in neither installed nor allowed is refused (a ScenarioError), nothing imported."""
+    _allow(plugins)
     from ncs.record.analysis import analyze
     from ncs.runtime.local import resimulate
 

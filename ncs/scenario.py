@@ -290,7 +290,8 @@ class Scheme(_Section):
     """The scheme: the paper's event-triggered design (Sections III-V), a baseline, or a user's own."""
 
     # "timing" (the paper's), "no-timing" (its trigger, t_s sent as a stamp), "periodic" (period,
-    # bits), or "module:Class" (a user's ncs.Scheme subclass, importable from PYTHONPATH)
+    # bits), or "module:Class" (a user's ncs.Scheme subclass, importable from PYTHONPATH; imported only
+    # when installed as a plug-in or allowed: --allow-plugin MODULE, NCS_ALLOW_PLUGINS)
     kind: str = "timing"
     period: Seconds | None = None  # periodic: s between samples, a whole number of ticks
     bits: int | None = None  # periodic: bits per sample of each channel mode

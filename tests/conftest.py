@@ -7,12 +7,19 @@ from typing import Any
 
 import pytest
 
-from ncs import scenario
+from ncs import plugins, scenario
 from ncs.record.mcap import Recorder
 from ncs.runtime.local import simulate
 from ncs.scheme import design
 
 from support import PENDULUM
+
+
+@pytest.fixture(autouse=True)
+def _no_plugin_allowed(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every test starts with no plug-in allowed, and what one allows (ncs.load(..., plugins=),
+    --allow-plugin in this process) ends with it: the allowance lives in the environment."""
+    monkeypatch.delenv(plugins.ENV, raising=False)
 
 
 @pytest.fixture(scope="session")

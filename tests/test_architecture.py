@@ -14,7 +14,7 @@ from support import ROOT
 PACKAGE = ROOT / "ncs"
 # bottom to top; a module may import from its own layer or any layer below
 LAYERS = (
-    ("ncs.version", "ncs.errors", "ncs.files", "ncs.numeric", "ncs.shipped", "ncs.paper"),
+    ("ncs.version", "ncs.errors", "ncs.files", "ncs.numeric", "ncs.shipped", "ncs.paper", "ncs.plugins"),
     ("ncs.scenario",),
     ("ncs.scheme",),
     ("ncs.plants",),

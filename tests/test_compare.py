@@ -70,6 +70,7 @@ def _sign_only_module(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     from support import ROOT
 
     monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv("NCS_ALLOW_PLUGINS", "sign_only_for_compare")  # its code may run (ncs.plugins)
     (tmp_path / "sign_only_for_compare.py").write_text((ROOT / "examples" / "own_scheme.py").read_text())
 
 

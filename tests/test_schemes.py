@@ -32,8 +32,8 @@ def test_event_is_the_paper_scheme_under_its_former_name() -> None:
     ("json:JSONDecoder", "module 'json' has no class 'JSONDecoder' that subclasses ncs.Scheme"),
 ])
 def test_a_scheme_that_cannot_be_had_is_named(kind: str, message: str) -> None:
-    with pytest.raises(ScenarioError) as caught:
-        design.build(ncs.load("scalar", {"scheme.kind": kind}))
+    with pytest.raises(ScenarioError) as caught:  # allowed, so what is wrong with it is what is said
+        design.build(ncs.load("scalar", {"scheme.kind": kind}, plugins=[kind.partition(":")[0] or "unused"]))
     assert message in str(caught.value)
 
 
@@ -54,6 +54,7 @@ def user_scheme(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> str:
     shutil.copy(ROOT / "examples" / "own_scheme.py", folder / "tmp_sign_only.py")
     monkeypatch.syspath_prepend(str(folder))
     monkeypatch.setenv("PYTHONPATH", str(folder))
+    monkeypatch.setenv("NCS_ALLOW_PLUGINS", "tmp_sign_only")  # its code may run (ncs.plugins)
     yield "tmp_sign_only:SignOnly"
     sys.modules.pop("tmp_sign_only", None)
 

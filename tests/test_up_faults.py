@@ -172,7 +172,7 @@ def test_a_role_that_holds_up_the_start_is_named_with_where_it_is(tmp_path: Path
     source = (ROOT / "examples" / "own_scheme.py").read_text()
     stuck = "\nif sys.argv[1:3] == ['role', 'channel']:\n    import threading\n\n    threading.Event().wait()\n"
     (tmp_path / "tmp_stuck_scheme.py").write_text(source + stuck)
-    env = {**os.environ, "PYTHONPATH": str(tmp_path)}
+    env = {**os.environ, "PYTHONPATH": str(tmp_path), "NCS_ALLOW_PLUGINS": "tmp_stuck_scheme"}
     run_id = new_run_id("stuck")
     sets = ['scheme.kind="tmp_stuck_scheme:SignOnly"', "duration=1", "channel.gamma=0.01"]  # the sign bit's gamma
     args = up_args(run_id, *[a for s in sets for a in ("--set", s)], "--join-timeout", "15",

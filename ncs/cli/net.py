@@ -173,6 +173,7 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
 @click.command()
 @click.argument("name", type=options.role_name)
 @click.argument("scenario_file", type=click.Path(dir_okay=False), required=False)
+@options.allow_plugin
 @options.overrides
 @options.run_id
 @click.option("--connect", multiple=True, default=("tcp/127.0.0.1:7447",), show_default=True, metavar="ENDPOINT",

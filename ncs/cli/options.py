@@ -11,7 +11,31 @@ from ncs.errors import OK, VIOLATED
 
 F = TypeVar("F", bound=Callable[..., Any])
 
-scenario_file = click.argument("scenario_file", type=click.Path(dir_okay=False))
+
+def _allow(ctx: click.Context, param: click.Parameter, modules: tuple[str, ...]) -> None:
+    """--allow-plugin: the modules join NCS_ALLOW_PLUGINS, for this process and every one it starts."""
+    from ncs import plugins
+    from ncs.errors import ScenarioError
+
+    try:
+        plugins.allow(modules)
+    except ScenarioError as exc:
+        raise click.BadParameter(str(exc), ctx, param) from None
+
+
+allow_plugin = click.option(
+    "--allow-plugin", multiple=True, metavar="MODULE", expose_value=False, callback=_allow,
+    help="Allow the scenario or recording to import this module (and the modules inside it) for a "
+         "\"module:Class\" value, which runs its code; repeatable. Installed plug-ins (entry-point group "
+         "ncs.schemes) need none. Also NCS_ALLOW_PLUGINS=MOD1,MOD2.")
+
+_scenario_path = click.argument("scenario_file", type=click.Path(dir_okay=False))
+
+
+def scenario_file(f: F) -> F:
+    """SCENARIO_FILE and --allow-plugin: what every command that loads a scenario takes."""
+    return _scenario_path(allow_plugin(f))
+
 
 overrides = click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
                          help="Override a scenario key, e.g. --set channel.gamma=0.05 (repeatable).")

@@ -9,7 +9,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from datetime import datetime
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, TypeVar
+from typing import TYPE_CHECKING, Any, NoReturn, TypeVar
 
 import click
 
@@ -19,6 +19,7 @@ from ncs.cli.signals import StopOnSignals, Stopped
 from ncs.errors import ScenarioError
 
 if TYPE_CHECKING:
+    from ncs.plugins import NotAllowed
     from ncs.record.mcap import Recorder
     from ncs.record.summary import Check
     from ncs.scheme.design import Design
@@ -89,6 +90,7 @@ def recording(design: Design, text: str, template: str | None, live: tuple[str, 
 
 @click.command()
 @click.argument("mcap_file", type=click.Path(dir_okay=False))
+@options.allow_plugin
 @options.as_json
 @click.option("--plots", "plots_dir", type=click.Path(file_okay=False), default=None,
               help="Write PNG figures (Fig. simrespand (a)-(c), delay and packet-size histograms) here.")
@@ -98,12 +100,15 @@ def analyze(mcap_file: str, as_json: bool, plots_dir: str | None, allow_violatio
 
     Exits 3 if a guarantee broke in what was read, else 4 if the recording holds less than the
     whole run (damaged or out-of-order chunks, a cut file, a run stopped early)."""
+    from ncs.plugins import NotAllowed
     from ncs.record.analysis import analyze as run_analysis
     from ncs.record.analysis import file_status, format_analysis, to_dict
     from ncs.record.mcap import RecordingError
     from ncs.runtime.local import resimulate
     try:
         a = run_analysis(mcap_file, resimulate)
+    except NotAllowed as exc:
+        _unreplayed(mcap_file, exc, as_json)
     except (RecordingError, ScenarioError) as exc:
         fail(str(exc))
     written: list[Path] = []
@@ -122,6 +127,25 @@ def analyze(mcap_file: str, as_json: bool, plots_dir: str | None, allow_violatio
         note = file_status(a)["note"]
         click.echo(f"ncs: the recording holds less than the whole run ({note}); exit {INCOMPLETE}", err=True)
         sys.exit(INCOMPLETE)
+
+
+def _unreplayed(mcap_file: str, refused: NotAllowed, as_json: bool) -> NoReturn:
+    """What a recording whose scheme's module was not imported says without it (the file, its ticks),
+    then the refusal (what was not imported, how to allow it): exit 2, nothing held against a bound."""
+    from ncs.record.analysis import unreplayed_status
+    from ncs.record.mcap import RecordingError
+
+    try:
+        status = unreplayed_status(mcap_file)
+    except RecordingError as exc:
+        fail(str(exc))
+    if as_json:
+        click.echo(json.dumps({"file": status, "summary": None, "not_imported": [refused.module]}, indent=2))
+    else:
+        click.echo(f"{status['path']}: {status['bytes']} bytes, {status['messages']} messages, {status['ticks']} "
+                   f"ticks; {status['note']}\nnot replayed: no guarantee was checked, since module "
+                   f"{refused.module!r} was not imported")
+    fail(str(refused))
 
 
 @click.command()
@@ -163,6 +187,9 @@ def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: in
             raise ScenarioError("sweep: -j is the local pool's size; with --cluster the workers run the points "
                                 "(local:N for N local workers)")
         base = api.load(scenario_file, fixed)
+        from ncs.scheme import schemes
+
+        schemes.load(base)  # a plug-in that is not allowed is the command's error, not every point's
     except ScenarioError as exc:
         fail(str(exc))
     keys = [a.key for a in axes]

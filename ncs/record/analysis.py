@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ncs import scenario
+from ncs import plugins, scenario
 from ncs.record import mcap as record
 from ncs.record.report import format_check, format_summary, run_summary, with_realtime
 from ncs.record.summary import Check, RunSummary
@@ -79,6 +79,8 @@ def analyze(path: str | Path, resimulate: Resimulate | None = None) -> Analysis:
     try:
         # the recorded model, so an FMU plant's design is rebuilt without its FMU
         design = design_mod.build(scenario.from_dict(rec.scenario_json, f"{rec.path} (ncs.scenario)"), rec.model)
+    except plugins.NotAllowed:
+        raise  # not "does not rebuild": its scheme's module was not imported (ncs analyze says what it can)
     except ValueError as exc:
         raise record.RecordingError(f"{rec.path}: its scenario does not rebuild with this ncs version: {exc}") from None
     series = Series(modes=[ModeSeries() for _ in design.channel_modes])
@@ -155,13 +157,28 @@ def _histogram(values: list[float], lo: float, hi: float, bins: int) -> dict[str
 
 
 def file_status(a: Analysis) -> dict[str, Any]:
-    rec = a.recording
+    """What the file holds and how whole it is (ncs analyze's first line, its JSON's "file")."""
+    return recording_status(a.recording, a.dt, a.seconds)
+
+
+def unreplayed_status(path: str | Path) -> dict[str, Any]:
+    """What a recording says read without its design (a scheme whose module was not imported): the
+    file's status, its ticks counted but not held against any bound."""
+    start = time.perf_counter()
+    rec, ticks = record.read(path)
+    for _ in ticks:
+        pass
+    return recording_status(rec, float(rec.metadata["ncs.run"]["dt"]), time.perf_counter() - start)
+
+
+def recording_status(rec: record.Recording, dt: float, seconds: float) -> dict[str, Any]:
+    """The status of a recording read to its end in `seconds`, its ticks `dt` apart."""
     planned = int(rec.metadata["ncs.run"]["ticks_planned"])
     status: dict[str, Any] = {
         "path": str(rec.path), "bytes": rec.size, "messages": rec.messages, "ticks": rec.ticks,
         "ticks_planned": planned, "complete": rec.complete, "cut": rec.cut, "damage": rec.damage,
         "end": _end_record(rec.end), "topics": rec.topics, "versions": rec.metadata.get("ncs.versions", {}),
-        "read_seconds": a.seconds, "messages_per_second": rec.messages / a.seconds if a.seconds > 0 else None,
+        "read_seconds": seconds, "messages_per_second": rec.messages / seconds if seconds > 0 else None,
     }
     status["every"] = rec.every  # record.every: 1, or every Nth tick in the file and the rest re-simulated
     status["partial"] = rec.partial
@@ -169,12 +186,12 @@ def file_status(a: Analysis) -> dict[str, Any]:
     status["ticks_after_damage"] = rec.ticks_after_damage
     if rec.partial:
         status["note"] = (f"partial: {len(rec.damaged)} damaged chunk(s), " + "; ".join(map(_damaged, rec.damaged))
-                          + f"; replayed {rec.ticks} whole ticks ({rec.ticks * a.dt:g} s) before the first, "
+                          + f"; replayed {rec.ticks} whole ticks ({rec.ticks * dt:g} s) before the first, "
                           f"{rec.ticks_after_damage} more read after it but not replayed"
                           + (" (and the file was cut)" if rec.cut else ""))
     elif rec.cut:
         status["note"] = (f"file cut: the recorder died without finishing it; read {rec.ticks} whole ticks "
-                          f"({rec.ticks * a.dt:g} s) of {planned} planned, up to byte {rec.bytes_read} of "
+                          f"({rec.ticks * dt:g} s) of {planned} planned, up to byte {rec.bytes_read} of "
                           f"{rec.size}" + (f" ({rec.damage})" if rec.damage else "") + "; what follows is lost")
     elif rec.end and rec.end.get("complete") != "true":
         status["note"] = (f"run stopped early at tick {rec.ticks} of {planned} ({rec.end.get('reason')}); "

@@ -15,8 +15,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from ncs.paper import cite
+from ncs.scheme.mode_kinds import HELD_KINDS
 
-MODE_KINDS = ("real", "complex", "periodic", "no-timing")
+MODE_KINDS = HELD_KINDS  # a kind of mode is refused unless its held_as (or kind) is one of these
 # the event-triggered modes: Sections III-V's, and the no-timing scheme's (ncs.scheme.stamp)
 EVENT = frozenset({"real", "complex", "no-timing"})
 ALL_MODES = frozenset(MODE_KINDS)

@@ -21,6 +21,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import IO, Any
 
+from ncs import plugins
 from ncs.errors import RunError
 from ncs.files import remove_abandoned_folders
 from ncs.roles.dataflow import INPUTS, ORDER
@@ -215,8 +216,11 @@ class Launcher:
         `scenario` the arguments that give it the scenario instead (a local node's run spec)."""
         if scenario is None:
             scenario = [self.options.scenario_file, *(a for s in self.options.overrides for a in ("--set", s))]
+        # the plug-ins this command allowed, allowed to the node too (a local one also inherits NCS_ALLOW_PLUGINS)
+        allowed = [a for module in sorted(plugins.allowed()) for a in ("--allow-plugin", module)]
         # -P: the current directory cannot shadow the installed package (a folder ./ncs would run as every role)
-        return [sys.executable, "-P", "-m", "ncs", "role", role, *scenario, "--connect", endpoint, "--run-id", self.run_id]
+        return [sys.executable, "-P", "-m", "ncs", "role", role, *scenario, *allowed, "--connect", endpoint,
+                "--run-id", self.run_id]
 
     def mesh_args(self, role: str) -> list[str]:
         """A local node's direct links: its own listener, and a link to each earlier local neighbour.

@@ -26,7 +26,7 @@ from ncs.errors import ScenarioError
 from ncs.paper import cite
 from ncs.scenario import Scenario
 from ncs.scheme import network, schemes
-from ncs.scheme.mode_kinds import ChannelMode, RealMode
+from ncs.scheme.mode_kinds import ChannelMode, RealMode, check_kind
 from ncs.scheme.modes import Discrete, ModalForm, Mode, check_closed_loop, decompose, discretize
 
 Matrix = tuple[tuple[float, ...], ...]
@@ -109,7 +109,29 @@ def _channel_mode(slot: int, mode: Mode, sc: Scenario, scheme: schemes.Scheme, M
     vector = mode.vector if not mode.is_real else tuple(c.real for c in mode.vector)
     ctx = schemes.ModeContext(slot=slot, mode=mode, scenario=sc, M=M_true if sc.scheme.disturbance_bound == "mode" else M,
                               M_true=M_true, z0=z0, row=row, vector=vector)
-    return scheme.design(ctx)
+    if type(scheme) in schemes.BUILT_IN.values():
+        return scheme.design(ctx)
+    return _user_design(scheme, ctx)
+
+
+def _user_design(scheme: schemes.Scheme, ctx: schemes.ModeContext) -> tuple[ChannelMode, list[str]]:
+    """A user's scheme's design of one mode, held to the rule of `Scheme.design`: (a ChannelMode, a
+    list of warnings), or a ScenarioError naming the key; anything else is named in one line."""
+    where = f'scheme.kind = "{ctx.scenario.scheme.kind}": its design of mode {ctx.mode.index + 1}'
+    rule = "a Scheme's design returns (a ChannelMode, a list of warnings) or raises ncs.ScenarioError naming the key"
+    try:
+        out = scheme.design(ctx)
+    except ScenarioError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - a user's code: what it raised, in one line
+        raise ScenarioError(f"{where} raised {type(exc).__name__}: {exc}; {rule}") from None
+    if not (isinstance(out, tuple) and len(out) == 2 and isinstance(out[0], ChannelMode) and isinstance(out[1], list)):
+        raise ScenarioError(f"{where} returned {type(out).__name__}; {rule}")
+    try:
+        check_kind(type(out[0]))  # again: held_as or rate_labels may have been changed since the class was made
+    except ScenarioError as exc:
+        raise ScenarioError(f'scheme.kind = "{ctx.scenario.scheme.kind}": {exc}') from None
+    return out
 
 
 def build(sc: Scenario, model: tuple[Sequence[Sequence[float]], Sequence[Sequence[float]]] | None = None) -> Design:

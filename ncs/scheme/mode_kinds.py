@@ -10,7 +10,9 @@ reception, the limits a run of it is held to, and the paper's bounds for it.
   bits; the decoder never uses t_c to learn it.
 
 A scheme (ncs.scheme.schemes) designs one of these per channel mode; a user's scheme may define
-its own kind by subclassing `ChannelMode`, which registers it in `KINDS` by its `kind`.
+its own kind by subclassing `ChannelMode`, which registers it in `KINDS` by its `kind`, once the
+class names a kind of `HELD_KINDS` to be held to (`held_as`) and its `rate_labels` (`check_kind`:
+a class held to no row of the guarantee table is refused as it is made).
 
 Everything the roles, the monitor and the report do differently by kind is a method here, so no
 caller asks which kind a mode is to decide how to treat it.
@@ -22,11 +24,14 @@ import math
 from dataclasses import dataclass
 from typing import ClassVar
 
+from ncs.errors import ScenarioError
 from ncs.numeric import exact
 from ncs.scheme import coding, periodic, stamp, theory
 from ncs.scheme.modes import Mode
 
 KINDS: dict[str, type[ChannelMode]] = {}  # every kind of mode by its name, filled as each class is made
+# the kinds the one guarantee table (ncs.roles.guarantees) has rows for: a mode is held to one of them
+HELD_KINDS = ("real", "complex", "periodic", "no-timing")
 
 
 def mode_norm(z: complex) -> float:
@@ -52,7 +57,8 @@ class ChannelMode:
     """One mode that uses the channel, designed as the paper's scalar plant."""
 
     kind: ClassVar[str]
-    # the kind whose rows of the guarantee table (ncs.roles.guarantees) the mode is held to; None: its own
+    # the kind whose rows of the guarantee table (ncs.roles.guarantees) the mode is held to, one of
+    # HELD_KINDS; None: its own kind, which must then be one of them
     held_as: ClassVar[str | None] = None
     event_triggered: ClassVar[bool] = True  # sends when z reaches J (eq. eq:ets), not on a schedule
     # the labels, among `bounds()`, of (the sufficient rate, the necessary rate, the data-rate
@@ -78,8 +84,11 @@ class ChannelMode:
     gamma: float
 
     def __init_subclass__(cls, **kwargs: object) -> None:
-        """A class that names its own `kind` is a kind of mode every reader can look up (KINDS)."""
+        """A class that names its own `kind` is a kind of mode every reader can look up (KINDS), once
+        it is held to rows of the guarantee table and says which bounds a sweep sets beside R_s; a
+        class that breaks one of these rules is refused as it is made (a ScenarioError naming it)."""
         super().__init_subclass__(**kwargs)
+        check_kind(cls)
         if "kind" in cls.__dict__:
             KINDS[cls.kind] = cls
 
@@ -140,6 +149,26 @@ class ChannelMode:
     def bounds(self) -> list[theory.Bound]:
         """Every bound of the paper for the mode, with its validity."""
         raise NotImplementedError
+
+
+def check_kind(cls: type[ChannelMode]) -> None:
+    """A kind of mode names itself, is held to a kind the guarantee table has rows for, and gives its
+    rate labels as (sufficient or None, necessary or None, data-rate)."""
+    name = f"{cls.__module__}.{cls.__qualname__}"
+    kind = getattr(cls, "kind", None)
+    if not (isinstance(kind, str) and kind):
+        raise ScenarioError(f"{name}: a ChannelMode subclass sets kind, its name (a non-empty string, e.g. "
+                            f'kind: ClassVar[str] = "sign-only"); it has {kind!r}')
+    held = cls.held_as or kind
+    if held not in HELD_KINDS:
+        known = ", ".join(f'"{k}"' for k in HELD_KINDS)
+        raise ScenarioError(f"{name}: held_as = {cls.held_as!r} names no kind of the guarantee table, so the mode "
+                            f"would be held to nothing; set held_as to the kind whose rows it meets: one of {known}")
+    labels = getattr(cls, "rate_labels", None)
+    if not (isinstance(labels, tuple) and len(labels) == 3 and isinstance(labels[2], str)
+            and all(x is None or isinstance(x, str) for x in labels[:2])):
+        raise ScenarioError(f"{name}: rate_labels = {labels!r}; give three bound labels of its bounds(): (the "
+                            "sufficient rate or None, the necessary rate or None, the data-rate theorem's rate)")
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -19,16 +19,18 @@ a scheme, and none of them asks which scheme it is:
 Built in: "timing" (the paper's: the default), "no-timing" (the paper's trigger, t_s sent as a
 stamp in the bits, ncs.scheme.stamp) and "periodic" (the time-triggered baseline). Any other
 kind is "module:Class", a `Scheme` subclass importable from the module (on PYTHONPATH, which
-every role of `ncs up` inherits); examples/own_scheme.py is a worked one.
+every role of `ncs up` inherits), imported only when the module is an installed plug-in (entry-point
+group `ncs.schemes`) or allowed (`--allow-plugin MODULE`; ncs.plugins); examples/own_scheme.py is a
+worked one.
 """
 
 from __future__ import annotations
 
-import importlib
 import math
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
+from ncs import plugins
 from ncs.errors import ScenarioError
 from ncs.numeric.ticks import in_ticks
 from ncs.paper import cite
@@ -206,19 +208,9 @@ BUILT_IN: dict[str, type[Scheme]] = {k.name: k for k in (TimingScheme, NoTimingS
 
 
 def load(sc: Scenario) -> Scheme:
-    """The scheme `scheme.kind` names: a built-in one, or a user's "module:Class"."""
+    """The scheme `scheme.kind` names: a built-in one, or a user's "module:Class", imported only when
+    installed as a plug-in or allowed (ncs.plugins)."""
     kind = sc.scheme.kind
     if kind in BUILT_IN:
         return BUILT_IN[kind]()
-    module_name, _, class_name = kind.partition(":")
-    where = f'scheme.kind = "{kind}"'
-    try:
-        module = importlib.import_module(module_name)
-    except Exception as exc:  # noqa: BLE001 - a user's module: whatever it raises on import is theirs to see
-        raise ScenarioError(f"{where}: cannot import module {module_name!r} ({type(exc).__name__}: {exc}); "
-                            "put its folder on PYTHONPATH (every role of `ncs up` inherits it)") from None
-    found = getattr(module, class_name, None)
-    if not (isinstance(found, type) and issubclass(found, Scheme)):
-        raise ScenarioError(f"{where}: module {module_name!r} has no class {class_name!r} that subclasses "
-                            "ncs.Scheme (examples/own_scheme.py shows one)")
-    return found()
+    return plugins.load_class("scheme.kind", kind, Scheme, plugins.SCHEMES)()

@@ -1,0 +1,140 @@
+"""Which code a scenario or a recording may run: a plug-in's module is imported only when the user said so.
+
+A scenario file and a recording are data. A "module:Class" value in one (`scheme.kind`) names code
+that runs when its module is imported, so ncs imports it only when
+
+* it is an installed plug-in: a distribution on sys.path registers the module in the entry-point
+  group the key reads (`ncs.schemes` for `scheme.kind`), as `pip install` of a plug-in does, or
+* the user allows the module for this command: `--allow-plugin MODULE` (every command that loads
+  a scenario or a recording), `NCS_ALLOW_PLUGINS=MOD1,MOD2` in the environment, or
+  `ncs.load(..., plugins=[...])` in Python. Allowing a package allows the modules inside it.
+
+Anything else is refused before a byte of it runs: a ScenarioError naming the key, the module and
+how to allow it. The allowance lives in the environment (`allow` writes it there), so every process
+a command starts (the roles of `ncs up`, a sweep's workers) is allowed what the command was.
+
+A plug-in is never imported from the current folder, whatever sys.path says: `python -m ncs`,
+`python -c`, a notebook and a PYTHONPATH with an empty entry all put that folder on it, and a module
+a scenario happened to be opened beside must not run. Put a plug-in's folder on PYTHONPATH by its
+path, or install it. Entry points found in the current folder are not read either.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import sys
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
+from importlib import metadata
+from typing import TypeVar
+
+from ncs.errors import ScenarioError
+
+ENV = "NCS_ALLOW_PLUGINS"  # modules allowed to be imported, separated by commas
+SCHEMES = "ncs.schemes"  # the entry-point group of schemes: NAME = "module:Class"
+
+T = TypeVar("T")
+
+
+def _is_module_name(name: str) -> bool:
+    return bool(name) and all(part.isidentifier() for part in name.split("."))
+
+
+def _names(text: str, where: str) -> frozenset[str]:
+    """The module names of a comma-separated list; a ScenarioError naming `where` for one that is none."""
+    names = frozenset(part.strip() for part in text.split(",") if part.strip())
+    bad = sorted(n for n in names if not _is_module_name(n))
+    if bad:
+        raise ScenarioError(f"{where}: {bad[0]!r} is not a module name (dotted identifiers, e.g. my_scheme or "
+                            "lab.schemes; separate several with commas)")
+    return names
+
+
+def allowed() -> frozenset[str]:
+    """The modules the user allowed for this command (NCS_ALLOW_PLUGINS, which `allow` extends)."""
+    return _names(os.environ.get(ENV, ""), ENV)
+
+
+def allow(modules: Iterable[str], where: str = "--allow-plugin") -> None:
+    """Allow `modules` (and the modules inside them) to be imported for the rest of this process and
+    by every process it starts: they are added to NCS_ALLOW_PLUGINS in its environment."""
+    given = _names(",".join(modules), where)
+    if given:
+        os.environ[ENV] = ",".join(sorted(allowed() | given))
+
+
+def _inside(module: str, allowances: Iterable[str]) -> bool:
+    return any(module == a or module.startswith(a + ".") for a in allowances)
+
+
+def _is_here(entry: str, here: str) -> bool:
+    """Whether a sys.path entry is the current folder ('' is, and so is its path, however spelled)."""
+    try:
+        return entry == "" or os.path.samefile(entry, here)
+    except OSError:
+        return False
+
+
+@contextmanager
+def _without_current_folder() -> Iterator[list[str]]:
+    """sys.path without the current folder while a plug-in is looked for or imported, then as it was
+    (entries the import itself added kept); yields the path searched."""
+    here = os.getcwd()
+    removed = [(i, p) for i, p in enumerate(sys.path) if _is_here(p, here)]
+    for i, _ in reversed(removed):
+        del sys.path[i]
+    try:
+        yield list(sys.path)
+    finally:
+        for i, p in removed:
+            sys.path.insert(i, p)
+
+
+def registered(group: str) -> frozenset[str]:
+    """The modules installed distributions register in the entry-point group `group` (read from their
+    metadata, nothing imported; a distribution in the current folder does not count)."""
+    with _without_current_folder() as path:
+        return frozenset(ep.module for dist in metadata.distributions(path=path)
+                         for ep in dist.entry_points if ep.group == group)
+
+
+class NotAllowed(ScenarioError):
+    """A "module:Class" value whose module is neither installed as a plug-in nor allowed: nothing of
+    it was imported. The message names the key, the module and how to allow it."""
+
+    def __init__(self, key: str, value: str, module: str, group: str) -> None:
+        super().__init__(_refusal(key, value, module, group))
+        self.module = module
+
+
+def _refusal(key: str, value: str, module: str, group: str) -> str:
+    """Why `module` was not imported, and the three ways to allow it."""
+    return (f'{key} = "{value}": module {module!r} is neither an installed ncs plug-in (entry-point group {group}) '
+            f"nor allowed, so nothing of it was imported; if you trust its code, pass --allow-plugin {module} "
+            f'(or set {ENV}={module}, or ncs.load(..., plugins=["{module}"]))')
+
+
+def load_class(key: str, value: str, base: type[T], group: str) -> type[T]:
+    """The class a "module:Class" value names, a subclass of `base`, imported only when its module is
+    allowed or registered in `group`; else a ScenarioError naming `key`, the module and how to allow it."""
+    module_name, _, class_name = value.partition(":")
+    where = f'{key} = "{value}"'
+    if not (_inside(module_name, allowed()) or module_name in registered(group)):
+        raise NotAllowed(key, value, module_name, group)
+    try:
+        with _without_current_folder():
+            module = importlib.import_module(module_name)
+    except ScenarioError as exc:  # a plug-in that breaks a rule of ncs's at import: the rule, said once
+        raise ScenarioError(f"{where}: {exc}") from None
+    except Exception as exc:  # noqa: BLE001 - a user's module: whatever it raises on import is theirs to see
+        hint = ("put its folder on PYTHONPATH by its path (a plug-in is never imported from the current folder; "
+                "every role of `ncs up` inherits PYTHONPATH)")
+        raise ScenarioError(f"{where}: cannot import module {module_name!r} ({type(exc).__name__}: {exc}); "
+                            f"{hint}") from None
+    found = getattr(module, class_name, None)
+    if not (isinstance(found, type) and issubclass(found, base)):
+        raise ScenarioError(f"{where}: module {module_name!r} has no class {class_name!r} that subclasses "
+                            f"ncs.{base.__name__}")
+    return found
+
