@@ -323,23 +323,29 @@ def compare(scenario: Scenario, axis: Mapping[str, Sequence[float]] | None = Non
             schemes: Sequence[str] = ("timing", "no-timing", "periodic"), seeds: int = 1, jobs: int = 1,
             cluster: str | None = None, runner: str = "sim", record: str | Path | None = None,
             progress: Callable[[Progress], Any] | None = None,
-            stopped: Callable[[], bool] = lambda: False) -> Comparison:
+            stopped: Callable[[], bool] = lambda: False,
+            disturbances: Sequence[str] = ("scenario", "worst")) -> Comparison:
     """The same points through each of `schemes` (ncs.studies.compare): `axis` one key and its
     values (`{"channel.gamma": [0.01, 0.05]}`; none: the scenario's own gamma), `seeds` runs each,
-    on the engine of `sweep` (keywords as there). A row per (scheme, value): R_s over the seeds,
-    packets, bits per packet, the worst |z(t_c+)|/(rho0 J), the scheme's own rate bound, ok."""
+    on the engine of `sweep` (keywords as there), under each of `disturbances`: "scenario" (its own
+    disturbance and delays) and "worst" (the strongest ncs has against each scheme,
+    ncs.studies.compare.worst_case). A row per (disturbance, scheme, value): its conditions and run
+    length, R_s over the seeds, packets, bits per packet, the worst |z(t_c+)|/(rho0 J), the scheme's
+    own rate bound over the run, ok. An axis that names no scenario key is a ScenarioError."""
     from ncs.studies import compare as cmp
     from ncs.studies import engines
 
     _check_engine("compare", runner, seeds, jobs, cluster)
     if axis is not None and len(axis) != 1:
         raise ScenarioError(f"compare: one axis (got {len(axis)}), e.g. {{\"channel.gamma\": [0.01, 0.05]}}")
+    cmp.parse_disturbances(",".join(disturbances))
     data, text, fixed, out = _engine_inputs(scenario, record, runner, cluster)
     key, values = next(iter(axis.items())) if axis else ("channel.gamma", [cmp.axis_data(data, "channel.gamma")])
     engine = engines.make(runner, jobs, cluster, stopped)
     try:
         return cmp.run(scenario.name, data, text, key, [float(v) for v in values], list(schemes), seeds, engine,
-                       record_dir=out, overrides=tuple(fixed), progress=progress, stopped=stopped)
+                       record_dir=out, overrides=tuple(fixed), progress=progress, stopped=stopped,
+                       disturbances=tuple(disturbances))
     finally:
         engine.close()
 

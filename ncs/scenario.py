@@ -16,7 +16,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, get_args
 
 from pydantic import (
     AfterValidator,
@@ -589,6 +589,24 @@ class Scenario(_Section):
         """The whole ticks d with t_c - t_s <= `seconds` for the encoded t_s: the rule gamma sets
         the longest draw by, and that a trace's delays and a `delay.max` are rounded by."""
         return in_ticks(seconds, self.dt, "down") - (1 if self.scheme.localize else 0)
+
+
+def dotted_keys(model: type[BaseModel] = Scenario, prefix: str = "") -> list[str]:
+    """Every leaf key of the scenario as `--set` names it (channel.gamma, plant.disturbance.kind)."""
+    out = []
+    for name, field in model.model_fields.items():
+        tables = [a for a in (field.annotation, *get_args(field.annotation))
+                  if isinstance(a, type) and issubclass(a, BaseModel)]
+        out += [k for t in tables for k in dotted_keys(t, f"{prefix}{name}.")] if tables else [prefix + name]
+    return out
+
+
+def closest_key(key: str) -> str | None:
+    """The scenario key a mistyped or half-given `key` most likely means ("gamma": channel.gamma)."""
+    known = dotted_keys()
+    same_leaf = [k for k in known if k.rsplit(".", 1)[-1] == key.rsplit(".", 1)[-1]]
+    close = same_leaf or difflib.get_close_matches(key, known, n=1, cutoff=0.6)
+    return close[0] if close else None
 
 
 def _known_keys(model: type[BaseModel], loc: tuple[Any, ...]) -> list[str]:

@@ -51,3 +51,19 @@ def test_comparison_on_the_pendulum() -> None:
     assert event["R_s"] < equal["R_s"]
     # periodic sampling cannot go below the data-rate theorem, whatever error it accepts
     assert bounded["rate"] > c["data_rate"] == pytest.approx(5.56494 / math.log(2), rel=1e-5)
+
+
+def test_a_periodic_run_is_held_to_its_rate_over_the_run() -> None:
+    """N samples at 0, T, 2T, ... within a run of H: N <= H/T + 1, so R_s <= R (1/T + 1/H); one sample
+    more than the schedule has breaks the check."""
+    from ncs.record.report import _mode_check
+    from ncs.roles.guarantees import RATE_PERIODIC
+    from ncs.roles.monitor import ModeStats
+
+    (cm,) = design.build(load("pendulum.toml", *PERIODIC, "scheme.bits=5")).channel_modes
+    ticks = 1000  # 5 s at dt = 0.005 s: samples at ticks 0, 22, ..., 990
+    scheduled = math.ceil(ticks / cm.schedule())
+    for samples, held in ((scheduled, True), (scheduled + 1, False)):
+        stats = ModeStats(packets=samples, bits=5 * samples, g_max=5)
+        check = _mode_check(RATE_PERIODIC, cm, stats, cm.limits(), ticks, ticks * 0.005, True)
+        assert check.held is held and check.rule == "R_s <= R (1/T_p + 1/T)", check.detail

@@ -23,6 +23,10 @@ from ncs.errors import ScenarioError
               help="Runs per point and scheme, seeds scenario.seed, scenario.seed + 1, ...")
 @click.option("--schemes", default="timing,no-timing,periodic", show_default=True, metavar="KIND,KIND,...",
               help="The schemes to run (scheme.kind values; a user's as module:Class).")
+@click.option("--disturbance", "disturbances", default="scenario,worst", show_default=True,
+              metavar="scenario,worst",
+              help="Run every point under the scenario's own disturbance and delays, under the worst ncs has "
+                   "against each scheme (the closed-loop adversary and the adversarial channel), or both.")
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,
               help="Worker processes on this machine (without --cluster).")
 @click.option("--cluster", default=None, metavar="ADDRESS|local[:N]",
@@ -34,11 +38,12 @@ from ncs.errors import ScenarioError
 @click.option("--record", "record", is_flag=True, help="Also write one MCAP per run, in OUT/runs.")
 @options.as_json
 @options.allow_violations
-def compare(scenario_file: str, assignments: tuple[str, ...], seeds: int, schemes: str, jobs: int,
+def compare(scenario_file: str, assignments: tuple[str, ...], seeds: int, schemes: str, disturbances: str, jobs: int,
             cluster: str | None, runner: str, out_dir: str | None, record: bool, as_json: bool,
             allow_violations: bool) -> None:
     """R_s of each scheme on the same plant, channel, disturbance and seeds, against one axis: the
-    paper's timing scheme, no-timing (t_s sent as a stamp) and periodic sampling, by default."""
+    paper's timing scheme, no-timing (t_s sent as a stamp) and periodic sampling, by default; each
+    point under the scenario's disturbance and under the worst one for each scheme."""
     from ncs import api
     from ncs.record.report import format_verdict
     from ncs.studies import compare as cmp
@@ -50,6 +55,7 @@ def compare(scenario_file: str, assignments: tuple[str, ...], seeds: int, scheme
         if len(axes) > 1:
             raise ScenarioError("compare: one axis at most (--set KEY=START:STOP:N once); use ncs sweep for grids")
         kinds = cmp.parse_schemes(schemes)
+        unders = cmp.parse_disturbances(disturbances)
         base = api.load(scenario_file, fixed)
     except ScenarioError as exc:
         fail(str(exc))
@@ -58,12 +64,12 @@ def compare(scenario_file: str, assignments: tuple[str, ...], seeds: int, scheme
     points = len(axes[0].values) if axes else 1
     result = run_engine(lambda progress, stopped: api.compare(
         base, axis, schemes=kinds, seeds=seeds, jobs=jobs, cluster=cluster, runner=runner,
-        record=out / "runs" if record else None, progress=progress, stopped=stopped),
-        points * len(kinds) * seeds, "compare")
+        record=out / "runs" if record else None, progress=progress, stopped=stopped, disturbances=unders),
+        points * len(kinds) * len(unders) * seeds, "compare")
     out.mkdir(parents=True, exist_ok=True)
     table = out / "compare.json"
     table.write_text(json.dumps({**result.to_dict(), "runs": result.runs}, indent=1, default=str))
-    title = f"{base.name}: R_s of each scheme, {seeds} seed(s) x {base.duration:g} s per point"
+    title = f"{base.name}: R_s of each scheme, {seeds} seed(s) per point"
     files = [table, *cmp.figure(result, out / "compare", ("png", "pdf", "csv"), title)]
     if as_json:
         click.echo(json.dumps({**result.to_dict(), "files": [str(p) for p in files]}, indent=2))

@@ -26,30 +26,43 @@ class SchemeCurve:
     seeds: int
 
 
-def compare_figure(title: str, x_label: str, curves: Sequence[SchemeCurve], data_rate: tuple[list[float], list[float]],
-                   stem: Path, formats: Sequence[str]) -> list[Path]:
-    """R_s of every scheme (markers, band: min-max over seeds) and its bound (dashed, same colour),
-    with A/ln 2 (black), on a log scale: the schemes' rates differ by factors."""
+@dataclass(frozen=True, kw_only=True)
+class Panel:
+    """One disturbance's curves: its name ("scenario", "worst"), the conditions it stands for, and
+    the data-rate line (x, A/ln 2)."""
+
+    name: str
+    conditions: str
+    curves: Sequence[SchemeCurve]
+    data_rate: tuple[list[float], list[float]]
+
+
+def compare_figure(title: str, x_label: str, panels: Sequence[Panel], stem: Path, formats: Sequence[str]) -> list[Path]:
+    """A panel per disturbance, side by side on one rate scale: R_s of every scheme (markers, band:
+    min-max over seeds) and its bound (dashed, same colour), with A/ln 2 (black), on a log scale:
+    the schemes' rates differ by factors. The CSV's curves name their disturbance, its note the conditions."""
     plt = pyplot()
-    fig, ax = plt.subplots(figsize=(11, 4.6))
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.5 * len(panels) + 3, 4.8), sharey=True, squeeze=False)
     rows: list[tuple[str, float, float, str]] = []
-    for i, c in enumerate(curves):
-        color = f"C{i}"
-        spread = f", min-max over {c.seeds} seeds" if c.seeds > 1 else ""
-        if c.seeds > 1:
-            ax.fill_between(c.x, c.low, c.high, color=color, alpha=0.2)
-        ax.plot(c.x, c.mean, "o-", color=color, ms=4, lw=1.3, label=f"{c.scheme}: measured R_s{spread}")
-        ax.plot(c.x, c.bound, "--", color=color, lw=1.0, label=f"{c.scheme}: its rate bound")
-        for part, ys in (("R_s mean", c.mean), ("R_s min", c.low), ("R_s max", c.high), ("bound", c.bound)):
-            rows += [(f"{c.scheme} {part}", x, y, "" if math.isfinite(y) else "no design or no run")
-                     for x, y in zip(c.x, ys)]
-    ax.plot(*data_rate, "-.", color="k", lw=1.2, label="data-rate theorem A/ln 2")
-    rows += [("data-rate theorem A/ln 2", x, y, "") for x, y in zip(*data_rate)]
-    ax.set_yscale("log")
-    ax.set_xlabel(x_label)
-    ax.set_ylabel("rate (bit/s), log scale")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.set_title(title, fontsize=9)
-    legend_outside(ax)
+    for ax, panel in zip(axes[0], panels):
+        for i, c in enumerate(panel.curves):
+            color = f"C{i}"
+            spread = f", min-max over {c.seeds} seeds" if c.seeds > 1 else ""
+            if c.seeds > 1:
+                ax.fill_between(c.x, c.low, c.high, color=color, alpha=0.2)
+            ax.plot(c.x, c.mean, "o-", color=color, ms=4, lw=1.3, label=f"{c.scheme}: measured R_s{spread}")
+            ax.plot(c.x, c.bound, "--", color=color, lw=1.0, label=f"{c.scheme}: its rate bound over the run")
+            for part, ys in (("R_s mean", c.mean), ("R_s min", c.low), ("R_s max", c.high), ("bound", c.bound)):
+                rows += [(f"{c.scheme} {part} [{panel.name}]", x, y,
+                          panel.conditions if math.isfinite(y) else "no design or no run") for x, y in zip(c.x, ys)]
+        ax.plot(*panel.data_rate, "-.", color="k", lw=1.2, label="data-rate theorem A/ln 2")
+        rows += [(f"data-rate theorem A/ln 2 [{panel.name}]", x, y, "") for x, y in zip(*panel.data_rate)]
+        ax.set_yscale("log")
+        ax.set_xlabel(x_label)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.set_title(f"disturbance: {panel.name}\n{panel.conditions}", fontsize=8)
+    axes[0][0].set_ylabel("rate (bit/s), log scale")
+    fig.suptitle(title, fontsize=9)
+    legend_outside(axes[0][-1])
     fig.tight_layout()
     return save(fig, stem, formats, rows)

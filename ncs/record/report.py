@@ -57,8 +57,12 @@ def input_disturbance_bound(design: Design) -> InputDisturbance:
 
 def _rate_bounds(cm: ChannelMode, st: ModeStats, lim: Limits, T: float) -> tuple[float, float]:
     """(the rate bound the run obeys, the same over a run of length T): eq. uppertrig1234 x the
-    largest g sent, and g (1/tau + 1/T), since N packets span N - 1 inter-event times."""
+    largest g sent, and g (1/tau + 1/T), since N packets span N - 1 inter-event times; for the
+    periodic baseline R/T_p and R (1/T_p + 1/T), its first sample being at t = 0."""
     g_sent = st.g_max or cm.g
+    period = cm.sample_period()
+    if period is not None:
+        return g_sent / period, g_sent * (1 / period + 1 / T)
     return (theory.sufficient_rate_integer(cm.A, cm.J, cm.M, cm.rho0, g_sent).value,
             g_sent * (1 / lim.inter_event + 1 / T))
 
@@ -68,12 +72,13 @@ def _mode_check(g: Guarantee, cm: ChannelMode, st: ModeStats, lim: Limits, ticks
     """Row `g` of the table held against one mode's counts: its violations (those while every
     assumption held apart; the rate's, a run's, only when they held all run), cases and numbers."""
     scope = f"mode {cm.mode.index + 1}"
-    if g is RATE:
+    if g.key == RATE.key:
         R_s = st.bits / T
         bound_run, finite = _rate_bounds(cm, st, lim, T)
         over = int(R_s > finite)
+        per = "g/tau" if g is RATE else "R/T_p"
         return Check.of_guarantee(g, cm.guarantee_kind, scope, over, 1,
-                                  f"R_s {R_s:.4g} bit/s; g/tau {bound_run:.4g}, over T = {T:g} s: {finite:.4g} bit/s",
+                                  f"R_s {R_s:.4g} bit/s; {per} {bound_run:.4g}, over T = {T:g} s: {finite:.4g} bit/s",
                                   assumed=over if assumed_all_run else 0)
     min_gap = f"{st.min_inter_event:.6g}" if st.intervals else "-"
     if g.key == "short_cycles" and lim.cycle_off:
@@ -129,9 +134,10 @@ def _mode(cm: ChannelMode, st: ModeStats, lim: Limits, T: float) -> ModeSummary:
         "theory": {b.equation: b for b in cm.bounds()},
         "lost": st.lost, "delays_over_gamma": st.delays_over_gamma, "retransmissions": st.retransmissions,
     }
-    if not cm.event_triggered:
-        return ModeSummary(**common, overflows=st.overflows, period=cm.sample_period())
     bound_run, finite = _rate_bounds(cm, st, lim, T)
+    if not cm.event_triggered:
+        return ModeSummary(**common, overflows=st.overflows, period=cm.sample_period(), R_s_bound_run=bound_run,
+                           R_s_bound_finite=finite)
     return ModeSummary(**common, max_post_ratio=st.max_post_ratio, post_over=st.post_over,
                        min_inter_event=st.min_inter_event if st.packets > 1 else None,
                        inter_event_bound=lim.inter_event, R_s_bound_run=bound_run, R_s_bound_finite=finite)

@@ -93,8 +93,7 @@ def _complex_from_json(v: float | list[float]) -> complex:
     return complex(v[0], v[1]) if isinstance(v, list) else complex(v, 0.0)
 
 
-_EVENT_ONLY = ("max_post_ratio", "post_over", "min_inter_event", "inter_event_bound", "R_s_bound_run",
-               "R_s_bound_finite")
+_EVENT_ONLY = ("max_post_ratio", "post_over", "min_inter_event", "inter_event_bound")
 _PERIODIC_ONLY = ("overflows", "period")
 
 

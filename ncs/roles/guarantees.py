@@ -59,6 +59,9 @@ STAMP = Guarantee(key="stamp_over", rule="|t_s - q(t_s)| <= H/2^g (the stamp's r
                   unit="packets", limit="stamp", kinds=frozenset({"no-timing"}))
 RATE = Guarantee(key="rate", rule="R_s <= g (1/tau + 1/T)", label="uppertrig1234", unit="run", limit="",
                  kinds=EVENT)
+# the baseline's: N samples at 0, T_p, 2 T_p, ... within a run of length T, N <= T/T_p + 1, so R_s <= R (1/T_p + 1/T)
+RATE_PERIODIC = Guarantee(key="rate", rule="R_s <= R (1/T_p + 1/T)", label="", unit="run", limit="",
+                          kinds=frozenset({"periodic"}))
 # a state beyond the bound its design implies (ncs.scheme.state_bound) or plant.state_bound, or not finite
 DIVERGED = Guarantee(key="diverged_ticks", rule="every state finite and within the state bound (not diverged)",
                      label="", unit="ticks", limit="", kinds=frozenset({"plant"}))
@@ -69,7 +72,8 @@ WALL_CLOCK_DELAY = Guarantee(key="wall_late", rule="wall-clock t_c - t_s <= gamm
                              limit="", kinds=frozenset({"real time"}))
 
 # in the order a run's checks list them: per mode, then the plant; a real-time run's apart
-TABLE = (QUANTIZER_RANGE, ERROR, ERROR_PERIODIC, JUMP, INTER_EVENT, CYCLE, DELAY, STAMP, RATE, DIVERGED,
+TABLE = (QUANTIZER_RANGE, ERROR, ERROR_PERIODIC, JUMP, INTER_EVENT, CYCLE, DELAY, STAMP, RATE, RATE_PERIODIC,
+         DIVERGED,
          REAL_TIME_KEPT,
          WALL_CLOCK_DELAY)
 

@@ -36,30 +36,40 @@ def _duration(s: Settings) -> float:
 
 
 def runs_total(s: Settings) -> int:
-    return sum(len(compare.SCHEMES) * len(_gammas(s, lo, hi)) * s.seeds for _, _, lo, hi in CASES)
+    return sum(len(compare.DISTURBANCES) * len(compare.SCHEMES) * len(_gammas(s, lo, hi)) * s.seeds
+               for _, _, lo, hi in CASES)
 
 
 def _claims(c: compare.Comparison) -> list[Claim]:
-    """The thesis against these numbers: no-timing needs more than timing at every gamma, and each
-    event-triggered scheme stays within its own rate bound."""
-    above = [v for v in c.values if c.row("no-timing", v).R_s_mean > c.row("timing", v).R_s_mean]
-    over = [f"{k} at gamma = {v:.3g} s" for k in ("timing", "no-timing") for v in c.values
-            if not c.row(k, v).R_s_max <= c.row(k, v).bound]
+    """The thesis against these numbers, under each disturbance: no-timing needs more than timing
+    at every gamma; and each event-triggered scheme stays within its own rate bound over the run."""
+    above = [(u, v) for u in c.disturbances for v in c.values
+             if c.row("no-timing", v, u).R_s_mean > c.row("timing", v, u).R_s_mean]
+    over = [f"{k} at gamma = {v:.3g} s ({u})" for u in c.disturbances for k in ("timing", "no-timing")
+            for v in c.values if not c.row(k, v, u).R_s_max <= c.row(k, v, u).bound]
+    per = "; ".join(f"{sum(a == u for a, _ in above)} of {len(c.values)} under {u}" for u in c.disturbances)
     return [
         Claim("the decoder that reads the reception time needs fewer bits per second than the one that does not",
-              len(above) == len(c.values), f"R_s of no-timing above timing at {len(above)} of {len(c.values)} values "
-                                           "of gamma"),
-        Claim("each event-triggered scheme stays within its own rate bound (g/tau with its g)", not over,
+              len(above) == len(c.values) * len(c.disturbances),
+              f"R_s of no-timing above timing at {per} values of gamma (runs of H = {c.horizon_s:g} s; the stamp "
+              "grows with H)"),
+        Claim("each event-triggered scheme stays within its own rate bound (g (1/tau + 1/H) with its g)", not over,
               "above it: " + ", ".join(over) if over else "every run at or below it"),
     ]
 
 
 def _measured(c: compare.Comparison) -> list[str]:
     lines = []
-    for v in c.values:
-        cells = "; ".join(f"{k} {c.row(k, v).R_s_mean:.3g} (g = {c.row(k, v).bits_per_packet}, its bound "
-                          f"{c.row(k, v).bound:.3g})" for k in c.schemes)
-        lines.append(f"gamma = {v:.3g} s, R_s in bit/s: {cells}")
+    for u in c.disturbances:
+        lines.append(f"disturbance {u}: {c.row(c.schemes[0], c.values[0], u).conditions}; H = {c.horizon_s:g} s")
+        for v in c.values:
+            cells = "; ".join(f"{k} {c.row(k, v, u).R_s_mean:.3g} (g = {c.row(k, v, u).bits_per_packet}, its bound "
+                              f"{c.row(k, v, u).bound:.3g})" for k in c.schemes)
+            lines.append(f"{u}, gamma = {v:.3g} s, R_s in bit/s: {cells}")
+        below = [f"{v:.3g}" for v in c.values
+                 if c.row("periodic", v, u).R_s_mean < c.row("timing", v, u).R_s_mean]
+        lines.append(f"{u}: periodic sends less than timing at gamma = {', '.join(below)} s" if below
+                     else f"{u}: timing sends less than periodic at every gamma")
     runs_ok = sum(bool(r["ok"]) for r in c.runs)
     return [*lines, f"{len(c.runs) - runs_ok} of {len(c.runs)} runs broke a guarantee"]
 
@@ -82,11 +92,14 @@ def make(out: Path, s: Settings, progress: Callable[[int], Any]) -> list[Figure]
             data = scenario.apply_overrides(scenario.read_file(name)[0], [f"duration={_duration(s)}"])
             c = compare.run(name, data, "", "channel.gamma", _gammas(s, lo, hi), compare.SCHEMES, s.seeds, engine,
                             progress=advanced)
-            title = f"What timing is worth: {name}, R_s of each scheme against the delay bound"
+            title = f"What timing is worth: {name}, R_s of each scheme against the delay bound, {s.seeds} seed(s)"
             files = compare.figure(c, out / label, FORMATS, title)
             figures.append(Figure(name=label, paper_figure=PAPER_FIGURE, title=title, files=files, paper=THESIS,
                                   claims=_claims(c), measured=_measured(c),
-                                  settings=f"{name}.toml, duration = {_duration(s):g} s, {s.seeds} seed(s) per point"))
+                                  settings=f"{name}.toml, H = duration = {_duration(s):g} s, {s.seeds} seed(s) per "
+                                           "point, each under " + " and ".join(
+                                               f"{u} ({c.row('timing', c.values[0], u).conditions})"
+                                               for u in c.disturbances)))
     finally:
         engine.close()
     return figures

@@ -63,6 +63,8 @@ class Task:
     seed: int
     record: str | None  # MCAP path, or None to skip recording
     overrides: tuple[str, ...] = ()  # the fixed `--set` options already in `data` (`ncs up` takes them again)
+    # columns of the run's row that are no scenario key (a comparison's disturbance: "scenario", "worst")
+    tags: tuple[tuple[str, str], ...] = ()
 
 
 def tasks_for(data: dict[str, Any], text: str, axes: list[Axis], seeds: int,
@@ -104,7 +106,7 @@ def row_of(task: Task, s: RunSummary) -> dict[str, Any]:
         return total(lambda m: None if (b := pick(m)) is None else b.value)
 
     return {
-        **dict(task.point), "seed": task.seed, "duration": s.duration,
+        **dict(task.point), **dict(task.tags), "seed": task.seed, "duration": s.duration,
         "R_s": s.R_s, "R_tr": s.R_tr, "packets": s.packets, "payload_bits": s.payload_bits,
         "g": "/".join(str(m.g) for m in modes), "J": "/".join(f"{m.J:.6g}" for m in modes),
         "R_s_bound_run": total(lambda m: m.R_s_bound_run),
@@ -129,7 +131,7 @@ def row_of(task: Task, s: RunSummary) -> dict[str, Any]:
 def failed_row(task: Task, error: str) -> dict[str, Any]:
     """The row of a run that gave no summary: its point, its seed and why (and not ok, so that a
     table of failed rows alone still has the column)."""
-    return {**dict(task.point), "seed": task.seed, "ok": False, "mcap": task.record or "", "error": error}
+    return {**dict(task.point), **dict(task.tags), "seed": task.seed, "ok": False, "mcap": task.record or "", "error": error}
 
 
 @dataclass(frozen=True)
