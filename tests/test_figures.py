@@ -15,6 +15,7 @@ from pathlib import Path
 
 import pytest
 
+import ncs
 from ncs.paper import NUMBERS
 from ncs.studies import claims
 
@@ -212,13 +213,20 @@ def test_the_comparison_figures_show_timing_below_no_timing(figures: Made, name:
     """R_s of the timing, no-timing and periodic schemes on the same points (ncs compare), and the
     index holds the thesis to these numbers."""
     curves = _curves(figures.out / f"{name}.csv")
-    timing, blind = sorted(curves["timing R_s mean"]), sorted(curves["no-timing R_s mean"])
-    assert len(timing) >= 4 and [x for x, _, _ in timing] == [x for x, _, _ in blind]
-    assert all(b > t for (_, t, _), (_, b, _) in zip(timing, blind))
-    assert {"periodic R_s mean", "periodic bound", "data-rate theorem A/ln 2"} <= set(curves)
+    for under in ("scenario", "worst"):  # a panel each, every point under both
+        timing, blind = sorted(curves[f"timing R_s mean [{under}]"]), sorted(curves[f"no-timing R_s mean [{under}]"])
+        assert len(timing) >= 4 and [x for x, _, _ in timing] == [x for x, _, _ in blind]
+        assert all(b > t for (_, t, _), (_, b, _) in zip(timing, blind))
+        assert {f"periodic R_s mean [{under}]", f"periodic bound [{under}]",
+                f"data-rate theorem A/ln 2 [{under}]"} <= set(curves)
+    assert {note for _, _, note in curves["timing R_s mean [worst]"]} == {
+        f"w adversarial, M = {ncs.load(name.removeprefix('compare-')).plant.disturbance.bound:g}; "
+        "delays adversarial up to gamma"}
     index = (figures.out / "index.md").read_text()
     section = index[index.index(f"({name}.png)"):]
     assert "**holds**: the decoder that reads the reception time needs fewer bits per second" in section
+    assert "each under scenario (w uniform" in section and "and worst (w adversarial" in section
+    assert "H = duration = " in section
 
 
 def test_the_loss_figure_marks_where_each_plant_stops_being_bounded(figures: Made) -> None:
