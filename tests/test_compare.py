@@ -68,7 +68,8 @@ def test_timing_needs_fewer_bits_than_no_timing_and_each_holds_its_own_bounds(na
     assert {f"{s} {part} [{u}]" for s in ("timing", "no-timing", "periodic") for part in ("R_s mean", "bound")
             for u in ("scenario", "worst")} <= curves
     assert "data-rate theorem A/ln 2 [worst]" in curves
-    assert {row["note"] for row in drawn if row["curve"] == "timing R_s mean [worst]"} == worst
+    assert {row["note"] for row in drawn if row["curve"] == "timing R_s mean [worst]"} == {f"{w}; H = {horizon:g} s"
+                                                                                         for w in worst}
 
 
 def test_an_axis_that_names_no_scenario_key_is_refused_before_anything_runs(tmp_path: Path) -> None:

@@ -221,7 +221,7 @@ def test_the_comparison_figures_show_timing_below_no_timing(figures: Made, name:
                 f"data-rate theorem A/ln 2 [{under}]"} <= set(curves)
     assert {note for _, _, note in curves["timing R_s mean [worst]"]} == {
         f"w adversarial, M = {ncs.load(name.removeprefix('compare-')).plant.disturbance.bound:g}; "
-        "delays adversarial up to gamma"}
+        "delays adversarial up to gamma; H = 5 s"}  # ncs figures --quick: a quarter of its 20 s sweeps
     index = (figures.out / "index.md").read_text()
     section = index[index.index(f"({name}.png)"):]
     assert "**holds**: the decoder that reads the reception time needs fewer bits per second" in section

@@ -337,7 +337,7 @@ def figure(c: Comparison, stem: Path, formats: Sequence[str], title: str) -> lis
                                       bound=[r.bound for r in rows], seeds=max(r.seeds for r in rows)))
         mine = [r for r in c.rows if r.disturbance == under]
         data_rate = sorted(dict((r.value, r.data_rate) for r in mine if math.isfinite(r.data_rate)).items())
-        panels.append(Panel(name=under, conditions=mine[0].conditions, curves=curves,
+        panels.append(Panel(name=under, conditions=f"{mine[0].conditions}; H = {c.horizon_s:g} s", curves=curves,
                             data_rate=([x for x, _ in data_rate], [y for _, y in data_rate])))
     x_label = r"delay bound $\gamma$ (s)" if c.key == "channel.gamma" else c.key
     return compare_figure(f"{title}; runs of H = {c.horizon_s:g} s", x_label, panels, stem, formats)

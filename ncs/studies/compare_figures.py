@@ -18,7 +18,7 @@ THESIS = ("\"In addition to the data payload, the reception time of the packets 
           "(Section II), so the sensor can send fewer bits. No figure of the paper shows it: here the same "
           "points run through the paper's scheme, the same trigger with t_s sent as a time stamp (no-timing, "
           "docs/no-timing.md) and periodic sampling with the same worst-case |z| bound (as ncs baseline "
-          "designs it).")
+          "designs it), under the scenario's disturbance and under the worst ncs has against each scheme.")
 PAPER_FIGURE = "no figure: the paper's thesis"
 # (figure label, shipped scenario, gamma range) of each comparison figure
 CASES = (("compare-scalar", "scalar", 0.01, 0.2), ("compare-pendulum", "pendulum", 0.01, 0.2))
@@ -30,8 +30,9 @@ def _gammas(s: Settings, lo: float, hi: float) -> list[float]:
 
 
 def _duration(s: Settings) -> float:
-    """A quarter of the sweeps' run length: with three schemes at every point, the two figures cost
-    about as much as one of the paper's sweeps."""
+    """A quarter of the sweeps' run length: with three schemes under two disturbances at every point
+    (the worst one's adversary some three times as slow a tick), the two figures cost a few of the
+    paper's sweeps."""
     return s.duration / 4
 
 
