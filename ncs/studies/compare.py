@@ -161,8 +161,11 @@ def conditions(sc: scenario.Scenario) -> str:
     """A run's disturbance and channel in words: "w uniform, M = 0.1; delays uniform up to gamma"."""
     d, channel = sc.plant.disturbance, sc.channel
     w = "no w" if d.kind == "none" or d.bound == 0 else f"w {d.kind}, M = {d.bound:g}"
+    delays = {"uniform": "uniform up to gamma", "adversarial": "adversarial up to gamma", "max": "the longest within gamma",
+              "fixed": f"fixed {channel.fixed} s", "trace": f"from the trace {channel.trace}"}.get(channel.delay_name,
+                                                                                                 channel.delay_name)
     loss = "" if not channel.lossy else f", loss {channel.loss}"
-    return f"{w}; delays {channel.delay_name} up to gamma{loss}"
+    return f"{w}; delays {delays}{loss}"
 
 
 def check_axis(data: dict[str, Any], key: str, values: Sequence[float]) -> None:
