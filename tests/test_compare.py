@@ -13,6 +13,8 @@ import csv
 import json
 import os
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -21,6 +23,7 @@ import ncs
 from ncs.errors import ScenarioError
 from ncs.studies.compare import format_rows
 
+from support import ROOT
 from support import ncs as run_ncs
 
 FULL = os.environ.get("NCS_FULL") == "1"
@@ -82,12 +85,17 @@ def test_an_axis_that_names_no_scenario_key_is_refused_before_anything_runs(tmp_
         ncs.compare(ncs.load("scalar"), {"chanel.gamma": [0.05]})
 
 
-def test_a_comparison_of_no_runs_is_not_ok() -> None:
+def test_a_comparison_of_no_runs_is_not_ok(tmp_path: Path) -> None:
     """Every row without a design: nothing ran, so nothing held."""
     c = ncs.compare(ncs.load("scalar", {"duration": 1.0}), {"channel.gamma": [0.3]},
                     schemes=("sign_only_for_compare:SignOnly",), disturbances=("scenario",))
     assert not c.runs and not c.row("sign_only_for_compare:SignOnly", 0.3).designed
     assert not c.ok
+    done = subprocess.run([sys.executable, "-m", "ncs", "compare", "scalar", "--set", "channel.gamma=0.3:0.4:2",
+                           "--schemes", "own_scheme:SignOnly", "--out", str(tmp_path)], capture_output=True, text=True,
+                          timeout=120, check=False, env={**os.environ, "PYTHONPATH": str(ROOT / "examples")})
+    assert done.returncode == 2 and "nothing ran: no scheme has a design at any point" in done.stderr, done.stderr
+    assert (tmp_path / "compare.json").exists()  # what it found is written all the same
 
 
 def test_a_run_above_its_schemes_own_bound_fails_its_row() -> None:

@@ -77,4 +77,6 @@ def compare(scenario_file: str, assignments: tuple[str, ...], seeds: int, scheme
         click.echo(cmp.format_rows(result))
         click.echo("\n".join(format_verdict(result.checks, "guarantees, summed over the runs")))
         click.echo(f"{len(result.runs)} runs in {result.wall_seconds:.3g} s; wrote " + ", ".join(map(str, files)))
+    if not result.runs and not result.partial:  # every row without a design: nothing held, nothing was shown
+        fail(f"compare: nothing ran: no scheme has a design at any point ({result.rows[0].error})")
     end_of_runs(result.runs, result.checks, result.partial, allow_violations, "", "compare.json's runs say why")
