@@ -6,7 +6,7 @@ the sensor samples on a schedule ("periodic", designed per point as the lowest-r
 design with the same worst-case |z| as the paper's, ncs.studies.baseline). A user's scheme is a
 "module:Class" among them. Every run goes through the engine of `ncs sweep`
 (ncs.studies.engines: this process, a local pool, or a Dask cluster), and each is held to its own
-scheme's guarantees; the result is a row per (scheme, axis value): R_s over the seeds, packets,
+scheme's guarantees; the result is a row per (disturbance, scheme, axis value): R_s over the seeds, packets,
 bits per packet, the worst |z(t_c+)|/(rho0 J), the scheme's own rate bound over the run, and whether
 every run held every guarantee.
 
@@ -146,8 +146,8 @@ def worst_case(sc: scenario.Scenario) -> tuple[tuple[str, str], ...]:
     The closed-loop adversary (`plant.disturbance.kind = "adversarial"`, ncs.roles.adversary) for
     every scheme whose w acts on the state: against an event-triggered scheme (timing, no-timing) it
     makes |z| reach J soonest and leaves the largest error at each reception, the most events;
-    measured, it sends at least what the worst constant corner sends on both shipped plants
-    (README, "The strongest adversary"). A periodic scheme's rate does not depend on w, and the
+    measured, it sends at least what the worst constant corner sends, timing and no-timing, on both
+    shipped plants (README, "What timing is worth"). A periodic scheme's rate does not depend on w, and the
     adversary pushes its |z| up as hard as the box allows. Where w enters with u (plant.fmu.w =
     "input") the adversary does not apply, and the worst constant corner ("worst") is the strongest
     there is. The channel: `channel.delay = "adversarial"`, the delay up to gamma that leaves each
