@@ -92,7 +92,8 @@ def test_a_comparison_of_no_runs_is_not_ok(tmp_path: Path) -> None:
     assert not c.runs and not c.row("sign_only_for_compare:SignOnly", 0.3).designed
     assert not c.ok
     done = subprocess.run([sys.executable, "-m", "ncs", "compare", "scalar", "--set", "channel.gamma=0.3:0.4:2",
-                           "--schemes", "own_scheme:SignOnly", "--out", str(tmp_path)], capture_output=True, text=True,
+                           "--schemes", "own_scheme:SignOnly", "--allow-plugin", "own_scheme", "--out", str(tmp_path)],
+                          capture_output=True, text=True,
                           timeout=120, check=False, env={**os.environ, "PYTHONPATH": str(ROOT / "examples")})
     assert done.returncode == 2 and "nothing ran: no scheme has a design at any point" in done.stderr, done.stderr
     assert (tmp_path / "compare.json").exists()  # what it found is written all the same
