@@ -140,15 +140,18 @@ def _trace(d: Design, scenario: Scenario) -> Trace:
     return Trace(d.dt, tuple(scenario.plant.names), len(d.channel_modes), d.header_bits)
 
 
-def simulate(scenario: Scenario, *, record: str | Path | Recorder | None = None, trace: bool = False,
+def simulate(scenario: Scenario | Design, *, record: str | Path | Recorder | None = None, trace: bool = False,
              observers: Sequence[Observer] = ()) -> Run:
-    """`ncs sim`: every role in this process over the in-memory transport. `record`: an MCAP path
-    (by default the scenario's record.mcap, if it names one; or an open `ncs.record.mcap.Recorder`);
-    `trace`: keep every tick (`Run.trace`, `Run.to_pandas`); `observers` see every tick's frames
-    after the recorder."""
+    """`ncs sim`: every role in this process over the in-memory transport. `scenario`: the
+    scenario, or its design when the caller made it already (`ncs.design(sc)`, e.g. for its own
+    recorder): the design is built once per run. `record`: an MCAP path (by default the scenario's
+    record.mcap, if it names one; or an open `ncs.record.mcap.Recorder`); `trace`: keep every tick
+    (`Run.trace`, `Run.to_pandas`); `observers` see every tick's frames after the recorder."""
     from ncs.runtime.local import simulate as run_local
+    from ncs.scheme.design import Design
 
-    d = design(scenario)
+    d = scenario if isinstance(scenario, Design) else design(scenario)
+    scenario = d.scenario
     kept = _trace(d, scenario) if trace else None
     with _recorder(d, record) as rec:
         seen: list[Callable[[int, dict[str, object]], None]] = [
@@ -193,18 +196,17 @@ def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | No
         raise ScenarioError("remote: a role on another host reads the scenario from its file; load the scenario "
                             "from a file (ncs.load(path)) to run roles elsewhere")
     sets = [f"record.mcap={json.dumps(str(record))}"] if record is not None else []  # the recorder role records it
-    sc = _with(scenario, sets)
+    sc = scenario_module.overridden(scenario, sets)
     # an FMU plant is checked and linearized by a child process: the launcher never loads it, and
     # every role gets the same A and B (ncs.plants.model)
-    given = model_overrides(sc, linear_model_elsewhere(sc, check=True))
-    if given:
-        sc = scenario_module.from_dict(scenario_module.apply_overrides(sc.model_dump(), given), sc.name)
+    sc = scenario_module.overridden(sc, model_overrides(sc, linear_model_elsewhere(sc, check=True)))
     design = design_module.build(sc)  # the rules that need the modes, checked before any process starts
     windows = sc.clock.mode != "realtime" and windows_off_reason(design) is None
     plan = placement_module.plan(placement, windows, placement_module.available())
     check_target(sc)
+    # what a remote role types: the file, and every assignment applied to it here (sc.origin has them)
     options = LaunchOptions(scenario_file=origin.source if origin is not None else sc.name,
-                            overrides=(*(origin.overrides if origin is not None else ()), *sets, *given),
+                            overrides=sc.origin.overrides if sc.origin is not None else (),
                             run_id=run_id, listen=tuple(listen), remote=tuple(remote), stall_timeout=stall_timeout,
                             join_timeout=join_timeout, progress=progress, on_start=on_start, on_remote=on_waiting,
                             secret=secret, secret_hint=secret_hint, live=live, pace=pace, wait_viewer=wait_viewer,
@@ -285,10 +287,8 @@ def sweep(scenario: Scenario, axes: Mapping[str, Sequence[float]], *, seeds: int
         raise ScenarioError("sweep: give at least one axis, e.g. {\"channel.gamma\": [0.01, 0.05]}")
     _check_engine("sweep", runner, seeds, jobs, cluster)
     grid = [sw.Axis(key, tuple(float(v) for v in values)) for key, values in axes.items()]
-    data, text, fixed, out = _engine_inputs(scenario, record, runner, cluster)
-    tasks = sw.tasks_for(data, text, grid, seeds, out, tuple(fixed))
-    for task in {t.point: t for t in tasks}.values():
-        sw.scenario_of(task)  # every grid point validates before any run starts
+    base, out = _engine_inputs(scenario, record, runner, cluster)
+    tasks = sw.tasks_for(base, _text(scenario), grid, seeds, out)  # every grid point validated before any run starts
     engine = engines.make(runner, jobs, cluster, stopped)
     try:
         result = sw.sweep(tasks, [a.key for a in grid], engine, progress, stopped)
@@ -306,17 +306,14 @@ def _check_engine(command: str, runner: str, seeds: int, jobs: int, cluster: str
 
 
 def _engine_inputs(sc: Scenario, record: str | Path | None, runner: str,
-                   cluster: str | None) -> tuple[dict[str, Any], str, list[str], Path | None]:
-    """(the scenario's data, its text, its overrides, the recordings' folder) as the engine's tasks take them."""
-    from ncs.studies import sweep as sw
-
-    data, text, fixed = _sweep_data(sc)
+                   cluster: str | None) -> tuple[Scenario, Path | None]:
+    """(the scenario, the recordings' folder) as the engine's tasks take them."""
     out = None if record is None else Path(record)
     if cluster is not None or runner == "up":
         # a worker, or `ncs up` in a folder of its own, reads these paths from elsewhere
         out = None if out is None else out.absolute()
-        fixed += sw.absolute_fmu(data)
-    return data, text, fixed, out
+        sc = scenario_module.absolute_paths(sc)
+    return sc, out
 
 
 def compare(scenario: Scenario, axis: Mapping[str, Sequence[float]] | None = None, *,
@@ -334,39 +331,20 @@ def compare(scenario: Scenario, axis: Mapping[str, Sequence[float]] | None = Non
     _check_engine("compare", runner, seeds, jobs, cluster)
     if axis is not None and len(axis) != 1:
         raise ScenarioError(f"compare: one axis (got {len(axis)}), e.g. {{\"channel.gamma\": [0.01, 0.05]}}")
-    data, text, fixed, out = _engine_inputs(scenario, record, runner, cluster)
-    key, values = next(iter(axis.items())) if axis else ("channel.gamma", [cmp.axis_data(data, "channel.gamma")])
+    base, out = _engine_inputs(scenario, record, runner, cluster)
+    key, values = next(iter(axis.items())) if axis else ("channel.gamma", [cmp.axis_value(base, "channel.gamma")])
     engine = engines.make(runner, jobs, cluster, stopped)
     try:
-        return cmp.run(scenario.name, data, text, key, [float(v) for v in values], list(schemes), seeds, engine,
-                       record_dir=out, overrides=tuple(fixed), progress=progress, stopped=stopped)
+        return cmp.run(base, _text(scenario), key, [float(v) for v in values], list(schemes), seeds, engine,
+                       record_dir=out, progress=progress, stopped=stopped)
     finally:
         engine.close()
 
 
-def _sweep_data(sc: Scenario) -> tuple[dict[str, Any], str, list[str]]:
-    """(the scenario's data with its overrides applied, its text, those overrides as `--set`)."""
-    if sc.origin is None:
-        data = sc.model_dump(mode="json", exclude_none=True)
-        return data, _text(sc), []
-    data, text = scenario_module.read_file(sc.origin.source)
-    return scenario_module.apply_overrides(data, list(sc.origin.overrides)), text, list(sc.origin.overrides)
-
-
-def _with(sc: Scenario, sets: Sequence[str]) -> Scenario:
-    """`sc` with more `--set` assignments; a loaded scenario is loaded again, keeping its origin."""
-    if not sets:
-        return sc
-    if sc.origin is None:
-        data = scenario_module.apply_overrides(sc.model_dump(mode="json", exclude_none=True), list(sets))
-        return scenario_module.from_dict(data, sc.name)
-    loaded, _ = scenario_module.load(sc.origin.source, [*sc.origin.overrides, *sets])
-    return loaded
-
-
 def with_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:
-    """The same scenario with more dotted keys set (a loaded one keeps where it came from)."""
-    return _with(scenario, assignments(overrides))
+    """The same scenario with more dotted keys set, applied to its value (no file is read again;
+    a loaded one keeps where it came from)."""
+    return scenario_module.overridden(scenario, assignments(overrides))
 
 
 __all__ = ["Check", "Run", "RunSummary", "Scenario", "Sweep", "TheoryReport", "compare", "load", "open_recording",

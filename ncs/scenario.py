@@ -8,13 +8,15 @@ below; rules that need the plant's modes (J above the paper's bound, |z(0)| < J)
 
 from __future__ import annotations
 
+import copy
 import difflib
+import json
 import math
 import string
 import tomllib
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -502,7 +504,9 @@ def check_record_template(template: str) -> None:
 
 @dataclass(frozen=True, kw_only=True)
 class Origin:
-    """Where a loaded scenario came from: what `ncs up` hands its roles, and a recording keeps."""
+    """Where a loaded scenario came from, as provenance: a recording keeps its text, and `ncs up`
+    prints the command a remote role types. Nothing reads the file again: the validated value is
+    what every run, sweep point and role gets."""
 
     source: str  # the path, or a shipped scenario's name, as given
     overrides: tuple[str, ...]  # the `--set` assignments applied to it
@@ -665,13 +669,46 @@ def parse_override(assignment: str) -> tuple[list[str], Any]:
 def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
     for assignment in overrides:
         path, value = parse_override(assignment)
-        target = data
-        for part in path[:-1]:
-            target = target.setdefault(part, {})
-            if not isinstance(target, dict):
-                raise ScenarioError(f"--set {assignment!r}: {part} is not a table")
-        target[path[-1]] = value
+        _put(data, path, value, f"--set {assignment!r}")
     return data
+
+
+def _put(data: dict[str, Any], path: list[str], value: Any, given: str) -> None:
+    """`value` at the dotted key `path` of the scenario's tables, tables made on the way; `given`
+    names the assignment in the error of a key below a value that is not a table."""
+    target = data
+    for part in path[:-1]:
+        target = target.setdefault(part, {})
+        if not isinstance(target, dict):
+            raise ScenarioError(f"{given}: {part} is not a table")
+    target[path[-1]] = value
+
+
+def _tables(sc: Scenario) -> dict[str, Any]:
+    """The scenario's tables as a file would hold them: the values it sets (defaults left out, so a
+    key set below an absent table reads as it would in the file), its paths as resolved at load."""
+    return sc.model_dump(mode="json", exclude_defaults=True)
+
+
+def with_values(sc: Scenario, values: Mapping[str, Any], source: str) -> Scenario:
+    """The scenario with dotted keys set to values as they are (`{"channel.gamma": 0.05}`, no
+    TOML text in between), validated once as a whole; `source` names it in an error."""
+    data = _tables(sc)
+    for key, value in values.items():
+        _put(data, key.split("."), value, key)
+    return from_dict(data, source)
+
+
+def overridden(sc: Scenario, overrides: Sequence[str]) -> Scenario:
+    """The scenario with more `--set` assignments applied to its value, validated once; no file is
+    read. A loaded scenario keeps its origin, with these assignments added to it."""
+    if not overrides:
+        return sc
+    source = sc.origin.source if sc.origin is not None else sc.name
+    out = from_dict(apply_overrides(_tables(sc), list(overrides)), source)
+    if sc.origin is not None:
+        out._origin = replace(sc.origin, overrides=(*sc.origin.overrides, *overrides))
+    return out
 
 
 def from_dict(data: dict[str, Any], source: str = "scenario") -> Scenario:
@@ -703,8 +740,9 @@ def locate(given: str | Path) -> Path:
 
 def read_file(path: str | Path) -> tuple[dict[str, Any], str]:
     """A scenario file's TOML as data, not yet validated, and the text it was read from; `path` may
-    name a shipped scenario (see `locate`). A file that cannot be read or is not TOML raises a
-    ScenarioError naming the scenario as it was given."""
+    name a shipped scenario (see `locate`). A file ending in .json holds a scenario's JSON instead
+    (`Scenario.model_dump_json()`, its lossless form: what a sweep hands `ncs up` for a point). A
+    file that cannot be read or parsed raises a ScenarioError naming the scenario as it was given."""
     file = locate(path)
     try:
         with open_regular(file) as handle:  # a FIFO would block here forever
@@ -717,10 +755,22 @@ def read_file(path: str | Path) -> tuple[dict[str, Any], str]:
     if len(raw) > MAX_FILE_BYTES:
         raise ScenarioError(f"{path}: the scenario is larger than {MAX_FILE_BYTES // 2**20} MB; a scenario is a few kB")
     with _nesting(str(path)):
+        if file.suffix == ".json":
+            return _json_tables(path, text), text
         try:
             return tomllib.loads(text), text
         except tomllib.TOMLDecodeError as exc:
             raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
+
+
+def _json_tables(path: str | Path, text: str) -> dict[str, Any]:
+    try:
+        data = json.loads(text)
+    except ValueError as exc:
+        raise ScenarioError(f"{path}: not valid JSON ({exc})") from None
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{path}: a scenario's JSON is an object of its tables, as Scenario.model_dump_json() writes it")
+    return data
 
 
 @contextmanager
@@ -735,8 +785,9 @@ def _nesting(where: str) -> Iterator[None]:
 
 def load(path: str | Path, overrides: list[str] | None = None) -> tuple[Scenario, str]:
     """Read and validate a scenario file, or a shipped scenario given by name (see `locate`);
-    returns the scenario and the text it was read from. Paths written in the file are relative
-    to the file; paths given with --set, to the working folder (where the user typed them)."""
+    returns the scenario and the text it was read from. Paths written in the file are resolved
+    here, once, relative to the file; paths given with --set stay as given, relative to the working
+    folder (where the user typed them). Nothing reads the file again."""
     path = Path(path)
     data, text = read_file(path)
     data = _paths_from(locate(path).absolute().parent, data)
@@ -758,6 +809,15 @@ def _paths_from(folder: Path, data: dict[str, Any]) -> dict[str, Any]:
     if isinstance(channel, dict) and isinstance(channel.get("trace"), str) and shipped.trace(channel["trace"]) is None:
         channel["trace"] = str(folder / Path(channel["trace"]).expanduser())
     record = data.get("record")
-    if isinstance(record, dict) and isinstance(record.get("mcap"), str):
+    if isinstance(record, dict) and isinstance(record.get("mcap"), str) and record["mcap"]:  # "": no recording
         record["mcap"] = str(folder / Path(record["mcap"]).expanduser())
     return data
+
+
+def absolute_paths(sc: Scenario) -> Scenario:
+    """The scenario with the paths given relative to the working folder (with --set, or in a dict)
+    made absolute: a Dask worker, or `ncs up` of a sweep's point in a folder of its own, opens them
+    from elsewhere. A file's own paths are absolute already (resolved at load)."""
+    data = _tables(sc)
+    resolved = _paths_from(Path.cwd(), copy.deepcopy(data))
+    return sc if resolved == data else from_dict(resolved, sc.name)

@@ -34,6 +34,7 @@ from ncs.record.analysis import analyze
 from ncs.runtime.local import simulate
 from ncs.scheme import design
 from ncs.studies import sweep
+from ncs.studies.points import run_point
 
 PENDULUM = Path(__file__).resolve().parent.parent / "scenarios" / "pendulum.toml"
 
@@ -153,14 +154,13 @@ def main() -> None:
 
 def fig_d_sweep(tmp: Path, points: int, duration: float, repeat: int) -> None:
     """The sweep of Fig. (d), R_s over gamma, run inline with one MCAP per run and without."""
-    data, text = scenario.read_file(str(PENDULUM))
-    scenario.apply_overrides(data, [f"duration={duration}"])
+    base, text = scenario.load(str(PENDULUM), [f"duration={duration}"])
     axis = sweep.parse_axis(f"channel.gamma=0.01:0.2:{points}")
     assert axis is not None
 
     def run(record_dir: Path | None) -> None:
-        for task in sweep.tasks_for(data, text, [axis], 1, record_dir):
-            sweep.run_task(task)
+        for task in sweep.tasks_for(base, text, [axis], 1, record_dir):
+            run_point(task, "sim", lambda: False)
 
     without = cpu_of(lambda: run(None), repeat)
     with_files = cpu_of(lambda: run(tmp), repeat)

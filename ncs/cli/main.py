@@ -141,7 +141,7 @@ def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_pa
         with recording(design, sc.origin.text, record_path or sc.record.mcap, live, pace, wait_viewer) \
                 as (rec, observers), \
                 _progress(sc.ticks, sc.dt, quiet=as_json) as ticked:
-            run = api.simulate(sc, record=rec, observers=[*observers, *ticked])
+            run = api.simulate(design, record=rec, observers=[*observers, *ticked])  # its recorder's design
     _print(run.summary, as_json, format_summary)
     finish(run.summary.broken, allow_violations)
 

@@ -13,7 +13,6 @@ held every guarantee.
 
 from __future__ import annotations
 
-import copy
 import math
 import statistics
 import time
@@ -31,7 +30,7 @@ from ncs.record.summary import Check
 from ncs.scheme import schemes as schemes_module
 from ncs.scheme.design import single_event_mode
 from ncs.studies.baseline import lowest_rate
-from ncs.studies.sweep import NOT_RUN, Engine, Progress, Task, scenario_of, sweep
+from ncs.studies.sweep import NOT_RUN, Engine, Point, Progress, Task, at_point, make_task, sweep
 
 SCHEMES = ("timing", "no-timing", "periodic")
 KIND = "scheme.kind"
@@ -108,10 +107,10 @@ def parse_schemes(text: str) -> tuple[str, ...]:
     return names
 
 
-def _periodic_point(data: dict[str, Any], point: tuple[tuple[str, Any], ...]) -> tuple[tuple[str, Any], ...]:
+def _periodic_point(base: scenario.Scenario, point: Point) -> Point:
     """The periodic design of lowest rate R/T whose |z| bound is the timing design's at this point
     (as `ncs baseline`'s "same |z| guarantee"), as the keys that select it."""
-    sc = scenario_of(Task(index=0, data=data, text="", point=point, seed=1, record=None))
+    sc = at_point(base, point)
     cm = single_event_mode(design_for(sc), "--schemes periodic")
     shortest = sc.max_delay_ticks + 2
     choice = lowest_rate(cm.A, cm.M, cm.gamma, sc.dt, shortest, max(shortest, in_ticks(LONGEST_PERIOD, sc.dt)),
@@ -122,32 +121,30 @@ def _periodic_point(data: dict[str, Any], point: tuple[tuple[str, Any], ...]) ->
     return ((KIND, "periodic"), ("scheme.period", choice.period_ticks * sc.dt), ("scheme.bits", choice.bits))
 
 
-def plan(data: dict[str, Any], text: str, key: str, values: Sequence[float], schemes: Sequence[str], seeds: int,
-         record_dir: Path | None, overrides: tuple[str, ...] = ()) -> tuple[list[Task], dict[tuple[str, float], str]]:
-    """The runs of every (scheme, value, seed), each validated; and the (scheme, value) that have no
-    design, with why (the scheme's own ScenarioError): those are rows, not runs."""
-    base_seed, name = int(data.get("seed", 1)), str(data.get("name", "scenario"))
+def plan(base: scenario.Scenario, text: str, key: str, values: Sequence[float], schemes: Sequence[str], seeds: int,
+         record_dir: Path | None) -> tuple[list[Task], dict[tuple[str, float], str]]:
+    """The runs of every (scheme, value, seed), each point validated once; and the (scheme, value)
+    that have no design, with why (the scheme's own ScenarioError): those are rows, not runs."""
     for kind in schemes:
-        if kind != "periodic":  # its period and bits are chosen per point
-            checked = scenario.apply_overrides(copy.deepcopy(data), [f"{KIND}={kind!r}"])
-            schemes_module.load(scenario.from_dict(checked, f"--schemes {kind}"))  # names no scheme: the command's error
+        if kind != "periodic":  # its period and bits are chosen per point; naming no scheme is the command's error
+            schemes_module.load(scenario.with_values(base, {KIND: kind}, f"--schemes {kind}"))
     tasks: list[Task] = []
     undesigned: dict[tuple[str, float], str] = {}
     for kind in schemes:
         for value in values:
-            point: tuple[tuple[str, Any], ...] = ((KIND, kind), (key, value))
+            point: Point = ((KIND, kind), (key, value))
             try:
                 if kind == "periodic":
-                    point = (*_periodic_point(data, ((key, value),)), (key, value))
-                design_for(scenario_of(Task(index=0, data=data, text="", point=point, seed=base_seed, record=None)))
+                    point = (*_periodic_point(base, ((key, value),)), (key, value))
+                at = at_point(base, point)
+                design_for(at)  # a point without a design is a row saying why, not a run
             except ScenarioError as exc:
                 undesigned[(kind, value)] = str(exc)
                 continue
-            for i in range(seeds):
-                label = f"{kind.replace(':', '.')}-{key.rsplit('.', 1)[-1]}{value:.6g}-seed{base_seed + i}"
-                tasks.append(Task(index=len(tasks), data=data, text=text, point=point, seed=base_seed + i,
-                                  record=None if record_dir is None else str(record_dir / f"{name}-{label}.mcap"),
-                                  overrides=overrides))
+            for seed in range(base.seed, base.seed + seeds):
+                label = f"{kind.replace(':', '.')}-{key.rsplit('.', 1)[-1]}{value:.6g}-seed{seed}"
+                tasks.append(make_task(len(tasks), at, text, point, seed,
+                                       None if record_dir is None else str(record_dir / f"{base.name}-{label}.mcap")))
     return tasks, undesigned
 
 
@@ -190,9 +187,8 @@ def rows(runs: list[dict[str, Any]], key: str, values: Sequence[float], schemes:
     return tuple(out)
 
 
-def axis_data(data: dict[str, Any], key: str) -> float:
+def axis_value(sc: scenario.Scenario, key: str) -> float:
     """The scenario's own value of `key` (the one point of a comparison given no axis)."""
-    sc = scenario.from_dict(copy.deepcopy(data), "compare")
     node: Any = sc
     for part in key.split("."):
         node = getattr(node, part, None)
@@ -201,14 +197,15 @@ def axis_data(data: dict[str, Any], key: str) -> float:
     return float(node)
 
 
-def run(name: str, data: dict[str, Any], text: str, key: str, values: Sequence[float], schemes: Sequence[str],
-        seeds: int, engine: Engine, *, record_dir: Path | None = None, overrides: tuple[str, ...] = (),
+def run(base: scenario.Scenario, text: str, key: str, values: Sequence[float], schemes: Sequence[str],
+        seeds: int, engine: Engine, *, record_dir: Path | None = None,
         progress: Callable[[Progress], Any] | None = None, stopped: Callable[[], bool] = lambda: False) -> Comparison:
-    """Every (scheme, value, seed) through `engine` (ncs.studies.engines), and the rows of their runs."""
+    """Every (scheme, value, seed) of `base` through `engine` (ncs.studies.engines), and the rows of
+    their runs; `text` is the scenario's file as written, for the recordings' metadata."""
     start = time.perf_counter()
-    tasks, undesigned = plan(data, text, key, values, schemes, seeds, record_dir, overrides)
+    tasks, undesigned = plan(base, text, key, values, schemes, seeds, record_dir)
     result = sweep(tasks, [KIND, key], engine, progress, stopped)
-    return Comparison(scenario=name, key=key, values=tuple(values), schemes=tuple(schemes),
+    return Comparison(scenario=base.name, key=key, values=tuple(values), schemes=tuple(schemes),
                       rows=rows(result.rows, key, values, schemes, undesigned), runs=result.rows,
                       checks=result.checks, wall_seconds=time.perf_counter() - start, partial=result.partial)
 

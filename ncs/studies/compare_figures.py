@@ -79,8 +79,8 @@ def make(out: Path, s: Settings, progress: Callable[[int], Any]) -> list[Figure]
                 progress(p.done - done[0])
                 done[0] = p.done
 
-            data = scenario.apply_overrides(scenario.read_file(name)[0], [f"duration={_duration(s)}"])
-            c = compare.run(name, data, "", "channel.gamma", _gammas(s, lo, hi), compare.SCHEMES, s.seeds, engine,
+            base, _ = scenario.load(name, [f"duration={_duration(s)}"])
+            c = compare.run(base, "", "channel.gamma", _gammas(s, lo, hi), compare.SCHEMES, s.seeds, engine,
                             progress=advanced)
             title = f"What timing is worth: {name}, R_s of each scheme against the delay bound"
             files = compare.figure(c, out / label, FORMATS, title)

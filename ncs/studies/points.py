@@ -70,13 +70,6 @@ def run_sim(task: Task, stopped: Callable[[], bool]) -> dict[str, Any]:
     return {**row_of(task, result.summary), "cpu_seconds": time.process_time() - cpu}
 
 
-def up_arguments(task: Task) -> list[str]:
-    """The `--set` options that make the scenario file into this point (the recording included)."""
-    sets = [*task.overrides, *(f"{key}={value!r}" for key, value in task.point), f"seed={task.seed}",
-            f"record.mcap={json.dumps(task.record or '')}"]  # "" records nothing; a JSON string is a TOML string
-    return [arg for s in sets for arg in ("--set", s)]
-
-
 def up_timeout(sc: Scenario) -> float:
     """Seconds an `ncs up` of this point may take: two minutes to start and stop, and the run at a
     tenth of the speed measured on a 2-core machine (3,500 ticks/s), or twice its real time."""
@@ -89,12 +82,14 @@ def run_up(task: Task, stopped: Callable[[], bool]) -> dict[str, Any]:
     sc = scenario_of(task)
     run_id = f"sweep-{task.index}-{secrets.token_hex(4)}"
     with tempfile.TemporaryDirectory(prefix="ncs-point-") as tmp:
-        file = Path(tmp) / "scenario.toml"
-        file.write_text(task.text)
+        file = Path(tmp) / "scenario.json"
+        file.write_text(task.scenario)  # the point's validated scenario, its JSON (ncs.scenario.read_file)
         # -P: the worker's working directory is not on the path, only the installed ncs is
         command = [sys.executable, "-P", "-m", "ncs", "up", str(file), "--json", "--run-id", run_id,
                    # points run side by side: each loop on the same one CPU would pile up there
-                   "--allow-violations", "--placement", "off", *up_arguments(task)]
+                   "--allow-violations", "--placement", "off",
+                   # "" records nothing; a JSON string is a TOML string
+                   "--set", f"record.mcap={json.dumps(task.record or '')}"]
         # in the caller's process group: whatever ends the worker's group ends this run too
         proc = subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                 text=True, cwd=tmp)

@@ -10,7 +10,6 @@ with its error; a sweep stopped by Ctrl-C keeps the rows it has and says it is p
 
 from __future__ import annotations
 
-import copy
 import itertools
 import json
 import math
@@ -52,44 +51,54 @@ def parse_axis(assignment: str) -> Axis | None:
     return Axis(key.strip(), values)
 
 
+Point = tuple[tuple[str, float | str], ...]  # a run's axis values by dotted key (a string: a scheme's kind)
+
+
 @dataclass(frozen=True, kw_only=True)
 class Task:
-    """One run of the sweep; plain data, so it pickles to a spawned worker."""
+    """One run of the sweep; plain data, so it pickles to a spawned worker or a Dask one."""
 
     index: int
-    data: dict[str, Any]  # the scenario's TOML data with the fixed overrides applied
+    # the run's scenario, validated with its point and seed, as its lossless JSON
+    # (Scenario.model_dump_json, as the run spec of `ncs up` holds it): a worker reads no file
+    scenario: str
     text: str  # the scenario file as written, for the recording's metadata
-    point: tuple[tuple[str, float | str], ...]  # this run's axis values (a string: a scheme's kind)
+    point: Point
     seed: int
     record: str | None  # MCAP path, or None to skip recording
-    overrides: tuple[str, ...] = ()  # the fixed `--set` options already in `data` (`ncs up` takes them again)
 
 
-def tasks_for(data: dict[str, Any], text: str, axes: list[Axis], seeds: int,
-              record_dir: Path | None, overrides: tuple[str, ...] = ()) -> list[Task]:
-    base_seed = int(data.get("seed", 1))
-    name = str(data.get("name", "scenario"))
-    grid = list(itertools.product(*(a.values for a in axes)))
+def at_point(base: scenario.Scenario, point: Point) -> scenario.Scenario:
+    """The scenario with the point's keys set to its values, validated once."""
+    return scenario.with_values(base, dict(point), f"sweep point {dict(point)}")
+
+
+def make_task(index: int, at: scenario.Scenario, text: str, point: Point, seed: int, record: str | None) -> Task:
+    """The run of the validated point `at` with `seed` (its only key a run changes: a whole number
+    the worker's reading of the JSON checks again)."""
+    return Task(index=index, scenario=at.model_copy(update={"seed": seed}).model_dump_json(), text=text, point=point,
+                seed=seed, record=record)
+
+
+def tasks_for(base: scenario.Scenario, text: str, axes: list[Axis], seeds: int, record_dir: Path | None) -> list[Task]:
+    """Every run of the grid of `axes` over `seeds` seeds (scenario.seed, +1, ...), each grid point
+    validated once, here, before any runs."""
     out: list[Task] = []
-    for values in grid:
+    for values in itertools.product(*(a.values for a in axes)):
         point = tuple((a.key, v) for a, v in zip(axes, values))
-        for i in range(seeds):
-            seed = base_seed + i
+        at = at_point(base, point)
+        for seed in range(base.seed, base.seed + seeds):
             path = None
             if record_dir is not None:
                 label = "-".join(f"{k.rsplit('.', 1)[-1]}{v:.6g}" for k, v in point)
-                path = str(record_dir / f"{name}-{label}-seed{seed}.mcap")
-            out.append(Task(index=len(out), data=data, text=text, point=point, seed=seed, record=path,
-                            overrides=overrides))
+                path = str(record_dir / f"{base.name}-{label}-seed{seed}.mcap")
+            out.append(make_task(len(out), at, text, point, seed, path))
     return out
 
 
 def scenario_of(task: Task) -> scenario.Scenario:
-    data = copy.deepcopy(task.data)
-    for key, value in task.point:
-        scenario.apply_overrides(data, [f"{key}={value!r}"])
-    data["seed"] = task.seed
-    return scenario.from_dict(data, f"sweep point {dict(task.point)}, seed {task.seed}")
+    """The task's scenario, read back from its JSON (no file, no TOML)."""
+    return scenario.Scenario.model_validate_json(task.scenario)
 
 
 def row_of(task: Task, s: RunSummary) -> dict[str, Any]:
@@ -237,7 +246,6 @@ def sweep(tasks: list[Task], keys: list[str], engine: Engine, progress: Callable
 
 def write_tables(result: SweepResult, out: Path, meta: dict[str, Any]) -> tuple[Path, Path]:
     import csv
-    import json
 
     out.mkdir(parents=True, exist_ok=True)
     csv_path, json_path = out / "sweep.csv", out / "sweep.json"
@@ -267,13 +275,3 @@ def format_points(points: list[dict[str, Any]], keys: list[str]) -> str:
                  "(n/a) where its hypotheses (M <= AJ, beta <= gamma) fail: there it bounds nothing")
     return "\n".join(lines)
 
-
-def absolute_fmu(data: dict[str, Any]) -> list[str]:
-    """A user's .fmu given relative to here, as the `--set` that names it absolutely (a worker, or
-    `ncs up` in a folder of its own, opens it from elsewhere); applied to `data` as well."""
-    fmu = data.get("plant", {}).get("fmu", {})
-    path = fmu.get("path") if isinstance(fmu, dict) else None
-    if not isinstance(path, str) or not path.endswith(".fmu") or Path(path).expanduser().is_absolute():
-        return []
-    fmu["path"] = str(Path(path).expanduser().absolute())
-    return [f"plant.fmu.path={json.dumps(fmu['path'])}"]
