@@ -136,7 +136,7 @@ def test_a_plant_of_ones_own_runs_from_a_dict_in_every_runner() -> None:
     assert wait_for(lambda: not leftovers(run_id), 10.0), leftovers(run_id)
     rows = ncs.sweep(sc, {"channel.gamma": [0.02, 0.05]}).rows
     assert rows[1]["digest"] == digest
-    # each point as `ncs up` in a child process, from the scenario's resolved values written as TOML
+    # each point as `ncs up` in a child process, from the point's validated scenario written as JSON
     assert ncs.sweep(sc, {"channel.gamma": [0.05]}, runner="up").rows[0]["digest"] == digest
     assert rows[0]["digest"] == ncs.simulate(ncs.with_overrides(sc, {"channel.gamma": 0.02})).summary.digest
     with pytest.raises(ncs.ScenarioError, match=r"plant\.xhat0"):

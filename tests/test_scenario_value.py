@@ -13,8 +13,10 @@ import pytest
 from click.testing import CliRunner
 
 import ncs
+from ncs import scenario
 from ncs.cli.main import main
 from ncs.plants import model
+from ncs.studies import sweep
 
 from support import SCENARIOS, ncs_json
 
@@ -47,6 +49,23 @@ def test_a_sweep_reads_the_trace_beside_its_scenario(tmp_path: Path, monkeypatch
     sc = ncs.load(_beside(tmp_path, monkeypatch), SETS)
     assert sc.channel.trace == str(tmp_path / "sc" / "mytrace.txt")  # resolved once, at load
     assert _digests(ncs.sweep(sc, {"channel.gamma": GAMMAS})) == _simulated(sc)
+    # as `ncs up` in a child process, in a folder of its own: the point's JSON names the trace absolutely
+    assert _digests(ncs.sweep(sc, {"channel.gamma": GAMMAS[1:]}, runner="up")) == _simulated(sc)[1:]
+
+
+def test_each_grid_point_is_validated_once(monkeypatch: pytest.MonkeyPatch) -> None:
+    sc = ncs.load(SCENARIOS / "scalar.toml", SETS)
+    validated: list[str] = []
+    from_dict = scenario.from_dict
+
+    def counted(data: dict[str, Any], source: str = "scenario") -> ncs.Scenario:
+        validated.append(source)
+        return from_dict(data, source)
+
+    monkeypatch.setattr(scenario, "from_dict", counted)
+    tasks = sweep.tasks_for(sc, "", [sweep.Axis("channel.gamma", tuple(GAMMAS))], 3, None)
+    assert len(tasks) == 6 and len(validated) == 2
+    assert [sweep.scenario_of(t).seed for t in tasks] == [1, 2, 3] * 2  # read back from JSON, validated there
 
 
 def test_with_overrides_after_a_change_of_folder(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
