@@ -673,9 +673,14 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any
     return data
 
 
+def put(data: dict[str, Any], key: str, value: Any) -> None:
+    """`value` as it is (no TOML text in between) at the dotted `key` of a scenario's tables."""
+    _put(data, key.split("."), value, key)
+
+
 def _put(data: dict[str, Any], path: list[str], value: Any, given: str) -> None:
-    """`value` at the dotted key `path` of the scenario's tables, tables made on the way; `given`
-    names the assignment in the error of a key below a value that is not a table."""
+    """`value` at the key `path` of the scenario's tables, tables made on the way; `given` names
+    the assignment in the error of a key below a value that is not a table."""
     target = data
     for part in path[:-1]:
         target = target.setdefault(part, {})
@@ -695,7 +700,7 @@ def with_values(sc: Scenario, values: Mapping[str, Any], source: str) -> Scenari
     TOML text in between), validated once as a whole; `source` names it in an error."""
     data = _tables(sc)
     for key, value in values.items():
-        _put(data, key.split("."), value, key)
+        put(data, key, value)
     return from_dict(data, source)
 
 

@@ -14,6 +14,7 @@ forked ones); the bounds are evaluated on a finer gamma grid from the design alo
 
 from __future__ import annotations
 
+import copy
 import math
 import statistics
 import time
@@ -112,13 +113,17 @@ PAPER = {
 }
 
 
-def _loaded(name: str, overrides: Sequence[str]) -> scenario.Scenario:
-    return scenario.load(name, list(overrides))[0]
+def _data(name: str, overrides: Sequence[str]) -> dict[str, Any]:
+    data, _ = scenario.read_file(name)
+    return scenario.apply_overrides(data, list(overrides))
 
 
-def _at(sc: scenario.Scenario, **keys: Any) -> scenario.Scenario:
-    """The scenario with dotted keys set, e.g. _at(sc, **{"channel.gamma": 0.05})."""
-    return scenario.with_values(sc, keys, f"{sc.name} at {keys}")
+def _at(data: dict[str, Any], **keys: Any) -> scenario.Scenario:
+    """The scenario with dotted keys set, e.g. _at(data, **{"channel.gamma": 0.05})."""
+    data = copy.deepcopy(data)
+    for key, value in keys.items():
+        scenario.put(data, key, value)
+    return scenario.from_dict(data, f"{data.get('name')} at {keys}")
 
 
 def _grid(lo: float, hi: float, n: int) -> list[float]:
@@ -170,11 +175,11 @@ def _measured(rows: list[dict[str, Any]], seeds: int) -> fp.Measured:
                        [max(by_gamma[x]) for x in xs], seeds)
 
 
-def _bounds(sc: scenario.Scenario, gammas: list[float]) -> dict[str, list[dict[str, Any]]]:
+def _bounds(data: dict[str, Any], gammas: list[float]) -> dict[str, list[dict[str, Any]]]:
     """Each bound of the first channel mode at every gamma, by equation: [{"value", "valid"}, ...]."""
     out: dict[str, list[dict[str, Any]]] = {}
     for gamma in gammas:
-        cm = design_for(_at(sc, **{"channel.gamma": gamma})).channel_modes[0]
+        cm = design_for(_at(data, **{"channel.gamma": gamma})).channel_modes[0]
         for b in cm.bounds():
             out.setdefault(b.equation, []).append({"value": b.value, "valid": b.valid})
     return out
@@ -186,13 +191,13 @@ class Sweep:
 
     name: str  # the figure's
     paper_label: str  # the paper's label of the figure it reproduces
-    base: scenario.Scenario
+    data: dict[str, Any]
     lo: float
     hi: float
     axis: str = GAMMA
 
     def tasks(self, s: Settings) -> list[Task]:
-        return tasks_for(self.base, "", [Axis(self.axis, tuple(_grid(self.lo, self.hi, s.points)))], s.seeds, None)
+        return tasks_for(_at(self.data), "", [Axis(self.axis, tuple(_grid(self.lo, self.hi, s.points)))], s.seeds, None)
 
     def theory_gammas(self, s: Settings) -> list[float]:
         return _stepped(self.lo, self.hi, s.theory_step)
@@ -201,11 +206,11 @@ class Sweep:
 def _sweeps(s: Settings) -> list[Sweep]:
     duration = [f"duration={s.duration}"]
     return [
-        Sweep(f"{_figure('fig:comparision1')[1]}-scalar-rates", "fig:comparision1", _loaded("scalar", duration), 0.01, 0.2),
-        Sweep(f"{_figure('simrespand', 'd')[1]}-pendulum-rates", "simrespand-d", _loaded("pendulum", duration), 0.01, 0.2),
+        Sweep(f"{_figure('fig:comparision1')[1]}-scalar-rates", "fig:comparision1", _data("scalar", duration), 0.01, 0.2),
+        Sweep(f"{_figure('simrespand', 'd')[1]}-pendulum-rates", "simrespand-d", _data("pendulum", duration), 0.01, 0.2),
         Sweep(f"{_figure('fig:complex-rate-figures')[1]}-complex-rates", "fig:complex-rate-figures",
-              _loaded("complex-rate", duration), 0.005, 0.2),
-        *(Sweep(f"loss-{label}", "", _loaded(name, duration), *loss_figure.LOSS_RANGE, axis=loss_figure.LOSS)
+              _data("complex-rate", duration), 0.005, 0.2),
+        *(Sweep(f"loss-{label}", "", _data(name, duration), *loss_figure.LOSS_RANGE, axis=loss_figure.LOSS)
           for label, name, _ in loss_figure.PLANTS),
     ]
 
@@ -230,13 +235,13 @@ def _guarantees(rows: list[dict[str, Any]]) -> str:
 
 def _real_rate(sw: Sweep, rows: list[dict[str, Any]], s: Settings, out: Path, title: str) -> Figure:
     gammas = sw.theory_gammas(s)
-    b = _bounds(sw.base, gammas)
+    b = _bounds(sw.data, gammas)
     m = _measured(rows, s.seeds)
     real_g, real_g_valid = _values(b, "inftranrate")
     necessary, necessary_valid = _values(b, "necessT")
     packet = _values(b, "Sufi!!221")[0]
     data_rate = b["A/ln2"][0]["value"]
-    sc = sw.base
+    sc = _at(sw.data)
     notes = [f"{s.seeds} seed(s) x {s.duration:g} s per gamma; M = {sc.plant.disturbance.bound:g} "
              f"({sc.plant.disturbance.kind}), rho0 = {sc.scheme.rho0:g}, b = {sc.scheme.b:g}, dt = {sc.dt:g} s, "
              f"J by the paper's rule + {sc.scheme.J_margin:g}."]
@@ -279,13 +284,13 @@ def _paper_figure(key: str) -> str:
 
 def _complex_rate(sw: Sweep, rows: list[dict[str, Any]], s: Settings, out: Path) -> Figure:
     gammas = sw.theory_gammas(s)
-    b = _bounds(sw.base, gammas)
+    b = _bounds(sw.data, gammas)
     m = _measured(rows, s.seeds)
     rate, _ = _values(b, "inftranratecomplex")
     packet, packet_valid = _values(b, "SufiHDpacket")
     rate_valid = [bool(v) for v in packet_valid[1::2]]  # the integer g's validity
     data_rate = b["2ReA/ln2"][0]["value"]
-    sc = sw.base
+    sc = _at(sw.data)
     everywhere = [True] * len(gammas)
     sufficient = f"the sufficient rate {ref('inftranratecomplex')}"
     figure = fp.RateFigure(
