@@ -83,7 +83,8 @@ def _at_most(v: float, limit: float) -> float:
 
 
 class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # protected_namespaces=(): pydantic 2.6 (the floor) warns of every field named model_..., here plant.fmu.model_error_bound
+    model_config = ConfigDict(extra="forbid", frozen=True, protected_namespaces=())
 
 
 class Disturbance(_Section):
