@@ -19,7 +19,6 @@ stands for, and the run's length H (`horizon_s`): the no-timing stamp's size gro
 
 from __future__ import annotations
 
-import copy
 import itertools
 import math
 import statistics
@@ -38,7 +37,7 @@ from ncs.record.summary import Check
 from ncs.scheme import schemes as schemes_module
 from ncs.scheme.design import single_event_mode
 from ncs.studies.baseline import lowest_rate
-from ncs.studies.sweep import NOT_RUN, Engine, Progress, Task, scenario_of, sweep
+from ncs.studies.sweep import NOT_RUN, Engine, Point, Progress, Task, at_point, make_task, sweep
 
 SCHEMES = ("timing", "no-timing", "periodic")
 DISTURBANCES = ("scenario", "worst")  # the scenario's own disturbance and delays; the worst ncs has (worst_case)
@@ -168,12 +167,12 @@ def conditions(sc: scenario.Scenario) -> str:
     return f"{w}; delays {delays}{loss}"
 
 
-def check_axis(data: dict[str, Any], key: str, values: Sequence[float]) -> None:
+def check_axis(base: scenario.Scenario, key: str, values: Sequence[float]) -> None:
     """Every value of the axis makes a valid scenario, or the command's error before anything runs:
     an axis that names no scenario key would run nothing and show nothing."""
     for value in values:
         try:
-            _scenario_at(data, ((key, value),))
+            at_point(base, ((key, value),))
         except ScenarioError as exc:
             if key in scenario.dotted_keys():
                 raise ScenarioError(f"compare: --set {key}={value:g}: {exc}") from None
@@ -183,10 +182,10 @@ def check_axis(data: dict[str, Any], key: str, values: Sequence[float]) -> None:
                                 f"{close or 'channel.gamma'}=START:STOP:N") from None
 
 
-def _periodic_point(data: dict[str, Any], point: tuple[tuple[str, Any], ...]) -> tuple[tuple[str, Any], ...]:
+def _periodic_point(base: scenario.Scenario, point: Point) -> Point:
     """The periodic design of lowest rate R/T whose |z| bound is the timing design's at this point
     (as `ncs baseline`'s "same |z| guarantee"), as the keys that select it."""
-    sc = _scenario_at(data, point)
+    sc = at_point(base, point)
     cm = single_event_mode(design_for(sc), "--schemes periodic")
     shortest = sc.max_delay_ticks + 2
     choice = lowest_rate(cm.A, cm.M, cm.gamma, sc.dt, shortest, max(shortest, in_ticks(LONGEST_PERIOD, sc.dt)),
@@ -197,47 +196,42 @@ def _periodic_point(data: dict[str, Any], point: tuple[tuple[str, Any], ...]) ->
     return ((KIND, "periodic"), ("scheme.period", choice.period_ticks * sc.dt), ("scheme.bits", choice.bits))
 
 
-def _scenario_at(data: dict[str, Any], point: tuple[tuple[str, Any], ...]) -> scenario.Scenario:
-    return scenario_of(Task(index=0, data=data, text="", point=point, seed=1, record=None))
-
-
-def _axis_point(data: dict[str, Any], key: str, value: float, under: str) -> tuple[tuple[str, Any], ...]:
+def _axis_point(base: scenario.Scenario, key: str, value: float, under: str) -> Point:
     """The keys of one axis value under one disturbance: the value, after the worst case's keys for "worst"."""
-    axis: tuple[tuple[str, Any], ...] = ((key, value),)
-    return axis if under == "scenario" else (*worst_case(_scenario_at(data, axis)), *axis)
+    axis: Point = ((key, value),)
+    return axis if under == "scenario" else (*worst_case(at_point(base, axis)), *axis)
 
 
 Where = tuple[str, str, float]  # (disturbance, scheme, axis value): a row of the comparison
 
 
-def plan(data: dict[str, Any], text: str, key: str, values: Sequence[float], schemes: Sequence[str], seeds: int,
-         record_dir: Path | None, overrides: tuple[str, ...] = (),
+def plan(base: scenario.Scenario, text: str, key: str, values: Sequence[float], schemes: Sequence[str], seeds: int,
+         record_dir: Path | None,
          disturbances: Sequence[str] = DISTURBANCES) -> tuple[list[Task], dict[Where, str]]:
     """The runs of every (disturbance, scheme, value, seed), each validated; and the rows that have
     no design, with why (the scheme's own ScenarioError): those are rows, not runs."""
-    check_axis(data, key, values)
-    base_seed, name = int(data.get("seed", 1)), str(data.get("name", "scenario"))
+    check_axis(base, key, values)
     for kind in schemes:
-        if kind != "periodic":  # its period and bits are chosen per point
-            checked = scenario.apply_overrides(copy.deepcopy(data), [f"{KIND}={kind!r}"])
-            schemes_module.load(scenario.from_dict(checked, f"--schemes {kind}"))  # names no scheme: the command's error
+        if kind != "periodic":  # its period and bits are chosen per point; naming no scheme is the command's error
+            schemes_module.load(scenario.with_values(base, {KIND: kind}, f"--schemes {kind}"))
     tasks: list[Task] = []
     undesigned: dict[Where, str] = {}
     for under, kind, value in itertools.product(disturbances, schemes, values):
-        axis = _axis_point(data, key, value, under)
-        point: tuple[tuple[str, Any], ...] = ((KIND, kind), *axis)
+        axis = _axis_point(base, key, value, under)
+        point: Point = ((KIND, kind), *axis)
         try:
             if kind == "periodic":
-                point = (*_periodic_point(data, ((key, value),)), *axis)
-            design_for(scenario_of(Task(index=0, data=data, text="", point=point, seed=base_seed, record=None)))
+                point = (*_periodic_point(base, ((key, value),)), *axis)
+            at = at_point(base, point)
+            design_for(at)  # a point without a design is a row saying why, not a run
         except ScenarioError as exc:
             undesigned[(under, kind, value)] = str(exc)
             continue
-        for i in range(seeds):
-            label = f"{kind.replace(':', '.')}-{key.rsplit('.', 1)[-1]}{value:.6g}-{under}-seed{base_seed + i}"
-            tasks.append(Task(index=len(tasks), data=data, text=text, point=point, seed=base_seed + i,
-                              record=None if record_dir is None else str(record_dir / f"{name}-{label}.mcap"),
-                              overrides=overrides, tags=((DISTURBANCE, under),)))
+        for seed in range(base.seed, base.seed + seeds):
+            label = f"{kind.replace(':', '.')}-{key.rsplit('.', 1)[-1]}{value:.6g}-{under}-seed{seed}"
+            tasks.append(make_task(len(tasks), at, text, point, seed,
+                                   None if record_dir is None else str(record_dir / f"{base.name}-{label}.mcap"),
+                                   tags=((DISTURBANCE, under),)))
     return tasks, undesigned
 
 
@@ -293,9 +287,8 @@ def rows(runs: list[dict[str, Any]], key: str, values: Sequence[float], schemes:
     return tuple(out)
 
 
-def axis_data(data: dict[str, Any], key: str) -> float:
+def axis_value(sc: scenario.Scenario, key: str) -> float:
     """The scenario's own value of `key` (the one point of a comparison given no axis)."""
-    sc = scenario.from_dict(copy.deepcopy(data), "compare")
     node: Any = sc
     for part in key.split("."):
         node = getattr(node, part, None)
@@ -304,19 +297,20 @@ def axis_data(data: dict[str, Any], key: str) -> float:
     return float(node)
 
 
-def run(name: str, data: dict[str, Any], text: str, key: str, values: Sequence[float], schemes: Sequence[str],
-        seeds: int, engine: Engine, *, record_dir: Path | None = None, overrides: tuple[str, ...] = (),
+def run(base: scenario.Scenario, text: str, key: str, values: Sequence[float], schemes: Sequence[str],
+        seeds: int, engine: Engine, *, record_dir: Path | None = None,
         progress: Callable[[Progress], Any] | None = None, stopped: Callable[[], bool] = lambda: False,
         disturbances: Sequence[str] = DISTURBANCES) -> Comparison:
-    """Every (disturbance, scheme, value, seed) through `engine` (ncs.studies.engines), and the rows of their runs."""
+    """Every (disturbance, scheme, value, seed) of `base` through `engine` (ncs.studies.engines), and
+    the rows of their runs; `text` is the scenario's file as written, for the recordings' metadata."""
     start = time.perf_counter()
-    tasks, undesigned = plan(data, text, key, values, schemes, seeds, record_dir, overrides, disturbances)
+    tasks, undesigned = plan(base, text, key, values, schemes, seeds, record_dir, disturbances)
     result = sweep(tasks, [DISTURBANCE, KIND, key], engine, progress, stopped)
 
     def point(under: str, value: float) -> scenario.Scenario:
-        return _scenario_at(data, _axis_point(data, key, value, under))
+        return at_point(base, _axis_point(base, key, value, under))
 
-    return Comparison(scenario=name, key=key, values=tuple(values), schemes=tuple(schemes),
+    return Comparison(scenario=base.name, key=key, values=tuple(values), schemes=tuple(schemes),
                       disturbances=tuple(disturbances),
                       rows=rows(result.rows, key, values, schemes, undesigned,
                                 lambda under, value: conditions(point(under, value)),

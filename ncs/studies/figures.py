@@ -122,7 +122,8 @@ def _data(name: str, overrides: Sequence[str]) -> dict[str, Any]:
 def _at(data: dict[str, Any], **keys: Any) -> scenario.Scenario:
     """The scenario with dotted keys set, e.g. _at(data, **{"channel.gamma": 0.05})."""
     data = copy.deepcopy(data)
-    scenario.apply_overrides(data, [f"{k}={v!r}" for k, v in keys.items()])
+    for key, value in keys.items():
+        scenario.put(data, key, value)
     return scenario.from_dict(data, f"{data.get('name')} at {keys}")
 
 
@@ -202,7 +203,7 @@ class Sweep:
     axis: str = GAMMA
 
     def tasks(self, s: Settings) -> list[Task]:
-        return tasks_for(self.data, "", [Axis(self.axis, tuple(_grid(self.lo, self.hi, s.points)))], s.seeds, None)
+        return tasks_for(_at(self.data), "", [Axis(self.axis, tuple(_grid(self.lo, self.hi, s.points)))], s.seeds, None)
 
     def theory_gammas(self, s: Settings) -> list[float]:
         return _stepped(self.lo, self.hi, s.theory_step)
