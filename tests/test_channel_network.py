@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import random
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -71,14 +72,53 @@ def test_a_trace_is_replayed_in_order_scaled_and_cycled(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize(("text", "says"), [
-    ("0.01\nsoon\n", "line 2: 'soon' is not a delay"),
-    ("when,late\n0.1,2\n", "needs a column named delay"),
+    ("0.01\nsoon\n", "line 2: the line is not a number"),
+    ("when,late\n0.1,2\n", "line 1: is neither a delay in seconds nor a CSV header with a column named delay"),
+    ("delay,x\n0.1,2\nsoon,3\n", "line 3: its delay column is not a number"),
+    ("x,delay\n1,0.1\n2\n", "line 3: has 1 columns, no column 2"),
     ("0.01\n-0.2\n", "line 2: the delay -0.2 must be a finite number > 0"),
     ("# nothing\n", "holds no delay"),
 ])
 def test_a_bad_trace_is_refused_naming_the_line(text: str, says: str) -> None:
-    with pytest.raises(ValueError, match=says):
+    with pytest.raises(ValueError, match=says) as refused:
         parse_trace(text, "t.csv")
+    assert not {"soon", "when", "late"} & set(re.findall(r"\w+", str(refused.value)))  # what the file holds stays out
+
+
+def test_a_run_reads_only_the_delays_it_can_draw(tmp_path: Path) -> None:
+    """One delay a packet, one packet a channel mode a tick: a run of 10 ticks and one mode reads the
+    first 10 delays of a trace of 100,000, and a line past them is never looked at."""
+    trace = tmp_path / "long.txt"
+    trace.write_text("".join(f"0.0{1 + i % 9}\n" for i in range(100_000)) + "not read\n")
+    sc, _ = scenario.load(SCENARIOS / "scalar.toml", ['channel.delay="trace"', f"channel.trace={json.dumps(str(trace))}",
+                                                      "duration=0.05"])
+    design = design_for(sc)
+    assert sc.ticks == 10 and len(design.channel_modes) == 1
+    assert design.delay_trace == tuple(max(1, sc.delay_ticks(0.01 * (1 + i % 9))) for i in range(10))
+
+
+SECRET = "root:$6$Zq1-never-shown-9f:19000:0:99999:7:::"  # the first line of a file such as /etc/shadow
+
+
+@pytest.mark.parametrize("text", [f"{SECRET}\n0.01\n", f"delay\n{SECRET}\n"], ids=["first-line", "in-column"])
+def test_a_trace_that_is_some_other_file_is_named_by_line_never_shown(tmp_path: Path, text: str) -> None:
+    """channel.trace may name any file the user can read: the error, and a sweep's tables, say which
+    line of it is wrong and why, and nothing of what it holds."""
+    secret = tmp_path / "shadow"
+    secret.write_text(text)
+    trace = ['channel.delay="trace"', f"channel.trace={json.dumps(str(secret))}", "duration=0.5"]
+    done = ncs("sim", SCENARIOS / "scalar.toml", *(a for s in trace for a in ("--set", s)), check=False)
+    assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr
+    (line,) = done.stderr.splitlines()
+    assert f"{secret}, line " in line and "never-shown" not in line, line
+    out = tmp_path / "sweep"
+    swept = ncs("sweep", SCENARIOS / "scalar.toml", "--set", "channel.gamma=0.04:0.05:2", *(a for s in trace for a in
+                ("--set", s)), "--out", out, "--no-record", check=False)
+    assert swept.returncode != 0 and "Traceback" not in swept.stderr, swept.stderr
+    tables = [out / "sweep.json", out / "sweep.csv"]
+    for seen in (swept.stdout, swept.stderr, *(f.read_text() for f in tables if f.exists())):
+        assert "never-shown" not in seen, seen
+    assert f"{secret}, line " in (out / "sweep.json").read_text()  # the row says which file and line
 
 
 def test_a_missing_trace_names_the_key_without_a_traceback(tmp_path: Path) -> None:

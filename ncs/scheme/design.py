@@ -144,7 +144,7 @@ def build(sc: Scenario, model: tuple[Sequence[Sequence[float]], Sequence[Sequenc
         warnings.append("no mode uses the channel (no mode is unstable): nothing will be sent")
     header = math.ceil(math.log2(len(channel_modes))) if len(channel_modes) > 1 else 0
     return Design(sc, modal, tuple(channel_modes), discretize(A, B, sc.dt), _frozen(K), header, tuple(warnings),
-                  _frozen(A), _frozen(B), network.trace_ticks(sc))
+                  _frozen(A), _frozen(B), network.trace_ticks(sc, len(channel_modes)))
 
 
 def _frozen(M: Sequence[Sequence[float]]) -> Matrix:
