@@ -112,3 +112,20 @@ def test_every_kind_of_run_replays_exactly_and_plots(name, sets, tmp_path):
     assert _by_name(a.summary.to_dict()["checks"]) == _by_name(run["checks"])
     ncs("analyze", str(path), "--plots", str(tmp_path / "plots"))
     assert len(list((tmp_path / "plots").glob("*.png"))) == 5
+
+
+@pytest.mark.parametrize("every", [1, 10])
+def test_a_trace_changed_since_the_run_names_the_tick_that_differs(tmp_path, every):
+    """`ncs analyze` reads the delay trace again from the recorded path: changed, the recording's
+    first reception the new delays do not give is named, exit 2, in one line."""
+    trace = tmp_path / "trace.csv"
+    trace.write_text((SCENARIOS.parent / "traces" / "shifted-gamma.csv").read_text())
+    path = tmp_path / "run.mcap"
+    ncs("sim", SCENARIOS / "scalar-trace.toml", "--set", f"channel.trace={json.dumps(str(trace))}", "--set",
+        "duration=2", "--set", f"record.every={every}", "--record", path, "--allow-violations")
+    trace.write_text("delay\n" + "0.2\n" * 1000)  # every delay past gamma: packets arrive 40 ticks later
+    done = ncs("analyze", path, check=False)
+    assert done.returncode == 2, done.stderr
+    (line,) = done.stderr.splitlines()
+    assert line.startswith(f"error: {path}: tick ") and " differs from the run " in line, line
+    assert f"channel.trace = {trace}) changed since the run" in line, line

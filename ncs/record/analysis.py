@@ -24,7 +24,7 @@ from ncs.record.summary import Check, RunSummary
 from ncs.record.trace import Trace
 from ncs.record.wallclock import RealtimeStats
 from ncs.roles.frames import ControllerFrame, PlantFrame, SensorFrame
-from ncs.roles.monitor import Monitor
+from ncs.roles.monitor import Disagreement, Monitor
 from ncs.scheme import design as design_mod
 from ncs.scheme.design import Design
 
@@ -88,12 +88,16 @@ def analyze(path: str | Path, resimulate: Resimulate | None = None) -> Analysis:
     clock = None if rec.wall_t0 is None else RealtimeStats(design.scenario, rec.wall_t0)
     if rec.every > 1:
         ticks = _resimulated(design, rec, ticks, resimulate)
-    for tick in ticks:
-        monitor.observe(tick.tick, tick.frames)
-        _collect(series, tick.tick, tick.frames, design.header_bits)
-        trace.observe(tick.tick, tick.frames)
-        if clock is not None and tick.walls is not None:
-            clock.observe(tick.tick, tick.frames, tick.walls)
+    try:
+        for tick in ticks:
+            monitor.observe(tick.tick, tick.frames)
+            _collect(series, tick.tick, tick.frames, design.header_bits)
+            trace.observe(tick.tick, tick.frames)
+            if clock is not None and tick.walls is not None:
+                clock.observe(tick.tick, tick.frames, tick.walls)
+    except Disagreement as exc:
+        raise record.RecordingError(f"{rec.path}: tick {exc.tick} differs from the run rebuilt from its scenario "
+                                    f"({exc}): {_why_differs(design)}") from None
     if rec.ticks == 0:
         why = ("it was cut before its first chunk was written" if rec.cut and not rec.damaged
                else f"its first chunk is damaged or out of place: {rec.damaged[0]['reason']}" if rec.damaged
@@ -104,6 +108,15 @@ def analyze(path: str | Path, resimulate: Resimulate | None = None) -> Analysis:
         summary = with_realtime(summary, clock.summary())
     return Analysis(recording=rec, design=design, summary=summary, series=series, trace=trace,
                     seconds=time.perf_counter() - start)
+
+
+def _why_differs(design: Design) -> str:
+    """What makes a recording differ from the run its scenario rebuilds: the file, or a file the
+    scenario reads (its delay trace, read again from the recorded path)."""
+    sc = design.scenario
+    trace = f", or the delay trace it reads again (channel.trace = {sc.channel.trace}) changed since the run" \
+        if sc.channel.delay == "trace" else ""
+    return f"the file was not written by this ncs version, or was altered{trace}"
 
 
 def _resimulated(design: Design, rec: record.Recording, recorded: Iterator[record.Tick],
@@ -125,7 +138,7 @@ def _resimulated(design: Design, rec: record.Recording, recorded: Iterator[recor
         if found is not None and found != frames:
             role = next(r for r in found if found[r] != frames[r])
             raise record.RecordingError(f"{rec.path}: tick {tick} ({role}) differs from the run re-simulated from "
-                                        "its scenario: the file was not written by this ncs version, or was altered")
+                                        f"its scenario: {_why_differs(design)}")
         ticks.append(record.Tick(tick, frames))
 
     resimulate(design, kept[-1].tick + 1, check)

@@ -139,6 +139,16 @@ def _limits(design: Design, cm: ChannelMode) -> Limits:
     return replace(lim, cycle=bound, cycle_off=why)
 
 
+class Disagreement(RuntimeError):
+    """The frames of tick `tick` disagree with the run's own channel, which the monitor replays:
+    frames that no run of this design makes (a recording altered, or replayed against a changed
+    delay trace)."""
+
+    def __init__(self, tick: int, message: str) -> None:
+        super().__init__(message)
+        self.tick = tick
+
+
 class Monitor:
     """`on_violation` hears every case the counts add and every assumption broken (the recorder's
     warnings, as they happen)."""
@@ -224,8 +234,8 @@ class Monitor:
         if ctrl.received:
             arrived = self._channel.arrivals(tick)
             if tuple(p.slot for p, _ in arrived) != ctrl.received:
-                raise RuntimeError(f"the controller received mode slots {ctrl.received} at tick {tick}, where the "
-                                   f"channel delivers {tuple(p.slot for p, _ in arrived)}")
+                raise Disagreement(tick, f"the controller received mode slots {ctrl.received} at tick {tick}, where "
+                                         f"the channel delivers {tuple(p.slot for p, _ in arrived)}")
             for p, sent in arrived:
                 self._delivered(p, sent, tick)
 
