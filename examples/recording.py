@@ -19,7 +19,8 @@ import matplotlib.pyplot as plt
 import ncs
 
 DURATION = 50.0 if os.environ.get("NCS_FULL") == "1" else 5.0
-ran = ncs.simulate(ncs.load("pendulum", {"duration": DURATION}), record="pendulum.mcap")
+# record.overwrite: a second run of this script replaces its own file (ncs overwrites none unless told to)
+ran = ncs.simulate(ncs.load("pendulum", {"duration": DURATION, "record.overwrite": True}), record="pendulum.mcap")
 
 # %% Read it back: the file alone gives the run's summary, every guarantee counted again
 recorded = ncs.open_recording("pendulum.mcap")

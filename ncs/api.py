@@ -13,11 +13,12 @@ from __future__ import annotations
 import copy
 import json
 import math
+import numbers
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, SupportsFloat, cast
 
 from ncs import scenario as scenario_module
 from ncs.errors import ScenarioError
@@ -66,17 +67,49 @@ class Run:
 
 def _toml_value(key: str, value: Any) -> str:
     """A Python value as the TOML text `--set KEY=VALUE` reads (floats to the last bit)."""
-    if isinstance(value, bool) or value is None or isinstance(value, Mapping):
-        if isinstance(value, bool):
-            return "true" if value else "false"
-        raise ScenarioError(f"{key}: give a number, a string or a list (a table key by key, as {key}.NAME)")
-    if isinstance(value, float) and not math.isfinite(value):
-        return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
+    value = _plain(key, value)
+    if isinstance(value, bool):
+        return "true" if value else "false"
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(_toml_value(key, v) for v in value) + "]"
     if isinstance(value, float):
-        return repr(value)
-    return json.dumps(value)  # an int, or a string (a JSON string is a TOML string)
+        return repr(float(value)) if math.isfinite(value) else "nan" if math.isnan(value) else \
+            ("inf" if value > 0 else "-inf")
+    if isinstance(value, int):
+        return str(int(value))
+    if isinstance(value, str):
+        return json.dumps(str(value))  # a JSON string is a TOML string
+    raise ScenarioError(f"{key}: give a number, a string or a list (a table key by key, as {key}.NAME), "
+                        f"not a {type(value).__name__}")
+
+
+def _plain(key: str, value: Any) -> Any:
+    """A numpy scalar or array, a Decimal, a Fraction or UTF-8 bytes as the Python value it is
+    exactly (numpy.float32(0.1) is the float 0.10000000149011612); a ScenarioError naming `key`
+    when there is none (Decimal("0.1") is no binary float: give 0.1)."""
+    if isinstance(value, (bytes, bytearray)):
+        try:
+            return bytes(value).decode()
+        except UnicodeDecodeError:
+            raise ScenarioError(f"{key}: bytes that are not UTF-8 text; give a str or a number") from None
+    if isinstance(value, (bool, int, float, str, list, tuple)):
+        return value
+    if getattr(value, "ndim", None) == 0 and hasattr(value, "item"):  # a numpy scalar, or a 0-d array
+        return value.item()
+    if hasattr(value, "tolist"):  # a numpy array
+        return value.tolist()
+    if isinstance(value, numbers.Integral):
+        return int(value)
+    if isinstance(value, numbers.Number):  # Decimal, Fraction: a float only if it is one exactly
+        try:
+            near = float(cast(SupportsFloat, value))
+        except TypeError:  # a complex number: no key takes one
+            return value
+        if near != value:
+            raise ScenarioError(f"{key}: the {type(value).__name__} {value} is no binary floating-point number; "
+                                f"give the float {near!r} if that is what is meant")
+        return near
+    return value
 
 
 def assignments(overrides: Mapping[str, Any] | None) -> list[str]:

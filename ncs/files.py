@@ -48,11 +48,13 @@ def refuse_irregular(path: str | Path) -> None:
         pass
 
 
-def open_regular(path: str | Path, write: bool = False) -> BinaryIO:
+def open_regular(path: str | Path, write: bool = False, exclusive: bool = False) -> BinaryIO:
     """`path` opened for binary reading, or for writing from empty (created if missing), only if
-    it is a regular file; else NotARegularFile (an OSError). Other failures raise as `open` does."""
+    it is a regular file; else NotARegularFile (an OSError). `exclusive` (with `write`): only a
+    file this call creates, FileExistsError for any other, a symlink too (O_EXCL: no file that
+    appears meanwhile is truncated either). Other failures raise as `open` does."""
     refuse_irregular(path)
-    flags = (os.O_WRONLY | os.O_CREAT) if write else os.O_RDONLY
+    flags = (os.O_WRONLY | os.O_CREAT | (os.O_EXCL if exclusive else 0)) if write else os.O_RDONLY
     fd = os.open(path, flags | os.O_NONBLOCK | os.O_CLOEXEC, 0o666)
     try:
         _check(path, os.fstat(fd).st_mode)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import os
 import string
 import tomllib
 from collections.abc import Iterator
@@ -470,6 +471,9 @@ class Record(_Section):
     # `ncs analyze` re-simulates the ticks between from the recorded scenario and checks every
     # recorded tick against it bit for bit. Native linear plants in virtual time only
     every: Annotated[int, Field(ge=1, le=int(ENTRY_LIMIT))] = 1
+    # replace a file already at the recording path (`--force`); without it, a run refuses to start
+    # rather than overwrite any file, an earlier ncs recording too
+    overwrite: bool = False
 
     @field_validator("mcap")
     @classmethod
@@ -759,5 +763,17 @@ def _paths_from(folder: Path, data: dict[str, Any]) -> dict[str, Any]:
         channel["trace"] = str(folder / Path(channel["trace"]).expanduser())
     record = data.get("record")
     if isinstance(record, dict) and isinstance(record.get("mcap"), str):
-        record["mcap"] = str(folder / Path(record["mcap"]).expanduser())
+        record["mcap"] = _recording_inside(folder, record["mcap"])
     return data
+
+
+def _recording_inside(folder: Path, given: str) -> str:
+    """A scenario file's record.mcap, taken from `folder`, the scenario's: it must end up in that
+    folder or the working folder, symlinks followed, or the file could make a run write anywhere
+    the user can (`../victim/important.txt`); a path given on the command line goes anywhere."""
+    path = folder / Path(given).expanduser()
+    real = Path(os.path.realpath(path))
+    if not any(real.is_relative_to(os.path.realpath(base)) for base in (folder, Path.cwd())):
+        raise ScenarioError(f"record.mcap = {given!r}: a scenario file records inside its own folder or the working "
+                            "folder; to record elsewhere, give the path on the command line (--record PATH)")
+    return str(path)

@@ -182,6 +182,23 @@ def test_each_mode_kinds_rate_labels_name_bounds_it_has() -> None:
             assert labels and all(m.bound(label).unit == "bit/s" for label in labels)
 
 
+def test_overrides_of_numpy_decimal_fraction_and_bytes_are_taken_where_exact() -> None:
+    from decimal import Decimal
+    from fractions import Fraction
+
+    import numpy as np
+
+    sc = ncs.load("pendulum", {"channel.gamma": np.float32(0.05), "duration": Decimal("2.5"), "seed": np.int64(3),
+                               "dt": Fraction(1, 256), "channel.delay": b"max", "plant.x0": np.array([0.01, 0, 0, 0]),
+                               "clock.windows": np.bool_(False), "scheme.rho0": np.float64(0.1)})
+    assert sc.channel.gamma == float(np.float32(0.05)) and (sc.duration, sc.seed, sc.dt) == (2.5, 3, 1 / 256)
+    assert (sc.channel.delay, sc.plant.x0, sc.clock.windows, sc.scheme.rho0) == ("max", [0.01, 0, 0, 0], False, 0.1)
+    for key, value, says in [("channel.gamma", Decimal("0.05"), "no binary floating-point number; give the float 0.05"),
+                             ("name", b"\xff", "not UTF-8"), ("duration", 1j, "not a complex")]:
+        with pytest.raises(ncs.ScenarioError, match=re.escape(key) + ": .*" + re.escape(says)):
+            ncs.load("pendulum", {key: value})
+
+
 def test_a_recording_path_it_cannot_write_is_a_scenario_error_naming_it(tmp_path) -> None:
     blocked = tmp_path / "a-file"
     blocked.write_text("")

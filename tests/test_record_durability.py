@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 from collections.abc import Iterator
@@ -126,3 +127,25 @@ def test_a_full_disk_is_one_line_naming_the_file_and_the_partial_file_reads(smal
     assert analyzed.returncode == INCOMPLETE, analyzed.stderr  # less than the whole run
     f = json.loads(analyzed.stdout)["file"]
     assert f["cut"] is True and f["ticks"] > 0, f
+
+
+@pytest.mark.parametrize("command", ["sim", "up"])
+def test_a_disk_full_before_the_first_byte_is_one_line_and_leaves_no_file(small_disk: Path, command: str) -> None:
+    fd = os.open(small_disk / "filler", os.O_WRONLY | os.O_CREAT)  # unbuffered: no write is left for close
+    try:
+        while os.write(fd, b"\0" * 4096):  # the disk full before the run: not even the recording's header fits
+            pass
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+    path = small_disk / "run.mcap"
+    own_run = ("--run-id", new_run_id("full0")) if command == "up" else ()
+    done = ncs(command, PENDULUM, "--set", "duration=1", "--record", path, *own_run, check=False, timeout=90)
+    assert done.returncode == 1, done.stderr
+    assert "Traceback" not in done.stderr and "FoxgloveError" not in done.stderr, done.stderr
+    (line,) = [x for x in done.stderr.splitlines() if x.startswith("error:")]
+    assert f"{path}: cannot write the recording at tick 0 (No space left on device)" in line, done.stderr
+    assert not path.exists()  # it held not even a tick: gone, so the next run may take the path
+    if own_run:
+        assert not leftovers(own_run[1]), leftovers(own_run[1])

@@ -32,10 +32,11 @@ from ncs.errors import ScenarioError
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
               help="Folder for compare.json and the figure [default: runs/compare-NAME-STAMP].")
 @click.option("--record", "record", is_flag=True, help="Also write one MCAP per run, in OUT/runs.")
+@options.force
 @options.as_json
 @options.allow_violations
 def compare(scenario_file: str, assignments: tuple[str, ...], seeds: int, schemes: str, jobs: int,
-            cluster: str | None, runner: str, out_dir: str | None, record: bool, as_json: bool,
+            cluster: str | None, runner: str, out_dir: str | None, record: bool, force: bool, as_json: bool,
             allow_violations: bool) -> None:
     """R_s of each scheme on the same plant, channel, disturbance and seeds, against one axis: the
     paper's timing scheme, no-timing (t_s sent as a stamp) and periodic sampling, by default."""
@@ -46,7 +47,7 @@ def compare(scenario_file: str, assignments: tuple[str, ...], seeds: int, scheme
 
     try:
         axes = [a for a in map(sw.parse_axis, assignments) if a is not None]
-        fixed = [a for a in assignments if sw.parse_axis(a) is None]
+        fixed = options.forced(tuple(a for a in assignments if sw.parse_axis(a) is None), force)
         if len(axes) > 1:
             raise ScenarioError("compare: one axis at most (--set KEY=START:STOP:N once); use ncs sweep for grids")
         kinds = cmp.parse_schemes(schemes)

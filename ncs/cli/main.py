@@ -124,7 +124,7 @@ def main() -> None:
 @options.record
 @options.live
 @options.allow_violations
-def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_path: str | None,
+def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_path: str | None, force: bool,
         live_port: int | None, live_host: str, pace: float | None, wait_viewer: bool, allow_violations: bool) -> None:
     """Run every role in one process (in-memory transport) and print the summary."""
     from ncs import api
@@ -132,7 +132,7 @@ def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_pa
     from ncs.record.report import format_summary
 
     with reported(scenario_file):
-        sc = api.load(scenario_file, list(overrides))
+        sc = api.load(scenario_file, options.forced(overrides, force))
         design = api.design(sc)
         live = options.live_address(live_port, live_host, wait_viewer)
         if live is not None and pace is None:

@@ -117,7 +117,7 @@ def _free_to_serve(host: str, port: int) -> int:
 @options.allow_violations
 def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: str | None, listen: tuple[str, ...],
        remote: tuple[str, ...], stall_timeout: float, join_timeout: float, secret_file: str | None,
-       record_path: str | None, live_port: int | None, live_host: str, pace: float | None, wait_viewer: bool,
+       record_path: str | None, force: bool, live_port: int | None, live_host: str, pace: float | None, wait_viewer: bool,
        sched_fifo: int | None, mlock: bool, allow_violations: bool, placement: str) -> None:
     """Run every role as its own process over Zenoh and print the summary (as `ncs sim` does).
 
@@ -147,7 +147,7 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
     progress = _progress()
     try:
         with signals.raising(), reported(scenario_file):
-            sc = api.load(scenario_file, list(overrides))
+            sc = api.load(scenario_file, options.forced(overrides, force))
             api.check_wait_viewer(sc, wait_viewer)
             if live is not None:
                 when = "once a viewer has subscribed (--wait-viewer)" if wait_viewer else "once it starts"

@@ -72,10 +72,27 @@ class _Cpus(click.ParamType):
 
 cpu_list = _Cpus()
 
-record = click.option(
-    "--record", "record_path", metavar="PATH", default=None,
-    help="Record the run to MCAP at PATH ({name}, {seed} and {stamp} are filled in); without it, the "
-         "scenario's record.mcap if it has one. The file's path is printed when the run ends.")
+force = click.option(
+    "--force", is_flag=True,
+    help="Overwrite a file already at a recording path (record.overwrite = true); without it the run "
+         "refuses to start rather than overwrite any file, an earlier recording too.")
+
+OVERWRITE = "record.overwrite=true"  # the --set that --force stands for
+
+
+def forced(overrides: tuple[str, ...], force: bool) -> list[str]:
+    """The `--set` assignments, with record.overwrite = true last when --force is given."""
+    return [*overrides, *([OVERWRITE] if force else [])]
+
+
+def record(f: F) -> F:
+    """--record PATH and --force: where the run is recorded, and whether a file there may be replaced."""
+    f = force(f)
+    return click.option(
+        "--record", "record_path", metavar="PATH", default=None,
+        help="Record the run to MCAP at PATH ({name}, {seed} and {stamp} are filled in; PATH may be anywhere); "
+             "without it, the scenario's record.mcap if it has one. The file's path is printed when the run "
+             "ends.")(f)
 
 
 def keep_time(f: F) -> F:

@@ -140,17 +140,18 @@ def analyze(mcap_file: str, as_json: bool, plots_dir: str | None, allow_violatio
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
               help="Output folder [default: runs/sweep-NAME-STAMP].")
 @click.option("--no-record", is_flag=True, help="Skip the per-run MCAP files (tables and plot only).")
+@options.force
 @options.as_json
 @options.allow_violations
 def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: int, cluster: str | None, runner: str,
-          out_dir: str | None, no_record: bool, as_json: bool, allow_violations: bool) -> None:
+          out_dir: str | None, no_record: bool, force: bool, as_json: bool, allow_violations: bool) -> None:
     """Run a scenario over a grid and seeds; CSV + JSON table and the R_s-vs-gamma figure."""
     from ncs import api
     from ncs.record.report import format_verdict
     from ncs.studies import sweep as sw
 
     try:
-        axes, fixed = [], []
+        axes, fixed = [], options.forced((), force)
         for a in assignments:
             axis = sw.parse_axis(a)
             if axis is None:

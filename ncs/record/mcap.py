@@ -40,9 +40,11 @@ chunk duplicated, swapped or dropped). The metadata carry a SHA-256 of their own
 
 from __future__ import annotations
 
+import errno
 import functools
 import hashlib
 import json
+import os
 import platform
 import time
 from collections.abc import Callable, Iterator
@@ -250,6 +252,9 @@ def resolve_path(template: str, name: str, seed: int) -> Path:
     from ncs.scenario import check_record_template
 
     check_record_template(template)  # ValueError naming the rule
+    if "{name}" in template.replace("{{", "") and (Path(name).name != name or name in ("", ".", "..")):
+        raise ValueError(f"{{name}} in a recording path is the scenario's name, which must name no folder (no / "
+                         f"and not . or ..; got {name!r}): a name could take a scenario file's recording anywhere")
     try:
         text = template.format(name=name, seed=seed, stamp=datetime.now().strftime("%Y%m%d-%H%M%S"))
     except (KeyError, IndexError, ValueError) as exc:
@@ -258,14 +263,53 @@ def resolve_path(template: str, name: str, seed: int) -> Path:
     return Path(text)
 
 
+MAGIC = b"\x89MCAP0\r\n"  # the first bytes of every MCAP file
+HEAD_BYTES = 1 << 20  # where an ncs recording's run metadata is: before its first tick
+
+
+def is_recording(path: Path) -> bool:
+    """Whether `path` begins as an ncs recording does: MCAP's magic, and the run's metadata record
+    (ncs.run), which the recorder writes before any tick, among its first bytes."""
+    try:
+        with open_regular(path) as f:
+            head = f.read(HEAD_BYTES)
+    except OSError:
+        return False
+    return head.startswith(MAGIC) and b"ncs.run" in head
+
+
+class RecordingExists(FileExistsError):
+    """A recording path names a file already. ncs overwrites none unless told to (`--force`,
+    `record.overwrite = true`), an ncs recording neither: as rosbag2 and the mcap CLI keep an
+    existing bag, a run never replaces a run recorded before."""
+
+    def __init__(self, path: str | Path) -> None:
+        what = "an ncs recording" if is_recording(Path(path)) else "not an ncs recording"
+        super().__init__(errno.EEXIST, f"it exists and is {what}, which ncs overwrites only when told to: record "
+                         "to another path ({stamp} in it gives each run its own), remove the file, or pass --force "
+                         "(record.overwrite = true in the scenario) to overwrite it", str(path))
+
+    def __str__(self) -> str:
+        return f"{self.filename}: {self.strerror}"
+
+
+def refuse_existing(path: Path, overwrite: bool) -> None:
+    """RecordingExists if `path` names anything (a dangling symlink too), unless `overwrite`; a
+    folder, FIFO, device or socket is refused even then (NotARegularFile)."""
+    refuse_irregular(path)
+    if not overwrite and os.path.lexists(path):
+        raise RecordingExists(path)
+
+
 def check_target(scenario: Scenario) -> None:
-    """The scenario's recording path, refused now if it names a folder, FIFO, device or socket
-    (`ncs up`: its recorder opens the file only once the run has started)."""
+    """The scenario's recording path, refused now if it names a folder, FIFO, device or socket,
+    or any file unless record.overwrite (`ncs up`: its recorder opens the file only once the run
+    has started)."""
     template = scenario.record.mcap
     if not template:  # None, or "" (a sweep's point run as `ncs up` without a file): nothing is recorded
         return
     try:
-        refuse_irregular(resolve_path(template, scenario.name, scenario.seed))
+        refuse_existing(resolve_path(template, scenario.name, scenario.seed), scenario.record.overwrite)
     except (ValueError, OSError) as exc:
         raise ScenarioError(f"record: cannot record to {template!r}: {exc}") from None
 
@@ -436,7 +480,7 @@ class Recorder:
         # s of every mode in one call; a complex mode's row has complex entries, which compile as such
         self._rows = linmap.compile_matvec(cast(linmap.Matrix, [cm.row for cm in self._modes]))
         self._complex = [cm.is_complex for cm in self._modes]
-        self._file = None if self.path is None else _NotingFile(open_regular(self.path, write=True))
+        self._file = None if self.path is None else _NotingFile(self._open(self.path, sc.record.overwrite))
         self._closed = False
         self._broken = False  # a write failed: the sink can write no more, the file is only closed
         self.ticks = 0
@@ -450,11 +494,24 @@ class Recorder:
             self._state_message, self._command_message = _builders(self.fields)
             self._write_metadata(design, scenario_text)
             self._flush()
+        except (OSError, RuntimeError) as exc:  # a disk full at the first byte: the native sink's RuntimeError
+            self._close_file()
+            if self.path is not None and not sc.record.overwrite:
+                self.path.unlink(missing_ok=True)  # created by this recorder, and holds not even a tick
+            raise self._write_failed(exc, "nothing of the run is recorded") from None
         except BaseException:
             self._close_file()
             raise
         self._last_flush_tick = 0
         self._last_flush_wall = time.monotonic()
+
+    @staticmethod
+    def _open(path: Path, overwrite: bool) -> IO[bytes]:
+        """The recording's file: one this call creates, unless `overwrite` (RecordingExists)."""
+        try:
+            return open_regular(path, write=True, exclusive=not overwrite)
+        except FileExistsError:
+            raise RecordingExists(path) from None
 
     def _channel_metadata(self, topic: str) -> dict[str, str]:
         if topic != "/sensor/error":
@@ -534,12 +591,14 @@ class Recorder:
         except (OSError, RuntimeError) as exc:  # the native sink raises RuntimeError for its I/O errors
             raise self._write_failed(exc) from None
 
-    def _write_failed(self, exc: Exception) -> RecordingWriteError:
+    def _write_failed(self, exc: Exception, after: str | None = None) -> RecordingWriteError:
+        """The error of a failed write at tick `self.ticks`, and what is left of the file (`after`;
+        by default: what was written before, readable)."""
         self._broken = True
         noted = self._file.error if self._file is not None else None
         reason = noted.strerror if noted is not None and noted.strerror else str(exc)
-        return RecordingWriteError(f"{self.path}: cannot write the recording at tick {self.ticks} ({reason}); "
-                                   f"what was written before is readable (ncs analyze {self.path})")
+        left = after or f"what was written before is readable (ncs analyze {self.path})"
+        return RecordingWriteError(f"{self.path}: cannot write the recording at tick {self.ticks} ({reason}); {left}")
 
     def _close_file(self) -> None:
         """The file alone closed, after a failed write: what is in it stays as a cut file."""

@@ -14,6 +14,7 @@ import copy
 import itertools
 import json
 import math
+import os
 import statistics
 import time
 from collections.abc import Callable
@@ -90,6 +91,19 @@ def scenario_of(task: Task) -> scenario.Scenario:
         scenario.apply_overrides(data, [f"{key}={value!r}"])
     data["seed"] = task.seed
     return scenario.from_dict(data, f"sweep point {dict(task.point)}, seed {task.seed}")
+
+
+def check_recordings(tasks: list[Task]) -> None:
+    """Before any point runs: a point's recording path that names a file already is refused (a
+    ScenarioError), unless the scenario says record.overwrite (`--force`; ncs.record.mcap.refuse_existing)."""
+    from ncs.record.mcap import refuse_existing
+
+    for task in tasks:
+        if task.record and os.path.lexists(task.record):
+            try:
+                refuse_existing(Path(task.record), scenario_of(task).record.overwrite)
+            except OSError as exc:
+                raise ScenarioError(f"sweep: cannot record to {exc}") from None
 
 
 def row_of(task: Task, s: RunSummary) -> dict[str, Any]:
@@ -210,6 +224,7 @@ def sweep(tasks: list[Task], keys: list[str], engine: Engine, progress: Callable
     """Every task through `engine`; once `stop_requested()`, the running ones stop (their files
     finished) and the result has the rows that came in."""
     start = time.perf_counter()
+    check_recordings(tasks)
     outcomes: dict[int, Outcome] = {}
     failed = 0
     stopping_at: float | None = None
