@@ -112,7 +112,8 @@ def main() -> None:
     parser.add_argument("--up-duration", type=float, default=0.0,
                         help="also time `ncs up` of this run time with the recorder's file on and off (0: skip)")
     args = parser.parse_args()
-    sc, text = scenario.load(PENDULUM, [f"duration={args.duration}"])
+    # record.overwrite: every round writes the same file again
+    sc, text = scenario.load(PENDULUM, [f"duration={args.duration}", "record.overwrite=true"])
     d = design.build(sc)
     ticks = sc.ticks
     tmp = Path(tempfile.mkdtemp())
@@ -179,7 +180,7 @@ def up_with_and_without(tmp: Path, duration: float, repeat: int) -> None:
     off, on = [], []
     for _ in range(repeat):
         off.append(ticks_per_s())
-        on.append(ticks_per_s(f'record.mcap="{tmp / "up.mcap"}"'))
+        on.append(ticks_per_s(f'record.mcap="{tmp / "up.mcap"}"', "record.overwrite=true"))
     print(f"ncs up, {duration:g} s: {max(off):,.0f} ticks/s without the file, {max(on):,.0f} with it "
           f"(best of {repeat}): {max(off) / max(on):.2f}x the time")
 
