@@ -103,7 +103,7 @@ def check_recordings(tasks: list[Task]) -> None:
             try:
                 refuse_existing(Path(task.record), scenario_of(task).record.overwrite)
             except OSError as exc:
-                raise ScenarioError(f"sweep: cannot record to {exc}") from None
+                raise ScenarioError(f"record: cannot record to {exc}") from None
 
 
 def row_of(task: Task, s: RunSummary) -> dict[str, Any]:
