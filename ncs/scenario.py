@@ -12,6 +12,7 @@ import copy
 import difflib
 import json
 import math
+import os
 import string
 import tomllib
 from collections.abc import Iterator, Mapping, Sequence
@@ -474,6 +475,9 @@ class Record(_Section):
     # `ncs analyze` re-simulates the ticks between from the recorded scenario and checks every
     # recorded tick against it bit for bit. Native linear plants in virtual time only
     every: Annotated[int, Field(ge=1, le=int(ENTRY_LIMIT))] = 1
+    # replace a file already at the recording path (`--force`); without it, a run refuses to start
+    # rather than overwrite any file, an earlier ncs recording too
+    overwrite: bool = False
 
     @field_validator("mcap")
     @classmethod
@@ -822,10 +826,11 @@ def load(path: str | Path, overrides: list[str] | None = None) -> tuple[Scenario
     return sc, text
 
 
-def _paths_from(folder: Path, data: dict[str, Any]) -> dict[str, Any]:
+def _paths_from(folder: Path, data: dict[str, Any], confine: bool = True) -> dict[str, Any]:
     """A user's .fmu file (plant.fmu.path), delay trace (channel.trace) and the recording
     (record.mcap) taken from `folder`; a shipped model (`fmus/<name>`) or trace (`traces/<name>`)
-    is a name, not a path, and stays as it is."""
+    is a name, not a path, and stays as it is. With `confine` (a scenario file's own paths) the
+    recording must stay inside `folder` or the working folder."""
     plant = data.get("plant")
     fmu = plant.get("fmu") if isinstance(plant, dict) else None
     if isinstance(fmu, dict) and isinstance(fmu.get("path"), str) and fmu["path"].endswith(".fmu"):
@@ -835,14 +840,27 @@ def _paths_from(folder: Path, data: dict[str, Any]) -> dict[str, Any]:
         channel["trace"] = str(folder / Path(channel["trace"]).expanduser())
     record = data.get("record")
     if isinstance(record, dict) and isinstance(record.get("mcap"), str) and record["mcap"]:  # "": no recording
-        record["mcap"] = str(folder / Path(record["mcap"]).expanduser())
+        record["mcap"] = _recording_inside(folder, record["mcap"]) if confine else str(folder / Path(record["mcap"]).expanduser())
     return data
+
+
+def _recording_inside(folder: Path, given: str) -> str:
+    """A scenario file's record.mcap, taken from `folder`, the scenario's: it must end up in that
+    folder or the working folder, symlinks followed, or the file could make a run write anywhere
+    the user can (`../victim/important.txt`); a path given on the command line goes anywhere."""
+    path = folder / Path(given).expanduser()
+    real = Path(os.path.realpath(path))
+    if not any(real.is_relative_to(os.path.realpath(base)) for base in (folder, Path.cwd())):
+        raise ScenarioError(f"record.mcap = {given!r}: a scenario file records inside its own folder or the working "
+                            "folder; to record elsewhere, give the path on the command line (--record PATH)")
+    return str(path)
 
 
 def absolute_paths(sc: Scenario) -> Scenario:
     """The scenario with the paths given relative to the working folder (with --set, or in a dict)
     made absolute: a Dask worker, or `ncs up` of a sweep's point in a folder of its own, opens them
-    from elsewhere. A file's own paths are absolute already (resolved at load)."""
+    from elsewhere. A file's own paths are absolute already (resolved at load, and its recording
+    confined then); these are the user's own, so they go anywhere."""
     data = _tables(sc)
-    resolved = _paths_from(Path.cwd(), copy.deepcopy(data))
+    resolved = _paths_from(Path.cwd(), copy.deepcopy(data), confine=False)
     return sc if resolved == data else from_dict(resolved, sc.name)

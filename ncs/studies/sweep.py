@@ -13,6 +13,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
+import os
 import statistics
 import time
 from collections.abc import Callable
@@ -102,6 +103,19 @@ def tasks_for(base: scenario.Scenario, text: str, axes: list[Axis], seeds: int, 
 def scenario_of(task: Task) -> scenario.Scenario:
     """The task's scenario, read back from its JSON (no file, no TOML)."""
     return scenario.Scenario.model_validate_json(task.scenario)
+
+
+def check_recordings(tasks: list[Task]) -> None:
+    """Before any point runs: a point's recording path that names a file already is refused (a
+    ScenarioError), unless the scenario says record.overwrite (`--force`; ncs.record.mcap.refuse_existing)."""
+    from ncs.record.mcap import refuse_existing
+
+    for task in tasks:
+        if task.record and os.path.lexists(task.record):
+            try:
+                refuse_existing(Path(task.record), scenario_of(task).record.overwrite)
+            except OSError as exc:
+                raise ScenarioError(f"record: cannot record to {exc}") from None
 
 
 def row_of(task: Task, s: RunSummary) -> dict[str, Any]:
@@ -222,6 +236,7 @@ def sweep(tasks: list[Task], keys: list[str], engine: Engine, progress: Callable
     """Every task through `engine`; once `stop_requested()`, the running ones stop (their files
     finished) and the result has the rows that came in."""
     start = time.perf_counter()
+    check_recordings(tasks)
     outcomes: dict[int, Outcome] = {}
     failed = 0
     stopping_at: float | None = None
