@@ -82,8 +82,9 @@ if __name__ == "__main__":
     sys.path.insert(0, here)  # `import own_scheme` finds this file, as a scenario's scheme.kind asks
     os.environ["PYTHONPATH"] = os.pathsep.join(filter(None, [here, os.environ.get("PYTHONPATH")]))
     duration = 50.0 if os.environ.get("NCS_FULL") == "1" else 5.0
-    sc = ncs.load("scalar", {"scheme.kind": "own_scheme:SignOnly", "channel.gamma": 0.01, "duration": duration},
-                  plugins=["own_scheme"])
+    # record.overwrite: a second run of this script replaces its own file (ncs overwrites none unless told to)
+    sc = ncs.load("scalar", {"scheme.kind": "own_scheme:SignOnly", "channel.gamma": 0.01, "duration": duration,
+                             "record.overwrite": True}, plugins=["own_scheme"])
     Path("own_scheme.toml").write_text(f'scheme.kind = "{sc.scheme.kind}"\n')
     run = ncs.simulate(sc, record="own_scheme.mcap")
     print(f"sign-only: R_s {run.summary.R_s:.3f} bit/s, {run.summary.packets} packets of 1 bit, "

@@ -13,10 +13,14 @@ Anything else is refused before a byte of it runs: a ScenarioError naming the ke
 how to allow it. The allowance lives in the environment (`allow` writes it there), so every process
 a command starts (the roles of `ncs up`, a sweep's workers) is allowed what the command was.
 
-A plug-in is never imported from the current folder, whatever sys.path says: `python -m ncs`,
-`python -c`, a notebook and a PYTHONPATH with an empty entry all put that folder on it, and a module
-a scenario happened to be opened beside must not run. Put a plug-in's folder on PYTHONPATH by its
-path, or install it. Entry points found in the current folder are not read either.
+Nothing is imported from the current folder implicitly: `python -m ncs`, `python -c`, a notebook
+and a PYTHONPATH with an empty entry all put that folder on sys.path, and a module a scenario
+happened to be opened beside must not run, nor shadow an installed plug-in (entry points found in
+the current folder are not read, and an installed plug-in is imported with that folder off
+sys.path). A module the user allowed by name is imported from wherever sys.path finds it, the
+current folder included (a notebook's own scheme beside it): naming it is the user's word. The
+processes a command starts are given the folders its allowed plug-ins came from (`folders`), so
+they find the same code whatever their working folder.
 """
 
 from __future__ import annotations
@@ -25,8 +29,9 @@ import importlib
 import os
 import sys
 from collections.abc import Iterable, Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from importlib import metadata
+from pathlib import Path
 from typing import TypeVar
 
 from ncs.errors import ScenarioError
@@ -120,16 +125,16 @@ def load_class(key: str, value: str, base: type[T], group: str) -> type[T]:
     allowed or registered in `group`; else a ScenarioError naming `key`, the module and how to allow it."""
     module_name, _, class_name = value.partition(":")
     where = f'{key} = "{value}"'
-    if not (_inside(module_name, allowed()) or module_name in registered(group)):
+    named = _inside(module_name, allowed())
+    if not (named or module_name in registered(group)):
         raise NotAllowed(key, value, module_name, group)
     try:
-        with _without_current_folder():
+        with nullcontext() if named else _without_current_folder():
             module = importlib.import_module(module_name)
     except ScenarioError as exc:  # a plug-in that breaks a rule of ncs's at import: the rule, said once
         raise ScenarioError(f"{where}: {exc}") from None
     except Exception as exc:  # noqa: BLE001 - a user's module: whatever it raises on import is theirs to see
-        hint = ("put its folder on PYTHONPATH by its path (a plug-in is never imported from the current folder; "
-                "every role of `ncs up` inherits PYTHONPATH)")
+        hint = "put its folder on PYTHONPATH, or install it"
         raise ScenarioError(f"{where}: cannot import module {module_name!r} ({type(exc).__name__}: {exc}); "
                             f"{hint}") from None
     found = getattr(module, class_name, None)
@@ -138,3 +143,26 @@ def load_class(key: str, value: str, base: type[T], group: str) -> type[T]:
                             f"ncs.{base.__name__}")
     return found
 
+
+
+def folders() -> list[str]:
+    """The folders (absolute) that the allowed plug-ins imported in this process came from, for the
+    PYTHONPATH of a process this one starts (a role of `ncs up`): it imports the same code whatever
+    its working folder, the current one included (roles start with `python -P`)."""
+    out: list[str] = []
+    for name in sorted(allowed()):
+        top = sys.modules.get(name.partition(".")[0])
+        file = getattr(top, "__file__", None)
+        if file:
+            path = Path(file).resolve()
+            folder = path.parent.parent if path.name == "__init__.py" else path.parent
+            if str(folder) not in out:
+                out.append(str(folder))
+    return out
+
+
+def pythonpath(existing: str) -> str:
+    """PYTHONPATH for a started process: `folders()` first, then the `existing` entries but the empty
+    ones (an empty entry would be that process's working folder)."""
+    entries = [*folders(), *(e for e in existing.split(os.pathsep) if e)]
+    return os.pathsep.join(dict.fromkeys(entries))

@@ -1,5 +1,5 @@
 """A scenario and a recording are data (ncs.plugins): a "module:Class" in one imports its module only
-when it is an installed plug-in or the user allowed it, never from the current folder; and a kind of
+when it is an installed plug-in or the user allowed it by name, never from the current folder implicitly; and a kind of
 mode is held to rows of the guarantee table, or refused as its class is made (ncs.scheme.mode_kinds).
 
 Each code-running case is a module whose import writes a marker file: the marker must not appear."""
@@ -80,13 +80,24 @@ def test_a_module_in_the_current_folder_named_by_a_scenario_is_not_imported(how:
     assert not marker.exists()
 
 
-def test_an_allowed_module_is_still_not_imported_from_the_current_folder(tmp_path: Path) -> None:
+@pytest.mark.parametrize("command", ["sim", "up"])
+@pytest.mark.timeout(300)
+def test_a_module_allowed_by_name_is_imported_from_the_current_folder_by_every_role(command: str,
+                                                                                   tmp_path: Path) -> None:
+    """A notebook's or a script's own scheme beside it: naming it is the user's word, and the roles of
+    `ncs up` (which start with the current folder off sys.path) are given the folder it came from."""
     marker = tmp_path / "marker"
     _marker_module(tmp_path, "tmp_here_scheme", marker)
-    done = _run(ncs_command("sim", "scalar", *_sets("tmp_here_scheme:SignOnly"), "--allow-plugin", "tmp_here_scheme"),
-                tmp_path, PYTHONPATH=f"{os.pathsep}/nowhere")
-    assert done.returncode == 2 and "cannot import module 'tmp_here_scheme'" in done.stderr, done.stderr
-    assert "never imported from the current folder" in done.stderr and not marker.exists()
+    args = [command, "scalar", *_sets("tmp_here_scheme:SignOnly"), "--allow-plugin", "tmp_here_scheme", "--json"]
+    if command == "up":
+        args += ["--run-id", (run_id := new_run_id("here")), "--join-timeout", "60"]
+    done = _run(ncs_command(*args), tmp_path)
+    assert done.returncode == 0, done.stderr
+    summary = json.loads(done.stdout)
+    assert summary["ok"] and marker.exists() and {m["kind"] for m in summary["modes"]} == {"sign-only"}
+    if command == "up":
+        assert summary["digest"] == json.loads(_run(ncs_command("sim", *args[1:-4]), tmp_path).stdout)["digest"]
+        assert not leftovers(run_id)
 
 
 def test_an_installed_module_named_by_a_scenario_file_is_not_imported(tmp_path: Path) -> None:

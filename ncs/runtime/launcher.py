@@ -252,6 +252,10 @@ class Launcher:
         # the secret through the environment: /proc/<pid>/environ is readable by its owner only,
         # a command line by everyone
         env = dict(os.environ, **{zt.SECRET_ENV: self.secret.hex(), LAUNCHER_PID_ENV: str(os.getpid())})
+        # where this process found its allowed plug-ins, so the node imports the same code
+        env["PYTHONPATH"] = plugins.pythonpath(os.environ.get("PYTHONPATH", ""))
+        if not env["PYTHONPATH"]:
+            del env["PYTHONPATH"]
         peer.process = subprocess.Popen(command, env=env,
                                         stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                                         stderr=peer.stderr,
