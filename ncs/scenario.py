@@ -445,6 +445,75 @@ class Channel(_Section):
         return isinstance(self.loss, GilbertLoss) or self.loss > 0
 
 
+MAX_LOOPS = 10**5  # loops one network carries in a scenario: each is a role set of its own
+
+
+def _positive_count(key_rule: str) -> AfterValidator:
+    def check(v: int) -> int:
+        if v < 1:
+            raise ValueError(key_rule)
+        return v
+
+    return AfterValidator(check)
+
+
+class Background(_Section):
+    """[network.background]: traffic besides the loops', constant rate, on a link."""
+
+    rate: Annotated[float, _finite(0, "must be a finite number > 0 (bit/s)")]
+    size: Annotated[int, _positive_count("must be a whole number >= 1 (bits per packet, framing included)")]
+
+
+class Network(_Section):
+    """[network]: the network the loops share (docs/network.md); "ideal" is each loop's own
+    [channel], as without this table."""
+
+    kind: Literal["ideal", "link", "can", "tdma"] = "ideal"
+    loops: Annotated[int, _positive_count("must be a whole number >= 1"), Field(le=MAX_LOOPS)] = 1
+    capacity: Annotated[float, _finite(0, "must be a finite number > 0 (bit/s; the bit rate on CAN)")] | None = None
+    framing: Literal["none", "udp-ipv4-ppp", "802.15.4"] | None = None  # overhead presets (link, tdma)
+    overhead: Annotated[int, Field(ge=0, le=10**6)] | None = None  # bits per packet besides the payload
+    propagation: Annotated[float, _finite(0, "must be a finite number >= 0 (s)", or_equal=True)] = 0.0
+    queue: Literal["fifo", "priority"] = "fifo"  # link
+    # packets waiting or in transmission on a link; none: unbounded
+    buffer: Annotated[int, _positive_count("must be a whole number >= 1 (packets; a full buffer drops)")] | None = None
+    background: Background | None = None  # link
+    priorities: list[int] | None = None  # one per loop, smaller first (CAN identifiers); default 0, 1, 2, ...
+    slot: Seconds | None = None  # tdma: s per slot
+    slots: Annotated[int, _positive_count("must be a whole number >= 1")] | None = None  # tdma: default one per loop
+
+    @model_validator(mode="after")
+    def _kind_keys(self) -> Network:
+        if self.kind == "ideal":
+            return self
+        if self.capacity is None:
+            raise ValueError(f'capacity: kind = "{self.kind}" needs capacity = <bit/s>')
+        if self.framing is not None and self.overhead is not None:
+            raise ValueError("overhead: give framing (a preset) or overhead (bits), not both")
+        if self.priorities is not None:
+            if len(self.priorities) != self.loops:
+                raise ValueError(f"priorities: needs one per loop ({self.loops}), got {len(self.priorities)}")
+            twice = sorted({p for p in self.priorities if self.priorities.count(p) > 1})
+            if twice and self.kind == "can":
+                raise ValueError(f"priorities: {', '.join(map(str, twice))} given twice; every CAN identifier "
+                                 "must be unique (two loops would collide on the bus)")
+        if self.kind == "can" and (self.framing is not None or self.overhead is not None):
+            raise ValueError("overhead: CAN frames carry their own overhead (47 bits + stuff bits); leave it out")
+        if self.kind != "link" and (self.queue != "fifo" or self.buffer is not None or self.background is not None):
+            raise ValueError(f'queue: queue, buffer and background belong to kind = "link", not "{self.kind}"')
+        if self.kind == "tdma":
+            if self.slot is None:
+                raise ValueError('slot: kind = "tdma" needs slot = <seconds per slot>')
+            if self.slots is not None and self.loops > self.slots:
+                raise ValueError(f"loops: {self.loops} loops need {self.loops} slots; the cycle has slots = {self.slots}")
+        elif self.slot is not None or self.slots is not None:
+            raise ValueError(f'slot: slot and slots belong to kind = "tdma", not "{self.kind}"')
+        return self
+
+    def priority(self, loop: int) -> int:
+        return self.priorities[loop] if self.priorities is not None else loop
+
+
 class Clock(_Section):
     """[clock]: virtual time (as fast as the roles go) or real time (ticks held to the wall clock)."""
 
@@ -519,6 +588,7 @@ class Scenario(_Section):
     controller: Controller
     scheme: Scheme = Scheme()
     channel: Channel = Channel()
+    network: Network = Network()
     clock: Clock = Clock()
     record: Record = Record()
     _origin: Origin | None = PrivateAttr(default=None)  # set by `load`: None for a scenario built in Python

@@ -17,6 +17,7 @@ LAYERS = (
     ("ncs.version", "ncs.errors", "ncs.files", "ncs.numeric", "ncs.shipped", "ncs.paper"),
     ("ncs.scenario",),
     ("ncs.scheme",),
+    ("ncs.network",),  # shared networks: pure models over the tick grid, the bounds, the gamma fixed point
     ("ncs.plants",),
     ("ncs.roles",),
     ("ncs.record", "ncs.transport"),

@@ -123,8 +123,18 @@ def build(sc: Scenario, model: tuple[Sequence[Sequence[float]], Sequence[Sequenc
         raise ScenarioError("plant.A: this FMU plant gives no A and B; they are linearized from the FMU when "
                             "the run's design is built (ncs.plants.model.design_for)")
     check_closed_loop(A, B, K)
-    scheme = schemes.load(sc)
     modal = decompose(A)
+    channel_modes, warnings = _design_modes(sc, modal, B)
+    if not channel_modes:
+        warnings.append("no mode uses the channel (no mode is unstable): nothing will be sent")
+    header = math.ceil(math.log2(len(channel_modes))) if len(channel_modes) > 1 else 0
+    return Design(sc, modal, tuple(channel_modes), discretize(A, B, sc.dt), _frozen(K), header, tuple(warnings),
+                  _frozen(A), _frozen(B), network.trace_ticks(sc))
+
+
+def _design_modes(sc: Scenario, modal: ModalForm, B: Sequence[Sequence[float]]) -> tuple[list[ChannelMode], list[str]]:
+    """The scheme's design of every mode that uses the channel, and the warnings it gives."""
+    scheme = schemes.load(sc)
     wanted = channel_kinds(sc)
     M = sc.plant.disturbance.bound
     error0 = [x - xh for x, xh in zip(sc.plant.x0, sc.plant.xhat_initial)]
@@ -140,11 +150,13 @@ def build(sc: Scenario, model: tuple[Sequence[Sequence[float]], Sequence[Sequenc
                     f"{abs(z0):.4g}, which must be below J = {cm.J:.4g} ({cite('lem:uperboundz')} assumes |z(0)| < J)")
             channel_modes.append(cm)
             warnings += w
-    if not channel_modes:
-        warnings.append("no mode uses the channel (no mode is unstable): nothing will be sent")
-    header = math.ceil(math.log2(len(channel_modes))) if len(channel_modes) > 1 else 0
-    return Design(sc, modal, tuple(channel_modes), discretize(A, B, sc.dt), _frozen(K), header, tuple(warnings),
-                  _frozen(A), _frozen(B), network.trace_ticks(sc))
+    return channel_modes, warnings
+
+
+def redesigned(d: Design, sc: Scenario) -> tuple[ChannelMode, ...]:
+    """The channel modes of `d`'s plant designed for `sc` (the same plant, other channel or
+    scheme keys: a gamma tried by ncs.network.fixed_point), without decomposing it again."""
+    return tuple(_design_modes(sc, d.modal, d.B)[0])
 
 
 def _frozen(M: Sequence[Sequence[float]]) -> Matrix:
