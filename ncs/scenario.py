@@ -460,20 +460,23 @@ def _positive_count(key_rule: str) -> AfterValidator:
 class Background(_Section):
     """[network.background]: traffic besides the loops', constant rate, on a link."""
 
-    rate: Annotated[float, _finite(0, "must be a finite number > 0 (bit/s)")]
-    size: Annotated[int, _positive_count("must be a whole number >= 1 (bits per packet, framing included)")]
+    rate: Annotated[float, _finite(0, "must be a finite number > 0 (bit/s)")]  # bit/s, packets size/rate apart
+    size: Annotated[int, _positive_count("must be a whole number >= 1 (bits per packet, framing included)")]  # bits
 
 
 class Network(_Section):
     """[network]: the network the loops share (docs/network.md); "ideal" is each loop's own
     [channel], as without this table."""
 
+    # each loop's own [channel]; one shared link; a CAN bus; a TDMA cycle (docs/network.md)
     kind: Literal["ideal", "link", "can", "tdma"] = "ideal"
+    # identical copies of the scenario's loop the bounds, the fixed point and capacity are taken for
     loops: Annotated[int, _positive_count("must be a whole number >= 1"), Field(le=MAX_LOOPS)] = 1
+    # bit/s of the link or the TDMA medium, the bit rate of a CAN bus
     capacity: Annotated[float, _finite(0, "must be a finite number > 0 (bit/s; the bit rate on CAN)")] | None = None
     framing: Literal["none", "udp-ipv4-ppp", "802.15.4"] | None = None  # overhead presets (link, tdma)
     overhead: Annotated[int, Field(ge=0, le=10**6)] | None = None  # bits per packet besides the payload
-    propagation: Annotated[float, _finite(0, "must be a finite number >= 0 (s)", or_equal=True)] = 0.0
+    propagation: Annotated[float, _finite(0, "must be a finite number >= 0 (s)", or_equal=True)] = 0.0  # s, link and tdma
     queue: Literal["fifo", "priority"] = "fifo"  # link
     # packets waiting or in transmission on a link; none: unbounded
     buffer: Annotated[int, _positive_count("must be a whole number >= 1 (packets; a full buffer drops)")] | None = None
