@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any, SupportsFloat, cast
 from ncs import scenario as scenario_module
 from ncs.errors import ScenarioError
 from ncs.record.report import theory_report
-from ncs.record.summary import Check, RunSummary, TheoryReport
+from ncs.record.summary import Check, LoopsSummary, RunSummary, TheoryReport
 from ncs.runtime.timing import JOIN_TIMEOUT, STALL_TIMEOUT
 from ncs.scenario import Scenario
 
@@ -197,6 +197,34 @@ def simulate(scenario: Scenario | Design, *, record: str | Path | Recorder | Non
     return Run(summary=result.summary, planned=scenario.ticks, trace=kept, recording=path)
 
 
+@dataclass(frozen=True, kw_only=True)
+class LoopsRun:
+    """A run of many loops on one network (network.loops, [network]): each loop's summary, the network's."""
+
+    summary: LoopsSummary
+    planned: int
+
+    @property
+    def loops(self) -> tuple[RunSummary, ...]:
+        return self.summary.loops
+
+    @property
+    def ok(self) -> bool:
+        """Every loop completed and every guarantee of every loop held."""
+        return all(s.ticks == self.planned for s in self.loops) and self.summary.ok
+
+
+def simulate_network(scenario: Scenario | Design) -> LoopsRun:
+    """`ncs sim` of a scenario whose loops share a network (docs/network.md): network.loops copies
+    of its loop, seeds seed, seed + 1, ..., each with its own roles, guarantees and summary, their
+    packets through the one [network] model. No recording yet: MCAP holds one loop."""
+    from ncs.runtime.local import simulate_network as run_network
+    from ncs.scheme.design import Design
+
+    d = scenario if isinstance(scenario, Design) else design(scenario)
+    return LoopsRun(summary=run_network(d).summary, planned=d.scenario.ticks)
+
+
 def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | None = None,
        listen: Sequence[str] = (), remote: Sequence[str] = (), stall_timeout: float = STALL_TIMEOUT,
        join_timeout: float = JOIN_TIMEOUT, secret: bytes | None = None, secret_hint: str = "",
@@ -219,9 +247,11 @@ def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | No
     from ncs.runtime import placement as placement_module
     from ncs.runtime.keeptime import KeepTime
     from ncs.runtime.launcher import LaunchOptions, launch
+    from ncs.runtime.local import single_loop
     from ncs.runtime.spec import RunSpec
     from ncs.scheme import design as design_module
 
+    single_loop(scenario, "ncs up")  # not yet: one process per role per loop and a network process
     check_wait_viewer(scenario, wait_viewer)
     keep_time = KeepTime(sched_fifo, mlock)
     if keep_time.args() and scenario.clock.mode != "realtime":
@@ -398,5 +428,5 @@ def with_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario
     return scenario_module.overridden(scenario, assignments(overrides))
 
 
-__all__ = ["Check", "Run", "RunSummary", "Scenario", "Sweep", "TheoryReport", "compare", "load", "open_recording",
-           "simulate", "sweep", "theory", "up", "with_overrides"]
+__all__ = ["Check", "LoopsRun", "LoopsSummary", "Run", "RunSummary", "Scenario", "Sweep", "TheoryReport", "compare",
+           "load", "open_recording", "simulate", "simulate_network", "sweep", "theory", "up", "with_overrides"]

@@ -521,6 +521,11 @@ class Network(_Section):
     def priority(self, loop: int) -> int:
         return self.priorities[loop] if self.priorities is not None else loop
 
+    @property
+    def shared(self) -> bool:
+        """Whether the run is of many loops or on a shared network (ncs.runtime.local.simulate_network)."""
+        return self.kind != "ideal" or self.loops > 1
+
 
 class Clock(_Section):
     """[clock]: virtual time (as fast as the roles go) or real time (ticks held to the wall clock)."""

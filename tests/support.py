@@ -26,9 +26,12 @@ from ncs.transport import zenoh as zt
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"
-# the shipped scenarios whose plant is native linear (an FMU plant's scenario says kind = "fmu")
-LINEAR_SCENARIOS = sorted(p.name for p in SCENARIOS.glob("*.toml")
-                          if tomllib.loads(p.read_text())["plant"].get("kind", "linear") == "linear")
+# the shipped scenarios of one loop on its own channel (a [network] of many loops runs with
+# ncs sim alone, its summary a summary per loop: ncs.runtime.local.simulate_network)
+SINGLE_LOOP_SCENARIOS = sorted(p.name for p in SCENARIOS.glob("*.toml") if "network" not in tomllib.loads(p.read_text()))
+# the shipped single-loop scenarios whose plant is native linear (an FMU plant's scenario says kind = "fmu")
+LINEAR_SCENARIOS = [name for name in SINGLE_LOOP_SCENARIOS
+                    if tomllib.loads((SCENARIOS / name).read_text())["plant"].get("kind", "linear") == "linear"]
 PENDULUM = SCENARIOS / "pendulum.toml"
 # The pendulum broken by a wide margin: 1 bit per packet where eq. efkfek!!!45hgree asks for 6,
 # the disturbance that pushes the unstable mode hardest, every packet delayed by gamma. z runs

@@ -15,7 +15,7 @@ from ncs.roles.monitor import Monitor
 from ncs.runtime.local import simulate
 from ncs.scheme import cycle
 
-from support import LINEAR_SCENARIOS, SCENARIOS, load
+from support import LINEAR_SCENARIOS, SINGLE_LOOP_SCENARIOS, load
 
 FULL = os.environ.get("NCS_FULL") == "1"
 DURATION = "duration=300" if FULL else "duration=20"
@@ -46,7 +46,7 @@ def test_every_shipped_linear_scenario_is_held_to_it(name: str, adversary: tuple
             assert m.min_inter_event is not None and m.min_inter_event < 1.1 * cycle.inter_event_from_trigger(cm).value
 
 
-@pytest.mark.parametrize("name", sorted(p.name for p in SCENARIOS.glob("*.toml") if p.name not in LINEAR_SCENARIOS))
+@pytest.mark.parametrize("name", [n for n in SINGLE_LOOP_SCENARIOS if n not in LINEAR_SCENARIOS])
 def test_an_fmu_plant_is_not_held_to_it(name: str) -> None:
     d = design_for(load(name))
     for lim in Monitor(d).limits:

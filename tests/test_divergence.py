@@ -16,7 +16,7 @@ from ncs.roles.monitor import Monitor
 from ncs.scenario import MAX_STATES
 from ncs.scheme import state_bound
 
-from support import BROKEN, PENDULUM, SCENARIOS, load, ncs, new_run_id, sim, started, up_args
+from support import BROKEN, PENDULUM, SCENARIOS, SINGLE_LOOP_SCENARIOS, load, ncs, new_run_id, sim, started, up_args
 
 pytestmark = pytest.mark.timeout(180)
 
@@ -91,7 +91,7 @@ def test_a_declared_state_bound_is_held_alike_by_sim_and_up() -> None:
     assert _plant_check(json.loads(out)) == check and check["detail"] in err
 
 
-@pytest.mark.parametrize("name", sorted(p.name for p in SCENARIOS.glob("*.toml")))
+@pytest.mark.parametrize("name", SINGLE_LOOP_SCENARIOS)
 def test_every_shipped_scenario_stays_within_its_design_bound_under_the_worst_disturbance(name: str) -> None:
     """Without the margin: the bound is a bound, not just a loose alarm."""
     sc = load(name, 'plant.disturbance.kind="worst"', 'channel.delay="max"')

@@ -33,11 +33,12 @@ _DIGESTS = """
 import json, sys
 from ncs import scenario
 from ncs.plants.model import design_for
-from ncs.runtime.local import simulate
+from ncs.runtime.local import simulate, simulate_network
 out = {}
 for name in sys.argv[1:]:
     sc, _ = scenario.load(name, ["duration=20"])
-    out[name] = simulate(design_for(sc)).summary.digest
+    run = simulate_network if sc.network.shared else simulate
+    out[name] = run(design_for(sc)).summary.digest
 print(json.dumps(out))
 """
 

@@ -57,14 +57,16 @@ def _what_broke(broken: Iterable[Check]) -> str:
     return "; ".join(f"{scope} broke {' and '.join(rules)}" for scope, rules in by_scope.items())
 
 
-def finish(broken: list[Check], allowed: bool, runs: tuple[int, int] | None = None) -> None:
+def finish(broken: list[Check], allowed: bool, runs: tuple[int, int] | None = None, what: str = "") -> None:
     """After the summary is printed: exit VIOLATED, saying what broke, unless `allowed` or nothing did.
-    `runs` = (runs that broke something, runs) for a sweep, whose checks are summed over its runs."""
+    `runs` = (runs that broke something, runs) for a sweep, whose checks are summed over its runs;
+    `what` says what broke instead of the checks one by one (many loops: the summary lists them)."""
     if not broken:
         return
     where = f"in {runs[0]} of {runs[1]} runs, " if runs else ""
+    what = what or _what_broke(broken)
     if allowed:
-        click.echo(f"ncs: {where}{_what_broke(broken)}; accepted (--allow-violations)", err=True)
+        click.echo(f"ncs: {where}{what}; accepted (--allow-violations)", err=True)
         return
-    click.echo(f"ncs: {where}{_what_broke(broken)}; exit {VIOLATED} (--allow-violations to accept)", err=True)
+    click.echo(f"ncs: {where}{what}; exit {VIOLATED} (--allow-violations to accept)", err=True)
     sys.exit(VIOLATED)

@@ -134,6 +134,9 @@ def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_pa
     with reported(scenario_file):
         sc = api.load(scenario_file, options.forced(overrides, force))
         design = api.design(sc)
+        if sc.network.shared:
+            _sim_loops(design, record_path or sc.record.mcap, live_port, as_json, allow_violations)
+            return
         live = options.live_address(live_port, live_host, wait_viewer)
         if live is not None and pace is None:
             pace = 1.0  # a person follows it in real time
@@ -144,6 +147,24 @@ def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_pa
             run = api.simulate(design, record=rec, observers=[*observers, *ticked])  # its recorder's design
     _print(run.summary, as_json, format_summary)
     finish(run.summary.broken, allow_violations)
+
+
+def _sim_loops(design: Any, record_path: str | None, live_port: int | None, as_json: bool,
+               allow_violations: bool) -> None:
+    """`ncs sim` of many loops or a shared network (docs/network.md): each loop's summary, the network's."""
+    from ncs import api
+    from ncs.record.report import format_loops
+
+    if record_path is not None or live_port is not None:
+        raise ScenarioError(f"record: a run of network.loops = {design.scenario.network.loops} on a "
+                            f'"{design.scenario.network.kind}" network is not recorded or served live yet (one loop '
+                            "per recording); run it without --record, --live and record.mcap")
+    run = api.simulate_network(design)
+    _print(run.summary, as_json, format_loops)
+    bad = [str(n) for n, r in enumerate(run.loops) if not r.ok]
+    after = "" if any(c.violations_assumed for c in run.summary.broken) else ", only after an assumption broke"
+    finish(run.summary.broken, allow_violations,
+           what=f"guarantees broke in loop {', '.join(bad)} of {len(run.loops)}{after} (see the summary)")
 
 
 @main.command()

@@ -97,6 +97,10 @@ class SharedNetwork:
         acked = tick if ack is None else max(tick, math.ceil(ack / self.dt))
         return Delivered(offer=offer, sent=sent, tick=tick, delay=arrival - self.at(sent), acked=acked)
 
+    def airtime(self, bits: int) -> Time:
+        """How long a packet of `bits` payload bits occupies the medium (its framing included)."""
+        raise NotImplementedError
+
     def _accept(self, tick: int, offer: Offer) -> Dropped | None:
         """Queue a packet offered at `tick`; a `Dropped` when the model refuses it."""
         raise NotImplementedError

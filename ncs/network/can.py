@@ -48,6 +48,9 @@ class Can(SharedNetwork):
         self._bus = Server()
         self._order = 0
 
+    def airtime(self, bits: int) -> Fraction:
+        return sum(frames(bits)) * self.bit
+
     def _accept(self, tick: int, offer: Offer) -> Dropped | None:
         at = self.at(tick)
         parts = frames(offer.bits)

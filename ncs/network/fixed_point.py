@@ -19,15 +19,15 @@ left at the earliest, and the mode sends again a tick after its delivery).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 
 from ncs.errors import ScenarioError
-from ncs.network.base import DelayBound, Flow
-from ncs.network.can import can_bound
-from ncs.network.link import FRAMINGS, LinkSpec, link_bound
-from ncs.network.tdma import TdmaSpec, tdma_bound
+from ncs.network.base import DelayBound, Flow, SharedNetwork
+from ncs.network.can import Can, can_bound
+from ncs.network.link import FRAMINGS, Link, LinkSpec, link_bound
+from ncs.network.tdma import Tdma, TdmaSpec, tdma_bound
 from ncs.numeric.ticks import TOLERANCE, in_ticks
 from ncs.scenario import MAX_LOOPS, Network, Scenario, apply_overrides, from_dict
 from ncs.scheme import design as design_module
@@ -49,6 +49,17 @@ def link_spec(net: Network) -> LinkSpec:
 def tdma_spec(net: Network, loops: int) -> TdmaSpec:
     """The TDMA cycle for `loops` loops: network.slots slots, by default one per loop."""
     return TdmaSpec(link=link_spec(net), slot=Fraction(net.slot or 0), slots=net.slots or loops)
+
+
+def model(net: Network, loops: int, dt: float, seed: int) -> SharedNetwork:
+    """The network model the [network] table describes, for `loops` loops (`seed`: the background's phase)."""
+    if net.kind == "can":
+        return Can(Fraction(net.capacity or 0), dt)
+    if net.kind == "tdma":
+        return Tdma(tdma_spec(net, loops), dt)
+    if net.kind == "link":
+        return Link(link_spec(net), dt, seed)
+    raise ScenarioError(f'network.kind = "{net.kind}": each loop has its own channel; no shared network to model')
 
 
 def bounds(net: Network, flows: list[Flow]) -> list[DelayBound]:
@@ -98,11 +109,21 @@ class Traffic:
     periods: tuple[int, ...]  # ticks
 
 
+def traffic_of(sc: Scenario, modes: Sequence[ChannelMode], header: int) -> Traffic:
+    """A loop's flows at its design: per channel mode g + the mode header bits, the minimum inter-arrival."""
+    return Traffic(gamma=sc.channel.gamma, D=sc.max_delay_ticks, bits=tuple(cm.g + header for cm in modes),
+                   periods=tuple(min_interarrival(cm, sc.dt) for cm in modes))
+
+
 def flows_of(net: Network, traffic: Traffic, loops: int, dt: float) -> list[Flow]:
-    """`loops` copies of one loop's flows; loop n's mode s at priority priority(n) x modes + s."""
-    modes = len(traffic.bits)
-    return [Flow(loop=n, bits=bits, priority=net.priority(n) * modes + s, period=period * Fraction(dt))
-            for n in range(loops) for s, (bits, period) in enumerate(zip(traffic.bits, traffic.periods))]
+    """`loops` copies of one loop's flows (`loop_flows`)."""
+    return loop_flows(net, [traffic] * loops, dt)
+
+
+def loop_flows(net: Network, traffics: Sequence[Traffic], dt: float) -> list[Flow]:
+    """Every loop's flows, loop n's mode s at priority priority(n) x modes + s (ncs.roles.network)."""
+    return [Flow(loop=n, bits=bits, priority=net.priority(n) * len(t.bits) + s, period=period * Fraction(dt))
+            for n, t in enumerate(traffics) for s, (bits, period) in enumerate(zip(t.bits, t.periods))]
 
 
 class Designs:
@@ -130,9 +151,7 @@ class Designs:
             modes = design_module.redesigned(self._base, sc)
         except ScenarioError as exc:
             return str(exc)
-        header = self._base.header_bits
-        return Traffic(gamma=gamma, D=sc.max_delay_ticks, bits=tuple(cm.g + header for cm in modes),
-                       periods=tuple(min_interarrival(cm, sc.dt) for cm in modes))
+        return traffic_of(sc, modes, self._base.header_bits)
 
 
 def _copy(data: dict[str, object]) -> dict[str, object]:

@@ -97,6 +97,9 @@ class Link(SharedNetwork):
     def _full(self, at: Time) -> bool:
         return self.spec.buffer is not None and self._server.held(at) >= self.spec.buffer
 
+    def airtime(self, bits: int) -> Time:
+        return self.spec.seconds(self.spec.wire_bits(bits))
+
     def _accept(self, tick: int, offer: Offer) -> Dropped | None:
         at = self.at(tick)
         if self._full(at):

@@ -41,6 +41,9 @@ class Tdma(SharedNetwork):
         self._next_free: dict[int, Time] = {}  # per loop: the earliest start its next packet may take
         self._done: list[Delivered] = []
 
+    def airtime(self, bits: int) -> Time:
+        return self.spec.link.seconds(self.spec.link.wire_bits(bits))
+
     def _accept(self, tick: int, offer: Offer) -> Dropped | None:
         spec = self.spec
         if not 0 <= offer.loop < spec.slots:

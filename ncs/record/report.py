@@ -7,26 +7,32 @@ it (`RunSummary.broken`).
 
 from __future__ import annotations
 
+import hashlib
 import math
 from collections import Counter
 from collections.abc import Iterable
 from dataclasses import replace
 from typing import Any
 
+from ncs.network.base import DelayBound
 from ncs.paper import cite
 from ncs.record.summary import (
     Check,
     InputDisturbance,
+    LoopOnNetwork,
+    LoopsSummary,
     ModeSummary,
     ModeTheory,
+    NetworkSummary,
     RealtimeSummary,
     RunSummary,
     StateSummary,
     TheoryReport,
 )
-from ncs.roles.guarantees import DIVERGED, RATE, Guarantee, for_kind
+from ncs.roles.guarantees import DIVERGED, NETWORK_DELAY, RATE, Guarantee, for_kind
 from ncs.roles.monitor import ModeStats, Monitor
-from ncs.scenario import GilbertLoss
+from ncs.roles.network import LoopPort, NetworkRole
+from ncs.scenario import GilbertLoss, Scenario
 from ncs.scheme import theory
 from ncs.scheme.design import ChannelMode, Design
 from ncs.scheme.mode_kinds import Limits
@@ -107,7 +113,18 @@ def checks(design: Design, monitor: Monitor) -> list[Check]:
            for cm, st, lim in zip(design.channel_modes, monitor.stats, monitor.limits)
            for g in for_kind(cm.guarantee_kind)]
     out.append(_divergence(design, monitor))
+    if monitor.shared is not None:
+        out.append(_network_check(monitor, monitor.shared))
     return out
+
+
+def _network_check(monitor: Monitor, port: LoopPort) -> Check:
+    """Every delivered packet's exact delay against the bound the network's analysis derives for its flow."""
+    net = monitor.network
+    bound = max(port.bounds, key=lambda b: b.seconds)
+    detail = f"longest {net.delay_max:.6g} s, derived bound {bound.seconds:.6g} s ({bound.analysis})"
+    return Check.of_guarantee(NETWORK_DELAY, "network", "network", net.over_bound, net.delivered, detail,
+                              assumed=net.assumed)
 
 
 def _divergence(design: Design, monitor: Monitor) -> Check:
@@ -160,6 +177,67 @@ def run_summary(design: Design, monitor: Monitor) -> RunSummary:
         checks=tuple(checks(design, monitor)), digest=monitor.digest, warnings=tuple(design.warnings),
         loss=_loss_name(sc.channel.loss),
         assumptions_broken_at=None if monitor.broken_at is None else monitor.broken_at * sc.dt)
+
+
+def network_summary(sc: Scenario, role: NetworkRole, monitors: list[Monitor],
+                    bounds: list[DelayBound]) -> NetworkSummary:
+    """The shared network of a run: measured delays against each loop's gamma and derived bound."""
+    T = (monitors[0].ticks if monitors else 0) * sc.dt
+    per_loop = []
+    for n, (m, port) in enumerate(zip(monitors, role.ports)):
+        worst = max(b.seconds for b in port.bounds)
+        per_loop.append(LoopOnNetwork(loop=n, seed=sc.seed + n, gamma=sc.channel.gamma, delivered=m.network.delivered,
+                                      delay_max=m.network.delay_max, delay_bound=worst,
+                                      over_bound=m.network.over_bound,
+                                      delays_past_gamma=sum(st.delays_over_gamma for st in m.stats),
+                                      dropped=dict(sorted(port.drops.items())),
+                                      utilization=float(port.airtime) / T if T else 0.0))
+    worst_bound = max(bounds, key=lambda b: b.seconds)
+    dropped: Counter[str] = Counter()
+    for p in per_loop:
+        dropped.update(p.dropped)
+    return NetworkSummary(kind=sc.network.kind, loops=len(per_loop), capacity=sc.network.capacity or 0.0,
+                          analysis=worst_bound.analysis, delay_max=max(p.delay_max for p in per_loop),
+                          delay_bound=worst_bound.seconds, bound=worst_bound.to_dict(),
+                          delays_past_gamma=sum(p.delays_past_gamma for p in per_loop),
+                          dropped=dict(sorted(dropped.items())), utilization=sum(p.utilization for p in per_loop),
+                          queue_max=role.queue_max, per_loop=tuple(per_loop))
+
+
+def loops_summary(sc: Scenario, loops: list[RunSummary], network: NetworkSummary | None) -> LoopsSummary:
+    """Many loops' run: the digest hashes every loop's digest in loop order."""
+    digest = hashlib.sha256("".join(f"{s.digest}\n" for s in loops).encode()).hexdigest()[:16]
+    return LoopsSummary(scenario=sc.name, loops=tuple(loops), network=network, digest=digest)
+
+
+def format_loops(s: LoopsSummary) -> str:
+    """Many loops' run: a line per loop, the network, every broken check, the digest."""
+    first = s.loops[0]
+    where = "each on its own channel" if s.network is None else f"on one shared {s.network.kind} network"
+    lines = [f"{s.scenario}: {len(s.loops)} loops {where}, {first.ticks} ticks, {first.duration:g} s, "
+             f"dt {first.dt:g} s, gamma {first.gamma:g} s"]
+    for n, r in enumerate(s.loops):
+        past = sum(m.delays_over_gamma for m in r.modes)
+        lost = sum(m.lost for m in r.modes)
+        state = "assumptions held" if r.assumptions_held else \
+            f"assumptions BROKEN from t = {r.assumptions_broken_at:g} s ({past} delays past gamma, {lost} lost)"
+        verdict = "all hold" if r.ok else f"{len(r.broken)} broken"
+        lines.append(f"  loop {n} (seed {r.seed}): R_s {r.R_s:.4g} bit/s, {r.packets} packets "
+                     f"({r.delivered} delivered); {state}; guarantees {verdict} ({len(r.all_checks)} checks)")
+    if (net := s.network) is not None:
+        drops = ", ".join(f"{k} {v}" for k, v in net.dropped.items()) or "none"
+        lines += [f"network {net.kind}, capacity {net.capacity:g} bit/s: delay max {net.delay_max:.6g} s, derived "
+                  f"bound {net.delay_bound:.6g} s ({net.analysis}); {net.delays_past_gamma} delays past gamma; "
+                  f"dropped: {drops}; utilization {net.utilization:.4g}; at most {net.queue_max} packets queued",
+                  "  bound = " + " + ".join(f"{t['name']} {t['seconds']:.6g} s" for t in net.bound["terms"])]
+    for n, r in enumerate(s.loops):
+        for c in r.broken:
+            lines.append(f"loop {n}:{format_check(c)[1:]}")
+    after = "" if any(c.violations_assumed for c in s.broken) else ", only after an assumption broke"
+    lines.append(f"guarantees: all hold in every loop ({sum(len(r.all_checks) for r in s.loops)} checks)" if s.ok
+                 else f"guarantees VIOLATED in {sum(not r.ok for r in s.loops)} of {len(s.loops)} loops{after}")
+    lines.append(f"digest {s.digest}")
+    return "\n".join(lines)
 
 
 def _loss_name(loss: float | GilbertLoss) -> str:

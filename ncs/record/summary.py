@@ -346,3 +346,83 @@ class RunSummary:
         if d.get("realtime") is not None:
             values["realtime"] = RealtimeSummary.from_dict(d["realtime"])
         return cls(**values)
+
+
+@dataclass(frozen=True, kw_only=True)
+class LoopOnNetwork:
+    """One loop's packets on a shared network: delays against its gamma and the derived bound, drops."""
+
+    loop: int
+    seed: int
+    gamma: float
+    delivered: int
+    delay_max: float  # s: the longest delay, from the tick a packet left to its arrival
+    delay_bound: float  # s: the loop's derived worst case (its largest over its modes; inf: none)
+    over_bound: int  # deliveries past the derived bound
+    delays_past_gamma: int  # packets delayed past the loop's gamma (a broken assumption)
+    dropped: Mapping[str, int]  # by reason ("full buffer", "too large"; a broken assumption)
+    utilization: float  # the share of the run the network spent transmitting the loop's packets
+
+
+@dataclass(frozen=True, kw_only=True)
+class NetworkSummary:
+    """The network many loops shared (docs/network.md): its kind, the derived bound with its terms,
+    the measured delays, drops and utilization, per loop and in all."""
+
+    kind: str
+    loops: int
+    capacity: float
+    analysis: str
+    delay_max: float
+    delay_bound: float  # the largest of every flow's derived bound (inf: none)
+    bound: Mapping[str, Any]  # the flow with that bound: DelayBound.to_dict, its terms
+    delays_past_gamma: int
+    dropped: Mapping[str, int]
+    utilization: float  # of the loops' packets, over the run
+    queue_max: int  # the most packets in the network at once
+    per_loop: tuple[LoopOnNetwork, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {**{f.name: getattr(self, f.name) for f in fields(self) if f.name != "per_loop"},
+                "dropped": dict(self.dropped), "bound": dict(self.bound),
+                "per_loop": [{**asdict(p), "dropped": dict(p.dropped)} for p in self.per_loop]}
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> NetworkSummary:
+        figures = {f.name: d[f.name] for f in fields(cls) if f.name != "per_loop"}
+        return cls(**figures, per_loop=tuple(LoopOnNetwork(**p) for p in d["per_loop"]))
+
+
+@dataclass(frozen=True, kw_only=True)
+class LoopsSummary:
+    """A run of many loops (network.loops): each loop's own summary, guarantees and checks, and the
+    network they shared (None: kind = "ideal", each loop on its own channel). `digest` covers
+    every loop's deliveries, loop by loop."""
+
+    scenario: str
+    loops: tuple[RunSummary, ...]
+    network: NetworkSummary | None
+    digest: str
+
+    @property
+    def broken(self) -> list[Check]:
+        return [c for s in self.loops for c in s.broken]
+
+    @property
+    def ok(self) -> bool:
+        return not self.broken
+
+    @property
+    def assumptions_held(self) -> bool:
+        return all(s.assumptions_held for s in self.loops)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"scenario": self.scenario, "ok": self.ok, "assumptions_held": self.assumptions_held,
+                "loops": [s.to_dict() for s in self.loops],
+                "network": None if self.network is None else self.network.to_dict(), "digest": self.digest}
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> LoopsSummary:
+        return cls(scenario=d["scenario"], loops=tuple(RunSummary.from_dict(s) for s in d["loops"]),
+                   network=None if d["network"] is None else NetworkSummary.from_dict(d["network"]),
+                   digest=d["digest"])

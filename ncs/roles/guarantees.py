@@ -3,7 +3,7 @@
 A row says what must hold (`rule`, in the paper's symbols, with the paper's `label`), what its
 cases are counted in (`unit`), which bound of `Limits` it is held to, and which channel-mode kinds
 it applies to ("real", "complex", "periodic", "no-timing": a user's kind of mode names one of them
-as its `held_as`; "plant" and "real time" for the two checks that are about no mode). The monitor
+as its `held_as`; "plant", "network" and "real time" for the checks that are about no mode). The monitor
 counts each row's violations under its `key` (a `ModeStats` counter) and calls `on_violation` with
 the row; the checks (ncs.record.report.checks), the recorder's
 warnings, the summary, the sweep's totals and the text output all take the row from here.
@@ -66,6 +66,10 @@ RATE_PERIODIC = Guarantee(key="rate", rule="R_s <= R (1/T_p + 1/T)", label="", u
 # a state beyond the bound its design implies (ncs.scheme.state_bound) or plant.state_bound, or not finite
 DIVERGED = Guarantee(key="diverged_ticks", rule="every state finite and within the state bound (not diverged)",
                      label="", unit="ticks", limit="", kinds=frozenset({"plant"}))
+# a shared network's delay: each packet's exact delay (from the tick it left to its arrival) within the
+# worst case the network's analysis derives for its flow (ncs.network, docs/network.md)
+NETWORK_DELAY = Guarantee(key="over_bound", rule="delta <= the delay bound the network's analysis derives", label="",
+                          unit="packets", limit="", kinds=frozenset({"network"}))
 # a realtime run kept real time: at most 1 % of its ticks later than the limit (ncs.runtime.realtime)
 REAL_TIME_KEPT = Guarantee(key="tick_late", rule="p99 tick lateness <= clock.lateness_limit (real time kept)", label="",
                            unit="run", limit="", kinds=frozenset({"real time"}))
@@ -75,12 +79,13 @@ WALL_CLOCK_DELAY = Guarantee(key="wall_late", rule="wall-clock t_c - t_s <= gamm
 # in the order a run's checks list them: per mode, then the plant; a real-time run's apart
 TABLE = (QUANTIZER_RANGE, ERROR, ERROR_PERIODIC, JUMP, INTER_EVENT, CYCLE, DELAY, STAMP, RATE, RATE_PERIODIC,
          DIVERGED,
+         NETWORK_DELAY,
          REAL_TIME_KEPT,
          WALL_CLOCK_DELAY)
 
 
 def for_kind(kind: str) -> tuple[Guarantee, ...]:
-    """The rows a mode of `kind` (or "plant", "real time") is held to, in the table's order."""
+    """The rows a mode of `kind` (or "plant", "network", "real time") is held to, in the table's order."""
     return tuple(g for g in TABLE if kind in g.kinds)
 
 

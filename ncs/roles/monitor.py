@@ -23,6 +23,7 @@ from typing import cast
 from ncs.roles import guarantees
 from ncs.roles.channel import ChannelRole
 from ncs.roles.frames import ControllerFrame, Packet, PlantFrame, SensorFrame
+from ncs.roles.network import PENDING, LoopPort
 from ncs.scheme import cycle, state_bound
 from ncs.scheme.design import ChannelMode, Design
 from ncs.scheme.mode_kinds import Limits
@@ -64,11 +65,16 @@ class AssumptionBroken:
     gamma: float
     decoded: float | None  # the t_s the decoder takes from its bits and t_c (Algorithm 2); None: lost, or not told
     t_s: float
+    dropped: str = ""  # a shared network's reason for dropping it ("full buffer", ...)
 
     @property
     def message(self) -> str:
         if self.lost:
-            return f"{self.scope}: the packet sent at tick {self.sent} was lost (assumption: no packet is lost)"
+            why = f" by the network ({self.dropped})" if self.dropped else ""
+            return f"{self.scope}: the packet sent at tick {self.sent} was lost{why} (assumption: no packet is lost)"
+        if self.delivered is None:
+            return (f"{self.scope}: the packet sent at tick {self.sent} is still in the network at tick {self.tick}, "
+                    f"its t_c - t_s past gamma = {self.gamma:g} s (assumption eq. gammma)")
         decoded = "" if self.decoded is None else (f"; the decoder will take t_s = {self.t_s:.6g} s for "
                                                    f"{self.decoded:.6g} s")
         return (f"{self.scope}: the packet sent at tick {self.sent} arrives at tick {self.delivered}, "
@@ -149,12 +155,23 @@ class Disagreement(RuntimeError):
         self.tick = tick
 
 
+@dataclass
+class NetworkStats:
+    """A loop's packets on a shared network against the delay bound derived for them."""
+
+    delivered: int = 0
+    over_bound: int = 0  # deliveries with a delay past the derived bound
+    assumed: int = 0  # of those, the ones while every assumption held
+    delay_max: float = 0.0  # s, the longest delay (from the tick it left to its arrival)
+
+
 class Monitor:
     """`on_violation` hears every case the counts add and every assumption broken (the recorder's
-    warnings, as they happen)."""
+    warnings, as they happen). `network`: the loop's port of a shared network (ncs.roles.network),
+    which says each packet's fate, in place of a shadow channel of its own."""
 
     def __init__(self, design: Design, on_delivery: DeliveryListener | None = None,
-                 on_violation: ViolationListener | None = None) -> None:
+                 on_violation: ViolationListener | None = None, network: LoopPort | None = None) -> None:
         self._modes = design.channel_modes
         self._dt = design.dt
         self._header = design.header_bits
@@ -168,7 +185,11 @@ class Monitor:
         self.diverged: Divergence | None = None
         self.diverged_ticks = 0  # ticks with a state beyond the bound, or not finite
         self.ticks = 0
-        self._channel = ChannelRole(design)  # the shadow: which packet each reception is
+        # the shadow: which packet each reception is
+        self._channel: ChannelRole | LoopPort = network if network is not None else ChannelRole(design)
+        self.shared = network
+        self.network = NetworkStats()
+        self._open: dict[int, list[tuple[Packet, int]]] = {}  # packets in the network, by their give-up tick
         self._most = design.scenario.max_delay_ticks
         self._gamma = design.scenario.channel.gamma
         self._breaks: dict[int, list[AssumptionBroken]] = {}  # by the tick each is known at
@@ -191,6 +212,8 @@ class Monitor:
         self.ticks = tick + 1
         if tick in self._breaks:
             self._assumptions(self._breaks.pop(tick))
+        if tick in self._open:
+            self._settle(tick, self._open.pop(tick))
         x = self.final_x = plant.x
         self.max_abs_x = list(map(max, self.max_abs_x, map(abs, x)))
         bound = min(self.state_bound.at(tick * self._dt), sys.float_info.max)  # inf and NaN are beyond it
@@ -238,6 +261,8 @@ class Monitor:
                                          f"the channel delivers {tuple(p.slot for p, _ in arrived)}")
             for p, sent in arrived:
                 self._delivered(p, sent, tick)
+                if self.shared is not None:
+                    self._against_bound(tick, p, sent, self.shared)
 
     def _carried(self, tick: int, p: Packet) -> None:
         """The packet's fate in the shadow channel: a retransmission when its mode's previous packet was
@@ -248,6 +273,11 @@ class Monitor:
             st.retransmissions += 1
         due = self._channel.carry(tick, p)
         given_up = tick + self._most + 1
+        if due == PENDING:  # still in a shared network: settled at its give-up tick
+            self._given_up[p.slot] = -1
+            self._open.setdefault(given_up, []).append((p, tick))
+            return
+        assert not isinstance(due, str)
         if due is not None and due < given_up:
             self._given_up[p.slot] = -1
             return
@@ -256,7 +286,47 @@ class Monitor:
         delay = None if due is None else due * self._dt - p.t_s
         self._breaks.setdefault(given_up, []).append(AssumptionBroken(
             tick=given_up, slot=p.slot, scope=f"mode {cm.mode.index + 1}", sent=tick, lost=due is None, delivered=due,
-            delay=delay, gamma=self._gamma, t_s=p.t_s, decoded=None if due is None else _decoded(cm, p.bits, due * self._dt)))
+            delay=delay, gamma=self._gamma, t_s=p.t_s, decoded=None if due is None else _decoded(cm, p.bits, due * self._dt),
+            dropped=self._dropped(p.slot, tick)))
+
+    def _dropped(self, slot: int, sent: int) -> str:
+        """Why a shared network dropped the packet of `slot` sent at `sent` ("" on a loop's own channel)."""
+        fate = None if self.shared is None else self.shared.fate(slot, sent)
+        return "" if fate is None else fate.dropped
+
+    def _settle(self, tick: int, packets: list[tuple[Packet, int]]) -> None:
+        """The packets of a shared network whose sensor gives them up at `tick`: an assumption
+        broken unless delivered in time (dropped, delivered at `tick` or later, or still queued)."""
+        assert self.shared is not None
+        for p, sent in packets:
+            fate = self.shared.fate(p.slot, sent)
+            if fate is not None and fate.tick is not None and fate.tick < tick:
+                continue
+            self._given_up[p.slot] = tick
+            cm = self._modes[p.slot]
+            due = None if fate is None else fate.tick
+            lost = fate is not None and bool(fate.dropped)
+            self._assumptions([AssumptionBroken(
+                tick=tick, slot=p.slot, scope=f"mode {cm.mode.index + 1}", sent=sent, lost=lost, delivered=due,
+                delay=None if due is None else due * self._dt - p.t_s, gamma=self._gamma, t_s=p.t_s,
+                decoded=None if due is None else _decoded(cm, p.bits, due * self._dt),
+                dropped=fate.dropped if fate is not None else "")])
+
+    def _against_bound(self, tick: int, p: Packet, sent: int, port: LoopPort) -> None:
+        """A delivered packet's exact delay against the bound derived for its flow (guarantees.NETWORK_DELAY)."""
+        fate, bound = port.fate(p.slot, sent), port.bounds[p.slot]
+        assert fate is not None and fate.delay is not None
+        net = self.network
+        net.delivered += 1
+        net.delay_max = max(net.delay_max, float(fate.delay))
+        if bound.finite and fate.delay <= bound.exact:
+            return
+        net.over_bound += 1
+        if self.broken_at is None:
+            net.assumed += 1
+        if self._on_violation is not None:
+            self._on_violation(Violation(tick=tick, scope="network", kind="network", guarantee=guarantees.NETWORK_DELAY,
+                                         value=float(fate.delay), limit=bound.seconds))
 
     def _assumptions(self, broken: list[AssumptionBroken]) -> None:
         for b in broken:

@@ -71,6 +71,7 @@ class SensorRole:
         self._x_prev: tuple[float, ...] = ()
         self._w: tuple[float, ...] = ()
         self._z_prev: list[complex] = [0.0] * len(self._modes)
+        self._held = [0] * len(self._modes)  # per mode: the tick its acknowledgement reaches it on a shared network
 
     def step(self, tick: int, inputs: Mapping[str, object]) -> SensorFrame:
         plant = inputs["plant"]
@@ -92,7 +93,8 @@ class SensorRole:
         packets = []
         for cm, z_now in zip(self._modes, z):
             s = cm.slot
-            if not cm.due(tick, z_now, self._acks.in_flight[s] is not None):  # eq. eq:ets, or the baseline's schedule
+            busy = self._acks.in_flight[s] is not None or tick < self._held[s]
+            if not cm.due(tick, z_now, busy):  # eq. eq:ets, or the baseline's schedule
                 continue
             t_s, z_s = self._trigger(tick, cm, self._z_prev[s], z_now) if cm.event_triggered else (tick * self._dt, z_now)
             packet = Packet(s, cm.encode(z_s, t_s, tick), t_s)
@@ -102,6 +104,14 @@ class SensorRole:
         self._w = plant.w
         self._z_prev = z
         return SensorFrame(tuple(packets), tuple(map(_reported, z)), tuple(post))
+
+    def hold(self, slot: int, sent: int, until: int) -> None:
+        """A shared network's acknowledgement of mode `slot`'s packet sent at `sent` reaches the
+        sensor at tick `until`, later than the tick after its delivery (ncs.roles.network): the
+        mode waits for it, as for any acknowledgement, but no longer than its time-out."""
+        in_flight = self._acks.in_flight[slot]
+        if in_flight is not None and in_flight.tick == sent:
+            self._held[slot] = min(until, sent + self._acks.timeout)
 
     # what the window promises (ncs.roles.promises) read after a tick, without changing it
     @property

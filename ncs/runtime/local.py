@@ -1,15 +1,21 @@
-"""`ncs sim`: every role of a scenario in this process, over the in-memory transport."""
+"""`ncs sim`: every role of a scenario in this process, over the in-memory transport (many loops:
+on one shared network, `simulate_network`)."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
-from ncs.record.report import run_summary
-from ncs.record.summary import RunSummary
+from ncs.errors import ScenarioError
+from ncs.network import fixed_point
+from ncs.network.base import DelayBound
+from ncs.record.report import loops_summary, network_summary, run_summary
+from ncs.record.summary import LoopsSummary, RunSummary
 from ncs.roles.dataflow import ORDER
 from ncs.roles.monitor import Monitor, ViolationListener
+from ncs.roles.network import LoopPort, NetworkRole
 from ncs.runtime.roster import make_role
+from ncs.scenario import Network, Scenario
 from ncs.scheme.design import Design
 from ncs.transport import memory
 
@@ -28,6 +34,7 @@ def simulate(design: Design, observers: Sequence[memory.Observer] = (),
     `observers` (e.g. a recorder) see every tick's frames after the monitor has; `on_violation`
     (a recorder's `violation`) hears every case the monitor counts against a guarantee."""
     scenario = design.scenario
+    single_loop(scenario, "this command")
     monitor = Monitor(design, on_violation=on_violation)
 
     def observe_all(tick: int, frames: dict[str, object]) -> None:
@@ -48,3 +55,68 @@ def resimulate(design: Design, ticks: int, observe: memory.Observer) -> None:
     finally:
         for role in roles.values():
             role.close()
+
+
+def single_loop(sc: Scenario, what: str) -> None:
+    """`what` runs one loop on its own channel: a clear refusal of many loops or a shared network."""
+    if sc.network.shared:
+        raise ScenarioError(f"network: {what} runs one loop on its own channel, not network.loops = "
+                            f'{sc.network.loops} on network.kind = "{sc.network.kind}"; run those with ncs sim')
+
+
+@dataclass
+class NetworkSimResult:
+    """Many loops on one network: each loop's own result, and the network that carried them."""
+
+    loops: list[SimResult]
+    network: NetworkRole | None  # None: kind = "ideal", each loop on its own channel
+    bounds: list[DelayBound]  # every flow's derived bound, loop by loop, mode by mode
+    summary: LoopsSummary
+
+
+def loop_designs(design: Design) -> list[Design]:
+    """network.loops copies of the scenario's loop, loop i with seed + i (one design: the seed
+    draws the disturbance and the channel, never the modes)."""
+    sc = design.scenario
+    own = Network()  # a loop's own roles know nothing of the network: it is the network role's
+    return [replace(design, scenario=sc.model_copy(update={"seed": sc.seed + i, "network": own}))
+            for i in range(sc.network.loops)]
+
+
+def simulate_network(design: Design) -> NetworkSimResult:
+    """`ncs sim` of a scenario with a [network] shared by its loops (docs/network.md): every loop's
+    roles and monitor in this process, one network in place of the loops' channels."""
+    sc = design.scenario
+    if sc.network.kind != "ideal" and sc.channel.lossy:
+        raise ScenarioError(f'channel.loss: with network.kind = "{sc.network.kind}" the network drops packets by its '
+                            "own rules (a full buffer); leave channel.loss out")
+    if sc.plant.disturbance.kind == "adversarial":
+        raise ScenarioError('plant.disturbance.kind = "adversarial": it plays against one loop\'s own channel, not '
+                            "against many loops or a shared network; choose another disturbance")
+    designs = loop_designs(design)
+    if sc.network.kind == "ideal":  # each loop on its own channel: independent runs
+        runs = [simulate(d) for d in designs]
+        return NetworkSimResult(runs, None, [], loops_summary(sc, [r.summary for r in runs], None))
+    net = sc.network
+    traffics = [fixed_point.traffic_of(d.scenario, d.channel_modes, d.header_bits) for d in designs]
+    bounds = fixed_point.bounds(net, fixed_point.loop_flows(net, traffics, sc.dt))
+    ports, first = [], 0
+    for d in designs:
+        modes = len(d.channel_modes)
+        ports.append(LoopPort(bounds=tuple(bounds[first:first + modes])))
+        first += modes
+    role = NetworkRole(fixed_point.model(net, len(designs), sc.dt, sc.seed), ports,
+                       [len(d.channel_modes) for d in designs], [d.header_bits for d in designs],
+                       [net.priority(n) for n in range(len(designs))])
+    monitors = [Monitor(d, network=port) for d, port in zip(designs, ports)]
+    loops = [{name: make_role(name, d) for name in ORDER if name != "channel"} for d in designs]
+    try:
+        memory.run_shared(loops, role, sc.ticks, [m.observe for m in monitors])
+    finally:
+        for roles in loops:
+            for r in roles.values():
+                r.close()
+    runs = [SimResult(d, m, replace(run_summary(d, m), delay=f"shared {net.kind}"))
+            for d, m in zip(designs, monitors)]
+    summary = loops_summary(sc, [r.summary for r in runs], network_summary(sc, role, monitors, bounds))
+    return NetworkSimResult(runs, role, bounds, summary)

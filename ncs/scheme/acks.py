@@ -45,7 +45,7 @@ class AckPolicy:
     given up that may still arrive. Pure bookkeeping; the sensor asks and tells it."""
 
     def __init__(self, modes: int, timeout: int) -> None:
-        self._timeout = timeout  # ticks after a packet left at which an acknowledgement is overdue
+        self.timeout = timeout  # ticks after a packet left at which an acknowledgement is overdue
         self.in_flight: list[Sent | None] = [None] * modes
         self._given_up: list[list[Sent]] = [[] for _ in range(modes)]
 
@@ -63,7 +63,7 @@ class AckPolicy:
     def expire(self, tick: int) -> None:
         """Give up the packets whose acknowledgement is overdue at `tick` (after this tick's acknowledgements)."""
         for slot, sent in enumerate(self.in_flight):
-            if sent is not None and tick - sent.tick >= self._timeout:
+            if sent is not None and tick - sent.tick >= self.timeout:
                 self.in_flight[slot] = None
                 self._given_up[slot] = [sent, *self._given_up[slot][:KEPT - 1]]
 

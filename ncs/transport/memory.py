@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
+from typing import cast
 
 from ncs.roles.dataflow import ORDER, Role
+from ncs.roles.frames import SensorFrame
+from ncs.roles.network import NetworkRole
+from ncs.roles.sensor import SensorRole
 
 Observer = Callable[[int, dict[str, object]], None]
 
@@ -20,3 +24,25 @@ def run(roles: Mapping[str, Role], ticks: int, observe: Observer) -> None:
         for name, step in plan:
             latest[name] = step(tick, latest)
         observe(tick, dict(latest))
+
+
+def run_shared(loops: Sequence[Mapping[str, Role]], network: NetworkRole, ticks: int,
+               observe: Sequence[Observer]) -> None:
+    """Many loops on one shared network, ticks 0 .. ticks-1: per tick every loop's plant, sensor
+    and controller in dataflow order, then the network with every loop's packets of the tick in
+    place of each loop's channel (the same lookahead of one); `observe[i]` sees loop i's frames.
+    A later acknowledgement holds its sensor's mode (ncs.roles.network)."""
+    own = [name for name in ORDER if name != "channel"]
+    plans = [[(name, roles[name].step) for name in own] for roles in loops]
+    sensors = [cast(SensorRole, roles["sensor"]) for roles in loops]
+    latest: list[dict[str, object]] = [dict.fromkeys(ORDER) for _ in loops]
+    for tick in range(ticks):
+        for plan, frames in zip(plans, latest):
+            for name, step in plan:
+                frames[name] = step(tick, frames)
+        delivered, holds = network.step(tick, [cast(SensorFrame, frames["sensor"]) for frames in latest])
+        for frames, channel, sensor, held, seen in zip(latest, delivered, sensors, holds, observe):
+            frames["channel"] = channel
+            for h in held:
+                sensor.hold(h.slot, h.sent, h.until)
+            seen(tick, dict(frames))

@@ -1,0 +1,140 @@
+"""Many loops on one network in `ncs sim` (ncs.runtime.local.simulate_network, docs/network.md):
+each loop its own roles, guarantees and summary, one shared network in place of their channels,
+every measured delay held against the derived bound, delays past gamma and drops counted per
+loop as broken assumptions, and a single loop without [network] exactly as before."""
+
+from __future__ import annotations
+
+import json
+from fractions import Fraction
+
+import pytest
+
+from ncs import api
+from ncs.errors import ScenarioError
+from ncs.plants.model import design_for
+from ncs.roles.frames import ControllerFrame, PlantFrame
+from ncs.roles.sensor import SensorRole
+from ncs.runtime.local import simulate_network
+
+from support import ncs
+
+EIGHT = "pendulum-8-link"
+SHORT = "duration=1"
+
+
+def _run(name: str, *sets: str) -> api.LoopsRun:
+    return api.simulate_network(api.load(name, list(sets)))
+
+
+def test_eight_pendulums_on_a_link_each_hold_their_guarantees_within_the_derived_bound() -> None:
+    run = _run(EIGHT, SHORT)
+    s = run.summary
+    assert run.ok and len(s.loops) == 8 and [r.seed for r in s.loops] == list(range(1, 9))
+    assert s.network is not None and s.network.kind == "link"
+    assert 0 < s.network.delay_max <= s.network.delay_bound
+    # 8 packets of 288 bits (8 payload bits in whole bytes + 280 of UDP/IPv4/PPP) at 250 kbit/s
+    assert s.network.delay_bound == pytest.approx(8 * 288 / 250_000, rel=1e-12)
+    for r in s.loops:
+        network = [c for c in r.checks if c.scope == "network"]
+        assert len(network) == 1 and network[0].held and network[0].of == r.delivered
+        assert r.assumptions_held and r.ok
+    assert s.digest == _run(EIGHT, SHORT).summary.digest  # deterministic
+    assert s.digest != _run(EIGHT, SHORT, "seed=2").summary.digest
+
+
+def test_ncs_sim_prints_a_summary_per_loop_and_the_network() -> None:
+    out = json.loads(ncs("sim", EIGHT, "--json", "--set", SHORT).stdout)
+    assert out["ok"] and len(out["loops"]) == 8 and out["digest"] == _run(EIGHT, SHORT).summary.digest
+    assert {"delay_max", "delay_bound", "bound", "delays_past_gamma", "dropped", "utilization",
+            "per_loop"} <= set(out["network"])
+    assert all(p["delays_past_gamma"] == 0 and p["delay_max"] <= p["delay_bound"] for p in out["network"]["per_loop"])
+    text = ncs("sim", EIGHT, "--set", SHORT).stdout
+    assert "8 loops on one shared link network" in text and "own packet L_0/(C - rho_b)" in text
+
+
+def test_a_cut_capacity_counts_delays_past_gamma_per_loop_as_broken_assumptions() -> None:
+    """At 6 kbit/s one 288-bit packet takes 48 ms and eight of them 0.384 s, past gamma = 0.1 s:
+    delays pass gamma, each counted in its loop, every broken check only after that; and while
+    every assumption held no delay passed the derived bound."""
+    s = _run(EIGHT, "network.capacity=6000").summary
+    assert s.network is not None and not s.ok and not s.assumptions_held
+    per_loop = [p.delays_past_gamma for p in s.network.per_loop]
+    assert sum(per_loop) == s.network.delays_past_gamma > 0
+    assert per_loop == [sum(m.delays_over_gamma for m in r.modes) for r in s.loops]
+    for r in s.loops:
+        assert all(c.violations_assumed == 0 for c in r.broken), [c.name for c in r.broken]
+        bound = next(c for c in r.checks if c.scope == "network")
+        assert bound.violations_assumed == 0
+
+
+def test_a_full_buffer_is_a_drop_counted_per_loop() -> None:
+    s = _run(EIGHT, "network.capacity=6000", "network.buffer=2").summary
+    assert s.network is not None and s.network.dropped.get("full buffer", 0) > 0
+    # a loop counts a drop when its sensor gives the packet up, D + 1 ticks after it left (as a
+    # loss): one packet of its one mode dropped in the run's last D + 1 ticks is the network's alone
+    for r, p in zip(s.loops, s.network.per_loop):
+        assert 0 <= p.dropped.get("full buffer", 0) - sum(m.lost for m in r.modes) <= len(r.modes)
+    assert sum(p.dropped.get("full buffer", 0) for p in s.network.per_loop) == s.network.dropped["full buffer"]
+
+
+def test_an_acknowledgement_that_comes_later_holds_the_mode() -> None:
+    """The network says the acknowledgement of the packet sent at tick 0 reaches the sensor at
+    tick 9: the mode sends again only then, though the controller received it at tick 1 and |z|
+    stays above J."""
+    design = design_for(api.load("pendulum"))
+    far = (0.0, 0.0, 0.0, 0.5)  # far from x^ = 0: the unstable mode's |z| is past J at every tick
+    zero = (0.0,) * 4
+
+    def sends(hold: bool) -> list[int]:
+        sensor, ticks = SensorRole(design), []
+        for k in range(12):
+            received = (0,) if k == 2 else ()  # delivered at tick 1: the sensor reads it at 2
+            frame = sensor.step(k, {"plant": PlantFrame(far, zero), "controller": ControllerFrame((0.0,), received, zero)})
+            if frame.packets:
+                ticks.append(k)
+                if hold and k == 0:
+                    sensor.hold(0, 0, 9)
+        return ticks
+
+    assert sends(hold=False)[:2] == [0, 2]
+    assert sends(hold=True)[:2] == [0, 9]
+
+
+def test_the_network_port_records_each_packets_fate_and_its_acknowledgement() -> None:
+    r = simulate_network(design_for(api.load(EIGHT, [SHORT, "network.propagation=0.004"])))
+    assert r.network is not None
+    fates = [f for port in r.network.ports for f in port.fates.values()]
+    assert fates and all(f.tick is not None and f.acked is not None and f.delay is not None for f in fates)
+    # the acknowledgement comes back over the link: the propagation twice, at least
+    assert all(f.acked * Fraction(5, 1000) >= f.delay + Fraction(4, 1000) for f in fates)  # type: ignore[operator]
+
+
+@pytest.mark.parametrize(("sets", "message"), [
+    (["network.loops=0"], "network.loops = 0: must be a whole number >= 1"),
+    (['network.kind="tdma"', "network.slot=0.001", "network.slots=4"], "network.loops = 8: 8 loops need 8 slots"),
+    (["channel.loss=0.1"], "channel.loss: with network.kind = \"link\" the network drops packets by its own rules"),
+])
+def test_bad_input_is_one_line_naming_the_key(sets: list[str], message: str) -> None:
+    done = ncs("sim", EIGHT, *[a for s in sets for a in ("--set", s)], check=False)
+    assert done.returncode == 2 and message in done.stderr and "Traceback" not in done.stderr, done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1
+
+
+def test_ncs_up_and_a_recording_refuse_many_loops_in_one_line(tmp_path: object) -> None:
+    up = ncs("up", EIGHT, check=False)
+    assert up.returncode == 2 and "network: ncs up runs one loop on its own channel" in up.stderr, up.stderr
+    rec = ncs("sim", EIGHT, "--record", "x.mcap", check=False)
+    assert rec.returncode == 2 and "is not recorded or served live yet" in rec.stderr, rec.stderr
+
+
+def test_copies_of_a_loop_without_a_shared_network_run_each_on_its_own_channel() -> None:
+    s = _run("pendulum", "network.loops=3", SHORT).summary
+    one = api.simulate(api.load("pendulum", [SHORT])).summary
+    assert s.network is None and len(s.loops) == 3 and s.loops[0].digest == one.digest
+    assert [r.seed for r in s.loops] == [1, 2, 3]
+
+
+def test_the_single_loop_runner_refuses_many_loops() -> None:
+    with pytest.raises(ScenarioError, match="network: this command runs one loop"):
+        api.simulate(api.load(EIGHT, [SHORT]))
