@@ -138,3 +138,20 @@ def test_copies_of_a_loop_without_a_shared_network_run_each_on_its_own_channel()
 def test_the_single_loop_runner_refuses_many_loops() -> None:
     with pytest.raises(ScenarioError, match="network: this command runs one loop"):
         api.simulate(api.load(EIGHT, [SHORT]))
+
+
+def test_theory_prints_the_network_bound_with_its_terms_and_the_fixed_point() -> None:
+    out = json.loads(ncs("theory", EIGHT, "--json").stdout)["network"]
+    assert out["loops"] == 8 and out["covered"] and out["delay_bound"] == pytest.approx(8 * 288 / 250_000, rel=1e-12)
+    terms = out["bounds"][0]["terms"]
+    assert [t["name"] for t in terms] == ["propagation", "own packet L_0/(C - rho_b)",
+                                          "one packet of each of the 7 other loops"]
+    assert sum(t["seconds"] for t in terms) == pytest.approx(out["delay_bound"], rel=1e-12)
+    point = out["fixed_point"]
+    assert point["gamma"] is not None and point["bound"]["seconds"] <= point["gamma"]
+    cut = ncs("theory", EIGHT, "--set", "network.capacity=8000").stdout
+    assert "delay bound at gamma = 0.1 s: 0.288 s" in cut and "PAST gamma" in cut and "fixed point: gamma* = " in cut
+    assert "one packet of each of the 7 other loops" in cut
+    none = ncs("theory", EIGHT, "--set", "network.capacity=100", "--set", "duration=0.5").stdout
+    assert "fixed point: none (no gamma from" in none
+    assert "network" not in json.loads(ncs("theory", "pendulum", "--json").stdout)

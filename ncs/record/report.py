@@ -14,6 +14,7 @@ from collections.abc import Iterable
 from dataclasses import replace
 from typing import Any
 
+from ncs.network import fixed_point
 from ncs.network.base import DelayBound
 from ncs.paper import cite
 from ncs.record.summary import (
@@ -24,6 +25,7 @@ from ncs.record.summary import (
     ModeSummary,
     ModeTheory,
     NetworkSummary,
+    NetworkTheory,
     RealtimeSummary,
     RunSummary,
     StateSummary,
@@ -46,12 +48,47 @@ def _mode_header(cm: ChannelMode) -> dict[str, Any]:
 
 
 def theory_report(design: Design) -> TheoryReport:
+    sc = design.scenario
     return TheoryReport(scenario=design.scenario.name, eigenvalues=tuple(m.eigenvalue for m in design.modal.modes),
                         modes=tuple(ModeTheory(**_mode_header(cm), bounds=tuple(cm.bounds()))
                                     for cm in design.channel_modes),
                         disturbance_through_u=input_disturbance_bound(design) if design.scenario.plant.w_through_u
                         else None,
+                        network=None if sc.network.kind == "ideal" else network_theory(design),
                         warnings=tuple(design.warnings))
+
+
+def network_theory(design: Design) -> NetworkTheory:
+    """The bound of every flow of network.loops copies of the design's loop, and the gamma fixed point."""
+    sc, net = design.scenario, design.scenario.network
+    traffic = fixed_point.traffic_of(sc, design.channel_modes, design.header_bits)
+    found = fixed_point.bounds(net, fixed_point.flows_of(net, traffic, net.loops, sc.dt))
+    point = fixed_point.fixed_point(sc)
+    return NetworkTheory(kind=net.kind, loops=net.loops, capacity=net.capacity or 0.0, dt=sc.dt, gamma=sc.channel.gamma,
+                         D=sc.max_delay_ticks, bounds=tuple(found), fixed_point=point.gamma, fixed_point_D=point.D,
+                         fixed_point_bound=point.worst if point.found else None, why=point.why)
+
+
+def format_network_theory(n: NetworkTheory) -> list[str]:
+    """The bound with its terms, whether it is within gamma, and the fixed point."""
+    worst = n.worst
+    verdict = (f"d = {worst.ticks(n.dt)} ticks {'<=' if n.covered else '>'} D = {n.D}: "
+               f"{'within' if n.covered else 'PAST'} gamma" if worst.finite else f"none: {worst.why}")
+    lines = [f"network {n.kind}, {n.loops} loops, capacity {n.capacity:g} bit/s ({worst.analysis})",
+             f"  delay bound at gamma = {n.gamma:g} s: "
+             f"{f'{worst.seconds:.6g} s' if worst.finite else 'no finite one'}, loop {worst.loop} ({verdict})"]
+    lines += [f"    {t.name:<44} {float(t.seconds):.6g} s" for t in worst.terms]
+    others = sorted({round(b.seconds, 12) for b in n.bounds})
+    if len(others) > 1:
+        lines.append(f"  the loops' bounds range from {others[0]:.6g} s to {others[-1]:.6g} s")
+    if n.fixed_point is None:
+        lines.append(f"  fixed point: none ({n.why})")
+    else:
+        b = n.fixed_point_bound
+        assert b is not None
+        lines.append(f"  fixed point: gamma* = {n.fixed_point:g} s (bound there {b.seconds:.6g} s, d = {b.ticks(n.dt)} "
+                     f"ticks <= D = {n.fixed_point_D})")
+    return lines
 
 
 def input_disturbance_bound(design: Design) -> InputDisturbance:
@@ -369,6 +406,8 @@ def format_theory(t: TheoryReport) -> str:
         lines.append(f'disturbance through u (plant.fmu.w = "input"): |w_k| <= M = {d.M:g} on each input, so '
                      f"|(B w)_j| <= M sum_k |B_jk| = [{', '.join(f'{v:.4g}' for v in d.state_bound)}] on the state; "
                      "each mode's true M is max |(P^-1 B w)_i|")
+    if t.network is not None:
+        lines += format_network_theory(t.network)
     for w in t.warnings:
         lines.append(f"warning: {w}")
     return "\n".join(lines)

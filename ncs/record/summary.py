@@ -12,6 +12,7 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
+from ncs.network.base import DelayBound
 from ncs.paper import cite
 from ncs.roles.guarantees import Guarantee
 from ncs.scheme.mode_kinds import KINDS
@@ -147,17 +148,55 @@ class InputDisturbance:
 
 
 @dataclass(frozen=True, kw_only=True)
+class NetworkTheory:
+    """A shared network's delay bound at the scenario's design, and the gamma fixed point (docs/network.md)."""
+
+    kind: str
+    loops: int
+    capacity: float
+    dt: float
+    gamma: float  # the scenario's channel.gamma
+    D: int  # its max_delay_ticks: a delivery within gamma is at most D ticks after it left
+    bounds: tuple[DelayBound, ...]  # every flow's, loop by loop and mode by mode, at gamma
+    fixed_point: float | None  # the smallest gamma whose design's bound is within it; None: none
+    fixed_point_D: int | None
+    fixed_point_bound: DelayBound | None  # the largest bound at the fixed point
+    why: str = ""  # why there is no fixed point
+
+    @property
+    def worst(self) -> DelayBound:
+        return max(self.bounds, key=lambda b: b.seconds)
+
+    @property
+    def covered(self) -> bool:
+        """Whether every flow's bound, in ticks, is within the scenario's gamma: d(bound) <= D."""
+        return all((t := b.ticks(self.dt)) is not None and t <= self.D for b in self.bounds)
+
+    def to_dict(self) -> dict[str, Any]:
+        point: dict[str, Any] = {"gamma": self.fixed_point, "D": self.fixed_point_D}
+        if self.fixed_point_bound is not None:
+            point["bound"] = self.fixed_point_bound.to_dict()
+        if self.why:
+            point["why"] = self.why
+        return {"kind": self.kind, "loops": self.loops, "capacity": self.capacity, "gamma": self.gamma, "D": self.D,
+                "delay_bound": self.worst.seconds, "covered": self.covered,
+                "bounds": [b.to_dict() for b in self.bounds], "fixed_point": point}
+
+
+@dataclass(frozen=True, kw_only=True)
 class TheoryReport:
     scenario: str
     eigenvalues: tuple[complex, ...]  # every mode's, the channel's or not
     modes: tuple[ModeTheory, ...]  # the channel modes'
     warnings: tuple[str, ...]
     disturbance_through_u: InputDisturbance | None = None  # only where w enters with u
+    network: NetworkTheory | None = None  # only with a shared [network]
 
     def to_dict(self) -> dict[str, Any]:
         through_u = {} if self.disturbance_through_u is None else {"disturbance_through_u": self.disturbance_through_u.to_dict()}
+        network = {} if self.network is None else {"network": self.network.to_dict()}
         return {"scenario": self.scenario, "eigenvalues": [complex_to_json(e) for e in self.eigenvalues],
-                "modes": [m.to_dict() for m in self.modes], **through_u, "warnings": list(self.warnings)}
+                "modes": [m.to_dict() for m in self.modes], **through_u, **network, "warnings": list(self.warnings)}
 
 
 @dataclass(frozen=True, kw_only=True)
