@@ -12,6 +12,7 @@ The Python interface (ncs.api), for notebooks and scripts:
     ncs.open_recording("run.mcap").summary   # what `ncs analyze` reads
     ncs.theory(sc).modes[0].bounds
     ncs.simulate_network(ncs.load("pendulum-8-link")).summary.network.delay_max   # 8 loops, one link
+    ncs.capacity(ncs.load("pendulum-8-link")).rows    # how many loops the link carries, per scheme
 
 Nothing is imported until a name is used: `import ncs` stays instant, and zenoh, fmpy and
 matplotlib are loaded only by what needs them.
@@ -28,6 +29,7 @@ if TYPE_CHECKING:
         LoopsRun,
         Run,
         Sweep,
+        capacity,
         compare,
         load,
         open_recording,
@@ -46,8 +48,8 @@ if TYPE_CHECKING:
     from ncs.studies.compare import CompareRow, Comparison
 
 _FROM = {
-    "ncs.api": ("LoopsRun", "Run", "Sweep", "compare", "load", "open_recording", "simulate", "simulate_network", "sweep",
-                "theory", "up", "with_overrides"),
+    "ncs.api": ("LoopsRun", "Run", "Sweep", "capacity", "compare", "load", "open_recording", "simulate",
+                "simulate_network", "sweep", "theory", "up", "with_overrides"),
     "ncs.errors": ("RunError", "ScenarioError"),
     "ncs.record.summary": ("Check", "ModeSummary", "ModeTheory", "RunSummary", "StateSummary", "TheoryReport"),
     "ncs.scenario": ("Scenario",),
@@ -59,8 +61,8 @@ _WHERE = {name: module for module, names in _FROM.items() for name in names}
 # the names of _FROM, spelled out for readers and linters
 __all__ = ["ChannelMode", "Check", "CompareRow", "Comparison", "Limits", "LoopsRun", "ModeContext", "ModeSummary",
            "ModeTheory", "Run", "RunError", "RunSummary", "Scenario", "ScenarioError", "Scheme", "StateSummary", "Sweep",
-           "TheoryReport", "__version__", "compare", "load", "open_recording", "simulate", "simulate_network", "sweep",
-           "theory", "up", "with_overrides"]
+           "TheoryReport", "__version__", "capacity", "compare", "load", "open_recording", "simulate",
+           "simulate_network", "sweep", "theory", "up", "with_overrides"]
 
 
 def __getattr__(name: str) -> Any:

@@ -33,6 +33,7 @@ if TYPE_CHECKING:
     from ncs.record.mcap import Recorder
     from ncs.record.trace import Trace
     from ncs.scheme.design import Design
+    from ncs.studies.capacity import CapacityReport
     from ncs.studies.compare import Comparison
     from ncs.studies.sweep import Progress, SweepResult
     from ncs.transport.memory import Observer
@@ -223,6 +224,17 @@ def simulate_network(scenario: Scenario | Design) -> LoopsRun:
 
     d = scenario if isinstance(scenario, Design) else design(scenario)
     return LoopsRun(summary=run_network(d).summary, planned=d.scenario.ticks)
+
+
+def capacity(scenario: Scenario, schemes: Sequence[str] = ("timing", "no-timing", "periodic"), *,
+             duration: float | None = None, run: bool = True) -> CapacityReport:
+    """`ncs capacity`: per scheme, the most copies of the loop the scenario's [network] carries (a
+    design whose gamma covers the derived bound), confirmed by `ncs sim` of that many loops (every
+    guarantee held, no delay past gamma) and refused at one more (no design). `duration`: the run
+    length T of the count and its runs; `run` False: the analytic count alone (ncs.studies.capacity)."""
+    from ncs.studies import capacity as cap
+
+    return cap.capacity(scenario, schemes, duration, run)
 
 
 def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | None = None,
@@ -428,5 +440,5 @@ def with_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario
     return scenario_module.overridden(scenario, assignments(overrides))
 
 
-__all__ = ["Check", "LoopsRun", "LoopsSummary", "Run", "RunSummary", "Scenario", "Sweep", "TheoryReport", "compare",
-           "load", "open_recording", "simulate", "simulate_network", "sweep", "theory", "up", "with_overrides"]
+__all__ = ["Check", "LoopsRun", "LoopsSummary", "Run", "RunSummary", "Scenario", "Sweep", "TheoryReport", "capacity",
+           "compare", "load", "open_recording", "simulate", "simulate_network", "sweep", "theory", "up", "with_overrides"]

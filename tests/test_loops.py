@@ -6,6 +6,7 @@ loop as broken assumptions, and a single loop without [network] exactly as befor
 from __future__ import annotations
 
 import json
+import re
 from fractions import Fraction
 
 import pytest
@@ -155,3 +156,31 @@ def test_theory_prints_the_network_bound_with_its_terms_and_the_fixed_point() ->
     none = ncs("theory", EIGHT, "--set", "network.capacity=100", "--set", "duration=0.5").stdout
     assert "fixed point: none (no gamma from" in none
     assert "network" not in json.loads(ncs("theory", "pendulum", "--json").stdout)
+
+
+def test_capacity_counts_loops_per_scheme_confirmed_by_runs_and_refused_at_one_more() -> None:
+    """A 40 kbit/s link with UDP/IPv4/PPP framing: 288 bits a packet for every scheme here, so the
+    count is the largest N with d(N x 288 bits / 40 kbit/s) <= D = 19 ticks: 13 loops (93.6 ms,
+    19 ticks), 14 (100.8 ms) is past. Confirmed by runs of 0.5 s."""
+    out = json.loads(ncs("capacity", "pendulum", "--set", "network.capacity=40000", "--set",
+                         'network.framing="udp-ipv4-ppp"', "--duration", "0.5", "--json").stdout)
+    rows = {r["scheme"]: r for r in out["rows"]}
+    assert set(rows) == {"timing", "no-timing", "periodic"} and out["ok"] and out["duration"] == 0.5
+    for r in rows.values():
+        assert {"scheme", "max_loops", "gamma", "R_s_per_loop", "utilization", "ok"} <= set(r)
+        assert r["ok"] and r["max_loops"] == 13 and r["gamma"] == pytest.approx(0.1)
+        assert "13 loops at gamma = 0.1 s: every guarantee held, 0 delays past gamma" in r["confirmed"]
+        assert "loop 0's bound is 0.1008 s" in r["beyond"]
+
+
+def test_capacity_needs_a_network_and_names_the_key() -> None:
+    done = ncs("capacity", "pendulum", check=False)
+    assert done.returncode == 2 and "network.capacity: ncs capacity needs a network" in done.stderr, done.stderr
+
+
+def test_a_capacity_not_confirmed_exits_3() -> None:
+    """No design for even one loop (a 2 kbit/s link: one 288-bit packet takes 0.144 s > gamma)."""
+    done = ncs("capacity", "pendulum", "--set", "network.capacity=2000", "--set", 'network.framing="udp-ipv4-ppp"',
+               "--schemes", "timing", "--no-run", check=False)
+    assert done.returncode == 3 and "not confirmed for timing" in done.stderr, done.stderr
+    assert re.search(r"^  timing +0 +- ", done.stdout, flags=re.M), done.stdout

@@ -15,7 +15,7 @@ import click
 
 from ncs.cli import options
 from ncs.cli.errors import INTERRUPTED, fail, finish, located, reported
-from ncs.errors import ScenarioError
+from ncs.errors import VIOLATED, ScenarioError
 from ncs.paper import cite
 from ncs.version import __version__
 
@@ -175,6 +175,28 @@ def theory(scenario_file: str, overrides: tuple[str, ...], as_json: bool) -> Non
     from ncs.record.report import format_theory
 
     _print(_from_scenario(scenario_file, overrides, api.theory), as_json, format_theory)
+
+
+@main.command()
+@options.scenario
+@click.option("--schemes", default="timing,no-timing,periodic", show_default=True, metavar="KIND,KIND,...",
+              help="The schemes to count loops for (scheme.kind values).")
+@click.option("--duration", type=click.FloatRange(min=0, min_open=True), default=None, metavar="S",
+              help="Run length T for the count and its confirmation runs (default: the scenario's duration).")
+@click.option("--no-run", is_flag=True, help="Only the analytic count; no confirmation runs.")
+def capacity(scenario_file: str, overrides: tuple[str, ...], as_json: bool, schemes: str, duration: float | None,
+             no_run: bool) -> None:
+    """How many copies of the scenario's loop its [network] carries, per scheme, confirmed by runs."""
+    from ncs import api
+    from ncs.studies import capacity as cap
+    from ncs.studies.compare import parse_schemes
+
+    report = _from_scenario(scenario_file, overrides,
+                            lambda sc: api.capacity(sc, parse_schemes(schemes), duration=duration, run=not no_run))
+    _print(report, as_json, cap.format_report)
+    bad = [r.scheme for r in report.rows if not r.ok]
+    if bad:
+        fail(f"capacity: not confirmed for {', '.join(bad)} (the rows say why)", VIOLATED)
 
 
 @main.command()

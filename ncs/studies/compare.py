@@ -182,7 +182,7 @@ def check_axis(base: scenario.Scenario, key: str, values: Sequence[float]) -> No
                                 f"{close or 'channel.gamma'}=START:STOP:N") from None
 
 
-def _periodic_point(base: scenario.Scenario, point: Point) -> Point:
+def periodic_point(base: scenario.Scenario, point: Point) -> Point:
     """The periodic design of lowest rate R/T whose |z| bound is the timing design's at this point
     (as `ncs baseline`'s "same |z| guarantee"), as the keys that select it."""
     sc = at_point(base, point)
@@ -221,7 +221,7 @@ def plan(base: scenario.Scenario, text: str, key: str, values: Sequence[float], 
         point: Point = ((KIND, kind), *axis)
         try:
             if kind == "periodic":
-                point = (*_periodic_point(base, ((key, value),)), *axis)
+                point = (*periodic_point(base, ((key, value),)), *axis)
             at = at_point(base, point)
             design_for(at)  # a point without a design is a row saying why, not a run
         except ScenarioError as exc:
