@@ -184,3 +184,13 @@ def test_a_capacity_not_confirmed_exits_3() -> None:
                "--schemes", "timing", "--no-run", check=False)
     assert done.returncode == 3 and "not confirmed for timing" in done.stderr, done.stderr
     assert re.search(r"^  timing +0 +- ", done.stdout, flags=re.M), done.stdout
+
+
+def test_without_a_finite_bound_the_network_check_is_skipped_not_broken() -> None:
+    """Eight loops on a 20 kbit/s CAN bus at the two-tick inter-arrival: the lowest identifiers'
+    level utilization passes 1, so they have no finite bound; their check says so, and holds."""
+    s = _run("pendulum", 'network.kind="can"', "network.capacity=20000", "network.loops=8", SHORT).summary
+    assert s.network is not None and s.network.delay_bound == float("inf")
+    checks = [next(c for c in r.checks if c.scope == "network") for r in s.loops]
+    assert any(c.skipped for c in checks) and all(c.held for c in checks)
+    assert all(c.skipped or c.of == r.delivered for c, r in zip(checks, s.loops))

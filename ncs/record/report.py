@@ -159,6 +159,9 @@ def _network_check(monitor: Monitor, port: LoopPort) -> Check:
     """Every delivered packet's exact delay against the bound the network's analysis derives for its flow."""
     net = monitor.network
     bound = max(port.bounds, key=lambda b: b.seconds)
+    if not bound.finite:
+        return Check.of_guarantee(NETWORK_DELAY, "network", "network", 0, 0, f"not checked: no finite bound "
+                                  f"({bound.why}); longest {net.delay_max:.6g} s", skipped=bound.why)
     detail = f"longest {net.delay_max:.6g} s, derived bound {bound.seconds:.6g} s ({bound.analysis})"
     return Check.of_guarantee(NETWORK_DELAY, "network", "network", net.over_bound, net.delivered, detail,
                               assumed=net.assumed)

@@ -319,7 +319,7 @@ class Monitor:
         net = self.network
         net.delivered += 1
         net.delay_max = max(net.delay_max, float(fate.delay))
-        if bound.finite and fate.delay <= bound.exact:
+        if not bound.finite or fate.delay <= bound.exact:  # no finite bound: nothing to hold it to (the check says so)
             return
         net.over_bound += 1
         if self.broken_at is None:
