@@ -259,7 +259,7 @@ def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | No
     from ncs.runtime import placement as placement_module
     from ncs.runtime.keeptime import KeepTime
     from ncs.runtime.launcher import LaunchOptions, launch
-    from ncs.runtime.local import single_loop
+    from ncs.runtime.roster import single_loop
     from ncs.runtime.spec import RunSpec
     from ncs.scheme import design as design_module
 

@@ -203,6 +203,7 @@ def role(name: str, scenario_file: str | None, overrides: tuple[str, ...], run_i
     from ncs.plants.model import design_for, linear_model_elsewhere
     from ncs.runtime.keeptime import KeepTime
     from ncs.runtime.node import NodeOptions, run_node
+    from ncs.runtime.roster import single_loop
     from ncs.runtime.spec import RunSpec
     from ncs.scheme import design as design_mod
 
@@ -218,6 +219,7 @@ def role(name: str, scenario_file: str | None, overrides: tuple[str, ...], run_i
             sc, text = spec.scenario, spec.text
         else:
             sc, text = scenario.load(str(scenario_file), list(overrides))
+        single_loop(sc, "ncs role")
         # the rules that need the modes, checked before joining the run (a mistake in the file is
         # named first); only the plant's process loads an FMU plant's binary (ncs.plants.model)
         design = design_for(sc) if name == "plant" else design_mod.build(sc, linear_model_elsewhere(sc, check=False))

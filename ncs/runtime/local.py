@@ -14,8 +14,8 @@ from ncs.record.summary import LoopsSummary, RunSummary
 from ncs.roles.dataflow import ORDER
 from ncs.roles.monitor import Monitor, ViolationListener
 from ncs.roles.network import LoopPort, NetworkRole
-from ncs.runtime.roster import make_role
-from ncs.scenario import Network, Scenario
+from ncs.runtime.roster import make_role, single_loop
+from ncs.scenario import Network
 from ncs.scheme.design import Design
 from ncs.transport import memory
 
@@ -55,13 +55,6 @@ def resimulate(design: Design, ticks: int, observe: memory.Observer) -> None:
     finally:
         for role in roles.values():
             role.close()
-
-
-def single_loop(sc: Scenario, what: str) -> None:
-    """`what` runs one loop on its own channel: a clear refusal of many loops or a shared network."""
-    if sc.network.shared:
-        raise ScenarioError(f"network: {what} runs one loop on its own channel, not network.loops = "
-                            f'{sc.network.loops} on network.kind = "{sc.network.kind}"; run those with ncs sim')
 
 
 @dataclass

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import hashlib
 
+from ncs.errors import ScenarioError
 from ncs.plants import disturbance
 from ncs.plants.linear import LinearPlant
 from ncs.roles.channel import ChannelRole
@@ -47,3 +48,10 @@ def make_role(name: str, design: Design) -> Role:
     if name == "controller":
         return ControllerRole(design)
     raise ValueError(f"unknown role {name!r}; the roles are plant, sensor, channel, controller")
+
+
+def single_loop(sc: Scenario, what: str) -> None:
+    """`what` runs one loop on its own channel: a clear refusal of many loops or a shared network."""
+    if sc.network.shared:
+        raise ScenarioError(f"network: {what} runs one loop on its own channel, not network.loops = "
+                            f'{sc.network.loops} on network.kind = "{sc.network.kind}"; run those with ncs sim')
