@@ -527,6 +527,19 @@ class Network(_Section):
         return self.kind != "ideal" or self.loops > 1
 
 
+class LoopTable(_Section):
+    """[[loop]]: one loop of many on the network (docs/network.md): a scenario's loop, by name or
+    path, with its own seed and tables of keys set over that scenario's."""
+
+    # the loop's scenario: a shipped one by name or a file (relative to this one); none: this file's own loop
+    scenario: str | None = None
+    seed: Annotated[int, Field(ge=0, lt=2**63)] | None = None  # the loop's random streams; default: seed + its index
+    plant: dict[str, Any] | None = None  # [plant] keys set over the loop scenario's, key by key
+    controller: dict[str, Any] | None = None  # [controller] keys set over the loop scenario's
+    scheme: dict[str, Any] | None = None  # [scheme] keys set over the loop scenario's
+    disturbance: dict[str, Any] | None = None  # [plant.disturbance] keys set over the loop scenario's
+
+
 class Clock(_Section):
     """[clock]: virtual time (as fast as the roles go) or real time (ticks held to the wall clock)."""
 
@@ -607,6 +620,8 @@ class Scenario(_Section):
     scheme: Scheme = Scheme()
     channel: Channel = Channel()
     network: Network = Network()
+    # the loops on the network, each a scenario's loop with overrides; none: network.loops copies of this one
+    loop: list[LoopTable] = []
     clock: Clock = Clock()
     record: Record = Record()
     _origin: Origin | None = PrivateAttr(default=None)  # set by `load`: None for a scenario built in Python
@@ -631,6 +646,8 @@ class Scenario(_Section):
                              "set max_ticks = <ticks> at the top of the scenario if you mean it")
         if self.ticks < 1:
             raise ValueError("duration: must be at least one tick dt")
+        if self.loop and self.network.loops != len(self.loop):
+            raise ValueError(f"network.loops: {len(self.loop)} [[loop]] tables need network.loops = {len(self.loop)}")
         if self.record.every > 1 and (self.plant.kind != "linear" or self.clock.mode != "virtual"):
             raise ValueError("record.every: a recording of every Nth tick is replayed by re-simulating the run, which "
                              "needs a native linear plant (plant.kind = \"linear\") in virtual time (clock.mode = "
@@ -818,6 +835,36 @@ def overridden(sc: Scenario, overrides: Sequence[str]) -> Scenario:
     return out
 
 
+def loop_scenarios(sc: Scenario) -> list[Scenario]:
+    """The loops of a scenario on its network, each a scenario of one loop on its own (no [network],
+    no [[loop]]): its [[loop]] tables, or else network.loops copies of its own loop; loop i's seed
+    is seed + i unless its table gives one, its duration the scenario's (docs/network.md)."""
+    base = sc.model_copy(update={"network": Network(), "loop": []})
+    if not sc.loop:
+        return [base.model_copy(update={"seed": sc.seed + i}) for i in range(sc.network.loops)]
+    return [_loop_scenario(base, i, table) for i, table in enumerate(sc.loop)]
+
+
+def _loop_scenario(base: Scenario, i: int, table: LoopTable) -> Scenario:
+    where = f"loop[{i}]"
+    start = base
+    if table.scenario is not None:
+        try:
+            start = load(table.scenario)[0]
+        except ScenarioError as exc:
+            raise ScenarioError(f"{where}.scenario = {table.scenario!r}: {exc}") from None
+    values: dict[str, Any] = {"duration": base.duration, "seed": base.seed + i if table.seed is None else table.seed,
+                              "network": {}, "loop": []}
+    for prefix, keys in (("plant", table.plant), ("controller", table.controller), ("scheme", table.scheme),
+                         ("plant.disturbance", table.disturbance)):
+        values.update({f"{prefix}.{key}": value for key, value in (keys or {}).items()})
+    out = with_values(start, values, where)
+    if out.dt != base.dt:
+        raise ScenarioError(f"{where}.scenario = {table.scenario!r}: dt = {out.dt:g} s, not this scenario's "
+                            f"dt = {base.dt:g} s (the loops share one network on one tick grid)")
+    return out
+
+
 def from_dict(data: dict[str, Any], source: str = "scenario") -> Scenario:
     try:
         return Scenario.model_validate(data)
@@ -905,10 +952,15 @@ def load(path: str | Path, overrides: list[str] | None = None) -> tuple[Scenario
 
 
 def _paths_from(folder: Path, data: dict[str, Any], confine: bool = True) -> dict[str, Any]:
-    """A user's .fmu file (plant.fmu.path), delay trace (channel.trace) and the recording
-    (record.mcap) taken from `folder`; a shipped model (`fmus/<name>`) or trace (`traces/<name>`)
-    is a name, not a path, and stays as it is. With `confine` (a scenario file's own paths) the
-    recording must stay inside `folder` or the working folder."""
+    """A user's .fmu file (plant.fmu.path), delay trace (channel.trace), a [[loop]]'s scenario
+    file (loop.scenario) and the recording (record.mcap) taken from `folder`; a shipped model
+    (`fmus/<name>`) or trace (`traces/<name>`) is a name, not a path, and stays as it is. With
+    `confine` (a scenario file's own paths) the recording must stay inside `folder` or the
+    working folder."""
+    loops = data.get("loop")
+    for table in loops if isinstance(loops, list) else []:
+        if isinstance(table, dict) and isinstance(table.get("scenario"), str) and table["scenario"].endswith(".toml"):
+            table["scenario"] = str(folder / Path(table["scenario"]).expanduser())  # a name stays a name
     plant = data.get("plant")
     fmu = plant.get("fmu") if isinstance(plant, dict) else None
     if isinstance(fmu, dict) and isinstance(fmu.get("path"), str) and fmu["path"].endswith(".fmu"):

@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import re
 from fractions import Fraction
+from pathlib import Path
 
 import pytest
 
@@ -18,7 +19,7 @@ from ncs.roles.frames import ControllerFrame, PlantFrame
 from ncs.roles.sensor import SensorRole
 from ncs.runtime.local import simulate_network
 
-from support import ncs
+from support import SCENARIOS, ncs
 
 EIGHT = "pendulum-8-link"
 SHORT = "duration=1"
@@ -196,3 +197,76 @@ def test_without_a_finite_bound_the_network_check_is_skipped_not_broken() -> Non
     checks = [next(c for c in r.checks if c.scope == "network") for r in s.loops]
     assert any(c.skipped for c in checks) and all(c.held for c in checks)
     assert all(c.skipped or c.of == r.delivered for c, r in zip(checks, s.loops))
+
+
+MIXED = """name = "mixed"
+duration = 1.0
+dt = 0.005
+seed = 1
+
+[plant]
+kind = "linear"
+A = [[0, 1, 0, 0], [0, -0.1818, 2.6730, 0], [0, 0, 0, 1], [0, -0.4545, 31.1800, 0]]
+B = [[0], [1.8180], [0], [4.5450]]
+x0 = [0, 0, 0, 0.1001]
+xhat0 = [0, 0, 0, 0.10]
+disturbance = { kind = "uniform", bound = 0.2 }
+
+[controller]
+K = [[-1.00, -2.04, 20.36, 3.93]]
+
+[network]
+kind = "link"
+loops = 4
+capacity = 50000.0
+framing = "802.15.4"
+
+[[loop]]
+
+[[loop]]
+seed = 7
+disturbance = { bound = 0.1 }
+
+[[loop]]
+scheme = { kind = "no-timing" }
+
+[[loop]]
+scenario = "sub/scalar.toml"
+"""
+
+
+def _mixed(tmp_path: Path, text: str = MIXED) -> Path:
+    (tmp_path / "sub").mkdir(exist_ok=True)
+    (tmp_path / "sub" / "scalar.toml").write_text((SCENARIOS / "scalar.toml").read_text())
+    path = tmp_path / "mixed.toml"
+    path.write_text(text)
+    return path
+
+
+def test_loop_tables_are_loops_of_their_own_on_one_network(tmp_path: Path) -> None:
+    """[[loop]] tables: this file's loop, one with its own seed and disturbance, one under the
+    no-timing scheme, and the scalar plant of a file named relative to this one."""
+    path = _mixed(tmp_path)
+    s = api.simulate_network(api.load(path)).summary
+    assert s.ok and s.network is not None and 0 < s.network.delay_max <= s.network.delay_bound
+    assert [r.seed for r in s.loops] == [1, 7, 3, 4]
+    assert [r.M for r in s.loops] == [0.2, 0.1, 0.2, api.load("scalar").plant.disturbance.bound]
+    assert s.loops[2].modes[0].kind == "no-timing" and len(s.loops[3].states) == 1
+    assert all(r.duration == 1.0 for r in s.loops)
+    out = json.loads(ncs("theory", path, "--json").stdout)["network"]
+    assert out["fixed_point"]["gamma"] is None and "not sought for [[loop]] tables" in out["fixed_point"]["why"]
+    refused = ncs("capacity", path, check=False)
+    assert refused.returncode == 2 and "loop: ncs capacity counts copies of one loop" in refused.stderr
+
+
+@pytest.mark.parametrize(("old", "new", "message"), [
+    ("loops = 4", "loops = 3", "network.loops = 3: 4 [[loop]] tables need network.loops = 4"),
+    ('scenario = "sub/scalar.toml"', 'scenario = "nope"', "loop[3].scenario = 'nope': nope: cannot read the scenario"),
+    ('scenario = "sub/scalar.toml"', 'scenario = "complex"',
+     "loop[3].scenario = 'complex': dt = 0.001 s, not this scenario's dt = 0.005 s"),
+    ("seed = 7\n", "seed = 7\nplant = { Q = 1 }\n", "loop[1]: plant.Q: unknown key"),
+])
+def test_a_bad_loop_table_is_one_line_naming_it(tmp_path: Path, old: str, new: str, message: str) -> None:
+    assert old in MIXED
+    done = ncs("sim", _mixed(tmp_path, MIXED.replace(old, new, 1)), check=False)
+    assert done.returncode == 2 and message in done.stderr and "Traceback" not in done.stderr, done.stderr

@@ -17,9 +17,10 @@ import json
 import os
 import subprocess
 import sys
+from dataclasses import replace
 
 from ncs.errors import RunError, ScenarioError
-from ncs.scenario import Scenario, keyed_error
+from ncs.scenario import Scenario, keyed_error, loop_scenarios
 from ncs.scheme import design
 from ncs.scheme.design import Design
 
@@ -43,6 +44,16 @@ def linear_model(sc: Scenario) -> Model:
 def design_for(sc: Scenario) -> Design:
     """The design every role of a run uses, its plant's model taken from the plant itself."""
     return design.build(sc, linear_model(sc))
+
+
+def loop_designs(d: Design) -> list[Design]:
+    """The design of each loop on the network of `d`'s scenario (ncs.scenario.loop_scenarios):
+    copies of its loop share `d`'s modes (a seed draws the disturbance, never the design); each
+    [[loop]] table's loop is designed on its own."""
+    loops = loop_scenarios(d.scenario)
+    if not d.scenario.loop:
+        return [replace(d, scenario=sc) for sc in loops]
+    return [design_for(sc) for sc in loops]
 
 
 def linear_model_elsewhere(sc: Scenario, check: bool) -> Model:

@@ -10,13 +10,14 @@ from __future__ import annotations
 import hashlib
 import math
 from collections import Counter
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import replace
 from typing import Any
 
 from ncs.network import fixed_point
 from ncs.network.base import DelayBound
 from ncs.paper import cite
+from ncs.plants.model import loop_designs
 from ncs.record.summary import (
     Check,
     InputDisturbance,
@@ -34,7 +35,7 @@ from ncs.record.summary import (
 from ncs.roles.guarantees import DIVERGED, NETWORK_DELAY, RATE, Guarantee, for_kind
 from ncs.roles.monitor import ModeStats, Monitor
 from ncs.roles.network import LoopPort, NetworkRole
-from ncs.scenario import GilbertLoss, Scenario
+from ncs.scenario import GilbertLoss, Network, Scenario
 from ncs.scheme import theory
 from ncs.scheme.design import ChannelMode, Design
 from ncs.scheme.mode_kinds import Limits
@@ -59,10 +60,15 @@ def theory_report(design: Design) -> TheoryReport:
 
 
 def network_theory(design: Design) -> NetworkTheory:
-    """The bound of every flow of network.loops copies of the design's loop, and the gamma fixed point."""
+    """Every flow's bound on the network at each loop's design, and the gamma fixed point of copies
+    of the loop (none for [[loop]] tables of different loops: each keeps its own gamma)."""
     sc, net = design.scenario, design.scenario.network
-    traffic = fixed_point.traffic_of(sc, design.channel_modes, design.header_bits)
-    found = fixed_point.bounds(net, fixed_point.flows_of(net, traffic, net.loops, sc.dt))
+    found = loop_bounds(net, loop_designs(design))
+    if sc.loop:
+        return NetworkTheory(kind=net.kind, loops=net.loops, capacity=net.capacity or 0.0, dt=sc.dt,
+                             gamma=sc.channel.gamma, D=sc.max_delay_ticks, bounds=tuple(found), fixed_point=None,
+                             fixed_point_D=None, fixed_point_bound=None,
+                             why="not sought for [[loop]] tables: the fixed point is one gamma for copies of one loop")
     point = fixed_point.fixed_point(sc)
     return NetworkTheory(kind=net.kind, loops=net.loops, capacity=net.capacity or 0.0, dt=sc.dt, gamma=sc.channel.gamma,
                          D=sc.max_delay_ticks, bounds=tuple(found), fixed_point=point.gamma, fixed_point_D=point.D,
@@ -219,14 +225,21 @@ def run_summary(design: Design, monitor: Monitor) -> RunSummary:
         assumptions_broken_at=None if monitor.broken_at is None else monitor.broken_at * sc.dt)
 
 
-def network_summary(sc: Scenario, role: NetworkRole, monitors: list[Monitor],
+def loop_bounds(net: Network, designs: Sequence[Design]) -> list[DelayBound]:
+    """Every flow's derived bound on the network, loop by loop and mode by mode, at each loop's design."""
+    traffics = [fixed_point.traffic_of(d.scenario, d.channel_modes, d.header_bits) for d in designs]
+    return fixed_point.bounds(net, fixed_point.loop_flows(net, traffics, designs[0].dt))
+
+
+def network_summary(sc: Scenario, role: NetworkRole, designs: Sequence[Design], monitors: list[Monitor],
                     bounds: list[DelayBound]) -> NetworkSummary:
     """The shared network of a run: measured delays against each loop's gamma and derived bound."""
     T = (monitors[0].ticks if monitors else 0) * sc.dt
     per_loop = []
-    for n, (m, port) in enumerate(zip(monitors, role.ports)):
+    for n, (d, m, port) in enumerate(zip(designs, monitors, role.ports)):
         worst = max(b.seconds for b in port.bounds)
-        per_loop.append(LoopOnNetwork(loop=n, seed=sc.seed + n, gamma=sc.channel.gamma, delivered=m.network.delivered,
+        per_loop.append(LoopOnNetwork(loop=n, seed=d.scenario.seed, gamma=d.scenario.channel.gamma,
+                                      delivered=m.network.delivered,
                                       delay_max=m.network.delay_max, delay_bound=worst,
                                       over_bound=m.network.over_bound,
                                       delays_past_gamma=sum(st.delays_over_gamma for st in m.stats),

@@ -9,13 +9,13 @@ from dataclasses import dataclass, replace
 from ncs.errors import ScenarioError
 from ncs.network import fixed_point
 from ncs.network.base import DelayBound
-from ncs.record.report import loops_summary, network_summary, run_summary
+from ncs.plants.model import loop_designs
+from ncs.record.report import loop_bounds, loops_summary, network_summary, run_summary
 from ncs.record.summary import LoopsSummary, RunSummary
 from ncs.roles.dataflow import ORDER
 from ncs.roles.monitor import Monitor, ViolationListener
 from ncs.roles.network import LoopPort, NetworkRole
 from ncs.runtime.roster import make_role, single_loop
-from ncs.scenario import Network
 from ncs.scheme.design import Design
 from ncs.transport import memory
 
@@ -67,32 +67,24 @@ class NetworkSimResult:
     summary: LoopsSummary
 
 
-def loop_designs(design: Design) -> list[Design]:
-    """network.loops copies of the scenario's loop, loop i with seed + i (one design: the seed
-    draws the disturbance and the channel, never the modes)."""
-    sc = design.scenario
-    own = Network()  # a loop's own roles know nothing of the network: it is the network role's
-    return [replace(design, scenario=sc.model_copy(update={"seed": sc.seed + i, "network": own}))
-            for i in range(sc.network.loops)]
-
-
 def simulate_network(design: Design) -> NetworkSimResult:
     """`ncs sim` of a scenario with a [network] shared by its loops (docs/network.md): every loop's
     roles and monitor in this process, one network in place of the loops' channels."""
     sc = design.scenario
-    if sc.network.kind != "ideal" and sc.channel.lossy:
-        raise ScenarioError(f'channel.loss: with network.kind = "{sc.network.kind}" the network drops packets by its '
-                            "own rules (a full buffer); leave channel.loss out")
-    if sc.plant.disturbance.kind == "adversarial":
-        raise ScenarioError('plant.disturbance.kind = "adversarial": it plays against one loop\'s own channel, not '
-                            "against many loops or a shared network; choose another disturbance")
     designs = loop_designs(design)
+    for n, d in enumerate(designs):
+        where = f"loop[{n}]: " if sc.loop else ""
+        if sc.network.kind != "ideal" and d.scenario.channel.lossy:
+            raise ScenarioError(f'{where}channel.loss: with network.kind = "{sc.network.kind}" the network drops '
+                                "packets by its own rules (a full buffer); leave channel.loss out")
+        if d.scenario.plant.disturbance.kind == "adversarial":
+            raise ScenarioError(f'{where}plant.disturbance.kind = "adversarial": it plays against one loop\'s own '
+                                "channel, not against many loops or a shared network; choose another disturbance")
     if sc.network.kind == "ideal":  # each loop on its own channel: independent runs
         runs = [simulate(d) for d in designs]
         return NetworkSimResult(runs, None, [], loops_summary(sc, [r.summary for r in runs], None))
     net = sc.network
-    traffics = [fixed_point.traffic_of(d.scenario, d.channel_modes, d.header_bits) for d in designs]
-    bounds = fixed_point.bounds(net, fixed_point.loop_flows(net, traffics, sc.dt))
+    bounds = loop_bounds(net, designs)
     ports, first = [], 0
     for d in designs:
         modes = len(d.channel_modes)
@@ -111,5 +103,5 @@ def simulate_network(design: Design) -> NetworkSimResult:
                 r.close()
     runs = [SimResult(d, m, replace(run_summary(d, m), delay=f"shared {net.kind}"))
             for d, m in zip(designs, monitors)]
-    summary = loops_summary(sc, [r.summary for r in runs], network_summary(sc, role, monitors, bounds))
+    summary = loops_summary(sc, [r.summary for r in runs], network_summary(sc, role, designs, monitors, bounds))
     return NetworkSimResult(runs, role, bounds, summary)

@@ -65,6 +65,8 @@ class CapacityReport:
 
 def on_a_link(sc: scenario.Scenario) -> scenario.Scenario:
     """The scenario's network, a FIFO link when it names only a capacity (module docstring)."""
+    if sc.loop:
+        raise ScenarioError("loop: ncs capacity counts copies of one loop; leave out the [[loop]] tables")
     if sc.network.kind != "ideal":
         return sc
     if sc.network.capacity is None:
