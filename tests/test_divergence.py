@@ -11,17 +11,18 @@ from pathlib import Path
 
 import pytest
 
+from ncs.numeric import exact
 from ncs.roles.frames import ControllerFrame, PlantFrame, SensorFrame
 from ncs.roles.monitor import Monitor
 from ncs.scenario import MAX_STATES
-from ncs.scheme import state_bound
+from ncs.scheme.no_return import point_of_no_return
 
 from support import BROKEN, PENDULUM, SCENARIOS, load, ncs, new_run_id, sim, started, up_args
 
 pytestmark = pytest.mark.timeout(180)
 
 SCALAR = SCENARIOS / "scalar.toml"
-PLANT_CHECK = "plant: every state finite and within the state bound (not diverged)"
+PLANT_CHECK = "plant: not diverged: no |z| past its point of no return, every state finite and within the state bound"
 
 
 def _plant_check(summary: dict) -> dict:
@@ -93,7 +94,7 @@ def test_a_declared_state_bound_is_held_alike_by_sim_and_up() -> None:
 
 @pytest.mark.parametrize("name", sorted(p.name for p in SCENARIOS.glob("*.toml")))
 def test_every_shipped_scenario_stays_within_its_design_bound_under_the_worst_disturbance(name: str) -> None:
-    """Without the margin: the bound is a bound, not just a loose alarm."""
+    """The bound is a bound, not just a loose alarm."""
     sc = load(name, 'plant.disturbance.kind="worst"', 'channel.delay="max"')
     from ncs.plants.model import design_for
 
@@ -101,7 +102,7 @@ def test_every_shipped_scenario_stays_within_its_design_bound_under_the_worst_di
     summary = sim(name, 'plant.disturbance.kind="worst"', 'channel.delay="max"')
     largest = max(s["max_abs"] for s in summary["states"])
     bound = monitor.state_bound
-    assert largest <= bound.at(summary["duration"]) / state_bound.MARGIN, (largest, bound)
+    assert largest <= bound.at(summary["duration"]), (largest, bound)
     assert _plant_check(summary)["ok"]
 
 
@@ -114,3 +115,70 @@ def test_a_state_that_is_not_finite_is_divergence_at_its_tick() -> None:
     for tick, x in enumerate([0.1, 0.2, math.nan, 0.1]):
         monitor.observe(tick, {"plant": PlantFrame((x,), (0.0,)), **quiet})
     assert monitor.diverged is not None and monitor.diverged.tick == 2 and monitor.diverged_ticks == 1
+
+
+def _scalar_no_return():  # type: ignore[no-untyped-def]
+    from ncs.plants.model import design_for
+
+    design = design_for(load("scalar.toml"))
+    cm = design.channel_modes[0]
+    found = point_of_no_return(cm, design.dt, design.scenario.scheme.localize)
+    assert found is not None
+    return design, cm, found
+
+
+def _observe(monitor: Monitor, tick: int, z: float, z_post: tuple[tuple[int, float], ...] = ()) -> None:
+    monitor.observe(tick, {"plant": PlantFrame((0.1,), (0.0,)), "sensor": SensorFrame((), (z,), z_post),
+                           "controller": ControllerFrame((0.0,), (), (0.0,))})
+
+
+@pytest.mark.parametrize(("factor", "diverged"), [(0.97, False), (1.03, True)])
+def test_a_reception_is_diverged_exactly_past_the_point_of_no_return(factor: float, diverged: bool) -> None:
+    """|z(t_c+)| 3 % inside Z* is not divergence, 3 % outside is, at that reception's tick: the
+    rule is Z*, not the state bound (the state stays at 0.1, far inside it)."""
+    design, cm, found = _scalar_no_return()
+    monitor = Monitor(design)
+    _observe(monitor, 0, cm.J)
+    _observe(monitor, 1, 0.0, ((0, factor * found.post),))
+    _observe(monitor, 2, 0.0)
+    assert (monitor.diverged is not None) == diverged
+    if diverged:
+        assert monitor.diverged is not None and monitor.diverged.tick == 1 and monitor.diverged_ticks == 2
+        assert "point of no return" in monitor.diverged.beyond
+
+
+@pytest.mark.parametrize(("factor", "diverged"), [(0.97, False), (1.03, True)])
+def test_a_tick_is_diverged_past_the_point_of_no_return_and_the_largest_jump(factor: float, diverged: bool) -> None:
+    design, _, found = _scalar_no_return()
+    monitor = Monitor(design)
+    _observe(monitor, 0, factor * found.tick)
+    assert (monitor.diverged is not None) == diverged
+
+
+@pytest.mark.parametrize(("factor", "returns"), [(0.97, True), (1.03, False)])
+def test_the_point_of_no_return_is_exact_for_the_most_helpful_channel_and_disturbance(factor: float,
+                                                                                      returns: bool) -> None:
+    """The mode's own dynamics, tick by tick (z_{k+1} = e^{A dt} z_k + w (e^{A dt} - 1)/A), with
+    w = -M_i sign z, a reception every second tick (delay of one tick, acknowledged the next) and
+    the largest jump such a packet can make: from 3 % below Z* it comes back below J, from 3 %
+    above it grows past 10 Z*."""
+    design, cm, found = _scalar_no_return()
+    e, flow = exact.exp(cm.A * design.dt), exact.expm1(cm.A * design.dt) / cm.A
+    jump = cm.largest_jump(2 * design.dt)  # t_c - t_s <= 2 dt: one tick's delay, t_s located a tick early
+    z = factor * found.post
+    for tick in range(1, 100_000):
+        z = e * z - cm.M_true * flow
+        if tick % 2 == 0:
+            z -= jump
+        if z < cm.J or z > 10 * found.post:
+            break
+    assert (z < cm.J) == returns, z
+
+
+def test_a_run_whose_every_packet_is_lost_is_diverged_by_its_point_of_no_return() -> None:
+    """No reception ever comes: |z| grows as e^{A t} and passes Z* + J_max at a tick, before any
+    state can leave the bound that |z| below it implies."""
+    summary = sim("scalar.toml", "channel.loss=1", "duration=3")
+    check = _plant_check(summary)
+    assert not check["ok"] and "mode 1 |z| = " in check["detail"], check["detail"]
+    assert "beyond its point of no return" in check["detail"]

@@ -1,6 +1,7 @@
 """Exit codes of the `ncs` command, through `python -m ncs` as a script would see them:
 0 done and every guarantee held, 1 the run failed, 2 a usage or scenario error,
-3 done but a guarantee broke (0 with --allow-violations), 130 Ctrl-C."""
+3 done but a guarantee broke while every assumption about the channel held (0 with
+--allow-violations; 0 too when every violation came after a packet was lost or late), 130 Ctrl-C."""
 
 from __future__ import annotations
 
@@ -46,6 +47,33 @@ def test_allow_violations_accepts_a_broken_design():
     assert done.returncode == 0, done.stderr
     assert "guarantees VIOLATED" in done.stdout
     _says_what_broke(done.stderr, 0)
+
+
+AFTER_LOSS = "every violation came after a channel assumption broke (a packet lost or a delay past gamma): exit 0"
+
+
+@pytest.mark.parametrize("command", ["sim", "sweep"])
+def test_a_study_whose_every_violation_came_after_a_loss_exits_0_and_says_so(command):
+    """A third of the packets lost: guarantees break, each only after a packet was given up."""
+    loss = "channel.loss=0.3" if command == "sim" else "channel.loss=0.3:0.4:2"
+    done = ncs(command, "scalar", "--set", loss, "--set", "duration=10", "--json", check=False)
+    assert done.returncode == 0, done.stderr
+    assert AFTER_LOSS in done.stderr and "Traceback" not in done.stderr
+    checks = json.loads(done.stdout)["checks"]
+    broken = [c for c in checks if not c["ok"]]
+    assert broken and all(c["assumed"] == 0 for c in broken)
+
+
+def test_a_violation_while_every_assumption_held_exits_3_in_a_lossy_run_too():
+    """The broken design breaks |z(t_c+)| <= rho0 J at its first reception, before any packet is
+    given up; that it loses packets later does not excuse it."""
+    done = ncs("sim", str(PENDULUM), "--json", *BROKEN, "--set", "channel.loss=0.05", check=False)
+    assert done.returncode == 3, done.stderr
+    summary = json.loads(done.stdout)
+    assert summary["assumptions_broken_at"] is not None  # a packet was lost
+    post = next(c for c in summary["checks"] if c["equation"] == "eq:jump-upp-suffpart")
+    assert post["assumed"] > 0 and AFTER_LOSS not in done.stderr
+    _says_what_broke(done.stderr, 3)
 
 
 @pytest.mark.parametrize("args", [

@@ -1,7 +1,9 @@
 """How every `ncs` command ends: one line for a person, and an exit code.
 
-0 the run completed and every guarantee held; 1 the run failed; 2 a user's mistake; 3 the run
-completed but broke a guarantee or its plant diverged (0 with --allow-violations); 4 `ncs analyze`
+0 the run completed and every guarantee held, or broke one only after the channel broke an
+assumption of the paper (a packet lost, a delay past gamma); 1 the run failed; 2 a user's mistake; 3
+the run completed but broke a guarantee or its plant diverged while every assumption held (0 with
+--allow-violations); 4 `ncs analyze`
 of a recording that holds less than the whole run; 130 Ctrl-C, and 128 + the signal's number for
 the other signals that stop a run as Ctrl-C does (ncs.cli.signals).
 """
@@ -58,11 +60,19 @@ def _what_broke(broken: Iterable[Check]) -> str:
 
 
 def finish(broken: list[Check], allowed: bool, runs: tuple[int, int] | None = None) -> None:
-    """After the summary is printed: exit VIOLATED, saying what broke, unless `allowed` or nothing did.
-    `runs` = (runs that broke something, runs) for a sweep, whose checks are summed over its runs."""
+    """After the summary is printed: exit VIOLATED, saying what broke, unless `allowed`, nothing broke,
+    or every violation came only after a channel assumption broke (loss, a delay past gamma: what a
+    study of such a channel sets out to see; `broken_while_assumed`, the one rule), which is said and
+    exits 0. `runs` = (runs that broke something, runs) for a sweep, whose checks are summed over its runs."""
     if not broken:
         return
+    from ncs.record.summary import broken_while_assumed  # lazily, as the report (see above)
+
     where = f"in {runs[0]} of {runs[1]} runs, " if runs else ""
+    if not broken_while_assumed(broken):
+        click.echo(f"ncs: {where}{_what_broke(broken)}; every violation came after a channel assumption broke "
+                   f"(a packet lost or a delay past gamma): exit {OK}", err=True)
+        return
     if allowed:
         click.echo(f"ncs: {where}{_what_broke(broken)}; accepted (--allow-violations)", err=True)
         return

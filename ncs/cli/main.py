@@ -113,8 +113,10 @@ def main() -> None:
     SCENARIO_FILE is a scenario's path, or the name of one ncs ships (e.g. `ncs sim pendulum`);
     a file of that name, when there is one, wins.
 
-    Exit codes: 0 done and every guarantee held, 1 the run failed, 2 a usage or scenario error,
-    3 done but a guarantee broke or the plant diverged (0 with --allow-violations), 130 Ctrl-C;
+    Exit codes: 0 done and every guarantee held (or broke only after the channel broke an
+    assumption: a packet lost, a delay past gamma), 1 the run failed, 2 a usage or scenario error,
+    3 done but a guarantee broke or the plant diverged while every assumption held (0 with
+    --allow-violations), 130 Ctrl-C;
     `ncs up` and a recording `ncs sim` stop as on Ctrl-C on SIGTERM (exit 143) and SIGHUP (129).
     """
 

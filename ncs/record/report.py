@@ -112,8 +112,7 @@ def _divergence(design: Design, monitor: Monitor) -> Check:
     if gone is None:
         detail = f"largest |x| {max(monitor.max_abs_x, default=0.0):.6g}, {bound}"
     else:
-        detail = (f"diverged at tick {gone.tick} (t = {gone.tick * design.dt:g} s): "
-                  f"{design.scenario.plant.names[gone.state]} = {gone.value:.6g}, beyond {bound} = {gone.bound:.6g}")
+        detail = f"diverged at tick {gone.tick} (t = {gone.tick * design.dt:g} s): {gone.what}, beyond {gone.beyond}"
     return Check.of_guarantee(DIVERGED, "plant", "plant", monitor.diverged_ticks, monitor.ticks, detail,
                               assumed=monitor.diverged_assumed)
 

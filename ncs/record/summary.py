@@ -8,7 +8,7 @@ and `from_dict` reads that JSON back into the same values (`inf` and `nan` back 
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
@@ -77,6 +77,14 @@ class Check:
         return cls(scope=d["scope"], rule=d["rule"], equation=d["equation"], violations=int(d["violations"]),
                    of=int(d["of"]), unit=d["unit"], detail=d["detail"], skipped=d.get("skipped", ""),
                    assumed=d.get("assumed"))
+
+
+def broken_while_assumed(checks: Iterable[Check]) -> list[Check]:
+    """The checks with a violation that came while every assumption about the channel held (no packet
+    lost, every delay within gamma): the paper's guarantees failing on their own terms. The one rule
+    a run, a sweep or a comparison exits VIOLATED by (ncs.cli.errors.finish): a violation that came only
+    after the channel broke an assumption is what a study of a lossy or late channel sets out to see."""
+    return [c for c in checks if not c.held and c.violations_assumed]
 
 
 def bound_from_dict(d: Mapping[str, Any]) -> Bound:
@@ -315,7 +323,7 @@ class RunSummary:
     @property
     def broken_while_assumed(self) -> list[Check]:
         """The checks broken while every assumption held: the paper's guarantees failing on their own terms."""
-        return [c for c in self.broken if c.violations_assumed]
+        return broken_while_assumed(self.broken)
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {}

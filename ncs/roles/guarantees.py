@@ -59,8 +59,10 @@ STAMP = Guarantee(key="stamp_over", rule="|t_s - q(t_s)| <= H/2^g (the stamp's r
                   unit="packets", limit="stamp", kinds=frozenset({"no-timing"}))
 RATE = Guarantee(key="rate", rule="R_s <= g (1/tau + 1/T)", label="uppertrig1234", unit="run", limit="",
                  kinds=EVENT)
-# a state beyond the bound its design implies (ncs.scheme.state_bound) or plant.state_bound, or not finite
-DIVERGED = Guarantee(key="diverged_ticks", rule="every state finite and within the state bound (not diverged)",
+# a channel mode past its point of no return (ncs.scheme.no_return), or a state beyond the bound its design
+# implies (ncs.scheme.state_bound) or plant.state_bound, or not finite
+DIVERGED = Guarantee(key="diverged_ticks", rule="not diverged: no |z| past its point of no return, every state "
+                     "finite and within the state bound",
                      label="", unit="ticks", limit="", kinds=frozenset({"plant"}))
 # a realtime run kept real time: at most 1 % of its ticks later than the limit (ncs.runtime.realtime)
 REAL_TIME_KEPT = Guarantee(key="tick_late", rule="p99 tick lateness <= clock.lateness_limit (real time kept)", label="",

@@ -26,6 +26,7 @@ from ncs.roles.frames import ControllerFrame, Packet, PlantFrame, SensorFrame
 from ncs.scheme import cycle, state_bound
 from ncs.scheme.design import ChannelMode, Design
 from ncs.scheme.mode_kinds import Limits
+from ncs.scheme.no_return import point_of_no_return
 
 # Roundoff allowances of two counted comparisons, far below any real violation: t_c = k dt and
 # the encoded t_s are each rounded, so a delay of exactly gamma can come out an ulp above it; a
@@ -114,12 +115,12 @@ class ModeStats:
 
 @dataclass(frozen=True)
 class Divergence:
-    """The first tick a state left the run's state bound or stopped being finite."""
+    """The first tick the run diverged (ncs.scheme.no_return, ncs.scheme.state_bound): a channel
+    mode's |z| past its point of no return, or a state beyond the run's state bound or not finite."""
 
     tick: int
-    state: int  # its index in x
-    value: float
-    bound: float  # the bound at that tick
+    what: str  # "x1 = ...", "mode 1 |z(t_c+)| = ...": what went past, and its value
+    beyond: str  # the rule it went past, with the bound at that tick
 
 
 def _decoded(cm: ChannelMode, bits: str, t_c: float) -> float | None:
@@ -154,9 +155,15 @@ class Monitor:
         n = design.scenario.plant.n
         self.max_abs_x = [0.0] * n
         self.final_x: tuple[float, ...] = tuple(design.scenario.plant.x0)
-        self.state_bound = state_bound.implied(design, self._z_limits)
+        localize = design.scenario.scheme.localize
+        self.no_return = [point_of_no_return(cm, self._dt, localize) for cm in self._modes]
+        # the state is held to the bound every |z| short of its point of no return implies
+        self.state_bound = state_bound.implied(design, [lim if nr is None else max(lim, nr.tick)
+                                                        for lim, nr in zip(self._z_limits, self.no_return)])
+        self._z_sure = [math.inf if nr is None else nr.tick for nr in self.no_return]
         self.diverged: Divergence | None = None
-        self.diverged_ticks = 0  # ticks with a state beyond the bound, or not finite
+        self._gone = False  # a mode went past its point of no return: every tick from then on is diverged
+        self.diverged_ticks = 0  # ticks diverged: past a point of no return, a state beyond the bound, or not finite
         self.ticks = 0
         self._channel = ChannelRole(design)  # the shadow: which packet each reception is
         self._most = design.scenario.max_delay_ticks
@@ -184,8 +191,7 @@ class Monitor:
         x = self.final_x = plant.x
         self.max_abs_x = list(map(max, self.max_abs_x, map(abs, x)))
         bound = min(self.state_bound.at(tick * self._dt), sys.float_info.max)  # inf and NaN are beyond it
-        if not sum(map(abs, x)) <= bound:  # most ticks: every |x_j| is within it, their sum too
-            self._beyond(tick, x, bound)
+        beyond = not sum(map(abs, x)) <= bound and self._beyond(tick, x, bound)  # most ticks: all within
         for slot, (st, z, bound) in enumerate(zip(self.stats, sensor.z, self._z_limits)):
             size = abs(z)
             if size > st.max_abs_z:
@@ -193,21 +199,42 @@ class Monitor:
             if size > bound:
                 st.z_over += 1
                 self._violated(tick, slot, "z_over", size, bound)
+            if size > self._z_sure[slot]:
+                self._past_return(tick, slot, "|z|", size, self._z_sure[slot])
         if sensor.z_post or sensor.packets or ctrl.received:  # most ticks: nothing happened
             self._events(tick, sensor, ctrl)
+        if beyond or self._gone:
+            self.diverged_ticks += 1
+            if self.broken_at is None:
+                self.diverged_assumed += 1
 
-    def _beyond(self, tick: int, x: tuple[float, ...], bound: float) -> None:
+    def _beyond(self, tick: int, x: tuple[float, ...], bound: float) -> bool:
+        """Whether a state is beyond the bound (or not finite), told to the listener once the run has not
+        gone past a point of no return already."""
         out = next((j for j, v in enumerate(x) if not abs(v) <= bound), None)
         if out is None:
-            return
-        self.diverged_ticks += 1
+            return False
+        if self._gone:
+            return True
         if self.diverged is None:
-            self.diverged = Divergence(tick, out, x[out], bound)
-        if self.broken_at is None:
-            self.diverged_assumed += 1
+            self.diverged = Divergence(tick, f"{self._state_names[out]} = {x[out]:.6g}",
+                                       f"{self.state_bound.describe()} = {bound:.6g}")
         if self._on_violation is not None:
             self._on_violation(Violation(tick=tick, scope=f"plant, {self._state_names[out]}", kind="plant",
                                          guarantee=guarantees.DIVERGED, value=abs(x[out]), limit=bound))
+        return True
+
+    def _past_return(self, tick: int, slot: int, what: str, size: float, limit: float) -> None:
+        """A channel mode's |z| (or |z(t_c+)|) past its point of no return: diverged from this tick on."""
+        if self._gone:
+            return
+        self._gone = True
+        scope = f"mode {self._modes[slot].mode.index + 1}"
+        if self.diverged is None:
+            self.diverged = Divergence(tick, f"{scope} {what} = {size:.6g}", f"its point of no return {limit:.6g}")
+        if self._on_violation is not None:
+            self._on_violation(Violation(tick=tick, scope=scope, kind="plant", guarantee=guarantees.DIVERGED,
+                                         value=size, limit=limit))
 
     def _events(self, tick: int, sensor: SensorFrame, ctrl: ControllerFrame) -> None:
         stats = self.stats
@@ -295,6 +322,9 @@ class Monitor:
         if ratio > 1:
             st.post_over += 1
             self._violated(tick, slot, "post_over", abs(z_post), lim.post)
+        no_return = self.no_return[slot]
+        if no_return is not None and abs(z_post) > no_return.post:
+            self._past_return(tick, slot, "|z(t_c+)|", abs(z_post), no_return.post)
 
     def _delivered(self, p: Packet, sent: int, tick: int) -> None:
         slot, bits, t_s = p

@@ -133,6 +133,11 @@ class ChannelMode:
         """The controller's estimate of z(t_c), t_c = tick dt, from the packet bits and t_c alone."""
         raise NotImplementedError
 
+    def largest_jump(self, delay: float) -> float | None:
+        """The largest |zbar| a reception of a packet with t_c - t_s <= `delay` can make, while the
+        delays hold (ncs.scheme.no_return); None for a kind whose jumps are not bounded so."""
+        return None
+
     def limits(self) -> Limits:
         return Limits(theory.error_bound(self.A, self.J, self.M, self.gamma).value, self.rho0 * self.J,
                       theory.inter_event_lower(self.A, self.J, self.M, self.rho0).value, self.gamma)
@@ -160,6 +165,12 @@ class RealMode(ChannelMode):
         t_c = tick * dt
         sign, q = coding.decode_real(bits, t_c, self.b, self.gamma)
         return sign * self.J if q is None else sign * self.J * exact.exp(self.A * (t_c - q))
+
+    def largest_jump(self, delay: float) -> float:
+        """J for a sign-only packet; else J e^{A (delay + b gamma / 2^(g-1))} (eq. Quntrulesuff1)."""
+        if self.g == 1:
+            return self.J
+        return self.J * exact.exp(self.A * (delay + coding.timing_error_bound(self.g, self.b, self.gamma)))
 
     def bounds(self) -> list[theory.Bound]:
         A, J, M, rho0, b, gamma = self.A, self.J, self.M, self.rho0, self.b, self.gamma
@@ -203,6 +214,11 @@ class ComplexMode(ChannelMode):
         t_c = tick * dt
         phase, q = coding.decode_complex(bits, self.phase_bits, t_c, self.b, self.gamma)
         return exact.cexp(self.eigenvalue * (t_c - q)) * self.J * exact.cexp(1j * phase)
+
+    def largest_jump(self, delay: float) -> float:
+        """J e^{Re(A) (delay + b gamma / 2^(g - lambda))} (eq. Quntrulesuff1C)."""
+        error = coding.timing_error_bound(self.g, self.b, self.gamma, self.phase_bits)
+        return self.J * exact.exp(self.A * (delay + error))
 
     def bounds(self) -> list[theory.Bound]:
         """Section V: Remark akhar12 carries the triggering bounds over with Re(A)."""
@@ -296,6 +312,10 @@ class NoTimingMode(ChannelMode):
         """eq. ctrlapp1 with the stamp's q: sign J e^{A (t_c - q)}."""
         sign, q = stamp.decode(bits, self.horizon)
         return sign * self.J * exact.exp(self.A * (tick * dt - q))
+
+    def largest_jump(self, delay: float) -> float:
+        """J e^{A (delay + H/2^g)}: the stamp's q lies within its resolution of t_s."""
+        return self.J * exact.exp(self.A * (delay + stamp.resolution(self.g, self.horizon)))
 
     def limits(self) -> Limits:
         event = super().limits()

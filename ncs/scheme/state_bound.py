@@ -18,12 +18,12 @@ marginal (its error integrates the disturbance: the pendulum's cart drifts). Nor
 norms (one bound for every state), computed with float +, x and max in a fixed order, so the
 bound has the same bits on every machine.
 
-A run is held to MARGIN times this bound: the bound assumes the guarantees hold and, for an FMU,
-that the plant is its linear model, while a run may break a guarantee by a little (a design
-with too few bits) or an FMU depart from its linearization without running away. Beyond ten
-times what the design allows, or non-finite, the state has run away. `plant.state_bound`
-replaces the design's bound by the user's own, for a plant whose model says little about how far
-it goes (an FMU far from its operating point)."""
+A run is held to this bound itself, with each channel mode's |z| bound taken as the largest |z| it
+can reach short of its point of no return (ncs.scheme.no_return), where it has one, and as its
+guarantee's bound (Lemma lem:uperboundz, the baseline's quantizer) where it has none: a state
+beyond it, or non-finite, has run away (a mode past its point of no return has diverged before
+that). `plant.state_bound` replaces the design's bound by the user's own, for a plant whose model
+says little about how far it goes (an FMU far from its operating point)."""
 
 from __future__ import annotations
 
@@ -35,7 +35,6 @@ from dataclasses import dataclass
 from ncs.numeric import exact
 from ncs.scheme.design import Design, channel_kinds, disturbance_bound, disturbance_row
 
-MARGIN = 10.0  # how far past the design's bound a state must go to count as diverged (see above)
 MAX_DOUBLINGS = 64  # Phi^(N 2^j): 2^64 ticks is longer than any run
 DIRECT_WORK = 500_000  # multiply-adds spent on the first powers of Phi one by one: a fraction of a second
 
@@ -57,11 +56,11 @@ class StateBound:
         if self.declared:
             return f"|x| <= {self.base:.6g} (plant.state_bound)"
         drift = f" + {self.slope:.6g} t" if self.slope else ""
-        return f"|x| <= {self.base:.6g}{drift} ({MARGIN:g} x the design's bound)"
+        return f"|x| <= {self.base:.6g}{drift} (the design's bound)"
 
 
 def implied(design: Design, z_bounds: Sequence[float]) -> StateBound:
-    """The bound a run of `design` is held to; `z_bounds` are the channel modes' error bounds."""
+    """The bound a run of `design` is held to; `z_bounds` bound the channel modes' |z|."""
     declared = design.scenario.plant.state_bound
     if declared is not None:
         return StateBound(declared, 0.0, True)
@@ -76,7 +75,7 @@ def implied(design: Design, z_bounds: Sequence[float]) -> StateBound:
     slope = S * _norm(BdK) * e1
     if not (math.isfinite(base) and math.isfinite(slope)):
         return StateBound(math.inf, 0.0, False)
-    return StateBound(MARGIN * base, MARGIN * slope, False)
+    return StateBound(base, slope, False)
 
 
 def _closed_loop(design: Design) -> tuple[tuple[float, ...], ...]:

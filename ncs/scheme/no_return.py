@@ -1,0 +1,62 @@
+"""The point of no return of a channel mode whose jumps have a bounded magnitude (docs/channel.md,
+"When a run has diverged").
+
+A reception moves z by the controller's zbar, and for the paper's packets |zbar| is bounded: a
+real mode's zbar = +-J e^{A (t_c - q)} with |t_s - q| <= b gamma / 2^(g-1) (eq. Quntrulesuff1), or
++-J for a sign-only packet (q = t_c); a complex mode's likewise with Re(A) and g - lambda timing
+bits. So with t_c - t_s <= delta, |zbar| <= J_max(delta) (`ChannelMode.largest_jump`).
+
+Between receptions z' = A z + w_i with |w_i| <= M_i (M_true: what the mode can see), so
+y = |z| - M_i/A obeys y(t + s) >= e^{A s} y(t) (exact for the held w of a tick, too). A packet sent
+at tick k with a delay of d ticks is received at k + d, acknowledged at k + d + 1, and the next one
+leaves then at the earliest (ncs.scheme.acks): while every delay is within gamma a mode has at
+most one packet in flight, so two receptions are at least d + 1 >= 2 ticks apart, and its
+t_c - t_s <= (d + l) dt, l = 1 with scheme.localize (t_s is located up to a tick before it leaves),
+else 0. Right after receptions n and n + 1, with d the delay of packet n + 1,
+
+    y_{n+1} >= e^{A (d+1) dt} y_n - J_max((d + l) dt),
+
+whose fixed point Y(d) = J_max((d + l) dt) / (e^{A (d+1) dt} - 1) falls as d grows (the numerator
+grows as e^{A d dt} at most, the denominator faster), so Y(1) is the largest:
+
+    Z* = J_max((1 + l) dt) / (e^{2 A dt} - 1) + M_i / A.
+
+If |z(t_c+)| > Z* after a reception, y_{n+1} - Y(1) >= e^{2 A dt} (y_n - Y(1)) at every later one
+whatever the channel delivers, loses or delays (within gamma) and whatever w does: |z| grows
+without bound. If |z(t_c+)| < Z*, a channel that delivers every packet in one tick, jumps of
+J_max and w = -M_i sign(z) bring it back below J: Z* is exact. Between receptions, |z(t_k)| > Z* +
+J_max(gamma) at a tick is past it for certain: the next reception leaves |z(t_c+)| > Z*.
+
+A marginal mode (A = 0) has none (any |z| is caught up at last), nor has a kind whose jumps are not
+bounded this way (the periodic baseline's, a user's): `point_of_no_return` is None for them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ncs.numeric import exact
+from ncs.scheme.mode_kinds import ChannelMode
+
+
+@dataclass(frozen=True)
+class NoReturn:
+    """Where a channel mode is past coming back: `post` (Z*) for |z(t_c+)| at a reception, exact;
+    `tick` (Z* + J_max(gamma)) for |z(t_k)| at any tick, certain."""
+
+    post: float
+    tick: float
+
+
+def point_of_no_return(cm: ChannelMode, dt: float, localize: bool) -> NoReturn | None:
+    """Z* of the module docstring for `cm` on ticks of `dt` s; None where the mode has no such point."""
+    A = cm.A
+    jump = cm.largest_jump((2 if localize else 1) * dt)
+    widest = cm.largest_jump(cm.gamma)
+    if not A > 0 or jump is None or widest is None:
+        return None
+    post = jump / exact.expm1(2 * A * dt) + cm.M_true / A
+    if not math.isfinite(post + widest):
+        return None
+    return NoReturn(post, post + widest)
