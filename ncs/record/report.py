@@ -152,7 +152,8 @@ def run_summary(design: Design, monitor: Monitor) -> RunSummary:
                      for n, m, f in zip(sc.plant.names, monitor.max_abs_x, monitor.final_x)),
         checks=tuple(checks(design, monitor)), digest=monitor.digest, warnings=tuple(design.warnings),
         loss=_loss_name(sc.channel.loss),
-        assumptions_broken_at=None if monitor.broken_at is None else monitor.broken_at * sc.dt)
+        assumptions_broken_at=None if monitor.broken_at is None else monitor.broken_at * sc.dt,
+        diverged_at=None if monitor.diverged is None else monitor.diverged.tick * sc.dt)
 
 
 def _loss_name(loss: float | GilbertLoss) -> str:

@@ -298,6 +298,7 @@ class RunSummary:
     warnings: tuple[str, ...]
     loss: str = "none"  # channel.loss as the run had it
     assumptions_broken_at: float | None = None  # t (s) the first assumption about the channel broke; None: all held
+    diverged_at: float | None = None  # t (s) the run diverged (the plant check's first tick); None: it did not
     realtime: RealtimeSummary | None = None
     transport: Mapping[str, Any] | None = None  # `ncs up`'s: run id, router, wall and CPU time, drops
 

@@ -119,7 +119,7 @@ def row_of(task: Task, s: RunSummary) -> dict[str, Any]:
         "lost": sum(m.lost for m in modes), "delays_over_gamma": sum(m.delays_over_gamma for m in modes),
         "retransmissions": sum(m.retransmissions for m in modes), "assumptions_held": s.assumptions_held,
         "max_z_over_J": max((m.max_abs_z / m.J for m in modes), default=0.0),
-        "diverged": any(not c.held for c in s.checks if c.scope == "plant"),
+        "diverged": s.diverged_at is not None, "diverged_at": s.diverged_at,  # the plant check's rule
         "ok": s.ok, "broken": "; ".join(c.name for c in s.broken),
         "digest": s.digest, "mcap": task.record or "", "error": "",
         "checks": list(s.checks),  # summed over the runs by `sweep`, not a table column
