@@ -144,7 +144,7 @@ def test_up_gives_sims_digest_and_counts_on_a_bad_channel(name: str, sets: list[
     sc, _ = scenario.load(SCENARIOS / name, sets)
     sim = simulate(design_for(sc)).summary
     assert up["digest"] == sim.digest
-    assert code == (0 if sim.ok else 3)
+    assert code == (3 if sim.broken_while_assumed else 0)
     modes = up["modes"]
     assert isinstance(modes, list)
     assert [(m["lost"], m["delays_over_gamma"], m["retransmissions"]) for m in modes] == \
@@ -173,9 +173,9 @@ def test_the_recording_warns_of_every_broken_assumption_and_analyze_counts_them(
     assert run.broken and not run.broken_while_assumed  # the guarantees broke only after the channel did
 
 
-def test_exit_3_says_whether_the_assumptions_held() -> None:
+def test_a_lossy_run_says_its_violations_came_only_after_an_assumption_broke_and_exits_0() -> None:
     done = ncs("sim", "scalar", "--set", "channel.loss=0.2", check=False)
-    assert done.returncode == 3 and "Traceback" not in done.stderr
+    assert done.returncode == 0 and "Traceback" not in done.stderr
     assert "only after an assumption broke" in done.stderr
     assert "channel assumptions BROKEN from t = " in done.stdout
 

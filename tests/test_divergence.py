@@ -118,9 +118,10 @@ def test_a_state_that_is_not_finite_is_divergence_at_its_tick() -> None:
 
 
 def _scalar_no_return():  # type: ignore[no-untyped-def]
+    """The scalar design with the paper's packet only (no recovery: the point of no return is the rule)."""
     from ncs.plants.model import design_for
 
-    design = design_for(load("scalar.toml"))
+    design = design_for(load("scalar.toml", "scheme.recovery=false"))
     cm = design.channel_modes[0]
     found = point_of_no_return(cm, design.dt, design.scenario.scheme.localize)
     assert found is not None
@@ -178,7 +179,18 @@ def test_the_point_of_no_return_is_exact_for_the_most_helpful_channel_and_distur
 def test_a_run_whose_every_packet_is_lost_is_diverged_by_its_point_of_no_return() -> None:
     """No reception ever comes: |z| grows as e^{A t} and passes Z* + J_max at a tick, before any
     state can leave the bound that |z| below it implies."""
-    summary = sim("scalar.toml", "channel.loss=1", "duration=3")
+    summary = sim("scalar.toml", "channel.loss=1", "duration=3", "scheme.recovery=false")
     check = _plant_check(summary)
     assert not check["ok"] and "mode 1 |z| = " in check["detail"], check["detail"]
     assert "beyond its point of no return" in check["detail"]
+
+
+def test_past_the_point_of_no_return_a_mode_with_recovery_is_not_diverged() -> None:
+    """A recovery packet removes any excess (ncs.scheme.recovery): |z(t_c+)| past Z* is a violation
+    of eq. (14), not divergence."""
+    from ncs.plants.model import design_for
+
+    _, _, found = _scalar_no_return()
+    monitor = Monitor(design_for(load("scalar.toml")))
+    _observe(monitor, 0, 1.03 * found.tick, ((0, 1.03 * found.post),))
+    assert monitor.diverged is None

@@ -30,6 +30,7 @@ from ncs.scenario import GilbertLoss
 from ncs.scheme import theory
 from ncs.scheme.design import ChannelMode, Design
 from ncs.scheme.mode_kinds import Limits
+from ncs.scheme.no_return import loss_bounds
 
 
 def _mode_header(cm: ChannelMode) -> dict[str, Any]:
@@ -41,11 +42,16 @@ def _mode_header(cm: ChannelMode) -> dict[str, Any]:
 
 def theory_report(design: Design) -> TheoryReport:
     return TheoryReport(scenario=design.scenario.name, eigenvalues=tuple(m.eigenvalue for m in design.modal.modes),
-                        modes=tuple(ModeTheory(**_mode_header(cm), bounds=tuple(cm.bounds()))
+                        modes=tuple(ModeTheory(**_mode_header(cm), bounds=(*cm.bounds(), *_loss_bounds(design, cm)))
                                     for cm in design.channel_modes),
                         disturbance_through_u=input_disturbance_bound(design) if design.scenario.plant.w_through_u
                         else None,
                         warnings=tuple(design.warnings))
+
+
+def _loss_bounds(design: Design, cm: ChannelMode) -> list[theory.Bound]:
+    sc = design.scenario
+    return loss_bounds(cm, sc.dt, sc.scheme.localize, sc.max_delay_ticks)
 
 
 def input_disturbance_bound(design: Design) -> InputDisturbance:

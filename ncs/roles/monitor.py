@@ -160,7 +160,9 @@ class Monitor:
         # the state is held to the bound every |z| short of its point of no return implies
         self.state_bound = state_bound.implied(design, [lim if nr is None else max(lim, nr.tick)
                                                         for lim, nr in zip(self._z_limits, self.no_return)])
-        self._z_sure = [math.inf if nr is None else nr.tick for nr in self.no_return]
+        # a mode with the recovery packet comes back from any |z| (ncs.scheme.recovery): the rule is not for it
+        self._z_sure = [math.inf if nr is None or cm.recovery is not None else nr.tick
+                        for nr, cm in zip(self.no_return, self._modes)]
         self.diverged: Divergence | None = None
         self._gone = False  # a mode went past its point of no return: every tick from then on is diverged
         self.diverged_ticks = 0  # ticks diverged: past a point of no return, a state beyond the bound, or not finite
@@ -323,7 +325,7 @@ class Monitor:
             st.post_over += 1
             self._violated(tick, slot, "post_over", abs(z_post), lim.post)
         no_return = self.no_return[slot]
-        if no_return is not None and abs(z_post) > no_return.post:
+        if no_return is not None and self._modes[slot].recovery is None and abs(z_post) > no_return.post:
             self._past_return(tick, slot, "|z(t_c+)|", abs(z_post), no_return.post)
 
     def _delivered(self, p: Packet, sent: int, tick: int) -> None:

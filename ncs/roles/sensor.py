@@ -71,6 +71,7 @@ class SensorRole:
         self._x_prev: tuple[float, ...] = ()
         self._w: tuple[float, ...] = ()
         self._z_prev: list[complex] = [0.0] * len(self._modes)
+        self._recover = [False] * len(self._modes)  # per mode: a packet was given up, the next one recovers
 
     def step(self, tick: int, inputs: Mapping[str, object]) -> SensorFrame:
         plant = inputs["plant"]
@@ -86,7 +87,8 @@ class SensorRole:
                     self._z_prev[s] = est.error(self._modes[s], self._x_prev)
                     post.append((s, _reported(self._z_prev[s])))
             est.advance()
-            self._acks.expire(tick)
+            for s in self._acks.expire(tick):
+                self._recover[s] = self._modes[s].recovery is not None
         x = plant.x
         z = est.errors(x)
         packets = []
@@ -94,8 +96,12 @@ class SensorRole:
             s = cm.slot
             if not cm.due(tick, z_now, self._acks.in_flight[s] is not None):  # eq. eq:ets, or the baseline's schedule
                 continue
-            t_s, z_s = self._trigger(tick, cm, self._z_prev[s], z_now) if cm.event_triggered else (tick * self._dt, z_now)
-            packet = Packet(s, cm.encode(z_s, t_s, tick), t_s)
+            if self._recover[s] and cm.recovery is not None:  # ncs.scheme.recovery: t_s is this tick
+                self._recover[s] = False
+                packet = Packet(s, cm.recovery.encode(z_now.real, tick), tick * self._dt)
+            else:
+                t_s, z_s = self._trigger(tick, cm, self._z_prev[s], z_now) if cm.event_triggered else (tick * self._dt, z_now)
+                packet = Packet(s, cm.encode(z_s, t_s, tick), t_s)
             self._acks.sent(s, packet.bits, tick)
             packets.append(packet)
         self._x_prev = x

@@ -60,12 +60,16 @@ class AckPolicy:
         self.in_flight[slot] = None
         return sent.bits
 
-    def expire(self, tick: int) -> None:
-        """Give up the packets whose acknowledgement is overdue at `tick` (after this tick's acknowledgements)."""
+    def expire(self, tick: int) -> list[int]:
+        """Give up the packets whose acknowledgement is overdue at `tick` (after this tick's
+        acknowledgements); the slots of those given up."""
+        out = []
         for slot, sent in enumerate(self.in_flight):
             if sent is not None and tick - sent.tick >= self._timeout:
                 self.in_flight[slot] = None
                 self._given_up[slot] = [sent, *self._given_up[slot][:KEPT - 1]]
+                out.append(slot)
+        return out
 
     def plain(self, received: Sequence[int]) -> bool:
         """True when every acknowledgement is for its mode's packet in flight, for certain: no

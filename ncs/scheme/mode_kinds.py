@@ -25,6 +25,7 @@ from typing import ClassVar
 from ncs.numeric import exact
 from ncs.scheme import coding, periodic, stamp, theory
 from ncs.scheme.modes import Mode
+from ncs.scheme.recovery import Recovery
 
 KINDS: dict[str, type[ChannelMode]] = {}  # every kind of mode by its name, filled as each class is made
 
@@ -76,6 +77,7 @@ class ChannelMode:
     rho0: float
     b: float
     gamma: float
+    recovery: Recovery | None = None  # the recovery packet after a give-up (ncs.scheme.recovery); None: none
 
     def __init_subclass__(cls, **kwargs: object) -> None:
         """A class that names its own `kind` is a kind of mode every reader can look up (KINDS)."""
@@ -134,9 +136,22 @@ class ChannelMode:
         raise NotImplementedError
 
     def largest_jump(self, delay: float) -> float | None:
-        """The largest |zbar| a reception of a packet with t_c - t_s <= `delay` can make, while the
-        delays hold (ncs.scheme.no_return); None for a kind whose jumps are not bounded so."""
+        """The largest |zbar| a reception of a packet of the paper's size with t_c - t_s <= `delay` can
+        make, while the delays hold (ncs.scheme.no_return); None for a kind whose jumps are not bounded so."""
         return None
+
+    def _recovered(self, bits: str, tick: int) -> float | None:
+        """zbar of a recovery packet (ncs.scheme.recovery); None for a packet of the paper's size."""
+        if self.recovery is None or not self.recovery.is_recovery(bits):
+            return None
+        return self.recovery.zbar(bits, tick)
+
+    def _recovered_time(self, bits: str, t_c: float) -> float | None:
+        """t_s of a recovery packet, exactly; None for a packet of the paper's size."""
+        rec = self.recovery
+        if rec is None or not rec.is_recovery(bits):
+            return None
+        return rec.sent_tick(bits, round(t_c / rec.dt)) * rec.dt
 
     def limits(self) -> Limits:
         return Limits(theory.error_bound(self.A, self.J, self.M, self.gamma).value, self.rho0 * self.J,
@@ -157,11 +172,15 @@ class RealMode(ChannelMode):
 
     def decoded_time(self, bits: str, t_c: float) -> float:
         """A sign-only packet is taken as sent at t_c, the time its jump assumes."""
+        if (recovered := self._recovered_time(bits, t_c)) is not None:
+            return recovered
         q = coding.decode_real(bits, t_c, self.b, self.gamma)[1]
         return t_c if q is None else q
 
     def zbar(self, bits: str, tick: int, dt: float) -> float:
         """eq. ctrlapp1: sign(z(t_s)) J e^{A (t_c - q(t_s))}, or +-J for a sign-only packet."""
+        if (recovered := self._recovered(bits, tick)) is not None:
+            return recovered
         t_c = tick * dt
         sign, q = coding.decode_real(bits, t_c, self.b, self.gamma)
         return sign * self.J if q is None else sign * self.J * exact.exp(self.A * (t_c - q))
@@ -305,11 +324,15 @@ class NoTimingMode(ChannelMode):
         return stamp.encode(z_s.real, t_s, self.g, self.horizon)
 
     def decoded_time(self, bits: str, t_c: float) -> float:
-        """q(t_s) from the stamp: t_c is not looked at."""
+        """q(t_s) from the stamp: t_c is not looked at (but for a recovery packet's)."""
+        if (recovered := self._recovered_time(bits, t_c)) is not None:
+            return recovered
         return stamp.decode(bits, self.horizon)[1]
 
     def zbar(self, bits: str, tick: int, dt: float) -> float:
         """eq. ctrlapp1 with the stamp's q: sign J e^{A (t_c - q)}."""
+        if (recovered := self._recovered(bits, tick)) is not None:
+            return recovered
         sign, q = stamp.decode(bits, self.horizon)
         return sign * self.J * exact.exp(self.A * (tick * dt - q))
 

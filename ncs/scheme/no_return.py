@@ -37,6 +37,7 @@ import math
 from dataclasses import dataclass
 
 from ncs.numeric import exact
+from ncs.scheme import recovery, theory
 from ncs.scheme.mode_kinds import ChannelMode
 
 
@@ -60,3 +61,26 @@ def point_of_no_return(cm: ChannelMode, dt: float, localize: bool) -> NoReturn |
     if not math.isfinite(post + widest):
         return None
     return NoReturn(post, post + widest)
+
+
+def loss_bounds(cm: ChannelMode, dt: float, localize: bool, D: int) -> list[theory.Bound]:
+    """What `ncs theory` states about loss for the mode: its point of no return without recovery, and
+    with it the mean-square condition on independent loss and the size of a recovery packet after
+    one loss (ncs.scheme.recovery)."""
+    out = []
+    found = point_of_no_return(cm, dt, localize)
+    if found is not None:
+        out.append(theory.Bound(name="point of no return, |z(t_c+)|",
+                                equation="no-return Z*", value=found.post, unit="",
+                                conditions=(theory.Condition("scheme.recovery = false (a recovery comes back from past it)",
+                                                             cm.recovery is None),)))
+    if cm.A > 0 and (cm.recovery is not None or found is not None):
+        on = theory.Condition("scheme.recovery = true (without it no loss p > 0 is bounded)", cm.recovery is not None)
+        out.append(theory.Bound(name="i.i.d. loss p, upper (mean square)",
+                                equation="recovery p*", value=recovery.loss_limit(cm.A, D, dt), unit="",
+                                conditions=(on,)))
+    if cm.recovery is not None:
+        one_loss = (cm.J + cm.M / cm.A) * exact.exp(cm.A * (D + 1) * dt) - cm.M / cm.A
+        out.append(theory.Bound(name="recovery packet after one loss", equation="recovery g1",
+                                value=cm.recovery.size(one_loss), unit="bit"))
+    return out

@@ -36,6 +36,7 @@ from ncs.scenario import Scenario
 from ncs.scheme import periodic, stamp, theory
 from ncs.scheme.mode_kinds import ChannelMode, ComplexMode, NoTimingMode, PeriodicMode, RealMode
 from ncs.scheme.modes import Mode
+from ncs.scheme.recovery import Recovery
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -108,6 +109,14 @@ def _paper_bound_warning(ctx: ModeContext) -> list[str]:
             "lem:uperboundz and le:mine are no longer guaranteed"]
 
 
+def recovery(ctx: ModeContext, J: float, g: int) -> Recovery | None:
+    """The recovery code of a real mode (ncs.scheme.recovery), unless scheme.recovery = false."""
+    sc = ctx.scenario
+    if not (sc.scheme.recovery and ctx.mode.is_real):
+        return None
+    return Recovery.of(ctx.A, J, ctx.M, sc.scheme.rho0, sc.channel.gamma, sc.max_delay_ticks, sc.dt, g)
+
+
 def _packet(ctx: ModeContext, g_rule: int, floor_bits: int, rule: str) -> tuple[int, list[str]]:
     """scheme.packet = "paper" sends the scheme's rule, a number that many bits (warned when fewer)."""
     s = ctx.scenario.scheme
@@ -130,7 +139,7 @@ class TimingScheme(Scheme):
         lam, g_paper = _timing_design(ctx, J)
         g, warned = _packet(ctx, g_paper, lam, "the paper's packet size")
         kind = RealMode if ctx.mode.is_real else ComplexMode
-        return (kind(**ctx.common(), phase_bits=lam, J=J, J_floor=floor, g=g, g_paper=g_paper),
+        return (kind(**ctx.common(), phase_bits=lam, J=J, J_floor=floor, g=g, g_paper=g_paper, recovery=recovery(ctx, J, g)),
                 _paper_bound_warning(ctx) + warned)
 
 
@@ -175,7 +184,7 @@ class NoTimingScheme(Scheme):
             raise ScenarioError(f"scheme: no finite packet size meets eq. nt-g for mode {ctx.mode.index + 1}")
         g, warned = _packet(ctx, int(bound.value), 0, "eq. nt-g")
         return (NoTimingMode(**ctx.common(), phase_bits=0, J=J, J_floor=floor, g=g, g_paper=int(bound.value),
-                             horizon=horizon), _paper_bound_warning(ctx) + warned)
+                             horizon=horizon, recovery=recovery(ctx, J, g)), _paper_bound_warning(ctx) + warned)
 
 
 class PeriodicScheme(Scheme):

@@ -1,0 +1,126 @@
+"""The recovery packet: after a give-up, a packet that tells the controller how far z has gone
+(docs/channel.md, "Recovery").
+
+A packet lost leaves z growing while the sensor waits D + 1 ticks for its acknowledgement
+(ncs.scheme.acks). The paper's packet then cannot bring it back: its jump has the fixed magnitude
+J e^{A (t_c - q)}, which past the point of no return (ncs.scheme.no_return) removes less than z
+grows. The first packet a real mode sends after a give-up is therefore a recovery packet:
+
+* t_s is the tick it leaves at, s (not a located crossing), and z_s = z(s dt), |z_s| >= J;
+* bit 1 is the sign of z_s (0 for z_s >= 0), as in the paper's packet;
+* the next w = ceil(log2 D) bits are s mod D: the controller receives it at tick c with
+  1 <= c - s <= D while delays hold, D consecutive ticks, so it finds s, and Delta = t_c - t_s =
+  (c - s) dt, exactly;
+* then the Elias gamma code (prefix-free) of k + 1, k = floor((|z_s|/J - 1) / (2 eta)):
+  2 floor(log2(k + 1)) + 1 bits, with eta = (rho0 - (M/(J A)) (e^{A gamma} - 1)) / e^{A gamma}, the
+  margin of eq. efkfek!!!45hgree (eta > 0 is the design's condition on J);
+* zeros after the code up to g + 1 bits when it is shorter: the channel delivers packets whole, so the
+  controller sees a packet's length, and one longer than g is a recovery packet. That is the flag:
+  a packet of the paper's g bits is read as before, so a run without give-ups sends and decodes
+  exactly what it did without recovery.
+
+The controller jumps by zbar = sign J (1 + (2k + 1) eta) e^{A Delta}. Proof that |z(t_c+)| <= rho0 J:
+|z_s|/J lies in [1 + 2k eta, 1 + 2(k+1) eta), so | |z_s| - J (1 + (2k+1) eta) | <= eta J; with
+z(t_c) = e^{A Delta} z_s + int_0^Delta e^{A (Delta - r)} w dr, |w| <= M and Delta <= gamma,
+|z(t_c+)| = |z(t_c) - zbar| <= e^{A Delta} eta J + (M/A)(e^{A Delta} - 1)
+<= e^{A gamma} eta J + (M/A)(e^{A gamma} - 1) = rho0 J.
+
+Its size: 1 + ceil(log2 D) + 2 floor(log2(k + 1)) + 1 bits (at least g + 1), k ~ (|z_s|/J - 1)/(2 eta):
+it grows as 2 log2 of how far z went, never with the run's length.
+
+Mean square under independent loss p. A mode sends at |z| = J; each loss costs the D + 1 ticks to
+its give-up, T = (D + 1) dt, at whose end the recovery packet leaves (|z| >= J then, past a short
+streak), and the first delivered packet brings |z| to rho0 J or below. After n losses in a row
+(probability (1 - p) p^n) |z_s| <= (J + M/A) e^{A T n}, and for a zero-mean disturbance independent
+of the past E z_s^2 >= J^2 e^{2 A T n}. So E|z|^2 over a streak, sum_n (1 - p) p^n e^{2 A T n} times
+constants, is finite iff
+
+    p e^{2 A (D + 1) dt} < 1    (per unstable mode; Re A for a complex one),
+
+the erasure-channel condition p a^2 < 1 (Sinopoli et al. 2004, Schenato et al. 2007) with a =
+e^{A T} the growth over ncs's give-up period. Without recovery no p > 0 is enough: a streak long
+enough to pass the point of no return has a probability above zero at every trigger.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ncs.numeric import exact
+
+
+def elias_gamma(n: int) -> str:
+    """The Elias gamma code of n >= 1: floor(log2 n) zeros, then n in binary (prefix-free)."""
+    if n < 1:
+        raise ValueError(f"the Elias gamma code is for n >= 1 (got {n})")
+    binary = format(n, "b")
+    return "0" * (len(binary) - 1) + binary
+
+
+def read_elias_gamma(bits: str) -> tuple[int, int]:
+    """(n, bits read) of the Elias gamma code at the start of `bits`."""
+    zeros = len(bits) - len(bits.lstrip("0"))
+    end = 2 * zeros + 1
+    if end > len(bits):
+        raise ValueError(f"{bits!r} does not start with an Elias gamma code")
+    return int(bits[zeros:end], 2), end
+
+
+def loss_limit(A: float, D: int, dt: float) -> float:
+    """p* = e^{-2 A (D + 1) dt}: the loop with recovery is bounded in mean square under independent
+    loss p iff p < p* (module docstring)."""
+    return exact.exp(-2 * A * (D + 1) * dt)
+
+
+@dataclass(frozen=True)
+class Recovery:
+    """A real mode's recovery code: the numbers both ends derive from the design."""
+
+    A: float
+    J: float
+    eta: float  # the magnitude cell's half width over J
+    D: int  # the channel's longest draw within gamma (ticks)
+    dt: float
+    g: int  # the paper's packet size: a recovery packet is longer
+
+    @classmethod
+    def of(cls, A: float, J: float, M: float, rho0: float, gamma: float, D: int, dt: float, g: int) -> Recovery:
+        growth = exact.exp(A * gamma)
+        eta = (rho0 - M / (J * A) * exact.expm1(A * gamma)) / growth
+        if not eta > 0:
+            raise ValueError(f"no recovery code: rho0 - (M/(J A))(e^(A gamma) - 1) = {eta * growth:g} must be > 0")
+        return cls(A, J, eta, D, dt, g)
+
+    @property
+    def tick_bits(self) -> int:
+        return math.ceil(math.log2(self.D)) if self.D > 1 else 0
+
+    def cell(self, z_s: float) -> int:
+        """k: |z_s|/J in [1 + 2k eta, 1 + 2(k+1) eta)."""
+        return max(0, math.floor((abs(z_s) / self.J - 1) / (2 * self.eta)))
+
+    def size(self, z_s: float) -> int:
+        """The recovery packet's bits for z_s (module docstring)."""
+        return max(self.g + 1, 1 + self.tick_bits + 2 * int(math.log2(self.cell(z_s) + 1)) + 1)
+
+    def encode(self, z_s: float, tick: int) -> str:
+        ticks = format(tick % self.D, f"0{self.tick_bits}b") if self.tick_bits else ""
+        bits = ("1" if z_s < 0 else "0") + ticks + elias_gamma(self.cell(z_s) + 1)
+        return bits.ljust(self.g + 1, "0")
+
+    def is_recovery(self, bits: str) -> bool:
+        """A packet longer than the paper's g bits is a recovery packet (the flag is its length)."""
+        return len(bits) > self.g
+
+    def sent_tick(self, bits: str, tick: int) -> int:
+        """s: the tick in [tick - D, tick - 1] with s mod D as the packet says."""
+        residue = int(bits[1:1 + self.tick_bits], 2) if self.tick_bits else 0
+        first = tick - self.D
+        return first + (residue - first) % self.D
+
+    def zbar(self, bits: str, tick: int) -> float:
+        """sign J (1 + (2k + 1) eta) e^{A (t_c - t_s)}, t_c = tick dt, t_s = s dt."""
+        k = read_elias_gamma(bits[1 + self.tick_bits:])[0] - 1
+        sign = -1.0 if bits[0] == "1" else 1.0
+        return sign * self.J * (1 + (2 * k + 1) * self.eta) * exact.exp(self.A * (tick - self.sent_tick(bits, tick)) * self.dt)

@@ -1,0 +1,83 @@
+"""The recovery packet (ncs.scheme.recovery, docs/channel.md "Recovery"): after a give-up a real mode's
+next packet tells |z(t_s)|/J, so a delivered one leaves |z(t_c+)| <= rho0 J however far z went; a
+run without give-ups sends exactly the packets it sent without recovery."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+
+import pytest
+
+from ncs.plants.model import design_for
+from ncs.scheme.recovery import elias_gamma, read_elias_gamma
+
+from support import load, ncs, sim
+
+pytestmark = pytest.mark.timeout(180)
+
+
+def test_the_elias_gamma_code_reads_back_and_no_code_is_a_prefix_of_another() -> None:
+    codes = {n: elias_gamma(n) for n in range(1, 300)}
+    assert all(read_elias_gamma(c + "0110") == (n, len(c)) for n, c in codes.items())
+    assert not any(a != b and b.startswith(a) for a, b in itertools.product(codes.values(), repeat=2))
+    assert [len(codes[n]) for n in (1, 2, 3, 4, 255, 256)] == [1, 3, 3, 5, 15, 17]
+
+
+@pytest.mark.parametrize("name", ["scalar.toml", "pendulum.toml"])
+def test_every_delivered_recovery_packet_leaves_z_within_rho0_J(name: str) -> None:
+    """For |z_s|/J from 1 to 1e6, every delay d = 1..D a delivery within gamma can have, the send
+    tick anywhere in a cycle of D, and the disturbance at either vertex +-M all the way (|z(t_c+)|
+    is affine in w, so its largest value is at a vertex): the mode's exact flow to t_c, minus the
+    controller's jump, is within rho0 J, with a margin no roundoff reaches."""
+    design = design_for(load(name))
+    cm = design.channel_modes[0]
+    rec = cm.recovery
+    assert rec is not None
+    D, dt, A, J, M = design.scenario.max_delay_ticks, design.dt, cm.A, cm.J, cm.M
+    worst = 0.0
+    for ratio in [1.0, 1.0 + 1e-9, 1.3, 2.0, 7.77, 20.0, 1e3, 123456.7, 1e6]:
+        for sign, d, s, w in itertools.product((1.0, -1.0), range(1, D + 1), range(1000, 1000 + D), (M, -M)):
+            z_s = sign * ratio * J
+            bits = rec.encode(z_s, s)
+            assert len(bits) > cm.g and rec.sent_tick(bits, s + d) == s
+            grow = math.exp(A * d * dt)
+            z_c = grow * z_s + w * (grow - 1) / A
+            worst = max(worst, abs(z_c - cm.zbar(bits, s + d, dt)) / (cm.rho0 * J))
+    assert worst <= 1 - 1e-6, worst
+
+
+def _run(*sets: str) -> dict:
+    return json.loads(ncs("sim", "pendulum", "--json", "--set", "duration=20", *(f"--set={s}" for s in sets)).stdout)
+
+
+def test_the_pendulum_survives_loss_under_the_worst_disturbance_and_longest_delays_with_recovery_only() -> None:
+    """30 % of the packets lost, the disturbance that pushes the mode hardest, every delay gamma: with
+    recovery every reception keeps |z(t_c+)| <= rho0 J and the run stays bounded; without, the
+    pendulum passes its point of no return. Both exit 0: every violation came after a loss."""
+    hard = ("channel.loss=0.3", 'plant.disturbance.kind="worst"', 'channel.delay="max"')
+    kept = _run(*hard)
+    mode = kept["modes"][0]
+    assert mode["lost"] > 10 and mode["g_max"] > mode["g"]  # recovery packets went out, longer than g
+    assert mode["post_over"] == 0 and mode["max_post_ratio"] <= 1 and kept["diverged_at"] is None
+    lost = _run(*hard, "scheme.recovery=false")
+    assert lost["modes"][0]["g_max"] == lost["modes"][0]["g"] and lost["diverged_at"] is not None
+    assert lost["modes"][0]["max_abs_z"] > 1e6 * lost["modes"][0]["J"]
+
+
+@pytest.mark.parametrize(("name", "kind"), [("scalar", "timing"), ("pendulum", "timing"), ("scalar", "no-timing")])
+def test_a_run_without_give_ups_is_the_same_with_and_without_recovery(name: str, kind: str) -> None:
+    runs = [sim(f"{name}.toml", "duration=5", f'scheme.kind="{kind}"', f"scheme.recovery={flag}")
+            for flag in ("true", "false")]
+    assert all(r["assumptions_broken_at"] is None for r in runs)
+    assert runs[0]["digest"] == runs[1]["digest"] and runs[0]["R_s"] == runs[1]["R_s"]
+
+
+def test_ncs_theory_states_the_mean_square_loss_condition_and_the_point_of_no_return() -> None:
+    """p < e^{-2 A (D + 1) dt}: the scalar design has A = 5.5651, D = 9, dt = 0.005."""
+    bounds = {b["equation"]: b for b in json.loads(ncs("theory", "scalar", "--json").stdout)["modes"][0]["bounds"]}
+    assert bounds["recovery p*"]["value"] == pytest.approx(math.exp(-2 * 5.5651 * 10 * 0.005), rel=1e-12)
+    assert bounds["recovery p*"]["valid"] and not bounds["no-return Z*"]["valid"]  # recovery on: Z* is not the rule
+    off = json.loads(ncs("theory", "scalar", "--json", "--set", "scheme.recovery=false").stdout)["modes"][0]["bounds"]
+    assert not next(b for b in off if b["equation"] == "recovery p*")["valid"]
