@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import re
 import subprocess
 import sys
@@ -221,12 +222,16 @@ def test_the_comparison_figures_show_timing_below_no_timing(figures: Made, name:
     assert "**holds**: the decoder that reads the reception time needs fewer bits per second" in section
 
 
-def test_the_loss_figure_marks_where_each_plant_stops_being_bounded(figures: Made) -> None:
+def test_the_loss_figure_shows_survival_with_and_without_recovery(figures: Made) -> None:
+    """--quick: 2 seeds x 20 s per loss. Without recovery every run diverged by 20 s at loss 0.6;
+    with it none did up to 0.24 (below both mean-square limits); at loss 0 none either way."""
     curves = _curves(figures.out / "loss.csv")
-    for plant in ("pendulum", "scalar"):
-        (lost_from, _, _), = curves[f"{plant} unbounded from"]
-        z = sorted(curves[f"{plant} worst |z|/J"])
-        assert z[0][0] == 0 and z[0][1] < 3  # no loss: |z| stays near J, as Lemma 1 bounds it
-        assert 0 < lost_from <= z[-1][0] and all(y > 1e3 for x, y, _ in z if x >= lost_from)
-        rate = sorted(curves[f"{plant} R_s mean"])
-        assert rate[-1][1] > rate[0][1]  # every loss given up costs a retransmission
+    for plant, A, D in (("pendulum", 5.564943580844677, 19), ("scalar", 5.5651, 9)):
+        kept = sorted(curves[f"{plant}, recovery: diverged by 20 s"])
+        lost = sorted(curves[f"{plant}, paper's packet: diverged by 20 s"])
+        assert kept[0][:2] == lost[0][:2] == (0.0, 0.0)
+        assert lost[-1][:2] == (0.6, 1.0)
+        assert all(y == 0 for x, y, _ in kept if x <= 0.25)
+        (limit, _, _), = curves[f"{plant} mean-square loss limit with recovery"]
+        assert limit == pytest.approx(math.exp(-2 * A * (D + 1) * 0.005), rel=1e-6)
+        assert f"{plant}, paper's packet: diverged by 2 s" in curves and f"{plant}, recovery: R_s mean" in curves

@@ -1,5 +1,6 @@
-"""The loss figure of `ncs figures`: R_s and the worst |z|/J against the loss probability, per plant,
-with the loss at which each plant stops being bounded marked. Drawn from plain numbers."""
+"""The loss figure of `ncs figures`: the fraction of runs diverged by time t and R_s against the loss
+probability, per plant and per policy after a give-up, with each plant's mean-square loss limit
+marked. Drawn from plain numbers."""
 
 from __future__ import annotations
 
@@ -12,42 +13,49 @@ from ncs.record.figures_plot import legend_outside, pyplot, save
 
 @dataclass(frozen=True, kw_only=True)
 class LossCurve:
-    """One plant's runs against the loss probability: the mean and range over its seeds."""
+    """One plant's runs under one policy against the loss probability."""
 
     plant: str
+    policy: str  # "recovery", or "paper's packet"
     loss: list[float]
+    times: list[float]  # the times t the survival is read at (s)
+    diverged: list[list[float]]  # per time, per loss: the fraction of runs diverged by then
     R_s: list[float]  # mean over the seeds
-    R_s_range: list[tuple[float, float]]
-    z_over_J: list[float]  # the largest over the seeds (the worst run)
-    unbounded_from: float | None  # the smallest loss from which most runs diverged; None: none did
+    runs: int  # runs per loss
+    loss_limit: float | None  # p < this keeps the loop bounded in mean square with recovery
     color: str
 
 
 def loss_figure(title: str, curves: Sequence[LossCurve], notes: Sequence[str], stem: Path,
                 formats: Sequence[str]) -> list[Path]:
     plt = pyplot()
-    fig, (rate_ax, z_ax) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
+    fig, (div_ax, rate_ax) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
     rows: list[tuple[str, float, float, str]] = []
+    marked: set[str] = set()
     for c in curves:
-        low, high = zip(*c.R_s_range)
-        rate_ax.fill_between(c.loss, low, high, color=c.color, alpha=0.15)
-        rate_ax.plot(c.loss, c.R_s, "o-", color=c.color, label=f"{c.plant}: measured $R_s$ (mean, range over seeds)")
-        z_ax.semilogy(c.loss, c.z_over_J, "s-", color=c.color, label=f"{c.plant}: worst $|z|/J$")
-        rows += [(f"{c.plant} R_s mean", x, y, "") for x, y in zip(c.loss, c.R_s)]
-        rows += [(f"{c.plant} worst |z|/J", x, y, "") for x, y in zip(c.loss, c.z_over_J)]
-        if c.unbounded_from is not None:
-            for ax in (rate_ax, z_ax):
-                ax.axvline(c.unbounded_from, color=c.color, ls="--", lw=1)
-            z_ax.annotate(f"{c.plant} unbounded\nfrom loss {c.unbounded_from:.3g}", (c.unbounded_from, 1.0),
-                          textcoords="offset points", xytext=(4, 8), color=c.color, fontsize=8)
-            rows.append((f"{c.plant} unbounded from", c.unbounded_from, 0.0, "most runs diverged from here on"))
-    z_ax.axhline(1.0, color="k", lw=0.8, ls=":")
-    rate_ax.set_ylabel(r"$R_s$ (bit/s)")
-    z_ax.set_ylabel(r"worst $|z|/J$ (log)")
-    z_ax.set_xlabel("packet loss probability (independent losses)")
-    rate_ax.set_title(title, fontsize=10)
+        marker = "o" if c.policy == "recovery" else "x"
+        for t, fractions, ls in zip(c.times, c.diverged, ("--", "-")):
+            label = f"{c.plant}, {c.policy}: diverged by {t:g} s"
+            div_ax.plot(c.loss, fractions, marker=marker, ls=ls, color=c.color, label=label)
+            rows += [(label, x, y, f"{c.runs} runs") for x, y in zip(c.loss, fractions)]
+        label = f"{c.plant}, {c.policy}: R_s mean"
+        rate_ax.semilogy(c.loss, c.R_s, marker=marker, ls="-", color=c.color, label=label.replace("R_s", "$R_s$"))
+        rows += [(label, x, y, "") for x, y in zip(c.loss, c.R_s)]
+        if c.loss_limit is not None and c.plant not in marked:
+            marked.add(c.plant)
+            for ax in (div_ax, rate_ax):
+                ax.axvline(c.loss_limit, color=c.color, ls=":", lw=1)
+            div_ax.annotate(f"{c.plant}: p e$^{{2A(D+1)dt}}$ = 1\nat {c.loss_limit:.3g}",
+                            (c.loss_limit, 0.75 - 0.2 * len(marked)), textcoords="offset points", xytext=(-4, 0),
+                            ha="right", color=c.color, fontsize=8)
+            rows.append((f"{c.plant} mean-square loss limit with recovery", c.loss_limit, 0.0, "p e^(2A(D+1)dt) = 1"))
+    div_ax.set_ylabel("fraction of runs diverged")
+    div_ax.set_ylim(-0.05, 1.05)
+    rate_ax.set_ylabel(r"$R_s$ (bit/s, log)")
+    rate_ax.set_xlabel("packet loss probability (independent losses)")
+    div_ax.set_title(title, fontsize=10)
+    legend_outside(div_ax)
     legend_outside(rate_ax)
-    legend_outside(z_ax)
     if notes:
         fig.text(0.01, -0.02, "\n".join(notes), fontsize=7, va="top")
     return save(fig, stem, formats, rows)

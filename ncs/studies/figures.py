@@ -30,7 +30,7 @@ from ncs.paper import ref
 from ncs.plants.model import design_for
 from ncs.record import figures_plot as fp
 from ncs.runtime.local import simulate
-from ncs.scheme import coding
+from ncs.scheme import coding, recovery
 from ncs.studies import claims, loss_figure
 from ncs.studies.claims import Claim
 from ncs.studies.sweep import Axis, Task, tasks_for
@@ -47,6 +47,11 @@ class Settings:
     duration: float  # s of each sweep run
     theory_step: float  # s between the gamma values at which the bounds are drawn
     jobs: int = 2
+    # the loss figure's: values of the loss probability, runs per value and their length (survival
+    # is read at the horizon and a tenth of it)
+    loss_points: int = 6
+    loss_seeds: int = 2
+    loss_duration: float = 20.0
 
     @property
     def label(self) -> str:
@@ -55,7 +60,8 @@ class Settings:
 
 
 QUICK = Settings(points=6, seeds=2, duration=20.0, theory_step=0.005)
-FULL = Settings(points=20, seeds=5, duration=100.0, theory_step=0.001)
+FULL = Settings(points=20, seeds=5, duration=100.0, theory_step=0.001, loss_points=13, loss_seeds=10,
+                loss_duration=1000.0)
 
 
 def plain(tex: str) -> str:
@@ -194,9 +200,11 @@ class Sweep:
     lo: float
     hi: float
     axis: str = GAMMA
+    loss: bool = False  # a sweep of the loss figure: its points and seeds are Settings.loss_*
 
     def tasks(self, s: Settings) -> list[Task]:
-        return tasks_for(self.data, "", [Axis(self.axis, tuple(_grid(self.lo, self.hi, s.points)))], s.seeds, None)
+        points, seeds = (s.loss_points, s.loss_seeds) if self.loss else (s.points, s.seeds)
+        return tasks_for(self.data, "", [Axis(self.axis, tuple(_grid(self.lo, self.hi, points)))], seeds, None)
 
     def theory_gammas(self, s: Settings) -> list[float]:
         return _stepped(self.lo, self.hi, s.theory_step)
@@ -209,8 +217,9 @@ def _sweeps(s: Settings) -> list[Sweep]:
         Sweep(f"{_figure('simrespand', 'd')[1]}-pendulum-rates", "simrespand-d", _data("pendulum", duration), 0.01, 0.2),
         Sweep(f"{_figure('fig:complex-rate-figures')[1]}-complex-rates", "fig:complex-rate-figures",
               _data("complex-rate", duration), 0.005, 0.2),
-        *(Sweep(f"loss-{label}", "", _data(name, duration), *loss_figure.LOSS_RANGE, axis=loss_figure.LOSS)
-          for label, name, _ in loss_figure.PLANTS),
+        *(Sweep(f"loss-{label}-{policy}", "", _data(name, [f"duration={s.loss_duration}", override]),
+                *loss_figure.LOSS_RANGE, axis=loss_figure.LOSS, loss=True)
+          for label, name, _ in loss_figure.PLANTS for policy, override in loss_figure.POLICIES),
     ]
 
 
@@ -477,12 +486,22 @@ def make_all(out: Path, s: Settings, progress: Callable[[int], Any], signed: boo
 
 
 def _loss(sweeps: Sequence[Sweep], rows: dict[str, list[dict[str, Any]]], s: Settings, out: Path) -> Figure:
-    """The loss figure (ncs.studies.loss_figure), from the loss sweeps of the pendulum and the scalar plant."""
-    by_plant = {label: rows[sw.name] for (label, _, _), sw in zip(loss_figure.PLANTS, sweeps)}
-    title, files, measured = loss_figure.draw(by_plant, s.seeds, s.duration, out / "loss", FORMATS)
+    """The loss figure (ncs.studies.loss_figure), from the loss sweeps of the pendulum and the scalar plant,
+    with and without recovery."""
+    keys = [(label, policy) for label, _, _ in loss_figure.PLANTS for policy, _ in loss_figure.POLICIES]
+    by_curve = {key: rows[sw.name] for key, sw in zip(keys, sweeps)}
+    limits = {label: _loss_limit(name) for label, name, _ in loss_figure.PLANTS}
+    title, files, measured = loss_figure.draw(by_curve, limits, s.loss_duration, out / "loss", FORMATS)
     return Figure(name="loss", paper_figure="ncs's own figure", title=title, files=files, paper=loss_figure.PAPER,
                   measured=measured,
-                  settings=f"{s.points} values of the loss probability x {s.seeds} seed(s) x {s.duration:g} s per plant")
+                  settings=f"{s.loss_points} values of the loss probability x {s.loss_seeds} seed(s) x "
+                           f"{s.loss_duration:g} s per plant and policy")
+
+
+def _loss_limit(name: str) -> float:
+    """The plant's mean-square loss limit with recovery, e^{-2 A (D + 1) dt} (ncs.scheme.recovery)."""
+    sc = scenario.from_dict(_data(name, []), name)
+    return recovery.loss_limit(design_for(sc).channel_modes[0].A, sc.max_delay_ticks, sc.dt)
 
 
 def runs_total(s: Settings) -> int:
