@@ -61,8 +61,8 @@ RATE = Guarantee(key="rate", rule="R_s <= g (1/tau + 1/T)", label="uppertrig1234
                  kinds=EVENT)
 # a channel mode past its point of no return (ncs.scheme.no_return), or a state beyond the bound its design
 # implies (ncs.scheme.state_bound) or plant.state_bound, or not finite
-DIVERGED = Guarantee(key="diverged_ticks", rule="not diverged: no |z| past its point of no return, every state "
-                     "finite and within the state bound",
+DIVERGED = Guarantee(key="diverged_ticks",
+                     rule="not diverged: no |z| past its point of no return, every state finite and within the state bound",
                      label="", unit="ticks", limit="", kinds=frozenset({"plant"}))
 # a realtime run kept real time: at most 1 % of its ticks later than the limit (ncs.runtime.realtime)
 REAL_TIME_KEPT = Guarantee(key="tick_late", rule="p99 tick lateness <= clock.lateness_limit (real time kept)", label="",
