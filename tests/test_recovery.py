@@ -81,3 +81,11 @@ def test_ncs_theory_states_the_mean_square_loss_condition_and_the_point_of_no_re
     assert bounds["recovery p*"]["valid"] and not bounds["no-return Z*"]["valid"]  # recovery on: Z* is not the rule
     off = json.loads(ncs("theory", "scalar", "--json", "--set", "scheme.recovery=false").stdout)["modes"][0]["bounds"]
     assert not next(b for b in off if b["equation"] == "recovery p*")["valid"]
+
+
+def test_a_run_whose_every_packet_is_lost_runs_to_its_end_past_any_double() -> None:
+    """|z| overflows to inf after some 130 s without a reception: the recovery packet then tells the
+    largest magnitude it can, and the run ends with its summary (diverged), no traceback."""
+    done = ncs("sim", "scalar", "--set", "channel.loss=1", "--set", "duration=200", "--json", check=False)
+    assert done.returncode == 0 and "Traceback" not in done.stderr, done.stderr
+    assert json.loads(done.stdout)["diverged_at"] is not None

@@ -49,6 +49,8 @@ from dataclasses import dataclass
 
 from ncs.numeric import exact
 
+LARGEST = 2.0**960  # the largest |z_s|/J a recovery packet tells: its jump stays a finite double
+
 
 def elias_gamma(n: int) -> str:
     """The Elias gamma code of n >= 1: floor(log2 n) zeros, then n in binary (prefix-free)."""
@@ -97,8 +99,10 @@ class Recovery:
         return math.ceil(math.log2(self.D)) if self.D > 1 else 0
 
     def cell(self, z_s: float) -> int:
-        """k: |z_s|/J in [1 + 2k eta, 1 + 2(k+1) eta)."""
-        return max(0, math.floor((abs(z_s) / self.J - 1) / (2 * self.eta)))
+        """k: |z_s|/J in [1 + 2k eta, 1 + 2(k+1) eta); a |z_s| past LARGEST J, or not finite (a run far
+        gone), is sent as LARGEST J."""
+        ratio = abs(z_s) / self.J
+        return max(0, math.floor(((ratio if ratio < LARGEST else LARGEST) - 1) / (2 * self.eta)))
 
     def size(self, z_s: float) -> int:
         """The recovery packet's bits for z_s (module docstring)."""
