@@ -30,6 +30,7 @@ from ncs.scenario import GilbertLoss
 from ncs.scheme import theory
 from ncs.scheme.design import ChannelMode, Design
 from ncs.scheme.mode_kinds import Limits
+from ncs.scheme.no_return import loss_bounds
 
 
 def _mode_header(cm: ChannelMode) -> dict[str, Any]:
@@ -41,11 +42,16 @@ def _mode_header(cm: ChannelMode) -> dict[str, Any]:
 
 def theory_report(design: Design) -> TheoryReport:
     return TheoryReport(scenario=design.scenario.name, eigenvalues=tuple(m.eigenvalue for m in design.modal.modes),
-                        modes=tuple(ModeTheory(**_mode_header(cm), bounds=tuple(cm.bounds()))
+                        modes=tuple(ModeTheory(**_mode_header(cm), bounds=(*cm.bounds(), *_loss_bounds(design, cm)))
                                     for cm in design.channel_modes),
                         disturbance_through_u=input_disturbance_bound(design) if design.scenario.plant.w_through_u
                         else None,
                         warnings=tuple(design.warnings))
+
+
+def _loss_bounds(design: Design, cm: ChannelMode) -> list[theory.Bound]:
+    sc = design.scenario
+    return loss_bounds(cm, sc.dt, sc.scheme.localize, sc.max_delay_ticks)
 
 
 def input_disturbance_bound(design: Design) -> InputDisturbance:
@@ -117,8 +123,7 @@ def _divergence(design: Design, monitor: Monitor) -> Check:
     if gone is None:
         detail = f"largest |x| {max(monitor.max_abs_x, default=0.0):.6g}, {bound}"
     else:
-        detail = (f"diverged at tick {gone.tick} (t = {gone.tick * design.dt:g} s): "
-                  f"{design.scenario.plant.names[gone.state]} = {gone.value:.6g}, beyond {bound} = {gone.bound:.6g}")
+        detail = f"diverged at tick {gone.tick} (t = {gone.tick * design.dt:g} s): {gone.what}, beyond {gone.beyond}"
     return Check.of_guarantee(DIVERGED, "plant", "plant", monitor.diverged_ticks, monitor.ticks, detail,
                               assumed=monitor.diverged_assumed)
 
@@ -159,7 +164,8 @@ def run_summary(design: Design, monitor: Monitor) -> RunSummary:
                      for n, m, f in zip(sc.plant.names, monitor.max_abs_x, monitor.final_x)),
         checks=tuple(checks(design, monitor)), digest=monitor.digest, warnings=tuple(design.warnings),
         loss=_loss_name(sc.channel.loss),
-        assumptions_broken_at=None if monitor.broken_at is None else monitor.broken_at * sc.dt)
+        assumptions_broken_at=None if monitor.broken_at is None else monitor.broken_at * sc.dt,
+        diverged_at=None if monitor.diverged is None else monitor.diverged.tick * sc.dt)
 
 
 def _loss_name(loss: float | GilbertLoss) -> str:

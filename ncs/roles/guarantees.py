@@ -63,8 +63,10 @@ RATE = Guarantee(key="rate", rule="R_s <= g (1/tau + 1/T)", label="uppertrig1234
 # the baseline's: N samples at 0, T_p, 2 T_p, ... within a run of length T, N <= T/T_p + 1, so R_s <= R (1/T_p + 1/T)
 RATE_PERIODIC = Guarantee(key="rate", rule="R_s <= R (1/T_p + 1/T)", label="", unit="run", limit="",
                           kinds=frozenset({"periodic"}))
-# a state beyond the bound its design implies (ncs.scheme.state_bound) or plant.state_bound, or not finite
-DIVERGED = Guarantee(key="diverged_ticks", rule="every state finite and within the state bound (not diverged)",
+# a channel mode past its point of no return (ncs.scheme.no_return), or a state beyond the bound its design
+# implies (ncs.scheme.state_bound) or plant.state_bound, or not finite
+DIVERGED = Guarantee(key="diverged_ticks",
+                     rule="not diverged: no |z| past its point of no return, every state finite and within the state bound",
                      label="", unit="ticks", limit="", kinds=frozenset({"plant"}))
 # a realtime run kept real time: at most 1 % of its ticks later than the limit (ncs.runtime.realtime)
 REAL_TIME_KEPT = Guarantee(key="tick_late", rule="p99 tick lateness <= clock.lateness_limit (real time kept)", label="",

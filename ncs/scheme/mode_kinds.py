@@ -28,6 +28,7 @@ from ncs.errors import ScenarioError
 from ncs.numeric import exact
 from ncs.scheme import coding, periodic, stamp, theory
 from ncs.scheme.modes import Mode
+from ncs.scheme.recovery import Recovery
 
 KINDS: dict[str, type[ChannelMode]] = {}  # every kind of mode by its name, filled as each class is made
 # the kinds the one guarantee table (ncs.roles.guarantees) has rows for: a mode is held to one of them
@@ -82,6 +83,7 @@ class ChannelMode:
     rho0: float
     b: float
     gamma: float
+    recovery: Recovery | None = None  # the recovery packet after a give-up (ncs.scheme.recovery); None: none
 
     def __init_subclass__(cls, **kwargs: object) -> None:
         """A class that names its own `kind` is a kind of mode every reader can look up (KINDS), once
@@ -142,6 +144,24 @@ class ChannelMode:
         """The controller's estimate of z(t_c), t_c = tick dt, from the packet bits and t_c alone."""
         raise NotImplementedError
 
+    def largest_jump(self, delay: float) -> float | None:
+        """The largest |zbar| a reception of a packet of the paper's size with t_c - t_s <= `delay` can
+        make, while the delays hold (ncs.scheme.no_return); None for a kind whose jumps are not bounded so."""
+        return None
+
+    def _recovered(self, bits: str, tick: int) -> float | None:
+        """zbar of a recovery packet (ncs.scheme.recovery); None for a packet of the paper's size."""
+        if self.recovery is None or not self.recovery.is_recovery(bits):
+            return None
+        return self.recovery.zbar(bits, tick)
+
+    def _recovered_time(self, bits: str, t_c: float) -> float | None:
+        """t_s of a recovery packet, exactly; None for a packet of the paper's size."""
+        rec = self.recovery
+        if rec is None or not rec.is_recovery(bits):
+            return None
+        return rec.sent_tick(bits, round(t_c / rec.dt)) * rec.dt
+
     def limits(self) -> Limits:
         return Limits(theory.error_bound(self.A, self.J, self.M, self.gamma).value, self.rho0 * self.J,
                       theory.inter_event_lower(self.A, self.J, self.M, self.rho0).value, self.gamma)
@@ -181,14 +201,24 @@ class RealMode(ChannelMode):
 
     def decoded_time(self, bits: str, t_c: float) -> float:
         """A sign-only packet is taken as sent at t_c, the time its jump assumes."""
+        if (recovered := self._recovered_time(bits, t_c)) is not None:
+            return recovered
         q = coding.decode_real(bits, t_c, self.b, self.gamma)[1]
         return t_c if q is None else q
 
     def zbar(self, bits: str, tick: int, dt: float) -> float:
         """eq. ctrlapp1: sign(z(t_s)) J e^{A (t_c - q(t_s))}, or +-J for a sign-only packet."""
+        if (recovered := self._recovered(bits, tick)) is not None:
+            return recovered
         t_c = tick * dt
         sign, q = coding.decode_real(bits, t_c, self.b, self.gamma)
         return sign * self.J if q is None else sign * self.J * exact.exp(self.A * (t_c - q))
+
+    def largest_jump(self, delay: float) -> float:
+        """J for a sign-only packet; else J e^{A (delay + b gamma / 2^(g-1))} (eq. Quntrulesuff1)."""
+        if self.g == 1:
+            return self.J
+        return self.J * exact.exp(self.A * (delay + coding.timing_error_bound(self.g, self.b, self.gamma)))
 
     def bounds(self) -> list[theory.Bound]:
         A, J, M, rho0, b, gamma = self.A, self.J, self.M, self.rho0, self.b, self.gamma
@@ -232,6 +262,11 @@ class ComplexMode(ChannelMode):
         t_c = tick * dt
         phase, q = coding.decode_complex(bits, self.phase_bits, t_c, self.b, self.gamma)
         return exact.cexp(self.eigenvalue * (t_c - q)) * self.J * exact.cexp(1j * phase)
+
+    def largest_jump(self, delay: float) -> float:
+        """J e^{Re(A) (delay + b gamma / 2^(g - lambda))} (eq. Quntrulesuff1C)."""
+        error = coding.timing_error_bound(self.g, self.b, self.gamma, self.phase_bits)
+        return self.J * exact.exp(self.A * (delay + error))
 
     def bounds(self) -> list[theory.Bound]:
         """Section V: Remark akhar12 carries the triggering bounds over with Re(A)."""
@@ -318,13 +353,21 @@ class NoTimingMode(ChannelMode):
         return stamp.encode(z_s.real, t_s, self.g, self.horizon)
 
     def decoded_time(self, bits: str, t_c: float) -> float:
-        """q(t_s) from the stamp: t_c is not looked at."""
+        """q(t_s) from the stamp: t_c is not looked at (but for a recovery packet's)."""
+        if (recovered := self._recovered_time(bits, t_c)) is not None:
+            return recovered
         return stamp.decode(bits, self.horizon)[1]
 
     def zbar(self, bits: str, tick: int, dt: float) -> float:
         """eq. ctrlapp1 with the stamp's q: sign J e^{A (t_c - q)}."""
+        if (recovered := self._recovered(bits, tick)) is not None:
+            return recovered
         sign, q = stamp.decode(bits, self.horizon)
         return sign * self.J * exact.exp(self.A * (tick * dt - q))
+
+    def largest_jump(self, delay: float) -> float:
+        """J e^{A (delay + H/2^g)}: the stamp's q lies within its resolution of t_s."""
+        return self.J * exact.exp(self.A * (delay + stamp.resolution(self.g, self.horizon)))
 
     def limits(self) -> Limits:
         event = super().limits()
