@@ -80,7 +80,9 @@ def loss_bounds(cm: ChannelMode, dt: float, localize: bool, D: int) -> list[theo
                                 equation="recovery p*", value=recovery.loss_limit(cm.A, D, dt), unit="",
                                 conditions=(on,)))
     if cm.recovery is not None:
-        one_loss = (cm.J + cm.M / cm.A) * exact.exp(cm.A * (D + 1) * dt) - cm.M / cm.A
+        # |z| after one lost packet: e^{A T} J + M (e^{A T} - 1)/A over T = (D + 1) dt (J + M T on a marginal mode)
+        period = (D + 1) * dt
+        one_loss = exact.exp(cm.A * period) * cm.J + cm.M * theory.growth(cm.A, period)
         out.append(theory.Bound(name="recovery packet after one loss", equation="recovery g1",
                                 value=cm.recovery.size(one_loss), unit="bit"))
     return out

@@ -48,6 +48,7 @@ import math
 from dataclasses import dataclass
 
 from ncs.numeric import exact
+from ncs.scheme import theory
 
 LARGEST = 2.0**960  # the largest |z_s|/J a recovery packet tells: its jump stays a finite double
 
@@ -89,7 +90,7 @@ class Recovery:
     @classmethod
     def of(cls, A: float, J: float, M: float, rho0: float, gamma: float, D: int, dt: float, g: int) -> Recovery:
         growth = exact.exp(A * gamma)
-        eta = (rho0 - M / (J * A) * exact.expm1(A * gamma)) / growth
+        eta = (rho0 - M / J * theory.growth(A, gamma)) / growth  # its finite limit on a marginal mode (A = 0)
         if not eta > 0:
             raise ValueError(f"no recovery code: rho0 - (M/(J A))(e^(A gamma) - 1) = {eta * growth:g} must be > 0")
         return cls(A, J, eta, D, dt, g)
