@@ -4,9 +4,13 @@ same messages the recording holds for the same ticks."""
 from __future__ import annotations
 
 import asyncio
+import base64
 import json
+import os
+import socket
 import struct
 import subprocess
+import threading
 
 import pytest
 import websockets
@@ -14,7 +18,7 @@ from mcap.reader import make_reader
 
 from ncs.transport.zenoh import free_port
 
-from support import PENDULUM, ROOT, kill_group, leftovers, ncs_command, new_run_id, sim, up_args, wait_for
+from support import PENDULUM, ROOT, Lines, kill_group, leftovers, ncs_command, new_run_id, sim, up_args, wait_for
 
 pytestmark = pytest.mark.timeout(120)
 SUBSCRIBED = ("/plant/state", "/events")
@@ -93,6 +97,9 @@ def _served_as_recorded(args: list[str], port: int, path) -> None:
     assert len(states) > 50, "the client received the run's states while it went on"
     for state in states:
         assert by_tick["/plant/state"][state["tick"]] == [state]
+    # and none is missing: from the first it got (it subscribed once the run had started) to the last
+    ticks = [state["tick"] for state in states]
+    assert ticks == list(range(ticks[0], max(by_tick["/plant/state"]) + 1)), "the client missed ticks"
     # the run sends a packet every half second or so: the client saw some, each as recorded
     assert got["/events"] and all(e in by_tick["/events"][e["tick"]] for e in got["/events"])
 
@@ -163,26 +170,34 @@ def test_a_stalled_or_vanished_subscriber_does_not_change_or_stop_the_run():
     assert json.loads(out)["digest"] == json.loads(alone.stdout)["digest"]
 
 
-async def _first_state(port: int) -> dict:
-    """Connect, subscribe to /plant/state alone, and return the first message it brings."""
+async def _every_state(port: int) -> tuple[list[dict], int | None]:
+    """Connect, subscribe to every channel (as the Foxglove app does for a layout), read until the
+    server closes: the /plant/state messages, and the close code the server sent (None: none)."""
     ws = await _connect(port)
-    async with ws:
-        while True:
-            frame = await ws.recv()
+    states, state_channel = [], None
+    try:
+        async for frame in ws:
             if isinstance(frame, str):
                 op = json.loads(frame)
-                state = [c for c in op.get("channels", []) if c["topic"] == "/plant/state"] if op["op"] == "advertise" else []
-                if state:
-                    await ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 1, "channelId": state[0]["id"]}]}))
-            elif frame[0] == 0x01:
-                return json.loads(frame[13:])
+                if op["op"] == "advertise":
+                    state_channel = next(c["id"] for c in op["channels"] if c["topic"] == "/plant/state")
+                    await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+                        {"id": c["id"], "channelId": c["id"]} for c in op["channels"]]}))
+            elif frame[0] == 0x01 and struct.unpack_from("<I", frame, 1)[0] == state_channel:
+                states.append(json.loads(frame[13:]))
+    except websockets.ConnectionClosed:
+        pass
+    close = ws.protocol.close_rcvd
+    return states, None if close is None else close.code
 
 
 @pytest.mark.parametrize("command", ["sim", "up"])
-def test_a_run_that_waits_for_its_viewer_shows_it_tick_0(command):
+def test_a_viewer_that_waits_for_the_run_gets_every_tick_and_a_normal_close(command):
     """--wait-viewer: the run starts on the viewer's subscription, so the first message a client gets
     is tick 0 however late it connects (without it a client connecting as the server came up
-    missed the first ticks); the run's digest is that of `ncs sim`."""
+    missed the first ticks); it gets every tick up to the last (the server hands each viewer what
+    its queue holds before it stops; it used to drop the queue's tail) and a normal close, code
+    1000 (it used to close with no status, 1005); the run's digest is that of `ncs sim`."""
     port = free_port()
     live = ("--live", str(port), "--wait-viewer", "--pace", "4", "--set", "duration=2", "--json")
     args = ncs_command("sim", PENDULUM, *live) if command == "sim" else up_args(new_run_id("viewer"), *live)
@@ -192,13 +207,138 @@ def test_a_run_that_waits_for_its_viewer_shows_it_tick_0(command):
         assert proc.stderr is not None
         said = [proc.stderr.readline() for _ in range(2 if command == "sim" else 1)]
         assert "wait" in said[-1] and "viewer" in said[-1], said  # it says it waits before the client comes
-        first = asyncio.run(asyncio.wait_for(_first_state(port), 90))
+        states, close = asyncio.run(asyncio.wait_for(_every_state(port), 90))
         out, err = proc.communicate(timeout=90)
     finally:
         kill_group(proc)
     assert proc.returncode == 0, err
-    assert first["tick"] == 0
-    assert json.loads(out)["digest"] == sim("pendulum.toml", "duration=2")["digest"]
+    summary = json.loads(out)
+    assert [s["tick"] for s in states] == list(range(summary["ticks"]))
+    assert close == 1000
+    assert summary["digest"] == sim("pendulum.toml", "duration=2")["digest"]
+
+
+# ---- viewers that misbehave, over a bare socket: what websockets' client would not do -------------
+
+def _raw(port: int, small_window: bool = False) -> socket.socket:
+    """A TCP connection to the live server (retried while the run starts up); `small_window`: a
+    receive buffer of a few kB, so a client that stops reading soon stops the server's sends."""
+    for _ in range(600):
+        sock = socket.socket()
+        if small_window:
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+        try:
+            sock.connect(("127.0.0.1", port))
+            return sock
+        except OSError:
+            sock.close()
+            threading.Event().wait(0.05)
+    raise AssertionError(f"no server on port {port}")
+
+
+def _frame(sock: socket.socket) -> tuple[int, bytes]:
+    """One frame from the server (unmasked): its opcode and payload."""
+    def exactly(n: int) -> bytes:
+        data = b""
+        while len(data) < n:
+            chunk = sock.recv(n - len(data))
+            assert chunk, "the server closed the connection"
+            data += chunk
+        return data
+
+    head = exactly(2)
+    n = head[1] & 0x7F
+    n = struct.unpack(">H", exactly(2))[0] if n == 126 else struct.unpack(">Q", exactly(8))[0] if n == 127 else n
+    return head[0] & 0x0F, exactly(n)
+
+
+def _subscribe_all(sock: socket.socket) -> None:
+    """The opening handshake (offering foxglove.sdk.v1), then a subscription to every channel the
+    server advertises, as a masked text frame."""
+    key = base64.b64encode(os.urandom(16)).decode()
+    sock.sendall(f"GET / HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+                 f"Sec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n"
+                 f"Sec-WebSocket-Protocol: foxglove.sdk.v1\r\n\r\n".encode())
+    response = b""
+    while b"\r\n\r\n" not in response:
+        response += sock.recv(1)
+    assert response.startswith(b"HTTP/1.1 101"), response
+    while True:
+        opcode, payload = _frame(sock)
+        op = json.loads(payload) if opcode == 1 else {}
+        if op.get("op") == "advertise":
+            break
+    text = json.dumps({"op": "subscribe", "subscriptions": [{"id": c["id"], "channelId": c["id"]}
+                                                           for c in op["channels"]]}).encode()
+    mask = os.urandom(4)
+    sock.sendall(bytes([0x81, 0x80 | 126]) + struct.pack(">H", len(text)) + mask
+                 + bytes(b ^ mask[i % 4] for i, b in enumerate(text)))
+
+
+async def _subscribe_and_leave(port: int) -> None:
+    """A real client that subscribes (which starts a run that waits for a viewer) and leaves."""
+    ws = await _connect(port)
+    async with ws:
+        while (op := json.loads(await ws.recv()))["op"] != "advertise":
+            pass
+        await ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 1, "channelId": op["channels"][0]["id"]}]}))
+
+
+def _misbehave(kind: str, port: int) -> socket.socket:
+    """A viewer in place before the run starts: `idle` connects and never says a word (then a real
+    client subscribes and leaves, which starts the run), `slow` subscribes to every channel and
+    never reads, `deaf` subscribes, reads everything and never answers the close nor closes. The
+    socket, for the test to close once the run is over."""
+    sock = _raw(port, small_window=kind == "slow")
+    if kind == "idle":
+        asyncio.run(asyncio.wait_for(_subscribe_and_leave(port), 90))
+        return sock
+    _subscribe_all(sock)
+    if kind == "deaf":
+        threading.Thread(target=lambda: all(iter(lambda: sock.recv(1 << 16), b"")), daemon=True).start()
+    return sock
+
+
+# 12,000 ticks as fast as the run goes (a pace it never reaches): several MB of messages, more than
+# the kernel's socket buffers hold for a viewer that stops reading
+FLOOD = ("--set", "duration=60", "--pace", "1000000", "--json")
+
+
+@pytest.mark.parametrize("kind", ["idle", "slow", "deaf"])
+@pytest.mark.parametrize("command", ["sim", "up"])
+def test_a_viewer_that_idles_stops_reading_or_ignores_the_close_changes_nothing_of_the_run(command, kind, tmp_path):
+    """The run exits 0 with its summary and the digest of `ncs sim` whatever the viewer does: a
+    connection that never finishes its handshake is cut, a viewer that stops reading loses its
+    oldest messages and is cut after a bounded wait at the end, one that ignores the close is cut
+    after a bounded wait for its answer (each of them used to keep `ncs sim --live` alive and make
+    `ncs up` report a stall, exit 1, no summary). `ncs sim` exits within 10 s of the end of its
+    run, which it marks by saying it finished the recording."""
+    port, path = free_port(), tmp_path / "run.mcap"
+    live = ("--live", str(port), "--wait-viewer", "--record", str(path), *FLOOD)
+    run_id = new_run_id("misbehave")
+    args = ncs_command("sim", PENDULUM, *live) if command == "sim" else up_args(run_id, *live)
+    proc = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    sock = None
+    try:
+        err = Lines(proc.stderr)
+        sock = _misbehave(kind, port)
+        if command == "sim":
+            assert wait_for(lambda: err.has("recorded") or proc.poll() is not None, 90), err.text()
+            proc.wait(timeout=10)  # the run is over: the server may hold the process a few seconds, no more
+        assert proc.stdout is not None
+        out = proc.stdout.read()
+        proc.wait(timeout=90)
+    finally:
+        if sock is not None:
+            sock.close()
+        kill_group(proc)
+    assert proc.returncode == 0, err.text()
+    summary = json.loads(out)
+    assert summary["ticks"] == 12_000
+    assert summary["digest"] == sim("pendulum.toml", "duration=60")["digest"]
+    if command == "up":
+        assert wait_for(lambda: not leftovers(run_id), 2.0), leftovers(run_id)
 
 
 def test_waiting_for_a_viewer_needs_a_live_server_in_virtual_time():

@@ -55,7 +55,8 @@ def recording(design: Design, text: str, template: str | None, live: tuple[str, 
     server = None
     viewer = None
     if live is not None:
-        from ncs.record.live import Viewer, serve
+        from ncs.record.live import Viewer
+        from ncs.record.wsserver import serve
 
         viewer = Viewer() if wait_viewer else None
         try:

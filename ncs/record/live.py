@@ -1,10 +1,13 @@
-"""`ncs sim --live` and `ncs up --live`: a run served over the Foxglove WebSocket protocol while it goes on.
+"""`ncs sim --live` and `ncs up --live`: a run served over the Foxglove WebSocket protocol while it
+goes on; what a role's process needs of it (`Pacer`) and the bounds that hold the server.
 
-The server is a second sink on the recorder's foxglove-sdk context, beside the MCAP file: the
-same channels, schemas and message bytes. Each client has a bounded queue in the SDK, which
-drops that client's oldest messages when it falls behind (and disconnects a client whose control
-queue fills): a slow or vanished subscriber never blocks the run. `Pacer` holds a virtual-time
-run to a multiple of real time, so a person can follow it.
+The server (`ncs.record.wsserver`, the recorder's alone) is fed by the recorder: the same channels, schemas and
+message bytes as the MCAP file. Nothing a viewer does reaches the run: each
+viewer has a bounded queue that drops its oldest messages when the viewer falls behind, a
+connection that does not finish its handshake is dropped after `OPEN_TIMEOUT`, and stopping waits
+at most `DRAIN` for every viewer to take its queue, then `CLOSE_WAIT` for it to answer the close
+(code 1000), then cuts whoever is left. `Pacer` holds a virtual-time run to a multiple of real
+time, so a person can follow it.
 """
 
 from __future__ import annotations
@@ -12,31 +15,12 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
 
-if TYPE_CHECKING:  # the MCAP writer is the recorder's: a role's process needs Pacer alone (ncs.runtime.node)
-    from ncs.record.mcap import Recorder
-
-LOOPBACK = "127.0.0.1"
-BACKLOG = 4096  # messages queued per client before its oldest are dropped: a few seconds of a run
-
-
-def serve(rec: Recorder, port: int, host: str = LOOPBACK, viewer: Viewer | None = None) -> Any:
-    """Start the Foxglove WebSocket server for the recorder's channels; returns it (call `.stop()`).
-    `viewer` learns when a client first subscribes to one of them."""
-    import foxglove
-
-    from ncs.record.mcap import FoxgloveSink
-
-    sink = rec.sink
-    if not isinstance(sink, FoxgloveSink):
-        raise ValueError("a live run needs the recorder's foxglove-sdk writer")
-    try:
-        return foxglove.start_server(name="ncs", host=host, port=port, context=sink.context,
-                                     message_backlog_size=BACKLOG,
-                                     server_listener=None if viewer is None else viewer.listener())
-    except Exception as exc:  # noqa: BLE001 - the SDK raises its own error types for a port it cannot bind
-        raise ValueError(f"--live: cannot serve on {host}:{port} ({exc}); choose another port") from None
+BACKLOG = 4096  # messages queued per viewer before its oldest are dropped: a few seconds of a run
+OPEN_TIMEOUT = 10.0  # s for a connection to finish its WebSocket handshake, else it is dropped
+DRAIN = 2.0  # s at the run's end for every viewer to take what its queue still holds
+CLOSE_WAIT = 1.0  # s for a viewer to answer the close before its connection is cut
+FINISH = DRAIN + CLOSE_WAIT + 1.0  # s the server's stop takes at most (the last second: cutting, joining)
 
 
 class Pacer:
@@ -67,17 +51,9 @@ class Viewer:
     def here(self) -> bool:
         return self._subscribed.is_set()
 
-    def listener(self) -> Any:
-        """A foxglove-sdk ServerListener whose on_subscribe (called on the server's thread) notes it."""
-        from foxglove.websocket import ServerListener
-
-        subscribed = self._subscribed
-
-        class Subscribed(ServerListener):
-            def on_subscribe(self, client: Any, channel: Any) -> None:
-                subscribed.set()
-
-        return Subscribed()
+    def subscribed(self) -> None:
+        """Called by the server (on its thread) when a viewer subscribes."""
+        self._subscribed.set()
 
     def wait(self, between: Callable[[], None]) -> None:
         """Until a viewer subscribes, however long a person takes; `between` runs every tenth of

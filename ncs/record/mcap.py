@@ -316,15 +316,14 @@ class McapLibrarySink:
 
 class FoxgloveSink:
     """MCAP through foxglove-sdk's native (Rust) writer: about a third of the mcap library's CPU per
-    message (tools/bench_record.py). Its channels live in a context of their own, which a live
-    server (`ncs sim --live`) can share: the same channels and schemas as the file."""
+    message (tools/bench_record.py). Its channels live in a context of their own."""
 
     def __init__(self, file: IO[bytes] | None) -> None:
         import foxglove
 
         self.context = foxglove.Context()
         self._file = file
-        self._writer = None  # no file: a live server is the context's only sink
+        self._writer = None  # no file (a live run alone): the context has no sink
         if file is not None:
             # chunk_size None: chunks are closed by time in Recorder.observe, never by size mid-tick;
             # zstd level 1 on the calling thread: ~15 % less CPU a message than the defaults
@@ -409,7 +408,7 @@ class Recorder:
 
     def __init__(self, path: str | Path | None, design: Design, scenario_text: str, chunk_seconds: float = 0.5,
                  start_ns: int | None = None, sink: str = "foxglove", wall_t0: float | None = None) -> None:
-        """`path` None: no file, for a live server on `self.sink.context` alone (`ncs sim --live`).
+        """`path` None: no file, for a live server alone (`--live` without a recording; `also`).
         `wall_t0`: a realtime run's t0 on the wall clock; its start, and /clock/wall is recorded."""
         if wall_t0 is not None and start_ns is None:
             start_ns = round(wall_t0 * 1e9)
@@ -445,6 +444,7 @@ class Recorder:
             schemas = topic_schemas(sc, self.fields)
             if wall_t0 is not None:
                 schemas[WALL] = WALL_SCHEMA
+            self._schemas = schemas
             self._channels = {topic: self.sink.channel(topic, schema, self._channel_metadata(topic))
                               for topic, schema in schemas.items()}
             self._state_message, self._command_message = _builders(self.fields)
@@ -455,6 +455,12 @@ class Recorder:
             raise
         self._last_flush_tick = 0
         self._last_flush_wall = time.monotonic()
+
+    def also(self, channel: Callable[[str, dict[str, Any]], Log]) -> None:
+        """Write every message from now on to a second place too: `channel(topic, schema)` gives
+        the log of a topic there (the live server of `ncs.record.wsserver`)."""
+        for topic, schema in self._schemas.items():
+            self._channels[topic] = _both(self._channels[topic], channel(topic, schema))
 
     def _channel_metadata(self, topic: str) -> dict[str, str]:
         if topic != "/sensor/error":
@@ -611,6 +617,14 @@ class Recorder:
 
     def __exit__(self, kind: type[BaseException] | None, exc: BaseException | None, tb: object) -> None:
         self.close(None if kind is None else f"{kind.__name__}: {exc}".rstrip(": "))
+
+
+def _both(first: Log, second: Log) -> Log:
+    def log(data: bytes, log_time: int) -> None:
+        first(data, log_time)
+        second(data, log_time)
+
+    return log
 
 
 def _quiet(frames: dict[str, object]) -> bool:

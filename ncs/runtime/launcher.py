@@ -23,6 +23,7 @@ from typing import IO, Any
 
 from ncs.errors import RunError
 from ncs.files import remove_abandoned_folders
+from ncs.record.live import FINISH
 from ncs.roles.dataflow import INPUTS, ORDER
 from ncs.runtime import placement
 from ncs.runtime.keeptime import KeepTime
@@ -379,7 +380,9 @@ class Launcher:
             if reached != last:
                 progress_at, last = now, reached
             lowest = min(reached)
-            if now - progress_at > self.options.stall_timeout:
+            # every tick done, a live run's recorder still hands its viewers their last messages
+            finishing = FINISH if self.options.live is not None and lowest == ticks - 1 else 0.0
+            if now - progress_at > self.options.stall_timeout + finishing:
                 raise LaunchError(self._stall_report(now))
             if self.options.progress is not None:
                 self.options.progress(lowest + 1, ticks, now - started)

@@ -10,9 +10,10 @@ from __future__ import annotations
 from collections import deque
 from typing import Any
 
-from ncs.record.live import Viewer, serve
+from ncs.record.live import Viewer
 from ncs.record.report import realtime_warning, run_summary, with_realtime
 from ncs.record.wallclock import RealtimeStats
+from ncs.record.wsserver import serve
 from ncs.roles.dataflow import ORDER
 from ncs.roles.monitor import Monitor
 from ncs.runtime.protocol import Command, Go, Serve
