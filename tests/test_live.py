@@ -16,6 +16,7 @@ import pytest
 import websockets
 from mcap.reader import make_reader
 
+from ncs.record.live import CLOSE_WAIT, DRAIN
 from ncs.transport.zenoh import free_port
 
 from support import PENDULUM, ROOT, Lines, kill_group, leftovers, ncs_command, new_run_id, sim, up_args, wait_for
@@ -304,17 +305,12 @@ def _misbehave(kind: str, port: int) -> socket.socket:
 FLOOD = ("--set", "duration=60", "--pace", "1000000", "--json")
 
 
-@pytest.mark.parametrize("kind", ["idle", "slow", "deaf"])
-@pytest.mark.parametrize("command", ["sim", "up"])
-def test_a_viewer_that_idles_stops_reading_or_ignores_the_close_changes_nothing_of_the_run(command, kind, tmp_path):
-    """The run exits 0 with its summary and the digest of `ncs sim` whatever the viewer does: a
-    connection that never finishes its handshake is cut, a viewer that stops reading loses its
-    oldest messages and is cut after a bounded wait at the end, one that ignores the close is cut
-    after a bounded wait for its answer (each of them used to keep `ncs sim --live` alive and make
-    `ncs up` report a stall, exit 1, no summary). `ncs sim` exits within 10 s of the end of its
-    run, which it marks by saying it finished the recording."""
-    port, path = free_port(), tmp_path / "run.mcap"
-    live = ("--live", str(port), "--wait-viewer", "--record", str(path), *FLOOD)
+def _beside(command: str, kind: str, path, *extra: str) -> dict:
+    """`ncs COMMAND` of FLOOD served live and recorded to `path`, waiting for a viewer, beside a
+    viewer of `kind` (`_misbehave`): the summary it printed, once it exited 0 (`ncs sim` within
+    10 s of finishing its recording, which marks the end of its run)."""
+    port = free_port()
+    live = ("--live", str(port), "--wait-viewer", "--record", str(path), *FLOOD, *extra)
     run_id = new_run_id("misbehave")
     args = ncs_command("sim", PENDULUM, *live) if command == "sim" else up_args(run_id, *live)
     proc = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -334,11 +330,33 @@ def test_a_viewer_that_idles_stops_reading_or_ignores_the_close_changes_nothing_
             sock.close()
         kill_group(proc)
     assert proc.returncode == 0, err.text()
-    summary = json.loads(out)
-    assert summary["ticks"] == 12_000
-    assert summary["digest"] == sim("pendulum.toml", "duration=60")["digest"]
     if command == "up":
         assert wait_for(lambda: not leftovers(run_id), 2.0), leftovers(run_id)
+    return dict(json.loads(out))
+
+
+@pytest.mark.parametrize("kind", ["idle", "slow", "deaf"])
+@pytest.mark.parametrize("command", ["sim", "up"])
+def test_a_viewer_that_idles_stops_reading_or_ignores_the_close_changes_nothing_of_the_run(command, kind, tmp_path):
+    """The run exits 0 with its summary and the digest of `ncs sim` whatever the viewer does: a
+    connection that never finishes its handshake is cut, a viewer that stops reading loses its
+    oldest messages and is cut after a bounded wait at the end, one that ignores the close is cut
+    after a bounded wait for its answer (the first two used to keep `ncs sim --live` alive and make
+    `ncs up` report a stall, exit 1, no summary); `ncs sim` exits within 10 s of its run's end."""
+    summary = _beside(command, kind, tmp_path / "run.mcap")
+    assert summary["ticks"] == 12_000
+    assert summary["digest"] == sim("pendulum.toml", "duration=60")["digest"]
+
+
+def test_the_recorder_may_finish_its_viewers_past_the_stall_timeout(tmp_path):
+    """Every tick done, the recorder of `ncs up --live` hands a viewer that stopped reading its
+    last messages for DRAIN, then waits CLOSE_WAIT for its close: 3 s with no tick completed, more
+    than --stall-timeout 2.5; the launcher allows a live run's recorder FINISH past it, and the
+    run is not called stalled."""
+    stall = 2.5
+    assert DRAIN + CLOSE_WAIT > stall  # what the test is about: the recorder's last wait outlasts the stall timeout
+    summary = _beside("up", "slow", tmp_path / "run.mcap", "--stall-timeout", str(stall))
+    assert summary["ticks"] == 12_000
 
 
 def test_waiting_for_a_viewer_needs_a_live_server_in_virtual_time():
