@@ -444,7 +444,7 @@ class Recorder:
             schemas = topic_schemas(sc, self.fields)
             if wall_t0 is not None:
                 schemas[WALL] = WALL_SCHEMA
-            self._schemas = schemas
+            self.schemas = schemas  # topic: the JSON Schema of its messages
             self._channels = {topic: self.sink.channel(topic, schema, self._channel_metadata(topic))
                               for topic, schema in schemas.items()}
             self._state_message, self._command_message = _builders(self.fields)
@@ -456,11 +456,11 @@ class Recorder:
         self._last_flush_tick = 0
         self._last_flush_wall = time.monotonic()
 
-    def also(self, channel: Callable[[str, dict[str, Any]], Log]) -> None:
-        """Write every message from now on to a second place too: `channel(topic, schema)` gives
-        the log of a topic there (the live server of `ncs.record.wsserver`)."""
-        for topic, schema in self._schemas.items():
-            self._channels[topic] = _both(self._channels[topic], channel(topic, schema))
+    def also(self, log: Callable[[str], Log]) -> None:
+        """Write every message from now on to a second place too: `log(topic)` is the log of a
+        topic of `schemas` there (the live server of `ncs.record.wsserver`)."""
+        for topic in self.schemas:
+            self._channels[topic] = _both(self._channels[topic], log(topic))
 
     def _channel_metadata(self, topic: str) -> dict[str, str]:
         if topic != "/sensor/error":

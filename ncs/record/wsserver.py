@@ -34,23 +34,28 @@ def serve(rec: Recorder, port: int, host: str = LOOPBACK, viewer: Viewer | None 
     """Serve the recorder's channels on `host`:`port` (0: a free port); returns the server (call
     `.stop()` once the run has ended). `viewer` learns when a client first subscribes to one of them.
     Raises ValueError naming the address if it cannot listen there."""
-    server = LiveServer(host, port, viewer)
-    rec.also(server.channel)
+    server = LiveServer(host, port, rec.schemas, viewer)
+    rec.also(server.log)
     return server
 
 
 class LiveServer:
-    """A Foxglove WebSocket server on its own thread and event loop; `channel` (before viewers
-    come) and the logs it returns are called from the run's thread, `stop` once, at the end."""
+    """A Foxglove WebSocket server on its own thread and event loop; the logs of `log` are called
+    from the run's thread, `stop` once, at the end."""
 
-    def __init__(self, host: str, port: int, viewer: Viewer | None = None, backlog: int = BACKLOG) -> None:
-        """Listens on `host`:`port` before it returns, so a port it cannot take is an error now."""
+    def __init__(self, host: str, port: int, schemas: dict[str, dict[str, Any]], viewer: Viewer | None = None,
+                 backlog: int = BACKLOG) -> None:
+        """Serve one channel per topic of `schemas` (topic to the JSON Schema of its messages),
+        every one advertised to every viewer (they are all known before a viewer can connect);
+        listens on `host`:`port` before it returns, so a port it cannot take is an error now."""
         from websockets.asyncio.server import serve as ws_serve
         from websockets.typing import Subprotocol
 
         self._viewer = viewer
         self._backlog = backlog
-        self._channels: list[dict[str, Any]] = []  # as advertised
+        self._channels = [{"id": cid, "topic": topic, "encoding": "json", "schemaName": schema["title"],
+                           "schemaEncoding": "jsonschema", "schema": json.dumps(schema)}
+                          for cid, (topic, schema) in enumerate(schemas.items(), 1)]
         self._viewers: tuple[_Viewer, ...] = ()  # replaced, never changed, so the run's thread reads it whole
         self._connections: set[ServerConnection] = set()  # every accepted connection, handshake done or not
         self._loop = asyncio.new_event_loop()
@@ -71,12 +76,9 @@ class LiveServer:
         self._thread = threading.Thread(target=self._loop.run_forever, name="ncs-live", daemon=True)
         self._thread.start()
 
-    def channel(self, topic: str, schema: dict[str, Any]) -> Callable[[bytes, int], None]:
-        """Advertise `topic` (JSON messages of `schema`) to viewers that connect from now on; the
-        log(data, log_time_ns) that sends a message to every viewer subscribed to it."""
-        cid = len(self._channels) + 1
-        self._channels.append({"id": cid, "topic": topic, "encoding": "json", "schemaName": schema["title"],
-                               "schemaEncoding": "jsonschema", "schema": json.dumps(schema)})
+    def log(self, topic: str) -> Callable[[bytes, int], None]:
+        """The log(data, log_time_ns) of `topic`: it sends a message to every viewer subscribed to it."""
+        cid = next(c["id"] for c in self._channels if c["topic"] == topic)
 
         def log(data: bytes, log_time: int) -> None:
             for viewer in self._viewers:
