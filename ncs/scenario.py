@@ -277,7 +277,7 @@ class Controller(_Section):
     K: Matrix  # u = -K x^
 
 
-SCHEME_KINDS = ("timing", "no-timing", "periodic")
+SCHEME_KINDS = ("timing", "no-timing", "no-timing-stamp", "periodic")
 
 
 def _is_class_path(v: str) -> bool:
@@ -289,8 +289,9 @@ def _is_class_path(v: str) -> bool:
 class Scheme(_Section):
     """The scheme: the paper's event-triggered design (Sections III-V), a baseline, or a user's own."""
 
-    # "timing" (the paper's), "no-timing" (its trigger, t_s sent as a stamp), "periodic" (period,
-    # bits), or "module:Class" (a user's ncs.Scheme subclass, importable from PYTHONPATH)
+    # "timing" (the paper's), "no-timing" (its trigger, t_s sent as tolerance cells since the last
+    # packet), "no-timing-stamp" (t_s as a stamp over the run), "periodic" (period, bits), or
+    # "module:Class" (a user's ncs.Scheme subclass, importable from PYTHONPATH)
     kind: str = "timing"
     period: Seconds | None = None  # periodic: s between samples, a whole number of ticks
     bits: int | None = None  # periodic: bits per sample of each channel mode

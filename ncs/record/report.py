@@ -87,7 +87,8 @@ def _mode_check(g: Guarantee, cm: ChannelMode, st: ModeStats, lim: Limits, ticks
               "short_intervals": f"shortest {min_gap} s, tau {lim.inter_event:.6g} s",
               "short_cycles": f"shortest {min_gap} s, cycle from t_s {lim.cycle:.6g} s",
               "late": f"longest {st.max_delay:.6g} s, gamma {cm.gamma:g} s",
-              "stamp_over": f"largest {st.max_stamp_error:.6g} s, resolution {lim.stamp:.6g} s"}[g.key]
+              "stamp_over": f"largest |t_s - q| {st.max_stamp_error:.6g} s, q early by at most {lim.stamp[0]:.6g} s, "
+                            f"late by at most {lim.stamp[1]:.6g} s"}[g.key]
     return Check.of_guarantee(g, cm.guarantee_kind, scope, getattr(st, g.key), cases, detail,
                               assumed=st.assumed.get(g.key, 0))
 

@@ -161,7 +161,7 @@ class Adversary:
         for p in sent.packets:
             cm = self._modes[p.slot]
             if cm.event_triggered:  # the periodic baseline has no timing to attack: it only grows |z|
-                self._zbar[p.slot] = cm.zbar(p.bits, tick, self._dt)
+                self._zbar[p.slot] = cm.zbar_after(self._estimator.memory[p.slot], p.bits, tick, self._dt)
         est = self._estimator
         if ctrl is not None:
             assert isinstance(ctrl, ControllerFrame)

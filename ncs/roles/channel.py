@@ -18,6 +18,7 @@ sensor gives it up D + 1 ticks after it left (ncs.scheme.acks).
 
 from __future__ import annotations
 
+import functools
 import random
 from collections.abc import Callable, Mapping
 
@@ -46,7 +47,9 @@ def delay_law(design: Design, seed: int) -> DelayLaw:
         fixed = in_ticks(sc.channel.fixed, sc.dt)  # type: ignore[arg-type]
         return lambda tick, packet: fixed
     if sc.channel.delay == "adversarial":
-        decoders = [cm.decoded_time for cm in design.channel_modes]  # q(t_s) as the decoder finds it
+        # q(t_s) as the decoder finds it; for a kind with memory, that memory is 0 here: only a kind
+        # whose q does not depend on t_c has one (no-timing), and for it every d ranks alike
+        decoders = [functools.partial(cm.decoded_time_after, 0) for cm in design.channel_modes]
         return lambda tick, packet: worst_delay(decoders[packet.slot], packet, tick, sc.dt, most)
     if sc.channel.delay == "trace":
         return _replay(design.delay_trace)

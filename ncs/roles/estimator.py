@@ -24,18 +24,28 @@ class Estimator:
                                   for i in range(n)])
         self._rows = [compile_dot(cm.row) for cm in self._modes]
         self.xhat: tuple[float, ...] = tuple(float(v) for v in design.scenario.plant.xhat_initial)
+        # per channel mode, what its decoder remembers of the packets it decoded (ChannelMode.remember)
+        self.memory: list[int] = [0] * len(self._modes)
 
     def receive(self, tick: int, deliveries: Iterable[tuple[int, str]]) -> None:
         """Jump strategy eq. eq:jumpst at t_c = tick dt: x^(t_c+) = x^(t_c) + zbar along the mode,
-        zbar from the packet bits and t_c alone (the mode kind's estimate)."""
+        zbar from the packet bits, t_c and what the decoder remembers (the mode kind's estimate)."""
+        deliveries = list(deliveries)
         self.xhat = self.jumped(tick, deliveries)
+        self.remember(deliveries)
+
+    def remember(self, deliveries: Iterable[tuple[int, str]]) -> None:
+        """Each mode's decoder memory after `deliveries`, decoded in order."""
+        for slot, bits in deliveries:
+            self.memory[slot] = self._modes[slot].remember(self.memory[slot], bits)
 
     def jumped(self, tick: int, deliveries: Iterable[tuple[int, str]]) -> tuple[float, ...]:
         """x^ after the jumps of `deliveries` at t_c = tick dt, without making them."""
-        xhat = self.xhat
+        xhat, memory = self.xhat, list(self.memory)
         for slot, bits in deliveries:
             cm = self._modes[slot]
-            xhat = tuple([x + d for x, d in zip(xhat, cm.shift(cm.zbar(bits, tick, self._dt)))])
+            xhat = tuple([x + d for x, d in zip(xhat, cm.shift(cm.zbar_after(memory[slot], bits, tick, self._dt)))])
+            memory[slot] = cm.remember(memory[slot], bits)
         return xhat
 
     def control(self) -> tuple[float, ...]:

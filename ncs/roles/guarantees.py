@@ -2,7 +2,7 @@
 
 A row says what must hold (`rule`, in the paper's symbols, with the paper's `label`), what its
 cases are counted in (`unit`), which bound of `Limits` it is held to, and which channel-mode kinds
-it applies to ("real", "complex", "periodic", "no-timing": a user's kind of mode names one of them
+it applies to ("real", "complex", "periodic", "no-timing", "no-timing-stamp": a user's kind of mode names one of them
 as its `held_as`; "plant" and "real time" for the two checks that are about no mode). The monitor
 counts each row's violations under its `key` (a `ModeStats` counter) and calls `on_violation` with
 the row; the checks (ncs.record.report.checks), the recorder's
@@ -16,9 +16,9 @@ from dataclasses import dataclass, field
 
 from ncs.paper import cite
 
-MODE_KINDS = ("real", "complex", "periodic", "no-timing")
-# the event-triggered modes: Sections III-V's, and the no-timing scheme's (ncs.scheme.stamp)
-EVENT = frozenset({"real", "complex", "no-timing"})
+MODE_KINDS = ("real", "complex", "periodic", "no-timing", "no-timing-stamp")
+# the event-triggered modes: Sections III-V's, and the no-timing schemes' (ncs.scheme.cells, ncs.scheme.stamp)
+EVENT = frozenset({"real", "complex", "no-timing", "no-timing-stamp"})
 ALL_MODES = frozenset(MODE_KINDS)
 
 
@@ -55,8 +55,12 @@ CYCLE = Guarantee(key="short_cycles", rule="inter-event time >= the cycle from t
                   unit="intervals", limit="cycle", kinds=frozenset({"real", "complex"}))
 DELAY = Guarantee(key="late", rule="t_c - t_s <= gamma", label="gammma", unit="packets", limit="delay",
                   kinds=ALL_MODES)
-STAMP = Guarantee(key="stamp_over", rule="|t_s - q(t_s)| <= H/2^g (the stamp's resolution)", label="nt-stamp",
-                  unit="packets", limit="stamp", kinds=frozenset({"no-timing"}))
+# how close the no-timing decoders' q(t_s) is to t_s: one counter, a rule per scheme
+STAMP_KEY = "stamp_over"
+CELL = Guarantee(key=STAMP_KEY, rule="-ln(1 - eta)/A >= q(t_s) - t_s >= -ln(1 + eta)/A (the cell's window)",
+                 label="nt-tol", unit="packets", limit="stamp", kinds=frozenset({"no-timing"}))
+STAMP = Guarantee(key=STAMP_KEY, rule="|t_s - q(t_s)| <= H/2^g (the stamp's resolution)", label="nt-stamp",
+                  unit="packets", limit="stamp", kinds=frozenset({"no-timing-stamp"}))
 RATE = Guarantee(key="rate", rule="R_s <= g (1/tau + 1/T)", label="uppertrig1234", unit="run", limit="",
                  kinds=EVENT)
 # a state beyond the bound its design implies (ncs.scheme.state_bound) or plant.state_bound, or not finite
@@ -69,7 +73,7 @@ WALL_CLOCK_DELAY = Guarantee(key="wall_late", rule="wall-clock t_c - t_s <= gamm
                              limit="", kinds=frozenset({"real time"}))
 
 # in the order a run's checks list them: per mode, then the plant; a real-time run's apart
-TABLE = (QUANTIZER_RANGE, ERROR, ERROR_PERIODIC, JUMP, INTER_EVENT, CYCLE, DELAY, STAMP, RATE, DIVERGED,
+TABLE = (QUANTIZER_RANGE, ERROR, ERROR_PERIODIC, JUMP, INTER_EVENT, CYCLE, DELAY, CELL, STAMP, RATE, DIVERGED,
          REAL_TIME_KEPT,
          WALL_CLOCK_DELAY)
 

@@ -122,10 +122,10 @@ class Divergence:
     bound: float  # the bound at that tick
 
 
-def _decoded(cm: ChannelMode, bits: str, t_c: float) -> float | None:
+def _decoded(cm: ChannelMode, memory: int, bits: str, t_c: float) -> float | None:
     """The t_s the mode's decoder finds (Algorithm 2); None for a scheme that does not say (a user's may not)."""
     try:
-        return cm.decoded_time(bits, t_c)
+        return cm.decoded_time_after(memory, bits, t_c)
     except NotImplementedError:
         return None
 
@@ -170,7 +170,8 @@ class Monitor:
         self._on_violation = on_violation
         self._rules = [guarantees.counted(cm.guarantee_kind) for cm in self._modes]
         self._ranged = [guarantees.QUANTIZER_RANGE.key in rules for rules in self._rules]
-        self._stamped = [guarantees.STAMP.key in rules for rules in self._rules]
+        self._stamped = [guarantees.STAMP_KEY in rules for rules in self._rules]
+        self._memory = [0] * len(self._modes)  # per slot, the controller's decoder memory (ChannelMode.remember)
         self._state_names = design.scenario.plant.names
         self.delivered = 0
 
@@ -246,7 +247,8 @@ class Monitor:
         delay = None if due is None else due * self._dt - p.t_s
         self._breaks.setdefault(given_up, []).append(AssumptionBroken(
             tick=given_up, slot=p.slot, scope=f"mode {cm.mode.index + 1}", sent=tick, lost=due is None, delivered=due,
-            delay=delay, gamma=self._gamma, t_s=p.t_s, decoded=None if due is None else _decoded(cm, p.bits, due * self._dt)))
+            delay=delay, gamma=self._gamma, t_s=p.t_s, decoded=None if due is None else
+            _decoded(cm, self._memory[p.slot], p.bits, due * self._dt)))
 
     def _assumptions(self, broken: list[AssumptionBroken]) -> None:
         for b in broken:
@@ -308,19 +310,22 @@ class Monitor:
         st.delay_ticks[tick - sent] = st.delay_ticks.get(tick - sent, 0) + 1
         if self._stamped[slot]:
             self._stamp(tick, slot, t_s, bits)
+        self._memory[slot] = self._modes[slot].remember(self._memory[slot], bits)
         self.delivered += 1
         self._digest.update(f"{slot},{sent},{bits},{tick}\n".encode())
         if self._on_delivery is not None:
             self._on_delivery(slot, delay)
 
     def _stamp(self, tick: int, slot: int, t_s: float, bits: str) -> None:
-        """How far the decoder's q(t_s) is from the t_s the sensor encoded, against the kind's resolution."""
-        st, limit = self.stats[slot], self.limits[slot].stamp
-        error = abs(t_s - self._modes[slot].decoded_time(bits, tick * self._dt))
-        st.max_stamp_error = max(st.max_stamp_error, error)
-        if error > limit * DELAY_SLACK:
+        """How far the decoder's q(t_s) is from the t_s the sensor encoded, against how early and how
+        late the kind allows it to be."""
+        st, (early, late) = self.stats[slot], self.limits[slot].stamp
+        error = t_s - self._modes[slot].decoded_time_after(self._memory[slot], bits, tick * self._dt)
+        st.max_stamp_error = max(st.max_stamp_error, abs(error))
+        limit = early if error > 0 else late
+        if abs(error) > limit * DELAY_SLACK:
             st.stamp_over += 1
-            self._violated(tick, slot, guarantees.STAMP.key, error, limit)
+            self._violated(tick, slot, guarantees.STAMP_KEY, abs(error), limit)
 
     @property
     def digest(self) -> str:

@@ -95,7 +95,7 @@ class SensorRole:
             if not cm.due(tick, z_now, self._acks.in_flight[s] is not None):  # eq. eq:ets, or the baseline's schedule
                 continue
             t_s, z_s = self._trigger(tick, cm, self._z_prev[s], z_now) if cm.event_triggered else (tick * self._dt, z_now)
-            packet = Packet(s, cm.encode(z_s, t_s, tick), t_s)
+            packet = Packet(s, cm.encode_after(est.memory[s], z_s, t_s, tick), t_s)
             self._acks.sent(s, packet.bits, tick)
             packets.append(packet)
         self._x_prev = x
@@ -134,7 +134,8 @@ class SensorRole:
         if acks.plain(ctrl.received):
             est.receive(tick - 1, [(s, acks.acknowledge(s)) for s in ctrl.received])
             return
-        acks.resolve(ctrl.received, lambda deliveries: est.jumped(tick - 1, deliveries), ctrl.xhat)
+        found = acks.resolve(ctrl.received, lambda deliveries: est.jumped(tick - 1, deliveries), ctrl.xhat)
+        est.remember(found)  # the decoder's memory after the packets found (none found: as it was)
         est.xhat = ctrl.xhat
 
     def _trigger(self, tick: int, cm: ChannelMode, z_prev: complex, z_now: complex) -> tuple[float, complex]:

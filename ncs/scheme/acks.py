@@ -73,12 +73,13 @@ class AckPolicy:
         return all(self.in_flight[s] is not None and not self._given_up[s] for s in received) \
             and len(set(received)) == len(received)
 
-    def resolve(self, received: Sequence[int], jumped: Jumped, controller_xhat: tuple[float, ...]) -> None:
+    def resolve(self, received: Sequence[int], jumped: Jumped,
+                controller_xhat: tuple[float, ...]) -> list[tuple[int, str]]:
         """Settle acknowledgements that may be for packets given up: the first assignment of a
         known packet to each acknowledgement whose jumps reproduce the controller's x^ (its packet
         in flight tried first); the packets found are no longer in flight or awaited. When none
         matches (a packet given up too long ago) nothing in flight counts as acknowledged: at worst
-        the sensor gives it up later and sends again."""
+        the sensor gives it up later and sends again. Returns the (slot, bits) found, [] for none."""
         choices = [self._candidates(s) for s in received]
         for pick in itertools.islice(itertools.product(*choices), MOST_TRIALS):
             if len(set(map(id, pick))) < len(pick):
@@ -89,7 +90,8 @@ class AckPolicy:
                         self.in_flight[s] = None
                     else:
                         self._given_up[s].remove(p)
-                return
+                return [(s, p.bits) for s, p in zip(received, pick)]
+        return []
 
     def _candidates(self, slot: int) -> list[Sent]:
         sent = self.in_flight[slot]

@@ -96,3 +96,38 @@ def encode_complex(z_s: complex, t_s: float, g: int, phase_bits: int, b: float, 
 def decode_complex(packet: str, phase_bits: int, t_c: float, b: float, gamma: float) -> tuple[float, float]:
     """(decoded phase, q(t_s)) of a complex packet."""
     return decode_phase(packet[:phase_bits]), decode_timing(packet[phase_bits:], t_c, b, gamma)
+
+
+def elias_gamma(n: int) -> str:
+    """Elias' gamma code of a whole number n >= 1: floor(log2 n) zeros, then n in binary
+    (2 floor(log2 n) + 1 bits). Prefix-free: a reader knows where the code word ends."""
+    if n < 1:
+        raise ValueError(f"Elias' gamma code is for whole numbers n >= 1 (n = {n})")
+    binary = format(n, "b")
+    return "0" * (len(binary) - 1) + binary
+
+
+def read_elias_gamma(code: str) -> tuple[int, str]:
+    """(n, the bits after its code word) from a string that starts with an Elias gamma code word."""
+    zeros = len(code) - len(code.lstrip("0"))
+    if len(code) < 2 * zeros + 1:
+        raise ValueError(f"{code!r} does not start with a whole Elias gamma code word")
+    return int(code[zeros:2 * zeros + 1], 2), code[2 * zeros + 1:]
+
+
+
+def exp_golomb(n: int, k: int) -> str:
+    """The Exp-Golomb code of order k of a whole number n >= 0: Elias' gamma code of
+    floor(n/2^k) + 1, then the k low bits of n (2 floor(log2(floor(n/2^k) + 1)) + 1 + k bits).
+    Prefix-free, as gamma is."""
+    if n < 0:
+        raise ValueError(f"the Exp-Golomb code is for whole numbers n >= 0 (n = {n})")
+    return elias_gamma((n >> k) + 1) + (format(n & ((1 << k) - 1), f"0{k}b") if k else "")
+
+
+def read_exp_golomb(code: str, k: int) -> tuple[int, str]:
+    """(n, the bits after its code word) from a string that starts with an order-k Exp-Golomb code word."""
+    high, rest = read_elias_gamma(code)
+    if len(rest) < k:
+        raise ValueError(f"{code!r} does not start with a whole Exp-Golomb code word of order {k}")
+    return ((high - 1) << k) | (int(rest[:k], 2) if k else 0), rest[k:]

@@ -6,8 +6,9 @@ reception, the limits a run of it is held to, and the paper's bounds for it.
 - `ComplexMode` (Section V): triggers at ||z|| = J; lambda bits quantise the phase of z(t_s), the
   rest carry the timing; zbar by eq. zbar-tc-estimate; a jump moves x^ by 2 Re(v zbar).
 - `PeriodicMode` (the baseline, ncs.scheme.periodic): R bits every T, whatever z does.
-- `NoTimingMode` (ncs.scheme.stamp): the paper's trigger, but t_s travels as a time stamp in the
-  bits; the decoder never uses t_c to learn it.
+- `NoTimingMode` (ncs.scheme.cells): the paper's trigger, but t_s travels in the bits, as the
+  tolerance cells since the previous packet's; the decoder never uses t_c to learn it.
+- `StampMode` (ncs.scheme.stamp): the same, t_s as a stamp on the run's clock [0, H).
 
 A scheme (ncs.scheme.schemes) designs one of these per channel mode; a user's scheme may define
 its own kind by subclassing `ChannelMode`, which registers it in `KINDS` by its `kind`.
@@ -19,11 +20,11 @@ caller asks which kind a mode is to decide how to treat it.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import ClassVar
 
 from ncs.numeric import exact
-from ncs.scheme import coding, periodic, stamp, theory
+from ncs.scheme import cells, coding, periodic, stamp, theory
 from ncs.scheme.modes import Mode
 
 KINDS: dict[str, type[ChannelMode]] = {}  # every kind of mode by its name, filled as each class is made
@@ -42,7 +43,9 @@ class Limits:
     post: float  # |z(t_c+)| at every reception: rho0 J, eq. eq:jump-upp-suffpart (eq:jump-upp-HD)
     inter_event: float  # t_s^{k+1} - t_s^k: Lemma le:mine; 0 for the baseline, which samples every T
     delay: float  # t_c - t_s of every packet: gamma, eq. gammma
-    stamp: float = math.inf  # |t_s - q(t_s)| of every packet, for a kind that holds it (no-timing: H/2^g)
+    # (how much earlier, how much later than t_s) q(t_s) may be, for a kind that holds it
+    # (no-timing: its cell, eq. nt-tol; no-timing-stamp: H/2^g either way, eq. nt-stamp)
+    stamp: tuple[float, float] = (math.inf, math.inf)
     cycle: float = 0.0  # t_s^{k+1} - t_s^k: ncs.scheme.cycle's bound; 0 for the baseline
     cycle_off: str = ""  # why the run is not held to that bound (ncs.scheme.cycle.hypotheses_fail)
 
@@ -82,6 +85,11 @@ class ChannelMode:
         super().__init_subclass__(**kwargs)
         if "kind" in cls.__dict__:
             KINDS[cls.kind] = cls
+
+    @property
+    def label(self) -> str:
+        """What a reader must know beside the kind's name to read its numbers ("" for most kinds)."""
+        return ""
 
     @property
     def guarantee_kind(self) -> str:
@@ -132,6 +140,26 @@ class ChannelMode:
     def zbar(self, bits: str, tick: int, dt: float) -> complex | float:
         """The controller's estimate of z(t_c), t_c = tick dt, from the packet bits and t_c alone."""
         raise NotImplementedError
+
+    # A kind whose code refers to the packets before (the no-timing scheme's cells) keeps what its
+    # decoder must remember in one integer, `memory`, which both ends hold alike (ncs.roles.estimator):
+    # 0 at the start, `remember` after every delivery. A kind without memory ignores it: these
+    # four are what every role calls, and by default they are encode, decoded_time and zbar.
+    def encode_after(self, memory: int, z_s: complex, t_s: float, tick: int) -> str:
+        """`encode`, for a decoder that remembers `memory`."""
+        return self.encode(z_s, t_s, tick)
+
+    def decoded_time_after(self, memory: int, bits: str, t_c: float) -> float:
+        """`decoded_time`, for a decoder that remembers `memory`."""
+        return self.decoded_time(bits, t_c)
+
+    def zbar_after(self, memory: int, bits: str, tick: int, dt: float) -> complex | float:
+        """`zbar`, for a decoder that remembers `memory`."""
+        return self.zbar(bits, tick, dt)
+
+    def remember(self, memory: int, bits: str) -> int:
+        """What the decoder remembers once it has decoded `bits`."""
+        return memory
 
     def limits(self) -> Limits:
         return Limits(theory.error_bound(self.A, self.J, self.M, self.gamma).value, self.rho0 * self.J,
@@ -276,14 +304,19 @@ class PeriodicMode(ChannelMode):
 
 
 @dataclass(frozen=True, kw_only=True)
-class NoTimingMode(ChannelMode):
+class StampMode(ChannelMode):
     """The paper's trigger without its timing code: bit 1 the sign, then g - 1 bits stamp t_s on
-    the run's clock [0, horizon) (ncs.scheme.stamp); the decoder reads q(t_s) from them alone."""
+    the run's clock [0, horizon) (ncs.scheme.stamp); the decoder reads q(t_s) from them alone.
+    Its packet grows with the horizon: it has no R_s on an unbounded one."""
 
-    kind: ClassVar[str] = "no-timing"
+    kind: ClassVar[str] = "no-timing-stamp"
     rate_labels: ClassVar[tuple[str | None, str | None, str]] = (stamp.EQ_RATE, None, "A/ln2")
 
     horizon: float  # H: the run's duration, the span of the shared clock a stamp covers
+
+    @property
+    def label(self) -> str:
+        return f"stamp over H = {self.horizon:g} s"
 
     def encode(self, z_s: complex, t_s: float, tick: int) -> str:
         return stamp.encode(z_s.real, t_s, self.g, self.horizon)
@@ -299,7 +332,8 @@ class NoTimingMode(ChannelMode):
 
     def limits(self) -> Limits:
         event = super().limits()
-        return Limits(event.z, event.post, event.inter_event, event.delay, stamp.resolution(self.g, self.horizon))
+        resolution = stamp.resolution(self.g, self.horizon)
+        return replace(event, stamp=(resolution, resolution))
 
     def bounds(self) -> list[theory.Bound]:
         A, J, M, rho0, gamma = self.A, self.J, self.M, self.rho0, self.gamma
@@ -308,6 +342,47 @@ class NoTimingMode(ChannelMode):
             theory.trigger_rate_upper(A, J, M, rho0),
             stamp.packet_size(A, J, M, rho0, gamma, self.horizon),
             stamp.sufficient_rate(A, J, M, rho0, self.g),
+            theory.error_bound(A, J, M, gamma),
+            theory.data_rate_real(A),
+        ]
+
+
+@dataclass(frozen=True, kw_only=True)
+class NoTimingMode(ChannelMode):
+    """The paper's trigger without its timing code and without a horizon: bit 1 the sign, then the
+    tolerance cells t_s lies past the first one it can lie in, Elias-coded (ncs.scheme.cells);
+    the decoder finds q(t_s) from the bits and what it remembers of the packets before. g is its
+    shortest packet; a packet's size grows with the time since the one before, never with the run."""
+
+    kind: ClassVar[str] = "no-timing"
+    rate_labels: ClassVar[tuple[str | None, str | None, str]] = (cells.EQ_RATE, None, "A/ln2")
+
+    grid: cells.Cells  # the mode's tolerance cells
+
+    def encode_after(self, memory: int, z_s: complex, t_s: float, tick: int) -> str:
+        return self.grid.encode(z_s.real, t_s, memory)
+
+    def decoded_time_after(self, memory: int, bits: str, t_c: float) -> float:
+        """q(t_s) from the cell count and the memory: t_c is not looked at."""
+        return self.grid.decode(bits, memory)[1]
+
+    def zbar_after(self, memory: int, bits: str, tick: int, dt: float) -> float:
+        """eq. ctrlapp1 with the cell's q: sign J e^{A (t_c - q)}."""
+        sign, q, _ = self.grid.decode(bits, memory)
+        return sign * self.J * exact.exp(self.A * (tick * dt - q))
+
+    def remember(self, memory: int, bits: str) -> int:
+        return self.grid.remember(bits, memory)
+
+    def limits(self) -> Limits:
+        return replace(super().limits(), stamp=(self.grid.early, self.grid.late))
+
+    def bounds(self) -> list[theory.Bound]:
+        A, J, M, rho0, gamma = self.A, self.J, self.M, self.rho0, self.gamma
+        return [
+            theory.inter_event_lower(A, J, M, rho0),
+            theory.trigger_rate_upper(A, J, M, rho0),
+            *cells.bounds(A, J, M, rho0, gamma),
             theory.error_bound(A, J, M, gamma),
             theory.data_rate_real(A),
         ]

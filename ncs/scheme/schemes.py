@@ -16,8 +16,10 @@ a scheme, and none of them asks which scheme it is:
 * theory: `bounds()`, every bound the scheme can state with its validity, and `rate_labels`,
   which of them a sweep sets beside R_s.
 
-Built in: "timing" (the paper's: the default), "no-timing" (the paper's trigger, t_s sent as a
-stamp in the bits, ncs.scheme.stamp) and "periodic" (the time-triggered baseline). Any other
+Built in: "timing" (the paper's: the default), "no-timing" (the paper's trigger, t_s sent in the
+bits as the tolerance cells since the previous packet, ncs.scheme.cells), "no-timing-stamp" (the
+same, t_s as a stamp on the run's clock [0, H), ncs.scheme.stamp) and "periodic" (the
+time-triggered baseline). Any other
 kind is "module:Class", a `Scheme` subclass importable from the module (on PYTHONPATH, which
 every role of `ncs up` inherits); examples/own_scheme.py is a worked one.
 """
@@ -33,8 +35,8 @@ from ncs.errors import ScenarioError
 from ncs.numeric.ticks import in_ticks
 from ncs.paper import cite
 from ncs.scenario import Scenario
-from ncs.scheme import periodic, stamp, theory
-from ncs.scheme.mode_kinds import ChannelMode, ComplexMode, NoTimingMode, PeriodicMode, RealMode
+from ncs.scheme import cells, periodic, stamp, theory
+from ncs.scheme.mode_kinds import ChannelMode, ComplexMode, NoTimingMode, PeriodicMode, RealMode, StampMode
 from ncs.scheme.modes import Mode
 
 
@@ -158,15 +160,38 @@ def _timing_design(ctx: ModeContext, J: float) -> tuple[int, int]:
     return lam, int(bound.value)
 
 
+def _real_only(ctx: ModeContext, kind: str, doc: str) -> None:
+    if not ctx.mode.is_real:
+        raise ScenarioError(f'scheme.kind = "{kind}": mode {ctx.mode.index + 1} is complex; the scheme '
+                            f"is derived for real modes ({doc})")
+
+
 class NoTimingScheme(Scheme):
-    """The paper's trigger and channel, the decoder blind to t_c: t_s goes as a stamp (eq. nt-g)."""
+    """The paper's trigger and channel, the decoder blind to t_c and to any horizon: each packet
+    counts the tolerance cells since the previous one (ncs.scheme.cells, docs/no-timing.md)."""
 
     name = "no-timing"
 
     def design(self, ctx: ModeContext) -> tuple[ChannelMode, list[str]]:
-        if not ctx.mode.is_real:
-            raise ScenarioError(f'scheme.kind = "no-timing": mode {ctx.mode.index + 1} is complex; the stamp '
-                                "scheme is derived for real modes (docs/no-timing.md)")
+        _real_only(ctx, self.name, "docs/no-timing.md")
+        J, floor = threshold(ctx)
+        grid = cells.cells_for(ctx.A, J, ctx.M, ctx.scenario.scheme.rho0, ctx.scenario.channel.gamma)
+        if grid is None:
+            raise ScenarioError(f"scheme: no tolerance cell meets eq. nt-tol for mode {ctx.mode.index + 1}")
+        if ctx.scenario.scheme.packet != "paper":
+            raise ScenarioError('scheme.packet: the no-timing scheme\'s packets have no one size; leave it "paper"')
+        return (NoTimingMode(**ctx.common(), phase_bits=0, J=J, J_floor=floor, g=grid.shortest(),
+                             g_paper=grid.shortest(), grid=grid), _paper_bound_warning(ctx))
+
+
+class StampScheme(Scheme):
+    """The paper's trigger and channel, the decoder blind to t_c: t_s goes as a stamp on the run's
+    clock [0, H) (eq. nt-g), so its packet grows with the run's length H."""
+
+    name = "no-timing-stamp"
+
+    def design(self, ctx: ModeContext) -> tuple[ChannelMode, list[str]]:
+        _real_only(ctx, self.name, "docs/no-timing.md, section 6")
         J, floor = threshold(ctx)
         sc = ctx.scenario
         horizon = sc.ticks * sc.dt
@@ -174,8 +199,8 @@ class NoTimingScheme(Scheme):
         if not math.isfinite(bound.value):
             raise ScenarioError(f"scheme: no finite packet size meets eq. nt-g for mode {ctx.mode.index + 1}")
         g, warned = _packet(ctx, int(bound.value), 0, "eq. nt-g")
-        return (NoTimingMode(**ctx.common(), phase_bits=0, J=J, J_floor=floor, g=g, g_paper=int(bound.value),
-                             horizon=horizon), _paper_bound_warning(ctx) + warned)
+        return (StampMode(**ctx.common(), phase_bits=0, J=J, J_floor=floor, g=g, g_paper=int(bound.value),
+                          horizon=horizon), _paper_bound_warning(ctx) + warned)
 
 
 class PeriodicScheme(Scheme):
@@ -202,7 +227,7 @@ class PeriodicScheme(Scheme):
                             period=in_ticks(T, sc.dt), quantizer=quantizer), []
 
 
-BUILT_IN: dict[str, type[Scheme]] = {k.name: k for k in (TimingScheme, NoTimingScheme, PeriodicScheme)}
+BUILT_IN: dict[str, type[Scheme]] = {k.name: k for k in (TimingScheme, NoTimingScheme, StampScheme, PeriodicScheme)}
 
 
 def load(sc: Scenario) -> Scheme:
