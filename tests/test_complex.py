@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from ncs.scheme import design, theory
+from ncs.scheme import coding, design, theory
 
 from support import load, sim
 
@@ -46,3 +46,18 @@ def test_rate_against_the_complex_data_rate_line() -> None:
     pushed = sim("complex-rate.toml", "duration=200", 'plant.disturbance.kind="worst"')["modes"][0]
     line = theory.data_rate_complex(1.0).value
     assert calm["R_s"] < line < pushed["R_s"]
+
+
+@pytest.mark.parametrize(("gamma", "g"), [(0.05, 3), (0.005, 2)])
+def test_the_complex_packet_starts_at_lambda_phase_bits_as_the_paper_encoder_allows(gamma: float, g: int) -> None:
+    """Fig. complex-rate-figures' plant: eq. SufiHDpacket's g_bar is below lambda, so the packet is
+    the lambda phase bits alone (no timing bits, q = t_c), as the oracle's; ncs used to send lambda + 1."""
+    (cm,) = design.build(load("complex-rate.toml", f"channel.gamma={gamma}")).channel_modes
+    assert cm.g == cm.phase_bits == g
+    zeta = theory.zeta_for(cm.omega, cm.b, cm.gamma, cm.g, cm.phase_bits)
+    bound = theory.packet_size_complex(cm.A, cm.J, cm.M, cm.rho0, cm.b, cm.gamma, cm.phase_bits, zeta)
+    assert bound.valid and bound.value <= g
+    # a phase-only packet: q = t_c, so |t_s - q| is the delay, within gamma <= b gamma/2^(g - lambda)
+    bits = cm.encode(complex(0.0, cm.J), 1.0, 0)
+    assert len(bits) == g and cm.decoded_time(bits, 1.0 + gamma) == 1.0 + gamma
+    assert gamma <= coding.timing_error_bound(cm.g, cm.b, cm.gamma, header_bits=cm.phase_bits)

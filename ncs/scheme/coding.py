@@ -17,7 +17,8 @@ decoder chooses the interval of the right parity nearest to the window's centre,
 no floor of t_c - gamma and is unambiguous by a margin of (b - 1) gamma.
 
 A complex mode spends its first `phase_bits` bits on the phase of z(t_s) (2^lambda equal sectors,
-sector centres decoded) and the rest on the timing exactly as above (Section V).
+sector centres decoded) and the rest on the timing exactly as above (Section V); with no bit
+left (g = lambda) the decoder takes q = t_c, |t_s - q| <= gamma.
 """
 
 from __future__ import annotations
@@ -86,16 +87,20 @@ def decode_phase(code: str) -> float:
 
 
 def encode_complex(z_s: complex, t_s: float, g: int, phase_bits: int, b: float, gamma: float) -> str:
-    """Section V: lambda phase bits, then g - lambda timing bits."""
-    if g <= phase_bits:
-        raise ValueError(f"a complex packet needs g > lambda (g = {g}, lambda = {phase_bits})")
+    """Section V: lambda phase bits, then g - lambda timing bits (none when g = lambda)."""
+    if g < phase_bits:
+        raise ValueError(f"a complex packet needs g >= lambda (g = {g}, lambda = {phase_bits})")
     phase = exact.atan2(z_s.imag, z_s.real)
     return encode_phase(phase, phase_bits) + encode_timing(t_s, g - phase_bits, b, gamma)
 
 
 def decode_complex(packet: str, phase_bits: int, t_c: float, b: float, gamma: float) -> tuple[float, float]:
-    """(decoded phase, q(t_s)) of a complex packet."""
-    return decode_phase(packet[:phase_bits]), decode_timing(packet[phase_bits:], t_c, b, gamma)
+    """(decoded phase, q(t_s)) of a complex packet; q = t_c for a phase-only packet (g = lambda),
+    where |t_s - q| = t_c - t_s <= gamma < b gamma = b gamma/2^(g - lambda): eq. Quntrulesuff1C at
+    g = lambda, so the proof of Theorem thm:suf-cond-complex holds as for g > lambda (the complex
+    analogue of the real sign-only packet, Remark ramrk3445)."""
+    timing = packet[phase_bits:]
+    return decode_phase(packet[:phase_bits]), decode_timing(timing, t_c, b, gamma) if timing else t_c
 
 
 def elias_gamma(n: int) -> str:

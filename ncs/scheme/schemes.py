@@ -110,12 +110,14 @@ def _paper_bound_warning(ctx: ModeContext) -> list[str]:
             "lem:uperboundz and le:mine are no longer guaranteed"]
 
 
-def _packet(ctx: ModeContext, g_rule: int, floor_bits: int, rule: str) -> tuple[int, list[str]]:
-    """scheme.packet = "paper" sends the scheme's rule, a number that many bits (warned when fewer)."""
+def _packet(ctx: ModeContext, g_rule: int, least: int, rule: str) -> tuple[int, list[str]]:
+    """scheme.packet = "paper" sends the scheme's rule, a number that many bits (warned when fewer);
+    `least` is the fewest a packet can have: the sign bit of a real mode, the lambda phase bits of a complex one."""
     s = ctx.scenario.scheme
     g = g_rule if s.packet == "paper" else int(s.packet)
-    if g <= floor_bits:
-        raise ScenarioError(f"scheme.packet = {g}: mode {ctx.mode.index + 1} needs more than its {floor_bits} phase bits")
+    if g < least:
+        raise ScenarioError(f"scheme.packet = {g}: mode {ctx.mode.index + 1} needs at least its {least} "
+                            f"{'sign bit' if ctx.mode.is_real else 'phase bits'}")
     if g < g_rule:
         return g, [f"scheme.packet = {g}: fewer bits than {rule} asks for mode {ctx.mode.index + 1} "
                    f"({g_rule}); |z(t_c+)| <= rho0 J is no longer guaranteed"]
@@ -130,7 +132,7 @@ class TimingScheme(Scheme):
     def design(self, ctx: ModeContext) -> tuple[ChannelMode, list[str]]:
         J, floor = threshold(ctx)
         lam, g_paper = _timing_design(ctx, J)
-        g, warned = _packet(ctx, g_paper, lam, "the paper's packet size")
+        g, warned = _packet(ctx, g_paper, max(lam, 1), "the paper's packet size")
         kind = RealMode if ctx.mode.is_real else ComplexMode
         return (kind(**ctx.common(), phase_bits=lam, J=J, J_floor=floor, g=g, g_paper=g_paper),
                 _paper_bound_warning(ctx) + warned)
@@ -198,7 +200,7 @@ class StampScheme(Scheme):
         bound = stamp.packet_size(ctx.A, J, ctx.M, sc.scheme.rho0, sc.channel.gamma, horizon)
         if not math.isfinite(bound.value):
             raise ScenarioError(f"scheme: no finite packet size meets eq. nt-g for mode {ctx.mode.index + 1}")
-        g, warned = _packet(ctx, int(bound.value), 0, "eq. nt-g")
+        g, warned = _packet(ctx, int(bound.value), 1, "eq. nt-g")
         return (StampMode(**ctx.common(), phase_bits=0, J=J, J_floor=floor, g=g, g_paper=int(bound.value),
                           horizon=horizon), _paper_bound_warning(ctx) + warned)
 

@@ -277,9 +277,14 @@ def packet_size_complex(re_a: float, J: float, M: float, rho0: float, b: float, 
 
 def packet_size_complex_integer(re_a: float, im_a: float, J: float, M: float, rho0: float, b: float,
                                 gamma: float, lam: int, most: int = 62) -> Bound:
-    """The smallest whole g >= lam + 1 meeting eq. SufiHDpacket with zeta taken at that g."""
+    """The smallest whole g >= lam meeting eq. SufiHDpacket with zeta taken at that g.
+
+    g = lam is a phase-only packet, decoded with q = t_c (ncs.scheme.coding.decode_complex): then
+    |t_s - q| = t_c - t_s <= gamma <= b gamma/2^(g - lam), the bound eq. Quntrulesuff1C gives and
+    zeta_for takes at g = lam, so the proof of Theorem thm:suf-cond-complex goes through as for
+    g > lam; eq. SufiHDpacket's g_bar may well be below lam (the paper's encoder sends lam bits)."""
     last = packet_size_complex(re_a, J, M, rho0, b, gamma, lam, zeta_for(im_a, b, gamma, most, lam))
-    for g in range(lam + 1, most + 1):
+    for g in range(lam, most + 1):
         bound = packet_size_complex(re_a, J, M, rho0, b, gamma, lam, zeta_for(im_a, b, gamma, g, lam))
         if bound.valid and g >= bound.value:
             return Bound(name="sufficient packet size (complex, integer)", equation="SufiHDpacket", value=float(g), unit="bit",
