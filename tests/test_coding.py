@@ -75,3 +75,12 @@ def test_complex_packet_round_trips(t_c: float, frac: float, angle: float, lam: 
     assert len(packet) == g
     assert abs((angle - phase + math.pi) % (2 * math.pi) - math.pi) <= math.pi / 2**lam * (1 + 1e-9)
     assert abs(t_s - q) <= coding.timing_error_bound(g, b, gamma, header_bits=lam) * (1 + ULPS) + ULPS * t_c
+
+
+@given(n=st.integers(0, 2**62), k=st.integers(0, 20), tail=st.text("01", max_size=8))
+def test_exp_golomb_round_trip_and_prefix_free(n: int, k: int, tail: str) -> None:
+    """The no-timing packet's cell count (ncs.scheme.cells): read back bit-exact, and the reader stops
+    where the code word ends whatever follows it."""
+    code = coding.exp_golomb(n, k)
+    assert set(code) <= {"0", "1"} and len(code) == 2 * ((n >> k) + 1).bit_length() - 1 + k
+    assert coding.read_exp_golomb(code + tail, k) == (n, tail)

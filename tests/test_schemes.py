@@ -27,7 +27,7 @@ def test_event_is_the_paper_scheme_under_its_former_name() -> None:
 
 
 @pytest.mark.parametrize(("kind", "message"), [
-    ("sampling", 'scheme.kind = \'sampling\': must be one of "timing", "no-timing", "periodic" or "module:Class"'),
+    ("sampling", 'scheme.kind = \'sampling\': must be one of "timing", "no-timing", "no-timing-stamp", "periodic" or "module:Class"'),
     ("no_such_module_here:Mine", "cannot import module 'no_such_module_here'"),
     ("json:JSONDecoder", "module 'json' has no class 'JSONDecoder' that subclasses ncs.Scheme"),
 ])
@@ -39,7 +39,8 @@ def test_a_scheme_that_cannot_be_had_is_named(kind: str, message: str) -> None:
 
 def test_each_kind_is_held_to_its_rows_of_the_one_table() -> None:
     sets = {"scheme.period": 0.1, "scheme.bits": 4}
-    for kind, extra, rows in [("timing", {}, "real"), ("no-timing", {}, "no-timing"), ("periodic", sets, "periodic")]:
+    for kind, extra, rows in [("timing", {}, "real"), ("no-timing", {}, "no-timing"),
+                              ("no-timing-stamp", {}, "no-timing-stamp"), ("periodic", sets, "periodic")]:
         run = ncs.simulate(ncs.load("scalar", {**SHORT, "scheme.kind": kind, **extra}))
         expected = [g.rule for g in guarantees.for_kind(rows)] + [guarantees.DIVERGED.rule]
         assert [c.rule for c in run.checks] == expected, kind

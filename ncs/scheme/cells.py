@@ -11,10 +11,12 @@ previous packet, never on the run's length (docs/no-timing.md, sections 3-5).
   q serves is longer than w.
 * Both ends remember `next`, the first cell the next t_s can lie in (0 before the first
   packet; after a packet in cell m, m + floor(tau/w), since the next event is at least tau of
-  Lemma le:mine later). The packet carries n = m - next >= 0 in the Exp-Golomb code of order
+  Lemma le:mine later). The packet carries m - next + 1 >= 1 in the Exp-Golomb code of order
   k = floor(log2(tau/w)) (the cells in tau, Lemma le:mine's own scale of the time between events),
-  and the decoder finds m = next + n from the bits and its memory alone: it never looks at a
-  reception time.
+  and the decoder finds m from the bits and its memory alone: it never looks at a reception time.
+  A t_s before `next` (Lemma le:mine's hypothesis broken: a packet lost, |z(t_c+)| above rho0 J)
+  is sent exactly all the same, as the code of 0 and then that of next - m - 1, so that nothing
+  the channel did makes the two ends disagree about the cells.
 
 The cells are a hair narrower than w (MARGIN on each side) so that a t_s on a cell's edge stays
 inside the window after roundoff.
@@ -54,13 +56,15 @@ class Cells:
         return m
 
     def encode(self, z_s: float, t_s: float, memory: int) -> str:
-        """The sign bit (0 for z >= 0), then m - memory, Exp-Golomb coded: a cell before `memory` (an
-        assumption broken: the previous packet lost, or tau not met) is sent as `memory`, and the
-        run counts the decoded q's error."""
+        """The sign bit (0 for z >= 0), then m - memory + 1, Exp-Golomb coded; a cell before `memory`
+        (Lemma le:mine's hypothesis broken) as 0, then memory - m - 1."""
         sign = "0" if z_s >= 0 else "1"
         if math.isinf(self.width):
             return sign
-        return sign + coding.exp_golomb(max(self.cell(t_s) - memory, 0), self.order)
+        ahead = self.cell(t_s) - memory
+        if ahead >= 0:
+            return sign + coding.exp_golomb(ahead + 1, self.order)
+        return sign + coding.exp_golomb(0, self.order) + coding.exp_golomb(-ahead - 1, self.order)
 
     def decode(self, packet: str, memory: int) -> tuple[float, float, int]:
         """(sign of z(t_s), q(t_s), the cell m) from the bits and the memory alone."""
@@ -68,9 +72,11 @@ class Cells:
         if math.isinf(self.width):
             return sign, 0.0, 0
         n, rest = coding.read_exp_golomb(packet[1:], self.order)
+        if n == 0:
+            back, rest = coding.read_exp_golomb(rest, self.order)
         if rest:
             raise ValueError(f"packet {packet!r}: {len(rest)} bits after its cell count")
-        m = memory + n
+        m = memory + n - 1 if n else memory - back - 1
         return sign, m * self.width + self.late, m
 
     def remember(self, packet: str, memory: int) -> int:
@@ -78,7 +84,7 @@ class Cells:
         return memory if math.isinf(self.width) else self.decode(packet, memory)[2] + self.skip
 
     def shortest(self) -> int:
-        """The shortest packet: the sign, and the code of 0 (k + 1 bits) unless one cell holds every t_s."""
+        """The shortest packet: the sign, and the code of 1 (k + 1 bits) unless one cell holds every t_s."""
         return 1 if math.isinf(self.width) else 2 + self.order
 
 
@@ -99,13 +105,13 @@ def cells_for(A: float, J: float, M: float, rho0: float, gamma: float) -> Cells 
 
 def rate_bound(cells: Cells, tau: float) -> float:
     """Eq. nt-rate: sup over inter-event times T >= tau of the largest packet sent T after its
-    predecessor, over T. That packet's cell count n is at most floor(T/w) + 1 - skip, and its
-    code is 2j + 1 + k bits for (2^j - 1) 2^k <= n < (2^(j+1) - 1) 2^k, so the sup is taken at the
-    left end of a step: max over j of (2 + k + 2j)/max(tau, ((2^j - 1) 2^k - 1 + skip) w)."""
+    predecessor, over T. It codes N = m - next + 1 <= floor(T/w) + 2 - skip, in 2j + 1 + k bits for
+    (2^j - 1) 2^k <= N < (2^(j+1) - 1) 2^k, so the sup is taken at the left end of a step:
+    max over j of (2 + k + 2j)/max(tau, ((2^j - 1) 2^k - 2 + skip) w)."""
     if math.isinf(cells.width):
         return 1 / tau
     k = cells.order
-    return max((2 + k + 2 * j) / max(tau, (((2**j - 1) << k) - 1 + cells.skip) * cells.width)
+    return max((2 + k + 2 * j) / max(tau, (((2**j - 1) << k) - 2 + cells.skip) * cells.width)
                for j in range(MOST_STEPS))
 
 
