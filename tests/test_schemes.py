@@ -27,7 +27,8 @@ def test_event_is_the_paper_scheme_under_its_former_name() -> None:
 
 
 @pytest.mark.parametrize(("kind", "message"), [
-    ("sampling", 'scheme.kind = \'sampling\': must be one of "timing", "no-timing", "no-timing-stamp", "periodic" or "module:Class"'),
+    ("sampling", 'scheme.kind = \'sampling\': must be one of "timing", "no-timing", "no-timing-stamp", "periodic" or '
+                 '"module:Class"'),
     ("no_such_module_here:Mine", "cannot import module 'no_such_module_here'"),
     ("json:JSONDecoder", "module 'json' has no class 'JSONDecoder' that subclasses ncs.Scheme"),
 ])
