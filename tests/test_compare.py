@@ -39,7 +39,8 @@ def test_timing_needs_fewer_bits_than_no_timing_and_each_holds_its_own_bounds(na
     for gamma in {r["channel.gamma"] for r in rows}:
         timing, blind = by[("timing", gamma)], by[("no-timing", gamma)]
         assert blind["R_s_mean"] > timing["R_s_mean"], gamma  # what the timing of events is worth
-        assert int(blind["bits_per_packet"]) > int(timing["bits_per_packet"])
+        # bits per packet as sent (no-timing's g is its shortest packet; its sizes vary): R_s/packets, same run length
+        assert blind["R_s_mean"] / blind["packets"] > timing["R_s_mean"] / timing["packets"]
         for r in (timing, blind):
             assert r["R_s_max"] <= r["bound"] and r["worst_post_ratio"] <= 1  # eq. nt-rate / uppertrig1234 x g
         assert by[("periodic", gamma)]["worst_post_ratio"] is None  # it has no such bound
