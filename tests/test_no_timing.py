@@ -17,6 +17,10 @@ import ncs
 from ncs.runtime.local import simulate
 from ncs.scheme import cells, coding, design, stamp, theory
 from ncs.scheme.mode_kinds import ChannelMode, NoTimingMode
+from ncs.studies.compare import format_rows
+
+from support import ncs as run_ncs
+from support import ncs_json
 
 # Fig. comparision1's scalar plant over the horizon of scenarios/scalar.toml
 A, RHO0, B, M, H = 5.5651, 0.1, 1.0001, 0.4, 20.0
@@ -187,3 +191,19 @@ def test_a_wrong_decoder_fails_the_window_check() -> None:
     run = simulate(replace(d, channel_modes=(wrong,)))
     window = next(c for c in run.summary.checks if c.equation == cells.EQ_TOL)
     assert window.violations == window.of > 0 and not run.summary.ok
+
+
+def test_the_stamp_is_labelled_with_its_horizon_wherever_it_shows() -> None:
+    """Its numbers hold for one H only: the run's summary (text and JSON), `ncs theory` (text and
+    JSON), and the rows of `ncs compare` (text, JSON, the figure's CSV) name it; the horizon-free
+    no-timing scheme needs no such label."""
+    stamp_run = ("scenarios/scalar.toml", "--set", 'scheme.kind="no-timing-stamp"', "--set", "duration=3")
+    label = "stamp over H = 3 s"
+    assert f"no-timing-stamp ({label})" in run_ncs("sim", *stamp_run).stdout
+    assert ncs_json("sim", *stamp_run)["modes"][0]["label"] == label
+    assert f"no-timing-stamp ({label})" in run_ncs("theory", *stamp_run).stdout
+    assert ncs_json("theory", *stamp_run)["modes"][0]["label"] == label
+    c = ncs.compare(ncs.load("scalar", {"duration": 3.0}), schemes=["no-timing-stamp", "no-timing"])
+    assert [r.label for r in c.rows] == [label, ""]
+    table = format_rows(c).splitlines()
+    assert table[2].startswith("no-timing-stamp") and table[2].endswith(f"[{label}]") and "[" not in table[3]

@@ -38,7 +38,8 @@ def compare(scenario_file: str, assignments: tuple[str, ...], seeds: int, scheme
             cluster: str | None, runner: str, out_dir: str | None, record: bool, as_json: bool,
             allow_violations: bool) -> None:
     """R_s of each scheme on the same plant, channel, disturbance and seeds, against one axis: the
-    paper's timing scheme, no-timing (t_s sent as a stamp) and periodic sampling, by default."""
+    paper's timing scheme, no-timing (t_s sent as tolerance cells since the last packet) and periodic
+    sampling, by default."""
     from ncs import api
     from ncs.record.report import format_verdict
     from ncs.studies import compare as cmp

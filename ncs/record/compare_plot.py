@@ -24,6 +24,13 @@ class SchemeCurve:
     high: list[float]
     bound: list[float]
     seeds: int
+    labels: list[str] | None = None  # per x: what the numbers hold under (a stamp's H, a period's floor), "" for none
+
+
+def _named(c: SchemeCurve) -> str:
+    """The scheme with its labels: one when they agree, the first ... the last when they move with x."""
+    shown = list(dict.fromkeys(label for label in c.labels or () if label))
+    return c.scheme if not shown else f"{c.scheme} ({' ... '.join(shown[::max(len(shown) - 1, 1)])})"
 
 
 def compare_figure(title: str, x_label: str, curves: Sequence[SchemeCurve], data_rate: tuple[list[float], list[float]],
@@ -38,11 +45,12 @@ def compare_figure(title: str, x_label: str, curves: Sequence[SchemeCurve], data
         spread = f", min-max over {c.seeds} seeds" if c.seeds > 1 else ""
         if c.seeds > 1:
             ax.fill_between(c.x, c.low, c.high, color=color, alpha=0.2)
-        ax.plot(c.x, c.mean, "o-", color=color, ms=4, lw=1.3, label=f"{c.scheme}: measured R_s{spread}")
+        ax.plot(c.x, c.mean, "o-", color=color, ms=4, lw=1.3, label=f"{_named(c)}: measured R_s{spread}")
         ax.plot(c.x, c.bound, "--", color=color, lw=1.0, label=f"{c.scheme}: its rate bound")
+        labels = c.labels or [""] * len(c.x)
         for part, ys in (("R_s mean", c.mean), ("R_s min", c.low), ("R_s max", c.high), ("bound", c.bound)):
-            rows += [(f"{c.scheme} {part}", x, y, "" if math.isfinite(y) else "no design or no run")
-                     for x, y in zip(c.x, ys)]
+            rows += [(f"{c.scheme} {part}", x, y, label if math.isfinite(y) else "no design or no run")
+                     for x, y, label in zip(c.x, ys, labels)]
     ax.plot(*data_rate, "-.", color="k", lw=1.2, label="data-rate theorem A/ln 2")
     rows += [("data-rate theorem A/ln 2", x, y, "") for x, y in zip(*data_rate)]
     ax.set_yscale("log")

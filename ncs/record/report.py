@@ -17,6 +17,7 @@ from ncs.paper import cite
 from ncs.record.summary import (
     Check,
     InputDisturbance,
+    ModeDesign,
     ModeSummary,
     ModeTheory,
     RealtimeSummary,
@@ -36,7 +37,7 @@ def _mode_header(cm: ChannelMode) -> dict[str, Any]:
     return {"slot": cm.slot, "mode": cm.mode.index + 1, "kind": cm.kind, "eigenvalue": cm.eigenvalue, "M": cm.M,
             "M_true": cm.M_true, "phase_bits": cm.phase_bits,
             "J": cm.J, "J_floor": cm.J_floor, "g": cm.g, "g_paper": cm.g_paper, "rho0": cm.rho0, "b": cm.b,
-            "gamma": cm.gamma}
+            "gamma": cm.gamma, "label": cm.label}
 
 
 def theory_report(design: Design) -> TheoryReport:
@@ -228,11 +229,16 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
+def _labelled(m: ModeDesign) -> str:
+    """', no-timing-stamp (stamp over H = 20 s)' for a kind whose numbers need their conditions beside them."""
+    return f", {m.kind} ({m.label})" if m.label else ""
+
+
 def _format_mode(m: ModeSummary, header: str) -> list[str]:
     if m.period is not None:
         return [
             f"mode {m.mode} (lambda {_fmt(m.eigenvalue)}): periodic, {m.g} bits every {m.period:g} s"
-            f"{header}: R_s {m.R_s:.4g} bit/s (data-rate A/ln2 {m.data_rate.value:.4g})",
+            f"{header} ({m.label}): R_s {m.R_s:.4g} bit/s (data-rate A/ln2 {m.data_rate.value:.4g})",
             f"  max |z| {m.max_abs_z:.5g} <= {m.z_bound:.5g}; {m.overflows} of {m.packets} samples "
             f"outside the quantizer range",
         ]
@@ -244,7 +250,7 @@ def _format_mode(m: ModeSummary, header: str) -> list[str]:
         rates += f" (lambda = {m.phase_bits} phase bits)"
     rates += f"; data-rate {m.data_rate.equation} {m.data_rate.value:.4g}"
     return [
-        f"mode {m.mode} (lambda {_fmt(m.eigenvalue)}): M {m.M:.4g}, J {m.J:.6g}, g {m.g}{header} "
+        f"mode {m.mode} (lambda {_fmt(m.eigenvalue)}){_labelled(m)}: M {m.M:.4g}, J {m.J:.6g}, g {m.g}{header} "
         f"(min/mean/max sent {m.g_min}/{m.g_mean:.3g}/{m.g_max})",
         f"  R_s {m.R_s:.4g} bit/s <= {m.R_s_bound_run:.4g} (integer g, {cite('uppertrig1234 x g')}); {rates}",
         f"  max |z| {m.max_abs_z:.5g} <= {m.z_bound:.5g}; max |z(t_c+)|/(rho0 J) "
@@ -275,7 +281,7 @@ def format_summary(s: RunSummary) -> str:
 def format_theory(t: TheoryReport) -> str:
     lines = [f"{t.scenario}: eigenvalues " + ", ".join(_fmt(e) for e in t.eigenvalues)]
     for m in t.modes:
-        lines.append(f"mode {m.mode} (lambda {_fmt(m.eigenvalue)}), M {m.M:.4g} (true {m.M_true:.4g}), "
+        lines.append(f"mode {m.mode} (lambda {_fmt(m.eigenvalue)}){_labelled(m)}, M {m.M:.4g} (true {m.M_true:.4g}), "
                      f"J {m.J:.6g} (> {m.J_floor:.6g}), rho0 {m.rho0:g}, b {m.b:g}, gamma {m.gamma:g}")
         for b in m.bounds:
             flag = "" if b.valid else "   [not valid: " + "; ".join(c.text for c in b.conditions if not c.holds) + "]"

@@ -116,6 +116,7 @@ class ModeDesign:
     rho0: float
     b: float
     gamma: float
+    label: str = ""  # what a reader must know beside the kind to read its numbers (ChannelMode.label)
 
 
 @dataclass(frozen=True, kw_only=True)

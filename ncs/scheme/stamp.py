@@ -1,4 +1,4 @@
-"""The no-timing scheme's packet: the sign of z(t_s), then t_s as a time stamp on the run's clock.
+"""The whole-run stamp's packet ("no-timing-stamp"): the sign of z(t_s), then t_s as a time stamp on the run's clock.
 
 Same trigger |z| = J and the same channel as the paper's scheme, but the decoder never uses the
 reception time t_c to learn t_s: the packet carries what it must know about t_s in bits, a stamp

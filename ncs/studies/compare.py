@@ -1,7 +1,7 @@
 """`ncs compare`: the same points (plant, channel, disturbance, seeds) through several schemes.
 
 What the paper's thesis is about: how many bits per second the loop needs when the controller
-uses the timing of events ("timing"), when it does not ("no-timing", ncs.scheme.stamp), and when
+uses the timing of events ("timing"), when it does not ("no-timing", ncs.scheme.cells), and when
 the sensor samples on a schedule ("periodic", designed per point as the lowest-rate periodic
 design with the same worst-case |z| as the paper's, ncs.studies.baseline). A user's scheme is a
 "module:Class" among them. Every run goes through the engine of `ncs sweep`
@@ -61,13 +61,14 @@ class CompareRow:
     designed: bool  # the scheme has a design at this point (else `error` says why: a row, not a run)
     ok: bool  # it has, and every run ran and held every guarantee
     error: str  # why not, when a run failed or the scheme has no design at this point
+    label: str = ""  # what its numbers hold under: the stamp's H, the period's floor (ChannelMode.label)
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {"scheme": self.scheme, self.key: self.value}
         out.update({k: getattr(self, k) for k in ("seeds", "R_s_mean", "R_s_std", "R_s_min", "R_s_max", "packets",
                                                   "bits_per_packet", "worst_post_ratio", "bound", "data_rate",
                                                   "lost", "delays_over_gamma", "assumptions_held", "designed", "ok",
-                                                  "error")})
+                                                  "error", "label")})
         return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in out.items()}
 
 
@@ -186,7 +187,8 @@ def rows(runs: list[dict[str, Any]], key: str, values: Sequence[float], schemes:
                 lost=_mean(good, "lost"), delays_over_gamma=_mean(good, "delays_over_gamma"),
                 assumptions_held=sum(bool(r["assumptions_held"]) for r in good),
                 designed=(kind, value) not in undesigned,
-                ok=bool(good) and len(good) == len(group) and all(r["ok"] for r in good), error=error))
+                ok=bool(good) and len(good) == len(group) and all(r["ok"] for r in good), error=error,
+                label=good[0]["label"] if good else ""))
     return tuple(out)
 
 
@@ -222,7 +224,8 @@ def figure(c: Comparison, stem: Path, formats: Sequence[str], title: str) -> lis
         rows = [c.row(kind, v) for v in c.values]
         curves.append(SchemeCurve(scheme=kind, x=list(c.values), mean=[r.R_s_mean for r in rows],
                                   low=[r.R_s_min for r in rows], high=[r.R_s_max for r in rows],
-                                  bound=[r.bound for r in rows], seeds=max(r.seeds for r in rows)))
+                                  bound=[r.bound for r in rows], seeds=max(r.seeds for r in rows),
+                                  labels=[r.label for r in rows]))
     line = [(r.value, r.data_rate) for r in c.rows if math.isfinite(r.data_rate)]
     data_rate = sorted(dict(line).items())
     x_label = r"delay bound $\gamma$ (s)" if c.key == "channel.gamma" else c.key
@@ -243,7 +246,7 @@ def format_rows(c: Comparison) -> str:
         lines.append(f"{r.scheme:<12} {r.value:>14.6g} {r.seeds:>5} {r.R_s_mean:>9.4g} {r.R_s_std:>7.3g} "
                      f"{r.R_s_min:>7.4g} {r.R_s_max:>7.4g} {r.packets:>8.4g} {r.bits_per_packet:>8} {ratio:>10} "
                      f"{r.bound:>8.4g} {r.data_rate:>7.4g} {'yes' if r.ok else 'NO' if r.designed else '-':>3}{channel}"
-                     + (f"  ({r.error})" if r.error else ""))
+                     + (f"  [{r.label}]" if r.label else "") + (f"  ({r.error})" if r.error else ""))
     lines.append(f"bound: the scheme's own rate bound, g/tau with its integer g ({cite('uppertrig1234 x g')}; no-timing: "
                  "docs/no-timing.md's nt-rate), R/T for periodic (a run of length T_run sends one sample more: R/T + R/T_run); "
                  "|z+|/rho0J: the worst |z(t_c+)|/(rho0 J) (periodic: no such bound); ok -: no design there"

@@ -107,6 +107,7 @@ def row_of(task: Task, s: RunSummary) -> dict[str, Any]:
         **dict(task.point), "seed": task.seed, "duration": s.duration,
         "R_s": s.R_s, "R_tr": s.R_tr, "packets": s.packets, "payload_bits": s.payload_bits,
         "g": "/".join(str(m.g) for m in modes), "J": "/".join(f"{m.J:.6g}" for m in modes),
+        "label": "; ".join(m.label for m in modes if m.label),  # a stamp's H, a period's floor
         "R_s_bound_run": total(lambda m: m.R_s_bound_run),
         "R_s_bound_finite": total(lambda m: m.R_s_bound_finite),
         "R_s_sufficient": bound(lambda m: m.sufficient_rate),  # eq. (21) (complex: (42))
