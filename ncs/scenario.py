@@ -559,11 +559,12 @@ class Scenario(_Section):
                              f"{2 * self.dt} (the crossing is located up to one tick before it is sent)")
         if self.scheme.kind == "periodic":
             p = whole_ticks(self.scheme.period, self.dt)  # type: ignore[arg-type]
-            if p is None or p < self.max_delay_ticks + 2:
+            if p is None or p < self.shortest_period_ticks:
                 raise ValueError(
-                    f"scheme.period: must be a whole number of ticks of at least {(self.max_delay_ticks + 2) * self.dt:g} s "
-                    "(longer than the largest delay plus the acknowledgement, so the controller can tell t_s "
-                    "from t_c and the sensor knows every jump before its next sample)")
+                    f"scheme.period: must be a whole number of ticks of at least (D + 1) dt = "
+                    f"{self.shortest_period_ticks * self.dt:g} s (the largest delay D dt and the tick the "
+                    "acknowledgement takes, so the controller can tell t_s from t_c and the sensor knows every "
+                    "jump before its next sample)")
         if isinstance(self.channel.delay, UniformDelay) and self.delay_ticks(self.channel.delay.max) < 1:
             raise ValueError(f"channel.delay.max: must be at least {(2 if self.scheme.localize else 1) * self.dt:g} s "
                              "(one whole tick after the encoded t_s)")
@@ -585,6 +586,13 @@ class Scenario(_Section):
         With in-tick localization the encoded t_s can lie up to one tick before the tick the
         packet leaves at, so the longest draw is one tick shorter (README, "Where the paper is loose")."""
         return self.delay_ticks(self.channel.gamma)
+
+    @property
+    def shortest_period_ticks(self) -> int:
+        """The periodic baseline's shortest period, D + 1 ticks: a sample sent at tick k arrives at
+        k + d <= k + D, so the controller finds t_s = jT from t_c when D < T/dt, and the sensor sees
+        its acknowledgement at k + d + 1 <= k + D + 1, before it samples there (ncs.scheme.periodic)."""
+        return self.max_delay_ticks + 1
 
     def delay_ticks(self, seconds: float) -> int:
         """The whole ticks d with t_c - t_s <= `seconds` for the encoded t_s: the rule gamma sets

@@ -6,6 +6,7 @@ import math
 
 import pytest
 
+import ncs
 from ncs.errors import ScenarioError
 from ncs.scheme import design, periodic
 from ncs.studies.baseline import compare
@@ -30,8 +31,25 @@ def test_too_few_bits_is_refused_with_the_data_rate_theorem() -> None:
 
 
 def test_period_must_exceed_the_delays() -> None:
-    with pytest.raises(ScenarioError, match=r"scheme\.period = 0\.05: must be a whole number of ticks of at least 0\.105 s"):
-        load("pendulum.toml", 'scheme.kind="periodic"', "scheme.period=0.05", "scheme.bits=4")
+    """gamma = 0.1 s, dt = 0.005 s, in-tick localization: D = 19 ticks, so the floor is 20 ticks."""
+    with pytest.raises(ScenarioError, match=r"scheme\.period = 0\.095: must be a whole number of ticks of at least "
+                                            r"\(D \+ 1\) dt = 0\.1 s"):
+        load("pendulum.toml", 'scheme.kind="periodic"', "scheme.period=0.095", "scheme.bits=4")
+
+
+@pytest.mark.parametrize("delay", ["max", "adversarial"])
+def test_the_shortest_period_d_plus_1_holds_every_guarantee_at_the_longest_delays(delay: str) -> None:
+    """T = (D + 1) dt: every sample arrives D ticks late (or as the adversary draws), its
+    acknowledgement reaches the sensor on the tick of the next sample, before it samples
+    (ncs.scheme.periodic): no sample is decoded as the next one, no range is broken."""
+    s = sim("pendulum.toml", 'scheme.kind="periodic"', "scheme.period=0.1", "scheme.bits=5", "duration=10",
+            'plant.disturbance.kind="worst"', f'channel.delay="{delay}"')
+    (m,) = s["modes"]
+    assert m["period"] == 0.1 and m["label"] == "T >= (D + 1) dt = 0.1 s"
+    delays = {int(d): n for d, n in m["delay_ticks"].items()}
+    assert sum(delays.values()) == m["packets"] == 100 and max(delays) == 19 and (delay != "max" or len(delays) == 1)
+    assert m["overflows"] == 0 and m["max_abs_z"] <= m["z_bound"]
+    assert m["theory"]["periodic T_min"]["value"] == 0.1 and s["ok"]
 
 
 @pytest.mark.parametrize("kind", ["uniform", "worst"])
@@ -51,3 +69,12 @@ def test_comparison_on_the_pendulum() -> None:
     assert event["R_s"] < equal["R_s"]
     # periodic sampling cannot go below the data-rate theorem, whatever error it accepts
     assert bounded["rate"] > c["data_rate"] == pytest.approx(5.56494 / math.log(2), rel=1e-5)
+
+
+def test_the_periodic_design_of_a_comparison_starts_at_d_plus_1() -> None:
+    """On the pendulum at gamma = 0.0733 s (D = 13 ticks), the lowest-rate periodic design with the timing
+    design's |z| bound is 3 bits every (D + 1) dt = 0.07 s, 42.86 bit/s (from (D + 2) dt: 4 bits every
+    0.075 s, 53.33 bit/s), and its row says the floor."""
+    (row,) = ncs.compare(load("pendulum.toml", "duration=1"), {"channel.gamma": [0.0733333]}, schemes=["periodic"]).rows
+    assert row.bits_per_packet == "3" and row.bound == pytest.approx(3 / 0.07, rel=1e-12)
+    assert row.label == "T >= (D + 1) dt = 0.07 s" and row.to_dict()["label"] == row.label and row.ok

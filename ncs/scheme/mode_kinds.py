@@ -258,7 +258,12 @@ class PeriodicMode(ChannelMode):
     rate_labels: ClassVar[tuple[str | None, str | None, str]] = ("periodic R/T", None, "A/ln2")
 
     period: int  # ticks between samples
+    shortest_period: float  # s: the floor of T, (D + 1) dt (ncs.scheme.periodic, Scenario.shortest_period_ticks)
     quantizer: periodic.Quantizer
+
+    @property
+    def label(self) -> str:
+        return f"T >= (D + 1) dt = {self.shortest_period:g} s"
 
     def due(self, tick: int, z: complex, waiting: bool) -> bool:
         """On its schedule, whatever z does."""
@@ -299,6 +304,9 @@ class PeriodicMode(ChannelMode):
                          value=periodic.worst_error(q, self.gamma), unit=""),
             theory.Bound(name="rate R/T", equation="periodic R/T", value=q.R / q.T, unit="bit/s",
                          conditions=(theory.Condition("R/T > A/ln 2 (e^(AT) < 2^R)", math.exp(A * q.T) < 2**q.R),)),
+            theory.Bound(name="shortest period T, (D + 1) dt", equation=periodic.EQ_FLOOR,
+                         value=self.shortest_period, unit="s",
+                         conditions=(theory.Condition(f"T = {q.T:g} s >= (D + 1) dt", q.T >= self.shortest_period),)),
             theory.data_rate_real(A),
         ]
 

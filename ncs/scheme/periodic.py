@@ -5,6 +5,20 @@ most e^{A Delta} L_j / 2^R plus what the disturbance adds, so at the next sample
 L_{j+1} = e^{A T} L_j / 2^R + M (e^{A T} - 1)/A. The ranges stay bounded iff e^{A T} < 2^R,
 i.e. R/T > A/ln 2: the data-rate theorem. The controller knows t_s = jT exactly (T exceeds the
 largest delay), so the timing carries no information here; that is the point of comparison.
+
+The shortest period is (D + 1) dt (EQ_FLOOR; D the channel's longest draw within gamma,
+Scenario.max_delay_ticks). A sample sent at tick k reaches the controller at tick k + d, d in
+{1 ... D} (the channel's lookahead of one tick), and the controller's frame of that tick reaches the
+sensor one tick later, at k + d + 1 <= k + D + 1. A period of P ticks needs two things:
+* the controller finds the sample's index j = floor((k + d)/P) = k/P, which holds for every draw
+  iff d < P for d = D: P >= D + 1;
+* the sensor's z at the next sample, tick k + P, includes the jump (the range recursion above
+  assumes it): the sensor learns it at k + d + 1 <= k + D + 1 <= k + P and takes a tick's
+  acknowledgements before it samples at that tick (ncs.roles.sensor.SensorRole.step), so
+  P >= D + 1 is enough; the jump itself is made at (k + d) dt < (k + P) dt, before the sample.
+P = D fails the first (a draw d = D lands on the next sample's tick), so D + 1 is the floor.
+The acknowledgement's time-out (ncs.scheme.acks) is D + 1 ticks as well: a sample delivered within
+gamma is acknowledged by the next one, never given up.
 """
 
 from __future__ import annotations
@@ -14,6 +28,8 @@ from dataclasses import dataclass, field
 
 from ncs.numeric import exact
 from ncs.scheme import theory
+
+EQ_FLOOR = "periodic T_min"  # T >= (D + 1) dt, the module's docstring
 
 
 def stationary_range(A: float, M: float, T: float, R: int) -> float:

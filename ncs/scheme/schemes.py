@@ -226,7 +226,8 @@ class PeriodicScheme(Scheme):
                 f"without bound (the data-rate theorem needs R/T > A/ln 2 = {A / math.log(2):.4g} bit/s)")
         quantizer = periodic.Quantizer(A, M, T, R, max(L_star, abs(ctx.z0.real)))
         return PeriodicMode(**ctx.common(), phase_bits=0, J=math.inf, J_floor=0.0, g=R, g_paper=R,
-                            period=in_ticks(T, sc.dt), quantizer=quantizer), []
+                            period=in_ticks(T, sc.dt), shortest_period=sc.shortest_period_ticks * sc.dt,
+                            quantizer=quantizer), []
 
 
 BUILT_IN: dict[str, type[Scheme]] = {k.name: k for k in (TimingScheme, NoTimingScheme, StampScheme, PeriodicScheme)}

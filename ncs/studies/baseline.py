@@ -54,7 +54,7 @@ def compare(sc: Scenario, longest_period: float = 2.0) -> dict[str, Any]:
     design = design_for(sc)
     cm = design_mod.single_event_mode(design, "the baseline comparison")
     event = simulate(design)
-    shortest = sc.max_delay_ticks + 2
+    shortest = sc.shortest_period_ticks
     longest = max(shortest, in_ticks(longest_period, sc.dt))
     equal = lowest_rate(cm.A, cm.M, cm.gamma, sc.dt, shortest, longest, event.summary.modes[0].z_bound)
     bounded = lowest_rate(cm.A, cm.M, cm.gamma, sc.dt, shortest, longest, math.inf)
@@ -74,7 +74,8 @@ def compare(sc: Scenario, longest_period: float = 2.0) -> dict[str, Any]:
                      "rate": choice.rate, "R_s": run.summary.R_s, "max_abs_z": m.max_abs_z,
                      "z_bound": m.z_bound, "overflows": m.overflows, "ok": run.summary.ok})
     return {"scenario": sc.name, "gamma": sc.channel.gamma, "disturbance": sc.plant.disturbance.kind,
-            "duration": sc.duration, "data_rate": cm.A / math.log(2), "rows": rows}
+            "duration": sc.duration, "data_rate": cm.A / math.log(2), "shortest_period": shortest * sc.dt,
+            "rows": rows}
 
 
 def _honest(row: dict[str, Any], event: dict[str, Any]) -> str:
@@ -88,7 +89,8 @@ def _honest(row: dict[str, Any], event: dict[str, Any]) -> str:
 
 def format_comparison(c: dict[str, Any]) -> str:
     lines = [f"{c['scenario']}: gamma {c['gamma']:g} s, disturbance {c['disturbance']}, {c['duration']:g} s; "
-             f"data-rate A/ln2 {c['data_rate']:.4g} bit/s"]
+             f"data-rate A/ln2 {c['data_rate']:.4g} bit/s; periods searched from (D + 1) dt = "
+             f"{c['shortest_period']:g} s"]
     for r in c["rows"]:
         if r["R_s"] is None:
             lines.append(f"  {r['design']:<32} {r['note']}")

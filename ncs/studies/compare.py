@@ -114,7 +114,7 @@ def _periodic_point(data: dict[str, Any], point: tuple[tuple[str, Any], ...]) ->
     (as `ncs baseline`'s "same |z| guarantee"), as the keys that select it."""
     sc = scenario_of(Task(index=0, data=data, text="", point=point, seed=1, record=None))
     cm = single_event_mode(design_for(sc), "--schemes periodic")
-    shortest = sc.max_delay_ticks + 2
+    shortest = sc.shortest_period_ticks
     choice = lowest_rate(cm.A, cm.M, cm.gamma, sc.dt, shortest, max(shortest, in_ticks(LONGEST_PERIOD, sc.dt)),
                          cm.limits().z)
     if choice is None:
