@@ -209,8 +209,11 @@ def test_run_figures_hold_their_bounds(figures: Made) -> None:
 @pytest.mark.timeout(300)
 @pytest.mark.parametrize("name", COMPARE)
 def test_the_comparison_figures_show_timing_below_no_timing(figures: Made, name: str) -> None:
-    """R_s of the timing, no-timing and periodic schemes on the same points (ncs compare), and the
-    index holds the thesis to these numbers."""
+    """R_s of the timing, no-timing (horizon-free) and periodic schemes on the same points (ncs compare),
+    and the index holds the thesis to these numbers under the conditions they were run at: the
+    scenario's uniform disturbance, 5 s runs. (Under the worst disturbance the scalar plant's
+    no-timing comes within a bit per second of timing at gamma >= 0.12 s and below it at 0.18 s:
+    docs/no-timing.md, section 6; these figures do not run it.)"""
     curves = _curves(figures.out / f"{name}.csv")
     timing, blind = sorted(curves["timing R_s mean"]), sorted(curves["no-timing R_s mean"])
     assert len(timing) >= 4 and [x for x, _, _ in timing] == [x for x, _, _ in blind]
@@ -218,7 +221,10 @@ def test_the_comparison_figures_show_timing_below_no_timing(figures: Made, name:
     assert {"periodic R_s mean", "periodic bound", "data-rate theorem A/ln 2"} <= set(curves)
     index = (figures.out / "index.md").read_text()
     section = index[index.index(f"({name}.png)"):]
-    assert "**holds**: the decoder that reads the reception time needs fewer bits per second" in section
+    assert ("**holds**: the decoder that reads the reception time needs fewer bits per second than the one that "
+            "does not, under the uniform disturbance (the scenario's), 5 s runs") in section
+    floors = [note for x, _, note in sorted(curves["periodic R_s mean"])]
+    assert floors[0].startswith("T >= (D + 1) dt = ") and len(set(floors)) == len(floors)  # the floor moves with gamma
 
 
 def test_the_loss_figure_marks_where_each_plant_stops_being_bounded(figures: Made) -> None:

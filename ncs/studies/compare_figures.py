@@ -5,6 +5,7 @@ and the data-rate line (ncs.studies.compare), beside what the paper's thesis sta
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -16,9 +17,9 @@ from ncs.studies.figures import FORMATS, Figure, Settings
 
 THESIS = ("\"In addition to the data payload, the reception time of the packets carries information\" "
           "(Section II), so the sensor can send fewer bits. No figure of the paper shows it: here the same "
-          "points run through the paper's scheme, the same trigger with t_s sent as a time stamp (no-timing, "
-          "docs/no-timing.md) and periodic sampling with the same worst-case |z| bound (as ncs baseline "
-          "designs it).")
+          "points run through the paper's scheme, the same trigger with t_s sent as the tolerance cells since the "
+          "previous packet (no-timing, docs/no-timing.md, no horizon) and periodic sampling with the same "
+          "worst-case |z| bound (as ncs baseline designs it, its period at least (D + 1) dt).")
 PAPER_FIGURE = "no figure: the paper's thesis"
 # (figure label, shipped scenario, gamma range) of each comparison figure
 CASES = (("compare-scalar", "scalar", 0.01, 0.2), ("compare-pendulum", "pendulum", 0.01, 0.2))
@@ -39,14 +40,16 @@ def runs_total(s: Settings) -> int:
     return sum(len(compare.SCHEMES) * len(_gammas(s, lo, hi)) * s.seeds for _, _, lo, hi in CASES)
 
 
-def _claims(c: compare.Comparison) -> list[Claim]:
-    """The thesis against these numbers: no-timing needs more than timing at every gamma, and each
-    event-triggered scheme stays within its own rate bound."""
+def _claims(c: compare.Comparison, conditions: str) -> list[Claim]:
+    """The thesis against these numbers, under the `conditions` they were run at (the disturbance,
+    the run length): no-timing needs more than timing at every gamma, and each event-triggered
+    scheme stays within its own rate bound."""
     above = [v for v in c.values if c.row("no-timing", v).R_s_mean > c.row("timing", v).R_s_mean]
     over = [f"{k} at gamma = {v:.3g} s" for k in ("timing", "no-timing") for v in c.values
             if not c.row(k, v).R_s_max <= c.row(k, v).bound]
     return [
-        Claim("the decoder that reads the reception time needs fewer bits per second than the one that does not",
+        Claim("the decoder that reads the reception time needs fewer bits per second than the one that does not, "
+              f"{conditions}",
               len(above) == len(c.values), f"R_s of no-timing above timing at {len(above)} of {len(c.values)} values "
                                            "of gamma"),
         Claim("each event-triggered scheme stays within its own rate bound (g/tau with its g)", not over,
@@ -54,11 +57,18 @@ def _claims(c: compare.Comparison) -> list[Claim]:
     ]
 
 
+def _conditions(data: dict[str, Any]) -> str:
+    """What a claim on these runs holds under: 'under the uniform disturbance, 5 s runs'."""
+    sc = scenario.from_dict(copy.deepcopy(data), "compare")
+    return f"under the {sc.plant.disturbance.kind} disturbance (the scenario's), {sc.duration:g} s runs"
+
+
 def _measured(c: compare.Comparison) -> list[str]:
     lines = []
     for v in c.values:
         cells = "; ".join(f"{k} {c.row(k, v).R_s_mean:.3g} (g = {c.row(k, v).bits_per_packet}, its bound "
-                          f"{c.row(k, v).bound:.3g})" for k in c.schemes)
+                          f"{c.row(k, v).bound:.3g}{', ' + c.row(k, v).label if c.row(k, v).label else ''})"
+                          for k in c.schemes)
         lines.append(f"gamma = {v:.3g} s, R_s in bit/s: {cells}")
     runs_ok = sum(bool(r["ok"]) for r in c.runs)
     return [*lines, f"{len(c.runs) - runs_ok} of {len(c.runs)} runs broke a guarantee"]
@@ -85,7 +95,7 @@ def make(out: Path, s: Settings, progress: Callable[[int], Any]) -> list[Figure]
             title = f"What timing is worth: {name}, R_s of each scheme against the delay bound"
             files = compare.figure(c, out / label, FORMATS, title)
             figures.append(Figure(name=label, paper_figure=PAPER_FIGURE, title=title, files=files, paper=THESIS,
-                                  claims=_claims(c), measured=_measured(c),
+                                  claims=_claims(c, _conditions(data)), measured=_measured(c),
                                   settings=f"{name}.toml, duration = {_duration(s):g} s, {s.seeds} seed(s) per point"))
     finally:
         engine.close()
