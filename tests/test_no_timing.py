@@ -18,6 +18,7 @@ from ncs.runtime.local import simulate
 from ncs.scheme import cells, coding, design, stamp, theory
 from ncs.scheme.mode_kinds import ChannelMode, NoTimingMode
 from ncs.studies.compare import format_rows
+from ncs.studies.sweep import format_points
 
 from support import ncs as run_ncs
 from support import ncs_json
@@ -195,8 +196,8 @@ def test_a_wrong_decoder_fails_the_window_check() -> None:
 
 def test_the_stamp_is_labelled_with_its_horizon_wherever_it_shows() -> None:
     """Its numbers hold for one H only: the run's summary (text and JSON), `ncs theory` (text and
-    JSON), and the rows of `ncs compare` (text, JSON, the figure's CSV) name it; the horizon-free
-    no-timing scheme needs no such label."""
+    JSON), the points of `ncs sweep` and the rows of `ncs compare` (text, JSON, the figure's CSV)
+    name it; the horizon-free no-timing scheme needs no such label."""
     stamp_run = ("scenarios/scalar.toml", "--set", 'scheme.kind="no-timing-stamp"', "--set", "duration=3")
     label = "stamp over H = 3 s"
     assert f"no-timing-stamp ({label})" in run_ncs("sim", *stamp_run).stdout
@@ -207,3 +208,6 @@ def test_the_stamp_is_labelled_with_its_horizon_wherever_it_shows() -> None:
     assert [r.label for r in c.rows] == [label, ""]
     table = format_rows(c).splitlines()
     assert table[2].startswith("no-timing-stamp") and table[2].endswith(f"[{label}]") and "[" not in table[3]
+    swept = ncs.sweep(ncs.load("scalar", {"duration": 3.0, "scheme.kind": "no-timing-stamp"}), {"channel.gamma": [0.05]})
+    (point,) = swept.points
+    assert point["label"] == label and format_points(swept.points, ["channel.gamma"]).splitlines()[1].endswith(f"[{label}]")

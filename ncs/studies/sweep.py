@@ -181,7 +181,7 @@ def aggregate(rows: list[dict[str, Any]], keys: list[str]) -> list[dict[str, Any
             "R_s_mean": statistics.fmean(rates), "R_s_std": statistics.stdev(rates) if len(rates) > 1 else 0.0,
             "R_s_min": min(rates), "R_s_max": max(rates),
             "R_tr_mean": statistics.fmean(r["R_tr"] for r in group),
-            "g": first["g"], "J": first["J"],
+            "g": first["g"], "J": first["J"], "label": first["label"],
             **{k: first[k] for k in ("R_s_bound_run", "R_s_bound_finite", "R_s_sufficient", "R_s_necessary",
                                      "R_s_necessary_valid", "data_rate")},
             "runs_over_bound": sum(r["R_s"] > r["R_s_bound_finite"] for r in group),
@@ -263,7 +263,8 @@ def format_points(points: list[dict[str, Any]], keys: list[str]) -> str:
         lines.append("".join(f"{p[k]:>16.6g}" for k in keys)
                      + f" {p['seeds']:>5} {p['R_s_mean']:>9.4g} {p['R_s_std']:>7.3g} {p['R_s_min']:>7.4g} "
                        f"{p['R_s_max']:>7.4g} {p['g']:>4} {p['R_s_bound_run']:>10.4g} {p['R_s_sufficient']:>11.4g} "
-                       f"{nec:>14} {p['data_rate']:>7.4g} {p['runs_not_ok']:>6}")
+                       f"{nec:>14} {p['data_rate']:>7.4g} {p['runs_not_ok']:>6}"
+                     + (f"  [{p['label']}]" if p["label"] else ""))
     lines.append(f"sufficient: the paper's R_s with real g, {cite('inftranrate')}; necessary: {cite('necessT')}, "
                  "(n/a) where its hypotheses (M <= AJ, beta <= gamma) fail: there it bounds nothing")
     return "\n".join(lines)
