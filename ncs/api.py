@@ -13,11 +13,12 @@ from __future__ import annotations
 import copy
 import json
 import math
+import numbers
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, SupportsFloat, cast
 
 from ncs import scenario as scenario_module
 from ncs.errors import ScenarioError
@@ -66,17 +67,49 @@ class Run:
 
 def _toml_value(key: str, value: Any) -> str:
     """A Python value as the TOML text `--set KEY=VALUE` reads (floats to the last bit)."""
-    if isinstance(value, bool) or value is None or isinstance(value, Mapping):
-        if isinstance(value, bool):
-            return "true" if value else "false"
-        raise ScenarioError(f"{key}: give a number, a string or a list (a table key by key, as {key}.NAME)")
-    if isinstance(value, float) and not math.isfinite(value):
-        return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
+    value = _plain(key, value)
+    if isinstance(value, bool):
+        return "true" if value else "false"
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(_toml_value(key, v) for v in value) + "]"
     if isinstance(value, float):
-        return repr(value)
-    return json.dumps(value)  # an int, or a string (a JSON string is a TOML string)
+        return repr(float(value)) if math.isfinite(value) else "nan" if math.isnan(value) else \
+            ("inf" if value > 0 else "-inf")
+    if isinstance(value, int):
+        return str(int(value))
+    if isinstance(value, str):
+        return json.dumps(str(value))  # a JSON string is a TOML string
+    raise ScenarioError(f"{key}: give a number, a string or a list (a table key by key, as {key}.NAME), "
+                        f"not a {type(value).__name__}")
+
+
+def _plain(key: str, value: Any) -> Any:
+    """A numpy scalar or array, a Decimal, a Fraction or UTF-8 bytes as the Python value it is
+    exactly (numpy.float32(0.1) is the float 0.10000000149011612); a ScenarioError naming `key`
+    when there is none (Decimal("0.1") is no binary float: give 0.1)."""
+    if isinstance(value, (bytes, bytearray)):
+        try:
+            return bytes(value).decode()
+        except UnicodeDecodeError:
+            raise ScenarioError(f"{key}: bytes that are not UTF-8 text; give a str or a number") from None
+    if isinstance(value, (bool, int, float, str, list, tuple)):
+        return value
+    if getattr(value, "ndim", None) == 0 and hasattr(value, "item"):  # a numpy scalar, or a 0-d array
+        return value.item()
+    if hasattr(value, "tolist"):  # a numpy array
+        return value.tolist()
+    if isinstance(value, numbers.Integral):
+        return int(value)
+    if isinstance(value, numbers.Number):  # Decimal, Fraction: a float only if it is one exactly
+        try:
+            near = float(cast(SupportsFloat, value))
+        except TypeError:  # a complex number: no key takes one
+            return value
+        if near != value:
+            raise ScenarioError(f"{key}: the {type(value).__name__} {value} is no binary floating-point number; "
+                                f"give the float {near!r} if that is what is meant")
+        return near
+    return value
 
 
 def assignments(overrides: Mapping[str, Any] | None) -> list[str]:
@@ -84,11 +117,14 @@ def assignments(overrides: Mapping[str, Any] | None) -> list[str]:
     return [f"{key}={_toml_value(key, value)}" for key, value in (overrides or {}).items()]
 
 
-def load(source: str | Path | Mapping[str, Any], overrides: Mapping[str, Any] | Sequence[str] | None = None) -> Scenario:
+def load(source: str | Path | Mapping[str, Any], overrides: Mapping[str, Any] | Sequence[str] | None = None,
+         plugins: Sequence[str] = ()) -> Scenario:
     """A scenario file (or the name of one ncs ships: "pendulum", or the scenario's tables as a
     dict, as its TOML would hold them), validated, with `overrides` applied as dotted keys
     (`{"channel.gamma": 0.05}` is `--set channel.gamma=0.05`; a list of such "KEY=VALUE"
-    strings is taken as written)."""
+    strings is taken as written). `plugins` are modules its "module:Class" values may import,
+    which runs their code: allowed from here on, in this process and those it starts (ncs.plugins)."""
+    _allow(plugins)
     sets = assignments(overrides) if isinstance(overrides, Mapping) else list(overrides or ())
     if isinstance(source, Mapping):
         data = scenario_module.apply_overrides(copy.deepcopy(dict(source)), sets)
@@ -140,15 +176,18 @@ def _trace(d: Design, scenario: Scenario) -> Trace:
     return Trace(d.dt, tuple(scenario.plant.names), len(d.channel_modes), d.header_bits)
 
 
-def simulate(scenario: Scenario, *, record: str | Path | Recorder | None = None, trace: bool = False,
+def simulate(scenario: Scenario | Design, *, record: str | Path | Recorder | None = None, trace: bool = False,
              observers: Sequence[Observer] = ()) -> Run:
-    """`ncs sim`: every role in this process over the in-memory transport. `record`: an MCAP path
-    (by default the scenario's record.mcap, if it names one; or an open `ncs.record.mcap.Recorder`);
-    `trace`: keep every tick (`Run.trace`, `Run.to_pandas`); `observers` see every tick's frames
-    after the recorder."""
+    """`ncs sim`: every role in this process over the in-memory transport. `scenario`: the
+    scenario, or its design when the caller made it already (`ncs.design(sc)`, e.g. for its own
+    recorder): the design is built once per run. `record`: an MCAP path (by default the scenario's
+    record.mcap, if it names one; or an open `ncs.record.mcap.Recorder`); `trace`: keep every tick
+    (`Run.trace`, `Run.to_pandas`); `observers` see every tick's frames after the recorder."""
     from ncs.runtime.local import simulate as run_local
+    from ncs.scheme.design import Design
 
-    d = design(scenario)
+    d = scenario if isinstance(scenario, Design) else design(scenario)
+    scenario = d.scenario
     kept = _trace(d, scenario) if trace else None
     with _recorder(d, record) as rec:
         seen: list[Callable[[int, dict[str, object]], None]] = [
@@ -193,18 +232,17 @@ def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | No
         raise ScenarioError("remote: a role on another host reads the scenario from its file; load the scenario "
                             "from a file (ncs.load(path)) to run roles elsewhere")
     sets = [f"record.mcap={json.dumps(str(record))}"] if record is not None else []  # the recorder role records it
-    sc = _with(scenario, sets)
+    sc = scenario_module.overridden(scenario, sets)
     # an FMU plant is checked and linearized by a child process: the launcher never loads it, and
     # every role gets the same A and B (ncs.plants.model)
-    given = model_overrides(sc, linear_model_elsewhere(sc, check=True))
-    if given:
-        sc = scenario_module.from_dict(scenario_module.apply_overrides(sc.model_dump(), given), sc.name)
+    sc = scenario_module.overridden(sc, model_overrides(sc, linear_model_elsewhere(sc, check=True)))
     design = design_module.build(sc)  # the rules that need the modes, checked before any process starts
     windows = sc.clock.mode != "realtime" and windows_off_reason(design) is None
     plan = placement_module.plan(placement, windows, placement_module.available())
     check_target(sc)
+    # what a remote role types: the file, and every assignment applied to it here (sc.origin has them)
     options = LaunchOptions(scenario_file=origin.source if origin is not None else sc.name,
-                            overrides=(*(origin.overrides if origin is not None else ()), *sets, *given),
+                            overrides=sc.origin.overrides if sc.origin is not None else (),
                             run_id=run_id, listen=tuple(listen), remote=tuple(remote), stall_timeout=stall_timeout,
                             join_timeout=join_timeout, progress=progress, on_start=on_start, on_remote=on_waiting,
                             secret=secret, secret_hint=secret_hint, live=live, pace=pace, wait_viewer=wait_viewer,
@@ -224,9 +262,19 @@ def check_wait_viewer(sc: Scenario, wait_viewer: bool) -> None:
                             "the run's start time is set); run in virtual time with --pace instead")
 
 
-def open_recording(path: str | Path) -> Run:
+def _allow(modules: Sequence[str]) -> None:
+    from ncs import plugins as plugins_module
+
+    if isinstance(modules, str):
+        raise ScenarioError(f"plugins = {modules!r}: give a list of module names, e.g. plugins=[{modules!r}]")
+    plugins_module.allow(modules, "plugins")
+
+
+def open_recording(path: str | Path, plugins: Sequence[str] = ()) -> Run:
     """A recorded run, replayed through the run's own monitor: the summary the run printed (what
-    `ncs analyze` reads), with its ticks as the trace."""
+    `ncs analyze` reads), with its ticks as the trace. `plugins`: as for `load`; a recording whose
+    scheme is a plug-in neither installed nor allowed is refused (a ScenarioError), nothing imported."""
+    _allow(plugins)
     from ncs.record.analysis import analyze
     from ncs.runtime.local import resimulate
 
@@ -285,10 +333,8 @@ def sweep(scenario: Scenario, axes: Mapping[str, Sequence[float]], *, seeds: int
         raise ScenarioError("sweep: give at least one axis, e.g. {\"channel.gamma\": [0.01, 0.05]}")
     _check_engine("sweep", runner, seeds, jobs, cluster)
     grid = [sw.Axis(key, tuple(float(v) for v in values)) for key, values in axes.items()]
-    data, text, fixed, out = _engine_inputs(scenario, record, runner, cluster)
-    tasks = sw.tasks_for(data, text, grid, seeds, out, tuple(fixed))
-    for task in {t.point: t for t in tasks}.values():
-        sw.scenario_of(task)  # every grid point validates before any run starts
+    base, out = _engine_inputs(scenario, record, runner, cluster)
+    tasks = sw.tasks_for(base, _text(scenario), grid, seeds, out)  # every grid point validated before any run starts
     engine = engines.make(runner, jobs, cluster, stopped)
     try:
         result = sw.sweep(tasks, [a.key for a in grid], engine, progress, stopped)
@@ -306,67 +352,50 @@ def _check_engine(command: str, runner: str, seeds: int, jobs: int, cluster: str
 
 
 def _engine_inputs(sc: Scenario, record: str | Path | None, runner: str,
-                   cluster: str | None) -> tuple[dict[str, Any], str, list[str], Path | None]:
-    """(the scenario's data, its text, its overrides, the recordings' folder) as the engine's tasks take them."""
-    from ncs.studies import sweep as sw
-
-    data, text, fixed = _sweep_data(sc)
+                   cluster: str | None) -> tuple[Scenario, Path | None]:
+    """(the scenario, the recordings' folder) as the engine's tasks take them."""
     out = None if record is None else Path(record)
     if cluster is not None or runner == "up":
         # a worker, or `ncs up` in a folder of its own, reads these paths from elsewhere
         out = None if out is None else out.absolute()
-        fixed += sw.absolute_fmu(data)
-    return data, text, fixed, out
+        sc = scenario_module.absolute_paths(sc)
+    return sc, out
 
 
 def compare(scenario: Scenario, axis: Mapping[str, Sequence[float]] | None = None, *,
             schemes: Sequence[str] = ("timing", "no-timing", "periodic"), seeds: int = 1, jobs: int = 1,
             cluster: str | None = None, runner: str = "sim", record: str | Path | None = None,
             progress: Callable[[Progress], Any] | None = None,
-            stopped: Callable[[], bool] = lambda: False) -> Comparison:
+            stopped: Callable[[], bool] = lambda: False,
+            disturbances: Sequence[str] = ("scenario", "worst")) -> Comparison:
     """The same points through each of `schemes` (ncs.studies.compare): `axis` one key and its
     values (`{"channel.gamma": [0.01, 0.05]}`; none: the scenario's own gamma), `seeds` runs each,
-    on the engine of `sweep` (keywords as there). A row per (scheme, value): R_s over the seeds,
-    packets, bits per packet, the worst |z(t_c+)|/(rho0 J), the scheme's own rate bound, ok."""
+    on the engine of `sweep` (keywords as there), under each of `disturbances`: "scenario" (its own
+    disturbance and delays) and "worst" (the strongest ncs has against each scheme,
+    ncs.studies.compare.worst_case). A row per (disturbance, scheme, value): its conditions and run
+    length, R_s over the seeds, packets, bits per packet, the worst |z(t_c+)|/(rho0 J), the scheme's
+    own rate bound over the run, ok. An axis that names no scenario key is a ScenarioError."""
     from ncs.studies import compare as cmp
     from ncs.studies import engines
 
     _check_engine("compare", runner, seeds, jobs, cluster)
     if axis is not None and len(axis) != 1:
         raise ScenarioError(f"compare: one axis (got {len(axis)}), e.g. {{\"channel.gamma\": [0.01, 0.05]}}")
-    data, text, fixed, out = _engine_inputs(scenario, record, runner, cluster)
-    key, values = next(iter(axis.items())) if axis else ("channel.gamma", [cmp.axis_data(data, "channel.gamma")])
+    cmp.parse_disturbances(",".join(disturbances))
+    base, out = _engine_inputs(scenario, record, runner, cluster)
+    key, values = next(iter(axis.items())) if axis else ("channel.gamma", [cmp.axis_value(base, "channel.gamma")])
     engine = engines.make(runner, jobs, cluster, stopped)
     try:
-        return cmp.run(scenario.name, data, text, key, [float(v) for v in values], list(schemes), seeds, engine,
-                       record_dir=out, overrides=tuple(fixed), progress=progress, stopped=stopped)
+        return cmp.run(base, _text(scenario), key, [float(v) for v in values], list(schemes), seeds, engine,
+                       record_dir=out, progress=progress, stopped=stopped, disturbances=tuple(disturbances))
     finally:
         engine.close()
 
 
-def _sweep_data(sc: Scenario) -> tuple[dict[str, Any], str, list[str]]:
-    """(the scenario's data with its overrides applied, its text, those overrides as `--set`)."""
-    if sc.origin is None:
-        data = sc.model_dump(mode="json", exclude_none=True)
-        return data, _text(sc), []
-    data, text = scenario_module.read_file(sc.origin.source)
-    return scenario_module.apply_overrides(data, list(sc.origin.overrides)), text, list(sc.origin.overrides)
-
-
-def _with(sc: Scenario, sets: Sequence[str]) -> Scenario:
-    """`sc` with more `--set` assignments; a loaded scenario is loaded again, keeping its origin."""
-    if not sets:
-        return sc
-    if sc.origin is None:
-        data = scenario_module.apply_overrides(sc.model_dump(mode="json", exclude_none=True), list(sets))
-        return scenario_module.from_dict(data, sc.name)
-    loaded, _ = scenario_module.load(sc.origin.source, [*sc.origin.overrides, *sets])
-    return loaded
-
-
 def with_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:
-    """The same scenario with more dotted keys set (a loaded one keeps where it came from)."""
-    return _with(scenario, assignments(overrides))
+    """The same scenario with more dotted keys set, applied to its value (no file is read again;
+    a loaded one keeps where it came from)."""
+    return scenario_module.overridden(scenario, assignments(overrides))
 
 
 __all__ = ["Check", "Run", "RunSummary", "Scenario", "Sweep", "TheoryReport", "compare", "load", "open_recording",

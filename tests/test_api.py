@@ -136,7 +136,7 @@ def test_a_plant_of_ones_own_runs_from_a_dict_in_every_runner() -> None:
     assert wait_for(lambda: not leftovers(run_id), 10.0), leftovers(run_id)
     rows = ncs.sweep(sc, {"channel.gamma": [0.02, 0.05]}).rows
     assert rows[1]["digest"] == digest
-    # each point as `ncs up` in a child process, from the scenario's resolved values written as TOML
+    # each point as `ncs up` in a child process, from the point's validated scenario written as JSON
     assert ncs.sweep(sc, {"channel.gamma": [0.05]}, runner="up").rows[0]["digest"] == digest
     assert rows[0]["digest"] == ncs.simulate(ncs.with_overrides(sc, {"channel.gamma": 0.02})).summary.digest
     with pytest.raises(ncs.ScenarioError, match=r"plant\.xhat0"):
@@ -180,6 +180,23 @@ def test_each_mode_kinds_rate_labels_name_bounds_it_has() -> None:
         for m in ncs.theory(sc).modes:
             labels = [label for label in KINDS[m.kind].rate_labels if label is not None]
             assert labels and all(m.bound(label).unit == "bit/s" for label in labels)
+
+
+def test_overrides_of_numpy_decimal_fraction_and_bytes_are_taken_where_exact() -> None:
+    from decimal import Decimal
+    from fractions import Fraction
+
+    import numpy as np
+
+    sc = ncs.load("pendulum", {"channel.gamma": np.float32(0.05), "duration": Decimal("2.5"), "seed": np.int64(3),
+                               "dt": Fraction(1, 256), "channel.delay": b"max", "plant.x0": np.array([0.01, 0, 0, 0]),
+                               "clock.windows": np.bool_(False), "scheme.rho0": np.float64(0.1)})
+    assert sc.channel.gamma == float(np.float32(0.05)) and (sc.duration, sc.seed, sc.dt) == (2.5, 3, 1 / 256)
+    assert (sc.channel.delay, sc.plant.x0, sc.clock.windows, sc.scheme.rho0) == ("max", [0.01, 0, 0, 0], False, 0.1)
+    for key, value, says in [("channel.gamma", Decimal("0.05"), "no binary floating-point number; give the float 0.05"),
+                             ("name", b"\xff", "not UTF-8"), ("duration", 1j, "not a complex")]:
+        with pytest.raises(ncs.ScenarioError, match=re.escape(key) + ": .*" + re.escape(says)):
+            ncs.load("pendulum", {key: value})
 
 
 def test_a_recording_path_it_cannot_write_is_a_scenario_error_naming_it(tmp_path) -> None:

@@ -205,9 +205,12 @@ def test_the_stamp_is_labelled_with_its_horizon_wherever_it_shows() -> None:
     assert f"no-timing-stamp ({label})" in run_ncs("theory", *stamp_run).stdout
     assert ncs_json("theory", *stamp_run)["modes"][0]["label"] == label
     c = ncs.compare(ncs.load("scalar", {"duration": 3.0}), schemes=["no-timing-stamp", "no-timing"])
-    assert [r.label for r in c.rows] == [label, ""]
-    table = format_rows(c).splitlines()
-    assert table[2].startswith("no-timing-stamp") and table[2].endswith(f"[{label}]") and "[" not in table[3]
+    # a row per disturbance and scheme, each stamp row labelled, under the worst disturbance too
+    assert [(r.disturbance, r.label) for r in c.rows] == [("scenario", label), ("scenario", ""), ("worst", label),
+                                                          ("worst", "")]
+    table = [line for line in format_rows(c).splitlines() if line.startswith(("scenario ", "worst "))]
+    assert [line.split()[1] for line in table] == ["no-timing-stamp", "no-timing"] * 2
+    assert all(line.endswith(f"[{label}]") for line in table[::2]) and not any("[" in line for line in table[1::2])
     swept = ncs.sweep(ncs.load("scalar", {"duration": 3.0, "scheme.kind": "no-timing-stamp"}), {"channel.gamma": [0.05]})
     (point,) = swept.points
     assert point["label"] == label and format_points(swept.points, ["channel.gamma"]).splitlines()[1].endswith(f"[{label}]")

@@ -74,7 +74,25 @@ def test_comparison_on_the_pendulum() -> None:
 def test_the_periodic_design_of_a_comparison_starts_at_d_plus_1() -> None:
     """On the pendulum at gamma = 0.0733 s (D = 13 ticks), the lowest-rate periodic design with the timing
     design's |z| bound is 3 bits every (D + 1) dt = 0.07 s, 42.86 bit/s (from (D + 2) dt: 4 bits every
-    0.075 s, 53.33 bit/s), and its row says the floor."""
-    (row,) = ncs.compare(load("pendulum.toml", "duration=1"), {"channel.gamma": [0.0733333]}, schemes=["periodic"]).rows
-    assert row.bits_per_packet == "3" and row.bound == pytest.approx(3 / 0.07, rel=1e-12)
+    0.075 s, 53.33 bit/s), and its row says the floor; its bound over the 1 s run counts the sample at
+    t = 0: R (1/T + 1/H)."""
+    (row,) = ncs.compare(load("pendulum.toml", "duration=1"), {"channel.gamma": [0.0733333]}, schemes=["periodic"],
+                         disturbances=["scenario"]).rows
+    assert row.bits_per_packet == "3" and row.bound == pytest.approx(3 / 0.07 + 3 / 1.0, rel=1e-12)
     assert row.label == "T >= (D + 1) dt = 0.07 s" and row.to_dict()["label"] == row.label and row.ok
+
+
+def test_a_periodic_run_is_held_to_its_rate_over_the_run() -> None:
+    """N samples at 0, T, 2T, ... within a run of H: N <= H/T + 1, so R_s <= R (1/T + 1/H); one sample
+    more than the schedule has breaks the check."""
+    from ncs.record.report import _mode_check
+    from ncs.roles.guarantees import RATE_PERIODIC
+    from ncs.roles.monitor import ModeStats
+
+    (cm,) = design.build(load("pendulum.toml", *PERIODIC, "scheme.bits=5")).channel_modes
+    ticks = 1000  # 5 s at dt = 0.005 s: samples at ticks 0, 22, ..., 990
+    scheduled = math.ceil(ticks / cm.schedule())
+    for samples, held in ((scheduled, True), (scheduled + 1, False)):
+        stats = ModeStats(packets=samples, bits=5 * samples, g_max=5)
+        check = _mode_check(RATE_PERIODIC, cm, stats, cm.limits(), ticks, ticks * 0.005, True)
+        assert check.held is held and check.rule == "R_s <= R (1/T_p + 1/T)", check.detail

@@ -34,6 +34,7 @@ from ncs.record.analysis import analyze
 from ncs.runtime.local import simulate
 from ncs.scheme import design
 from ncs.studies import sweep
+from ncs.studies.points import run_point
 
 PENDULUM = Path(__file__).resolve().parent.parent / "scenarios" / "pendulum.toml"
 
@@ -112,7 +113,8 @@ def main() -> None:
     parser.add_argument("--up-duration", type=float, default=0.0,
                         help="also time `ncs up` of this run time with the recorder's file on and off (0: skip)")
     args = parser.parse_args()
-    sc, text = scenario.load(PENDULUM, [f"duration={args.duration}"])
+    # record.overwrite: every round writes the same file again
+    sc, text = scenario.load(PENDULUM, [f"duration={args.duration}", "record.overwrite=true"])
     d = design.build(sc)
     ticks = sc.ticks
     tmp = Path(tempfile.mkdtemp())
@@ -153,14 +155,13 @@ def main() -> None:
 
 def fig_d_sweep(tmp: Path, points: int, duration: float, repeat: int) -> None:
     """The sweep of Fig. (d), R_s over gamma, run inline with one MCAP per run and without."""
-    data, text = scenario.read_file(str(PENDULUM))
-    scenario.apply_overrides(data, [f"duration={duration}"])
+    base, text = scenario.load(str(PENDULUM), [f"duration={duration}"])
     axis = sweep.parse_axis(f"channel.gamma=0.01:0.2:{points}")
     assert axis is not None
 
     def run(record_dir: Path | None) -> None:
-        for task in sweep.tasks_for(data, text, [axis], 1, record_dir):
-            sweep.run_task(task)
+        for task in sweep.tasks_for(base, text, [axis], 1, record_dir):
+            run_point(task, "sim", lambda: False)
 
     without = cpu_of(lambda: run(None), repeat)
     with_files = cpu_of(lambda: run(tmp), repeat)
@@ -179,7 +180,7 @@ def up_with_and_without(tmp: Path, duration: float, repeat: int) -> None:
     off, on = [], []
     for _ in range(repeat):
         off.append(ticks_per_s())
-        on.append(ticks_per_s(f'record.mcap="{tmp / "up.mcap"}"'))
+        on.append(ticks_per_s(f'record.mcap="{tmp / "up.mcap"}"', "record.overwrite=true"))
     print(f"ncs up, {duration:g} s: {max(off):,.0f} ticks/s without the file, {max(on):,.0f} with it "
           f"(best of {repeat}): {max(off) / max(on):.2f}x the time")
 
