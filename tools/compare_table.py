@@ -32,8 +32,9 @@ def _cell(c: compare.Comparison, row: compare.CompareRow) -> str:
     """Mean R_s [bits per packet as sent]; periodic's [R every T s; its floor]."""
     if not row.seeds:
         return "-"
-    if row.scheme != "periodic":
-        return f"{row.R_s_mean:.3g} [{row.R_s_mean * row.horizon_s / row.packets:.3g}]"
+    if row.scheme != "periodic":  # a run too short for a packet has no bits per packet
+        sent = f"{row.R_s_mean * row.horizon_s / row.packets:.3g}" if row.packets else "no packet"
+        return f"{row.R_s_mean:.3g} [{sent}]"
     period = next(r["scheme.period"] for r in c.runs if r[compare.KIND] == "periodic" and r[c.key] == row.value
                   and r[compare.DISTURBANCE] == row.disturbance and not r["error"])
     return f"{row.R_s_mean:.3g} [{row.bits_per_packet} every {period:g} s; {row.label}]"
