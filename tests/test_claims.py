@@ -29,6 +29,19 @@ def test_every_seed_below_at_small_gamma() -> None:
     assert "1 to 4 bit/s" in hidden.evidence and "every one of its 2 seed(s)" in hidden.statement
 
 
+def test_below_for_every_seed() -> None:
+    """Timing below no-timing (the comparison figures' thesis): every seed below every seed at every
+    gamma; seeds that overlap, a ranking that flips, or a gamma without runs do not make it hold."""
+    timing, blind = [[1.0, 2.0], [5.0, 6.0], [9.0, 9.5]], [[4.0, 4.5], [7.0, 8.0], [12.0, 13.0]]
+    assert claims.below_for_every_seed("s", "timing", "no-timing", X, timing, blind).holds is True
+    overlap = claims.below_for_every_seed("s", "timing", "no-timing", X, timing, [[4.0, 4.5], [5.5, 8.0], [12.0, 13.0]])
+    assert overlap.holds is False and "overlap at gamma = 0.02 s" in overlap.evidence  # means 5.5 < 6.75: a seed crosses
+    flipped = claims.below_for_every_seed("s", "timing", "no-timing", X, timing, [[4.0, 4.5], [7.0, 8.0], [9.0, 9.2]])
+    assert flipped.holds is False and "the ranking flips at gamma = 0.03 s: no-timing 9.1 against timing 9.25" \
+        in flipped.evidence and "at 2 of 3 values" in flipped.evidence
+    assert claims.below_for_every_seed("s", "timing", "no-timing", X, [*timing[:2], []], blind).holds is None
+
+
 def test_above_at_large_gamma() -> None:
     assert claims.above_at_large_gamma("r", X, [1.0, 4.0, 5.0], 3.0).holds is True
     assert claims.above_at_large_gamma("r", X, [1.0, 4.0, 2.0], 3.0).holds is False

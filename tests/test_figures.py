@@ -202,22 +202,33 @@ def test_run_figures_hold_their_bounds(figures: Made) -> None:
 @pytest.mark.timeout(300)
 @pytest.mark.parametrize("name", COMPARE)
 def test_the_comparison_figures_show_timing_below_no_timing(figures: Made, name: str) -> None:
-    """R_s of the timing, no-timing and periodic schemes on the same points (ncs compare), and the
-    index holds the thesis to these numbers."""
+    """R_s of the timing, no-timing (horizon-free) and periodic schemes on the same points (ncs compare),
+    a panel per disturbance, and the index holds the thesis to these numbers under each disturbance
+    apart, for every seed: a measured claim (no-timing's packet does not grow with the run), so its
+    verdict is what the CSV's seed ranges show. Under the scenario's uniform disturbance every seed of
+    timing is below every seed of no-timing at every gamma; under the worst one the scalar plant's
+    ranking can flip (docs/no-timing.md, README "What timing is worth"), and the index says where."""
     curves = _curves(figures.out / f"{name}.csv")
+    index = (figures.out / "index.md").read_text()
+    section = index[index.index(f"({name}.png)"):]
+    section = section[:section.index("\n## ")] if "\n## " in section else section
     for under in ("scenario", "worst"):  # a panel each, every point under both
-        timing, blind = sorted(curves[f"timing R_s mean [{under}]"]), sorted(curves[f"no-timing R_s mean [{under}]"])
+        timing, blind = sorted(curves[f"timing R_s max [{under}]"]), sorted(curves[f"no-timing R_s min [{under}]"])
         assert len(timing) >= 4 and [x for x, _, _ in timing] == [x for x, _, _ in blind]
-        assert all(b > t for (_, t, _), (_, b, _) in zip(timing, blind))
+        apart = all(b > t for (_, t, _), (_, b, _) in zip(timing, blind))  # every seed above every seed
+        assert apart or under == "worst", (under, timing, blind)
         assert {f"periodic R_s mean [{under}]", f"periodic bound [{under}]",
                 f"data-rate theorem A/ln 2 [{under}]"} <= set(curves)
+        verdict = "holds" if apart else "does not hold here"
+        words = {"scenario": "the scenario's disturbance", "worst": "the worst disturbance"}[under]
+        assert (f"**{verdict}**: the decoder that reads the reception time needs fewer bits per second than the one "
+                f"that does not, under {words} (") in section, (under, verdict)
+        floors = [note for _, _, note in sorted(curves[f"periodic R_s mean [{under}]"])]
+        assert all("; T >= (D + 1) dt = " in note for note in floors) and len(set(floors)) == len(floors)  # moves with gamma
     assert {note for _, _, note in curves["timing R_s mean [worst]"]} == {
         f"w adversarial, M = {ncs.load(name.removeprefix('compare-')).plant.disturbance.bound:g}; "
         "delays adversarial up to gamma; H = 5 s"}  # ncs figures --quick: a quarter of its 20 s sweeps
-    index = (figures.out / "index.md").read_text()
-    section = index[index.index(f"({name}.png)"):]
-    assert ("**holds by construction (no evidence)**: the decoder that reads the reception time needs fewer bits"
-            in section)
+    assert "by construction" not in section
     assert "each under scenario (w uniform" in section and "and worst (w adversarial" in section
     assert "H = duration = " in section
 

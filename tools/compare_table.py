@@ -8,9 +8,12 @@ Runs `ncs.compare` on each shipped scenario over channel.gamma (the same as `ncs
 --set channel.gamma=START:STOP:N --set duration=H --seeds N`), under both disturbances of ncs
 compare: the scenario's own (uniform w, uniform delays) and the worst ncs has against each scheme
 (ncs.studies.compare.worst_case: the closed-loop adversary and the adversarial channel). Prints the
-conditions, then a Markdown table: mean R_s over the seeds with the bits per packet in brackets,
-the data-rate line, and which of timing and periodic sends less. Every number comes from the runs
-it makes; it exits 1 if a run broke a guarantee.
+conditions, then a Markdown table: mean R_s over the seeds with the bits per packet as sent in
+brackets (R_s x H / packets: no-timing's packets vary in size; periodic's bits, period and the
+floor (D + 1) dt of its period), the data-rate line, whether every seed of no-timing sends more
+than every seed of timing, and which of timing and periodic sends less. The whole-run stamp
+(no-timing-stamp) is labelled with the H it covers. Every number comes from the runs it makes; it
+exits 1 if a run broke a guarantee.
 """
 
 from __future__ import annotations
@@ -22,11 +25,33 @@ import ncs
 from ncs.studies import compare
 from ncs.studies.sweep import parse_axis
 
-SCHEMES = ("timing", "no-timing", "periodic")
+SCHEMES = ("timing", "no-timing", "no-timing-stamp", "periodic")
 
 
-def _cell(row: compare.CompareRow) -> str:
-    return f"{row.R_s_mean:.3g} [{row.bits_per_packet}]" if row.seeds else "-"
+def _cell(c: compare.Comparison, row: compare.CompareRow) -> str:
+    """Mean R_s [bits per packet as sent]; periodic's [R every T s; its floor]."""
+    if not row.seeds:
+        return "-"
+    if row.scheme != "periodic":  # a run too short for a packet has no bits per packet
+        sent = f"{row.R_s_mean * row.horizon_s / row.packets:.3g}" if row.packets else "no packet"
+        return f"{row.R_s_mean:.3g} [{sent}]"
+    period = next(r["scheme.period"] for r in c.runs if r[compare.KIND] == "periodic" and r[c.key] == row.value
+                  and r[compare.DISTURBANCE] == row.disturbance and not r["error"])
+    return f"{row.R_s_mean:.3g} [{row.bits_per_packet} every {period:g} s; {row.label}]"
+
+
+def _above(c: compare.Comparison, value: float, under: str) -> str:
+    """Whether no-timing sends more than timing here for every seed ("yes"), on the mean only
+    ("seeds overlap"), or not at all ("no")."""
+    timing, blind = c.row("timing", value, under), c.row("no-timing", value, under)
+    return ("yes" if blind.R_s_min > timing.R_s_max else "seeds overlap" if blind.R_s_mean > timing.R_s_mean
+            else f"no ({blind.R_s_mean - timing.R_s_mean:+.3g})")
+
+
+def _header(c: compare.Comparison, kind: str) -> str:
+    """The scheme's name, with its label when one holds for the whole table (the stamp's H)."""
+    labels = {r.label for r in c.rows if r.scheme == kind}
+    return f"{kind} ({labels.pop()})" if kind != "periodic" and len(labels) == 1 and "" not in labels else kind
 
 
 def _fewer(c: compare.Comparison, value: float, under: str) -> str:
@@ -36,14 +61,16 @@ def _fewer(c: compare.Comparison, value: float, under: str) -> str:
 
 
 def table(comparisons: list[compare.Comparison]) -> list[str]:
-    header = ["plant", "disturbance", "γ (s)", *SCHEMES, "A/ln 2", "fewer bits: timing or periodic"]
+    header = ["plant", "disturbance", "γ (s)", *(_header(comparisons[0], k) for k in SCHEMES), "A/ln 2",
+              "no-timing above timing, every seed", "fewer bits: timing or periodic"]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for c in comparisons:
         for under in c.disturbances:
             for v in c.values:
-                cells = [_cell(c.row(k, v, under)) for k in SCHEMES]
+                cells = [_cell(c, c.row(k, v, under)) for k in SCHEMES]
                 lines.append(f"| {c.scenario} | {under} | {v:.3g} | " + " | ".join(cells)
-                             + f" | {c.row('timing', v, under).data_rate:.4g} | {_fewer(c, v, under)} |")
+                             + f" | {c.row('timing', v, under).data_rate:.4g} | {_above(c, v, under)} | "
+                               f"{_fewer(c, v, under)} |")
     return lines
 
 
@@ -63,7 +90,7 @@ def main() -> None:
     seeds = ", ".join(str(ncs.load(name).seed + i) for name in args.scenario[:1] for i in range(args.seeds))
     print(f"`python tools/compare_table.py --scenario {' '.join(args.scenario)} --gamma {args.gamma} "
           f"--duration {args.duration:g} --seeds {args.seeds}`: runs of H = {args.duration:g} s, seeds {seeds}; "
-          "R_s in bit/s, mean over the seeds, bits per packet in brackets; conditions:")
+          "R_s in bit/s, mean over the seeds, bits per packet as sent in brackets; conditions:")
     print()
     for c in comparisons:
         for under in c.disturbances:

@@ -43,8 +43,9 @@ def compare(scenario_file: str, assignments: tuple[str, ...], seeds: int, scheme
             cluster: str | None, runner: str, out_dir: str | None, record: bool, force: bool, as_json: bool,
             allow_violations: bool) -> None:
     """R_s of each scheme on the same plant, channel, disturbance and seeds, against one axis: the
-    paper's timing scheme, no-timing (t_s sent as a stamp) and periodic sampling, by default; each
-    point under the scenario's disturbance and under the worst one for each scheme."""
+    paper's timing scheme, no-timing (t_s sent as tolerance cells since the last packet) and periodic
+    sampling, by default; each point under the scenario's disturbance and under the worst one for each
+    scheme."""
     from ncs import api
     from ncs.record.report import format_verdict
     from ncs.studies import compare as cmp

@@ -16,8 +16,10 @@ a scheme, and none of them asks which scheme it is:
 * theory: `bounds()`, every bound the scheme can state with its validity, and `rate_labels`,
   which of them a sweep sets beside R_s.
 
-Built in: "timing" (the paper's: the default), "no-timing" (the paper's trigger, t_s sent as a
-stamp in the bits, ncs.scheme.stamp) and "periodic" (the time-triggered baseline). Any other
+Built in: "timing" (the paper's: the default), "no-timing" (the paper's trigger, t_s sent in the
+bits as the tolerance cells since the previous packet, ncs.scheme.cells), "no-timing-stamp" (the
+same, t_s as a stamp on the run's clock [0, H), ncs.scheme.stamp) and "periodic" (the
+time-triggered baseline). Any other
 kind is "module:Class", a `Scheme` subclass importable from the module (on PYTHONPATH, which
 every role of `ncs up` inherits), imported only when the module is an installed plug-in (entry-point
 group `ncs.schemes`) or allowed (`--allow-plugin MODULE`; ncs.plugins); examples/own_scheme.py is a
@@ -35,8 +37,8 @@ from ncs.errors import ScenarioError
 from ncs.numeric.ticks import in_ticks
 from ncs.paper import cite
 from ncs.scenario import Scenario
-from ncs.scheme import periodic, stamp, theory
-from ncs.scheme.mode_kinds import ChannelMode, ComplexMode, NoTimingMode, PeriodicMode, RealMode
+from ncs.scheme import cells, periodic, stamp, theory
+from ncs.scheme.mode_kinds import ChannelMode, ComplexMode, NoTimingMode, PeriodicMode, RealMode, StampMode
 from ncs.scheme.modes import Mode
 from ncs.scheme.recovery import Recovery
 
@@ -119,12 +121,14 @@ def recovery(ctx: ModeContext, J: float, g: int) -> Recovery | None:
     return Recovery.of(ctx.A, J, ctx.M, sc.scheme.rho0, sc.channel.gamma, sc.max_delay_ticks, sc.dt, g)
 
 
-def _packet(ctx: ModeContext, g_rule: int, floor_bits: int, rule: str) -> tuple[int, list[str]]:
-    """scheme.packet = "paper" sends the scheme's rule, a number that many bits (warned when fewer)."""
+def _packet(ctx: ModeContext, g_rule: int, least: int, rule: str) -> tuple[int, list[str]]:
+    """scheme.packet = "paper" sends the scheme's rule, a number that many bits (warned when fewer);
+    `least` is the fewest a packet can have: the sign bit of a real mode, the lambda phase bits of a complex one."""
     s = ctx.scenario.scheme
     g = g_rule if s.packet == "paper" else int(s.packet)
-    if g <= floor_bits:
-        raise ScenarioError(f"scheme.packet = {g}: mode {ctx.mode.index + 1} needs more than its {floor_bits} phase bits")
+    if g < least:
+        raise ScenarioError(f"scheme.packet = {g}: mode {ctx.mode.index + 1} needs at least its {least} "
+                            f"{'sign bit' if ctx.mode.is_real else 'phase bits'}")
     if g < g_rule:
         return g, [f"scheme.packet = {g}: fewer bits than {rule} asks for mode {ctx.mode.index + 1} "
                    f"({g_rule}); |z(t_c+)| <= rho0 J is no longer guaranteed"]
@@ -139,7 +143,7 @@ class TimingScheme(Scheme):
     def design(self, ctx: ModeContext) -> tuple[ChannelMode, list[str]]:
         J, floor = threshold(ctx)
         lam, g_paper = _timing_design(ctx, J)
-        g, warned = _packet(ctx, g_paper, lam, "the paper's packet size")
+        g, warned = _packet(ctx, g_paper, max(lam, 1), "the paper's packet size")
         kind = RealMode if ctx.mode.is_real else ComplexMode
         return (kind(**ctx.common(), phase_bits=lam, J=J, J_floor=floor, g=g, g_paper=g_paper, recovery=recovery(ctx, J, g)),
                 _paper_bound_warning(ctx) + warned)
@@ -169,24 +173,47 @@ def _timing_design(ctx: ModeContext, J: float) -> tuple[int, int]:
     return lam, int(bound.value)
 
 
+def _real_only(ctx: ModeContext, kind: str, doc: str) -> None:
+    if not ctx.mode.is_real:
+        raise ScenarioError(f'scheme.kind = "{kind}": mode {ctx.mode.index + 1} is complex; the scheme '
+                            f"is derived for real modes ({doc})")
+
+
 class NoTimingScheme(Scheme):
-    """The paper's trigger and channel, the decoder blind to t_c: t_s goes as a stamp (eq. nt-g)."""
+    """The paper's trigger and channel, the decoder blind to t_c and to any horizon: each packet
+    counts the tolerance cells since the previous one (ncs.scheme.cells, docs/no-timing.md)."""
 
     name = "no-timing"
 
     def design(self, ctx: ModeContext) -> tuple[ChannelMode, list[str]]:
-        if not ctx.mode.is_real:
-            raise ScenarioError(f'scheme.kind = "no-timing": mode {ctx.mode.index + 1} is complex; the stamp '
-                                "scheme is derived for real modes (docs/no-timing.md)")
+        _real_only(ctx, self.name, "docs/no-timing.md")
+        J, floor = threshold(ctx)
+        grid = cells.cells_for(ctx.A, J, ctx.M, ctx.scenario.scheme.rho0, ctx.scenario.channel.gamma)
+        if grid is None:
+            raise ScenarioError(f"scheme: no tolerance cell meets eq. nt-tol for mode {ctx.mode.index + 1}")
+        if ctx.scenario.scheme.packet != "paper":
+            raise ScenarioError('scheme.packet: the no-timing scheme\'s packets have no one size; leave it "paper"')
+        return (NoTimingMode(**ctx.common(), phase_bits=0, J=J, J_floor=floor, g=grid.shortest(),
+                             g_paper=grid.shortest(), grid=grid), _paper_bound_warning(ctx))
+
+
+class StampScheme(Scheme):
+    """The paper's trigger and channel, the decoder blind to t_c: t_s goes as a stamp on the run's
+    clock [0, H) (eq. nt-g), so its packet grows with the run's length H."""
+
+    name = "no-timing-stamp"
+
+    def design(self, ctx: ModeContext) -> tuple[ChannelMode, list[str]]:
+        _real_only(ctx, self.name, "docs/no-timing.md, section 6")
         J, floor = threshold(ctx)
         sc = ctx.scenario
         horizon = sc.ticks * sc.dt
         bound = stamp.packet_size(ctx.A, J, ctx.M, sc.scheme.rho0, sc.channel.gamma, horizon)
         if not math.isfinite(bound.value):
             raise ScenarioError(f"scheme: no finite packet size meets eq. nt-g for mode {ctx.mode.index + 1}")
-        g, warned = _packet(ctx, int(bound.value), 0, "eq. nt-g")
-        return (NoTimingMode(**ctx.common(), phase_bits=0, J=J, J_floor=floor, g=g, g_paper=int(bound.value),
-                             horizon=horizon, recovery=recovery(ctx, J, g)), _paper_bound_warning(ctx) + warned)
+        g, warned = _packet(ctx, int(bound.value), 1, "eq. nt-g")
+        return (StampMode(**ctx.common(), phase_bits=0, J=J, J_floor=floor, g=g, g_paper=int(bound.value),
+                          horizon=horizon, recovery=recovery(ctx, J, g)), _paper_bound_warning(ctx) + warned)
 
 
 class PeriodicScheme(Scheme):
@@ -210,10 +237,11 @@ class PeriodicScheme(Scheme):
                 f"without bound (the data-rate theorem needs R/T > A/ln 2 = {A / math.log(2):.4g} bit/s)")
         quantizer = periodic.Quantizer(A, M, T, R, max(L_star, abs(ctx.z0.real)))
         return PeriodicMode(**ctx.common(), phase_bits=0, J=math.inf, J_floor=0.0, g=R, g_paper=R,
-                            period=in_ticks(T, sc.dt), quantizer=quantizer), []
+                            period=in_ticks(T, sc.dt), shortest_period=sc.shortest_period_ticks * sc.dt,
+                            quantizer=quantizer), []
 
 
-BUILT_IN: dict[str, type[Scheme]] = {k.name: k for k in (TimingScheme, NoTimingScheme, PeriodicScheme)}
+BUILT_IN: dict[str, type[Scheme]] = {k.name: k for k in (TimingScheme, NoTimingScheme, StampScheme, PeriodicScheme)}
 
 
 def load(sc: Scenario) -> Scheme:

@@ -133,6 +133,7 @@ def row_of(task: Task, s: RunSummary) -> dict[str, Any]:
         **dict(task.point), **dict(task.tags), "seed": task.seed, "duration": s.duration,
         "R_s": s.R_s, "R_tr": s.R_tr, "packets": s.packets, "payload_bits": s.payload_bits,
         "g": "/".join(str(m.g) for m in modes), "J": "/".join(f"{m.J:.6g}" for m in modes),
+        "label": "; ".join(m.label for m in modes if m.label),  # a stamp's H, a period's floor
         "R_s_bound_run": total(lambda m: m.R_s_bound_run),
         "R_s_bound_finite": total(lambda m: m.R_s_bound_finite),
         "R_s_sufficient": bound(lambda m: m.sufficient_rate),  # eq. (21) (complex: (42))
@@ -206,7 +207,7 @@ def aggregate(rows: list[dict[str, Any]], keys: list[str]) -> list[dict[str, Any
             "R_s_mean": statistics.fmean(rates), "R_s_std": statistics.stdev(rates) if len(rates) > 1 else 0.0,
             "R_s_min": min(rates), "R_s_max": max(rates),
             "R_tr_mean": statistics.fmean(r["R_tr"] for r in group),
-            "g": first["g"], "J": first["J"],
+            "g": first["g"], "J": first["J"], "label": first["label"],
             **{k: first[k] for k in ("R_s_bound_run", "R_s_bound_finite", "R_s_sufficient", "R_s_necessary",
                                      "R_s_necessary_valid", "data_rate")},
             "runs_over_bound": sum(r["R_s"] > r["R_s_bound_finite"] for r in group),
@@ -288,7 +289,8 @@ def format_points(points: list[dict[str, Any]], keys: list[str]) -> str:
         lines.append("".join(f"{p[k]:>16.6g}" for k in keys)
                      + f" {p['seeds']:>5} {p['R_s_mean']:>9.4g} {p['R_s_std']:>7.3g} {p['R_s_min']:>7.4g} "
                        f"{p['R_s_max']:>7.4g} {p['g']:>4} {p['R_s_bound_run']:>10.4g} {p['R_s_sufficient']:>11.4g} "
-                       f"{nec:>14} {p['data_rate']:>7.4g} {p['runs_not_ok']:>6}")
+                       f"{nec:>14} {p['data_rate']:>7.4g} {p['runs_not_ok']:>6}"
+                     + (f"  [{p['label']}]" if p["label"] else ""))
     lines.append(f"sufficient: the paper's R_s with real g, {cite('inftranrate')}; necessary: {cite('necessT')}, "
                  "(n/a) where its hypotheses (M <= AJ, beta <= gamma) fail: there it bounds nothing")
     return "\n".join(lines)
