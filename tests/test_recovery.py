@@ -11,7 +11,7 @@ import math
 import pytest
 
 from ncs.plants.model import design_for
-from ncs.scheme.recovery import elias_gamma, read_elias_gamma
+from ncs.scheme.coding import elias_gamma, read_elias_gamma
 
 from support import load, ncs, sim
 
@@ -20,7 +20,7 @@ pytestmark = pytest.mark.timeout(180)
 
 def test_the_elias_gamma_code_reads_back_and_no_code_is_a_prefix_of_another() -> None:
     codes = {n: elias_gamma(n) for n in range(1, 300)}
-    assert all(read_elias_gamma(c + "0110") == (n, len(c)) for n, c in codes.items())
+    assert all(read_elias_gamma(c + "0110") == (n, "0110") for n, c in codes.items())
     assert not any(a != b and b.startswith(a) for a, b in itertools.product(codes.values(), repeat=2))
     assert [len(codes[n]) for n in (1, 2, 3, 4, 255, 256)] == [1, 3, 3, 5, 15, 17]
 

@@ -49,25 +49,9 @@ from dataclasses import dataclass
 
 from ncs.numeric import exact
 from ncs.scheme import theory
+from ncs.scheme.coding import elias_gamma, read_elias_gamma
 
 LARGEST = 2.0**960  # the largest |z_s|/J a recovery packet tells: its jump stays a finite double
-
-
-def elias_gamma(n: int) -> str:
-    """The Elias gamma code of n >= 1: floor(log2 n) zeros, then n in binary (prefix-free)."""
-    if n < 1:
-        raise ValueError(f"the Elias gamma code is for n >= 1 (got {n})")
-    binary = format(n, "b")
-    return "0" * (len(binary) - 1) + binary
-
-
-def read_elias_gamma(bits: str) -> tuple[int, int]:
-    """(n, bits read) of the Elias gamma code at the start of `bits`."""
-    zeros = len(bits) - len(bits.lstrip("0"))
-    end = 2 * zeros + 1
-    if end > len(bits):
-        raise ValueError(f"{bits!r} does not start with an Elias gamma code")
-    return int(bits[zeros:end], 2), end
 
 
 def loss_limit(A: float, D: int, dt: float) -> float:
