@@ -161,6 +161,7 @@ def test_sigterm_and_sighup_end_a_run_as_ctrl_c_does(sig: signal.Signals, tmp_pa
     assert analyzed.returncode == 4, analyzed.stderr  # a recording of less than the whole run
     f = json.loads(analyzed.stdout)["file"]
     assert f["cut"] is False and f["end"]["complete"] is False, f
+    assert f["end"]["reason"] == f"stopped by {sig.name} at tick {f['ticks']}", f  # which signal, as ncs sim says
     assert 0 < f["ticks"] < ENDLESS_TICKS, f
 
 

@@ -173,8 +173,8 @@ class Launcher:
                     self._finish()
                     cpu_s = {p.role: p.status.cpu_s for p in self.peers.values()}
                     cpu_s["launcher"] = time.process_time() - cpu
-                except BaseException:
-                    self._stop_everyone()
+                except BaseException as exc:
+                    self._stop_everyone(_why_stopped(exc))
                     self._reap(STOP_GRACE)
                     raise
                 # after "bye" every node ends by itself; a loaded machine may take seconds to close sessions
@@ -428,8 +428,8 @@ class Launcher:
             time.sleep(POLL)
         zt.put_json(self._ctl, command_message(self.run_id, Bye()))
 
-    def _stop_everyone(self) -> None:
-        zt.put_json(self._ctl, command_message(self.run_id, Stop()))
+    def _stop_everyone(self, reason: str) -> None:
+        zt.put_json(self._ctl, command_message(self.run_id, Stop(reason)))
         tag = codec.run_tag(self.run_id)
         for pub in self._stops:
             pub.put(codec.encode_stop(tag))
@@ -493,3 +493,13 @@ def _exit_reason(code: int) -> str:
 def launch(spec: RunSpec, options: LaunchOptions) -> LaunchResult:
     """`ncs up`; Ctrl-C ends the run and raises KeyboardInterrupt after every node has stopped."""
     return Launcher(spec, options).run()
+
+
+def _why_stopped(exc: BaseException) -> str:
+    """What the recording's end record says of a run the launcher stopped: the signal that stopped
+    it (ncs.cli.signals.Stopped names it), or the first line of the failure."""
+    signal_name = getattr(exc, "signal", None)
+    if isinstance(signal_name, str):
+        return f"stopped by {signal_name}"
+    first = str(exc).strip().splitlines()
+    return f"stopped: {first[0] if first else type(exc).__name__}"

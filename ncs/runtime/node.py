@@ -37,7 +37,7 @@ from ncs.runtime import placement
 from ncs.runtime.protocol import Bye, Command, Go, State, Status, Stop, read_command
 from ncs.runtime.realtime import sleep_until
 from ncs.runtime.roster import RECORDER, ROLES, make_role, scenario_hash
-from ncs.runtime.timing import HEARTBEAT, JOIN_TIMEOUT, ORPHAN_CLOSE
+from ncs.runtime.timing import HEARTBEAT, JOIN_TIMEOUT, ORPHAN_CLOSE, POLL, STOP_REASON_WAIT
 from ncs.scheme.design import Design
 from ncs.transport import codec
 from ncs.transport import zenoh as zt
@@ -130,6 +130,7 @@ class Node:
         self.orphaned = threading.Event()  # a managed node's launcher is gone: no go, bye or stop will come
         self._launcher = int(os.environ.get(LAUNCHER_PID_ENV) or os.getppid())
         self._opened: zt.RunSession | None = None  # the session, once open (for the guard's thread)
+        self.stop_reason = ""  # what the launcher's Stop said, once one came
 
     def run(self) -> None:
         """The whole life of the node; raises Stopped or RunError, always closes the session."""
@@ -185,7 +186,7 @@ class Node:
             # alone, and each role's process saves the time of importing it at start
             from ncs.runtime.recorder import RecorderLoop
 
-            self._recorder = RecorderLoop(self.design, self.text, link, self.run_id, self.drops)
+            self._recorder = RecorderLoop(self.design, self.text, link, self.run_id, self.drops, self.why_stopped)
             return self._recorder
         return RoleLoop(self.name, self.design, link, self.run_id, self.drops)
 
@@ -267,8 +268,21 @@ class Node:
         if command is None:
             self.drops.add("malformed", message.key)
         if isinstance(command, Stop):
+            self.stop_reason = command.reason or self.stop_reason
             raise zt.Stopped()
         return command
+
+    def why_stopped(self) -> str | None:
+        """The reason the launcher's Stop gave, read from the control key if it has not been yet: at
+        the end only (a Stop on a data key can come before the one on the control key)."""
+        deadline = time.monotonic() + STOP_REASON_WAIT
+        while not self.stop_reason and time.monotonic() < deadline:
+            try:
+                if self._poll_ctl() is None:
+                    time.sleep(POLL)
+            except zt.Stopped:
+                break
+        return self.stop_reason or None
 
     def _wait_for(self, kind: type[CommandT], other: Callable[[Command], None] | None = None) -> CommandT:
         """Poll the control key for a command of `kind` (start and end only: no hot path), within

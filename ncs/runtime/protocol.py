@@ -36,6 +36,8 @@ class Serve:
 class Stop:
     """End the run now (Ctrl-C, a signal, a failed role): every node stops and leaves."""
 
+    reason: str = ""  # why, for the recording's end record: "stopped by SIGTERM"
+
 
 @dataclass(frozen=True)
 class Bye:
@@ -62,7 +64,7 @@ def read_command(data: dict[str, Any]) -> tuple[object, Command | None]:
         elif name == "serve":
             command = Serve((str(data["live"][0]), int(data["live"][1])))
         else:
-            command = Stop() if name == "stop" else Bye() if name == "bye" else None
+            command = Stop(str(data.get("reason", ""))) if name == "stop" else Bye() if name == "bye" else None
     except (TypeError, ValueError, IndexError, KeyError):
         command = None
     return data.get("run"), command

@@ -8,6 +8,7 @@ scenario asks for one, and in real time adds what the wall clock saw (`ncs.runti
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Callable
 from typing import Any
 
 from ncs.record.live import Viewer
@@ -27,8 +28,10 @@ from ncs.transport import zenoh as zt
 class RecorderLoop:
     """The recorder's ticks, once subscribed (in __init__) to every role's log batches."""
 
-    def __init__(self, design: Design, text: str, link: zt.RunSession, run_id: str, drops: zt.Drops) -> None:
+    def __init__(self, design: Design, text: str, link: zt.RunSession, run_id: str, drops: zt.Drops,
+                 why_stopped: Callable[[], str | None] = lambda: None) -> None:
         self.design = design
+        self._why_stopped = why_stopped  # the launcher's reason, for a run stopped before its last tick
         self.text = text
         self.tag = codec.run_tag(run_id)
         self.drops = drops
@@ -107,7 +110,8 @@ class RecorderLoop:
                         mcap.missed(realtime_warning(check))
         finally:
             if mcap is not None:
-                mcap.close()
+                why = self._why_stopped() if k < sc.ticks else None
+                mcap.close(None if why is None else f"{why} at tick {k}")
             if server is not None:
                 server.stop()
         summary = run_summary(self.design, monitor)

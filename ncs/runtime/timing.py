@@ -19,6 +19,7 @@ SILENT = 3 * HEARTBEAT + 0.5
 LEFT = SILENT
 POLL = 0.02  # s between two looks of the launcher at heartbeats, exits and liveliness
 STOP_GRACE = 1.0  # s a node has to leave after STOP before SIGTERM, and again before SIGKILL
+STOP_REASON_WAIT = 0.25  # s the recorder waits, at its end, for the launcher's reason to a STOP (well within STOP_GRACE)
 REALTIME_LEAD = 0.3  # s between "go" and t0 in real time, so that every node starts tick 0 on time
 STACK_WAIT = 2.0  # s a node that holds up the start has to write its threads' stacks (SIGUSR1) for the report
 ORPHAN_CLOSE = 1.5  # s an orphaned node may take to end its loop and close its session before it just exits
