@@ -11,6 +11,7 @@ The Python interface (ncs.api), for notebooks and scripts:
     ncs.compare(sc, {"channel.gamma": [0.01, 0.05, 0.1]}, seeds=2).rows   # timing, no-timing, periodic
     ncs.open_recording("run.mcap").summary   # what `ncs analyze` reads
     ncs.theory(sc).modes[0].bounds
+    ncs.save(sc, "mine.toml")                # its TOML, which ncs.load reads back to the same digest
 
 Nothing is imported until a name is used: `import ncs` stays instant, and zenoh, fmpy and
 matplotlib are loaded only by what needs them.
@@ -23,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 from ncs.version import __version__
 
 if TYPE_CHECKING:
-    from ncs.api import Run, Sweep, compare, load, open_recording, simulate, sweep, theory, up, with_overrides
+    from ncs.api import Run, Sweep, compare, load, open_recording, save, simulate, sweep, theory, up, with_overrides
     from ncs.errors import RunError, ScenarioError
     from ncs.record.summary import Check, ModeSummary, ModeTheory, RunSummary, StateSummary, TheoryReport
     from ncs.scenario import Scenario
@@ -32,7 +33,8 @@ if TYPE_CHECKING:
     from ncs.studies.compare import CompareRow, Comparison
 
 _FROM = {
-    "ncs.api": ("Run", "Sweep", "compare", "load", "open_recording", "simulate", "sweep", "theory", "up", "with_overrides"),
+    "ncs.api": ("Run", "Sweep", "compare", "load", "open_recording", "save", "simulate", "sweep", "theory", "up",
+                "with_overrides"),
     "ncs.errors": ("RunError", "ScenarioError"),
     "ncs.record.summary": ("Check", "ModeSummary", "ModeTheory", "RunSummary", "StateSummary", "TheoryReport"),
     "ncs.scenario": ("Scenario",),
@@ -44,7 +46,7 @@ _WHERE = {name: module for module, names in _FROM.items() for name in names}
 # the names of _FROM, spelled out for readers and linters
 __all__ = ["ChannelMode", "Check", "CompareRow", "Comparison", "Limits", "ModeContext", "ModeSummary", "ModeTheory",
            "Run", "RunError", "RunSummary", "Scenario", "ScenarioError", "Scheme", "StateSummary", "Sweep",
-           "TheoryReport", "__version__", "compare", "load", "open_recording", "simulate", "sweep", "theory", "up",
+           "TheoryReport", "__version__", "compare", "load", "open_recording", "save", "simulate", "sweep", "theory", "up",
            "with_overrides"]
 
 

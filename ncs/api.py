@@ -136,11 +136,25 @@ def load(source: str | Path | Mapping[str, Any], overrides: Mapping[str, Any] | 
 def _text(sc: Scenario) -> str:
     """The scenario as its file was written, for a recording's metadata and `ncs up` of a sweep's
     point; a scenario built in Python has none, and gets its resolved values written as TOML."""
-    if sc.origin is not None:
-        return sc.origin.text
-    import tomlkit
+    return sc.origin.text if sc.origin is not None else sc.to_toml()
 
-    return tomlkit.dumps(sc.model_dump(mode="json", exclude_none=True))
+
+def save(scenario: Scenario, path: str | Path, *, overwrite: bool = False) -> Path:
+    """Write `scenario` as a TOML file (`Scenario.to_toml`: every key resolved) that `ncs.load`
+    reads back to the same scenario, so the same digest. `path`: the file to write; one that exists
+    already is refused (a ScenarioError) unless `overwrite`. Returns the path written."""
+    from ncs.files import open_regular
+
+    target = Path(path)
+    try:
+        with open_regular(target, write=True, exclusive=not overwrite) as f:
+            f.write(scenario.to_toml().encode())
+    except FileExistsError:
+        raise ScenarioError(f"{target}: the file exists already; give another path, or overwrite=True to "
+                            "replace it") from None
+    except OSError as exc:
+        raise ScenarioError(f"{target}: cannot write the scenario ({exc.strerror or exc})") from None
+    return target
 
 
 def design(sc: Scenario) -> Design:
@@ -399,4 +413,4 @@ def with_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario
 
 
 __all__ = ["Check", "Run", "RunSummary", "Scenario", "Sweep", "TheoryReport", "compare", "load", "open_recording",
-           "simulate", "sweep", "theory", "up", "with_overrides"]
+           "save", "simulate", "sweep", "theory", "up", "with_overrides"]

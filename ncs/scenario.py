@@ -613,6 +613,14 @@ class Scenario(_Section):
     def origin(self) -> Origin | None:
         return self._origin
 
+    def to_toml(self) -> str:
+        """The scenario as a TOML file, every key with its resolved value (defaults filled in, a
+        loaded file's paths as resolved at load): what `ncs show` prints and `ncs.save` writes,
+        read back by `ncs.load` to an equal scenario (floats written to the last bit)."""
+        import tomlkit  # only for writing: loading a scenario reads TOML with tomllib
+
+        return tomlkit.dumps(self.model_dump(mode="json", exclude_none=True))
+
     def __eq__(self, other: object) -> bool:
         """Equal values are the same scenario, wherever each was loaded from."""
         return isinstance(other, Scenario) and self.__dict__ == other.__dict__
@@ -851,6 +859,9 @@ def locate(given: str | Path) -> Path:
     return found
 
 
+MCAP_MAGIC = b"\x89MCAP"  # how every MCAP file begins (its first byte is no UTF-8 text)
+
+
 def read_file(path: str | Path) -> tuple[dict[str, Any], str]:
     """A scenario file's TOML as data, not yet validated, and the text it was read from; `path` may
     name a shipped scenario (see `locate`). A file ending in .json holds a scenario's JSON instead
@@ -864,6 +875,9 @@ def read_file(path: str | Path) -> tuple[dict[str, Any], str]:
     except OSError as exc:
         raise ScenarioError(f"{path}: cannot read the scenario ({exc.strerror})") from None
     except UnicodeDecodeError as exc:
+        if raw.startswith(MCAP_MAGIC):
+            raise ScenarioError(f"{path}: this is a run's recording (MCAP), not a scenario; read it with "
+                                f"`ncs analyze {path}` (in Python: ncs.open_recording)") from None
         raise ScenarioError(f"{path}: not a text file (byte {exc.start} is not UTF-8)") from None
     if len(raw) > MAX_FILE_BYTES:
         raise ScenarioError(f"{path}: the scenario is larger than {MAX_FILE_BYTES // 2**20} MB; a scenario is a few kB")

@@ -59,7 +59,8 @@ def _progress(ticks: int, dt: float, quiet: bool) -> Iterator[list[Callable[[int
 # the commands of the other modules of ncs.cli, each imported when it is named (or for --help):
 # `ncs role`, one process per role of every `ncs up`, then imports only its own
 ELSEWHERE = {"fmu": "ncs.cli.fmu", "up": "ncs.cli.net", "role": "ncs.cli.net", "analyze": "ncs.cli.record",
-             "sweep": "ncs.cli.record", "compare": "ncs.cli.compare", "figures": "ncs.cli.figures"}
+             "sweep": "ncs.cli.record", "compare": "ncs.cli.compare", "figures": "ncs.cli.figures",
+             "list": "ncs.cli.scenarios", "show": "ncs.cli.scenarios"}
 
 
 class _Commands(click.Group):
@@ -72,7 +73,8 @@ class _Commands(click.Group):
     def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
         module = ELSEWHERE.get(cmd_name)
         if module is not None and cmd_name not in self.commands:
-            self.add_command(getattr(importlib.import_module(module), cmd_name))
+            found = vars(importlib.import_module(module)).values()  # the command of that name (`list` is no Python name)
+            self.add_command(next(c for c in found if isinstance(c, click.Command) and c.name == cmd_name))
         return super().get_command(ctx, cmd_name)
 
     def invoke(self, ctx: click.Context) -> Any:

@@ -222,12 +222,17 @@ def format_channel(s: RunSummary) -> str:
     return f"channel assumptions BROKEN from t = {s.assumptions_broken_at:g} s (loss {s.loss}): {counts}"
 
 
+def counted(n: int, noun: str) -> str:
+    """'1 check', '3 checks': a count with its noun in the number it takes."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
 def format_verdict(all_checks: Iterable[Check], subject: str = "guarantees") -> list[str]:
     """'guarantees: all hold', or every broken check, one line each."""
     all_checks = list(all_checks)
     bad = [c for c in all_checks if not c.held]
     if not bad:
-        return [f"{subject}: all hold ({len(all_checks)} checks)"]
+        return [f"{subject}: all hold ({counted(len(all_checks), 'check')})"]
     return [f"{subject} VIOLATED (violations / cases):", *map(format_check, bad)]
 
 

@@ -35,6 +35,16 @@ def scenario(name: str) -> Path | None:
     return folder("scenarios") / f"{name}{SCENARIO_SUFFIX}" if name in scenario_names() else None
 
 
+def description(name: str) -> str:
+    """The shipped scenario `name` in one line: the first line of the comment its file opens with
+    (every shipped scenario opens with a one-line sentence saying what it is)."""
+    path = scenario(name)
+    if path is None:
+        raise RunError(f"ncs ships no scenario {name!r}")
+    first = path.read_text().splitlines()[0] if path.stat().st_size else ""
+    return first.removeprefix("#").strip() if first.startswith("#") else ""
+
+
 def trace_names() -> list[str]:
     """The shipped delay traces, each as a scenario names it: "traces/<file>"."""
     return sorted(f"traces/{p.name}" for p in folder("traces").iterdir() if p.suffix in (".csv", ".txt"))

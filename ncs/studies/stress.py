@@ -30,6 +30,7 @@ from ncs.errors import ScenarioError
 from ncs.numeric import exact
 from ncs.numeric.ticks import in_ticks
 from ncs.paper import cite
+from ncs.record.report import counted
 from ncs.record.summary import RunSummary
 from ncs.runtime.local import simulate
 from ncs.scheme import cycle, theory
@@ -287,7 +288,7 @@ def format_report(r: Report) -> str:
              + ", ".join(f"disturbance {k} / delay {d}" for k, d in b.adversaries)]
     width = max(len(g) for g in r.checked) if r.checked else 0
     for g, n in r.checked.items():
-        lines.append(f"  {g:<{width}}  {r.count(g):>4} violations in {n} checks")
+        lines.append(f"  {g:<{width}}  {counted(r.count(g), 'violation'):>14} in {counted(n, 'check')}")
     for v in r.violations:
         where = f" -> {v.path}" if v.path is not None else ""
         lines.append(f"VIOLATION {v.guarantee}: {v.detail} ({v.family}, {v.scenario['name']}){where}")
