@@ -302,6 +302,34 @@ def theory(scenario: Scenario) -> TheoryReport:
     return theory_report(design(scenario))
 
 
+@contextmanager
+def _ctrl_c_stops(stopped: Callable[[], bool]) -> Iterator[Callable[[], bool]]:
+    """`stopped`, or else a Ctrl-C (SIGINT; a notebook's interrupt): a sweep or comparison then
+    stops as on `stopped()`, its running points at their next tick with their recordings finished,
+    and returns the rows already in, marked partial. A second Ctrl-C raises KeyboardInterrupt at
+    once. Only where Python's own SIGINT handler is in place, on the main thread: a caller that
+    handles SIGINT itself (`ncs sweep`) keeps doing so."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread() \
+            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        yield stopped
+        return
+    noted: list[int] = []
+
+    def note(signum: int, frame: object) -> None:
+        if noted:
+            raise KeyboardInterrupt
+        noted.append(signum)
+
+    previous = signal.signal(signal.SIGINT, note)
+    try:
+        yield lambda: bool(noted) or stopped()
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 @dataclass(frozen=True, kw_only=True)
 class Sweep:
     """A sweep's runs: a row per run (its axis values, seed, R_s, bounds, digest, error if it
@@ -323,6 +351,16 @@ class Sweep:
         return self.result.checks
 
     @property
+    def partial(self) -> bool:
+        """The sweep was stopped (Ctrl-C, or `stopped()`) before every run was in: `rows` holds those
+        that were, a run cut short with its error saying so; `not_run` counts the others."""
+        return self.result.partial
+
+    @property
+    def not_run(self) -> int:
+        return self.result.not_run
+
+    @property
     def ok(self) -> bool:
         return not self.result.partial and all(not r["error"] and r["ok"] for r in self.rows)
 
@@ -339,7 +377,9 @@ def sweep(scenario: Scenario, axes: Mapping[str, Sequence[float]], *, seeds: int
     """The scenario at every combination of `axes` values (`{"channel.gamma": [0.01, 0.05]}`),
     `seeds` runs each (seeds scenario.seed, +1, ...), on the engine `ncs sweep` uses: this process,
     `jobs` local processes, or a Dask `cluster`; `runner` "up" runs each as `ncs up`. `record`: a
-    folder for one MCAP per run. `stopped()` true stops it between ticks (a partial result)."""
+    folder for one MCAP per run. `stopped()` true stops it between ticks, and so does Ctrl-C (a
+    notebook's interrupt): the result is then partial (`Sweep.partial`), with the rows of the runs
+    already done, and every recording finished; a second Ctrl-C raises KeyboardInterrupt at once."""
     from ncs.studies import engines
     from ncs.studies import sweep as sw
 
@@ -349,11 +389,12 @@ def sweep(scenario: Scenario, axes: Mapping[str, Sequence[float]], *, seeds: int
     grid = [sw.Axis(key, tuple(float(v) for v in values)) for key, values in axes.items()]
     base, out = _engine_inputs(scenario, record, runner, cluster)
     tasks = sw.tasks_for(base, _text(scenario), grid, seeds, out)  # every grid point validated before any run starts
-    engine = engines.make(runner, jobs, cluster, stopped)
-    try:
-        result = sw.sweep(tasks, [a.key for a in grid], engine, progress, stopped)
-    finally:
-        engine.close()
+    with _ctrl_c_stops(stopped) as stop:
+        engine = engines.make(runner, jobs, cluster, stop)
+        try:
+            result = sw.sweep(tasks, [a.key for a in grid], engine, progress, stop)
+        finally:
+            engine.close()
     return Sweep(result=result, axes={a.key: a.values for a in grid})
 
 
@@ -388,7 +429,8 @@ def compare(scenario: Scenario, axis: Mapping[str, Sequence[float]] | None = Non
     disturbance and delays) and "worst" (the strongest ncs has against each scheme,
     ncs.studies.compare.worst_case). A row per (disturbance, scheme, value): its conditions and run
     length, R_s over the seeds, packets, bits per packet, the worst |z(t_c+)|/(rho0 J), the scheme's
-    own rate bound over the run, ok. An axis that names no scenario key is a ScenarioError."""
+    own rate bound over the run, ok. An axis that names no scenario key is a ScenarioError. Ctrl-C
+    stops it as it stops `sweep`: a partial Comparison of the runs already done."""
     from ncs.studies import compare as cmp
     from ncs.studies import engines
 
@@ -398,12 +440,13 @@ def compare(scenario: Scenario, axis: Mapping[str, Sequence[float]] | None = Non
     cmp.parse_disturbances(",".join(disturbances))
     base, out = _engine_inputs(scenario, record, runner, cluster)
     key, values = next(iter(axis.items())) if axis else ("channel.gamma", [cmp.axis_value(base, "channel.gamma")])
-    engine = engines.make(runner, jobs, cluster, stopped)
-    try:
-        return cmp.run(base, _text(scenario), key, [float(v) for v in values], list(schemes), seeds, engine,
-                       record_dir=out, progress=progress, stopped=stopped, disturbances=tuple(disturbances))
-    finally:
-        engine.close()
+    with _ctrl_c_stops(stopped) as stop:
+        engine = engines.make(runner, jobs, cluster, stop)
+        try:
+            return cmp.run(base, _text(scenario), key, [float(v) for v in values], list(schemes), seeds, engine,
+                           record_dir=out, progress=progress, stopped=stop, disturbances=tuple(disturbances))
+        finally:
+            engine.close()
 
 
 def with_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:

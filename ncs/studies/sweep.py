@@ -253,13 +253,15 @@ def sweep(tasks: list[Task], keys: list[str], engine: Engine, progress: Callable
             failed += bool(outcome.row["error"])
         if progress:
             progress(Progress(len(tasks), len(outcomes), failed, engine.running()))
+    # a stop that came during the last run, which it cut short, leaves the sweep partial too
+    partial = stopping_at is not None or stop_requested()
     ran = [outcomes[t.index] for t in tasks if t.index in outcomes and outcomes[t.index].row["error"] != NOT_RUN]
     rows = [o.row for o in ran]
     checks = combined(row.pop("checks", []) for row in rows)
     placement = [{**{k: o.row[k] for k in keys}, "seed": o.row["seed"], "worker": o.worker, "host": o.host,
                   "retries": o.retries} for o in ran]
     return SweepResult(rows=rows, points=aggregate(rows, keys), wall_seconds=time.perf_counter() - start,
-                       placement=placement, partial=stopping_at is not None, not_run=len(tasks) - len(ran),
+                       placement=placement, partial=partial, not_run=len(tasks) - len(ran),
                        checks=checks)
 
 
