@@ -302,6 +302,33 @@ def theory(scenario: Scenario) -> TheoryReport:
     return theory_report(design(scenario))
 
 
+def _interactive() -> bool:
+    """A person is watching: a Jupyter kernel (a notebook, JupyterLab, VS Code), or Python's or
+    IPython's prompt on a terminal; not a script, a test or a pipe."""
+    import sys
+
+    if "ipykernel.zmqshell" in sys.modules:
+        return True
+    ipython = sys.modules.get("IPython")
+    prompt = hasattr(sys, "ps1") or (ipython is not None and ipython.get_ipython() is not None)
+    return prompt and sys.stderr.isatty()
+
+
+@contextmanager
+def _shown(progress: Callable[[Progress], Any] | None, desc: str) -> Iterator[Callable[[Progress], Any] | None]:
+    """The caller's `progress`; without one, where a person is watching (`_interactive`), a
+    progress bar of the runs (tqdm.auto: a widget in a notebook, text on a terminal); else none."""
+    if progress is not None or not _interactive():
+        yield progress
+        return
+    from tqdm.auto import tqdm
+
+    from ncs.studies.sweep import moves
+
+    with tqdm(desc=desc, unit="run") as bar:
+        yield moves(bar)
+
+
 @contextmanager
 def _ctrl_c_stops(stopped: Callable[[], bool]) -> Iterator[Callable[[], bool]]:
     """`stopped`, or else a Ctrl-C (SIGINT; a notebook's interrupt): a sweep or comparison then
@@ -377,7 +404,9 @@ def sweep(scenario: Scenario, axes: Mapping[str, Sequence[float]], *, seeds: int
     """The scenario at every combination of `axes` values (`{"channel.gamma": [0.01, 0.05]}`),
     `seeds` runs each (seeds scenario.seed, +1, ...), on the engine `ncs sweep` uses: this process,
     `jobs` local processes, or a Dask `cluster`; `runner` "up" runs each as `ncs up`. `record`: a
-    folder for one MCAP per run. `stopped()` true stops it between ticks, and so does Ctrl-C (a
+    folder for one MCAP per run. `progress` is called with each `Progress` (without one, a
+    progress bar where a person watches: a notebook, an interactive prompt; none in a script).
+    `stopped()` true stops it between ticks, and so does Ctrl-C (a
     notebook's interrupt): the result is then partial (`Sweep.partial`), with the rows of the runs
     already done, and every recording finished; a second Ctrl-C raises KeyboardInterrupt at once."""
     from ncs.studies import engines
@@ -389,10 +418,10 @@ def sweep(scenario: Scenario, axes: Mapping[str, Sequence[float]], *, seeds: int
     grid = [sw.Axis(key, tuple(float(v) for v in values)) for key, values in axes.items()]
     base, out = _engine_inputs(scenario, record, runner, cluster)
     tasks = sw.tasks_for(base, _text(scenario), grid, seeds, out)  # every grid point validated before any run starts
-    with _ctrl_c_stops(stopped) as stop:
+    with _ctrl_c_stops(stopped) as stop, _shown(progress, "sweep") as shown:
         engine = engines.make(runner, jobs, cluster, stop)
         try:
-            result = sw.sweep(tasks, [a.key for a in grid], engine, progress, stop)
+            result = sw.sweep(tasks, [a.key for a in grid], engine, shown, stop)
         finally:
             engine.close()
     return Sweep(result=result, axes={a.key: a.values for a in grid})
@@ -440,11 +469,11 @@ def compare(scenario: Scenario, axis: Mapping[str, Sequence[float]] | None = Non
     cmp.parse_disturbances(",".join(disturbances))
     base, out = _engine_inputs(scenario, record, runner, cluster)
     key, values = next(iter(axis.items())) if axis else ("channel.gamma", [cmp.axis_value(base, "channel.gamma")])
-    with _ctrl_c_stops(stopped) as stop:
+    with _ctrl_c_stops(stopped) as stop, _shown(progress, "compare") as shown:
         engine = engines.make(runner, jobs, cluster, stop)
         try:
             return cmp.run(base, _text(scenario), key, [float(v) for v in values], list(schemes), seeds, engine,
-                           record_dir=out, progress=progress, stopped=stop, disturbances=tuple(disturbances))
+                           record_dir=out, progress=shown, stopped=stop, disturbances=tuple(disturbances))
         finally:
             engine.close()
 

@@ -250,12 +250,8 @@ def run_engine(run: Callable[[Callable[[Any], None], Callable[[], bool]], T], to
 
     with StopOnSignals().installed() as stop, \
             tqdm(total=total, desc=desc, unit="run", disable=None, file=sys.stderr) as bar:
-        def show(p: sw.Progress) -> None:
-            bar.update(p.done - bar.n)
-            bar.set_postfix_str(f"running {p.running}, failed {p.failed}", refresh=False)
-
         try:
-            return run(show, lambda: stop.signum is not None)  # read by the inline engine between ticks
+            return run(sw.moves(bar), lambda: stop.signum is not None)  # read by the inline engine between ticks
         except ScenarioError as exc:
             fail(str(exc))
         except RunError as exc:

@@ -179,6 +179,16 @@ class Progress:
     running: int
 
 
+def moves(bar: Any) -> Callable[[Progress], None]:
+    """A sweep's `progress` callback that moves a tqdm `bar`: runs done of all, running and failed ones."""
+    def show(p: Progress) -> None:
+        bar.total = p.total
+        bar.update(p.done - bar.n)
+        bar.set_postfix_str(f"running {p.running}, failed {p.failed}", refresh=False)
+
+    return show
+
+
 class Engine(Protocol):
     """Runs a sweep's tasks somewhere (ncs.studies.engines); `sweep` drives it."""
 
