@@ -136,11 +136,25 @@ def load(source: str | Path | Mapping[str, Any], overrides: Mapping[str, Any] | 
 def _text(sc: Scenario) -> str:
     """The scenario as its file was written, for a recording's metadata and `ncs up` of a sweep's
     point; a scenario built in Python has none, and gets its resolved values written as TOML."""
-    if sc.origin is not None:
-        return sc.origin.text
-    import tomlkit
+    return sc.origin.text if sc.origin is not None else sc.to_toml()
 
-    return tomlkit.dumps(sc.model_dump(mode="json", exclude_none=True))
+
+def save(scenario: Scenario, path: str | Path, *, overwrite: bool = False) -> Path:
+    """Write `scenario` as a TOML file (`Scenario.to_toml`: every key resolved) that `ncs.load`
+    reads back to the same scenario, so the same digest. `path`: the file to write; one that exists
+    already is refused (a ScenarioError) unless `overwrite`. Returns the path written."""
+    from ncs.files import open_regular
+
+    target = Path(path)
+    try:
+        with open_regular(target, write=True, exclusive=not overwrite) as f:
+            f.write(scenario.to_toml().encode())
+    except FileExistsError:
+        raise ScenarioError(f"{target}: the file exists already; give another path, or overwrite=True to "
+                            "replace it") from None
+    except OSError as exc:
+        raise ScenarioError(f"{target}: cannot write the scenario ({exc.strerror or exc})") from None
+    return target
 
 
 def design(sc: Scenario) -> Design:
@@ -288,6 +302,61 @@ def theory(scenario: Scenario) -> TheoryReport:
     return theory_report(design(scenario))
 
 
+def _interactive() -> bool:
+    """A person is watching: a Jupyter kernel (a notebook, JupyterLab, VS Code), or Python's or
+    IPython's prompt on a terminal; not a script, a test or a pipe."""
+    import sys
+
+    if "ipykernel.zmqshell" in sys.modules:
+        return True
+    ipython = sys.modules.get("IPython")
+    prompt = hasattr(sys, "ps1") or (ipython is not None and ipython.get_ipython() is not None)
+    return prompt and sys.stderr.isatty()
+
+
+@contextmanager
+def _shown(progress: Callable[[Progress], Any] | None, desc: str) -> Iterator[Callable[[Progress], Any] | None]:
+    """The caller's `progress`; without one, where a person is watching (`_interactive`), a
+    progress bar of the runs (tqdm.auto: a widget in a notebook, text on a terminal); else none."""
+    if progress is not None or not _interactive():
+        yield progress
+        return
+    from tqdm.auto import tqdm
+
+    from ncs.studies.sweep import moves
+
+    with tqdm(desc=desc, unit="run") as bar:
+        yield moves(bar)
+
+
+@contextmanager
+def _ctrl_c_stops(stopped: Callable[[], bool]) -> Iterator[Callable[[], bool]]:
+    """`stopped`, or else a Ctrl-C (SIGINT; a notebook's interrupt): a sweep or comparison then
+    stops as on `stopped()`, its running points at their next tick with their recordings finished,
+    and returns the rows already in, marked partial. A second Ctrl-C raises KeyboardInterrupt at
+    once. Only where Python's own SIGINT handler is in place, on the main thread: a caller that
+    handles SIGINT itself (`ncs sweep`) keeps doing so."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread() \
+            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        yield stopped
+        return
+    noted: list[int] = []
+
+    def note(signum: int, frame: object) -> None:
+        if noted:
+            raise KeyboardInterrupt
+        noted.append(signum)
+
+    previous = signal.signal(signal.SIGINT, note)
+    try:
+        yield lambda: bool(noted) or stopped()
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 @dataclass(frozen=True, kw_only=True)
 class Sweep:
     """A sweep's runs: a row per run (its axis values, seed, R_s, bounds, digest, error if it
@@ -309,6 +378,16 @@ class Sweep:
         return self.result.checks
 
     @property
+    def partial(self) -> bool:
+        """The sweep was stopped (Ctrl-C, or `stopped()`) before every run was in: `rows` holds those
+        that were, a run cut short with its error saying so; `not_run` counts the others."""
+        return self.result.partial
+
+    @property
+    def not_run(self) -> int:
+        return self.result.not_run
+
+    @property
     def ok(self) -> bool:
         return not self.result.partial and all(not r["error"] and r["ok"] for r in self.rows)
 
@@ -325,7 +404,11 @@ def sweep(scenario: Scenario, axes: Mapping[str, Sequence[float]], *, seeds: int
     """The scenario at every combination of `axes` values (`{"channel.gamma": [0.01, 0.05]}`),
     `seeds` runs each (seeds scenario.seed, +1, ...), on the engine `ncs sweep` uses: this process,
     `jobs` local processes, or a Dask `cluster`; `runner` "up" runs each as `ncs up`. `record`: a
-    folder for one MCAP per run. `stopped()` true stops it between ticks (a partial result)."""
+    folder for one MCAP per run. `progress` is called with each `Progress` (without one, a
+    progress bar where a person watches: a notebook, an interactive prompt; none in a script).
+    `stopped()` true stops it between ticks, and so does Ctrl-C (a
+    notebook's interrupt): the result is then partial (`Sweep.partial`), with the rows of the runs
+    already done, and every recording finished; a second Ctrl-C raises KeyboardInterrupt at once."""
     from ncs.studies import engines
     from ncs.studies import sweep as sw
 
@@ -335,11 +418,12 @@ def sweep(scenario: Scenario, axes: Mapping[str, Sequence[float]], *, seeds: int
     grid = [sw.Axis(key, tuple(float(v) for v in values)) for key, values in axes.items()]
     base, out = _engine_inputs(scenario, record, runner, cluster)
     tasks = sw.tasks_for(base, _text(scenario), grid, seeds, out)  # every grid point validated before any run starts
-    engine = engines.make(runner, jobs, cluster, stopped)
-    try:
-        result = sw.sweep(tasks, [a.key for a in grid], engine, progress, stopped)
-    finally:
-        engine.close()
+    with _ctrl_c_stops(stopped) as stop, _shown(progress, "sweep") as shown:
+        engine = engines.make(runner, jobs, cluster, stop)
+        try:
+            result = sw.sweep(tasks, [a.key for a in grid], engine, shown, stop)
+        finally:
+            engine.close()
     return Sweep(result=result, axes={a.key: a.values for a in grid})
 
 
@@ -374,7 +458,8 @@ def compare(scenario: Scenario, axis: Mapping[str, Sequence[float]] | None = Non
     disturbance and delays) and "worst" (the strongest ncs has against each scheme,
     ncs.studies.compare.worst_case). A row per (disturbance, scheme, value): its conditions and run
     length, R_s over the seeds, packets, bits per packet, the worst |z(t_c+)|/(rho0 J), the scheme's
-    own rate bound over the run, ok. An axis that names no scenario key is a ScenarioError."""
+    own rate bound over the run, ok. An axis that names no scenario key is a ScenarioError. Ctrl-C
+    stops it as it stops `sweep`: a partial Comparison of the runs already done."""
     from ncs.studies import compare as cmp
     from ncs.studies import engines
 
@@ -384,12 +469,13 @@ def compare(scenario: Scenario, axis: Mapping[str, Sequence[float]] | None = Non
     cmp.parse_disturbances(",".join(disturbances))
     base, out = _engine_inputs(scenario, record, runner, cluster)
     key, values = next(iter(axis.items())) if axis else ("channel.gamma", [cmp.axis_value(base, "channel.gamma")])
-    engine = engines.make(runner, jobs, cluster, stopped)
-    try:
-        return cmp.run(base, _text(scenario), key, [float(v) for v in values], list(schemes), seeds, engine,
-                       record_dir=out, progress=progress, stopped=stopped, disturbances=tuple(disturbances))
-    finally:
-        engine.close()
+    with _ctrl_c_stops(stopped) as stop, _shown(progress, "compare") as shown:
+        engine = engines.make(runner, jobs, cluster, stop)
+        try:
+            return cmp.run(base, _text(scenario), key, [float(v) for v in values], list(schemes), seeds, engine,
+                           record_dir=out, progress=shown, stopped=stop, disturbances=tuple(disturbances))
+        finally:
+            engine.close()
 
 
 def with_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:
@@ -399,4 +485,4 @@ def with_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario
 
 
 __all__ = ["Check", "Run", "RunSummary", "Scenario", "Sweep", "TheoryReport", "compare", "load", "open_recording",
-           "simulate", "sweep", "theory", "up", "with_overrides"]
+           "save", "simulate", "sweep", "theory", "up", "with_overrides"]

@@ -179,6 +179,16 @@ class Progress:
     running: int
 
 
+def moves(bar: Any) -> Callable[[Progress], None]:
+    """A sweep's `progress` callback that moves a tqdm `bar`: runs done of all, running and failed ones."""
+    def show(p: Progress) -> None:
+        bar.total = p.total
+        bar.update(p.done - bar.n)
+        bar.set_postfix_str(f"running {p.running}, failed {p.failed}", refresh=False)
+
+    return show
+
+
 class Engine(Protocol):
     """Runs a sweep's tasks somewhere (ncs.studies.engines); `sweep` drives it."""
 
@@ -253,13 +263,15 @@ def sweep(tasks: list[Task], keys: list[str], engine: Engine, progress: Callable
             failed += bool(outcome.row["error"])
         if progress:
             progress(Progress(len(tasks), len(outcomes), failed, engine.running()))
+    # a stop that came during the last run, which it cut short, leaves the sweep partial too
+    partial = stopping_at is not None or stop_requested()
     ran = [outcomes[t.index] for t in tasks if t.index in outcomes and outcomes[t.index].row["error"] != NOT_RUN]
     rows = [o.row for o in ran]
     checks = combined(row.pop("checks", []) for row in rows)
     placement = [{**{k: o.row[k] for k in keys}, "seed": o.row["seed"], "worker": o.worker, "host": o.host,
                   "retries": o.retries} for o in ran]
     return SweepResult(rows=rows, points=aggregate(rows, keys), wall_seconds=time.perf_counter() - start,
-                       placement=placement, partial=stopping_at is not None, not_run=len(tasks) - len(ran),
+                       placement=placement, partial=partial, not_run=len(tasks) - len(ran),
                        checks=checks)
 
 
