@@ -12,6 +12,11 @@ The Python interface (ncs.api), for notebooks and scripts:
     ncs.open_recording("run.mcap").summary   # what `ncs analyze` reads
     ncs.theory(sc).modes[0].bounds
 
+Every result (Run, Sweep, Comparison, TheoryReport) shows itself in a notebook as a compact table,
+prints as the text `ncs` prints, and has .to_pandas() and .plot() (a matplotlib Figure). A scheme of
+one's own subclasses ncs.Scheme and ncs.ChannelMode and states its bounds with ncs.Bound and the
+paper's helpers exported here (ncs.inter_event_lower, ncs.error_bound, ...; examples/own_scheme.py).
+
 Nothing is imported until a name is used: `import ncs` stays instant, and zenoh, fmpy and
 matplotlib are loaded only by what needs them.
 """
@@ -29,6 +34,16 @@ if TYPE_CHECKING:
     from ncs.scenario import Scenario
     from ncs.scheme.mode_kinds import ChannelMode, Limits
     from ncs.scheme.schemes import ModeContext, Scheme
+    from ncs.scheme.theory import (
+        Bound,
+        Condition,
+        data_rate_complex,
+        data_rate_real,
+        error_bound,
+        growth,
+        inter_event_lower,
+        trigger_rate_upper,
+    )
     from ncs.studies.compare import CompareRow, Comparison
 
 _FROM = {
@@ -38,14 +53,18 @@ _FROM = {
     "ncs.scenario": ("Scenario",),
     "ncs.scheme.schemes": ("ModeContext", "Scheme"),  # a user's own scheme: scheme.kind = "module:Class"
     "ncs.scheme.mode_kinds": ("ChannelMode", "Limits"),
+    # the paper's bounds a scheme's ChannelMode.bounds states its own with
+    "ncs.scheme.theory": ("Bound", "Condition", "data_rate_complex", "data_rate_real", "error_bound", "growth",
+                          "inter_event_lower", "trigger_rate_upper"),
     "ncs.studies.compare": ("CompareRow", "Comparison"),
 }
 _WHERE = {name: module for module, names in _FROM.items() for name in names}
 # the names of _FROM, spelled out for readers and linters
-__all__ = ["ChannelMode", "Check", "CompareRow", "Comparison", "Limits", "ModeContext", "ModeSummary", "ModeTheory",
-           "Run", "RunError", "RunSummary", "Scenario", "ScenarioError", "Scheme", "StateSummary", "Sweep",
-           "TheoryReport", "__version__", "compare", "load", "open_recording", "simulate", "sweep", "theory", "up",
-           "with_overrides"]
+__all__ = ["Bound", "ChannelMode", "Check", "CompareRow", "Comparison", "Condition", "Limits", "ModeContext",
+           "ModeSummary", "ModeTheory", "Run", "RunError", "RunSummary", "Scenario", "ScenarioError", "Scheme",
+           "StateSummary", "Sweep", "TheoryReport", "__version__", "compare", "data_rate_complex", "data_rate_real",
+           "error_bound", "growth", "inter_event_lower", "load", "open_recording", "simulate", "sweep", "theory",
+           "trigger_rate_upper", "up", "with_overrides"]
 
 
 def __getattr__(name: str) -> Any:
@@ -58,3 +77,9 @@ def __getattr__(name: str) -> Any:
     value = getattr(importlib.import_module(module), name)
     globals()[name] = value  # once found, an ordinary attribute
     return value
+
+
+def __dir__() -> list[str]:
+    """The public names (`__all__`), which tab completion and help(ncs) offer: the lazy ones
+    are not in the module's namespace until first used."""
+    return sorted(__all__)

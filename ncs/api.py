@@ -22,13 +22,15 @@ from typing import TYPE_CHECKING, Any, SupportsFloat, cast
 
 from ncs import scenario as scenario_module
 from ncs.errors import ScenarioError
-from ncs.record.report import theory_report
+from ncs.record import display
+from ncs.record.report import format_summary, theory_report
 from ncs.record.summary import Check, RunSummary, TheoryReport
 from ncs.runtime.timing import JOIN_TIMEOUT, STALL_TIMEOUT
 from ncs.scenario import Scenario
 
 if TYPE_CHECKING:
     import pandas
+    from matplotlib.figure import Figure
 
     from ncs.record.mcap import Recorder
     from ncs.record.trace import Trace
@@ -58,11 +60,33 @@ class Run:
         """The run completed and every guarantee held."""
         return self.summary.ticks == self.planned and self.summary.ok
 
-    def to_pandas(self) -> pandas.DataFrame:
-        """One row per tick (ncs.record.trace.Trace.to_pandas); the run must have a trace."""
+    def _kept(self) -> Trace:
         if self.trace is None:
             raise ValueError("this run kept no trace: run it with ncs.simulate(..., trace=True)")
-        return self.trace.to_pandas()
+        return self.trace
+
+    def to_pandas(self) -> pandas.DataFrame:
+        """One row per tick (ncs.record.trace.Trace.to_pandas); the run must have a trace."""
+        display.pandas_module()
+        return self._kept().to_pandas()
+
+    def plot(self) -> Figure:
+        """Each channel mode's |z| against J and rho0 J, with the packets sent, over the plant's states
+        (ncs.record.plots.trace_figure); the run must have a trace."""
+        from ncs.record.plots import trace_figure
+
+        return trace_figure(self.summary, self._kept())
+
+    def __repr__(self) -> str:
+        s = self.summary
+        return (f"<ncs.Run {s.scenario}: {s.ticks} of {self.planned} ticks, R_s {s.R_s:.4g} bit/s, "
+                f"{'ok' if self.ok else 'NOT ok'}, digest {display.short_digest(s.digest)}>")
+
+    def __str__(self) -> str:
+        return format_summary(self.summary)
+
+    def _repr_html_(self) -> str:
+        return display.run_card(self.summary, self.planned, self.ok)
 
 
 def _toml_value(key: str, value: Any) -> str:
@@ -298,25 +322,56 @@ class Sweep:
 
     @property
     def rows(self) -> list[dict[str, Any]]:
+        """A dict per run, in grid order: the axis values, seed, R_s, R_tr, packets, g and J (each
+        channel mode's, "/"-joined), the bounds (R_s_bound_run, R_s_sufficient, R_s_necessary,
+        data_rate), ok, broken, digest, and error ("" unless the run failed)."""
         return self.result.rows
 
     @property
     def points(self) -> list[dict[str, Any]]:
+        """A dict per grid point: the axis values, seeds, R_s_mean, R_s_std, R_s_min, R_s_max, that
+        point's bounds, and how many of its runs broke a check or failed."""
         return self.result.points
 
     @property
     def checks(self) -> list[Check]:
+        """Every guarantee, its counts summed over the runs."""
         return self.result.checks
 
     @property
     def ok(self) -> bool:
+        """Every run of the grid ran (none stopped or failed) and held every guarantee."""
         return not self.result.partial and all(not r["error"] and r["ok"] for r in self.rows)
 
     def to_pandas(self) -> pandas.DataFrame:
-        """One row per run, the digest among the columns."""
-        import pandas as pd  # an optional extra: ncs[pandas]
+        """One row per run, the digest among the columns; g and J are numbers (a column per
+        channel mode, g1, g2, ..., on a plant of several)."""
+        return display.frame(self.rows)
 
-        return pd.DataFrame(self.rows)
+    def plot(self) -> Figure:
+        """Measured R_s (mean, min-max over seeds) against the axis with the paper's bounds
+        (ncs.record.plots.sweep_figure); a sweep of one axis."""
+        from ncs.record.plots import sweep_figure
+
+        if len(self.axes) != 1:
+            raise ValueError(f"plot: a sweep of one axis (this one has {', '.join(self.axes)}); "
+                             "to_pandas() has every run to draw from")
+        key = next(iter(self.axes))
+        return sweep_figure(sorted(self.points, key=lambda p: p[key]), key, f"R_s against {key}")
+
+    def __repr__(self) -> str:
+        axes = ", ".join(self.axes)
+        stopped = ", stopped early" if self.result.partial else ""
+        return (f"<ncs.Sweep over {axes}: {len(self.rows)} runs at {len(self.points)} points{stopped}, "
+                f"{'ok' if self.ok else 'NOT ok'}>")
+
+    def __str__(self) -> str:
+        from ncs.studies.sweep import format_result
+
+        return format_result(self.result, list(self.axes))
+
+    def _repr_html_(self) -> str:
+        return display.sweep_card(repr(self)[1:-1], self.points, list(self.axes), self.checks)
 
 
 def sweep(scenario: Scenario, axes: Mapping[str, Sequence[float]], *, seeds: int = 1, jobs: int = 1,

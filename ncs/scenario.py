@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import copy
 import difflib
+import inspect
 import json
 import math
 import os
@@ -595,6 +596,21 @@ class Origin:
 
 
 class Scenario(_Section):
+    """A validated scenario: what `ncs.load` gives and every run, sweep and report takes. Its
+    sections, each a table of the TOML file (docs/scenario-keys.md lists every key):
+
+    - name, duration (s), dt (s), seed, max_ticks: the run
+    - plant: x' = A x + B u + w, native linear or an FMU, with its disturbance w
+    - controller: the feedback u = -K x^ on the controller's estimate
+    - scheme: the paper's event-triggered design, a baseline, or a user's "module:Class"
+    - channel: the delay bound gamma, the delays, losses and acknowledgements
+    - network: the network the loops share ("ideal": each loop its own channel)
+    - clock: virtual or real time
+    - record: the MCAP recording a run writes
+
+    Change one with `ncs.with_overrides(sc, {"channel.gamma": 0.05})` (validated again); `ticks`
+    is duration/dt, `origin` the file it was loaded from (None when built in Python)."""
+
     name: str = "scenario"  # names the run, its run id and its recording ({name})
     duration: Seconds = 5.0  # s of run time T; ticks = duration / dt
     dt: Seconds = 0.005  # s per tick: tick k is t_k = k dt
@@ -611,6 +627,7 @@ class Scenario(_Section):
 
     @property
     def origin(self) -> Origin | None:
+        """Where it was loaded from (its file's text and the overrides applied); None when built in Python."""
         return self._origin
 
     def __eq__(self, other: object) -> bool:
@@ -662,6 +679,7 @@ class Scenario(_Section):
 
     @property
     def ticks(self) -> int:
+        """The run's ticks, duration/dt."""
         return in_ticks(self.duration, self.dt)
 
     @property
@@ -683,6 +701,11 @@ class Scenario(_Section):
         """The whole ticks d with t_c - t_s <= `seconds` for the encoded t_s: the rule gamma sets
         the longest draw by, and that a trace's delays and a `delay.max` are rounded by."""
         return in_ticks(seconds, self.dt, "down") - (1 if self.scheme.localize else 0)
+
+
+# help(Scenario) opens with its sections, not pydantic's signature of every field's validators
+Scenario.__signature__ = inspect.Signature(
+    [inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY) for name in Scenario.model_fields])
 
 
 def dotted_keys(model: type[BaseModel] = Scenario, prefix: str = "") -> list[str]:

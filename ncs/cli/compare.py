@@ -47,7 +47,6 @@ def compare(scenario_file: str, assignments: tuple[str, ...], seeds: int, scheme
     sampling, by default; each point under the scenario's disturbance and under the worst one for each
     scheme."""
     from ncs import api
-    from ncs.record.report import format_verdict
     from ncs.studies import compare as cmp
     from ncs.studies import sweep as sw
 
@@ -76,8 +75,7 @@ def compare(scenario_file: str, assignments: tuple[str, ...], seeds: int, scheme
     if as_json:
         click.echo(json.dumps({**result.to_dict(), "files": [str(p) for p in files]}, indent=2))
     else:
-        click.echo(cmp.format_rows(result))
-        click.echo("\n".join(format_verdict(result.checks, "guarantees, summed over the runs")))
+        click.echo(cmp.format_text(result))
         click.echo(f"{len(result.runs)} runs in {result.wall_seconds:.3g} s; wrote " + ", ".join(map(str, files)))
     if not result.runs and not result.partial:  # every row without a design: nothing held, nothing was shown
         fail(f"compare: nothing ran: no scheme has a design at any point ({result.rows[0].error})")

@@ -172,7 +172,6 @@ def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: in
           out_dir: str | None, no_record: bool, force: bool, as_json: bool, allow_violations: bool) -> None:
     """Run a scenario over a grid and seeds; CSV + JSON table and the R_s-vs-gamma figure."""
     from ncs import api
-    from ncs.record.report import format_verdict
     from ncs.studies import sweep as sw
 
     try:
@@ -215,8 +214,7 @@ def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: in
                                "failed": [r for r in result.rows if r["error"]], "placement": result.placement,
                                "files": files}, indent=2))
     else:
-        click.echo(sw.format_points(result.points, keys))
-        click.echo("\n".join(format_verdict(result.checks, "guarantees, summed over the runs")))
+        click.echo(sw.format_result(result, keys))
         where = f"on {cluster}" if cluster else f"with {jobs} job(s)"
         click.echo(f"{len(result.rows)} runs in {result.wall_seconds:.3g} s wall {where} (the runs used {cpu:.3g} s "
                    f"of CPU; {retries} retried after a lost worker); wrote " + ", ".join(files))

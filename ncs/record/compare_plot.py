@@ -9,8 +9,9 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
-from ncs.record.figures_plot import legend_outside, pyplot, save
+from ncs.record.figures_plot import legend_outside, new_figure, save
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -45,11 +46,19 @@ class Panel:
 
 
 def compare_figure(title: str, x_label: str, panels: Sequence[Panel], stem: Path, formats: Sequence[str]) -> list[Path]:
+    """`draw_compare_figure`, written as `formats` ask (figures_plot.save)."""
+    fig, rows = draw_compare_figure(title, x_label, panels)
+    return save(fig, stem, formats, rows)
+
+
+def draw_compare_figure(title: str, x_label: str, panels: Sequence[Panel]) -> tuple[Any, list[tuple[str, float, float, str]]]:
     """A panel per disturbance, side by side on one rate scale: R_s of every scheme (markers, band:
     min-max over seeds) and its bound (dashed, same colour), with A/ln 2 (black), on a log scale:
-    the schemes' rates differ by factors. The CSV's curves name their disturbance, its note the conditions."""
-    plt = pyplot()
-    fig, axes = plt.subplots(1, len(panels), figsize=(5.5 * len(panels) + 3, 4.8), sharey=True, squeeze=False)
+    the schemes' rates differ by factors. `title`, `x_label`: the figure's; `panels`: one per
+    disturbance. Returns the Figure and the numbers drawn (the CSV's rows: curve, x, y, note), whose
+    curves name their disturbance, their note the conditions."""
+    fig = new_figure(figsize=(5.5 * len(panels) + 3, 4.8))
+    axes = fig.subplots(1, len(panels), sharey=True, squeeze=False)
     rows: list[tuple[str, float, float, str]] = []
     for ax, panel in zip(axes[0], panels):
         for i, c in enumerate(panel.curves):
@@ -74,4 +83,4 @@ def compare_figure(title: str, x_label: str, panels: Sequence[Panel], stem: Path
     fig.suptitle(title, fontsize=9)
     legend_outside(axes[0][-1])
     fig.tight_layout()
-    return save(fig, stem, formats, rows)
+    return fig, rows

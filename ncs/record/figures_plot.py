@@ -31,6 +31,15 @@ def pyplot() -> Any:
     return plt
 
 
+def new_figure(**kw: Any) -> Any:
+    """A matplotlib Figure of its own, outside pyplot (`kw`: Figure's, e.g. figsize): the backend is
+    left as the user has it, so a notebook shows the figure inline, and nothing keeps it alive
+    once dropped. Saved, it renders with Agg whatever the backend."""
+    from matplotlib.figure import Figure
+
+    return Figure(**kw)
+
+
 def save(fig: Any, stem: Path, formats: Sequence[str], rows: list[tuple[str, float, float, str]]) -> list[Path]:
     """Write `fig` as stem.png / stem.pdf and `rows` (curve, x, y, note) as stem.csv, as `formats` ask."""
     stem.parent.mkdir(parents=True, exist_ok=True)
@@ -98,12 +107,19 @@ class RateFigure:
 
 
 def rate_figure(f: RateFigure, stem: Path, formats: Sequence[str]) -> list[Path]:
-    """Top: every bound on a log scale, each solid only where it is defined, valid and > 0, the
-    points where it is not marked (hollow: hypotheses fail; at the bottom edge: clamped at 0).
-    Bottom, on a linear scale: measured R_s against the data-rate line and the valid bounds near it."""
-    plt = pyplot()
+    """`draw_rate_figure`, written as `formats` ask (`save`)."""
+    fig, rows = draw_rate_figure(f)
+    return save(fig, stem, formats, rows)
+
+
+def draw_rate_figure(f: RateFigure) -> tuple[Any, list[tuple[str, float, float, str]]]:
+    """`f` drawn; returns the Figure and the numbers drawn (curve, x, y, note). Top: every bound on
+    a log scale, each solid only where it is defined, valid and > 0, the points where it is not
+    marked (hollow: hypotheses fail; at the bottom edge: clamped at 0). Bottom, on a linear scale:
+    measured R_s against the data-rate line and the valid bounds near it."""
     panels = 2 if f.measured is not None else 1
-    fig, axes = plt.subplots(panels, 1, figsize=(12.5, 3.6 * panels + 0.4), sharex=True, squeeze=False)
+    fig = new_figure(figsize=(12.5, 3.6 * panels + 0.4))
+    axes = fig.subplots(panels, 1, sharex=True, squeeze=False)
     top = axes[0, 0]
     rows: list[tuple[str, float, float, str]] = []
     for c in [*f.bounds, f.baseline]:
@@ -131,7 +147,7 @@ def rate_figure(f: RateFigure, stem: Path, formats: Sequence[str]) -> list[Path]
     for i, note in enumerate(f.notes):
         fig.text(0.01, -0.02 - 0.035 * i, note, fontsize=7.5, ha="left", va="top")
     fig.tight_layout()
-    return save(fig, stem, formats, rows)
+    return fig, rows
 
 
 def _draw_curve(ax: Any, c: RateCurve, mark_invalid: bool = True) -> list[tuple[str, float, float, str]]:

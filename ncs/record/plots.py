@@ -12,12 +12,26 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from ncs.paper import ref
+from ncs.paper import cite, ref
 from ncs.record.analysis import Analysis
-from ncs.record.figures_plot import legend_outside, pyplot, rate_figure, save
+from ncs.record.figures_plot import (
+    Measured,
+    RateFigure,
+    draw_rate_figure,
+    legend_outside,
+    new_figure,
+    pyplot,
+    rate_figure,
+    real_rate_figure,
+    save,
+)
 from ncs.roles.guarantees import JUMP
+
+if TYPE_CHECKING:
+    from ncs.record.summary import RunSummary, TheoryReport
+    from ncs.record.trace import Trace
 
 
 def run_figures(a: Analysis, out: str | Path, *, signed: bool = False,
@@ -38,10 +52,14 @@ def _times(a: Analysis, n: int) -> list[float]:
 
 def run_title(a: Analysis) -> str:
     """What a reader needs to know about the run under a figure: scenario, gamma, M, disturbance, seed."""
-    s = a.summary
-    cut = " (file cut)" if a.recording.cut else ""
+    return summary_title(a.summary, a.recording.cut)
+
+
+def summary_title(s: RunSummary, cut: bool = False) -> str:
+    """`run_title` of the run `s` summarizes; `cut`: its recording was cut short."""
+    cut_note = " (file cut)" if cut else ""
     return (f"{s.scenario}: $\\gamma$ = {s.gamma:g} s, $M$ = {s.M:g} ({s.disturbance} disturbance), "
-            f"{s.delay} delays, $T$ = {s.duration:g} s, seed {s.seed}{cut}")
+            f"{s.delay} delays, $T$ = {s.duration:g} s, seed {s.seed}{cut_note}")
 
 
 def mode_label(mode: int, eigenvalue: complex, paper_names: Mapping[int, str] | None = None) -> str:
@@ -226,22 +244,76 @@ def _g_rule(kind: str) -> str:
     return {"real": f" ({ref('efkfek!!!45hgree')})", "complex": f" ({ref('SufiHDpacket')})"}.get(kind, "")
 
 
-def rate_vs_key(points: list[dict[str, Any]], key: str, path: str | Path, title: str) -> Path:
-    """Fig. 6(d) / Fig. 3 of a sweep: measured R_s (mean, min-max over seeds) against
-    a swept key with the bounds of a real mode (figures_plot.real_rate_figure); writes `path` (PNG).
-
-    `points` are the sweep's aggregated rows (one per grid point, sorted by `key`)."""
-    from ncs.record.figures_plot import Measured, real_rate_figure
-
+def _sweep_rates(points: list[dict[str, Any]], key: str, title: str) -> RateFigure:
+    """Fig. 6(d) / Fig. 3 of a sweep: measured R_s (mean, min-max over seeds) against a swept key
+    with the bounds of a real mode (figures_plot.real_rate_figure)."""
     xs = [p[key] for p in points]
     measured = Measured(xs, [p["R_s_mean"] for p in points], [p["R_s_min"] for p in points],
                         [p["R_s_max"] for p in points], max(p["seeds"] for p in points))
-    figure = real_rate_figure(
+    return real_rate_figure(
         title, r"delay bound $\gamma$ (s)" if key == "channel.gamma" else key, xs,
         bound_run=[p["R_s_bound_run"] for p in points], real_g=[p["R_s_sufficient"] for p in points],
         real_g_valid=[True] * len(points), necessary=[p["R_s_necessary"] for p in points],
         necessary_valid=[p["R_s_necessary_valid"] for p in points], data_rate=[p["data_rate"] for p in points],
         measured=measured)
+
+
+def rate_vs_key(points: list[dict[str, Any]], key: str, path: str | Path, title: str) -> Path:
+    """`sweep_figure` written to `path` (PNG)."""
     path = Path(path)
-    rate_figure(figure, path.with_suffix(""), ("png",))
+    rate_figure(_sweep_rates(points, key, title), path.with_suffix(""), ("png",))
     return path
+
+
+def sweep_figure(points: list[dict[str, Any]], key: str, title: str) -> Any:
+    """Measured R_s of a sweep against `key` with the bounds of a real mode, as a Figure.
+
+    `points` are the sweep's aggregated rows (one per grid point, sorted by `key`); `title` the figure's."""
+    return draw_rate_figure(_sweep_rates(points, key, title))[0]
+
+
+def trace_figure(s: RunSummary, trace: Trace) -> Any:
+    """A run from its ticks, as a Figure (`Run.plot`): each channel mode's |z| against the trigger
+    J and rho0 J, the bound after a jump (the packets sent marked), then every plant state.
+    `s`: the run's summary (each mode's J and rho0); `trace`: its ticks (ncs.record.trace)."""
+    a = trace.arrays()
+    t = a["t"]
+    fig = new_figure(figsize=(10, 2.8 * (len(s.modes) + 1)))
+    axes = fig.subplots(len(s.modes) + 1, 1, sharex=True, squeeze=False)[:, 0]
+    for ax, m, z, bits in zip(axes, s.modes, abs(a["z"]).T, a["bits"].T):
+        ax.plot(t, z, lw=0.8, color="C0", label="$|z|$ at the ticks")
+        if math.isfinite(m.J):  # the periodic baseline has no threshold
+            ax.axhline(m.J, color="C3", ls="--", lw=1, label="$J$ (trigger)")
+            ax.axhline(m.rho0 * m.J, color="C2", ls=":", lw=1, label=rf"$\rho_0 J$ ({ref(JUMP.label_for(m.kind))})")
+        ax.plot(t[bits > 0], z[bits > 0], "v", color="k", ms=4, label="packet sent")
+        ax.set_ylabel(f"$|\\tilde z_{{{m.mode}}}|$")
+        ax.set_ylim(bottom=0)
+        ax.set_title(mode_label(m.mode, m.eigenvalue), fontsize=8.5)
+        legend_outside(ax)
+    states = axes[-1]
+    for j, name in enumerate(trace.states):
+        states.plot(t, a["x"][:, j], lw=1.0, label=state_label(name, None))
+    states.set_ylabel("plant state $x_j$")
+    states.set_xlabel("time $t$ (s)")
+    legend_outside(states)
+    fig.suptitle(summary_title(s), fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def theory_figure(t: TheoryReport) -> Any:
+    """Every rate bound of `t` (what `ncs theory` prints), in bit/s on a log scale, a bar each, by
+    channel mode; hatched where its hypotheses fail (then it bounds nothing)."""
+    bars = [(f"mode {m.mode}: {b.name} ({cite(b.equation)})", b.value, b.valid)
+            for m in t.modes for b in m.bounds if b.unit == "bit/s" and math.isfinite(b.value) and b.value > 0]
+    fig = new_figure(figsize=(9, 0.45 * len(bars) + 1.6))
+    ax = fig.subplots()
+    for i, (_, value, valid) in enumerate(bars):
+        ax.barh(i, value, color="C0" if valid else "none", edgecolor="C0", hatch="" if valid else "//")
+    ax.set_yticks(range(len(bars)), [label for label, _, _ in bars], fontsize=8)
+    ax.invert_yaxis()
+    ax.set_xscale("log")
+    ax.set_xlabel("rate (bit/s), log scale; hatched: hypotheses fail, not a bound")
+    ax.set_title(f"{t.scenario}: the paper's rate bounds", fontsize=9)
+    fig.tight_layout()
+    return fig

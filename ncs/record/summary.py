@@ -8,14 +8,19 @@ and `from_dict` reads that JSON back into the same values (`inf` and `nan` back 
 
 from __future__ import annotations
 
+import html
 from collections.abc import Iterable, Mapping
 from dataclasses import asdict, dataclass, fields
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ncs.paper import cite
 from ncs.roles.guarantees import Guarantee
 from ncs.scheme.mode_kinds import KINDS
 from ncs.scheme.theory import Bound, Condition
+
+if TYPE_CHECKING:
+    import pandas
+    from matplotlib.figure import Figure
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -157,13 +162,59 @@ class InputDisturbance:
 
 @dataclass(frozen=True, kw_only=True)
 class TheoryReport:
+    """`ncs.theory`'s result, what `ncs theory` prints: the scenario's name, the plant's eigenvalues,
+    each channel mode's design with every bound of the paper for it (`modes[i].bounds`, or
+    `modes[i].bound(label)`), the design's warnings, and where the disturbance enters with u its
+    bound on the state (`disturbance_through_u`)."""
+
     scenario: str
     eigenvalues: tuple[complex, ...]  # every mode's, the channel's or not
     modes: tuple[ModeTheory, ...]  # the channel modes'
     warnings: tuple[str, ...]
     disturbance_through_u: InputDisturbance | None = None  # only where w enters with u
 
+    def to_pandas(self) -> pandas.DataFrame:
+        """A row per (channel mode, bound): mode, kind, eigenvalue (its real and imaginary parts),
+        J, g, rho0, gamma, the bound's name, its paper label, value, unit and whether it is valid."""
+        from ncs.record import display
+
+        return display.pandas_module().DataFrame([
+            {"mode": m.mode, "kind": m.kind, "eigenvalue_re": m.eigenvalue.real, "eigenvalue_im": m.eigenvalue.imag,
+             "J": m.J, "g": m.g, "rho0": m.rho0, "gamma": m.gamma, "bound": b.name, "equation": cite(b.equation),
+             "value": b.value, "unit": b.unit, "valid": b.valid} for m in self.modes for b in m.bounds])
+
+    def plot(self) -> Figure:
+        """Every rate bound in bit/s, a bar each (ncs.record.plots.theory_figure)."""
+        from ncs.record.plots import theory_figure
+
+        return theory_figure(self)
+
+    def __repr__(self) -> str:
+        kinds = ", ".join(f"mode {m.mode} {m.kind}" for m in self.modes)
+        invalid = sum(not b.valid for m in self.modes for b in m.bounds)
+        return (f"<ncs.TheoryReport {self.scenario}: {kinds}; {sum(len(m.bounds) for m in self.modes)} bounds, "
+                f"{invalid} with hypotheses failing, {len(self.warnings)} warnings>")
+
+    def __str__(self) -> str:
+        from ncs.record.report import format_theory
+
+        return format_theory(self)
+
+    def _repr_html_(self) -> str:
+        from ncs.record import display
+
+        parts = [display.table(("mode", "kind", "eigenvalue", "M", "J", "g", "rho0", "gamma"),
+                               [(m.mode, m.kind, display.number(m.eigenvalue), display.number(m.M), display.number(m.J, 6), m.g,
+                                 m.rho0, m.gamma) for m in self.modes]),
+                 display.table(("mode", "bound", "value", "unit", "paper", "valid"),
+                               [(m.mode, b.name, display.number(b.value), b.unit, cite(b.equation),
+                                 "yes" if b.valid else "no: " + "; ".join(c.text for c in b.conditions if not c.holds))
+                                for m in self.modes for b in m.bounds])]
+        parts += [f"<div>warning: {html.escape(w)}</div>" for w in self.warnings]
+        return display.card(repr(self)[1:-1], parts)
+
     def to_dict(self) -> dict[str, Any]:
+        """The report as `ncs theory --json` prints it."""
         through_u = {} if self.disturbance_through_u is None else {"disturbance_through_u": self.disturbance_through_u.to_dict()}
         return {"scenario": self.scenario, "eigenvalues": [complex_to_json(e) for e in self.eigenvalues],
                 "modes": [m.to_dict() for m in self.modes], **through_u, "warnings": list(self.warnings)}
@@ -243,6 +294,9 @@ class ModeSummary(ModeDesign):
 
 @dataclass(frozen=True, kw_only=True)
 class StateSummary:
+    """One plant state over a run: its `name` (plant.state_names), the largest |x| it reached
+    (`max_abs`), and its value at the last tick (`final`)."""
+
     name: str
     max_abs: float
     final: float

@@ -27,18 +27,24 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ncs import scenario
 from ncs.errors import ScenarioError
 from ncs.numeric.ticks import in_ticks
 from ncs.paper import cite
 from ncs.plants.model import design_for
+from ncs.record import display
+from ncs.record.report import format_verdict
 from ncs.record.summary import Check
 from ncs.scheme import schemes as schemes_module
 from ncs.scheme.design import single_event_mode
 from ncs.studies.baseline import lowest_rate
 from ncs.studies.sweep import NOT_RUN, Engine, Point, Progress, Task, at_point, make_task, sweep
+
+if TYPE_CHECKING:
+    import pandas
+    from matplotlib.figure import Figure
 
 SCHEMES = ("timing", "no-timing", "periodic")
 DISTURBANCES = ("scenario", "worst")  # the scenario's own disturbance and delays; the worst ncs has (worst_case)
@@ -118,7 +124,36 @@ class Comparison:
         """H, the length of every run (the largest, should the axis be the duration itself)."""
         return max(r.horizon_s for r in self.rows)
 
+    def to_pandas(self) -> pandas.DataFrame:
+        """A row per (disturbance, scheme, axis value), as `rows` (CompareRow.to_dict); bits_per_packet
+        a number (a column per channel mode, bits_per_packet1, ..., on a plant of several)."""
+        return display.frame([r.to_dict() for r in self.rows])
+
+    def plot(self) -> Figure:
+        """R_s of each scheme against the axis, a panel per disturbance (ncs.record.compare_plot)."""
+        from ncs.record.compare_plot import draw_compare_figure
+
+        return draw_compare_figure(*_figure_parts(self, f"{self.scenario}: R_s of each scheme"))[0]
+
+    def __repr__(self) -> str:
+        stopped = ", stopped early" if self.partial else ""
+        return (f"<ncs.Comparison {self.scenario}: {', '.join(self.schemes)} against {self.key}, {len(self.rows)} rows "
+                f"of {len(self.runs)} runs{stopped}, {'ok' if self.ok else 'NOT ok'}>")
+
+    def __str__(self) -> str:
+        return format_text(self)
+
+    def _repr_html_(self) -> str:
+        head = ("disturbance", "scheme", self.key, "seeds", "R_s mean (bit/s)", "its bound", "A/ln 2", "bits/packet", "ok")
+        rows = [(r.disturbance, r.scheme, display.number(r.value, 6), r.seeds, display.number(r.R_s_mean),
+                 display.number(r.bound), display.number(r.data_rate), r.bits_per_packet,
+                 "yes" if r.ok else "NO" if r.designed else f"- ({r.error})") for r in self.rows]
+        return display.card(f"{repr(self)[1:-1]}; runs of H = {self.horizon_s:g} s",
+                            [display.table(head, rows), f"<div>{display.verdict(self.checks)}</div>",
+                             display.broken_checks(self.checks)])
+
     def to_dict(self) -> dict[str, Any]:
+        """The comparison as JSON holds it (`ncs compare --json`)."""
         return {"scenario": self.scenario, "axis": self.key, "schemes": list(self.schemes),
                 "disturbances": list(self.disturbances), "horizon_s": self.horizon_s,
                 "rows": [r.to_dict() for r in self.rows], "checks": [c.to_dict() for c in self.checks],
@@ -325,7 +360,14 @@ def run(base: scenario.Scenario, text: str, key: str, values: Sequence[float], s
 def figure(c: Comparison, stem: Path, formats: Sequence[str], title: str) -> list[Path]:
     """R_s of each scheme against the axis, a panel per disturbance, with its own bound and the
     data-rate line (ncs.record.compare_plot); the title ends with the run length H."""
-    from ncs.record.compare_plot import Panel, SchemeCurve, compare_figure
+    from ncs.record.compare_plot import compare_figure
+
+    return compare_figure(*_figure_parts(c, title), stem, formats)
+
+
+def _figure_parts(c: Comparison, title: str) -> tuple[str, str, list[Any]]:
+    """The figure's title (ending with the run length H), x label and panels."""
+    from ncs.record.compare_plot import Panel, SchemeCurve
 
     panels = []
     for under in c.disturbances:
@@ -341,7 +383,12 @@ def figure(c: Comparison, stem: Path, formats: Sequence[str], title: str) -> lis
         panels.append(Panel(name=under, conditions=f"{mine[0].conditions}; H = {c.horizon_s:g} s", curves=curves,
                             data_rate=([x for x, _ in data_rate], [y for _, y in data_rate])))
     x_label = r"delay bound $\gamma$ (s)" if c.key == "channel.gamma" else c.key
-    return compare_figure(f"{title}; runs of H = {c.horizon_s:g} s", x_label, panels, stem, formats)
+    return f"{title}; runs of H = {c.horizon_s:g} s", x_label, panels
+
+
+def format_text(c: Comparison) -> str:
+    """What `ncs compare` prints: the rows (`format_rows`), then the verdict on every check summed over the runs."""
+    return "\n".join([format_rows(c), *format_verdict(c.checks, "guarantees, summed over the runs")])
 
 
 def format_rows(c: Comparison) -> str:

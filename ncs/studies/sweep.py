@@ -24,7 +24,7 @@ from typing import Any, Protocol
 from ncs import scenario
 from ncs.errors import ScenarioError
 from ncs.paper import cite
-from ncs.record.report import combined
+from ncs.record.report import combined, format_verdict
 from ncs.record.summary import Bound, Check, ModeSummary, RunSummary
 
 
@@ -132,7 +132,7 @@ def row_of(task: Task, s: RunSummary) -> dict[str, Any]:
     return {
         **dict(task.point), **dict(task.tags), "seed": task.seed, "duration": s.duration,
         "R_s": s.R_s, "R_tr": s.R_tr, "packets": s.packets, "payload_bits": s.payload_bits,
-        "g": "/".join(str(m.g) for m in modes), "J": "/".join(f"{m.J:.6g}" for m in modes),
+        "g": "/".join(str(m.g) for m in modes), "J": "/".join(repr(m.J) for m in modes),  # to the last bit
         "label": "; ".join(m.label for m in modes if m.label),  # a stamp's H, a period's floor
         "R_s_bound_run": total(lambda m: m.R_s_bound_run),
         "R_s_bound_finite": total(lambda m: m.R_s_bound_finite),
@@ -295,3 +295,9 @@ def format_points(points: list[dict[str, Any]], keys: list[str]) -> str:
                  "(n/a) where its hypotheses (M <= AJ, beta <= gamma) fail: there it bounds nothing")
     return "\n".join(lines)
 
+
+
+def format_result(result: SweepResult, keys: list[str]) -> str:
+    """What `ncs sweep` prints of a sweep over `keys`: its points, then the verdict on every check
+    summed over the runs."""
+    return "\n".join([format_points(result.points, keys), *format_verdict(result.checks, "guarantees, summed over the runs")])
