@@ -143,8 +143,8 @@ def assignments(overrides: Mapping[str, Any] | None) -> list[str]:
 
 def load(source: str | Path | Mapping[str, Any], overrides: Mapping[str, Any] | Sequence[str] | None = None,
          plugins: Sequence[str] = ()) -> Scenario:
-    """A scenario file (or the name of one ncs ships: "pendulum", or the scenario's tables as a
-    dict, as its TOML would hold them), validated, with `overrides` applied as dotted keys
+    """`source`: a scenario file (or the name of one ncs ships: "pendulum", or the scenario's tables
+    as a dict, as its TOML would hold them), validated, with `overrides` applied as dotted keys
     (`{"channel.gamma": 0.05}` is `--set channel.gamma=0.05`; a list of such "KEY=VALUE"
     strings is taken as written). `plugins` are modules its "module:Class" values may import,
     which runs their code: allowed from here on, in this process and those it starts (ncs.plugins)."""
@@ -229,14 +229,18 @@ def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | No
        on_start: Callable[[str, list[str]], None] | None = None,
        on_waiting: Callable[[str, str, list[str]], None] | None = None, placement: str = "auto",
        sched_fifo: int | None = None, mlock: bool = False) -> Run:
-    """`ncs up`: every role its own process over Zenoh, on this machine (or `remote` roles started
-    elsewhere with `ncs role`); the same summary and digest as `simulate`. Keywords as `ncs up`'s
-    options: the recording, the run id, router endpoints, timeouts, the run's secret, a live server
-    (`wait_viewer`: the run starts once a viewer has subscribed), where the local roles run
-    (`placement`: "auto", "split" or "off", ncs.runtime.placement), and in real time the host's
-    means to keep it (`sched_fifo`: the local roles' SCHED_FIFO priority; `mlock`;
-    ncs.runtime.keeptime). The roles get the scenario as validated here (ncs.runtime.spec), never
-    a file to read."""
+    """`ncs up`: every role of `scenario` its own process over Zenoh, on this machine (or `remote`
+    roles started elsewhere with `ncs role`); the same summary and digest as `simulate`. Keywords as
+    `ncs up`'s options: `record` (an MCAP path), `run_id`, `listen` (router endpoints), the
+    `stall_timeout` and `join_timeout` (s), the run's `secret` (and `secret_hint`, how a remote role
+    is told to find it), `live` (host, port) of a live server (`wait_viewer`: the run starts once a
+    viewer has subscribed), `pace` (virtual time held to this many times real time). `progress`
+    (called with tick, ticks, elapsed s), `on_start` (run id, router endpoints; at the start) and
+    `on_waiting` (role, command, endpoints; for a remote role not yet there) are told how it goes.
+    Where the local roles run: `placement`, "auto", "split" or "off" (ncs.runtime.placement); in
+    real time the host's means to keep it: `sched_fifo`, the local roles' SCHED_FIFO priority, and
+    `mlock` (ncs.runtime.keeptime). The roles get the scenario as validated here (ncs.runtime.spec),
+    never a file to read."""
     from ncs.plants.model import linear_model_elsewhere, model_overrides
     from ncs.record.mcap import check_target
     from ncs.roles.promises import windows_off_reason
@@ -295,8 +299,8 @@ def _allow(modules: Sequence[str]) -> None:
 
 
 def open_recording(path: str | Path, plugins: Sequence[str] = ()) -> Run:
-    """A recorded run, replayed through the run's own monitor: the summary the run printed (what
-    `ncs analyze` reads), with its ticks as the trace. `plugins`: as for `load`; a recording whose
+    """The run recorded at `path` (MCAP), replayed through the run's own monitor: the summary the run
+    printed (what `ncs analyze` reads), with its ticks as the trace. `plugins`: as for `load`; a recording whose
     scheme is a plug-in neither installed nor allowed is refused (a ScenarioError), nothing imported."""
     _allow(plugins)
     from ncs.record.analysis import analyze
@@ -308,7 +312,7 @@ def open_recording(path: str | Path, plugins: Sequence[str] = ()) -> Run:
 
 
 def theory(scenario: Scenario) -> TheoryReport:
-    """The paper's bounds for each channel mode, with their validity (what `ncs theory` prints)."""
+    """The paper's bounds for each channel mode of `scenario`, with their validity (what `ncs theory` prints)."""
     return theory_report(design(scenario))
 
 
@@ -377,10 +381,11 @@ class Sweep:
 def sweep(scenario: Scenario, axes: Mapping[str, Sequence[float]], *, seeds: int = 1, jobs: int = 1,
           cluster: str | None = None, runner: str = "sim", record: str | Path | None = None,
           progress: Callable[[Progress], Any] | None = None, stopped: Callable[[], bool] = lambda: False) -> Sweep:
-    """The scenario at every combination of `axes` values (`{"channel.gamma": [0.01, 0.05]}`),
+    """`scenario` at every combination of `axes` values (`{"channel.gamma": [0.01, 0.05]}`),
     `seeds` runs each (seeds scenario.seed, +1, ...), on the engine `ncs sweep` uses: this process,
     `jobs` local processes, or a Dask `cluster`; `runner` "up" runs each as `ncs up`. `record`: a
-    folder for one MCAP per run. `stopped()` true stops it between ticks (a partial result)."""
+    folder for one MCAP per run. `progress` is called with a Progress (total, done, failed,
+    running) as runs come in; `stopped`, a function, true stops it between ticks (a partial result)."""
     from ncs.studies import engines
     from ncs.studies import sweep as sw
 
@@ -423,9 +428,10 @@ def compare(scenario: Scenario, axis: Mapping[str, Sequence[float]] | None = Non
             progress: Callable[[Progress], Any] | None = None,
             stopped: Callable[[], bool] = lambda: False,
             disturbances: Sequence[str] = ("scenario", "worst")) -> Comparison:
-    """The same points through each of `schemes` (ncs.studies.compare): `axis` one key and its
-    values (`{"channel.gamma": [0.01, 0.05]}`; none: the scenario's own gamma), `seeds` runs each,
-    on the engine of `sweep` (keywords as there), under each of `disturbances`: "scenario" (its own
+    """The same points of `scenario` through each of `schemes` (ncs.studies.compare): `axis` one
+    key and its values (`{"channel.gamma": [0.01, 0.05]}`; none: the scenario's own gamma), `seeds`
+    runs each, on the engine of `sweep` (`jobs`, `cluster`, `runner`, `record`, `progress` and
+    `stopped` as there), under each of `disturbances`: "scenario" (its own
     disturbance and delays) and "worst" (the strongest ncs has against each scheme,
     ncs.studies.compare.worst_case). A row per (disturbance, scheme, value): its conditions and run
     length, R_s over the seeds, packets, bits per packet, the worst |z(t_c+)|/(rho0 J), the scheme's
@@ -448,8 +454,8 @@ def compare(scenario: Scenario, axis: Mapping[str, Sequence[float]] | None = Non
 
 
 def with_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:
-    """The same scenario with more dotted keys set, applied to its value (no file is read again;
-    a loaded one keeps where it came from)."""
+    """`scenario` with the dotted keys of `overrides` set (`{"channel.gamma": 0.05}`), applied to its
+    value (no file is read again; a loaded one keeps where it came from)."""
     return scenario_module.overridden(scenario, assignments(overrides))
 
 

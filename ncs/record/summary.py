@@ -51,12 +51,15 @@ class Check:
     @classmethod
     def of_guarantee(cls, g: Guarantee, kind: str, scope: str, violations: int, of: int, detail: str,
                      skipped: str = "", assumed: int | None = None) -> Check:
-        """`assumed` None: every violation came with the assumptions holding."""
+        """The check of guarantee `g` for a mode of `kind` (the label it cites), about `scope`: its
+        `violations` of `of` cases, its `detail`, why it was `skipped` ("" if not), and of the
+        violations those `assumed` (None: every violation came with the assumptions holding)."""
         return cls(scope=scope, rule=g.rule, equation=g.label_for(kind), violations=violations, of=of, unit=g.unit,
                    detail=detail, skipped=skipped, assumed=assumed)
 
     @property
     def held(self) -> bool:
+        """No case broke it."""
         return self.violations == 0
 
     @property
@@ -75,10 +78,12 @@ class Check:
         return f"{self.scope}: {self.rule}" + (f" ({cite(self.equation)})" if self.equation else "")
 
     def to_dict(self) -> dict[str, Any]:
+        """As JSON holds it: its fields, its `name` and `ok`."""
         return {"name": self.name, "ok": self.held, **asdict(self)}
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> Check:
+        """`to_dict`'s output `d` read back."""
         return cls(scope=d["scope"], rule=d["rule"], equation=d["equation"], violations=int(d["violations"]),
                    of=int(d["of"]), unit=d["unit"], detail=d["detail"], skipped=d.get("skipped", ""),
                    assumed=d.get("assumed"))
@@ -145,6 +150,7 @@ class ModeTheory(ModeDesign):
         return found[label]
 
     def to_dict(self) -> dict[str, Any]:
+        """As `ncs theory --json` prints it (the kind left out, every bound's to_dict)."""
         out = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("kind", "bounds")}
         return {**out, "eigenvalue": complex_to_json(self.eigenvalue), "bounds": [b.to_dict() for b in self.bounds]}
 
@@ -253,6 +259,7 @@ class ModeSummary(ModeDesign):
     R_s_bound_finite: float | None = None
 
     def rate_bound(self, which: int) -> Bound | None:
+        """The kind's rate bound number `which` (0 sufficient, 1 necessary, 2 data rate); None where it has none."""
         label = KINDS[self.kind].rate_labels[which]
         return None if label is None else self.theory[label]
 
@@ -272,6 +279,7 @@ class ModeSummary(ModeDesign):
         return self.theory[KINDS[self.kind].rate_labels[2]]
 
     def to_dict(self) -> dict[str, Any]:
+        """As JSON holds it: the other kind's fields left out, the eigenvalue as [re, im] when complex."""
         skip = _EVENT_ONLY if self.period is not None else _PERIODIC_ONLY
         out: dict[str, Any] = {}
         for f in fields(self):
@@ -284,6 +292,7 @@ class ModeSummary(ModeDesign):
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> ModeSummary:
+        """`to_dict`'s output `d` read back."""
         names = {f.name for f in fields(cls)}
         values = {k: v for k, v in d.items() if k in names}
         values["eigenvalue"] = _complex_from_json(d["eigenvalue"])
@@ -368,6 +377,7 @@ class RunSummary:
 
     @property
     def ok(self) -> bool:
+        """Every guarantee held."""
         return not self.broken
 
     @property
@@ -381,6 +391,7 @@ class RunSummary:
         return broken_while_assumed(self.broken)
 
     def to_dict(self) -> dict[str, Any]:
+        """The summary as JSON holds it (`ncs sim --json`, the recorder's summary to the launcher)."""
         out: dict[str, Any] = {}
         for f in fields(self):
             v = getattr(self, f.name)
@@ -401,6 +412,7 @@ class RunSummary:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> RunSummary:
+        """`to_dict`'s output `d` read back (`inf` and `nan` as floats)."""
         names = {f.name for f in fields(cls)}
         values = {k: v for k, v in d.items() if k in names}
         values["modes"] = tuple(ModeSummary.from_dict(m) for m in d["modes"])

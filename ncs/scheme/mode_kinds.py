@@ -109,10 +109,12 @@ class ChannelMode:
 
     @property
     def is_complex(self) -> bool:
+        """The mode's eigenvalue has an imaginary part (Section V of the paper)."""
         return self.omega != 0
 
     @property
     def eigenvalue(self) -> complex:
+        """The mode's eigenvalue, A + i omega."""
         return complex(self.A, self.omega)
 
     @property
@@ -121,7 +123,8 @@ class ChannelMode:
         return tuple(c.real for c in self.vector)
 
     def due(self, tick: int, z: complex, waiting: bool) -> bool:
-        """Whether the sensor sends at `tick`: eq. eq:ets, |z| = J once the last packet is in."""
+        """Whether the sensor sends at `tick`, seeing the error `z`, with a packet still on its way
+        when `waiting`: eq. eq:ets, |z| = J once the last packet is in."""
         return not waiting and mode_norm(z) >= self.J
 
     def schedule(self) -> int:
@@ -137,19 +140,20 @@ class ChannelMode:
         return math.inf
 
     def shift(self, zbar: complex | float) -> tuple[float, ...]:
-        """What a jump by zbar adds to x^ (eq. eq:jumpst): the eigenvector times zbar, in float
+        """What a jump by `zbar` adds to x^ (eq. eq:jumpst): the eigenvector times zbar, in float
         arithmetic for a real mode."""
         return tuple(v.real * float(zbar.real) for v in self.jump_vector)
 
     def encode(self, z_s: complex, t_s: float, tick: int) -> str:
+        """The packet's bits for the error `z_s` at the event time `t_s`, sent at `tick` (Algorithm 1)."""
         raise NotImplementedError
 
     def decoded_time(self, bits: str, t_c: float) -> float:
-        """q(t_s) as the decoder finds it at t_c (Algorithm 2)."""
+        """q(t_s) as the decoder finds it from the packet's `bits` at its arrival `t_c` (Algorithm 2)."""
         raise NotImplementedError
 
     def zbar(self, bits: str, tick: int, dt: float) -> complex | float:
-        """The controller's estimate of z(t_c), t_c = tick dt, from the packet bits and t_c alone."""
+        """The controller's estimate of z(t_c), t_c = `tick` `dt`, from the packet's `bits` and t_c alone."""
         raise NotImplementedError
 
     def largest_jump(self, delay: float) -> float | None:
@@ -175,22 +179,24 @@ class ChannelMode:
     # 0 at the start, `remember` after every delivery. A kind without memory ignores it: these
     # four are what every role calls, and by default they are encode, decoded_time and zbar.
     def encode_after(self, memory: int, z_s: complex, t_s: float, tick: int) -> str:
-        """`encode`, for a decoder that remembers `memory`."""
+        """`encode` of `z_s`, `t_s`, `tick`, for a decoder that remembers `memory`."""
         return self.encode(z_s, t_s, tick)
 
     def decoded_time_after(self, memory: int, bits: str, t_c: float) -> float:
-        """`decoded_time`, for a decoder that remembers `memory`."""
+        """`decoded_time` of `bits` at `t_c`, for a decoder that remembers `memory`."""
         return self.decoded_time(bits, t_c)
 
     def zbar_after(self, memory: int, bits: str, tick: int, dt: float) -> complex | float:
-        """`zbar`, for a decoder that remembers `memory`."""
+        """`zbar` of `bits` at `tick` (`dt` s each), for a decoder that remembers `memory`."""
         return self.zbar(bits, tick, dt)
 
     def remember(self, memory: int, bits: str) -> int:
-        """What the decoder remembers once it has decoded `bits`."""
+        """What the decoder remembers once it has decoded `bits`, having remembered `memory`."""
         return memory
 
     def limits(self) -> Limits:
+        """What a run of the mode is held to (Limits): |z| <= Lemma lem:uperboundz's bound, |z(t_c+)|
+        <= rho0 J, events at least Lemma le:mine's time apart, delays within gamma."""
         return Limits(theory.error_bound(self.A, self.J, self.M, self.gamma).value, self.rho0 * self.J,
                       theory.inter_event_lower(self.A, self.J, self.M, self.rho0).value, self.gamma)
 
@@ -357,6 +363,8 @@ class PeriodicMode(ChannelMode):
         return self.quantizer.range(tick // self.period)
 
     def limits(self) -> Limits:
+        """What a run of the mode is held to (Limits): |z| <= Lemma lem:uperboundz's bound, |z(t_c+)|
+        <= rho0 J, events at least Lemma le:mine's time apart, delays within gamma."""
         return Limits(periodic.worst_error(self.quantizer, self.gamma), math.inf, 0.0, self.gamma)
 
     def bounds(self) -> list[theory.Bound]:
@@ -455,6 +463,8 @@ class NoTimingMode(ChannelMode):
         return self.grid.remember(bits, memory)
 
     def limits(self) -> Limits:
+        """What a run of the mode is held to (Limits): |z| <= Lemma lem:uperboundz's bound, |z(t_c+)|
+        <= rho0 J, events at least Lemma le:mine's time apart, delays within gamma."""
         return replace(super().limits(), stamp=(self.grid.early, self.grid.late))
 
     def bounds(self) -> list[theory.Bound]:

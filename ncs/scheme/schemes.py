@@ -82,7 +82,8 @@ class Scheme:
         raise NotImplementedError
 
     def growth_window(self, sc: Scenario) -> tuple[str, float]:
-        """(the key, its seconds) over which z grows unseen: e^(A window) must stay a usable double."""
+        """(the key, its seconds) over which z grows unseen in the scenario `sc`: e^(A window) must
+        stay a usable double."""
         return "channel.gamma", sc.channel.gamma
 
 

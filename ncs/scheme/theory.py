@@ -22,12 +22,19 @@ LN2 = exact.LN2
 
 @dataclass(frozen=True)
 class Condition:
+    """A hypothesis of a bound: what it says (`text`, in the paper's symbols) and whether it `holds`."""
+
     text: str
     holds: bool
 
 
 @dataclass(frozen=True, kw_only=True)
 class Bound:
+    """One bound of the paper (or of a scheme's own theory): its `name` for a person, the paper's
+    label of its `equation` (ncs.paper turns it into the paper's number), its `value` in `unit`
+    ("bit/s", "s", "bits", "" for a bound on z), the `conditions` it holds under, and a `note` for a
+    value a formula clamps. A scheme's ChannelMode.bounds returns a list of them."""
+
     name: str
     equation: str  # the paper's label
     value: float
@@ -37,9 +44,11 @@ class Bound:
 
     @property
     def valid(self) -> bool:
+        """Every condition holds: the value bounds what it says (else it bounds nothing)."""
         return all(c.holds for c in self.conditions)
 
     def to_dict(self) -> dict[str, object]:
+        """As JSON holds it: a non-finite value as its name ("inf"), `valid` beside the conditions."""
         return {
             "name": self.name,
             "equation": self.equation,
@@ -62,7 +71,8 @@ def _log1p_over(x: float) -> float:
 
 
 def growth(A: float, gamma: float) -> float:
-    """(e^{A gamma} - 1)/A: how far a unit disturbance moves z in gamma (gamma when A = 0)."""
+    """(e^{A gamma} - 1)/A: how far a unit disturbance moves z of a mode of eigenvalue `A` in
+    `gamma` s (gamma when A = 0)."""
     return gamma * _expm1_over(A * gamma)
 
 
@@ -81,7 +91,9 @@ def j_lower_bound(A: float, M: float, rho0: float, gamma: float) -> float:
 
 
 def inter_event_lower(A: float, J: float, M: float, rho0: float) -> Bound:
-    """Lemma le:mine: t_s^{k+1} - t_s^k >= ln((JA + M)/(rho0 JA + M))/A."""
+    """Lemma le:mine: t_s^{k+1} - t_s^k >= ln((JA + M)/(rho0 JA + M))/A, the shortest time between
+    two events of a mode of eigenvalue `A` > 0 with trigger `J`, disturbance bound `M` and jump
+    factor `rho0` (|z(t_c+)| <= rho0 J)."""
     denominator = rho0 * J * A + M
     if denominator == 0:  # A = 0 and M = 0: z never moves after a jump
         value = math.inf
@@ -93,7 +105,8 @@ def inter_event_lower(A: float, J: float, M: float, rho0: float) -> Bound:
 
 
 def trigger_rate_upper(A: float, J: float, M: float, rho0: float) -> Bound:
-    """Eq. uppertrig1234, as the proof of Lemma le:mine gives it: R_tr <= A/ln((JA + M)/(rho0 JA + M)).
+    """Eq. uppertrig1234, as the proof of Lemma le:mine gives it: R_tr <= A/ln((JA + M)/(rho0 JA + M)),
+    the events per second (`A`, `J`, `M`, `rho0` as in `inter_event_lower`).
 
     (The printed eq. has JA + MA in the numerator; the Lemma's JA + M is what the proof yields.)"""
     t = inter_event_lower(A, J, M, rho0)
@@ -168,7 +181,8 @@ def sufficient_rate_integer(A: float, J: float, M: float, rho0: float, g: int) -
 
 
 def error_bound(A: float, J: float, M: float, gamma: float) -> Bound:
-    """Lemma lem:uperboundz: |z(t)| <= J e^{A gamma} + (M/A)(e^{A gamma} - 1) for all t."""
+    """Lemma lem:uperboundz: |z(t)| <= J e^{A gamma} + (M/A)(e^{A gamma} - 1) for all t, for a mode
+    of eigenvalue `A`, trigger `J` and disturbance bound `M` whose packets arrive within `gamma` s."""
     return Bound(name="estimation error |z|, upper", equation="upponz",
                  value=J * exact.exp(A * gamma) + M * growth(A, gamma), unit="",
                  conditions=(Condition(f"|z(t_c+)| <= J at every reception ({cite('eq:jump-upp')})", True),))
@@ -220,12 +234,12 @@ def necessary_rate_any_policy(A: float, J: float, M: float, gamma: float) -> Bou
 
 
 def data_rate_real(A: float) -> Bound:
-    """The data-rate theorem's baseline for a real mode: R_c >= A/ln 2."""
+    """The data-rate theorem's baseline for a real mode of eigenvalue `A`: R_c >= A/ln 2."""
     return Bound(name="data-rate theorem", equation="A/ln2", value=A / LN2, unit="bit/s")
 
 
 def data_rate_complex(re_a: float) -> Bound:
-    """Theorem thm:necc-access-rate-HD: R_c >= 2 Re(A)/ln 2."""
+    """Theorem thm:necc-access-rate-HD: R_c >= 2 Re(A)/ln 2, for a complex mode of real part `re_a`."""
     return Bound(name="data-rate theorem (complex)", equation="2ReA/ln2", value=2 * re_a / LN2, unit="bit/s")
 
 

@@ -84,6 +84,7 @@ class CompareRow:
     label: str = ""  # what its numbers hold under: the stamp's H, the period's floor (ChannelMode.label)
 
     def to_dict(self) -> dict[str, Any]:
+        """The row as JSON holds it: the axis key's column named by the key, nan as None."""
         out: dict[str, Any] = {"scheme": self.scheme, self.key: self.value, "disturbance": self.disturbance,
                                "conditions": self.conditions, "horizon_s": self.horizon_s}
         out.update({k: getattr(self, k) for k in ("seeds", "R_s_mean", "R_s_std", "R_s_min", "R_s_max", "packets",
