@@ -80,7 +80,7 @@ class Run:
     def __repr__(self) -> str:
         s = self.summary
         return (f"<ncs.Run {s.scenario}: {s.ticks} of {self.planned} ticks, R_s {s.R_s:.4g} bit/s, "
-                f"{'ok' if self.ok else 'NOT ok'}, digest {display.short_digest(s.digest)}>")
+                f"{'ok' if self.ok else 'NOT ok'}, digest {s.digest}>")
 
     def __str__(self) -> str:
         return format_summary(self.summary)

@@ -63,11 +63,6 @@ def number(v: Any, digits: int = 4) -> str:
     return f"{v:.{digits}g}"
 
 
-def short_digest(digest: str) -> str:
-    """The first 12 hex digits, enough to tell runs apart at a glance (the whole one is `.digest`)."""
-    return digest[:12] + ("…" if len(digest) > 12 else "")
-
-
 def verdict(checks: Iterable[Check]) -> str:
     """'12 checks hold' or '2 of 12 checks broken'."""
     checks = list(checks)
