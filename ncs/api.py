@@ -22,13 +22,15 @@ from typing import TYPE_CHECKING, Any, SupportsFloat, cast
 
 from ncs import scenario as scenario_module
 from ncs.errors import ScenarioError
-from ncs.record.report import theory_report
+from ncs.record import display
+from ncs.record.report import format_summary, theory_report
 from ncs.record.summary import Check, RunSummary, TheoryReport
 from ncs.runtime.timing import JOIN_TIMEOUT, STALL_TIMEOUT
 from ncs.scenario import Scenario
 
 if TYPE_CHECKING:
     import pandas
+    from matplotlib.figure import Figure
 
     from ncs.record.mcap import Recorder
     from ncs.record.trace import Trace
@@ -58,11 +60,33 @@ class Run:
         """The run completed and every guarantee held."""
         return self.summary.ticks == self.planned and self.summary.ok
 
-    def to_pandas(self) -> pandas.DataFrame:
-        """One row per tick (ncs.record.trace.Trace.to_pandas); the run must have a trace."""
+    def _kept(self) -> Trace:
         if self.trace is None:
             raise ValueError("this run kept no trace: run it with ncs.simulate(..., trace=True)")
-        return self.trace.to_pandas()
+        return self.trace
+
+    def to_pandas(self) -> pandas.DataFrame:
+        """One row per tick (ncs.record.trace.Trace.to_pandas); the run must have a trace."""
+        display.pandas_module()
+        return self._kept().to_pandas()
+
+    def plot(self) -> Figure:
+        """Each channel mode's |z| against J and rho0 J, with the packets sent, over the plant's states
+        (ncs.record.plots.trace_figure); the run must have a trace."""
+        from ncs.record.plots import trace_figure
+
+        return trace_figure(self.summary, self._kept())
+
+    def __repr__(self) -> str:
+        s = self.summary
+        return (f"<ncs.Run {s.scenario}: {s.ticks} of {self.planned} ticks, R_s {s.R_s:.4g} bit/s, "
+                f"{'ok' if self.ok else 'NOT ok'}, digest {s.digest}>")
+
+    def __str__(self) -> str:
+        return format_summary(self.summary)
+
+    def _repr_html_(self) -> str:
+        return display.run_card(self.summary, self.planned, self.ok)
 
 
 def _toml_value(key: str, value: Any) -> str:
@@ -119,8 +143,8 @@ def assignments(overrides: Mapping[str, Any] | None) -> list[str]:
 
 def load(source: str | Path | Mapping[str, Any], overrides: Mapping[str, Any] | Sequence[str] | None = None,
          plugins: Sequence[str] = ()) -> Scenario:
-    """A scenario file (or the name of one ncs ships: "pendulum", or the scenario's tables as a
-    dict, as its TOML would hold them), validated, with `overrides` applied as dotted keys
+    """`source`: a scenario file (or the name of one ncs ships: "pendulum", or the scenario's tables
+    as a dict, as its TOML would hold them), validated, with `overrides` applied as dotted keys
     (`{"channel.gamma": 0.05}` is `--set channel.gamma=0.05`; a list of such "KEY=VALUE"
     strings is taken as written). `plugins` are modules its "module:Class" values may import,
     which runs their code: allowed from here on, in this process and those it starts (ncs.plugins)."""
@@ -219,14 +243,18 @@ def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | No
        on_start: Callable[[str, list[str]], None] | None = None,
        on_waiting: Callable[[str, str, list[str]], None] | None = None, placement: str = "auto",
        sched_fifo: int | None = None, mlock: bool = False) -> Run:
-    """`ncs up`: every role its own process over Zenoh, on this machine (or `remote` roles started
-    elsewhere with `ncs role`); the same summary and digest as `simulate`. Keywords as `ncs up`'s
-    options: the recording, the run id, router endpoints, timeouts, the run's secret, a live server
-    (`wait_viewer`: the run starts once a viewer has subscribed), where the local roles run
-    (`placement`: "auto", "split" or "off", ncs.runtime.placement), and in real time the host's
-    means to keep it (`sched_fifo`: the local roles' SCHED_FIFO priority; `mlock`;
-    ncs.runtime.keeptime). The roles get the scenario as validated here (ncs.runtime.spec), never
-    a file to read."""
+    """`ncs up`: every role of `scenario` its own process over Zenoh, on this machine (or `remote`
+    roles started elsewhere with `ncs role`); the same summary and digest as `simulate`. Keywords as
+    `ncs up`'s options: `record` (an MCAP path), `run_id`, `listen` (router endpoints), the
+    `stall_timeout` and `join_timeout` (s), the run's `secret` (and `secret_hint`, how a remote role
+    is told to find it), `live` (host, port) of a live server (`wait_viewer`: the run starts once a
+    viewer has subscribed), `pace` (virtual time held to this many times real time). `progress`
+    (called with tick, ticks, elapsed s), `on_start` (run id, router endpoints; at the start) and
+    `on_waiting` (role, command, endpoints; for a remote role not yet there) are told how it goes.
+    Where the local roles run: `placement`, "auto", "split" or "off" (ncs.runtime.placement); in
+    real time the host's means to keep it: `sched_fifo`, the local roles' SCHED_FIFO priority, and
+    `mlock` (ncs.runtime.keeptime). The roles get the scenario as validated here (ncs.runtime.spec),
+    never a file to read."""
     from ncs.plants.model import linear_model_elsewhere, model_overrides
     from ncs.record.mcap import check_target
     from ncs.roles.promises import windows_off_reason
@@ -285,8 +313,8 @@ def _allow(modules: Sequence[str]) -> None:
 
 
 def open_recording(path: str | Path, plugins: Sequence[str] = ()) -> Run:
-    """A recorded run, replayed through the run's own monitor: the summary the run printed (what
-    `ncs analyze` reads), with its ticks as the trace. `plugins`: as for `load`; a recording whose
+    """The run recorded at `path` (MCAP), replayed through the run's own monitor: the summary the run
+    printed (what `ncs analyze` reads), with its ticks as the trace. `plugins`: as for `load`; a recording whose
     scheme is a plug-in neither installed nor allowed is refused (a ScenarioError), nothing imported."""
     _allow(plugins)
     from ncs.record.analysis import analyze
@@ -298,7 +326,7 @@ def open_recording(path: str | Path, plugins: Sequence[str] = ()) -> Run:
 
 
 def theory(scenario: Scenario) -> TheoryReport:
-    """The paper's bounds for each channel mode, with their validity (what `ncs theory` prints)."""
+    """The paper's bounds for each channel mode of `scenario`, with their validity (what `ncs theory` prints)."""
     return theory_report(design(scenario))
 
 
@@ -367,14 +395,20 @@ class Sweep:
 
     @property
     def rows(self) -> list[dict[str, Any]]:
+        """A dict per run, in grid order: the axis values, seed, R_s, R_tr, packets, g and J (each
+        channel mode's, "/"-joined), the bounds (R_s_bound_run, R_s_sufficient, R_s_necessary,
+        data_rate), ok, broken, digest, and error ("" unless the run failed)."""
         return self.result.rows
 
     @property
     def points(self) -> list[dict[str, Any]]:
+        """A dict per grid point: the axis values, seeds, R_s_mean, R_s_std, R_s_min, R_s_max, that
+        point's bounds, and how many of its runs broke a check or failed."""
         return self.result.points
 
     @property
     def checks(self) -> list[Check]:
+        """Every guarantee, its counts summed over the runs."""
         return self.result.checks
 
     @property
@@ -385,30 +419,57 @@ class Sweep:
 
     @property
     def not_run(self) -> int:
+        """How many runs of the grid a stop kept from starting (0 unless `partial`)."""
         return self.result.not_run
 
     @property
     def ok(self) -> bool:
+        """Every run of the grid ran (none stopped or failed) and held every guarantee."""
         return not self.result.partial and all(not r["error"] and r["ok"] for r in self.rows)
 
     def to_pandas(self) -> pandas.DataFrame:
-        """One row per run, the digest among the columns."""
-        import pandas as pd  # an optional extra: ncs[pandas]
+        """One row per run, the digest among the columns; g and J are numbers (a column per
+        channel mode, g1, g2, ..., on a plant of several)."""
+        return display.frame(self.rows)
 
-        return pd.DataFrame(self.rows)
+    def plot(self) -> Figure:
+        """Measured R_s (mean, min-max over seeds) against the axis with the paper's bounds
+        (ncs.record.plots.sweep_figure); a sweep of one axis."""
+        from ncs.record.plots import sweep_figure
+
+        if len(self.axes) != 1:
+            raise ValueError(f"plot: a sweep of one axis (this one has {', '.join(self.axes)}); "
+                             "to_pandas() has every run to draw from")
+        key = next(iter(self.axes))
+        return sweep_figure(sorted(self.points, key=lambda p: p[key]), key, f"R_s against {key}")
+
+    def __repr__(self) -> str:
+        axes = ", ".join(self.axes)
+        stopped = ", stopped early" if self.result.partial else ""
+        return (f"<ncs.Sweep over {axes}: {len(self.rows)} runs at {len(self.points)} points{stopped}, "
+                f"{'ok' if self.ok else 'NOT ok'}>")
+
+    def __str__(self) -> str:
+        from ncs.studies.sweep import format_result
+
+        return format_result(self.result, list(self.axes))
+
+    def _repr_html_(self) -> str:
+        return display.sweep_card(repr(self)[1:-1], self.points, list(self.axes), self.checks)
 
 
 def sweep(scenario: Scenario, axes: Mapping[str, Sequence[float]], *, seeds: int = 1, jobs: int = 1,
           cluster: str | None = None, runner: str = "sim", record: str | Path | None = None,
           progress: Callable[[Progress], Any] | None = None, stopped: Callable[[], bool] = lambda: False) -> Sweep:
-    """The scenario at every combination of `axes` values (`{"channel.gamma": [0.01, 0.05]}`),
+    """`scenario` at every combination of `axes` values (`{"channel.gamma": [0.01, 0.05]}`),
     `seeds` runs each (seeds scenario.seed, +1, ...), on the engine `ncs sweep` uses: this process,
     `jobs` local processes, or a Dask `cluster`; `runner` "up" runs each as `ncs up`. `record`: a
-    folder for one MCAP per run. `progress` is called with each `Progress` (without one, a
-    progress bar where a person watches: a notebook, an interactive prompt; none in a script).
-    `stopped()` true stops it between ticks, and so does Ctrl-C (a
-    notebook's interrupt): the result is then partial (`Sweep.partial`), with the rows of the runs
-    already done, and every recording finished; a second Ctrl-C raises KeyboardInterrupt at once."""
+    folder for one MCAP per run. `progress` is called with each Progress (total, done, failed,
+    running) as runs come in (without one, a progress bar where a person watches: a notebook, an
+    interactive prompt; none in a script). `stopped`, a function, true stops it between ticks, and
+    so does Ctrl-C (a notebook's interrupt): the result is then partial (`Sweep.partial`), with the
+    rows of the runs already done, and every recording finished; a second Ctrl-C raises
+    KeyboardInterrupt at once."""
     from ncs.studies import engines
     from ncs.studies import sweep as sw
 
@@ -452,9 +513,10 @@ def compare(scenario: Scenario, axis: Mapping[str, Sequence[float]] | None = Non
             progress: Callable[[Progress], Any] | None = None,
             stopped: Callable[[], bool] = lambda: False,
             disturbances: Sequence[str] = ("scenario", "worst")) -> Comparison:
-    """The same points through each of `schemes` (ncs.studies.compare): `axis` one key and its
-    values (`{"channel.gamma": [0.01, 0.05]}`; none: the scenario's own gamma), `seeds` runs each,
-    on the engine of `sweep` (keywords as there), under each of `disturbances`: "scenario" (its own
+    """The same points of `scenario` through each of `schemes` (ncs.studies.compare): `axis` one
+    key and its values (`{"channel.gamma": [0.01, 0.05]}`; none: the scenario's own gamma), `seeds`
+    runs each, on the engine of `sweep` (`jobs`, `cluster`, `runner`, `record`, `progress` and
+    `stopped` as there), under each of `disturbances`: "scenario" (its own
     disturbance and delays) and "worst" (the strongest ncs has against each scheme,
     ncs.studies.compare.worst_case). A row per (disturbance, scheme, value): its conditions and run
     length, R_s over the seeds, packets, bits per packet, the worst |z(t_c+)|/(rho0 J), the scheme's
@@ -479,8 +541,8 @@ def compare(scenario: Scenario, axis: Mapping[str, Sequence[float]] | None = Non
 
 
 def with_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:
-    """The same scenario with more dotted keys set, applied to its value (no file is read again;
-    a loaded one keeps where it came from)."""
+    """`scenario` with the dotted keys of `overrides` set (`{"channel.gamma": 0.05}`), applied to its
+    value (no file is read again; a loaded one keeps where it came from)."""
     return scenario_module.overridden(scenario, assignments(overrides))
 
 
