@@ -1,23 +1,22 @@
-"""Bring your own plant: a linear plant of your own, written as a scenario from Python, run under
-the paper's scheme, its guarantees checked, its trace in pandas.
-
-    python examples/own_plant.py             # 20 s runs
-    NCS_FULL=1 python examples/own_plant.py  # 200 s runs
-
-The plant is an unstable second-order one, x' = A x + B u + w with A = [[0, 1], [2, 0]] (eigenvalues
-+-sqrt 2), held by u = -K x^ with K = [4, 3] (closed-loop eigenvalues -1 and -2). Any linear plant
-goes the same way: A, B, K, x0 and the disturbance bound M; docs/scenario-keys.md lists every key.
-For an FMU, give [plant] kind = "fmu" and a [plant.fmu] table instead (README, "A user's FMU").
-Writes own_plant.toml and own_plant.png into the working folder.
-"""
+# %% [markdown]
+# # Bring your own plant
+#
+# A linear plant of your own, written as a scenario from Python, run under
+# the paper's scheme, its guarantees checked, its trace in pandas.
+#
+#     python examples/own_plant.py             # 20 s runs
+#     NCS_FULL=1 python examples/own_plant.py  # 200 s runs
+#
+# The plant is an unstable second-order one, x' = A x + B u + w with A = [[0, 1], [2, 0]] (eigenvalues
+# +-sqrt 2), held by u = -K x^ with K = [4, 3] (closed-loop eigenvalues -1 and -2). Any linear plant
+# goes the same way: A, B, K, x0 and the disturbance bound M; docs/scenario-keys.md lists every key.
+# For an FMU, give [plant] kind = "fmu" and a [plant.fmu] table instead (README, "A user's FMU").
+# Writes own_plant.toml and own_plant.png into the working folder.
 
 # %% The scenario, written as a TOML file (what `ncs sim own_plant.toml` would run too)
 import os
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")  # files only: no window
 import matplotlib.pyplot as plt
 
 import ncs
@@ -32,7 +31,7 @@ dt = 0.005
 A = [[0.0, 1.0], [2.0, 0.0]]
 B = [[0.0], [1.0]]
 x0 = [0.01, 0.0]
-state_names = ["angle", "rate"]
+state_names = ["angle", "rate"]  # in rad and rad/s
 # without this table the disturbance is M = 0: none at all (docs/scenario-keys.md)
 disturbance = {{ kind = "uniform", bound = 0.05 }}
 
@@ -45,7 +44,10 @@ gamma = 0.05
 plant = ncs.load("own_plant.toml")
 
 # %% What the paper promises for it, before any run
-print(ncs.theory(plant))
+for mode in ncs.theory(plant).modes:
+    print(f"mode {mode.mode}, eigenvalue {mode.eigenvalue.real:g}: trigger level J = {mode.J:.4g}")
+    for bound in mode.bounds:
+        print(f"  {bound.name}: {bound.value:.4g} {bound.unit}")
 
 # %% One run: its summary and every guarantee checked
 run = ncs.simulate(plant, trace=True)
@@ -62,9 +64,12 @@ assert worst.ok and worst.summary.R_s >= run.summary.R_s
 # %% Its trace, one row per tick
 frame = run.to_pandas()
 fig, ax = plt.subplots(figsize=(6, 3))
-for name in ("angle", "rate"):
-    ax.plot(frame["t"], frame[f"x.{name}"], label=name)
+for name, unit in (("angle", "rad"), ("rate", "rad/s")):
+    ax.plot(frame["t"], frame[f"x.{name}"], label=f"{name} ({unit})")
 ax.set_xlabel("t (s)")
+ax.set_ylabel("state x (rad, rad/s)")
+ax.set_title(f"{plant.name}: timing scheme, gamma = {plant.channel.gamma:g} s, uniform w, M = {plant.plant.disturbance.bound:g}")
 ax.legend()
 fig.tight_layout()
 fig.savefig("own_plant.png", dpi=120)
+plt.show()

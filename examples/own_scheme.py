@@ -1,34 +1,30 @@
-"""Bring your own scheme: a sign-only event-triggered scheme, written as an `ncs.Scheme`, run, recorded,
-analyzed and held to its guarantees like the built-in ones.
-
-    python examples/own_scheme.py             # 5 s runs
-    NCS_FULL=1 python examples/own_scheme.py  # 50 s runs
-
-The scheme: the paper's trigger |z| = J, but every packet is the sign bit alone, and the decoder
-takes the packet as sent half-way through the delay window, zbar = sign J e^{A gamma/2}. Then
-z(t_c+) = sign J (e^{A Delta} - e^{A gamma/2}) + (what w added over Delta), so for every delay
-Delta <= gamma, |z(t_c+)| <= J (e^{A gamma} - e^{A gamma/2}) + M (e^{A gamma} - 1)/A, which is at most
-rho0 J when J >= M (e^{A gamma} - 1)/A / (rho0 - e^{A gamma} + e^{A gamma/2}): that is its design rule.
-Since |z(t_c+)| <= rho0 J, the mode is held to the real modes' rows of the guarantee table
-(held_as = "real"): the error bound of Lemma 1, the jump bound, Lemma 2's
-inter-event time, the delay and the rate g (1/tau + 1/T).
-
-A scenario selects it with scheme.kind = "own_scheme:SignOnly" when this file's folder is on
-PYTHONPATH (every role of `ncs up` inherits it) and the module is allowed to run: a scenario is data,
-and ncs imports a scheme's module only when it is installed as a plug-in (entry-point group
-ncs.schemes) or allowed, here by ncs.load(..., plugins=["own_scheme"]) (on the command line:
---allow-plugin own_scheme, or NCS_ALLOW_PLUGINS=own_scheme). Writes own_scheme.toml and
-own_scheme.mcap into the working folder.
-"""
+# %% [markdown]
+# # Bring your own scheme
+#
+# A sign-only event-triggered scheme, written as an `ncs.Scheme`, run, recorded, analyzed and
+# held to its guarantees like the built-in ones. A notebook in Jupytext's percent format: open it
+# as a notebook (Jupyter with Jupytext, VS Code) or run it as a script.
+#
+#     python examples/own_scheme.py             # 5 s runs
+#     NCS_FULL=1 python examples/own_scheme.py  # 50 s runs
+#
+# The scheme: the paper's trigger |z| = J, but every packet is the sign bit alone, and the decoder
+# takes the packet as sent half-way through the delay window, zbar = sign J e^{A gamma/2}. Then
+# z(t_c+) = sign J (e^{A Delta} - e^{A gamma/2}) + (what w added over Delta), so for every delay
+# Delta <= gamma, |z(t_c+)| <= J (e^{A gamma} - e^{A gamma/2}) + M (e^{A gamma} - 1)/A, which is at most
+# rho0 J when J >= M (e^{A gamma} - 1)/A / (rho0 - e^{A gamma} + e^{A gamma/2}): that is its design rule.
+# Since |z(t_c+)| <= rho0 J, the mode is held to the real modes' rows of the guarantee table
+# (held_as = "real"): the error bound of Lemma 1, the jump bound, Lemma 2's
+# inter-event time, the delay and the rate g (1/tau + 1/T).
+#
+# Writes own_scheme.mcap into the working folder.
 
 # %% The scheme: a Scheme designs each channel mode; the mode is its trigger, coding and theory
 from __future__ import annotations
 
 import math
 import os
-import sys
 from dataclasses import dataclass
-from pathlib import Path
 from typing import ClassVar
 
 import ncs
@@ -76,16 +72,28 @@ class SignOnly(ncs.Scheme):
         return SignOnlyMode(**ctx.common(), phase_bits=0, J=J, J_floor=floor, g=1, g_paper=1), []
 
 
-# %% A run of it on the scalar plant, recorded, and the recording analyzed
+# %% [markdown]
+# ## A run of it on the scalar plant, recorded, and the recording analyzed
+#
+# The classes above live in this notebook's namespace, the module `__main__`, so the scenario names
+# the scheme `"__main__:SignOnly"`, allowed to run by `plugins=["__main__"]` (a scenario is data:
+# ncs imports a scheme's module only when it is installed as a plug-in, entry-point group
+# ncs.schemes, or allowed). `ncs.simulate` and `ncs.open_recording` run in this process, so they
+# find it here.
+#
+# `ncs up` and the command line run in processes of their own, which import the scheme from a
+# module instead: this file is one. With its folder on PYTHONPATH (every role of `ncs up` inherits
+# it), `scheme.kind = "own_scheme:SignOnly"` and `--allow-plugin own_scheme` (or
+# `NCS_ALLOW_PLUGINS=own_scheme`, or `ncs.load(..., plugins=["own_scheme"])`) select it. Importing
+# the module defines the classes and runs nothing else: the cell below runs only as the notebook
+# or script itself (`__name__ == "__main__"`).
+
+# %%
 if __name__ == "__main__":
-    here = str(Path(__file__).resolve().parent)
-    sys.path.insert(0, here)  # `import own_scheme` finds this file, as a scenario's scheme.kind asks
-    os.environ["PYTHONPATH"] = os.pathsep.join(filter(None, [here, os.environ.get("PYTHONPATH")]))
     duration = 50.0 if os.environ.get("NCS_FULL") == "1" else 5.0
-    # record.overwrite: a second run of this script replaces its own file (ncs overwrites none unless told to)
-    sc = ncs.load("scalar", {"scheme.kind": "own_scheme:SignOnly", "channel.gamma": 0.01, "duration": duration,
-                             "record.overwrite": True}, plugins=["own_scheme"])
-    Path("own_scheme.toml").write_text(f'scheme.kind = "{sc.scheme.kind}"\n')
+    # record.overwrite: a second run of this notebook replaces its own file (ncs overwrites none unless told to)
+    sc = ncs.load("scalar", {"scheme.kind": "__main__:SignOnly", "channel.gamma": 0.01, "duration": duration,
+                             "record.overwrite": True}, plugins=["__main__"])
     run = ncs.simulate(sc, record="own_scheme.mcap")
     print(f"sign-only: R_s {run.summary.R_s:.3f} bit/s, {run.summary.packets} packets of 1 bit, "
           f"digest {run.summary.digest}")

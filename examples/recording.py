@@ -1,25 +1,25 @@
-"""Open a recording and plot it: a pendulum run recorded to MCAP, read back with
-`ncs.open_recording` (the same summary as the run), and Fig. 6(a) drawn from it.
-
-    python examples/recording.py             # 5 s of the pendulum (the paper's T)
-    NCS_FULL=1 python examples/recording.py  # 50 s
-
-The file is what `ncs sim pendulum --record pendulum.mcap` writes, and what Foxglove opens
-(README, "Recording and analysis"). Writes pendulum.mcap and recording.png into the working folder.
-"""
+# %% [markdown]
+# # Open a recording and plot it
+#
+# A pendulum run recorded to MCAP, read back with `ncs.open_recording` (the same summary as the
+# run), and Fig. 6(a) drawn from it. A notebook in Jupytext's percent format: open it as a
+# notebook (Jupyter with Jupytext, VS Code) or run it as a script.
+#
+#     python examples/recording.py             # 5 s of the pendulum (the paper's T)
+#     NCS_FULL=1 python examples/recording.py  # 50 s
+#
+# The file is what `ncs sim pendulum --record pendulum.mcap` writes, and what Foxglove opens
+# (README, "Recording and analysis"). Writes pendulum.mcap and recording.png into the working folder.
 
 # %% Record a run
 import os
 
-import matplotlib
-
-matplotlib.use("Agg")  # files only: no window
 import matplotlib.pyplot as plt
 
 import ncs
 
 DURATION = 50.0 if os.environ.get("NCS_FULL") == "1" else 5.0
-# record.overwrite: a second run of this script replaces its own file (ncs overwrites none unless told to)
+# record.overwrite: a second run of this notebook replaces its own file (ncs overwrites none unless told to)
 ran = ncs.simulate(ncs.load("pendulum", {"duration": DURATION, "record.overwrite": True}), record="pendulum.mcap")
 
 # %% Read it back: the file alone gives the run's summary, every guarantee counted again
@@ -30,14 +30,19 @@ print(f"{recorded.summary.ticks} ticks, {recorded.summary.modes[0].packets} pack
 
 # %% One row per tick
 frame = recorded.to_pandas()
-print(frame.head())
+frame.head()
 
 # %% Fig. 6(a): |z| of the unstable mode against its trigger level J
+# z1 is mode 1's coordinate of the estimation error x - x^ in the modal form (unit-norm
+# eigenvectors; README, "Eigen-data"); the sensor sends a packet each time |z| reaches J
 J = recorded.summary.modes[0].J
 fig, ax = plt.subplots(figsize=(6, 3))
-ax.plot(frame["t"], frame["z1"].abs(), label="|z|")
-ax.axhline(J, color="k", linestyle="--", label="J")
+ax.plot(frame["t"], frame["z1"].abs(), label="|z| of mode 1")
+ax.axhline(J, color="k", linestyle="--", label=f"trigger level J = {J:.3g}")
 ax.set_xlabel("t (s)")
+ax.set_ylabel("|z| (modal coordinate, units of x)")
+ax.set_title(f"Fig. 6(a): pendulum, mode 1's estimation error, {DURATION:g} s from the recording")
 ax.legend()
 fig.tight_layout()
 fig.savefig("recording.png", dpi=120)
+plt.show()
