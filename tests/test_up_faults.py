@@ -170,7 +170,7 @@ def test_a_role_that_holds_up_the_start_is_named_with_where_it_is(tmp_path: Path
     """A role stuck before it joins (here: a scheme module whose import never ends in the channel's
     process, a stand-in for any hang at start) is named, and the report quotes its stack."""
     source = (ROOT / "examples" / "own_scheme.py").read_text()
-    stuck = "\nif sys.argv[1:3] == ['role', 'channel']:\n    import threading\n\n    threading.Event().wait()\n"
+    stuck = "\nimport sys\n\nif sys.argv[1:3] == ['role', 'channel']:\n    import threading\n\n    threading.Event().wait()\n"
     (tmp_path / "tmp_stuck_scheme.py").write_text(source + stuck)
     env = {**os.environ, "PYTHONPATH": str(tmp_path), "NCS_ALLOW_PLUGINS": "tmp_stuck_scheme"}
     run_id = new_run_id("stuck")
