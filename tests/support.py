@@ -30,6 +30,10 @@ SCENARIOS = ROOT / "scenarios"
 LINEAR_SCENARIOS = sorted(p.name for p in SCENARIOS.glob("*.toml")
                           if tomllib.loads(p.read_text())["plant"].get("kind", "linear") == "linear")
 PENDULUM = SCENARIOS / "pendulum.toml"
+# the notebooks of examples/ (Jupytext percent-format scripts), run as scripts (tests/test_examples.py)
+# and as notebooks (tests/test_notebooks.py), CI-sized unless NCS_FULL=1, within EXAMPLE_TIMEOUT (s)
+EXAMPLES = sorted((ROOT / "examples").glob("*.py"))
+EXAMPLE_TIMEOUT = 600 if os.environ.get("NCS_FULL") == "1" else 180  # on a loaded 2-core machine
 # The pendulum broken by a wide margin: 1 bit per packet where eq. efkfek!!!45hgree asks for 6,
 # the disturbance that pushes the unstable mode hardest, every packet delayed by gamma. z runs
 # away: in 5 s |z(t_c+)|/(rho0 J) passes 1e10 at every reception, so no last-bit roundoff (another

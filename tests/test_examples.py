@@ -13,14 +13,12 @@ from pathlib import Path
 
 import pytest
 
-from support import ROOT
-
-EXAMPLES = sorted((ROOT / "examples").glob("*.py"))
-TIMEOUT = 600 if os.environ.get("NCS_FULL") == "1" else 180  # s, on a loaded 2-core machine
+from support import EXAMPLE_TIMEOUT as TIMEOUT
+from support import EXAMPLES
 
 
 def test_the_examples_are_there():
-    assert {p.stem for p in EXAMPLES} >= {"rate_against_gamma", "own_plant", "recording"}
+    assert {p.stem for p in EXAMPLES} >= {"rate_against_gamma", "what_timing_is_worth", "own_plant", "own_scheme", "recording"}
 
 
 @pytest.mark.parametrize("example", EXAMPLES, ids=lambda p: p.name)

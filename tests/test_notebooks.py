@@ -7,7 +7,6 @@ figure without showing one inline (matplotlib's inline backend, as in Jupyter: n
 from __future__ import annotations
 
 import json
-import os
 import sys
 from pathlib import Path
 
@@ -17,10 +16,9 @@ import pytest
 from nbclient import NotebookClient
 from nbformat import NotebookNode
 
-from support import ROOT
+from support import EXAMPLE_TIMEOUT as TIMEOUT
+from support import EXAMPLES
 
-EXAMPLES = sorted((ROOT / "examples").glob("*.py"))
-TIMEOUT = 600 if os.environ.get("NCS_FULL") == "1" else 180  # s a cell, on a loaded 2-core machine
 OUTPUT_LIMIT = 20_000  # characters of text a cell may show (streams, text/plain, text/html): a page, not a dump
 KERNEL = "ncs-examples"  # the kernelspec the tests install: this interpreter's ipykernel
 # The first cell the test adds: it prints which interpreter the kernel runs, and makes every figure
