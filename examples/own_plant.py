@@ -68,7 +68,8 @@ for name, unit in (("angle", "rad"), ("rate", "rad/s")):
     ax.plot(frame["t"], frame[f"x.{name}"], label=f"{name} ({unit})")
 ax.set_xlabel("t (s)")
 ax.set_ylabel("state x (rad, rad/s)")
-ax.set_title(f"{plant.name}: timing scheme, gamma = {plant.channel.gamma:g} s, uniform w, M = {plant.plant.disturbance.bound:g}")
+w = plant.plant.disturbance
+ax.set_title(f"{plant.name} plant, timing scheme: γ = {plant.channel.gamma:g} s, w {w.kind}, M = {w.bound:g}", fontsize=10)
 ax.legend()
 fig.tight_layout()
 fig.savefig("own_plant.png", dpi=120)

@@ -34,15 +34,18 @@ frame.head()
 
 # %% Fig. 6(a): |z| of the unstable mode against its trigger level J
 # z1 is mode 1's coordinate of the estimation error x - x^ in the modal form (unit-norm
-# eigenvectors; README, "Eigen-data"); the sensor sends a packet each time |z| reaches J
-J = recorded.summary.modes[0].J
-fig, ax = plt.subplots(figsize=(6, 3))
+# eigenvectors; README, "Eigen-data"). The sensor sends a packet when |z| reaches J; |z| grows on
+# until the packet arrives, up to gamma later, and the decoder's jump brings it down: Lemma 1
+# bounds it by J e^(A gamma) + (M/A)(e^(A gamma) - 1)
+mode = recorded.summary.modes[0]
+fig, ax = plt.subplots(figsize=(6, 3.5))
 ax.plot(frame["t"], frame["z1"].abs(), label="|z| of mode 1")
-ax.axhline(J, color="k", linestyle="--", label=f"trigger level J = {J:.3g}")
+ax.axhline(mode.J, color="k", linestyle="--", label=f"trigger level J = {mode.J:.3g}")
+ax.axhline(mode.z_bound, color="r", linestyle=":", label=f"Lemma 1's bound {mode.z_bound:.3g}")
 ax.set_xlabel("t (s)")
 ax.set_ylabel("|z| (modal coordinate, units of x)")
-ax.set_title(f"Fig. 6(a): pendulum, mode 1's estimation error, {DURATION:g} s from the recording")
-ax.legend()
+ax.set_title(f"Fig. 6(a): pendulum, mode 1, {DURATION:g} s read from the recording", fontsize=10)
+ax.legend(fontsize=8)
 fig.tight_layout()
 fig.savefig("recording.png", dpi=120)
 plt.show()
