@@ -59,3 +59,48 @@ def loss_figure(title: str, curves: Sequence[LossCurve], notes: Sequence[str], s
     if notes:
         fig.text(0.01, -0.02, "\n".join(notes), fontsize=7, va="top")
     return save(fig, stem, formats, rows)
+
+
+@dataclass(frozen=True, kw_only=True)
+class MomentCurve:
+    """One loss law's running second moment (ncs.studies.loss_moment)."""
+
+    label: str
+    rate: float  # p, or the Gilbert-Elliott rho, against the limit
+    limit: float  # p*: bounded in mean square iff rate < limit
+    gilbert: bool
+    times: list[float]  # s
+    running: list[float]  # the geometric mean over the seeds of the running average of (z/J)^2 at each time
+    growth: float  # that average at the horizon over at a hundredth of it, geometric mean over the seeds
+
+
+def moment_figure(title: str, curves: Sequence[MomentCurve], notes: Sequence[str], stem: Path,
+                  formats: Sequence[str]) -> list[Path]:
+    plt = pyplot()
+    fig, (run_ax, growth_ax) = plt.subplots(2, 1, figsize=(11, 8))
+    rows: list[tuple[str, float, float, str]] = []
+    cmap = plt.get_cmap("coolwarm")
+    for c in curves:
+        color = cmap(min(c.rate / (2 * c.limit), 1.0))
+        label = f"{c.label} (rate {c.rate:.3g})" if c.gilbert else c.label
+        run_ax.loglog(c.times, c.running, marker="s" if c.gilbert else "o", ms=3, color=color, label=label)
+        rows += [(f"running E|z|^2/J^2, {label}", t, y, "") for t, y in zip(c.times, c.running)]
+        growth_ax.semilogy([c.rate], [c.growth], marker="s" if c.gilbert else "o", color=color, ls="none")
+        rows.append((f"growth, {label}", c.rate, c.growth, "Gilbert-Elliott" if c.gilbert else "independent"))
+    if curves:
+        limit = curves[0].limit
+        growth_ax.axvline(limit, color="k", ls=":", lw=1)
+        growth_ax.annotate(f"p* = e$^{{-2A(D+1)dt}}$ = {limit:.3g}", (limit, 1.0), textcoords="offset points",
+                           xytext=(4, 8), fontsize=8)
+        growth_ax.axhline(1.0, color="0.6", lw=0.8)
+        rows.append(("mean-square limit p*", limit, 0.0, "p e^(2A(D+1)dt) = 1"))
+    run_ax.set_xlabel("t (s, log)")
+    run_ax.set_ylabel(r"$\frac{1}{t}\int_0^t |z|^2 dt\, / J^2$ (log)")
+    growth_ax.set_xlabel("loss streak rate: p (independent, o) or rho(diag(1-k,1-h) P) (Gilbert-Elliott, s)")
+    growth_ax.set_ylabel("growth: running average at the horizon\nover at a hundredth of it (log)")
+    run_ax.set_title(title, fontsize=10)
+    legend_outside(run_ax)
+    if notes:
+        fig.text(0.01, -0.02, "\n".join(notes), fontsize=7, va="top")
+    fig.tight_layout()
+    return save(fig, stem, formats, rows)

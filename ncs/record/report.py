@@ -52,7 +52,7 @@ def theory_report(design: Design) -> TheoryReport:
 
 def _loss_bounds(design: Design, cm: ChannelMode) -> list[theory.Bound]:
     sc = design.scenario
-    return loss_bounds(cm, sc.dt, sc.scheme.localize, sc.max_delay_ticks)
+    return loss_bounds(cm, sc.dt, sc.scheme.localize, sc.max_delay_ticks, sc.channel.loss, len(design.channel_modes))
 
 
 def input_disturbance_bound(design: Design) -> InputDisturbance:

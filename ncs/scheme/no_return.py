@@ -37,6 +37,7 @@ import math
 from dataclasses import dataclass
 
 from ncs.numeric import exact
+from ncs.scenario import GilbertLoss
 from ncs.scheme import recovery, theory
 from ncs.scheme.mode_kinds import ChannelMode
 
@@ -63,10 +64,12 @@ def point_of_no_return(cm: ChannelMode, dt: float, localize: bool) -> NoReturn |
     return NoReturn(post, post + widest)
 
 
-def loss_bounds(cm: ChannelMode, dt: float, localize: bool, D: int) -> list[theory.Bound]:
+def loss_bounds(cm: ChannelMode, dt: float, localize: bool, D: int, loss: float | GilbertLoss = 0.0,
+                modes: int = 1) -> list[theory.Bound]:
     """What `ncs theory` states about loss for the mode: its point of no return without recovery, and
-    with it the mean-square condition on independent loss and the size of a recovery packet after
-    one loss (ncs.scheme.recovery)."""
+    with it the mean-square condition on independent loss, under a Gilbert-Elliott `loss` (the
+    scenario's channel.loss; `modes` channel modes step its chain) its streak rate against that
+    condition, and the size of a recovery packet after one loss (ncs.scheme.recovery)."""
     out = []
     found = point_of_no_return(cm, dt, localize)
     if found is not None:
@@ -79,6 +82,8 @@ def loss_bounds(cm: ChannelMode, dt: float, localize: bool, D: int) -> list[theo
         out.append(theory.Bound(name="i.i.d. loss p, upper (mean square)",
                                 equation="recovery p*", value=recovery.loss_limit(cm.A, D, dt), unit="",
                                 conditions=(on,)))
+        if isinstance(loss, GilbertLoss):
+            out.append(_gilbert_bound(loss, recovery.loss_limit(cm.A, D, dt), on, modes))
     if cm.recovery is not None:
         # |z| after one lost packet: e^{A T} J + M (e^{A T} - 1)/A over T = (D + 1) dt (J + M T on a marginal mode)
         period = (D + 1) * dt
@@ -86,3 +91,13 @@ def loss_bounds(cm: ChannelMode, dt: float, localize: bool, D: int) -> list[theo
         out.append(theory.Bound(name="recovery packet after one loss", equation="recovery g1",
                                 value=cm.recovery.size(one_loss), unit="bit"))
     return out
+
+
+def _gilbert_bound(loss: GilbertLoss, limit: float, on: theory.Condition, modes: int) -> theory.Bound:
+    """The Gilbert-Elliott chain's streak rate rho(diag(1 - k, 1 - h) P), to hold below p*."""
+    rate = recovery.gilbert_rate(loss)
+    side = "below p*: bounded in mean square" if rate < limit else "not below p*: not bounded in mean square"
+    return theory.Bound(name="Gilbert-Elliott rho(diag(1-k,1-h) P)", equation="recovery rho_GE", value=rate, unit="",
+                        conditions=(on, theory.Condition("one channel mode (only its packets step the chain)",
+                                                         modes == 1)),
+                        note=f"{side} ({rate:.6g} against {limit:.6g}); mean loss rate {loss.rate:.6g}")

@@ -40,6 +40,26 @@ constants, is finite iff
 the erasure-channel condition p a^2 < 1 (Sinopoli et al. 2004, Schenato et al. 2007) with a =
 e^{A T} the growth over ncs's give-up period. Without recovery no p > 0 is enough: a streak long
 enough to pass the point of no return has a probability above zero at every trigger.
+
+Mean square under Gilbert-Elliott loss (ncs.scheme.network.GilbertElliott: per packet, lost with
+probability l_G = 1 - k in the good state, l_B = 1 - h in the bad one, then the state moves by
+P = [[1 - p, p], [r, 1 - r]]). The chain steps once per packet, and with one channel mode only
+that mode's packets step it, so a streak is a run of lost packets of the chain. Let u_n(s) be the
+probability that the n packets after a delivery are all lost and the chain is in s at packet n + 1:
+u_{n+1}(s') = sum_s u_n(s) l_s P(s, s'), the row vector u_{n+1} = u_n L P with L = diag(l_G, l_B),
+and P(n losses in a row) = u_0 (L P)^n 1. The jump-linear second-moment recursion is then the
+i.i.d. one with p^n replaced by u_0 (L P)^n 1: E|z|^2 over a streak is sum_n a^{2n} u_0 (L P)^n 1
+times constants (a = e^{A T}, the same bounds on z_s), finite iff
+
+    rho(L P) e^{2 A (D + 1) dt} < 1,    i.e.  rho(L P) < p*,
+
+rho the spectral radius (exact when both states are visited, 0 < p, r; with p = 0 or r = 0 only the
+states the chain reaches count, and the condition is sufficient). L P is 2 x 2 and nonnegative:
+rho = (t + sqrt(t^2 - 4 d)) / 2, t = l_G (1 - p) + l_B (1 - r), d = l_G l_B (1 - p - r). Limits:
+rows of P alike (p + r = 1: the state is drawn afresh per packet, P = 1 pi^T) make L P = l pi^T of
+rank one, rho = pi^T l = the mean loss rate, and l_G = l_B = q gives rho = q rho(P) = q: both the
+i.i.d. condition p e^{2 A (D + 1) dt} < 1. With k = 1 (no loss in G) rho = (1 - h)(1 - r): a streak
+is a stay in B with every packet lost.
 """
 
 from __future__ import annotations
@@ -48,6 +68,7 @@ import math
 from dataclasses import dataclass
 
 from ncs.numeric import exact
+from ncs.scenario import GilbertLoss
 from ncs.scheme import theory
 
 LARGEST = 2.0**960  # the largest |z_s|/J a recovery packet tells: its jump stays a finite double
@@ -74,6 +95,15 @@ def loss_limit(A: float, D: int, dt: float) -> float:
     """p* = e^{-2 A (D + 1) dt}: the loop with recovery is bounded in mean square under independent
     loss p iff p < p* (module docstring)."""
     return exact.exp(-2 * A * (D + 1) * dt)
+
+
+def gilbert_rate(loss: GilbertLoss) -> float:
+    """rho(diag(1 - k, 1 - h) P): the Gilbert-Elliott chain's per-packet rate of loss streaks; the loop with
+    recovery is bounded in mean square iff it is below `loss_limit` (module docstring)."""
+    lost_g, lost_b = 1 - loss.k, 1 - loss.h
+    trace = lost_g * (1 - loss.p) + lost_b * (1 - loss.r)
+    det = lost_g * lost_b * (1 - loss.p - loss.r)
+    return (trace + math.sqrt(max(trace * trace - 4 * det, 0.0))) / 2  # the discriminant is >= 0; max() for roundoff
 
 
 @dataclass(frozen=True)

@@ -31,7 +31,7 @@ from ncs.plants.model import design_for
 from ncs.record import figures_plot as fp
 from ncs.runtime.local import simulate
 from ncs.scheme import coding, recovery, state_bound
-from ncs.studies import claims, loss_figure
+from ncs.studies import claims, loss_figure, loss_moment
 from ncs.studies.claims import Claim
 from ncs.studies.sweep import Axis, Task, tasks_for
 
@@ -53,6 +53,9 @@ class Settings:
     loss_points: int = 6
     loss_seeds: int = 2
     loss_duration: float = 20.0
+    # the second-moment figure's (ncs.studies.loss_moment): runs per loss law and their length
+    moment_seeds: int = 2
+    moment_duration: float = 200.0
 
     @property
     def label(self) -> str:
@@ -62,7 +65,7 @@ class Settings:
 
 QUICK = Settings(points=6, seeds=2, duration=20.0, theory_step=0.005, quick=True)
 FULL = Settings(points=20, seeds=5, duration=100.0, theory_step=0.001, loss_points=13, loss_seeds=10,
-                loss_duration=1000.0)
+                loss_duration=1000.0, moment_seeds=5, moment_duration=1000.0)
 
 
 def plain(tex: str) -> str:
@@ -544,6 +547,8 @@ def make_all(out: Path, s: Settings, progress: Callable[[int], Any], signed: boo
     progress(1)
     add(_complex_rate(complex_rate, rows[complex_rate.name], s, out))
     add(_loss(sweeps[4:], rows, s, out))
+    add(_loss_moment(s, out))
+    progress(len(loss_moment.LAWS) * s.moment_seeds)
     for make in extra:
         add(*make(out, s, progress))
     seconds = time.perf_counter() - start
@@ -564,6 +569,18 @@ def _loss(sweeps: Sequence[Sweep], rows: dict[str, list[dict[str, Any]]], s: Set
                            f"{s.loss_duration:g} s per plant and policy")
 
 
+def _loss_moment(s: Settings, out: Path) -> Figure:
+    """The second-moment figure (ncs.studies.loss_moment): the running average of |z|^2 under each loss law,
+    with recovery, against the mean-square condition."""
+    seeds = range(1, s.moment_seeds + 1)
+    moments = [loss_moment.measure(loss_moment.scenario(law, s.moment_duration), seeds) for law in loss_moment.LAWS]
+    title, files, measured = loss_moment.draw(moments, out / "loss-moment", FORMATS)
+    return Figure(name="loss-moment", paper_figure="ncs's own figure", title=title, files=files,
+                  paper=loss_figure.PAPER, measured=measured,
+                  settings=f"{len(loss_moment.LAWS)} loss laws x {s.moment_seeds} seed(s) x {s.moment_duration:g} s "
+                           f"on the {loss_moment.PLANT} plant")
+
+
 def _loss_limit(name: str) -> float:
     """The plant's mean-square loss limit with recovery, e^{-2 A (D + 1) dt} (ncs.scheme.recovery)."""
     sc = scenario.from_dict(_data(name, []), name)
@@ -572,7 +589,7 @@ def _loss_limit(name: str) -> float:
 
 def runs_total(s: Settings) -> int:
     """How many runs make_all does (for a progress bar)."""
-    return sum(len(sw.tasks(s)) for sw in _sweeps(s)) + 3
+    return sum(len(sw.tasks(s)) for sw in _sweeps(s)) + 3 + len(loss_moment.LAWS) * s.moment_seeds
 
 
 def _cell(text: str) -> str:
