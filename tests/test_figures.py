@@ -22,7 +22,7 @@ from ncs.paper import NUMBERS
 from support import ROOT
 
 FIGURES = ("fig3-scalar-rates", "fig6a-pendulum-error", "fig6b-pendulum-mode", "fig6c-pendulum-states",
-           "fig6d-pendulum-rates", "fig4-complex-error", "fig5-complex-rates", "loss")
+           "fig6d-pendulum-rates", "fig4-complex-error", "fig5-complex-rates", "loss", "loss-moment")
 COMPARE = ("compare-scalar", "compare-pendulum")  # R_s of each scheme (ncs.studies.compare_figures)
 TEXTS = ROOT / "tests" / "figure_texts.py"
 
@@ -76,7 +76,7 @@ def test_a_line_per_figure_when_the_output_is_not_a_terminal(figures: Made) -> N
     for line, name in zip(lines, ("fig3-", "fig6a-", "fig6b-", "fig6c-", "fig6d-", "fig4-", "fig5-")):
         assert line.startswith(f"Fig. {name[3:-1].rstrip('abcd')}") and f"{name}" in line, line
     assert [line.split(": ")[-1].split(".")[0] for line in lines[len(FIGURES):-1]] == list(COMPARE)
-    assert lines[-1].startswith("31 files in ")
+    assert lines[-1].startswith("34 files in ")
 
 
 def _labels() -> list[re.Pattern[str]]:
@@ -231,6 +231,21 @@ def test_the_comparison_figures_show_timing_below_no_timing(figures: Made, name:
     assert "by construction" not in section
     assert "each under scenario (w uniform" in section and "and worst (w adversarial" in section
     assert "H = duration = " in section
+
+
+def test_the_second_moment_figure_marks_p_star_and_levels_off_below_it(figures: Made) -> None:
+    """--quick: 1 seed x 200 s per loss law on the scalar plant. Every law has its running average and
+    its growth; p* = e^{-2 A (D + 1) dt} is marked; the independent losses up to 0.3 and the
+    Gilbert-Elliott chain of rate 0.3 level off (growth within a factor 2 of 1: their averages
+    concentrate, tests/test_loss_moment.py says why; the side above p* is held there, on 4 seeds)."""
+    curves = _curves(figures.out / "loss-moment.csv")
+    (limit, _, _), = curves["mean-square limit p*"]
+    assert limit == pytest.approx(math.exp(-2 * 5.5651 * 10 * 0.005), rel=1e-6)
+    growth = {name.removeprefix("growth, "): points[0] for name, points in curves.items() if name.startswith("growth, ")}
+    assert len(growth) == 10 and all(f"running E|z|^2/J^2, {name}" in curves for name in growth)
+    for name, (rate, value, _) in growth.items():
+        if rate <= 0.3:
+            assert 0.5 < value < 2, (name, value)
 
 
 def test_the_loss_figure_shows_survival_with_and_without_recovery(figures: Made) -> None:

@@ -77,7 +77,7 @@ def test_the_second_moment_levels_off_below_p_star_and_grows_with_the_horizon_ab
     at 1000 s over at 10 s ("growth"). Why neither side can flip:
 
     * p = 0.3: p e^{4 A (D + 1) dt} = 0.91 < 1, so even |z|^4 has a finite mean and the average over
-      some 2,000 loss-and-recovery cycles concentrates: growth 1.00 and 1.27 on seeds 1 and 2 (the
+      some 2,000 loss-and-recovery cycles concentrates: growth 1.06 and 1.19 on seeds 1 and 2 (the
       initial state weighs on the first 10 s), against the bound 2;
     * p = 0.8: the average rides on the longest streak of losses, which grows as ln t / ln(1/p), so the
       average grows as t^(2 A (D + 1) dt / ln(1/p) - 1) = t^1.49, ~950 over two decades; one seed's

@@ -54,7 +54,7 @@ class Settings:
     loss_seeds: int = 2
     loss_duration: float = 20.0
     # the second-moment figure's (ncs.studies.loss_moment): runs per loss law and their length
-    moment_seeds: int = 2
+    moment_seeds: int = 1
     moment_duration: float = 200.0
 
     @property
