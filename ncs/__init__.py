@@ -11,8 +11,14 @@ The Python interface (ncs.api), for notebooks and scripts:
     ncs.compare(sc, {"channel.gamma": [0.01, 0.05, 0.1]}, seeds=2).rows   # timing, no-timing, periodic
     ncs.open_recording("run.mcap").summary   # what `ncs analyze` reads
     ncs.theory(sc).modes[0].bounds
+    ncs.save(sc, "mine.toml")                # its TOML, which ncs.load reads back to the same digest
     ncs.simulate_network(ncs.load("pendulum-8-link")).summary.network.delay_max   # 8 loops, one link
     ncs.capacity(ncs.load("pendulum-8-link")).rows    # how many loops the link carries, per scheme
+
+Every result (Run, Sweep, Comparison, TheoryReport) shows itself in a notebook as a compact table,
+prints as the text `ncs` prints, and has .to_pandas() and .plot() (a matplotlib Figure). A scheme of
+one's own subclasses ncs.Scheme and ncs.ChannelMode and states its bounds with ncs.Bound and the
+paper's helpers exported here (ncs.inter_event_lower, ncs.error_bound, ...; examples/own_scheme.py).
 
 Nothing is imported until a name is used: `import ncs` stays instant, and zenoh, fmpy and
 matplotlib are loaded only by what needs them.
@@ -33,6 +39,7 @@ if TYPE_CHECKING:
         compare,
         load,
         open_recording,
+        save,
         simulate,
         simulate_network,
         sweep,
@@ -45,24 +52,38 @@ if TYPE_CHECKING:
     from ncs.scenario import Scenario
     from ncs.scheme.mode_kinds import ChannelMode, Limits
     from ncs.scheme.schemes import ModeContext, Scheme
+    from ncs.scheme.theory import (
+        Bound,
+        Condition,
+        data_rate_complex,
+        data_rate_real,
+        error_bound,
+        growth,
+        inter_event_lower,
+        trigger_rate_upper,
+    )
     from ncs.studies.compare import CompareRow, Comparison
 
 _FROM = {
-    "ncs.api": ("LoopsRun", "Run", "Sweep", "capacity", "compare", "load", "open_recording", "simulate",
+    "ncs.api": ("LoopsRun", "Run", "Sweep", "capacity", "compare", "load", "open_recording", "save", "simulate",
                 "simulate_network", "sweep", "theory", "up", "with_overrides"),
     "ncs.errors": ("RunError", "ScenarioError"),
     "ncs.record.summary": ("Check", "ModeSummary", "ModeTheory", "RunSummary", "StateSummary", "TheoryReport"),
     "ncs.scenario": ("Scenario",),
     "ncs.scheme.schemes": ("ModeContext", "Scheme"),  # a user's own scheme: scheme.kind = "module:Class"
     "ncs.scheme.mode_kinds": ("ChannelMode", "Limits"),
+    # the paper's bounds a scheme's ChannelMode.bounds states its own with
+    "ncs.scheme.theory": ("Bound", "Condition", "data_rate_complex", "data_rate_real", "error_bound", "growth",
+                          "inter_event_lower", "trigger_rate_upper"),
     "ncs.studies.compare": ("CompareRow", "Comparison"),
 }
 _WHERE = {name: module for module, names in _FROM.items() for name in names}
 # the names of _FROM, spelled out for readers and linters
-__all__ = ["ChannelMode", "Check", "CompareRow", "Comparison", "Limits", "LoopsRun", "ModeContext", "ModeSummary",
-           "ModeTheory", "Run", "RunError", "RunSummary", "Scenario", "ScenarioError", "Scheme", "StateSummary", "Sweep",
-           "TheoryReport", "__version__", "capacity", "compare", "load", "open_recording", "simulate",
-           "simulate_network", "sweep", "theory", "up", "with_overrides"]
+__all__ = ["Bound", "ChannelMode", "Check", "CompareRow", "Comparison", "Condition", "Limits", "LoopsRun", "ModeContext",
+           "ModeSummary", "ModeTheory", "Run", "RunError", "RunSummary", "Scenario", "ScenarioError", "Scheme",
+           "StateSummary", "Sweep", "TheoryReport", "__version__", "capacity", "compare", "data_rate_complex",
+           "data_rate_real", "error_bound", "growth", "inter_event_lower", "load", "open_recording", "save", "simulate",
+           "simulate_network", "sweep", "theory", "trigger_rate_upper", "up", "with_overrides"]
 
 
 def __getattr__(name: str) -> Any:
@@ -75,3 +96,9 @@ def __getattr__(name: str) -> Any:
     value = getattr(importlib.import_module(module), name)
     globals()[name] = value  # once found, an ordinary attribute
     return value
+
+
+def __dir__() -> list[str]:
+    """The public names (`__all__`), which tab completion and help(ncs) offer: the lazy ones
+    are not in the module's namespace until first used."""
+    return sorted(__all__)

@@ -22,13 +22,15 @@ from typing import TYPE_CHECKING, Any, SupportsFloat, cast
 
 from ncs import scenario as scenario_module
 from ncs.errors import ScenarioError
-from ncs.record.report import theory_report
+from ncs.record import display
+from ncs.record.report import format_summary, theory_report
 from ncs.record.summary import Check, LoopsSummary, RunSummary, TheoryReport
 from ncs.runtime.timing import JOIN_TIMEOUT, STALL_TIMEOUT
 from ncs.scenario import Scenario
 
 if TYPE_CHECKING:
     import pandas
+    from matplotlib.figure import Figure
 
     from ncs.record.mcap import Recorder
     from ncs.record.trace import Trace
@@ -59,11 +61,33 @@ class Run:
         """The run completed and every guarantee held."""
         return self.summary.ticks == self.planned and self.summary.ok
 
-    def to_pandas(self) -> pandas.DataFrame:
-        """One row per tick (ncs.record.trace.Trace.to_pandas); the run must have a trace."""
+    def _kept(self) -> Trace:
         if self.trace is None:
             raise ValueError("this run kept no trace: run it with ncs.simulate(..., trace=True)")
-        return self.trace.to_pandas()
+        return self.trace
+
+    def to_pandas(self) -> pandas.DataFrame:
+        """One row per tick (ncs.record.trace.Trace.to_pandas); the run must have a trace."""
+        display.pandas_module()
+        return self._kept().to_pandas()
+
+    def plot(self) -> Figure:
+        """Each channel mode's |z| against J and rho0 J, with the packets sent, over the plant's states
+        (ncs.record.plots.trace_figure); the run must have a trace."""
+        from ncs.record.plots import trace_figure
+
+        return trace_figure(self.summary, self._kept())
+
+    def __repr__(self) -> str:
+        s = self.summary
+        return (f"<ncs.Run {s.scenario}: {s.ticks} of {self.planned} ticks, R_s {s.R_s:.4g} bit/s, "
+                f"{'ok' if self.ok else 'NOT ok'}, digest {s.digest}>")
+
+    def __str__(self) -> str:
+        return format_summary(self.summary)
+
+    def _repr_html_(self) -> str:
+        return display.run_card(self.summary, self.planned, self.ok)
 
 
 def _toml_value(key: str, value: Any) -> str:
@@ -120,8 +144,8 @@ def assignments(overrides: Mapping[str, Any] | None) -> list[str]:
 
 def load(source: str | Path | Mapping[str, Any], overrides: Mapping[str, Any] | Sequence[str] | None = None,
          plugins: Sequence[str] = ()) -> Scenario:
-    """A scenario file (or the name of one ncs ships: "pendulum", or the scenario's tables as a
-    dict, as its TOML would hold them), validated, with `overrides` applied as dotted keys
+    """`source`: a scenario file (or the name of one ncs ships: "pendulum", or the scenario's tables
+    as a dict, as its TOML would hold them), validated, with `overrides` applied as dotted keys
     (`{"channel.gamma": 0.05}` is `--set channel.gamma=0.05`; a list of such "KEY=VALUE"
     strings is taken as written). `plugins` are modules its "module:Class" values may import,
     which runs their code: allowed from here on, in this process and those it starts (ncs.plugins)."""
@@ -137,11 +161,25 @@ def load(source: str | Path | Mapping[str, Any], overrides: Mapping[str, Any] | 
 def _text(sc: Scenario) -> str:
     """The scenario as its file was written, for a recording's metadata and `ncs up` of a sweep's
     point; a scenario built in Python has none, and gets its resolved values written as TOML."""
-    if sc.origin is not None:
-        return sc.origin.text
-    import tomlkit
+    return sc.origin.text if sc.origin is not None else sc.to_toml()
 
-    return tomlkit.dumps(sc.model_dump(mode="json", exclude_none=True))
+
+def save(scenario: Scenario, path: str | Path, *, overwrite: bool = False) -> Path:
+    """Write `scenario` as a TOML file (`Scenario.to_toml`: every key resolved) that `ncs.load`
+    reads back to the same scenario, so the same digest. `path`: the file to write; one that exists
+    already is refused (a ScenarioError) unless `overwrite`. Returns the path written."""
+    from ncs.files import open_regular
+
+    target = Path(path)
+    try:
+        with open_regular(target, write=True, exclusive=not overwrite) as f:
+            f.write(scenario.to_toml().encode())
+    except FileExistsError:
+        raise ScenarioError(f"{target}: the file exists already; give another path, or overwrite=True to "
+                            "replace it") from None
+    except OSError as exc:
+        raise ScenarioError(f"{target}: cannot write the scenario ({exc.strerror or exc})") from None
+    return target
 
 
 def design(sc: Scenario) -> Design:
@@ -207,6 +245,7 @@ class LoopsRun:
 
     @property
     def loops(self) -> tuple[RunSummary, ...]:
+        """Each loop's own summary, in loop order."""
         return self.summary.loops
 
     @property
@@ -216,7 +255,7 @@ class LoopsRun:
 
 
 def simulate_network(scenario: Scenario | Design) -> LoopsRun:
-    """`ncs sim` of a scenario whose loops share a network (docs/network.md): network.loops copies
+    """`ncs sim` of `scenario` (or its design), whose loops share a network (docs/network.md): network.loops copies
     of its loop, seeds seed, seed + 1, ..., each with its own roles, guarantees and summary, their
     packets through the one [network] model. No recording yet: MCAP holds one loop."""
     from ncs.runtime.local import simulate_network as run_network
@@ -228,8 +267,8 @@ def simulate_network(scenario: Scenario | Design) -> LoopsRun:
 
 def capacity(scenario: Scenario, schemes: Sequence[str] = ("timing", "no-timing", "periodic"), *,
              duration: float | None = None, run: bool = True) -> CapacityReport:
-    """`ncs capacity`: per scheme, the most copies of the loop the scenario's [network] carries (a
-    design whose gamma covers the derived bound), confirmed by `ncs sim` of that many loops (every
+    """`ncs capacity`: per scheme of `schemes`, the most copies of the loop the [network] of `scenario`
+    carries (a design whose gamma covers the derived bound), confirmed by `ncs sim` of that many loops (every
     guarantee held, no delay past gamma) and refused at one more (no design). `duration`: the run
     length T of the count and its runs; `run` False: the analytic count alone (ncs.studies.capacity)."""
     from ncs.studies import capacity as cap
@@ -245,14 +284,18 @@ def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | No
        on_start: Callable[[str, list[str]], None] | None = None,
        on_waiting: Callable[[str, str, list[str]], None] | None = None, placement: str = "auto",
        sched_fifo: int | None = None, mlock: bool = False) -> Run:
-    """`ncs up`: every role its own process over Zenoh, on this machine (or `remote` roles started
-    elsewhere with `ncs role`); the same summary and digest as `simulate`. Keywords as `ncs up`'s
-    options: the recording, the run id, router endpoints, timeouts, the run's secret, a live server
-    (`wait_viewer`: the run starts once a viewer has subscribed), where the local roles run
-    (`placement`: "auto", "split" or "off", ncs.runtime.placement), and in real time the host's
-    means to keep it (`sched_fifo`: the local roles' SCHED_FIFO priority; `mlock`;
-    ncs.runtime.keeptime). The roles get the scenario as validated here (ncs.runtime.spec), never
-    a file to read."""
+    """`ncs up`: every role of `scenario` its own process over Zenoh, on this machine (or `remote`
+    roles started elsewhere with `ncs role`); the same summary and digest as `simulate`. Keywords as
+    `ncs up`'s options: `record` (an MCAP path), `run_id`, `listen` (router endpoints), the
+    `stall_timeout` and `join_timeout` (s), the run's `secret` (and `secret_hint`, how a remote role
+    is told to find it), `live` (host, port) of a live server (`wait_viewer`: the run starts once a
+    viewer has subscribed), `pace` (virtual time held to this many times real time). `progress`
+    (called with tick, ticks, elapsed s), `on_start` (run id, router endpoints; at the start) and
+    `on_waiting` (role, command, endpoints; for a remote role not yet there) are told how it goes.
+    Where the local roles run: `placement`, "auto", "split" or "off" (ncs.runtime.placement); in
+    real time the host's means to keep it: `sched_fifo`, the local roles' SCHED_FIFO priority, and
+    `mlock` (ncs.runtime.keeptime). The roles get the scenario as validated here (ncs.runtime.spec),
+    never a file to read."""
     from ncs.plants.model import linear_model_elsewhere, model_overrides
     from ncs.record.mcap import check_target
     from ncs.roles.promises import windows_off_reason
@@ -313,8 +356,8 @@ def _allow(modules: Sequence[str]) -> None:
 
 
 def open_recording(path: str | Path, plugins: Sequence[str] = ()) -> Run:
-    """A recorded run, replayed through the run's own monitor: the summary the run printed (what
-    `ncs analyze` reads), with its ticks as the trace. `plugins`: as for `load`; a recording whose
+    """The run recorded at `path` (MCAP), replayed through the run's own monitor: the summary the run
+    printed (what `ncs analyze` reads), with its ticks as the trace. `plugins`: as for `load`; a recording whose
     scheme is a plug-in neither installed nor allowed is refused (a ScenarioError), nothing imported."""
     _allow(plugins)
     from ncs.record.analysis import analyze
@@ -326,8 +369,63 @@ def open_recording(path: str | Path, plugins: Sequence[str] = ()) -> Run:
 
 
 def theory(scenario: Scenario) -> TheoryReport:
-    """The paper's bounds for each channel mode, with their validity (what `ncs theory` prints)."""
+    """The paper's bounds for each channel mode of `scenario`, with their validity (what `ncs theory` prints)."""
     return theory_report(design(scenario))
+
+
+def _interactive() -> bool:
+    """A person is watching: a Jupyter kernel (a notebook, JupyterLab, VS Code), or Python's or
+    IPython's prompt on a terminal; not a script, a test or a pipe."""
+    import sys
+
+    if "ipykernel.zmqshell" in sys.modules:
+        return True
+    ipython = sys.modules.get("IPython")
+    prompt = hasattr(sys, "ps1") or (ipython is not None and ipython.get_ipython() is not None)
+    return prompt and sys.stderr.isatty()
+
+
+@contextmanager
+def _shown(progress: Callable[[Progress], Any] | None, desc: str) -> Iterator[Callable[[Progress], Any] | None]:
+    """The caller's `progress`; without one, where a person is watching (`_interactive`), a
+    progress bar of the runs (tqdm.auto: a widget in a notebook, text on a terminal); else none."""
+    if progress is not None or not _interactive():
+        yield progress
+        return
+    from tqdm.auto import tqdm
+
+    from ncs.studies.sweep import moves
+
+    with tqdm(desc=desc, unit="run") as bar:
+        yield moves(bar)
+
+
+@contextmanager
+def _ctrl_c_stops(stopped: Callable[[], bool]) -> Iterator[Callable[[], bool]]:
+    """`stopped`, or else a Ctrl-C (SIGINT; a notebook's interrupt): a sweep or comparison then
+    stops as on `stopped()`, its running points at their next tick with their recordings finished,
+    and returns the rows already in, marked partial. A second Ctrl-C raises KeyboardInterrupt at
+    once. Only where Python's own SIGINT handler is in place, on the main thread: a caller that
+    handles SIGINT itself (`ncs sweep`) keeps doing so."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread() \
+            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        yield stopped
+        return
+    noted: list[int] = []
+
+    def note(signum: int, frame: object) -> None:
+        if noted:
+            raise KeyboardInterrupt
+        noted.append(signum)
+
+    previous = signal.signal(signal.SIGINT, note)
+    try:
+        yield lambda: bool(noted) or stopped()
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -340,34 +438,81 @@ class Sweep:
 
     @property
     def rows(self) -> list[dict[str, Any]]:
+        """A dict per run, in grid order: the axis values, seed, R_s, R_tr, packets, g and J (each
+        channel mode's, "/"-joined), the bounds (R_s_bound_run, R_s_sufficient, R_s_necessary,
+        data_rate), ok, broken, digest, and error ("" unless the run failed)."""
         return self.result.rows
 
     @property
     def points(self) -> list[dict[str, Any]]:
+        """A dict per grid point: the axis values, seeds, R_s_mean, R_s_std, R_s_min, R_s_max, that
+        point's bounds, and how many of its runs broke a check or failed."""
         return self.result.points
 
     @property
     def checks(self) -> list[Check]:
+        """Every guarantee, its counts summed over the runs."""
         return self.result.checks
 
     @property
+    def partial(self) -> bool:
+        """The sweep was stopped (Ctrl-C, or `stopped()`) before every run was in: `rows` holds those
+        that were, a run cut short with its error saying so; `not_run` counts the others."""
+        return self.result.partial
+
+    @property
+    def not_run(self) -> int:
+        """How many runs of the grid a stop kept from starting (0 unless `partial`)."""
+        return self.result.not_run
+
+    @property
     def ok(self) -> bool:
+        """Every run of the grid ran (none stopped or failed) and held every guarantee."""
         return not self.result.partial and all(not r["error"] and r["ok"] for r in self.rows)
 
     def to_pandas(self) -> pandas.DataFrame:
-        """One row per run, the digest among the columns."""
-        import pandas as pd  # an optional extra: ncs[pandas]
+        """One row per run, the digest among the columns; g and J are numbers (a column per
+        channel mode, g1, g2, ..., on a plant of several)."""
+        return display.frame(self.rows)
 
-        return pd.DataFrame(self.rows)
+    def plot(self) -> Figure:
+        """Measured R_s (mean, min-max over seeds) against the axis with the paper's bounds
+        (ncs.record.plots.sweep_figure); a sweep of one axis."""
+        from ncs.record.plots import sweep_figure
+
+        if len(self.axes) != 1:
+            raise ValueError(f"plot: a sweep of one axis (this one has {', '.join(self.axes)}); "
+                             "to_pandas() has every run to draw from")
+        key = next(iter(self.axes))
+        return sweep_figure(sorted(self.points, key=lambda p: p[key]), key, f"R_s against {key}")
+
+    def __repr__(self) -> str:
+        axes = ", ".join(self.axes)
+        stopped = ", stopped early" if self.result.partial else ""
+        return (f"<ncs.Sweep over {axes}: {len(self.rows)} runs at {len(self.points)} points{stopped}, "
+                f"{'ok' if self.ok else 'NOT ok'}>")
+
+    def __str__(self) -> str:
+        from ncs.studies.sweep import format_result
+
+        return format_result(self.result, list(self.axes))
+
+    def _repr_html_(self) -> str:
+        return display.sweep_card(repr(self)[1:-1], self.points, list(self.axes), self.checks)
 
 
 def sweep(scenario: Scenario, axes: Mapping[str, Sequence[float]], *, seeds: int = 1, jobs: int = 1,
           cluster: str | None = None, runner: str = "sim", record: str | Path | None = None,
           progress: Callable[[Progress], Any] | None = None, stopped: Callable[[], bool] = lambda: False) -> Sweep:
-    """The scenario at every combination of `axes` values (`{"channel.gamma": [0.01, 0.05]}`),
+    """`scenario` at every combination of `axes` values (`{"channel.gamma": [0.01, 0.05]}`),
     `seeds` runs each (seeds scenario.seed, +1, ...), on the engine `ncs sweep` uses: this process,
     `jobs` local processes, or a Dask `cluster`; `runner` "up" runs each as `ncs up`. `record`: a
-    folder for one MCAP per run. `stopped()` true stops it between ticks (a partial result)."""
+    folder for one MCAP per run. `progress` is called with each Progress (total, done, failed,
+    running) as runs come in (without one, a progress bar where a person watches: a notebook, an
+    interactive prompt; none in a script). `stopped`, a function, true stops it between ticks, and
+    so does Ctrl-C (a notebook's interrupt): the result is then partial (`Sweep.partial`), with the
+    rows of the runs already done, and every recording finished; a second Ctrl-C raises
+    KeyboardInterrupt at once."""
     from ncs.studies import engines
     from ncs.studies import sweep as sw
 
@@ -377,11 +522,12 @@ def sweep(scenario: Scenario, axes: Mapping[str, Sequence[float]], *, seeds: int
     grid = [sw.Axis(key, tuple(float(v) for v in values)) for key, values in axes.items()]
     base, out = _engine_inputs(scenario, record, runner, cluster)
     tasks = sw.tasks_for(base, _text(scenario), grid, seeds, out)  # every grid point validated before any run starts
-    engine = engines.make(runner, jobs, cluster, stopped)
-    try:
-        result = sw.sweep(tasks, [a.key for a in grid], engine, progress, stopped)
-    finally:
-        engine.close()
+    with _ctrl_c_stops(stopped) as stop, _shown(progress, "sweep") as shown:
+        engine = engines.make(runner, jobs, cluster, stop)
+        try:
+            result = sw.sweep(tasks, [a.key for a in grid], engine, shown, stop)
+        finally:
+            engine.close()
     return Sweep(result=result, axes={a.key: a.values for a in grid})
 
 
@@ -410,13 +556,15 @@ def compare(scenario: Scenario, axis: Mapping[str, Sequence[float]] | None = Non
             progress: Callable[[Progress], Any] | None = None,
             stopped: Callable[[], bool] = lambda: False,
             disturbances: Sequence[str] = ("scenario", "worst")) -> Comparison:
-    """The same points through each of `schemes` (ncs.studies.compare): `axis` one key and its
-    values (`{"channel.gamma": [0.01, 0.05]}`; none: the scenario's own gamma), `seeds` runs each,
-    on the engine of `sweep` (keywords as there), under each of `disturbances`: "scenario" (its own
+    """The same points of `scenario` through each of `schemes` (ncs.studies.compare): `axis` one
+    key and its values (`{"channel.gamma": [0.01, 0.05]}`; none: the scenario's own gamma), `seeds`
+    runs each, on the engine of `sweep` (`jobs`, `cluster`, `runner`, `record`, `progress` and
+    `stopped` as there), under each of `disturbances`: "scenario" (its own
     disturbance and delays) and "worst" (the strongest ncs has against each scheme,
     ncs.studies.compare.worst_case). A row per (disturbance, scheme, value): its conditions and run
     length, R_s over the seeds, packets, bits per packet, the worst |z(t_c+)|/(rho0 J), the scheme's
-    own rate bound over the run, ok. An axis that names no scenario key is a ScenarioError."""
+    own rate bound over the run, ok. An axis that names no scenario key is a ScenarioError. Ctrl-C
+    stops it as it stops `sweep`: a partial Comparison of the runs already done."""
     from ncs.studies import compare as cmp
     from ncs.studies import engines
 
@@ -426,19 +574,21 @@ def compare(scenario: Scenario, axis: Mapping[str, Sequence[float]] | None = Non
     cmp.parse_disturbances(",".join(disturbances))
     base, out = _engine_inputs(scenario, record, runner, cluster)
     key, values = next(iter(axis.items())) if axis else ("channel.gamma", [cmp.axis_value(base, "channel.gamma")])
-    engine = engines.make(runner, jobs, cluster, stopped)
-    try:
-        return cmp.run(base, _text(scenario), key, [float(v) for v in values], list(schemes), seeds, engine,
-                       record_dir=out, progress=progress, stopped=stopped, disturbances=tuple(disturbances))
-    finally:
-        engine.close()
+    with _ctrl_c_stops(stopped) as stop, _shown(progress, "compare") as shown:
+        engine = engines.make(runner, jobs, cluster, stop)
+        try:
+            return cmp.run(base, _text(scenario), key, [float(v) for v in values], list(schemes), seeds, engine,
+                           record_dir=out, progress=shown, stopped=stop, disturbances=tuple(disturbances))
+        finally:
+            engine.close()
 
 
 def with_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:
-    """The same scenario with more dotted keys set, applied to its value (no file is read again;
-    a loaded one keeps where it came from)."""
+    """`scenario` with the dotted keys of `overrides` set (`{"channel.gamma": 0.05}`), applied to its
+    value (no file is read again; a loaded one keeps where it came from)."""
     return scenario_module.overridden(scenario, assignments(overrides))
 
 
 __all__ = ["Check", "LoopsRun", "LoopsSummary", "Run", "RunSummary", "Scenario", "Sweep", "TheoryReport", "capacity",
-           "compare", "load", "open_recording", "simulate", "simulate_network", "sweep", "theory", "up", "with_overrides"]
+           "compare", "load", "open_recording", "save", "simulate", "simulate_network", "sweep", "theory", "up",
+           "with_overrides"]

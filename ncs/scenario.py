@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import copy
 import difflib
+import inspect
 import json
 import math
 import os
@@ -281,7 +282,7 @@ class Controller(_Section):
     K: Matrix  # u = -K x^
 
 
-SCHEME_KINDS = ("timing", "no-timing", "periodic")
+SCHEME_KINDS = ("timing", "no-timing", "no-timing-stamp", "periodic")
 
 
 def _is_class_path(v: str) -> bool:
@@ -293,9 +294,10 @@ def _is_class_path(v: str) -> bool:
 class Scheme(_Section):
     """The scheme: the paper's event-triggered design (Sections III-V), a baseline, or a user's own."""
 
-    # "timing" (the paper's), "no-timing" (its trigger, t_s sent as a stamp), "periodic" (period,
-    # bits), or "module:Class" (a user's ncs.Scheme subclass, importable from PYTHONPATH; imported only
-    # when installed as a plug-in or allowed: --allow-plugin MODULE, NCS_ALLOW_PLUGINS)
+    # "timing" (the paper's), "no-timing" (its trigger, t_s sent as tolerance cells since the last
+    # packet), "no-timing-stamp" (t_s as a stamp over the run), "periodic" (period, bits), or
+    # "module:Class" (a user's ncs.Scheme subclass, importable from PYTHONPATH; imported only when
+    # installed as a plug-in or allowed: --allow-plugin MODULE, NCS_ALLOW_PLUGINS)
     kind: str = "timing"
     period: Seconds | None = None  # periodic: s between samples, a whole number of ticks
     bits: int | None = None  # periodic: bits per sample of each channel mode
@@ -310,6 +312,8 @@ class Scheme(_Section):
     localize: bool = True  # locate the |z| = J crossing inside the tick and encode that time
     disturbance_bound: Literal["mode", "paper"] = "mode"  # each mode's M from P^-1, or M as printed
     modes: Literal["unstable", "unstable+marginal"] = "unstable"  # which modes the channel carries
+    # after a give-up, a real mode's next packet tells |z(t_s)|/J (ncs.scheme.recovery); false: the paper's packet
+    recovery: bool = True
 
     @field_validator("rho0")
     @classmethod
@@ -610,6 +614,21 @@ class Origin:
 
 
 class Scenario(_Section):
+    """A validated scenario: what `ncs.load` gives and every run, sweep and report takes. Its
+    sections, each a table of the TOML file (docs/scenario-keys.md lists every key):
+
+    - name, duration (s), dt (s), seed, max_ticks: the run
+    - plant: x' = A x + B u + w, native linear or an FMU, with its disturbance w
+    - controller: the feedback u = -K x^ on the controller's estimate
+    - scheme: the paper's event-triggered design, a baseline, or a user's "module:Class"
+    - channel: the delay bound gamma, the delays, losses and acknowledgements
+    - network: the network the loops share ("ideal": each loop its own channel)
+    - clock: virtual or real time
+    - record: the MCAP recording a run writes
+
+    Change one with `ncs.with_overrides(sc, {"channel.gamma": 0.05})` (validated again); `ticks`
+    is duration/dt, `origin` the file it was loaded from (None when built in Python)."""
+
     name: str = "scenario"  # names the run, its run id and its recording ({name})
     duration: Seconds = 5.0  # s of run time T; ticks = duration / dt
     dt: Seconds = 0.005  # s per tick: tick k is t_k = k dt
@@ -628,7 +647,16 @@ class Scenario(_Section):
 
     @property
     def origin(self) -> Origin | None:
+        """Where it was loaded from (its file's text and the overrides applied); None when built in Python."""
         return self._origin
+
+    def to_toml(self) -> str:
+        """The scenario as a TOML file, every key with its resolved value (defaults filled in, a
+        loaded file's paths as resolved at load): what `ncs show` prints and `ncs.save` writes,
+        read back by `ncs.load` to an equal scenario (floats written to the last bit)."""
+        import tomlkit  # only for writing: loading a scenario reads TOML with tomllib
+
+        return tomlkit.dumps(self.model_dump(mode="json", exclude_none=True))
 
     def __eq__(self, other: object) -> bool:
         """Equal values are the same scenario, wherever each was loaded from."""
@@ -663,11 +691,12 @@ class Scenario(_Section):
                              f"{2 * self.dt} (the crossing is located up to one tick before it is sent)")
         if self.scheme.kind == "periodic":
             p = whole_ticks(self.scheme.period, self.dt)  # type: ignore[arg-type]
-            if p is None or p < self.max_delay_ticks + 2:
+            if p is None or p < self.shortest_period_ticks:
                 raise ValueError(
-                    f"scheme.period: must be a whole number of ticks of at least {(self.max_delay_ticks + 2) * self.dt:g} s "
-                    "(longer than the largest delay plus the acknowledgement, so the controller can tell t_s "
-                    "from t_c and the sensor knows every jump before its next sample)")
+                    f"scheme.period: must be a whole number of ticks of at least (D + 1) dt = "
+                    f"{self.shortest_period_ticks * self.dt:g} s (the largest delay D dt and the tick the "
+                    "acknowledgement takes, so the controller can tell t_s from t_c and the sensor knows every "
+                    "jump before its next sample)")
         if isinstance(self.channel.delay, UniformDelay) and self.delay_ticks(self.channel.delay.max) < 1:
             raise ValueError(f"channel.delay.max: must be at least {(2 if self.scheme.localize else 1) * self.dt:g} s "
                              "(one whole tick after the encoded t_s)")
@@ -680,6 +709,7 @@ class Scenario(_Section):
 
     @property
     def ticks(self) -> int:
+        """The run's ticks, duration/dt."""
         return in_ticks(self.duration, self.dt)
 
     @property
@@ -690,10 +720,22 @@ class Scenario(_Section):
         packet leaves at, so the longest draw is one tick shorter (README, "Where the paper is loose")."""
         return self.delay_ticks(self.channel.gamma)
 
+    @property
+    def shortest_period_ticks(self) -> int:
+        """The periodic baseline's shortest period, D + 1 ticks: a sample sent at tick k arrives at
+        k + d <= k + D, so the controller finds t_s = jT from t_c when D < T/dt, and the sensor sees
+        its acknowledgement at k + d + 1 <= k + D + 1, before it samples there (ncs.scheme.periodic)."""
+        return self.max_delay_ticks + 1
+
     def delay_ticks(self, seconds: float) -> int:
         """The whole ticks d with t_c - t_s <= `seconds` for the encoded t_s: the rule gamma sets
         the longest draw by, and that a trace's delays and a `delay.max` are rounded by."""
         return in_ticks(seconds, self.dt, "down") - (1 if self.scheme.localize else 0)
+
+
+# help(Scenario) opens with its sections, not pydantic's signature of every field's validators
+Scenario.__signature__ = inspect.Signature(
+    [inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY) for name in Scenario.model_fields])
 
 
 def dotted_keys(model: type[BaseModel] = Scenario, prefix: str = "") -> list[str]:
@@ -892,6 +934,9 @@ def locate(given: str | Path) -> Path:
     return found
 
 
+MCAP_MAGIC = b"\x89MCAP"  # how every MCAP file begins (its first byte is no UTF-8 text)
+
+
 def read_file(path: str | Path) -> tuple[dict[str, Any], str]:
     """A scenario file's TOML as data, not yet validated, and the text it was read from; `path` may
     name a shipped scenario (see `locate`). A file ending in .json holds a scenario's JSON instead
@@ -905,6 +950,9 @@ def read_file(path: str | Path) -> tuple[dict[str, Any], str]:
     except OSError as exc:
         raise ScenarioError(f"{path}: cannot read the scenario ({exc.strerror})") from None
     except UnicodeDecodeError as exc:
+        if raw.startswith(MCAP_MAGIC):
+            raise ScenarioError(f"{path}: this is a run's recording (MCAP), not a scenario; read it with "
+                                f"`ncs analyze {path}` (in Python: ncs.open_recording)") from None
         raise ScenarioError(f"{path}: not a text file (byte {exc.start} is not UTF-8)") from None
     if len(raw) > MAX_FILE_BYTES:
         raise ScenarioError(f"{path}: the scenario is larger than {MAX_FILE_BYTES // 2**20} MB; a scenario is a few kB")

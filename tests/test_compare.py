@@ -52,7 +52,8 @@ def test_timing_needs_fewer_bits_than_no_timing_and_each_holds_its_own_bounds(na
     for under, _, gamma in by:
         timing, blind = by[(under, "timing", gamma)], by[(under, "no-timing", gamma)]
         assert blind["R_s_mean"] > timing["R_s_mean"], (under, gamma)  # what the timing of events is worth
-        assert int(blind["bits_per_packet"]) > int(timing["bits_per_packet"])
+        # bits per packet as sent (no-timing's g is its shortest packet; its sizes vary): R_s/packets, same run length
+        assert blind["R_s_mean"] / blind["packets"] > timing["R_s_mean"] / timing["packets"], (under, gamma)
         for r in (timing, blind, by[(under, "periodic", gamma)]):
             assert r["R_s_max"] <= r["bound"]  # each scheme's own bound over the run
         for r in (timing, blind):
@@ -107,7 +108,7 @@ def test_a_run_above_its_schemes_own_bound_fails_its_row() -> None:
         return {"disturbance": "scenario", "scheme.kind": "periodic", "channel.gamma": 0.05, "seed": 1,
                 "error": "", "ok": True, "R_s": R_s, "duration": 5.0, "packets": 53, "g": "1",
                 "max_post_ratio": None, "R_s_bound_finite": 10.73, "R_s_sufficient": 10.53, "data_rate": 8.03,
-                "lost": 0, "delays_over_gamma": 0, "assumptions_held": True}
+                "lost": 0, "delays_over_gamma": 0, "assumptions_held": True, "label": ""}
 
     def row(R_s: float):  # type: ignore[no-untyped-def]
         (r,) = rows([run(R_s)], "channel.gamma", [0.05], ["periodic"], {}, lambda u, v: "w uniform",

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import re
 import subprocess
 import sys
@@ -21,7 +22,7 @@ from ncs.paper import NUMBERS
 from support import ROOT
 
 FIGURES = ("fig3-scalar-rates", "fig6a-pendulum-error", "fig6b-pendulum-mode", "fig6c-pendulum-states",
-           "fig6d-pendulum-rates", "fig4-complex-error", "fig5-complex-rates", "loss")
+           "fig6d-pendulum-rates", "fig4-complex-error", "fig5-complex-rates", "loss", "loss-moment")
 COMPARE = ("compare-scalar", "compare-pendulum")  # R_s of each scheme (ncs.studies.compare_figures)
 TEXTS = ROOT / "tests" / "figure_texts.py"
 
@@ -75,7 +76,7 @@ def test_a_line_per_figure_when_the_output_is_not_a_terminal(figures: Made) -> N
     for line, name in zip(lines, ("fig3-", "fig6a-", "fig6b-", "fig6c-", "fig6d-", "fig4-", "fig5-")):
         assert line.startswith(f"Fig. {name[3:-1].rstrip('abcd')}") and f"{name}" in line, line
     assert [line.split(": ")[-1].split(".")[0] for line in lines[len(FIGURES):-1]] == list(COMPARE)
-    assert lines[-1].startswith("31 files in ")
+    assert lines[-1].startswith("34 files in ")
 
 
 def _labels() -> list[re.Pattern[str]]:
@@ -201,32 +202,62 @@ def test_run_figures_hold_their_bounds(figures: Made) -> None:
 @pytest.mark.timeout(300)
 @pytest.mark.parametrize("name", COMPARE)
 def test_the_comparison_figures_show_timing_below_no_timing(figures: Made, name: str) -> None:
-    """R_s of the timing, no-timing and periodic schemes on the same points (ncs compare), and the
-    index holds the thesis to these numbers."""
+    """R_s of the timing, no-timing (horizon-free) and periodic schemes on the same points (ncs compare),
+    a panel per disturbance, and the index holds the thesis to these numbers under each disturbance
+    apart, for every seed: a measured claim (no-timing's packet does not grow with the run), so its
+    verdict is what the CSV's seed ranges show. Under the scenario's uniform disturbance every seed of
+    timing is below every seed of no-timing at every gamma; under the worst one the scalar plant's
+    ranking can flip (docs/no-timing.md, README "What timing is worth"), and the index says where."""
     curves = _curves(figures.out / f"{name}.csv")
+    index = (figures.out / "index.md").read_text()
+    section = index[index.index(f"({name}.png)"):]
+    section = section[:section.index("\n## ")] if "\n## " in section else section
     for under in ("scenario", "worst"):  # a panel each, every point under both
-        timing, blind = sorted(curves[f"timing R_s mean [{under}]"]), sorted(curves[f"no-timing R_s mean [{under}]"])
+        timing, blind = sorted(curves[f"timing R_s max [{under}]"]), sorted(curves[f"no-timing R_s min [{under}]"])
         assert len(timing) >= 4 and [x for x, _, _ in timing] == [x for x, _, _ in blind]
-        assert all(b > t for (_, t, _), (_, b, _) in zip(timing, blind))
+        apart = all(b > t for (_, t, _), (_, b, _) in zip(timing, blind))  # every seed above every seed
+        assert apart or under == "worst", (under, timing, blind)
         assert {f"periodic R_s mean [{under}]", f"periodic bound [{under}]",
                 f"data-rate theorem A/ln 2 [{under}]"} <= set(curves)
+        verdict = "holds" if apart else "does not hold here"
+        words = {"scenario": "the scenario's disturbance", "worst": "the worst disturbance"}[under]
+        assert (f"**{verdict}**: the decoder that reads the reception time needs fewer bits per second than the one "
+                f"that does not, under {words} (") in section, (under, verdict)
+        floors = [note for _, _, note in sorted(curves[f"periodic R_s mean [{under}]"])]
+        assert all("; T >= (D + 1) dt = " in note for note in floors) and len(set(floors)) == len(floors)  # moves with gamma
     assert {note for _, _, note in curves["timing R_s mean [worst]"]} == {
         f"w adversarial, M = {ncs.load(name.removeprefix('compare-')).plant.disturbance.bound:g}; "
         "delays adversarial up to gamma; H = 5 s"}  # ncs figures --quick: a quarter of its 20 s sweeps
-    index = (figures.out / "index.md").read_text()
-    section = index[index.index(f"({name}.png)"):]
-    assert ("**holds by construction (no evidence)**: the decoder that reads the reception time needs fewer bits"
-            in section)
+    assert "by construction" not in section
     assert "each under scenario (w uniform" in section and "and worst (w adversarial" in section
     assert "H = duration = " in section
 
 
-def test_the_loss_figure_marks_where_each_plant_stops_being_bounded(figures: Made) -> None:
+def test_the_second_moment_figure_marks_p_star_and_levels_off_below_it(figures: Made) -> None:
+    """--quick: 1 seed x 200 s per loss law on the scalar plant. Every law has its running average and
+    its growth; p* = e^{-2 A (D + 1) dt} is marked; the independent losses up to 0.3 and the
+    Gilbert-Elliott chain of rate 0.3 level off (growth within a factor 2 of 1: their averages
+    concentrate, tests/test_loss_moment.py says why; the side above p* is held there, on 4 seeds)."""
+    curves = _curves(figures.out / "loss-moment.csv")
+    (limit, _, _), = curves["mean-square limit p*"]
+    assert limit == pytest.approx(math.exp(-2 * 5.5651 * 10 * 0.005), rel=1e-6)
+    growth = {name.removeprefix("growth, "): points[0] for name, points in curves.items() if name.startswith("growth, ")}
+    assert len(growth) == 10 and all(f"running E|z|^2/J^2, {name}" in curves for name in growth)
+    for name, (rate, value, _) in growth.items():
+        if rate <= 0.3:
+            assert 0.5 < value < 2, (name, value)
+
+
+def test_the_loss_figure_shows_survival_with_and_without_recovery(figures: Made) -> None:
+    """--quick: 2 seeds x 20 s per loss. Without recovery every run diverged by 20 s at loss 0.6;
+    with it none did up to 0.24 (below both mean-square limits); at loss 0 none either way."""
     curves = _curves(figures.out / "loss.csv")
-    for plant in ("pendulum", "scalar"):
-        (lost_from, _, _), = curves[f"{plant} unbounded from"]
-        z = sorted(curves[f"{plant} worst |z|/J"])
-        assert z[0][0] == 0 and z[0][1] < 3  # no loss: |z| stays near J, as Lemma 1 bounds it
-        assert 0 < lost_from <= z[-1][0] and all(y > 1e3 for x, y, _ in z if x >= lost_from)
-        rate = sorted(curves[f"{plant} R_s mean"])
-        assert rate[-1][1] > rate[0][1]  # every loss given up costs a retransmission
+    for plant, A, D in (("pendulum", 5.564943580844677, 19), ("scalar", 5.5651, 9)):
+        kept = sorted(curves[f"{plant}, recovery: diverged by 20 s"])
+        lost = sorted(curves[f"{plant}, paper's packet: diverged by 20 s"])
+        assert kept[0][:2] == lost[0][:2] == (0.0, 0.0)
+        assert lost[-1][:2] == (0.6, 1.0)
+        assert all(y == 0 for x, y, _ in kept if x <= 0.25)
+        (limit, _, _), = curves[f"{plant} mean-square loss limit with recovery"]
+        assert limit == pytest.approx(math.exp(-2 * A * (D + 1) * 0.005), rel=1e-6)
+        assert f"{plant}, paper's packet: diverged by 2 s" in curves and f"{plant}, recovery: R_s mean" in curves

@@ -80,6 +80,21 @@ def test_a_full_buffer_is_a_drop_counted_per_loop() -> None:
     assert sum(p.dropped.get("full buffer", 0) for p in s.network.per_loop) == s.network.dropped["full buffer"]
 
 
+def test_a_drop_on_the_network_is_a_loss_whose_next_packet_recovers() -> None:
+    """A packet the shared network drops is given up as a loss, so its loop's next packet is a recovery
+    packet (ncs.scheme.recovery, longer than the paper's g bits), and every reception, delivered within
+    gamma, leaves |z(t_c+)| <= rho0 J; with the paper's packet only, a loop's reception does not."""
+    sets = ("network.capacity=20000", "network.buffer=2", "duration=20")
+    s = _run(EIGHT, *sets).summary
+    assert s.network is not None and s.network.dropped.get("full buffer", 0) > 0 and s.network.delays_past_gamma == 0
+    hit = [r.modes[0] for r in s.loops if r.modes[0].lost]
+    assert hit and all(m.g_max > m.g_min for m in hit)  # a recovery packet sent after each loop's loss
+    assert all(r.modes[0].max_post_ratio <= 1 for r in s.loops) and all(r.diverged_at is None for r in s.loops)
+    paper = _run(EIGHT, *sets, "scheme.recovery=false").summary
+    assert all(r.modes[0].g_max == r.modes[0].g_min for r in paper.loops)
+    assert any(r.modes[0].max_post_ratio > 1 for r in paper.loops)
+
+
 def test_an_acknowledgement_that_comes_later_holds_the_mode() -> None:
     """The network says the acknowledgement of the packet sent at tick 0 reaches the sensor at
     tick 9: the mode sends again only then, though the controller received it at tick 1 and |z|

@@ -43,10 +43,10 @@ def compare(scenario_file: str, assignments: tuple[str, ...], seeds: int, scheme
             cluster: str | None, runner: str, out_dir: str | None, record: bool, force: bool, as_json: bool,
             allow_violations: bool) -> None:
     """R_s of each scheme on the same plant, channel, disturbance and seeds, against one axis: the
-    paper's timing scheme, no-timing (t_s sent as a stamp) and periodic sampling, by default; each
-    point under the scenario's disturbance and under the worst one for each scheme."""
+    paper's timing scheme, no-timing (t_s sent as tolerance cells since the last packet) and periodic
+    sampling, by default; each point under the scenario's disturbance and under the worst one for each
+    scheme."""
     from ncs import api
-    from ncs.record.report import format_verdict
     from ncs.studies import compare as cmp
     from ncs.studies import sweep as sw
 
@@ -75,8 +75,7 @@ def compare(scenario_file: str, assignments: tuple[str, ...], seeds: int, scheme
     if as_json:
         click.echo(json.dumps({**result.to_dict(), "files": [str(p) for p in files]}, indent=2))
     else:
-        click.echo(cmp.format_rows(result))
-        click.echo("\n".join(format_verdict(result.checks, "guarantees, summed over the runs")))
+        click.echo(cmp.format_text(result))
         click.echo(f"{len(result.runs)} runs in {result.wall_seconds:.3g} s; wrote " + ", ".join(map(str, files)))
     if not result.runs and not result.partial:  # every row without a design: nothing held, nothing was shown
         fail(f"compare: nothing ran: no scheme has a design at any point ({result.rows[0].error})")

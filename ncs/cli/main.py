@@ -59,7 +59,8 @@ def _progress(ticks: int, dt: float, quiet: bool) -> Iterator[list[Callable[[int
 # the commands of the other modules of ncs.cli, each imported when it is named (or for --help):
 # `ncs role`, one process per role of every `ncs up`, then imports only its own
 ELSEWHERE = {"fmu": "ncs.cli.fmu", "up": "ncs.cli.net", "role": "ncs.cli.net", "analyze": "ncs.cli.record",
-             "sweep": "ncs.cli.record", "compare": "ncs.cli.compare", "figures": "ncs.cli.figures"}
+             "sweep": "ncs.cli.record", "compare": "ncs.cli.compare", "figures": "ncs.cli.figures",
+             "list": "ncs.cli.scenarios", "show": "ncs.cli.scenarios"}
 
 
 class _Commands(click.Group):
@@ -72,7 +73,8 @@ class _Commands(click.Group):
     def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
         module = ELSEWHERE.get(cmd_name)
         if module is not None and cmd_name not in self.commands:
-            self.add_command(getattr(importlib.import_module(module), cmd_name))
+            found = vars(importlib.import_module(module)).values()  # the command of that name (`list` is no Python name)
+            self.add_command(next(c for c in found if isinstance(c, click.Command) and c.name == cmd_name))
         return super().get_command(ctx, cmd_name)
 
     def invoke(self, ctx: click.Context) -> Any:
@@ -113,8 +115,10 @@ def main() -> None:
     SCENARIO_FILE is a scenario's path, or the name of one ncs ships (e.g. `ncs sim pendulum`);
     a file of that name, when there is one, wins.
 
-    Exit codes: 0 done and every guarantee held, 1 the run failed, 2 a usage or scenario error,
-    3 done but a guarantee broke or the plant diverged (0 with --allow-violations), 130 Ctrl-C;
+    Exit codes: 0 done and every guarantee held (or broke only after the channel broke an
+    assumption: a packet lost, a delay past gamma), 1 the run failed, 2 a usage or scenario error,
+    3 done but a guarantee broke or the plant diverged while every assumption held (0 with
+    --allow-violations), 130 Ctrl-C;
     `ncs up` and a recording `ncs sim` stop as on Ctrl-C on SIGTERM (exit 143) and SIGHUP (129).
     """
 
@@ -162,9 +166,8 @@ def _sim_loops(design: Any, record_path: str | None, live_port: int | None, as_j
     run = api.simulate_network(design)
     _print(run.summary, as_json, format_loops)
     bad = [str(n) for n, r in enumerate(run.loops) if not r.ok]
-    after = "" if any(c.violations_assumed for c in run.summary.broken) else ", only after an assumption broke"
     finish(run.summary.broken, allow_violations,
-           what=f"guarantees broke in loop {', '.join(bad)} of {len(run.loops)}{after} (see the summary)")
+           what=f"guarantees broke in loop {', '.join(bad)} of {len(run.loops)} (see the summary)")
 
 
 @main.command()

@@ -56,7 +56,8 @@ def recording(design: Design, text: str, template: str | None, live: tuple[str, 
     server = None
     viewer = None
     if live is not None:
-        from ncs.record.live import Viewer, serve
+        from ncs.record.live import Viewer
+        from ncs.record.wsserver import serve
 
         viewer = Viewer() if wait_viewer else None
         try:
@@ -171,7 +172,6 @@ def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: in
           out_dir: str | None, no_record: bool, force: bool, as_json: bool, allow_violations: bool) -> None:
     """Run a scenario over a grid and seeds; CSV + JSON table and the R_s-vs-gamma figure."""
     from ncs import api
-    from ncs.record.report import format_verdict
     from ncs.studies import sweep as sw
 
     try:
@@ -214,8 +214,7 @@ def sweep(scenario_file: str, assignments: tuple[str, ...], seeds: int, jobs: in
                                "failed": [r for r in result.rows if r["error"]], "placement": result.placement,
                                "files": files}, indent=2))
     else:
-        click.echo(sw.format_points(result.points, keys))
-        click.echo("\n".join(format_verdict(result.checks, "guarantees, summed over the runs")))
+        click.echo(sw.format_result(result, keys))
         where = f"on {cluster}" if cluster else f"with {jobs} job(s)"
         click.echo(f"{len(result.rows)} runs in {result.wall_seconds:.3g} s wall {where} (the runs used {cpu:.3g} s "
                    f"of CPU; {retries} retried after a lost worker); wrote " + ", ".join(files))
@@ -249,12 +248,8 @@ def run_engine(run: Callable[[Callable[[Any], None], Callable[[], bool]], T], to
 
     with StopOnSignals().installed() as stop, \
             tqdm(total=total, desc=desc, unit="run", disable=None, file=sys.stderr) as bar:
-        def show(p: sw.Progress) -> None:
-            bar.update(p.done - bar.n)
-            bar.set_postfix_str(f"running {p.running}, failed {p.failed}", refresh=False)
-
         try:
-            return run(show, lambda: stop.signum is not None)  # read by the inline engine between ticks
+            return run(sw.moves(bar), lambda: stop.signum is not None)  # read by the inline engine between ticks
         except ScenarioError as exc:
             fail(str(exc))
         except RunError as exc:

@@ -23,6 +23,7 @@ from ncs.record.summary import (
     InputDisturbance,
     LoopOnNetwork,
     LoopsSummary,
+    ModeDesign,
     ModeSummary,
     ModeTheory,
     NetworkSummary,
@@ -39,19 +40,20 @@ from ncs.scenario import GilbertLoss, Network, Scenario
 from ncs.scheme import theory
 from ncs.scheme.design import ChannelMode, Design
 from ncs.scheme.mode_kinds import Limits
+from ncs.scheme.no_return import loss_bounds
 
 
 def _mode_header(cm: ChannelMode) -> dict[str, Any]:
     return {"slot": cm.slot, "mode": cm.mode.index + 1, "kind": cm.kind, "eigenvalue": cm.eigenvalue, "M": cm.M,
             "M_true": cm.M_true, "phase_bits": cm.phase_bits,
             "J": cm.J, "J_floor": cm.J_floor, "g": cm.g, "g_paper": cm.g_paper, "rho0": cm.rho0, "b": cm.b,
-            "gamma": cm.gamma}
+            "gamma": cm.gamma, "label": cm.label}
 
 
 def theory_report(design: Design) -> TheoryReport:
     sc = design.scenario
     return TheoryReport(scenario=design.scenario.name, eigenvalues=tuple(m.eigenvalue for m in design.modal.modes),
-                        modes=tuple(ModeTheory(**_mode_header(cm), bounds=tuple(cm.bounds()))
+                        modes=tuple(ModeTheory(**_mode_header(cm), bounds=(*cm.bounds(), *_loss_bounds(design, cm)))
                                     for cm in design.channel_modes),
                         disturbance_through_u=input_disturbance_bound(design) if design.scenario.plant.w_through_u
                         else None,
@@ -95,6 +97,11 @@ def format_network_theory(n: NetworkTheory) -> list[str]:
         lines.append(f"  fixed point: gamma* = {n.fixed_point:g} s (bound there {b.seconds:.6g} s, d = {b.ticks(n.dt)} "
                      f"ticks <= D = {n.fixed_point_D})")
     return lines
+
+
+def _loss_bounds(design: Design, cm: ChannelMode) -> list[theory.Bound]:
+    sc = design.scenario
+    return loss_bounds(cm, sc.dt, sc.scheme.localize, sc.max_delay_ticks, sc.channel.loss, len(design.channel_modes))
 
 
 def input_disturbance_bound(design: Design) -> InputDisturbance:
@@ -141,7 +148,8 @@ def _mode_check(g: Guarantee, cm: ChannelMode, st: ModeStats, lim: Limits, ticks
               "short_intervals": f"shortest {min_gap} s, tau {lim.inter_event:.6g} s",
               "short_cycles": f"shortest {min_gap} s, cycle from t_s {lim.cycle:.6g} s",
               "late": f"longest {st.max_delay:.6g} s, gamma {cm.gamma:g} s",
-              "stamp_over": f"largest {st.max_stamp_error:.6g} s, resolution {lim.stamp:.6g} s"}[g.key]
+              "stamp_over": f"largest |t_s - q| {st.max_stamp_error:.6g} s, q early by at most {lim.stamp[0]:.6g} s, "
+                            f"late by at most {lim.stamp[1]:.6g} s"}[g.key]
     return Check.of_guarantee(g, cm.guarantee_kind, scope, getattr(st, g.key), cases, detail,
                               assumed=st.assumed.get(g.key, 0))
 
@@ -180,8 +188,7 @@ def _divergence(design: Design, monitor: Monitor) -> Check:
     if gone is None:
         detail = f"largest |x| {max(monitor.max_abs_x, default=0.0):.6g}, {bound}"
     else:
-        detail = (f"diverged at tick {gone.tick} (t = {gone.tick * design.dt:g} s): "
-                  f"{design.scenario.plant.names[gone.state]} = {gone.value:.6g}, beyond {bound} = {gone.bound:.6g}")
+        detail = f"diverged at tick {gone.tick} (t = {gone.tick * design.dt:g} s): {gone.what}, beyond {gone.beyond}"
     return Check.of_guarantee(DIVERGED, "plant", "plant", monitor.diverged_ticks, monitor.ticks, detail,
                               assumed=monitor.diverged_assumed)
 
@@ -222,7 +229,8 @@ def run_summary(design: Design, monitor: Monitor) -> RunSummary:
                      for n, m, f in zip(sc.plant.names, monitor.max_abs_x, monitor.final_x)),
         checks=tuple(checks(design, monitor)), digest=monitor.digest, warnings=tuple(design.warnings),
         loss=_loss_name(sc.channel.loss),
-        assumptions_broken_at=None if monitor.broken_at is None else monitor.broken_at * sc.dt)
+        assumptions_broken_at=None if monitor.broken_at is None else monitor.broken_at * sc.dt,
+        diverged_at=None if monitor.diverged is None else monitor.diverged.tick * sc.dt)
 
 
 def loop_bounds(net: Network, designs: Sequence[Design]) -> list[DelayBound]:
@@ -345,12 +353,17 @@ def format_channel(s: RunSummary) -> str:
     return f"channel assumptions BROKEN from t = {s.assumptions_broken_at:g} s (loss {s.loss}): {counts}"
 
 
+def counted(n: int, noun: str) -> str:
+    """'1 check', '3 checks': a count with its noun in the number it takes."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
 def format_verdict(all_checks: Iterable[Check], subject: str = "guarantees") -> list[str]:
     """'guarantees: all hold', or every broken check, one line each."""
     all_checks = list(all_checks)
     bad = [c for c in all_checks if not c.held]
     if not bad:
-        return [f"{subject}: all hold ({len(all_checks)} checks)"]
+        return [f"{subject}: all hold ({counted(len(all_checks), 'check')})"]
     return [f"{subject} VIOLATED (violations / cases):", *map(format_check, bad)]
 
 
@@ -364,11 +377,16 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
+def _labelled(m: ModeDesign) -> str:
+    """', no-timing-stamp (stamp over H = 20 s)' for a kind whose numbers need their conditions beside them."""
+    return f", {m.kind} ({m.label})" if m.label else ""
+
+
 def _format_mode(m: ModeSummary, header: str) -> list[str]:
     if m.period is not None:
         return [
             f"mode {m.mode} (lambda {_fmt(m.eigenvalue)}): periodic, {m.g} bits every {m.period:g} s"
-            f"{header}: R_s {m.R_s:.4g} bit/s (data-rate A/ln2 {m.data_rate.value:.4g})",
+            f"{header} ({m.label}): R_s {m.R_s:.4g} bit/s (data-rate A/ln2 {m.data_rate.value:.4g})",
             f"  max |z| {m.max_abs_z:.5g} <= {m.z_bound:.5g}; {m.overflows} of {m.packets} samples "
             f"outside the quantizer range",
         ]
@@ -380,7 +398,7 @@ def _format_mode(m: ModeSummary, header: str) -> list[str]:
         rates += f" (lambda = {m.phase_bits} phase bits)"
     rates += f"; data-rate {m.data_rate.equation} {m.data_rate.value:.4g}"
     return [
-        f"mode {m.mode} (lambda {_fmt(m.eigenvalue)}): M {m.M:.4g}, J {m.J:.6g}, g {m.g}{header} "
+        f"mode {m.mode} (lambda {_fmt(m.eigenvalue)}){_labelled(m)}: M {m.M:.4g}, J {m.J:.6g}, g {m.g}{header} "
         f"(min/mean/max sent {m.g_min}/{m.g_mean:.3g}/{m.g_max})",
         f"  R_s {m.R_s:.4g} bit/s <= {m.R_s_bound_run:.4g} (integer g, {cite('uppertrig1234 x g')}); {rates}",
         f"  max |z| {m.max_abs_z:.5g} <= {m.z_bound:.5g}; max |z(t_c+)|/(rho0 J) "
@@ -411,7 +429,7 @@ def format_summary(s: RunSummary) -> str:
 def format_theory(t: TheoryReport) -> str:
     lines = [f"{t.scenario}: eigenvalues " + ", ".join(_fmt(e) for e in t.eigenvalues)]
     for m in t.modes:
-        lines.append(f"mode {m.mode} (lambda {_fmt(m.eigenvalue)}), M {m.M:.4g} (true {m.M_true:.4g}), "
+        lines.append(f"mode {m.mode} (lambda {_fmt(m.eigenvalue)}){_labelled(m)}, M {m.M:.4g} (true {m.M_true:.4g}), "
                      f"J {m.J:.6g} (> {m.J_floor:.6g}), rho0 {m.rho0:g}, b {m.b:g}, gamma {m.gamma:g}")
         for b in m.bounds:
             flag = "" if b.valid else "   [not valid: " + "; ".join(c.text for c in b.conditions if not c.holds) + "]"

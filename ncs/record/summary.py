@@ -8,15 +8,20 @@ and `from_dict` reads that JSON back into the same values (`inf` and `nan` back 
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import html
+from collections.abc import Iterable, Mapping
 from dataclasses import asdict, dataclass, fields
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ncs.network.base import DelayBound
 from ncs.paper import cite
 from ncs.roles.guarantees import Guarantee
 from ncs.scheme.mode_kinds import KINDS
 from ncs.scheme.theory import Bound, Condition
+
+if TYPE_CHECKING:
+    import pandas
+    from matplotlib.figure import Figure
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -47,12 +52,15 @@ class Check:
     @classmethod
     def of_guarantee(cls, g: Guarantee, kind: str, scope: str, violations: int, of: int, detail: str,
                      skipped: str = "", assumed: int | None = None) -> Check:
-        """`assumed` None: every violation came with the assumptions holding."""
+        """The check of guarantee `g` for a mode of `kind` (the label it cites), about `scope`: its
+        `violations` of `of` cases, its `detail`, why it was `skipped` ("" if not), and of the
+        violations those `assumed` (None: every violation came with the assumptions holding)."""
         return cls(scope=scope, rule=g.rule, equation=g.label_for(kind), violations=violations, of=of, unit=g.unit,
                    detail=detail, skipped=skipped, assumed=assumed)
 
     @property
     def held(self) -> bool:
+        """No case broke it."""
         return self.violations == 0
 
     @property
@@ -71,13 +79,23 @@ class Check:
         return f"{self.scope}: {self.rule}" + (f" ({cite(self.equation)})" if self.equation else "")
 
     def to_dict(self) -> dict[str, Any]:
+        """As JSON holds it: its fields, its `name` and `ok`."""
         return {"name": self.name, "ok": self.held, **asdict(self)}
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> Check:
+        """`to_dict`'s output `d` read back."""
         return cls(scope=d["scope"], rule=d["rule"], equation=d["equation"], violations=int(d["violations"]),
                    of=int(d["of"]), unit=d["unit"], detail=d["detail"], skipped=d.get("skipped", ""),
                    assumed=d.get("assumed"))
+
+
+def broken_while_assumed(checks: Iterable[Check]) -> list[Check]:
+    """The checks with a violation that came while every assumption about the channel held (no packet
+    lost, every delay within gamma): the paper's guarantees failing on their own terms. The one rule
+    a run, a sweep or a comparison exits VIOLATED by (ncs.cli.errors.finish): a violation that came only
+    after the channel broke an assumption is what a study of a lossy or late channel sets out to see."""
+    return [c for c in checks if not c.held and c.violations_assumed]
 
 
 def bound_from_dict(d: Mapping[str, Any]) -> Bound:
@@ -116,6 +134,7 @@ class ModeDesign:
     rho0: float
     b: float
     gamma: float
+    label: str = ""  # what a reader must know beside the kind to read its numbers (ChannelMode.label)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -132,6 +151,7 @@ class ModeTheory(ModeDesign):
         return found[label]
 
     def to_dict(self) -> dict[str, Any]:
+        """As `ncs theory --json` prints it (the kind left out, every bound's to_dict)."""
         out = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("kind", "bounds")}
         return {**out, "eigenvalue": complex_to_json(self.eigenvalue), "bounds": [b.to_dict() for b in self.bounds]}
 
@@ -185,6 +205,11 @@ class NetworkTheory:
 
 @dataclass(frozen=True, kw_only=True)
 class TheoryReport:
+    """`ncs.theory`'s result, what `ncs theory` prints: the scenario's name, the plant's eigenvalues,
+    each channel mode's design with every bound of the paper for it (`modes[i].bounds`, or
+    `modes[i].bound(label)`), the design's warnings, and where the disturbance enters with u its
+    bound on the state (`disturbance_through_u`)."""
+
     scenario: str
     eigenvalues: tuple[complex, ...]  # every mode's, the channel's or not
     modes: tuple[ModeTheory, ...]  # the channel modes'
@@ -192,7 +217,48 @@ class TheoryReport:
     disturbance_through_u: InputDisturbance | None = None  # only where w enters with u
     network: NetworkTheory | None = None  # only with a shared [network]
 
+    def to_pandas(self) -> pandas.DataFrame:
+        """A row per (channel mode, bound): mode, kind, eigenvalue (its real and imaginary parts),
+        J, g, rho0, gamma, the bound's name, its paper label, value, unit and whether it is valid."""
+        from ncs.record import display
+
+        return display.pandas_module().DataFrame([
+            {"mode": m.mode, "kind": m.kind, "eigenvalue_re": m.eigenvalue.real, "eigenvalue_im": m.eigenvalue.imag,
+             "J": m.J, "g": m.g, "rho0": m.rho0, "gamma": m.gamma, "bound": b.name, "equation": cite(b.equation),
+             "value": b.value, "unit": b.unit, "valid": b.valid} for m in self.modes for b in m.bounds])
+
+    def plot(self) -> Figure:
+        """Every rate bound in bit/s, a bar each (ncs.record.plots.theory_figure)."""
+        from ncs.record.plots import theory_figure
+
+        return theory_figure(self)
+
+    def __repr__(self) -> str:
+        kinds = ", ".join(f"mode {m.mode} {m.kind}" for m in self.modes)
+        invalid = sum(not b.valid for m in self.modes for b in m.bounds)
+        return (f"<ncs.TheoryReport {self.scenario}: {kinds}; {sum(len(m.bounds) for m in self.modes)} bounds, "
+                f"{invalid} with hypotheses failing, {len(self.warnings)} warnings>")
+
+    def __str__(self) -> str:
+        from ncs.record.report import format_theory
+
+        return format_theory(self)
+
+    def _repr_html_(self) -> str:
+        from ncs.record import display
+
+        parts = [display.table(("mode", "kind", "eigenvalue", "M", "J", "g", "rho0", "gamma"),
+                               [(m.mode, m.kind, display.number(m.eigenvalue), display.number(m.M), display.number(m.J, 6), m.g,
+                                 m.rho0, m.gamma) for m in self.modes]),
+                 display.table(("mode", "bound", "value", "unit", "paper", "valid"),
+                               [(m.mode, b.name, display.number(b.value), b.unit, cite(b.equation),
+                                 "yes" if b.valid else "no: " + "; ".join(c.text for c in b.conditions if not c.holds))
+                                for m in self.modes for b in m.bounds])]
+        parts += [f"<div>warning: {html.escape(w)}</div>" for w in self.warnings]
+        return display.card(repr(self)[1:-1], parts)
+
     def to_dict(self) -> dict[str, Any]:
+        """The report as `ncs theory --json` prints it."""
         through_u = {} if self.disturbance_through_u is None else {"disturbance_through_u": self.disturbance_through_u.to_dict()}
         network = {} if self.network is None else {"network": self.network.to_dict()}
         return {"scenario": self.scenario, "eigenvalues": [complex_to_json(e) for e in self.eigenvalues],
@@ -232,6 +298,7 @@ class ModeSummary(ModeDesign):
     R_s_bound_finite: float | None = None
 
     def rate_bound(self, which: int) -> Bound | None:
+        """The kind's rate bound number `which` (0 sufficient, 1 necessary, 2 data rate); None where it has none."""
         label = KINDS[self.kind].rate_labels[which]
         return None if label is None else self.theory[label]
 
@@ -251,6 +318,7 @@ class ModeSummary(ModeDesign):
         return self.theory[KINDS[self.kind].rate_labels[2]]
 
     def to_dict(self) -> dict[str, Any]:
+        """As JSON holds it: the other kind's fields left out, the eigenvalue as [re, im] when complex."""
         skip = _EVENT_ONLY if self.period is not None else _PERIODIC_ONLY
         out: dict[str, Any] = {}
         for f in fields(self):
@@ -263,6 +331,7 @@ class ModeSummary(ModeDesign):
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> ModeSummary:
+        """`to_dict`'s output `d` read back."""
         names = {f.name for f in fields(cls)}
         values = {k: v for k, v in d.items() if k in names}
         values["eigenvalue"] = _complex_from_json(d["eigenvalue"])
@@ -273,6 +342,9 @@ class ModeSummary(ModeDesign):
 
 @dataclass(frozen=True, kw_only=True)
 class StateSummary:
+    """One plant state over a run: its `name` (plant.state_names), the largest |x| it reached
+    (`max_abs`), and its value at the last tick (`final`)."""
+
     name: str
     max_abs: float
     final: float
@@ -328,6 +400,7 @@ class RunSummary:
     warnings: tuple[str, ...]
     loss: str = "none"  # channel.loss as the run had it
     assumptions_broken_at: float | None = None  # t (s) the first assumption about the channel broke; None: all held
+    diverged_at: float | None = None  # t (s) the run diverged (the plant check's first tick); None: it did not
     realtime: RealtimeSummary | None = None
     transport: Mapping[str, Any] | None = None  # `ncs up`'s: run id, router, wall and CPU time, drops
 
@@ -343,6 +416,7 @@ class RunSummary:
 
     @property
     def ok(self) -> bool:
+        """Every guarantee held."""
         return not self.broken
 
     @property
@@ -353,9 +427,10 @@ class RunSummary:
     @property
     def broken_while_assumed(self) -> list[Check]:
         """The checks broken while every assumption held: the paper's guarantees failing on their own terms."""
-        return [c for c in self.broken if c.violations_assumed]
+        return broken_while_assumed(self.broken)
 
     def to_dict(self) -> dict[str, Any]:
+        """The summary as JSON holds it (`ncs sim --json`, the recorder's summary to the launcher)."""
         out: dict[str, Any] = {}
         for f in fields(self):
             v = getattr(self, f.name)
@@ -376,6 +451,7 @@ class RunSummary:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> RunSummary:
+        """`to_dict`'s output `d` read back (`inf` and `nan` as floats)."""
         names = {f.name for f in fields(cls)}
         values = {k: v for k, v in d.items() if k in names}
         values["modes"] = tuple(ModeSummary.from_dict(m) for m in d["modes"])

@@ -2,8 +2,8 @@
 
 A row says what must hold (`rule`, in the paper's symbols, with the paper's `label`), what its
 cases are counted in (`unit`), which bound of `Limits` it is held to, and which channel-mode kinds
-it applies to ("real", "complex", "periodic", "no-timing": a user's kind of mode names one of them
-as its `held_as`; "plant", "network" and "real time" for the checks that are about no mode). The monitor
+it applies to ("real", "complex", "periodic", "no-timing", "no-timing-stamp": a user's kind of mode names
+one of them as its `held_as`; "plant", "network" and "real time" for the checks that are about no mode). The monitor
 counts each row's violations under its `key` (a `ModeStats` counter) and calls `on_violation` with
 the row; the checks (ncs.record.report.checks), the recorder's
 warnings, the summary, the sweep's totals and the text output all take the row from here.
@@ -18,8 +18,8 @@ from ncs.paper import cite
 from ncs.scheme.mode_kinds import HELD_KINDS
 
 MODE_KINDS = HELD_KINDS  # a kind of mode is refused unless its held_as (or kind) is one of these
-# the event-triggered modes: Sections III-V's, and the no-timing scheme's (ncs.scheme.stamp)
-EVENT = frozenset({"real", "complex", "no-timing"})
+# the event-triggered modes: Sections III-V's, and the no-timing schemes' (ncs.scheme.cells, ncs.scheme.stamp)
+EVENT = frozenset({"real", "complex", "no-timing", "no-timing-stamp"})
 ALL_MODES = frozenset(MODE_KINDS)
 
 
@@ -56,15 +56,21 @@ CYCLE = Guarantee(key="short_cycles", rule="inter-event time >= the cycle from t
                   unit="intervals", limit="cycle", kinds=frozenset({"real", "complex"}))
 DELAY = Guarantee(key="late", rule="t_c - t_s <= gamma", label="gammma", unit="packets", limit="delay",
                   kinds=ALL_MODES)
-STAMP = Guarantee(key="stamp_over", rule="|t_s - q(t_s)| <= H/2^g (the stamp's resolution)", label="nt-stamp",
-                  unit="packets", limit="stamp", kinds=frozenset({"no-timing"}))
+# how close the no-timing decoders' q(t_s) is to t_s: one counter, a rule per scheme
+STAMP_KEY = "stamp_over"
+CELL = Guarantee(key=STAMP_KEY, rule="-ln(1 - eta)/A >= q(t_s) - t_s >= -ln(1 + eta)/A (the cell's window)",
+                 label="nt-tol", unit="packets", limit="stamp", kinds=frozenset({"no-timing"}))
+STAMP = Guarantee(key=STAMP_KEY, rule="|t_s - q(t_s)| <= H/2^g (the stamp's resolution)", label="nt-stamp",
+                  unit="packets", limit="stamp", kinds=frozenset({"no-timing-stamp"}))
 RATE = Guarantee(key="rate", rule="R_s <= g (1/tau + 1/T)", label="uppertrig1234", unit="run", limit="",
                  kinds=EVENT)
 # the baseline's: N samples at 0, T_p, 2 T_p, ... within a run of length T, N <= T/T_p + 1, so R_s <= R (1/T_p + 1/T)
 RATE_PERIODIC = Guarantee(key="rate", rule="R_s <= R (1/T_p + 1/T)", label="", unit="run", limit="",
                           kinds=frozenset({"periodic"}))
-# a state beyond the bound its design implies (ncs.scheme.state_bound) or plant.state_bound, or not finite
-DIVERGED = Guarantee(key="diverged_ticks", rule="every state finite and within the state bound (not diverged)",
+# a channel mode past its point of no return (ncs.scheme.no_return), or a state beyond the bound its design
+# implies (ncs.scheme.state_bound) or plant.state_bound, or not finite
+DIVERGED = Guarantee(key="diverged_ticks",
+                     rule="not diverged: no |z| past its point of no return, every state finite and within the state bound",
                      label="", unit="ticks", limit="", kinds=frozenset({"plant"}))
 # a shared network's delay: each packet's exact delay (from the tick it left to its arrival) within the
 # worst case the network's analysis derives for its flow (ncs.network, docs/network.md)
@@ -77,7 +83,7 @@ WALL_CLOCK_DELAY = Guarantee(key="wall_late", rule="wall-clock t_c - t_s <= gamm
                              limit="", kinds=frozenset({"real time"}))
 
 # in the order a run's checks list them: per mode, then the plant; a real-time run's apart
-TABLE = (QUANTIZER_RANGE, ERROR, ERROR_PERIODIC, JUMP, INTER_EVENT, CYCLE, DELAY, STAMP, RATE, RATE_PERIODIC,
+TABLE = (QUANTIZER_RANGE, ERROR, ERROR_PERIODIC, JUMP, INTER_EVENT, CYCLE, DELAY, CELL, STAMP, RATE, RATE_PERIODIC,
          DIVERGED,
          NETWORK_DELAY,
          REAL_TIME_KEPT,

@@ -27,6 +27,7 @@ from ncs.roles.network import PENDING, LoopPort
 from ncs.scheme import cycle, state_bound
 from ncs.scheme.design import ChannelMode, Design
 from ncs.scheme.mode_kinds import Limits
+from ncs.scheme.no_return import point_of_no_return
 
 # Roundoff allowances of two counted comparisons, far below any real violation: t_c = k dt and
 # the encoded t_s are each rounded, so a delay of exactly gamma can come out an ulp above it; a
@@ -120,18 +121,18 @@ class ModeStats:
 
 @dataclass(frozen=True)
 class Divergence:
-    """The first tick a state left the run's state bound or stopped being finite."""
+    """The first tick the run diverged (ncs.scheme.no_return, ncs.scheme.state_bound): a channel
+    mode's |z| past its point of no return, or a state beyond the run's state bound or not finite."""
 
     tick: int
-    state: int  # its index in x
-    value: float
-    bound: float  # the bound at that tick
+    what: str  # "x1 = ...", "mode 1 |z(t_c+)| = ...": what went past, and its value
+    beyond: str  # the rule it went past, with the bound at that tick
 
 
-def _decoded(cm: ChannelMode, bits: str, t_c: float) -> float | None:
+def _decoded(cm: ChannelMode, memory: int, bits: str, t_c: float) -> float | None:
     """The t_s the mode's decoder finds (Algorithm 2); None for a scheme that does not say (a user's may not)."""
     try:
-        return cm.decoded_time(bits, t_c)
+        return cm.decoded_time_after(memory, bits, t_c)
     except NotImplementedError:
         return None
 
@@ -181,9 +182,17 @@ class Monitor:
         n = design.scenario.plant.n
         self.max_abs_x = [0.0] * n
         self.final_x: tuple[float, ...] = tuple(design.scenario.plant.x0)
-        self.state_bound = state_bound.implied(design, self._z_limits)
+        localize = design.scenario.scheme.localize
+        self.no_return = [point_of_no_return(cm, self._dt, localize) for cm in self._modes]
+        # the state is held to the bound every |z| short of its point of no return implies
+        self.state_bound = state_bound.implied(design, [lim if nr is None else max(lim, nr.tick)
+                                                        for lim, nr in zip(self._z_limits, self.no_return)])
+        # a mode with the recovery packet comes back from any |z| (ncs.scheme.recovery): the rule is not for it
+        self._z_sure = [math.inf if nr is None or cm.recovery is not None else nr.tick
+                        for nr, cm in zip(self.no_return, self._modes)]
         self.diverged: Divergence | None = None
-        self.diverged_ticks = 0  # ticks with a state beyond the bound, or not finite
+        self._gone = False  # a mode went past its point of no return: every tick from then on is diverged
+        self.diverged_ticks = 0  # ticks diverged: past a point of no return, a state beyond the bound, or not finite
         self.ticks = 0
         # the shadow: which packet each reception is
         self._channel: ChannelRole | LoopPort = network if network is not None else ChannelRole(design)
@@ -201,7 +210,8 @@ class Monitor:
         self._on_violation = on_violation
         self._rules = [guarantees.counted(cm.guarantee_kind) for cm in self._modes]
         self._ranged = [guarantees.QUANTIZER_RANGE.key in rules for rules in self._rules]
-        self._stamped = [guarantees.STAMP.key in rules for rules in self._rules]
+        self._stamped = [guarantees.STAMP_KEY in rules for rules in self._rules]
+        self._memory = [0] * len(self._modes)  # per slot, the controller's decoder memory (ChannelMode.remember)
         self._state_names = design.scenario.plant.names
         self.delivered = 0
 
@@ -217,8 +227,7 @@ class Monitor:
         x = self.final_x = plant.x
         self.max_abs_x = list(map(max, self.max_abs_x, map(abs, x)))
         bound = min(self.state_bound.at(tick * self._dt), sys.float_info.max)  # inf and NaN are beyond it
-        if not sum(map(abs, x)) <= bound:  # most ticks: every |x_j| is within it, their sum too
-            self._beyond(tick, x, bound)
+        beyond = not sum(map(abs, x)) <= bound and self._beyond(tick, x, bound)  # most ticks: all within
         for slot, (st, z, bound) in enumerate(zip(self.stats, sensor.z, self._z_limits)):
             size = abs(z)
             if size > st.max_abs_z:
@@ -226,21 +235,42 @@ class Monitor:
             if size > bound:
                 st.z_over += 1
                 self._violated(tick, slot, "z_over", size, bound)
+            if size > self._z_sure[slot]:
+                self._past_return(tick, slot, "|z|", size, self._z_sure[slot])
         if sensor.z_post or sensor.packets or ctrl.received:  # most ticks: nothing happened
             self._events(tick, sensor, ctrl)
+        if beyond or self._gone:
+            self.diverged_ticks += 1
+            if self.broken_at is None:
+                self.diverged_assumed += 1
 
-    def _beyond(self, tick: int, x: tuple[float, ...], bound: float) -> None:
+    def _beyond(self, tick: int, x: tuple[float, ...], bound: float) -> bool:
+        """Whether a state is beyond the bound (or not finite), told to the listener once the run has not
+        gone past a point of no return already."""
         out = next((j for j, v in enumerate(x) if not abs(v) <= bound), None)
         if out is None:
-            return
-        self.diverged_ticks += 1
+            return False
+        if self._gone:
+            return True
         if self.diverged is None:
-            self.diverged = Divergence(tick, out, x[out], bound)
-        if self.broken_at is None:
-            self.diverged_assumed += 1
+            self.diverged = Divergence(tick, f"{self._state_names[out]} = {x[out]:.6g}",
+                                       f"{self.state_bound.describe()} = {bound:.6g}")
         if self._on_violation is not None:
             self._on_violation(Violation(tick=tick, scope=f"plant, {self._state_names[out]}", kind="plant",
                                          guarantee=guarantees.DIVERGED, value=abs(x[out]), limit=bound))
+        return True
+
+    def _past_return(self, tick: int, slot: int, what: str, size: float, limit: float) -> None:
+        """A channel mode's |z| (or |z(t_c+)|) past its point of no return: diverged from this tick on."""
+        if self._gone:
+            return
+        self._gone = True
+        scope = f"mode {self._modes[slot].mode.index + 1}"
+        if self.diverged is None:
+            self.diverged = Divergence(tick, f"{scope} {what} = {size:.6g}", f"its point of no return {limit:.6g}")
+        if self._on_violation is not None:
+            self._on_violation(Violation(tick=tick, scope=scope, kind="plant", guarantee=guarantees.DIVERGED,
+                                         value=size, limit=limit))
 
     def _events(self, tick: int, sensor: SensorFrame, ctrl: ControllerFrame) -> None:
         stats = self.stats
@@ -286,8 +316,8 @@ class Monitor:
         delay = None if due is None else due * self._dt - p.t_s
         self._breaks.setdefault(given_up, []).append(AssumptionBroken(
             tick=given_up, slot=p.slot, scope=f"mode {cm.mode.index + 1}", sent=tick, lost=due is None, delivered=due,
-            delay=delay, gamma=self._gamma, t_s=p.t_s, decoded=None if due is None else _decoded(cm, p.bits, due * self._dt),
-            dropped=self._dropped(p.slot, tick)))
+            delay=delay, gamma=self._gamma, t_s=p.t_s, decoded=None if due is None else
+            _decoded(cm, self._memory[p.slot], p.bits, due * self._dt), dropped=self._dropped(p.slot, tick)))
 
     def _dropped(self, slot: int, sent: int) -> str:
         """Why a shared network dropped the packet of `slot` sent at `sent` ("" on a loop's own channel)."""
@@ -309,7 +339,7 @@ class Monitor:
             self._assumptions([AssumptionBroken(
                 tick=tick, slot=p.slot, scope=f"mode {cm.mode.index + 1}", sent=sent, lost=lost, delivered=due,
                 delay=None if due is None else due * self._dt - p.t_s, gamma=self._gamma, t_s=p.t_s,
-                decoded=None if due is None else _decoded(cm, p.bits, due * self._dt),
+                decoded=None if due is None else _decoded(cm, self._memory[p.slot], p.bits, due * self._dt),
                 dropped=fate.dropped if fate is not None else "")])
 
     def _against_bound(self, tick: int, p: Packet, sent: int, port: LoopPort) -> None:
@@ -375,6 +405,9 @@ class Monitor:
         if ratio > 1:
             st.post_over += 1
             self._violated(tick, slot, "post_over", abs(z_post), lim.post)
+        no_return = self.no_return[slot]
+        if no_return is not None and self._modes[slot].recovery is None and abs(z_post) > no_return.post:
+            self._past_return(tick, slot, "|z(t_c+)|", abs(z_post), no_return.post)
 
     def _delivered(self, p: Packet, sent: int, tick: int) -> None:
         slot, bits, t_s = p
@@ -388,19 +421,22 @@ class Monitor:
         st.delay_ticks[tick - sent] = st.delay_ticks.get(tick - sent, 0) + 1
         if self._stamped[slot]:
             self._stamp(tick, slot, t_s, bits)
+        self._memory[slot] = self._modes[slot].remember(self._memory[slot], bits)
         self.delivered += 1
         self._digest.update(f"{slot},{sent},{bits},{tick}\n".encode())
         if self._on_delivery is not None:
             self._on_delivery(slot, delay)
 
     def _stamp(self, tick: int, slot: int, t_s: float, bits: str) -> None:
-        """How far the decoder's q(t_s) is from the t_s the sensor encoded, against the kind's resolution."""
-        st, limit = self.stats[slot], self.limits[slot].stamp
-        error = abs(t_s - self._modes[slot].decoded_time(bits, tick * self._dt))
-        st.max_stamp_error = max(st.max_stamp_error, error)
-        if error > limit * DELAY_SLACK:
+        """How far the decoder's q(t_s) is from the t_s the sensor encoded, against how early and how
+        late the kind allows it to be."""
+        st, (early, late) = self.stats[slot], self.limits[slot].stamp
+        error = t_s - self._modes[slot].decoded_time_after(self._memory[slot], bits, tick * self._dt)
+        st.max_stamp_error = max(st.max_stamp_error, abs(error))
+        limit = early if error > 0 else late
+        if abs(error) > limit * DELAY_SLACK:
             st.stamp_over += 1
-            self._violated(tick, slot, guarantees.STAMP.key, error, limit)
+            self._violated(tick, slot, guarantees.STAMP_KEY, abs(error), limit)
 
     @property
     def digest(self) -> str:

@@ -24,6 +24,7 @@ from typing import IO, Any
 from ncs import plugins
 from ncs.errors import RunError
 from ncs.files import remove_abandoned_folders
+from ncs.record.live import FINISH
 from ncs.roles.dataflow import INPUTS, ORDER
 from ncs.runtime import placement
 from ncs.runtime.keeptime import KeepTime
@@ -172,8 +173,8 @@ class Launcher:
                     self._finish()
                     cpu_s = {p.role: p.status.cpu_s for p in self.peers.values()}
                     cpu_s["launcher"] = time.process_time() - cpu
-                except BaseException:
-                    self._stop_everyone()
+                except BaseException as exc:
+                    self._stop_everyone(_why_stopped(exc))
                     self._reap(STOP_GRACE)
                     raise
                 # after "bye" every node ends by itself; a loaded machine may take seconds to close sessions
@@ -387,7 +388,9 @@ class Launcher:
             if reached != last:
                 progress_at, last = now, reached
             lowest = min(reached)
-            if now - progress_at > self.options.stall_timeout:
+            # every tick done, a live run's recorder still hands its viewers their last messages
+            finishing = FINISH if self.options.live is not None and lowest == ticks - 1 else 0.0
+            if now - progress_at > self.options.stall_timeout + finishing:
                 raise LaunchError(self._stall_report(now))
             if self.options.progress is not None:
                 self.options.progress(lowest + 1, ticks, now - started)
@@ -425,8 +428,8 @@ class Launcher:
             time.sleep(POLL)
         zt.put_json(self._ctl, command_message(self.run_id, Bye()))
 
-    def _stop_everyone(self) -> None:
-        zt.put_json(self._ctl, command_message(self.run_id, Stop()))
+    def _stop_everyone(self, reason: str) -> None:
+        zt.put_json(self._ctl, command_message(self.run_id, Stop(reason)))
         tag = codec.run_tag(self.run_id)
         for pub in self._stops:
             pub.put(codec.encode_stop(tag))
@@ -490,3 +493,13 @@ def _exit_reason(code: int) -> str:
 def launch(spec: RunSpec, options: LaunchOptions) -> LaunchResult:
     """`ncs up`; Ctrl-C ends the run and raises KeyboardInterrupt after every node has stopped."""
     return Launcher(spec, options).run()
+
+
+def _why_stopped(exc: BaseException) -> str:
+    """What the recording's end record says of a run the launcher stopped: the signal that stopped
+    it (ncs.cli.signals.Stopped names it), or the first line of the failure."""
+    signal_name = getattr(exc, "signal", None)
+    if isinstance(signal_name, str):
+        return f"stopped by {signal_name}"
+    first = str(exc).strip().splitlines()
+    return f"stopped: {first[0] if first else type(exc).__name__}"

@@ -60,12 +60,16 @@ class AckPolicy:
         self.in_flight[slot] = None
         return sent.bits
 
-    def expire(self, tick: int) -> None:
-        """Give up the packets whose acknowledgement is overdue at `tick` (after this tick's acknowledgements)."""
+    def expire(self, tick: int) -> list[int]:
+        """Give up the packets whose acknowledgement is overdue at `tick` (after this tick's
+        acknowledgements); the slots of those given up."""
+        out = []
         for slot, sent in enumerate(self.in_flight):
             if sent is not None and tick - sent.tick >= self.timeout:
                 self.in_flight[slot] = None
                 self._given_up[slot] = [sent, *self._given_up[slot][:KEPT - 1]]
+                out.append(slot)
+        return out
 
     def plain(self, received: Sequence[int]) -> bool:
         """True when every acknowledgement is for its mode's packet in flight, for certain: no
@@ -73,12 +77,13 @@ class AckPolicy:
         return all(self.in_flight[s] is not None and not self._given_up[s] for s in received) \
             and len(set(received)) == len(received)
 
-    def resolve(self, received: Sequence[int], jumped: Jumped, controller_xhat: tuple[float, ...]) -> None:
+    def resolve(self, received: Sequence[int], jumped: Jumped,
+                controller_xhat: tuple[float, ...]) -> list[tuple[int, str]]:
         """Settle acknowledgements that may be for packets given up: the first assignment of a
         known packet to each acknowledgement whose jumps reproduce the controller's x^ (its packet
         in flight tried first); the packets found are no longer in flight or awaited. When none
         matches (a packet given up too long ago) nothing in flight counts as acknowledged: at worst
-        the sensor gives it up later and sends again."""
+        the sensor gives it up later and sends again. Returns the (slot, bits) found, [] for none."""
         choices = [self._candidates(s) for s in received]
         for pick in itertools.islice(itertools.product(*choices), MOST_TRIALS):
             if len(set(map(id, pick))) < len(pick):
@@ -89,7 +94,8 @@ class AckPolicy:
                         self.in_flight[s] = None
                     else:
                         self._given_up[s].remove(p)
-                return
+                return [(s, p.bits) for s, p in zip(received, pick)]
+        return []
 
     def _candidates(self, slot: int) -> list[Sent]:
         sent = self.in_flight[slot]

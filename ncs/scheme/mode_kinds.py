@@ -6,8 +6,9 @@ reception, the limits a run of it is held to, and the paper's bounds for it.
 - `ComplexMode` (Section V): triggers at ||z|| = J; lambda bits quantise the phase of z(t_s), the
   rest carry the timing; zbar by eq. zbar-tc-estimate; a jump moves x^ by 2 Re(v zbar).
 - `PeriodicMode` (the baseline, ncs.scheme.periodic): R bits every T, whatever z does.
-- `NoTimingMode` (ncs.scheme.stamp): the paper's trigger, but t_s travels as a time stamp in the
-  bits; the decoder never uses t_c to learn it.
+- `NoTimingMode` (ncs.scheme.cells): the paper's trigger, but t_s travels in the bits, as the
+  tolerance cells since the previous packet's; the decoder never uses t_c to learn it.
+- `StampMode` (ncs.scheme.stamp): the same, t_s as a stamp on the run's clock [0, H).
 
 A scheme (ncs.scheme.schemes) designs one of these per channel mode; a user's scheme may define
 its own kind by subclassing `ChannelMode`, which registers it in `KINDS` by its `kind`, once the
@@ -21,17 +22,18 @@ caller asks which kind a mode is to decide how to treat it.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import ClassVar
 
 from ncs.errors import ScenarioError
 from ncs.numeric import exact
-from ncs.scheme import coding, periodic, stamp, theory
+from ncs.scheme import cells, coding, periodic, stamp, theory
 from ncs.scheme.modes import Mode
+from ncs.scheme.recovery import Recovery
 
 KINDS: dict[str, type[ChannelMode]] = {}  # every kind of mode by its name, filled as each class is made
 # the kinds the one guarantee table (ncs.roles.guarantees) has rows for: a mode is held to one of them
-HELD_KINDS = ("real", "complex", "periodic", "no-timing")
+HELD_KINDS = ("real", "complex", "periodic", "no-timing", "no-timing-stamp")
 
 
 def mode_norm(z: complex) -> float:
@@ -47,7 +49,9 @@ class Limits:
     post: float  # |z(t_c+)| at every reception: rho0 J, eq. eq:jump-upp-suffpart (eq:jump-upp-HD)
     inter_event: float  # t_s^{k+1} - t_s^k: Lemma le:mine; 0 for the baseline, which samples every T
     delay: float  # t_c - t_s of every packet: gamma, eq. gammma
-    stamp: float = math.inf  # |t_s - q(t_s)| of every packet, for a kind that holds it (no-timing: H/2^g)
+    # (how much earlier, how much later than t_s) q(t_s) may be, for a kind that holds it
+    # (no-timing: its cell, eq. nt-tol; no-timing-stamp: H/2^g either way, eq. nt-stamp)
+    stamp: tuple[float, float] = (math.inf, math.inf)
     cycle: float = 0.0  # t_s^{k+1} - t_s^k: ncs.scheme.cycle's bound; 0 for the baseline
     cycle_off: str = ""  # why the run is not held to that bound (ncs.scheme.cycle.hypotheses_fail)
 
@@ -82,6 +86,7 @@ class ChannelMode:
     rho0: float
     b: float
     gamma: float
+    recovery: Recovery | None = None  # the recovery packet after a give-up (ncs.scheme.recovery); None: none
 
     def __init_subclass__(cls, **kwargs: object) -> None:
         """A class that names its own `kind` is a kind of mode every reader can look up (KINDS), once
@@ -93,16 +98,23 @@ class ChannelMode:
             KINDS[cls.kind] = cls
 
     @property
+    def label(self) -> str:
+        """What a reader must know beside the kind's name to read its numbers ("" for most kinds)."""
+        return ""
+
+    @property
     def guarantee_kind(self) -> str:
         """The kind the guarantee table lists the mode's rows under."""
         return self.held_as or self.kind
 
     @property
     def is_complex(self) -> bool:
+        """The mode's eigenvalue has an imaginary part (Section V of the paper)."""
         return self.omega != 0
 
     @property
     def eigenvalue(self) -> complex:
+        """The mode's eigenvalue, A + i omega."""
         return complex(self.A, self.omega)
 
     @property
@@ -111,7 +123,8 @@ class ChannelMode:
         return tuple(c.real for c in self.vector)
 
     def due(self, tick: int, z: complex, waiting: bool) -> bool:
-        """Whether the sensor sends at `tick`: eq. eq:ets, |z| = J once the last packet is in."""
+        """Whether the sensor sends at `tick`, seeing the error `z`, with a packet still on its way
+        when `waiting`: eq. eq:ets, |z| = J once the last packet is in."""
         return not waiting and mode_norm(z) >= self.J
 
     def schedule(self) -> int:
@@ -127,22 +140,63 @@ class ChannelMode:
         return math.inf
 
     def shift(self, zbar: complex | float) -> tuple[float, ...]:
-        """What a jump by zbar adds to x^ (eq. eq:jumpst): the eigenvector times zbar, in float
+        """What a jump by `zbar` adds to x^ (eq. eq:jumpst): the eigenvector times zbar, in float
         arithmetic for a real mode."""
         return tuple(v.real * float(zbar.real) for v in self.jump_vector)
 
     def encode(self, z_s: complex, t_s: float, tick: int) -> str:
+        """The packet's bits for the error `z_s` at the event time `t_s`, sent at `tick` (Algorithm 1)."""
         raise NotImplementedError
 
     def decoded_time(self, bits: str, t_c: float) -> float:
-        """q(t_s) as the decoder finds it at t_c (Algorithm 2)."""
+        """q(t_s) as the decoder finds it from the packet's `bits` at its arrival `t_c` (Algorithm 2)."""
         raise NotImplementedError
 
     def zbar(self, bits: str, tick: int, dt: float) -> complex | float:
-        """The controller's estimate of z(t_c), t_c = tick dt, from the packet bits and t_c alone."""
+        """The controller's estimate of z(t_c), t_c = `tick` `dt`, from the packet's `bits` and t_c alone."""
         raise NotImplementedError
 
+    def largest_jump(self, delay: float) -> float | None:
+        """The largest |zbar| a reception of a packet of the paper's size with t_c - t_s <= `delay` can
+        make, while the delays hold (ncs.scheme.no_return); None for a kind whose jumps are not bounded so."""
+        return None
+
+    def _recovered(self, bits: str, tick: int) -> float | None:
+        """zbar of a recovery packet (ncs.scheme.recovery); None for a packet of the paper's size."""
+        if self.recovery is None or not self.recovery.is_recovery(bits):
+            return None
+        return self.recovery.zbar(bits, tick)
+
+    def _recovered_time(self, bits: str, t_c: float) -> float | None:
+        """t_s of a recovery packet, exactly; None for a packet of the paper's size."""
+        rec = self.recovery
+        if rec is None or not rec.is_recovery(bits):
+            return None
+        return rec.sent_tick(bits, round(t_c / rec.dt)) * rec.dt
+
+    # A kind whose code refers to the packets before (the no-timing scheme's cells) keeps what its
+    # decoder must remember in one integer, `memory`, which both ends hold alike (ncs.roles.estimator):
+    # 0 at the start, `remember` after every delivery. A kind without memory ignores it: these
+    # four are what every role calls, and by default they are encode, decoded_time and zbar.
+    def encode_after(self, memory: int, z_s: complex, t_s: float, tick: int) -> str:
+        """`encode` of `z_s`, `t_s`, `tick`, for a decoder that remembers `memory`."""
+        return self.encode(z_s, t_s, tick)
+
+    def decoded_time_after(self, memory: int, bits: str, t_c: float) -> float:
+        """`decoded_time` of `bits` at `t_c`, for a decoder that remembers `memory`."""
+        return self.decoded_time(bits, t_c)
+
+    def zbar_after(self, memory: int, bits: str, tick: int, dt: float) -> complex | float:
+        """`zbar` of `bits` at `tick` (`dt` s each), for a decoder that remembers `memory`."""
+        return self.zbar(bits, tick, dt)
+
+    def remember(self, memory: int, bits: str) -> int:
+        """What the decoder remembers once it has decoded `bits`, having remembered `memory`."""
+        return memory
+
     def limits(self) -> Limits:
+        """What a run of the mode is held to (Limits): |z| <= Lemma lem:uperboundz's bound, |z(t_c+)|
+        <= rho0 J, events at least Lemma le:mine's time apart, delays within gamma."""
         return Limits(theory.error_bound(self.A, self.J, self.M, self.gamma).value, self.rho0 * self.J,
                       theory.inter_event_lower(self.A, self.J, self.M, self.rho0).value, self.gamma)
 
@@ -181,14 +235,24 @@ class RealMode(ChannelMode):
 
     def decoded_time(self, bits: str, t_c: float) -> float:
         """A sign-only packet is taken as sent at t_c, the time its jump assumes."""
+        if (recovered := self._recovered_time(bits, t_c)) is not None:
+            return recovered
         q = coding.decode_real(bits, t_c, self.b, self.gamma)[1]
         return t_c if q is None else q
 
     def zbar(self, bits: str, tick: int, dt: float) -> float:
         """eq. ctrlapp1: sign(z(t_s)) J e^{A (t_c - q(t_s))}, or +-J for a sign-only packet."""
+        if (recovered := self._recovered(bits, tick)) is not None:
+            return recovered
         t_c = tick * dt
         sign, q = coding.decode_real(bits, t_c, self.b, self.gamma)
         return sign * self.J if q is None else sign * self.J * exact.exp(self.A * (t_c - q))
+
+    def largest_jump(self, delay: float) -> float:
+        """J for a sign-only packet; else J e^{A (delay + b gamma / 2^(g-1))} (eq. Quntrulesuff1)."""
+        if self.g == 1:
+            return self.J
+        return self.J * exact.exp(self.A * (delay + coding.timing_error_bound(self.g, self.b, self.gamma)))
 
     def bounds(self) -> list[theory.Bound]:
         A, J, M, rho0, b, gamma = self.A, self.J, self.M, self.rho0, self.b, self.gamma
@@ -233,6 +297,11 @@ class ComplexMode(ChannelMode):
         phase, q = coding.decode_complex(bits, self.phase_bits, t_c, self.b, self.gamma)
         return exact.cexp(self.eigenvalue * (t_c - q)) * self.J * exact.cexp(1j * phase)
 
+    def largest_jump(self, delay: float) -> float:
+        """J e^{Re(A) (delay + b gamma / 2^(g - lambda))} (eq. Quntrulesuff1C)."""
+        error = coding.timing_error_bound(self.g, self.b, self.gamma, self.phase_bits)
+        return self.J * exact.exp(self.A * (delay + error))
+
     def bounds(self) -> list[theory.Bound]:
         """Section V: Remark akhar12 carries the triggering bounds over with Re(A)."""
         A, J, M, rho0, b, gamma = self.A, self.J, self.M, self.rho0, self.b, self.gamma
@@ -259,7 +328,12 @@ class PeriodicMode(ChannelMode):
     rate_labels: ClassVar[tuple[str | None, str | None, str]] = ("periodic R/T", None, "A/ln2")
 
     period: int  # ticks between samples
+    shortest_period: float  # s: the floor of T, (D + 1) dt (ncs.scheme.periodic, Scenario.shortest_period_ticks)
     quantizer: periodic.Quantizer
+
+    @property
+    def label(self) -> str:
+        return f"T >= (D + 1) dt = {self.shortest_period:g} s"
 
     def due(self, tick: int, z: complex, waiting: bool) -> bool:
         """On its schedule, whatever z does."""
@@ -289,6 +363,8 @@ class PeriodicMode(ChannelMode):
         return self.quantizer.range(tick // self.period)
 
     def limits(self) -> Limits:
+        """What a run of the mode is held to (Limits): |z| <= Lemma lem:uperboundz's bound, |z(t_c+)|
+        <= rho0 J, events at least Lemma le:mine's time apart, delays within gamma."""
         return Limits(periodic.worst_error(self.quantizer, self.gamma), math.inf, 0.0, self.gamma)
 
     def bounds(self) -> list[theory.Bound]:
@@ -300,35 +376,52 @@ class PeriodicMode(ChannelMode):
                          value=periodic.worst_error(q, self.gamma), unit=""),
             theory.Bound(name="rate R/T", equation="periodic R/T", value=q.R / q.T, unit="bit/s",
                          conditions=(theory.Condition("R/T > A/ln 2 (e^(AT) < 2^R)", math.exp(A * q.T) < 2**q.R),)),
+            theory.Bound(name="shortest period T, (D + 1) dt", equation=periodic.EQ_FLOOR,
+                         value=self.shortest_period, unit="s",
+                         conditions=(theory.Condition(f"T = {q.T:g} s >= (D + 1) dt", q.T >= self.shortest_period),)),
             theory.data_rate_real(A),
         ]
 
 
 @dataclass(frozen=True, kw_only=True)
-class NoTimingMode(ChannelMode):
+class StampMode(ChannelMode):
     """The paper's trigger without its timing code: bit 1 the sign, then g - 1 bits stamp t_s on
-    the run's clock [0, horizon) (ncs.scheme.stamp); the decoder reads q(t_s) from them alone."""
+    the run's clock [0, horizon) (ncs.scheme.stamp); the decoder reads q(t_s) from them alone.
+    Its packet grows with the horizon: it has no R_s on an unbounded one."""
 
-    kind: ClassVar[str] = "no-timing"
+    kind: ClassVar[str] = "no-timing-stamp"
     rate_labels: ClassVar[tuple[str | None, str | None, str]] = (stamp.EQ_RATE, None, "A/ln2")
 
     horizon: float  # H: the run's duration, the span of the shared clock a stamp covers
+
+    @property
+    def label(self) -> str:
+        return f"stamp over H = {self.horizon:g} s"
 
     def encode(self, z_s: complex, t_s: float, tick: int) -> str:
         return stamp.encode(z_s.real, t_s, self.g, self.horizon)
 
     def decoded_time(self, bits: str, t_c: float) -> float:
-        """q(t_s) from the stamp: t_c is not looked at."""
+        """q(t_s) from the stamp: t_c is not looked at (but for a recovery packet's)."""
+        if (recovered := self._recovered_time(bits, t_c)) is not None:
+            return recovered
         return stamp.decode(bits, self.horizon)[1]
 
     def zbar(self, bits: str, tick: int, dt: float) -> float:
         """eq. ctrlapp1 with the stamp's q: sign J e^{A (t_c - q)}."""
+        if (recovered := self._recovered(bits, tick)) is not None:
+            return recovered
         sign, q = stamp.decode(bits, self.horizon)
         return sign * self.J * exact.exp(self.A * (tick * dt - q))
 
+    def largest_jump(self, delay: float) -> float:
+        """J e^{A (delay + H/2^g)}: the stamp's q lies within its resolution of t_s."""
+        return self.J * exact.exp(self.A * (delay + stamp.resolution(self.g, self.horizon)))
+
     def limits(self) -> Limits:
         event = super().limits()
-        return Limits(event.z, event.post, event.inter_event, event.delay, stamp.resolution(self.g, self.horizon))
+        resolution = stamp.resolution(self.g, self.horizon)
+        return replace(event, stamp=(resolution, resolution))
 
     def bounds(self) -> list[theory.Bound]:
         A, J, M, rho0, gamma = self.A, self.J, self.M, self.rho0, self.gamma
@@ -337,6 +430,49 @@ class NoTimingMode(ChannelMode):
             theory.trigger_rate_upper(A, J, M, rho0),
             stamp.packet_size(A, J, M, rho0, gamma, self.horizon),
             stamp.sufficient_rate(A, J, M, rho0, self.g),
+            theory.error_bound(A, J, M, gamma),
+            theory.data_rate_real(A),
+        ]
+
+
+@dataclass(frozen=True, kw_only=True)
+class NoTimingMode(ChannelMode):
+    """The paper's trigger without its timing code and without a horizon: bit 1 the sign, then the
+    tolerance cells t_s lies past the first one it can lie in, Elias-coded (ncs.scheme.cells);
+    the decoder finds q(t_s) from the bits and what it remembers of the packets before. g is its
+    shortest packet; a packet's size grows with the time since the one before, never with the run."""
+
+    kind: ClassVar[str] = "no-timing"
+    rate_labels: ClassVar[tuple[str | None, str | None, str]] = (cells.EQ_RATE, None, "A/ln2")
+
+    grid: cells.Cells  # the mode's tolerance cells
+
+    def encode_after(self, memory: int, z_s: complex, t_s: float, tick: int) -> str:
+        return self.grid.encode(z_s.real, t_s, memory)
+
+    def decoded_time_after(self, memory: int, bits: str, t_c: float) -> float:
+        """q(t_s) from the cell count and the memory: t_c is not looked at."""
+        return self.grid.decode(bits, memory)[1]
+
+    def zbar_after(self, memory: int, bits: str, tick: int, dt: float) -> float:
+        """eq. ctrlapp1 with the cell's q: sign J e^{A (t_c - q)}."""
+        sign, q, _ = self.grid.decode(bits, memory)
+        return sign * self.J * exact.exp(self.A * (tick * dt - q))
+
+    def remember(self, memory: int, bits: str) -> int:
+        return self.grid.remember(bits, memory)
+
+    def limits(self) -> Limits:
+        """What a run of the mode is held to (Limits): |z| <= Lemma lem:uperboundz's bound, |z(t_c+)|
+        <= rho0 J, events at least Lemma le:mine's time apart, delays within gamma."""
+        return replace(super().limits(), stamp=(self.grid.early, self.grid.late))
+
+    def bounds(self) -> list[theory.Bound]:
+        A, J, M, rho0, gamma = self.A, self.J, self.M, self.rho0, self.gamma
+        return [
+            theory.inter_event_lower(A, J, M, rho0),
+            theory.trigger_rate_upper(A, J, M, rho0),
+            *cells.bounds(A, J, M, rho0, gamma),
             theory.error_bound(A, J, M, gamma),
             theory.data_rate_real(A),
         ]

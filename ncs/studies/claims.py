@@ -97,6 +97,29 @@ def every_seed_below_at_small_gamma(what: str, x: Sequence[float], runs: Sequenc
     return Claim(claim.statement, claim.holds, claim.evidence + spread)
 
 
+def below_for_every_seed(statement: str, lower: str, upper: str, x: Sequence[float],
+                         lower_runs: Sequence[Sequence[float]], upper_runs: Sequence[Sequence[float]]) -> Claim:
+    """`statement`: `lower` needs less than `upper` at every gamma drawn, for every seed: at x[i] the
+    highest of `lower_runs[i]` (one value per seed) below the lowest of `upper_runs[i]` (a mean below
+    can hide a seed above). The evidence names where the seeds overlap and where the ranking flips
+    (`upper`'s mean at or below `lower`'s); a gamma without runs of both leaves it undecided."""
+    run = [i for i in range(len(x)) if lower_runs[i] and upper_runs[i]]
+    apart = [i for i in run if max(lower_runs[i]) < min(upper_runs[i])]
+    flips = [i for i in run if statistics.fmean(upper_runs[i]) <= statistics.fmean(lower_runs[i])]
+    overlap = [i for i in run if i not in apart and i not in flips]
+    parts = [f"every seed of {lower} below every seed of {upper} at {len(apart)} of {len(x)} values of gamma"]
+    if overlap:
+        parts.append(f"their seeds overlap at gamma = {_at([x[i] for i in overlap])} s")
+    if flips:
+        parts.append(f"the ranking flips at gamma = {_at([x[i] for i in flips])} s: " + ", ".join(
+            f"{upper} {statistics.fmean(upper_runs[i]):.4g} against {lower} {statistics.fmean(lower_runs[i]):.4g} "
+            "bit/s" for i in flips))
+    if len(run) < len(x):
+        parts.append(f"no runs of both at gamma = {_at([xi for i, xi in enumerate(x) if i not in run])} s")
+    holds = False if len(apart) < len(run) else True if len(run) == len(x) else None
+    return Claim(statement, holds, "; ".join(parts))
+
+
 def above_at_large_gamma(what: str, x: Sequence[float], y: Sequence[float], line: float) -> Claim:
     """`what` exceeds the data-rate line for the larger gamma drawn (from some gamma on)."""
     statement = f"for larger gamma, {what} exceeds the data-rate line {line:.4g} bit/s"

@@ -1,7 +1,7 @@
 """`ncs compare`: the same points (plant, channel, disturbance, seeds) through several schemes.
 
 What the paper's thesis is about: how many bits per second the loop needs when the controller
-uses the timing of events ("timing"), when it does not ("no-timing", ncs.scheme.stamp), and when
+uses the timing of events ("timing"), when it does not ("no-timing", ncs.scheme.cells), and when
 the sensor samples on a schedule ("periodic", designed per point as the lowest-rate periodic
 design with the same worst-case |z| as the paper's, ncs.studies.baseline). A user's scheme is a
 "module:Class" among them. Every run goes through the engine of `ncs sweep`
@@ -14,7 +14,8 @@ Every point runs under the scenario's own disturbance and delays ("scenario") an
 ncs has against each scheme ("worst", `worst_case`): a comparison under a benign draw alone says
 nothing about what a scheme needs when the disturbance is as bad as the paper allows, and there the
 ranking can flip (README, "What timing is worth"). Each row names its disturbance, the conditions it
-stands for, and the run's length H (`horizon_s`): the no-timing stamp's size grows with H.
+stands for, and the run's length H (`horizon_s`): the whole-run stamp's size (no-timing-stamp)
+grows with H, so its rows' `label` names the H it was designed for; no-timing's does not.
 """
 
 from __future__ import annotations
@@ -26,18 +27,24 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ncs import scenario
 from ncs.errors import ScenarioError
 from ncs.numeric.ticks import in_ticks
 from ncs.paper import cite
 from ncs.plants.model import design_for
+from ncs.record import display
+from ncs.record.report import format_verdict
 from ncs.record.summary import Check
 from ncs.scheme import schemes as schemes_module
 from ncs.scheme.design import single_event_mode
 from ncs.studies.baseline import lowest_rate
 from ncs.studies.sweep import NOT_RUN, Engine, Point, Progress, Task, at_point, make_task, sweep
+
+if TYPE_CHECKING:
+    import pandas
+    from matplotlib.figure import Figure
 
 SCHEMES = ("timing", "no-timing", "periodic")
 DISTURBANCES = ("scenario", "worst")  # the scenario's own disturbance and delays; the worst ncs has (worst_case)
@@ -74,14 +81,16 @@ class CompareRow:
     designed: bool  # the scheme has a design at this point (else `error` says why: a row, not a run)
     ok: bool  # it has, every run ran and held every guarantee, and R_s stayed within `bound`
     error: str  # why not, when a run failed or the scheme has no design at this point
+    label: str = ""  # what its numbers hold under: the stamp's H, the period's floor (ChannelMode.label)
 
     def to_dict(self) -> dict[str, Any]:
+        """The row as JSON holds it: the axis key's column named by the key, nan as None."""
         out: dict[str, Any] = {"scheme": self.scheme, self.key: self.value, "disturbance": self.disturbance,
                                "conditions": self.conditions, "horizon_s": self.horizon_s}
         out.update({k: getattr(self, k) for k in ("seeds", "R_s_mean", "R_s_std", "R_s_min", "R_s_max", "packets",
                                                   "bits_per_packet", "worst_post_ratio", "bound", "data_rate",
                                                   "lost", "delays_over_gamma", "assumptions_held", "designed", "ok",
-                                                  "error")})
+                                                  "error", "label")})
         return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in out.items()}
 
 
@@ -116,7 +125,36 @@ class Comparison:
         """H, the length of every run (the largest, should the axis be the duration itself)."""
         return max(r.horizon_s for r in self.rows)
 
+    def to_pandas(self) -> pandas.DataFrame:
+        """A row per (disturbance, scheme, axis value), as `rows` (CompareRow.to_dict); bits_per_packet
+        a number (a column per channel mode, bits_per_packet1, ..., on a plant of several)."""
+        return display.frame([r.to_dict() for r in self.rows])
+
+    def plot(self) -> Figure:
+        """R_s of each scheme against the axis, a panel per disturbance (ncs.record.compare_plot)."""
+        from ncs.record.compare_plot import draw_compare_figure
+
+        return draw_compare_figure(*_figure_parts(self, f"{self.scenario}: R_s of each scheme"))[0]
+
+    def __repr__(self) -> str:
+        stopped = ", stopped early" if self.partial else ""
+        return (f"<ncs.Comparison {self.scenario}: {', '.join(self.schemes)} against {self.key}, {len(self.rows)} rows "
+                f"of {len(self.runs)} runs{stopped}, {'ok' if self.ok else 'NOT ok'}>")
+
+    def __str__(self) -> str:
+        return format_text(self)
+
+    def _repr_html_(self) -> str:
+        head = ("disturbance", "scheme", self.key, "seeds", "R_s mean (bit/s)", "its bound", "A/ln 2", "bits/packet", "ok")
+        rows = [(r.disturbance, r.scheme, display.number(r.value, 6), r.seeds, display.number(r.R_s_mean),
+                 display.number(r.bound), display.number(r.data_rate), r.bits_per_packet,
+                 "yes" if r.ok else "NO" if r.designed else f"- ({r.error})") for r in self.rows]
+        return display.card(f"{repr(self)[1:-1]}; runs of H = {self.horizon_s:g} s",
+                            [display.table(head, rows), f"<div>{display.verdict(self.checks)}</div>",
+                             display.broken_checks(self.checks)])
+
     def to_dict(self) -> dict[str, Any]:
+        """The comparison as JSON holds it (`ncs compare --json`)."""
         return {"scenario": self.scenario, "axis": self.key, "schemes": list(self.schemes),
                 "disturbances": list(self.disturbances), "horizon_s": self.horizon_s,
                 "rows": [r.to_dict() for r in self.rows], "checks": [c.to_dict() for c in self.checks],
@@ -187,7 +225,7 @@ def periodic_point(base: scenario.Scenario, point: Point) -> Point:
     (as `ncs baseline`'s "same |z| guarantee"), as the keys that select it."""
     sc = at_point(base, point)
     cm = single_event_mode(design_for(sc), "--schemes periodic")
-    shortest = sc.max_delay_ticks + 2
+    shortest = sc.shortest_period_ticks
     choice = lowest_rate(cm.A, cm.M, cm.gamma, sc.dt, shortest, max(shortest, in_ticks(LONGEST_PERIOD, sc.dt)),
                          cm.limits().z)
     if choice is None:
@@ -283,7 +321,8 @@ def rows(runs: list[dict[str, Any]], key: str, values: Sequence[float], schemes:
             lost=_mean(good, "lost"), delays_over_gamma=_mean(good, "delays_over_gamma"),
             assumptions_held=sum(bool(r["assumptions_held"]) for r in good),
             designed=where not in undesigned,
-            ok=bool(good) and len(good) == len(group) and all(r["ok"] for r in good) and not over, error=error))
+            ok=bool(good) and len(good) == len(group) and all(r["ok"] for r in good) and not over, error=error,
+            label=good[0]["label"] if good else ""))
     return tuple(out)
 
 
@@ -322,7 +361,14 @@ def run(base: scenario.Scenario, text: str, key: str, values: Sequence[float], s
 def figure(c: Comparison, stem: Path, formats: Sequence[str], title: str) -> list[Path]:
     """R_s of each scheme against the axis, a panel per disturbance, with its own bound and the
     data-rate line (ncs.record.compare_plot); the title ends with the run length H."""
-    from ncs.record.compare_plot import Panel, SchemeCurve, compare_figure
+    from ncs.record.compare_plot import compare_figure
+
+    return compare_figure(*_figure_parts(c, title), stem, formats)
+
+
+def _figure_parts(c: Comparison, title: str) -> tuple[str, str, list[Any]]:
+    """The figure's title (ending with the run length H), x label and panels."""
+    from ncs.record.compare_plot import Panel, SchemeCurve
 
     panels = []
     for under in c.disturbances:
@@ -331,13 +377,19 @@ def figure(c: Comparison, stem: Path, formats: Sequence[str], title: str) -> lis
             rows = [c.row(kind, v, under) for v in c.values]
             curves.append(SchemeCurve(scheme=kind, x=list(c.values), mean=[r.R_s_mean for r in rows],
                                       low=[r.R_s_min for r in rows], high=[r.R_s_max for r in rows],
-                                      bound=[r.bound for r in rows], seeds=max(r.seeds for r in rows)))
+                                      bound=[r.bound for r in rows], seeds=max(r.seeds for r in rows),
+                                      labels=[r.label for r in rows]))
         mine = [r for r in c.rows if r.disturbance == under]
         data_rate = sorted(dict((r.value, r.data_rate) for r in mine if math.isfinite(r.data_rate)).items())
         panels.append(Panel(name=under, conditions=f"{mine[0].conditions}; H = {c.horizon_s:g} s", curves=curves,
                             data_rate=([x for x, _ in data_rate], [y for _, y in data_rate])))
     x_label = r"delay bound $\gamma$ (s)" if c.key == "channel.gamma" else c.key
-    return compare_figure(f"{title}; runs of H = {c.horizon_s:g} s", x_label, panels, stem, formats)
+    return f"{title}; runs of H = {c.horizon_s:g} s", x_label, panels
+
+
+def format_text(c: Comparison) -> str:
+    """What `ncs compare` prints: the rows (`format_rows`), then the verdict on every check summed over the runs."""
+    return "\n".join([format_rows(c), *format_verdict(c.checks, "guarantees, summed over the runs")])
 
 
 def format_rows(c: Comparison) -> str:
@@ -357,7 +409,8 @@ def format_rows(c: Comparison) -> str:
         lines.append(f"{r.disturbance:<11} {r.scheme:<12} {r.value:>14.6g} {r.seeds:>5} {r.R_s_mean:>9.4g} "
                      f"{r.R_s_std:>7.3g} {r.R_s_min:>7.4g} {r.R_s_max:>7.4g} {r.packets:>8.4g} {r.bits_per_packet:>8} "
                      f"{ratio:>10} {r.bound:>8.4g} {r.data_rate:>7.4g} "
-                     f"{'yes' if r.ok else 'NO' if r.designed else '-':>3}{channel}" + (f"  ({r.error})" if r.error else ""))
+                     f"{'yes' if r.ok else 'NO' if r.designed else '-':>3}{channel}"
+                     + (f"  [{r.label}]" if r.label else "") + (f"  ({r.error})" if r.error else ""))
     lines.append(f"bound: the scheme's own rate bound over a run of length H, the one each run is held to: "
                  f"g (1/tau + 1/H) with its integer g ({cite('uppertrig1234 x g')}; no-timing: docs/no-timing.md's "
                  "nt-rate), R (1/T + 1/H) for periodic (its first sample is at t = 0); a run above it is not ok; "

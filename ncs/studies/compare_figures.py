@@ -16,13 +16,12 @@ from ncs.studies.figures import FORMATS, Figure, Settings
 
 THESIS = ("\"In addition to the data payload, the reception time of the packets carries information\" "
           "(Section II), so the sensor can send fewer bits. No figure of the paper shows it: here the same "
-          "points run through the paper's scheme, the same trigger with t_s sent as a time stamp (no-timing, "
-          "docs/no-timing.md) and periodic sampling with the same worst-case |z| bound (as ncs baseline "
-          "designs it), under the scenario's disturbance and under the worst ncs has against each scheme.")
+          "points run through the paper's scheme, the same trigger with t_s sent as the tolerance cells since the "
+          "previous packet (no-timing, docs/no-timing.md, no horizon) and periodic sampling with the same "
+          "worst-case |z| bound (as ncs baseline designs it, its period at least (D + 1) dt), under the scenario's "
+          "disturbance and under the worst ncs has against each scheme.")
 PAPER_FIGURE = "no figure: the paper's thesis"
-# why no-timing's R_s is above timing's whatever the run: its stamp resolves t_s over the whole run
-STAMP_SPANS_THE_RUN = ("no-timing's time stamp resolves t_s over the whole run, about log2(H/(2 b gamma)) bits "
-                       "for a run of H s, more than the timing packet's g at every gamma of a run this long")
+UNDER = {"scenario": "the scenario's disturbance", "worst": "the worst disturbance"}  # a claim's words for each
 # (figure label, shipped scenario, gamma range) of each comparison figure
 CASES = (("compare-scalar", "scalar", 0.01, 0.2), ("compare-pendulum", "pendulum", 0.01, 0.2))
 
@@ -44,20 +43,25 @@ def runs_total(s: Settings) -> int:
                for _, _, lo, hi in CASES)
 
 
+def _seeds(c: compare.Comparison, kind: str, value: float, under: str) -> list[float]:
+    """R_s of every seed `kind` ran at `value` under `under` (bit/s)."""
+    return [r["R_s"] for r in c.runs if r[compare.DISTURBANCE] == under and r[compare.KIND] == kind
+            and r[c.key] == value and not r["error"]]
+
+
 def _claims(c: compare.Comparison) -> list[Claim]:
-    """The thesis against these numbers, under each disturbance: no-timing needs more than timing
-    at every gamma; and each event-triggered scheme stays within its own rate bound over the run."""
-    above = [(u, v) for u in c.disturbances for v in c.values
-             if c.row("no-timing", v, u).R_s_mean > c.row("timing", v, u).R_s_mean]
+    """The thesis against these numbers, judged under each disturbance apart and over every seed:
+    every seed of timing below every seed of no-timing at every gamma (a measured claim: no-timing's
+    packet does not grow with the run, so nothing makes it hold by construction, and under the worst
+    disturbance it can fail); and each event-triggered scheme stays within its own rate bound over the run."""
     over = [f"{k} at gamma = {v:.3g} s ({u})" for u in c.disturbances for k in ("timing", "no-timing")
             for v in c.values if not c.row(k, v, u).R_s_max <= c.row(k, v, u).bound]
-    per = "; ".join(f"{sum(a == u for a, _ in above)} of {len(c.values)} under {u}" for u in c.disturbances)
     return [
-        claims.by_construction(
-            Claim("the decoder that reads the reception time needs fewer bits per second than the one that does not",
-                  len(above) == len(c.values) * len(c.disturbances),
-                  f"R_s of no-timing above timing at {per} values of gamma (runs of H = {c.horizon_s:g} s; the stamp "
-                  "grows with H)"), STAMP_SPANS_THE_RUN),
+        *(claims.below_for_every_seed(
+            "the decoder that reads the reception time needs fewer bits per second than the one that does not, "
+            f"under {UNDER[u]} ({c.row('timing', c.values[0], u).conditions}), runs of H = {c.horizon_s:g} s",
+            "timing", "no-timing", c.values, [_seeds(c, "timing", v, u) for v in c.values],
+            [_seeds(c, "no-timing", v, u) for v in c.values]) for u in c.disturbances),
         Claim("each event-triggered scheme stays within its own rate bound (g (1/tau + 1/H) with its g)", not over,
               "above it: " + ", ".join(over) if over else "every run at or below it"),
     ]
@@ -69,7 +73,8 @@ def _measured(c: compare.Comparison) -> list[str]:
         lines.append(f"disturbance {u}: {c.row(c.schemes[0], c.values[0], u).conditions}; H = {c.horizon_s:g} s")
         for v in c.values:
             cells = "; ".join(f"{k} {c.row(k, v, u).R_s_mean:.3g} (g = {c.row(k, v, u).bits_per_packet}, its bound "
-                              f"{c.row(k, v, u).bound:.3g})" for k in c.schemes)
+                              f"{c.row(k, v, u).bound:.3g}{', ' + c.row(k, v, u).label if c.row(k, v, u).label else ''})"
+                              for k in c.schemes)
             lines.append(f"{u}, gamma = {v:.3g} s, R_s in bit/s: {cells}")
         below = [f"{v:.3g}" for v in c.values
                  if c.row("periodic", v, u).R_s_mean < c.row("timing", v, u).R_s_mean]

@@ -24,7 +24,7 @@ from typing import Any, Protocol
 from ncs import scenario
 from ncs.errors import ScenarioError
 from ncs.paper import cite
-from ncs.record.report import combined
+from ncs.record.report import combined, format_verdict
 from ncs.record.summary import Bound, Check, ModeSummary, RunSummary
 
 
@@ -132,7 +132,8 @@ def row_of(task: Task, s: RunSummary) -> dict[str, Any]:
     return {
         **dict(task.point), **dict(task.tags), "seed": task.seed, "duration": s.duration,
         "R_s": s.R_s, "R_tr": s.R_tr, "packets": s.packets, "payload_bits": s.payload_bits,
-        "g": "/".join(str(m.g) for m in modes), "J": "/".join(f"{m.J:.6g}" for m in modes),
+        "g": "/".join(str(m.g) for m in modes), "J": "/".join(repr(m.J) for m in modes),  # to the last bit
+        "label": "; ".join(m.label for m in modes if m.label),  # a stamp's H, a period's floor
         "R_s_bound_run": total(lambda m: m.R_s_bound_run),
         "R_s_bound_finite": total(lambda m: m.R_s_bound_finite),
         "R_s_sufficient": bound(lambda m: m.sufficient_rate),  # eq. (21) (complex: (42))
@@ -145,7 +146,7 @@ def row_of(task: Task, s: RunSummary) -> dict[str, Any]:
         "lost": sum(m.lost for m in modes), "delays_over_gamma": sum(m.delays_over_gamma for m in modes),
         "retransmissions": sum(m.retransmissions for m in modes), "assumptions_held": s.assumptions_held,
         "max_z_over_J": max((m.max_abs_z / m.J for m in modes), default=0.0),
-        "diverged": any(not c.held for c in s.checks if c.scope == "plant"),
+        "diverged": s.diverged_at is not None, "diverged_at": s.diverged_at,  # the plant check's rule
         "ok": s.ok, "broken": "; ".join(c.name for c in s.broken),
         "digest": s.digest, "mcap": task.record or "", "error": "",
         "checks": list(s.checks),  # summed over the runs by `sweep`, not a table column
@@ -178,6 +179,16 @@ class Progress:
     running: int
 
 
+def moves(bar: Any) -> Callable[[Progress], None]:
+    """A sweep's `progress` callback that moves a tqdm `bar`: runs done of all, running and failed ones."""
+    def show(p: Progress) -> None:
+        bar.total = p.total
+        bar.update(p.done - bar.n)
+        bar.set_postfix_str(f"running {p.running}, failed {p.failed}", refresh=False)
+
+    return show
+
+
 class Engine(Protocol):
     """Runs a sweep's tasks somewhere (ncs.studies.engines); `sweep` drives it."""
 
@@ -206,7 +217,7 @@ def aggregate(rows: list[dict[str, Any]], keys: list[str]) -> list[dict[str, Any
             "R_s_mean": statistics.fmean(rates), "R_s_std": statistics.stdev(rates) if len(rates) > 1 else 0.0,
             "R_s_min": min(rates), "R_s_max": max(rates),
             "R_tr_mean": statistics.fmean(r["R_tr"] for r in group),
-            "g": first["g"], "J": first["J"],
+            "g": first["g"], "J": first["J"], "label": first["label"],
             **{k: first[k] for k in ("R_s_bound_run", "R_s_bound_finite", "R_s_sufficient", "R_s_necessary",
                                      "R_s_necessary_valid", "data_rate")},
             "runs_over_bound": sum(r["R_s"] > r["R_s_bound_finite"] for r in group),
@@ -252,13 +263,15 @@ def sweep(tasks: list[Task], keys: list[str], engine: Engine, progress: Callable
             failed += bool(outcome.row["error"])
         if progress:
             progress(Progress(len(tasks), len(outcomes), failed, engine.running()))
+    # a stop that came during the last run, which it cut short, leaves the sweep partial too
+    partial = stopping_at is not None or stop_requested()
     ran = [outcomes[t.index] for t in tasks if t.index in outcomes and outcomes[t.index].row["error"] != NOT_RUN]
     rows = [o.row for o in ran]
     checks = combined(row.pop("checks", []) for row in rows)
     placement = [{**{k: o.row[k] for k in keys}, "seed": o.row["seed"], "worker": o.worker, "host": o.host,
                   "retries": o.retries} for o in ran]
     return SweepResult(rows=rows, points=aggregate(rows, keys), wall_seconds=time.perf_counter() - start,
-                       placement=placement, partial=stopping_at is not None, not_run=len(tasks) - len(ran),
+                       placement=placement, partial=partial, not_run=len(tasks) - len(ran),
                        checks=checks)
 
 
@@ -288,8 +301,15 @@ def format_points(points: list[dict[str, Any]], keys: list[str]) -> str:
         lines.append("".join(f"{p[k]:>16.6g}" for k in keys)
                      + f" {p['seeds']:>5} {p['R_s_mean']:>9.4g} {p['R_s_std']:>7.3g} {p['R_s_min']:>7.4g} "
                        f"{p['R_s_max']:>7.4g} {p['g']:>4} {p['R_s_bound_run']:>10.4g} {p['R_s_sufficient']:>11.4g} "
-                       f"{nec:>14} {p['data_rate']:>7.4g} {p['runs_not_ok']:>6}")
+                       f"{nec:>14} {p['data_rate']:>7.4g} {p['runs_not_ok']:>6}"
+                     + (f"  [{p['label']}]" if p["label"] else ""))
     lines.append(f"sufficient: the paper's R_s with real g, {cite('inftranrate')}; necessary: {cite('necessT')}, "
                  "(n/a) where its hypotheses (M <= AJ, beta <= gamma) fail: there it bounds nothing")
     return "\n".join(lines)
 
+
+
+def format_result(result: SweepResult, keys: list[str]) -> str:
+    """What `ncs sweep` prints of a sweep over `keys`: its points, then the verdict on every check
+    summed over the runs."""
+    return "\n".join([format_points(result.points, keys), *format_verdict(result.checks, "guarantees, summed over the runs")])
