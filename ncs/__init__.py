@@ -12,6 +12,8 @@ The Python interface (ncs.api), for notebooks and scripts:
     ncs.open_recording("run.mcap").summary   # what `ncs analyze` reads
     ncs.theory(sc).modes[0].bounds
     ncs.save(sc, "mine.toml")                # its TOML, which ncs.load reads back to the same digest
+    ncs.simulate_network(ncs.load("pendulum-8-link")).summary.network.delay_max   # 8 loops, one link
+    ncs.capacity(ncs.load("pendulum-8-link")).rows    # how many loops the link carries, per scheme
 
 Every result (Run, Sweep, Comparison, TheoryReport) shows itself in a notebook as a compact table,
 prints as the text `ncs` prints, and has .to_pandas() and .plot() (a matplotlib Figure). A scheme of
@@ -29,7 +31,22 @@ from typing import TYPE_CHECKING, Any
 from ncs.version import __version__
 
 if TYPE_CHECKING:
-    from ncs.api import Run, Sweep, compare, load, open_recording, save, simulate, sweep, theory, up, with_overrides
+    from ncs.api import (
+        LoopsRun,
+        Run,
+        Sweep,
+        capacity,
+        compare,
+        load,
+        open_recording,
+        save,
+        simulate,
+        simulate_network,
+        sweep,
+        theory,
+        up,
+        with_overrides,
+    )
     from ncs.errors import RunError, ScenarioError
     from ncs.record.summary import Check, ModeSummary, ModeTheory, RunSummary, StateSummary, TheoryReport
     from ncs.scenario import Scenario
@@ -48,8 +65,8 @@ if TYPE_CHECKING:
     from ncs.studies.compare import CompareRow, Comparison
 
 _FROM = {
-    "ncs.api": ("Run", "Sweep", "compare", "load", "open_recording", "save", "simulate", "sweep", "theory", "up",
-                "with_overrides"),
+    "ncs.api": ("LoopsRun", "Run", "Sweep", "capacity", "compare", "load", "open_recording", "save", "simulate",
+                "simulate_network", "sweep", "theory", "up", "with_overrides"),
     "ncs.errors": ("RunError", "ScenarioError"),
     "ncs.record.summary": ("Check", "ModeSummary", "ModeTheory", "RunSummary", "StateSummary", "TheoryReport"),
     "ncs.scenario": ("Scenario",),
@@ -62,11 +79,11 @@ _FROM = {
 }
 _WHERE = {name: module for module, names in _FROM.items() for name in names}
 # the names of _FROM, spelled out for readers and linters
-__all__ = ["Bound", "ChannelMode", "Check", "CompareRow", "Comparison", "Condition", "Limits", "ModeContext",
+__all__ = ["Bound", "ChannelMode", "Check", "CompareRow", "Comparison", "Condition", "Limits", "LoopsRun", "ModeContext",
            "ModeSummary", "ModeTheory", "Run", "RunError", "RunSummary", "Scenario", "ScenarioError", "Scheme",
-           "StateSummary", "Sweep", "TheoryReport", "__version__", "compare", "data_rate_complex", "data_rate_real",
-           "error_bound", "growth", "inter_event_lower", "load", "open_recording", "save", "simulate", "sweep",
-           "theory", "trigger_rate_upper", "up", "with_overrides"]
+           "StateSummary", "Sweep", "TheoryReport", "__version__", "capacity", "compare", "data_rate_complex",
+           "data_rate_real", "error_bound", "growth", "inter_event_lower", "load", "open_recording", "save", "simulate",
+           "simulate_network", "sweep", "theory", "trigger_rate_upper", "up", "with_overrides"]
 
 
 def __getattr__(name: str) -> Any:

@@ -24,7 +24,7 @@ from ncs import scenario as scenario_module
 from ncs.errors import ScenarioError
 from ncs.record import display
 from ncs.record.report import format_summary, theory_report
-from ncs.record.summary import Check, RunSummary, TheoryReport
+from ncs.record.summary import Check, LoopsSummary, RunSummary, TheoryReport
 from ncs.runtime.timing import JOIN_TIMEOUT, STALL_TIMEOUT
 from ncs.scenario import Scenario
 
@@ -35,6 +35,7 @@ if TYPE_CHECKING:
     from ncs.record.mcap import Recorder
     from ncs.record.trace import Trace
     from ncs.scheme.design import Design
+    from ncs.studies.capacity import CapacityReport
     from ncs.studies.compare import Comparison
     from ncs.studies.sweep import Progress, SweepResult
     from ncs.transport.memory import Observer
@@ -235,6 +236,46 @@ def simulate(scenario: Scenario | Design, *, record: str | Path | Recorder | Non
     return Run(summary=result.summary, planned=scenario.ticks, trace=kept, recording=path)
 
 
+@dataclass(frozen=True, kw_only=True)
+class LoopsRun:
+    """A run of many loops on one network (network.loops, [network]): each loop's summary, the network's."""
+
+    summary: LoopsSummary
+    planned: int
+
+    @property
+    def loops(self) -> tuple[RunSummary, ...]:
+        """Each loop's own summary, in loop order."""
+        return self.summary.loops
+
+    @property
+    def ok(self) -> bool:
+        """Every loop completed and every guarantee of every loop held."""
+        return all(s.ticks == self.planned for s in self.loops) and self.summary.ok
+
+
+def simulate_network(scenario: Scenario | Design) -> LoopsRun:
+    """`ncs sim` of `scenario` (or its design), whose loops share a network (docs/network.md): network.loops copies
+    of its loop, seeds seed, seed + 1, ..., each with its own roles, guarantees and summary, their
+    packets through the one [network] model. No recording yet: MCAP holds one loop."""
+    from ncs.runtime.local import simulate_network as run_network
+    from ncs.scheme.design import Design
+
+    d = scenario if isinstance(scenario, Design) else design(scenario)
+    return LoopsRun(summary=run_network(d).summary, planned=d.scenario.ticks)
+
+
+def capacity(scenario: Scenario, schemes: Sequence[str] = ("timing", "no-timing", "periodic"), *,
+             duration: float | None = None, run: bool = True) -> CapacityReport:
+    """`ncs capacity`: per scheme of `schemes`, the most copies of the loop the [network] of `scenario`
+    carries (a design whose gamma covers the derived bound), confirmed by `ncs sim` of that many loops (every
+    guarantee held, no delay past gamma) and refused at one more (no design). `duration`: the run
+    length T of the count and its runs; `run` False: the analytic count alone (ncs.studies.capacity)."""
+    from ncs.studies import capacity as cap
+
+    return cap.capacity(scenario, schemes, duration, run)
+
+
 def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | None = None,
        listen: Sequence[str] = (), remote: Sequence[str] = (), stall_timeout: float = STALL_TIMEOUT,
        join_timeout: float = JOIN_TIMEOUT, secret: bytes | None = None, secret_hint: str = "",
@@ -261,9 +302,11 @@ def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | No
     from ncs.runtime import placement as placement_module
     from ncs.runtime.keeptime import KeepTime
     from ncs.runtime.launcher import LaunchOptions, launch
+    from ncs.runtime.roster import single_loop
     from ncs.runtime.spec import RunSpec
     from ncs.scheme import design as design_module
 
+    single_loop(scenario, "ncs up")  # not yet: one process per role per loop and a network process
     check_wait_viewer(scenario, wait_viewer)
     keep_time = KeepTime(sched_fifo, mlock)
     if keep_time.args() and scenario.clock.mode != "realtime":
@@ -546,5 +589,6 @@ def with_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario
     return scenario_module.overridden(scenario, assignments(overrides))
 
 
-__all__ = ["Check", "Run", "RunSummary", "Scenario", "Sweep", "TheoryReport", "compare", "load", "open_recording",
-           "save", "simulate", "sweep", "theory", "up", "with_overrides"]
+__all__ = ["Check", "LoopsRun", "LoopsSummary", "Run", "RunSummary", "Scenario", "Sweep", "TheoryReport", "capacity",
+           "compare", "load", "open_recording", "save", "simulate", "simulate_network", "sweep", "theory", "up",
+           "with_overrides"]

@@ -59,22 +59,24 @@ def _what_broke(broken: Iterable[Check]) -> str:
     return "; ".join(f"{scope} broke {' and '.join(rules)}" for scope, rules in by_scope.items())
 
 
-def finish(broken: list[Check], allowed: bool, runs: tuple[int, int] | None = None) -> None:
+def finish(broken: list[Check], allowed: bool, runs: tuple[int, int] | None = None, what: str = "") -> None:
     """After the summary is printed: exit VIOLATED, saying what broke, unless `allowed`, nothing broke,
     or every violation came only after a channel assumption broke (loss, a delay past gamma: what a
     study of such a channel sets out to see; `broken_while_assumed`, the one rule), which is said and
-    exits 0. `runs` = (runs that broke something, runs) for a sweep, whose checks are summed over its runs."""
+    exits 0. `runs` = (runs that broke something, runs) for a sweep, whose checks are summed over its runs;
+    `what` says what broke instead of the checks one by one (many loops: the summary lists them)."""
     if not broken:
         return
     from ncs.record.summary import broken_while_assumed  # lazily, as the report (see above)
 
     where = f"in {runs[0]} of {runs[1]} runs, " if runs else ""
+    what = what or _what_broke(broken)
     if not broken_while_assumed(broken):
-        click.echo(f"ncs: {where}{_what_broke(broken)}; every violation came after a channel assumption broke "
+        click.echo(f"ncs: {where}{what}; every violation came after a channel assumption broke "
                    f"(a packet lost or a delay past gamma): exit {OK}", err=True)
         return
     if allowed:
-        click.echo(f"ncs: {where}{_what_broke(broken)}; accepted (--allow-violations)", err=True)
+        click.echo(f"ncs: {where}{what}; accepted (--allow-violations)", err=True)
         return
-    click.echo(f"ncs: {where}{_what_broke(broken)}; exit {VIOLATED} (--allow-violations to accept)", err=True)
+    click.echo(f"ncs: {where}{what}; exit {VIOLATED} (--allow-violations to accept)", err=True)
     sys.exit(VIOLATED)

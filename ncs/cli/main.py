@@ -15,7 +15,7 @@ import click
 
 from ncs.cli import options
 from ncs.cli.errors import INTERRUPTED, fail, finish, located, reported
-from ncs.errors import ScenarioError
+from ncs.errors import VIOLATED, ScenarioError
 from ncs.paper import cite
 from ncs.version import __version__
 
@@ -138,6 +138,9 @@ def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_pa
     with reported(scenario_file):
         sc = api.load(scenario_file, options.forced(overrides, force))
         design = api.design(sc)
+        if sc.network.shared:
+            _sim_loops(design, record_path or sc.record.mcap, live_port, as_json, allow_violations)
+            return
         live = options.live_address(live_port, live_host, wait_viewer)
         if live is not None and pace is None:
             pace = 1.0  # a person follows it in real time
@@ -150,6 +153,23 @@ def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_pa
     finish(run.summary.broken, allow_violations)
 
 
+def _sim_loops(design: Any, record_path: str | None, live_port: int | None, as_json: bool,
+               allow_violations: bool) -> None:
+    """`ncs sim` of many loops or a shared network (docs/network.md): each loop's summary, the network's."""
+    from ncs import api
+    from ncs.record.report import format_loops
+
+    if record_path is not None or live_port is not None:
+        raise ScenarioError(f"record: a run of network.loops = {design.scenario.network.loops} on a "
+                            f'"{design.scenario.network.kind}" network is not recorded or served live yet (one loop '
+                            "per recording); run it without --record, --live and record.mcap")
+    run = api.simulate_network(design)
+    _print(run.summary, as_json, format_loops)
+    bad = [str(n) for n, r in enumerate(run.loops) if not r.ok]
+    finish(run.summary.broken, allow_violations,
+           what=f"guarantees broke in loop {', '.join(bad)} of {len(run.loops)} (see the summary)")
+
+
 @main.command()
 @options.scenario
 def theory(scenario_file: str, overrides: tuple[str, ...], as_json: bool) -> None:
@@ -158,6 +178,28 @@ def theory(scenario_file: str, overrides: tuple[str, ...], as_json: bool) -> Non
     from ncs.record.report import format_theory
 
     _print(_from_scenario(scenario_file, overrides, api.theory), as_json, format_theory)
+
+
+@main.command()
+@options.scenario
+@click.option("--schemes", default="timing,no-timing,periodic", show_default=True, metavar="KIND,KIND,...",
+              help="The schemes to count loops for (scheme.kind values).")
+@click.option("--duration", type=click.FloatRange(min=0, min_open=True), default=None, metavar="S",
+              help="Run length T for the count and its confirmation runs (default: the scenario's duration).")
+@click.option("--no-run", is_flag=True, help="Only the analytic count; no confirmation runs.")
+def capacity(scenario_file: str, overrides: tuple[str, ...], as_json: bool, schemes: str, duration: float | None,
+             no_run: bool) -> None:
+    """How many copies of the scenario's loop its [network] carries, per scheme, confirmed by runs."""
+    from ncs import api
+    from ncs.studies import capacity as cap
+    from ncs.studies.compare import parse_schemes
+
+    report = _from_scenario(scenario_file, overrides,
+                            lambda sc: api.capacity(sc, parse_schemes(schemes), duration=duration, run=not no_run))
+    _print(report, as_json, cap.format_report)
+    bad = [r.scheme for r in report.rows if not r.ok]
+    if bad:
+        fail(f"capacity: not confirmed for {', '.join(bad)} (the rows say why)", VIOLATED)
 
 
 @main.command()

@@ -7,27 +7,36 @@ it (`RunSummary.broken`).
 
 from __future__ import annotations
 
+import hashlib
 import math
 from collections import Counter
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import replace
 from typing import Any
 
+from ncs.network import fixed_point
+from ncs.network.base import DelayBound
 from ncs.paper import cite
+from ncs.plants.model import loop_designs
 from ncs.record.summary import (
     Check,
     InputDisturbance,
+    LoopOnNetwork,
+    LoopsSummary,
     ModeDesign,
     ModeSummary,
     ModeTheory,
+    NetworkSummary,
+    NetworkTheory,
     RealtimeSummary,
     RunSummary,
     StateSummary,
     TheoryReport,
 )
-from ncs.roles.guarantees import DIVERGED, RATE, Guarantee, for_kind
+from ncs.roles.guarantees import DIVERGED, NETWORK_DELAY, RATE, Guarantee, for_kind
 from ncs.roles.monitor import ModeStats, Monitor
-from ncs.scenario import GilbertLoss
+from ncs.roles.network import LoopPort, NetworkRole
+from ncs.scenario import GilbertLoss, Network, Scenario
 from ncs.scheme import theory
 from ncs.scheme.design import ChannelMode, Design
 from ncs.scheme.mode_kinds import Limits
@@ -42,12 +51,52 @@ def _mode_header(cm: ChannelMode) -> dict[str, Any]:
 
 
 def theory_report(design: Design) -> TheoryReport:
+    sc = design.scenario
     return TheoryReport(scenario=design.scenario.name, eigenvalues=tuple(m.eigenvalue for m in design.modal.modes),
                         modes=tuple(ModeTheory(**_mode_header(cm), bounds=(*cm.bounds(), *_loss_bounds(design, cm)))
                                     for cm in design.channel_modes),
                         disturbance_through_u=input_disturbance_bound(design) if design.scenario.plant.w_through_u
                         else None,
+                        network=None if sc.network.kind == "ideal" else network_theory(design),
                         warnings=tuple(design.warnings))
+
+
+def network_theory(design: Design) -> NetworkTheory:
+    """Every flow's bound on the network at each loop's design, and the gamma fixed point of copies
+    of the loop (none for [[loop]] tables of different loops: each keeps its own gamma)."""
+    sc, net = design.scenario, design.scenario.network
+    found = loop_bounds(net, loop_designs(design))
+    if sc.loop:
+        return NetworkTheory(kind=net.kind, loops=net.loops, capacity=net.capacity or 0.0, dt=sc.dt,
+                             gamma=sc.channel.gamma, D=sc.max_delay_ticks, bounds=tuple(found), fixed_point=None,
+                             fixed_point_D=None, fixed_point_bound=None,
+                             why="not sought for [[loop]] tables: the fixed point is one gamma for copies of one loop")
+    point = fixed_point.fixed_point(sc)
+    return NetworkTheory(kind=net.kind, loops=net.loops, capacity=net.capacity or 0.0, dt=sc.dt, gamma=sc.channel.gamma,
+                         D=sc.max_delay_ticks, bounds=tuple(found), fixed_point=point.gamma, fixed_point_D=point.D,
+                         fixed_point_bound=point.worst if point.found else None, why=point.why)
+
+
+def format_network_theory(n: NetworkTheory) -> list[str]:
+    """The bound with its terms, whether it is within gamma, and the fixed point."""
+    worst = n.worst
+    verdict = (f"d = {worst.ticks(n.dt)} ticks {'<=' if n.covered else '>'} D = {n.D}: "
+               f"{'within' if n.covered else 'PAST'} gamma" if worst.finite else f"none: {worst.why}")
+    lines = [f"network {n.kind}, {n.loops} loops, capacity {n.capacity:g} bit/s ({worst.analysis})",
+             f"  delay bound at gamma = {n.gamma:g} s: "
+             f"{f'{worst.seconds:.6g} s' if worst.finite else 'no finite one'}, loop {worst.loop} ({verdict})"]
+    lines += [f"    {t.name:<44} {float(t.seconds):.6g} s" for t in worst.terms]
+    others = sorted({round(b.seconds, 12) for b in n.bounds})
+    if len(others) > 1:
+        lines.append(f"  the loops' bounds range from {others[0]:.6g} s to {others[-1]:.6g} s")
+    if n.fixed_point is None:
+        lines.append(f"  fixed point: none ({n.why})")
+    else:
+        b = n.fixed_point_bound
+        assert b is not None
+        lines.append(f"  fixed point: gamma* = {n.fixed_point:g} s (bound there {b.seconds:.6g} s, d = {b.ticks(n.dt)} "
+                     f"ticks <= D = {n.fixed_point_D})")
+    return lines
 
 
 def _loss_bounds(design: Design, cm: ChannelMode) -> list[theory.Bound]:
@@ -115,7 +164,21 @@ def checks(design: Design, monitor: Monitor) -> list[Check]:
            for cm, st, lim in zip(design.channel_modes, monitor.stats, monitor.limits)
            for g in for_kind(cm.guarantee_kind)]
     out.append(_divergence(design, monitor))
+    if monitor.shared is not None:
+        out.append(_network_check(monitor, monitor.shared))
     return out
+
+
+def _network_check(monitor: Monitor, port: LoopPort) -> Check:
+    """Every delivered packet's exact delay against the bound the network's analysis derives for its flow."""
+    net = monitor.network
+    bound = max(port.bounds, key=lambda b: b.seconds)
+    if not bound.finite:
+        return Check.of_guarantee(NETWORK_DELAY, "network", "network", 0, 0, f"not checked: no finite bound "
+                                  f"({bound.why}); longest {net.delay_max:.6g} s", skipped=bound.why)
+    detail = f"longest {net.delay_max:.6g} s, derived bound {bound.seconds:.6g} s ({bound.analysis})"
+    return Check.of_guarantee(NETWORK_DELAY, "network", "network", net.over_bound, net.delivered, detail,
+                              assumed=net.assumed)
 
 
 def _divergence(design: Design, monitor: Monitor) -> Check:
@@ -168,6 +231,74 @@ def run_summary(design: Design, monitor: Monitor) -> RunSummary:
         loss=_loss_name(sc.channel.loss),
         assumptions_broken_at=None if monitor.broken_at is None else monitor.broken_at * sc.dt,
         diverged_at=None if monitor.diverged is None else monitor.diverged.tick * sc.dt)
+
+
+def loop_bounds(net: Network, designs: Sequence[Design]) -> list[DelayBound]:
+    """Every flow's derived bound on the network, loop by loop and mode by mode, at each loop's design."""
+    traffics = [fixed_point.traffic_of(d.scenario, d.channel_modes, d.header_bits) for d in designs]
+    return fixed_point.bounds(net, fixed_point.loop_flows(net, traffics, designs[0].dt))
+
+
+def network_summary(sc: Scenario, role: NetworkRole, designs: Sequence[Design], monitors: list[Monitor],
+                    bounds: list[DelayBound]) -> NetworkSummary:
+    """The shared network of a run: measured delays against each loop's gamma and derived bound."""
+    T = (monitors[0].ticks if monitors else 0) * sc.dt
+    per_loop = []
+    for n, (d, m, port) in enumerate(zip(designs, monitors, role.ports)):
+        worst = max(b.seconds for b in port.bounds)
+        per_loop.append(LoopOnNetwork(loop=n, seed=d.scenario.seed, gamma=d.scenario.channel.gamma,
+                                      delivered=m.network.delivered,
+                                      delay_max=m.network.delay_max, delay_bound=worst,
+                                      over_bound=m.network.over_bound,
+                                      delays_past_gamma=sum(st.delays_over_gamma for st in m.stats),
+                                      dropped=dict(sorted(port.drops.items())),
+                                      utilization=float(port.airtime) / T if T else 0.0))
+    worst_bound = max(bounds, key=lambda b: b.seconds)
+    dropped: Counter[str] = Counter()
+    for p in per_loop:
+        dropped.update(p.dropped)
+    return NetworkSummary(kind=sc.network.kind, loops=len(per_loop), capacity=sc.network.capacity or 0.0,
+                          analysis=worst_bound.analysis, delay_max=max(p.delay_max for p in per_loop),
+                          delay_bound=worst_bound.seconds, bound=worst_bound.to_dict(),
+                          delays_past_gamma=sum(p.delays_past_gamma for p in per_loop),
+                          dropped=dict(sorted(dropped.items())), utilization=sum(p.utilization for p in per_loop),
+                          queue_max=role.queue_max, per_loop=tuple(per_loop))
+
+
+def loops_summary(sc: Scenario, loops: list[RunSummary], network: NetworkSummary | None) -> LoopsSummary:
+    """Many loops' run: the digest hashes every loop's digest in loop order."""
+    digest = hashlib.sha256("".join(f"{s.digest}\n" for s in loops).encode()).hexdigest()[:16]
+    return LoopsSummary(scenario=sc.name, loops=tuple(loops), network=network, digest=digest)
+
+
+def format_loops(s: LoopsSummary) -> str:
+    """Many loops' run: a line per loop, the network, every broken check, the digest."""
+    first = s.loops[0]
+    where = "each on its own channel" if s.network is None else f"on one shared {s.network.kind} network"
+    lines = [f"{s.scenario}: {len(s.loops)} loops {where}, {first.ticks} ticks, {first.duration:g} s, "
+             f"dt {first.dt:g} s, gamma {first.gamma:g} s"]
+    for n, r in enumerate(s.loops):
+        past = sum(m.delays_over_gamma for m in r.modes)
+        lost = sum(m.lost for m in r.modes)
+        state = "assumptions held" if r.assumptions_held else \
+            f"assumptions BROKEN from t = {r.assumptions_broken_at:g} s ({past} delays past gamma, {lost} lost)"
+        verdict = "all hold" if r.ok else f"{len(r.broken)} broken"
+        lines.append(f"  loop {n} (seed {r.seed}): R_s {r.R_s:.4g} bit/s, {r.packets} packets "
+                     f"({r.delivered} delivered); {state}; guarantees {verdict} ({len(r.all_checks)} checks)")
+    if (net := s.network) is not None:
+        drops = ", ".join(f"{k} {v}" for k, v in net.dropped.items()) or "none"
+        lines += [f"network {net.kind}, capacity {net.capacity:g} bit/s: delay max {net.delay_max:.6g} s, derived "
+                  f"bound {net.delay_bound:.6g} s ({net.analysis}); {net.delays_past_gamma} delays past gamma; "
+                  f"dropped: {drops}; utilization {net.utilization:.4g}; at most {net.queue_max} packets queued",
+                  "  bound = " + " + ".join(f"{t['name']} {t['seconds']:.6g} s" for t in net.bound["terms"])]
+    for n, r in enumerate(s.loops):
+        for c in r.broken:
+            lines.append(f"loop {n}:{format_check(c)[1:]}")
+    after = "" if any(c.violations_assumed for c in s.broken) else ", only after an assumption broke"
+    lines.append(f"guarantees: all hold in every loop ({sum(len(r.all_checks) for r in s.loops)} checks)" if s.ok
+                 else f"guarantees VIOLATED in {sum(not r.ok for r in s.loops)} of {len(s.loops)} loops{after}")
+    lines.append(f"digest {s.digest}")
+    return "\n".join(lines)
 
 
 def _loss_name(loss: float | GilbertLoss) -> str:
@@ -309,6 +440,8 @@ def format_theory(t: TheoryReport) -> str:
         lines.append(f'disturbance through u (plant.fmu.w = "input"): |w_k| <= M = {d.M:g} on each input, so '
                      f"|(B w)_j| <= M sum_k |B_jk| = [{', '.join(f'{v:.4g}' for v in d.state_bound)}] on the state; "
                      "each mode's true M is max |(P^-1 B w)_i|")
+    if t.network is not None:
+        lines += format_network_theory(t.network)
     for w in t.warnings:
         lines.append(f"warning: {w}")
     return "\n".join(lines)

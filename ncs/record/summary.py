@@ -13,6 +13,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import asdict, dataclass, fields
 from typing import TYPE_CHECKING, Any
 
+from ncs.network.base import DelayBound
 from ncs.paper import cite
 from ncs.roles.guarantees import Guarantee
 from ncs.scheme.mode_kinds import KINDS
@@ -167,6 +168,42 @@ class InputDisturbance:
 
 
 @dataclass(frozen=True, kw_only=True)
+class NetworkTheory:
+    """A shared network's delay bound at the scenario's design, and the gamma fixed point (docs/network.md)."""
+
+    kind: str
+    loops: int
+    capacity: float
+    dt: float
+    gamma: float  # the scenario's channel.gamma
+    D: int  # its max_delay_ticks: a delivery within gamma is at most D ticks after it left
+    bounds: tuple[DelayBound, ...]  # every flow's, loop by loop and mode by mode, at gamma
+    fixed_point: float | None  # the smallest gamma whose design's bound is within it; None: none
+    fixed_point_D: int | None
+    fixed_point_bound: DelayBound | None  # the largest bound at the fixed point
+    why: str = ""  # why there is no fixed point
+
+    @property
+    def worst(self) -> DelayBound:
+        return max(self.bounds, key=lambda b: b.seconds)
+
+    @property
+    def covered(self) -> bool:
+        """Whether every flow's bound, in ticks, is within the scenario's gamma: d(bound) <= D."""
+        return all((t := b.ticks(self.dt)) is not None and t <= self.D for b in self.bounds)
+
+    def to_dict(self) -> dict[str, Any]:
+        point: dict[str, Any] = {"gamma": self.fixed_point, "D": self.fixed_point_D}
+        if self.fixed_point_bound is not None:
+            point["bound"] = self.fixed_point_bound.to_dict()
+        if self.why:
+            point["why"] = self.why
+        return {"kind": self.kind, "loops": self.loops, "capacity": self.capacity, "gamma": self.gamma, "D": self.D,
+                "delay_bound": self.worst.seconds, "covered": self.covered,
+                "bounds": [b.to_dict() for b in self.bounds], "fixed_point": point}
+
+
+@dataclass(frozen=True, kw_only=True)
 class TheoryReport:
     """`ncs.theory`'s result, what `ncs theory` prints: the scenario's name, the plant's eigenvalues,
     each channel mode's design with every bound of the paper for it (`modes[i].bounds`, or
@@ -178,6 +215,7 @@ class TheoryReport:
     modes: tuple[ModeTheory, ...]  # the channel modes'
     warnings: tuple[str, ...]
     disturbance_through_u: InputDisturbance | None = None  # only where w enters with u
+    network: NetworkTheory | None = None  # only with a shared [network]
 
     def to_pandas(self) -> pandas.DataFrame:
         """A row per (channel mode, bound): mode, kind, eigenvalue (its real and imaginary parts),
@@ -222,8 +260,9 @@ class TheoryReport:
     def to_dict(self) -> dict[str, Any]:
         """The report as `ncs theory --json` prints it."""
         through_u = {} if self.disturbance_through_u is None else {"disturbance_through_u": self.disturbance_through_u.to_dict()}
+        network = {} if self.network is None else {"network": self.network.to_dict()}
         return {"scenario": self.scenario, "eigenvalues": [complex_to_json(e) for e in self.eigenvalues],
-                "modes": [m.to_dict() for m in self.modes], **through_u, "warnings": list(self.warnings)}
+                "modes": [m.to_dict() for m in self.modes], **through_u, **network, "warnings": list(self.warnings)}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -422,3 +461,83 @@ class RunSummary:
         if d.get("realtime") is not None:
             values["realtime"] = RealtimeSummary.from_dict(d["realtime"])
         return cls(**values)
+
+
+@dataclass(frozen=True, kw_only=True)
+class LoopOnNetwork:
+    """One loop's packets on a shared network: delays against its gamma and the derived bound, drops."""
+
+    loop: int
+    seed: int
+    gamma: float
+    delivered: int
+    delay_max: float  # s: the longest delay, from the tick a packet left to its arrival
+    delay_bound: float  # s: the loop's derived worst case (its largest over its modes; inf: none)
+    over_bound: int  # deliveries past the derived bound
+    delays_past_gamma: int  # packets delayed past the loop's gamma (a broken assumption)
+    dropped: Mapping[str, int]  # by reason ("full buffer", "too large"; a broken assumption)
+    utilization: float  # the share of the run the network spent transmitting the loop's packets
+
+
+@dataclass(frozen=True, kw_only=True)
+class NetworkSummary:
+    """The network many loops shared (docs/network.md): its kind, the derived bound with its terms,
+    the measured delays, drops and utilization, per loop and in all."""
+
+    kind: str
+    loops: int
+    capacity: float
+    analysis: str
+    delay_max: float
+    delay_bound: float  # the largest of every flow's derived bound (inf: none)
+    bound: Mapping[str, Any]  # the flow with that bound: DelayBound.to_dict, its terms
+    delays_past_gamma: int
+    dropped: Mapping[str, int]
+    utilization: float  # of the loops' packets, over the run
+    queue_max: int  # the most packets in the network at once
+    per_loop: tuple[LoopOnNetwork, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {**{f.name: getattr(self, f.name) for f in fields(self) if f.name != "per_loop"},
+                "dropped": dict(self.dropped), "bound": dict(self.bound),
+                "per_loop": [{**asdict(p), "dropped": dict(p.dropped)} for p in self.per_loop]}
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> NetworkSummary:
+        figures = {f.name: d[f.name] for f in fields(cls) if f.name != "per_loop"}
+        return cls(**figures, per_loop=tuple(LoopOnNetwork(**p) for p in d["per_loop"]))
+
+
+@dataclass(frozen=True, kw_only=True)
+class LoopsSummary:
+    """A run of many loops (network.loops): each loop's own summary, guarantees and checks, and the
+    network they shared (None: kind = "ideal", each loop on its own channel). `digest` covers
+    every loop's deliveries, loop by loop."""
+
+    scenario: str
+    loops: tuple[RunSummary, ...]
+    network: NetworkSummary | None
+    digest: str
+
+    @property
+    def broken(self) -> list[Check]:
+        return [c for s in self.loops for c in s.broken]
+
+    @property
+    def ok(self) -> bool:
+        return not self.broken
+
+    @property
+    def assumptions_held(self) -> bool:
+        return all(s.assumptions_held for s in self.loops)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"scenario": self.scenario, "ok": self.ok, "assumptions_held": self.assumptions_held,
+                "loops": [s.to_dict() for s in self.loops],
+                "network": None if self.network is None else self.network.to_dict(), "digest": self.digest}
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> LoopsSummary:
+        return cls(scenario=d["scenario"], loops=tuple(RunSummary.from_dict(s) for s in d["loops"]),
+                   network=None if d["network"] is None else NetworkSummary.from_dict(d["network"]),
+                   digest=d["digest"])

@@ -45,7 +45,7 @@ class AckPolicy:
     given up that may still arrive. Pure bookkeeping; the sensor asks and tells it."""
 
     def __init__(self, modes: int, timeout: int) -> None:
-        self._timeout = timeout  # ticks after a packet left at which an acknowledgement is overdue
+        self.timeout = timeout  # ticks after a packet left at which an acknowledgement is overdue
         self.in_flight: list[Sent | None] = [None] * modes
         self._given_up: list[list[Sent]] = [[] for _ in range(modes)]
 
@@ -65,7 +65,7 @@ class AckPolicy:
         acknowledgements); the slots of those given up."""
         out = []
         for slot, sent in enumerate(self.in_flight):
-            if sent is not None and tick - sent.tick >= self._timeout:
+            if sent is not None and tick - sent.tick >= self.timeout:
                 self.in_flight[slot] = None
                 self._given_up[slot] = [sent, *self._given_up[slot][:KEPT - 1]]
                 out.append(slot)

@@ -23,9 +23,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import cast
 
-from ncs import api
+from ncs import scenario as scenario_module
+from ncs.plants.model import design_for
 from ncs.record.loss_plot import MomentCurve, moment_figure
 from ncs.roles.frames import SensorFrame
+from ncs.runtime import local
 from ncs.scenario import GilbertLoss, Scenario
 from ncs.scheme import recovery
 
@@ -42,7 +44,7 @@ LAWS = ("0.1", "0.2", "0.3", "0.4", "0.5", "0.6", "0.7", "0.8",
 
 def scenario(law: str, duration: float, plant: str = PLANT) -> Scenario:
     """The shipped `plant` with channel.loss = `law` (a TOML value) for `duration` s."""
-    return api.load(plant, [f"channel.loss={law}", f"duration={duration}"])
+    return scenario_module.load(plant, [f"channel.loss={law}", f"duration={duration}"])[0]
 
 
 def streak_rate(sc: Scenario) -> float:
@@ -62,7 +64,7 @@ def running_second_moment(sc: Scenario, at: Sequence[int]) -> list[float]:
     """The time-average of (z/J)^2 of the first channel mode over ticks [0, e), for each e in `at`
     (ticks, increasing, at most the run's): one `ncs sim` run of `sc`, z read at every tick from the
     sensor's frame (the monitor's z, before a reception at that tick)."""
-    design = api.design(sc)
+    design = design_for(sc)
     J = design.channel_modes[0].J
     total, out, marks = 0.0, [], iter(at)
     mark = next(marks)
@@ -74,7 +76,7 @@ def running_second_moment(sc: Scenario, at: Sequence[int]) -> list[float]:
             out.append(total / mark)
             mark = next(marks, -1)
 
-    api.simulate(design, record=None, observers=[observe])
+    local.simulate(design, observers=[observe])
     return out
 
 
@@ -112,7 +114,7 @@ def measure(sc: Scenario, seeds: Sequence[int]) -> Moment:
     """`sc` run once per seed (its seed replaced), each measured at `ends`."""
     at = ends(sc.ticks)
     running = [running_second_moment(sc.model_copy(update={"seed": seed}), at) for seed in seeds]
-    cm = api.design(sc).channel_modes[0]
+    cm = design_for(sc).channel_modes[0]
     return Moment(label=label(sc), rate=streak_rate(sc), limit=recovery.loss_limit(cm.A, sc.max_delay_ticks, sc.dt),
                   times=[e * sc.dt for e in at], running=running,
                   growth=geometric_mean([growth(r, at) for r in running]))
