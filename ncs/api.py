@@ -11,6 +11,7 @@ over these functions; each returns a typed value, never prints, and raises `Scen
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 import math
 import numbers
@@ -23,8 +24,9 @@ from typing import TYPE_CHECKING, Any, SupportsFloat, cast
 from ncs import scenario as scenario_module
 from ncs.errors import ScenarioError
 from ncs.record import display
+from ncs.record import summary as summary_module
 from ncs.record.report import format_summary, theory_report
-from ncs.record.summary import Check, LoopsSummary, RunSummary, TheoryReport
+from ncs.record.summary import Check, LoopsSummary, RunSummary
 from ncs.runtime.timing import JOIN_TIMEOUT, STALL_TIMEOUT
 from ncs.scenario import Scenario
 
@@ -368,9 +370,27 @@ def open_recording(path: str | Path, plugins: Sequence[str] = ()) -> Run:
                trace=a.trace, recording=Path(path))
 
 
+class TheoryReport(summary_module.TheoryReport):
+    """`ncs.theory`'s result (the data of ncs.record.summary.TheoryReport), printed as `ncs theory`
+    prints it and drawn by `plot`; the text and the figure are the report's and plots' own, which
+    import the summary, so they are attached here, above both."""
+
+    def plot(self) -> Figure:
+        """Every rate bound in bit/s, a bar each (ncs.record.plots.theory_figure)."""
+        from ncs.record.plots import theory_figure
+
+        return theory_figure(self)
+
+    def __str__(self) -> str:
+        from ncs.record.report import format_theory
+
+        return format_theory(self)
+
+
 def theory(scenario: Scenario) -> TheoryReport:
     """The paper's bounds for each channel mode of `scenario`, with their validity (what `ncs theory` prints)."""
-    return theory_report(design(scenario))
+    report = theory_report(design(scenario))
+    return TheoryReport(**{f.name: getattr(report, f.name) for f in dataclasses.fields(report)})
 
 
 def _interactive() -> bool:

@@ -12,12 +12,28 @@ from __future__ import annotations
 import html
 import math
 from collections.abc import Iterable, Mapping, Sequence
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 if TYPE_CHECKING:
     import pandas
 
-    from ncs.record.summary import Check
+
+class Check(Protocol):
+    """What this module reads of a check (ncs.record.summary.Check, which imports this module: a
+    protocol here keeps the two from importing each other)."""
+
+    @property
+    def name(self) -> str: ...
+    @property
+    def held(self) -> bool: ...
+    @property
+    def violations(self) -> int: ...
+    @property
+    def of(self) -> int: ...
+    @property
+    def unit(self) -> str: ...
+    @property
+    def violations_assumed(self) -> int: ...
 
 SHOWN_ROWS = 24  # rows an HTML table shows before it says how many more there are
 PER_MODE = ("g", "J", "bits_per_packet")  # a value per channel mode, "/"-joined in a sweep's rows

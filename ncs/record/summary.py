@@ -21,7 +21,6 @@ from ncs.scheme.theory import Bound, Condition
 
 if TYPE_CHECKING:
     import pandas
-    from matplotlib.figure import Figure
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -227,22 +226,11 @@ class TheoryReport:
              "J": m.J, "g": m.g, "rho0": m.rho0, "gamma": m.gamma, "bound": b.name, "equation": cite(b.equation),
              "value": b.value, "unit": b.unit, "valid": b.valid} for m in self.modes for b in m.bounds])
 
-    def plot(self) -> Figure:
-        """Every rate bound in bit/s, a bar each (ncs.record.plots.theory_figure)."""
-        from ncs.record.plots import theory_figure
-
-        return theory_figure(self)
-
     def __repr__(self) -> str:
         kinds = ", ".join(f"mode {m.mode} {m.kind}" for m in self.modes)
         invalid = sum(not b.valid for m in self.modes for b in m.bounds)
         return (f"<ncs.TheoryReport {self.scenario}: {kinds}; {sum(len(m.bounds) for m in self.modes)} bounds, "
                 f"{invalid} with hypotheses failing, {len(self.warnings)} warnings>")
-
-    def __str__(self) -> str:
-        from ncs.record.report import format_theory
-
-        return format_theory(self)
 
     def _repr_html_(self) -> str:
         from ncs.record import display
