@@ -238,7 +238,8 @@ def test_example(block: Block, folder: Path):
 def test_every_file_the_docs_name_is_in_the_repository():
     """A path in backquotes (`ncs/numeric/exact.py`, `tools/stress.py`) names a file or folder of the
     repository, or a shipped FMU by its name (`fmus/pendulum-fmi3`, built from fmus/pendulum);
-    so does a relative link."""
+    so does a relative link (from the repository's root or the page's own folder: docs/ links
+    `channel.md`, as the site resolves it)."""
     from ncs.plants.fmu_build import shipped
 
     fmus = {f"fmus/{name}" for name in shipped()}
@@ -249,6 +250,6 @@ def test_every_file_the_docs_name_is_in_the_repository():
         named += [link for link in re.findall(r"\]\(([\w./-]+)\)", text) if "://" not in link]
         for path in named:
             where = ROOT / path if not path.startswith(("docs/", "../")) or doc.parent == ROOT else doc.parent / path
-            if not (where.exists() or (ROOT / path).exists() or path in fmus):
+            if not (where.exists() or (ROOT / path).exists() or (doc.parent / path).exists() or path in fmus):
                 missing.append(f"{doc.name}: {path}")
     assert not missing, missing
