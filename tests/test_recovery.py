@@ -4,6 +4,7 @@ run without give-ups sends exactly the packets it sent without recovery."""
 
 from __future__ import annotations
 
+import cmath
 import itertools
 import json
 import math
@@ -48,8 +49,34 @@ def test_every_delivered_recovery_packet_leaves_z_within_rho0_J(name: str) -> No
     assert worst <= 1 - 1e-6, worst
 
 
-def _run(*sets: str) -> dict:
-    return json.loads(ncs("sim", "pendulum", "--json", "--set", "duration=20", *(f"--set={s}" for s in sets)).stdout)
+@pytest.mark.parametrize("name", ["complex.toml", "complex-rate.toml"])
+def test_every_delivered_complex_recovery_packet_leaves_z_within_rho0_J(name: str) -> None:
+    """A complex mode's recovery packet (ncs.scheme.recovery.ComplexRecovery): for |z_s|/J from 1 to
+    1e6, phases all round the circle (sector edges among them), every delay d = 1..D and send ticks
+    over a cycle of D, |e^{lambda d dt} z_s - zbar| plus the most any |w| <= M adds over d dt,
+    M (e^{Re A d dt} - 1)/Re A (a disturbance turning with the flow to line up with the error), is
+    within rho0 J with a margin no roundoff reaches; and the phase bits grow with the magnitude."""
+    design = design_for(load(name))
+    cm = design.channel_modes[0]
+    rec = cm.recovery
+    assert cm.is_complex and rec is not None
+    D, dt, A, J, M = design.scenario.max_delay_ticks, design.dt, cm.A, cm.J, cm.M
+    worst = 0.0
+    phases = [2 * math.pi * i / 64 + e for i in range(64) for e in (0.0, 1e-9, -1e-9)]
+    for ratio in [1.0, 1.0 + 1e-9, 1.3, 2.0, 7.77, 20.0, 1e3, 123456.7, 1e6]:
+        for n, (phi, d) in enumerate(itertools.product(phases, range(1, D + 1))):
+            s = 1000 + n % D
+            z_s = ratio * J * cmath.exp(1j * phi)
+            bits = rec.encode(z_s, s)
+            assert len(bits) > cm.g and rec.sent_tick(bits, s + d) == s
+            z_c = cmath.exp(cm.eigenvalue * d * dt) * z_s
+            worst = max(worst, (abs(z_c - cm.zbar(bits, s + d, dt)) + M * math.expm1(A * d * dt) / A) / (cm.rho0 * J))
+    assert worst <= 1 - 1e-6, worst
+    assert rec.size(1e6 * J) > rec.size(10 * J) > rec.size(J) >= cm.g + 1
+
+
+def _run(*sets: str, name: str = "pendulum") -> dict:
+    return json.loads(ncs("sim", name, "--json", "--set", "duration=20", *(f"--set={s}" for s in sets)).stdout)
 
 
 def test_the_pendulum_survives_loss_under_the_worst_disturbance_and_longest_delays_with_recovery_only() -> None:
@@ -66,7 +93,21 @@ def test_the_pendulum_survives_loss_under_the_worst_disturbance_and_longest_dela
     assert lost["modes"][0]["max_abs_z"] > 1e6 * lost["modes"][0]["J"]
 
 
-@pytest.mark.parametrize(("name", "kind"), [("scalar", "timing"), ("pendulum", "timing"), ("scalar", "no-timing")])
+def test_the_complex_plant_keeps_every_reception_within_rho0_J_under_loss_with_recovery_only() -> None:
+    """complex.toml, 30 % of the packets lost, the worst disturbance, every delay gamma: with recovery
+    every reception keeps |z(t_c+)| <= rho0 J and the run stays bounded; without, receptions after a
+    loss land past rho0 J (its point of no return, far above J, is not reached in 20 s)."""
+    hard = ("channel.loss=0.3", 'plant.disturbance.kind="worst"', 'channel.delay="max"')
+    kept = _run(*hard, name="complex")
+    mode = kept["modes"][0]
+    assert mode["lost"] > 10 and mode["g_max"] > mode["g"]  # recovery packets went out, longer than g
+    assert mode["post_over"] == 0 and mode["max_post_ratio"] <= 1 and kept["diverged_at"] is None
+    lost = _run(*hard, "scheme.recovery=false", name="complex")["modes"][0]
+    assert lost["g_max"] == lost["g"] and lost["post_over"] > 10 and lost["max_post_ratio"] > 2
+
+
+@pytest.mark.parametrize(("name", "kind"), [("scalar", "timing"), ("pendulum", "timing"), ("scalar", "no-timing"),
+                                            ("complex", "timing"), ("complex-rate", "timing")])
 def test_a_run_without_give_ups_is_the_same_with_and_without_recovery(name: str, kind: str) -> None:
     runs = [sim(f"{name}.toml", "duration=5", f'scheme.kind="{kind}"', f"scheme.recovery={flag}")
             for flag in ("true", "false")]
@@ -81,6 +122,16 @@ def test_ncs_theory_states_the_mean_square_loss_condition_and_the_point_of_no_re
     assert bounds["recovery p*"]["valid"] and not bounds["no-return Z*"]["valid"]  # recovery on: Z* is not the rule
     off = json.loads(ncs("theory", "scalar", "--json", "--set", "scheme.recovery=false").stdout)["modes"][0]["bounds"]
     assert not next(b for b in off if b["equation"] == "recovery p*")["valid"]
+
+
+def test_ncs_theory_states_the_mean_square_loss_condition_of_a_complex_mode_with_its_real_part() -> None:
+    """complex-rate: p* = e^{-2 Re(A) (D + 1) dt}, Re(A) = 1, valid with recovery (the default) only."""
+    design = design_for(load("complex-rate.toml"))
+    D, dt = design.scenario.max_delay_ticks, design.dt
+    bounds = {b["equation"]: b for b in json.loads(ncs("theory", "complex-rate", "--json").stdout)["modes"][0]["bounds"]}
+    assert bounds["recovery p*"]["value"] == pytest.approx(math.exp(-2 * 1.0 * (D + 1) * dt), rel=1e-12)
+    assert bounds["recovery p*"]["valid"] and not bounds["no-return Z*"]["valid"]
+    assert bounds["recovery g1"]["value"] > design.channel_modes[0].g
 
 
 def test_a_run_whose_every_packet_is_lost_runs_to_its_end_past_any_double() -> None:

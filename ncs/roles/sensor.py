@@ -98,7 +98,7 @@ class SensorRole:
                 continue
             if self._recover[s] and cm.recovery is not None:  # ncs.scheme.recovery: t_s is this tick
                 self._recover[s] = False
-                packet = Packet(s, cm.recovery.encode(z_now.real, tick), tick * self._dt)
+                packet = Packet(s, cm.recovery.encode(z_now, tick), tick * self._dt)
             else:
                 t_s, z_s = self._trigger(tick, cm, self._z_prev[s], z_now) if cm.event_triggered else (tick * self._dt, z_now)
                 packet = Packet(s, cm.encode_after(est.memory[s], z_s, t_s, tick), t_s)

@@ -161,7 +161,7 @@ class ChannelMode:
         make, while the delays hold (ncs.scheme.no_return); None for a kind whose jumps are not bounded so."""
         return None
 
-    def _recovered(self, bits: str, tick: int) -> float | None:
+    def _recovered(self, bits: str, tick: int) -> complex | float | None:
         """zbar of a recovery packet (ncs.scheme.recovery); None for a packet of the paper's size."""
         if self.recovery is None or not self.recovery.is_recovery(bits):
             return None
@@ -243,7 +243,7 @@ class RealMode(ChannelMode):
     def zbar(self, bits: str, tick: int, dt: float) -> float:
         """eq. ctrlapp1: sign(z(t_s)) J e^{A (t_c - q(t_s))}, or +-J for a sign-only packet."""
         if (recovered := self._recovered(bits, tick)) is not None:
-            return recovered
+            return recovered.real  # a real mode's code jumps along the real line
         t_c = tick * dt
         sign, q = coding.decode_real(bits, t_c, self.b, self.gamma)
         return sign * self.J if q is None else sign * self.J * exact.exp(self.A * (t_c - q))
@@ -289,10 +289,14 @@ class ComplexMode(ChannelMode):
         return coding.encode_complex(complex(z_s), t_s, self.g, self.phase_bits, self.b, self.gamma)
 
     def decoded_time(self, bits: str, t_c: float) -> float:
+        if (recovered := self._recovered_time(bits, t_c)) is not None:
+            return recovered
         return coding.decode_complex(bits, self.phase_bits, t_c, self.b, self.gamma)[1]
 
     def zbar(self, bits: str, tick: int, dt: float) -> complex:
-        """eq. zbar-tc-estimate: e^{A (t_c - q(t_s))} J e^{i phi_q}."""
+        """eq. zbar-tc-estimate: e^{A (t_c - q(t_s))} J e^{i phi_q}; a recovery packet's own jump."""
+        if (recovered := self._recovered(bits, tick)) is not None:
+            return complex(recovered)
         t_c = tick * dt
         phase, q = coding.decode_complex(bits, self.phase_bits, t_c, self.b, self.gamma)
         return exact.cexp(self.eigenvalue * (t_c - q)) * self.J * exact.cexp(1j * phase)
@@ -410,7 +414,7 @@ class StampMode(ChannelMode):
     def zbar(self, bits: str, tick: int, dt: float) -> float:
         """eq. ctrlapp1 with the stamp's q: sign J e^{A (t_c - q)}."""
         if (recovered := self._recovered(bits, tick)) is not None:
-            return recovered
+            return recovered.real  # a real mode's code jumps along the real line
         sign, q = stamp.decode(bits, self.horizon)
         return sign * self.J * exact.exp(self.A * (tick * dt - q))
 

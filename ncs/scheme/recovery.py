@@ -25,6 +25,32 @@ z(t_c) = e^{A Delta} z_s + int_0^Delta e^{A (Delta - r)} w dr, |w| <= M and Delt
 |z(t_c+)| = |z(t_c) - zbar| <= e^{A Delta} eta J + (M/A)(e^{A Delta} - 1)
 <= e^{A gamma} eta J + (M/A)(e^{A gamma} - 1) = rho0 J.
 
+A complex mode (Section V; `ComplexRecovery`) has no sign: its z_s = r e^{i phi} needs the phase
+and the magnitude. Its recovery packet is s mod D (w bits, as above), the Elias gamma code of k + 1
+for the magnitude cell r/J in [1 + 2k eta, 1 + 2(k+1) eta), then lambda'(k) bits of the phase (the
+sector of phi among 2^lambda' equal ones, decoded at its centre phi^, as the paper's packet does),
+with eta = eps/2 half of the real mode's margin eps = (rho0 - (M/(J Re A))(e^{Re A gamma} - 1)) /
+e^{Re A gamma}, and lambda'(k) the smallest whole number >= lambda with
+
+    pi 2^{-lambda'} (1 + 2(k+1) eta) <= eta.
+
+The controller reads k first (the code is prefix-free), so it knows lambda'(k) before the phase
+bits, and jumps by zbar = J (1 + (2k+1) eta) e^{i phi^} e^{lambda Delta} (lambda = Re A + i omega,
+the mode's eigenvalue). Proof that |z(t_c+)| <= rho0 J: with r^ = J (1 + (2k+1) eta) and the phase
+error w = phi - phi^, |w| <= pi/2^lambda',
+
+    |z_s - r^ e^{i phi^}| <= |r e^{i phi} - r e^{i phi^}| + |r - r^| = r |1 - e^{i w}| + |r - r^|
+                          <= r |w| + eta J < J (1 + 2(k+1) eta) pi 2^{-lambda'} + eta J <= 2 eta J = eps J,
+
+using |1 - e^{i w}| = 2 sin(|w|/2) <= |w|; and z(t_c) = e^{lambda Delta} z_s + int_0^Delta
+e^{lambda (Delta - u)} w(u) du with |e^{lambda Delta}| = e^{Re A Delta} and |w(u)| <= M, so
+
+    |z(t_c+)| <= e^{Re A gamma} eps J + (M/Re A)(e^{Re A gamma} - 1) = rho0 J.
+
+The phase's bits grow with the magnitude: a phase error w displaces r e^{i phi} by r |w|, so the
+sector must shrink as r grows, lambda' ~ log2(2 pi r/(eps J)), as many bits again as the magnitude
+cell's. The size is ceil(log2 D) + 2 floor(log2(k + 1)) + 1 + lambda'(k) (at least g + 1), ~ 3 log2 r/J.
+
 Its size: 1 + ceil(log2 D) + 2 floor(log2(k + 1)) + 1 bits (at least g + 1), k ~ (|z_s|/J - 1)/(2 eta):
 it grows as 2 log2 of how far z went, never with the run's length.
 
@@ -70,7 +96,7 @@ from dataclasses import dataclass
 from ncs.numeric import exact
 from ncs.scenario import GilbertLoss
 from ncs.scheme import theory
-from ncs.scheme.coding import elias_gamma, read_elias_gamma
+from ncs.scheme.coding import decode_phase, elias_gamma, encode_phase, read_elias_gamma
 
 LARGEST = 2.0**960  # the largest |z_s|/J a recovery packet tells: its jump stays a finite double
 
@@ -113,19 +139,23 @@ class Recovery:
     def tick_bits(self) -> int:
         return math.ceil(math.log2(self.D)) if self.D > 1 else 0
 
-    def cell(self, z_s: float) -> int:
+    def cell(self, z_s: complex | float) -> int:
         """k: |z_s|/J in [1 + 2k eta, 1 + 2(k+1) eta); a |z_s| past LARGEST J, or not finite (a run far
         gone), is sent as LARGEST J."""
-        ratio = abs(z_s) / self.J
+        ratio = (abs(z_s) if isinstance(z_s, float) else exact.modulus(z_s)) / self.J
         return max(0, math.floor(((ratio if ratio < LARGEST else LARGEST) - 1) / (2 * self.eta)))
 
-    def size(self, z_s: float) -> int:
+    def size(self, z_s: complex | float) -> int:
         """The recovery packet's bits for z_s (module docstring)."""
         return max(self.g + 1, 1 + self.tick_bits + 2 * int(math.log2(self.cell(z_s) + 1)) + 1)
 
-    def encode(self, z_s: float, tick: int) -> str:
-        ticks = format(tick % self.D, f"0{self.tick_bits}b") if self.tick_bits else ""
-        bits = ("1" if z_s < 0 else "0") + ticks + elias_gamma(self.cell(z_s) + 1)
+    def _ticks(self, tick: int) -> str:
+        """s mod D in tick_bits bits."""
+        return format(tick % self.D, f"0{self.tick_bits}b") if self.tick_bits else ""
+
+    def encode(self, z_s: complex | float, tick: int) -> str:
+        """The recovery packet for z_s = z(tick dt) (module docstring): sign, s mod D, the magnitude cell."""
+        bits = ("1" if z_s.real < 0 else "0") + self._ticks(tick) + elias_gamma(self.cell(z_s) + 1)
         return bits.ljust(self.g + 1, "0")
 
     def is_recovery(self, bits: str) -> bool:
@@ -138,8 +168,49 @@ class Recovery:
         first = tick - self.D
         return first + (residue - first) % self.D
 
-    def zbar(self, bits: str, tick: int) -> float:
+    def zbar(self, bits: str, tick: int) -> complex | float:
         """sign J (1 + (2k + 1) eta) e^{A (t_c - t_s)}, t_c = tick dt, t_s = s dt."""
         k = read_elias_gamma(bits[1 + self.tick_bits:])[0] - 1
         sign = -1.0 if bits[0] == "1" else 1.0
         return sign * self.J * (1 + (2 * k + 1) * self.eta) * exact.exp(self.A * (tick - self.sent_tick(bits, tick)) * self.dt)
+
+
+@dataclass(frozen=True)
+class ComplexRecovery(Recovery):
+    """A complex mode's recovery code (module docstring): s mod D, the magnitude cell, then as many
+    phase bits as that magnitude needs; `eta` is half the real code's, the other half goes to the phase."""
+
+    omega: float = 0.0  # Im(lambda): the mode's eigenvalue is A + i omega
+    phase_floor: int = 1  # lambda: the paper's phase bits, the fewest a recovery packet sends
+
+    @classmethod
+    def of_complex(cls, eigenvalue: complex, J: float, M: float, rho0: float, gamma: float, D: int, dt: float,
+                   g: int, phase_bits: int) -> ComplexRecovery:
+        real = Recovery.of(eigenvalue.real, J, M, rho0, gamma, D, dt, g)
+        return cls(real.A, J, real.eta / 2, D, dt, g, omega=eigenvalue.imag, phase_floor=phase_bits)
+
+    def phase_bits(self, k: int) -> int:
+        """lambda'(k): the fewest phase bits, at least lambda, with pi 2^-lambda' (1 + 2(k+1) eta) <= eta."""
+        widest = 1 + 2 * (k + 1) * self.eta
+        return max(self.phase_floor, math.ceil(math.log2(math.pi * widest / self.eta)))
+
+    def size(self, z_s: complex | float) -> int:
+        k = self.cell(z_s)
+        return max(self.g + 1, self.tick_bits + 2 * int(math.log2(k + 1)) + 1 + self.phase_bits(k))
+
+    def encode(self, z_s: complex | float, tick: int) -> str:
+        z = complex(z_s)
+        k = self.cell(z)
+        bits = self._ticks(tick) + elias_gamma(k + 1) + encode_phase(exact.atan2(z.imag, z.real), self.phase_bits(k))
+        return bits.ljust(self.g + 1, "0")
+
+    def sent_tick(self, bits: str, tick: int) -> int:
+        return super().sent_tick("0" + bits, tick)  # the real code's s follows its sign bit
+
+    def zbar(self, bits: str, tick: int) -> complex:
+        """J (1 + (2k + 1) eta) e^{i phi^} e^{lambda (t_c - t_s)}, t_c = tick dt, t_s = s dt."""
+        k, rest = read_elias_gamma(bits[self.tick_bits:])
+        k -= 1
+        phase = decode_phase(rest[:self.phase_bits(k)])
+        delta = (tick - self.sent_tick(bits, tick)) * self.dt
+        return self.J * (1 + (2 * k + 1) * self.eta) * exact.cexp(1j * phase) * exact.cexp(complex(self.A, self.omega) * delta)

@@ -40,7 +40,7 @@ from ncs.scenario import Scenario
 from ncs.scheme import cells, periodic, stamp, theory
 from ncs.scheme.mode_kinds import ChannelMode, ComplexMode, NoTimingMode, PeriodicMode, RealMode, StampMode
 from ncs.scheme.modes import Mode
-from ncs.scheme.recovery import Recovery
+from ncs.scheme.recovery import ComplexRecovery, Recovery
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -114,12 +114,16 @@ def _paper_bound_warning(ctx: ModeContext) -> list[str]:
             "lem:uperboundz and le:mine are no longer guaranteed"]
 
 
-def recovery(ctx: ModeContext, J: float, g: int) -> Recovery | None:
-    """The recovery code of a real mode (ncs.scheme.recovery), unless scheme.recovery = false."""
+def recovery(ctx: ModeContext, J: float, g: int, phase_bits: int = 0) -> Recovery | None:
+    """The recovery code of the mode (ncs.scheme.recovery; a complex one's sends at least its
+    `phase_bits` of phase), unless scheme.recovery = false."""
     sc = ctx.scenario
-    if not (sc.scheme.recovery and ctx.mode.is_real):
+    if not sc.scheme.recovery:
         return None
-    return Recovery.of(ctx.A, J, ctx.M, sc.scheme.rho0, sc.channel.gamma, sc.max_delay_ticks, sc.dt, g)
+    args = (J, ctx.M, sc.scheme.rho0, sc.channel.gamma, sc.max_delay_ticks, sc.dt, g)
+    if ctx.mode.is_real:
+        return Recovery.of(ctx.A, *args)
+    return ComplexRecovery.of_complex(ctx.mode.eigenvalue, *args, phase_bits)
 
 
 def _packet(ctx: ModeContext, g_rule: int, least: int, rule: str) -> tuple[int, list[str]]:
@@ -146,7 +150,7 @@ class TimingScheme(Scheme):
         lam, g_paper = _timing_design(ctx, J)
         g, warned = _packet(ctx, g_paper, max(lam, 1), "the paper's packet size")
         kind = RealMode if ctx.mode.is_real else ComplexMode
-        return (kind(**ctx.common(), phase_bits=lam, J=J, J_floor=floor, g=g, g_paper=g_paper, recovery=recovery(ctx, J, g)),
+        return (kind(**ctx.common(), phase_bits=lam, J=J, J_floor=floor, g=g, g_paper=g_paper, recovery=recovery(ctx, J, g, lam)),
                 _paper_bound_warning(ctx) + warned)
 
 
