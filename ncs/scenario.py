@@ -312,7 +312,7 @@ class Scheme(_Section):
     localize: bool = True  # locate the |z| = J crossing inside the tick and encode that time
     disturbance_bound: Literal["mode", "paper"] = "mode"  # each mode's M from P^-1, or M as printed
     modes: Literal["unstable", "unstable+marginal"] = "unstable"  # which modes the channel carries
-    # after a give-up, a real mode's next packet tells |z(t_s)|/J (ncs.scheme.recovery); false: the paper's packet
+    # after a give-up, a mode's next packet tells how far z went (ncs.scheme.recovery); false: the paper's packet
     recovery: bool = True
 
     @field_validator("rho0")

@@ -75,6 +75,50 @@ def test_every_delivered_complex_recovery_packet_leaves_z_within_rho0_J(name: st
     assert rec.size(1e6 * J) > rec.size(10 * J) > rec.size(J) >= cm.g + 1
 
 
+PERIODIC = ('scheme.kind="periodic"', "scheme.period=0.11", "scheme.bits=5")
+
+
+def test_a_delivered_periodic_recovery_packet_leaves_the_error_an_in_range_sample_leaves() -> None:
+    """The periodic baseline's recovery packet (ncs.scheme.recovery.PeriodicRecovery): for |z_j| from
+    inside the range L_j to 1e6 L_j and every delay d = 1..D, the controller's estimate is within the
+    quantizer's half cell L_j/2^R of z_j, so with the worst disturbance +-M the next sample is within
+    L_{j+1} again (its fixed recursion); an ordinary packet of z_j past L_j is not."""
+    design = design_for(load("pendulum.toml", *PERIODIC))
+    cm = design.channel_modes[0]
+    rec, q = cm.recovery, cm.quantizer
+    assert rec is not None
+    D, dt, A, M, P = design.scenario.max_delay_ticks, design.dt, cm.A, cm.M, cm.period
+    worst = 0.0
+    for j, ratio, sign, d in itertools.product((0, 1, 7, 300), (0.3, 0.9, 1.7, 20.3, 1e3 + 0.37, 1e6 + 0.21),
+                                               (1.0, -1.0), range(1, D + 1)):
+        L = q.range(j)
+        z_j = sign * ratio * L
+        bits = rec.encode(z_j, j * P)
+        assert len(bits) > cm.g
+        z_hat = cm.zbar(bits, j * P + d, dt) / math.exp(A * d * dt)
+        worst = max(worst, abs(z_j - z_hat) / (L / 2**q.R))
+        z_next = math.exp(A * P * dt) * (z_j - z_hat) + M * math.expm1(A * P * dt) / A
+        assert abs(z_next) <= q.range(j + 1) * (1 + 1e-9)
+    assert worst <= 1 + 1e-9, worst
+    out = q.range(1) * 20.3
+    assert abs(out - cm.zbar(cm.encode(out, 0.0, P), P + 1, dt) / math.exp(A * dt)) > q.range(1)
+
+
+def test_the_periodic_baseline_survives_loss_with_recovery_only() -> None:
+    """The pendulum's periodic baseline (T = 0.11 s, R = 5), 20 % of the samples lost (below its
+    p* = e^{-2 A T} = 0.294), the worst disturbance, every delay gamma: with recovery only the samples
+    after a loss leave the range and the run stays bounded; without, the fixed ranges never widen,
+    nearly every sample overflows and the run diverges."""
+    hard = (*PERIODIC, "channel.loss=0.2", 'plant.disturbance.kind="worst"', 'channel.delay="max"')
+    kept = _run(*hard)
+    mode = kept["modes"][0]
+    assert mode["lost"] > 10 and mode["g_max"] > mode["g"] and mode["overflows"] <= mode["lost"]
+    assert kept["diverged_at"] is None
+    lost = _run(*hard, "scheme.recovery=false")
+    assert lost["modes"][0]["g_max"] == lost["modes"][0]["g"] and lost["diverged_at"] is not None
+    assert lost["modes"][0]["overflows"] > 2 * lost["modes"][0]["lost"]
+
+
 def _run(*sets: str, name: str = "pendulum") -> dict:
     return json.loads(ncs("sim", name, "--json", "--set", "duration=20", *(f"--set={s}" for s in sets)).stdout)
 
@@ -106,11 +150,10 @@ def test_the_complex_plant_keeps_every_reception_within_rho0_J_under_loss_with_r
     assert lost["g_max"] == lost["g"] and lost["post_over"] > 10 and lost["max_post_ratio"] > 2
 
 
-@pytest.mark.parametrize(("name", "kind"), [("scalar", "timing"), ("pendulum", "timing"), ("scalar", "no-timing"),
-                                            ("complex", "timing"), ("complex-rate", "timing")])
-def test_a_run_without_give_ups_is_the_same_with_and_without_recovery(name: str, kind: str) -> None:
-    runs = [sim(f"{name}.toml", "duration=5", f'scheme.kind="{kind}"', f"scheme.recovery={flag}")
-            for flag in ("true", "false")]
+@pytest.mark.parametrize(("name", "sets"), [("scalar", ()), ("pendulum", ()), ("scalar", ('scheme.kind="no-timing"',)),
+                                            ("complex", ()), ("complex-rate", ()), ("pendulum", PERIODIC)])
+def test_a_run_without_give_ups_is_the_same_with_and_without_recovery(name: str, sets: tuple[str, ...]) -> None:
+    runs = [sim(f"{name}.toml", "duration=5", *sets, f"scheme.recovery={flag}") for flag in ("true", "false")]
     assert all(r["assumptions_broken_at"] is None for r in runs)
     assert runs[0]["digest"] == runs[1]["digest"] and runs[0]["R_s"] == runs[1]["R_s"]
 

@@ -29,7 +29,7 @@ from ncs.errors import ScenarioError
 from ncs.numeric import exact
 from ncs.scheme import cells, coding, periodic, stamp, theory
 from ncs.scheme.modes import Mode
-from ncs.scheme.recovery import Recovery
+from ncs.scheme.recovery import PeriodicRecovery, Recovery
 
 KINDS: dict[str, type[ChannelMode]] = {}  # every kind of mode by its name, filled as each class is made
 # the kinds the one guarantee table (ncs.roles.guarantees) has rows for: a mode is held to one of them
@@ -86,7 +86,7 @@ class ChannelMode:
     rho0: float
     b: float
     gamma: float
-    recovery: Recovery | None = None  # the recovery packet after a give-up (ncs.scheme.recovery); None: none
+    recovery: Recovery | PeriodicRecovery | None = None  # the recovery packet after a give-up (ncs.scheme.recovery); None: none
 
     def __init_subclass__(cls, **kwargs: object) -> None:
         """A class that names its own `kind` is a kind of mode every reader can look up (KINDS), once
@@ -353,12 +353,16 @@ class PeriodicMode(ChannelMode):
         return self.quantizer.encode(z_s.real, tick // self.period)
 
     def decoded_time(self, bits: str, t_c: float) -> float:
-        """No timing bits: taken as sent at t_c, the time its jump assumes."""
+        """No timing bits: taken as sent at t_c, the time its jump assumes (a recovery packet: jT)."""
+        if (recovered := self._recovered_time(bits, t_c)) is not None:
+            return recovered
         return t_c
 
     def zbar(self, bits: str, tick: int, dt: float) -> float:
         """t_s = jT is the last sample (T exceeds every delay), so zbar(t_c) = e^{A (t_c - jT)}
-        times the centre of the quantizer cell."""
+        times the centre of the quantizer cell; a recovery packet's centre of its own cell."""
+        if (recovered := self._recovered(bits, tick)) is not None:
+            return recovered.real
         j = tick // self.period
         return self.quantizer.decode(bits, j) * exact.exp(self.A * (tick - j * self.period) * dt)
 

@@ -71,6 +71,7 @@ def loss_bounds(cm: ChannelMode, dt: float, localize: bool, D: int, loss: float 
     scenario's channel.loss; `modes` channel modes step its chain) its streak rate against that
     condition, and the size of a recovery packet after one loss (ncs.scheme.recovery)."""
     out = []
+    period = cm.sample_period()
     found = point_of_no_return(cm, dt, localize)
     if found is not None:
         out.append(theory.Bound(name="point of no return, |z(t_c+)|",
@@ -79,12 +80,13 @@ def loss_bounds(cm: ChannelMode, dt: float, localize: bool, D: int, loss: float 
                                                              cm.recovery is None),)))
     if cm.A > 0 and (cm.recovery is not None or found is not None):
         on = theory.Condition("scheme.recovery = true (without it no loss p > 0 is bounded)", cm.recovery is not None)
+        # a streak steps once per give-up period, (D + 1) dt, or once per sample of a periodic mode
+        limit = recovery.loss_limit(cm.A, D, dt) if period is None else exact.exp(-2 * cm.A * period)
         out.append(theory.Bound(name="i.i.d. loss p, upper (mean square)",
-                                equation="recovery p*", value=recovery.loss_limit(cm.A, D, dt), unit="",
-                                conditions=(on,)))
+                                equation="recovery p*", value=limit, unit="", conditions=(on,)))
         if isinstance(loss, GilbertLoss):
-            out.append(_gilbert_bound(loss, recovery.loss_limit(cm.A, D, dt), on, modes))
-    if cm.recovery is not None:
+            out.append(_gilbert_bound(loss, limit, on, modes))
+    if cm.recovery is not None and period is None:
         # |z| after one lost packet: e^{A T} J + M (e^{A T} - 1)/A over T = (D + 1) dt (J + M T on a marginal mode)
         period = (D + 1) * dt
         one_loss = exact.exp(cm.A * period) * cm.J + cm.M * theory.growth(cm.A, period)

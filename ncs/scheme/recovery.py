@@ -51,6 +51,19 @@ The phase's bits grow with the magnitude: a phase error w displaces r e^{i phi} 
 sector must shrink as r grows, lambda' ~ log2(2 pi r/(eps J)), as many bits again as the magnitude
 cell's. The size is ceil(log2 D) + 2 floor(log2(k + 1)) + 1 + lambda'(k) (at least g + 1), ~ 3 log2 r/J.
 
+The periodic baseline (ncs.scheme.periodic; `PeriodicRecovery`) tracks the ranges L_j of a fixed
+recursion, L_{j+1} = e^{A T} L_j / 2^R + M (e^{A T} - 1)/A, which assumes every sample delivered:
+its ranges do not widen after a loss, so z leaves them and every later sample overflows (measured
+in docs/channel.md). Its recovery packet, sent at the sample j after a give-up, is the sign of z_j,
+then the Elias gamma code of k + 1, k = floor(|z_j| / (2 delta)), delta = L_j / 2^R the quantizer's
+half cell, zeros up to R + 1 bits. The controller knows j = floor(c / P) (a delivery within gamma
+comes before the next sample) and so L_j, and jumps by zbar = sign (2k + 1) delta e^{A (t_c - jT)}.
+|z_j - sign (2k + 1) delta| <= delta = L_j / 2^R, the error an ordinary sample in range leaves, so
+after it |z_{j+1}| <= e^{A T} L_j / 2^R + M (e^{A T} - 1)/A = L_{j+1}: the fixed ranges hold again
+from the next sample on, and no end needs to know more than the packet's length (the flag) to
+follow them. Its size is 1 + 2 floor(log2(k + 1)) + 1 bits, k ~ |z_j| / (2 delta). A streak steps
+the chain once per period, so the mean-square condition is p e^{2 A T} < 1 (as above, a = e^{A T}).
+
 Its size: 1 + ceil(log2 D) + 2 floor(log2(k + 1)) + 1 bits (at least g + 1), k ~ (|z_s|/J - 1)/(2 eta):
 it grows as 2 log2 of how far z went, never with the run's length.
 
@@ -95,7 +108,7 @@ from dataclasses import dataclass
 
 from ncs.numeric import exact
 from ncs.scenario import GilbertLoss
-from ncs.scheme import theory
+from ncs.scheme import periodic, theory
 from ncs.scheme.coding import decode_phase, elias_gamma, encode_phase, read_elias_gamma
 
 LARGEST = 2.0**960  # the largest |z_s|/J a recovery packet tells: its jump stays a finite double
@@ -214,3 +227,46 @@ class ComplexRecovery(Recovery):
         phase = decode_phase(rest[:self.phase_bits(k)])
         delta = (tick - self.sent_tick(bits, tick)) * self.dt
         return self.J * (1 + (2 * k + 1) * self.eta) * exact.cexp(1j * phase) * exact.cexp(complex(self.A, self.omega) * delta)
+
+
+@dataclass(frozen=True)
+class PeriodicRecovery:
+    """The periodic baseline's recovery code (module docstring): sign and the cell of |z_j| among
+    cells of the quantizer's width at sample j, so a delivered one leaves the error an in-range sample does."""
+
+    quantizer: periodic.Quantizer
+    period: int  # ticks between samples (P)
+    dt: float
+    g: int  # R: a recovery packet is longer
+
+    def _half_cell(self, j: int) -> float:
+        """delta = L_j / 2^R."""
+        return self.quantizer.range(j) / (1 << self.quantizer.R)
+
+    def cell(self, z_s: complex | float, tick: int) -> int:
+        """k = floor(|z_j| / (2 delta)); a |z_j| past LARGEST delta, or not finite, is sent as LARGEST delta."""
+        ratio = abs(z_s.real) / (2 * self._half_cell(tick // self.period))
+        return math.floor(ratio if ratio < LARGEST else LARGEST)
+
+    def size(self, z_s: complex | float, tick: int = 0) -> int:
+        """The recovery packet's bits for z_s at the sample of `tick` (module docstring)."""
+        return max(self.g + 1, 1 + 2 * int(math.log2(self.cell(z_s, tick) + 1)) + 1)
+
+    def encode(self, z_s: complex | float, tick: int) -> str:
+        bits = ("1" if z_s.real < 0 else "0") + elias_gamma(self.cell(z_s, tick) + 1)
+        return bits.ljust(self.g + 1, "0")
+
+    def is_recovery(self, bits: str) -> bool:
+        """A packet longer than the quantizer's R bits is a recovery packet (the flag is its length)."""
+        return len(bits) > self.g
+
+    def sent_tick(self, bits: str, tick: int) -> int:
+        """jP: the last sample's tick (a delivery within gamma comes before the next sample)."""
+        return tick - tick % self.period
+
+    def zbar(self, bits: str, tick: int) -> float:
+        """sign (2k + 1) delta e^{A (t_c - jT)}."""
+        k = read_elias_gamma(bits[1:])[0] - 1
+        sign = -1.0 if bits[0] == "1" else 1.0
+        centre = (2 * k + 1) * self._half_cell(tick // self.period)
+        return sign * centre * exact.exp(self.quantizer.A * (tick % self.period) * self.dt)

@@ -40,7 +40,7 @@ from ncs.scenario import Scenario
 from ncs.scheme import cells, periodic, stamp, theory
 from ncs.scheme.mode_kinds import ChannelMode, ComplexMode, NoTimingMode, PeriodicMode, RealMode, StampMode
 from ncs.scheme.modes import Mode
-from ncs.scheme.recovery import ComplexRecovery, Recovery
+from ncs.scheme.recovery import ComplexRecovery, PeriodicRecovery, Recovery
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -241,9 +241,11 @@ class PeriodicScheme(Scheme):
                 f"scheme.bits = {R}: e^(A T) = {math.exp(A * T):.4g} >= 2^R for mode {mode.index + 1}; the ranges grow "
                 f"without bound (the data-rate theorem needs R/T > A/ln 2 = {A / math.log(2):.4g} bit/s)")
         quantizer = periodic.Quantizer(A, M, T, R, max(L_star, abs(ctx.z0.real)))
+        period = in_ticks(T, sc.dt)
+        rec = PeriodicRecovery(quantizer, period, sc.dt, R) if s.recovery else None
         return PeriodicMode(**ctx.common(), phase_bits=0, J=math.inf, J_floor=0.0, g=R, g_paper=R,
-                            period=in_ticks(T, sc.dt), shortest_period=sc.shortest_period_ticks * sc.dt,
-                            quantizer=quantizer), []
+                            period=period, shortest_period=sc.shortest_period_ticks * sc.dt,
+                            quantizer=quantizer, recovery=rec), []
 
 
 BUILT_IN: dict[str, type[Scheme]] = {k.name: k for k in (TimingScheme, NoTimingScheme, StampScheme, PeriodicScheme)}
