@@ -40,7 +40,7 @@ from ncs.scenario import Scenario
 from ncs.scheme import cells, periodic, stamp, theory
 from ncs.scheme.mode_kinds import ChannelMode, ComplexMode, NoTimingMode, PeriodicMode, RealMode, StampMode
 from ncs.scheme.modes import Mode
-from ncs.scheme.recovery import Recovery
+from ncs.scheme.recovery import ComplexRecovery, PeriodicRecovery, Recovery
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -114,12 +114,16 @@ def _paper_bound_warning(ctx: ModeContext) -> list[str]:
             "lem:uperboundz and le:mine are no longer guaranteed"]
 
 
-def recovery(ctx: ModeContext, J: float, g: int) -> Recovery | None:
-    """The recovery code of a real mode (ncs.scheme.recovery), unless scheme.recovery = false."""
+def recovery(ctx: ModeContext, J: float, g: int, phase_bits: int = 0) -> Recovery | None:
+    """The recovery code of the mode (ncs.scheme.recovery; a complex one's sends at least its
+    `phase_bits` of phase), unless scheme.recovery = false."""
     sc = ctx.scenario
-    if not (sc.scheme.recovery and ctx.mode.is_real):
+    if not sc.scheme.recovery:
         return None
-    return Recovery.of(ctx.A, J, ctx.M, sc.scheme.rho0, sc.channel.gamma, sc.max_delay_ticks, sc.dt, g)
+    args = (J, ctx.M, sc.scheme.rho0, sc.channel.gamma, sc.max_delay_ticks, sc.dt, g)
+    if ctx.mode.is_real:
+        return Recovery.of(ctx.A, *args)
+    return ComplexRecovery.of_complex(ctx.mode.eigenvalue, *args, phase_bits)
 
 
 def _packet(ctx: ModeContext, g_rule: int, least: int, rule: str) -> tuple[int, list[str]]:
@@ -146,7 +150,7 @@ class TimingScheme(Scheme):
         lam, g_paper = _timing_design(ctx, J)
         g, warned = _packet(ctx, g_paper, max(lam, 1), "the paper's packet size")
         kind = RealMode if ctx.mode.is_real else ComplexMode
-        return (kind(**ctx.common(), phase_bits=lam, J=J, J_floor=floor, g=g, g_paper=g_paper, recovery=recovery(ctx, J, g)),
+        return (kind(**ctx.common(), phase_bits=lam, J=J, J_floor=floor, g=g, g_paper=g_paper, recovery=recovery(ctx, J, g, lam)),
                 _paper_bound_warning(ctx) + warned)
 
 
@@ -237,9 +241,11 @@ class PeriodicScheme(Scheme):
                 f"scheme.bits = {R}: e^(A T) = {math.exp(A * T):.4g} >= 2^R for mode {mode.index + 1}; the ranges grow "
                 f"without bound (the data-rate theorem needs R/T > A/ln 2 = {A / math.log(2):.4g} bit/s)")
         quantizer = periodic.Quantizer(A, M, T, R, max(L_star, abs(ctx.z0.real)))
+        period = in_ticks(T, sc.dt)
+        rec = PeriodicRecovery(quantizer, period, sc.dt, R) if s.recovery else None
         return PeriodicMode(**ctx.common(), phase_bits=0, J=math.inf, J_floor=0.0, g=R, g_paper=R,
-                            period=in_ticks(T, sc.dt), shortest_period=sc.shortest_period_ticks * sc.dt,
-                            quantizer=quantizer), []
+                            period=period, shortest_period=sc.shortest_period_ticks * sc.dt,
+                            quantizer=quantizer, recovery=rec), []
 
 
 BUILT_IN: dict[str, type[Scheme]] = {k.name: k for k in (TimingScheme, NoTimingScheme, StampScheme, PeriodicScheme)}
