@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 from mcap.reader import NonSeekingReader, make_reader
@@ -120,10 +121,21 @@ def test_a_file_cut_anywhere_reads_cleanly_up_to_the_damage(pendulum_run, tmp_pa
     assert file_status(a)["note"].startswith("file cut")
 
 
+def _first_chunk(path: Path) -> int:
+    """The byte offset of the recording's first chunk record (MCAP: an 8-byte magic, then records of
+    an opcode byte, a little-endian uint64 length and the content; a chunk's opcode is 0x06): what
+    comes before it is the header and the metadata, whatever their size."""
+    data = path.read_bytes()
+    at = 8
+    while data[at] != 0x06:
+        at += 9 + int.from_bytes(data[at + 1:at + 9], "little")
+    return at
+
+
 def test_a_file_cut_before_its_first_tick_says_so(pendulum_run, tmp_path):
     _, path = pendulum_run
     cut = tmp_path / "early.mcap"
-    cut.write_bytes(path.read_bytes()[:8000])  # the metadata only
+    cut.write_bytes(path.read_bytes()[:_first_chunk(path)])  # the header and metadata only
     with pytest.raises(record.RecordingError, match=r"no whole tick.*cut before its first chunk"):
         analyze(cut)
 

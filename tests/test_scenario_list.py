@@ -43,7 +43,10 @@ def test_save_then_load_gives_the_same_scenario_and_digest(tmp_path: Path, name:
     path = ncs.save(short, tmp_path / f"{name}.toml")
     back = ncs.load(path)
     assert back == short
-    assert ncs.simulate(back).summary.digest == ncs.simulate(short).summary.digest
+    if short.network.loops > 1:  # many loops on one network: their runner, the same rule
+        assert ncs.simulate_network(back).summary.digest == ncs.simulate_network(short).summary.digest
+    else:
+        assert ncs.simulate(back).summary.digest == ncs.simulate(short).summary.digest
 
 
 def test_save_refuses_an_existing_file_unless_told_to_overwrite(tmp_path: Path) -> None:
