@@ -9,22 +9,36 @@ packet's delay from the monitor's own pairing of sent and delivered packets.
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import math
 import time
 from collections import Counter
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from ncs import plugins, scenario
+from ncs.network import fixed_point
+from ncs.network.replay import Replayed
 from ncs.record import mcap as record
-from ncs.record.report import format_check, format_summary, run_summary, with_realtime
-from ncs.record.summary import Check, RunSummary
+from ncs.record.report import (
+    format_check,
+    format_loops,
+    format_summary,
+    loop_bounds,
+    loops_summary,
+    run_summary,
+    shared_summary,
+    with_realtime,
+)
+from ncs.record.summary import Check, LoopsSummary, RunSummary
 from ncs.record.trace import Trace
 from ncs.record.wallclock import RealtimeStats
 from ncs.roles.frames import ControllerFrame, PlantFrame, SensorFrame
 from ncs.roles.monitor import Disagreement, Monitor
+from ncs.roles.network import shared_role
 from ncs.scheme import design as design_mod
 from ncs.scheme.design import Design
 
@@ -70,12 +84,49 @@ class Analysis:
 Resimulate = Callable[[Design, int, Callable[[int, dict[str, object]], None]], None]
 
 
+@dataclass(kw_only=True)
+class LoopsAnalysis:
+    """A recorded run of many loops replayed: each loop's summary and checks, and the network's."""
+
+    recording: record.Recording
+    designs: list[Design]  # each loop's, rebuilt from the file
+    summary: LoopsSummary
+    seconds: float  # wall time spent reading and replaying
+
+    @property
+    def dt(self) -> float:
+        return self.designs[0].dt
+
+
 def analyze(path: str | Path, resimulate: Resimulate | None = None) -> Analysis:
-    """Read a recording and replay it through the run's own bookkeeping, which counts every bound's
-    violations. A recording of every Nth tick (record.every) is replayed by `resimulate`, each
-    tick the file holds checked against it."""
+    """Read a recording of one loop and replay it through the run's own bookkeeping, which counts
+    every bound's violations. A recording of every Nth tick (record.every) is replayed by
+    `resimulate`, each tick the file holds checked against it."""
+    found = analyze_any(path, resimulate)
+    if isinstance(found, LoopsAnalysis):
+        raise record.RecordingError(f"{found.recording.path}: a recording of {found.recording.loops} loops; read "
+                                    "it with ncs analyze or ncs.record.analysis.analyze_loops")
+    return found
+
+
+def analyze_loops(path: str | Path) -> LoopsAnalysis:
+    """Read a recording of many loops (topics under /loop/<i> and /network) and replay every loop's
+    checks and the network's: each loop's monitor reads the packets' fates from the network role
+    replayed over the recorded steps, as in the run, so every summary, check and digest comes out
+    as the run printed it."""
+    found = analyze_any(path)
+    if isinstance(found, Analysis):
+        raise record.RecordingError(f"{found.recording.path}: a recording of one loop; read it with "
+                                    "ncs.record.analysis.analyze")
+    return found
+
+
+def analyze_any(path: str | Path, resimulate: Resimulate | None = None) -> Analysis | LoopsAnalysis:
+    """A recording of one loop (`analyze`) or of many (`analyze_loops`), replayed, as its metadata say."""
     start = time.perf_counter()
     rec, ticks = record.read(path)
+    if rec.loops:
+        return _analyze_loops(rec, ticks, start)
     try:
         # the recorded model, so an FMU plant's design is rebuilt without its FMU
         design = design_mod.build(scenario.from_dict(rec.scenario_json, f"{rec.path} (ncs.scenario)"), rec.model)
@@ -100,16 +151,80 @@ def analyze(path: str | Path, resimulate: Resimulate | None = None) -> Analysis:
     except Disagreement as exc:
         raise record.RecordingError(f"{rec.path}: tick {exc.tick} differs from the run rebuilt from its scenario "
                                     f"({exc}): {_why_differs(design)}") from None
-    if rec.ticks == 0:
-        why = ("it was cut before its first chunk was written" if rec.cut and not rec.damaged
-               else f"its first chunk is damaged or out of place: {rec.damaged[0]['reason']}" if rec.damaged
-               else "the run recorded no tick")
-        raise record.RecordingError(f"{rec.path}: holds no whole tick ({why}); nothing to analyze")
+    _some_tick(rec)
     summary = run_summary(design, monitor)
     if clock is not None:
         summary = with_realtime(summary, clock.summary())
     return Analysis(recording=rec, design=design, summary=summary, series=series, trace=trace,
                     seconds=time.perf_counter() - start)
+
+
+def _some_tick(rec: record.Recording) -> None:
+    """A RecordingError if the file holds no whole tick, saying why."""
+    if rec.ticks == 0:
+        why = ("it was cut before its first chunk was written" if rec.cut and not rec.damaged
+               else f"its first chunk is damaged or out of place: {rec.damaged[0]['reason']}" if rec.damaged
+               else "the run recorded no tick")
+        raise record.RecordingError(f"{rec.path}: holds no whole tick ({why}); nothing to analyze")
+
+
+def _analyze_loops(rec: record.Recording, ticks: Iterator[record.Tick], start: float) -> LoopsAnalysis:
+    """Every loop's monitor over its recorded frames; on a shared network, the network role replayed
+    over the recorded steps in place of the model (its frames checked against the recorded ones)."""
+    sc, designs = _recorded_loops(rec)
+    net = sc.network
+    monitors: list[Monitor]
+    role = None
+    if net.kind == "ideal":
+        monitors = [Monitor(d) for d in designs]
+        bounds = []
+    else:
+        bounds = loop_bounds(net, designs)
+        replayed = Replayed(fixed_point.model(net, len(designs), sc.dt, sc.seed))
+        role = shared_role(net, designs, bounds, replayed)
+        monitors = [Monitor(d, network=port) for d, port in zip(designs, role.ports)]
+    try:
+        for tick in ticks:
+            if role is not None:
+                assert tick.network is not None
+                replayed.give(tick.tick, tick.network)
+                carried, _ = role.step(tick.tick, [cast(SensorFrame, frames["sensor"]) for frames in tick.loops])
+                for n, (mine, frames) in enumerate(zip(carried, tick.loops)):
+                    if mine != frames["channel"]:
+                        raise Disagreement(tick.tick, f"loop {n}'s channel frame is not what the recorded network "
+                                                      "steps deliver")
+            for monitor, frames in zip(monitors, tick.loops):
+                monitor.observe(tick.tick, frames)
+    except KeyError as exc:  # a delivery or drop of a packet no loop offered
+        raise record.RecordingError(f"{rec.path}: the network's steps name a packet no loop sent ({exc}): the file "
+                                    "was not written by this ncs version, or was altered") from None
+    except Disagreement as exc:
+        raise record.RecordingError(f"{rec.path}: tick {exc.tick} differs from the run rebuilt from its scenario "
+                                    f"({exc}): the file was not written by this ncs version, or was altered") from None
+    _some_tick(rec)
+    if role is None:
+        summary = loops_summary(sc, [run_summary(d, m) for d, m in zip(designs, monitors)], None)
+    else:
+        summary = shared_summary(sc, designs, monitors, role, bounds)[1]
+    return LoopsAnalysis(recording=rec, designs=designs, summary=summary, seconds=time.perf_counter() - start)
+
+
+def _recorded_loops(rec: record.Recording) -> tuple[scenario.Scenario, list[Design]]:
+    """The run's scenario and each loop's design, from the file alone (ncs.loops: every loop's
+    scenario and model), built as the run built them (ncs.plants.model.loop_designs)."""
+    try:
+        sc = scenario.from_dict(rec.scenario_json, f"{rec.path} (ncs.scenario)")
+        found = rec.metadata["ncs.loops"]
+        loops = [scenario.from_dict(data, f"{rec.path} (ncs.loops)") for data in json.loads(found["scenarios"])]
+        models = json.loads(found["models"])
+        if not sc.loop:  # copies of one loop share its design, as in the run
+            first = design_mod.build(sc, models[0])
+            return sc, [dataclasses.replace(first, scenario=loop) for loop in loops]
+        return sc, [design_mod.build(loop, model) for loop, model in zip(loops, models)]
+    except plugins.NotAllowed:
+        raise
+    except (KeyError, ValueError) as exc:
+        raise record.RecordingError(f"{rec.path}: its loops do not rebuild with this ncs version: {exc}") from None
 
 
 def _why_differs(design: Design) -> str:
@@ -169,7 +284,7 @@ def _histogram(values: list[float], lo: float, hi: float, bins: int) -> dict[str
     return {"edges": [lo + i * width for i in range(bins + 1)], "counts": counts}
 
 
-def file_status(a: Analysis) -> dict[str, Any]:
+def file_status(a: Analysis | LoopsAnalysis) -> dict[str, Any]:
     """What the file holds and how whole it is (ncs analyze's first line, its JSON's "file")."""
     return recording_status(a.recording, a.dt, a.seconds)
 
@@ -243,8 +358,27 @@ def histograms(a: Analysis) -> list[dict[str, Any]]:
     return out
 
 
-def to_dict(a: Analysis) -> dict[str, Any]:
+def to_dict(a: Analysis | LoopsAnalysis) -> dict[str, Any]:
+    if isinstance(a, LoopsAnalysis):
+        return {"file": file_status(a), "summary": a.summary.to_dict()}
     return {"file": file_status(a), "summary": a.summary.to_dict(), "histograms": histograms(a)}
+
+
+def format_loops_analysis(a: LoopsAnalysis) -> str:
+    """The file, every loop's line and the network's (format_loops), then each loop's network checks."""
+    f = file_status(a)
+    lines = [f"{f['path']}: {f['bytes']} bytes, {f['messages']} messages, {f['ticks']} ticks; {f['note']}",
+             format_loops(a.summary)]
+    if (net := a.summary.network) is not None:
+        lines.append("network checks per loop (each delivered packet's delay against its derived bound; delays past "
+                     "the loop's gamma; drops):")
+        for p in net.per_loop:
+            drops = ", ".join(f"{k} {v}" for k, v in p.dropped.items()) or "none"
+            lines.append(f"  loop {p.loop}: {p.delivered} delivered, delay max {p.delay_max:.6g} s against the bound "
+                         f"{p.delay_bound:.6g} s: {p.over_bound} past it; {p.delays_past_gamma} delays past gamma = "
+                         f"{p.gamma:g} s; dropped: {drops}")
+    lines.append(f"read in {f['read_seconds']:.3g} s ({_rate(f['messages_per_second'])} messages/s)")
+    return "\n".join(lines)
 
 
 def format_analysis(a: Analysis) -> str:

@@ -47,9 +47,10 @@ import json
 import os
 import platform
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import datetime
+from fractions import Fraction
 from importlib import metadata as pkg_metadata
 from pathlib import Path
 from typing import IO, Any, Protocol, cast
@@ -60,11 +61,13 @@ import orjson
 
 from ncs.errors import RunError, ScenarioError
 from ncs.files import open_regular, refuse_irregular
+from ncs.network.base import DelayBound, Delivered, Dropped, Offer, Step
 from ncs.numeric import linmap
 from ncs.numeric.ticks import in_ticks
 from ncs.paper import cite
 from ncs.roles.frames import ChannelFrame, ControllerFrame, Delivery, Packet, PlantFrame, SensorFrame
 from ncs.roles.monitor import AssumptionBroken, Violation
+from ncs.roles.network import NetworkRole
 from ncs.scenario import Scenario
 from ncs.scheme.design import Design
 from ncs.version import __version__
@@ -442,36 +445,19 @@ class _NotingFile:
 SINKS: dict[str, Callable[[IO[bytes] | None], Sink]] = {"foxglove": FoxgloveSink, "mcap": McapLibrarySink}
 
 
-class Recorder:
-    """Writes one run to MCAP. `observe(tick, frames)` takes the four role frames of a tick, in any
-    process and from any transport; `close()` finishes the file (idempotent; use it in `finally`).
+class LoopTopics:
+    """One loop's topics on a sink: today's topics under `prefix` ("" in a run of one loop,
+    "/loop/<i>" for loop i of many), named and bounded as the loop's design says. `write` puts a
+    tick's four role frames on them; `violation` is its monitor's `on_violation`."""
 
-    Log time is `start_ns` (the wall clock when the run started, or a realtime run's t0) plus the
-    virtual time tick * dt, so the file lines up with other recordings in Foxglove; every message
-    carries tick and t as well, which is all analysis reads."""
-
-    def __init__(self, path: str | Path | None, design: Design, scenario_text: str, chunk_seconds: float = 0.5,
-                 start_ns: int | None = None, sink: str = "foxglove", wall_t0: float | None = None) -> None:
-        """`path` None: no file, for a live server alone (`--live` without a recording; `also`).
-        `wall_t0`: a realtime run's t0 on the wall clock; its start, and /clock/wall is recorded."""
-        if wall_t0 is not None and start_ns is None:
-            start_ns = round(wall_t0 * 1e9)
-        self._wall_t0 = wall_t0
+    def __init__(self, sink: Sink, design: Design, prefix: str, start_ns: int, wall_t0: float | None) -> None:
         sc = design.scenario
-        self.path = None if path is None else Path(path)
-        if self.path is not None:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._planned = sc.ticks
+        self.prefix = prefix
+        self.start_ns = start_ns
+        self._wall_t0 = wall_t0
         self._dt = sc.dt
         self._dt_ns = round(sc.dt * 1e9)
-        self.start_ns = time.time_ns() if start_ns is None else start_ns
         self._header = design.header_bits
-        self.every = sc.record.every
-        # record.every = N: a chunk spans N times the run time, so it holds as many messages (a
-        # chunk's flush costs the same however few it holds); the wall-time bound stays
-        self._chunk_ticks = max(1, in_ticks(chunk_seconds, sc.dt, "up")) * self.every
-        self._chunk_wall = chunk_seconds
-        self._skipped: tuple[int, dict[str, object]] | None = None  # the last tick not written (record.every)
         self._encode = orjson.dumps
         self.fields = fields_for(sc)
         self._modes = design.channel_modes
@@ -479,45 +465,18 @@ class Recorder:
         # s of every mode in one call; a complex mode's row has complex entries, which compile as such
         self._rows = linmap.compile_matvec(cast(linmap.Matrix, [cm.row for cm in self._modes]))
         self._complex = [cm.is_complex for cm in self._modes]
-        self._file = None if self.path is None else _NotingFile(self._open(self.path, sc.record.overwrite))
-        self._closed = False
-        self._broken = False  # a write failed: the sink can write no more, the file is only closed
-        self.ticks = 0
-        try:
-            self.sink: Sink = SINKS[sink](cast(IO[bytes], self._file))
-            schemas = topic_schemas(sc, self.fields)
-            if wall_t0 is not None:
-                schemas[WALL] = WALL_SCHEMA
-            self.schemas = schemas  # topic: the JSON Schema of its messages
-            self._channels = {topic: self.sink.channel(topic, schema, self._channel_metadata(topic))
-                              for topic, schema in schemas.items()}
-            self._state_message, self._command_message = _builders(self.fields)
-            self._write_metadata(design, scenario_text)
-            self._flush()
-        except (OSError, RuntimeError) as exc:  # a disk full at the first byte: the native sink's RuntimeError
-            self._close_file()
-            if self.path is not None and not sc.record.overwrite:
-                self.path.unlink(missing_ok=True)  # created by this recorder, and holds not even a tick
-            raise self._write_failed(exc, "nothing of the run is recorded") from None
-        except BaseException:
-            self._close_file()
-            raise
-        self._last_flush_tick = 0
-        self._last_flush_wall = time.monotonic()
-
-    @staticmethod
-    def _open(path: Path, overwrite: bool) -> IO[bytes]:
-        """The recording's file: one this call creates, unless `overwrite` (RecordingExists)."""
-        try:
-            return open_regular(path, write=True, exclusive=not overwrite)
-        except FileExistsError:
-            raise RecordingExists(path) from None
+        schemas = topic_schemas(sc, self.fields)
+        if wall_t0 is not None:
+            schemas[WALL] = WALL_SCHEMA
+        self.schemas = {prefix + topic: schema for topic, schema in schemas.items()}  # as written, prefixed
+        self._channels = {topic: sink.channel(prefix + topic, schema, self._channel_metadata(topic))
+                          for topic, schema in schemas.items()}
+        self._state_message, self._command_message = _builders(self.fields)
 
     def also(self, log: Callable[[str], Log]) -> None:
-        """Write every message from now on to a second place too: `log(topic)` is the log of a
-        topic of `schemas` there (the live server of `ncs.record.wsserver`)."""
-        for topic in self.schemas:
-            self._channels[topic] = _both(self._channels[topic], log(topic))
+        """Every message from now on to `log(topic)` too (a live server's)."""
+        for topic in self._channels:
+            self._channels[topic] = _both(self._channels[topic], log(self.prefix + topic))
 
     def _channel_metadata(self, topic: str) -> dict[str, str]:
         if topic != "/sensor/error":
@@ -525,39 +484,8 @@ class Recorder:
         return {f"mode{cm.slot + 1}.eigenvalue": repr(cm.A) if not cm.is_complex else repr(cm.eigenvalue)
                 for cm in self._modes}
 
-    def _write_metadata(self, design: Design, scenario_text: str) -> None:
-        from ncs.record.report import theory_report
-
-        sc = design.scenario
-        records = {
-            "ncs.run": {"format": FORMAT, "name": sc.name, "seed": str(sc.seed), "dt": repr(sc.dt),
-                        "ticks_planned": str(self._planned), "start_ns": str(self.start_ns),
-                        **({} if self.every == 1 else {"every": str(self.every)}),
-                        **({} if self._wall_t0 is None else {"t0": repr(self._wall_t0)})},
-            "ncs.scenario": {"toml": scenario_text, "resolved_json": json.dumps(sc.model_dump(mode="json"))},
-            "ncs.fields": self.fields.meta(),
-            "ncs.versions": versions(),
-            "ncs.plant": plant_identity(sc),
-            "ncs.design": {"json": json.dumps(theory_report(design).to_dict())},
-            # the model the design was made for (an FMU's linearization): analysis needs no FMU
-            "ncs.model": {"A": json.dumps(design.A), "B": json.dumps(design.B)},
-        }
-        for name, values in records.items():
-            self.sink.metadata(name, values)
-        # MCAP checks no CRC over metadata: a damaged scenario would rebuild another design unnoticed
-        self.sink.metadata(CHECK, {"sha256": _metadata_hash(records), "of": json.dumps(list(records))})
-
-    def observe(self, tick: int, frames: dict[str, object], walls: dict[str, float] | None = None) -> None:
-        """Tick `tick`'s messages; `walls` (a realtime run's, by role) on /clock/wall. With record.every
-        = N, a tick that is no multiple of N and carries no packet, delivery or reception is kept
-        back (the last one is written on close): the ticks written are all a replay needs to check."""
-        if self.every > 1 and tick % self.every and tick != self._planned - 1 and _quiet(frames):
-            self._skipped = (tick, frames)
-            return
-        self._skipped = None
-        self._write(tick, frames, walls)
-
-    def _write(self, tick: int, frames: dict[str, object], walls: dict[str, float] | None) -> None:
+    def write(self, tick: int, frames: dict[str, object], walls: dict[str, float] | None) -> None:
+        """Tick `tick`'s messages, the controller's last; `walls` (a realtime run's, by role) on /clock/wall."""
         plant, sensor, channel, ctrl = frames["plant"], frames["sensor"], frames["channel"], frames["controller"]
         assert isinstance(plant, PlantFrame) and isinstance(sensor, SensorFrame)
         assert isinstance(channel, ChannelFrame) and isinstance(ctrl, ControllerFrame)
@@ -583,6 +511,111 @@ class Recorder:
             add(WALL, t_ns, tick, {"tick": tick, "t": t, "wall": walls,
                                    "lateness": {role: w - due for role, w in walls.items()}})
         log[CLOSING_TOPIC](encode(self._command_message(tick, t, ctrl.u, ctrl.received, ctrl.xhat)), t_ns)
+
+    def _mode_fields(self, x: tuple[float, ...], xhat: tuple[float, ...]) -> list[dict[str, float]]:
+        """Each mode's coordinate s = row(P^-1) x and the estimate row(P^-1) x^ (|.| of a complex
+        mode), Fig. simrespand (b), with the bounds of (a)."""
+        return [{"s": abs(s) if c else s.real, "s_hat": abs(sh) if c else sh.real, **b}
+                for s, sh, c, b in zip(self._rows(x), self._rows(xhat), self._complex, self._bounds)]
+
+    def violation(self, v: Violation | AssumptionBroken) -> None:
+        """The loop monitor's `on_violation`: a WARNING on /events for each case it counts and each
+        assumption broken."""
+        if isinstance(v, AssumptionBroken):
+            self._log(self.start_ns + v.tick * self._dt_ns, v.tick, WARNING, "channel", v.message)
+            return
+        g = v.guarantee
+        where = f" ({g.citation(v.kind)})" if g.label_for(v.kind) else ""
+        self._log(self.start_ns + v.tick * self._dt_ns, v.tick, WARNING, "monitor",
+                  f"{v.scope}: {g.rule} broken{where}: {v.value:.6g} against {v.limit:.6g}")
+
+    def missed(self, tick: int, warning: str) -> None:
+        """A wall-clock check that broke (ncs.record.wallclock): a WARNING on /events at `tick`, the last."""
+        self._log(self.start_ns + tick * self._dt_ns, tick, WARNING, "recorder", warning)
+
+    def _log(self, t_ns: int, tick: int, level: int, name: str, message: str) -> None:
+        sec, nsec = divmod(t_ns, 1_000_000_000)
+        self._add(EVENTS, t_ns, tick, {"timestamp": {"sec": sec, "nsec": nsec}, "level": level,
+                                       "message": f"tick {tick}: {message}", "name": name, "file": "", "line": 0,
+                                       "tick": tick, "t": tick * self._dt})
+
+    def _add(self, topic: str, t_ns: int, tick: int, message: dict[str, Any]) -> None:
+        self._channels[topic](self._encode(message), t_ns)
+
+
+class _Writer:
+    """An MCAP file through a sink (or no file: a live server alone), its chunks closed at tick
+    boundaries every `chunk_seconds` of run time and of wall time, and its end record. A subclass
+    registers its topics in `_start` (each part's `also` reaches a live server) and names its
+    metadata records in `_records`."""
+
+    def __init__(self, path: str | Path | None, sc: Scenario, chunk_seconds: float, start_ns: int | None,
+                 sink: str, wall_t0: float | None) -> None:
+        if wall_t0 is not None and start_ns is None:
+            start_ns = round(wall_t0 * 1e9)
+        self._wall_t0 = wall_t0
+        self.path = None if path is None else Path(path)
+        if self.path is not None:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._planned = sc.ticks
+        self._dt = sc.dt
+        self._dt_ns = round(sc.dt * 1e9)
+        self.start_ns = time.time_ns() if start_ns is None else start_ns
+        self.every = sc.record.every
+        # record.every = N: a chunk spans N times the run time, so it holds as many messages (a
+        # chunk's flush costs the same however few it holds); the wall-time bound stays
+        self._chunk_ticks = max(1, in_ticks(chunk_seconds, sc.dt, "up")) * self.every
+        self._chunk_wall = chunk_seconds
+        self._file = None if self.path is None else _NotingFile(self._open(self.path, sc.record.overwrite))
+        self._closed = False
+        self._broken = False  # a write failed: the sink can write no more, the file is only closed
+        self.ticks = 0
+        self.schemas: dict[str, dict[str, Any]] = {}  # topic: the JSON Schema of its messages
+        self._parts: list[LoopTopics | NetworkTopics] = []
+        try:
+            self.sink: Sink = SINKS[sink](cast(IO[bytes], self._file))
+            self._start()
+            for part in self._parts:
+                self.schemas.update(part.schemas)
+            records = self._records()
+            for name, values in records.items():
+                self.sink.metadata(name, values)
+            # MCAP checks no CRC over metadata: a damaged scenario would rebuild another design unnoticed
+            self.sink.metadata(CHECK, {"sha256": _metadata_hash(records), "of": json.dumps(list(records))})
+            self._flush()
+        except (OSError, RuntimeError) as exc:  # a disk full at the first byte: the native sink's RuntimeError
+            self._close_file()
+            if self.path is not None and not sc.record.overwrite:
+                self.path.unlink(missing_ok=True)  # created by this recorder, and holds not even a tick
+            raise self._write_failed(exc, "nothing of the run is recorded") from None
+        except BaseException:
+            self._close_file()
+            raise
+        self._last_flush_tick = 0
+        self._last_flush_wall = time.monotonic()
+
+    def _start(self) -> None:
+        raise NotImplementedError
+
+    def _records(self) -> dict[str, dict[str, str]]:
+        raise NotImplementedError
+
+    @staticmethod
+    def _open(path: Path, overwrite: bool) -> IO[bytes]:
+        """The recording's file: one this call creates, unless `overwrite` (RecordingExists)."""
+        try:
+            return open_regular(path, write=True, exclusive=not overwrite)
+        except FileExistsError:
+            raise RecordingExists(path) from None
+
+    def also(self, log: Callable[[str], Log]) -> None:
+        """Write every message from now on to a second place too: `log(topic)` is the log of a
+        topic of `schemas` there (the live server of `ncs.record.wsserver`)."""
+        for part in self._parts:
+            part.also(log)
+
+    def _done(self, tick: int) -> None:
+        """Tick `tick` is written whole: the chunk is closed when it spans its run or wall time."""
         self.ticks = tick + 1
         if self.ticks - self._last_flush_tick >= self._chunk_ticks or \
                 time.monotonic() - self._last_flush_wall >= self._chunk_wall:
@@ -614,37 +647,6 @@ class Recorder:
             except OSError:  # its buffer is what could not be written; the error is reported already
                 pass
 
-    def _mode_fields(self, x: tuple[float, ...], xhat: tuple[float, ...]) -> list[dict[str, float]]:
-        """Each mode's coordinate s = row(P^-1) x and the estimate row(P^-1) x^ (|.| of a complex
-        mode), Fig. simrespand (b), with the bounds of (a)."""
-        return [{"s": abs(s) if c else s.real, "s_hat": abs(sh) if c else sh.real, **b}
-                for s, sh, c, b in zip(self._rows(x), self._rows(xhat), self._complex, self._bounds)]
-
-    def violation(self, v: Violation | AssumptionBroken) -> None:
-        """The run monitor's `on_violation`: a WARNING on /events for each case it counts and each
-        assumption broken."""
-        if isinstance(v, AssumptionBroken):
-            self._log(self.start_ns + v.tick * self._dt_ns, v.tick, WARNING, "channel", v.message)
-            return
-        g = v.guarantee
-        where = f" ({g.citation(v.kind)})" if g.label_for(v.kind) else ""
-        self._log(self.start_ns + v.tick * self._dt_ns, v.tick, WARNING, "monitor",
-                  f"{v.scope}: {g.rule} broken{where}: {v.value:.6g} against {v.limit:.6g}")
-
-    def missed(self, warning: str) -> None:
-        """A wall-clock check that broke (ncs.record.wallclock): a WARNING on /events after the last tick."""
-        last = max(self.ticks - 1, 0)
-        self._log(self.start_ns + last * self._dt_ns, last, WARNING, "recorder", warning)
-
-    def _log(self, t_ns: int, tick: int, level: int, name: str, message: str) -> None:
-        sec, nsec = divmod(t_ns, 1_000_000_000)
-        self._add(EVENTS, t_ns, tick, {"timestamp": {"sec": sec, "nsec": nsec}, "level": level,
-                                       "message": f"tick {tick}: {message}", "name": name, "file": "", "line": 0,
-                                       "tick": tick, "t": tick * self._dt})
-
-    def _add(self, topic: str, t_ns: int, tick: int, message: dict[str, Any]) -> None:
-        self._channels[topic](self._encode(message), t_ns)
-
     def close(self, reason: str | None = None) -> None:
         """Finish the file: end record (how far the run got, and why it stopped), summary, footer."""
         if self._closed:
@@ -653,12 +655,6 @@ class Recorder:
         if self._broken:
             self._close_file()
             return
-        if self._skipped is not None:  # the run stopped on a tick kept back: the file ends where it did
-            try:
-                self._write(*self._skipped, None)
-            except RecordingWriteError:
-                self._close_file()
-                raise
         complete = self.ticks == self._planned
         try:
             try:
@@ -671,11 +667,256 @@ class Recorder:
             self._close_file()
             raise self._write_failed(exc) from None
 
-    def __enter__(self) -> Recorder:
+    def __enter__(self) -> _Writer:
         return self
 
     def __exit__(self, kind: type[BaseException] | None, exc: BaseException | None, tb: object) -> None:
         self.close(None if kind is None else f"{kind.__name__}: {exc}".rstrip(": "))
+
+
+class Recorder(_Writer):
+    """Writes one run to MCAP. `observe(tick, frames)` takes the four role frames of a tick, in any
+    process and from any transport; `close()` finishes the file (idempotent; use it in `finally`).
+
+    Log time is `start_ns` (the wall clock when the run started, or a realtime run's t0) plus the
+    virtual time tick * dt, so the file lines up with other recordings in Foxglove; every message
+    carries tick and t as well, which is all analysis reads."""
+
+    def __init__(self, path: str | Path | None, design: Design, scenario_text: str, chunk_seconds: float = 0.5,
+                 start_ns: int | None = None, sink: str = "foxglove", wall_t0: float | None = None) -> None:
+        """`path` None: no file, for a live server alone (`--live` without a recording; `also`).
+        `wall_t0`: a realtime run's t0 on the wall clock; its start, and /clock/wall is recorded."""
+        self._design = design
+        self._text = scenario_text
+        self._skipped: tuple[int, dict[str, object]] | None = None  # the last tick not written (record.every)
+        super().__init__(path, design.scenario, chunk_seconds, start_ns, sink, wall_t0)
+
+    def _start(self) -> None:
+        self._loop = LoopTopics(self.sink, self._design, "", self.start_ns, self._wall_t0)
+        self._parts.append(self._loop)
+        self.fields = self._loop.fields
+
+    def _records(self) -> dict[str, dict[str, str]]:
+        design, sc = self._design, self._design.scenario
+        return {
+            "ncs.run": {"format": FORMAT, "name": sc.name, "seed": str(sc.seed), "dt": repr(sc.dt),
+                        "ticks_planned": str(self._planned), "start_ns": str(self.start_ns),
+                        **({} if self.every == 1 else {"every": str(self.every)}),
+                        **({} if self._wall_t0 is None else {"t0": repr(self._wall_t0)})},
+            "ncs.scenario": _scenario_record(sc, self._text),
+            "ncs.fields": self.fields.meta(),
+            "ncs.versions": versions(),
+            "ncs.plant": plant_identity(sc),
+            "ncs.design": {"json": json.dumps(_theory(design))},
+            # the model the design was made for (an FMU's linearization): analysis needs no FMU
+            "ncs.model": {"A": json.dumps(design.A), "B": json.dumps(design.B)},
+        }
+
+    def observe(self, tick: int, frames: dict[str, object], walls: dict[str, float] | None = None) -> None:
+        """Tick `tick`'s messages; `walls` (a realtime run's, by role) on /clock/wall. With record.every
+        = N, a tick that is no multiple of N and carries no packet, delivery or reception is kept
+        back (the last one is written on close): the ticks written are all a replay needs to check."""
+        if self.every > 1 and tick % self.every and tick != self._planned - 1 and _quiet(frames):
+            self._skipped = (tick, frames)
+            return
+        self._skipped = None
+        self._write(tick, frames, walls)
+
+    def _write(self, tick: int, frames: dict[str, object], walls: dict[str, float] | None) -> None:
+        self._loop.write(tick, frames, walls)
+        self._done(tick)
+
+    def violation(self, v: Violation | AssumptionBroken) -> None:
+        """The run monitor's `on_violation`: a WARNING on /events for each case it counts and each
+        assumption broken."""
+        self._loop.violation(v)
+
+    def missed(self, warning: str) -> None:
+        """A wall-clock check that broke (ncs.record.wallclock): a WARNING on /events after the last tick."""
+        self._loop.missed(max(self.ticks - 1, 0), warning)
+
+    def close(self, reason: str | None = None) -> None:
+        """Finish the file: end record (how far the run got, and why it stopped), summary, footer."""
+        if not self._closed and not self._broken and self._skipped is not None:
+            # the run stopped on a tick kept back: the file ends where it did
+            skipped, self._skipped = self._skipped, None
+            try:
+                self._write(*skipped, None)
+            except RecordingWriteError:
+                self._closed = True
+                self._close_file()
+                raise
+        super().close(reason)
+
+    def __enter__(self) -> Recorder:
+        return self
+
+
+def _scenario_record(sc: Scenario, text: str) -> dict[str, str]:
+    return {"toml": text, "resolved_json": json.dumps(sc.model_dump(mode="json"))}
+
+
+def _theory(design: Design) -> dict[str, Any]:
+    from ncs.record.report import theory_report
+
+    return theory_report(design).to_dict()
+
+
+NETWORK_QUEUE, NETWORK_PACKET, NETWORK_DROP = "/network/queue", "/network/packet", "/network/drop"
+NETWORK_TOPICS = (NETWORK_QUEUE, NETWORK_PACKET, NETWORK_DROP)  # in the order a tick's are written
+_FLOW = {"loop": {"type": "integer", "description": "the loop's index in the summary's loops"},
+         "slot": {"type": "integer", "description": "the loop's channel mode (0: mode 1)"},
+         "sent": {"type": "integer", "description": "the tick the packet was offered at"},
+         "bits": {"type": "integer", "description": "payload bits offered, the mode header included"},
+         "priority": {"type": "integer", "description": "the flow's priority (a CAN identifier; FIFO ignores it)"}}
+NETWORK_SCHEMAS: dict[str, dict[str, Any]] = {
+    NETWORK_QUEUE: _schema("ncs.NetworkQueue", "the shared network at a tick's step: packets in it and the share "
+                           "of the run so far its medium spent on the loops' packets", {
+        "tick": _INT, "t": {"type": "number", "description": "virtual time t_k", "unit": "s"},
+        "queue": {"type": "integer", "description": "packets in the network after the tick's offers (queued, in "
+                  "transmission, on the wire, or delivered at the next tick)"},
+        "utilization": {"type": "number", "description": "airtime of the packets delivered so far / (tick + 1) dt"}}),
+    NETWORK_PACKET: _schema("ncs.NetworkDelivery", "a packet the network delivers at tick_c = tick + 1, decided at "
+                            "this tick's step: its exact delay against its flow's derived bound and its loop's gamma", {
+        "tick": _INT, "t": _NUM, **_FLOW, "tick_c": {"type": "integer", "description": "the tick it is delivered at"},
+        "delay": {"type": "number", "description": "from the tick it left to its arrival", "unit": "s"},
+        "delay_exact": {"type": "string", "description": "the delay as an exact fraction of a second, p/q"},
+        "acked": {"type": "integer", "description": "the tick its acknowledgement reaches the sensor"},
+        "bound": {"type": ["number", "null"], "description": "the flow's derived worst-case delay (null: none)",
+                  "unit": "s"},
+        "gamma": {"type": "number", "description": "the loop's design gamma", "unit": "s"}}),
+    NETWORK_DROP: _schema("ncs.NetworkDrop", "a packet the network dropped at this tick", {
+        "tick": _INT, "t": _NUM, **_FLOW, "reason": {"type": "string", "description": '"full buffer" or "too large"'}}),
+}
+
+
+class NetworkTopics:
+    """The shared network's topics: /network/queue at every tick, /network/packet for each packet
+    delivered with its exact delay against its flow's derived bound (`bounds[loop][slot]`) and
+    its loop's gamma (`gammas[loop]`), /network/drop for each packet dropped with the reason."""
+
+    def __init__(self, sink: Sink, dt: float, start_ns: int, bounds: Sequence[Sequence[DelayBound]],
+                 gammas: Sequence[float]) -> None:
+        self.schemas = dict(NETWORK_SCHEMAS)
+        self._channels = {topic: sink.channel(topic, schema, {}) for topic, schema in self.schemas.items()}
+        self._dt = dt
+        self._dt_ns = round(dt * 1e9)
+        self.start_ns = start_ns
+        self._bounds = [[b.seconds if b.finite else None for b in flows] for flows in bounds]
+        self._gammas = list(gammas)
+        self._encode = orjson.dumps
+
+    def also(self, log: Callable[[str], Log]) -> None:
+        for topic in self._channels:
+            self._channels[topic] = _both(self._channels[topic], log(topic))
+
+    def write(self, tick: int, step: Step, role: NetworkRole) -> None:
+        """Tick `tick`'s step of `role` (the network role, run or replayed): its drops, its deliveries
+        at tick + 1, then the queue and utilization."""
+        t, t_ns, encode, channels = tick * self._dt, self.start_ns + tick * self._dt_ns, self._encode, self._channels
+        for dropped in step.dropped:
+            offer = dropped.offer
+            channels[NETWORK_DROP](encode({"tick": tick, "t": t, "loop": offer.loop, "slot": role.slot(offer),
+                                           "sent": dropped.sent, "bits": offer.bits, "priority": offer.priority,
+                                           "reason": dropped.reason}), t_ns)
+        for d in step.delivered:
+            offer, slot = d.offer, role.slot(d.offer)
+            channels[NETWORK_PACKET](encode({
+                "tick": tick, "t": t, "loop": offer.loop, "slot": slot, "sent": d.sent, "bits": offer.bits,
+                "priority": offer.priority, "tick_c": d.tick, "delay": float(d.delay),
+                "delay_exact": str(d.delay), "acked": d.acked, "bound": self._bounds[offer.loop][slot],
+                "gamma": self._gammas[offer.loop]}), t_ns)
+        channels[NETWORK_QUEUE](encode({"tick": tick, "t": t, "queue": role.queue,
+                                        "utilization": float(role.airtime) / ((tick + 1) * self._dt)}), t_ns)
+
+
+def network_step(tick: int, messages: Mapping[str, list[dict[str, Any]]]) -> Step:
+    """The step of tick `tick` as /network/drop and /network/packet hold it (`NetworkTopics.write`)."""
+    return Step(dropped=tuple(Dropped(offer=_offer(m), sent=m["sent"], reason=m["reason"])
+                              for m in messages[NETWORK_DROP]),
+                delivered=tuple(Delivered(offer=_offer(m), sent=m["sent"], tick=m["tick_c"],
+                                          delay=Fraction(m["delay_exact"]), acked=m["acked"])
+                                for m in messages[NETWORK_PACKET]))
+
+
+def _offer(message: dict[str, Any]) -> Offer:
+    return Offer(message["loop"], message["bits"], message["priority"])
+
+
+def loop_prefix(loop: int) -> str:
+    """Where loop `loop`'s topics are in a recording of many loops."""
+    return f"/loop/{loop}"
+
+
+class LoopsRecorder(_Writer):
+    """Writes a run of many loops to MCAP: loop i's topics under /loop/<i> (`LoopTopics`), the shared
+    network's under /network (`NetworkTopics`; none when each loop has its own channel, `bounds`
+    empty). Per tick, in this order: `network(tick, step, role)` (the network role's `on_step`),
+    then `observe(loop, tick, frames)` of every loop in loop order; the tick is whole after the last
+    loop's. `violation(loop)` is loop `loop`'s monitor's `on_violation`. Metadata: the run's
+    scenario as for one loop, and `ncs.loops`: each loop's resolved scenario, its names (fields)
+    and its model, from which `ncs analyze` rebuilds every loop's design."""
+
+    def __init__(self, path: str | Path | None, design: Design, loops: Sequence[Design],
+                 bounds: Sequence[Sequence[DelayBound]], scenario_text: str, chunk_seconds: float = 0.5,
+                 start_ns: int | None = None, sink: str = "foxglove") -> None:
+        """`design`: the run's (its scenario has the [network]); `loops`: each loop's design
+        (ncs.plants.model.loop_designs); `bounds[i][s]`: the derived bound of loop i's mode s."""
+        if design.scenario.record.every != 1:
+            raise ValueError(f"record.every = {design.scenario.record.every}: a run of many loops is recorded at "
+                             "every tick; leave record.every at 1")
+        self._design = design
+        self._designs = list(loops)
+        self._bounds = [list(b) for b in bounds]
+        self._text = scenario_text
+        super().__init__(path, design.scenario, chunk_seconds, start_ns, sink, None)
+
+    def _start(self) -> None:
+        self._loops = [LoopTopics(self.sink, d, loop_prefix(i), self.start_ns, None)
+                       for i, d in enumerate(self._designs)]
+        self._parts.extend(self._loops)
+        if self._bounds:
+            self._network = NetworkTopics(self.sink, self._dt, self.start_ns, self._bounds,
+                                          [d.scenario.channel.gamma for d in self._designs])
+            self._parts.append(self._network)
+        self._last = len(self._loops) - 1
+
+    def _records(self) -> dict[str, dict[str, str]]:
+        sc, designs = self._design.scenario, self._designs
+        return {
+            "ncs.run": {"format": FORMAT, "name": sc.name, "seed": str(sc.seed), "dt": repr(sc.dt),
+                        "ticks_planned": str(self._planned), "start_ns": str(self.start_ns),
+                        "loops": str(len(designs))},
+            "ncs.scenario": _scenario_record(sc, self._text),
+            "ncs.loops": {"scenarios": json.dumps([d.scenario.model_dump(mode="json") for d in designs]),
+                          "fields": json.dumps([lt.fields.meta() for lt in self._loops]),
+                          "models": json.dumps([[d.A, d.B] for d in designs]),
+                          "network": sc.network.kind if self._bounds else "",
+                          "bounds": json.dumps([[b.to_dict() for b in flows] for flows in self._bounds])},
+            "ncs.versions": versions(),
+            "ncs.plant": plant_identity(sc),
+        }
+
+    def network(self, tick: int, step: Step, role: NetworkRole) -> None:
+        """The network's step at `tick` (before the loops' frames of that tick)."""
+        self._network.write(tick, step, role)
+
+    def observe(self, loop: int, tick: int, frames: dict[str, object]) -> None:
+        """Loop `loop`'s four role frames of tick `tick`."""
+        self._loops[loop].write(tick, frames, None)
+        if loop == self._last:
+            self._done(tick)
+
+    def observer(self, loop: int) -> Callable[[int, dict[str, object]], None]:
+        """`observe` of loop `loop`, as an observer of the in-memory transport."""
+        return lambda tick, frames: self.observe(loop, tick, frames)
+
+    def violation(self, loop: int) -> Callable[[Violation | AssumptionBroken], None]:
+        """Loop `loop`'s monitor's `on_violation`: WARNINGs on its /loop/<i>/events."""
+        return self._loops[loop].violation
+
+    def __enter__(self) -> LoopsRecorder:
+        return self
 
 
 def _both(first: Log, second: Log) -> Log:
@@ -708,11 +949,15 @@ class RecordingError(ValueError):
 
 @dataclass
 class Tick:
-    """One tick's frames, rebuilt from the file, as the roles produced them."""
+    """One tick's frames, rebuilt from the file, as the roles produced them. A recording of many
+    loops: `loops` holds each loop's frames, `network` the network's step at the tick (None when
+    each loop had its own channel), and `frames` is empty."""
 
     tick: int
     frames: dict[str, object]
     walls: dict[str, float] | None = None  # a realtime run's wall time of each role (/clock/wall)
+    loops: tuple[dict[str, object], ...] = ()
+    network: Step | None = None
 
 
 @dataclass
@@ -752,6 +997,12 @@ class Recording:
         """(A, B) the run's design was made for; None in recordings older than this record."""
         found = self.metadata.get("ncs.model")
         return (json.loads(found["A"]), json.loads(found["B"])) if found else None
+
+    @property
+    def loops(self) -> int:
+        """How many loops a recording of many loops holds (their topics under /loop/<i>); 0 for one
+        of a single loop, whose topics are at the top."""
+        return int(self.metadata.get("ncs.run", {}).get("loops", "0"))
 
     @property
     def every(self) -> int:
@@ -814,7 +1065,14 @@ class _Reader:
         self._channels: dict[int, str] = {}
         self._pending: dict[str, list[dict[str, Any]]] = {t: [] for t in (*FRAME_TOPICS, WALL)}
         self._first = self._prelude()
-        self._keys = _state_keys(self.rec.metadata)
+        loops = self.rec.loops
+        self._prefixes = [loop_prefix(i) for i in range(loops)] if loops else [""]
+        self._pending = {prefix + t: [] for prefix in self._prefixes for t in (*FRAME_TOPICS, WALL)}
+        self._shared = bool(loops) and bool(self.rec.metadata.get("ncs.loops", {}).get("network"))
+        if self._shared:
+            self._pending.update({t: [] for t in NETWORK_TOPICS})
+        self._closing = self._prefixes[-1] + CLOSING_TOPIC  # a tick is whole with the last loop's command
+        self._keys = _loop_keys(self.rec.metadata) if loops else [_state_keys(self.rec.metadata)]
         self._bad_chunk: dict[str, Any] | None = None  # the last damaged chunk, until its message indexes are read
 
     def _all_records(self) -> Iterator[Any]:
@@ -943,8 +1201,8 @@ class _Reader:
                     rec.messages += 1
                     if topic in pending:  # a topic a later version added is not ours to interpret
                         pending[topic].append(decode(record.data))
-                        if topic == CLOSING_TOPIC:
-                            tick = _assemble(rec.path, pending, self._keys)
+                        if topic == self._closing:
+                            tick = self._assemble()
                             # every tick follows the one before (record.every = N: within N ticks)
                             if not rec.damaged and not rec.ticks <= tick.tick < rec.ticks + every:
                                 self._damage(f"tick {tick.tick} follows tick {rec.ticks - 1} (a chunk duplicated, "
@@ -962,6 +1220,24 @@ class _Reader:
             self._file.close()
 
 
+    def _assemble(self) -> Tick:
+        """The tick whose closing message was just read: one loop's frames, or every loop's and the network's."""
+        if self._prefixes == [""]:
+            return _assemble(self.rec.path, self._pending, self._keys[0])
+        pending = self._pending
+        loops = [_assemble(self.rec.path, {t: pending[prefix + t] for t in (*FRAME_TOPICS, WALL)}, keys)
+                 for prefix, keys in zip(self._prefixes, self._keys)]
+        tick = loops[-1].tick
+        if any(lt.tick != tick for lt in loops):
+            raise RecordingError(f"{self.rec.path}: the loops' messages closing tick {tick} are of ticks "
+                                 f"{[lt.tick for lt in loops]}; the file was not written by ncs")
+        network = None
+        if self._shared:
+            network = network_step(tick, pending)
+            for topic in NETWORK_TOPICS:
+                pending[topic].clear()
+        return Tick(tick, {}, loops=tuple(lt.frames for lt in loops), network=network)
+
     def _damage(self, reason: str, tick: int) -> None:
         """Chunks whose CRCs hold but which came out of order: duplicated, swapped or dropped. Damage
         like a bad CRC: the replay stops at the last whole tick before it, the rest is counted."""
@@ -975,6 +1251,16 @@ def _state_keys(metadata: dict[str, dict[str, str]]) -> tuple[tuple[str, ...], t
     """(state keys, input keys) of a named-field recording; None for one of format ncs-mcap-1 (arrays)."""
     found = metadata.get("ncs.fields")
     return (tuple(json.loads(found["state"])), tuple(json.loads(found["inputs"]))) if found else None
+
+
+def _loop_keys(metadata: dict[str, dict[str, str]]) -> list[tuple[tuple[str, ...], tuple[str, ...]] | None]:
+    """Each loop's (state keys, input keys) in a recording of many loops."""
+    try:
+        return [(tuple(json.loads(f["state"])), tuple(json.loads(f["inputs"])))
+                for f in json.loads(metadata["ncs.loops"]["fields"])]
+    except (KeyError, TypeError, ValueError):
+        raise RecordingError("a recording of many loops without its ncs.loops metadata (each loop's names); "
+                             "the file was not written by ncs") from None
 
 
 def _assemble(path: Path, pending: dict[str, list[dict[str, Any]]],

@@ -265,6 +265,14 @@ def network_summary(sc: Scenario, role: NetworkRole, designs: Sequence[Design], 
                           queue_max=role.queue_max, per_loop=tuple(per_loop))
 
 
+def shared_summary(sc: Scenario, designs: Sequence[Design], monitors: list[Monitor], role: NetworkRole,
+                   bounds: list[DelayBound]) -> tuple[list[RunSummary], LoopsSummary]:
+    """Many loops' run on a shared network (or its replay from a recording): each loop's summary,
+    its delay named for the network, and the run's with the network's."""
+    runs = [replace(run_summary(d, m), delay=f"shared {sc.network.kind}") for d, m in zip(designs, monitors)]
+    return runs, loops_summary(sc, runs, network_summary(sc, role, designs, monitors, bounds))
+
+
 def loops_summary(sc: Scenario, loops: list[RunSummary], network: NetworkSummary | None) -> LoopsSummary:
     """Many loops' run: the digest hashes every loop's digest in loop order."""
     digest = hashlib.sha256("".join(f"{s.digest}\n" for s in loops).encode()).hexdigest()[:16]

@@ -16,12 +16,17 @@ later acknowledgement holds its mode until then (`SensorRole.hold`).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
+from typing import TYPE_CHECKING
 
-from ncs.network.base import DelayBound, Delivered, Offer, SharedNetwork
+from ncs.network.base import DelayBound, Delivered, Offer, SharedNetwork, Step
 from ncs.roles.frames import ChannelFrame, Delivery, Packet, SensorFrame
+
+if TYPE_CHECKING:
+    from ncs.scenario import Network
+    from ncs.scheme.design import Design
 
 PENDING = "pending"  # a packet still in the network: delivery tick not known yet
 
@@ -76,18 +81,31 @@ class LoopPort:
 
 class NetworkRole:
     """The shared network of `len(ports)` loops; `modes[i]` channel modes in loop i,
-    `headers[i]` its mode-header bits, `priorities[i]` its network priority."""
+    `headers[i]` its mode-header bits, `priorities[i]` its network priority. `on_step` (a
+    recorder's `network`) hears every tick's step once the role has booked it."""
 
     name = "network"
 
     def __init__(self, network: SharedNetwork, ports: Sequence[LoopPort], modes: Sequence[int],
-                 headers: Sequence[int], priorities: Sequence[int]) -> None:
+                 headers: Sequence[int], priorities: Sequence[int],
+                 on_step: Callable[[int, Step, NetworkRole], None] | None = None) -> None:
         self.network = network
         self.ports = list(ports)
         self._modes = list(modes)
         self._headers = list(headers)
         self._priorities = list(priorities)
+        self._on_step = on_step
+        self.queue = 0  # packets in the network at the last step, its offers included (delivered ones too)
         self.queue_max = 0  # the most packets in the network at once (offered, not yet delivered)
+
+    def slot(self, offer: Offer) -> int:
+        """The channel mode of its loop an offer is a packet of (its priority is the flow's)."""
+        return offer.priority - self._priorities[offer.loop] * self._modes[offer.loop]
+
+    @property
+    def airtime(self) -> Fraction:
+        """s the network spent transmitting every loop's packets delivered so far."""
+        return sum((p.airtime for p in self.ports), Fraction(0))
 
     def step(self, tick: int, sensors: Sequence[SensorFrame]) -> tuple[list[ChannelFrame], list[list[Hold]]]:
         """Offer every loop's packets sent at `tick`; per loop its frame (deliveries due at tick + 1)
@@ -99,10 +117,11 @@ class NetworkRole:
                 port.in_network[(p.slot, tick)] = p
                 offers.append(Offer(loop, len(p.bits) + self._headers[loop],
                                     self._priorities[loop] * self._modes[loop] + p.slot))
-        self.queue_max = max(self.queue_max, sum(len(p.in_network) for p in self.ports))
+        self.queue = sum(len(p.in_network) for p in self.ports)
+        self.queue_max = max(self.queue_max, self.queue)
         step = self.network.step(tick, offers)
         for d in step.dropped:
-            slot = d.offer.priority - self._priorities[d.offer.loop] * self._modes[d.offer.loop]
+            slot = self.slot(d.offer)
             port = self.ports[d.offer.loop]
             port.in_network.pop((slot, d.sent))
             port.fates[(slot, d.sent)] = Fate(dropped=d.reason)
@@ -111,12 +130,14 @@ class NetworkRole:
         holds: list[list[Hold]] = [[] for _ in self.ports]
         for done in step.delivered:
             self._deliver(done, frames, holds)
+        if self._on_step is not None:
+            self._on_step(tick, step, self)
         return [ChannelFrame(tuple(f)) for f in frames], holds
 
     def _deliver(self, d: Delivered, frames: list[list[Delivery]], holds: list[list[Hold]]) -> None:
         loop = d.offer.loop
         port = self.ports[loop]
-        slot = d.offer.priority - self._priorities[loop] * self._modes[loop]
+        slot = self.slot(d.offer)
         packet = port.in_network.pop((slot, d.sent))
         port.fates[(slot, d.sent)] = Fate(tick=d.tick, delay=d.delay, acked=d.acked)
         port.due.setdefault(d.tick, []).append((packet, d.sent))
@@ -128,3 +149,21 @@ class NetworkRole:
 
     def close(self) -> None:
         pass
+
+
+def shared_role(net: Network, designs: Sequence[Design], bounds: Sequence[DelayBound], network: SharedNetwork,
+                on_step: Callable[[int, Step, NetworkRole], None] | None = None) -> NetworkRole:
+    """The network role of `designs`' loops on `net` through `network` (its model, or a recording's
+    steps replayed): loop i's port holds its modes' bounds, in order in `bounds` (loop by loop, mode by mode)."""
+    ports = [LoopPort(bounds=b) for b in per_loop(bounds, designs)]
+    return NetworkRole(network, ports, [len(d.channel_modes) for d in designs], [d.header_bits for d in designs],
+                       [net.priority(n) for n in range(len(designs))], on_step)
+
+
+def per_loop(bounds: Sequence[DelayBound], designs: Sequence[Design]) -> list[tuple[DelayBound, ...]]:
+    """Every flow's bound, loop by loop and mode by mode, as each loop's modes' (none: none)."""
+    found, first = [], 0
+    for d in designs if bounds else ():
+        found.append(tuple(bounds[first:first + len(d.channel_modes)]))
+        first += len(d.channel_modes)
+    return found

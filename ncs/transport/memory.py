@@ -18,12 +18,19 @@ def run(roles: Mapping[str, Role], ticks: int, observe: Observer) -> None:
 
     One dict holds each role's latest frame: stepping in ORDER, that is exactly the frame of tick
     k - L for every input with lookahead L (None before the first), so no per-role inputs are built."""
-    plan = [(name, roles[name].step) for name in ORDER]
-    latest: dict[str, object] = dict.fromkeys(ORDER)
+    run_each([roles], ticks, [observe])
+
+
+def run_each(loops: Sequence[Mapping[str, Role]], ticks: int, observe: Sequence[Observer]) -> None:
+    """Many loops each on its own channel, ticks 0 .. ticks-1: per tick every loop's roles in
+    dataflow order (as `run` steps one), loop after loop; `observe[i]` sees loop i's frames."""
+    plans = [[(name, roles[name].step) for name in ORDER] for roles in loops]
+    latest: list[dict[str, object]] = [dict.fromkeys(ORDER) for _ in loops]
     for tick in range(ticks):
-        for name, step in plan:
-            latest[name] = step(tick, latest)
-        observe(tick, dict(latest))
+        for plan, frames, seen in zip(plans, latest, observe):
+            for name, step in plan:
+                frames[name] = step(tick, frames)
+            seen(tick, dict(frames))
 
 
 def run_shared(loops: Sequence[Mapping[str, Role]], network: NetworkRole, ticks: int,
