@@ -19,7 +19,7 @@ from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, SupportsFloat, cast
+from typing import TYPE_CHECKING, Any, SupportsFloat, TypeVar, cast
 
 from ncs import scenario as scenario_module
 from ncs.errors import ScenarioError
@@ -34,8 +34,9 @@ if TYPE_CHECKING:
     import pandas
     from matplotlib.figure import Figure
 
-    from ncs.record.mcap import Recorder
+    from ncs.record.mcap import LoopsRecorder, Recorder
     from ncs.record.trace import Trace
+    from ncs.runtime.local import Loops
     from ncs.scheme.design import Design
     from ncs.studies.capacity import CapacityReport
     from ncs.studies.compare import Comparison
@@ -191,23 +192,31 @@ def design(sc: Scenario) -> Design:
     return design_for(sc)
 
 
+W = TypeVar("W", "Recorder", "LoopsRecorder")
+
+
 @contextmanager
-def _recorder(d: Design, record: str | Path | Recorder | None) -> Iterator[Recorder | None]:
-    """An MCAP writer for `record` (a path, or else the scenario's record.mcap; {name}, {seed} and
-    {stamp} filled in), finished however the run ends; or the caller's own open one."""
-    sc = d.scenario
+def _recorder(sc: Scenario, record: str | Path | W | None, make: Callable[[Path], W]) -> Iterator[W | None]:
+    """An MCAP writer `make(path)` for `record` (a path, or else the scenario's record.mcap; {name}, {seed}
+    and {stamp} filled in), finished however the run ends; or the caller's own open one."""
     template = record if record is not None else sc.record.mcap
     if template is None or not isinstance(template, (str, Path)):
         yield template
         return
-    from ncs.record.mcap import Recorder, resolve_path
+    from ncs.record.mcap import resolve_path
 
     try:
-        rec = Recorder(resolve_path(str(template), sc.name, sc.seed), d, _text(sc))
+        rec = make(resolve_path(str(template), sc.name, sc.seed))
     except (ValueError, OSError) as exc:
         raise ScenarioError(f"record: cannot record to {str(template)!r}: {exc}") from None
     with rec:
         yield rec
+
+
+def _one_recorder(path: Path, d: Design) -> Recorder:
+    from ncs.record.mcap import Recorder  # lazy: the MCAP writer only to record
+
+    return Recorder(path, d, _text(d.scenario))
 
 
 def _trace(d: Design, scenario: Scenario) -> Trace:
@@ -230,7 +239,7 @@ def simulate(scenario: Scenario | Design, *, record: str | Path | Recorder | Non
     d = scenario if isinstance(scenario, Design) else design(scenario)
     scenario = d.scenario
     kept = _trace(d, scenario) if trace else None
-    with _recorder(d, record) as rec:
+    with _recorder(scenario, record, lambda path: _one_recorder(path, d)) as rec:
         seen: list[Callable[[int, dict[str, object]], None]] = [
             *([rec.observe] if rec is not None else []), *([kept.observe] if kept is not None else []), *observers]
         result = run_local(d, seen, None if rec is None else rec.violation)
@@ -244,6 +253,7 @@ class LoopsRun:
 
     summary: LoopsSummary
     planned: int
+    recording: Path | None = None
 
     @property
     def loops(self) -> tuple[RunSummary, ...]:
@@ -256,15 +266,28 @@ class LoopsRun:
         return all(s.ticks == self.planned for s in self.loops) and self.summary.ok
 
 
-def simulate_network(scenario: Scenario | Design) -> LoopsRun:
-    """`ncs sim` of `scenario` (or its design), whose loops share a network (docs/network.md): network.loops copies
-    of its loop, seeds seed, seed + 1, ..., each with its own roles, guarantees and summary, their
-    packets through the one [network] model. No recording yet: MCAP holds one loop."""
+def simulate_network(scenario: Scenario | Design | Loops, *, record: str | Path | LoopsRecorder | None = None,
+                     observers: Sequence[Observer] = ()) -> LoopsRun:
+    """`ncs sim` of `scenario` (or its design, or its loops: ncs.runtime.local.loops_of), whose loops share a
+    network (docs/network.md): network.loops copies of its loop, seeds seed, seed + 1, ..., each with its own
+    roles, guarantees and summary, their packets through the one [network] model. `record`: an MCAP path (by
+    default the scenario's record.mcap, if it names one; or an open `ncs.record.mcap.LoopsRecorder` of these
+    loops): loop i's topics under /loop/<i>, the network's under /network (docs/network.md), with a Foxglove
+    layout of the run beside a file (ncs.record.layout); `observers` see the last loop's frames every tick."""
+    from ncs.record.layout import write_beside
+    from ncs.runtime.local import Loops, loops_of, loops_recorder
     from ncs.runtime.local import simulate_network as run_network
     from ncs.scheme.design import Design
 
-    d = scenario if isinstance(scenario, Design) else design(scenario)
-    return LoopsRun(summary=run_network(d).summary, planned=d.scenario.ticks)
+    loops = scenario if isinstance(scenario, Loops) else loops_of(scenario if isinstance(scenario, Design)
+                                                                  else design(scenario))
+    sc = loops.design.scenario
+    with _recorder(sc, record, lambda path: loops_recorder(loops, path, _text(sc))) as rec:
+        summary = run_network(loops, rec, observers).summary
+    if rec is not None and rec.path is not None:
+        write_beside(rec.path, loops.designs, shared=bool(loops.bounds))
+    return LoopsRun(summary=summary, planned=loops.design.scenario.ticks,
+                    recording=None if rec is None else rec.path)
 
 
 def capacity(scenario: Scenario, schemes: Sequence[str] = ("timing", "no-timing", "periodic"), *,

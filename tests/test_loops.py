@@ -138,13 +138,11 @@ def test_bad_input_is_one_line_naming_the_key(sets: list[str], message: str) -> 
     assert len(done.stderr.strip().splitlines()) == 1
 
 
-def test_ncs_up_its_roles_and_a_recording_refuse_many_loops_in_one_line() -> None:
+def test_ncs_up_and_its_roles_refuse_many_loops_in_one_line() -> None:
     up = ncs("up", EIGHT, check=False)
     assert up.returncode == 2 and "network: ncs up runs one loop on its own channel" in up.stderr, up.stderr
     role = ncs("role", "plant", EIGHT, "--run-id", "x", check=False)
     assert role.returncode == 2 and "network: ncs role runs one loop on its own channel" in role.stderr, role.stderr
-    rec = ncs("sim", EIGHT, "--record", "x.mcap", check=False)
-    assert rec.returncode == 2 and "is not recorded or served live yet" in rec.stderr, rec.stderr
 
 
 def test_copies_of_a_loop_without_a_shared_network_run_each_on_its_own_channel() -> None:

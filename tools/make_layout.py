@@ -15,15 +15,10 @@ from pathlib import Path
 import foxglove.layouts as fl
 
 from ncs.paper import ref
+from ncs.record.layout import column, plot
 
 OUT = Path(__file__).resolve().parent.parent / "ncs" / "record" / "layouts" / "pendulum.json"
 MODE = "/sensor/error.modes[0]"
-
-
-def plot(title: str, series: list[tuple[str, str]]) -> fl.PlotPanel:
-    return fl.PlotPanel(title=title, config=fl.PlotConfig(
-        paths=[fl.PlotSeries(value=path, label=label, enabled=True) for path, label in series],
-        show_legend=True, legend_display="floating", is_synced=True, x_axis_val="timestamp"))
 
 
 def layout() -> fl.Layout:
@@ -35,9 +30,8 @@ def layout() -> fl.Layout:
     states = plot("(c) states", [("/plant/state.y", "y [m]"), ("/plant/state.ydot", "y' [m/s]"),
                                  ("/plant/state.phi", "phi [rad]"), ("/plant/state.phidot", "phi' [rad/s]")])
     log = fl.LogPanel(title="events", config=fl.LogConfig(topic_to_render="/events", min_log_level=1))
-    column = fl.SplitContainer(direction="column", items=[fl.SplitItem(content=p) for p in (error, mode, states)])
     return fl.Layout(content=fl.SplitContainer(direction="row", items=[
-        fl.SplitItem(proportion=2, content=column), fl.SplitItem(proportion=1, content=log)]))
+        fl.SplitItem(proportion=2, content=column([error, mode, states])), fl.SplitItem(proportion=1, content=log)]))
 
 
 def text() -> str:

@@ -21,6 +21,7 @@ from ncs.errors import FAILED, INCOMPLETE, INTERRUPTED, OK, USAGE, VIOLATED, Run
 
 if TYPE_CHECKING:
     from ncs.record.report import Check  # the cli imports the report lazily: `ncs --help` stays fast
+    from ncs.record.summary import LoopsSummary
 
 __all__ = ["FAILED", "INCOMPLETE", "INTERRUPTED", "OK", "USAGE", "VIOLATED", "fail", "finish", "located", "reported"]
 
@@ -57,6 +58,13 @@ def _what_broke(broken: Iterable[Check]) -> str:
         by_scope.setdefault(c.scope, []).append(f"{rule} in {c.violations} of {c.of} {c.unit} ({c.detail}; "
                                                 f"{c.assumption_note})")
     return "; ".join(f"{scope} broke {' and '.join(rules)}" for scope, rules in by_scope.items())
+
+
+def finish_loops(summary: LoopsSummary, allowed: bool) -> None:
+    """`finish` of a run of many loops, naming the loops that broke a guarantee (their summary lists them)."""
+    bad = [str(n) for n, r in enumerate(summary.loops) if not r.ok]
+    finish(summary.broken, allowed, what=f"guarantees broke in loop {', '.join(bad)} of {len(summary.loops)} "
+                                         "(see the summary)")
 
 
 def finish(broken: list[Check], allowed: bool, runs: tuple[int, int] | None = None, what: str = "") -> None:

@@ -14,7 +14,7 @@ from typing import Any
 import click
 
 from ncs.cli import options
-from ncs.cli.errors import INTERRUPTED, fail, finish, located, reported
+from ncs.cli.errors import INTERRUPTED, fail, finish, finish_loops, located, reported
 from ncs.errors import VIOLATED, ScenarioError
 from ncs.paper import cite
 from ncs.version import __version__
@@ -138,36 +138,42 @@ def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_pa
     with reported(scenario_file):
         sc = api.load(scenario_file, options.forced(overrides, force))
         design = api.design(sc)
-        if sc.network.shared:
-            _sim_loops(design, record_path or sc.record.mcap, live_port, as_json, allow_violations)
-            return
         live = options.live_address(live_port, live_host, wait_viewer)
         if live is not None and pace is None:
             pace = 1.0  # a person follows it in real time
         assert sc.origin is not None  # loaded from its file
-        with recording(design, sc.origin.text, record_path or sc.record.mcap, live, pace, wait_viewer) \
-                as (rec, observers), \
+        text = sc.origin.text
+        if sc.network.shared:
+            _sim_loops(design, text, record_path or sc.record.mcap, live, pace, wait_viewer, as_json, allow_violations)
+            return
+        from ncs.record.mcap import Recorder
+
+        with recording(design, lambda path: Recorder(path, design, text), record_path or sc.record.mcap, live, pace,
+                       wait_viewer) as (rec, observers), \
                 _progress(sc.ticks, sc.dt, quiet=as_json) as ticked:
             run = api.simulate(design, record=rec, observers=[*observers, *ticked])  # its recorder's design
     _print(run.summary, as_json, format_summary)
     finish(run.summary.broken, allow_violations)
 
 
-def _sim_loops(design: Any, record_path: str | None, live_port: int | None, as_json: bool,
-               allow_violations: bool) -> None:
-    """`ncs sim` of many loops or a shared network (docs/network.md): each loop's summary, the network's."""
+def _sim_loops(design: Any, text: str, template: str | None, live: tuple[str, int] | None, pace: float | None,
+               wait_viewer: bool, as_json: bool, allow_violations: bool) -> None:
+    """`ncs sim` of many loops or a shared network (docs/network.md): each loop's summary, the network's;
+    recorded to `template` (with the run's Foxglove layout beside the file) and served on `live` as one loop is."""
     from ncs import api
+    from ncs.cli.record import recording
+    from ncs.record.layout import beside
     from ncs.record.report import format_loops
+    from ncs.runtime.local import loops_of, loops_recorder
 
-    if record_path is not None or live_port is not None:
-        raise ScenarioError(f"record: a run of network.loops = {design.scenario.network.loops} on a "
-                            f'"{design.scenario.network.kind}" network is not recorded or served live yet (one loop '
-                            "per recording); run it without --record, --live and record.mcap")
-    run = api.simulate_network(design)
+    loops = loops_of(design)
+    with recording(design, lambda path: loops_recorder(loops, path, text), template, live, pace, wait_viewer) \
+            as (rec, observers):
+        run = api.simulate_network(loops, record=rec, observers=observers)
+    if run.recording is not None:
+        click.echo(f"Foxglove layout of the run: {beside(run.recording)}", err=True)
     _print(run.summary, as_json, format_loops)
-    bad = [str(n) for n, r in enumerate(run.loops) if not r.ok]
-    finish(run.summary.broken, allow_violations,
-           what=f"guarantees broke in loop {', '.join(bad)} of {len(run.loops)} (see the summary)")
+    finish_loops(run.summary, allow_violations)
 
 
 @main.command()

@@ -14,27 +14,30 @@ from typing import TYPE_CHECKING, Any, NoReturn, TypeVar
 import click
 
 from ncs.cli import options
-from ncs.cli.errors import FAILED, INCOMPLETE, INTERRUPTED, fail, finish
+from ncs.cli.errors import FAILED, INCOMPLETE, INTERRUPTED, fail, finish, finish_loops
 from ncs.cli.signals import StopOnSignals, Stopped
 from ncs.errors import ScenarioError
 
 if TYPE_CHECKING:
     from ncs.plugins import NotAllowed
-    from ncs.record.mcap import Recorder
+    from ncs.record.mcap import LoopsRecorder, Recorder
     from ncs.record.summary import Check
     from ncs.scheme.design import Design
 
 T = TypeVar("T")
+W = TypeVar("W", "Recorder", "LoopsRecorder")
 
 
 @contextmanager
-def recording(design: Design, text: str, template: str | None, live: tuple[str, int] | None = None,
-              pace: float | None = None, wait_viewer: bool = False) -> Iterator[tuple[Recorder | None, list[Any]]]:
+def recording(design: Design, writer: Callable[[Path | None], W], template: str | None,
+              live: tuple[str, int] | None = None, pace: float | None = None,
+              wait_viewer: bool = False) -> Iterator[tuple[W | None, list[Any]]]:
     """(the recorder, the other observers) `ncs.simulate` needs to record to `template` (none if
     it is None), to serve the run live on `live` = (host, port) and to hold it to `pace` times real
     time; with `wait_viewer`, it yields once a viewer has subscribed. The file is finished whatever
     happens, with the reason the run ended in its end record; SIGINT, SIGTERM and SIGHUP stop the
-    run, finish the file and exit with 128 + the signal number."""
+    run, finish the file and exit with 128 + the signal number. `writer(path)` makes the recorder
+    (one loop's `Recorder`, or a run of many loops' `LoopsRecorder`; path None: a live server alone)."""
 
     def pacing() -> list[Any]:  # its clock starts when the run does: after the viewer came
         from ncs.record.live import Pacer
@@ -44,13 +47,13 @@ def recording(design: Design, text: str, template: str | None, live: tuple[str, 
     if template is None and live is None:
         yield None, pacing()
         return
-    from ncs.record.mcap import Recorder, resolve_path
+    from ncs.record.mcap import resolve_path
 
     sc = design.scenario
     path = None
     try:
         path = None if template is None else resolve_path(template, sc.name, sc.seed)
-        rec = Recorder(path, design, text)
+        rec = writer(path)
     except (ValueError, OSError) as exc:
         raise ScenarioError(f"record: cannot record to {template!r}: {exc}") from None
     server = None
@@ -102,28 +105,33 @@ def analyze(mcap_file: str, as_json: bool, plots_dir: str | None, allow_violatio
     Exits 3 if a guarantee broke in what was read, else 4 if the recording holds less than the
     whole run (damaged or out-of-order chunks, a cut file, a run stopped early)."""
     from ncs.plugins import NotAllowed
-    from ncs.record.analysis import analyze as run_analysis
-    from ncs.record.analysis import file_status, format_analysis, to_dict
+    from ncs.record.analysis import Analysis, analyze_any, file_status, format_analysis, format_loops_analysis, to_dict
     from ncs.record.mcap import RecordingError
     from ncs.runtime.local import resimulate
     try:
-        a = run_analysis(mcap_file, resimulate)
+        a = analyze_any(mcap_file, resimulate)
     except NotAllowed as exc:
         _unreplayed(mcap_file, exc, as_json)
     except (RecordingError, ScenarioError) as exc:
         fail(str(exc))
     written: list[Path] = []
-    if plots_dir is not None:
+    if plots_dir is not None and not isinstance(a, Analysis):
+        fail(f"--plots: {mcap_file} holds {a.recording.loops} loops; the figures are of one loop's recording "
+             f"(open it in Foxglove with the layout beside it)")
+    if plots_dir is not None and isinstance(a, Analysis):
         from ncs.record.plots import run_figures
 
         written = run_figures(a, plots_dir)
     if as_json:
         click.echo(json.dumps({**to_dict(a), "plots": [str(p) for p in written]}, indent=2))
     else:
-        click.echo(format_analysis(a))
+        click.echo(format_analysis(a) if isinstance(a, Analysis) else format_loops_analysis(a))
         for p in written:
             click.echo(f"wrote {p}")
-    finish(a.summary.broken, allow_violations)
+    if isinstance(a, Analysis):
+        finish(a.summary.broken, allow_violations)
+    else:
+        finish_loops(a.summary, allow_violations)
     if not a.recording.complete:
         note = file_status(a)["note"]
         click.echo(f"ncs: the recording holds less than the whole run ({note}); exit {INCOMPLETE}", err=True)

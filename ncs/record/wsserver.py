@@ -18,7 +18,7 @@ from ncs.record.live import BACKLOG, CLOSE_WAIT, DRAIN, FINISH, OPEN_TIMEOUT, Vi
 if TYPE_CHECKING:
     from websockets.asyncio.server import Server, ServerConnection
 
-    from ncs.record.mcap import Recorder
+    from ncs.record.mcap import LoopsRecorder, Recorder
 
 LOOPBACK = "127.0.0.1"
 
@@ -30,7 +30,7 @@ MESSAGE_DATA = 0x01  # the protocol's binary opcode: subscription id u32, log ti
 INCOMING = 1 << 16  # bytes a viewer's message may hold: subscribe and unsubscribe are a few dozen
 
 
-def serve(rec: Recorder, port: int, host: str = LOOPBACK, viewer: Viewer | None = None) -> LiveServer:
+def serve(rec: Recorder | LoopsRecorder, port: int, host: str = LOOPBACK, viewer: Viewer | None = None) -> LiveServer:
     """Serve the recorder's channels on `host`:`port` (0: a free port); returns the server (call
     `.stop()` once the run has ended). `viewer` learns when a client first subscribes to one of them.
     Raises ValueError naming the address if it cannot listen there."""

@@ -98,14 +98,17 @@ def loops_of(design: Design) -> Loops:
     return Loops(design, designs, [] if sc.network.kind == "ideal" else loop_bounds(sc.network, designs))
 
 
-def simulate_network(design: Design | Loops, recorder: LoopsRecorder | None = None) -> NetworkSimResult:
+def simulate_network(design: Design | Loops, recorder: LoopsRecorder | None = None,
+                     observers: Sequence[memory.Observer] = ()) -> NetworkSimResult:
     """`ncs sim` of a scenario with a [network] shared by its loops (docs/network.md): every loop's
     roles and monitor in this process, one network in place of the loops' channels. `recorder`
-    (`loops_recorder` of the same loops) records every loop and the network."""
+    (`loops_recorder` of the same loops) records every loop and the network; `observers` (a pacer,
+    a signal check) see the last loop's frames of every tick, after the recorder has the tick whole."""
     loops = design if isinstance(design, Loops) else loops_of(design)
     sc, designs, bounds = loops.design.scenario, loops.designs, loops.bounds
     heard = [None if recorder is None else recorder.violation(n) for n in range(len(designs))]
-    seen = [[] if recorder is None else [recorder.observer(n)] for n in range(len(designs))]
+    seen: list[list[memory.Observer]] = [[] if recorder is None else [recorder.observer(n)] for n in range(len(designs))]
+    seen[-1].extend(observers)
     if sc.network.kind == "ideal":  # each loop on its own channel: independent runs, stepped side by side
         monitors = [Monitor(d, on_violation=h) for d, h in zip(designs, heard)]
         roles = [{name: make_role(name, d) for name in ORDER} for d in designs]
