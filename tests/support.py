@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import secrets
 import signal
 import socket
@@ -231,3 +232,54 @@ def listening_tcp(pids: list[int]) -> list[tuple[str, int]]:
                 host = socket.inet_ntop(family, b"".join(raw[i:i + 4][::-1] for i in range(0, len(raw), 4)))
                 found.append((host, int(port, 16)))
     return found
+
+
+def _panels(node: Any) -> list[tuple[str, str]]:
+    """(panel type, referenced path or topic) of every panel of a Foxglove layout."""
+    found: list[tuple[str, str]] = []
+    if isinstance(node, dict):
+        if node.get("type") == "panel":
+            config = node.get("config", {})
+            found += [(node["panelType"], p["value"]) for p in config.get("paths", [])]
+            if "topicToRender" in config:
+                found.append((node["panelType"], config["topicToRender"]))
+        for value in node.values():
+            found += _panels(value)
+    elif isinstance(node, list):
+        for value in node:
+            found += _panels(value)
+    return found
+
+
+def _resolve(message: Any, fields: str) -> Any:
+    """A message path's value: `.name` and `[i]` steps, Foxglove's `.@function` modifiers dropped."""
+    for name, index in re.findall(r"\.(?!@)([A-Za-z_][A-Za-z0-9_]*)|\[(\d+)\]", re.sub(r"\.@\w+", "", fields)):
+        message = message[name] if name else message[int(index)]
+    return message
+
+
+def layout_paths_in_recording(layout: Any, path: Path) -> tuple[list[tuple[str, str]], int]:
+    """(every panel's reference, how many plotted paths) of a Foxglove layout, each asserted to exist in
+    the MCAP recording at `path`: a plotted path is a number in its topic's first message, a log topic a
+    foxglove.Log channel."""
+    from mcap.reader import make_reader
+
+    references = _panels(layout)
+    first: dict[str, Any] = {}
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        schemas = {c.topic: reader.get_summary().schemas[c.schema_id].name
+                   for c in reader.get_summary().channels.values()}
+        for _, channel, message in reader.iter_messages():
+            first.setdefault(channel.topic, json.loads(message.data))
+    plotted = 0
+    for kind, reference in references:
+        topic, _, fields = reference.partition(".")
+        assert topic in first, f"{reference}: no topic {topic} in the recording"
+        if kind == "Log":
+            assert schemas[topic] == "foxglove.Log"
+        else:
+            value = _resolve(first[topic], "." + fields)
+            assert isinstance(value, (int, float)) and not isinstance(value, bool), reference
+            plotted += 1
+    return references, plotted

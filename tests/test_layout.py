@@ -5,41 +5,13 @@ from __future__ import annotations
 
 import importlib.util
 import json
-import re
 from importlib import resources
-from typing import Any
 
-from mcap.reader import make_reader
-
-from support import ROOT
+from support import ROOT, layout_paths_in_recording
 
 
 def _layout_text() -> str:
     return resources.files("ncs.record").joinpath("layouts/pendulum.json").read_text()
-
-
-def _walk(node: Any) -> list[tuple[str, str]]:
-    """(panel type, referenced path or topic) of every panel."""
-    found: list[tuple[str, str]] = []
-    if isinstance(node, dict):
-        if node.get("type") == "panel":
-            config = node.get("config", {})
-            found += [(node["panelType"], p["value"]) for p in config.get("paths", [])]
-            if "topicToRender" in config:
-                found.append((node["panelType"], config["topicToRender"]))
-        for value in node.values():
-            found += _walk(value)
-    elif isinstance(node, list):
-        for value in node:
-            found += _walk(value)
-    return found
-
-
-def _resolve(message: Any, fields: str) -> Any:
-    """A message path's value: `.name` and `[i]` steps, Foxglove's `.@function` modifiers dropped."""
-    for name, index in re.findall(r"\.(?!@)([A-Za-z_][A-Za-z0-9_]*)|\[(\d+)\]", re.sub(r"\.@\w+", "", fields)):
-        message = message[name] if name else message[int(index)]
-    return message
 
 
 def test_the_shipped_layout_is_what_the_generator_writes():
@@ -51,22 +23,6 @@ def test_the_shipped_layout_is_what_the_generator_writes():
 
 def test_every_path_of_the_layout_exists_in_a_pendulum_recording(pendulum_run):
     _, path = pendulum_run
-    references = _walk(json.loads(_layout_text()))
+    references, plotted = layout_paths_in_recording(json.loads(_layout_text()), path)
     assert {kind for kind, _ in references} == {"Plot", "Log"}
-    first: dict[str, Any] = {}
-    with open(path, "rb") as f:
-        reader = make_reader(f)
-        schemas = {c.topic: reader.get_summary().schemas[c.schema_id].name
-                   for c in reader.get_summary().channels.values()}
-        for _, channel, message in reader.iter_messages():
-            first.setdefault(channel.topic, json.loads(message.data))
-    plotted = 0
-    for kind, reference in references:
-        topic, _, fields = reference.partition(".")
-        assert topic in first, f"{reference}: no topic {topic} in the recording"
-        if kind == "Log":
-            assert schemas[topic] == "foxglove.Log"
-        else:
-            assert isinstance(_resolve(first[topic], "." + fields), float), reference
-            plotted += 1
     assert plotted >= 13  # (a) seven series, (b) two, (c) four
