@@ -40,10 +40,11 @@ async def _connect(port: int) -> websockets.ClientConnection:
     raise AssertionError(f"no server on port {port}")
 
 
-async def _listen(port: int, seconds: float) -> tuple[dict, list[dict], dict[str, list[dict]]]:
-    """Connect, subscribe, collect until the server closes at the run's end (at most `seconds`)."""
+async def _listen(port: int, seconds: float, subscribed: tuple[str, ...] = SUBSCRIBED,
+                  ) -> tuple[dict, list[dict], dict[str, list[dict]]]:
+    """Connect, subscribe to `subscribed`, collect until the server closes at the run's end (at most `seconds`)."""
     ws = await _connect(port)
-    info, channels, got = None, [], {t: [] for t in SUBSCRIBED}
+    info, channels, got = None, [], {t: [] for t in subscribed}
     by_subscription: dict[int, str] = {}
     loop = asyncio.get_running_loop()
     end = loop.time() + seconds
@@ -60,7 +61,7 @@ async def _listen(port: int, seconds: float) -> tuple[dict, list[dict], dict[str
                 elif op["op"] == "advertise":
                     channels += op["channels"]
                     subs = [{"id": len(by_subscription) + i + 1, "channelId": c["id"]}
-                            for i, c in enumerate(c for c in op["channels"] if c["topic"] in SUBSCRIBED)]
+                            for i, c in enumerate(c for c in op["channels"] if c["topic"] in subscribed)]
                     by_subscription.update({s["id"]: next(c["topic"] for c in op["channels"] if c["id"] == s["channelId"])
                                             for s in subs})
                     if subs:
@@ -71,14 +72,18 @@ async def _listen(port: int, seconds: float) -> tuple[dict, list[dict], dict[str
     return info, channels, got
 
 
-def _served_as_recorded(args: list[str], port: int, path) -> None:
+def _served_as_recorded(args: list[str], port: int, path, state: str = "/plant/state", events: str = "/events",
+                        others: tuple[str, ...] = (), quiet: tuple[str, ...] = ()) -> dict[str, list[dict]]:
     """Run `args` (which serve on `port` and record to `path`) beside a client: the client gets
     the recording's channels, and the messages it receives while the run goes on are the
-    recording's for the same ticks."""
+    recording's for the same ticks (`state`: a topic of every tick, `events`: a log topic; `others`:
+    subscribed too, each message received as recorded; `quiet`: the channels served that got no
+    message in this run, so are not in the file). Returns what the client received."""
+    subscribed = (state, events, *others)
     proc = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     try:
-        info, channels, got = asyncio.run(_listen(port, 90))
+        info, channels, got = asyncio.run(_listen(port, 90, subscribed))
         _, err = proc.communicate(timeout=60)
     finally:
         kill_group(proc)
@@ -89,26 +94,42 @@ def _served_as_recorded(args: list[str], port: int, path) -> None:
         summary = reader.get_summary()
         recorded = {(c.topic, summary.schemas[c.schema_id].name, json.loads(summary.schemas[c.schema_id].data)["title"])
                     for c in summary.channels.values()}
-        assert {(c["topic"], c["schemaName"], json.loads(c["schema"])["title"]) for c in channels} == recorded
-        by_tick: dict[str, dict[int, list[dict]]] = {t: {} for t in SUBSCRIBED}
-        for _, channel, message in reader.iter_messages(topics=list(SUBSCRIBED)):
+        served = {(c["topic"], c["schemaName"], json.loads(c["schema"])["title"]) for c in channels}
+        # a channel is in the file once it has a message: `quiet` topics had none in this run
+        assert recorded <= served and {c[0] for c in served - recorded} == set(quiet)
+        by_tick: dict[str, dict[int, list[dict]]] = {t: {} for t in subscribed}
+        for _, channel, message in reader.iter_messages(topics=list(subscribed)):
             data = json.loads(message.data)
             by_tick[channel.topic].setdefault(data["tick"], []).append(data)
-    states = got["/plant/state"]
+    states = got[state]
     assert len(states) > 50, "the client received the run's states while it went on"
-    for state in states:
-        assert by_tick["/plant/state"][state["tick"]] == [state]
+    for message in states:
+        assert by_tick[state][message["tick"]] == [message]
     # and none is missing: from the first it got (it subscribed once the run had started) to the last
-    ticks = [state["tick"] for state in states]
-    assert ticks == list(range(ticks[0], max(by_tick["/plant/state"]) + 1)), "the client missed ticks"
+    ticks = [message["tick"] for message in states]
+    assert ticks == list(range(ticks[0], max(by_tick[state]) + 1)), "the client missed ticks"
     # the run sends a packet every half second or so: the client saw some, each as recorded
-    assert got["/events"] and all(e in by_tick["/events"][e["tick"]] for e in got["/events"])
+    assert got[events] and all(e in by_tick[events][e["tick"]] for e in got[events])
+    for topic in others:
+        assert all(m in by_tick[topic][m["tick"]] for m in got[topic]), topic
+    return got
 
 
 def test_a_live_run_serves_the_recordings_channels_and_messages(tmp_path):
     port, path = free_port(), tmp_path / "live.mcap"
     _served_as_recorded(ncs_command("sim", PENDULUM, "--set", "duration=6", "--record", path,
                                     "--live", str(port), "--pace", "2"), port, path)
+
+
+def test_a_live_run_of_many_loops_serves_each_loops_channels_and_the_networks(tmp_path):
+    """`ncs sim --live` of eight loops on a link: every loop's topics and /network's, as recorded."""
+    port, path = free_port(), tmp_path / "loops-live.mcap"
+    got = _served_as_recorded(ncs_command("sim", "pendulum-8-link", "--set", "duration=4", "--record", path,
+                                          "--live", str(port), "--pace", "2"), port, path,
+                              state="/loop/7/plant/state", events="/loop/0/events",
+                              others=("/network/queue", "/network/packet", "/loop/3/sensor/error"),
+                              quiet=("/network/drop",))  # 250 kbit/s: no packet dropped
+    assert len(got["/network/queue"]) > 50 and got["/loop/3/sensor/error"]
 
 
 def test_a_live_distributed_run_serves_what_its_recorder_records(tmp_path):
