@@ -23,7 +23,15 @@ A realtime run (`ncs up`, clock.mode = "realtime") adds, before each tick's clos
                         (t0 exactly in the ncs.run metadata); a wall-clock check that broke is a
                         WARNING on /events after the last tick
 
-`record.every = N` writes these topics at every Nth tick only, and at every tick with a packet,
+A run of many loops (`LoopsRecorder`, docs/network.md) writes loop i's topics above under
+/loop/<i>, and on a shared network, before the loops' messages of each tick:
+
+  /network/drop         a packet the network dropped at this tick, with the reason
+  /network/packet       a packet it delivers at the next tick: its exact delay, its flow's derived
+                        bound, its loop's gamma
+  /network/queue        packets in the network after the tick's offers, the utilization so far
+
+`record.every = N` (one loop only) writes these topics at every Nth tick only, and at every tick with a packet,
 a delivery or a reception, and at the last tick (N in the ncs.run metadata); `ncs analyze`
 re-simulates the run from its recorded scenario and checks each recorded tick against it.
 
