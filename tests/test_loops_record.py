@@ -14,6 +14,7 @@ from typing import Any
 import pytest
 from mcap.reader import NonSeekingReader, make_reader
 
+from ncs import api
 from ncs.record import mcap as record
 from ncs.record.analysis import analyze_loops
 
@@ -160,3 +161,20 @@ def test_a_recording_of_one_loop_keeps_todays_topics(tmp_path):
     rec, ticks = record.read(path)
     assert sum(1 for _ in ticks) == summary["ticks"] and rec.loops == 0 and "ncs.loops" not in rec.metadata
     assert not path.with_name("one.layout.json").exists()
+
+
+def test_the_python_call_records_two_loops_with_their_layout(tmp_path):
+    path = tmp_path / "two.mcap"
+    run = api.simulate_network(api.load(EIGHT, {"network.loops": 2, "duration": 1.0}), record=path)
+    assert run.recording == path and path.with_name("two.layout.json").exists()
+    a = analyze_loops(path)
+    assert a.summary == run.summary and len(a.summary.loops) == 2
+    with pytest.raises(record.RecordingError, match="a recording of 2 loops; read it with ncs analyze"):
+        api.open_recording(path)
+
+
+def test_recording_every_nth_tick_of_many_loops_is_refused_in_one_line(tmp_path):
+    done = ncs("sim", EIGHT, "--set", "duration=1", "--set", "record.every=2", "--record", tmp_path / "x.mcap",
+                   check=False)
+    assert done.returncode == 2 and "record.every = 2: a run of many loops is recorded at every tick" in done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1 and not (tmp_path / "x.mcap").exists()
