@@ -254,6 +254,7 @@ class LoopsRun:
     summary: LoopsSummary
     planned: int
     recording: Path | None = None
+    layout: Path | None = None  # the Foxglove layout written beside the recording (ncs.record.layout)
 
     @property
     def loops(self) -> tuple[RunSummary, ...]:
@@ -273,7 +274,8 @@ def simulate_network(scenario: Scenario | Design | Loops, *, record: str | Path 
     roles, guarantees and summary, their packets through the one [network] model. `record`: an MCAP path (by
     default the scenario's record.mcap, if it names one; or an open `ncs.record.mcap.LoopsRecorder` of these
     loops): loop i's topics under /loop/<i>, the network's under /network (docs/network.md), with a Foxglove
-    layout of the run beside a file (ncs.record.layout); `observers` see the last loop's frames every tick."""
+    layout of the run beside a file (ncs.record.layout; an existing one is kept unless record.overwrite);
+    `observers` see the last loop's frames every tick."""
     from ncs.record.layout import write_beside
     from ncs.runtime.local import Loops, loops_of, loops_recorder
     from ncs.runtime.local import simulate_network as run_network
@@ -284,10 +286,10 @@ def simulate_network(scenario: Scenario | Design | Loops, *, record: str | Path 
     sc = loops.design.scenario
     with _recorder(sc, record, lambda path: loops_recorder(loops, path, _text(sc))) as rec:
         summary = run_network(loops, rec, observers).summary
-    if rec is not None and rec.path is not None:
-        write_beside(rec.path, loops.designs, shared=bool(loops.bounds))
+    layout = None if rec is None or rec.path is None else \
+        write_beside(rec.path, loops.designs, bool(loops.bounds), sc.record.overwrite)
     return LoopsRun(summary=summary, planned=loops.design.scenario.ticks,
-                    recording=None if rec is None else rec.path)
+                    recording=None if rec is None else rec.path, layout=layout)
 
 
 def capacity(scenario: Scenario, schemes: Sequence[str] = ("timing", "no-timing", "periodic"), *,

@@ -166,11 +166,15 @@ def test_a_recording_of_one_loop_keeps_todays_topics(tmp_path):
 def test_the_python_call_records_two_loops_with_their_layout(tmp_path):
     path = tmp_path / "two.mcap"
     run = api.simulate_network(api.load(EIGHT, {"network.loops": 2, "duration": 1.0}), record=path)
-    assert run.recording == path and path.with_name("two.layout.json").exists()
+    assert run.recording == path and run.layout == path.with_name("two.layout.json") and run.layout.exists()
     a = analyze_loops(path)
     assert a.summary == run.summary and len(a.summary.loops) == 2
     with pytest.raises(record.RecordingError, match="a recording of 2 loops; read it with ncs analyze"):
         api.open_recording(path)
+    mine = tmp_path / "kept.layout.json"  # a file of that name is kept, as a recording is
+    mine.write_text("mine")
+    again = api.simulate_network(api.load(EIGHT, {"network.loops": 2, "duration": 0.5}), record=tmp_path / "kept.mcap")
+    assert again.recording is not None and again.layout is None and mine.read_text() == "mine"
 
 
 def test_recording_every_nth_tick_of_many_loops_is_refused_in_one_line(tmp_path):

@@ -171,7 +171,8 @@ def _sim_loops(design: Any, text: str, template: str | None, live: tuple[str, in
             as (rec, observers):
         run = api.simulate_network(loops, record=rec, observers=observers)
     if run.recording is not None:
-        click.echo(f"Foxglove layout of the run: {beside(run.recording)}", err=True)
+        click.echo(f"Foxglove layout of the run: {run.layout}" if run.layout is not None else
+                   f"{beside(run.recording)}: exists, kept (--force replaces it); no layout written", err=True)
     _print(run.summary, as_json, format_loops)
     finish_loops(run.summary, allow_violations)
 

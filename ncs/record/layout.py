@@ -1,10 +1,11 @@
 """Foxglove layouts: the plots of a recording as panels Foxglove opens (Layouts: Import from file).
 
 `loops_layout` is the layout of a recording of many loops, written beside it by `ncs sim --record`
-(`write_beside`: out.mcap gets out.layout.json): |z| of each loop's first channel mode with its
-threshold J, each loop's first state, and on a shared network every packet's delay against its
-flow's derived bound and its loop's gamma, with the queue and the utilization. The pendulum's
-layout of one loop (ncs/record/layouts/pendulum.json) is tools/make_layout.py's, from `plot`.
+(`write_beside`: out.mcap gets out.layout.json, unless that file exists and --force is not given):
+|z| of each loop's first channel mode with its threshold J, each loop's first state, and on a
+shared network every packet's delay against its flow's derived bound and its loop's gamma, with
+the queue and the utilization. The pendulum's layout of one loop (ncs/record/layouts/pendulum.json)
+is tools/make_layout.py's, from `plot`.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from pathlib import Path
 
 import foxglove.layouts as fl
 
+from ncs.files import open_regular
 from ncs.record.mcap import NETWORK_PACKET, NETWORK_QUEUE, fields_for, loop_prefix
 from ncs.scheme.design import Design
 
@@ -57,8 +59,13 @@ def beside(recording: Path) -> Path:
     return recording.with_name(f"{recording.stem}.layout.json")
 
 
-def write_beside(recording: Path, designs: Sequence[Design], shared: bool) -> Path:
-    """Write the layout of a recording of many loops beside it (`beside`); returns its path."""
+def write_beside(recording: Path, designs: Sequence[Design], shared: bool, overwrite: bool) -> Path | None:
+    """Write the layout of a recording of many loops beside it (`beside`); returns its path, or None
+    when a file is there already and `overwrite` (record.overwrite, --force) is not given: it is kept."""
     target = beside(recording)
-    target.write_text(loops_layout(designs, shared).to_json() + "\n")
+    try:
+        with open_regular(target, write=True, exclusive=not overwrite) as f:
+            f.write((loops_layout(designs, shared).to_json() + "\n").encode())
+    except FileExistsError:
+        return None
     return target
