@@ -182,3 +182,25 @@ def test_recording_every_nth_tick_of_many_loops_is_refused_in_one_line(tmp_path)
                    check=False)
     assert done.returncode == 2 and "record.every = 2: a run of many loops is recorded at every tick" in done.stderr
     assert len(done.stderr.strip().splitlines()) == 1 and not (tmp_path / "x.mcap").exists()
+
+
+def test_a_recording_whose_network_steps_do_not_match_its_loops_is_refused(tmp_path):
+    """The replay checks every loop's controller frame against what the recorded steps deliver: a
+    file whose /network/packet lacks a delivery the loop's channel frame has is named, not analyzed."""
+    from dataclasses import replace
+
+    from ncs.runtime.local import loops_of, loops_recorder, simulate_network
+
+    sc = api.load(EIGHT, {"network.loops": 2, "duration": 1.0})
+    loops = loops_of(api.design(sc))
+    path = tmp_path / "altered.mcap"
+    with loops_recorder(loops, path, sc.to_toml()) as rec:
+        write = rec.network
+
+        def without_deliveries(tick, step, role):  # the network's messages lose every delivery
+            write(tick, replace(step, delivered=()), role)
+
+        rec.network = without_deliveries
+        assert simulate_network(loops, rec).summary.loops[1].delivered > 0
+    with pytest.raises(record.RecordingError, match="differs from the run rebuilt from its scenario"):
+        analyze_loops(path)
