@@ -32,12 +32,12 @@ class Estimator:
         zbar from the packet bits, t_c and what the decoder remembers (the mode kind's estimate)."""
         deliveries = list(deliveries)
         self.xhat = self.jumped(tick, deliveries)
-        self.remember(deliveries)
+        self.remember(tick, deliveries)
 
-    def remember(self, deliveries: Iterable[tuple[int, str]]) -> None:
-        """Each mode's decoder memory after `deliveries`, decoded in order."""
+    def remember(self, tick: int, deliveries: Iterable[tuple[int, str]]) -> None:
+        """Each mode's decoder memory after `deliveries` received at `tick`, decoded in order."""
         for slot, bits in deliveries:
-            self.memory[slot] = self._modes[slot].remember(self.memory[slot], bits)
+            self.memory[slot] = self._modes[slot].remember(self.memory[slot], bits, tick)
 
     def jumped(self, tick: int, deliveries: Iterable[tuple[int, str]]) -> tuple[float, ...]:
         """x^ after the jumps of `deliveries` at t_c = tick dt, without making them."""
@@ -45,7 +45,7 @@ class Estimator:
         for slot, bits in deliveries:
             cm = self._modes[slot]
             xhat = tuple([x + d for x, d in zip(xhat, cm.shift(cm.zbar_after(memory[slot], bits, tick, self._dt)))])
-            memory[slot] = cm.remember(memory[slot], bits)
+            memory[slot] = cm.remember(memory[slot], bits, tick)
         return xhat
 
     def control(self) -> tuple[float, ...]:

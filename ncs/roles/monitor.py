@@ -421,7 +421,7 @@ class Monitor:
         st.delay_ticks[tick - sent] = st.delay_ticks.get(tick - sent, 0) + 1
         if self._stamped[slot]:
             self._stamp(tick, slot, t_s, bits)
-        self._memory[slot] = self._modes[slot].remember(self._memory[slot], bits)
+        self._memory[slot] = self._modes[slot].remember(self._memory[slot], bits, tick)
         self.delivered += 1
         self._digest.update(f"{slot},{sent},{bits},{tick}\n".encode())
         if self._on_delivery is not None:

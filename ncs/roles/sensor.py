@@ -151,7 +151,7 @@ class SensorRole:
             est.receive(tick - 1, [(s, acks.acknowledge(s)) for s in ctrl.received])
             return
         found = acks.resolve(ctrl.received, lambda deliveries: est.jumped(tick - 1, deliveries), ctrl.xhat)
-        est.remember(found)  # the decoder's memory after the packets found (none found: as it was)
+        est.remember(tick - 1, found)  # the decoder's memory after the packets found (none found: as it was)
         est.xhat = ctrl.xhat
 
     def _trigger(self, tick: int, cm: ChannelMode, z_prev: complex, z_now: complex) -> tuple[float, complex]:

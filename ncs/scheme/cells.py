@@ -17,6 +17,10 @@ previous packet, never on the run's length (docs/no-timing.md, sections 3-5).
   A t_s before `next` (Lemma le:mine's hypothesis broken: a packet lost, |z(t_c+)| above rho0 J)
   is sent exactly all the same, as the code of 0 and then that of next - m - 1, so that nothing
   the channel did makes the two ends disagree about the cells.
+* With the recovery packet (the default; ncs.scheme.recovery.CellRecovery, docs/no-timing.md
+  section 8) the code of 0 is an escape: a 1 after it flags a recovery packet (s mod D and the
+  magnitude cell of |z_s|/J, as a real mode's), a 0 a cell before `next`. After a recovery packet
+  sent at tick s both ends remember cell(s dt) + skip.
 
 The cells are a hair narrower than w (MARGIN on each side) so that a t_s on a cell's edge stays
 inside the window after roundoff.
@@ -45,6 +49,14 @@ class Cells:
     late: float  # s: how much later than t_s q may be, -ln(1 - eta)/A less the margin
     skip: int  # cells a packet's successor lies past its own at least: floor(tau/width)
     order: int  # k of the Exp-Golomb code: floor(log2(tau/width)), 0 when tau < 2 width
+    # the bit between the escape and the count of a cell before the memory: "0" beside the recovery
+    # packet, whose flag is the escape then "1" (ncs.scheme.recovery.CellRecovery); "" without it
+    behind: str = ""
+
+    @property
+    def escape(self) -> str:
+        """The Exp-Golomb code of 0, which no cell at or after the memory is sent as."""
+        return coding.exp_golomb(0, self.order)
 
     def cell(self, t_s: float) -> int:
         """The m with m w <= t_s < (m + 1) w, as the products in floating point say it."""
@@ -57,14 +69,14 @@ class Cells:
 
     def encode(self, z_s: float, t_s: float, memory: int) -> str:
         """The sign bit (0 for z >= 0), then m - memory + 1, Exp-Golomb coded; a cell before `memory`
-        (Lemma le:mine's hypothesis broken) as 0, then memory - m - 1."""
+        (Lemma le:mine's hypothesis broken) as 0, `behind`, then memory - m - 1."""
         sign = "0" if z_s >= 0 else "1"
         if math.isinf(self.width):
             return sign
         ahead = self.cell(t_s) - memory
         if ahead >= 0:
             return sign + coding.exp_golomb(ahead + 1, self.order)
-        return sign + coding.exp_golomb(0, self.order) + coding.exp_golomb(-ahead - 1, self.order)
+        return sign + self.escape + self.behind + coding.exp_golomb(-ahead - 1, self.order)
 
     def decode(self, packet: str, memory: int) -> tuple[float, float, int]:
         """(sign of z(t_s), q(t_s), the cell m) from the bits and the memory alone."""
@@ -73,7 +85,9 @@ class Cells:
             return sign, 0.0, 0
         n, rest = coding.read_exp_golomb(packet[1:], self.order)
         if n == 0:
-            back, rest = coding.read_exp_golomb(rest, self.order)
+            if not rest.startswith(self.behind):
+                raise ValueError(f"packet {packet!r}: a recovery packet's flag, not a cell's count")
+            back, rest = coding.read_exp_golomb(rest[len(self.behind):], self.order)
         if rest:
             raise ValueError(f"packet {packet!r}: {len(rest)} bits after its cell count")
         m = memory + n - 1 if n else memory - back - 1

@@ -190,8 +190,8 @@ class ChannelMode:
         """`zbar` of `bits` at `tick` (`dt` s each), for a decoder that remembers `memory`."""
         return self.zbar(bits, tick, dt)
 
-    def remember(self, memory: int, bits: str) -> int:
-        """What the decoder remembers once it has decoded `bits`, having remembered `memory`."""
+    def remember(self, memory: int, bits: str, tick: int) -> int:
+        """What the decoder remembers once it has decoded `bits` received at `tick`, having remembered `memory`."""
         return memory
 
     def limits(self) -> Limits:
@@ -459,16 +459,34 @@ class NoTimingMode(ChannelMode):
         return self.grid.encode(z_s.real, t_s, memory)
 
     def decoded_time_after(self, memory: int, bits: str, t_c: float) -> float:
-        """q(t_s) from the cell count and the memory: t_c is not looked at."""
+        """q(t_s) from the cell count and the memory: t_c is not looked at (but for a recovery
+        packet's s, found from s mod D as a real mode's)."""
+        if (recovered := self._recovered_time(bits, t_c)) is not None:
+            return recovered
         return self.grid.decode(bits, memory)[1]
 
     def zbar_after(self, memory: int, bits: str, tick: int, dt: float) -> float:
-        """eq. ctrlapp1 with the cell's q: sign J e^{A (t_c - q)}."""
+        """eq. ctrlapp1 with the cell's q: sign J e^{A (t_c - q)}; a recovery packet's own jump."""
+        if (recovered := self._recovered(bits, tick)) is not None:
+            return recovered.real  # a real mode's code jumps along the real line
         sign, q, _ = self.grid.decode(bits, memory)
         return sign * self.J * exact.exp(self.A * (tick * dt - q))
 
-    def remember(self, memory: int, bits: str) -> int:
-        return self.grid.remember(bits, memory)
+    def largest_jump(self, delay: float) -> float:
+        """J e^{A (delay + early)}: the cell is decoded exactly whatever the channel did, and its q is
+        at most `early` before t_s (eq. nt-tol); J when one cell holds every t_s (A = 0)."""
+        return self.J if math.isinf(self.grid.width) else self.J * exact.exp(self.A * (delay + self.grid.early))
+
+    def remember(self, memory: int, bits: str, tick: int) -> int:
+        """After a recovery packet sent at tick s (found from `tick`, as its jump finds it), the cell
+        of s dt plus skip: it left |z(t_c+)| <= rho0 J, so Lemma le:mine puts the next t_s at least
+        tau later (docs/no-timing.md section 8); after any other, its cell plus skip."""
+        rec = self.recovery
+        if rec is None or not rec.is_recovery(bits):
+            return self.grid.remember(bits, memory)
+        if math.isinf(self.grid.width):
+            return memory
+        return self.grid.cell(rec.sent_tick(bits, tick) * rec.dt) + self.grid.skip
 
     def limits(self) -> Limits:
         """What a run of the mode is held to (Limits): |z| <= Lemma lem:uperboundz's bound, |z(t_c+)|

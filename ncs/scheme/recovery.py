@@ -67,6 +67,16 @@ the chain once per period, so the mean-square condition is p e^{2 A T} < 1 (as a
 Its size: 1 + ceil(log2 D) + 2 floor(log2(k + 1)) + 1 bits (at least g + 1), k ~ (|z_s|/J - 1)/(2 eta):
 it grows as 2 log2 of how far z went, never with the run's length.
 
+The no-timing scheme (ncs.scheme.cells; `CellRecovery`, docs/no-timing.md section 8) has no one
+packet size, so no length can flag a recovery packet. Its flag is in the code: after the sign bit,
+the Exp-Golomb code of 0 (an escape: a cell at or after the memory `next` is sent as a count >= 1),
+then a 1 for a recovery packet and a 0 for a cell before `next`. Then the real code's s mod D and
+Elias gamma code of k + 1, nothing after (1 + |escape| + 1 + ceil(log2 D) + 2 floor(log2(k + 1)) + 1
+bits). The code is prefix-free, so the decoder tells the three kinds of packet apart from the bits
+alone; its jump is the real code's, and so is the proof above. After it both ends remember
+cell(s dt) + skip, from the same bits and reception tick: |z(t_c+)| <= rho0 J, so Lemma le:mine puts
+the next t_s at least tau after t_c > s dt, at least skip = floor(tau/w) cells past s dt's.
+
 Mean square under independent loss p. A mode sends at |z| = J; each loss costs the D + 1 ticks to
 its give-up, T = (D + 1) dt, at whose end the recovery packet leaves (|z| >= J then, past a short
 streak), and the first delivered packet brings |z| to rho0 J or below. After n losses in a row
@@ -160,16 +170,24 @@ class Recovery:
 
     def size(self, z_s: complex | float) -> int:
         """The recovery packet's bits for z_s (module docstring)."""
-        return max(self.g + 1, 1 + self.tick_bits + 2 * int(math.log2(self.cell(z_s) + 1)) + 1)
+        return max(self.g + 1, self._told_size(z_s))
+
+    def _told_size(self, z_s: complex | float) -> int:
+        """The bits of `_told`: sign, s mod D and the magnitude cell's code, before any padding."""
+        return 1 + self.tick_bits + 2 * int(math.log2(self.cell(z_s) + 1)) + 1
 
     def _ticks(self, tick: int) -> str:
         """s mod D in tick_bits bits."""
         return format(tick % self.D, f"0{self.tick_bits}b") if self.tick_bits else ""
 
+    def _told(self, z_s: complex | float, tick: int) -> str:
+        """What the packet tells: the sign of z_s, s mod D, then the Elias gamma code of its magnitude cell + 1."""
+        return ("1" if z_s.real < 0 else "0") + self._ticks(tick) + elias_gamma(self.cell(z_s) + 1)
+
     def encode(self, z_s: complex | float, tick: int) -> str:
-        """The recovery packet for z_s = z(tick dt) (module docstring): sign, s mod D, the magnitude cell."""
-        bits = ("1" if z_s.real < 0 else "0") + self._ticks(tick) + elias_gamma(self.cell(z_s) + 1)
-        return bits.ljust(self.g + 1, "0")
+        """The recovery packet for z_s = z(tick dt) (module docstring): sign, s mod D, the magnitude cell,
+        zeros up to g + 1 bits (its length is the flag)."""
+        return self._told(z_s, tick).ljust(self.g + 1, "0")
 
     def is_recovery(self, bits: str) -> bool:
         """A packet longer than the paper's g bits is a recovery packet (the flag is its length)."""
@@ -177,6 +195,10 @@ class Recovery:
 
     def sent_tick(self, bits: str, tick: int) -> int:
         """s: the tick in [tick - D, tick - 1] with s mod D as the packet says."""
+        return self._sent(bits, tick)
+
+    def _sent(self, bits: str, tick: int) -> int:
+        """`sent_tick` of the real code's layout (sign, s mod D), which a subclass's layout reads through."""
         residue = int(bits[1:1 + self.tick_bits], 2) if self.tick_bits else 0
         first = tick - self.D
         return first + (residue - first) % self.D
@@ -185,7 +207,44 @@ class Recovery:
         """sign J (1 + (2k + 1) eta) e^{A (t_c - t_s)}, t_c = tick dt, t_s = s dt."""
         k = read_elias_gamma(bits[1 + self.tick_bits:])[0] - 1
         sign = -1.0 if bits[0] == "1" else 1.0
-        return sign * self.J * (1 + (2 * k + 1) * self.eta) * exact.exp(self.A * (tick - self.sent_tick(bits, tick)) * self.dt)
+        return sign * self.J * (1 + (2 * k + 1) * self.eta) * exact.exp(self.A * (tick - self._sent(bits, tick)) * self.dt)
+
+
+@dataclass(frozen=True)
+class CellRecovery(Recovery):
+    """The no-timing scheme's recovery code (ncs.scheme.cells, docs/no-timing.md section 8): the real
+    code's sign, s mod D and magnitude cell, with a flag in the code after the sign bit in place of a
+    length (a no-timing packet has no one size). `flag` is the cells' escape (the Exp-Golomb code of
+    0, which no packet of a cell at or after the memory starts with) then a 1, where a cell before the
+    memory has a 0; "" when one cell holds every t_s (a 1-bit packet), where any longer packet recovers."""
+
+    flag: str = ""
+
+    @classmethod
+    def of_cells(cls, real: Recovery, flag: str) -> CellRecovery:
+        return cls(real.A, real.J, real.eta, real.D, real.dt, real.g, flag=flag)
+
+    def size(self, z_s: complex | float) -> int:
+        return len(self.flag) + self._told_size(z_s)
+
+    def encode(self, z_s: complex | float, tick: int) -> str:
+        """The sign, the flag, s mod D, the magnitude cell's code: no padding, no bit after it."""
+        told = self._told(z_s, tick)
+        return told[0] + self.flag + told[1:]
+
+    def is_recovery(self, bits: str) -> bool:
+        """The flag follows the sign bit (read from the bits alone: the code is prefix-free)."""
+        return len(bits) > 1 and bits.startswith(self.flag, 1)
+
+    def _unflagged(self, bits: str) -> str:
+        """The real code's packet: the bits without the flag."""
+        return bits[0] + bits[1 + len(self.flag):]
+
+    def sent_tick(self, bits: str, tick: int) -> int:
+        return self._sent(self._unflagged(bits), tick)
+
+    def zbar(self, bits: str, tick: int) -> complex | float:
+        return super().zbar(self._unflagged(bits), tick)
 
 
 @dataclass(frozen=True)

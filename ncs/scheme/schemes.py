@@ -29,7 +29,7 @@ worked one.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, ClassVar
 
 from ncs import plugins
@@ -40,7 +40,7 @@ from ncs.scenario import Scenario
 from ncs.scheme import cells, periodic, stamp, theory
 from ncs.scheme.mode_kinds import ChannelMode, ComplexMode, NoTimingMode, PeriodicMode, RealMode, StampMode
 from ncs.scheme.modes import Mode
-from ncs.scheme.recovery import ComplexRecovery, PeriodicRecovery, Recovery
+from ncs.scheme.recovery import CellRecovery, ComplexRecovery, PeriodicRecovery, Recovery
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -198,8 +198,12 @@ class NoTimingScheme(Scheme):
             raise ScenarioError(f"scheme: no tolerance cell meets eq. nt-tol for mode {ctx.mode.index + 1}")
         if ctx.scenario.scheme.packet != "paper":
             raise ScenarioError('scheme.packet: the no-timing scheme\'s packets have no one size; leave it "paper"')
+        rec = recovery(ctx, J, grid.shortest())
+        if rec is not None:  # its flag in the code: the escape, then 1 (ncs.scheme.recovery.CellRecovery)
+            rec = CellRecovery.of_cells(rec, "" if math.isinf(grid.width) else grid.escape + "1")
+            grid = replace(grid, behind="0")
         return (NoTimingMode(**ctx.common(), phase_bits=0, J=J, J_floor=floor, g=grid.shortest(),
-                             g_paper=grid.shortest(), grid=grid), _paper_bound_warning(ctx))
+                             g_paper=grid.shortest(), grid=grid, recovery=rec), _paper_bound_warning(ctx))
 
 
 class StampScheme(Scheme):
