@@ -230,11 +230,14 @@ def test_every_scheme_gives_up_a_lost_packet_and_goes_on(kind: str, sets: list[s
     result = simulate(design_for(sc))
     run, mode = result.summary, result.summary.modes[0]
     assert mode.lost > 0 and run.delivered == mode.packets - mode.lost
-    last_sent = result.monitor.stats[0].last_t_s  # a mode stuck waiting would stop sending at its first loss
-    assert last_sent is not None and last_sent > sc.duration - 1.0
-    if kind != "periodic":  # the periodic baseline samples on its schedule: its next sample is no retransmission
-        assert mode.retransmissions > 0
-    else:
+    if kind != "periodic":
+        # |z| grows past J while the mode waits (M < A J), so every give-up is followed at once by a
+        # retransmission: a mode stuck waiting would send none after its first loss (the last loss may
+        # come too close to the end for its give-up)
+        assert mode.lost - 1 <= mode.retransmissions <= mode.lost and mode.retransmissions > 0
+    else:  # the periodic baseline samples on its schedule: its next sample is no retransmission
+        last_sent = result.monitor.stats[0].last_t_s  # a mode stuck waiting would stop sending at its first loss
+        assert last_sent is not None and last_sent > sc.duration - 1.0
         assert mode.retransmissions == 0
 
 
