@@ -30,10 +30,18 @@ from ncs.scheme.mode_kinds import Limits
 from ncs.scheme.no_return import point_of_no_return
 
 # Roundoff allowances of two counted comparisons, far below any real violation: t_c = k dt and
-# the encoded t_s are each rounded, so a delay of exactly gamma can come out an ulp above it; a
-# located t_s is found to the last bit of dt, so two of them can lie a hair closer than le:mine.
+# the encoded t_s are each rounded, so a delay of exactly gamma can come out an ulp of t_c above it
+# (`late`: the ulp grows with the run's time, past the relative DELAY_SLACK of gamma from some
+# 200 s on); a located t_s is found to the last bit of dt, so two of them can lie a hair closer than le:mine.
 DELAY_SLACK = 1 + 1e-12
 INTER_EVENT_SLACK = 1 - 1e-9
+
+
+def late(delay: float, gamma: float, t_c: float) -> bool:
+    """t_c - t_s = `delay` past `gamma` by more than roundoff: t_c and t_s, both near `t_c`, are each
+    rounded to half an ulp of it and dt by its own relative error, so a delay of exactly gamma (a
+    retransmission's t_s on a tick, D + 1 ticks before t_c) comes out within two ulps of t_c of it."""
+    return delay > gamma * DELAY_SLACK + 2 * math.ulp(t_c)
 
 DeliveryListener = Callable[[int, float], None]  # (mode slot, t_c - t_s) of each delivered packet
 
@@ -415,7 +423,7 @@ class Monitor:
         delay = tick * self._dt - t_s
         st.delivered += 1
         st.max_delay = max(st.max_delay, delay)
-        if delay > self.limits[slot].delay * DELAY_SLACK:
+        if late(delay, self.limits[slot].delay, tick * self._dt):
             st.late += 1
             self._violated(tick, slot, "late", delay, self.limits[slot].delay)
         st.delay_ticks[tick - sent] = st.delay_ticks.get(tick - sent, 0) + 1
