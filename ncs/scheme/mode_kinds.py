@@ -176,7 +176,8 @@ class ChannelMode:
 
     # A kind whose code refers to the packets before (the no-timing scheme's cells) keeps what its
     # decoder must remember in one integer, `memory`, which both ends hold alike (ncs.roles.estimator):
-    # 0 at the start, `remember` after every delivery. A kind without memory ignores it: these
+    # 0 at the start, `remember` after every delivery (with the tick it was received at, which a
+    # no-timing recovery packet's s is found from). A kind without memory ignores it: these
     # four are what every role calls, and by default they are encode, decoded_time and zbar.
     def encode_after(self, memory: int, z_s: complex, t_s: float, tick: int) -> str:
         """`encode` of `z_s`, `t_s`, `tick`, for a decoder that remembers `memory`."""

@@ -222,6 +222,7 @@ class CellRecovery(Recovery):
 
     @classmethod
     def of_cells(cls, real: Recovery, flag: str) -> CellRecovery:
+        """The real code `real` of the mode (`Recovery.of`), flagged by `flag` after the sign bit."""
         return cls(real.A, real.J, real.eta, real.D, real.dt, real.g, flag=flag)
 
     def size(self, z_s: complex | float) -> int:
