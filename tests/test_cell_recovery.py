@@ -157,3 +157,21 @@ def test_up_gives_sims_digest_on_a_lossy_no_timing_run() -> None:
     sim = ncs.simulate(sc).summary
     assert sim.modes[0].lost > 0 and sim.modes[0].g_max > sim.modes[0].g
     assert up.summary.digest == sim.digest and up.summary.checks == sim.checks
+
+
+@settings(max_examples=300, deadline=None)
+@given(gamma=st.sampled_from(GAMMAS), memory=st.integers(0, 10**6), offset=st.integers(-3000, 10**5),
+       within=st.floats(0, 1, exclude_max=True), d=st.integers(1, 40))
+def test_a_cell_packets_jump_is_at_most_its_largest_jump_whatever_the_memory(
+        gamma: float, memory: int, offset: int, within: float, d: int) -> None:
+    """The point of no return of `no-timing` without recovery rests on |zbar| <= J e^{A (t_c - t_s +
+    early)} (NoTimingMode.largest_jump): a cell packet ahead of or behind the memory, any delay (past
+    gamma too), decodes to a q at most `early` before t_s, and the bound is met to within a cell."""
+    cm = _mode(gamma, False)[0]
+    grid, dt = cm.grid, _mode(gamma, False)[2]
+    t_s = (max(memory + offset, 0) + within) * grid.width
+    bits = cm.encode_after(memory, 1.0, t_s, 0)
+    tick = math.floor(t_s / dt) + d
+    delay = tick * dt - t_s
+    jump = cm.zbar_after(memory, bits, tick, dt)
+    assert cm.J * math.exp(cm.A * (delay - grid.late)) * (1 - 1e-9) <= jump <= cm.largest_jump(delay) * (1 + 1e-9)
