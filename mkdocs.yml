@@ -17,6 +17,7 @@ nav:
   - Architecture: architecture.md
   - Running over Zenoh: distributed.md
   - The channel: channel.md
+  - Plug-ins: plugins.md
   - Shared networks: network.md
   - The no-timing schemes: no-timing.md
 markdown_extensions:

@@ -49,6 +49,11 @@ if TYPE_CHECKING:
         with_overrides,
     )
     from ncs.errors import RunError, ScenarioError
+    from ncs.network.delay import DelayLaw
+    from ncs.network.laws import Fate, Sent
+    from ncs.network.loss import LossLaw
+    from ncs.plants.disturbance import DisturbanceLaw
+    from ncs.plugins import Params
     from ncs.record.summary import Check, ModeSummary, ModeTheory, RunSummary, StateSummary
     from ncs.scenario import Scenario
     from ncs.scheme.mode_kinds import ChannelMode, Limits
@@ -77,13 +82,20 @@ _FROM = {
     "ncs.scheme.theory": ("Bound", "Condition", "data_rate_complex", "data_rate_real", "error_bound", "growth",
                           "inter_event_lower", "trigger_rate_upper"),
     "ncs.studies.compare": ("CompareRow", "Comparison"),
+    # a user's own laws (docs/plugins.md): channel.delay, channel.loss, plant.disturbance = "module:Class"
+    "ncs.network.delay": ("DelayLaw",),
+    "ncs.network.loss": ("LossLaw",),
+    "ncs.network.laws": ("Fate", "Sent"),
+    "ncs.plants.disturbance": ("DisturbanceLaw",),
+    "ncs.plugins": ("Params",),
 }
 _WHERE = {name: module for module, names in _FROM.items() for name in names}
 # the names of _FROM, spelled out for readers and linters
-__all__ = ["Bound", "ChannelMode", "Check", "CompareRow", "Comparison", "Condition", "Limits", "LoopsRun", "ModeContext",
-           "ModeSummary", "ModeTheory", "Run", "RunError", "RunSummary", "Scenario", "ScenarioError", "Scheme",
-           "StateSummary", "Sweep", "TheoryReport", "__version__", "capacity", "compare", "data_rate_complex",
-           "data_rate_real", "error_bound", "growth", "inter_event_lower", "load", "open_recording", "save", "simulate",
+__all__ = ["Bound", "ChannelMode", "Check", "CompareRow", "Comparison", "Condition", "DelayLaw", "DisturbanceLaw",
+           "Fate", "Limits", "LoopsRun", "LossLaw", "ModeContext", "ModeSummary", "ModeTheory", "Params", "Run",
+           "RunError", "RunSummary", "Scenario", "ScenarioError", "Scheme", "Sent", "StateSummary", "Sweep",
+           "TheoryReport", "__version__", "capacity", "compare", "data_rate_complex", "data_rate_real",
+           "error_bound", "growth", "inter_event_lower", "load", "open_recording", "save", "simulate",
            "simulate_network", "sweep", "theory", "trigger_rate_upper", "up", "with_overrides"]
 
 

@@ -298,7 +298,7 @@ def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | No
     real time the host's means to keep it: `sched_fifo`, the local roles' SCHED_FIFO priority, and
     `mlock` (ncs.runtime.keeptime). The roles get the scenario as validated here (ncs.runtime.spec),
     never a file to read."""
-    from ncs.plants.model import linear_model_elsewhere, model_overrides
+    from ncs.plants.model import laws_checked, linear_model_elsewhere, model_overrides
     from ncs.record.mcap import check_target
     from ncs.roles.promises import windows_off_reason
     from ncs.runtime import placement as placement_module
@@ -323,7 +323,7 @@ def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | No
     # an FMU plant is checked and linearized by a child process: the launcher never loads it, and
     # every role gets the same A and B (ncs.plants.model)
     sc = scenario_module.overridden(sc, model_overrides(sc, linear_model_elsewhere(sc, check=True)))
-    design = design_module.build(sc)  # the rules that need the modes, checked before any process starts
+    design = laws_checked(design_module.build(sc))  # the rules that need the modes, checked before any process starts
     windows = sc.clock.mode != "realtime" and windows_off_reason(design) is None
     plan = placement_module.plan(placement, windows, placement_module.available())
     check_target(sc)

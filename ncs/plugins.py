@@ -1,10 +1,12 @@
 """Which code a scenario or a recording may run: a plug-in's module is imported only when the user said so.
 
-A scenario file and a recording are data. A "module:Class" value in one (`scheme.kind`) names code
-that runs when its module is imported, so ncs imports it only when
+A scenario file and a recording are data. A "module:Class" value in one (`scheme.kind`,
+`channel.delay.kind`, `channel.loss.kind`, `plant.disturbance.kind`) names code that runs when its
+module is imported, so ncs imports it only when
 
 * it is an installed plug-in: a distribution on sys.path registers the module in the entry-point
-  group the key reads (`ncs.schemes` for `scheme.kind`), as `pip install` of a plug-in does, or
+  group the key reads (`ncs.schemes` for `scheme.kind`, `ncs.delays`, `ncs.losses`,
+  `ncs.disturbances`), as `pip install` of a plug-in does, or
 * the user allows the module for this command: `--allow-plugin MODULE` (every command that loads
   a scenario or a recording), `NCS_ALLOW_PLUGINS=MOD1,MOD2` in the environment, or
   `ncs.load(..., plugins=[...])` in Python. Allowing a package allows the modules inside it.
@@ -32,12 +34,18 @@ from collections.abc import Iterable, Iterator
 from contextlib import contextmanager, nullcontext
 from importlib import metadata
 from pathlib import Path
-from typing import TypeVar
+from typing import Any, ClassVar, Generic, TypeVar
+
+from pydantic import BaseModel, ConfigDict, ValidationError
 
 from ncs.errors import ScenarioError
 
 ENV = "NCS_ALLOW_PLUGINS"  # modules allowed to be imported, separated by commas
-SCHEMES = "ncs.schemes"  # the entry-point group of schemes: NAME = "module:Class"
+# the entry-point group of each kind of plug-in: NAME = "module:Class"
+SCHEMES = "ncs.schemes"
+DELAYS = "ncs.delays"
+LOSSES = "ncs.losses"
+DISTURBANCES = "ncs.disturbances"
 
 T = TypeVar("T")
 
@@ -166,3 +174,65 @@ def pythonpath(existing: str) -> str:
     ones (an empty entry would be that process's working folder)."""
     entries = [*folders(), *(e for e in existing.split(os.pathsep) if e)]
     return os.pathsep.join(dict.fromkeys(entries))
+
+
+class Params(BaseModel):
+    """A plug-in's own parameters: subclass it as the class's `Params` and give each one a field
+    (a type, a default or none: required). The scenario's `params` table is validated by it; a key
+    it does not declare is refused."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class PlugIn:
+    """What every kind of plug-in class declares: its parameters' model (none by default)."""
+
+    Params: ClassVar[type[Params]] = Params
+
+
+P = TypeVar("P", bound=PlugIn)
+
+
+def parameters(key: str, kind: str, cls: type[PlugIn], given: dict[str, Any] | None) -> Params:
+    """`given` (the scenario's `key` table) validated by `cls.Params`: a ScenarioError of one line
+    naming the parameter's key and its rule when it breaks one."""
+    model = cls.Params
+    try:
+        return model.model_validate(given or {})
+    except ValidationError as exc:
+        error = exc.errors()[0]
+        where = ".".join([key, *(str(p) for p in error["loc"])])
+        declared = ", ".join(model.model_fields) or "none"
+        if error["type"] == "extra_forbidden":
+            raise ScenarioError(f"{where}: {kind} takes no parameter {error['loc'][-1]!r} (its parameters: "
+                                f"{declared})") from None
+        if error["type"] == "missing":
+            raise ScenarioError(f"{where}: {kind} needs this parameter (its parameters: {declared})") from None
+        raise ScenarioError(f"{where} = {error.get('input')!r}: {error['msg'].removeprefix('Value error, ')} "
+                            f"(a parameter of {kind})") from None
+
+
+class Registry(Generic[P]):
+    """One variation point's classes: the built-in ones by name (exactly the names of `names`, the
+    scenario's one list of them), a user's by "module:Class", imported only as `load_class` allows."""
+
+    def __init__(self, key: str, base: type[P], group: str, names: tuple[str, ...],
+                 built_in: dict[str, type[P]]) -> None:
+        if tuple(built_in) != names:
+            raise TypeError(f"{key}: the built-in classes {tuple(built_in)} are not the kinds {names}")
+        self.key, self.base, self.group, self.built_in = key, base, group, built_in
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(self.built_in)
+
+    def find(self, kind: str) -> type[P]:
+        """The class of `kind`: built in, or a user's "module:Class" (refused unless allowed or installed)."""
+        found = self.built_in.get(kind)
+        return found if found is not None else load_class(self.key, kind, self.base, self.group)
+
+    def resolve(self, kind: str, given: dict[str, Any] | None) -> tuple[type[P], Params]:
+        """The class of `kind` and its parameters, `given` validated by its Params model (errors
+        name `<point>.params.<name>`)."""
+        cls = self.find(kind)
+        return cls, parameters(self.key.rpartition(".")[0] + ".params", kind, cls, given)

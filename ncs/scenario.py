@@ -89,19 +89,66 @@ class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, protected_namespaces=())
 
 
+# The built-in kinds of each variation point, one list each: validation, the registries of their
+# classes (ncs.plugins.Registry), the CLI's help and docs/scenario-keys.md read them from here
+DisturbanceKind = Literal["none", "uniform", "constant", "worst", "sine", "adversarial"]
+DISTURBANCE_KINDS: tuple[str, ...] = get_args(DisturbanceKind)
+DelayKind = Literal["uniform", "max", "fixed", "adversarial", "trace"]
+DELAY_KINDS: tuple[str, ...] = get_args(DelayKind)
+LossKind = Literal["independent", "gilbert"]  # independent: channel.loss = P; gilbert: its table
+LOSS_KINDS: tuple[str, ...] = get_args(LossKind)
+NetworkKind = Literal["ideal", "link", "can", "tdma"]
+NETWORK_KINDS: tuple[str, ...] = get_args(NetworkKind)
+SCHEME_KINDS = ("timing", "no-timing", "no-timing-stamp", "periodic")
+ChannelFilter = Literal["delay", "loss"]  # the laws channel.order orders
+CHANNEL_FILTERS: tuple[str, ...] = get_args(ChannelFilter)
+
+
+def _is_class_path(v: str) -> bool:
+    """'package.module:Class': dotted identifiers, a colon, an identifier."""
+    module, colon, name = v.partition(":")
+    return bool(colon) and name.isidentifier() and all(part.isidentifier() for part in module.split("."))
+
+
+def _kind_or_class(v: Any, built_in: Sequence[str], base: str, example: str) -> str:
+    """A kind: one of the built-in names, or "module:Class" naming a user's subclass of `base`."""
+    if (isinstance(v, str) and v in built_in) or (isinstance(v, str) and _is_class_path(v)):
+        return v
+    names = ", ".join(f'"{k}"' for k in built_in)
+    raise ValueError(f'must be one of {names} or "module:Class" (a user\'s {base} subclass, e.g. "{example}")')
+
+
+# a plug-in kind's own parameters, checked by its class's Params model when the run is built (ncs.plugins)
+Params = dict[str, Any] | None
+
+
+def _params_only_for_plugins(kind: str, params: Params, key: str = "params") -> None:
+    if params is not None and not _is_class_path(kind):
+        raise ValueError(f'{key}: only a plug-in kind ("module:Class") takes params; kind = "{kind}" is built in '
+                         "and takes the keys beside it")
+
+
 class Disturbance(_Section):
     """w(t), piecewise constant over each tick, |w_j| <= bound for every element j."""
 
     # how w is drawn: uniform in [-M, M] each tick, a constant vector, the worst corner, a sine,
-    # the closed-loop adversary (README, "Disturbances"), or none
-    kind: Literal["none", "uniform", "constant", "worst", "sine", "adversarial"] = "uniform"
+    # the closed-loop adversary (README, "Disturbances"), none, or a user's "module:Class"
+    # (an ncs.DisturbanceLaw subclass, imported only when allowed: docs/plugins.md)
+    kind: str = "uniform"
     bound: Annotated[float, _finite(0, "must be a finite number >= 0 (M bounds |w_j|)", or_equal=True)] = Field(
         0.0, description="M of the paper: |w_j(t)| <= M; left out, 0: no disturbance whatever the kind")
     value: Vector | None = None  # constant: the vector w (default: every element = bound)
     frequency: Annotated[float, _finite(0, "must be a finite number >= 0 (Hz)", or_equal=True)] = 1.0  # sine: its frequency
+    params: Params = None  # a "module:Class" kind's own parameters (its Params model), e.g. { period = 0.5 }
+
+    @field_validator("kind", mode="before")
+    @classmethod
+    def _kind(cls, v: Any) -> str:
+        return _kind_or_class(v, DISTURBANCE_KINDS, "ncs.DisturbanceLaw", "my_laws:Gust")
 
     @model_validator(mode="after")
     def _value_within_bound(self) -> Disturbance:
+        _params_only_for_plugins(self.kind, self.params)
         if self.value is not None:
             if self.kind != "constant":
                 raise ValueError("value: only a constant disturbance takes a value")
@@ -282,14 +329,6 @@ class Controller(_Section):
     K: Matrix  # u = -K x^
 
 
-SCHEME_KINDS = ("timing", "no-timing", "no-timing-stamp", "periodic")
-
-
-def _is_class_path(v: str) -> bool:
-    """'package.module:Class': dotted identifiers, a colon, an identifier."""
-    module, colon, name = v.partition(":")
-    return bool(colon) and name.isidentifier() and all(part.isidentifier() for part in module.split("."))
-
 
 class Scheme(_Section):
     """The scheme: the paper's event-triggered design (Sections III-V), a baseline, or a user's own."""
@@ -314,6 +353,7 @@ class Scheme(_Section):
     modes: Literal["unstable", "unstable+marginal"] = "unstable"  # which modes the channel carries
     # after a give-up, a mode's next packet tells how far z went (ncs.scheme.recovery); false: the paper's packet
     recovery: bool = True
+    params: Params = None  # a "module:Class" scheme's own parameters (its Params model)
 
     @field_validator("rho0")
     @classmethod
@@ -327,11 +367,7 @@ class Scheme(_Section):
     def _kind(cls, v: Any) -> str:
         if v == "event":  # the paper's scheme under its former name, as older recordings carry it
             return "timing"
-        if v in SCHEME_KINDS or (isinstance(v, str) and _is_class_path(v)):
-            return v
-        names = ", ".join(f'"{k}"' for k in SCHEME_KINDS)
-        raise ValueError(f'must be one of {names} or "module:Class" (a user\'s ncs.Scheme subclass, e.g. '
-                         '"my_scheme:SignOnly")')
+        return _kind_or_class(v, SCHEME_KINDS, "ncs.Scheme", "my_scheme:SignOnly")
 
     @field_validator("J", mode="before")
     @classmethod
@@ -344,6 +380,7 @@ class Scheme(_Section):
 
     @model_validator(mode="after")
     def _periodic(self) -> Scheme:
+        _params_only_for_plugins(self.kind, self.params)
         if self.kind == "periodic":
             if self.period is None or self.bits is None:
                 raise ValueError('period: kind = "periodic" needs period = <seconds> and bits = <bits per sample>')
@@ -405,15 +442,35 @@ class UniformDelay(_Section):
     max: Seconds  # s, the longest delay drawn
 
 
-def _word_or_table(v: Any) -> str:
-    """Which member of a key that is a word (or number) or a table validates it: only that one's error is shown."""
-    return "table" if isinstance(v, (dict, BaseModel)) else "value"
+class PluginLaw(_Section):
+    """{ kind = "module:Class", params = { ... } }: a user's law (docs/plugins.md), imported only when
+    allowed (ncs.plugins), its own parameters in `params`, checked by the class's Params model."""
+
+    kind: str  # "module:Class": the user's law class
+    params: dict[str, Any] = {}  # its own parameters (the class's Params model)
+
+    @field_validator("kind", mode="before")
+    @classmethod
+    def _kind(cls, v: Any) -> str:
+        if isinstance(v, str) and _is_class_path(v):
+            return v
+        raise ValueError('must be "module:Class" (a plug-in law; the built-in kinds are written as the key\'s own '
+                         "value or table, docs/scenario-keys.md)")
 
 
-UNION_TAGS = ("value", "table")  # the members' names pydantic puts in an error's location, dropped from the key
+def _shape(v: Any) -> str:
+    """Which member of a key that is a word (or number), a built-in table or a plug-in's table
+    ({ kind = "module:Class" }) validates it: only that one's error is shown."""
+    if not isinstance(v, (dict, BaseModel)):
+        return "value"
+    kind = v.get("kind") if isinstance(v, dict) else getattr(v, "kind", None)
+    return "plugin" if isinstance(kind, str) and _is_class_path(kind) else "table"
 
 
-ByShape = Discriminator(_word_or_table)
+UNION_TAGS = ("value", "table", "plugin")  # the members' names pydantic puts in an error's location, dropped from the key
+
+
+ByShape = Discriminator(_shape)
 
 
 class Channel(_Section):
@@ -422,17 +479,23 @@ class Channel(_Section):
 
     gamma: Seconds = 0.1  # delay upper bound
     # whole ticks d in {1 ... D}: uniform, always D, a fixed one, the d that hurts the decoder most,
-    # or read from a trace file; a table { kind = "uniform", max = S } draws up to S, past gamma if S is
-    delay: Annotated[Annotated[Literal["uniform", "max", "fixed", "adversarial", "trace"], Tag("value")]
-                     | Annotated[UniformDelay, Tag("table")], ByShape] = "uniform"
+    # or read from a trace file; a table { kind = "uniform", max = S } draws up to S, past gamma if S is;
+    # or a user's law, { kind = "module:Class", params = { ... } } (an ncs.DelayLaw subclass: docs/plugins.md)
+    delay: Annotated[Annotated[DelayKind, Tag("value")] | Annotated[UniformDelay, Tag("table")]
+                     | Annotated[PluginLaw, Tag("plugin")], ByShape] = "uniform"
     fixed: Seconds | None = None  # s, with delay = "fixed"
     # with delay = "trace": a file of delays in s, one a line (or CSV with a delay column), used in
     # order and cycled; "traces/<name>" names one ncs ships (docs/channel.md); read only with delay = "trace"
     trace: str | None = None
     # every trace delay multiplied by this before it is rounded to ticks
     trace_scale: Annotated[float, _finite(0, "must be a finite number > 0")] = 1.0
-    # probability each packet is lost (independent), or { kind = "gilbert", p, r, k, h } (bursty)
-    loss: Annotated[Annotated[Probability, Tag("value")] | Annotated[GilbertLoss, Tag("table")], ByShape] = 0.0
+    # probability each packet is lost (independent), or { kind = "gilbert", p, r, k, h } (bursty), or a
+    # user's { kind = "module:Class", params = { ... } } (an ncs.LossLaw subclass: docs/plugins.md)
+    loss: Annotated[Annotated[Probability, Tag("value")] | Annotated[GilbertLoss, Tag("table")]
+                    | Annotated[PluginLaw, Tag("plugin")], ByShape] = 0.0
+    # the order the channel applies its laws to each packet in; a later law sees what the earlier
+    # decided (a loss law after the delay sees the packet's delay); every law is drawn for every packet
+    order: list[ChannelFilter] = ["delay", "loss"]
 
     @model_validator(mode="after")
     def _fixed(self) -> Channel:
@@ -442,16 +505,21 @@ class Channel(_Section):
             raise ValueError('fixed: only delay = "fixed" takes a fixed delay')
         if self.delay == "trace" and self.trace is None:
             raise ValueError('trace: delay = "trace" needs trace = "<file>" (or a shipped "traces/<name>")')
+        if sorted(self.order) != sorted(CHANNEL_FILTERS):
+            raise ValueError('order: must name "delay" and "loss" once each, in the order the channel applies them')
         return self
 
     @property
     def delay_name(self) -> str:
         """The delay law as a summary names it: "uniform", "trace", "uniform up to 0.3 s"."""
+        if isinstance(self.delay, PluginLaw):
+            return self.delay.kind
         return self.delay if isinstance(self.delay, str) else f"uniform up to {self.delay.max:g} s"
 
     @property
     def lossy(self) -> bool:
-        return isinstance(self.loss, GilbertLoss) or self.loss > 0
+        """Whether the channel may lose a packet (a plug-in loss law may)."""
+        return isinstance(self.loss, (GilbertLoss, PluginLaw)) or self.loss > 0
 
 
 MAX_LOOPS = 10**5  # loops one network carries in a scenario: each is a role set of its own
@@ -478,7 +546,7 @@ class Network(_Section):
     [channel], as without this table."""
 
     # each loop's own [channel]; one shared link; a CAN bus; a TDMA cycle (docs/network.md)
-    kind: Literal["ideal", "link", "can", "tdma"] = "ideal"
+    kind: NetworkKind = "ideal"
     # identical copies of the scenario's loop the bounds, the fixed point and capacity are taken for
     loops: Annotated[int, _positive_count("must be a whole number >= 1"), Field(le=MAX_LOOPS)] = 1
     # bit/s of the link or the TDMA medium, the bit rate of a CAN bus

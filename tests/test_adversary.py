@@ -11,8 +11,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ncs import scenario
+from ncs.network import delay as delay_laws
+from ncs.network.delay import worst_delay
 from ncs.plants.model import design_for
-from ncs.roles.channel import delay_law, worst_delay
 from ncs.roles.frames import ControllerFrame, Packet, PlantFrame, SensorFrame
 from ncs.runtime.local import simulate
 from ncs.scheme import coding, design
@@ -98,7 +99,7 @@ def test_adversarial_channel_never_exceeds_gamma_and_the_decoder_stays_within_it
         t_s = math.floor(t_s / cell) * cell
         tick = math.floor(t_s / dt) + 1
     packet = Packet(0, coding.encode_real(1.0, t_s, g, b, gamma), t_s)
-    delay = delay_law(d, sc.seed)(tick, packet)
+    delay = delay_laws.law(d).delay(tick, packet)
     t_c = (tick + delay) * dt
     assert 1 <= delay <= sc.max_delay_ticks
     assert t_c - t_s <= gamma * (1 + 1e-12)

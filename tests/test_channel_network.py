@@ -20,6 +20,7 @@ from mcap.reader import make_reader
 
 from ncs import scenario
 from ncs.errors import ScenarioError
+from ncs.network.loss import GilbertElliott
 from ncs.plants.model import design_for
 from ncs.record.analysis import analyze
 from ncs.record.mcap import Recorder
@@ -32,7 +33,7 @@ from ncs.roles.sensor import SensorRole
 from ncs.runtime.local import simulate
 from ncs.runtime.roster import make_role
 from ncs.scenario import GilbertLoss
-from ncs.scheme.network import GilbertElliott, parse_trace
+from ncs.scheme.trace import parse_trace
 
 from support import ROOT, SCENARIOS, leftovers, ncs, new_run_id, started, up_args, wait_for
 

@@ -43,10 +43,10 @@ def test_the_gilbert_elliott_rate_is_the_spectral_radius_and_has_the_iid_limits(
 
 
 def test_the_gilbert_elliott_rate_is_the_decay_of_loss_streaks_of_the_channel_s_own_chain() -> None:
-    """P(n packets in a row lost) from ncs's chain (ncs.scheme.network.GilbertElliott, 400,000 packets)
+    """P(n packets in a row lost) from ncs's chain (ncs.network.loss.GilbertElliott, 400,000 packets)
     falls by rho per packet: the ratio of the counts at n = 8 and n = 4 against rho^4, within 10 % (its
     sampling error is some 2 %)."""
-    from ncs.scheme.network import GilbertElliott
+    from ncs.network.loss import GilbertElliott
 
     loss = _gilbert(0.05, 0.1, 1.0, 0.1)
     chain = GilbertElliott(loss, random.Random(3))
@@ -84,7 +84,7 @@ def test_the_second_moment_levels_off_below_p_star_and_grows_with_the_horizon_ab
       log-growth spreads by ~3 (a Gumbel streak length of scale 1/ln(1/p) = 4.5 losses, each a
       factor e^{2 A (D + 1) dt} = 1.74); the geometric mean over 4 seeds measured 1.8e4, against the
       bound 30: 6.4 in log, over 3 standard deviations of that mean (1.7);
-    * the losses come from their own random stream (ncs.scheme.network), and both margins are factors
+    * the losses come from their own random stream (ncs.network.loss), and both margins are factors
       of 2 and 600: no roundoff reaches them.
     """
     below = _growth("0.3", range(1, 3))

@@ -8,9 +8,11 @@ z = x - x^ is exact in floating point, so a hand-made x is a hand-made z."""
 from __future__ import annotations
 
 import copy
+import dataclasses
 import itertools
 import math
 import tomllib
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -18,8 +20,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ncs import scenario
+from ncs.network import delay as delay_laws
 from ncs.plants.linear import LinearPlant
-from ncs.roles.channel import delay_law
 from ncs.roles.frames import ChannelFrame, ControllerFrame, Delivery, Packet, PlantFrame, SensorFrame
 from ncs.roles.plant import PlantRole
 from ncs.runtime.roster import make_role
@@ -149,6 +151,11 @@ def test_the_channel_delivers_every_packet_once_after_1_to_D_ticks_as_its_law_dr
     law = delay_law(SCALAR, SCALAR.scenario.seed)
     assert delays == [law(0, ANY_PACKET) for _ in range(count)]  # the channel applies its law, in the order sent
     assert set(delays) == set(range(1, D + 1))  # every d in 1..D occurs (seed 1: a fixed stream)
+
+
+def delay_law(d: Design, seed: int) -> Callable[[int, Packet], int]:
+    """The delay law of `d`'s scenario drawing from `seed`'s stream (ncs.network.delay)."""
+    return delay_laws.law(dataclasses.replace(d, scenario=d.scenario.model_copy(update={"seed": seed}))).delay
 
 
 SCALAR_DATA = tomllib.loads((SCENARIOS / "scalar.toml").read_text())

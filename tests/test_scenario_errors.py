@@ -42,7 +42,7 @@ CASES = [  # (base, key, value, what the one-line error must contain)
     (BASE, "plant.A", [[0, 1, 0], [0, 0, 1]], "plant.A = [[0, 1, 0], [0, 0, 1]]: must be a square n x n matrix"),
     (BASE, "controller.K", [[1, 2, 3]], "controller.K = [[1, 2, 3]]: must be m x n = 1 x 4"),
     (BASE, "controller.K", [[1, 2, 3, 4]], "controller.K: A - BK has an eigenvalue"),
-    (BASE, "plant.disturbance.kind", "gaussian", "plant.disturbance.kind = 'gaussian': Input should be"),
+    (BASE, "plant.disturbance.kind", "gaussian", 'plant.disturbance.kind = \'gaussian\': must be one of "none", "uniform"'),
     (BASE, "plant.disturbance.bound", -1, "plant.disturbance.bound = -1: must be a finite number >= 0"),
     (BASE, "scheme.packet", 0, "scheme.packet = 0: must be \"paper\""),
     (BASE, "dt", 0, "dt = 0: must be a finite number > 0"),

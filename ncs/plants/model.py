@@ -20,6 +20,8 @@ import sys
 from dataclasses import replace
 
 from ncs.errors import RunError, ScenarioError
+from ncs.network import channel
+from ncs.plants import disturbance
 from ncs.scenario import Scenario, keyed_error, loop_scenarios
 from ncs.scheme import design
 from ncs.scheme.design import Design
@@ -42,8 +44,17 @@ def linear_model(sc: Scenario) -> Model:
 
 
 def design_for(sc: Scenario) -> Design:
-    """The design every role of a run uses, its plant's model taken from the plant itself."""
-    return design.build(sc, linear_model(sc))
+    """The design every role of a run uses, its plant's model taken from the plant itself, its laws checked."""
+    return laws_checked(design.build(sc, linear_model(sc)))
+
+
+def laws_checked(d: Design) -> Design:
+    """`d`, once the laws its scenario names (the channel's delay and loss, the disturbance) are
+    found and their parameters validated: a plug-in not allowed (nothing of it imported) or a wrong
+    parameter is refused here, before any role runs (ncs.plugins)."""
+    channel.laws(d)
+    disturbance.law(d)
+    return d
 
 
 def loop_designs(d: Design) -> list[Design]:

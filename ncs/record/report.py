@@ -36,7 +36,7 @@ from ncs.record.summary import (
 from ncs.roles.guarantees import DIVERGED, NETWORK_DELAY, RATE, Guarantee, for_kind
 from ncs.roles.monitor import ModeStats, Monitor
 from ncs.roles.network import LoopPort, NetworkRole
-from ncs.scenario import GilbertLoss, Network, Scenario
+from ncs.scenario import GilbertLoss, Network, PluginLaw, Scenario
 from ncs.scheme import theory
 from ncs.scheme.design import ChannelMode, Design
 from ncs.scheme.mode_kinds import Limits
@@ -301,7 +301,9 @@ def format_loops(s: LoopsSummary) -> str:
     return "\n".join(lines)
 
 
-def _loss_name(loss: float | GilbertLoss) -> str:
+def _loss_name(loss: float | GilbertLoss | PluginLaw) -> str:
+    if isinstance(loss, PluginLaw):
+        return f"{loss.kind} {loss.params}" if loss.params else loss.kind
     if isinstance(loss, GilbertLoss):
         return f"gilbert p {loss.p:g} r {loss.r:g} k {loss.k:g} h {loss.h:g} (mean {loss.rate:.4g})"
     return "none" if loss == 0 else f"independent {loss:g}"

@@ -272,7 +272,7 @@ class ModeSummary(ModeDesign):
     max_delay: float
     delay_ticks: Mapping[int, int]  # histogram of t_c - sent tick, in ticks
     theory: Mapping[str, Bound]  # by equation label
-    # the channel past the paper's assumptions (ncs.scheme.network, ncs.scheme.acks)
+    # the channel past the paper's assumptions (ncs.network.delay, ncs.network.loss, ncs.scheme.acks)
     lost: int = 0  # packets the channel lost
     delays_over_gamma: int = 0  # packets delivered later than the longest delay within gamma
     retransmissions: int = 0  # packets sent at the tick the previous one was given up at

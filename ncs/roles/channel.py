@@ -5,79 +5,28 @@ bound t_c - t_s <= gamma holds exactly for the encoded t_s (D from `Scenario.max
 At tick k the channel emits what is due at k + 1 (lookahead 1); the controller takes t_c from
 the tick it receives at, never from the channel.
 
-`channel.delay = "adversarial"` is the worst channel the paper allows (eq. gammma: any delay up
-to gamma, from no distribution): it sees each packet, t_s included, runs the decoder for every
-admissible d and picks the d that leaves the largest timing error |t_s - q(t_c)|, the longest
-such d on a tie, since the reception error grows with the delay (proof of Lemma lemmasu).
-
-Past the paper's assumptions (ncs.scheme.network, docs/channel.md): `delay = "trace"` replays a
-trace's delays in order, cycled; `delay = { kind = "uniform", max = S }` draws up to S; both may
-pass gamma. `channel.loss` drops packets; a lost packet is never delivered, and its mode's
-sensor gives it up D + 1 ticks after it left (ncs.scheme.acks).
+What happens to each packet is the channel's laws' to decide (ncs.network.channel): its delay law
+(`channel.delay`: the paper's channel, the adversarial one, a trace, or a user's) and its loss law
+(`channel.loss`), applied in `channel.order`. Past the paper's assumptions (docs/channel.md) a
+delay may pass gamma, and a lost packet is never delivered: its mode's sensor gives it up D + 1
+ticks after it left (ncs.scheme.acks).
 """
 
 from __future__ import annotations
 
-import functools
-import random
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 
-from ncs.numeric.ticks import in_ticks
+from ncs.network.channel import laws
+from ncs.network.laws import Fate
 from ncs.roles.frames import ChannelFrame, Delivery, Packet, SensorFrame
-from ncs.scenario import UniformDelay
 from ncs.scheme.design import Design
-from ncs.scheme.network import loss_law
-
-DelayLaw = Callable[[int, Packet], int]  # (tick the packet is sent at, the packet) -> d in ticks
-
-
-def worst_delay(decode: Callable[[str, float], float], packet: Packet, tick: int, dt: float, most: int) -> int:
-    """The d in 1..most maximizing (|t_s - q(t_c)|, d) for t_c = (tick + d) dt, q = decode(bits, t_c):
-    the decoder's largest timing error, the longest delay among equals."""
-    return max(range(1, most + 1), key=lambda d: (abs(packet.t_s - decode(packet.bits, (tick + d) * dt)), d))
-
-
-def delay_law(design: Design, seed: int) -> DelayLaw:
-    """The choice of d (ticks) for the scenario's `channel.delay`."""
-    sc = design.scenario
-    most = sc.max_delay_ticks
-    if sc.channel.delay == "max":
-        return lambda tick, packet: most
-    if sc.channel.delay == "fixed":
-        fixed = in_ticks(sc.channel.fixed, sc.dt)  # type: ignore[arg-type]
-        return lambda tick, packet: fixed
-    if sc.channel.delay == "adversarial":
-        # q(t_s) as the decoder finds it; for a kind with memory, that memory is 0 here: only a kind
-        # whose q does not depend on t_c has one (no-timing), and for it every d ranks alike
-        decoders = [functools.partial(cm.decoded_time_after, 0) for cm in design.channel_modes]
-        return lambda tick, packet: worst_delay(decoders[packet.slot], packet, tick, sc.dt, most)
-    if sc.channel.delay == "trace":
-        return _replay(design.delay_trace)
-    if isinstance(sc.channel.delay, UniformDelay):
-        most = sc.delay_ticks(sc.channel.delay.max)
-    rng = random.Random(f"{seed}:channel")
-    return lambda tick, packet: 1 + min(int(rng.random() * most), most - 1)
-
-
-def _replay(trace: tuple[int, ...]) -> DelayLaw:
-    """The trace's delays (ticks) in order, one per packet, from its start again after its end."""
-    drawn = 0
-
-    def law(tick: int, packet: Packet) -> int:
-        nonlocal drawn
-        d = trace[drawn % len(trace)]
-        drawn += 1
-        return d
-
-    return law
 
 
 class ChannelRole:
     name = "channel"
 
     def __init__(self, design: Design) -> None:
-        self._delay = delay_law(design, design.scenario.seed)
-        self._lost = loss_law(design.scenario, design.scenario.seed)
+        self._laws = laws(design)
         self._header = design.header_bits
         self._most = design.scenario.max_delay_ticks
         self._ticks = design.scenario.ticks
@@ -98,9 +47,11 @@ class ChannelRole:
 
     def carry(self, tick: int, packet: Packet) -> int | None:
         """Take a packet sent at `tick`: the tick it is due at, or None when the channel loses it.
-        The delay is drawn for every packet, lost or not, so the delays drawn do not depend on the losses."""
-        at = tick + self._delay(tick, packet)
-        lost = self._lost is not None and self._lost()
+        Every law is asked about every packet, lost or not, so the delays drawn do not depend on the losses."""
+        fate = Fate(tick)
+        for law in self._laws:
+            fate = law.apply(packet, fate)
+        at, lost = tick + fate.delay, fate.lost
         if not lost:
             self._due.setdefault(at, []).append((packet, tick))
         due = None if lost else at

@@ -1,6 +1,6 @@
 """The run's bookkeeping: reads every role's frame each tick and counts how often each of the
 paper's guarantees broke, out of how many cases, and when the paper's assumptions about the
-channel broke (a packet lost, a delay past gamma: ncs.scheme.network).
+channel broke (a packet lost, a delay past gamma: ncs.network.delay, ncs.network.loss).
 
 Pure like the roles: the same class runs in `ncs sim`, behind the recorder of a distributed run
 and in `ncs analyze` (replaying a recording), so all three count the same. The trace digest

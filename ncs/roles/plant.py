@@ -12,11 +12,10 @@ from ncs.scheme.design import Design
 
 
 def disturbance_for(design: Design) -> Draw:
-    """The scenario's disturbance: the closed-loop adversary for kind "adversarial", else its open-loop draw."""
-    d = design.scenario.plant.disturbance
-    if d.kind == "adversarial" and d.bound > 0:
-        return Adversary(design)
-    return disturbance.make(design, design.scenario.seed)
+    """The scenario's disturbance: its law's draw, or the closed-loop adversary for a law that
+    declares it shadows the roles (kind = "adversarial")."""
+    law = disturbance.law(design)
+    return Adversary(design) if law.shadows_roles else law.draw
 
 
 class PlantRole:

@@ -36,7 +36,7 @@ from ncs.numeric.linmap import compile_dot
 from ncs.plants import disturbance
 from ncs.roles.frames import SensorFrame
 from ncs.roles.sensor import SensorRole
-from ncs.scheme.design import ChannelMode, Design, disturbance_row
+from ncs.scheme.design import Design
 from ncs.scheme.mode_kinds import mode_norm
 
 BLOCKED = -1  # a mode's promise "nothing until my packet in flight is acknowledged"
@@ -67,18 +67,6 @@ class ModeFlow:
     share: Callable[[Sequence[float]], complex]
 
 
-def _mode_disturbance(design: Design, cm: ChannelMode) -> float:
-    """The largest |(P^-1 w)_i| the run's disturbance can produce: M_true (never the design's M,
-    which disturbance_bound = "paper" makes smaller), or the actual row product of a constant w."""
-    d = design.scenario.plant.disturbance
-    if d.kind == "none" or d.bound == 0:
-        return 0.0
-    if d.kind == "constant" and d.value is not None:
-        row = disturbance_row(cm.row, design.B, design.scenario.plant.w_through_u)
-        return float(exact.modulus(complex(sum(r * v for r, v in zip(row, d.value)))))
-    return cm.M_true
-
-
 def windows_off_reason(design: Design) -> str | None:
     """Why the sensor promises nothing beyond its last tick (None: it can)."""
     sc = design.scenario
@@ -96,12 +84,13 @@ def flows(design: Design) -> tuple[ModeFlow, ...]:
     fmu = sc.plant.fmu
     model_error = fmu.model_error_bound if sc.plant.kind == "fmu" and fmu is not None else None
     dt = design.dt
+    law = disturbance.law(design)  # the largest |(P^-1 w)_i| its w produces, per mode: its mode_bound
     out = []
     for cm in design.channel_modes:
         lam = cm.eigenvalue
         e: complex | float = exact.cexp(lam * dt) if cm.is_complex else exact.exp(cm.A * dt)
         g = (exact.modulus((e - 1) / lam) if cm.is_complex else abs((e.real - 1) / cm.A)) if lam != 0 else dt
-        c = g * _mode_disturbance(design, cm) * (1 + SLACK_J) + (model_error or 0.0)
+        c = g * law.mode_bound(cm) * (1 + SLACK_J) + (model_error or 0.0)
         period = cm.schedule()
         Wd = design.model.Wd
         share = compile_dot([sum(r * Wd[j][k] for j, r in enumerate(cm.row)) for k in range(len(Wd[0]))])
@@ -112,8 +101,8 @@ def flows(design: Design) -> tuple[ModeFlow, ...]:
 
 class Replay:
     """The plant's open-loop disturbance stream drawn a second time, from the same seed, ahead of
-    the run: `at(k)` is the w the plant draws at tick k (ncs.plants.disturbance.make, called once
-    per tick in tick order as the plant calls it). Ticks before `forget(k)`'s are let go."""
+    the run: `at(k)` is the w the plant draws at tick k (a second ncs.plants.disturbance.law, called
+    once per tick in tick order as the plant calls it). Ticks before `forget(k)`'s are let go."""
 
     def __init__(self, draw: disturbance.Draw) -> None:
         self._draw = draw
@@ -134,13 +123,13 @@ class Replay:
 
 
 def replay_for(design: Design) -> Replay | None:
-    """The plant's disturbance as a replay, where it is one: open loop and on the state (None for
-    the closed-loop adversary, whose w depends on the run, and for w entering with u, where the
-    state sees the FMU's nonlinear B)."""
-    plant = design.scenario.plant
-    if plant.disturbance.kind == "adversarial" or plant.w_through_u:
+    """The plant's disturbance as a replay, where it is one: a law known ahead, on the state (None
+    for one that watches the loop, the closed-loop adversary's, whose w depends on the run, and for
+    w entering with u, where the state sees the FMU's nonlinear B)."""
+    law = disturbance.law(design)  # its own stream, from the seed the plant's starts from
+    if not law.known_ahead or design.scenario.plant.w_through_u:
         return None
-    return Replay(disturbance.make(design, design.scenario.seed))
+    return Replay(law.draw)
 
 
 class _Tube:

@@ -9,6 +9,7 @@ from dataclasses import dataclass, replace
 from ncs.errors import ScenarioError
 from ncs.network import fixed_point
 from ncs.network.base import DelayBound
+from ncs.plants.disturbance import DISTURBANCES
 from ncs.plants.model import loop_designs
 from ncs.record.report import loop_bounds, loops_summary, network_summary, run_summary
 from ncs.record.summary import LoopsSummary, RunSummary
@@ -77,9 +78,10 @@ def simulate_network(design: Design) -> NetworkSimResult:
         if sc.network.kind != "ideal" and d.scenario.channel.lossy:
             raise ScenarioError(f'{where}channel.loss: with network.kind = "{sc.network.kind}" the network drops '
                                 "packets by its own rules (a full buffer); leave channel.loss out")
-        if d.scenario.plant.disturbance.kind == "adversarial":
-            raise ScenarioError(f'{where}plant.disturbance.kind = "adversarial": it plays against one loop\'s own '
-                                "channel, not against many loops or a shared network; choose another disturbance")
+        if DISTURBANCES.find(d.scenario.plant.disturbance.kind).shadows_roles:
+            raise ScenarioError(f'{where}plant.disturbance.kind = "{d.scenario.plant.disturbance.kind}": it plays '
+                                "against one loop's own channel, not against many loops or a shared network; "
+                                "choose another disturbance")
     if sc.network.kind == "ideal":  # each loop on its own channel: independent runs
         runs = [simulate(d) for d in designs]
         return NetworkSimResult(runs, None, [], loops_summary(sc, [r.summary for r in runs], None))

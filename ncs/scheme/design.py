@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from ncs.errors import ScenarioError
 from ncs.paper import cite
 from ncs.scenario import Scenario
-from ncs.scheme import network, schemes
+from ncs.scheme import schemes, trace
 from ncs.scheme.mode_kinds import ChannelMode, RealMode, check_kind
 from ncs.scheme.modes import Discrete, ModalForm, Mode, check_closed_loop, decompose, discretize
 
@@ -43,7 +43,7 @@ class Design:
     warnings: tuple[str, ...]
     A: Matrix  # the continuous model x' = A x + B u + w the design is made for
     B: Matrix
-    delay_trace: tuple[int, ...] = ()  # channel.delay = "trace": its delays in ticks (ncs.scheme.network)
+    delay_trace: tuple[int, ...] = ()  # channel.delay = "trace": its delays in ticks (ncs.scheme.trace)
 
     @property
     def dt(self) -> float:
@@ -151,7 +151,7 @@ def build(sc: Scenario, model: tuple[Sequence[Sequence[float]], Sequence[Sequenc
         warnings.append("no mode uses the channel (no mode is unstable): nothing will be sent")
     header = math.ceil(math.log2(len(channel_modes))) if len(channel_modes) > 1 else 0
     return Design(sc, modal, tuple(channel_modes), discretize(A, B, sc.dt), _frozen(K), header, tuple(warnings),
-                  _frozen(A), _frozen(B), network.trace_ticks(sc, len(channel_modes)))
+                  _frozen(A), _frozen(B), trace.trace_ticks(sc, len(channel_modes)))
 
 
 def _design_modes(sc: Scenario, modal: ModalForm, B: Sequence[Sequence[float]]) -> tuple[list[ChannelMode], list[str]]:

@@ -37,7 +37,7 @@ import math
 from dataclasses import dataclass
 
 from ncs.numeric import exact
-from ncs.scenario import GilbertLoss
+from ncs.scenario import GilbertLoss, PluginLaw
 from ncs.scheme import recovery, theory
 from ncs.scheme.mode_kinds import ChannelMode
 
@@ -64,7 +64,7 @@ def point_of_no_return(cm: ChannelMode, dt: float, localize: bool) -> NoReturn |
     return NoReturn(post, post + widest)
 
 
-def loss_bounds(cm: ChannelMode, dt: float, localize: bool, D: int, loss: float | GilbertLoss = 0.0,
+def loss_bounds(cm: ChannelMode, dt: float, localize: bool, D: int, loss: float | GilbertLoss | PluginLaw = 0.0,
                 modes: int = 1) -> list[theory.Bound]:
     """What `ncs theory` states about loss for the mode: its point of no return without recovery, and
     with it the mean-square condition on independent loss, under a Gilbert-Elliott `loss` (the

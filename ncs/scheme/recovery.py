@@ -80,7 +80,7 @@ the erasure-channel condition p a^2 < 1 (Sinopoli et al. 2004, Schenato et al. 2
 e^{A T} the growth over ncs's give-up period. Without recovery no p > 0 is enough: a streak long
 enough to pass the point of no return has a probability above zero at every trigger.
 
-Mean square under Gilbert-Elliott loss (ncs.scheme.network.GilbertElliott: per packet, lost with
+Mean square under Gilbert-Elliott loss (ncs.network.loss.GilbertElliott: per packet, lost with
 probability l_G = 1 - k in the good state, l_B = 1 - h in the bad one, then the state moves by
 P = [[1 - p, p], [r, 1 - r]]). The chain steps once per packet, and with one channel mode only
 that mode's packets step it, so a streak is a run of lost packets of the chain. Let u_n(s) be the

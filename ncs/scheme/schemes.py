@@ -36,7 +36,7 @@ from ncs import plugins
 from ncs.errors import ScenarioError
 from ncs.numeric.ticks import in_ticks
 from ncs.paper import cite
-from ncs.scenario import Scenario
+from ncs.scenario import SCHEME_KINDS, Scenario
 from ncs.scheme import cells, periodic, stamp, theory
 from ncs.scheme.mode_kinds import ChannelMode, ComplexMode, NoTimingMode, PeriodicMode, RealMode, StampMode
 from ncs.scheme.modes import Mode
@@ -69,12 +69,14 @@ class ModeContext:
                 "b": s.b, "gamma": self.scenario.channel.gamma}
 
 
-class Scheme:
+class Scheme(plugins.PlugIn):
     """A scheme: how each channel mode is designed, and so its trigger, coding, guarantees and theory.
 
-    Subclass it and write `design`; `scheme.kind = "module:Class"` selects it."""
+    Subclass it and write `design`; `scheme.kind = "module:Class"` selects it. Its own parameters:
+    a `Params` model (ncs.Params), validated from `[scheme.params]` into `self.params`."""
 
     name: ClassVar[str] = ""
+    params: plugins.Params = plugins.Params()  # its validated [scheme.params] (none for a built-in scheme)
 
     def design(self, ctx: ModeContext) -> tuple[ChannelMode, list[str]]:
         """The channel mode for `ctx`, and the warnings its design gives; a ScenarioError naming the
@@ -248,13 +250,15 @@ class PeriodicScheme(Scheme):
                             quantizer=quantizer, recovery=rec), []
 
 
-BUILT_IN: dict[str, type[Scheme]] = {k.name: k for k in (TimingScheme, NoTimingScheme, StampScheme, PeriodicScheme)}
+SCHEMES = plugins.Registry("scheme.kind", Scheme, plugins.SCHEMES, SCHEME_KINDS,
+                           {k.name: k for k in (TimingScheme, NoTimingScheme, StampScheme, PeriodicScheme)})
+BUILT_IN = SCHEMES.built_in
 
 
 def load(sc: Scenario) -> Scheme:
     """The scheme `scheme.kind` names: a built-in one, or a user's "module:Class", imported only when
-    installed as a plug-in or allowed (ncs.plugins)."""
-    kind = sc.scheme.kind
-    if kind in BUILT_IN:
-        return BUILT_IN[kind]()
-    return plugins.load_class("scheme.kind", kind, Scheme, plugins.SCHEMES)()
+    installed as a plug-in or allowed (ncs.plugins), its [scheme.params] validated by its Params."""
+    cls, params = SCHEMES.resolve(sc.scheme.kind, sc.scheme.params)
+    scheme = cls()
+    scheme.params = params
+    return scheme

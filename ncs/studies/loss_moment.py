@@ -24,11 +24,12 @@ from pathlib import Path
 from typing import cast
 
 from ncs import scenario as scenario_module
+from ncs.errors import ScenarioError
 from ncs.plants.model import design_for
 from ncs.record.loss_plot import MomentCurve, moment_figure
 from ncs.roles.frames import SensorFrame
 from ncs.runtime import local
-from ncs.scenario import GilbertLoss, Scenario
+from ncs.scenario import GilbertLoss, PluginLaw, Scenario
 from ncs.scheme import recovery
 
 EARLY = 100  # growth compares the running average at the horizon with that at the horizon / EARLY
@@ -51,6 +52,8 @@ def streak_rate(sc: Scenario) -> float:
     """The scenario's loss law against p*: p for independent losses, rho(diag(1 - k, 1 - h) P) for a
     Gilbert-Elliott chain (ncs.scheme.recovery.gilbert_rate)."""
     loss = sc.channel.loss
+    if isinstance(loss, PluginLaw):
+        raise ScenarioError(f'channel.loss.kind = "{loss.kind}": a streak rate is known for the built-in loss laws only')
     return recovery.gilbert_rate(loss) if isinstance(loss, GilbertLoss) else float(loss)
 
 

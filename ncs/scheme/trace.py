@@ -1,10 +1,9 @@
-"""The network model past the paper's assumptions: delay traces and packet loss (docs/channel.md).
+"""Delay traces, read at design: the file `channel.delay = "trace"` replays (docs/channel.md).
 
-The paper's channel delays every packet by at most gamma and loses none. A trace
-(`channel.delay = "trace"`) replays measured or modelled delays, which may pass gamma; a loss law
-(`channel.loss`) drops packets, independently with probability P or in bursts from the two-state
-Gilbert-Elliott chain. Both are drawn per packet, in the order the channel sees packets, from
-their own random stream, so a run without loss draws exactly the delays it drew before.
+The paper's channel delays every packet by at most gamma. A trace replays measured or modelled
+delays, which may pass gamma; the design reads it once, in whole ticks (`Design.delay_trace`), and
+the trace delay law (ncs.network.delay) hands them out in order. The channel's laws themselves,
+delay and loss, live with the network models (ncs.network).
 """
 
 from __future__ import annotations
@@ -14,18 +13,15 @@ import io
 import itertools
 import math
 import os
-import random
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Iterable, Iterator
 from typing import BinaryIO
 
 from ncs import shipped
 from ncs.errors import ScenarioError
 from ncs.files import open_regular
-from ncs.scenario import GilbertLoss, Scenario, keyed_error
+from ncs.scenario import Scenario, keyed_error
 
 MAX_TRACE_BYTES = 2**24  # a trace of a million delays is some 10 MB
-
-LossLaw = Callable[[], bool]  # one packet: True when the channel loses it
 
 
 def trace_file(sc: Scenario) -> str:
@@ -128,31 +124,3 @@ def trace_ticks(sc: Scenario, modes: int) -> tuple[int, ...]:
         return ()
     scale = sc.channel.trace_scale
     return tuple(max(1, sc.delay_ticks(d * scale)) for d in read_trace(sc, max(1, sc.ticks * modes)))
-
-
-def loss_law(sc: Scenario, seed: int) -> LossLaw | None:
-    """Whether each packet is lost, per `channel.loss`; None for a channel that loses nothing."""
-    loss = sc.channel.loss
-    rng = random.Random(f"{seed}:loss")
-    if isinstance(loss, GilbertLoss):
-        return GilbertElliott(loss, rng)
-    if loss == 0:
-        return None
-    return lambda: rng.random() < loss
-
-
-class GilbertElliott:
-    """The two-state Gilbert-Elliott loss chain, one step per packet (Gilbert 1960, Elliott 1963;
-    named as in Hasslinger and Hohlfeld 2008): in the good state G a packet is delivered with
-    probability k, in the bad state B with probability h; after each packet the state moves
-    G -> B with probability p and B -> G with probability r. It starts in G."""
-
-    def __init__(self, loss: GilbertLoss, rng: random.Random) -> None:
-        self._loss, self._rng = loss, rng
-        self.bad = False
-
-    def __call__(self) -> bool:
-        loss, rng = self._loss, self._rng
-        lost = rng.random() >= (loss.h if self.bad else loss.k)
-        self.bad = rng.random() < (1 - loss.r if self.bad else loss.p)
-        return lost
