@@ -173,3 +173,15 @@ class Tuned(SignOnly):
     assert good.returncode == 0 and json.loads(good.stdout)["packets"] > 0, good.stderr
     line = _one_line(_run(ncs_command(*args, "--set", "scheme.params={margn=2.5}"), tmp_path, PYTHONPATH=str(tmp_path)))
     assert "scheme.params.margn: tmp_tuned_scheme:Tuned takes no parameter 'margn' (its parameters: margin)" in line
+
+
+def test_the_role_code_asks_the_registries_no_kind_string_is_compared() -> None:
+    """The variation points' kinds are the registries' to know: the roles, the disturbance module and
+    the many-loop check compare no kind string (a new kind would otherwise need an edit here too)."""
+    import re
+
+    files = ["ncs/roles/channel.py", "ncs/roles/plant.py", "ncs/roles/promises.py", "ncs/plants/disturbance.py",
+             "ncs/runtime/local.py"]
+    pattern = re.compile(r"(disturbance\.kind|d\.kind|channel\.delay|channel\.loss|\.delay|\.loss)\s*(==|!=|in )")
+    found = [f"{f}: {line.strip()}" for f in files for line in (ROOT / f).read_text().splitlines() if pattern.search(line)]
+    assert not found, found
