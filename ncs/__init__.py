@@ -52,6 +52,7 @@ if TYPE_CHECKING:
     from ncs.network.delay import DelayLaw
     from ncs.network.laws import Fate, Sent
     from ncs.network.loss import LossLaw
+    from ncs.network.models import NetworkModel
     from ncs.plants.disturbance import DisturbanceLaw
     from ncs.plugins import Params
     from ncs.record.summary import Check, ModeSummary, ModeTheory, RunSummary, StateSummary
@@ -86,13 +87,14 @@ _FROM = {
     "ncs.network.delay": ("DelayLaw",),
     "ncs.network.loss": ("LossLaw",),
     "ncs.network.laws": ("Fate", "Sent"),
+    "ncs.network.models": ("NetworkModel",),  # network.kind = "module:Class"
     "ncs.plants.disturbance": ("DisturbanceLaw",),
     "ncs.plugins": ("Params",),
 }
 _WHERE = {name: module for module, names in _FROM.items() for name in names}
 # the names of _FROM, spelled out for readers and linters
 __all__ = ["Bound", "ChannelMode", "Check", "CompareRow", "Comparison", "Condition", "DelayLaw", "DisturbanceLaw",
-           "Fate", "Limits", "LoopsRun", "LossLaw", "ModeContext", "ModeSummary", "ModeTheory", "Params", "Run",
+           "Fate", "Limits", "LoopsRun", "LossLaw", "ModeContext", "ModeSummary", "ModeTheory", "NetworkModel", "Params", "Run",
            "RunError", "RunSummary", "Scenario", "ScenarioError", "Scheme", "Sent", "StateSummary", "Sweep",
            "TheoryReport", "__version__", "capacity", "compare", "data_rate_complex", "data_rate_real",
            "error_bound", "growth", "inter_event_lower", "load", "open_recording", "save", "simulate",

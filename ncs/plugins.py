@@ -1,12 +1,12 @@
 """Which code a scenario or a recording may run: a plug-in's module is imported only when the user said so.
 
 A scenario file and a recording are data. A "module:Class" value in one (`scheme.kind`,
-`channel.delay.kind`, `channel.loss.kind`, `plant.disturbance.kind`) names code that runs when its
-module is imported, so ncs imports it only when
+`channel.delay.kind`, `channel.loss.kind`, `plant.disturbance.kind`, `network.kind`) names code that
+runs when its module is imported, so ncs imports it only when
 
 * it is an installed plug-in: a distribution on sys.path registers the module in the entry-point
   group the key reads (`ncs.schemes` for `scheme.kind`, `ncs.delays`, `ncs.losses`,
-  `ncs.disturbances`), as `pip install` of a plug-in does, or
+  `ncs.disturbances`, `ncs.networks`), as `pip install` of a plug-in does, or
 * the user allows the module for this command: `--allow-plugin MODULE` (every command that loads
   a scenario or a recording), `NCS_ALLOW_PLUGINS=MOD1,MOD2` in the environment, or
   `ncs.load(..., plugins=[...])` in Python. Allowing a package allows the modules inside it.
@@ -46,6 +46,7 @@ SCHEMES = "ncs.schemes"
 DELAYS = "ncs.delays"
 LOSSES = "ncs.losses"
 DISTURBANCES = "ncs.disturbances"
+NETWORKS = "ncs.networks"
 
 T = TypeVar("T")
 

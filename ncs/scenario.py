@@ -545,8 +545,9 @@ class Network(_Section):
     """[network]: the network the loops share (docs/network.md); "ideal" is each loop's own
     [channel], as without this table."""
 
-    # each loop's own [channel]; one shared link; a CAN bus; a TDMA cycle (docs/network.md)
-    kind: NetworkKind = "ideal"
+    # each loop's own [channel]; one shared link; a CAN bus; a TDMA cycle (docs/network.md); or a
+    # user's "module:Class" (an ncs.NetworkModel subclass, imported only when allowed: docs/plugins.md)
+    kind: str = "ideal"
     # identical copies of the scenario's loop the bounds, the fixed point and capacity are taken for
     loops: Annotated[int, _positive_count("must be a whole number >= 1"), Field(le=MAX_LOOPS)] = 1
     # bit/s of the link or the TDMA medium, the bit rate of a CAN bus
@@ -561,12 +562,19 @@ class Network(_Section):
     priorities: list[int] | None = None  # one per loop, smaller first (CAN identifiers); default 0, 1, 2, ...
     slot: Seconds | None = None  # tdma: s per slot
     slots: Annotated[int, _positive_count("must be a whole number >= 1")] | None = None  # tdma: default one per loop
+    params: Params = None  # a "module:Class" kind's own parameters (its Params model)
+
+    @field_validator("kind", mode="before")
+    @classmethod
+    def _kind(cls, v: Any) -> str:
+        return _kind_or_class(v, NETWORK_KINDS, "ncs.NetworkModel", "my_networks:Slowed")
 
     @model_validator(mode="after")
     def _kind_keys(self) -> Network:
+        _params_only_for_plugins(self.kind, self.params)
         if self.kind == "ideal":
             return self
-        if self.capacity is None:
+        if self.capacity is None and not _is_class_path(self.kind):
             raise ValueError(f'capacity: kind = "{self.kind}" needs capacity = <bit/s>')
         if self.framing is not None and self.overhead is not None:
             raise ValueError("overhead: give framing (a preset) or overhead (bits), not both")

@@ -15,7 +15,7 @@ import pytest
 
 import ncs
 from ncs import scenario
-from ncs.network import delay, loss
+from ncs.network import delay, loss, models
 from ncs.network.channel import laws
 from ncs.network.laws import Fate
 from ncs.plants import disturbance
@@ -49,6 +49,7 @@ def test_the_registries_hold_the_scenarios_one_list_of_built_in_names() -> None:
     assert loss.LOSSES.names == scenario.LOSS_KINDS
     assert disturbance.DISTURBANCES.names == scenario.DISTURBANCE_KINDS
     assert schemes.SCHEMES.names == scenario.SCHEME_KINDS
+    assert models.NETWORKS.names == scenario.NETWORK_KINDS
     keys = (ROOT / "docs" / "scenario-keys.md").read_text()
     for kind in scenario.DISTURBANCE_KINDS + scenario.SCHEME_KINDS:  # validation's rule, as the reference prints it
         assert f'\\"{kind}\\"' in keys or f'"{kind}"' in keys, kind
@@ -185,3 +186,58 @@ def test_the_role_code_asks_the_registries_no_kind_string_is_compared() -> None:
     pattern = re.compile(r"(disturbance\.kind|d\.kind|channel\.delay|channel\.loss|\.delay|\.loss)\s*(==|!=|in )")
     found = [f"{f}: {line.strip()}" for f in files for line in (ROOT / f).read_text().splitlines() if pattern.search(line)]
     assert not found, found
+
+
+SLOWED = '''
+from dataclasses import replace
+from fractions import Fraction
+
+from pydantic import Field
+
+import ncs
+from ncs.network.link import Link, link_bound
+from ncs.network.models import link_spec
+
+
+class Slowed(ncs.NetworkModel):
+    """The [network] table's FIFO link at network.capacity / factor."""
+
+    class Params(ncs.Params):
+        factor: float = Field(gt=0)
+
+    def _spec(self):
+        spec = link_spec(self.net)
+        return replace(spec, capacity=spec.capacity / Fraction(self.params.factor))
+
+    def model(self, loops, dt, seed):
+        return Link(self._spec(), dt, seed)
+
+    def bound(self, flows, i):
+        return link_bound(self._spec(), flows, i)
+'''
+
+
+def test_a_user_network_runs_many_loops_and_one_not_allowed_is_refused(tmp_path: Path) -> None:
+    """A network.kind = "module:Class" of the link at capacity / factor: factor 1 is the built-in
+    link's run to the digest, factor 20 delays more; not allowed, it is refused before any loop runs."""
+    marker = tmp_path / "marker"
+    (tmp_path / "tmp_slowed_net.py").write_text(f"from pathlib import Path\nPath({str(marker)!r}).write_text('x')\n"
+                                               + SLOWED)
+    base = ["sim", "pendulum-8-link", "--json", "--set", "duration=1"]
+
+    def sim(*sets: str) -> dict:
+        done = _run(ncs_command(*base, *[a for s in sets for a in ("--set", s)], "--allow-plugin", "tmp_slowed_net"),
+                    tmp_path, PYTHONPATH=str(tmp_path))
+        assert done.returncode == 0, done.stderr
+        return json.loads(done.stdout)
+
+    link = sim()
+    same = sim('network.kind="tmp_slowed_net:Slowed"', "network.params={factor=1}")
+    slow = sim('network.kind="tmp_slowed_net:Slowed"', "network.params={factor=20}")
+    assert same["digest"] == link["digest"] and slow["digest"] != link["digest"]
+    assert slow["network"]["delay_max"] > link["network"]["delay_max"]
+    marker.unlink()
+    refused = _run(ncs_command(*base, "--set", 'network.kind="tmp_slowed_net:Slowed"', "--set", "network.params={factor=1}"),
+                   tmp_path, PYTHONPATH=str(tmp_path))
+    line = _one_line(refused)
+    assert 'network.kind = "tmp_slowed_net:Slowed"' in line and "nothing of it was imported" in line and not marker.exists()

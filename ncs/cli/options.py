@@ -26,9 +26,9 @@ def _allow(ctx: click.Context, param: click.Parameter, modules: tuple[str, ...])
 allow_plugin = click.option(
     "--allow-plugin", multiple=True, metavar="MODULE", expose_value=False, callback=_allow,
     help="Allow the scenario or recording to import this module (and the modules inside it) for a "
-         "\"module:Class\" value (scheme.kind, channel.delay, channel.loss, plant.disturbance.kind), which runs "
-         "its code; repeatable. Installed plug-ins (entry-point groups ncs.schemes, ncs.delays, ncs.losses, "
-         "ncs.disturbances) need none. Also NCS_ALLOW_PLUGINS=MOD1,MOD2.")
+         "\"module:Class\" value (scheme.kind, channel.delay, channel.loss, plant.disturbance.kind, network.kind), "
+         "which runs its code; repeatable. Installed plug-ins (entry-point groups ncs.schemes, ncs.delays, ncs.losses, "
+         "ncs.disturbances, ncs.networks) need none. Also NCS_ALLOW_PLUGINS=MOD1,MOD2.")
 
 _scenario_path = click.argument("scenario_file", type=click.Path(dir_okay=False))
 

@@ -19,15 +19,13 @@ left at the earliest, and the mode sends again a tick after its delivery).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 
 from ncs.errors import ScenarioError
 from ncs.network.base import DelayBound, Flow, SharedNetwork
-from ncs.network.can import Can, can_bound
-from ncs.network.link import FRAMINGS, Link, LinkSpec, link_bound
-from ncs.network.tdma import Tdma, TdmaSpec, tdma_bound
+from ncs.network.models import network_model
 from ncs.numeric.ticks import TOLERANCE, in_ticks
 from ncs.scenario import MAX_LOOPS, Network, Scenario, apply_overrides, from_dict
 from ncs.scheme import design as design_module
@@ -36,57 +34,27 @@ from ncs.scheme.mode_kinds import ChannelMode
 MIN_INTERARRIVAL_TICKS = 2
 
 
-def link_spec(net: Network) -> LinkSpec:
-    """The link (or a TDMA medium) the [network] table describes."""
-    framing = FRAMINGS[net.framing or "none"]
-    overhead = net.overhead if net.overhead is not None else framing.overhead
-    bg = net.background
-    return LinkSpec(capacity=Fraction(net.capacity or 0), overhead=overhead, whole_bytes=framing.whole_bytes,
-                    propagation=Fraction(net.propagation), queue=net.queue, buffer=net.buffer,
-                    background_rate=Fraction(bg.rate) if bg else Fraction(0), background_size=bg.size if bg else 0)
-
-
-def tdma_spec(net: Network, loops: int) -> TdmaSpec:
-    """The TDMA cycle for `loops` loops: network.slots slots, by default one per loop."""
-    return TdmaSpec(link=link_spec(net), slot=Fraction(net.slot or 0), slots=net.slots or loops)
-
-
 def model(net: Network, loops: int, dt: float, seed: int) -> SharedNetwork:
     """The network model the [network] table describes, for `loops` loops (`seed`: the background's phase)."""
-    if net.kind == "can":
-        return Can(Fraction(net.capacity or 0), dt)
-    if net.kind == "tdma":
-        return Tdma(tdma_spec(net, loops), dt)
-    if net.kind == "link":
-        return Link(link_spec(net), dt, seed)
-    raise ScenarioError(f'network.kind = "{net.kind}": each loop has its own channel; no shared network to model')
+    return network_model(net).model(loops, dt, seed)
 
 
 def bounds(net: Network, flows: list[Flow]) -> list[DelayBound]:
     """Every flow's bound on the network `net` describes, in the order of `flows`."""
-    analyse: Callable[[int], DelayBound]
-    if net.kind == "can":
-        bitrate = Fraction(net.capacity or 0)
-        analyse = lambda i: can_bound(bitrate, flows, i)  # noqa: E731
-    elif net.kind == "tdma":
-        tdma = tdma_spec(net, len({f.loop for f in flows}))
-        analyse = lambda i: tdma_bound(tdma, flows, i)  # noqa: E731
-    else:
-        link = link_spec(net)
-        analyse = lambda i: link_bound(link, flows, i)  # noqa: E731
-    if uses_periods(net):
-        return [analyse(i) for i in range(len(flows))]
+    kind = network_model(net)
+    if kind.uses_periods:
+        return [kind.bound(flows, i) for i in range(len(flows))]
     first: dict[int, DelayBound] = {}  # FIFO and TDMA: flows of equal bits have equal bounds
     out = []
     for i, f in enumerate(flows):
-        known = first.setdefault(f.bits, analyse(i)) if f.bits not in first else first[f.bits]
+        known = first.setdefault(f.bits, kind.bound(flows, i)) if f.bits not in first else first[f.bits]
         out.append(DelayBound(loop=f.loop, terms=known.terms, why=known.why, analysis=known.analysis))
     return out
 
 
 def uses_periods(net: Network) -> bool:
     """Whether the bound looks at the flows' inter-arrival times (FIFO and TDMA bounds do not)."""
-    return net.kind == "can" or net.queue == "priority"
+    return network_model(net).uses_periods
 
 
 def min_interarrival(cm: ChannelMode, dt: float) -> int:

@@ -1,0 +1,116 @@
+"""The network kinds many loops can share: each a class of the registry `NETWORKS` (`network.kind`:
+a built-in name or a user's "module:Class", docs/plugins.md), which makes the model a run steps
+(a `SharedNetwork`: ncs.network.base) and the delay bound the fixed point takes (ncs.network.fixed_point).
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+from ncs import plugins
+from ncs.errors import ScenarioError
+from ncs.network.base import DelayBound, Flow, SharedNetwork
+from ncs.network.can import Can, can_bound
+from ncs.network.link import FRAMINGS, Link, LinkSpec, link_bound
+from ncs.network.tdma import Tdma, TdmaSpec, tdma_bound
+from ncs.scenario import NETWORK_KINDS, Network
+
+
+def link_spec(net: Network) -> LinkSpec:
+    """The link (or a TDMA medium) the [network] table describes."""
+    framing = FRAMINGS[net.framing or "none"]
+    overhead = net.overhead if net.overhead is not None else framing.overhead
+    bg = net.background
+    return LinkSpec(capacity=Fraction(net.capacity or 0), overhead=overhead, whole_bytes=framing.whole_bytes,
+                    propagation=Fraction(net.propagation), queue=net.queue, buffer=net.buffer,
+                    background_rate=Fraction(bg.rate) if bg else Fraction(0), background_size=bg.size if bg else 0)
+
+
+def tdma_spec(net: Network, loops: int) -> TdmaSpec:
+    """The TDMA cycle for `loops` loops: network.slots slots, by default one per loop."""
+    return TdmaSpec(link=link_spec(net), slot=Fraction(net.slot or 0), slots=net.slots or loops)
+
+
+class NetworkModel(plugins.PlugIn):
+    """A kind of shared network: subclass it, give it a `Params` model (ncs.Params) if it takes
+    parameters ([network.params]), and define `model` and `bound`. `self.net` is the [network] table."""
+
+    def __init__(self, net: Network, params: plugins.Params) -> None:
+        self.net = net
+        self.params = params
+
+    def model(self, loops: int, dt: float, seed: int) -> SharedNetwork:
+        """The network a run of `loops` loops steps, on the tick grid dt (`seed`: its random phase)."""
+        raise NotImplementedError
+
+    def bound(self, flows: list[Flow], i: int) -> DelayBound:
+        """Flow i's worst-case delay among `flows`, with its terms."""
+        raise NotImplementedError
+
+    @property
+    def uses_periods(self) -> bool:
+        """Whether the bound looks at the flows' inter-arrival times (a priority analysis does; FIFO
+        and TDMA do not): without it, flows of equal bits share one bound."""
+        return False
+
+
+class Ideal(NetworkModel):
+    """Each loop on its own channel: no shared network to model or bound."""
+
+    def model(self, loops: int, dt: float, seed: int) -> SharedNetwork:
+        raise ScenarioError('network.kind = "ideal": each loop has its own channel; no shared network to model')
+
+    def bound(self, flows: list[Flow], i: int) -> DelayBound:
+        raise ScenarioError('network.kind = "ideal": each loop has its own channel; no shared network to bound')
+
+
+class LinkNetwork(NetworkModel):
+    """One shared link: a FIFO or priority queue, a buffer, background traffic (ncs.network.link)."""
+
+    def __init__(self, net: Network, params: plugins.Params) -> None:
+        super().__init__(net, params)
+        self._spec = link_spec(net)
+
+    @property
+    def uses_periods(self) -> bool:
+        return self.net.queue == "priority"
+
+    def model(self, loops: int, dt: float, seed: int) -> SharedNetwork:
+        return Link(self._spec, dt, seed)
+
+    def bound(self, flows: list[Flow], i: int) -> DelayBound:
+        return link_bound(self._spec, flows, i)
+
+
+class CanNetwork(NetworkModel):
+    """A CAN 2.0A bus at network.capacity bit/s (ncs.network.can)."""
+
+    @property
+    def uses_periods(self) -> bool:
+        return True
+
+    def model(self, loops: int, dt: float, seed: int) -> SharedNetwork:
+        return Can(Fraction(self.net.capacity or 0), dt)
+
+    def bound(self, flows: list[Flow], i: int) -> DelayBound:
+        return can_bound(Fraction(self.net.capacity or 0), flows, i)
+
+
+class TdmaNetwork(NetworkModel):
+    """A slot per loop in a fixed cycle (ncs.network.tdma)."""
+
+    def model(self, loops: int, dt: float, seed: int) -> SharedNetwork:
+        return Tdma(tdma_spec(self.net, loops), dt)
+
+    def bound(self, flows: list[Flow], i: int) -> DelayBound:
+        return tdma_bound(tdma_spec(self.net, len({f.loop for f in flows})), flows, i)
+
+
+NETWORKS = plugins.Registry("network.kind", NetworkModel, plugins.NETWORKS, NETWORK_KINDS, {
+    "ideal": Ideal, "link": LinkNetwork, "can": CanNetwork, "tdma": TdmaNetwork})
+
+
+def network_model(net: Network) -> NetworkModel:
+    """The [network] table's kind, found (a plug-in imported only when allowed), its params validated."""
+    cls, params = NETWORKS.resolve(net.kind, net.params)
+    return cls(net, params)
