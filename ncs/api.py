@@ -162,8 +162,10 @@ def load(source: str | Path | Mapping[str, Any], overrides: Mapping[str, Any] | 
 
 def _text(sc: Scenario) -> str:
     """The scenario as its file was written, for a recording's metadata and `ncs up` of a sweep's
-    point; a scenario built in Python has none, and gets its resolved values written as TOML."""
-    return sc.origin.text if sc.origin is not None else sc.to_toml()
+    point (ncs.runtime.local.scenario_text)."""
+    from ncs.runtime.local import scenario_text
+
+    return scenario_text(sc)
 
 
 def save(scenario: Scenario, path: str | Path, *, overwrite: bool = False) -> Path:
@@ -191,25 +193,6 @@ def design(sc: Scenario) -> Design:
     return design_for(sc)
 
 
-@contextmanager
-def _recorder(d: Design, record: str | Path | Recorder | None) -> Iterator[Recorder | None]:
-    """An MCAP writer for `record` (a path, or else the scenario's record.mcap; {name}, {seed} and
-    {stamp} filled in), finished however the run ends; or the caller's own open one."""
-    sc = d.scenario
-    template = record if record is not None else sc.record.mcap
-    if template is None or not isinstance(template, (str, Path)):
-        yield template
-        return
-    from ncs.record.mcap import Recorder, resolve_path
-
-    try:
-        rec = Recorder(resolve_path(str(template), sc.name, sc.seed), d, _text(sc))
-    except (ValueError, OSError) as exc:
-        raise ScenarioError(f"record: cannot record to {str(template)!r}: {exc}") from None
-    with rec:
-        yield rec
-
-
 def _trace(d: Design, scenario: Scenario) -> Trace:
     """An empty trace of the run of `d`; imported here, numpy is for a run that keeps its ticks only."""
     from ncs.record.trace import Trace
@@ -218,24 +201,33 @@ def _trace(d: Design, scenario: Scenario) -> Trace:
 
 
 def simulate(scenario: Scenario | Design, *, record: str | Path | Recorder | None = None, trace: bool = False,
-             observers: Sequence[Observer] = ()) -> Run:
+             observers: Sequence[Observer] = (), live: tuple[str, int] | int | None = None,
+             pace: float | None = None, wait_viewer: bool = False,
+             notify: Callable[[str], None] | None = None) -> Run:
     """`ncs sim`: every role in this process over the in-memory transport. `scenario`: the
-    scenario, or its design when the caller made it already (`ncs.design(sc)`, e.g. for its own
-    recorder): the design is built once per run. `record`: an MCAP path (by default the scenario's
-    record.mcap, if it names one; or an open `ncs.record.mcap.Recorder`); `trace`: keep every tick
-    (`Run.trace`, `Run.to_pandas`); `observers` see every tick's frames after the recorder."""
+    scenario, or its design when the caller made it already (`ncs.design(sc)`): the design is built
+    once per run. `record`: an MCAP path (by default the scenario's record.mcap, if it names one;
+    or an open `ncs.record.mcap.Recorder`); `trace`: keep every tick (`Run.trace`, `Run.to_pandas`);
+    `observers` see every tick's frames after the recorder. As for `up`: `live` (host, port), or a
+    port on 127.0.0.1, of a live server (Foxglove WebSocket; port 0: a free one), with `wait_viewer`
+    the run starts once a viewer has subscribed; `pace`, virtual time held to this many times real
+    time. A scenario of clock.mode = "realtime" runs in real time (tick k at k dt after its start)
+    and its summary says what the wall clock saw (`RunSummary.realtime`), as `up`'s does. `notify`
+    (e.g. `print`) is told where the run is served, that it waits for a viewer, where it recorded."""
     from ncs.runtime.local import simulate as run_local
     from ncs.scheme.design import Design
 
     d = scenario if isinstance(scenario, Design) else design(scenario)
     scenario = d.scenario
+    address = ("127.0.0.1", live) if isinstance(live, int) else live
+    if wait_viewer and address is None:
+        raise ScenarioError("wait_viewer: a run waits for a viewer of its live server; give live=(host, port) too")
+    check_wait_viewer(scenario, wait_viewer)
     kept = _trace(d, scenario) if trace else None
-    with _recorder(d, record) as rec:
-        seen: list[Callable[[int, dict[str, object]], None]] = [
-            *([rec.observe] if rec is not None else []), *([kept.observe] if kept is not None else []), *observers]
-        result = run_local(d, seen, None if rec is None else rec.violation)
-    path = None if rec is None or rec.path is None else rec.path
-    return Run(summary=result.summary, planned=scenario.ticks, trace=kept, recording=path)
+    result = run_local(d, [*([kept.observe] if kept is not None else []), *observers],
+                       record=record if record is not None else scenario.record.mcap, text=_text(scenario),
+                       live=address, pace=pace, wait_viewer=wait_viewer, notify=notify)
+    return Run(summary=result.summary, planned=scenario.ticks, trace=kept, recording=result.recording)
 
 
 @dataclass(frozen=True, kw_only=True)

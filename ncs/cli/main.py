@@ -8,7 +8,7 @@ import json
 import os
 import sys
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from typing import Any
 
 import click
@@ -132,23 +132,27 @@ def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_pa
         live_port: int | None, live_host: str, pace: float | None, wait_viewer: bool, allow_violations: bool) -> None:
     """Run every role in one process (in-memory transport) and print the summary."""
     from ncs import api
-    from ncs.cli.record import recording
+    from ncs.cli.signals import StopOnSignals, Stopped
     from ncs.record.report import format_summary
 
     with reported(scenario_file):
         sc = api.load(scenario_file, options.forced(overrides, force))
-        design = api.design(sc)
         if sc.network.shared:
-            _sim_loops(design, record_path or sc.record.mcap, live_port, as_json, allow_violations)
+            _sim_loops(api.design(sc), record_path or sc.record.mcap, live_port, as_json, allow_violations)
             return
         live = options.live_address(live_port, live_host, wait_viewer)
         if live is not None and pace is None:
             pace = 1.0  # a person follows it in real time
-        assert sc.origin is not None  # loaded from its file
-        with recording(design, sc.origin.text, record_path or sc.record.mcap, live, pace, wait_viewer) \
-                as (rec, observers), \
+        # a run that writes a file or serves a view stops at a tick's end on a signal, and finishes them
+        stops = StopOnSignals(at_once_before_ticks=True) if live is not None or (record_path or sc.record.mcap) else None
+        with stops.installed() if stops is not None else nullcontext(), \
                 _progress(sc.ticks, sc.dt, quiet=as_json) as ticked:
-            run = api.simulate(design, record=rec, observers=[*observers, *ticked])  # its recorder's design
+            try:
+                run = api.simulate(sc, record=record_path, live=live, pace=pace, wait_viewer=wait_viewer,
+                                   observers=[*([stops.check] if stops is not None else []), *ticked],
+                                   notify=lambda line: click.echo(line, err=True))
+            except Stopped as exc:  # the recording is finished, and said so
+                sys.exit(exc.code)
     _print(run.summary, as_json, format_summary)
     finish(run.summary.broken, allow_violations)
 

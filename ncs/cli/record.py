@@ -1,12 +1,11 @@
-"""The recording side of the `ncs` command: `ncs analyze`, `ncs sweep`, and recording for `ncs sim`."""
+"""The recording side of the `ncs` command: `ncs analyze` and `ncs sweep`."""
 
 from __future__ import annotations
 
 import json
 import math
 import sys
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from datetime import datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn, TypeVar
@@ -15,78 +14,14 @@ import click
 
 from ncs.cli import options
 from ncs.cli.errors import FAILED, INCOMPLETE, INTERRUPTED, fail, finish
-from ncs.cli.signals import StopOnSignals, Stopped
+from ncs.cli.signals import StopOnSignals
 from ncs.errors import ScenarioError
 
 if TYPE_CHECKING:
     from ncs.plugins import NotAllowed
-    from ncs.record.mcap import Recorder
     from ncs.record.summary import Check
-    from ncs.scheme.design import Design
 
 T = TypeVar("T")
-
-
-@contextmanager
-def recording(design: Design, text: str, template: str | None, live: tuple[str, int] | None = None,
-              pace: float | None = None, wait_viewer: bool = False) -> Iterator[tuple[Recorder | None, list[Any]]]:
-    """(the recorder, the other observers) `ncs.simulate` needs to record to `template` (none if
-    it is None), to serve the run live on `live` = (host, port) and to hold it to `pace` times real
-    time; with `wait_viewer`, it yields once a viewer has subscribed. The file is finished whatever
-    happens, with the reason the run ended in its end record; SIGINT, SIGTERM and SIGHUP stop the
-    run, finish the file and exit with 128 + the signal number."""
-
-    def pacing() -> list[Any]:  # its clock starts when the run does: after the viewer came
-        from ncs.record.live import Pacer
-
-        return [] if pace is None else [Pacer(design.dt, pace).observe]
-
-    if template is None and live is None:
-        yield None, pacing()
-        return
-    from ncs.record.mcap import Recorder, resolve_path
-
-    sc = design.scenario
-    path = None
-    try:
-        path = None if template is None else resolve_path(template, sc.name, sc.seed)
-        rec = Recorder(path, design, text)
-    except (ValueError, OSError) as exc:
-        raise ScenarioError(f"record: cannot record to {template!r}: {exc}") from None
-    server = None
-    viewer = None
-    if live is not None:
-        from ncs.record.live import Viewer
-        from ncs.record.wsserver import serve
-
-        viewer = Viewer() if wait_viewer else None
-        try:
-            server = serve(rec, live[1], live[0], viewer)
-        except ValueError as exc:
-            rec.close(f"not started: {exc}")
-            raise ScenarioError(str(exc)) from None
-        click.echo(f"serving the run live on ws://{live[0]}:{server.port} (Foxglove: Open connection)", err=True)
-    try:
-        with StopOnSignals().installed() as stop:
-            if viewer is not None:
-                click.echo("waiting for a viewer to subscribe (--wait-viewer)", err=True)
-                viewer.wait(lambda: stop.check(-1, {}))
-            yield rec, [*pacing(), stop.check]
-    except Stopped as exc:
-        rec.close(f"stopped by {exc.signal} at tick {rec.ticks}")
-        finished = f"; recording finished: {path}" if path is not None else ""  # --live alone writes no file
-        click.echo(f"{exc.signal}: stopped at tick {rec.ticks}{finished}", err=True)
-        sys.exit(exc.code)
-    except BaseException as exc:
-        rec.close(f"{type(exc).__name__} at tick {rec.ticks}: {exc}")
-        raise
-    else:
-        rec.close()
-        if path is not None:
-            click.echo(f"recorded {rec.ticks} ticks to {path}", err=True)
-    finally:
-        if server is not None:
-            server.stop()
 
 
 @click.command()

@@ -36,18 +36,22 @@ def _handling(handler: Callable[[int, FrameType | None], None]) -> Iterator[None
 class StopOnSignals:
     """A stop signal ends a run at the next tick boundary, never in the middle of writing a tick or
     a chunk: the handler only notes the signal and `check`, an observer that runs after the
-    recorder, raises `Stopped`. A second signal raises at once, for a run that no longer ticks.
+    recorder, raises `Stopped`. A second signal raises at once, for a run that no longer ticks; so
+    does the first with `at_once_before_ticks` until `check` first runs (a run that waits for a
+    viewer has no tick to end at).
     (Python's default SIGTERM ends the process without unwinding, leaving the file unfinished.)"""
 
-    def __init__(self) -> None:
+    def __init__(self, at_once_before_ticks: bool = False) -> None:
         self.signum: int | None = None
+        self._ticking = not at_once_before_ticks
 
     def _note(self, signum: int, frame: FrameType | None) -> None:
-        if self.signum is not None:
+        if self.signum is not None or not self._ticking:
             raise Stopped(signum)
         self.signum = signum
 
     def check(self, tick: int, frames: dict[str, object]) -> None:
+        self._ticking = True
         if self.signum is not None:
             raise Stopped(self.signum)
 

@@ -1,19 +1,18 @@
 """`ncs sim --live` and `ncs up --live`: a run served over the Foxglove WebSocket protocol while it
-goes on; what a role's process needs of it (`Pacer`) and the bounds that hold the server.
+goes on; the bounds that hold the server, and the viewer a run may wait for.
 
 The server (`ncs.record.wsserver`, the recorder's alone) is fed by the recorder: the same channels, schemas and
 message bytes as the MCAP file. Nothing a viewer does reaches the run: each
 viewer has a bounded queue that drops its oldest messages when the viewer falls behind, a
 connection that does not finish its handshake is dropped after `OPEN_TIMEOUT`, and stopping waits
 at most `DRAIN` for every viewer to take its queue, then `CLOSE_WAIT` for it to answer the close
-(code 1000), then cuts whoever is left. `Pacer` holds a virtual-time run to a multiple of real
-time, so a person can follow it.
+(code 1000), then cuts whoever is left. A live run is paced (ncs.runtime.clock.Paced), so a
+person can follow it.
 """
 
 from __future__ import annotations
 
 import threading
-import time
 from collections.abc import Callable
 
 BACKLOG = 4096  # messages queued per viewer before its oldest are dropped: a few seconds of a run
@@ -21,23 +20,6 @@ OPEN_TIMEOUT = 10.0  # s for a connection to finish its WebSocket handshake, els
 DRAIN = 2.0  # s at the run's end for every viewer to take what its queue still holds
 CLOSE_WAIT = 1.0  # s for a viewer to answer the close before its connection is cut
 FINISH = DRAIN + CLOSE_WAIT + 1.0  # s the server's stop takes at most (the last second: cutting, joining)
-
-
-class Pacer:
-    """Holds tick k until (k + 1) dt / pace of wall time has passed since the start."""
-
-    def __init__(self, dt: float, pace: float) -> None:
-        self._step = dt / pace
-        self._start = time.monotonic()
-
-    def hold(self, tick: int) -> None:
-        delay = self._start + (tick + 1) * self._step - time.monotonic()
-        if delay > 0:
-            time.sleep(delay)
-
-    def observe(self, tick: int, frames: dict[str, object]) -> None:
-        """As an observer of `simulate` (`ncs sim --pace`)."""
-        self.hold(tick)
 
 
 class Viewer:

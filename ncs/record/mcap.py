@@ -311,7 +311,12 @@ def check_target(scenario: Scenario) -> None:
     try:
         refuse_existing(resolve_path(template, scenario.name, scenario.seed), scenario.record.overwrite)
     except (ValueError, OSError) as exc:
-        raise ScenarioError(f"record: cannot record to {template!r}: {exc}") from None
+        raise cannot_record(template, exc) from None
+
+
+def cannot_record(template: str | Path, exc: Exception) -> ScenarioError:
+    """The one error of a recording path refused or not opened: the path as given, and why."""
+    return ScenarioError(f"record: cannot record to {str(template)!r}: {exc}")
 
 
 Log = Callable[[bytes, int], None]  # (message, log time in ns): writes one message on a channel

@@ -10,7 +10,7 @@ from __future__ import annotations
 import hashlib
 import math
 from collections import Counter
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import replace
 from typing import Any
 
@@ -318,6 +318,13 @@ def with_realtime(summary: RunSummary, realtime: RealtimeSummary) -> RunSummary:
 def realtime_warning(c: Check) -> str:
     """The warning of a broken wall-clock check, as the summary and the recording's /events give it."""
     return f"{c.scope}: {c.rule} broken: {c.detail}"
+
+
+def note_missed(realtime: RealtimeSummary, missed: Callable[[str], None]) -> None:
+    """Each wall-clock check of `realtime` that broke, as its warning to `missed` (a recorder's)."""
+    for check in realtime.checks:
+        if not check.held:
+            missed(realtime_warning(check))
 
 
 def combined(runs: Iterable[Iterable[Check]]) -> list[Check]:

@@ -23,6 +23,7 @@ import random
 from collections.abc import Callable, Mapping
 
 from ncs.numeric.ticks import in_ticks
+from ncs.roles.dataflow import Plain
 from ncs.roles.frames import ChannelFrame, Delivery, Packet, SensorFrame
 from ncs.scenario import UniformDelay
 from ncs.scheme.design import Design
@@ -72,7 +73,7 @@ def _replay(trace: tuple[int, ...]) -> DelayLaw:
     return law
 
 
-class ChannelRole:
+class ChannelRole(Plain):
     name = "channel"
 
     def __init__(self, design: Design) -> None:

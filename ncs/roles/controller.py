@@ -4,12 +4,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+from ncs.roles.dataflow import Plain
 from ncs.roles.estimator import Estimator
 from ncs.roles.frames import ChannelFrame, ControllerFrame
 from ncs.scheme.design import Design
 
 
-class ControllerRole:
+class ControllerRole(Plain):
     name = "controller"
 
     def __init__(self, design: Design) -> None:

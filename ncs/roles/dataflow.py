@@ -33,9 +33,45 @@ EVENTS: dict[str, str] = {"sensor": "packets", "channel": "deliveries"}
 EMPTY: dict[str, object] = {"sensor": SensorFrame((), (), ()), "channel": ChannelFrame(())}
 
 
+class Promises(Protocol):
+    """What a role promises its consumers about its next frames, and the check that it keeps its
+    word (the sensor's, ncs.roles.promises.SensorPromises; docs/distributed.md, "Windows")."""
+
+    def promise(self, tick: int) -> tuple[int, ...]:
+        """After `tick`: per channel mode, the last tick through which the role sends nothing."""
+        ...
+
+    def check(self, tick: int, frame: object) -> None:
+        """After every tick, in tick order: the frame keeps every promise made (else it raises)."""
+        ...
+
+
 class Role(Protocol):
+    """One role of the loop, as every runner drives it; what a runner needs to know of it beyond its
+    steps, the role declares here (a runner never asks which role it is)."""
+
     name: str
 
     def step(self, tick: int, inputs: dict[str, object]) -> object: ...
 
     def close(self) -> None: ...
+
+    def promises(self) -> Promises | None:
+        """What the role promises about its frames beyond its last tick, for a run in windows
+        (None: nothing; its consumers wait for each of its frames)."""
+        ...
+
+    def quiet_through(self, promise: tuple[int, ...], blocked: int) -> int:
+        """The last tick through which a producer's `promise` (one tick per channel mode, or
+        `blocked`) says the producer's frames are empty, as this role reads it (-1: it reads none)."""
+        ...
+
+
+class Plain:
+    """The `Role` defaults of a role that promises nothing and reads no promise."""
+
+    def promises(self) -> Promises | None:
+        return None
+
+    def quiet_through(self, promise: tuple[int, ...], blocked: int) -> int:
+        return -1

@@ -76,7 +76,7 @@ DIVERGED = Guarantee(key="diverged_ticks",
 # worst case the network's analysis derives for its flow (ncs.network, docs/network.md)
 NETWORK_DELAY = Guarantee(key="over_bound", rule="delta <= the delay bound the network's analysis derives", label="",
                           unit="packets", limit="", kinds=frozenset({"network"}))
-# a realtime run kept real time: at most 1 % of its ticks later than the limit (ncs.runtime.realtime)
+# a realtime run kept real time: at most 1 % of its ticks later than the limit (ncs.record.wallclock)
 REAL_TIME_KEPT = Guarantee(key="tick_late", rule="p99 tick lateness <= clock.lateness_limit (real time kept)", label="",
                            unit="run", limit="", kinds=frozenset({"real time"}))
 WALL_CLOCK_DELAY = Guarantee(key="wall_late", rule="wall-clock t_c - t_s <= gamma", label="gammma", unit="packets",

@@ -7,6 +7,7 @@ from collections.abc import Callable, Mapping
 from ncs.plants import Plant, disturbance
 from ncs.plants.disturbance import Draw
 from ncs.roles.adversary import Adversary
+from ncs.roles.dataflow import Plain
 from ncs.roles.frames import ControllerFrame, PlantFrame
 from ncs.scheme.design import Design
 
@@ -19,7 +20,7 @@ def disturbance_for(design: Design) -> Draw:
     return disturbance.make(design, design.scenario.seed)
 
 
-class PlantRole:
+class PlantRole(Plain):
     name = "plant"
 
     def __init__(self, plant: Plant, disturbance: Draw,

@@ -29,13 +29,13 @@ import math
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 from ncs.errors import RunError
 from ncs.numeric import exact
 from ncs.numeric.linmap import compile_dot
 from ncs.plants import disturbance
 from ncs.roles.frames import SensorFrame
-from ncs.roles.sensor import SensorRole
 from ncs.scheme.design import ChannelMode, Design, disturbance_row
 from ncs.scheme.mode_kinds import mode_norm
 
@@ -215,6 +215,21 @@ def quiet_ticks(r: float, f: ModeFlow, slack: float) -> int:
     return max(0, math.ceil(j) - 1) if j < WINDOW_MAX + 1 else WINDOW_MAX
 
 
+class Sensed(Protocol):
+    """What the promises read of the sensor after its tick (ncs.roles.sensor.SensorRole), without changing it."""
+
+    @property
+    def errors(self) -> list[complex]: ...
+    @property
+    def in_flight(self) -> list[bool]: ...
+    @property
+    def state(self) -> tuple[float, ...]: ...
+    @property
+    def disturbance(self) -> tuple[float, ...]: ...
+    @property
+    def estimate(self) -> tuple[float, ...]: ...
+
+
 class SensorPromises:
     """The sensor's promises to the channel, made after its last tick, and their check every tick.
 
@@ -223,7 +238,7 @@ class SensorPromises:
     promise covered, or a one-tick move of z beyond the bound the promises rest on, fails the
     run naming both."""
 
-    def __init__(self, design: Design, sensor: SensorRole) -> None:
+    def __init__(self, design: Design, sensor: Sensed) -> None:
         self._sensor = sensor
         self._flows = flows(design)
         self._ticks = design.scenario.ticks
@@ -274,8 +289,9 @@ class SensorPromises:
             tube = self._tubes[f.slot] = _Tube(tick, z, f.model_error + slack)
         return tube.extend(f, self._replay, f.J * (1 - SLACK_J), min(tick + WINDOW_MAX, self._ticks - 1))
 
-    def check(self, tick: int, frame: SensorFrame) -> None:
+    def check(self, tick: int, frame: object) -> None:
         """Called after every tick, in tick order (it keeps the last tick's z and w)."""
+        assert isinstance(frame, SensorFrame)  # the sensor's step returns one
         replay, w = self._replay, None
         if replay is not None:
             w, w_now = self._w_prev, replay.at(tick)  # w: the replay's w of the last tick

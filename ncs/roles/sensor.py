@@ -14,8 +14,10 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 from ncs.numeric import exact
+from ncs.roles.dataflow import Plain
 from ncs.roles.estimator import Estimator
 from ncs.roles.frames import ControllerFrame, Packet, PlantFrame, SensorFrame
+from ncs.roles.promises import SensorPromises, windows_off_reason
 from ncs.scheme.acks import AckPolicy
 from ncs.scheme.design import ChannelMode, Design
 from ncs.scheme.mode_kinds import mode_norm
@@ -58,10 +60,11 @@ def _reported(z: complex) -> float:
     return z if isinstance(z, float) else exact.modulus(z)
 
 
-class SensorRole:
+class SensorRole(Plain):
     name = "sensor"
 
     def __init__(self, design: Design) -> None:
+        self._design = design
         self._modes = design.channel_modes
         self._dt = design.dt
         self._localize = design.scenario.scheme.localize
@@ -118,6 +121,10 @@ class SensorRole:
         in_flight = self._acks.in_flight[slot]
         if in_flight is not None and in_flight.tick == sent:
             self._held[slot] = min(until, sent + self._acks.timeout)
+
+    def promises(self) -> SensorPromises | None:
+        """The sensor's promises to the channel (a run in windows), unless the scenario keeps it from them."""
+        return None if windows_off_reason(self._design) is not None else SensorPromises(self._design, self)
 
     # what the window promises (ncs.roles.promises) read after a tick, without changing it
     @property

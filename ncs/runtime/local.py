@@ -1,23 +1,43 @@
 """`ncs sim`: every role of a scenario in this process, over the in-memory transport (many loops:
-on one shared network, `simulate_network`)."""
+on one shared network, `simulate_network`).
+
+`simulate` is the one way in for every run of one loop in this process (`ncs.simulate`, and
+through it `ncs sim`; the studies): it sets up the recorder and the live server, once, and runs the
+loop on the run's clock (ncs.runtime.clock): virtual, paced, or realtime as the scenario's
+clock.mode says, which then takes real time and reports what the wall clock saw as `ncs up` does.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import time
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ncs.errors import ScenarioError
 from ncs.network import fixed_point
 from ncs.network.base import DelayBound
 from ncs.plants.model import loop_designs
-from ncs.record.report import loop_bounds, loops_summary, network_summary, run_summary
+from ncs.record.report import loop_bounds, loops_summary, network_summary, note_missed, run_summary, with_realtime
 from ncs.record.summary import LoopsSummary, RunSummary
+from ncs.record.wallclock import RealtimeStats
 from ncs.roles.dataflow import ORDER
 from ncs.roles.monitor import Monitor, ViolationListener
 from ncs.roles.network import LoopPort, NetworkRole
+from ncs.runtime import clock as clocks
 from ncs.runtime.roster import make_role, single_loop
+from ncs.runtime.timing import REALTIME_LEAD
+from ncs.scenario import Scenario
 from ncs.scheme.design import Design
 from ncs.transport import memory
+
+if TYPE_CHECKING:
+    from ncs.record.mcap import Recorder
+    from ncs.record.wsserver import LiveServer
+
+Notify = Callable[[str], None]  # told, a line each, what a person running it would want to know
 
 
 @dataclass
@@ -25,33 +45,129 @@ class SimResult:
     design: Design
     monitor: Monitor
     summary: RunSummary
+    recording: Path | None = None  # the MCAP file written, if any
 
 
 def simulate(design: Design, observers: Sequence[memory.Observer] = (),
-             on_violation: ViolationListener | None = None) -> SimResult:
-    """`ncs sim`: every role in this process over the in-memory transport.
+             on_violation: ViolationListener | None = None, *, record: str | Path | Recorder | None = None,
+             text: str | None = None, live: tuple[str, int] | None = None, pace: float | None = None,
+             wait_viewer: bool = False, notify: Notify | None = None) -> SimResult:
+    """Every role of `design`'s run in this process over the in-memory transport, on its clock.
 
-    `observers` (e.g. a recorder) see every tick's frames after the monitor has; `on_violation`
-    (a recorder's `violation`) hears every case the monitor counts against a guarantee."""
+    `observers` (e.g. a trace) see every tick's frames after the monitor and the recorder have;
+    `on_violation` hears every case the monitor counts against a guarantee (by default the
+    recorder's). `record`: an MCAP path ({name}, {seed}, {stamp} filled in), or an open
+    `ncs.record.mcap.Recorder` the caller finishes, or None: no file; `text` the scenario as its
+    file was written, for the recording (by default its own). `live` (host, port): served over the
+    Foxglove WebSocket protocol while it runs (port 0: a free one), with `wait_viewer` starting once
+    a viewer has subscribed. `pace`: virtual time held to this many times real time;
+    clock.mode = "realtime" takes real time whatever `pace` says. `notify` is told where the run is
+    served, that it waits, where it was recorded (and where it stopped, on Ctrl-C)."""
     scenario = design.scenario
     single_loop(scenario, "this command")
-    monitor = Monitor(design, on_violation=on_violation)
+    realtime = scenario.clock.mode == "realtime"
+    # realtime: tick 0 a moment ahead, as `ncs up` starts it, so the recorder's set-up makes no tick late
+    clock = clocks.for_run(scenario.dt, realtime, pace, time.time() + REALTIME_LEAD if realtime else None)
+    with recording(design, record, text, live, wait_viewer, notify, clock.t0) as rec:
+        monitor = Monitor(design, on_violation=on_violation or (rec.violation if rec is not None else None))
+        wall = RealtimeStats(scenario, clock.t0) if clock.t0 is not None else None
+        record_ticks = rec.observe if rec is not None else None
 
-    def observe_all(tick: int, frames: dict[str, object]) -> None:
-        monitor.observe(tick, frames)
-        for other in observers:
-            other(tick, frames)
+        def observe_all(tick: int, frames: dict[str, object]) -> None:
+            # in one process every role's frame of a tick is out once the tick is: one wall time for all
+            walls = dict.fromkeys(ORDER, time.time()) if wall is not None else None
+            monitor.observe(tick, frames)
+            if record_ticks is not None:
+                record_ticks(tick, frames, walls)
+            if wall is not None and walls is not None:
+                wall.observe(tick, frames, walls)
+            for other in observers:
+                other(tick, frames)
 
-    resimulate(design, scenario.ticks, observe_all if observers else monitor.observe)
-    return SimResult(design, monitor, run_summary(design, monitor))
+        plain = rec is None and wall is None and not observers
+        resimulate(design, scenario.ticks, monitor.observe if plain else observe_all, clock)
+        summary = run_summary(design, monitor)
+        if wall is not None:
+            kept = wall.summary()
+            summary = with_realtime(summary, kept)
+            if rec is not None:
+                note_missed(kept, rec.missed)
+    return SimResult(design, monitor, summary, None if rec is None else rec.path)
 
 
-def resimulate(design: Design, ticks: int, observe: memory.Observer) -> None:
-    """The run's roles in this process through ticks 0 .. ticks-1, `observe` seeing each tick's frames
-    (`ncs analyze` of a recording of every Nth tick re-simulates with it)."""
+@contextmanager
+def recording(design: Design, record: str | Path | Recorder | None, text: str | None, live: tuple[str, int] | None,
+              wait_viewer: bool, notify: Notify | None, wall_t0: float | None) -> Iterator[Recorder | None]:
+    """The run's recorder (None: neither a file nor a live view), finished however the run ends,
+    with the reason in its end record; the live server beside it, stopped within
+    ncs.record.live.FINISH of the run's end. A caller's open Recorder is the caller's to finish."""
+    if record is not None and not isinstance(record, (str, Path)):
+        yield record
+        return
+    if not record and live is None:  # None, or "" (a sweep's point recorded nowhere)
+        yield None
+        return
+    from ncs.record.mcap import Recorder, cannot_record, resolve_path
+
+    sc = design.scenario
+    try:
+        path = resolve_path(str(record), sc.name, sc.seed) if record else None
+        rec = Recorder(path, design, scenario_text(sc) if text is None else text, wall_t0=wall_t0)
+    except (ValueError, OSError) as exc:
+        raise cannot_record(str(record), exc) from None
+    tell = notify or (lambda line: None)
+    server = None
+    try:
+        if live is not None:
+            server = _serve(rec, live, wait_viewer, tell)
+        yield rec
+    except KeyboardInterrupt as exc:  # Ctrl-C, or a signal the caller turned into one (`ncs sim`)
+        why = str(exc) or "interrupted"
+        rec.close(f"stopped by {why} at tick {rec.ticks}")
+        tell(f"{why}: stopped at tick {rec.ticks}" + (f"; recording finished: {path}" if path is not None else ""))
+        raise
+    except BaseException as exc:
+        rec.close(f"{type(exc).__name__} at tick {rec.ticks}: {exc}")
+        raise
+    else:
+        rec.close()
+        if path is not None:
+            tell(f"recorded {rec.ticks} ticks to {path}")
+    finally:
+        if server is not None:
+            server.stop()
+
+
+def _serve(rec: Recorder, live: tuple[str, int], wait_viewer: bool, tell: Notify) -> LiveServer:
+    """The live server of `rec` on `live`; with `wait_viewer`, returned once a viewer has subscribed."""
+    from ncs.record.live import Viewer
+    from ncs.record.wsserver import serve
+
+    viewer = Viewer() if wait_viewer else None
+    try:
+        server = serve(rec, live[1], live[0], viewer)
+    except ValueError as exc:
+        rec.close(f"not started: {exc}")
+        raise ScenarioError(str(exc)) from None
+    tell(f"serving the run live on ws://{live[0]}:{server.port} (Foxglove: Open connection)")
+    if viewer is not None:
+        tell("waiting for a viewer to subscribe (--wait-viewer)")
+        viewer.wait(lambda: None)  # Ctrl-C raises in the wait
+    return server
+
+
+def scenario_text(sc: Scenario) -> str:
+    """The scenario as its file was written, for a recording's metadata; a scenario built in Python
+    has none, and gets its resolved values written as TOML."""
+    return sc.origin.text if sc.origin is not None else sc.to_toml()
+
+
+def resimulate(design: Design, ticks: int, observe: memory.Observer, clock: memory.Clock | None = None) -> None:
+    """The run's roles in this process through ticks 0 .. ticks-1 on `clock` (None: virtual time),
+    `observe` seeing each tick's frames (`ncs analyze` of a recording of every Nth tick re-simulates with it)."""
     roles = {name: make_role(name, design) for name in ORDER}
     try:
-        memory.run(roles, ticks, observe)
+        memory.run(roles, ticks, observe, clock)
     finally:
         for role in roles.values():
             role.close()

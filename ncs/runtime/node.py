@@ -28,14 +28,11 @@ from typing import TYPE_CHECKING, Any, Protocol, TypeVar
 
 from ncs.errors import INTERRUPTED, RunError
 from ncs.numeric.ticks import in_ticks
-from ncs.record.live import Pacer
-from ncs.roles.channel import ChannelRole
 from ncs.roles.dataflow import EMPTY, EVENTS, INPUTS
-from ncs.roles.promises import BLOCKED, SensorPromises, windows_off_reason
-from ncs.roles.sensor import SensorRole
+from ncs.roles.promises import BLOCKED
+from ncs.runtime import clock as clocks
 from ncs.runtime import placement
 from ncs.runtime.protocol import Bye, Command, Go, State, Status, Stop, read_command
-from ncs.runtime.realtime import sleep_until
 from ncs.runtime.roster import RECORDER, ROLES, make_role, scenario_hash
 from ncs.runtime.timing import HEARTBEAT, JOIN_TIMEOUT, ORPHAN_CLOSE, POLL, STOP_REASON_WAIT
 from ncs.scheme.design import Design
@@ -361,7 +358,7 @@ class _Input:
     latest window (docs/distributed.md, "Windows")."""
 
     def __init__(self, src: str, lag: int, inbox: zt.Inbox, drops: zt.Drops,
-                 resolve: Callable[[tuple[int, ...], int], int] | None) -> None:
+                 resolve: Callable[[tuple[int, ...], int], int]) -> None:
         self.src = src
         self.lag = lag
         self.inbox = inbox
@@ -411,7 +408,7 @@ class _Input:
             # once per window and tick: until another message comes or the consumer steps, the answer stays
             self._read = (tick, self.inbox.window)
             through, promise = self._read[1]
-            resolved = self._resolve(promise, BLOCKED) if promise and self._resolve is not None else -1
+            resolved = self._resolve(promise, BLOCKED) if promise else -1
             self._quiet = max(self._quiet, through, resolved)
         return self._empty if tick <= self._quiet else MISSING
 
@@ -435,7 +432,7 @@ class RoleLoop:
         self.role = make_role(name, design)
         self._frame_pub = link.publisher(zt.key(run_id, name, "frame"))
         self._log_pub = link.publisher(zt.key(run_id, name, "log"))
-        resolve = self.role.quiet_through if isinstance(self.role, ChannelRole) else None
+        resolve = self.role.quiet_through  # how this role reads a producer's promise (the role says)
         self.inputs = []
         for src, lag in INPUTS[name].items():
             inbox = link.inbox(run_id, src, drops)
@@ -443,20 +440,16 @@ class RoleLoop:
             link.waker(inbox.key)
             link.token(zt.reads_key(run_id, name, src))  # after the subscriber: see Node._wait_matched
 
-    def _promises(self, realtime: bool) -> SensorPromises | None:
-        if realtime or not isinstance(self.role, SensorRole) or windows_off_reason(self.design) is not None:
-            return None
-        return SensorPromises(self.design, self.role)
-
     def run(self, go: Go) -> dict[str, Any]:
         sc = self.scenario
         dt, ticks, tag, t0 = sc.dt, sc.ticks, self.tag, go.t0
         kind = codec.KIND_OF_ROLE[self.name]
         step, put, log_put = self.role.step, self._frame_pub.put, self._log_pub.put
-        promises = self._promises(t0 is not None)
+        promises = None if t0 is not None else self.role.promises()  # in real time every tick goes out at once
         # the plant heads the loop: holding it holds everyone. Paced, logs go out every 50 ms of
         # wall time, so a live view moves smoothly rather than a batch at a time
-        pacer = Pacer(dt, go.pace) if go.pace is not None and self.name == "plant" else None
+        paced = go.pace is not None and self.name == "plant"
+        clock = clocks.for_run(dt, t0 is not None, go.pace if paced else None, t0)
         log_batch = LOG_BATCH if go.pace is None else max(1, min(LOG_BATCH, in_ticks(0.05 * go.pace, dt, "down")))
         events = EVENTS.get(self.name)  # the field a frame must carry to be sent (None: always sent)
         # frames are kept as they are and encoded a batch at a time, the window's and the log's apart
@@ -483,6 +476,7 @@ class RoleLoop:
                 send_log()
 
         sources = [(inp, inp.src, inp.lag, inp.get) for inp in self.inputs]
+        clock.start()
         try:
             for k in range(ticks):
                 inputs: dict[str, object] = {}
@@ -497,13 +491,10 @@ class RoleLoop:
                         frame = inp.wait(k - lag)
                         self.waiting = None
                     inputs[src] = frame
-                if t0 is not None:
-                    sleep_until(t0 + k * dt)
-                elif pacer is not None:
-                    pacer.hold(k)
+                clock.step(k)
                 frame = step(k, inputs)
                 if promises is not None:
-                    promises.check(k, frame)  # type: ignore[arg-type]  # the sensor's step returns SensorFrame
+                    promises.check(k, frame)
                 entry = (k, frame, now())
                 if events is None or getattr(frame, events):
                     out.append(entry)
@@ -511,7 +502,7 @@ class RoleLoop:
                 self.tick = k
                 if t0 is not None:
                     flush(k)
-                elif pacer is not None and len(log) == log_batch:  # the paced plant may not wait for a window
+                elif paced and len(log) == log_batch:  # the paced plant may not wait for a window
                     send_log()
             flush(ticks - 1)
         finally:

@@ -2,7 +2,7 @@
 
 It runs the same `Monitor` and `run_summary` as `ncs sim` over the frames the roles logged, so a
 distributed run prints the same summary, checks and digest; it writes the MCAP file when the
-scenario asks for one, and in real time adds what the wall clock saw (`ncs.runtime.realtime`).
+scenario asks for one, and in real time adds what the wall clock saw (`ncs.record.wallclock`).
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from collections.abc import Callable
 from typing import Any
 
 from ncs.record.live import Viewer
-from ncs.record.report import realtime_warning, run_summary, with_realtime
+from ncs.record.report import note_missed, run_summary, with_realtime
 from ncs.record.wallclock import RealtimeStats
 from ncs.record.wsserver import serve
 from ncs.roles.dataflow import ORDER
@@ -105,9 +105,7 @@ class RecorderLoop:
                     k += 1
             realtime = clock.summary() if clock is not None else None
             if mcap is not None and realtime is not None:
-                for check in realtime.checks:
-                    if not check.held:
-                        mcap.missed(realtime_warning(check))
+                note_missed(realtime, mcap.missed)
         finally:
             if mcap is not None:
                 why = self._why_stopped() if k < sc.ticks else None

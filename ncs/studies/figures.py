@@ -374,13 +374,9 @@ PENDULUM_MODE_NAMES = {1: "4"}
 def _recorded(name: str, overrides: Sequence[str], path: Path) -> Any:
     """Run a shipped scenario with `overrides`, record it to `path`, and read it back for plotting."""
     from ncs.record.analysis import analyze
-    from ncs.record.mcap import Recorder
 
     sc, text = scenario.load(name, list(overrides))
-    design = design_for(sc)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with Recorder(path, design, text) as rec:
-        simulate(design, [rec.observe], rec.violation)
+    simulate(design_for(sc), record=path, text=text)
     return analyze(path)
 
 

@@ -1,6 +1,6 @@
 """One point of a sweep, run where it is sent (inline, a pool process, a Dask worker): its table row.
 
-`--runner sim` runs the point in this process (`ncs.runtime.local.simulate`); `--runner up` runs
+`--runner sim` runs the point in this process (`ncs.runtime.local.simulate`, what `ncs.simulate` runs); `--runner up` runs
 it as `ncs up` does on one machine, every role its own process over Zenoh, through a child
 `python -P -m ncs up … --json` (its own run id; the launcher picks its own free ports). Both
 give the same digest for the same point. A point that fails becomes a failed row with its
@@ -50,7 +50,6 @@ def run_point(task: Task, runner: str, stopped: Callable[[], bool]) -> dict[str,
 def run_sim(task: Task, stopped: Callable[[], bool]) -> dict[str, Any]:
     """The point in this process, recorded to its MCAP when it has one."""
     from ncs.plants.model import design_for
-    from ncs.record.mcap import Recorder
     from ncs.runtime.local import simulate
 
     def check(tick: int, frames: dict[str, object]) -> None:
@@ -60,12 +59,7 @@ def run_sim(task: Task, stopped: Callable[[], bool]) -> dict[str, Any]:
 
     sc = scenario_of(task)
     cpu = time.process_time()
-    design = design_for(sc)
-    if task.record is None:
-        result = simulate(design, [check])
-    else:
-        with Recorder(task.record, design, task.text) as rec:  # finished however the run ends
-            result = simulate(design, [rec.observe, check], rec.violation)
+    result = simulate(design_for(sc), [check], record=task.record, text=task.text)  # a file finished however it ends
     # CPU time beside the sweep's wall time says what a shared machine's load did to it
     return {**row_of(task, result.summary), "cpu_seconds": time.process_time() - cpu}
 

@@ -108,14 +108,14 @@ def scenario_of(task: Task) -> scenario.Scenario:
 def check_recordings(tasks: list[Task]) -> None:
     """Before any point runs: a point's recording path that names a file already is refused (a
     ScenarioError), unless the scenario says record.overwrite (`--force`; ncs.record.mcap.refuse_existing)."""
-    from ncs.record.mcap import refuse_existing
+    from ncs.record.mcap import cannot_record, refuse_existing
 
     for task in tasks:
         if task.record and os.path.lexists(task.record):
             try:
                 refuse_existing(Path(task.record), scenario_of(task).record.overwrite)
             except OSError as exc:
-                raise ScenarioError(f"record: cannot record to {exc}") from None
+                raise cannot_record(task.record, exc) from None
 
 
 def row_of(task: Task, s: RunSummary) -> dict[str, Any]:

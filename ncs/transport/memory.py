@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from typing import cast
+from typing import Protocol, cast
 
 from ncs.roles.dataflow import ORDER, Role
 from ncs.roles.frames import SensorFrame
@@ -13,14 +13,26 @@ from ncs.roles.sensor import SensorRole
 Observer = Callable[[int, dict[str, object]], None]
 
 
-def run(roles: Mapping[str, Role], ticks: int, observe: Observer) -> None:
-    """Step every role through ticks 0 .. ticks-1 in dataflow order; `observe` sees each tick's frames.
+class Clock(Protocol):
+    """When each tick may start (ncs.runtime.clock: virtual, paced, realtime)."""
+
+    def start(self) -> None: ...
+    def step(self, tick: int) -> None: ...
+
+
+def run(roles: Mapping[str, Role], ticks: int, observe: Observer, clock: Clock | None = None) -> None:
+    """Step every role through ticks 0 .. ticks-1 in dataflow order, each tick once `clock` says it
+    is due (None: virtual time, as fast as it computes); `observe` sees each tick's frames.
 
     One dict holds each role's latest frame: stepping in ORDER, that is exactly the frame of tick
     k - L for every input with lookahead L (None before the first), so no per-role inputs are built."""
     plan = [(name, roles[name].step) for name in ORDER]
     latest: dict[str, object] = dict.fromkeys(ORDER)
+    if clock is not None:
+        clock.start()
     for tick in range(ticks):
+        if clock is not None:
+            clock.step(tick)
         for name, step in plan:
             latest[name] = step(tick, latest)
         observe(tick, dict(latest))
