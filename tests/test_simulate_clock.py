@@ -9,6 +9,7 @@ runs ahead), never to an upper one."""
 from __future__ import annotations
 
 import asyncio
+import signal
 import threading
 import time
 from typing import Any
@@ -18,10 +19,11 @@ from click.testing import CliRunner
 from test_live import _listen
 
 import ncs
+from ncs.record import mcap
 from ncs.scheme import design as design_module
 from ncs.transport.zenoh import free_port
 
-from support import PENDULUM
+from support import PENDULUM, Lines, ncs_command, started, wait_for
 
 SECONDS = 1.0  # of simulated time: 200 ticks of the pendulum's 5 ms
 SLACK = 0.05  # the share of SECONDS a clock's rounding (the last tick is due at SECONDS - dt) may take off
@@ -110,3 +112,17 @@ def test_ncs_sim_builds_the_design_once(monkeypatch: pytest.MonkeyPatch) -> None
     result = CliRunner().invoke(main, ["sim", str(PENDULUM), "--set", "duration=0.1", "--json"])
     assert result.exit_code == 0, result.output
     assert len(built) == 1
+
+
+def test_a_signal_while_ncs_sim_waits_for_a_viewer_ends_it_with_the_file_finished(tmp_path) -> None:
+    path = tmp_path / "waited.mcap"
+    with started(ncs_command("sim", PENDULUM, "--live", str(free_port()), "--wait-viewer", "--record", path)) as proc:
+        err = Lines(proc.stderr)
+        assert wait_for(lambda: err.has("waiting for a viewer to subscribe"), 60), err.text()
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=30)
+    assert proc.returncode == 128 + signal.SIGTERM, err.text()
+    assert "SIGTERM: stopped at tick 0; recording finished" in err.text()
+    recording, ticks = mcap.read(path)
+    assert list(ticks) == [] and recording.end is not None
+    assert recording.end["reason"] == "stopped by SIGTERM at tick 0"
