@@ -126,3 +126,8 @@ def test_a_signal_while_ncs_sim_waits_for_a_viewer_ends_it_with_the_file_finishe
     recording, ticks = mcap.read(path)
     assert list(ticks) == [] and recording.end is not None
     assert recording.end["reason"] == "stopped by SIGTERM at tick 0"
+
+
+def test_many_loops_in_realtime_are_refused_not_run_in_virtual_time() -> None:
+    with pytest.raises(ncs.ScenarioError, match=r'clock\.mode = "realtime"'):
+        ncs.simulate_network(ncs.load("pendulum-8-link", {"clock.mode": "realtime", "duration": 0.1}))

@@ -187,6 +187,9 @@ def simulate_network(design: Design) -> NetworkSimResult:
     """`ncs sim` of a scenario with a [network] shared by its loops (docs/network.md): every loop's
     roles and monitor in this process, one network in place of the loops' channels."""
     sc = design.scenario
+    if sc.clock.mode == "realtime":
+        raise ScenarioError('clock.mode = "realtime": a run of many loops or on a shared network runs in virtual time '
+                            'only (one loop at a time would take real time each); set clock.mode = "virtual"')
     designs = loop_designs(design)
     for n, d in enumerate(designs):
         where = f"loop[{n}]: " if sc.loop else ""
