@@ -17,6 +17,7 @@ from typing import Any
 import pytest
 from click.testing import CliRunner
 from test_live import _listen
+from test_realtime_kept import _warnings
 
 import ncs
 from ncs.record import mcap
@@ -52,13 +53,19 @@ def test_a_realtime_scenario_takes_real_time_and_reports_its_wall_clock() -> Non
     assert 0 <= rt.lateness_p50 <= rt.lateness_p99 <= rt.lateness_max
 
 
-def test_a_realtime_run_that_misses_real_time_says_so() -> None:
+def test_a_realtime_run_that_misses_real_time_says_so_and_its_recording_too(tmp_path) -> None:
     # a tick is published after its due time, its step and a clock read: never within a nanosecond
-    run = ncs.simulate(_pendulum(**{"clock.mode": "realtime", "clock.lateness_limit": 1e-9}))
+    path = tmp_path / "late.mcap"
+    run = ncs.simulate(_pendulum(**{"clock.mode": "realtime", "clock.lateness_limit": 1e-9}), record=path)
     rt = run.summary.realtime
     assert rt is not None and not rt.checks[0].held
-    assert any("real time" in w and "broken" in w for w in run.summary.warnings), run.summary.warnings
+    missed = [w for w in run.summary.warnings if "real time kept" in w and "broken" in w]
+    assert missed, run.summary.warnings
     assert not run.ok  # as `ncs up` exits 3 on it
+    # the recording says it as `ncs up`'s does: a WARNING on /events, and `ncs analyze` the same section
+    assert any(missed[0] in w for w in _warnings(str(path)))
+    again = ncs.open_recording(path).summary.realtime
+    assert again is not None and again.lateness_p99 == rt.lateness_p99 and not again.checks[0].held
 
 
 def test_pace_holds_a_virtual_run_to_a_multiple_of_real_time() -> None:
