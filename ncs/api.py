@@ -34,8 +34,9 @@ if TYPE_CHECKING:
     import pandas
     from matplotlib.figure import Figure
 
-    from ncs.record.mcap import Recorder
+    from ncs.record.mcap import LoopsRecorder, Recorder
     from ncs.record.trace import Trace
+    from ncs.runtime.local import Loops
     from ncs.scheme.design import Design
     from ncs.studies.capacity import CapacityReport
     from ncs.studies.compare import Comparison
@@ -219,15 +220,21 @@ def simulate(scenario: Scenario | Design, *, record: str | Path | Recorder | Non
 
     d = scenario if isinstance(scenario, Design) else design(scenario)
     scenario = d.scenario
-    address = ("127.0.0.1", live) if isinstance(live, int) else live
-    if wait_viewer and address is None:
-        raise ScenarioError("wait_viewer: a run waits for a viewer of its live server; give live=(host, port) too")
-    check_wait_viewer(scenario, wait_viewer)
+    address = _live_address(scenario, live, wait_viewer)
     kept = _trace(d, scenario) if trace else None
     result = run_local(d, [*([kept.observe] if kept is not None else []), *observers],
                        record=record if record is not None else scenario.record.mcap, text=_text(scenario),
                        live=address, pace=pace, wait_viewer=wait_viewer, notify=notify)
     return Run(summary=result.summary, planned=scenario.ticks, trace=kept, recording=result.recording)
+
+
+def _live_address(sc: Scenario, live: tuple[str, int] | int | None, wait_viewer: bool) -> tuple[str, int] | None:
+    """(host, port) of `live` (a port alone: on 127.0.0.1), checked with `wait_viewer`."""
+    address = ("127.0.0.1", live) if isinstance(live, int) else live
+    if wait_viewer and address is None:
+        raise ScenarioError("wait_viewer: a run waits for a viewer of its live server; give live=(host, port) too")
+    check_wait_viewer(sc, wait_viewer)
+    return address
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -236,6 +243,8 @@ class LoopsRun:
 
     summary: LoopsSummary
     planned: int
+    recording: Path | None = None
+    layout: Path | None = None  # the Foxglove layout written beside the recording (ncs.record.layout)
 
     @property
     def loops(self) -> tuple[RunSummary, ...]:
@@ -248,15 +257,29 @@ class LoopsRun:
         return all(s.ticks == self.planned for s in self.loops) and self.summary.ok
 
 
-def simulate_network(scenario: Scenario | Design) -> LoopsRun:
-    """`ncs sim` of `scenario` (or its design), whose loops share a network (docs/network.md): network.loops copies
-    of its loop, seeds seed, seed + 1, ..., each with its own roles, guarantees and summary, their
-    packets through the one [network] model. No recording yet: MCAP holds one loop."""
+def simulate_network(scenario: Scenario | Design | Loops, *, record: str | Path | LoopsRecorder | None = None,
+                     observers: Sequence[Observer] = (), live: tuple[str, int] | int | None = None,
+                     pace: float | None = None, wait_viewer: bool = False,
+                     notify: Callable[[str], None] | None = None) -> LoopsRun:
+    """`ncs sim` of `scenario` (or its design, or its loops: ncs.runtime.local.loops_of), whose loops share a
+    network (docs/network.md): network.loops copies of its loop, seeds seed, seed + 1, ..., each with its own
+    roles, guarantees and summary, their packets through the one [network] model. `record`: an MCAP path (by
+    default the scenario's record.mcap, if it names one; or an open `ncs.record.mcap.LoopsRecorder` of these
+    loops): loop i's topics under /loop/<i>, the network's under /network (docs/network.md), with a Foxglove
+    layout of the run beside a file (ncs.record.layout; an existing one is kept unless record.overwrite);
+    `observers` see the last loop's frames every tick. `live`, `pace`, `wait_viewer` and `notify` as for
+    `simulate`; clock.mode = "realtime" is refused (ScenarioError): many loops run in virtual time."""
+    from ncs.runtime.local import Loops, loops_of
     from ncs.runtime.local import simulate_network as run_network
     from ncs.scheme.design import Design
 
-    d = scenario if isinstance(scenario, Design) else design(scenario)
-    return LoopsRun(summary=run_network(d).summary, planned=d.scenario.ticks)
+    loops = scenario if isinstance(scenario, Loops) else loops_of(scenario if isinstance(scenario, Design)
+                                                                  else design(scenario))
+    sc = loops.design.scenario
+    address = _live_address(sc, live, wait_viewer)
+    result = run_network(loops, record if record is not None else sc.record.mcap, observers, text=_text(sc),
+                         live=address, pace=pace, wait_viewer=wait_viewer, notify=notify)
+    return LoopsRun(summary=result.summary, planned=sc.ticks, recording=result.recording, layout=result.layout)
 
 
 def capacity(scenario: Scenario, schemes: Sequence[str] = ("timing", "no-timing", "periodic"), *,

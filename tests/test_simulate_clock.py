@@ -138,3 +138,33 @@ def test_a_signal_while_ncs_sim_waits_for_a_viewer_ends_it_with_the_file_finishe
 def test_many_loops_in_realtime_are_refused_not_run_in_virtual_time() -> None:
     with pytest.raises(ncs.ScenarioError, match=r'clock\.mode = "realtime"'):
         ncs.simulate_network(ncs.load("pendulum-8-link", {"clock.mode": "realtime", "duration": 0.1}))
+
+
+@pytest.mark.parametrize("kind", ["link", "ideal"])
+def test_pace_holds_a_run_of_many_loops_too(kind: str) -> None:
+    """The clock drives many loops as it does one: on a shared network (memory.run_shared) and each
+    on its own channel (memory.run_each), with the virtual-time run's digest."""
+    pace = 4.0
+    sc = ncs.load("pendulum-8-link", {"network.loops": 2, "network.kind": kind, "duration": SECONDS})
+    virtual = ncs.simulate_network(sc)
+    start = time.monotonic()
+    run = ncs.simulate_network(sc, pace=pace)
+    wall = time.monotonic() - start
+    assert wall >= SECONDS / pace * (1 - SLACK), f"{SECONDS} s of {kind} loops at pace {pace} in {wall:.3f} s"
+    assert run.summary.digest == virtual.summary.digest
+
+
+def test_a_path_that_cannot_be_recorded_to_is_one_message_for_one_loop_and_many(tmp_path) -> None:
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder")
+    target = blocker / "out.mcap"
+    messages = []
+    for run in (lambda: ncs.simulate(_pendulum(), record=target),
+                lambda: ncs.simulate_network(ncs.load("pendulum-8-link", {"network.loops": 2, "duration": 0.1}),
+                                             record=target)):
+        with pytest.raises(ncs.ScenarioError) as caught:
+            run()
+        messages.append(str(caught.value))
+    prefix = f"record: cannot record to {str(target)!r}: "
+    assert all(m.startswith(prefix) for m in messages), messages
+    assert len({m.removeprefix(prefix) for m in messages}) == 1, messages  # the same reason, said the same way

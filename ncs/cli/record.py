@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any, NoReturn, TypeVar
 import click
 
 from ncs.cli import options
-from ncs.cli.errors import FAILED, INCOMPLETE, INTERRUPTED, fail, finish
+from ncs.cli.errors import FAILED, INCOMPLETE, INTERRUPTED, fail, finish, finish_loops
 from ncs.cli.signals import StopOnSignals
 from ncs.errors import ScenarioError
 
@@ -37,28 +37,33 @@ def analyze(mcap_file: str, as_json: bool, plots_dir: str | None, allow_violatio
     Exits 3 if a guarantee broke in what was read, else 4 if the recording holds less than the
     whole run (damaged or out-of-order chunks, a cut file, a run stopped early)."""
     from ncs.plugins import NotAllowed
-    from ncs.record.analysis import analyze as run_analysis
-    from ncs.record.analysis import file_status, format_analysis, to_dict
+    from ncs.record.analysis import Analysis, analyze_any, file_status, format_analysis, format_loops_analysis, to_dict
     from ncs.record.mcap import RecordingError
     from ncs.runtime.local import resimulate
     try:
-        a = run_analysis(mcap_file, resimulate)
+        a = analyze_any(mcap_file, resimulate)
     except NotAllowed as exc:
         _unreplayed(mcap_file, exc, as_json)
     except (RecordingError, ScenarioError) as exc:
         fail(str(exc))
     written: list[Path] = []
-    if plots_dir is not None:
+    if plots_dir is not None and not isinstance(a, Analysis):
+        fail(f"--plots: {mcap_file} holds {a.recording.loops} loops; the figures are of one loop's recording "
+             f"(open it in Foxglove with the layout beside it)")
+    if plots_dir is not None and isinstance(a, Analysis):
         from ncs.record.plots import run_figures
 
         written = run_figures(a, plots_dir)
     if as_json:
         click.echo(json.dumps({**to_dict(a), "plots": [str(p) for p in written]}, indent=2))
     else:
-        click.echo(format_analysis(a))
+        click.echo(format_analysis(a) if isinstance(a, Analysis) else format_loops_analysis(a))
         for p in written:
             click.echo(f"wrote {p}")
-    finish(a.summary.broken, allow_violations)
+    if isinstance(a, Analysis):
+        finish(a.summary.broken, allow_violations)
+    else:
+        finish_loops(a.summary, allow_violations)
     if not a.recording.complete:
         note = file_status(a)["note"]
         click.echo(f"ncs: the recording holds less than the whole run ({note}); exit {INCOMPLETE}", err=True)

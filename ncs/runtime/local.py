@@ -2,9 +2,11 @@
 on one shared network, `simulate_network`).
 
 `simulate` is the one way in for every run of one loop in this process (`ncs.simulate`, and
-through it `ncs sim`; the studies): it sets up the recorder and the live server, once, and runs the
-loop on the run's clock (ncs.runtime.clock): virtual, paced, or realtime as the scenario's
-clock.mode says, which then takes real time and reports what the wall clock saw as `ncs up` does.
+through it `ncs sim`; the studies), `simulate_network` for a run of many (`ncs.simulate_network`,
+`ncs sim` of them). Both set up the recorder and the live server the one way (`recording`), and run
+on the run's clock (ncs.runtime.clock): virtual, paced, or, for one loop, realtime as the
+scenario's clock.mode says, which then takes real time and reports what the wall clock saw as
+`ncs up` does.
 """
 
 from __future__ import annotations
@@ -12,20 +14,20 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from ncs.errors import ScenarioError
 from ncs.network import fixed_point
 from ncs.network.base import DelayBound
 from ncs.plants.model import loop_designs
-from ncs.record.report import loop_bounds, loops_summary, network_summary, note_missed, run_summary, with_realtime
+from ncs.record.report import loop_bounds, loops_summary, note_missed, run_summary, shared_summary, with_realtime
 from ncs.record.summary import LoopsSummary, RunSummary
 from ncs.record.wallclock import RealtimeStats
 from ncs.roles.dataflow import ORDER
 from ncs.roles.monitor import Monitor, ViolationListener
-from ncs.roles.network import LoopPort, NetworkRole
+from ncs.roles.network import NetworkRole, per_loop, shared_role
 from ncs.runtime import clock as clocks
 from ncs.runtime.roster import make_role, single_loop
 from ncs.runtime.timing import REALTIME_LEAD
@@ -34,10 +36,11 @@ from ncs.scheme.design import Design
 from ncs.transport import memory
 
 if TYPE_CHECKING:
-    from ncs.record.mcap import Recorder
+    from ncs.record.mcap import LoopsRecorder, Recorder
     from ncs.record.wsserver import LiveServer
 
 Notify = Callable[[str], None]  # told, a line each, what a person running it would want to know
+W = TypeVar("W", "Recorder", "LoopsRecorder")  # the writer of one loop's run, or of many loops'
 
 
 @dataclass
@@ -68,7 +71,13 @@ def simulate(design: Design, observers: Sequence[memory.Observer] = (),
     realtime = scenario.clock.mode == "realtime"
     # realtime: tick 0 a moment ahead, as `ncs up` starts it, so the recorder's set-up makes no tick late
     clock = clocks.for_run(scenario.dt, realtime, pace, time.time() + REALTIME_LEAD if realtime else None)
-    with recording(design, record, text, live, wait_viewer, notify, clock.t0) as rec:
+
+    def writer(path: Path | None) -> Recorder:
+        from ncs.record.mcap import Recorder  # lazy: the MCAP writer only to record
+
+        return Recorder(path, design, scenario_text(scenario) if text is None else text, wall_t0=clock.t0)
+
+    with recording(scenario, record, writer, live, wait_viewer, notify) as rec:
         monitor = Monitor(design, on_violation=on_violation or (rec.violation if rec is not None else None))
         wall = RealtimeStats(scenario, clock.t0) if clock.t0 is not None else None
         record_ticks = rec.observe if rec is not None else None
@@ -96,23 +105,24 @@ def simulate(design: Design, observers: Sequence[memory.Observer] = (),
 
 
 @contextmanager
-def recording(design: Design, record: str | Path | Recorder | None, text: str | None, live: tuple[str, int] | None,
-              wait_viewer: bool, notify: Notify | None, wall_t0: float | None) -> Iterator[Recorder | None]:
-    """The run's recorder (None: neither a file nor a live view), finished however the run ends,
-    with the reason in its end record; the live server beside it, stopped within
-    ncs.record.live.FINISH of the run's end. A caller's open Recorder is the caller's to finish."""
+def recording(sc: Scenario, record: str | Path | W | None, writer: Callable[[Path | None], W],
+              live: tuple[str, int] | None, wait_viewer: bool, notify: Notify | None) -> Iterator[W | None]:
+    """The run's recorder, `writer(path)` (one loop's `Recorder` or many loops' `LoopsRecorder`;
+    path None: a live server alone), or None: neither a file nor a live view. It is finished however
+    the run ends, with the reason in its end record; the live server beside it, stopped within
+    ncs.record.live.FINISH of the run's end. A caller's open recorder is the caller's to finish.
+    A path that cannot be recorded to is the one `cannot_record` error of every run."""
     if record is not None and not isinstance(record, (str, Path)):
         yield record
         return
     if not record and live is None:  # None, or "" (a sweep's point recorded nowhere)
         yield None
         return
-    from ncs.record.mcap import Recorder, cannot_record, resolve_path
+    from ncs.record.mcap import cannot_record, resolve_path
 
-    sc = design.scenario
     try:
         path = resolve_path(str(record), sc.name, sc.seed) if record else None
-        rec = Recorder(path, design, scenario_text(sc) if text is None else text, wall_t0=wall_t0)
+        rec = writer(path)
     except (ValueError, OSError) as exc:
         raise cannot_record(str(record), exc) from None
     tell = notify or (lambda line: None)
@@ -138,7 +148,7 @@ def recording(design: Design, record: str | Path | Recorder | None, text: str | 
             server.stop()
 
 
-def _serve(rec: Recorder, live: tuple[str, int], wait_viewer: bool, tell: Notify) -> LiveServer:
+def _serve(rec: Recorder | LoopsRecorder, live: tuple[str, int], wait_viewer: bool, tell: Notify) -> LiveServer:
     """The live server of `rec` on `live`; with `wait_viewer`, returned once a viewer has subscribed."""
     from ncs.record.live import Viewer
     from ncs.record.wsserver import serve
@@ -166,11 +176,7 @@ def resimulate(design: Design, ticks: int, observe: memory.Observer, clock: memo
     """The run's roles in this process through ticks 0 .. ticks-1 on `clock` (None: virtual time),
     `observe` seeing each tick's frames (`ncs analyze` of a recording of every Nth tick re-simulates with it)."""
     roles = {name: make_role(name, design) for name in ORDER}
-    try:
-        memory.run(roles, ticks, observe, clock)
-    finally:
-        for role in roles.values():
-            role.close()
+    _run([roles], lambda: memory.run(roles, ticks, observe, clock))
 
 
 @dataclass
@@ -181,11 +187,23 @@ class NetworkSimResult:
     network: NetworkRole | None  # None: kind = "ideal", each loop on its own channel
     bounds: list[DelayBound]  # every flow's derived bound, loop by loop, mode by mode
     summary: LoopsSummary
+    recording: Path | None = None  # the MCAP file written, if any
+    layout: Path | None = None  # the Foxglove layout written beside it (ncs.record.layout), if any
 
 
-def simulate_network(design: Design) -> NetworkSimResult:
-    """`ncs sim` of a scenario with a [network] shared by its loops (docs/network.md): every loop's
-    roles and monitor in this process, one network in place of the loops' channels."""
+@dataclass(frozen=True)
+class Loops:
+    """The loops of a run of many (`loops_of`): the run's design, each loop's, and every flow's
+    derived bound on the shared network (loop by loop, mode by mode; none on "ideal")."""
+
+    design: Design
+    designs: list[Design]
+    bounds: list[DelayBound]
+
+
+def loops_of(design: Design) -> Loops:
+    """The loops of `design`'s scenario on its network, checked: a ScenarioError naming the key of
+    a loop that cannot run there."""
     sc = design.scenario
     if sc.clock.mode == "realtime":
         raise ScenarioError('clock.mode = "realtime": a run of many loops or on a shared network runs in virtual time '
@@ -199,28 +217,97 @@ def simulate_network(design: Design) -> NetworkSimResult:
         if d.scenario.plant.disturbance.kind == "adversarial":
             raise ScenarioError(f'{where}plant.disturbance.kind = "adversarial": it plays against one loop\'s own '
                                 "channel, not against many loops or a shared network; choose another disturbance")
-    if sc.network.kind == "ideal":  # each loop on its own channel: independent runs
-        runs = [simulate(d) for d in designs]
+    return Loops(design, designs, [] if sc.network.kind == "ideal" else loop_bounds(sc.network, designs))
+
+
+def simulate_network(design: Design | Loops, record: str | Path | LoopsRecorder | None = None,
+                     observers: Sequence[memory.Observer] = (), *, text: str | None = None,
+                     live: tuple[str, int] | None = None, pace: float | None = None, wait_viewer: bool = False,
+                     notify: Notify | None = None) -> NetworkSimResult:
+    """`ncs sim` of a scenario with a [network] shared by its loops (docs/network.md): every loop's
+    roles and monitor in this process, one network in place of the loops' channels, on the run's
+    clock (virtual, or paced by `pace`; realtime is refused by `loops_of`).
+
+    As `simulate` for one loop, with the same recorder set-up (`recording`): `record` an MCAP path
+    or an open `loops_recorder` of the same loops, every loop's topics under /loop/<i> and the
+    network's under /network, with the run's Foxglove layout written beside a file
+    (ncs.record.layout; one already there is kept unless record.overwrite); `text`, `live`,
+    `wait_viewer` and `notify` as there. `observers` (a signal check) see the last loop's frames of
+    every tick, after the recorder has the tick whole."""
+    loops = design if isinstance(design, Loops) else loops_of(design)
+    sc = loops.design.scenario
+    clock = clocks.for_run(sc.dt, False, pace)
+    with recording(sc, record, lambda path: loops_recorder(loops, path, scenario_text(sc) if text is None else text),
+                   live, wait_viewer, notify) as rec:
+        result = _run_loops(loops, rec, observers, clock)
+    if rec is not None and rec.path is not None:
+        result.recording = rec.path
+        result.layout = _layout(loops, rec.path, notify)
+    return result
+
+
+def _run_loops(loops: Loops, recorder: LoopsRecorder | None, observers: Sequence[memory.Observer],
+               clock: memory.Clock) -> NetworkSimResult:
+    """The loops' run in this process on `clock`, each loop seen by its monitor, then `recorder`;
+    the last loop's by `observers` too."""
+    sc, designs, bounds = loops.design.scenario, loops.designs, loops.bounds
+    heard = [None if recorder is None else recorder.violation(n) for n in range(len(designs))]
+    seen: list[list[memory.Observer]] = [[] if recorder is None else [recorder.observer(n)] for n in range(len(designs))]
+    seen[-1].extend(observers)
+    if sc.network.kind == "ideal":  # each loop on its own channel: independent runs, stepped side by side
+        monitors = [Monitor(d, on_violation=h) for d, h in zip(designs, heard)]
+        roles = [{name: make_role(name, d) for name in ORDER} for d in designs]
+        _run(roles, lambda: memory.run_each(roles, sc.ticks, _observers(monitors, seen), clock))
+        runs = [SimResult(d, m, run_summary(d, m)) for d, m in zip(designs, monitors)]
         return NetworkSimResult(runs, None, [], loops_summary(sc, [r.summary for r in runs], None))
-    net = sc.network
-    bounds = loop_bounds(net, designs)
-    ports, first = [], 0
-    for d in designs:
-        modes = len(d.channel_modes)
-        ports.append(LoopPort(bounds=tuple(bounds[first:first + modes])))
-        first += modes
-    role = NetworkRole(fixed_point.model(net, len(designs), sc.dt, sc.seed), ports,
-                       [len(d.channel_modes) for d in designs], [d.header_bits for d in designs],
-                       [net.priority(n) for n in range(len(designs))])
-    monitors = [Monitor(d, network=port) for d, port in zip(designs, ports)]
-    loops = [{name: make_role(name, d) for name in ORDER if name != "channel"} for d in designs]
+    role = shared_role(sc.network, designs, bounds, fixed_point.model(sc.network, len(designs), sc.dt, sc.seed),
+                       None if recorder is None else recorder.network)
+    monitors = [Monitor(d, network=port, on_violation=h) for d, port, h in zip(designs, role.ports, heard)]
+    roles = [{name: make_role(name, d) for name in ORDER if name != "channel"} for d in designs]
+    _run(roles, lambda: memory.run_shared(roles, role, sc.ticks, _observers(monitors, seen), clock))
+    summaries, summary = shared_summary(sc, designs, monitors, role, bounds)
+    return NetworkSimResult([SimResult(d, m, r) for d, m, r in zip(designs, monitors, summaries)], role, bounds,
+                            summary)
+
+
+def _layout(loops: Loops, recording: Path, notify: Notify | None) -> Path | None:
+    """The Foxglove layout of the run written beside `recording` (None: a file there is kept), and said so."""
+    from ncs.record.layout import beside, write_beside
+
+    written = write_beside(recording, loops.designs, bool(loops.bounds), loops.design.scenario.record.overwrite)
+    if notify is not None:
+        notify(f"Foxglove layout of the run: {written}" if written is not None else
+               f"{beside(recording)}: exists, kept (--force replaces it); no layout written")
+    return written
+
+
+def loops_recorder(loops: Loops, path: Path | None, text: str) -> LoopsRecorder:
+    """The MCAP writer of a run of `loops` to `path` (None: a live server alone); `text`: the scenario as written."""
+    from ncs.record.mcap import LoopsRecorder  # lazy: the MCAP writer only to record
+
+    return LoopsRecorder(path, loops.design, loops.designs, per_loop(loops.bounds, loops.designs), text)
+
+
+def _observers(monitors: Sequence[Monitor], others: Sequence[Sequence[memory.Observer]]) -> list[memory.Observer]:
+    """Loop i's observer: its monitor, then `others[i]` (its recorder)."""
+    def both(monitor: Monitor, rest: Sequence[memory.Observer]) -> memory.Observer:
+        if not rest:
+            return monitor.observe
+
+        def observe(tick: int, frames: dict[str, object]) -> None:
+            monitor.observe(tick, frames)
+            for other in rest:
+                other(tick, frames)
+        return observe
+
+    return [both(m, rest) for m, rest in zip(monitors, others)]
+
+
+def _run(loops: Sequence[dict[str, Any]], run: Callable[[], None]) -> None:
+    """`run` the loops' roles, closed however it ends."""
     try:
-        memory.run_shared(loops, role, sc.ticks, [m.observe for m in monitors])
+        run()
     finally:
         for roles in loops:
             for r in roles.values():
                 r.close()
-    runs = [SimResult(d, m, replace(run_summary(d, m), delay=f"shared {net.kind}"))
-            for d, m in zip(designs, monitors)]
-    summary = loops_summary(sc, [r.summary for r in runs], network_summary(sc, role, designs, monitors, bounds))
-    return NetworkSimResult(runs, role, bounds, summary)
