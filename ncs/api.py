@@ -19,7 +19,7 @@ from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, SupportsFloat, TypeVar, cast
+from typing import TYPE_CHECKING, Any, SupportsFloat, cast
 
 from ncs import scenario as scenario_module
 from ncs.errors import ScenarioError
@@ -163,8 +163,10 @@ def load(source: str | Path | Mapping[str, Any], overrides: Mapping[str, Any] | 
 
 def _text(sc: Scenario) -> str:
     """The scenario as its file was written, for a recording's metadata and `ncs up` of a sweep's
-    point; a scenario built in Python has none, and gets its resolved values written as TOML."""
-    return sc.origin.text if sc.origin is not None else sc.to_toml()
+    point (ncs.runtime.local.scenario_text)."""
+    from ncs.runtime.local import scenario_text
+
+    return scenario_text(sc)
 
 
 def save(scenario: Scenario, path: str | Path, *, overwrite: bool = False) -> Path:
@@ -192,33 +194,6 @@ def design(sc: Scenario) -> Design:
     return design_for(sc)
 
 
-W = TypeVar("W", "Recorder", "LoopsRecorder")
-
-
-@contextmanager
-def _recorder(sc: Scenario, record: str | Path | W | None, make: Callable[[Path], W]) -> Iterator[W | None]:
-    """An MCAP writer `make(path)` for `record` (a path, or else the scenario's record.mcap; {name}, {seed}
-    and {stamp} filled in), finished however the run ends; or the caller's own open one."""
-    template = record if record is not None else sc.record.mcap
-    if template is None or not isinstance(template, (str, Path)):
-        yield template
-        return
-    from ncs.record.mcap import resolve_path
-
-    try:
-        rec = make(resolve_path(str(template), sc.name, sc.seed))
-    except (ValueError, OSError) as exc:
-        raise ScenarioError(f"record: cannot record to {str(template)!r}: {exc}") from None
-    with rec:
-        yield rec
-
-
-def _one_recorder(path: Path, d: Design) -> Recorder:
-    from ncs.record.mcap import Recorder  # lazy: the MCAP writer only to record
-
-    return Recorder(path, d, _text(d.scenario))
-
-
 def _trace(d: Design, scenario: Scenario) -> Trace:
     """An empty trace of the run of `d`; imported here, numpy is for a run that keeps its ticks only."""
     from ncs.record.trace import Trace
@@ -227,24 +202,39 @@ def _trace(d: Design, scenario: Scenario) -> Trace:
 
 
 def simulate(scenario: Scenario | Design, *, record: str | Path | Recorder | None = None, trace: bool = False,
-             observers: Sequence[Observer] = ()) -> Run:
+             observers: Sequence[Observer] = (), live: tuple[str, int] | int | None = None,
+             pace: float | None = None, wait_viewer: bool = False,
+             notify: Callable[[str], None] | None = None) -> Run:
     """`ncs sim`: every role in this process over the in-memory transport. `scenario`: the
-    scenario, or its design when the caller made it already (`ncs.design(sc)`, e.g. for its own
-    recorder): the design is built once per run. `record`: an MCAP path (by default the scenario's
-    record.mcap, if it names one; or an open `ncs.record.mcap.Recorder`); `trace`: keep every tick
-    (`Run.trace`, `Run.to_pandas`); `observers` see every tick's frames after the recorder."""
+    scenario, or its design when the caller made it already (`ncs.design(sc)`): the design is built
+    once per run. `record`: an MCAP path (by default the scenario's record.mcap, if it names one;
+    or an open `ncs.record.mcap.Recorder`); `trace`: keep every tick (`Run.trace`, `Run.to_pandas`);
+    `observers` see every tick's frames after the recorder. As for `up`: `live` (host, port), or a
+    port on 127.0.0.1, of a live server (Foxglove WebSocket; port 0: a free one), with `wait_viewer`
+    the run starts once a viewer has subscribed; `pace`, virtual time held to this many times real
+    time. A scenario of clock.mode = "realtime" runs in real time (tick k at k dt after its start)
+    and its summary says what the wall clock saw (`RunSummary.realtime`), as `up`'s does. `notify`
+    (e.g. `print`) is told where the run is served, that it waits for a viewer, where it recorded."""
     from ncs.runtime.local import simulate as run_local
     from ncs.scheme.design import Design
 
     d = scenario if isinstance(scenario, Design) else design(scenario)
     scenario = d.scenario
+    address = _live_address(scenario, live, wait_viewer)
     kept = _trace(d, scenario) if trace else None
-    with _recorder(scenario, record, lambda path: _one_recorder(path, d)) as rec:
-        seen: list[Callable[[int, dict[str, object]], None]] = [
-            *([rec.observe] if rec is not None else []), *([kept.observe] if kept is not None else []), *observers]
-        result = run_local(d, seen, None if rec is None else rec.violation)
-    path = None if rec is None or rec.path is None else rec.path
-    return Run(summary=result.summary, planned=scenario.ticks, trace=kept, recording=path)
+    result = run_local(d, [*([kept.observe] if kept is not None else []), *observers],
+                       record=record if record is not None else scenario.record.mcap, text=_text(scenario),
+                       live=address, pace=pace, wait_viewer=wait_viewer, notify=notify)
+    return Run(summary=result.summary, planned=scenario.ticks, trace=kept, recording=result.recording)
+
+
+def _live_address(sc: Scenario, live: tuple[str, int] | int | None, wait_viewer: bool) -> tuple[str, int] | None:
+    """(host, port) of `live` (a port alone: on 127.0.0.1), checked with `wait_viewer`."""
+    address = ("127.0.0.1", live) if isinstance(live, int) else live
+    if wait_viewer and address is None:
+        raise ScenarioError("wait_viewer: a run waits for a viewer of its live server; give live=(host, port) too")
+    check_wait_viewer(sc, wait_viewer)
+    return address
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -268,28 +258,28 @@ class LoopsRun:
 
 
 def simulate_network(scenario: Scenario | Design | Loops, *, record: str | Path | LoopsRecorder | None = None,
-                     observers: Sequence[Observer] = ()) -> LoopsRun:
+                     observers: Sequence[Observer] = (), live: tuple[str, int] | int | None = None,
+                     pace: float | None = None, wait_viewer: bool = False,
+                     notify: Callable[[str], None] | None = None) -> LoopsRun:
     """`ncs sim` of `scenario` (or its design, or its loops: ncs.runtime.local.loops_of), whose loops share a
     network (docs/network.md): network.loops copies of its loop, seeds seed, seed + 1, ..., each with its own
     roles, guarantees and summary, their packets through the one [network] model. `record`: an MCAP path (by
     default the scenario's record.mcap, if it names one; or an open `ncs.record.mcap.LoopsRecorder` of these
     loops): loop i's topics under /loop/<i>, the network's under /network (docs/network.md), with a Foxglove
     layout of the run beside a file (ncs.record.layout; an existing one is kept unless record.overwrite);
-    `observers` see the last loop's frames every tick."""
-    from ncs.record.layout import write_beside
-    from ncs.runtime.local import Loops, loops_of, loops_recorder
+    `observers` see the last loop's frames every tick. `live`, `pace`, `wait_viewer` and `notify` as for
+    `simulate`; clock.mode = "realtime" is refused (ScenarioError): many loops run in virtual time."""
+    from ncs.runtime.local import Loops, loops_of
     from ncs.runtime.local import simulate_network as run_network
     from ncs.scheme.design import Design
 
     loops = scenario if isinstance(scenario, Loops) else loops_of(scenario if isinstance(scenario, Design)
                                                                   else design(scenario))
     sc = loops.design.scenario
-    with _recorder(sc, record, lambda path: loops_recorder(loops, path, _text(sc))) as rec:
-        summary = run_network(loops, rec, observers).summary
-    layout = None if rec is None or rec.path is None else \
-        write_beside(rec.path, loops.designs, bool(loops.bounds), sc.record.overwrite)
-    return LoopsRun(summary=summary, planned=loops.design.scenario.ticks,
-                    recording=None if rec is None else rec.path, layout=layout)
+    address = _live_address(sc, live, wait_viewer)
+    result = run_network(loops, record if record is not None else sc.record.mcap, observers, text=_text(sc),
+                         live=address, pace=pace, wait_viewer=wait_viewer, notify=notify)
+    return LoopsRun(summary=result.summary, planned=sc.ticks, recording=result.recording, layout=result.layout)
 
 
 def capacity(scenario: Scenario, schemes: Sequence[str] = ("timing", "no-timing", "periodic"), *,
