@@ -12,13 +12,29 @@ theme:
     - content.code.copy
 nav:
   - Home: index.md
-  - Python API: reference.md
-  - Scenario keys: scenario-keys.md
-  - Architecture: architecture.md
-  - Running over Zenoh: distributed.md
-  - The channel: channel.md
-  - Shared networks: network.md
-  - The no-timing schemes: no-timing.md
+  - Using ncs:
+      - From Python: python.md
+      - Python API: reference.md
+      - Running a scenario: running.md
+      - Scenario keys: scenario-keys.md
+      - FMU plants: fmu.md
+      - Recording and analysis: recording.md
+      - What a scenario may make ncs do: trust.md
+  - The paper in ncs:
+      - Where the paper is loose: paper.md
+      - The paper's figures: figures.md
+      - The strongest adversary: adversary.md
+      - What timing is worth: compare.md
+      - The no-timing schemes: no-timing.md
+  - Networks:
+      - The channel: channel.md
+      - Shared networks: network.md
+      - Running over Zenoh: distributed.md
+  - Inside ncs:
+      - Architecture: architecture.md
+      - Time and reproducibility: time.md
+      - Performance: performance.md
+      - Tests and CI: testing.md
 markdown_extensions:
   - admonition
   - toc:

@@ -10,7 +10,7 @@
 # The plant is an unstable second-order one, x' = A x + B u + w with A = [[0, 1], [2, 0]] (eigenvalues
 # +-sqrt 2), held by u = -K x^ with K = [4, 3] (closed-loop eigenvalues -1 and -2). Any linear plant
 # goes the same way: A, B, K, x0 and the disturbance bound M; docs/scenario-keys.md lists every key.
-# For an FMU, give [plant] kind = "fmu" and a [plant.fmu] table instead (README, "A user's FMU").
+# For an FMU, give [plant] kind = "fmu" and a [plant.fmu] table instead (docs/fmu.md, "A user's FMU").
 # Writes own_plant.toml and own_plant.png into the working folder.
 
 # %% The scenario, written as a TOML file (what `ncs sim own_plant.toml` would run too)

@@ -9,7 +9,7 @@
 #     NCS_FULL=1 python examples/recording.py  # 50 s
 #
 # The file is what `ncs sim pendulum --record pendulum.mcap` writes, and what Foxglove opens
-# (README, "Recording and analysis"). Writes pendulum.mcap and recording.png into the working folder.
+# (docs/recording.md). Writes pendulum.mcap and recording.png into the working folder.
 
 # %% Record a run
 import os
@@ -34,7 +34,7 @@ frame.head()
 
 # %% Fig. 6(a): |z| of the unstable mode against its trigger level J
 # z1 is mode 1's coordinate of the estimation error x - x^ in the modal form (unit-norm
-# eigenvectors; README, "Eigen-data"). The sensor sends a packet when |z| reaches J; |z| grows on
+# eigenvectors; docs/paper.md, "Eigen-data"). The sensor sends a packet when |z| reaches J; |z| grows on
 # until the packet arrives, up to gamma later, and the decoder's jump brings it down: Lemma 1
 # bounds it by J e^(A gamma) + (M/A)(e^(A gamma) - 1)
 mode = recorded.summary.modes[0]

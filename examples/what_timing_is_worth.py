@@ -6,8 +6,8 @@
 # decoder never learns the sending time from when a packet arrives: the packet says it) and
 # `periodic` (the lowest-rate periodic design with the timing design's worst-case |z|). Each point
 # runs twice: under the scenario's own disturbance and delays, and under the worst ncs has against
-# each scheme (the closed-loop adversary with the adversarial channel; README, "What timing is
-# worth"). A notebook in Jupytext's percent format: open it as a notebook (Jupyter with Jupytext,
+# each scheme (the closed-loop adversary with the adversarial channel; docs/compare.md,
+# "What timing is worth"). A notebook in Jupytext's percent format: open it as a notebook (Jupyter with Jupytext,
 # VS Code) or run it as a script.
 #
 #     python examples/what_timing_is_worth.py             # 3 values of gamma x 1 seed x 5 s

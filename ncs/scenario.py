@@ -68,7 +68,7 @@ Vector = list[Entry]
 MAX_TICKS = 10**9  # duration/dt beyond this is refused unless the scenario sets max_ticks
 # The design computes in exact arithmetic (ncs/numeric/exact.py): eigen-decompositions of n x n
 # matrices and e^M of a (2n + m)-square one, whose cost grows as the cube of the size: these keep
-# it to seconds (README, "Every scenario value is bounded", measures it)
+# it to seconds (docs/running.md, "Limits on a scenario", measures it)
 MAX_STATES = 24
 MAX_INPUTS = 24
 MAX_FILE_BYTES = 2**20  # a scenario is a few kB, one of MAX_STATES states some 100 kB; reading TOML takes seconds per MB
@@ -93,7 +93,7 @@ class Disturbance(_Section):
     """w(t), piecewise constant over each tick, |w_j| <= bound for every element j."""
 
     # how w is drawn: uniform in [-M, M] each tick, a constant vector, the worst corner, a sine,
-    # the closed-loop adversary (README, "Disturbances"), or none
+    # the closed-loop adversary (docs/adversary.md), or none
     kind: Literal["none", "uniform", "constant", "worst", "sine", "adversarial"] = "uniform"
     bound: Annotated[float, _finite(0, "must be a finite number >= 0 (M bounds |w_j|)", or_equal=True)] = Field(
         0.0, description="M of the paper: |w_j(t)| <= M; left out, 0: no disturbance whatever the kind")
@@ -565,7 +565,7 @@ class Record(_Section):
 
     mcap: str | None = None  # path of the MCAP recording; {name}, {seed} and {stamp} are filled in
     # write the per-tick topics at every Nth tick only (and at every tick with a packet, a delivery or
-    # a reception, and the last): a fraction of the messages, for a sweep's files (README, "Performance");
+    # a reception, and the last): a fraction of the messages, for a sweep's files (docs/performance.md);
     # `ncs analyze` re-simulates the ticks between from the recorded scenario and checks every
     # recorded tick against it bit for bit. Native linear plants in virtual time only
     every: Annotated[int, Field(ge=1, le=int(ENTRY_LIMIT))] = 1
@@ -717,7 +717,7 @@ class Scenario(_Section):
         """Largest channel draw d (ticks) with t_c - t_s <= gamma for the encoded t_s.
 
         With in-tick localization the encoded t_s can lie up to one tick before the tick the
-        packet leaves at, so the longest draw is one tick shorter (README, "Where the paper is loose")."""
+        packet leaves at, so the longest draw is one tick shorter (docs/paper.md)."""
         return self.delay_ticks(self.channel.gamma)
 
     @property

@@ -33,8 +33,8 @@ GAMMAS = "0.05:0.2:2"
 @pytest.mark.parametrize("name", ["scalar", "pendulum"])
 def test_timing_needs_fewer_bits_than_no_timing_and_each_holds_its_own_bounds(name: str, tmp_path: Path) -> None:
     """Every point under the scenario's disturbance and under the worst one for each scheme, each row
-    naming which, what it stands for and the run's length H (on the scalar plant: the command the
-    README shows)."""
+    naming which, what it stands for and the run's length H (on the scalar plant: the command
+    docs/compare.md shows)."""
     sets = [] if FULL or name == "pendulum" else ["--set", "duration=10"]
     done = run_ncs("compare", name, "--set", f"channel.gamma={GAMMAS}", "--seeds", "2", *sets, "--json",
                    "--out", tmp_path, timeout=600)

@@ -45,6 +45,8 @@ LINKED = ("scenarios", "fmus", "tools")
 TIMEOUT = 240  # s for one block, on a loaded 2-core machine
 PROMPT = re.compile(r"^(\w*)\$ (.*)$")
 DIRECTIVES = {"skip", "full", "small", "sub", "before", "skip-line", "full-line"}
+# the pages of docs/ that hold commands the README once ran itself (its tour stays in the README)
+MOVED = ("python.md", "running.md", "channel.md", "network.md", "recording.md", "compare.md")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -102,8 +104,9 @@ ALL = [b for doc in DOCS for b in blocks(doc)]
 def test_every_block_is_an_example_or_says_it_is_none():
     unmarked = [f"{b.name} ({b.lang or 'no language'})" for b in ALL if b.lang not in EXAMPLES | NOT_EXAMPLES]
     assert not unmarked, f"give these blocks a language ({sorted(EXAMPLES | NOT_EXAMPLES)}): {unmarked}"
-    # the harness reads the README and the docs folder (a fence it missed would hide examples)
-    assert {b.doc.name for b in ALL if b.lang in EXAMPLES} >= {"README.md", "distributed.md"}
+    # the harness reads the README and the docs folder (a fence it missed would hide examples), the
+    # pages the README's deep material moved to among them, with their commands
+    assert {b.doc.name for b in ALL if b.lang in EXAMPLES} >= {"README.md", "distributed.md", *MOVED}
 
 
 def _pair(value: str) -> tuple[str, str]:
@@ -253,3 +256,19 @@ def test_every_file_the_docs_name_is_in_the_repository():
             if not (where.exists() or (ROOT / path).exists() or (doc.parent / path).exists() or path in fmus):
                 missing.append(f"{doc.name}: {path}")
     assert not missing, missing
+
+
+README_LINES = 300
+
+
+def test_the_readme_is_a_landing_page():
+    """The README is what ncs is, its two commands, a short tour, the map of the tree and the site's
+    pages, at most README_LINES lines; the deep material lives in docs/, whose blocks this file
+    runs as it runs the README's, and every page of docs/ is in the site's nav."""
+    lines = (ROOT / "README.md").read_text().splitlines()
+    assert len(lines) <= README_LINES, f"README.md has {len(lines)} lines; move sections to a page of docs/"
+    nav = (ROOT / "mkdocs.yml").read_text()
+    linked = set(re.findall(r"\]\(docs/([\w-]+\.md)\)", "\n".join(lines)))
+    pages = {p.name for p in (ROOT / "docs").glob("*.md")}
+    assert pages <= linked, f"README.md links no page {sorted(pages - linked)}"
+    assert all(f": {page}" in nav for page in pages), [p for p in pages if f": {p}" not in nav]

@@ -1,4 +1,4 @@
-"""The README's comparison table: R_s of each scheme under the scenario's disturbance and the worst one.
+"""The comparison table of docs/compare.md: R_s of each scheme under the scenario's disturbance and the worst one.
 
     python tools/compare_table.py                                  # scalar and pendulum, 4 gammas, 3 seeds, 20 s
     python tools/compare_table.py --duration 100 --seeds 5 -j 2

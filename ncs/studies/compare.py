@@ -13,7 +13,7 @@ every run held every guarantee.
 Every point runs under the scenario's own disturbance and delays ("scenario") and under the worst
 ncs has against each scheme ("worst", `worst_case`): a comparison under a benign draw alone says
 nothing about what a scheme needs when the disturbance is as bad as the paper allows, and there the
-ranking can flip (README, "What timing is worth"). Each row names its disturbance, the conditions it
+ranking can flip (docs/compare.md). Each row names its disturbance, the conditions it
 stands for, and the run's length H (`horizon_s`): the whole-run stamp's size (no-timing-stamp)
 grows with H, so its rows' `label` names the H it was designed for; no-timing's does not.
 """
@@ -184,7 +184,7 @@ def worst_case(sc: scenario.Scenario) -> tuple[tuple[str, str], ...]:
     every scheme whose w acts on the state: against an event-triggered scheme (timing, no-timing) it
     makes |z| reach J soonest and leaves the largest error at each reception, the most events;
     measured, it sends at least what the worst constant corner sends, timing and no-timing, on both
-    shipped plants (README, "What timing is worth"). A periodic scheme's rate does not depend on w, and the
+    shipped plants (docs/compare.md). A periodic scheme's rate does not depend on w, and the
     adversary pushes its |z| up as hard as the box allows. Where w enters with u (plant.fmu.w =
     "input") the adversary does not apply, and the worst constant corner ("worst") is the strongest
     there is. The channel: `channel.delay = "adversarial"`, the delay up to gamma that leaves each
