@@ -1,7 +1,9 @@
 """The paper's numbers for its LaTeX labels, as the compiled paper shows them.
 
-ncs names the paper's equations by their LaTeX labels in code (`theory.Bound.equation`, the
-guarantee table); a person reads numbers: eq. (21), Lemma 2, Fig. 3. NUMBERS is the output of
+ncs names the paper's equations by their LaTeX labels in code (the guarantee table, the bounds
+a scheme states); a person reads numbers: eq. (21), Lemma 2, Fig. 3. The labels stay internal:
+`theory.Bound.equation` and `Check.equation` hold `cite`'s number, and so does every key of a
+summary's `theory` and of `ncs theory --json`. NUMBERS is the output of
 `python tools/paper_numbers.py event-triggered-timing.tex` (the paper numbers only the equations
 it cites, mathtools' showonlyrefs), and `tests/test_paper_numbers.py` recounts it when the paper
 is at $NCS_PAPER_TEX.

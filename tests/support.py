@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import secrets
 import signal
 import socket
@@ -20,6 +21,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from ncs import scenario
+from ncs.paper import NUMBERS
 from ncs.plants.model import design_for
 from ncs.runtime.local import simulate
 from ncs.transport import zenoh as zt
@@ -43,6 +45,27 @@ EXAMPLE_TIMEOUT = 600 if os.environ.get("NCS_FULL") == "1" else 180  # on a load
 # BLAS kernel, another machine) can bring a guarantee back; `--set` arguments of the ncs command.
 BROKEN = ("--set", "scheme.packet=1", "--set", 'plant.disturbance.kind="worst"', "--set", 'channel.delay="max"')
 
+
+
+# ---- the paper's LaTeX labels, which no text a person reads may show ------------------------------
+
+def _label_patterns() -> dict[str, re.Pattern[str]]:
+    """Every LaTeX label the paper numbers (ncs.paper.NUMBERS), and the name after fig: alone
+    ("comparision1"); three that are English words a text may use (eq. calculation, Fig. encoder, Fig. system)
+    only with their prefix."""
+    names = {*NUMBERS, *(k.split(":", 1)[1] for k in NUMBERS if k.startswith("fig:")), "simrespand"}
+    words = {"encoder", "calculation", "system"}
+    alone = {n: re.compile(rf"(?<![\w:!'-]){re.escape(n)}(?![\w!'-])") for n in sorted(names - words)}
+    prefixed = {n: re.compile(rf"\b(?:eq\.|Fig\.) {n}\b") for n in sorted(words)}
+    return alone | prefixed
+
+
+LABEL_PATTERNS = _label_patterns()
+
+
+def tex_labels_in(text: str) -> list[str]:
+    """The paper's LaTeX labels `text` shows ('Sufi!!221', 'Fig. simrespand'), [] when none."""
+    return [name for name, pattern in LABEL_PATTERNS.items() if pattern.search(text)]
 
 # ---- scenarios, in this process -------------------------------------------------------------------
 

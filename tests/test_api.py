@@ -91,7 +91,7 @@ def test_theory_gives_the_bounds_ncs_theory_prints() -> None:
     assert report.to_dict() == printed
     (mode,) = report.modes
     assert mode.bound("inftranrate").value == printed["modes"][0]["bounds"][4]["value"]
-    with pytest.raises(KeyError, match="inftranratecomplex"):
+    with pytest.raises(KeyError, match=r"has no bound eq\. \(42\); it has .*eq\. \(21\)"):  # eq. inftranratecomplex
         mode.bound("inftranratecomplex")
 
 

@@ -34,7 +34,7 @@ def test_complex_plants_stay_bounded_with_every_reception_inside_rho0_J(name: st
     assert m["post_over"] == 0 and m["max_post_ratio"] <= 1  # eq. eq:jump-upp-HD
     assert m["max_abs_z"] <= m["z_bound"]
     assert m["R_s"] <= m["R_s_bound_finite"]
-    assert m["R_s"] <= m["theory"]["inftranratecomplex"]["value"]
+    assert m["R_s"] <= m["theory"]["eq. (42)"]["value"]  # eq. inftranratecomplex
     assert max(x["max_abs"] for x in s["states"]) < 1.0
     assert s["ok"]
 

@@ -38,7 +38,7 @@ def test_a_broken_design_prints_its_summary_and_exits_3():
     summary = json.loads(done.stdout)  # the summary as usual, on stdout
     assert summary["ok"] is False
     _says_what_broke(done.stderr, 3)
-    post = next(c for c in summary["checks"] if c["equation"] == "eq:jump-upp-suffpart")
+    post = next(c for c in summary["checks"] if c["equation"] == "eq. (14)")
     assert f"in {post['violations']} of {post['of']} receptions" in done.stderr  # the summary's own counts
 
 
@@ -71,7 +71,7 @@ def test_a_violation_while_every_assumption_held_exits_3_in_a_lossy_run_too():
     assert done.returncode == 3, done.stderr
     summary = json.loads(done.stdout)
     assert summary["assumptions_broken_at"] is not None  # a packet was lost
-    post = next(c for c in summary["checks"] if c["equation"] == "eq:jump-upp-suffpart")
+    post = next(c for c in summary["checks"] if c["equation"] == "eq. (14)")
     assert post["assumed"] > 0 and AFTER_LOSS not in done.stderr
     _says_what_broke(done.stderr, 3)
 
@@ -143,7 +143,7 @@ def test_a_sweep_with_a_broken_point_exits_3_and_still_writes_its_table(tmp_path
     assert "in 2 of 2 runs" in done.stderr
     # the counts are summed over the runs, in the table as on stderr
     post = next(c for c in json.loads((out / "sweep.json").read_text())["checks"]
-                if c["equation"] == "eq:jump-upp-suffpart")
+                if c["equation"] == "eq. (14)")
     assert post["violations"] > 0 and f"in {post['violations']} of {post['of']} receptions" in done.stderr
 
 

@@ -17,9 +17,8 @@ from pathlib import Path
 import pytest
 
 import ncs
-from ncs.paper import NUMBERS
 
-from support import ROOT
+from support import ROOT, tex_labels_in
 
 FIGURES = ("fig3-scalar-rates", "fig6a-pendulum-error", "fig6b-pendulum-mode", "fig6c-pendulum-states",
            "fig6d-pendulum-rates", "fig4-complex-error", "fig5-complex-rates", "loss", "loss-moment")
@@ -79,25 +78,6 @@ def test_a_line_per_figure_when_the_output_is_not_a_terminal(figures: Made) -> N
     assert lines[-1].startswith("34 files in ")
 
 
-def _labels() -> list[re.Pattern[str]]:
-    """Every LaTeX label the paper numbers, and the name after fig: alone ("comparision1"); two that
-    are English words a text may use (eq. calculation, Fig. encoder) only with their prefix."""
-    names = {*NUMBERS, *(k.split(":", 1)[1] for k in NUMBERS if k.startswith("fig:")), "simrespand"}
-    names -= {"encoder", "calculation"}
-    return [re.compile(rf"(?<![\w:!'-]){re.escape(n)}(?![\w!'-])") for n in sorted(names)]
-
-
-def _tex_labels_in(text: str) -> list[str]:
-    return [p.pattern for p in _labels() if p.search(text)]
-
-
-def test_the_label_finder_finds_labels() -> None:
-    """The finder the tests below rest on: a label in a title is found, a word that contains one is not."""
-    assert _tex_labels_in("Fig. comparision1: the bounds") and _tex_labels_in("g by eq. efkfek!!!45hgree")
-    assert _tex_labels_in("uppertrig1234 x efkfek") and _tex_labels_in("eq. loweboundonrho012 admits")
-    assert not _tex_labels_in("Fig. 3: sufficient R_s (eq. (21)), Lemma 2, the encoder's calculation")
-
-
 @pytest.mark.timeout(300)
 def test_no_latex_label_where_a_person_reads(figures: Made) -> None:
     """Titles, axis labels, legends and notes of every figure (ncs figures and ncs analyze --plots),
@@ -105,12 +85,12 @@ def test_no_latex_label_where_a_person_reads(figures: Made) -> None:
     by their numbers, never by their LaTeX labels; a CSV's curve names are plain text, no TeX."""
     for stem, texts in figures.texts.items():
         for text in texts:
-            assert not _tex_labels_in(text), f"{stem}: {text!r}"
+            assert not tex_labels_in(text), f"{stem}: {text!r}"
     for path in [*figures.out.glob("*.csv"), *figures.plots.glob("*.csv")]:
         for name in _curves(path):
-            assert not _tex_labels_in(name) and "$" not in name and "\\" not in name, f"{path.name}: {name!r}"
+            assert not tex_labels_in(name) and "$" not in name and "\\" not in name, f"{path.name}: {name!r}"
     for text in ((figures.out / "index.md").read_text(), figures.stdout):
-        assert not _tex_labels_in(text), _tex_labels_in(text)
+        assert not tex_labels_in(text), tex_labels_in(text)
 
 
 MODE = re.compile(r"(?<!paper's )mode (\d+)|\\(?:tilde|hat) [sz]_\{(\d+)\}")
@@ -207,7 +187,7 @@ def test_the_comparison_figures_show_timing_below_no_timing(figures: Made, name:
     apart, for every seed: a measured claim (no-timing's packet does not grow with the run), so its
     verdict is what the CSV's seed ranges show. Under the scenario's uniform disturbance every seed of
     timing is below every seed of no-timing at every gamma; under the worst one the scalar plant's
-    ranking can flip (docs/no-timing.md, README "What timing is worth"), and the index says where."""
+    ranking can flip (docs/no-timing.md, docs/compare.md), and the index says where."""
     curves = _curves(figures.out / f"{name}.csv")
     index = (figures.out / "index.md").read_text()
     section = index[index.index(f"({name}.png)"):]

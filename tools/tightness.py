@@ -16,6 +16,7 @@ import argparse
 from pathlib import Path
 
 from ncs import scenario
+from ncs.paper import cite
 from ncs.plants.model import design_for
 from ncs.runtime.local import simulate
 from ncs.scheme import cycle
@@ -37,8 +38,7 @@ def row(name: str, gamma: float, duration: float) -> list[str]:
     (cm,) = d.channel_modes
     from_t_s = cm.g / cycle.inter_event_from_trigger(cm).value
     return [name, f"{gamma:g}", str(mode.g), *(f"{rates[k]:.2f}" for k in DISTURBANCES), f"{from_t_s:.2f}",
-            f"{theory['uppertrig1234 x g'].value:.2f}", f"{theory['inftranrate'].value:.2f}",
-            f"{theory['A/ln2'].value:.2f}"]
+            *(f"{theory[cite(label)].value:.2f}" for label in ("uppertrig1234 x g", "inftranrate", "A/ln2"))]
 
 
 def main() -> None:

@@ -94,7 +94,7 @@ def recording(design: Design, text: str, template: str | None, live: tuple[str, 
 @options.allow_plugin
 @options.as_json
 @click.option("--plots", "plots_dir", type=click.Path(file_okay=False), default=None,
-              help="Write PNG figures (Fig. simrespand (a)-(c), delay and packet-size histograms) here.")
+              help="Write PNG figures (Fig. 6 (a)-(c), delay and packet-size histograms) here.")
 @options.allow_violations
 def analyze(mcap_file: str, as_json: bool, plots_dir: str | None, allow_violations: bool) -> None:
     """Hold a recorded run against the paper, from the MCAP file alone.

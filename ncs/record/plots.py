@@ -14,7 +14,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from ncs.paper import cite, ref
+from ncs.paper import ref
 from ncs.record.analysis import Analysis
 from ncs.record.figures_plot import (
     Measured,
@@ -304,7 +304,7 @@ def trace_figure(s: RunSummary, trace: Trace) -> Any:
 def theory_figure(t: TheoryReport) -> Any:
     """Every rate bound of `t` (what `ncs theory` prints), in bit/s on a log scale, a bar each, by
     channel mode; hatched where its hypotheses fail (then it bounds nothing)."""
-    bars = [(f"mode {m.mode}: {b.name} ({cite(b.equation)})", b.value, b.valid)
+    bars = [(f"mode {m.mode}: {b.name} ({b.equation})", b.value, b.valid)
             for m in t.modes for b in m.bounds if b.unit == "bit/s" and math.isfinite(b.value) and b.value > 0]
     fig = new_figure(figsize=(9, 0.45 * len(bars) + 1.6))
     ax = fig.subplots()

@@ -391,9 +391,9 @@ def _format_mode(m: ModeSummary, header: str) -> list[str]:
             f"outside the quantizer range",
         ]
     sufficient, nec = m.sufficient_rate, m.necessary_rate
-    rates = "" if sufficient is None else f"{cite(sufficient.equation)} {_fmt(sufficient.value)}"
+    rates = "" if sufficient is None else f"{sufficient.equation} {_fmt(sufficient.value)}"
     if nec is not None:
-        rates += f"; necessary {cite(nec.equation)} {_fmt(nec.value)} ({'valid' if nec.valid else 'hypotheses fail'})"
+        rates += f"; necessary {nec.equation} {_fmt(nec.value)} ({'valid' if nec.valid else 'hypotheses fail'})"
     elif m.phase_bits:
         rates += f" (lambda = {m.phase_bits} phase bits)"
     rates += f"; data-rate {m.data_rate.equation} {m.data_rate.value:.4g}"
@@ -433,7 +433,7 @@ def format_theory(t: TheoryReport) -> str:
                      f"J {m.J:.6g} (> {m.J_floor:.6g}), rho0 {m.rho0:g}, b {m.b:g}, gamma {m.gamma:g}")
         for b in m.bounds:
             flag = "" if b.valid else "   [not valid: " + "; ".join(c.text for c in b.conditions if not c.holds) + "]"
-            lines.append(f"  {b.name:<34} {_fmt(b.value):>12} {b.unit:<6} {cite(b.equation)}{flag}")
+            lines.append(f"  {b.name:<34} {_fmt(b.value):>12} {b.unit:<6} {b.equation}{flag}")
             if b.note:
                 lines.append(f"  {'':<34} {'':>12} {'':<6} ({b.note})")
     if (d := t.disturbance_through_u) is not None:

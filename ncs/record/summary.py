@@ -28,8 +28,10 @@ class Check:
     """One guarantee held against a run: how many of its cases broke it, out of how many.
 
     `scope` is what it is about ("mode 1", "plant", "real time"), `rule` what must hold, in the
-    paper's symbols, `equation` the paper's label for it ("" for a rule of ncs's own, such as the
-    periodic baseline's), `of` how many cases were counted, in `unit`s. Held when no case broke it.
+    paper's symbols, `equation` where the paper states it, as the compiled paper numbers it ('eq. (3)',
+    'Lemma 1'; given as the paper's LaTeX label, it is numbered here), or "" for a rule of ncs's own
+    (such as the periodic baseline's), `of` how many cases were counted, in `unit`s. Held when no
+    case broke it.
     `assumed` of the violations came while every assumption of the paper about the channel still
     held (no packet lost, every delay within gamma); the rest only after one broke."""
 
@@ -43,6 +45,9 @@ class Check:
     skipped: str = ""  # why the run is not held to it (its hypotheses do not hold): held, with no case counted
     assumed: int | None = None  # of the violations, those while every channel assumption held; None: all of them
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "equation", cite(self.equation))
+
     @property
     def violations_assumed(self) -> int:
         """The violations that came while every assumption about the channel held."""
@@ -54,7 +59,7 @@ class Check:
         """The check of guarantee `g` for a mode of `kind` (the label it cites), about `scope`: its
         `violations` of `of` cases, its `detail`, why it was `skipped` ("" if not), and of the
         violations those `assumed` (None: every violation came with the assumptions holding)."""
-        return cls(scope=scope, rule=g.rule, equation=g.label_for(kind), violations=violations, of=of, unit=g.unit,
+        return cls(scope=scope, rule=g.rule, equation=g.citation(kind), violations=violations, of=of, unit=g.unit,
                    detail=detail, skipped=skipped, assumed=assumed)
 
     @property
@@ -74,8 +79,8 @@ class Check:
 
     @property
     def name(self) -> str:
-        """The same in `ncs sim`, `ncs up` and `ncs analyze`: 'mode 1: |z(t_c+)| <= rho0 J (eq:jump-upp-suffpart)'."""
-        return f"{self.scope}: {self.rule}" + (f" ({cite(self.equation)})" if self.equation else "")
+        """The same in `ncs sim`, `ncs up` and `ncs analyze`: 'mode 1: |z(t_c+)| <= rho0 J (eq. (14))'."""
+        return f"{self.scope}: {self.rule}" + (f" ({self.equation})" if self.equation else "")
 
     def to_dict(self) -> dict[str, Any]:
         """As JSON holds it: its fields, its `name` and `ok`."""
@@ -145,9 +150,9 @@ class ModeTheory(ModeDesign):
     def bound(self, label: str) -> Bound:
         """The bound of eq. `label`; a KeyError naming the labels there are, for a label this kind has not."""
         found = {b.equation: b for b in self.bounds}
-        if label not in found:
-            raise KeyError(f"mode {self.mode} ({self.kind}) has no bound eq. {label}; it has {', '.join(found)}")
-        return found[label]
+        if (equation := cite(label)) not in found:
+            raise KeyError(f"mode {self.mode} ({self.kind}) has no bound {equation}; it has {', '.join(found)}")
+        return found[equation]
 
     def to_dict(self) -> dict[str, Any]:
         """As `ncs theory --json` prints it (the kind left out, every bound's to_dict)."""
@@ -223,7 +228,7 @@ class TheoryReport:
 
         return display.pandas_module().DataFrame([
             {"mode": m.mode, "kind": m.kind, "eigenvalue_re": m.eigenvalue.real, "eigenvalue_im": m.eigenvalue.imag,
-             "J": m.J, "g": m.g, "rho0": m.rho0, "gamma": m.gamma, "bound": b.name, "equation": cite(b.equation),
+             "J": m.J, "g": m.g, "rho0": m.rho0, "gamma": m.gamma, "bound": b.name, "equation": b.equation,
              "value": b.value, "unit": b.unit, "valid": b.valid} for m in self.modes for b in m.bounds])
 
     def __repr__(self) -> str:
@@ -239,7 +244,7 @@ class TheoryReport:
                                [(m.mode, m.kind, display.number(m.eigenvalue), display.number(m.M), display.number(m.J, 6), m.g,
                                  m.rho0, m.gamma) for m in self.modes]),
                  display.table(("mode", "bound", "value", "unit", "paper", "valid"),
-                               [(m.mode, b.name, display.number(b.value), b.unit, cite(b.equation),
+                               [(m.mode, b.name, display.number(b.value), b.unit, b.equation,
                                  "yes" if b.valid else "no: " + "; ".join(c.text for c in b.conditions if not c.holds))
                                 for m in self.modes for b in m.bounds])]
         parts += [f"<div>warning: {html.escape(w)}</div>" for w in self.warnings]
@@ -271,7 +276,7 @@ class ModeSummary(ModeDesign):
     receptions: int
     max_delay: float
     delay_ticks: Mapping[int, int]  # histogram of t_c - sent tick, in ticks
-    theory: Mapping[str, Bound]  # by equation label
+    theory: Mapping[str, Bound]  # by equation, as the paper numbers it ('eq. (21)'): Bound.equation
     # the channel past the paper's assumptions (ncs.scheme.network, ncs.scheme.acks)
     lost: int = 0  # packets the channel lost
     delays_over_gamma: int = 0  # packets delivered later than the longest delay within gamma
@@ -288,7 +293,7 @@ class ModeSummary(ModeDesign):
     def rate_bound(self, which: int) -> Bound | None:
         """The kind's rate bound number `which` (0 sufficient, 1 necessary, 2 data rate); None where it has none."""
         label = KINDS[self.kind].rate_labels[which]
-        return None if label is None else self.theory[label]
+        return None if label is None else self.theory[cite(label)]
 
     @property
     def sufficient_rate(self) -> Bound | None:
@@ -303,7 +308,7 @@ class ModeSummary(ModeDesign):
     @property
     def data_rate(self) -> Bound:
         """The data-rate theorem's A/ln 2 (2 Re(A)/ln 2 for a complex mode)."""
-        return self.theory[KINDS[self.kind].rate_labels[2]]
+        return self.theory[cite(KINDS[self.kind].rate_labels[2])]
 
     def to_dict(self) -> dict[str, Any]:
         """As JSON holds it: the other kind's fields left out, the eigenvalue as [re, im] when complex."""

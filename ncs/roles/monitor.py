@@ -20,6 +20,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import cast
 
+from ncs.paper import cite
 from ncs.roles import guarantees
 from ncs.roles.channel import ChannelRole
 from ncs.roles.frames import ControllerFrame, Packet, PlantFrame, SensorFrame
@@ -75,11 +76,11 @@ class AssumptionBroken:
             return f"{self.scope}: the packet sent at tick {self.sent} was lost{why} (assumption: no packet is lost)"
         if self.delivered is None:
             return (f"{self.scope}: the packet sent at tick {self.sent} is still in the network at tick {self.tick}, "
-                    f"its t_c - t_s past gamma = {self.gamma:g} s (assumption eq. gammma)")
+                    f"its t_c - t_s past gamma = {self.gamma:g} s (assumption {cite('gammma')})")
         decoded = "" if self.decoded is None else (f"; the decoder will take t_s = {self.t_s:.6g} s for "
                                                    f"{self.decoded:.6g} s")
         return (f"{self.scope}: the packet sent at tick {self.sent} arrives at tick {self.delivered}, "
-                f"t_c - t_s = {self.delay:.6g} s past gamma = {self.gamma:g} s (assumption eq. gammma){decoded}")
+                f"t_c - t_s = {self.delay:.6g} s past gamma = {self.gamma:g} s (assumption {cite('gammma')}){decoded}")
 
 
 ViolationListener = Callable[[Violation | AssumptionBroken], None]

@@ -15,6 +15,7 @@ from typing import Literal
 
 from ncs.errors import ScenarioError
 from ncs.numeric import exact
+from ncs.paper import cite
 
 ModeKind = Literal["unstable", "marginal", "stable"]
 Vector = tuple[float, ...]
@@ -124,4 +125,4 @@ def check_closed_loop(A: Sequence[Sequence[float]], B: Sequence[Sequence[float]]
     if worst.real >= 0:
         raise ScenarioError(
             f"controller.K: A - BK has an eigenvalue {complex(worst):.4g} with Re >= 0; u = -K x^ "
-            "must make A - BK Hurwitz (Proposition practicalstb)")
+            f"must make A - BK Hurwitz ({cite('practicalstb')})")

@@ -100,7 +100,7 @@ def threshold(ctx: ModeContext) -> tuple[float, float]:
         raise ScenarioError(
             f"scheme.J = {J:g}: must exceed M (e^(A gamma) - 1)/(A rho0) = {floor:.6g} for mode "
             f"{ctx.mode.index + 1} (lambda = {A:.5g}, M = {ctx.M:.4g}, gamma = {gamma:g}); "
-            "Theorem thm:suf-cond-ET")
+            f"{cite('thm:suf-cond-ET')}")
     return J, floor
 
 
@@ -110,8 +110,8 @@ def _paper_bound_warning(ctx: ModeContext) -> list[str]:
         return []
     i = ctx.mode.index + 1
     return [f"scheme.disturbance_bound = \"paper\": mode {i} is designed for M = {ctx.M:g}, but its "
-            f"disturbance (P^-1 w)_{i} can reach {ctx.M_true:.4g}; the bounds of Lemmas "
-            "lem:uperboundz and le:mine are no longer guaranteed"]
+            f"disturbance (P^-1 w)_{i} can reach {ctx.M_true:.4g}; the bounds of "
+            f"{cite('lem:uperboundz')} and {cite('le:mine')} are no longer guaranteed"]
 
 
 def recovery(ctx: ModeContext, J: float, g: int, phase_bits: int = 0) -> Recovery | None:

@@ -30,17 +30,21 @@ class Condition:
 
 @dataclass(frozen=True, kw_only=True)
 class Bound:
-    """One bound of the paper (or of a scheme's own theory): its `name` for a person, the paper's
-    label of its `equation` (ncs.paper turns it into the paper's number), its `value` in `unit`
+    """One bound of the paper (or of a scheme's own theory): its `name` for a person, its `equation`
+    as the compiled paper numbers it ('eq. (21)', 'Lemma 2'; given as the paper's LaTeX label, it is
+    numbered here, by ncs.paper.cite, so no label reaches a reader), its `value` in `unit`
     ("bit/s", "s", "bits", "" for a bound on z), the `conditions` it holds under, and a `note` for a
     value a formula clamps. A scheme's ChannelMode.bounds returns a list of them."""
 
     name: str
-    equation: str  # the paper's label
+    equation: str  # 'eq. (21)' (given as a label, numbered in __post_init__), or a name of ncs's own
     value: float
     unit: str
     conditions: tuple[Condition, ...] = field(default=())
     note: str = ""  # why the value is what it is when a formula clamps it, for a person
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "equation", cite(self.equation))
 
     @property
     def valid(self) -> bool:
@@ -277,8 +281,8 @@ def packet_size_complex(re_a: float, J: float, M: float, rho0: float, b: float, 
     arg = (1 - chi - chi_p) / (2 * exact.exp(re_a * gamma))
     gg33 = 0 < chi + chi_p < 1 and 0 < arg <= 1 and lam > exact.log2(math.pi / exact.asin(arg)) - 1
     conditions = (
-        Condition(f"rho0 >= {floor:.6g} (loweboundonrho012)", rho0 >= floor),
-        Condition("0 < chi + chi' < 1 and lambda above eq. GG33", gg33),
+        Condition(f"rho0 >= {floor:.6g} ({cite('loweboundonrho012')})", rho0 >= floor),
+        Condition(f"0 < chi + chi' < 1 and lambda above {cite('GG33')}", gg33),
         Condition("b > 1", b > 1),
     )
     if numerator <= denominator:

@@ -26,7 +26,7 @@ from typing import Any
 from ncs import scenario
 from ncs.errors import RunError
 from ncs.numeric import exact
-from ncs.paper import ref
+from ncs.paper import cite, ref
 from ncs.plants.model import design_for
 from ncs.record import figures_plot as fp
 from ncs.runtime.local import simulate
@@ -242,8 +242,9 @@ def _sweeps(s: Settings) -> list[Sweep]:
     ]
 
 
-def _values(bounds: dict[str, list[dict[str, Any]]], eq: str) -> tuple[list[float], list[bool]]:
-    return [b["value"] for b in bounds[eq]], [b["valid"] for b in bounds[eq]]
+def _values(bounds: dict[str, list[dict[str, Any]]], label: str) -> tuple[list[float], list[bool]]:
+    """The values of the bound of eq. `label` (the paper's label) at every gamma, and their validity."""
+    return [b["value"] for b in bounds[cite(label)]], [b["valid"] for b in bounds[cite(label)]]
 
 
 def _crossing(m: fp.Measured, line: float, label: str = "") -> str:
