@@ -205,7 +205,7 @@ def test_the_recording_warns_of_every_broken_assumption_and_analyze_counts_them(
     warnings = [e for e in events if e["name"] == "channel" and e["level"] == 3]  # WARNING
     mode = run.modes[0]
     assert len(warnings) == mode.lost + mode.delays_over_gamma > 0 and mode.delays_over_gamma > 0
-    assert min(w["tick"] for w in warnings) * sc.dt == run.assumptions_broken_at
+    assert min(w["line"] for w in warnings) * sc.dt == run.assumptions_broken_at  # a log line's tick
     assert sum("was lost" in w["message"] for w in warnings) == mode.lost
     replayed = analyze(path).summary
     assert replayed.digest == run.digest and replayed.modes == run.modes and replayed.checks == run.checks

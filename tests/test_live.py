@@ -100,7 +100,7 @@ def _served_as_recorded(args: list[str], port: int, path, state: str = "/plant/s
         by_tick: dict[str, dict[int, list[dict]]] = {t: {} for t in subscribed}
         for _, channel, message in reader.iter_messages(topics=list(subscribed)):
             data = json.loads(message.data)
-            by_tick[channel.topic].setdefault(data["tick"], []).append(data)
+            by_tick[channel.topic].setdefault(data["line" if channel.topic == events else "tick"], []).append(data)
     states = got[state]
     assert len(states) > 50, "the client received the run's states while it went on"
     for message in states:
@@ -109,7 +109,7 @@ def _served_as_recorded(args: list[str], port: int, path, state: str = "/plant/s
     ticks = [message["tick"] for message in states]
     assert ticks == list(range(ticks[0], max(by_tick[state]) + 1)), "the client missed ticks"
     # the run sends a packet every half second or so: the client saw some, each as recorded
-    assert got[events] and all(e in by_tick[events][e["tick"]] for e in got[events])
+    assert got[events] and all(e in by_tick[events][e["line"]] for e in got[events])  # a log line's tick
     for topic in others:
         assert all(m in by_tick[topic][m["tick"]] for m in got[topic]), topic
     return got

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import foxglove.messages as fg
 import pytest
 from mcap.reader import NonSeekingReader, make_reader
 
@@ -72,27 +73,42 @@ def test_fields_carry_the_scenarios_names_and_units_and_modes_their_eigenvalue(p
         summary = reader.get_summary()
         by_topic = {c.topic: c for c in summary.channels.values()}
         state = json.loads(summary.schemas[by_topic["/plant/state"].schema_id].data)["properties"]
-        assert {k: state[k]["unit"] for k in ("y", "ydot", "phi", "phidot")} == \
+        assert {k: record.unit_of(state[k]) for k in ("y", "ydot", "phi", "phidot")} == \
             {"y": "m", "ydot": "m/s", "phi": "rad", "phidot": "rad/s"}
-        assert state["w"]["properties"]["phidot"]["unit"] == "rad/s/s"
+        assert state["ydot"]["description"] == "state ydot [m/s]"  # the unit where a reader of the schema sees it
+        assert record.unit_of(state["w"]["properties"]["phidot"]) == "rad/s/s"
+        assert record.unit_of(state["t"]) == "s" and record.unit_of(state["tick"]) == ""
         command = json.loads(summary.schemas[by_topic["/controller/command"].schema_id].data)["properties"]
-        assert command["u"]["properties"]["F"]["unit"] == "N"
+        assert record.unit_of(command["u"]["properties"]["F"]) == "N"
         eigenvalue = float(by_topic["/sensor/error"].metadata["mode1.eigenvalue"])
         assert 5 < eigenvalue < 6  # the pendulum's unstable mode, sqrt(31.18) about 5.58
         _, _, first = next(reader.iter_messages(topics=["/plant/state"]))
         assert json.loads(first.data)["phidot"] == 0.1001  # plant.x0, by name
 
 
-def test_events_are_foxglove_logs_of_every_packet(pendulum_run):
+# foxglove.Log's fields, as foxglove-sdk's schemas/jsonschema/Log.json (of the SDK ncs pins) requires them
+FOXGLOVE_LOG = ["timestamp", "level", "message", "name", "file", "line"]
+
+
+def test_events_are_foxglove_logs_of_every_packet_exactly_as_the_official_schema(pendulum_run):
     summary, path = pendulum_run
+    rec, _ = record.read(path)
+    start = int(rec.metadata["ncs.run"]["start_ns"])
     levels: dict[str, int] = {}
     with open(path, "rb") as f:
         reader = make_reader(f)
         for schema, _, message in reader.iter_messages(topics=[record.EVENTS]):
             assert schema.name == "foxglove.Log"
+            written = json.loads(schema.data)
+            assert written["required"] == FOXGLOVE_LOG and list(written["properties"]) == FOXGLOVE_LOG
             log = json.loads(message.data)
+            assert list(log) == FOXGLOVE_LOG  # no field of ncs's own
+            # the SDK's own foxglove.Log takes these fields and no other
+            fg.Log(timestamp=fg.Timestamp(**log["timestamp"]), level=fg.LogLevel.Info, message=log["message"],
+                   name=log["name"], file=log["file"], line=log["line"])
             assert log["timestamp"]["sec"] * 10**9 + log["timestamp"]["nsec"] == message.log_time
-            assert {"level", "message", "name", "file", "line"} <= set(log)
+            assert (log["file"], log["line"]) == ("tick", (message.log_time - start) // 5_000_000)  # its tick
+            assert log["message"].startswith(f"tick {log['line']}: ")
             levels[log["name"]] = levels.get(log["name"], 0) + 1
     assert levels == {"sensor": summary["packets"], "channel": summary["delivered"]}  # every guarantee held
 

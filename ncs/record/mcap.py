@@ -54,6 +54,7 @@ import hashlib
 import json
 import os
 import platform
+import re
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -152,22 +153,49 @@ def fields_for(sc: Scenario) -> Fields:
     return Fields(_keys(p.names), tuple(state_units), _keys(inputs), tuple(input_units))
 
 
+def _number(description: str, unit: str = "", kind: str | list[str] = "number") -> dict[str, Any]:
+    """A number's schema, its unit (if any) at the end of its description in brackets, "[m/s]":
+    standard JSON Schema keywords only (a `unit` keyword of its own fails a strict validator), and
+    read back by `unit_of`."""
+    return {"type": kind, "description": description + (f" [{unit}]" if unit else "")}
+
+
+def unit_of(schema: dict[str, Any]) -> str:
+    """The unit of a number's schema as `_number` writes it ("" for none)."""
+    found = re.search(r" \[([^\[\]]+)\]$", schema.get("description", ""))
+    return found.group(1) if found else ""
+
+
+_T = _number("virtual time t_k", "s")
+
+
 def _named(keys: tuple[str, ...], labels: list[str], units: tuple[str, ...], what: str) -> dict[str, Any]:
-    return {k: {"type": "number", "description": f"{what} {label}" + (f" [{u}]" if u else ""), "unit": u}
-            for k, label, u in zip(keys, labels, units)}
+    return {k: _number(f"{what} {label}", u) for k, label, u in zip(keys, labels, units)}
 
 
 def _object(properties: dict[str, Any], description: str) -> dict[str, Any]:
     return {"type": "object", "description": description, "properties": properties, "required": list(properties)}
 
 
-LOG_SCHEMA = _schema("foxglove.Log", "a log line Foxglove's Log panel shows: packets sent and delivered, "
-                     "guarantees broken (level 3 WARNING)", {
-    "timestamp": {"type": "object", "title": "time", "properties": {
-        "sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer", "minimum": 0, "maximum": 999_999_999}}},
-    "level": {"type": "integer", "description": "1 DEBUG, 2 INFO, 3 WARNING, 4 ERROR, 5 FATAL"},
-    "message": {"type": "string"}, "name": {"type": "string"}, "file": {"type": "string"},
-    "line": {"type": "integer", "minimum": 0}, "tick": _INT, "t": _NUM})
+_LEVELS = ("UNKNOWN", "DEBUG", "INFO", "WARNING", "ERROR", "FATAL")
+# foxglove.Log as foxglove-sdk's schemas/jsonschema/Log.json of the SDK ncs pins (0.30) gives it,
+# field for field: Foxglove's Log panel reads it. A line's tick is its `line` (the run read as a
+# file, one line a tick, `file` = "tick"); its t is tick * dt, its timestamp the run's start plus t.
+LOG_SCHEMA: dict[str, Any] = {
+    "title": "foxglove.Log", "description": "A log message", "type": "object",
+    "properties": {
+        "timestamp": {"type": "object", "title": "time", "properties": {
+            "sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer", "minimum": 0, "maximum": 999_999_999}},
+            "description": "Timestamp of log message"},
+        "level": {"title": "foxglove.LogLevel", "description": "Log level",
+                  "oneOf": [{"title": name, "const": i, "description": f"{name.capitalize()} log level"}
+                            for i, name in enumerate(_LEVELS)]},
+        "message": {"type": "string", "description": "Log message"},
+        "name": {"type": "string", "description": "Process or node name"},
+        "file": {"type": "string", "description": "Filename"},
+        "line": {"type": "integer", "minimum": 0, "description": "Line number in the file"}},
+    "required": ["timestamp", "level", "message", "name", "file", "line"]}
+LOG_FILE = "tick"  # the `file` of every ncs log line: its `line` is the tick
 
 
 def topic_schemas(sc: Scenario, fields: Fields) -> dict[str, dict[str, Any]]:
@@ -184,7 +212,7 @@ def topic_schemas(sc: Scenario, fields: Fields) -> dict[str, dict[str, Any]]:
                    "one channel mode at t_k, with the bounds it is held to")
     return {
         "/plant/state": _schema("ncs.PlantState", "plant output at t_k and the disturbance held over the tick", {
-            "tick": _INT, "t": {"type": "number", "description": "virtual time t_k", "unit": "s"},
+            "tick": _INT, "t": _T,
             **_named(fields.state, names, fields.state_units, "state"),
             "w": _object(_named(fields.state, names, w_units, "disturbance on"), "w over [t_k, t_k+1)")}),
         "/sensor/error": _schema("ncs.SensorError", "estimation error z of each channel mode at t_k (before "
@@ -223,9 +251,10 @@ def _builders(fields: Fields) -> tuple[Callable[..., dict[str, Any]], Callable[.
 
 WALL_SCHEMA = _schema("ncs.WallClock", "each role's wall time publishing tick k and its lateness after t0 + k dt", {
     "tick": _INT, "t": _NUM,
-    "wall": {"type": "object", "additionalProperties": _NUM, "description": "time.time() by role", "unit": "s"},
-    "lateness": {"type": "object", "additionalProperties": _NUM, "description": "wall - (t0 + k dt) by role",
-                 "unit": "s"}})
+    "wall": {"type": "object", "additionalProperties": _number("a role's time.time()", "s"),
+             "description": "time.time() by role"},
+    "lateness": {"type": "object", "additionalProperties": _number("a role's wall - (t0 + k dt)", "s"),
+                 "description": "wall - (t0 + k dt) by role"}})
 
 
 FRAME_TOPICS = ("/plant/state", "/sensor/error", "/sensor/packet", "/channel/delivery", "/controller/command")
@@ -544,8 +573,8 @@ class LoopTopics:
     def _log(self, t_ns: int, tick: int, level: int, name: str, message: str) -> None:
         sec, nsec = divmod(t_ns, 1_000_000_000)
         self._add(EVENTS, t_ns, tick, {"timestamp": {"sec": sec, "nsec": nsec}, "level": level,
-                                       "message": f"tick {tick}: {message}", "name": name, "file": "", "line": 0,
-                                       "tick": tick, "t": tick * self._dt})
+                                       "message": f"tick {tick}: {message}", "name": name, "file": LOG_FILE,
+                                       "line": tick})
 
     def _add(self, topic: str, t_ns: int, tick: int, message: dict[str, Any]) -> None:
         self._channels[topic](self._encode(message), t_ns)
@@ -780,19 +809,18 @@ _FLOW = {"loop": {"type": "integer", "description": "the loop's index in the sum
 NETWORK_SCHEMAS: dict[str, dict[str, Any]] = {
     NETWORK_QUEUE: _schema("ncs.NetworkQueue", "the shared network at a tick's step: packets in it and the share "
                            "of the run so far its medium spent on the loops' packets", {
-        "tick": _INT, "t": {"type": "number", "description": "virtual time t_k", "unit": "s"},
+        "tick": _INT, "t": _T,
         "queue": {"type": "integer", "description": "packets in the network after the tick's offers (queued, in "
                   "transmission, on the wire, or delivered at the next tick)"},
         "utilization": {"type": "number", "description": "airtime of the packets delivered so far / (tick + 1) dt"}}),
     NETWORK_PACKET: _schema("ncs.NetworkDelivery", "a packet the network delivers at tick_c = tick + 1, decided at "
                             "this tick's step: its exact delay against its flow's derived bound and its loop's gamma", {
         "tick": _INT, "t": _NUM, **_FLOW, "tick_c": {"type": "integer", "description": "the tick it is delivered at"},
-        "delay": {"type": "number", "description": "from the tick it left to its arrival", "unit": "s"},
+        "delay": _number("from the tick it left to its arrival", "s"),
         "delay_exact": {"type": "string", "description": "the delay as an exact fraction of a second, p/q"},
         "acked": {"type": "integer", "description": "the tick its acknowledgement reaches the sensor"},
-        "bound": {"type": ["number", "null"], "description": "the flow's derived worst-case delay (null: none)",
-                  "unit": "s"},
-        "gamma": {"type": "number", "description": "the loop's design gamma", "unit": "s"}}),
+        "bound": _number("the flow's derived worst-case delay (null: none)", "s", ["number", "null"]),
+        "gamma": _number("the loop's design gamma", "s")}),
     NETWORK_DROP: _schema("ncs.NetworkDrop", "a packet the network dropped at this tick", {
         "tick": _INT, "t": _NUM, **_FLOW, "reason": {"type": "string", "description": '"full buffer" or "too large"'}}),
 }
