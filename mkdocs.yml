@@ -18,6 +18,7 @@ nav:
   - Running over Zenoh: distributed.md
   - The channel: channel.md
   - Shared networks: network.md
+  - "Foxglove: layouts and schemas": foxglove.md
   - The no-timing schemes: no-timing.md
 markdown_extensions:
   - admonition

@@ -60,7 +60,7 @@ def _progress(ticks: int, dt: float, quiet: bool) -> Iterator[list[Callable[[int
 # `ncs role`, one process per role of every `ncs up`, then imports only its own
 ELSEWHERE = {"fmu": "ncs.cli.fmu", "up": "ncs.cli.net", "role": "ncs.cli.net", "analyze": "ncs.cli.record",
              "sweep": "ncs.cli.record", "compare": "ncs.cli.compare", "figures": "ncs.cli.figures",
-             "list": "ncs.cli.scenarios", "show": "ncs.cli.scenarios"}
+             "list": "ncs.cli.scenarios", "show": "ncs.cli.scenarios", "layout": "ncs.cli.layout"}
 
 
 class _Commands(click.Group):

@@ -3,7 +3,8 @@
 One channel per topic, every message JSON with a JSON Schema, so Foxglove opens and plots a run:
 state, input and disturbance elements are fields named as the scenario names them (`/plant/state.phi`),
 their units in the schema. Log time is the run's start on the wall clock plus its virtual time
-(tick * dt); tick and t are fields of every message, and all that analysis reads. The metadata carries everything
+(tick * dt); tick and t are fields of every message (/events': foxglove.Log's fields only, the tick its
+`line`), and all that analysis reads. The metadata carries everything
 `ncs analyze` needs to rebuild the design: the scenario as written and as resolved (overrides
 applied), the versions, the design numbers.
 
@@ -717,7 +718,8 @@ class Recorder(_Writer):
 
     Log time is `start_ns` (the wall clock when the run started, or a realtime run's t0) plus the
     virtual time tick * dt, so the file lines up with other recordings in Foxglove; every message
-    carries tick and t as well, which is all analysis reads."""
+    carries tick and t as well (a foxglove.Log line on /events its tick as `line`), which is all
+    analysis reads."""
 
     def __init__(self, path: str | Path | None, design: Design, scenario_text: str, chunk_seconds: float = 0.5,
                  start_ns: int | None = None, sink: str = "foxglove", wall_t0: float | None = None) -> None:
