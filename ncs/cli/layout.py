@@ -36,9 +36,11 @@ def scenario_layout(design: Design) -> foxglove.layouts.Layout:
               help="Write the layout to FILE (Foxglove: Layouts, Import from file); without it, print it.")
 @click.option("--force", is_flag=True, help="Replace a file already at FILE; without it one there is kept.")
 def layout(scenario_file: str, overrides: tuple[str, ...], out: str | None, force: bool) -> None:
-    """The Foxglove layout of a recording of SCENARIO_FILE: for one loop, |z| of each channel mode
-    with its bounds, its s and estimate, every state and input (named, with units), the event log;
-    for loops on a shared network, the layout `ncs sim --record` writes beside their recording."""
+    """The Foxglove layout of a recording of SCENARIO_FILE, for any plant.
+
+    For one loop: |z| of each channel mode with its bounds, its s and estimate, every state and
+    input (named, with units), the event log; for loops on a shared network, the layout `ncs sim
+    --record` writes beside their recording (docs/foxglove.md)."""
     from ncs import api
     from ncs.record import layout as fl
 
