@@ -19,6 +19,7 @@ nav:
       - Scenario keys: scenario-keys.md
       - FMU plants: fmu.md
       - Recording and analysis: recording.md
+      - "Foxglove: layouts and schemas": foxglove.md
       - What a scenario may make ncs do: trust.md
       - Plug-ins: plugins.md
   - The paper in ncs:
