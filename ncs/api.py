@@ -83,7 +83,7 @@ class Run:
 
     def __repr__(self) -> str:
         s = self.summary
-        return (f"<ncs.Run {s.scenario}: {s.ticks} of {self.planned} ticks, R_s {s.R_s:.4g} bit/s, "
+        return (f"<ncs.Run {s.scenario}, scheme {s.scheme}: {s.ticks} of {self.planned} ticks, R_s {s.R_s:.4g} bit/s, "
                 f"{'ok' if self.ok else 'NOT ok'}, digest {s.digest}>")
 
     def __str__(self) -> str:
@@ -140,6 +140,19 @@ def _plain(key: str, value: Any) -> Any:
     return value
 
 
+def _named_classes(overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """`overrides` with each class given as a value (`{"scheme.kind": MyScheme}`) as its "module:Class",
+    and that module allowed (ncs.plugins): the class given is what this process and those it starts run."""
+    from ncs import plugins as plugins_module
+
+    out = dict(overrides)
+    for key, value in out.items():
+        if isinstance(value, type):
+            out[key], module = plugins_module.named(value)
+            plugins_module.allow([module], key)
+    return out
+
+
 def assignments(overrides: Mapping[str, Any] | None) -> list[str]:
     """`{"channel.gamma": 0.05}` -> `["channel.gamma=0.05"]`, what `ncs ... --set` takes."""
     return [f"{key}={_toml_value(key, value)}" for key, value in (overrides or {}).items()]
@@ -150,10 +163,11 @@ def load(source: str | Path | Mapping[str, Any], overrides: Mapping[str, Any] | 
     """`source`: a scenario file (or the name of one ncs ships: "pendulum", or the scenario's tables
     as a dict, as its TOML would hold them), validated, with `overrides` applied as dotted keys
     (`{"channel.gamma": 0.05}` is `--set channel.gamma=0.05`; a list of such "KEY=VALUE"
-    strings is taken as written). `plugins` are modules its "module:Class" values may import,
+    strings is taken as written; a class, `{"scheme.kind": MyScheme}`, is set as its "module:Class",
+    its module allowed). `plugins` are modules its "module:Class" values may import,
     which runs their code: allowed from here on, in this process and those it starts (ncs.plugins)."""
     _allow(plugins)
-    sets = assignments(overrides) if isinstance(overrides, Mapping) else list(overrides or ())
+    sets = assignments(_named_classes(overrides)) if isinstance(overrides, Mapping) else list(overrides or ())
     if isinstance(source, Mapping):
         data = scenario_module.apply_overrides(copy.deepcopy(dict(source)), sets)
         return scenario_module.from_dict(data, "the scenario given as a dict")
@@ -332,8 +346,11 @@ def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | No
     from ncs.runtime.roster import single_loop
     from ncs.runtime.spec import RunSpec
     from ncs.scheme import design as design_module
+    from ncs.scheme import schemes
 
     single_loop(scenario, "ncs up")  # not yet: one process per role per loop and a network process
+    # the scheme the roles import, found here first: a class they could not import is refused before any process starts
+    schemes.load_elsewhere(scenario, "ncs up")
     check_wait_viewer(scenario, wait_viewer)
     keep_time = KeepTime(sched_fifo, mlock)
     if keep_time.args() and scenario.clock.mode != "realtime":
@@ -630,8 +647,9 @@ def compare(scenario: Scenario, axis: Mapping[str, Sequence[float]] | None = Non
 
 def with_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:
     """`scenario` with the dotted keys of `overrides` set (`{"channel.gamma": 0.05}`), applied to its
-    value (no file is read again; a loaded one keeps where it came from)."""
-    return scenario_module.overridden(scenario, assignments(overrides))
+    value (no file is read again; a loaded one keeps where it came from). A class given as a value
+    (`{"scheme.kind": MyScheme}`) is set as its "module:Class" and its module allowed, as by `load`."""
+    return scenario_module.overridden(scenario, assignments(_named_classes(overrides)))
 
 
 __all__ = ["Check", "LoopsRun", "LoopsSummary", "Run", "RunSummary", "Scenario", "Sweep", "TheoryReport", "capacity",

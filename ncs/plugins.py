@@ -144,6 +144,38 @@ def load_class(key: str, value: str, base: type[T], group: str) -> type[T]:
     return found
 
 
+MAIN = "__main__"  # the module a notebook's cells, or the script being run, define their classes in
+
+
+def refuse_main(key: str, value: str, command: str) -> None:
+    """A ScenarioError when the "module:Class" `value` of `key` names a class of `__main__`: it exists
+    in this process alone (a notebook cell, or the script being run), and the processes `command`
+    starts import their plug-ins by module name, where `__main__` is their own. Said before any of
+    them starts, with what to do: a class in a module beside the notebook is found by every process."""
+    module_name, _, class_name = value.partition(":")
+    if module_name != MAIN:
+        return
+    stem = "".join(f"_{c.lower()}" if c.isupper() else c for c in class_name).lstrip("_") or "my_scheme"
+    raise ScenarioError(
+        f'{key} = "{value}": the class is defined in __main__ (a notebook cell or the script being run), which only '
+        f"this process has; {command} runs it in processes of their own, which cannot import it, so none was "
+        f"started. Move the class to a module beside the notebook (e.g. {stem}.py), import it from there and give "
+        f'the class itself ({{"{key}": {class_name}}}) or "{stem}:{class_name}" with plugins=["{stem}"]; '
+        "ncs.simulate runs the class as it is")
+
+
+def named(cls: type) -> tuple[str, str]:
+    """("module:Class", module) for a class given as a value of a "module:Class" key, so it is found
+    by that name in this process and in those it starts; a ScenarioError for a class no module
+    names (a nested or local class, or one since redefined under its name)."""
+    module_name, qualname = cls.__module__, cls.__qualname__
+    module = sys.modules.get(module_name)
+    if "." in qualname or module is None or getattr(module, qualname, None) is not cls:
+        raise ScenarioError(f"{cls.__module__}.{qualname}: not found as {qualname!r} in module {module_name!r} "
+                            "(a class inside a function or another class, or redefined since): define it at the "
+                            "top level of a module and give that class")
+    return f"{module_name}:{qualname}", module_name
+
 
 def folders() -> list[str]:
     """The folders (absolute) that the allowed plug-ins imported in this process came from, for the

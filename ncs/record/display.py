@@ -130,7 +130,7 @@ def run_card(s: Any, planned: int, ok: bool) -> str:
     figures = table(("digest", "ticks", "R_s (bit/s)", "packets", "checks"),
                     [(s.digest, f"{s.ticks} of {planned}", number(s.R_s), s.packets, verdict(s.all_checks))])
     title = (f"ncs.Run {s.scenario}: {s.duration:g} s, gamma {s.gamma:g} s, disturbance {s.disturbance} "
-             f"(M = {s.M:g}), seed {s.seed}: {'ok' if ok else 'NOT ok'}")
+             f"(M = {s.M:g}), seed {s.seed}, scheme {s.scheme}: {'ok' if ok else 'NOT ok'}")
     return card(title, [figures, table(RATE_HEAD, [_mode_rates(m) for m in s.modes]), broken_checks(s.all_checks)])
 
 

@@ -37,7 +37,7 @@ from ncs.roles.guarantees import DIVERGED, NETWORK_DELAY, RATE, Guarantee, for_k
 from ncs.roles.monitor import ModeStats, Monitor
 from ncs.roles.network import LoopPort, NetworkRole
 from ncs.scenario import GilbertLoss, Network, Scenario
-from ncs.scheme import theory
+from ncs.scheme import schemes, theory
 from ncs.scheme.design import ChannelMode, Design
 from ncs.scheme.mode_kinds import Limits
 from ncs.scheme.no_return import loss_bounds
@@ -228,7 +228,7 @@ def run_summary(design: Design, monitor: Monitor) -> RunSummary:
         states=tuple(StateSummary(name=n, max_abs=m, final=f)
                      for n, m, f in zip(sc.plant.names, monitor.max_abs_x, monitor.final_x)),
         checks=tuple(checks(design, monitor)), digest=monitor.digest, warnings=tuple(design.warnings),
-        loss=_loss_name(sc.channel.loss),
+        loss=_loss_name(sc.channel.loss), scheme=schemes.name_of(sc),
         assumptions_broken_at=None if monitor.broken_at is None else monitor.broken_at * sc.dt,
         diverged_at=None if monitor.diverged is None else monitor.diverged.tick * sc.dt)
 
@@ -418,7 +418,7 @@ def _format_mode(m: ModeSummary, header: str) -> list[str]:
 def format_summary(s: RunSummary) -> str:
     lines = [
         f"{s.scenario}: {s.ticks} ticks, {s.duration:g} s, dt {s.dt:g} s, seed {s.seed}, "
-        f"gamma {s.gamma:g} s ({s.delay} delays), disturbance {s.disturbance} (M = {s.M:g})",
+        f"gamma {s.gamma:g} s ({s.delay} delays), disturbance {s.disturbance} (M = {s.M:g}), scheme {s.scheme}",
         f"packets {s.packets} ({s.delivered} delivered), payload {s.payload_bits} bits, "
         f"R_s {s.R_s:.4g} bit/s, R_tr {s.R_tr:.4g} 1/s",
     ]

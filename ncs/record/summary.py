@@ -387,6 +387,7 @@ class RunSummary:
     digest: str
     warnings: tuple[str, ...]
     loss: str = "none"  # channel.loss as the run had it
+    scheme: str = "timing"  # the scheme's own name (Scheme.name; a user's class name when it gives none)
     assumptions_broken_at: float | None = None  # t (s) the first assumption about the channel broke; None: all held
     diverged_at: float | None = None  # t (s) the run diverged (the plant check's first tick); None: it did not
     realtime: RealtimeSummary | None = None

@@ -258,3 +258,18 @@ def load(sc: Scenario) -> Scheme:
     if kind in BUILT_IN:
         return BUILT_IN[kind]()
     return plugins.load_class("scheme.kind", kind, Scheme, plugins.SCHEMES)()
+
+
+def name_of(sc: Scenario) -> str:
+    """The name results give the scheme of `sc`: its `Scheme.name`, or its class's name for a user's
+    scheme that gives none (never the "module:Class" that selected it)."""
+    scheme = load(sc)
+    return scheme.name or type(scheme).__name__
+
+
+def load_elsewhere(sc: Scenario, command: str) -> Scheme:
+    """The scheme as `load` gives it, for `command`, whose processes import it by its "module:Class"
+    themselves (the roles of `ncs up`, a sweep's workers): one defined in `__main__` is refused, with
+    what to do, before any of them starts (ncs.plugins.refuse_main)."""
+    plugins.refuse_main("scheme.kind", sc.scheme.kind, command)
+    return load(sc)

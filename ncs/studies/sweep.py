@@ -130,7 +130,7 @@ def row_of(task: Task, s: RunSummary) -> dict[str, Any]:
         return total(lambda m: None if (b := pick(m)) is None else b.value)
 
     return {
-        **dict(task.point), **dict(task.tags), "seed": task.seed, "duration": s.duration,
+        **dict(task.point), **dict(task.tags), "seed": task.seed, "scheme": s.scheme, "duration": s.duration,
         "R_s": s.R_s, "R_tr": s.R_tr, "packets": s.packets, "payload_bits": s.payload_bits,
         "g": "/".join(str(m.g) for m in modes), "J": "/".join(repr(m.J) for m in modes),  # to the last bit
         "label": "; ".join(m.label for m in modes if m.label),  # a stamp's H, a period's floor
