@@ -28,7 +28,6 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import ncs
-from ncs.scheme import theory
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -47,13 +46,13 @@ class SignOnlyMode(ncs.ChannelMode):
         sign = -1.0 if bits == "1" else 1.0
         return sign * self.J * math.exp(self.A * self.gamma / 2)
 
-    def bounds(self) -> list[theory.Bound]:
+    def bounds(self) -> list[ncs.Bound]:
         A, J, M, rho0, gamma = self.A, self.J, self.M, self.rho0, self.gamma
-        tau = theory.inter_event_lower(A, J, M, rho0)
-        return [tau, theory.error_bound(A, J, M, gamma),
-                theory.Bound(name="sign-only sufficient R_s", equation="sign-only R_s", value=1 / tau.value,
+        tau = ncs.inter_event_lower(A, J, M, rho0)
+        return [tau, ncs.error_bound(A, J, M, gamma),
+                ncs.Bound(name="sign-only sufficient R_s", equation="sign-only R_s", value=1 / tau.value,
                              unit="bit/s"),
-                theory.data_rate_real(A)]
+                ncs.data_rate_real(A)]
 
 
 class SignOnly(ncs.Scheme):
@@ -67,7 +66,7 @@ class SignOnly(ncs.Scheme):
         if room <= 0:
             raise ncs.ScenarioError(f"channel.gamma = {gamma:g}: too long for the sign bit alone "
                                     f"(e^(A gamma) - e^(A gamma/2) must be below rho0 = {s.rho0:g})")
-        floor = ctx.M * theory.growth(A, gamma) / room
+        floor = ctx.M * ncs.growth(A, gamma) / room
         J = floor + s.J_margin
         return SignOnlyMode(**ctx.common(), phase_bits=0, J=J, J_floor=floor, g=1, g_paper=1), []
 
@@ -75,26 +74,27 @@ class SignOnly(ncs.Scheme):
 # %% [markdown]
 # ## A run of it on the scalar plant, recorded, and the recording analyzed
 #
-# The classes above live in this notebook's namespace, the module `__main__`, so the scenario names
-# the scheme `"__main__:SignOnly"`, allowed to run by `plugins=["__main__"]` (a scenario is data:
-# ncs imports a scheme's module only when it is installed as a plug-in, entry-point group
-# ncs.schemes, or allowed). `ncs.simulate` and `ncs.open_recording` run in this process, so they
-# find it here.
+# The classes above live in this notebook's namespace, the module `__main__`. Given as the class
+# itself, `{"scheme.kind": SignOnly}`, the scenario names it `"__main__:SignOnly"` and allows exactly
+# that module to run (a scenario is data: ncs imports a scheme's module only when it is installed
+# as a plug-in, entry-point group ncs.schemes, or allowed). `ncs.simulate` and `ncs.open_recording`
+# run in this process, so they find it here; the results call it by its own `name`, "sign-only".
 #
-# `ncs up` and the command line run in processes of their own, which import the scheme from a
-# module instead: this file is one. With its folder on PYTHONPATH (every role of `ncs up` inherits
-# it), `scheme.kind = "own_scheme:SignOnly"` and `--allow-plugin own_scheme` (or
-# `NCS_ALLOW_PLUGINS=own_scheme`, or `ncs.load(..., plugins=["own_scheme"])`) select it. Importing
-# the module defines the classes and runs nothing else: the cell below runs only as the notebook
-# or script itself (`__name__ == "__main__"`).
+# `ncs up` runs every role in a process of its own, which imports the scheme by its module name:
+# a class of `__main__` is refused before any process starts, saying so. Put the classes in a
+# module beside the notebook (this file is one: `from own_scheme import SignOnly`), and `ncs.up`
+# gives its folder to the roles and runs it with the digest of `ncs.simulate` (docs/schemes.md).
+# Importing the module defines the classes and runs nothing else: the cell below runs only as the
+# notebook or script itself (`__name__ == "__main__"`).
 
 # %%
 if __name__ == "__main__":
     duration = 50.0 if os.environ.get("NCS_FULL") == "1" else 5.0
     # record.overwrite: a second run of this notebook replaces its own file (ncs overwrites none unless told to)
-    sc = ncs.load("scalar", {"scheme.kind": "__main__:SignOnly", "channel.gamma": 0.01, "duration": duration,
-                             "record.overwrite": True}, plugins=["__main__"])
+    sc = ncs.load("scalar", {"scheme.kind": SignOnly, "channel.gamma": 0.01, "duration": duration,
+                             "record.overwrite": True})
     run = ncs.simulate(sc, record="own_scheme.mcap")
+    assert run.summary.scheme == "sign-only"  # its own name, not "__main__:SignOnly"
     print(f"sign-only: R_s {run.summary.R_s:.3f} bit/s, {run.summary.packets} packets of 1 bit, "
           f"digest {run.summary.digest}")
     for check in run.checks:

@@ -37,6 +37,9 @@ PENDULUM = SCENARIOS / "pendulum.toml"
 # the notebooks of examples/ (Jupytext percent-format scripts), run as scripts (tests/test_examples.py)
 # and as notebooks (tests/test_notebooks.py), CI-sized unless NCS_FULL=1, within EXAMPLE_TIMEOUT (s)
 EXAMPLES = sorted((ROOT / "examples").glob("*.py"))
+# the worked example's scheme (examples/own_scheme.py), its classes alone: what a module beside a
+# notebook, or a notebook's cell, defines
+SIGN_ONLY_CLASSES = (ROOT / "examples" / "own_scheme.py").read_text().partition("\n# %% [markdown]\n# ## A run")[0]
 EXAMPLE_TIMEOUT = 600 if os.environ.get("NCS_FULL") == "1" else 180  # on a loaded 2-core machine
 # The pendulum broken by a wide margin: 1 bit per packet where eq. efkfek!!!45hgree asks for 6,
 # the disturbance that pushes the unstable mode hardest, every packet delayed by gamma. z runs

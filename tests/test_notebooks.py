@@ -17,7 +17,7 @@ from nbclient import NotebookClient
 from nbformat import NotebookNode
 
 from support import EXAMPLE_TIMEOUT as TIMEOUT
-from support import EXAMPLES
+from support import EXAMPLES, SIGN_ONLY_CLASSES
 
 OUTPUT_LIMIT = 20_000  # characters of text a cell may show (streams, text/plain, text/html): a page, not a dump
 KERNEL = "ncs-examples"  # the kernelspec the tests install: this interpreter's ipykernel
@@ -154,3 +154,54 @@ def test_a_figure_without_units_or_title_fails_its_cell(tmp_path: Path, jupyter:
     client.execute()
     errors = [o for o in notebook.cells[1].outputs if o.output_type == "error"]
     assert errors and "the x axis label 't' gives no unit in parentheses" in errors[0].evalue, notebook.cells[1].outputs
+
+
+# A notebook whose folder holds a scheme module (the worked example's classes as sign_only.py), run
+# under ncs.up, then the same classes defined in a cell of its own: given to ncs.up, refused before
+# any process starts (every child process of ncs is a subprocess.Popen, counted here).
+USER_SCHEME_CELLS = [
+    """import json, subprocess
+import ncs
+from sign_only import SignOnly
+sc = ncs.load("scalar", {"scheme.kind": SignOnly, "channel.gamma": 0.01, "duration": 1.0})
+sim, up = ncs.simulate(sc), ncs.up(sc, join_timeout=120)
+print(json.dumps([sc.scheme.kind, sim.summary.digest, up.summary.digest, up.summary.scheme, repr(up)]))""",
+    SIGN_ONLY_CLASSES,
+    """started = []
+class Counted(subprocess.Popen):
+    def __init__(self, *args, **kwargs):
+        started.append(str(args[0] if args else kwargs["args"]))
+        super().__init__(*args, **kwargs)
+subprocess.Popen, popen = Counted, subprocess.Popen
+cell = ncs.with_overrides(sc, {"scheme.kind": SignOnly})
+try:
+    ncs.up(cell, join_timeout=120)
+    refusal = None
+except ncs.ScenarioError as exc:
+    refusal = str(exc)
+finally:
+    subprocess.Popen = popen
+print(json.dumps([cell.scheme.kind, refusal, started, ncs.simulate(cell).summary.digest]))""",
+]
+
+
+@pytest.mark.timeout(2 * TIMEOUT)
+def test_a_scheme_beside_the_notebook_runs_under_up_and_one_of_a_cell_is_refused_before_start(
+        tmp_path: Path, jupyter: Path, monkeypatch: pytest.MonkeyPatch):
+    for name in ("PYTHONPATH", "NCS_ALLOW_PLUGINS"):  # the notebook's folder is all the kernel is given
+        monkeypatch.delenv(name, raising=False)
+    folder = tmp_path / "notebook"
+    folder.mkdir()
+    (folder / "sign_only.py").write_text(SIGN_ONLY_CLASSES)
+    notebook = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(c) for c in USER_SCHEME_CELLS])
+    NotebookClient(notebook, kernel_name=KERNEL, timeout=TIMEOUT, resources={"metadata": {"path": str(folder)}}).execute()
+    nbformat.write(notebook, tmp_path / "user_scheme.ipynb")  # what ran, to open when this fails
+
+    kind, sim, up, name, shown = json.loads(shown_text(notebook.cells[0].outputs[-1]))
+    assert kind == "sign_only:SignOnly" and up == sim and name == "sign-only", (kind, sim, up, name)
+    assert shown.startswith("<ncs.Run scalar, scheme sign-only:") and "sign_only:" not in shown, shown
+    kind, refusal, started, cell_digest = json.loads(shown_text(notebook.cells[2].outputs[-1]))
+    assert kind == "__main__:SignOnly" and started == [], (kind, started)
+    assert refusal is not None and refusal.startswith('scheme.kind = "__main__:SignOnly": the class is defined in '
+                                                      "__main__"), refusal
+    assert "Move the class to a module beside the notebook" in refusal and cell_digest == sim

@@ -10,6 +10,7 @@ import json
 import os
 import subprocess
 import sys
+import types
 from pathlib import Path
 from typing import ClassVar
 
@@ -20,7 +21,7 @@ from ncs.errors import ScenarioError
 from ncs.record import mcap as record
 from ncs.scheme.mode_kinds import RealMode
 
-from support import ROOT, SCENARIOS, leftovers, ncs_command, new_run_id
+from support import ROOT, SCENARIOS, SIGN_ONLY_CLASSES, leftovers, ncs_command, new_run_id
 
 SIGN_ONLY = (ROOT / "examples" / "own_scheme.py").read_text()
 SETS = ["channel.gamma=0.01", "duration=1"]  # the sign bit's gamma
@@ -324,3 +325,58 @@ def test_a_sweep_of_a_plugin_not_allowed_is_refused_before_its_first_point(tmp_p
                 tmp_path, PYTHONPATH=str(tmp_path / "site"))
     _refused(done, "tmp_sweep_scheme")
     assert not marker.exists() and not (tmp_path / "out").exists()
+
+
+@pytest.fixture
+def notebook_main(monkeypatch: pytest.MonkeyPatch) -> types.ModuleType:
+    """A `__main__` that defines the worked example's classes, as a notebook's cells do."""
+    main = types.ModuleType("__main__")
+    monkeypatch.setitem(sys.modules, "__main__", main)  # where dataclasses and ncs look the classes up
+    exec(compile(SIGN_ONLY_CLASSES, "<cell>", "exec"), main.__dict__)  # noqa: S102 - the example's own code
+    return main
+
+
+def _no_process(*args: object, **kwargs: object) -> None:
+    raise AssertionError(f"a process was started: {args}")
+
+
+@pytest.mark.parametrize("scenario", ["scalar", "fmu-maglev"])  # an FMU's check is a child process of its own
+def test_ncs_up_refuses_a_class_of_main_before_any_process_starts(scenario: str, notebook_main: types.ModuleType,
+                                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("NCS_ALLOW_PLUGINS", raising=False)
+    sc = ncs.load(scenario, {"scheme.kind": notebook_main.SignOnly, **dict(s.split("=") for s in SETS)})
+    assert sc.scheme.kind == "__main__:SignOnly"
+    monkeypatch.setattr(subprocess, "Popen", _no_process)  # every child of ncs (roles, the FMU's check) is one
+    with pytest.raises(ScenarioError) as refused:
+        ncs.up(sc, run_id=new_run_id("main-refused"))
+    message = str(refused.value)
+    assert message.startswith('scheme.kind = "__main__:SignOnly": the class is defined in __main__'), message
+    assert "none was started" in message and "Move the class to a module beside the notebook (e.g. sign_only.py)" in message
+
+
+def test_a_class_given_as_scheme_kind_runs_by_its_own_name(notebook_main: types.ModuleType,
+                                                           monkeypatch: pytest.MonkeyPatch) -> None:
+    """The class itself, to ncs.load and ncs.with_overrides: its "module:Class", that module allowed, and
+    the results say the scheme's own name (its summary, the Run's repr and card, a sweep's rows)."""
+    monkeypatch.delenv("NCS_ALLOW_PLUGINS", raising=False)
+    base = ncs.load("scalar", [*SETS])
+    sc = ncs.with_overrides(base, {"scheme.kind": notebook_main.SignOnly})
+    assert sc.scheme.kind == "__main__:SignOnly" and os.environ["NCS_ALLOW_PLUGINS"] == "__main__"
+    run = ncs.simulate(sc)
+    assert run.ok and run.summary.scheme == "sign-only"
+    assert str(run).splitlines()[0].endswith(", scheme sign-only") and "scheme sign-only:" in repr(run)
+    assert "scheme sign-only" in run._repr_html_() and "SignOnly" not in run._repr_html_()
+    assert ncs.sweep(sc, {"channel.gamma": [0.01]}).rows[0]["scheme"] == "sign-only"
+    assert ncs.simulate(base).summary.scheme == "timing"
+
+
+def test_a_class_no_module_names_is_refused_in_one_line(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("NCS_ALLOW_PLUGINS", raising=False)
+
+    class Local(ncs.Scheme):
+        name = "local"
+
+    with pytest.raises(ScenarioError, match=r"not found as '.*Local' in module 'test_plugins' \(a class inside a "
+                                            "function or another class"):
+        ncs.load("scalar", {"scheme.kind": Local})
+    assert "NCS_ALLOW_PLUGINS" not in os.environ  # nothing allowed for it
