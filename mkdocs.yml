@@ -19,6 +19,7 @@ nav:
   - The channel: channel.md
   - Shared networks: network.md
   - The no-timing schemes: no-timing.md
+  - Your own scheme: schemes.md
 markdown_extensions:
   - admonition
   - toc:
