@@ -12,7 +12,7 @@ import subprocess
 import sys
 import types
 from pathlib import Path
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import pytest
 
@@ -380,3 +380,21 @@ def test_a_class_no_module_names_is_refused_in_one_line(monkeypatch: pytest.Monk
                                             "function or another class"):
         ncs.load("scalar", {"scheme.kind": Local})
     assert "NCS_ALLOW_PLUGINS" not in os.environ  # nothing allowed for it
+
+
+@pytest.mark.parametrize(("run", "where"), [
+    (lambda sc: ncs.sweep(sc, {"channel.gamma": [0.01]}, jobs=2), "ncs.sweep with jobs = 2"),
+    (lambda sc: ncs.sweep(sc, {"channel.gamma": [0.01]}, runner="up"), 'ncs.sweep with runner "up"'),
+    (lambda sc: ncs.compare(sc, schemes=["timing", sc.scheme.kind], jobs=2), "ncs.compare with jobs = 2"),
+], ids=["sweep-jobs", "sweep-up", "compare-jobs"])
+def test_a_sweep_in_other_processes_refuses_a_class_of_main_before_any_starts(
+        run: Any, where: str, notebook_main: types.ModuleType, monkeypatch: pytest.MonkeyPatch) -> None:
+    from ncs.studies import engines
+
+    monkeypatch.delenv("NCS_ALLOW_PLUGINS", raising=False)
+    sc = ncs.load("scalar", {"scheme.kind": notebook_main.SignOnly, **dict(s.split("=") for s in SETS)})
+    monkeypatch.setattr(engines, "make", _no_process)  # the engine starts the workers: none may be made
+    monkeypatch.setattr(subprocess, "Popen", _no_process)
+    with pytest.raises(ScenarioError, match=rf'^scheme.kind = "__main__:SignOnly": .*; {where} runs it in processes '
+                                            "of their own, which cannot import it, so none was started"):
+        run(sc)
