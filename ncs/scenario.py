@@ -297,7 +297,8 @@ class Scheme(_Section):
     # "timing" (the paper's), "no-timing" (its trigger, t_s sent as tolerance cells since the last
     # packet), "no-timing-stamp" (t_s as a stamp over the run), "periodic" (period, bits), or
     # "module:Class" (a user's ncs.Scheme subclass, importable from PYTHONPATH; imported only when
-    # installed as a plug-in or allowed: --allow-plugin MODULE, NCS_ALLOW_PLUGINS)
+    # installed as a plug-in or allowed: --allow-plugin MODULE, NCS_ALLOW_PLUGINS; in Python the
+    # class itself, ncs.load(..., {"scheme.kind": MyScheme}); docs/schemes.md)
     kind: str = "timing"
     period: Seconds | None = None  # periodic: s between samples, a whole number of ticks
     bits: int | None = None  # periodic: bits per sample of each channel mode

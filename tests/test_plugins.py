@@ -354,16 +354,18 @@ def test_ncs_up_refuses_a_class_of_main_before_any_process_starts(scenario: str,
     assert "none was started" in message and "Move the class to a module beside the notebook (e.g. sign_only.py)" in message
 
 
-def test_a_class_given_as_scheme_kind_runs_by_its_own_name(notebook_main: types.ModuleType,
+def test_a_class_given_as_scheme_kind_runs_by_its_own_name(notebook_main: types.ModuleType, tmp_path: Path,
                                                            monkeypatch: pytest.MonkeyPatch) -> None:
     """The class itself, to ncs.load and ncs.with_overrides: its "module:Class", that module allowed, and
-    the results say the scheme's own name (its summary, the Run's repr and card, a sweep's rows)."""
+    the results say the scheme's own name (its summary, the Run's repr and card, a sweep's rows, the
+    recording read back as `ncs analyze` reads it)."""
     monkeypatch.delenv("NCS_ALLOW_PLUGINS", raising=False)
     base = ncs.load("scalar", [*SETS])
     sc = ncs.with_overrides(base, {"scheme.kind": notebook_main.SignOnly})
     assert sc.scheme.kind == "__main__:SignOnly" and os.environ["NCS_ALLOW_PLUGINS"] == "__main__"
-    run = ncs.simulate(sc)
+    run = ncs.simulate(sc, record=tmp_path / "own.mcap")
     assert run.ok and run.summary.scheme == "sign-only"
+    assert str(ncs.open_recording(tmp_path / "own.mcap")).splitlines()[0].endswith(", scheme sign-only")
     assert str(run).splitlines()[0].endswith(", scheme sign-only") and "scheme sign-only:" in repr(run)
     assert "scheme sign-only" in run._repr_html_() and "SignOnly" not in run._repr_html_()
     assert ncs.sweep(sc, {"channel.gamma": [0.01]}).rows[0]["scheme"] == "sign-only"
