@@ -581,7 +581,7 @@ def sweep(scenario: Scenario, axes: Mapping[str, Sequence[float]], *, seeds: int
     if not axes:
         raise ScenarioError("sweep: give at least one axis, e.g. {\"channel.gamma\": [0.01, 0.05]}")
     _check_engine("sweep", runner, seeds, jobs, cluster)
-    _elsewhere("ncs.sweep", [scenario.scheme.kind], runner, jobs, cluster)
+    _elsewhere("ncs.sweep", scenario, [scenario.scheme.kind], runner, jobs, cluster)
     grid = [sw.Axis(key, tuple(float(v) for v in values)) for key, values in axes.items()]
     base, out = _engine_inputs(scenario, record, runner, cluster)
     tasks = sw.tasks_for(base, _text(scenario), grid, seeds, out)  # every grid point validated before any run starts
@@ -602,15 +602,18 @@ def _check_engine(command: str, runner: str, seeds: int, jobs: int, cluster: str
                             "(local:N for N local workers)")
 
 
-def _elsewhere(command: str, kinds: Sequence[str], runner: str, jobs: int, cluster: str | None) -> None:
-    """A scheme of `kinds` defined in `__main__` refused before a sweep or comparison whose points run
-    in other processes (`jobs` > 1, a `cluster`, `runner` "up") starts one (ncs.plugins.refuse_main)."""
+def _elsewhere(command: str, sc: Scenario, kinds: Sequence[str], runner: str, jobs: int, cluster: str | None) -> None:
+    """A class of `__main__` in `sc`, its scheme.kind read as the schemes `kinds` its points run, refused
+    before a sweep or comparison whose points run in other processes (`jobs` > 1, a `cluster`,
+    `runner` "up") starts one (ncs.plugins.refuse_main)."""
     from ncs import plugins as plugins_module
 
     where = ("runner \"up\"" if runner == "up" else f"cluster {cluster}" if cluster is not None
              else f"jobs = {jobs}" if jobs > 1 else None)
-    for kind in kinds if where is not None else ():
-        plugins_module.refuse_main("scheme.kind", kind, f"{command} with {where}")
+    if where is not None:
+        tables = sc.model_dump()
+        tables["scheme"]["kind"] = list(kinds)
+        plugins_module.refuse_main_in(tables, f"{command} with {where}")
 
 
 def _engine_inputs(sc: Scenario, record: str | Path | None, runner: str,
@@ -643,7 +646,7 @@ def compare(scenario: Scenario, axis: Mapping[str, Sequence[float]] | None = Non
     from ncs.studies import engines
 
     _check_engine("compare", runner, seeds, jobs, cluster)
-    _elsewhere("ncs.compare", schemes, runner, jobs, cluster)
+    _elsewhere("ncs.compare", scenario, list(schemes), runner, jobs, cluster)
     if axis is not None and len(axis) != 1:
         raise ScenarioError(f"compare: one axis (got {len(axis)}), e.g. {{\"channel.gamma\": [0.01, 0.05]}}")
     cmp.parse_disturbances(",".join(disturbances))

@@ -28,11 +28,11 @@ from __future__ import annotations
 import importlib
 import os
 import sys
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Mapping
 from contextlib import contextmanager, nullcontext
 from importlib import metadata
 from pathlib import Path
-from typing import TypeVar
+from typing import Any, TypeVar
 
 from ncs.errors import ScenarioError
 
@@ -162,6 +162,18 @@ def refuse_main(key: str, value: str, command: str) -> None:
         f"started. Move the class to a module beside the notebook (e.g. {stem}.py), import it from there and give "
         f'the class itself ({{"{key}": {class_name}}}) or "{stem}:{class_name}" with plugins=["{stem}"]; '
         "ncs.simulate runs the class as it is")
+
+
+def refuse_main_in(values: Mapping[str, Any], command: str, prefix: str = "") -> None:
+    """`refuse_main` for every "module:Class" value of a scenario's tables (`values`, as its
+    model_dump gives them), whichever key holds it: every one is imported by the processes."""
+    for key, value in values.items():
+        items = value if isinstance(value, list) else [value]
+        for item in items:
+            if isinstance(item, Mapping):
+                refuse_main_in(item, command, f"{prefix}{key}.")
+            elif isinstance(item, str) and _is_module_name(item.partition(":")[2]):
+                refuse_main(f"{prefix}{key}", item, command)
 
 
 def named(cls: type) -> tuple[str, str]:

@@ -400,3 +400,14 @@ def test_a_sweep_in_other_processes_refuses_a_class_of_main_before_any_starts(
     with pytest.raises(ScenarioError, match=rf'^scheme.kind = "__main__:SignOnly": .*; {where} runs it in processes '
                                             "of their own, which cannot import it, so none was started"):
         run(sc)
+
+
+def test_a_class_of_main_is_refused_in_whichever_key_holds_it() -> None:
+    """Every "module:Class" a process would import, not only scheme.kind's (a table in a list too)."""
+    from ncs import plugins
+
+    plugins.refuse_main_in({"scheme": {"kind": "lab.schemes:Mine"}, "channel": {"gamma": 0.01}}, "ncs up")
+    for tables, key in (({"channel": {"loss": {"kind": "__main__:Burst"}}}, "channel.loss.kind"),
+                        ({"loops": [{"scheme": {"kind": ["timing", "__main__:Mine"]}}]}, "loops.scheme.kind")):
+        with pytest.raises(ScenarioError, match=rf'^{key} = "__main__:\w+": the class is defined in __main__'):
+            plugins.refuse_main_in(tables, "ncs up")

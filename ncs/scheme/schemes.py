@@ -269,7 +269,7 @@ def name_of(sc: Scenario) -> str:
 
 def load_elsewhere(sc: Scenario, command: str) -> Scheme:
     """The scheme as `load` gives it, for `command`, whose processes import it by its "module:Class"
-    themselves (the roles of `ncs up`, a sweep's workers): one defined in `__main__` is refused, with
-    what to do, before any of them starts (ncs.plugins.refuse_main)."""
-    plugins.refuse_main("scheme.kind", sc.scheme.kind, command)
+    themselves (the roles of `ncs up`, a sweep's workers): one defined in `__main__`, in this key or
+    any other, is refused, with what to do, before any of them starts (ncs.plugins.refuse_main)."""
+    plugins.refuse_main_in(sc.model_dump(), command)
     return load(sc)
