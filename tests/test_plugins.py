@@ -358,7 +358,7 @@ def test_a_class_given_as_scheme_kind_runs_by_its_own_name(notebook_main: types.
                                                            monkeypatch: pytest.MonkeyPatch) -> None:
     """The class itself, to ncs.load and ncs.with_overrides: its "module:Class", that module allowed, and
     the results say the scheme's own name (its summary, the Run's repr and card, a sweep's rows, the
-    recording read back as `ncs analyze` reads it)."""
+    recording read back as `ncs analyze` reads it, the theory report)."""
     monkeypatch.delenv("NCS_ALLOW_PLUGINS", raising=False)
     base = ncs.load("scalar", [*SETS])
     sc = ncs.with_overrides(base, {"scheme.kind": notebook_main.SignOnly})
@@ -369,6 +369,8 @@ def test_a_class_given_as_scheme_kind_runs_by_its_own_name(notebook_main: types.
     assert str(run).splitlines()[0].endswith(", scheme sign-only") and "scheme sign-only:" in repr(run)
     assert "scheme sign-only" in run._repr_html_() and "SignOnly" not in run._repr_html_()
     assert ncs.sweep(sc, {"channel.gamma": [0.01]}).rows[0]["scheme"] == "sign-only"
+    theory = ncs.theory(sc)
+    assert str(theory).splitlines()[0].endswith("; scheme sign-only") and "scheme sign-only:" in repr(theory)
     assert ncs.simulate(base).summary.scheme == "timing"
 
 

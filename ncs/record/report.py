@@ -52,7 +52,7 @@ def _mode_header(cm: ChannelMode) -> dict[str, Any]:
 
 def theory_report(design: Design) -> TheoryReport:
     sc = design.scenario
-    return TheoryReport(scenario=design.scenario.name, eigenvalues=tuple(m.eigenvalue for m in design.modal.modes),
+    return TheoryReport(scenario=sc.name, scheme=schemes.name_of(sc), eigenvalues=tuple(m.eigenvalue for m in design.modal.modes),
                         modes=tuple(ModeTheory(**_mode_header(cm), bounds=(*cm.bounds(), *_loss_bounds(design, cm)))
                                     for cm in design.channel_modes),
                         disturbance_through_u=input_disturbance_bound(design) if design.scenario.plant.w_through_u
@@ -435,7 +435,7 @@ def format_summary(s: RunSummary) -> str:
 
 
 def format_theory(t: TheoryReport) -> str:
-    lines = [f"{t.scenario}: eigenvalues " + ", ".join(_fmt(e) for e in t.eigenvalues)]
+    lines = [f"{t.scenario}: eigenvalues " + ", ".join(_fmt(e) for e in t.eigenvalues) + f"; scheme {t.scheme}"]
     for m in t.modes:
         lines.append(f"mode {m.mode} (lambda {_fmt(m.eigenvalue)}){_labelled(m)}, M {m.M:.4g} (true {m.M_true:.4g}), "
                      f"J {m.J:.6g} (> {m.J_floor:.6g}), rho0 {m.rho0:g}, b {m.b:g}, gamma {m.gamma:g}")

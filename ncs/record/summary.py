@@ -215,6 +215,7 @@ class TheoryReport:
     warnings: tuple[str, ...]
     disturbance_through_u: InputDisturbance | None = None  # only where w enters with u
     network: NetworkTheory | None = None  # only with a shared [network]
+    scheme: str = "timing"  # the scheme's own name (RunSummary.scheme)
 
     def to_pandas(self) -> pandas.DataFrame:
         """A row per (channel mode, bound): mode, kind, eigenvalue (its real and imaginary parts),
@@ -229,7 +230,8 @@ class TheoryReport:
     def __repr__(self) -> str:
         kinds = ", ".join(f"mode {m.mode} {m.kind}" for m in self.modes)
         invalid = sum(not b.valid for m in self.modes for b in m.bounds)
-        return (f"<ncs.TheoryReport {self.scenario}: {kinds}; {sum(len(m.bounds) for m in self.modes)} bounds, "
+        bounds = sum(len(m.bounds) for m in self.modes)
+        return (f"<ncs.TheoryReport {self.scenario}, scheme {self.scheme}: {kinds}; {bounds} bounds, "
                 f"{invalid} with hypotheses failing, {len(self.warnings)} warnings>")
 
     def _repr_html_(self) -> str:
@@ -249,7 +251,7 @@ class TheoryReport:
         """The report as `ncs theory --json` prints it."""
         through_u = {} if self.disturbance_through_u is None else {"disturbance_through_u": self.disturbance_through_u.to_dict()}
         network = {} if self.network is None else {"network": self.network.to_dict()}
-        return {"scenario": self.scenario, "eigenvalues": [complex_to_json(e) for e in self.eigenvalues],
+        return {"scenario": self.scenario, "scheme": self.scheme, "eigenvalues": [complex_to_json(e) for e in self.eigenvalues],
                 "modes": [m.to_dict() for m in self.modes], **through_u, **network, "warnings": list(self.warnings)}
 
 
