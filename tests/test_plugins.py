@@ -365,6 +365,7 @@ def test_a_class_given_as_scheme_kind_runs_by_its_own_name(notebook_main: types.
     assert sc.scheme.kind == "__main__:SignOnly" and os.environ["NCS_ALLOW_PLUGINS"] == "__main__"
     run = ncs.simulate(sc, record=tmp_path / "own.mcap")
     assert run.ok and run.summary.scheme == "sign-only"
+    assert not [c.detail for c in run.checks if "__main__" in c.detail or "SignOnly" in c.detail]
     assert str(ncs.open_recording(tmp_path / "own.mcap")).splitlines()[0].endswith(", scheme sign-only")
     assert str(run).splitlines()[0].endswith(", scheme sign-only") and "scheme sign-only:" in repr(run)
     assert "scheme sign-only" in run._repr_html_() and "SignOnly" not in run._repr_html_()

@@ -44,7 +44,7 @@ import math
 
 from ncs.numeric import exact
 from ncs.paper import cite
-from ncs.scheme import coding, theory
+from ncs.scheme import coding, schemes, theory
 from ncs.scheme.design import ChannelMode, Design
 
 
@@ -78,7 +78,7 @@ def hypotheses_fail(design: Design, cm: ChannelMode) -> str | None:
     of the module's docstring it does not meet, or eps >= rho0, where the bound is Lemma le:mine's."""
     sc = design.scenario
     if sc.scheme.kind != "timing":
-        return f'scheme.kind = "{sc.scheme.kind}": the bound is the paper\'s decoder\'s (scheme.kind = "timing")'
+        return f"scheme {schemes.name_of(sc)}: the bound is the paper's decoder's (scheme timing)"
     if sc.plant.kind == "fmu":
         return "an FMU plant is not the linear model the bound rests on"
     if not sc.scheme.localize:
