@@ -197,11 +197,14 @@ def folders() -> list[str]:
     for name in sorted(allowed()):
         top = sys.modules.get(name.partition(".")[0])
         file = getattr(top, "__file__", None)
-        if file:
-            path = Path(file).resolve()
-            folder = path.parent.parent if path.name == "__init__.py" else path.parent
-            if str(folder) not in out:
-                out.append(str(folder))
+        # a module's file, or each folder of a package (a namespace package, a folder without
+        # __init__.py, has no file): the folder above it is where it is found
+        places = [Path(file).resolve()] if file else [Path(p, "__init__.py").resolve()
+                                                       for p in getattr(top, "__path__", ())]
+        for path in places:
+            folder = str(path.parent.parent if path.name == "__init__.py" else path.parent)
+            if folder not in out:
+                out.append(folder)
     return out
 
 

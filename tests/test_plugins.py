@@ -414,3 +414,25 @@ def test_a_class_of_main_is_refused_in_whichever_key_holds_it() -> None:
                         ({"loops": [{"scheme": {"kind": ["timing", "__main__:Mine"]}}]}, "loops.scheme.kind")):
         with pytest.raises(ScenarioError, match=rf'^{key} = "__main__:\w+": the class is defined in __main__'):
             plugins.refuse_main_in(tables, "ncs up")
+
+
+@pytest.mark.timeout(300)
+def test_a_scheme_in_a_folder_without_init_runs_under_up_from_the_callers_path_alone(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A namespace package (a folder of modules, no __init__.py) on the caller's sys.path only: ncs.up
+    gives the roles the folder it was found in, and the run has the digest of ncs.simulate."""
+    import importlib
+
+    for name in ("PYTHONPATH", "NCS_ALLOW_PLUGINS"):
+        monkeypatch.delenv(name, raising=False)
+    package = tmp_path / "notebook" / "lab_ns_schemes"
+    package.mkdir(parents=True)
+    (package / "sign_only.py").write_text(SIGN_ONLY_CLASSES)
+    monkeypatch.syspath_prepend(str(tmp_path / "notebook"))
+    scheme = importlib.import_module("lab_ns_schemes.sign_only").SignOnly
+    sc = ncs.load("scalar", {"scheme.kind": scheme, **dict(s.split("=") for s in SETS)})
+    assert sc.scheme.kind == "lab_ns_schemes.sign_only:SignOnly"
+    run_id = new_run_id("namespace")
+    up = ncs.up(sc, run_id=run_id, join_timeout=60)
+    assert up.summary.digest == ncs.simulate(sc).summary.digest and up.summary.scheme == "sign-only"
+    assert not leftovers(run_id)
