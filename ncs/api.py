@@ -141,13 +141,18 @@ def _plain(key: str, value: Any) -> Any:
 
 
 def _named_classes(overrides: Mapping[str, Any]) -> dict[str, Any]:
-    """`overrides` with each class given as a value (`{"scheme.kind": MyScheme}`) as its "module:Class",
-    and that module allowed (ncs.plugins): the class given is what this process and those it starts run."""
+    """`overrides` with each class given as the value of a key that takes one (`{"scheme.kind": MyScheme}`,
+    a subclass of ncs.Scheme) as its "module:Class", and that module allowed (ncs.plugins): the class
+    given is what this process and those it starts run. A class of another base is refused, nothing allowed."""
     from ncs import plugins as plugins_module
+    from ncs.scheme.schemes import Scheme
 
+    bases: dict[str, type] = {"scheme.kind": Scheme}  # the keys whose value may be a class, and its base
     out = dict(overrides)
     for key, value in out.items():
-        if isinstance(value, type):
+        if isinstance(value, type) and key in bases:
+            if not issubclass(value, bases[key]):
+                raise ScenarioError(f"{key}: {value.__qualname__} is not a subclass of ncs.{bases[key].__name__}")
             out[key], module = plugins_module.named(value)
             plugins_module.allow([module], key)
     return out

@@ -375,7 +375,7 @@ def test_a_class_given_as_scheme_kind_runs_by_its_own_name(notebook_main: types.
     assert ncs.simulate(base).summary.scheme == "timing"
 
 
-def test_a_class_no_module_names_is_refused_in_one_line(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_class_no_module_names_or_of_another_base_is_refused_in_one_line(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.delenv("NCS_ALLOW_PLUGINS", raising=False)
 
     class Local(ncs.Scheme):
@@ -384,7 +384,11 @@ def test_a_class_no_module_names_is_refused_in_one_line(monkeypatch: pytest.Monk
     with pytest.raises(ScenarioError, match=r"not found as '.*Local' in module 'test_plugins' \(a class inside a "
                                             "function or another class"):
         ncs.load("scalar", {"scheme.kind": Local})
-    assert "NCS_ALLOW_PLUGINS" not in os.environ  # nothing allowed for it
+    with pytest.raises(ScenarioError, match=r"^scheme.kind: int is not a subclass of ncs.Scheme$"):
+        ncs.load("scalar", {"scheme.kind": int})
+    with pytest.raises(ScenarioError, match=r"^channel.gamma: give a number, .* not a type$"):
+        ncs.load("scalar", {"channel.gamma": Local})
+    assert "NCS_ALLOW_PLUGINS" not in os.environ  # nothing allowed for any of them
 
 
 @pytest.mark.parametrize(("run", "where"), [
