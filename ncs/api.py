@@ -633,12 +633,13 @@ def _engine_inputs(sc: Scenario, record: str | Path | None, runner: str,
 
 
 def compare(scenario: Scenario, axis: Mapping[str, Sequence[float]] | None = None, *,
-            schemes: Sequence[str] = ("timing", "no-timing", "periodic"), seeds: int = 1, jobs: int = 1,
+            schemes: Sequence[str | type] = ("timing", "no-timing", "periodic"), seeds: int = 1, jobs: int = 1,
             cluster: str | None = None, runner: str = "sim", record: str | Path | None = None,
             progress: Callable[[Progress], Any] | None = None,
             stopped: Callable[[], bool] = lambda: False,
             disturbances: Sequence[str] = ("scenario", "worst")) -> Comparison:
-    """The same points of `scenario` through each of `schemes` (ncs.studies.compare): `axis` one
+    """The same points of `scenario` through each of `schemes` (scheme.kind values, or a user's
+    ncs.Scheme subclass itself, as `load` takes it; ncs.studies.compare): `axis` one
     key and its values (`{"channel.gamma": [0.01, 0.05]}`; none: the scenario's own gamma), `seeds`
     runs each, on the engine of `sweep` (`jobs`, `cluster`, `runner`, `record`, `progress` and
     `stopped` as there), under each of `disturbances`: "scenario" (its own
@@ -651,7 +652,8 @@ def compare(scenario: Scenario, axis: Mapping[str, Sequence[float]] | None = Non
     from ncs.studies import engines
 
     _check_engine("compare", runner, seeds, jobs, cluster)
-    _elsewhere("ncs.compare", scenario, list(schemes), runner, jobs, cluster)
+    kinds = [str(_named_classes({"scheme.kind": s})["scheme.kind"]) for s in schemes]  # a class as its module:Class
+    _elsewhere("ncs.compare", scenario, kinds, runner, jobs, cluster)
     if axis is not None and len(axis) != 1:
         raise ScenarioError(f"compare: one axis (got {len(axis)}), e.g. {{\"channel.gamma\": [0.01, 0.05]}}")
     cmp.parse_disturbances(",".join(disturbances))
@@ -660,7 +662,7 @@ def compare(scenario: Scenario, axis: Mapping[str, Sequence[float]] | None = Non
     with _ctrl_c_stops(stopped) as stop, _shown(progress, "compare") as shown:
         engine = engines.make(runner, jobs, cluster, stop)
         try:
-            return cmp.run(base, _text(scenario), key, [float(v) for v in values], list(schemes), seeds, engine,
+            return cmp.run(base, _text(scenario), key, [float(v) for v in values], kinds, seeds, engine,
                            record_dir=out, progress=shown, stopped=stop, disturbances=tuple(disturbances))
         finally:
             engine.close()

@@ -440,3 +440,13 @@ def test_a_scheme_in_a_folder_without_init_runs_under_up_from_the_callers_path_a
     up = ncs.up(sc, run_id=run_id, join_timeout=60)
     assert up.summary.digest == ncs.simulate(sc).summary.digest and up.summary.scheme == "sign-only"
     assert not leftovers(run_id)
+
+
+def test_a_comparison_takes_the_class_and_shows_the_schemes_own_name(notebook_main: types.ModuleType,
+                                                                       monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("NCS_ALLOW_PLUGINS", raising=False)
+    c = ncs.compare(ncs.load("scalar", [*SETS]), schemes=["timing", notebook_main.SignOnly], disturbances=["scenario"])
+    assert c.schemes == ("timing", "__main__:SignOnly") and [r.shown for r in c.rows] == ["timing", "sign-only"]
+    assert c.row("__main__:SignOnly", 0.01).ok and c.to_pandas()["name"].tolist() == ["timing", "sign-only"]
+    shown = [str(c), repr(c), c._repr_html_()]
+    assert all("sign-only" in s and "__main__" not in s and "SignOnly" not in s for s in shown), shown

@@ -24,7 +24,7 @@ import itertools
 import math
 import statistics
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -82,10 +82,16 @@ class CompareRow:
     ok: bool  # it has, every run ran and held every guarantee, and R_s stayed within `bound`
     error: str  # why not, when a run failed or the scheme has no design at this point
     label: str = ""  # what its numbers hold under: the stamp's H, the period's floor (ChannelMode.label)
+    name: str = ""  # the scheme's own name (Scheme.name), which the table and figure show; "": `scheme`
+
+    @property
+    def shown(self) -> str:
+        """The scheme as a person reads it: its own name, not the "module:Class" that selected it."""
+        return self.name or self.scheme
 
     def to_dict(self) -> dict[str, Any]:
         """The row as JSON holds it: the axis key's column named by the key, nan as None."""
-        out: dict[str, Any] = {"scheme": self.scheme, self.key: self.value, "disturbance": self.disturbance,
+        out: dict[str, Any] = {"scheme": self.scheme, "name": self.shown, self.key: self.value, "disturbance": self.disturbance,
                                "conditions": self.conditions, "horizon_s": self.horizon_s}
         out.update({k: getattr(self, k) for k in ("seeds", "R_s_mean", "R_s_std", "R_s_min", "R_s_max", "packets",
                                                   "bits_per_packet", "worst_post_ratio", "bound", "data_rate",
@@ -138,7 +144,8 @@ class Comparison:
 
     def __repr__(self) -> str:
         stopped = ", stopped early" if self.partial else ""
-        return (f"<ncs.Comparison {self.scenario}: {', '.join(self.schemes)} against {self.key}, {len(self.rows)} rows "
+        shown = ", ".join(dict.fromkeys(r.shown for r in self.rows))
+        return (f"<ncs.Comparison {self.scenario}: {shown} against {self.key}, {len(self.rows)} rows "
                 f"of {len(self.runs)} runs{stopped}, {'ok' if self.ok else 'NOT ok'}>")
 
     def __str__(self) -> str:
@@ -146,7 +153,7 @@ class Comparison:
 
     def _repr_html_(self) -> str:
         head = ("disturbance", "scheme", self.key, "seeds", "R_s mean (bit/s)", "its bound", "A/ln 2", "bits/packet", "ok")
-        rows = [(r.disturbance, r.scheme, display.number(r.value, 6), r.seeds, display.number(r.R_s_mean),
+        rows = [(r.disturbance, r.shown, display.number(r.value, 6), r.seeds, display.number(r.R_s_mean),
                  display.number(r.bound), display.number(r.data_rate), r.bits_per_packet,
                  "yes" if r.ok else "NO" if r.designed else f"- ({r.error})") for r in self.rows]
         return display.card(f"{repr(self)[1:-1]}; runs of H = {self.horizon_s:g} s",
@@ -249,9 +256,7 @@ def plan(base: scenario.Scenario, text: str, key: str, values: Sequence[float], 
     """The runs of every (disturbance, scheme, value, seed), each validated; and the rows that have
     no design, with why (the scheme's own ScenarioError): those are rows, not runs."""
     check_axis(base, key, values)
-    for kind in schemes:
-        if kind != "periodic":  # its period and bits are chosen per point; naming no scheme is the command's error
-            schemes_module.load(scenario.with_values(base, {KIND: kind}, f"--schemes {kind}"))
+    scheme_names(base, schemes)  # naming no scheme is the command's error
     tasks: list[Task] = []
     undesigned: dict[Where, str] = {}
     for under, kind, value in itertools.product(disturbances, schemes, values):
@@ -271,6 +276,13 @@ def plan(base: scenario.Scenario, text: str, key: str, values: Sequence[float], 
                                    None if record_dir is None else str(record_dir / f"{base.name}-{label}.mcap"),
                                    tags=((DISTURBANCE, under),)))
     return tasks, undesigned
+
+
+def scheme_names(base: scenario.Scenario, schemes: Sequence[str]) -> dict[str, str]:
+    """Each scheme.kind of `schemes` and the scheme's own name (Scheme.name); a ScenarioError for one
+    that names no scheme. The periodic baseline is that kind: its period and bits are chosen per point."""
+    return {kind: kind if kind == "periodic" else
+            schemes_module.name_of(scenario.with_values(base, {KIND: kind}, f"--schemes {kind}")) for kind in schemes}
 
 
 def _bound(run: dict[str, Any]) -> float:
@@ -295,9 +307,11 @@ def _over_bound(good: list[dict[str, Any]]) -> str:
 
 def rows(runs: list[dict[str, Any]], key: str, values: Sequence[float], schemes: Sequence[str],
          undesigned: dict[Where, str], conditions_of: Callable[[str, float], str],
-         horizon_of: Callable[[float], float], disturbances: Sequence[str] = DISTURBANCES) -> tuple[CompareRow, ...]:
+         horizon_of: Callable[[float], float], disturbances: Sequence[str] = DISTURBANCES,
+         names: Mapping[str, str] | None = None) -> tuple[CompareRow, ...]:
     """A row per (disturbance, scheme, value), in the order asked for: the runs' figures over the
-    seeds; `conditions_of(disturbance, value)` and `horizon_of(value)` say what each ran under."""
+    seeds; `conditions_of(disturbance, value)` and `horizon_of(value)` say what each ran under;
+    `names` the schemes' own names by scheme.kind (`scheme_names`)."""
     out = []
     for under, kind, value in itertools.product(disturbances, schemes, values):
         where = (under, kind, value)
@@ -322,7 +336,7 @@ def rows(runs: list[dict[str, Any]], key: str, values: Sequence[float], schemes:
             assumptions_held=sum(bool(r["assumptions_held"]) for r in good),
             designed=where not in undesigned,
             ok=bool(good) and len(good) == len(group) and all(r["ok"] for r in good) and not over, error=error,
-            label=good[0]["label"] if good else ""))
+            label=good[0]["label"] if good else "", name=(names or {}).get(kind, kind)))
     return tuple(out)
 
 
@@ -353,7 +367,8 @@ def run(base: scenario.Scenario, text: str, key: str, values: Sequence[float], s
                       disturbances=tuple(disturbances),
                       rows=rows(result.rows, key, values, schemes, undesigned,
                                 lambda under, value: conditions(point(under, value)),
-                                lambda value: point("scenario", value).duration, disturbances),
+                                lambda value: point("scenario", value).duration, disturbances,
+                                scheme_names(base, schemes)),
                       runs=result.rows, checks=result.checks, wall_seconds=time.perf_counter() - start,
                       partial=result.partial)
 
@@ -375,7 +390,7 @@ def _figure_parts(c: Comparison, title: str) -> tuple[str, str, list[Any]]:
         curves = []
         for kind in c.schemes:
             rows = [c.row(kind, v, under) for v in c.values]
-            curves.append(SchemeCurve(scheme=kind, x=list(c.values), mean=[r.R_s_mean for r in rows],
+            curves.append(SchemeCurve(scheme=rows[0].shown, x=list(c.values), mean=[r.R_s_mean for r in rows],
                                       low=[r.R_s_min for r in rows], high=[r.R_s_max for r in rows],
                                       bound=[r.bound for r in rows], seeds=max(r.seeds for r in rows),
                                       labels=[r.label for r in rows]))
@@ -406,7 +421,7 @@ def format_rows(c: Comparison) -> str:
     for r in c.rows:
         ratio = "-" if r.worst_post_ratio is None else f"{r.worst_post_ratio:.3g}"
         channel = f" {r.lost:>6.3g} {r.delays_over_gamma:>6.3g} {r.assumptions_held:>5}" if network else ""
-        lines.append(f"{r.disturbance:<11} {r.scheme:<12} {r.value:>14.6g} {r.seeds:>5} {r.R_s_mean:>9.4g} "
+        lines.append(f"{r.disturbance:<11} {r.shown:<12} {r.value:>14.6g} {r.seeds:>5} {r.R_s_mean:>9.4g} "
                      f"{r.R_s_std:>7.3g} {r.R_s_min:>7.4g} {r.R_s_max:>7.4g} {r.packets:>8.4g} {r.bits_per_packet:>8} "
                      f"{ratio:>10} {r.bound:>8.4g} {r.data_rate:>7.4g} "
                      f"{'yes' if r.ok else 'NO' if r.designed else '-':>3}{channel}"
