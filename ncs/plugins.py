@@ -160,8 +160,8 @@ def refuse_main(key: str, value: str, command: str) -> None:
         f'{key} = "{value}": the class is defined in __main__ (a notebook cell or the script being run), which only '
         f"this process has; {command} runs it in processes of their own, which cannot import it, so none was "
         f"started. Move the class to a module beside the notebook (e.g. {stem}.py), import it from there and give "
-        f'the class itself ({{"{key}": {class_name}}}) or "{stem}:{class_name}" with plugins=["{stem}"]; '
-        "ncs.simulate runs the class as it is")
+        f'the class itself ({{"{key}": {class_name}}}) or "{stem}:{class_name}" allowed (plugins=["{stem}"], '
+        f"--allow-plugin {stem}); ncs.simulate runs the class as it is")
 
 
 def refuse_main_in(values: Mapping[str, Any], command: str, prefix: str = "") -> None:
