@@ -22,6 +22,7 @@ nav:
       - "Foxglove: layouts and schemas": foxglove.md
       - What a scenario may make ncs do: trust.md
       - Plug-ins: plugins.md
+      - Your own scheme: schemes.md
   - The paper in ncs:
       - Where the paper is loose: paper.md
       - The paper's figures: figures.md

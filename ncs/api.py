@@ -83,7 +83,7 @@ class Run:
 
     def __repr__(self) -> str:
         s = self.summary
-        return (f"<ncs.Run {s.scenario}: {s.ticks} of {self.planned} ticks, R_s {s.R_s:.4g} bit/s, "
+        return (f"<ncs.Run {s.scenario}, scheme {s.scheme}: {s.ticks} of {self.planned} ticks, R_s {s.R_s:.4g} bit/s, "
                 f"{'ok' if self.ok else 'NOT ok'}, digest {s.digest}>")
 
     def __str__(self) -> str:
@@ -140,6 +140,30 @@ def _plain(key: str, value: Any) -> Any:
     return value
 
 
+def _named_classes(overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """`overrides` with each class given as the value of a key that takes one (`{"scheme.kind": MyScheme}`,
+    a subclass of ncs.Scheme) as its "module:Class", and that module allowed (ncs.plugins): the class
+    given is what this process and those it starts run. A class of another base is refused, nothing allowed."""
+    from ncs import plugins as plugins_module
+    from ncs.network.delay import DelayLaw
+    from ncs.network.loss import LossLaw
+    from ncs.network.models import NetworkModel
+    from ncs.plants.disturbance import DisturbanceLaw
+    from ncs.scheme.schemes import Scheme
+
+    bases: dict[str, type] = {  # the keys whose value may be a class, and its base
+        "scheme.kind": Scheme, "plant.disturbance.kind": DisturbanceLaw, "network.kind": NetworkModel,
+        "channel.delay.kind": DelayLaw, "channel.loss.kind": LossLaw}
+    out = dict(overrides)
+    for key, value in out.items():
+        if isinstance(value, type) and key in bases:
+            if not issubclass(value, bases[key]):
+                raise ScenarioError(f"{key}: {value.__qualname__} is not a subclass of ncs.{bases[key].__name__}")
+            out[key], module = plugins_module.named(value)
+            plugins_module.allow([module], key)
+    return out
+
+
 def assignments(overrides: Mapping[str, Any] | None) -> list[str]:
     """`{"channel.gamma": 0.05}` -> `["channel.gamma=0.05"]`, what `ncs ... --set` takes."""
     return [f"{key}={_toml_value(key, value)}" for key, value in (overrides or {}).items()]
@@ -150,10 +174,11 @@ def load(source: str | Path | Mapping[str, Any], overrides: Mapping[str, Any] | 
     """`source`: a scenario file (or the name of one ncs ships: "pendulum", or the scenario's tables
     as a dict, as its TOML would hold them), validated, with `overrides` applied as dotted keys
     (`{"channel.gamma": 0.05}` is `--set channel.gamma=0.05`; a list of such "KEY=VALUE"
-    strings is taken as written). `plugins` are modules its "module:Class" values may import,
+    strings is taken as written; a class, `{"scheme.kind": MyScheme}`, is set as its "module:Class",
+    its module allowed). `plugins` are modules its "module:Class" values may import,
     which runs their code: allowed from here on, in this process and those it starts (ncs.plugins)."""
     _allow(plugins)
-    sets = assignments(overrides) if isinstance(overrides, Mapping) else list(overrides or ())
+    sets = assignments(_named_classes(overrides)) if isinstance(overrides, Mapping) else list(overrides or ())
     if isinstance(source, Mapping):
         data = scenario_module.apply_overrides(copy.deepcopy(dict(source)), sets)
         return scenario_module.from_dict(data, "the scenario given as a dict")
@@ -322,8 +347,11 @@ def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | No
     from ncs.runtime.roster import single_loop
     from ncs.runtime.spec import RunSpec
     from ncs.scheme import design as design_module
+    from ncs.scheme import schemes
 
     single_loop(scenario, "ncs up")  # not yet: one process per role per loop and a network process
+    # the scheme the roles import, found here first: a class they could not import is refused before any process starts
+    schemes.load_elsewhere(scenario, "ncs up")
     check_wait_viewer(scenario, wait_viewer)
     keep_time = KeepTime(sched_fifo, mlock)
     if keep_time.args() and scenario.clock.mode != "realtime":
@@ -554,6 +582,7 @@ def sweep(scenario: Scenario, axes: Mapping[str, Sequence[float]], *, seeds: int
     if not axes:
         raise ScenarioError("sweep: give at least one axis, e.g. {\"channel.gamma\": [0.01, 0.05]}")
     _check_engine("sweep", runner, seeds, jobs, cluster)
+    _elsewhere("ncs.sweep", scenario, [scenario.scheme.kind], runner, jobs, cluster)
     grid = [sw.Axis(key, tuple(float(v) for v in values)) for key, values in axes.items()]
     base, out = _engine_inputs(scenario, record, runner, cluster)
     tasks = sw.tasks_for(base, _text(scenario), grid, seeds, out)  # every grid point validated before any run starts
@@ -574,6 +603,20 @@ def _check_engine(command: str, runner: str, seeds: int, jobs: int, cluster: str
                             "(local:N for N local workers)")
 
 
+def _elsewhere(command: str, sc: Scenario, kinds: Sequence[str], runner: str, jobs: int, cluster: str | None) -> None:
+    """A class of `__main__` in `sc`, its scheme.kind read as the schemes `kinds` its points run, refused
+    before a sweep or comparison whose points run in other processes (`jobs` > 1, a `cluster`,
+    `runner` "up") starts one (ncs.plugins.refuse_main)."""
+    from ncs import plugins as plugins_module
+
+    where = ("runner \"up\"" if runner == "up" else f"cluster {cluster}" if cluster is not None
+             else f"jobs = {jobs}" if jobs > 1 else None)
+    if where is not None:
+        tables = sc.model_dump()
+        tables["scheme"]["kind"] = list(kinds)
+        plugins_module.refuse_main_in(tables, f"{command} with {where}")
+
+
 def _engine_inputs(sc: Scenario, record: str | Path | None, runner: str,
                    cluster: str | None) -> tuple[Scenario, Path | None]:
     """(the scenario, the recordings' folder) as the engine's tasks take them."""
@@ -586,12 +629,13 @@ def _engine_inputs(sc: Scenario, record: str | Path | None, runner: str,
 
 
 def compare(scenario: Scenario, axis: Mapping[str, Sequence[float]] | None = None, *,
-            schemes: Sequence[str] = ("timing", "no-timing", "periodic"), seeds: int = 1, jobs: int = 1,
+            schemes: Sequence[str | type] = ("timing", "no-timing", "periodic"), seeds: int = 1, jobs: int = 1,
             cluster: str | None = None, runner: str = "sim", record: str | Path | None = None,
             progress: Callable[[Progress], Any] | None = None,
             stopped: Callable[[], bool] = lambda: False,
             disturbances: Sequence[str] = ("scenario", "worst")) -> Comparison:
-    """The same points of `scenario` through each of `schemes` (ncs.studies.compare): `axis` one
+    """The same points of `scenario` through each of `schemes` (scheme.kind values, or a user's
+    ncs.Scheme subclass itself, as `load` takes it; ncs.studies.compare): `axis` one
     key and its values (`{"channel.gamma": [0.01, 0.05]}`; none: the scenario's own gamma), `seeds`
     runs each, on the engine of `sweep` (`jobs`, `cluster`, `runner`, `record`, `progress` and
     `stopped` as there), under each of `disturbances`: "scenario" (its own
@@ -604,6 +648,8 @@ def compare(scenario: Scenario, axis: Mapping[str, Sequence[float]] | None = Non
     from ncs.studies import engines
 
     _check_engine("compare", runner, seeds, jobs, cluster)
+    kinds = [str(_named_classes({"scheme.kind": s})["scheme.kind"]) for s in schemes]  # a class as its module:Class
+    _elsewhere("ncs.compare", scenario, kinds, runner, jobs, cluster)
     if axis is not None and len(axis) != 1:
         raise ScenarioError(f"compare: one axis (got {len(axis)}), e.g. {{\"channel.gamma\": [0.01, 0.05]}}")
     cmp.parse_disturbances(",".join(disturbances))
@@ -612,7 +658,7 @@ def compare(scenario: Scenario, axis: Mapping[str, Sequence[float]] | None = Non
     with _ctrl_c_stops(stopped) as stop, _shown(progress, "compare") as shown:
         engine = engines.make(runner, jobs, cluster, stop)
         try:
-            return cmp.run(base, _text(scenario), key, [float(v) for v in values], list(schemes), seeds, engine,
+            return cmp.run(base, _text(scenario), key, [float(v) for v in values], kinds, seeds, engine,
                            record_dir=out, progress=shown, stopped=stop, disturbances=tuple(disturbances))
         finally:
             engine.close()
@@ -620,8 +666,9 @@ def compare(scenario: Scenario, axis: Mapping[str, Sequence[float]] | None = Non
 
 def with_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:
     """`scenario` with the dotted keys of `overrides` set (`{"channel.gamma": 0.05}`), applied to its
-    value (no file is read again; a loaded one keeps where it came from)."""
-    return scenario_module.overridden(scenario, assignments(overrides))
+    value (no file is read again; a loaded one keeps where it came from). A class given as a value
+    (`{"scheme.kind": MyScheme}`) is set as its "module:Class" and its module allowed, as by `load`."""
+    return scenario_module.overridden(scenario, assignments(_named_classes(overrides)))
 
 
 __all__ = ["Check", "LoopsRun", "LoopsSummary", "Run", "RunSummary", "Scenario", "Sweep", "TheoryReport", "capacity",

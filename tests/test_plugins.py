@@ -10,8 +10,9 @@ import json
 import os
 import subprocess
 import sys
+import types
 from pathlib import Path
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import pytest
 
@@ -20,7 +21,7 @@ from ncs.errors import ScenarioError
 from ncs.record import mcap as record
 from ncs.scheme.mode_kinds import RealMode
 
-from support import ROOT, SCENARIOS, leftovers, ncs_command, new_run_id
+from support import ROOT, SCENARIOS, SIGN_ONLY_CLASSES, leftovers, ncs_command, new_run_id
 
 SIGN_ONLY = (ROOT / "examples" / "own_scheme.py").read_text()
 SETS = ["channel.gamma=0.01", "duration=1"]  # the sign bit's gamma
@@ -324,3 +325,128 @@ def test_a_sweep_of_a_plugin_not_allowed_is_refused_before_its_first_point(tmp_p
                 tmp_path, PYTHONPATH=str(tmp_path / "site"))
     _refused(done, "tmp_sweep_scheme")
     assert not marker.exists() and not (tmp_path / "out").exists()
+
+
+@pytest.fixture
+def notebook_main(monkeypatch: pytest.MonkeyPatch) -> types.ModuleType:
+    """A `__main__` that defines the worked example's classes, as a notebook's cells do."""
+    main = types.ModuleType("__main__")
+    monkeypatch.setitem(sys.modules, "__main__", main)  # where dataclasses and ncs look the classes up
+    exec(compile(SIGN_ONLY_CLASSES, "<cell>", "exec"), main.__dict__)  # noqa: S102 - the example's own code
+    return main
+
+
+def _no_process(*args: object, **kwargs: object) -> None:
+    raise AssertionError(f"a process was started: {args}")
+
+
+@pytest.mark.parametrize("scenario", ["scalar", "fmu-maglev"])  # an FMU's check is a child process of its own
+def test_ncs_up_refuses_a_class_of_main_before_any_process_starts(scenario: str, notebook_main: types.ModuleType,
+                                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("NCS_ALLOW_PLUGINS", raising=False)
+    sc = ncs.load(scenario, {"scheme.kind": notebook_main.SignOnly, **dict(s.split("=") for s in SETS)})
+    assert sc.scheme.kind == "__main__:SignOnly"
+    monkeypatch.setattr(subprocess, "Popen", _no_process)  # every child of ncs (roles, the FMU's check) is one
+    with pytest.raises(ScenarioError) as refused:
+        ncs.up(sc, run_id=new_run_id("main-refused"))
+    message = str(refused.value)
+    assert message.startswith('scheme.kind = "__main__:SignOnly": the class is defined in __main__'), message
+    assert "none was started" in message and "Move the class to a module beside the notebook (e.g. sign_only.py)" in message
+
+
+def test_a_class_given_as_scheme_kind_runs_by_its_own_name(notebook_main: types.ModuleType, tmp_path: Path,
+                                                           monkeypatch: pytest.MonkeyPatch) -> None:
+    """The class itself, to ncs.load and ncs.with_overrides: its "module:Class", that module allowed, and
+    the results say the scheme's own name (its summary, the Run's repr and card, a sweep's rows, the
+    recording read back as `ncs analyze` reads it, the theory report)."""
+    monkeypatch.delenv("NCS_ALLOW_PLUGINS", raising=False)
+    base = ncs.load("scalar", [*SETS])
+    sc = ncs.with_overrides(base, {"scheme.kind": notebook_main.SignOnly})
+    assert sc.scheme.kind == "__main__:SignOnly" and os.environ["NCS_ALLOW_PLUGINS"] == "__main__"
+    run = ncs.simulate(sc, record=tmp_path / "own.mcap")
+    assert run.ok and run.summary.scheme == "sign-only"
+    assert not [c.detail for c in run.checks if "__main__" in c.detail or "SignOnly" in c.detail]
+    assert str(ncs.open_recording(tmp_path / "own.mcap")).splitlines()[0].endswith(", scheme sign-only")
+    assert str(run).splitlines()[0].endswith(", scheme sign-only") and "scheme sign-only:" in repr(run)
+    assert "scheme sign-only" in run._repr_html_() and "SignOnly" not in run._repr_html_()
+    assert ncs.sweep(sc, {"channel.gamma": [0.01]}).rows[0]["scheme"] == "sign-only"
+    theory = ncs.theory(sc)
+    assert str(theory).splitlines()[0].endswith("; scheme sign-only") and "scheme sign-only:" in repr(theory)
+    assert ncs.simulate(base).summary.scheme == "timing"
+
+
+def test_a_class_no_module_names_or_of_another_base_is_refused_in_one_line(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("NCS_ALLOW_PLUGINS", raising=False)
+
+    class Local(ncs.Scheme):
+        name = "local"
+
+    with pytest.raises(ScenarioError, match=r"not found as '.*Local' in module 'test_plugins' \(a class inside a "
+                                            "function or another class"):
+        ncs.load("scalar", {"scheme.kind": Local})
+    with pytest.raises(ScenarioError, match=r"^scheme.kind: int is not a subclass of ncs.Scheme$"):
+        ncs.load("scalar", {"scheme.kind": int})
+    with pytest.raises(ScenarioError, match=r"^channel.gamma: give a number, .* not a type$"):
+        ncs.load("scalar", {"channel.gamma": Local})
+    assert "NCS_ALLOW_PLUGINS" not in os.environ  # nothing allowed for any of them
+
+
+@pytest.mark.parametrize(("run", "where"), [
+    (lambda sc: ncs.sweep(sc, {"channel.gamma": [0.01]}, jobs=2), "ncs.sweep with jobs = 2"),
+    (lambda sc: ncs.sweep(sc, {"channel.gamma": [0.01]}, runner="up"), 'ncs.sweep with runner "up"'),
+    (lambda sc: ncs.compare(sc, schemes=["timing", sc.scheme.kind], jobs=2), "ncs.compare with jobs = 2"),
+], ids=["sweep-jobs", "sweep-up", "compare-jobs"])
+def test_a_sweep_in_other_processes_refuses_a_class_of_main_before_any_starts(
+        run: Any, where: str, notebook_main: types.ModuleType, monkeypatch: pytest.MonkeyPatch) -> None:
+    from ncs.studies import engines
+
+    monkeypatch.delenv("NCS_ALLOW_PLUGINS", raising=False)
+    sc = ncs.load("scalar", {"scheme.kind": notebook_main.SignOnly, **dict(s.split("=") for s in SETS)})
+    monkeypatch.setattr(engines, "make", _no_process)  # the engine starts the workers: none may be made
+    monkeypatch.setattr(subprocess, "Popen", _no_process)
+    with pytest.raises(ScenarioError, match=rf'^scheme.kind = "__main__:SignOnly": .*; {where} runs it in processes '
+                                            "of their own, which cannot import it, so none was started"):
+        run(sc)
+
+
+def test_a_class_of_main_is_refused_in_whichever_key_holds_it() -> None:
+    """Every "module:Class" a process would import, not only scheme.kind's (a table in a list too)."""
+    from ncs import plugins
+
+    plugins.refuse_main_in({"scheme": {"kind": "lab.schemes:Mine"}, "channel": {"gamma": 0.01}}, "ncs up")
+    for tables, key in (({"channel": {"loss": {"kind": "__main__:Burst"}}}, "channel.loss.kind"),
+                        ({"loops": [{"scheme": {"kind": ["timing", "__main__:Mine"]}}]}, "loops.scheme.kind")):
+        with pytest.raises(ScenarioError, match=rf'^{key} = "__main__:\w+": the class is defined in __main__'):
+            plugins.refuse_main_in(tables, "ncs up")
+
+
+@pytest.mark.timeout(300)
+def test_a_scheme_in_a_folder_without_init_runs_under_up_from_the_callers_path_alone(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A namespace package (a folder of modules, no __init__.py) on the caller's sys.path only: ncs.up
+    gives the roles the folder it was found in, and the run has the digest of ncs.simulate."""
+    import importlib
+
+    for name in ("PYTHONPATH", "NCS_ALLOW_PLUGINS"):
+        monkeypatch.delenv(name, raising=False)
+    package = tmp_path / "notebook" / "lab_ns_schemes"
+    package.mkdir(parents=True)
+    (package / "sign_only.py").write_text(SIGN_ONLY_CLASSES)
+    monkeypatch.syspath_prepend(str(tmp_path / "notebook"))
+    scheme = importlib.import_module("lab_ns_schemes.sign_only").SignOnly
+    sc = ncs.load("scalar", {"scheme.kind": scheme, **dict(s.split("=") for s in SETS)})
+    assert sc.scheme.kind == "lab_ns_schemes.sign_only:SignOnly"
+    run_id = new_run_id("namespace")
+    up = ncs.up(sc, run_id=run_id, join_timeout=60)
+    assert up.summary.digest == ncs.simulate(sc).summary.digest and up.summary.scheme == "sign-only"
+    assert not leftovers(run_id)
+
+
+def test_a_comparison_takes_the_class_and_shows_the_schemes_own_name(notebook_main: types.ModuleType,
+                                                                       monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("NCS_ALLOW_PLUGINS", raising=False)
+    c = ncs.compare(ncs.load("scalar", [*SETS]), schemes=["timing", notebook_main.SignOnly], disturbances=["scenario"])
+    assert c.schemes == ("timing", "__main__:SignOnly") and [r.shown for r in c.rows] == ["timing", "sign-only"]
+    assert c.row("__main__:SignOnly", 0.01).ok and c.to_pandas()["name"].tolist() == ["timing", "sign-only"]
+    shown = [str(c), repr(c), c._repr_html_()]
+    assert all("sign-only" in s and "__main__" not in s and "SignOnly" not in s for s in shown), shown

@@ -37,7 +37,7 @@ from ncs.roles.guarantees import DIVERGED, NETWORK_DELAY, RATE, Guarantee, for_k
 from ncs.roles.monitor import ModeStats, Monitor
 from ncs.roles.network import LoopPort, NetworkRole
 from ncs.scenario import GilbertLoss, Network, PluginLaw, Scenario
-from ncs.scheme import theory
+from ncs.scheme import schemes, theory
 from ncs.scheme.design import ChannelMode, Design
 from ncs.scheme.mode_kinds import Limits
 from ncs.scheme.no_return import loss_bounds
@@ -52,7 +52,7 @@ def _mode_header(cm: ChannelMode) -> dict[str, Any]:
 
 def theory_report(design: Design) -> TheoryReport:
     sc = design.scenario
-    return TheoryReport(scenario=design.scenario.name, eigenvalues=tuple(m.eigenvalue for m in design.modal.modes),
+    return TheoryReport(scenario=sc.name, scheme=schemes.name_of(sc), eigenvalues=tuple(m.eigenvalue for m in design.modal.modes),
                         modes=tuple(ModeTheory(**_mode_header(cm), bounds=(*cm.bounds(), *_loss_bounds(design, cm)))
                                     for cm in design.channel_modes),
                         disturbance_through_u=input_disturbance_bound(design) if design.scenario.plant.w_through_u
@@ -228,7 +228,7 @@ def run_summary(design: Design, monitor: Monitor) -> RunSummary:
         states=tuple(StateSummary(name=n, max_abs=m, final=f)
                      for n, m, f in zip(sc.plant.names, monitor.max_abs_x, monitor.final_x)),
         checks=tuple(checks(design, monitor)), digest=monitor.digest, warnings=tuple(design.warnings),
-        loss=_loss_name(sc.channel.loss),
+        loss=_loss_name(sc.channel.loss), scheme=schemes.name_of(sc),
         assumptions_broken_at=None if monitor.broken_at is None else monitor.broken_at * sc.dt,
         diverged_at=None if monitor.diverged is None else monitor.diverged.tick * sc.dt)
 
@@ -427,7 +427,7 @@ def _format_mode(m: ModeSummary, header: str) -> list[str]:
 def format_summary(s: RunSummary) -> str:
     lines = [
         f"{s.scenario}: {s.ticks} ticks, {s.duration:g} s, dt {s.dt:g} s, seed {s.seed}, "
-        f"gamma {s.gamma:g} s ({s.delay} delays), disturbance {s.disturbance} (M = {s.M:g})",
+        f"gamma {s.gamma:g} s ({s.delay} delays), disturbance {s.disturbance} (M = {s.M:g}), scheme {s.scheme}",
         f"packets {s.packets} ({s.delivered} delivered), payload {s.payload_bits} bits, "
         f"R_s {s.R_s:.4g} bit/s, R_tr {s.R_tr:.4g} 1/s",
     ]
@@ -444,7 +444,7 @@ def format_summary(s: RunSummary) -> str:
 
 
 def format_theory(t: TheoryReport) -> str:
-    lines = [f"{t.scenario}: eigenvalues " + ", ".join(_fmt(e) for e in t.eigenvalues)]
+    lines = [f"{t.scenario}: eigenvalues " + ", ".join(_fmt(e) for e in t.eigenvalues) + f"; scheme {t.scheme}"]
     for m in t.modes:
         lines.append(f"mode {m.mode} (lambda {_fmt(m.eigenvalue)}){_labelled(m)}, M {m.M:.4g} (true {m.M_true:.4g}), "
                      f"J {m.J:.6g} (> {m.J_floor:.6g}), rho0 {m.rho0:g}, b {m.b:g}, gamma {m.gamma:g}")
