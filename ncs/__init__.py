@@ -49,7 +49,6 @@ if TYPE_CHECKING:
         with_overrides,
     )
     from ncs.errors import RunError, ScenarioError
-    from ncs.record.summary import Check, ModeSummary, ModeTheory, RunSummary, StateSummary
     from ncs.scenario import Scenario
     from ncs.scheme.mode_kinds import ChannelMode, Limits
     from ncs.scheme.schemes import ModeContext, Scheme
@@ -64,12 +63,13 @@ if TYPE_CHECKING:
         trigger_rate_upper,
     )
     from ncs.studies.compare import CompareRow, Comparison
+    from ncs.verdict.summary import Check, ModeSummary, ModeTheory, RunSummary, StateSummary
 
 _FROM = {
     "ncs.api": ("LoopsRun", "Run", "Sweep", "TheoryReport", "capacity", "compare", "load", "open_recording", "save", "simulate",
                 "simulate_network", "sweep", "theory", "up", "with_overrides"),
     "ncs.errors": ("RunError", "ScenarioError"),
-    "ncs.record.summary": ("Check", "ModeSummary", "ModeTheory", "RunSummary", "StateSummary"),
+    "ncs.verdict.summary": ("Check", "ModeSummary", "ModeTheory", "RunSummary", "StateSummary"),
     "ncs.scenario": ("Scenario",),
     "ncs.scheme.schemes": ("ModeContext", "Scheme"),  # a user's own scheme: scheme.kind = "module:Class"
     "ncs.scheme.mode_kinds": ("ChannelMode", "Limits"),

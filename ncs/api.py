@@ -23,12 +23,12 @@ from typing import TYPE_CHECKING, Any, SupportsFloat, cast
 
 from ncs import scenario as scenario_module
 from ncs.errors import ScenarioError
-from ncs.record import display
-from ncs.record import summary as summary_module
-from ncs.record.report import format_summary, theory_report
-from ncs.record.summary import Check, LoopsSummary, RunSummary
 from ncs.runtime.timing import JOIN_TIMEOUT, STALL_TIMEOUT
 from ncs.scenario import Scenario
+from ncs.verdict import display
+from ncs.verdict import summary as summary_module
+from ncs.verdict.report import format_summary, theory_report
+from ncs.verdict.summary import Check, LoopsSummary, RunSummary
 
 if TYPE_CHECKING:
     import pandas
@@ -371,7 +371,7 @@ def open_recording(path: str | Path, plugins: Sequence[str] = ()) -> Run:
 
 
 class TheoryReport(summary_module.TheoryReport):
-    """`ncs.theory`'s result (the data of ncs.record.summary.TheoryReport), printed as `ncs theory`
+    """`ncs.theory`'s result (the data of ncs.verdict.summary.TheoryReport), printed as `ncs theory`
     prints it and drawn by `plot`; the text and the figure are the report's and plots' own, which
     import the summary, so they are attached here, above both."""
 
@@ -382,7 +382,7 @@ class TheoryReport(summary_module.TheoryReport):
         return theory_figure(self)
 
     def __str__(self) -> str:
-        from ncs.record.report import format_theory
+        from ncs.verdict.report import format_theory
 
         return format_theory(self)
 

@@ -109,7 +109,7 @@ def test_every_public_name_resolves() -> None:
 
 
 def test_each_guarantee_is_written_once_in_the_package() -> None:
-    from ncs.roles.guarantees import TABLE
+    from ncs.verdict.guarantees import TABLE
 
     sources = {p: p.read_text() for p in (ROOT / "ncs").rglob("*.py")}
     for g in TABLE:
@@ -151,8 +151,8 @@ def test_a_plant_of_ones_own_runs_from_a_dict_in_every_runner() -> None:
 def test_a_summary_crosses_json_and_comes_back_the_same(name: str, sets: dict[str, object]) -> None:
     """RunSummary -> JSON -> RunSummary is the identity for every mode kind: non-finite numbers come
     back as floats (a periodic mode's J = inf), delay histograms with int keys, checks typed."""
-    from ncs.record.report import with_realtime
-    from ncs.record.summary import RealtimeSummary
+    from ncs.verdict.report import with_realtime
+    from ncs.verdict.summary import RealtimeSummary
 
     summary = ncs.simulate(ncs.load(name, sets)).summary
     wall = ncs.Check(scope="real time", rule="wall-clock t_c - t_s <= gamma", equation="gammma", violations=1, of=3,
@@ -214,7 +214,7 @@ def test_the_recorders_warnings_are_the_monitors_counts_row_by_row(tmp_path) -> 
     from mcap.reader import make_reader
 
     from ncs.record.mcap import EVENTS, WARNING
-    from ncs.roles.guarantees import TABLE
+    from ncs.verdict.guarantees import TABLE
 
     path = tmp_path / "broken.mcap"
     run = ncs.simulate(ncs.load(PENDULUM, list(BROKEN[1::2])), record=path)  # 5 s: long enough to diverge

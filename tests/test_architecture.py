@@ -20,6 +20,7 @@ LAYERS = (
     ("ncs.network",),  # shared networks: pure models over the tick grid, the bounds, the gamma fixed point
     ("ncs.plants",),
     ("ncs.roles",),
+    ("ncs.verdict",),  # the guarantee table, the monitor, the checks and the typed results
     ("ncs.record", "ncs.transport"),
     ("ncs.runtime",),
     ("ncs.studies",),

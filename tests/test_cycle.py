@@ -9,11 +9,11 @@ import os
 import pytest
 
 from ncs.plants.model import design_for
-from ncs.record.report import format_check
-from ncs.record.summary import Check
-from ncs.roles.monitor import Monitor
 from ncs.runtime.local import simulate
 from ncs.scheme import cycle
+from ncs.verdict.monitor import Monitor
+from ncs.verdict.report import format_check
+from ncs.verdict.summary import Check
 
 from support import LINEAR_SCENARIOS, SINGLE_LOOP_SCENARIOS, load
 

@@ -13,9 +13,9 @@ import pytest
 
 from ncs.numeric import exact
 from ncs.roles.frames import ControllerFrame, PlantFrame, SensorFrame
-from ncs.roles.monitor import Monitor
 from ncs.scenario import MAX_STATES
 from ncs.scheme.no_return import point_of_no_return
+from ncs.verdict.monitor import Monitor
 
 from support import BROKEN, PENDULUM, SCENARIOS, SINGLE_LOOP_SCENARIOS, load, ncs, new_run_id, sim, started, up_args
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ncs.record.report import format_summary
-from ncs.record.summary import RunSummary
 from ncs.scheme import design
+from ncs.verdict.report import format_summary
+from ncs.verdict.summary import RunSummary
 
 from support import load, sim
 

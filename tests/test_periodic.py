@@ -85,9 +85,9 @@ def test_the_periodic_design_of_a_comparison_starts_at_d_plus_1() -> None:
 def test_a_periodic_run_is_held_to_its_rate_over_the_run() -> None:
     """N samples at 0, T, 2T, ... within a run of H: N <= H/T + 1, so R_s <= R (1/T + 1/H); one sample
     more than the schedule has breaks the check."""
-    from ncs.record.report import _mode_check
-    from ncs.roles.guarantees import RATE_PERIODIC
-    from ncs.roles.monitor import ModeStats
+    from ncs.verdict.guarantees import RATE_PERIODIC
+    from ncs.verdict.monitor import ModeStats
+    from ncs.verdict.report import _mode_check
 
     (cm,) = design.build(load("pendulum.toml", *PERIODIC, "scheme.bits=5")).channel_modes
     ticks = 1000  # 5 s at dt = 0.005 s: samples at ticks 0, 22, ..., 990

@@ -16,7 +16,7 @@ from contextlib import contextmanager
 import pytest
 
 from ncs.record.mcap import EVENTS, WALL, WARNING
-from ncs.roles.guarantees import REAL_TIME_KEPT
+from ncs.verdict.guarantees import REAL_TIME_KEPT
 
 from support import (
     PENDULUM,

@@ -70,7 +70,7 @@ def test_a_recording_given_as_a_scenario_points_to_ncs_analyze(tmp_path: Path) -
 
 
 def test_one_check_is_counted_as_one_check() -> None:
-    from ncs.record.report import format_verdict
+    from ncs.verdict.report import format_verdict
 
     checks = ncs.simulate(ncs.load("scalar", {"duration": 0.1})).checks
     assert format_verdict(checks[:1]) == ["guarantees: all hold (1 check)"]

@@ -11,8 +11,8 @@ import pytest
 
 import ncs
 from ncs.errors import ScenarioError
-from ncs.roles import guarantees
 from ncs.scheme import design
+from ncs.verdict import guarantees
 
 from support import ROOT, leftovers, ncs_json, new_run_id
 

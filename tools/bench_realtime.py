@@ -21,7 +21,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ncs.roles.guarantees import REAL_TIME_KEPT
+from ncs.verdict.guarantees import REAL_TIME_KEPT
 
 PENDULUM = Path(__file__).resolve().parent.parent / "scenarios" / "pendulum.toml"
 MEANS = {"none": [], "fifo": ["--sched-fifo", "1"], "mlock": ["--mlock"], "fifo+mlock": ["--sched-fifo", "1", "--mlock"]}

@@ -15,11 +15,11 @@ from pathlib import Path
 from ncs import scenario
 from ncs.plants.model import design_for
 from ncs.roles.dataflow import ORDER, Role
-from ncs.roles.monitor import Monitor
 from ncs.runtime.local import simulate
 from ncs.runtime.roster import make_role
 from ncs.scheme import design
 from ncs.transport import memory
+from ncs.verdict.monitor import Monitor
 
 ROOT = Path(__file__).resolve().parent.parent
 

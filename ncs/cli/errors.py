@@ -20,7 +20,7 @@ import click
 from ncs.errors import FAILED, INCOMPLETE, INTERRUPTED, OK, USAGE, VIOLATED, RunError, ScenarioError
 
 if TYPE_CHECKING:
-    from ncs.record.report import Check  # the cli imports the report lazily: `ncs --help` stays fast
+    from ncs.verdict.report import Check  # the cli imports the report lazily: `ncs --help` stays fast
 
 __all__ = ["FAILED", "INCOMPLETE", "INTERRUPTED", "OK", "USAGE", "VIOLATED", "fail", "finish", "located", "reported"]
 
@@ -67,7 +67,7 @@ def finish(broken: list[Check], allowed: bool, runs: tuple[int, int] | None = No
     `what` says what broke instead of the checks one by one (many loops: the summary lists them)."""
     if not broken:
         return
-    from ncs.record.summary import broken_while_assumed  # lazily, as the report (see above)
+    from ncs.verdict.summary import broken_while_assumed  # lazily, as the report (see above)
 
     where = f"in {runs[0]} of {runs[1]} runs, " if runs else ""
     what = what or _what_broke(broken)

@@ -133,7 +133,7 @@ def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_pa
     """Run every role in one process (in-memory transport) and print the summary."""
     from ncs import api
     from ncs.cli.record import recording
-    from ncs.record.report import format_summary
+    from ncs.verdict.report import format_summary
 
     with reported(scenario_file):
         sc = api.load(scenario_file, options.forced(overrides, force))
@@ -157,7 +157,7 @@ def _sim_loops(design: Any, record_path: str | None, live_port: int | None, as_j
                allow_violations: bool) -> None:
     """`ncs sim` of many loops or a shared network (docs/network.md): each loop's summary, the network's."""
     from ncs import api
-    from ncs.record.report import format_loops
+    from ncs.verdict.report import format_loops
 
     if record_path is not None or live_port is not None:
         raise ScenarioError(f"record: a run of network.loops = {design.scenario.network.loops} on a "
@@ -175,7 +175,7 @@ def _sim_loops(design: Any, record_path: str | None, live_port: int | None, as_j
 def theory(scenario_file: str, overrides: tuple[str, ...], as_json: bool) -> None:
     """The paper's bounds for each channel mode of a scenario, with their validity."""
     from ncs import api
-    from ncs.record.report import format_theory
+    from ncs.verdict.report import format_theory
 
     _print(_from_scenario(scenario_file, overrides, api.theory), as_json, format_theory)
 

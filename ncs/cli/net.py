@@ -16,7 +16,7 @@ from ncs.runtime.placement import FEW
 from ncs.runtime.timing import JOIN_TIMEOUT, STALL_TIMEOUT
 
 if TYPE_CHECKING:
-    from ncs.record.summary import RunSummary
+    from ncs.verdict.summary import RunSummary
 
 
 def _progress() -> Callable[[int, int, float], None] | None:
@@ -63,7 +63,7 @@ def _secret(secret_file: str | None, create: bool) -> bytes | None:
 
 def format_up(summary: RunSummary) -> str:
     """`ncs sim`'s summary, then what only a distributed run has: real-time figures, transport."""
-    from ncs.record.report import format_check, format_summary
+    from ncs.verdict.report import format_check, format_summary
 
     lines = [format_summary(summary)]  # its verdict counts a real-time run's wall-clock checks too
     rt = summary.realtime

@@ -21,8 +21,8 @@ from ncs.errors import ScenarioError
 if TYPE_CHECKING:
     from ncs.plugins import NotAllowed
     from ncs.record.mcap import Recorder
-    from ncs.record.summary import Check
     from ncs.scheme.design import Design
+    from ncs.verdict.summary import Check
 
 T = TypeVar("T")
 

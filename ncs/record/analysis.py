@@ -19,14 +19,14 @@ from typing import Any
 
 from ncs import plugins, scenario
 from ncs.record import mcap as record
-from ncs.record.report import format_check, format_summary, run_summary, with_realtime
-from ncs.record.summary import Check, RunSummary
 from ncs.record.trace import Trace
-from ncs.record.wallclock import RealtimeStats
 from ncs.roles.frames import ControllerFrame, PlantFrame, SensorFrame
-from ncs.roles.monitor import Disagreement, Monitor
 from ncs.scheme import design as design_mod
 from ncs.scheme.design import Design
+from ncs.verdict.monitor import Disagreement, Monitor
+from ncs.verdict.report import format_check, format_summary, run_summary, with_realtime
+from ncs.verdict.summary import Check, RunSummary
+from ncs.verdict.wallclock import RealtimeStats
 
 
 @dataclass

@@ -64,9 +64,9 @@ from ncs.numeric import linmap
 from ncs.numeric.ticks import in_ticks
 from ncs.paper import cite
 from ncs.roles.frames import ChannelFrame, ControllerFrame, Delivery, Packet, PlantFrame, SensorFrame
-from ncs.roles.monitor import AssumptionBroken, Violation
 from ncs.scenario import Scenario
 from ncs.scheme.design import Design
+from ncs.verdict.monitor import AssumptionBroken, Violation
 from ncs.version import __version__
 
 FORMAT = "ncs-mcap-2"  # bump when a topic or field changes meaning (2: named fields, wall-clock log time)
@@ -526,7 +526,7 @@ class Recorder:
                 for cm in self._modes}
 
     def _write_metadata(self, design: Design, scenario_text: str) -> None:
-        from ncs.record.report import theory_report
+        from ncs.verdict.report import theory_report
 
         sc = design.scenario
         records = {
@@ -632,7 +632,7 @@ class Recorder:
                   f"{v.scope}: {g.rule} broken{where}: {v.value:.6g} against {v.limit:.6g}")
 
     def missed(self, warning: str) -> None:
-        """A wall-clock check that broke (ncs.record.wallclock): a WARNING on /events after the last tick."""
+        """A wall-clock check that broke (ncs.verdict.wallclock): a WARNING on /events after the last tick."""
         last = max(self.ticks - 1, 0)
         self._log(self.start_ns + last * self._dt_ns, last, WARNING, "recorder", warning)
 

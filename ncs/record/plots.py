@@ -27,11 +27,11 @@ from ncs.record.figures_plot import (
     real_rate_figure,
     save,
 )
-from ncs.roles.guarantees import JUMP
+from ncs.verdict.guarantees import JUMP
 
 if TYPE_CHECKING:
-    from ncs.record.summary import RunSummary, TheoryReport
     from ncs.record.trace import Trace
+    from ncs.verdict.summary import RunSummary, TheoryReport
 
 
 def run_figures(a: Analysis, out: str | Path, *, signed: bool = False,

@@ -49,7 +49,7 @@ class Hold:
 @dataclass
 class LoopPort:
     """One loop's view of the shared network: the fate of each of its packets, by (slot, sent tick),
-    and the packets delivered at each tick in delivery order. What its monitor reads (ncs.roles.monitor)."""
+    and the packets delivered at each tick in delivery order. What its monitor reads (ncs.verdict.monitor)."""
 
     bounds: tuple[DelayBound, ...]  # per channel mode, the worst-case delay derived for its flow
     fates: dict[tuple[int, int], Fate] = field(default_factory=dict)

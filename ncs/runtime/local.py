@@ -10,14 +10,14 @@ from ncs.errors import ScenarioError
 from ncs.network import fixed_point
 from ncs.network.base import DelayBound
 from ncs.plants.model import loop_designs
-from ncs.record.report import loop_bounds, loops_summary, network_summary, run_summary
-from ncs.record.summary import LoopsSummary, RunSummary
 from ncs.roles.dataflow import ORDER
-from ncs.roles.monitor import Monitor, ViolationListener
 from ncs.roles.network import LoopPort, NetworkRole
 from ncs.runtime.roster import make_role, single_loop
 from ncs.scheme.design import Design
 from ncs.transport import memory
+from ncs.verdict.monitor import Monitor, ViolationListener
+from ncs.verdict.report import loop_bounds, loops_summary, network_summary, run_summary
+from ncs.verdict.summary import LoopsSummary, RunSummary
 
 
 @dataclass

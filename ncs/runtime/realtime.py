@@ -1,5 +1,5 @@
 """`clock.mode = "realtime"` in a role: ticks paced to the wall clock (what the wall clock saw is
-counted in ncs.record.wallclock)."""
+counted in ncs.verdict.wallclock)."""
 
 from __future__ import annotations
 

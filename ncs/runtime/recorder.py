@@ -12,17 +12,17 @@ from collections.abc import Callable
 from typing import Any
 
 from ncs.record.live import Viewer
-from ncs.record.report import realtime_warning, run_summary, with_realtime
-from ncs.record.wallclock import RealtimeStats
 from ncs.record.wsserver import serve
 from ncs.roles.dataflow import ORDER
-from ncs.roles.monitor import Monitor
 from ncs.runtime.protocol import Command, Go, Serve
 from ncs.runtime.roster import RECORDER
 from ncs.scenario import Scenario
 from ncs.scheme.design import Design
 from ncs.transport import codec
 from ncs.transport import zenoh as zt
+from ncs.verdict.monitor import Monitor
+from ncs.verdict.report import realtime_warning, run_summary, with_realtime
+from ncs.verdict.wallclock import RealtimeStats
 
 
 class RecorderLoop:

@@ -32,7 +32,7 @@ from ncs.scheme.modes import Mode
 from ncs.scheme.recovery import PeriodicRecovery, Recovery
 
 KINDS: dict[str, type[ChannelMode]] = {}  # every kind of mode by its name, filled as each class is made
-# the kinds the one guarantee table (ncs.roles.guarantees) has rows for: a mode is held to one of them
+# the kinds the one guarantee table (ncs.verdict.guarantees) has rows for: a mode is held to one of them
 HELD_KINDS = ("real", "complex", "periodic", "no-timing", "no-timing-stamp")
 
 
@@ -61,7 +61,7 @@ class ChannelMode:
     """One mode that uses the channel, designed as the paper's scalar plant."""
 
     kind: ClassVar[str]
-    # the kind whose rows of the guarantee table (ncs.roles.guarantees) the mode is held to, one of
+    # the kind whose rows of the guarantee table (ncs.verdict.guarantees) the mode is held to, one of
     # HELD_KINDS; None: its own kind, which must then be one of them
     held_as: ClassVar[str | None] = None
     event_triggered: ClassVar[bool] = True  # sends when z reaches J (eq. eq:ets), not on a schedule

@@ -12,7 +12,7 @@ a scheme, and none of them asks which scheme it is:
 * decoder: `zbar(bits, tick, dt)`, the controller's estimate of z(t_c) at the reception;
 * packet-size rule: the scheme's `design`, which sets `g`;
 * guarantees: `held_as` names the kind whose rows of the one guarantee table
-  (ncs.roles.guarantees) the mode is held to, `limits()` the numbers they are held against;
+  (ncs.verdict.guarantees) the mode is held to, `limits()` the numbers they are held against;
 * theory: `bounds()`, every bound the scheme can state with its validity, and `rate_labels`,
   which of them a sweep sets beside R_s.
 

@@ -34,13 +34,13 @@ from ncs.errors import ScenarioError
 from ncs.numeric.ticks import in_ticks
 from ncs.paper import cite
 from ncs.plants.model import design_for
-from ncs.record import display
-from ncs.record.report import format_verdict
-from ncs.record.summary import Check
 from ncs.scheme import schemes as schemes_module
 from ncs.scheme.design import single_event_mode
 from ncs.studies.baseline import lowest_rate
 from ncs.studies.sweep import NOT_RUN, Engine, Point, Progress, Task, at_point, make_task, sweep
+from ncs.verdict import display
+from ncs.verdict.report import format_verdict
+from ncs.verdict.summary import Check
 
 if TYPE_CHECKING:
     import pandas
@@ -274,7 +274,7 @@ def plan(base: scenario.Scenario, text: str, key: str, values: Sequence[float], 
 
 
 def _bound(run: dict[str, Any]) -> float:
-    """The scheme's own rate bound over the run, the one the run is held to (ncs.record.report):
+    """The scheme's own rate bound over the run, the one the run is held to (ncs.verdict.report):
     g (1/tau + 1/H) with the integer g sent, or (periodic) R (1/T + 1/H); a user's scheme without
     one: its sufficient rate."""
     bound = run["R_s_bound_finite"]

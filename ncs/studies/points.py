@@ -22,9 +22,9 @@ from pathlib import Path
 from typing import Any
 
 from ncs.errors import RunError
-from ncs.record.summary import RunSummary
 from ncs.scenario import Scenario
 from ncs.studies.sweep import NOT_RUN, Task, failed_row, row_of, scenario_of
+from ncs.verdict.summary import RunSummary
 
 RUNNERS = ("sim", "up")
 STOP_EVERY = 256  # ticks between two looks at the stop flag: a few µs a look, against ~20 µs a tick

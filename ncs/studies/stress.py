@@ -30,11 +30,11 @@ from ncs.errors import ScenarioError
 from ncs.numeric import exact
 from ncs.numeric.ticks import in_ticks
 from ncs.paper import cite
-from ncs.record.report import counted
-from ncs.record.summary import RunSummary
 from ncs.runtime.local import simulate
 from ncs.scheme import cycle, theory
 from ncs.scheme import design as design_module
+from ncs.verdict.report import counted
+from ncs.verdict.summary import RunSummary
 
 FAMILIES = ("real", "complex", "two-mode")
 Matrix = list[list[float]]

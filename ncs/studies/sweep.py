@@ -24,8 +24,8 @@ from typing import Any, Protocol
 from ncs import scenario
 from ncs.errors import ScenarioError
 from ncs.paper import cite
-from ncs.record.report import combined, format_verdict
-from ncs.record.summary import Bound, Check, ModeSummary, RunSummary
+from ncs.verdict.report import combined, format_verdict
+from ncs.verdict.summary import Bound, Check, ModeSummary, RunSummary
 
 
 @dataclass(frozen=True)

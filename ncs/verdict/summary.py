@@ -15,9 +15,9 @@ from typing import TYPE_CHECKING, Any
 
 from ncs.network.base import DelayBound
 from ncs.paper import cite
-from ncs.roles.guarantees import Guarantee
 from ncs.scheme.mode_kinds import KINDS
 from ncs.scheme.theory import Bound, Condition
+from ncs.verdict.guarantees import Guarantee
 
 if TYPE_CHECKING:
     import pandas
@@ -219,7 +219,7 @@ class TheoryReport:
     def to_pandas(self) -> pandas.DataFrame:
         """A row per (channel mode, bound): mode, kind, eigenvalue (its real and imaginary parts),
         J, g, rho0, gamma, the bound's name, its paper label, value, unit and whether it is valid."""
-        from ncs.record import display
+        from ncs.verdict import display
 
         return display.pandas_module().DataFrame([
             {"mode": m.mode, "kind": m.kind, "eigenvalue_re": m.eigenvalue.real, "eigenvalue_im": m.eigenvalue.imag,
@@ -233,7 +233,7 @@ class TheoryReport:
                 f"{invalid} with hypotheses failing, {len(self.warnings)} warnings>")
 
     def _repr_html_(self) -> str:
-        from ncs.record import display
+        from ncs.verdict import display
 
         parts = [display.table(("mode", "kind", "eigenvalue", "M", "J", "g", "rho0", "gamma"),
                                [(m.mode, m.kind, display.number(m.eigenvalue), display.number(m.M), display.number(m.J, 6), m.g,

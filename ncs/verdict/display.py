@@ -1,5 +1,5 @@
 """How a result shows itself in a notebook: the one protocol `Run`, `Sweep`, `Comparison` and
-`TheoryReport` share (ncs.api, ncs.studies.compare, ncs.record.summary).
+`TheoryReport` share (ncs.api, ncs.studies.compare, ncs.verdict.summary).
 
 `repr` is one line (what it is, its digest or its rows, ok); `str` is the text `ncs` prints;
 `_repr_html_` is a compact table (digest, R_s against its bounds, the checks), a few kB whatever
@@ -19,7 +19,7 @@ if TYPE_CHECKING:
 
 
 class Check(Protocol):
-    """What this module reads of a check (ncs.record.summary.Check, which imports this module: a
+    """What this module reads of a check (ncs.verdict.summary.Check, which imports this module: a
     protocol here keeps the two from importing each other)."""
 
     @property

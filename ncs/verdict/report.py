@@ -1,6 +1,6 @@
 """A run's summary and a scenario's theory, from the design and the monitor, and their text form.
 
-`checks` is the one list of the guarantees a run is held to (the rows of ncs.roles.guarantees),
+`checks` is the one list of the guarantees a run is held to (the rows of ncs.verdict.guarantees),
 each with the monitor's counts; every command that runs or replays a run prints it and exits on
 it (`RunSummary.broken`).
 """
@@ -18,7 +18,15 @@ from ncs.network import fixed_point
 from ncs.network.base import DelayBound
 from ncs.paper import cite
 from ncs.plants.model import loop_designs
-from ncs.record.summary import (
+from ncs.roles.network import LoopPort, NetworkRole
+from ncs.scenario import GilbertLoss, Network, Scenario
+from ncs.scheme import theory
+from ncs.scheme.design import ChannelMode, Design
+from ncs.scheme.mode_kinds import Limits
+from ncs.scheme.no_return import loss_bounds
+from ncs.verdict.guarantees import DIVERGED, NETWORK_DELAY, RATE, Guarantee, for_kind
+from ncs.verdict.monitor import ModeStats, Monitor
+from ncs.verdict.summary import (
     Check,
     InputDisturbance,
     LoopOnNetwork,
@@ -33,14 +41,6 @@ from ncs.record.summary import (
     StateSummary,
     TheoryReport,
 )
-from ncs.roles.guarantees import DIVERGED, NETWORK_DELAY, RATE, Guarantee, for_kind
-from ncs.roles.monitor import ModeStats, Monitor
-from ncs.roles.network import LoopPort, NetworkRole
-from ncs.scenario import GilbertLoss, Network, Scenario
-from ncs.scheme import theory
-from ncs.scheme.design import ChannelMode, Design
-from ncs.scheme.mode_kinds import Limits
-from ncs.scheme.no_return import loss_bounds
 
 
 def _mode_header(cm: ChannelMode) -> dict[str, Any]:
@@ -156,7 +156,7 @@ def _mode_check(g: Guarantee, cm: ChannelMode, st: ModeStats, lim: Limits, ticks
 
 def checks(design: Design, monitor: Monitor) -> list[Check]:
     """Every guarantee a run is held to, with the monitor's counts: per channel mode the rows of
-    the table (ncs.roles.guarantees) for its kind, then the plant's state. The one list `ncs sim`,
+    the table (ncs.verdict.guarantees) for its kind, then the plant's state. The one list `ncs sim`,
     `ncs up`, `ncs analyze` and `ncs sweep` print and exit on."""
     T = monitor.ticks * design.dt
     held = monitor.broken_at is None

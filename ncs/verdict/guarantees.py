@@ -5,7 +5,7 @@ cases are counted in (`unit`), which bound of `Limits` it is held to, and which 
 it applies to ("real", "complex", "periodic", "no-timing", "no-timing-stamp": a user's kind of mode names
 one of them as its `held_as`; "plant", "network" and "real time" for the checks that are about no mode). The monitor
 counts each row's violations under its `key` (a `ModeStats` counter) and calls `on_violation` with
-the row; the checks (ncs.record.report.checks), the recorder's
+the row; the checks (ncs.verdict.report.checks), the recorder's
 warnings, the summary, the sweep's totals and the text output all take the row from here.
 """
 

@@ -8,7 +8,7 @@ covers, for every delivered packet, its mode slot, sent tick, bits and delivered
 delivery order. Which packet each reception is, and which were lost, the monitor knows from a
 shadow of the channel (the same class fed the same sensor frames, so it loses and delays exactly
 the packets the channel does); a reception that differs from it stops the run.
-`ncs.record.report.checks` turns the counts into the run's checks.
+`ncs.verdict.report.checks` turns the counts into the run's checks.
 """
 
 from __future__ import annotations
@@ -20,7 +20,6 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import cast
 
-from ncs.roles import guarantees
 from ncs.roles.channel import ChannelRole
 from ncs.roles.frames import ControllerFrame, Packet, PlantFrame, SensorFrame
 from ncs.roles.network import PENDING, LoopPort
@@ -28,6 +27,7 @@ from ncs.scheme import cycle, state_bound
 from ncs.scheme.design import ChannelMode, Design
 from ncs.scheme.mode_kinds import Limits
 from ncs.scheme.no_return import point_of_no_return
+from ncs.verdict import guarantees
 
 # Roundoff allowances of two counted comparisons, far below any real violation: t_c = k dt and
 # the encoded t_s are each rounded, so a delay of exactly gamma can come out an ulp above it; a

@@ -10,10 +10,10 @@ so `ncs analyze` computes the same section from the file.
 
 from __future__ import annotations
 
-from ncs.record.summary import Check, RealtimeSummary
 from ncs.roles.frames import ControllerFrame, SensorFrame
-from ncs.roles.guarantees import REAL_TIME_KEPT, WALL_CLOCK_DELAY
 from ncs.scenario import Scenario
+from ncs.verdict.guarantees import REAL_TIME_KEPT, WALL_CLOCK_DELAY
+from ncs.verdict.summary import Check, RealtimeSummary
 
 
 class RealtimeStats:
