@@ -85,8 +85,8 @@ def test_the_periodic_design_of_a_comparison_starts_at_d_plus_1() -> None:
 def test_a_periodic_run_is_held_to_its_rate_over_the_run() -> None:
     """N samples at 0, T, 2T, ... within a run of H: N <= H/T + 1, so R_s <= R (1/T + 1/H); one sample
     more than the schedule has breaks the check."""
+    from ncs.verdict.counts import ModeStats, Subject
     from ncs.verdict.guarantees import RATE_PERIODIC
-    from ncs.verdict.monitor import ModeStats
     from ncs.verdict.report import _mode_check
 
     (cm,) = design.build(load("pendulum.toml", *PERIODIC, "scheme.bits=5")).channel_modes
@@ -94,5 +94,5 @@ def test_a_periodic_run_is_held_to_its_rate_over_the_run() -> None:
     scheduled = math.ceil(ticks / cm.schedule())
     for samples, held in ((scheduled, True), (scheduled + 1, False)):
         stats = ModeStats(packets=samples, bits=5 * samples, g_max=5)
-        check = _mode_check(RATE_PERIODIC, cm, stats, cm.limits(), ticks, ticks * 0.005, True)
+        check = _mode_check(RATE_PERIODIC, Subject(cm, cm.limits()), stats, ticks * 0.005, True)
         assert check.held is held and check.rule == "R_s <= R (1/T_p + 1/T)", check.detail

@@ -18,8 +18,7 @@ so the same seed draws the same designs on every machine.
 
 from __future__ import annotations
 
-import re
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from random import Random
@@ -29,10 +28,10 @@ from ncs import scenario
 from ncs.errors import ScenarioError
 from ncs.numeric import exact
 from ncs.numeric.ticks import in_ticks
-from ncs.paper import cite
 from ncs.runtime.local import simulate
 from ncs.scheme import cycle, theory
 from ncs.scheme import design as design_module
+from ncs.verdict import guarantees
 from ncs.verdict.report import counted
 from ncs.verdict.summary import RunSummary
 
@@ -168,13 +167,14 @@ def fit(rng: Random, data: dict[str, Any], budget: Budget) -> dict[str, Any]:
     return data
 
 
-def _guarantee(check_name: str) -> str:
-    """A check's name without its mode: the guarantee it tests. A complex mode's |z(t_c+)| <= rho0 J
-    (eq. jump-upp-HD) is the real mode's guarantee, and the plant's finite state is BOUNDED."""
-    if check_name.startswith("plant: "):
+def _guarantee(check: Mapping[str, Any]) -> str:
+    """The guarantee a check tests, by its row of the table (its `key`): a complex mode's |z(t_c+)| <=
+    rho0 J is the real mode's row, the plant's finite state is BOUNDED, and a check of this search's
+    own (the rate over the cycle) its rule."""
+    if check["key"] == guarantees.DIVERGED.key:
         return BOUNDED
-    scope_free = re.sub(r"^mode \d+: ", "", check_name)
-    return scope_free.replace(f"({cite('eq:jump-upp-HD')})", f"({cite('eq:jump-upp-suffpart')})")
+    row = guarantees.by_key(check["key"])
+    return check["rule"] if row is None else row.name
 
 
 @dataclass
@@ -230,6 +230,7 @@ def _admissible(rng: Random, family: str, name: str, budget: Budget, report: Rep
 
 
 BOUNDED = "the run completes and x stays finite"
+CYCLE_RATE = "R_s <= g over the cycle from t_s (ncs.scheme.cycle)"
 
 
 def cycle_checks(d: design_module.Design, summary: RunSummary) -> list[dict[str, Any]]:
@@ -243,7 +244,7 @@ def cycle_checks(d: design_module.Design, summary: RunSummary) -> list[dict[str,
         if not cm.event_triggered or tau.equation != "cycle from t_s":
             continue
         finite = (mode.g_max or cm.g) * (1 / tau.value + 1 / T)
-        checks.append({"name": f"mode {cm.mode.index + 1}: R_s <= g over the cycle from t_s (ncs.scheme.cycle)",
+        checks.append({"name": f"mode {cm.mode.index + 1}: {CYCLE_RATE}", "key": "rate_cycle", "rule": CYCLE_RATE,
                        "ok": mode.R_s <= finite,
                        "detail": f"R_s = {mode.R_s:.4g} bit/s, bound over T = {T:g} s: {finite:.4g}"})
     return checks
@@ -258,12 +259,13 @@ def _run_one(case: dict[str, Any], family: str, report: Report, out: Path | None
         checks = [c.to_dict() for c in summary.checks if not c.skipped] + cycle_checks(d, summary)
         broken = [c for c in checks if not c["ok"]]
     except (ArithmeticError, RuntimeError, ValueError) as exc:  # a run that fails is a finding too, not a crash
-        checks, broken = [], [{"name": BOUNDED, "ok": False, "detail": f"{type(exc).__name__}: {exc}"}]
-    guarantees = [_guarantee(c["name"]) for c in checks]
-    for g in guarantees if BOUNDED in guarantees else [BOUNDED, *guarantees]:
+        checks, broken = [], [{"name": BOUNDED, "key": guarantees.DIVERGED.key, "ok": False,
+                               "detail": f"{type(exc).__name__}: {exc}"}]
+    tested = [_guarantee(c) for c in checks]
+    for g in tested if BOUNDED in tested else [BOUNDED, *tested]:
         report.checked[g] = report.checked.get(g, 0) + 1
     for b in broken:
-        guarantee = _guarantee(b["name"])
+        guarantee = _guarantee(b)
         v = Violation(guarantee, b["detail"], family, case)
         if out is not None:
             v.path = save(case, out)

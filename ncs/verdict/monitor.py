@@ -17,7 +17,7 @@ import hashlib
 import math
 import sys
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import cast
 
 from ncs.roles.channel import ChannelRole
@@ -28,12 +28,9 @@ from ncs.scheme.design import ChannelMode, Design
 from ncs.scheme.mode_kinds import Limits
 from ncs.scheme.no_return import point_of_no_return
 from ncs.verdict import guarantees
+from ncs.verdict.counts import Case, ModeStats, Subject, Tally
 
-# Roundoff allowances of two counted comparisons, far below any real violation: t_c = k dt and
-# the encoded t_s are each rounded, so a delay of exactly gamma can come out an ulp above it; a
-# located t_s is found to the last bit of dt, so two of them can lie a hair closer than le:mine.
-DELAY_SLACK = 1 + 1e-12
-INTER_EVENT_SLACK = 1 - 1e-9
+__all__ = ["ModeStats", "Monitor"]  # ModeStats: the mode's figures and its rows' tallies (ncs.verdict.counts)
 
 DeliveryListener = Callable[[int, float], None]  # (mode slot, t_c - t_s) of each delivered packet
 
@@ -85,40 +82,6 @@ class AssumptionBroken:
 ViolationListener = Callable[[Violation | AssumptionBroken], None]
 
 
-@dataclass
-class ModeStats:
-    packets: int = 0
-    bits: int = 0
-    g_min: int = 0
-    g_max: int = 0
-    receptions: int = 0
-    delivered: int = 0
-    max_abs_z: float = 0.0
-    z_over: int = 0  # ticks with |z| above Limits.z
-    max_post_ratio: float = 0.0  # max |z(t_c+)|/(rho0 J)
-    post_over: int = 0  # receptions with |z(t_c+)| > rho0 J
-    min_inter_event: float = math.inf
-    short_intervals: int = 0  # inter-event times below Limits.inter_event
-    short_cycles: int = 0  # inter-event times below Limits.cycle
-    max_delay: float = 0.0  # max t_c - t_s over deliveries (s)
-    late: int = 0  # deliveries with t_c - t_s > gamma
-    delay_ticks: dict[int, int] = field(default_factory=dict)  # histogram of t_c - sent tick
-    last_t_s: float | None = None
-    overflows: int = 0  # periodic baseline: samples with |z(t_s)| beyond the quantizer's range
-    lost: int = 0  # packets the channel lost
-    delays_over_gamma: int = 0  # packets delayed past the longest draw within gamma (Scenario.max_delay_ticks)
-    retransmissions: int = 0  # packets sent at the tick the previous one was given up at
-    # per counter, its violations while every assumption still held (the rest came after one broke)
-    assumed: dict[str, int] = field(default_factory=dict)
-    max_stamp_error: float = 0.0  # max |t_s - q(t_s)| over deliveries, for a kind held to it (no-timing)
-    stamp_over: int = 0  # deliveries with |t_s - q(t_s)| above Limits.stamp
-
-    @property
-    def intervals(self) -> int:
-        """Inter-event times: N packets span N - 1 of them."""
-        return max(self.packets - 1, 0)
-
-
 @dataclass(frozen=True)
 class Divergence:
     """The first tick the run diverged (ncs.scheme.no_return, ncs.scheme.state_bound): a channel
@@ -140,7 +103,7 @@ def _decoded(cm: ChannelMode, memory: int, bits: str, t_c: float) -> float | Non
 def _limits(design: Design, cm: ChannelMode) -> Limits:
     """A mode's bounds, with the cycle from t_s (ncs.scheme.cycle) for a kind the table holds to it."""
     lim = cm.limits()
-    if guarantees.CYCLE.key not in guarantees.counted(cm.guarantee_kind):
+    if guarantees.CYCLE not in guarantees.for_kind(cm.guarantee_kind):
         return lim
     bound, why = cycle.held_to(design, cm)
     return replace(lim, cycle=bound, cycle_off=why)
@@ -178,7 +141,18 @@ class Monitor:
         self._header = design.header_bits
         self.limits = [_limits(design, cm) for cm in self._modes]
         self._z_limits = [lim.z for lim in self.limits]
-        self.stats = [ModeStats() for _ in self._modes]
+        self._subjects = [Subject(cm, lim) for cm, lim in zip(self._modes, self.limits)]
+        self.stats = [ModeStats(rows={g.key: g.tally(m) for g in guarantees.for_kind(cm.guarantee_kind)
+                                      if g.measure is not None})
+                      for cm, m in zip(self._modes, self._subjects)]
+        # per slot and event, the rows that count a case at it, with their tallies
+        self._rows: list[dict[str, list[tuple[guarantees.Guarantee, Tally]]]] = [
+            {} for _ in self._modes]
+        for slot, cm in enumerate(self._modes):
+            for g in guarantees.for_kind(cm.guarantee_kind):
+                if g.measure is not None:
+                    self._rows[slot].setdefault(g.event, []).append((g, self.stats[slot].rows[g.key]))
+        self._on_tick = [rows.get("tick", []) for rows in self._rows]
         n = design.scenario.plant.n
         self.max_abs_x = [0.0] * n
         self.final_x: tuple[float, ...] = tuple(design.scenario.plant.x0)
@@ -208,9 +182,6 @@ class Monitor:
         self._digest = hashlib.sha256()
         self._on_delivery = on_delivery
         self._on_violation = on_violation
-        self._rules = [guarantees.counted(cm.guarantee_kind) for cm in self._modes]
-        self._ranged = [guarantees.QUANTIZER_RANGE.key in rules for rules in self._rules]
-        self._stamped = [guarantees.STAMP_KEY in rules for rules in self._rules]
         self._memory = [0] * len(self._modes)  # per slot, the controller's decoder memory (ChannelMode.remember)
         self._state_names = design.scenario.plant.names
         self.delivered = 0
@@ -228,15 +199,10 @@ class Monitor:
         self.max_abs_x = list(map(max, self.max_abs_x, map(abs, x)))
         bound = min(self.state_bound.at(tick * self._dt), sys.float_info.max)  # inf and NaN are beyond it
         beyond = not sum(map(abs, x)) <= bound and self._beyond(tick, x, bound)  # most ticks: all within
-        for slot, (st, z, bound) in enumerate(zip(self.stats, sensor.z, self._z_limits)):
-            size = abs(z)
-            if size > st.max_abs_z:
-                st.max_abs_z = size
-            if size > bound:
-                st.z_over += 1
-                self._violated(tick, slot, "z_over", size, bound)
-            if size > self._z_sure[slot]:
-                self._past_return(tick, slot, "|z|", size, self._z_sure[slot])
+        for slot, z in enumerate(sensor.z):
+            self._count(slot, self._on_tick[slot], Case(tick, z=z))
+            if abs(z) > self._z_sure[slot]:
+                self._past_return(tick, slot, "|z|", abs(z), self._z_sure[slot])
         if sensor.z_post or sensor.packets or ctrl.received:  # most ticks: nothing happened
             self._events(tick, sensor, ctrl)
         if beyond or self._gone:
@@ -273,17 +239,11 @@ class Monitor:
                                          value=size, limit=limit))
 
     def _events(self, tick: int, sensor: SensorFrame, ctrl: ControllerFrame) -> None:
-        stats = self.stats
         for s, z_post in sensor.z_post:
             self._reception(tick, s, z_post)
         for p in sensor.packets:
-            self._sent(tick, p.slot, p.t_s, p.bits)
+            self._sent(tick, p.slot, p.t_s, p.bits, sensor.z[p.slot])
             self._carried(tick, p)
-            if self._ranged[p.slot]:  # its samples are held to the quantizer's range too
-                size, limit = abs(sensor.z[p.slot]), self._modes[p.slot].range(tick)
-                if size > limit:
-                    stats[p.slot].overflows += 1
-                    self._violated(tick, p.slot, "overflows", size, limit)
         if ctrl.received:
             arrived = self._channel.arrivals(tick)
             if tuple(p.slot for p, _ in arrived) != ctrl.received:
@@ -370,41 +330,46 @@ class Monitor:
             if self._on_violation is not None:
                 self._on_violation(b)
 
-    def _violated(self, tick: int, slot: int, key: str, value: float, limit: float) -> None:
+    def _count(self, slot: int, rows: list[tuple[guarantees.Guarantee, Tally]], case: Case) -> None:
+        """Every row of `rows` (a mode's rows of one event) held against `case`: its worst value, a case
+        counted, and a violation where the value breaks the row's bound (unless the mode is not held to it)."""
+        subject = self._subjects[slot]
+        for g, t in rows:
+            value = g.measure(subject, case)  # type: ignore[misc]  # only rows with a measure are here
+            if value is None:
+                continue
+            t.cases += 1
+            t.worst = g.compare.worse(t.worst, value)
+            if t.off:
+                continue
+            limit = t.limit if g.bound is None else g.bound(subject, case)
+            broken = g.compare.broken(value, limit)
+            if broken is not None:
+                t.violations += 1
+                self._violated(case.tick, slot, g, t, *broken)
+
+    def _violated(self, tick: int, slot: int, g: guarantees.Guarantee, t: Tally, value: float, limit: float) -> None:
         if self.broken_at is None:
-            assumed = self.stats[slot].assumed
-            assumed[key] = assumed.get(key, 0) + 1
+            t.assumed += 1
         if self._on_violation is not None:
             cm = self._modes[slot]
             self._on_violation(Violation(tick=tick, scope=f"mode {cm.mode.index + 1}", kind=cm.guarantee_kind,
-                                         guarantee=self._rules[slot][key], value=value, limit=limit))
+                                         guarantee=g, value=value, limit=limit))
 
-    def _sent(self, tick: int, slot: int, t_s: float, bits: str) -> None:
-        st, lim = self.stats[slot], self.limits[slot]
+    def _sent(self, tick: int, slot: int, t_s: float, bits: str, z: complex | float) -> None:
+        st = self.stats[slot]
         g = len(bits) + self._header
         st.g_min = g if st.packets == 0 else min(st.g_min, g)
         st.g_max = max(st.g_max, g)
         st.packets += 1
         st.bits += g
-        if st.last_t_s is not None:
-            gap = t_s - st.last_t_s
-            st.min_inter_event = min(st.min_inter_event, gap)
-            if gap < lim.inter_event * INTER_EVENT_SLACK:
-                st.short_intervals += 1
-                self._violated(tick, slot, "short_intervals", gap, lim.inter_event)
-            if gap < lim.cycle * INTER_EVENT_SLACK and not lim.cycle_off:
-                st.short_cycles += 1
-                self._violated(tick, slot, "short_cycles", gap, lim.cycle)
+        gap = None if st.last_t_s is None else t_s - st.last_t_s
+        self._count(slot, self._rows[slot].get("sent", []), Case(tick, z=z, gap=gap, t_s=t_s, bits=bits))
         st.last_t_s = t_s
 
     def _reception(self, tick: int, slot: int, z_post: float) -> None:
-        st, lim = self.stats[slot], self.limits[slot]
-        ratio = abs(z_post) / lim.post
-        st.receptions += 1
-        st.max_post_ratio = max(st.max_post_ratio, ratio)
-        if ratio > 1:
-            st.post_over += 1
-            self._violated(tick, slot, "post_over", abs(z_post), lim.post)
+        self.stats[slot].receptions += 1
+        self._count(slot, self._rows[slot].get("reception", []), Case(tick, z_post=z_post))
         no_return = self.no_return[slot]
         if no_return is not None and self._modes[slot].recovery is None and abs(z_post) > no_return.post:
             self._past_return(tick, slot, "|z(t_c+)|", abs(z_post), no_return.post)
@@ -412,31 +377,17 @@ class Monitor:
     def _delivered(self, p: Packet, sent: int, tick: int) -> None:
         slot, bits, t_s = p
         st = self.stats[slot]
-        delay = tick * self._dt - t_s
+        t_c = tick * self._dt
+        delay = t_c - t_s
         st.delivered += 1
-        st.max_delay = max(st.max_delay, delay)
-        if delay > self.limits[slot].delay * DELAY_SLACK:
-            st.late += 1
-            self._violated(tick, slot, "late", delay, self.limits[slot].delay)
+        self._count(slot, self._rows[slot].get("delivery", []),
+                    Case(tick, t=t_c, delay=delay, t_s=t_s, bits=bits, memory=self._memory[slot]))
         st.delay_ticks[tick - sent] = st.delay_ticks.get(tick - sent, 0) + 1
-        if self._stamped[slot]:
-            self._stamp(tick, slot, t_s, bits)
         self._memory[slot] = self._modes[slot].remember(self._memory[slot], bits)
         self.delivered += 1
         self._digest.update(f"{slot},{sent},{bits},{tick}\n".encode())
         if self._on_delivery is not None:
             self._on_delivery(slot, delay)
-
-    def _stamp(self, tick: int, slot: int, t_s: float, bits: str) -> None:
-        """How far the decoder's q(t_s) is from the t_s the sensor encoded, against how early and how
-        late the kind allows it to be."""
-        st, (early, late) = self.stats[slot], self.limits[slot].stamp
-        error = t_s - self._modes[slot].decoded_time_after(self._memory[slot], bits, tick * self._dt)
-        st.max_stamp_error = max(st.max_stamp_error, abs(error))
-        limit = early if error > 0 else late
-        if abs(error) > limit * DELAY_SLACK:
-            st.stamp_over += 1
-            self._violated(tick, slot, guarantees.STAMP_KEY, abs(error), limit)
 
     @property
     def digest(self) -> str:

@@ -24,8 +24,21 @@ from ncs.scheme import theory
 from ncs.scheme.design import ChannelMode, Design
 from ncs.scheme.mode_kinds import Limits
 from ncs.scheme.no_return import loss_bounds
-from ncs.verdict.guarantees import DIVERGED, NETWORK_DELAY, RATE, Guarantee, for_kind
-from ncs.verdict.monitor import ModeStats, Monitor
+from ncs.verdict.counts import ModeStats, Subject
+from ncs.verdict.guarantees import (
+    DELAY,
+    DIVERGED,
+    ERROR,
+    ERROR_PERIODIC,
+    INTER_EVENT,
+    JUMP,
+    NETWORK_DELAY,
+    QUANTIZER_RANGE,
+    Guarantee,
+    for_kind,
+    rate_bounds,
+)
+from ncs.verdict.monitor import Monitor
 from ncs.verdict.summary import (
     Check,
     InputDisturbance,
@@ -111,47 +124,18 @@ def input_disturbance_bound(design: Design) -> InputDisturbance:
     return InputDisturbance(M=M, state_bound=tuple(M * sum(abs(b) for b in row) for row in design.B))
 
 
-def _rate_bounds(cm: ChannelMode, st: ModeStats, lim: Limits, T: float) -> tuple[float, float]:
-    """(the rate bound the run obeys, the same over a run of length T): eq. uppertrig1234 x the
-    largest g sent, and g (1/tau + 1/T), since N packets span N - 1 inter-event times; for the
-    periodic baseline R/T_p and R (1/T_p + 1/T), its first sample being at t = 0."""
-    g_sent = st.g_max or cm.g
-    period = cm.sample_period()
-    if period is not None:
-        return g_sent / period, g_sent * (1 / period + 1 / T)
-    return (theory.sufficient_rate_integer(cm.A, cm.J, cm.M, cm.rho0, g_sent).value,
-            g_sent * (1 / lim.inter_event + 1 / T))
-
-
-def _mode_check(g: Guarantee, cm: ChannelMode, st: ModeStats, lim: Limits, ticks: int, T: float,
-                assumed_all_run: bool) -> Check:
+def _mode_check(g: Guarantee, m: Subject, st: ModeStats, T: float, assumed_all_run: bool) -> Check:
     """Row `g` of the table held against one mode's counts: its violations (those while every
-    assumption held apart; the rate's, a run's, only when they held all run), cases and numbers."""
-    scope = f"mode {cm.mode.index + 1}"
-    if g.key == RATE.key:
-        R_s = st.bits / T
-        bound_run, finite = _rate_bounds(cm, st, lim, T)
-        over = int(R_s > finite)
-        per = "g/tau" if g is RATE else "R/T_p"
-        return Check.of_guarantee(g, cm.guarantee_kind, scope, over, 1,
-                                  f"R_s {R_s:.4g} bit/s; {per} {bound_run:.4g}, over T = {T:g} s: {finite:.4g} bit/s",
-                                  assumed=over if assumed_all_run else 0)
-    min_gap = f"{st.min_inter_event:.6g}" if st.intervals else "-"
-    if g.key == "short_cycles" and lim.cycle_off:
-        return Check.of_guarantee(g, cm.guarantee_kind, scope, 0, 0, f"not checked: {lim.cycle_off} (shortest "
-                                  f"{min_gap} s, cycle from t_s {lim.cycle:.6g} s)", skipped=lim.cycle_off)
-    cases = {"overflows": st.packets, "z_over": ticks, "post_over": st.receptions, "short_intervals": st.intervals,
-             "short_cycles": st.intervals, "late": st.delivered, "stamp_over": st.delivered}[g.key]
-    detail = {"overflows": f"{st.overflows} outside",
-              "z_over": f"max |z| {st.max_abs_z:.6g}, bound {lim.z:.6g}",
-              "post_over": f"largest |z(t_c+)|/(rho0 J) {st.max_post_ratio:.4g}",
-              "short_intervals": f"shortest {min_gap} s, tau {lim.inter_event:.6g} s",
-              "short_cycles": f"shortest {min_gap} s, cycle from t_s {lim.cycle:.6g} s",
-              "late": f"longest {st.max_delay:.6g} s, gamma {cm.gamma:g} s",
-              "stamp_over": f"largest |t_s - q| {st.max_stamp_error:.6g} s, q early by at most {lim.stamp[0]:.6g} s, "
-                            f"late by at most {lim.stamp[1]:.6g} s"}[g.key]
-    return Check.of_guarantee(g, cm.guarantee_kind, scope, getattr(st, g.key), cases, detail,
-                              assumed=st.assumed.get(g.key, 0))
+    assumption held apart; a "run" row's, such as the rate, only when they held all run), cases and numbers."""
+    kind, scope = m.cm.guarantee_kind, f"mode {m.cm.mode.index + 1}"
+    if g.judge is not None:
+        over, detail = g.judge(m, st, T)
+        return Check.of_guarantee(g, kind, scope, over, 1, detail, assumed=over if assumed_all_run else 0)
+    t = st.rows[g.key]
+    assert g.detail is not None  # every row the monitor counts says its numbers
+    if t.off:
+        return Check.of_guarantee(g, kind, scope, 0, 0, f"not checked: {t.off} ({g.detail(m, t)})", skipped=t.off)
+    return Check.of_guarantee(g, kind, scope, t.violations, t.cases, g.detail(m, t), assumed=t.assumed)
 
 
 def checks(design: Design, monitor: Monitor) -> list[Check]:
@@ -160,7 +144,7 @@ def checks(design: Design, monitor: Monitor) -> list[Check]:
     `ncs up`, `ncs analyze` and `ncs sweep` print and exit on."""
     T = monitor.ticks * design.dt
     held = monitor.broken_at is None
-    out = [_mode_check(g, cm, st, lim, monitor.ticks, T, held)
+    out = [_mode_check(g, Subject(cm, lim), st, T, held)
            for cm, st, lim in zip(design.channel_modes, monitor.stats, monitor.limits)
            for g in for_kind(cm.guarantee_kind)]
     out.append(_divergence(design, monitor))
@@ -199,17 +183,17 @@ def _mode(cm: ChannelMode, st: ModeStats, lim: Limits, T: float) -> ModeSummary:
         **_mode_header(cm),
         "packets": st.packets, "bits": st.bits, "R_s": st.bits / T, "R_tr": st.packets / T,
         "g_min": st.g_min, "g_mean": st.bits / st.packets if st.packets else 0.0, "g_max": st.g_max,
-        "max_abs_z": st.max_abs_z, "z_bound": lim.z, "receptions": st.receptions,
-        "max_delay": st.max_delay, "delay_ticks": dict(sorted(st.delay_ticks.items())),
+        "max_abs_z": st.worst(ERROR.key, st.worst(ERROR_PERIODIC.key, 0.0)), "z_bound": lim.z,
+        "receptions": st.receptions, "max_delay": st.worst(DELAY.key, 0.0), "delay_ticks": dict(sorted(st.delay_ticks.items())),
         "theory": {b.equation: b for b in cm.bounds()},
         "lost": st.lost, "delays_over_gamma": st.delays_over_gamma, "retransmissions": st.retransmissions,
     }
-    bound_run, finite = _rate_bounds(cm, st, lim, T)
+    bound_run, finite = rate_bounds(cm, st, lim, T)
     if not cm.event_triggered:
-        return ModeSummary(**common, overflows=st.overflows, period=cm.sample_period(), R_s_bound_run=bound_run,
-                           R_s_bound_finite=finite)
-    return ModeSummary(**common, max_post_ratio=st.max_post_ratio, post_over=st.post_over,
-                       min_inter_event=st.min_inter_event if st.packets > 1 else None,
+        return ModeSummary(**common, overflows=st.violations(QUANTIZER_RANGE.key), period=cm.sample_period(),
+                           R_s_bound_run=bound_run, R_s_bound_finite=finite)
+    return ModeSummary(**common, max_post_ratio=st.worst(JUMP.key, 0.0) / lim.post, post_over=st.violations(JUMP.key),
+                       min_inter_event=st.worst(INTER_EVENT.key, math.inf) if st.packets > 1 else None,
                        inter_event_bound=lim.inter_event, R_s_bound_run=bound_run, R_s_bound_finite=finite)
 
 
@@ -321,18 +305,19 @@ def realtime_warning(c: Check) -> str:
 
 
 def combined(runs: Iterable[Iterable[Check]]) -> list[Check]:
-    """The checks of many runs (a sweep), counts summed by name, in the order first seen."""
-    total: dict[str, Check] = {}
-    broke: Counter[str] = Counter()
-    seen: Counter[str] = Counter()
+    """The checks of many runs (a sweep), counts summed by scope and row (`Check.row`), in the order first seen."""
+    total: dict[tuple[str, str], Check] = {}
+    broke: Counter[tuple[str, str]] = Counter()
+    seen: Counter[tuple[str, str]] = Counter()
     for run in runs:
         for c in run:
-            first = total.get(c.name)
-            total[c.name] = c if first is None else replace(first, violations=first.violations + c.violations,
-                                                            of=first.of + c.of,
-                                                            assumed=first.violations_assumed + c.violations_assumed)
-            seen[c.name] += 1
-            broke[c.name] += not c.held
+            row = (c.scope, c.row)
+            first = total.get(row)
+            total[row] = c if first is None else replace(first, violations=first.violations + c.violations,
+                                                         of=first.of + c.of,
+                                                         assumed=first.violations_assumed + c.violations_assumed)
+            seen[row] += 1
+            broke[row] += not c.held
     return [replace(c, detail=f"broken in {broke[n]} of {seen[n]} runs") for n, c in total.items()]
 
 

@@ -42,6 +42,7 @@ class Check:
     detail: str
     skipped: str = ""  # why the run is not held to it (its hypotheses do not hold): held, with no case counted
     assumed: int | None = None  # of the violations, those while every channel assumption held; None: all of them
+    key: str = ""  # its row of the guarantee table (Guarantee.key); "" in a check an older ncs wrote
 
     @property
     def violations_assumed(self) -> int:
@@ -55,7 +56,12 @@ class Check:
         `violations` of `of` cases, its `detail`, why it was `skipped` ("" if not), and of the
         violations those `assumed` (None: every violation came with the assumptions holding)."""
         return cls(scope=scope, rule=g.rule, equation=g.label_for(kind), violations=violations, of=of, unit=g.unit,
-                   detail=detail, skipped=skipped, assumed=assumed)
+                   detail=detail, skipped=skipped, assumed=assumed, key=g.key)
+
+    @property
+    def row(self) -> str:
+        """The row of the table it holds: its `key` (its rule and label, for a check an older ncs wrote)."""
+        return self.key or f"{self.rule} ({self.equation})"
 
     @property
     def held(self) -> bool:
@@ -86,7 +92,7 @@ class Check:
         """`to_dict`'s output `d` read back."""
         return cls(scope=d["scope"], rule=d["rule"], equation=d["equation"], violations=int(d["violations"]),
                    of=int(d["of"]), unit=d["unit"], detail=d["detail"], skipped=d.get("skipped", ""),
-                   assumed=d.get("assumed"))
+                   assumed=d.get("assumed"), key=d.get("key", ""))
 
 
 def broken_while_assumed(checks: Iterable[Check]) -> list[Check]:
