@@ -3,7 +3,10 @@
 
 from __future__ import annotations
 
+import json
+import os
 import shutil
+import subprocess
 import sys
 from pathlib import Path
 
@@ -14,7 +17,7 @@ from ncs.errors import ScenarioError
 from ncs.scheme import design
 from ncs.verdict import guarantees
 
-from support import ROOT, leftovers, ncs_json, new_run_id
+from support import ROOT, leftovers, ncs_command, ncs_json, new_run_id
 
 SHORT = {"duration": 2.0, "channel.gamma": 0.01}
 
@@ -77,3 +80,29 @@ def test_a_user_scheme_runs_in_sim_and_up_alike_and_is_recorded_and_analyzed(use
         assert [c.name for c in replayed.checks] == [c.name for c in sim.checks]
     analyzed = ncs_json("analyze", tmp_path / "up.mcap")  # a process of its own: the module from PYTHONPATH
     assert analyzed["summary"]["digest"] == sim.summary.digest and analyzed["summary"]["ok"]
+
+
+# a fresh process reads a summary from JSON and prints what its first mode knows of its rate bounds
+READ_SUMMARY = """import json, sys
+from ncs.scheme.mode_kinds import KINDS
+from ncs.verdict.summary import RunSummary
+m = RunSummary.from_dict(json.loads(open(sys.argv[1]).read())["summary"]).modes[0]
+print(json.dumps([m.kind in KINDS, m.sufficient_rate.value, m.data_rate.value, m.necessary_rate]))
+"""
+
+
+def test_a_user_schemes_summary_reads_back_where_the_scheme_is_not_imported(user_scheme: str, tmp_path: Path) -> None:
+    """The summary carries its kind's rate labels, so its rate bounds read back in a process that has
+    not imported (and may not import) the scheme; the recording itself is refused there, naming the plug-in."""
+    sim = ncs.simulate(ncs.load("scalar", {**SHORT, "scheme.kind": user_scheme}), record=tmp_path / "sim.mcap")
+    (tmp_path / "summary.json").write_text(json.dumps(ncs_json("analyze", tmp_path / "sim.mcap")))  # the plug-in allowed
+    bare = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "NCS_ALLOW_PLUGINS")}
+    read = subprocess.run([sys.executable, "-c", READ_SUMMARY, str(tmp_path / "summary.json")], check=False, env=bare,
+                          capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert read.returncode == 0, read.stderr
+    m = sim.summary.modes[0]
+    assert m.sufficient_rate is not None
+    assert json.loads(read.stdout) == [False, m.sufficient_rate.value, m.data_rate.value, None]
+    refused = subprocess.run(ncs_command("analyze", tmp_path / "sim.mcap"), check=False, env=bare,
+                             capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert refused.returncode == 2 and "tmp_sign_only" in refused.stderr and "Traceback" not in refused.stderr

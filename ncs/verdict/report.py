@@ -187,6 +187,7 @@ def _mode(cm: ChannelMode, st: ModeStats, lim: Limits, T: float) -> ModeSummary:
         "receptions": st.receptions, "max_delay": st.worst(DELAY.key, 0.0), "delay_ticks": dict(sorted(st.delay_ticks.items())),
         "theory": {b.equation: b for b in cm.bounds()},
         "lost": st.lost, "delays_over_gamma": st.delays_over_gamma, "retransmissions": st.retransmissions,
+        "rate_labels": cm.rate_labels,
     }
     bound_run, finite = rate_bounds(cm, st, lim, T)
     if not cm.event_triggered:

@@ -290,11 +290,28 @@ class ModeSummary(ModeDesign):
     inter_event_bound: float | None = None
     R_s_bound_run: float | None = None
     R_s_bound_finite: float | None = None
+    # the labels, among `theory`, of (the sufficient rate, the necessary rate, the data-rate theorem's
+    # rate) of its kind (ChannelMode.rate_labels), so that a summary read where the kind's code is not
+    # imported (a user's scheme) still knows them; None in a summary an older ncs wrote
+    rate_labels: tuple[str | None, str | None, str] | None = None
 
     def rate_bound(self, which: int) -> Bound | None:
         """The kind's rate bound number `which` (0 sufficient, 1 necessary, 2 data rate); None where it has none."""
-        label = KINDS[self.kind].rate_labels[which]
+        label = self.rates[which]
         return None if label is None else self.theory[label]
+
+    @property
+    def rates(self) -> tuple[str | None, str | None, str]:
+        """`rate_labels`, or for a summary an older ncs wrote without them, its kind's (a LookupError
+        saying so when the kind's code is not imported here)."""
+        if self.rate_labels is not None:
+            return self.rate_labels
+        kind = KINDS.get(self.kind)
+        if kind is None:
+            raise LookupError(f"mode {self.mode}: this summary (written by an older ncs) does not carry its rate labels, "
+                              f'and the kind "{self.kind}" is not imported here: load its scheme (allow its plug-in: '
+                              "--allow-plugin MODULE) to read its rate bounds, or read them by label in `theory`")
+        return kind.rate_labels
 
     @property
     def sufficient_rate(self) -> Bound | None:
@@ -309,7 +326,7 @@ class ModeSummary(ModeDesign):
     @property
     def data_rate(self) -> Bound:
         """The data-rate theorem's A/ln 2 (2 Re(A)/ln 2 for a complex mode)."""
-        return self.theory[KINDS[self.kind].rate_labels[2]]
+        return self.theory[self.rates[2]]
 
     def to_dict(self) -> dict[str, Any]:
         """As JSON holds it: the other kind's fields left out, the eigenvalue as [re, im] when complex."""
@@ -320,7 +337,8 @@ class ModeSummary(ModeDesign):
                 continue
             v = getattr(self, f.name)
             out[f.name] = (complex_to_json(v) if f.name == "eigenvalue" else dict(v) if f.name == "delay_ticks"
-                           else {k: b.to_dict() for k, b in v.items()} if f.name == "theory" else v)
+                           else {k: b.to_dict() for k, b in v.items()} if f.name == "theory"
+                           else list(v) if f.name == "rate_labels" and v is not None else v)
         return out
 
     @classmethod
@@ -331,6 +349,9 @@ class ModeSummary(ModeDesign):
         values["eigenvalue"] = _complex_from_json(d["eigenvalue"])
         values["delay_ticks"] = {int(k): int(n) for k, n in d["delay_ticks"].items()}  # JSON keys are strings
         values["theory"] = {k: bound_from_dict(b) for k, b in d["theory"].items()}
+        if d.get("rate_labels") is not None:
+            sufficient, necessary, data_rate = d["rate_labels"]
+            values["rate_labels"] = (sufficient, necessary, data_rate)
         return cls(**values)
 
 
