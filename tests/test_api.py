@@ -91,8 +91,11 @@ def test_theory_gives_the_bounds_ncs_theory_prints() -> None:
     assert report.to_dict() == printed
     (mode,) = report.modes
     assert mode.bound("inftranrate").value == printed["modes"][0]["bounds"][4]["value"]
-    with pytest.raises(KeyError, match="inftranratecomplex"):
+    assert mode.bound("sufficient R_s (real g)") == mode.bound("inftranrate")  # by its name, or the paper's label
+    with pytest.raises(KeyError, match=r"inftranratecomplex.*'sufficient R_s \(real g\)'"):
         mode.bound("inftranratecomplex")
+    run = ncs.simulate(ncs.load(PENDULUM, SETS))
+    assert run.summary.modes[0].bound("necessary R_s") == run.summary.modes[0].necessary_rate
 
 
 def test_import_ncs_loads_nothing_heavy() -> None:

@@ -109,6 +109,16 @@ def bound_from_dict(d: Mapping[str, Any]) -> Bound:
                  conditions=tuple(Condition(c["text"], c["holds"]) for c in d["conditions"]), note=d.get("note", ""))
 
 
+def find_bound(bounds: Iterable[Bound], key: str, where: str) -> Bound:
+    """The bound of `bounds` whose name, or the paper's label, is `key`; a KeyError naming the names
+    there are (and `where`, the mode they belong to) for a key none has."""
+    bounds = tuple(bounds)
+    found = next((b for b in bounds if key in (b.name, b.equation)), None)
+    if found is None:
+        raise KeyError(f"{where} has no bound named {key!r}; it has {', '.join(repr(b.name) for b in bounds)}")
+    return found
+
+
 def complex_to_json(z: complex) -> float | list[float]:
     return z.real if z.imag == 0 else [z.real, z.imag]
 
@@ -148,12 +158,9 @@ class ModeTheory(ModeDesign):
 
     bounds: tuple[Bound, ...]
 
-    def bound(self, label: str) -> Bound:
-        """The bound of eq. `label`; a KeyError naming the labels there are, for a label this kind has not."""
-        found = {b.equation: b for b in self.bounds}
-        if label not in found:
-            raise KeyError(f"mode {self.mode} ({self.kind}) has no bound eq. {label}; it has {', '.join(found)}")
-        return found[label]
+    def bound(self, key: str) -> Bound:
+        """The bound named `key` ("sufficient R_s (real g)") or of the paper's label `key` ("inftranrate")."""
+        return find_bound(self.bounds, key, f"mode {self.mode} ({self.kind})")
 
     def to_dict(self) -> dict[str, Any]:
         """As `ncs theory --json` prints it (the kind left out, every bound's to_dict)."""
@@ -294,6 +301,10 @@ class ModeSummary(ModeDesign):
     # rate) of its kind (ChannelMode.rate_labels), so that a summary read where the kind's code is not
     # imported (a user's scheme) still knows them; None in a summary an older ncs wrote
     rate_labels: tuple[str | None, str | None, str] | None = None
+
+    def bound(self, key: str) -> Bound:
+        """The bound of the mode's theory named `key` ("necessary R_s") or of the paper's label `key` ("necessT")."""
+        return find_bound(self.theory.values(), key, f"mode {self.mode} ({self.kind})")
 
     def rate_bound(self, which: int) -> Bound | None:
         """The kind's rate bound number `which` (0 sufficient, 1 necessary, 2 data rate); None where it has none."""
