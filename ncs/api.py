@@ -34,8 +34,9 @@ if TYPE_CHECKING:
     import pandas
     from matplotlib.figure import Figure
 
-    from ncs.record.mcap import Recorder
+    from ncs.record.mcap import LoopsRecorder, Recorder
     from ncs.record.trace import Trace
+    from ncs.runtime.local import Loops
     from ncs.scheme.design import Design
     from ncs.studies.capacity import CapacityReport
     from ncs.studies.compare import Comparison
@@ -162,8 +163,10 @@ def load(source: str | Path | Mapping[str, Any], overrides: Mapping[str, Any] | 
 
 def _text(sc: Scenario) -> str:
     """The scenario as its file was written, for a recording's metadata and `ncs up` of a sweep's
-    point; a scenario built in Python has none, and gets its resolved values written as TOML."""
-    return sc.origin.text if sc.origin is not None else sc.to_toml()
+    point (ncs.runtime.local.scenario_text)."""
+    from ncs.runtime.local import scenario_text
+
+    return scenario_text(sc)
 
 
 def save(scenario: Scenario, path: str | Path, *, overwrite: bool = False) -> Path:
@@ -191,25 +194,6 @@ def design(sc: Scenario) -> Design:
     return design_for(sc)
 
 
-@contextmanager
-def _recorder(d: Design, record: str | Path | Recorder | None) -> Iterator[Recorder | None]:
-    """An MCAP writer for `record` (a path, or else the scenario's record.mcap; {name}, {seed} and
-    {stamp} filled in), finished however the run ends; or the caller's own open one."""
-    sc = d.scenario
-    template = record if record is not None else sc.record.mcap
-    if template is None or not isinstance(template, (str, Path)):
-        yield template
-        return
-    from ncs.record.mcap import Recorder, resolve_path
-
-    try:
-        rec = Recorder(resolve_path(str(template), sc.name, sc.seed), d, _text(sc))
-    except (ValueError, OSError) as exc:
-        raise ScenarioError(f"record: cannot record to {str(template)!r}: {exc}") from None
-    with rec:
-        yield rec
-
-
 def _trace(d: Design, scenario: Scenario) -> Trace:
     """An empty trace of the run of `d`; imported here, numpy is for a run that keeps its ticks only."""
     from ncs.record.trace import Trace
@@ -218,24 +202,39 @@ def _trace(d: Design, scenario: Scenario) -> Trace:
 
 
 def simulate(scenario: Scenario | Design, *, record: str | Path | Recorder | None = None, trace: bool = False,
-             observers: Sequence[Observer] = ()) -> Run:
+             observers: Sequence[Observer] = (), live: tuple[str, int] | int | None = None,
+             pace: float | None = None, wait_viewer: bool = False,
+             notify: Callable[[str], None] | None = None) -> Run:
     """`ncs sim`: every role in this process over the in-memory transport. `scenario`: the
-    scenario, or its design when the caller made it already (`ncs.design(sc)`, e.g. for its own
-    recorder): the design is built once per run. `record`: an MCAP path (by default the scenario's
-    record.mcap, if it names one; or an open `ncs.record.mcap.Recorder`); `trace`: keep every tick
-    (`Run.trace`, `Run.to_pandas`); `observers` see every tick's frames after the recorder."""
+    scenario, or its design when the caller made it already (`ncs.design(sc)`): the design is built
+    once per run. `record`: an MCAP path (by default the scenario's record.mcap, if it names one;
+    or an open `ncs.record.mcap.Recorder`); `trace`: keep every tick (`Run.trace`, `Run.to_pandas`);
+    `observers` see every tick's frames after the recorder. As for `up`: `live` (host, port), or a
+    port on 127.0.0.1, of a live server (Foxglove WebSocket; port 0: a free one), with `wait_viewer`
+    the run starts once a viewer has subscribed; `pace`, virtual time held to this many times real
+    time. A scenario of clock.mode = "realtime" runs in real time (tick k at k dt after its start)
+    and its summary says what the wall clock saw (`RunSummary.realtime`), as `up`'s does. `notify`
+    (e.g. `print`) is told where the run is served, that it waits for a viewer, where it recorded."""
     from ncs.runtime.local import simulate as run_local
     from ncs.scheme.design import Design
 
     d = scenario if isinstance(scenario, Design) else design(scenario)
     scenario = d.scenario
+    address = _live_address(scenario, live, wait_viewer)
     kept = _trace(d, scenario) if trace else None
-    with _recorder(d, record) as rec:
-        seen: list[Callable[[int, dict[str, object]], None]] = [
-            *([rec.observe] if rec is not None else []), *([kept.observe] if kept is not None else []), *observers]
-        result = run_local(d, seen, None if rec is None else rec.violation)
-    path = None if rec is None or rec.path is None else rec.path
-    return Run(summary=result.summary, planned=scenario.ticks, trace=kept, recording=path)
+    result = run_local(d, [*([kept.observe] if kept is not None else []), *observers],
+                       record=record if record is not None else scenario.record.mcap, text=_text(scenario),
+                       live=address, pace=pace, wait_viewer=wait_viewer, notify=notify)
+    return Run(summary=result.summary, planned=scenario.ticks, trace=kept, recording=result.recording)
+
+
+def _live_address(sc: Scenario, live: tuple[str, int] | int | None, wait_viewer: bool) -> tuple[str, int] | None:
+    """(host, port) of `live` (a port alone: on 127.0.0.1), checked with `wait_viewer`."""
+    address = ("127.0.0.1", live) if isinstance(live, int) else live
+    if wait_viewer and address is None:
+        raise ScenarioError("wait_viewer: a run waits for a viewer of its live server; give live=(host, port) too")
+    check_wait_viewer(sc, wait_viewer)
+    return address
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -244,6 +243,8 @@ class LoopsRun:
 
     summary: LoopsSummary
     planned: int
+    recording: Path | None = None
+    layout: Path | None = None  # the Foxglove layout written beside the recording (ncs.record.layout)
 
     @property
     def loops(self) -> tuple[RunSummary, ...]:
@@ -256,15 +257,29 @@ class LoopsRun:
         return all(s.ticks == self.planned for s in self.loops) and self.summary.ok
 
 
-def simulate_network(scenario: Scenario | Design) -> LoopsRun:
-    """`ncs sim` of `scenario` (or its design), whose loops share a network (docs/network.md): network.loops copies
-    of its loop, seeds seed, seed + 1, ..., each with its own roles, guarantees and summary, their
-    packets through the one [network] model. No recording yet: MCAP holds one loop."""
+def simulate_network(scenario: Scenario | Design | Loops, *, record: str | Path | LoopsRecorder | None = None,
+                     observers: Sequence[Observer] = (), live: tuple[str, int] | int | None = None,
+                     pace: float | None = None, wait_viewer: bool = False,
+                     notify: Callable[[str], None] | None = None) -> LoopsRun:
+    """`ncs sim` of `scenario` (or its design, or its loops: ncs.runtime.local.loops_of), whose loops share a
+    network (docs/network.md): network.loops copies of its loop, seeds seed, seed + 1, ..., each with its own
+    roles, guarantees and summary, their packets through the one [network] model. `record`: an MCAP path (by
+    default the scenario's record.mcap, if it names one; or an open `ncs.record.mcap.LoopsRecorder` of these
+    loops): loop i's topics under /loop/<i>, the network's under /network (docs/network.md), with a Foxglove
+    layout of the run beside a file (ncs.record.layout; an existing one is kept unless record.overwrite);
+    `observers` see the last loop's frames every tick. `live`, `pace`, `wait_viewer` and `notify` as for
+    `simulate`; clock.mode = "realtime" is refused (ScenarioError): many loops run in virtual time."""
+    from ncs.runtime.local import Loops, loops_of
     from ncs.runtime.local import simulate_network as run_network
     from ncs.scheme.design import Design
 
-    d = scenario if isinstance(scenario, Design) else design(scenario)
-    return LoopsRun(summary=run_network(d).summary, planned=d.scenario.ticks)
+    loops = scenario if isinstance(scenario, Loops) else loops_of(scenario if isinstance(scenario, Design)
+                                                                  else design(scenario))
+    sc = loops.design.scenario
+    address = _live_address(sc, live, wait_viewer)
+    result = run_network(loops, record if record is not None else sc.record.mcap, observers, text=_text(sc),
+                         live=address, pace=pace, wait_viewer=wait_viewer, notify=notify)
+    return LoopsRun(summary=result.summary, planned=sc.ticks, recording=result.recording, layout=result.layout)
 
 
 def capacity(scenario: Scenario, schemes: Sequence[str] = ("timing", "no-timing", "periodic"), *,
@@ -298,7 +313,7 @@ def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | No
     real time the host's means to keep it: `sched_fifo`, the local roles' SCHED_FIFO priority, and
     `mlock` (ncs.runtime.keeptime). The roles get the scenario as validated here (ncs.runtime.spec),
     never a file to read."""
-    from ncs.plants.model import linear_model_elsewhere, model_overrides
+    from ncs.plants.model import laws_checked, linear_model_elsewhere, model_overrides
     from ncs.record.mcap import check_target
     from ncs.roles.promises import windows_off_reason
     from ncs.runtime import placement as placement_module
@@ -323,7 +338,7 @@ def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | No
     # an FMU plant is checked and linearized by a child process: the launcher never loads it, and
     # every role gets the same A and B (ncs.plants.model)
     sc = scenario_module.overridden(sc, model_overrides(sc, linear_model_elsewhere(sc, check=True)))
-    design = design_module.build(sc)  # the rules that need the modes, checked before any process starts
+    design = laws_checked(design_module.build(sc))  # the rules that need the modes, checked before any process starts
     windows = sc.clock.mode != "realtime" and windows_off_reason(design) is None
     plan = placement_module.plan(placement, windows, placement_module.available())
     check_target(sc)

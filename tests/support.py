@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import secrets
 import signal
 import socket
@@ -20,6 +21,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from ncs import scenario
+from ncs.paper import NUMBERS
 from ncs.plants.model import design_for
 from ncs.runtime.local import simulate
 from ncs.transport import zenoh as zt
@@ -43,6 +45,27 @@ EXAMPLE_TIMEOUT = 600 if os.environ.get("NCS_FULL") == "1" else 180  # on a load
 # BLAS kernel, another machine) can bring a guarantee back; `--set` arguments of the ncs command.
 BROKEN = ("--set", "scheme.packet=1", "--set", 'plant.disturbance.kind="worst"', "--set", 'channel.delay="max"')
 
+
+
+# ---- the paper's LaTeX labels, which no text a person reads may show ------------------------------
+
+def _label_patterns() -> dict[str, re.Pattern[str]]:
+    """Every LaTeX label the paper numbers (ncs.paper.NUMBERS), and the name after fig: alone
+    ("comparision1"); three that are English words a text may use (eq. calculation, Fig. encoder, Fig. system)
+    only with their prefix."""
+    names = {*NUMBERS, *(k.split(":", 1)[1] for k in NUMBERS if k.startswith("fig:")), "simrespand"}
+    words = {"encoder", "calculation", "system"}
+    alone = {n: re.compile(rf"(?<![\w:!'-]){re.escape(n)}(?![\w!'-])") for n in sorted(names - words)}
+    prefixed = {n: re.compile(rf"\b(?:eq\.|Fig\.) {n}\b") for n in sorted(words)}
+    return alone | prefixed
+
+
+LABEL_PATTERNS = _label_patterns()
+
+
+def tex_labels_in(text: str) -> list[str]:
+    """The paper's LaTeX labels `text` shows ('Sufi!!221', 'Fig. simrespand'), [] when none."""
+    return [name for name, pattern in LABEL_PATTERNS.items() if pattern.search(text)]
 
 # ---- scenarios, in this process -------------------------------------------------------------------
 
@@ -231,3 +254,54 @@ def listening_tcp(pids: list[int]) -> list[tuple[str, int]]:
                 host = socket.inet_ntop(family, b"".join(raw[i:i + 4][::-1] for i in range(0, len(raw), 4)))
                 found.append((host, int(port, 16)))
     return found
+
+
+def _panels(node: Any) -> list[tuple[str, str]]:
+    """(panel type, referenced path or topic) of every panel of a Foxglove layout."""
+    found: list[tuple[str, str]] = []
+    if isinstance(node, dict):
+        if node.get("type") == "panel":
+            config = node.get("config", {})
+            found += [(node["panelType"], p["value"]) for p in config.get("paths", [])]
+            if "topicToRender" in config:
+                found.append((node["panelType"], config["topicToRender"]))
+        for value in node.values():
+            found += _panels(value)
+    elif isinstance(node, list):
+        for value in node:
+            found += _panels(value)
+    return found
+
+
+def _resolve(message: Any, fields: str) -> Any:
+    """A message path's value: `.name` and `[i]` steps, Foxglove's `.@function` modifiers dropped."""
+    for name, index in re.findall(r"\.(?!@)([A-Za-z_][A-Za-z0-9_]*)|\[(\d+)\]", re.sub(r"\.@\w+", "", fields)):
+        message = message[name] if name else message[int(index)]
+    return message
+
+
+def layout_paths_in_recording(layout: Any, path: Path) -> tuple[list[tuple[str, str]], int]:
+    """(every panel's reference, how many plotted paths) of a Foxglove layout, each asserted to exist in
+    the MCAP recording at `path`: a plotted path is a number in its topic's first message, a log topic a
+    foxglove.Log channel."""
+    from mcap.reader import make_reader
+
+    references = _panels(layout)
+    first: dict[str, Any] = {}
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        schemas = {c.topic: reader.get_summary().schemas[c.schema_id].name
+                   for c in reader.get_summary().channels.values()}
+        for _, channel, message in reader.iter_messages():
+            first.setdefault(channel.topic, json.loads(message.data))
+    plotted = 0
+    for kind, reference in references:
+        topic, _, fields = reference.partition(".")
+        assert topic in first, f"{reference}: no topic {topic} in the recording"
+        if kind == "Log":
+            assert schemas[topic] == "foxglove.Log"
+        else:
+            value = _resolve(first[topic], "." + fields)
+            assert isinstance(value, (int, float)) and not isinstance(value, bool), reference
+            plotted += 1
+    return references, plotted

@@ -92,7 +92,8 @@ def test_theory_gives_the_bounds_ncs_theory_prints() -> None:
     (mode,) = report.modes
     assert mode.bound("inftranrate").value == printed["modes"][0]["bounds"][4]["value"]
     assert mode.bound("sufficient R_s (real g)") == mode.bound("inftranrate")  # by its name, or the paper's label
-    with pytest.raises(KeyError, match=r"inftranratecomplex.*'sufficient R_s \(real g\)'"):
+    assert mode.bound("eq. (21)") == mode.bound("inftranrate")  # or its number
+    with pytest.raises(KeyError, match=r"has no bound eq\. \(42\); it has .*'sufficient R_s \(real g\)' \(eq\. \(21\)\)"):
         mode.bound("inftranratecomplex")
     run = ncs.simulate(ncs.load(PENDULUM, SETS))
     assert run.summary.modes[0].bound("necessary R_s") == run.summary.modes[0].necessary_rate

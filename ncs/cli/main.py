@@ -8,13 +8,13 @@ import json
 import os
 import sys
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from typing import Any
 
 import click
 
 from ncs.cli import options
-from ncs.cli.errors import INTERRUPTED, fail, finish, located, reported
+from ncs.cli.errors import INTERRUPTED, fail, finish, finish_loops, located, reported
 from ncs.errors import VIOLATED, ScenarioError
 from ncs.paper import cite
 from ncs.version import __version__
@@ -60,7 +60,7 @@ def _progress(ticks: int, dt: float, quiet: bool) -> Iterator[list[Callable[[int
 # `ncs role`, one process per role of every `ncs up`, then imports only its own
 ELSEWHERE = {"fmu": "ncs.cli.fmu", "up": "ncs.cli.net", "role": "ncs.cli.net", "analyze": "ncs.cli.record",
              "sweep": "ncs.cli.record", "compare": "ncs.cli.compare", "figures": "ncs.cli.figures",
-             "list": "ncs.cli.scenarios", "show": "ncs.cli.scenarios"}
+             "list": "ncs.cli.scenarios", "show": "ncs.cli.scenarios", "layout": "ncs.cli.layout"}
 
 
 class _Commands(click.Group):
@@ -132,42 +132,32 @@ def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_pa
         live_port: int | None, live_host: str, pace: float | None, wait_viewer: bool, allow_violations: bool) -> None:
     """Run every role in one process (in-memory transport) and print the summary."""
     from ncs import api
-    from ncs.cli.record import recording
-    from ncs.verdict.report import format_summary
+    from ncs.cli.signals import StopOnSignals, Stopped
+    from ncs.verdict.report import format_loops, format_summary
 
     with reported(scenario_file):
         sc = api.load(scenario_file, options.forced(overrides, force))
-        design = api.design(sc)
-        if sc.network.shared:
-            _sim_loops(design, record_path or sc.record.mcap, live_port, as_json, allow_violations)
-            return
         live = options.live_address(live_port, live_host, wait_viewer)
         if live is not None and pace is None:
             pace = 1.0  # a person follows it in real time
-        assert sc.origin is not None  # loaded from its file
-        with recording(design, sc.origin.text, record_path or sc.record.mcap, live, pace, wait_viewer) \
-                as (rec, observers), \
+        # a run that writes a file or serves a view stops at a tick's end on a signal, and finishes them
+        stops = StopOnSignals(at_once_before_ticks=True) if live is not None or (record_path or sc.record.mcap) else None
+        # many loops or a shared network (docs/network.md): the same recorder set-up, a summary per loop
+        run_of = api.simulate_network if sc.network.shared else api.simulate
+        with stops.installed() if stops is not None else nullcontext(), \
                 _progress(sc.ticks, sc.dt, quiet=as_json) as ticked:
-            run = api.simulate(design, record=rec, observers=[*observers, *ticked])  # its recorder's design
-    _print(run.summary, as_json, format_summary)
-    finish(run.summary.broken, allow_violations)
-
-
-def _sim_loops(design: Any, record_path: str | None, live_port: int | None, as_json: bool,
-               allow_violations: bool) -> None:
-    """`ncs sim` of many loops or a shared network (docs/network.md): each loop's summary, the network's."""
-    from ncs import api
-    from ncs.verdict.report import format_loops
-
-    if record_path is not None or live_port is not None:
-        raise ScenarioError(f"record: a run of network.loops = {design.scenario.network.loops} on a "
-                            f'"{design.scenario.network.kind}" network is not recorded or served live yet (one loop '
-                            "per recording); run it without --record, --live and record.mcap")
-    run = api.simulate_network(design)
-    _print(run.summary, as_json, format_loops)
-    bad = [str(n) for n, r in enumerate(run.loops) if not r.ok]
-    finish(run.summary.broken, allow_violations,
-           what=f"guarantees broke in loop {', '.join(bad)} of {len(run.loops)} (see the summary)")
+            try:
+                run = run_of(sc, record=record_path, live=live, pace=pace, wait_viewer=wait_viewer,
+                             observers=[*([stops.check] if stops is not None else []), *ticked],
+                             notify=lambda line: click.echo(line, err=True))
+            except Stopped as exc:  # the recording is finished, and said so
+                sys.exit(exc.code)
+    if isinstance(run, api.LoopsRun):
+        _print(run.summary, as_json, format_loops)
+        finish_loops(run.summary, allow_violations)
+    else:
+        _print(run.summary, as_json, format_summary)
+        finish(run.summary.broken, allow_violations)
 
 
 @main.command()

@@ -2,7 +2,7 @@
 
 It runs the same `Monitor` and `run_summary` as `ncs sim` over the frames the roles logged, so a
 distributed run prints the same summary, checks and digest; it writes the MCAP file when the
-scenario asks for one, and in real time adds what the wall clock saw (`ncs.runtime.realtime`).
+scenario asks for one, and in real time adds what the wall clock saw (`ncs.verdict.wallclock`).
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from ncs.scheme.design import Design
 from ncs.transport import codec
 from ncs.transport import zenoh as zt
 from ncs.verdict.monitor import Monitor
-from ncs.verdict.report import realtime_warning, run_summary, with_realtime
+from ncs.verdict.report import note_missed, run_summary, with_realtime
 from ncs.verdict.wallclock import RealtimeStats
 
 
@@ -105,9 +105,7 @@ class RecorderLoop:
                     k += 1
             realtime = clock.summary() if clock is not None else None
             if mcap is not None and realtime is not None:
-                for check in realtime.checks:
-                    if not check.held:
-                        mcap.missed(realtime_warning(check))
+                note_missed(realtime, mcap.missed)
         finally:
             if mcap is not None:
                 why = self._why_stopped() if k < sc.ticks else None

@@ -29,18 +29,18 @@ worked one.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, ClassVar
 
 from ncs import plugins
 from ncs.errors import ScenarioError
 from ncs.numeric.ticks import in_ticks
 from ncs.paper import cite
-from ncs.scenario import Scenario
+from ncs.scenario import SCHEME_KINDS, Scenario
 from ncs.scheme import cells, periodic, stamp, theory
 from ncs.scheme.mode_kinds import ChannelMode, ComplexMode, NoTimingMode, PeriodicMode, RealMode, StampMode
 from ncs.scheme.modes import Mode
-from ncs.scheme.recovery import ComplexRecovery, PeriodicRecovery, Recovery
+from ncs.scheme.recovery import CellRecovery, ComplexRecovery, PeriodicRecovery, Recovery
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -69,12 +69,14 @@ class ModeContext:
                 "b": s.b, "gamma": self.scenario.channel.gamma}
 
 
-class Scheme:
+class Scheme(plugins.PlugIn):
     """A scheme: how each channel mode is designed, and so its trigger, coding, guarantees and theory.
 
-    Subclass it and write `design`; `scheme.kind = "module:Class"` selects it."""
+    Subclass it and write `design`; `scheme.kind = "module:Class"` selects it. Its own parameters:
+    a `Params` model (ncs.Params), validated from `[scheme.params]` into `self.params`."""
 
     name: ClassVar[str] = ""
+    params: plugins.Params = plugins.Params()  # its validated [scheme.params] (none for a built-in scheme)
 
     def design(self, ctx: ModeContext) -> tuple[ChannelMode, list[str]]:
         """The channel mode for `ctx`, and the warnings its design gives; a ScenarioError naming the
@@ -100,7 +102,7 @@ def threshold(ctx: ModeContext) -> tuple[float, float]:
         raise ScenarioError(
             f"scheme.J = {J:g}: must exceed M (e^(A gamma) - 1)/(A rho0) = {floor:.6g} for mode "
             f"{ctx.mode.index + 1} (lambda = {A:.5g}, M = {ctx.M:.4g}, gamma = {gamma:g}); "
-            "Theorem thm:suf-cond-ET")
+            f"{cite('thm:suf-cond-ET')}")
     return J, floor
 
 
@@ -110,8 +112,8 @@ def _paper_bound_warning(ctx: ModeContext) -> list[str]:
         return []
     i = ctx.mode.index + 1
     return [f"scheme.disturbance_bound = \"paper\": mode {i} is designed for M = {ctx.M:g}, but its "
-            f"disturbance (P^-1 w)_{i} can reach {ctx.M_true:.4g}; the bounds of Lemmas "
-            "lem:uperboundz and le:mine are no longer guaranteed"]
+            f"disturbance (P^-1 w)_{i} can reach {ctx.M_true:.4g}; the bounds of "
+            f"{cite('lem:uperboundz')} and {cite('le:mine')} are no longer guaranteed"]
 
 
 def recovery(ctx: ModeContext, J: float, g: int, phase_bits: int = 0) -> Recovery | None:
@@ -198,8 +200,12 @@ class NoTimingScheme(Scheme):
             raise ScenarioError(f"scheme: no tolerance cell meets eq. nt-tol for mode {ctx.mode.index + 1}")
         if ctx.scenario.scheme.packet != "paper":
             raise ScenarioError('scheme.packet: the no-timing scheme\'s packets have no one size; leave it "paper"')
+        rec = recovery(ctx, J, grid.shortest())
+        if rec is not None:  # its flag in the code: the escape, then 1 (ncs.scheme.recovery.CellRecovery)
+            rec = CellRecovery.of_cells(rec, "" if math.isinf(grid.width) else grid.escape + "1")
+            grid = replace(grid, behind="0")
         return (NoTimingMode(**ctx.common(), phase_bits=0, J=J, J_floor=floor, g=grid.shortest(),
-                             g_paper=grid.shortest(), grid=grid), _paper_bound_warning(ctx))
+                             g_paper=grid.shortest(), grid=grid, recovery=rec), _paper_bound_warning(ctx))
 
 
 class StampScheme(Scheme):
@@ -248,13 +254,15 @@ class PeriodicScheme(Scheme):
                             quantizer=quantizer, recovery=rec), []
 
 
-BUILT_IN: dict[str, type[Scheme]] = {k.name: k for k in (TimingScheme, NoTimingScheme, StampScheme, PeriodicScheme)}
+SCHEMES = plugins.Registry("scheme.kind", Scheme, plugins.SCHEMES, SCHEME_KINDS,
+                           {k.name: k for k in (TimingScheme, NoTimingScheme, StampScheme, PeriodicScheme)})
+BUILT_IN = SCHEMES.built_in
 
 
 def load(sc: Scenario) -> Scheme:
     """The scheme `scheme.kind` names: a built-in one, or a user's "module:Class", imported only when
-    installed as a plug-in or allowed (ncs.plugins)."""
-    kind = sc.scheme.kind
-    if kind in BUILT_IN:
-        return BUILT_IN[kind]()
-    return plugins.load_class("scheme.kind", kind, Scheme, plugins.SCHEMES)()
+    installed as a plug-in or allowed (ncs.plugins), its [scheme.params] validated by its Params."""
+    cls, params = SCHEMES.resolve(sc.scheme.kind, sc.scheme.params)
+    scheme = cls()
+    scheme.params = params
+    return scheme

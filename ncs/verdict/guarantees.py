@@ -41,10 +41,23 @@ EVENT = frozenset({"real", "complex", "no-timing", "no-timing-stamp"})
 ALL_MODES = frozenset(MODE_KINDS)
 
 # Roundoff allowances of two counted comparisons, far below any real violation: t_c = k dt and
-# the encoded t_s are each rounded, so a delay of exactly gamma can come out an ulp above it; a
-# located t_s is found to the last bit of dt, so two of them can lie a hair closer than le:mine.
+# the encoded t_s are each rounded, so a delay of exactly gamma can come out an ulp of t_c above it
+# (`late`: the ulp grows with the run's time, past the relative DELAY_SLACK of gamma from some
+# 200 s on); a located t_s is found to the last bit of dt, so two of them can lie a hair closer than le:mine.
 DELAY_SLACK = 1 + 1e-12
 INTER_EVENT_SLACK = 1 - 1e-9
+
+
+def longest_in_time(gamma: float, t_c: float) -> float:
+    """The longest t_c - t_s within `gamma` (eq. gammma) to roundoff: t_c and t_s, both near `t_c`, are
+    each rounded to half an ulp of it and dt by its own relative error, so a delay of exactly gamma (a
+    retransmission's t_s on a tick, D + 1 ticks before t_c) comes out within two ulps of t_c of it."""
+    return gamma * DELAY_SLACK + 2 * math.ulp(t_c)
+
+
+def late(delay: float, gamma: float, t_c: float) -> bool:
+    """t_c - t_s = `delay` past `gamma` by more than roundoff (`longest_in_time`)."""
+    return delay > longest_in_time(gamma, t_c)
 
 Event = Literal["tick", "sent", "reception", "delivery", "run"]
 
@@ -187,7 +200,8 @@ CYCLE = Guarantee(key="short_cycles", rule="inter-event time >= the cycle from t
                   detail=lambda m, t: f"shortest {_shortest(t)} s, cycle from t_s {t.limit:.6g} s")
 DELAY = Guarantee(key="late", rule="t_c - t_s <= gamma", label="gammma", unit="packets", kinds=ALL_MODES,
                   event="delivery", limit=lambda m: m.limits.delay, measure=lambda m, c: c.delay,
-                  compare=Above(DELAY_SLACK), detail=lambda m, t: f"longest {t.worst:.6g} s, gamma {m.cm.gamma:g} s")
+                  bound=lambda m, c: longest_in_time(m.limits.delay, c.t),
+                  detail=lambda m, t: f"longest {t.worst:.6g} s, gamma {m.cm.gamma:g} s")
 
 
 def _stamp_error(m: Subject, c: Case) -> float:
@@ -221,7 +235,7 @@ DIVERGED = Guarantee(key="diverged_ticks",
 # worst case the network's analysis derives for its flow (ncs.network, docs/network.md)
 NETWORK_DELAY = Guarantee(key="over_bound", rule="delta <= the delay bound the network's analysis derives", label="",
                           unit="packets", kinds=frozenset({"network"}), event="delivery")
-# a realtime run kept real time: at most 1 % of its ticks later than the limit (ncs.runtime.realtime)
+# a realtime run kept real time: at most 1 % of its ticks later than the limit (ncs.verdict.wallclock)
 REAL_TIME_KEPT = Guarantee(key="tick_late", rule="p99 tick lateness <= clock.lateness_limit (real time kept)", label="",
                            unit="run", kinds=frozenset({"real time"}), event="run")
 WALL_CLOCK_DELAY = Guarantee(key="wall_late", rule="wall-clock t_c - t_s <= gamma", label="gammma", unit="packets",

@@ -1,6 +1,6 @@
 """The run's bookkeeping: reads every role's frame each tick and counts how often each of the
 paper's guarantees broke, out of how many cases, and when the paper's assumptions about the
-channel broke (a packet lost, a delay past gamma: ncs.scheme.network).
+channel broke (a packet lost, a delay past gamma: ncs.network.delay, ncs.network.loss).
 
 Pure like the roles: the same class runs in `ncs sim`, behind the recorder of a distributed run
 and in `ncs analyze` (replaying a recording), so all three count the same. The trace digest
@@ -20,6 +20,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 from typing import cast
 
+from ncs.paper import cite
 from ncs.roles.channel import ChannelRole
 from ncs.roles.frames import ControllerFrame, Packet, PlantFrame, SensorFrame
 from ncs.roles.network import PENDING, LoopPort
@@ -72,11 +73,11 @@ class AssumptionBroken:
             return f"{self.scope}: the packet sent at tick {self.sent} was lost{why} (assumption: no packet is lost)"
         if self.delivered is None:
             return (f"{self.scope}: the packet sent at tick {self.sent} is still in the network at tick {self.tick}, "
-                    f"its t_c - t_s past gamma = {self.gamma:g} s (assumption eq. gammma)")
+                    f"its t_c - t_s past gamma = {self.gamma:g} s (assumption {cite('gammma')})")
         decoded = "" if self.decoded is None else (f"; the decoder will take t_s = {self.t_s:.6g} s for "
                                                    f"{self.decoded:.6g} s")
         return (f"{self.scope}: the packet sent at tick {self.sent} arrives at tick {self.delivered}, "
-                f"t_c - t_s = {self.delay:.6g} s past gamma = {self.gamma:g} s (assumption eq. gammma){decoded}")
+                f"t_c - t_s = {self.delay:.6g} s past gamma = {self.gamma:g} s (assumption {cite('gammma')}){decoded}")
 
 
 ViolationListener = Callable[[Violation | AssumptionBroken], None]
@@ -383,7 +384,7 @@ class Monitor:
         self._count(slot, self._rows[slot].get("delivery", []),
                     Case(tick, t=t_c, delay=delay, t_s=t_s, bits=bits, memory=self._memory[slot]))
         st.delay_ticks[tick - sent] = st.delay_ticks.get(tick - sent, 0) + 1
-        self._memory[slot] = self._modes[slot].remember(self._memory[slot], bits)
+        self._memory[slot] = self._modes[slot].remember(self._memory[slot], bits, tick)
         self.delivered += 1
         self._digest.update(f"{slot},{sent},{bits},{tick}\n".encode())
         if self._on_delivery is not None:

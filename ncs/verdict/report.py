@@ -10,7 +10,7 @@ from __future__ import annotations
 import hashlib
 import math
 from collections import Counter
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import replace
 from typing import Any
 
@@ -19,7 +19,7 @@ from ncs.network.base import DelayBound
 from ncs.paper import cite
 from ncs.plants.model import loop_designs
 from ncs.roles.network import LoopPort, NetworkRole
-from ncs.scenario import GilbertLoss, Network, Scenario
+from ncs.scenario import GilbertLoss, Network, PluginLaw, Scenario
 from ncs.scheme import theory
 from ncs.scheme.design import ChannelMode, Design
 from ncs.scheme.mode_kinds import Limits
@@ -177,6 +177,13 @@ def _divergence(design: Design, monitor: Monitor) -> Check:
                               assumed=monitor.diverged_assumed)
 
 
+def _cited(labels: tuple[str | None, str | None, str]) -> tuple[str | None, str | None, str]:
+    """A kind's rate labels as the paper numbers them: the keys of a summary's `theory`."""
+    sufficient, necessary, data_rate = labels
+    return (None if sufficient is None else cite(sufficient), None if necessary is None else cite(necessary),
+            cite(data_rate))
+
+
 def _mode(cm: ChannelMode, st: ModeStats, lim: Limits, T: float) -> ModeSummary:
     """One channel mode's figures in the summary (its checks are in `checks`)."""
     common = {
@@ -187,7 +194,7 @@ def _mode(cm: ChannelMode, st: ModeStats, lim: Limits, T: float) -> ModeSummary:
         "receptions": st.receptions, "max_delay": st.worst(DELAY.key, 0.0), "delay_ticks": dict(sorted(st.delay_ticks.items())),
         "theory": {b.equation: b for b in cm.bounds()},
         "lost": st.lost, "delays_over_gamma": st.delays_over_gamma, "retransmissions": st.retransmissions,
-        "rate_labels": cm.rate_labels,
+        "rate_labels": _cited(cm.rate_labels),
     }
     bound_run, finite = rate_bounds(cm, st, lim, T)
     if not cm.event_triggered:
@@ -250,6 +257,14 @@ def network_summary(sc: Scenario, role: NetworkRole, designs: Sequence[Design], 
                           queue_max=role.queue_max, per_loop=tuple(per_loop))
 
 
+def shared_summary(sc: Scenario, designs: Sequence[Design], monitors: list[Monitor], role: NetworkRole,
+                   bounds: list[DelayBound]) -> tuple[list[RunSummary], LoopsSummary]:
+    """Many loops' run on a shared network (or its replay from a recording): each loop's summary,
+    its delay named for the network, and the run's with the network's."""
+    runs = [replace(run_summary(d, m), delay=f"shared {sc.network.kind}") for d, m in zip(designs, monitors)]
+    return runs, loops_summary(sc, runs, network_summary(sc, role, designs, monitors, bounds))
+
+
 def loops_summary(sc: Scenario, loops: list[RunSummary], network: NetworkSummary | None) -> LoopsSummary:
     """Many loops' run: the digest hashes every loop's digest in loop order."""
     digest = hashlib.sha256("".join(f"{s.digest}\n" for s in loops).encode()).hexdigest()[:16]
@@ -286,7 +301,9 @@ def format_loops(s: LoopsSummary) -> str:
     return "\n".join(lines)
 
 
-def _loss_name(loss: float | GilbertLoss) -> str:
+def _loss_name(loss: float | GilbertLoss | PluginLaw) -> str:
+    if isinstance(loss, PluginLaw):
+        return f"{loss.kind} {loss.params}" if loss.params else loss.kind
     if isinstance(loss, GilbertLoss):
         return f"gilbert p {loss.p:g} r {loss.r:g} k {loss.k:g} h {loss.h:g} (mean {loss.rate:.4g})"
     return "none" if loss == 0 else f"independent {loss:g}"
@@ -303,6 +320,13 @@ def with_realtime(summary: RunSummary, realtime: RealtimeSummary) -> RunSummary:
 def realtime_warning(c: Check) -> str:
     """The warning of a broken wall-clock check, as the summary and the recording's /events give it."""
     return f"{c.scope}: {c.rule} broken: {c.detail}"
+
+
+def note_missed(realtime: RealtimeSummary, missed: Callable[[str], None]) -> None:
+    """Each wall-clock check of `realtime` that broke, as its warning to `missed` (a recorder's)."""
+    for check in realtime.checks:
+        if not check.held:
+            missed(realtime_warning(check))
 
 
 def combined(runs: Iterable[Iterable[Check]]) -> list[Check]:
@@ -377,9 +401,9 @@ def _format_mode(m: ModeSummary, header: str) -> list[str]:
             f"outside the quantizer range",
         ]
     sufficient, nec = m.sufficient_rate, m.necessary_rate
-    rates = "" if sufficient is None else f"{cite(sufficient.equation)} {_fmt(sufficient.value)}"
+    rates = "" if sufficient is None else f"{sufficient.equation} {_fmt(sufficient.value)}"
     if nec is not None:
-        rates += f"; necessary {cite(nec.equation)} {_fmt(nec.value)} ({'valid' if nec.valid else 'hypotheses fail'})"
+        rates += f"; necessary {nec.equation} {_fmt(nec.value)} ({'valid' if nec.valid else 'hypotheses fail'})"
     elif m.phase_bits:
         rates += f" (lambda = {m.phase_bits} phase bits)"
     rates += f"; data-rate {m.data_rate.equation} {m.data_rate.value:.4g}"
@@ -419,7 +443,7 @@ def format_theory(t: TheoryReport) -> str:
                      f"J {m.J:.6g} (> {m.J_floor:.6g}), rho0 {m.rho0:g}, b {m.b:g}, gamma {m.gamma:g}")
         for b in m.bounds:
             flag = "" if b.valid else "   [not valid: " + "; ".join(c.text for c in b.conditions if not c.holds) + "]"
-            lines.append(f"  {b.name:<34} {_fmt(b.value):>12} {b.unit:<6} {cite(b.equation)}{flag}")
+            lines.append(f"  {b.name:<34} {_fmt(b.value):>12} {b.unit:<6} {b.equation}{flag}")
             if b.note:
                 lines.append(f"  {'':<34} {'':>12} {'':<6} ({b.note})")
     if (d := t.disturbance_through_u) is not None:

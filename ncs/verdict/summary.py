@@ -28,8 +28,10 @@ class Check:
     """One guarantee held against a run: how many of its cases broke it, out of how many.
 
     `scope` is what it is about ("mode 1", "plant", "real time"), `rule` what must hold, in the
-    paper's symbols, `equation` the paper's label for it ("" for a rule of ncs's own, such as the
-    periodic baseline's), `of` how many cases were counted, in `unit`s. Held when no case broke it.
+    paper's symbols, `equation` where the paper states it, as the compiled paper numbers it ('eq. (3)',
+    'Lemma 1'; given as the paper's LaTeX label, it is numbered here), or "" for a rule of ncs's own
+    (such as the periodic baseline's), `of` how many cases were counted, in `unit`s. Held when no
+    case broke it.
     `assumed` of the violations came while every assumption of the paper about the channel still
     held (no packet lost, every delay within gamma); the rest only after one broke."""
 
@@ -44,6 +46,9 @@ class Check:
     assumed: int | None = None  # of the violations, those while every channel assumption held; None: all of them
     key: str = ""  # its row of the guarantee table (Guarantee.key); "" in a check an older ncs wrote
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "equation", cite(self.equation))
+
     @property
     def violations_assumed(self) -> int:
         """The violations that came while every assumption about the channel held."""
@@ -55,7 +60,7 @@ class Check:
         """The check of guarantee `g` for a mode of `kind` (the label it cites), about `scope`: its
         `violations` of `of` cases, its `detail`, why it was `skipped` ("" if not), and of the
         violations those `assumed` (None: every violation came with the assumptions holding)."""
-        return cls(scope=scope, rule=g.rule, equation=g.label_for(kind), violations=violations, of=of, unit=g.unit,
+        return cls(scope=scope, rule=g.rule, equation=g.citation(kind), violations=violations, of=of, unit=g.unit,
                    detail=detail, skipped=skipped, assumed=assumed, key=g.key)
 
     @property
@@ -80,8 +85,8 @@ class Check:
 
     @property
     def name(self) -> str:
-        """The same in `ncs sim`, `ncs up` and `ncs analyze`: 'mode 1: |z(t_c+)| <= rho0 J (eq:jump-upp-suffpart)'."""
-        return f"{self.scope}: {self.rule}" + (f" ({cite(self.equation)})" if self.equation else "")
+        """The same in `ncs sim`, `ncs up` and `ncs analyze`: 'mode 1: |z(t_c+)| <= rho0 J (eq. (14))'."""
+        return f"{self.scope}: {self.rule}" + (f" ({self.equation})" if self.equation else "")
 
     def to_dict(self) -> dict[str, Any]:
         """As JSON holds it: its fields, its `name` and `ok`."""
@@ -110,12 +115,14 @@ def bound_from_dict(d: Mapping[str, Any]) -> Bound:
 
 
 def find_bound(bounds: Iterable[Bound], key: str, where: str) -> Bound:
-    """The bound of `bounds` whose name, or the paper's label, is `key`; a KeyError naming the names
-    there are (and `where`, the mode they belong to) for a key none has."""
-    bounds = tuple(bounds)
-    found = next((b for b in bounds if key in (b.name, b.equation)), None)
+    """The bound of `bounds` whose name, or equation, is `key` (the paper's label "inftranrate" or its
+    number "eq. (21)"); a KeyError naming the bounds there are (and `where`, the mode they belong to)
+    for a key none has."""
+    bounds, equation = tuple(bounds), cite(key)
+    found = next((b for b in bounds if key == b.name or equation == b.equation), None)
     if found is None:
-        raise KeyError(f"{where} has no bound named {key!r}; it has {', '.join(repr(b.name) for b in bounds)}")
+        there = ", ".join(f"{b.name!r} ({b.equation})" for b in bounds)
+        raise KeyError(f"{where} has no bound {equation if equation != key else repr(key)}; it has {there}")
     return found
 
 
@@ -236,7 +243,7 @@ class TheoryReport:
 
         return display.pandas_module().DataFrame([
             {"mode": m.mode, "kind": m.kind, "eigenvalue_re": m.eigenvalue.real, "eigenvalue_im": m.eigenvalue.imag,
-             "J": m.J, "g": m.g, "rho0": m.rho0, "gamma": m.gamma, "bound": b.name, "equation": cite(b.equation),
+             "J": m.J, "g": m.g, "rho0": m.rho0, "gamma": m.gamma, "bound": b.name, "equation": b.equation,
              "value": b.value, "unit": b.unit, "valid": b.valid} for m in self.modes for b in m.bounds])
 
     def __repr__(self) -> str:
@@ -252,7 +259,7 @@ class TheoryReport:
                                [(m.mode, m.kind, display.number(m.eigenvalue), display.number(m.M), display.number(m.J, 6), m.g,
                                  m.rho0, m.gamma) for m in self.modes]),
                  display.table(("mode", "bound", "value", "unit", "paper", "valid"),
-                               [(m.mode, b.name, display.number(b.value), b.unit, cite(b.equation),
+                               [(m.mode, b.name, display.number(b.value), b.unit, b.equation,
                                  "yes" if b.valid else "no: " + "; ".join(c.text for c in b.conditions if not c.holds))
                                 for m in self.modes for b in m.bounds])]
         parts += [f"<div>warning: {html.escape(w)}</div>" for w in self.warnings]
@@ -284,8 +291,8 @@ class ModeSummary(ModeDesign):
     receptions: int
     max_delay: float
     delay_ticks: Mapping[int, int]  # histogram of t_c - sent tick, in ticks
-    theory: Mapping[str, Bound]  # by equation label
-    # the channel past the paper's assumptions (ncs.scheme.network, ncs.scheme.acks)
+    theory: Mapping[str, Bound]  # by equation, as the paper numbers it ('eq. (21)'): Bound.equation
+    # the channel past the paper's assumptions (ncs.network.delay, ncs.network.loss, ncs.scheme.acks)
     lost: int = 0  # packets the channel lost
     delays_over_gamma: int = 0  # packets delivered later than the longest delay within gamma
     retransmissions: int = 0  # packets sent at the tick the previous one was given up at
@@ -297,9 +304,10 @@ class ModeSummary(ModeDesign):
     inter_event_bound: float | None = None
     R_s_bound_run: float | None = None
     R_s_bound_finite: float | None = None
-    # the labels, among `theory`, of (the sufficient rate, the necessary rate, the data-rate theorem's
-    # rate) of its kind (ChannelMode.rate_labels), so that a summary read where the kind's code is not
-    # imported (a user's scheme) still knows them; None in a summary an older ncs wrote
+    # the equations, among `theory`'s keys (as the paper numbers them), of (the sufficient rate, the
+    # necessary rate, the data-rate theorem's rate) of its kind (ChannelMode.rate_labels, cited), so
+    # that a summary read where the kind's code is not imported (a user's scheme) still knows them;
+    # None in a summary an older ncs wrote
     rate_labels: tuple[str | None, str | None, str] | None = None
 
     def bound(self, key: str) -> Bound:
@@ -309,7 +317,7 @@ class ModeSummary(ModeDesign):
     def rate_bound(self, which: int) -> Bound | None:
         """The kind's rate bound number `which` (0 sufficient, 1 necessary, 2 data rate); None where it has none."""
         label = self.rates[which]
-        return None if label is None else self.theory[label]
+        return None if label is None else self.theory[cite(label)]
 
     @property
     def rates(self) -> tuple[str | None, str | None, str]:
@@ -337,7 +345,7 @@ class ModeSummary(ModeDesign):
     @property
     def data_rate(self) -> Bound:
         """The data-rate theorem's A/ln 2 (2 Re(A)/ln 2 for a complex mode)."""
-        return self.theory[self.rates[2]]
+        return self.theory[cite(self.rates[2])]
 
     def to_dict(self) -> dict[str, Any]:
         """As JSON holds it: the other kind's fields left out, the eigenvalue as [re, im] when complex."""
