@@ -133,7 +133,7 @@ def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_pa
     """Run every role in one process (in-memory transport) and print the summary."""
     from ncs import api
     from ncs.cli.signals import StopOnSignals, Stopped
-    from ncs.record.report import format_loops, format_summary
+    from ncs.verdict.report import format_loops, format_summary
 
     with reported(scenario_file):
         sc = api.load(scenario_file, options.forced(overrides, force))
@@ -165,7 +165,7 @@ def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_pa
 def theory(scenario_file: str, overrides: tuple[str, ...], as_json: bool) -> None:
     """The paper's bounds for each channel mode of a scenario, with their validity."""
     from ncs import api
-    from ncs.record.report import format_theory
+    from ncs.verdict.report import format_theory
 
     _print(_from_scenario(scenario_file, overrides, api.theory), as_json, format_theory)
 

@@ -19,7 +19,7 @@ from ncs.errors import ScenarioError
 
 if TYPE_CHECKING:
     from ncs.plugins import NotAllowed
-    from ncs.record.summary import Check
+    from ncs.verdict.summary import Check
 
 T = TypeVar("T")
 

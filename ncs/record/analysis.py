@@ -23,7 +23,13 @@ from ncs import plugins, scenario
 from ncs.network import fixed_point
 from ncs.network.replay import Replayed
 from ncs.record import mcap as record
-from ncs.record.report import (
+from ncs.record.trace import Trace
+from ncs.roles.frames import ControllerFrame, PlantFrame, SensorFrame
+from ncs.roles.network import shared_role
+from ncs.scheme import design as design_mod
+from ncs.scheme.design import Design
+from ncs.verdict.monitor import Disagreement, Monitor
+from ncs.verdict.report import (
     format_check,
     format_loops,
     format_summary,
@@ -33,14 +39,8 @@ from ncs.record.report import (
     shared_summary,
     with_realtime,
 )
-from ncs.record.summary import Check, LoopsSummary, RunSummary
-from ncs.record.trace import Trace
-from ncs.record.wallclock import RealtimeStats
-from ncs.roles.frames import ControllerFrame, PlantFrame, SensorFrame
-from ncs.roles.monitor import Disagreement, Monitor
-from ncs.roles.network import shared_role
-from ncs.scheme import design as design_mod
-from ncs.scheme.design import Design
+from ncs.verdict.summary import Check, LoopsSummary, RunSummary
+from ncs.verdict.wallclock import RealtimeStats
 
 
 @dataclass

@@ -76,10 +76,10 @@ from ncs.numeric import linmap
 from ncs.numeric.ticks import in_ticks
 from ncs.paper import cite
 from ncs.roles.frames import ChannelFrame, ControllerFrame, Delivery, Packet, PlantFrame, SensorFrame
-from ncs.roles.monitor import AssumptionBroken, Violation
 from ncs.roles.network import NetworkRole
 from ncs.scenario import Scenario
 from ncs.scheme.design import Design
+from ncs.verdict.monitor import AssumptionBroken, Violation
 from ncs.version import __version__
 
 FORMAT = "ncs-mcap-2"  # bump when a topic or field changes meaning (2: named fields, wall-clock log time)
@@ -573,7 +573,7 @@ class LoopTopics:
                   f"{v.scope}: {g.rule} broken{where}: {v.value:.6g} against {v.limit:.6g}")
 
     def missed(self, tick: int, warning: str) -> None:
-        """A wall-clock check that broke (ncs.record.wallclock): a WARNING on /events at `tick`, the last."""
+        """A wall-clock check that broke (ncs.verdict.wallclock): a WARNING on /events at `tick`, the last."""
         self._log(self.start_ns + tick * self._dt_ns, tick, WARNING, "recorder", warning)
 
     def _log(self, t_ns: int, tick: int, level: int, name: str, message: str) -> None:
@@ -776,7 +776,7 @@ class Recorder(_Writer):
         self._loop.violation(v)
 
     def missed(self, warning: str) -> None:
-        """A wall-clock check that broke (ncs.record.wallclock): a WARNING on /events after the last tick."""
+        """A wall-clock check that broke (ncs.verdict.wallclock): a WARNING on /events after the last tick."""
         self._loop.missed(max(self.ticks - 1, 0), warning)
 
     def close(self, reason: str | None = None) -> None:
@@ -801,7 +801,7 @@ def _scenario_record(sc: Scenario, text: str) -> dict[str, str]:
 
 
 def _theory(design: Design) -> dict[str, Any]:
-    from ncs.record.report import theory_report
+    from ncs.verdict.report import theory_report
 
     return theory_report(design).to_dict()
 

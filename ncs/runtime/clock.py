@@ -11,7 +11,7 @@ RealtimeEnvironment overrides only `step()`:
   every process of a run shares (time.time), turned into the monotonic clock once, at `start`.
 
 A clock only waits; it never skips a tick. A run that falls behind real time is not held back here:
-it is reported from what the wall clock saw of every tick (ncs.record.wallclock), in the summary's
+it is reported from what the wall clock saw of every tick (ncs.verdict.wallclock), in the summary's
 "realtime" section and its warnings, the same for `ncs sim` and `ncs up`.
 """
 

@@ -23,11 +23,7 @@ from ncs.network import fixed_point
 from ncs.network.base import DelayBound
 from ncs.plants.disturbance import DISTURBANCES
 from ncs.plants.model import loop_designs
-from ncs.record.report import loop_bounds, loops_summary, note_missed, run_summary, shared_summary, with_realtime
-from ncs.record.summary import LoopsSummary, RunSummary
-from ncs.record.wallclock import RealtimeStats
 from ncs.roles.dataflow import ORDER
-from ncs.roles.monitor import Monitor, ViolationListener
 from ncs.roles.network import NetworkRole, per_loop, shared_role
 from ncs.runtime import clock as clocks
 from ncs.runtime.roster import make_role, single_loop
@@ -35,6 +31,10 @@ from ncs.runtime.timing import REALTIME_LEAD
 from ncs.scenario import Scenario
 from ncs.scheme.design import Design
 from ncs.transport import memory
+from ncs.verdict.monitor import Monitor, ViolationListener
+from ncs.verdict.report import loop_bounds, loops_summary, note_missed, run_summary, shared_summary, with_realtime
+from ncs.verdict.summary import LoopsSummary, RunSummary
+from ncs.verdict.wallclock import RealtimeStats
 
 if TYPE_CHECKING:
     from ncs.record.mcap import LoopsRecorder, Recorder

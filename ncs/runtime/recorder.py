@@ -2,7 +2,7 @@
 
 It runs the same `Monitor` and `run_summary` as `ncs sim` over the frames the roles logged, so a
 distributed run prints the same summary, checks and digest; it writes the MCAP file when the
-scenario asks for one, and in real time adds what the wall clock saw (`ncs.record.wallclock`).
+scenario asks for one, and in real time adds what the wall clock saw (`ncs.verdict.wallclock`).
 """
 
 from __future__ import annotations
@@ -12,17 +12,17 @@ from collections.abc import Callable
 from typing import Any
 
 from ncs.record.live import Viewer
-from ncs.record.report import note_missed, run_summary, with_realtime
-from ncs.record.wallclock import RealtimeStats
 from ncs.record.wsserver import serve
 from ncs.roles.dataflow import ORDER
-from ncs.roles.monitor import Monitor
 from ncs.runtime.protocol import Command, Go, Serve
 from ncs.runtime.roster import RECORDER
 from ncs.scenario import Scenario
 from ncs.scheme.design import Design
 from ncs.transport import codec
 from ncs.transport import zenoh as zt
+from ncs.verdict.monitor import Monitor
+from ncs.verdict.report import note_missed, run_summary, with_realtime
+from ncs.verdict.wallclock import RealtimeStats
 
 
 class RecorderLoop:

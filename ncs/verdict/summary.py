@@ -15,9 +15,9 @@ from typing import TYPE_CHECKING, Any
 
 from ncs.network.base import DelayBound
 from ncs.paper import cite
-from ncs.roles.guarantees import Guarantee
 from ncs.scheme.mode_kinds import KINDS
 from ncs.scheme.theory import Bound, Condition
+from ncs.verdict.guarantees import Guarantee
 
 if TYPE_CHECKING:
     import pandas
@@ -44,6 +44,7 @@ class Check:
     detail: str
     skipped: str = ""  # why the run is not held to it (its hypotheses do not hold): held, with no case counted
     assumed: int | None = None  # of the violations, those while every channel assumption held; None: all of them
+    key: str = ""  # its row of the guarantee table (Guarantee.key); "" in a check an older ncs wrote
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "equation", cite(self.equation))
@@ -60,7 +61,12 @@ class Check:
         `violations` of `of` cases, its `detail`, why it was `skipped` ("" if not), and of the
         violations those `assumed` (None: every violation came with the assumptions holding)."""
         return cls(scope=scope, rule=g.rule, equation=g.citation(kind), violations=violations, of=of, unit=g.unit,
-                   detail=detail, skipped=skipped, assumed=assumed)
+                   detail=detail, skipped=skipped, assumed=assumed, key=g.key)
+
+    @property
+    def row(self) -> str:
+        """The row of the table it holds: its `key` (its rule and label, for a check an older ncs wrote)."""
+        return self.key or f"{self.rule} ({self.equation})"
 
     @property
     def held(self) -> bool:
@@ -91,7 +97,7 @@ class Check:
         """`to_dict`'s output `d` read back."""
         return cls(scope=d["scope"], rule=d["rule"], equation=d["equation"], violations=int(d["violations"]),
                    of=int(d["of"]), unit=d["unit"], detail=d["detail"], skipped=d.get("skipped", ""),
-                   assumed=d.get("assumed"))
+                   assumed=d.get("assumed"), key=d.get("key", ""))
 
 
 def broken_while_assumed(checks: Iterable[Check]) -> list[Check]:
@@ -106,6 +112,18 @@ def bound_from_dict(d: Mapping[str, Any]) -> Bound:
     """`Bound.to_dict` read back: a non-finite value was written as its name ("inf")."""
     return Bound(name=d["name"], equation=d["equation"], value=float(d["value"]), unit=d["unit"],
                  conditions=tuple(Condition(c["text"], c["holds"]) for c in d["conditions"]), note=d.get("note", ""))
+
+
+def find_bound(bounds: Iterable[Bound], key: str, where: str) -> Bound:
+    """The bound of `bounds` whose name, or equation, is `key` (the paper's label "inftranrate" or its
+    number "eq. (21)"); a KeyError naming the bounds there are (and `where`, the mode they belong to)
+    for a key none has."""
+    bounds, equation = tuple(bounds), cite(key)
+    found = next((b for b in bounds if key == b.name or equation == b.equation), None)
+    if found is None:
+        there = ", ".join(f"{b.name!r} ({b.equation})" for b in bounds)
+        raise KeyError(f"{where} has no bound {equation if equation != key else repr(key)}; it has {there}")
+    return found
 
 
 def complex_to_json(z: complex) -> float | list[float]:
@@ -147,12 +165,9 @@ class ModeTheory(ModeDesign):
 
     bounds: tuple[Bound, ...]
 
-    def bound(self, label: str) -> Bound:
-        """The bound of eq. `label`; a KeyError naming the labels there are, for a label this kind has not."""
-        found = {b.equation: b for b in self.bounds}
-        if (equation := cite(label)) not in found:
-            raise KeyError(f"mode {self.mode} ({self.kind}) has no bound {equation}; it has {', '.join(found)}")
-        return found[equation]
+    def bound(self, key: str) -> Bound:
+        """The bound named `key` ("sufficient R_s (real g)") or of the paper's label `key` ("inftranrate")."""
+        return find_bound(self.bounds, key, f"mode {self.mode} ({self.kind})")
 
     def to_dict(self) -> dict[str, Any]:
         """As `ncs theory --json` prints it (the kind left out, every bound's to_dict)."""
@@ -225,7 +240,7 @@ class TheoryReport:
     def to_pandas(self) -> pandas.DataFrame:
         """A row per (channel mode, bound): mode, kind, eigenvalue (its real and imaginary parts),
         J, g, rho0, gamma, the bound's name, its paper label, value, unit and whether it is valid."""
-        from ncs.record import display
+        from ncs.verdict import display
 
         return display.pandas_module().DataFrame([
             {"mode": m.mode, "kind": m.kind, "eigenvalue_re": m.eigenvalue.real, "eigenvalue_im": m.eigenvalue.imag,
@@ -240,7 +255,7 @@ class TheoryReport:
                 f"{invalid} with hypotheses failing, {len(self.warnings)} warnings>")
 
     def _repr_html_(self) -> str:
-        from ncs.record import display
+        from ncs.verdict import display
 
         parts = [display.table(("mode", "kind", "eigenvalue", "M", "J", "g", "rho0", "gamma"),
                                [(m.mode, m.kind, display.number(m.eigenvalue), display.number(m.M), display.number(m.J, 6), m.g,
@@ -291,11 +306,33 @@ class ModeSummary(ModeDesign):
     inter_event_bound: float | None = None
     R_s_bound_run: float | None = None
     R_s_bound_finite: float | None = None
+    # the equations, among `theory`'s keys (as the paper numbers them), of (the sufficient rate, the
+    # necessary rate, the data-rate theorem's rate) of its kind (ChannelMode.rate_labels, cited), so
+    # that a summary read where the kind's code is not imported (a user's scheme) still knows them;
+    # None in a summary an older ncs wrote
+    rate_labels: tuple[str | None, str | None, str] | None = None
+
+    def bound(self, key: str) -> Bound:
+        """The bound of the mode's theory named `key` ("necessary R_s") or of the paper's label `key` ("necessT")."""
+        return find_bound(self.theory.values(), key, f"mode {self.mode} ({self.kind})")
 
     def rate_bound(self, which: int) -> Bound | None:
         """The kind's rate bound number `which` (0 sufficient, 1 necessary, 2 data rate); None where it has none."""
-        label = KINDS[self.kind].rate_labels[which]
+        label = self.rates[which]
         return None if label is None else self.theory[cite(label)]
+
+    @property
+    def rates(self) -> tuple[str | None, str | None, str]:
+        """`rate_labels`, or for a summary an older ncs wrote without them, its kind's (a LookupError
+        saying so when the kind's code is not imported here)."""
+        if self.rate_labels is not None:
+            return self.rate_labels
+        kind = KINDS.get(self.kind)
+        if kind is None:
+            raise LookupError(f"mode {self.mode}: this summary (written by an older ncs) does not carry its rate labels, "
+                              f'and the kind "{self.kind}" is not imported here: load its scheme (allow its plug-in: '
+                              "--allow-plugin MODULE) to read its rate bounds, or read them by label in `theory`")
+        return kind.rate_labels
 
     @property
     def sufficient_rate(self) -> Bound | None:
@@ -310,7 +347,7 @@ class ModeSummary(ModeDesign):
     @property
     def data_rate(self) -> Bound:
         """The data-rate theorem's A/ln 2 (2 Re(A)/ln 2 for a complex mode)."""
-        return self.theory[cite(KINDS[self.kind].rate_labels[2])]
+        return self.theory[cite(self.rates[2])]
 
     def to_dict(self) -> dict[str, Any]:
         """As JSON holds it: the other kind's fields left out, the eigenvalue as [re, im] when complex."""
@@ -321,7 +358,8 @@ class ModeSummary(ModeDesign):
                 continue
             v = getattr(self, f.name)
             out[f.name] = (complex_to_json(v) if f.name == "eigenvalue" else dict(v) if f.name == "delay_ticks"
-                           else {k: b.to_dict() for k, b in v.items()} if f.name == "theory" else v)
+                           else {k: b.to_dict() for k, b in v.items()} if f.name == "theory"
+                           else list(v) if f.name == "rate_labels" and v is not None else v)
         return out
 
     @classmethod
@@ -332,6 +370,9 @@ class ModeSummary(ModeDesign):
         values["eigenvalue"] = _complex_from_json(d["eigenvalue"])
         values["delay_ticks"] = {int(k): int(n) for k, n in d["delay_ticks"].items()}  # JSON keys are strings
         values["theory"] = {k: bound_from_dict(b) for k, b in d["theory"].items()}
+        if d.get("rate_labels") is not None:
+            sufficient, necessary, data_rate = d["rate_labels"]
+            values["rate_labels"] = (sufficient, necessary, data_rate)
         return cls(**values)
 
 
