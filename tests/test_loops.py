@@ -70,6 +70,44 @@ def test_a_cut_capacity_counts_delays_past_gamma_per_loop_as_broken_assumptions(
         assert bound.violations_assumed == 0
 
 
+def test_a_delay_past_gamma_and_its_recovery_packets_stay_within_the_bound_of_the_packets_offered(
+        tmp_path: Path) -> None:
+    """Eight periodic pendulums (T = 0.12 s, R = 6 bits) on a FIFO link of 23.1 kbit/s with 280 bits of
+    overhead per packet, payload in bits: all sample at once, so the last of eight 286-bit packets
+    arrives 8 x 286/23100 = 99.05 ms after it left, d = 20 ticks > D = 19: loop 7's packets pass
+    gamma at every sample, each given up and followed by a 7-bit recovery packet. Its delay is then
+    (7 x 286 + 287)/23100 = 99.09 ms, past the bound of the design's packets (99.05 ms); the bound of
+    the packets offered so far (docs/network.md, "After a give-up": sojourns stay below the give-up
+    time (D + 1) dt = 0.1 s, so one packet per loop) holds every delay, reached exactly."""
+    path = tmp_path / "p8.toml"
+    path.write_text((SCENARIOS / f"{EIGHT}.toml").read_text().replace('framing = "udp-ipv4-ppp"', "overhead = 280"))
+    s = _run(str(path), 'scheme.kind="periodic"', "scheme.period=0.12", "scheme.bits=6", "network.capacity=23100").summary
+    net = s.network
+    assert net is not None and net.unbounded == 0
+    assert [p.delays_past_gamma for p in net.per_loop] == [0] * 7 + [net.delays_past_gamma] and net.delays_past_gamma > 30
+    late = s.loops[7]
+    assert not late.assumptions_held and all(r.assumptions_held for r in s.loops[:7])
+    assert all(c.violations_assumed == 0 for c in late.broken)  # whatever broke, broke after the assumption did
+    assert late.modes[0].g_max > late.modes[0].g_min == 6  # recovery packets, longer than g
+    assert net.design_bound == pytest.approx(8 * 286 / 23100, rel=1e-12) and net.design_bound < net.delay_max
+    assert net.delay_bound == pytest.approx((7 * 286 + 287) / 23100, rel=1e-12) and net.delay_max <= net.delay_bound
+    for r, p in zip(s.loops, net.per_loop):
+        check = next(c for c in r.checks if c.scope == "network")
+        assert check.held and check.of == r.delivered and p.over_bound == 0 and p.delay_max <= p.delay_bound
+
+
+def test_after_a_give_up_a_window_too_wide_for_the_link_is_no_bound_counted_apart() -> None:
+    """At 8 kbit/s the design's bound for eight loops is 0.288 s, past the give-up time 0.1 s: once a
+    packet is given up, each loop may have a packet every 0.1 s in the FIFO, 8 x 288 bits / 0.1 s >
+    8 kbit/s, and no window bounds the queue; the deliveries after it are held to no bound, and said so."""
+    s = _run(EIGHT, "network.capacity=8000").summary
+    assert s.network is not None and s.network.delays_past_gamma > 0 and s.network.unbounded > 0
+    assert s.network.delay_bound == float("inf") and s.network.design_bound == pytest.approx(0.288, rel=1e-12)
+    checks = [next(c for c in r.checks if c.scope == "network") for r in s.loops]
+    assert all(c.held for c in checks)
+    assert any("with no finite bound, not held to one" in c.detail for c in checks)
+
+
 def test_a_full_buffer_is_a_drop_counted_per_loop() -> None:
     s = _run(EIGHT, "network.capacity=6000", "network.buffer=2").summary
     assert s.network is not None and s.network.dropped.get("full buffer", 0) > 0
@@ -131,6 +169,11 @@ def test_the_network_port_records_each_packets_fate_and_its_acknowledgement() ->
     (["network.loops=0"], "network.loops = 0: must be a whole number >= 1"),
     (['network.kind="tdma"', "network.slot=0.001", "network.slots=4"], "network.loops = 8: 8 loops need 8 slots"),
     (["channel.loss=0.1"], "channel.loss: with network.kind = \"link\" the network drops packets by its own rules"),
+    (["network.capacity=0"], "network.capacity = 0: must be a finite number > 0"),
+    (["network.capacity=-250000"], "network.capacity = -250000: must be a finite number > 0"),
+    (["network.buffer=0"], "network.buffer = 0: must be a whole number >= 1"),
+    (['network.kind="can"', "network.priorities=[3, 1, 2, 3, 4, 5, 6, 7]"],
+     "network.priorities = [3, 1, 2, 3, 4, 5, 6, 7]: 3 given twice"),
 ])
 def test_bad_input_is_one_line_naming_the_key(sets: list[str], message: str) -> None:
     done = ncs("sim", EIGHT, *[a for s in sets for a in ("--set", s)], check=False)

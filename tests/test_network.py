@@ -66,6 +66,43 @@ def test_fifo_link_bound_never_below_a_delay(framing: str, loops: int, seed: int
         assert max(d.delay for d in first) == link.link_bound(spec, flows, 0).exact
 
 
+def test_fifo_bound_after_give_ups_holds_with_the_window_of_packets_given_up() -> None:
+    """Give-ups on a FIFO link (docs/network.md, "After a give-up"): flow 0 gives its packet up 2
+    ticks after it left (G_0 = 10 ms) and sends again, 20 bits longer (a recovery packet); flows 1-5
+    give up after 40 ticks. At 20 kbit/s, 600 bits of packets take 30 ms > G_0, so flow 0 piles up
+    packets in the FIFO. By hand, with L_0 = 120 bits (its longest), L_j = 100 (rate 120/0.01 +
+    5 x 100/0.2 = 14.5 kbit/s < 20): n_0 = 1, S = (120 + 500)/20000 = 31 ms; n_0 = 1 + floor(31/10) = 4,
+    S = 49 ms; n_0 = 5, 55 ms; n_0 = 6, 61 ms; n_0 = 7, 67 ms; n_0 = 7: S* = 67 ms, n_j = 1 (67 ms <
+    0.2 s). Every delay is within it, and past the one-packet bound."""
+    spec = link.LinkSpec(capacity=Fraction(20_000))
+    ticks = [2, 40, 40, 40, 40, 40]
+    spacing = [t * Fraction(DT) for t in ticks]
+    longest = [120, 100, 100, 100, 100, 100]
+    flows = flows_for(longest)
+    assert link.fifo_window([spec.wire_bits(b) for b in longest], spacing, spec.capacity, 0) == [7, 1, 1, 1, 1, 1]
+    bound = link.link_bound(spec, flows, 1, spacing)
+    assert bound.exact == Fraction(67, 1000)
+    net, free, out = link.Link(spec, DT), [0] * 6, []
+    in_flight: dict[int, int] = {}  # flow -> the tick its packet left
+    for k in range(400):
+        offers = []
+        for i in range(6):
+            if i in in_flight and k >= in_flight[i] + ticks[i]:
+                del in_flight[i]  # given up: sent again at once, as a recovery packet
+                free[i] = k
+            if i not in in_flight and k >= free[i]:
+                offers.append(Offer(i, longest[i] if k and i == 0 else 100))
+                in_flight[i] = k
+        for d in net.step(k, offers).delivered:
+            out.append(d)
+            if in_flight.get(d.offer.loop) == d.sent:
+                del in_flight[d.offer.loop]
+                free[d.offer.loop] = max(d.tick + 1, d.acked)
+    assert max(d.delay for d in out) <= bound.exact
+    assert max(d.delay for d in out) > link.link_bound(spec, flows, 1).exact  # the window mattered
+    assert not link.link_bound(spec, flows, 0, [Fraction(1, 1000)] * 6).finite  # 600 bits a ms: none
+
+
 @pytest.mark.parametrize("queue", ["fifo", "priority"])
 @pytest.mark.parametrize("seed", [None, 3])
 def test_link_with_background_bound_holds(queue: str, seed: int | None) -> None:

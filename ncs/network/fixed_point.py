@@ -24,9 +24,11 @@ from dataclasses import dataclass
 from fractions import Fraction
 
 from ncs.errors import ScenarioError
-from ncs.network.base import DelayBound, Flow, SharedNetwork
+from ncs.network.base import DelayBound, Flow, SharedNetwork, unbounded
+from ncs.network.can import ANALYSIS as CAN_ANALYSIS
 from ncs.network.can import Can, can_bound
-from ncs.network.link import FRAMINGS, Link, LinkSpec, link_bound
+from ncs.network.link import AFTER_GIVE_UP, FRAMINGS, PRIORITY_ANALYSIS, Link, LinkSpec, link_bound
+from ncs.network.tdma import ANALYSIS as TDMA_ANALYSIS
 from ncs.network.tdma import Tdma, TdmaSpec, tdma_bound
 from ncs.numeric.ticks import TOLERANCE, in_ticks
 from ncs.scenario import MAX_LOOPS, Network, Scenario, apply_overrides, from_dict
@@ -62,9 +64,15 @@ def model(net: Network, loops: int, dt: float, seed: int) -> SharedNetwork:
     raise ScenarioError(f'network.kind = "{net.kind}": each loop has its own channel; no shared network to model')
 
 
-def bounds(net: Network, flows: list[Flow]) -> list[DelayBound]:
-    """Every flow's bound on the network `net` describes, in the order of `flows`."""
+def bounds(net: Network, flows: list[Flow], spacing: Sequence[Fraction] | None = None) -> list[DelayBound]:
+    """Every flow's bound on the network `net` describes, in the order of `flows`. `spacing`: None
+    while no packet has been given up; else per flow the shortest time between two of its packets
+    in the network at once, (D + 1) dt (a FIFO link's window then grows: ncs.network.link.link_bound;
+    the other analyses rest on one packet per flow and derive no bound past a give-up)."""
     analyse: Callable[[int], DelayBound]
+    if spacing is not None and (net.kind != "link" or net.queue == "priority"):
+        analysis = {"can": CAN_ANALYSIS, "tdma": TDMA_ANALYSIS}.get(net.kind, PRIORITY_ANALYSIS)
+        return [unbounded(f.loop, AFTER_GIVE_UP, analysis) for f in flows]
     if net.kind == "can":
         bitrate = Fraction(net.capacity or 0)
         analyse = lambda i: can_bound(bitrate, flows, i)  # noqa: E731
@@ -73,13 +81,14 @@ def bounds(net: Network, flows: list[Flow]) -> list[DelayBound]:
         analyse = lambda i: tdma_bound(tdma, flows, i)  # noqa: E731
     else:
         link = link_spec(net)
-        analyse = lambda i: link_bound(link, flows, i)  # noqa: E731
+        analyse = lambda i: link_bound(link, flows, i, spacing)  # noqa: E731
     if uses_periods(net):
         return [analyse(i) for i in range(len(flows))]
-    first: dict[int, DelayBound] = {}  # FIFO and TDMA: flows of equal bits have equal bounds
+    first: dict[tuple[int, Fraction | None], DelayBound] = {}  # FIFO and TDMA: alike flows have alike bounds
     out = []
     for i, f in enumerate(flows):
-        known = first.setdefault(f.bits, analyse(i)) if f.bits not in first else first[f.bits]
+        key = (f.bits, None if spacing is None else spacing[i])
+        known = first[key] if key in first else first.setdefault(key, analyse(i))
         out.append(DelayBound(loop=f.loop, terms=known.terms, why=known.why, analysis=known.analysis))
     return out
 

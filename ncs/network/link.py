@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import random
+from collections.abc import Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import Literal, cast
@@ -26,7 +27,13 @@ from ncs.network.base import DelayBound, Delivered, Dropped, Flow, Offer, Shared
 from ncs.network.server import Job, Server
 
 FIFO_ANALYSIS = "FIFO, one packet in flight per loop: propagation + (sigma_b + sum_j L_j)/(C - rho_b)"
+FIFO_ANALYSIS_GIVE_UP = ("FIFO after a give-up: propagation + (sigma_b + sum_j n_j L_j)/(C - rho_b), n_j packets of "
+                         "loop j given up (D + 1) dt apart, L_j its largest packet offered so far")
 PRIORITY_ANALYSIS = "static priority, non-preemptive (ncs.network.priority)"
+# the premises of the fixed-priority and TDMA analyses (one packet per flow, its minimum inter-arrival)
+# end when a mode gives a packet up and sends again at once: ncs derives no bound past that
+AFTER_GIVE_UP = ("after a give-up: the analysis rests on one packet per loop and its minimum inter-arrival, "
+                 "which a mode sending again at once breaks; no bound is derived past it")
 BACKGROUND_LAST = 2**62  # the background's place in a priority queue: after every loop
 
 
@@ -128,22 +135,61 @@ class Link(SharedNetwork):
         return done
 
 
-def link_bound(spec: LinkSpec, flows: list[Flow], i: int) -> DelayBound:
-    """The worst-case delay of flow i's packets (docs/network.md, "A shared link")."""
+def link_bound(spec: LinkSpec, flows: list[Flow], i: int, spacing: Sequence[Time] | None = None) -> DelayBound:
+    """The worst-case delay of flow i's packets (docs/network.md, "A FIFO link" and "After a give-up").
+
+    `spacing`: None while each flow has at most one packet in the link (no packet given up yet);
+    else, per flow, the shortest time between two of its packets that are in the link at once
+    (a packet is given up, and its mode sends again, (D + 1) dt after it left at the earliest):
+    the window of packets per flow then grows with the sojourn itself (`fifo_window`)."""
     me = flows[i]
     C, rho = spec.capacity, spec.background_rate
     if rho >= C:
         return unbounded(me.loop, f"background rate {float(rho):g} bit/s >= capacity {float(C):g} bit/s", FIFO_ANALYSIS)
     prop = Term("propagation", spec.propagation)
-    if spec.queue == "fifo":
-        rate = C - rho
-        others = sum(spec.wire_bits(f.bits) for n, f in enumerate(flows) if n != i)
-        terms = [Term(f"own packet L_{me.loop}/(C - rho_b)", spec.wire_bits(me.bits) / rate),
-                 Term(f"one packet of each of the {len(flows) - 1} other loops", others / rate)]
-        if spec.background_burst:
-            terms.append(Term("one background packet sigma_b/(C - rho_b)", spec.background_burst / rate))
-        return DelayBound(loop=me.loop, terms=(prop, *terms), analysis=FIFO_ANALYSIS)
-    return _priority_bound(spec, flows, i, prop)
+    if spec.queue == "priority":
+        if spacing is not None:
+            return unbounded(me.loop, AFTER_GIVE_UP, PRIORITY_ANALYSIS)
+        return _priority_bound(spec, flows, i, prop)
+    rate = C - rho
+    wire = [spec.wire_bits(f.bits) for f in flows]
+    counts = [1] * len(flows) if spacing is None else fifo_window(wire, spacing, rate, spec.background_burst)
+    if counts is None:
+        assert spacing is not None
+        return unbounded(me.loop, "after a give-up: the loops' packets, one every (D + 1) dt per loop at most, "
+                         f"take {float(sum(w / g for w, g in zip(wire, spacing))):g} bit/s of the link's "
+                         f"{float(rate):g}: no window bounds the queue", FIFO_ANALYSIS_GIVE_UP)
+    others = sum(n * w for j, (n, w) in enumerate(zip(counts, wire)) if j != i)
+    each = "one packet" if spacing is None else f"up to {max(counts)} packets"
+    own = "own packet" if counts[i] == 1 else f"own packet and {counts[i] - 1} of its own given up,"
+    terms = [Term(f"{own} L_{me.loop}/(C - rho_b)", counts[i] * wire[i] / rate),
+             Term(f"{each} of each of the {len(flows) - 1} other loops", others / rate)]
+    if spec.background_burst:
+        terms.append(Term("one background packet sigma_b/(C - rho_b)", spec.background_burst / rate))
+    return DelayBound(loop=me.loop, terms=(prop, *terms),
+                      analysis=FIFO_ANALYSIS if spacing is None else FIFO_ANALYSIS_GIVE_UP)
+
+
+def fifo_window(wire: Sequence[int], spacing: Sequence[Time], rate: Time, burst: int) -> list[int] | None:
+    """Per flow, the most of its packets in a FIFO link at once once packets may be given up, or
+    None when no finite window exists (docs/network.md, "After a give-up").
+
+    Flow j's packets in the link at one instant were all offered within the last S (S the longest
+    sojourn in the link) and, each sent while the one before was still in the link, i.e. after
+    giving it up, at least spacing_j apart: at most n_j(S) = 1 + floor(S/spacing_j) of them. So
+    S <= (sigma_b + sum_j n_j(S) L_j)/(C - rho_b), and the least S solving it bounds every sojourn
+    (the first packet to exceed it would have found only packets within it ahead). n_j(S) >
+    S/spacing_j, so no finite S solves it when sum_j L_j/spacing_j >= C - rho_b; below, the
+    iteration from n_j = 1 only grows and is bounded, so it stops."""
+    if sum(w / g for w, g in zip(wire, spacing)) >= rate:
+        return None
+    counts = [1] * len(wire)
+    while True:
+        sojourn = (burst + sum(n * w for n, w in zip(counts, wire))) / rate
+        grown = [1 + math.floor(sojourn / g) for g in spacing]
+        if grown == counts:
+            return counts
+        counts = grown
 
 
 def _priority_bound(spec: LinkSpec, flows: list[Flow], i: int, prop: Term) -> DelayBound:

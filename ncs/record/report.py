@@ -34,7 +34,7 @@ from ncs.record.summary import (
     TheoryReport,
 )
 from ncs.roles.guarantees import DIVERGED, NETWORK_DELAY, RATE, Guarantee, for_kind
-from ncs.roles.monitor import ModeStats, Monitor
+from ncs.roles.monitor import ModeStats, Monitor, NetworkStats
 from ncs.roles.network import LoopPort, NetworkRole
 from ncs.scenario import GilbertLoss, Network, Scenario
 from ncs.scheme import theory
@@ -170,14 +170,21 @@ def checks(design: Design, monitor: Monitor) -> list[Check]:
 
 
 def _network_check(monitor: Monitor, port: LoopPort) -> Check:
-    """Every delivered packet's exact delay against the bound the network's analysis derives for its flow."""
+    """Every delivered packet's exact delay against the bound the network's analysis derives for its
+    flow, as fixed at its offer (ncs.roles.network.RunBounds); those with no finite bound are counted apart."""
     net = monitor.network
     bound = max(port.bounds, key=lambda b: b.seconds)
-    if not bound.finite:
+    held = net.delivered - net.unbounded
+    if held == 0 and (net.unbounded or not bound.finite):
+        why = bound.why or "after a give-up"
         return Check.of_guarantee(NETWORK_DELAY, "network", "network", 0, 0, f"not checked: no finite bound "
-                                  f"({bound.why}); longest {net.delay_max:.6g} s", skipped=bound.why)
+                                  f"({why}); longest {net.delay_max:.6g} s", skipped=why)
     detail = f"longest {net.delay_max:.6g} s, derived bound {bound.seconds:.6g} s ({bound.analysis})"
-    return Check.of_guarantee(NETWORK_DELAY, "network", "network", net.over_bound, net.delivered, detail,
+    if net.bound_max > bound.seconds:
+        detail += f", up to {net.bound_max:.6g} s for the packets offered after longer ones or a give-up"
+    if net.unbounded:
+        detail += f"; {net.unbounded} delivered after a give-up with no finite bound, not held to one"
+    return Check.of_guarantee(NETWORK_DELAY, "network", "network", net.over_bound, held, detail,
                               assumed=net.assumed)
 
 
@@ -239,27 +246,37 @@ def loop_bounds(net: Network, designs: Sequence[Design]) -> list[DelayBound]:
     return fixed_point.bounds(net, fixed_point.loop_flows(net, traffics, designs[0].dt))
 
 
+def held_to(design: float, net: NetworkStats) -> float:
+    """The largest bound a loop's deliveries were held to: at least the design's, inf when some were
+    held to none."""
+    return math.inf if net.unbounded else max(design, net.bound_max)
+
+
 def network_summary(sc: Scenario, role: NetworkRole, designs: Sequence[Design], monitors: list[Monitor],
                     bounds: list[DelayBound]) -> NetworkSummary:
     """The shared network of a run: measured delays against each loop's gamma and derived bound."""
     T = (monitors[0].ticks if monitors else 0) * sc.dt
     per_loop = []
     for n, (d, m, port) in enumerate(zip(designs, monitors, role.ports)):
-        worst = max(b.seconds for b in port.bounds)
+        design = max(b.seconds for b in port.bounds)
         per_loop.append(LoopOnNetwork(loop=n, seed=d.scenario.seed, gamma=d.scenario.channel.gamma,
                                       delivered=m.network.delivered,
-                                      delay_max=m.network.delay_max, delay_bound=worst,
+                                      delay_max=m.network.delay_max, delay_bound=held_to(design, m.network),
+                                      design_bound=design, unbounded=m.network.unbounded,
                                       over_bound=m.network.over_bound,
                                       delays_past_gamma=sum(st.delays_over_gamma for st in m.stats),
                                       dropped=dict(sorted(port.drops.items())),
                                       utilization=float(port.airtime) / T if T else 0.0))
-    worst_bound = max(bounds, key=lambda b: b.seconds)
+    at_design = max(bounds, key=lambda b: b.seconds)
+    final = max(role.bounds.now, key=lambda b: b.seconds) if role.bounds is not None else at_design
     dropped: Counter[str] = Counter()
     for p in per_loop:
         dropped.update(p.dropped)
     return NetworkSummary(kind=sc.network.kind, loops=len(per_loop), capacity=sc.network.capacity or 0.0,
-                          analysis=worst_bound.analysis, delay_max=max(p.delay_max for p in per_loop),
-                          delay_bound=worst_bound.seconds, bound=worst_bound.to_dict(),
+                          analysis=at_design.analysis, delay_max=max(p.delay_max for p in per_loop),
+                          delay_bound=max(p.delay_bound for p in per_loop), design_bound=at_design.seconds,
+                          bound=(final if final.finite else at_design).to_dict(),
+                          unbounded=sum(p.unbounded for p in per_loop),
                           delays_past_gamma=sum(p.delays_past_gamma for p in per_loop),
                           dropped=dict(sorted(dropped.items())), utilization=sum(p.utilization for p in per_loop),
                           queue_max=role.queue_max, per_loop=tuple(per_loop))
@@ -287,8 +304,11 @@ def format_loops(s: LoopsSummary) -> str:
                      f"({r.delivered} delivered); {state}; guarantees {verdict} ({len(r.all_checks)} checks)")
     if (net := s.network) is not None:
         drops = ", ".join(f"{k} {v}" for k, v in net.dropped.items()) or "none"
+        grown = "" if net.delay_bound == net.design_bound else \
+            f" (at the design {net.design_bound:.6g} s; past it for the packets offered after longer ones or a give-up)"
+        unheld = f", {net.unbounded} delivered held to no finite bound" if net.unbounded else ""
         lines += [f"network {net.kind}, capacity {net.capacity:g} bit/s: delay max {net.delay_max:.6g} s, derived "
-                  f"bound {net.delay_bound:.6g} s ({net.analysis}); {net.delays_past_gamma} delays past gamma; "
+                  f"bound {net.delay_bound:.6g} s{grown} ({net.analysis}){unheld}; {net.delays_past_gamma} delays past gamma; "
                   f"dropped: {drops}; utilization {net.utilization:.4g}; at most {net.queue_max} packets queued",
                   "  bound = " + " + ".join(f"{t['name']} {t['seconds']:.6g} s" for t in net.bound["terms"])]
     for n, r in enumerate(s.loops):

@@ -9,6 +9,7 @@ and `from_dict` reads that JSON back into the same values (`inf` and `nan` back 
 from __future__ import annotations
 
 import html
+import math
 from collections.abc import Iterable, Mapping
 from dataclasses import asdict, dataclass, fields
 from typing import TYPE_CHECKING, Any
@@ -460,11 +461,13 @@ class LoopOnNetwork:
     gamma: float
     delivered: int
     delay_max: float  # s: the longest delay, from the tick a packet left to its arrival
-    delay_bound: float  # s: the loop's derived worst case (its largest over its modes; inf: none)
-    over_bound: int  # deliveries past the derived bound
+    delay_bound: float  # s: the largest bound its deliveries were held to (inf: some to none)
+    over_bound: int  # deliveries past the bound each was held to
     delays_past_gamma: int  # packets delayed past the loop's gamma (a broken assumption)
     dropped: Mapping[str, int]  # by reason ("full buffer", "too large"; a broken assumption)
     utilization: float  # the share of the run the network spent transmitting the loop's packets
+    design_bound: float = math.inf  # s: the bound derived at its design's packets (its largest over its modes)
+    unbounded: int = 0  # deliveries held to no finite bound (after a give-up: docs/network.md)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -477,13 +480,15 @@ class NetworkSummary:
     capacity: float
     analysis: str
     delay_max: float
-    delay_bound: float  # the largest of every flow's derived bound (inf: none)
-    bound: Mapping[str, Any]  # the flow with that bound: DelayBound.to_dict, its terms
+    delay_bound: float  # the largest bound a delivery was held to, at least the design's (inf: some held to none)
+    bound: Mapping[str, Any]  # the worst flow's bound at the run's end (or at the design): DelayBound.to_dict
     delays_past_gamma: int
     dropped: Mapping[str, int]
     utilization: float  # of the loops' packets, over the run
     queue_max: int  # the most packets in the network at once
     per_loop: tuple[LoopOnNetwork, ...]
+    design_bound: float = math.inf  # the largest flow's bound at the design's packets, no packet given up
+    unbounded: int = 0  # deliveries held to no finite bound
 
     def to_dict(self) -> dict[str, Any]:
         return {**{f.name: getattr(self, f.name) for f in fields(self) if f.name != "per_loop"},

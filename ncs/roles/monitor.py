@@ -163,6 +163,8 @@ class NetworkStats:
     delivered: int = 0
     over_bound: int = 0  # deliveries with a delay past the derived bound
     assumed: int = 0  # of those, the ones while every assumption held
+    unbounded: int = 0  # deliveries held to no finite bound (none derived for them: docs/network.md)
+    bound_max: float = 0.0  # s, the largest finite bound a delivery was held to
     delay_max: float = 0.0  # s, the longest delay (from the tick it left to its arrival)
 
 
@@ -344,12 +346,17 @@ class Monitor:
 
     def _against_bound(self, tick: int, p: Packet, sent: int, port: LoopPort) -> None:
         """A delivered packet's exact delay against the bound derived for its flow (guarantees.NETWORK_DELAY)."""
-        fate, bound = port.fate(p.slot, sent), port.bounds[p.slot]
+        fate = port.fate(p.slot, sent)
         assert fate is not None and fate.delay is not None
+        bound = port.bounds[p.slot] if fate.bound is None else fate.bound  # the one fixed at its offer
         net = self.network
         net.delivered += 1
         net.delay_max = max(net.delay_max, float(fate.delay))
-        if not bound.finite or fate.delay <= bound.exact:  # no finite bound: nothing to hold it to (the check says so)
+        if not bound.finite:  # nothing to hold it to (the check says so)
+            net.unbounded += 1
+            return
+        net.bound_max = max(net.bound_max, bound.seconds)
+        if fate.delay <= bound.exact:
             return
         net.over_bound += 1
         if self.broken_at is None:

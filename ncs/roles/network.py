@@ -12,11 +12,19 @@ channel of its own (the network is shared: no loop alone could replay it). It al
 each acknowledgement reaches the sensor (`Delivered.acked`, the model's reverse path): the
 sensor learns of a delivery at the tick after it at the earliest (ncs.roles.dataflow), and a
 later acknowledgement holds its mode until then (`SensorRole.hold`).
+
+Which bound each packet is held to (`RunBounds`, docs/network.md "After a give-up"): the one
+derived for the flows' packets as the run has offered them so far, each flow at its largest (a
+recovery packet after a give-up is longer than the design's g), and, from the first packet given
+up on (its loop's time-out, D + 1 ticks after it left, passed undelivered), with the window of
+packets a flow can then have in the network at once. The bound is fixed at the packet's offer,
+from those sizes and that event alone, never from the queue it meets.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import heapq
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
 
@@ -35,6 +43,7 @@ class Fate:
     delay: Fraction | None = None
     acked: int | None = None  # the tick its acknowledgement reaches the sensor
     dropped: str = ""
+    bound: DelayBound | None = None  # the bound it is held to, fixed at its offer (`RunBounds`)
 
 
 @dataclass(frozen=True)
@@ -74,37 +83,90 @@ class LoopPort:
         return self.fates.get((slot, sent))
 
 
+Derive = Callable[[Sequence[int], bool], list[DelayBound]]  # flows' bits, a packet given up -> every flow's bound
+
+
+class RunBounds:
+    """The bound each flow's packets are held to as the run goes (module docstring). Flows in loop
+    order, mode by mode; `bits`: each flow's packet at its design; `timeouts`: per loop, the ticks
+    after which its sensor gives a packet up (D + 1); `derive`: the network's analysis."""
+
+    def __init__(self, derive: Derive, bits: Sequence[int], modes: Sequence[int], timeouts: Sequence[int]) -> None:
+        self._derive = derive
+        self.largest = list(bits)  # per flow, its longest packet offered so far (payload and mode header)
+        self._first = [sum(modes[:n]) for n in range(len(modes))]
+        self._timeouts = list(timeouts)
+        self.given_up: int | None = None  # the tick the first packet was given up at
+        self._deadlines: list[tuple[int, int, int, int]] = []  # (give-up tick, loop, slot, sent), a heap
+        self.now = derive(self.largest, False)
+
+    def flow(self, loop: int, slot: int) -> int:
+        return self._first[loop] + slot
+
+    def offered(self, tick: int, loop: int, slot: int, bits: int) -> None:
+        """A packet offered at `tick`: its flow's largest, and the tick it is given up at if undelivered."""
+        f = self.flow(loop, slot)
+        if bits > self.largest[f]:
+            self.largest[f] = bits
+            self.now = self._derive(self.largest, self.given_up is not None)
+        heapq.heappush(self._deadlines, (tick + self._timeouts[loop], loop, slot, tick))
+
+    def settle(self, tick: int, fate: Callable[[int, int, int], Fate | None]) -> None:
+        """Before the offers of `tick`: the packets whose time-out is at or before it, given up unless
+        delivered before it (`fate(loop, slot, sent)`, None while still in the network)."""
+        while self.given_up is None and self._deadlines and self._deadlines[0][0] <= tick:
+            due, loop, slot, sent = heapq.heappop(self._deadlines)
+            f = fate(loop, slot, sent)
+            if f is None or f.tick is None or f.tick >= due:
+                self.given_up = due
+                self.now = self._derive(self.largest, True)
+                self._deadlines = []  # from now on the window holds whatever is given up
+
+
 class NetworkRole:
     """The shared network of `len(ports)` loops; `modes[i]` channel modes in loop i,
-    `headers[i]` its mode-header bits, `priorities[i]` its network priority."""
+    `headers[i]` its mode-header bits, `priorities[i]` its network priority; `bounds`: what each
+    packet is held to (None: each port's bounds as derived at the design, for the whole run)."""
 
     name = "network"
 
     def __init__(self, network: SharedNetwork, ports: Sequence[LoopPort], modes: Sequence[int],
-                 headers: Sequence[int], priorities: Sequence[int]) -> None:
+                 headers: Sequence[int], priorities: Sequence[int], bounds: RunBounds | None = None) -> None:
         self.network = network
         self.ports = list(ports)
         self._modes = list(modes)
         self._headers = list(headers)
         self._priorities = list(priorities)
+        self.bounds = bounds
+        self._held_to: dict[tuple[int, int, int], DelayBound] = {}  # (loop, slot, sent) -> its bound
         self.queue_max = 0  # the most packets in the network at once (offered, not yet delivered)
 
     def step(self, tick: int, sensors: Sequence[SensorFrame]) -> tuple[list[ChannelFrame], list[list[Hold]]]:
         """Offer every loop's packets sent at `tick`; per loop its frame (deliveries due at tick + 1)
         and the holds of its modes whose acknowledgement comes later than the tick after delivery."""
         offers = []
+        run = self.bounds
+        if run is not None:
+            run.settle(tick, lambda loop, slot, sent: self.ports[loop].fate(slot, sent))
         for loop, frame in enumerate(sensors):
             port = self.ports[loop]
             for p in frame.packets:
                 port.in_network[(p.slot, tick)] = p
                 offers.append(Offer(loop, len(p.bits) + self._headers[loop],
                                     self._priorities[loop] * self._modes[loop] + p.slot))
+                if run is not None:
+                    run.offered(tick, loop, p.slot, offers[-1].bits)
+        if run is not None:  # each offer held to the bound of the sizes offered up to now, its own included
+            for o in offers:
+                slot = o.priority - self._priorities[o.loop] * self._modes[o.loop]
+                self._held_to[(o.loop, slot, tick)] = run.now[run.flow(o.loop, slot)]
         self.queue_max = max(self.queue_max, sum(len(p.in_network) for p in self.ports))
         step = self.network.step(tick, offers)
         for d in step.dropped:
             slot = d.offer.priority - self._priorities[d.offer.loop] * self._modes[d.offer.loop]
             port = self.ports[d.offer.loop]
             port.in_network.pop((slot, d.sent))
+            self._held_to.pop((d.offer.loop, slot, d.sent), None)
             port.fates[(slot, d.sent)] = Fate(dropped=d.reason)
             port.drops[d.reason] = port.drops.get(d.reason, 0) + 1
         frames: list[list[Delivery]] = [[] for _ in self.ports]
@@ -118,7 +180,8 @@ class NetworkRole:
         port = self.ports[loop]
         slot = d.offer.priority - self._priorities[loop] * self._modes[loop]
         packet = port.in_network.pop((slot, d.sent))
-        port.fates[(slot, d.sent)] = Fate(tick=d.tick, delay=d.delay, acked=d.acked)
+        port.fates[(slot, d.sent)] = Fate(tick=d.tick, delay=d.delay, acked=d.acked,
+                                          bound=self._held_to.pop((loop, slot, d.sent), None))
         port.due.setdefault(d.tick, []).append((packet, d.sent))
         port.airtime += self.network.airtime(d.offer.bits)
         port.delivered += 1

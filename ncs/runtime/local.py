@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from fractions import Fraction
 
 from ncs.errors import ScenarioError
 from ncs.network import fixed_point
@@ -14,8 +15,9 @@ from ncs.record.report import loop_bounds, loops_summary, network_summary, run_s
 from ncs.record.summary import LoopsSummary, RunSummary
 from ncs.roles.dataflow import ORDER
 from ncs.roles.monitor import Monitor, ViolationListener
-from ncs.roles.network import LoopPort, NetworkRole
+from ncs.roles.network import LoopPort, NetworkRole, RunBounds
 from ncs.runtime.roster import make_role, single_loop
+from ncs.scenario import Network
 from ncs.scheme.design import Design
 from ncs.transport import memory
 
@@ -67,6 +69,22 @@ class NetworkSimResult:
     summary: LoopsSummary
 
 
+def run_bounds(net: Network, designs: Sequence[Design], modes: Sequence[int]) -> RunBounds:
+    """What each packet of the run is held to (ncs.roles.network.RunBounds): the network's analysis of
+    the loops' flows at the sizes offered so far, and after a give-up with every flow's packets in the
+    network at once (D + 1) dt apart at least, D its loop's (ncs.network.fixed_point.bounds)."""
+    traffics = [fixed_point.traffic_of(d.scenario, d.channel_modes, d.header_bits) for d in designs]
+    flows = fixed_point.loop_flows(net, traffics, designs[0].dt)
+    timeouts = [d.scenario.max_delay_ticks + 1 for d in designs]
+    spacing = [timeouts[f.loop] * Fraction(designs[0].dt) for f in flows]
+
+    def derive(bits: Sequence[int], given_up: bool) -> list[DelayBound]:
+        grown = [replace(f, bits=b) for f, b in zip(flows, bits)]
+        return fixed_point.bounds(net, grown, spacing if given_up else None)
+
+    return RunBounds(derive, [f.bits for f in flows], modes, timeouts)
+
+
 def simulate_network(design: Design) -> NetworkSimResult:
     """`ncs sim` of a scenario with a [network] shared by its loops (docs/network.md): every loop's
     roles and monitor in this process, one network in place of the loops' channels."""
@@ -85,14 +103,14 @@ def simulate_network(design: Design) -> NetworkSimResult:
         return NetworkSimResult(runs, None, [], loops_summary(sc, [r.summary for r in runs], None))
     net = sc.network
     bounds = loop_bounds(net, designs)
+    modes = [len(d.channel_modes) for d in designs]
     ports, first = [], 0
-    for d in designs:
-        modes = len(d.channel_modes)
-        ports.append(LoopPort(bounds=tuple(bounds[first:first + modes])))
-        first += modes
-    role = NetworkRole(fixed_point.model(net, len(designs), sc.dt, sc.seed), ports,
-                       [len(d.channel_modes) for d in designs], [d.header_bits for d in designs],
-                       [net.priority(n) for n in range(len(designs))])
+    for n in modes:
+        ports.append(LoopPort(bounds=tuple(bounds[first:first + n])))
+        first += n
+    role = NetworkRole(fixed_point.model(net, len(designs), sc.dt, sc.seed), ports, modes,
+                       [d.header_bits for d in designs], [net.priority(n) for n in range(len(designs))],
+                       run_bounds(net, designs, modes))
     monitors = [Monitor(d, network=port) for d, port in zip(designs, ports)]
     loops = [{name: make_role(name, d) for name in ORDER if name != "channel"} for d in designs]
     try:
