@@ -220,18 +220,23 @@ def test_theory_prints_the_network_bound_with_its_terms_and_the_fixed_point() ->
 
 
 def test_capacity_counts_loops_per_scheme_confirmed_by_runs_and_refused_at_one_more() -> None:
-    """A 40 kbit/s link with UDP/IPv4/PPP framing: 288 bits a packet for every scheme here, so the
-    count is the largest N with d(N x 288 bits / 40 kbit/s) <= D = 19 ticks: 13 loops (93.6 ms,
-    19 ticks), 14 (100.8 ms) is past. Confirmed by runs of 0.5 s."""
+    """A 40 kbit/s link with UDP/IPv4/PPP framing: timing and periodic packets of 6 bits go as one
+    byte, 288 bits on the wire, so the count is the largest N with d(N x 288 bits / 40 kbit/s) <= D =
+    19 ticks: 13 loops (93.6 ms, 19 ticks), 14 (100.8 ms) is past. A no-timing packet grows with the
+    time since the one before: within a run of 0.5 s up to 12 bits (sign and the Exp-Golomb code of
+    floor(0.5/w) + 2 = 59 cells), two bytes, 296 bits: 12 loops (88.8 ms, 18 ticks: gamma* = 0.095 s),
+    13 (96.2 ms, 20 ticks) is past. Confirmed by runs of 0.5 s; one loop more has no design."""
     out = json.loads(ncs("capacity", "pendulum", "--set", "network.capacity=40000", "--set",
                          'network.framing="udp-ipv4-ppp"', "--duration", "0.5", "--json").stdout)
     rows = {r["scheme"]: r for r in out["rows"]}
     assert set(rows) == {"timing", "no-timing", "periodic"} and out["ok"] and out["duration"] == 0.5
-    for r in rows.values():
+    expected = {"timing": (13, 0.1, "0.1008 s"), "no-timing": (12, 0.095, "0.0962 s"), "periodic": (13, 0.1, "0.1008 s")}
+    for kind, r in rows.items():
+        most, gamma, past = expected[kind]
         assert {"scheme", "max_loops", "gamma", "R_s_per_loop", "utilization", "ok"} <= set(r)
-        assert r["ok"] and r["max_loops"] == 13 and r["gamma"] == pytest.approx(0.1)
-        assert "13 loops at gamma = 0.1 s: every guarantee held, 0 delays past gamma" in r["confirmed"]
-        assert "loop 0's bound is 0.1008 s" in r["beyond"]
+        assert r["ok"] and r["max_loops"] == most and r["gamma"] == pytest.approx(gamma)
+        assert f"{most} loops at gamma = {gamma:g} s: every guarantee held, 0 delays past gamma" in r["confirmed"]
+        assert r["beyond"].startswith(f"no design for {most + 1} loops: ") and f"loop 0's bound is {past}" in r["beyond"]
 
 
 def test_capacity_needs_a_network_and_names_the_key() -> None:

@@ -208,6 +208,15 @@ def test_capacity_is_the_last_loop_count_with_a_fixed_point(scheme: tuple[str, .
     assert cap.point.loops == cap.max_loops and cap.beyond.loops == cap.max_loops + 1 and not cap.beyond.found
 
 
+def test_tdma_capacity_is_its_slots_and_one_more_loop_has_no_slot() -> None:
+    """A cycle of 4 slots of 10 ms carries 4 pendulums (their bound 40 ms + one packet is within
+    gamma = 0.1 s); a fifth has no slot: no design, not the search's cap."""
+    sc = _pendulum('network.kind="tdma"', "network.capacity=250000", "network.slot=0.01", "network.slots=4")
+    cap = fixed_point.capacity(sc)
+    assert cap.max_loops == 4 and cap.point is not None and cap.point.found
+    assert cap.beyond.loops == 5 and not cap.beyond.found and "network.slots = 4: 5 loops need 5 slots" in cap.beyond.why
+
+
 @pytest.mark.parametrize(("sets", "message"), [
     (('network.kind="link"', "network.capacity=0"), "network.capacity = 0: must be a finite number > 0"),
     (('network.kind="link"', "network.capacity=1e5", "network.buffer=0"), "network.buffer = 0: must be a whole number >= 1"),

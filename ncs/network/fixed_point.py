@@ -119,8 +119,10 @@ class Traffic:
 
 
 def traffic_of(sc: Scenario, modes: Sequence[ChannelMode], header: int) -> Traffic:
-    """A loop's flows at its design: per channel mode g + the mode header bits, the minimum inter-arrival."""
-    return Traffic(gamma=sc.channel.gamma, D=sc.max_delay_ticks, bits=tuple(cm.g + header for cm in modes),
+    """A loop's flows at its design: per channel mode its longest packet in a run of the scenario's
+    duration (g for a fixed-size code; ChannelMode.longest) + the mode header bits, the minimum inter-arrival."""
+    return Traffic(gamma=sc.channel.gamma, D=sc.max_delay_ticks,
+                   bits=tuple(cm.longest(sc.duration) + header for cm in modes),
                    periods=tuple(min_interarrival(cm, sc.dt) for cm in modes))
 
 
@@ -263,5 +265,11 @@ def capacity(sc: Scenario, most: int = MAX_LOOPS, most_gamma: float | None = Non
     while hi - lo > 1:
         mid = (lo + hi) // 2
         lo, hi = (mid, hi) if point(mid).found else (lo, mid)
-    beyond = point(hi) if hi <= most else point(lo)
+    if hi <= most:
+        beyond = point(hi)
+    elif net.kind == "tdma" and net.slots is not None and hi > net.slots:  # the cycle is full: no design
+        beyond = FixedPoint(loops=hi, gamma=None, D=None, bounds=(), bits=(),
+                            why=f"network.slots = {net.slots}: {hi} loops need {hi} slots")
+    else:  # the search's own cap: not shown failing
+        beyond = point(lo)
     return Capacity(scheme=sc.scheme.kind, max_loops=lo, point=point(lo) if lo else None, beyond=beyond)

@@ -87,6 +87,15 @@ class Cells:
         """The shortest packet: the sign, and the code of 1 (k + 1 bits) unless one cell holds every t_s."""
         return 1 if math.isinf(self.width) else 2 + self.order
 
+    def longest(self, horizon: float) -> int:
+        """The longest packet of a run of `horizon` s while Lemma le:mine holds: its cell count
+        N = m - next + 1 is at most floor(T/w) + 2 - skip for T the time since the packet before
+        (eq. nt-rate's count; the first packet's, from next = 0, is at most floor(t_s/w) + 1), and
+        T <= horizon; the sign and the code of that N (Exp-Golomb lengths grow with N)."""
+        if math.isinf(self.width):
+            return 1
+        return 1 + len(coding.exp_golomb(max(1, math.floor(horizon / self.width) + 2), self.order))
+
 
 def cells_for(A: float, J: float, M: float, rho0: float, gamma: float) -> Cells | None:
     """Eqs. nt-tol and nt-w for the mode; None when eta <= 0 (J too small for rho0: no cell will do)."""

@@ -122,6 +122,11 @@ class ChannelMode:
         """What x^ moves by per unit of zbar: the eigenvector (a float one for a real mode)."""
         return tuple(c.real for c in self.vector)
 
+    def longest(self, horizon: float) -> int:
+        """The longest packet the mode sends in a run of `horizon` s while the paper's assumptions
+        hold: g, for a code of fixed size (what a shared network's bound counts: ncs.network)."""
+        return self.g
+
     def due(self, tick: int, z: complex, waiting: bool) -> bool:
         """Whether the sensor sends at `tick`, seeing the error `z`, with a packet still on its way
         when `waiting`: eq. eq:ets, |z| = J once the last packet is in."""
@@ -469,6 +474,10 @@ class NoTimingMode(ChannelMode):
 
     def remember(self, memory: int, bits: str) -> int:
         return self.grid.remember(bits, memory)
+
+    def longest(self, horizon: float) -> int:
+        """A packet grows with the time since its predecessor (ncs.scheme.cells.Cells.longest)."""
+        return self.grid.longest(horizon)
 
     def limits(self) -> Limits:
         """What a run of the mode is held to (Limits): |z| <= Lemma lem:uperboundz's bound, |z(t_c+)|

@@ -40,7 +40,7 @@ class CapacityRow:
     R_s_per_loop: float | None  # bit/s, the mean over the confirmation run's loops
     utilization: float | None  # of the network, in the confirmation run
     confirmed: str  # what the run at max_loops showed ("" when none ran)
-    beyond: str  # why max_loops + 1 loops have no design
+    beyond: str  # why max_loops + 1 loops fail: "no design for N loops: ..." (no gamma covers the bound there)
     ok: bool  # a design at max_loops, its run held every guarantee with no delay past gamma, none at + 1
 
     def to_dict(self) -> dict[str, Any]:
@@ -97,7 +97,8 @@ def row(sc: scenario.Scenario, kind: str, run: bool) -> CapacityRow:
                            utilization=None, confirmed="", beyond=f"no design: {exc}", ok=False)
     cap = fixed_point.capacity(at)
     point = cap.point
-    beyond = cap.beyond.why or f"{cap.beyond.loops} loops: the largest count ncs searches"
+    beyond = (f"no design for {cap.beyond.loops} loops: {cap.beyond.why}" if not cap.beyond.found else
+              f"{cap.beyond.loops} loops: the largest count ncs searches, not shown failing")
     if point is None or point.gamma is None:
         return CapacityRow(scheme=kind, max_loops=0, gamma=None, delay_bound=None, R_s_per_loop=None,
                            utilization=None, confirmed="", beyond=beyond, ok=False)
