@@ -333,3 +333,35 @@ def test_a_bad_loop_table_is_one_line_naming_it(tmp_path: Path, old: str, new: s
     assert old in MIXED
     done = ncs("sim", _mixed(tmp_path, MIXED.replace(old, new, 1)), check=False)
     assert done.returncode == 2 and message in done.stderr and "Traceback" not in done.stderr, done.stderr
+
+
+def test_no_timing_packets_stay_within_the_longest_the_bound_counts() -> None:
+    """A no-timing packet grows with the time since the one before; the design's bound counts the
+    longest a run of its duration can send (ncs.scheme.cells.Cells.longest), so no packet of the run
+    is longer and the bound each delivery is held to is the design's."""
+    s = _run(EIGHT, 'scheme.kind="no-timing"').summary
+    assert s.network is not None and s.network.unbounded == 0 and s.network.delays_past_gamma == 0
+    assert s.network.delay_bound == s.network.design_bound
+
+
+def test_sweep_and_compare_take_loops_and_capacity_as_axes(tmp_path: Path) -> None:
+    """network.loops=1:8:4 is 1, 3, 6 and 8 loops (a whole-number key's axis is rounded); every run's
+    row carries its network's longest delay and derived bound, and a comparison's runs do too."""
+    out = tmp_path / "sweep"
+    ncs("sweep", EIGHT, "--set", "network.loops=1:8:4", "--set", "network.capacity=20000:250000:2",
+        "--set", "duration=0.5", "--no-record", "--out", str(out))
+    rows = json.loads((out / "sweep.json").read_text())["rows"]
+    assert [(r["network.loops"], r["network.capacity"]) for r in rows] == [
+        (n, c) for n in (1.0, 3.0, 6.0, 8.0) for c in (20000.0, 250000.0)]
+    for r in rows:
+        assert r["loops"] == r["network.loops"] and r["error"] == "" and r["ok"]
+        assert 0 <= r["delay_max"] <= r["delay_bound"] == pytest.approx(r["loops"] * 288 / r["network.capacity"])
+    compared = tmp_path / "compare"
+    ncs("compare", EIGHT, "--set", "network.loops=2:8:2", "--set", "duration=0.5", "--schemes", "timing,no-timing",
+        "--disturbance", "scenario", "--out", str(compared))
+    runs = json.loads((compared / "compare.json").read_text())["runs"]
+    assert sorted((r["scheme.kind"], r["loops"]) for r in runs) == [("no-timing", 2), ("no-timing", 8),
+                                                                    ("timing", 2), ("timing", 8)]
+    assert all(0 <= r["delay_max"] <= r["delay_bound"] for r in runs)
+    refused = ncs("sweep", EIGHT, "--set", "network.loops=1:2:2", "--out", str(tmp_path / "rec"), check=False)
+    assert refused.returncode == 2 and "record: a sweep does not record a run of many loops" in refused.stderr

@@ -19,12 +19,15 @@ import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ncs.errors import RunError
-from ncs.record.summary import RunSummary
+from ncs.record.summary import LoopsSummary, RunSummary
 from ncs.scenario import Scenario
-from ncs.studies.sweep import NOT_RUN, Task, failed_row, row_of, scenario_of
+from ncs.studies.sweep import NOT_RUN, Task, failed_row, loops_row, row_of, scenario_of
+
+if TYPE_CHECKING:
+    from ncs.scheme.design import Design
 
 RUNNERS = ("sim", "up")
 STOP_EVERY = 256  # ticks between two looks at the stop flag: a few µs a look, against ~20 µs a tick
@@ -61,6 +64,8 @@ def run_sim(task: Task, stopped: Callable[[], bool]) -> dict[str, Any]:
     sc = scenario_of(task)
     cpu = time.process_time()
     design = design_for(sc)
+    if sc.network.shared or sc.loop:  # many loops, or one on a shared network
+        return {**loops_row(task, run_loops(design, stopped)), "cpu_seconds": time.process_time() - cpu}
     if task.record is None:
         result = simulate(design, [check])
     else:
@@ -68,6 +73,17 @@ def run_sim(task: Task, stopped: Callable[[], bool]) -> dict[str, Any]:
             result = simulate(design, [rec.observe, check], rec.violation)
     # CPU time beside the sweep's wall time says what a shared machine's load did to it
     return {**row_of(task, result.summary), "cpu_seconds": time.process_time() - cpu}
+
+
+def run_loops(design: Design, stopped: Callable[[], bool]) -> LoopsSummary:
+    """A point of many loops on one network (ncs.runtime.local.simulate_network), unrecorded (the
+    sweep refuses to record one: ncs.studies.sweep.check_recordings); a stop is seen before it
+    starts (it runs to its end: no tick hook)."""
+    from ncs.runtime.local import simulate_network
+
+    if stopped():
+        raise PointStopped("stopped with the sweep before it started")
+    return simulate_network(design).summary
 
 
 def up_timeout(sc: Scenario) -> float:

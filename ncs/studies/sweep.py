@@ -19,13 +19,15 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, Protocol, get_args
+
+from pydantic import BaseModel
 
 from ncs import scenario
 from ncs.errors import ScenarioError
 from ncs.paper import cite
 from ncs.record.report import combined, format_verdict
-from ncs.record.summary import Bound, Check, ModeSummary, RunSummary
+from ncs.record.summary import Bound, Check, LoopsSummary, ModeSummary, RunSummary
 
 
 @dataclass(frozen=True)
@@ -49,7 +51,24 @@ def parse_axis(assignment: str) -> Axis | None:
     if n < 1 or not (math.isfinite(start) and math.isfinite(stop)):
         raise ScenarioError(f"--set {assignment!r}: N must be at least 1 and START, STOP finite")
     values = (start,) if n == 1 else tuple(start + (stop - start) * i / (n - 1) for i in range(n))
+    if whole_number(key.strip()):  # network.loops=1:8:4 is 1, 3, 6, 8 loops
+        values = tuple(dict.fromkeys(float(round(v)) for v in values))
     return Axis(key.strip(), values)
+
+
+def whole_number(key: str) -> bool:
+    """Whether a dotted scenario key takes a whole number (network.loops, scheme.bits): its axis is
+    rounded to whole numbers, repeats dropped."""
+    model: Any = scenario.Scenario
+    *tables, leaf = key.split(".")
+    for name in tables:
+        field = model.model_fields.get(name) if isinstance(model, type) and issubclass(model, BaseModel) else None
+        if field is None:
+            return False
+        model = next((a for a in (field.annotation, *get_args(field.annotation))
+                      if isinstance(a, type) and issubclass(a, BaseModel)), None)
+    field = model.model_fields.get(leaf) if isinstance(model, type) and issubclass(model, BaseModel) else None
+    return field is not None and int in (field.annotation, *get_args(field.annotation))
 
 
 Point = tuple[tuple[str, float | str], ...]  # a run's axis values by dotted key (a string: a scheme's kind)
@@ -111,6 +130,9 @@ def check_recordings(tasks: list[Task]) -> None:
     from ncs.record.mcap import refuse_existing
 
     for task in tasks:
+        if task.record and (at := scenario_of(task)) and (at.network.shared or at.loop):
+            raise ScenarioError("record: a sweep does not record a run of many loops or on a shared network "
+                                "(network.loops, [network]); run it with --no-record")
         if task.record and os.path.lexists(task.record):
             try:
                 refuse_existing(Path(task.record), scenario_of(task).record.overwrite)
@@ -151,6 +173,35 @@ def row_of(task: Task, s: RunSummary) -> dict[str, Any]:
         "digest": s.digest, "mcap": task.record or "", "error": "",
         "checks": list(s.checks),  # summed over the runs by `sweep`, not a table column
     }
+
+
+# a many-loop run's row: these of its loops' rows summed, the rest the loops' mean, worst or all
+SUMMED = ("packets", "payload_bits", "lost", "delays_over_gamma", "retransmissions")
+WORST = ("max_post_ratio", "max_z_over_J")
+
+
+def loops_row(task: Task, s: LoopsSummary) -> dict[str, Any]:
+    """The row of a run of many loops (docs/network.md): R_s and R_tr the mean per loop, packets and
+    broken assumptions summed over the loops, the worst |z| ratios, every loop's checks; the design
+    columns (g, J, bounds) those of loop 0 (copies share them); and the network's measured and
+    derived delays."""
+    rows = [row_of(task, r) for r in s.loops]
+    first = rows[0]
+    out = {**first, "loops": len(rows), "R_s": statistics.fmean(r["R_s"] for r in rows),
+           "R_tr": statistics.fmean(r["R_tr"] for r in rows),
+           **{k: sum(r[k] for r in rows) for k in SUMMED},
+           **{k: max((r[k] for r in rows if r[k] is not None), default=None) for k in WORST},
+           "assumptions_held": s.assumptions_held, "diverged": any(r["diverged"] for r in rows),
+           "diverged_at": min((r["diverged_at"] for r in rows if r["diverged_at"] is not None), default=None),
+           "ok": s.ok, "broken": "; ".join(f"loop {n}: {r['broken']}" for n, r in enumerate(rows) if r["broken"]),
+           "digest": s.digest, "checks": [c for r in rows for c in r["checks"]]}
+    net = s.network
+    if net is not None:
+        out |= {"network": net.kind, "delay_max": net.delay_max, "delay_bound": net.delay_bound,
+                "design_bound": net.design_bound, "network_delays_past_gamma": net.delays_past_gamma,
+                "network_dropped": sum(net.dropped.values()), "utilization": net.utilization,
+                "queue_max": net.queue_max}
+    return out
 
 
 def failed_row(task: Task, error: str) -> dict[str, Any]:
