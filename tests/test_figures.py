@@ -24,6 +24,7 @@ from support import ROOT
 FIGURES = ("fig3-scalar-rates", "fig6a-pendulum-error", "fig6b-pendulum-mode", "fig6c-pendulum-states",
            "fig6d-pendulum-rates", "fig4-complex-error", "fig5-complex-rates", "loss", "loss-moment")
 COMPARE = ("compare-scalar", "compare-pendulum")  # R_s of each scheme (ncs.studies.compare_figures)
+CAPACITY = ("capacity",)  # loops a link carries (ncs.studies.capacity_figure)
 TEXTS = ROOT / "tests" / "figure_texts.py"
 
 
@@ -48,7 +49,7 @@ def figures(tmp_path_factory: pytest.TempPathFactory) -> Made:
     root = tmp_path_factory.mktemp("figures")
     out, plots, texts = root / "figures", root / "plots", root / "texts.jsonl"
     done = subprocess.run([sys.executable, str(TEXTS), str(texts), "figures", "--quick", "--out", str(out)],
-                          check=True, timeout=240, capture_output=True, text=True)
+                          check=True, timeout=300, capture_output=True, text=True)
     subprocess.run([sys.executable, str(TEXTS), str(texts), "analyze", str(out / "runs" / "fig6-abc.mcap"),
                     "--plots", str(plots)], check=True, timeout=120, capture_output=True)
     drawn: dict[str, list[str]] = defaultdict(list)
@@ -61,7 +62,7 @@ def figures(tmp_path_factory: pytest.TempPathFactory) -> Made:
 @pytest.mark.timeout(300)
 def test_every_figure_and_csv_is_written_and_indexed(figures: Made) -> None:
     index = (figures.out / "index.md").read_text()
-    for name in FIGURES + COMPARE:
+    for name in FIGURES + COMPARE + CAPACITY:
         for suffix in (".png", ".pdf", ".csv"):
             assert (figures.out / f"{name}{suffix}").stat().st_size > 0, f"{name}{suffix}"
         assert f"({name}.png)" in index
@@ -72,7 +73,7 @@ def test_every_figure_and_csv_is_written_and_indexed(figures: Made) -> None:
 def test_a_line_per_figure_when_the_output_is_not_a_terminal(figures: Made) -> None:
     """Piped, there is no progress bar: each figure says it is written, in the order made, then the total."""
     lines = figures.stdout.splitlines()
-    assert len(lines) == len(FIGURES) + len(COMPARE) + 1
+    assert len(lines) == len(FIGURES) + len(COMPARE) + len(CAPACITY) + 1
     for line, name in zip(lines, ("fig3-", "fig6a-", "fig6b-", "fig6c-", "fig6d-", "fig4-", "fig5-")):
         assert line.startswith(f"Fig. {name[3:-1].rstrip('abcd')}") and f"{name}" in line, line
     assert [line.split(": ")[-1].split(".")[0] for line in lines[len(FIGURES):-1]] == list(COMPARE)
@@ -231,6 +232,28 @@ def test_the_comparison_figures_show_timing_below_no_timing(figures: Made, name:
     assert "by construction" not in section
     assert "each under scenario (w uniform" in section and "and worst (w adversarial" in section
     assert "H = duration = " in section
+
+
+@pytest.mark.timeout(300)
+def test_the_capacity_figure_counts_loops_per_scheme_and_framing(figures: Made) -> None:
+    """--quick: 5 and 50 kbit/s, T = 0.5 s. A curve per scheme and framing; without framing the
+    timing scheme carries more loops than no-timing (its packets are shorter), with 802.15.4 framing
+    the three are within 10 % (the headers decide); the runs made (loops x ticks <= 20,000) held,
+    and the index says each, with the conditions."""
+    curves = _curves(figures.out / "capacity.csv")
+    panels = ("payload only (overhead 0)", "802.15.4-like (PHY 6 + MAC 11 bytes: 136 bits)")
+    counts = {(k, p): sorted(curves[f"{k} [{p}]"]) for k in ("timing", "no-timing", "periodic") for p in panels}
+    assert all([x for x, _, _ in c] == [5000.0, 50000.0] and all(y >= 1 for _, y, _ in c) for c in counts.values())
+    none, framed = panels
+    assert all(t > n for (_, t, _), (_, n, _) in zip(counts["timing", none], counts["no-timing", none]))
+    for i in range(2):
+        ys = [counts[k, framed][i][1] for k in ("timing", "no-timing", "periodic")]
+        assert max(ys) <= 1.1 * min(ys)
+    assert {note for c in counts.values() for _, _, note in c} == {"confirmed by a run", "analytic count, no run"}
+    index = (figures.out / "index.md").read_text()
+    section = index[index.index("(capacity.png)"):]
+    section = section[:section.index("\n## ")] if "\n## " in section else section
+    assert section.count("**holds**") == 3 and "w uniform \\|w\\| <= M = 0.2" in section and "horizon T = 0.5 s" in section
 
 
 def test_the_second_moment_figure_marks_p_star_and_levels_off_below_it(figures: Made) -> None:

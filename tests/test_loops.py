@@ -365,3 +365,18 @@ def test_sweep_and_compare_take_loops_and_capacity_as_axes(tmp_path: Path) -> No
     assert all(0 <= r["delay_max"] <= r["delay_bound"] for r in runs)
     refused = ncs("sweep", EIGHT, "--set", "network.loops=1:2:2", "--out", str(tmp_path / "rec"), check=False)
     assert refused.returncode == 2 and "record: a sweep does not record a run of many loops" in refused.stderr
+
+
+@pytest.mark.parametrize("loops", [2, 5, 8])
+@pytest.mark.parametrize("order", ["by loop", "reversed"])
+def test_can_bound_never_below_a_measured_delay_of_a_run(loops: int, order: str) -> None:
+    """Pendulums on a 125 kbit/s CAN bus, identifiers by loop or reversed: every delivery of every
+    loop within the worst-case response time derived for its identifier (a finite bound, checked)."""
+    ids = list(range(loops)) if order == "by loop" else list(range(loops))[::-1]
+    s = _run("pendulum", 'network.kind="can"', "network.capacity=125000", f"network.loops={loops}",
+             f"network.priorities={ids}", "duration=2").summary
+    assert s.network is not None and s.network.unbounded == 0 and s.network.delays_past_gamma == 0
+    for r, p in zip(s.loops, s.network.per_loop):
+        check = next(c for c in r.checks if c.scope == "network")
+        assert check.held and not check.skipped and check.of == r.delivered > 0
+        assert p.delay_max <= p.delay_bound == p.design_bound < float("inf")

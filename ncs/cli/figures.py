@@ -28,19 +28,19 @@ def figures(out_dir: str, quick: bool, signed: bool, jobs: int, as_json: bool) -
 
     from tqdm import tqdm
 
-    from ncs.studies import compare_figures
+    from ncs.studies import capacity_figure, compare_figures
     from ncs.studies import figures as study
 
     settings = replace(study.QUICK if quick else study.FULL, jobs=jobs)
     out = Path(out_dir)
-    total = study.runs_total(settings) + compare_figures.runs_total(settings)
+    total = study.runs_total(settings) + compare_figures.runs_total(settings) + capacity_figure.runs_total(settings)
     with tqdm(total=total, desc="figures", unit="run", disable=None, file=sys.stderr) as bar:
 
         def written(f: study.Figure) -> None:
             if not as_json:  # beside the bar when there is one, on its own line when not
                 bar.write(f"{study.plain(f.title)}: " + ", ".join(p.name for p in f.files), file=sys.stdout)
 
-        made, seconds = study.make_all(out, settings, bar.update, signed, written, (compare_figures.make,))
+        made, seconds = study.make_all(out, settings, bar.update, signed, written, (compare_figures.make, capacity_figure.make))
     files = [str(p) for f in made for p in f.files] + [str(out / "index.md")]
     if as_json:
         click.echo(json.dumps({"seconds": seconds, "settings": settings.label,

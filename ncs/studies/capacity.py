@@ -16,7 +16,7 @@ covers [0, T), so its packets grow with T).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -88,8 +88,8 @@ def for_scheme(sc: scenario.Scenario, kind: str) -> scenario.Scenario:
     return scenario.with_values(sc, {KIND: kind}, f"--schemes {kind}")
 
 
-def row(sc: scenario.Scenario, kind: str, run: bool) -> CapacityRow:
-    """One scheme's capacity, its confirmation run at max_loops (when `run`), and the failure at + 1."""
+def row(sc: scenario.Scenario, kind: str, run: Callable[[int], bool]) -> CapacityRow:
+    """One scheme's capacity, its confirmation run at max_loops (when `run(max_loops)`), and the failure at + 1."""
     try:
         at = for_scheme(sc, kind)
     except ScenarioError as exc:
@@ -103,9 +103,9 @@ def row(sc: scenario.Scenario, kind: str, run: bool) -> CapacityRow:
         return CapacityRow(scheme=kind, max_loops=0, gamma=None, delay_bound=None, R_s_per_loop=None,
                            utilization=None, confirmed="", beyond=beyond, ok=False)
     bound = point.worst.seconds
-    if not run:
+    if not run(cap.max_loops):
         return CapacityRow(scheme=kind, max_loops=cap.max_loops, gamma=point.gamma, delay_bound=bound,
-                           R_s_per_loop=None, utilization=None, confirmed="not run (--no-run)", beyond=beyond,
+                           R_s_per_loop=None, utilization=None, confirmed="not run", beyond=beyond,
                            ok=not cap.beyond.found)
     confirm = scenario.with_values(at, {"network.loops": cap.max_loops, "channel.gamma": point.gamma},
                                    f"ncs capacity, {kind} at {cap.max_loops} loops")
@@ -128,7 +128,7 @@ def capacity(sc: scenario.Scenario, schemes: Sequence[str] = SCHEMES, duration: 
              run: bool = True) -> CapacityReport:
     """Per scheme, the most copies of the loop the scenario's network carries (module docstring)."""
     sc = on_a_link(sc if duration is None else scenario.with_values(sc, {"duration": duration}, "--duration"))
-    rows = tuple(row(sc, kind, run) for kind in schemes)
+    rows = tuple(row(sc, kind, lambda n: run) for kind in schemes)
     return CapacityReport(scenario=sc.name, network=conditions(sc.network), duration=sc.duration, rows=rows)
 
 
