@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ncs.record.figures_plot import legend_outside, new_figure, save
+from ncs.record.figures_plot import legend_outside, panels_side_by_side, save
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -42,10 +42,9 @@ def draw_capacity_figure(title: str, footer: str,
     capacity (log-log: both span decades), a filled marker where a run confirmed it, an open one
     where none ran. `footer`: the conditions. Returns the Figure and the numbers drawn (curve,
     capacity, loops, note)."""
-    fig = new_figure(figsize=(5.5 * len(panels) + 3, 5.0))
-    axes = fig.subplots(1, len(panels), sharey=True, squeeze=False)
+    fig, axes = panels_side_by_side(len(panels), 5.0)
     rows: list[tuple[str, float, float, str]] = []
-    for ax, panel in zip(axes[0], panels):
+    for ax, panel in zip(axes, panels):
         for i, c in enumerate(panel.curves):
             color = f"C{i}"
             ax.plot(c.capacity, c.loops, "-", color=color, lw=1.3, label=f"{c.scheme}: most loops with a design")
@@ -60,9 +59,9 @@ def draw_capacity_figure(title: str, footer: str,
         ax.set_xlabel("link capacity C (bit/s), log scale")
         ax.grid(True, which="both", alpha=0.3)
         ax.set_title(f"framing: {panel.framing}", fontsize=8)
-    axes[0][0].set_ylabel("loops carried (count), log scale")
+    axes[0].set_ylabel("loops carried (count), log scale")
     fig.suptitle(title, fontsize=9)
     fig.text(0.01, 0.01, footer, fontsize=7, ha="left", va="bottom", wrap=True)
-    legend_outside(axes[0][-1])
+    legend_outside(axes[-1])
     fig.tight_layout(rect=(0, 0.08, 1, 1))
     return fig, rows

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ncs.record.figures_plot import legend_outside, new_figure, save
+from ncs.record.figures_plot import legend_outside, panels_side_by_side, save
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -57,10 +57,9 @@ def draw_compare_figure(title: str, x_label: str, panels: Sequence[Panel]) -> tu
     the schemes' rates differ by factors. `title`, `x_label`: the figure's; `panels`: one per
     disturbance. Returns the Figure and the numbers drawn (the CSV's rows: curve, x, y, note), whose
     curves name their disturbance, their note the conditions."""
-    fig = new_figure(figsize=(5.5 * len(panels) + 3, 4.8))
-    axes = fig.subplots(1, len(panels), sharey=True, squeeze=False)
+    fig, axes = panels_side_by_side(len(panels), 4.8)
     rows: list[tuple[str, float, float, str]] = []
-    for ax, panel in zip(axes[0], panels):
+    for ax, panel in zip(axes, panels):
         for i, c in enumerate(panel.curves):
             color = f"C{i}"
             spread = f", min-max over {c.seeds} seeds" if c.seeds > 1 else ""
@@ -79,8 +78,8 @@ def draw_compare_figure(title: str, x_label: str, panels: Sequence[Panel]) -> tu
         ax.set_xlabel(x_label)
         ax.grid(True, which="both", alpha=0.3)
         ax.set_title(f"disturbance: {panel.name}\n{panel.conditions}", fontsize=8)
-    axes[0][0].set_ylabel("rate (bit/s), log scale")
+    axes[0].set_ylabel("rate (bit/s), log scale")
     fig.suptitle(title, fontsize=9)
-    legend_outside(axes[0][-1])
+    legend_outside(axes[-1])
     fig.tight_layout()
     return fig, rows

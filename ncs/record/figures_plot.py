@@ -40,6 +40,13 @@ def new_figure(**kw: Any) -> Any:
     return Figure(**kw)
 
 
+def panels_side_by_side(n: int, height: float) -> tuple[Any, Any]:
+    """A figure of `n` panels side by side on one y scale, 5.5 in wide each and 3 in more for a
+    legend outside; its row of axes."""
+    fig = new_figure(figsize=(5.5 * n + 3, height))
+    return fig, fig.subplots(1, n, sharey=True, squeeze=False)[0]
+
+
 def save(fig: Any, stem: Path, formats: Sequence[str], rows: list[tuple[str, float, float, str]]) -> list[Path]:
     """Write `fig` as stem.png / stem.pdf and `rows` (curve, x, y, note) as stem.csv, as `formats` ask."""
     stem.parent.mkdir(parents=True, exist_ok=True)
