@@ -21,7 +21,8 @@ from ncs.cli import options
 @options.as_json
 def figures(out_dir: str, quick: bool, signed: bool, jobs: int, as_json: bool) -> None:
     """Regenerate every figure of the paper a run can reproduce (Figs. 3, 4, 5 and 6 (a)-(d)), and
-    R_s of the timing, no-timing and periodic schemes on the scalar plant and the pendulum, with
+    R_s of the timing, no-timing and periodic schemes on the scalar plant and the pendulum, the
+    loops a shared link carries per scheme against its capacity (docs/network.md), with
     index.md beside what the paper states and whether the figures' numbers show it. A line per
     figure as it is written; a progress bar on a terminal."""
     from dataclasses import replace
