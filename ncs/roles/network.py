@@ -24,6 +24,7 @@ from those sizes and that event alone, never from the queue it meets.
 from __future__ import annotations
 
 import heapq
+import itertools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -94,7 +95,7 @@ class RunBounds:
     def __init__(self, derive: Derive, bits: Sequence[int], modes: Sequence[int], timeouts: Sequence[int]) -> None:
         self._derive = derive
         self.largest = list(bits)  # per flow, its longest packet offered so far (payload and mode header)
-        self._first = [sum(modes[:n]) for n in range(len(modes))]
+        self._first = [0, *itertools.accumulate(modes)][:len(modes)]  # each loop's first flow
         self._timeouts = list(timeouts)
         self.given_up: int | None = None  # the tick the first packet was given up at
         self._deadlines: list[tuple[int, int, int, int]] = []  # (give-up tick, loop, slot, sent), a heap
