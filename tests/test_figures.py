@@ -76,8 +76,8 @@ def test_a_line_per_figure_when_the_output_is_not_a_terminal(figures: Made) -> N
     assert len(lines) == len(FIGURES) + len(COMPARE) + len(CAPACITY) + 1
     for line, name in zip(lines, ("fig3-", "fig6a-", "fig6b-", "fig6c-", "fig6d-", "fig4-", "fig5-")):
         assert line.startswith(f"Fig. {name[3:-1].rstrip('abcd')}") and f"{name}" in line, line
-    assert [line.split(": ")[-1].split(".")[0] for line in lines[len(FIGURES):-1]] == list(COMPARE)
-    assert lines[-1].startswith("34 files in ")
+    assert [line.split(": ")[-1].split(".")[0] for line in lines[len(FIGURES):-1]] == list(COMPARE + CAPACITY)
+    assert lines[-1].startswith("37 files in ")
 
 
 def _labels() -> list[re.Pattern[str]]:
