@@ -20,6 +20,7 @@ from mcap.reader import make_reader
 
 from ncs import scenario
 from ncs.errors import ScenarioError
+from ncs.network.loss import GilbertElliott
 from ncs.plants.model import design_for
 from ncs.record.analysis import analyze
 from ncs.record.mcap import Recorder
@@ -32,7 +33,7 @@ from ncs.roles.sensor import SensorRole
 from ncs.runtime.local import simulate
 from ncs.runtime.roster import make_role
 from ncs.scenario import GilbertLoss
-from ncs.scheme.network import GilbertElliott, parse_trace
+from ncs.scheme.trace import parse_trace
 
 from support import ROOT, SCENARIOS, leftovers, ncs, new_run_id, started, up_args, wait_for
 
@@ -205,7 +206,7 @@ def test_the_recording_warns_of_every_broken_assumption_and_analyze_counts_them(
     warnings = [e for e in events if e["name"] == "channel" and e["level"] == 3]  # WARNING
     mode = run.modes[0]
     assert len(warnings) == mode.lost + mode.delays_over_gamma > 0 and mode.delays_over_gamma > 0
-    assert min(w["tick"] for w in warnings) * sc.dt == run.assumptions_broken_at
+    assert min(w["line"] for w in warnings) * sc.dt == run.assumptions_broken_at  # a log line's tick
     assert sum("was lost" in w["message"] for w in warnings) == mode.lost
     replayed = analyze(path).summary
     assert replayed.digest == run.digest and replayed.modes == run.modes and replayed.checks == run.checks
@@ -230,11 +231,14 @@ def test_every_scheme_gives_up_a_lost_packet_and_goes_on(kind: str, sets: list[s
     result = simulate(design_for(sc))
     run, mode = result.summary, result.summary.modes[0]
     assert mode.lost > 0 and run.delivered == mode.packets - mode.lost
-    last_sent = result.monitor.stats[0].last_t_s  # a mode stuck waiting would stop sending at its first loss
-    assert last_sent is not None and last_sent > sc.duration - 1.0
-    if kind != "periodic":  # the periodic baseline samples on its schedule: its next sample is no retransmission
-        assert mode.retransmissions > 0
-    else:
+    if kind != "periodic":
+        # |z| grows past J while the mode waits (M < A J), so every give-up is followed at once by a
+        # retransmission: a mode stuck waiting would send none after its first loss (the last loss may
+        # come too close to the end for its give-up)
+        assert mode.lost - 1 <= mode.retransmissions <= mode.lost and mode.retransmissions > 0
+    else:  # the periodic baseline samples on its schedule: its next sample is no retransmission
+        last_sent = result.monitor.stats[0].last_t_s  # a mode stuck waiting would stop sending at its first loss
+        assert last_sent is not None and last_sent > sc.duration - 1.0
         assert mode.retransmissions == 0
 
 

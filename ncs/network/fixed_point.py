@@ -19,17 +19,13 @@ left at the earliest, and the mode sends again a tick after its delivery).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 
 from ncs.errors import ScenarioError
-from ncs.network.base import DelayBound, Flow, SharedNetwork, unbounded
-from ncs.network.can import ANALYSIS as CAN_ANALYSIS
-from ncs.network.can import Can, can_bound
-from ncs.network.link import AFTER_GIVE_UP, FRAMINGS, PRIORITY_ANALYSIS, Link, LinkSpec, link_bound
-from ncs.network.tdma import ANALYSIS as TDMA_ANALYSIS
-from ncs.network.tdma import Tdma, TdmaSpec, tdma_bound
+from ncs.network.base import DelayBound, Flow, SharedNetwork
+from ncs.network.models import network_model
 from ncs.numeric.ticks import TOLERANCE, in_ticks
 from ncs.scenario import MAX_LOOPS, Network, Scenario, apply_overrides, from_dict
 from ncs.scheme import design as design_module
@@ -38,51 +34,23 @@ from ncs.scheme.mode_kinds import ChannelMode
 MIN_INTERARRIVAL_TICKS = 2
 
 
-def link_spec(net: Network) -> LinkSpec:
-    """The link (or a TDMA medium) the [network] table describes."""
-    framing = FRAMINGS[net.framing or "none"]
-    overhead = net.overhead if net.overhead is not None else framing.overhead
-    bg = net.background
-    return LinkSpec(capacity=Fraction(net.capacity or 0), overhead=overhead, whole_bytes=framing.whole_bytes,
-                    propagation=Fraction(net.propagation), queue=net.queue, buffer=net.buffer,
-                    background_rate=Fraction(bg.rate) if bg else Fraction(0), background_size=bg.size if bg else 0)
-
-
-def tdma_spec(net: Network, loops: int) -> TdmaSpec:
-    """The TDMA cycle for `loops` loops: network.slots slots, by default one per loop."""
-    return TdmaSpec(link=link_spec(net), slot=Fraction(net.slot or 0), slots=net.slots or loops)
-
-
 def model(net: Network, loops: int, dt: float, seed: int) -> SharedNetwork:
     """The network model the [network] table describes, for `loops` loops (`seed`: the background's phase)."""
-    if net.kind == "can":
-        return Can(Fraction(net.capacity or 0), dt)
-    if net.kind == "tdma":
-        return Tdma(tdma_spec(net, loops), dt)
-    if net.kind == "link":
-        return Link(link_spec(net), dt, seed)
-    raise ScenarioError(f'network.kind = "{net.kind}": each loop has its own channel; no shared network to model')
+    return network_model(net).model(loops, dt, seed)
 
 
 def bounds(net: Network, flows: list[Flow], spacing: Sequence[Fraction] | None = None) -> list[DelayBound]:
     """Every flow's bound on the network `net` describes, in the order of `flows`. `spacing`: None
     while no packet has been given up; else per flow the shortest time between two of its packets
-    in the network at once, (D + 1) dt (a FIFO link's window then grows: ncs.network.link.link_bound;
-    the other analyses rest on one packet per flow and derive no bound past a give-up)."""
-    analyse: Callable[[int], DelayBound]
-    if spacing is not None and (net.kind != "link" or net.queue == "priority"):
-        analysis = {"can": CAN_ANALYSIS, "tdma": TDMA_ANALYSIS}.get(net.kind, PRIORITY_ANALYSIS)
-        return [unbounded(f.loop, AFTER_GIVE_UP, analysis) for f in flows]
-    if net.kind == "can":
-        bitrate = Fraction(net.capacity or 0)
-        analyse = lambda i: can_bound(bitrate, flows, i)  # noqa: E731
-    elif net.kind == "tdma":
-        tdma = tdma_spec(net, len({f.loop for f in flows}))
-        analyse = lambda i: tdma_bound(tdma, flows, i)  # noqa: E731
-    else:
-        link = link_spec(net)
-        analyse = lambda i: link_bound(link, flows, i, spacing)  # noqa: E731
-    if uses_periods(net):
+    in the network at once, (D + 1) dt (the kind's `bound_after_give_up`: a FIFO link's window then
+    grows, ncs.network.link.link_bound; the other analyses rest on one packet per flow and derive
+    no bound past a give-up)."""
+    kind = network_model(net)
+
+    def analyse(i: int) -> DelayBound:
+        return kind.bound(flows, i) if spacing is None else kind.bound_after_give_up(flows, i, spacing)
+
+    if kind.uses_periods:
         return [analyse(i) for i in range(len(flows))]
     first: dict[tuple[int, Fraction | None], DelayBound] = {}  # FIFO and TDMA: alike flows have alike bounds
     out = []
@@ -95,7 +63,7 @@ def bounds(net: Network, flows: list[Flow], spacing: Sequence[Fraction] | None =
 
 def uses_periods(net: Network) -> bool:
     """Whether the bound looks at the flows' inter-arrival times (FIFO and TDMA bounds do not)."""
-    return net.kind == "can" or net.queue == "priority"
+    return network_model(net).uses_periods
 
 
 def min_interarrival(cm: ChannelMode, dt: float) -> int:

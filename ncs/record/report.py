@@ -10,7 +10,7 @@ from __future__ import annotations
 import hashlib
 import math
 from collections import Counter
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import replace
 from typing import Any
 
@@ -36,7 +36,7 @@ from ncs.record.summary import (
 from ncs.roles.guarantees import DIVERGED, NETWORK_DELAY, RATE, Guarantee, for_kind
 from ncs.roles.monitor import ModeStats, Monitor, NetworkStats
 from ncs.roles.network import LoopPort, NetworkRole
-from ncs.scenario import GilbertLoss, Network, Scenario
+from ncs.scenario import GilbertLoss, Network, PluginLaw, Scenario
 from ncs.scheme import theory
 from ncs.scheme.design import ChannelMode, Design
 from ncs.scheme.mode_kinds import Limits
@@ -282,6 +282,14 @@ def network_summary(sc: Scenario, role: NetworkRole, designs: Sequence[Design], 
                           queue_max=role.queue_max, per_loop=tuple(per_loop))
 
 
+def shared_summary(sc: Scenario, designs: Sequence[Design], monitors: list[Monitor], role: NetworkRole,
+                   bounds: list[DelayBound]) -> tuple[list[RunSummary], LoopsSummary]:
+    """Many loops' run on a shared network (or its replay from a recording): each loop's summary,
+    its delay named for the network, and the run's with the network's."""
+    runs = [replace(run_summary(d, m), delay=f"shared {sc.network.kind}") for d, m in zip(designs, monitors)]
+    return runs, loops_summary(sc, runs, network_summary(sc, role, designs, monitors, bounds))
+
+
 def loops_summary(sc: Scenario, loops: list[RunSummary], network: NetworkSummary | None) -> LoopsSummary:
     """Many loops' run: the digest hashes every loop's digest in loop order."""
     digest = hashlib.sha256("".join(f"{s.digest}\n" for s in loops).encode()).hexdigest()[:16]
@@ -321,7 +329,9 @@ def format_loops(s: LoopsSummary) -> str:
     return "\n".join(lines)
 
 
-def _loss_name(loss: float | GilbertLoss) -> str:
+def _loss_name(loss: float | GilbertLoss | PluginLaw) -> str:
+    if isinstance(loss, PluginLaw):
+        return f"{loss.kind} {loss.params}" if loss.params else loss.kind
     if isinstance(loss, GilbertLoss):
         return f"gilbert p {loss.p:g} r {loss.r:g} k {loss.k:g} h {loss.h:g} (mean {loss.rate:.4g})"
     return "none" if loss == 0 else f"independent {loss:g}"
@@ -338,6 +348,13 @@ def with_realtime(summary: RunSummary, realtime: RealtimeSummary) -> RunSummary:
 def realtime_warning(c: Check) -> str:
     """The warning of a broken wall-clock check, as the summary and the recording's /events give it."""
     return f"{c.scope}: {c.rule} broken: {c.detail}"
+
+
+def note_missed(realtime: RealtimeSummary, missed: Callable[[str], None]) -> None:
+    """Each wall-clock check of `realtime` that broke, as its warning to `missed` (a recorder's)."""
+    for check in realtime.checks:
+        if not check.held:
+            missed(realtime_warning(check))
 
 
 def combined(runs: Iterable[Iterable[Check]]) -> list[Check]:
@@ -411,9 +428,9 @@ def _format_mode(m: ModeSummary, header: str) -> list[str]:
             f"outside the quantizer range",
         ]
     sufficient, nec = m.sufficient_rate, m.necessary_rate
-    rates = "" if sufficient is None else f"{cite(sufficient.equation)} {_fmt(sufficient.value)}"
+    rates = "" if sufficient is None else f"{sufficient.equation} {_fmt(sufficient.value)}"
     if nec is not None:
-        rates += f"; necessary {cite(nec.equation)} {_fmt(nec.value)} ({'valid' if nec.valid else 'hypotheses fail'})"
+        rates += f"; necessary {nec.equation} {_fmt(nec.value)} ({'valid' if nec.valid else 'hypotheses fail'})"
     elif m.phase_bits:
         rates += f" (lambda = {m.phase_bits} phase bits)"
     rates += f"; data-rate {m.data_rate.equation} {m.data_rate.value:.4g}"
@@ -453,7 +470,7 @@ def format_theory(t: TheoryReport) -> str:
                      f"J {m.J:.6g} (> {m.J_floor:.6g}), rho0 {m.rho0:g}, b {m.b:g}, gamma {m.gamma:g}")
         for b in m.bounds:
             flag = "" if b.valid else "   [not valid: " + "; ".join(c.text for c in b.conditions if not c.holds) + "]"
-            lines.append(f"  {b.name:<34} {_fmt(b.value):>12} {b.unit:<6} {cite(b.equation)}{flag}")
+            lines.append(f"  {b.name:<34} {_fmt(b.value):>12} {b.unit:<6} {b.equation}{flag}")
             if b.note:
                 lines.append(f"  {'':<34} {'':>12} {'':<6} ({b.note})")
     if (d := t.disturbance_through_u) is not None:

@@ -1,6 +1,6 @@
 """The run's bookkeeping: reads every role's frame each tick and counts how often each of the
 paper's guarantees broke, out of how many cases, and when the paper's assumptions about the
-channel broke (a packet lost, a delay past gamma: ncs.scheme.network).
+channel broke (a packet lost, a delay past gamma: ncs.network.delay, ncs.network.loss).
 
 Pure like the roles: the same class runs in `ncs sim`, behind the recorder of a distributed run
 and in `ncs analyze` (replaying a recording), so all three count the same. The trace digest
@@ -20,6 +20,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import cast
 
+from ncs.paper import cite
 from ncs.roles import guarantees
 from ncs.roles.channel import ChannelRole
 from ncs.roles.frames import ControllerFrame, Packet, PlantFrame, SensorFrame
@@ -30,10 +31,18 @@ from ncs.scheme.mode_kinds import Limits
 from ncs.scheme.no_return import point_of_no_return
 
 # Roundoff allowances of two counted comparisons, far below any real violation: t_c = k dt and
-# the encoded t_s are each rounded, so a delay of exactly gamma can come out an ulp above it; a
-# located t_s is found to the last bit of dt, so two of them can lie a hair closer than le:mine.
+# the encoded t_s are each rounded, so a delay of exactly gamma can come out an ulp of t_c above it
+# (`late`: the ulp grows with the run's time, past the relative DELAY_SLACK of gamma from some
+# 200 s on); a located t_s is found to the last bit of dt, so two of them can lie a hair closer than le:mine.
 DELAY_SLACK = 1 + 1e-12
 INTER_EVENT_SLACK = 1 - 1e-9
+
+
+def late(delay: float, gamma: float, t_c: float) -> bool:
+    """t_c - t_s = `delay` past `gamma` by more than roundoff: t_c and t_s, both near `t_c`, are each
+    rounded to half an ulp of it and dt by its own relative error, so a delay of exactly gamma (a
+    retransmission's t_s on a tick, D + 1 ticks before t_c) comes out within two ulps of t_c of it."""
+    return delay > gamma * DELAY_SLACK + 2 * math.ulp(t_c)
 
 DeliveryListener = Callable[[int, float], None]  # (mode slot, t_c - t_s) of each delivered packet
 
@@ -75,11 +84,11 @@ class AssumptionBroken:
             return f"{self.scope}: the packet sent at tick {self.sent} was lost{why} (assumption: no packet is lost)"
         if self.delivered is None:
             return (f"{self.scope}: the packet sent at tick {self.sent} is still in the network at tick {self.tick}, "
-                    f"its t_c - t_s past gamma = {self.gamma:g} s (assumption eq. gammma)")
+                    f"its t_c - t_s past gamma = {self.gamma:g} s (assumption {cite('gammma')})")
         decoded = "" if self.decoded is None else (f"; the decoder will take t_s = {self.t_s:.6g} s for "
                                                    f"{self.decoded:.6g} s")
         return (f"{self.scope}: the packet sent at tick {self.sent} arrives at tick {self.delivered}, "
-                f"t_c - t_s = {self.delay:.6g} s past gamma = {self.gamma:g} s (assumption eq. gammma){decoded}")
+                f"t_c - t_s = {self.delay:.6g} s past gamma = {self.gamma:g} s (assumption {cite('gammma')}){decoded}")
 
 
 ViolationListener = Callable[[Violation | AssumptionBroken], None]
@@ -422,13 +431,13 @@ class Monitor:
         delay = tick * self._dt - t_s
         st.delivered += 1
         st.max_delay = max(st.max_delay, delay)
-        if delay > self.limits[slot].delay * DELAY_SLACK:
+        if late(delay, self.limits[slot].delay, tick * self._dt):
             st.late += 1
             self._violated(tick, slot, "late", delay, self.limits[slot].delay)
         st.delay_ticks[tick - sent] = st.delay_ticks.get(tick - sent, 0) + 1
         if self._stamped[slot]:
             self._stamp(tick, slot, t_s, bits)
-        self._memory[slot] = self._modes[slot].remember(self._memory[slot], bits)
+        self._memory[slot] = self._modes[slot].remember(self._memory[slot], bits, tick)
         self.delivered += 1
         self._digest.update(f"{slot},{sent},{bits},{tick}\n".encode())
         if self._on_delivery is not None:

@@ -26,11 +26,17 @@ from __future__ import annotations
 import heapq
 import itertools
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from fractions import Fraction
+from typing import TYPE_CHECKING
 
-from ncs.network.base import DelayBound, Delivered, Offer, SharedNetwork
+from ncs.network import fixed_point
+from ncs.network.base import DelayBound, Delivered, Offer, SharedNetwork, Step
 from ncs.roles.frames import ChannelFrame, Delivery, Packet, SensorFrame
+
+if TYPE_CHECKING:
+    from ncs.scenario import Network
+    from ncs.scheme.design import Design
 
 PENDING = "pending"  # a packet still in the network: delivery tick not known yet
 
@@ -127,12 +133,14 @@ class RunBounds:
 class NetworkRole:
     """The shared network of `len(ports)` loops; `modes[i]` channel modes in loop i,
     `headers[i]` its mode-header bits, `priorities[i]` its network priority; `bounds`: what each
-    packet is held to (None: each port's bounds as derived at the design, for the whole run)."""
+    packet is held to (None: each port's bounds as derived at the design, for the whole run).
+    `on_step` (a recorder's `network`) hears every tick's step once the role has booked it."""
 
     name = "network"
 
     def __init__(self, network: SharedNetwork, ports: Sequence[LoopPort], modes: Sequence[int],
-                 headers: Sequence[int], priorities: Sequence[int], bounds: RunBounds | None = None) -> None:
+                 headers: Sequence[int], priorities: Sequence[int], bounds: RunBounds | None = None,
+                 on_step: Callable[[int, Step, NetworkRole], None] | None = None) -> None:
         self.network = network
         self.ports = list(ports)
         self._modes = list(modes)
@@ -140,7 +148,18 @@ class NetworkRole:
         self._priorities = list(priorities)
         self.bounds = bounds
         self._held_to: dict[tuple[int, int, int], DelayBound] = {}  # (loop, slot, sent) -> its bound
+        self._on_step = on_step
+        self.queue = 0  # packets in the network at the last step, its offers included (delivered ones too)
         self.queue_max = 0  # the most packets in the network at once (offered, not yet delivered)
+
+    def slot(self, offer: Offer) -> int:
+        """The channel mode of its loop an offer is a packet of (its priority is the flow's)."""
+        return offer.priority - self._priorities[offer.loop] * self._modes[offer.loop]
+
+    @property
+    def airtime(self) -> Fraction:
+        """s the network spent transmitting every loop's packets delivered so far."""
+        return sum((p.airtime for p in self.ports), Fraction(0))
 
     def step(self, tick: int, sensors: Sequence[SensorFrame]) -> tuple[list[ChannelFrame], list[list[Hold]]]:
         """Offer every loop's packets sent at `tick`; per loop its frame (deliveries due at tick + 1)
@@ -159,12 +178,13 @@ class NetworkRole:
                     run.offered(tick, loop, p.slot, offers[-1].bits)
         if run is not None:  # each offer held to the bound of the sizes offered up to now, its own included
             for o in offers:
-                slot = o.priority - self._priorities[o.loop] * self._modes[o.loop]
+                slot = self.slot(o)
                 self._held_to[(o.loop, slot, tick)] = run.now[run.flow(o.loop, slot)]
-        self.queue_max = max(self.queue_max, sum(len(p.in_network) for p in self.ports))
+        self.queue = sum(len(p.in_network) for p in self.ports)
+        self.queue_max = max(self.queue_max, self.queue)
         step = self.network.step(tick, offers)
         for d in step.dropped:
-            slot = d.offer.priority - self._priorities[d.offer.loop] * self._modes[d.offer.loop]
+            slot = self.slot(d.offer)
             port = self.ports[d.offer.loop]
             port.in_network.pop((slot, d.sent))
             self._held_to.pop((d.offer.loop, slot, d.sent), None)
@@ -174,12 +194,14 @@ class NetworkRole:
         holds: list[list[Hold]] = [[] for _ in self.ports]
         for done in step.delivered:
             self._deliver(done, frames, holds)
+        if self._on_step is not None:
+            self._on_step(tick, step, self)
         return [ChannelFrame(tuple(f)) for f in frames], holds
 
     def _deliver(self, d: Delivered, frames: list[list[Delivery]], holds: list[list[Hold]]) -> None:
         loop = d.offer.loop
         port = self.ports[loop]
-        slot = d.offer.priority - self._priorities[loop] * self._modes[loop]
+        slot = self.slot(d.offer)
         packet = port.in_network.pop((slot, d.sent))
         port.fates[(slot, d.sent)] = Fate(tick=d.tick, delay=d.delay, acked=d.acked,
                                           bound=self._held_to.pop((loop, slot, d.sent), None))
@@ -192,3 +214,38 @@ class NetworkRole:
 
     def close(self) -> None:
         pass
+
+
+def shared_role(net: Network, designs: Sequence[Design], bounds: Sequence[DelayBound], network: SharedNetwork,
+                on_step: Callable[[int, Step, NetworkRole], None] | None = None) -> NetworkRole:
+    """The network role of `designs`' loops on `net` through `network` (its model, or a recording's
+    steps replayed): loop i's port holds its modes' bounds, in order in `bounds` (loop by loop, mode by
+    mode), and each packet is held to the bound of the run so far (`run_bounds`)."""
+    ports = [LoopPort(bounds=b) for b in per_loop(bounds, designs)]
+    return NetworkRole(network, ports, [len(d.channel_modes) for d in designs], [d.header_bits for d in designs],
+                       [net.priority(n) for n in range(len(designs))], run_bounds(net, designs), on_step)
+
+
+def run_bounds(net: Network, designs: Sequence[Design]) -> RunBounds:
+    """What each packet of the run is held to (`RunBounds`): the network's analysis of the loops'
+    flows at the sizes offered so far, and after a give-up with every flow's packets in the network
+    at once (D + 1) dt apart at least, D its loop's (ncs.network.fixed_point.bounds)."""
+    traffics = [fixed_point.traffic_of(d.scenario, d.channel_modes, d.header_bits) for d in designs]
+    flows = fixed_point.loop_flows(net, traffics, designs[0].dt)
+    timeouts = [d.scenario.max_delay_ticks + 1 for d in designs]
+    spacing = [timeouts[f.loop] * Fraction(designs[0].dt) for f in flows]
+
+    def derive(bits: Sequence[int], given_up: bool) -> list[DelayBound]:
+        grown = [replace(f, bits=b) for f, b in zip(flows, bits)]
+        return fixed_point.bounds(net, grown, spacing if given_up else None)
+
+    return RunBounds(derive, [f.bits for f in flows], [len(d.channel_modes) for d in designs], timeouts)
+
+
+def per_loop(bounds: Sequence[DelayBound], designs: Sequence[Design]) -> list[tuple[DelayBound, ...]]:
+    """Every flow's bound, loop by loop and mode by mode, as each loop's modes' (none: none)."""
+    found, first = [], 0
+    for d in designs if bounds else ():
+        found.append(tuple(bounds[first:first + len(d.channel_modes)]))
+        first += len(d.channel_modes)
+    return found
