@@ -244,6 +244,8 @@ class LoopsRun:
 
     summary: LoopsSummary
     planned: int
+    transport: Mapping[str, Any] | None = None  # ncs up: the run's wall time, ticks/s, CPU s of each process, drops
+    warnings: tuple[str, ...] = ()  # ncs up: what went wrong after the result was in
 
     @property
     def loops(self) -> tuple[RunSummary, ...]:
@@ -285,7 +287,7 @@ def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | No
        progress: Callable[[int, int, float], None] | None = None,
        on_start: Callable[[str, list[str]], None] | None = None,
        on_waiting: Callable[[str, str, list[str]], None] | None = None, placement: str = "auto",
-       sched_fifo: int | None = None, mlock: bool = False) -> Run:
+       sched_fifo: int | None = None, mlock: bool = False) -> Run | LoopsRun:
     """`ncs up`: every role of `scenario` its own process over Zenoh, on this machine (or `remote`
     roles started elsewhere with `ncs role`); the same summary and digest as `simulate`. Keywords as
     `ncs up`'s options: `record` (an MCAP path), `run_id`, `listen` (router endpoints), the
@@ -297,18 +299,19 @@ def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | No
     Where the local roles run: `placement`, "auto", "split" or "off" (ncs.runtime.placement); in
     real time the host's means to keep it: `sched_fifo`, the local roles' SCHED_FIFO priority, and
     `mlock` (ncs.runtime.keeptime). The roles get the scenario as validated here (ncs.runtime.spec),
-    never a file to read."""
+    never a file to read. A scenario of many loops (network.loops, [network]) runs one process per
+    role per loop and one network process (docs/network.md), and returns a `LoopsRun`."""
     from ncs.plants.model import linear_model_elsewhere, model_overrides
     from ncs.record.mcap import check_target
     from ncs.roles.promises import windows_off_reason
     from ncs.runtime import placement as placement_module
     from ncs.runtime.keeptime import KeepTime
     from ncs.runtime.launcher import LaunchOptions, launch
-    from ncs.runtime.roster import single_loop
     from ncs.runtime.spec import RunSpec
     from ncs.scheme import design as design_module
 
-    single_loop(scenario, "ncs up")  # not yet: one process per role per loop and a network process
+    if scenario.network.shared:
+        _up_loops_refusals(scenario, record, live, pace, remote)
     check_wait_viewer(scenario, wait_viewer)
     keep_time = KeepTime(sched_fifo, mlock)
     if keep_time.args() and scenario.clock.mode != "realtime":
@@ -335,10 +338,28 @@ def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | No
                             secret=secret, secret_hint=secret_hint, live=live, pace=pace, wait_viewer=wait_viewer,
                             placement=plan, keep_time=keep_time)
     result = launch(RunSpec(sc, _text(scenario)), options)
+    if sc.network.shared:
+        return LoopsRun(summary=LoopsSummary.from_dict(result.summary), planned=sc.ticks,
+                        transport=result.summary["transport"], warnings=tuple(result.warnings))
     summary = RunSummary.from_dict(result.summary)  # the recorder node's JSON, read back
     recording = (summary.transport or {}).get("recording")
     return Run(summary=summary, planned=sc.ticks, recording=None if not recording else Path(recording),
                warnings=tuple(result.warnings))
+
+
+def _up_loops_refusals(sc: Scenario, record: str | Path | None, live: tuple[str, int] | None, pace: float | None,
+                       remote: Sequence[str]) -> None:
+    """What `ncs up` of many loops does not do yet: one clear line each, before any process starts."""
+    what = f"network.loops = {sc.network.loops}"
+    if record is not None or sc.record.mcap:
+        raise ScenarioError(f"record: recording many loops under ncs up: not yet ({what}); run it without --record "
+                            "and record.mcap")
+    if live is not None or pace is not None:
+        raise ScenarioError(f"--live, --pace: serving or pacing many loops under ncs up: not yet ({what})")
+    if remote:
+        raise ScenarioError(f"--remote: roles of many loops on other hosts: not yet ({what}); run every role here")
+    if sc.clock.mode == "realtime":
+        raise ScenarioError(f'clock.mode = "realtime": many loops under ncs up run in virtual time only ({what})')
 
 
 def check_wait_viewer(sc: Scenario, wait_viewer: bool) -> None:

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import os
 import sys
-from collections.abc import Callable
-from typing import TYPE_CHECKING
+from collections.abc import Callable, Mapping
+from typing import TYPE_CHECKING, Any
 
 import click
 
@@ -16,6 +16,7 @@ from ncs.runtime.placement import FEW
 from ncs.runtime.timing import JOIN_TIMEOUT, STALL_TIMEOUT
 
 if TYPE_CHECKING:
+    from ncs.api import LoopsRun
     from ncs.record.summary import RunSummary
 
 
@@ -72,12 +73,22 @@ def format_up(summary: RunSummary) -> str:
                      f"max {rt.lateness_max * 1e3:.3g} ms; {rt.packets} packets, longest wall-clock delay "
                      f"{rt.delay_max * 1e3:.4g} ms")
         lines += [format_check(c) for c in rt.checks]
-    tr = summary.transport
-    if tr:
-        dropped = {role: sum(d.values()) for role, d in tr["drops"].items() if d and sum(d.values())}
-        lines.append(f"transport: run {tr['run_id']}, {tr['ticks_per_s']:,.0f} ticks/s over {tr['wall_s']:.3g} s; "
-                     + (f"dropped {dropped}" if dropped else "no message dropped"))
+    if summary.transport:
+        lines.append(_transport_line(summary.transport))
     return "\n".join(lines)
+
+
+def format_up_loops(run: LoopsRun) -> str:
+    """`ncs sim`'s summary of many loops, then the transport's line."""
+    from ncs.record.report import format_loops
+
+    return "\n".join([format_loops(run.summary), *([_transport_line(run.transport)] if run.transport else [])])
+
+
+def _transport_line(tr: Mapping[str, Any]) -> str:
+    dropped = {role: sum(d.values()) for role, d in tr["drops"].items() if d and sum(d.values())}
+    return (f"transport: run {tr['run_id']}, {tr['ticks_per_s']:,.0f} ticks/s over {tr['wall_s']:.3g} s; "
+            + (f"dropped {dropped}" if dropped else "no message dropped"))
 
 
 def _free_to_serve(host: str, port: int) -> int:
@@ -162,9 +173,13 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
     finally:
         if progress is not None:
             sys.stderr.write("\r\033[K")
-    click.echo(json.dumps(run.summary.to_dict(), indent=2) if as_json else format_up(run.summary))
-    if run.recording is not None:
-        click.echo(f"recorded to {run.recording}", err=True)
+    if isinstance(run, api.LoopsRun):  # many loops (docs/network.md)
+        loops = {**run.summary.to_dict(), "transport": run.transport}
+        click.echo(json.dumps(loops, indent=2) if as_json else format_up_loops(run))
+    else:
+        click.echo(json.dumps(run.summary.to_dict(), indent=2) if as_json else format_up(run.summary))
+        if run.recording is not None:
+            click.echo(f"recorded to {run.recording}", err=True)
     for warning in run.warnings:  # after the result, never instead of it: the exit code is the run's
         click.echo(warning, err=True)
     finish(run.summary.broken, allow_violations)
@@ -203,7 +218,7 @@ def role(name: str, scenario_file: str | None, overrides: tuple[str, ...], run_i
     from ncs.plants.model import design_for, linear_model_elsewhere
     from ncs.runtime.keeptime import KeepTime
     from ncs.runtime.node import NodeOptions, run_node
-    from ncs.runtime.roster import single_loop
+    from ncs.runtime.roster import parse_member
     from ncs.runtime.spec import RunSpec
     from ncs.scheme import design as design_mod
 
@@ -219,10 +234,10 @@ def role(name: str, scenario_file: str | None, overrides: tuple[str, ...], run_i
             sc, text = spec.scenario, spec.text
         else:
             sc, text = scenario.load(str(scenario_file), list(overrides))
-        single_loop(sc, "ncs role")
         # the rules that need the modes, checked before joining the run (a mistake in the file is
         # named first); only the plant's process loads an FMU plant's binary (ncs.plants.model)
-        design = design_for(sc) if name == "plant" else design_mod.build(sc, linear_model_elsewhere(sc, check=False))
+        plant = parse_member(name)[0] == "plant"
+        design = design_for(sc) if plant else design_mod.build(sc, linear_model_elsewhere(sc, check=False))
         secret = _secret(secret_file, create=False)
         if secret is None:
             fail("the run's secret is missing: set NCS_RUN_SECRET (hex) or give --secret-file PATH, "

@@ -66,13 +66,20 @@ class _Roles(click.Choice):  # unparametrized: click.Choice is generic only from
 
     @property
     def choices(self) -> tuple[str, ...]:
-        from ncs.runtime.roster import ROLES
+        from ncs.runtime.roster import NETWORK, ROLES
 
-        return ROLES
+        return (*ROLES, NETWORK)
 
     @choices.setter
     def choices(self, value: tuple[str, ...]) -> None:
         pass  # click.Choice.__init__ stores its (empty) argument here
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
+        """A role, or loop i's role.i of a run of many loops (ncs.runtime.roster.member)."""
+        from ncs.runtime.roster import parse_member
+
+        super().convert(parse_member(str(value))[0], param, ctx)
+        return str(value)
 
 
 role_name = _Roles()

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Protocol
 
-from ncs.roles.frames import ChannelFrame, SensorFrame
+from ncs.roles.frames import ChannelFrame, HoldFrame, SensorFrame
 
 INPUTS: dict[str, dict[str, int]] = {
     "plant": {"controller": 1},  # u_{k-1}, held over [t_{k-1}, t_k)
@@ -29,8 +29,9 @@ ORDER: tuple[str, ...] = ("plant", "sensor", "controller", "channel")
 # channel reads only the sensor's packets, the controller only the channel's deliveries (the
 # recorder gets every frame whole, in the log); plant and controller frames always matter.
 # EVENTS: the field that makes a frame worth sending; EMPTY: what a consumer reads for one not sent.
-EVENTS: dict[str, str] = {"sensor": "packets", "channel": "deliveries"}
-EMPTY: dict[str, object] = {"sensor": SensorFrame((), (), ()), "channel": ChannelFrame(())}
+# A shared network's holds (ncs.roles.network) go to each loop's sensor the same way, "hold".
+EVENTS: dict[str, str] = {"sensor": "packets", "channel": "deliveries", "hold": "holds"}
+EMPTY: dict[str, object] = {"sensor": SensorFrame((), (), ()), "channel": ChannelFrame(()), "hold": HoldFrame(())}
 
 
 class Role(Protocol):

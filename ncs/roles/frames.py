@@ -38,3 +38,11 @@ class ControllerFrame(NamedTuple):
     received: tuple[int, ...]  # slots received at t_k: the acknowledgement the sensor relies on
     xhat: Vector  # x^(t_k+), after the jumps
 
+
+
+class HoldFrame(NamedTuple):
+    """What a shared network tells one loop's sensor at a tick (`ncs up` of many loops): per mode
+    whose acknowledgement reaches the sensor later than the tick after its delivery,
+    (slot, tick the packet was sent at, tick the acknowledgement arrives) (ncs.roles.network)."""
+
+    holds: tuple[tuple[int, int, int], ...]

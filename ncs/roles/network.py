@@ -88,6 +88,10 @@ class NetworkRole:
         self._headers = list(headers)
         self._priorities = list(priorities)
         self.queue_max = 0  # the most packets in the network at once (offered, not yet delivered)
+        self._stepped = -1  # the last tick stepped
+        self._last: list[dict[int, int]] = [{} for _ in self.ports]  # per loop and slot, its latest packet's tick sent
+        # per loop, (slot, tick due) of the packets delivered at the last tick stepped or the next
+        self._recent: list[list[tuple[int, int]]] = [[] for _ in self.ports]
 
     def step(self, tick: int, sensors: Sequence[SensorFrame]) -> tuple[list[ChannelFrame], list[list[Hold]]]:
         """Offer every loop's packets sent at `tick`; per loop its frame (deliveries due at tick + 1)
@@ -97,6 +101,7 @@ class NetworkRole:
             port = self.ports[loop]
             for p in frame.packets:
                 port.in_network[(p.slot, tick)] = p
+                self._last[loop][p.slot] = tick
                 offers.append(Offer(loop, len(p.bits) + self._headers[loop],
                                     self._priorities[loop] * self._modes[loop] + p.slot))
         self.queue_max = max(self.queue_max, sum(len(p.in_network) for p in self.ports))
@@ -109,8 +114,10 @@ class NetworkRole:
             port.drops[d.reason] = port.drops.get(d.reason, 0) + 1
         frames: list[list[Delivery]] = [[] for _ in self.ports]
         holds: list[list[Hold]] = [[] for _ in self.ports]
+        self._recent = [[(s, due) for s, due in recent if due >= tick] for recent in self._recent]
         for done in step.delivered:
             self._deliver(done, frames, holds)
+        self._stepped = tick
         return [ChannelFrame(tuple(f)) for f in frames], holds
 
     def _deliver(self, d: Delivered, frames: list[list[Delivery]], holds: list[list[Hold]]) -> None:
@@ -123,8 +130,35 @@ class NetworkRole:
         port.airtime += self.network.airtime(d.offer.bits)
         port.delivered += 1
         frames[loop].append(Delivery(slot, packet.bits))
+        self._recent[loop].append((slot, d.tick))
         if d.acked > d.tick + 1:  # the sensor reads the delivery at tick + 1 (ncs.roles.dataflow)
             holds[loop].append(Hold(slot, d.sent, d.acked))
+
+    def quiet_through(self, loop: int, promise: tuple[int, ...], blocked: int, most: int) -> int:
+        """The last tick through which loop `loop`'s sensor frames certainly hold no packet, from its
+        promise per channel mode (ncs.roles.promises), as `ChannelRole.quiet_through` reads it, with
+        what the queue has decided only: the model decides a delivery one tick ahead, so after tick t
+        a packet still in the network arrives at t + 2 at the earliest, and no later decision is
+        assumed. A blocked mode (its packet in flight) is quiet through its delivery, but no later
+        than its give-up tick (`most` = the loop's D after it left); a packet of the mode still in the
+        network, or delivered too recently for the promise to know of it, ends the mode's promise
+        there (its delivery moves z). `ncs up`'s network node resolves each loop's windows with it."""
+        port, horizon = self.ports[loop], self._stepped + 2
+        due_first: dict[int, int] = {}  # per slot, the earliest tick a packet of it is (or may be) due at
+        for slot, due in [(slot, horizon) for slot, _ in port.in_network] + self._recent[loop]:
+            due_first[slot] = min(due_first.get(slot, due), due)
+
+        def quiet(slot: int, promised: int) -> int:
+            first = due_first.get(slot)
+            if promised == blocked:
+                sent = self._last[loop].get(slot, -1)
+                fate = port.fates.get((slot, sent))
+                if fate is not None and not fate.dropped:
+                    return -1  # delivered already: the promise does not know of it yet
+                promised = sent + most  # dropped (given up D + 1 ticks after it left), or still queued
+            return promised if first is None else min(promised, first)
+
+        return min((quiet(slot, promised) for slot, promised in enumerate(promise)), default=-1)
 
     def close(self) -> None:
         pass

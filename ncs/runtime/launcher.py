@@ -25,12 +25,11 @@ from ncs import plugins
 from ncs.errors import RunError
 from ncs.files import remove_abandoned_folders
 from ncs.record.live import FINISH
-from ncs.roles.dataflow import INPUTS, ORDER
 from ncs.runtime import placement
 from ncs.runtime.keeptime import KeepTime
 from ncs.runtime.node import LAUNCHER_PID_ENV, WARNING, dies_with_launcher
 from ncs.runtime.protocol import Bye, Go, Serve, Status, Stop, command_message
-from ncs.runtime.roster import ROLES
+from ncs.runtime.roster import RECORDER, Roster, describe
 from ncs.runtime.spec import RunSpec
 from ncs.runtime.timing import HEARTBEAT, JOIN_TIMEOUT, LEFT, POLL, REALTIME_LEAD, SILENT, STACK_WAIT, STALL_TIMEOUT, STOP_GRACE
 from ncs.transport import codec
@@ -128,34 +127,37 @@ class Launcher:
         self.scenario = scenario = spec.scenario
         self.options = options
         self.run_id = zt.check_run_id(options.run_id or f"{_chunk(scenario.name)}-{secrets.token_hex(4)}")
-        unknown = set(options.remote) - set(ROLES)
+        self.roster = Roster.of(scenario)
+        members = self.roster.members
+        unknown = set(options.remote) - set(members)
         if unknown:
-            raise LaunchError(f"--remote {', '.join(sorted(unknown))}: not a role; the roles are {', '.join(ROLES)}")
-        self.peers = {role: _Peer(role) for role in ROLES}
+            raise LaunchError(f"--remote {', '.join(sorted(unknown))}: not a role; the roles are {', '.join(members)}")
+        self.peers = {role: _Peer(role) for role in members}
         self.secret = options.secret or zt.new_secret()
         self.drops = zt.Drops()
         remove_abandoned_folders(zt.temp_bases())
         # local links are Unix sockets in a 0700 folder: no other user can even connect to them,
         # and the kernel's path per message is much shorter than TCP's over loopback (pendulum,
         # 5 runs each: 3,305 -> 3,506 ticks/s). TCP only where a role elsewhere must reach the router.
-        self._sockets = zt.socket_folder([*ROLES, ROUTER])
+        self._sockets = zt.socket_folder([*members, ROUTER])
         self.router_socket = zt.socket_endpoint(self._sockets.name, ROUTER)
         self.public = list(options.listen) or ([f"tcp/127.0.0.1:{zt.free_port()}"] if options.remote else [])
         self.endpoints = [*self.public, self.router_socket]
-        self.mesh = {role: zt.socket_endpoint(self._sockets.name, role) for role in ROLES if role not in options.remote}
+        self.mesh = {role: zt.socket_endpoint(self._sockets.name, role) for role in members if role not in options.remote}
         self.expected = spec.hash  # what every node's ready status must give
         self._spec = spec.write(self._sockets.name)
 
     def run(self) -> LaunchResult:
+        members = self.roster.members
         what = f"ncs up: cannot open the run's router on {', '.join(self.endpoints)}"
         if not all(map(zt.is_unix_socket, self.public)):
             zt.open_files_for_accept()
         try:
-            auth = zt.Auth(self.secret, self.run_id, zt.LAUNCHER)
+            auth = zt.Auth(self.secret, self.run_id, zt.LAUNCHER, (*members, zt.LAUNCHER))
             with zt.run_session(zt.config("router", self.endpoints, []), what, auth) as link:
                 self._declare_all(link)
                 try:
-                    for role in ROLES:
+                    for role in members:
                         if role not in self.options.remote:
                             self._spawn(role)
                     self._tell_remote()
@@ -188,12 +190,12 @@ class Launcher:
             "run_id": self.run_id, "router": self.endpoints, "wall_s": elapsed,
             "ticks_per_s": self.scenario.ticks / elapsed if elapsed > 0 else None,
             "cpu_s": cpu_s,  # CPU seconds of each process from go to done (remote roles: their host's)
-            "windows": {p.role: p.status.windows for p in self.peers.values() if p.role in ORDER},
+            "windows": {p.role: p.status.windows for p in self.peers.values() if p.role != RECORDER},
             "drops": {**{p.role: p.status.drops for p in self.peers.values()},
                       zt.LAUNCHER: self.drops.as_dict()},
             "drops_by_key": {**{p.role: p.status.drops_by_key for p in self.peers.values()},
                              zt.LAUNCHER: self.drops.by_key},
-            "recording": self.peers["recorder"].status.recording,
+            "recording": self.peers[RECORDER].status.recording,
         }
         return LaunchResult(summary, self.run_id, warnings)
 
@@ -208,7 +210,7 @@ class Launcher:
             zt.key(run, "*", "alive"), zenoh.handlers.FifoChannel(256), history=True))
         self._ctl = link.publisher(zt.ctl_key(run))
         # STOP on every key a node may be blocked on: the role frames and the recorder's logs
-        self._stops = [link.publisher(zt.key(run, r, "frame")) for r in ORDER]
+        self._stops = [link.publisher(zt.key(run, producer, topic)) for producer, topic in sorted(self.roster.keys())]
         self._stops.append(link.publisher(zt.key(run, "launcher", "log")))
 
     def node_command(self, role: str, endpoint: str, scenario: list[str] | None = None) -> list[str]:
@@ -239,7 +241,8 @@ class Launcher:
         does not open, so it cannot join, before each of them listens."""
         if role not in self.mesh:
             return []
-        return [n for n in ROLES[:ROLES.index(role)] if n in self.mesh and n in neighbours(role)]
+        members = self.roster.members
+        return [n for n in members[:members.index(role)] if n in self.mesh and n in self.roster.neighbours(role)]
 
     def _spawn(self, role: str) -> None:
         peer = self.peers[role]
@@ -290,7 +293,7 @@ class Launcher:
                 peer.ready, peer.scenario = True, status.scenario
             peer.done = status.state == "done"
             if status.state == "error":
-                self._fail(peer, f"role {peer.role} failed: {status.error}", tail=not status.explained)
+                self._fail(peer, f"{describe(peer.role)} failed: {status.error}", tail=not status.explained)
         while (sample := self._alive.try_recv()) is not None:
             peer = self.peers.get(str(sample.key_expr).split("/")[-2])
             if peer is None:
@@ -301,9 +304,9 @@ class Launcher:
                 peer.left = now
         for peer in self.peers.values():
             if peer.left and not peer.done and now - peer.left > LEFT:
-                self._fail(peer, f"role {peer.role} left the run (its liveliness token is gone, and so are its heartbeats)")
+                self._fail(peer, f"{describe(peer.role)} left the run (its liveliness token is gone, and so are its heartbeats)")
             if peer.process is not None and peer.process.poll() is not None and not peer.done:
-                self._fail(peer, f"role {peer.role} died ({_exit_reason(peer.process.returncode)})")
+                self._fail(peer, f"{describe(peer.role)} died ({_exit_reason(peer.process.returncode)})")
 
     def _fail(self, peer: _Peer, message: str, tail: bool = True) -> None:
         """Raise the run's failure; with `tail`, followed by what the role's stderr ended with."""
@@ -325,7 +328,7 @@ class Launcher:
             time.sleep(POLL)
         for peer in self.peers.values():
             if peer.scenario != self.expected:
-                raise LaunchError(f"role {peer.role} runs another scenario (hash {peer.scenario}, "
+                raise LaunchError(f"{describe(peer.role)} runs another scenario (hash {peer.scenario}, "
                                   f"expected {self.expected}): give every host the same file and --set options")
 
     def _wait_viewer(self) -> None:
@@ -379,7 +382,7 @@ class Launcher:
         ticks = self.scenario.ticks
         progress_at = time.monotonic()
         last: tuple[int, ...] = ()
-        recorder = self.peers["recorder"]
+        recorder = self.peers[RECORDER]
         while not recorder.done:
             time.sleep(POLL)
             self._drain()
@@ -462,18 +465,11 @@ class Launcher:
                 continue
             code = peer.process.returncode
             if peer.role in signalled:
-                raise LaunchError(f"role {peer.role} did not exit after the run; it was ended "
+                raise LaunchError(f"{describe(peer.role)} did not exit after the run; it was ended "
                                   f"({_exit_reason(code)})\n  stderr of {peer.role}:\n{peer.stderr_tail()}")
             if code != 0:
-                raise LaunchError(f"role {peer.role} reported done but then ended with {_exit_reason(code)}"
+                raise LaunchError(f"{describe(peer.role)} reported done but then ended with {_exit_reason(code)}"
                                   f"\n  stderr of {peer.role}:\n{peer.stderr_tail()}")
-
-
-def neighbours(role: str) -> set[str]:
-    """The nodes `role` exchanges messages with: its dataflow inputs and readers; the recorder reads all."""
-    if role == "recorder":
-        return set(ORDER)
-    return set(INPUTS[role]) | {c for c, deps in INPUTS.items() if role in deps} | {"recorder"}
 
 
 def _chunk(name: str) -> str:

@@ -67,9 +67,9 @@ class NetworkSimResult:
     summary: LoopsSummary
 
 
-def simulate_network(design: Design) -> NetworkSimResult:
-    """`ncs sim` of a scenario with a [network] shared by its loops (docs/network.md): every loop's
-    roles and monitor in this process, one network in place of the loops' channels."""
+def network_designs(design: Design) -> list[Design]:
+    """The design of every loop on the network of `design`'s scenario, refusing what a shared
+    network cannot run (a loop's own loss, an adversary of one loop's channel)."""
     sc = design.scenario
     designs = loop_designs(design)
     for n, d in enumerate(designs):
@@ -80,9 +80,12 @@ def simulate_network(design: Design) -> NetworkSimResult:
         if d.scenario.plant.disturbance.kind == "adversarial":
             raise ScenarioError(f'{where}plant.disturbance.kind = "adversarial": it plays against one loop\'s own '
                                 "channel, not against many loops or a shared network; choose another disturbance")
-    if sc.network.kind == "ideal":  # each loop on its own channel: independent runs
-        runs = [simulate(d) for d in designs]
-        return NetworkSimResult(runs, None, [], loops_summary(sc, [r.summary for r in runs], None))
+    return designs
+
+
+def shared_network(design: Design, designs: list[Design]) -> tuple[NetworkRole, list[DelayBound]]:
+    """The network role of `design`'s [network] carrying `designs`' loops, with every flow's derived bound."""
+    sc = design.scenario
     net = sc.network
     bounds = loop_bounds(net, designs)
     ports, first = [], 0
@@ -93,15 +96,49 @@ def simulate_network(design: Design) -> NetworkSimResult:
     role = NetworkRole(fixed_point.model(net, len(designs), sc.dt, sc.seed), ports,
                        [len(d.channel_modes) for d in designs], [d.header_bits for d in designs],
                        [net.priority(n) for n in range(len(designs))])
-    monitors = [Monitor(d, network=port) for d, port in zip(designs, ports)]
+    return role, bounds
+
+
+@dataclass
+class SharedLoops:
+    """Many loops' monitors on one shared network, and the network role that carries their packets:
+    what `ncs sim` steps, and what `ncs up`'s recorder replays from the loops' logged frames."""
+
+    design: Design
+    designs: list[Design]
+    network: NetworkRole
+    bounds: list[DelayBound]  # every flow's derived bound, loop by loop, mode by mode
+    monitors: list[Monitor]
+
+    @classmethod
+    def build(cls, design: Design, designs: list[Design]) -> SharedLoops:
+        role, bounds = shared_network(design, designs)
+        return cls(design, designs, role, bounds, [Monitor(d, network=port) for d, port in zip(designs, role.ports)])
+
+    def result(self) -> NetworkSimResult:
+        """Each loop's result and summary, and the network's."""
+        sc, net = self.design.scenario, self.design.scenario.network
+        runs = [SimResult(d, m, replace(run_summary(d, m), delay=f"shared {net.kind}"))
+                for d, m in zip(self.designs, self.monitors)]
+        summary = loops_summary(sc, [r.summary for r in runs],
+                                network_summary(sc, self.network, self.designs, self.monitors, self.bounds))
+        return NetworkSimResult(runs, self.network, self.bounds, summary)
+
+
+def simulate_network(design: Design) -> NetworkSimResult:
+    """`ncs sim` of a scenario with a [network] shared by its loops (docs/network.md): every loop's
+    roles and monitor in this process, one network in place of the loops' channels."""
+    sc = design.scenario
+    designs = network_designs(design)
+    if sc.network.kind == "ideal":  # each loop on its own channel: independent runs
+        runs = [simulate(d) for d in designs]
+        return NetworkSimResult(runs, None, [], loops_summary(sc, [r.summary for r in runs], None))
+    shared = SharedLoops.build(design, designs)
     loops = [{name: make_role(name, d) for name in ORDER if name != "channel"} for d in designs]
     try:
-        memory.run_shared(loops, role, sc.ticks, [m.observe for m in monitors])
+        memory.run_shared(loops, shared.network, sc.ticks, [m.observe for m in shared.monitors])
     finally:
         for roles in loops:
             for r in roles.values():
                 r.close()
-    runs = [SimResult(d, m, replace(run_summary(d, m), delay=f"shared {net.kind}"))
-            for d, m in zip(designs, monitors)]
-    summary = loops_summary(sc, [r.summary for r in runs], network_summary(sc, role, designs, monitors, bounds))
-    return NetworkSimResult(runs, role, bounds, summary)
+    return shared.result()

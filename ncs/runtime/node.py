@@ -28,15 +28,17 @@ from typing import TYPE_CHECKING, Any, Protocol, TypeVar
 
 from ncs.errors import INTERRUPTED, RunError
 from ncs.numeric.ticks import in_ticks
+from ncs.plants.model import loop_designs
 from ncs.record.live import Pacer
 from ncs.roles.channel import ChannelRole
-from ncs.roles.dataflow import EMPTY, EVENTS, INPUTS
+from ncs.roles.dataflow import EMPTY, EVENTS
+from ncs.roles.frames import HoldFrame
 from ncs.roles.promises import BLOCKED, SensorPromises, windows_off_reason
 from ncs.roles.sensor import SensorRole
 from ncs.runtime import placement
 from ncs.runtime.protocol import Bye, Command, Go, State, Status, Stop, read_command
 from ncs.runtime.realtime import sleep_until
-from ncs.runtime.roster import RECORDER, ROLES, make_role, scenario_hash
+from ncs.runtime.roster import NETWORK, RECORDER, Edge, Roster, make_role, parse_member, scenario_hash
 from ncs.runtime.timing import HEARTBEAT, JOIN_TIMEOUT, ORPHAN_CLOSE, POLL, STOP_REASON_WAIT
 from ncs.scheme.design import Design
 from ncs.transport import codec
@@ -113,8 +115,9 @@ class Node:
     """One node's life cycle: session, handshake, heartbeats and stop, around its loop."""
 
     def __init__(self, name: str, design: Design, scenario_text: str, options: NodeOptions) -> None:
-        if name not in ROLES:
-            raise RunError(f"unknown role {name!r}; the roles are {', '.join(ROLES)}")
+        self.roster = Roster.of(design.scenario)
+        if name not in self.roster.members:
+            raise RunError(f"unknown role {name!r}; the roles are {', '.join(self.roster.members)}")
         self.name = name
         self.design = design
         self.scenario = design.scenario
@@ -141,7 +144,7 @@ class Node:
             what += f" or its peers at {', '.join(opts.peers)}"
         # a peer with a listener takes frames straight from its neighbours; a client, through the router
         mode = "peer" if opts.listen else "client"
-        auth = zt.Auth(opts.secret, self.run_id, self.name)
+        auth = zt.Auth(opts.secret, self.run_id, self.name, (*self.roster.members, zt.LAUNCHER))
         with self._orphan_guard(), zt.run_session(zt.config(mode, list(opts.listen), connect), what, auth) as link:
             self._link = self._opened = link
             try:
@@ -188,7 +191,11 @@ class Node:
 
             self._recorder = RecorderLoop(self.design, self.text, link, self.run_id, self.drops, self.why_stopped)
             return self._recorder
-        return RoleLoop(self.name, self.design, link, self.run_id, self.drops)
+        if self.name == NETWORK:
+            return NetworkLoop(self.design, self.roster, link, self.run_id, self.drops)
+        loop = parse_member(self.name)[1]
+        design = self.design if loop is None else loop_designs(self.design)[loop]
+        return RoleLoop(self.name, design, link, self.run_id, self.drops, self.roster)
 
     @contextmanager
     def _orphan_guard(self) -> Iterator[None]:
@@ -321,7 +328,7 @@ class Node:
 
         if self.name == RECORDER:
             return
-        expected = {c for c, deps in INPUTS.items() if self.name in deps} | {RECORDER}
+        expected = self.roster.readers(self.name)
         tokens = self._link.session.liveliness().declare_subscriber(
             zt.reads_key(self.run_id, "*", self.name), zenoh.handlers.FifoChannel(64), history=True)
         try:
@@ -425,23 +432,23 @@ class RoleLoop:
     then spans as many ticks as the promises let the cycle run ahead (two without them). In real
     time it publishes every tick at once."""
 
-    def __init__(self, name: str, design: Design, link: zt.RunSession, run_id: str, drops: zt.Drops) -> None:
+    def __init__(self, name: str, design: Design, link: zt.RunSession, run_id: str, drops: zt.Drops,
+                 roster: Roster) -> None:
+        """Node `name` of `roster` (a role, or loop i's role.i with `design` its loop's)."""
         self.name = name
+        self.kind = parse_member(name)[0]  # the role it runs
         self.design = design
         self.scenario = design.scenario
         self.tag = codec.run_tag(run_id)
         self.tick = -1
         self.waiting: tuple[str, int] | None = None
-        self.role = make_role(name, design)
+        self.role = make_role(self.kind, design)
         self._frame_pub = link.publisher(zt.key(run_id, name, "frame"))
         self._log_pub = link.publisher(zt.key(run_id, name, "log"))
         resolve = self.role.quiet_through if isinstance(self.role, ChannelRole) else None
-        self.inputs = []
-        for src, lag in INPUTS[name].items():
-            inbox = link.inbox(run_id, src, drops)
-            self.inputs.append(_Input(src, lag, inbox, drops, resolve))
-            link.waker(inbox.key)
-            link.token(zt.reads_key(run_id, name, src))  # after the subscriber: see Node._wait_matched
+        self.inputs = _inputs(name, roster, link, run_id, drops, lambda edge: resolve)
+        # a shared network's holds (ncs.roles.network), applied before the sensor's step that reads them
+        self._hold = self.role.hold if isinstance(self.role, SensorRole) and roster.shared else None
 
     def _promises(self, realtime: bool) -> SensorPromises | None:
         if realtime or not isinstance(self.role, SensorRole) or windows_off_reason(self.design) is not None:
@@ -451,14 +458,14 @@ class RoleLoop:
     def run(self, go: Go) -> dict[str, Any]:
         sc = self.scenario
         dt, ticks, tag, t0 = sc.dt, sc.ticks, self.tag, go.t0
-        kind = codec.KIND_OF_ROLE[self.name]
+        kind = codec.KIND_OF_ROLE[self.kind]
         step, put, log_put = self.role.step, self._frame_pub.put, self._log_pub.put
         promises = self._promises(t0 is not None)
         # the plant heads the loop: holding it holds everyone. Paced, logs go out every 50 ms of
         # wall time, so a live view moves smoothly rather than a batch at a time
-        pacer = Pacer(dt, go.pace) if go.pace is not None and self.name == "plant" else None
+        pacer = Pacer(dt, go.pace) if go.pace is not None and self.kind == "plant" else None
         log_batch = LOG_BATCH if go.pace is None else max(1, min(LOG_BATCH, in_ticks(0.05 * go.pace, dt, "down")))
-        events = EVENTS.get(self.name)  # the field a frame must carry to be sent (None: always sent)
+        events = EVENTS.get(self.kind)  # the field a frame must carry to be sent (None: always sent)
         # frames are kept as they are and encoded a batch at a time, the window's and the log's apart
         log: list[codec.Entry] = []
         out: list[codec.Entry] = []
@@ -483,6 +490,7 @@ class RoleLoop:
                 send_log()
 
         sources = [(inp, inp.src, inp.lag, inp.get) for inp in self.inputs]
+        hold = self._hold
         try:
             for k in range(ticks):
                 inputs: dict[str, object] = {}
@@ -493,10 +501,13 @@ class RoleLoop:
                     frame = get(k - lag)
                     if frame is MISSING:
                         flush(k - 1)  # all this role can compute is out before it waits: no deadlock
-                        self.waiting = (src, k - lag)
+                        self.waiting = (inp.inbox.producer, k - lag)
                         frame = inp.wait(k - lag)
                         self.waiting = None
                     inputs[src] = frame
+                if hold is not None and (held := inputs["hold"]) is not None:
+                    for h in held.holds:  # type: ignore[attr-defined]  # a HoldFrame
+                        hold(*h)
                 if t0 is not None:
                     sleep_until(t0 + k * dt)
                 elif pacer is not None:
@@ -518,6 +529,84 @@ class RoleLoop:
             if log:
                 send_log()
             self.role.close()
+        return {"windows": windows}
+
+
+def _inputs(name: str, roster: Roster, link: zt.RunSession, run_id: str, drops: zt.Drops,
+            resolve: Callable[[Edge], Callable[[tuple[int, ...], int], int] | None]) -> list[_Input]:
+    """Node `name`'s inputs, subscribed, each with its reading of a sensor's promise (`resolve`)."""
+    inputs = []
+    for edge in roster.inputs(name):
+        inbox = link.inbox(run_id, edge.producer, drops, edge.topic, edge.kind)
+        inputs.append(_Input(edge.kind, edge.lag, inbox, drops, resolve(edge) if edge.kind == "sensor" else None))
+        link.waker(inbox.key)
+        link.token(zt.reads_key(run_id, name, edge.producer))  # after the subscriber: see Node._wait_matched
+    return inputs
+
+
+class NetworkLoop:
+    """The shared network's ticks (`ncs up` of many loops): at tick k every loop's sensor frame (or
+    its promise, read with what the queue has decided: `NetworkRole.quiet_through`), one step of
+    the network role as `ncs sim` steps it, and loop i's deliveries due at k + 1 out on `frame.i`,
+    its holds on `hold.i`. Like a role, it publishes a window of every loop's frames only when it
+    must wait for a sensor; it logs nothing (the recorder replays the network from the sensors)."""
+
+    def __init__(self, design: Design, roster: Roster, link: zt.RunSession, run_id: str, drops: zt.Drops) -> None:
+        from ncs.runtime.local import network_designs, shared_network
+
+        self.scenario = design.scenario
+        self.tag = codec.run_tag(run_id)
+        self.tick = -1
+        self.waiting: tuple[str, int] | None = None
+        designs = network_designs(design)
+        self.role = shared_network(design, designs)[0]
+        self._out = [(link.publisher(zt.key(run_id, NETWORK, f"{topic}.{i}")), codec.KIND_OF_ROLE[kind])
+                     for i in range(len(designs)) for topic, kind in (("frame", "channel"), ("hold", "hold"))]
+        most = [d.scenario.max_delay_ticks for d in designs]
+
+        def resolve(edge: Edge) -> Callable[[tuple[int, ...], int], int]:
+            loop = parse_member(edge.producer)[1]
+            assert loop is not None
+            return lambda promise, blocked: self.role.quiet_through(loop, promise, blocked, most[loop])
+
+        self.inputs = _inputs(NETWORK, roster, link, run_id, drops, resolve)
+
+    def run(self, go: Go) -> dict[str, Any]:
+        if go.t0 is not None:
+            raise RunError('network: clock.mode = "realtime" with many loops is not run by ncs up yet')
+        tag, role, now = self.tag, self.role, time.time
+        out: list[list[codec.Entry]] = [[] for _ in self._out]  # per key, its frames since the last window
+        flushed, windows = -1, 0
+
+        def flush(last: int) -> None:
+            nonlocal flushed, windows
+            if last > flushed:
+                for (pub, kind), entries in zip(self._out, out):
+                    pub.put(codec.encode_window(tag, kind, entries, last, ()))
+                    entries.clear()
+                flushed = last
+                windows += 1
+
+        for k in range(self.scenario.ticks):
+            sensors = []
+            for inp in self.inputs:
+                frame = inp.get(k)
+                if frame is MISSING:
+                    flush(k - 1)
+                    self.waiting = (inp.inbox.producer, k)
+                    frame = inp.wait(k)
+                    self.waiting = None
+                sensors.append(frame)
+            delivered, holds = role.step(k, sensors)  # type: ignore[arg-type]  # the sensors' frames
+            wall = now()
+            for i, (channel, held) in enumerate(zip(delivered, holds)):
+                role.ports[i].due.clear()  # what a monitor would read: none here
+                if channel.deliveries:
+                    out[2 * i].append((k, channel, wall))
+                if held:
+                    out[2 * i + 1].append((k, HoldFrame(tuple((h.slot, h.sent, h.until) for h in held)), wall))
+            self.tick = k
+        flush(self.scenario.ticks - 1)
         return {"windows": windows}
 
 

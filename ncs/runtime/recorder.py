@@ -8,21 +8,24 @@ scenario asks for one, and in real time adds what the wall clock saw (`ncs.runti
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Callable
-from typing import Any
+from collections.abc import Callable, Iterator
+from typing import Any, cast
 
+from ncs.errors import RunError
 from ncs.record.live import Viewer
-from ncs.record.report import realtime_warning, run_summary, with_realtime
+from ncs.record.report import loops_summary, realtime_warning, run_summary, with_realtime
 from ncs.record.wallclock import RealtimeStats
 from ncs.record.wsserver import serve
 from ncs.roles.dataflow import ORDER
+from ncs.roles.frames import ChannelFrame, ControllerFrame, SensorFrame
 from ncs.roles.monitor import Monitor
 from ncs.runtime.protocol import Command, Go, Serve
-from ncs.runtime.roster import RECORDER
+from ncs.runtime.roster import RECORDER, Roster, member
 from ncs.scenario import Scenario
 from ncs.scheme.design import Design
 from ncs.transport import codec
 from ncs.transport import zenoh as zt
+from ncs.transport.codec import Entry
 
 
 class RecorderLoop:
@@ -37,13 +40,15 @@ class RecorderLoop:
         self.drops = drops
         self.tick = -1  # last tick completed
         self.waiting: tuple[str, int] | None = None  # (role, tick) whose log the loop is blocked on
-        self._due = dict.fromkeys(ORDER, 0)  # each role's next tick to queue
+        self.roster = Roster.of(design.scenario)
+        self._producers = [m for m in self.roster.members if self.roster.logs(m)]  # the nodes that log
+        self._due = dict.fromkeys(self._producers, 0)  # each node's next tick to queue
         self.viewer = Viewer()
         self._served: tuple[Any, Any] | None = None  # (MCAP recorder, live server), started before go by "serve"
         self._logs = link.fifo(zt.key(run_id, "*", "log"), drops)
         link.waker(zt.key(run_id, RECORDER, "log"))
-        for role in ORDER:
-            link.token(zt.reads_key(run_id, RECORDER, role))
+        for name in self._producers:
+            link.token(zt.reads_key(run_id, RECORDER, name))
 
     def before_go(self, command: Command) -> None:
         """The launcher's Serve (`ncs up --wait-viewer`): serve the run's channels now, so a viewer
@@ -73,36 +78,44 @@ class RecorderLoop:
             mcap.close("not started: the live server could not start")
             raise
 
+    def _ticks(self, ticks: int) -> Iterator[tuple[int, tuple[Entry, ...]]]:
+        """Every tick's log entries, one per node that logs (in `_producers` order), in tick order;
+        `tick` counts a tick done once the caller has taken it."""
+        queues: dict[str, deque[Entry]] = {name: deque() for name in self._producers}
+        recv = self._logs.recv
+        k = 0
+        while k < ticks:
+            for name, queue in queues.items():
+                while not queue:
+                    self.waiting = (name, k)
+                    self._take_log(recv(), queues)
+            self.waiting = None
+            # every queue holds consecutive ticks from k: the ticks all of them hold, in one go
+            n = min(map(len, queues.values()))
+            for entries in zip(*([queue.popleft() for _ in range(n)] for queue in queues.values())):
+                yield k, entries
+                self.tick = k
+                k += 1
+
     def run(self, go: Go) -> dict[str, Any]:
         """Every tick's frames, in tick order, through the monitor (and the MCAP writer, and the
         live server); the summary."""
+        if self.roster.loops:
+            return self._run_loops(go)
         sc, t0 = self.design.scenario, go.t0
         mcap, server = self._served or self._serve(t0, go.live)
         self._served = None  # this run's now: it finishes them
         monitor = Monitor(self.design, on_violation=None if mcap is None else mcap.violation)
         clock = RealtimeStats(sc, t0) if t0 is not None else None
-        queues: dict[str, deque[tuple[int, object, float]]] = {r: deque() for r in ORDER}
-        recv = self._logs.recv
-        k = 0
         try:
-            while k < sc.ticks:
-                for role, queue in queues.items():
-                    while not queue:
-                        self.waiting = (role, k)
-                        self._take_log(recv(), queues)
-                self.waiting = None
-                # every queue holds consecutive ticks from k: the ticks all of them hold, in one go
-                n = min(map(len, queues.values()))
-                for entries in zip(*([queue.popleft() for _ in range(n)] for queue in queues.values())):
-                    frames = dict(zip(ORDER, [e[1] for e in entries]))
-                    walls = dict(zip(ORDER, [e[2] for e in entries])) if clock is not None else None
-                    monitor.observe(k, frames)
-                    if mcap is not None:
-                        mcap.observe(k, frames, walls)
-                    if clock is not None and walls is not None:
-                        clock.observe(k, frames, walls)
-                    self.tick = k
-                    k += 1
+            for k, entries in self._ticks(sc.ticks):
+                frames = dict(zip(ORDER, [e[1] for e in entries]))
+                walls = dict(zip(ORDER, [e[2] for e in entries])) if clock is not None else None
+                monitor.observe(k, frames)
+                if mcap is not None:
+                    mcap.observe(k, frames, walls)
+                if clock is not None and walls is not None:
+                    clock.observe(k, frames, walls)
             realtime = clock.summary() if clock is not None else None
             if mcap is not None and realtime is not None:
                 for check in realtime.checks:
@@ -110,8 +123,9 @@ class RecorderLoop:
                         mcap.missed(realtime_warning(check))
         finally:
             if mcap is not None:
-                why = self._why_stopped() if k < sc.ticks else None
-                mcap.close(None if why is None else f"{why} at tick {k}")
+                done = self.tick + 1
+                why = self._why_stopped() if done < sc.ticks else None
+                mcap.close(None if why is None else f"{why} at tick {done}")
             if server is not None:
                 server.stop()
         summary = run_summary(self.design, monitor)
@@ -120,7 +134,41 @@ class RecorderLoop:
         recording = None if mcap is None or mcap.path is None else str(mcap.path)  # live alone writes no file
         return {"summary": summary.to_dict(), "recording": recording}  # JSON: to the launcher
 
-    def _take_log(self, message: zt.Message, queues: dict[str, deque[tuple[int, object, float]]]) -> None:
+    def _run_loops(self, go: Go) -> dict[str, Any]:
+        """Many loops (ncs.runtime.roster.Roster): each loop's frames through its monitor, and with a
+        shared network its replay from the sensors' frames, as `ncs sim` steps it; the summary of
+        `ncs sim`. A controller that received other packets than the replay delivered fails the run.
+        (Recording many loops under ncs up is refused before the run starts: ncs.api.up.)"""
+        from ncs.runtime.local import SharedLoops, network_designs
+
+        sc, roster = self.design.scenario, self.roster
+        designs = network_designs(self.design)
+        shared = SharedLoops.build(self.design, designs) if roster.shared else None
+        monitors = shared.monitors if shared is not None else [Monitor(d) for d in designs]
+        roles = roster.loop_roles()
+        at = {name: n for n, name in enumerate(self._producers)}
+        columns = [[at[member(r, i)] for r in roles] for i in range(len(designs))]
+        before: list[ChannelFrame] = [ChannelFrame(())] * len(designs)  # the replay's deliveries of the last tick
+        for k, entries in self._ticks(sc.ticks):
+            loops = [dict(zip(roles, (entries[c][1] for c in cols))) for cols in columns]
+            if shared is not None:
+                for i, (frames, sent) in enumerate(zip(loops, before)):
+                    received = cast(ControllerFrame, frames["controller"]).received
+                    if received != tuple(d.slot for d in sent.deliveries):
+                        raise RunError(f"recorder: loop {i}'s controller received channel modes {list(received)} at "
+                                       f"tick {k}, where the network's replay delivered {[d.slot for d in sent.deliveries]}")
+                before = shared.network.step(k, [cast(SensorFrame, f["sensor"]) for f in loops])[0]
+                for frames, channel in zip(loops, before):
+                    frames["channel"] = channel
+            for monitor, frames in zip(monitors, loops):
+                monitor.observe(k, frames)
+        if shared is not None:
+            summary = shared.result().summary
+        else:
+            summary = loops_summary(sc, [run_summary(d, m) for d, m in zip(designs, monitors)], None)
+        return {"summary": summary.to_dict(), "recording": None}
+
+    def _take_log(self, message: zt.Message, queues: dict[str, deque[Entry]]) -> None:
         """A role's log batch into its queue, which holds consecutive ticks from the next one due:
         a batch that does not continue it is dropped and counted, never fatal (zt.in_sequence)."""
         entries = zt.accepted(message.body, self.tag, self.drops, message.key)

@@ -31,13 +31,14 @@ from collections.abc import Callable, Sequence
 from operator import attrgetter
 from typing import Any, NamedTuple
 
-from ncs.roles.frames import ChannelFrame, ControllerFrame, Delivery, Packet, PlantFrame, SensorFrame
+from ncs.roles.frames import ChannelFrame, ControllerFrame, Delivery, HoldFrame, Packet, PlantFrame, SensorFrame
 
 MAGIC = 0x4E  # "N"
 
 # message kinds; and a batch's frame kinds, one per role
-PLANT, SENSOR, CHANNEL, CONTROLLER, STOP, BUNDLE, WINDOW = 1, 2, 3, 4, 8, 9, 10
-KIND_OF_ROLE = {"plant": PLANT, "sensor": SENSOR, "channel": CHANNEL, "controller": CONTROLLER}
+PLANT, SENSOR, CHANNEL, CONTROLLER, HOLD, STOP, BUNDLE, WINDOW = 1, 2, 3, 4, 5, 8, 9, 10
+# HOLD: a shared network's holds to one loop's sensor (`ncs up` of many loops, ncs.roles.frames.HoldFrame)
+KIND_OF_ROLE = {"plant": PLANT, "sensor": SENSOR, "channel": CHANNEL, "controller": CONTROLLER, "hold": HOLD}
 
 _HEADER = struct.Struct("<BBIi")  # magic, kind, run tag, tick (a STOP) or frame count (a batch)
 HEADER_SIZE = _HEADER.size
@@ -48,6 +49,7 @@ _U32 = struct.Struct("<I")
 _PACKET = struct.Struct("<HdH")  # slot, t_s, length of the bits that follow
 _DELIVERY = struct.Struct("<HH")  # slot, length of the bits that follow
 _Z_POST = struct.Struct("<Hd")
+_HOLD = struct.Struct("<Hii")  # slot, tick sent, tick acknowledged
 _SENSOR_PART = struct.Struct("<HH")  # packets, z_post entries
 
 Entry = tuple[int, object, float]  # (tick, frame, wall time at publication)
@@ -131,6 +133,15 @@ def _take_channel(r: _Reader) -> tuple[tuple[Delivery, ...]]:
     return (tuple(deliveries),)
 
 
+def _put_hold(f: HoldFrame, out: list[bytes]) -> None:
+    out.append(_U16.pack(len(f.holds)))
+    out.extend(_HOLD.pack(*h) for h in f.holds)
+
+
+def _take_hold(r: _Reader) -> tuple[tuple[tuple[int, int, int], ...]]:
+    return (tuple(r.take(_HOLD) for _ in range(r.take(_U16)[0])),)
+
+
 def _put_controller(f: ControllerFrame, out: list[bytes]) -> None:
     out.append(struct.pack(f"<{1 + len(f.received)}H", len(f.received), *f.received))
 
@@ -180,11 +191,11 @@ def _sensor_frame(v: tuple[Any, ...], o: int, dims: Dims) -> SensorFrame:
     return _new(SensorFrame, ((), v[o:o + dims[0]], ()))
 
 
-def _channel_dims(f: ChannelFrame) -> Dims:
+def _channel_dims(f: ChannelFrame | HoldFrame) -> Dims:
     return 0, 0
 
 
-def _channel_row(f: ChannelFrame, dims: Dims) -> tuple[float, ...]:
+def _channel_row(f: ChannelFrame | HoldFrame, dims: Dims) -> tuple[float, ...]:
     return ()
 
 
@@ -193,6 +204,13 @@ _NO_DELIVERIES = ChannelFrame(())
 
 def _channel_frame(v: tuple[Any, ...], o: int, dims: Dims) -> ChannelFrame:
     return _NO_DELIVERIES
+
+
+_NO_HOLDS = HoldFrame(())
+
+
+def _hold_frame(v: tuple[Any, ...], o: int, dims: Dims) -> HoldFrame:
+    return _NO_HOLDS
 
 
 def _controller_dims(f: ControllerFrame) -> Dims:
@@ -231,6 +249,8 @@ _LAYOUTS: dict[int, _Layout] = {
                     lambda f: f.packets or f.z_post, _put_sensor, _take_sensor),
     CHANNEL: _Layout(ChannelFrame, 0, _channel_dims, _channel_row, _channel_frame, (0,),
                      attrgetter("deliveries"), _put_channel, _take_channel),
+    HOLD: _Layout(HoldFrame, 0, _channel_dims, _channel_row, _hold_frame, (0,),
+                  attrgetter("holds"), _put_hold, _take_hold),
     CONTROLLER: _Layout(ControllerFrame, 2, _controller_dims, _controller_row, _controller_frame, (1,),
                         attrgetter("received"), _put_controller, _take_controller),
 }

@@ -34,7 +34,7 @@ import struct
 import tempfile
 import threading
 from collections import deque
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple, TypeVar
@@ -305,8 +305,8 @@ class RunSession:
     def fifo(self, key_expr: str, drops: Drops) -> SealedFifo:
         return self.declare(SealedFifo(fifo_subscriber(self.session, key_expr), self.auth, drops))
 
-    def inbox(self, run_id: str, producer: str, drops: Drops) -> Inbox:
-        return self.declare(Inbox(self.session, run_id, producer, drops, self.auth))
+    def inbox(self, run_id: str, producer: str, drops: Drops, topic: str = "frame", kind: str | None = None) -> Inbox:
+        return self.declare(Inbox(self.session, run_id, producer, drops, self.auth, topic, kind))
 
     def token(self, key_expr: str) -> zenoh.LivelinessToken:
         return self.declare(self.session.liveliness().declare_token(key_expr))
@@ -403,13 +403,16 @@ class Auth:
     process, so a receiver drops any message not newer than the last one of its (E, signer):
     a replay, or a copy that came a second way."""
 
-    def __init__(self, secret: bytes, run_id: str, me: str) -> None:
+    def __init__(self, secret: bytes, run_id: str, me: str, members: Sequence[str] = MEMBERS) -> None:
         if len(secret) < 16:
             raise TransportError(f"{me}: no secret for run {run_id!r}: set {SECRET_ENV} (hex) or give --secret-file, "
                                  "with the secret of the run's `ncs up`")
-        self.me = MEMBERS.index(me)
+        # `members`: every node of the run and the launcher, in one order every member uses (a run of
+        # many loops has more: ncs.runtime.roster.Roster.members)
+        self.members = tuple(members)
+        self.me = self.members.index(me)
         self.login = router_login(secret, run_id)
-        self._members = [hmac.digest(secret, f"ncs/{run_id}/{m}".encode(), "sha256") for m in MEMBERS]
+        self._members = [hmac.digest(secret, f"ncs/{run_id}/{m}".encode(), "sha256") for m in self.members]
         self._macs: dict[tuple[int, str], hashlib.blake2b] = {}
         self._last: dict[tuple[int, str], int] = {}
         self._seq = itertools.count(1)  # next() is atomic: the main and the watchdog thread share it
@@ -442,7 +445,7 @@ class Auth:
             drops.add("forged", key_expr)
             return None
         signer, seq = _TRAILER.unpack_from(payload, cut - _TRAILER.size)
-        if signer >= len(MEMBERS) or not hmac.compare_digest(
+        if signer >= len(self.members) or not hmac.compare_digest(
                 self._mac(signer, key_expr, memoryview(payload)[:cut]), payload[cut:]):
             drops.add("forged", key_expr)
             return None
@@ -460,10 +463,10 @@ class Auth:
 
     def _may_send(self, signer: int, key_expr: str, body: bytes) -> bool:
         parts = key_expr.split("/")
-        if len(parts) > 2 and parts[2] == MEMBERS[signer]:
+        if len(parts) > 2 and parts[2] == self.members[signer]:
             return True
         stop = len(body) == codec.HEADER_SIZE and body[1] == codec.STOP
-        return stop and signer in (self.me, MEMBERS.index(LAUNCHER))
+        return stop and signer in (self.me, self.members.index(LAUNCHER))
 
 
 class SealedPublisher:
@@ -594,13 +597,15 @@ class Inbox:
     a reader is woken for shutdown by a STOP message on the same key (from the launcher, or from
     its own process on a signal)."""
 
-    def __init__(self, session: zenoh.Session, run_id: str, producer: str, drops: Drops, auth: Auth) -> None:
+    def __init__(self, session: zenoh.Session, run_id: str, producer: str, drops: Drops, auth: Auth,
+                 topic: str = "frame", kind: str | None = None) -> None:
+        """`producer`'s frames on its key `topic`, of role `kind`'s frame type (default: the producer's own)."""
         self.producer = producer
-        self.key = key(run_id, producer, "frame")
+        self.key = key(run_id, producer, topic)
         self._sub = fifo_subscriber(session, self.key)
         self._recv = self._sub.recv
         self._tag = codec.run_tag(run_id)
-        self._kind = codec.KIND_OF_ROLE[producer]
+        self._kind = codec.KIND_OF_ROLE[kind or producer]
         self._drops = drops
         self._auth = auth
         self._queue: deque[tuple[int, object, float]] = deque()
