@@ -138,11 +138,8 @@ def test_bad_input_is_one_line_naming_the_key(sets: list[str], message: str) -> 
     assert len(done.stderr.strip().splitlines()) == 1
 
 
-def test_ncs_up_its_roles_and_a_recording_refuse_many_loops_in_one_line() -> None:
-    up = ncs("up", EIGHT, check=False)
-    assert up.returncode == 2 and "network: ncs up runs one loop on its own channel" in up.stderr, up.stderr
-    role = ncs("role", "plant", EIGHT, "--run-id", "x", check=False)
-    assert role.returncode == 2 and "network: ncs role runs one loop on its own channel" in role.stderr, role.stderr
+def test_a_recording_of_many_loops_is_refused_in_one_line() -> None:
+    # ncs up of many loops: tests/test_up_network.py
     rec = ncs("sim", EIGHT, "--record", "x.mcap", check=False)
     assert rec.returncode == 2 and "is not recorded or served live yet" in rec.stderr, rec.stderr
 

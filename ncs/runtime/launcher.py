@@ -29,7 +29,7 @@ from ncs.runtime import placement
 from ncs.runtime.keeptime import KeepTime
 from ncs.runtime.node import LAUNCHER_PID_ENV, WARNING, dies_with_launcher
 from ncs.runtime.protocol import Bye, Go, Serve, Status, Stop, command_message
-from ncs.runtime.roster import RECORDER, Roster, describe
+from ncs.runtime.roster import RECORDER, ROLES, Roster, describe
 from ncs.runtime.spec import RunSpec
 from ncs.runtime.timing import HEARTBEAT, JOIN_TIMEOUT, LEFT, POLL, REALTIME_LEAD, SILENT, STACK_WAIT, STALL_TIMEOUT, STOP_GRACE
 from ncs.transport import codec
@@ -133,6 +133,9 @@ class Launcher:
         if unknown:
             raise LaunchError(f"--remote {', '.join(sorted(unknown))}: not a role; the roles are {', '.join(members)}")
         self.peers = {role: _Peer(role) for role in members}
+        # every node starts at once (imports, design, session): a run of many loops takes that many
+        # times longer to be ready, on a host of few CPUs, than one loop's five nodes
+        self.join_timeout = options.join_timeout * max(1.0, len(members) / len(ROLES))
         self.secret = options.secret or zt.new_secret()
         self.drops = zt.Drops()
         remove_abandoned_folders(zt.temp_bases())
@@ -252,6 +255,7 @@ class Launcher:
         # dies with the thread that spawns it (PR_SET_PDEATHSIG): this one, which runs the whole run
         spec = ["--spec", str(self._spec)]  # the scenario validated here: the node reads no TOML (ncs.runtime.spec)
         command = (self.node_command(role, self.router_socket, spec) + self.mesh_args(role)
+                   + (["--join-timeout", f"{self.join_timeout:g}"] if self.roster.loops else [])
                    + self.options.keep_time.args() + placement.args(self.options.placement.get(role)) + ["--managed"])
         # the secret through the environment: /proc/<pid>/environ is readable by its owner only,
         # a command line by everyone
@@ -320,7 +324,7 @@ class Launcher:
         raise LaunchError(f"{message}\n  stderr of {peer.role}:\n{peer.stderr_tail()}")
 
     def _wait_ready(self) -> None:
-        deadline = time.monotonic() + self.options.join_timeout
+        deadline = time.monotonic() + self.join_timeout
         while not all(p.ready for p in self.peers.values()):
             self._drain()
             if time.monotonic() > deadline:
@@ -367,7 +371,7 @@ class Launcher:
             parts.append(f"{', '.join(linked)} never joined either, held up by their direct links to those")
         if waiting:
             parts.append(f"{', '.join(waiting)} joined and waits for the others")
-        report = [f"ncs up: {'; '.join(parts)} within {self.options.join_timeout:g} s "
+        report = [f"ncs up: {'; '.join(parts)} within {self.join_timeout:g} s "
                   f"(router at {', '.join(self.endpoints)})"]
         for role in (*never, *silent, *linked):  # what each one that held up the start said, if it runs here
             peer = self.peers[role]

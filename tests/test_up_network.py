@@ -1,0 +1,99 @@
+"""`ncs up` of many loops on one shared network (docs/network.md, "Many loops under `ncs up`"): one
+process per role per loop and one network process over Zenoh, the summary and digest of `ncs sim`,
+a dead role named with its loop, what is not run yet refused in one line."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+
+import pytest
+
+from ncs.roles.frames import HoldFrame
+from ncs.transport import codec
+
+from support import ENDLESS, SCENARIOS, Lines, leftovers, ncs, new_run_id, role_pid, started, up_args, wait_for, wait_started
+
+EIGHT = SCENARIOS / "pendulum-8-link.toml"
+TWO = ("--set", "network.loops=2", "--set", "duration=2")
+# two loops on a link so slow that acknowledgements come late (holds), a buffer of one packet drops,
+# and delays pass gamma: every path of the network role, its windows and the recorder's replay
+CONGESTED = (*TWO, "--set", "network.capacity=2000", "--set", "network.buffer=1")
+ENDS_WITHIN = 60  # s: a generous bound on a loaded machine, never asserted as a duration
+
+
+def _sim_and_up(*sets: str, timeout: float) -> tuple[dict, dict]:
+    sim = json.loads(ncs("sim", EIGHT, *sets, "--json", "--allow-violations").stdout)
+    up = json.loads(ncs("up", EIGHT, *sets, "--json", "--allow-violations", timeout=timeout).stdout)
+    return sim, up
+
+
+@pytest.mark.timeout(300)
+@pytest.mark.parametrize("sets", [TWO, CONGESTED], ids=["two-loops", "two-loops-congested"])
+def test_up_of_two_loops_gives_the_summary_and_digest_of_sim(sets: tuple[str, ...]) -> None:
+    sim, up = _sim_and_up(*sets, timeout=240)
+    assert up["digest"] == sim["digest"]
+    assert len(up["loops"]) == 2 and [s["digest"] for s in up["loops"]] == [s["digest"] for s in sim["loops"]]
+    assert up["network"] == sim["network"]
+    assert up["transport"]["windows"]["network"] >= 1 and "network" in up["transport"]["cpu_s"]
+    if sets == CONGESTED:  # the case is what it claims to be: drops, and delays past gamma
+        assert up["network"]["dropped"] and up["network"]["delays_past_gamma"] > 0
+
+
+@pytest.mark.timeout(600)
+def test_up_of_the_eight_pendulums_gives_the_digest_of_sim() -> None:
+    sim, up = _sim_and_up(timeout=540)
+    assert up["digest"] == sim["digest"] and len(up["loops"]) == 8 and up["network"] == sim["network"]
+    assert up["ok"] and up["network"]["delay_max"] <= up["network"]["delay_bound"]
+
+
+@pytest.mark.timeout(180)
+@pytest.mark.parametrize("role", ["sensor.1", "network"])
+def test_a_killed_role_of_a_loop_ends_the_run_naming_loop_and_role(role: str) -> None:
+    run_id = new_run_id(f"kill-{role.replace('.', '-')}")
+    with started(up_args(run_id, *TWO, *ENDLESS, scenario=EIGHT)) as proc:
+        err = Lines(proc.stderr)
+        wait_started(err, proc, 150)
+        pid = role_pid(run_id, role)
+        assert pid is not None, leftovers(run_id)
+        os.kill(pid, signal.SIGKILL)
+        proc.wait(timeout=ENDS_WITHIN)
+        assert wait_for(lambda: not leftovers(run_id), 5.0), leftovers(run_id)
+        text = err.text()
+        named = "role sensor of loop 1" if role == "sensor.1" else "role network"
+        assert proc.returncode not in (0, None) and named in text, text
+        assert "SIGKILL" in text or "liveliness" in text, text
+
+
+@pytest.mark.timeout(180)
+def test_sigterm_stops_every_process_of_many_loops() -> None:
+    run_id = new_run_id("term-loops")
+    with started(up_args(run_id, *TWO, *ENDLESS, scenario=EIGHT)) as proc:
+        err = Lines(proc.stderr)
+        wait_started(err, proc, 150)
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=ENDS_WITHIN)
+        assert proc.returncode == 143, err.text()
+        assert wait_for(lambda: not leftovers(run_id), 5.0), leftovers(run_id)
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (("--record", "x.mcap"), "recording many loops under ncs up: not yet"),
+    (("--set", 'record.mcap="x.mcap"'), "recording many loops under ncs up: not yet"),
+    (("--pace", "2"), "serving or pacing many loops under ncs up: not yet"),
+    (("--set", 'clock.mode="realtime"'), "many loops under ncs up run in virtual time only"),
+])
+def test_what_many_loops_do_not_run_under_up_is_refused_in_one_line(args: tuple[str, ...], message: str) -> None:
+    done = ncs("up", EIGHT, *args, check=False)
+    assert done.returncode == 2 and message in done.stderr and "Traceback" not in done.stderr, done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1
+
+
+def test_a_window_of_holds_decodes_to_its_frames() -> None:
+    entries = [(3, HoldFrame(((0, 1, 9), (2, 2, 12))), 0.5), (7, HoldFrame(((1, 5, 11),)), 0.75)]
+    payload = codec.encode_window(codec.run_tag("r"), codec.HOLD, entries, 9, ())
+    assert codec.decode_frames(payload, codec.HOLD) == (codec.run_tag("r"), entries, (9, ()))
+    with pytest.raises(codec.MalformedMessage):
+        codec.decode_frames(payload, codec.CHANNEL)
+
