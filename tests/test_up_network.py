@@ -10,9 +10,6 @@ import signal
 
 import pytest
 
-from ncs.roles.frames import HoldFrame
-from ncs.transport import codec
-
 from support import ENDLESS, SCENARIOS, Lines, leftovers, ncs, new_run_id, role_pid, started, up_args, wait_for, wait_started
 
 EIGHT = SCENARIOS / "pendulum-8-link.toml"
@@ -88,12 +85,4 @@ def test_what_many_loops_do_not_run_under_up_is_refused_in_one_line(args: tuple[
     done = ncs("up", EIGHT, *args, check=False)
     assert done.returncode == 2 and message in done.stderr and "Traceback" not in done.stderr, done.stderr
     assert len(done.stderr.strip().splitlines()) == 1
-
-
-def test_a_window_of_holds_decodes_to_its_frames() -> None:
-    entries = [(3, HoldFrame(((0, 1, 9), (2, 2, 12))), 0.5), (7, HoldFrame(((1, 5, 11),)), 0.75)]
-    payload = codec.encode_window(codec.run_tag("r"), codec.HOLD, entries, 9, ())
-    assert codec.decode_frames(payload, codec.HOLD) == (codec.run_tag("r"), entries, (9, ()))
-    with pytest.raises(codec.MalformedMessage):
-        codec.decode_frames(payload, codec.CHANNEL)
 

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from ncs.plants.model import design_for
 from ncs.roles.dataflow import ORDER
-from ncs.roles.frames import ChannelFrame, ControllerFrame, Delivery, Packet, PlantFrame, SensorFrame
+from ncs.roles.frames import ChannelFrame, ControllerFrame, Delivery, HoldFrame, Packet, PlantFrame, SensorFrame
 from ncs.runtime.local import simulate
 from ncs.transport import codec
 
@@ -45,6 +45,8 @@ def _frames_of(kind: int, dims: tuple[int, int]) -> st.SearchStrategy[object]:
                          _few(st.tuples(slots, floats)))
     if kind == codec.CHANNEL:
         return st.builds(ChannelFrame, _few(st.builds(Delivery, slots, bits)))
+    if kind == codec.HOLD:
+        return st.builds(HoldFrame, _few(st.tuples(slots, ticks, ticks)))
     return st.builds(ControllerFrame, _vector(a), _few(slots), _vector(b))
 
 
