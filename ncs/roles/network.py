@@ -92,10 +92,20 @@ class NetworkRole:
         self._last: list[dict[int, int]] = [{} for _ in self.ports]  # per loop and slot, its latest packet's tick sent
         # per loop, (slot, tick due) of the packets delivered at the last tick stepped or the next
         self._recent: list[list[tuple[int, int]]] = [[] for _ in self.ports]
+        self._queued = 0  # the loops' packets in the network now
+        # what every tick without an offer, a packet in the network or a recent delivery returns
+        self._idle: tuple[list[ChannelFrame], list[list[Hold]]] = ([ChannelFrame(())] * len(self.ports),
+                                                                   [[] for _ in self.ports])
 
     def step(self, tick: int, sensors: Sequence[SensorFrame]) -> tuple[list[ChannelFrame], list[list[Hold]]]:
         """Offer every loop's packets sent at `tick`; per loop its frame (deliveries due at tick + 1)
-        and the holds of its modes whose acknowledgement comes later than the tick after delivery."""
+        and the holds of its modes whose acknowledgement comes later than the tick after delivery
+        (both the caller's to read, not to change)."""
+        if not self._queued and not any(f.packets for f in sensors) and not any(self._recent):
+            # nothing in the network and nothing offered: the model, stepped at some ticks only
+            # (SharedNetwork.step), decides nothing now; most ticks of a run are such ticks
+            self._stepped = tick
+            return self._idle
         offers = []
         for loop, frame in enumerate(sensors):
             port = self.ports[loop]
@@ -104,8 +114,10 @@ class NetworkRole:
                 self._last[loop][p.slot] = tick
                 offers.append(Offer(loop, len(p.bits) + self._headers[loop],
                                     self._priorities[loop] * self._modes[loop] + p.slot))
-        self.queue_max = max(self.queue_max, sum(len(p.in_network) for p in self.ports))
+        self._queued += len(offers)
+        self.queue_max = max(self.queue_max, self._queued)
         step = self.network.step(tick, offers)
+        self._queued -= len(step.dropped) + len(step.delivered)
         for d in step.dropped:
             slot = d.offer.priority - self._priorities[d.offer.loop] * self._modes[d.offer.loop]
             port = self.ports[d.offer.loop]
