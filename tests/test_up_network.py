@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+from pathlib import Path
 
 import pytest
 
@@ -36,6 +37,38 @@ def test_up_of_two_loops_gives_the_summary_and_digest_of_sim(sets: tuple[str, ..
     assert up["transport"]["windows"]["network"] >= 1 and "network" in up["transport"]["cpu_s"]
     if sets == CONGESTED:  # the case is what it claims to be: drops, and delays past gamma
         assert up["network"]["dropped"] and up["network"]["delays_past_gamma"] > 0
+
+
+MIXED = """
+[[loop]]
+
+[[loop]]
+seed = 7
+disturbance = { bound = 0.1 }
+
+[[loop]]
+scenario = "scalar"
+scheme = { kind = "no-timing" }
+"""
+
+
+@pytest.mark.timeout(300)
+def test_up_of_loop_tables_of_their_own_gives_the_digest_of_sim(tmp_path: Path) -> None:
+    text = EIGHT.read_text().replace("loops = 8", "loops = 3").replace("duration = 5.0", "duration = 1.0")
+    mixed = tmp_path / "mixed.toml"
+    mixed.write_text(text + MIXED)
+    sim = json.loads(ncs("sim", mixed, "--json").stdout)
+    up = json.loads(ncs("up", mixed, "--json", timeout=240).stdout)
+    assert up["digest"] == sim["digest"] and len(up["loops"]) == 3 and up["network"] == sim["network"]
+
+
+@pytest.mark.timeout(300)
+def test_up_of_copies_each_on_its_own_channel_gives_the_digest_of_sim() -> None:
+    sets = ("--set", "network.loops=2", "--set", "duration=1")
+    sim = json.loads(ncs("sim", SCENARIOS / "pendulum.toml", *sets, "--json").stdout)
+    up = json.loads(ncs("up", SCENARIOS / "pendulum.toml", *sets, "--json", timeout=240).stdout)
+    assert up["digest"] == sim["digest"] and up["network"] is None and len(up["loops"]) == 2
+    assert {"channel.0", "channel.1"} <= set(up["transport"]["cpu_s"])  # each loop its own channel process
 
 
 @pytest.mark.timeout(600)
