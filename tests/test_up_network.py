@@ -119,3 +119,46 @@ def test_what_many_loops_do_not_run_under_up_is_refused_in_one_line(args: tuple[
     assert done.returncode == 2 and message in done.stderr and "Traceback" not in done.stderr, done.stderr
     assert len(done.stderr.strip().splitlines()) == 1
 
+
+
+def test_the_network_promises_only_what_its_queue_has_decided() -> None:
+    """Whenever every mode of a loop's sensor has a packet in flight, what `quiet_through` reads from
+    that promise holds: the sensor sends nothing through the tick it returns (packets queued for
+    several ticks). A reading that let a queued packet's mode be quiet past the
+    tick the queue has decided fails here."""
+    from ncs import api
+    from ncs.roles.dataflow import ORDER
+    from ncs.roles.promises import BLOCKED
+    from ncs.runtime.local import SharedLoops, network_designs
+    from ncs.runtime.roster import make_role
+    from ncs.transport import memory
+
+    # the eight pendulums at 8 kbit/s: delays of several ticks, mostly within gamma (at 2 kbit/s every
+    # packet is late and given up first, which hides a reading that promises too far)
+    sets = ["network.capacity=8000"]
+    design = api.design(api.load(str(EIGHT), sets))
+    designs = network_designs(design)
+    shared = SharedLoops.build(design, designs)
+    loops = [{name: make_role(name, d) for name in ORDER if name != "channel"} for d in designs]
+    promised: list[list[tuple[int, int]]] = [[] for _ in designs]  # (tick, quiet through)
+    sent: list[set[int]] = [set() for _ in designs]
+
+    def watch(i: int) -> memory.Observer:
+        sensor, modes, most = loops[i]["sensor"], len(designs[i].channel_modes), designs[i].scenario.max_delay_ticks
+
+        def seen(tick: int, frames: dict[str, object]) -> None:
+            if frames["sensor"].packets:  # type: ignore[attr-defined]
+                sent[i].add(tick)
+            if all(sensor.in_flight):  # type: ignore[attr-defined]
+                promised[i].append((tick, shared.network.quiet_through(i, (BLOCKED,) * modes, BLOCKED, most)))
+        return seen
+
+    memory.run_shared(loops, shared.network, design.scenario.ticks, [watch(i) for i in range(len(designs))])
+    ahead = 0
+    for i, made in enumerate(promised):
+        for tick, through in made:
+            assert not [k for k in sent[i] if tick < k <= through], (i, tick, through)
+            ahead += through > tick
+    # the case is what it claims to be: promises past their tick, with packets queued for more than two ticks
+    waited = [f.tick - s for p in shared.network.ports for (_, s), f in p.fates.items() if f.tick is not None]
+    assert ahead and max(waited) > 2
