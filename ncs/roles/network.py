@@ -38,6 +38,7 @@ if TYPE_CHECKING:
     from ncs.scenario import Network
     from ncs.scheme.design import Design
 
+IDLE = Step()  # the step of a tick with nothing offered and nothing in the network
 PENDING = "pending"  # a packet still in the network: delivery tick not known yet
 
 
@@ -151,6 +152,14 @@ class NetworkRole:
         self._on_step = on_step
         self.queue = 0  # packets in the network at the last step, its offers included (delivered ones too)
         self.queue_max = 0  # the most packets in the network at once (offered, not yet delivered)
+        self._stepped = -1  # the last tick stepped
+        self._last: list[dict[int, int]] = [{} for _ in self.ports]  # per loop and slot, its latest packet's tick sent
+        # per loop, (slot, tick due) of the packets delivered at the last tick stepped or the next
+        self._recent: list[list[tuple[int, int]]] = [[] for _ in self.ports]
+        self._queued = 0  # the loops' packets in the network now
+        # what every tick without an offer, a packet in the network or a recent delivery returns
+        self._idle: tuple[list[ChannelFrame], list[list[Hold]]] = ([ChannelFrame(())] * len(self.ports),
+                                                                   [[] for _ in self.ports])
 
     def slot(self, offer: Offer) -> int:
         """The channel mode of its loop an offer is a packet of (its priority is the flow's)."""
@@ -163,15 +172,25 @@ class NetworkRole:
 
     def step(self, tick: int, sensors: Sequence[SensorFrame]) -> tuple[list[ChannelFrame], list[list[Hold]]]:
         """Offer every loop's packets sent at `tick`; per loop its frame (deliveries due at tick + 1)
-        and the holds of its modes whose acknowledgement comes later than the tick after delivery."""
-        offers = []
+        and the holds of its modes whose acknowledgement comes later than the tick after delivery
+        (both the caller's to read, not to change)."""
         run = self.bounds
         if run is not None:
             run.settle(tick, lambda loop, slot, sent: self.ports[loop].fate(slot, sent))
+        if not self._queued and not any(f.packets for f in sensors) and not any(self._recent):
+            # nothing in the network and nothing offered: the model, stepped at some ticks only
+            # (SharedNetwork.step), decides nothing now; most ticks of a run are such ticks
+            self._stepped = tick
+            self.queue = 0
+            if self._on_step is not None:
+                self._on_step(tick, IDLE, self)
+            return self._idle
+        offers = []
         for loop, frame in enumerate(sensors):
             port = self.ports[loop]
             for p in frame.packets:
                 port.in_network[(p.slot, tick)] = p
+                self._last[loop][p.slot] = tick
                 offers.append(Offer(loop, len(p.bits) + self._headers[loop],
                                     self._priorities[loop] * self._modes[loop] + p.slot))
                 if run is not None:
@@ -180,9 +199,11 @@ class NetworkRole:
             for o in offers:
                 slot = self.slot(o)
                 self._held_to[(o.loop, slot, tick)] = run.now[run.flow(o.loop, slot)]
-        self.queue = sum(len(p.in_network) for p in self.ports)
-        self.queue_max = max(self.queue_max, self.queue)
+        self._queued += len(offers)
+        self.queue = self._queued
+        self.queue_max = max(self.queue_max, self._queued)
         step = self.network.step(tick, offers)
+        self._queued -= len(step.dropped) + len(step.delivered)
         for d in step.dropped:
             slot = self.slot(d.offer)
             port = self.ports[d.offer.loop]
@@ -192,8 +213,10 @@ class NetworkRole:
             port.drops[d.reason] = port.drops.get(d.reason, 0) + 1
         frames: list[list[Delivery]] = [[] for _ in self.ports]
         holds: list[list[Hold]] = [[] for _ in self.ports]
+        self._recent = [[(s, due) for s, due in recent if due >= tick] for recent in self._recent]
         for done in step.delivered:
             self._deliver(done, frames, holds)
+        self._stepped = tick
         if self._on_step is not None:
             self._on_step(tick, step, self)
         return [ChannelFrame(tuple(f)) for f in frames], holds
@@ -209,8 +232,35 @@ class NetworkRole:
         port.airtime += self.network.airtime(d.offer.bits)
         port.delivered += 1
         frames[loop].append(Delivery(slot, packet.bits))
+        self._recent[loop].append((slot, d.tick))
         if d.acked > d.tick + 1:  # the sensor reads the delivery at tick + 1 (ncs.roles.dataflow)
             holds[loop].append(Hold(slot, d.sent, d.acked))
+
+    def quiet_through(self, loop: int, promise: tuple[int, ...], blocked: int, most: int) -> int:
+        """The last tick through which loop `loop`'s sensor frames certainly hold no packet, from its
+        promise per channel mode (ncs.roles.promises), as `ChannelRole.quiet_through` reads it, with
+        what the queue has decided only: the model decides a delivery one tick ahead, so after tick t
+        a packet still in the network arrives at t + 2 at the earliest, and no later decision is
+        assumed. A blocked mode (its packet in flight) is quiet through its delivery, but no later
+        than its give-up tick (`most` = the loop's D after it left); a packet of the mode still in the
+        network, or delivered too recently for the promise to know of it, ends the mode's promise
+        there (its delivery moves z). `ncs up`'s network node resolves each loop's windows with it."""
+        port, horizon = self.ports[loop], self._stepped + 2
+        due_first: dict[int, int] = {}  # per slot, the earliest tick a packet of it is (or may be) due at
+        for slot, due in [(slot, horizon) for slot, _ in port.in_network] + self._recent[loop]:
+            due_first[slot] = min(due_first.get(slot, due), due)
+
+        def quiet(slot: int, promised: int) -> int:
+            first = due_first.get(slot)
+            if promised == blocked:
+                sent = self._last[loop].get(slot, -1)
+                fate = port.fates.get((slot, sent))
+                if fate is not None and not fate.dropped:
+                    return -1  # delivered already: the promise does not know of it yet
+                promised = sent + most  # dropped (given up D + 1 ticks after it left), or still queued
+            return promised if first is None else min(promised, first)
+
+        return min((quiet(slot, promised) for slot, promised in enumerate(promise)), default=-1)
 
     def close(self) -> None:
         pass
