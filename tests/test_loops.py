@@ -70,6 +70,44 @@ def test_a_cut_capacity_counts_delays_past_gamma_per_loop_as_broken_assumptions(
         assert bound.violations_assumed == 0
 
 
+def test_a_delay_past_gamma_and_its_recovery_packets_stay_within_the_bound_of_the_packets_offered(
+        tmp_path: Path) -> None:
+    """Eight periodic pendulums (T = 0.12 s, R = 6 bits) on a FIFO link of 23.1 kbit/s with 280 bits of
+    overhead per packet, payload in bits: all sample at once, so the last of eight 286-bit packets
+    arrives 8 x 286/23100 = 99.05 ms after it left, d = 20 ticks > D = 19: loop 7's packets pass
+    gamma at every sample, each given up and followed by a 7-bit recovery packet. Its delay is then
+    (7 x 286 + 287)/23100 = 99.09 ms, past the bound of the design's packets (99.05 ms); the bound of
+    the packets offered so far (docs/network.md, "After a give-up": sojourns stay below the give-up
+    time (D + 1) dt = 0.1 s, so one packet per loop) holds every delay, reached exactly."""
+    path = tmp_path / "p8.toml"
+    path.write_text((SCENARIOS / f"{EIGHT}.toml").read_text().replace('framing = "udp-ipv4-ppp"', "overhead = 280"))
+    s = _run(str(path), 'scheme.kind="periodic"', "scheme.period=0.12", "scheme.bits=6", "network.capacity=23100").summary
+    net = s.network
+    assert net is not None and net.unbounded == 0
+    assert [p.delays_past_gamma for p in net.per_loop] == [0] * 7 + [net.delays_past_gamma] and net.delays_past_gamma > 30
+    late = s.loops[7]
+    assert not late.assumptions_held and all(r.assumptions_held for r in s.loops[:7])
+    assert all(c.violations_assumed == 0 for c in late.broken)  # whatever broke, broke after the assumption did
+    assert late.modes[0].g_max > late.modes[0].g_min == 6  # recovery packets, longer than g
+    assert net.design_bound == pytest.approx(8 * 286 / 23100, rel=1e-12) and net.design_bound < net.delay_max
+    assert net.delay_bound == pytest.approx((7 * 286 + 287) / 23100, rel=1e-12) and net.delay_max <= net.delay_bound
+    for r, p in zip(s.loops, net.per_loop):
+        check = next(c for c in r.checks if c.scope == "network")
+        assert check.held and check.of == r.delivered and p.over_bound == 0 and p.delay_max <= p.delay_bound
+
+
+def test_after_a_give_up_a_window_too_wide_for_the_link_is_no_bound_counted_apart() -> None:
+    """At 8 kbit/s the design's bound for eight loops is 0.288 s, past the give-up time 0.1 s: once a
+    packet is given up, each loop may have a packet every 0.1 s in the FIFO, 8 x 288 bits / 0.1 s >
+    8 kbit/s, and no window bounds the queue; the deliveries after it are held to no bound, and said so."""
+    s = _run(EIGHT, "network.capacity=8000").summary
+    assert s.network is not None and s.network.delays_past_gamma > 0 and s.network.unbounded > 0
+    assert s.network.delay_bound == float("inf") and s.network.design_bound == pytest.approx(0.288, rel=1e-12)
+    checks = [next(c for c in r.checks if c.scope == "network") for r in s.loops]
+    assert all(c.held for c in checks)
+    assert any("with no finite bound, not held to one" in c.detail for c in checks)
+
+
 def test_a_full_buffer_is_a_drop_counted_per_loop() -> None:
     s = _run(EIGHT, "network.capacity=6000", "network.buffer=2").summary
     assert s.network is not None and s.network.dropped.get("full buffer", 0) > 0
@@ -131,6 +169,11 @@ def test_the_network_port_records_each_packets_fate_and_its_acknowledgement() ->
     (["network.loops=0"], "network.loops = 0: must be a whole number >= 1"),
     (['network.kind="tdma"', "network.slot=0.001", "network.slots=4"], "network.loops = 8: 8 loops need 8 slots"),
     (["channel.loss=0.1"], "channel.loss: with network.kind = \"link\" the network drops packets by its own rules"),
+    (["network.capacity=0"], "network.capacity = 0: must be a finite number > 0"),
+    (["network.capacity=-250000"], "network.capacity = -250000: must be a finite number > 0"),
+    (["network.buffer=0"], "network.buffer = 0: must be a whole number >= 1"),
+    (['network.kind="can"', "network.priorities=[3, 1, 2, 3, 4, 5, 6, 7]"],
+     "network.priorities = [3, 1, 2, 3, 4, 5, 6, 7]: 3 given twice"),
 ])
 def test_bad_input_is_one_line_naming_the_key(sets: list[str], message: str) -> None:
     done = ncs("sim", EIGHT, *[a for s in sets for a in ("--set", s)], check=False)
@@ -138,11 +181,7 @@ def test_bad_input_is_one_line_naming_the_key(sets: list[str], message: str) -> 
     assert len(done.stderr.strip().splitlines()) == 1
 
 
-def test_ncs_up_and_its_roles_refuse_many_loops_in_one_line() -> None:
-    up = ncs("up", EIGHT, check=False)
-    assert up.returncode == 2 and "network: ncs up runs one loop on its own channel" in up.stderr, up.stderr
-    role = ncs("role", "plant", EIGHT, "--run-id", "x", check=False)
-    assert role.returncode == 2 and "network: ncs role runs one loop on its own channel" in role.stderr, role.stderr
+# ncs up of many loops: tests/test_up_network.py; recording them: tests/test_loops_record.py
 
 
 def test_copies_of_a_loop_without_a_shared_network_run_each_on_its_own_channel() -> None:
@@ -175,18 +214,23 @@ def test_theory_prints_the_network_bound_with_its_terms_and_the_fixed_point() ->
 
 
 def test_capacity_counts_loops_per_scheme_confirmed_by_runs_and_refused_at_one_more() -> None:
-    """A 40 kbit/s link with UDP/IPv4/PPP framing: 288 bits a packet for every scheme here, so the
-    count is the largest N with d(N x 288 bits / 40 kbit/s) <= D = 19 ticks: 13 loops (93.6 ms,
-    19 ticks), 14 (100.8 ms) is past. Confirmed by runs of 0.5 s."""
+    """A 40 kbit/s link with UDP/IPv4/PPP framing: timing and periodic packets of 6 bits go as one
+    byte, 288 bits on the wire, so the count is the largest N with d(N x 288 bits / 40 kbit/s) <= D =
+    19 ticks: 13 loops (93.6 ms, 19 ticks), 14 (100.8 ms) is past. A no-timing packet grows with the
+    time since the one before: within a run of 0.5 s up to 12 bits (sign and the Exp-Golomb code of
+    floor(0.5/w) + 2 = 59 cells), two bytes, 296 bits: 12 loops (88.8 ms, 18 ticks: gamma* = 0.095 s),
+    13 (96.2 ms, 20 ticks) is past. Confirmed by runs of 0.5 s; one loop more has no design."""
     out = json.loads(ncs("capacity", "pendulum", "--set", "network.capacity=40000", "--set",
                          'network.framing="udp-ipv4-ppp"', "--duration", "0.5", "--json").stdout)
     rows = {r["scheme"]: r for r in out["rows"]}
     assert set(rows) == {"timing", "no-timing", "periodic"} and out["ok"] and out["duration"] == 0.5
-    for r in rows.values():
+    expected = {"timing": (13, 0.1, "0.1008 s"), "no-timing": (12, 0.095, "0.0962 s"), "periodic": (13, 0.1, "0.1008 s")}
+    for kind, r in rows.items():
+        most, gamma, past = expected[kind]
         assert {"scheme", "max_loops", "gamma", "R_s_per_loop", "utilization", "ok"} <= set(r)
-        assert r["ok"] and r["max_loops"] == 13 and r["gamma"] == pytest.approx(0.1)
-        assert "13 loops at gamma = 0.1 s: every guarantee held, 0 delays past gamma" in r["confirmed"]
-        assert "loop 0's bound is 0.1008 s" in r["beyond"]
+        assert r["ok"] and r["max_loops"] == most and r["gamma"] == pytest.approx(gamma)
+        assert f"{most} loops at gamma = {gamma:g} s: every guarantee held, 0 delays past gamma" in r["confirmed"]
+        assert r["beyond"].startswith(f"no design for {most + 1} loops: ") and f"loop 0's bound is {past}" in r["beyond"]
 
 
 def test_capacity_needs_a_network_and_names_the_key() -> None:
@@ -283,3 +327,50 @@ def test_a_bad_loop_table_is_one_line_naming_it(tmp_path: Path, old: str, new: s
     assert old in MIXED
     done = ncs("sim", _mixed(tmp_path, MIXED.replace(old, new, 1)), check=False)
     assert done.returncode == 2 and message in done.stderr and "Traceback" not in done.stderr, done.stderr
+
+
+def test_no_timing_packets_stay_within_the_longest_the_bound_counts() -> None:
+    """A no-timing packet grows with the time since the one before; the design's bound counts the
+    longest a run of its duration can send (ncs.scheme.cells.Cells.longest), so no packet of the run
+    is longer and the bound each delivery is held to is the design's."""
+    s = _run(EIGHT, 'scheme.kind="no-timing"').summary
+    assert s.network is not None and s.network.unbounded == 0 and s.network.delays_past_gamma == 0
+    assert s.network.delay_bound == s.network.design_bound
+
+
+def test_sweep_and_compare_take_loops_and_capacity_as_axes(tmp_path: Path) -> None:
+    """network.loops=1:8:4 is 1, 3, 6 and 8 loops (a whole-number key's axis is rounded); every run's
+    row carries its network's longest delay and derived bound, and a comparison's runs do too."""
+    out = tmp_path / "sweep"
+    ncs("sweep", EIGHT, "--set", "network.loops=1:8:4", "--set", "network.capacity=20000:250000:2",
+        "--set", "duration=0.5", "--no-record", "--out", str(out))
+    rows = json.loads((out / "sweep.json").read_text())["rows"]
+    assert [(r["network.loops"], r["network.capacity"]) for r in rows] == [
+        (n, c) for n in (1.0, 3.0, 6.0, 8.0) for c in (20000.0, 250000.0)]
+    for r in rows:
+        assert r["loops"] == r["network.loops"] and r["error"] == "" and r["ok"]
+        assert 0 <= r["delay_max"] <= r["delay_bound"] == pytest.approx(r["loops"] * 288 / r["network.capacity"])
+    compared = tmp_path / "compare"
+    ncs("compare", EIGHT, "--set", "network.loops=2:8:2", "--set", "duration=0.5", "--schemes", "timing,no-timing",
+        "--disturbance", "scenario", "--out", str(compared))
+    runs = json.loads((compared / "compare.json").read_text())["runs"]
+    assert sorted((r["scheme.kind"], r["loops"]) for r in runs) == [("no-timing", 2), ("no-timing", 8),
+                                                                    ("timing", 2), ("timing", 8)]
+    assert all(0 <= r["delay_max"] <= r["delay_bound"] for r in runs)
+    refused = ncs("sweep", EIGHT, "--set", "network.loops=1:2:2", "--out", str(tmp_path / "rec"), check=False)
+    assert refused.returncode == 2 and "record: a sweep does not record a run of many loops" in refused.stderr
+
+
+@pytest.mark.parametrize("loops", [2, 5, 8])
+@pytest.mark.parametrize("order", ["by loop", "reversed"])
+def test_can_bound_never_below_a_measured_delay_of_a_run(loops: int, order: str) -> None:
+    """Pendulums on a 125 kbit/s CAN bus, identifiers by loop or reversed: every delivery of every
+    loop within the worst-case response time derived for its identifier (a finite bound, checked)."""
+    ids = list(range(loops)) if order == "by loop" else list(range(loops))[::-1]
+    s = _run("pendulum", 'network.kind="can"', "network.capacity=125000", f"network.loops={loops}",
+             f"network.priorities={ids}", "duration=2").summary
+    assert s.network is not None and s.network.unbounded == 0 and s.network.delays_past_gamma == 0
+    for r, p in zip(s.loops, s.network.per_loop):
+        check = next(c for c in r.checks if c.scope == "network")
+        assert check.held and not check.skipped and check.of == r.delivered > 0
+        assert p.delay_max <= p.delay_bound == p.design_bound < float("inf")

@@ -39,15 +39,24 @@ def model(net: Network, loops: int, dt: float, seed: int) -> SharedNetwork:
     return network_model(net).model(loops, dt, seed)
 
 
-def bounds(net: Network, flows: list[Flow]) -> list[DelayBound]:
-    """Every flow's bound on the network `net` describes, in the order of `flows`."""
+def bounds(net: Network, flows: list[Flow], spacing: Sequence[Fraction] | None = None) -> list[DelayBound]:
+    """Every flow's bound on the network `net` describes, in the order of `flows`. `spacing`: None
+    while no packet has been given up; else per flow the shortest time between two of its packets
+    in the network at once, (D + 1) dt (the kind's `bound_after_give_up`: a FIFO link's window then
+    grows, ncs.network.link.link_bound; the other analyses rest on one packet per flow and derive
+    no bound past a give-up)."""
     kind = network_model(net)
+
+    def analyse(i: int) -> DelayBound:
+        return kind.bound(flows, i) if spacing is None else kind.bound_after_give_up(flows, i, spacing)
+
     if kind.uses_periods:
-        return [kind.bound(flows, i) for i in range(len(flows))]
-    first: dict[int, DelayBound] = {}  # FIFO and TDMA: flows of equal bits have equal bounds
+        return [analyse(i) for i in range(len(flows))]
+    first: dict[tuple[int, Fraction | None], DelayBound] = {}  # FIFO and TDMA: alike flows have alike bounds
     out = []
     for i, f in enumerate(flows):
-        known = first.setdefault(f.bits, kind.bound(flows, i)) if f.bits not in first else first[f.bits]
+        key = (f.bits, None if spacing is None else spacing[i])
+        known = first[key] if key in first else first.setdefault(key, analyse(i))
         out.append(DelayBound(loop=f.loop, terms=known.terms, why=known.why, analysis=known.analysis))
     return out
 
@@ -78,8 +87,10 @@ class Traffic:
 
 
 def traffic_of(sc: Scenario, modes: Sequence[ChannelMode], header: int) -> Traffic:
-    """A loop's flows at its design: per channel mode g + the mode header bits, the minimum inter-arrival."""
-    return Traffic(gamma=sc.channel.gamma, D=sc.max_delay_ticks, bits=tuple(cm.g + header for cm in modes),
+    """A loop's flows at its design: per channel mode its longest packet in a run of the scenario's
+    duration (g for a fixed-size code; ChannelMode.longest) + the mode header bits, the minimum inter-arrival."""
+    return Traffic(gamma=sc.channel.gamma, D=sc.max_delay_ticks,
+                   bits=tuple(cm.longest(sc.duration) + header for cm in modes),
                    periods=tuple(min_interarrival(cm, sc.dt) for cm in modes))
 
 
@@ -222,5 +233,11 @@ def capacity(sc: Scenario, most: int = MAX_LOOPS, most_gamma: float | None = Non
     while hi - lo > 1:
         mid = (lo + hi) // 2
         lo, hi = (mid, hi) if point(mid).found else (lo, mid)
-    beyond = point(hi) if hi <= most else point(lo)
+    if hi <= most:
+        beyond = point(hi)
+    elif net.kind == "tdma" and net.slots is not None and hi > net.slots:  # the cycle is full: no design
+        beyond = FixedPoint(loops=hi, gamma=None, D=None, bounds=(), bits=(),
+                            why=f"network.slots = {net.slots}: {hi} loops need {hi} slots")
+    else:  # the search's own cap: not shown failing
+        beyond = point(lo)
     return Capacity(scheme=sc.scheme.kind, max_loops=lo, point=point(lo) if lo else None, beyond=beyond)

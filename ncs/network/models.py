@@ -5,13 +5,14 @@ a built-in name or a user's "module:Class", docs/plugins.md), which makes the mo
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from fractions import Fraction
 
 from ncs import plugins
 from ncs.errors import ScenarioError
-from ncs.network.base import DelayBound, Flow, SharedNetwork
+from ncs.network.base import DelayBound, Flow, SharedNetwork, Time, unbounded
 from ncs.network.can import Can, can_bound
-from ncs.network.link import FRAMINGS, Link, LinkSpec, link_bound
+from ncs.network.link import AFTER_GIVE_UP, FRAMINGS, Link, LinkSpec, link_bound
 from ncs.network.tdma import Tdma, TdmaSpec, tdma_bound
 from ncs.scenario import NETWORK_KINDS, Network
 
@@ -47,6 +48,13 @@ class NetworkModel(plugins.PlugIn):
         """Flow i's worst-case delay among `flows`, with its terms."""
         raise NotImplementedError
 
+    def bound_after_give_up(self, flows: list[Flow], i: int, spacing: Sequence[Time]) -> DelayBound:
+        """Flow i's worst-case delay once packets are given up, so that a flow may have several
+        packets in the network at once, at least `spacing[j]` apart for flow j ((D + 1) dt:
+        docs/network.md, "After a give-up"). By default none is derived: the analysis rests on one
+        packet per flow (a FIFO link overrides it)."""
+        return unbounded(flows[i].loop, AFTER_GIVE_UP, self.bound(flows, i).analysis)
+
     @property
     def uses_periods(self) -> bool:
         """Whether the bound looks at the flows' inter-arrival times (a priority analysis does; FIFO
@@ -80,6 +88,9 @@ class LinkNetwork(NetworkModel):
 
     def bound(self, flows: list[Flow], i: int) -> DelayBound:
         return link_bound(self._spec, flows, i)
+
+    def bound_after_give_up(self, flows: list[Flow], i: int, spacing: Sequence[Time]) -> DelayBound:
+        return link_bound(self._spec, flows, i, spacing)
 
 
 class CanNetwork(NetworkModel):

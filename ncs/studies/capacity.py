@@ -16,7 +16,7 @@ covers [0, T), so its packets grow with T).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -40,7 +40,7 @@ class CapacityRow:
     R_s_per_loop: float | None  # bit/s, the mean over the confirmation run's loops
     utilization: float | None  # of the network, in the confirmation run
     confirmed: str  # what the run at max_loops showed ("" when none ran)
-    beyond: str  # why max_loops + 1 loops have no design
+    beyond: str  # why max_loops + 1 loops fail: "no design for N loops: ..." (no gamma covers the bound there)
     ok: bool  # a design at max_loops, its run held every guarantee with no delay past gamma, none at + 1
 
     def to_dict(self) -> dict[str, Any]:
@@ -88,8 +88,8 @@ def for_scheme(sc: scenario.Scenario, kind: str) -> scenario.Scenario:
     return scenario.with_values(sc, {KIND: kind}, f"--schemes {kind}")
 
 
-def row(sc: scenario.Scenario, kind: str, run: bool) -> CapacityRow:
-    """One scheme's capacity, its confirmation run at max_loops (when `run`), and the failure at + 1."""
+def row(sc: scenario.Scenario, kind: str, run: Callable[[int], bool]) -> CapacityRow:
+    """One scheme's capacity, its confirmation run at max_loops (when `run(max_loops)`), and the failure at + 1."""
     try:
         at = for_scheme(sc, kind)
     except ScenarioError as exc:
@@ -97,14 +97,15 @@ def row(sc: scenario.Scenario, kind: str, run: bool) -> CapacityRow:
                            utilization=None, confirmed="", beyond=f"no design: {exc}", ok=False)
     cap = fixed_point.capacity(at)
     point = cap.point
-    beyond = cap.beyond.why or f"{cap.beyond.loops} loops: the largest count ncs searches"
+    beyond = (f"no design for {cap.beyond.loops} loops: {cap.beyond.why}" if not cap.beyond.found else
+              f"{cap.beyond.loops} loops: the largest count ncs searches, not shown failing")
     if point is None or point.gamma is None:
         return CapacityRow(scheme=kind, max_loops=0, gamma=None, delay_bound=None, R_s_per_loop=None,
                            utilization=None, confirmed="", beyond=beyond, ok=False)
     bound = point.worst.seconds
-    if not run:
+    if not run(cap.max_loops):
         return CapacityRow(scheme=kind, max_loops=cap.max_loops, gamma=point.gamma, delay_bound=bound,
-                           R_s_per_loop=None, utilization=None, confirmed="not run (--no-run)", beyond=beyond,
+                           R_s_per_loop=None, utilization=None, confirmed="not run", beyond=beyond,
                            ok=not cap.beyond.found)
     confirm = scenario.with_values(at, {"network.loops": cap.max_loops, "channel.gamma": point.gamma},
                                    f"ncs capacity, {kind} at {cap.max_loops} loops")
@@ -127,7 +128,7 @@ def capacity(sc: scenario.Scenario, schemes: Sequence[str] = SCHEMES, duration: 
              run: bool = True) -> CapacityReport:
     """Per scheme, the most copies of the loop the scenario's network carries (module docstring)."""
     sc = on_a_link(sc if duration is None else scenario.with_values(sc, {"duration": duration}, "--duration"))
-    rows = tuple(row(sc, kind, run) for kind in schemes)
+    rows = tuple(row(sc, kind, lambda n: run) for kind in schemes)
     return CapacityReport(scenario=sc.name, network=conditions(sc.network), duration=sc.duration, rows=rows)
 
 

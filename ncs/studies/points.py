@@ -19,12 +19,15 @@ import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ncs.errors import RunError
 from ncs.scenario import Scenario
-from ncs.studies.sweep import NOT_RUN, Task, failed_row, row_of, scenario_of
-from ncs.verdict.summary import RunSummary
+from ncs.studies.sweep import NOT_RUN, Task, failed_row, loops_row, row_of, scenario_of
+from ncs.verdict.summary import LoopsSummary, RunSummary
+
+if TYPE_CHECKING:
+    from ncs.scheme.design import Design
 
 RUNNERS = ("sim", "up")
 STOP_EVERY = 256  # ticks between two looks at the stop flag: a few µs a look, against ~20 µs a tick
@@ -59,9 +62,23 @@ def run_sim(task: Task, stopped: Callable[[], bool]) -> dict[str, Any]:
 
     sc = scenario_of(task)
     cpu = time.process_time()
-    result = simulate(design_for(sc), [check], record=task.record, text=task.text)  # a file finished however it ends
+    design = design_for(sc)
+    if sc.network.shared or sc.loop:  # many loops, or one on a shared network
+        return {**loops_row(task, run_loops(design, stopped)), "cpu_seconds": time.process_time() - cpu}
+    result = simulate(design, [check], record=task.record, text=task.text)  # a file finished however it ends
     # CPU time beside the sweep's wall time says what a shared machine's load did to it
     return {**row_of(task, result.summary), "cpu_seconds": time.process_time() - cpu}
+
+
+def run_loops(design: Design, stopped: Callable[[], bool]) -> LoopsSummary:
+    """A point of many loops on one network (ncs.runtime.local.simulate_network), unrecorded (the
+    sweep refuses to record one: ncs.studies.sweep.check_recordings); a stop is seen before it
+    starts (it runs to its end: no tick hook)."""
+    from ncs.runtime.local import simulate_network
+
+    if stopped():
+        raise PointStopped("stopped with the sweep before it started")
+    return simulate_network(design).summary
 
 
 def up_timeout(sc: Scenario) -> float:
