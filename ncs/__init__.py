@@ -68,6 +68,7 @@ if TYPE_CHECKING:
         inter_event_lower,
         trigger_rate_upper,
     )
+    from ncs.studies.capacity import CapacityReport, CapacityRow
     from ncs.studies.compare import CompareRow, Comparison
     from ncs.verdict.summary import Check, ModeSummary, ModeTheory, RunSummary, StateSummary
 
@@ -83,6 +84,7 @@ _FROM = {
     "ncs.scheme.theory": ("Bound", "Condition", "data_rate_complex", "data_rate_real", "error_bound", "growth",
                           "inter_event_lower", "trigger_rate_upper"),
     "ncs.studies.compare": ("CompareRow", "Comparison"),
+    "ncs.studies.capacity": ("CapacityReport", "CapacityRow"),
     # a user's own laws (docs/plugins.md): channel.delay, channel.loss, plant.disturbance = "module:Class"
     "ncs.network.delay": ("DelayLaw",),
     "ncs.network.loss": ("LossLaw",),
@@ -93,7 +95,8 @@ _FROM = {
 }
 _WHERE = {name: module for module, names in _FROM.items() for name in names}
 # the names of _FROM, spelled out for readers and linters
-__all__ = ["Bound", "ChannelMode", "Check", "CompareRow", "Comparison", "Condition", "DelayLaw", "DisturbanceLaw",
+__all__ = ["Bound", "CapacityReport", "CapacityRow", "ChannelMode", "Check", "CompareRow", "Comparison", "Condition",
+           "DelayLaw", "DisturbanceLaw",
            "Fate", "Limits", "LoopsRun", "LossLaw", "ModeContext", "ModeSummary", "ModeTheory", "NetworkModel", "Params", "Run",
            "RunError", "RunSummary", "Scenario", "ScenarioError", "Scheme", "Sent", "StateSummary", "Sweep",
            "TheoryReport", "__version__", "capacity", "compare", "data_rate_complex", "data_rate_real",

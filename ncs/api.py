@@ -283,6 +283,35 @@ class LoopsRun:
         """Every loop completed and every guarantee of every loop held."""
         return all(s.ticks == self.planned for s in self.loops) and self.summary.ok
 
+    def to_pandas(self) -> pandas.DataFrame:
+        """A row per loop: its seed, digest, R_s, packets, verdict, and what the network did to its
+        packets (delay_max, the delay_bound it was held to, design_bound, delays_past_gamma, dropped)."""
+        from ncs.verdict.display import loops_rows
+
+        return display.pandas_module().DataFrame(loops_rows(self.summary))
+
+    def plot(self) -> Figure:
+        """Each loop's longest delay against the bound it was held to and its gamma, and its R_s
+        (ncs.record.plots.loops_figure)."""
+        from ncs.record.plots import loops_figure
+
+        return loops_figure(self.summary)
+
+    def __repr__(self) -> str:
+        s = self.summary
+        where = "each on its own channel" if s.network is None else f"on one {s.network.kind}"
+        return f"<ncs.LoopsRun {s.scenario}: {len(s.loops)} loops {where}, digest {s.digest}, {'ok' if self.ok else 'NOT ok'}>"
+
+    def __str__(self) -> str:
+        from ncs.verdict.report import format_loops
+
+        return format_loops(self.summary)
+
+    def _repr_html_(self) -> str:
+        from ncs.verdict.display import loops_card
+
+        return loops_card(repr(self)[1:-1], self.summary)
+
 
 def simulate_network(scenario: Scenario | Design | Loops, *, record: str | Path | LoopsRecorder | None = None,
                      observers: Sequence[Observer] = (), live: tuple[str, int] | int | None = None,

@@ -38,10 +38,11 @@ class DelayLaw(ChannelLaw):
     key = "channel.delay"
 
     def delay(self, tick: int, packet: Sent) -> int:
-        """The whole ticks d >= 1 the packet sent at `tick` takes."""
+        """The whole ticks d >= 1 that `packet`, sent at `tick`, takes."""
         raise NotImplementedError
 
     def apply(self, packet: Sent, fate: Fate) -> Fate:
+        """`fate` (the laws before this one's verdict on `packet`) with this law's delay, checked whole."""
         d = self.delay(fate.sent, packet)
         if type(d) is not int or d < 1:
             raise ScenarioError(f"{self.key} = {type(self).__name__}: gave d = {d!r} for a packet sent at tick "

@@ -23,13 +23,19 @@ class Sent(Protocol):
     """A packet as a channel law sees it (ncs.roles.frames.Packet)."""
 
     @property
-    def slot(self) -> int: ...  # which channel mode sent it
+    def slot(self) -> int:
+        """Which channel mode sent it."""
+        ...
 
     @property
-    def bits(self) -> str: ...  # its payload, '0'/'1' characters
+    def bits(self) -> str:
+        """Its payload, '0'/'1' characters."""
+        ...
 
     @property
-    def t_s(self) -> float: ...  # the triggering time its bits encode (only the adversarial delay reads it)
+    def t_s(self) -> float:
+        """The triggering time its bits encode (only the adversarial delay reads it)."""
+        ...
 
 
 @dataclass(frozen=True)

@@ -29,10 +29,11 @@ class LossLaw(ChannelLaw):
     key = "channel.loss"
 
     def lost(self, packet: Sent, fate: Fate) -> bool:
-        """Whether the channel loses this packet."""
+        """Whether the channel loses `packet`, whose `fate` so far the laws before this one decided."""
         raise NotImplementedError
 
     def apply(self, packet: Sent, fate: Fate) -> Fate:
+        """`fate` (the laws before this one's verdict on `packet`) lost too if this law loses it."""
         lost = self.lost(packet, fate)  # asked for every packet: its stream does not hang on the others
         return Fate(fate.sent, fate.delay, fate.lost or bool(lost))
 

@@ -41,16 +41,16 @@ class NetworkModel(plugins.PlugIn):
         self.params = params
 
     def model(self, loops: int, dt: float, seed: int) -> SharedNetwork:
-        """The network a run of `loops` loops steps, on the tick grid dt (`seed`: its random phase)."""
+        """The network a run of `loops` loops steps, on the tick grid `dt` s (`seed`: its random phase)."""
         raise NotImplementedError
 
     def bound(self, flows: list[Flow], i: int) -> DelayBound:
-        """Flow i's worst-case delay among `flows`, with its terms."""
+        """Flow `i`'s worst-case delay among `flows`, with its terms."""
         raise NotImplementedError
 
     def bound_after_give_up(self, flows: list[Flow], i: int, spacing: Sequence[Time]) -> DelayBound:
-        """Flow i's worst-case delay once packets are given up, so that a flow may have several
-        packets in the network at once, at least `spacing[j]` apart for flow j ((D + 1) dt:
+        """Flow `i`'s worst-case delay among `flows` once packets are given up, so that a flow may have
+        several packets in the network at once, at least `spacing` [j] apart for flow j ((D + 1) dt:
         docs/network.md, "After a give-up"). By default none is derived: the analysis rests on one
         packet per flow (a FIFO link overrides it)."""
         return unbounded(flows[i].loop, AFTER_GIVE_UP, self.bound(flows, i).analysis)

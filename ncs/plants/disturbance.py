@@ -52,7 +52,7 @@ class DisturbanceLaw(plugins.PlugIn):
         self.size = plant.m if plant.w_through_u else plant.n  # how many elements w has
 
     def draw(self, tick: int, x: Vector, inputs: Mapping[str, object]) -> Vector:
-        """w over [t_k, t_{k+1}) for k = `tick`, knowing x(t_k) and the plant role's inputs."""
+        """w over [t_k, t_{k+1}) for k = `tick`, knowing `x` = x(t_k) and the plant role's `inputs`."""
         raise NotImplementedError
 
     def mode_bound(self, cm: ChannelMode) -> float:

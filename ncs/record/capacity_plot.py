@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ncs.record.figures_plot import legend_outside, panels_side_by_side, save
+from ncs.record.figures_plot import legend_outside, new_figure, panels_side_by_side, save
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -65,3 +65,20 @@ def draw_capacity_figure(title: str, footer: str,
     legend_outside(axes[-1])
     fig.tight_layout(rect=(0, 0.08, 1, 1))
     return fig, rows
+
+
+def report_figure(report: Any) -> Any:
+    """`ncs.capacity`'s result (a CapacityReport): the most loops each scheme carries, a bar each,
+    its gamma* and whether a run confirmed it written on the bar; the network and T in the title."""
+    fig = new_figure(figsize=(6, 3.6))
+    ax = fig.subplots()
+    rows = report.rows
+    ax.bar([r.scheme for r in rows], [r.max_loops for r in rows], color=[f"C{i}" for i in range(len(rows))])
+    for i, r in enumerate(rows):
+        note = ("no loop" if r.gamma is None else f"gamma* {r.gamma:.3g} s") + ("" if r.ok else ", NOT confirmed")
+        ax.annotate(note, (i, r.max_loops), ha="center", va="bottom", fontsize=8)
+    ax.set_ylabel("loops carried (count)")
+    ax.set_xlabel("scheme")
+    ax.set_title(f"{report.scenario}: loops on {report.network}; runs of T = {report.duration:g} s", fontsize=8)
+    fig.tight_layout()
+    return fig

@@ -27,11 +27,12 @@ from ncs.record.figures_plot import (
     real_rate_figure,
     save,
 )
+from ncs.verdict.display import loops_rows
 from ncs.verdict.guarantees import JUMP
 
 if TYPE_CHECKING:
     from ncs.record.trace import Trace
-    from ncs.verdict.summary import RunSummary, TheoryReport
+    from ncs.verdict.summary import LoopsSummary, RunSummary, TheoryReport
 
 
 def run_figures(a: Analysis, out: str | Path, *, signed: bool = False,
@@ -315,5 +316,31 @@ def theory_figure(t: TheoryReport) -> Any:
     ax.set_xscale("log")
     ax.set_xlabel("rate (bit/s), log scale; hatched: hypotheses fail, not a bound")
     ax.set_title(f"{t.scenario}: the paper's rate bounds", fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def loops_figure(s: LoopsSummary) -> Any:
+    """A run of many loops: per loop, its longest delay against the bound the network held it to
+    and its gamma (left), and its R_s (right)."""
+    rows = loops_rows(s)
+    loops = [r["loop"] for r in rows]
+    fig = new_figure(figsize=(10, 3.8))
+    left, right = fig.subplots(1, 2)
+    left.bar(loops, [r["delay_max"] or 0.0 for r in rows], color="C0", label="longest delay")
+    if s.network is not None:
+        left.plot(loops, [r["delay_bound"] for r in rows], "_", color="C3", ms=18, mew=2, label="derived bound")
+    left.plot(loops, [r["gamma"] for r in rows], "_", color="k", ms=18, mew=1, label="gamma")
+    left.set_xlabel("loop")
+    left.set_ylabel("delay (s)")
+    left.set_title("each loop's longest delay", fontsize=9)
+    left.legend(fontsize=8)
+    right.bar(loops, [r["R_s"] for r in rows], color="C2")
+    right.set_xlabel("loop")
+    right.set_ylabel("R_s (bit/s)")
+    right.set_title("each loop's information transmission rate", fontsize=9)
+    where = "each on its own channel" if s.network is None else \
+        f"{s.network.kind}, {s.network.capacity:g} bit/s, {s.network.delays_past_gamma} delays past gamma"
+    fig.suptitle(f"{s.scenario}: {len(rows)} loops, {where}", fontsize=10)
     fig.tight_layout()
     return fig

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ncs import scenario
 from ncs.errors import ScenarioError
@@ -27,6 +27,11 @@ from ncs.plants.model import design_for
 from ncs.runtime.local import simulate_network
 from ncs.studies.compare import KIND, SCHEMES, periodic_point
 from ncs.studies.sweep import at_point
+from ncs.verdict import display
+
+if TYPE_CHECKING:
+    import pandas
+    from matplotlib.figure import Figure
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -44,11 +49,15 @@ class CapacityRow:
     ok: bool  # a design at max_loops, its run held every guarantee with no delay past gamma, none at + 1
 
     def to_dict(self) -> dict[str, Any]:
+        """The row as `ncs capacity --json` prints it."""
         return {f: getattr(self, f) for f in self.__dataclass_fields__}
 
 
 @dataclass(frozen=True, kw_only=True)
 class CapacityReport:
+    """`ncs.capacity`'s result (what `ncs capacity` prints): per scheme a CapacityRow, the most
+    loops the network carries, confirmed by runs of `duration` s; `network` its conditions."""
+
     scenario: str
     network: str  # the network's conditions: kind, capacity, framing or overhead, propagation
     duration: float  # s of each confirmation run
@@ -56,9 +65,39 @@ class CapacityReport:
 
     @property
     def ok(self) -> bool:
+        """Every scheme's count was confirmed (CapacityRow.ok)."""
         return all(r.ok for r in self.rows)
 
+    def to_pandas(self) -> pandas.DataFrame:
+        """A row per scheme (CapacityRow's fields): max_loops, gamma, delay_bound, R_s_per_loop,
+        utilization numbers; confirmed and beyond the runs' and the count's own words."""
+        return display.pandas_module().DataFrame([r.to_dict() for r in self.rows])
+
+    def plot(self) -> Figure:
+        """The most loops each scheme carries, a bar each, its gamma* written on it
+        (ncs.record.capacity_plot.report_figure)."""
+        from ncs.record.capacity_plot import report_figure
+
+        return report_figure(self)
+
+    def __repr__(self) -> str:
+        counts = ", ".join(f"{r.scheme} {r.max_loops}" for r in self.rows)
+        return f"<ncs.CapacityReport {self.scenario}: {counts} loops; {'ok' if self.ok else 'NOT ok'}>"
+
+    def __str__(self) -> str:
+        return format_report(self)
+
+    def _repr_html_(self) -> str:
+        head = ("scheme", "max_loops", "gamma* (s)", "derived bound (s)", "R_s per loop (bit/s)", "utilization", "ok",
+                "one more")
+        rows = [(r.scheme, r.max_loops, display.number(r.gamma), display.number(r.delay_bound),
+                 display.number(r.R_s_per_loop), display.number(r.utilization), "yes" if r.ok else "NO", r.beyond)
+                for r in self.rows]
+        return display.card(f"{repr(self)[1:-1]}; on {self.network}; runs of T = {self.duration:g} s",
+                            [display.table(head, rows)])
+
     def to_dict(self) -> dict[str, Any]:
+        """The report as `ncs capacity --json` prints it."""
         return {"scenario": self.scenario, "network": self.network, "duration": self.duration, "ok": self.ok,
                 "rows": [r.to_dict() for r in self.rows]}
 

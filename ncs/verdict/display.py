@@ -142,3 +142,39 @@ def sweep_card(title: str, points: Sequence[Mapping[str, Any]], keys: Sequence[s
              number(p["R_s_necessary"]) + ("" if p["R_s_necessary_valid"] else " (n/a)"), number(p["data_rate"]),
              p["runs_not_ok"]) for p in points]
     return card(title, [table(head, rows), f"<div>{html.escape(verdict(checks))}</div>", broken_checks(checks)])
+
+
+LOOP_HEAD = ("loop", "seed", "digest", "R_s (bit/s)", "packets", "delay max (s)", "held to (s)", "past gamma", "checks")
+
+
+def loops_rows(s: Any) -> list[dict[str, Any]]:
+    """A run of many loops (`s` its LoopsSummary) as a row per loop: its own figures, and what the
+    shared network did to its packets (delay max, the bound it was held to, delays past gamma)."""
+    per = {n.loop: n for n in s.network.per_loop} if s.network is not None else {}
+    rows = []
+    for i, r in enumerate(s.loops):
+        net = per.get(i)
+        rows.append({"loop": i, "seed": r.seed, "digest": r.digest, "R_s": r.R_s, "packets": r.packets,
+                     "delivered": r.delivered, "ok": r.ok, "assumptions_held": r.assumptions_held,
+                     "delay_max": None if net is None else net.delay_max,
+                     "delay_bound": None if net is None else net.delay_bound,
+                     "design_bound": None if net is None else net.design_bound,
+                     "delays_past_gamma": sum(m.delays_over_gamma for m in r.modes),
+                     "dropped": 0 if net is None else sum(net.dropped.values()),
+                     "utilization": None if net is None else net.utilization, "gamma": r.gamma})
+    return rows
+
+
+def loops_card(title: str, s: Any) -> str:
+    """A run of many loops' HTML: the network's line, a line per loop, the broken checks."""
+    parts = []
+    if (net := s.network) is not None:
+        parts.append(table(("network", "loops", "capacity (bit/s)", "delay max (s)", "derived bound (s)",
+                            "past gamma", "dropped", "utilization"),
+                           [(net.kind, net.loops, number(net.capacity), number(net.delay_max), number(net.delay_bound),
+                             net.delays_past_gamma, sum(net.dropped.values()), number(net.utilization))]))
+    rows = [(r["loop"], r["seed"], r["digest"], number(r["R_s"]), r["packets"], number(r["delay_max"]),
+             number(r["delay_bound"]), r["delays_past_gamma"], verdict(c for c in s.loops[r["loop"]].all_checks))
+            for r in loops_rows(s)]
+    parts += [table(LOOP_HEAD, rows), broken_checks(s.broken)]
+    return card(title, parts)
