@@ -88,7 +88,9 @@ def shown_text(output: NotebookNode) -> str:
 
 
 def draws(example: Path) -> bool:
-    return "plt." in example.read_text()
+    """Whether an example draws: with pyplot, or a result's own plot() (a Figure it shows)."""
+    text = example.read_text()
+    return "plt." in text or ".plot()" in text
 
 
 def test_the_examples_open_as_notebooks():

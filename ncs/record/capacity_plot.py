@@ -78,7 +78,7 @@ def report_figure(report: Any) -> Any:
         note = ("no loop" if r.gamma is None else f"gamma* {r.gamma:.3g} s") + ("" if r.ok else ", NOT confirmed")
         ax.annotate(note, (i, r.max_loops), ha="center", va="bottom", fontsize=8)
     ax.set_ylabel("loops carried (count)")
-    ax.set_xlabel("scheme")
+    ax.set_xlabel("scheme (scheme.kind)")
     ax.set_title(f"{report.scenario}: loops on {report.network}; runs of T = {report.duration:g} s", fontsize=8)
     fig.tight_layout()
     return fig

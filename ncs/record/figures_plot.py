@@ -11,7 +11,10 @@ LaTeX labels. matplotlib is imported lazily with the file-only Agg backend.
 from __future__ import annotations
 
 import csv
+import importlib
 import math
+import os
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,7 +40,19 @@ def new_figure(**kw: Any) -> Any:
     once dropped. Saved, it renders with Agg whatever the backend."""
     from matplotlib.figure import Figure
 
+    _inline_shown()
     return Figure(**kw)
+
+
+def _inline_shown() -> None:
+    """In a Jupyter kernel on the inline backend, have IPython show a bare Figure left as a cell's
+    last expression: that backend registers its formatter when pyplot first loads it, and a
+    notebook that never imported pyplot would otherwise show only the Figure's repr."""
+    # the kernel names its backend in MPLBACKEND (ipykernel sets it, or the user did): read there,
+    # since asking matplotlib would resolve and load the backend
+    backend = os.environ.get("MPLBACKEND", "")
+    if "ipykernel" in sys.modules and backend.startswith("module://") and "inline" in backend:
+        importlib.import_module(backend.removeprefix("module://"))  # on import it registers its formatter
 
 
 def panels_side_by_side(n: int, height: float) -> tuple[Any, Any]:

@@ -331,12 +331,12 @@ def loops_figure(s: LoopsSummary) -> Any:
     if s.network is not None:
         left.plot(loops, [r["delay_bound"] for r in rows], "_", color="C3", ms=18, mew=2, label="derived bound")
     left.plot(loops, [r["gamma"] for r in rows], "_", color="k", ms=18, mew=1, label="gamma")
-    left.set_xlabel("loop")
+    left.set_xlabel("loop (index)")
     left.set_ylabel("delay (s)")
     left.set_title("each loop's longest delay", fontsize=9)
     left.legend(fontsize=8)
     right.bar(loops, [r["R_s"] for r in rows], color="C2")
-    right.set_xlabel("loop")
+    right.set_xlabel("loop (index)")
     right.set_ylabel("R_s (bit/s)")
     right.set_title("each loop's information transmission rate", fontsize=9)
     where = "each on its own channel" if s.network is None else \
