@@ -511,13 +511,6 @@ class Channel(_Section):
         return self
 
     @property
-    def delay_name(self) -> str:
-        """The delay law as a summary names it: "uniform", "trace", "uniform up to 0.3 s"."""
-        if isinstance(self.delay, PluginLaw):
-            return self.delay.kind
-        return self.delay if isinstance(self.delay, str) else f"uniform up to {self.delay.max:g} s"
-
-    @property
     def lossy(self) -> bool:
         """Whether the channel may lose a packet (a plug-in loss law may)."""
         return isinstance(self.loss, (GilbertLoss, PluginLaw)) or self.loss > 0

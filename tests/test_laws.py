@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import os
 import subprocess
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -255,3 +256,46 @@ def test_a_law_given_as_its_class_is_taken_as_its_module_class_and_allowed(monke
     assert ncs.simulate(sc).summary.ticks == sc.ticks
     with pytest.raises(ncs.ScenarioError, match=r"plant\.disturbance\.kind: TwoLevel is not a subclass of ncs\.DisturbanceLaw"):
         ncs.load("scalar", {"plant.disturbance.kind": own_laws.TwoLevel})
+
+
+def _read_back(summary: ncs.RunSummary) -> ncs.RunSummary:
+    """`summary` through its JSON (the form `ncs sim --json` and `ncs up` hand on) and back."""
+    return ncs.RunSummary.from_dict(json.loads(json.dumps(summary.to_dict())))
+
+
+def test_a_summary_keeps_a_plugin_loss_and_delay_law_typed_through_its_json(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A summary holds its channel's laws as their kind and parameters, not as the words it prints:
+    a plug-in loss law and delay law read back from JSON as the same typed values."""
+    monkeypatch.syspath_prepend(str(ROOT / "examples"))
+    sc = ncs.load(EXAMPLE, {"duration": 0.5}, plugins=[MODULE])
+    summary = ncs.simulate(sc).summary
+    assert isinstance(summary.loss, ncs.LossModel) and isinstance(summary.delay, ncs.DelayModel)
+    assert summary.loss == ncs.LossModel(sc.channel.loss.kind, sc.channel.loss.params)  # type: ignore[union-attr]
+    assert summary.loss.kind == "own_laws:Deadline" and summary.loss.params == {"deadline": 0.04, "p": 0.02}
+    assert summary.delay.kind == "own_laws:TwoLevel" and summary.delay.params == {"short": 0.01, "p_slow": 0.2}
+    assert summary.to_dict()["loss"] == {"kind": "own_laws:Deadline", "deadline": 0.04, "p": 0.02}
+    back = _read_back(summary)
+    assert back == summary and type(back.loss) is ncs.LossModel and type(back.delay) is ncs.DelayModel
+    # the words only where text is printed: the same as before the laws were typed
+    assert str(back.loss) == "own_laws:Deadline {'deadline': 0.04, 'p': 0.02}" and str(back.delay) == "own_laws:TwoLevel"
+
+
+GILBERT = {"loss": {"kind": "gilbert", "p": 0.1, "r": 0.4, "h": 0.5}, "delay": {"kind": "uniform", "max": 0.3}}
+
+
+@pytest.mark.parametrize("sets, loss_text, delay_text", [
+    (GILBERT, "gilbert p 0.1 r 0.4 k 1 h 0.5 (mean 0.1)", "uniform up to 0.3 s"),
+    ({"loss": 0.25, "delay": "max"}, "independent 0.25", "max"),
+    ({}, "none", "uniform"),
+])
+def test_a_summary_keeps_a_built_in_loss_and_delay_law_typed_through_its_json(
+        sets: dict[str, object], loss_text: str, delay_text: str) -> None:
+    tables = tomllib.loads((ROOT / "scenarios" / "scalar.toml").read_text())
+    tables["channel"] |= sets
+    summary = ncs.simulate(ncs.load(tables, {"duration": 0.5})).summary
+    back = _read_back(summary)
+    assert back == summary and type(back.loss) is ncs.LossModel and type(back.delay) is ncs.DelayModel
+    if sets is GILBERT:  # the Gilbert-Elliott chain with every parameter, k's default too
+        assert back.loss.kind == "gilbert" and back.loss.params == {"p": 0.1, "r": 0.4, "k": 1.0, "h": 0.5}
+        assert back.delay.params == {"max": 0.3}
+    assert (str(back.loss), str(back.delay)) == (loss_text, delay_text)

@@ -39,7 +39,7 @@ from ncs.scheme.design import single_event_mode
 from ncs.studies.baseline import lowest_rate
 from ncs.studies.sweep import NOT_RUN, Engine, Point, Progress, Task, at_point, make_task, sweep
 from ncs.verdict import display
-from ncs.verdict.report import format_verdict
+from ncs.verdict.report import delay_model, format_verdict
 from ncs.verdict.summary import Check
 
 if TYPE_CHECKING:
@@ -205,9 +205,9 @@ def conditions(sc: scenario.Scenario) -> str:
     """A run's disturbance and channel in words: "w uniform, M = 0.1; delays uniform up to gamma"."""
     d, channel = sc.plant.disturbance, sc.channel
     w = "no w" if d.kind == "none" or d.bound == 0 else f"w {d.kind}, M = {d.bound:g}"
+    named = str(delay_model(channel))
     delays = {"uniform": "uniform up to gamma", "adversarial": "adversarial up to gamma", "max": "the longest within gamma",
-              "fixed": f"fixed {channel.fixed} s", "trace": f"from the trace {channel.trace}"}.get(channel.delay_name,
-                                                                                                 channel.delay_name)
+              "fixed": f"fixed {channel.fixed} s", "trace": f"from the trace {channel.trace}"}.get(named, named)
     loss = "" if not channel.lossy else f", loss {channel.loss}"
     return f"{w}; delays {delays}{loss}"
 

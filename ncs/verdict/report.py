@@ -19,7 +19,7 @@ from ncs.network.base import DelayBound
 from ncs.paper import cite
 from ncs.plants.model import loop_designs
 from ncs.roles.network import LoopPort, NetworkRole
-from ncs.scenario import GilbertLoss, Network, PluginLaw, Scenario
+from ncs.scenario import Channel, GilbertLoss, Network, PluginLaw, Scenario, UniformDelay
 from ncs.scheme import schemes, theory
 from ncs.scheme.design import ChannelMode, Design
 from ncs.scheme.mode_kinds import Limits
@@ -41,9 +41,11 @@ from ncs.verdict.guarantees import (
 from ncs.verdict.monitor import Monitor, NetworkStats
 from ncs.verdict.summary import (
     Check,
+    DelayModel,
     InputDisturbance,
     LoopOnNetwork,
     LoopsSummary,
+    LossModel,
     ModeDesign,
     ModeSummary,
     ModeTheory,
@@ -219,7 +221,7 @@ def run_summary(design: Design, monitor: Monitor) -> RunSummary:
     packets = sum(st.packets for st in monitor.stats)
     return RunSummary(
         scenario=sc.name, seed=sc.seed, ticks=monitor.ticks, duration=T, dt=sc.dt,
-        gamma=sc.channel.gamma, delay=sc.channel.delay_name, disturbance=sc.plant.disturbance.kind,
+        gamma=sc.channel.gamma, delay=delay_model(sc.channel), disturbance=sc.plant.disturbance.kind,
         M=sc.plant.disturbance.bound, localize=sc.scheme.localize,
         packets=packets, delivered=monitor.delivered, payload_bits=bits, header_bits=design.header_bits,
         R_s=bits / T, R_tr=packets / T,
@@ -227,7 +229,7 @@ def run_summary(design: Design, monitor: Monitor) -> RunSummary:
         states=tuple(StateSummary(name=n, max_abs=m, final=f)
                      for n, m, f in zip(sc.plant.names, monitor.max_abs_x, monitor.final_x)),
         checks=tuple(checks(design, monitor)), digest=monitor.digest, warnings=tuple(design.warnings),
-        loss=_loss_name(sc.channel.loss), scheme=schemes.name_of(sc),
+        loss=loss_model(sc.channel.loss), scheme=schemes.name_of(sc),
         assumptions_broken_at=None if monitor.broken_at is None else monitor.broken_at * sc.dt,
         diverged_at=None if monitor.diverged is None else monitor.diverged.tick * sc.dt)
 
@@ -278,7 +280,8 @@ def shared_summary(sc: Scenario, designs: Sequence[Design], monitors: list[Monit
                    bounds: list[DelayBound]) -> tuple[list[RunSummary], LoopsSummary]:
     """Many loops' run on a shared network (or its replay from a recording): each loop's summary,
     its delay named for the network, and the run's with the network's."""
-    runs = [replace(run_summary(d, m), delay=f"shared {sc.network.kind}") for d, m in zip(designs, monitors)]
+    shared = DelayModel("shared", {"network": sc.network.kind})
+    runs = [replace(run_summary(d, m), delay=shared) for d, m in zip(designs, monitors)]
     return runs, loops_summary(sc, runs, network_summary(sc, role, designs, monitors, bounds))
 
 
@@ -321,12 +324,19 @@ def format_loops(s: LoopsSummary) -> str:
     return "\n".join(lines)
 
 
-def _loss_name(loss: float | GilbertLoss | PluginLaw) -> str:
-    if isinstance(loss, PluginLaw):
-        return f"{loss.kind} {loss.params}" if loss.params else loss.kind
-    if isinstance(loss, GilbertLoss):
-        return f"gilbert p {loss.p:g} r {loss.r:g} k {loss.k:g} h {loss.h:g} (mean {loss.rate:.4g})"
-    return "none" if loss == 0 else f"independent {loss:g}"
+def loss_model(loss: float | GilbertLoss | PluginLaw) -> LossModel:
+    """`channel.loss` as a summary holds it: its kind and parameters."""
+    if isinstance(loss, (GilbertLoss, PluginLaw)):
+        return LossModel(loss.kind, loss.model_dump(exclude={"kind"}) if isinstance(loss, GilbertLoss) else loss.params)
+    return LossModel("none") if loss == 0 else LossModel("independent", {"p": loss})
+
+
+def delay_model(channel: Channel) -> DelayModel:
+    """`channel.delay` as a summary holds it: its kind and parameters."""
+    delay = channel.delay
+    if isinstance(delay, str):
+        return DelayModel(delay)
+    return DelayModel(delay.kind, {"max": delay.max} if isinstance(delay, UniformDelay) else delay.params)
 
 
 def with_realtime(summary: RunSummary, realtime: RealtimeSummary) -> RunSummary:

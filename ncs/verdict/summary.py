@@ -11,11 +11,12 @@ from __future__ import annotations
 import html
 import math
 from collections.abc import Iterable, Mapping
-from dataclasses import asdict, dataclass, fields
-from typing import TYPE_CHECKING, Any
+from dataclasses import asdict, dataclass, field, fields
+from typing import TYPE_CHECKING, Any, Self
 
 from ncs.network.base import DelayBound
 from ncs.paper import cite
+from ncs.scenario import GilbertLoss
 from ncs.scheme.mode_kinds import KINDS
 from ncs.scheme.theory import Bound, Condition
 from ncs.verdict.guarantees import Guarantee
@@ -410,6 +411,48 @@ class RealtimeSummary:
         return cls(**figures, checks=tuple(Check.from_dict(c) for c in d["checks"]))
 
 
+@dataclass(frozen=True)
+class LawModel:
+    """A channel law as a summary holds it: its `kind` (a built-in name or a plug-in's
+    "module:Class") and its parameters, typed in the summary and as JSON `{"kind": ..., **params}`;
+    its words (`str`) only where text is printed."""
+
+    kind: str
+    params: Mapping[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": self.kind, **self.params}
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> Self:
+        """`to_dict`'s output `d` read back."""
+        return cls(kind=d["kind"], params={k: v for k, v in d.items() if k != "kind"})
+
+
+class LossModel(LawModel):
+    """`channel.loss` as the run had it: "none", "independent" (params `p`), "gilbert" (`p`, `r`,
+    `k`, `h`: ncs.network.loss) or a plug-in's "module:Class" with its own params."""
+
+    def __str__(self) -> str:
+        if self.kind == "gilbert":
+            chain = GilbertLoss(kind="gilbert", **self.params)
+            return f"gilbert p {chain.p:g} r {chain.r:g} k {chain.k:g} h {chain.h:g} (mean {chain.rate:.4g})"
+        if self.kind == "independent":
+            return f"independent {self.params['p']:g}"
+        return f"{self.kind} {dict(self.params)}" if self.params else self.kind
+
+
+class DelayModel(LawModel):
+    """`channel.delay` as the run had it: a built-in kind ("uniform", "max", "fixed", "trace", ...;
+    "uniform" with params `max` past gamma), a plug-in's "module:Class" with its own params, or
+    "shared" (params `network`: the kind of the network the loops share)."""
+
+    def __str__(self) -> str:
+        if self.kind == "shared":
+            return f"shared {self.params['network']}"
+        return f"uniform up to {self.params['max']:g} s" if self.kind == "uniform" and self.params else self.kind
+
+
 @dataclass(frozen=True, kw_only=True)
 class RunSummary:
     """A run's summary, as `ncs sim`, `ncs up` and `ncs analyze` print it."""
@@ -420,7 +463,7 @@ class RunSummary:
     duration: float
     dt: float
     gamma: float
-    delay: str
+    delay: DelayModel  # channel.delay as the run had it
     disturbance: str
     M: float
     localize: bool
@@ -435,7 +478,7 @@ class RunSummary:
     checks: tuple[Check, ...]
     digest: str
     warnings: tuple[str, ...]
-    loss: str = "none"  # channel.loss as the run had it
+    loss: LossModel  # channel.loss as the run had it
     scheme: str = "timing"  # the scheme's own name (Scheme.name; a user's class name when it gives none)
     assumptions_broken_at: float | None = None  # t (s) the first assumption about the channel broke; None: all held
     diverged_at: float | None = None  # t (s) the run diverged (the plant check's first tick); None: it did not
@@ -478,6 +521,8 @@ class RunSummary:
                 v = [asdict(x) for x in v]
             elif f.name == "warnings":
                 v = list(v)
+            elif f.name in ("delay", "loss"):
+                v = v.to_dict()
             elif f.name in ("realtime", "transport"):
                 if v is None:
                     continue
@@ -496,6 +541,8 @@ class RunSummary:
         values["states"] = tuple(StateSummary(**s) for s in d["states"])
         values["checks"] = tuple(Check.from_dict(c) for c in d["checks"])
         values["warnings"] = tuple(d["warnings"])
+        values["delay"] = DelayModel.from_dict(d["delay"])
+        values["loss"] = LossModel.from_dict(d["loss"])
         if d.get("realtime") is not None:
             values["realtime"] = RealtimeSummary.from_dict(d["realtime"])
         return cls(**values)
