@@ -69,13 +69,14 @@ if TYPE_CHECKING:
         trigger_rate_upper,
     )
     from ncs.studies.compare import CompareRow, Comparison
-    from ncs.verdict.summary import Check, DelayModel, LossModel, ModeSummary, ModeTheory, RunSummary, StateSummary
+    from ncs.verdict.summary import Check, DelayModel, LossModel, ModeSummary, ModeTheory, RunSummary, StateSummary, Transport
 
 _FROM = {
     "ncs.api": ("LoopsRun", "Run", "Sweep", "TheoryReport", "capacity", "compare", "load", "open_recording", "save", "simulate",
                 "simulate_network", "sweep", "theory", "up", "with_overrides"),
     "ncs.errors": ("RunError", "ScenarioError"),
-    "ncs.verdict.summary": ("Check", "DelayModel", "LossModel", "ModeSummary", "ModeTheory", "RunSummary", "StateSummary"),
+    "ncs.verdict.summary": ("Check", "DelayModel", "LossModel", "ModeSummary", "ModeTheory", "RunSummary", "StateSummary",
+                            "Transport"),
     "ncs.scenario": ("Scenario",),
     "ncs.scheme.schemes": ("ModeContext", "Scheme"),  # a user's own scheme: scheme.kind = "module:Class"
     "ncs.scheme.mode_kinds": ("ChannelMode", "Limits"),
@@ -96,9 +97,9 @@ _WHERE = {name: module for module, names in _FROM.items() for name in names}
 __all__ = ["Bound", "ChannelMode", "Check", "CompareRow", "Comparison", "Condition", "DelayLaw", "DelayModel", "DisturbanceLaw",
            "Fate", "Limits", "LoopsRun", "LossLaw", "LossModel", "ModeContext", "ModeSummary", "ModeTheory", "NetworkModel",
            "Params", "Run", "RunError", "RunSummary", "Scenario", "ScenarioError", "Scheme", "Sent", "StateSummary", "Sweep",
-           "TheoryReport", "__version__", "capacity", "compare", "data_rate_complex", "data_rate_real", "error_bound", "growth",
-           "inter_event_lower", "load", "open_recording", "save", "simulate", "simulate_network", "sweep", "theory",
-           "trigger_rate_upper", "up", "with_overrides"]
+           "TheoryReport", "Transport", "__version__", "capacity", "compare", "data_rate_complex", "data_rate_real",
+           "error_bound", "growth", "inter_event_lower", "load", "open_recording", "save", "simulate", "simulate_network",
+           "sweep", "theory", "trigger_rate_upper", "up", "with_overrides"]
 
 
 def __getattr__(name: str) -> Any:

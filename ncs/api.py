@@ -28,7 +28,7 @@ from ncs.scenario import Scenario
 from ncs.verdict import display
 from ncs.verdict import summary as summary_module
 from ncs.verdict.report import format_summary, theory_report
-from ncs.verdict.summary import Check, LoopsSummary, RunSummary
+from ncs.verdict.summary import Check, LoopsSummary, RunSummary, Transport
 
 if TYPE_CHECKING:
     import pandas
@@ -270,7 +270,7 @@ class LoopsRun:
     planned: int
     recording: Path | None = None
     layout: Path | None = None  # the Foxglove layout written beside the recording (ncs.record.layout)
-    transport: Mapping[str, Any] | None = None  # ncs up: the run's wall time, ticks/s, CPU s of each process, drops
+    transport: Transport | None = None  # ncs up: the run's wall time, ticks/s, CPU s of each process, drops
     warnings: tuple[str, ...] = ()  # ncs up: what went wrong after the result was in
 
     @property
@@ -383,9 +383,9 @@ def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | No
     result = launch(RunSpec(sc, _text(scenario)), options)
     if sc.network.shared:
         return LoopsRun(summary=LoopsSummary.from_dict(result.summary), planned=sc.ticks,
-                        transport=result.summary["transport"], warnings=tuple(result.warnings))
+                        transport=Transport.from_dict(result.summary["transport"]), warnings=tuple(result.warnings))
     summary = RunSummary.from_dict(result.summary)  # the recorder node's JSON, read back
-    recording = (summary.transport or {}).get("recording")
+    recording = summary.transport.recording if summary.transport is not None else None
     return Run(summary=summary, planned=sc.ticks, recording=None if not recording else Path(recording),
                warnings=tuple(result.warnings))
 

@@ -49,7 +49,7 @@ def test_up_gives_the_digest_of_simulate() -> None:
     assert wait_for(lambda: not leftovers(run_id), 10.0), leftovers(run_id)
     expected = ncs.simulate(sc).summary
     assert run.summary.digest == expected.digest and run.summary.checks == expected.checks
-    assert run.summary.transport is not None and run.summary.transport["run_id"] == run_id
+    assert isinstance(run.summary.transport, ncs.Transport) and run.summary.transport.run_id == run_id
 
 
 def test_open_recording_gives_the_summary_of_the_run(tmp_path) -> None:

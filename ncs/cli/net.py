@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import os
 import sys
-from collections.abc import Callable, Mapping
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import click
 
@@ -17,7 +17,7 @@ from ncs.runtime.timing import JOIN_TIMEOUT, STALL_TIMEOUT
 
 if TYPE_CHECKING:
     from ncs.api import LoopsRun
-    from ncs.verdict.summary import RunSummary
+    from ncs.verdict.summary import RunSummary, Transport
 
 
 def _progress() -> Callable[[int, int, float], None] | None:
@@ -85,9 +85,9 @@ def format_up_loops(run: LoopsRun) -> str:
     return "\n".join([format_loops(run.summary), *([_transport_line(run.transport)] if run.transport else [])])
 
 
-def _transport_line(tr: Mapping[str, Any]) -> str:
-    dropped = {role: sum(d.values()) for role, d in tr["drops"].items() if d and sum(d.values())}
-    return (f"transport: run {tr['run_id']}, {tr['ticks_per_s']:,.0f} ticks/s over {tr['wall_s']:.3g} s; "
+def _transport_line(tr: Transport) -> str:
+    dropped = tr.dropped
+    return (f"transport: run {tr.run_id}, {tr.ticks_per_s:,.0f} ticks/s over {tr.wall_s:.3g} s; "
             + (f"dropped {dropped}" if dropped else "no message dropped"))
 
 
@@ -174,7 +174,7 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
         if progress is not None:
             sys.stderr.write("\r\033[K")
     if isinstance(run, api.LoopsRun):  # many loops (docs/network.md)
-        loops = {**run.summary.to_dict(), "transport": run.transport}
+        loops = {**run.summary.to_dict(), "transport": None if run.transport is None else run.transport.to_dict()}
         click.echo(json.dumps(loops, indent=2) if as_json else format_up_loops(run))
     else:
         click.echo(json.dumps(run.summary.to_dict(), indent=2) if as_json else format_up(run.summary))

@@ -112,7 +112,7 @@ def run_up(task: Task, stopped: Callable[[], bool]) -> dict[str, Any]:
         raise RunError(f"ncs up (run {run_id}) exited {proc.returncode}:\n{tail}")
     summary = RunSummary.from_dict(json.loads(out))  # `ncs up --json`, read back
     assert summary.transport is not None  # `ncs up` always says how it ran
-    return {**row_of(task, summary), "cpu_seconds": sum(summary.transport["cpu_s"].values())}
+    return {**row_of(task, summary), "cpu_seconds": sum(summary.transport.cpu_s.values())}
 
 
 def _wait(proc: subprocess.Popen[str], timeout: float, stopped: Callable[[], bool]) -> tuple[str, str]:

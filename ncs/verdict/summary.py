@@ -454,6 +454,35 @@ class DelayModel(LawModel):
 
 
 @dataclass(frozen=True, kw_only=True)
+class Transport:
+    """How `ncs up` ran: its run id, the router's endpoints, wall time, and each process's CPU
+    seconds, windows and dropped messages (ncs.runtime.launcher; in JSON as its fields)."""
+
+    run_id: str
+    router: tuple[str, ...]  # the endpoints the run's router listened on
+    wall_s: float  # s of wall time from go to done
+    ticks_per_s: float | None  # None: no wall time passed
+    cpu_s: Mapping[str, float]  # CPU seconds of each process from go to done (remote roles: their host's)
+    windows: Mapping[str, int]  # the frame messages (windows) each role sent
+    drops: Mapping[str, Mapping[str, int]]  # messages each process dropped, by why
+    drops_by_key: Mapping[str, Mapping[str, int]]  # the same, by the key they came on
+    recording: str | None  # the MCAP the recorder wrote; None: none
+
+    @property
+    def dropped(self) -> dict[str, int]:
+        """The messages each process that dropped any dropped."""
+        return {role: n for role, d in self.drops.items() if (n := sum(d.values()))}
+
+    def to_dict(self) -> dict[str, Any]:
+        return {**asdict(self), "router": list(self.router)}
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> Transport:
+        """`to_dict`'s output `d` read back."""
+        return cls(**{**d, "router": tuple(d["router"])})
+
+
+@dataclass(frozen=True, kw_only=True)
 class RunSummary:
     """A run's summary, as `ncs sim`, `ncs up` and `ncs analyze` print it."""
 
@@ -483,7 +512,7 @@ class RunSummary:
     assumptions_broken_at: float | None = None  # t (s) the first assumption about the channel broke; None: all held
     diverged_at: float | None = None  # t (s) the run diverged (the plant check's first tick); None: it did not
     realtime: RealtimeSummary | None = None
-    transport: Mapping[str, Any] | None = None  # `ncs up`'s: run id, router, wall and CPU time, drops
+    transport: Transport | None = None  # `ncs up`'s: run id, router, wall and CPU time, drops
 
     @property
     def all_checks(self) -> tuple[Check, ...]:
@@ -526,7 +555,7 @@ class RunSummary:
             elif f.name in ("realtime", "transport"):
                 if v is None:
                     continue
-                v = v.to_dict() if isinstance(v, RealtimeSummary) else dict(v)
+                v = v.to_dict()
             out[f.name] = v
             if f.name == "checks":
                 out["ok"] = self.ok
@@ -545,6 +574,8 @@ class RunSummary:
         values["loss"] = LossModel.from_dict(d["loss"])
         if d.get("realtime") is not None:
             values["realtime"] = RealtimeSummary.from_dict(d["realtime"])
+        if d.get("transport") is not None:
+            values["transport"] = Transport.from_dict(d["transport"])
         return cls(**values)
 
 
