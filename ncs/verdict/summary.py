@@ -421,6 +421,7 @@ class LawModel:
     params: Mapping[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
+        """The law as JSON holds it: `{"kind": ..., **params}`."""
         return {"kind": self.kind, **self.params}
 
     @classmethod
@@ -474,6 +475,7 @@ class Transport:
         return {role: n for role, d in self.drops.items() if (n := sum(d.values()))}
 
     def to_dict(self) -> dict[str, Any]:
+        """The figures as JSON holds them (the keys of `ncs up --json`'s "transport")."""
         return {**asdict(self), "router": list(self.router)}
 
     @classmethod
