@@ -11,11 +11,12 @@ from __future__ import annotations
 import html
 import math
 from collections.abc import Iterable, Mapping
-from dataclasses import asdict, dataclass, fields
-from typing import TYPE_CHECKING, Any
+from dataclasses import asdict, dataclass, field, fields
+from typing import TYPE_CHECKING, Any, Self
 
 from ncs.network.base import DelayBound
 from ncs.paper import cite
+from ncs.scenario import GilbertLoss
 from ncs.scheme.mode_kinds import KINDS
 from ncs.scheme.theory import Bound, Condition
 from ncs.verdict.guarantees import Guarantee
@@ -410,6 +411,79 @@ class RealtimeSummary:
         return cls(**figures, checks=tuple(Check.from_dict(c) for c in d["checks"]))
 
 
+@dataclass(frozen=True)
+class LawModel:
+    """A channel law as a summary holds it: its `kind` (a built-in name or a plug-in's
+    "module:Class") and its parameters, typed in the summary and as JSON `{"kind": ..., **params}`;
+    its words (`str`) only where text is printed."""
+
+    kind: str
+    params: Mapping[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The law as JSON holds it: `{"kind": ..., **params}`."""
+        return {"kind": self.kind, **self.params}
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> Self:
+        """`to_dict`'s output `d` read back."""
+        return cls(kind=d["kind"], params={k: v for k, v in d.items() if k != "kind"})
+
+
+class LossModel(LawModel):
+    """`channel.loss` as the run had it: "none", "independent" (params `p`), "gilbert" (`p`, `r`,
+    `k`, `h`: ncs.network.loss) or a plug-in's "module:Class" with its own params."""
+
+    def __str__(self) -> str:
+        if self.kind == "gilbert":
+            chain = GilbertLoss(kind="gilbert", **self.params)
+            return f"gilbert p {chain.p:g} r {chain.r:g} k {chain.k:g} h {chain.h:g} (mean {chain.rate:.4g})"
+        if self.kind == "independent":
+            return f"independent {self.params['p']:g}"
+        return f"{self.kind} {dict(self.params)}" if self.params else self.kind
+
+
+class DelayModel(LawModel):
+    """`channel.delay` as the run had it: a built-in kind ("uniform", "max", "fixed", "trace", ...;
+    "uniform" with params `max` past gamma), a plug-in's "module:Class" with its own params, or
+    "shared" (params `network`: the kind of the network the loops share)."""
+
+    def __str__(self) -> str:
+        if self.kind == "shared":
+            return f"shared {self.params['network']}"
+        return f"uniform up to {self.params['max']:g} s" if self.kind == "uniform" and self.params else self.kind
+
+
+@dataclass(frozen=True, kw_only=True)
+class Transport:
+    """How `ncs up` ran: its run id, the router's endpoints, wall time, and each process's CPU
+    seconds, windows and dropped messages (ncs.runtime.launcher; in JSON as its fields)."""
+
+    run_id: str
+    router: tuple[str, ...]  # the endpoints the run's router listened on
+    wall_s: float  # s of wall time from go to done
+    ticks_per_s: float | None  # None: no wall time passed
+    cpu_s: Mapping[str, float]  # CPU seconds of each process from go to done (remote roles: their host's)
+    windows: Mapping[str, int]  # the frame messages (windows) each role sent
+    drops: Mapping[str, Mapping[str, int]]  # messages each process dropped, by why
+    drops_by_key: Mapping[str, Mapping[str, int]]  # the same, by the key they came on
+    recording: str | None  # the MCAP the recorder wrote; None: none
+
+    @property
+    def dropped(self) -> dict[str, int]:
+        """The messages each process that dropped any dropped."""
+        return {role: n for role, d in self.drops.items() if (n := sum(d.values()))}
+
+    def to_dict(self) -> dict[str, Any]:
+        """The figures as JSON holds them (the keys of `ncs up --json`'s "transport")."""
+        return {**asdict(self), "router": list(self.router)}
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> Transport:
+        """`to_dict`'s output `d` read back."""
+        return cls(**{**d, "router": tuple(d["router"])})
+
+
 @dataclass(frozen=True, kw_only=True)
 class RunSummary:
     """A run's summary, as `ncs sim`, `ncs up` and `ncs analyze` print it."""
@@ -420,7 +494,7 @@ class RunSummary:
     duration: float
     dt: float
     gamma: float
-    delay: str
+    delay: DelayModel  # channel.delay as the run had it
     disturbance: str
     M: float
     localize: bool
@@ -435,12 +509,12 @@ class RunSummary:
     checks: tuple[Check, ...]
     digest: str
     warnings: tuple[str, ...]
-    loss: str = "none"  # channel.loss as the run had it
+    loss: LossModel  # channel.loss as the run had it
     scheme: str = "timing"  # the scheme's own name (Scheme.name; a user's class name when it gives none)
     assumptions_broken_at: float | None = None  # t (s) the first assumption about the channel broke; None: all held
     diverged_at: float | None = None  # t (s) the run diverged (the plant check's first tick); None: it did not
     realtime: RealtimeSummary | None = None
-    transport: Mapping[str, Any] | None = None  # `ncs up`'s: run id, router, wall and CPU time, drops
+    transport: Transport | None = None  # `ncs up`'s: run id, router, wall and CPU time, drops
 
     @property
     def all_checks(self) -> tuple[Check, ...]:
@@ -478,10 +552,12 @@ class RunSummary:
                 v = [asdict(x) for x in v]
             elif f.name == "warnings":
                 v = list(v)
+            elif f.name in ("delay", "loss"):
+                v = v.to_dict()
             elif f.name in ("realtime", "transport"):
                 if v is None:
                     continue
-                v = v.to_dict() if isinstance(v, RealtimeSummary) else dict(v)
+                v = v.to_dict()
             out[f.name] = v
             if f.name == "checks":
                 out["ok"] = self.ok
@@ -496,8 +572,12 @@ class RunSummary:
         values["states"] = tuple(StateSummary(**s) for s in d["states"])
         values["checks"] = tuple(Check.from_dict(c) for c in d["checks"])
         values["warnings"] = tuple(d["warnings"])
+        values["delay"] = DelayModel.from_dict(d["delay"])
+        values["loss"] = LossModel.from_dict(d["loss"])
         if d.get("realtime") is not None:
             values["realtime"] = RealtimeSummary.from_dict(d["realtime"])
+        if d.get("transport") is not None:
+            values["transport"] = Transport.from_dict(d["transport"])
         return cls(**values)
 
 
