@@ -352,7 +352,7 @@ def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | No
     from ncs.scheme import schemes
 
     if scenario.network.shared:
-        _up_loops_refusals(scenario, record, live, pace, remote)
+        _up_loops_refusals(scenario, record, remote)
     # the scheme the roles import, found here first: a class they could not import is refused before any process starts
     schemes.load_elsewhere(scenario, "ncs up")
     check_wait_viewer(scenario, wait_viewer)
@@ -382,7 +382,10 @@ def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | No
                             placement=plan, keep_time=keep_time)
     result = launch(RunSpec(sc, _text(scenario)), options)
     if sc.network.shared:
+        recorded = result.summary["transport"].get("recording")
         return LoopsRun(summary=LoopsSummary.from_dict(result.summary), planned=sc.ticks,
+                        recording=Path(recorded) if recorded else None,
+                        layout=_up_layout(design, Path(recorded)) if recorded else None,
                         transport=result.summary["transport"], warnings=tuple(result.warnings))
     summary = RunSummary.from_dict(result.summary)  # the recorder node's JSON, read back
     recording = (summary.transport or {}).get("recording")
@@ -390,19 +393,24 @@ def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | No
                warnings=tuple(result.warnings))
 
 
-def _up_loops_refusals(sc: Scenario, record: str | Path | None, live: tuple[str, int] | None, pace: float | None,
-                       remote: Sequence[str]) -> None:
+def _up_loops_refusals(sc: Scenario, record: str | Path | None, remote: Sequence[str]) -> None:
     """What `ncs up` of many loops does not do yet: one clear line each, before any process starts."""
     what = f"network.loops = {sc.network.loops}"
-    if record is not None or sc.record.mcap:
-        raise ScenarioError(f"record: recording many loops under ncs up: not yet ({what}); run it without --record "
-                            "and record.mcap")
-    if live is not None or pace is not None:
-        raise ScenarioError(f"--live, --pace: serving or pacing many loops under ncs up: not yet ({what})")
+    if (record is not None or sc.record.mcap) and sc.record.every != 1:
+        raise ScenarioError(f"record.every = {sc.record.every}: a run of many loops is recorded at every tick "
+                            f"({what}); leave record.every at 1")
     if remote:
         raise ScenarioError(f"--remote: roles of many loops on other hosts: not yet ({what}); run every role here")
     if sc.clock.mode == "realtime":
         raise ScenarioError(f'clock.mode = "realtime": many loops under ncs up run in virtual time only ({what})')
+
+
+def _up_layout(design: Design, recording: Path) -> Path | None:
+    """The Foxglove layout of many loops written beside the recording `ncs up` made, as `ncs sim`
+    writes it (None: a file there is kept)."""
+    from ncs.runtime.local import layout_beside, loops_of
+
+    return layout_beside(loops_of(design), recording)
 
 
 def check_wait_viewer(sc: Scenario, wait_viewer: bool) -> None:

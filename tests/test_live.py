@@ -132,6 +132,17 @@ def test_a_live_run_of_many_loops_serves_each_loops_channels_and_the_networks(tm
     assert len(got["/network/queue"]) > 50 and got["/loop/3/sensor/error"]
 
 
+def test_a_live_distributed_run_of_many_loops_serves_what_its_recorder_records(tmp_path):
+    """`ncs up --live` of two loops on a link: the recorder serves every loop's topics and
+    /network's, each message as recorded, every tick from the client's first to the last."""
+    port, path = free_port(), tmp_path / "up-loops-live.mcap"
+    args = up_args(new_run_id("live-loops"), "--set", "network.loops=2", "--set", "duration=4", "--record",
+                   str(path), "--live", str(port), "--pace", "2", scenario="pendulum-8-link")
+    got = _served_as_recorded(args, port, path, state="/loop/1/plant/state", events="/loop/0/events",
+                              others=("/network/queue", "/network/packet"), quiet=("/network/drop",))
+    assert len(got["/network/queue"]) > 50
+
+
 def test_a_live_distributed_run_serves_what_its_recorder_records(tmp_path):
     """`ncs up --live`: the recorder process serves the run; the plant paces it."""
     port, path = free_port(), tmp_path / "up-live.mcap"

@@ -1,6 +1,7 @@
 """`ncs up` of many loops on one shared network (docs/network.md, "Many loops under `ncs up`"): one
 process per role per loop and one network process over Zenoh, the summary and digest of `ncs sim`,
-a dead role named with its loop, what is not run yet refused in one line."""
+a dead role named with its loop, the recording of `ncs sim --record`, what is not run yet refused in
+one line."""
 
 from __future__ import annotations
 
@@ -8,8 +9,12 @@ import json
 import os
 import signal
 from pathlib import Path
+from typing import Any
 
 import pytest
+from mcap.reader import make_reader
+
+from ncs.record.analysis import analyze_loops
 
 from support import ENDLESS, SCENARIOS, Lines, leftovers, ncs, new_run_id, role_pid, started, up_args, wait_for, wait_started
 
@@ -72,10 +77,75 @@ def test_up_of_copies_each_on_its_own_channel_gives_the_digest_of_sim() -> None:
 
 
 @pytest.mark.timeout(600)
-def test_up_of_the_eight_pendulums_gives_the_digest_of_sim() -> None:
-    sim, up = _sim_and_up(timeout=540)
+def test_up_of_the_eight_pendulums_gives_the_digest_of_sim_and_records_it(tmp_path: Path) -> None:
+    path = tmp_path / "eight.mcap"
+    sim = json.loads(ncs("sim", EIGHT, "--json").stdout)
+    up = json.loads(ncs("up", EIGHT, "--json", "--record", path, timeout=540).stdout)
     assert up["digest"] == sim["digest"] and len(up["loops"]) == 8 and up["network"] == sim["network"]
     assert up["ok"] and up["network"]["delay_max"] <= up["network"]["delay_bound"]
+    a = analyze_loops(path)  # the file alone replays to the run's digest
+    assert a.recording.complete and a.summary.digest == sim["digest"] and len(a.summary.loops) == 8
+
+
+def _messages(path: Path) -> dict[str, list[Any]]:
+    """Every message by topic, in the file's order: its data, but a log line's wall-clock
+    timestamp (the run's start plus its tick's time) taken from the run's start."""
+    found: dict[str, list[Any]] = {}
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        start = _start_ns(reader)
+        for _, channel, message in reader.iter_messages(log_time_order=False):
+            data = json.loads(message.data)
+            if "timestamp" in data:
+                stamp = data.pop("timestamp")
+                data["since_start_ns"] = stamp["sec"] * 10**9 + stamp["nsec"] - start
+            found.setdefault(channel.topic, []).append(data)
+    return found
+
+
+def _start_ns(reader: Any) -> int:
+    """The run's start (ns of the wall clock) its metadata records."""
+    return int(next(m.metadata["start_ns"] for m in reader.iter_metadata() if m.name == "ncs.run"))
+
+
+@pytest.mark.timeout(300)
+def test_up_records_two_loops_as_sim_does(tmp_path: Path) -> None:
+    """`ncs up --record` of two congested loops (drops, delays past gamma, WARNINGs on the events
+    topics): the file `ncs sim --record` writes, topic by topic and message by message, and its
+    analysis gives the digest both printed; the layout is written beside it as by `ncs sim`."""
+    by_sim, by_up = tmp_path / "sim.mcap", tmp_path / "up.mcap"
+    sim = json.loads(ncs("sim", EIGHT, *CONGESTED, "--json", "--allow-violations", "--record", by_sim).stdout)
+    done = ncs("up", EIGHT, *CONGESTED, "--json", "--allow-violations", "--record", by_up, timeout=240)
+    up = json.loads(done.stdout)
+    assert up["digest"] == sim["digest"] and up["transport"]["recording"] == str(by_up)
+    assert f"recorded to {by_up}" in done.stderr and (tmp_path / "up.layout.json").read_text() == \
+        (tmp_path / "sim.layout.json").read_text()
+    recorded, expected = _messages(by_up), _messages(by_sim)
+    assert {"/network/drop", "/loop/0/events", "/loop/1/events"} <= set(expected)  # the case is what it claims
+    assert recorded.keys() == expected.keys()
+    for topic, messages in expected.items():
+        assert recorded[topic] == messages, topic
+    a = analyze_loops(by_up)
+    assert a.recording.complete and a.summary.digest == sim["digest"]
+
+
+@pytest.mark.timeout(180)
+def test_sigterm_mid_run_of_many_loops_leaves_a_readable_recording(tmp_path: Path) -> None:
+    path = tmp_path / "cut.mcap"
+    run_id = new_run_id("term-rec-loops")
+    with started(up_args(run_id, *TWO, *ENDLESS, "--record", str(path), scenario=EIGHT)) as proc:
+        err = Lines(proc.stderr)
+        wait_started(err, proc, 150)
+        # several chunks (0.5 s of run time each) on disk: the run is well under way
+        assert wait_for(lambda: path.exists() and path.stat().st_size > 100_000, 120), err.text()
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=ENDS_WITHIN)
+        assert proc.returncode == 143, err.text()
+        assert wait_for(lambda: not leftovers(run_id), 5.0), leftovers(run_id)
+    a = analyze_loops(path)
+    assert not a.recording.cut and a.recording.end is not None and a.recording.end["complete"] == "false"
+    assert "SIGTERM" in a.recording.end["reason"], a.recording.end
+    assert a.recording.ticks > 100 and all(s.ticks == a.recording.ticks for s in a.summary.loops)
 
 
 @pytest.mark.timeout(180)
@@ -109,9 +179,7 @@ def test_sigterm_stops_every_process_of_many_loops() -> None:
 
 
 @pytest.mark.parametrize(("args", "message"), [
-    (("--record", "x.mcap"), "recording many loops under ncs up: not yet"),
-    (("--set", 'record.mcap="x.mcap"'), "recording many loops under ncs up: not yet"),
-    (("--pace", "2"), "serving or pacing many loops under ncs up: not yet"),
+    (("--record", "x.mcap", "--set", "record.every=2"), "record.every = 2: a run of many loops is recorded at every"),
     (("--set", 'clock.mode="realtime"'), "many loops under ncs up run in virtual time only"),
 ])
 def test_what_many_loops_do_not_run_under_up_is_refused_in_one_line(args: tuple[str, ...], message: str) -> None:

@@ -178,8 +178,12 @@ def up(scenario_file: str, overrides: tuple[str, ...], as_json: bool, run_id: st
         click.echo(json.dumps(loops, indent=2) if as_json else format_up_loops(run))
     else:
         click.echo(json.dumps(run.summary.to_dict(), indent=2) if as_json else format_up(run.summary))
-        if run.recording is not None:
-            click.echo(f"recorded to {run.recording}", err=True)
+    if run.recording is not None:
+        click.echo(f"recorded to {run.recording}", err=True)
+    if isinstance(run, api.LoopsRun) and run.recording is not None:
+        from ncs.runtime.local import layout_line
+
+        click.echo(layout_line(run.recording, run.layout), err=True)
     for warning in run.warnings:  # after the result, never instead of it: the exit code is the run's
         click.echo(warning, err=True)
     finish(run.summary.broken, allow_violations)

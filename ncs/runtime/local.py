@@ -244,7 +244,7 @@ def simulate_network(design: Design | Loops, record: str | Path | LoopsRecorder 
         result = _run_loops(loops, rec, observers, clock)
     if rec is not None and rec.path is not None:
         result.recording = rec.path
-        result.layout = _layout(loops, rec.path, notify)
+        result.layout = layout_beside(loops, rec.path, notify)
     return result
 
 
@@ -272,15 +272,22 @@ def _run_loops(loops: Loops, recorder: LoopsRecorder | None, observers: Sequence
                             summary)
 
 
-def _layout(loops: Loops, recording: Path, notify: Notify | None) -> Path | None:
+def layout_beside(loops: Loops, recording: Path, notify: Notify | None = None) -> Path | None:
     """The Foxglove layout of the run written beside `recording` (None: a file there is kept), and said so."""
-    from ncs.record.layout import beside, write_beside
+    from ncs.record.layout import write_beside
 
     written = write_beside(recording, loops.designs, bool(loops.bounds), loops.design.scenario.record.overwrite)
     if notify is not None:
-        notify(f"Foxglove layout of the run: {written}" if written is not None else
-               f"{beside(recording)}: exists, kept (--force replaces it); no layout written")
+        notify(layout_line(recording, written))
     return written
+
+
+def layout_line(recording: Path, written: Path | None) -> str:
+    """What a person is told of the layout beside `recording`: where it was `written`, or (None) that one was kept."""
+    from ncs.record.layout import beside
+
+    return (f"Foxglove layout of the run: {written}" if written is not None else
+            f"{beside(recording)}: exists, kept (--force replaces it); no layout written")
 
 
 def loops_recorder(loops: Loops, path: Path | None, text: str) -> LoopsRecorder:

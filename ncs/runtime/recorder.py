@@ -9,7 +9,8 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Callable, Iterator
-from typing import Any, cast
+from contextlib import contextmanager
+from typing import TYPE_CHECKING, Any, cast
 
 from ncs.errors import RunError
 from ncs.record.live import Viewer
@@ -25,7 +26,12 @@ from ncs.transport import zenoh as zt
 from ncs.transport.codec import Entry
 from ncs.verdict.monitor import Monitor
 from ncs.verdict.report import loops_summary, note_missed, run_summary, shared_summary, with_realtime
+from ncs.verdict.summary import LoopsSummary
 from ncs.verdict.wallclock import RealtimeStats
+
+if TYPE_CHECKING:
+    from ncs.record.mcap import LoopsRecorder
+    from ncs.runtime.local import Loops
 
 
 class RecorderLoop:
@@ -45,6 +51,7 @@ class RecorderLoop:
         self._due = dict.fromkeys(self._producers, 0)  # each node's next tick to queue
         self.viewer = Viewer()
         self._served: tuple[Any, Any] | None = None  # (MCAP recorder, live server), started before go by "serve"
+        self._loops_run: Loops | None = None  # many loops: the run's loops, made by `_loops` once
         self._logs = link.fifo(zt.key(run_id, "*", "log"), drops)
         link.waker(zt.key(run_id, RECORDER, "log"))
         for name in self._producers:
@@ -66,10 +73,14 @@ class RecorderLoop:
                 mcap.close(reason)
 
     def _serve(self, t0: float | None, live: tuple[str, int] | None) -> tuple[Any, Any]:
-        """The MCAP writer (None if neither a file nor a live view is asked for) and the live server."""
+        """The MCAP writer (None if neither a file nor a live view is asked for; of many loops, a
+        `LoopsRecorder`) and the live server."""
         sc = self.design.scenario
-        # realtime: tick k is due at t0 + k dt on the wall clock, which is its log time
-        mcap = open_mcap_recorder(sc, self.design, self.text, t0, live=live is not None)
+        mcap: Any  # one loop's Recorder, or many loops' LoopsRecorder
+        if self.roster.loops:
+            mcap = open_loops_recorder(self._loops(), self.text, live=live is not None)
+        else:  # realtime: tick k is due at t0 + k dt on the wall clock, which is its log time
+            mcap = open_mcap_recorder(sc, self.design, self.text, t0, live=live is not None)
         if live is None:
             return mcap, None
         try:
@@ -103,11 +114,9 @@ class RecorderLoop:
         if self.roster.loops:
             return self._run_loops(go)
         sc, t0 = self.design.scenario, go.t0
-        mcap, server = self._served or self._serve(t0, go.live)
-        self._served = None  # this run's now: it finishes them
-        monitor = Monitor(self.design, on_violation=None if mcap is None else mcap.violation)
-        clock = RealtimeStats(sc, t0) if t0 is not None else None
-        try:
+        with self._writing(go) as mcap:
+            monitor = Monitor(self.design, on_violation=None if mcap is None else mcap.violation)
+            clock = RealtimeStats(sc, t0) if t0 is not None else None
             for k, entries in self._ticks(sc.ticks):
                 frames = dict(zip(ORDER, [e[1] for e in entries]))
                 walls = dict(zip(ORDER, [e[2] for e in entries])) if clock is not None else None
@@ -119,35 +128,58 @@ class RecorderLoop:
             realtime = clock.summary() if clock is not None else None
             if mcap is not None and realtime is not None:
                 note_missed(realtime, mcap.missed)
-        finally:
-            if mcap is not None:
-                done = self.tick + 1
-                why = self._why_stopped() if done < sc.ticks else None
-                mcap.close(None if why is None else f"{why} at tick {done}")
-            if server is not None:
-                server.stop()
         summary = run_summary(self.design, monitor)
         if realtime is not None:
             summary = with_realtime(summary, realtime)
-        recording = None if mcap is None or mcap.path is None else str(mcap.path)  # live alone writes no file
-        return {"summary": summary.to_dict(), "recording": recording}  # JSON: to the launcher
+        return {"summary": summary.to_dict(), "recording": _recorded(mcap)}  # JSON: to the launcher
+
+    @contextmanager
+    def _writing(self, go: Go) -> Iterator[Any]:
+        """The run's MCAP writer (None: none), and its live server; both finished however the run
+        ends, the file's end record naming the launcher's reason if it ends before its last tick."""
+        mcap, server = self._served or self._serve(go.t0, go.live)
+        self._served = None  # this run's now: it finishes them
+        try:
+            yield mcap
+        finally:
+            if mcap is not None:
+                done = self.tick + 1
+                why = self._why_stopped() if done < self.design.scenario.ticks else None
+                mcap.close(None if why is None else f"{why} at tick {done}")
+            if server is not None:
+                server.stop()
+
+    def _loops(self) -> Loops:
+        """The run's loops (`ncs.runtime.local.loops_of`), made once."""
+        if self._loops_run is None:
+            from ncs.runtime.local import loops_of
+
+            self._loops_run = loops_of(self.design)
+        return self._loops_run
 
     def _run_loops(self, go: Go) -> dict[str, Any]:
         """Many loops (ncs.runtime.roster.Roster): each loop's frames through its monitor, and with a
         shared network its replay from the sensors' frames, as `ncs sim` steps it; the summary of
         `ncs sim`. A controller that received other packets than the replay delivered fails the run.
-        (Recording many loops under ncs up is refused before the run starts: ncs.api.up.)"""
+        The file and the live view are those of `ncs sim` (a `LoopsRecorder` fed as it feeds one:
+        the network's step, then every loop's frames in loop order)."""
+        with self._writing(go) as mcap:
+            summary = self._replay_loops(mcap)
+        return {"summary": summary.to_dict(), "recording": _recorded(mcap)}
+
+    def _replay_loops(self, mcap: LoopsRecorder | None) -> LoopsSummary:
+        """Every tick of many loops through their monitors and `mcap` (None: no writer); the summary."""
         from ncs.network import fixed_point
         from ncs.roles.network import shared_role
-        from ncs.runtime.local import loops_of
 
         sc, roster = self.design.scenario, self.roster
-        loops_run = loops_of(self.design)
+        loops_run = self._loops()
         designs, bounds = loops_run.designs, loops_run.bounds
-        network = shared_role(sc.network, designs, bounds, fixed_point.model(sc.network, len(designs), sc.dt, sc.seed)
-                              ) if roster.shared else None
-        monitors = [Monitor(d) for d in designs] if network is None else \
-            [Monitor(d, network=port) for d, port in zip(designs, network.ports)]
+        network = shared_role(sc.network, designs, bounds, fixed_point.model(sc.network, len(designs), sc.dt, sc.seed),
+                              None if mcap is None else mcap.network) if roster.shared else None
+        heard = [None if mcap is None else mcap.violation(n) for n in range(len(designs))]
+        ports = [None] * len(designs) if network is None else network.ports
+        monitors = [Monitor(d, network=port, on_violation=h) for d, port, h in zip(designs, ports, heard)]
         roles = roster.loop_roles()
         at = {name: n for n, name in enumerate(self._producers)}
         columns = [[at[member(r, i)] for r in roles] for i in range(len(designs))]
@@ -163,13 +195,13 @@ class RecorderLoop:
                 before = network.step(k, [cast(SensorFrame, f["sensor"]) for f in loops])[0]
                 for frames, channel in zip(loops, before):
                     frames["channel"] = channel
-            for monitor, frames in zip(monitors, loops):
+            for n, (monitor, frames) in enumerate(zip(monitors, loops)):
                 monitor.observe(k, frames)
+                if mcap is not None:
+                    mcap.observe(n, k, frames)
         if network is not None:
-            summary = shared_summary(sc, designs, monitors, network, bounds)[1]
-        else:
-            summary = loops_summary(sc, [run_summary(d, m) for d, m in zip(designs, monitors)], None)
-        return {"summary": summary.to_dict(), "recording": None}
+            return shared_summary(sc, designs, monitors, network, bounds)[1]
+        return loops_summary(sc, [run_summary(d, m) for d, m in zip(designs, monitors)], None)
 
     def _take_log(self, message: zt.Message, queues: dict[str, deque[Entry]]) -> None:
         """A role's log batch into its queue, which holds consecutive ticks from the next one due:
@@ -184,6 +216,24 @@ class RecorderLoop:
         kept = zt.in_sequence(entries, due, self.drops, message.key)
         self._due[message.role] = due + len(kept)
         queue.extend(kept)
+
+
+def _recorded(mcap: Any) -> str | None:
+    """The file `mcap` wrote, for the launcher (None: no writer, or a live view alone)."""
+    return None if mcap is None or mcap.path is None else str(mcap.path)
+
+
+def open_loops_recorder(loops: Loops, text: str, live: bool = False) -> LoopsRecorder | None:
+    """The MCAP writer of many loops (`ncs.runtime.local.loops_recorder`, what `ncs sim` records
+    them with) when the scenario asks for a recording or the run is served live, else None."""
+    sc = loops.design.scenario
+    if not sc.record.mcap and not live:
+        return None
+    from ncs.record.mcap import resolve_path
+    from ncs.runtime.local import loops_recorder
+
+    path = resolve_path(sc.record.mcap, sc.name, sc.seed) if sc.record.mcap else None
+    return loops_recorder(loops, path, text)
 
 
 def open_mcap_recorder(scenario: Scenario, design: Design, text: str, wall_t0: float | None = None,
