@@ -12,17 +12,19 @@ foreign load and the steal time (/proc/stat) during its runs.
     ratio N x one / many (1: the N loops cost what N separate loops cost; goal >= 0.8).
 (b) `ncs up` of the N loops against `ncs sim` of them: ticks/s of `ncs up` from go to the
     recorder's summary (the launcher's own clock: start-up excluded) over `ncs sim`'s ticks/s
-    with start-up removed as in (a); the ratio (goal >= 0.3). Recording many loops under
-    `ncs up` is not there yet, so neither records.
+    with start-up removed as in (a); the ratio (goal >= 0.3, with recording). `--record`: every
+    run records to an MCAP file of its own (`--record` of `ncs sim` and `ncs up`, in a temporary
+    folder removed at the end), so (a) and (b) then compare runs that record alike.
 
     python tools/bench_loops.py [--scenario scenarios/pendulum-8-link.toml] [--one scenarios/pendulum.toml]
-        [--sim-long 60] [--up-long 10] [--short 1] [--repeat 2]
+        [--sim-long 60] [--up-long 10] [--short 1] [--repeat 2] [--record]
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -30,9 +32,23 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_up import ROOT, Run, med, run, runs_text
 
 
-def sim_cost(scenario: str, long: float, short: float, dt: float) -> tuple[float, list[Run]]:
-    """(s of wall time per tick, start-up removed; the two runs) of `ncs sim scenario`."""
-    runs = [run(["sim", scenario, "--set", f"duration={d}", "--allow-violations"]) for d in (long, short)]
+class Files:
+    """Where each run records (`--record`): a file of its own in `folder`, or (None) nowhere."""
+
+    def __init__(self, folder: Path | None) -> None:
+        self.folder, self.made = folder, 0
+
+    def args(self) -> list[str]:
+        """The next run's `--record FILE`, or nothing."""
+        if self.folder is None:
+            return []
+        self.made += 1
+        return ["--record", str(self.folder / f"run-{self.made}.mcap")]
+
+
+def sim_cost(scenario: str, long: float, short: float, dt: float, files: Files) -> tuple[float, list[Run]]:
+    """(s of wall time per tick, start-up removed; the two runs) of `ncs sim scenario`, recording as `files` says."""
+    runs = [run(["sim", scenario, "--set", f"duration={d}", "--allow-violations", *files.args()]) for d in (long, short)]
     return (runs[0].wall - runs[1].wall) / ((long - short) / dt), runs
 
 
@@ -49,7 +65,14 @@ def main() -> None:
     parser.add_argument("--up-long", type=float, default=10.0, help="simulated seconds of the ncs up runs")
     parser.add_argument("--short", type=float, default=1.0, help="simulated seconds of the short runs (start-up)")
     parser.add_argument("--repeat", type=int, default=2, help="rounds; medians are reported")
+    parser.add_argument("--record", action="store_true", help="every run records to an MCAP file (removed at the end)")
     args = parser.parse_args()
+    with tempfile.TemporaryDirectory(prefix="bench-loops-") as folder:
+        measure(args, Files(Path(folder) if args.record else None))
+
+
+def measure(args: argparse.Namespace, files: Files) -> None:
+    """The rounds of (a) and (b), printed."""
 
     from ncs import scenario as scenario_module
 
@@ -62,27 +85,29 @@ def main() -> None:
         for variant in order:
             if variant == "one":
                 # N times as long: the same loop-ticks as the N loops' run, start-up as small beside it
-                cost, runs = sim_cost(args.one, n * args.sim_long, args.short, dt)
+                cost, runs = sim_cost(args.one, n * args.sim_long, args.short, dt, files)
                 one_cost.append(cost)
             elif variant == "many":
-                cost, runs = sim_cost(args.scenario, args.sim_long, args.short, dt)
+                cost, runs = sim_cost(args.scenario, args.sim_long, args.short, dt, files)
                 many_cost.append(cost)
                 sim_rate.append(1 / cost)
             else:
-                runs = [run(["up", args.scenario, "--set", f"duration={args.up_long}", "--allow-violations"])]
+                runs = [run(["up", args.scenario, "--set", f"duration={args.up_long}", "--allow-violations",
+                             *files.args()])]
                 up_rate.append(float(runs[0].summary["transport"]["ticks_per_s"]))
             seen[variant] += runs
         print(f"round {r + 1}: one loop {one_cost[-1] * 1e6:.1f} µs/tick, {n} loops {many_cost[-1] * 1e6:.1f} µs/tick, "
               f"ncs up {up_rate[-1]:,.0f} ticks/s", file=sys.stderr)
     a = n * med(one_cost) / med(many_cost)
     b = med(up_rate) / med(sim_rate)
-    print(f"{sc.name}: {n} loops, dt {dt} s; {args.repeat} rounds, alternated; medians")
+    recording = "every run recording" if files.folder is not None else "no recording"
+    print(f"{sc.name}: {n} loops, dt {dt} s; {args.repeat} rounds, alternated; medians; {recording}")
     print(f"(a) ncs sim, {n} loops vs {n} x one loop ({Path(args.one).name}): {n} x {med(one_cost) * 1e6:.1f} µs/tick "
           f"/ {med(many_cost) * 1e6:.1f} µs/tick = {a:.2f}  (goal >= 0.8; runs {args.sim_long:g} s, "
           f"{n * args.sim_long:g} s for one loop, less {args.short:g} s)")
     print(f"    one loop: {load_text(seen['one'])}")
     print(f"    {n} loops: {load_text(seen['many'])}")
-    print(f"(b) ncs up vs ncs sim, {n} loops, no recording: {med(up_rate):,.0f} / {med(sim_rate):,.0f} ticks/s = {b:.3f}"
+    print(f"(b) ncs up vs ncs sim, {n} loops, {recording}: {med(up_rate):,.0f} / {med(sim_rate):,.0f} ticks/s = {b:.3f}"
           f"  (goal >= 0.3; up: go to summary over {args.up_long:g} s, runs {runs_text(up_rate)} ticks/s)")
     print(f"    ncs up: {load_text(seen['up'])}")
 
