@@ -10,7 +10,8 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from typing import TYPE_CHECKING, Any, cast
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, TypeVar, cast
 
 from ncs.errors import RunError
 from ncs.record.live import Viewer
@@ -30,8 +31,10 @@ from ncs.verdict.summary import LoopsSummary
 from ncs.verdict.wallclock import RealtimeStats
 
 if TYPE_CHECKING:
-    from ncs.record.mcap import LoopsRecorder
+    from ncs.record.mcap import LoopsRecorder, Recorder
     from ncs.runtime.local import Loops
+
+W = TypeVar("W", "Recorder", "LoopsRecorder")  # the writer of one loop's run, or of many loops'
 
 
 class RecorderLoop:
@@ -76,11 +79,19 @@ class RecorderLoop:
         """The MCAP writer (None if neither a file nor a live view is asked for; of many loops, a
         `LoopsRecorder`) and the live server."""
         sc = self.design.scenario
-        mcap: Any  # one loop's Recorder, or many loops' LoopsRecorder
-        if self.roster.loops:
-            mcap = open_loops_recorder(self._loops(), self.text, live=live is not None)
-        else:  # realtime: tick k is due at t0 + k dt on the wall clock, which is its log time
-            mcap = open_mcap_recorder(sc, self.design, self.text, t0, live=live is not None)
+
+        def one(path: Path | None) -> Recorder:
+            from ncs.record.mcap import Recorder  # lazy: mcap is imported only to record
+
+            # realtime: tick k is due at t0 + k dt on the wall clock, which is its log time
+            return Recorder(path, self.design, self.text, wall_t0=t0)
+
+        def many(path: Path | None) -> LoopsRecorder:  # what `ncs sim` records many loops with
+            from ncs.runtime.local import loops_recorder
+
+            return loops_recorder(self._loops(), path, self.text)
+
+        mcap: Any = open_writer(sc, many, live is not None) if self.roster.loops else open_writer(sc, one, live is not None)
         if live is None:
             return mcap, None
         try:
@@ -223,26 +234,12 @@ def _recorded(mcap: Any) -> str | None:
     return None if mcap is None or mcap.path is None else str(mcap.path)
 
 
-def open_loops_recorder(loops: Loops, text: str, live: bool = False) -> LoopsRecorder | None:
-    """The MCAP writer of many loops (`ncs.runtime.local.loops_recorder`, what `ncs sim` records
-    them with) when the scenario asks for a recording or the run is served live, else None."""
-    sc = loops.design.scenario
-    if not sc.record.mcap and not live:
-        return None
-    from ncs.record.mcap import resolve_path
-    from ncs.runtime.local import loops_recorder
-
-    path = resolve_path(sc.record.mcap, sc.name, sc.seed) if sc.record.mcap else None
-    return loops_recorder(loops, path, text)
-
-
-def open_mcap_recorder(scenario: Scenario, design: Design, text: str, wall_t0: float | None = None,
-                       live: bool = False) -> Any:
-    """The MCAP writer of `ncs.record.mcap` when the scenario asks for a recording or the run is
-    served live (then perhaps with no file), else None. `wall_t0`: a realtime run's t0."""
+def open_writer(scenario: Scenario, writer: Callable[[Path | None], W], live: bool = False) -> W | None:
+    """`writer(path)` (one loop's `ncs.record.mcap.Recorder` or many loops' `LoopsRecorder`, to the
+    scenario's record.mcap resolved) when the scenario asks for a recording or the run is served
+    live (then perhaps with no file, path None), else None."""
     if not scenario.record.mcap and not live:
         return None
-    from ncs.record.mcap import Recorder, resolve_path  # lazy: mcap is imported only to record
+    from ncs.record.mcap import resolve_path  # lazy: mcap is imported only to record
 
-    path = resolve_path(scenario.record.mcap, scenario.name, scenario.seed) if scenario.record.mcap else None
-    return Recorder(path, design, text, wall_t0=wall_t0)
+    return writer(resolve_path(scenario.record.mcap, scenario.name, scenario.seed) if scenario.record.mcap else None)
