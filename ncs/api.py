@@ -76,8 +76,8 @@ class Run:
 
     def plot(self) -> Figure:
         """Each channel mode's |z| against J and rho0 J, with the packets sent, over the plant's states
-        (ncs.record.plots.trace_figure); the run must have a trace."""
-        from ncs.record.plots import trace_figure
+        (ncs.plot.run.trace_figure); the run must have a trace."""
+        from ncs.plot.run import trace_figure
 
         return trace_figure(self.summary, self._kept())
 
@@ -440,8 +440,8 @@ class TheoryReport(summary_module.TheoryReport):
     import the summary, so they are attached here, above both."""
 
     def plot(self) -> Figure:
-        """Every rate bound in bit/s, a bar each (ncs.record.plots.theory_figure)."""
-        from ncs.record.plots import theory_figure
+        """Every rate bound in bit/s, a bar each (ncs.plot.run.theory_figure)."""
+        from ncs.plot.run import theory_figure
 
         return theory_figure(self)
 
@@ -561,8 +561,8 @@ class Sweep:
 
     def plot(self) -> Figure:
         """Measured R_s (mean, min-max over seeds) against the axis with the paper's bounds
-        (ncs.record.plots.sweep_figure); a sweep of one axis."""
-        from ncs.record.plots import sweep_figure
+        (ncs.plot.run.sweep_figure); a sweep of one axis."""
+        from ncs.plot.run import sweep_figure
 
         if len(self.axes) != 1:
             raise ValueError(f"plot: a sweep of one axis (this one has {', '.join(self.axes)}); "

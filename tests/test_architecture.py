@@ -22,6 +22,7 @@ LAYERS = (
     ("ncs.roles",),
     ("ncs.verdict",),  # the guarantee table, the monitor, the checks and the typed results
     ("ncs.record", "ncs.transport"),
+    ("ncs.plot",),  # matplotlib figures of what record/ reads and verdict/ summarises
     ("ncs.runtime",),
     ("ncs.studies",),
     ("ncs", "ncs.api"),  # the Python interface: `ncs` declares the names of ncs.api and the typed results

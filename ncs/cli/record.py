@@ -51,7 +51,7 @@ def analyze(mcap_file: str, as_json: bool, plots_dir: str | None, allow_violatio
         fail(f"--plots: {mcap_file} holds {a.recording.loops} loops; the figures are of one loop's recording "
              f"(open it in Foxglove with the layout beside it)")
     if plots_dir is not None and isinstance(a, Analysis):
-        from ncs.record.plots import run_figures
+        from ncs.plot.run import run_figures
 
         written = run_figures(a, plots_dir)
     if as_json:
@@ -198,7 +198,7 @@ def run_engine(run: Callable[[Callable[[Any], None], Callable[[], bool]], T], to
 
 def _figures(points: list[dict[str, Any]], keys: list[str], out: Path, title: str) -> list[Path]:
     """R_s against the first axis: one figure, or one per combination of the other axes' values."""
-    from ncs.record.plots import rate_vs_key
+    from ncs.plot.run import rate_vs_key
 
     groups: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
     for p in points:

@@ -1,6 +1,6 @@
 """The capacity figure of `ncs figures`: loops a link carries against its capacity, one curve per
 scheme, a panel per framing; drawn from plain numbers (ncs.studies.capacity_figure gives them),
-saved as figures_plot.save does (PNG, PDF, and a CSV of the numbers drawn).
+saved as figures.save does (PNG, PDF, and a CSV of the numbers drawn).
 """
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ncs.record.figures_plot import legend_outside, panels_side_by_side, save
+from ncs.plot.figures import legend_outside, panels_side_by_side, save
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -31,7 +31,7 @@ class FramingPanel:
 
 def capacity_figure(title: str, footer: str, panels: Sequence[FramingPanel], stem: Path,
                     formats: Sequence[str]) -> list[Path]:
-    """`draw_capacity_figure`, written as `formats` ask (figures_plot.save)."""
+    """`draw_capacity_figure`, written as `formats` ask (figures.save)."""
     fig, rows = draw_capacity_figure(title, footer, panels)
     return save(fig, stem, formats, rows)
 

@@ -1,6 +1,6 @@
 """The figure of `ncs compare`: measured R_s of each scheme against the swept key, each with its own
 rate bound, and the data-rate theorem's line; drawn from plain numbers (ncs.studies.compare
-gives them), saved as figures_plot.save does (PNG, PDF, and a CSV of the numbers drawn).
+gives them), saved as figures.save does (PNG, PDF, and a CSV of the numbers drawn).
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ncs.record.figures_plot import legend_outside, panels_side_by_side, save
+from ncs.plot.figures import legend_outside, panels_side_by_side, save
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -46,7 +46,7 @@ class Panel:
 
 
 def compare_figure(title: str, x_label: str, panels: Sequence[Panel], stem: Path, formats: Sequence[str]) -> list[Path]:
-    """`draw_compare_figure`, written as `formats` ask (figures_plot.save)."""
+    """`draw_compare_figure`, written as `formats` ask (figures.save)."""
     fig, rows = draw_compare_figure(title, x_label, panels)
     return save(fig, stem, formats, rows)
 

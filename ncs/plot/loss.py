@@ -8,7 +8,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from ncs.record.figures_plot import legend_outside, pyplot, save
+from ncs.plot.figures import legend_outside, pyplot, save
 
 
 @dataclass(frozen=True, kw_only=True)

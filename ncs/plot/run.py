@@ -3,7 +3,7 @@
 A channel mode has one name in every figure, legend and CSV: "mode i" as ncs numbers the modes
 (the checks and the summary do too), its symbols z~_i, s~_i, s^_i; a figure of the paper adds
 the paper's own number for it where that differs (the pendulum's mode 1 is the paper's s~4).
-matplotlib is imported inside each function (figures_plot.pyplot), with the file-only Agg
+matplotlib is imported inside each function (figures.pyplot), with the file-only Agg
 backend, so that importing ncs stays cheap and no display is needed.
 """
 
@@ -15,8 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ncs.paper import ref
-from ncs.record.analysis import Analysis
-from ncs.record.figures_plot import (
+from ncs.plot.figures import (
     Measured,
     RateFigure,
     draw_rate_figure,
@@ -27,6 +26,7 @@ from ncs.record.figures_plot import (
     real_rate_figure,
     save,
 )
+from ncs.record.analysis import Analysis
 from ncs.verdict.guarantees import JUMP
 
 if TYPE_CHECKING:
@@ -246,7 +246,7 @@ def _g_rule(kind: str) -> str:
 
 def _sweep_rates(points: list[dict[str, Any]], key: str, title: str) -> RateFigure:
     """Fig. 6(d) / Fig. 3 of a sweep: measured R_s (mean, min-max over seeds) against a swept key
-    with the bounds of a real mode (figures_plot.real_rate_figure)."""
+    with the bounds of a real mode (figures.real_rate_figure)."""
     xs = [p[key] for p in points]
     measured = Measured(xs, [p["R_s_mean"] for p in points], [p["R_s_min"] for p in points],
                         [p["R_s_max"] for p in points], max(p["seeds"] for p in points))

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from ncs import scenario
-from ncs.record import capacity_plot
+from ncs.plot import capacity as capacity_plot
 from ncs.studies import capacity
 from ncs.studies.claims import Claim
 from ncs.studies.compare import SCHEMES

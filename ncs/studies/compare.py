@@ -137,8 +137,8 @@ class Comparison:
         return display.frame([r.to_dict() for r in self.rows])
 
     def plot(self) -> Figure:
-        """R_s of each scheme against the axis, a panel per disturbance (ncs.record.compare_plot)."""
-        from ncs.record.compare_plot import draw_compare_figure
+        """R_s of each scheme against the axis, a panel per disturbance (ncs.plot.compare)."""
+        from ncs.plot.compare import draw_compare_figure
 
         return draw_compare_figure(*_figure_parts(self, f"{self.scenario}: R_s of each scheme"))[0]
 
@@ -375,15 +375,15 @@ def run(base: scenario.Scenario, text: str, key: str, values: Sequence[float], s
 
 def figure(c: Comparison, stem: Path, formats: Sequence[str], title: str) -> list[Path]:
     """R_s of each scheme against the axis, a panel per disturbance, with its own bound and the
-    data-rate line (ncs.record.compare_plot); the title ends with the run length H."""
-    from ncs.record.compare_plot import compare_figure
+    data-rate line (ncs.plot.compare); the title ends with the run length H."""
+    from ncs.plot.compare import compare_figure
 
     return compare_figure(*_figure_parts(c, title), stem, formats)
 
 
 def _figure_parts(c: Comparison, title: str) -> tuple[str, str, list[Any]]:
     """The figure's title (ending with the run length H), x label and panels."""
-    from ncs.record.compare_plot import Panel, SchemeCurve
+    from ncs.plot.compare import Panel, SchemeCurve
 
     panels = []
     for under in c.disturbances:

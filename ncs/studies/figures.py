@@ -28,7 +28,7 @@ from ncs.errors import RunError
 from ncs.numeric import exact
 from ncs.paper import cite, ref
 from ncs.plants.model import design_for
-from ncs.record import figures_plot as fp
+from ncs.plot import figures as fp
 from ncs.runtime.local import simulate
 from ncs.scheme import coding, recovery, state_bound
 from ncs.studies import claims, loss_figure, loss_moment
@@ -418,7 +418,7 @@ def _drift(a: Any) -> str:
 
 
 def _simrespand_abc(out: Path, signed: bool) -> list[Figure]:
-    from ncs.record import plots
+    from ncs.plot import run as plots
 
     a = _recorded("pendulum", SIMRESPAND_ABC, out / "runs" / "fig6-abc.mcap")
     m = a.summary.modes[0]

@@ -18,7 +18,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from ncs.record.loss_plot import LossCurve, loss_figure
+from ncs.plot.loss import LossCurve, loss_figure
 
 LOSS = "channel.loss"
 LOSS_RANGE = (0.0, 0.6)  # the losses swept: past both plants' mean-square limits with recovery (0.33, 0.57)

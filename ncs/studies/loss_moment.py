@@ -26,7 +26,7 @@ from typing import cast
 from ncs import scenario as scenario_module
 from ncs.errors import ScenarioError
 from ncs.plants.model import design_for
-from ncs.record.loss_plot import MomentCurve, moment_figure
+from ncs.plot.loss import MomentCurve, moment_figure
 from ncs.roles.frames import SensorFrame
 from ncs.runtime import local
 from ncs.scenario import GilbertLoss, PluginLaw, Scenario

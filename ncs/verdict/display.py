@@ -3,7 +3,7 @@
 
 `repr` is one line (what it is, its digest or its rows, ok); `str` is the text `ncs` prints;
 `_repr_html_` is a compact table (digest, R_s against its bounds, the checks), a few kB whatever
-the run's length; `to_pandas()` a table of numbers; `plot()` a matplotlib Figure (ncs.record.plots).
+the run's length; `to_pandas()` a table of numbers; `plot()` a matplotlib Figure (ncs.plot.run).
 pandas and matplotlib are imported only when asked for.
 """
 
