@@ -146,7 +146,7 @@ def _rewritten(source: Path, target: Path, old: str, new: str) -> None:
                     data = {k: v.replace(old, new) for k, v in data.items()}
                 if r.name == record.CHECK:
                     names = json.loads(data["of"])
-                    data["sha256"] = record._metadata_hash({n: written[n] for n in names})
+                    data["sha256"] = record.metadata_hash({n: written[n] for n in names})
                 written[r.name] = data
                 writer.add_metadata(r.name, data)
         writer.finish()

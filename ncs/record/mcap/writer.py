@@ -1,51 +1,6 @@
-"""Runs recorded to MCAP: the topics, their JSON Schemas, the writer and the (damage-tolerant) reader.
-
-One channel per topic, every message JSON with a JSON Schema, so Foxglove opens and plots a run:
-state, input and disturbance elements are fields named as the scenario names them (`/plant/state.phi`),
-their units in the schema. Log time is the run's start on the wall clock plus its virtual time
-(tick * dt); tick and t are fields of every message (/events': foxglove.Log's fields only, the tick its
-`line`), and all that analysis reads. The metadata carries everything
-`ncs analyze` needs to rebuild the design: the scenario as written and as resolved (overrides
-applied), the versions, the design numbers.
-
-Topics, in the order a tick is written (the controller's message closes a tick):
-
-  /plant/state          x(t_k) by name, w over [t_k, t_{k+1})
-  /sensor/error         z of every channel mode at t_k, z(t_c+) of the receptions acknowledged; each
-                        mode's s, its estimate and bounds (its eigenvalue is in the channel metadata)
-  /sensor/packet        a packet as sent: tick, t_s (the time its bits encode), bits, g
-  /channel/delivery     the same packet as delivered: bits, t_c (what the controller sees)
-  /events               foxglove.Log: packet sent, delivered (INFO), guarantee or assumption broken (WARNING)
-  /controller/command   u_k, the slots received at t_k, x^(t_k+)
-
-A realtime run (`ncs up`, clock.mode = "realtime") adds, before each tick's closing message:
-
-  /clock/wall           each role's wall time publishing tick k, and its lateness after t0 + k dt
-                        (t0 exactly in the ncs.run metadata); a wall-clock check that broke is a
-                        WARNING on /events after the last tick
-
-A run of many loops (`LoopsRecorder`, docs/network.md) writes loop i's topics above under
-/loop/<i>, and on a shared network, before the loops' messages of each tick:
-
-  /network/drop         a packet the network dropped at this tick, with the reason
-  /network/packet       a packet it delivers at the next tick: its exact delay, its flow's derived
-                        bound, its loop's gamma
-  /network/queue        packets in the network after the tick's offers, the utilization so far
-
-`record.every = N` (one loop only) writes these topics at every Nth tick only, and at every tick with a packet,
-a delivery or a reception, and at the last tick (N in the ncs.run metadata); `ncs analyze`
-re-simulates the run from its recorded scenario and checks each recorded tick against it.
-
-Durability: a chunk is closed and written through to the OS every `chunk_seconds` of run time
-(N times that with record.every = N) and of wall time (for runs slower than real time), always
-at a tick boundary, so a killed process loses at most that much and a cut file holds whole
-ticks only. `close()` finishes the file and writes an end record saying how far the run got; a
-file without one was cut, and
-`read()` returns what precedes the damage. `read()` checks every chunk's CRC itself: a damaged
-chunk is named (time span, topics) and skipped, the ticks before it are replayed and the rest
-of the file is still read; so are chunks whose CRCs hold but whose ticks come out of order (a
-chunk duplicated, swapped or dropped). The metadata carry a SHA-256 of their own, which MCAP does not.
-"""
+"""Writing a run to MCAP: the two sinks (the mcap library, foxglove-sdk), one loop's topics
+(`LoopTopics`), a shared network's (`NetworkTopics`), `Recorder` (one loop) and `LoopsRecorder`
+(many), their chunks closed at tick boundaries, and the recording path's rules."""
 
 from __future__ import annotations
 
@@ -55,12 +10,9 @@ import hashlib
 import json
 import os
 import platform
-import re
 import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable, Sequence
 from datetime import datetime
-from fractions import Fraction
 from importlib import metadata as pkg_metadata
 from pathlib import Path
 from typing import IO, Any, Protocol, cast
@@ -71,166 +23,35 @@ import orjson
 
 from ncs.errors import RunError, ScenarioError
 from ncs.files import open_regular, refuse_irregular
-from ncs.network.base import DelayBound, Delivered, Dropped, Offer, Step
+from ncs.network.base import DelayBound, Step
 from ncs.numeric import linmap
 from ncs.numeric.ticks import in_ticks
-from ncs.paper import cite
-from ncs.roles.frames import ChannelFrame, ControllerFrame, Delivery, Packet, PlantFrame, SensorFrame
+from ncs.record.mcap.schemas import (
+    CHECK,
+    CLOSING_TOPIC,
+    EVENTS,
+    FORMAT,
+    INFO,
+    LOG_FILE,
+    NETWORK_DROP,
+    NETWORK_PACKET,
+    NETWORK_QUEUE,
+    NETWORK_SCHEMAS,
+    WALL,
+    WALL_SCHEMA,
+    WARNING,
+    Fields,
+    fields_for,
+    loop_prefix,
+    metadata_hash,
+    topic_schemas,
+)
+from ncs.roles.frames import ChannelFrame, ControllerFrame, PlantFrame, SensorFrame
 from ncs.roles.network import NetworkRole
 from ncs.scenario import Scenario
 from ncs.scheme.design import Design
 from ncs.verdict.monitor import AssumptionBroken, Violation
 from ncs.version import __version__
-
-FORMAT = "ncs-mcap-2"  # bump when a topic or field changes meaning (2: named fields, wall-clock log time)
-
-_NUM = {"type": "number"}
-_INT = {"type": "integer"}
-_VEC = {"type": "array", "items": _NUM}
-_RESERVED = {"tick", "t", "w", "u", "xhat", "received"}  # message fields a state or input name must not shadow
-EVENTS = "/events"  # foxglove.Log: packets sent and delivered, guarantees broken
-WALL = "/clock/wall"  # a realtime run's wall times per tick and role
-INFO, WARNING = 2, 3  # foxglove.Log levels
-
-
-def _schema(title: str, description: str, properties: dict[str, Any]) -> dict[str, Any]:
-    return {"$schema": "https://json-schema.org/draft/2020-12/schema", "title": title,
-            "description": description, "type": "object", "properties": properties,
-            "required": list(properties)}
-
-
-@dataclass(frozen=True)
-class Fields:
-    """What the messages call the state and input elements, and their units: a plot path reads
-    `/plant/state.phi`. Keys are the scenario's names made safe as message-path fields."""
-
-    state: tuple[str, ...]
-    state_units: tuple[str, ...]
-    inputs: tuple[str, ...]
-    input_units: tuple[str, ...]
-
-    def meta(self) -> dict[str, str]:
-        return {"state": json.dumps(self.state), "state_units": json.dumps(self.state_units),
-                "inputs": json.dumps(self.inputs), "input_units": json.dumps(self.input_units)}
-
-
-def _keys(names: list[str]) -> tuple[str, ...]:
-    """Names as message-path fields: letters, digits and _ only, none shadowing a message field, no two alike."""
-    keys: list[str] = []
-    for name in names:
-        key = "".join(c if c.isalnum() or c == "_" else "_" for c in name) or "x"
-        key = f"x_{key}" if key in _RESERVED or key[0].isdigit() else key
-        while key in keys:
-            key += "_"
-        keys.append(key)
-    return tuple(keys)
-
-
-def _fmu_units(sc: Scenario) -> dict[str, str]:
-    """The units an FMU's modelDescription.xml declares for its variables (by name), if any."""
-    if sc.plant.fmu is None:
-        return {}
-    from fmpy import read_model_description  # lazy: fmpy only for FMU plants
-
-    from ncs.plants import fmu
-
-    md = read_model_description(str(fmu.resolve(sc.plant.fmu.path)), validate=False)
-    found = {}
-    for v in md.modelVariables:
-        unit = getattr(v, "unit", None) or getattr(getattr(v, "declaredType", None), "unit", None)
-        if unit:
-            found[v.name] = str(unit)
-    return found
-
-
-def fields_for(sc: Scenario) -> Fields:
-    """Names from plant.state_names / input_names (an FMU's: its variable names), units from
-    plant.state_units / input_units (an FMU's: its model description's)."""
-    p = sc.plant
-    units = _fmu_units(sc)
-    inputs = p.input_names or (list(p.fmu.u) if p.fmu is not None else [f"u{j + 1}" for j in range(p.m)])
-    state_units = p.state_units or [units.get(v, "") for v in (p.fmu.x if p.fmu is not None else [""] * p.n)]
-    input_units = p.input_units or [units.get(v, "") for v in (p.fmu.u if p.fmu is not None else [""] * p.m)]
-    return Fields(_keys(p.names), tuple(state_units), _keys(inputs), tuple(input_units))
-
-
-def _number(description: str, unit: str = "", kind: str | list[str] = "number") -> dict[str, Any]:
-    """A number's schema, its unit (if any) at the end of its description in brackets, "[m/s]":
-    standard JSON Schema keywords only (a `unit` keyword of its own fails a strict validator), and
-    read back by `unit_of`."""
-    return {"type": kind, "description": description + (f" [{unit}]" if unit else "")}
-
-
-def unit_of(schema: dict[str, Any]) -> str:
-    """The unit of a number's schema as `_number` writes it ("" for none)."""
-    found = re.search(r" \[([^\[\]]+)\]$", schema.get("description", ""))
-    return found.group(1) if found else ""
-
-
-_T = _number("virtual time t_k", "s")
-
-
-def _named(keys: tuple[str, ...], labels: list[str], units: tuple[str, ...], what: str) -> dict[str, Any]:
-    return {k: _number(f"{what} {label}", u) for k, label, u in zip(keys, labels, units)}
-
-
-def _object(properties: dict[str, Any], description: str) -> dict[str, Any]:
-    return {"type": "object", "description": description, "properties": properties, "required": list(properties)}
-
-
-_LEVELS = ("UNKNOWN", "DEBUG", "INFO", "WARNING", "ERROR", "FATAL")
-# foxglove.Log as foxglove-sdk's schemas/jsonschema/Log.json of the SDK ncs pins (0.30) gives it,
-# field for field: Foxglove's Log panel reads it. A line's tick is its `line` (the run read as a
-# file, one line a tick, `file` = "tick"); its t is tick * dt, its timestamp the run's start plus t.
-LOG_SCHEMA: dict[str, Any] = {
-    "title": "foxglove.Log", "description": "A log message", "type": "object",
-    "properties": {
-        "timestamp": {"type": "object", "title": "time", "properties": {
-            "sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer", "minimum": 0, "maximum": 999_999_999}},
-            "description": "Timestamp of log message"},
-        "level": {"title": "foxglove.LogLevel", "description": "Log level",
-                  "oneOf": [{"title": name, "const": i, "description": f"{name.capitalize()} log level"}
-                            for i, name in enumerate(_LEVELS)]},
-        "message": {"type": "string", "description": "Log message"},
-        "name": {"type": "string", "description": "Process or node name"},
-        "file": {"type": "string", "description": "Filename"},
-        "line": {"type": "integer", "minimum": 0, "description": "Line number in the file"}},
-    "required": ["timestamp", "level", "message", "name", "file", "line"]}
-LOG_FILE = "tick"  # the `file` of every ncs log line: its `line` is the tick
-
-
-def topic_schemas(sc: Scenario, fields: Fields) -> dict[str, dict[str, Any]]:
-    """The JSON Schema of every topic, with the run's names and units (a disturbance in unit/s)."""
-    p = sc.plant
-    names = p.names
-    inputs = p.input_names or list(fields.inputs)
-    w_units = tuple(f"{u}/s" if u else "" for u in fields.state_units)
-    mode = _object({"s": {"type": "number", "description": "the mode's coordinate s = row(P^-1) x (|s| if complex)"},
-                    "s_hat": {"type": "number", "description": "the controller's estimate row(P^-1) x^(t_k+)"},
-                    "J": {"type": "number", "description": f"trigger threshold J ({cite('eq:ets')})"},
-                    "rho0J": {"type": "number", "description": f"rho0 J, bound on |z(t_c+)| ({cite('eq:jump-upp-suffpart')})"},
-                    "bound": {"type": "number", "description": f"bound on |z| of {cite('lem:uperboundz')}"}},
-                   "one channel mode at t_k, with the bounds it is held to")
-    return {
-        "/plant/state": _schema("ncs.PlantState", "plant output at t_k and the disturbance held over the tick", {
-            "tick": _INT, "t": _T,
-            **_named(fields.state, names, fields.state_units, "state"),
-            "w": _object(_named(fields.state, names, w_units, "disturbance on"), "w over [t_k, t_k+1)")}),
-        "/sensor/error": _schema("ncs.SensorError", "estimation error z of each channel mode at t_k (before "
-                                 "receptions at t_k are known) and z(t_c+) of the receptions acknowledged", {
-            "tick": _INT, "t": _NUM, "z": _VEC,
-            "z_post": {"type": "array", "items": {"type": "object", "properties": {"slot": _INT, "z": _NUM}}},
-            "modes": {"type": "array", "items": mode}}),
-        "/sensor/packet": _schema("ncs.PacketSent", "a packet as the sensor sent it", {
-            "tick": _INT, "slot": _INT, "t_s": _NUM, "bits": {"type": "string"}, "g": _INT}),
-        "/channel/delivery": _schema("ncs.PacketDelivered", "a packet as the channel delivers it: bits and t_c only", {
-            "tick": _INT, "slot": _INT, "tick_c": _INT, "t_c": _NUM, "bits": {"type": "string"}, "g": _INT}),
-        EVENTS: LOG_SCHEMA,
-        CLOSING_TOPIC: _schema("ncs.ControllerCommand", "u_k, the slots received at t_k, x^(t_k+)", {
-            "tick": _INT, "t": _NUM, "u": _object(_named(fields.inputs, inputs, fields.input_units, "input"), "u_k"),
-            "received": {"type": "array", "items": _INT},
-            "xhat": _object(_named(fields.state, names, fields.state_units, "estimate of"), "x^(t_k+)")}),
-    }
 
 
 def _builders(fields: Fields) -> tuple[Callable[..., dict[str, Any]], Callable[..., dict[str, Any]]]:
@@ -248,19 +69,6 @@ def _builders(fields: Fields) -> tuple[Callable[..., dict[str, Any]], Callable[.
     namespace: dict[str, Any] = {}
     exec(source, namespace)  # noqa: S102 - sanitized field names and indices only, built above
     return namespace["state"], namespace["command"]
-
-
-WALL_SCHEMA = _schema("ncs.WallClock", "each role's wall time publishing tick k and its lateness after t0 + k dt", {
-    "tick": _INT, "t": _NUM,
-    "wall": {"type": "object", "additionalProperties": _number("a role's time.time()", "s"),
-             "description": "time.time() by role"},
-    "lateness": {"type": "object", "additionalProperties": _number("a role's wall - (t0 + k dt)", "s"),
-                 "description": "wall - (t0 + k dt) by role"}})
-
-
-FRAME_TOPICS = ("/plant/state", "/sensor/error", "/sensor/packet", "/channel/delivery", "/controller/command")
-TOPICS = (*FRAME_TOPICS[:-1], EVENTS, FRAME_TOPICS[-1])  # in the order a tick is written
-CLOSING_TOPIC = "/controller/command"  # the last message of a tick: a tick is whole once it is read
 
 
 @functools.cache  # looking up installed versions costs milliseconds, once per run of a sweep otherwise
@@ -624,7 +432,7 @@ class _Writer:
             for name, values in records.items():
                 self.sink.metadata(name, values)
             # MCAP checks no CRC over metadata: a damaged scenario would rebuild another design unnoticed
-            self.sink.metadata(CHECK, {"sha256": _metadata_hash(records), "of": json.dumps(list(records))})
+            self.sink.metadata(CHECK, {"sha256": metadata_hash(records), "of": json.dumps(list(records))})
             self._flush()
         except (OSError, RuntimeError) as exc:  # a disk full at the first byte: the native sink's RuntimeError
             self._close_file()
@@ -806,33 +614,6 @@ def _theory(design: Design) -> dict[str, Any]:
     return theory_report(design).to_dict()
 
 
-NETWORK_QUEUE, NETWORK_PACKET, NETWORK_DROP = "/network/queue", "/network/packet", "/network/drop"
-NETWORK_TOPICS = (NETWORK_QUEUE, NETWORK_PACKET, NETWORK_DROP)  # in the order a tick's are written
-_FLOW = {"loop": {"type": "integer", "description": "the loop's index in the summary's loops"},
-         "slot": {"type": "integer", "description": "the loop's channel mode (0: mode 1)"},
-         "sent": {"type": "integer", "description": "the tick the packet was offered at"},
-         "bits": {"type": "integer", "description": "payload bits offered, the mode header included"},
-         "priority": {"type": "integer", "description": "the flow's priority (a CAN identifier; FIFO ignores it)"}}
-NETWORK_SCHEMAS: dict[str, dict[str, Any]] = {
-    NETWORK_QUEUE: _schema("ncs.NetworkQueue", "the shared network at a tick's step: packets in it and the share "
-                           "of the run so far its medium spent on the loops' packets", {
-        "tick": _INT, "t": _T,
-        "queue": {"type": "integer", "description": "packets in the network after the tick's offers (queued, in "
-                  "transmission, on the wire, or delivered at the next tick)"},
-        "utilization": {"type": "number", "description": "airtime of the packets delivered so far / (tick + 1) dt"}}),
-    NETWORK_PACKET: _schema("ncs.NetworkDelivery", "a packet the network delivers at tick_c = tick + 1, decided at "
-                            "this tick's step: its exact delay against its flow's derived bound and its loop's gamma", {
-        "tick": _INT, "t": _NUM, **_FLOW, "tick_c": {"type": "integer", "description": "the tick it is delivered at"},
-        "delay": _number("from the tick it left to its arrival", "s"),
-        "delay_exact": {"type": "string", "description": "the delay as an exact fraction of a second, p/q"},
-        "acked": {"type": "integer", "description": "the tick its acknowledgement reaches the sensor"},
-        "bound": _number("the flow's derived worst-case delay (null: none)", "s", ["number", "null"]),
-        "gamma": _number("the loop's design gamma", "s")}),
-    NETWORK_DROP: _schema("ncs.NetworkDrop", "a packet the network dropped at this tick", {
-        "tick": _INT, "t": _NUM, **_FLOW, "reason": {"type": "string", "description": '"full buffer" or "too large"'}}),
-}
-
-
 class NetworkTopics:
     """The shared network's topics: /network/queue at every tick, /network/packet for each packet
     delivered with its exact delay against its flow's derived bound (`bounds[loop][slot]`) and
@@ -871,24 +652,6 @@ class NetworkTopics:
                 "gamma": self._gammas[offer.loop]}), t_ns)
         channels[NETWORK_QUEUE](encode({"tick": tick, "t": t, "queue": role.queue,
                                         "utilization": float(role.airtime) / ((tick + 1) * self._dt)}), t_ns)
-
-
-def network_step(tick: int, messages: Mapping[str, list[dict[str, Any]]]) -> Step:
-    """The step of tick `tick` as /network/drop and /network/packet hold it (`NetworkTopics.write`)."""
-    return Step(dropped=tuple(Dropped(offer=_offer(m), sent=m["sent"], reason=m["reason"])
-                              for m in messages[NETWORK_DROP]),
-                delivered=tuple(Delivered(offer=_offer(m), sent=m["sent"], tick=m["tick_c"],
-                                          delay=Fraction(m["delay_exact"]), acked=m["acked"])
-                                for m in messages[NETWORK_PACKET]))
-
-
-def _offer(message: dict[str, Any]) -> Offer:
-    return Offer(message["loop"], message["bits"], message["priority"])
-
-
-def loop_prefix(loop: int) -> str:
-    """Where loop `loop`'s topics are in a recording of many loops."""
-    return f"/loop/{loop}"
 
 
 class LoopsRecorder(_Writer):
@@ -975,368 +738,3 @@ def _quiet(frames: dict[str, object]) -> bool:
     sensor, channel, ctrl = frames["sensor"], frames["channel"], frames["controller"]
     assert isinstance(sensor, SensorFrame) and isinstance(channel, ChannelFrame) and isinstance(ctrl, ControllerFrame)
     return not (sensor.packets or channel.deliveries or ctrl.received)
-
-
-# --- reading -----------------------------------------------------------------------------------
-
-CHECK = "ncs.check"  # SHA-256 of the metadata records before it
-
-
-def _metadata_hash(records: dict[str, dict[str, str]]) -> str:
-    return hashlib.sha256(json.dumps([[n, sorted(v.items())] for n, v in records.items()]).encode()).hexdigest()
-
-
-class RecordingError(ValueError):
-    """A file is not an ncs recording, or is damaged before its first tick."""
-
-
-@dataclass
-class Tick:
-    """One tick's frames, rebuilt from the file, as the roles produced them. A recording of many
-    loops: `loops` holds each loop's frames, `network` the network's step at the tick (None when
-    each loop had its own channel), and `frames` is empty."""
-
-    tick: int
-    frames: dict[str, object]
-    walls: dict[str, float] | None = None  # a realtime run's wall time of each role (/clock/wall)
-    loops: tuple[dict[str, object], ...] = ()
-    network: Step | None = None
-
-
-@dataclass
-class Recording:
-    """What `read` found besides the ticks: metadata, end record, damage."""
-
-    path: Path
-    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
-    topics: dict[str, str] = field(default_factory=dict)  # topic -> schema name ("" if none)
-    messages: int = 0
-    ticks: int = 0  # whole ticks read: the last one's number + 1 (record.every = N: ticks between are not in the file)
-    end: dict[str, str] | None = None  # the end record, None if the writer never got there
-    footer: bool = False
-    damage: str | None = None  # why reading stopped before the end, if it did
-    damaged: list[dict[str, Any]] = field(default_factory=list)  # chunks whose CRC or compression failed, skipped
-    ticks_after_damage: int = 0  # whole ticks read after the first damaged chunk (counted, not replayed)
-    bytes_read: int = 0
-    size: int = 0
-
-    @property
-    def cut(self) -> bool:
-        """The file ends before its end record: the recording process died without finishing."""
-        return self.end is None or not self.footer
-
-    @property
-    def partial(self) -> bool:
-        """Chunks in the middle of the file were damaged, or out of order: what is replayed stops at the first."""
-        return bool(self.damaged)
-
-    @property
-    def complete(self) -> bool:
-        """The whole run as planned: not cut, not partial, and its end record says it completed."""
-        return not (self.cut or self.partial) and self.end is not None and self.end.get("complete") == "true"
-
-    @property
-    def model(self) -> tuple[list[list[float]], list[list[float]]] | None:
-        """(A, B) the run's design was made for; None in recordings older than this record."""
-        found = self.metadata.get("ncs.model")
-        return (json.loads(found["A"]), json.loads(found["B"])) if found else None
-
-    @property
-    def loops(self) -> int:
-        """How many loops a recording of many loops holds (their topics under /loop/<i>); 0 for one
-        of a single loop, whose topics are at the top."""
-        return int(self.metadata.get("ncs.run", {}).get("loops", "0"))
-
-    @property
-    def every(self) -> int:
-        """record.every of the run: 1 when every tick is in the file, else N (ncs.record.analysis re-simulates)."""
-        return int(self.metadata.get("ncs.run", {}).get("every", "1"))
-
-    @property
-    def wall_t0(self) -> float | None:
-        """A realtime run's t0 on the wall clock (its ticks carry their wall times); None otherwise."""
-        t0 = self.metadata.get("ncs.run", {}).get("t0")
-        return None if t0 is None else float(t0)
-
-    @property
-    def scenario_json(self) -> dict[str, Any]:
-        try:
-            return json.loads(self.metadata["ncs.scenario"]["resolved_json"])
-        except KeyError:
-            raise RecordingError(f"{self.path}: no ncs.scenario metadata; not a recording made by ncs") from None
-
-
-class _Counting:
-    """A read-only file wrapper that counts bytes, to say where a damaged file stops."""
-
-    def __init__(self, f: IO[bytes]) -> None:
-        self._f = f
-        self.count = 0
-
-    def read(self, n: int = -1) -> bytes:
-        data = self._f.read(n)
-        self.count += len(data)
-        return data
-
-
-def read(path: str | Path) -> tuple[Recording, Iterator[Tick]]:
-    """Open a recording: its metadata at once, then its whole ticks in order as frames.
-
-    Reads sequentially (a cut file has no summary to seek with) and stops cleanly at the first
-    damaged record; `Recording.damage` then says where. The metadata precede every message, so
-    they are known on return; `.ticks`, `.end` and `.damage` are final once the iterator is spent."""
-    reader = _Reader(Path(path))
-    return reader.rec, reader.ticks()
-
-
-class _Reader:
-    def __init__(self, path: Path) -> None:
-        from mcap.stream_reader import StreamReader
-
-        try:
-            self._file: IO[bytes] = open_regular(path)
-            size = path.stat().st_size
-        except OSError as exc:
-            raise RecordingError(f"{path}: cannot open the recording ({exc.strerror})") from None
-        self.rec = Recording(path, size=size)
-        self._counting = _Counting(self._file)
-        # no record is longer than the file: a damaged length fails at once instead of allocating it
-        self._stream = StreamReader(self._counting, emit_chunks=True,  # type: ignore[arg-type]
-                                    record_size_limit=max(size, 1)).records
-        self._records = self._all_records()
-        self._schemas: dict[int, str] = {}
-        self._channels: dict[int, str] = {}
-        self._pending: dict[str, list[dict[str, Any]]] = {t: [] for t in (*FRAME_TOPICS, WALL)}
-        self._first = self._prelude()
-        loops = self.rec.loops
-        self._prefixes = [loop_prefix(i) for i in range(loops)] if loops else [""]
-        self._pending = {prefix + t: [] for prefix in self._prefixes for t in (*FRAME_TOPICS, WALL)}
-        self._shared = bool(loops) and bool(self.rec.metadata.get("ncs.loops", {}).get("network"))
-        if self._shared:
-            self._pending.update({t: [] for t in NETWORK_TOPICS})
-        self._closing = self._prefixes[-1] + CLOSING_TOPIC  # a tick is whole with the last loop's command
-        self._keys = _loop_keys(self.rec.metadata) if loops else [_state_keys(self.rec.metadata)]
-        self._bad_chunk: dict[str, Any] | None = None  # the last damaged chunk, until its message indexes are read
-
-    def _all_records(self) -> Iterator[Any]:
-        """Every record of the file, a chunk's once its data decompress and match its CRC; a chunk
-        that does not is noted in `rec.damaged` and skipped, and reading goes on after it."""
-        from mcap.records import Chunk, MessageIndex
-
-        for record in self._stream:
-            if isinstance(record, Chunk):
-                inner = self._open_chunk(record)
-                if inner is None:
-                    for messages in self._pending.values():
-                        messages.clear()  # a tick begun before the damage is not whole
-                else:
-                    yield from inner
-            elif isinstance(record, MessageIndex):
-                if self._bad_chunk is not None:  # the indexes after a damaged chunk name its topics
-                    self._bad_chunk["topics"].append(self._channels.get(record.channel_id, f"channel {record.channel_id}"))
-            else:
-                yield record
-
-    def _open_chunk(self, chunk: Any) -> list[Any] | None:
-        """The records of a chunk, or None (and the damage noted) if its data are damaged."""
-        import zlib
-
-        from mcap.stream_reader import breakup_chunk
-
-        self._bad_chunk = None
-        why = None
-        if chunk.compression not in ("zstd", "") or chunk.uncompressed_size > 64 * len(chunk.data) + (1 << 20):
-            why = f"implausible header (compression {chunk.compression!r}, {chunk.uncompressed_size} bytes)"
-        else:
-            try:
-                if chunk.compression == "zstd":
-                    import zstandard
-
-                    data = zstandard.ZstdDecompressor().decompress(chunk.data, max_output_size=chunk.uncompressed_size)
-                else:
-                    data = chunk.data
-                if len(data) != chunk.uncompressed_size or (chunk.uncompressed_crc and
-                                                            zlib.crc32(data) != chunk.uncompressed_crc):
-                    why = "CRC mismatch"
-                else:
-                    return breakup_chunk(chunk)
-            except Exception as exc:  # noqa: BLE001 - zstandard and the record parser raise several unrelated types
-                why = f"{type(exc).__name__}: {exc}"
-        start = int(self.rec.metadata.get("ncs.run", {}).get("start_ns", "0") or 0)
-        self._bad_chunk = {"at_byte": self._counting.count, "reason": why, "topics": [],
-                           "t_start": (chunk.message_start_time - start) / 1e9,
-                           "t_end": (chunk.message_end_time - start) / 1e9}
-        self.rec.damaged.append(self._bad_chunk)
-        return None
-
-    def _next(self) -> Any:
-        """The next record, or None at the end of the file or at the first damage it cannot read past."""
-        try:
-            return next(self._records)
-        except StopIteration:
-            return None
-        except Exception as exc:  # noqa: BLE001 - the mcap reader raises several unrelated types on a short file
-            self.rec.damage = f"{type(exc).__name__} at byte {self._counting.count} of {self.rec.size}"
-            return None
-
-    def _prelude(self) -> Any:
-        """Read the records before the first message; check this is an ncs recording, its metadata whole."""
-        from mcap.records import Message
-
-        record = self._next()
-        while record is not None and not isinstance(record, Message):
-            self._other(record)
-            record = self._next()
-        rec = self.rec
-        if "ncs.run" not in rec.metadata or "ncs.scenario" not in rec.metadata:
-            self._file.close()
-            where = f" (reading stopped: {rec.damage})" if rec.damage else ""
-            raise RecordingError(f"{rec.path}: no ncs.run/ncs.scenario metadata{where}; not a recording "
-                                 "made by ncs, or cut before its recorder had started")
-        check = rec.metadata.get(CHECK)
-        older = rec.metadata["ncs.run"].get("format") == "ncs-mcap-1"  # written before the check existed
-        if not (older and check is None) and not self._metadata_whole(check or {}):
-            self._file.close()
-            raise RecordingError(f"{rec.path}: its metadata (the scenario, the design) are damaged: their SHA-256 "
-                                 "does not match the one recorded; the run cannot be rebuilt from this file")
-        return record
-
-    def _metadata_whole(self, check: dict[str, str]) -> bool:
-        try:
-            names = json.loads(check["of"])
-            return _metadata_hash({n: self.rec.metadata[n] for n in names}) == check["sha256"]
-        except (KeyError, TypeError, ValueError):
-            return False
-
-    def _other(self, record: Any) -> None:
-        from mcap.records import Channel, Footer, Metadata, Schema
-
-        rec = self.rec
-        if isinstance(record, Schema):
-            self._schemas[record.id] = record.name if record.encoding else ""
-        elif isinstance(record, Channel):
-            self._channels[record.id] = record.topic
-            rec.topics[record.topic] = self._schemas.get(record.schema_id, "")
-        elif isinstance(record, Metadata):
-            rec.metadata[record.name] = dict(record.metadata)
-            if record.name == "ncs.end":
-                rec.end = dict(record.metadata)
-        elif isinstance(record, Footer):
-            rec.footer = True
-
-    def ticks(self) -> Iterator[Tick]:
-        """The whole ticks in order up to the first damaged chunk; those after it are counted only."""
-        from mcap.records import Message
-
-        rec, pending, decode = self.rec, self._pending, orjson.loads
-        every = rec.every
-        record = self._first
-        try:
-            while record is not None:
-                if isinstance(record, Message):
-                    topic = self._channels.get(record.channel_id)
-                    if topic is None:  # its chunk came before the one declaring it, which was moved or dropped
-                        if not rec.damaged:
-                            self._damage(f"a message on channel {record.channel_id}, never declared (a chunk "
-                                         "swapped or dropped)", rec.ticks)
-                        record = self._next()
-                        continue
-                    rec.messages += 1
-                    if topic in pending:  # a topic a later version added is not ours to interpret
-                        pending[topic].append(decode(record.data))
-                        if topic == self._closing:
-                            tick = self._assemble()
-                            # every tick follows the one before (record.every = N: within N ticks)
-                            if not rec.damaged and not rec.ticks <= tick.tick < rec.ticks + every:
-                                self._damage(f"tick {tick.tick} follows tick {rec.ticks - 1} (a chunk duplicated, "
-                                             "swapped or dropped)", tick.tick)
-                            if rec.damaged:
-                                rec.ticks_after_damage += 1
-                            else:
-                                rec.ticks = tick.tick + 1
-                                yield tick
-                else:
-                    self._other(record)
-                record = self._next()
-        finally:
-            rec.bytes_read = self._counting.count
-            self._file.close()
-
-
-    def _assemble(self) -> Tick:
-        """The tick whose closing message was just read: one loop's frames, or every loop's and the network's."""
-        if self._prefixes == [""]:
-            return _assemble(self.rec.path, self._pending, self._keys[0])
-        pending = self._pending
-        loops = [_assemble(self.rec.path, {t: pending[prefix + t] for t in (*FRAME_TOPICS, WALL)}, keys)
-                 for prefix, keys in zip(self._prefixes, self._keys)]
-        tick = loops[-1].tick
-        if any(lt.tick != tick for lt in loops):
-            raise RecordingError(f"{self.rec.path}: the loops' messages closing tick {tick} are of ticks "
-                                 f"{[lt.tick for lt in loops]}; the file was not written by ncs")
-        network = None
-        if self._shared:
-            network = network_step(tick, pending)
-            for topic in NETWORK_TOPICS:
-                pending[topic].clear()
-        return Tick(tick, {}, loops=tuple(lt.frames for lt in loops), network=network)
-
-    def _damage(self, reason: str, tick: int) -> None:
-        """Chunks whose CRCs hold but which came out of order: duplicated, swapped or dropped. Damage
-        like a bad CRC: the replay stops at the last whole tick before it, the rest is counted."""
-        rec = self.rec
-        dt = float(rec.metadata["ncs.run"].get("dt", "nan"))
-        rec.damaged.append({"at_byte": self._counting.count, "topics": [], "t_start": rec.ticks * dt,
-                            "t_end": tick * dt, "reason": reason})
-
-
-def _state_keys(metadata: dict[str, dict[str, str]]) -> tuple[tuple[str, ...], tuple[str, ...]] | None:
-    """(state keys, input keys) of a named-field recording; None for one of format ncs-mcap-1 (arrays)."""
-    found = metadata.get("ncs.fields")
-    return (tuple(json.loads(found["state"])), tuple(json.loads(found["inputs"]))) if found else None
-
-
-def _loop_keys(metadata: dict[str, dict[str, str]]) -> list[tuple[tuple[str, ...], tuple[str, ...]] | None]:
-    """Each loop's (state keys, input keys) in a recording of many loops."""
-    try:
-        return [(tuple(json.loads(f["state"])), tuple(json.loads(f["inputs"])))
-                for f in json.loads(metadata["ncs.loops"]["fields"])]
-    except (KeyError, TypeError, ValueError):
-        raise RecordingError("a recording of many loops without its ncs.loops metadata (each loop's names); "
-                             "the file was not written by ncs") from None
-
-
-def _assemble(path: Path, pending: dict[str, list[dict[str, Any]]],
-              keys: tuple[tuple[str, ...], tuple[str, ...]] | None) -> Tick:
-    """The frames of the tick whose closing message was just read, exactly as the roles made them."""
-    try:
-        (state,) = pending["/plant/state"]
-        (error,) = pending["/sensor/error"]
-        (command,) = pending[CLOSING_TOPIC]
-    except ValueError:
-        counts = {t: len(m) for t, m in pending.items()}
-        raise RecordingError(f"{path}: a tick without exactly one plant, sensor and controller message "
-                             f"({counts}); the file was not written by ncs") from None
-    try:
-        if keys is None:
-            x, w, u, xhat = state["x"], state["w"], command["u"], command["xhat"]
-        else:
-            xs, us = keys
-            x, w = [state[k] for k in xs], [state["w"][k] for k in xs]
-            u, xhat = [command["u"][k] for k in us], [command["xhat"][k] for k in xs]
-        packets = tuple(Packet(p["slot"], p["bits"], p["t_s"]) for p in pending["/sensor/packet"])
-        deliveries = tuple(Delivery(d["slot"], d["bits"]) for d in pending["/channel/delivery"])
-        frames: dict[str, object] = {
-            "plant": PlantFrame(tuple(x), tuple(w)),
-            "sensor": SensorFrame(packets, tuple(error["z"]), tuple((p["slot"], p["z"]) for p in error["z_post"])),
-            "channel": ChannelFrame(deliveries),
-            "controller": ControllerFrame(tuple(u), tuple(command["received"]), tuple(xhat)),
-        }
-        tick = command["tick"]
-        walls = {role: float(w) for role, w in pending[WALL][0]["wall"].items()} if pending[WALL] else None
-    except (KeyError, TypeError) as exc:
-        raise RecordingError(f"{path}: a message lacks the field {exc} its schema names; the file was not "
-                             "written by this ncs format") from None
-    for messages in pending.values():
-        messages.clear()
-    return Tick(tick, frames, walls)
