@@ -7,6 +7,7 @@ and under TYPE_CHECKING, since a lazy import that points up knots the layers jus
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 from support import ROOT
@@ -110,3 +111,62 @@ def test_every_import_points_down_the_layers() -> None:
 
 def test_the_cycle_finder_finds_a_cycle() -> None:
     assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+
+
+# --- the map: the README's tree and docs/architecture.md's table drawn from the files -------------
+
+def _packages() -> set[str]:
+    """Every package folder of ncs/, as `ncs/x/`."""
+    return {f"{p.parent.relative_to(ROOT).as_posix()}/" for p in PACKAGE.rglob("__init__.py") if p.parent != PACKAGE}
+
+
+def _module_files() -> set[str]:
+    """Every module file of ncs/ but a folder's own __init__.py (the folder names it)."""
+    return {p.relative_to(ROOT).as_posix() for p in PACKAGE.rglob("*.py")
+            if p.name != "__init__.py" or p.parent == PACKAGE}
+
+
+def _readme_tree(text: str) -> set[str]:
+    """The ncs/ folders the README's tree (the text block under "## The tree") names."""
+    block = text.split("## The tree", 1)[1].split("```text", 1)[1].split("```", 1)[0]
+    return set(re.findall(r"\b(ncs/[\w/]+/)", block))
+
+
+def _table_files(text: str) -> set[str]:
+    """The ncs/ module files docs/architecture.md's "Where each piece lives" names: a row's first cell
+    gives its paths (`ncs/x.py`, `ncs/x/`); a bare `y.py` in its second cell lives in the row's
+    folder (the one folder of the row that holds it, or the row's first folder when none does)."""
+    table = text.split("## Where each piece lives", 1)[1].lstrip("\n").split("\n\n", 1)[0]
+    named: set[str] = set()
+    for row in table.splitlines()[2:]:
+        cells = row.split(" | ")
+        paths = re.findall(r"`(ncs/[\w./]*)`", cells[0])
+        if not paths:
+            continue  # a row of the repository's other folders (tools/, docs/)
+        folders = [p for p in paths if p.endswith("/")] or ["ncs/"]
+        named |= {p for p in paths if p.endswith(".py")}
+        for name in re.findall(r"`([\w/]+\.py)`", " | ".join(cells[1:])):
+            if name.startswith("ncs/"):
+                named.add(name)
+                continue
+            homes = [f + name for f in folders if (ROOT / f / name).is_file()]
+            named.add(homes[0] if homes else folders[0] + name)
+    return named
+
+
+def test_the_readme_tree_names_every_package_folder() -> None:
+    named = _readme_tree((ROOT / "README.md").read_text())
+    assert {"missing": sorted(_packages() - named), "gone": sorted(named - _packages())} == \
+        {"missing": [], "gone": []}
+
+
+def test_the_architecture_table_names_every_module_file() -> None:
+    named = _table_files((ROOT / "docs" / "architecture.md").read_text())
+    assert {"missing": sorted(_module_files() - named), "gone": sorted(named - _module_files())} == \
+        {"missing": [], "gone": []}
+
+
+def test_the_table_reader_sees_a_missing_and_a_gone_file() -> None:
+    table = ("## Where each piece lives\n\n| path | what |\n|---|---|\n"
+             "| `ncs/numeric/` | `exact.py`, `nowhere.py` |\n| `ncs/paper.py` | numbers |\n\nafter\n")
+    assert _table_files(table) == {"ncs/numeric/exact.py", "ncs/numeric/nowhere.py", "ncs/paper.py"}
