@@ -75,8 +75,8 @@ class CapacityReport:
 
     def plot(self) -> Figure:
         """The most loops each scheme carries, a bar each, its gamma* written on it
-        (ncs.record.capacity_plot.report_figure)."""
-        from ncs.record.capacity_plot import report_figure
+        (ncs.plot.capacity.report_figure)."""
+        from ncs.plot.capacity import report_figure
 
         return report_figure(self)
 
