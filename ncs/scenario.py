@@ -97,7 +97,7 @@ DelayKind = Literal["uniform", "max", "fixed", "adversarial", "trace"]
 DELAY_KINDS: tuple[str, ...] = get_args(DelayKind)
 LossKind = Literal["independent", "gilbert"]  # independent: channel.loss = P; gilbert: its table
 LOSS_KINDS: tuple[str, ...] = get_args(LossKind)
-NetworkKind = Literal["ideal", "link", "can", "tdma"]
+NetworkKind = Literal["ideal", "link", "can", "tdma", "ns3"]
 NETWORK_KINDS: tuple[str, ...] = get_args(NetworkKind)
 SCHEME_KINDS = ("timing", "no-timing", "no-timing-stamp", "periodic")
 ChannelFilter = Literal["delay", "loss"]  # the laws channel.order orders
@@ -545,14 +545,16 @@ class Network(_Section):
     """[network]: the network the loops share (docs/network.md); "ideal" is each loop's own
     [channel], as without this table."""
 
-    # each loop's own [channel]; one shared link; a CAN bus; a TDMA cycle (docs/network.md); or a
+    # each loop's own [channel]; one shared link; a CAN bus; a TDMA cycle; ns-3 (docs/network.md); or a
     # user's "module:Class" (an ncs.NetworkModel subclass, imported only when allowed: docs/plugins.md)
     kind: str = "ideal"
     # identical copies of the scenario's loop the bounds, the fixed point and capacity are taken for
     loops: Annotated[int, _positive_count("must be a whole number >= 1"), Field(le=MAX_LOOPS)] = 1
     # bit/s of the link or the TDMA medium, the bit rate of a CAN bus
     capacity: Annotated[float, _finite(0, "must be a finite number > 0 (bit/s; the bit rate on CAN)")] | None = None
-    framing: Literal["none", "udp-ipv4-ppp", "802.15.4"] | None = None  # overhead presets (link, tdma)
+    framing: Literal["none", "udp-ipv4-ppp", "udp-ipv4-ppp-ns3", "802.15.4"] | None = None  # overhead presets (link, tdma)
+    # ns3: the network ns-3 simulates (docs/network.md, "ns-3"); default "p2p"
+    model: Literal["p2p"] | None = None
     overhead: Annotated[int, Field(ge=0, le=10**6)] | None = None  # bits per packet besides the payload
     propagation: Annotated[float, _finite(0, "must be a finite number >= 0 (s)", or_equal=True)] = 0.0  # s, link and tdma
     queue: Literal["fifo", "priority"] = "fifo"  # link
@@ -587,6 +589,12 @@ class Network(_Section):
                                  "must be unique (two loops would collide on the bus)")
         if self.kind == "can" and (self.framing is not None or self.overhead is not None):
             raise ValueError("overhead: CAN frames carry their own overhead (47 bits + stuff bits); leave it out")
+        if self.kind == "ns3" and (self.framing is not None or self.overhead is not None):
+            key = "framing" if self.framing is not None else "overhead"
+            raise ValueError(f"{key}: ns-3 adds its own headers (UDP, IPv4 and the model's frame); leave framing "
+                             "and overhead out")
+        if self.model is not None and self.kind != "ns3":
+            raise ValueError(f'model: model belongs to kind = "ns3", not "{self.kind}"')
         if self.kind != "link" and (self.queue != "fifo" or self.buffer is not None or self.background is not None):
             raise ValueError(f'queue: queue, buffer and background belong to kind = "link", not "{self.kind}"')
         if self.kind == "tdma":

@@ -42,7 +42,9 @@ class Delivered:
     sent: int  # the tick it was offered at
     tick: int  # the tick it is delivered at: sent + d, d >= 1
     delay: Time  # seconds from the tick it left to its arrival, exact
-    acked: int  # the tick its acknowledgement reaches the sensor (the model's reverse path)
+    # the tick its acknowledgement reaches the sensor (the model's reverse path); None: still on its
+    # way back (a model that learns it only as it happens, ns-3): a later step's `acked` says when
+    acked: int | None
 
 
 DropReason = Literal["full buffer", "too large"]
@@ -56,11 +58,22 @@ class Dropped:
 
 
 @dataclass(frozen=True, kw_only=True)
+class Acked:
+    """The acknowledgement of a packet delivered with `acked = None`: the tick it reaches the sensor."""
+
+    offer: Offer
+    sent: int
+    tick: int
+
+
+@dataclass(frozen=True, kw_only=True)
 class Step:
-    """What one tick's step decides: the packets delivered at the next tick, the offers dropped now."""
+    """What one tick's step decides: the packets delivered at the next tick, the offers dropped now,
+    and the acknowledgements of earlier deliveries that have come back by the next tick."""
 
     delivered: tuple[Delivered, ...] = ()
     dropped: tuple[Dropped, ...] = ()
+    acked: tuple[Acked, ...] = ()
 
 
 class SharedNetwork:
@@ -84,7 +97,15 @@ class SharedNetwork:
         self._book(self._advance(self.at(tick)))  # the queue as it stands at tick dt
         dropped = [d for offer in offers if (d := self._accept(tick, offer)) is not None]
         self._book(self._advance(self.at(tick + 1)))
-        return Step(delivered=tuple(self._due.pop(tick + 1, ())), dropped=tuple(dropped))
+        return Step(delivered=tuple(self._due.pop(tick + 1, ())), dropped=tuple(dropped), acked=self.acks())
+
+    def acks(self) -> tuple[Acked, ...]:
+        """The acknowledgements of deliveries made with `acked = None` that came back since the last
+        step (models that know every acknowledgement at its delivery have none)."""
+        return ()
+
+    def close(self) -> None:
+        """Let go of what the model holds outside Python (ns-3's simulator); nothing by default."""
 
     def _book(self, done: list[Delivered]) -> None:
         for d in done:

@@ -44,6 +44,9 @@ FRAMINGS = {
     # UDP header 8 B, IPv4 header 20 B (no options), PPP in HDLC-like framing (RFC 1662): flag 1,
     # address 1, control 1, protocol 2, FCS 2 = 7 B
     "udp-ipv4-ppp": Framing((8 + 20 + 7) * 8, True, "UDP 8 B + IPv4 20 B + PPP/HDLC 7 B"),
+    # what ns-3's point-to-point device sends (ncs.network.ns3): its PppHeader is PPP's 2-byte protocol
+    # field alone, without RFC 1662's flag, address, control and FCS
+    "udp-ipv4-ppp-ns3": Framing((8 + 20 + 2) * 8, True, "UDP 8 B + IPv4 20 B + PPP protocol 2 B (ns-3's p2p)"),
     # IEEE 802.15.4 at 2.4 GHz: PHY preamble 4 + SFD 1 + PHR 1 = 6 B; MAC frame control 2, sequence 1,
     # PAN id 2 (compressed), short destination and source addresses 2 + 2, FCS 2 = 11 B (a full
     # 127-byte frame then takes 4.256 ms at 250 kbit/s)

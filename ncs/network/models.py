@@ -9,6 +9,7 @@ from fractions import Fraction
 
 from ncs import plugins
 from ncs.errors import ScenarioError
+from ncs.network import ns3
 from ncs.network.base import DelayBound, Flow, SharedNetwork
 from ncs.network.can import Can, can_bound
 from ncs.network.link import FRAMINGS, Link, LinkSpec, link_bound
@@ -16,9 +17,10 @@ from ncs.network.tdma import Tdma, TdmaSpec, tdma_bound
 from ncs.scenario import NETWORK_KINDS, Network
 
 
-def link_spec(net: Network) -> LinkSpec:
-    """The link (or a TDMA medium) the [network] table describes."""
-    framing = FRAMINGS[net.framing or "none"]
+def link_spec(net: Network, framing_name: str | None = None) -> LinkSpec:
+    """The link (or a TDMA medium) the [network] table describes (`framing_name`: the framing a
+    model imposes, ns-3's, in place of network.framing)."""
+    framing = FRAMINGS[framing_name or net.framing or "none"]
     overhead = net.overhead if net.overhead is not None else framing.overhead
     bg = net.background
     return LinkSpec(capacity=Fraction(net.capacity or 0), overhead=overhead, whole_bytes=framing.whole_bytes,
@@ -106,8 +108,25 @@ class TdmaNetwork(NetworkModel):
         return tdma_bound(tdma_spec(self.net, len({f.loop for f in flows})), flows, i)
 
 
+class Ns3Network(NetworkModel):
+    """The network as ns-3 simulates it (ncs.network.ns3, the extra ncs[ns3]); `model = "p2p"`: one
+    point-to-point link with a FIFO queue disc, bounded as a FIFO link of ns-3's framing."""
+
+    def __init__(self, net: Network, params: plugins.Params) -> None:
+        super().__init__(net, params)
+        self._spec = link_spec(net, "udp-ipv4-ppp-ns3")
+
+    def model(self, loops: int, dt: float, seed: int) -> SharedNetwork:
+        ns3.require()  # ns-3 itself is imported at the first step
+        ns3.bps(self._spec.capacity)
+        return ns3.Ns3P2p(self._spec, dt, seed)
+
+    def bound(self, flows: list[Flow], i: int) -> DelayBound:
+        return link_bound(self._spec, flows, i)
+
+
 NETWORKS = plugins.Registry("network.kind", NetworkModel, plugins.NETWORKS, NETWORK_KINDS, {
-    "ideal": Ideal, "link": LinkNetwork, "can": CanNetwork, "tdma": TdmaNetwork})
+    "ideal": Ideal, "link": LinkNetwork, "can": CanNetwork, "tdma": TdmaNetwork, "ns3": Ns3Network})
 
 
 def network_model(net: Network) -> NetworkModel:

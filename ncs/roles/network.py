@@ -11,7 +11,10 @@ delay, or why it was dropped; each loop's monitor reads its fates there instead 
 channel of its own (the network is shared: no loop alone could replay it). It also says when
 each acknowledgement reaches the sensor (`Delivered.acked`, the model's reverse path): the
 sensor learns of a delivery at the tick after it at the earliest (ncs.roles.dataflow), and a
-later acknowledgement holds its mode until then (`SensorRole.hold`).
+later acknowledgement holds its mode until then (`SensorRole.hold`). A model that learns of an
+acknowledgement only as it arrives (ns-3: `Delivered.acked` None) holds the mode one tick past
+each step's horizon until a step's `acked` says when it came: the same holds as if it had been
+known at the delivery, never a promise of what the model has not decided yet.
 """
 
 from __future__ import annotations
@@ -95,6 +98,7 @@ class NetworkRole:
         self._headers = list(headers)
         self._priorities = list(priorities)
         self._on_step = on_step
+        self._unacked: dict[tuple[int, int, int], int] = {}  # (loop, slot, sent) -> delivery tick, ack unknown
         self.queue = 0  # packets in the network at the last step, its offers included (delivered ones too)
         self.queue_max = 0  # the most packets in the network at once (offered, not yet delivered)
 
@@ -130,6 +134,7 @@ class NetworkRole:
         holds: list[list[Hold]] = [[] for _ in self.ports]
         for done in step.delivered:
             self._deliver(done, frames, holds)
+        self._acknowledge(tick, step, holds)
         if self._on_step is not None:
             self._on_step(tick, step, self)
         return [ChannelFrame(tuple(f)) for f in frames], holds
@@ -144,11 +149,27 @@ class NetworkRole:
         port.airtime += self.network.airtime(d.offer.bits)
         port.delivered += 1
         frames[loop].append(Delivery(slot, packet.bits))
-        if d.acked > d.tick + 1:  # the sensor reads the delivery at tick + 1 (ncs.roles.dataflow)
+        if d.acked is None:
+            self._unacked[(loop, slot, d.sent)] = d.tick
+        elif d.acked > d.tick + 1:  # the sensor reads the delivery at tick + 1 (ncs.roles.dataflow)
             holds[loop].append(Hold(slot, d.sent, d.acked))
 
+    def _acknowledge(self, tick: int, step: Step, holds: list[list[Hold]]) -> None:
+        """The acknowledgements `step` says came back, and a hold to tick + 2 for each still out: the
+        model has run to tick + 1, so one not back by then reaches the sensor at tick + 2 or later."""
+        for a in step.acked:
+            loop, slot = a.offer.loop, self.slot(a.offer)
+            delivered = self._unacked.pop((loop, slot, a.sent))
+            acked = max(delivered, a.tick)
+            fate = self.ports[loop].fates[(slot, a.sent)]
+            self.ports[loop].fates[(slot, a.sent)] = Fate(tick=fate.tick, delay=fate.delay, acked=acked)
+            if acked > delivered + 1:
+                holds[loop].append(Hold(slot, a.sent, acked))
+        for loop, slot, sent in self._unacked:
+            holds[loop].append(Hold(slot, sent, tick + 2))
+
     def close(self) -> None:
-        pass
+        self.network.close()
 
 
 def shared_role(net: Network, designs: Sequence[Design], bounds: Sequence[DelayBound], network: SharedNetwork,

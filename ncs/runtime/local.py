@@ -121,7 +121,10 @@ def simulate_network(design: Design | Loops, recorder: LoopsRecorder | None = No
                        None if recorder is None else recorder.network)
     monitors = [Monitor(d, network=port, on_violation=h) for d, port, h in zip(designs, role.ports, heard)]
     roles = [{name: make_role(name, d) for name in ORDER if name != "channel"} for d in designs]
-    _run(roles, lambda: memory.run_shared(roles, role, sc.ticks, _observers(monitors, seen)))
+    try:
+        _run(roles, lambda: memory.run_shared(roles, role, sc.ticks, _observers(monitors, seen)))
+    finally:
+        role.close()  # the network's own (ns-3's simulator)
     summaries, summary = shared_summary(sc, designs, monitors, role, bounds)
     return NetworkSimResult([SimResult(d, m, r) for d, m, r in zip(designs, monitors, summaries)], role, bounds,
                             summary)
