@@ -178,7 +178,7 @@ def test_capacity_is_the_last_loop_count_with_a_fixed_point(scheme: tuple[str, .
      "network.priorities = [1, 2, 1]: 1 given twice"),
     (('network.kind="tdma"', "network.capacity=1e5", "network.slot=0.001", "network.loops=5", "network.slots=4"),
      "network.loops = 5: 5 loops need 5 slots"),
-    (('network.kind="wlan"',), 'network.kind = \'wlan\': must be one of "ideal", "link", "can", "tdma" or "module:Class"'),
+    (('network.kind="wlan"',), 'network.kind = \'wlan\': must be one of "ideal", "link", "can", "tdma", "ns3" or "module:Class"'),
     (('network.kind="link"',), 'network.capacity = (not set): kind = "link" needs capacity'),
 ])
 def test_bad_network_keys_are_named(sets: tuple[str, ...], message: str) -> None:

@@ -72,6 +72,7 @@ class SensorRole:
         self._w: tuple[float, ...] = ()
         self._z_prev: list[complex] = [0.0] * len(self._modes)
         self._held = [0] * len(self._modes)  # per mode: the tick its acknowledgement reaches it on a shared network
+        self._holding = [-1] * len(self._modes)  # per mode: the tick of the packet `_held` waits for
         self._recover = [False] * len(self._modes)  # per mode: a packet was given up, the next one recovers
 
     def step(self, tick: int, inputs: Mapping[str, object]) -> SensorFrame:
@@ -114,9 +115,12 @@ class SensorRole:
     def hold(self, slot: int, sent: int, until: int) -> None:
         """A shared network's acknowledgement of mode `slot`'s packet sent at `sent` reaches the
         sensor at tick `until`, later than the tick after its delivery (ncs.roles.network): the
-        mode waits for it, as for any acknowledgement, but no longer than its time-out."""
+        mode waits for it, as for any acknowledgement, but no longer than its time-out. A hold of the
+        packet already held moves its end, after the delivery too (a model that learns of the
+        acknowledgement only as it arrives holds the mode a tick further at each step: ncs.roles.network)."""
         in_flight = self._acks.in_flight[slot]
-        if in_flight is not None and in_flight.tick == sent:
+        if (in_flight is not None and in_flight.tick == sent) or self._holding[slot] == sent:
+            self._holding[slot] = sent
             self._held[slot] = min(until, sent + self._acks.timeout)
 
     # what the window promises (ncs.roles.promises) read after a tick, without changing it

@@ -1,0 +1,105 @@
+"""network.kind = "ns3" (ncs/network/ns3.py, docs/network.md "ns-3"): refused in one line without
+the extra; with it, ns-3's point-to-point link carries the loops in lockstep with the ticks, and
+its per-packet delays and the run's digest are the built-in link's with ns-3's framing."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from fractions import Fraction
+
+import pytest
+
+from ncs import api
+from ncs.runtime.local import NetworkSimResult, simulate_network
+
+# issue 34's cross-validation: 4 pendulums, 64 kbit/s, 2 ms of propagation
+FOUR = ("network.loops=4", "network.capacity=64000", "network.propagation=0.002")
+REFUSE = ("pendulum", "--set", "network.loops=2", "--set", "network.capacity=64000", "--set", "network.kind=ns3")
+
+
+def test_without_the_extra_a_run_on_ns3_is_refused_in_one_line_naming_it() -> None:
+    """Runs whether or not the extra is installed: the modules are hidden from the child."""
+    hide = "import sys; sys.modules['ns'] = sys.modules['cppyy'] = None; from ncs.cli.main import entry; entry()"
+    done = subprocess.run([sys.executable, "-c", hide, "sim", *REFUSE], check=False, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in done.stderr
+    assert 'network.kind = "ns3"' in lines[0] and "pip install 'ncs[ns3]'" in lines[0]
+    # everything else runs as ever without it
+    link = subprocess.run([sys.executable, "-c", hide, "sim", *REFUSE[:-1], "network.kind=link", "--set", "duration=0.2"],
+                          check=False, capture_output=True, text=True, timeout=120)
+    assert link.returncode == 0, link.stderr
+
+
+@pytest.mark.parametrize(("sets", "key"), [(("network.model=wifi",), "network.model"),
+                                           (("network.framing=udp-ipv4-ppp",), "network.framing"),
+                                           (("network.capacity=64000.5",), "network.capacity"),
+                                           (("network.kind=link", "network.model=p2p"), "network.model")])
+def test_bad_ns3_keys_are_refused_in_one_line(sets: tuple[str, ...], key: str) -> None:
+    args = [a for s in sets for a in ("--set", s)]
+    done = subprocess.run([sys.executable, "-m", "ncs", "sim", *REFUSE, *args], check=False, capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1 and key in done.stderr, done.stderr
+
+
+def _sim(*sets: str) -> NetworkSimResult:
+    return simulate_network(api.design(api.load("pendulum", [*FOUR, *sets])))
+
+
+def _fates(run: NetworkSimResult) -> dict[tuple[int, int, int], tuple[int | None, Fraction | None, int | None]]:
+    assert run.network is not None
+    return {(n, slot, sent): (f.tick, f.delay, f.acked)
+            for n, port in enumerate(run.network.ports) for (slot, sent), f in port.fates.items()}
+
+
+def _needs_ns3() -> None:
+    pytest.importorskip("ns", reason="the extra ncs[ns3] is not installed (pip install 'ncs[ns3]')")
+
+
+@pytest.fixture(scope="module")
+def ns3_run() -> NetworkSimResult:
+    _needs_ns3()
+    return _sim("network.kind=ns3")
+
+
+# issue 34's command; and 8 kbit/s under the worst disturbance, where acknowledgements come back
+# ticks after their delivery (ns-3 learns of them only then: the sensor's mode is held meanwhile)
+@pytest.mark.parametrize("sets", [(), ("network.capacity=8000", "plant.disturbance.kind=worst")])
+def test_ns3_p2p_gives_the_built_in_links_delays_and_digest_with_ns3s_framing(sets: tuple[str, ...]) -> None:
+    """Every packet's delivery tick and acknowledgement tick, and the digest, equal the built-in
+    FIFO link's with framing "udp-ipv4-ppp-ns3"; each delay to the double's last bit (the link
+    reads propagation = 0.002 as the double's exact value, ns-3 as 2 000 000 ns). An
+    acknowledgement still on its way back when the run ends is None in ns-3's fates."""
+    _needs_ns3()
+    ns3, link = _sim("network.kind=ns3", *sets), _sim("network.kind=link", "network.framing=udp-ipv4-ppp-ns3", *sets)
+    ours, theirs = _fates(ns3), _fates(link)
+    assert ours.keys() == theirs.keys() and len(ours) > 20
+    for key, (tick, delay, acked) in ours.items():
+        assert tick == theirs[key][0] and acked in (theirs[key][2], None), key
+        assert delay is not None and abs(delay - Fraction(theirs[key][1] or 0)) < Fraction(1, 10**15), key
+    assert sum(f[2] is None for f in ours.values()) <= 4  # at most one per loop, at the end
+    assert ns3.summary.digest == link.summary.digest
+    counts = ("delivered", "over_bound", "delays_past_gamma", "dropped")
+    for ns3_loop, link_loop in zip(ns3.summary.to_dict()["network"]["per_loop"], link.summary.to_dict()["network"]["per_loop"]):
+        assert [ns3_loop[k] for k in counts] == [link_loop[k] for k in counts]
+        assert ns3_loop["delay_max"] == pytest.approx(link_loop["delay_max"], rel=1e-12)
+
+
+def test_ns3s_frame_is_five_bytes_short_of_ppp_in_hdlc_framing(ns3_run: NetworkSimResult) -> None:
+    """The quickest packet takes 2 ms + whole bytes at 64 kbit/s in ns-3 (UDP 8 B, IPv4 20 B, a
+    2-byte PppHeader and the payload in whole bytes); framing "udp-ipv4-ppp" (RFC 1662: 7 B of
+    PPP with flag, address, control and FCS) takes 5 B more."""
+    quickest = min(f[1] for f in _fates(ns3_run).values() if f[1] is not None)
+    on_wire = (quickest - Fraction(2, 1000)) * 64000 / 8
+    assert on_wire.denominator == 1 and on_wire >= 30 + 1
+    ppp = _sim("network.kind=link", "network.framing=udp-ipv4-ppp")
+    quickest_ppp = min(f[1] for f in _fates(ppp).values() if f[1] is not None)
+    assert abs(quickest_ppp - quickest - Fraction(5 * 8, 64000)) < Fraction(1, 10**15)
+
+
+def test_a_second_ns3_run_in_the_same_process_repeats_the_digest(ns3_run: NetworkSimResult) -> None:
+    """ns-3's simulator is one per process: destroyed at the end of a run and built anew, the
+    same seeds give the same run; another seed another."""
+    assert _sim("network.kind=ns3").summary.digest == ns3_run.summary.digest
+    assert _sim("network.kind=ns3", "seed=2").summary.digest != ns3_run.summary.digest
