@@ -553,8 +553,8 @@ class Network(_Section):
     # bit/s of the link or the TDMA medium, the bit rate of a CAN bus
     capacity: Annotated[float, _finite(0, "must be a finite number > 0 (bit/s; the bit rate on CAN)")] | None = None
     framing: Literal["none", "udp-ipv4-ppp", "udp-ipv4-ppp-ns3", "802.15.4"] | None = None  # overhead presets (link, tdma)
-    # ns3: the network ns-3 simulates (docs/network.md, "ns-3"); default "p2p"
-    model: Literal["p2p"] | None = None
+    # ns3: the network ns-3 simulates, a point-to-point link or 802.11a ad hoc (docs/network.md, "ns-3"); default "p2p"
+    model: Literal["p2p", "wifi"] | None = None
     overhead: Annotated[int, Field(ge=0, le=10**6)] | None = None  # bits per packet besides the payload
     propagation: Annotated[float, _finite(0, "must be a finite number >= 0 (s)", or_equal=True)] = 0.0  # s, link and tdma
     queue: Literal["fifo", "priority"] = "fifo"  # link

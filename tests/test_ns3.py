@@ -32,7 +32,8 @@ def test_without_the_extra_a_run_on_ns3_is_refused_in_one_line_naming_it() -> No
     assert link.returncode == 0, link.stderr
 
 
-@pytest.mark.parametrize(("sets", "key"), [(("network.model=wifi",), "network.model"),
+@pytest.mark.parametrize(("sets", "key"), [(("network.model=lte",), "network.model"),
+                                           (("network.model=wifi",), "network.capacity"),  # not an 802.11a rate
                                            (("network.framing=udp-ipv4-ppp",), "network.framing"),
                                            (("network.capacity=64000.5",), "network.capacity"),
                                            (("network.kind=link", "network.model=p2p"), "network.model")])
@@ -103,3 +104,19 @@ def test_a_second_ns3_run_in_the_same_process_repeats_the_digest(ns3_run: Networ
     same seeds give the same run; another seed another."""
     assert _sim("network.kind=ns3").summary.digest == ns3_run.summary.digest
     assert _sim("network.kind=ns3", "seed=2").summary.digest != ns3_run.summary.digest
+
+
+def test_eight_loops_over_ns3_wifi_repeat_their_digest_and_have_no_derived_bound() -> None:
+    """802.11a ad hoc at 6 Mbit/s: every delay at least the frame's bits at the data rate (the PHY
+    preamble, interframe spaces and backoff come on top), the bound none (random backoff), and a
+    second run in the same process the same digest."""
+    _needs_ns3()
+    wifi = ("network.loops=8", "network.capacity=6000000", "network.kind=ns3", "network.model=wifi", "duration=2")
+    first = simulate_network(api.design(api.load("pendulum", list(wifi))))
+    assert first.network is not None and first.summary.network is not None
+    assert first.summary.network.delay_bound == float("inf") and "no worst case" in first.summary.network.bound["why"]
+    fates = [f for port in first.network.ports for f in port.fates.values()]
+    assert len(fates) > 20 and all(f.tick is not None for f in fates)
+    # the shortest frame: one payload byte + UDP 8 + IPv4 20 + MAC 24 + LLC/SNAP 8 + FCS 4 bytes
+    assert min(f.delay for f in fates if f.delay is not None) > Fraction(65 * 8, 6_000_000)
+    assert simulate_network(api.design(api.load("pendulum", list(wifi)))).summary.digest == first.summary.digest

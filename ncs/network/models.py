@@ -10,7 +10,7 @@ from fractions import Fraction
 from ncs import plugins
 from ncs.errors import ScenarioError
 from ncs.network import ns3
-from ncs.network.base import DelayBound, Flow, SharedNetwork
+from ncs.network.base import DelayBound, Flow, SharedNetwork, unbounded
 from ncs.network.can import Can, can_bound
 from ncs.network.link import FRAMINGS, Link, LinkSpec, link_bound
 from ncs.network.tdma import Tdma, TdmaSpec, tdma_bound
@@ -109,19 +109,30 @@ class TdmaNetwork(NetworkModel):
 
 
 class Ns3Network(NetworkModel):
-    """The network as ns-3 simulates it (ncs.network.ns3, the extra ncs[ns3]); `model = "p2p"`: one
-    point-to-point link with a FIFO queue disc, bounded as a FIFO link of ns-3's framing."""
+    """The network as ns-3 simulates it (ncs.network.ns3, the extra ncs[ns3]): `model = "p2p"`, one
+    point-to-point link with a FIFO queue disc, bounded as a FIFO link of ns-3's framing; `"wifi"`,
+    802.11a ad hoc, which has no worst-case delay (random backoff, collisions, retries)."""
 
     def __init__(self, net: Network, params: plugins.Params) -> None:
         super().__init__(net, params)
-        self._spec = link_spec(net, "udp-ipv4-ppp-ns3")
+        self._wifi = net.model == "wifi"
+        if self._wifi:
+            self._spec = LinkSpec(capacity=Fraction(net.capacity or 0), overhead=ns3.WIFI_FRAMING, whole_bytes=True)
+        else:
+            self._spec = link_spec(net, "udp-ipv4-ppp-ns3")
 
     def model(self, loops: int, dt: float, seed: int) -> SharedNetwork:
         ns3.require()  # ns-3 itself is imported at the first step
         ns3.bps(self._spec.capacity)
-        return ns3.Ns3P2p(self._spec, dt, seed)
+        if self._wifi:
+            ns3.wifi_rate(self._spec.capacity)
+            return ns3.Ns3Wifi(self._spec, dt, seed, loops)
+        return ns3.Ns3P2p(self._spec, dt, seed, loops)
 
     def bound(self, flows: list[Flow], i: int) -> DelayBound:
+        if self._wifi:
+            return unbounded(flows[i].loop, "802.11's random backoff, collisions and retries have no worst case",
+                             ns3.WIFI_ANALYSIS)
         return link_bound(self._spec, flows, i)
 
 

@@ -11,6 +11,7 @@ device. Every loop's channel mode is one flow: a UDP socket on each host, its ow
 is a real UDP datagram whose payload is the offer's bits in whole bytes; ns-3 adds UDP 8 B,
 IPv4 20 B and the point-to-point device's PPP header, 2 B (the protocol field alone). The
 acknowledgement is a real empty UDP datagram the controller's socket sends back on arrival.
+`network.model = "wifi"`: 802.11a ad hoc, a pair of nodes per loop (`Ns3Wifi`).
 
 Lockstep (`SharedNetwork.step`): the offers of tick k are sent at k dt inside the simulator (a
 send from Python between two `Simulator::Run` calls crashes ns-3, so a small C++ helper,
@@ -29,6 +30,7 @@ from __future__ import annotations
 
 import importlib.util
 import math
+from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
 
@@ -133,18 +135,36 @@ def nanoseconds(t: Time) -> int:
     return round(t * NS)
 
 
-class Ns3P2p(SharedNetwork):
-    """One point-to-point link in ns-3 (module docstring); the simulator is built at the first step
-    (a recording's replay asks only the airtime: no ns-3)."""
+# 802.11a's OFDM data rates (bit/s), the rates network.capacity may name on model = "wifi"
+WIFI_RATES = tuple(r * 10**6 for r in (6, 9, 12, 18, 24, 36, 48, 54))
+# what 802.11 adds to an IP datagram: MAC header 24 B, LLC/SNAP 8 B, FCS 4 B (ns-3's WifiMacHeader
+# of a data frame, LlcSnapHeader, the trailer); the PHY preamble and the MAC's ACK are time, not bits
+WIFI_FRAMING = (8 + 20 + 24 + 8 + 4) * 8
+WIFI_ANALYSIS = "802.11 DCF (CSMA/CA), simulated by ns-3: no derived bound"
+WIFI_SPACING = 1.0  # m between neighbouring nodes on the line every loop's pair stands on
 
-    def __init__(self, spec: LinkSpec, dt: float, seed: int) -> None:
+
+@dataclass(frozen=True)
+class Ends:
+    """Where a loop's flows run: its sensor's node, its controller's node and that node's address."""
+
+    sensor: Any
+    controller: Any
+    address: Any
+
+
+class Simulated(SharedNetwork):
+    """A network in ns-3 (module docstring): the simulator is built at the first step (a
+    recording's replay asks only the airtime: no ns-3); subclasses build the topology."""
+
+    def __init__(self, spec: LinkSpec, dt: float, seed: int, loops: int) -> None:
         super().__init__(dt)
         self.spec = spec
         self._seed = seed
+        self._loops = loops
         self._ns: Any = None
         self._flows: dict[tuple[int, int], int] = {}  # (loop, priority) -> flow number
         self._sent: dict[int, tuple[Offer, int]] = {}  # a datagram's uid -> its offer and tick
-        self._unacked: set[int] = set()  # uids delivered, their acknowledgement not yet back
         self._acks: list[Acked] = []
 
     def airtime(self, bits: int) -> Time:
@@ -155,24 +175,15 @@ class Ns3P2p(SharedNetwork):
         ns.Simulator.Destroy()  # one simulator per process: nothing left of an earlier run
         ns.RngSeedManager.SetSeed(1)
         ns.RngSeedManager.SetRun(self._seed + 1)
-        hosts = ns.NodeContainer()
-        hosts.Create(2)  # 0: every loop's sensor, 1: every loop's controller
-        link = ns.PointToPointHelper()
-        link.SetDeviceAttribute("DataRate", ns.StringValue(bps(self.spec.capacity)))
-        link.SetChannelAttribute("Delay", ns.TimeValue(ns.NanoSeconds(nanoseconds(self.spec.propagation))))
-        devices = link.Install(hosts)
-        ns.InternetStackHelper().Install(hosts)
-        queue = ns.TrafficControlHelper()
-        queue.SetRootQueueDisc("ns3::FifoQueueDisc")
-        queue.Install(devices)
-        addresses = ns.Ipv4AddressHelper()
-        addresses.SetBase(ns.Ipv4Address("10.1.1.0"), ns.Ipv4Mask("255.255.255.0"))
-        self._controller = addresses.Assign(devices).GetAddress(1)
-        self._hosts = hosts
+        self._ends = self._topology(ns)
         self._udp = ns.TypeId.LookupByName("ns3::UdpSocketFactory")
         import cppyy
         self._hub = cppyy.gbl.ncs_ns3.Hub()
         self._ns = ns
+
+    def _topology(self, ns: Any) -> list[Ends]:
+        """The nodes, devices and addresses of the network; each loop's ends."""
+        raise NotImplementedError
 
     def _flow(self, offer: Offer) -> int:
         """The flow of `offer`'s loop and mode: its pair of sockets, opened the first time."""
@@ -180,11 +191,12 @@ class Ns3P2p(SharedNetwork):
         if key not in self._flows:
             ns, n = self._ns, len(self._flows)
             sockets = []
-            for host in (0, 1):
-                s = ns.Socket.CreateSocket(self._hosts.Get(host), self._udp)
+            ends = self._ends[offer.loop]
+            for node in (ends.sensor, ends.controller):
+                s = ns.Socket.CreateSocket(node, self._udp)
                 s.Bind(ns.InetSocketAddress(ns.Ipv4Address.GetAny(), FIRST_PORT + n).ConvertTo())
                 sockets.append(s)
-            self._hub.Flow(sockets[0], sockets[1], ns.InetSocketAddress(self._controller, FIRST_PORT + n).ConvertTo())
+            self._hub.Flow(sockets[0], sockets[1], ns.InetSocketAddress(ends.address, FIRST_PORT + n).ConvertTo())
             self._flows[key] = n
         return self._flows[key]
 
@@ -204,17 +216,19 @@ class Ns3P2p(SharedNetwork):
         done = []
         for uid, rx in zip(list(hub.rx_uid), list(hub.rx_ns)):
             offer, sent = self._sent[int(uid)]
-            arrival = self.at(sent) + Fraction(int(rx) - nanoseconds(self.at(sent)), NS)
-            tick = delivery_tick(sent, arrival, self.dt)
-            done.append(Delivered(offer=offer, sent=sent, tick=tick, delay=arrival - self.at(sent), acked=None))
-            self._unacked.add(int(uid))
+            arrival = self._instant(sent, int(rx))
+            done.append(Delivered(offer=offer, sent=sent, tick=delivery_tick(sent, arrival, self.dt),
+                                  delay=arrival - self.at(sent), acked=None))
         for uid, rx in zip(list(hub.ack_uid), list(hub.ack_ns)):
             offer, sent = self._sent.pop(int(uid))
-            self._unacked.discard(int(uid))
-            ack = self.at(sent) + Fraction(int(rx) - nanoseconds(self.at(sent)), NS)
-            self._acks.append(Acked(offer=offer, sent=sent, tick=math.ceil(ack / self.dt)))
+            self._acks.append(Acked(offer=offer, sent=sent, tick=math.ceil(self._instant(sent, int(rx)) / self.dt)))
         hub.Clear()
         return done
+
+    def _instant(self, sent: int, ns_time: int) -> Time:
+        """ns-3's instant `ns_time` (ns) of a datagram sent at tick `sent`: the tick's exact instant plus
+        the nanoseconds ns-3 counted since it sent the datagram (module docstring, "Time")."""
+        return self.at(sent) + Fraction(ns_time - nanoseconds(self.at(sent)), NS)
 
     def acks(self) -> tuple[Acked, ...]:
         acks, self._acks = tuple(self._acks), []
@@ -224,3 +238,68 @@ class Ns3P2p(SharedNetwork):
         if self._ns is not None:
             self._ns.Simulator.Destroy()
             self._ns = None
+
+
+class Ns3P2p(Simulated):
+    """model = "p2p": one point-to-point link with a FIFO queue disc; every loop's sensor on one
+    host, its controller on the other (module docstring)."""
+
+    def _topology(self, ns: Any) -> list[Ends]:
+        hosts = ns.NodeContainer()
+        hosts.Create(2)  # 0: every loop's sensor, 1: every loop's controller
+        link = ns.PointToPointHelper()
+        link.SetDeviceAttribute("DataRate", ns.StringValue(bps(self.spec.capacity)))
+        link.SetChannelAttribute("Delay", ns.TimeValue(ns.NanoSeconds(nanoseconds(self.spec.propagation))))
+        devices = link.Install(hosts)
+        ns.InternetStackHelper().Install(hosts)
+        queue = ns.TrafficControlHelper()
+        queue.SetRootQueueDisc("ns3::FifoQueueDisc")
+        queue.Install(devices)
+        addresses = ns.Ipv4AddressHelper()
+        addresses.SetBase(ns.Ipv4Address("10.1.1.0"), ns.Ipv4Mask("255.255.255.0"))
+        controller = addresses.Assign(devices).GetAddress(1)
+        self._keep = hosts
+        return [Ends(hosts.Get(0), hosts.Get(1), controller)] * self._loops
+
+
+class Ns3Wifi(Simulated):
+    """model = "wifi": 802.11a ad hoc at the constant data rate network.capacity (ns-3's
+    ConstantRateWifiManager; control frames at the same rate), ns-3's default YANS channel (log-distance
+    loss, constant-speed delay); loop i's sensor and controller are nodes 2i and 2i + 1, WIFI_SPACING
+    apart on a line. Neighbour caches are filled before the run: with ARP left to run, whole
+    flows of nodes that start together vanished."""
+
+    def _topology(self, ns: Any) -> list[Ends]:
+        nodes = ns.NodeContainer()
+        nodes.Create(2 * self._loops)
+        wifi = ns.WifiHelper()
+        wifi.SetStandard(ns.WIFI_STANDARD_80211a)
+        mode = ns.StringValue(f"OfdmRate{self.spec.capacity.numerator // 10**6}Mbps")
+        wifi.SetRemoteStationManager("ns3::ConstantRateWifiManager", "DataMode", mode, "ControlMode", mode)
+        phy = ns.YansWifiPhyHelper()
+        phy.SetChannel(ns.YansWifiChannelHelper.Default().Create())
+        mac = ns.WifiMacHelper()
+        mac.SetType("ns3::AdhocWifiMac")
+        devices = wifi.Install(phy, mac, nodes)
+        places = ns.ListPositionAllocator()
+        for n in range(2 * self._loops):
+            places.Add(ns.Vector(WIFI_SPACING * n, 0.0, 0.0))
+        mobility = ns.MobilityHelper()
+        mobility.SetPositionAllocator(places)
+        mobility.SetMobilityModel("ns3::ConstantPositionMobilityModel")
+        mobility.Install(nodes)
+        ns.InternetStackHelper().Install(nodes)
+        addresses = ns.Ipv4AddressHelper()
+        addresses.SetBase(ns.Ipv4Address("10.1.0.0"), ns.Ipv4Mask("255.255.0.0"))
+        assigned = addresses.Assign(devices)
+        ns.NeighborCacheHelper().PopulateNeighborCache()
+        self._keep = nodes
+        return [Ends(nodes.Get(2 * i), nodes.Get(2 * i + 1), assigned.GetAddress(2 * i + 1)) for i in range(self._loops)]
+
+
+def wifi_rate(capacity: Fraction) -> None:
+    """A ScenarioError unless network.capacity is one of 802.11a's data rates."""
+    if capacity not in WIFI_RATES:
+        rates = ", ".join(str(r) for r in WIFI_RATES)
+        raise ScenarioError(f'network.capacity: model = "wifi" (802.11a) sends at one of its data rates, {rates} '
+                            f"bit/s, not {float(capacity):g}")

@@ -298,7 +298,8 @@ def format_loops(s: LoopsSummary) -> str:
         lines += [f"network {net.kind}, capacity {net.capacity:g} bit/s: delay max {net.delay_max:.6g} s, derived "
                   f"bound {net.delay_bound:.6g} s ({net.analysis}); {net.delays_past_gamma} delays past gamma; "
                   f"dropped: {drops}; utilization {net.utilization:.4g}; at most {net.queue_max} packets queued",
-                  "  bound = " + " + ".join(f"{t['name']} {t['seconds']:.6g} s" for t in net.bound["terms"])]
+                  "  bound = " + (" + ".join(f"{t['name']} {t['seconds']:.6g} s" for t in net.bound["terms"])
+                                  or f"none: {net.bound.get('why', '')}")]
     for n, r in enumerate(s.loops):
         for c in r.broken:
             lines.append(f"loop {n}:{format_check(c)[1:]}")
