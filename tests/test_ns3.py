@@ -120,3 +120,14 @@ def test_eight_loops_over_ns3_wifi_repeat_their_digest_and_have_no_derived_bound
     # the shortest frame: one payload byte + UDP 8 + IPv4 20 + MAC 24 + LLC/SNAP 8 + FCS 4 bytes
     assert min(f.delay for f in fates if f.delay is not None) > Fraction(65 * 8, 6_000_000)
     assert simulate_network(api.design(api.load("pendulum", list(wifi)))).summary.digest == first.summary.digest
+
+
+def test_ncs_capacity_over_ns3_p2p_counts_and_confirms_the_built_in_links_rows() -> None:
+    """The count is analytic (the bound of ns-3's frame), the confirming run goes over ns-3: the
+    same rows as over the built-in link with that framing."""
+    _needs_ns3()
+    net = ["network.capacity=64000", "network.propagation=0.002"]
+    ns3 = api.capacity(api.load("pendulum", [*net, "network.kind=ns3"]), ("timing",), duration=1).to_dict()
+    link = api.capacity(api.load("pendulum", [*net, "network.kind=link", "network.framing=udp-ipv4-ppp-ns3"]),
+                        ("timing",), duration=1).to_dict()
+    assert ns3["rows"] == link["rows"] and ns3["rows"][0]["ok"] and ns3["rows"][0]["max_loops"] > 1

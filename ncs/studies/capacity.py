@@ -77,6 +77,8 @@ def on_a_link(sc: scenario.Scenario) -> scenario.Scenario:
 
 def conditions(net: scenario.Network) -> str:
     framing = f"framing {net.framing}" if net.framing else f"overhead {net.overhead or 0} bits"
+    if net.kind == "ns3":
+        framing = f"model {net.model or 'p2p'} (ns-3's own headers)"
     return (f"{net.kind}, capacity {net.capacity:g} bit/s, {framing}, propagation {net.propagation:g} s"
             + (f", {net.queue} queue" if net.kind == "link" else ""))
 
