@@ -7,10 +7,13 @@ from __future__ import annotations
 import subprocess
 import sys
 from fractions import Fraction
+from pathlib import Path
 
 import pytest
 
 from ncs import api
+from ncs.network import ns3
+from ncs.record.analysis import analyze_loops
 from ncs.runtime.local import NetworkSimResult, simulate_network
 
 # issue 34's cross-validation: 4 pendulums, 64 kbit/s, 2 ms of propagation
@@ -131,3 +134,18 @@ def test_ncs_capacity_over_ns3_p2p_counts_and_confirms_the_built_in_links_rows()
     link = api.capacity(api.load("pendulum", [*net, "network.kind=link", "network.framing=udp-ipv4-ppp-ns3"]),
                         ("timing",), duration=1).to_dict()
     assert ns3["rows"] == link["rows"] and ns3["rows"][0]["ok"] and ns3["rows"][0]["max_loops"] > 1
+
+
+def test_an_ns3_run_recorded_is_analyzed_to_its_digest_without_running_ns3(tmp_path: Path,
+                                                                           monkeypatch: pytest.MonkeyPatch) -> None:
+    """The recording holds every step (an acknowledgement still out at its delivery as null); the
+    analysis replays them, so it reads the run's digest and builds no simulator."""
+    _needs_ns3()
+    sc = api.load("pendulum", [*FOUR, "network.capacity=8000", "plant.disturbance.kind=worst", "network.kind=ns3"])
+    run = api.simulate_network(sc, record=tmp_path / "run.mcap")
+
+    def refuse(self: ns3.Simulated) -> None:
+        raise AssertionError("the analysis built ns-3's simulator")
+
+    monkeypatch.setattr(ns3.Simulated, "_build", refuse)
+    assert analyze_loops(tmp_path / "run.mcap").summary.digest == run.summary.digest
