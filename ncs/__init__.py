@@ -55,7 +55,6 @@ if TYPE_CHECKING:
     from ncs.network.models import NetworkModel
     from ncs.plants.disturbance import DisturbanceLaw
     from ncs.plugins import Params
-    from ncs.record.summary import Check, ModeSummary, ModeTheory, RunSummary, StateSummary
     from ncs.scenario import Scenario
     from ncs.scheme.mode_kinds import ChannelMode, Limits
     from ncs.scheme.schemes import ModeContext, Scheme
@@ -69,13 +68,15 @@ if TYPE_CHECKING:
         inter_event_lower,
         trigger_rate_upper,
     )
+    from ncs.studies.capacity import CapacityReport, CapacityRow
     from ncs.studies.compare import CompareRow, Comparison
+    from ncs.verdict.summary import Check, ModeSummary, ModeTheory, RunSummary, StateSummary
 
 _FROM = {
     "ncs.api": ("LoopsRun", "Run", "Sweep", "TheoryReport", "capacity", "compare", "load", "open_recording", "save", "simulate",
                 "simulate_network", "sweep", "theory", "up", "with_overrides"),
     "ncs.errors": ("RunError", "ScenarioError"),
-    "ncs.record.summary": ("Check", "ModeSummary", "ModeTheory", "RunSummary", "StateSummary"),
+    "ncs.verdict.summary": ("Check", "ModeSummary", "ModeTheory", "RunSummary", "StateSummary"),
     "ncs.scenario": ("Scenario",),
     "ncs.scheme.schemes": ("ModeContext", "Scheme"),  # a user's own scheme: scheme.kind = "module:Class"
     "ncs.scheme.mode_kinds": ("ChannelMode", "Limits"),
@@ -83,6 +84,7 @@ _FROM = {
     "ncs.scheme.theory": ("Bound", "Condition", "data_rate_complex", "data_rate_real", "error_bound", "growth",
                           "inter_event_lower", "trigger_rate_upper"),
     "ncs.studies.compare": ("CompareRow", "Comparison"),
+    "ncs.studies.capacity": ("CapacityReport", "CapacityRow"),
     # a user's own laws (docs/plugins.md): channel.delay, channel.loss, plant.disturbance = "module:Class"
     "ncs.network.delay": ("DelayLaw",),
     "ncs.network.loss": ("LossLaw",),
@@ -93,7 +95,8 @@ _FROM = {
 }
 _WHERE = {name: module for module, names in _FROM.items() for name in names}
 # the names of _FROM, spelled out for readers and linters
-__all__ = ["Bound", "ChannelMode", "Check", "CompareRow", "Comparison", "Condition", "DelayLaw", "DisturbanceLaw",
+__all__ = ["Bound", "CapacityReport", "CapacityRow", "ChannelMode", "Check", "CompareRow", "Comparison", "Condition",
+           "DelayLaw", "DisturbanceLaw",
            "Fate", "Limits", "LoopsRun", "LossLaw", "ModeContext", "ModeSummary", "ModeTheory", "NetworkModel", "Params", "Run",
            "RunError", "RunSummary", "Scenario", "ScenarioError", "Scheme", "Sent", "StateSummary", "Sweep",
            "TheoryReport", "__version__", "capacity", "compare", "data_rate_complex", "data_rate_real",

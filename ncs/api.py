@@ -19,16 +19,16 @@ from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, SupportsFloat, TypeVar, cast
+from typing import TYPE_CHECKING, Any, SupportsFloat, cast
 
 from ncs import scenario as scenario_module
 from ncs.errors import ScenarioError
-from ncs.record import display
-from ncs.record import summary as summary_module
-from ncs.record.report import format_summary, theory_report
-from ncs.record.summary import Check, LoopsSummary, RunSummary
 from ncs.runtime.timing import JOIN_TIMEOUT, STALL_TIMEOUT
 from ncs.scenario import Scenario
+from ncs.verdict import display
+from ncs.verdict import summary as summary_module
+from ncs.verdict.report import format_summary, theory_report
+from ncs.verdict.summary import Check, LoopsSummary, RunSummary
 
 if TYPE_CHECKING:
     import pandas
@@ -83,7 +83,7 @@ class Run:
 
     def __repr__(self) -> str:
         s = self.summary
-        return (f"<ncs.Run {s.scenario}: {s.ticks} of {self.planned} ticks, R_s {s.R_s:.4g} bit/s, "
+        return (f"<ncs.Run {s.scenario}, scheme {s.scheme}: {s.ticks} of {self.planned} ticks, R_s {s.R_s:.4g} bit/s, "
                 f"{'ok' if self.ok else 'NOT ok'}, digest {s.digest}>")
 
     def __str__(self) -> str:
@@ -140,6 +140,30 @@ def _plain(key: str, value: Any) -> Any:
     return value
 
 
+def _named_classes(overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """`overrides` with each class given as the value of a key that takes one (`{"scheme.kind": MyScheme}`,
+    a subclass of ncs.Scheme) as its "module:Class", and that module allowed (ncs.plugins): the class
+    given is what this process and those it starts run. A class of another base is refused, nothing allowed."""
+    from ncs import plugins as plugins_module
+    from ncs.network.delay import DelayLaw
+    from ncs.network.loss import LossLaw
+    from ncs.network.models import NetworkModel
+    from ncs.plants.disturbance import DisturbanceLaw
+    from ncs.scheme.schemes import Scheme
+
+    bases: dict[str, type] = {  # the keys whose value may be a class, and its base
+        "scheme.kind": Scheme, "plant.disturbance.kind": DisturbanceLaw, "network.kind": NetworkModel,
+        "channel.delay.kind": DelayLaw, "channel.loss.kind": LossLaw}
+    out = dict(overrides)
+    for key, value in out.items():
+        if isinstance(value, type) and key in bases:
+            if not issubclass(value, bases[key]):
+                raise ScenarioError(f"{key}: {value.__qualname__} is not a subclass of ncs.{bases[key].__name__}")
+            out[key], module = plugins_module.named(value)
+            plugins_module.allow([module], key)
+    return out
+
+
 def assignments(overrides: Mapping[str, Any] | None) -> list[str]:
     """`{"channel.gamma": 0.05}` -> `["channel.gamma=0.05"]`, what `ncs ... --set` takes."""
     return [f"{key}={_toml_value(key, value)}" for key, value in (overrides or {}).items()]
@@ -150,10 +174,11 @@ def load(source: str | Path | Mapping[str, Any], overrides: Mapping[str, Any] | 
     """`source`: a scenario file (or the name of one ncs ships: "pendulum", or the scenario's tables
     as a dict, as its TOML would hold them), validated, with `overrides` applied as dotted keys
     (`{"channel.gamma": 0.05}` is `--set channel.gamma=0.05`; a list of such "KEY=VALUE"
-    strings is taken as written). `plugins` are modules its "module:Class" values may import,
+    strings is taken as written; a class, `{"scheme.kind": MyScheme}`, is set as its "module:Class",
+    its module allowed). `plugins` are modules its "module:Class" values may import,
     which runs their code: allowed from here on, in this process and those it starts (ncs.plugins)."""
     _allow(plugins)
-    sets = assignments(overrides) if isinstance(overrides, Mapping) else list(overrides or ())
+    sets = assignments(_named_classes(overrides)) if isinstance(overrides, Mapping) else list(overrides or ())
     if isinstance(source, Mapping):
         data = scenario_module.apply_overrides(copy.deepcopy(dict(source)), sets)
         return scenario_module.from_dict(data, "the scenario given as a dict")
@@ -163,8 +188,10 @@ def load(source: str | Path | Mapping[str, Any], overrides: Mapping[str, Any] | 
 
 def _text(sc: Scenario) -> str:
     """The scenario as its file was written, for a recording's metadata and `ncs up` of a sweep's
-    point; a scenario built in Python has none, and gets its resolved values written as TOML."""
-    return sc.origin.text if sc.origin is not None else sc.to_toml()
+    point (ncs.runtime.local.scenario_text)."""
+    from ncs.runtime.local import scenario_text
+
+    return scenario_text(sc)
 
 
 def save(scenario: Scenario, path: str | Path, *, overwrite: bool = False) -> Path:
@@ -192,33 +219,6 @@ def design(sc: Scenario) -> Design:
     return design_for(sc)
 
 
-W = TypeVar("W", "Recorder", "LoopsRecorder")
-
-
-@contextmanager
-def _recorder(sc: Scenario, record: str | Path | W | None, make: Callable[[Path], W]) -> Iterator[W | None]:
-    """An MCAP writer `make(path)` for `record` (a path, or else the scenario's record.mcap; {name}, {seed}
-    and {stamp} filled in), finished however the run ends; or the caller's own open one."""
-    template = record if record is not None else sc.record.mcap
-    if template is None or not isinstance(template, (str, Path)):
-        yield template
-        return
-    from ncs.record.mcap import resolve_path
-
-    try:
-        rec = make(resolve_path(str(template), sc.name, sc.seed))
-    except (ValueError, OSError) as exc:
-        raise ScenarioError(f"record: cannot record to {str(template)!r}: {exc}") from None
-    with rec:
-        yield rec
-
-
-def _one_recorder(path: Path, d: Design) -> Recorder:
-    from ncs.record.mcap import Recorder  # lazy: the MCAP writer only to record
-
-    return Recorder(path, d, _text(d.scenario))
-
-
 def _trace(d: Design, scenario: Scenario) -> Trace:
     """An empty trace of the run of `d`; imported here, numpy is for a run that keeps its ticks only."""
     from ncs.record.trace import Trace
@@ -227,24 +227,39 @@ def _trace(d: Design, scenario: Scenario) -> Trace:
 
 
 def simulate(scenario: Scenario | Design, *, record: str | Path | Recorder | None = None, trace: bool = False,
-             observers: Sequence[Observer] = ()) -> Run:
+             observers: Sequence[Observer] = (), live: tuple[str, int] | int | None = None,
+             pace: float | None = None, wait_viewer: bool = False,
+             notify: Callable[[str], None] | None = None) -> Run:
     """`ncs sim`: every role in this process over the in-memory transport. `scenario`: the
-    scenario, or its design when the caller made it already (`ncs.design(sc)`, e.g. for its own
-    recorder): the design is built once per run. `record`: an MCAP path (by default the scenario's
-    record.mcap, if it names one; or an open `ncs.record.mcap.Recorder`); `trace`: keep every tick
-    (`Run.trace`, `Run.to_pandas`); `observers` see every tick's frames after the recorder."""
+    scenario, or its design when the caller made it already (`ncs.design(sc)`): the design is built
+    once per run. `record`: an MCAP path (by default the scenario's record.mcap, if it names one;
+    or an open `ncs.record.mcap.Recorder`); `trace`: keep every tick (`Run.trace`, `Run.to_pandas`);
+    `observers` see every tick's frames after the recorder. As for `up`: `live` (host, port), or a
+    port on 127.0.0.1, of a live server (Foxglove WebSocket; port 0: a free one), with `wait_viewer`
+    the run starts once a viewer has subscribed; `pace`, virtual time held to this many times real
+    time. A scenario of clock.mode = "realtime" runs in real time (tick k at k dt after its start)
+    and its summary says what the wall clock saw (`RunSummary.realtime`), as `up`'s does. `notify`
+    (e.g. `print`) is told where the run is served, that it waits for a viewer, where it recorded."""
     from ncs.runtime.local import simulate as run_local
     from ncs.scheme.design import Design
 
     d = scenario if isinstance(scenario, Design) else design(scenario)
     scenario = d.scenario
+    address = _live_address(scenario, live, wait_viewer)
     kept = _trace(d, scenario) if trace else None
-    with _recorder(scenario, record, lambda path: _one_recorder(path, d)) as rec:
-        seen: list[Callable[[int, dict[str, object]], None]] = [
-            *([rec.observe] if rec is not None else []), *([kept.observe] if kept is not None else []), *observers]
-        result = run_local(d, seen, None if rec is None else rec.violation)
-    path = None if rec is None or rec.path is None else rec.path
-    return Run(summary=result.summary, planned=scenario.ticks, trace=kept, recording=path)
+    result = run_local(d, [*([kept.observe] if kept is not None else []), *observers],
+                       record=record if record is not None else scenario.record.mcap, text=_text(scenario),
+                       live=address, pace=pace, wait_viewer=wait_viewer, notify=notify)
+    return Run(summary=result.summary, planned=scenario.ticks, trace=kept, recording=result.recording)
+
+
+def _live_address(sc: Scenario, live: tuple[str, int] | int | None, wait_viewer: bool) -> tuple[str, int] | None:
+    """(host, port) of `live` (a port alone: on 127.0.0.1), checked with `wait_viewer`."""
+    address = ("127.0.0.1", live) if isinstance(live, int) else live
+    if wait_viewer and address is None:
+        raise ScenarioError("wait_viewer: a run waits for a viewer of its live server; give live=(host, port) too")
+    check_wait_viewer(sc, wait_viewer)
+    return address
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -255,6 +270,8 @@ class LoopsRun:
     planned: int
     recording: Path | None = None
     layout: Path | None = None  # the Foxglove layout written beside the recording (ncs.record.layout)
+    transport: Mapping[str, Any] | None = None  # ncs up: the run's wall time, ticks/s, CPU s of each process, drops
+    warnings: tuple[str, ...] = ()  # ncs up: what went wrong after the result was in
 
     @property
     def loops(self) -> tuple[RunSummary, ...]:
@@ -266,30 +283,59 @@ class LoopsRun:
         """Every loop completed and every guarantee of every loop held."""
         return all(s.ticks == self.planned for s in self.loops) and self.summary.ok
 
+    def to_pandas(self) -> pandas.DataFrame:
+        """A row per loop: its seed, digest, R_s, packets, verdict, and what the network did to its
+        packets (delay_max, the delay_bound it was held to, design_bound, delays_past_gamma, dropped)."""
+        from ncs.verdict.display import loops_rows
+
+        return display.pandas_module().DataFrame(loops_rows(self.summary))
+
+    def plot(self) -> Figure:
+        """Each loop's longest delay against the bound it was held to and its gamma, and its R_s
+        (ncs.record.plots.loops_figure)."""
+        from ncs.record.plots import loops_figure
+
+        return loops_figure(self.summary)
+
+    def __repr__(self) -> str:
+        s = self.summary
+        where = "each on its own channel" if s.network is None else f"on one {s.network.kind}"
+        return f"<ncs.LoopsRun {s.scenario}: {len(s.loops)} loops {where}, digest {s.digest}, {'ok' if self.ok else 'NOT ok'}>"
+
+    def __str__(self) -> str:
+        from ncs.verdict.report import format_loops
+
+        return format_loops(self.summary)
+
+    def _repr_html_(self) -> str:
+        from ncs.verdict.display import loops_card
+
+        return loops_card(repr(self)[1:-1], self.summary)
+
 
 def simulate_network(scenario: Scenario | Design | Loops, *, record: str | Path | LoopsRecorder | None = None,
-                     observers: Sequence[Observer] = ()) -> LoopsRun:
+                     observers: Sequence[Observer] = (), live: tuple[str, int] | int | None = None,
+                     pace: float | None = None, wait_viewer: bool = False,
+                     notify: Callable[[str], None] | None = None) -> LoopsRun:
     """`ncs sim` of `scenario` (or its design, or its loops: ncs.runtime.local.loops_of), whose loops share a
     network (docs/network.md): network.loops copies of its loop, seeds seed, seed + 1, ..., each with its own
     roles, guarantees and summary, their packets through the one [network] model. `record`: an MCAP path (by
     default the scenario's record.mcap, if it names one; or an open `ncs.record.mcap.LoopsRecorder` of these
     loops): loop i's topics under /loop/<i>, the network's under /network (docs/network.md), with a Foxglove
     layout of the run beside a file (ncs.record.layout; an existing one is kept unless record.overwrite);
-    `observers` see the last loop's frames every tick."""
-    from ncs.record.layout import write_beside
-    from ncs.runtime.local import Loops, loops_of, loops_recorder
+    `observers` see the last loop's frames every tick. `live`, `pace`, `wait_viewer` and `notify` as for
+    `simulate`; clock.mode = "realtime" is refused (ScenarioError): many loops run in virtual time."""
+    from ncs.runtime.local import Loops, loops_of
     from ncs.runtime.local import simulate_network as run_network
     from ncs.scheme.design import Design
 
     loops = scenario if isinstance(scenario, Loops) else loops_of(scenario if isinstance(scenario, Design)
                                                                   else design(scenario))
     sc = loops.design.scenario
-    with _recorder(sc, record, lambda path: loops_recorder(loops, path, _text(sc))) as rec:
-        summary = run_network(loops, rec, observers).summary
-    layout = None if rec is None or rec.path is None else \
-        write_beside(rec.path, loops.designs, bool(loops.bounds), sc.record.overwrite)
-    return LoopsRun(summary=summary, planned=loops.design.scenario.ticks,
-                    recording=None if rec is None else rec.path, layout=layout)
+    address = _live_address(sc, live, wait_viewer)
+    result = run_network(loops, record if record is not None else sc.record.mcap, observers, text=_text(sc),
+                         live=address, pace=pace, wait_viewer=wait_viewer, notify=notify)
+    return LoopsRun(summary=result.summary, planned=sc.ticks, recording=result.recording, layout=result.layout)
 
 
 def capacity(scenario: Scenario, schemes: Sequence[str] = ("timing", "no-timing", "periodic"), *,
@@ -310,7 +356,7 @@ def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | No
        progress: Callable[[int, int, float], None] | None = None,
        on_start: Callable[[str, list[str]], None] | None = None,
        on_waiting: Callable[[str, str, list[str]], None] | None = None, placement: str = "auto",
-       sched_fifo: int | None = None, mlock: bool = False) -> Run:
+       sched_fifo: int | None = None, mlock: bool = False) -> Run | LoopsRun:
     """`ncs up`: every role of `scenario` its own process over Zenoh, on this machine (or `remote`
     roles started elsewhere with `ncs role`); the same summary and digest as `simulate`. Keywords as
     `ncs up`'s options: `record` (an MCAP path), `run_id`, `listen` (router endpoints), the
@@ -322,18 +368,22 @@ def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | No
     Where the local roles run: `placement`, "auto", "split" or "off" (ncs.runtime.placement); in
     real time the host's means to keep it: `sched_fifo`, the local roles' SCHED_FIFO priority, and
     `mlock` (ncs.runtime.keeptime). The roles get the scenario as validated here (ncs.runtime.spec),
-    never a file to read."""
+    never a file to read. A scenario of many loops (network.loops, [network]) runs one process per
+    role per loop and one network process (docs/network.md), and returns a `LoopsRun`."""
     from ncs.plants.model import laws_checked, linear_model_elsewhere, model_overrides
     from ncs.record.mcap import check_target
     from ncs.roles.promises import windows_off_reason
     from ncs.runtime import placement as placement_module
     from ncs.runtime.keeptime import KeepTime
     from ncs.runtime.launcher import LaunchOptions, launch
-    from ncs.runtime.roster import single_loop
     from ncs.runtime.spec import RunSpec
     from ncs.scheme import design as design_module
+    from ncs.scheme import schemes
 
-    single_loop(scenario, "ncs up")  # not yet: one process per role per loop and a network process
+    if scenario.network.shared:
+        _up_loops_refusals(scenario, record, live, pace, remote)
+    # the scheme the roles import, found here first: a class they could not import is refused before any process starts
+    schemes.load_elsewhere(scenario, "ncs up")
     check_wait_viewer(scenario, wait_viewer)
     keep_time = KeepTime(sched_fifo, mlock)
     if keep_time.args() and scenario.clock.mode != "realtime":
@@ -360,10 +410,33 @@ def up(scenario: Scenario, *, record: str | Path | None = None, run_id: str | No
                             secret=secret, secret_hint=secret_hint, live=live, pace=pace, wait_viewer=wait_viewer,
                             placement=plan, keep_time=keep_time)
     result = launch(RunSpec(sc, _text(scenario)), options)
+    if sc.network.shared:
+        return LoopsRun(summary=LoopsSummary.from_dict(result.summary), planned=sc.ticks,
+                        transport=result.summary["transport"], warnings=tuple(result.warnings))
     summary = RunSummary.from_dict(result.summary)  # the recorder node's JSON, read back
     recording = (summary.transport or {}).get("recording")
     return Run(summary=summary, planned=sc.ticks, recording=None if not recording else Path(recording),
                warnings=tuple(result.warnings))
+
+
+def _up_loops_refusals(sc: Scenario, record: str | Path | None, live: tuple[str, int] | None, pace: float | None,
+                       remote: Sequence[str]) -> None:
+    """What `ncs up` of many loops does not do yet: one clear line each, before any process starts."""
+    what = f"network.loops = {sc.network.loops}"
+    if record is not None or sc.record.mcap:
+        raise ScenarioError(f"record: recording many loops under ncs up: not yet ({what}); run it without --record "
+                            "and record.mcap")
+    if live is not None or pace is not None:
+        raise ScenarioError(f"--live, --pace: serving or pacing many loops under ncs up: not yet ({what})")
+    if remote:
+        raise ScenarioError(f"--remote: roles of many loops on other hosts: not yet ({what}); run every role here")
+    if sc.clock.mode == "realtime":
+        raise ScenarioError(f'clock.mode = "realtime": many loops under ncs up run in virtual time only ({what})')
+    if sc.network.kind == "ns3":
+        # ns-3 says when an acknowledgement came only once it has simulated it (Step.acked), and the
+        # network process's promises (NetworkRole.quiet_through) do not yet read a mode held for one
+        raise ScenarioError('network.kind = "ns3": not under ncs up yet (its promises would assume acknowledgements '
+                            "ns-3 has not decided); run it with ncs sim, the same digest")
 
 
 def check_wait_viewer(sc: Scenario, wait_viewer: bool) -> None:
@@ -396,7 +469,7 @@ def open_recording(path: str | Path, plugins: Sequence[str] = ()) -> Run:
 
 
 class TheoryReport(summary_module.TheoryReport):
-    """`ncs.theory`'s result (the data of ncs.record.summary.TheoryReport), printed as `ncs theory`
+    """`ncs.theory`'s result (the data of ncs.verdict.summary.TheoryReport), printed as `ncs theory`
     prints it and drawn by `plot`; the text and the figure are the report's and plots' own, which
     import the summary, so they are attached here, above both."""
 
@@ -407,7 +480,7 @@ class TheoryReport(summary_module.TheoryReport):
         return theory_figure(self)
 
     def __str__(self) -> str:
-        from ncs.record.report import format_theory
+        from ncs.verdict.report import format_theory
 
         return format_theory(self)
 
@@ -564,6 +637,7 @@ def sweep(scenario: Scenario, axes: Mapping[str, Sequence[float]], *, seeds: int
     if not axes:
         raise ScenarioError("sweep: give at least one axis, e.g. {\"channel.gamma\": [0.01, 0.05]}")
     _check_engine("sweep", runner, seeds, jobs, cluster)
+    _elsewhere("ncs.sweep", scenario, [scenario.scheme.kind], runner, jobs, cluster)
     grid = [sw.Axis(key, tuple(float(v) for v in values)) for key, values in axes.items()]
     base, out = _engine_inputs(scenario, record, runner, cluster)
     tasks = sw.tasks_for(base, _text(scenario), grid, seeds, out)  # every grid point validated before any run starts
@@ -584,6 +658,20 @@ def _check_engine(command: str, runner: str, seeds: int, jobs: int, cluster: str
                             "(local:N for N local workers)")
 
 
+def _elsewhere(command: str, sc: Scenario, kinds: Sequence[str], runner: str, jobs: int, cluster: str | None) -> None:
+    """A class of `__main__` in `sc`, its scheme.kind read as the schemes `kinds` its points run, refused
+    before a sweep or comparison whose points run in other processes (`jobs` > 1, a `cluster`,
+    `runner` "up") starts one (ncs.plugins.refuse_main)."""
+    from ncs import plugins as plugins_module
+
+    where = ("runner \"up\"" if runner == "up" else f"cluster {cluster}" if cluster is not None
+             else f"jobs = {jobs}" if jobs > 1 else None)
+    if where is not None:
+        tables = sc.model_dump()
+        tables["scheme"]["kind"] = list(kinds)
+        plugins_module.refuse_main_in(tables, f"{command} with {where}")
+
+
 def _engine_inputs(sc: Scenario, record: str | Path | None, runner: str,
                    cluster: str | None) -> tuple[Scenario, Path | None]:
     """(the scenario, the recordings' folder) as the engine's tasks take them."""
@@ -596,12 +684,13 @@ def _engine_inputs(sc: Scenario, record: str | Path | None, runner: str,
 
 
 def compare(scenario: Scenario, axis: Mapping[str, Sequence[float]] | None = None, *,
-            schemes: Sequence[str] = ("timing", "no-timing", "periodic"), seeds: int = 1, jobs: int = 1,
+            schemes: Sequence[str | type] = ("timing", "no-timing", "periodic"), seeds: int = 1, jobs: int = 1,
             cluster: str | None = None, runner: str = "sim", record: str | Path | None = None,
             progress: Callable[[Progress], Any] | None = None,
             stopped: Callable[[], bool] = lambda: False,
             disturbances: Sequence[str] = ("scenario", "worst")) -> Comparison:
-    """The same points of `scenario` through each of `schemes` (ncs.studies.compare): `axis` one
+    """The same points of `scenario` through each of `schemes` (scheme.kind values, or a user's
+    ncs.Scheme subclass itself, as `load` takes it; ncs.studies.compare): `axis` one
     key and its values (`{"channel.gamma": [0.01, 0.05]}`; none: the scenario's own gamma), `seeds`
     runs each, on the engine of `sweep` (`jobs`, `cluster`, `runner`, `record`, `progress` and
     `stopped` as there), under each of `disturbances`: "scenario" (its own
@@ -614,6 +703,8 @@ def compare(scenario: Scenario, axis: Mapping[str, Sequence[float]] | None = Non
     from ncs.studies import engines
 
     _check_engine("compare", runner, seeds, jobs, cluster)
+    kinds = [str(_named_classes({"scheme.kind": s})["scheme.kind"]) for s in schemes]  # a class as its module:Class
+    _elsewhere("ncs.compare", scenario, kinds, runner, jobs, cluster)
     if axis is not None and len(axis) != 1:
         raise ScenarioError(f"compare: one axis (got {len(axis)}), e.g. {{\"channel.gamma\": [0.01, 0.05]}}")
     cmp.parse_disturbances(",".join(disturbances))
@@ -622,7 +713,7 @@ def compare(scenario: Scenario, axis: Mapping[str, Sequence[float]] | None = Non
     with _ctrl_c_stops(stopped) as stop, _shown(progress, "compare") as shown:
         engine = engines.make(runner, jobs, cluster, stop)
         try:
-            return cmp.run(base, _text(scenario), key, [float(v) for v in values], list(schemes), seeds, engine,
+            return cmp.run(base, _text(scenario), key, [float(v) for v in values], kinds, seeds, engine,
                            record_dir=out, progress=shown, stopped=stop, disturbances=tuple(disturbances))
         finally:
             engine.close()
@@ -630,8 +721,9 @@ def compare(scenario: Scenario, axis: Mapping[str, Sequence[float]] | None = Non
 
 def with_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:
     """`scenario` with the dotted keys of `overrides` set (`{"channel.gamma": 0.05}`), applied to its
-    value (no file is read again; a loaded one keeps where it came from)."""
-    return scenario_module.overridden(scenario, assignments(overrides))
+    value (no file is read again; a loaded one keeps where it came from). A class given as a value
+    (`{"scheme.kind": MyScheme}`) is set as its "module:Class" and its module allowed, as by `load`."""
+    return scenario_module.overridden(scenario, assignments(_named_classes(overrides)))
 
 
 __all__ = ["Check", "LoopsRun", "LoopsSummary", "Run", "RunSummary", "Scenario", "Sweep", "TheoryReport", "capacity",

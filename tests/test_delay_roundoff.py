@@ -12,9 +12,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from ncs.plants.model import design_for
-from ncs.roles.monitor import late
 from ncs.runtime.local import simulate
 from ncs.scenario import load
+from ncs.verdict.guarantees import late
 
 SCALAR = Path(__file__).resolve().parent.parent / "scenarios" / "scalar.toml"
 DT, GAMMA, D = 0.005, 0.05, 9  # scalar.toml: gamma = 10 dt, D = 9 with scheme.localize

@@ -17,13 +17,13 @@ from pathlib import Path
 import pytest
 
 import ncs
-from ncs.paper import NUMBERS
 
-from support import ROOT
+from support import ROOT, tex_labels_in
 
 FIGURES = ("fig3-scalar-rates", "fig6a-pendulum-error", "fig6b-pendulum-mode", "fig6c-pendulum-states",
            "fig6d-pendulum-rates", "fig4-complex-error", "fig5-complex-rates", "loss", "loss-moment")
 COMPARE = ("compare-scalar", "compare-pendulum")  # R_s of each scheme (ncs.studies.compare_figures)
+CAPACITY = ("capacity",)  # loops a link carries (ncs.studies.capacity_figure)
 TEXTS = ROOT / "tests" / "figure_texts.py"
 
 
@@ -48,7 +48,7 @@ def figures(tmp_path_factory: pytest.TempPathFactory) -> Made:
     root = tmp_path_factory.mktemp("figures")
     out, plots, texts = root / "figures", root / "plots", root / "texts.jsonl"
     done = subprocess.run([sys.executable, str(TEXTS), str(texts), "figures", "--quick", "--out", str(out)],
-                          check=True, timeout=240, capture_output=True, text=True)
+                          check=True, timeout=300, capture_output=True, text=True)
     subprocess.run([sys.executable, str(TEXTS), str(texts), "analyze", str(out / "runs" / "fig6-abc.mcap"),
                     "--plots", str(plots)], check=True, timeout=120, capture_output=True)
     drawn: dict[str, list[str]] = defaultdict(list)
@@ -61,7 +61,7 @@ def figures(tmp_path_factory: pytest.TempPathFactory) -> Made:
 @pytest.mark.timeout(300)
 def test_every_figure_and_csv_is_written_and_indexed(figures: Made) -> None:
     index = (figures.out / "index.md").read_text()
-    for name in FIGURES + COMPARE:
+    for name in FIGURES + COMPARE + CAPACITY:
         for suffix in (".png", ".pdf", ".csv"):
             assert (figures.out / f"{name}{suffix}").stat().st_size > 0, f"{name}{suffix}"
         assert f"({name}.png)" in index
@@ -72,30 +72,11 @@ def test_every_figure_and_csv_is_written_and_indexed(figures: Made) -> None:
 def test_a_line_per_figure_when_the_output_is_not_a_terminal(figures: Made) -> None:
     """Piped, there is no progress bar: each figure says it is written, in the order made, then the total."""
     lines = figures.stdout.splitlines()
-    assert len(lines) == len(FIGURES) + len(COMPARE) + 1
+    assert len(lines) == len(FIGURES) + len(COMPARE) + len(CAPACITY) + 1
     for line, name in zip(lines, ("fig3-", "fig6a-", "fig6b-", "fig6c-", "fig6d-", "fig4-", "fig5-")):
         assert line.startswith(f"Fig. {name[3:-1].rstrip('abcd')}") and f"{name}" in line, line
-    assert [line.split(": ")[-1].split(".")[0] for line in lines[len(FIGURES):-1]] == list(COMPARE)
-    assert lines[-1].startswith("34 files in ")
-
-
-def _labels() -> list[re.Pattern[str]]:
-    """Every LaTeX label the paper numbers, and the name after fig: alone ("comparision1"); two that
-    are English words a text may use (eq. calculation, Fig. encoder) only with their prefix."""
-    names = {*NUMBERS, *(k.split(":", 1)[1] for k in NUMBERS if k.startswith("fig:")), "simrespand"}
-    names -= {"encoder", "calculation"}
-    return [re.compile(rf"(?<![\w:!'-]){re.escape(n)}(?![\w!'-])") for n in sorted(names)]
-
-
-def _tex_labels_in(text: str) -> list[str]:
-    return [p.pattern for p in _labels() if p.search(text)]
-
-
-def test_the_label_finder_finds_labels() -> None:
-    """The finder the tests below rest on: a label in a title is found, a word that contains one is not."""
-    assert _tex_labels_in("Fig. comparision1: the bounds") and _tex_labels_in("g by eq. efkfek!!!45hgree")
-    assert _tex_labels_in("uppertrig1234 x efkfek") and _tex_labels_in("eq. loweboundonrho012 admits")
-    assert not _tex_labels_in("Fig. 3: sufficient R_s (eq. (21)), Lemma 2, the encoder's calculation")
+    assert [line.split(": ")[-1].split(".")[0] for line in lines[len(FIGURES):-1]] == list(COMPARE + CAPACITY)
+    assert lines[-1].startswith("37 files in ")
 
 
 @pytest.mark.timeout(300)
@@ -105,12 +86,12 @@ def test_no_latex_label_where_a_person_reads(figures: Made) -> None:
     by their numbers, never by their LaTeX labels; a CSV's curve names are plain text, no TeX."""
     for stem, texts in figures.texts.items():
         for text in texts:
-            assert not _tex_labels_in(text), f"{stem}: {text!r}"
+            assert not tex_labels_in(text), f"{stem}: {text!r}"
     for path in [*figures.out.glob("*.csv"), *figures.plots.glob("*.csv")]:
         for name in _curves(path):
-            assert not _tex_labels_in(name) and "$" not in name and "\\" not in name, f"{path.name}: {name!r}"
+            assert not tex_labels_in(name) and "$" not in name and "\\" not in name, f"{path.name}: {name!r}"
     for text in ((figures.out / "index.md").read_text(), figures.stdout):
-        assert not _tex_labels_in(text), _tex_labels_in(text)
+        assert not tex_labels_in(text), tex_labels_in(text)
 
 
 MODE = re.compile(r"(?<!paper's )mode (\d+)|\\(?:tilde|hat) [sz]_\{(\d+)\}")
@@ -207,7 +188,7 @@ def test_the_comparison_figures_show_timing_below_no_timing(figures: Made, name:
     apart, for every seed: a measured claim (no-timing's packet does not grow with the run), so its
     verdict is what the CSV's seed ranges show. Under the scenario's uniform disturbance every seed of
     timing is below every seed of no-timing at every gamma; under the worst one the scalar plant's
-    ranking can flip (docs/no-timing.md, README "What timing is worth"), and the index says where."""
+    ranking can flip (docs/no-timing.md, docs/compare.md), and the index says where."""
     curves = _curves(figures.out / f"{name}.csv")
     index = (figures.out / "index.md").read_text()
     section = index[index.index(f"({name}.png)"):]
@@ -231,6 +212,28 @@ def test_the_comparison_figures_show_timing_below_no_timing(figures: Made, name:
     assert "by construction" not in section
     assert "each under scenario (w uniform" in section and "and worst (w adversarial" in section
     assert "H = duration = " in section
+
+
+@pytest.mark.timeout(300)
+def test_the_capacity_figure_counts_loops_per_scheme_and_framing(figures: Made) -> None:
+    """--quick: 5 and 50 kbit/s, T = 0.5 s. A curve per scheme and framing; without framing the
+    timing scheme carries more loops than no-timing (its packets are shorter), with 802.15.4 framing
+    the three are within 10 % (the headers decide); the runs made (loops x ticks <= 20,000) held,
+    and the index says each, with the conditions."""
+    curves = _curves(figures.out / "capacity.csv")
+    panels = ("payload only (overhead 0)", "802.15.4-like (PHY 6 + MAC 11 bytes: 136 bits)")
+    counts = {(k, p): sorted(curves[f"{k} [{p}]"]) for k in ("timing", "no-timing", "periodic") for p in panels}
+    assert all([x for x, _, _ in c] == [5000.0, 50000.0] and all(y >= 1 for _, y, _ in c) for c in counts.values())
+    none, framed = panels
+    assert all(t > n for (_, t, _), (_, n, _) in zip(counts["timing", none], counts["no-timing", none]))
+    for i in range(2):
+        ys = [counts[k, framed][i][1] for k in ("timing", "no-timing", "periodic")]
+        assert max(ys) <= 1.1 * min(ys)
+    assert {note for c in counts.values() for _, _, note in c} == {"confirmed by a run", "analytic count, no run"}
+    index = (figures.out / "index.md").read_text()
+    section = index[index.index("(capacity.png)"):]
+    section = section[:section.index("\n## ")] if "\n## " in section else section
+    assert section.count("**holds**") == 3 and "w uniform \\|w\\| <= M = 0.2" in section and "horizon T = 0.5 s" in section
 
 
 def test_the_second_moment_figure_marks_p_star_and_levels_off_below_it(figures: Made) -> None:

@@ -241,3 +241,17 @@ def test_a_user_network_runs_many_loops_and_one_not_allowed_is_refused(tmp_path:
                    tmp_path, PYTHONPATH=str(tmp_path))
     line = _one_line(refused)
     assert 'network.kind = "tmp_slowed_net:Slowed"' in line and "nothing of it was imported" in line and not marker.exists()
+
+
+def test_a_law_given_as_its_class_is_taken_as_its_module_class_and_allowed(monkeypatch: pytest.MonkeyPatch) -> None:
+    """ncs.load takes a disturbance class itself, as it takes a scheme's: its "module:Class", that
+    module allowed; a class of another base for the key is refused, nothing allowed."""
+    monkeypatch.syspath_prepend(str(ROOT / "examples"))
+    import own_laws
+
+    sc = ncs.load("scalar", {"duration": 0.5, "plant.disturbance.kind": own_laws.Gust,
+                             "plant.disturbance.params.period": 0.2, "plant.disturbance.params.length": 0.05})
+    assert sc.plant.disturbance.kind == "own_laws:Gust"
+    assert ncs.simulate(sc).summary.ticks == sc.ticks
+    with pytest.raises(ncs.ScenarioError, match=r"plant\.disturbance\.kind: TwoLevel is not a subclass of ncs\.DisturbanceLaw"):
+        ncs.load("scalar", {"plant.disturbance.kind": own_laws.TwoLevel})

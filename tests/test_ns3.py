@@ -16,6 +16,8 @@ from ncs.network import ns3
 from ncs.record.analysis import analyze_loops
 from ncs.runtime.local import NetworkSimResult, simulate_network
 
+from support import leftovers, new_run_id
+
 # issue 34's cross-validation: 4 pendulums, 64 kbit/s, 2 ms of propagation
 FOUR = ("network.loops=4", "network.capacity=64000", "network.propagation=0.002")
 REFUSE = ("pendulum", "--set", "network.loops=2", "--set", "network.capacity=64000", "--set", "network.kind=ns3")
@@ -33,6 +35,22 @@ def test_without_the_extra_a_run_on_ns3_is_refused_in_one_line_naming_it() -> No
     link = subprocess.run([sys.executable, "-c", hide, "sim", *REFUSE[:-1], "network.kind=link", "--set", "duration=0.2"],
                           check=False, capture_output=True, text=True, timeout=120)
     assert link.returncode == 0, link.stderr
+
+
+@pytest.mark.parametrize("hidden", [False, True])
+def test_ncs_up_of_ns3_is_refused_in_one_line_before_any_process_starts(hidden: bool) -> None:
+    """ns-3 says when an acknowledgement came only once it has simulated it, and the network
+    process's promises do not read that yet: `ncs up` refuses it (exit 2, one line), with the extra
+    or without it, and starts no process of the run."""
+    run_id = new_run_id("ns3-up")
+    hide = "import sys; sys.modules['ns'] = sys.modules['cppyy'] = None; " if hidden else ""
+    done = subprocess.run([sys.executable, "-c", hide + "from ncs.cli.main import entry; entry()", "up", *REFUSE,
+                           "--run-id", run_id], check=False, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in done.stderr, done.stderr
+    assert 'network.kind = "ns3": not under ncs up yet' in lines[0] and "ncs sim" in lines[0]
+    assert not leftovers(run_id)
 
 
 @pytest.mark.parametrize(("sets", "key"), [(("network.model=lte",), "network.model"),
@@ -149,3 +167,33 @@ def test_an_ns3_run_recorded_is_analyzed_to_its_digest_without_running_ns3(tmp_p
 
     monkeypatch.setattr(ns3.Simulated, "_build", refuse)
     assert analyze_loops(tmp_path / "run.mcap").summary.digest == run.summary.digest
+
+
+def test_a_mode_is_held_at_every_tick_its_acknowledgement_is_still_out_of_ns3() -> None:
+    """One packet, then nothing in the network: the ticks between its delivery and its
+    acknowledgement (2.4 ticks each way) still step ns-3 and hold the mode to the tick after next;
+    a network role that took them for idle ticks (nothing queued, nothing offered) would skip
+    ns-3's step and send no hold."""
+    _needs_ns3()
+    from ncs.network import fixed_point
+    from ncs.roles.frames import Packet, SensorFrame
+    from ncs.roles.network import Hold, shared_role
+    from ncs.runtime.local import loops_of
+
+    design = api.design(api.load("pendulum", [*FOUR, "network.kind=ns3", "network.propagation=0.012"]))
+    run, sc = loops_of(design), design.scenario
+    role = shared_role(sc.network, run.designs, run.bounds, fixed_point.model(sc.network, len(run.designs), sc.dt, sc.seed))
+    quiet = SensorFrame((), (), ())
+    try:
+        role.step(0, [SensorFrame((Packet(0, "0" * 64, 0.0),), (), ()), *[quiet] * (len(run.designs) - 1)])
+        held_while_out = []
+        for tick in range(1, 20):
+            _, holds = role.step(tick, [quiet] * len(run.designs))
+            fate = role.ports[0].fates.get((0, 0))
+            if fate is not None and fate.acked is None:
+                held_while_out.append(Hold(0, 0, tick + 2) in holds[0])
+        fate = role.ports[0].fates[(0, 0)]
+    finally:
+        role.close()
+    assert fate.tick is not None and fate.acked is not None and fate.acked > fate.tick + 1, fate
+    assert len(held_while_out) >= 2 and all(held_while_out), held_while_out

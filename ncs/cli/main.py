@@ -8,7 +8,7 @@ import json
 import os
 import sys
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from typing import Any
 
 import click
@@ -60,7 +60,7 @@ def _progress(ticks: int, dt: float, quiet: bool) -> Iterator[list[Callable[[int
 # `ncs role`, one process per role of every `ncs up`, then imports only its own
 ELSEWHERE = {"fmu": "ncs.cli.fmu", "up": "ncs.cli.net", "role": "ncs.cli.net", "analyze": "ncs.cli.record",
              "sweep": "ncs.cli.record", "compare": "ncs.cli.compare", "figures": "ncs.cli.figures",
-             "list": "ncs.cli.scenarios", "show": "ncs.cli.scenarios"}
+             "list": "ncs.cli.scenarios", "show": "ncs.cli.scenarios", "layout": "ncs.cli.layout"}
 
 
 class _Commands(click.Group):
@@ -132,49 +132,32 @@ def sim(scenario_file: str, overrides: tuple[str, ...], as_json: bool, record_pa
         live_port: int | None, live_host: str, pace: float | None, wait_viewer: bool, allow_violations: bool) -> None:
     """Run every role in one process (in-memory transport) and print the summary."""
     from ncs import api
-    from ncs.cli.record import recording
-    from ncs.record.report import format_summary
+    from ncs.cli.signals import StopOnSignals, Stopped
+    from ncs.verdict.report import format_loops, format_summary
 
     with reported(scenario_file):
         sc = api.load(scenario_file, options.forced(overrides, force))
-        design = api.design(sc)
         live = options.live_address(live_port, live_host, wait_viewer)
         if live is not None and pace is None:
             pace = 1.0  # a person follows it in real time
-        assert sc.origin is not None  # loaded from its file
-        text = sc.origin.text
-        if sc.network.shared:
-            _sim_loops(design, text, record_path or sc.record.mcap, live, pace, wait_viewer, as_json, allow_violations)
-            return
-        from ncs.record.mcap import Recorder
-
-        with recording(design, lambda path: Recorder(path, design, text), record_path or sc.record.mcap, live, pace,
-                       wait_viewer) as (rec, observers), \
+        # a run that writes a file or serves a view stops at a tick's end on a signal, and finishes them
+        stops = StopOnSignals(at_once_before_ticks=True) if live is not None or (record_path or sc.record.mcap) else None
+        # many loops or a shared network (docs/network.md): the same recorder set-up, a summary per loop
+        run_of = api.simulate_network if sc.network.shared else api.simulate
+        with stops.installed() if stops is not None else nullcontext(), \
                 _progress(sc.ticks, sc.dt, quiet=as_json) as ticked:
-            run = api.simulate(design, record=rec, observers=[*observers, *ticked])  # its recorder's design
-    _print(run.summary, as_json, format_summary)
-    finish(run.summary.broken, allow_violations)
-
-
-def _sim_loops(design: Any, text: str, template: str | None, live: tuple[str, int] | None, pace: float | None,
-               wait_viewer: bool, as_json: bool, allow_violations: bool) -> None:
-    """`ncs sim` of many loops or a shared network (docs/network.md): each loop's summary, the network's;
-    recorded to `template` (with the run's Foxglove layout beside the file) and served on `live` as one loop is."""
-    from ncs import api
-    from ncs.cli.record import recording
-    from ncs.record.layout import beside
-    from ncs.record.report import format_loops
-    from ncs.runtime.local import loops_of, loops_recorder
-
-    loops = loops_of(design)
-    with recording(design, lambda path: loops_recorder(loops, path, text), template, live, pace, wait_viewer) \
-            as (rec, observers):
-        run = api.simulate_network(loops, record=rec, observers=observers)
-    if run.recording is not None:
-        click.echo(f"Foxglove layout of the run: {run.layout}" if run.layout is not None else
-                   f"{beside(run.recording)}: exists, kept (--force replaces it); no layout written", err=True)
-    _print(run.summary, as_json, format_loops)
-    finish_loops(run.summary, allow_violations)
+            try:
+                run = run_of(sc, record=record_path, live=live, pace=pace, wait_viewer=wait_viewer,
+                             observers=[*([stops.check] if stops is not None else []), *ticked],
+                             notify=lambda line: click.echo(line, err=True))
+            except Stopped as exc:  # the recording is finished, and said so
+                sys.exit(exc.code)
+    if isinstance(run, api.LoopsRun):
+        _print(run.summary, as_json, format_loops)
+        finish_loops(run.summary, allow_violations)
+    else:
+        _print(run.summary, as_json, format_summary)
+        finish(run.summary.broken, allow_violations)
 
 
 @main.command()
@@ -182,7 +165,7 @@ def _sim_loops(design: Any, text: str, template: str | None, live: tuple[str, in
 def theory(scenario_file: str, overrides: tuple[str, ...], as_json: bool) -> None:
     """The paper's bounds for each channel mode of a scenario, with their validity."""
     from ncs import api
-    from ncs.record.report import format_theory
+    from ncs.verdict.report import format_theory
 
     _print(_from_scenario(scenario_file, overrides, api.theory), as_json, format_theory)
 

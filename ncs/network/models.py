@@ -5,14 +5,15 @@ a built-in name or a user's "module:Class", docs/plugins.md), which makes the mo
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from fractions import Fraction
 
 from ncs import plugins
 from ncs.errors import ScenarioError
 from ncs.network import ns3
-from ncs.network.base import DelayBound, Flow, SharedNetwork, unbounded
+from ncs.network.base import DelayBound, Flow, SharedNetwork, Time, unbounded
 from ncs.network.can import Can, can_bound
-from ncs.network.link import FRAMINGS, Link, LinkSpec, link_bound
+from ncs.network.link import AFTER_GIVE_UP, FRAMINGS, Link, LinkSpec, link_bound
 from ncs.network.tdma import Tdma, TdmaSpec, tdma_bound
 from ncs.scenario import NETWORK_KINDS, Network
 
@@ -42,12 +43,19 @@ class NetworkModel(plugins.PlugIn):
         self.params = params
 
     def model(self, loops: int, dt: float, seed: int) -> SharedNetwork:
-        """The network a run of `loops` loops steps, on the tick grid dt (`seed`: its random phase)."""
+        """The network a run of `loops` loops steps, on the tick grid `dt` s (`seed`: its random phase)."""
         raise NotImplementedError
 
     def bound(self, flows: list[Flow], i: int) -> DelayBound:
-        """Flow i's worst-case delay among `flows`, with its terms."""
+        """Flow `i`'s worst-case delay among `flows`, with its terms."""
         raise NotImplementedError
+
+    def bound_after_give_up(self, flows: list[Flow], i: int, spacing: Sequence[Time]) -> DelayBound:
+        """Flow `i`'s worst-case delay among `flows` once packets are given up, so that a flow may have
+        several packets in the network at once, at least `spacing` [j] apart for flow j ((D + 1) dt:
+        docs/network.md, "After a give-up"). By default none is derived: the analysis rests on one
+        packet per flow (a FIFO link overrides it)."""
+        return unbounded(flows[i].loop, AFTER_GIVE_UP, self.bound(flows, i).analysis)
 
     @property
     def uses_periods(self) -> bool:
@@ -82,6 +90,9 @@ class LinkNetwork(NetworkModel):
 
     def bound(self, flows: list[Flow], i: int) -> DelayBound:
         return link_bound(self._spec, flows, i)
+
+    def bound_after_give_up(self, flows: list[Flow], i: int, spacing: Sequence[Time]) -> DelayBound:
+        return link_bound(self._spec, flows, i, spacing)
 
 
 class CanNetwork(NetworkModel):

@@ -18,11 +18,12 @@ from collections.abc import Mapping
 
 from ncs.network.channel import laws
 from ncs.network.laws import Fate
+from ncs.roles.dataflow import Plain
 from ncs.roles.frames import ChannelFrame, Delivery, Packet, SensorFrame
 from ncs.scheme.design import Design
 
 
-class ChannelRole:
+class ChannelRole(Plain):
     name = "channel"
 
     def __init__(self, design: Design) -> None:

@@ -32,7 +32,7 @@ from ncs.scheme.modes import Mode
 from ncs.scheme.recovery import PeriodicRecovery, Recovery
 
 KINDS: dict[str, type[ChannelMode]] = {}  # every kind of mode by its name, filled as each class is made
-# the kinds the one guarantee table (ncs.roles.guarantees) has rows for: a mode is held to one of them
+# the kinds the one guarantee table (ncs.verdict.guarantees) has rows for: a mode is held to one of them
 HELD_KINDS = ("real", "complex", "periodic", "no-timing", "no-timing-stamp")
 
 
@@ -61,7 +61,7 @@ class ChannelMode:
     """One mode that uses the channel, designed as the paper's scalar plant."""
 
     kind: ClassVar[str]
-    # the kind whose rows of the guarantee table (ncs.roles.guarantees) the mode is held to, one of
+    # the kind whose rows of the guarantee table (ncs.verdict.guarantees) the mode is held to, one of
     # HELD_KINDS; None: its own kind, which must then be one of them
     held_as: ClassVar[str | None] = None
     event_triggered: ClassVar[bool] = True  # sends when z reaches J (eq. eq:ets), not on a schedule
@@ -121,6 +121,11 @@ class ChannelMode:
     def jump_vector(self) -> tuple[complex, ...]:
         """What x^ moves by per unit of zbar: the eigenvector (a float one for a real mode)."""
         return tuple(c.real for c in self.vector)
+
+    def longest(self, horizon: float) -> int:
+        """The longest packet the mode sends in a run of `horizon` s while the paper's assumptions
+        hold: g, for a code of fixed size (what a shared network's bound counts: ncs.network)."""
+        return self.g
 
     def due(self, tick: int, z: complex, waiting: bool) -> bool:
         """Whether the sensor sends at `tick`, seeing the error `z`, with a packet still on its way
@@ -488,6 +493,10 @@ class NoTimingMode(ChannelMode):
         if math.isinf(self.grid.width):
             return memory
         return self.grid.cell(rec.sent_tick(bits, tick) * rec.dt) + self.grid.skip
+
+    def longest(self, horizon: float) -> int:
+        """A packet grows with the time since its predecessor (ncs.scheme.cells.Cells.longest)."""
+        return self.grid.longest(horizon)
 
     def limits(self) -> Limits:
         """What a run of the mode is held to (Limits): |z| <= Lemma lem:uperboundz's bound, |z(t_c+)|

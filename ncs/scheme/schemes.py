@@ -12,7 +12,7 @@ a scheme, and none of them asks which scheme it is:
 * decoder: `zbar(bits, tick, dt)`, the controller's estimate of z(t_c) at the reception;
 * packet-size rule: the scheme's `design`, which sets `g`;
 * guarantees: `held_as` names the kind whose rows of the one guarantee table
-  (ncs.roles.guarantees) the mode is held to, `limits()` the numbers they are held against;
+  (ncs.verdict.guarantees) the mode is held to, `limits()` the numbers they are held against;
 * theory: `bounds()`, every bound the scheme can state with its validity, and `rate_labels`,
   which of them a sweep sets beside R_s.
 
@@ -102,7 +102,7 @@ def threshold(ctx: ModeContext) -> tuple[float, float]:
         raise ScenarioError(
             f"scheme.J = {J:g}: must exceed M (e^(A gamma) - 1)/(A rho0) = {floor:.6g} for mode "
             f"{ctx.mode.index + 1} (lambda = {A:.5g}, M = {ctx.M:.4g}, gamma = {gamma:g}); "
-            "Theorem thm:suf-cond-ET")
+            f"{cite('thm:suf-cond-ET')}")
     return J, floor
 
 
@@ -112,8 +112,8 @@ def _paper_bound_warning(ctx: ModeContext) -> list[str]:
         return []
     i = ctx.mode.index + 1
     return [f"scheme.disturbance_bound = \"paper\": mode {i} is designed for M = {ctx.M:g}, but its "
-            f"disturbance (P^-1 w)_{i} can reach {ctx.M_true:.4g}; the bounds of Lemmas "
-            "lem:uperboundz and le:mine are no longer guaranteed"]
+            f"disturbance (P^-1 w)_{i} can reach {ctx.M_true:.4g}; the bounds of "
+            f"{cite('lem:uperboundz')} and {cite('le:mine')} are no longer guaranteed"]
 
 
 def recovery(ctx: ModeContext, J: float, g: int, phase_bits: int = 0) -> Recovery | None:
@@ -266,3 +266,18 @@ def load(sc: Scenario) -> Scheme:
     scheme = cls()
     scheme.params = params
     return scheme
+
+
+def name_of(sc: Scenario) -> str:
+    """The name results give the scheme of `sc`: its `Scheme.name`, or its class's name for a user's
+    scheme that gives none (never the "module:Class" that selected it)."""
+    scheme = load(sc)
+    return scheme.name or type(scheme).__name__
+
+
+def load_elsewhere(sc: Scenario, command: str) -> Scheme:
+    """The scheme as `load` gives it, for `command`, whose processes import it by its "module:Class"
+    themselves (the roles of `ncs up`, a sweep's workers): one defined in `__main__`, in this key or
+    any other, is refused, with what to do, before any of them starts (ncs.plugins.refuse_main)."""
+    plugins.refuse_main_in(sc.model_dump(), command)
+    return load(sc)

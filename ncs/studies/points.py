@@ -1,6 +1,6 @@
 """One point of a sweep, run where it is sent (inline, a pool process, a Dask worker): its table row.
 
-`--runner sim` runs the point in this process (`ncs.runtime.local.simulate`); `--runner up` runs
+`--runner sim` runs the point in this process (`ncs.runtime.local.simulate`, what `ncs.simulate` runs); `--runner up` runs
 it as `ncs up` does on one machine, every role its own process over Zenoh, through a child
 `python -P -m ncs up … --json` (its own run id; the launcher picks its own free ports). Both
 give the same digest for the same point. A point that fails becomes a failed row with its
@@ -19,12 +19,15 @@ import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ncs.errors import RunError
-from ncs.record.summary import RunSummary
 from ncs.scenario import Scenario
-from ncs.studies.sweep import NOT_RUN, Task, failed_row, row_of, scenario_of
+from ncs.studies.sweep import NOT_RUN, Task, failed_row, loops_row, row_of, scenario_of
+from ncs.verdict.summary import LoopsSummary, RunSummary
+
+if TYPE_CHECKING:
+    from ncs.scheme.design import Design
 
 RUNNERS = ("sim", "up")
 STOP_EVERY = 256  # ticks between two looks at the stop flag: a few µs a look, against ~20 µs a tick
@@ -50,7 +53,6 @@ def run_point(task: Task, runner: str, stopped: Callable[[], bool]) -> dict[str,
 def run_sim(task: Task, stopped: Callable[[], bool]) -> dict[str, Any]:
     """The point in this process, recorded to its MCAP when it has one."""
     from ncs.plants.model import design_for
-    from ncs.record.mcap import Recorder
     from ncs.runtime.local import simulate
 
     def check(tick: int, frames: dict[str, object]) -> None:
@@ -61,13 +63,22 @@ def run_sim(task: Task, stopped: Callable[[], bool]) -> dict[str, Any]:
     sc = scenario_of(task)
     cpu = time.process_time()
     design = design_for(sc)
-    if task.record is None:
-        result = simulate(design, [check])
-    else:
-        with Recorder(task.record, design, task.text) as rec:  # finished however the run ends
-            result = simulate(design, [rec.observe, check], rec.violation)
+    if sc.network.shared or sc.loop:  # many loops, or one on a shared network
+        return {**loops_row(task, run_loops(design, stopped)), "cpu_seconds": time.process_time() - cpu}
+    result = simulate(design, [check], record=task.record, text=task.text)  # a file finished however it ends
     # CPU time beside the sweep's wall time says what a shared machine's load did to it
     return {**row_of(task, result.summary), "cpu_seconds": time.process_time() - cpu}
+
+
+def run_loops(design: Design, stopped: Callable[[], bool]) -> LoopsSummary:
+    """A point of many loops on one network (ncs.runtime.local.simulate_network), unrecorded (the
+    sweep refuses to record one: ncs.studies.sweep.check_recordings); a stop is seen before it
+    starts (it runs to its end: no tick hook)."""
+    from ncs.runtime.local import simulate_network
+
+    if stopped():
+        raise PointStopped("stopped with the sweep before it started")
+    return simulate_network(design).summary
 
 
 def up_timeout(sc: Scenario) -> float:

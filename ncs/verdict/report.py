@@ -1,6 +1,6 @@
 """A run's summary and a scenario's theory, from the design and the monitor, and their text form.
 
-`checks` is the one list of the guarantees a run is held to (the rows of ncs.roles.guarantees),
+`checks` is the one list of the guarantees a run is held to (the rows of ncs.verdict.guarantees),
 each with the monitor's counts; every command that runs or replays a run prints it and exits on
 it (`RunSummary.broken`).
 """
@@ -10,7 +10,7 @@ from __future__ import annotations
 import hashlib
 import math
 from collections import Counter
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import replace
 from typing import Any
 
@@ -18,7 +18,28 @@ from ncs.network import fixed_point
 from ncs.network.base import DelayBound
 from ncs.paper import cite
 from ncs.plants.model import loop_designs
-from ncs.record.summary import (
+from ncs.roles.network import LoopPort, NetworkRole
+from ncs.scenario import GilbertLoss, Network, PluginLaw, Scenario
+from ncs.scheme import schemes, theory
+from ncs.scheme.design import ChannelMode, Design
+from ncs.scheme.mode_kinds import Limits
+from ncs.scheme.no_return import loss_bounds
+from ncs.verdict.counts import ModeStats, Subject
+from ncs.verdict.guarantees import (
+    DELAY,
+    DIVERGED,
+    ERROR,
+    ERROR_PERIODIC,
+    INTER_EVENT,
+    JUMP,
+    NETWORK_DELAY,
+    QUANTIZER_RANGE,
+    Guarantee,
+    for_kind,
+    rate_bounds,
+)
+from ncs.verdict.monitor import Monitor, NetworkStats
+from ncs.verdict.summary import (
     Check,
     InputDisturbance,
     LoopOnNetwork,
@@ -33,14 +54,6 @@ from ncs.record.summary import (
     StateSummary,
     TheoryReport,
 )
-from ncs.roles.guarantees import DIVERGED, NETWORK_DELAY, RATE, Guarantee, for_kind
-from ncs.roles.monitor import ModeStats, Monitor
-from ncs.roles.network import LoopPort, NetworkRole
-from ncs.scenario import GilbertLoss, Network, PluginLaw, Scenario
-from ncs.scheme import theory
-from ncs.scheme.design import ChannelMode, Design
-from ncs.scheme.mode_kinds import Limits
-from ncs.scheme.no_return import loss_bounds
 
 
 def _mode_header(cm: ChannelMode) -> dict[str, Any]:
@@ -52,7 +65,7 @@ def _mode_header(cm: ChannelMode) -> dict[str, Any]:
 
 def theory_report(design: Design) -> TheoryReport:
     sc = design.scenario
-    return TheoryReport(scenario=design.scenario.name, eigenvalues=tuple(m.eigenvalue for m in design.modal.modes),
+    return TheoryReport(scenario=sc.name, scheme=schemes.name_of(sc), eigenvalues=tuple(m.eigenvalue for m in design.modal.modes),
                         modes=tuple(ModeTheory(**_mode_header(cm), bounds=(*cm.bounds(), *_loss_bounds(design, cm)))
                                     for cm in design.channel_modes),
                         disturbance_through_u=input_disturbance_bound(design) if design.scenario.plant.w_through_u
@@ -111,56 +124,27 @@ def input_disturbance_bound(design: Design) -> InputDisturbance:
     return InputDisturbance(M=M, state_bound=tuple(M * sum(abs(b) for b in row) for row in design.B))
 
 
-def _rate_bounds(cm: ChannelMode, st: ModeStats, lim: Limits, T: float) -> tuple[float, float]:
-    """(the rate bound the run obeys, the same over a run of length T): eq. uppertrig1234 x the
-    largest g sent, and g (1/tau + 1/T), since N packets span N - 1 inter-event times; for the
-    periodic baseline R/T_p and R (1/T_p + 1/T), its first sample being at t = 0."""
-    g_sent = st.g_max or cm.g
-    period = cm.sample_period()
-    if period is not None:
-        return g_sent / period, g_sent * (1 / period + 1 / T)
-    return (theory.sufficient_rate_integer(cm.A, cm.J, cm.M, cm.rho0, g_sent).value,
-            g_sent * (1 / lim.inter_event + 1 / T))
-
-
-def _mode_check(g: Guarantee, cm: ChannelMode, st: ModeStats, lim: Limits, ticks: int, T: float,
-                assumed_all_run: bool) -> Check:
+def _mode_check(g: Guarantee, m: Subject, st: ModeStats, T: float, assumed_all_run: bool) -> Check:
     """Row `g` of the table held against one mode's counts: its violations (those while every
-    assumption held apart; the rate's, a run's, only when they held all run), cases and numbers."""
-    scope = f"mode {cm.mode.index + 1}"
-    if g.key == RATE.key:
-        R_s = st.bits / T
-        bound_run, finite = _rate_bounds(cm, st, lim, T)
-        over = int(R_s > finite)
-        per = "g/tau" if g is RATE else "R/T_p"
-        return Check.of_guarantee(g, cm.guarantee_kind, scope, over, 1,
-                                  f"R_s {R_s:.4g} bit/s; {per} {bound_run:.4g}, over T = {T:g} s: {finite:.4g} bit/s",
-                                  assumed=over if assumed_all_run else 0)
-    min_gap = f"{st.min_inter_event:.6g}" if st.intervals else "-"
-    if g.key == "short_cycles" and lim.cycle_off:
-        return Check.of_guarantee(g, cm.guarantee_kind, scope, 0, 0, f"not checked: {lim.cycle_off} (shortest "
-                                  f"{min_gap} s, cycle from t_s {lim.cycle:.6g} s)", skipped=lim.cycle_off)
-    cases = {"overflows": st.packets, "z_over": ticks, "post_over": st.receptions, "short_intervals": st.intervals,
-             "short_cycles": st.intervals, "late": st.delivered, "stamp_over": st.delivered}[g.key]
-    detail = {"overflows": f"{st.overflows} outside",
-              "z_over": f"max |z| {st.max_abs_z:.6g}, bound {lim.z:.6g}",
-              "post_over": f"largest |z(t_c+)|/(rho0 J) {st.max_post_ratio:.4g}",
-              "short_intervals": f"shortest {min_gap} s, tau {lim.inter_event:.6g} s",
-              "short_cycles": f"shortest {min_gap} s, cycle from t_s {lim.cycle:.6g} s",
-              "late": f"longest {st.max_delay:.6g} s, gamma {cm.gamma:g} s",
-              "stamp_over": f"largest |t_s - q| {st.max_stamp_error:.6g} s, q early by at most {lim.stamp[0]:.6g} s, "
-                            f"late by at most {lim.stamp[1]:.6g} s"}[g.key]
-    return Check.of_guarantee(g, cm.guarantee_kind, scope, getattr(st, g.key), cases, detail,
-                              assumed=st.assumed.get(g.key, 0))
+    assumption held apart; a "run" row's, such as the rate, only when they held all run), cases and numbers."""
+    kind, scope = m.cm.guarantee_kind, f"mode {m.cm.mode.index + 1}"
+    if g.judge is not None:
+        over, detail = g.judge(m, st, T)
+        return Check.of_guarantee(g, kind, scope, over, 1, detail, assumed=over if assumed_all_run else 0)
+    t = st.rows[g.key]
+    assert g.detail is not None  # every row the monitor counts says its numbers
+    if t.off:
+        return Check.of_guarantee(g, kind, scope, 0, 0, f"not checked: {t.off} ({g.detail(m, t)})", skipped=t.off)
+    return Check.of_guarantee(g, kind, scope, t.violations, t.cases, g.detail(m, t), assumed=t.assumed)
 
 
 def checks(design: Design, monitor: Monitor) -> list[Check]:
     """Every guarantee a run is held to, with the monitor's counts: per channel mode the rows of
-    the table (ncs.roles.guarantees) for its kind, then the plant's state. The one list `ncs sim`,
+    the table (ncs.verdict.guarantees) for its kind, then the plant's state. The one list `ncs sim`,
     `ncs up`, `ncs analyze` and `ncs sweep` print and exit on."""
     T = monitor.ticks * design.dt
     held = monitor.broken_at is None
-    out = [_mode_check(g, cm, st, lim, monitor.ticks, T, held)
+    out = [_mode_check(g, Subject(cm, lim), st, T, held)
            for cm, st, lim in zip(design.channel_modes, monitor.stats, monitor.limits)
            for g in for_kind(cm.guarantee_kind)]
     out.append(_divergence(design, monitor))
@@ -170,14 +154,21 @@ def checks(design: Design, monitor: Monitor) -> list[Check]:
 
 
 def _network_check(monitor: Monitor, port: LoopPort) -> Check:
-    """Every delivered packet's exact delay against the bound the network's analysis derives for its flow."""
+    """Every delivered packet's exact delay against the bound the network's analysis derives for its
+    flow, as fixed at its offer (ncs.roles.network.RunBounds); those with no finite bound are counted apart."""
     net = monitor.network
     bound = max(port.bounds, key=lambda b: b.seconds)
-    if not bound.finite:
+    held = net.delivered - net.unbounded
+    if held == 0 and (net.unbounded or not bound.finite):
+        why = bound.why or "after a give-up"
         return Check.of_guarantee(NETWORK_DELAY, "network", "network", 0, 0, f"not checked: no finite bound "
-                                  f"({bound.why}); longest {net.delay_max:.6g} s", skipped=bound.why)
+                                  f"({why}); longest {net.delay_max:.6g} s", skipped=why)
     detail = f"longest {net.delay_max:.6g} s, derived bound {bound.seconds:.6g} s ({bound.analysis})"
-    return Check.of_guarantee(NETWORK_DELAY, "network", "network", net.over_bound, net.delivered, detail,
+    if net.bound_max > bound.seconds:
+        detail += f", up to {net.bound_max:.6g} s for the packets offered after longer ones or a give-up"
+    if net.unbounded:
+        detail += f"; {net.unbounded} delivered after a give-up with no finite bound, not held to one"
+    return Check.of_guarantee(NETWORK_DELAY, "network", "network", net.over_bound, held, detail,
                               assumed=net.assumed)
 
 
@@ -193,23 +184,31 @@ def _divergence(design: Design, monitor: Monitor) -> Check:
                               assumed=monitor.diverged_assumed)
 
 
+def _cited(labels: tuple[str | None, str | None, str]) -> tuple[str | None, str | None, str]:
+    """A kind's rate labels as the paper numbers them: the keys of a summary's `theory`."""
+    sufficient, necessary, data_rate = labels
+    return (None if sufficient is None else cite(sufficient), None if necessary is None else cite(necessary),
+            cite(data_rate))
+
+
 def _mode(cm: ChannelMode, st: ModeStats, lim: Limits, T: float) -> ModeSummary:
     """One channel mode's figures in the summary (its checks are in `checks`)."""
     common = {
         **_mode_header(cm),
         "packets": st.packets, "bits": st.bits, "R_s": st.bits / T, "R_tr": st.packets / T,
         "g_min": st.g_min, "g_mean": st.bits / st.packets if st.packets else 0.0, "g_max": st.g_max,
-        "max_abs_z": st.max_abs_z, "z_bound": lim.z, "receptions": st.receptions,
-        "max_delay": st.max_delay, "delay_ticks": dict(sorted(st.delay_ticks.items())),
+        "max_abs_z": st.worst(ERROR.key, st.worst(ERROR_PERIODIC.key, 0.0)), "z_bound": lim.z,
+        "receptions": st.receptions, "max_delay": st.worst(DELAY.key, 0.0), "delay_ticks": dict(sorted(st.delay_ticks.items())),
         "theory": {b.equation: b for b in cm.bounds()},
         "lost": st.lost, "delays_over_gamma": st.delays_over_gamma, "retransmissions": st.retransmissions,
+        "rate_labels": _cited(cm.rate_labels),
     }
-    bound_run, finite = _rate_bounds(cm, st, lim, T)
+    bound_run, finite = rate_bounds(cm, st, lim, T)
     if not cm.event_triggered:
-        return ModeSummary(**common, overflows=st.overflows, period=cm.sample_period(), R_s_bound_run=bound_run,
-                           R_s_bound_finite=finite)
-    return ModeSummary(**common, max_post_ratio=st.max_post_ratio, post_over=st.post_over,
-                       min_inter_event=st.min_inter_event if st.packets > 1 else None,
+        return ModeSummary(**common, overflows=st.violations(QUANTIZER_RANGE.key), period=cm.sample_period(),
+                           R_s_bound_run=bound_run, R_s_bound_finite=finite)
+    return ModeSummary(**common, max_post_ratio=st.worst(JUMP.key, 0.0) / lim.post, post_over=st.violations(JUMP.key),
+                       min_inter_event=st.worst(INTER_EVENT.key, math.inf) if st.packets > 1 else None,
                        inter_event_bound=lim.inter_event, R_s_bound_run=bound_run, R_s_bound_finite=finite)
 
 
@@ -228,7 +227,7 @@ def run_summary(design: Design, monitor: Monitor) -> RunSummary:
         states=tuple(StateSummary(name=n, max_abs=m, final=f)
                      for n, m, f in zip(sc.plant.names, monitor.max_abs_x, monitor.final_x)),
         checks=tuple(checks(design, monitor)), digest=monitor.digest, warnings=tuple(design.warnings),
-        loss=_loss_name(sc.channel.loss),
+        loss=_loss_name(sc.channel.loss), scheme=schemes.name_of(sc),
         assumptions_broken_at=None if monitor.broken_at is None else monitor.broken_at * sc.dt,
         diverged_at=None if monitor.diverged is None else monitor.diverged.tick * sc.dt)
 
@@ -239,27 +238,37 @@ def loop_bounds(net: Network, designs: Sequence[Design]) -> list[DelayBound]:
     return fixed_point.bounds(net, fixed_point.loop_flows(net, traffics, designs[0].dt))
 
 
+def held_to(design: float, net: NetworkStats) -> float:
+    """The largest bound a loop's deliveries were held to: at least the design's, inf when some were
+    held to none."""
+    return math.inf if net.unbounded else max(design, net.bound_max)
+
+
 def network_summary(sc: Scenario, role: NetworkRole, designs: Sequence[Design], monitors: list[Monitor],
                     bounds: list[DelayBound]) -> NetworkSummary:
     """The shared network of a run: measured delays against each loop's gamma and derived bound."""
     T = (monitors[0].ticks if monitors else 0) * sc.dt
     per_loop = []
     for n, (d, m, port) in enumerate(zip(designs, monitors, role.ports)):
-        worst = max(b.seconds for b in port.bounds)
+        design = max(b.seconds for b in port.bounds)
         per_loop.append(LoopOnNetwork(loop=n, seed=d.scenario.seed, gamma=d.scenario.channel.gamma,
                                       delivered=m.network.delivered,
-                                      delay_max=m.network.delay_max, delay_bound=worst,
+                                      delay_max=m.network.delay_max, delay_bound=held_to(design, m.network),
+                                      design_bound=design, unbounded=m.network.unbounded,
                                       over_bound=m.network.over_bound,
                                       delays_past_gamma=sum(st.delays_over_gamma for st in m.stats),
                                       dropped=dict(sorted(port.drops.items())),
                                       utilization=float(port.airtime) / T if T else 0.0))
-    worst_bound = max(bounds, key=lambda b: b.seconds)
+    at_design = max(bounds, key=lambda b: b.seconds)
+    final = max(role.bounds.now, key=lambda b: b.seconds) if role.bounds is not None else at_design
     dropped: Counter[str] = Counter()
     for p in per_loop:
         dropped.update(p.dropped)
     return NetworkSummary(kind=sc.network.kind, loops=len(per_loop), capacity=sc.network.capacity or 0.0,
-                          analysis=worst_bound.analysis, delay_max=max(p.delay_max for p in per_loop),
-                          delay_bound=worst_bound.seconds, bound=worst_bound.to_dict(),
+                          analysis=at_design.analysis, delay_max=max(p.delay_max for p in per_loop),
+                          delay_bound=max(p.delay_bound for p in per_loop), design_bound=at_design.seconds,
+                          bound=(final if final.finite else at_design).to_dict(),
+                          unbounded=sum(p.unbounded for p in per_loop),
                           delays_past_gamma=sum(p.delays_past_gamma for p in per_loop),
                           dropped=dict(sorted(dropped.items())), utilization=sum(p.utilization for p in per_loop),
                           queue_max=role.queue_max, per_loop=tuple(per_loop))
@@ -295,8 +304,11 @@ def format_loops(s: LoopsSummary) -> str:
                      f"({r.delivered} delivered); {state}; guarantees {verdict} ({len(r.all_checks)} checks)")
     if (net := s.network) is not None:
         drops = ", ".join(f"{k} {v}" for k, v in net.dropped.items()) or "none"
+        grown = "" if net.delay_bound == net.design_bound else \
+            f" (at the design {net.design_bound:.6g} s; past it for the packets offered after longer ones or a give-up)"
+        unheld = f", {net.unbounded} delivered held to no finite bound" if net.unbounded else ""
         lines += [f"network {net.kind}, capacity {net.capacity:g} bit/s: delay max {net.delay_max:.6g} s, derived "
-                  f"bound {net.delay_bound:.6g} s ({net.analysis}); {net.delays_past_gamma} delays past gamma; "
+                  f"bound {net.delay_bound:.6g} s{grown} ({net.analysis}){unheld}; {net.delays_past_gamma} delays past gamma; "
                   f"dropped: {drops}; utilization {net.utilization:.4g}; at most {net.queue_max} packets queued",
                   "  bound = " + (" + ".join(f"{t['name']} {t['seconds']:.6g} s" for t in net.bound["terms"])
                                   or f"none: {net.bound.get('why', '')}")]
@@ -331,19 +343,27 @@ def realtime_warning(c: Check) -> str:
     return f"{c.scope}: {c.rule} broken: {c.detail}"
 
 
+def note_missed(realtime: RealtimeSummary, missed: Callable[[str], None]) -> None:
+    """Each wall-clock check of `realtime` that broke, as its warning to `missed` (a recorder's)."""
+    for check in realtime.checks:
+        if not check.held:
+            missed(realtime_warning(check))
+
+
 def combined(runs: Iterable[Iterable[Check]]) -> list[Check]:
-    """The checks of many runs (a sweep), counts summed by name, in the order first seen."""
-    total: dict[str, Check] = {}
-    broke: Counter[str] = Counter()
-    seen: Counter[str] = Counter()
+    """The checks of many runs (a sweep), counts summed by scope and row (`Check.row`), in the order first seen."""
+    total: dict[tuple[str, str], Check] = {}
+    broke: Counter[tuple[str, str]] = Counter()
+    seen: Counter[tuple[str, str]] = Counter()
     for run in runs:
         for c in run:
-            first = total.get(c.name)
-            total[c.name] = c if first is None else replace(first, violations=first.violations + c.violations,
-                                                            of=first.of + c.of,
-                                                            assumed=first.violations_assumed + c.violations_assumed)
-            seen[c.name] += 1
-            broke[c.name] += not c.held
+            row = (c.scope, c.row)
+            first = total.get(row)
+            total[row] = c if first is None else replace(first, violations=first.violations + c.violations,
+                                                         of=first.of + c.of,
+                                                         assumed=first.violations_assumed + c.violations_assumed)
+            seen[row] += 1
+            broke[row] += not c.held
     return [replace(c, detail=f"broken in {broke[n]} of {seen[n]} runs") for n, c in total.items()]
 
 
@@ -402,9 +422,9 @@ def _format_mode(m: ModeSummary, header: str) -> list[str]:
             f"outside the quantizer range",
         ]
     sufficient, nec = m.sufficient_rate, m.necessary_rate
-    rates = "" if sufficient is None else f"{cite(sufficient.equation)} {_fmt(sufficient.value)}"
+    rates = "" if sufficient is None else f"{sufficient.equation} {_fmt(sufficient.value)}"
     if nec is not None:
-        rates += f"; necessary {cite(nec.equation)} {_fmt(nec.value)} ({'valid' if nec.valid else 'hypotheses fail'})"
+        rates += f"; necessary {nec.equation} {_fmt(nec.value)} ({'valid' if nec.valid else 'hypotheses fail'})"
     elif m.phase_bits:
         rates += f" (lambda = {m.phase_bits} phase bits)"
     rates += f"; data-rate {m.data_rate.equation} {m.data_rate.value:.4g}"
@@ -421,7 +441,7 @@ def _format_mode(m: ModeSummary, header: str) -> list[str]:
 def format_summary(s: RunSummary) -> str:
     lines = [
         f"{s.scenario}: {s.ticks} ticks, {s.duration:g} s, dt {s.dt:g} s, seed {s.seed}, "
-        f"gamma {s.gamma:g} s ({s.delay} delays), disturbance {s.disturbance} (M = {s.M:g})",
+        f"gamma {s.gamma:g} s ({s.delay} delays), disturbance {s.disturbance} (M = {s.M:g}), scheme {s.scheme}",
         f"packets {s.packets} ({s.delivered} delivered), payload {s.payload_bits} bits, "
         f"R_s {s.R_s:.4g} bit/s, R_tr {s.R_tr:.4g} 1/s",
     ]
@@ -438,13 +458,13 @@ def format_summary(s: RunSummary) -> str:
 
 
 def format_theory(t: TheoryReport) -> str:
-    lines = [f"{t.scenario}: eigenvalues " + ", ".join(_fmt(e) for e in t.eigenvalues)]
+    lines = [f"{t.scenario}: eigenvalues " + ", ".join(_fmt(e) for e in t.eigenvalues) + f"; scheme {t.scheme}"]
     for m in t.modes:
         lines.append(f"mode {m.mode} (lambda {_fmt(m.eigenvalue)}){_labelled(m)}, M {m.M:.4g} (true {m.M_true:.4g}), "
                      f"J {m.J:.6g} (> {m.J_floor:.6g}), rho0 {m.rho0:g}, b {m.b:g}, gamma {m.gamma:g}")
         for b in m.bounds:
             flag = "" if b.valid else "   [not valid: " + "; ".join(c.text for c in b.conditions if not c.holds) + "]"
-            lines.append(f"  {b.name:<34} {_fmt(b.value):>12} {b.unit:<6} {cite(b.equation)}{flag}")
+            lines.append(f"  {b.name:<34} {_fmt(b.value):>12} {b.unit:<6} {b.equation}{flag}")
             if b.note:
                 lines.append(f"  {'':<34} {'':>12} {'':<6} ({b.note})")
     if (d := t.disturbance_through_u) is not None:

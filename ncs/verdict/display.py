@@ -1,5 +1,5 @@
 """How a result shows itself in a notebook: the one protocol `Run`, `Sweep`, `Comparison` and
-`TheoryReport` share (ncs.api, ncs.studies.compare, ncs.record.summary).
+`TheoryReport` share (ncs.api, ncs.studies.compare, ncs.verdict.summary).
 
 `repr` is one line (what it is, its digest or its rows, ok); `str` is the text `ncs` prints;
 `_repr_html_` is a compact table (digest, R_s against its bounds, the checks), a few kB whatever
@@ -19,7 +19,7 @@ if TYPE_CHECKING:
 
 
 class Check(Protocol):
-    """What this module reads of a check (ncs.record.summary.Check, which imports this module: a
+    """What this module reads of a check (ncs.verdict.summary.Check, which imports this module: a
     protocol here keeps the two from importing each other)."""
 
     @property
@@ -130,7 +130,7 @@ def run_card(s: Any, planned: int, ok: bool) -> str:
     figures = table(("digest", "ticks", "R_s (bit/s)", "packets", "checks"),
                     [(s.digest, f"{s.ticks} of {planned}", number(s.R_s), s.packets, verdict(s.all_checks))])
     title = (f"ncs.Run {s.scenario}: {s.duration:g} s, gamma {s.gamma:g} s, disturbance {s.disturbance} "
-             f"(M = {s.M:g}), seed {s.seed}: {'ok' if ok else 'NOT ok'}")
+             f"(M = {s.M:g}), seed {s.seed}, scheme {s.scheme}: {'ok' if ok else 'NOT ok'}")
     return card(title, [figures, table(RATE_HEAD, [_mode_rates(m) for m in s.modes]), broken_checks(s.all_checks)])
 
 
@@ -142,3 +142,39 @@ def sweep_card(title: str, points: Sequence[Mapping[str, Any]], keys: Sequence[s
              number(p["R_s_necessary"]) + ("" if p["R_s_necessary_valid"] else " (n/a)"), number(p["data_rate"]),
              p["runs_not_ok"]) for p in points]
     return card(title, [table(head, rows), f"<div>{html.escape(verdict(checks))}</div>", broken_checks(checks)])
+
+
+LOOP_HEAD = ("loop", "seed", "digest", "R_s (bit/s)", "packets", "delay max (s)", "held to (s)", "past gamma", "checks")
+
+
+def loops_rows(s: Any) -> list[dict[str, Any]]:
+    """A run of many loops (`s` its LoopsSummary) as a row per loop: its own figures, and what the
+    shared network did to its packets (delay max, the bound it was held to, delays past gamma)."""
+    per = {n.loop: n for n in s.network.per_loop} if s.network is not None else {}
+    rows = []
+    for i, r in enumerate(s.loops):
+        net = per.get(i)
+        rows.append({"loop": i, "seed": r.seed, "digest": r.digest, "R_s": r.R_s, "packets": r.packets,
+                     "delivered": r.delivered, "ok": r.ok, "assumptions_held": r.assumptions_held,
+                     "delay_max": None if net is None else net.delay_max,
+                     "delay_bound": None if net is None else net.delay_bound,
+                     "design_bound": None if net is None else net.design_bound,
+                     "delays_past_gamma": sum(m.delays_over_gamma for m in r.modes),
+                     "dropped": 0 if net is None else sum(net.dropped.values()),
+                     "utilization": None if net is None else net.utilization, "gamma": r.gamma})
+    return rows
+
+
+def loops_card(title: str, s: Any) -> str:
+    """A run of many loops' HTML: the network's line, a line per loop, the broken checks."""
+    parts = []
+    if (net := s.network) is not None:
+        parts.append(table(("network", "loops", "capacity (bit/s)", "delay max (s)", "derived bound (s)",
+                            "past gamma", "dropped", "utilization"),
+                           [(net.kind, net.loops, number(net.capacity), number(net.delay_max), number(net.delay_bound),
+                             net.delays_past_gamma, sum(net.dropped.values()), number(net.utilization))]))
+    rows = [(r["loop"], r["seed"], r["digest"], number(r["R_s"]), r["packets"], number(r["delay_max"]),
+             number(r["delay_bound"]), r["delays_past_gamma"], verdict(c for c in s.loops[r["loop"]].all_checks))
+            for r in loops_rows(s)]
+    parts += [table(LOOP_HEAD, rows), broken_checks(s.broken)]
+    return card(title, parts)

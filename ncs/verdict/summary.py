@@ -9,15 +9,16 @@ and `from_dict` reads that JSON back into the same values (`inf` and `nan` back 
 from __future__ import annotations
 
 import html
+import math
 from collections.abc import Iterable, Mapping
 from dataclasses import asdict, dataclass, fields
 from typing import TYPE_CHECKING, Any
 
 from ncs.network.base import DelayBound
 from ncs.paper import cite
-from ncs.roles.guarantees import Guarantee
 from ncs.scheme.mode_kinds import KINDS
 from ncs.scheme.theory import Bound, Condition
+from ncs.verdict.guarantees import Guarantee
 
 if TYPE_CHECKING:
     import pandas
@@ -28,8 +29,10 @@ class Check:
     """One guarantee held against a run: how many of its cases broke it, out of how many.
 
     `scope` is what it is about ("mode 1", "plant", "real time"), `rule` what must hold, in the
-    paper's symbols, `equation` the paper's label for it ("" for a rule of ncs's own, such as the
-    periodic baseline's), `of` how many cases were counted, in `unit`s. Held when no case broke it.
+    paper's symbols, `equation` where the paper states it, as the compiled paper numbers it ('eq. (3)',
+    'Lemma 1'; given as the paper's LaTeX label, it is numbered here), or "" for a rule of ncs's own
+    (such as the periodic baseline's), `of` how many cases were counted, in `unit`s. Held when no
+    case broke it.
     `assumed` of the violations came while every assumption of the paper about the channel still
     held (no packet lost, every delay within gamma); the rest only after one broke."""
 
@@ -42,6 +45,10 @@ class Check:
     detail: str
     skipped: str = ""  # why the run is not held to it (its hypotheses do not hold): held, with no case counted
     assumed: int | None = None  # of the violations, those while every channel assumption held; None: all of them
+    key: str = ""  # its row of the guarantee table (Guarantee.key); "" in a check an older ncs wrote
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "equation", cite(self.equation))
 
     @property
     def violations_assumed(self) -> int:
@@ -54,8 +61,13 @@ class Check:
         """The check of guarantee `g` for a mode of `kind` (the label it cites), about `scope`: its
         `violations` of `of` cases, its `detail`, why it was `skipped` ("" if not), and of the
         violations those `assumed` (None: every violation came with the assumptions holding)."""
-        return cls(scope=scope, rule=g.rule, equation=g.label_for(kind), violations=violations, of=of, unit=g.unit,
-                   detail=detail, skipped=skipped, assumed=assumed)
+        return cls(scope=scope, rule=g.rule, equation=g.citation(kind), violations=violations, of=of, unit=g.unit,
+                   detail=detail, skipped=skipped, assumed=assumed, key=g.key)
+
+    @property
+    def row(self) -> str:
+        """The row of the table it holds: its `key` (its rule and label, for a check an older ncs wrote)."""
+        return self.key or f"{self.rule} ({self.equation})"
 
     @property
     def held(self) -> bool:
@@ -74,8 +86,8 @@ class Check:
 
     @property
     def name(self) -> str:
-        """The same in `ncs sim`, `ncs up` and `ncs analyze`: 'mode 1: |z(t_c+)| <= rho0 J (eq:jump-upp-suffpart)'."""
-        return f"{self.scope}: {self.rule}" + (f" ({cite(self.equation)})" if self.equation else "")
+        """The same in `ncs sim`, `ncs up` and `ncs analyze`: 'mode 1: |z(t_c+)| <= rho0 J (eq. (14))'."""
+        return f"{self.scope}: {self.rule}" + (f" ({self.equation})" if self.equation else "")
 
     def to_dict(self) -> dict[str, Any]:
         """As JSON holds it: its fields, its `name` and `ok`."""
@@ -86,7 +98,7 @@ class Check:
         """`to_dict`'s output `d` read back."""
         return cls(scope=d["scope"], rule=d["rule"], equation=d["equation"], violations=int(d["violations"]),
                    of=int(d["of"]), unit=d["unit"], detail=d["detail"], skipped=d.get("skipped", ""),
-                   assumed=d.get("assumed"))
+                   assumed=d.get("assumed"), key=d.get("key", ""))
 
 
 def broken_while_assumed(checks: Iterable[Check]) -> list[Check]:
@@ -101,6 +113,18 @@ def bound_from_dict(d: Mapping[str, Any]) -> Bound:
     """`Bound.to_dict` read back: a non-finite value was written as its name ("inf")."""
     return Bound(name=d["name"], equation=d["equation"], value=float(d["value"]), unit=d["unit"],
                  conditions=tuple(Condition(c["text"], c["holds"]) for c in d["conditions"]), note=d.get("note", ""))
+
+
+def find_bound(bounds: Iterable[Bound], key: str, where: str) -> Bound:
+    """The bound of `bounds` whose name, or equation, is `key` (the paper's label "inftranrate" or its
+    number "eq. (21)"); a KeyError naming the bounds there are (and `where`, the mode they belong to)
+    for a key none has."""
+    bounds, equation = tuple(bounds), cite(key)
+    found = next((b for b in bounds if key == b.name or equation == b.equation), None)
+    if found is None:
+        there = ", ".join(f"{b.name!r} ({b.equation})" for b in bounds)
+        raise KeyError(f"{where} has no bound {equation if equation != key else repr(key)}; it has {there}")
+    return found
 
 
 def complex_to_json(z: complex) -> float | list[float]:
@@ -142,12 +166,9 @@ class ModeTheory(ModeDesign):
 
     bounds: tuple[Bound, ...]
 
-    def bound(self, label: str) -> Bound:
-        """The bound of eq. `label`; a KeyError naming the labels there are, for a label this kind has not."""
-        found = {b.equation: b for b in self.bounds}
-        if label not in found:
-            raise KeyError(f"mode {self.mode} ({self.kind}) has no bound eq. {label}; it has {', '.join(found)}")
-        return found[label]
+    def bound(self, key: str) -> Bound:
+        """The bound named `key` ("sufficient R_s (real g)") or of the paper's label `key` ("inftranrate")."""
+        return find_bound(self.bounds, key, f"mode {self.mode} ({self.kind})")
 
     def to_dict(self) -> dict[str, Any]:
         """As `ncs theory --json` prints it (the kind left out, every bound's to_dict)."""
@@ -215,31 +236,33 @@ class TheoryReport:
     warnings: tuple[str, ...]
     disturbance_through_u: InputDisturbance | None = None  # only where w enters with u
     network: NetworkTheory | None = None  # only with a shared [network]
+    scheme: str = "timing"  # the scheme's own name (RunSummary.scheme)
 
     def to_pandas(self) -> pandas.DataFrame:
         """A row per (channel mode, bound): mode, kind, eigenvalue (its real and imaginary parts),
         J, g, rho0, gamma, the bound's name, its paper label, value, unit and whether it is valid."""
-        from ncs.record import display
+        from ncs.verdict import display
 
         return display.pandas_module().DataFrame([
             {"mode": m.mode, "kind": m.kind, "eigenvalue_re": m.eigenvalue.real, "eigenvalue_im": m.eigenvalue.imag,
-             "J": m.J, "g": m.g, "rho0": m.rho0, "gamma": m.gamma, "bound": b.name, "equation": cite(b.equation),
+             "J": m.J, "g": m.g, "rho0": m.rho0, "gamma": m.gamma, "bound": b.name, "equation": b.equation,
              "value": b.value, "unit": b.unit, "valid": b.valid} for m in self.modes for b in m.bounds])
 
     def __repr__(self) -> str:
         kinds = ", ".join(f"mode {m.mode} {m.kind}" for m in self.modes)
         invalid = sum(not b.valid for m in self.modes for b in m.bounds)
-        return (f"<ncs.TheoryReport {self.scenario}: {kinds}; {sum(len(m.bounds) for m in self.modes)} bounds, "
+        bounds = sum(len(m.bounds) for m in self.modes)
+        return (f"<ncs.TheoryReport {self.scenario}, scheme {self.scheme}: {kinds}; {bounds} bounds, "
                 f"{invalid} with hypotheses failing, {len(self.warnings)} warnings>")
 
     def _repr_html_(self) -> str:
-        from ncs.record import display
+        from ncs.verdict import display
 
         parts = [display.table(("mode", "kind", "eigenvalue", "M", "J", "g", "rho0", "gamma"),
                                [(m.mode, m.kind, display.number(m.eigenvalue), display.number(m.M), display.number(m.J, 6), m.g,
                                  m.rho0, m.gamma) for m in self.modes]),
                  display.table(("mode", "bound", "value", "unit", "paper", "valid"),
-                               [(m.mode, b.name, display.number(b.value), b.unit, cite(b.equation),
+                               [(m.mode, b.name, display.number(b.value), b.unit, b.equation,
                                  "yes" if b.valid else "no: " + "; ".join(c.text for c in b.conditions if not c.holds))
                                 for m in self.modes for b in m.bounds])]
         parts += [f"<div>warning: {html.escape(w)}</div>" for w in self.warnings]
@@ -249,7 +272,7 @@ class TheoryReport:
         """The report as `ncs theory --json` prints it."""
         through_u = {} if self.disturbance_through_u is None else {"disturbance_through_u": self.disturbance_through_u.to_dict()}
         network = {} if self.network is None else {"network": self.network.to_dict()}
-        return {"scenario": self.scenario, "eigenvalues": [complex_to_json(e) for e in self.eigenvalues],
+        return {"scenario": self.scenario, "scheme": self.scheme, "eigenvalues": [complex_to_json(e) for e in self.eigenvalues],
                 "modes": [m.to_dict() for m in self.modes], **through_u, **network, "warnings": list(self.warnings)}
 
 
@@ -271,7 +294,7 @@ class ModeSummary(ModeDesign):
     receptions: int
     max_delay: float
     delay_ticks: Mapping[int, int]  # histogram of t_c - sent tick, in ticks
-    theory: Mapping[str, Bound]  # by equation label
+    theory: Mapping[str, Bound]  # by equation, as the paper numbers it ('eq. (21)'): Bound.equation
     # the channel past the paper's assumptions (ncs.network.delay, ncs.network.loss, ncs.scheme.acks)
     lost: int = 0  # packets the channel lost
     delays_over_gamma: int = 0  # packets delivered later than the longest delay within gamma
@@ -284,11 +307,33 @@ class ModeSummary(ModeDesign):
     inter_event_bound: float | None = None
     R_s_bound_run: float | None = None
     R_s_bound_finite: float | None = None
+    # the equations, among `theory`'s keys (as the paper numbers them), of (the sufficient rate, the
+    # necessary rate, the data-rate theorem's rate) of its kind (ChannelMode.rate_labels, cited), so
+    # that a summary read where the kind's code is not imported (a user's scheme) still knows them;
+    # None in a summary an older ncs wrote
+    rate_labels: tuple[str | None, str | None, str] | None = None
+
+    def bound(self, key: str) -> Bound:
+        """The bound of the mode's theory named `key` ("necessary R_s") or of the paper's label `key` ("necessT")."""
+        return find_bound(self.theory.values(), key, f"mode {self.mode} ({self.kind})")
 
     def rate_bound(self, which: int) -> Bound | None:
         """The kind's rate bound number `which` (0 sufficient, 1 necessary, 2 data rate); None where it has none."""
-        label = KINDS[self.kind].rate_labels[which]
-        return None if label is None else self.theory[label]
+        label = self.rates[which]
+        return None if label is None else self.theory[cite(label)]
+
+    @property
+    def rates(self) -> tuple[str | None, str | None, str]:
+        """`rate_labels`, or for a summary an older ncs wrote without them, its kind's (a LookupError
+        saying so when the kind's code is not imported here)."""
+        if self.rate_labels is not None:
+            return self.rate_labels
+        kind = KINDS.get(self.kind)
+        if kind is None:
+            raise LookupError(f"mode {self.mode}: this summary (written by an older ncs) does not carry its rate labels, "
+                              f'and the kind "{self.kind}" is not imported here: load its scheme (allow its plug-in: '
+                              "--allow-plugin MODULE) to read its rate bounds, or read them by label in `theory`")
+        return kind.rate_labels
 
     @property
     def sufficient_rate(self) -> Bound | None:
@@ -303,7 +348,7 @@ class ModeSummary(ModeDesign):
     @property
     def data_rate(self) -> Bound:
         """The data-rate theorem's A/ln 2 (2 Re(A)/ln 2 for a complex mode)."""
-        return self.theory[KINDS[self.kind].rate_labels[2]]
+        return self.theory[cite(self.rates[2])]
 
     def to_dict(self) -> dict[str, Any]:
         """As JSON holds it: the other kind's fields left out, the eigenvalue as [re, im] when complex."""
@@ -314,7 +359,8 @@ class ModeSummary(ModeDesign):
                 continue
             v = getattr(self, f.name)
             out[f.name] = (complex_to_json(v) if f.name == "eigenvalue" else dict(v) if f.name == "delay_ticks"
-                           else {k: b.to_dict() for k, b in v.items()} if f.name == "theory" else v)
+                           else {k: b.to_dict() for k, b in v.items()} if f.name == "theory"
+                           else list(v) if f.name == "rate_labels" and v is not None else v)
         return out
 
     @classmethod
@@ -325,6 +371,9 @@ class ModeSummary(ModeDesign):
         values["eigenvalue"] = _complex_from_json(d["eigenvalue"])
         values["delay_ticks"] = {int(k): int(n) for k, n in d["delay_ticks"].items()}  # JSON keys are strings
         values["theory"] = {k: bound_from_dict(b) for k, b in d["theory"].items()}
+        if d.get("rate_labels") is not None:
+            sufficient, necessary, data_rate = d["rate_labels"]
+            values["rate_labels"] = (sufficient, necessary, data_rate)
         return cls(**values)
 
 
@@ -387,6 +436,7 @@ class RunSummary:
     digest: str
     warnings: tuple[str, ...]
     loss: str = "none"  # channel.loss as the run had it
+    scheme: str = "timing"  # the scheme's own name (Scheme.name; a user's class name when it gives none)
     assumptions_broken_at: float | None = None  # t (s) the first assumption about the channel broke; None: all held
     diverged_at: float | None = None  # t (s) the run diverged (the plant check's first tick); None: it did not
     realtime: RealtimeSummary | None = None
@@ -460,11 +510,13 @@ class LoopOnNetwork:
     gamma: float
     delivered: int
     delay_max: float  # s: the longest delay, from the tick a packet left to its arrival
-    delay_bound: float  # s: the loop's derived worst case (its largest over its modes; inf: none)
-    over_bound: int  # deliveries past the derived bound
+    delay_bound: float  # s: the largest bound its deliveries were held to (inf: some to none)
+    over_bound: int  # deliveries past the bound each was held to
     delays_past_gamma: int  # packets delayed past the loop's gamma (a broken assumption)
     dropped: Mapping[str, int]  # by reason ("full buffer", "too large"; a broken assumption)
     utilization: float  # the share of the run the network spent transmitting the loop's packets
+    design_bound: float = math.inf  # s: the bound derived at its design's packets (its largest over its modes)
+    unbounded: int = 0  # deliveries held to no finite bound (after a give-up: docs/network.md)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -477,13 +529,15 @@ class NetworkSummary:
     capacity: float
     analysis: str
     delay_max: float
-    delay_bound: float  # the largest of every flow's derived bound (inf: none)
-    bound: Mapping[str, Any]  # the flow with that bound: DelayBound.to_dict, its terms
+    delay_bound: float  # the largest bound a delivery was held to, at least the design's (inf: some held to none)
+    bound: Mapping[str, Any]  # the worst flow's bound at the run's end (or at the design): DelayBound.to_dict
     delays_past_gamma: int
     dropped: Mapping[str, int]
     utilization: float  # of the loops' packets, over the run
     queue_max: int  # the most packets in the network at once
     per_loop: tuple[LoopOnNetwork, ...]
+    design_bound: float = math.inf  # the largest flow's bound at the design's packets, no packet given up
+    unbounded: int = 0  # deliveries held to no finite bound
 
     def to_dict(self) -> dict[str, Any]:
         return {**{f.name: getattr(self, f.name) for f in fields(self) if f.name != "per_loop"},
