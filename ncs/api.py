@@ -432,6 +432,11 @@ def _up_loops_refusals(sc: Scenario, record: str | Path | None, remote: Sequence
         raise ScenarioError(f"--remote: roles of many loops on other hosts: not yet ({what}); run every role here")
     if sc.clock.mode == "realtime":
         raise ScenarioError(f'clock.mode = "realtime": many loops under ncs up run in virtual time only ({what})')
+    if sc.network.kind == "ns3":
+        # ns-3 says when an acknowledgement came only once it has simulated it (Step.acked), and the
+        # network process's promises (NetworkRole.quiet_through) do not yet read a mode held for one
+        raise ScenarioError('network.kind = "ns3": not under ncs up yet (its promises would assume acknowledgements '
+                            "ns-3 has not decided); run it with ncs sim, the same digest")
 
 
 def _up_layout(design: Design, recording: Path) -> Path | None:

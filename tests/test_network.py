@@ -224,7 +224,7 @@ def test_tdma_capacity_is_its_slots_and_one_more_loop_has_no_slot() -> None:
      "network.priorities = [1, 2, 1]: 1 given twice"),
     (('network.kind="tdma"', "network.capacity=1e5", "network.slot=0.001", "network.loops=5", "network.slots=4"),
      "network.loops = 5: 5 loops need 5 slots"),
-    (('network.kind="wlan"',), 'network.kind = \'wlan\': must be one of "ideal", "link", "can", "tdma" or "module:Class"'),
+    (('network.kind="wlan"',), 'network.kind = \'wlan\': must be one of "ideal", "link", "can", "tdma", "ns3" or "module:Class"'),
     (('network.kind="link"',), 'network.capacity = (not set): kind = "link" needs capacity'),
 ])
 def test_bad_network_keys_are_named(sets: tuple[str, ...], message: str) -> None:

@@ -11,7 +11,10 @@ delay, or why it was dropped; each loop's monitor reads its fates there instead 
 channel of its own (the network is shared: no loop alone could replay it). It also says when
 each acknowledgement reaches the sensor (`Delivered.acked`, the model's reverse path): the
 sensor learns of a delivery at the tick after it at the earliest (ncs.roles.dataflow), and a
-later acknowledgement holds its mode until then (`SensorRole.hold`).
+later acknowledgement holds its mode until then (`SensorRole.hold`). A model that learns of an
+acknowledgement only as it arrives (ns-3: `Delivered.acked` None) holds the mode one tick past
+each step's horizon until a step's `acked` says when it came: the same holds as if it had been
+known at the delivery, never a promise of what the model has not decided yet.
 
 Which bound each packet is held to (`RunBounds`, docs/network.md "After a give-up"): the one
 derived for the flows' packets as the run has offered them so far, each flow at its largest (a
@@ -150,6 +153,7 @@ class NetworkRole:
         self.bounds = bounds
         self._held_to: dict[tuple[int, int, int], DelayBound] = {}  # (loop, slot, sent) -> its bound
         self._on_step = on_step
+        self._unacked: dict[tuple[int, int, int], int] = {}  # (loop, slot, sent) -> delivery tick, ack unknown
         self.queue = 0  # packets in the network at the last step, its offers included (delivered ones too)
         self.queue_max = 0  # the most packets in the network at once (offered, not yet delivered)
         self._stepped = -1  # the last tick stepped
@@ -177,9 +181,11 @@ class NetworkRole:
         run = self.bounds
         if run is not None:
             run.settle(tick, lambda loop, slot, sent: self.ports[loop].fate(slot, sent))
-        if not self._queued and not any(f.packets for f in sensors) and not any(self._recent):
-            # nothing in the network and nothing offered: the model, stepped at some ticks only
-            # (SharedNetwork.step), decides nothing now; most ticks of a run are such ticks
+        if (not self._queued and not self._unacked and not any(f.packets for f in sensors)
+                and not any(self._recent)):
+            # nothing in the network, no acknowledgement still out and nothing offered: the model,
+            # stepped at some ticks only (SharedNetwork.step), decides nothing now; most ticks of a
+            # run are such ticks
             self._stepped = tick
             self.queue = 0
             if self._on_step is not None:
@@ -216,6 +222,7 @@ class NetworkRole:
         self._recent = [[(s, due) for s, due in recent if due >= tick] for recent in self._recent]
         for done in step.delivered:
             self._deliver(done, frames, holds)
+        self._acknowledge(tick, step, holds)
         self._stepped = tick
         if self._on_step is not None:
             self._on_step(tick, step, self)
@@ -233,8 +240,24 @@ class NetworkRole:
         port.delivered += 1
         frames[loop].append(Delivery(slot, packet.bits))
         self._recent[loop].append((slot, d.tick))
-        if d.acked > d.tick + 1:  # the sensor reads the delivery at tick + 1 (ncs.roles.dataflow)
+        if d.acked is None:
+            self._unacked[(loop, slot, d.sent)] = d.tick
+        elif d.acked > d.tick + 1:  # the sensor reads the delivery at tick + 1 (ncs.roles.dataflow)
             holds[loop].append(Hold(slot, d.sent, d.acked))
+
+    def _acknowledge(self, tick: int, step: Step, holds: list[list[Hold]]) -> None:
+        """The acknowledgements `step` says came back, and a hold to tick + 2 for each still out: the
+        model has run to tick + 1, so one not back by then reaches the sensor at tick + 2 or later."""
+        for a in step.acked:
+            loop, slot = a.offer.loop, self.slot(a.offer)
+            delivered = self._unacked.pop((loop, slot, a.sent))
+            acked = max(delivered, a.tick)
+            fates = self.ports[loop].fates
+            fates[(slot, a.sent)] = replace(fates[(slot, a.sent)], acked=acked)
+            if acked > delivered + 1:
+                holds[loop].append(Hold(slot, a.sent, acked))
+        for loop, slot, sent in self._unacked:
+            holds[loop].append(Hold(slot, sent, tick + 2))
 
     def quiet_through(self, loop: int, promise: tuple[int, ...], blocked: int, most: int) -> int:
         """The last tick through which loop `loop`'s sensor frames certainly hold no packet, from its
@@ -263,7 +286,7 @@ class NetworkRole:
         return min((quiet(slot, promised) for slot, promised in enumerate(promise)), default=-1)
 
     def close(self) -> None:
-        pass
+        self.network.close()
 
 
 def shared_role(net: Network, designs: Sequence[Design], bounds: Sequence[DelayBound], network: SharedNetwork,
